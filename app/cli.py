@@ -1,0 +1,117 @@
+"""The `radiance` command: capture, view, bench, reference, compare."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+
+from .errors import UserError
+from .settings import Settings
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2 (argparse's default prints usage too)
+        raise UserError(f"{self.prog}: {message}")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    return v
+
+
+def add_render_options(p: argparse.ArgumentParser) -> None:
+    """Options every rendering command shares; they fill one Settings."""
+    d = Settings()
+    p.add_argument("--width", type=_positive_int, default=d.width)
+    p.add_argument("--height", type=_positive_int, default=d.height)
+    p.add_argument("--dome-lights", type=_positive_int, default=None, help="K directional lights for the sky (default: the scene's)")
+    p.add_argument("--shadow-size", type=_positive_int, default=d.shadow_size)
+    p.add_argument("--no-direct", action="store_true", help="leave out direct light")
+    p.add_argument("--no-indirect", action="store_true", help="direct light only")
+    p.add_argument("--vpls", type=_positive_int, default=d.vpls, help="virtual point lights (1..4096)")
+    p.add_argument("--vpl-seed", type=_positive_int, default=d.vpl_seed)
+    p.add_argument("--rsm-size", type=_positive_int, default=d.rsm_size)
+    p.add_argument("--rsm-cache", choices=("on", "off"), default="on")
+    p.add_argument("--rsm-budget", type=_positive_int, default=d.rsm_budget)
+    p.add_argument("--vpl-eps", type=float, default=d.vpl_eps, help="minimum VPL distance (m)")
+    p.add_argument("--shading", choices=("block", "pixel"), default=d.shading)
+    p.add_argument("--tile", type=_positive_int, default=d.tile)
+    p.add_argument("--no-edge-aa", action="store_true")
+    p.add_argument("--no-ao", action="store_true", help="leave out ambient obscurance")
+    p.add_argument("--exposure", type=float, default=None, help="EV (default: automatic)")
+    p.add_argument("--tone-map", choices=("aces", "reinhard", "linear"), default=d.tone_map)
+
+
+def settings_from_args(a) -> Settings:
+    s = Settings(
+        width=a.width, height=a.height, dome_lights=a.dome_lights, shadow_size=a.shadow_size,
+        direct=not a.no_direct, indirect=not a.no_indirect, vpls=a.vpls, vpl_seed=a.vpl_seed, rsm_size=a.rsm_size,
+        rsm_cache=a.rsm_cache == "on", rsm_budget=a.rsm_budget, vpl_eps=a.vpl_eps, shading=a.shading, tile=a.tile,
+        edge_aa=not a.no_edge_aa, ao=not a.no_ao, exposure=a.exposure, tone_map=a.tone_map,
+    )
+    s.validate()
+    return s
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="radiance", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    c = sub.add_parser("capture", help="render one frame headless (EGL) to PNG / HDR")
+    c.add_argument("scene", help="built-in scene name, scene .toml, or mesh file (glTF/GLB/OBJ/PLY)")
+    c.add_argument("--out", required=True, help="PNG to write")
+    c.add_argument("--hdr", help="write the linear radiance as float32 .npy (H, W, 3)")
+    c.add_argument("--buffers", help="directory for every pass's output as PNG")
+    add_render_options(c)
+
+    v = sub.add_parser("view", help="interactive window with a live panel")
+    v.add_argument("scene", nargs="?", default="cornell")
+    b = sub.add_parser("bench", help="frame rate and per-pass timings")
+    b.add_argument("scene", nargs="*")
+    r = sub.add_parser("reference", help="path-traced ground truth (Mitsuba 3)")
+    r.add_argument("scene")
+    cm = sub.add_parser("compare", help="error metrics between two images")
+    cm.add_argument("a")
+    cm.add_argument("b")
+    return p
+
+
+def _cmd_capture(a) -> int:
+    from .capture import capture
+
+    s = settings_from_args(a)
+    info = capture(a.scene, s, a.out, a.hdr, a.buffers)
+    print(f"{a.out}: {s.width}x{s.height}, {info['triangles']} triangles, "
+          f"load {info['load_s']:.2f} s, render {info['render_s']:.2f} s")
+    return 0
+
+
+def _not_yet(a) -> int:
+    raise UserError(f"radiance {a.command}: not yet available")
+
+
+COMMANDS = {"capture": _cmd_capture, "view": _not_yet, "bench": _not_yet, "reference": _not_yet, "compare": _not_yet}
+
+
+def _format_warning(message, category, filename, lineno, line=None):
+    return f"warning: {message}\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    warnings.formatwarning = _format_warning
+    try:
+        args = build_parser().parse_args(argv)
+        return COMMANDS[args.command](args)
+    except UserError as exc:
+        print(f"radiance: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,151 @@
+"""The frame: owns the textures and the passes, runs them in order, reads results back."""
+
+from __future__ import annotations
+
+import time
+from collections import OrderedDict
+
+import moderngl
+import numpy as np
+
+from .camera import View, directional_light_matrix
+from .gpu import GpuScene
+from .lights import dome_lights
+from .passes.composite import CompositePass, TonemapPass
+from .passes.direct import DirectPass
+from .passes.gbuffer import GBufferPass
+from .passes.shadow import ShadowPass
+from .pool import SlotPool
+from .scene import Scene
+from .settings import Settings
+from .shaders import ShaderLibrary
+
+
+def _light_key(light) -> tuple:
+    return tuple(np.round(light.direction, 9)) + tuple(np.round(light.irradiance, 9))
+
+
+class Frame:
+    """Renders `scene` with `settings`; the window, the capture and the bench all drive this."""
+
+    def __init__(self, ctx: moderngl.Context, scene: Scene, settings: Settings, shaders: ShaderLibrary | None = None):
+        settings.validate()
+        self.ctx = ctx
+        self.scene = scene
+        self.settings = settings
+        self.shaders = shaders or ShaderLibrary(ctx)
+        self.gpu = GpuScene(ctx, scene)
+        self.tex: dict[str, moderngl.Texture] = {}
+        self.black = ctx.texture((1, 1), 4, np.zeros(4, np.float32).tobytes(), dtype="f4")
+        self.white = ctx.texture((1, 1), 4, np.ones(4, np.float32).tobytes(), dtype="f4")
+        self.pool = SlotPool()
+        self.pool_todo: list[int] = []
+        self.time = 0.0
+        self.frame_index = 0
+        self.timing = False
+        self.timings: dict[str, float] = {}
+        self.counters: dict[str, int] = {}
+        self.camera = scene.camera
+        self.passes: OrderedDict = OrderedDict()
+        self._build_passes()
+        self.size = None
+        self.resize(settings.width, settings.height)
+
+    # -- setup -------------------------------------------------------------------------------
+    def _build_passes(self):
+        for cls in (GBufferPass, ShadowPass, DirectPass, CompositePass, TonemapPass):
+            p = cls(self)
+            self.passes[p.name] = p
+
+    def resize(self, width: int, height: int) -> None:
+        if self.size == (width, height):
+            return
+        self.size = (width, height)
+        for p in self.passes.values():
+            p.resize(width, height)
+
+    def update(self, settings: Settings) -> None:
+        """New settings take effect on the next render()."""
+        settings.validate()
+        self.settings = settings
+        self.resize(settings.width, settings.height)
+
+    # -- per-frame state ---------------------------------------------------------------------
+    def _lights(self):
+        s, sc = self.settings, self.scene
+        self.has_sun = sc.sun is not None and np.any(sc.sun.irradiance > 0)
+        lights = [sc.sun] if self.has_sun else []
+        lights += dome_lights(sc.sky, s.dome_lights)
+        self.dir_lights = lights
+        self.spots = [sp.at_time(self.time) for sp in sc.spots]
+        bounds = self.gpu.bounds
+        mats = [directional_light_matrix(L.direction, bounds) for L in lights]
+        self.light_matrices = [m for m, _ in mats]
+        self.light_footprints = [w for _, w in mats]
+        self.light_keys = [_light_key(L) for L in lights]
+
+    def view_for(self, camera=None) -> View:
+        cam = camera or self.camera
+        w, h = self.size
+        return View(cam.position, cam.target, cam.up, cam.fov_y, w / h, self.gpu.bounds)
+
+    def render(self, camera=None, time_s: float | None = None) -> None:
+        """Run every pass once. camera: a scene Camera (default: the scene's). time_s: light animation."""
+        if time_s is not None:
+            self.time = time_s
+        self.view = self.view_for(camera)
+        self._lights()
+        s = self.settings
+        if len(self.pool.slots) != len(self.light_keys):
+            self.pool.slots = []
+        for p in self.passes.values():
+            if hasattr(p, "prepare"):
+                p.prepare()
+        self.pool_todo = self.pool.plan(self.light_keys, self.gpu.version, s.rsm_budget, s.rsm_cache)
+        self.timings = {}
+        for name, p in self.passes.items():
+            t0 = time.perf_counter()
+            p.execute()
+            if name == "rsm" or (name == "shadow" and "rsm" not in self.passes):
+                for i in self.pool_todo:
+                    self.pool.mark(i, self.light_keys[i], self.gpu.version, self.light_matrices[i])
+            if self.timing:
+                self.ctx.finish()
+                self.timings[name] = time.perf_counter() - t0
+        self.counters = {"rsm_rendered": len(self.pool_todo)}
+        self.pool.end_frame(self.pool_todo)
+        self.frame_index += 1
+
+    # -- read back ---------------------------------------------------------------------------
+    def read(self, name: str, components: int | None = None) -> np.ndarray:
+        """A texture as a numpy array (H, W, C), top row first, float32 (or uint8 for 8-bit)."""
+        tex = self.tex[name]
+        return read_texture(tex, components)
+
+    def hdr(self) -> np.ndarray:
+        """The linear radiance (H, W, 3) float32, top row first."""
+        return np.ascontiguousarray(self.read("radiance")[..., :3])
+
+    def image(self) -> np.ndarray:
+        """The display image (H, W, 3) uint8, sRGB, top row first."""
+        return np.ascontiguousarray(self.read("display")[..., :3])
+
+    def release(self) -> None:
+        for p in reversed(list(self.passes.values())):
+            p.release()
+        self.passes.clear()
+        self.gpu.release()
+        self.black.release()
+        self.white.release()
+
+
+def read_texture(tex: moderngl.Texture, components: int | None = None) -> np.ndarray:
+    dtype = {"f1": np.uint8, "f2": np.float16, "f4": np.float32, "u4": np.uint32, "i4": np.int32}[tex.dtype]
+    comps = tex.components
+    w, h = tex.size
+    arr = np.frombuffer(tex.read(), dtype).reshape(h, w, comps)[::-1]
+    if dtype == np.float16:
+        arr = arr.astype(np.float32)
+    if components is not None:
+        arr = arr[..., :components]
+    return np.ascontiguousarray(arr)

@@ -1,0 +1,78 @@
+"""GPU copies of a scene's meshes: one owner for the vertex buffers and textures."""
+
+from __future__ import annotations
+
+import moderngl
+import numpy as np
+
+from .scene import Scene
+
+GL_SRGB8_ALPHA8 = 0x8C43
+
+
+class GpuMesh:
+    def __init__(self, ctx: moderngl.Context, mesh, white: moderngl.Texture):
+        n = len(mesh.positions)
+        self.albedo = tuple(float(a) for a in mesh.albedo)
+        self.count = int(mesh.indices.size)
+        self.buffers = {
+            "in_position": ctx.buffer(np.ascontiguousarray(mesh.positions, np.float32)),
+            "in_normal": ctx.buffer(np.ascontiguousarray(mesh.normals, np.float32)),
+            "in_uv": ctx.buffer(np.ascontiguousarray(mesh.uvs if mesh.uvs is not None else np.zeros((n, 2)), np.float32)),
+            "in_color": ctx.buffer(np.ascontiguousarray(mesh.colors if mesh.colors is not None else np.ones((n, 3)), np.float32)),
+        }
+        self.formats = {"in_position": "3f", "in_normal": "3f", "in_uv": "2f", "in_color": "3f"}
+        self.index = ctx.buffer(np.ascontiguousarray(mesh.indices, np.uint32))
+        self.own_texture = mesh.texture is not None
+        if self.own_texture:
+            img = np.ascontiguousarray(mesh.texture[::-1])  # GL rows start at the bottom
+            tex = ctx.texture((img.shape[1], img.shape[0]), 4, img.tobytes(), internal_format=GL_SRGB8_ALPHA8)
+            tex.build_mipmaps()
+            tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+            tex.repeat_x = tex.repeat_y = True
+            tex.anisotropy = 8.0
+            self.texture = tex
+        else:
+            self.texture = white
+        self._vaos: dict[int, moderngl.VertexArray] = {}
+
+    def vao(self, ctx: moderngl.Context, program) -> moderngl.VertexArray:
+        """A vertex array for `program` (cached), binding only the attributes it uses."""
+        key = id(program.glo)
+        if key not in self._vaos:
+            content = [(self.buffers[a], self.formats[a], a) for a in self.buffers if a in program.glo]
+            self._vaos[key] = ctx.vertex_array(program.glo, content, self.index, index_element_size=4)
+        return self._vaos[key]
+
+    def release(self) -> None:
+        for v in self._vaos.values():
+            v.release()
+        for b in self.buffers.values():
+            b.release()
+        self.index.release()
+        if self.own_texture:
+            self.texture.release()
+
+
+class GpuScene:
+    """All meshes of a scene on the GPU; `version` changes when the geometry does."""
+
+    def __init__(self, ctx: moderngl.Context, scene: Scene):
+        self.ctx = ctx
+        self.scene = scene
+        self.white = ctx.texture((1, 1), 4, bytes([255, 255, 255, 255]))
+        self.meshes = [GpuMesh(ctx, m, self.white) for m in scene.meshes]
+        self.bounds = scene.bounds
+        self.version = 0
+
+    def draw(self, program, per_mesh=None) -> None:
+        """Draw every mesh with `program`; per_mesh(program, mesh) sets per-mesh uniforms."""
+        for m in self.meshes:
+            if per_mesh is not None:
+                per_mesh(program, m)
+            m.vao(self.ctx, program).render(moderngl.TRIANGLES)
+
+    def release(self) -> None:
+        for m in self.meshes:
+            m.release()
+        self.white.release()

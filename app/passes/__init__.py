@@ -1,0 +1,1 @@
+"""Render passes: each says what it reads and writes, resizes its targets, and executes."""

@@ -1,0 +1,97 @@
+"""Deferred direct lighting: E_direct from the dome's directional lights (PCF shadows) and spots."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .base import Pass, target
+
+DIR_LIGHT_FLOATS = 16 + 4 * 4  # mat4 + direction, irradiance, tile, params
+SPOT_FLOATS = 4 * 4
+
+
+def pack_dir_lights(rows) -> np.ndarray:
+    """rows: (shadow_vp 4x4 row-major, direction, irradiance, tile(4), params(4)) -> std430 floats."""
+    out = np.zeros((max(len(rows), 1), DIR_LIGHT_FLOATS), np.float32)
+    for i, (vp, d, e, tile, params) in enumerate(rows):
+        out[i, :16] = np.asarray(vp, np.float32).T.reshape(-1)  # column-major mat4
+        out[i, 16:19] = d
+        out[i, 20:23] = e
+        out[i, 24:28] = tile
+        out[i, 28:32] = params
+    return out
+
+
+def pack_spots(spots, shadow_slots=None) -> np.ndarray:
+    out = np.zeros((max(len(spots), 1), SPOT_FLOATS), np.float32)
+    for i, s in enumerate(spots):
+        out[i, 0:3] = s.position
+        out[i, 3] = 1.0
+        out[i, 4:7] = s.direction
+        out[i, 8:11] = s.intensity
+        out[i, 12] = np.cos(np.radians(s.cutoff_deg))
+        out[i, 13] = np.cos(np.radians(s.beam_deg))
+        out[i, 14] = -1.0 if shadow_slots is None else shadow_slots[i]
+    return out
+
+
+class DirectPass(Pass):
+    name = "direct"
+    inputs = {
+        "gbuf_position": "world position",
+        "gbuf_normal": "world normal",
+        "shadow_atlas": "directional lights' shadow maps",
+    }
+    outputs = {"e_direct": "direct irradiance E (W/m^2), rgb"}
+
+    def __init__(self, frame):
+        super().__init__(frame)
+        self.prog = self.own(frame.shaders.program(vertex_shader="fullscreen.vert", fragment_shader="direct.frag"))
+        self.vao = self.own(self.ctx.vertex_array(self.prog.glo, []))
+        self.fbo = None
+        self.dir_buf = self.own(self.ctx.buffer(reserve=DIR_LIGHT_FLOATS * 4))
+        self.spot_buf = self.own(self.ctx.buffer(reserve=SPOT_FLOATS * 4))
+
+    def resize(self, width, height):
+        if self.fbo is not None:
+            self.fbo.color_attachments[0].release()
+            self.fbo.release()
+        tex = target(self.ctx, (width, height), 4, "f4")
+        self.fbo = self.ctx.framebuffer([tex])
+        self.frame.tex["e_direct"] = tex
+
+    @staticmethod
+    def _upload(buf, data: np.ndarray):
+        raw = data.tobytes()
+        if buf.size != len(raw):
+            buf.orphan(len(raw))
+        buf.write(raw)
+
+    def execute(self):
+        f = self.frame
+        s = f.settings
+        shadow = f.passes["shadow"]
+        rows = []
+        for i, L in enumerate(f.dir_lights):
+            vp = f.pool.slots[i].payload
+            rows.append((vp, L.direction, L.irradiance if s.direct else np.zeros(3), shadow.tile_uv(i),
+                         (f.light_footprints[i] / shadow.layout[2], 1.0 if i == 0 and f.has_sun else 0.0, 0, 0)))
+        self._upload(self.dir_buf, pack_dir_lights(rows))
+        spots = f.spots if s.direct else []
+        self._upload(self.spot_buf, pack_spots(spots))
+        self.dir_buf.bind_to_storage_buffer(0)
+        self.spot_buf.bind_to_storage_buffer(1)
+        W, H = shadow.atlas.size
+        self.fbo.use()
+        self.prog.set(n_dir=len(rows) if s.direct else 0, n_spot=len(spots), shadow_bias=s.shadow_bias,
+                      atlas_texel=(1.0 / W, 1.0 / H))
+        self.prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"],
+                           shadow_atlas=shadow.atlas)
+        self.vao.render(vertices=3)
+
+    def release(self):
+        if self.fbo is not None:
+            self.fbo.color_attachments[0].release()
+            self.fbo.release()
+            self.fbo = None
+        super().release()

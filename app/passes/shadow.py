@@ -1,0 +1,97 @@
+"""Shadow maps of the directional lights (sun + dome) in one depth atlas, kept in the buffer pool.
+
+moderngl has no depth texture arrays, so the pool's slots are tiles of one depth atlas; the
+direct pass samples it with hardware PCF (sampler2DShadow). A tile is re-rendered only when
+its light or the geometry changed (app/pool.py decides which, under the per-frame budget).
+"""
+
+from __future__ import annotations
+
+import math
+
+import moderngl
+import numpy as np
+
+from .base import Pass
+
+
+def atlas_layout(n: int, tile: int, max_size: int) -> tuple[int, int, int]:
+    """(columns, rows, tile size) of an atlas for n tiles that fits max_size."""
+    n = max(n, 1)
+    cols = math.ceil(math.sqrt(n))
+    rows = math.ceil(n / cols)
+    tile = min(tile, max_size // max(cols, rows))
+    return cols, rows, tile
+
+
+class ShadowPass(Pass):
+    name = "shadow"
+    inputs = {}
+    outputs = {"shadow_atlas": "depth atlas: one tile per directional light (light clip depth)"}
+
+    def __init__(self, frame):
+        super().__init__(frame)
+        self.prog = self.own(frame.shaders.program(vertex_shader="shadow.vert", fragment_shader="shadow.frag"))
+        self.atlas = None
+        self.fbo = None
+        self.layout = None
+
+    def _ensure(self, n: int):
+        max_size = int(self.ctx.info.get("GL_MAX_TEXTURE_SIZE", 16384))
+        layout = atlas_layout(n, self.frame.settings.shadow_size, min(max_size, 16384))
+        if layout == self.layout:
+            return False
+        self._free()
+        cols, rows, tile = layout
+        self.atlas = self.ctx.depth_texture((cols * tile, rows * tile))
+        self.atlas.compare_func = "<="
+        self.atlas.filter = (moderngl.LINEAR, moderngl.LINEAR)
+        self.fbo = self.ctx.framebuffer(depth_attachment=self.atlas)
+        self.layout = layout
+        self.frame.tex["shadow_atlas"] = self.atlas
+        return True
+
+    def tile_rect(self, i: int) -> tuple[int, int, int, int]:
+        cols, rows, tile = self.layout
+        return (i % cols) * tile, (i // cols) * tile, tile, tile
+
+    def tile_uv(self, i: int) -> tuple[float, float, float, float]:
+        x, y, w, h = self.tile_rect(i)
+        W, H = self.atlas.size
+        return x / W, y / H, w / W, h / H
+
+    def prepare(self):
+        """Before the pool plans: a new atlas layout empties every slot."""
+        if self._ensure(len(self.frame.dir_lights)):
+            self.frame.pool.invalidate()
+
+    def execute(self):
+        f = self.frame
+        todo = f.pool_todo
+        if not todo:
+            return
+        self.fbo.use()
+        self.ctx.enable(moderngl.DEPTH_TEST)
+        self.ctx.disable(moderngl.CULL_FACE)
+        self.ctx.polygon_offset = (1.5, 2.0)  # slope-scaled depth bias while rendering the maps
+        for i in todo:
+            rect = self.tile_rect(i)
+            self.fbo.viewport = rect
+            self.fbo.scissor = rect
+            self.fbo.clear(depth=1.0)
+            self.prog.set(light_vp=f.light_matrices[i])
+            f.gpu.draw(self.prog)
+        self.fbo.scissor = None
+        self.ctx.polygon_offset = (0.0, 0.0)
+        self.ctx.disable(moderngl.DEPTH_TEST)
+
+    def _free(self):
+        if self.fbo is not None:
+            self.fbo.release()
+            self.atlas.release()
+        self.fbo = self.atlas = None
+        self.layout = None
+
+    def release(self):
+        self._free()
+        super().release()

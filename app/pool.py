@@ -1,0 +1,58 @@
+"""The buffer pool's bookkeeping: which light slots are re-rendered this frame (paper, Tables 1-2).
+
+A slot holds the key of the light state it was last rendered with. A slot is dirty when its
+light's key or the geometry version changed. Slots never rendered are always rendered (a frame
+must not sample an empty map); of the other dirty slots at most `budget` are re-rendered per
+frame, oldest first, and the rest keep last frame's maps. With caching off every slot renders.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass
+class Slot:
+    key: object = None
+    geometry: int = -1
+    frame: int = -1  # frame number it was rendered in; -1 never
+    payload: object = None  # what the renderer stored with it (e.g. the light matrix used)
+
+
+class SlotPool:
+    def __init__(self) -> None:
+        self.slots: list[Slot] = []
+        self.frame = 0
+        self.rendered_last: list[int] = []
+
+    def plan(self, keys: list, geometry_version: int, budget: int | None, cache: bool = True) -> list[int]:
+        """Indices of the slots to render this frame for lights with these keys."""
+        if len(keys) != len(self.slots):
+            self.slots = [Slot() for _ in keys]
+        if not cache:
+            todo = list(range(len(keys)))
+        else:
+            empty = [i for i, s in enumerate(self.slots) if s.frame < 0]
+            dirty = [i for i, s in enumerate(self.slots)
+                     if s.frame >= 0 and (s.key != keys[i] or s.geometry != geometry_version)]
+            dirty.sort(key=lambda i: self.slots[i].frame)
+            if budget is not None:
+                dirty = dirty[:budget]
+            todo = sorted(empty + dirty)
+        return todo
+
+    def invalidate(self) -> None:
+        """Forget every slot's content (its storage was reallocated)."""
+        self.slots = [Slot() for _ in self.slots]
+
+    def mark(self, index: int, key, geometry_version: int, payload=None) -> None:
+        s = self.slots[index]
+        s.key, s.geometry, s.frame, s.payload = key, geometry_version, self.frame, payload
+
+    def end_frame(self, rendered: list[int]) -> None:
+        self.rendered_last = list(rendered)
+        self.frame += 1
+
+    def stale(self, keys: list, geometry_version: int) -> int:
+        """How many slots hold maps of an older light state than `keys`."""
+        return sum(1 for i, s in enumerate(self.slots) if s.key != keys[i] or s.geometry != geometry_version)

@@ -1,0 +1,695 @@
+"""Scene files (TOML) and bare mesh files as plain data: dataclasses and numpy arrays, no OpenGL.
+
+Conventions (ARCHITECTURE.md): metres, Y up, linear RGB; directions point from the scene toward
+the light; sun `irradiance` in W/m^2, sky `radiance` in W/sr/m^2, spot `intensity` in W/sr.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import tomllib
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import SCENE_DIR
+from .errors import SceneError
+
+MESH_SUFFIXES = (".glb", ".gltf", ".obj", ".ply", ".stl", ".off")
+
+
+@dataclass
+class Camera:
+    position: np.ndarray
+    target: np.ndarray
+    up: np.ndarray
+    fov_y: float  # degrees, vertical
+
+
+@dataclass
+class Mesh:
+    """World-space triangles. albedo multiplies the texture (or vertex colours) if any."""
+
+    name: str
+    positions: np.ndarray  # (N, 3) float32, metres
+    normals: np.ndarray  # (N, 3) float32, unit
+    indices: np.ndarray  # (M, 3) uint32
+    albedo: np.ndarray  # (3,) linear in [0, 1]
+    uvs: np.ndarray | None = None  # (N, 2) float32
+    colors: np.ndarray | None = None  # (N, 3) float32 linear, per-vertex albedo factor
+    texture: np.ndarray | None = None  # (H, W, 4) uint8, sRGB-encoded base colour, top row first
+
+
+@dataclass
+class DirectionalLight:
+    direction: np.ndarray  # unit, from the scene toward the light
+    irradiance: np.ndarray  # W/m^2 on a surface facing the light
+
+
+@dataclass
+class SpotLight:
+    position: np.ndarray
+    direction: np.ndarray  # unit, the way the cone points
+    intensity: np.ndarray  # W/sr
+    cutoff_deg: float  # half-angle where the light reaches zero
+    beam_deg: float  # half-angle of full intensity
+    spin_deg_per_s: float = 0.0  # rotation of `direction` about the vertical axis
+    shadows: bool = False
+
+    def at_time(self, t: float) -> "SpotLight":
+        """The spot after t seconds of spinning about +Y (through its own position)."""
+        if self.spin_deg_per_s == 0.0 or t == 0.0:
+            return self
+        a = math.radians(self.spin_deg_per_s * t)
+        c, s = math.cos(a), math.sin(a)
+        d = self.direction
+        nd = np.array([c * d[0] + s * d[2], d[1], -s * d[0] + c * d[2]], np.float64)
+        return SpotLight(self.position, nd, self.intensity, self.cutoff_deg, self.beam_deg, self.spin_deg_per_s, self.shadows)
+
+
+@dataclass
+class Sky:
+    radiance: np.ndarray | None  # uniform W/sr/m^2 (None when envmap)
+    envmap: np.ndarray | None = None  # (H, W, 3) float32 equirectangular, W/sr/m^2, top row = +Y
+    intensity: float = 1.0
+    dome_lights: int = 32
+    hemisphere: bool = True
+
+    def sample(self, dirs: np.ndarray) -> np.ndarray:
+        """Radiance (..., 3) seen along unit directions (..., 3)."""
+        if self.envmap is None:
+            return np.broadcast_to(self.radiance, dirs.shape).astype(np.float32)
+        h, w, _ = self.envmap.shape
+        u, v = envmap_uv(dirs)
+        x = np.clip((u * w).astype(int), 0, w - 1)
+        y = np.clip((v * h).astype(int), 0, h - 1)
+        return self.envmap[y, x] * self.intensity
+
+
+def envmap_uv(dirs: np.ndarray):
+    """Equirectangular mapping: u = 0.5 + atan2(x, -z) / 2pi, v = acos(y) / pi (v = 0 is straight up)."""
+    u = 0.5 + np.arctan2(dirs[..., 0], -dirs[..., 2]) / (2 * np.pi)
+    v = np.arccos(np.clip(dirs[..., 1], -1, 1)) / np.pi
+    return u, v
+
+
+@dataclass
+class Keyframe:
+    position: np.ndarray
+    target: np.ndarray
+
+
+@dataclass
+class Scene:
+    name: str
+    source: Path | None
+    camera: Camera
+    meshes: list[Mesh]
+    sun: DirectionalLight | None = None
+    sky: Sky | None = None
+    spots: list[SpotLight] = field(default_factory=list)
+    bench_keyframes: list[Keyframe] = field(default_factory=list)
+    bench_seconds: float = 10.0
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        lo = np.min([m.positions.min(axis=0) for m in self.meshes], axis=0)
+        hi = np.max([m.positions.max(axis=0) for m in self.meshes], axis=0)
+        return lo.astype(np.float64), hi.astype(np.float64)
+
+    @property
+    def triangle_count(self) -> int:
+        return int(sum(len(m.indices) for m in self.meshes))
+
+
+# --------------------------------------------------------------------------------------------
+# Schema checks: every error names the file and the key.
+
+
+class _Checker:
+    def __init__(self, path: Path):
+        self.path = path
+
+    def fail(self, key: str, why: str):
+        raise SceneError(f"{self.path}: {key}: {why}")
+
+    def table(self, data, key: str, allowed: set[str]) -> dict:
+        if not isinstance(data, dict):
+            self.fail(key, f"expected a table, got {type(data).__name__}")
+        for k in data:
+            if k not in allowed:
+                self.fail(f"{key}.{k}" if key else k, f"unknown key (allowed: {', '.join(sorted(allowed))})")
+        return data
+
+    def number(self, data: dict, key: str, where: str, default=None, lo=None, hi=None, required=False, integer=False):
+        if key not in data:
+            if required:
+                self.fail(f"{where}.{key}", "missing")
+            return default
+        v = data[key]
+        ok = isinstance(v, int) if integer else isinstance(v, (int, float))
+        if isinstance(v, bool) or not ok:
+            self.fail(f"{where}.{key}", f"expected {'an integer' if integer else 'a number'}, got {v!r}")
+        if not math.isfinite(v):
+            self.fail(f"{where}.{key}", f"{v} is not finite")
+        if lo is not None and v < lo:
+            self.fail(f"{where}.{key}", f"{v} is below {lo}")
+        if hi is not None and v > hi:
+            self.fail(f"{where}.{key}", f"{v} is above {hi}")
+        return v
+
+    def vec(self, data: dict, key: str, where: str, n: int = 3, default=None, lo=None, hi=None, required=False, nonzero=False):
+        if key not in data:
+            if required:
+                self.fail(f"{where}.{key}", "missing")
+            return None if default is None else np.array(default, np.float64)
+        v = data[key]
+        if not isinstance(v, list) or len(v) != n or any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in v):
+            self.fail(f"{where}.{key}", f"expected a list of {n} numbers, got {v!r}")
+        a = np.array(v, np.float64)
+        if not np.all(np.isfinite(a)):
+            self.fail(f"{where}.{key}", f"{v} has a non-finite value")
+        if lo is not None and np.any(a < lo):
+            self.fail(f"{where}.{key}", f"{v} has a value below {lo}")
+        if hi is not None and np.any(a > hi):
+            self.fail(f"{where}.{key}", f"{v} has a value above {hi}")
+        if nonzero and np.linalg.norm(a) < 1e-12:
+            self.fail(f"{where}.{key}", "must not be the zero vector")
+        return a
+
+    def string(self, data: dict, key: str, where: str, choices=None, required=False):
+        if key not in data:
+            if required:
+                self.fail(f"{where}.{key}", "missing")
+            return None
+        v = data[key]
+        if not isinstance(v, str):
+            self.fail(f"{where}.{key}", f"expected a string, got {v!r}")
+        if choices and v not in choices:
+            self.fail(f"{where}.{key}", f"{v!r} is not one of {', '.join(choices)}")
+        return v
+
+    def file(self, data: dict, key: str, where: str) -> Path:
+        rel = self.string(data, key, where, required=True)
+        p = (self.path.parent / rel)
+        if not p.exists():
+            self.fail(f"{where}.{key}", f"file {rel!r} not found")
+        if p.is_dir():
+            self.fail(f"{where}.{key}", f"{rel!r} is a directory, not a file")
+        if p.stat().st_size == 0:
+            self.fail(f"{where}.{key}", f"file {rel!r} is empty (0 bytes)")
+        return p
+
+
+TOP_KEYS = {"name", "camera", "mesh", "sun", "sky", "spot", "bench"}
+CAMERA_KEYS = {"position", "target", "up", "fov_y"}
+MESH_KEYS = {"file", "primitive", "size", "radius", "albedo", "translate", "rotate_deg", "scale", "name"}
+SUN_KEYS = {"direction", "irradiance"}
+SKY_KEYS = {"radiance", "envmap", "intensity", "dome_lights", "hemisphere"}
+SPOT_KEYS = {"position", "direction", "intensity", "cutoff_deg", "beam_deg", "spin_deg_per_s", "shadows"}
+BENCH_KEYS = {"seconds", "keyframe"}
+KEYFRAME_KEYS = {"position", "target"}
+
+DEFAULT_SUN = DirectionalLight(np.array([0.3, 1.0, 0.2]) / np.linalg.norm([0.3, 1.0, 0.2]), np.array([3.0, 2.9, 2.7]))
+DEFAULT_SKY_RADIANCE = np.array([0.10, 0.12, 0.16])
+
+
+def resolve_scene_path(name: str) -> Path:
+    """A built-in name (`cornell`), a .toml path, or a mesh path."""
+    p = Path(name)
+    if p.suffix == "" and not p.exists():
+        cand = SCENE_DIR / f"{name}.toml"
+        if cand.is_file():
+            return cand
+        builtins = ", ".join(sorted(q.stem for q in SCENE_DIR.glob("*.toml")))
+        raise SceneError(f"{name}: no such scene file or built-in scene (built-ins: {builtins})")
+    if not p.exists():
+        raise SceneError(f"{name}: file not found")
+    if p.is_dir():
+        raise SceneError(f"{name}: is a directory, not a scene file")
+    return p
+
+
+def builtin_scenes() -> list[str]:
+    return sorted(q.stem for q in SCENE_DIR.glob("*.toml"))
+
+
+def load_scene(name: str | Path) -> Scene:
+    """Load a scene by built-in name or path (TOML scene or bare mesh file). Raises SceneError."""
+    path = resolve_scene_path(str(name))
+    if path.stat().st_size == 0:
+        raise SceneError(f"{path}: file is empty (0 bytes)")
+    if path.suffix.lower() == ".toml":
+        return _load_toml(path)
+    if path.suffix.lower() in MESH_SUFFIXES:
+        return _load_bare_mesh(path)
+    raise SceneError(f"{path}: unknown scene type {path.suffix!r} (expected .toml or one of {', '.join(MESH_SUFFIXES)})")
+
+
+def _load_toml(path: Path) -> Scene:
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(f"{path}: malformed TOML: {exc}") from None
+    except UnicodeDecodeError:
+        raise SceneError(f"{path}: not a text file") from None
+    c = _Checker(path)
+    c.table(data, "", TOP_KEYS)
+    name = c.string(data, "name", "scene") or path.stem
+
+    if "camera" not in data:
+        c.fail("camera", "missing")
+    cam = c.table(data["camera"], "camera", CAMERA_KEYS)
+    camera = Camera(
+        position=c.vec(cam, "position", "camera", required=True),
+        target=c.vec(cam, "target", "camera", required=True),
+        up=c.vec(cam, "up", "camera", default=[0, 1, 0], nonzero=True),
+        fov_y=float(c.number(cam, "fov_y", "camera", default=45.0, lo=1.0, hi=170.0)),
+    )
+    if np.linalg.norm(camera.target - camera.position) < 1e-9:
+        c.fail("camera.target", "equals camera.position")
+
+    mesh_list = data.get("mesh", [])
+    if not isinstance(mesh_list, list) or not mesh_list:
+        c.fail("mesh", "at least one [[mesh]] entry is needed")
+    meshes: list[Mesh] = []
+    for i, entry in enumerate(mesh_list):
+        meshes.extend(_load_mesh_entry(c, entry, f"mesh[{i}]"))
+
+    sun = None
+    if "sun" in data:
+        s = c.table(data["sun"], "sun", SUN_KEYS)
+        d = c.vec(s, "direction", "sun", required=True, nonzero=True)
+        sun = DirectionalLight(d / np.linalg.norm(d), c.vec(s, "irradiance", "sun", required=True, lo=0.0))
+
+    sky = None
+    if "sky" in data:
+        s = c.table(data["sky"], "sky", SKY_KEYS)
+        if "radiance" in s and "envmap" in s:
+            c.fail("sky", "give either radiance or envmap, not both")
+        k = c.number(s, "dome_lights", "sky", default=32, lo=0, hi=256, integer=True)
+        hemi = s.get("hemisphere", True)
+        if not isinstance(hemi, bool):
+            c.fail("sky.hemisphere", f"expected true or false, got {hemi!r}")
+        intensity = float(c.number(s, "intensity", "sky", default=1.0, lo=0.0))
+        if "envmap" in s:
+            env = _load_envmap(c, c.file(s, "envmap", "sky"))
+            sky = Sky(None, env, intensity, int(k), hemi)
+        else:
+            rad = c.vec(s, "radiance", "sky", default=[0, 0, 0], lo=0.0)
+            sky = Sky(rad * intensity, None, 1.0, int(k), hemi)
+
+    spots = []
+    spot_list = data.get("spot", [])
+    if not isinstance(spot_list, list):
+        c.fail("spot", "expected [[spot]] entries")
+    for i, e in enumerate(spot_list):
+        w = f"spot[{i}]"
+        e = c.table(e, w, SPOT_KEYS)
+        d = c.vec(e, "direction", w, required=True, nonzero=True)
+        cutoff = float(c.number(e, "cutoff_deg", w, default=30.0, lo=0.1, hi=89.9))
+        beam = float(c.number(e, "beam_deg", w, default=cutoff * 0.8, lo=0.0))
+        if beam > cutoff:
+            c.fail(f"{w}.beam_deg", f"{beam} is larger than cutoff_deg {cutoff}")
+        shadows = e.get("shadows", False)
+        if not isinstance(shadows, bool):
+            c.fail(f"{w}.shadows", f"expected true or false, got {shadows!r}")
+        spots.append(SpotLight(
+            position=c.vec(e, "position", w, required=True),
+            direction=d / np.linalg.norm(d),
+            intensity=c.vec(e, "intensity", w, required=True, lo=0.0),
+            cutoff_deg=cutoff, beam_deg=beam,
+            spin_deg_per_s=float(c.number(e, "spin_deg_per_s", w, default=0.0)),
+            shadows=shadows,
+        ))
+
+    keyframes, seconds = [], 10.0
+    if "bench" in data:
+        b = c.table(data["bench"], "bench", BENCH_KEYS)
+        seconds = float(c.number(b, "seconds", "bench", default=10.0, lo=0.01))
+        kfs = b.get("keyframe", [])
+        if not isinstance(kfs, list):
+            c.fail("bench.keyframe", "expected [[bench.keyframe]] entries")
+        for i, kf in enumerate(kfs):
+            w = f"bench.keyframe[{i}]"
+            kf = c.table(kf, w, KEYFRAME_KEYS)
+            keyframes.append(Keyframe(c.vec(kf, "position", w, required=True), c.vec(kf, "target", w, required=True)))
+
+    return Scene(name, path, camera, meshes, sun, sky, spots, keyframes, seconds)
+
+
+def _load_bare_mesh(path: Path) -> Scene:
+    c = _Checker(path)
+    meshes = _load_mesh_file(c, path, "mesh", None)
+    lo = np.min([m.positions.min(0) for m in meshes], 0)
+    hi = np.max([m.positions.max(0) for m in meshes], 0)
+    camera = frame_bounds(lo, hi, fov_y=45.0)
+    return Scene(path.stem, path, camera, meshes, DEFAULT_SUN, Sky(DEFAULT_SKY_RADIANCE.copy(), dome_lights=32))
+
+
+def frame_bounds(lo: np.ndarray, hi: np.ndarray, fov_y: float = 45.0) -> Camera:
+    """A camera on +Z, a little above, that sees the whole bounding sphere."""
+    centre = (lo + hi) / 2
+    radius = max(float(np.linalg.norm(hi - lo)) / 2, 1e-3)
+    dist = radius / math.sin(math.radians(fov_y) / 2) * 1.05
+    direction = np.array([0.0, 0.35, 1.0])
+    direction /= np.linalg.norm(direction)
+    return Camera(centre + direction * dist, centre, np.array([0.0, 1.0, 0.0]), fov_y)
+
+
+# --------------------------------------------------------------------------------------------
+# Meshes
+
+
+def _transform_matrix(c: _Checker, e: dict, where: str) -> np.ndarray:
+    t = c.vec(e, "translate", where, default=[0, 0, 0])
+    r = np.radians(c.vec(e, "rotate_deg", where, default=[0, 0, 0]))
+    if "scale" in e and isinstance(e["scale"], (int, float)) and not isinstance(e["scale"], bool):
+        s = np.full(3, float(c.number(e, "scale", where, lo=1e-9)))
+    else:
+        s = c.vec(e, "scale", where, default=[1, 1, 1])
+        if np.any(np.abs(s) < 1e-12):
+            c.fail(f"{where}.scale", "must not be zero")
+    cx, cy, cz = np.cos(r)
+    sx, sy, sz = np.sin(r)
+    rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    m = np.eye(4)
+    m[:3, :3] = rz @ ry @ rx @ np.diag(s)  # XYZ order: X first
+    m[:3, 3] = t
+    return m
+
+
+def _load_mesh_entry(c: _Checker, e, where: str) -> list[Mesh]:
+    e = c.table(e, where, MESH_KEYS)
+    albedo = c.vec(e, "albedo", where, lo=0.0, hi=1.0)
+    xf = _transform_matrix(c, e, where)
+    if "file" in e and "primitive" in e:
+        c.fail(where, "give either file or primitive, not both")
+    if "file" in e:
+        meshes = _load_mesh_file(c, c.file(e, "file", where), f"{where}.file", albedo)
+    elif "primitive" in e:
+        meshes = [_primitive(c, e, where, albedo)]
+    else:
+        c.fail(where, "needs file or primitive")
+    label = e.get("name") if isinstance(e.get("name"), str) else None
+    return [_apply_transform(m, xf, label) for m in meshes]
+
+
+def _apply_transform(m: Mesh, xf: np.ndarray, label: str | None) -> Mesh:
+    p = m.positions.astype(np.float64) @ xf[:3, :3].T + xf[:3, 3]
+    nxf = np.linalg.inv(xf[:3, :3]).T
+    n = m.normals.astype(np.float64) @ nxf.T
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-20)
+    idx = m.indices
+    if np.linalg.det(xf[:3, :3]) < 0:  # a mirror flips the winding
+        idx = idx[:, ::-1].copy()
+    return Mesh(label or m.name, p.astype(np.float32), n.astype(np.float32), idx, m.albedo, m.uvs, m.colors, m.texture)
+
+
+def _primitive(c: _Checker, e: dict, where: str, albedo) -> Mesh:
+    import trimesh
+
+    kind = c.string(e, "primitive", where, choices=("box", "sphere", "plane"))
+    if kind == "box":
+        size = c.vec(e, "size", where, default=[1, 1, 1], lo=1e-6)
+        tm = trimesh.creation.box(extents=size)
+        tm = _flat(tm)
+    elif kind == "sphere":
+        r = float(c.number(e, "radius", where, default=0.5, lo=1e-6))
+        tm = trimesh.creation.icosphere(subdivisions=3, radius=r)
+    else:
+        size = c.vec(e, "size", where, n=2, default=[4, 4], lo=1e-6)
+        sx, sz = size / 2
+        v = np.array([[-sx, 0, -sz], [sx, 0, -sz], [sx, 0, sz], [-sx, 0, sz]])
+        f = np.array([[0, 2, 1], [0, 3, 2]])
+        tm = trimesh.Trimesh(v, f, process=False)
+    normals = np.asarray(tm.vertex_normals, np.float32)
+    if kind == "plane":
+        normals = np.tile(np.array([0, 1, 0], np.float32), (4, 1))
+    return Mesh(kind, np.asarray(tm.vertices, np.float32), normals, np.asarray(tm.faces, np.uint32),
+                np.array(albedo if albedo is not None else [0.8, 0.8, 0.8], np.float64))
+
+
+def _flat(tm):
+    """Unshared vertices so every face keeps its own normal (hard edges)."""
+    import trimesh
+
+    v = tm.vertices[tm.faces].reshape(-1, 3)
+    f = np.arange(len(v)).reshape(-1, 3)
+    out = trimesh.Trimesh(v, f, process=False)
+    out._cache["vertex_normals"] = np.repeat(tm.face_normals, 3, axis=0)
+    return out
+
+
+def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override) -> list[Mesh]:
+    import trimesh
+
+    if path.suffix.lower() not in MESH_SUFFIXES:
+        c.fail(key, f"{path.name}: unsupported mesh type {path.suffix!r} (use one of {', '.join(MESH_SUFFIXES)})")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            fixed = _obj_absolute_indices(path) if path.suffix.lower() == ".obj" else None
+            if fixed is None:
+                loaded = trimesh.load(str(path), process=False)
+            else:
+                loaded = trimesh.load(io.BytesIO(fixed), file_type="obj", process=False,
+                                      resolver=trimesh.resolvers.FilePathResolver(str(path)))
+        except Exception as exc:  # trimesh raises many types for a broken file; the message says why
+            c.fail(key, f"{path.name}: cannot be read as a mesh ({type(exc).__name__}: {exc})")
+    _warn_missing_materials(path, caught)
+    if isinstance(loaded, trimesh.Scene):
+        parts = loaded.dump(concatenate=False)
+    else:
+        parts = [loaded]
+    parts = [p for p in parts if isinstance(p, trimesh.Trimesh)]
+    meshes = []
+    for i, tm in enumerate(parts):
+        if len(tm.faces) == 0:
+            continue
+        meshes.append(_convert(c, tm, path, key, albedo_override, i))
+    if not meshes:
+        c.fail(key, f"{path.name}: has no triangles (no faces)")
+    return meshes
+
+
+def _obj_absolute_indices(path: Path) -> bytes | None:
+    """OBJ text with relative (negative) face indices made absolute and tabs made spaces, or None
+    when the file needs neither.
+
+    trimesh 5.2 skips `v<TAB>x y z` lines and resolves `f -4 -3 -2 -1` against the file's total
+    vertex count instead of the count so far (the OBJ spec); the McGuire archive's Cornell box
+    has both.
+    """
+    data = path.read_bytes()
+    if b"\t" not in data and b" -" not in data:
+        return None
+    counts = {"v": 0, "vt": 0, "vn": 0}
+    out = []
+    for raw in data.decode("latin-1").splitlines():
+        parts = raw.split()
+        if parts and parts[0] in counts:
+            counts[parts[0]] += 1
+            raw = " ".join(parts)
+        elif parts and parts[0] in ("f", "l", "p"):
+            fixed = [parts[0]]
+            for ref in parts[1:]:
+                fields = ref.split("/")
+                for j, kind in enumerate(("v", "vt", "vn")):
+                    if j < len(fields) and fields[j].startswith("-"):
+                        fields[j] = str(counts[kind] + 1 + int(fields[j]))
+                fixed.append("/".join(fields))
+            raw = " ".join(fixed)
+        elif parts:
+            raw = " ".join(parts)
+        out.append(raw)
+    return "\n".join(out).encode("latin-1")
+
+
+def _warn_missing_materials(path: Path, caught) -> None:
+    if path.suffix.lower() != ".obj":
+        return
+    text = path.read_bytes()[:2_000_000].decode("latin-1")
+    for line in text.splitlines():
+        if line.startswith("mtllib"):
+            lib = line.split(None, 1)[1].strip() if len(line.split(None, 1)) > 1 else ""
+            if lib and not (path.parent / lib).is_file():
+                warnings.warn(f"{path}: material library {lib!r} not found; using the default albedo", stacklevel=3)
+
+
+def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int) -> Mesh:
+    import trimesh
+
+    v = np.asarray(tm.vertices, np.float64)
+    f = np.asarray(tm.faces, np.int64)
+    name = str(tm.metadata.get("name", "")) or f"{path.stem}[{index}]"
+    if not np.all(np.isfinite(v)):
+        bad = int(np.count_nonzero(~np.all(np.isfinite(v), axis=1)))
+        c.fail(key, f"{path.name}: {bad} vertices are NaN or infinite")
+    if f.min() < 0 or f.max() >= len(v):
+        c.fail(key, f"{path.name}: face index out of range")
+    has_normals = "vertex_normals" in tm._cache.cache
+    if has_normals:
+        n = np.asarray(tm.vertex_normals, np.float64)
+        ok = np.isfinite(n).all(axis=1) & (np.linalg.norm(n, axis=1) > 1e-12)
+        if not ok.all():
+            has_normals = False
+    uvs = None
+    visual = tm.visual
+    uv = getattr(visual, "uv", None)
+    if uv is not None and len(uv) == len(v):
+        uvs = np.asarray(uv, np.float32)
+    if not has_normals:
+        # no normals in the file: smooth only across edges under 30 degrees, keep hard edges hard
+        tm2 = trimesh.graph.smooth_shade(trimesh.Trimesh(v, f, process=False), angle=math.radians(30), facet_minarea=None)
+        if uvs is not None and len(tm2.vertices) != len(v):
+            uvs = None  # re-indexed: fall back to flat shading to keep the uv layout
+            tm2 = _flat(trimesh.Trimesh(v, f, process=False))
+            if uv is not None:
+                uvs = np.asarray(uv, np.float32)[f.reshape(-1)]
+        v = np.asarray(tm2.vertices, np.float64)
+        f = np.asarray(tm2.faces, np.int64)
+        n = np.asarray(tm2.vertex_normals, np.float64)
+    n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-20)
+
+    albedo, texture, colors = _material(visual)
+    if albedo_override is not None:
+        albedo, texture = np.array(albedo_override, np.float64), None
+    if texture is None:
+        uvs = None
+    return Mesh(name, v.astype(np.float32), n.astype(np.float32), f.astype(np.uint32), albedo, uvs,
+                colors if colors is not None and len(colors) == len(v) else None, texture)
+
+
+def _material(visual):
+    """(albedo factor linear (3,), sRGB texture or None, per-vertex linear colours or None)."""
+    default = np.array([0.8, 0.8, 0.8])
+    kind = getattr(visual, "kind", None)
+    if kind == "vertex":
+        vc = np.asarray(visual.vertex_colors, np.float64)[:, :3] / 255.0
+        return np.ones(3), None, srgb_to_linear(vc).astype(np.float32)
+    if kind == "face":
+        return default, None, None
+    mat = getattr(visual, "material", None)
+    if mat is None:
+        return default, None, None
+    # 8-bit colours in trimesh are the file's linear values x 255 (MTL Kd, glTF baseColorFactor)
+    if hasattr(mat, "baseColorFactor"):
+        fac = mat.baseColorFactor
+        albedo = default if fac is None else np.asarray(fac, np.float64)[:3] / (255.0 if np.asarray(fac).dtype == np.uint8 else 1.0)
+        img = getattr(mat, "baseColorTexture", None)
+    else:
+        dif = getattr(mat, "diffuse", None)
+        albedo = default if dif is None else np.asarray(dif, np.float64)[:3] / 255.0
+        img = getattr(mat, "image", None)
+    texture = None
+    if img is not None:
+        texture = np.asarray(img.convert("RGBA"), np.uint8)
+    return np.clip(albedo, 0.0, 1.0), texture, None
+
+
+def srgb_to_linear(c: np.ndarray) -> np.ndarray:
+    c = np.asarray(c, np.float64)
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+
+
+# --------------------------------------------------------------------------------------------
+# Environment maps (Radiance RGBE .hdr)
+
+
+def _load_envmap(c: _Checker, path: Path) -> np.ndarray:
+    if path.suffix.lower() == ".npy":
+        try:
+            env = np.load(path).astype(np.float32)
+        except Exception as exc:
+            c.fail("sky.envmap", f"{path.name}: cannot be read ({exc})")
+    else:
+        try:
+            env = read_hdr(path)
+        except ValueError as exc:
+            c.fail("sky.envmap", f"{path.name}: {exc}")
+    if env.ndim != 3 or env.shape[2] < 3 or env.shape[1] != 2 * env.shape[0]:
+        c.fail("sky.envmap", f"{path.name}: expected an equirectangular image (width = 2 x height), got {env.shape}")
+    env = env[..., :3]
+    if not np.all(np.isfinite(env)) or env.min() < 0:
+        c.fail("sky.envmap", f"{path.name}: has negative or non-finite radiance")
+    return np.ascontiguousarray(env)
+
+
+def read_hdr(path: Path) -> np.ndarray:
+    """Read a Radiance RGBE (.hdr) file: (H, W, 3) float32, top row first. Raises ValueError.
+
+    Written by hand: the registries' image libraries (Pillow, imageio without FreeImage) do not
+    read RGBE, and the format is small (flat or new-style run-length scanlines).
+    """
+    data = Path(path).read_bytes()
+    if not (data.startswith(b"#?RADIANCE") or data.startswith(b"#?RGBE")):
+        raise ValueError("not a Radiance .hdr file (no #?RADIANCE header)")
+    pos = 0
+    fmt = None
+    while True:
+        end = data.find(b"\n", pos)
+        if end < 0:
+            raise ValueError("truncated header")
+        line = data[pos:end].strip()
+        pos = end + 1
+        if not line:
+            break
+        if line.startswith(b"FORMAT="):
+            fmt = line[7:].decode()
+    if fmt not in (None, "32-bit_rle_rgbe"):
+        raise ValueError(f"unsupported format {fmt}")
+    end = data.find(b"\n", pos)
+    res = data[pos:end].split()
+    pos = end + 1
+    if len(res) != 4 or res[0] != b"-Y" or res[2] != b"+X":
+        raise ValueError("unsupported resolution line (only -Y H +X W)")
+    h, w = int(res[1]), int(res[3])
+    buf = np.frombuffer(data, np.uint8, offset=pos)
+    out = np.empty((h, w, 4), np.uint8)
+    i = 0
+    for y in range(h):
+        if 8 <= w < 32768 and i + 4 <= len(buf) and buf[i] == 2 and buf[i + 1] == 2 and (buf[i + 2] << 8 | buf[i + 3]) == w:
+            i += 4
+            for ch in range(4):
+                x = 0
+                while x < w:
+                    if i >= len(buf):
+                        raise ValueError("truncated pixel data")
+                    n = int(buf[i])
+                    i += 1
+                    if n > 128:
+                        n -= 128
+                        out[y, x:x + n, ch] = buf[i]
+                        i += 1
+                    else:
+                        out[y, x:x + n, ch] = buf[i:i + n]
+                        i += n
+                    x += n
+        else:
+            if i + 4 * w > len(buf):
+                raise ValueError("truncated pixel data")
+            out[y] = buf[i:i + 4 * w].reshape(w, 4)
+            i += 4 * w
+    e = out[..., 3].astype(np.int32)
+    scale = np.where(e > 0, np.ldexp(1.0, e - 136), 0.0)
+    return (out[..., :3].astype(np.float64) * scale[..., None]).astype(np.float32)
+
+
+def write_hdr(path: Path, img: np.ndarray) -> None:
+    """Write (H, W, 3) float radiance as flat (uncompressed) RGBE."""
+    img = np.asarray(img, np.float64)
+    h, w, _ = img.shape
+    m = img.max(axis=2)
+    mant, exp = np.frexp(m)
+    scale = np.where(m > 1e-32, mant * 256.0 / np.maximum(m, 1e-300), 0.0)
+    rgbe = np.zeros((h, w, 4), np.uint8)
+    rgbe[..., :3] = np.clip(img * scale[..., None], 0, 255).astype(np.uint8)
+    rgbe[..., 3] = np.where(m > 1e-32, exp + 128, 0).astype(np.uint8)
+    header = f"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y {h} +X {w}\n".encode()
+    Path(path).write_bytes(header + rgbe.tobytes())

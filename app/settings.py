@@ -1,0 +1,89 @@
+"""One frozen settings record, filled by the CLI, the viewer panel and the benchmark."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+
+from .errors import UserError
+
+TONE_MAPS = ("aces", "reinhard", "linear")
+SHADING_MODES = ("block", "pixel")
+TILE_SIZES = (4, 8, 16)
+MAX_VPLS = 4096
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Every knob of the frame. Units: degrees for angles, metres for lengths, EV for exposure."""
+
+    width: int = 640
+    height: int = 360
+    # direct light
+    dome_lights: int | None = None  # None: the scene's [sky] dome_lights
+    shadow_size: int = 1024  # texels per side of each light's shadow map
+    shadow_bias: float = 1.5  # in shadow-map texels, scaled by the slope
+    direct: bool = True
+    # indirect light (RSM + VPLs)
+    indirect: bool = True
+    vpls: int = 256
+    vpl_seed: int = 0
+    rsm_size: int = 128  # texels per side of each light's reflective shadow map
+    rsm_cache: bool = True  # buffer pool on; False re-renders every RSM every frame
+    rsm_budget: int = 4  # most RSMs re-rendered per frame with the pool on
+    vpl_eps: float = 0.05  # metres: minimum distance in the 1/r^4 transfer
+    # block shading
+    shading: str = "block"
+    tile: int = 8
+    depth_threshold: float = 0.02  # relative depth difference counted as a discontinuity
+    normal_threshold: float = 0.15  # 1 - cos(angle) counted as a discontinuity
+    edge_threshold: float = 0.1  # weights under this are continuous
+    edge_aa: bool = True
+    # ambient obscurance
+    ao: bool = True
+    ao_samples: int = 12
+    ao_radius: float = 0.5  # metres
+    ao_alpha: float = 2.0
+    ao_strength: float = 1.0
+    ao_blur: bool = True
+    # display
+    exposure: float | None = None  # EV; None: automatic from the log-average luminance
+    tone_map: str = "aces"
+
+    def with_(self, **changes) -> "Settings":
+        """A copy with some fields changed, validated."""
+        s = replace(self, **changes)
+        s.validate()
+        return s
+
+    def validate(self) -> None:
+        """Refuse out-of-range values with a UserError naming the setting."""
+        def bad(name, why):
+            raise UserError(f"setting {name}: {why}")
+
+        if not (16 <= self.width <= 8192 and 16 <= self.height <= 8192):
+            bad("width/height", f"{self.width}x{self.height} is outside 16..8192")
+        if self.dome_lights is not None and not (0 <= self.dome_lights <= 256):
+            bad("dome_lights", f"{self.dome_lights} is outside 0..256")
+        if self.shadow_size not in (256, 512, 1024, 2048):
+            bad("shadow_size", f"{self.shadow_size} is not one of 256, 512, 1024, 2048")
+        if not (1 <= self.vpls <= MAX_VPLS):
+            bad("vpls", f"{self.vpls} is outside 1..{MAX_VPLS}")
+        if self.rsm_size not in (16, 32, 64, 128, 256, 512):
+            bad("rsm_size", f"{self.rsm_size} is not a power of two in 16..512")
+        if self.rsm_budget < 1:
+            bad("rsm_budget", "must be at least 1")
+        if not (self.vpl_eps > 0):
+            bad("vpl_eps", "must be > 0")
+        if self.shading not in SHADING_MODES:
+            bad("shading", f"{self.shading!r} is not one of {', '.join(SHADING_MODES)}")
+        if self.tile not in TILE_SIZES:
+            bad("tile", f"{self.tile} is not one of 4, 8, 16")
+        if not (1 <= self.ao_samples <= 64):
+            bad("ao_samples", f"{self.ao_samples} is outside 1..64")
+        if not (self.ao_radius > 0):
+            bad("ao_radius", "must be > 0")
+        if self.tone_map not in TONE_MAPS:
+            bad("tone_map", f"{self.tone_map!r} is not one of {', '.join(TONE_MAPS)}")
+
+    def as_dict(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in fields(self)}

@@ -1,0 +1,200 @@
+"""GLSL files under shaders/: #include with a cycle guard, stage defines, errors in file:line form.
+
+Every included file gets its own GLSL source-string number through `#line L N`, so the driver's
+error log ("0:12(3): error: ...") maps back to `shaders/<file>:<line>` of the original file.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import moderngl
+import numpy as np
+
+from . import SHADER_DIR
+from .errors import ShaderError
+
+_INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"\s*$')
+_VERSION = re.compile(r"^\s*#\s*version\b")
+# Mesa: "0:12(3): error: ..."; NVIDIA: "0(12) : error C1008: ..."; AMD/others: "ERROR: 0:12: ..."
+_LOG_LINE = [
+    re.compile(r"^(?P<src>\d+):(?P<line>\d+)\(\d+\):\s*(?P<msg>.*)$"),
+    re.compile(r"^(?P<src>\d+)\((?P<line>\d+)\)\s*:\s*(?P<msg>.*)$"),
+    re.compile(r"^(?:ERROR|WARNING):\s*(?P<src>\d+):(?P<line>\d+):\s*(?P<msg>.*)$"),
+]
+
+STAGE_DEFINES = {
+    "vertex_shader": "VERTEX_SHADER",
+    "fragment_shader": "FRAGMENT_SHADER",
+    "geometry_shader": "GEOMETRY_SHADER",
+    "compute_shader": "COMPUTE_SHADER",
+}
+
+
+class Source:
+    """A flattened GLSL source and the file of each source-string number."""
+
+    def __init__(self, text: str, files: list[str]):
+        self.text = text
+        self.files = files
+
+    def explain(self, log: str) -> str:
+        """The driver log rewritten as `shaders/<file>:<line>: <message>`, first error first."""
+        out = []
+        for raw in log.splitlines():
+            raw = raw.strip()
+            for pat in _LOG_LINE:
+                m = pat.match(raw)
+                if m:
+                    idx = int(m.group("src"))
+                    name = self.files[idx] if idx < len(self.files) else f"<source {idx}>"
+                    out.append(f"{name}:{m.group('line')}: {m.group('msg')}")
+                    break
+        errors = [o for o in out if "error" in o.lower()]
+        return (errors or out or [log.strip().splitlines()[0] if log.strip() else "unknown error"])[0]
+
+
+class ShaderLibrary:
+    """Loads and caches programs from GLSL files under `root`."""
+
+    def __init__(self, ctx: moderngl.Context, root: Path = SHADER_DIR):
+        self.ctx = ctx
+        self.root = Path(root)
+
+    def _label(self, path: Path) -> str:
+        try:
+            return "shaders/" + path.resolve().relative_to(self.root.resolve()).as_posix()
+        except ValueError:
+            return str(path)
+
+    def source(self, name: str, defines: dict | None = None) -> Source:
+        """Flatten `name` (relative to root) with its includes; defines go right after #version."""
+        files: list[str] = []
+        chunks: list[str] = []
+        defines = defines or {}
+
+        def expand(path: Path, stack: tuple[Path, ...]) -> None:
+            if not path.is_file():
+                where = self._label(stack[-1]) if stack else "shader"
+                raise ShaderError(f"{where}: include file {self._label(path)} not found")
+            if path.resolve() in stack:
+                chain = " -> ".join(self._label(p) for p in (*stack, path.resolve()))
+                raise ShaderError(f"{self._label(path)}: #include cycle: {chain}")
+            idx = len(files)
+            files.append(self._label(path))
+            lines = path.read_text().splitlines()
+            seen_version = False
+            if stack:
+                chunks.append(f"#line 1 {idx}")
+            for no, line in enumerate(lines, start=1):
+                m = _INCLUDE.match(line)
+                if m:
+                    expand(path.parent / m.group(1), (*stack, path.resolve()))
+                    chunks.append(f"#line {no + 1} {idx}")
+                elif not stack and _VERSION.match(line) and not seen_version:
+                    seen_version = True
+                    chunks.append(line)
+                    for key, val in defines.items():
+                        chunks.append(f"#define {key} {val}" if val is not None else f"#define {key}")
+                    chunks.append(f"#line {no + 1} {idx}")
+                else:
+                    chunks.append(line)
+            if not stack and not seen_version:
+                raise ShaderError(f"{self._label(path)}:1: missing #version")
+
+        expand(self.root / name, ())
+        return Source("\n".join(chunks) + "\n", files)
+
+    def program(self, defines: dict | None = None, **stages: str) -> "Program":
+        """Compile and link a program, e.g. program(vertex_shader="fullscreen.vert", fragment_shader="x.frag")."""
+        sources = {}
+        for stage, name in stages.items():
+            d = {STAGE_DEFINES[stage]: None, **(defines or {})}
+            sources[stage] = self.source(name, d)
+        try:
+            prog = self.ctx.program(**{k: s.text for k, s in sources.items()})
+        except moderngl.Error as exc:
+            raise ShaderError(_explain_any(str(exc), sources)) from None
+        return Program(prog, "+".join(stages.values()))
+
+    def compute(self, name: str, defines: dict | None = None) -> "Program":
+        src = self.source(name, {"COMPUTE_SHADER": None, **(defines or {})})
+        try:
+            prog = self.ctx.compute_shader(src.text)
+        except moderngl.Error as exc:
+            raise ShaderError(_explain_any(str(exc), {"compute_shader": src})) from None
+        return Program(prog, name)
+
+
+def _explain_any(log: str, sources: dict[str, Source]) -> str:
+    low = log.lower()
+    for stage, src in sources.items():
+        if stage.split("_")[0] in low:
+            return src.explain(log)
+    if "link" in low:
+        names = "+".join(s.files[0] for s in sources.values())
+        return f"{names}: link error: {log.strip().splitlines()[-1]}"
+    return next(iter(sources.values())).explain(log)
+
+
+class Program:
+    """A compiled program whose uniforms must exist: setting a missing one is an error with its name."""
+
+    def __init__(self, glo, name: str):
+        self.glo = glo
+        self.name = name
+        self._units: dict[str, int] = {}
+
+    def has(self, uniform: str) -> bool:
+        return uniform in self.glo
+
+    def _member(self, key: str):
+        try:
+            return self.glo[key]
+        except KeyError:
+            raise ShaderError(f"{self.name}: uniform '{key}' is not an active uniform of the program") from None
+
+    def set(self, **values) -> "Program":
+        """Set uniforms by name; numpy matrices are given row-major (M @ v) and sent transposed."""
+        for key, val in values.items():
+            member = self._member(key)
+            if isinstance(val, np.ndarray):
+                arr = np.ascontiguousarray(val.T if val.ndim == 2 else val, dtype=member_dtype(member, val))
+                member.write(arr.tobytes())
+            elif isinstance(val, (bool, np.bool_)):
+                member.value = int(val)
+            else:
+                member.value = val
+        return self
+
+    def textures(self, **textures) -> "Program":
+        """Bind textures to the samplers of the same names, one unit each in declaration order."""
+        for key, tex in textures.items():
+            unit = self._units.setdefault(key, len(self._units))
+            self._member(key).value = unit
+            tex.use(location=unit)
+        return self
+
+    def images(self, **images) -> "Program":
+        """Bind textures as image units (for compute): name -> (texture, read, write)."""
+        for key, (tex, read, write) in images.items():
+            unit = self._units.setdefault("img:" + key, len([k for k in self._units if k.startswith("img:")]))
+            self._member(key).value = unit
+            tex.bind_to_image(unit, read=read, write=write)
+        return self
+
+    def run(self, gx: int, gy: int = 1, gz: int = 1) -> None:
+        self.glo.run(gx, gy, gz)
+
+    def release(self) -> None:
+        self.glo.release()
+
+
+def member_dtype(member, val: np.ndarray):
+    gl_type = getattr(member, "gl_type", None)
+    if gl_type in (0x1404, 0x8B53, 0x8B54, 0x8B55):  # int, ivec2..4
+        return np.int32
+    if gl_type in (0x1405, 0x8DC6, 0x8DC7, 0x8DC8):  # uint, uvec2..4
+        return np.uint32
+    return np.float32

@@ -1,0 +1,59 @@
+#version 430
+#include "include/common.glsl"
+#include "include/lights.glsl"
+// Direct irradiance E_direct (W/m^2) at each G-buffer pixel from the dome's directional lights
+// (shadow-mapped, PCF) and the spot lights.
+in vec2 uv;
+uniform sampler2D gbuf_position;
+uniform sampler2D gbuf_normal;
+uniform sampler2DShadow shadow_atlas;
+uniform vec2 atlas_texel;      // 1 / atlas size
+uniform int n_dir;
+uniform int n_spot;
+uniform float shadow_bias;     // in shadow texels
+layout(std430, binding = 0) readonly buffer DirLights { DirLight dir_lights[]; };
+layout(std430, binding = 1) readonly buffer SpotLights { SpotLight spot_lights[]; };
+out vec4 e_direct;
+
+float shadow_lookup(DirLight L, vec3 p, vec3 n) {
+    float ndl = clamp(dot(n, L.direction.xyz), 0.0, 1.0);
+    // normal offset grows with the slope: tan(theta) bounded
+    float slope = sqrt(max(1.0 - ndl * ndl, 0.0)) / max(ndl, 0.2);
+    vec3 q = p + n * L.params.x * shadow_bias * (0.5 + 0.5 * slope);
+    vec4 c = L.shadow_vp * vec4(q, 1.0);
+    vec3 s = c.xyz / c.w * 0.5 + 0.5;
+    if (any(lessThan(s.xy, vec2(0.0))) || any(greaterThan(s.xy, vec2(1.0)))) return 1.0;
+    float ref = s.z - 2e-5;
+    vec2 lo = L.tile.xy + atlas_texel * 0.5;
+    vec2 hi = L.tile.xy + L.tile.zw - atlas_texel * 0.5;
+    vec2 base = L.tile.xy + s.xy * L.tile.zw;
+    if (L.params.y < 0.5) return texture(shadow_atlas, vec3(clamp(base, lo, hi), ref));
+    float sum = 0.0;
+    for (int y = -1; y <= 1; ++y)
+        for (int x = -1; x <= 1; ++x)
+            sum += texture(shadow_atlas, vec3(clamp(base + vec2(x, y) * atlas_texel, lo, hi), ref));
+    return sum / 9.0;
+}
+
+void main() {
+    vec4 P = texture(gbuf_position, uv);
+    if (P.w <= 0.0) { e_direct = vec4(0.0); return; }
+    vec3 p = P.xyz;
+    vec3 n = normalize(texture(gbuf_normal, uv).xyz);
+    vec3 e = vec3(0.0);
+    for (int i = 0; i < n_dir; ++i) {
+        DirLight L = dir_lights[i];
+        float ndl = dot(n, L.direction.xyz);
+        if (ndl <= 0.0) continue;
+        e += L.irradiance.rgb * ndl * shadow_lookup(L, p, n);
+    }
+    for (int i = 0; i < n_spot; ++i) {
+        SpotLight S = spot_lights[i];
+        vec3 d = p - S.position.xyz;
+        float r2 = max(dot(d, d), 1e-8);
+        float ndl = dot(n, -d) * inversesqrt(r2);
+        if (ndl <= 0.0) continue;
+        e += S.intensity.rgb * spot_profile(S, d) * ndl / r2;
+    }
+    e_direct = vec4(e, 1.0);
+}

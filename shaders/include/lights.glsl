@@ -1,0 +1,21 @@
+// Light records shared by the direct, RSM and culling passes (std430 layouts mirror app/passes/lights.py).
+struct DirLight {
+    mat4 shadow_vp;     // world -> light clip of the slot's shadow map, as rendered
+    vec4 direction;     // xyz: unit, from the scene toward the light
+    vec4 irradiance;    // rgb: W/m^2 on a surface facing the light
+    vec4 tile;          // shadow atlas rect: xy offset, zw size (uv units)
+    vec4 params;        // x: texel footprint in metres, y: 1 = PCF 3x3, else 1 tap
+};
+
+struct SpotLight {
+    vec4 position;      // xyz (m)
+    vec4 direction;     // xyz unit, where the cone points
+    vec4 intensity;     // rgb W/sr
+    vec4 cone;          // x: cos(cutoff), y: cos(beam), z: shadow slot (-1 none)
+};
+
+// Spot cone profile: 1 inside the beam, smooth falloff to 0 at the cutoff.
+float spot_profile(SpotLight s, vec3 to_point) {
+    float c = dot(normalize(to_point), s.direction.xyz);
+    return smoothstep(s.cone.x, max(s.cone.y, s.cone.x + 1e-5), c);
+}

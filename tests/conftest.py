@@ -1,0 +1,75 @@
+"""Shared fixtures: one EGL context per test session, scene builders, image-failure output."""
+
+from __future__ import annotations
+
+import math
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from app.context import create_context
+from app.frame import Frame
+from app.scene import load_scene
+from app.settings import Settings
+
+DATA = Path(__file__).parent / "data"
+OUT = Path(__file__).resolve().parent.parent / "test-output"
+
+
+def pytest_addoption(parser):
+    parser.addoption("--update-golden", action="store_true", help="rewrite the golden images")
+
+
+@pytest.fixture(scope="session")
+def ctx():
+    c = create_context()
+    yield c
+    c.release()
+
+
+@pytest.fixture
+def render(ctx):
+    """render(scene_or_path, **settings) -> Frame (rendered once); frames are released after the test."""
+    made = []
+
+    def _render(scene, frames: int = 1, **kw):
+        if isinstance(scene, (str, Path)):
+            scene = load_scene(scene)
+        base = dict(width=128, height=96)
+        base.update(kw)
+        f = Frame(ctx, scene, Settings(**base))
+        made.append(f)
+        for _ in range(frames):
+            f.render()
+        return f
+
+    yield _render
+    for f in made:
+        f.release()
+
+
+def write_scene(tmp_path: Path, body: str, name: str = "scene.toml") -> Path:
+    p = tmp_path / name
+    p.write_text(textwrap.dedent(body))
+    return p
+
+
+def sun_dir(elevation_deg: float, azimuth_deg: float = 0.0) -> list[float]:
+    e, a = math.radians(elevation_deg), math.radians(azimuth_deg)
+    return [math.cos(e) * math.cos(a), math.sin(e), math.cos(e) * math.sin(a)]
+
+
+def save_failure(name: str, **images):
+    """Write images (HDR arrays or uint8) under test-output/ for a failing image test."""
+    from app import images as im
+
+    OUT.mkdir(exist_ok=True)
+    for key, img in images.items():
+        img = np.asarray(img)
+        if img.ndim == 2:
+            img = im.normalized(img)
+        elif img.dtype != np.uint8:
+            img = im.display(img)
+        im.write_png(OUT / f"{name}.{key}.png", img)

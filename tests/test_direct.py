@@ -1,0 +1,164 @@
+"""Direct light against analytic answers: a sun-lit plane, a uniform sky, a box's shadow, the camera."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from app.camera import View
+from app.scene import Camera, load_scene
+from conftest import save_failure, sun_dir, write_scene
+
+RHO = 0.6
+
+
+def plane_scene(tmp_path, sun=None, sky=None, extra=""):
+    body = f"""
+    name = "plane"
+    [camera]
+    position = [0.0, 6.0, 0.001]
+    target = [0.0, 0.0, 0.0]
+    up = [0.0, 0.0, -1.0]
+    fov_y = 40.0
+    [[mesh]]
+    primitive = "plane"
+    size = [8.0, 8.0]
+    albedo = [{RHO}, {RHO}, {RHO}]
+    {extra}
+    """
+    if sun:
+        body += f"\n[sun]\ndirection = {sun[0]}\nirradiance = {sun[1]}\n"
+    if sky:
+        body += f"\n[sky]\nradiance = {sky[0]}\ndome_lights = {sky[1]}\n"
+    return write_scene(tmp_path, body)
+
+
+@pytest.mark.parametrize("elevation", [90.0, 60.0, 35.0])
+def test_sun_on_plane_is_lambertian(tmp_path, render, elevation):
+    e = [3.0, 2.0, 1.0]
+    f = render(plane_scene(tmp_path, sun=(sun_dir(elevation, 30.0), e)), indirect=False, ao=False)
+    hdr = f.hdr()
+    cover = f.read("gbuf_position")[..., 3] > 0
+    assert cover.mean() > 0.9
+    want = RHO / math.pi * np.array(e) * math.cos(math.radians(90 - elevation))
+    rel = np.abs(hdr[cover] / want - 1)
+    if rel.max() > 0.01:
+        save_failure(f"sun_plane_{elevation}", hdr=hdr)
+    assert rel.max() <= 0.01, f"max relative error {rel.max():.4f}"
+
+
+def test_uniform_sky_gives_rho_times_L(tmp_path, render):
+    L = [0.2, 0.3, 0.4]
+    f = render(plane_scene(tmp_path, sky=(L, 64)), indirect=False, ao=False)
+    hdr = f.hdr()
+    cover = f.read("gbuf_position")[..., 3] > 0
+    want = RHO * np.array(L)  # rho/pi * (cos-weighted hemisphere integral pi*L)
+    rel = np.abs(hdr[cover] / want - 1)
+    assert rel.max() <= 0.02, f"max relative error {rel.max():.4f}"
+    # the background shows the sky's radiance
+    assert np.allclose(hdr[~cover], L, rtol=1e-5) if (~cover).any() else True
+
+
+def test_box_shadow_footprint(tmp_path, render):
+    """A 1 m box on the plane, sun from +X at 45 degrees: the shadow reaches x = -0.5 - h."""
+    h, a = 1.0, 0.5
+    sun = (sun_dir(45.0, 0.0), [4.0, 4.0, 4.0])
+    L = [0.05, 0.05, 0.05]
+    extra = f"""
+    [[mesh]]
+    primitive = "box"
+    size = [{2 * a}, {h}, {2 * a}]
+    translate = [0.0, {h / 2}, 0.0]
+    albedo = [0.5, 0.5, 0.5]
+    """
+    path = plane_scene(tmp_path, sun=sun, sky=(L, 32), extra=extra)
+    W, H = 192, 144
+    f = render(path, width=W, height=H, indirect=False, ao=False)
+    hdr = f.hdr()[..., 0]
+    scene = load_scene(path)
+    view = View(scene.camera.position, scene.camera.target, scene.camera.up, scene.camera.fov_y, W / H, scene.bounds)
+    lit_want = RHO / math.pi * (4.0 * math.sqrt(0.5))
+    sky_only_max = RHO * L[0] * 1.001
+
+    def px(x, z):
+        u, v = view.project(np.array([[x, 0.0, z]]), W, H)[0]
+        return int(v), int(u)
+
+    inside = px(-a - h * 0.5, 0.0)  # half way along the shadow
+    outside = px(a + 0.8, 0.0)  # sunny side of the box
+    assert hdr[inside] <= sky_only_max, f"in shadow got {hdr[inside]:.4f}, sky alone gives at most {sky_only_max:.4f}"
+    assert hdr[inside] > 0.3 * RHO * L[0], "the shadowed floor still sees part of the sky"
+    assert hdr[outside] >= lit_want, f"sunny floor {hdr[outside]:.4f} < sun alone {lit_want:.4f}"
+    # the far edge of the shadow at x = -a - h along the row z = 0
+    row, _ = px(0.0, 0.0)
+    level = 0.5 * (hdr[outside] + hdr[inside])
+    xs = np.arange(W)
+    left, right = px(-a - h - 0.6, 0.0)[1], px(-a - h * 0.3, 0.0)[1]
+    seg = hdr[row, left:right]
+    crossings = xs[left:right][:-1][(seg[:-1] > level) & (seg[1:] <= level)]
+    edge_px = view.project(np.array([[-a - h, 0.0, 0.0]]), W, H)[0][0]
+    if len(crossings) != 1 or abs(crossings[0] + 1.0 - edge_px) > 2.0:
+        save_failure("box_shadow", hdr=f.hdr())
+    assert len(crossings) == 1
+    assert abs(crossings[0] + 1.0 - edge_px) <= 2.0, f"edge at {crossings[0] + 1} px, geometry says {edge_px:.1f}"
+
+
+def test_marker_lands_on_predicted_pixel(tmp_path, render):
+    marker = np.array([1.3, 0.0, -0.7])
+    extra = f"""
+    [[mesh]]
+    primitive = "box"
+    size = [0.12, 0.01, 0.12]
+    translate = [{marker[0]}, 0.005, {marker[2]}]
+    albedo = [1.0, 0.0, 0.0]
+    """
+    path = write_scene(tmp_path, f"""
+    name = "marker"
+    [camera]
+    position = [2.0, 3.0, 4.0]
+    target = [0.0, 0.0, 0.0]
+    fov_y = 50.0
+    [[mesh]]
+    primitive = "plane"
+    size = [8.0, 8.0]
+    albedo = [0.0, 0.0, 1.0]
+    {extra}
+    [sun]
+    direction = [0.0, 1.0, 0.0]
+    irradiance = [1.0, 1.0, 1.0]
+    """)
+    W, H = 160, 120
+    f = render(path, width=W, height=H, indirect=False, ao=False)
+    alb = f.read("gbuf_albedo")[..., :3]
+    red = (alb[..., 0] > 0.5) & (alb[..., 2] < 0.5)
+    ys, xs = np.nonzero(red)
+    assert len(xs) > 4
+    scene = load_scene(path)
+    view = View(scene.camera.position, scene.camera.target, scene.camera.up, scene.camera.fov_y, W / H, scene.bounds)
+    u, v = view.project(marker[None], W, H)[0]
+    assert abs(xs.mean() + 0.5 - u) < 1.0 and abs(ys.mean() + 0.5 - v) < 1.0, (xs.mean(), ys.mean(), u, v)
+    assert v < H / 2 + 30  # top row first: the marker is nearer the top than a flipped image would put it
+
+
+def test_envmap_sky_integrates_like_uniform(tmp_path, render):
+    """A constant envmap gives the same dome irradiance as the uniform sky of that radiance."""
+    from app.lights import dome_lights
+    from app.scene import Sky, write_hdr
+
+    env = np.full((64, 128, 3), 0.25, np.float32)
+    write_hdr(tmp_path / "sky.hdr", env)
+    errs = []
+    for k in (16, 64, 256):
+        lights = dome_lights(Sky(None, np.full((64, 128, 3), 0.25, np.float32), 1.0, k, True))
+        total = sum(L.irradiance[0] * L.direction[1] for L in lights)
+        errs.append(abs(total - math.pi * 0.25) / (math.pi * 0.25))
+    assert errs[1] < 0.02 and errs[2] < errs[0], errs  # converges to the cosine integral as K grows
+    path = plane_scene(tmp_path)
+    text = path.read_text() + '\n[sky]\nenvmap = "sky.hdr"\ndome_lights = 64\n'
+    path.write_text(text)
+    f = render(path, indirect=False, ao=False)
+    cover = f.read("gbuf_position")[..., 3] > 0
+    got = f.hdr()[cover]
+    assert np.abs(got / (RHO * 0.25) - 1).max() < 0.03
