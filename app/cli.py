@@ -68,16 +68,31 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--buffers", help="directory for every pass's output as PNG")
     add_render_options(c)
 
-    v = sub.add_parser("view", help="interactive window with a live panel")
-    v.add_argument("scene", nargs="?", default="cornell")
-    b = sub.add_parser("bench", help="frame rate and per-pass timings")
-    b.add_argument("scene", nargs="*")
-    r = sub.add_parser("reference", help="path-traced ground truth (Mitsuba 3)")
-    r.add_argument("scene")
-    cm = sub.add_parser("compare", help="error metrics between two images")
-    cm.add_argument("a")
-    cm.add_argument("b")
+    for name, (module, help_text) in PLUGINS.items():
+        sp = sub.add_parser(name, help=help_text)
+        mod = _plugin(module)
+        if mod is not None:
+            mod.add_arguments(sp)
+        else:
+            sp.add_argument("rest", nargs="*")
     return p
+
+
+# Sub-commands that live in their own module: add_arguments(parser) and run(args) -> exit status.
+PLUGINS = {
+    "view": ("app.viewer", "interactive window with a live panel"),
+    "bench": ("app.bench", "frame rate and per-pass timings"),
+    "reference": ("app.reference", "path-traced ground truth (Mitsuba 3)"),
+    "compare": ("app.compare", "error metrics between two images"),
+}
+
+
+def _plugin(module: str):
+    import importlib.util
+
+    if importlib.util.find_spec(module) is None:
+        return None
+    return importlib.import_module(module)
 
 
 def _cmd_capture(a) -> int:
@@ -90,11 +105,13 @@ def _cmd_capture(a) -> int:
     return 0
 
 
-def _not_yet(a) -> int:
-    raise UserError(f"radiance {a.command}: not yet available")
-
-
-COMMANDS = {"capture": _cmd_capture, "view": _not_yet, "bench": _not_yet, "reference": _not_yet, "compare": _not_yet}
+def _dispatch(a) -> int:
+    if a.command == "capture":
+        return _cmd_capture(a)
+    mod = _plugin(PLUGINS[a.command][0])
+    if mod is None:
+        raise UserError(f"radiance {a.command}: not yet available")
+    return mod.run(a)
 
 
 def _format_warning(message, category, filename, lineno, line=None):
@@ -105,7 +122,7 @@ def main(argv: list[str] | None = None) -> int:
     warnings.formatwarning = _format_warning
     try:
         args = build_parser().parse_args(argv)
-        return COMMANDS[args.command](args)
+        return _dispatch(args)
     except UserError as exc:
         print(f"radiance: error: {exc}", file=sys.stderr)
         return 2

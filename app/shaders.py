@@ -1,7 +1,8 @@
 """GLSL files under shaders/: #include with a cycle guard, stage defines, errors in file:line form.
 
-Every included file gets its own GLSL source-string number through `#line L N`, so the driver's
-error log ("0:12(3): error: ...") maps back to `shaders/<file>:<line>` of the original file.
+The flattened text keeps a line map (flattened line -> file, line), so the driver's error log
+("0:12(3): error: ...") maps back to `shaders/<file>:<line>` of the original file. (`#line L N`
+source numbers were tried first: Mesa reports source 0 for errors inside included functions.)
 """
 
 from __future__ import annotations
@@ -33,11 +34,17 @@ STAGE_DEFINES = {
 
 
 class Source:
-    """A flattened GLSL source and the file of each source-string number."""
+    """A flattened GLSL source and, for each of its lines, the original (file, line)."""
 
-    def __init__(self, text: str, files: list[str]):
+    def __init__(self, text: str, files: list[str], line_map: list[tuple[str, int]]):
         self.text = text
         self.files = files
+        self.line_map = line_map
+
+    def origin(self, flat_line: int) -> tuple[str, int]:
+        if 1 <= flat_line <= len(self.line_map):
+            return self.line_map[flat_line - 1]
+        return (self.files[0], flat_line)
 
     def explain(self, log: str) -> str:
         """The driver log rewritten as `shaders/<file>:<line>: <message>`, first error first."""
@@ -47,9 +54,8 @@ class Source:
             for pat in _LOG_LINE:
                 m = pat.match(raw)
                 if m:
-                    idx = int(m.group("src"))
-                    name = self.files[idx] if idx < len(self.files) else f"<source {idx}>"
-                    out.append(f"{name}:{m.group('line')}: {m.group('msg')}")
+                    name, line = self.origin(int(m.group("line")))
+                    out.append(f"{name}:{line}: {m.group('msg')}")
                     break
         errors = [o for o in out if "error" in o.lower()]
         return (errors or out or [log.strip().splitlines()[0] if log.strip() else "unknown error"])[0]
@@ -72,7 +78,12 @@ class ShaderLibrary:
         """Flatten `name` (relative to root) with its includes; defines go right after #version."""
         files: list[str] = []
         chunks: list[str] = []
+        line_map: list[tuple[str, int]] = []
         defines = defines or {}
+
+        def emit(text: str, label: str, no: int) -> None:
+            chunks.append(text)
+            line_map.append((label, no))
 
         def expand(path: Path, stack: tuple[Path, ...]) -> None:
             if not path.is_file():
@@ -81,30 +92,26 @@ class ShaderLibrary:
             if path.resolve() in stack:
                 chain = " -> ".join(self._label(p) for p in (*stack, path.resolve()))
                 raise ShaderError(f"{self._label(path)}: #include cycle: {chain}")
-            idx = len(files)
-            files.append(self._label(path))
+            label = self._label(path)
+            files.append(label)
             lines = path.read_text().splitlines()
             seen_version = False
-            if stack:
-                chunks.append(f"#line 1 {idx}")
             for no, line in enumerate(lines, start=1):
                 m = _INCLUDE.match(line)
                 if m:
                     expand(path.parent / m.group(1), (*stack, path.resolve()))
-                    chunks.append(f"#line {no + 1} {idx}")
                 elif not stack and _VERSION.match(line) and not seen_version:
                     seen_version = True
-                    chunks.append(line)
+                    emit(line, label, no)
                     for key, val in defines.items():
-                        chunks.append(f"#define {key} {val}" if val is not None else f"#define {key}")
-                    chunks.append(f"#line {no + 1} {idx}")
+                        emit(f"#define {key} {val}" if val is not None else f"#define {key}", label, no)
                 else:
-                    chunks.append(line)
+                    emit(line, label, no)
             if not stack and not seen_version:
                 raise ShaderError(f"{self._label(path)}:1: missing #version")
 
         expand(self.root / name, ())
-        return Source("\n".join(chunks) + "\n", files)
+        return Source("\n".join(chunks) + "\n", files, line_map)
 
     def program(self, defines: dict | None = None, **stages: str) -> "Program":
         """Compile and link a program, e.g. program(vertex_shader="fullscreen.vert", fragment_shader="x.frag")."""

@@ -1,0 +1,63 @@
+"""The shader library: includes, stage defines, errors that name the original file and line."""
+
+from pathlib import Path
+
+import pytest
+
+from app.errors import ShaderError
+from app.shaders import ShaderLibrary
+
+FIX = Path(__file__).parent / "fixtures" / "shaders"
+
+
+@pytest.fixture
+def lib(ctx):
+    return ShaderLibrary(ctx, FIX)
+
+
+def test_error_in_main_file_names_file_and_line(lib):
+    with pytest.raises(ShaderError) as e:
+        lib.program(vertex_shader="../../../shaders/fullscreen.vert", fragment_shader="broken.frag")
+    msg = str(e.value)
+    assert msg.startswith("shaders/broken.frag:6: "), msg
+    assert "undeclared_thing" in msg
+
+
+def test_error_in_include_names_the_include(lib):
+    with pytest.raises(ShaderError) as e:
+        lib.program(vertex_shader="../../../shaders/fullscreen.vert", fragment_shader="broken_include.frag")
+    msg = str(e.value)
+    assert msg.startswith("shaders/include/bad.glsl:4: "), msg
+
+
+def test_include_cycle_is_refused(lib):
+    with pytest.raises(ShaderError, match="cycle"):
+        lib.source("cycle.frag")
+
+
+def test_stage_and_user_defines_follow_version(lib):
+    src = lib.source("uses_define.frag", {"FRAGMENT_SHADER": None, "VALUE": "0.5"})
+    lines = src.text.splitlines()
+    assert lines[0] == "#version 430"
+    assert "#define FRAGMENT_SHADER" in lines[1:3] and "#define VALUE 0.5" in lines[1:3]
+
+
+def test_missing_uniform_is_an_error_naming_it(lib):
+    prog = lib.program(vertex_shader="../../../shaders/fullscreen.vert", fragment_shader="uses_define.frag",
+                       defines={"VALUE": "1.0"})
+    prog.set(gain=2.0)
+    with pytest.raises(ShaderError, match="'gian'"):
+        prog.set(gian=2.0)
+
+
+def test_all_product_shaders_compile(ctx):
+    """Every shader of the product compiles (a regression net for the GLSL files)."""
+    lib = ShaderLibrary(ctx)
+    root = Path(lib.root)
+    frags = sorted(p.name for p in root.glob("*.frag"))
+    assert frags
+    for name in frags:
+        vert = "gbuffer.vert" if name == "gbuffer.frag" else ("shadow.vert" if name.startswith("shadow") or name.startswith("rsm") else "fullscreen.vert")
+        lib.program(vertex_shader=vert, fragment_shader=name).release()
+    for comp in sorted(p.name for p in root.glob("*.comp")):
+        lib.compute(comp).release()
