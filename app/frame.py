@@ -8,14 +8,16 @@ from collections import OrderedDict
 import moderngl
 import numpy as np
 
-from .camera import View, directional_light_matrix
+from .camera import View, directional_light_matrix, spot_light_matrix
 from .gpu import GpuScene
 from .lights import dome_lights
 from .passes.composite import CompositePass, TonemapPass
 from .passes.direct import DirectPass
 from .passes.gbuffer import GBufferPass
+from .passes.gather import GatherPass
+from .passes.rsm import RsmPass
 from .passes.shadow import ShadowPass
-from .pool import SlotPool
+from .passes.vpl import VplPass
 from .scene import Scene
 from .settings import Settings
 from .shaders import ShaderLibrary
@@ -23,6 +25,11 @@ from .shaders import ShaderLibrary
 
 def _light_key(light) -> tuple:
     return tuple(np.round(light.direction, 9)) + tuple(np.round(light.irradiance, 9))
+
+
+def _spot_key(s) -> tuple:
+    return (tuple(np.round(s.position, 9)) + tuple(np.round(s.direction, 9)) + tuple(np.round(s.intensity, 9))
+            + (round(s.cutoff_deg, 9), round(s.beam_deg, 9)))
 
 
 class Frame:
@@ -38,8 +45,6 @@ class Frame:
         self.tex: dict[str, moderngl.Texture] = {}
         self.black = ctx.texture((1, 1), 4, np.zeros(4, np.float32).tobytes(), dtype="f4")
         self.white = ctx.texture((1, 1), 4, np.ones(4, np.float32).tobytes(), dtype="f4")
-        self.pool = SlotPool()
-        self.pool_todo: list[int] = []
         self.time = 0.0
         self.frame_index = 0
         self.timing = False
@@ -53,7 +58,7 @@ class Frame:
 
     # -- setup -------------------------------------------------------------------------------
     def _build_passes(self):
-        for cls in (GBufferPass, ShadowPass, DirectPass, CompositePass, TonemapPass):
+        for cls in (GBufferPass, ShadowPass, RsmPass, VplPass, DirectPass, GatherPass, CompositePass, TonemapPass):
             p = cls(self)
             self.passes[p.name] = p
 
@@ -83,6 +88,8 @@ class Frame:
         self.light_matrices = [m for m, _ in mats]
         self.light_footprints = [w for _, w in mats]
         self.light_keys = [_light_key(L) for L in lights]
+        self.spot_matrices = [spot_light_matrix(sp.position, sp.direction, sp.cutoff_deg, bounds) for sp in self.spots]
+        self.spot_keys = [_spot_key(sp) for sp in self.spots]
 
     def view_for(self, camera=None) -> View:
         cam = camera or self.camera
@@ -95,26 +102,23 @@ class Frame:
             self.time = time_s
         self.view = self.view_for(camera)
         self._lights()
-        s = self.settings
-        if len(self.pool.slots) != len(self.light_keys):
-            self.pool.slots = []
-        for p in self.passes.values():
-            if hasattr(p, "prepare"):
-                p.prepare()
-        self.pool_todo = self.pool.plan(self.light_keys, self.gpu.version, s.rsm_budget, s.rsm_cache)
         self.timings = {}
+        self.counters = {}
         for name, p in self.passes.items():
             t0 = time.perf_counter()
             p.execute()
-            if name == "rsm" or (name == "shadow" and "rsm" not in self.passes):
-                for i in self.pool_todo:
-                    self.pool.mark(i, self.light_keys[i], self.gpu.version, self.light_matrices[i])
             if self.timing:
                 self.ctx.finish()
                 self.timings[name] = time.perf_counter() - t0
-        self.counters = {"rsm_rendered": len(self.pool_todo)}
-        self.pool.end_frame(self.pool_todo)
         self.frame_index += 1
+
+    def indirect_texture(self) -> moderngl.Texture:
+        """The indirect irradiance the composite uses (black when indirect light is off)."""
+        return self.tex.get("e_indirect_final", self.black) if self.settings.indirect else self.black
+
+    def obscurance_texture(self) -> moderngl.Texture:
+        """The ambient-obscurance factor the composite uses (1 when off)."""
+        return self.tex.get("obscurance_final", self.white) if (self.settings.ao and self.settings.indirect) else self.white
 
     # -- read back ---------------------------------------------------------------------------
     def read(self, name: str, components: int | None = None) -> np.ndarray:

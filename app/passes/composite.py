@@ -53,7 +53,7 @@ class CompositePass(Pass):
                       envmap_intensity=float(sky.intensity) if mode == 2 else 1.0, inv_view_proj=f.view.inv_view_proj)
         self.prog.textures(
             gbuf_position=f.tex["gbuf_position"], gbuf_albedo=f.tex["gbuf_albedo"], e_direct=f.tex["e_direct"],
-            e_indirect=f.tex.get("e_indirect_final", f.black), obscurance=f.tex.get("obscurance_final", f.white),
+            e_indirect=f.indirect_texture(), obscurance=f.obscurance_texture(),
             envmap=self.envmap if self.envmap is not None else f.black)
         self.vao.render(vertices=3)
 

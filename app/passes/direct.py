@@ -73,7 +73,7 @@ class DirectPass(Pass):
         shadow = f.passes["shadow"]
         rows = []
         for i, L in enumerate(f.dir_lights):
-            vp = f.pool.slots[i].payload
+            vp = shadow.matrix(i)
             rows.append((vp, L.direction, L.irradiance if s.direct else np.zeros(3), shadow.tile_uv(i),
                          (f.light_footprints[i] / shadow.layout[2], 1.0 if i == 0 and f.has_sun else 0.0, 0, 0)))
         self._upload(self.dir_buf, pack_dir_lights(rows))

@@ -12,6 +12,7 @@ import math
 import moderngl
 import numpy as np
 
+from ..pool import SlotPool
 from .base import Pass
 
 
@@ -35,6 +36,7 @@ class ShadowPass(Pass):
         self.atlas = None
         self.fbo = None
         self.layout = None
+        self.pool = SlotPool()
 
     def _ensure(self, n: int):
         max_size = int(self.ctx.info.get("GL_MAX_TEXTURE_SIZE", 16384))
@@ -60,20 +62,27 @@ class ShadowPass(Pass):
         W, H = self.atlas.size
         return x / W, y / H, w / W, h / H
 
-    def prepare(self):
-        """Before the pool plans: a new atlas layout empties every slot."""
-        if self._ensure(len(self.frame.dir_lights)):
-            self.frame.pool.invalidate()
+    def matrix(self, i: int) -> np.ndarray:
+        """The light matrix slot i was rendered with (stale slots keep their old one)."""
+        return self.pool.slots[i].payload
 
     def execute(self):
         f = self.frame
-        todo = f.pool_todo
+        s = f.settings
+        if self._ensure(len(f.dir_lights)):
+            self.pool.invalidate()
+        todo = self.pool.plan(f.light_keys, f.gpu.version, s.rsm_budget, s.rsm_cache)
+        f.counters["shadow_rendered"] = len(todo)
+        for i in todo:
+            self.pool.mark(i, f.light_keys[i], f.gpu.version, f.light_matrices[i])
+        self.pool.end_frame(todo)
         if not todo:
             return
         self.fbo.use()
         self.ctx.enable(moderngl.DEPTH_TEST)
         self.ctx.disable(moderngl.CULL_FACE)
-        self.ctx.polygon_offset = (1.5, 2.0)  # slope-scaled depth bias while rendering the maps
+        # no slope-scaled polygon offset: it pushes grazing thin walls back until light leaks through
+        # them; the lookup offsets along the normal by a slope-scaled number of texels instead
         for i in todo:
             rect = self.tile_rect(i)
             self.fbo.viewport = rect
@@ -82,7 +91,6 @@ class ShadowPass(Pass):
             self.prog.set(light_vp=f.light_matrices[i])
             f.gpu.draw(self.prog)
         self.fbo.scissor = None
-        self.ctx.polygon_offset = (0.0, 0.0)
         self.ctx.disable(moderngl.DEPTH_TEST)
 
     def _free(self):

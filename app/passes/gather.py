@@ -1,0 +1,52 @@
+"""Indirect gathering: every pixel sums the transfer from all N VPLs (the per-pixel reference)."""
+
+from __future__ import annotations
+
+from .base import Pass, target
+
+
+class GatherPass(Pass):
+    name = "gather"
+    inputs = {"gbuf_position": "world position", "gbuf_normal": "world normal", "vpl_buffer": "VPLs"}
+    outputs = {"e_indirect": "indirect irradiance (W/m^2), rgb"}
+
+    def __init__(self, frame):
+        super().__init__(frame)
+        self.prog = self.own(frame.shaders.program(vertex_shader="fullscreen.vert", fragment_shader="gather.frag"))
+        self.vao = self.own(self.ctx.vertex_array(self.prog.glo, []))
+        self.fbo = None
+
+    def resize(self, width, height):
+        if self.fbo is not None:
+            self.fbo.color_attachments[0].release()
+            self.fbo.release()
+        tex = target(self.ctx, (width, height), 4, "f4")
+        self.fbo = self.ctx.framebuffer([tex])
+        self.frame.tex["e_indirect"] = tex
+        self.frame.tex["e_indirect_final"] = tex
+
+    def execute(self):
+        f = self.frame
+        s = f.settings
+        if not s.indirect:
+            return
+        vpl = f.passes["vpl"]
+        vpl.buffer.bind_to_storage_buffer(2)
+        self.fbo.use()
+        self.prog.set(n_vpl=len(vpl.vpls), eps=float(s.vpl_eps))
+        self.prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"])
+        self.vao.render(vertices=3)
+
+    def buffers(self) -> dict:
+        from .. import images
+
+        if not self.frame.settings.indirect:
+            return {}
+        return {"indirect_irradiance": images.display(self.frame.read("e_indirect")[..., :3])}
+
+    def release(self):
+        if self.fbo is not None:
+            self.fbo.color_attachments[0].release()
+            self.fbo.release()
+            self.fbo = None
+        super().release()

@@ -1,0 +1,146 @@
+"""Reflective shadow maps (flux, normal, position) of every light, kept in the buffer pool.
+
+Slots are tiles of one atlas per attribute (moderngl has no depth texture arrays). A tile is
+re-rendered only when its light or the geometry changed, at most `rsm_budget` per frame (oldest
+first; never-rendered slots always render); with `rsm_cache` off every tile renders every frame.
+After rendering, the changed tiles are copied to a CPU mirror that the VPL selection samples.
+"""
+
+from __future__ import annotations
+
+import math
+
+import moderngl
+import numpy as np
+
+from ..pool import SlotPool
+from .base import Pass
+from .shadow import atlas_layout
+
+
+class RsmPass(Pass):
+    name = "rsm"
+    inputs = {}
+    outputs = {
+        "rsm_flux": "reflected flux Phi per texel (W), rgb; a = 1 where covered",
+        "rsm_normal": "unit normal facing the light",
+        "rsm_position": "world position (m)",
+    }
+
+    def __init__(self, frame):
+        super().__init__(frame)
+        self.prog = self.own(frame.shaders.program(vertex_shader="rsm.vert", fragment_shader="rsm.frag"))
+        self.fbo = None
+        self.layout = None
+        self.pool = SlotPool()
+        self.mirror = None  # (n_lights, R, R, 3 attributes x 4) float32 copy of every tile
+        self.changed = False  # any tile re-rendered this frame
+
+    def _ensure(self, n: int) -> bool:
+        layout = atlas_layout(n, self.frame.settings.rsm_size, 16384)
+        if layout == self.layout:
+            return False
+        self._free()
+        cols, rows, tile = layout
+        size = (cols * tile, rows * tile)
+        cols_tex = [self.ctx.texture(size, 4, dtype="f4") for _ in range(3)]
+        for t in cols_tex:
+            t.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self.fbo = self.ctx.framebuffer(cols_tex, self.ctx.depth_renderbuffer(size))
+        for name, t in zip(self.outputs, cols_tex):
+            self.frame.tex[name] = t
+        self.layout = layout
+        self.mirror = np.zeros((max(n, 1), tile, tile, 12), np.float32)
+        return True
+
+    def tile_rect(self, i: int):
+        cols, rows, tile = self.layout
+        return (i % cols) * tile, (i // cols) * tile, tile, tile
+
+    @property
+    def n_lights(self) -> int:
+        return len(self.frame.dir_lights) + len(self.frame.spots)
+
+    def execute(self):
+        f = self.frame
+        s = f.settings
+        self.changed = False
+        if not s.indirect:
+            f.counters["rsm_rendered"] = 0
+            return
+        n = self.n_lights
+        if self._ensure(n):
+            self.pool.invalidate()
+        keys = f.light_keys + f.spot_keys
+        todo = self.pool.plan(keys, f.gpu.version, s.rsm_budget, s.rsm_cache)
+        f.counters["rsm_rendered"] = len(todo)
+        self.pool.end_frame(todo)
+        if not todo:
+            return
+        self.changed = True
+        tile = self.layout[2]
+        self.fbo.use()
+        self.ctx.enable(moderngl.DEPTH_TEST)
+        self.ctx.disable(moderngl.CULL_FACE)
+        n_dir = len(f.dir_lights)
+        for i in todo:
+            rect = self.tile_rect(i)
+            self.fbo.viewport = rect
+            self.fbo.scissor = rect
+            self.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+            if i < n_dir:
+                L = f.dir_lights[i]
+                texel = f.light_footprints[i] / tile
+                self.prog.set(light_vp=f.light_matrices[i], light_kind=0, light_dir=tuple(L.direction),
+                              light_power=tuple(L.irradiance), light_position=(0.0, 0.0, 0.0),
+                              spot_cone=(0.0, 1.0), texel_measure=texel * texel)
+            else:
+                sp = f.spots[i - n_dir]
+                fov = min(2 * sp.cutoff_deg + 2.0, 170.0)
+                side = 2.0 * math.tan(math.radians(fov) / 2) / tile  # texel size on the plane at distance 1
+                self.prog.set(light_vp=f.spot_matrices[i - n_dir], light_kind=1, light_dir=tuple(sp.direction),
+                              light_power=tuple(sp.intensity), light_position=tuple(sp.position),
+                              spot_cone=(math.cos(math.radians(sp.cutoff_deg)), math.cos(math.radians(sp.beam_deg))),
+                              texel_measure=side * side)
+
+            def per_mesh(prog, m):
+                prog.set(albedo=m.albedo)
+                prog.textures(base_color=m.texture)
+
+            f.gpu.draw(self.prog, per_mesh)
+            self.pool.mark(i, keys[i], f.gpu.version)
+        self.fbo.scissor = None
+        self.ctx.disable(moderngl.DEPTH_TEST)
+        for i in todo:
+            rect = self.tile_rect(i)
+            for a in range(3):
+                raw = self.fbo.read(viewport=rect, components=4, attachment=a, dtype="f4")
+                self.mirror[i, :, :, 4 * a:4 * a + 4] = np.frombuffer(raw, np.float32).reshape(tile, tile, 4)
+
+    def buffers(self) -> dict:
+        """RSM flux and normal atlases as pictures for --buffers."""
+        from .. import images
+        from ..frame import read_texture
+
+        if self.fbo is None or not self.frame.settings.indirect:
+            return {}
+        flux = read_texture(self.frame.tex["rsm_flux"])[..., :3]
+        nrm = read_texture(self.frame.tex["rsm_normal"])
+        cover = nrm[..., 3] > 0
+        return {
+            "rsm_flux": images.display(np.where(cover[..., None], flux, 0)),
+            "rsm_normal": (np.where(cover[..., None], nrm[..., :3] * 0.5 + 0.5, 0) * 255 + 0.5).astype(np.uint8),
+        }
+
+    def _free(self):
+        if self.fbo is not None:
+            for t in self.fbo.color_attachments:
+                t.release()
+            self.fbo.depth_attachment.release()
+            self.fbo.release()
+        self.fbo = None
+        self.layout = None
+
+    def release(self):
+        self._free()
+        super().release()

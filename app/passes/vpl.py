@@ -1,0 +1,98 @@
+"""VPL selection: importance-sample N texels of all RSMs by flux luminance into one GPU buffer.
+
+Stratified over the luminance CDF with a seeded generator, so the same seed and scene give a
+bit-identical VPL set. Each VPL j, drawn with probability q_j = lum_j / sum(lum), carries
+flux_j / (N q_j), so the set's total flux equals the RSMs' total in expectation (exactly for
+grey flux). The set is rebuilt only when an RSM it draws from was re-rendered, or N/seed changed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .base import Pass
+
+LUMA = np.array([0.2126, 0.7152, 0.0722])
+VPL_FLOATS = 12
+
+
+def transfer(x, n, xp, np_, eps):
+    """Numpy mirror of shaders/include/vpl_transfer.glsl (broadcasting over leading axes)."""
+    d = np.asarray(x, np.float64) - np.asarray(xp, np.float64)
+    r2 = np.maximum(np.sum(d * d, axis=-1), eps * eps)
+    a = np.maximum(np.sum(np.asarray(np_) * d, axis=-1), 0.0)
+    b = np.maximum(-np.sum(np.asarray(n) * d, axis=-1), 0.0)
+    return a * b / (np.pi * r2 * r2)
+
+
+def select_vpls(texels: np.ndarray, n: int, seed: int) -> np.ndarray:
+    """texels: (T, 12) rows of flux(4) normal(4) position(4). Returns (n, 12) VPL rows, flux weighted."""
+    out = np.zeros((n, VPL_FLOATS), np.float32)
+    flux = texels[:, 0:3].astype(np.float64)
+    lum = np.where(texels[:, 3] > 0, np.maximum(flux @ LUMA, 0.0), 0.0)
+    total = float(lum.sum())
+    if not total > 0:
+        return out
+    cdf = np.cumsum(lum)
+    rng = np.random.default_rng(seed)
+    u = (np.arange(n) + rng.random(n)) / n * cdf[-1]
+    idx = np.minimum(np.searchsorted(cdf, u, side="right"), len(cdf) - 1)
+    q = lum[idx] / total
+    out[:, 0:3] = texels[idx, 8:11]
+    out[:, 3] = 1.0
+    out[:, 4:7] = texels[idx, 4:7]
+    out[:, 8:11] = flux[idx] / (n * q)[:, None]
+    out[:, 11] = 1.0
+    return out
+
+
+class VplPass(Pass):
+    name = "vpl"
+    inputs = {"rsm_flux": "RSM flux", "rsm_normal": "RSM normals", "rsm_position": "RSM positions"}
+    outputs = {"vpl_buffer": "N VPLs: position, normal, weighted flux (SSBO, binding 2)"}
+
+    def __init__(self, frame):
+        super().__init__(frame)
+        self.buffer = self.own(self.ctx.buffer(reserve=VPL_FLOATS * 4))
+        self.vpls = np.zeros((0, VPL_FLOATS), np.float32)
+        self._key = None
+        self.total_rsm_flux = np.zeros(3)
+
+    def execute(self):
+        f = self.frame
+        s = f.settings
+        f.counters["vpls_rebuilt"] = 0
+        if not s.indirect:
+            return
+        rsm = f.passes["rsm"]
+        key = (s.vpls, s.vpl_seed, rsm.layout)
+        if not rsm.changed and key == self._key:
+            return
+        self._key = key
+        texels = rsm.mirror[: rsm.n_lights].reshape(-1, 12)
+        self.total_rsm_flux = texels[:, 0:3].astype(np.float64)[texels[:, 3] > 0].sum(axis=0)
+        self.vpls = select_vpls(texels, s.vpls, s.vpl_seed)
+        raw = self.vpls.tobytes()
+        if self.buffer.size != len(raw):
+            self.buffer.orphan(len(raw))
+        self.buffer.write(raw)
+        f.counters["vpls_rebuilt"] = 1
+
+    def buffers(self) -> dict:
+        """The VPLs' positions drawn over the G-buffer albedo (--buffers)."""
+        from .. import images
+
+        f = self.frame
+        if not f.settings.indirect or not len(self.vpls):
+            return {}
+        img = (images.srgb_encode(f.read("gbuf_albedo")[..., :3]) * 160).astype(np.uint8)
+        w, h = f.size
+        pix = f.view.project(self.vpls[:, 0:3], w, h)
+        cam = f.view.view @ np.c_[self.vpls[:, 0:3], np.ones(len(self.vpls))].T
+        pos = f.read("gbuf_position")
+        for (x, y), z in zip(pix, -cam[2]):
+            xi, yi = int(x), int(y)
+            if 0 <= xi < w and 0 <= yi < h and z > 0:
+                visible = pos[yi, xi, 3] <= 0 or z <= pos[yi, xi, 3] * 1.02 + 0.05
+                img[max(yi - 1, 0):yi + 2, max(xi - 1, 0):xi + 2] = (255, 255, 0) if visible else (255, 0, 255)
+        return {"vpls": img}

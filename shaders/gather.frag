@@ -1,0 +1,20 @@
+#version 430
+#include "include/common.glsl"
+#include "include/vpl_transfer.glsl"
+// Per-pixel gathering: E_indirect(x) = sum over VPLs of flux * transfer (W/m^2).
+in vec2 uv;
+uniform sampler2D gbuf_position;
+uniform sampler2D gbuf_normal;
+uniform int n_vpl;
+uniform float eps;
+layout(std430, binding = 2) readonly buffer Vpls { Vpl vpls[]; };
+out vec4 e_indirect;
+void main() {
+    vec4 P = texture(gbuf_position, uv);
+    if (P.w <= 0.0) { e_indirect = vec4(0.0); return; }
+    vec3 n = normalize(texture(gbuf_normal, uv).xyz);
+    vec3 e = vec3(0.0);
+    for (int i = 0; i < n_vpl; ++i)
+        e += vpls[i].flux.rgb * vpl_transfer(P.xyz, n, vpls[i].position.xyz, vpls[i].normal.xyz, eps);
+    e_indirect = vec4(e, 1.0);
+}

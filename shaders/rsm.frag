@@ -1,0 +1,38 @@
+#version 430
+#include "include/common.glsl"
+// Reflective shadow map texel: the flux it reflects (a VPL candidate), its normal and position.
+// Directional light: Phi = albedo * E * a, a = texel footprint area perpendicular to the light.
+// Spot light: Phi = albedo * I * profile * omega, omega = the texel's solid angle seen from the spot.
+in vec3 v_position;
+in vec3 v_normal;
+in vec2 v_uv;
+in vec3 v_color;
+uniform vec3 albedo;
+uniform sampler2D base_color;
+uniform int light_kind;        // 0 directional, 1 spot
+uniform vec3 light_dir;        // directional: toward the light; spot: cone axis
+uniform vec3 light_power;      // directional: irradiance E (W/m^2); spot: intensity I (W/sr)
+uniform vec3 light_position;   // spot only
+uniform vec2 spot_cone;        // cos(cutoff), cos(beam)
+uniform float texel_measure;   // directional: texel area a (m^2); spot: solid angle of a central texel (sr)
+layout(location = 0) out vec4 rsm_flux;
+layout(location = 1) out vec4 rsm_normal;
+layout(location = 2) out vec4 rsm_position;
+void main() {
+    vec3 n = normalize(v_normal);
+    vec3 to_light = light_kind == 0 ? light_dir : normalize(light_position - v_position);
+    if (dot(n, to_light) < 0.0) n = -n;  // two-sided, as in the G-buffer: the lit side reflects
+    vec3 a = clamp(albedo * v_color * texture(base_color, v_uv).rgb, 0.0, 1.0);
+    vec3 phi;
+    if (light_kind == 0) {
+        phi = a * light_power * texel_measure;
+    } else {
+        vec3 d = normalize(v_position - light_position);
+        float c = dot(d, light_dir);
+        float profile = smoothstep(spot_cone.x, max(spot_cone.y, spot_cone.x + 1e-5), c);
+        phi = a * light_power * profile * texel_measure * c * c * c;  // omega = omega_0 cos^3
+    }
+    rsm_flux = vec4(phi, 1.0);
+    rsm_normal = vec4(n, 1.0);
+    rsm_position = vec4(v_position, 1.0);
+}

@@ -1,0 +1,17 @@
+#version 430
+in vec3 in_position;
+in vec3 in_normal;
+in vec2 in_uv;
+in vec3 in_color;
+uniform mat4 light_vp;
+out vec3 v_position;
+out vec3 v_normal;
+out vec2 v_uv;
+out vec3 v_color;
+void main() {
+    v_position = in_position;
+    v_normal = in_normal;
+    v_uv = in_uv;
+    v_color = in_color;
+    gl_Position = light_vp * vec4(in_position, 1.0);
+}

@@ -1,0 +1,219 @@
+"""Indirect light: RSM energy, the VPL transfer (GLSL vs numpy), one bounce vs a form factor,
+convergence in N, and the buffer pool's behaviour."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from app.camera import View
+from app.passes.vpl import select_vpls, transfer
+from app.scene import DirectionalLight, load_scene
+from app.shaders import ShaderLibrary
+from conftest import save_failure, sun_dir, write_scene
+
+FIX = Path(__file__).parent / "fixtures" / "shaders"
+
+
+def test_glsl_transfer_matches_numpy(ctx):
+    rng = np.random.default_rng(7)
+    n = 4096
+    x, xp = rng.normal(size=(n, 3)), rng.normal(size=(n, 3))
+    nn = rng.normal(size=(n, 3))
+    nn /= np.linalg.norm(nn, axis=1, keepdims=True)
+    npp = rng.normal(size=(n, 3))
+    npp /= np.linalg.norm(npp, axis=1, keepdims=True)
+    eps = rng.uniform(0.01, 0.5, size=n)
+    rows = np.zeros((n, 4, 4), np.float32)
+    rows[:, 0, :3], rows[:, 0, 3] = x, eps
+    rows[:, 1, :3], rows[:, 2, :3], rows[:, 3, :3] = nn, xp, npp
+    prog = ShaderLibrary(ctx, FIX).compute("transfer_probe.comp")
+    inp = ctx.buffer(rows.tobytes())
+    out = ctx.buffer(reserve=n * 4)
+    inp.bind_to_storage_buffer(0)
+    out.bind_to_storage_buffer(1)
+    prog.set(count=n)
+    prog.run((n + 63) // 64)
+    got = np.frombuffer(out.read(), np.float32)
+    want = transfer(rows[:, 0, :3], rows[:, 1, :3], rows[:, 2, :3], rows[:, 3, :3], rows[:, 0, 3].astype(np.float64))
+    nz = want > 1e-12
+    assert nz.sum() > n // 5
+    assert np.all(got[~nz] < 1e-10)
+    # float32 dot products of near-perpendicular vectors cancel catastrophically in any
+    # implementation: compare where both cosines are at least 1e-2 (the rest is checked above)
+    d = rows[:, 0, :3].astype(np.float64) - rows[:, 2, :3]
+    dn = d / np.linalg.norm(d, axis=1, keepdims=True)
+    well = nz & (np.sum(rows[:, 3, :3] * dn, axis=1) > 1e-2) & (-np.sum(rows[:, 1, :3] * dn, axis=1) > 1e-2)
+    assert well.sum() > n // 6
+    rel = np.abs(got[well] / want[well] - 1)
+    assert rel.max() < 1e-5, rel.max()
+    for o in (prog, inp, out):
+        o.release()
+
+
+def lit_plane(tmp_path, elevation=60.0, size=6.0, rho=0.5, e=2.0):
+    return write_scene(tmp_path, f"""
+    name = "plane"
+    [camera]
+    position = [0.0, 5.0, 5.0]
+    target = [0.0, 0.0, 0.0]
+    [[mesh]]
+    primitive = "plane"
+    size = [{size}, {size}]
+    albedo = [{rho}, {rho}, {rho}]
+    [sun]
+    direction = {sun_dir(elevation, 20.0)}
+    irradiance = [{e}, {e}, {e}]
+    """)
+
+
+def test_rsm_flux_equals_rho_e_projected_area(tmp_path, render):
+    elevation, size, rho, e = 60.0, 6.0, 0.5, 2.0
+    f = render(lit_plane(tmp_path, elevation, size, rho, e), rsm_size=256)
+    rsm = f.passes["rsm"]
+    flux = rsm.mirror[0].reshape(-1, 12)
+    total = flux[flux[:, 3] > 0, 0:3].sum(axis=0)
+    want = rho * e * size * size * math.sin(math.radians(elevation))  # lit area seen by the light
+    assert np.allclose(total, want, rtol=0.01), (total, want)
+    vpls = f.passes["vpl"].vpls
+    assert np.allclose(vpls[:, 8:11].sum(axis=0), total, rtol=0.01)
+
+
+def test_vpl_weights_preserve_energy_in_expectation():
+    rng = np.random.default_rng(3)
+    t = 5000
+    texels = np.zeros((t, 12), np.float32)
+    texels[:, 0:3] = rng.uniform(0, 1, (t, 3)) * rng.uniform(0, 1, (t, 1)) ** 3
+    texels[:, 3] = rng.random(t) > 0.2
+    total = texels[texels[:, 3] > 0, 0:3].sum(axis=0)
+    sums = np.array([select_vpls(texels, 256, seed)[:, 8:11].sum(axis=0) for seed in range(200)])
+    assert np.allclose(sums.mean(axis=0), total, rtol=0.01), (sums.mean(axis=0), total)
+    a, b = select_vpls(texels, 256, 5), select_vpls(texels, 256, 5)
+    assert a.tobytes() == b.tobytes()  # same seed: bit-identical
+
+
+def floor_wall_form_factor(p, half=2.0, n_grid=800):
+    """Point-to-floor form factor for a point p on the wall x = half (normal -X): midpoint rule."""
+    xs = (np.arange(n_grid) + 0.5) / n_grid * 2 * half - half
+    X, Z = np.meshgrid(xs, xs, indexing="ij")
+    d = np.stack([X - p[0], -p[1] * np.ones_like(X), Z - p[2]], axis=-1)  # from p to the floor
+    r2 = np.sum(d * d, axis=-1)
+    cos_wall = -d[..., 0] / np.sqrt(r2)   # wall normal (-1, 0, 0)
+    cos_floor = p[1] / np.sqrt(r2)        # floor normal (0, 1, 0)
+    da = (2 * half / n_grid) ** 2
+    return float(np.sum(np.maximum(cos_wall, 0) * cos_floor / (np.pi * r2)) * da)
+
+
+def test_one_bounce_matches_form_factor(tmp_path, render):
+    """Floor lit from straight above, a wall beside it: E_ind(wall) = rho_f * E * F(point, floor)."""
+    rho_f, e, half = 0.8, 10.0, 2.0
+    path = write_scene(tmp_path, f"""
+    name = "floor-wall"
+    [camera]
+    position = [-1.5, 1.0, 0.0]
+    target = [2.0, 1.0, 0.0]
+    fov_y = 70.0
+    [[mesh]]
+    primitive = "plane"
+    size = [{2 * half}, {2 * half}]
+    albedo = [{rho_f}, {rho_f}, {rho_f}]
+    [[mesh]]
+    primitive = "plane"
+    size = [2.0, {2 * half}]
+    rotate_deg = [0.0, 0.0, 90.0]
+    translate = [{half}, 1.0, 0.0]
+    albedo = [0.5, 0.5, 0.5]
+    [sun]
+    direction = [0.0, 1.0, 0.0]
+    irradiance = [{e}, {e}, {e}]
+    """)
+    W, H = 160, 120
+    f = render(path, width=W, height=H, vpls=1024, rsm_size=256, shading="pixel", ao=False)
+    scene = load_scene(path)
+    view = View(scene.camera.position, scene.camera.target, scene.camera.up, scene.camera.fov_y, W / H, scene.bounds)
+    e_ind = f.read("e_indirect")[..., 0]
+    errs = []
+    for y in (0.4, 0.7, 1.0, 1.4):
+        for z in (-0.6, 0.0, 0.6):
+            p = np.array([half, y, z])
+            u, v = view.project(p[None], W, H)[0]
+            got = e_ind[int(v), int(u)]
+            want = rho_f * e * floor_wall_form_factor(p, half)
+            errs.append(got / want - 1)
+    errs = np.array(errs)
+    if np.abs(errs).max() > 0.05:
+        save_failure("one_bounce", indirect=f.read("e_indirect")[..., :3])
+    assert np.abs(errs).max() <= 0.05, errs.round(4)
+
+
+def test_convergence_in_vpl_count(render):
+    ref = render("cornell", vpls=4096, shading="pixel", ao=False).read("e_indirect")[..., :3]
+    errs = []
+    for n in (64, 256, 1024):
+        img = render("cornell", vpls=n, shading="pixel", ao=False, vpl_seed=11).read("e_indirect")[..., :3]
+        errs.append(float(np.sqrt(np.mean((img - ref) ** 2)) / np.mean(ref)))
+    assert errs[0] > errs[1] > errs[2], errs
+
+
+def test_colour_bleeding_in_cornell(render):
+    """The white floor next to the red wall is redder than next to the green one."""
+    f = render("cornell", width=160, height=120, vpls=256, shading="pixel", ao=False)
+    hdr = f.hdr()
+    pos = f.read("gbuf_position")
+    nrm = f.read("gbuf_normal")[..., :3]
+    floor = (nrm[..., 1] > 0.9) & (pos[..., 3] > 0) & (pos[..., 1] < 0.01)
+    x = pos[..., 0]
+    near_red = floor & (x < -0.2)
+    near_green = floor & (x > 0.2)
+    assert near_red.sum() > 20 and near_green.sum() > 20
+    r_red = hdr[near_red][:, 0].mean() / hdr[near_red][:, 1].mean()
+    r_green = hdr[near_green][:, 0].mean() / hdr[near_green][:, 1].mean()
+    assert r_red > r_green * 1.1, (r_red, r_green)
+
+
+def test_pool_renders_only_what_changed(tmp_path, render):
+    f = render("cornell", frames=1, width=64, height=48)
+    n_lights = len(f.dir_lights)
+    assert f.counters["rsm_rendered"] == n_lights and f.counters["vpls_rebuilt"] == 1
+    for _ in range(2):
+        f.render()
+        assert f.counters["rsm_rendered"] == 0 and f.counters["shadow_rendered"] == 0
+        assert f.counters["vpls_rebuilt"] == 0
+    sun = f.scene.sun
+    f.scene.sun = DirectionalLight(sun_vec := np.array(sun_dir(70.0, 40.0)), sun.irradiance)
+    f.render()
+    assert f.counters["rsm_rendered"] == 1 and f.counters["shadow_rendered"] == 1 and f.counters["vpls_rebuilt"] == 1
+    # the sky changes: every dome light is dirty, at most `budget` per frame, oldest first
+    budget = f.settings.rsm_budget
+    f.scene.sky.radiance = f.scene.sky.radiance * 2.0
+    done = 0
+    while done < n_lights - 1:
+        f.render()
+        assert 0 < f.counters["rsm_rendered"] <= budget
+        done += f.counters["rsm_rendered"]
+    f.render()
+    assert f.counters["rsm_rendered"] == 0
+    assert sun_vec is not None
+
+
+def test_cache_off_renders_everything_every_frame(render):
+    f = render("cornell", frames=2, width=64, height=48, rsm_cache=False)
+    assert f.counters["rsm_rendered"] == len(f.dir_lights) + len(f.spots)
+    assert f.counters["shadow_rendered"] == len(f.dir_lights)
+
+
+def test_pool_image_equals_no_pool_image(render):
+    a = render("cornell", frames=3, width=96, height=72, rsm_cache=True).hdr()
+    b = render("cornell", frames=3, width=96, height=72, rsm_cache=False).hdr()
+    assert np.array_equal(a, b) or np.abs(a - b).max() <= 1e-6 * max(a.max(), 1e-9)
+
+
+def test_same_seed_same_image(render):
+    a = render("cornell", width=64, height=48, vpl_seed=4).hdr()
+    b = render("cornell", width=64, height=48, vpl_seed=4).hdr()
+    c = render("cornell", width=64, height=48, vpl_seed=5).hdr()
+    assert a.tobytes() == b.tobytes()
+    assert a.tobytes() != c.tobytes()
