@@ -14,8 +14,13 @@ struct SpotLight {
     vec4 cone;          // x: cos(cutoff), y: cos(beam), z: shadow slot (-1 none)
 };
 
-// Spot cone profile: 1 inside the beam, smooth falloff to 0 at the cutoff.
+// Spot cone profile: 1 inside the beam, then linear in the angle down to 0 at the cutoff
+// (Mitsuba 3's `spot` emitter, so the path-traced reference has the same cone).
 float spot_profile(SpotLight s, vec3 to_point) {
     float c = dot(normalize(to_point), s.direction.xyz);
-    return smoothstep(s.cone.x, max(s.cone.y, s.cone.x + 1e-5), c);
+    if (c <= s.cone.x) return 0.0;
+    if (c >= s.cone.y) return 1.0;
+    float cutoff = acos(s.cone.x);
+    float beam = acos(s.cone.y);
+    return clamp((cutoff - acos(c)) / max(cutoff - beam, 1e-6), 0.0, 1.0);
 }

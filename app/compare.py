@@ -1,0 +1,68 @@
+"""`radiance compare A B`: error metrics of image A against image B (the reference).
+
+Relative MSE, mean radiance ratio per channel (mean(A) / mean(B)), mean FLIP (both images after
+the same exposure and tone map: B's automatic exposure, ACES, sRGB) and an error-map PNG.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from . import images
+from .errors import UserError
+from .metrics import compare, error_image
+
+
+def load_pair(a_path: str, b_path: str) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Both images and whether they are HDR; an HDR .npy and a PNG are not compared."""
+    hdr_a = Path(a_path).suffix.lower() == ".npy"
+    hdr_b = Path(b_path).suffix.lower() == ".npy"
+    a, b = images.read_image(a_path), images.read_image(b_path)
+    if hdr_a != hdr_b:
+        raise UserError(f"{a_path} and {b_path}: one is HDR (.npy) and one is 8-bit; compare like with like")
+    for p, img in ((a_path, a), (b_path, b)):
+        if img.ndim != 3 or img.shape[2] != 3:
+            raise UserError(f"{p}: expected an (H, W, 3) image, got shape {img.shape}")
+    return a, b, hdr_a
+
+
+def table(m: dict, a_name: str, b_name: str) -> str:
+    r = m["ratio"]
+    rows = [("metric", "value"),
+            ("mean ratio R (A/B)", f"{r[0]:.4f}"),
+            ("mean ratio G (A/B)", f"{r[1]:.4f}"),
+            ("mean ratio B (A/B)", f"{r[2]:.4f}"),
+            ("relative MSE", f"{m['rel_mse']:.5f}"),
+            ("mean FLIP", f"{m['flip']:.4f}")]
+    w = max(len(k) for k, _ in rows)
+    lines = [f"A = {a_name}", f"B = {b_name} (reference)"]
+    lines += [f"{k:<{w}}  {v}" for k, v in rows]
+    return "\n".join(lines)
+
+
+def add_arguments(p) -> None:
+    p.description = __doc__.split("\n\n")[0]
+    p.add_argument("a", help="test image: HDR .npy (linear radiance) or PNG")
+    p.add_argument("b", help="reference image, the same kind and size")
+    p.add_argument("--out", help="write the FLIP error map as a PNG")
+    p.add_argument("--json", help="write the metrics as JSON")
+
+
+def run(a) -> int:
+    for p in (a.out, a.json):
+        if p is not None and not Path(p).parent.resolve().is_dir():
+            raise UserError(f"{p}: directory {Path(p).parent} does not exist")
+    img_a, img_b, hdr = load_pair(a.a, a.b)
+    m = compare(img_a, img_b, hdr)
+    print(table(m, a.a, a.b))
+    if a.out:
+        images.write_png(a.out, error_image(m["flip_map"]))
+    if a.json:
+        data = {"a": a.a, "b": a.b, "hdr": hdr, "rel_mse": m["rel_mse"],
+                "ratio": [float(x) for x in m["ratio"]], "flip": m["flip"]}
+        with images.atomic_path(a.json) as tmp:
+            tmp.write_text(json.dumps(data, indent=2) + "\n")
+    return 0

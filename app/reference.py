@@ -1,0 +1,325 @@
+"""`radiance reference`: path-traced ground truth with Mitsuba 3, same scene, camera and units.
+
+The conversion follows ARCHITECTURE.md's radiometric conventions, one Mitsuba plugin each:
+
+- camera: `perspective`, the same vertical field of view (`fov_axis = "y"`) and look-at, box
+  pixel filter; Mitsuba's film is top row first like our HDR arrays.
+- meshes: `mi.Mesh` objects from the world-space arrays (positions, normals, faces, uvs) with a
+  `twosided` `diffuse` BSDF (the G-buffer turns every normal toward the viewer); the albedo, times
+  the base-colour texture decoded from sRGB to linear, or times the vertex colours.
+- sun: `directional` with the same `irradiance`; its `direction` is minus ours (Mitsuba's points
+  the way the light travels, ours toward the light).
+- sky: `constant` (uniform, whole sphere) or `envmap` of the same radiance, the envmap laid out
+  like `app.scene.envmap_uv`; a hemisphere sky is 0 below the horizon.
+- spots: `spot` with the same intensity, `cutoff_angle` and `beam_width` (the renderer's
+  `spot_profile` uses Mitsuba's falloff: linear in the angle from the beam to the cutoff).
+- integrator: `path` with max_depth 3 (one indirect bounce, what the renderer approximates),
+  2 with `direct_only`.
+
+The background: the renderer shows the sky's radiance wherever no geometry is, below the horizon
+of a hemisphere sky too. So the lighting render hides directly seen emitters, and a second cheap
+render (max_depth 1: camera rays only, every surface black) adds the sky of the whole sphere
+where the camera sees past the geometry.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .errors import UserError
+
+VARIANT = "scalar_rgb"  # the LLVM variants abort with the system's LLVM 15
+INSTALL_HINT = "pip install -e '.[reference]'"
+CHUNK_SPP = 16  # samples per pixel per progress step
+ENVMAP_ROWS = 512  # latitude rows of a uniform hemisphere sky's envmap (horizon blur: pi/512)
+
+
+def require_mitsuba():
+    """The `mitsuba` module with the scalar_rgb variant set, or a UserError saying how to install it."""
+    try:
+        import mitsuba as mi
+    except ImportError:
+        raise UserError(f"radiance reference needs Mitsuba 3: {INSTALL_HINT}") from None
+    if mi.variant() != VARIANT:
+        mi.set_variant(VARIANT)
+    return mi
+
+
+# --------------------------------------------------------------------------------------------
+# Scene conversion
+
+
+def sensor_dict(scene, width: int, height: int, spp: int) -> dict:
+    """A perspective camera like the renderer's View: same eye, target, up and vertical fov."""
+    from .camera import View, look_at
+
+    mi = require_mitsuba()
+    cam = scene.camera
+    view = View(cam.position, cam.target, cam.up, cam.fov_y, width / height, scene.bounds)
+    # the renderer's look_at replaces an up parallel to the view direction: use its camera up
+    up = look_at(cam.position, cam.target, cam.up)[1, :3]
+    return {
+        "type": "perspective",
+        "fov": float(cam.fov_y),
+        "fov_axis": "y",
+        "near_clip": float(view.near),
+        "far_clip": float(view.far * 4.0),
+        "to_world": mi.ScalarTransform4f().look_at(origin=[float(x) for x in cam.position],
+                                                   target=[float(x) for x in cam.target],
+                                                   up=[float(x) for x in up]),
+        "film": {"type": "hdrfilm", "width": int(width), "height": int(height),
+                 "rfilter": {"type": "box"}, "pixel_format": "rgb", "component_format": "float32"},
+        "sampler": {"type": "multijitter", "sample_count": int(spp)},
+    }
+
+
+def _srgb_decode(img_u8: np.ndarray) -> np.ndarray:
+    from .scene import srgb_to_linear
+
+    return srgb_to_linear(np.asarray(img_u8, np.float64)[..., :3] / 255.0)
+
+
+def bsdf_dict(mesh, black: bool = False) -> dict:
+    """twosided(diffuse) with the mesh's albedo (x linear texture or x vertex colours)."""
+    mi = require_mitsuba()
+    albedo = np.asarray(mesh.albedo, np.float64)[:3]
+    if black:
+        refl = {"type": "rgb", "value": [0.0, 0.0, 0.0]}
+    elif mesh.texture is not None and mesh.uvs is not None:
+        lin = (_srgb_decode(mesh.texture) * albedo).astype(np.float32)
+        refl = {"type": "bitmap", "bitmap": mi.Bitmap(np.ascontiguousarray(lin)), "raw": True,
+                "filter_type": "bilinear", "wrap_mode": "repeat"}
+    elif mesh.colors is not None:
+        refl = {"type": "mesh_attribute", "name": "vertex_albedo"}
+    else:
+        refl = {"type": "rgb", "value": [float(a) for a in albedo]}
+    return {"type": "twosided", "material": {"type": "diffuse", "reflectance": refl}}
+
+
+def mitsuba_mesh(mesh, black: bool = False):
+    """An `mi.Mesh` from our world-space arrays; uvs flipped to Mitsuba's v (0 at the image's top row)."""
+    mi = require_mitsuba()
+    props = mi.Properties()
+    props["bsdf"] = mi.load_dict(bsdf_dict(mesh, black))
+    textured = mesh.texture is not None and mesh.uvs is not None and not black
+    out = mi.Mesh(mesh.name or "mesh", len(mesh.positions), len(mesh.indices), props,
+                  has_vertex_normals=True, has_vertex_texcoords=textured)
+    params = mi.traverse(out)
+    params["vertex_positions"] = np.ascontiguousarray(mesh.positions, np.float32).ravel()
+    params["vertex_normals"] = np.ascontiguousarray(mesh.normals, np.float32).ravel()
+    params["faces"] = np.ascontiguousarray(mesh.indices, np.uint32).ravel()
+    if textured:
+        uv = np.asarray(mesh.uvs, np.float32).copy()
+        uv[:, 1] = 1.0 - uv[:, 1]  # GL: v = 0 is the bottom row; Mitsuba's bitmap: the top row
+        params["vertex_texcoords"] = uv.ravel()
+    params.update()
+    if mesh.colors is not None and not black and not textured:
+        vals = (np.asarray(mesh.colors, np.float64) * np.asarray(mesh.albedo, np.float64)[:3]).astype(np.float32)
+        out.add_attribute("vertex_albedo", 3, vals.ravel())
+    return out
+
+
+def envmap_bitmap(env: np.ndarray, hemisphere: bool) -> np.ndarray:
+    """Our equirectangular map (cell-centred rows and columns, `envmap_uv`) in Mitsuba's layout.
+
+    Mitsuba's `envmap` puts u = atan2(x, -z) / 2pi (ours is that + 0.5: the columns roll by half
+    the width) and its rows on the grid theta_j = pi j / (rows - 1) (ours: pixel centres), so the
+    rows are resampled at those angles. A hemisphere sky is 0 below the horizon (half at it).
+    """
+    env = np.asarray(env, np.float32)[..., :3]
+    h, w, _ = env.shape
+    rows = 2 * h + 1  # odd: one row lies on the horizon
+    theta = np.pi * np.arange(rows) / (rows - 1)
+    src = np.clip((theta / np.pi * h).astype(int), 0, h - 1)
+    out = env[src]
+    out = np.roll(out, -(w // 2), axis=1) if w % 2 == 0 else _half_turn(out)
+    if hemisphere:
+        out = out.copy()
+        out[rows // 2] *= 0.5
+        out[rows // 2 + 1:] = 0.0
+    return np.ascontiguousarray(out, np.float32)
+
+
+def _half_turn(img: np.ndarray) -> np.ndarray:
+    """Columns shifted by half the width for odd widths (linear interpolation)."""
+    w = img.shape[1]
+    x = (np.arange(w) + 0.5 + w / 2) % w - 0.5
+    x0 = np.floor(x).astype(int) % w
+    t = (x - np.floor(x))[None, :, None]
+    return img[:, x0] * (1 - t) + img[:, (x0 + 1) % w] * t
+
+
+def sky_emitter(sky, whole_sphere: bool = False) -> dict | None:
+    """The sky as a Mitsuba emitter: constant or envmap radiance in W/sr/m^2."""
+    mi = require_mitsuba()
+    if sky is None:
+        return None
+    hemi = sky.hemisphere and not whole_sphere
+    if sky.envmap is None:
+        rad = np.asarray(sky.radiance, np.float64)
+        if not np.any(rad > 0):
+            return None
+        if not hemi:
+            return {"type": "constant", "radiance": {"type": "rgb", "value": [float(x) for x in rad]}}
+        env = np.broadcast_to(rad.astype(np.float32), (ENVMAP_ROWS, 8, 3))
+        return {"type": "envmap", "bitmap": mi.Bitmap(envmap_bitmap(env, True))}
+    return {"type": "envmap", "bitmap": mi.Bitmap(envmap_bitmap(sky.envmap, hemi)), "scale": float(sky.intensity)}
+
+
+def _vec(a) -> list[float]:
+    return [float(x) for x in np.asarray(a, np.float64)[:3]]
+
+
+def emitter_dicts(scene, dome_lights: int | None = None) -> dict:
+    """Every light of the scene as Mitsuba emitters, by key.
+
+    dome_lights: None for the continuous sky; K for the renderer's K dome lights as directional
+    emitters (app.lights.dome_lights), which isolates the dome's discretisation.
+    """
+    mi = require_mitsuba()
+    out = {}
+    if scene.sun is not None and np.any(np.asarray(scene.sun.irradiance) > 0):
+        out["sun"] = {"type": "directional", "direction": _vec(-np.asarray(scene.sun.direction)),
+                      "irradiance": {"type": "rgb", "value": _vec(scene.sun.irradiance)}}
+    if dome_lights is None:
+        sky = sky_emitter(scene.sky)
+        if sky is not None:
+            out["sky"] = sky
+    else:
+        from .lights import dome_lights as make_dome
+
+        for i, L in enumerate(make_dome(scene.sky, dome_lights)):
+            out[f"dome_{i:03d}"] = {"type": "directional", "direction": _vec(-np.asarray(L.direction)),
+                                    "irradiance": {"type": "rgb", "value": _vec(L.irradiance)}}
+    for i, s in enumerate(scene.spots):
+        pos = np.asarray(s.position, np.float64)
+        d = np.asarray(s.direction, np.float64)
+        up = [0.0, 1.0, 0.0] if abs(d[1]) < 0.99 else [0.0, 0.0, 1.0]
+        out[f"spot_{i:03d}"] = {
+            "type": "spot",
+            "intensity": {"type": "rgb", "value": _vec(s.intensity)},
+            "cutoff_angle": float(s.cutoff_deg),
+            "beam_width": float(s.beam_deg),
+            "to_world": mi.ScalarTransform4f().look_at(origin=_vec(pos), target=_vec(pos + d), up=up),
+        }
+    return out
+
+
+def scene_dict(scene, width: int, height: int, direct_only: bool = False, dome_lights: int | None = None,
+               spp: int = CHUNK_SPP) -> dict:
+    """The Mitsuba scene (a dict for mi.load_dict) that lights the scene like the renderer."""
+    d = {"type": "scene",
+         "integrator": {"type": "path", "max_depth": 2 if direct_only else 3, "hide_emitters": True},
+         "sensor": sensor_dict(scene, width, height, spp)}
+    for i, m in enumerate(scene.meshes):
+        d[f"mesh_{i:04d}"] = mitsuba_mesh(m)
+    d.update(emitter_dicts(scene, dome_lights))
+    return d
+
+
+def background_dict(scene, width: int, height: int, spp: int = CHUNK_SPP) -> dict | None:
+    """Black geometry in front of the whole-sphere sky, camera rays only: the visible background."""
+    sky = sky_emitter(scene.sky, whole_sphere=True)
+    if sky is None:
+        return None
+    d = {"type": "scene", "integrator": {"type": "path", "max_depth": 1},
+         "sensor": sensor_dict(scene, width, height, spp), "sky": sky}
+    for i, m in enumerate(scene.meshes):
+        d[f"mesh_{i:04d}"] = mitsuba_mesh(m, black=True)
+    return d
+
+
+# --------------------------------------------------------------------------------------------
+# Rendering
+
+
+def render_reference(scene, width: int = 320, height: int = 240, spp: int = 256, direct_only: bool = False,
+                     dome_lights: int | None = None, seed: int = 0, progress: bool = True) -> np.ndarray:
+    """Path-traced linear radiance (H, W, 3) float32, top row first, in W/sr/m^2.
+
+    Rendered in chunks of CHUNK_SPP samples with seeds seed*100003 + chunk (deterministic for a
+    given seed and spp), averaged; a tqdm bar on stderr when `progress`.
+    """
+    mi = require_mitsuba()
+    if spp < 1:
+        raise UserError(f"--spp {spp}: must be at least 1")
+    chunks = [CHUNK_SPP] * (spp // CHUNK_SPP) + ([spp % CHUNK_SPP] if spp % CHUNK_SPP else [])
+    main = mi.load_dict(scene_dict(scene, width, height, direct_only, dome_lights))
+    bg_d = background_dict(scene, width, height)
+    bg = mi.load_dict(bg_d) if bg_d is not None else None
+    acc = np.zeros((height, width, 3), np.float64)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=spp, unit="spp", desc=f"reference {scene.name} {width}x{height}", leave=True)
+    try:
+        for i, n in enumerate(chunks):
+            s = seed * 100003 + i
+            img = np.asarray(mi.render(main, spp=n, seed=s), np.float64)
+            if bg is not None:
+                img = img + np.asarray(mi.render(bg, spp=n, seed=s), np.float64)
+            acc += img[..., :3] * n
+            if bar is not None:
+                bar.update(n)
+    finally:
+        if bar is not None:
+            bar.close()
+    return (acc / spp).astype(np.float32)
+
+
+# --------------------------------------------------------------------------------------------
+# Command line
+
+
+def add_arguments(p) -> None:
+    p.description = ("Path-traced ground truth with Mitsuba 3 (scalar_rgb): the scene's camera, meshes, "
+                     "Lambertian albedo, sun, sky and spots in the same units; max depth 3 (one indirect "
+                     "bounce) or 2 with --direct-only.")
+    p.add_argument("scene", help="built-in scene name, scene .toml, or mesh file")
+    p.add_argument("--out", required=True, help="HDR .npy to write: float32 (H, W, 3) linear radiance")
+    p.add_argument("--png", help="also write a tone-mapped PNG (auto exposure + ACES, like capture)")
+    p.add_argument("--spp", type=int, default=256, help="samples per pixel (default 256)")
+    p.add_argument("--width", type=int, default=320)
+    p.add_argument("--height", type=int, default=240)
+    p.add_argument("--direct-only", action="store_true", help="max depth 2: direct light only")
+    p.add_argument("--dome-lights", type=int, default=None,
+                   help="light the sky as the renderer's K directional dome lights instead of the continuous sky")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def run(a) -> int:
+    from . import images
+    from .scene import load_scene
+
+    if not (16 <= a.width <= 8192 and 16 <= a.height <= 8192):
+        raise UserError(f"--width/--height: {a.width}x{a.height} is outside 16..8192")
+    if a.spp < 1:
+        raise UserError(f"--spp: {a.spp} must be at least 1")
+    if a.dome_lights is not None and not (0 <= a.dome_lights <= 256):
+        raise UserError(f"--dome-lights: {a.dome_lights} is outside 0..256")
+    for p in (a.out, a.png):
+        if p is not None and not Path(p).parent.resolve().is_dir():
+            raise UserError(f"{p}: directory {Path(p).parent} does not exist")
+    if not a.out.endswith(".npy"):
+        raise UserError(f"--out {a.out}: the HDR output is a .npy file")
+    require_mitsuba()
+    scene = load_scene(a.scene)
+    t0 = time.perf_counter()
+    img = render_reference(scene, a.width, a.height, a.spp, a.direct_only, a.dome_lights, a.seed,
+                           progress=not a.quiet)
+    dt = time.perf_counter() - t0
+    images.write_npy(a.out, img)
+    if a.png:
+        images.write_png(a.png, images.display(img))
+    depth = 2 if a.direct_only else 3
+    print(f"{a.out}: {a.width}x{a.height}, {a.spp} spp, max depth {depth}, {dt:.1f} s, "
+          f"mean radiance {', '.join(f'{v:.4g}' for v in img.reshape(-1, 3).mean(axis=0))} W/sr/m^2")
+    return 0
+
+
+__all__ = ["render_reference", "scene_dict", "envmap_bitmap", "require_mitsuba", "add_arguments", "run"]
