@@ -1,0 +1,901 @@
+"""`radiance view`: the frame pipeline in a glfw window, a fly/orbit camera and a live panel.
+
+The window's frame is the same `Frame` that `radiance capture` renders, at the window's
+framebuffer size; its "display" texture (or any other pass output, chosen in the panel) is drawn
+to the window with one full-screen triangle, and Dear ImGui (imgui-bundle's native glfw/opengl3
+backends) draws the panel over it. `imgui_bundle` is imported before `glfw` so that pyglfw loads
+imgui-bundle's libglfw and both talk to the same window.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import os
+import time
+from collections import deque
+from dataclasses import fields
+from datetime import datetime
+from pathlib import Path
+
+import numpy as np
+
+from .errors import UserError
+from .viewer_input import FLY, ORBIT, CameraController, CameraPath
+
+DEFAULT_WINDOW = (1280, 720)
+NO_DISPLAY = ("no display (DISPLAY and WAYLAND_DISPLAY are unset): `radiance view` needs a window; "
+              "use `radiance capture` for headless frames")
+MAX_DT = 1.0  # seconds: a longer stall (window drag, breakpoint) moves the camera as if 1 s passed
+PLOT_FRAMES = 240  # frame times kept for the rolling plot
+STATS_SIZE = (64, 36)  # point samples read back to scale a buffer view (range, exposure)
+
+
+# ------------------------------------------------------------------------------------------
+# Command line
+
+
+def add_arguments(p) -> None:
+    """The `radiance view` sub-parser: the scene, the shared render options and scripted runs."""
+    from .cli import add_render_options
+
+    p.add_argument("scene", nargs="?", default="cornell",
+                   help="built-in scene name, scene .toml, or mesh file (default: cornell)")
+    add_render_options(p)
+    # the window size unless --width/--height say otherwise (the frame follows the window)
+    p.set_defaults(width=DEFAULT_WINDOW[0], height=DEFAULT_WINDOW[1])
+    p.add_argument("--frames", type=int, default=None, metavar="N", help="quit after N frames")
+    p.add_argument("--screenshot", metavar="F.png", help="save the last frame (panel included) as PNG")
+    p.add_argument("--camera-path", metavar="F.json",
+                   help="replay a recorded camera path (P records one); with --frames N it is "
+                        "sampled at N evenly spaced times, otherwise played in real time")
+    p.add_argument("--save-dir", default=".", metavar="DIR", help="where F12 screenshots and P recordings go")
+    p.add_argument("--no-vsync", action="store_true", help="do not wait for the display's refresh")
+
+
+def run(args) -> int:
+    """`radiance view`: open the window, loop until Esc / close / --frames, print a summary line."""
+    from .cli import settings_from_args
+    from .scene import load_scene
+
+    if args.frames is not None and args.frames < 1:
+        raise UserError(f"--frames: {args.frames} is not a positive number of frames")
+    for opt, path in (("--screenshot", args.screenshot),):
+        if path is not None and not Path(path).resolve().parent.is_dir():
+            raise UserError(f"{opt} {path}: directory {Path(path).parent} does not exist")
+    if not Path(args.save_dir).is_dir():
+        raise UserError(f"--save-dir {args.save_dir}: not a directory")
+    settings = settings_from_args(args)
+    path = CameraPath.load(args.camera_path) if args.camera_path else None
+    require_display()
+    scene = load_scene(args.scene)
+    viewer = Viewer(scene, settings, vsync=not args.no_vsync, save_dir=args.save_dir)
+    try:
+        summary = viewer.run(frames=args.frames, screenshot=args.screenshot, path=path)
+    finally:
+        viewer.close()
+    print(summary.line())
+    return 0
+
+
+def require_display() -> None:
+    if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
+        raise UserError(NO_DISPLAY)
+
+
+def panel_rect(width: int, height: int) -> tuple[int, int, int, int]:
+    """Where the panel opens (x, y, w, h in window pixels, y down): a column on the left."""
+    w = int(min(380, max(220, 0.3 * width)))
+    return 8, 8, min(w, max(width - 16, 1)), max(height - 16, 1)
+
+
+# ------------------------------------------------------------------------------------------
+# Buffer views
+
+
+def view_spec(name: str, tex) -> dict:
+    """How the buffer view shows texture `name`: a mode of shaders/view_buffer.frag and its inputs.
+
+    display: as is; normals: n * 0.5 + 0.5; albedo: linear -> sRGB; gbuf_position: its linear
+    view depth (w) over the visible range; other positions: each axis over its range; one
+    channel, depth textures and integer maps: grey over their range (obscurance and weights over
+    0..1); other float colour: HDR through an automatic exposure and the frame's tone map.
+    """
+    dtype, comps = tex.dtype, tex.components
+    kind = "u" if dtype.startswith("u") else ("i" if dtype.startswith("i") else "f")
+    tokens = set(name.lower().split("_"))
+    spec = {"mode": 4, "kind": kind, "channel": 0, "mask": -1, "range": "stats"}
+    if name == "display":
+        return {**spec, "mode": 0, "range": None}
+    if getattr(tex, "depth", False) or kind != "f":
+        return spec
+    if tokens & {"obscurance", "ao", "weight", "mask"}:
+        return {**spec, "range": (0.0, 1.0)}
+    if comps == 1:
+        return spec
+    if "normal" in tokens and comps >= 3:
+        return {**spec, "mode": 1, "range": None}
+    if "albedo" in tokens:
+        return {**spec, "mode": 2, "range": None}
+    if "position" in tokens and "gbuf" in tokens and comps == 4:
+        return {**spec, "channel": 3, "mask": 3}  # w: linear view depth, 0 where nothing was drawn
+    if "position" in tokens and comps >= 3:
+        return {**spec, "mode": 5}
+    if dtype == "f1":
+        return {**spec, "mode": 0, "range": None}
+    return {**spec, "mode": 3, "range": None}
+
+
+def fit_rect(tex_size, fb_size) -> tuple[int, int, int, int]:
+    """The largest viewport with the texture's aspect, centred in the framebuffer."""
+    tw, th = tex_size
+    fw, fh = fb_size
+    if tw * fh == th * fw:
+        return 0, 0, fw, fh
+    scale = min(fw / tw, fh / th)
+    w, h = max(1, round(tw * scale)), max(1, round(th * scale))
+    return (fw - w) // 2, (fh - h) // 2, w, h
+
+
+class BufferView:
+    """Draws one of the frame's textures to the window (or any framebuffer) through view_buffer.frag."""
+
+    def __init__(self, ctx, shaders):
+        self.ctx = ctx
+        self.shaders = shaders
+        self.programs: dict[str, tuple] = {}  # sampler kind -> (Program, vao)
+        self.stats_tex = ctx.texture(STATS_SIZE, 4, dtype="f4")
+        self.stats_fbo = ctx.framebuffer([self.stats_tex])
+        self.info = ""  # what the last draw showed, for the panel
+
+    def _program(self, kind: str):
+        if kind not in self.programs:
+            defines = {"u": {"SRC_UINT": None}, "i": {"SRC_INT": None}}.get(kind, {})
+            prog = self.shaders.program(defines=defines, vertex_shader="fullscreen.vert",
+                                        fragment_shader="view_buffer.frag")
+            self.programs[kind] = (prog, self.ctx.vertex_array(prog.glo, []))
+        return self.programs[kind]
+
+    def _stats(self, prog, vao, tex, spec) -> np.ndarray:
+        """(N, 4) point samples of tex's raw values on a STATS_SIZE grid."""
+        self.stats_fbo.use()
+        self._set(prog, spec, mode=6)
+        prog.textures(src=tex)
+        vao.render(vertices=3)
+        return np.frombuffer(self.stats_fbo.read(components=4, dtype="f4"), np.float32).reshape(-1, 4)
+
+    @staticmethod
+    def _set(prog, spec, mode=None, lo=(0.0,) * 4, hi=(1.0,) * 4, exposure=1.0, tone_map=0):
+        prog.set(mode=spec["mode"] if mode is None else mode, channel=spec["channel"], mask_channel=spec["mask"],
+                 lo=tuple(float(x) for x in lo), hi=tuple(float(x) for x in hi),
+                 exposure_scale=float(exposure), tone_map=int(tone_map))
+
+    def draw(self, frame, name: str, target, fb_size, tone_map: int = 0) -> None:
+        """Show frame.tex[name] on `target` (a moderngl framebuffer) sized fb_size, letterboxed."""
+        import moderngl
+
+        tex = frame.tex[name]
+        spec = view_spec(name, tex)
+        prog, vao = self._program(spec["kind"])
+        self.ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
+        compare = tex.compare_func if getattr(tex, "depth", False) else None
+        if compare:
+            tex.compare_func = ""  # raw depth, not the PCF comparison the shadow lookups use
+        try:
+            lo, hi, exposure = (0.0,) * 4, (1.0,) * 4, 1.0
+            if spec["mode"] in (4, 5) and spec["range"] == "stats":
+                lo, hi = self._range(self._stats(prog, vao, tex, spec), spec)
+            elif spec["mode"] in (4, 5):
+                lo, hi = (spec["range"][0],) * 4, (spec["range"][1],) * 4
+            elif spec["mode"] == 3:
+                if name == "radiance" and "tonemap" in frame.passes:
+                    exposure = float(getattr(frame.passes["tonemap"], "exposure_scale", 1.0))
+                else:
+                    exposure = self._auto_exposure(self._stats(prog, vao, tex, spec))
+            x, y, w, h = fit_rect(tex.size, fb_size)
+            target.viewport = (0, 0, *fb_size)
+            target.use()
+            target.clear(0.0, 0.0, 0.0, 1.0, viewport=(0, 0, *fb_size))
+            target.viewport = (x, y, w, h)
+            target.use()
+            self._set(prog, spec, lo=lo, hi=hi, exposure=exposure, tone_map=tone_map)
+            prog.textures(src=tex)
+            vao.render(vertices=3)
+            target.viewport = (0, 0, *fb_size)
+        finally:
+            if compare:
+                tex.compare_func = compare
+        c = spec["channel"]
+        self.info = {0: "as stored", 1: "n * 0.5 + 0.5", 2: "linear -> sRGB",
+                     3: f"exposure x{exposure:.3g}, tone-mapped", 4: f"channel {'rgba'[c]}: {lo[c]:.4g} .. {hi[c]:.4g}",
+                     5: "xyz each over its range"}[spec["mode"]]
+        self.info = f"{tex.size[0]}x{tex.size[1]} {tex.components}x{tex.dtype}{' depth' if getattr(tex, 'depth', False) else ''}, {self.info}"
+
+    @staticmethod
+    def _range(samples: np.ndarray, spec) -> tuple[tuple, tuple]:
+        ok = np.all(np.isfinite(samples), axis=1)
+        if spec["mask"] >= 0:
+            ok &= samples[:, spec["mask"]] != 0
+        if not np.any(ok):
+            return (0.0,) * 4, (1.0,) * 4
+        lo, hi = samples[ok].min(axis=0), samples[ok].max(axis=0)
+        hi = np.where(hi - lo > 1e-12, hi, lo + 1.0)
+        return tuple(lo), tuple(hi)
+
+    @staticmethod
+    def _auto_exposure(samples: np.ndarray) -> float:
+        """Scale that maps the log-average luminance of the lit samples to middle grey (0.18)."""
+        lum = samples[:, :3] @ np.array([0.2126, 0.7152, 0.0722], np.float32)
+        lum = lum[np.isfinite(lum) & (lum > 0)]
+        if lum.size == 0:
+            return 1.0
+        return float(0.18 / math.exp(float(np.mean(np.log(lum)))))
+
+    def release(self) -> None:
+        for prog, vao in self.programs.values():
+            vao.release()
+            prog.release()
+        self.programs.clear()
+        self.stats_fbo.release()
+        self.stats_tex.release()
+
+
+# ------------------------------------------------------------------------------------------
+# Panel widgets for the Settings fields (only the fields that exist are shown)
+
+
+def _widget_table() -> dict:
+    from . import settings as S
+
+    tiles = tuple(getattr(S, "TILE_SIZES", (4, 8, 16)))
+    return {
+        # name: (group, kind, argument)
+        "direct": ("toggles", "bool", "direct"),
+        "indirect": ("toggles", "bool", "indirect"),
+        "ao": ("toggles", "bool", "obscurance"),
+        "edge_aa": ("toggles", "bool", "edge AA"),
+        "light_culling": ("Lights", "bool", "spot lights through per-tile lists"),
+        "dome_lights": ("Lights", "dome", (0, 256)),
+        "shadow_size": ("Lights", "choice", (256, 512, 1024, 2048)),
+        "shadow_bias": ("Lights", "float", (0.0, 8.0)),
+        "vpls": ("Indirect light (RSM + VPLs)", "int_log", (1, getattr(S, "MAX_VPLS", 4096))),
+        "rsm_size": ("Indirect light (RSM + VPLs)", "choice", (16, 32, 64, 128, 256, 512)),
+        "rsm_cache": ("Indirect light (RSM + VPLs)", "bool", "buffer pool (RSM cache)"),
+        "rsm_budget": ("Indirect light (RSM + VPLs)", "int", (1, 64)),
+        "vpl_seed": ("Indirect light (RSM + VPLs)", "int", (0, 999)),
+        "vpl_eps": ("Indirect light (RSM + VPLs)", "float_log", (0.001, 1.0)),
+        "shading": ("Block shading", "choice", tuple(getattr(S, "SHADING_MODES", ("block", "pixel")))),
+        "tile": ("Block shading", "choice", tiles),
+        "depth_threshold": ("Block shading", "float_log", (0.001, 0.2)),
+        "normal_threshold": ("Block shading", "float_log", (0.001, 1.0)),
+        "edge_threshold": ("Block shading", "float", (0.0, 0.99)),
+        "ao_samples": ("Ambient obscurance", "int", (1, 64)),
+        "ao_radius": ("Ambient obscurance", "float_log", (0.01, 5.0)),
+        "ao_alpha": ("Ambient obscurance", "float", (0.1, 8.0)),
+        "ao_strength": ("Ambient obscurance", "float", (0.0, 2.0)),
+        "ao_blur": ("Ambient obscurance", "bool", "bilateral blur"),
+        "exposure": ("Display", "exposure", (-10.0, 10.0)),
+        "tone_map": ("Display", "choice", tuple(getattr(S, "TONE_MAPS", ("aces", "reinhard", "linear")))),
+        "width": (None, None, None),  # the window decides
+        "height": (None, None, None),
+    }
+
+
+GROUP_ORDER = ("Lights", "Indirect light (RSM + VPLs)", "Block shading", "Ambient obscurance", "Display", "Other")
+
+
+# ------------------------------------------------------------------------------------------
+# GL object census (leak checks)
+
+_GL_IS = ("glIsTexture", "glIsFramebuffer", "glIsRenderbuffer", "glIsBuffer", "glIsVertexArray",
+          "glIsProgram", "glIsShader", "glIsSampler", "glIsQuery")
+
+
+def live_gl_objects(max_gap: int = 4096) -> dict[str, int]:
+    """Names alive in the current GL context, by kind (glIs* over 1, 2, ... until max_gap misses)."""
+    import glfw
+
+    out = {}
+    for fn in _GL_IS:
+        addr = glfw.get_proc_address(fn)
+        if not addr:
+            continue
+        is_alive = ctypes.CFUNCTYPE(ctypes.c_ubyte, ctypes.c_uint)(addr)
+        n, name, miss = 0, 1, 0
+        while miss < max_gap:
+            if is_alive(name):
+                n, miss = n + 1, 0
+            else:
+                miss += 1
+            name += 1
+        out[fn[4:].lower()] = n
+    return out
+
+
+# ------------------------------------------------------------------------------------------
+# The viewer
+
+
+class Summary:
+    """What a viewer run did: frames drawn and their wall-clock times (s), for the exit line."""
+
+    def __init__(self, scene: str, size, times: list[float], renderer: str, vsync: bool):
+        self.scene, self.size, self.times, self.renderer, self.vsync = scene, size, times, renderer, vsync
+
+    @property
+    def mean_fps(self) -> float | None:
+        t = self.times[1:] if len(self.times) > 1 else self.times  # the first frame compiles and fills the pool
+        return len(t) / sum(t) if t and sum(t) > 0 else None
+
+    def line(self) -> str:
+        n = len(self.times)
+        w, h = self.size
+        if not n:
+            return f"radiance view {self.scene}: no frames drawn"
+        fps = self.mean_fps
+        span = f"frames 2-{n}" if n > 1 else "frame 1"
+        return (f"radiance view {self.scene}: {w}x{h}, {n} frames, mean {fps:.2f} FPS "
+                f"({1000.0 / fps:.1f} ms/frame over {span}), {self.renderer}{'' if self.vsync else ', no vsync'}")
+
+
+class Viewer:
+    """A window that renders `scene` with the frame pipeline under a live panel.
+
+    Input arrives through the glfw callbacks (on_key, on_mouse_button, on_cursor, on_scroll,
+    on_framebuffer_size), which tests may call directly; step() draws one frame.
+    """
+
+    def __init__(self, scene, settings, *, title: str | None = None, vsync: bool = True, save_dir=".",
+                 visible: bool = True):
+        require_display()
+        from imgui_bundle import imgui  # before glfw: pyglfw then loads imgui-bundle's libglfw
+
+        import glfw
+
+        self.imgui, self.glfw = imgui, glfw
+        self.scene = scene
+        self.save_dir = Path(save_dir)
+        self.vsync = vsync
+        self.window = None
+        self.ctx = self.frame = self.bufview = None
+        self._imgui_ready = False
+        self._glfw_errors: list[str] = []
+        self._callbacks = []  # pyglfw keeps its own references too; these make the ownership plain
+        glfw.set_error_callback(self._on_glfw_error)
+        if not glfw.init():
+            raise UserError(f"cannot open a window ({self._glfw_error()}); use `radiance capture` for headless frames")
+        try:
+            self._open(settings, title or f"radiance - {scene.name}", visible)
+        except BaseException:
+            self.close()
+            raise
+
+    # -- setup -------------------------------------------------------------------------------
+    def _on_glfw_error(self, code, description) -> None:
+        text = description.decode(errors="replace") if isinstance(description, bytes) else str(description)
+        self._glfw_errors.append(f"{text} (GLFW error {code:#x})")
+
+    def _glfw_error(self) -> str:
+        return self._glfw_errors[-1] if self._glfw_errors else "unknown GLFW error"
+
+    def _open(self, settings, title: str, visible: bool) -> None:
+        glfw, imgui = self.glfw, self.imgui
+        from .context import create_context
+        from .frame import Frame
+        from .scene import DEFAULT_SUN
+
+        glfw.window_hint(glfw.CONTEXT_VERSION_MAJOR, 4)
+        glfw.window_hint(glfw.CONTEXT_VERSION_MINOR, 3)
+        glfw.window_hint(glfw.OPENGL_PROFILE, glfw.OPENGL_CORE_PROFILE)
+        glfw.window_hint(glfw.OPENGL_FORWARD_COMPAT, True)
+        glfw.window_hint(glfw.VISIBLE, bool(visible))
+        self.window = glfw.create_window(settings.width, settings.height, title, None, None)
+        if not self.window:
+            raise UserError(f"cannot create an OpenGL 4.3 core window ({self._glfw_error()}); "
+                            "use `radiance capture` for headless frames")
+        glfw.make_context_current(self.window)
+        glfw.swap_interval(1 if self.vsync else 0)
+        self.ctx = create_context(window=True)
+        self.fb_size = tuple(glfw.get_framebuffer_size(self.window))
+        self.minimised = self.fb_size[0] == 0 or self.fb_size[1] == 0
+        if not self.minimised:
+            settings = settings.with_(**self._frame_size(self.fb_size))
+        self.frame = Frame(self.ctx, self.scene, settings)
+        self.bufview = BufferView(self.ctx, self.frame.shaders)
+        self.renderer = self.ctx.info.get("GL_RENDERER", "?")
+
+        lo, hi = self.frame.gpu.bounds
+        self.controller = CameraController(self.scene.camera, (lo + hi) / 2, float(np.linalg.norm(hi - lo)) / 2)
+        self._sun_home = self.scene.sun
+        if self._sun_home is not None:
+            self._set_sun_controls(self._sun_home)
+        else:  # no sun in the scene: the sliders start from the default sun, switched off
+            self._set_sun_controls(DEFAULT_SUN)
+            self.sun_intensity = 0.0
+
+        # panel state
+        self.view = "display"
+        self.time_passes = True
+        self.pending: dict = {}
+        self.message, self.message_is_error = "", False
+        self.frame_times: deque[float] = deque(maxlen=PLOT_FRAMES)
+        self.times: list[float] = []
+        self.sim_time = 0.0
+        self._last_start = None
+        self.want_screenshot = False
+        self.recording: CameraPath | None = None
+        self._record_t = 0.0
+        self.replay: CameraPath | None = None
+        self.replay_clock = 0.0
+        self.replay_fixed: tuple[int, int] | None = None  # (frame index, frames) with --frames
+        self.last_pixels: np.ndarray | None = None
+        self.cursor = None
+        self.drag = None  # "look" / "orbit" while a button held outside the panel
+        self._key_actions = {
+            glfw.KEY_W: "forward", glfw.KEY_S: "back", glfw.KEY_A: "left", glfw.KEY_D: "right",
+            glfw.KEY_Q: "up", glfw.KEY_E: "down", glfw.KEY_LEFT_SHIFT: "fast", glfw.KEY_RIGHT_SHIFT: "fast",
+        }
+
+        # our callbacks first: imgui's backend installs its own and chains to these
+        w = self.window
+        glfw.set_key_callback(w, self.on_key)
+        glfw.set_mouse_button_callback(w, self.on_mouse_button)
+        glfw.set_cursor_pos_callback(w, self.on_cursor)
+        glfw.set_scroll_callback(w, self.on_scroll)
+        glfw.set_framebuffer_size_callback(w, self.on_framebuffer_size)
+        glfw.set_window_focus_callback(w, self.on_focus)
+        imgui.create_context()
+        self._imgui_ready = True
+        io = imgui.get_io()
+        io.set_ini_filename(None)  # no imgui.ini in the user's directory
+        imgui.style_colors_dark()
+        address = ctypes.cast(self.window, ctypes.c_void_p).value
+        if not imgui.backends.glfw_init_for_opengl(address, True):
+            raise RuntimeError("imgui glfw backend did not initialise")
+        if not imgui.backends.opengl3_init("#version 430"):
+            raise RuntimeError("imgui opengl3 backend did not initialise")
+        self._imgui_backends = True
+
+    @staticmethod
+    def _frame_size(fb_size) -> dict:
+        w, h = fb_size
+        return {"width": min(max(int(w), 16), 8192), "height": min(max(int(h), 16), 8192)}
+
+    def _set_sun_controls(self, sun) -> None:
+        d = np.asarray(sun.direction, np.float64)
+        d = d / max(np.linalg.norm(d), 1e-12)
+        e = np.asarray(sun.irradiance, np.float64)
+        peak = float(e.max()) if e.size else 0.0
+        self.sun_colour = e / peak if peak > 0 else np.ones(3)
+        self.sun_intensity = peak  # W/m^2 in the brightest channel
+        self.sun_max = max(4.0 * peak, 10.0)
+        self.sun_elevation = math.degrees(math.asin(max(-1.0, min(1.0, d[1]))))
+        self.sun_azimuth = math.degrees(math.atan2(d[2], d[0]))  # from +x toward +z
+
+    def _apply_sun(self) -> None:
+        from .scene import DirectionalLight
+
+        e, a = math.radians(self.sun_elevation), math.radians(self.sun_azimuth)
+        d = np.array([math.cos(e) * math.cos(a), math.sin(e), math.cos(e) * math.sin(a)])
+        self.frame.scene.sun = DirectionalLight(d, self.sun_colour * self.sun_intensity)
+
+    @property
+    def settings(self):
+        return self.frame.settings
+
+    def request(self, **changes) -> None:
+        """Ask for new settings values; they are validated and take effect on the next frame."""
+        self.pending.update(changes)
+
+    def _apply_pending(self) -> None:
+        if not self.pending:
+            return
+        changes, self.pending = self.pending, {}
+        try:
+            new = self.settings.with_(**changes)
+        except UserError as exc:
+            self._say(str(exc), error=True)
+            return
+        if new != self.settings:
+            self.frame.update(new)
+
+    def _say(self, text: str, error: bool = False) -> None:
+        self.message, self.message_is_error = text, error
+        if error:
+            print(f"radiance view: {text}")
+
+    # -- input -------------------------------------------------------------------------------
+    def _ui_wants(self, what: str) -> bool:
+        if not self._imgui_ready:
+            return False
+        io = self.imgui.get_io()
+        return bool(io.want_capture_keyboard if what == "keyboard" else io.want_capture_mouse)
+
+    def on_key(self, window, key, scancode, action, mods) -> None:
+        glfw = self.glfw
+        if action == glfw.RELEASE:
+            if key in self._key_actions:
+                self.controller.release(self._key_actions[key])
+            return
+        if action != glfw.PRESS or self._ui_wants("keyboard"):
+            return
+        if key == glfw.KEY_ESCAPE:
+            glfw.set_window_should_close(self.window, True)
+        elif key == glfw.KEY_TAB:
+            self.controller.toggle_mode()
+            self.drag = None
+        elif key == glfw.KEY_R:
+            self.controller.reset()
+        elif key == glfw.KEY_P:
+            self.toggle_recording()
+        elif key == glfw.KEY_F12:
+            self.want_screenshot = True
+        elif key in self._key_actions:
+            self.controller.press(self._key_actions[key])
+
+    def on_mouse_button(self, window, button, action, mods) -> None:
+        glfw = self.glfw
+        if action == glfw.RELEASE:
+            self.drag = None
+            return
+        if self._ui_wants("mouse"):
+            return
+        if button == glfw.MOUSE_BUTTON_RIGHT and self.controller.mode == FLY:
+            self.drag = "look"
+        elif button == glfw.MOUSE_BUTTON_LEFT and self.controller.mode == ORBIT:
+            self.drag = "orbit"
+        self.cursor = None
+
+    def on_cursor(self, window, x, y) -> None:
+        if self.cursor is not None and self.drag is not None:
+            dx, dy = x - self.cursor[0], y - self.cursor[1]
+            if self.drag == "look":
+                self.controller.look(dx, dy)
+            else:
+                self.controller.orbit(dx, dy)
+        self.cursor = (x, y)
+
+    def on_scroll(self, window, dx, dy) -> None:
+        if not self._ui_wants("mouse"):
+            self.controller.scroll(dy)
+
+    def on_focus(self, window, focused) -> None:
+        if not focused:
+            self.controller.release_all()  # a key released in another window never reaches us
+            self.drag = None
+
+    def on_framebuffer_size(self, window, width, height) -> None:
+        self.handle_resize(width, height)
+
+    def handle_resize(self, width: int, height: int) -> None:
+        """A new framebuffer size; 0 in either (minimised) keeps the targets and pauses drawing."""
+        self.fb_size = (int(width), int(height))
+        self.minimised = self.fb_size[0] <= 0 or self.fb_size[1] <= 0
+        if not self.minimised:
+            self.request(**self._frame_size(self.fb_size))
+
+    # -- actions -----------------------------------------------------------------------------
+    def _stamp(self) -> str:
+        return datetime.now().strftime("%Y%m%d-%H%M%S")
+
+    def toggle_recording(self) -> Path | None:
+        """P: start recording the camera path, or stop and save it; returns the file when saved."""
+        if self.recording is None:
+            self.recording = CameraPath(scene=self.scene.name)
+            self._record_t = 0.0
+            self._say("recording camera path (P stops)")
+            return None
+        path, self.recording = self.recording, None
+        if len(path) == 0:
+            self._say("camera path empty: nothing saved")
+            return None
+        out = self.save_dir / f"camera-path-{self.scene.name}-{self._stamp()}.json"
+        path.save(out)
+        self._say(f"saved {out} ({len(path)} poses, {path.duration:.1f} s)")
+        return out
+
+    def read_screen(self) -> np.ndarray:
+        """The window's back buffer as (H, W, 3) uint8, top row first."""
+        w, h = self.fb_size
+        data = self.ctx.screen.read(viewport=(0, 0, w, h), components=3, alignment=1)
+        return np.frombuffer(data, np.uint8).reshape(h, w, 3)[::-1].copy()
+
+    def _camera(self, dt: float):
+        if self.replay is not None:
+            if self.replay_fixed is not None:
+                i, n = self.replay_fixed
+                t = self.replay.duration * (i / (n - 1) if n > 1 else 1.0)
+            else:
+                t = self.replay_clock
+                self.replay_clock += dt
+            cam = self.replay.at(t)
+            self.controller.set_pose(cam.position, cam.target)
+            return cam
+        self.controller.update(dt)
+        return self.controller.camera()
+
+    # -- one frame ---------------------------------------------------------------------------
+    def step(self, dt: float | None = None, capture: bool = False) -> bool:
+        """Poll input and draw one frame with the panel; False when nothing was drawn (minimised
+        or closing). dt: seconds to advance the camera (default: the wall time since the last step)."""
+        glfw = self.glfw
+        start = time.perf_counter()
+        glfw.poll_events()
+        if dt is None:
+            dt = 0.0 if self._last_start is None else min(start - self._last_start, MAX_DT)
+        self._last_start = start
+        if glfw.window_should_close(self.window):
+            return False
+        if self.minimised:
+            self.controller.release_all()
+            glfw.wait_events_timeout(0.05)
+            return False
+        self._apply_pending()
+        cam = self._camera(dt)
+        self.sim_time += dt
+        self.frame.timing = self.time_passes
+        self.frame.render(camera=cam, time_s=self.sim_time)
+        if self.view not in self.frame.tex:
+            self.view = "display"
+        tone_map = self._tone_map_index()
+        self.bufview.draw(self.frame, self.view, self.ctx.screen, self.fb_size, tone_map)
+        self._draw_panel()
+        if self.want_screenshot:
+            self.want_screenshot = False
+            self._save_screenshot(self.save_dir / f"radiance-{self.scene.name}-{self._stamp()}.png")
+        if capture:
+            self.last_pixels = self.read_screen()
+        glfw.swap_buffers(self.window)
+        if self.recording is not None:
+            self._record_t += dt
+            self.recording.add(self._record_t, cam)
+        took = time.perf_counter() - start
+        self.frame_times.append(took)
+        self.times.append(took)
+        return True
+
+    def _tone_map_index(self) -> int:
+        from . import settings as S
+
+        maps = tuple(getattr(S, "TONE_MAPS", ("aces", "reinhard", "linear")))
+        tm = getattr(self.settings, "tone_map", "aces")
+        return maps.index(tm) if tm in maps else 0
+
+    def _save_screenshot(self, path) -> None:
+        from .images import write_png
+
+        write_png(path, self.read_screen())
+        self._say(f"saved {path}")
+
+    def run(self, frames: int | None = None, screenshot=None, path: CameraPath | None = None) -> Summary:
+        """Loop until the window closes, Esc, `frames` frames, or the end of a real-time replay."""
+        from .images import write_png
+
+        self.replay = path
+        drawn = 0
+        while frames is None or drawn < frames:
+            if path is not None and frames is not None:
+                self.replay_fixed = (drawn, frames)
+            last = frames is not None and drawn == frames - 1
+            capture = screenshot is not None and (frames is None or last)
+            if self.step(capture=capture):
+                drawn += 1
+            elif self.glfw.window_should_close(self.window):
+                break
+            if path is not None and frames is None and self.replay_clock > path.duration:
+                break
+        if self.recording is not None:
+            self.toggle_recording()
+        if screenshot is not None:
+            if self.last_pixels is None:
+                raise UserError(f"--screenshot {screenshot}: no frame was drawn")
+            write_png(screenshot, self.last_pixels)
+        return Summary(self.scene.name, self.fb_size, self.times, self.renderer, self.vsync)
+
+    # -- the panel ---------------------------------------------------------------------------
+    def _draw_panel(self) -> None:
+        imgui = self.imgui
+        imgui.backends.opengl3_new_frame()
+        imgui.backends.glfw_new_frame()
+        imgui.new_frame()
+        x, y, w, h = panel_rect(*self.fb_size)
+        imgui.set_next_window_pos((x, y), imgui.Cond_.first_use_ever)
+        imgui.set_next_window_size((w, h), imgui.Cond_.first_use_ever)
+        imgui.begin("radiance")
+        try:
+            self._panel_contents()
+        finally:
+            imgui.end()
+        imgui.render()
+        imgui.backends.opengl3_render_draw_data(imgui.get_draw_data())
+
+    def _panel_contents(self) -> None:
+        imgui = self.imgui
+        s = self.settings
+        names = {f.name for f in fields(s)}
+        table = _widget_table()
+
+        # performance
+        ft = np.asarray(self.frame_times, np.float32) * 1000.0
+        recent = ft[-30:]
+        fps = 1000.0 / float(recent.mean()) if recent.size and recent.mean() > 0 else 0.0
+        imgui.text(f"{fps:.1f} FPS   {float(recent.mean()) if recent.size else 0.0:.1f} ms/frame")
+        if ft.size:
+            imgui.plot_lines("##frame_time", ft, overlay_text=f"frame time (ms), max {ft.max():.0f}",
+                             scale_min=0.0, scale_max=float(ft.max()) * 1.1, graph_size=(-1, 50))
+        fw, fh = self.settings.width, self.settings.height
+        imgui.text(f"{fw}x{fh}  RSMs rendered: {self.frame.counters.get('rsm_rendered', 0)}")
+        imgui.text_disabled(self.renderer)
+
+        # camera and actions
+        c = self.controller
+        mode = "orbit (left drag, scroll zooms)" if c.mode == ORBIT else "fly (WASD QE, right drag, scroll)"
+        imgui.text(f"camera: {mode}")
+        p = c.position
+        imgui.text(f"  at ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f})  speed {c.speed:.2g} m/s")
+        if imgui.button("Fly/Orbit (Tab)"):
+            c.toggle_mode()
+        imgui.same_line()
+        if imgui.button("Reset (R)"):
+            c.reset()
+        if imgui.button("Screenshot (F12)"):
+            self.want_screenshot = True
+        imgui.same_line()
+        if imgui.button("Stop recording (P)" if self.recording is not None else "Record path (P)"):
+            self.toggle_recording()
+        if self.replay is not None:
+            imgui.text(f"replaying a path of {self.replay.duration:.1f} s")
+
+        # toggles
+        toggles = [n for n in names if table.get(n, (None,))[0] == "toggles"]
+        for i, n in enumerate(n for n in table if n in toggles):
+            if i:
+                imgui.same_line()
+            changed, v = imgui.checkbox(table[n][2], bool(getattr(s, n)))
+            if changed:
+                self.request(**{n: v})
+
+        # buffer view
+        items = ["display"] + sorted(k for k in self.frame.tex if k != "display")
+        idx = items.index(self.view) if self.view in items else 0
+        changed, idx = imgui.combo("buffer", idx, items)
+        if changed:
+            self.view = items[idx]
+        if self.view != "display":
+            imgui.text_disabled(self.bufview.info)
+
+        # per-pass timings
+        if imgui.collapsing_header("Pass timings", imgui.TreeNodeFlags_.default_open):
+            _, self.time_passes = imgui.checkbox("time each pass (fences with glFinish)", self.time_passes)
+            t = self.frame.timings
+            total = sum(t.values())
+            if t and imgui.begin_table("passes", 3, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_fixed_fit):
+                imgui.table_setup_column("pass")
+                imgui.table_setup_column("ms")
+                imgui.table_setup_column("share", imgui.TableColumnFlags_.width_stretch)
+                imgui.table_headers_row()
+                for name, sec in t.items():
+                    imgui.table_next_row()
+                    imgui.table_next_column()
+                    imgui.text(name)
+                    imgui.table_next_column()
+                    imgui.text(f"{sec * 1000:.2f}")
+                    imgui.table_next_column()
+                    imgui.progress_bar(sec / total if total > 0 else 0.0, (-1, 0), "")
+                imgui.table_next_row()
+                imgui.table_next_column()
+                imgui.text("total")
+                imgui.table_next_column()
+                imgui.text(f"{total * 1000:.2f}")
+                imgui.end_table()
+
+        # settings by group; fields the table does not know go under Other
+        groups: dict[str, list[str]] = {}
+        for f in fields(s):
+            group = table.get(f.name, ("Other",))[0]
+            if group is None or group == "toggles":
+                continue
+            groups.setdefault(group, []).append(f.name)
+        for group in GROUP_ORDER:
+            if group not in groups and group != "Lights":
+                continue
+            if not imgui.collapsing_header(group):
+                continue
+            if group == "Lights":
+                self._sun_widgets()
+            for n in groups.get(group, []):
+                kind, arg = table.get(n, (None, None, None))[1:] if n in table else (None, None)
+                self._field_widget(n, getattr(s, n), kind, arg)
+
+        if self.message:
+            colour = (1.0, 0.45, 0.4, 1.0) if self.message_is_error else (0.6, 0.9, 0.6, 1.0)
+            imgui.push_text_wrap_pos(0.0)
+            imgui.text_colored(colour, self.message)
+            imgui.pop_text_wrap_pos()
+
+    def _sun_widgets(self) -> None:
+        imgui = self.imgui
+        a = imgui.slider_float("sun azimuth (deg)", self.sun_azimuth, -180.0, 180.0, "%.1f")
+        e = imgui.slider_float("sun elevation (deg)", self.sun_elevation, 0.0, 90.0, "%.1f")
+        i = imgui.slider_float("sun W/m^2 (peak)", self.sun_intensity, 0.0, self.sun_max, "%.2f")
+        if a[0] or e[0] or i[0]:
+            self.sun_azimuth, self.sun_elevation, self.sun_intensity = a[1], e[1], i[1]
+            self._apply_sun()
+        if imgui.button("reset sun"):
+            self.frame.scene.sun = self._sun_home
+            if self._sun_home is not None:
+                self._set_sun_controls(self._sun_home)
+
+    def _field_widget(self, name: str, value, kind, arg) -> None:
+        imgui = self.imgui
+        label = name.replace("_", " ")
+        new = value
+        if kind == "bool":
+            changed, new = imgui.checkbox(arg, bool(value))
+        elif kind == "choice":
+            opts = list(arg)
+            if value not in opts:
+                opts.append(value)
+            changed, i = imgui.combo(label, opts.index(value), [str(o) for o in opts])
+            new = opts[i]
+        elif kind == "dome":
+            sky = self.scene.sky
+            shown = value if value is not None else (sky.dome_lights if sky is not None else 0)
+            changed, new = imgui.slider_int("dome lights K", int(shown), arg[0], arg[1])
+        elif kind in ("int", "int_log"):
+            flags = imgui.SliderFlags_.logarithmic if kind == "int_log" else 0
+            changed, new = imgui.slider_int(label, int(value), arg[0], arg[1], "%d", flags)
+        elif kind in ("float", "float_log"):
+            flags = imgui.SliderFlags_.logarithmic if kind == "float_log" else 0
+            changed, new = imgui.slider_float(label, float(value), arg[0], arg[1], "%.4g", flags)
+        elif kind == "exposure":
+            auto = value is None
+            changed_auto, auto = imgui.checkbox("auto exposure", auto)
+            current = value
+            if current is None:  # show (and start from) the EV the automatic exposure chose
+                scale = float(getattr(self.frame.passes.get("tonemap"), "exposure_scale", 1.0))
+                current = math.log2(scale) if scale > 0 else 0.0
+            imgui.same_line()
+            changed_ev, ev = imgui.slider_float("EV", float(current), arg[0], arg[1], "%.2f")
+            changed = changed_auto or changed_ev
+            new = None if auto and not changed_ev else float(ev)
+        else:  # a field the panel does not know yet: a plain widget for its type
+            if isinstance(value, bool):
+                changed, new = imgui.checkbox(label, value)
+            elif isinstance(value, int):
+                changed, new = imgui.input_int(label, value)
+            elif isinstance(value, float):
+                changed, new = imgui.input_float(label, value, 0.0, 0.0, "%.4g")
+            elif isinstance(value, str):
+                changed, new = imgui.input_text(label, value, imgui.InputTextFlags_.enter_returns_true)
+            else:
+                imgui.text(f"{label}: {value!r}")
+                changed = False
+        if changed and new != value:
+            self.request(**{name: new})
+
+    # -- teardown ----------------------------------------------------------------------------
+    def close(self) -> None:
+        """Release everything in reverse order of creation; safe after a failed start."""
+        glfw = self.glfw
+        if self._imgui_ready:
+            if getattr(self, "_imgui_backends", False):
+                self.imgui.backends.opengl3_shutdown()
+                self.imgui.backends.glfw_shutdown()
+                self._imgui_backends = False
+            self.imgui.destroy_context()
+            self._imgui_ready = False
+        if self.bufview is not None:
+            self.bufview.release()
+            self.bufview = None
+        if self.frame is not None:
+            self.frame.release()
+            self.frame = None
+        if self.ctx is not None:
+            self.ctx.release()
+            self.ctx = None
+        if self.window is not None:
+            glfw.destroy_window(self.window)
+            self.window = None
+        glfw.terminate()
+

@@ -1,0 +1,491 @@
+"""`radiance view`: camera control (no GL), and under Xvfb the window, panel, input and resizes.
+
+The window tests run in child processes: a glfw window makes its own GL context current, and the
+session's EGL context (conftest `ctx`) must stay the current one in this process. The child
+`python tests/test_viewer.py worker SCENE DIR` drives one Viewer through its input handlers and
+prints what it measured as JSON; the tests below assert on that.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from app.errors import UserError  # noqa: E402
+from app.scene import Camera  # noqa: E402
+from app.viewer_input import FLY, ORBIT, CameraController, CameraPath  # noqa: E402
+
+SCENE = """\
+name = "viewer_test"
+[camera]
+position = [0.0, 1.2, 3.0]
+target = [0.0, 0.4, 0.0]
+fov_y = 45.0
+[[mesh]]
+primitive = "plane"
+size = [4.0, 4.0]
+albedo = [0.7, 0.7, 0.7]
+[[mesh]]
+primitive = "box"
+size = [0.8, 0.8, 0.8]
+translate = [0.0, 0.4, 0.0]
+albedo = [0.8, 0.3, 0.2]
+[sun]
+direction = [0.4, 1.0, 0.3]
+irradiance = [3.0, 3.0, 3.0]
+[sky]
+radiance = [0.1, 0.12, 0.15]
+dome_lights = 4
+"""
+
+
+# ------------------------------------------------------------------------------------------
+# The camera controller, without a window
+
+
+def _controller():
+    home = Camera(np.array([0.0, 1.0, 5.0]), np.array([0.0, 1.0, 0.0]), np.array([0.0, 1.0, 0.0]), 40.0)
+    return CameraController(home, pivot=[0.0, 1.0, 0.0], scene_radius=2.0, speed=1.5)
+
+
+def test_w_moves_forward_by_speed_times_dt():
+    c = _controller()
+    c.press("forward")
+    c.update(0.2)
+    np.testing.assert_allclose(c.position, [0.0, 1.0, 5.0 - 1.5 * 0.2], atol=1e-12)
+    c.release("forward")
+    c.update(0.2)
+    np.testing.assert_allclose(c.position, [0.0, 1.0, 5.0 - 1.5 * 0.2], atol=1e-12)
+
+
+@pytest.mark.parametrize("action, delta", [
+    ("back", [0, 0, 1]), ("left", [-1, 0, 0]), ("right", [1, 0, 0]), ("up", [0, 1, 0]), ("down", [0, -1, 0]),
+])
+def test_each_move_key_goes_its_way(action, delta):
+    c = _controller()
+    c.press(action)
+    c.update(0.5)
+    np.testing.assert_allclose(c.position - [0.0, 1.0, 5.0], np.array(delta) * 1.5 * 0.5, atol=1e-12)
+
+
+def test_shift_is_faster_and_diagonals_are_not():
+    c = _controller()
+    c.press("forward")
+    c.press("fast")
+    c.update(0.1)
+    assert np.linalg.norm(c.position - [0.0, 1.0, 5.0]) == pytest.approx(1.5 * 4 * 0.1)
+    c = _controller()
+    c.press("forward")
+    c.press("right")
+    c.update(0.1)
+    assert np.linalg.norm(c.position - [0.0, 1.0, 5.0]) == pytest.approx(1.5 * 0.1)
+
+
+def test_movement_is_frame_rate_independent():
+    a, b = _controller(), _controller()
+    for c in (a, b):
+        c.look(37.0, -12.0)  # an oblique view so every axis moves
+        for act in ("forward", "left", "up", "fast"):
+            c.press(act)
+    a.update(0.01)
+    a.update(0.01)
+    b.update(0.02)
+    np.testing.assert_allclose(a.position, b.position, atol=1e-12)
+    assert not np.allclose(a.position, [0.0, 1.0, 5.0])
+    many = _controller()
+    for act in ("forward", "left"):
+        many.press(act)
+    for _ in range(100):
+        many.update(0.001)
+    one = _controller()
+    for act in ("forward", "left"):
+        one.press(act)
+    one.update(0.1)
+    np.testing.assert_allclose(many.position, one.position, atol=1e-9)
+
+
+def test_mouse_look_turns_right_and_up_and_stops_at_the_pole():
+    c = _controller()
+    f0, r0 = c.forward.copy(), c.right.copy()
+    c.look(100.0, 0.0)  # mouse right: turn right
+    assert math.acos(np.clip(np.dot(f0, c.forward), -1, 1)) == pytest.approx(100 * c.look_sensitivity)
+    assert np.dot(c.forward, r0) > 0
+    np.testing.assert_allclose(c.position, [0.0, 1.0, 5.0])
+    c = _controller()
+    c.look(0.0, -50.0)  # mouse up (y decreases): look up
+    assert c.pitch() == pytest.approx(50 * c.look_sensitivity)
+    c.look(0.0, -100000.0)
+    assert c.pitch() == pytest.approx(math.radians(89.0))
+    assert np.isfinite(c.forward).all()
+
+
+def test_orbit_turns_about_the_pivot_and_keeps_looking_at_it():
+    c = _controller()
+    assert c.toggle_mode() == ORBIT
+    pivot = np.array([0.0, 1.0, 0.0])
+    d0 = np.linalg.norm(c.position - pivot)
+    c.orbit(50.0, 0.0)
+    assert np.linalg.norm(c.position - pivot) == pytest.approx(d0)
+    yaw = math.atan2(c.position[0], c.position[2])
+    assert abs(yaw) == pytest.approx(50 * c.orbit_sensitivity)
+    np.testing.assert_allclose(c.forward, (pivot - c.position) / d0, atol=1e-12)
+    c.orbit(0.0, 40.0)  # drag down: the camera rises over the pivot
+    assert c.position[1] > 1.0
+    assert np.linalg.norm(c.position - pivot) == pytest.approx(d0)
+    np.testing.assert_allclose(c.forward, (pivot - c.position) / d0, atol=1e-9)
+    c.scroll(1.0)  # zoom toward the pivot
+    assert np.linalg.norm(c.position - pivot) == pytest.approx(d0 * 0.9)
+    c.press("forward")
+    before = c.position.copy()
+    c.update(1.0)  # keys do not fly in orbit mode
+    np.testing.assert_allclose(c.position, before)
+
+
+def test_scroll_scales_fly_speed_tab_toggles_r_resets():
+    c = _controller()
+    c.scroll(2.0)
+    assert c.speed == pytest.approx(1.5 * 1.25 ** 2)
+    c.scroll(-1e6)
+    assert c.speed > 0
+    assert c.toggle_mode() == ORBIT and c.toggle_mode() == FLY
+    c.press("forward")
+    c.update(1.0)
+    c.look(300.0, 80.0)
+    c.reset()
+    np.testing.assert_allclose(c.position, [0.0, 1.0, 5.0])
+    np.testing.assert_allclose(c.forward, [0.0, 0.0, -1.0], atol=1e-15)
+    assert c.speed == 1.5
+    cam = c.camera()
+    np.testing.assert_allclose(cam.target, [0.0, 1.0, 0.0], atol=1e-12)
+    assert cam.fov_y == 40.0
+
+
+def test_camera_path_round_trip_and_interpolation(tmp_path):
+    p = CameraPath(scene="x")
+    p.add(10.0, Camera(np.array([0.0, 0, 0]), np.array([0.0, 0, -1]), np.array([0.0, 1, 0]), 50.0))
+    p.add(12.0, Camera(np.array([2.0, 0, 0]), np.array([2.0, 0, -1]), np.array([0.0, 1, 0]), 50.0))
+    f = tmp_path / "path.json"
+    p.save(f)
+    q = CameraPath.load(f)
+    assert len(q) == 2 and q.duration == pytest.approx(2.0) and q.fov_y == 50.0
+    np.testing.assert_allclose(q.at(0.5).position, [0.5, 0, 0])
+    np.testing.assert_allclose(q.at(99).position, [2.0, 0, 0])
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"samples": [{"t": 0, "position": [0, 0], "target": [0, 0, 1]}]}))
+    with pytest.raises(UserError, match=r"bad.json: samples\[0\].position"):
+        CameraPath.load(bad)
+    bad.write_text("{")
+    with pytest.raises(UserError, match="not a JSON camera path"):
+        CameraPath.load(bad)
+
+
+# ------------------------------------------------------------------------------------------
+# No display
+
+
+def test_no_display_says_so_and_exits_2(monkeypatch, capsys, tmp_path):
+    from app.cli import main
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    scene = tmp_path / "s.toml"
+    scene.write_text(SCENE)
+    assert main(["view", str(scene), "--frames", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert "no display" in err[0] and "radiance capture" in err[0]
+
+
+# ------------------------------------------------------------------------------------------
+# Under Xvfb
+
+
+@pytest.fixture(scope="session")
+def xdisplay():
+    """A private Xvfb server for the session; its DISPLAY string."""
+    if shutil.which("Xvfb") is None:
+        pytest.skip("Xvfb is not installed (apt-get install xvfb)")
+    for n in range(99, 160):
+        if Path(f"/tmp/.X{n}-lock").exists() or Path(f"/tmp/.X11-unix/X{n}").exists():
+            continue
+        proc = subprocess.Popen(["Xvfb", f":{n}", "-screen", "0", "1600x1000x24", "-nolisten", "tcp"],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        deadline = time.monotonic() + 15
+        while time.monotonic() < deadline and proc.poll() is None and not Path(f"/tmp/.X11-unix/X{n}").exists():
+            time.sleep(0.05)
+        if proc.poll() is None and Path(f"/tmp/.X11-unix/X{n}").exists():
+            try:
+                yield f":{n}"
+            finally:
+                proc.terminate()
+                proc.wait(10)
+            return
+        proc.kill()
+        proc.wait()
+    pytest.skip("no free X display number for Xvfb")
+
+
+def _env(display: str) -> dict:
+    env = {k: v for k, v in os.environ.items() if k != "WAYLAND_DISPLAY"}
+    env["DISPLAY"] = display
+    return env
+
+
+def _radiance(args, display, cwd, timeout=120) -> subprocess.CompletedProcess:
+    r = subprocess.run([sys.executable, "-m", "app", *args], cwd=cwd, env={**_env(display), "PYTHONPATH": str(ROOT)},
+                       capture_output=True, text=True, timeout=timeout)
+    return r
+
+
+def test_view_screenshot_matches_capture_outside_the_panel(xdisplay, tmp_path):
+    from PIL import Image
+
+    from app.viewer import panel_rect
+
+    cornell = ROOT / "scenes" / "cornell.toml"
+    if cornell.is_file():
+        scene = "cornell"
+    else:  # the built-in scenes are generated by tools/; fall back to a scene of our own
+        scene = str(tmp_path / "scene.toml")
+        Path(scene).write_text(SCENE)
+    w, h = 400, 240
+    size = ["--width", str(w), "--height", str(h)]
+    shot, ref = tmp_path / "s.png", tmp_path / "capture.png"
+    r = _radiance(["view", scene, "--frames", "20", "--screenshot", str(shot), "--no-vsync", *size], xdisplay, tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "20 frames" in r.stdout and "FPS" in r.stdout
+    r = _radiance(["capture", scene, "--out", str(ref), *size], xdisplay, tmp_path)
+    assert r.returncode == 0, r.stderr
+    img = np.asarray(Image.open(shot).convert("RGB"), np.int16)
+    cap = np.asarray(Image.open(ref).convert("RGB"), np.int16)
+    assert img.shape == (h, w, 3)
+    px, py, pw, ph = panel_rect(w, h)
+    scene_part = np.abs(img[:, px + pw + 2:] - cap[:, px + pw + 2:]).max(axis=2)
+    panel_part = np.abs(img[py:py + ph, px:px + pw] - cap[py:py + ph, px:px + pw]).max(axis=2)
+    if not (np.mean(scene_part > 3) < 0.002 and np.mean(panel_part > 8) > 0.5):
+        from conftest import save_failure
+
+        save_failure("viewer_screenshot", viewer=img.astype(np.uint8), capture=cap.astype(np.uint8),
+                     error=(np.abs(img - cap) * 8).clip(0, 255).astype(np.uint8))
+    assert np.mean(scene_part > 3) < 0.002, f"scene region differs from the capture: max {scene_part.max()}"
+    assert np.mean(panel_part > 8) > 0.5, "the panel region looks like the capture: no UI drawn"
+
+
+@pytest.fixture(scope="session")
+def worker(xdisplay, tmp_path_factory):
+    """Run the input/resize/buffer-view scenario once in a child process; its measurements."""
+    d = tmp_path_factory.mktemp("viewer")
+    scene = d / "scene.toml"
+    scene.write_text(SCENE)
+    r = subprocess.run([sys.executable, __file__, "worker", str(scene), str(d)], cwd=d, env=_env(xdisplay),
+                       capture_output=True, text=True, timeout=180)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def test_window_keys_and_mouse_move_the_camera(worker):
+    np.testing.assert_allclose(worker["w_moved"], worker["w_expected"], atol=1e-9)
+    assert np.linalg.norm(worker["w_expected"]) > 0
+    assert worker["still_after_release"] < 1e-12
+    assert worker["look_angle"] == pytest.approx(20 * CameraController.look_sensitivity)
+    assert worker["look_turned_right"]
+    assert worker["mode_after_tab"] == ORBIT
+    assert worker["orbit_dist"][1] == pytest.approx(worker["orbit_dist"][0])
+    assert worker["orbit_moved"] > 1e-3
+    assert worker["zoom_dist"] == pytest.approx(worker["orbit_dist"][0] * 0.9)
+    assert worker["reset_error"] < 1e-12
+    assert worker["mode_after_second_tab"] == FLY
+    assert worker["esc_closes"]
+
+
+def test_panel_settings_are_the_settings_dataclass(worker):
+    assert worker["settings_type"] == "Settings"
+    assert worker["vpls_after_request"] == 64
+    assert "vpls" in worker["bad_setting_message"] and worker["vpls_after_bad_request"] == 64
+
+
+def test_every_buffer_can_be_viewed(worker):
+    views = worker["views"]
+    for name in ("display", "gbuf_position", "gbuf_normal", "gbuf_albedo", "e_direct", "radiance", "shadow_atlas"):
+        assert name in views
+    for name, v in views.items():
+        assert v["shape"] == [270, 480, 3], name
+        assert v["error"] is None, f"{name}: {v['error']}"
+    for name in ("gbuf_position", "gbuf_normal", "gbuf_albedo", "e_direct", "radiance"):
+        assert views[name]["std"] > 5, f"{name} shows a flat image"
+    assert views["gbuf_normal"]["mean"] != pytest.approx(views["gbuf_albedo"]["mean"])
+
+
+def test_resize_to_zero_and_back_keeps_gl_objects(worker):
+    assert worker["drew_minimised"] is False
+    assert worker["size_after_resize"] == [300, 200]
+    assert worker["size_after_restore"] == [480, 270]
+    assert worker["census_after"] == worker["census_before"]
+    assert sum(worker["census_before"].values()) > 10
+    assert worker["dropped_unreleased"] == 0
+
+
+def test_p_records_a_path_and_camera_path_replays_it(worker):
+    assert worker["recorded_poses"] == 3
+    assert worker["recorded_file_loads"]
+    assert worker["replay_end_error"] < 1e-9
+    assert worker["screenshot_saved"]
+
+
+# ------------------------------------------------------------------------------------------
+# The child process
+
+
+def _worker(scene_path: str, out_dir: str) -> dict:
+    import gc
+
+    from app.scene import load_scene
+    from app.settings import Settings
+    from app.viewer import Viewer, live_gl_objects
+
+    res: dict = {}
+    settings = Settings(width=480, height=270, vpls=32, rsm_size=32, shadow_size=256)
+    v = Viewer(load_scene(scene_path), settings, save_dir=out_dir, vsync=False)
+    try:
+        g, win, c = v.glfw, v.window, v.controller
+        v.ctx.gc_mode = "context_gc"  # a GL object dropped without release() lands in ctx.objects
+        # keep the pointer off the panel so imgui does not claim the mouse
+        g.set_cursor_pos(win, 470, 260)
+        v.step(dt=0.0)
+        v.step(dt=0.0)
+
+        # W: forward by speed x dt
+        p0, f0, r0 = c.position.copy(), c.forward.copy(), c.right.copy()
+        v.on_key(win, g.KEY_W, 0, g.PRESS, 0)
+        v.step(dt=0.1)
+        v.on_key(win, g.KEY_W, 0, g.RELEASE, 0)
+        res["w_moved"] = (c.position - p0).tolist()
+        res["w_expected"] = (f0 * c.speed * 0.1).tolist()
+        p1 = c.position.copy()
+        v.step(dt=0.1)
+        res["still_after_release"] = float(np.linalg.norm(c.position - p1))
+
+        # right drag: mouse look
+        v.on_mouse_button(win, g.MOUSE_BUTTON_RIGHT, g.PRESS, 0)
+        v.on_cursor(win, 400.0, 200.0)
+        v.on_cursor(win, 420.0, 200.0)
+        v.on_mouse_button(win, g.MOUSE_BUTTON_RIGHT, g.RELEASE, 0)
+        flat = [np.array([f[0], 0.0, f[2]]) / np.hypot(f[0], f[2]) for f in (f0, c.forward)]
+        res["look_angle"] = float(math.acos(np.clip(np.dot(*flat), -1, 1)))  # yaw, about +Y
+        res["look_turned_right"] = bool(np.dot(c.forward, r0) > 0)
+
+        # Tab: orbit mode; left drag orbits the pivot; scroll zooms
+        v.on_key(win, g.KEY_TAB, 0, g.PRESS, 0)
+        res["mode_after_tab"] = c.mode
+        d0 = float(np.linalg.norm(c.position - c.pivot))
+        q0 = c.position.copy()
+        v.on_mouse_button(win, g.MOUSE_BUTTON_LEFT, g.PRESS, 0)
+        v.on_cursor(win, 400.0, 200.0)
+        v.on_cursor(win, 430.0, 190.0)
+        v.on_mouse_button(win, g.MOUSE_BUTTON_LEFT, g.RELEASE, 0)
+        res["orbit_dist"] = [d0, float(np.linalg.norm(c.position - c.pivot))]
+        res["orbit_moved"] = float(np.linalg.norm(c.position - q0))
+        v.on_scroll(win, 0.0, 1.0)
+        res["zoom_dist"] = float(np.linalg.norm(c.position - c.pivot))
+        v.step(dt=0.05)
+
+        # R: back to the scene camera; Tab again: fly
+        v.on_key(win, g.KEY_R, 0, g.PRESS, 0)
+        home = v.scene.camera
+        hf = (home.target - home.position) / np.linalg.norm(home.target - home.position)
+        res["reset_error"] = float(np.linalg.norm(c.position - home.position) + np.linalg.norm(c.forward - hf))
+        v.on_key(win, g.KEY_TAB, 0, g.PRESS, 0)
+        res["mode_after_second_tab"] = c.mode
+
+        # settings from the panel: validated, applied on the next frame, the same dataclass
+        v.request(vpls=64)
+        v.step()
+        res["settings_type"] = type(v.settings).__name__
+        res["vpls_after_request"] = v.settings.vpls
+        v.request(vpls=0)
+        v.step()
+        res["bad_setting_message"] = v.message
+        res["vpls_after_bad_request"] = v.settings.vpls
+
+        # every buffer the frame has, in the buffer view
+        from app.viewer import panel_rect
+
+        px, _, pw, _ = panel_rect(*v.fb_size)
+        res["views"] = {}
+        for name in sorted(v.frame.tex):
+            v.view = name
+            entry = {"error": None}
+            try:
+                v.step(capture=True)
+                img = v.last_pixels
+                region = img[:, px + pw + 2:].astype(np.float64)
+                entry.update(shape=list(img.shape), std=float(region.std()), mean=float(region.mean()))
+            except Exception as exc:  # reported to the test, which names the buffer
+                entry.update(error=f"{type(exc).__name__}: {exc}", shape=None)
+            res["views"][name] = entry
+        v.view = "display"
+
+        # minimise to 0x0 and back, and a real resize: the same GL objects stay alive
+        v.step()
+        gc.collect()
+        before = live_gl_objects()
+        v.handle_resize(0, 0)
+        res["drew_minimised"] = v.step()
+        for size in ((300, 200), (480, 270)):
+            g.set_window_size(win, *size)
+            deadline = time.monotonic() + 5
+            while v.fb_size != size and time.monotonic() < deadline:
+                g.poll_events()
+                time.sleep(0.01)
+            v.step()
+            v.step()
+            res["size_after_resize" if size == (300, 200) else "size_after_restore"] = list(v.frame.tex["display"].size)
+        gc.collect()
+        res["census_before"], res["census_after"] = before, live_gl_objects()
+        # moderngl 5.13 also queues objects that were released before they were collected (as
+        # InvalidObject): only the others were dropped while still alive
+        res["dropped_unreleased"] = sum(type(o).__name__ != "InvalidObject" for o in v.ctx.objects)
+
+        # P records while flying; the file replays with --camera-path semantics
+        v.on_key(win, g.KEY_P, 0, g.PRESS, 0)
+        v.on_key(win, g.KEY_D, 0, g.PRESS, 0)
+        for _ in range(3):
+            v.step(dt=0.05)
+        v.on_key(win, g.KEY_D, 0, g.RELEASE, 0)
+        v.on_key(win, g.KEY_P, 0, g.PRESS, 0)
+        files = sorted(Path(out_dir).glob("camera-path-*.json"))
+        path = CameraPath.load(files[-1])
+        res["recorded_poses"] = len(path)
+        res["recorded_file_loads"] = True
+        v.controller.reset()
+        v.run(frames=2, path=path)
+        res["replay_end_error"] = float(np.linalg.norm(c.position - path.positions[-1]))
+
+        v.on_key(win, g.KEY_F12, 0, g.PRESS, 0)
+        v.step()
+        res["screenshot_saved"] = bool(list(Path(out_dir).glob("radiance-*.png")))
+
+        # Esc: the window closes
+        v.on_key(win, g.KEY_ESCAPE, 0, g.PRESS, 0)
+        res["esc_closes"] = bool(g.window_should_close(win)) and v.step() is False
+    finally:
+        v.close()
+    return res
+
+
+if __name__ == "__main__" and len(sys.argv) == 4 and sys.argv[1] == "worker":
+    print(json.dumps(_worker(sys.argv[2], sys.argv[3])))
