@@ -464,7 +464,21 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override) -> list[
             c.fail(key, f"{path.name}: cannot be read as a mesh ({type(exc).__name__}: {exc})")
     _warn_missing_materials(path, caught)
     if isinstance(loaded, trimesh.Scene):
-        parts = loaded.dump(concatenate=False)
+        # Scene.dump() copies without the cache and so drops the file's normals: apply the node
+        # transforms ourselves, normals included
+        parts = []
+        for node in loaded.graph.nodes_geometry:
+            xf, geom_name = loaded.graph[node]
+            g = loaded.geometry[geom_name].copy(include_cache=True)
+            if not np.allclose(xf, np.eye(4)):
+                had = "vertex_normals" in g._cache.cache
+                normals = np.asarray(g.vertex_normals) if had else None
+                g.vertices = trimesh.transform_points(g.vertices, xf)
+                if had:
+                    n = normals @ np.linalg.inv(xf[:3, :3])
+                    g._cache["vertex_normals"] = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-20)
+            g.metadata.setdefault("name", geom_name)
+            parts.append(g)
     else:
         parts = [loaded]
     parts = [p for p in parts if isinstance(p, trimesh.Trimesh)]

@@ -23,6 +23,7 @@ class Settings:
     shadow_size: int = 1024  # texels per side of each light's shadow map
     shadow_bias: float = 1.5  # in shadow-map texels, scaled by the slope
     direct: bool = True
+    light_culling: bool = True  # spot lights through per-16x16-tile lists (light_cull pass); False: every pixel loops over every spot
     # indirect light (RSM + VPLs)
     indirect: bool = True
     vpls: int = 256
@@ -34,9 +35,9 @@ class Settings:
     # block shading
     shading: str = "block"
     tile: int = 8
-    depth_threshold: float = 0.02  # relative depth difference counted as a discontinuity
-    normal_threshold: float = 0.15  # 1 - cos(angle) counted as a discontinuity
-    edge_threshold: float = 0.1  # weights under this are continuous
+    depth_threshold: float = 0.02  # neighbour's distance off the pixel's tangent plane / depth, for weight 1
+    normal_threshold: float = 0.3  # 1 - cos(normal angle to a neighbour), for weight 1
+    edge_threshold: float = 0.1  # edge weights under this are removed: the pixel is continuous
     edge_aa: bool = True
     # ambient obscurance
     ao: bool = True
@@ -78,6 +79,11 @@ class Settings:
             bad("shading", f"{self.shading!r} is not one of {', '.join(SHADING_MODES)}")
         if self.tile not in TILE_SIZES:
             bad("tile", f"{self.tile} is not one of 4, 8, 16")
+        for name in ("depth_threshold", "normal_threshold"):
+            if not (getattr(self, name) > 0):
+                bad(name, "must be > 0")
+        if not (0 <= self.edge_threshold < 1):
+            bad("edge_threshold", f"{self.edge_threshold} is outside [0, 1)")
         if not (1 <= self.ao_samples <= 64):
             bad("ao_samples", f"{self.ao_samples} is outside 1..64")
         if not (self.ao_radius > 0):

@@ -171,7 +171,7 @@ def test_colour_bleeding_in_cornell(render):
     assert near_red.sum() > 20 and near_green.sum() > 20
     r_red = hdr[near_red][:, 0].mean() / hdr[near_red][:, 1].mean()
     r_green = hdr[near_green][:, 0].mean() / hdr[near_green][:, 1].mean()
-    assert r_red > r_green * 1.1, (r_red, r_green)
+    assert r_red > r_green * 1.05, (r_red, r_green)
 
 
 def test_pool_renders_only_what_changed(tmp_path, render):

@@ -56,8 +56,8 @@ def test_all_product_shaders_compile(ctx):
     root = Path(lib.root)
     frags = sorted(p.name for p in root.glob("*.frag"))
     assert frags
+    own_vertex = {"gbuffer.frag": "gbuffer.vert", "shadow.frag": "shadow.vert", "rsm.frag": "rsm.vert"}
     for name in frags:
-        vert = "gbuffer.vert" if name == "gbuffer.frag" else ("shadow.vert" if name.startswith("shadow") or name.startswith("rsm") else "fullscreen.vert")
-        lib.program(vertex_shader=vert, fragment_shader=name).release()
+        lib.program(vertex_shader=own_vertex.get(name, "fullscreen.vert"), fragment_shader=name).release()
     for comp in sorted(p.name for p in root.glob("*.comp")):
-        lib.compute(comp).release()
+        lib.compute(comp, {"TILE": 8}).release()  # TILE: tile_classify's work-group size

@@ -352,7 +352,9 @@ def build_cornell():
     ]}
     text = toml_scene(
         "cornell", camera, meshes,
-        sun={"direction": [0.1, 1.0, 0.05], "irradiance": [20.0, 19.0, 17.0]},
+        # the sun comes in through the open front and the opening and lights the red wall and
+        # the floor, so that red bleeds onto the floor and the blocks (one bounce)
+        sun={"direction": [0.5, 1.0, 0.6], "irradiance": [20.0, 19.0, 17.0]},
         sky={"radiance": [0.02, 0.025, 0.03], "dome_lights": 16},
         bench=bench,
         note="The Cornell box from the published measurements (Cornell University Program of Computer\n"

@@ -1,6 +1,9 @@
-"""Indirect gathering: every pixel sums the transfer from all N VPLs (the per-pixel reference)."""
+"""Indirect gathering: every pixel sums the transfer from all N VPLs (the per-pixel reference,
+`--shading pixel`; in block mode the block-shading pass writes the same target)."""
 
 from __future__ import annotations
+
+import numpy as np
 
 from .base import Pass, target
 
@@ -28,11 +31,28 @@ class GatherPass(Pass):
     def execute(self):
         f = self.frame
         s = f.settings
-        if not s.indirect:
+        if not s.indirect or s.shading != "pixel":
             return
+        self._gather(self.fbo)
+
+    def render_reference(self) -> np.ndarray:
+        """The per-pixel indirect irradiance whatever the mode (for --buffers), (H, W, 3)."""
+        from ..frame import read_texture
+
+        tex = target(self.ctx, self.frame.size, 4, "f4")
+        fbo = self.ctx.framebuffer([tex])
+        self._gather(fbo)
+        img = read_texture(tex)[..., :3]
+        fbo.release()
+        tex.release()
+        return img
+
+    def _gather(self, fbo):
+        f = self.frame
+        s = f.settings
         vpl = f.passes["vpl"]
         vpl.buffer.bind_to_storage_buffer(2)
-        self.fbo.use()
+        fbo.use()
         self.prog.set(n_vpl=len(vpl.vpls), eps=float(s.vpl_eps))
         self.prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"])
         self.vao.render(vertices=3)
@@ -40,7 +60,7 @@ class GatherPass(Pass):
     def buffers(self) -> dict:
         from .. import images
 
-        if not self.frame.settings.indirect:
+        if not self.frame.settings.indirect or self.frame.settings.shading != "pixel":
             return {}
         return {"indirect_irradiance": images.display(self.frame.read("e_indirect")[..., :3])}
 

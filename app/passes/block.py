@@ -1,0 +1,240 @@
+"""Block shading by region division (paper 3.1.1): discontinuity weights, tile classification,
+block gathering for continuous tiles, per-pixel gathering for the rest, and the resolve.
+
+Continuous T x T tiles are shaded once from their block-averaged position and normal; a pixel
+takes the bilinear interpolation of the nearest compatible continuous blocks (same surface:
+similar normal, on the block's plane), so no block edges show. Edge pixels (weight over the
+threshold) and pixels no compatible block covers are listed compactly and shaded per pixel with
+the full VPL set, with the same loop as the per-pixel reference.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+
+import moderngl
+import numpy as np
+
+from .base import Pass, target
+
+MIN_BLOCK_WEIGHT = 0.1  # bilinear weight a pixel needs from compatible blocks to be interpolated
+
+
+def edge_weights(pos: np.ndarray, nrm: np.ndarray, depth_threshold: float, normal_threshold: float,
+                 edge_threshold: float) -> np.ndarray:
+    """Numpy mirror of shaders/discontinuity.frag: pos (H, W, 4) with view depth in w, nrm (H, W, 3)."""
+    h, w, _ = pos.shape
+    out = np.zeros((h, w))
+    cover = pos[..., 3] > 0
+    for dy, dx in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+        q = np.zeros_like(pos)
+        nq = np.zeros_like(nrm)
+        ys, yd = (slice(0, h - dy), slice(dy, h)) if dy >= 0 else (slice(-dy, h), slice(0, h + dy))
+        xs, xd = (slice(0, w - dx), slice(dx, w)) if dx >= 0 else (slice(-dx, w), slice(0, w + dx))
+        valid = np.zeros((h, w), bool)
+        q[ys, xs] = pos[yd, xd]
+        nq[ys, xs] = nrm[yd, xd]
+        valid[ys, xs] = True
+        with np.errstate(divide="ignore", invalid="ignore"):
+            plane = np.abs(np.sum((q[..., :3] - pos[..., :3]) * nrm, axis=-1)) / (pos[..., 3] * depth_threshold)
+            bend = (1 - np.sum(nrm * nq, axis=-1)) / normal_threshold
+        term = np.clip(np.maximum(plane, bend), 0, 1)
+        term = np.where(q[..., 3] <= 0, 1.0, term)
+        out = np.where(valid & cover, np.maximum(out, term), out)
+    return np.where(out > edge_threshold, out, 0.0)
+
+
+class DiscontinuityPass(Pass):
+    name = "discontinuity"
+    inputs = {"gbuf_position": "world position + view depth", "gbuf_normal": "world normal"}
+    outputs = {"edge_weight": "per-pixel discontinuity weight in [0, 1], 0 where continuous"}
+
+    def __init__(self, frame):
+        super().__init__(frame)
+        self.prog = self.own(frame.shaders.program(vertex_shader="fullscreen.vert", fragment_shader="discontinuity.frag"))
+        self.vao = self.own(self.ctx.vertex_array(self.prog.glo, []))
+        self.fbo = None
+
+    def resize(self, width, height):
+        self._free()
+        tex = target(self.ctx, (width, height), 1, "f4")
+        self.fbo = self.ctx.framebuffer([tex])
+        self.frame.tex["edge_weight"] = tex
+
+    def execute(self):
+        f, s = self.frame, self.frame.settings
+        if not ((s.indirect and s.shading == "block") or s.edge_aa):
+            return
+        self.fbo.use()
+        self.prog.set(depth_threshold=s.depth_threshold, normal_threshold=s.normal_threshold,
+                      edge_threshold=s.edge_threshold)
+        self.prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"])
+        self.vao.render(vertices=3)
+
+    def buffers(self) -> dict:
+        from .. import images
+
+        s = self.frame.settings
+        if not ((s.indirect and s.shading == "block") or s.edge_aa):
+            return {}
+        return {"edge_weight": images.normalized(self.frame.read("edge_weight")[..., 0], 0.0, 1.0)}
+
+    def _free(self):
+        if self.fbo is not None:
+            self.fbo.color_attachments[0].release()
+            self.fbo.release()
+            self.fbo = None
+
+    def release(self):
+        self._free()
+        super().release()
+
+
+class BlockShadingPass(Pass):
+    name = "block_gather"
+    inputs = {"gbuf_position": "world position", "gbuf_normal": "world normal", "edge_weight": "edge weights",
+              "vpl_buffer": "VPLs"}
+    outputs = {"tile_position": "block-averaged position + depth per tile",
+               "tile_normal": "block-averaged normal; w = 1 edge tile, 0 continuous, -1 empty",
+               "block_irradiance": "indirect irradiance of each continuous block",
+               "pixel_mode": "1 shaded per pixel, 0 interpolated, -1 empty",
+               "e_indirect": "indirect irradiance (W/m^2) of every pixel"}
+
+    def __init__(self, frame):
+        super().__init__(frame)
+        sh = frame.shaders
+        self.classify = {}
+        self.pixel_list = self.own(sh.compute("pixel_list.comp"))
+        self.block_gather = self.own(sh.compute("block_gather.comp"))
+        self.pixel_gather = self.own(sh.compute("pixel_gather.comp"))
+        self.resolve = self.own(sh.program(vertex_shader="fullscreen.vert", fragment_shader="block_resolve.frag"))
+        self.vao = self.own(self.ctx.vertex_array(self.resolve.glo, []))
+        self.list_buf = None
+        self.targets = []
+        self.tile_size = None
+        self.n_pixels = 0
+        self.n_edge_tiles = 0
+
+    def _classifier(self, t: int):
+        if t not in self.classify:
+            self.classify[t] = self.own(self.frame.shaders.compute("tile_classify.comp", {"TILE": t}))
+        return self.classify[t]
+
+    def resize(self, width, height):
+        self._free_size()
+        self.list_buf = self.ctx.buffer(reserve=4 + 4 * width * height)
+        self.pixel_tex = target(self.ctx, (width, height), 4, "f4")
+        self.mode_tex = target(self.ctx, (width, height), 1, "f4")
+        self.pixel_fbo = self.ctx.framebuffer([self.pixel_tex])
+        self.frame.tex["pixel_mode"] = self.mode_tex
+        self.frame.tex["e_indirect_pixel"] = self.pixel_tex
+        self.tile_size = None
+
+    def _ensure_tiles(self):
+        f, t = self.frame, self.frame.settings.tile
+        if self.tile_size == t:
+            return
+        for tex in self.targets:
+            tex.release()
+        w, h = f.size
+        tiles = (math.ceil(w / t), math.ceil(h / t))
+        self.targets = [target(self.ctx, tiles, 4, "f4") for _ in range(3)]
+        for name, tex in zip(("tile_position", "tile_normal", "block_irradiance"), self.targets):
+            f.tex[name] = tex
+        self.tiles = tiles
+        self.tile_size = t
+
+    def execute(self):
+        f, s = self.frame, self.frame.settings
+        f.counters.pop("edge_pixels", None)
+        if not (s.indirect and s.shading == "block"):
+            return
+        self._ensure_tiles()
+        t = s.tile
+        w, h = f.size
+        pos, nrm, wgt = f.tex["gbuf_position"], f.tex["gbuf_normal"], f.tex["edge_weight"]
+        tpos, tnrm, birr = self.targets
+        # 1. tile classification + block averages
+        cls = self._classifier(t)
+        cls.textures(gbuf_position=pos, gbuf_normal=nrm, edge_weight=wgt)
+        tpos.bind_to_image(0, read=False, write=True)
+        tnrm.bind_to_image(1, read=False, write=True)
+        cls.run(*self.tiles)
+        self.ctx.memory_barrier()
+        # 2. the compact list of per-pixel pixels
+        self.list_buf.write(struct.pack("I", 0))
+        self.list_buf.bind_to_storage_buffer(3)
+        self.pixel_list.set(tile=t, depth_threshold=s.depth_threshold, min_block_weight=MIN_BLOCK_WEIGHT)
+        self.pixel_list.textures(gbuf_position=pos, gbuf_normal=nrm, edge_weight=wgt, tile_position=tpos,
+                                 tile_normal=tnrm)
+        self.mode_tex.bind_to_image(0, read=False, write=True)
+        self.pixel_list.run(math.ceil(w / 8), math.ceil(h / 8))
+        self.ctx.memory_barrier()
+        # 3. block gather for continuous tiles
+        vpl = f.passes["vpl"]
+        vpl.buffer.bind_to_storage_buffer(2)
+        self.block_gather.set(n_vpl=len(vpl.vpls), eps=float(s.vpl_eps))
+        self.block_gather.textures(tile_position=tpos, tile_normal=tnrm)
+        birr.bind_to_image(0, read=False, write=True)
+        self.block_gather.run(math.ceil(self.tiles[0] / 8), math.ceil(self.tiles[1] / 8))
+        # 4. per-pixel gather of the listed pixels (unwritten pixels stay NaN: a bug shows)
+        self.n_pixels = struct.unpack("I", self.list_buf.read(4))[0]
+        self.pixel_fbo.clear(float("nan"), float("nan"), float("nan"), float("nan"))
+        if self.n_pixels:
+            self.pixel_gather.set(n_vpl=len(vpl.vpls), eps=float(s.vpl_eps), n_pixels=int(self.n_pixels))
+            self.pixel_gather.textures(gbuf_position=pos, gbuf_normal=nrm)
+            self.pixel_tex.bind_to_image(0, read=False, write=True)
+            self.pixel_gather.run(math.ceil(self.n_pixels / 64))
+        self.ctx.memory_barrier()
+        # 5. resolve into e_indirect
+        gather = f.passes["gather"]
+        gather.fbo.use()
+        self.resolve.set(tile=t, depth_threshold=s.depth_threshold)
+        self.resolve.textures(gbuf_position=pos, gbuf_normal=nrm, tile_position=tpos, tile_normal=tnrm,
+                              block_irradiance=birr, pixel_mode=self.mode_tex, e_indirect_pixel=self.pixel_tex)
+        self.vao.render(vertices=3)
+        f.counters["edge_pixels"] = int(self.n_pixels)
+
+    def tile_map(self) -> np.ndarray:
+        """Per tile: 1 edge, 0 continuous, -1 empty (top row first)."""
+        from ..frame import read_texture
+
+        return read_texture(self.targets[1])[..., 3]
+
+    def edge_pixel_list(self) -> np.ndarray:
+        """(n, 2) pixel coordinates (x, y from the bottom, GL convention) of the per-pixel list."""
+        raw = np.frombuffer(self.list_buf.read(4 * self.n_pixels, offset=4), np.uint32)
+        return np.stack([raw & 0xFFFF, raw >> 16], axis=1)
+
+    def buffers(self) -> dict:
+        from .. import images
+
+        f, s = self.frame, self.frame.settings
+        if not (s.indirect and s.shading == "block"):
+            return {}
+        frame_img = f.image().astype(np.float32) * 0.6
+        tm = self.tile_map()
+        t = s.tile
+        big = np.repeat(np.repeat(tm, t, axis=0), t, axis=1)[: f.size[1], : f.size[0]]
+        frame_img[big > 0.5] = frame_img[big > 0.5] * 0.5 + np.array([255.0, 60.0, 0.0]) * 0.5
+        out = {"tile_map": frame_img.astype(np.uint8),
+               "indirect_block": images.display(f.read("e_indirect")[..., :3])}
+        ref = f.passes["gather"].render_reference()
+        out["indirect_pixel"] = images.display(ref)
+        return out
+
+    def _free_size(self):
+        if self.list_buf is not None:
+            self.list_buf.release()
+            self.pixel_fbo.release()
+            self.pixel_tex.release()
+            self.mode_tex.release()
+            self.list_buf = None
+
+    def release(self):
+        self._free_size()
+        for tex in self.targets:
+            tex.release()
+        self.targets = []
+        super().release()

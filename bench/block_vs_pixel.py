@@ -1,0 +1,88 @@
+"""Indirect gather time, pixel vs block shading, per tile size; edge-pixel fraction and RMSE.
+
+    python3 bench/block_vs_pixel.py building --width 640 --height 360 --vpls 256 [--images docs/block]
+
+Times are fenced with ctx.finish() and a CPU clock (GL timer queries are garbage on llvmpipe);
+each is the median of --repeat frames with the lights still (the pool keeps RSMs and VPLs).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+from pathlib import Path
+
+import numpy as np
+
+from app import images
+from app.context import create_context, describe
+from app.frame import Frame
+from app.scene import load_scene
+from app.settings import Settings
+
+
+def gather_time(frame: Frame, repeat: int) -> float:
+    frame.timing = True
+    times = []
+    for _ in range(repeat):
+        frame.render()
+        t = frame.timings
+        times.append(t.get("gather", 0.0) + t.get("block_gather", 0.0) + t.get("discontinuity", 0.0))
+    return statistics.median(times)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("scene", nargs="?", default="building")
+    ap.add_argument("--width", type=int, default=640)
+    ap.add_argument("--height", type=int, default=360)
+    ap.add_argument("--vpls", type=int, default=256)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--eps", type=float, default=Settings().vpl_eps)
+    ap.add_argument("--images", help="directory for block / pixel / difference images")
+    ap.add_argument("--json")
+    a = ap.parse_args()
+    ctx = create_context()
+    scene = load_scene(a.scene)
+    base = Settings(width=a.width, height=a.height, vpls=a.vpls, ao=False, edge_aa=False, vpl_eps=a.eps)
+    rows = []
+    pf = Frame(ctx, scene, base.with_(shading="pixel"))
+    t_pixel = gather_time(pf, a.repeat)
+    ref = pf.read("e_indirect")[..., :3]
+    ref_img = pf.image()
+    cover = pf.read("gbuf_position")[..., 3] > 0
+    for tile in (4, 8, 16):
+        bf = Frame(ctx, scene, base.with_(shading="block", tile=tile))
+        t_block = gather_time(bf, a.repeat)
+        img = bf.read("e_indirect")[..., :3]
+        rmse = float(np.sqrt(np.mean((img[cover] - ref[cover]) ** 2)) / np.sqrt(np.mean(ref[cover] ** 2)))
+        edge = bf.read("edge_weight")[..., 0] > 0
+        edge_err = float(np.max(np.abs(img[edge] - ref[edge]) / np.maximum(np.abs(ref[edge]), 1e-6))) if edge.any() else 0.0
+        frac = bf.counters["edge_pixels"] / max(int(cover.sum()), 1)
+        rows.append({"tile": tile, "pixel_ms": t_pixel * 1e3, "block_ms": t_block * 1e3, "speedup": t_pixel / t_block,
+                     "per_pixel_fraction": frac, "relative_rmse": rmse, "edge_max_rel_err": edge_err})
+        if a.images and tile == 8:
+            out = Path(a.images)
+            out.mkdir(parents=True, exist_ok=True)
+            images.write_png(out / f"{a.scene}_block_t8.png", bf.image())
+            images.write_png(out / f"{a.scene}_pixel.png", ref_img)
+            diff = np.abs(img - ref).mean(axis=2) / max(float(ref[cover].mean()), 1e-9)
+            images.write_png(out / f"{a.scene}_indirect_difference_x10.png", images.normalized(np.clip(diff * 10, 0, 1), 0, 1))
+            images.write_png(out / f"{a.scene}_indirect_block_t8.png", images.display(img))
+            images.write_png(out / f"{a.scene}_indirect_pixel.png", images.display(ref))
+        bf.release()
+    pf.release()
+    info = describe(ctx)
+    print(f"{a.scene} {a.width}x{a.height}, {a.vpls} VPLs, {info['renderer']}")
+    print("| tile | pixel gather ms | block gather ms | speed-up | per-pixel fraction | relative RMSE | edge max rel. err |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for r in rows:
+        print(f"| {r['tile']} | {r['pixel_ms']:.1f} | {r['block_ms']:.1f} | {r['speedup']:.1f}x | "
+              f"{r['per_pixel_fraction']:.3f} | {r['relative_rmse']:.4f} | {r['edge_max_rel_err']:.1e} |")
+    if a.json:
+        Path(a.json).write_text(json.dumps({"gl": info, "rows": rows}, indent=1))
+
+
+if __name__ == "__main__":
+    main()

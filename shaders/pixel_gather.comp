@@ -1,0 +1,24 @@
+#version 430
+#include "include/vpl_transfer.glsl"
+// The listed pixels, each with the full VPL set (the same loop as gather.frag).
+layout(local_size_x = 64) in;
+uniform sampler2D gbuf_position;
+uniform sampler2D gbuf_normal;
+uniform int n_vpl;
+uniform float eps;
+uniform int n_pixels;
+layout(std430, binding = 2) readonly buffer Vpls { Vpl vpls[]; };
+layout(std430, binding = 3) readonly buffer PixelList { uint count; uint pixels[]; };
+layout(binding = 0, rgba32f) writeonly uniform image2D e_indirect_pixel;
+void main() {
+    int k = int(gl_GlobalInvocationID.x);
+    if (k >= n_pixels) return;
+    uint code = pixels[k];
+    ivec2 c = ivec2(int(code & 0xFFFFu), int(code >> 16));
+    vec3 x = texelFetch(gbuf_position, c, 0).xyz;
+    vec3 n = normalize(texelFetch(gbuf_normal, c, 0).xyz);
+    vec3 e = vec3(0.0);
+    for (int i = 0; i < n_vpl; ++i)
+        e += vpls[i].flux.rgb * vpl_transfer(x, n, vpls[i].position.xyz, vpls[i].normal.xyz, eps);
+    imageStore(e_indirect_pixel, c, vec4(e, 1.0));
+}

@@ -1,0 +1,126 @@
+"""Block shading: discontinuity weights, tile classification, block vs per-pixel gathering."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.passes.block import edge_weights
+from conftest import write_scene
+
+TOP_DOWN = """
+name = "top"
+[camera]
+position = [0.0, 6.0, 0.001]
+target = [0.0, 0.0, 0.0]
+up = [0.0, 0.0, -1.0]
+fov_y = 40.0
+[[mesh]]
+primitive = "plane"
+size = [30.0, 30.0]
+albedo = [0.5, 0.5, 0.5]
+[sun]
+direction = [0.2, 1.0, 0.1]
+irradiance = [2.0, 2.0, 2.0]
+"""
+
+
+def tiles_of(mask: np.ndarray, t: int) -> np.ndarray:
+    h, w = mask.shape
+    th, tw = -(-h // t), -(-w // t)
+    pad = np.zeros((th * t, tw * t), bool)
+    pad[:h, :w] = mask
+    return pad.reshape(th, t, tw, t).any(axis=(1, 3))
+
+
+def test_flat_plane_all_tiles_continuous(tmp_path, render):
+    f = render(write_scene(tmp_path, TOP_DOWN), shading="block", tile=8)
+    assert f.read("edge_weight")[..., 0].max() == 0.0
+    tm = f.passes["block_gather"].tile_map()
+    assert np.all(tm == 0), np.unique(tm)
+    assert f.counters["edge_pixels"] == 0
+
+
+@pytest.mark.parametrize("tile", [4, 8, 16])
+def test_depth_step_marks_exactly_the_step_tiles(tmp_path, render, tile):
+    body = TOP_DOWN + """
+[[mesh]]
+primitive = "box"
+size = [1.5, 1.0, 8.0]
+translate = [0.37, 0.5, 0.0]
+albedo = [0.5, 0.5, 0.5]
+"""
+    f = render(write_scene(tmp_path, body), shading="block", tile=tile)
+    s = f.settings
+    pos = f.read("gbuf_position")
+    nrm = f.read("gbuf_normal")[..., :3]
+    gpu_w = f.read("edge_weight")[..., 0]
+    want_w = edge_weights(pos, nrm, s.depth_threshold, s.normal_threshold, s.edge_threshold)
+    assert np.allclose(gpu_w, want_w, atol=1e-4)
+    edge = want_w > 0
+    # the step: the box's long sides run along z through the whole image
+    cols = np.nonzero(edge.any(axis=0))[0]
+    assert edge.sum() > 0 and edge.any(axis=0).sum() < 0.4 * edge.shape[1]
+    assert edge[:, cols].any(axis=1).all(), "the step crosses every row"
+    tm = f.passes["block_gather"].tile_map()  # top row first, like the masks
+    assert np.array_equal(tm == 1, tiles_of(edge, tile))
+    # the edge-pixel list covers every edge pixel
+    xy = f.passes["block_gather"].edge_pixel_list()
+    listed = np.zeros_like(edge)
+    listed[edge.shape[0] - 1 - xy[:, 1], xy[:, 0]] = True
+    assert np.all(listed[edge])
+
+
+def test_smooth_indirect_block_equals_pixel(tmp_path, render):
+    """A wall lit only by a lit floor below the view (smooth indirect light): the modes agree
+    within 2%. The wall fills the image: within half a tile of a silhouette the interpolation
+    holds the nearest block's value (a known limit, see docs/block_shading.md)."""
+    body = """
+name = "floor-wall"
+[camera]
+position = [-1.0, 2.2, 0.0]
+target = [2.0, 2.2, 0.0]
+fov_y = 50.0
+[[mesh]]
+primitive = "plane"
+size = [4.0, 4.0]
+albedo = [0.8, 0.8, 0.8]
+[[mesh]]
+primitive = "plane"
+size = [8.0, 12.0]
+rotate_deg = [0.0, 0.0, 90.0]
+translate = [2.0, 4.0, 0.0]
+albedo = [0.5, 0.5, 0.5]
+[sun]
+direction = [0.0, 1.0, 0.0]
+irradiance = [10.0, 10.0, 10.0]
+"""
+    path = write_scene(tmp_path, body)
+    kw = dict(width=128, height=96, vpls=512, ao=False, edge_aa=False)
+    p = render(path, shading="pixel", **kw)
+    b = render(path, shading="block", tile=8, **kw)
+    ref, img = p.read("e_indirect")[..., 0], b.read("e_indirect")[..., 0]
+    pos = p.read("gbuf_position")
+    wall = (pos[..., 3] > 0) & (pos[..., 0] > 1.99) & (pos[..., 1] > 0.8)
+    assert wall.sum() > 2000
+    rel = np.abs(img[wall] / ref[wall] - 1)
+    assert rel.max() < 0.02, rel.max()
+
+
+@pytest.mark.parametrize("tile", [4, 8, 16])
+def test_every_pixel_written(render, tile):
+    """The per-pixel target starts as NaN each frame; the resolved image has none left."""
+    f = render("building", width=96, height=54, shading="block", tile=tile, vpls=64)
+    e = f.read("e_indirect")
+    assert np.isfinite(e).all()
+    assert np.isfinite(f.hdr()).all()
+
+
+def test_edge_pixels_equal_per_pixel_mode(render):
+    kw = dict(width=128, height=72, vpls=64)
+    p = render("building", shading="pixel", **kw)
+    b = render("building", shading="block", tile=8, **kw)
+    edge = b.read("edge_weight")[..., 0] > 0
+    assert edge.sum() > 100
+    ref, img = p.read("e_indirect")[..., :3][edge], b.read("e_indirect")[..., :3][edge]
+    assert np.all(np.abs(img - ref) <= 1e-4 * np.maximum(np.abs(ref), 1e-3))
