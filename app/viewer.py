@@ -13,6 +13,7 @@ import ctypes
 import math
 import os
 import time
+import warnings
 from collections import deque
 from dataclasses import fields
 from datetime import datetime
@@ -69,6 +70,8 @@ def run(args) -> int:
     path = CameraPath.load(args.camera_path) if args.camera_path else None
     require_display()
     scene = load_scene(args.scene)
+    if path is not None and path.scene and path.scene != scene.name:
+        warnings.warn(f"{args.camera_path}: recorded in scene {path.scene!r}, replayed in {scene.name!r}")
     viewer = Viewer(scene, settings, vsync=not args.no_vsync, save_dir=args.save_dir)
     try:
         summary = viewer.run(frames=args.frames, screenshot=args.screenshot, path=path)
@@ -703,7 +706,9 @@ class Viewer:
         imgui.set_next_window_size((w, h), imgui.Cond_.first_use_ever)
         imgui.begin("radiance")
         try:
+            imgui.push_item_width(imgui.get_content_region_avail().x * 0.55)  # room for the labels
             self._panel_contents()
+            imgui.pop_item_width()
         finally:
             imgui.end()
         imgui.render()
@@ -724,15 +729,20 @@ class Viewer:
             imgui.plot_lines("##frame_time", ft, overlay_text=f"frame time (ms), max {ft.max():.0f}",
                              scale_min=0.0, scale_max=float(ft.max()) * 1.1, graph_size=(-1, 50))
         fw, fh = self.settings.width, self.settings.height
-        imgui.text(f"{fw}x{fh}  RSMs rendered: {self.frame.counters.get('rsm_rendered', 0)}")
+        imgui.text(f"{fw}x{fh}   RSMs rendered this frame: {self.frame.counters.get('rsm_rendered', 0)}")
+        imgui.push_text_wrap_pos(0.0)
         imgui.text_disabled(self.renderer)
+        imgui.pop_text_wrap_pos()
 
         # camera and actions
         c = self.controller
-        mode = "orbit (left drag, scroll zooms)" if c.mode == ORBIT else "fly (WASD QE, right drag, scroll)"
-        imgui.text(f"camera: {mode}")
+        imgui.separator()
         p = c.position
-        imgui.text(f"  at ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f})  speed {c.speed:.2g} m/s")
+        if c.mode == ORBIT:
+            imgui.text("orbit: left drag turns, scroll zooms")
+        else:
+            imgui.text(f"fly: WASD, Q/E up/down, right drag, {c.speed:.2g} m/s")
+        imgui.text_disabled(f"camera at ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f})")
         if imgui.button("Fly/Orbit (Tab)"):
             c.toggle_mode()
         imgui.same_line()
@@ -747,6 +757,7 @@ class Viewer:
             imgui.text(f"replaying a path of {self.replay.duration:.1f} s")
 
         # toggles
+        imgui.separator()
         toggles = [n for n in names if table.get(n, (None,))[0] == "toggles"]
         for i, n in enumerate(n for n in table if n in toggles):
             if i:
@@ -762,11 +773,13 @@ class Viewer:
         if changed:
             self.view = items[idx]
         if self.view != "display":
+            imgui.push_text_wrap_pos(0.0)
             imgui.text_disabled(self.bufview.info)
+            imgui.pop_text_wrap_pos()
 
         # per-pass timings
         if imgui.collapsing_header("Pass timings", imgui.TreeNodeFlags_.default_open):
-            _, self.time_passes = imgui.checkbox("time each pass (fences with glFinish)", self.time_passes)
+            _, self.time_passes = imgui.checkbox("time passes (glFinish after each)", self.time_passes)
             t = self.frame.timings
             total = sum(t.values())
             if t and imgui.begin_table("passes", 3, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_fixed_fit):

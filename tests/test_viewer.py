@@ -339,6 +339,22 @@ def test_resize_to_zero_and_back_keeps_gl_objects(worker):
     assert worker["dropped_unreleased"] == 0
 
 
+def test_real_x_events_reach_the_handlers(worker):
+    if worker["x_events"] is None:
+        pytest.skip("xdotool is not installed")
+    assert worker["x_events"]["forward_m"] > 0
+    assert worker["x_events"]["mode"] == ORBIT
+
+
+def test_unreachable_display_is_a_user_error(tmp_path):
+    scene = tmp_path / "s.toml"
+    scene.write_text(SCENE)
+    r = _radiance(["view", str(scene), "--frames", "1"], ":4321", tmp_path, timeout=60)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "cannot open a window" in lines[0] and "radiance capture" in lines[0], r.stderr
+
+
 def test_p_records_a_path_and_camera_path_replays_it(worker):
     assert worker["recorded_poses"] == 3
     assert worker["recorded_file_loads"]
@@ -478,6 +494,27 @@ def _worker(scene_path: str, out_dir: str) -> dict:
         v.on_key(win, g.KEY_F12, 0, g.PRESS, 0)
         v.step()
         res["screenshot_saved"] = bool(list(Path(out_dir).glob("radiance-*.png")))
+
+        # real X events (xdotool, when installed): the glfw callbacks reach the handlers through
+        # imgui's chained callbacks
+        res["x_events"] = None
+        if shutil.which("xdotool"):
+            xid = str(g.get_x11_window(win))
+            v.replay = None
+            v.controller.reset()
+            subprocess.run(["xdotool", "windowfocus", "--sync", xid], check=True, timeout=10)
+            g.set_cursor_pos(win, 470, 260)
+            for _ in range(2):
+                v.step()
+            p0 = c.position.copy()
+            subprocess.run(["xdotool", "keydown", "w"], check=True, timeout=10)
+            t0 = time.monotonic()
+            while time.monotonic() - t0 < 0.3:
+                v.step()
+            subprocess.run(["xdotool", "keyup", "w", "key", "Tab"], check=True, timeout=10)
+            v.step()
+            v.step()
+            res["x_events"] = {"forward_m": float(np.dot(c.position - p0, c.forward)), "mode": c.mode}
 
         # Esc: the window closes
         v.on_key(win, g.KEY_ESCAPE, 0, g.PRESS, 0)
