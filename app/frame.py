@@ -14,6 +14,8 @@ from .lights import dome_lights
 from .passes.composite import CompositePass, TonemapPass
 from .passes.direct import DirectPass
 from .passes.gbuffer import GBufferPass
+from .passes.light_cull import LightCullPass
+from .passes.block import BlockShadingPass, DiscontinuityPass
 from .passes.gather import GatherPass
 from .passes.rsm import RsmPass
 from .passes.shadow import ShadowPass
@@ -58,7 +60,8 @@ class Frame:
 
     # -- setup -------------------------------------------------------------------------------
     def _build_passes(self):
-        for cls in (GBufferPass, ShadowPass, RsmPass, VplPass, DirectPass, GatherPass, CompositePass, TonemapPass):
+        for cls in (GBufferPass, ShadowPass, RsmPass, VplPass, LightCullPass, DirectPass, DiscontinuityPass, GatherPass, BlockShadingPass,
+                    CompositePass, TonemapPass):
             p = cls(self)
             self.passes[p.name] = p
 

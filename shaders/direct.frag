@@ -13,6 +13,12 @@ uniform int n_spot;
 uniform float shadow_bias;     // in shadow texels
 layout(std430, binding = 0) readonly buffer DirLights { DirLight dir_lights[]; };
 layout(std430, binding = 1) readonly buffer SpotLights { SpotLight spot_lights[]; };
+#ifdef LIGHT_CULLING
+// per 16x16 tile: `spot_words` uints of bitmask, bit i = spot i reaches the tile (light_cull.comp)
+layout(std430, binding = 3) readonly buffer SpotTiles { uint spot_tiles[]; };
+uniform int tiles_x;
+uniform int spot_words;
+#endif
 out vec4 e_direct;
 
 float shadow_lookup(DirLight L, vec3 p, vec3 n) {
@@ -35,6 +41,15 @@ float shadow_lookup(DirLight L, vec3 p, vec3 n) {
     return sum / 9.0;
 }
 
+// Irradiance (W/m^2) at p with normal n from one spot: I * profile * cos / r^2.
+vec3 spot_irradiance(SpotLight S, vec3 p, vec3 n) {
+    vec3 d = p - S.position.xyz;
+    float r2 = max(dot(d, d), 1e-8);
+    float ndl = dot(n, -d) * inversesqrt(r2);
+    if (ndl <= 0.0) return vec3(0.0);
+    return S.intensity.rgb * spot_profile(S, d) * ndl / r2;
+}
+
 void main() {
     vec4 P = texture(gbuf_position, uv);
     if (P.w <= 0.0) { e_direct = vec4(0.0); return; }
@@ -47,13 +62,20 @@ void main() {
         if (ndl <= 0.0) continue;
         e += L.irradiance.rgb * ndl * shadow_lookup(L, p, n);
     }
-    for (int i = 0; i < n_spot; ++i) {
-        SpotLight S = spot_lights[i];
-        vec3 d = p - S.position.xyz;
-        float r2 = max(dot(d, d), 1e-8);
-        float ndl = dot(n, -d) * inversesqrt(r2);
-        if (ndl <= 0.0) continue;
-        e += S.intensity.rgb * spot_profile(S, d) * ndl / r2;
+#ifdef LIGHT_CULLING
+    // the tile's spots in index order (lowest bit first), as the plain loop would add them
+    ivec2 t = ivec2(gl_FragCoord.xy) / 16;
+    int base = (t.y * tiles_x + t.x) * spot_words;
+    for (int w = 0; w < spot_words; ++w) {
+        uint bits = spot_tiles[base + w];
+        while (bits != 0u) {
+            int b = findLSB(bits);
+            bits &= bits - 1u;
+            e += spot_irradiance(spot_lights[w * 32 + b], p, n);
+        }
     }
+#else
+    for (int i = 0; i < n_spot; ++i) e += spot_irradiance(spot_lights[i], p, n);
+#endif
     e_direct = vec4(e, 1.0);
 }

@@ -1,4 +1,8 @@
-"""Deferred direct lighting: E_direct from the dome's directional lights (PCF shadows) and spots."""
+"""Deferred direct lighting: E_direct from the dome's directional lights (PCF shadows) and spots.
+
+With `light_culling` on (and the light_cull pass active) each pixel visits only the spots of its
+16x16 tile's list; otherwise it loops over every spot (the baseline).
+"""
 
 from __future__ import annotations
 
@@ -41,6 +45,7 @@ class DirectPass(Pass):
         "gbuf_position": "world position",
         "gbuf_normal": "world normal",
         "shadow_atlas": "directional lights' shadow maps",
+        "spot_tiles": "per-tile spot bitmasks from light_cull (only with light culling on)",
     }
     outputs = {"e_direct": "direct irradiance E (W/m^2), rgb"}
 
@@ -48,6 +53,9 @@ class DirectPass(Pass):
         super().__init__(frame)
         self.prog = self.own(frame.shaders.program(vertex_shader="fullscreen.vert", fragment_shader="direct.frag"))
         self.vao = self.own(self.ctx.vertex_array(self.prog.glo, []))
+        self.prog_culled = self.own(frame.shaders.program(defines={"LIGHT_CULLING": None},
+                                                          vertex_shader="fullscreen.vert", fragment_shader="direct.frag"))
+        self.vao_culled = self.own(self.ctx.vertex_array(self.prog_culled.glo, []))
         self.fbo = None
         self.dir_buf = self.own(self.ctx.buffer(reserve=DIR_LIGHT_FLOATS * 4))
         self.spot_buf = self.own(self.ctx.buffer(reserve=SPOT_FLOATS * 4))
@@ -83,11 +91,18 @@ class DirectPass(Pass):
         self.spot_buf.bind_to_storage_buffer(1)
         W, H = shadow.atlas.size
         self.fbo.use()
-        self.prog.set(n_dir=len(rows) if s.direct else 0, n_spot=len(spots), shadow_bias=s.shadow_bias,
-                      atlas_texel=(1.0 / W, 1.0 / H))
-        self.prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"],
-                           shadow_atlas=shadow.atlas)
-        self.vao.render(vertices=3)
+        cull = f.passes.get("light_cull")
+        if cull is not None and cull.active:
+            prog, vao = self.prog_culled, self.vao_culled
+            cull.tiles_buf.bind_to_storage_buffer(3)
+            prog.set(tiles_x=cull.tiles[0], spot_words=cull.words)
+        else:
+            prog, vao = self.prog, self.vao
+            prog.set(n_spot=len(spots))
+        prog.set(n_dir=len(rows) if s.direct else 0, shadow_bias=s.shadow_bias, atlas_texel=(1.0 / W, 1.0 / H))
+        prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"],
+                      shadow_atlas=shadow.atlas)
+        vao.render(vertices=3)
 
     def release(self):
         if self.fbo is not None:
