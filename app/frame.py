@@ -17,6 +17,7 @@ from .passes.gbuffer import GBufferPass
 from .passes.light_cull import LightCullPass
 from .passes.block import BlockShadingPass, DiscontinuityPass
 from .passes.gather import GatherPass
+from .passes.obscurance import ObscurancePass
 from .passes.rsm import RsmPass
 from .passes.shadow import ShadowPass
 from .passes.vpl import VplPass
@@ -61,7 +62,7 @@ class Frame:
     # -- setup -------------------------------------------------------------------------------
     def _build_passes(self):
         for cls in (GBufferPass, ShadowPass, RsmPass, VplPass, LightCullPass, DirectPass, DiscontinuityPass, GatherPass, BlockShadingPass,
-                    CompositePass, TonemapPass):
+                    ObscurancePass, CompositePass, TonemapPass):
             p = cls(self)
             self.passes[p.name] = p
 

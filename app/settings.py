@@ -44,7 +44,7 @@ class Settings:
     ao_samples: int = 12
     ao_radius: float = 0.5  # metres
     ao_alpha: float = 2.0
-    ao_strength: float = 1.0
+    ao_strength: float = 2.0
     ao_blur: bool = True
     # display
     exposure: float | None = None  # EV; None: automatic from the log-average luminance

@@ -1,0 +1,84 @@
+"""Ambient obscurance against VPL over-brightening (paper 3.1.2, formula 3) and its bilateral blur.
+
+The factor A multiplies the indirect irradiance in the composite: L = albedo/pi (E_d + A E_i).
+"""
+
+from __future__ import annotations
+
+import math
+
+from .base import Pass, target
+
+BLUR_RADIUS = 4
+BLUR_DEPTH_SIGMA = 0.02
+BLUR_NORMAL_POWER = 32.0
+
+
+class ObscurancePass(Pass):
+    name = "obscurance"
+    inputs = {"gbuf_position": "world position + view depth", "gbuf_normal": "world normal"}
+    outputs = {"obscurance_raw": "A from formula 3, before the blur",
+               "obscurance_final": "A after the bilateral blur (what the composite uses)"}
+
+    def __init__(self, frame):
+        super().__init__(frame)
+        sh = frame.shaders
+        self.ao = self.own(sh.program(vertex_shader="fullscreen.vert", fragment_shader="ambient_obscurance.frag"))
+        self.blur = self.own(sh.program(vertex_shader="fullscreen.vert", fragment_shader="bilateral_blur.frag"))
+        self.vao_ao = self.own(self.ctx.vertex_array(self.ao.glo, []))
+        self.vao_blur = self.own(self.ctx.vertex_array(self.blur.glo, []))
+        self.fbos = []
+
+    def resize(self, width, height):
+        self._free()
+        texs = [target(self.ctx, (width, height), 1, "f4") for _ in range(3)]
+        self.fbos = [self.ctx.framebuffer([t]) for t in texs]
+        self.raw, self.tmp, self.final = texs
+        self.frame.tex["obscurance_raw"] = self.raw
+        self.frame.tex["obscurance_final"] = self.final
+
+    def enabled(self) -> bool:
+        s = self.frame.settings
+        return s.ao and s.indirect
+
+    def execute(self):
+        if not self.enabled():
+            return
+        f, s = self.frame, self.frame.settings
+        pos, nrm = f.tex["gbuf_position"], f.tex["gbuf_normal"]
+        h = f.size[1]
+        proj_scale = h / (2.0 * math.tan(math.radians(f.view.fov_y) / 2.0))
+        self.fbos[0].use()
+        self.ao.set(samples=s.ao_samples, radius=s.ao_radius, alpha=s.ao_alpha, strength=s.ao_strength,
+                    proj_scale=proj_scale)
+        self.ao.textures(gbuf_position=pos, gbuf_normal=nrm)
+        self.vao_ao.render(vertices=3)
+        if not s.ao_blur:
+            self.fbos[2].use()
+            self.fbos[2].clear()
+            self.ctx.copy_framebuffer(self.fbos[2], self.fbos[0])
+            return
+        for src, dst, d in ((self.raw, 1, (1, 0)), (self.tmp, 2, (0, 1))):
+            self.fbos[dst].use()
+            self.blur.set(direction=d, kernel_radius=BLUR_RADIUS, depth_sigma=BLUR_DEPTH_SIGMA,
+                          normal_power=BLUR_NORMAL_POWER)
+            self.blur.textures(source=src, gbuf_position=pos, gbuf_normal=nrm)
+            self.vao_blur.render(vertices=3)
+
+    def buffers(self) -> dict:
+        from .. import images
+
+        if not self.enabled():
+            return {}
+        return {"obscurance_raw": images.normalized(self.frame.read("obscurance_raw")[..., 0], 0.0, 1.0),
+                "obscurance_blurred": images.normalized(self.frame.read("obscurance_final")[..., 0], 0.0, 1.0)}
+
+    def _free(self):
+        for fb in self.fbos:
+            fb.color_attachments[0].release()
+            fb.release()
+        self.fbos = []
+
+    def release(self):
+        self._free()
+        super().release()

@@ -1,0 +1,44 @@
+#version 430
+#include "include/common.glsl"
+// Screen-space ambient obscurance, paper formula 3:
+//   O = (1/mu) sum max((p_n - p).n, 0) / (1 + |p - p_n|^alpha),  A = clamp(1 - strength * O, 0, 1)
+// with lengths in units of the world-space radius R (so strength does not depend on the scene's
+// scale). The mu samples lie on a Vogel spiral of radius R projected to the screen, rotated per
+// pixel by a fixed hash of the pixel (a seeded pattern: the same every frame).
+uniform sampler2D gbuf_position;
+uniform sampler2D gbuf_normal;
+uniform int samples;
+uniform float radius;        // R, metres
+uniform float alpha;
+uniform float strength;
+uniform float proj_scale;    // pixels per metre at view depth 1
+out vec4 obscurance;
+
+float hash(ivec2 c) {
+    uint h = uint(c.x) * 73856093u ^ uint(c.y) * 19349663u;
+    h = (h ^ (h >> 13)) * 1274126177u;
+    return float(h & 0xFFFFu) / 65536.0;
+}
+
+void main() {
+    ivec2 c = ivec2(gl_FragCoord.xy);
+    ivec2 size = textureSize(gbuf_position, 0);
+    vec4 P = texelFetch(gbuf_position, c, 0);
+    if (P.w <= 0.0) { obscurance = vec4(1.0); return; }
+    vec3 n = normalize(texelFetch(gbuf_normal, c, 0).xyz);
+    float r_px = radius * proj_scale / P.w;
+    float rot = hash(c) * 2.0 * PI;
+    float o = 0.0;
+    for (int i = 0; i < samples; ++i) {
+        float t = (float(i) + 0.5) / float(samples);
+        float a = float(i) * 2.39996323 + rot;
+        ivec2 q = c + ivec2(round(vec2(cos(a), sin(a)) * sqrt(t) * r_px));
+        if (any(lessThan(q, ivec2(0))) || any(greaterThanEqual(q, size)) || q == c) continue;
+        vec4 Q = texelFetch(gbuf_position, q, 0);
+        if (Q.w <= 0.0) continue;
+        vec3 d = (Q.xyz - P.xyz) / radius;
+        o += max(dot(d, n), 0.0) / (1.0 + pow(length(d), alpha));
+    }
+    o /= float(samples);
+    obscurance = vec4(clamp(1.0 - strength * o, 0.0, 1.0));
+}

@@ -1,0 +1,110 @@
+"""Ambient obscurance (paper formula 3), its bilateral blur, and the composite formula."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from conftest import write_scene
+
+TOP = """
+name = "ao"
+[camera]
+position = [0.0, 6.0, 0.001]
+target = [0.0, 0.0, 0.0]
+up = [0.0, 0.0, -1.0]
+fov_y = 40.0
+[[mesh]]
+primitive = "plane"
+size = [30.0, 30.0]
+albedo = [0.5, 0.5, 0.5]
+[sun]
+direction = [0.2, 1.0, 0.1]
+irradiance = [2.0, 2.0, 2.0]
+"""
+
+
+def test_unoccluded_plane_has_no_obscurance(tmp_path, render):
+    f = render(write_scene(tmp_path, TOP), ao=True)
+    a = f.read("obscurance_raw")[..., 0]
+    assert np.abs(a[4:-4, 4:-4] - 1).max() <= 0.01
+    assert np.abs(f.read("obscurance_final")[..., 0][4:-4, 4:-4] - 1).max() <= 0.01
+
+
+def test_concave_corner_darkens_toward_the_corner(tmp_path, render):
+    """Floor meets a wall at x = 1 (a right-angle corner seen from above at an angle)."""
+    body = """
+name = "corner"
+[camera]
+position = [-2.0, 3.0, 0.0]
+target = [1.0, 0.0, 0.0]
+fov_y = 50.0
+[[mesh]]
+primitive = "plane"
+size = [8.0, 8.0]
+albedo = [0.5, 0.5, 0.5]
+[[mesh]]
+primitive = "plane"
+size = [4.0, 8.0]
+rotate_deg = [0.0, 0.0, 90.0]
+translate = [1.0, 2.0, 0.0]
+albedo = [0.5, 0.5, 0.5]
+[sun]
+direction = [0.0, 1.0, 0.0]
+irradiance = [1.0, 1.0, 1.0]
+"""
+    f = render(write_scene(tmp_path, body), width=160, height=120, ao=True, ao_blur=False, ao_samples=32)
+    a = f.read("obscurance_raw")[..., 0]
+    pos = f.read("gbuf_position")
+    floor = (pos[..., 3] > 0) & (pos[..., 1] < 0.01) & (np.abs(pos[..., 2]) < 1.0)
+    xs, vals = pos[floor, 0], a[floor]
+    r = f.settings.ao_radius
+    # binned means along the distance to the corner fall monotonically toward it
+    bins = np.linspace(1.0 - r, 1.0, 6)
+    means = [vals[(xs >= lo) & (xs < hi)].mean() for lo, hi in zip(bins[:-1], bins[1:])]
+    assert all(b < a_ for a_, b in zip(means, means[1:])), means
+    next_to = vals[xs > 1.0 - 0.04]
+    assert next_to.size >= 4 and next_to.mean() < 0.8, next_to.mean()
+    assert np.all(vals[xs < 1.0 - 1.2 * r] > 0.99)
+
+
+def test_blur_does_not_bleed_across_a_depth_step(tmp_path, render):
+    body = TOP + """
+[[mesh]]
+primitive = "box"
+size = [3.0, 2.0, 30.0]
+translate = [1.5, 1.0, 0.0]
+albedo = [0.5, 0.5, 0.5]
+"""
+    f = render(write_scene(tmp_path, body), width=160, height=120, ao=True, ao_samples=8)
+    raw = f.read("obscurance_raw")[..., 0]
+    blur = f.read("obscurance_final")[..., 0]
+    pos = f.read("gbuf_position")
+    top = pos[..., 1] > 1.99
+    floor = pos[..., 1] < 0.01
+    for side in (top, floor):
+        sel = side.copy()
+        sel[:10], sel[-10:] = False, False
+        assert abs(blur[sel].mean() - raw[sel].mean()) <= 0.02 * raw[sel].mean()
+    # on the continuous floor, away from the step, the blur reduces the variance of the raw value
+    far = floor & (pos[..., 0] > -0.45) & (pos[..., 0] < -0.1)
+    assert raw[far].var() > 0 and blur[far].var() < raw[far].var()
+
+
+def test_composite_matches_numpy(render):
+    f = render("cornell", width=96, height=72, ao=True)
+    alb = f.read("gbuf_albedo")[..., :3]
+    ed = f.read("e_direct")[..., :3]
+    ei = f.read("e_indirect")[..., :3]
+    a = f.read("obscurance_final")[..., :1]
+    cover = f.read("gbuf_position")[..., 3] > 0
+    want = alb / math.pi * (ed + a * ei)
+    got = f.hdr()
+    assert np.allclose(got[cover], want[cover], rtol=1e-3, atol=1e-6)
+
+
+def test_no_ao_means_factor_one(render):
+    on = render("cornell", width=64, height=48, ao=True).hdr()
+    off = render("cornell", width=64, height=48, ao=False).hdr()
+    assert (on <= off * (1 + 1e-5) + 1e-7).all() and on.mean() < off.mean()
