@@ -1,0 +1,635 @@
+"""`radiance bench`: frame rate and per-pass timings along a deterministic camera path.
+
+Every run renders `warmup + frames` frames of one scene with one Settings. Frame k is rendered
+at simulated time t = k * dt (not wall time): the camera follows the scene's `[bench]` key
+frames (a closed Catmull-Rom loop over `bench_seconds`), or an orbit of the bounds when there
+are none; spot lights spin by their own rate and `--sun-spin` turns the sun about +Y, both in
+simulated time. So two runs see the same frames, and the buffer pool's work depends only on
+what moves. Pass times come from app.timing (GL timer queries where believable, else
+ctx.finish()-fenced CPU clock); the output says which.
+
+Outputs: a summary on stdout, JSON (`--json`, checked by `validate_report`), Markdown laid out
+like the paper's Tables 1 and 2 (`--markdown`), and a plot (`--plot`: FPS vs VPL count per mode,
+stacked per-pass bars). A tqdm progress bar on stderr.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime
+import itertools
+import json
+import math
+import os
+import platform
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .errors import UserError
+from .scene import Camera, DirectionalLight, Scene, load_scene
+from .settings import Settings
+
+SCHEMA = "radiance-bench/1"
+DEFAULT_SCENES = ("cave", "building")
+
+
+def _on_off(text: str) -> bool:
+    if text not in ("on", "off"):
+        raise ValueError(f"{text!r} is not on or off")
+    return text == "on"
+
+
+def _int(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise ValueError(f"{text!r} is not an integer") from None
+
+
+def _shading(text: str) -> str:
+    if text not in ("pixel", "block"):
+        raise ValueError(f"{text!r} is not pixel or block")
+    return text
+
+
+# --sweep KEY -> (Settings field, parser of one value)
+SWEEP_KEYS = {
+    "vpls": ("vpls", _int),
+    "shading": ("shading", _shading),
+    "rsm-cache": ("rsm_cache", _on_off),
+    "tile": ("tile", _int),
+    "dome-lights": ("dome_lights", _int),
+    "light-culling": ("light_culling", _on_off),
+    "ao": ("ao", _on_off),
+    "indirect": ("indirect", _on_off),
+    "rsm-budget": ("rsm_budget", _int),
+    "rsm-size": ("rsm_size", _int),
+    "shadow-size": ("shadow_size", _int),
+}
+
+
+def parse_sweeps(items: list[str] | None) -> list[tuple[str, list]]:
+    """['vpls=256,512', 'rsm-cache=on,off'] -> [('vpls', [256, 512]), ('rsm-cache', [True, False])]."""
+    out: list[tuple[str, list]] = []
+    for item in items or []:
+        key, sep, values = item.partition("=")
+        key = key.strip()
+        if not sep or not values.strip():
+            raise UserError(f"--sweep {item!r}: expected KEY=V1,V2,...")
+        if key not in SWEEP_KEYS:
+            raise UserError(f"--sweep {item!r}: unknown key {key!r} (keys: {', '.join(SWEEP_KEYS)})")
+        if any(k == key for k, _ in out):
+            raise UserError(f"--sweep {key}: given twice")
+        parse = SWEEP_KEYS[key][1]
+        vals = []
+        for v in values.split(","):
+            try:
+                vals.append(parse(v.strip()))
+            except ValueError as exc:
+                raise UserError(f"--sweep {key}: {exc}") from None
+        out.append((key, vals))
+    return out
+
+
+def sweep_configs(base: Settings, sweeps: list[tuple[str, list]]) -> list[tuple[dict, Settings]]:
+    """The cartesian product of the sweeps over `base`: [(sweep values by key, Settings)]."""
+    keys = [k for k, _ in sweeps]
+    out = []
+    for combo in itertools.product(*[v for _, v in sweeps]):
+        chosen = dict(zip(keys, combo))
+        s = base.with_(**{SWEEP_KEYS[k][0]: v for k, v in chosen.items()})
+        out.append((chosen, s))
+    return out
+
+
+def sweep_label(chosen: dict) -> str:
+    def fmt(v):
+        return ("on" if v else "off") if isinstance(v, bool) else str(v)
+
+    return " ".join(f"{k}={fmt(v)}" for k, v in chosen.items()) or "default"
+
+
+# -- the deterministic path ------------------------------------------------------------------
+
+def _catmull_rom(p0, p1, p2, p3, s: float) -> np.ndarray:
+    return 0.5 * (2 * p1 + (p2 - p0) * s + (2 * p0 - 5 * p1 + 4 * p2 - p3) * s * s + (3 * p1 - p0 - 3 * p2 + p3) * s ** 3)
+
+
+def camera_at(scene: Scene, t: float) -> Camera:
+    """The bench camera at simulated time t (s): the scene's key frames as a closed Catmull-Rom
+    loop with one lap per `bench_seconds`, or without key frames an orbit about the bounds'
+    centre at the scene camera's distance and height, one lap per `bench_seconds`."""
+    cam = scene.camera
+    kfs = scene.bench_keyframes
+    period = max(scene.bench_seconds, 1e-6)
+    if len(kfs) == 1:
+        return Camera(np.array(kfs[0].position, np.float64), np.array(kfs[0].target, np.float64), cam.up, cam.fov_y)
+    if kfs:
+        n = len(kfs)
+        u = (t / period % 1.0) * n
+        i = int(math.floor(u)) % n
+        s = u - math.floor(u)
+        idx = [(i - 1) % n, i, (i + 1) % n, (i + 2) % n]
+        pos = _catmull_rom(*[np.asarray(kfs[j].position, np.float64) for j in idx], s)
+        tgt = _catmull_rom(*[np.asarray(kfs[j].target, np.float64) for j in idx], s)
+    else:
+        lo, hi = scene.bounds
+        centre = (lo + hi) / 2
+        rel = np.asarray(cam.position, np.float64) - centre
+        radius = float(np.hypot(rel[0], rel[2]))
+        if radius < 1e-6:
+            radius = max(float(np.linalg.norm(hi - lo)), 1e-3)
+        a = math.atan2(rel[2], rel[0]) + 2 * math.pi * t / period
+        pos = np.array([centre[0] + radius * math.cos(a), centre[1] + rel[1], centre[2] + radius * math.sin(a)])
+        tgt = centre
+    if np.linalg.norm(tgt - pos) < 1e-9:
+        tgt = pos + np.array([0.0, 0.0, -1.0])
+    return Camera(pos, tgt, np.asarray(cam.up, np.float64), cam.fov_y)
+
+
+def spun_sun(sun: DirectionalLight, deg_per_s: float, t: float) -> DirectionalLight:
+    """The sun turned about +Y by deg_per_s * t degrees (same sense as SpotLight.at_time)."""
+    a = math.radians(deg_per_s * t)
+    c, s = math.cos(a), math.sin(a)
+    d = sun.direction
+    return DirectionalLight(np.array([c * d[0] + s * d[2], d[1], -s * d[0] + c * d[2]], np.float64), sun.irradiance)
+
+
+# -- machine facts ---------------------------------------------------------------------------
+
+def rss_mb() -> float:
+    """Resident set size of this process in MB (/proc/self/status; peak RSS where there is no /proc)."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    import resource
+
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return peak / (1024.0 * 1024.0) if sys.platform == "darwin" else peak / 1024.0
+
+
+def machine_info() -> dict:
+    model = platform.processor() or "?"
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.lower().startswith("model name"):
+                    model = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    info = {"cpu_model": model, "cores": os.cpu_count() or 0, "platform": platform.platform(),
+            "python": platform.python_version()}
+    if hasattr(os, "sched_getaffinity"):
+        info["cores_usable"] = len(os.sched_getaffinity(0))
+    return info
+
+
+def stats_ms(values_ms) -> dict:
+    """mean, median, p95, p99, min, max (ms) and FPS (1000 / mean) and FPS at the median."""
+    a = np.asarray(values_ms, np.float64)
+    if a.size == 0:
+        return {k: 0.0 for k in ("mean", "median", "p95", "p99", "min", "max", "fps", "fps_median")}
+    mean, med = float(a.mean()), float(np.median(a))
+    return {
+        "mean": mean, "median": med, "p95": float(np.percentile(a, 95)), "p99": float(np.percentile(a, 99)),
+        "min": float(a.min()), "max": float(a.max()),
+        "fps": 1000.0 / mean if mean > 0 else 0.0, "fps_median": 1000.0 / med if med > 0 else 0.0,
+    }
+
+
+# -- running ---------------------------------------------------------------------------------
+
+def run_one(ctx, timer, scene: Scene, settings: Settings, frames: int, warmup: int = 3, dt: float = 1 / 30,
+            sun_spin: float = 0.0, progress=None, label: str = "default", sweep: dict | None = None) -> dict:
+    """Render warmup + frames frames of `scene` and return one run's record (see validate_report)."""
+    from .frame import Frame
+
+    scene = dataclasses.replace(scene)  # --sun-spin assigns scene.sun: keep the caller's scene as loaded
+    base_sun = scene.sun
+    frame = Frame(ctx, scene, settings)
+    rec = {
+        "scene": scene.name, "label": label, "sweep": dict(sweep or {}), "settings": settings.as_dict(),
+        "resolution": [settings.width, settings.height], "frames": frames, "warmup": warmup, "dt": dt,
+        "sun_spin_deg_per_s": sun_spin, "frame_ms": [], "pass_ms": {}, "pass_cpu_ms": {}, "counters": {},
+        "timer_method": [], "time_s": [], "rss_mb": {"start": rss_mb(), "per_frame": []},
+    }
+    problems = []
+    try:
+        timer.attach(frame)
+        timer.start_run()
+        for k in range(warmup + frames):
+            t = k * dt
+            if k == warmup:
+                timer.decide()
+                rec["timer"] = {"method": timer.method, "reason": timer.reason}
+            if sun_spin and base_sun is not None:
+                frame.scene.sun = spun_sun(base_sun, sun_spin, t)
+            cam = camera_at(scene, t)
+            timer.begin_frame(calibrate=None if k >= warmup else "trial" if (k == warmup - 1 and warmup > 1) else "fenced")
+            frame.render(camera=cam, time_s=t)
+            ft = timer.end_frame()
+            if ft.problem and k >= warmup:
+                problems.append(ft.problem)
+            if k >= warmup:
+                i = k - warmup
+                rec["frame_ms"].append(ft.wall_s * 1e3)
+                rec["timer_method"].append(ft.method)
+                rec["time_s"].append(t)
+                for name in ft.pass_s:
+                    rec["pass_ms"].setdefault(name, [0.0] * i).append(ft.pass_s[name] * 1e3)
+                    rec["pass_cpu_ms"].setdefault(name, [0.0] * i).append(ft.cpu_s[name] * 1e3)
+                for name, v in frame.counters.items():
+                    rec["counters"].setdefault(name, [0] * i).append(int(v))
+                for d in (rec["pass_ms"], rec["pass_cpu_ms"], rec["counters"]):
+                    for v in d.values():
+                        v.extend([0] * (i + 1 - len(v)))
+                rec["rss_mb"]["per_frame"].append(rss_mb())
+            if progress is not None:
+                progress.update(1)
+    finally:
+        frame.release()
+    rec["rss_mb"]["end"] = rss_mb()
+    rec["rsm_rendered"] = list(rec["counters"].get("rsm_rendered", [0] * frames))
+    rec["stats"] = stats_ms(rec["frame_ms"])
+    rec["pass_stats"] = {n: stats_ms(v) for n, v in rec["pass_ms"].items()}
+    rec["timer"]["methods_used"] = sorted(set(rec["timer_method"]))
+    rec["timer"]["problems"] = problems[:3]
+    return rec
+
+
+def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, list]], frames: int, warmup: int = 3,
+              dt: float = 1 / 30, sun_spin: float = 0.0, timer_method: str = "auto", progress: bool = True,
+              log=None, command: list[str] | None = None) -> dict:
+    """Every scene x every sweep combination; returns the whole report (validate_report's schema)."""
+    from tqdm import tqdm
+
+    from .context import describe
+    from .timing import LABELS, PassTimer
+
+    if frames < 1:
+        raise UserError(f"--frames {frames}: must be at least 1")
+    if warmup < 0:
+        raise UserError(f"--warmup {warmup}: must be at least 0")
+    if not (dt > 0):
+        raise UserError(f"--dt {dt}: must be > 0")
+    configs = sweep_configs(base, sweeps)
+    loaded = [load_scene(name) for name in scenes]
+    report = {
+        "schema": SCHEMA,
+        "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "command": list(command or []),
+        "machine": machine_info(),
+        "gl": describe(ctx),
+        "rss_mb": {"start": rss_mb()},
+        "runs": [],
+    }
+    timer = PassTimer(ctx, timer_method)
+    total = len(loaded) * len(configs) * (warmup + frames)
+    bar = tqdm(total=total, file=sys.stderr, unit="frame", dynamic_ncols=True, disable=not progress)
+    try:
+        for scene in loaded:
+            for chosen, s in configs:
+                label = sweep_label(chosen)
+                bar.set_description(f"{scene.name} {label}")
+                rec = run_one(ctx, timer, scene, s, frames, warmup, dt, sun_spin, bar, label, chosen)
+                report["runs"].append(rec)
+                if log is not None:
+                    bar.write(summary_line(rec), file=sys.stdout)
+    finally:
+        bar.close()
+    report["rss_mb"]["end"] = rss_mb()
+    used = sorted({m for r in report["runs"] for m in r["timer_method"]})
+    chosen = sorted({r["timer"]["method"] for r in report["runs"]})
+    method = chosen[0] if len(chosen) == 1 else "mixed"
+    reasons = sorted({r["timer"]["reason"] for r in report["runs"]})
+    report["timer"] = {"method": method, "methods_used": used, "requested": timer_method,
+                       "label": LABELS.get(method, "GL timer queries in some runs, fenced CPU clock in others"),
+                       "reason": "; ".join(reasons)}
+    return report
+
+
+def summary_line(rec: dict) -> str:
+    st = rec["stats"]
+    rsm = float(np.mean(rec["rsm_rendered"])) if rec["rsm_rendered"] else 0.0
+    return (f"{rec['scene']:<10} {rec['label']:<34} {rec['resolution'][0]}x{rec['resolution'][1]}  "
+            f"mean {st['mean']:8.1f} ms  median {st['median']:8.1f}  p95 {st['p95']:8.1f}  p99 {st['p99']:8.1f}  "
+            f"FPS {st['fps']:6.2f}  RSMs/frame {rsm:5.2f}")
+
+
+# -- the report's schema -----------------------------------------------------------------------
+
+def _num(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def validate_report(d) -> list[str]:
+    """Problems with a bench report (empty when it follows the schema). A hand-written check."""
+    bad: list[str] = []
+
+    def need(obj, key, kind, where):
+        if not isinstance(obj, dict) or key not in obj:
+            bad.append(f"{where}.{key}: missing")
+            return None
+        v = obj[key]
+        ok = _num(v) if kind == "number" else (isinstance(v, int) and not isinstance(v, bool)) if kind is int \
+            else isinstance(v, kind)
+        if not ok:
+            bad.append(f"{where}.{key}: expected {kind if isinstance(kind, str) else kind.__name__}, got {type(v).__name__}")
+            return None
+        return v
+
+    if not isinstance(d, dict):
+        return ["report: expected an object"]
+    if d.get("schema") != SCHEMA:
+        bad.append(f"schema: expected {SCHEMA!r}, got {d.get('schema')!r}")
+    need(d, "created", str, "report")
+    need(d, "command", list, "report")
+    m = need(d, "machine", dict, "report")
+    if m is not None:
+        need(m, "cpu_model", str, "machine")
+        need(m, "cores", int, "machine")
+    g = need(d, "gl", dict, "report")
+    if g is not None:
+        need(g, "renderer", str, "gl")
+        need(g, "version", str, "gl")
+    t = need(d, "timer", dict, "report")
+    if t is not None:
+        meth = need(t, "method", str, "timer")
+        if meth is not None and meth not in ("gl_query", "cpu_fence", "mixed"):
+            bad.append(f"timer.method: {meth!r} is not gl_query, cpu_fence or mixed")
+        need(t, "reason", str, "timer")
+        need(t, "methods_used", list, "timer")
+    r = need(d, "rss_mb", dict, "report")
+    if r is not None:
+        need(r, "start", "number", "rss_mb")
+        need(r, "end", "number", "rss_mb")
+    runs = need(d, "runs", list, "report")
+    for i, run in enumerate(runs or []):
+        w = f"runs[{i}]"
+        if not isinstance(run, dict):
+            bad.append(f"{w}: expected an object")
+            continue
+        need(run, "scene", str, w)
+        need(run, "label", str, w)
+        need(run, "sweep", dict, w)
+        s = need(run, "settings", dict, w)
+        if s is not None:
+            missing = [f.name for f in dataclasses.fields(Settings) if f.name not in s]
+            if missing:
+                bad.append(f"{w}.settings: missing {', '.join(missing)}")
+        res = need(run, "resolution", list, w)
+        if res is not None and not (len(res) == 2 and all(isinstance(x, int) and x > 0 for x in res)):
+            bad.append(f"{w}.resolution: expected [width, height], got {res!r}")
+        n = need(run, "frames", int, w)
+        need(run, "warmup", int, w)
+        need(run, "dt", "number", w)
+        need(run, "sun_spin_deg_per_s", "number", w)
+
+        def series(v, where, n=n):
+            if not isinstance(v, list) or (n is not None and len(v) != n) or not all(_num(x) and x >= 0 for x in v):
+                bad.append(f"{where}: expected {n} non-negative numbers")
+
+        series(run.get("frame_ms"), f"{w}.frame_ms")
+        series(run.get("rsm_rendered"), f"{w}.rsm_rendered")
+        for key in ("pass_ms", "pass_cpu_ms", "counters"):
+            dd = need(run, key, dict, w)
+            for name, v in (dd or {}).items():
+                series(v, f"{w}.{key}.{name}")
+        if isinstance(run.get("pass_ms"), dict) and not run["pass_ms"]:
+            bad.append(f"{w}.pass_ms: no passes")
+        if isinstance(run.get("counters"), dict) and "rsm_rendered" not in run["counters"]:
+            bad.append(f"{w}.counters: rsm_rendered missing")
+        methods = run.get("timer_method")
+        if not isinstance(methods, list) or len(methods) != (n or 0) or \
+                not all(x in ("gl_query", "cpu_fence", "cpu_unfenced") for x in methods):
+            bad.append(f"{w}.timer_method: expected {n} of gl_query, cpu_fence, cpu_unfenced")
+        rt = need(run, "timer", dict, w)
+        if rt is not None:
+            need(rt, "method", str, f"{w}.timer")
+            need(rt, "reason", str, f"{w}.timer")
+        st = need(run, "stats", dict, w)
+        for key in ("mean", "median", "p95", "p99", "fps"):
+            if st is not None:
+                need(st, key, "number", f"{w}.stats")
+        rr = need(run, "rss_mb", dict, w)
+        if rr is not None:
+            need(rr, "start", "number", f"{w}.rss_mb")
+            need(rr, "end", "number", f"{w}.rss_mb")
+            series(rr.get("per_frame"), f"{w}.rss_mb.per_frame")
+    return bad
+
+
+# -- Markdown: the paper's Tables 1 and 2 --------------------------------------------------------
+
+PAPER_TABLE1 = {"cave": (2.9, 9.1, 50.1), "building": (8.5, 2.6, 40.7)}  # direct ms, FPS per-frame SM, FPS pool
+PAPER_TABLE2 = {("cave", 256): (5.3, 1.0), ("cave", 512): (40.2, 1.2),
+                ("building", 256): (60.3, 1.3), ("building", 512): (110.2, 2.0)}  # ms per-frame SM, ms pool
+
+DIRECT_PASSES = ("shadow", "light_cull", "direct")
+GLOBAL_PASSES = ("rsm", "vpl")
+
+
+def pass_cost_ms(run: dict, name: str) -> np.ndarray:
+    """Per frame, what a pass cost: the larger of its timed time (GPU time with queries) and the
+    CPU time spent in its execute() (uploads, read-backs, numpy work the GPU clock misses)."""
+    if name not in run["pass_ms"]:
+        return np.zeros(len(run["frame_ms"]))
+    return np.maximum(np.asarray(run["pass_ms"][name], float), np.asarray(run["pass_cpu_ms"][name], float))
+
+
+def _pass_mean(run: dict, names) -> float:
+    return float(sum(pass_cost_ms(run, n).mean() for n in names))
+
+
+def cache_pairs(report: dict) -> list[tuple[dict, dict]]:
+    """(per-frame run, pool run) pairs: same scene and settings except rsm_cache off / on."""
+    def key(run):
+        s = dict(run["settings"])
+        s.pop("rsm_cache", None)
+        return (run["scene"], run["sun_spin_deg_per_s"], json.dumps(s, sort_keys=True, default=str))
+
+    groups: dict = {}
+    for run in report["runs"]:
+        groups.setdefault(key(run), {})[bool(run["settings"]["rsm_cache"])] = run
+    return [(g[False], g[True]) for g in groups.values() if True in g and False in g]
+
+
+def _ratio(a: float, b: float) -> str:
+    return f"{a / b:.0f}x" if b > 0 and a / b >= 10 else (f"{a / b:.1f}x" if b > 0 else "inf")
+
+
+def markdown_report(report: dict) -> str:
+    """The runs as Markdown: the paper's Tables 1 and 2 (where the sweep has rsm-cache on and off),
+    every run's frame statistics and its per-pass means."""
+    m, g, t = report["machine"], report["gl"], report["timer"]
+    out = [
+        f"Machine: {m['cpu_model']}, {m['cores']} cores; GL: {g['renderer']}, {g['version']}.",
+        f"Timer: {t['label']} ({t['reason']}).",
+        "",
+    ]
+    if report.get("command") and report["command"][0] == "radiance":
+        out += ["Command: `" + " ".join(report["command"]) + "`", ""]
+    pairs = cache_pairs(report)
+    if pairs:
+        out += ["**Table 1 (direct lighting).** Direct lighting = shadow maps + light culling + direct pass, mean "
+                "ms per frame; FPS = 1000 / mean frame time. Per-frame SM: `rsm-cache off` (every shadow map "
+                "and RSM re-rendered every frame); buffer pool: `rsm-cache on`.", "",
+                "| Test model | VPLs | shading | Direct lighting (ms), per-frame SM | Direct lighting (ms), buffer pool "
+                "| FPS, per-frame SM | FPS, buffer pool | paper: direct ms / FPS SM / FPS pool |",
+                "| --- | ---: | --- | ---: | ---: | ---: | ---: | --- |"]
+        for off, on in pairs:
+            p = PAPER_TABLE1.get(off["scene"])
+            paper = f"{p[0]} / {p[1]} / {p[2]}" if p else ""
+            out.append(f"| {off['scene']} | {off['settings']['vpls']} | {off['settings']['shading']} "
+                       f"| {_pass_mean(off, DIRECT_PASSES):.1f} | {_pass_mean(on, DIRECT_PASSES):.1f} "
+                       f"| {off['stats']['fps']:.2f} | {on['stats']['fps']:.2f} | {paper} |")
+        out += ["", "**Table 2 (global lighting).** Global lighting = RSM rendering + VPL selection (passes "
+                "`rsm` + `vpl`), mean ms per frame over the measured frames, camera moving.", "",
+                "| Test model | Number of VPLs | shading | Global lighting (ms), per-frame SM "
+                "| Global lighting (ms), buffer pool | per-frame / pool | RSMs per frame, SM / pool "
+                "| paper: SM / pool (ms) |",
+                "| --- | ---: | --- | ---: | ---: | ---: | --- | --- |"]
+        for off, on in pairs:
+            a, b = _pass_mean(off, GLOBAL_PASSES), _pass_mean(on, GLOBAL_PASSES)
+            p = PAPER_TABLE2.get((off["scene"], off["settings"]["vpls"]))
+            paper = f"{p[0]} / {p[1]}" if p else ""
+            out.append(f"| {off['scene']} | {off['settings']['vpls']} | {off['settings']['shading']} | {a:.2f} "
+                       f"| {b:.2f} | {_ratio(a, b)} | {np.mean(off['rsm_rendered']):.1f} / "
+                       f"{np.mean(on['rsm_rendered']):.2f} | {paper} |")
+        out.append("")
+    out += ["**Frame time** (ms over the measured frames; FPS = 1000 / mean).", "",
+            "| scene | run | size | frames | mean | median | p95 | p99 | FPS | RSMs/frame |",
+            "| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    for r in report["runs"]:
+        st = r["stats"]
+        out.append(f"| {r['scene']} | {r['label']} | {r['resolution'][0]}x{r['resolution'][1]} | {r['frames']} "
+                   f"| {st['mean']:.1f} | {st['median']:.1f} | {st['p95']:.1f} | {st['p99']:.1f} | {st['fps']:.2f} "
+                   f"| {np.mean(r['rsm_rendered']):.2f} |")
+    names = []
+    for r in report["runs"]:
+        names += [n for n in r["pass_ms"] if n not in names]
+    out += ["", "**Per pass** (mean ms per frame; with timer queries the larger of the GPU time and the CPU "
+            "time spent in the pass's execute()).", "",
+            "| scene | run | " + " | ".join(names) + " |",
+            "| --- | --- | " + " | ".join("---:" for _ in names) + " |"]
+    for r in report["runs"]:
+        cells = [f"{pass_cost_ms(r, n).mean():.1f}" if n in r["pass_ms"] else "" for n in names]
+        out.append(f"| {r['scene']} | {r['label']} | " + " | ".join(cells) + " |")
+    return "\n".join(out) + "\n"
+
+
+# -- plot --------------------------------------------------------------------------------------
+
+def plot_report(report: dict, path: str) -> None:
+    """Two panels: FPS vs VPL count per (scene, mode), and stacked mean per-pass time per run."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    runs = report["runs"]
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(14, 5.5), gridspec_kw={"width_ratios": [1, 1.6]})
+    lines: dict = {}
+    for r in runs:
+        mode = " ".join(f"{k}={'on' if v is True else 'off' if v is False else v}" for k, v in r["sweep"].items()
+                        if k != "vpls") or "default"
+        lines.setdefault((r["scene"], mode), []).append((r["settings"]["vpls"], r["stats"]["fps"]))
+    for (scene, mode), pts in lines.items():
+        pts.sort()
+        ax1.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", label=f"{scene}: {mode}")
+    ax1.set_xscale("log", base=2)
+    ax1.set_xlabel("VPLs")
+    ax1.set_ylabel("FPS (1000 / mean frame ms)")
+    ax1.set_title("FPS vs VPL count")
+    ax1.grid(True, alpha=0.3)
+    ax1.legend(fontsize=7)
+
+    names = []
+    for r in runs:
+        names += [n for n in r["pass_ms"] if n not in names]
+    x = np.arange(len(runs))
+    bottom = np.zeros(len(runs))
+    cmap = plt.get_cmap("tab20")
+    for j, n in enumerate(names):
+        vals = np.array([pass_cost_ms(r, n).mean() for r in runs])
+        if not np.any(vals > 0):
+            continue
+        ax2.bar(x, vals, bottom=bottom, label=n, color=cmap(j % 20))
+        bottom += vals
+    ax2.set_xticks(x)
+    ax2.set_xticklabels([f"{r['scene']}\n{r['label']}".replace(" ", "\n") for r in runs], fontsize=6)
+    ax2.set_ylabel("mean ms per frame")
+    ax2.set_title(f"Per-pass time ({report['timer']['label']})", fontsize=9)
+    ax2.legend(fontsize=7, ncol=2)
+    renderer = report["gl"]["renderer"]
+    fig.suptitle(f"radiance bench: {renderer}, {report['machine']['cores']} cores", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+# -- the command -------------------------------------------------------------------------------
+
+def add_arguments(p) -> None:
+    from .cli import add_render_options
+
+    p.add_argument("scenes", nargs="*", metavar="SCENE",
+                   help=f"built-in names, scene .toml or mesh files (default: {' '.join(DEFAULT_SCENES)})")
+    p.add_argument("--frames", type=int, default=30, help="measured frames per run (default 30)")
+    p.add_argument("--warmup", type=int, default=3, help="frames rendered first and not measured (default 3)")
+    p.add_argument("--dt", type=float, default=1 / 30, help="simulated seconds per frame (default 1/30)")
+    p.add_argument("--sweep", action="append", metavar="KEY=V1,V2",
+                   help=f"run every combination; keys: {', '.join(SWEEP_KEYS)}")
+    p.add_argument("--sun-spin", type=float, default=0.0, metavar="DEG_PER_S",
+                   help="turn the sun about +Y at this rate of simulated time")
+    p.add_argument("--timer", choices=("auto", "gl_query", "cpu_fence"), default="auto",
+                   help="per-pass timing: GL timer queries if believable (auto), or force one")
+    p.add_argument("--json", help="write every frame's numbers here")
+    p.add_argument("--markdown", help="write the tables (paper's Tables 1-2 layout) here")
+    p.add_argument("--plot", help="write a PNG: FPS vs VPLs, stacked per-pass bars")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_render_options(p)
+
+
+def _check_out(path: str | None, flag: str) -> None:
+    if path is not None and not Path(path).parent.resolve().is_dir():
+        raise UserError(f"{flag} {path}: directory {Path(path).parent} does not exist")
+
+
+def run(a) -> int:
+    from .cli import settings_from_args
+    from .context import create_context
+
+    for path, flag in ((a.json, "--json"), (a.markdown, "--markdown"), (a.plot, "--plot")):
+        _check_out(path, flag)
+    base = settings_from_args(a)
+    sweeps = parse_sweeps(a.sweep)
+    scenes = a.scenes or list(DEFAULT_SCENES)
+    ctx = create_context()
+    try:
+        report = run_bench(ctx, scenes, base, sweeps, a.frames, a.warmup, a.dt, a.sun_spin, a.timer,
+                           progress=not a.no_progress, log=print, command=[Path(sys.argv[0]).name, *sys.argv[1:]])
+    finally:
+        ctx.release()
+    t = report["timer"]
+    print(f"timer: {t['label']} ({t['reason']})")
+    problems = validate_report(report)
+    if problems:  # a bug of the program, not the user's
+        raise RuntimeError("bench report does not follow its schema: " + "; ".join(problems[:5]))
+    if a.json:
+        Path(a.json).write_text(json.dumps(report, indent=1) + "\n")
+        print(f"wrote {a.json}")
+    if a.markdown:
+        Path(a.markdown).write_text(markdown_report(report))
+        print(f"wrote {a.markdown}")
+    if a.plot:
+        plot_report(report, a.plot)
+        print(f"wrote {a.plot}")
+    return 0

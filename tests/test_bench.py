@@ -1,0 +1,255 @@
+"""`radiance bench`: its JSON schema, the timer-query garbage detection, the camera path, the
+tables and plot, and that a long run does not grow the process."""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import json
+
+import numpy as np
+import pytest
+
+from app import bench
+from app.cli import main
+from app.errors import UserError
+from app.scene import load_scene
+from app.settings import Settings
+from app.timing import PassTimer, calibration_problem, query_problem, trial_problem
+
+GARBAGE = 4294967295
+
+
+# -- timer queries ---------------------------------------------------------------------------
+
+def test_query_problem_spots_garbage():
+    wall = 0.120
+    good = {"gbuffer": 5_000_000, "shadow": 20, "direct": 80_000_000, "tonemap": 3_000_000}
+    assert query_problem(good, wall) is None
+    assert "sentinel" in query_problem({n: GARBAGE for n in good}, wall)  # llvmpipe's answer
+    assert "sentinel" in query_problem({**good, "direct": GARBAGE}, wall)
+    assert "sentinel" in query_problem({**good, "direct": 2 ** 64 - 1}, wall)
+    assert "negative" in query_problem({**good, "shadow": -5}, wall)
+    assert "all zero" in query_problem({n: 0 for n in good}, wall)
+    assert "exactly" in query_problem({n: 10_000_000 for n in good}, wall)
+    assert "sum to" in query_problem({**good, "direct": 400_000_000}, wall)  # more GPU time than the frame
+    assert "not an integer" in query_problem({**good, "direct": None}, wall)
+    fenced = {"gbuffer": 0.0055, "shadow": 0.0001, "direct": 0.081, "tonemap": 0.0031}
+    assert calibration_problem(good, fenced, wall) is None
+    assert "fenced CPU clock" in calibration_problem({**good, "gbuffer": 20_000_000}, fenced, wall)
+    # queries that miss most of the work (e.g. timing only the submission)
+    assert "fenced" in calibration_problem({**good, "direct": 1_000_000}, fenced, wall)
+    # a pass's work moved into the next one (llvmpipe without fences)
+    assert "unfenced" in trial_problem({**good, "direct": 8_000_000, "tonemap": 75_000_000}, wall, fenced)
+    assert trial_problem(good, wall, fenced) is None
+
+
+class FakeQuery:
+    def __init__(self, answer):
+        self.answer = answer
+        self.elapsed = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.elapsed = self.answer()
+
+
+class FakeCtx:
+    """Queries answer `answer(name)`; finish() counts calls."""
+
+    def __init__(self, answer):
+        self.answer = answer
+        self.finishes = 0
+        self.made = 0
+
+    def query(self, time=False):
+        self.made += 1
+        return FakeQuery(self.answer)
+
+    def finish(self):
+        self.finishes += 1
+
+
+class FakePass:
+    def execute(self):
+        pass
+
+
+class FakeFrame:
+    def __init__(self):
+        self.passes = {"gbuffer": FakePass(), "direct": FakePass(), "tonemap": FakePass()}
+
+    def render(self):
+        for p in self.passes.values():
+            p.execute()
+
+
+class FakeClock:
+    """Each read advances 10 ms: every pass takes 10 ms of CPU time."""
+
+    def __init__(self):
+        self.t = 0.0
+
+    def __call__(self):
+        self.t += 0.010
+        return self.t
+
+
+def _run(timer, frame, warmup, frames):
+    timer.start_run()
+    out = []
+    for k in range(warmup + frames):
+        if k == warmup:
+            timer.decide()
+        cal = None if k >= warmup else "trial" if (k == warmup - 1 and warmup > 1) else "fenced"
+        timer.begin_frame(calibrate=cal)
+        frame.render()
+        out.append(timer.end_frame())
+    return out
+
+
+def test_timer_falls_back_to_fences_on_garbage():
+    ctx = FakeCtx(lambda: GARBAGE)
+    timer = PassTimer(ctx, "auto", clock=FakeClock())
+    frame = FakeFrame()
+    timer.attach(frame)
+    timer.attach(frame)  # idempotent
+    out = _run(timer, frame, warmup=3, frames=4)
+    assert timer.method == "cpu_fence" and "4294967295" in timer.reason
+    assert [ft.method for ft in out[3:]] == ["cpu_fence"] * 4
+    assert all(abs(ft.pass_s["direct"] - 0.010) < 1e-9 for ft in out[3:])
+    assert ctx.made == 3  # one query per pass, reused
+
+
+def test_timer_keeps_believable_queries():
+    ticks = itertools.count()
+    ctx = FakeCtx(lambda: 9_000_000 + next(ticks))  # 9 ms per pass, under the fake clock's 10 ms
+    timer = PassTimer(ctx, "auto", clock=FakeClock())
+    frame = FakeFrame()
+    timer.attach(frame)
+    out = _run(timer, frame, warmup=3, frames=2)
+    assert timer.method == "gl_query", timer.reason
+    assert [ft.method for ft in out[3:]] == ["gl_query"] * 2
+    assert out[-1].pass_s["direct"] == pytest.approx(0.009, rel=1e-4)
+    # no warm-up: nothing to check the queries against, so fences
+    timer2 = PassTimer(FakeCtx(lambda: 9_000_000), "auto", clock=FakeClock())
+    timer2.attach(frame)
+    out = _run(timer2, frame, warmup=0, frames=1)
+    assert out[0].method == "cpu_fence" and "warm-up" in timer2.reason
+
+
+def test_timer_switches_when_queries_turn_bad_mid_run():
+    answers = iter([9_000_000 + k for k in range(9)] + [GARBAGE] * 100)
+    timer = PassTimer(FakeCtx(lambda: next(answers)), "auto", clock=FakeClock())
+    frame = FakeFrame()
+    timer.attach(frame)
+    out = _run(timer, frame, warmup=2, frames=3)
+    assert [ft.method for ft in out[2:]] == ["gl_query", "cpu_unfenced", "cpu_fence"]
+
+
+# -- the command and its JSON ----------------------------------------------------------------------
+
+def test_bench_cornell_json_follows_the_schema(tmp_path, capsys):
+    out = tmp_path / "b.json"
+    assert main(["bench", "cornell", "--frames", "3", "--json", str(out), "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    assert "timer:" in printed and ("GL timer queries" in printed or "fenced CPU clock" in printed)
+    d = json.loads(out.read_text())
+    assert bench.validate_report(d) == []
+    run = d["runs"][0]
+    assert run["scene"] == "cornell" and run["resolution"] == [640, 360] and len(run["frame_ms"]) == 3
+    assert {"gbuffer", "shadow", "rsm", "vpl", "direct", "light_cull"} <= set(run["pass_ms"])
+    assert d["gl"]["renderer"] and d["machine"]["cores"] >= 1
+    assert d["rss_mb"]["end"] > 0
+    # the check notices what is wrong
+    broken = copy.deepcopy(d)
+    del broken["runs"][0]["frame_ms"][0]
+    broken["runs"][0]["pass_ms"]["direct"] = "fast"
+    del broken["gl"]["renderer"]
+    problems = bench.validate_report(broken)
+    assert any("frame_ms" in p for p in problems) and any("pass_ms.direct" in p for p in problems)
+    assert any("gl.renderer" in p for p in problems)
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--sweep", "colour=1,2"], "unknown key"),
+    (["--sweep", "vpls=12,abc"], "not an integer"),
+    (["--sweep", "vpls=99999"], "vpls"),
+    (["--sweep", "vpls"], "KEY=V1"),
+    (["--sweep", "shading=fast"], "pixel or block"),
+    (["--frames", "0"], "--frames"),
+    (["--json", "/nonexistent/dir/b.json"], "does not exist"),
+])
+def test_bench_refuses_bad_input_in_one_line(argv, words, capsys):
+    assert main(["bench", "cornell", "--no-progress", *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0], err
+
+
+def test_sweeps_make_the_cartesian_product():
+    sweeps = bench.parse_sweeps(["vpls=256,512", "rsm-cache=on,off", "shading=pixel"])
+    configs = bench.sweep_configs(Settings(), sweeps)
+    assert len(configs) == 4
+    chosen, s = configs[1]
+    assert chosen == {"vpls": 256, "rsm-cache": False, "shading": "pixel"}
+    assert (s.vpls, s.rsm_cache, s.shading) == (256, False, "pixel")
+    assert bench.sweep_label(chosen) == "vpls=256 rsm-cache=off shading=pixel"
+    with pytest.raises(UserError):
+        bench.parse_sweeps(["vpls=1", "vpls=2"])
+
+
+def test_camera_path_follows_the_key_frames():
+    scene = load_scene("building")
+    kfs, T = scene.bench_keyframes, scene.bench_seconds
+    for i, kf in enumerate(kfs):
+        cam = bench.camera_at(scene, i * T / len(kfs))
+        assert np.allclose(cam.position, kf.position) and np.allclose(cam.target, kf.target)
+    a, b = bench.camera_at(scene, 1.234), bench.camera_at(scene, 1.234)
+    assert np.array_equal(a.position, b.position)
+    # smooth: a small time step moves the camera a little
+    c = bench.camera_at(scene, 1.234 + 1 / 30)
+    assert 0 < np.linalg.norm(c.position - a.position) < 0.5
+    # no key frames: an orbit at the scene camera's height and distance
+    cornell = load_scene("cornell")
+    orbit = type(cornell)(**{**cornell.__dict__, "bench_keyframes": []})
+    p0, p1 = bench.camera_at(orbit, 0).position, bench.camera_at(orbit, orbit.bench_seconds / 4).position
+    assert np.allclose(p0, cornell.camera.position) and p1[1] == pytest.approx(p0[1])
+
+
+def test_sun_spin_turns_about_y():
+    sun = load_scene("building").sun
+    s = bench.spun_sun(sun, 90.0, 1.0)
+    assert s.direction[1] == pytest.approx(sun.direction[1])
+    assert np.dot(s.direction[[0, 2]], sun.direction[[0, 2]]) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_tables_and_plot(ctx, tmp_path):
+    base = Settings(width=64, height=36, vpls=32, shadow_size=256, rsm_size=32, shading="pixel")
+    sweeps = bench.parse_sweeps(["rsm-cache=off,on", "vpls=32,64"])
+    report = bench.run_bench(ctx, ["cornell"], base, sweeps, frames=2, warmup=1, progress=False)
+    assert bench.validate_report(report) == []
+    by = {(r["settings"]["rsm_cache"], r["settings"]["vpls"]): r for r in report["runs"]}
+    # per-frame maps re-render every light every frame; the pool renders none with the lights still
+    n_lights = len(load_scene("cornell").spots) + 1 + (load_scene("cornell").sky.dome_lights if load_scene("cornell").sky else 0)
+    assert by[(False, 32)]["rsm_rendered"] == [n_lights] * 2
+    assert by[(True, 32)]["rsm_rendered"] == [0, 0]
+    md = bench.markdown_report(report)
+    assert "Table 1" in md and "Table 2" in md and md.count("| cornell |") >= 2 + 2 + 4 + 4
+    png = tmp_path / "b.png"
+    bench.plot_report(report, str(png))
+    assert png.stat().st_size > 10_000 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_300_frames_do_not_grow_the_process(ctx):
+    """A leak test: small frames so 300 of them are quick; the spinning sun makes the pool
+    re-render a shadow map and an RSM and rebuild the VPLs every frame."""
+    s = Settings(width=64, height=36, vpls=16, shadow_size=256, rsm_size=32)
+    report = bench.run_bench(ctx, ["building"], s, [], frames=300, warmup=0, sun_spin=20.0, progress=False)
+    run = report["runs"][0]
+    rss = run["rss_mb"]["per_frame"]
+    assert len(rss) == 300
+    assert min(run["rsm_rendered"][1:]) >= 1  # the pool really worked every frame
+    growth = rss[299] - rss[49]
+    assert growth < 20.0, f"RSS grew {growth:.1f} MB between frame 50 and frame 300"

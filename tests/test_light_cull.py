@@ -1,0 +1,80 @@
+"""Tiled light culling: the same image as the plain loop, lists that never drop a spot that lights
+a pixel of the tile, and far fewer spots per tile than the scene has."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.passes.light_cull import TILE
+from app.scene import load_scene
+from conftest import save_failure
+
+W, H = 160, 90  # 10 x 6 tiles, the last row 10 pixels high
+
+
+@pytest.fixture(scope="module")
+def spotlights():
+    return load_scene("spotlights")
+
+
+def _spot_reaches(spots, pos, nrm):
+    """(pixels, spots) bool: the spot's cone profile and cosine are both > 0 at the pixel (numpy)."""
+    P = np.array([s.position for s in spots])
+    D = np.array([s.direction for s in spots])
+    cos_cut = np.cos(np.radians([s.cutoff_deg for s in spots]))
+    d = pos[:, None, :] - P[None]
+    r = np.linalg.norm(d, axis=-1)
+    c = np.einsum("psk,sk->ps", d, D) / np.maximum(r, 1e-9)
+    facing = np.einsum("psk,pk->ps", -d, nrm) > 0
+    return (c > cos_cut[None]) & facing
+
+
+@pytest.mark.parametrize("t", [0.0, 1.7])
+def test_tiled_culling_matches_the_plain_loop(render, spotlights, t):
+    loop = render(spotlights, width=W, height=H, indirect=False, light_culling=False)
+    tiled = render(spotlights, width=W, height=H, indirect=False, light_culling=True)
+    for f in (loop, tiled):
+        f.render(time_s=t)
+    assert not loop.passes["light_cull"].active and tiled.passes["light_cull"].active
+    a = loop.read("e_direct")[..., :3]
+    b = tiled.read("e_direct")[..., :3]
+    cover = loop.read("gbuf_position")[..., 3] > 0
+    assert cover.mean() > 0.5 and a[cover].max() > 0
+    rel = np.abs(b - a) / np.maximum(np.abs(a), 1e-6)
+    if rel.max() > 1e-4:
+        save_failure(f"light_cull_t{t}", loop=a, tiled=b, error=rel.max(axis=-1))
+    assert rel.max() <= 1e-4, f"max relative difference {rel.max():.2e}"
+    assert np.allclose(tiled.hdr(), loop.hdr(), rtol=1e-4, atol=0)
+
+
+def test_tile_lists_are_conservative_and_short(render, spotlights):
+    f = render(spotlights, width=W, height=H, indirect=False, light_culling=True)
+    f.render(time_s=0.9)
+    cull = f.passes["light_cull"]
+    tx, ty = cull.tiles
+    assert (tx, ty) == (10, 6) and cull.words == 4
+    masks = np.frombuffer(cull.tiles_buf.read(), np.uint32).reshape(ty, tx, cull.words)
+    listed = np.unpackbits(masks.view(np.uint8), axis=-1, bitorder="little")[..., :len(f.spots)].astype(bool)
+    pos = f.read("gbuf_position")[::-1]  # bottom row first, like the tiles
+    nrm = f.read("gbuf_normal")[::-1, :, :3]
+    cover = pos[..., 3] > 0
+    reach = _spot_reaches(f.spots, pos[..., :3].reshape(-1, 3), nrm.reshape(-1, 3)).reshape(H, W, -1)
+    reach &= cover[..., None]
+    yy, xx = np.mgrid[0:H, 0:W]
+    missed = reach & ~listed[yy // TILE, xx // TILE]
+    assert not missed.any(), f"{missed.sum()} pixel-spot pairs lit but culled"
+    counts = cull.light_counts()
+    assert counts.max() > 0
+    assert counts.mean() < 0.3 * len(f.spots), f"{counts.mean():.1f} spots per tile of {len(f.spots)}"
+    # tiles with no geometry list nothing
+    empty_tiles = ~np.array([[cover[y * TILE:(y + 1) * TILE, x * TILE:(x + 1) * TILE].any() for x in range(tx)]
+                             for y in range(ty)])
+    assert not listed[empty_tiles].any()
+
+
+def test_culling_off_or_no_spots_keeps_the_plain_loop(render, spotlights):
+    f = render("cornell", width=64, height=48, indirect=False, light_culling=True)
+    assert not f.passes["light_cull"].active  # cornell has no spots
+    g = render(spotlights, width=64, height=48, indirect=False, direct=False, light_culling=True)
+    assert not g.passes["light_cull"].active
