@@ -335,7 +335,7 @@ class Summary:
         w, h = self.size
         if not n:
             return f"radiance view {self.scene}: no frames drawn"
-        fps = self.mean_fps
+        fps = self.mean_fps or float("inf")
         span = f"frames 2-{n}" if n > 1 else "frame 1"
         return (f"radiance view {self.scene}: {w}x{h}, {n} frames, mean {fps:.2f} FPS "
                 f"({1000.0 / fps:.1f} ms/frame over {span}), {self.renderer}{'' if self.vsync else ', no vsync'}")
@@ -361,9 +361,8 @@ class Viewer:
         self.vsync = vsync
         self.window = None
         self.ctx = self.frame = self.bufview = None
-        self._imgui_ready = False
+        self._imgui_ready = self._imgui_glfw = self._imgui_gl = False
         self._glfw_errors: list[str] = []
-        self._callbacks = []  # pyglfw keeps its own references too; these make the ownership plain
         glfw.set_error_callback(self._on_glfw_error)
         if not glfw.init():
             raise UserError(f"cannot open a window ({self._glfw_error()}); use `radiance capture` for headless frames")
@@ -455,9 +454,10 @@ class Viewer:
         address = ctypes.cast(self.window, ctypes.c_void_p).value
         if not imgui.backends.glfw_init_for_opengl(address, True):
             raise RuntimeError("imgui glfw backend did not initialise")
+        self._imgui_glfw = True
         if not imgui.backends.opengl3_init("#version 430"):
             raise RuntimeError("imgui opengl3 backend did not initialise")
-        self._imgui_backends = True
+        self._imgui_gl = True
 
     @staticmethod
     def _frame_size(fb_size) -> dict:
@@ -679,9 +679,8 @@ class Viewer:
         while frames is None or drawn < frames:
             if path is not None and frames is not None:
                 self.replay_fixed = (drawn, frames)
-            last = frames is not None and drawn == frames - 1
-            capture = screenshot is not None and (frames is None or last)
-            if self.step(capture=capture):
+            # every frame: the window may close before the last one
+            if self.step(capture=screenshot is not None):
                 drawn += 1
             elif self.glfw.window_should_close(self.window):
                 break
@@ -891,11 +890,13 @@ class Viewer:
     def close(self) -> None:
         """Release everything in reverse order of creation; safe after a failed start."""
         glfw = self.glfw
+        if self._imgui_gl:
+            self.imgui.backends.opengl3_shutdown()
+            self._imgui_gl = False
+        if self._imgui_glfw:
+            self.imgui.backends.glfw_shutdown()
+            self._imgui_glfw = False
         if self._imgui_ready:
-            if getattr(self, "_imgui_backends", False):
-                self.imgui.backends.opengl3_shutdown()
-                self.imgui.backends.glfw_shutdown()
-                self._imgui_backends = False
             self.imgui.destroy_context()
             self._imgui_ready = False
         if self.bufview is not None:
