@@ -177,35 +177,49 @@ def emitter_dicts(scene, dome_lights: int | None = None) -> dict:
     """Every light of the scene as Mitsuba emitters, by key.
 
     dome_lights: None for the continuous sky; K for the renderer's K dome lights as directional
-    emitters (app.lights.dome_lights), which isolates the dome's discretisation.
+    emitters (app.lights.dome_lights), which isolates the dome's discretisation. Each emitter's
+    sampling weight is the power it sends into the scene (less noise, the same mean).
     """
     mi = require_mitsuba()
     out = {}
+    lo, hi = scene.bounds
+    area = np.pi * (float(np.linalg.norm(hi - lo)) / 2) ** 2  # m^2: the scene's cross-section
     if scene.sun is not None and np.any(np.asarray(scene.sun.irradiance) > 0):
         out["sun"] = {"type": "directional", "direction": _vec(-np.asarray(scene.sun.direction)),
-                      "irradiance": {"type": "rgb", "value": _vec(scene.sun.irradiance)}}
+                      "irradiance": {"type": "rgb", "value": _vec(scene.sun.irradiance)},
+                      "sampling_weight": _weight(np.sum(scene.sun.irradiance) * area)}
     if dome_lights is None:
         sky = sky_emitter(scene.sky)
         if sky is not None:
+            rad = scene.sky.radiance if scene.sky.envmap is None else scene.sky.envmap.mean(axis=(0, 1)) * scene.sky.intensity
+            sky["sampling_weight"] = _weight(np.pi * np.sum(rad) * area)
             out["sky"] = sky
     else:
         from .lights import dome_lights as make_dome
 
         for i, L in enumerate(make_dome(scene.sky, dome_lights)):
             out[f"dome_{i:03d}"] = {"type": "directional", "direction": _vec(-np.asarray(L.direction)),
-                                    "irradiance": {"type": "rgb", "value": _vec(L.irradiance)}}
+                                    "irradiance": {"type": "rgb", "value": _vec(L.irradiance)},
+                                    "sampling_weight": _weight(np.sum(L.irradiance) * area)}
     for i, s in enumerate(scene.spots):
         pos = np.asarray(s.position, np.float64)
         d = np.asarray(s.direction, np.float64)
         up = [0.0, 1.0, 0.0] if abs(d[1]) < 0.99 else [0.0, 0.0, 1.0]
+        cone = 2 * np.pi * (1 - np.cos(np.radians(s.cutoff_deg)))  # sr
         out[f"spot_{i:03d}"] = {
             "type": "spot",
             "intensity": {"type": "rgb", "value": _vec(s.intensity)},
             "cutoff_angle": float(s.cutoff_deg),
             "beam_width": float(s.beam_deg),
             "to_world": mi.ScalarTransform4f().look_at(origin=_vec(pos), target=_vec(pos + d), up=up),
+            "sampling_weight": _weight(np.sum(s.intensity) * cone),
         }
     return out
+
+
+def _weight(power: float) -> float:
+    """Mitsuba picks one emitter per light sample in proportion to this: the power (W) it sends in."""
+    return float(max(power, 1e-9))
 
 
 def scene_dict(scene, width: int, height: int, direct_only: bool = False, dome_lights: int | None = None,

@@ -1,0 +1,96 @@
+"""`radiance compare`: the metrics on cases with known answers, and the command's files and errors."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from app import images
+from app.cli import main
+from app.metrics import compare, mean_ratio, rel_mse
+
+pytest.importorskip("flip_evaluator")
+
+
+def _image(seed=3, h=48, w=64) -> np.ndarray:
+    """A smooth HDR image with some structure (gradients, a bright disc, a dark corner)."""
+    rng = np.random.default_rng(seed)
+    y, x = np.mgrid[0:h, 0:w] / np.array([h, w])[:, None, None]
+    base = np.stack([0.2 + x, 0.1 + 0.5 * y, 0.3 + 0.2 * x * y], axis=-1)
+    disc = ((x - 0.6) ** 2 + (y - 0.4) ** 2 < 0.03)[..., None] * np.array([4.0, 3.5, 3.0])
+    img = base + disc + rng.uniform(0, 0.02, (h, w, 3))
+    img[: h // 4, : w // 5] *= 0.01
+    return img.astype(np.float32)
+
+
+def test_identical_images_have_zero_error():
+    a = _image()
+    m = compare(a, a.copy())
+    assert m["rel_mse"] == 0.0
+    assert np.array_equal(m["ratio"], np.ones(3))
+    assert m["flip"] == pytest.approx(0.0, abs=1e-6)
+    assert float(np.max(m["flip_map"])) == pytest.approx(0.0, abs=1e-6)
+
+
+def test_ten_percent_brighter_copy_has_ratio_1_1():
+    b = _image()
+    a = b * 1.1
+    m = compare(a, b)
+    assert np.allclose(m["ratio"], 1.1, rtol=1e-5), m["ratio"]
+    assert rel_mse(a, b) == pytest.approx(0.01, rel=0.06)  # (0.1 b)^2 / b^2, less in the near-black corner
+    assert 0.0 < m["flip"] < 0.2  # visible, small
+    # and the other way round
+    assert np.allclose(compare(b, a)["ratio"], 1 / 1.1, rtol=1e-5)
+
+
+def test_flip_grows_with_the_difference():
+    b = _image()
+    small = compare(b * 1.05, b)["flip"]
+    large = compare(b * 1.5, b)["flip"]
+    blurred = b.copy()
+    blurred[:, 1:] = 0.5 * (b[:, 1:] + b[:, :-1])
+    assert 0 < small < large
+    assert compare(blurred, b)["flip"] > 0
+
+
+def test_mean_ratio_of_black_images():
+    z = np.zeros((4, 4, 3), np.float32)
+    assert np.array_equal(mean_ratio(z, z), np.ones(3))
+    assert np.all(np.isinf(mean_ratio(z + 1, z)))
+
+
+def test_compare_command_writes_error_map_and_json(tmp_path, capsys):
+    b = _image()
+    images.write_npy(tmp_path / "b.npy", b)
+    images.write_npy(tmp_path / "a.npy", b * 1.1)
+    rc = main(["compare", str(tmp_path / "a.npy"), str(tmp_path / "b.npy"), "--out", str(tmp_path / "err.png"),
+               "--json", str(tmp_path / "m.json")])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "mean FLIP" in out and "1.1000" in out
+    err = images.read_image(tmp_path / "err.png")
+    assert err.shape == b.shape
+    data = json.loads((tmp_path / "m.json").read_text())
+    assert np.allclose(data["ratio"], 1.1, rtol=1e-5) and data["hdr"] is True
+
+
+def test_compare_command_pngs(tmp_path, capsys):
+    b = images.display(_image())
+    images.write_png(tmp_path / "b.png", b)
+    images.write_png(tmp_path / "a.png", b)
+    assert main(["compare", str(tmp_path / "a.png"), str(tmp_path / "b.png")]) == 0
+    assert "0.0000" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("case", ["size", "missing", "mixed"])
+def test_compare_command_refuses_bad_input(tmp_path, capsys, case):
+    images.write_npy(tmp_path / "b.npy", _image())
+    images.write_npy(tmp_path / "small.npy", _image(h=24, w=32))
+    images.write_png(tmp_path / "b.png", images.display(_image()))
+    a = {"size": "small.npy", "missing": "nope.npy", "mixed": "b.png"}[case]
+    rc = main(["compare", str(tmp_path / a), str(tmp_path / "b.npy")])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "error" in err

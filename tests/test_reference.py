@@ -1,0 +1,320 @@
+"""The Mitsuba 3 reference: the conversion checked against physics, and the renderer against it.
+
+The comparisons on `cornell` render the renderer at 8x the width and height and average 8x8
+blocks down to 128x96: the renderer takes one sample at each pixel's centre, the path tracer
+averages over the pixel, and cornell's sun-lit parts are slivers one or two pixels high (a strip
+of floor at the open front, the top of the short block seen edge-on) whose point-sampled coverage
+alone moves the mean by 10% at 128x96 (1.10 measured; 1.0003 at 1024x768).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from app.errors import UserError
+from app.scene import Sky, load_scene, write_hdr
+from conftest import save_failure, write_scene
+
+mi = pytest.importorskip("mitsuba")
+pytest.importorskip("flip_evaluator")
+
+from app.metrics import compare, describe  # noqa: E402
+from app.reference import envmap_bitmap, render_reference, require_mitsuba  # noqa: E402
+
+W, H = 128, 96
+SS = 8  # the renderer's supersampling for the comparisons (see the module docstring)
+
+
+def supersampled(render, scene, ss: int = SS, **settings) -> np.ndarray:
+    """The renderer's HDR at (ss W, ss H), box-averaged to (W, H)."""
+    hdr = render(scene, width=W * ss, height=H * ss, **settings).hdr().astype(np.float64)
+    return hdr.reshape(H, ss, W, ss, 3).mean(axis=(1, 3)).astype(np.float32)
+
+
+def check_close(name, ours, ref, ratio_tol, flip_max):
+    m = compare(ours, ref)
+    msg = f"{name}: {describe(m)} (bounds: ratio within {ratio_tol:.0%}, FLIP <= {flip_max})"
+    print(msg)
+    ok = np.all(np.abs(m["ratio"] - 1) <= ratio_tol) and m["flip"] <= flip_max
+    if not ok:
+        save_failure(name, image=ours, reference=ref, error=m["flip_map"])
+    assert ok, msg
+    return m
+
+
+# --------------------------------------------------------------------------------------------
+# The converter against analytic answers
+
+
+def plane_scene(tmp_path, sky_toml: str, normal_up: bool = True):
+    """An 8 m plane of albedo 0.5, seen face on by the camera: horizontal (up) or vertical (+X)."""
+    if normal_up:
+        cam = "position = [0.0, 6.0, 0.001]\ntarget = [0.0, 0.0, 0.0]\nup = [0.0, 0.0, -1.0]"
+        rot = "[0.0, 0.0, 0.0]"
+    else:
+        cam = "position = [6.0, 0.0, 0.0]\ntarget = [0.0, 0.0, 0.0]\nup = [0.0, 1.0, 0.0]"
+        rot = "[0.0, 0.0, -90.0]"  # +Y normal turned to +X
+    return write_scene(tmp_path, f"""
+    name = "plane"
+    [camera]
+    {cam}
+    fov_y = 40.0
+    [[mesh]]
+    primitive = "plane"
+    size = [8.0, 8.0]
+    rotate_deg = {rot}
+    albedo = [0.5, 0.5, 0.5]
+    {sky_toml}
+    """)
+
+
+@pytest.mark.parametrize("hemisphere, normal_up, want", [
+    (True, True, 1.0),    # furnace: an upward plane under the sky dome gives rho * L
+    (True, False, 0.5),   # a wall sees half of the dome: rho * L / 2
+    (False, False, 1.0),  # a wall under the whole-sphere sky sees a full hemisphere of it
+])
+def test_uniform_sky_is_a_dome_of_radiance_L(tmp_path, hemisphere, normal_up, want):
+    L = np.array([0.2, 0.3, 0.4])
+    sky = f"[sky]\nradiance = {L.tolist()}\nhemisphere = {str(hemisphere).lower()}\n"
+    scene = load_scene(plane_scene(tmp_path, sky, normal_up))
+    ref = render_reference(scene, 32, 24, 256, direct_only=True, progress=False)
+    rel = ref / (0.5 * L * want) - 1
+    assert np.abs(rel.mean()) < 0.01, f"mean relative error {rel.mean():.4f}"
+    assert np.abs(rel).max() < 0.08, f"max relative error {np.abs(rel).max():.4f} (noise)"
+
+
+def test_sun_irradiance_and_direction(tmp_path):
+    """E = 3 W/m^2 at 60 degrees from the zenith on albedo 0.5: L = 0.5/pi * 3 * cos 60."""
+    d = [math.sin(math.radians(60)), math.cos(math.radians(60)), 0.0]
+    scene = load_scene(plane_scene(tmp_path, f"[sun]\ndirection = {d}\nirradiance = [3.0, 2.0, 1.0]\n"))
+    ref = render_reference(scene, 32, 24, 4, direct_only=True, progress=False)
+    want = 0.5 / math.pi * np.array([3.0, 2.0, 1.0]) * 0.5
+    assert np.allclose(ref, want, rtol=1e-3), (ref.reshape(-1, 3).mean(axis=0), want)
+
+
+def _env_scene(tmp_path, env, cam_pos, cam_target, hemisphere=False, mesh="plane_far"):
+    write_hdr(tmp_path / "env.hdr", env)
+    geo = {
+        # a small plane far behind the camera: the camera sees only sky
+        "plane_far": 'primitive = "plane"\nsize = [0.1, 0.1]\ntranslate = [0.0, -500.0, 0.0]',
+        # a wall facing +X in front of the camera
+        "wall": 'primitive = "plane"\nsize = [8.0, 8.0]\nrotate_deg = [0.0, 0.0, -90.0]\nalbedo = [0.5, 0.5, 0.5]',
+    }[mesh]
+    return load_scene(write_scene(tmp_path, f"""
+    name = "env"
+    [camera]
+    position = {cam_pos}
+    target = {cam_target}
+    up = [0.0, 1.0, 0.0]
+    fov_y = 20.0
+    [[mesh]]
+    {geo}
+    [sky]
+    envmap = "env.hdr"
+    hemisphere = {str(hemisphere).lower()}
+    """))
+
+
+def _test_envmap(h=32):
+    """An equirectangular map whose colour tells the direction: R = u, G = v, B = 0.2."""
+    w = 2 * h
+    v, u = np.mgrid[0:h, 0:w] + 0.5
+    return np.stack([u / w, v / h, np.full((h, w), 0.2)], axis=-1).astype(np.float32)
+
+
+@pytest.mark.parametrize("look", [[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.2, 0.0, 1.0], [0.3, 0.0, -1.0],
+                                  [0.4, 0.6, 0.2], [-0.5, -0.5, 0.3]])
+def test_envmap_orientation_matches_envmap_uv(tmp_path, render, look):
+    """The background seen along `look` is the envmap at app.scene.envmap_uv(look), in both renderers."""
+    env = _test_envmap()
+    scene = _env_scene(tmp_path, env, [0.0, 0.0, 0.0], look)
+    ref = render_reference(scene, 16, 16, 4, direct_only=True, progress=False)
+    d = np.asarray(look, np.float64) / np.linalg.norm(look)
+    want = Sky(None, env).sample(d[None])[0]
+    centre = ref[7:9, 7:9].reshape(-1, 3).mean(axis=0)
+    assert np.allclose(centre, want, atol=0.04), (centre, want)
+    ours = render(scene, width=16, height=16, indirect=False, ao=False).hdr()[7:9, 7:9].reshape(-1, 3).mean(axis=0)
+    assert np.allclose(ours, want, atol=0.04), (ours, want)
+
+
+def test_envmap_lights_from_the_right_side(tmp_path):
+    """Sky of radiance 1 where x > 0, 0 where x < 0: a wall facing +X gets rho * 1, facing -X gets 0."""
+    env = np.zeros((32, 64, 3), np.float32)
+    env[:, 32:] = 1.0  # u in (0.5, 1): atan2(x, -z) in (0, pi): x > 0
+    lit = render_reference(_env_scene(tmp_path, env, [6.0, 0.0, 0.0], [0.0, 0.0, 0.0], mesh="wall"),
+                           16, 12, 32, direct_only=True, progress=False)
+    assert lit.mean() == pytest.approx(0.5, rel=0.03)
+    dark = render_reference(_env_scene(tmp_path, env, [-6.0, 0.0, 0.0], [0.0, 0.0, 0.0], mesh="wall"),
+                            16, 12, 32, direct_only=True, progress=False)
+    assert dark.mean() < 0.01
+
+
+def test_envmap_bitmap_hemisphere_is_black_below_the_horizon():
+    env = np.ones((8, 16, 3), np.float32)
+    bm = envmap_bitmap(env, hemisphere=True)
+    rows = bm.shape[0]
+    assert np.all(bm[: rows // 2] == 1) and np.all(bm[rows // 2 + 1:] == 0)
+
+
+def test_camera_is_not_mirrored(tmp_path, render):
+    """A red marker lands on the same pixel in the reference as in the renderer (top row first)."""
+    path = write_scene(tmp_path, """
+    name = "marker"
+    [camera]
+    position = [2.0, 3.0, 4.0]
+    target = [0.0, 0.0, 0.0]
+    fov_y = 50.0
+    [[mesh]]
+    primitive = "plane"
+    size = [8.0, 8.0]
+    albedo = [0.0, 0.0, 1.0]
+    [[mesh]]
+    primitive = "box"
+    size = [0.3, 0.01, 0.3]
+    translate = [1.3, 0.005, -0.7]
+    albedo = [1.0, 0.0, 0.0]
+    [sun]
+    direction = [0.0, 1.0, 0.0]
+    irradiance = [1.0, 1.0, 1.0]
+    """)
+    scene = load_scene(path)
+    ref = render_reference(scene, 64, 48, 4, direct_only=True, progress=False)
+    ours = render(scene, width=64, height=48, indirect=False, ao=False).hdr()
+
+    def centroid(img):
+        red = img[..., 0] > 0.5 * img[..., 0].max()
+        ys, xs = np.nonzero(red)
+        return xs.mean(), ys.mean()
+
+    (xr, yr), (xo, yo) = centroid(ref), centroid(ours)
+    assert yr < 24  # the marker is in the upper half from this camera
+    assert abs(xr - xo) < 0.6 and abs(yr - yo) < 0.6, ((xr, yr), (xo, yo))
+
+
+def test_reference_is_deterministic():
+    scene = load_scene("cornell")
+    a = render_reference(scene, 32, 24, 20, progress=False)
+    b = render_reference(scene, 32, 24, 20, progress=False)
+    c = render_reference(scene, 32, 24, 20, seed=1, progress=False)
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, c)
+    assert a.shape == (24, 32, 3) and a.dtype == np.float32
+
+
+def test_missing_mitsuba_is_a_user_error(monkeypatch):
+    monkeypatch.setitem(sys.modules, "mitsuba", None)  # import mitsuba now raises ImportError
+    with pytest.raises(UserError, match=r"pip install -e '\.\[reference\]'"):
+        require_mitsuba()
+
+
+def test_reference_command(tmp_path, capsys):
+    from app import images
+    from app.cli import main
+
+    out, png = tmp_path / "ref.npy", tmp_path / "ref.png"
+    rc = main(["reference", "cornell", "--out", str(out), "--png", str(png), "--spp", "4",
+               "--width", "32", "--height", "24", "--direct-only", "--quiet"])
+    assert rc == 0
+    img = np.load(out)
+    assert img.shape == (24, 32, 3) and img.dtype == np.float32 and img.mean() > 0
+    assert images.read_image(png).shape == (24, 32, 3)
+    assert "max depth 2" in capsys.readouterr().out
+    assert main(["reference", "cornell", "--out", str(out), "--spp", "0"]) == 2
+    assert main(["reference", "cornell", "--out", str(tmp_path / "no" / "r.npy")]) == 2
+
+
+# --------------------------------------------------------------------------------------------
+# The renderer against the reference
+
+
+def test_direct_sun_only_cornell(render):
+    scene = load_scene("cornell")
+    scene.sky = None
+    ref = render_reference(scene, W, H, 64, direct_only=True, progress=False)
+    ours = supersampled(render, scene, indirect=False, ao=False)
+    check_close("cornell_sun_direct", ours, ref, 0.03, 0.05)
+
+
+def test_direct_sun_and_sky_cornell(render):
+    """K = 64 dome lights against the continuous hemisphere sky."""
+    scene = load_scene("cornell")
+    ref = render_reference(scene, W, H, 256, direct_only=True, progress=False)
+    ours = supersampled(render, scene, indirect=False, ao=False, dome_lights=64)
+    check_close("cornell_sky_direct", ours, ref, 0.03, 0.05)
+
+
+def test_one_bounce_cornell(render):
+    """Pixel shading with 1024 VPLs against max depth 3 (one indirect bounce)."""
+    scene = load_scene("cornell")
+    t0 = time.perf_counter()
+    ref = render_reference(scene, W, H, 1024, progress=False)
+    print(f"reference {W}x{H} 1024 spp, max depth 3: {time.perf_counter() - t0:.1f} s")
+    ours = supersampled(render, scene, shading="pixel", vpls=1024, ao=False)
+    check_close("cornell_one_bounce", ours, ref, 0.15, 0.15)
+
+
+def _textured_glb(path):
+    """A 1 x 1 plane (normal +Y) as GLB with a 4 x 4 texture: every quadrant another colour."""
+    import trimesh
+    from PIL import Image
+
+    tex = np.zeros((4, 4, 3), np.uint8)
+    tex[:2, :2] = (230, 40, 40)     # top left of the image: red
+    tex[:2, 2:] = (40, 230, 40)     # top right: green
+    tex[2:, :2] = (40, 40, 230)     # bottom left: blue
+    tex[2:, 2:] = (230, 230, 230)   # bottom right: white
+    v = np.array([[-0.5, 0, 0.5], [0.5, 0, 0.5], [0.5, 0, -0.5], [-0.5, 0, -0.5]], float)
+    uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    f = np.array([[0, 1, 2], [0, 2, 3]])
+    visual = trimesh.visual.TextureVisuals(uv=uv, image=Image.fromarray(tex).resize((64, 64), Image.NEAREST))
+    m = trimesh.Trimesh(v, f, vertex_normals=np.tile([0.0, 1.0, 0.0], (4, 1)), visual=visual, process=False)
+    m.export(path)
+
+
+def test_conversion_texture_spot_transform(tmp_path, render):
+    """A textured, transformed plane under a sun, a spot (beam + falloff on the plane) and a box."""
+    _textured_glb(tmp_path / "quad.glb")
+    path = write_scene(tmp_path, """
+    name = "convert"
+    [camera]
+    position = [0.5, 5.0, 4.5]
+    target = [0.0, 0.0, 0.0]
+    fov_y = 45.0
+    [[mesh]]
+    file = "quad.glb"
+    scale = [5.0, 1.0, 4.0]
+    rotate_deg = [0.0, 25.0, 0.0]
+    translate = [0.2, 0.0, -0.1]
+    [[mesh]]
+    primitive = "box"
+    size = [0.6, 0.8, 0.6]
+    rotate_deg = [0.0, 30.0, 10.0]
+    translate = [-1.4, 0.5, 0.9]
+    albedo = [0.8, 0.7, 0.3]
+    [sun]
+    direction = [0.5, 0.8, 0.3]
+    irradiance = [1.5, 1.5, 1.4]
+    [[spot]]
+    position = [0.8, 2.5, -0.5]
+    direction = [0.1, -1.0, 0.2]
+    intensity = [6.0, 5.5, 5.0]
+    cutoff_deg = 30.0
+    beam_deg = 18.0
+    """)
+    scene = load_scene(path)
+    assert scene.meshes[0].texture is not None and scene.meshes[0].uvs is not None
+    ref = render_reference(scene, W, H, 64, direct_only=True, progress=False)
+    ours = supersampled(render, scene, indirect=False, ao=False)
+    check_close("convert_texture_spot", ours, ref, 0.03, 0.05)
+    # the texture is the right way round: the quadrants' colours sit at the same pixels
+    for img in (ours, ref):
+        assert img.shape == (H, W, 3)
+    rgb_ours = ours / np.maximum(ours.sum(axis=-1, keepdims=True), 1e-9)
+    rgb_ref = ref / np.maximum(ref.sum(axis=-1, keepdims=True), 1e-9)
+    lit = (ref.sum(axis=-1) > 0.05) & (ours.sum(axis=-1) > 0.05)
+    assert np.median(np.abs(rgb_ours - rgb_ref).sum(axis=-1)[lit]) < 0.05
