@@ -9,6 +9,7 @@ uniform sampler2D gbuf_normal;
 uniform sampler2DShadow shadow_atlas;
 uniform vec2 atlas_texel;      // 1 / atlas size
 uniform int n_dir;
+uniform int n_pcf;             // dir_lights[0, n_pcf) take 3x3 PCF (the sun), the rest one tap
 uniform int n_spot;
 uniform float shadow_bias;     // in shadow texels
 layout(std430, binding = 0) readonly buffer DirLights { DirLight dir_lights[]; };
@@ -21,7 +22,7 @@ uniform int spot_words;
 #endif
 out vec4 e_direct;
 
-float shadow_lookup(DirLight L, vec3 p, vec3 n) {
+float shadow_lookup(DirLight L, vec3 p, vec3 n, bool pcf) {
     float ndl = clamp(dot(n, L.direction.xyz), 0.0, 1.0);
     // normal offset grows with the slope: tan(theta) bounded
     float slope = sqrt(max(1.0 - ndl * ndl, 0.0)) / max(ndl, 0.2);
@@ -33,7 +34,7 @@ float shadow_lookup(DirLight L, vec3 p, vec3 n) {
     vec2 lo = L.tile.xy + atlas_texel * 0.5;
     vec2 hi = L.tile.xy + L.tile.zw - atlas_texel * 0.5;
     vec2 base = L.tile.xy + s.xy * L.tile.zw;
-    if (L.params.y < 0.5) return texture(shadow_atlas, vec3(clamp(base, lo, hi), ref));
+    if (!pcf) return texture(shadow_atlas, vec3(clamp(base, lo, hi), ref));
     float sum = 0.0;
     for (int y = -1; y <= 1; ++y)
         for (int x = -1; x <= 1; ++x)
@@ -56,11 +57,19 @@ void main() {
     vec3 p = P.xyz;
     vec3 n = normalize(texture(gbuf_normal, uv).xyz);
     vec3 e = vec3(0.0);
-    for (int i = 0; i < n_dir; ++i) {
+    // Two loops, not a per-light branch: llvmpipe runs both sides of a branch under a lane mask,
+    // which made every dome light pay for the sun's nine taps.
+    for (int i = 0; i < n_pcf; ++i) {
         DirLight L = dir_lights[i];
         float ndl = dot(n, L.direction.xyz);
         if (ndl <= 0.0) continue;
-        e += L.irradiance.rgb * ndl * shadow_lookup(L, p, n);
+        e += L.irradiance.rgb * ndl * shadow_lookup(L, p, n, true);
+    }
+    for (int i = n_pcf; i < n_dir; ++i) {
+        DirLight L = dir_lights[i];
+        float ndl = dot(n, L.direction.xyz);
+        if (ndl <= 0.0) continue;
+        e += L.irradiance.rgb * ndl * shadow_lookup(L, p, n, false);
     }
 #ifdef LIGHT_CULLING
     // the tile's spots in index order (lowest bit first), as the plain loop would add them

@@ -99,7 +99,10 @@ class DirectPass(Pass):
         else:
             prog, vao = self.prog, self.vao
             prog.set(n_spot=len(spots))
-        prog.set(n_dir=len(rows) if s.direct else 0, shadow_bias=s.shadow_bias, atlas_texel=(1.0 / W, 1.0 / H))
+        pcf = [r[4][1] >= 0.5 for r in rows]
+        n_pcf = pcf.index(False) if False in pcf else len(pcf)
+        assert not any(pcf[n_pcf:]), "PCF lights must come first (the sun is light 0)"
+        prog.set(n_dir=len(rows) if s.direct else 0, n_pcf=n_pcf if s.direct else 0, shadow_bias=s.shadow_bias, atlas_texel=(1.0 / W, 1.0 / H))
         prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"],
                       shadow_atlas=shadow.atlas)
         vao.render(vertices=3)
