@@ -8,6 +8,12 @@ simulated time. So two runs see the same frames, and the buffer pool's work depe
 what moves. Pass times come from app.timing (GL timer queries where believable, else
 ctx.finish()-fenced CPU clock); the output says which.
 
+Per frame the record holds the wall time (`frame_ms`, CPU clock to ctx.finish()), the process's
+CPU time (`frame_process_cpu_ms`, all threads: on llvmpipe that is the rendering work itself,
+and unlike the wall time it does not grow when other processes share the cores), and per pass
+the timed time (`pass_ms`: GPU time with queries, fenced wall time otherwise), the wall time
+inside its execute() (`pass_call_ms`) and the process CPU time over it (`pass_process_cpu_ms`).
+
 Outputs: a summary on stdout, JSON (`--json`, checked by `validate_report`), Markdown laid out
 like the paper's Tables 1 and 2 (`--markdown`), and a plot (`--plot`: FPS vs VPL count per mode,
 stacked per-pass bars). A tqdm progress bar on stderr.
@@ -217,7 +223,8 @@ def run_one(ctx, timer, scene: Scene, settings: Settings, frames: int, warmup: i
     rec = {
         "scene": scene.name, "label": label, "sweep": dict(sweep or {}), "settings": settings.as_dict(),
         "resolution": [settings.width, settings.height], "frames": frames, "warmup": warmup, "dt": dt,
-        "sun_spin_deg_per_s": sun_spin, "frame_ms": [], "pass_ms": {}, "pass_cpu_ms": {}, "counters": {},
+        "sun_spin_deg_per_s": sun_spin, "frame_ms": [], "frame_process_cpu_ms": [], "pass_ms": {}, "pass_call_ms": {},
+        "pass_process_cpu_ms": {}, "counters": {},
         "timer_method": [], "time_s": [], "rss_mb": {"start": rss_mb(), "per_frame": []},
     }
     problems = []
@@ -240,14 +247,16 @@ def run_one(ctx, timer, scene: Scene, settings: Settings, frames: int, warmup: i
             if k >= warmup:
                 i = k - warmup
                 rec["frame_ms"].append(ft.wall_s * 1e3)
+                rec["frame_process_cpu_ms"].append(ft.process_cpu_s * 1e3)
                 rec["timer_method"].append(ft.method)
                 rec["time_s"].append(t)
                 for name in ft.pass_s:
                     rec["pass_ms"].setdefault(name, [0.0] * i).append(ft.pass_s[name] * 1e3)
-                    rec["pass_cpu_ms"].setdefault(name, [0.0] * i).append(ft.cpu_s[name] * 1e3)
+                    rec["pass_call_ms"].setdefault(name, [0.0] * i).append(ft.cpu_s[name] * 1e3)
+                    rec["pass_process_cpu_ms"].setdefault(name, [0.0] * i).append(ft.pass_process_cpu_s[name] * 1e3)
                 for name, v in frame.counters.items():
                     rec["counters"].setdefault(name, [0] * i).append(int(v))
-                for d in (rec["pass_ms"], rec["pass_cpu_ms"], rec["counters"]):
+                for d in (rec["pass_ms"], rec["pass_call_ms"], rec["pass_process_cpu_ms"], rec["counters"]):
                     for v in d.values():
                         v.extend([0] * (i + 1 - len(v)))
                 rec["rss_mb"]["per_frame"].append(rss_mb())
@@ -258,6 +267,7 @@ def run_one(ctx, timer, scene: Scene, settings: Settings, frames: int, warmup: i
     rec["rss_mb"]["end"] = rss_mb()
     rec["rsm_rendered"] = list(rec["counters"].get("rsm_rendered", [0] * frames))
     rec["stats"] = stats_ms(rec["frame_ms"])
+    rec["process_cpu_stats"] = stats_ms(rec["frame_process_cpu_ms"])
     rec["pass_stats"] = {n: stats_ms(v) for n, v in rec["pass_ms"].items()}
     rec["timer"]["methods_used"] = sorted(set(rec["timer_method"]))
     rec["timer"]["problems"] = problems[:3]
@@ -320,7 +330,7 @@ def summary_line(rec: dict) -> str:
     rsm = float(np.mean(rec["rsm_rendered"])) if rec["rsm_rendered"] else 0.0
     return (f"{rec['scene']:<10} {rec['label']:<34} {rec['resolution'][0]}x{rec['resolution'][1]}  "
             f"mean {st['mean']:8.1f} ms  median {st['median']:8.1f}  p95 {st['p95']:8.1f}  p99 {st['p99']:8.1f}  "
-            f"FPS {st['fps']:6.2f}  RSMs/frame {rsm:5.2f}")
+            f"FPS {st['fps']:6.2f}  RSMs/frame {rsm:5.2f}  process CPU median {rec['process_cpu_stats']['median']:8.1f} ms")
 
 
 # -- the report's schema -----------------------------------------------------------------------
@@ -398,7 +408,8 @@ def validate_report(d) -> list[str]:
 
         series(run.get("frame_ms"), f"{w}.frame_ms")
         series(run.get("rsm_rendered"), f"{w}.rsm_rendered")
-        for key in ("pass_ms", "pass_cpu_ms", "counters"):
+        series(run.get("frame_process_cpu_ms"), f"{w}.frame_process_cpu_ms")
+        for key in ("pass_ms", "pass_call_ms", "pass_process_cpu_ms", "counters"):
             dd = need(run, key, dict, w)
             for name, v in (dd or {}).items():
                 series(v, f"{w}.{key}.{name}")
@@ -441,7 +452,7 @@ def pass_cost_ms(run: dict, name: str) -> np.ndarray:
     CPU time spent in its execute() (uploads, read-backs, numpy work the GPU clock misses)."""
     if name not in run["pass_ms"]:
         return np.zeros(len(run["frame_ms"]))
-    return np.maximum(np.asarray(run["pass_ms"][name], float), np.asarray(run["pass_cpu_ms"][name], float))
+    return np.maximum(np.asarray(run["pass_ms"][name], float), np.asarray(run["pass_call_ms"][name], float))
 
 
 def _pass_mean(run: dict, names) -> float:
@@ -505,13 +516,13 @@ def markdown_report(report: dict) -> str:
                        f"{np.mean(on['rsm_rendered']):.2f} | {paper} |")
         out.append("")
     out += ["**Frame time** (ms over the measured frames; FPS = 1000 / mean).", "",
-            "| scene | run | size | frames | mean | median | p95 | p99 | FPS | RSMs/frame |",
-            "| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+            "| scene | run | size | frames | mean | median | p95 | p99 | FPS | RSMs/frame | process CPU ms, median |",
+            "| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
     for r in report["runs"]:
         st = r["stats"]
         out.append(f"| {r['scene']} | {r['label']} | {r['resolution'][0]}x{r['resolution'][1]} | {r['frames']} "
                    f"| {st['mean']:.1f} | {st['median']:.1f} | {st['p95']:.1f} | {st['p99']:.1f} | {st['fps']:.2f} "
-                   f"| {np.mean(r['rsm_rendered']):.2f} |")
+                   f"| {np.mean(r['rsm_rendered']):.2f} | {r['process_cpu_stats']['median']:.1f} |")
     names = []
     for r in report["runs"]:
         names += [n for n in r["pass_ms"] if n not in names]
@@ -521,6 +532,14 @@ def markdown_report(report: dict) -> str:
             "| --- | --- | " + " | ".join("---:" for _ in names) + " |"]
     for r in report["runs"]:
         cells = [f"{pass_cost_ms(r, n).mean():.1f}" if n in r["pass_ms"] else "" for n in names]
+        out.append(f"| {r['scene']} | {r['label']} | " + " | ".join(cells) + " |")
+    out += ["", "**Per pass, process CPU time** (median ms per frame, all threads; with fenced timing on "
+            "llvmpipe this is the pass's rendering work, whatever else shares the cores).", "",
+            "| scene | run | " + " | ".join(names) + " |",
+            "| --- | --- | " + " | ".join("---:" for _ in names) + " |"]
+    for r in report["runs"]:
+        cells = [f"{np.median(r['pass_process_cpu_ms'][n]):.1f}" if n in r["pass_process_cpu_ms"] else ""
+                 for n in names]
         out.append(f"| {r['scene']} | {r['label']} | " + " | ".join(cells) + " |")
     return "\n".join(out) + "\n"
 

@@ -103,9 +103,13 @@ class FrameTiming:
 
     wall_s: float
     pass_s: dict[str, float]
-    cpu_s: dict[str, float]
+    cpu_s: dict[str, float]  # wall time spent inside each execute() call (fence included when fenced)
     method: str
     problem: str | None = None
+    # process CPU time (all threads: with llvmpipe its rasterizer threads, i.e. the "GPU" work)
+    # of the frame and, fenced or not, between each pass's start and its return (s)
+    process_cpu_s: float = 0.0
+    pass_process_cpu_s: dict[str, float] | None = None
 
 
 class PassTimer:
@@ -115,19 +119,23 @@ class PassTimer:
     per pass name and reused by every Frame it is attached to.
     """
 
-    def __init__(self, ctx, method: str = "auto", clock: Callable[[], float] = time.perf_counter):
+    def __init__(self, ctx, method: str = "auto", clock: Callable[[], float] = time.perf_counter,
+                 cpu_clock: Callable[[], float] = time.process_time):
         if method not in METHODS:
             raise ValueError(f"timer method {method!r} is not one of {', '.join(METHODS)}")
         self.ctx = ctx
         self.requested = method
         self.clock = clock
+        self.cpu_clock = cpu_clock
         self.method = "cpu_fence" if method == "cpu_fence" else "gl_query"
         self.reason = "requested" if method != "auto" else "not calibrated yet"
         self._queries: dict = {}
         self._mode = self.method
         self._ran: list[str] = []
         self._cpu: dict[str, float] = {}
+        self._proc: dict[str, float] = {}
         self._frame_t0 = 0.0
+        self._frame_p0 = 0.0
         self._calibration: list[str | None] = []
         self._trial: list[str | None] = []
         self._last_fenced: dict[str, float] = {}
@@ -142,7 +150,7 @@ class PassTimer:
 
     def _wrap(self, name: str, execute):
         def timed():
-            t0 = self.clock()
+            t0, p0 = self.clock(), self.cpu_clock()
             if self._mode in ("gl_query", "calibration", "trial"):
                 with self._query(name):
                     execute()
@@ -151,6 +159,7 @@ class PassTimer:
             if self._mode in ("cpu_fence", "calibration"):
                 self.ctx.finish()
             self._cpu[name] = self.clock() - t0
+            self._proc[name] = self.cpu_clock() - p0
             self._ran.append(name)
 
         timed._timed_by = self
@@ -203,34 +212,37 @@ class PassTimer:
         self.ctx.finish()
         self._ran = []
         self._cpu = {}
-        self._frame_t0 = self.clock()
+        self._proc = {}
+        self._frame_t0, self._frame_p0 = self.clock(), self.cpu_clock()
 
     def end_frame(self) -> FrameTiming:
         """Call right after Frame.render()."""
         self.ctx.finish()
         wall = self.clock() - self._frame_t0
+        proc = self.cpu_clock() - self._frame_p0
         cpu = {n: self._cpu[n] for n in self._ran}
+        extra = (proc, {n: self._proc[n] for n in self._ran})
         mode = self._mode
         if mode == "cpu_fence":
-            return FrameTiming(wall, dict(cpu), cpu, "cpu_fence")
+            return FrameTiming(wall, dict(cpu), cpu, "cpu_fence", None, *extra)
         vals = {n: self._queries[n].elapsed for n in self._ran}
         if mode == "calibration":
             problem = calibration_problem(vals, cpu, wall)
             self._calibration.append(problem)
             self._last_fenced = dict(cpu)
-            return FrameTiming(wall, dict(cpu), cpu, "calibration", problem)
+            return FrameTiming(wall, dict(cpu), cpu, "calibration", problem, *extra)
         if mode == "trial":
             problem = trial_problem(vals, wall, self._last_fenced)
             self._trial.append(problem)
-            return FrameTiming(wall, {n: v * 1e-9 for n, v in vals.items()}, cpu, "calibration", problem)
+            return FrameTiming(wall, {n: v * 1e-9 for n, v in vals.items()}, cpu, "calibration", problem, *extra)
         problem = query_problem(vals, wall)
         if problem is None:
-            return FrameTiming(wall, {n: v * 1e-9 for n, v in vals.items()}, cpu, "gl_query")
+            return FrameTiming(wall, {n: v * 1e-9 for n, v in vals.items()}, cpu, "gl_query", None, *extra)
         if self.requested == "gl_query":
             raise RuntimeError(f"GL timer queries were requested but are not believable: {problem}")
         self.method = "cpu_fence"
         self.reason = f"GL timer queries turned unbelievable mid-run: {problem}"
-        return FrameTiming(wall, dict(cpu), cpu, "cpu_unfenced", problem)
+        return FrameTiming(wall, dict(cpu), cpu, "cpu_unfenced", problem, *extra)
 
     @property
     def label(self) -> str:
