@@ -362,6 +362,7 @@ class Viewer:
         self.window = None
         self.ctx = self.frame = self.bufview = None
         self._imgui_ready = self._imgui_glfw = self._imgui_gl = False
+        self._ui_rect, self._ui_popup = None, False  # the panel's last window rectangle, popup open
         self._glfw_errors: list[str] = []
         glfw.set_error_callback(self._on_glfw_error)
         if not glfw.init():
@@ -509,10 +510,20 @@ class Viewer:
 
     # -- input -------------------------------------------------------------------------------
     def _ui_wants(self, what: str) -> bool:
+        """Whether the panel takes this input. The mouse: where the cursor is now against the
+        panel's last rectangle (imgui's own flag is a frame old, and at a few FPS a move and a
+        click often arrive in one frame), or any open popup (a click outside closes it)."""
         if not self._imgui_ready:
             return False
-        io = self.imgui.get_io()
-        return bool(io.want_capture_keyboard if what == "keyboard" else io.want_capture_mouse)
+        if what == "keyboard":
+            return bool(self.imgui.get_io().want_capture_keyboard)
+        if self._ui_popup:
+            return True
+        if self._ui_rect is None or self.window is None:
+            return False
+        x, y = self.cursor if self.cursor is not None else self.glfw.get_cursor_pos(self.window)
+        rx, ry, rw, rh = self._ui_rect
+        return rx <= x < rx + rw and ry <= y < ry + rh
 
     def on_key(self, window, key, scancode, action, mods) -> None:
         glfw = self.glfw
@@ -547,7 +558,8 @@ class Viewer:
             self.drag = "look"
         elif button == glfw.MOUSE_BUTTON_LEFT and self.controller.mode == ORBIT:
             self.drag = "orbit"
-        self.cursor = None
+        if self.cursor is None:  # no motion seen yet: drags measure from here
+            self.cursor = tuple(self.glfw.get_cursor_pos(self.window))
 
     def on_cursor(self, window, x, y) -> None:
         if self.cursor is not None and self.drag is not None:
@@ -708,6 +720,9 @@ class Viewer:
             imgui.push_item_width(imgui.get_content_region_avail().x * 0.55)  # room for the labels
             self._panel_contents()
             imgui.pop_item_width()
+            pos, size = imgui.get_window_pos(), imgui.get_window_size()
+            self._ui_rect = (pos.x, pos.y, size.x, size.y)
+            self._ui_popup = imgui.is_popup_open("", imgui.PopupFlags_.any_popup)
         finally:
             imgui.end()
         imgui.render()

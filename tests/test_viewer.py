@@ -302,6 +302,7 @@ def test_window_keys_and_mouse_move_the_camera(worker):
     assert worker["still_after_release"] < 1e-12
     assert worker["look_angle"] == pytest.approx(20 * CameraController.look_sensitivity)
     assert worker["look_turned_right"]
+    assert worker["panel_drag_turned"] == 0.0
     assert worker["mode_after_tab"] == ORBIT
     assert worker["orbit_dist"][1] == pytest.approx(worker["orbit_dist"][0])
     assert worker["orbit_moved"] > 1e-3
@@ -343,6 +344,7 @@ def test_real_x_events_reach_the_handlers(worker):
         pytest.skip("xdotool is not installed")
     assert worker["x_events"]["forward_m"] > 0
     assert worker["x_events"]["mode"] == ORBIT
+    assert worker["x_events"]["look_turned"] > 0.05  # a 40 px right drag
 
 
 def test_unreachable_display_is_a_user_error(tmp_path):
@@ -395,21 +397,29 @@ def _worker(scene_path: str, out_dir: str) -> dict:
         res["still_after_release"] = float(np.linalg.norm(c.position - p1))
 
         # right drag: mouse look
-        v.on_mouse_button(win, g.MOUSE_BUTTON_RIGHT, g.PRESS, 0)
         v.on_cursor(win, 400.0, 200.0)
+        v.on_mouse_button(win, g.MOUSE_BUTTON_RIGHT, g.PRESS, 0)
         v.on_cursor(win, 420.0, 200.0)
         v.on_mouse_button(win, g.MOUSE_BUTTON_RIGHT, g.RELEASE, 0)
         flat = [np.array([f[0], 0.0, f[2]]) / np.hypot(f[0], f[2]) for f in (f0, c.forward)]
         res["look_angle"] = float(math.acos(np.clip(np.dot(*flat), -1, 1)))  # yaw, about +Y
         res["look_turned_right"] = bool(np.dot(c.forward, r0) > 0)
 
+        # a right drag that starts over the panel belongs to the panel
+        f1 = c.forward.copy()
+        v.on_cursor(win, 50.0, 100.0)
+        v.on_mouse_button(win, g.MOUSE_BUTTON_RIGHT, g.PRESS, 0)
+        v.on_cursor(win, 90.0, 100.0)
+        v.on_mouse_button(win, g.MOUSE_BUTTON_RIGHT, g.RELEASE, 0)
+        res["panel_drag_turned"] = float(np.linalg.norm(c.forward - f1))
+
         # Tab: orbit mode; left drag orbits the pivot; scroll zooms
         v.on_key(win, g.KEY_TAB, 0, g.PRESS, 0)
         res["mode_after_tab"] = c.mode
         d0 = float(np.linalg.norm(c.position - c.pivot))
         q0 = c.position.copy()
-        v.on_mouse_button(win, g.MOUSE_BUTTON_LEFT, g.PRESS, 0)
         v.on_cursor(win, 400.0, 200.0)
+        v.on_mouse_button(win, g.MOUSE_BUTTON_LEFT, g.PRESS, 0)
         v.on_cursor(win, 430.0, 190.0)
         v.on_mouse_button(win, g.MOUSE_BUTTON_LEFT, g.RELEASE, 0)
         res["orbit_dist"] = [d0, float(np.linalg.norm(c.position - c.pivot))]
@@ -510,10 +520,16 @@ def _worker(scene_path: str, out_dir: str) -> dict:
             t0 = time.monotonic()
             while time.monotonic() - t0 < 0.3:
                 v.step()
-            subprocess.run(["xdotool", "keyup", "w", "key", "Tab"], check=True, timeout=10)
+            subprocess.run(["xdotool", "keyup", "w"], check=True, timeout=10)
             v.step()
+            moved = float(np.dot(c.position - p0, c.forward))
+            f1 = c.forward.copy()
+            for cmd in (["mousemove", "--window", xid, "400", "200", "mousedown", "3"],
+                        ["mousemove", "--window", xid, "440", "200"], ["mouseup", "3", "key", "Tab"]):
+                subprocess.run(["xdotool", *cmd], check=True, timeout=10)
+                v.step()
             v.step()
-            res["x_events"] = {"forward_m": float(np.dot(c.position - p0, c.forward)), "mode": c.mode}
+            res["x_events"] = {"forward_m": moved, "mode": c.mode, "look_turned": float(np.linalg.norm(c.forward - f1))}
 
         # Esc: the window closes
         v.on_key(win, g.KEY_ESCAPE, 0, g.PRESS, 0)
