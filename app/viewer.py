@@ -322,8 +322,10 @@ def live_gl_objects(max_gap: int = 4096) -> dict[str, int]:
 class Summary:
     """What a viewer run did: frames drawn and their wall-clock times (s), for the exit line."""
 
-    def __init__(self, scene: str, size, times: list[float], renderer: str, vsync: bool):
+    def __init__(self, scene: str, size, times: list[float], renderer: str, vsync: bool,
+                 cpu_times: list[float] | None = None):
         self.scene, self.size, self.times, self.renderer, self.vsync = scene, size, times, renderer, vsync
+        self.cpu_times = cpu_times or []  # process CPU seconds per frame (all threads: llvmpipe's too)
 
     @property
     def mean_fps(self) -> float | None:
@@ -337,8 +339,11 @@ class Summary:
             return f"radiance view {self.scene}: no frames drawn"
         fps = self.mean_fps or float("inf")
         span = f"frames 2-{n}" if n > 1 else "frame 1"
+        cpu = self.cpu_times[1:] if len(self.cpu_times) > 1 else self.cpu_times
+        cpu_text = f", process CPU {1000.0 * sum(cpu) / len(cpu):.0f} ms/frame" if cpu else ""
         return (f"radiance view {self.scene}: {w}x{h}, {n} frames, mean {fps:.2f} FPS "
-                f"({1000.0 / fps:.1f} ms/frame over {span}), {self.renderer}{'' if self.vsync else ', no vsync'}")
+                f"({1000.0 / fps:.1f} ms/frame over {span}{cpu_text}), {self.renderer}"
+                f"{'' if self.vsync else ', no vsync'}")
 
 
 class Viewer:
@@ -423,6 +428,7 @@ class Viewer:
         self.message, self.message_is_error = "", False
         self.frame_times: deque[float] = deque(maxlen=PLOT_FRAMES)
         self.times: list[float] = []
+        self.cpu_times: list[float] = []
         self.sim_time = 0.0
         self._last_start = None
         self.want_screenshot = False
@@ -634,7 +640,7 @@ class Viewer:
         """Poll input and draw one frame with the panel; False when nothing was drawn (minimised
         or closing). dt: seconds to advance the camera (default: the wall time since the last step)."""
         glfw = self.glfw
-        start = time.perf_counter()
+        start, cpu_start = time.perf_counter(), time.process_time()
         glfw.poll_events()
         if dt is None:
             dt = 0.0 if self._last_start is None else min(start - self._last_start, MAX_DT)
@@ -667,6 +673,7 @@ class Viewer:
         took = time.perf_counter() - start
         self.frame_times.append(took)
         self.times.append(took)
+        self.cpu_times.append(time.process_time() - cpu_start)
         return True
 
     def _tone_map_index(self) -> int:
@@ -704,7 +711,7 @@ class Viewer:
             if self.last_pixels is None:
                 raise UserError(f"--screenshot {screenshot}: no frame was drawn")
             write_png(screenshot, self.last_pixels)
-        return Summary(self.scene.name, self.fb_size, self.times, self.renderer, self.vsync)
+        return Summary(self.scene.name, self.fb_size, self.times, self.renderer, self.vsync, self.cpu_times)
 
     # -- the panel ---------------------------------------------------------------------------
     def _draw_panel(self) -> None:
