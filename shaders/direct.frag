@@ -12,7 +12,12 @@ uniform int n_dir;
 uniform int n_pcf;             // dir_lights[0, n_pcf) take 3x3 PCF (the sun), the rest one tap
 uniform int n_spot;
 uniform float shadow_bias;     // in shadow texels
+#ifdef MAX_DIR_LIGHTS
+// a uniform block: llvmpipe loads it about a third faster than a storage buffer
+layout(std140) uniform DirLights { DirLight dir_lights[MAX_DIR_LIGHTS]; };
+#else
 layout(std430, binding = 0) readonly buffer DirLights { DirLight dir_lights[]; };
+#endif
 layout(std430, binding = 1) readonly buffer SpotLights { SpotLight spot_lights[]; };
 #ifdef LIGHT_CULLING
 // per 16x16 tile: `spot_words` uints of bitmask, bit i = spot i reaches the tile (light_cull.comp)

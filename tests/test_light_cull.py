@@ -78,3 +78,15 @@ def test_culling_off_or_no_spots_keeps_the_plain_loop(render, spotlights):
     assert not f.passes["light_cull"].active  # cornell has no spots
     g = render(spotlights, width=64, height=48, indirect=False, direct=False, light_culling=True)
     assert not g.passes["light_cull"].active
+
+
+def test_direct_pass_storage_buffer_fallback_gives_the_same_image(render, spotlights, monkeypatch):
+    """Where a uniform block cannot hold every directional light the pass reads a storage buffer."""
+    import app.passes.direct as direct
+
+    ubo = render("building", width=96, height=54, indirect=False)
+    assert ubo.passes["direct"].ubo
+    monkeypatch.setattr(direct, "MAX_DIR_LIGHTS", 10 ** 6)
+    ssbo = render("building", width=96, height=54, indirect=False)
+    assert not ssbo.passes["direct"].ubo
+    assert np.array_equal(ubo.read("e_direct"), ssbo.read("e_direct"))

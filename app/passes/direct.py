@@ -11,6 +11,7 @@ import numpy as np
 from .base import Pass, target
 
 DIR_LIGHT_FLOATS = 16 + 4 * 4  # mat4 + direction, irradiance, tile, params
+MAX_DIR_LIGHTS = 1 + 256  # the sun + Settings' most dome lights
 SPOT_FLOATS = 4 * 4
 
 
@@ -51,13 +52,21 @@ class DirectPass(Pass):
 
     def __init__(self, frame):
         super().__init__(frame)
-        self.prog = self.own(frame.shaders.program(vertex_shader="fullscreen.vert", fragment_shader="direct.frag"))
+        # directional lights in a uniform block where one holds them all (GL only promises 16 KiB),
+        # else in a storage buffer
+        block_bytes = int(self.ctx.info.get("GL_MAX_UNIFORM_BLOCK_SIZE", 16384))
+        self.ubo = block_bytes >= MAX_DIR_LIGHTS * DIR_LIGHT_FLOATS * 4
+        defines = {"MAX_DIR_LIGHTS": MAX_DIR_LIGHTS} if self.ubo else {}
+        self.prog = self.own(frame.shaders.program(defines=defines, vertex_shader="fullscreen.vert",
+                                                   fragment_shader="direct.frag"))
         self.vao = self.own(self.ctx.vertex_array(self.prog.glo, []))
-        self.prog_culled = self.own(frame.shaders.program(defines={"LIGHT_CULLING": None},
+        self.prog_culled = self.own(frame.shaders.program(defines={"LIGHT_CULLING": None, **defines},
                                                           vertex_shader="fullscreen.vert", fragment_shader="direct.frag"))
         self.vao_culled = self.own(self.ctx.vertex_array(self.prog_culled.glo, []))
         self.fbo = None
-        self.dir_buf = self.own(self.ctx.buffer(reserve=DIR_LIGHT_FLOATS * 4))
+        # the uniform block is bound whole: its buffer has the block's full size
+        size = MAX_DIR_LIGHTS * DIR_LIGHT_FLOATS * 4 if self.ubo else DIR_LIGHT_FLOATS * 4
+        self.dir_buf = self.own(self.ctx.buffer(reserve=size))
         self.spot_buf = self.own(self.ctx.buffer(reserve=SPOT_FLOATS * 4))
 
     def resize(self, width, height):
@@ -84,10 +93,19 @@ class DirectPass(Pass):
             vp = shadow.matrix(i)
             rows.append((vp, L.direction, L.irradiance if s.direct else np.zeros(3), shadow.tile_uv(i),
                          (f.light_footprints[i] / shadow.layout[2], 1.0 if i == 0 and f.has_sun else 0.0, 0, 0)))
-        self._upload(self.dir_buf, pack_dir_lights(rows))
+        packed = pack_dir_lights(rows)
+        if self.ubo:
+            if len(rows) > MAX_DIR_LIGHTS:
+                raise ValueError(f"{len(rows)} directional lights: the direct pass holds at most {MAX_DIR_LIGHTS}")
+            self.dir_buf.write(packed.tobytes())
+        else:
+            self._upload(self.dir_buf, packed)
         spots = f.spots if s.direct else []
         self._upload(self.spot_buf, pack_spots(spots))
-        self.dir_buf.bind_to_storage_buffer(0)
+        if self.ubo:
+            self.dir_buf.bind_to_uniform_block(0)
+        else:
+            self.dir_buf.bind_to_storage_buffer(0)
         self.spot_buf.bind_to_storage_buffer(1)
         W, H = shadow.atlas.size
         self.fbo.use()
@@ -102,6 +120,8 @@ class DirectPass(Pass):
         pcf = [r[4][1] >= 0.5 for r in rows]
         n_pcf = pcf.index(False) if False in pcf else len(pcf)
         assert not any(pcf[n_pcf:]), "PCF lights must come first (the sun is light 0)"
+        if self.ubo:
+            prog.glo["DirLights"].binding = 0
         prog.set(n_dir=len(rows) if s.direct else 0, n_pcf=n_pcf if s.direct else 0, shadow_bias=s.shadow_bias, atlas_texel=(1.0 / W, 1.0 / H))
         prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"],
                       shadow_atlas=shadow.atlas)
