@@ -32,6 +32,7 @@ class Settings:
     rsm_cache: bool = True  # buffer pool on; False re-renders every RSM every frame
     rsm_budget: int = 4  # most RSMs re-rendered per frame with the pool on
     vpl_eps: float = 0.05  # metres: minimum distance in the 1/r^4 transfer
+    vpl_area_clamp: float = 1.0  # x each VPL's own radius (of the area it stands for) as its clamp; 0: eps only
     # block shading
     shading: str = "block"
     tile: int = 8
@@ -73,6 +74,8 @@ class Settings:
             bad("rsm_size", f"{self.rsm_size} is not a power of two in 16..512")
         if self.rsm_budget < 1:
             bad("rsm_budget", "must be at least 1")
+        if not (self.vpl_area_clamp >= 0):
+            bad("vpl_area_clamp", "must be >= 0")
         if not (self.vpl_eps > 0):
             bad("vpl_eps", "must be > 0")
         if self.shading not in SHADING_MODES:

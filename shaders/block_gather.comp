@@ -1,21 +1,22 @@
 #version 430
 #include "include/vpl_transfer.glsl"
-// One invocation per continuous tile: the full VPL sum at the block-averaged position and normal.
+// One invocation per tile with a block sample: the full VPL sum at its position and normal.
 layout(local_size_x = 8, local_size_y = 8) in;
 uniform sampler2D tile_position;
 uniform sampler2D tile_normal;
 uniform int n_vpl;
 uniform float eps;
+uniform float area_clamp;
 layout(std430, binding = 2) readonly buffer Vpls { Vpl vpls[]; };
 layout(binding = 0, rgba32f) writeonly uniform image2D block_irradiance;
 void main() {
     ivec2 t = ivec2(gl_GlobalInvocationID.xy);
     if (any(greaterThanEqual(t, textureSize(tile_position, 0)))) return;
     vec4 bn = texelFetch(tile_normal, t, 0);
-    if (bn.w != 0.0) { imageStore(block_irradiance, t, vec4(0.0)); return; }
+    if (bn.w < 0.0 || bn.w > 0.75) { imageStore(block_irradiance, t, vec4(0.0)); return; }
     vec3 x = texelFetch(tile_position, t, 0).xyz;
     vec3 e = vec3(0.0);
     for (int i = 0; i < n_vpl; ++i)
-        e += vpls[i].flux.rgb * vpl_transfer(x, bn.xyz, vpls[i].position.xyz, vpls[i].normal.xyz, eps);
+        e += vpls[i].flux.rgb * vpl_transfer(x, bn.xyz, vpls[i].position.xyz, vpls[i].normal.xyz, vpl_eps(vpls[i], eps, area_clamp));
     imageStore(block_irradiance, t, vec4(e, 1.0));
 }

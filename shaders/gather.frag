@@ -7,6 +7,7 @@ uniform sampler2D gbuf_position;
 uniform sampler2D gbuf_normal;
 uniform int n_vpl;
 uniform float eps;
+uniform float area_clamp;
 layout(std430, binding = 2) readonly buffer Vpls { Vpl vpls[]; };
 out vec4 e_indirect;
 void main() {
@@ -15,6 +16,6 @@ void main() {
     vec3 n = normalize(texture(gbuf_normal, uv).xyz);
     vec3 e = vec3(0.0);
     for (int i = 0; i < n_vpl; ++i)
-        e += vpls[i].flux.rgb * vpl_transfer(P.xyz, n, vpls[i].position.xyz, vpls[i].normal.xyz, eps);
+        e += vpls[i].flux.rgb * vpl_transfer(P.xyz, n, vpls[i].position.xyz, vpls[i].normal.xyz, vpl_eps(vpls[i], eps, area_clamp));
     e_indirect = vec4(e, 1.0);
 }

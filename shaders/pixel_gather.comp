@@ -6,6 +6,7 @@ uniform sampler2D gbuf_position;
 uniform sampler2D gbuf_normal;
 uniform int n_vpl;
 uniform float eps;
+uniform float area_clamp;
 uniform int n_pixels;
 layout(std430, binding = 2) readonly buffer Vpls { Vpl vpls[]; };
 layout(std430, binding = 3) readonly buffer PixelList { uint count; uint pixels[]; };
@@ -19,6 +20,6 @@ void main() {
     vec3 n = normalize(texelFetch(gbuf_normal, c, 0).xyz);
     vec3 e = vec3(0.0);
     for (int i = 0; i < n_vpl; ++i)
-        e += vpls[i].flux.rgb * vpl_transfer(x, n, vpls[i].position.xyz, vpls[i].normal.xyz, eps);
+        e += vpls[i].flux.rgb * vpl_transfer(x, n, vpls[i].position.xyz, vpls[i].normal.xyz, vpl_eps(vpls[i], eps, area_clamp));
     imageStore(e_indirect_pixel, c, vec4(e, 1.0));
 }

@@ -24,15 +24,20 @@ void main() {
     if (dot(n, to_light) < 0.0) n = -n;  // two-sided, as in the G-buffer: the lit side reflects
     vec3 a = clamp(albedo * v_color * texture(base_color, v_uv).rgb, 0.0, 1.0);
     vec3 phi;
+    float area;  // the surface area the texel covers (m^2), for the VPL's clamp radius
+    float cos_in = max(dot(n, to_light), 0.05);
     if (light_kind == 0) {
         phi = a * light_power * texel_measure;
+        area = texel_measure / cos_in;
     } else {
         vec3 d = normalize(v_position - light_position);
         float c = dot(d, light_dir);
         float profile = smoothstep(spot_cone.x, max(spot_cone.y, spot_cone.x + 1e-5), c);
         phi = a * light_power * profile * texel_measure * c * c * c;  // omega = omega_0 cos^3
+        vec3 r = v_position - light_position;
+        area = texel_measure * c * c * c * dot(r, r) / cos_in;
     }
-    rsm_flux = vec4(phi, 1.0);
+    rsm_flux = vec4(phi, max(area, 1e-12));  // w > 0 also marks the texel as covered
     rsm_normal = vec4(n, 1.0);
     rsm_position = vec4(v_position, 1.0);
 }

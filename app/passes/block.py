@@ -95,8 +95,8 @@ class BlockShadingPass(Pass):
     name = "block_gather"
     inputs = {"gbuf_position": "world position", "gbuf_normal": "world normal", "edge_weight": "edge weights",
               "vpl_buffer": "VPLs"}
-    outputs = {"tile_position": "block-averaged position + depth per tile",
-               "tile_normal": "block-averaged normal; w = 1 edge tile, 0 continuous, -1 empty",
+    outputs = {"tile_position": "block sample position + depth per tile (average of a continuous tile)",
+               "tile_normal": "block sample normal; w = 0 continuous, 0.5 edge tile with a sample, 1 edge, -1 empty",
                "block_irradiance": "indirect irradiance of each continuous block",
                "pixel_mode": "1 shaded per pixel, 0 interpolated, -1 empty",
                "e_indirect": "indirect irradiance (W/m^2) of every pixel"}
@@ -160,7 +160,7 @@ class BlockShadingPass(Pass):
         cls.textures(gbuf_position=pos, gbuf_normal=nrm, edge_weight=wgt)
         tpos.bind_to_image(0, read=False, write=True)
         tnrm.bind_to_image(1, read=False, write=True)
-        cls.run(*self.tiles)
+        cls.run(math.ceil(self.tiles[0] / 8), math.ceil(self.tiles[1] / 8))
         self.ctx.memory_barrier()
         # 2. the compact list of per-pixel pixels
         self.list_buf.write(struct.pack("I", 0))
@@ -174,7 +174,7 @@ class BlockShadingPass(Pass):
         # 3. block gather for continuous tiles
         vpl = f.passes["vpl"]
         vpl.buffer.bind_to_storage_buffer(2)
-        self.block_gather.set(n_vpl=len(vpl.vpls), eps=float(s.vpl_eps))
+        self.block_gather.set(n_vpl=len(vpl.vpls), eps=float(s.vpl_eps), area_clamp=float(s.vpl_area_clamp))
         self.block_gather.textures(tile_position=tpos, tile_normal=tnrm)
         birr.bind_to_image(0, read=False, write=True)
         self.block_gather.run(math.ceil(self.tiles[0] / 8), math.ceil(self.tiles[1] / 8))
@@ -182,7 +182,7 @@ class BlockShadingPass(Pass):
         self.n_pixels = struct.unpack("I", self.list_buf.read(4))[0]
         self.pixel_fbo.clear(float("nan"), float("nan"), float("nan"), float("nan"))
         if self.n_pixels:
-            self.pixel_gather.set(n_vpl=len(vpl.vpls), eps=float(s.vpl_eps), n_pixels=int(self.n_pixels))
+            self.pixel_gather.set(n_vpl=len(vpl.vpls), eps=float(s.vpl_eps), area_clamp=float(s.vpl_area_clamp), n_pixels=int(self.n_pixels))
             self.pixel_gather.textures(gbuf_position=pos, gbuf_normal=nrm)
             self.pixel_tex.bind_to_image(0, read=False, write=True)
             self.pixel_gather.run(math.ceil(self.n_pixels / 64))
@@ -200,7 +200,8 @@ class BlockShadingPass(Pass):
         """Per tile: 1 edge, 0 continuous, -1 empty (top row first)."""
         from ..frame import read_texture
 
-        return read_texture(self.targets[1])[..., 3]
+        w = read_texture(self.targets[1])[..., 3]
+        return np.where(w > 0.25, 1.0, w)
 
     def edge_pixel_list(self) -> np.ndarray:
         """(n, 2) pixel coordinates (x, y from the bottom, GL convention) of the per-pixel list."""

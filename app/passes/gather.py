@@ -53,7 +53,7 @@ class GatherPass(Pass):
         vpl = f.passes["vpl"]
         vpl.buffer.bind_to_storage_buffer(2)
         fbo.use()
-        self.prog.set(n_vpl=len(vpl.vpls), eps=float(s.vpl_eps))
+        self.prog.set(n_vpl=len(vpl.vpls), eps=float(s.vpl_eps), area_clamp=float(s.vpl_area_clamp))
         self.prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"])
         self.vao.render(vertices=3)
 

@@ -26,7 +26,8 @@ def transfer(x, n, xp, np_, eps):
 
 
 def select_vpls(texels: np.ndarray, n: int, seed: int) -> np.ndarray:
-    """texels: (T, 12) rows of flux(4) normal(4) position(4). Returns (n, 12) VPL rows, flux weighted."""
+    """texels: (T, 12) rows of flux(3) + texel surface area (m^2, > 0 where covered), normal(4),
+    position(4). Returns (n, 12) VPL rows: position + clamp radius (m), normal, weighted flux."""
     out = np.zeros((n, VPL_FLOATS), np.float32)
     flux = texels[:, 0:3].astype(np.float64)
     lum = np.where(texels[:, 3] > 0, np.maximum(flux @ LUMA, 0.0), 0.0)
@@ -39,7 +40,9 @@ def select_vpls(texels: np.ndarray, n: int, seed: int) -> np.ndarray:
     idx = np.minimum(np.searchsorted(cdf, u, side="right"), len(cdf) - 1)
     q = lum[idx] / total
     out[:, 0:3] = texels[idx, 8:11]
-    out[:, 3] = 1.0
+    # the surface area the VPL stands for: its texel's area times the texels it represents
+    # (1 / (N q)); position.w carries the radius of a disc of that area, the VPL's clamp scale
+    out[:, 3] = np.sqrt(texels[idx, 3] / (n * q) / np.pi)
     out[:, 4:7] = texels[idx, 4:7]
     out[:, 8:11] = flux[idx] / (n * q)[:, None]
     out[:, 11] = 1.0

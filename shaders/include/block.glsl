@@ -1,16 +1,18 @@
 // Block interpolation shared by the pixel-list and resolve passes: bilinear weights of the 4
-// nearest block centres, keeping only continuous blocks on the pixel's surface.
+// nearest block centres, keeping only block samples on the pixel's surface.
 uniform int tile;
 uniform float depth_threshold;
+const float NORMAL_COS = 0.97;  // ~14 degrees: irradiance depends on the normal, so blocks must match it
 
-bool block_compatible(vec4 p, vec3 n, vec4 bp, vec4 bn) {
-    if (bn.w != 0.0) return false;                       // edge or empty block
-    if (dot(n, bn.xyz) < 0.9) return false;              // another surface orientation
+// edge_ok: also accept the sample of an edge tile (taken at a real pixel, off the tile centre)
+bool block_compatible(vec4 p, vec3 n, vec4 bp, vec4 bn, bool edge_ok) {
+    if (bn.w < 0.0 || bn.w > (edge_ok ? 0.75 : 0.25)) return false;  // empty, edge (without a sample)
+    if (dot(n, bn.xyz) < NORMAL_COS) return false;       // another surface orientation (or curved)
     return abs(dot(p.xyz - bp.xyz, bn.xyz)) < 4.0 * depth_threshold * p.w;  // off the block's plane
 }
 
 // Returns the sum of the kept weights w of the blocks b0 + (0|1, 0|1).
-float block_weights(ivec2 c, vec4 p, vec3 n, sampler2D tile_position, sampler2D tile_normal,
+float block_weights(ivec2 c, vec4 p, vec3 n, sampler2D tile_position, sampler2D tile_normal, bool edge_ok,
                     out ivec2 b0, out vec4 w) {
     ivec2 tiles = textureSize(tile_position, 0);
     vec2 f = (vec2(c) + 0.5) / float(tile) - 0.5;
@@ -23,7 +25,7 @@ float block_weights(ivec2 c, vec4 p, vec3 n, sampler2D tile_position, sampler2D 
     bool all_ok = true;
     for (int k = 0; k < 4; ++k) {
         ivec2 b = min(b0 + offs[k], tiles - 1);
-        ok[k] = block_compatible(p, n, texelFetch(tile_position, b, 0), texelFetch(tile_normal, b, 0));
+        ok[k] = block_compatible(p, n, texelFetch(tile_position, b, 0), texelFetch(tile_normal, b, 0), edge_ok);
         all_ok = all_ok && ok[k];
     }
     if (!all_ok) t = clamp(t, 0.0, 1.0);

@@ -9,7 +9,10 @@ float vpl_transfer(vec3 x, vec3 n, vec3 xp, vec3 np, float eps) {
 }
 
 struct Vpl {
-    vec4 position;   // xyz world (m)
+    vec4 position;   // xyz world (m), w: radius (m) of the surface area the VPL stands for
     vec4 normal;     // xyz unit
     vec4 flux;       // rgb: weighted flux Phi / (N q) (W)
 };
+
+// The clamp distance used for VPL i: the global eps, or area_clamp x the VPL's own radius.
+float vpl_eps(Vpl v, float eps, float area_clamp) { return max(eps, area_clamp * v.position.w); }
