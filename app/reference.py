@@ -25,6 +25,7 @@ where the camera sees past the geometry.
 from __future__ import annotations
 
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -89,11 +90,14 @@ def bsdf_dict(mesh, black: bool = False) -> dict:
     if black:
         refl = {"type": "rgb", "value": [0.0, 0.0, 0.0]}
     elif mesh.texture is not None and mesh.uvs is not None:
+        if mesh.colors is not None:
+            warnings.warn(f"mesh {mesh.name!r}: texture and vertex colours; the reference uses the texture only",
+                          stacklevel=2)
         lin = (_srgb_decode(mesh.texture) * albedo).astype(np.float32)
         refl = {"type": "bitmap", "bitmap": mi.Bitmap(np.ascontiguousarray(lin)), "raw": True,
                 "filter_type": "bilinear", "wrap_mode": "repeat"}
     elif mesh.colors is not None:
-        refl = {"type": "mesh_attribute", "name": "vertex_albedo"}
+        refl = {"type": "mesh_attribute", "name": "vertex_albedo"}  # colours x albedo, see mitsuba_mesh
     else:
         refl = {"type": "rgb", "value": [float(a) for a in albedo]}
     return {"type": "twosided", "material": {"type": "diffuse", "reflectance": refl}}

@@ -51,7 +51,7 @@ def reference(scene, name: str, spp: int, direct_only: bool, cache: Path | None)
     from app.reference import render_reference
 
     depth = 2 if direct_only else 3
-    f = cache / f"{name}_{W}x{H}_{spp}spp_depth{depth}.npy" if cache else None
+    f = cache / f"{name}_{scene_digest(scene)}_{W}x{H}_{spp}spp_depth{depth}.npy" if cache else None
     if f is not None and f.is_file():
         return np.load(f), float("nan")
     t0 = time.perf_counter()
@@ -61,6 +61,30 @@ def reference(scene, name: str, spp: int, direct_only: bool, cache: Path | None)
         f.parent.mkdir(parents=True, exist_ok=True)
         np.save(f, img)
     return img, dt
+
+
+def scene_digest(scene) -> str:
+    """A short hash of everything the reference sees: camera, geometry, materials, lights."""
+    import hashlib
+
+    h = hashlib.sha1()
+    cam = scene.camera
+    for a in (cam.position, cam.target, cam.up, [cam.fov_y]):
+        h.update(np.asarray(a, np.float64).tobytes())
+    for m in scene.meshes:
+        for a in (m.positions, m.normals, m.indices, m.albedo, m.uvs, m.colors, m.texture):
+            if a is not None:
+                h.update(np.ascontiguousarray(a).tobytes())
+    lights = [scene.sun] if scene.sun is not None else []
+    for L in lights:
+        h.update(np.asarray([*L.direction, *L.irradiance], np.float64).tobytes())
+    if scene.sky is not None:
+        sk = scene.sky
+        h.update(repr((sk.hemisphere, sk.intensity, sk.dome_lights)).encode())
+        h.update(np.ascontiguousarray(sk.radiance if sk.envmap is None else sk.envmap).tobytes())
+    for sp in scene.spots:
+        h.update(np.asarray([*sp.position, *sp.direction, *sp.intensity, sp.cutoff_deg, sp.beam_deg], np.float64).tobytes())
+    return h.hexdigest()[:10]
 
 
 def render(ctx, scene, ss: int = 1, **fields) -> tuple[np.ndarray, list[str]]:
@@ -114,7 +138,10 @@ def main(argv=None) -> int:
     p.add_argument("--spp", type=int, default=1024, help="reference samples per pixel (at least 256)")
     p.add_argument("--scenes", nargs="*", default=None, help="built-in scenes (default: all)")
     p.add_argument("--cache", type=Path, default=None, help="directory to keep the references in")
+    p.add_argument("--references-only", action="store_true", help="render the references into --cache and stop")
     a = p.parse_args(argv)
+    if a.references_only and a.cache is None:
+        p.error("--references-only needs --cache")
     if a.spp < 256:
         p.error("--spp: the page promises at least 256 samples per pixel")
     import mitsuba
@@ -122,6 +149,13 @@ def main(argv=None) -> int:
     from app.context import create_context
 
     scenes = a.scenes or builtin_scenes()
+    if a.references_only:
+        for name in scenes:
+            scene = load_scene(name)
+            for direct_only in (True, False):
+                _, dt = reference(scene, name, a.spp, direct_only, a.cache)
+                print(f"{name} max depth {2 if direct_only else 3}: {dt:.0f} s", flush=True)
+        return 0
     OUT_DIR.mkdir(parents=True, exist_ok=True)
     ctx = create_context()
     results = {}

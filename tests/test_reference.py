@@ -88,6 +88,14 @@ def test_uniform_sky_is_a_dome_of_radiance_L(tmp_path, hemisphere, normal_up, wa
     assert np.abs(rel).max() < 0.08, f"max relative error {np.abs(rel).max():.4f} (noise)"
 
 
+def test_dome_lights_option_lights_with_the_renderers_dome(tmp_path):
+    """--dome-lights K: the K directional lights of app.lights, exact on a horizontal plane (rho * L)."""
+    L = np.array([0.2, 0.3, 0.4])
+    scene = load_scene(plane_scene(tmp_path, f"[sky]\nradiance = {L.tolist()}\n"))
+    ref = render_reference(scene, 32, 24, 16, direct_only=True, dome_lights=16, progress=False)
+    assert np.allclose(ref, 0.5 * L, rtol=2e-3), ref.reshape(-1, 3).mean(axis=0)
+
+
 def test_sun_irradiance_and_direction(tmp_path):
     """E = 3 W/m^2 at 60 degrees from the zenith on albedo 0.5: L = 0.5/pi * 3 * cos 60."""
     d = [math.sin(math.radians(60)), math.cos(math.radians(60)), 0.0]
@@ -318,3 +326,16 @@ def test_conversion_texture_spot_transform(tmp_path, render):
     rgb_ref = ref / np.maximum(ref.sum(axis=-1, keepdims=True), 1e-9)
     lit = (ref.sum(axis=-1) > 0.05) & (ours.sum(axis=-1) > 0.05)
     assert np.median(np.abs(rgb_ours - rgb_ref).sum(axis=-1)[lit]) < 0.05
+
+
+def test_vertex_colours_multiply_the_albedo(tmp_path, render):
+    """Per-vertex albedo factors (Mesh.colors) reach the reference like the renderer's G-buffer."""
+    d = [0.0, 1.0, 0.0]
+    scene = load_scene(plane_scene(tmp_path, f"[sun]\ndirection = {d}\nirradiance = [3.0, 3.0, 3.0]\n"))
+    m = scene.meshes[0]
+    m.colors = np.tile(np.array([[1.0, 0.5, 0.25]], np.float32), (len(m.positions), 1))
+    ref = render_reference(scene, 32, 24, 4, direct_only=True, progress=False)
+    want = 0.5 / math.pi * 3.0 * np.array([1.0, 0.5, 0.25])
+    assert np.allclose(ref, want, rtol=1e-3), ref.reshape(-1, 3).mean(axis=0)
+    ours = render(scene, width=32, height=24, indirect=False, ao=False).hdr()
+    assert np.allclose(ours, want, rtol=1e-2), ours.reshape(-1, 3).mean(axis=0)
