@@ -39,6 +39,7 @@ class Settings:
     depth_threshold: float = 0.02  # neighbour's distance off the pixel's tangent plane / depth, for weight 1
     normal_threshold: float = 0.3  # 1 - cos(normal angle to a neighbour), for weight 1
     edge_threshold: float = 0.1  # edge weights under this are removed: the pixel is continuous
+    block_refine: float = 0.5  # blocks a pixel would interpolate differing more than this (relative): shade it itself; 0 off
     edge_aa: bool = True
     # ambient obscurance
     ao: bool = True
@@ -85,6 +86,8 @@ class Settings:
         for name in ("depth_threshold", "normal_threshold"):
             if not (getattr(self, name) > 0):
                 bad(name, "must be > 0")
+        if not (self.block_refine >= 0):
+            bad("block_refine", "must be >= 0")
         if not (0 <= self.edge_threshold < 1):
             bad("edge_threshold", f"{self.edge_threshold} is outside [0, 1)")
         if not (1 <= self.ao_samples <= 64):

@@ -18,7 +18,7 @@ void main() {
     vec4 p = texelFetch(gbuf_position, c, 0);
     vec3 n = texelFetch(gbuf_normal, c, 0).xyz;
     ivec2 b0; vec4 w;
-    float sum = block_weights(c, p, n, tile_position, tile_normal, mode > 0.1, b0, w);
+    float sum = block_weights(c, p, n, tile_position, tile_normal, b0, w);
     ivec2 tiles = textureSize(tile_position, 0);
     const ivec2 offs[4] = ivec2[4](ivec2(0, 0), ivec2(1, 0), ivec2(0, 1), ivec2(1, 1));
     vec3 e = vec3(0.0);

@@ -8,7 +8,7 @@ layout(local_size_x = 8, local_size_y = 8) in;
 uniform sampler2D gbuf_position;
 uniform sampler2D gbuf_normal;
 uniform sampler2D edge_weight;
-layout(binding = 0, rgba32f) writeonly uniform image2D tile_position;  // xyz sample position, w view depth
+layout(binding = 0, rgba32f) writeonly uniform image2D tile_position;  // xyz sample position, w see block.glsl
 layout(binding = 1, rgba32f) writeonly uniform image2D tile_normal;    // xyz sample normal; w: 0 continuous,
                                                                       // 0.5 edge with a sample, 1 edge, -1 empty
 void main() {
@@ -45,10 +45,11 @@ void main() {
         imageStore(tile_normal, t, vec4(0.0, 0.0, 0.0, -1.0));
     } else if (!edge) {
         float len = length(sum_n);
-        imageStore(tile_position, t, sum_p / count);
+        imageStore(tile_position, t, vec4(sum_p.xyz / count, -1.0));  // w -1: the sample sits at the centre
         imageStore(tile_normal, t, vec4(len > 0.0 ? sum_n / len : vec3(0.0, 1.0, 0.0), 0.0));
     } else if (best_q.x >= 0) {
-        imageStore(tile_position, t, texelFetch(gbuf_position, best_q, 0));
+        ivec2 l = best_q - t * TILE;
+        imageStore(tile_position, t, vec4(texelFetch(gbuf_position, best_q, 0).xyz, float(l.x + 32 * l.y)));
         imageStore(tile_normal, t, vec4(normalize(texelFetch(gbuf_normal, best_q, 0).xyz), 0.5));
     } else {
         imageStore(tile_position, t, vec4(0.0));

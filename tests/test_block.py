@@ -124,3 +124,17 @@ def test_edge_pixels_equal_per_pixel_mode(render):
     assert edge.sum() > 100
     ref, img = p.read("e_indirect")[..., :3][edge], b.read("e_indirect")[..., :3][edge]
     assert np.all(np.abs(img - ref) <= 1e-4 * np.maximum(np.abs(ref), 1e-3))
+
+
+def test_building_block_vs_pixel_rmse(render):
+    """The issue's accuracy bar: relative RMSE of block vs pixel indirect irradiance under 5% on
+    `building` at 256x144, and edge pixels within 1e-4."""
+    kw = dict(width=256, height=144, vpls=256, ao=False, edge_aa=False)
+    p = render("building", shading="pixel", **kw)
+    b = render("building", shading="block", tile=8, **kw)
+    ref, img = p.read("e_indirect")[..., :3], b.read("e_indirect")[..., :3]
+    cover = p.read("gbuf_position")[..., 3] > 0
+    rmse = float(np.sqrt(np.mean((img[cover] - ref[cover]) ** 2)) / np.sqrt(np.mean(ref[cover] ** 2)))
+    assert rmse < 0.05, f"relative RMSE {rmse:.4f}"
+    edge = b.read("edge_weight")[..., 0] > 0
+    assert np.all(np.abs(img[edge] - ref[edge]) <= 1e-4 * np.maximum(np.abs(ref[edge]), 1e-3))

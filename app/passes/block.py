@@ -18,7 +18,7 @@ import numpy as np
 
 from .base import Pass, target
 
-MIN_BLOCK_WEIGHT = 0.1  # bilinear weight a pixel needs from compatible blocks to be interpolated
+MIN_BLOCK_WEIGHT = 0.3  # tent weight a pixel needs from compatible block samples to be interpolated
 
 
 def edge_weights(pos: np.ndarray, nrm: np.ndarray, depth_threshold: float, normal_threshold: float,
@@ -162,22 +162,24 @@ class BlockShadingPass(Pass):
         tnrm.bind_to_image(1, read=False, write=True)
         cls.run(math.ceil(self.tiles[0] / 8), math.ceil(self.tiles[1] / 8))
         self.ctx.memory_barrier()
-        # 2. the compact list of per-pixel pixels
-        self.list_buf.write(struct.pack("I", 0))
-        self.list_buf.bind_to_storage_buffer(3)
-        self.pixel_list.set(tile=t, depth_threshold=s.depth_threshold, min_block_weight=MIN_BLOCK_WEIGHT)
-        self.pixel_list.textures(gbuf_position=pos, gbuf_normal=nrm, edge_weight=wgt, tile_position=tpos,
-                                 tile_normal=tnrm)
-        self.mode_tex.bind_to_image(0, read=False, write=True)
-        self.pixel_list.run(math.ceil(w / 8), math.ceil(h / 8))
-        self.ctx.memory_barrier()
-        # 3. block gather for continuous tiles
+        # 2. block gather for every tile with a sample
         vpl = f.passes["vpl"]
         vpl.buffer.bind_to_storage_buffer(2)
         self.block_gather.set(n_vpl=len(vpl.vpls), eps=float(s.vpl_eps), area_clamp=float(s.vpl_area_clamp))
         self.block_gather.textures(tile_position=tpos, tile_normal=tnrm)
         birr.bind_to_image(0, read=False, write=True)
         self.block_gather.run(math.ceil(self.tiles[0] / 8), math.ceil(self.tiles[1] / 8))
+        self.ctx.memory_barrier()
+        # 3. the compact list of per-pixel pixels (edges, uncovered, or steep between blocks)
+        self.list_buf.write(struct.pack("I", 0))
+        self.list_buf.bind_to_storage_buffer(3)
+        self.pixel_list.set(tile=t, depth_threshold=s.depth_threshold, min_block_weight=MIN_BLOCK_WEIGHT,
+                              refine=float(s.block_refine))
+        self.pixel_list.textures(gbuf_position=pos, gbuf_normal=nrm, edge_weight=wgt, tile_position=tpos,
+                                 tile_normal=tnrm, block_irradiance=birr)
+        self.mode_tex.bind_to_image(0, read=False, write=True)
+        self.pixel_list.run(math.ceil(w / 8), math.ceil(h / 8))
+        self.ctx.memory_barrier()
         # 4. per-pixel gather of the listed pixels (unwritten pixels stay NaN: a bug shows)
         self.n_pixels = struct.unpack("I", self.list_buf.read(4))[0]
         self.pixel_fbo.clear(float("nan"), float("nan"), float("nan"), float("nan"))
