@@ -138,3 +138,37 @@ def test_building_block_vs_pixel_rmse(render):
     assert rmse < 0.05, f"relative RMSE {rmse:.4f}"
     edge = b.read("edge_weight")[..., 0] > 0
     assert np.all(np.abs(img[edge] - ref[edge]) <= 1e-4 * np.maximum(np.abs(ref[edge]), 1e-3))
+
+
+def _srgb_decode(u8):
+    c = u8.astype(np.float64) / 255.0
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+
+
+def _srgb_encode(x):
+    x = np.clip(x, 0, 1)
+    return np.where(x <= 0.0031308, x * 12.92, 1.055 * x ** (1 / 2.4) - 0.055) * 255
+
+
+def test_edge_aa_blends_edge_pixels_with_their_neighbours(tmp_path, render):
+    body = TOP_DOWN + """
+[[mesh]]
+primitive = "box"
+size = [1.5, 1.0, 8.0]
+translate = [0.37, 0.5, 0.0]
+albedo = [0.9, 0.2, 0.1]
+"""
+    path = write_scene(tmp_path, body)
+    off = render(path, edge_aa=False, indirect=False, exposure=0.0)
+    on = render(path, edge_aa=True, indirect=False, exposure=0.0)
+    assert np.array_equal(off.hdr(), on.hdr())  # the HDR output is not blended
+    w = on.read("edge_weight")[..., 0]
+    m = _srgb_decode(off.image())
+    pad = np.pad(m, ((1, 1), (1, 1), (0, 0)), mode="edge")
+    nb = 0.25 * (pad[:-2, 1:-1] + pad[2:, 1:-1] + pad[1:-1, :-2] + pad[1:-1, 2:])
+    want = _srgb_encode(m + (nb - m) * (0.5 * w)[..., None])
+    got = on.image().astype(np.float64)
+    assert (w > 0).sum() > 50
+    assert np.abs(got - want).max() <= 2.0
+    assert np.array_equal(got[w == 0], off.image()[w == 0].astype(np.float64))
+    assert np.abs(got - off.image()).max() > 20  # something was blended at the step

@@ -67,8 +67,8 @@ class CompositePass(Pass):
 
 class TonemapPass(Pass):
     name = "tonemap"
-    inputs = {"radiance": "linear radiance"}
-    outputs = {"display": "sRGB-encoded, tone-mapped 8-bit colour"}
+    inputs = {"radiance": "linear radiance", "edge_weight": "discontinuity weights (edge AA)"}
+    outputs = {"display": "sRGB-encoded, tone-mapped, edge-anti-aliased 8-bit colour"}
 
     def __init__(self, frame):
         super().__init__(frame)
@@ -99,8 +99,10 @@ class TonemapPass(Pass):
         s = self.frame.settings
         self.exposure_scale = self.auto_exposure() if s.exposure is None else 2.0 ** s.exposure
         self.fbo.use()
-        self.prog.set(exposure_scale=float(self.exposure_scale), tone_map=TONE_MAPS.index(s.tone_map))
-        self.prog.textures(radiance=self.frame.tex["radiance"])
+        aa = bool(s.edge_aa and "edge_weight" in self.frame.tex)
+        self.prog.set(exposure_scale=float(self.exposure_scale), tone_map=TONE_MAPS.index(s.tone_map), edge_aa=aa)
+        self.prog.textures(radiance=self.frame.tex["radiance"],
+                           edge_weight=self.frame.tex["edge_weight"] if aa else self.frame.black)
         self.vao.render(vertices=3)
 
     def release(self):
