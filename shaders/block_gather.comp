@@ -7,7 +7,11 @@ uniform sampler2D tile_normal;
 uniform int n_vpl;
 uniform float eps;
 uniform float area_clamp;
+#ifdef MAX_VPLS_UBO
+layout(std140, binding = 2) uniform VplBlock { Vpl vpls[MAX_VPLS_UBO]; };  // faster on llvmpipe
+#else
 layout(std430, binding = 2) readonly buffer Vpls { Vpl vpls[]; };
+#endif
 layout(binding = 0, rgba32f) writeonly uniform image2D block_irradiance;
 void main() {
     ivec2 t = ivec2(gl_GlobalInvocationID.xy);

@@ -8,7 +8,12 @@ uniform sampler2D gbuf_normal;
 uniform int n_vpl;
 uniform float eps;
 uniform float area_clamp;
+#ifdef MAX_VPLS_UBO
+// a uniform block where the VPL set fits: llvmpipe loads it faster than a storage buffer
+layout(std140, binding = 2) uniform VplBlock { Vpl vpls[MAX_VPLS_UBO]; };
+#else
 layout(std430, binding = 2) readonly buffer Vpls { Vpl vpls[]; };
+#endif
 out vec4 e_indirect;
 void main() {
     vec4 P = texture(gbuf_position, uv);

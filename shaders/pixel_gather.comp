@@ -8,7 +8,11 @@ uniform int n_vpl;
 uniform float eps;
 uniform float area_clamp;
 uniform int n_pixels;
+#ifdef MAX_VPLS_UBO
+layout(std140, binding = 2) uniform VplBlock { Vpl vpls[MAX_VPLS_UBO]; };  // faster on llvmpipe
+#else
 layout(std430, binding = 2) readonly buffer Vpls { Vpl vpls[]; };
+#endif
 layout(std430, binding = 3) readonly buffer PixelList { uint count; uint pixels[]; };
 layout(binding = 0, rgba32f) writeonly uniform image2D e_indirect_pixel;
 void main() {

@@ -106,8 +106,7 @@ class BlockShadingPass(Pass):
         sh = frame.shaders
         self.classify = {}
         self.pixel_list = self.own(sh.compute("pixel_list.comp"))
-        self.block_gather = self.own(sh.compute("block_gather.comp"))
-        self.pixel_gather = self.own(sh.compute("pixel_gather.comp"))
+        self.gathers = {}  # uniform-block or storage-buffer VPLs -> (block gather, pixel gather)
         self.resolve = self.own(sh.program(vertex_shader="fullscreen.vert", fragment_shader="block_resolve.frag"))
         self.vao = self.own(self.ctx.vertex_array(self.resolve.glo, []))
         self.list_buf = None
@@ -164,11 +163,16 @@ class BlockShadingPass(Pass):
         self.ctx.memory_barrier()
         # 2. block gather for every tile with a sample
         vpl = f.passes["vpl"]
-        vpl.buffer.bind_to_storage_buffer(2)
-        self.block_gather.set(n_vpl=len(vpl.vpls), eps=float(s.vpl_eps), area_clamp=float(s.vpl_area_clamp))
-        self.block_gather.textures(tile_position=tpos, tile_normal=tnrm)
+        if vpl.use_ubo not in self.gathers:
+            d = vpl.defines()
+            self.gathers[vpl.use_ubo] = (self.own(f.shaders.compute("block_gather.comp", d)),
+                                         self.own(f.shaders.compute("pixel_gather.comp", d)))
+        block_gather, pixel_gather = self.gathers[vpl.use_ubo]
+        vpl.bind(block_gather)
+        block_gather.set(n_vpl=len(vpl.vpls), eps=float(s.vpl_eps), area_clamp=float(s.vpl_area_clamp))
+        block_gather.textures(tile_position=tpos, tile_normal=tnrm)
         birr.bind_to_image(0, read=False, write=True)
-        self.block_gather.run(math.ceil(self.tiles[0] / 8), math.ceil(self.tiles[1] / 8))
+        block_gather.run(math.ceil(self.tiles[0] / 8), math.ceil(self.tiles[1] / 8))
         self.ctx.memory_barrier()
         # 3. the compact list of per-pixel pixels (edges, uncovered, or steep between blocks)
         self.list_buf.write(struct.pack("I", 0))
@@ -184,10 +188,11 @@ class BlockShadingPass(Pass):
         self.n_pixels = struct.unpack("I", self.list_buf.read(4))[0]
         self.pixel_fbo.clear(float("nan"), float("nan"), float("nan"), float("nan"))
         if self.n_pixels:
-            self.pixel_gather.set(n_vpl=len(vpl.vpls), eps=float(s.vpl_eps), area_clamp=float(s.vpl_area_clamp), n_pixels=int(self.n_pixels))
-            self.pixel_gather.textures(gbuf_position=pos, gbuf_normal=nrm)
+            vpl.bind(pixel_gather)
+            pixel_gather.set(n_vpl=len(vpl.vpls), eps=float(s.vpl_eps), area_clamp=float(s.vpl_area_clamp), n_pixels=int(self.n_pixels))
+            pixel_gather.textures(gbuf_position=pos, gbuf_normal=nrm)
             self.pixel_tex.bind_to_image(0, read=False, write=True)
-            self.pixel_gather.run(math.ceil(self.n_pixels / 64))
+            pixel_gather.run(math.ceil(self.n_pixels / 64))
         self.ctx.memory_barrier()
         # 5. resolve into e_indirect
         gather = f.passes["gather"]

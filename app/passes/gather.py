@@ -15,8 +15,7 @@ class GatherPass(Pass):
 
     def __init__(self, frame):
         super().__init__(frame)
-        self.prog = self.own(frame.shaders.program(vertex_shader="fullscreen.vert", fragment_shader="gather.frag"))
-        self.vao = self.own(self.ctx.vertex_array(self.prog.glo, []))
+        self.variants = {}  # uniform-block or storage-buffer VPLs -> (program, vao)
         self.fbo = None
 
     def resize(self, width, height):
@@ -51,11 +50,17 @@ class GatherPass(Pass):
         f = self.frame
         s = f.settings
         vpl = f.passes["vpl"]
-        vpl.buffer.bind_to_storage_buffer(2)
+        key = vpl.use_ubo
+        if key not in self.variants:
+            prog = self.own(f.shaders.program(vertex_shader="fullscreen.vert", fragment_shader="gather.frag",
+                                              defines=vpl.defines()))
+            self.variants[key] = (prog, self.own(self.ctx.vertex_array(prog.glo, [])))
+        prog, vao = self.variants[key]
+        vpl.bind(prog)
         fbo.use()
-        self.prog.set(n_vpl=len(vpl.vpls), eps=float(s.vpl_eps), area_clamp=float(s.vpl_area_clamp))
-        self.prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"])
-        self.vao.render(vertices=3)
+        prog.set(n_vpl=len(vpl.vpls), eps=float(s.vpl_eps), area_clamp=float(s.vpl_area_clamp))
+        prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"])
+        vao.render(vertices=3)
 
     def buffers(self) -> dict:
         from .. import images

@@ -14,6 +14,9 @@ from .base import Pass
 
 LUMA = np.array([0.2126, 0.7152, 0.0722])
 VPL_FLOATS = 12
+# Up to this many VPLs go to the gather shaders as a uniform block (48 KiB, under the 64 KiB GL
+# minimum limit), which llvmpipe reads about twice as fast as a storage buffer; more use an SSBO.
+VPL_UBO_MAX = 1024
 
 
 def transfer(x, n, xp, np_, eps):
@@ -75,11 +78,31 @@ class VplPass(Pass):
         texels = rsm.mirror[: rsm.n_lights].reshape(-1, 12)
         self.total_rsm_flux = texels[:, 0:3].astype(np.float64)[texels[:, 3] > 0].sum(axis=0)
         self.vpls = select_vpls(texels, s.vpls, s.vpl_seed)
-        raw = self.vpls.tobytes()
+        rows = self.vpls
+        if len(rows) <= VPL_UBO_MAX:  # the uniform block is declared with VPL_UBO_MAX entries
+            rows = np.zeros((VPL_UBO_MAX, VPL_FLOATS), np.float32)
+            rows[: len(self.vpls)] = self.vpls
+        raw = rows.tobytes()
         if self.buffer.size != len(raw):
             self.buffer.orphan(len(raw))
         self.buffer.write(raw)
         f.counters["vpls_rebuilt"] = 1
+
+    @property
+    def use_ubo(self) -> bool:
+        return len(self.vpls) <= VPL_UBO_MAX
+
+    def defines(self) -> dict:
+        """Shader defines of the VPL buffer's binding (uniform block or storage buffer)."""
+        return {"MAX_VPLS_UBO": VPL_UBO_MAX} if self.use_ubo else {}
+
+    def bind(self, program) -> None:
+        """Bind the VPL buffer at binding 2 the way `program` (compiled with defines()) reads it."""
+        if self.use_ubo:
+            self.buffer.bind_to_uniform_block(2)
+            program.glo["VplBlock"].binding = 2
+        else:
+            self.buffer.bind_to_storage_buffer(2)
 
     def buffers(self) -> dict:
         """The VPLs' positions drawn over the G-buffer albedo (--buffers)."""
