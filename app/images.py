@@ -74,9 +74,10 @@ def display(hdr: np.ndarray, exposure_scale: float | None = None) -> np.ndarray:
     """Linear radiance -> 8-bit sRGB with ACES, auto exposure (log-average to 0.18) by default."""
     hdr = np.nan_to_num(np.asarray(hdr, np.float64)[..., :3], nan=0.0, posinf=0.0)
     if exposure_scale is None:
+        from .passes.composite import exposure_from_luminance
+
         lum = hdr @ np.array([0.2126, 0.7152, 0.0722])
-        lum = lum[lum > 0]  # empty pixels (no geometry, unlit) would drag the average down
-        exposure_scale = 0.18 / np.exp(np.mean(np.log(lum))) if lum.size else 1.0
+        exposure_scale = exposure_from_luminance(lum[lum > 0])  # empty pixels would drag it down
     return (srgb_encode(aces(hdr * exposure_scale)) * 255 + 0.5).astype(np.uint8)
 
 

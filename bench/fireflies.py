@@ -1,9 +1,12 @@
 """Firefly count with and without ambient obscurance (same clamp), and the mean indirect change.
 
-    python3 bench/fireflies.py cave cornell --width 320 --height 180 --vpls 256
+    python3 bench/fireflies.py cave cornell --width 320 --height 180 --vpls 256 [--area-clamp 1.0]
 
 A firefly is a pixel whose indirect radiance (albedo/pi * A * E_indirect) exceeds 4x the median of
-its 9x9 neighbourhood.
+its 9x9 neighbourhood and is visible: brighter than 5% of the frame's mean indirect radiance
+(without that floor, specks of 1e-5 on an unlit floor whose neighbours are exactly 0 count; the
+count without it is printed too). Also printed: the count off geometric edges (edge weight 0),
+since a thin face whose normal differs from its surroundings is legitimately brighter or darker.
 """
 
 import argparse
@@ -17,6 +20,8 @@ from app.frame import Frame
 from app.scene import load_scene
 from app.settings import Settings
 
+VISIBLE = 0.05
+
 
 def indirect_radiance(frame: Frame) -> np.ndarray:
     alb = frame.read("gbuf_albedo")[..., :3]
@@ -25,30 +30,48 @@ def indirect_radiance(frame: Frame) -> np.ndarray:
     return (alb / math.pi * a * ei).mean(axis=2)
 
 
+def fireflies(li: np.ndarray, cover: np.ndarray, floor: float, mask=None) -> int:
+    med = median_filter(li, size=9)
+    hit = cover & (li > 4 * med) & (li > floor)
+    return int(np.sum(hit if mask is None else hit & mask))
+
+
+def measure(ctx, name: str, settings: Settings) -> dict:
+    scene = load_scene(name)
+    res = {}
+    for ao in (False, True):
+        f = Frame(ctx, scene, settings.with_(ao=ao))
+        f.render()
+        li = indirect_radiance(f)
+        cover = f.read("gbuf_position")[..., 3] > 0
+        mean = float(li[cover].mean())
+        smooth = f.read("edge_weight")[..., 0] == 0
+        res[ao] = {"visible": fireflies(li, cover, VISIBLE * mean), "any": fireflies(li, cover, 0.0), "mean": mean,
+                   "off_edges": fireflies(li, cover, VISIBLE * mean, smooth)}
+        f.release()
+    return res
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("scenes", nargs="+")
     ap.add_argument("--width", type=int, default=320)
     ap.add_argument("--height", type=int, default=180)
     ap.add_argument("--vpls", type=int, default=256)
+    ap.add_argument("--area-clamp", type=float, default=Settings().vpl_area_clamp)
+    ap.add_argument("--shading", default="pixel")
     a = ap.parse_args()
     ctx = create_context()
-    print("| scene | fireflies, no AO | fireflies, AO | drop | mean indirect change |")
-    print("| --- | --- | --- | --- | --- |")
+    base = Settings(width=a.width, height=a.height, vpls=a.vpls, shading=a.shading, vpl_area_clamp=a.area_clamp)
+    print(f"{a.width}x{a.height}, {a.vpls} VPLs, {a.shading} shading, vpl_eps {base.vpl_eps} m, area clamp {a.area_clamp}")
+    print("| scene | fireflies, no AO | fireflies, AO | drop | mean indirect change | off geometric edges: no AO / AO | any brightness: no AO / AO |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
     for name in a.scenes:
-        scene = load_scene(name)
-        res = {}
-        for ao in (False, True):
-            f = Frame(ctx, scene, Settings(width=a.width, height=a.height, vpls=a.vpls, ao=ao, shading="pixel"))
-            f.render()
-            li = indirect_radiance(f)
-            cover = f.read("gbuf_position")[..., 3] > 0
-            med = median_filter(li, size=9)
-            res[ao] = (int(np.sum(cover & (li > 4 * med) & (li > 0))), float(li[cover].mean()))
-            f.release()
-        (n0, m0), (n1, m1) = res[False], res[True]
-        drop = 1 - n1 / n0 if n0 else float("nan")
-        print(f"| {name} | {n0} | {n1} | {drop:.0%} | {m1 / m0 - 1:+.1%} |")
+        r = measure(ctx, name, base)
+        n0, n1 = r[False]["visible"], r[True]["visible"]
+        drop = f"{1 - n1 / n0:.0%}" if n0 else "n/a"
+        print(f"| {name} | {n0} | {n1} | {drop} | {r[True]['mean'] / r[False]['mean'] - 1:+.1%} | "
+              f"{r[False]['off_edges']} / {r[True]['off_edges']} | {r[False]['any']} / {r[True]['any']} |")
 
 
 if __name__ == "__main__":

@@ -65,6 +65,25 @@ class CompositePass(Pass):
         super().release()
 
 
+def exposure_from_luminance(lum: np.ndarray) -> float:
+    """KEY_VALUE over the log-average of luminances floored at 2% of their mean (see auto_exposure)."""
+    lum = np.asarray(lum, np.float64)
+    lum = lum[np.isfinite(lum)]
+    mean = float(lum.mean()) if lum.size else 0.0
+    if not mean > 0:
+        return 1.0
+    return KEY_VALUE / math.exp(float(np.mean(np.log(np.maximum(lum, 0.02 * mean)))))
+
+
+def auto_exposure_scale(rad: moderngl.Texture) -> float:
+    rad.build_mipmaps()
+    level = max(0, math.ceil(math.log2(max(rad.size) / 128)))
+    w, h = max(rad.size[0] >> level, 1), max(rad.size[1] >> level, 1)
+    px = np.frombuffer(rad.read(level=level), np.float32).reshape(h, w, 4)
+    rad.filter = (moderngl.NEAREST, moderngl.NEAREST)
+    return exposure_from_luminance(px[..., :3] @ np.array([0.2126, 0.7152, 0.0722], np.float32))
+
+
 class TonemapPass(Pass):
     name = "tonemap"
     inputs = {"radiance": "linear radiance", "edge_weight": "discontinuity weights (edge AA)"}
@@ -86,14 +105,13 @@ class TonemapPass(Pass):
         self.frame.tex["display"] = tex
 
     def auto_exposure(self) -> float:
-        """Scale that maps the log-average luminance of the radiance to middle grey."""
-        rad = self.frame.tex["radiance"]
-        rad.build_mipmaps()
-        top = int(math.floor(math.log2(max(rad.size))))
-        px = np.frombuffer(rad.read(level=top), np.float32)
-        avg_log = float(px[3]) if px.size >= 4 and np.isfinite(px[3]) else 0.0
-        rad.filter = (moderngl.NEAREST, moderngl.NEAREST)
-        return KEY_VALUE / math.exp(avg_log)
+        """Scale that maps the log-average luminance of the radiance to middle grey.
+
+        Read from a small mip level (at most 128 texels a side). Luminances are floored at 2% of
+        the mean first: one bounce leaves some surfaces (a floor lit only by VPLs on the same
+        plane) at nearly 0, and their logarithms would otherwise set the exposure by themselves.
+        """
+        return auto_exposure_scale(self.frame.tex["radiance"])
 
     def execute(self):
         s = self.frame.settings

@@ -1,0 +1,47 @@
+"""With/without ambient obscurance images and the obscurance + blur time.
+
+    python3 bench/obscurance_images.py cave cornell --out docs/obscurance --width 640 --height 360
+"""
+
+import argparse
+import statistics
+from pathlib import Path
+
+from app import images
+from app.context import create_context
+from app.frame import Frame
+from app.scene import load_scene
+from app.settings import Settings
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("scenes", nargs="+")
+    ap.add_argument("--out", default="docs/obscurance")
+    ap.add_argument("--width", type=int, default=640)
+    ap.add_argument("--height", type=int, default=360)
+    ap.add_argument("--repeat", type=int, default=5)
+    a = ap.parse_args()
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    ctx = create_context()
+    print("| scene | obscurance + blur ms (median of %d) |" % a.repeat)
+    print("| --- | --- |")
+    for name in a.scenes:
+        scene = load_scene(name)
+        for ao in (True, False):
+            f = Frame(ctx, scene, Settings(width=a.width, height=a.height, ao=ao))
+            f.timing = True
+            times = []
+            for _ in range(a.repeat):
+                f.render()
+                times.append(f.timings["obscurance"])
+            images.write_png(out / f"{name}_{'ao' if ao else 'no_ao'}.png", f.image())
+            if ao:
+                images.write_png(out / f"{name}_obscurance.png", images.normalized(f.read("obscurance_final")[..., 0], 0, 1))
+                print(f"| {name} | {statistics.median(times) * 1e3:.1f} |")
+            f.release()
+
+
+if __name__ == "__main__":
+    main()
