@@ -10,29 +10,18 @@ since a thin face whose normal differs from its surroundings is legitimately bri
 """
 
 import argparse
-import math
-
 import numpy as np
-from scipy.ndimage import median_filter
 
 from app.context import create_context
 from app.frame import Frame
 from app.scene import load_scene
 from app.settings import Settings
 
-VISIBLE = 0.05
+from app.fireflies import VISIBLE, firefly_mask, indirect_radiance
 
 
-def indirect_radiance(frame: Frame) -> np.ndarray:
-    alb = frame.read("gbuf_albedo")[..., :3]
-    ei = frame.read("e_indirect")[..., :3]
-    a = frame.read("obscurance_final")[..., :1] if frame.settings.ao else 1.0
-    return (alb / math.pi * a * ei).mean(axis=2)
-
-
-def fireflies(li: np.ndarray, cover: np.ndarray, floor: float, mask=None) -> int:
-    med = median_filter(li, size=9)
-    hit = cover & (li > 4 * med) & (li > floor)
+def fireflies(li, cover, floor, mask=None) -> int:
+    hit = firefly_mask(li, cover, floor)
     return int(np.sum(hit if mask is None else hit & mask))
 
 

@@ -108,3 +108,21 @@ def test_no_ao_means_factor_one(render):
     on = render("cornell", width=64, height=48, ao=True).hdr()
     off = render("cornell", width=64, height=48, ao=False).hdr()
     assert (on <= off * (1 + 1e-5) + 1e-7).all() and on.mean() < off.mean()
+
+
+def test_area_clamp_removes_vpl_fireflies(render):
+    """Over-brightening next to VPLs: clamping each VPL's 1/r^4 at the radius of the area it
+    stands for removes at least 80% of the fireflies (off geometric edges) that the fixed eps
+    clamp leaves. The clamp is biased: on `building` at 256 VPLs it takes 22% of the mean
+    indirect radiance (the energy of the spikes; under 1% on cornell and cave), bounded here."""
+    from app import fireflies
+
+    kw = dict(width=320, height=180, vpls=256, shading="pixel", ao=False)
+    fixed = render("building", vpl_area_clamp=0.0, **kw)
+    area = render("building", vpl_area_clamp=1.0, **kw)
+    n_fixed, n_area = fireflies.count(fixed, off_edges=True), fireflies.count(area, off_edges=True)
+    assert n_fixed >= 20, n_fixed
+    assert n_area <= 0.2 * n_fixed, (n_fixed, n_area)
+    m_fixed = fireflies.indirect_radiance(fixed).mean()
+    m_area = fireflies.indirect_radiance(area).mean()
+    assert abs(m_area / m_fixed - 1) < 0.25, (m_fixed, m_area)
