@@ -68,16 +68,20 @@ def flip(test_ldr: np.ndarray, ref_ldr: np.ndarray) -> tuple[float, np.ndarray]:
     return float(mean), err
 
 
-def compare(test: np.ndarray, reference: np.ndarray, hdr: bool = True) -> dict:
+def compare(test: np.ndarray, reference: np.ndarray, hdr: bool = True, exposure: float | None = None) -> dict:
     """Metrics of `test` against `reference` (same shape): rel_mse, ratio (3,), flip, flip_map.
 
-    hdr: both are linear radiance (FLIP after the reference's exposure + ACES + sRGB for both);
-    False: both are display images in [0, 1] (sRGB encoded), compared as they are.
+    hdr: both are linear radiance (FLIP after one exposure + ACES + sRGB for both: `exposure`,
+    a linear scale, or by default the reference's automatic exposure); False: both are display
+    images in [0, 1] (sRGB encoded), compared as they are.
     """
     test = np.asarray(test, np.float32)[..., :3]
     reference = np.asarray(reference, np.float32)[..., :3]
     _check(test, reference)
-    exposure = shared_exposure(reference) if hdr else 1.0
+    if not hdr:
+        exposure = 1.0
+    elif exposure is None:
+        exposure = shared_exposure(reference)
     mean_flip, flip_map = flip(to_display(test, hdr, exposure), to_display(reference, hdr, exposure))
     return {"rel_mse": rel_mse(test, reference), "ratio": mean_ratio(test, reference),
             "flip": mean_flip, "flip_map": flip_map, "exposure": exposure}

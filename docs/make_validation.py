@@ -7,9 +7,9 @@ References: `app.reference.render_reference` (max depth 2 for "direct only", 3 f
 indirect light). The renderer: `app.frame.Frame` with default Settings except the mode's fields,
 one frame, as `radiance capture` draws it (one sample at each pixel's centre). The metrics
 (`app.metrics.compare`): mean radiance ratio per channel (renderer / reference), relative MSE,
-mean LDR FLIP after the reference's exposure + ACES + sRGB for both. The same metrics are also
-given for the renderer supersampled 4x4 (rendered at 1280x960, box-averaged), which takes the
-aliasing of a renderer without anti-aliasing out of the comparison.
+mean LDR FLIP after one exposure (the max-depth-3 reference's) + ACES + sRGB for both. The same
+metrics are also given for the renderer supersampled 4x4 (rendered at 1280x960, box-averaged),
+which takes the aliasing of a renderer without anti-aliasing out of the comparison.
 --cache DIR keeps the references as .npy (keyed by scene, size, spp, depth) for reruns.
 """
 
@@ -29,7 +29,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from app import images  # noqa: E402
-from app.metrics import compare, error_image  # noqa: E402
+from app.metrics import compare, error_image, shared_exposure  # noqa: E402
 from app.scene import builtin_scenes, load_scene  # noqa: E402
 from app.settings import Settings  # noqa: E402
 
@@ -47,20 +47,24 @@ MODES = [
 ]
 
 
-def reference(scene, name: str, spp: int, direct_only: bool, cache: Path | None) -> tuple[np.ndarray, float]:
+def reference(scene, name: str, spp: int, direct_only: bool, cache: Path | None):
+    """(the reference, its two halves, seconds): two independent halves of spp/2 samples (seeds 0
+    and 1) averaged; the halves' difference measures the reference's own noise."""
     from app.reference import render_reference
 
     depth = 2 if direct_only else 3
-    f = cache / f"{name}_{scene_digest(scene)}_{W}x{H}_{spp}spp_depth{depth}.npy" if cache else None
+    f = cache / f"{name}_{scene_digest(scene)}_{W}x{H}_{spp}spp_depth{depth}.npz" if cache else None
     if f is not None and f.is_file():
-        return np.load(f), float("nan")
+        d = np.load(f)
+        return (d["a"] + d["b"]) / 2, (d["a"], d["b"]), float(d["seconds"])
     t0 = time.perf_counter()
-    img = render_reference(scene, W, H, spp, direct_only=direct_only, progress=True)
+    a = render_reference(scene, W, H, spp // 2, direct_only=direct_only, seed=0, progress=True)
+    b = render_reference(scene, W, H, spp - spp // 2, direct_only=direct_only, seed=1, progress=True)
     dt = time.perf_counter() - t0
     if f is not None:
         f.parent.mkdir(parents=True, exist_ok=True)
-        np.save(f, img)
-    return img, dt
+        np.savez(f, a=a, b=b, seconds=dt)
+    return (a + b) / 2, (a, b), dt
 
 
 def scene_digest(scene) -> str:
@@ -153,7 +157,7 @@ def main(argv=None) -> int:
         for name in scenes:
             scene = load_scene(name)
             for direct_only in (True, False):
-                _, dt = reference(scene, name, a.spp, direct_only, a.cache)
+                _, _, dt = reference(scene, name, a.spp, direct_only, a.cache)
                 print(f"{name} max depth {2 if direct_only else 3}: {dt:.0f} s", flush=True)
         return 0
     OUT_DIR.mkdir(parents=True, exist_ok=True)
@@ -162,9 +166,13 @@ def main(argv=None) -> int:
     passes = []
     for name in scenes:
         scene = load_scene(name)
-        ref_direct, t_direct = reference(scene, name, a.spp, True, a.cache)
-        ref_full, t_full = reference(scene, name, a.spp, False, a.cache)
-        exposure = None
+        ref_direct, halves_direct, t_direct = reference(scene, name, a.spp, True, a.cache)
+        ref_full, halves_full, t_full = reference(scene, name, a.spp, False, a.cache)
+        # one exposure for the whole scene, the full reference's: a mostly black direct-only image
+        # would get an automatic exposure that saturates everything it has
+        exposure = shared_exposure(ref_full)
+        # the reference's own noise: FLIP between its two halves (each spp/2 samples)
+        noise = {2: compare(*halves_direct, exposure=exposure)["flip"], 3: compare(*halves_full, exposure=exposure)["flip"]}
         rows = {}
         pictures = []
         flips = []
@@ -172,19 +180,17 @@ def main(argv=None) -> int:
             ref = ref_direct if direct_only else ref_full
             img, passes = render(ctx, scene, **fields)
             img_ss, _ = render(ctx, scene, ss=SS, **fields)
-            m = compare(img, ref)
-            m_ss = compare(img_ss, ref)
-            exposure = m["exposure"] if exposure is None else exposure
+            m = compare(img, ref, exposure=exposure)
+            m_ss = compare(img_ss, ref, exposure=exposure)
             rows[key] = {"label": text, "settings": fields, "reference_depth": 2 if direct_only else 3,
                          "ratio": [float(x) for x in m["ratio"]], "rel_mse": m["rel_mse"], "flip": m["flip"],
                          "ratio_ss": [float(x) for x in m_ss["ratio"]], "rel_mse_ss": m_ss["rel_mse"],
-                         "flip_ss": m_ss["flip"]}
+                         "flip_ss": m_ss["flip"], "reference_noise_flip": noise[2 if direct_only else 3]}
             pictures.append((key, text, img))
             flips.append(label(error_image(m["flip_map"]), f"FLIP {text}: {m['flip']:.3f}"))
             print(f"{name} {text}: ratio {fmt_ratio(m['ratio'])} FLIP {m['flip']:.3f} "
                   f"(4x4 SS: ratio {fmt_ratio(m_ss['ratio'])} FLIP {m_ss['flip']:.3f})", flush=True)
-        # one exposure for the whole scene: the full reference's, so the pictures compare directly
-        e = compare(ref_full, ref_full)["exposure"]
+        e = exposure
         tiles = [label(images.display(ref_full, e), "reference (max depth 3)"),
                  label(images.display(ref_direct, e), "reference, direct (max depth 2)")]
         tiles += [label(images.display(img, e), f"renderer: {text}") for _, text, img in pictures]
@@ -220,8 +226,9 @@ def write_doc(meta: dict) -> None:
         "",
         "    python3 docs/make_validation.py --spp 1024 --cache /tmp/radiance-references",
         "",
-        f"Measured on {meta['date']} at {meta['git']} (Mitsuba {meta['mitsuba']}); the renderer's",
-        f"passes then: {', '.join('`' + p + '`' for p in meta['passes'])}. Each mode is `Settings()`",
+        f"Measured on {meta['date']} at {meta['git']} (Mitsuba {meta['mitsuba']}).",
+        f"The renderer's passes then: {', '.join('`' + p + '`' for p in meta['passes'])}.",
+        "Each mode is `Settings()`",
         "with only these fields changed: direct only `indirect=False, ao=False`; pixel",
         "`shading=\"pixel\", ao=False`; block `shading=\"block\", ao=False`; block + obscurance",
         "`shading=\"block\", ao=True` (256 VPLs, the scene's K dome lights, 8x8 tiles). A mode whose",
@@ -229,11 +236,14 @@ def write_doc(meta: dict) -> None:
         "",
         "Metrics (`radiance compare`): **ratio** = mean radiance of the renderer / the reference, per",
         "channel R/G/B (1 is right); **relMSE** = mean((A-B)^2 / (B^2 + eps)); **FLIP** = mean LDR",
-        "FLIP of both images after the reference's automatic exposure, ACES and sRGB (0 is identical,",
+        "FLIP of both images after one exposure (the max-depth-3 reference's automatic exposure, for",
+        "every row of a scene, so the pictures compare directly), ACES and sRGB (0 is identical,",
         "about 0.05 is hard to see at a glance). The renderer takes one sample at each pixel's centre",
         "(no anti-aliasing) while the path tracer averages each pixel, so thin lit slivers alias; the",
         "*4x4 SS* columns give the renderer rendered at 1280x960 and box-averaged to 320x240, which",
-        "separates the light transport from that aliasing.",
+        "separates the light transport from that aliasing. *Reference noise FLIP* is the FLIP between",
+        "the reference's two independent halves (spp/2 samples each, seeds 0 and 1): the part of a",
+        "FLIP value that is the path tracer's own noise is about that size or less.",
         "",
         "## Summary",
         "",
@@ -257,13 +267,14 @@ def write_doc(meta: dict) -> None:
             "",
             f"![{name}: references and the renderer's modes](validation/{name}.png)",
             "",
-            "| mode | ratio R/G/B | relMSE | FLIP | ratio 4x4 SS | FLIP 4x4 SS |",
-            "| --- | --- | --- | --- | --- | --- |",
+            "| mode | ratio R/G/B | relMSE | FLIP | ratio 4x4 SS | FLIP 4x4 SS | reference noise FLIP |",
+            "| --- | --- | --- | --- | --- | --- | --- |",
         ]
         for key, text, _, _ in MODES:
             row = r["modes"][key]
             lines.append(f"| {text} (vs depth {row['reference_depth']}) | {fmt_ratio(row['ratio'])} | "
-                         f"{row['rel_mse']:.4f} | {row['flip']:.3f} | {fmt_ratio(row['ratio_ss'])} | {row['flip_ss']:.3f} |")
+                         f"{row['rel_mse']:.4f} | {row['flip']:.3f} | {fmt_ratio(row['ratio_ss'])} | {row['flip_ss']:.3f} | "
+                         f"{row['reference_noise_flip']:.3f} |")
         lines += ["", f"FLIP error maps: ![{name} FLIP maps](validation/{name}_flip.png)", ""]
     lines += NOTES
     with images.atomic_path(DOC) as tmp:
@@ -273,20 +284,30 @@ def write_doc(meta: dict) -> None:
 NOTES = [
     "## What the differences are",
     "",
-    "- **Aliasing.** The renderer has no anti-aliasing; where the sun-lit parts are slivers a pixel",
-    "  or two high (cornell's strip of floor at the open front, the short block's top seen edge-on)",
-    "  the point-sampled coverage moves the mean: the 4x4 SS columns remove it.",
+    "Measured beside this page (128x96 unless said; renderer supersampled 8x8 where it says SS):",
+    "",
+    "- **Aliasing.** The renderer has no anti-aliasing: it takes one sample at each pixel's centre.",
+    "  On cornell, sun only, direct: ratio 1.015 and FLIP 0.118 as captured, 1.000 and 0.022 with",
+    "  SS. Where lit parts are slivers a pixel or two high the captured mean can be off by 10%.",
     "- **Dome lights.** The sky is K directional lights with hard shadow maps; their overlapping",
     "  shadows band where the sky's light comes through an opening. The mean is right for any K;",
-    "  FLIP falls with K (cornell, direct, 128x96: K = 16, 32, 64, 128, 256 gave FLIP 0.130, 0.085,",
-    "  0.052, 0.035, 0.024 against the continuous sky).",
-    "- **Spot lights cast no shadows in the renderer** (`[[spot]] shadows` is read but not used by",
-    "  `shaders/direct.frag`); the path tracer's spots are occluded, so `spotlights` is brighter",
-    "  under and behind the objects.",
-    "- **Indirect light without visibility.** A VPL lights every point it faces, also through the",
-    "  geometry between them, and near a VPL the 1/r^2 transfer is only clamped by `vpl_eps`: the",
-    "  indirect light is too bright where the reference has it occluded and in concave corners.",
-    "  Ambient obscurance is the method's correction for the corners.",
+    "  FLIP falls with K (cornell, direct, sun + sky, SS, against the continuous sky: K = 16, 32,",
+    "  64, 128, 256 give FLIP 0.077, 0.055, 0.038, 0.030, 0.025; ratio 1.000 for all). In the",
+    "  cave, where all the sky comes through one opening, K = 16 puts the sky's light in 16 patches",
+    "  (sky only: ratio 0.72 at K = 16, 1.006 at K = 64).",
+    "- **Shadow-map bias.** The lit side of a shadow boundary reaches a little past the true one:",
+    "  cave, sun only, SS: lit pixels match (median ratio 1.000) but the sun patch carries 3.8% too",
+    "  much light at `shadow_size` 1024 and 1.8% at 2048 (smaller `shadow_bias` gives acne: 0.78).",
+    "- **Spot lights cast no shadows in the renderer** (`[[spot]] shadows` is read but",
+    "  `shaders/direct.frag` does not use it); the path tracer's spots are occluded. spotlights,",
+    "  direct, SS: ratio 1.047; the same spots on the floor alone: 1.000 (so the cone, intensity",
+    "  and falloff agree).",
+    "- **Indirect light without visibility.** A VPL lights every point it faces, through the",
+    "  geometry between them too, and near a VPL the 1/r^2 transfer is only clamped. On cornell",
+    "  (pixel, 1024 VPLs, no obscurance, SS) the indirect light is 1.06x the reference's overall,",
+    "  0.97x on the red wall and 0.96x on the floor but 1.4-1.5x on the green wall, which the",
+    "  blocks hide from the sunlit red wall; mean FLIP 0.18. Obscurance (the method's correction)",
+    "  brings the green wall to 1.16-1.25x and FLIP to 0.12, and darkens the rest (0.75-0.92x).",
 ]
 
 

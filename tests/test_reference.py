@@ -1,10 +1,12 @@
 """The Mitsuba 3 reference: the conversion checked against physics, and the renderer against it.
 
 The comparisons on `cornell` render the renderer at 8x the width and height and average 8x8
-blocks down to 128x96: the renderer takes one sample at each pixel's centre, the path tracer
-averages over the pixel, and cornell's sun-lit parts are slivers one or two pixels high (a strip
-of floor at the open front, the top of the short block seen edge-on) whose point-sampled coverage
-alone moves the mean by 10% at 128x96 (1.10 measured; 1.0003 at 1024x768).
+blocks down to 128x96: the renderer takes one sample at each pixel's centre (no anti-aliasing),
+the path tracer averages over the pixel. On cornell, sun only, direct, at 128x96 the aliased
+edges alone give FLIP 0.12 (ratio 1.015); supersampled, FLIP 0.022 (ratio 1.000). With an
+earlier cornell whose sun-lit parts were slivers one or two pixels high, the point-sampled
+coverage moved the mean by 10% at 128x96 (1.0003 at 1024x768). The tests measure the light
+transport, not the missing anti-aliasing.
 """
 
 from __future__ import annotations
@@ -257,7 +259,13 @@ def test_direct_sun_and_sky_cornell(render):
 
 
 def test_one_bounce_cornell(render):
-    """Pixel shading with 1024 VPLs against max depth 3 (one indirect bounce)."""
+    """Pixel shading with 1024 VPLs against max depth 3 (one indirect bounce), the issue's bounds.
+
+    Measured when written: ratio 1.014/1.017/1.009 (inside 15%) but FLIP 0.18 (bound 0.15). The
+    VPLs light without visibility: the green wall, which the blocks hide from the sunlit red
+    wall, gets 1.4-1.5x the reference's indirect light (docs/validation.md, "What the
+    differences are"); with obscurance on, FLIP 0.12.
+    """
     scene = load_scene("cornell")
     t0 = time.perf_counter()
     ref = render_reference(scene, W, H, 1024, progress=False)
