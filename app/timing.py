@@ -61,8 +61,8 @@ def query_problem(values_ns: Mapping[str, object], wall_s: float) -> str | None:
 
 
 def calibration_problem(values_ns: Mapping[str, object], fenced_s: Mapping[str, float], wall_s: float) -> str | None:
-    """query_problem, and each pass's query within its ctx.finish()-fenced CPU time (+25%, +1 ms),
-    and the queries together at least 30% of the fenced total (else they miss the GPU's work)."""
+    """query_problem, and each pass's query within its ctx.finish()-fenced CPU time (+25%, +1 ms).
+    (A query may be far below it: a pass can spend its time on the CPU, like the VPL selection.)"""
     problem = query_problem(values_ns, wall_s)
     if problem is not None:
         return problem
@@ -70,25 +70,22 @@ def calibration_problem(values_ns: Mapping[str, object], fenced_s: Mapping[str, 
         cpu = fenced_s.get(name, 0.0)
         if v * 1e-9 > 1.25 * cpu + 1e-3:
             return f"pass {name}: query says {v * 1e-6:.2f} ms, fenced CPU clock {cpu * 1e3:.2f} ms"
-    q_total = sum(values_ns.values()) * 1e-9
-    c_total = sum(fenced_s.values())
-    if c_total > 5e-3 and q_total < 0.3 * c_total:
-        return f"queries sum to {q_total * 1e3:.1f} ms of {c_total * 1e3:.1f} ms fenced"
     return None
 
 
-def trial_problem(values_ns: Mapping[str, object], wall_s: float, fenced_s: Mapping[str, float]) -> str | None:
-    """query_problem for an unfenced frame, and every pass that took 5 ms or more in the last fenced
-    frame within a third to three times that now (a driver that times its queue, not the passes,
-    moves one pass's work into the next: seen on llvmpipe; the slack is for a loaded machine)."""
+def trial_problem(values_ns: Mapping[str, object], wall_s: float, fenced_query_s: Mapping[str, float]) -> str | None:
+    """query_problem for an unfenced frame, and every pass whose query said 5 ms or more in the last
+    fenced frame (`fenced_query_s`, s) within a third to three times that now. A driver that times
+    its queue, not the passes, moves one pass's work into the next once the fences are gone: seen
+    on llvmpipe. The slack is for a loaded machine and a moving camera."""
     problem = query_problem(values_ns, wall_s)
     if problem is not None:
         return problem
-    for name, ref in fenced_s.items():
+    for name, ref in fenced_query_s.items():
         if ref >= 5e-3 and name in values_ns:
             q = values_ns[name] * 1e-9
             if not (ref / 3 <= q <= 3 * ref):
-                return f"pass {name}: {q * 1e3:.1f} ms by query unfenced, {ref * 1e3:.1f} ms fenced a frame before"
+                return f"pass {name}: query said {q * 1e3:.1f} ms unfenced, {ref * 1e3:.1f} ms fenced a frame before"
     return None
 
 
@@ -229,7 +226,7 @@ class PassTimer:
         if mode == "calibration":
             problem = calibration_problem(vals, cpu, wall)
             self._calibration.append(problem)
-            self._last_fenced = dict(cpu)
+            self._last_fenced = {n: v * 1e-9 for n, v in vals.items()} if problem is None else {}
             return FrameTiming(wall, dict(cpu), cpu, "calibration", problem, *extra)
         if mode == "trial":
             problem = trial_problem(vals, wall, self._last_fenced)

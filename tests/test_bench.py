@@ -37,11 +37,12 @@ def test_query_problem_spots_garbage():
     fenced = {"gbuffer": 0.0055, "shadow": 0.0001, "direct": 0.081, "tonemap": 0.0031}
     assert calibration_problem(good, fenced, wall) is None
     assert "fenced CPU clock" in calibration_problem({**good, "gbuffer": 20_000_000}, fenced, wall)
-    # queries that miss most of the work (e.g. timing only the submission)
-    assert "fenced" in calibration_problem({**good, "direct": 1_000_000}, fenced, wall)
+    # far below the fenced time is fine: a pass may spend its time on the CPU
+    assert calibration_problem({**good, "direct": 1_000_000}, fenced, wall) is None
     # a pass's work moved into the next one (llvmpipe without fences)
-    assert "unfenced" in trial_problem({**good, "direct": 8_000_000, "tonemap": 75_000_000}, wall, fenced)
-    assert trial_problem(good, wall, fenced) is None
+    fenced_q = {n: v * 1e-9 for n, v in good.items()}
+    assert "unfenced" in trial_problem({**good, "direct": 8_000_000, "tonemap": 75_000_000}, wall, fenced_q)
+    assert trial_problem(good, wall, fenced_q) is None
 
 
 class FakeQuery:
