@@ -33,6 +33,7 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-direct", action="store_true", help="leave out direct light")
     p.add_argument("--light-culling", choices=("on", "off"), default="on", help="spot lights through per-tile light lists (off: every pixel loops over every spot)")
     p.add_argument("--no-indirect", action="store_true", help="direct light only")
+    p.add_argument("--spot-shadows", action="store_true", help="shadow maps for every spot (through the buffer pool)")
     p.add_argument("--vpls", type=_positive_int, default=d.vpls, help="virtual point lights (1..4096)")
     p.add_argument("--vpl-seed", type=_positive_int, default=d.vpl_seed)
     p.add_argument("--rsm-size", type=_positive_int, default=d.rsm_size)
@@ -50,7 +51,7 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
 def settings_from_args(a) -> Settings:
     s = Settings(
         width=a.width, height=a.height, dome_lights=a.dome_lights, shadow_size=a.shadow_size,
-        direct=not a.no_direct, light_culling=a.light_culling == "on", indirect=not a.no_indirect, vpls=a.vpls, vpl_seed=a.vpl_seed, rsm_size=a.rsm_size,
+        direct=not a.no_direct, spot_shadows=a.spot_shadows, light_culling=a.light_culling == "on", indirect=not a.no_indirect, vpls=a.vpls, vpl_seed=a.vpl_seed, rsm_size=a.rsm_size,
         rsm_cache=a.rsm_cache == "on", rsm_budget=a.rsm_budget, vpl_eps=a.vpl_eps, shading=a.shading, tile=a.tile,
         edge_aa=not a.no_edge_aa, ao=not a.no_ao, exposure=a.exposure, tone_map=a.tone_map,
     )

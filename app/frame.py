@@ -94,6 +94,10 @@ class Frame:
         self.light_keys = [_light_key(L) for L in lights]
         self.spot_matrices = [spot_light_matrix(sp.position, sp.direction, sp.cutoff_deg, bounds) for sp in self.spots]
         self.spot_keys = [_spot_key(sp) for sp in self.spots]
+        # the shadow-mapped lights: every directional light, then the spots that cast shadows
+        self.shadow_spots = [i for i, sp in enumerate(self.spots) if sp.shadows or s.spot_shadows]
+        self.shadow_keys = self.light_keys + [self.spot_keys[i] for i in self.shadow_spots]
+        self.shadow_matrices = self.light_matrices + [self.spot_matrices[i] for i in self.shadow_spots]
 
     def view_for(self, camera=None) -> View:
         cam = camera or self.camera

@@ -23,6 +23,7 @@ class Settings:
     shadow_size: int = 1024  # texels per side of each light's shadow map
     shadow_bias: float = 1.5  # in shadow-map texels, scaled by the slope
     direct: bool = True
+    spot_shadows: bool = False  # shadow maps for every spot (scene spots with `shadows = true` always get one)
     light_culling: bool = True  # spot lights through per-16x16-tile lists (light_cull pass); False: every pixel loops over every spot
     # indirect light (RSM + VPLs)
     indirect: bool = True

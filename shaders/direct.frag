@@ -47,13 +47,29 @@ float shadow_lookup(DirLight L, vec3 p, vec3 n, bool pcf) {
     return sum / 9.0;
 }
 
-// Irradiance (W/m^2) at p with normal n from one spot: I * profile * cos / r^2.
+// A spot's perspective shadow map (its record follows the directional lights: params.x is the
+// texel's angle, so the normal offset grows with the distance to the spot). One filtered tap.
+float spot_shadow(DirLight L, vec3 p, vec3 n, float dist, float ndl) {
+    float slope = sqrt(max(1.0 - ndl * ndl, 0.0)) / max(ndl, 0.2);
+    vec3 q = p + n * L.params.x * dist * shadow_bias * (0.5 + 0.5 * slope);
+    vec4 c = L.shadow_vp * vec4(q, 1.0);
+    if (c.w <= 0.0) return 1.0;
+    vec3 s = c.xyz / c.w * 0.5 + 0.5;
+    if (any(lessThan(s, vec3(0.0))) || any(greaterThan(s, vec3(1.0)))) return 1.0;
+    vec2 lo = L.tile.xy + atlas_texel * 0.5;
+    vec2 hi = L.tile.xy + L.tile.zw - atlas_texel * 0.5;
+    return texture(shadow_atlas, vec3(clamp(L.tile.xy + s.xy * L.tile.zw, lo, hi), s.z));
+}
+
+// Irradiance (W/m^2) at p with normal n from one spot: I * profile * cos / r^2 (x its shadow).
 vec3 spot_irradiance(SpotLight S, vec3 p, vec3 n) {
     vec3 d = p - S.position.xyz;
     float r2 = max(dot(d, d), 1e-8);
     float ndl = dot(n, -d) * inversesqrt(r2);
     if (ndl <= 0.0) return vec3(0.0);
-    return S.intensity.rgb * spot_profile(S, d) * ndl / r2;
+    vec3 e = S.intensity.rgb * spot_profile(S, d) * ndl / r2;
+    if (S.cone.z >= 0.0 && e != vec3(0.0)) e *= spot_shadow(dir_lights[int(S.cone.z)], p, n, sqrt(r2), ndl);
+    return e;
 }
 
 void main() {

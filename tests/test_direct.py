@@ -162,3 +162,59 @@ def test_envmap_sky_integrates_like_uniform(tmp_path, render):
     cover = f.read("gbuf_position")[..., 3] > 0
     got = f.hdr()[cover]
     assert np.abs(got / (RHO * 0.25) - 1).max() < 0.03
+
+
+def test_spot_shadow(tmp_path, render):
+    """A spot straight above a box: with shadows the floor under the box gets no spot light, and a
+    point outside the shadow gets I cos / r^2 as without shadows."""
+    path = write_scene(tmp_path, """
+    name = "spot"
+    [camera]
+    position = [0.0, 6.0, 0.001]
+    target = [0.0, 0.0, 0.0]
+    up = [0.0, 0.0, -1.0]
+    fov_y = 40.0
+    [[mesh]]
+    primitive = "plane"
+    size = [8.0, 8.0]
+    albedo = [0.5, 0.5, 0.5]
+    [[mesh]]
+    primitive = "box"
+    size = [0.6, 0.6, 0.6]
+    translate = [0.0, 1.5, 0.0]
+    albedo = [0.5, 0.5, 0.5]
+    [[spot]]
+    position = [0.0, 3.0, 0.0]
+    direction = [0.0, -1.0, 0.0]
+    intensity = [10.0, 10.0, 10.0]
+    cutoff_deg = 50.0
+    beam_deg = 45.0
+    """)
+    W, H = 160, 120
+    lit = render(path, width=W, height=H, indirect=False)
+    shadowed = render(path, width=W, height=H, indirect=False, spot_shadows=True)
+    assert shadowed.counters["shadow_rendered"] == 1
+    scene = load_scene(path)
+    view = View(scene.camera.position, scene.camera.target, scene.camera.up, scene.camera.fov_y, W / H, scene.bounds)
+    e0, e1 = lit.read("e_direct")[..., 0], shadowed.read("e_direct")[..., 0]
+    # the box (|x| < 0.3 at 1.2..1.8 m) hides the floor from the camera (6 m up) out to x = 0.43
+    # and shadows it from the spot (3 m up) out to x = 0.75: x = 0.6 is seen and in the shadow
+    u, v = view.project(np.array([[0.6, 0.0, 0.0]]), W, H)[0]
+    assert e0[int(v), int(u)] > 0.5 and e1[int(v), int(u)] < 1e-3 * e0[int(v), int(u)]
+    x = 1.2  # outside the shadow, inside the beam
+    u, v = view.project(np.array([[x, 0.0, 0.0]]), W, H)[0]
+    r2 = x * x + 9.0
+    want = 10.0 * (3.0 / math.sqrt(r2)) / r2
+    assert abs(e1[int(v), int(u)] / want - 1) < 0.02 and abs(e0[int(v), int(u)] / want - 1) < 0.02
+
+
+def test_spinning_spot_shadows_respect_the_pool_budget(render):
+    f = render("spotlights", width=64, height=36, indirect=False, spot_shadows=True)
+    n = len(f.dir_lights) + len(f.spots)
+    assert f.counters["shadow_rendered"] == n  # the first frame fills every slot
+    for k in range(1, 4):
+        f.render(time_s=0.1 * k)  # every spot has turned: all 100 spot maps are stale
+        assert f.counters["shadow_rendered"] == f.settings.rsm_budget
+    f2 = render("spotlights", width=64, height=36, indirect=False, spot_shadows=True, rsm_cache=False)
+    f2.render(time_s=0.1)
+    assert f2.counters["shadow_rendered"] == n

@@ -11,7 +11,8 @@ import numpy as np
 from .base import Pass, target
 
 DIR_LIGHT_FLOATS = 16 + 4 * 4  # mat4 + direction, irradiance, tile, params
-MAX_DIR_LIGHTS = 1 + 256  # the sun + Settings' most dome lights
+MAX_SHADOW_SPOTS = 127
+MAX_DIR_LIGHTS = 1 + 256 + MAX_SHADOW_SPOTS  # the sun + Settings' most dome lights + shadowed spots' records
 SPOT_FLOATS = 4 * 4
 
 
@@ -93,6 +94,19 @@ class DirectPass(Pass):
             vp = shadow.matrix(i)
             rows.append((vp, L.direction, L.irradiance if s.direct else np.zeros(3), shadow.tile_uv(i),
                          (f.light_footprints[i] / shadow.layout[2], 1.0 if i == 0 and f.has_sun else 0.0, 0, 0)))
+        n_dir = len(rows)
+        # shadowed spots: their shadow records follow the directional lights (not lit as such)
+        slots = [-1.0] * len(f.spots)
+        if len(f.shadow_spots) > MAX_SHADOW_SPOTS:
+            from ..errors import UserError
+
+            raise UserError(f"{len(f.shadow_spots)} spots with shadows: at most {MAX_SHADOW_SPOTS}")
+        for k, i in enumerate(f.shadow_spots):
+            sp, slot = f.spots[i], n_dir + k
+            fov = min(2 * sp.cutoff_deg + 2.0, 170.0)
+            texel_angle = 2.0 * np.tan(np.radians(fov) / 2) / shadow.layout[2]
+            rows.append((shadow.matrix(slot), sp.direction, np.zeros(3), shadow.tile_uv(slot), (texel_angle, 0.0, 1.0, 0.0)))
+            slots[i] = float(slot)
         packed = pack_dir_lights(rows)
         if self.ubo:
             if len(rows) > MAX_DIR_LIGHTS:
@@ -101,7 +115,7 @@ class DirectPass(Pass):
         else:
             self._upload(self.dir_buf, packed)
         spots = f.spots if s.direct else []
-        self._upload(self.spot_buf, pack_spots(spots))
+        self._upload(self.spot_buf, pack_spots(spots, slots if spots else None))
         if self.ubo:
             self.dir_buf.bind_to_uniform_block(0)
         else:
@@ -117,12 +131,12 @@ class DirectPass(Pass):
         else:
             prog, vao = self.prog, self.vao
             prog.set(n_spot=len(spots))
-        pcf = [r[4][1] >= 0.5 for r in rows]
+        pcf = [r[4][1] >= 0.5 for r in rows[:n_dir]]
         n_pcf = pcf.index(False) if False in pcf else len(pcf)
         assert not any(pcf[n_pcf:]), "PCF lights must come first (the sun is light 0)"
         if self.ubo:
             prog.glo["DirLights"].binding = 0
-        prog.set(n_dir=len(rows) if s.direct else 0, n_pcf=n_pcf if s.direct else 0, shadow_bias=s.shadow_bias, atlas_texel=(1.0 / W, 1.0 / H))
+        prog.set(n_dir=n_dir if s.direct else 0, n_pcf=n_pcf if s.direct else 0, shadow_bias=s.shadow_bias, atlas_texel=(1.0 / W, 1.0 / H))
         prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"],
                       shadow_atlas=shadow.atlas)
         vao.render(vertices=3)

@@ -1,4 +1,5 @@
-"""Shadow maps of the directional lights (sun + dome) in one depth atlas, kept in the buffer pool.
+"""Shadow maps of the directional lights (sun + dome) and of the spots that cast shadows (their
+perspective maps follow the directional ones) in one depth atlas, kept in the buffer pool.
 
 moderngl has no depth texture arrays, so the pool's slots are tiles of one depth atlas; the
 direct pass samples it with hardware PCF (sampler2DShadow). A tile is re-rendered only when
@@ -28,7 +29,7 @@ def atlas_layout(n: int, tile: int, max_size: int) -> tuple[int, int, int]:
 class ShadowPass(Pass):
     name = "shadow"
     inputs = {}
-    outputs = {"shadow_atlas": "depth atlas: one tile per directional light (light clip depth)"}
+    outputs = {"shadow_atlas": "depth atlas: one tile per directional light, then per shadowed spot"}
 
     def __init__(self, frame):
         super().__init__(frame)
@@ -40,7 +41,8 @@ class ShadowPass(Pass):
 
     def _ensure(self, n: int):
         max_size = int(self.ctx.info.get("GL_MAX_TEXTURE_SIZE", 16384))
-        layout = atlas_layout(n, self.frame.settings.shadow_size, min(max_size, 16384))
+        # at most 8192 texels a side (256 MiB of depth): many shadowed spots get smaller tiles
+        layout = atlas_layout(n, self.frame.settings.shadow_size, min(max_size, 8192))
         if layout == self.layout:
             return False
         self._free()
@@ -69,12 +71,12 @@ class ShadowPass(Pass):
     def execute(self):
         f = self.frame
         s = f.settings
-        if self._ensure(len(f.dir_lights)):
+        if self._ensure(len(f.shadow_keys)):
             self.pool.invalidate()
-        todo = self.pool.plan(f.light_keys, f.gpu.version, s.rsm_budget, s.rsm_cache)
+        todo = self.pool.plan(f.shadow_keys, f.gpu.version, s.rsm_budget, s.rsm_cache)
         f.counters["shadow_rendered"] = len(todo)
         for i in todo:
-            self.pool.mark(i, f.light_keys[i], f.gpu.version, f.light_matrices[i])
+            self.pool.mark(i, f.shadow_keys[i], f.gpu.version, f.shadow_matrices[i])
         self.pool.end_frame(todo)
         if not todo:
             return
@@ -88,7 +90,7 @@ class ShadowPass(Pass):
             self.fbo.viewport = rect
             self.fbo.scissor = rect
             self.fbo.clear(depth=1.0)
-            self.prog.set(light_vp=f.light_matrices[i])
+            self.prog.set(light_vp=f.shadow_matrices[i])
             f.gpu.draw(self.prog)
         self.fbo.scissor = None
         self.ctx.disable(moderngl.DEPTH_TEST)
