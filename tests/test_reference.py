@@ -164,6 +164,14 @@ def test_envmap_lights_from_the_right_side(tmp_path):
     assert dark.mean() < 0.01
 
 
+def test_envmap_hemisphere_lights_from_above_only(tmp_path):
+    """A constant envmap of radiance 1 with hemisphere = true: a wall facing +X gets rho / 2."""
+    env = np.ones((32, 64, 3), np.float32)
+    wall = render_reference(_env_scene(tmp_path, env, [6.0, 0.0, 0.0], [0.0, 0.0, 0.0], hemisphere=True, mesh="wall"),
+                            16, 12, 64, direct_only=True, progress=False)
+    assert wall.mean() == pytest.approx(0.25, rel=0.03)
+
+
 def test_envmap_bitmap_hemisphere_is_black_below_the_horizon():
     env = np.ones((8, 16, 3), np.float32)
     bm = envmap_bitmap(env, hemisphere=True)
