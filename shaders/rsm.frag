@@ -1,5 +1,6 @@
 #version 430
 #include "include/common.glsl"
+#include "include/lights.glsl"
 // Reflective shadow map texel: the flux it reflects (a VPL candidate), its normal and position.
 // Directional light: Phi = albedo * E * a, a = texel footprint area perpendicular to the light.
 // Spot light: Phi = albedo * I * profile * omega, omega = the texel's solid angle seen from the spot.
@@ -32,7 +33,7 @@ void main() {
     } else {
         vec3 d = normalize(v_position - light_position);
         float c = dot(d, light_dir);
-        float profile = smoothstep(spot_cone.x, max(spot_cone.y, spot_cone.x + 1e-5), c);
+        float profile = spot_falloff(c, spot_cone.x, spot_cone.y);  // the direct pass's profile
         phi = a * light_power * profile * texel_measure * c * c * c;  // omega = omega_0 cos^3
         vec3 r = v_position - light_position;
         area = texel_measure * c * c * c * dot(r, r) / cos_in;

@@ -14,13 +14,17 @@ struct SpotLight {
     vec4 cone;          // x: cos(cutoff), y: cos(beam), z: shadow slot (-1 none)
 };
 
-// Spot cone profile: 1 inside the beam, then linear in the angle down to 0 at the cutoff
-// (Mitsuba 3's `spot` emitter, so the path-traced reference has the same cone).
-float spot_profile(SpotLight s, vec3 to_point) {
-    float c = dot(normalize(to_point), s.direction.xyz);
-    if (c <= s.cone.x) return 0.0;
-    if (c >= s.cone.y) return 1.0;
-    float cutoff = acos(s.cone.x);
-    float beam = acos(s.cone.y);
+// Spot cone profile from the cosine of the angle to the axis: 1 inside the beam, 0 outside the
+// cutoff, linear in the angle between (Mitsuba 3's `spot` emitter, so the path-traced reference
+// has the same cone). Shared by the direct pass and the RSMs' flux.
+float spot_falloff(float c, float cos_cutoff, float cos_beam) {
+    if (c <= cos_cutoff) return 0.0;
+    if (c >= cos_beam) return 1.0;
+    float cutoff = acos(cos_cutoff);
+    float beam = acos(cos_beam);
     return clamp((cutoff - acos(c)) / max(cutoff - beam, 1e-6), 0.0, 1.0);
+}
+
+float spot_profile(SpotLight s, vec3 to_point) {
+    return spot_falloff(dot(normalize(to_point), s.direction.xyz), s.cone.x, s.cone.y);
 }
