@@ -17,11 +17,29 @@ class Pass:
         self.frame = frame
         self.ctx: moderngl.Context = frame.ctx
         self._owned: list = []
+        self._sized: list = []  # objects that depend on the frame size: freed by free_sized()
 
     def own(self, obj):
         """Register a GL object this pass releases."""
         self._owned.append(obj)
         return obj
+
+    def sized(self, obj):
+        """Register a size-dependent GL object: released by free_sized() (on resize) and release()."""
+        self._sized.append(obj)
+        return obj
+
+    def free_sized(self) -> None:
+        for o in reversed(self._sized):
+            o.release()
+        self._sized.clear()
+
+    def output_target(self, name: str, size, components: int = 4, dtype: str = "f4"):
+        """A size-dependent texture published as frame.tex[name] and a framebuffer drawing into it."""
+        tex = self.sized(target(self.ctx, size, components, dtype))
+        fbo = self.sized(self.ctx.framebuffer([tex]))
+        self.frame.tex[name] = tex
+        return tex, fbo
 
     def resize(self, width: int, height: int) -> None:
         pass
@@ -30,6 +48,7 @@ class Pass:
         raise NotImplementedError
 
     def release(self) -> None:
+        self.free_sized()
         for o in self._owned:
             o.release()
         self._owned.clear()

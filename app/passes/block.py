@@ -57,10 +57,8 @@ class DiscontinuityPass(Pass):
         self.fbo = None
 
     def resize(self, width, height):
-        self._free()
-        tex = target(self.ctx, (width, height), 1, "f4")
-        self.fbo = self.ctx.framebuffer([tex])
-        self.frame.tex["edge_weight"] = tex
+        self.free_sized()
+        _, self.fbo = self.output_target("edge_weight", (width, height), 1, "f4")
 
     def execute(self):
         f, s = self.frame, self.frame.settings
@@ -79,17 +77,6 @@ class DiscontinuityPass(Pass):
         if not ((s.indirect and s.shading == "block") or s.edge_aa):
             return {}
         return {"edge_weight": images.normalized(self.frame.read("edge_weight")[..., 0], 0.0, 1.0)}
-
-    def _free(self):
-        if self.fbo is not None:
-            self.fbo.color_attachments[0].release()
-            self.fbo.release()
-            self.fbo = None
-
-    def release(self):
-        self._free()
-        super().release()
-
 
 class BlockShadingPass(Pass):
     name = "block_gather"
@@ -121,13 +108,11 @@ class BlockShadingPass(Pass):
         return self.classify[t]
 
     def resize(self, width, height):
-        self._free_size()
-        self.list_buf = self.ctx.buffer(reserve=4 + 4 * width * height)
-        self.pixel_tex = target(self.ctx, (width, height), 4, "f4")
-        self.mode_tex = target(self.ctx, (width, height), 1, "f4")
-        self.pixel_fbo = self.ctx.framebuffer([self.pixel_tex])
+        self.free_sized()
+        self.list_buf = self.sized(self.ctx.buffer(reserve=4 + 4 * width * height))
+        self.pixel_tex, self.pixel_fbo = self.output_target("e_indirect_pixel", (width, height), 4, "f4")
+        self.mode_tex = self.sized(target(self.ctx, (width, height), 1, "f4"))
         self.frame.tex["pixel_mode"] = self.mode_tex
-        self.frame.tex["e_indirect_pixel"] = self.pixel_tex
         self.tile_size = None
 
     def _ensure_tiles(self):
@@ -232,16 +217,7 @@ class BlockShadingPass(Pass):
         out["indirect_pixel"] = images.display(ref)
         return out
 
-    def _free_size(self):
-        if self.list_buf is not None:
-            self.list_buf.release()
-            self.pixel_fbo.release()
-            self.pixel_tex.release()
-            self.mode_tex.release()
-            self.list_buf = None
-
     def release(self):
-        self._free_size()
         for tex in self.targets:
             tex.release()
         self.targets = []

@@ -37,12 +37,8 @@ class CompositePass(Pass):
             self.envmap.repeat_x, self.envmap.repeat_y = True, False
 
     def resize(self, width, height):
-        if self.fbo is not None:
-            self.fbo.color_attachments[0].release()
-            self.fbo.release()
-        tex = target(self.ctx, (width, height), 4, "f4")
-        self.fbo = self.ctx.framebuffer([tex])
-        self.frame.tex["radiance"] = tex
+        self.free_sized()
+        tex, self.fbo = self.output_target("radiance", (width, height), 4, "f4")
 
     def execute(self):
         f = self.frame
@@ -57,12 +53,6 @@ class CompositePass(Pass):
             envmap=self.envmap if self.envmap is not None else f.black)
         self.vao.render(vertices=3)
 
-    def release(self):
-        if self.fbo is not None:
-            self.fbo.color_attachments[0].release()
-            self.fbo.release()
-            self.fbo = None
-        super().release()
 
 
 def exposure_from_luminance(lum: np.ndarray) -> float:
@@ -97,12 +87,8 @@ class TonemapPass(Pass):
         self.exposure_scale = 1.0
 
     def resize(self, width, height):
-        if self.fbo is not None:
-            self.fbo.color_attachments[0].release()
-            self.fbo.release()
-        tex = target(self.ctx, (width, height), 4, "f1")
-        self.fbo = self.ctx.framebuffer([tex])
-        self.frame.tex["display"] = tex
+        self.free_sized()
+        tex, self.fbo = self.output_target("display", (width, height), 4, "f1")
 
     def auto_exposure(self) -> float:
         """Scale that maps the log-average luminance of the radiance to middle grey.
@@ -123,9 +109,3 @@ class TonemapPass(Pass):
                            edge_weight=self.frame.tex["edge_weight"] if aa else self.frame.black)
         self.vao.render(vertices=3)
 
-    def release(self):
-        if self.fbo is not None:
-            self.fbo.color_attachments[0].release()
-            self.fbo.release()
-            self.fbo = None
-        super().release()

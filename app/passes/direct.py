@@ -71,12 +71,8 @@ class DirectPass(Pass):
         self.spot_buf = self.own(self.ctx.buffer(reserve=SPOT_FLOATS * 4))
 
     def resize(self, width, height):
-        if self.fbo is not None:
-            self.fbo.color_attachments[0].release()
-            self.fbo.release()
-        tex = target(self.ctx, (width, height), 4, "f4")
-        self.fbo = self.ctx.framebuffer([tex])
-        self.frame.tex["e_direct"] = tex
+        self.free_sized()
+        tex, self.fbo = self.output_target("e_direct", (width, height), 4, "f4")
 
     @staticmethod
     def _upload(buf, data: np.ndarray):
@@ -141,9 +137,3 @@ class DirectPass(Pass):
                       shadow_atlas=shadow.atlas)
         vao.render(vertices=3)
 
-    def release(self):
-        if self.fbo is not None:
-            self.fbo.color_attachments[0].release()
-            self.fbo.release()
-            self.fbo = None
-        super().release()

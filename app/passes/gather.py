@@ -19,12 +19,8 @@ class GatherPass(Pass):
         self.fbo = None
 
     def resize(self, width, height):
-        if self.fbo is not None:
-            self.fbo.color_attachments[0].release()
-            self.fbo.release()
-        tex = target(self.ctx, (width, height), 4, "f4")
-        self.fbo = self.ctx.framebuffer([tex])
-        self.frame.tex["e_indirect"] = tex
+        self.free_sized()
+        tex, self.fbo = self.output_target("e_indirect", (width, height), 4, "f4")
         self.frame.tex["e_indirect_final"] = tex
 
     def execute(self):
@@ -69,9 +65,3 @@ class GatherPass(Pass):
             return {}
         return {"indirect_irradiance": images.display(self.frame.read("e_indirect")[..., :3])}
 
-    def release(self):
-        if self.fbo is not None:
-            self.fbo.color_attachments[0].release()
-            self.fbo.release()
-            self.fbo = None
-        super().release()

@@ -22,14 +22,11 @@ class GBufferPass(Pass):
         self.fbo = None
 
     def resize(self, width, height):
-        if self.fbo is not None:
-            for t in (*self.fbo.color_attachments, self.fbo.depth_attachment):
-                t.release()
-            self.fbo.release()
+        self.free_sized()
         size = (width, height)
-        cols = [target(self.ctx, size, 4, "f4"), target(self.ctx, size, 4, "f4"), target(self.ctx, size, 4, "f2")]
-        depth = self.ctx.depth_texture(size)
-        self.fbo = self.ctx.framebuffer(cols, depth)
+        cols = [self.sized(target(self.ctx, size, 4, dt)) for dt in ("f4", "f4", "f2")]
+        depth = self.sized(self.ctx.depth_texture(size))
+        self.fbo = self.sized(self.ctx.framebuffer(cols, depth))
         for name, tex in zip(self.outputs, cols):
             self.frame.tex[name] = tex
         self.frame.tex["gbuf_depth"] = depth
@@ -48,11 +45,3 @@ class GBufferPass(Pass):
 
         f.gpu.draw(self.prog, per_mesh)
         self.ctx.disable(moderngl.DEPTH_TEST)
-
-    def release(self):
-        if self.fbo is not None:
-            for t in (*self.fbo.color_attachments, self.fbo.depth_attachment):
-                t.release()
-            self.fbo.release()
-            self.fbo = None
-        super().release()

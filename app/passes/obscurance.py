@@ -30,12 +30,12 @@ class ObscurancePass(Pass):
         self.fbos = []
 
     def resize(self, width, height):
-        self._free()
-        texs = [target(self.ctx, (width, height), 1, "f4") for _ in range(3)]
-        self.fbos = [self.ctx.framebuffer([t]) for t in texs]
-        self.raw, self.tmp, self.final = texs
-        self.frame.tex["obscurance_raw"] = self.raw
-        self.frame.tex["obscurance_final"] = self.final
+        self.free_sized()
+        size = (width, height)
+        self.raw, fb_raw = self.output_target("obscurance_raw", size, 1, "f4")
+        self.tmp, fb_tmp = self.output_target("obscurance_blur_h", size, 1, "f4")
+        self.final, fb_final = self.output_target("obscurance_final", size, 1, "f4")
+        self.fbos = [fb_raw, fb_tmp, fb_final]
 
     def enabled(self) -> bool:
         s = self.frame.settings
@@ -72,13 +72,3 @@ class ObscurancePass(Pass):
             return {}
         return {"obscurance_raw": images.normalized(self.frame.read("obscurance_raw")[..., 0], 0.0, 1.0),
                 "obscurance_blurred": images.normalized(self.frame.read("obscurance_final")[..., 0], 0.0, 1.0)}
-
-    def _free(self):
-        for fb in self.fbos:
-            fb.color_attachments[0].release()
-            fb.release()
-        self.fbos = []
-
-    def release(self):
-        self._free()
-        super().release()
