@@ -50,6 +50,24 @@ def render(ctx):
         f.release()
 
 
+# A camera 6 m straight above a 30 m grey plane lit by a sun: the base of several image tests.
+TOP_DOWN = """
+name = "top"
+[camera]
+position = [0.0, 6.0, 0.001]
+target = [0.0, 0.0, 0.0]
+up = [0.0, 0.0, -1.0]
+fov_y = 40.0
+[[mesh]]
+primitive = "plane"
+size = [30.0, 30.0]
+albedo = [0.5, 0.5, 0.5]
+[sun]
+direction = [0.2, 1.0, 0.1]
+irradiance = [2.0, 2.0, 2.0]
+"""
+
+
 def write_scene(tmp_path: Path, body: str, name: str = "scene.toml") -> Path:
     p = tmp_path / name
     p.write_text(textwrap.dedent(body))

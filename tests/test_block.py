@@ -6,23 +6,7 @@ import numpy as np
 import pytest
 
 from app.passes.block import edge_weights
-from conftest import write_scene
-
-TOP_DOWN = """
-name = "top"
-[camera]
-position = [0.0, 6.0, 0.001]
-target = [0.0, 0.0, 0.0]
-up = [0.0, 0.0, -1.0]
-fov_y = 40.0
-[[mesh]]
-primitive = "plane"
-size = [30.0, 30.0]
-albedo = [0.5, 0.5, 0.5]
-[sun]
-direction = [0.2, 1.0, 0.1]
-irradiance = [2.0, 2.0, 2.0]
-"""
+from conftest import TOP_DOWN, write_scene
 
 
 def tiles_of(mask: np.ndarray, t: int) -> np.ndarray:

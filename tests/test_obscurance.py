@@ -6,27 +6,11 @@ import math
 
 import numpy as np
 
-from conftest import write_scene
-
-TOP = """
-name = "ao"
-[camera]
-position = [0.0, 6.0, 0.001]
-target = [0.0, 0.0, 0.0]
-up = [0.0, 0.0, -1.0]
-fov_y = 40.0
-[[mesh]]
-primitive = "plane"
-size = [30.0, 30.0]
-albedo = [0.5, 0.5, 0.5]
-[sun]
-direction = [0.2, 1.0, 0.1]
-irradiance = [2.0, 2.0, 2.0]
-"""
+from conftest import TOP_DOWN, write_scene
 
 
 def test_unoccluded_plane_has_no_obscurance(tmp_path, render):
-    f = render(write_scene(tmp_path, TOP), ao=True)
+    f = render(write_scene(tmp_path, TOP_DOWN), ao=True)
     a = f.read("obscurance_raw")[..., 0]
     assert np.abs(a[4:-4, 4:-4] - 1).max() <= 0.01
     assert np.abs(f.read("obscurance_final")[..., 0][4:-4, 4:-4] - 1).max() <= 0.01
@@ -70,7 +54,7 @@ irradiance = [1.0, 1.0, 1.0]
 
 
 def test_blur_does_not_bleed_across_a_depth_step(tmp_path, render):
-    body = TOP + """
+    body = TOP_DOWN + """
 [[mesh]]
 primitive = "box"
 size = [3.0, 2.0, 30.0]
