@@ -101,3 +101,17 @@ def test_real_process_has_no_traceback(tmp_path):
 def test_unknown_scene_name_lists_builtins(tmp_path, capsys):
     assert main(["capture", "no-such-scene", "--out", str(tmp_path / "o.png")]) == 2
     assert "built-in" in capsys.readouterr().err
+
+
+def test_no_opengl_is_one_line_exit_2(tmp_path):
+    """No EGL driver (glvnd pointed at a vendor file that does not exist): what to install, exit 2."""
+    import os
+
+    env = dict(os.environ, __EGL_VENDOR_LIBRARY_FILENAMES=str(tmp_path / "none.json"))
+    out = tmp_path / "o.png"
+    r = subprocess.run([sys.executable, "-m", "app", "capture", "cornell", "--out", str(out)],
+                       capture_output=True, text=True, timeout=120, env=env)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "OpenGL" in lines[0] and "apt-get install" in lines[0], r.stderr
+    assert not out.exists()
