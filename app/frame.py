@@ -54,6 +54,7 @@ class Frame:
         self.timings: dict[str, float] = {}
         self.counters: dict[str, int] = {}
         self.camera = scene.camera
+        self._dome_key, self._dome = object(), []
         self.passes: OrderedDict = OrderedDict()
         self._build_passes()
         self.size = None
@@ -84,7 +85,7 @@ class Frame:
         s, sc = self.settings, self.scene
         self.has_sun = sc.sun is not None and np.any(sc.sun.irradiance > 0)
         lights = [sc.sun] if self.has_sun else []
-        lights += dome_lights(sc.sky, s.dome_lights)
+        lights += self._dome_lights()
         self.dir_lights = lights
         self.spots = [sp.at_time(self.time) for sp in sc.spots]
         bounds = self.gpu.bounds
@@ -98,6 +99,17 @@ class Frame:
         self.shadow_spots = [i for i, sp in enumerate(self.spots) if sp.shadows or s.spot_shadows]
         self.shadow_keys = self.light_keys + [self.spot_keys[i] for i in self.shadow_spots]
         self.shadow_matrices = self.light_matrices + [self.spot_matrices[i] for i in self.shadow_spots]
+
+    def _dome_lights(self):
+        """The sky's K dome lights, recomputed only when the sky or K changed (an envmap's
+        integration over its pixels is too slow for every frame)."""
+        sky, k = self.scene.sky, self.settings.dome_lights
+        key = None if sky is None else (
+            k, sky.dome_lights, sky.hemisphere, sky.intensity, id(sky.envmap),
+            None if sky.radiance is None else tuple(np.asarray(sky.radiance, np.float64)))
+        if key != self._dome_key:
+            self._dome_key, self._dome = key, dome_lights(sky, k)
+        return self._dome
 
     def view_for(self, camera=None) -> View:
         cam = camera or self.camera
@@ -122,7 +134,7 @@ class Frame:
 
     def indirect_texture(self) -> moderngl.Texture:
         """The indirect irradiance the composite uses (black when indirect light is off)."""
-        return self.tex.get("e_indirect_final", self.black) if self.settings.indirect else self.black
+        return self.tex.get("e_indirect", self.black) if self.settings.indirect else self.black
 
     def obscurance_texture(self) -> moderngl.Texture:
         """The ambient-obscurance factor the composite uses (1 when off)."""

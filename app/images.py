@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 from contextlib import contextmanager
@@ -70,12 +71,24 @@ def aces(x: np.ndarray) -> np.ndarray:
     return np.clip((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), 0.0, 1.0)
 
 
+KEY_VALUE = 0.18  # middle grey the automatic exposure maps the log-average luminance to
+
+
+def exposure_from_luminance(lum: np.ndarray) -> float:
+    """KEY_VALUE over the log-average of luminances floored at 2% of their mean: one bounce leaves
+    some surfaces near 0, and their logarithms would otherwise set the exposure by themselves."""
+    lum = np.asarray(lum, np.float64)
+    lum = lum[np.isfinite(lum)]
+    mean = float(lum.mean()) if lum.size else 0.0
+    if not mean > 0:
+        return 1.0
+    return KEY_VALUE / math.exp(float(np.mean(np.log(np.maximum(lum, 0.02 * mean)))))
+
+
 def display(hdr: np.ndarray, exposure_scale: float | None = None) -> np.ndarray:
     """Linear radiance -> 8-bit sRGB with ACES, auto exposure (log-average to 0.18) by default."""
     hdr = np.nan_to_num(np.asarray(hdr, np.float64)[..., :3], nan=0.0, posinf=0.0)
     if exposure_scale is None:
-        from .passes.composite import exposure_from_luminance
-
         lum = hdr @ np.array([0.2126, 0.7152, 0.0722])
         exposure_scale = exposure_from_luminance(lum[lum > 0])  # empty pixels would drag it down
     return (srgb_encode(aces(hdr * exposure_scale)) * 255 + 0.5).astype(np.uint8)

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from .scene import DirectionalLight, Sky, envmap_uv
+from .scene import DirectionalLight, Sky, envmap_directions
 
 GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))
 
@@ -39,15 +39,7 @@ def dome_lights(sky: Sky | None, k: int | None = None) -> list[DirectionalLight]
         return [DirectionalLight(d, sky.radiance * cell) for d in dirs]
     # envmap: every pixel's radiance x solid angle goes to its nearest dome direction
     env = sky.envmap.astype(np.float64) * sky.intensity
-    h, w, _ = env.shape
-    v = (np.arange(h) + 0.5) / h
-    u = (np.arange(w) + 0.5) / w
-    theta = v * math.pi
-    phi = (u - 0.5) * 2 * math.pi
-    st = np.sin(theta)
-    pix_dirs = np.stack(np.broadcast_arrays(st[:, None] * np.sin(phi)[None, :], np.cos(theta)[:, None],
-                                            -st[:, None] * np.cos(phi)[None, :]), axis=-1)
-    d_omega = (math.pi / h) * (2 * math.pi / w) * st[:, None]
+    pix_dirs, d_omega = envmap_directions(*env.shape[:2])
     flat = pix_dirs.reshape(-1, 3)
     keep = flat[:, 1] > 0 if sky.hemisphere else np.ones(len(flat), bool)
     owner = np.argmax(flat @ dirs.T, axis=1)
@@ -56,6 +48,3 @@ def dome_lights(sky: Sky | None, k: int | None = None) -> list[DirectionalLight]
     for c in range(3):
         e[:, c] = np.bincount(owner[keep], weights=contrib[keep, c], minlength=k)
     return [DirectionalLight(d, e[i]) for i, d in enumerate(dirs) if np.any(e[i] > 0)]
-
-
-__all__ = ["dome_directions", "dome_lights", "envmap_uv"]

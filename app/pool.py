@@ -52,7 +52,3 @@ class SlotPool:
     def end_frame(self, rendered: list[int]) -> None:
         self.rendered_last = list(rendered)
         self.frame += 1
-
-    def stale(self, keys: list, geometry_version: int) -> int:
-        """How many slots hold maps of an older light state than `keys`."""
-        return sum(1 for i, s in enumerate(self.slots) if s.key != keys[i] or s.geometry != geometry_version)

@@ -96,6 +96,17 @@ def envmap_uv(dirs: np.ndarray):
     return u, v
 
 
+def envmap_directions(h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
+    """The inverse of envmap_uv at the pixel centres of an h x w map: unit directions (h, w, 3)
+    and each pixel's solid angle (h, 1) in steradians."""
+    theta = (np.arange(h) + 0.5) / h * np.pi
+    phi = ((np.arange(w) + 0.5) / w - 0.5) * 2 * np.pi
+    st = np.sin(theta)
+    dirs = np.stack(np.broadcast_arrays(st[:, None] * np.sin(phi)[None, :], np.cos(theta)[:, None],
+                                        -st[:, None] * np.cos(phi)[None, :]), axis=-1)
+    return dirs, (np.pi / h) * (2 * np.pi / w) * st[:, None]
+
+
 @dataclass
 class Keyframe:
     position: np.ndarray

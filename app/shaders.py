@@ -153,9 +153,6 @@ class Program:
         self.name = name
         self._units: dict[str, int] = {}
 
-    def has(self, uniform: str) -> bool:
-        return uniform in self.glo
-
     def _member(self, key: str):
         try:
             return self.glo[key]
@@ -181,14 +178,6 @@ class Program:
             unit = self._units.setdefault(key, len(self._units))
             self._member(key).value = unit
             tex.use(location=unit)
-        return self
-
-    def images(self, **images) -> "Program":
-        """Bind textures as image units (for compute): name -> (texture, read, write)."""
-        for key, (tex, read, write) in images.items():
-            unit = self._units.setdefault("img:" + key, len([k for k in self._units if k.startswith("img:")]))
-            self._member(key).value = unit
-            tex.bind_to_image(unit, read=read, write=write)
         return self
 
     def run(self, gx: int, gy: int = 1, gz: int = 1) -> None:

@@ -40,12 +40,13 @@ def main() -> None:
     ap.add_argument("--vpls", type=int, default=256)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--eps", type=float, default=Settings().vpl_eps)
+    ap.add_argument("--refine", type=float, default=Settings().block_refine, help="block_refine (0: off)")
     ap.add_argument("--images", help="directory for block / pixel / difference images")
     ap.add_argument("--json")
     a = ap.parse_args()
     ctx = create_context()
     scene = load_scene(a.scene)
-    base = Settings(width=a.width, height=a.height, vpls=a.vpls, ao=False, edge_aa=False, vpl_eps=a.eps)
+    base = Settings(width=a.width, height=a.height, vpls=a.vpls, ao=False, edge_aa=False, vpl_eps=a.eps, block_refine=a.refine)
     rows = []
     pf = Frame(ctx, scene, base.with_(shading="pixel"))
     t_pixel = gather_time(pf, a.repeat)
@@ -60,8 +61,9 @@ def main() -> None:
         edge = bf.read("edge_weight")[..., 0] > 0
         edge_err = float(np.max(np.abs(img[edge] - ref[edge]) / np.maximum(np.abs(ref[edge]), 1e-6))) if edge.any() else 0.0
         frac = bf.counters["edge_pixels"] / max(int(cover.sum()), 1)
+        edge_frac = float(edge[cover].mean())
         rows.append({"tile": tile, "pixel_ms": t_pixel * 1e3, "block_ms": t_block * 1e3, "speedup": t_pixel / t_block,
-                     "per_pixel_fraction": frac, "relative_rmse": rmse, "edge_max_rel_err": edge_err})
+                     "per_pixel_fraction": frac, "edge_pixel_fraction": edge_frac, "relative_rmse": rmse, "edge_max_rel_err": edge_err})
         if a.images and tile == 8:
             out = Path(a.images)
             out.mkdir(parents=True, exist_ok=True)
@@ -75,11 +77,11 @@ def main() -> None:
     pf.release()
     info = describe(ctx)
     print(f"{a.scene} {a.width}x{a.height}, {a.vpls} VPLs, {info['renderer']}")
-    print("| tile | pixel gather ms | block gather ms | speed-up | per-pixel fraction | relative RMSE | edge max rel. err |")
-    print("| --- | --- | --- | --- | --- | --- | --- |")
+    print("| tile | pixel gather ms | block gather ms | speed-up | per-pixel fraction | edge-pixel fraction | relative RMSE | edge max rel. err |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     for r in rows:
         print(f"| {r['tile']} | {r['pixel_ms']:.1f} | {r['block_ms']:.1f} | {r['speedup']:.1f}x | "
-              f"{r['per_pixel_fraction']:.3f} | {r['relative_rmse']:.4f} | {r['edge_max_rel_err']:.1e} |")
+              f"{r['per_pixel_fraction']:.3f} | {r['edge_pixel_fraction']:.3f} | {r['relative_rmse']:.4f} | {r['edge_max_rel_err']:.1e} |")
     if a.json:
         Path(a.json).write_text(json.dumps({"gl": info, "rows": rows}, indent=1))
 

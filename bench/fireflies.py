@@ -38,6 +38,12 @@ def measure(ctx, name: str, settings: Settings) -> dict:
         res[ao] = {"visible": fireflies(li, cover, VISIBLE * mean), "any": fireflies(li, cover, 0.0), "mean": mean,
                    "off_edges": fireflies(li, cover, VISIBLE * mean, smooth)}
         f.release()
+    # the clamp's bias: mean indirect radiance (no AO) against the fixed eps clamp alone
+    f = Frame(ctx, scene, settings.with_(ao=False, vpl_area_clamp=0.0))
+    f.render()
+    li = indirect_radiance(f)
+    res["eps_only_mean"] = float(li[f.read("gbuf_position")[..., 3] > 0].mean())
+    f.release()
     return res
 
 
@@ -53,14 +59,15 @@ def main():
     ctx = create_context()
     base = Settings(width=a.width, height=a.height, vpls=a.vpls, shading=a.shading, vpl_area_clamp=a.area_clamp)
     print(f"{a.width}x{a.height}, {a.vpls} VPLs, {a.shading} shading, vpl_eps {base.vpl_eps} m, area clamp {a.area_clamp}")
-    print("| scene | fireflies, no AO | fireflies, AO | drop | mean indirect change | off geometric edges: no AO / AO | any brightness: no AO / AO |")
-    print("| --- | --- | --- | --- | --- | --- | --- |")
+    print("| scene | fireflies, no AO | fireflies, AO | drop | mean indirect change | off geometric edges: no AO / AO | any brightness: no AO / AO | mean vs eps-only clamp (no AO) |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     for name in a.scenes:
         r = measure(ctx, name, base)
         n0, n1 = r[False]["visible"], r[True]["visible"]
         drop = f"{1 - n1 / n0:.0%}" if n0 else "n/a"
         print(f"| {name} | {n0} | {n1} | {drop} | {r[True]['mean'] / r[False]['mean'] - 1:+.1%} | "
-              f"{r[False]['off_edges']} / {r[True]['off_edges']} | {r[False]['any']} / {r[True]['any']} |")
+              f"{r[False]['off_edges']} / {r[True]['off_edges']} | {r[False]['any']} / {r[True]['any']} | "
+              f"{r[False]['mean'] / r['eps_only_mean'] - 1:+.1%} |")
 
 
 if __name__ == "__main__":

@@ -12,7 +12,7 @@ uniform int sky_mode;          // 0 black, 1 uniform radiance, 2 equirectangular
 uniform vec3 sky_radiance;
 uniform float envmap_intensity;
 uniform mat4 inv_view_proj;
-layout(location = 0) out vec4 radiance;   // rgb linear radiance, a = log luminance (auto exposure)
+layout(location = 0) out vec4 radiance;   // rgb linear radiance
 
 vec3 sky(vec3 d) {
     if (sky_mode == 1) return sky_radiance;
@@ -37,5 +37,5 @@ void main() {
         float A = texture(obscurance, uv).r;
         L = albedo / PI * (ed + A * ei);
     }
-    radiance = vec4(L, log(max(luminance(L), 1e-6)));
+    radiance = vec4(L, 1.0);
 }

@@ -1,4 +1,5 @@
 #version 430
+#include "include/common.glsl"
 #include "include/block.glsl"
 // Which pixels are shaded per pixel: edge pixels (weight over the threshold) and pixels that no
 // compatible block covers, and pixels between blocks that differ a lot. They go to a compact list (atomic append). Interpolation prefers the
@@ -24,7 +25,7 @@ bool steep(ivec2 b0, vec4 w) {
     for (int k = 0; k < 4; ++k) {
         if (w[k] == 0.0) continue;
         vec3 e = texelFetch(block_irradiance, min(b0 + offs[k], tiles - 1), 0).rgb;
-        float l = dot(e, vec3(0.2126, 0.7152, 0.0722));
+        float l = luminance(e);
         lo = min(lo, l);
         hi = max(hi, l);
     }

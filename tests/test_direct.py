@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from app.camera import View
-from app.scene import Camera, load_scene
+from app.scene import load_scene
 from conftest import save_failure, sun_dir, write_scene
 
 RHO = 0.6
@@ -167,17 +167,7 @@ def test_envmap_sky_integrates_like_uniform(tmp_path, render):
 def test_spot_shadow(tmp_path, render):
     """A spot straight above a box: with shadows the floor under the box gets no spot light, and a
     point outside the shadow gets I cos / r^2 as without shadows."""
-    path = write_scene(tmp_path, """
-    name = "spot"
-    [camera]
-    position = [0.0, 6.0, 0.001]
-    target = [0.0, 0.0, 0.0]
-    up = [0.0, 0.0, -1.0]
-    fov_y = 40.0
-    [[mesh]]
-    primitive = "plane"
-    size = [8.0, 8.0]
-    albedo = [0.5, 0.5, 0.5]
+    path = plane_scene(tmp_path, extra="""
     [[mesh]]
     primitive = "box"
     size = [0.6, 0.6, 0.6]

@@ -7,7 +7,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from app.camera import View
 from app.passes.vpl import select_vpls, transfer
@@ -171,6 +170,7 @@ def test_colour_bleeding_in_cornell(render):
     assert near_red.sum() > 20 and near_green.sum() > 20
     r_red = hdr[near_red][:, 0].mean() / hdr[near_red][:, 1].mean()
     r_green = hdr[near_green][:, 0].mean() / hdr[near_green][:, 1].mean()
+    print(f"floor R/G next to the red wall {r_red:.3f}, next to the green wall {r_green:.3f}")
     assert r_red > r_green * 1.05, (r_red, r_green)
 
 

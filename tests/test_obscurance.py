@@ -109,4 +109,5 @@ def test_area_clamp_removes_vpl_fireflies(render):
     assert n_area <= 0.2 * n_fixed, (n_fixed, n_area)
     m_fixed = fireflies.indirect_radiance(fixed).mean()
     m_area = fireflies.indirect_radiance(area).mean()
+    print(f"fireflies off edges: fixed clamp {n_fixed}, area clamp {n_area}; mean indirect change {m_area / m_fixed - 1:+.1%}")
     assert abs(m_area / m_fixed - 1) < 0.25, (m_fixed, m_area)

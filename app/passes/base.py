@@ -54,6 +54,13 @@ class Pass:
         self._owned.clear()
 
 
+def upload(buf: moderngl.Buffer, raw: bytes) -> None:
+    """Write `raw` into `buf`, re-allocating it only when the size changes."""
+    if buf.size != len(raw):
+        buf.orphan(len(raw))
+    buf.write(raw)
+
+
 def target(ctx: moderngl.Context, size, components=4, dtype="f4", nearest=True) -> moderngl.Texture:
     tex = ctx.texture(size, components, dtype=dtype)
     if nearest:

@@ -13,7 +13,6 @@ from __future__ import annotations
 import math
 import struct
 
-import moderngl
 import numpy as np
 
 from .base import Pass, target

@@ -7,10 +7,10 @@ import math
 import moderngl
 import numpy as np
 
+from ..images import exposure_from_luminance
 from ..settings import TONE_MAPS
-from .base import Pass, target
+from .base import Pass
 
-KEY_VALUE = 0.18  # middle grey the automatic exposure maps the log-average luminance to
 
 
 class CompositePass(Pass):
@@ -22,7 +22,7 @@ class CompositePass(Pass):
         "e_indirect": "indirect irradiance (black when off)",
         "obscurance": "ambient-obscurance factor A (1 when off)",
     }
-    outputs = {"radiance": "linear outgoing radiance (W/sr/m^2), log luminance in alpha"}
+    outputs = {"radiance": "linear outgoing radiance (W/sr/m^2), rgb"}
 
     def __init__(self, frame):
         super().__init__(frame)
@@ -53,16 +53,6 @@ class CompositePass(Pass):
             envmap=self.envmap if self.envmap is not None else f.black)
         self.vao.render(vertices=3)
 
-
-
-def exposure_from_luminance(lum: np.ndarray) -> float:
-    """KEY_VALUE over the log-average of luminances floored at 2% of their mean (see auto_exposure)."""
-    lum = np.asarray(lum, np.float64)
-    lum = lum[np.isfinite(lum)]
-    mean = float(lum.mean()) if lum.size else 0.0
-    if not mean > 0:
-        return 1.0
-    return KEY_VALUE / math.exp(float(np.mean(np.log(np.maximum(lum, 0.02 * mean)))))
 
 
 def auto_exposure_scale(rad: moderngl.Texture) -> float:

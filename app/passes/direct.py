@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Pass, target
+from .base import Pass, upload
 
 DIR_LIGHT_FLOATS = 16 + 4 * 4  # mat4 + direction, irradiance, tile, params
 MAX_SHADOW_SPOTS = 127
@@ -74,13 +74,6 @@ class DirectPass(Pass):
         self.free_sized()
         tex, self.fbo = self.output_target("e_direct", (width, height), 4, "f4")
 
-    @staticmethod
-    def _upload(buf, data: np.ndarray):
-        raw = data.tobytes()
-        if buf.size != len(raw):
-            buf.orphan(len(raw))
-        buf.write(raw)
-
     def execute(self):
         f = self.frame
         s = f.settings
@@ -109,9 +102,9 @@ class DirectPass(Pass):
                 raise ValueError(f"{len(rows)} directional lights: the direct pass holds at most {MAX_DIR_LIGHTS}")
             self.dir_buf.write(packed.tobytes())
         else:
-            self._upload(self.dir_buf, packed)
+            upload(self.dir_buf, packed.tobytes())
         spots = f.spots if s.direct else []
-        self._upload(self.spot_buf, pack_spots(spots, slots if spots else None))
+        upload(self.spot_buf, pack_spots(spots, slots if spots else None).tobytes())
         if self.ubo:
             self.dir_buf.bind_to_uniform_block(0)
         else:

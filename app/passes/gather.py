@@ -20,8 +20,7 @@ class GatherPass(Pass):
 
     def resize(self, width, height):
         self.free_sized()
-        tex, self.fbo = self.output_target("e_indirect", (width, height), 4, "f4")
-        self.frame.tex["e_indirect_final"] = tex
+        _, self.fbo = self.output_target("e_indirect", (width, height), 4, "f4")
 
     def execute(self):
         f = self.frame

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from .base import Pass
+from .base import Pass, upload
 from .direct import pack_spots
 
 TILE = 16  # pixels per tile side; the workgroup size in shaders/light_cull.comp
@@ -37,12 +37,6 @@ class LightCullPass(Pass):
     def resize(self, width, height):
         self.tiles = (math.ceil(width / TILE), math.ceil(height / TILE))
 
-    @staticmethod
-    def _upload(buf, raw: bytes):
-        if buf.size != len(raw):
-            buf.orphan(len(raw))
-        buf.write(raw)
-
     def execute(self):
         f = self.frame
         s = f.settings
@@ -52,7 +46,7 @@ class LightCullPass(Pass):
             return
         self.words = (n + 31) // 32
         tx, ty = self.tiles
-        self._upload(self.spot_buf, pack_spots(f.spots).tobytes())
+        upload(self.spot_buf, pack_spots(f.spots).tobytes())
         need = tx * ty * self.words * 4
         if self.tiles_buf.size != need:
             self.tiles_buf.orphan(need)

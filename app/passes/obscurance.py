@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 
-from .base import Pass, target
+from .base import Pass
 
 BLUR_RADIUS = 4
 BLUR_DEPTH_SIGMA = 0.02

@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Pass
+from .base import Pass, upload
 
 LUMA = np.array([0.2126, 0.7152, 0.0722])
 VPL_FLOATS = 12
 # Up to this many VPLs go to the gather shaders as a uniform block (48 KiB, under the 64 KiB GL
-# minimum limit), which llvmpipe reads about twice as fast as a storage buffer; more use an SSBO.
+# minimum limit), which llvmpipe reads faster than a storage buffer; more use an SSBO.
 VPL_UBO_MAX = 1024
 
 
@@ -62,7 +62,6 @@ class VplPass(Pass):
         self.buffer = self.own(self.ctx.buffer(reserve=VPL_FLOATS * 4))
         self.vpls = np.zeros((0, VPL_FLOATS), np.float32)
         self._key = None
-        self.total_rsm_flux = np.zeros(3)
 
     def execute(self):
         f = self.frame
@@ -76,16 +75,12 @@ class VplPass(Pass):
             return
         self._key = key
         texels = rsm.mirror[: rsm.n_lights].reshape(-1, 12)
-        self.total_rsm_flux = texels[:, 0:3].astype(np.float64)[texels[:, 3] > 0].sum(axis=0)
         self.vpls = select_vpls(texels, s.vpls, s.vpl_seed)
         rows = self.vpls
         if len(rows) <= VPL_UBO_MAX:  # the uniform block is declared with VPL_UBO_MAX entries
             rows = np.zeros((VPL_UBO_MAX, VPL_FLOATS), np.float32)
             rows[: len(self.vpls)] = self.vpls
-        raw = rows.tobytes()
-        if self.buffer.size != len(raw):
-            self.buffer.orphan(len(raw))
-        self.buffer.write(raw)
+        upload(self.buffer, rows.tobytes())
         f.counters["vpls_rebuilt"] = 1
 
     @property
