@@ -111,6 +111,15 @@ class Frame:
             self._dome_key, self._dome = key, dome_lights(sky, k)
         return self._dome
 
+    @property
+    def ao_radius(self) -> float:
+        """The obscurance radius (m) in use: the setting, else the scene's [ao] radius, else the default."""
+        from .settings import DEFAULT_AO_RADIUS
+
+        if self.settings.ao_radius is not None:
+            return float(self.settings.ao_radius)
+        return float(self.scene.ao_radius if self.scene.ao_radius is not None else DEFAULT_AO_RADIUS)
+
     def view_for(self, camera=None) -> View:
         cam = camera or self.camera
         w, h = self.size

@@ -124,6 +124,7 @@ class Scene:
     spots: list[SpotLight] = field(default_factory=list)
     bench_keyframes: list[Keyframe] = field(default_factory=list)
     bench_seconds: float = 10.0
+    ao_radius: float | None = None  # [ao] radius (m): the obscurance radius this scene's scale wants
 
     @property
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -215,7 +216,8 @@ class _Checker:
         return p
 
 
-TOP_KEYS = {"name", "camera", "mesh", "sun", "sky", "spot", "bench"}
+TOP_KEYS = {"name", "camera", "mesh", "sun", "sky", "spot", "bench", "ao"}
+AO_KEYS = {"radius"}
 CAMERA_KEYS = {"position", "target", "up", "fov_y"}
 MESH_KEYS = {"file", "primitive", "size", "radius", "albedo", "translate", "rotate_deg", "scale", "name"}
 SUN_KEYS = {"direction", "irradiance"}
@@ -349,7 +351,13 @@ def _load_toml(path: Path) -> Scene:
             kf = c.table(kf, w, KEYFRAME_KEYS)
             keyframes.append(Keyframe(c.vec(kf, "position", w, required=True), c.vec(kf, "target", w, required=True)))
 
-    return Scene(name, path, camera, meshes, sun, sky, spots, keyframes, seconds)
+    ao_radius = None
+    if "ao" in data:
+        a = c.table(data["ao"], "ao", AO_KEYS)
+        if "radius" in a:
+            ao_radius = float(c.number(a, "radius", "ao", lo=1e-6))
+
+    return Scene(name, path, camera, meshes, sun, sky, spots, keyframes, seconds, ao_radius)
 
 
 def _load_bare_mesh(path: Path) -> Scene:

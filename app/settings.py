@@ -10,6 +10,7 @@ TONE_MAPS = ("aces", "reinhard", "linear")
 SHADING_MODES = ("block", "pixel")
 TILE_SIZES = (4, 8, 16)
 MAX_VPLS = 4096
+DEFAULT_AO_RADIUS = 0.5  # metres, for scenes without an [ao] radius
 
 
 @dataclass(frozen=True)
@@ -45,7 +46,7 @@ class Settings:
     # ambient obscurance
     ao: bool = True
     ao_samples: int = 12
-    ao_radius: float = 0.5  # metres
+    ao_radius: float | None = None  # metres; None: the scene's [ao] radius, else DEFAULT_AO_RADIUS
     ao_alpha: float = 2.0
     ao_strength: float = 2.0
     ao_blur: bool = True
@@ -93,7 +94,7 @@ class Settings:
             bad("edge_threshold", f"{self.edge_threshold} is outside [0, 1)")
         if not (1 <= self.ao_samples <= 64):
             bad("ao_samples", f"{self.ao_samples} is outside 1..64")
-        if not (self.ao_radius > 0):
+        if self.ao_radius is not None and not (self.ao_radius > 0):
             bad("ao_radius", "must be > 0")
         if self.tone_map not in TONE_MAPS:
             bad("tone_map", f"{self.tone_map!r} is not one of {', '.join(TONE_MAPS)}")

@@ -881,6 +881,8 @@ class Viewer:
             changed, new = imgui.slider_int(label, int(value), arg[0], arg[1], "%d", flags)
         elif kind in ("float", "float_log"):
             flags = imgui.SliderFlags_.logarithmic if kind == "float_log" else 0
+            if value is None and name == "ao_radius":  # show (and start from) the scene's radius
+                value = self.frame.ao_radius
             changed, new = imgui.slider_float(label, float(value), arg[0], arg[1], "%.4g", flags)
         elif kind == "exposure":
             auto = value is None

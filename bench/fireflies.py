@@ -55,9 +55,11 @@ def main():
     ap.add_argument("--vpls", type=int, default=256)
     ap.add_argument("--area-clamp", type=float, default=Settings().vpl_area_clamp)
     ap.add_argument("--shading", default="pixel")
+    ap.add_argument("--ao-radius", type=float, help="obscurance radius (m); default: the scene's")
     a = ap.parse_args()
     ctx = create_context()
-    base = Settings(width=a.width, height=a.height, vpls=a.vpls, shading=a.shading, vpl_area_clamp=a.area_clamp)
+    base = Settings(width=a.width, height=a.height, vpls=a.vpls, shading=a.shading, vpl_area_clamp=a.area_clamp,
+                    ao_radius=a.ao_radius)
     print(f"{a.width}x{a.height}, {a.vpls} VPLs, {a.shading} shading, vpl_eps {base.vpl_eps} m, area clamp {a.area_clamp}")
     print("| scene | fireflies, no AO | fireflies, AO | drop | mean indirect change | off geometric edges: no AO / AO | any brightness: no AO / AO | mean vs eps-only clamp (no AO) |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- |")

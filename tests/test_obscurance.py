@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from conftest import TOP_DOWN, write_scene
 
@@ -43,7 +44,7 @@ irradiance = [1.0, 1.0, 1.0]
     pos = f.read("gbuf_position")
     floor = (pos[..., 3] > 0) & (pos[..., 1] < 0.01) & (np.abs(pos[..., 2]) < 1.0)
     xs, vals = pos[floor, 0], a[floor]
-    r = f.settings.ao_radius
+    r = f.ao_radius
     # binned means along the distance to the corner fall monotonically toward it
     bins = np.linspace(1.0 - r, 1.0, 6)
     means = [vals[(xs >= lo) & (xs < hi)].mean() for lo, hi in zip(bins[:-1], bins[1:])]
@@ -111,3 +112,35 @@ def test_area_clamp_removes_vpl_fireflies(render):
     m_area = fireflies.indirect_radiance(area).mean()
     print(f"fireflies off edges: fixed clamp {n_fixed}, area clamp {n_area}; mean indirect change {m_area / m_fixed - 1:+.1%}")
     assert abs(m_area / m_fixed - 1) < 0.25, (m_fixed, m_area)
+
+
+@pytest.mark.parametrize("scene", ["cave", "cornell"])
+def test_obscurance_keeps_the_mean_indirect_radiance(render, scene):
+    """The issue's energy bar: with 256 VPLs the obscurance changes the frame's mean indirect
+    radiance by less than 15% (it darkens corners, not the scene). Cornell's 0.55 m box takes the
+    radius of its scene file's [ao] table (0.15 m, -12%); with the 0.5 m default it lost 18%."""
+    from app import fireflies
+
+    kw = dict(width=320, height=180, vpls=256, shading="pixel")
+    off = fireflies.indirect_radiance(render(scene, ao=False, **kw))
+    on_frame = render(scene, ao=True, **kw)
+    on = fireflies.indirect_radiance(on_frame)
+    cover = on_frame.read("gbuf_position")[..., 3] > 0
+    change = on[cover].mean() / off[cover].mean() - 1
+    print(f"{scene}: obscurance radius {on_frame.ao_radius} m, mean indirect change {change:+.1%}")
+    assert change < 0, "the obscurance darkens"
+    assert abs(change) < 0.15, change
+
+
+def test_obscurance_radius_from_scene_or_setting(tmp_path, render):
+    """The radius in use: the setting, else the scene's [ao] radius, else 0.5 m; and it reaches
+    the pass (a larger radius darkens more of the Cornell box)."""
+    from app.settings import DEFAULT_AO_RADIUS
+
+    small = render("cornell", width=64, height=48)
+    assert small.ao_radius == 0.15
+    big = render("cornell", width=64, height=48, ao_radius=0.4)
+    assert big.ao_radius == 0.4
+    assert big.read("obscurance_final")[..., 0].mean() < small.read("obscurance_final")[..., 0].mean() - 0.02
+    plain = render(write_scene(tmp_path, TOP_DOWN), width=32, height=24)
+    assert plain.ao_radius == DEFAULT_AO_RADIUS

@@ -36,6 +36,8 @@ CASES = {
     "zero_byte_mesh": (GOOD_HEAD + '[[mesh]]\nfile = "empty.glb"\n', {"empty.glb": ""}, ["mesh[0].file", "empty"]),
     "directory_as_mesh": (GOOD_HEAD + '[[mesh]]\nfile = "adir"\n', {"adir/": None}, ["mesh[0].file", "directory"]),
     "beam_over_cutoff": (GOOD_HEAD + PLANE + "[[spot]]\nposition=[0,2,0]\ndirection=[0,-1,0]\nintensity=[1,1,1]\ncutoff_deg=20.0\nbeam_deg=30.0\n", {}, ["spot[0].beam_deg"]),
+    "ao_radius_zero": (GOOD_HEAD + PLANE + "[ao]\nradius = 0.0\n", {}, ["ao.radius", "below"]),
+    "ao_unknown_key": (GOOD_HEAD + PLANE + "[ao]\nstrength = 2.0\n", {}, ["ao.strength", "unknown key"]),
     "broken_glb": (GOOD_HEAD + '[[mesh]]\nfile = "broken.glb"\n', {"broken.glb": "glTF this is not"}, ["mesh[0].file", "cannot be read"]),
 }
 

@@ -211,7 +211,7 @@ def fvec(v) -> str:
     return "[" + ", ".join(fnum(x) for x in v) + "]"
 
 
-def toml_scene(name, camera, meshes, sun=None, sky=None, spots=(), bench=None, note="") -> str:
+def toml_scene(name, camera, meshes, sun=None, sky=None, spots=(), bench=None, note="", ao_radius=None) -> str:
     out = [HEADER]
     if note:
         out.append("".join(f"# {line}\n" for line in note.strip().splitlines()))
@@ -238,6 +238,9 @@ def toml_scene(name, camera, meshes, sun=None, sky=None, spots=(), bench=None, n
         out.append(f"\n[[spot]]\nposition = {fvec(s['position'])}\ndirection = {fvec(s['direction'])}\n"
                    f"intensity = {fvec(s['intensity'])}\ncutoff_deg = {fnum(s['cutoff_deg'])}\n"
                    f"beam_deg = {fnum(s['beam_deg'])}\nspin_deg_per_s = {fnum(s['spin_deg_per_s'])}\n")
+    if ao_radius is not None:
+        out.append(f"\n[ao]\n# obscurance radius (m): about a quarter of the box, so that it darkens the corners, not the box\n"
+                   f"radius = {fnum(ao_radius)}\n")
     if bench:
         out.append(f"\n[bench]\nseconds = {fnum(bench['seconds'])}\n")
         for kf in bench["keyframes"]:
@@ -356,6 +359,7 @@ def build_cornell():
         # the floor, so that red bleeds onto the floor and the blocks (one bounce)
         sun={"direction": [0.5, 1.0, 0.6], "irradiance": [20.0, 19.0, 17.0]},
         sky={"radiance": [0.02, 0.025, 0.03], "dome_lights": 16},
+        ao_radius=0.15,
         bench=bench,
         note="The Cornell box from the published measurements (Cornell University Program of Computer\n"
              "Graphics), turned 180 degrees about Y: floor at y = 0, x -0.278..0.278, z -0.28..0.28,\n"

@@ -49,7 +49,7 @@ class ObscurancePass(Pass):
         h = f.size[1]
         proj_scale = h / (2.0 * math.tan(math.radians(f.view.fov_y) / 2.0))
         self.fbos[0].use()
-        self.ao.set(samples=s.ao_samples, radius=s.ao_radius, alpha=s.ao_alpha, strength=s.ao_strength,
+        self.ao.set(samples=s.ao_samples, radius=f.ao_radius, alpha=s.ao_alpha, strength=s.ao_strength,
                     proj_scale=proj_scale)
         self.ao.textures(gbuf_position=pos, gbuf_normal=nrm)
         self.vao_ao.render(vertices=3)
