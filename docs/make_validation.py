@@ -307,7 +307,9 @@ NOTES = [
     "  (pixel, 1024 VPLs, no obscurance, SS) the indirect light is 1.06x the reference's overall,",
     "  0.97x on the red wall and 0.96x on the floor but 1.4-1.5x on the green wall, which the",
     "  blocks hide from the sunlit red wall; mean FLIP 0.18. Obscurance (the method's correction)",
-    "  brings the green wall to 1.16-1.25x and FLIP to 0.12, and darkens the rest (0.75-0.92x).",
+    "  with a 0.5 m radius brings the green wall to 1.16-1.25x and FLIP to 0.12, and darkens the",
+    "  rest (0.75-0.92x). `cornell.toml` now sets 0.15 m (`[ao] radius`), since the obscurance",
+    "  must not darken a frame's indirect light by 15% or more: FLIP 0.147 in that comparison.",
 ]
 
 

@@ -274,7 +274,8 @@ def test_one_bounce_cornell(render):
     light without visibility, so the green wall, which the blocks hide from the sunlit red wall,
     gets 1.4-1.5x the reference's indirect light (docs/validation.md, "What the differences
     are"). The obscurance darkens exactly those occluded regions; it is part of the method
-    (paper 3.1.2) and on by default, and with it FLIP is about 0.12.
+    (paper 3.1.2) and on by default: FLIP 0.147 at cornell's 0.15 m radius (0.118 at 0.5 m, which
+    darkened the frame's indirect light by 18%, over issue 5's 15%).
     """
     scene = load_scene("cornell")
     t0 = time.perf_counter()
