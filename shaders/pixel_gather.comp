@@ -1,6 +1,7 @@
 #version 430
 #include "include/vpl_transfer.glsl"
-// The listed pixels, each with the full VPL set (the same loop as gather.frag).
+// The listed pixels (pixel_list.comp), each with the full VPL set (the same loop as gather.frag),
+// written into e_indirect beside the interpolated ones.
 layout(local_size_x = 64) in;
 uniform sampler2D gbuf_position;
 uniform sampler2D gbuf_normal;
@@ -14,7 +15,7 @@ layout(std140, binding = 2) uniform VplBlock { Vpl vpls[MAX_VPLS_UBO]; };  // fa
 layout(std430, binding = 2) readonly buffer Vpls { Vpl vpls[]; };
 #endif
 layout(std430, binding = 3) readonly buffer PixelList { uint count; uint pixels[]; };
-layout(binding = 0, rgba32f) writeonly uniform image2D e_indirect_pixel;
+layout(binding = 0, rgba32f) writeonly uniform image2D e_indirect;
 void main() {
     int k = int(gl_GlobalInvocationID.x);
     if (k >= n_pixels) return;
@@ -25,5 +26,5 @@ void main() {
     vec3 e = vec3(0.0);
     for (int i = 0; i < n_vpl; ++i)
         e += vpls[i].flux.rgb * vpl_transfer(x, n, vpls[i].position.xyz, vpls[i].normal.xyz, vpl_eps(vpls[i], eps, area_clamp));
-    imageStore(e_indirect_pixel, c, vec4(e, 1.0));
+    imageStore(e_indirect, c, vec4(e, 1.0));
 }

@@ -1,11 +1,13 @@
 """Block shading by region division (paper 3.1.1): discontinuity weights, tile classification,
-block gathering for continuous tiles, per-pixel gathering for the rest, and the resolve.
+block gathering for continuous tiles, interpolation between blocks, per-pixel gathering for the rest.
 
 Continuous T x T tiles are shaded once from their block-averaged position and normal; a pixel
 takes the bilinear interpolation of the nearest compatible continuous blocks (same surface:
 similar normal, on the block's plane), so no block edges show. Edge pixels (weight over the
 threshold) and pixels no compatible block covers are listed compactly and shaded per pixel with
-the full VPL set, with the same loop as the per-pixel reference.
+the full VPL set, with the same loop as the per-pixel reference. Four dispatches: classify,
+block gather, interpolate + list (pixel_list.comp), per-pixel gather; the last two write
+e_indirect directly.
 """
 
 from __future__ import annotations
@@ -93,8 +95,6 @@ class BlockShadingPass(Pass):
         self.classify = {}
         self.pixel_list = self.own(sh.compute("pixel_list.comp"))
         self.gathers = {}  # uniform-block or storage-buffer VPLs -> (block gather, pixel gather)
-        self.resolve = self.own(sh.program(vertex_shader="fullscreen.vert", fragment_shader="block_resolve.frag"))
-        self.vao = self.own(self.ctx.vertex_array(self.resolve.glo, []))
         self.list_buf = None
         self.targets = []
         self.tile_size = None
@@ -109,7 +109,6 @@ class BlockShadingPass(Pass):
     def resize(self, width, height):
         self.free_sized()
         self.list_buf = self.sized(self.ctx.buffer(reserve=4 + 4 * width * height))
-        self.pixel_tex, self.pixel_fbo = self.output_target("e_indirect_pixel", (width, height), 4, "f4")
         self.mode_tex = self.sized(target(self.ctx, (width, height), 1, "f4"))
         self.frame.tex["pixel_mode"] = self.mode_tex
         self.tile_size = None
@@ -158,7 +157,11 @@ class BlockShadingPass(Pass):
         birr.bind_to_image(0, read=False, write=True)
         block_gather.run(math.ceil(self.tiles[0] / 8), math.ceil(self.tiles[1] / 8))
         self.ctx.memory_barrier()
-        # 3. the compact list of per-pixel pixels (edges, uncovered, or steep between blocks)
+        # 3. every pixel the blocks can give, interpolated into e_indirect, and the compact list of
+        # the rest (edges, uncovered, or steep between blocks); e_indirect starts as NaN, so a
+        # pixel that neither step writes shows
+        e_ind = f.tex["e_indirect"]
+        f.passes["gather"].fbo.clear(float("nan"), float("nan"), float("nan"), float("nan"))
         self.list_buf.write(struct.pack("I", 0))
         self.list_buf.bind_to_storage_buffer(3)
         self.pixel_list.set(tile=t, depth_threshold=s.depth_threshold, min_block_weight=MIN_BLOCK_WEIGHT,
@@ -166,25 +169,18 @@ class BlockShadingPass(Pass):
         self.pixel_list.textures(gbuf_position=pos, gbuf_normal=nrm, edge_weight=wgt, tile_position=tpos,
                                  tile_normal=tnrm, block_irradiance=birr)
         self.mode_tex.bind_to_image(0, read=False, write=True)
+        e_ind.bind_to_image(1, read=False, write=True)
         self.pixel_list.run(math.ceil(w / 8), math.ceil(h / 8))
         self.ctx.memory_barrier()
-        # 4. per-pixel gather of the listed pixels (unwritten pixels stay NaN: a bug shows)
+        # 4. per-pixel gather of the listed pixels, into e_indirect
         self.n_pixels = struct.unpack("I", self.list_buf.read(4))[0]
-        self.pixel_fbo.clear(float("nan"), float("nan"), float("nan"), float("nan"))
         if self.n_pixels:
             vpl.bind(pixel_gather)
             pixel_gather.set(n_vpl=len(vpl.vpls), eps=float(s.vpl_eps), area_clamp=float(s.vpl_area_clamp), n_pixels=int(self.n_pixels))
             pixel_gather.textures(gbuf_position=pos, gbuf_normal=nrm)
-            self.pixel_tex.bind_to_image(0, read=False, write=True)
+            e_ind.bind_to_image(0, read=False, write=True)
             pixel_gather.run(math.ceil(self.n_pixels / 64))
         self.ctx.memory_barrier()
-        # 5. resolve into e_indirect
-        gather = f.passes["gather"]
-        gather.fbo.use()
-        self.resolve.set(tile=t, depth_threshold=s.depth_threshold)
-        self.resolve.textures(gbuf_position=pos, gbuf_normal=nrm, tile_position=tpos, tile_normal=tnrm,
-                              block_irradiance=birr, pixel_mode=self.mode_tex, e_indirect_pixel=self.pixel_tex)
-        self.vao.render(vertices=3)
         f.counters["edge_pixels"] = int(self.n_pixels)
 
     def tile_map(self) -> np.ndarray:

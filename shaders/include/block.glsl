@@ -1,4 +1,4 @@
-// Block interpolation shared by the pixel-list and resolve passes: weights of the 4 nearest block
+// Block interpolation (pixel_list.comp): weights of the 4 nearest block
 // samples, keeping only samples on the pixel's surface.
 //   tile_position: xyz sample position, w = -1 for a block average (continuous tile, its sample
 //                  sits at the tile centre), else the sample pixel's offset in the tile (x + 32 y)
