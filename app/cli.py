@@ -42,6 +42,8 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--vpl-eps", type=float, default=d.vpl_eps, help="minimum VPL distance (m)")
     p.add_argument("--shading", choices=("block", "pixel"), default=d.shading)
     p.add_argument("--tile", type=_positive_int, default=d.tile)
+    p.add_argument("--block-sky", choices=("on", "off"), default="on",
+                   help="block mode also shades the sky's dome lights per block (off: per pixel in the direct pass)")
     p.add_argument("--no-edge-aa", action="store_true")
     p.add_argument("--no-ao", action="store_true", help="leave out ambient obscurance")
     p.add_argument("--ao-radius", type=float, default=None, metavar="M", help="obscurance radius in metres (default: the scene's [ao] radius, else 0.5)")
@@ -53,7 +55,7 @@ def settings_from_args(a) -> Settings:
     s = Settings(
         width=a.width, height=a.height, dome_lights=a.dome_lights, shadow_size=a.shadow_size,
         direct=not a.no_direct, spot_shadows=a.spot_shadows, light_culling=a.light_culling == "on", indirect=not a.no_indirect, vpls=a.vpls, vpl_seed=a.vpl_seed, rsm_size=a.rsm_size,
-        rsm_cache=a.rsm_cache == "on", rsm_budget=a.rsm_budget, vpl_eps=a.vpl_eps, shading=a.shading, tile=a.tile,
+        rsm_cache=a.rsm_cache == "on", rsm_budget=a.rsm_budget, vpl_eps=a.vpl_eps, shading=a.shading, tile=a.tile, block_sky=a.block_sky == "on",
         edge_aa=not a.no_edge_aa, ao=not a.no_ao, ao_radius=a.ao_radius, exposure=a.exposure, tone_map=a.tone_map,
     )
     s.validate()

@@ -43,6 +43,7 @@ class Settings:
     edge_threshold: float = 0.1  # edge weights under this are removed: the pixel is continuous
     block_refine: float = 0.5  # blocks a pixel would interpolate differing more than this (relative): shade it itself; 0 off
     edge_aa: bool = True
+    block_sky: bool = True  # block mode also shades the sky's dome lights per block (not the sun or spots)
     # ambient obscurance
     ao: bool = True
     ao_samples: int = 12

@@ -269,6 +269,7 @@ def _widget_table() -> dict:
         "vpl_eps": ("Indirect light (RSM + VPLs)", "float_log", (0.001, 1.0)),
         "shading": ("Block shading", "choice", tuple(getattr(S, "SHADING_MODES", ("block", "pixel")))),
         "tile": ("Block shading", "choice", tiles),
+        "block_sky": ("Block shading", "bool", "dome lights per block too"),
         "depth_threshold": ("Block shading", "float_log", (0.001, 0.2)),
         "normal_threshold": ("Block shading", "float_log", (0.001, 1.0)),
         "edge_threshold": ("Block shading", "float", (0.0, 0.99)),

@@ -6,18 +6,10 @@
 in vec2 uv;
 uniform sampler2D gbuf_position;
 uniform sampler2D gbuf_normal;
-uniform sampler2DShadow shadow_atlas;
-uniform vec2 atlas_texel;      // 1 / atlas size
-uniform int n_dir;
+uniform int n_dir;             // dir_lights[n_pcf, n_dir) are the dome lights (none here when block mode shades them)
 uniform int n_pcf;             // dir_lights[0, n_pcf) take 3x3 PCF (the sun), the rest one tap
 uniform int n_spot;
-uniform float shadow_bias;     // in shadow texels
-#ifdef MAX_DIR_LIGHTS
-// a uniform block: llvmpipe loads it about a third faster than a storage buffer
-layout(std140) uniform DirLights { DirLight dir_lights[MAX_DIR_LIGHTS]; };
-#else
-layout(std430, binding = 0) readonly buffer DirLights { DirLight dir_lights[]; };
-#endif
+#include "include/dir_lights.glsl"
 layout(std430, binding = 1) readonly buffer SpotLights { SpotLight spot_lights[]; };
 #ifdef LIGHT_CULLING
 // per 16x16 tile: `spot_words` uints of bitmask, bit i = spot i reaches the tile (light_cull.comp)
@@ -26,26 +18,6 @@ uniform int tiles_x;
 uniform int spot_words;
 #endif
 out vec4 e_direct;
-
-float shadow_lookup(DirLight L, vec3 p, vec3 n, bool pcf) {
-    float ndl = clamp(dot(n, L.direction.xyz), 0.0, 1.0);
-    // normal offset grows with the slope: tan(theta) bounded
-    float slope = sqrt(max(1.0 - ndl * ndl, 0.0)) / max(ndl, 0.2);
-    vec3 q = p + n * L.params.x * shadow_bias * (0.5 + 0.5 * slope);
-    vec4 c = L.shadow_vp * vec4(q, 1.0);
-    vec3 s = c.xyz / c.w * 0.5 + 0.5;
-    if (any(lessThan(s.xy, vec2(0.0))) || any(greaterThan(s.xy, vec2(1.0)))) return 1.0;
-    float ref = s.z - 2e-5;
-    vec2 lo = L.tile.xy + atlas_texel * 0.5;
-    vec2 hi = L.tile.xy + L.tile.zw - atlas_texel * 0.5;
-    vec2 base = L.tile.xy + s.xy * L.tile.zw;
-    if (!pcf) return texture(shadow_atlas, vec3(clamp(base, lo, hi), ref));
-    float sum = 0.0;
-    for (int y = -1; y <= 1; ++y)
-        for (int x = -1; x <= 1; ++x)
-            sum += texture(shadow_atlas, vec3(clamp(base + vec2(x, y) * atlas_texel, lo, hi), ref));
-    return sum / 9.0;
-}
 
 // A spot's perspective shadow map (its record follows the directional lights: params.x is the
 // texel's angle, so the normal offset grows with the distance to the spot). One filtered tap.
@@ -86,12 +58,7 @@ void main() {
         if (ndl <= 0.0) continue;
         e += L.irradiance.rgb * ndl * shadow_lookup(L, p, n, true);
     }
-    for (int i = n_pcf; i < n_dir; ++i) {
-        DirLight L = dir_lights[i];
-        float ndl = dot(n, L.direction.xyz);
-        if (ndl <= 0.0) continue;
-        e += L.irradiance.rgb * ndl * shadow_lookup(L, p, n, false);
-    }
+    e += dome_irradiance(p, n, n_pcf, n_dir);
 #ifdef LIGHT_CULLING
     // the tile's spots in index order (lowest bit first), as the plain loop would add them
     ivec2 t = ivec2(gl_FragCoord.xy) / 16;

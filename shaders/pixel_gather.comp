@@ -16,6 +16,14 @@ layout(std430, binding = 2) readonly buffer Vpls { Vpl vpls[]; };
 #endif
 layout(std430, binding = 3) readonly buffer PixelList { uint count; uint pixels[]; };
 layout(binding = 0, rgba32f) writeonly uniform image2D e_indirect;
+#ifdef BLOCK_SKY
+// the sky's dome lights of the listed pixels, added to what the direct pass wrote (sun, spots)
+#include "include/lights.glsl"
+#include "include/dir_lights.glsl"
+uniform int dome_first;
+uniform int dome_end;
+layout(binding = 1, rgba32f) uniform image2D e_direct;
+#endif
 void main() {
     int k = int(gl_GlobalInvocationID.x);
     if (k >= n_pixels) return;
@@ -23,8 +31,13 @@ void main() {
     ivec2 c = ivec2(int(code & 0xFFFFu), int(code >> 16));
     vec3 x = texelFetch(gbuf_position, c, 0).xyz;
     vec3 n = normalize(texelFetch(gbuf_normal, c, 0).xyz);
+#ifndef SKY_ONLY  // SKY_ONLY: the second list's pixels, whose indirect light was interpolated
     vec3 e = vec3(0.0);
     for (int i = 0; i < n_vpl; ++i)
         e += vpls[i].flux.rgb * vpl_transfer(x, n, vpls[i].position.xyz, vpls[i].normal.xyz, vpl_eps(vpls[i], eps, area_clamp));
     imageStore(e_indirect, c, vec4(e, 1.0));
+#endif
+#ifdef BLOCK_SKY
+    imageStore(e_direct, c, imageLoad(e_direct, c) + vec4(dome_irradiance(x, n, dome_first, dome_end), 0.0));
+#endif
 }

@@ -156,3 +156,34 @@ albedo = [0.9, 0.2, 0.1]
     assert np.abs(got - want).max() <= 2.0
     assert np.array_equal(got[w == 0], off.image()[w == 0].astype(np.float64))
     assert np.abs(got - off.image()).max() > 20  # something was blended at the step
+
+
+def test_block_sky_agrees_with_per_pixel_sky(render):
+    """Block mode shades the sky's dome lights per block too (the sun and spots stay per pixel in
+    the direct pass): on `building` at 256x144 the direct irradiance is within 2% relative RMSE
+    of the per-pixel dome lights (measured 0.35%), the listed pixels (edges) are identical, pixels
+    where only the sky changes fast between blocks take the sky per pixel (second list), and
+    `block_sky` off leaves the direct pass exactly as in pixel mode. (Counting the dome twice, or
+    not at all, would put the RMSE far over 2%.)"""
+    kw = dict(width=256, height=144, vpls=64, ao=False, edge_aa=False)
+    p = render("building", shading="pixel", **kw)
+    b = render("building", shading="block", tile=8, **kw)
+    off = render("building", shading="block", tile=8, block_sky=False, **kw)
+    cover = p.read("gbuf_position")[..., 3] > 0
+    ref, img = p.read("e_direct")[..., :3], b.read("e_direct")[..., :3]
+    assert np.isfinite(img).all()
+    rmse = float(np.sqrt(np.mean((img[cover] - ref[cover]) ** 2)) / np.sqrt(np.mean(ref[cover] ** 2)))
+    print(f"direct irradiance, dome lights per block vs per pixel: relative RMSE {rmse:.4f}")
+    assert 0 < rmse < 0.02, rmse
+    mode = b.read("pixel_mode")[..., 0]
+    listed = mode > 0.25  # 1: everything per pixel, 0.5: the sky per pixel
+    assert (mode == 0.5).sum() == b.counters["sky_pixels"] > 0
+    assert np.all(np.abs(img[listed] - ref[listed]) <= 1e-4 * np.maximum(np.abs(ref[listed]), 1e-3))
+    assert np.array_equal(off.read("e_direct"), p.read("e_direct"))
+
+
+def test_block_sky_every_pixel_written(render):
+    """A NaN in the direct target would survive into the image: none with the sky per block."""
+    for tile in (4, 16):
+        f = render("cave", width=96, height=54, shading="block", tile=tile, vpls=64)
+        assert np.isfinite(f.read("e_direct")).all() and np.isfinite(f.hdr()).all()

@@ -93,13 +93,29 @@ class BlockShadingPass(Pass):
         super().__init__(frame)
         sh = frame.shaders
         self.classify = {}
-        self.pixel_list = self.own(sh.compute("pixel_list.comp"))
-        self.gathers = {}  # uniform-block or storage-buffer VPLs -> (block gather, pixel gather)
+        self.pixel_lists = {}  # sky per block or not -> pixel list program
+        self.gathers = {}  # (uniform-block VPLs, sky per block) -> (block gather, pixel gather)
         self.list_buf = None
         self.targets = []
         self.tile_size = None
         self.n_pixels = 0
+        self.n_sky_pixels = 0
         self.n_edge_tiles = 0
+
+    def shades_sky(self) -> bool:
+        """Does this pass shade the sky's dome lights this frame (per block, per pixel where it
+        lists pixels), instead of the direct pass? Block mode with `block_sky` and dome lights."""
+        f, s = self.frame, self.frame.settings
+        if not (s.indirect and s.shading == "block" and s.block_sky and s.direct):
+            return False
+        first, end = f.passes["direct"].dome_range()
+        return end > first
+
+    def _pixel_list(self, sky: bool):
+        if sky not in self.pixel_lists:
+            d = {"BLOCK_SKY": None} if sky else {}
+            self.pixel_lists[sky] = self.own(self.frame.shaders.compute("pixel_list.comp", d))
+        return self.pixel_lists[sky]
 
     def _classifier(self, t: int):
         if t not in self.classify:
@@ -109,6 +125,7 @@ class BlockShadingPass(Pass):
     def resize(self, width, height):
         self.free_sized()
         self.list_buf = self.sized(self.ctx.buffer(reserve=4 + 4 * width * height))
+        self.sky_buf = self.sized(self.ctx.buffer(reserve=4 + 4 * width * height))
         self.mode_tex = self.sized(target(self.ctx, (width, height), 1, "f4"))
         self.frame.tex["pixel_mode"] = self.mode_tex
         self.tile_size = None
@@ -121,8 +138,8 @@ class BlockShadingPass(Pass):
             tex.release()
         w, h = f.size
         tiles = (math.ceil(w / t), math.ceil(h / t))
-        self.targets = [target(self.ctx, tiles, 4, "f4") for _ in range(3)]
-        for name, tex in zip(("tile_position", "tile_normal", "block_irradiance"), self.targets):
+        self.targets = [target(self.ctx, tiles, 4, "f4") for _ in range(4)]
+        for name, tex in zip(("tile_position", "tile_normal", "block_irradiance", "block_sky"), self.targets):
             f.tex[name] = tex
         self.tiles = tiles
         self.tile_size = t
@@ -130,13 +147,16 @@ class BlockShadingPass(Pass):
     def execute(self):
         f, s = self.frame, self.frame.settings
         f.counters.pop("edge_pixels", None)
+        f.counters.pop("sky_pixels", None)
         if not (s.indirect and s.shading == "block"):
             return
         self._ensure_tiles()
         t = s.tile
         w, h = f.size
         pos, nrm, wgt = f.tex["gbuf_position"], f.tex["gbuf_normal"], f.tex["edge_weight"]
-        tpos, tnrm, birr = self.targets
+        tpos, tnrm, birr, bsky = self.targets
+        sky = self.shades_sky()
+        direct = f.passes["direct"]
         # 1. tile classification + block averages
         cls = self._classifier(t)
         cls.textures(gbuf_position=pos, gbuf_normal=nrm, edge_weight=wgt)
@@ -146,15 +166,20 @@ class BlockShadingPass(Pass):
         self.ctx.memory_barrier()
         # 2. block gather for every tile with a sample
         vpl = f.passes["vpl"]
-        if vpl.use_ubo not in self.gathers:
-            d = vpl.defines()
-            self.gathers[vpl.use_ubo] = (self.own(f.shaders.compute("block_gather.comp", d)),
-                                         self.own(f.shaders.compute("pixel_gather.comp", d)))
-        block_gather, pixel_gather = self.gathers[vpl.use_ubo]
+        key = (vpl.use_ubo, sky)
+        if key not in self.gathers:
+            d = {**vpl.defines(), **({"BLOCK_SKY": None, **direct.sky_defines()} if sky else {})}
+            self.gathers[key] = (self.own(f.shaders.compute("block_gather.comp", d)),
+                                 self.own(f.shaders.compute("pixel_gather.comp", d)),
+                                 self.own(f.shaders.compute("pixel_gather.comp", {**d, "SKY_ONLY": None})) if sky else None)
+        block_gather, pixel_gather, pixel_sky = self.gathers[key]
         vpl.bind(block_gather)
         block_gather.set(n_vpl=len(vpl.vpls), eps=float(s.vpl_eps), area_clamp=float(s.vpl_area_clamp))
         block_gather.textures(tile_position=tpos, tile_normal=tnrm)
         birr.bind_to_image(0, read=False, write=True)
+        if sky:
+            direct.bind_sky(block_gather)
+            bsky.bind_to_image(1, read=False, write=True)
         block_gather.run(math.ceil(self.tiles[0] / 8), math.ceil(self.tiles[1] / 8))
         self.ctx.memory_barrier()
         # 3. every pixel the blocks can give, interpolated into e_indirect, and the compact list of
@@ -164,13 +189,20 @@ class BlockShadingPass(Pass):
         f.passes["gather"].fbo.clear(float("nan"), float("nan"), float("nan"), float("nan"))
         self.list_buf.write(struct.pack("I", 0))
         self.list_buf.bind_to_storage_buffer(3)
-        self.pixel_list.set(tile=t, depth_threshold=s.depth_threshold, min_block_weight=MIN_BLOCK_WEIGHT,
-                              refine=float(s.block_refine))
-        self.pixel_list.textures(gbuf_position=pos, gbuf_normal=nrm, edge_weight=wgt, tile_position=tpos,
-                                 tile_normal=tnrm, block_irradiance=birr)
+        if sky:
+            self.sky_buf.write(struct.pack("I", 0))
+            self.sky_buf.bind_to_storage_buffer(4)
+        plist = self._pixel_list(sky)
+        plist.set(tile=t, depth_threshold=s.depth_threshold, min_block_weight=MIN_BLOCK_WEIGHT,
+                  refine=float(s.block_refine))
+        plist.textures(gbuf_position=pos, gbuf_normal=nrm, edge_weight=wgt, tile_position=tpos,
+                       tile_normal=tnrm, block_irradiance=birr)
         self.mode_tex.bind_to_image(0, read=False, write=True)
         e_ind.bind_to_image(1, read=False, write=True)
-        self.pixel_list.run(math.ceil(w / 8), math.ceil(h / 8))
+        if sky:  # the interpolated dome light is added to the direct pass's sun + spots
+            plist.textures(block_sky=bsky)
+            f.tex["e_direct"].bind_to_image(2, read=True, write=True)
+        plist.run(math.ceil(w / 8), math.ceil(h / 8))
         self.ctx.memory_barrier()
         # 4. per-pixel gather of the listed pixels, into e_indirect
         self.n_pixels = struct.unpack("I", self.list_buf.read(4))[0]
@@ -179,9 +211,24 @@ class BlockShadingPass(Pass):
             pixel_gather.set(n_vpl=len(vpl.vpls), eps=float(s.vpl_eps), area_clamp=float(s.vpl_area_clamp), n_pixels=int(self.n_pixels))
             pixel_gather.textures(gbuf_position=pos, gbuf_normal=nrm)
             e_ind.bind_to_image(0, read=False, write=True)
+            if sky:
+                direct.bind_sky(pixel_gather)
+                f.tex["e_direct"].bind_to_image(1, read=True, write=True)
             pixel_gather.run(math.ceil(self.n_pixels / 64))
+        # 5. the dome lights alone for the pixels of the second list (indirect light interpolated)
+        self.n_sky_pixels = struct.unpack("I", self.sky_buf.read(4))[0] if sky else 0
+        if self.n_sky_pixels:
+            self.ctx.memory_barrier()
+            self.sky_buf.bind_to_storage_buffer(3)
+            pixel_sky.set(n_pixels=int(self.n_sky_pixels))
+            pixel_sky.textures(gbuf_position=pos, gbuf_normal=nrm)
+            direct.bind_sky(pixel_sky)
+            f.tex["e_direct"].bind_to_image(1, read=True, write=True)
+            pixel_sky.run(math.ceil(self.n_sky_pixels / 64))
         self.ctx.memory_barrier()
         f.counters["edge_pixels"] = int(self.n_pixels)
+        if sky:
+            f.counters["sky_pixels"] = int(self.n_sky_pixels)
 
     def tile_map(self) -> np.ndarray:
         """Per tile: 1 edge, 0 continuous, -1 empty (top row first)."""

@@ -74,6 +74,31 @@ class DirectPass(Pass):
         self.free_sized()
         tex, self.fbo = self.output_target("e_direct", (width, height), 4, "f4")
 
+    def dome_range(self) -> tuple[int, int]:
+        """(first, end) of the sky's dome lights among the directional-light records: the sun
+        (3x3 PCF) comes first when there is one."""
+        f = self.frame
+        n = len(f.dir_lights)
+        return (1 if f.has_sun and n else 0), n
+
+    def sky_defines(self) -> dict:
+        """Defines for a program that includes include/dir_lights.glsl and reads these records."""
+        return {"MAX_DIR_LIGHTS": MAX_DIR_LIGHTS} if self.ubo else {}
+
+    def bind_sky(self, prog) -> None:
+        """Bind this frame's directional-light records and shadow atlas to another program (the
+        block passes, which shade the dome lights in block mode), after execute()."""
+        shadow = self.frame.passes["shadow"]
+        if self.ubo:
+            self.dir_buf.bind_to_uniform_block(0)
+        else:
+            self.dir_buf.bind_to_storage_buffer(0)
+        first, end = self.dome_range()
+        W, H = shadow.atlas.size
+        prog.set(dome_first=first, dome_end=end, shadow_bias=self.frame.settings.shadow_bias,
+                 atlas_texel=(1.0 / W, 1.0 / H))
+        prog.textures(shadow_atlas=shadow.atlas)
+
     def execute(self):
         f = self.frame
         s = f.settings
@@ -123,9 +148,12 @@ class DirectPass(Pass):
         pcf = [r[4][1] >= 0.5 for r in rows[:n_dir]]
         n_pcf = pcf.index(False) if False in pcf else len(pcf)
         assert not any(pcf[n_pcf:]), "PCF lights must come first (the sun is light 0)"
+        assert (n_pcf, n_dir) == self.dome_range()
         if self.ubo:
             prog.glo["DirLights"].binding = 0
-        prog.set(n_dir=n_dir if s.direct else 0, n_pcf=n_pcf if s.direct else 0, shadow_bias=s.shadow_bias, atlas_texel=(1.0 / W, 1.0 / H))
+        # in block mode the block passes add the dome lights (per block, per pixel on their list)
+        n_lit = n_pcf if f.passes["block_gather"].shades_sky() else n_dir
+        prog.set(n_dir=n_lit if s.direct else 0, n_pcf=n_pcf if s.direct else 0, shadow_bias=s.shadow_bias, atlas_texel=(1.0 / W, 1.0 / H))
         prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"],
                       shadow_atlas=shadow.atlas)
         vao.render(vertices=3)
