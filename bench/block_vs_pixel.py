@@ -46,7 +46,9 @@ def main() -> None:
     a = ap.parse_args()
     ctx = create_context()
     scene = load_scene(a.scene)
-    base = Settings(width=a.width, height=a.height, vpls=a.vpls, ao=False, edge_aa=False, vpl_eps=a.eps, block_refine=a.refine)
+    # block_sky off: the indirect gather alone (with it the block pass also shades the dome lights)
+    base = Settings(width=a.width, height=a.height, vpls=a.vpls, ao=False, edge_aa=False, vpl_eps=a.eps,
+                    block_refine=a.refine, block_sky=False)
     rows = []
     pf = Frame(ctx, scene, base.with_(shading="pixel"))
     t_pixel = gather_time(pf, a.repeat)
