@@ -28,16 +28,23 @@ void main() {
     vec3 n = normalize(texelFetch(gbuf_normal, c, 0).xyz);
     float r_px = radius * proj_scale / P.w;
     float rot = hash(c) * 2.0 * PI;
+    // sample i's direction is at angle i * golden angle + rot: start at rot and turn by the
+    // golden angle each step (no sin/cos per sample: they are slow on a CPU rasterizer)
+    vec2 dir = vec2(cos(rot), sin(rot));
+    const vec2 turn = vec2(cos(2.39996323), sin(2.39996323));
+    float inv_r = 1.0 / radius;
     float o = 0.0;
     for (int i = 0; i < samples; ++i) {
         float t = (float(i) + 0.5) / float(samples);
-        float a = float(i) * 2.39996323 + rot;
-        ivec2 q = c + ivec2(round(vec2(cos(a), sin(a)) * sqrt(t) * r_px));
+        ivec2 q = c + ivec2(round(dir * (sqrt(t) * r_px)));
+        dir = vec2(dir.x * turn.x - dir.y * turn.y, dir.x * turn.y + dir.y * turn.x);
         if (any(lessThan(q, ivec2(0))) || any(greaterThanEqual(q, size)) || q == c) continue;
         vec4 Q = texelFetch(gbuf_position, q, 0);
         if (Q.w <= 0.0) continue;
-        vec3 d = (Q.xyz - P.xyz) / radius;
-        o += max(dot(d, n), 0.0) / (1.0 + pow(length(d), alpha));
+        vec3 d = (Q.xyz - P.xyz) * inv_r;
+        float d2 = dot(d, d);
+        float fall = alpha == 2.0 ? d2 : pow(d2, 0.5 * alpha);  // |d|^alpha
+        o += max(dot(d, n), 0.0) / (1.0 + fall);
     }
     o /= float(samples);
     obscurance = vec4(clamp(1.0 - strength * o, 0.0, 1.0));

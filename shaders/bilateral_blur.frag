@@ -18,14 +18,16 @@ void main() {
     vec3 n = texelFetch(gbuf_normal, c, 0).xyz;
     float sum = 0.0, wsum = 0.0;
     float sigma = float(kernel_radius) * 0.5 + 0.5;
+    float inv_2s2 = 0.5 / (sigma * sigma);
+    float inv_dz = 1.0 / (P.w * depth_sigma);
     for (int k = -kernel_radius; k <= kernel_radius; ++k) {
         ivec2 q = c + direction * k;
         if (any(lessThan(q, ivec2(0))) || any(greaterThanEqual(q, size))) continue;
         vec4 Q = texelFetch(gbuf_position, q, 0);
         if (Q.w <= 0.0) continue;
-        float dz = (Q.w - P.w) / (P.w * depth_sigma);
+        float dz = (Q.w - P.w) * inv_dz;
         float wn = pow(max(dot(n, texelFetch(gbuf_normal, q, 0).xyz), 0.0), normal_power);
-        float w = exp(-0.5 * float(k * k) / (sigma * sigma)) * exp(-dz * dz) * wn;
+        float w = exp(-float(k * k) * inv_2s2 - dz * dz) * wn;  // Gaussian in pixels x in depth
         sum += w * texelFetch(source, q, 0).r;
         wsum += w;
     }
