@@ -82,12 +82,15 @@ class DiscontinuityPass(Pass):
 class BlockShadingPass(Pass):
     name = "block_gather"
     inputs = {"gbuf_position": "world position", "gbuf_normal": "world normal", "edge_weight": "edge weights",
-              "vpl_buffer": "VPLs"}
+              "vpl_buffer": "VPLs", "shadow_atlas": "(block_sky) the dome lights' shadow maps",
+              "e_direct": "(block_sky) the sun + spots, from the direct pass"}
     outputs = {"tile_position": "block sample position + depth per tile (average of a continuous tile)",
                "tile_normal": "block sample normal; w = 0 continuous, 0.5 edge tile with a sample, 1 edge, -1 empty",
                "block_irradiance": "indirect irradiance of each continuous block",
-               "pixel_mode": "1 shaded per pixel, 0 interpolated, -1 empty",
-               "e_indirect": "indirect irradiance (W/m^2) of every pixel"}
+               "block_sky": "the dome lights' irradiance at each block sample (block_sky only)",
+               "pixel_mode": "1 shaded per pixel, 0 interpolated, 0.5 interpolated but the sky per pixel, -1 empty",
+               "e_indirect": "indirect irradiance (W/m^2) of every pixel",
+               "e_direct": "(block_sky) the dome lights' irradiance added to the direct pass's sun + spots"}
 
     def __init__(self, frame):
         super().__init__(frame)
