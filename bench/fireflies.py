@@ -1,6 +1,6 @@
 """Firefly count with and without ambient obscurance (same clamp), and the mean indirect change.
 
-    python3 bench/fireflies.py cave cornell --width 320 --height 180 --vpls 256 [--area-clamp 1.0]
+    python3 bench/fireflies.py cave cornell --width 320 --height 180 --vpls 256 [--area-clamp 1.0] [--images DIR]
 
 A firefly is a pixel whose indirect radiance (albedo/pi * A * E_indirect) exceeds 4x the median of
 its 9x9 neighbourhood and is visible: brighter than 5% of the frame's mean indirect radiance
@@ -10,7 +10,11 @@ since a thin face whose normal differs from its surroundings is legitimately bri
 """
 
 import argparse
+from pathlib import Path
+
 import numpy as np
+
+from app import images
 
 from app.context import create_context
 from app.frame import Frame
@@ -25,7 +29,17 @@ def fireflies(li, cover, floor, mask=None) -> int:
     return int(np.sum(hit if mask is None else hit & mask))
 
 
-def measure(ctx, name: str, settings: Settings) -> dict:
+def firefly_image(frame, hit: np.ndarray) -> np.ndarray:
+    """The displayed frame, dimmed, with geometric edges grey and fireflies red (edge) or yellow (off edges)."""
+    img = frame.image().astype(np.float32) * 0.5
+    edge = frame.read("edge_weight")[..., 0] > 0
+    img[edge] = img[edge] * 0.5 + 40.0
+    img[hit & edge] = (255.0, 30.0, 30.0)
+    img[hit & ~edge] = (255.0, 230.0, 0.0)
+    return np.repeat(np.repeat(img.astype(np.uint8), 2, axis=0), 2, axis=1)  # 2x, nearest: the pixels show
+
+
+def measure(ctx, name: str, settings: Settings, image_dir: Path | None = None) -> dict:
     scene = load_scene(name)
     res = {}
     for ao in (False, True):
@@ -35,6 +49,10 @@ def measure(ctx, name: str, settings: Settings) -> dict:
         cover = f.read("gbuf_position")[..., 3] > 0
         mean = float(li[cover].mean())
         smooth = f.read("edge_weight")[..., 0] == 0
+        if image_dir is not None:
+            image_dir.mkdir(parents=True, exist_ok=True)
+            hit = firefly_mask(li, cover, VISIBLE * mean)
+            images.write_png(image_dir / f"{name}_fireflies_{'ao' if ao else 'no_ao'}.png", firefly_image(f, hit))
         res[ao] = {"visible": fireflies(li, cover, VISIBLE * mean), "any": fireflies(li, cover, 0.0), "mean": mean,
                    "off_edges": fireflies(li, cover, VISIBLE * mean, smooth)}
         f.release()
@@ -56,6 +74,7 @@ def main():
     ap.add_argument("--area-clamp", type=float, default=Settings().vpl_area_clamp)
     ap.add_argument("--shading", default="pixel")
     ap.add_argument("--ao-radius", type=float, help="obscurance radius (m); default: the scene's")
+    ap.add_argument("--images", type=Path, help="directory for <scene>_fireflies_{no_ao,ao}.png (fireflies marked)")
     a = ap.parse_args()
     ctx = create_context()
     base = Settings(width=a.width, height=a.height, vpls=a.vpls, shading=a.shading, vpl_area_clamp=a.area_clamp,
@@ -64,7 +83,7 @@ def main():
     print("| scene | fireflies, no AO | fireflies, AO | drop | mean indirect change | off geometric edges: no AO / AO | any brightness: no AO / AO | mean vs eps-only clamp (no AO) |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     for name in a.scenes:
-        r = measure(ctx, name, base)
+        r = measure(ctx, name, base, a.images)
         n0, n1 = r[False]["visible"], r[True]["visible"]
         drop = f"{1 - n1 / n0:.0%}" if n0 else "n/a"
         print(f"| {name} | {n0} | {n1} | {drop} | {r[True]['mean'] / r[False]['mean'] - 1:+.1%} | "
