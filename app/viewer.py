@@ -752,6 +752,13 @@ class Viewer:
                              scale_min=0.0, scale_max=float(ft.max()) * 1.1, graph_size=(-1, 50))
         fw, fh = self.settings.width, self.settings.height
         imgui.text(f"{fw}x{fh}   RSMs rendered this frame: {self.frame.counters.get('rsm_rendered', 0)}")
+        counters = self.frame.counters
+        if "edge_pixels" in counters:  # block mode: how much was shaded per pixel
+            n = max(fw * fh, 1)
+            line = f"per pixel: {counters['edge_pixels']} ({100.0 * counters['edge_pixels'] / n:.1f}%)"
+            if "sky_pixels" in counters:
+                line += f", dome only: {counters['sky_pixels']} ({100.0 * counters['sky_pixels'] / n:.1f}%)"
+            imgui.text(line)
         imgui.push_text_wrap_pos(0.0)
         imgui.text_disabled(self.renderer)
         imgui.pop_text_wrap_pos()
