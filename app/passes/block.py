@@ -97,7 +97,7 @@ class BlockShadingPass(Pass):
         sh = frame.shaders
         self.classify = {}
         self.pixel_lists = {}  # sky per block or not -> pixel list program
-        self.gathers = {}  # (uniform-block VPLs, sky per block) -> (block gather, pixel gather)
+        self.gathers = {}  # (uniform-block VPLs, sky per block) -> (block gather, pixel gather, dome-only pixel gather)
         self.list_buf = None
         self.targets = []
         self.tile_size = None
