@@ -22,7 +22,7 @@ from .passes.rsm import RsmPass
 from .passes.shadow import ShadowPass
 from .passes.vpl import VplPass
 from .scene import Scene
-from .settings import Settings
+from .settings import DEFAULT_AO_RADIUS, Settings
 from .shaders import ShaderLibrary
 
 
@@ -114,8 +114,6 @@ class Frame:
     @property
     def ao_radius(self) -> float:
         """The obscurance radius (m) in use: the setting, else the scene's [ao] radius, else the default."""
-        from .settings import DEFAULT_AO_RADIUS
-
         if self.settings.ao_radius is not None:
             return float(self.settings.ao_radius)
         return float(self.scene.ao_radius if self.scene.ao_radius is not None else DEFAULT_AO_RADIUS)

@@ -30,6 +30,13 @@ layout(binding = 2, rgba32f) uniform image2D e_direct;
 layout(std430, binding = 4) buffer SkyList { uint sky_count; uint sky_pixels[]; };
 #endif
 
+// Do the blocks a pixel would interpolate (luminances lo..hi) differ by more than `refine`
+// (relative)? Then the light changes faster than a block (near VPLs, in creases, at the sky's
+// shadow edges) and the pixel is shaded itself.
+bool steep(float lo, float hi) { return refine > 0.0 && hi > lo * (1.0 + refine) + 1e-20; }
+
+uint pack_pixel(ivec2 c) { return uint(c.x) | (uint(c.y) << 16); }
+
 void main() {
     ivec2 size = textureSize(gbuf_position, 0);
     ivec2 c = ivec2(gl_GlobalInvocationID.xy);
@@ -48,9 +55,7 @@ void main() {
         float sum = block_weights(c, p, n, tile_position, tile_normal, b0, w);
         per_pixel = sum < min_block_weight;
         if (!per_pixel) {
-            // the blocks' irradiance, and (refine) whether they differ by more than `refine`
-            // relative: then the indirect light changes faster than a block (near VPLs, in
-            // creases) and the pixel is shaded itself
+            // the blocks' irradiance, and whether they differ too much (steep)
             ivec2 tiles = textureSize(block_irradiance, 0);
             const ivec2 offs[4] = ivec2[4](ivec2(0, 0), ivec2(1, 0), ivec2(0, 1), ivec2(1, 1));
             vec3 e = vec3(0.0);
@@ -75,13 +80,12 @@ void main() {
                 hi_s = max(hi_s, ls);
 #endif
             }
-            per_pixel = refine > 0.0 && hi > lo * (1.0 + refine) + 1e-20;
+            per_pixel = steep(lo, hi);
             if (!per_pixel) imageStore(e_indirect, c, vec4(e / sum, 1.0));
 #ifdef BLOCK_SKY
             if (!per_pixel) {
-                if (refine > 0.0 && hi_s > lo_s * (1.0 + refine) + 1e-20) {
-                    uint slot = atomicAdd(sky_count, 1u);
-                    sky_pixels[slot] = uint(c.x) | (uint(c.y) << 16);
+                if (steep(lo_s, hi_s)) {
+                    sky_pixels[atomicAdd(sky_count, 1u)] = pack_pixel(c);
                     mode = 0.5;
                 } else {
                     imageStore(e_direct, c, imageLoad(e_direct, c) + vec4(es / sum, 0.0));
@@ -92,7 +96,6 @@ void main() {
     }
     imageStore(pixel_mode, c, vec4(per_pixel ? 1.0 : mode));
     if (per_pixel) {
-        uint slot = atomicAdd(count, 1u);
-        pixels[slot] = uint(c.x) | (uint(c.y) << 16);
+        pixels[atomicAdd(count, 1u)] = pack_pixel(c);
     }
 }

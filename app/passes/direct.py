@@ -85,19 +85,24 @@ class DirectPass(Pass):
         """Defines for a program that includes include/dir_lights.glsl and reads these records."""
         return {"MAX_DIR_LIGHTS": MAX_DIR_LIGHTS} if self.ubo else {}
 
-    def bind_sky(self, prog) -> None:
-        """Bind this frame's directional-light records and shadow atlas to another program (the
-        block passes, which shade the dome lights in block mode), after execute()."""
+    def _bind_records(self, prog) -> None:
+        """The directional-light records (binding 0) and the shadow atlas with its uniforms, for
+        any program that includes include/dir_lights.glsl."""
         shadow = self.frame.passes["shadow"]
         if self.ubo:
             self.dir_buf.bind_to_uniform_block(0)
         else:
             self.dir_buf.bind_to_storage_buffer(0)
-        first, end = self.dome_range()
         W, H = shadow.atlas.size
-        prog.set(dome_first=first, dome_end=end, shadow_bias=self.frame.settings.shadow_bias,
-                 atlas_texel=(1.0 / W, 1.0 / H))
+        prog.set(shadow_bias=self.frame.settings.shadow_bias, atlas_texel=(1.0 / W, 1.0 / H))
         prog.textures(shadow_atlas=shadow.atlas)
+
+    def bind_sky(self, prog) -> None:
+        """Bind this frame's directional-light records and shadow atlas to another program (the
+        block passes, which shade the dome lights in block mode), after execute()."""
+        first, end = self.dome_range()
+        prog.set(dome_first=first, dome_end=end)
+        self._bind_records(prog)
 
     def execute(self):
         f = self.frame
@@ -130,12 +135,7 @@ class DirectPass(Pass):
             upload(self.dir_buf, packed.tobytes())
         spots = f.spots if s.direct else []
         upload(self.spot_buf, pack_spots(spots, slots if spots else None).tobytes())
-        if self.ubo:
-            self.dir_buf.bind_to_uniform_block(0)
-        else:
-            self.dir_buf.bind_to_storage_buffer(0)
         self.spot_buf.bind_to_storage_buffer(1)
-        W, H = shadow.atlas.size
         self.fbo.use()
         cull = f.passes.get("light_cull")
         if cull is not None and cull.active:
@@ -149,12 +149,10 @@ class DirectPass(Pass):
         n_pcf = pcf.index(False) if False in pcf else len(pcf)
         assert not any(pcf[n_pcf:]), "PCF lights must come first (the sun is light 0)"
         assert (n_pcf, n_dir) == self.dome_range()
-        if self.ubo:
-            prog.glo["DirLights"].binding = 0
         # in block mode the block passes add the dome lights (per block, per pixel on their list)
         n_lit = n_pcf if f.passes["block_gather"].shades_sky() else n_dir
-        prog.set(n_dir=n_lit if s.direct else 0, n_pcf=n_pcf if s.direct else 0, shadow_bias=s.shadow_bias, atlas_texel=(1.0 / W, 1.0 / H))
-        prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"],
-                      shadow_atlas=shadow.atlas)
+        prog.set(n_dir=n_lit if s.direct else 0, n_pcf=n_pcf if s.direct else 0)
+        prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"])
+        self._bind_records(prog)
         vao.render(vertices=3)
 
