@@ -67,6 +67,7 @@ SWEEP_KEYS = {
     "rsm-cache": ("rsm_cache", _on_off),
     "tile": ("tile", _int),
     "block-sky": ("block_sky", _on_off),
+    "gather-points": ("gather_points", _int),
     "dome-lights": ("dome_lights", _int),
     "light-culling": ("light_culling", _on_off),
     "ao": ("ao", _on_off),

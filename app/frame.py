@@ -118,6 +118,15 @@ class Frame:
             return float(self.settings.ao_radius)
         return float(self.scene.ao_radius if self.scene.ao_radius is not None else DEFAULT_AO_RADIUS)
 
+    @property
+    def gather_points(self) -> int:
+        """Points per invocation of the VPL and dome-light gathers (include/vpl_gather.glsl): the
+        setting, else 8 on llvmpipe (it loads each light record per lane, so one load serves 8
+        points: the gather is ~4x faster) and 1 on a GPU (which loads a uniform index once)."""
+        if self.settings.gather_points is not None:
+            return int(self.settings.gather_points)
+        return 8 if "llvmpipe" in self.ctx.info.get("GL_RENDERER", "") else 1
+
     def view_for(self, camera=None) -> View:
         cam = camera or self.camera
         w, h = self.size

@@ -10,6 +10,7 @@ TONE_MAPS = ("aces", "reinhard", "linear")
 SHADING_MODES = ("block", "pixel")
 TILE_SIZES = (4, 8, 16)
 MAX_VPLS = 4096
+MAX_GATHER_POINTS = 16
 DEFAULT_AO_RADIUS = 0.5  # metres, for scenes without an [ao] radius
 
 
@@ -35,6 +36,7 @@ class Settings:
     rsm_budget: int = 4  # most RSMs re-rendered per frame with the pool on
     vpl_eps: float = 0.05  # metres: minimum distance in the 1/r^4 transfer
     vpl_area_clamp: float = 1.0  # x each VPL's own radius (of the area it stands for) as its clamp; 0: eps only
+    gather_points: int | None = None  # points per gather invocation; None: 8 on llvmpipe, 1 on a GPU (Frame.gather_points)
     # block shading
     shading: str = "block"
     tile: int = 8
@@ -82,6 +84,8 @@ class Settings:
             bad("vpl_area_clamp", "must be >= 0")
         if not (self.vpl_eps > 0):
             bad("vpl_eps", "must be > 0")
+        if self.gather_points is not None and not (1 <= self.gather_points <= MAX_GATHER_POINTS):
+            bad("gather_points", f"{self.gather_points} is outside 1..{MAX_GATHER_POINTS}")
         if self.shading not in SHADING_MODES:
             bad("shading", f"{self.shading!r} is not one of {', '.join(SHADING_MODES)}")
         if self.tile not in TILE_SIZES:

@@ -1,18 +1,14 @@
 #version 430
 #include "include/vpl_transfer.glsl"
-// One invocation per tile with a block sample: the full VPL sum at its position and normal, and
-// (BLOCK_SKY) the sky's dome lights there, shadows included.
+#include "include/vpl_gather.glsl"
+// The block samples, GATHER_POINTS tiles of a row per invocation: the full VPL sum at each tile's
+// sample position and normal, and (BLOCK_SKY) the sky's dome lights there, shadows included.
 layout(local_size_x = 8, local_size_y = 8) in;
 uniform sampler2D tile_position;
 uniform sampler2D tile_normal;
 uniform int n_vpl;
 uniform float eps;
 uniform float area_clamp;
-#ifdef MAX_VPLS_UBO
-layout(std140, binding = 2) uniform VplBlock { Vpl vpls[MAX_VPLS_UBO]; };  // faster on llvmpipe
-#else
-layout(std430, binding = 2) readonly buffer Vpls { Vpl vpls[]; };
-#endif
 layout(binding = 0, rgba32f) writeonly uniform image2D block_irradiance;
 #ifdef BLOCK_SKY
 #include "include/lights.glsl"
@@ -22,22 +18,27 @@ uniform int dome_end;
 layout(binding = 1, rgba32f) writeonly uniform image2D block_sky;
 #endif
 void main() {
-    ivec2 t = ivec2(gl_GlobalInvocationID.xy);
-    if (any(greaterThanEqual(t, textureSize(tile_position, 0)))) return;
-    vec4 bn = texelFetch(tile_normal, t, 0);
-    if (bn.w < 0.0 || bn.w > 0.75) {
-        imageStore(block_irradiance, t, vec4(0.0));
-#ifdef BLOCK_SKY
-        imageStore(block_sky, t, vec4(0.0));
-#endif
-        return;
+    ivec2 tiles = textureSize(tile_position, 0);
+    ivec2 t0 = ivec2(int(gl_GlobalInvocationID.x) * GATHER_POINTS, int(gl_GlobalInvocationID.y));
+    if (t0.x >= tiles.x || t0.y >= tiles.y) return;
+    vec3 x[GATHER_POINTS], n[GATHER_POINTS], e[GATHER_POINTS];
+    float sampled[GATHER_POINTS];
+    for (int k = 0; k < GATHER_POINTS; ++k) {
+        ivec2 t = min(t0 + ivec2(k, 0), tiles - 1);
+        vec4 bn = texelFetch(tile_normal, t, 0);
+        // empty tiles and edge tiles without a sample get 0 (n = 0 receives nothing)
+        sampled[k] = (bn.w < 0.0 || bn.w > 0.75) ? 0.0 : 1.0;
+        x[k] = sampled[k] > 0.0 ? texelFetch(tile_position, t, 0).xyz : vec3(0.0);
+        n[k] = sampled[k] > 0.0 ? bn.xyz : vec3(0.0);
+        e[k] = vec3(0.0);
     }
-    vec3 x = texelFetch(tile_position, t, 0).xyz;
-    vec3 e = vec3(0.0);
-    for (int i = 0; i < n_vpl; ++i)
-        e += vpls[i].flux.rgb * vpl_transfer(x, bn.xyz, vpls[i].position.xyz, vpls[i].normal.xyz, vpl_eps(vpls[i], eps, area_clamp));
-    imageStore(block_irradiance, t, vec4(e, 1.0));
+    vpl_gather(x, n, e, n_vpl, eps, area_clamp);
+    for (int k = 0; k < GATHER_POINTS; ++k)
+        if (t0.x + k < tiles.x) imageStore(block_irradiance, t0 + ivec2(k, 0), vec4(e[k], sampled[k]));
 #ifdef BLOCK_SKY
-    imageStore(block_sky, t, vec4(dome_irradiance(x, bn.xyz, dome_first, dome_end), 1.0));
+    for (int k = 0; k < GATHER_POINTS; ++k) e[k] = vec3(0.0);
+    dome_gather(x, n, e, dome_first, dome_end);
+    for (int k = 0; k < GATHER_POINTS; ++k)
+        if (t0.x + k < tiles.x) imageStore(block_sky, t0 + ivec2(k, 0), vec4(e[k], sampled[k]));
 #endif
 }

@@ -187,3 +187,17 @@ def test_block_sky_every_pixel_written(render):
     for tile in (4, 16):
         f = render("cave", width=96, height=54, shading="block", tile=tile, vpls=64)
         assert np.isfinite(f.read("e_direct")).all() and np.isfinite(f.hdr()).all()
+
+
+def test_gather_points_per_invocation_do_not_change_block_mode(render):
+    """The block samples, the listed pixels and their dome lights are gathered `gather_points` per
+    invocation: 1, 3 and 8 give the same indirect and direct irradiance (list tails included)."""
+    kw = dict(width=103, height=59, vpls=64, shading="block", tile=8)
+    ref = render("building", gather_points=1, **kw)
+    e_ind, e_dir = ref.read("e_indirect"), ref.read("e_direct")
+    n, n_sky = ref.counters["edge_pixels"], ref.counters["sky_pixels"]
+    assert n % 8 and n % 3 and n_sky % 8 and n_sky % 3  # both lists end in a partial batch
+    for g in (3, 8):
+        f = render("building", gather_points=g, **kw)
+        assert np.allclose(f.read("e_indirect"), e_ind, rtol=1e-5, atol=1e-7), f"gather_points={g}"
+        assert np.allclose(f.read("e_direct"), e_dir, rtol=1e-5, atol=1e-7), f"gather_points={g}"

@@ -217,3 +217,15 @@ def test_same_seed_same_image(render):
     c = render("cornell", width=64, height=48, vpl_seed=5).hdr()
     assert a.tobytes() == b.tobytes()
     assert a.tobytes() != c.tobytes()
+
+
+def test_gather_points_per_invocation_do_not_change_the_sum(render):
+    """Pixel mode's gather shades `gather_points` pixels of a row per invocation (each VPL loaded
+    once for all of them): 1, 3 and 8 give the same irradiance, the row tails of an odd width
+    included, and background pixels stay 0."""
+    kw = dict(width=101, height=57, vpls=64, shading="pixel")
+    one = render("building", gather_points=1, **kw).read("e_indirect")
+    assert one[..., :3].max() > 0
+    for g in (3, 8):
+        got = render("building", gather_points=g, **kw).read("e_indirect")
+        assert np.allclose(got, one, rtol=1e-5, atol=1e-7), f"gather_points={g}"

@@ -97,7 +97,7 @@ class BlockShadingPass(Pass):
         sh = frame.shaders
         self.classify = {}
         self.pixel_lists = {}  # sky per block or not -> pixel list program
-        self.gathers = {}  # (uniform-block VPLs, sky per block) -> (block gather, pixel gather, dome-only pixel gather)
+        self.gathers = {}  # (VPL defines, sky per block) -> (block gather, pixel gather, dome-only pixel gather)
         self.list_buf = None
         self.targets = []
         self.tile_size = None
@@ -169,7 +169,8 @@ class BlockShadingPass(Pass):
         self.ctx.memory_barrier()
         # 2. block gather for every tile with a sample
         vpl = f.passes["vpl"]
-        key = (vpl.use_ubo, sky)
+        g = f.gather_points
+        key = (tuple(sorted(vpl.defines().items())), sky)
         if key not in self.gathers:
             d = {**vpl.defines(), **({"BLOCK_SKY": None, **direct.sky_defines()} if sky else {})}
             self.gathers[key] = (self.own(f.shaders.compute("block_gather.comp", d)),
@@ -183,7 +184,7 @@ class BlockShadingPass(Pass):
         if sky:
             direct.bind_sky(block_gather)
             bsky.bind_to_image(1, read=False, write=True)
-        block_gather.run(math.ceil(self.tiles[0] / 8), math.ceil(self.tiles[1] / 8))
+        block_gather.run(math.ceil(self.tiles[0] / (8 * g)), math.ceil(self.tiles[1] / 8))
         self.ctx.memory_barrier()
         # 3. every pixel the blocks can give, interpolated into e_indirect, and the compact list of
         # the rest (edges, uncovered, or steep between blocks); e_indirect starts as NaN, so a
@@ -217,7 +218,7 @@ class BlockShadingPass(Pass):
             if sky:
                 direct.bind_sky(pixel_gather)
                 f.tex["e_direct"].bind_to_image(1, read=True, write=True)
-            pixel_gather.run(math.ceil(self.n_pixels / 64))
+            pixel_gather.run(math.ceil(self.n_pixels / (64 * g)))
         # 5. the dome lights alone for the pixels of the second list (indirect light interpolated)
         self.n_sky_pixels = struct.unpack("I", self.sky_buf.read(4))[0] if sky else 0
         if self.n_sky_pixels:
@@ -227,7 +228,7 @@ class BlockShadingPass(Pass):
             pixel_sky.textures(gbuf_position=pos, gbuf_normal=nrm)
             direct.bind_sky(pixel_sky)
             f.tex["e_direct"].bind_to_image(1, read=True, write=True)
-            pixel_sky.run(math.ceil(self.n_sky_pixels / 64))
+            pixel_sky.run(math.ceil(self.n_sky_pixels / (64 * g)))
         self.ctx.memory_barrier()
         f.counters["edge_pixels"] = int(self.n_pixels)
         if sky:

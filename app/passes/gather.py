@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .base import Pass, target
@@ -15,47 +17,46 @@ class GatherPass(Pass):
 
     def __init__(self, frame):
         super().__init__(frame)
-        self.variants = {}  # uniform-block or storage-buffer VPLs -> (program, vao)
+        self.variants = {}  # VPL defines (buffer binding, points per invocation) -> program
         self.fbo = None
 
     def resize(self, width, height):
         self.free_sized()
-        _, self.fbo = self.output_target("e_indirect", (width, height), 4, "f4")
+        self.tex, self.fbo = self.output_target("e_indirect", (width, height), 4, "f4")
 
     def execute(self):
         f = self.frame
         s = f.settings
         if not s.indirect or s.shading != "pixel":
             return
-        self._gather(self.fbo)
+        self._gather(self.tex)
 
     def render_reference(self) -> np.ndarray:
         """The per-pixel indirect irradiance whatever the mode (for --buffers), (H, W, 3)."""
         from ..frame import read_texture
 
         tex = target(self.ctx, self.frame.size, 4, "f4")
-        fbo = self.ctx.framebuffer([tex])
-        self._gather(fbo)
+        self._gather(tex)
         img = read_texture(tex)[..., :3]
-        fbo.release()
         tex.release()
         return img
 
-    def _gather(self, fbo):
+    def _gather(self, tex):
         f = self.frame
         s = f.settings
         vpl = f.passes["vpl"]
-        key = vpl.use_ubo
+        d = vpl.defines()
+        key = tuple(sorted(d.items()))
         if key not in self.variants:
-            prog = self.own(f.shaders.program(vertex_shader="fullscreen.vert", fragment_shader="gather.frag",
-                                              defines=vpl.defines()))
-            self.variants[key] = (prog, self.own(self.ctx.vertex_array(prog.glo, [])))
-        prog, vao = self.variants[key]
+            self.variants[key] = self.own(f.shaders.compute("gather.comp", d))
+        prog = self.variants[key]
         vpl.bind(prog)
-        fbo.use()
         prog.set(n_vpl=len(vpl.vpls), eps=float(s.vpl_eps), area_clamp=float(s.vpl_area_clamp))
         prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"])
-        vao.render(vertices=3)
+        tex.bind_to_image(0, read=False, write=True)
+        w, h = f.size
+        prog.run(math.ceil(w / (8 * d["GATHER_POINTS"])), math.ceil(h / 8))
+        self.ctx.memory_barrier()
 
     def buffers(self) -> dict:
         from .. import images

@@ -88,8 +88,12 @@ class VplPass(Pass):
         return len(self.vpls) <= VPL_UBO_MAX
 
     def defines(self) -> dict:
-        """Shader defines of the VPL buffer's binding (uniform block or storage buffer)."""
-        return {"MAX_VPLS_UBO": VPL_UBO_MAX} if self.use_ubo else {}
+        """Shader defines of the VPL gathers (include/vpl_gather.glsl): the buffer's binding (uniform
+        block or storage buffer) and the points per invocation."""
+        d = {"GATHER_POINTS": self.frame.gather_points}
+        if self.use_ubo:
+            d["MAX_VPLS_UBO"] = VPL_UBO_MAX
+        return d
 
     def bind(self, program) -> None:
         """Bind the VPL buffer at binding 2 the way `program` (compiled with defines()) reads it."""

@@ -47,3 +47,17 @@ vec3 dome_irradiance(vec3 p, vec3 n, int first, int end) {
     }
     return e;
 }
+
+#ifdef GATHER_POINTS
+// The same for GATHER_POINTS points, each light's record loaded once for all of them (see
+// include/vpl_gather.glsl): e[k] += the dome lights' irradiance at p[k] (n[k] = 0: none).
+void dome_gather(vec3 p[GATHER_POINTS], vec3 n[GATHER_POINTS], inout vec3 e[GATHER_POINTS], int first, int end) {
+    for (int i = first; i < end; ++i) {
+        DirLight L = dir_lights[i];
+        for (int k = 0; k < GATHER_POINTS; ++k) {
+            float ndl = dot(n[k], L.direction.xyz);
+            if (ndl > 0.0) e[k] += L.irradiance.rgb * ndl * shadow_lookup(L, p[k], n[k], false);
+        }
+    }
+}
+#endif

@@ -14,5 +14,3 @@ struct Vpl {
     vec4 flux;       // rgb: weighted flux Phi / (N q) (W)
 };
 
-// The clamp distance used for VPL i: the global eps, or area_clamp x the VPL's own radius.
-float vpl_eps(Vpl v, float eps, float area_clamp) { return max(eps, area_clamp * v.position.w); }
