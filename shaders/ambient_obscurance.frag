@@ -12,7 +12,7 @@ uniform float radius;        // R, metres
 uniform float alpha;
 uniform float strength;
 uniform float proj_scale;    // pixels per metre at view depth 1
-out vec4 obscurance;
+out vec4 obscurance;         // r: A; gba: normal x view depth (0 off the geometry), for the blur
 
 float hash(ivec2 c) {
     uint h = uint(c.x) * 73856093u ^ uint(c.y) * 19349663u;
@@ -24,7 +24,7 @@ void main() {
     ivec2 c = ivec2(gl_FragCoord.xy);
     ivec2 size = textureSize(gbuf_position, 0);
     vec4 P = texelFetch(gbuf_position, c, 0);
-    if (P.w <= 0.0) { obscurance = vec4(1.0); return; }
+    if (P.w <= 0.0) { obscurance = vec4(1.0, 0.0, 0.0, 0.0); return; }
     vec3 n = normalize(texelFetch(gbuf_normal, c, 0).xyz);
     float r_px = radius * proj_scale / P.w;
     float rot = hash(c) * 2.0 * PI;
@@ -47,5 +47,6 @@ void main() {
         o += max(dot(d, n), 0.0) / (1.0 + fall);
     }
     o /= float(samples);
-    obscurance = vec4(clamp(1.0 - strength * o, 0.0, 1.0));
+    // gba: the normal x the view depth, the blur's edge-stopping data in the same texel
+    obscurance = vec4(clamp(1.0 - strength * o, 0.0, 1.0), n * P.w);
 }

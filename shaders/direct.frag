@@ -1,13 +1,13 @@
 #version 430
 #include "include/common.glsl"
 #include "include/lights.glsl"
-// Direct irradiance E_direct (W/m^2) at each G-buffer pixel from the dome's directional lights
-// (shadow-mapped, PCF) and the spot lights.
+// Direct irradiance E_direct (W/m^2) at each G-buffer pixel from the sun (shadow-mapped, 3x3 PCF)
+// and the spot lights. The sky's dome lights are added after it: by dome.comp, or in block mode
+// by the block passes.
 in vec2 uv;
 uniform sampler2D gbuf_position;
 uniform sampler2D gbuf_normal;
-uniform int n_dir;             // dir_lights[n_pcf, n_dir) are the dome lights (none here when block mode shades them)
-uniform int n_pcf;             // dir_lights[0, n_pcf) take 3x3 PCF (the sun), the rest one tap
+uniform int n_pcf;             // dir_lights[0, n_pcf) take 3x3 PCF (the sun)
 uniform int n_spot;
 #include "include/dir_lights.glsl"
 layout(std430, binding = 1) readonly buffer SpotLights { SpotLight spot_lights[]; };
@@ -50,15 +50,12 @@ void main() {
     vec3 p = P.xyz;
     vec3 n = normalize(texture(gbuf_normal, uv).xyz);
     vec3 e = vec3(0.0);
-    // Two loops, not a per-light branch: llvmpipe runs both sides of a branch under a lane mask,
-    // which made every dome light pay for the sun's nine taps.
     for (int i = 0; i < n_pcf; ++i) {
         DirLight L = dir_lights[i];
         float ndl = dot(n, L.direction.xyz);
         if (ndl <= 0.0) continue;
         e += L.irradiance.rgb * ndl * shadow_lookup(L, p, n, true);
     }
-    e += dome_irradiance(p, n, n_pcf, n_dir);
 #ifdef LIGHT_CULLING
     // the tile's spots in index order (lowest bit first), as the plain loop would add them
     ivec2 t = ivec2(gl_FragCoord.xy) / 16;

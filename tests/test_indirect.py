@@ -220,12 +220,16 @@ def test_same_seed_same_image(render):
 
 
 def test_gather_points_per_invocation_do_not_change_the_sum(render):
-    """Pixel mode's gather shades `gather_points` pixels of a row per invocation (each VPL loaded
-    once for all of them): 1, 3 and 8 give the same irradiance, the row tails of an odd width
-    included, and background pixels stay 0."""
+    """Pixel mode's VPL gather and the dome lights (dome.comp) shade `gather_points` pixels of a
+    row per invocation (each light record loaded once for all of them): 1, 3 and 8 give the same
+    irradiance, the row tails of an odd width included, and background pixels stay 0."""
     kw = dict(width=101, height=57, vpls=64, shading="pixel")
-    one = render("building", gather_points=1, **kw).read("e_indirect")
-    assert one[..., :3].max() > 0
+    ref = render("building", gather_points=1, **kw)
+    e_ind, e_dir = ref.read("e_indirect"), ref.read("e_direct")
+    assert e_ind[..., :3].max() > 0 and e_dir[..., :3].max() > 0
+    first, end = ref.passes["direct"].dome_range()
+    assert end - first > 1  # the sky's dome lights are there to batch
     for g in (3, 8):
-        got = render("building", gather_points=g, **kw).read("e_indirect")
-        assert np.allclose(got, one, rtol=1e-5, atol=1e-7), f"gather_points={g}"
+        f = render("building", gather_points=g, **kw)
+        assert np.allclose(f.read("e_indirect"), e_ind, rtol=1e-5, atol=1e-7), f"gather_points={g}"
+        assert np.allclose(f.read("e_direct"), e_dir, rtol=1e-5, atol=1e-7), f"gather_points={g}"

@@ -97,7 +97,7 @@ class BlockShadingPass(Pass):
         sh = frame.shaders
         self.classify = {}
         self.pixel_lists = {}  # sky per block or not -> pixel list program
-        self.gathers = {}  # (VPL defines, sky per block) -> (block gather, pixel gather, dome-only pixel gather)
+        self.gathers = {}  # (VPL defines, sky per block) -> (block gather, pixel gather, listed pixels' dome lights)
         self.list_buf = None
         self.targets = []
         self.tile_size = None
@@ -172,10 +172,13 @@ class BlockShadingPass(Pass):
         g = f.gather_points
         key = (tuple(sorted(vpl.defines().items())), sky)
         if key not in self.gathers:
-            d = {**vpl.defines(), **({"BLOCK_SKY": None, **direct.sky_defines()} if sky else {})}
-            self.gathers[key] = (self.own(f.shaders.compute("block_gather.comp", d)),
-                                 self.own(f.shaders.compute("pixel_gather.comp", d)),
-                                 self.own(f.shaders.compute("pixel_gather.comp", {**d, "SKY_ONLY": None})) if sky else None)
+            d = vpl.defines()
+            sky_d = {"BLOCK_SKY": None, **direct.sky_defines()}
+            self.gathers[key] = (
+                self.own(f.shaders.compute("block_gather.comp", {**d, **sky_d} if sky else d)),
+                self.own(f.shaders.compute("pixel_gather.comp", d)),
+                self.own(f.shaders.compute("dome.comp", {"GATHER_POINTS": g, "PIXEL_LIST": None,
+                                                         **direct.sky_defines()})) if sky else None)
         block_gather, pixel_gather, pixel_sky = self.gathers[key]
         vpl.bind(block_gather)
         block_gather.set(n_vpl=len(vpl.vpls), eps=float(s.vpl_eps), area_clamp=float(s.vpl_area_clamp))
@@ -215,20 +218,21 @@ class BlockShadingPass(Pass):
             pixel_gather.set(n_vpl=len(vpl.vpls), eps=float(s.vpl_eps), area_clamp=float(s.vpl_area_clamp), n_pixels=int(self.n_pixels))
             pixel_gather.textures(gbuf_position=pos, gbuf_normal=nrm)
             e_ind.bind_to_image(0, read=False, write=True)
-            if sky:
-                direct.bind_sky(pixel_gather)
-                f.tex["e_direct"].bind_to_image(1, read=True, write=True)
             pixel_gather.run(math.ceil(self.n_pixels / (64 * g)))
-        # 5. the dome lights alone for the pixels of the second list (indirect light interpolated)
+        # 5. the dome lights per pixel for both lists: the first one's and the second one's pixels
+        # (indirect light interpolated, the sky faster than a block); a separate dispatch from step
+        # 4's, whose VPL loop it would slow down (~2x, in one shader on llvmpipe)
         self.n_sky_pixels = struct.unpack("I", self.sky_buf.read(4))[0] if sky else 0
-        if self.n_sky_pixels:
-            self.ctx.memory_barrier()
-            self.sky_buf.bind_to_storage_buffer(3)
-            pixel_sky.set(n_pixels=int(self.n_sky_pixels))
-            pixel_sky.textures(gbuf_position=pos, gbuf_normal=nrm)
+        if sky:
             direct.bind_sky(pixel_sky)
-            f.tex["e_direct"].bind_to_image(1, read=True, write=True)
-            pixel_sky.run(math.ceil(self.n_sky_pixels / (64 * g)))
+            pixel_sky.textures(gbuf_position=pos, gbuf_normal=nrm)
+            f.tex["e_direct"].bind_to_image(0, read=True, write=True)
+            for buf, n in ((self.list_buf, self.n_pixels), (self.sky_buf, self.n_sky_pixels)):
+                if n:
+                    buf.bind_to_storage_buffer(3)
+                    pixel_sky.set(n_pixels=int(n))
+                    pixel_sky.run(math.ceil(n / (64 * g)))
+                    self.ctx.memory_barrier()
         self.ctx.memory_barrier()
         f.counters["edge_pixels"] = int(self.n_pixels)
         if sky:

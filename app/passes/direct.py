@@ -1,10 +1,12 @@
-"""Deferred direct lighting: E_direct from the dome's directional lights (PCF shadows) and spots.
-
-With `light_culling` on (and the light_cull pass active) each pixel visits only the spots of its
-16x16 tile's list; otherwise it loops over every spot (the baseline).
+"""Deferred direct lighting: E_direct from the sun (PCF shadows) and spots (direct.frag), then the
+sky's dome lights (dome.comp, one shadow tap each; in block mode with block_sky the block passes
+shade them instead). With `light_culling` on (and the light_cull pass active) each pixel visits
+only the spots of its 16x16 tile's list; otherwise it loops over every spot (the baseline).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -65,6 +67,7 @@ class DirectPass(Pass):
                                                           vertex_shader="fullscreen.vert", fragment_shader="direct.frag"))
         self.vao_culled = self.own(self.ctx.vertex_array(self.prog_culled.glo, []))
         self.fbo = None
+        self.dome_progs = {}  # points per invocation -> dome.comp program
         # the uniform block is bound whole: its buffer has the block's full size
         size = MAX_DIR_LIGHTS * DIR_LIGHT_FLOATS * 4 if self.ubo else DIR_LIGHT_FLOATS * 4
         self.dir_buf = self.own(self.ctx.buffer(reserve=size))
@@ -149,10 +152,26 @@ class DirectPass(Pass):
         n_pcf = pcf.index(False) if False in pcf else len(pcf)
         assert not any(pcf[n_pcf:]), "PCF lights must come first (the sun is light 0)"
         assert (n_pcf, n_dir) == self.dome_range()
-        # in block mode the block passes add the dome lights (per block, per pixel on their list)
-        n_lit = n_pcf if f.passes["block_gather"].shades_sky() else n_dir
-        prog.set(n_dir=n_lit if s.direct else 0, n_pcf=n_pcf if s.direct else 0)
+        prog.set(n_pcf=n_pcf if s.direct else 0)
         prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"])
         self._bind_records(prog)
         vao.render(vertices=3)
+        # the dome lights: here for every pixel, or in block mode by the block passes (per block,
+        # per pixel on their lists)
+        if s.direct and n_dir > n_pcf and not f.passes["block_gather"].shades_sky():
+            self._dome()
+
+    def _dome(self) -> None:
+        """Add the dome lights' irradiance to every pixel of e_direct (dome.comp)."""
+        f = self.frame
+        g = f.gather_points
+        if g not in self.dome_progs:
+            self.dome_progs[g] = self.own(f.shaders.compute("dome.comp", {"GATHER_POINTS": g, **self.sky_defines()}))
+        prog = self.dome_progs[g]
+        self.bind_sky(prog)
+        prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"])
+        f.tex["e_direct"].bind_to_image(0, read=True, write=True)
+        w, h = f.size
+        prog.run(math.ceil(w / (8 * g)), math.ceil(h / 8))
+        self.ctx.memory_barrier()
 

@@ -11,13 +11,12 @@ from .base import Pass
 
 BLUR_RADIUS = 4
 BLUR_DEPTH_SIGMA = 0.02
-BLUR_NORMAL_POWER = 32.0
 
 
 class ObscurancePass(Pass):
     name = "obscurance"
     inputs = {"gbuf_position": "world position + view depth", "gbuf_normal": "world normal"}
-    outputs = {"obscurance_raw": "A from formula 3, before the blur",
+    outputs = {"obscurance_raw": "A from formula 3, before the blur (gba: normal x view depth, for the blur)",
                "obscurance_final": "A after the bilateral blur (what the composite uses)"}
 
     def __init__(self, frame):
@@ -32,8 +31,9 @@ class ObscurancePass(Pass):
     def resize(self, width, height):
         self.free_sized()
         size = (width, height)
-        self.raw, fb_raw = self.output_target("obscurance_raw", size, 1, "f4")
-        self.tmp, fb_tmp = self.output_target("obscurance_blur_h", size, 1, "f4")
+        # r: A; gba: normal x view depth, which the blur reads in the same fetch
+        self.raw, fb_raw = self.output_target("obscurance_raw", size, 4, "f4")
+        self.tmp, fb_tmp = self.output_target("obscurance_blur_h", size, 4, "f4")
         self.final, fb_final = self.output_target("obscurance_final", size, 1, "f4")
         self.fbos = [fb_raw, fb_tmp, fb_final]
 
@@ -60,9 +60,8 @@ class ObscurancePass(Pass):
             return
         for src, dst, d in ((self.raw, 1, (1, 0)), (self.tmp, 2, (0, 1))):
             self.fbos[dst].use()
-            self.blur.set(direction=d, kernel_radius=BLUR_RADIUS, depth_sigma=BLUR_DEPTH_SIGMA,
-                          normal_power=BLUR_NORMAL_POWER)
-            self.blur.textures(source=src, gbuf_position=pos, gbuf_normal=nrm)
+            self.blur.set(direction=d, kernel_radius=BLUR_RADIUS, depth_sigma=BLUR_DEPTH_SIGMA)
+            self.blur.textures(source=src)
             self.vao_blur.render(vertices=3)
 
     def buffers(self) -> dict:

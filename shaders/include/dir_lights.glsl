@@ -36,21 +36,12 @@ float shadow_lookup(DirLight L, vec3 p, vec3 n, bool pcf) {
     return sum / 9.0;
 }
 
-// Irradiance (W/m^2) at p with normal n from the one-tap (dome) lights dir_lights[first, end).
-vec3 dome_irradiance(vec3 p, vec3 n, int first, int end) {
-    vec3 e = vec3(0.0);
-    for (int i = first; i < end; ++i) {
-        DirLight L = dir_lights[i];
-        float ndl = dot(n, L.direction.xyz);
-        if (ndl <= 0.0) continue;
-        e += L.irradiance.rgb * ndl * shadow_lookup(L, p, n, false);
-    }
-    return e;
-}
-
-#ifdef GATHER_POINTS
-// The same for GATHER_POINTS points, each light's record loaded once for all of them (see
-// include/vpl_gather.glsl): e[k] += the dome lights' irradiance at p[k] (n[k] = 0: none).
+#ifndef GATHER_POINTS
+#define GATHER_POINTS 1
+#endif
+// e[k] += the irradiance (W/m^2) of the one-tap (dome) lights dir_lights[first, end) at p[k] with
+// normal n[k] (n[k] = 0: none), for GATHER_POINTS points at once: each light's record is loaded
+// once for all of them (see include/vpl_gather.glsl).
 void dome_gather(vec3 p[GATHER_POINTS], vec3 n[GATHER_POINTS], inout vec3 e[GATHER_POINTS], int first, int end) {
     for (int i = first; i < end; ++i) {
         DirLight L = dir_lights[i];
@@ -60,4 +51,3 @@ void dome_gather(vec3 p[GATHER_POINTS], vec3 n[GATHER_POINTS], inout vec3 e[GATH
         }
     }
 }
-#endif
