@@ -100,8 +100,9 @@ def test_every_pixel_written(render, tile):
     assert np.isfinite(f.hdr()).all()
 
 
-def test_edge_pixels_equal_per_pixel_mode(render):
-    kw = dict(width=128, height=72, vpls=64)
+@pytest.mark.parametrize("vpls", [64, 1100])  # 1100: past the uniform block, from a storage buffer
+def test_edge_pixels_equal_per_pixel_mode(render, vpls):
+    kw = dict(width=128, height=72, vpls=vpls)
     p = render("building", shading="pixel", **kw)
     b = render("building", shading="block", tile=8, **kw)
     edge = b.read("edge_weight")[..., 0] > 0
