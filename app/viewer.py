@@ -267,6 +267,7 @@ def _widget_table() -> dict:
         "rsm_budget": ("Indirect light (RSM + VPLs)", "int", (1, 64)),
         "vpl_seed": ("Indirect light (RSM + VPLs)", "int", (0, 999)),
         "vpl_eps": ("Indirect light (RSM + VPLs)", "float_log", (0.001, 1.0)),
+        "gather_points": ("Indirect light (RSM + VPLs)", "gather", (1, getattr(S, "MAX_GATHER_POINTS", 16))),
         "shading": ("Block shading", "choice", tuple(getattr(S, "SHADING_MODES", ("block", "pixel")))),
         "tile": ("Block shading", "choice", tiles),
         "block_sky": ("Block shading", "bool", "dome lights per block too"),
@@ -884,6 +885,9 @@ class Viewer:
             sky = self.scene.sky
             shown = value if value is not None else (sky.dome_lights if sky is not None else 0)
             changed, new = imgui.slider_int("dome lights K", int(shown), arg[0], arg[1])
+        elif kind == "gather":  # None: the driver's choice, shown as the number in use
+            shown = value if value is not None else self.frame.gather_points
+            changed, new = imgui.slider_int("points per gather invocation", int(shown), arg[0], arg[1])
         elif kind in ("int", "int_log"):
             flags = imgui.SliderFlags_.logarithmic if kind == "int_log" else 0
             changed, new = imgui.slider_int(label, int(value), arg[0], arg[1], "%d", flags)
