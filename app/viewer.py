@@ -758,7 +758,7 @@ class Viewer:
             n = max(fw * fh, 1)
             line = f"per pixel: {counters['edge_pixels']} ({100.0 * counters['edge_pixels'] / n:.1f}%)"
             if "sky_pixels" in counters:
-                line += f", dome only: {counters['sky_pixels']} ({100.0 * counters['sky_pixels'] / n:.1f}%)"
+                line += f", dome: {counters['sky_pixels']} ({100.0 * counters['sky_pixels'] / n:.1f}%)"
             imgui.text(line)
         imgui.push_text_wrap_pos(0.0)
         imgui.text_disabled(self.renderer)

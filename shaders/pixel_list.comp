@@ -7,9 +7,16 @@
 // interpolate differ a lot (refine). Every other pixel gets the interpolation of its compatible
 // blocks' irradiance written here; the listed ones are written by pixel_gather.comp. Nothing else
 // writes e_indirect in block mode, so a pixel both skip stays as the caller cleared it (NaN).
+// With BLOCK_SKY the dome lights are interpolated from the blocks into e_direct too, except at
+// the listed pixels and where the blocks' dome light differs too much; those pixels go on a
+// second list (dome.comp shades them).
 // The mode image says per pixel: 1 per-pixel, 0 interpolated, 0.5 interpolated but the sky per
 // pixel (BLOCK_SKY), -1 no geometry.
+// One invocation per `segment` pixels of a row that interpolate the same 4 blocks (segment
+// divides the tile size; segments start at tile/2 + k segment), so the blocks' samples and
+// irradiance are fetched once for all of them: texel fetches are per lane on llvmpipe.
 layout(local_size_x = 8, local_size_y = 8) in;
+uniform int segment;
 uniform sampler2D gbuf_position;
 uniform sampler2D gbuf_normal;
 uniform sampler2D edge_weight;
@@ -24,7 +31,7 @@ layout(binding = 0, r32f) writeonly uniform image2D pixel_mode;
 layout(binding = 1, rgba32f) writeonly uniform image2D e_indirect;
 #ifdef BLOCK_SKY
 // the blocks' dome-light irradiance, interpolated like the VPLs' and added to e_direct; pixels
-// where only it changes too fast between blocks go to a second list (sky per pixel only)
+// where it changes too fast between blocks, or no block covers, go to a second list
 uniform sampler2D block_sky;
 layout(binding = 2, rgba32f) uniform image2D e_direct;
 layout(std430, binding = 4) buffer SkyList { uint sky_count; uint sky_pixels[]; };
@@ -37,27 +44,40 @@ bool steep(float lo, float hi) { return refine > 0.0 && hi > lo * (1.0 + refine)
 
 uint pack_pixel(ivec2 c) { return uint(c.x) | (uint(c.y) << 16); }
 
-void main() {
-    ivec2 size = textureSize(gbuf_position, 0);
-    ivec2 c = ivec2(gl_GlobalInvocationID.xy);
-    if (any(greaterThanEqual(c, size))) return;
+// The blocks one segment interpolates: their samples and values.
+struct Blocks {
+    ivec2 b0;
+    ivec2 tiles;
+    vec4 bp[4];
+    vec4 bn[4];
+    vec3 irradiance[4];
+#ifdef BLOCK_SKY
+    vec3 sky[4];
+#endif
+};
+
+void shade_pixel(ivec2 c, Blocks B) {
     vec4 p = texelFetch(gbuf_position, c, 0);
     if (p.w <= 0.0) {
         imageStore(pixel_mode, c, vec4(-1.0));
         imageStore(e_indirect, c, vec4(0.0));
         return;
     }
-    bool per_pixel = texelFetch(edge_weight, c, 0).r > 0.0;
-    float mode = 0.0;
-    if (!per_pixel) {
-        ivec2 b0; vec4 w;
+    bool edge = texelFetch(edge_weight, c, 0).r > 0.0;
+    bool per_pixel = edge;     // the indirect light (and the dome lights) per pixel: the first list
+#ifdef BLOCK_SKY
+    bool sky_per_pixel = true; // the dome lights per pixel: the second list
+#endif
+    // Edge pixels take the dome lights per pixel too: creases are where the sky's visibility
+    // changes within a pixel or two (contact shadows), which blocks beside them cannot see.
+    if (!edge) {
+        vec4 w;
         vec3 n = texelFetch(gbuf_normal, c, 0).xyz;
-        float sum = block_weights(c, p, n, tile_position, tile_normal, b0, w);
-        per_pixel = sum < min_block_weight;
-        if (!per_pixel) {
+        float sum = block_weights(c, p, n, B.b0, B.tiles, B.bp, B.bn, w);
+        bool covered = sum >= min_block_weight;
+        per_pixel = per_pixel || !covered;
+        if (covered) {
             // the blocks' irradiance, and whether they differ too much (steep)
-            ivec2 tiles = textureSize(block_irradiance, 0);
-            const ivec2 offs[4] = ivec2[4](ivec2(0, 0), ivec2(1, 0), ivec2(0, 1), ivec2(1, 1));
             vec3 e = vec3(0.0);
             float lo = 1e30, hi = 0.0;
 #ifdef BLOCK_SKY
@@ -66,16 +86,13 @@ void main() {
 #endif
             for (int k = 0; k < 4; ++k) {
                 if (w[k] == 0.0) continue;
-                ivec2 bk = min(b0 + offs[k], tiles - 1);
-                vec3 b = texelFetch(block_irradiance, bk, 0).rgb;
-                e += w[k] * b;
-                float l = luminance(b);
+                e += w[k] * B.irradiance[k];
+                float l = luminance(B.irradiance[k]);
                 lo = min(lo, l);
                 hi = max(hi, l);
 #ifdef BLOCK_SKY
-                vec3 bs = texelFetch(block_sky, bk, 0).rgb;
-                es += w[k] * bs;
-                float ls = luminance(bs);
+                es += w[k] * B.sky[k];
+                float ls = luminance(B.sky[k]);
                 lo_s = min(lo_s, ls);
                 hi_s = max(hi_s, ls);
 #endif
@@ -83,19 +100,39 @@ void main() {
             per_pixel = steep(lo, hi);
             if (!per_pixel) imageStore(e_indirect, c, vec4(e / sum, 1.0));
 #ifdef BLOCK_SKY
-            if (!per_pixel) {
-                if (steep(lo_s, hi_s)) {
-                    sky_pixels[atomicAdd(sky_count, 1u)] = pack_pixel(c);
-                    mode = 0.5;
-                } else {
-                    imageStore(e_direct, c, imageLoad(e_direct, c) + vec4(es / sum, 0.0));
-                }
-            }
+            sky_per_pixel = per_pixel || steep(lo_s, hi_s);
+            if (!sky_per_pixel) imageStore(e_direct, c, imageLoad(e_direct, c) + vec4(es / sum, 0.0));
 #endif
         }
     }
-    imageStore(pixel_mode, c, vec4(per_pixel ? 1.0 : mode));
-    if (per_pixel) {
-        pixels[atomicAdd(count, 1u)] = pack_pixel(c);
+#ifdef BLOCK_SKY
+    float mode = per_pixel ? 1.0 : (sky_per_pixel ? 0.5 : 0.0);
+    if (sky_per_pixel) sky_pixels[atomicAdd(sky_count, 1u)] = pack_pixel(c);
+#else
+    float mode = per_pixel ? 1.0 : 0.0;
+#endif
+    imageStore(pixel_mode, c, vec4(mode));
+    if (per_pixel) pixels[atomicAdd(count, 1u)] = pack_pixel(c);
+}
+
+void main() {
+    ivec2 size = textureSize(gbuf_position, 0);
+    int y = int(gl_GlobalInvocationID.y);
+    int x0 = int(gl_GlobalInvocationID.x) * segment - (tile / 2) % segment;
+    if (y >= size.y || max(x0, 0) >= size.x) return;
+    Blocks B;
+    B.tiles = textureSize(tile_position, 0);
+    B.b0 = block_origin(ivec2(max(x0, 0), y), B.tiles);
+    fetch_blocks(B.b0, B.tiles, tile_position, tile_normal, B.bp, B.bn);
+    for (int k = 0; k < 4; ++k) {
+        ivec2 b = min(B.b0 + BLOCK_OFFSETS[k], B.tiles - 1);
+        B.irradiance[k] = texelFetch(block_irradiance, b, 0).rgb;
+#ifdef BLOCK_SKY
+        B.sky[k] = texelFetch(block_sky, b, 0).rgb;
+#endif
+    }
+    for (int k = 0; k < segment; ++k) {
+        int x = x0 + k;
+        if (x >= 0 && x < size.x) shade_pixel(ivec2(x, y), B);
     }
 }

@@ -162,8 +162,8 @@ albedo = [0.9, 0.2, 0.1]
 def test_block_sky_agrees_with_per_pixel_sky(render):
     """Block mode shades the sky's dome lights per block too (the sun and spots stay per pixel in
     the direct pass): on `building` at 256x144 the direct irradiance is within 2% relative RMSE
-    of the per-pixel dome lights (measured 0.35%), the listed pixels (edges) are identical, pixels
-    where only the sky changes fast between blocks take the sky per pixel (second list), and
+    of the per-pixel dome lights (measured 0.35%), the pixels of the sky's list (the listed pixels,
+    and where only the sky changes fast between blocks) are identical, and
     `block_sky` off leaves the direct pass exactly as in pixel mode. (Counting the dome twice, or
     not at all, would put the RMSE far over 2%.)"""
     kw = dict(width=256, height=144, vpls=64, ao=False, edge_aa=False)
@@ -178,7 +178,7 @@ def test_block_sky_agrees_with_per_pixel_sky(render):
     assert 0 < rmse < 0.02, rmse
     mode = b.read("pixel_mode")[..., 0]
     listed = mode > 0.25  # 1: everything per pixel, 0.5: the sky per pixel
-    assert (mode == 0.5).sum() == b.counters["sky_pixels"] > 0
+    assert listed.sum() == b.counters["sky_pixels"] and (mode == 0.5).sum() > 0
     assert np.all(np.abs(img[listed] - ref[listed]) <= 1e-4 * np.maximum(np.abs(ref[listed]), 1e-3))
     assert np.array_equal(off.read("e_direct"), p.read("e_direct"))
 

@@ -20,6 +20,7 @@ import numpy as np
 from .base import Pass, target
 
 MIN_BLOCK_WEIGHT = 0.3  # tent weight a pixel needs from compatible block samples to be interpolated
+PIXEL_LIST_SEGMENT = 8  # most pixels of a row per pixel_list.comp invocation (they share their 4 blocks)
 
 
 def edge_weights(pos: np.ndarray, nrm: np.ndarray, depth_threshold: float, normal_threshold: float,
@@ -209,7 +210,10 @@ class BlockShadingPass(Pass):
         if sky:  # the interpolated dome light is added to the direct pass's sun + spots
             plist.textures(block_sky=bsky)
             f.tex["e_direct"].bind_to_image(2, read=True, write=True)
-        plist.run(math.ceil(w / 8), math.ceil(h / 8))
+        seg = min(t, PIXEL_LIST_SEGMENT)
+        plist.set(segment=seg)
+        # segments start at t/2 + k seg (those before the first are partly left of the image)
+        plist.run(math.ceil((w + seg) / (8 * seg)), math.ceil(h / 8))
         self.ctx.memory_barrier()
         # 4. per-pixel gather of the listed pixels, into e_indirect
         self.n_pixels = struct.unpack("I", self.list_buf.read(4))[0]
@@ -219,20 +223,17 @@ class BlockShadingPass(Pass):
             pixel_gather.textures(gbuf_position=pos, gbuf_normal=nrm)
             e_ind.bind_to_image(0, read=False, write=True)
             pixel_gather.run(math.ceil(self.n_pixels / (64 * g)))
-        # 5. the dome lights per pixel for both lists: the first one's and the second one's pixels
-        # (indirect light interpolated, the sky faster than a block); a separate dispatch from step
+        # 5. the dome lights per pixel for the second list's pixels (those of the first list, and
+        # those where only the sky changes faster than a block): a separate dispatch from step
         # 4's, whose VPL loop it would slow down (~2x, in one shader on llvmpipe)
         self.n_sky_pixels = struct.unpack("I", self.sky_buf.read(4))[0] if sky else 0
-        if sky:
+        if self.n_sky_pixels:
             direct.bind_sky(pixel_sky)
             pixel_sky.textures(gbuf_position=pos, gbuf_normal=nrm)
             f.tex["e_direct"].bind_to_image(0, read=True, write=True)
-            for buf, n in ((self.list_buf, self.n_pixels), (self.sky_buf, self.n_sky_pixels)):
-                if n:
-                    buf.bind_to_storage_buffer(3)
-                    pixel_sky.set(n_pixels=int(n))
-                    pixel_sky.run(math.ceil(n / (64 * g)))
-                    self.ctx.memory_barrier()
+            self.sky_buf.bind_to_storage_buffer(3)
+            pixel_sky.set(n_pixels=int(self.n_sky_pixels))
+            pixel_sky.run(math.ceil(self.n_sky_pixels / (64 * g)))
         self.ctx.memory_barrier()
         f.counters["edge_pixels"] = int(self.n_pixels)
         if sky:

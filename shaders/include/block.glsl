@@ -22,25 +22,38 @@ vec2 sample_position(ivec2 b, vec4 bp) {
     return vec2(b * tile) + vec2(k - 32.0 * ly, ly) + 0.5;
 }
 
-// Returns the sum of the kept weights w of the blocks b0 + (0|1, 0|1). When all four samples are
-// usable block averages the weights are bilinear (extrapolated linearly within half a tile of the
-// image border); otherwise tent weights over the samples' real positions, compatible ones only.
-float block_weights(ivec2 c, vec4 p, vec3 n, sampler2D tile_position, sampler2D tile_normal,
-                    out ivec2 b0, out vec4 w) {
-    ivec2 tiles = textureSize(tile_position, 0);
+// The lower-left block of the 4 a pixel interpolates: the same for every pixel of a row from
+// T/2 + k T to T/2 + (k + 1) T - 1 (and for the border pixels beside them).
+ivec2 block_origin(ivec2 c, ivec2 tiles) {
     vec2 f = (vec2(c) + 0.5) / float(tile) - 0.5;
-    b0 = clamp(ivec2(floor(f)), ivec2(0), max(tiles - 2, ivec2(0)));
-    const ivec2 offs[4] = ivec2[4](ivec2(0, 0), ivec2(1, 0), ivec2(0, 1), ivec2(1, 1));
+    return clamp(ivec2(floor(f)), ivec2(0), max(tiles - 2, ivec2(0)));
+}
+
+const ivec2 BLOCK_OFFSETS[4] = ivec2[4](ivec2(0, 0), ivec2(1, 0), ivec2(0, 1), ivec2(1, 1));
+
+// The samples of the blocks b0 + (0|1, 0|1).
+void fetch_blocks(ivec2 b0, ivec2 tiles, sampler2D tile_position, sampler2D tile_normal,
+                  out vec4 bp[4], out vec4 bn[4]) {
+    for (int k = 0; k < 4; ++k) {
+        ivec2 b = min(b0 + BLOCK_OFFSETS[k], tiles - 1);
+        bp[k] = texelFetch(tile_position, b, 0);
+        bn[k] = texelFetch(tile_normal, b, 0);
+    }
+}
+
+// Returns the sum of the kept weights w of the blocks b0 + (0|1, 0|1) (their samples bp, bn from
+// fetch_blocks). When all four samples are usable block averages the weights are bilinear
+// (extrapolated linearly within half a tile of the image border); otherwise tent weights over
+// the samples' real positions, compatible ones only.
+float block_weights(ivec2 c, vec4 p, vec3 n, ivec2 b0, ivec2 tiles, vec4 bp[4], vec4 bn[4], out vec4 w) {
+    vec2 f = (vec2(c) + 0.5) / float(tile) - 0.5;
     bool ok[4];
     vec2 s[4];
     bool regular = true;
     for (int k = 0; k < 4; ++k) {
-        ivec2 b = min(b0 + offs[k], tiles - 1);
-        vec4 bp = texelFetch(tile_position, b, 0);
-        vec4 bn = texelFetch(tile_normal, b, 0);
-        ok[k] = block_compatible(p, n, bp, bn);
-        s[k] = sample_position(b, bp);
-        regular = regular && ok[k] && bn.w == 0.0;
+        ok[k] = block_compatible(p, n, bp[k], bn[k]);
+        s[k] = sample_position(min(b0 + BLOCK_OFFSETS[k], tiles - 1), bp[k]);
+        regular = regular && ok[k] && bn[k].w == 0.0;
     }
     float sum = 0.0;
     if (regular) {
