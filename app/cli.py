@@ -40,6 +40,8 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rsm-cache", choices=("on", "off"), default="on")
     p.add_argument("--rsm-budget", type=_positive_int, default=d.rsm_budget)
     p.add_argument("--vpl-eps", type=float, default=d.vpl_eps, help="minimum VPL distance (m)")
+    p.add_argument("--gather-points", type=_positive_int, default=None, metavar="N",
+                   help="points per gather invocation, 1..16 (default: 8 on llvmpipe, 1 on a GPU)")
     p.add_argument("--shading", choices=("block", "pixel"), default=d.shading)
     p.add_argument("--tile", type=_positive_int, default=d.tile)
     p.add_argument("--block-sky", choices=("on", "off"), default="on",
@@ -55,7 +57,7 @@ def settings_from_args(a) -> Settings:
     s = Settings(
         width=a.width, height=a.height, dome_lights=a.dome_lights, shadow_size=a.shadow_size,
         direct=not a.no_direct, spot_shadows=a.spot_shadows, light_culling=a.light_culling == "on", indirect=not a.no_indirect, vpls=a.vpls, vpl_seed=a.vpl_seed, rsm_size=a.rsm_size,
-        rsm_cache=a.rsm_cache == "on", rsm_budget=a.rsm_budget, vpl_eps=a.vpl_eps, shading=a.shading, tile=a.tile, block_sky=a.block_sky == "on",
+        rsm_cache=a.rsm_cache == "on", rsm_budget=a.rsm_budget, vpl_eps=a.vpl_eps, gather_points=a.gather_points, shading=a.shading, tile=a.tile, block_sky=a.block_sky == "on",
         edge_aa=not a.no_edge_aa, ao=not a.no_ao, ao_radius=a.ao_radius, exposure=a.exposure, tone_map=a.tone_map,
     )
     s.validate()
