@@ -60,6 +60,12 @@ def _shading(text: str) -> str:
     return text
 
 
+def _ao_resolution(text: str) -> str:
+    if text not in ("full", "half"):
+        raise ValueError(f"{text!r} is not full or half")
+    return text
+
+
 # --sweep KEY -> (Settings field, parser of one value)
 SWEEP_KEYS = {
     "vpls": ("vpls", _int),
@@ -71,6 +77,7 @@ SWEEP_KEYS = {
     "dome-lights": ("dome_lights", _int),
     "light-culling": ("light_culling", _on_off),
     "ao": ("ao", _on_off),
+    "ao-resolution": ("ao_resolution", _ao_resolution),
     "indirect": ("indirect", _on_off),
     "rsm-budget": ("rsm_budget", _int),
     "rsm-size": ("rsm_size", _int),

@@ -49,6 +49,8 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-edge-aa", action="store_true")
     p.add_argument("--no-ao", action="store_true", help="leave out ambient obscurance")
     p.add_argument("--ao-radius", type=float, default=None, metavar="M", help="obscurance radius in metres (default: the scene's [ao] radius, else 0.5)")
+    p.add_argument("--ao-resolution", choices=("full", "half"), default=d.ao_resolution,
+                   help="obscurance at full resolution, or at half (then upsampled along edges): ~3x cheaper")
     p.add_argument("--exposure", type=float, default=None, help="EV (default: automatic)")
     p.add_argument("--tone-map", choices=("aces", "reinhard", "linear"), default=d.tone_map)
 
@@ -58,7 +60,7 @@ def settings_from_args(a) -> Settings:
         width=a.width, height=a.height, dome_lights=a.dome_lights, shadow_size=a.shadow_size,
         direct=not a.no_direct, spot_shadows=a.spot_shadows, light_culling=a.light_culling == "on", indirect=not a.no_indirect, vpls=a.vpls, vpl_seed=a.vpl_seed, rsm_size=a.rsm_size,
         rsm_cache=a.rsm_cache == "on", rsm_budget=a.rsm_budget, vpl_eps=a.vpl_eps, gather_points=a.gather_points, shading=a.shading, tile=a.tile, block_sky=a.block_sky == "on",
-        edge_aa=not a.no_edge_aa, ao=not a.no_ao, ao_radius=a.ao_radius, exposure=a.exposure, tone_map=a.tone_map,
+        edge_aa=not a.no_edge_aa, ao=not a.no_ao, ao_radius=a.ao_radius, ao_resolution=a.ao_resolution, exposure=a.exposure, tone_map=a.tone_map,
     )
     s.validate()
     return s

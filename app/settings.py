@@ -9,6 +9,7 @@ from .errors import UserError
 TONE_MAPS = ("aces", "reinhard", "linear")
 SHADING_MODES = ("block", "pixel")
 TILE_SIZES = (4, 8, 16)
+AO_RESOLUTIONS = ("full", "half")
 MAX_VPLS = 4096
 MAX_GATHER_POINTS = 16
 DEFAULT_AO_RADIUS = 0.5  # metres, for scenes without an [ao] radius
@@ -53,6 +54,7 @@ class Settings:
     ao_alpha: float = 2.0
     ao_strength: float = 2.0
     ao_blur: bool = True
+    ao_resolution: str = "full"  # "half": obscurance + blur on every second pixel and row, then a joint bilateral upsampling
     # display
     exposure: float | None = None  # EV; None: automatic from the log-average luminance
     tone_map: str = "aces"
@@ -101,6 +103,8 @@ class Settings:
             bad("ao_samples", f"{self.ao_samples} is outside 1..64")
         if self.ao_radius is not None and not (self.ao_radius > 0):
             bad("ao_radius", "must be > 0")
+        if self.ao_resolution not in AO_RESOLUTIONS:
+            bad("ao_resolution", f"{self.ao_resolution!r} is not one of {', '.join(AO_RESOLUTIONS)}")
         if self.tone_map not in TONE_MAPS:
             bad("tone_map", f"{self.tone_map!r} is not one of {', '.join(TONE_MAPS)}")
 

@@ -279,6 +279,7 @@ def _widget_table() -> dict:
         "ao_alpha": ("Ambient obscurance", "float", (0.1, 8.0)),
         "ao_strength": ("Ambient obscurance", "float", (0.0, 2.0)),
         "ao_blur": ("Ambient obscurance", "bool", "bilateral blur"),
+        "ao_resolution": ("Ambient obscurance", "choice", tuple(getattr(S, "AO_RESOLUTIONS", ("full", "half")))),
         "exposure": ("Display", "exposure", (-10.0, 10.0)),
         "tone_map": ("Display", "choice", tuple(getattr(S, "TONE_MAPS", ("aces", "reinhard", "linear")))),
         "width": (None, None, None),  # the window decides

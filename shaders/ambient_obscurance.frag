@@ -11,7 +11,8 @@ uniform int samples;
 uniform float radius;        // R, metres
 uniform float alpha;
 uniform float strength;
-uniform float proj_scale;    // pixels per metre at view depth 1
+uniform float proj_scale;    // pixels per metre at view depth 1 (full resolution)
+uniform int step;            // 1: full resolution; 2: this target has every second pixel and row
 out vec4 obscurance;         // r: A; gba: normal x view depth (0 off the geometry), for the blur
 
 float hash(ivec2 c) {
@@ -21,7 +22,7 @@ float hash(ivec2 c) {
 }
 
 void main() {
-    ivec2 c = ivec2(gl_FragCoord.xy);
+    ivec2 c = ivec2(gl_FragCoord.xy) * step;  // the G-buffer pixel
     ivec2 size = textureSize(gbuf_position, 0);
     vec4 P = texelFetch(gbuf_position, c, 0);
     if (P.w <= 0.0) { obscurance = vec4(1.0, 0.0, 0.0, 0.0); return; }

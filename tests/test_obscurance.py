@@ -10,15 +10,20 @@ import pytest
 from conftest import TOP_DOWN, write_scene
 
 
-def test_unoccluded_plane_has_no_obscurance(tmp_path, render):
-    f = render(write_scene(tmp_path, TOP_DOWN), ao=True)
+@pytest.mark.parametrize("res", ["full", "half"])
+def test_unoccluded_plane_has_no_obscurance(tmp_path, render, res):
+    f = render(write_scene(tmp_path, TOP_DOWN), ao=True, ao_resolution=res)
     a = f.read("obscurance_raw")[..., 0]
+    assert a.shape == ((96, 128) if res == "full" else (48, 64))
     assert np.abs(a[4:-4, 4:-4] - 1).max() <= 0.01
+    assert f.read("obscurance_final").shape[:2] == (96, 128)
     assert np.abs(f.read("obscurance_final")[..., 0][4:-4, 4:-4] - 1).max() <= 0.01
 
 
-def test_concave_corner_darkens_toward_the_corner(tmp_path, render):
-    """Floor meets a wall at x = 1 (a right-angle corner seen from above at an angle)."""
+@pytest.mark.parametrize("res", ["full", "half"])
+def test_concave_corner_darkens_toward_the_corner(tmp_path, render, res):
+    """Floor meets a wall at x = 1 (a right-angle corner seen from above at an angle). At half
+    resolution the upsampled A (no blur) must show the same."""
     body = """
 name = "corner"
 [camera]
@@ -39,8 +44,9 @@ albedo = [0.5, 0.5, 0.5]
 direction = [0.0, 1.0, 0.0]
 irradiance = [1.0, 1.0, 1.0]
 """
-    f = render(write_scene(tmp_path, body), width=160, height=120, ao=True, ao_blur=False, ao_samples=32)
-    a = f.read("obscurance_raw")[..., 0]
+    f = render(write_scene(tmp_path, body), width=160, height=120, ao=True, ao_blur=False, ao_samples=32,
+               ao_resolution=res)
+    a = f.read("obscurance_raw" if res == "full" else "obscurance_final")[..., 0]
     pos = f.read("gbuf_position")
     floor = (pos[..., 3] > 0) & (pos[..., 1] < 0.01) & (np.abs(pos[..., 2]) < 1.0)
     xs, vals = pos[floor, 0], a[floor]
@@ -54,7 +60,10 @@ irradiance = [1.0, 1.0, 1.0]
     assert np.all(vals[xs < 1.0 - 1.2 * r] > 0.99)
 
 
-def test_blur_does_not_bleed_across_a_depth_step(tmp_path, render):
+@pytest.mark.parametrize("res", ["full", "half"])
+def test_blur_does_not_bleed_across_a_depth_step(tmp_path, render, res):
+    """Each side of a depth step keeps its own raw mean after the blur (and, at half resolution,
+    after the upsampling too); on a continuous surface the blur lowers the variance."""
     body = TOP_DOWN + """
 [[mesh]]
 primitive = "box"
@@ -62,19 +71,21 @@ size = [3.0, 2.0, 30.0]
 translate = [1.5, 1.0, 0.0]
 albedo = [0.5, 0.5, 0.5]
 """
-    f = render(write_scene(tmp_path, body), width=160, height=120, ao=True, ao_samples=8)
+    f = render(write_scene(tmp_path, body), width=160, height=120, ao=True, ao_samples=8, ao_resolution=res)
     raw = f.read("obscurance_raw")[..., 0]
     blur = f.read("obscurance_final")[..., 0]
     pos = f.read("gbuf_position")
-    top = pos[..., 1] > 1.99
-    floor = pos[..., 1] < 0.01
-    for side in (top, floor):
-        sel = side.copy()
+    raw_pos = pos if res == "full" else pos[::2, ::2]  # half-resolution texel i is pixel 2 i
+    margin = 10 if res == "full" else 5
+    for where in (lambda q: q[..., 1] > 1.99, lambda q: q[..., 1] < 0.01):  # box top, floor
+        sel, raw_sel = where(pos), where(raw_pos)
         sel[:10], sel[-10:] = False, False
-        assert abs(blur[sel].mean() - raw[sel].mean()) <= 0.02 * raw[sel].mean()
+        raw_sel[:margin], raw_sel[-margin:] = False, False
+        assert abs(blur[sel].mean() - raw[raw_sel].mean()) <= 0.02 * raw[raw_sel].mean()
     # on the continuous floor, away from the step, the blur reduces the variance of the raw value
-    far = floor & (pos[..., 0] > -0.45) & (pos[..., 0] < -0.1)
-    assert raw[far].var() > 0 and blur[far].var() < raw[far].var()
+    def far(q):
+        return (q[..., 1] < 0.01) & (q[..., 0] > -0.45) & (q[..., 0] < -0.1)
+    assert raw[far(raw_pos)].var() > 0 and blur[far(pos)].var() < raw[far(raw_pos)].var()
 
 
 def test_composite_matches_numpy(render):
@@ -144,3 +155,18 @@ def test_obscurance_radius_from_scene_or_setting(tmp_path, render):
     assert big.read("obscurance_final")[..., 0].mean() < small.read("obscurance_final")[..., 0].mean() - 0.02
     plain = render(write_scene(tmp_path, TOP_DOWN), width=32, height=24)
     assert plain.ao_radius == DEFAULT_AO_RADIUS
+
+
+@pytest.mark.parametrize("scene", ["cornell", "cave"])
+def test_half_resolution_obscurance_follows_the_full_one(render, scene):
+    """`ao_resolution = "half"` (about half the cost at 640x360): the final A stays close to the
+    full-resolution one, on average and per pixel."""
+    kw = dict(width=160, height=120, vpls=64)
+    full = render(scene, ao_resolution="full", **kw)
+    half = render(scene, ao_resolution="half", **kw)
+    cover = full.read("gbuf_position")[..., 3] > 0
+    a, b = full.read("obscurance_final")[..., 0][cover], half.read("obscurance_final")[..., 0][cover]
+    print(f"{scene}: mean A full {a.mean():.4f} half {b.mean():.4f}, mean |diff| {np.abs(a - b).mean():.4f}, "
+          f"99th percentile {np.percentile(np.abs(a - b), 99):.4f}")
+    assert abs(a.mean() - b.mean()) <= 0.01
+    assert np.abs(a - b).mean() <= 0.02

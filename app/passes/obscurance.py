@@ -1,6 +1,9 @@
 """Ambient obscurance against VPL over-brightening (paper 3.1.2, formula 3) and its bilateral blur.
 
 The factor A multiplies the indirect irradiance in the composite: L = albedo/pi (E_d + A E_i).
+With `ao_resolution = "half"` the obscurance and the blur run on every second pixel of every
+second row and a joint bilateral upsampling (depth and normal weights against the full-resolution
+pixel) brings A back to full resolution.
 """
 
 from __future__ import annotations
@@ -26,16 +29,23 @@ class ObscurancePass(Pass):
         self.blur = self.own(sh.program(vertex_shader="fullscreen.vert", fragment_shader="bilateral_blur.frag"))
         self.vao_ao = self.own(self.ctx.vertex_array(self.ao.glo, []))
         self.vao_blur = self.own(self.ctx.vertex_array(self.blur.glo, []))
+        self.up = self.own(sh.program(vertex_shader="fullscreen.vert", fragment_shader="ao_upsample.frag"))
+        self.vao_up = self.own(self.ctx.vertex_array(self.up.glo, []))
         self.fbos = []
+        self.step = 1
 
     def resize(self, width, height):
         self.free_sized()
-        size = (width, height)
+        self.step = 2 if self.frame.settings.ao_resolution == "half" else 1
+        full = (width, height)
+        size = (math.ceil(width / self.step), math.ceil(height / self.step))
         # r: A; gba: normal x view depth, which the blur reads in the same fetch
         self.raw, fb_raw = self.output_target("obscurance_raw", size, 4, "f4")
         self.tmp, fb_tmp = self.output_target("obscurance_blur_h", size, 4, "f4")
-        self.final, fb_final = self.output_target("obscurance_final", size, 1, "f4")
-        self.fbos = [fb_raw, fb_tmp, fb_final]
+        # half resolution: the second blur direction writes a half-resolution target, then the upsampling
+        self.blurred, fb_blurred = self.output_target("obscurance_blur", size, 4, "f4") if self.step > 1 else (None, None)
+        self.final, fb_final = self.output_target("obscurance_final", full, 1, "f4")
+        self.fbos = [fb_raw, fb_tmp, fb_final, fb_blurred]
 
     def enabled(self) -> bool:
         s = self.frame.settings
@@ -50,19 +60,26 @@ class ObscurancePass(Pass):
         proj_scale = h / (2.0 * math.tan(math.radians(f.view.fov_y) / 2.0))
         self.fbos[0].use()
         self.ao.set(samples=s.ao_samples, radius=f.ao_radius, alpha=s.ao_alpha, strength=s.ao_strength,
-                    proj_scale=proj_scale)
+                    proj_scale=proj_scale, step=self.step)
         self.ao.textures(gbuf_position=pos, gbuf_normal=nrm)
         self.vao_ao.render(vertices=3)
-        if not s.ao_blur:
+        half = self.step > 1
+        if s.ao_blur:
+            last = self.fbos[3] if half else self.fbos[2]
+            for src, dst, d in ((self.raw, self.fbos[1], (1, 0)), (self.tmp, last, (0, 1))):
+                dst.use()
+                self.blur.set(direction=d, kernel_radius=BLUR_RADIUS, depth_sigma=BLUR_DEPTH_SIGMA)
+                self.blur.textures(source=src)
+                self.vao_blur.render(vertices=3)
+        if half:
+            self.fbos[2].use()
+            self.up.set(depth_sigma=BLUR_DEPTH_SIGMA)
+            self.up.textures(source=self.blurred if s.ao_blur else self.raw, gbuf_position=pos, gbuf_normal=nrm)
+            self.vao_up.render(vertices=3)
+        elif not s.ao_blur:
             self.fbos[2].use()
             self.fbos[2].clear()
             self.ctx.copy_framebuffer(self.fbos[2], self.fbos[0])
-            return
-        for src, dst, d in ((self.raw, 1, (1, 0)), (self.tmp, 2, (0, 1))):
-            self.fbos[dst].use()
-            self.blur.set(direction=d, kernel_radius=BLUR_RADIUS, depth_sigma=BLUR_DEPTH_SIGMA)
-            self.blur.textures(source=src)
-            self.vao_blur.render(vertices=3)
 
     def buffers(self) -> dict:
         from .. import images

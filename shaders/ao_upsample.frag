@@ -1,0 +1,37 @@
+#version 430
+// Half-resolution obscurance (r: A, gba: normal x view depth, 0 off the geometry; texel i is the
+// full-resolution pixel 2 i) to full resolution: bilinear weights times the blur's depth and
+// normal weights against the full-resolution pixel, so A does not bleed across edges; where no
+// neighbour matches, the most similar one's A.
+uniform sampler2D source;
+uniform sampler2D gbuf_position;
+uniform sampler2D gbuf_normal;
+uniform float depth_sigma;   // relative depth difference
+out vec4 upsampled;
+void main() {
+    ivec2 c = ivec2(gl_FragCoord.xy);
+    vec4 P = texelFetch(gbuf_position, c, 0);
+    if (P.w <= 0.0) { upsampled = vec4(1.0); return; }
+    vec3 n = normalize(texelFetch(gbuf_normal, c, 0).xyz);
+    ivec2 size = textureSize(source, 0);
+    ivec2 i0 = c / 2;
+    vec2 t = vec2(c - 2 * i0) * 0.5;   // 0 on a sampled pixel, 0.5 between two
+    const ivec2 offs[4] = ivec2[4](ivec2(0, 0), ivec2(1, 0), ivec2(0, 1), ivec2(1, 1));
+    vec4 wb = vec4((1.0 - t.x) * (1.0 - t.y), t.x * (1.0 - t.y), (1.0 - t.x) * t.y, t.x * t.y);
+    float inv_dz = 1.0 / (P.w * depth_sigma);
+    float sum = 0.0, wsum = 0.0, best = -1.0, nearest = 1.0;
+    for (int k = 0; k < 4; ++k) {
+        vec4 S = texelFetch(source, min(i0 + offs[k], size - 1), 0);
+        float z2 = dot(S.yzw, S.yzw);
+        if (z2 <= 0.0) continue;
+        float inv_z = inversesqrt(z2);
+        float dz = (z2 * inv_z - P.w) * inv_dz;
+        float wn = max(dot(n, S.yzw) * inv_z, 0.0);   // cos^32, as in the blur
+        wn *= wn; wn *= wn; wn *= wn; wn *= wn; wn *= wn;
+        float similar = exp(-dz * dz) * wn;
+        sum += wb[k] * similar * S.r;
+        wsum += wb[k] * similar;
+        if (similar > best) { best = similar; nearest = S.r; }
+    }
+    upsampled = vec4(wsum > 1e-4 ? sum / wsum : nearest);
+}
