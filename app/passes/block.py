@@ -180,7 +180,7 @@ class BlockShadingPass(Pass):
                 self.own(f.shaders.compute("pixel_gather.comp", d)),
                 self.own(f.shaders.compute("dome.comp", {"GATHER_POINTS": g, "PIXEL_LIST": None,
                                                          **direct.sky_defines()})) if sky else None)
-        block_gather, pixel_gather, pixel_sky = self.gathers[key]
+        block_gather, pixel_gather, list_dome = self.gathers[key]
         vpl.bind(block_gather)
         block_gather.set(n_vpl=len(vpl.vpls), eps=float(s.vpl_eps), area_clamp=float(s.vpl_area_clamp))
         block_gather.textures(tile_position=tpos, tile_normal=tnrm)
@@ -228,12 +228,12 @@ class BlockShadingPass(Pass):
         # 4's, whose VPL loop it would slow down (~2x, in one shader on llvmpipe)
         self.n_sky_pixels = struct.unpack("I", self.sky_buf.read(4))[0] if sky else 0
         if self.n_sky_pixels:
-            direct.bind_sky(pixel_sky)
-            pixel_sky.textures(gbuf_position=pos, gbuf_normal=nrm)
+            direct.bind_sky(list_dome)
+            list_dome.textures(gbuf_position=pos, gbuf_normal=nrm)
             f.tex["e_direct"].bind_to_image(0, read=True, write=True)
             self.sky_buf.bind_to_storage_buffer(3)
-            pixel_sky.set(n_pixels=int(self.n_sky_pixels))
-            pixel_sky.run(math.ceil(self.n_sky_pixels / (64 * g)))
+            list_dome.set(n_pixels=int(self.n_sky_pixels))
+            list_dome.run(math.ceil(self.n_sky_pixels / (64 * g)))
         self.ctx.memory_barrier()
         f.counters["edge_pixels"] = int(self.n_pixels)
         if sky:
