@@ -15,7 +15,6 @@ from pathlib import Path
 import numpy as np
 
 from app import images
-
 from app.context import create_context
 from app.frame import Frame
 from app.scene import load_scene

@@ -1,5 +1,6 @@
 #version 430
 #include "include/common.glsl"
+#include "include/obscurance.glsl"
 // Screen-space ambient obscurance, paper formula 3:
 //   O = (1/mu) sum max((p_n - p).n, 0) / (1 + |p - p_n|^alpha),  A = clamp(1 - strength * O, 0, 1)
 // with lengths in units of the world-space radius R (so strength does not depend on the scene's
@@ -48,6 +49,6 @@ void main() {
         o += max(dot(d, n), 0.0) / (1.0 + fall);
     }
     o /= float(samples);
-    // gba: the normal x the view depth, the blur's edge-stopping data in the same texel
-    obscurance = vec4(clamp(1.0 - strength * o, 0.0, 1.0), n * P.w);
+    // gba: the blur's edge-stopping data in the same texel
+    obscurance = vec4(clamp(1.0 - strength * o, 0.0, 1.0), pack_normal_depth(n, P.w));
 }

@@ -1,8 +1,9 @@
 #version 430
-// Half-resolution obscurance (r: A, gba: normal x view depth, 0 off the geometry; texel i is the
-// full-resolution pixel 2 i) to full resolution: bilinear weights times the blur's depth and
-// normal weights against the full-resolution pixel, so A does not bleed across edges; where no
-// neighbour matches, the most similar one's A.
+#include "include/obscurance.glsl"
+// Half-resolution obscurance (r: A, gba: normal x view depth; texel i is the full-resolution
+// pixel 2 i) to full resolution: bilinear weights times the blur's depth and normal weights
+// against the full-resolution pixel, so A does not bleed across edges; where no neighbour
+// matches, the most similar one's A.
 uniform sampler2D source;
 uniform sampler2D gbuf_position;
 uniform sampler2D gbuf_normal;
@@ -22,13 +23,11 @@ void main() {
     float sum = 0.0, wsum = 0.0, best = -1.0, nearest = 1.0;
     for (int k = 0; k < 4; ++k) {
         vec4 S = texelFetch(source, min(i0 + offs[k], size - 1), 0);
-        float z2 = dot(S.yzw, S.yzw);
-        if (z2 <= 0.0) continue;
-        float inv_z = inversesqrt(z2);
-        float dz = (z2 * inv_z - P.w) * inv_dz;
-        float wn = max(dot(n, S.yzw) * inv_z, 0.0);   // cos^32, as in the blur
-        wn *= wn; wn *= wn; wn *= wn; wn *= wn; wn *= wn;
-        float similar = exp(-dz * dz) * wn;
+        vec3 ns;
+        float depth;
+        if (!unpack_normal_depth(S.yzw, ns, depth)) continue;
+        float dz = (depth - P.w) * inv_dz;
+        float similar = exp(-dz * dz) * normal_weight(n, ns);
         sum += wb[k] * similar * S.r;
         wsum += wb[k] * similar;
         if (similar > best) { best = similar; nearest = S.r; }

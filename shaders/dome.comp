@@ -24,8 +24,7 @@ void main() {
     int k0 = int(gl_GlobalInvocationID.x) * GATHER_POINTS;
     if (k0 >= n_pixels) return;
     for (int k = 0; k < GATHER_POINTS; ++k) {
-        uint code = pixels[min(k0 + k, n_pixels - 1)];  // past the end: the last again, not stored
-        c[k] = ivec2(int(code & 0xFFFFu), int(code >> 16));
+        c[k] = unpack_pixel(pixels[min(k0 + k, n_pixels - 1)]);  // past the end: the last again, not stored
         valid[k] = k0 + k < n_pixels;
     }
 #else
@@ -38,12 +37,8 @@ void main() {
     }
 #endif
     vec3 x[GATHER_POINTS], n[GATHER_POINTS], e[GATHER_POINTS];
-    for (int k = 0; k < GATHER_POINTS; ++k) {
-        vec4 p = texelFetch(gbuf_position, c[k], 0);
-        x[k] = p.w > 0.0 ? p.xyz : vec3(0.0);
-        n[k] = p.w > 0.0 ? normalize(texelFetch(gbuf_normal, c[k], 0).xyz) : vec3(0.0);
-        e[k] = vec3(0.0);
-    }
+    gbuffer_points(gbuf_position, gbuf_normal, c, x, n);
+    for (int k = 0; k < GATHER_POINTS; ++k) e[k] = vec3(0.0);
     dome_gather(x, n, e, dome_first, dome_end);
     for (int k = 0; k < GATHER_POINTS; ++k)
         if (valid[k]) imageStore(e_direct, c[k], imageLoad(e_direct, c[k]) + vec4(e[k], 0.0));

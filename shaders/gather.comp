@@ -14,17 +14,12 @@ void main() {
     ivec2 size = imageSize(e_indirect);
     ivec2 c0 = ivec2(int(gl_GlobalInvocationID.x) * GATHER_POINTS, int(gl_GlobalInvocationID.y));
     if (c0.x >= size.x || c0.y >= size.y) return;
+    ivec2 c[GATHER_POINTS];
+    for (int k = 0; k < GATHER_POINTS; ++k) c[k] = min(c0 + ivec2(k, 0), size - 1);
     vec3 x[GATHER_POINTS], n[GATHER_POINTS], e[GATHER_POINTS];
-    float covered[GATHER_POINTS];
-    for (int k = 0; k < GATHER_POINTS; ++k) {
-        ivec2 c = min(c0 + ivec2(k, 0), size - 1);
-        vec4 p = texelFetch(gbuf_position, c, 0);
-        covered[k] = p.w > 0.0 ? 1.0 : 0.0;
-        x[k] = p.w > 0.0 ? p.xyz : vec3(0.0);
-        n[k] = p.w > 0.0 ? normalize(texelFetch(gbuf_normal, c, 0).xyz) : vec3(0.0);
-        e[k] = vec3(0.0);
-    }
+    gbuffer_points(gbuf_position, gbuf_normal, c, x, n);
+    for (int k = 0; k < GATHER_POINTS; ++k) e[k] = vec3(0.0);
     vpl_gather(x, n, e, n_vpl, eps, area_clamp);
     for (int k = 0; k < GATHER_POINTS; ++k)
-        if (c0.x + k < size.x) imageStore(e_indirect, c0 + ivec2(k, 0), vec4(e[k], covered[k]));
+        if (c0.x + k < size.x) imageStore(e_indirect, c[k], vec4(e[k], n[k] == vec3(0.0) ? 0.0 : 1.0));
 }

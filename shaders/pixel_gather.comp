@@ -16,14 +16,11 @@ void main() {
     int k0 = int(gl_GlobalInvocationID.x) * GATHER_POINTS;
     if (k0 >= n_pixels) return;
     ivec2 c[GATHER_POINTS];
+    for (int k = 0; k < GATHER_POINTS; ++k)  // past the end: the last again, not stored
+        c[k] = unpack_pixel(pixels[min(k0 + k, n_pixels - 1)]);
     vec3 x[GATHER_POINTS], n[GATHER_POINTS], e[GATHER_POINTS];
-    for (int k = 0; k < GATHER_POINTS; ++k) {
-        uint code = pixels[min(k0 + k, n_pixels - 1)];  // past the end: the last again, not stored
-        c[k] = ivec2(int(code & 0xFFFFu), int(code >> 16));
-        x[k] = texelFetch(gbuf_position, c[k], 0).xyz;
-        n[k] = normalize(texelFetch(gbuf_normal, c[k], 0).xyz);
-        e[k] = vec3(0.0);
-    }
+    gbuffer_points(gbuf_position, gbuf_normal, c, x, n);
+    for (int k = 0; k < GATHER_POINTS; ++k) e[k] = vec3(0.0);
     vpl_gather(x, n, e, n_vpl, eps, area_clamp);
     for (int k = 0; k < GATHER_POINTS; ++k)
         if (k0 + k < n_pixels) imageStore(e_indirect, c[k], vec4(e[k], 1.0));

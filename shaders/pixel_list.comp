@@ -1,6 +1,7 @@
 #version 430
 #include "include/common.glsl"
 #include "include/block.glsl"
+#include "include/points.glsl"
 // Block-mode indirect irradiance of every pixel that blocks can give, and the list of the rest.
 // A pixel is shaded per pixel (appended to a compact list, atomic) when it is an edge pixel (weight
 // over the threshold), when no compatible block covers it, or when the blocks it would
@@ -41,8 +42,6 @@ layout(std430, binding = 4) buffer SkyList { uint sky_count; uint sky_pixels[]; 
 // (relative)? Then the light changes faster than a block (near VPLs, in creases, at the sky's
 // shadow edges) and the pixel is shaded itself.
 bool steep(float lo, float hi) { return refine > 0.0 && hi > lo * (1.0 + refine) + 1e-20; }
-
-uint pack_pixel(ivec2 c) { return uint(c.x) | (uint(c.y) << 16); }
 
 // The blocks one segment interpolates: their samples and values.
 struct Blocks {

@@ -5,9 +5,9 @@ Continuous T x T tiles are shaded once from their block-averaged position and no
 takes the bilinear interpolation of the nearest compatible continuous blocks (same surface:
 similar normal, on the block's plane), so no block edges show. Edge pixels (weight over the
 threshold) and pixels no compatible block covers are listed compactly and shaded per pixel with
-the full VPL set, with the same loop as the per-pixel reference. Four dispatches: classify,
-block gather, interpolate + list (pixel_list.comp), per-pixel gather; the last two write
-e_indirect directly.
+the full VPL set, with the same loop as the per-pixel reference. Dispatches: classify, block
+gather, interpolate + list (pixel_list.comp), per-pixel gather (the last two write e_indirect
+directly) and, with block_sky, the dome lights of the pixels the blocks cannot give them to.
 """
 
 from __future__ import annotations
@@ -98,7 +98,8 @@ class BlockShadingPass(Pass):
         sh = frame.shaders
         self.classify = {}
         self.pixel_lists = {}  # sky per block or not -> pixel list program
-        self.gathers = {}  # (VPL defines, sky per block) -> (block gather, pixel gather, listed pixels' dome lights)
+        self.block_gathers = {}  # (VPL defines, sky per block) -> block_gather.comp
+        self.pixel_gathers = {}  # VPL defines -> pixel_gather.comp
         self.list_buf = None
         self.targets = []
         self.tile_size = None
@@ -171,16 +172,14 @@ class BlockShadingPass(Pass):
         # 2. block gather for every tile with a sample
         vpl = f.passes["vpl"]
         g = f.gather_points
-        key = (tuple(sorted(vpl.defines().items())), sky)
-        if key not in self.gathers:
-            d = vpl.defines()
-            sky_d = {"BLOCK_SKY": None, **direct.sky_defines()}
-            self.gathers[key] = (
-                self.own(f.shaders.compute("block_gather.comp", {**d, **sky_d} if sky else d)),
-                self.own(f.shaders.compute("pixel_gather.comp", d)),
-                self.own(f.shaders.compute("dome.comp", {"GATHER_POINTS": g, "PIXEL_LIST": None,
-                                                         **direct.sky_defines()})) if sky else None)
-        block_gather, pixel_gather, list_dome = self.gathers[key]
+        d = vpl.defines()
+        key = tuple(sorted(d.items()))
+        if (key, sky) not in self.block_gathers:
+            bd = {**d, "BLOCK_SKY": None, **direct.sky_defines()} if sky else d
+            self.block_gathers[key, sky] = self.own(f.shaders.compute("block_gather.comp", bd))
+        if key not in self.pixel_gathers:
+            self.pixel_gathers[key] = self.own(f.shaders.compute("pixel_gather.comp", d))
+        block_gather, pixel_gather = self.block_gathers[key, sky], self.pixel_gathers[key]
         vpl.bind(block_gather)
         block_gather.set(n_vpl=len(vpl.vpls), eps=float(s.vpl_eps), area_clamp=float(s.vpl_area_clamp))
         block_gather.textures(tile_position=tpos, tile_normal=tnrm)
@@ -228,6 +227,7 @@ class BlockShadingPass(Pass):
         # 4's, whose VPL loop it would slow down (~2x, in one shader on llvmpipe)
         self.n_sky_pixels = struct.unpack("I", self.sky_buf.read(4))[0] if sky else 0
         if self.n_sky_pixels:
+            list_dome = direct.dome_program(listed=True)
             direct.bind_sky(list_dome)
             list_dome.textures(gbuf_position=pos, gbuf_normal=nrm)
             f.tex["e_direct"].bind_to_image(0, read=True, write=True)

@@ -67,7 +67,7 @@ class DirectPass(Pass):
                                                           vertex_shader="fullscreen.vert", fragment_shader="direct.frag"))
         self.vao_culled = self.own(self.ctx.vertex_array(self.prog_culled.glo, []))
         self.fbo = None
-        self.dome_progs = {}  # points per invocation -> dome.comp program
+        self.dome_progs = {}  # (points per invocation, over a pixel list) -> dome.comp program
         # the uniform block is bound whole: its buffer has the block's full size
         size = MAX_DIR_LIGHTS * DIR_LIGHT_FLOATS * 4 if self.ubo else DIR_LIGHT_FLOATS * 4
         self.dir_buf = self.own(self.ctx.buffer(reserve=size))
@@ -161,13 +161,20 @@ class DirectPass(Pass):
         if s.direct and n_dir > n_pcf and not f.passes["block_gather"].shades_sky():
             self._dome()
 
+    def dome_program(self, listed: bool = False):
+        """dome.comp for this frame's points per invocation: over every pixel, or (listed) over a
+        pixel list (the block pass's). Bind it with bind_sky()."""
+        key = (self.frame.gather_points, listed)
+        if key not in self.dome_progs:
+            d = {"GATHER_POINTS": key[0], **self.sky_defines(), **({"PIXEL_LIST": None} if listed else {})}
+            self.dome_progs[key] = self.own(self.frame.shaders.compute("dome.comp", d))
+        return self.dome_progs[key]
+
     def _dome(self) -> None:
         """Add the dome lights' irradiance to every pixel of e_direct (dome.comp)."""
         f = self.frame
         g = f.gather_points
-        if g not in self.dome_progs:
-            self.dome_progs[g] = self.own(f.shaders.compute("dome.comp", {"GATHER_POINTS": g, **self.sky_defines()}))
-        prog = self.dome_progs[g]
+        prog = self.dome_program()
         self.bind_sky(prog)
         prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"])
         f.tex["e_direct"].bind_to_image(0, read=True, write=True)

@@ -31,21 +31,21 @@ class ObscurancePass(Pass):
         self.vao_blur = self.own(self.ctx.vertex_array(self.blur.glo, []))
         self.up = self.own(sh.program(vertex_shader="fullscreen.vert", fragment_shader="ao_upsample.frag"))
         self.vao_up = self.own(self.ctx.vertex_array(self.up.glo, []))
-        self.fbos = []
         self.step = 1
 
     def resize(self, width, height):
         self.free_sized()
         self.step = 2 if self.frame.settings.ao_resolution == "half" else 1
-        full = (width, height)
         size = (math.ceil(width / self.step), math.ceil(height / self.step))
         # r: A; gba: normal x view depth, which the blur reads in the same fetch
-        self.raw, fb_raw = self.output_target("obscurance_raw", size, 4, "f4")
-        self.tmp, fb_tmp = self.output_target("obscurance_blur_h", size, 4, "f4")
-        # half resolution: the second blur direction writes a half-resolution target, then the upsampling
-        self.blurred, fb_blurred = self.output_target("obscurance_blur", size, 4, "f4") if self.step > 1 else (None, None)
-        self.final, fb_final = self.output_target("obscurance_final", full, 1, "f4")
-        self.fbos = [fb_raw, fb_tmp, fb_final, fb_blurred]
+        self.raw, self.fb_raw = self.output_target("obscurance_raw", size, 4, "f4")
+        self.tmp, self.fb_tmp = self.output_target("obscurance_blur_h", size, 4, "f4")
+        if self.step > 1:  # the second blur direction's half-resolution target, then the upsampling
+            self.blurred, self.fb_blurred = self.output_target("obscurance_blur", size, 4, "f4")
+        else:
+            self.blurred = self.fb_blurred = None
+            self.frame.tex.pop("obscurance_blur", None)  # a half-resolution run's, released above
+        self.final, self.fb_final = self.output_target("obscurance_final", (width, height), 1, "f4")
 
     def enabled(self) -> bool:
         s = self.frame.settings
@@ -58,28 +58,28 @@ class ObscurancePass(Pass):
         pos, nrm = f.tex["gbuf_position"], f.tex["gbuf_normal"]
         h = f.size[1]
         proj_scale = h / (2.0 * math.tan(math.radians(f.view.fov_y) / 2.0))
-        self.fbos[0].use()
+        self.fb_raw.use()
         self.ao.set(samples=s.ao_samples, radius=f.ao_radius, alpha=s.ao_alpha, strength=s.ao_strength,
                     proj_scale=proj_scale, step=self.step)
         self.ao.textures(gbuf_position=pos, gbuf_normal=nrm)
         self.vao_ao.render(vertices=3)
         half = self.step > 1
         if s.ao_blur:
-            last = self.fbos[3] if half else self.fbos[2]
-            for src, dst, d in ((self.raw, self.fbos[1], (1, 0)), (self.tmp, last, (0, 1))):
+            last = self.fb_blurred if half else self.fb_final
+            for src, dst, d in ((self.raw, self.fb_tmp, (1, 0)), (self.tmp, last, (0, 1))):
                 dst.use()
                 self.blur.set(direction=d, kernel_radius=BLUR_RADIUS, depth_sigma=BLUR_DEPTH_SIGMA)
                 self.blur.textures(source=src)
                 self.vao_blur.render(vertices=3)
         if half:
-            self.fbos[2].use()
+            self.fb_final.use()
             self.up.set(depth_sigma=BLUR_DEPTH_SIGMA)
             self.up.textures(source=self.blurred if s.ao_blur else self.raw, gbuf_position=pos, gbuf_normal=nrm)
             self.vao_up.render(vertices=3)
         elif not s.ao_blur:
-            self.fbos[2].use()
-            self.fbos[2].clear()
-            self.ctx.copy_framebuffer(self.fbos[2], self.fbos[0])
+            self.fb_final.use()
+            self.fb_final.clear()
+            self.ctx.copy_framebuffer(self.fb_final, self.fb_raw)
 
     def buffers(self) -> dict:
         from .. import images

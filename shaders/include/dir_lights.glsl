@@ -36,9 +36,7 @@ float shadow_lookup(DirLight L, vec3 p, vec3 n, bool pcf) {
     return sum / 9.0;
 }
 
-#ifndef GATHER_POINTS
-#define GATHER_POINTS 1
-#endif
+#include "points.glsl"
 // e[k] += the irradiance (W/m^2) of the one-tap (dome) lights dir_lights[first, end) at p[k] with
 // normal n[k] (n[k] = 0: none), for GATHER_POINTS points at once: each light's record is loaded
 // once for all of them (see include/vpl_gather.glsl).

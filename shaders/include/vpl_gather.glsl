@@ -4,9 +4,7 @@
 // at 640x360 with 256 VPLs, about 6x the arithmetic), so 8 points per invocation make the gather
 // ~4x faster there; a GPU loads a dynamically uniform index once, so GATHER_POINTS is 1 on it
 // (app/frame.py: Frame.gather_points).
-#ifndef GATHER_POINTS
-#define GATHER_POINTS 1
-#endif
+#include "points.glsl"
 #ifdef MAX_VPLS_UBO
 // a uniform block where the VPL set fits: llvmpipe loads it faster than a storage buffer
 layout(std140, binding = 2) uniform VplBlock { Vpl vpls[MAX_VPLS_UBO]; };
