@@ -170,3 +170,14 @@ def test_half_resolution_obscurance_follows_the_full_one(render, scene):
           f"99th percentile {np.percentile(np.abs(a - b), 99):.4f}")
     assert abs(a.mean() - b.mean()) <= 0.01
     assert np.abs(a - b).mean() <= 0.02
+
+
+def test_switching_the_obscurance_resolution_leaves_no_stale_target(render):
+    """The viewer lists frame.tex: after half -> full the half-resolution blur target is gone,
+    and every listed target is still readable."""
+    f = render("cornell", width=64, height=48, ao_resolution="half")
+    assert "obscurance_blur" in f.tex
+    f.update(f.settings.with_(ao_resolution="full"))
+    f.render()
+    assert "obscurance_blur" not in f.tex
+    assert f.read("obscurance_raw").shape[:2] == (48, 64)

@@ -33,9 +33,12 @@ class ObscurancePass(Pass):
         self.vao_up = self.own(self.ctx.vertex_array(self.up.glo, []))
         self.step = 1
 
+    def _step(self) -> int:
+        return 2 if self.frame.settings.ao_resolution == "half" else 1
+
     def resize(self, width, height):
         self.free_sized()
-        self.step = 2 if self.frame.settings.ao_resolution == "half" else 1
+        self.step = self._step()
         size = (math.ceil(width / self.step), math.ceil(height / self.step))
         # r: A; gba: normal x view depth, which the blur reads in the same fetch
         self.raw, self.fb_raw = self.output_target("obscurance_raw", size, 4, "f4")
@@ -55,6 +58,8 @@ class ObscurancePass(Pass):
         if not self.enabled():
             return
         f, s = self.frame, self.frame.settings
+        if self._step() != self.step:  # ao_resolution changed at the same frame size
+            self.resize(*f.size)
         pos, nrm = f.tex["gbuf_position"], f.tex["gbuf_normal"]
         h = f.size[1]
         proj_scale = h / (2.0 * math.tan(math.radians(f.view.fov_y) / 2.0))
