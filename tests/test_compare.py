@@ -94,3 +94,19 @@ def test_compare_command_refuses_bad_input(tmp_path, capsys, case):
     assert rc == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "error" in err
+
+
+def test_written_files_get_the_umask_mode_and_no_temporary_stays(tmp_path):
+    """Outputs are written to a temporary file and renamed; they get the mode open() would give."""
+    import os
+    import stat
+
+    old = os.umask(0o022)
+    try:
+        images.write_png(tmp_path / "a.png", images.display(_image()))
+        images.write_npy(tmp_path / "a.npy", _image())
+    finally:
+        os.umask(old)
+    for name in ("a.png", "a.npy"):
+        assert stat.S_IMODE((tmp_path / name).stat().st_mode) == 0o644
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.npy", "a.png"]
