@@ -14,6 +14,8 @@ class GpuMesh:
     def __init__(self, ctx: moderngl.Context, mesh, white: moderngl.Texture):
         n = len(mesh.positions)
         self.albedo = tuple(float(a) for a in mesh.albedo)
+        t = mesh.transmittance
+        self.transmittance = None if t is None else tuple(float(x) for x in t)  # glass: a thin filter
         self.count = int(mesh.indices.size)
         self.buffers = {
             "in_position": ctx.buffer(np.ascontiguousarray(mesh.positions, np.float32)),
@@ -64,10 +66,14 @@ class GpuScene:
         self.meshes = [GpuMesh(ctx, m, self.white) for m in scene.meshes]
         self.bounds = scene.bounds
         self.version = 0
+        self.has_glass = any(m.transmittance is not None for m in self.meshes)
 
-    def draw(self, program, per_mesh=None) -> None:
-        """Draw every mesh with `program`; per_mesh(program, mesh) sets per-mesh uniforms."""
+    def draw(self, program, per_mesh=None, glass: bool = False) -> None:
+        """Draw the opaque meshes (glass: the glass ones instead) with `program`;
+        per_mesh(program, mesh) sets per-mesh uniforms."""
         for m in self.meshes:
+            if (m.transmittance is not None) != glass:
+                continue
             if per_mesh is not None:
                 per_mesh(program, m)
             m.vao(self.ctx, program).render(moderngl.TRIANGLES)

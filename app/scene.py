@@ -6,6 +6,7 @@ the light; sun `irradiance` in W/m^2, sky `radiance` in W/sr/m^2, spot `intensit
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import math
 import tomllib
@@ -41,6 +42,9 @@ class Mesh:
     uvs: np.ndarray | None = None  # (N, 2) float32
     colors: np.ndarray | None = None  # (N, 3) float32 linear, per-vertex albedo factor
     texture: np.ndarray | None = None  # (H, W, 4) uint8, sRGB-encoded base colour, top row first
+    # glass: a thin filter with this linear RGB transmittance in [0, 1] instead of a diffuse
+    # surface (not in the G-buffer or the RSMs; it tints the light and the view through it)
+    transmittance: np.ndarray | None = None
 
 
 @dataclass
@@ -219,7 +223,7 @@ class _Checker:
 TOP_KEYS = {"name", "camera", "mesh", "sun", "sky", "spot", "bench", "ao"}
 AO_KEYS = {"radius"}
 CAMERA_KEYS = {"position", "target", "up", "fov_y"}
-MESH_KEYS = {"file", "primitive", "size", "radius", "albedo", "translate", "rotate_deg", "scale", "name"}
+MESH_KEYS = {"file", "primitive", "size", "radius", "albedo", "transmittance", "translate", "rotate_deg", "scale", "name"}
 SUN_KEYS = {"direction", "irradiance"}
 SKY_KEYS = {"radiance", "envmap", "intensity", "dome_lights", "hemisphere"}
 SPOT_KEYS = {"position", "direction", "intensity", "cutoff_deg", "beam_deg", "spin_deg_per_s", "shadows"}
@@ -416,6 +420,9 @@ def _load_mesh_entry(c: _Checker, e, where: str) -> list[Mesh]:
     else:
         c.fail(where, "needs file or primitive")
     label = e.get("name") if isinstance(e.get("name"), str) else None
+    glass = c.vec(e, "transmittance", where, lo=0.0, hi=1.0)
+    if glass is not None:
+        meshes = [dataclasses.replace(m, transmittance=np.array(glass, np.float64)) for m in meshes]
     return [_apply_transform(m, xf, label) for m in meshes]
 
 
@@ -427,7 +434,8 @@ def _apply_transform(m: Mesh, xf: np.ndarray, label: str | None) -> Mesh:
     idx = m.indices
     if np.linalg.det(xf[:3, :3]) < 0:  # a mirror flips the winding
         idx = idx[:, ::-1].copy()
-    return Mesh(label or m.name, p.astype(np.float32), n.astype(np.float32), idx, m.albedo, m.uvs, m.colors, m.texture)
+    return dataclasses.replace(m, name=label or m.name, positions=p.astype(np.float32), normals=n.astype(np.float32),
+                               indices=idx)
 
 
 def _primitive(c: _Checker, e: dict, where: str, albedo) -> Mesh:
@@ -596,7 +604,63 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int)
     if texture is None:
         uvs = None
     return Mesh(name, v.astype(np.float32), n.astype(np.float32), f.astype(np.uint32), albedo, uvs,
-                colors if colors is not None and len(colors) == len(v) else None, texture)
+                colors if colors is not None and len(colors) == len(v) else None, texture,
+                _transmittance(getattr(visual, "material", None), path))
+
+
+GLASS_ILLUM = {4, 6, 7, 9}  # MTL illumination models with transparency (glass, refraction)
+
+
+def _floats(v) -> list[float]:
+    """An MTL value as trimesh keeps it (a number, or a list of strings) -> floats; [] if unreadable."""
+    try:
+        return [float(x) for x in (v if isinstance(v, (list, tuple)) else [v])]
+    except (TypeError, ValueError):
+        return []
+
+
+def _transmittance(mat, path: Path) -> np.ndarray | None:
+    """A material's glass transmittance (linear RGB), or None for an opaque diffuse surface.
+
+    MTL: `illum` 4, 6, 7 or 9 is glass that passes its transmission filter `Tf`; otherwise a
+    dissolve `d` < 1 (or `Tr` = 1 - d > 0) passes (1 - d) x Tf. glTF: alphaMode BLEND passes
+    (1 - alpha). The G-buffer holds one surface per pixel, so a surface at least half opaque
+    (d or alpha >= 0.5) stays an opaque diffuse surface (with a warning), one less opaque becomes
+    a filter. trimesh reads neither field into its colours (it keeps Kd's alpha at 255).
+    """
+    if mat is None:
+        return None
+    name = getattr(mat, "name", None) or "?"
+    if hasattr(mat, "alphaMode"):  # glTF PBR
+        mode = str(getattr(mat, "alphaMode", None) or "OPAQUE").upper()
+        if mode == "MASK":
+            warnings.warn(f"{path.name}: material {name!r} has alphaMode MASK (cut-outs), drawn opaque", stacklevel=4)
+        if mode != "BLEND":
+            return None
+        fac = getattr(mat, "baseColorFactor", None)
+        alpha = 1.0 if fac is None else float(np.asarray(fac)[3]) / (255.0 if np.asarray(fac).dtype == np.uint8 else 1.0)
+        return _dissolve(alpha, np.ones(3), name, path, "alpha")
+    kw = getattr(mat, "kwargs", None) or {}
+    tf = _floats(kw.get("tf", [1.0]))
+    tf = np.clip(np.array((tf * 3)[:3] if len(tf) == 1 else (tf + [1.0] * 3)[:3], np.float64), 0.0, 1.0)
+    illum = _floats(kw.get("illum", []))
+    if illum and int(illum[0]) in GLASS_ILLUM:
+        return tf
+    d = _floats(kw.get("d", []))
+    tr = _floats(kw.get("tr", []))
+    dissolve = d[0] if d else (1.0 - tr[0] if tr else 1.0)
+    return _dissolve(dissolve, tf, name, path, "d")
+
+
+def _dissolve(opacity: float, filt: np.ndarray, name: str, path: Path, key: str) -> np.ndarray | None:
+    opacity = min(max(opacity, 0.0), 1.0)
+    if opacity >= 1.0:
+        return None
+    if opacity >= 0.5:
+        warnings.warn(f"{path.name}: material {name!r} is partly transparent ({key} {opacity:g}): drawn opaque "
+                      f"(the G-buffer holds one surface per pixel; under {key} 0.5 it would be glass)", stacklevel=5)
+        return None
+    return (1.0 - opacity) * filt
 
 
 def _material(visual):

@@ -102,7 +102,7 @@ def view_spec(name: str, tex) -> dict:
     display: as is; normals: n * 0.5 + 0.5; albedo: linear -> sRGB; gbuf_position: its linear
     view depth (w) over the visible range; other positions: each axis over its range; one
     channel, depth textures and integer maps: grey over their range (obscurance and weights over
-    0..1); other float colour: HDR through an automatic exposure and the frame's tone map.
+    0..1); glass transmittance as is; other float colour: HDR through an automatic exposure and the frame's tone map.
     """
     dtype, comps = tex.dtype, tex.components
     kind = "u" if dtype.startswith("u") else ("i" if dtype.startswith("i") else "f")
@@ -120,6 +120,8 @@ def view_spec(name: str, tex) -> dict:
         return {**spec, "mode": 1, "range": None}
     if "albedo" in tokens:
         return {**spec, "mode": 2, "range": None}
+    if "glass" in tokens:  # transmittance products in [0, 1]: as they are
+        return {**spec, "mode": 0, "range": None}
     if "position" in tokens and "gbuf" in tokens and comps == 4:
         return {**spec, "channel": 3, "mask": 3}  # w: linear view depth, 0 where nothing was drawn
     if "position" in tokens and comps >= 3:

@@ -1,6 +1,7 @@
 #version 430
 #include "include/common.glsl"
-// Outgoing radiance (W/sr/m^2): L = albedo/pi * (E_direct + A * E_indirect); the sky where no geometry.
+// Outgoing radiance (W/sr/m^2): L = albedo/pi * (E_direct + A * E_indirect); the sky where no
+// geometry; times the glass filters in front (view_glass, white without glass).
 in vec2 uv;
 uniform sampler2D gbuf_position;
 uniform sampler2D gbuf_albedo;
@@ -8,6 +9,7 @@ uniform sampler2D e_direct;
 uniform sampler2D e_indirect;
 uniform sampler2D obscurance;
 uniform sampler2D envmap;
+uniform sampler2D view_glass;
 uniform int sky_mode;          // 0 black, 1 uniform radiance, 2 equirectangular envmap
 uniform vec3 sky_radiance;
 uniform float envmap_intensity;
@@ -37,5 +39,5 @@ void main() {
         float A = texture(obscurance, uv).r;
         L = albedo / PI * (ed + A * ei);
     }
-    radiance = vec4(L, 1.0);
+    radiance = vec4(L * texture(view_glass, uv).rgb, 1.0);
 }

@@ -20,17 +20,19 @@ uniform int spot_words;
 out vec4 e_direct;
 
 // A spot's perspective shadow map (its record follows the directional lights: params.x is the
-// texel's angle, so the normal offset grows with the distance to the spot). One filtered tap.
-float spot_shadow(DirLight L, vec3 p, vec3 n, float dist, float ndl) {
+// texel's angle, so the normal offset grows with the distance to the spot). One filtered tap
+// (x the glass filter in front, with SHADOW_GLASS).
+vec3 spot_shadow(DirLight L, vec3 p, vec3 n, float dist, float ndl) {
     float slope = sqrt(max(1.0 - ndl * ndl, 0.0)) / max(ndl, 0.2);
     vec3 q = p + n * L.params.x * dist * shadow_bias * (0.5 + 0.5 * slope);
     vec4 c = L.shadow_vp * vec4(q, 1.0);
-    if (c.w <= 0.0) return 1.0;
+    if (c.w <= 0.0) return vec3(1.0);
     vec3 s = c.xyz / c.w * 0.5 + 0.5;
-    if (any(lessThan(s, vec3(0.0))) || any(greaterThan(s, vec3(1.0)))) return 1.0;
+    if (any(lessThan(s, vec3(0.0))) || any(greaterThan(s, vec3(1.0)))) return vec3(1.0);
     vec2 lo = L.tile.xy + atlas_texel * 0.5;
     vec2 hi = L.tile.xy + L.tile.zw - atlas_texel * 0.5;
-    return texture(shadow_atlas, vec3(clamp(L.tile.xy + s.xy * L.tile.zw, lo, hi), s.z));
+    vec2 at = clamp(L.tile.xy + s.xy * L.tile.zw, lo, hi);
+    return texture(shadow_atlas, vec3(at, s.z)) * GLASS_FILTER(at);
 }
 
 // Irradiance (W/m^2) at p with normal n from one spot: I * profile * cos / r^2 (x its shadow).

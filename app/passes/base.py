@@ -67,3 +67,21 @@ def target(ctx: moderngl.Context, size, components=4, dtype="f4", nearest=True) 
         tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
     tex.repeat_x = tex.repeat_y = False
     return tex
+
+
+def draw_glass(frame, prog, fbo, matrix) -> None:
+    """Multiply the transmittance of every glass mesh in front of `fbo`'s depth into its colour
+    attachments (cleared to 1 by the caller): the thin-filter product along each texel's ray.
+    prog: shadow.vert + glass.frag."""
+    ctx = frame.ctx
+    fbo.depth_mask = False
+    fbo.color_mask = (True, True, True, True)
+    fbo.use()  # moderngl applies a framebuffer's masks when it is bound
+    ctx.enable(moderngl.DEPTH_TEST | moderngl.BLEND)
+    ctx.blend_func = moderngl.ZERO, moderngl.SRC_COLOR
+    prog.set(light_vp=matrix)
+    frame.gpu.draw(prog, lambda p, m: p.set(transmittance=m.transmittance), glass=True)
+    ctx.blend_func = moderngl.DEFAULT_BLENDING
+    ctx.disable(moderngl.BLEND)
+    fbo.depth_mask = True
+    fbo.use()

@@ -21,6 +21,7 @@ class CompositePass(Pass):
         "e_direct": "direct irradiance",
         "e_indirect": "indirect irradiance (black when off)",
         "obscurance": "ambient-obscurance factor A (1 when off)",
+        "view_glass": "transmittance of the glass in front of each pixel (scenes with glass; else 1)",
     }
     outputs = {"radiance": "linear outgoing radiance (W/sr/m^2), rgb"}
 
@@ -50,7 +51,7 @@ class CompositePass(Pass):
         self.prog.textures(
             gbuf_position=f.tex["gbuf_position"], gbuf_albedo=f.tex["gbuf_albedo"], e_direct=f.tex["e_direct"],
             e_indirect=f.indirect_texture(), obscurance=f.obscurance_texture(),
-            envmap=self.envmap if self.envmap is not None else f.black)
+            envmap=self.envmap if self.envmap is not None else f.black, view_glass=f.tex.get("view_glass", f.white))
         self.vao.render(vertices=3)
 
 

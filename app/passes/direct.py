@@ -59,7 +59,7 @@ class DirectPass(Pass):
         # else in a storage buffer
         block_bytes = int(self.ctx.info.get("GL_MAX_UNIFORM_BLOCK_SIZE", 16384))
         self.ubo = block_bytes >= MAX_DIR_LIGHTS * DIR_LIGHT_FLOATS * 4
-        defines = {"MAX_DIR_LIGHTS": MAX_DIR_LIGHTS} if self.ubo else {}
+        defines = self.sky_defines()
         self.prog = self.own(frame.shaders.program(defines=defines, vertex_shader="fullscreen.vert",
                                                    fragment_shader="direct.frag"))
         self.vao = self.own(self.ctx.vertex_array(self.prog.glo, []))
@@ -85,8 +85,10 @@ class DirectPass(Pass):
         return (1 if f.has_sun and n else 0), n
 
     def sky_defines(self) -> dict:
-        """Defines for a program that includes include/dir_lights.glsl and reads these records."""
-        return {"MAX_DIR_LIGHTS": MAX_DIR_LIGHTS} if self.ubo else {}
+        """Defines for a program that includes include/dir_lights.glsl and reads these records
+        (SHADOW_GLASS: the scene has glass, whose filter the shadow lookups multiply in)."""
+        d = {"MAX_DIR_LIGHTS": MAX_DIR_LIGHTS} if self.ubo else {}
+        return {**d, "SHADOW_GLASS": None} if self.frame.gpu.has_glass else d
 
     def _bind_records(self, prog) -> None:
         """The directional-light records (binding 0) and the shadow atlas with its uniforms, for
@@ -99,6 +101,8 @@ class DirectPass(Pass):
         W, H = shadow.atlas.size
         prog.set(shadow_bias=self.frame.settings.shadow_bias, atlas_texel=(1.0 / W, 1.0 / H))
         prog.textures(shadow_atlas=shadow.atlas)
+        if shadow.glass is not None:
+            prog.textures(shadow_glass=shadow.glass)
 
     def bind_sky(self, prog) -> None:
         """Bind this frame's directional-light records and shadow atlas to another program (the

@@ -1,10 +1,13 @@
-"""G-buffer pass (MRT): world position + view depth, normal, albedo in one draw of the scene."""
+"""G-buffer pass (MRT): world position + view depth, normal, albedo in one draw of the opaque
+meshes; then, when the scene has glass, the product of the glass filters in front of each pixel's
+surface (`view_glass`, which the composite multiplies into the radiance)."""
 
 from __future__ import annotations
 
 import moderngl
+import numpy as np
 
-from .base import Pass, target
+from .base import Pass, draw_glass, target
 
 
 class GBufferPass(Pass):
@@ -20,6 +23,10 @@ class GBufferPass(Pass):
         super().__init__(frame)
         self.prog = self.own(frame.shaders.program(vertex_shader="gbuffer.vert", fragment_shader="gbuffer.frag"))
         self.fbo = None
+        self.glass_fbo = None
+        self.glass_prog = None
+        if frame.gpu.has_glass:
+            self.glass_prog = self.own(frame.shaders.program(vertex_shader="shadow.vert", fragment_shader="glass.frag"))
 
     def resize(self, width, height):
         self.free_sized()
@@ -30,6 +37,10 @@ class GBufferPass(Pass):
         for name, tex in zip(self.outputs, cols):
             self.frame.tex[name] = tex
         self.frame.tex["gbuf_depth"] = depth
+        if self.glass_prog is not None:
+            glass = self.sized(target(self.ctx, size, 4, "f2"))
+            self.glass_fbo = self.sized(self.ctx.framebuffer([glass], depth))
+            self.frame.tex["view_glass"] = glass
 
     def execute(self):
         f = self.frame
@@ -44,4 +55,18 @@ class GBufferPass(Pass):
             prog.textures(base_color=m.texture)
 
         f.gpu.draw(self.prog, per_mesh)
+        if self.glass_fbo is not None:
+            self.glass_fbo.depth_mask = False  # clear the filter to 1, keep the opaque depth
+            self.glass_fbo.use()
+            self.glass_fbo.clear(1.0, 1.0, 1.0, 1.0)
+            draw_glass(f, self.glass_prog, self.glass_fbo, f.view.view_proj)
         self.ctx.disable(moderngl.DEPTH_TEST)
+
+    def buffers(self) -> dict:
+        """The glass filter in front of each pixel (scenes with glass) for --buffers."""
+        if self.glass_fbo is None:
+            return {}
+        from ..frame import read_texture
+
+        t = read_texture(self.frame.tex["view_glass"])[..., :3]
+        return {"view_glass": (np.clip(t, 0.0, 1.0) * 255 + 0.5).astype(np.uint8)}

@@ -4,6 +4,7 @@ Slots are tiles of one atlas per attribute (moderngl has no depth texture arrays
 re-rendered only when its light or the geometry changed, at most `rsm_budget` per frame (oldest
 first; never-rendered slots always render); with `rsm_cache` off every tile renders every frame.
 After rendering, the changed tiles are copied to a CPU mirror that the VPL selection samples.
+Glass is no VPL: it tints the flux of the surfaces behind it (multiplied into rsm_flux).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import moderngl
 import numpy as np
 
 from ..pool import SlotPool
-from .base import Pass
+from .base import Pass, draw_glass
 from .shadow import atlas_layout
 
 
@@ -31,6 +32,10 @@ class RsmPass(Pass):
         super().__init__(frame)
         self.prog = self.own(frame.shaders.program(vertex_shader="rsm.vert", fragment_shader="rsm.frag"))
         self.fbo = None
+        self.glass_fbo = None
+        self.glass_prog = None
+        if frame.gpu.has_glass:
+            self.glass_prog = self.own(frame.shaders.program(vertex_shader="shadow.vert", fragment_shader="glass.frag"))
         self.layout = None
         self.pool = SlotPool()
         self.mirror = None  # (n_lights, R, R, 3 attributes x 4) float32 copy of every tile
@@ -47,6 +52,8 @@ class RsmPass(Pass):
         for t in cols_tex:
             t.filter = (moderngl.NEAREST, moderngl.NEAREST)
         self.fbo = self.ctx.framebuffer(cols_tex, self.ctx.depth_renderbuffer(size))
+        if self.glass_prog is not None:
+            self.glass_fbo = self.ctx.framebuffer([cols_tex[0]], self.fbo.depth_attachment)
         for name, t in zip(self.outputs, cols_tex):
             self.frame.tex[name] = t
         self.layout = layout
@@ -108,8 +115,16 @@ class RsmPass(Pass):
                 prog.textures(base_color=m.texture)
 
             f.gpu.draw(self.prog, per_mesh)
+            if self.glass_fbo is not None:
+                self.glass_fbo.use()
+                self.glass_fbo.viewport = self.glass_fbo.scissor = rect
+                draw_glass(f, self.glass_prog, self.glass_fbo,
+                           f.light_matrices[i] if i < n_dir else f.spot_matrices[i - n_dir])
+                self.fbo.use()
             self.pool.mark(i, keys[i], f.gpu.version)
         self.fbo.scissor = None
+        if self.glass_fbo is not None:
+            self.glass_fbo.scissor = None
         self.ctx.disable(moderngl.DEPTH_TEST)
         for i in todo:
             rect = self.tile_rect(i)
@@ -138,7 +153,9 @@ class RsmPass(Pass):
                 t.release()
             self.fbo.depth_attachment.release()
             self.fbo.release()
-        self.fbo = None
+            if self.glass_fbo is not None:
+                self.glass_fbo.release()
+        self.fbo = self.glass_fbo = None
         self.layout = None
 
     def release(self):

@@ -4,6 +4,8 @@ perspective maps follow the directional ones) in one depth atlas, kept in the bu
 moderngl has no depth texture arrays, so the pool's slots are tiles of one depth atlas; the
 direct pass samples it with hardware PCF (sampler2DShadow). A tile is re-rendered only when
 its light or the geometry changed (app/pool.py decides which, under the per-frame budget).
+When the scene has glass, a colour atlas beside it (`shadow_glass`) holds per texel the product
+of the glass filters between the light and the nearest opaque surface; lookups multiply by it.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import moderngl
 import numpy as np
 
 from ..pool import SlotPool
-from .base import Pass
+from .base import Pass, draw_glass
 
 
 def atlas_layout(n: int, tile: int, max_size: int) -> tuple[int, int, int]:
@@ -29,13 +31,18 @@ def atlas_layout(n: int, tile: int, max_size: int) -> tuple[int, int, int]:
 class ShadowPass(Pass):
     name = "shadow"
     inputs = {}
-    outputs = {"shadow_atlas": "depth atlas: one tile per directional light, then per shadowed spot"}
+    outputs = {"shadow_atlas": "depth atlas: one tile per directional light, then per shadowed spot",
+               "shadow_glass": "(scenes with glass) the transmittance in front of each texel's depth, rgb"}
 
     def __init__(self, frame):
         super().__init__(frame)
         self.prog = self.own(frame.shaders.program(vertex_shader="shadow.vert", fragment_shader="shadow.frag"))
         self.atlas = None
+        self.glass = None
         self.fbo = None
+        self.glass_prog = None
+        if frame.gpu.has_glass:
+            self.glass_prog = self.own(frame.shaders.program(vertex_shader="shadow.vert", fragment_shader="glass.frag"))
         self.layout = None
         self.pool = SlotPool()
 
@@ -50,7 +57,13 @@ class ShadowPass(Pass):
         self.atlas = self.ctx.depth_texture((cols * tile, rows * tile))
         self.atlas.compare_func = "<="
         self.atlas.filter = (moderngl.LINEAR, moderngl.LINEAR)
-        self.fbo = self.ctx.framebuffer(depth_attachment=self.atlas)
+        if self.glass_prog is not None:
+            self.glass = self.ctx.texture(self.atlas.size, 4)  # RGBA8: the transmittance product
+            self.glass.filter = (moderngl.LINEAR, moderngl.LINEAR)
+            self.fbo = self.ctx.framebuffer([self.glass], self.atlas)
+            self.frame.tex["shadow_glass"] = self.glass
+        else:
+            self.fbo = self.ctx.framebuffer(depth_attachment=self.atlas)
         self.layout = layout
         self.frame.tex["shadow_atlas"] = self.atlas
         return True
@@ -89,17 +102,33 @@ class ShadowPass(Pass):
             rect = self.tile_rect(i)
             self.fbo.viewport = rect
             self.fbo.scissor = rect
-            self.fbo.clear(depth=1.0)
+            self.fbo.clear(1.0, 1.0, 1.0, 1.0, depth=1.0)
             self.prog.set(light_vp=f.shadow_matrices[i])
+            if self.glass is not None:
+                self.fbo.color_mask = (False, False, False, False)  # shadow.frag writes depth only
+                self.fbo.use()  # (moderngl applies the masks when the framebuffer is bound)
             f.gpu.draw(self.prog)
+            if self.glass is not None:
+                draw_glass(f, self.glass_prog, self.fbo, f.shadow_matrices[i])
         self.fbo.scissor = None
         self.ctx.disable(moderngl.DEPTH_TEST)
+
+    def buffers(self) -> dict:
+        """The glass filter of each shadow-map texel (scenes with glass) for --buffers."""
+        if self.glass is None:
+            return {}
+        from ..frame import read_texture
+
+        return {"shadow_glass": np.ascontiguousarray(read_texture(self.glass)[..., :3])}
 
     def _free(self):
         if self.fbo is not None:
             self.fbo.release()
             self.atlas.release()
-        self.fbo = self.atlas = None
+            if self.glass is not None:
+                self.glass.release()
+                self.frame.tex.pop("shadow_glass", None)
+        self.fbo = self.atlas = self.glass = None
         self.layout = None
 
     def release(self):
