@@ -82,6 +82,7 @@ SWEEP_KEYS = {
     "rsm-budget": ("rsm_budget", _int),
     "rsm-size": ("rsm_size", _int),
     "shadow-size": ("shadow_size", _int),
+    "anisotropy": ("anisotropy", _int),
 }
 
 

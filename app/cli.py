@@ -53,6 +53,9 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
                    help="obscurance at full resolution, or at half (then upsampled along edges): ~3x cheaper")
     p.add_argument("--exposure", type=float, default=None, help="EV (default: automatic)")
     p.add_argument("--tone-map", choices=("aces", "reinhard", "linear"), default=d.tone_map)
+    p.add_argument("--anisotropy", type=int, choices=(1, 2, 4, 8, 16), default=d.anisotropy, metavar="N",
+                   help="anisotropic texture filtering, 1|2|4|8|16 (default 8; 1 roughly halves a textured "
+                        "scene's G-buffer time on llvmpipe)")
 
 
 def settings_from_args(a) -> Settings:
@@ -61,6 +64,7 @@ def settings_from_args(a) -> Settings:
         direct=not a.no_direct, spot_shadows=a.spot_shadows, light_culling=a.light_culling == "on", indirect=not a.no_indirect, vpls=a.vpls, vpl_seed=a.vpl_seed, rsm_size=a.rsm_size,
         rsm_cache=a.rsm_cache == "on", rsm_budget=a.rsm_budget, vpl_eps=a.vpl_eps, gather_points=a.gather_points, shading=a.shading, tile=a.tile, block_sky=a.block_sky == "on",
         edge_aa=not a.no_edge_aa, ao=not a.no_ao, ao_radius=a.ao_radius, ao_resolution=a.ao_resolution, exposure=a.exposure, tone_map=a.tone_map,
+        anisotropy=a.anisotropy,
     )
     s.validate()
     return s

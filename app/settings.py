@@ -10,6 +10,7 @@ TONE_MAPS = ("aces", "reinhard", "linear")
 SHADING_MODES = ("block", "pixel")
 TILE_SIZES = (4, 8, 16)
 AO_RESOLUTIONS = ("full", "half")
+ANISOTROPY = (1, 2, 4, 8, 16)
 MAX_VPLS = 4096
 MAX_GATHER_POINTS = 16
 DEFAULT_AO_RADIUS = 0.5  # metres, for scenes without an [ao] radius
@@ -58,6 +59,8 @@ class Settings:
     # display
     exposure: float | None = None  # EV; None: automatic from the log-average luminance
     tone_map: str = "aces"
+    # textures
+    anisotropy: int = 8  # anisotropic filtering samples of the base-colour textures (1: trilinear only)
 
     def with_(self, **changes) -> "Settings":
         """A copy with some fields changed, validated."""
@@ -105,6 +108,8 @@ class Settings:
             bad("ao_radius", "must be > 0")
         if self.ao_resolution not in AO_RESOLUTIONS:
             bad("ao_resolution", f"{self.ao_resolution!r} is not one of {', '.join(AO_RESOLUTIONS)}")
+        if self.anisotropy not in ANISOTROPY:
+            bad("anisotropy", f"{self.anisotropy} is not one of {', '.join(map(str, ANISOTROPY))}")
         if self.tone_map not in TONE_MAPS:
             bad("tone_map", f"{self.tone_map!r} is not one of {', '.join(TONE_MAPS)}")
 

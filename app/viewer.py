@@ -284,6 +284,7 @@ def _widget_table() -> dict:
         "ao_resolution": ("Ambient obscurance", "choice", tuple(getattr(S, "AO_RESOLUTIONS", ("full", "half")))),
         "exposure": ("Display", "exposure", (-10.0, 10.0)),
         "tone_map": ("Display", "choice", tuple(getattr(S, "TONE_MAPS", ("aces", "reinhard", "linear")))),
+        "anisotropy": ("Display", "choice", tuple(getattr(S, "ANISOTROPY", (1, 2, 4, 8, 16)))),
         "width": (None, None, None),  # the window decides
         "height": (None, None, None),
     }

@@ -7,7 +7,7 @@ import warnings
 import numpy as np
 
 from app.scene import load_scene
-from conftest import DATA
+from conftest import DATA, write_scene
 
 
 def test_cornell_original_materials_are_linear_kd():
@@ -45,3 +45,44 @@ def test_cornell_embree_missing_mtl_warns_and_renders(render):
     hdr = f.hdr()
     cover = f.read("gbuf_position")[..., 3] > 0
     assert cover.mean() > 0.2 and np.all(np.isfinite(hdr)) and hdr[cover].mean() > 0
+
+
+def _checker_plane(path, n=256, check=16, repeat=4.0):
+    """A 20 x 20 m plane (normal +Y) as GLB whose texture is a fine black/white checker, repeated."""
+    import trimesh
+    from PIL import Image
+
+    y, x = np.mgrid[0:n, 0:n] // check
+    tex = np.where(((x + y) % 2 == 0)[..., None], 255, 0).astype(np.uint8).repeat(3, axis=2)
+    v = np.array([[-10, 0, 10], [10, 0, 10], [10, 0, -10], [-10, 0, -10]], float)
+    uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float) * repeat
+    f = np.array([[0, 1, 2], [0, 2, 3]])
+    visual = trimesh.visual.TextureVisuals(uv=uv, image=Image.fromarray(tex))
+    trimesh.Trimesh(v, f, vertex_normals=np.tile([0.0, 1.0, 0.0], (4, 1)), visual=visual, process=False).export(path)
+
+
+def test_anisotropy_keeps_a_grazing_texture_sharp(tmp_path, render):
+    """At a grazing angle trilinear filtering (anisotropy 1) blurs a fine checker to grey; 16
+    anisotropic samples keep its contrast; the setting takes effect on a frame already made."""
+    _checker_plane(tmp_path / "checker.glb")
+    path = write_scene(tmp_path, """
+    name = "grazing"
+    [camera]
+    position = [0.0, 0.6, 9.0]
+    target = [0.0, 0.0, 0.0]
+    fov_y = 40.0
+    [[mesh]]
+    file = "checker.glb"
+    [sky]
+    radiance = [0.5, 0.5, 0.5]
+    dome_lights = 8
+    """)
+    from app.settings import Settings
+
+    f = render(path, indirect=False, ao=False, anisotropy=1, exposure=0.0, tone_map="linear", width=160, height=120)
+    far = lambda fr: fr.hdr()[56:62, 20:140].mean(axis=2)  # a band of the plane far away
+    blurred = far(f).std()
+    f.update(Settings(**{**f.settings.as_dict(), "anisotropy": 16}))
+    f.render()
+    sharp = far(f).std()
+    assert sharp > 3 * blurred + 0.003, (blurred, sharp)

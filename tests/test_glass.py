@@ -210,3 +210,21 @@ def test_reference_refuses_glass(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "glass" in err
     assert not (tmp_path / "r.npy").exists()
+
+
+def test_the_docs_sibenik_scene_file_loads(tmp_path):
+    """docs/scenes/sibenik.toml is valid against the loader (a stand-in mesh for the archive's)."""
+    import shutil
+
+    from conftest import DATA
+
+    src = DATA.parent.parent / "docs" / "scenes" / "sibenik.toml"
+    shutil.copy(src, tmp_path / "sibenik.toml")
+    (tmp_path / "sibenik").mkdir()
+    (tmp_path / "sibenik" / "sibenik.obj").write_text(OBJ)
+    (tmp_path / "sibenik" / "m.mtl").write_text(MTL)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sc = load_scene(tmp_path / "sibenik.toml")
+    assert sc.name == "sibenik" and len(sc.bench_keyframes) == 4 and sc.sun is not None
+    assert sum(m.transmittance is not None for m in sc.meshes) == 2

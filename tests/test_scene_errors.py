@@ -83,7 +83,8 @@ def test_directory_as_scene(tmp_path, capsys):
 @pytest.mark.parametrize("flags", [["--vpls", "0"], ["--vpls", "-3"], ["--vpls", "10000000"], ["--rsm-size", "7"],
                                    ["--width", "0"], ["--shading", "fast"], ["--tile", "5"], ["--vpls", "many"],
                                    ["--ao-radius", "-1"], ["--ao-radius", "nan"], ["--block-sky", "maybe"],
-                                   ["--gather-points", "0"], ["--gather-points", "17"], ["--ao-resolution", "quarter"]])
+                                   ["--gather-points", "0"], ["--gather-points", "17"], ["--ao-resolution", "quarter"],
+                                   ["--anisotropy", "3"]])
 def test_bad_flags(tmp_path, capsys, flags):
     out = tmp_path / "o.png"
     assert main(["capture", "cornell", "--out", str(out), *flags]) == 2

@@ -50,8 +50,12 @@ class GBufferPass(Pass):
         self.ctx.disable(moderngl.CULL_FACE)
         self.prog.set(view_proj=f.view.view_proj, view=f.view.view, camera_position=tuple(f.view.position))
 
+        aniso = float(f.settings.anisotropy)
+
         def per_mesh(prog, m):
             prog.set(albedo=m.albedo)
+            if m.own_texture and m.texture.anisotropy != aniso:
+                m.texture.anisotropy = aniso  # (the RSMs sample the same texture)
             prog.textures(base_color=m.texture)
 
         f.gpu.draw(self.prog, per_mesh)

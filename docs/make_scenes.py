@@ -1,0 +1,60 @@
+"""Pictures for docs/scenes.md: a scene with its glass as glass and with its glass drawn as the
+opaque black surfaces a Kd-only loader sees, and the glass filter buffers.
+
+    python3 docs/make_scenes.py SCENE.toml [--out docs/scenes] [--width 640 --height 360]
+
+Writes <name>.png, <name>_opaque_glass.png, <name>_view_glass.png and <name>_sun_glass.png (the
+sun's tile of the shadow-glass atlas) under --out. Default settings otherwise (block shading).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from app import images  # noqa: E402
+from app.context import create_context  # noqa: E402
+from app.frame import Frame  # noqa: E402
+from app.scene import load_scene  # noqa: E402
+from app.settings import Settings  # noqa: E402
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("scene")
+    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "scenes")
+    ap.add_argument("--width", type=int, default=640)
+    ap.add_argument("--height", type=int, default=360)
+    a = ap.parse_args()
+    a.out.mkdir(parents=True, exist_ok=True)
+    ctx = create_context()
+    scene = load_scene(a.scene)
+    settings = Settings(width=a.width, height=a.height)
+    # a Kd-only loader: glass becomes an opaque surface with the material's Kd (black for Sibenik's)
+    opaque = dataclasses.replace(scene, meshes=[
+        dataclasses.replace(m, transmittance=None, albedo=np.zeros(3) if m.transmittance is not None else m.albedo)
+        for m in scene.meshes])
+    for sc, stem in ((scene, scene.name), (opaque, f"{scene.name}_opaque_glass")):
+        f = Frame(ctx, sc, settings)
+        f.render()
+        images.write_png(a.out / f"{stem}.png", f.image())
+        if sc is scene and f.gpu.has_glass:
+            images.write_png(a.out / f"{stem}_view_glass.png", np.clip(f.read("view_glass")[..., :3], 0, 1))
+            shadow = f.passes["shadow"]
+            x, y, w, h = shadow.tile_rect(0)
+            g = f.read("shadow_glass")[::-1][y:y + h, x:x + w][::-1]  # GL rows: tile 0 is at the bottom
+            images.write_png(a.out / f"{stem}_sun_glass.png", np.ascontiguousarray(g[..., :3]))
+        f.release()
+        print(f"wrote {a.out / stem}.png")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
