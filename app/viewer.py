@@ -29,6 +29,7 @@ NO_DISPLAY = ("no display (DISPLAY and WAYLAND_DISPLAY are unset): `radiance vie
               "use `radiance capture` for headless frames")
 MAX_DT = 1.0  # seconds: a longer stall (window drag, breakpoint) moves the camera as if 1 s passed
 PLOT_FRAMES = 240  # frame times kept for the rolling plot
+RENDER_SCALE = (0.25, 1.0)  # the frame's size over the window's (the viewer's --render-scale)
 STATS_SIZE = (64, 36)  # point samples read back to scale a buffer view (range, exposure)
 
 
@@ -52,6 +53,9 @@ def add_arguments(p) -> None:
                         "sampled at N evenly spaced times, otherwise played in real time")
     p.add_argument("--save-dir", default=".", metavar="DIR", help="where F12 screenshots and P recordings go")
     p.add_argument("--no-vsync", action="store_true", help="do not wait for the display's refresh")
+    p.add_argument("--render-scale", type=float, default=1.0, metavar="S",
+                   help=f"render at S x the window's size and scale the picture up ({RENDER_SCALE[0]}..1; "
+                        "0.5 is ~3x the frame rate on llvmpipe)")
 
 
 def run(args) -> int:
@@ -66,13 +70,15 @@ def run(args) -> int:
             raise UserError(f"{opt} {path}: directory {Path(path).parent} does not exist")
     if not Path(args.save_dir).is_dir():
         raise UserError(f"--save-dir {args.save_dir}: not a directory")
+    if not (RENDER_SCALE[0] <= args.render_scale <= RENDER_SCALE[1]):
+        raise UserError(f"--render-scale: {args.render_scale} is outside {RENDER_SCALE[0]}..{RENDER_SCALE[1]}")
     settings = settings_from_args(args)
     path = CameraPath.load(args.camera_path) if args.camera_path else None
     require_display()
     scene = load_scene(args.scene)
     if path is not None and path.scene and path.scene != scene.name:
         warnings.warn(f"{args.camera_path}: recorded in scene {path.scene!r}, replayed in {scene.name!r}")
-    viewer = Viewer(scene, settings, vsync=not args.no_vsync, save_dir=args.save_dir)
+    viewer = Viewer(scene, settings, vsync=not args.no_vsync, save_dir=args.save_dir, render_scale=args.render_scale)
     try:
         summary = viewer.run(frames=args.frames, screenshot=args.screenshot, path=path)
     finally:
@@ -198,6 +204,9 @@ class BufferView:
                 else:
                     exposure = self._auto_exposure(self._stats(prog, vao, tex, spec))
             x, y, w, h = fit_rect(tex.size, fb_size)
+            if name == "display" and (w, h) != tex.size:
+                filt = tex.filter  # scaled (render scale < 1): bilinear, not blocks
+                tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
             target.viewport = (0, 0, *fb_size)
             target.use()
             target.clear(0.0, 0.0, 0.0, 1.0, viewport=(0, 0, *fb_size))
@@ -207,6 +216,8 @@ class BufferView:
             prog.textures(src=tex)
             vao.render(vertices=3)
             target.viewport = (0, 0, *fb_size)
+            if name == "display" and (w, h) != tex.size:
+                tex.filter = filt
         finally:
             if compare:
                 tex.compare_func = compare
@@ -329,8 +340,9 @@ class Summary:
     """What a viewer run did: frames drawn and their wall-clock times (s), for the exit line."""
 
     def __init__(self, scene: str, size, times: list[float], renderer: str, vsync: bool,
-                 cpu_times: list[float] | None = None):
+                 cpu_times: list[float] | None = None, frame_size=None):
         self.scene, self.size, self.times, self.renderer, self.vsync = scene, size, times, renderer, vsync
+        self.frame_size = tuple(frame_size) if frame_size is not None else tuple(size)
         self.cpu_times = cpu_times or []  # process CPU seconds per frame (all threads: llvmpipe's too)
 
     @property
@@ -347,7 +359,8 @@ class Summary:
         span = f"frames 2-{n}" if n > 1 else "frame 1"
         cpu = self.cpu_times[1:] if len(self.cpu_times) > 1 else self.cpu_times
         cpu_text = f", process CPU {1000.0 * sum(cpu) / len(cpu):.0f} ms/frame" if cpu else ""
-        return (f"radiance view {self.scene}: {w}x{h}, {n} frames, mean {fps:.2f} FPS "
+        scaled = f" (rendered at {self.frame_size[0]}x{self.frame_size[1]})" if self.frame_size != tuple(self.size) else ""
+        return (f"radiance view {self.scene}: {w}x{h}{scaled}, {n} frames, mean {fps:.2f} FPS "
                 f"({1000.0 / fps:.1f} ms/frame over {span}{cpu_text}), {self.renderer}"
                 f"{'' if self.vsync else ', no vsync'}")
 
@@ -360,8 +373,9 @@ class Viewer:
     """
 
     def __init__(self, scene, settings, *, title: str | None = None, vsync: bool = True, save_dir=".",
-                 visible: bool = True):
+                 visible: bool = True, render_scale: float = 1.0):
         require_display()
+        self.render_scale = float(render_scale)  # the frame is this fraction of the window, scaled up
         from imgui_bundle import imgui  # before glfw: pyglfw then loads imgui-bundle's libglfw
 
         import glfw
@@ -472,10 +486,16 @@ class Viewer:
             raise RuntimeError("imgui opengl3 backend did not initialise")
         self._imgui_gl = True
 
-    @staticmethod
-    def _frame_size(fb_size) -> dict:
-        w, h = fb_size
-        return {"width": min(max(int(w), 16), 8192), "height": min(max(int(h), 16), 8192)}
+    def _frame_size(self, fb_size) -> dict:
+        """The frame's size for a window of fb_size: render_scale of it, at least 16 x 16."""
+        w, h = (max(int(round(v * self.render_scale)), 1) for v in fb_size)
+        return {"width": min(max(w, 16), 8192), "height": min(max(h, 16), 8192)}
+
+    def set_render_scale(self, scale: float) -> None:
+        """Render at `scale` x the window's size from the next frame on."""
+        self.render_scale = min(max(float(scale), RENDER_SCALE[0]), RENDER_SCALE[1])
+        if not self.minimised:
+            self.request(**self._frame_size(self.fb_size))
 
     def _set_sun_controls(self, sun) -> None:
         d = np.asarray(sun.direction, np.float64)
@@ -717,7 +737,8 @@ class Viewer:
             if self.last_pixels is None:
                 raise UserError(f"--screenshot {screenshot}: no frame was drawn")
             write_png(screenshot, self.last_pixels)
-        return Summary(self.scene.name, self.fb_size, self.times, self.renderer, self.vsync, self.cpu_times)
+        return Summary(self.scene.name, self.fb_size, self.times, self.renderer, self.vsync, self.cpu_times,
+                       self.frame.size)
 
     # -- the panel ---------------------------------------------------------------------------
     def _draw_panel(self) -> None:
@@ -757,6 +778,9 @@ class Viewer:
                              scale_min=0.0, scale_max=float(ft.max()) * 1.1, graph_size=(-1, 50))
         fw, fh = self.settings.width, self.settings.height
         imgui.text(f"{fw}x{fh}   RSMs rendered this frame: {self.frame.counters.get('rsm_rendered', 0)}")
+        changed, scale = imgui.slider_float("render scale", self.render_scale, RENDER_SCALE[0], RENDER_SCALE[1], "%.2f")
+        if changed:
+            self.set_render_scale(scale)
         counters = self.frame.counters
         if "edge_pixels" in counters:  # block mode: how much was shaded per pixel
             n = max(fw * fh, 1)

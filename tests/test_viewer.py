@@ -541,3 +541,36 @@ def _worker(scene_path: str, out_dir: str) -> dict:
 
 if __name__ == "__main__" and len(sys.argv) == 4 and sys.argv[1] == "worker":
     print(json.dumps(_worker(sys.argv[2], sys.argv[3])))
+
+
+def test_render_scale_renders_smaller_and_fills_the_window(xdisplay, tmp_path):
+    """--render-scale 0.5: the frame is half the window's size, scaled up bilinearly to fill it;
+    the picture matches a capture at that size scaled up the same way."""
+    from PIL import Image
+
+    from app.viewer import panel_rect
+
+    scene = tmp_path / "scene.toml"
+    scene.write_text(SCENE)
+    w, h = 400, 240
+    shot, ref = tmp_path / "s.png", tmp_path / "c.png"
+    r = _radiance(["view", str(scene), "--frames", "6", "--screenshot", str(shot), "--no-vsync", "--render-scale", "0.5",
+                   "--width", str(w), "--height", str(h)], xdisplay, tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert f"{w}x{h} (rendered at {w // 2}x{h // 2})" in r.stdout
+    r = _radiance(["capture", str(scene), "--out", str(ref), "--width", str(w // 2), "--height", str(h // 2)], xdisplay, tmp_path)
+    assert r.returncode == 0, r.stderr
+    img = np.asarray(Image.open(shot).convert("RGB"), np.float32)
+    up = np.asarray(Image.open(ref).convert("RGB").resize((w, h), Image.BILINEAR), np.float32)
+    assert img.shape == (h, w, 3)
+    px, py, pw, ph = panel_rect(w, h)
+    diff = np.abs(img[:, px + pw + 2:] - up[:, px + pw + 2:]).mean()
+    assert diff < 3.0, f"mean difference {diff:.2f} against the scaled-up capture"
+
+
+def test_bad_render_scale_is_refused(capsys, tmp_path):
+    from app.cli import main
+
+    assert main(["view", "cornell", "--render-scale", "0.1", "--frames", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--render-scale" in err[0]
