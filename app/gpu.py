@@ -16,6 +16,7 @@ class GpuMesh:
         self.albedo = tuple(float(a) for a in mesh.albedo)
         t = mesh.transmittance
         self.transmittance = None if t is None else tuple(float(x) for x in t)  # glass: a thin filter
+        self.alpha_cutoff = float(mesh.alpha_cutoff) if mesh.alpha_cutoff is not None else 0.0  # 0: no cut-outs
         self.count = int(mesh.indices.size)
         self.buffers = {
             "in_position": ctx.buffer(np.ascontiguousarray(mesh.positions, np.float32)),
@@ -67,12 +68,16 @@ class GpuScene:
         self.bounds = scene.bounds
         self.version = 0
         self.has_glass = any(m.transmittance is not None for m in self.meshes)
+        self.has_cutouts = any(m.alpha_cutoff > 0 and m.transmittance is None for m in self.meshes)
 
-    def draw(self, program, per_mesh=None, glass: bool = False) -> None:
-        """Draw the opaque meshes (glass: the glass ones instead) with `program`;
-        per_mesh(program, mesh) sets per-mesh uniforms."""
+    def draw(self, program, per_mesh=None, glass: bool = False, cutouts: bool | None = None) -> None:
+        """Draw the opaque meshes (glass: the glass ones instead) with `program`; cutouts: only
+        the alpha-tested ones (True) or only the others (False), None both. per_mesh(program,
+        mesh) sets per-mesh uniforms."""
         for m in self.meshes:
             if (m.transmittance is not None) != glass:
+                continue
+            if cutouts is not None and (m.alpha_cutoff > 0) != cutouts:
                 continue
             if per_mesh is not None:
                 per_mesh(program, m)

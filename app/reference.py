@@ -261,13 +261,14 @@ def render_reference(scene, width: int = 320, height: int = 240, spp: int = 256,
     Rendered in chunks of CHUNK_SPP samples with seeds seed*100003 + chunk (deterministic for a
     given seed and spp), averaged; a tqdm bar on stderr when `progress`.
     """
-    glass = [m.name for m in scene.meshes if m.transmittance is not None]
-    if glass:
-        # the renderer's glass is a thin filter that passes delta lights (sun, spots, dome lights);
-        # Mitsuba's path tracer finds those only through null surfaces, so it would shade the
-        # glass's shadow black: refuse rather than give a wrong reference
-        raise UserError(f"{scene.name}: mesh {glass[0]!r} is glass (a thin filter), which the Mitsuba reference "
-                        f"does not model ({len(glass)} glass mesh{'es' if len(glass) > 1 else ''})")
+    for kind, names in (("glass (a thin filter)", [m.name for m in scene.meshes if m.transmittance is not None]),
+                        ("alpha-tested (cut-outs)", [m.name for m in scene.meshes if m.alpha_cutoff is not None])):
+        # the renderer's glass and cut-outs pass delta lights (sun, spots, dome lights); Mitsuba's
+        # path tracer reaches those only through null surfaces, so it would shade their shadows
+        # black: refuse rather than give a wrong reference
+        if names:
+            raise UserError(f"{scene.name}: mesh {names[0]!r} is {kind}, which the Mitsuba reference does not model "
+                            f"({len(names)} such mesh{'es' if len(names) > 1 else ''})")
     mi = require_mitsuba()
     if spp < 1:
         raise UserError(f"--spp {spp}: must be at least 1")

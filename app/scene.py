@@ -45,6 +45,9 @@ class Mesh:
     # glass: a thin filter with this linear RGB transmittance in [0, 1] instead of a diffuse
     # surface (not in the G-buffer or the RSMs; it tints the light and the view through it)
     transmittance: np.ndarray | None = None
+    # alpha-tested cut-outs (glTF alphaMode MASK, MTL map_d): texels of `texture` with alpha under
+    # this are holes (in the G-buffer, the shadow maps and the RSMs)
+    alpha_cutoff: float | None = None
 
 
 @dataclass
@@ -599,13 +602,16 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int)
     n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-20)
 
     albedo, texture, colors = _material(visual)
+    mat = getattr(visual, "material", None)
+    texture, cutoff = _alpha_mask(mat, texture, path, uvs is not None)
     if albedo_override is not None:
-        albedo, texture = np.array(albedo_override, np.float64), None
+        albedo = np.array(albedo_override, np.float64)
+        texture = None if cutoff is None else _alpha_only(texture)
     if texture is None:
         uvs = None
     return Mesh(name, v.astype(np.float32), n.astype(np.float32), f.astype(np.uint32), albedo, uvs,
                 colors if colors is not None and len(colors) == len(v) else None, texture,
-                _transmittance(getattr(visual, "material", None), path))
+                _transmittance(mat, path), cutoff)
 
 
 GLASS_ILLUM = {4, 6, 7, 9}  # MTL illumination models with transparency (glass, refraction)
@@ -633,8 +639,6 @@ def _transmittance(mat, path: Path) -> np.ndarray | None:
     name = getattr(mat, "name", None) or "?"
     if hasattr(mat, "alphaMode"):  # glTF PBR
         mode = str(getattr(mat, "alphaMode", None) or "OPAQUE").upper()
-        if mode == "MASK":
-            warnings.warn(f"{path.name}: material {name!r} has alphaMode MASK (cut-outs), drawn opaque", stacklevel=4)
         if mode != "BLEND":
             return None
         fac = getattr(mat, "baseColorFactor", None)
@@ -650,6 +654,63 @@ def _transmittance(mat, path: Path) -> np.ndarray | None:
     tr = _floats(kw.get("tr", []))
     dissolve = d[0] if d else (1.0 - tr[0] if tr else 1.0)
     return _dissolve(dissolve, tf, name, path, "d")
+
+
+def _alpha_mask(mat, texture, path: Path, has_uvs: bool):
+    """(texture, alpha cutoff or None): glTF alphaMode MASK cuts where the base colour's alpha
+    (texture alpha x baseColorFactor alpha) is under alphaCutoff (default 0.5); an MTL `map_d`
+    (a grey dissolve map) cuts where it is under 0.5. The alpha goes into the texture's alpha
+    channel (a 1 x 1 white texture when there was none)."""
+    if mat is None:
+        return texture, None
+    name = getattr(mat, "name", None) or "?"
+    if hasattr(mat, "alphaMode"):
+        if str(getattr(mat, "alphaMode", None) or "OPAQUE").upper() != "MASK":
+            return texture, None
+        fac = getattr(mat, "baseColorFactor", None)
+        a = 1.0 if fac is None else float(np.asarray(fac)[3]) / (255.0 if np.asarray(fac).dtype == np.uint8 else 1.0)
+        cutoff = getattr(mat, "alphaCutoff", None)
+        cutoff = 0.5 if cutoff is None else float(cutoff)
+        tex = np.full((1, 1, 4), 255, np.uint8) if texture is None else texture.copy()
+        tex[..., 3] = np.clip(tex[..., 3].astype(np.float64) * a + 0.5, 0, 255).astype(np.uint8)
+        return tex, min(max(cutoff, 0.0), 1.0)
+    kw = getattr(mat, "kwargs", None) or {}
+    ref = kw.get("map_d")
+    if not ref:
+        return texture, None
+    ref = ref[-1] if isinstance(ref, (list, tuple)) else str(ref)  # options (-bm 1 ...) come first
+    file = path.parent / ref
+    if not has_uvs:
+        warnings.warn(f"{path.name}: material {name!r} has a map_d but the mesh has no texture coordinates: drawn opaque",
+                      stacklevel=4)
+        return texture, None
+    try:
+        from PIL import Image
+
+        with Image.open(file) as img:
+            # an image with alpha (often the map_Kd file itself): its alpha; else its grey
+            has_alpha = img.mode in ("RGBA", "LA", "PA") or (img.mode == "P" and "transparency" in img.info)
+            alpha = np.asarray(img.convert("RGBA").getchannel("A") if has_alpha else img.convert("L"), np.uint8)
+    except Exception as exc:  # a missing or unreadable map: the surface stays opaque, as a viewer would show it
+        warnings.warn(f"{path.name}: material {name!r}: map_d {ref!r} cannot be read ({type(exc).__name__}): drawn opaque",
+                      stacklevel=4)
+        return texture, None
+    if texture is None:
+        texture = np.full(alpha.shape + (4,), 255, np.uint8)
+    elif texture.shape[:2] != alpha.shape:
+        from PIL import Image
+
+        alpha = np.asarray(Image.fromarray(alpha).resize((texture.shape[1], texture.shape[0]), Image.BILINEAR), np.uint8)
+    texture = texture.copy()
+    texture[..., 3] = alpha
+    return texture, 0.5
+
+
+def _alpha_only(texture: np.ndarray) -> np.ndarray:
+    """A cut-out's texture under an albedo override: white, its alpha kept."""
+    out = np.full_like(texture, 255)
+    out[..., 3] = texture[..., 3]
+    return out
 
 
 def _dissolve(opacity: float, filt: np.ndarray, name: str, path: Path, key: str) -> np.ndarray | None:

@@ -8,6 +8,7 @@ in float v_depth;
 uniform vec3 albedo;           // linear factor
 uniform sampler2D base_color;  // sRGB texture, decoded by the sampler (white when absent)
 uniform vec3 camera_position;
+uniform float alpha_cutoff;    // cut-outs: texels with alpha under this are holes (0: none)
 layout(location = 0) out vec4 gbuf_position;
 layout(location = 1) out vec4 gbuf_normal;
 layout(location = 2) out vec4 gbuf_albedo;
@@ -15,7 +16,9 @@ void main() {
     vec3 n = normalize(v_normal);
     // Two-sided: real assets have inconsistent winding, so the normal faces the viewer.
     if (dot(n, camera_position - v_position) < 0.0) n = -n;
-    vec3 a = albedo * v_color * texture(base_color, v_uv).rgb;
+    vec4 t = texture(base_color, v_uv);
+    if (t.a < alpha_cutoff) discard;
+    vec3 a = albedo * v_color * t.rgb;
     gbuf_position = vec4(v_position, v_depth);
     gbuf_normal = vec4(n, 1.0);
     gbuf_albedo = vec4(clamp(a, 0.0, 1.0), 1.0);

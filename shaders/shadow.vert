@@ -1,4 +1,13 @@
 #version 430
 in vec3 in_position;
 uniform mat4 light_vp;
-void main() { gl_Position = light_vp * vec4(in_position, 1.0); }
+#ifdef ALPHA_MASK
+in vec2 in_uv;
+out vec2 v_uv;
+#endif
+void main() {
+#ifdef ALPHA_MASK
+    v_uv = in_uv;
+#endif
+    gl_Position = light_vp * vec4(in_position, 1.0);
+}

@@ -68,6 +68,22 @@ irradiance = [2.0, 2.0, 2.0]
 """
 
 
+def floor_under_camera(name: str, cam_h: float = 6.0, rho: float = 0.6) -> str:
+    """Scene TOML: a camera cam_h m straight above an 8 x 8 m floor of albedo rho (fov 50)."""
+    return textwrap.dedent(f"""
+    name = "{name}"
+    [camera]
+    position = [0.0, {cam_h}, 0.001]
+    target = [0.0, 0.0, 0.0]
+    up = [0.0, 0.0, -1.0]
+    fov_y = 50.0
+    [[mesh]]
+    primitive = "plane"
+    size = [8.0, 8.0]
+    albedo = [{rho}, {rho}, {rho}]
+    """)
+
+
 def write_scene(tmp_path: Path, body: str, name: str = "scene.toml") -> Path:
     p = tmp_path / name
     p.write_text(textwrap.dedent(body))

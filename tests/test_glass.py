@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from app.scene import load_scene
-from conftest import write_scene
+from conftest import floor_under_camera, write_scene
 
 T = [0.2, 0.5, 0.9]
 RHO = 0.6
@@ -24,18 +24,7 @@ SPOT = [2.0, 4.0, 0.0]
 
 
 def scene(tmp_path, pane: bool, light: str, pane_size: float = 2.0, name: str = "s.toml", t=T):
-    body = f"""
-    name = "glass"
-    [camera]
-    position = [0.0, {CAM_H}, 0.001]
-    target = [0.0, 0.0, 0.0]
-    up = [0.0, 0.0, -1.0]
-    fov_y = 50.0
-    [[mesh]]
-    primitive = "plane"
-    size = [8.0, 8.0]
-    albedo = [{RHO}, {RHO}, {RHO}]
-    """
+    body = floor_under_camera("glass", CAM_H, RHO)
     if pane:
         body += f"""
     [[mesh]]

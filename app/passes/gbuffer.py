@@ -53,7 +53,7 @@ class GBufferPass(Pass):
         aniso = float(f.settings.anisotropy)
 
         def per_mesh(prog, m):
-            prog.set(albedo=m.albedo)
+            prog.set(albedo=m.albedo, alpha_cutoff=m.alpha_cutoff)
             if m.own_texture and m.texture.anisotropy != aniso:
                 m.texture.anisotropy = aniso  # (the RSMs sample the same texture)
             prog.textures(base_color=m.texture)

@@ -111,7 +111,7 @@ class RsmPass(Pass):
                               texel_measure=side * side)
 
             def per_mesh(prog, m):
-                prog.set(albedo=m.albedo)
+                prog.set(albedo=m.albedo, alpha_cutoff=m.alpha_cutoff)
                 prog.textures(base_color=m.texture)
 
             f.gpu.draw(self.prog, per_mesh)

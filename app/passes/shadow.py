@@ -41,6 +41,10 @@ class ShadowPass(Pass):
         self.glass = None
         self.fbo = None
         self.glass_prog = None
+        self.cutout_prog = None
+        if frame.gpu.has_cutouts:  # alpha-tested meshes: a program that samples their alpha
+            self.cutout_prog = self.own(frame.shaders.program(defines={"ALPHA_MASK": None}, vertex_shader="shadow.vert",
+                                                              fragment_shader="shadow.frag"))
         if frame.gpu.has_glass:
             self.glass_prog = self.own(frame.shaders.program(vertex_shader="shadow.vert", fragment_shader="glass.frag"))
         self.layout = None
@@ -107,7 +111,11 @@ class ShadowPass(Pass):
             if self.glass is not None:
                 self.fbo.color_mask = (False, False, False, False)  # shadow.frag writes depth only
                 self.fbo.use()  # (moderngl applies the masks when the framebuffer is bound)
-            f.gpu.draw(self.prog)
+            f.gpu.draw(self.prog, cutouts=False if self.cutout_prog is not None else None)
+            if self.cutout_prog is not None:
+                self.cutout_prog.set(light_vp=f.shadow_matrices[i])
+                f.gpu.draw(self.cutout_prog, lambda p, m: (p.set(alpha_cutoff=m.alpha_cutoff), p.textures(base_color=m.texture)),
+                           cutouts=True)
             if self.glass is not None:
                 draw_glass(f, self.glass_prog, self.fbo, f.shadow_matrices[i])
         self.fbo.scissor = None

@@ -1,0 +1,145 @@
+"""Alpha-tested cut-outs (glTF alphaMode MASK, MTL map_d): holes in the G-buffer, the shadow
+maps and the RSMs where the texture's alpha is under the cutoff. A 2 x 2 m plane 1 m over a
+floor, opaque for x < 0 and cut away for x > 0 (alpha by texture column), a camera looking
+straight down and a sun at 45 degrees from -x, so that the plane's shadow is 1 m to +x: the
+opaque half's on the floor at 0 < x < 1 (seen through the hole), the hole's light at 1 < x < 2."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from app.scene import load_scene
+from conftest import floor_under_camera, write_scene
+
+CAM_H = 6.0
+E = 3.0
+
+
+def _cutout_glb(path, cutoff=0.5, alpha_factor=1.0):
+    import trimesh
+    from PIL import Image
+    from trimesh.visual.material import PBRMaterial
+
+    tex = np.full((32, 32, 4), 200, np.uint8)
+    tex[:, :16, 3] = 255  # u < 0.5: opaque
+    tex[:, 16:, 3] = 0    # u > 0.5: a hole
+    v = np.array([[-1, 0, 1], [1, 0, 1], [1, 0, -1], [-1, 0, -1]], float)
+    uv = (v[:, [0, 2]] * [1, -1] + 1) / 2  # u grows with x
+    f = np.array([[0, 1, 2], [0, 2, 3]])
+    mat = PBRMaterial(baseColorTexture=Image.fromarray(tex, "RGBA"), baseColorFactor=[1.0, 1.0, 1.0, alpha_factor],
+                      alphaMode="MASK", alphaCutoff=cutoff)
+    m = trimesh.Trimesh(v, f, vertex_normals=np.tile([0.0, 1.0, 0.0], (4, 1)),
+                        visual=trimesh.visual.TextureVisuals(uv=uv, material=mat), process=False)
+    m.export(path)
+
+
+def _scene(tmp_path, name="s.toml"):
+    _cutout_glb(tmp_path / "cutout.glb")
+    return write_scene(tmp_path, floor_under_camera("cutout", CAM_H) + f"""
+    [[mesh]]
+    file = "cutout.glb"
+    translate = [0.0, 1.0, 0.0]
+    [sun]
+    direction = [-1.0, 1.0, 0.0]
+    irradiance = [{E}, {E}, {E}]
+    """, name)
+
+
+
+def test_cutouts_in_the_gbuffer_and_the_shadows(tmp_path, render):
+    sc = load_scene(_scene(tmp_path))
+    cut = [m for m in sc.meshes if m.alpha_cutoff is not None]
+    assert len(cut) == 1 and cut[0].alpha_cutoff == pytest.approx(0.5)
+    f = render(sc, indirect=False, ao=False, width=160, height=160)
+    p = f.read("gbuf_position")
+    cover = p[..., 3] > 0
+    y, x, z = p[..., 1], p[..., 0], p[..., 2]
+    on_plane = cover & (np.abs(y - 1.0) < 1e-3)
+    on_floor = cover & (np.abs(y) < 1e-3)
+    assert (on_plane | on_floor)[cover].all()
+    # the plane is seen only where it is opaque (x < 0), the floor through the hole
+    assert on_plane.sum() > 200 and (x[on_plane] < 0.02).all()
+    k = (CAM_H - 1.0) / CAM_H  # where a floor pixel's view ray crosses the plane's height
+    hx, hz = x * k, z * k
+    seen_through = on_floor & (np.abs(hz) < 0.95) & (hx > 0.05) & (hx < 0.95)
+    assert seen_through.sum() > 200
+    # the sun: the opaque half's shadow at 0 < x < 1, light through the hole at 1 < x < 2
+    e = f.read("e_direct")[..., 0]
+    inside = on_floor & (np.abs(z) < 0.95)
+    shadow = inside & (x > 0.05) & (x < 0.95)
+    through = inside & (x > 1.05) & (x < 1.95)
+    assert shadow.sum() > 100 and through.sum() > 100
+    assert np.allclose(e[through], E * np.sqrt(0.5), rtol=0.01), e[through].min()
+    assert e[shadow].max() < 0.01 * E
+
+
+def test_cutouts_in_the_rsm(tmp_path, render):
+    """No RSM texel (so no VPL) on the hole; the floor the sun sees through it is in the RSM."""
+    f = render(_scene(tmp_path), ao=False, width=64, height=64, rsm_size=256)
+    t = f.passes["rsm"].mirror[0].reshape(-1, 12)
+    t = t[t[:, 3] > 0]
+    pos = t[:, 8:11]
+    plane = np.abs(pos[:, 1] - 1.0) < 1e-3
+    assert plane.sum() > 100 and (pos[plane, 0] < 0.02).all()
+    floor = (np.abs(pos[:, 1]) < 1e-3) & (np.abs(pos[:, 2]) < 0.95)
+    through = floor & (pos[:, 0] > 1.05) & (pos[:, 0] < 1.95)  # the sun sees it through the hole
+    shadow = floor & (pos[:, 0] > 0.05) & (pos[:, 0] < 0.95)   # behind the opaque half
+    assert through.sum() > 100 and shadow.sum() == 0
+
+
+def test_gltf_cutoff_and_factor(tmp_path):
+    _cutout_glb(tmp_path / "a.glb", cutoff=0.3, alpha_factor=0.5)
+    m, = load_scene(tmp_path / "a.glb").meshes
+    assert m.alpha_cutoff == pytest.approx(0.3) and m.transmittance is None
+    assert m.texture[:, :16, 3].min() in (127, 128) and m.texture[:, 16:, 3].max() == 0  # alpha x factor
+
+
+OBJ = """mtllib m.mtl
+v -1 0 -1
+v 1 0 -1
+v 1 0 1
+v -1 0 1
+vt 0 0
+vt 1 0
+vt 1 1
+vt 0 1
+vn 0 1 0
+usemtl leaf
+f 1/1/1 3/3/1 2/2/1
+f 1/1/1 4/4/1 3/3/1
+"""
+
+
+@pytest.mark.parametrize("kind", ["grey", "rgba", "missing"])
+def test_obj_map_d(tmp_path, kind):
+    from PIL import Image
+
+    alpha = np.zeros((8, 8), np.uint8)
+    alpha[:, :4] = 255
+    if kind == "grey":
+        Image.fromarray(alpha, "L").save(tmp_path / "d.png")
+    elif kind == "rgba":  # the colour map itself, its alpha the mask (its grey would be opaque)
+        Image.fromarray(np.dstack([np.full((8, 8, 3), 250, np.uint8), alpha]), "RGBA").save(tmp_path / "d.png")
+    (tmp_path / "m.mtl").write_text("newmtl leaf\nKd 0.3 0.6 0.2\nmap_d d.png\n")
+    (tmp_path / "m.obj").write_text(OBJ)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        m, = load_scene(tmp_path / "m.obj").meshes
+    if kind == "missing":
+        assert m.alpha_cutoff is None
+        assert any("map_d" in str(w.message) and "opaque" in str(w.message) for w in caught)
+        return
+    assert m.alpha_cutoff == pytest.approx(0.5) and m.uvs is not None
+    assert (m.texture[:, :4, 3] == 255).all() and (m.texture[:, 4:, 3] == 0).all()
+    assert np.allclose(m.albedo, [0.3, 0.6, 0.2], atol=0.01)
+
+
+def test_reference_refuses_cutouts(tmp_path, capsys):
+    from app.cli import main
+
+    assert main(["reference", str(_scene(tmp_path)), "--out", str(tmp_path / "r.npy"), "--spp", "1", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "alpha-tested" in err
