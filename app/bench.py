@@ -75,6 +75,7 @@ SWEEP_KEYS = {
     "block-sky": ("block_sky", _on_off),
     "gather-points": ("gather_points", _int),
     "dome-lights": ("dome_lights", _int),
+    "area-lights": ("area_lights", _int),
     "light-culling": ("light_culling", _on_off),
     "ao": ("ao", _on_off),
     "ao-resolution": ("ao_resolution", _ao_resolution),

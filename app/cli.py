@@ -34,6 +34,8 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--light-culling", choices=("on", "off"), default="on", help="spot lights through per-tile light lists (off: every pixel loops over every spot)")
     p.add_argument("--no-indirect", action="store_true", help="direct light only")
     p.add_argument("--spot-shadows", action="store_true", help="shadow maps for every spot (through the buffer pool)")
+    p.add_argument("--area-lights", type=int, default=d.area_lights, metavar="K",
+                   help="shadowed cosine spots sampled on the emissive surfaces (MTL Ke, glTF emissive), 0..127 (default 16)")
     p.add_argument("--vpls", type=_positive_int, default=d.vpls, help="virtual point lights (1..4096)")
     p.add_argument("--vpl-seed", type=_positive_int, default=d.vpl_seed)
     p.add_argument("--rsm-size", type=_positive_int, default=d.rsm_size)
@@ -61,7 +63,7 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
 def settings_from_args(a) -> Settings:
     s = Settings(
         width=a.width, height=a.height, dome_lights=a.dome_lights, shadow_size=a.shadow_size,
-        direct=not a.no_direct, spot_shadows=a.spot_shadows, light_culling=a.light_culling == "on", indirect=not a.no_indirect, vpls=a.vpls, vpl_seed=a.vpl_seed, rsm_size=a.rsm_size,
+        direct=not a.no_direct, spot_shadows=a.spot_shadows, area_lights=a.area_lights, light_culling=a.light_culling == "on", indirect=not a.no_indirect, vpls=a.vpls, vpl_seed=a.vpl_seed, rsm_size=a.rsm_size,
         rsm_cache=a.rsm_cache == "on", rsm_budget=a.rsm_budget, vpl_eps=a.vpl_eps, gather_points=a.gather_points, shading=a.shading, tile=a.tile, block_sky=a.block_sky == "on",
         edge_aa=not a.no_edge_aa, ao=not a.no_ao, ao_radius=a.ao_radius, ao_resolution=a.ao_resolution, exposure=a.exposure, tone_map=a.tone_map,
         anisotropy=a.anisotropy,

@@ -17,6 +17,8 @@ class GpuMesh:
         t = mesh.transmittance
         self.transmittance = None if t is None else tuple(float(x) for x in t)  # glass: a thin filter
         self.alpha_cutoff = float(mesh.alpha_cutoff) if mesh.alpha_cutoff is not None else 0.0  # 0: no cut-outs
+        e = mesh.emission
+        self.emission = (0.0, 0.0, 0.0) if e is None else tuple(float(x) for x in e)  # W/sr/m^2
         self.count = int(mesh.indices.size)
         self.buffers = {
             "in_position": ctx.buffer(np.ascontiguousarray(mesh.positions, np.float32)),
@@ -69,6 +71,7 @@ class GpuScene:
         self.version = 0
         self.has_glass = any(m.transmittance is not None for m in self.meshes)
         self.has_cutouts = any(m.alpha_cutoff > 0 and m.transmittance is None for m in self.meshes)
+        self.has_emission = any(any(m.emission) and m.transmittance is None for m in self.meshes)
 
     def draw(self, program, per_mesh=None, glass: bool = False, cutouts: bool | None = None) -> None:
         """Draw the opaque meshes (glass: the glass ones instead) with `program`; cutouts: only

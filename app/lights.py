@@ -48,3 +48,52 @@ def dome_lights(sky: Sky | None, k: int | None = None) -> list[DirectionalLight]
     for c in range(3):
         e[:, c] = np.bincount(owner[keep], weights=contrib[keep, c], minlength=k)
     return [DirectionalLight(d, e[i]) for i, d in enumerate(dirs) if np.any(e[i] > 0)]
+
+
+LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
+MAX_AREA_LIGHTS = 127  # the direct pass's most shadowed spots
+
+
+def area_light_samples(meshes, k: int) -> list:
+    """The emissive meshes (Mesh.emission, W/sr/m^2) as k shadowed cosine spots (SpotLight with
+    cosine=True): points on their front sides, importance-sampled by emitted power (luminance x
+    area) and stratified, each carrying an equal share. A sample on triangle t of radiance L_t
+    and area A_t, picked with probability p_t, has intensity I = L_t A_t / (k p_t) W/sr along its
+    normal and I cos(theta) off it: the k samples' irradiance is the emitters' in expectation (a
+    Lambertian emitter's dI = L cos(theta) dA), exact far from the emitter.
+    """
+    from .scene import SpotLight
+
+    tris, rad, nrm = [], [], []
+    for m in meshes:
+        if m.emission is None or m.transmittance is not None:
+            continue
+        p = m.positions.astype(np.float64)[m.indices]
+        n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        # the front: the side the file's vertex normals point to
+        vn = m.normals.astype(np.float64)[m.indices].sum(axis=1)
+        n = np.where((np.sum(n * vn, axis=1) < 0)[:, None], -n, n)
+        tris.append(p)
+        nrm.append(n)
+        rad.append(np.broadcast_to(np.asarray(m.emission, np.float64), (len(p), 3)))
+    if k <= 0 or not tris:
+        return []
+    p, n, L = np.concatenate(tris), np.concatenate(nrm), np.concatenate(rad)
+    area = np.linalg.norm(n, axis=1) / 2
+    lum = np.maximum(L @ LUMINANCE, 1e-12 * np.maximum(L.max(axis=1), 1e-30))
+    w = lum * area
+    if not np.any(w > 0):
+        return []
+    cdf = np.cumsum(w) / w.sum()
+    u = (np.arange(k) + 0.5) / k
+    t = np.minimum(np.searchsorted(cdf, u, side="right"), len(w) - 1)
+    lo = np.where(t > 0, cdf[np.maximum(t - 1, 0)], 0.0)
+    su = np.sqrt(np.clip((u - lo) / np.maximum(cdf[t] - lo, 1e-300), 0.0, 1.0))
+    v = np.mod(0.5 + np.arange(k) * (math.sqrt(5.0) - 1.0) / 2.0, 1.0)  # golden-ratio second dimension
+    b = np.stack([1.0 - su, su * (1.0 - v), su * v], axis=1)
+    pts = np.einsum("kj,kjc->kc", b, p[t])
+    unit = n[t] / np.maximum(np.linalg.norm(n[t], axis=1, keepdims=True), 1e-300)
+    size = float(np.linalg.norm(p.reshape(-1, 3).max(axis=0) - p.reshape(-1, 3).min(axis=0)))
+    pts = pts + unit * max(1e-4 * size, 1e-5)  # just off the surface: the emitter does not shadow itself
+    intensity = L[t] * (w.sum() / k) / lum[t][:, None]  # = L_t A_t / (k p_t)
+    return [SpotLight(pts[i], unit[i], intensity[i], 90.0, 90.0, shadows=True, cosine=True) for i in range(k)]

@@ -104,10 +104,16 @@ def bsdf_dict(mesh, black: bool = False) -> dict:
 
 
 def mitsuba_mesh(mesh, black: bool = False):
-    """An `mi.Mesh` from our world-space arrays; uvs flipped to Mitsuba's v (0 at the image's top row)."""
+    """An `mi.Mesh` from our world-space arrays; uvs flipped to Mitsuba's v (0 at the image's top
+    row); an emissive mesh (Mesh.emission) is an `area` emitter, black or not."""
     mi = require_mitsuba()
     props = mi.Properties()
     props["bsdf"] = mi.load_dict(bsdf_dict(mesh, black))
+    if mesh.emission is not None:
+        p = np.asarray(mesh.positions, np.float64)[mesh.indices]
+        area = float(np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1).sum() / 2)
+        props["emitter"] = mi.load_dict({"type": "area", "radiance": {"type": "rgb", "value": _vec(mesh.emission)},
+                                         "sampling_weight": _weight(np.pi * float(np.sum(mesh.emission)) * area)})
     textured = mesh.texture is not None and mesh.uvs is not None and not black
     out = mi.Mesh(mesh.name or "mesh", len(mesh.positions), len(mesh.indices), props,
                   has_vertex_normals=True, has_vertex_texcoords=textured)
@@ -239,12 +245,15 @@ def scene_dict(scene, width: int, height: int, direct_only: bool = False, dome_l
 
 
 def background_dict(scene, width: int, height: int, spp: int = CHUNK_SPP) -> dict | None:
-    """Black geometry in front of the whole-sphere sky, camera rays only: the visible background."""
+    """Black geometry in front of the whole-sphere sky, camera rays only: the visible background
+    and the emitters seen directly (the main pass hides emitters)."""
     sky = sky_emitter(scene.sky, whole_sphere=True)
-    if sky is None:
+    if sky is None and not any(m.emission is not None for m in scene.meshes):
         return None
     d = {"type": "scene", "integrator": {"type": "path", "max_depth": 1},
-         "sensor": sensor_dict(scene, width, height, spp), "sky": sky}
+         "sensor": sensor_dict(scene, width, height, spp)}
+    if sky is not None:
+        d["sky"] = sky
     for i, m in enumerate(scene.meshes):
         d[f"mesh_{i:04d}"] = mitsuba_mesh(m, black=True)
     return d

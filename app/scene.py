@@ -48,6 +48,9 @@ class Mesh:
     # alpha-tested cut-outs (glTF alphaMode MASK, MTL map_d): texels of `texture` with alpha under
     # this are holes (in the G-buffer, the shadow maps and the RSMs)
     alpha_cutoff: float | None = None
+    # an area light: the radiance (W/sr/m^2, linear RGB) its front (normal) side emits (MTL Ke,
+    # glTF emissiveFactor); the frame samples emitters into shadowed cosine spots (app/lights.py)
+    emission: np.ndarray | None = None
 
 
 @dataclass
@@ -65,6 +68,7 @@ class SpotLight:
     beam_deg: float  # half-angle of full intensity
     spin_deg_per_s: float = 0.0  # rotation of `direction` about the vertical axis
     shadows: bool = False
+    cosine: bool = False  # an area light's sample: a Lambertian profile (cos of the angle to the axis), no cone
 
     def at_time(self, t: float) -> "SpotLight":
         """The spot after t seconds of spinning about +Y (through its own position)."""
@@ -74,7 +78,7 @@ class SpotLight:
         c, s = math.cos(a), math.sin(a)
         d = self.direction
         nd = np.array([c * d[0] + s * d[2], d[1], -s * d[0] + c * d[2]], np.float64)
-        return SpotLight(self.position, nd, self.intensity, self.cutoff_deg, self.beam_deg, self.spin_deg_per_s, self.shadows)
+        return dataclasses.replace(self, direction=nd)
 
 
 @dataclass
@@ -226,7 +230,8 @@ class _Checker:
 TOP_KEYS = {"name", "camera", "mesh", "sun", "sky", "spot", "bench", "ao"}
 AO_KEYS = {"radius"}
 CAMERA_KEYS = {"position", "target", "up", "fov_y"}
-MESH_KEYS = {"file", "primitive", "size", "radius", "albedo", "transmittance", "translate", "rotate_deg", "scale", "name"}
+MESH_KEYS = {"file", "primitive", "size", "radius", "albedo", "transmittance", "emission", "translate", "rotate_deg",
+             "scale", "name"}
 SUN_KEYS = {"direction", "irradiance"}
 SKY_KEYS = {"radiance", "envmap", "intensity", "dome_lights", "hemisphere"}
 SPOT_KEYS = {"position", "direction", "intensity", "cutoff_deg", "beam_deg", "spin_deg_per_s", "shadows"}
@@ -373,6 +378,8 @@ def _load_bare_mesh(path: Path) -> Scene:
     lo = np.min([m.positions.min(0) for m in meshes], 0)
     hi = np.max([m.positions.max(0) for m in meshes], 0)
     camera = frame_bounds(lo, hi, fov_y=45.0)
+    if any(m.emission is not None for m in meshes):  # the file brings its own lights: no default sun or sky
+        return Scene(path.stem, path, camera, meshes, None, None)
     return Scene(path.stem, path, camera, meshes, DEFAULT_SUN, Sky(DEFAULT_SKY_RADIANCE.copy(), dome_lights=32))
 
 
@@ -426,6 +433,10 @@ def _load_mesh_entry(c: _Checker, e, where: str) -> list[Mesh]:
     glass = c.vec(e, "transmittance", where, lo=0.0, hi=1.0)
     if glass is not None:
         meshes = [dataclasses.replace(m, transmittance=np.array(glass, np.float64)) for m in meshes]
+    emission = c.vec(e, "emission", where, lo=0.0)
+    if emission is not None:
+        meshes = [dataclasses.replace(m, emission=np.array(emission, np.float64) if np.any(emission > 0) else None)
+                  for m in meshes]
     return [_apply_transform(m, xf, label) for m in meshes]
 
 
@@ -611,7 +622,7 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int)
         uvs = None
     return Mesh(name, v.astype(np.float32), n.astype(np.float32), f.astype(np.uint32), albedo, uvs,
                 colors if colors is not None and len(colors) == len(v) else None, texture,
-                _transmittance(mat, path), cutoff)
+                _transmittance(mat, path), cutoff, _emission(mat))
 
 
 GLASS_ILLUM = {4, 6, 7, 9}  # MTL illumination models with transparency (glass, refraction)
@@ -654,6 +665,23 @@ def _transmittance(mat, path: Path) -> np.ndarray | None:
     tr = _floats(kw.get("tr", []))
     dissolve = d[0] if d else (1.0 - tr[0] if tr else 1.0)
     return _dissolve(dissolve, tf, name, path, "d")
+
+
+def _emission(mat) -> np.ndarray | None:
+    """Emitted radiance (W/sr/m^2) of a material: MTL Ke, glTF emissiveFactor; None if black."""
+    if mat is None:
+        return None
+    if hasattr(mat, "emissiveFactor"):
+        e = getattr(mat, "emissiveFactor", None)
+        e = [] if e is None else [float(x) for x in np.asarray(e, np.float64).reshape(-1)[:3]]
+    else:
+        e = _floats((getattr(mat, "kwargs", None) or {}).get("ke", []))
+    if len(e) == 1:
+        e = e * 3
+    if len(e) != 3 or not all(math.isfinite(x) for x in e):
+        return None
+    e = np.maximum(np.array(e, np.float64), 0.0)
+    return e if np.any(e > 0) else None
 
 
 def _alpha_mask(mat, texture, path: Path, has_uvs: bool):

@@ -12,6 +12,7 @@ TILE_SIZES = (4, 8, 16)
 AO_RESOLUTIONS = ("full", "half")
 ANISOTROPY = (1, 2, 4, 8, 16)
 MAX_VPLS = 4096
+MAX_AREA_LIGHTS = 127  # each sample is a shadowed spot (app/passes/direct.py MAX_SHADOW_SPOTS)
 MAX_GATHER_POINTS = 16
 DEFAULT_AO_RADIUS = 0.5  # metres, for scenes without an [ao] radius
 
@@ -28,6 +29,7 @@ class Settings:
     shadow_bias: float = 1.5  # in shadow-map texels, scaled by the slope
     direct: bool = True
     spot_shadows: bool = False  # shadow maps for every spot (scene spots with `shadows = true` always get one)
+    area_lights: int = 16  # shadowed cosine spots sampled on the emissive meshes (area lights); 0: emitters light nothing
     light_culling: bool = True  # spot lights through per-16x16-tile lists (light_cull pass); False: every pixel loops over every spot
     # indirect light (RSM + VPLs)
     indirect: bool = True
@@ -79,6 +81,8 @@ class Settings:
             bad("dome_lights", f"{self.dome_lights} is outside 0..256")
         if self.shadow_size not in (256, 512, 1024, 2048):
             bad("shadow_size", f"{self.shadow_size} is not one of 256, 512, 1024, 2048")
+        if not (0 <= self.area_lights <= MAX_AREA_LIGHTS):
+            bad("area_lights", f"{self.area_lights} is outside 0..{MAX_AREA_LIGHTS}")
         if not (1 <= self.vpls <= MAX_VPLS):
             bad("vpls", f"{self.vpls} is outside 1..{MAX_VPLS}")
         if self.rsm_size not in (16, 32, 64, 128, 256, 512):

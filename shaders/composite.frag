@@ -1,7 +1,8 @@
 #version 430
 #include "include/common.glsl"
-// Outgoing radiance (W/sr/m^2): L = albedo/pi * (E_direct + A * E_indirect); the sky where no
-// geometry; times the glass filters in front (view_glass, white without glass).
+// Outgoing radiance (W/sr/m^2): L = albedo/pi * (E_direct + A * E_indirect) + the emitted
+// radiance; the sky where no geometry; times the glass filters in front (view_glass, white
+// without glass).
 in vec2 uv;
 uniform sampler2D gbuf_position;
 uniform sampler2D gbuf_albedo;
@@ -10,6 +11,7 @@ uniform sampler2D e_indirect;
 uniform sampler2D obscurance;
 uniform sampler2D envmap;
 uniform sampler2D view_glass;
+uniform sampler2D gbuf_emission;  // emitters' radiance toward the camera (black without emitters)
 uniform int sky_mode;          // 0 black, 1 uniform radiance, 2 equirectangular envmap
 uniform vec3 sky_radiance;
 uniform float envmap_intensity;
@@ -37,7 +39,7 @@ void main() {
         vec3 ed = texture(e_direct, uv).rgb;
         vec3 ei = texture(e_indirect, uv).rgb;
         float A = texture(obscurance, uv).r;
-        L = albedo / PI * (ed + A * ei);
+        L = albedo / PI * (ed + A * ei) + texture(gbuf_emission, uv).rgb;
     }
     radiance = vec4(L * texture(view_glass, uv).rgb, 1.0);
 }

@@ -9,11 +9,19 @@ uniform vec3 albedo;           // linear factor
 uniform sampler2D base_color;  // sRGB texture, decoded by the sampler (white when absent)
 uniform vec3 camera_position;
 uniform float alpha_cutoff;    // cut-outs: texels with alpha under this are holes (0: none)
+#ifdef EMISSION
+uniform vec3 emission;         // W/sr/m^2 from the front (normal) side; 0 for non-emitters
+layout(location = 3) out vec4 gbuf_emission;
+#endif
 layout(location = 0) out vec4 gbuf_position;
 layout(location = 1) out vec4 gbuf_normal;
 layout(location = 2) out vec4 gbuf_albedo;
 void main() {
     vec3 n = normalize(v_normal);
+#ifdef EMISSION
+    // an emitter is seen from its front (the side its normal points to) only
+    gbuf_emission = vec4(dot(n, camera_position - v_position) > 0.0 ? emission : vec3(0.0), 1.0);
+#endif
     // Two-sided: real assets have inconsistent winding, so the normal faces the viewer.
     if (dot(n, camera_position - v_position) < 0.0) n = -n;
     vec4 t = texture(base_color, v_uv);

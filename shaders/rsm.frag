@@ -16,6 +16,7 @@ uniform vec3 light_dir;        // directional: toward the light; spot: cone axis
 uniform vec3 light_power;      // directional: irradiance E (W/m^2); spot: intensity I (W/sr)
 uniform vec3 light_position;   // spot only
 uniform vec2 spot_cone;        // cos(cutoff), cos(beam)
+uniform int spot_cosine;       // 1: an area light's sample (a Lambertian profile, no cone)
 uniform float texel_measure;   // directional: texel area a (m^2); spot: solid angle of a central texel (sr)
 layout(location = 0) out vec4 rsm_flux;
 layout(location = 1) out vec4 rsm_normal;
@@ -36,7 +37,7 @@ void main() {
     } else {
         vec3 d = normalize(v_position - light_position);
         float c = dot(d, light_dir);
-        float profile = spot_falloff(c, spot_cone.x, spot_cone.y);  // the direct pass's profile
+        float profile = spot_cosine != 0 ? max(c, 0.0) : spot_falloff(c, spot_cone.x, spot_cone.y);  // the direct pass's
         phi = a * light_power * profile * texel_measure * c * c * c;  // omega = omega_0 cos^3
         vec3 r = v_position - light_position;
         area = texel_measure * c * c * c * dot(r, r) / cos_in;

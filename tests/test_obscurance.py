@@ -100,6 +100,33 @@ def test_composite_matches_numpy(render):
     assert np.allclose(got[cover], want[cover], rtol=1e-3, atol=1e-6)
 
 
+def test_auto_exposure_ignores_an_empty_background(tmp_path, render):
+    """No sky: half the frame is black background. The display's automatic exposure is the
+    log-average of the lit pixels (as images.display computes it), not dragged up by the black."""
+    from app import images
+    from conftest import write_scene
+
+    p = write_scene(tmp_path, """
+    name = "half"
+    [camera]
+    position = [0.0, 3.0, 3.0]
+    target = [0.0, 0.0, -1.0]
+    [[mesh]]
+    primitive = "plane"
+    size = [4.0, 4.0]
+    [sun]
+    direction = [0.3, 1.0, 0.2]
+    irradiance = [3.0, 3.0, 3.0]
+    """)
+    f = render(p, width=96, height=72, indirect=False, ao=False)
+    hdr = f.hdr()
+    empty = f.read("gbuf_position")[..., 3] <= 0
+    assert 0.2 < empty.mean() < 0.8
+    lum = hdr @ np.array([0.2126, 0.7152, 0.0722])
+    want = images.exposure_from_luminance(lum[lum > 0])
+    assert f.passes["tonemap"].exposure_scale == pytest.approx(want, rel=0.1)
+
+
 def test_no_ao_means_factor_one(render):
     on = render("cornell", width=64, height=48, ao=True).hdr()
     off = render("cornell", width=64, height=48, ao=False).hdr()

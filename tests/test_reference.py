@@ -285,6 +285,21 @@ def test_one_bounce_cornell(render):
     check_close("cornell_one_bounce", ours, ref, 0.15, 0.15)
 
 
+def test_area_light_mcguire_cornell(render):
+    """The McGuire Cornell box lit only by its emissive ceiling quad (MTL Ke): the renderer's 16
+    shadowed cosine spots against Mitsuba's area emitter, direct only and with one bounce."""
+    from conftest import DATA
+
+    scene = load_scene(DATA / "cornell-original" / "CornellBox-Original.obj")
+    assert scene.sun is None and scene.sky is None
+    ref = render_reference(scene, W, H, 256, direct_only=True, progress=False)
+    ours = supersampled(render, scene, ss=4, indirect=False, ao=False)
+    check_close("mcguire_area_direct", ours, ref, 0.04, 0.06)
+    ref = render_reference(scene, W, H, 256, progress=False)
+    ours = supersampled(render, scene, ss=4, shading="pixel")
+    check_close("mcguire_area_one_bounce", ours, ref, 0.05, 0.08)
+
+
 def _textured_glb(path):
     """A 1 x 1 plane (normal +Y) as GLB with a 4 x 4 texture: every quadrant another colour."""
     import trimesh

@@ -51,7 +51,8 @@ class CompositePass(Pass):
         self.prog.textures(
             gbuf_position=f.tex["gbuf_position"], gbuf_albedo=f.tex["gbuf_albedo"], e_direct=f.tex["e_direct"],
             e_indirect=f.indirect_texture(), obscurance=f.obscurance_texture(),
-            envmap=self.envmap if self.envmap is not None else f.black, view_glass=f.tex.get("view_glass", f.white))
+            envmap=self.envmap if self.envmap is not None else f.black, view_glass=f.tex.get("view_glass", f.white),
+            gbuf_emission=f.tex.get("gbuf_emission", f.black))
         self.vao.render(vertices=3)
 
 
@@ -62,7 +63,8 @@ def auto_exposure_scale(rad: moderngl.Texture) -> float:
     w, h = max(rad.size[0] >> level, 1), max(rad.size[1] >> level, 1)
     px = np.frombuffer(rad.read(level=level), np.float32).reshape(h, w, 4)
     rad.filter = (moderngl.NEAREST, moderngl.NEAREST)
-    return exposure_from_luminance(px[..., :3] @ np.array([0.2126, 0.7152, 0.0722], np.float32))
+    lum = px[..., :3] @ np.array([0.2126, 0.7152, 0.0722], np.float32)
+    return exposure_from_luminance(lum[lum > 0])  # as images.display: empty (black) background would drag it down
 
 
 class TonemapPass(Pass):

@@ -17,11 +17,14 @@ class GBufferPass(Pass):
         "gbuf_position": "world position (m) in xyz, linear view depth (m) in w, 0 where empty",
         "gbuf_normal": "unit world normal facing the camera",
         "gbuf_albedo": "linear Lambertian albedo",
+        "gbuf_emission": "(scenes with emitters) the radiance they emit toward the camera, W/sr/m^2",
     }
 
     def __init__(self, frame):
         super().__init__(frame)
-        self.prog = self.own(frame.shaders.program(vertex_shader="gbuffer.vert", fragment_shader="gbuffer.frag"))
+        self.emission = frame.gpu.has_emission  # a fourth target: what emitters send to the camera
+        self.prog = self.own(frame.shaders.program(defines={"EMISSION": None} if self.emission else {},
+                                                   vertex_shader="gbuffer.vert", fragment_shader="gbuffer.frag"))
         self.fbo = None
         self.glass_fbo = None
         self.glass_prog = None
@@ -31,10 +34,10 @@ class GBufferPass(Pass):
     def resize(self, width, height):
         self.free_sized()
         size = (width, height)
-        cols = [self.sized(target(self.ctx, size, 4, dt)) for dt in ("f4", "f4", "f2")]
+        cols = [self.sized(target(self.ctx, size, 4, dt)) for dt in ("f4", "f4", "f2") + (("f2",) if self.emission else ())]
         depth = self.sized(self.ctx.depth_texture(size))
         self.fbo = self.sized(self.ctx.framebuffer(cols, depth))
-        for name, tex in zip(self.outputs, cols):
+        for name, tex in zip(list(self.outputs)[:3] + ["gbuf_emission"], cols):
             self.frame.tex[name] = tex
         self.frame.tex["gbuf_depth"] = depth
         if self.glass_prog is not None:
@@ -54,6 +57,8 @@ class GBufferPass(Pass):
 
         def per_mesh(prog, m):
             prog.set(albedo=m.albedo, alpha_cutoff=m.alpha_cutoff)
+            if self.emission:
+                prog.set(emission=m.emission)
             if m.own_texture and m.texture.anisotropy != aniso:
                 m.texture.anisotropy = aniso  # (the RSMs sample the same texture)
             prog.textures(base_color=m.texture)
@@ -67,10 +72,15 @@ class GBufferPass(Pass):
         self.ctx.disable(moderngl.DEPTH_TEST)
 
     def buffers(self) -> dict:
-        """The glass filter in front of each pixel (scenes with glass) for --buffers."""
-        if self.glass_fbo is None:
-            return {}
+        """The glass filter in front of each pixel and the emitted radiance (scenes with glass,
+        with emitters) for --buffers."""
+        from .. import images
         from ..frame import read_texture
 
-        t = read_texture(self.frame.tex["view_glass"])[..., :3]
-        return {"view_glass": (np.clip(t, 0.0, 1.0) * 255 + 0.5).astype(np.uint8)}
+        out = {}
+        if self.glass_fbo is not None:
+            t = read_texture(self.frame.tex["view_glass"])[..., :3]
+            out["view_glass"] = (np.clip(t, 0.0, 1.0) * 255 + 0.5).astype(np.uint8)
+        if self.emission:
+            out["gbuffer_emission"] = images.display(read_texture(self.frame.tex["gbuf_emission"])[..., :3])
+        return out

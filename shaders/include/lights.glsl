@@ -11,7 +11,7 @@ struct SpotLight {
     vec4 position;      // xyz (m)
     vec4 direction;     // xyz unit, where the cone points
     vec4 intensity;     // rgb W/sr
-    vec4 cone;          // x: cos(cutoff), y: cos(beam), z: shadow slot (-1 none)
+    vec4 cone;          // x: cos(cutoff), y: cos(beam), z: shadow slot (-1 none), w: 1 = an area light's sample (cosine)
 };
 
 // Spot cone profile from the cosine of the angle to the axis: 1 inside the beam, 0 outside the
@@ -26,5 +26,7 @@ float spot_falloff(float c, float cos_cutoff, float cos_beam) {
 }
 
 float spot_profile(SpotLight s, vec3 to_point) {
-    return spot_falloff(dot(normalize(to_point), s.direction.xyz), s.cone.x, s.cone.y);
+    float c = dot(normalize(to_point), s.direction.xyz);
+    if (s.cone.w > 0.5) return max(c, 0.0);  // an area light's sample: Lambertian, I cos(theta)
+    return spot_falloff(c, s.cone.x, s.cone.y);
 }

@@ -1,0 +1,126 @@
+"""Emissive surfaces (MTL Ke, glTF emissiveFactor, `emission` on a [[mesh]]) as area lights:
+seen with their radiance from the front, and sampled into shadowed cosine spots that light the
+scene. Checked against a numerical integral of a square emitter's irradiance, a slab's shadow,
+and (tests/test_reference.py) Mitsuba's area emitter on the McGuire Cornell box."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from app.lights import area_light_samples
+from app.scene import load_scene
+from conftest import DATA, write_scene
+
+LE = 5.0
+EMITTER_H = 2.0
+
+
+def _scene(tmp_path, camera="side", slab=False, name="s.toml"):
+    cam = {"side": "position = [0.0, 0.6, 5.0]\ntarget = [0.0, 0.3, 0.0]",
+           "above": "position = [0.0, 6.0, 0.001]\ntarget = [0.0, 0.0, 0.0]\nup = [0.0, 0.0, -1.0]"}[camera]
+    body = f"""
+name = "area"
+[camera]
+{cam}
+fov_y = 50.0
+[[mesh]]
+primitive = "plane"
+size = [8.0, 8.0]
+albedo = [0.6, 0.6, 0.6]
+[[mesh]]
+primitive = "plane"
+size = [1.0, 1.0]
+rotate_deg = [180.0, 0.0, 0.0]
+translate = [0.0, {EMITTER_H}, 0.0]
+albedo = [0.0, 0.0, 0.0]
+emission = [{LE}, {LE}, {LE}]
+"""
+    if slab:
+        body += "[[mesh]]\nprimitive = \"box\"\nsize = [3.0, 0.1, 3.0]\ntranslate = [0.0, 1.0, 0.0]\n"
+    return write_scene(tmp_path, body, name)
+
+
+def square_irradiance(p: np.ndarray, n_grid: int = 100) -> np.ndarray:
+    """E at floor points p (N, 3) from the 1 x 1 m Lambertian square at height EMITTER_H facing
+    down, radiance LE: the integral of L cos(theta) cos(theta') / r^2 over its area (midpoint rule)."""
+    g = (np.arange(n_grid) + 0.5) / n_grid - 0.5
+    qx, qz = np.meshgrid(g, g)
+    q = np.stack([qx.ravel(), np.full(qx.size, EMITTER_H), qz.ravel()], axis=1)
+    d = q[None] - p[:, None]
+    r2 = np.sum(d * d, axis=2)
+    cos = d[..., 1] / np.sqrt(r2)  # the floor's normal +y and the emitter's -y see the same angle
+    return LE * np.sum(cos * cos / r2, axis=1) / (n_grid * n_grid)
+
+
+def test_square_emitter_lights_the_floor_as_the_integral_says(tmp_path, render):
+    f = render(_scene(tmp_path), indirect=False, ao=False, area_lights=64, shadow_size=256, width=128, height=96)
+    p = f.read("gbuf_position")
+    floor = (p[..., 3] > 0) & (np.abs(p[..., 1]) < 1e-3) & (np.abs(p[..., 0]) < 3) & (np.abs(p[..., 2]) < 3)
+    assert floor.sum() > 2000
+    got = f.read("e_direct")[..., 0][floor][::3]
+    want = square_irradiance(p[floor][::3, :3].astype(np.float64))
+    err = np.abs(got / want - 1)
+    assert np.median(err) < 0.01 and err.max() < 0.05, (np.median(err), err.max())
+
+
+def test_emitter_is_seen_from_its_front_only(tmp_path, render):
+    side = render(_scene(tmp_path, "side", name="a.toml"), indirect=False, ao=False, width=128, height=96)
+    p = side.read("gbuf_position")
+    on = (p[..., 3] > 0) & (np.abs(p[..., 1] - EMITTER_H) < 1e-3)
+    assert on.sum() > 20
+    assert np.allclose(side.hdr()[on], LE, rtol=1e-3)  # black albedo: the radiance is the emission
+    above = render(_scene(tmp_path, "above", name="b.toml"), indirect=False, ao=False, width=128, height=96)
+    p = above.read("gbuf_position")
+    back = (p[..., 3] > 0) & (np.abs(p[..., 1] - EMITTER_H) < 1e-3)
+    assert back.sum() > 20 and above.hdr()[back].max() < 1e-6
+
+
+def test_a_slab_shadows_the_area_light(tmp_path, render):
+    lit = render(_scene(tmp_path, name="a.toml"), indirect=False, ao=False, width=128, height=96)
+    shaded = render(_scene(tmp_path, slab=True, name="b.toml"), indirect=False, ao=False, width=128, height=96)
+    p = shaded.read("gbuf_position")
+    under = (p[..., 3] > 0) & (np.abs(p[..., 1]) < 1e-3) & (np.abs(p[..., 0]) < 0.5) & (np.abs(p[..., 2]) < 0.5)
+    assert under.sum() > 30
+    e_lit = lit.read("e_direct")[..., 0][under]
+    e_shaded = shaded.read("e_direct")[..., 0][under]
+    assert e_lit.min() > 0.3 and e_shaded.max() < 0.02 * e_lit.min()
+
+
+def test_samples_carry_the_emitted_power(tmp_path):
+    """k samples: equal shares, on the front side, their intensities sum to L x area."""
+    sc = load_scene(_scene(tmp_path))
+    for k in (1, 7, 64):
+        s = area_light_samples(sc.meshes, k)
+        assert len(s) == k
+        total = sum(x.intensity for x in s)
+        assert np.allclose(total, LE * 1.0, rtol=1e-9)
+        assert all(np.allclose(x.direction, [0, -1, 0]) and x.cosine and x.shadows for x in s)
+        pos = np.array([x.position for x in s])
+        assert np.all(np.abs(pos[:, [0, 2]]) <= 0.5) and np.all(pos[:, 1] < EMITTER_H)
+    assert area_light_samples(sc.meshes, 0) == []
+
+
+def test_zero_area_lights_leave_the_emitter_visible_and_dark_around(tmp_path, render):
+    f = render(_scene(tmp_path), indirect=False, ao=False, area_lights=0, width=64, height=48)
+    p = f.read("gbuf_position")
+    on = (p[..., 3] > 0) & (np.abs(p[..., 1] - EMITTER_H) < 1e-3)
+    assert np.allclose(f.hdr()[on], LE, rtol=1e-3) and f.read("e_direct")[..., :3].max() == 0.0
+
+
+def test_mtl_ke_is_an_emitter_and_the_bare_file_brings_no_sun():
+    sc = load_scene(DATA / "cornell-original" / "CornellBox-Original.obj")
+    lights = [m for m in sc.meshes if m.emission is not None]
+    assert len(lights) == 1 and np.allclose(lights[0].emission, [17, 12, 4])
+    assert sc.sun is None and sc.sky is None
+
+
+@pytest.mark.parametrize("flags", [["--area-lights", "-1"], ["--area-lights", "200"]])
+def test_bad_area_lights_flag(tmp_path, capsys, flags):
+    from app.cli import main
+
+    assert main(["capture", "cornell", "--out", str(tmp_path / "o.png"), *flags]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "area_lights" in err[0]
