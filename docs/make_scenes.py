@@ -1,10 +1,12 @@
-"""Pictures for docs/scenes.md: a scene with its glass as glass and with its glass drawn as the
-opaque black surfaces a Kd-only loader sees, and the glass filter buffers.
+"""Pictures for docs/scenes.md: a scene as the renderer draws it; with glass, also its glass
+drawn as the opaque black surfaces a Kd-only loader sees and the glass filter buffers; with
+--reference SPP, Mitsuba's path-traced reference (max depth 3) beside it, and the metrics.
 
-    python3 docs/make_scenes.py SCENE.toml [--out docs/scenes] [--width 640 --height 360]
+    python3 docs/make_scenes.py SCENE [--out docs/scenes] [--width 640 --height 360] [--reference SPP]
 
-Writes <name>.png, <name>_opaque_glass.png, <name>_view_glass.png and <name>_sun_glass.png (the
-sun's tile of the shadow-glass atlas) under --out. Default settings otherwise (block shading).
+Writes <name>.png and, when they apply, <name>_opaque_glass.png, <name>_view_glass.png,
+<name>_sun_glass.png (the sun's tile of the shadow-glass atlas), <name>_reference.png under
+--out. Default settings otherwise (block shading).
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ def main() -> int:
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "scenes")
     ap.add_argument("--width", type=int, default=640)
     ap.add_argument("--height", type=int, default=360)
+    ap.add_argument("--reference", type=int, metavar="SPP", help="also render Mitsuba's reference with SPP samples")
     a = ap.parse_args()
     a.out.mkdir(parents=True, exist_ok=True)
     ctx = create_context()
@@ -41,10 +44,14 @@ def main() -> int:
     opaque = dataclasses.replace(scene, meshes=[
         dataclasses.replace(m, transmittance=None, albedo=np.zeros(3) if m.transmittance is not None else m.albedo)
         for m in scene.meshes])
-    for sc, stem in ((scene, scene.name), (opaque, f"{scene.name}_opaque_glass")):
+    has_glass = any(m.transmittance is not None for m in scene.meshes)
+    ours = None
+    for sc, stem in ((scene, scene.name), (opaque, f"{scene.name}_opaque_glass"))[:2 if has_glass else 1]:
         f = Frame(ctx, sc, settings)
         f.render()
         images.write_png(a.out / f"{stem}.png", f.image())
+        if sc is scene:
+            ours = f.hdr()
         if sc is scene and f.gpu.has_glass:
             images.write_png(a.out / f"{stem}_view_glass.png", np.clip(f.read("view_glass")[..., :3], 0, 1))
             shadow = f.passes["shadow"]
@@ -53,6 +60,13 @@ def main() -> int:
             images.write_png(a.out / f"{stem}_sun_glass.png", np.ascontiguousarray(g[..., :3]))
         f.release()
         print(f"wrote {a.out / stem}.png")
+    if a.reference:
+        from app.metrics import compare, describe
+        from app.reference import render_reference
+
+        ref = render_reference(scene, a.width, a.height, a.reference)
+        images.write_png(a.out / f"{scene.name}_reference.png", images.display(ref))
+        print(f"wrote {a.out / scene.name}_reference.png; renderer vs reference: {describe(compare(ours, ref))}")
     return 0
 
 
