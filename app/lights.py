@@ -51,7 +51,6 @@ def dome_lights(sky: Sky | None, k: int | None = None) -> list[DirectionalLight]
 
 
 LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
-MAX_AREA_LIGHTS = 127  # the direct pass's most shadowed spots
 
 
 def area_light_samples(meshes, k: int) -> list:

@@ -8,7 +8,9 @@ in float v_depth;
 uniform vec3 albedo;           // linear factor
 uniform sampler2D base_color;  // sRGB texture, decoded by the sampler (white when absent)
 uniform vec3 camera_position;
+#ifdef ALPHA_MASK
 uniform float alpha_cutoff;    // cut-outs: texels with alpha under this are holes (0: none)
+#endif
 #ifdef EMISSION
 uniform vec3 emission;         // W/sr/m^2 from the front (normal) side; 0 for non-emitters
 layout(location = 3) out vec4 gbuf_emission;
@@ -25,7 +27,9 @@ void main() {
     // Two-sided: real assets have inconsistent winding, so the normal faces the viewer.
     if (dot(n, camera_position - v_position) < 0.0) n = -n;
     vec4 t = texture(base_color, v_uv);
-    if (t.a < alpha_cutoff) discard;
+#ifdef ALPHA_MASK
+    if (t.a < alpha_cutoff) discard;  // (only in scenes with cut-outs: a discard can cost early depth tests)
+#endif
     vec3 a = albedo * v_color * t.rgb;
     gbuf_position = vec4(v_position, v_depth);
     gbuf_normal = vec4(n, 1.0);

@@ -10,7 +10,9 @@ in vec2 v_uv;
 in vec3 v_color;
 uniform vec3 albedo;
 uniform sampler2D base_color;
+#ifdef ALPHA_MASK
 uniform float alpha_cutoff;    // cut-outs: texels with alpha under this are holes (0: none)
+#endif
 uniform int light_kind;        // 0 directional, 1 spot
 uniform vec3 light_dir;        // directional: toward the light; spot: cone axis
 uniform vec3 light_power;      // directional: irradiance E (W/m^2); spot: intensity I (W/sr)
@@ -26,7 +28,9 @@ void main() {
     vec3 to_light = light_kind == 0 ? light_dir : normalize(light_position - v_position);
     if (dot(n, to_light) < 0.0) n = -n;  // two-sided, as in the G-buffer: the lit side reflects
     vec4 t = texture(base_color, v_uv);
-    if (t.a < alpha_cutoff) discard;
+#ifdef ALPHA_MASK
+    if (t.a < alpha_cutoff) discard;  // (only in scenes with cut-outs: a discard can cost early depth tests)
+#endif
     vec3 a = clamp(albedo * v_color * t.rgb, 0.0, 1.0);
     vec3 phi;
     float area;  // the surface area the texel covers (m^2), for the VPL's clamp radius

@@ -40,7 +40,7 @@ def pack_spots(spots, shadow_slots=None) -> np.ndarray:
         out[i, 12] = np.cos(np.radians(s.cutoff_deg))
         out[i, 13] = np.cos(np.radians(s.beam_deg))
         out[i, 14] = -1.0 if shadow_slots is None else shadow_slots[i]
-        out[i, 15] = 1.0 if getattr(s, "cosine", False) else 0.0
+        out[i, 15] = 1.0 if s.cosine else 0.0
     return out
 
 

@@ -23,8 +23,9 @@ class GBufferPass(Pass):
     def __init__(self, frame):
         super().__init__(frame)
         self.emission = frame.gpu.has_emission  # a fourth target: what emitters send to the camera
-        self.prog = self.own(frame.shaders.program(defines={"EMISSION": None} if self.emission else {},
-                                                   vertex_shader="gbuffer.vert", fragment_shader="gbuffer.frag"))
+        self.cutouts = frame.gpu.has_cutouts
+        defines = {**({"EMISSION": None} if self.emission else {}), **({"ALPHA_MASK": None} if self.cutouts else {})}
+        self.prog = self.own(frame.shaders.program(defines=defines, vertex_shader="gbuffer.vert", fragment_shader="gbuffer.frag"))
         self.fbo = None
         self.glass_fbo = None
         self.glass_prog = None
@@ -56,7 +57,9 @@ class GBufferPass(Pass):
         aniso = float(f.settings.anisotropy)
 
         def per_mesh(prog, m):
-            prog.set(albedo=m.albedo, alpha_cutoff=m.alpha_cutoff)
+            prog.set(albedo=m.albedo)
+            if self.cutouts:
+                prog.set(alpha_cutoff=m.alpha_cutoff)
             if self.emission:
                 prog.set(emission=m.emission)
             if m.own_texture and m.texture.anisotropy != aniso:

@@ -30,7 +30,9 @@ class RsmPass(Pass):
 
     def __init__(self, frame):
         super().__init__(frame)
-        self.prog = self.own(frame.shaders.program(vertex_shader="rsm.vert", fragment_shader="rsm.frag"))
+        self.cutouts = frame.gpu.has_cutouts
+        self.prog = self.own(frame.shaders.program(defines={"ALPHA_MASK": None} if self.cutouts else {},
+                                                   vertex_shader="rsm.vert", fragment_shader="rsm.frag"))
         self.fbo = None
         self.glass_fbo = None
         self.glass_prog = None
@@ -108,11 +110,13 @@ class RsmPass(Pass):
                 self.prog.set(light_vp=f.spot_matrices[i - n_dir], light_kind=1, light_dir=tuple(sp.direction),
                               light_power=tuple(sp.intensity), light_position=tuple(sp.position),
                               spot_cone=(math.cos(math.radians(sp.cutoff_deg)), math.cos(math.radians(sp.beam_deg))),
-                              spot_cosine=int(getattr(sp, "cosine", False)),
+                              spot_cosine=int(sp.cosine),
                               texel_measure=side * side)
 
             def per_mesh(prog, m):
-                prog.set(albedo=m.albedo, alpha_cutoff=m.alpha_cutoff)
+                prog.set(albedo=m.albedo)
+                if self.cutouts:
+                    prog.set(alpha_cutoff=m.alpha_cutoff)
                 prog.textures(base_color=m.texture)
 
             f.gpu.draw(self.prog, per_mesh)
