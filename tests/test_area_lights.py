@@ -124,3 +124,17 @@ def test_bad_area_lights_flag(tmp_path, capsys, flags):
     assert main(["capture", "cornell", "--out", str(tmp_path / "o.png"), *flags]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "area_lights" in err[0]
+
+
+def test_negative_emission_is_refused(tmp_path, capsys):
+    from app.cli import main
+
+    p = write_scene(tmp_path, """
+    name = "x"
+    [[mesh]]
+    primitive = "plane"
+    emission = [1.0, -2.0, 0.0]
+    """)
+    assert main(["capture", str(p), "--out", str(tmp_path / "o.png"), "--width", "32", "--height", "32"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "emission" in err and not (tmp_path / "o.png").exists()
