@@ -374,10 +374,11 @@ def _load_toml(path: Path) -> Scene:
 
 def _load_bare_mesh(path: Path) -> Scene:
     c = _Checker(path)
-    meshes = _load_mesh_file(c, path, "mesh", None)
+    cameras: list[Camera] = []
+    meshes = _load_mesh_file(c, path, "mesh", None, cameras)
     lo = np.min([m.positions.min(0) for m in meshes], 0)
     hi = np.max([m.positions.max(0) for m in meshes], 0)
-    camera = frame_bounds(lo, hi, fov_y=45.0)
+    camera = cameras[0] if cameras else frame_bounds(lo, hi, fov_y=45.0)  # the file's own camera if it has one
     if any(m.emission is not None for m in meshes):  # the file brings its own lights: no default sun or sky
         return Scene(path.stem, path, camera, meshes, None, None)
     return Scene(path.stem, path, camera, meshes, DEFAULT_SUN, Sky(DEFAULT_SKY_RADIANCE.copy(), dome_lights=32))
@@ -487,7 +488,7 @@ def _flat(tm):
     return out
 
 
-def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override) -> list[Mesh]:
+def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, cameras: list | None = None) -> list[Mesh]:
     import trimesh
 
     if path.suffix.lower() not in MESH_SUFFIXES:
@@ -504,6 +505,10 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override) -> list[
         except Exception as exc:  # trimesh raises many types for a broken file; the message says why
             c.fail(key, f"{path.name}: cannot be read as a mesh ({type(exc).__name__}: {exc})")
     _warn_missing_materials(path, caught)
+    if cameras is not None and isinstance(loaded, trimesh.Scene) and loaded.has_camera:
+        cam = _file_camera(loaded)
+        if cam is not None:
+            cameras.append(cam)
     if isinstance(loaded, trimesh.Scene):
         # Scene.dump() copies without the cache and so drops the file's normals: apply the node
         # transforms ourselves, normals included
@@ -531,6 +536,22 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override) -> list[
     if not meshes:
         c.fail(key, f"{path.name}: has no triangles (no faces)")
     return meshes
+
+
+def _file_camera(loaded) -> Camera | None:
+    """The camera a file brings (a glTF perspective camera node): it looks down its node's -Z
+    with +Y up, vertical field of view fov_y."""
+    try:
+        xf = np.asarray(loaded.camera_transform, np.float64)
+        fov_y = float(loaded.camera.fov[1])
+    except Exception:  # a camera trimesh cannot place: frame the bounds instead
+        return None
+    if not (np.all(np.isfinite(xf)) and 1.0 <= fov_y <= 170.0):
+        return None
+    forward = -xf[:3, 2] / max(np.linalg.norm(xf[:3, 2]), 1e-12)
+    up = xf[:3, 1] / max(np.linalg.norm(xf[:3, 1]), 1e-12)
+    pos = xf[:3, 3]
+    return Camera(pos, pos + forward, up, fov_y)
 
 
 def _obj_absolute_indices(path: Path) -> bytes | None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
+import pytest
 
 from app.scene import load_scene
 from conftest import DATA, write_scene
@@ -86,3 +87,22 @@ def test_anisotropy_keeps_a_grazing_texture_sharp(tmp_path, render):
     f.render()
     sharp = far(f).std()
     assert sharp > 3 * blurred + 0.003, (blurred, sharp)
+
+
+def test_a_gltf_camera_is_the_bare_files_camera(tmp_path):
+    """A bare glTF with a camera node (Blender exports the scene camera) is seen through it."""
+    import trimesh
+
+    s = trimesh.Scene(trimesh.creation.box())
+    s.set_camera(angles=(0.3, 0.2, 0.0), distance=5.0, fov=(60.0, 45.0))
+    want = np.asarray(s.camera_transform, np.float64)
+    s.export(tmp_path / "cam.glb")
+    cam = load_scene(tmp_path / "cam.glb").camera
+    assert np.allclose(cam.position, want[:3, 3], atol=1e-5)
+    d = (cam.target - cam.position) / np.linalg.norm(cam.target - cam.position)
+    assert np.allclose(d, -want[:3, 2], atol=1e-5) and np.allclose(cam.up, want[:3, 1], atol=1e-5)
+    assert cam.fov_y == pytest.approx(45.0)
+    # without one, the camera frames the bounds
+    trimesh.creation.box().export(tmp_path / "plain.glb")
+    plain = load_scene(tmp_path / "plain.glb").camera
+    assert np.allclose(plain.target, 0.0, atol=1e-6) and not np.allclose(plain.position, cam.position, atol=0.1)
