@@ -528,11 +528,12 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, cameras:
     else:
         parts = [loaded]
     parts = [p for p in parts if isinstance(p, trimesh.Trimesh)]
+    strengths = _gltf_emissive_strengths(path)
     meshes = []
     for i, tm in enumerate(parts):
         if len(tm.faces) == 0:
             continue
-        meshes.append(_convert(c, tm, path, key, albedo_override, i))
+        meshes.append(_convert(c, tm, path, key, albedo_override, i, strengths))
     if not meshes:
         c.fail(key, f"{path.name}: has no triangles (no faces)")
     return meshes
@@ -598,7 +599,7 @@ def _warn_missing_materials(path: Path, caught) -> None:
                 warnings.warn(f"{path}: material library {lib!r} not found; using the default albedo", stacklevel=3)
 
 
-def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int) -> Mesh:
+def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int, strengths: dict | None = None) -> Mesh:
     import trimesh
 
     v = np.asarray(tm.vertices, np.float64)
@@ -643,7 +644,7 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int)
         uvs = None
     return Mesh(name, v.astype(np.float32), n.astype(np.float32), f.astype(np.uint32), albedo, uvs,
                 colors if colors is not None and len(colors) == len(v) else None, texture,
-                _transmittance(mat, path), cutoff, _emission(mat))
+                _transmittance(mat, path), cutoff, _emission(mat, strengths))
 
 
 GLASS_ILLUM = {4, 6, 7, 9}  # MTL illumination models with transparency (glass, refraction)
@@ -688,13 +689,44 @@ def _transmittance(mat, path: Path) -> np.ndarray | None:
     return _dissolve(dissolve, tf, name, path, "d")
 
 
-def _emission(mat) -> np.ndarray | None:
-    """Emitted radiance (W/sr/m^2) of a material: MTL Ke, glTF emissiveFactor; None if black."""
+def _gltf_emissive_strengths(path: Path) -> dict:
+    """{material name: KHR_materials_emissive_strength} of a glTF file (trimesh drops the
+    extension; Blender writes it for emission stronger than 1). Empty for other files."""
+    import json
+    import struct
+
+    try:
+        if path.suffix.lower() == ".glb":
+            head = path.read_bytes()[:20]
+            n, kind = struct.unpack("<II", head[12:20])
+            if kind != 0x4E4F534A:  # "JSON"
+                return {}
+            with open(path, "rb") as fh:
+                fh.seek(20)
+                doc = json.loads(fh.read(n))
+        elif path.suffix.lower() == ".gltf":
+            doc = json.loads(path.read_text(encoding="utf-8"))
+        else:
+            return {}
+    except (OSError, ValueError, struct.error):
+        return {}  # trimesh has read it: a JSON it cannot take apart here just has no strengths
+    out = {}
+    for m in doc.get("materials", []) if isinstance(doc, dict) else []:
+        ext = (m.get("extensions") or {}).get("KHR_materials_emissive_strength") if isinstance(m, dict) else None
+        if isinstance(ext, dict) and isinstance(ext.get("emissiveStrength"), (int, float)) and m.get("name"):
+            out[m["name"]] = float(ext["emissiveStrength"])
+    return out
+
+
+def _emission(mat, strengths: dict | None = None) -> np.ndarray | None:
+    """Emitted radiance (W/sr/m^2) of a material: MTL Ke, glTF emissiveFactor (x its
+    KHR_materials_emissive_strength, by material name); None if black."""
     if mat is None:
         return None
     if hasattr(mat, "emissiveFactor"):
         e = getattr(mat, "emissiveFactor", None)
         e = [] if e is None else [float(x) for x in np.asarray(e, np.float64).reshape(-1)[:3]]
+        e = [x * (strengths or {}).get(getattr(mat, "name", None), 1.0) for x in e]
     else:
         e = _floats((getattr(mat, "kwargs", None) or {}).get("ke", []))
     if len(e) == 1:
