@@ -528,7 +528,7 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, cameras:
     else:
         parts = [loaded]
     parts = [p for p in parts if isinstance(p, trimesh.Trimesh)]
-    strengths = _gltf_emissive_strengths(path)
+    strengths = _gltf_extensions(path)
     meshes = []
     for i, tm in enumerate(parts):
         if len(tm.faces) == 0:
@@ -689,12 +689,12 @@ def _transmittance(mat, path: Path) -> np.ndarray | None:
     return _dissolve(dissolve, tf, name, path, "d")
 
 
-def _gltf_emissive_strengths(path: Path) -> dict:
-    """{material name: KHR_materials_emissive_strength} of a glTF file (trimesh drops the
-    extension; Blender writes it for emission stronger than 1). Empty for other files."""
+def _gltf_json(path: Path) -> dict:
+    """The JSON of a .glb / .gltf file ({} for other files, or one that cannot be taken apart)."""
     import json
     import struct
 
+    doc = {}
     try:
         if path.suffix.lower() == ".glb":
             head = path.read_bytes()[:20]
@@ -709,10 +709,26 @@ def _gltf_emissive_strengths(path: Path) -> dict:
         else:
             return {}
     except (OSError, ValueError, struct.error):
-        return {}  # trimesh has read it: a JSON it cannot take apart here just has no strengths
+        return {}  # trimesh has read it: a JSON it cannot take apart here just has no extensions
+    return doc if isinstance(doc, dict) else {}
+
+
+def _gltf_extensions(path: Path) -> dict:
+    """{material name: KHR_materials_emissive_strength} of a glTF file (trimesh drops the
+    extension; Blender writes it for emission stronger than 1); warns about glTF lights
+    (KHR_lights_punctual), which are not read. Empty for other files."""
+    doc = _gltf_json(path)
+    ext = doc.get("extensions")
+    punctual = ext.get("KHR_lights_punctual") if isinstance(ext, dict) else None
+    lights = punctual.get("lights") if isinstance(punctual, dict) else None
+    if isinstance(lights, list) and lights:
+        warnings.warn(f"{path.name}: {len(lights)} glTF light(s) (KHR_lights_punctual) are not read: give the scene "
+                      "its lights in a scene file ([sun], [sky], [[spot]]) or as emissive surfaces", stacklevel=4)
     out = {}
-    for m in doc.get("materials", []) if isinstance(doc, dict) else []:
-        ext = (m.get("extensions") or {}).get("KHR_materials_emissive_strength") if isinstance(m, dict) else None
+    materials = doc.get("materials")
+    for m in materials if isinstance(materials, list) else []:
+        mext = m.get("extensions") if isinstance(m, dict) else None
+        ext = mext.get("KHR_materials_emissive_strength") if isinstance(mext, dict) else None
         if isinstance(ext, dict) and isinstance(ext.get("emissiveStrength"), (int, float)) and m.get("name"):
             out[m["name"]] = float(ext["emissiveStrength"])
     return out
