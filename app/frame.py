@@ -10,7 +10,7 @@ import numpy as np
 
 from .camera import View, directional_light_matrix, spot_light_matrix
 from .gpu import GpuScene
-from .lights import area_light_samples, dome_lights
+from .lights import area_light_samples, dome_lights, point_light_faces
 from .passes.composite import CompositePass, TonemapPass
 from .passes.direct import DirectPass
 from .passes.gbuffer import GBufferPass
@@ -87,7 +87,7 @@ class Frame:
         lights = [sc.sun] if self.has_sun else []
         lights += self._dome_lights()
         self.dir_lights = lights
-        self.spots = [sp.at_time(self.time) for sp in sc.spots] + self._area_lights()
+        self.spots = [sp.at_time(self.time) for sp in sc.spots] + self._point_faces() + self._area_lights()
         bounds = self.gpu.bounds
         mats = [directional_light_matrix(L.direction, bounds) for L in lights]
         self.light_matrices = [m for m, _ in mats]
@@ -99,6 +99,12 @@ class Frame:
         self.shadow_spots = [i for i, sp in enumerate(self.spots) if sp.shadows or s.spot_shadows]
         self.shadow_keys = self.light_keys + [self.spot_keys[i] for i in self.shadow_spots]
         self.shadow_matrices = self.light_matrices + [self.spot_matrices[i] for i in self.shadow_spots]
+
+    def _point_faces(self):
+        """The scene's point lights, each as the 6 cube-face spots of app.lights.point_light_faces."""
+        if getattr(self, "_points_of", None) is not self.scene.points:
+            self._points_of, self._faces = self.scene.points, [f for p in self.scene.points for f in point_light_faces(p)]
+        return self._faces
 
     def _area_lights(self):
         """The emissive meshes sampled into `area_lights` shadowed cosine spots (computed once per K)."""

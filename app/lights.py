@@ -96,3 +96,18 @@ def area_light_samples(meshes, k: int) -> list:
     pts = pts + unit * max(1e-4 * size, 1e-5)  # just off the surface: the emitter does not shadow itself
     intensity = L[t] * (w.sum() / k) / lum[t][:, None]  # = L_t A_t / (k p_t)
     return [SpotLight(pts[i], unit[i], intensity[i], 90.0, 90.0, shadows=True, cosine=True) for i in range(k)]
+
+
+CUBE_AXES = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], np.float64)
+FACE_CONE_DEG = math.degrees(math.acos(1.0 / math.sqrt(3.0)))  # a cube face's corners: 54.7 degrees off its axis
+
+
+def point_light_faces(point) -> list:
+    """A point light (isotropic, I W/sr) as 6 spots, one per cube face (SpotLight with face=True):
+    each lights the directions whose major axis is its own, so together they light every
+    direction once; a face's shadow map is a 92-degree perspective tile (cutoff 45), its culling
+    cone the face's corners (FACE_CONE_DEG)."""
+    from .scene import SpotLight
+
+    return [SpotLight(np.asarray(point.position, np.float64), a.copy(), np.asarray(point.intensity, np.float64),
+                      45.0, 45.0, shadows=point.shadows, face=True) for a in CUBE_AXES]

@@ -69,6 +69,7 @@ class SpotLight:
     spin_deg_per_s: float = 0.0  # rotation of `direction` about the vertical axis
     shadows: bool = False
     cosine: bool = False  # an area light's sample: a Lambertian profile (cos of the angle to the axis), no cone
+    face: bool = False  # one of a point light's 6 cube faces: lights the directions whose major axis is `direction`
 
     def at_time(self, t: float) -> "SpotLight":
         """The spot after t seconds of spinning about +Y (through its own position)."""
@@ -125,6 +126,13 @@ class Keyframe:
 
 
 @dataclass
+class PointLight:
+    position: np.ndarray
+    intensity: np.ndarray  # W/sr, the same in every direction
+    shadows: bool = False  # a cube of 6 shadow maps through the buffer pool (--spot-shadows: every light)
+
+
+@dataclass
 class Scene:
     name: str
     source: Path | None
@@ -136,6 +144,7 @@ class Scene:
     bench_keyframes: list[Keyframe] = field(default_factory=list)
     bench_seconds: float = 10.0
     ao_radius: float | None = None  # [ao] radius (m): the obscurance radius this scene's scale wants
+    points: list[PointLight] = field(default_factory=list)
 
     @property
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -227,7 +236,7 @@ class _Checker:
         return p
 
 
-TOP_KEYS = {"name", "camera", "mesh", "sun", "sky", "spot", "bench", "ao"}
+TOP_KEYS = {"name", "camera", "mesh", "sun", "sky", "spot", "point", "bench", "ao"}
 AO_KEYS = {"radius"}
 CAMERA_KEYS = {"position", "target", "up", "fov_y"}
 MESH_KEYS = {"file", "primitive", "size", "radius", "albedo", "transmittance", "emission", "translate", "rotate_deg",
@@ -235,6 +244,7 @@ MESH_KEYS = {"file", "primitive", "size", "radius", "albedo", "transmittance", "
 SUN_KEYS = {"direction", "irradiance"}
 SKY_KEYS = {"radiance", "envmap", "intensity", "dome_lights", "hemisphere"}
 SPOT_KEYS = {"position", "direction", "intensity", "cutoff_deg", "beam_deg", "spin_deg_per_s", "shadows"}
+POINT_KEYS = {"position", "intensity", "shadows"}
 BENCH_KEYS = {"seconds", "keyframe"}
 KEYFRAME_KEYS = {"position", "target"}
 
@@ -328,28 +338,23 @@ def _load_toml(path: Path) -> Scene:
             sky = Sky(rad * intensity, None, 1.0, int(k), hemi)
 
     spots = []
-    spot_list = data.get("spot", [])
-    if not isinstance(spot_list, list):
-        c.fail("spot", "expected [[spot]] entries")
-    for i, e in enumerate(spot_list):
-        w = f"spot[{i}]"
-        e = c.table(e, w, SPOT_KEYS)
+    for w, e in _entries(c, data, "spot", SPOT_KEYS):
         d = c.vec(e, "direction", w, required=True, nonzero=True)
         cutoff = float(c.number(e, "cutoff_deg", w, default=30.0, lo=0.1, hi=89.9))
         beam = float(c.number(e, "beam_deg", w, default=cutoff * 0.8, lo=0.0))
         if beam > cutoff:
             c.fail(f"{w}.beam_deg", f"{beam} is larger than cutoff_deg {cutoff}")
-        shadows = e.get("shadows", False)
-        if not isinstance(shadows, bool):
-            c.fail(f"{w}.shadows", f"expected true or false, got {shadows!r}")
         spots.append(SpotLight(
             position=c.vec(e, "position", w, required=True),
             direction=d / np.linalg.norm(d),
             intensity=c.vec(e, "intensity", w, required=True, lo=0.0),
             cutoff_deg=cutoff, beam_deg=beam,
             spin_deg_per_s=float(c.number(e, "spin_deg_per_s", w, default=0.0)),
-            shadows=shadows,
+            shadows=_flag(c, e, "shadows", w),
         ))
+    points = [PointLight(c.vec(e, "position", w, required=True), c.vec(e, "intensity", w, required=True, lo=0.0),
+                         _flag(c, e, "shadows", w))
+              for w, e in _entries(c, data, "point", POINT_KEYS)]
 
     keyframes, seconds = [], 10.0
     if "bench" in data:
@@ -369,7 +374,22 @@ def _load_toml(path: Path) -> Scene:
         if "radius" in a:
             ao_radius = float(c.number(a, "radius", "ao", lo=1e-6))
 
-    return Scene(name, path, camera, meshes, sun, sky, spots, keyframes, seconds, ao_radius)
+    return Scene(name, path, camera, meshes, sun, sky, spots, keyframes, seconds, ao_radius, points)
+
+
+def _entries(c: _Checker, data: dict, key: str, keys: set) -> list[tuple[str, dict]]:
+    """The [[key]] tables of a scene file, each checked against `keys`, with its name for errors."""
+    items = data.get(key, [])
+    if not isinstance(items, list):
+        c.fail(key, f"expected [[{key}]] entries")
+    return [(f"{key}[{i}]", c.table(e, f"{key}[{i}]", keys)) for i, e in enumerate(items)]
+
+
+def _flag(c: _Checker, e: dict, key: str, where: str, default: bool = False) -> bool:
+    v = e.get(key, default)
+    if not isinstance(v, bool):
+        c.fail(f"{where}.{key}", f"expected true or false, got {v!r}")
+    return v
 
 
 def _load_bare_mesh(path: Path) -> Scene:

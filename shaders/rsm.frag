@@ -18,7 +18,7 @@ uniform vec3 light_dir;        // directional: toward the light; spot: cone axis
 uniform vec3 light_power;      // directional: irradiance E (W/m^2); spot: intensity I (W/sr)
 uniform vec3 light_position;   // spot only
 uniform vec2 spot_cone;        // cos(cutoff), cos(beam)
-uniform int spot_cosine;       // 1: an area light's sample (a Lambertian profile, no cone)
+uniform int spot_kind;         // profile: 0 the cone, 1 cosine (an area light's sample), 2 a point light's cube face
 uniform float texel_measure;   // directional: texel area a (m^2); spot: solid angle of a central texel (sr)
 layout(location = 0) out vec4 rsm_flux;
 layout(location = 1) out vec4 rsm_normal;
@@ -41,7 +41,8 @@ void main() {
     } else {
         vec3 d = normalize(v_position - light_position);
         float c = dot(d, light_dir);
-        float profile = spot_cosine != 0 ? max(c, 0.0) : spot_falloff(c, spot_cone.x, spot_cone.y);  // the direct pass's
+        float profile = spot_kind == 2 ? face_profile(d, light_dir)  // the direct pass's profiles
+                      : (spot_kind == 1 ? max(c, 0.0) : spot_falloff(c, spot_cone.x, spot_cone.y));
         phi = a * light_power * profile * texel_measure * c * c * c;  // omega = omega_0 cos^3
         vec3 r = v_position - light_position;
         area = texel_measure * c * c * c * dot(r, r) / cos_in;

@@ -68,6 +68,15 @@ irradiance = [2.0, 2.0, 2.0]
 """
 
 
+# An 8 x 8 m floor of albedo 0.6 at y = 0, as a scene file's [[mesh]] entry.
+FLOOR = """
+[[mesh]]
+primitive = "plane"
+size = [8.0, 8.0]
+albedo = [0.6, 0.6, 0.6]
+"""
+
+
 def floor_under_camera(name: str, cam_h: float = 6.0, rho: float = 0.6) -> str:
     """Scene TOML: a camera cam_h m straight above an 8 x 8 m floor of albedo rho (fov 50)."""
     return textwrap.dedent(f"""

@@ -12,7 +12,7 @@ import pytest
 
 from app.lights import area_light_samples
 from app.scene import load_scene
-from conftest import DATA, write_scene
+from conftest import DATA, FLOOR, write_scene
 
 LE = 5.0
 EMITTER_H = 2.0
@@ -26,10 +26,7 @@ name = "area"
 [camera]
 {cam}
 fov_y = 50.0
-[[mesh]]
-primitive = "plane"
-size = [8.0, 8.0]
-albedo = [0.6, 0.6, 0.6]
+{FLOOR}
 [[mesh]]
 primitive = "plane"
 size = [1.0, 1.0]

@@ -300,6 +300,16 @@ def test_area_light_mcguire_cornell(render):
     check_close("mcguire_area_one_bounce", ours, ref, 0.05, 0.08)
 
 
+def test_point_light_against_mitsuba(tmp_path, render):
+    """A shadowed point light (6 cube-face spots) against Mitsuba's point emitter, direct only."""
+    from test_point_lights import _scene
+
+    scene = load_scene(_scene(tmp_path, shadows=True, box=True))
+    ref = render_reference(scene, W, H, 64, direct_only=True, progress=False)
+    ours = supersampled(render, scene, ss=4, indirect=False, ao=False)
+    check_close("point_light_direct", ours, ref, 0.02, 0.05)
+
+
 def _textured_glb(path):
     """A 1 x 1 plane (normal +Y) as GLB with a 4 x 4 texture: every quadrant another colour."""
     import trimesh

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from ..lights import FACE_CONE_DEG
 from .base import Pass, upload
 
 DIR_LIGHT_FLOATS = 16 + 4 * 4  # mat4 + direction, irradiance, tile, params
@@ -37,10 +38,10 @@ def pack_spots(spots, shadow_slots=None) -> np.ndarray:
         out[i, 3] = 1.0
         out[i, 4:7] = s.direction
         out[i, 8:11] = s.intensity
-        out[i, 12] = np.cos(np.radians(s.cutoff_deg))
+        out[i, 12] = np.cos(np.radians(FACE_CONE_DEG if s.face else s.cutoff_deg))  # the light cull's cone
         out[i, 13] = np.cos(np.radians(s.beam_deg))
         out[i, 14] = -1.0 if shadow_slots is None else shadow_slots[i]
-        out[i, 15] = 1.0 if s.cosine else 0.0
+        out[i, 15] = 1.0 if s.cosine else (2.0 if s.face else 0.0)  # the profile: cone, cosine, cube face
     return out
 
 

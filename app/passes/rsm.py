@@ -102,7 +102,7 @@ class RsmPass(Pass):
                 texel = f.light_footprints[i] / tile
                 self.prog.set(light_vp=f.light_matrices[i], light_kind=0, light_dir=tuple(L.direction),
                               light_power=tuple(L.irradiance), light_position=(0.0, 0.0, 0.0),
-                              spot_cone=(0.0, 1.0), spot_cosine=0, texel_measure=texel * texel)
+                              spot_cone=(0.0, 1.0), spot_kind=0, texel_measure=texel * texel)
             else:
                 sp = f.spots[i - n_dir]
                 fov = min(2 * sp.cutoff_deg + 2.0, 170.0)
@@ -110,7 +110,7 @@ class RsmPass(Pass):
                 self.prog.set(light_vp=f.spot_matrices[i - n_dir], light_kind=1, light_dir=tuple(sp.direction),
                               light_power=tuple(sp.intensity), light_position=tuple(sp.position),
                               spot_cone=(math.cos(math.radians(sp.cutoff_deg)), math.cos(math.radians(sp.beam_deg))),
-                              spot_cosine=int(sp.cosine),
+                              spot_kind=1 if sp.cosine else (2 if sp.face else 0),
                               texel_measure=side * side)
 
             def per_mesh(prog, m):

@@ -11,7 +11,8 @@ struct SpotLight {
     vec4 position;      // xyz (m)
     vec4 direction;     // xyz unit, where the cone points
     vec4 intensity;     // rgb W/sr
-    vec4 cone;          // x: cos(cutoff), y: cos(beam), z: shadow slot (-1 none), w: 1 = an area light's sample (cosine)
+    vec4 cone;          // x: cos(cutoff), y: cos(beam), z: shadow slot (-1 none), w: profile 0 cone,
+                        // 1 cosine (an area light's sample), 2 cube face (a point light's)
 };
 
 // Spot cone profile from the cosine of the angle to the axis: 1 inside the beam, 0 outside the
@@ -25,8 +26,17 @@ float spot_falloff(float c, float cos_cutoff, float cos_beam) {
     return clamp((cutoff - acos(c)) / max(cutoff - beam, 1e-6), 0.0, 1.0);
 }
 
+// A point light's cube face lights the directions whose major axis is the face's (axis-aligned)
+// direction: the 6 faces light every direction once (ties on the edges: a set of measure zero).
+float face_profile(vec3 d, vec3 axis) {
+    vec3 a = abs(d);
+    return dot(d, axis) >= max(a.x, max(a.y, a.z)) ? 1.0 : 0.0;
+}
+
 float spot_profile(SpotLight s, vec3 to_point) {
-    float c = dot(normalize(to_point), s.direction.xyz);
+    vec3 d = normalize(to_point);
+    float c = dot(d, s.direction.xyz);
+    if (s.cone.w > 1.5) return face_profile(d, s.direction.xyz);
     if (s.cone.w > 0.5) return max(c, 0.0);  // an area light's sample: Lambertian, I cos(theta)
     return spot_falloff(c, s.cone.x, s.cone.y);
 }

@@ -1,0 +1,103 @@
+"""Point lights ([[point]]: position, intensity W/sr, shadows): 6 cube-face spots that together
+light every direction once. Checked against E = I cos(theta) / r^2 on a floor and a wall that
+see all six faces, a box's shadow, tiled culling against the loop, the RSM's flux, and
+(test_reference.py) Mitsuba's point emitter."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.lights import point_light_faces
+from app.scene import PointLight
+from conftest import FLOOR, write_scene
+
+I = 4.0
+LIGHT = np.array([0.3, 1.5, -0.2])
+
+
+def _scene(tmp_path, shadows=False, box=False, name="s.toml"):
+    body = f"""
+name = "point"
+[camera]
+position = [0.0, 4.0, 6.0]
+target = [0.0, 0.5, 0.0]
+fov_y = 60.0
+{FLOOR}
+[[mesh]]
+primitive = "plane"
+size = [8.0, 4.0]
+rotate_deg = [90.0, 0.0, 0.0]
+translate = [0.0, 2.0, -2.0]
+albedo = [0.6, 0.6, 0.6]
+[[point]]
+position = {LIGHT.tolist()}
+intensity = [{I}, {I}, {I}]
+shadows = {str(shadows).lower()}
+"""
+    if box:
+        body += "[[mesh]]\nprimitive = \"box\"\nsize = [0.6, 0.6, 0.6]\ntranslate = [1.5, 0.3, 1.0]\n"
+    return write_scene(tmp_path, body, name)
+
+
+@pytest.mark.parametrize("shadows", [False, True])
+def test_point_light_irradiance_is_i_cos_over_r2(tmp_path, render, shadows):
+    f = render(_scene(tmp_path, shadows), indirect=False, ao=False, width=160, height=120)
+    p = f.read("gbuf_position")
+    n = f.read("gbuf_normal")[..., :3]
+    cover = p[..., 3] > 0
+    d = LIGHT - p[..., :3]
+    r2 = np.sum(d * d, axis=-1)
+    want = I * np.maximum(np.sum(n * d, axis=-1), 0) / np.sqrt(r2) / r2
+    got = f.read("e_direct")[..., 0]
+    # the floor and the wall see all six faces of the cube (directions down, sideways and back)
+    sel = cover & (want > 0.05)
+    err = np.abs(got[sel] / want[sel] - 1)
+    assert sel.sum() > 5000 and err.max() < 0.01, err.max()
+
+
+def test_point_light_shadow(tmp_path, render):
+    f = render(_scene(tmp_path, shadows=True, box=True), indirect=False, ao=False, width=160, height=120)
+    p = f.read("gbuf_position")
+    e = f.read("e_direct")[..., 0]
+    floor = (p[..., 3] > 0) & (np.abs(p[..., 1]) < 1e-3)
+    # floor points whose segment to the light crosses the box: in its shadow
+    box_lo, box_hi = np.array([1.2, 0.0, 0.7]), np.array([1.8, 0.6, 1.3])
+    q = p[..., :3][floor]
+    t = np.linspace(0.02, 0.98, 200)[:, None, None]
+    seg = q[None] + t * (LIGHT - q)[None]
+    hit = np.all((seg > box_lo + 0.03) & (seg < box_hi - 0.03), axis=-1).any(axis=0)
+    assert hit.sum() > 30
+    assert e[floor][hit].max() < 1e-4
+
+
+def test_faces_light_every_direction_once():
+    faces = point_light_faces(PointLight(np.zeros(3), np.ones(3)))
+    axes = np.array([f.direction for f in faces])
+    d = np.random.default_rng(1).normal(size=(5000, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    owners = (d @ axes.T >= np.abs(d).max(axis=1, keepdims=True) - 1e-12).sum(axis=1)
+    assert (owners == 1).all()
+
+
+def test_tiled_culling_matches_the_loop_with_point_lights(tmp_path, render):
+    a = render(_scene(tmp_path, name="a.toml"), indirect=False, ao=False, light_culling=True, width=128, height=96)
+    b = render(_scene(tmp_path, name="b.toml"), indirect=False, ao=False, light_culling=False, width=128, height=96)
+    assert np.allclose(a.read("e_direct"), b.read("e_direct"), rtol=1e-4, atol=1e-7)
+
+
+def test_point_light_rsm_flux(tmp_path, render):
+    """The six faces' RSMs hold each lit floor texel's flux rho I cos / r^2 x area: summed over
+    the faces, the floor's total is the integral of rho E over the floor the light sees."""
+    f = render(_scene(tmp_path), ao=False, width=64, height=48, rsm_size=256)
+    t = f.passes["rsm"].mirror.reshape(-1, 12)
+    t = t[t[:, 3] > 0]
+    floor = np.abs(t[:, 9]) < 1e-3
+    total = t[floor, 0].sum()
+    g = (np.arange(800) + 0.5) / 800 * 8 - 4
+    x, z = np.meshgrid(g, g)
+    dy = LIGHT[1]
+    r2 = (x - LIGHT[0]) ** 2 + dy * dy + (z - LIGHT[2]) ** 2
+    seen = z > -2.0  # the wall at z = -2 hides the floor behind it from the light
+    want = 0.6 * np.sum((I * dy / np.sqrt(r2) / r2)[seen]) * (8 / 800) ** 2
+    assert total == pytest.approx(want, rel=0.02)
