@@ -395,12 +395,17 @@ def _flag(c: _Checker, e: dict, key: str, where: str, default: bool = False) -> 
 def _load_bare_mesh(path: Path) -> Scene:
     c = _Checker(path)
     cameras: list[Camera] = []
-    meshes = _load_mesh_file(c, path, "mesh", None, cameras)
+    meshes = _load_mesh_file(c, path, "mesh", None, cameras, lights_read=True)
     lo = np.min([m.positions.min(0) for m in meshes], 0)
     hi = np.max([m.positions.max(0) for m in meshes], 0)
     camera = cameras[0] if cameras else frame_bounds(lo, hi, fov_y=45.0)  # the file's own camera if it has one
-    if any(m.emission is not None for m in meshes):  # the file brings its own lights: no default sun or sky
-        return Scene(path.stem, path, camera, meshes, None, None)
+    suns, spots, points = _gltf_lights(_gltf_json(path), path)
+    if len(suns) > 1:
+        warnings.warn(f"{path.name}: {len(suns)} directional glTF lights: the first is the sun, the rest are left out",
+                      stacklevel=2)
+    if suns or spots or points or any(m.emission is not None for m in meshes):
+        # the file brings its own lights: no default sun or sky
+        return Scene(path.stem, path, camera, meshes, suns[0] if suns else None, None, spots, points=points)
     return Scene(path.stem, path, camera, meshes, DEFAULT_SUN, Sky(DEFAULT_SKY_RADIANCE.copy(), dome_lights=32))
 
 
@@ -508,7 +513,8 @@ def _flat(tm):
     return out
 
 
-def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, cameras: list | None = None) -> list[Mesh]:
+def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, cameras: list | None = None,
+                    lights_read: bool = False) -> list[Mesh]:
     import trimesh
 
     if path.suffix.lower() not in MESH_SUFFIXES:
@@ -548,7 +554,7 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, cameras:
     else:
         parts = [loaded]
     parts = [p for p in parts if isinstance(p, trimesh.Trimesh)]
-    strengths = _gltf_extensions(path)
+    strengths = _gltf_extensions(path, lights_read)
     meshes = []
     for i, tm in enumerate(parts):
         if len(tm.faces) == 0:
@@ -733,17 +739,15 @@ def _gltf_json(path: Path) -> dict:
     return doc if isinstance(doc, dict) else {}
 
 
-def _gltf_extensions(path: Path) -> dict:
+def _gltf_extensions(path: Path, lights_read: bool = False) -> dict:
     """{material name: KHR_materials_emissive_strength} of a glTF file (trimesh drops the
-    extension; Blender writes it for emission stronger than 1); warns about glTF lights
-    (KHR_lights_punctual), which are not read. Empty for other files."""
+    extension; Blender writes it for emission stronger than 1). Empty for other files. Unless
+    `lights_read` (a bare glTF file, whose lights _gltf_lights reads), warns that the file's
+    glTF lights (KHR_lights_punctual) are left out."""
     doc = _gltf_json(path)
-    ext = doc.get("extensions")
-    punctual = ext.get("KHR_lights_punctual") if isinstance(ext, dict) else None
-    lights = punctual.get("lights") if isinstance(punctual, dict) else None
-    if isinstance(lights, list) and lights:
-        warnings.warn(f"{path.name}: {len(lights)} glTF light(s) (KHR_lights_punctual) are not read: give the scene "
-                      "its lights in a scene file ([sun], [sky], [[spot]]) or as emissive surfaces", stacklevel=4)
+    if not lights_read and _gltf_light_list(doc):
+        warnings.warn(f"{path.name}: {len(_gltf_light_list(doc))} glTF light(s) (KHR_lights_punctual) are not read in "
+                      "a scene file's [[mesh]]: give the scene its lights there ([sun], [[spot]], [[point]])", stacklevel=4)
     out = {}
     materials = doc.get("materials")
     for m in materials if isinstance(materials, list) else []:
@@ -752,6 +756,77 @@ def _gltf_extensions(path: Path) -> dict:
         if isinstance(ext, dict) and isinstance(ext.get("emissiveStrength"), (int, float)) and m.get("name"):
             out[m["name"]] = float(ext["emissiveStrength"])
     return out
+
+
+LUMENS_PER_WATT = 683.0  # photometric -> radiometric: lm/W at 555 nm (Blender's glTF exporter uses it too)
+
+
+def _gltf_light_list(doc: dict) -> list:
+    ext = doc.get("extensions")
+    punctual = ext.get("KHR_lights_punctual") if isinstance(ext, dict) else None
+    lights = punctual.get("lights") if isinstance(punctual, dict) else None
+    return lights if isinstance(lights, list) else []
+
+
+def _node_matrix(node: dict) -> np.ndarray:
+    """A glTF node's local transform: `matrix` (column-major) or translation x rotation (xyzw) x scale."""
+    if isinstance(node.get("matrix"), list) and len(node["matrix"]) == 16:
+        return np.asarray(node["matrix"], np.float64).reshape(4, 4).T
+    t = np.asarray(node.get("translation", [0, 0, 0]), np.float64)
+    x, y, z, w = np.asarray(node.get("rotation", [0, 0, 0, 1]), np.float64)
+    s = np.asarray(node.get("scale", [1, 1, 1]), np.float64)
+    r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    m = np.eye(4)
+    m[:3, :3] = r * s
+    m[:3, 3] = t
+    return m
+
+
+def _gltf_lights(doc: dict, path: Path):
+    """(suns, spots, points) from a glTF's KHR_lights_punctual lights on the default scene's nodes.
+    Units: candela (point, spot) and lux (directional) over LUMENS_PER_WATT give W/sr and W/m^2.
+    A light shines down its node's -Z; a spot's outerConeAngle is the cutoff, innerConeAngle the
+    beam; `range` is not modelled (1/r^2 everywhere)."""
+    defs = _gltf_light_list(doc)
+    nodes = doc.get("nodes") if isinstance(doc.get("nodes"), list) else []
+    scenes = doc.get("scenes") if isinstance(doc.get("scenes"), list) else []
+    roots = scenes[doc.get("scene", 0)].get("nodes", []) if scenes and isinstance(doc.get("scene", 0), int) \
+        and doc.get("scene", 0) < len(scenes) else list(range(len(nodes)))
+    suns, spots, points = [], [], []
+    stack = [(int(i), np.eye(4)) for i in roots if isinstance(i, int) and 0 <= i < len(nodes)]
+    seen = set()
+    while stack:
+        i, parent = stack.pop()
+        if i in seen or not isinstance(nodes[i], dict):
+            continue
+        seen.add(i)
+        node = nodes[i]
+        world = parent @ _node_matrix(node)
+        stack += [(int(k), world) for k in node.get("children", []) if isinstance(k, int) and 0 <= k < len(nodes)]
+        ref = (node.get("extensions") or {}).get("KHR_lights_punctual") if isinstance(node.get("extensions"), dict) else None
+        li = ref.get("light") if isinstance(ref, dict) else None
+        if not isinstance(li, int) or not 0 <= li < len(defs) or not isinstance(defs[li], dict):
+            continue
+        d = defs[li]
+        colour = np.clip(np.asarray(d.get("color", [1, 1, 1]), np.float64)[:3], 0.0, None)
+        power = colour * max(float(d.get("intensity", 1.0)), 0.0) / LUMENS_PER_WATT
+        pos = world[:3, 3]
+        axis = -world[:3, 2] / max(np.linalg.norm(world[:3, 2]), 1e-12)  # where it shines
+        kind = d.get("type")
+        if kind == "directional":
+            suns.append(DirectionalLight(-axis, power))
+        elif kind == "point":
+            points.append(PointLight(pos, power))
+        elif kind == "spot":
+            cone = d.get("spot") if isinstance(d.get("spot"), dict) else {}
+            outer = min(math.degrees(float(cone.get("outerConeAngle", math.pi / 4))), 89.9)
+            inner = min(math.degrees(float(cone.get("innerConeAngle", 0.0))), outer)
+            spots.append(SpotLight(pos, axis, power, max(outer, 0.1), max(inner, 0.0)))
+        else:
+            warnings.warn(f"{path.name}: glTF light {li} has an unknown type {kind!r}: left out", stacklevel=3)
+    return suns, spots, points
 
 
 def _emission(mat, strengths: dict | None = None) -> np.ndarray | None:

@@ -154,17 +154,10 @@ def test_gltf_emissive_and_its_strength(tmp_path):
     n = struct.unpack("<I", b[12:16])[0]
     doc = json.loads(b[20:20 + n])
     doc["materials"][0]["extensions"] = {"KHR_materials_emissive_strength": {"emissiveStrength": 8.0}}
-    doc["extensionsUsed"] = ["KHR_materials_emissive_strength", "KHR_lights_punctual"]
-    doc["extensions"] = {"KHR_lights_punctual": {"lights": [{"type": "point", "intensity": 100.0}]}}
+    doc["extensionsUsed"] = ["KHR_materials_emissive_strength"]
     js = json.dumps(doc).encode()
     js += b" " * ((4 - len(js) % 4) % 4)
     body = struct.pack("<II", len(js), 0x4E4F534A) + js + b[20 + n:]
     (tmp_path / "s.glb").write_bytes(struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body)
-    import warnings
-
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        mesh, = load_scene(tmp_path / "s.glb").meshes
+    mesh, = load_scene(tmp_path / "s.glb").meshes
     assert np.allclose(mesh.emission, [8.0, 4.0, 2.0])
-    # glTF lights are not read, and it says so
-    assert any("KHR_lights_punctual" in str(w.message) and "not read" in str(w.message) for w in caught)

@@ -101,3 +101,69 @@ def test_point_light_rsm_flux(tmp_path, render):
     seen = z > -2.0  # the wall at z = -2 hides the floor behind it from the light
     want = 0.6 * np.sum((I * dy / np.sqrt(r2) / r2)[seen]) * (8 / 800) ** 2
     assert total == pytest.approx(want, rel=0.02)
+
+
+def _glb_with_lights(path):
+    """A box GLB whose JSON gets KHR_lights_punctual lights on nodes (trimesh writes none)."""
+    import json
+    import struct
+
+    import trimesh
+
+    trimesh.creation.box().export(path)
+    b = path.read_bytes()
+    n = struct.unpack("<I", b[12:16])[0]
+    doc = json.loads(b[20:20 + n])
+    h = np.sqrt(0.5)
+    doc["extensionsUsed"] = ["KHR_lights_punctual"]
+    doc["extensions"] = {"KHR_lights_punctual": {"lights": [
+        {"type": "point", "intensity": 683.0 * 5.0, "color": [1.0, 0.5, 0.25]},
+        {"type": "spot", "intensity": 683.0, "spot": {"innerConeAngle": 0.2, "outerConeAngle": 0.5}},
+        {"type": "directional", "intensity": 683.0 * 3.0}]}}
+    base = len(doc["nodes"])
+    doc["nodes"] += [
+        {"name": "lamp", "translation": [1.0, 2.0, 3.0], "extensions": {"KHR_lights_punctual": {"light": 0}}},
+        # a parent that moves its child: the spot at (0, 4, 0), turned to shine down (-Z -> -Y)
+        {"name": "rig", "translation": [0.0, 1.0, 0.0], "children": [base + 2]},
+        {"name": "spot", "translation": [0.0, 3.0, 0.0], "rotation": [-h, 0.0, 0.0, h],
+         "extensions": {"KHR_lights_punctual": {"light": 1}}},
+        {"name": "sun", "rotation": [-h, 0.0, 0.0, h], "extensions": {"KHR_lights_punctual": {"light": 2}}},
+    ]
+    doc["scenes"][doc.get("scene", 0)]["nodes"] += [base, base + 1, base + 3]
+    js = json.dumps(doc).encode()
+    js += b" " * ((4 - len(js) % 4) % 4)
+    body = struct.pack("<II", len(js), 0x4E4F534A) + js + b[20 + n:]
+    path.write_bytes(struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body)
+
+
+def test_gltf_lights_of_a_bare_file(tmp_path, render):
+    """KHR_lights_punctual: candela and lux / 683 lm/W; positions and directions through the node tree."""
+    from app.scene import load_scene
+
+    _glb_with_lights(tmp_path / "l.glb")
+    sc = load_scene(tmp_path / "l.glb")
+    p, = sc.points
+    assert np.allclose(p.position, [1, 2, 3]) and np.allclose(p.intensity, [5.0, 2.5, 1.25])
+    s, = sc.spots
+    assert np.allclose(s.position, [0, 4, 0], atol=1e-9) and np.allclose(s.direction, [0, -1, 0], atol=1e-9)
+    assert s.cutoff_deg == pytest.approx(np.degrees(0.5)) and s.beam_deg == pytest.approx(np.degrees(0.2))
+    assert np.allclose(s.intensity, 1.0)
+    assert np.allclose(sc.sun.direction, [0, 1, 0], atol=1e-9) and np.allclose(sc.sun.irradiance, 3.0)
+    assert sc.sky is None
+    f = render(sc, width=64, height=48, indirect=False, ao=False)
+    assert f.read("e_direct")[..., :3].max() > 0
+
+
+def test_gltf_lights_in_a_scene_files_mesh_are_left_out_with_a_warning(tmp_path):
+    import warnings
+
+    from app.scene import load_scene
+
+    _glb_with_lights(tmp_path / "l.glb")
+    p = write_scene(tmp_path, 'name = "m"\n[camera]\nposition = [0.0, 1.0, 5.0]\ntarget = [0.0, 0.0, 0.0]\n'
+                              '[[mesh]]\nfile = "l.glb"\n')
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sc = load_scene(p)
+    assert not sc.points and not sc.spots and sc.sun is None
+    assert any("KHR_lights_punctual" in str(w.message) for w in caught)
