@@ -670,7 +670,7 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
         uvs = None
     return Mesh(name, v.astype(np.float32), n.astype(np.float32), f.astype(np.uint32), albedo, uvs,
                 colors if colors is not None and len(colors) == len(v) else None, texture,
-                _transmittance(mat, path), cutoff, _emission(mat, strengths))
+                _transmittance(mat, path, strengths), cutoff, _emission(mat, strengths))
 
 
 GLASS_ILLUM = {4, 6, 7, 9}  # MTL illumination models with transparency (glass, refraction)
@@ -684,11 +684,12 @@ def _floats(v) -> list[float]:
         return []
 
 
-def _transmittance(mat, path: Path) -> np.ndarray | None:
+def _transmittance(mat, path: Path, gltf_ext: dict | None = None) -> np.ndarray | None:
     """A material's glass transmittance (linear RGB), or None for an opaque diffuse surface.
 
     MTL: `illum` 4, 6, 7 or 9 is glass that passes its transmission filter `Tf`; otherwise a
-    dissolve `d` < 1 (or `Tr` = 1 - d > 0) passes (1 - d) x Tf. glTF: alphaMode BLEND passes
+    dissolve `d` < 1 (or `Tr` = 1 - d > 0) passes (1 - d) x Tf. glTF: KHR_materials_transmission
+    passes transmissionFactor x the base colour (tinted glass); else alphaMode BLEND passes
     (1 - alpha). The G-buffer holds one surface per pixel, so a surface at least half opaque
     (d or alpha >= 0.5) stays an opaque diffuse surface (with a warning), one less opaque becomes
     a filter. trimesh reads neither field into its colours (it keeps Kd's alpha at 255).
@@ -697,10 +698,19 @@ def _transmittance(mat, path: Path) -> np.ndarray | None:
         return None
     name = getattr(mat, "name", None) or "?"
     if hasattr(mat, "alphaMode"):  # glTF PBR
+        fac = getattr(mat, "baseColorFactor", None)
+        t = (gltf_ext or {}).get(getattr(mat, "name", None), {}).get("transmission", 0.0)
+        if t > 0:
+            rgb = np.ones(3) if fac is None else np.asarray(fac, np.float64)[:3] / (255.0 if np.asarray(fac).dtype == np.uint8 else 1.0)
+            t = min(t, 1.0)
+            if t > 0.5:
+                return t * np.clip(rgb, 0.0, 1.0)
+            warnings.warn(f"{path.name}: material {name!r} is partly transmissive (transmissionFactor {t:g}): drawn "
+                          "opaque (the G-buffer holds one surface per pixel; over 0.5 it would be glass)", stacklevel=4)
+            return None
         mode = str(getattr(mat, "alphaMode", None) or "OPAQUE").upper()
         if mode != "BLEND":
             return None
-        fac = getattr(mat, "baseColorFactor", None)
         alpha = 1.0 if fac is None else float(np.asarray(fac)[3]) / (255.0 if np.asarray(fac).dtype == np.uint8 else 1.0)
         return _dissolve(alpha, np.ones(3), name, path, "alpha")
     kw = getattr(mat, "kwargs", None) or {}
@@ -740,8 +750,9 @@ def _gltf_json(path: Path) -> dict:
 
 
 def _gltf_extensions(path: Path, lights_read: bool = False) -> dict:
-    """{material name: KHR_materials_emissive_strength} of a glTF file (trimesh drops the
-    extension; Blender writes it for emission stronger than 1). Empty for other files. Unless
+    """{material name: {"strength": KHR_materials_emissive_strength, "transmission":
+    KHR_materials_transmission's factor}} of a glTF file (trimesh drops both; Blender writes the
+    first for emission stronger than 1, the second for glass). Empty for other files. Unless
     `lights_read` (a bare glTF file, whose lights _gltf_lights reads), warns that the file's
     glTF lights (KHR_lights_punctual) are left out."""
     doc = _gltf_json(path)
@@ -752,9 +763,15 @@ def _gltf_extensions(path: Path, lights_read: bool = False) -> dict:
     materials = doc.get("materials")
     for m in materials if isinstance(materials, list) else []:
         mext = m.get("extensions") if isinstance(m, dict) else None
-        ext = mext.get("KHR_materials_emissive_strength") if isinstance(mext, dict) else None
-        if isinstance(ext, dict) and isinstance(ext.get("emissiveStrength"), (int, float)) and m.get("name"):
-            out[m["name"]] = float(ext["emissiveStrength"])
+        if not isinstance(mext, dict) or not m.get("name"):
+            continue
+        for key, field_, out_key in (("KHR_materials_emissive_strength", "emissiveStrength", "strength"),
+                                     ("KHR_materials_transmission", "transmissionFactor", "transmission")):
+            ext = mext.get(key)
+            if isinstance(ext, dict):
+                v = ext.get(field_, 0.0 if out_key == "transmission" else 1.0)
+                if isinstance(v, (int, float)) and math.isfinite(v):
+                    out.setdefault(m["name"], {})[out_key] = float(v)
     return out
 
 
@@ -837,7 +854,7 @@ def _emission(mat, strengths: dict | None = None) -> np.ndarray | None:
     if hasattr(mat, "emissiveFactor"):
         e = getattr(mat, "emissiveFactor", None)
         e = [] if e is None else [float(x) for x in np.asarray(e, np.float64).reshape(-1)[:3]]
-        e = [x * (strengths or {}).get(getattr(mat, "name", None), 1.0) for x in e]
+        e = [x * (strengths or {}).get(getattr(mat, "name", None), {}).get("strength", 1.0) for x in e]
     else:
         e = _floats((getattr(mat, "kwargs", None) or {}).get("ke", []))
     if len(e) == 1:
