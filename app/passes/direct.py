@@ -1,8 +1,6 @@
-"""Deferred direct lighting: E_direct from the sun (PCF shadows, direct.frag), then the spot
-lights (spots.comp: cones, point lights' cube faces, area lights' samples), then the sky's dome
-lights (dome.comp, one shadow tap each; in block mode with block_sky the block passes shade them
-instead). The compute passes shade `gather_points` pixels per invocation (each light record
-loaded once for all). With `light_culling` on (and the light_cull pass active) each pixel visits
+"""Deferred direct lighting: E_direct from the sun (PCF shadows) and spots (direct.frag), then the
+sky's dome lights (dome.comp, one shadow tap each; in block mode with block_sky the block passes
+shade them instead). With `light_culling` on (and the light_cull pass active) each pixel visits
 only the spots of its 16x16 tile's list; otherwise it loops over every spot (the baseline).
 """
 
@@ -67,9 +65,11 @@ class DirectPass(Pass):
         self.prog = self.own(frame.shaders.program(defines=defines, vertex_shader="fullscreen.vert",
                                                    fragment_shader="direct.frag"))
         self.vao = self.own(self.ctx.vertex_array(self.prog.glo, []))
+        self.prog_culled = self.own(frame.shaders.program(defines={"LIGHT_CULLING": None, **defines},
+                                                          vertex_shader="fullscreen.vert", fragment_shader="direct.frag"))
+        self.vao_culled = self.own(self.ctx.vertex_array(self.prog_culled.glo, []))
         self.fbo = None
         self.dome_progs = {}  # (points per invocation, over a pixel list) -> dome.comp program
-        self.spot_progs = {}  # (points per invocation, light culling) -> spots.comp program
         # the uniform block is bound whole: its buffer has the block's full size
         size = MAX_DIR_LIGHTS * DIR_LIGHT_FLOATS * 4 if self.ubo else DIR_LIGHT_FLOATS * 4
         self.dir_buf = self.own(self.ctx.buffer(reserve=size))
@@ -146,7 +146,14 @@ class DirectPass(Pass):
         upload(self.spot_buf, pack_spots(spots, slots if spots else None).tobytes())
         self.spot_buf.bind_to_storage_buffer(1)
         self.fbo.use()
-        prog, vao = self.prog, self.vao
+        cull = f.passes.get("light_cull")
+        if cull is not None and cull.active:
+            prog, vao = self.prog_culled, self.vao_culled
+            cull.tiles_buf.bind_to_storage_buffer(3)
+            prog.set(tiles_x=cull.tiles[0], spot_words=cull.words)
+        else:
+            prog, vao = self.prog, self.vao
+            prog.set(n_spot=len(spots))
         pcf = [r[4][1] >= 0.5 for r in rows[:n_dir]]
         n_pcf = pcf.index(False) if False in pcf else len(pcf)
         assert not any(pcf[n_pcf:]), "PCF lights must come first (the sun is light 0)"
@@ -155,38 +162,10 @@ class DirectPass(Pass):
         prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"])
         self._bind_records(prog)
         vao.render(vertices=3)
-        if spots:
-            self._spots(len(spots))
         # the dome lights: here for every pixel, or in block mode by the block passes (per block,
         # per pixel on their lists)
         if s.direct and n_dir > n_pcf and not f.passes["block_gather"].shades_sky():
             self._dome()
-
-    def _spots(self, n_spot: int) -> None:
-        """Add the spot lights' irradiance to every pixel of e_direct (spots.comp): through the
-        light_cull pass's per-tile lists when it is active, else every pixel over every spot."""
-        f = self.frame
-        g = f.gather_points
-        cull = f.passes.get("light_cull")
-        culled = cull is not None and cull.active
-        key = (g, culled)
-        if key not in self.spot_progs:
-            d = {"GATHER_POINTS": g, **self.sky_defines(), **({"LIGHT_CULLING": None} if culled else {})}
-            self.spot_progs[key] = self.own(f.shaders.compute("spots.comp", d))
-        prog = self.spot_progs[key]
-        self.spot_buf.bind_to_storage_buffer(1)
-        if culled:
-            cull.tiles_buf.bind_to_storage_buffer(3)
-            prog.set(tiles_x=cull.tiles[0], spot_words=cull.words)
-        else:
-            prog.set(n_spot=n_spot)
-        self._bind_records(prog)
-        prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"])
-        f.tex["e_direct"].bind_to_image(0, read=True, write=True)
-        self.ctx.memory_barrier()  # the fragment pass's e_direct first
-        w, h = f.size
-        prog.run(math.ceil(w / (8 * g)), math.ceil(h / 8))
-        self.ctx.memory_barrier()
 
     def dome_program(self, listed: bool = False):
         """dome.comp for this frame's points per invocation: over every pixel, or (listed) over a
