@@ -128,7 +128,8 @@ class DirectPass(Pass):
         if len(f.shadow_spots) > MAX_SHADOW_SPOTS:
             from ..errors import UserError
 
-            raise UserError(f"{len(f.shadow_spots)} spots with shadows: at most {MAX_SHADOW_SPOTS}")
+            raise UserError(f"{len(f.shadow_spots)} shadow-mapped spots (a point light counts 6, an area-light sample 1): "
+                            f"at most {MAX_SHADOW_SPOTS}")
         for k, i in enumerate(f.shadow_spots):
             sp, slot = f.spots[i], n_dir + k
             fov = min(2 * sp.cutoff_deg + 2.0, 170.0)
