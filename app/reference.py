@@ -224,7 +224,7 @@ def emitter_dicts(scene, dome_lights: int | None = None) -> dict:
             "to_world": mi.ScalarTransform4f().look_at(origin=_vec(pos), target=_vec(pos + d), up=up),
             "sampling_weight": _weight(np.sum(s.intensity) * cone),
         }
-    for i, p in enumerate(getattr(scene, "points", [])):
+    for i, p in enumerate(scene.points):
         out[f"point_{i:03d}"] = {"type": "point", "position": _vec(p.position),
                                  "intensity": {"type": "rgb", "value": _vec(p.intensity)},
                                  "sampling_weight": _weight(np.sum(p.intensity) * 4 * np.pi)}

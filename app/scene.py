@@ -554,12 +554,12 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, cameras:
     else:
         parts = [loaded]
     parts = [p for p in parts if isinstance(p, trimesh.Trimesh)]
-    strengths = _gltf_extensions(path, lights_read)
+    gltf_ext = _gltf_extensions(path, lights_read)
     meshes = []
     for i, tm in enumerate(parts):
         if len(tm.faces) == 0:
             continue
-        meshes.append(_convert(c, tm, path, key, albedo_override, i, strengths))
+        meshes.append(_convert(c, tm, path, key, albedo_override, i, gltf_ext))
     if not meshes:
         c.fail(key, f"{path.name}: has no triangles (no faces)")
     return meshes
@@ -625,7 +625,7 @@ def _warn_missing_materials(path: Path, caught) -> None:
                 warnings.warn(f"{path}: material library {lib!r} not found; using the default albedo", stacklevel=3)
 
 
-def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int, strengths: dict | None = None) -> Mesh:
+def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int, gltf_ext: dict | None = None) -> Mesh:
     import trimesh
 
     v = np.asarray(tm.vertices, np.float64)
@@ -670,7 +670,7 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
         uvs = None
     return Mesh(name, v.astype(np.float32), n.astype(np.float32), f.astype(np.uint32), albedo, uvs,
                 colors if colors is not None and len(colors) == len(v) else None, texture,
-                _transmittance(mat, path, strengths), cutoff, _emission(mat, strengths))
+                _transmittance(mat, path, gltf_ext), cutoff, _emission(mat, gltf_ext))
 
 
 GLASS_ILLUM = {4, 6, 7, 9}  # MTL illumination models with transparency (glass, refraction)
@@ -733,12 +733,10 @@ def _gltf_json(path: Path) -> dict:
     doc = {}
     try:
         if path.suffix.lower() == ".glb":
-            head = path.read_bytes()[:20]
-            n, kind = struct.unpack("<II", head[12:20])
-            if kind != 0x4E4F534A:  # "JSON"
-                return {}
-            with open(path, "rb") as fh:
-                fh.seek(20)
+            with open(path, "rb") as fh:  # the header and the JSON chunk only, not the binary one
+                n, kind = struct.unpack("<II", fh.read(20)[12:20])
+                if kind != 0x4E4F534A:  # "JSON"
+                    return {}
                 doc = json.loads(fh.read(n))
         elif path.suffix.lower() == ".gltf":
             doc = json.loads(path.read_text(encoding="utf-8"))
@@ -846,7 +844,7 @@ def _gltf_lights(doc: dict, path: Path):
     return suns, spots, points
 
 
-def _emission(mat, strengths: dict | None = None) -> np.ndarray | None:
+def _emission(mat, gltf_ext: dict | None = None) -> np.ndarray | None:
     """Emitted radiance (W/sr/m^2) of a material: MTL Ke, glTF emissiveFactor (x its
     KHR_materials_emissive_strength, by material name); None if black."""
     if mat is None:
@@ -854,7 +852,7 @@ def _emission(mat, strengths: dict | None = None) -> np.ndarray | None:
     if hasattr(mat, "emissiveFactor"):
         e = getattr(mat, "emissiveFactor", None)
         e = [] if e is None else [float(x) for x in np.asarray(e, np.float64).reshape(-1)[:3]]
-        e = [x * (strengths or {}).get(getattr(mat, "name", None), {}).get("strength", 1.0) for x in e]
+        e = [x * (gltf_ext or {}).get(getattr(mat, "name", None), {}).get("strength", 1.0) for x in e]
     else:
         e = _floats((getattr(mat, "kwargs", None) or {}).get("ke", []))
     if len(e) == 1:
