@@ -615,14 +615,40 @@ def _obj_absolute_indices(path: Path) -> bytes | None:
 
 
 def _warn_missing_materials(path: Path, caught) -> None:
+    """What trimesh passes over in silence in an OBJ: a missing material library, a colour
+    texture (map_Kd) that is not there, a `usemtl` name no library defines."""
     if path.suffix.lower() != ".obj":
         return
-    text = path.read_bytes()[:2_000_000].decode("latin-1")
-    for line in text.splitlines():
-        if line.startswith("mtllib"):
-            lib = line.split(None, 1)[1].strip() if len(line.split(None, 1)) > 1 else ""
-            if lib and not (path.parent / lib).is_file():
-                warnings.warn(f"{path}: material library {lib!r} not found; using the default albedo", stacklevel=3)
+    libs, used = [], set()
+    with open(path, "rb") as fh:
+        for raw in fh:
+            if raw.startswith(b"mtllib") or raw.startswith(b"usemtl"):
+                parts = raw.decode("latin-1").split(None, 1)
+                name = parts[1].strip() if len(parts) > 1 else ""
+                if name:
+                    (libs.append if parts[0] == "mtllib" else used.add)(name)
+    defined, all_found = set(), True
+    for lib in libs:
+        file = path.parent / lib
+        if not file.is_file():
+            all_found = False
+            warnings.warn(f"{path}: material library {lib!r} not found; using the default albedo", stacklevel=3)
+            continue
+        current = None
+        for line in file.read_text(encoding="latin-1").splitlines():
+            parts = line.split()
+            if len(parts) < 2:
+                continue
+            if parts[0] == "newmtl":
+                current = " ".join(parts[1:])
+                defined.add(current)
+            elif parts[0].lower() == "map_kd" and not (file.parent / parts[-1]).is_file():  # options come first
+                warnings.warn(f"{lib}: material {current!r}: map_Kd {parts[-1]!r} not found; untextured", stacklevel=3)
+    undefined = sorted(used - defined)
+    if libs and all_found and undefined:
+        shown = ", ".join(repr(u) for u in undefined[:5]) + (" ..." if len(undefined) > 5 else "")
+        warnings.warn(f"{path.name}: usemtl {shown} not defined in {', '.join(libs)}; using the default albedo",
+                      stacklevel=3)
 
 
 def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int, gltf_ext: dict | None = None) -> Mesh:

@@ -106,3 +106,17 @@ def test_a_gltf_camera_is_the_bare_files_camera(tmp_path):
     trimesh.creation.box().export(tmp_path / "plain.glb")
     plain = load_scene(tmp_path / "plain.glb").camera
     assert np.allclose(plain.target, 0.0, atol=1e-6) and not np.allclose(plain.position, cam.position, atol=0.1)
+
+
+def test_obj_missing_texture_and_undefined_material_warn(tmp_path):
+    """trimesh passes over both in silence; the loader names them and renders anyway."""
+    (tmp_path / "a.obj").write_text("mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\n"
+                                    "usemtl nothere\nf 1/1 2/2 3/3\nusemtl tex\nf 1/1 3/3 2/2\n")
+    (tmp_path / "m.mtl").write_text("newmtl tex\nKd 0.5 0.5 0.5\nmap_Kd -bm 1 missing.png\n")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sc = load_scene(tmp_path / "a.obj")
+    msgs = [str(w.message) for w in caught]
+    assert any("'missing.png' not found" in m and "'tex'" in m for m in msgs), msgs
+    assert any("'nothere' not defined" in m for m in msgs), msgs
+    assert len(sc.meshes) == 2
