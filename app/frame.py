@@ -55,6 +55,8 @@ class Frame:
         self.counters: dict[str, int] = {}
         self.camera = scene.camera
         self._dome_key, self._dome = object(), []
+        self._area_key, self._area = None, []  # area-light samples, for settings.area_lights
+        self._faces = [f for p in scene.points for f in point_light_faces(p)]  # point lights' cube faces
         self.passes: OrderedDict = OrderedDict()
         self._build_passes()
         self.size = None
@@ -87,7 +89,7 @@ class Frame:
         lights = [sc.sun] if self.has_sun else []
         lights += self._dome_lights()
         self.dir_lights = lights
-        self.spots = [sp.at_time(self.time) for sp in sc.spots] + self._point_faces() + self._area_lights()
+        self.spots = [sp.at_time(self.time) for sp in sc.spots] + self._faces + self._area_lights()
         bounds = self.gpu.bounds
         mats = [directional_light_matrix(L.direction, bounds) for L in lights]
         self.light_matrices = [m for m, _ in mats]
@@ -100,16 +102,10 @@ class Frame:
         self.shadow_keys = self.light_keys + [self.spot_keys[i] for i in self.shadow_spots]
         self.shadow_matrices = self.light_matrices + [self.spot_matrices[i] for i in self.shadow_spots]
 
-    def _point_faces(self):
-        """The scene's point lights, each as the 6 cube-face spots of app.lights.point_light_faces."""
-        if getattr(self, "_points_of", None) is not self.scene.points:
-            self._points_of, self._faces = self.scene.points, [f for p in self.scene.points for f in point_light_faces(p)]
-        return self._faces
-
     def _area_lights(self):
         """The emissive meshes sampled into `area_lights` shadowed cosine spots (computed once per K)."""
         k = self.settings.area_lights
-        if getattr(self, "_area_key", None) != k:
+        if self._area_key != k:
             self._area_key, self._area = k, area_light_samples(self.scene.meshes, k)
         return self._area
 

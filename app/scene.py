@@ -394,12 +394,12 @@ def _flag(c: _Checker, e: dict, key: str, where: str, default: bool = False) -> 
 
 def _load_bare_mesh(path: Path) -> Scene:
     c = _Checker(path)
-    cameras: list[Camera] = []
-    meshes = _load_mesh_file(c, path, "mesh", None, cameras, lights_read=True)
+    bare: dict = {}
+    meshes = _load_mesh_file(c, path, "mesh", None, bare)
     lo = np.min([m.positions.min(0) for m in meshes], 0)
     hi = np.max([m.positions.max(0) for m in meshes], 0)
-    camera = cameras[0] if cameras else frame_bounds(lo, hi, fov_y=45.0)  # the file's own camera if it has one
-    suns, spots, points = _gltf_lights(_gltf_json(path), path)
+    camera = bare.get("camera") or frame_bounds(lo, hi, fov_y=45.0)  # the file's own camera if it has one
+    suns, spots, points = _gltf_lights(bare["gltf"], path)
     if len(suns) > 1:
         warnings.warn(f"{path.name}: {len(suns)} directional glTF lights: the first is the sun, the rest are left out",
                       stacklevel=2)
@@ -513,8 +513,10 @@ def _flat(tm):
     return out
 
 
-def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, cameras: list | None = None,
-                    lights_read: bool = False) -> list[Mesh]:
+def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: dict | None = None) -> list[Mesh]:
+    """The meshes of a mesh file. bare: a dict for a bare mesh file (the whole scene), which gets
+    the file's own "camera" (if any) and its glTF JSON "gltf" (for its lights); in a scene
+    file's [[mesh]] (bare None) the file's glTF lights are left out, with a warning."""
     import trimesh
 
     if path.suffix.lower() not in MESH_SUFFIXES:
@@ -531,10 +533,10 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, cameras:
         except Exception as exc:  # trimesh raises many types for a broken file; the message says why
             c.fail(key, f"{path.name}: cannot be read as a mesh ({type(exc).__name__}: {exc})")
     _warn_missing_materials(path, caught)
-    if cameras is not None and isinstance(loaded, trimesh.Scene) and loaded.has_camera:
+    if bare is not None and isinstance(loaded, trimesh.Scene) and loaded.has_camera:
         cam = _file_camera(loaded)
         if cam is not None:
-            cameras.append(cam)
+            bare["camera"] = cam
     if isinstance(loaded, trimesh.Scene):
         # Scene.dump() copies without the cache and so drops the file's normals: apply the node
         # transforms ourselves, normals included
@@ -554,7 +556,13 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, cameras:
     else:
         parts = [loaded]
     parts = [p for p in parts if isinstance(p, trimesh.Trimesh)]
-    gltf_ext = _gltf_extensions(path, lights_read)
+    doc = _gltf_json(path)
+    if bare is not None:
+        bare["gltf"] = doc
+    elif _gltf_light_list(doc):
+        warnings.warn(f"{path.name}: {len(_gltf_light_list(doc))} glTF light(s) (KHR_lights_punctual) are not read in "
+                      "a scene file's [[mesh]]: give the scene its lights there ([sun], [[spot]], [[point]])", stacklevel=3)
+    gltf_ext = _gltf_extensions(doc)
     meshes = []
     for i, tm in enumerate(parts):
         if len(tm.faces) == 0:
@@ -724,21 +732,18 @@ def _transmittance(mat, path: Path, gltf_ext: dict | None = None) -> np.ndarray 
         return None
     name = getattr(mat, "name", None) or "?"
     if hasattr(mat, "alphaMode"):  # glTF PBR
-        fac = getattr(mat, "baseColorFactor", None)
         t = (gltf_ext or {}).get(getattr(mat, "name", None), {}).get("transmission", 0.0)
         if t > 0:
-            rgb = np.ones(3) if fac is None else np.asarray(fac, np.float64)[:3] / (255.0 if np.asarray(fac).dtype == np.uint8 else 1.0)
             t = min(t, 1.0)
             if t > 0.5:
-                return t * np.clip(rgb, 0.0, 1.0)
+                return t * np.clip(_base_color(mat)[:3], 0.0, 1.0)
             warnings.warn(f"{path.name}: material {name!r} is partly transmissive (transmissionFactor {t:g}): drawn "
                           "opaque (the G-buffer holds one surface per pixel; over 0.5 it would be glass)", stacklevel=4)
             return None
         mode = str(getattr(mat, "alphaMode", None) or "OPAQUE").upper()
         if mode != "BLEND":
             return None
-        alpha = 1.0 if fac is None else float(np.asarray(fac)[3]) / (255.0 if np.asarray(fac).dtype == np.uint8 else 1.0)
-        return _dissolve(alpha, np.ones(3), name, path, "alpha")
+        return _dissolve(float(_base_color(mat)[3]), np.ones(3), name, path, "alpha")
     kw = getattr(mat, "kwargs", None) or {}
     tf = _floats(kw.get("tf", [1.0]))
     tf = np.clip(np.array((tf * 3)[:3] if len(tf) == 1 else (tf + [1.0] * 3)[:3], np.float64), 0.0, 1.0)
@@ -773,16 +778,10 @@ def _gltf_json(path: Path) -> dict:
     return doc if isinstance(doc, dict) else {}
 
 
-def _gltf_extensions(path: Path, lights_read: bool = False) -> dict:
+def _gltf_extensions(doc: dict) -> dict:
     """{material name: {"strength": KHR_materials_emissive_strength, "transmission":
-    KHR_materials_transmission's factor}} of a glTF file (trimesh drops both; Blender writes the
-    first for emission stronger than 1, the second for glass). Empty for other files. Unless
-    `lights_read` (a bare glTF file, whose lights _gltf_lights reads), warns that the file's
-    glTF lights (KHR_lights_punctual) are left out."""
-    doc = _gltf_json(path)
-    if not lights_read and _gltf_light_list(doc):
-        warnings.warn(f"{path.name}: {len(_gltf_light_list(doc))} glTF light(s) (KHR_lights_punctual) are not read in "
-                      "a scene file's [[mesh]]: give the scene its lights there ([sun], [[spot]], [[point]])", stacklevel=4)
+    KHR_materials_transmission's factor}} of a glTF file's JSON (trimesh drops both; Blender
+    writes the first for emission stronger than 1, the second for glass); {} for none."""
     out = {}
     materials = doc.get("materials")
     for m in materials if isinstance(materials, list) else []:
@@ -900,8 +899,7 @@ def _alpha_mask(mat, texture, path: Path, has_uvs: bool):
     if hasattr(mat, "alphaMode"):
         if str(getattr(mat, "alphaMode", None) or "OPAQUE").upper() != "MASK":
             return texture, None
-        fac = getattr(mat, "baseColorFactor", None)
-        a = 1.0 if fac is None else float(np.asarray(fac)[3]) / (255.0 if np.asarray(fac).dtype == np.uint8 else 1.0)
+        a = float(_base_color(mat)[3])
         cutoff = getattr(mat, "alphaCutoff", None)
         cutoff = 0.5 if cutoff is None else float(cutoff)
         tex = np.full((1, 1, 4), 255, np.uint8) if texture is None else texture.copy()
@@ -957,6 +955,18 @@ def _dissolve(opacity: float, filt: np.ndarray, name: str, path: Path, key: str)
     return (1.0 - opacity) * filt
 
 
+def _base_color(mat) -> np.ndarray:
+    """A glTF material's baseColorFactor as linear RGBA floats (trimesh may keep it as 8-bit
+    values x 255); white when absent."""
+    fac = getattr(mat, "baseColorFactor", None)
+    if fac is None:
+        return np.ones(4)
+    a = np.asarray(fac).reshape(-1)[:4]
+    out = np.ones(4)
+    out[:a.size] = a.astype(np.float64) / (255.0 if a.dtype == np.uint8 else 1.0)
+    return out
+
+
 def _material(visual):
     """(albedo factor linear (3,), sRGB texture or None, per-vertex linear colours or None)."""
     default = np.array([0.8, 0.8, 0.8])
@@ -971,8 +981,7 @@ def _material(visual):
         return default, None, None
     # 8-bit colours in trimesh are the file's linear values x 255 (MTL Kd, glTF baseColorFactor)
     if hasattr(mat, "baseColorFactor"):
-        fac = mat.baseColorFactor
-        albedo = default if fac is None else np.asarray(fac, np.float64)[:3] / (255.0 if np.asarray(fac).dtype == np.uint8 else 1.0)
+        albedo = default if mat.baseColorFactor is None else _base_color(mat)[:3]
         img = getattr(mat, "baseColorTexture", None)
     else:
         dif = getattr(mat, "diffuse", None)

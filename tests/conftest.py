@@ -93,6 +93,23 @@ def floor_under_camera(name: str, cam_h: float = 6.0, rho: float = 0.6) -> str:
     """)
 
 
+def edit_glb_json(src: Path, dst: Path, change) -> Path:
+    """Copy the GLB `src` to `dst` with change(doc) applied to its JSON chunk (for the glTF
+    extensions trimesh neither writes nor reads)."""
+    import json
+    import struct
+
+    b = Path(src).read_bytes()
+    n = struct.unpack("<I", b[12:16])[0]
+    doc = json.loads(b[20:20 + n])
+    change(doc)
+    js = json.dumps(doc).encode()
+    js += b" " * ((4 - len(js) % 4) % 4)  # chunks are 4-byte aligned
+    body = struct.pack("<II", len(js), 0x4E4F534A) + js + b[20 + n:]
+    Path(dst).write_bytes(struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body)
+    return Path(dst)
+
+
 def write_scene(tmp_path: Path, body: str, name: str = "scene.toml") -> Path:
     p = tmp_path / name
     p.write_text(textwrap.dedent(body))

@@ -12,7 +12,7 @@ import pytest
 
 from app.lights import area_light_samples
 from app.scene import load_scene
-from conftest import DATA, FLOOR, write_scene
+from conftest import DATA, FLOOR, edit_glb_json, write_scene
 
 LE = 5.0
 EMITTER_H = 2.0
@@ -139,9 +139,6 @@ def test_negative_emission_is_refused(tmp_path, capsys):
 
 def test_gltf_emissive_and_its_strength(tmp_path):
     """glTF emissiveFactor x KHR_materials_emissive_strength (which trimesh drops: read from the JSON)."""
-    import json
-    import struct
-
     import trimesh
     from trimesh.visual.material import PBRMaterial
 
@@ -150,14 +147,11 @@ def test_gltf_emissive_and_its_strength(tmp_path):
     m.export(tmp_path / "e.glb")
     mesh, = load_scene(tmp_path / "e.glb").meshes
     assert np.allclose(mesh.emission, [1.0, 0.5, 0.25])
-    b = (tmp_path / "e.glb").read_bytes()
-    n = struct.unpack("<I", b[12:16])[0]
-    doc = json.loads(b[20:20 + n])
-    doc["materials"][0]["extensions"] = {"KHR_materials_emissive_strength": {"emissiveStrength": 8.0}}
-    doc["extensionsUsed"] = ["KHR_materials_emissive_strength"]
-    js = json.dumps(doc).encode()
-    js += b" " * ((4 - len(js) % 4) % 4)
-    body = struct.pack("<II", len(js), 0x4E4F534A) + js + b[20 + n:]
-    (tmp_path / "s.glb").write_bytes(struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body)
+
+    def strength(doc):
+        doc["materials"][0]["extensions"] = {"KHR_materials_emissive_strength": {"emissiveStrength": 8.0}}
+        doc["extensionsUsed"] = ["KHR_materials_emissive_strength"]
+
+    edit_glb_json(tmp_path / "e.glb", tmp_path / "s.glb", strength)
     mesh, = load_scene(tmp_path / "s.glb").meshes
     assert np.allclose(mesh.emission, [8.0, 4.0, 2.0])

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from app.scene import load_scene
-from conftest import floor_under_camera, write_scene
+from conftest import edit_glb_json, floor_under_camera, write_scene
 
 T = [0.2, 0.5, 0.9]
 RHO = 0.6
@@ -222,23 +222,14 @@ def test_the_docs_sibenik_scene_file_loads(tmp_path):
 @pytest.mark.parametrize("factor, want", [(1.0, [0.2, 0.6, 0.9]), (0.8, [0.16, 0.48, 0.72]), (0.3, None)])
 def test_gltf_transmission_is_glass(tmp_path, factor, want):
     """KHR_materials_transmission (Blender's glass; trimesh drops it): transmissionFactor x the base colour."""
-    import json
-    import struct
-
     import trimesh
     from trimesh.visual.material import PBRMaterial
 
     box = trimesh.creation.box()
     box.visual = trimesh.visual.TextureVisuals(material=PBRMaterial(name="glass", baseColorFactor=[0.2, 0.6, 0.9, 1.0]))
     box.export(tmp_path / "g.glb")
-    b = (tmp_path / "g.glb").read_bytes()
-    n = struct.unpack("<I", b[12:16])[0]
-    doc = json.loads(b[20:20 + n])
-    doc["materials"][0]["extensions"] = {"KHR_materials_transmission": {"transmissionFactor": factor}}
-    js = json.dumps(doc).encode()
-    js += b" " * ((4 - len(js) % 4) % 4)
-    body = struct.pack("<II", len(js), 0x4E4F534A) + js + b[20 + n:]
-    (tmp_path / "t.glb").write_bytes(struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body)
+    edit_glb_json(tmp_path / "g.glb", tmp_path / "t.glb", lambda doc: doc["materials"][0].update(
+        extensions={"KHR_materials_transmission": {"transmissionFactor": factor}}))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         m, = load_scene(tmp_path / "t.glb").meshes

@@ -10,7 +10,7 @@ import pytest
 
 from app.lights import point_light_faces
 from app.scene import PointLight
-from conftest import FLOOR, write_scene
+from conftest import FLOOR, edit_glb_json, write_scene
 
 I = 4.0
 LIGHT = np.array([0.3, 1.5, -0.2])
@@ -105,15 +105,13 @@ def test_point_light_rsm_flux(tmp_path, render):
 
 def _glb_with_lights(path):
     """A box GLB whose JSON gets KHR_lights_punctual lights on nodes (trimesh writes none)."""
-    import json
-    import struct
-
     import trimesh
 
     trimesh.creation.box().export(path)
-    b = path.read_bytes()
-    n = struct.unpack("<I", b[12:16])[0]
-    doc = json.loads(b[20:20 + n])
+    edit_glb_json(path, path, _add_lights)
+
+
+def _add_lights(doc):
     h = np.sqrt(0.5)
     doc["extensionsUsed"] = ["KHR_lights_punctual"]
     doc["extensions"] = {"KHR_lights_punctual": {"lights": [
@@ -130,10 +128,6 @@ def _glb_with_lights(path):
         {"name": "sun", "rotation": [-h, 0.0, 0.0, h], "extensions": {"KHR_lights_punctual": {"light": 2}}},
     ]
     doc["scenes"][doc.get("scene", 0)]["nodes"] += [base, base + 1, base + 3]
-    js = json.dumps(doc).encode()
-    js += b" " * ((4 - len(js) % 4) % 4)
-    body = struct.pack("<II", len(js), 0x4E4F534A) + js + b[20 + n:]
-    path.write_bytes(struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body)
 
 
 def test_gltf_lights_of_a_bare_file(tmp_path, render):
