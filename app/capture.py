@@ -49,6 +49,8 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
             buffers: str | None = None, log=print) -> dict:
     """Render once and write the requested files; returns timing facts."""
     settings.validate()
+    if hdr is not None:
+        images.check_hdr_path(hdr, "--hdr")
     for p in (out, hdr):
         if p is not None and not Path(p).parent.resolve().is_dir():
             from .errors import UserError
@@ -72,7 +74,7 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
             for name, img in buffer_images(frame).items():
                 images.write_png(bdir / f"{name}.png", img)
         if hdr:
-            images.write_npy(hdr, rad)
+            images.write_radiance(hdr, rad)
         if out:
             images.write_png(out, rgb)
         frame.release()

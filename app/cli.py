@@ -79,7 +79,7 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("capture", help="render one frame headless (EGL) to PNG / HDR")
     c.add_argument("scene", help="built-in scene name, scene .toml, or mesh file (glTF/GLB/OBJ/PLY)")
     c.add_argument("--out", required=True, help="PNG to write")
-    c.add_argument("--hdr", help="write the linear radiance as float32 .npy (H, W, 3)")
+    c.add_argument("--hdr", help="write the linear radiance (W/sr/m^2): F.exr (OpenEXR, float), F.hdr (RGBE) or F.npy (float32 H x W x 3)")
     c.add_argument("--buffers", help="directory for every pass's output as PNG")
     add_render_options(c)
 

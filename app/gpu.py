@@ -11,7 +11,7 @@ GL_SRGB8_ALPHA8 = 0x8C43
 
 
 class GpuMesh:
-    def __init__(self, ctx: moderngl.Context, mesh, white: moderngl.Texture):
+    def __init__(self, ctx: moderngl.Context, mesh, white: moderngl.Texture, flat: moderngl.Texture):
         n = len(mesh.positions)
         self.albedo = tuple(float(a) for a in mesh.albedo)
         t = mesh.transmittance
@@ -25,8 +25,9 @@ class GpuMesh:
             "in_normal": ctx.buffer(np.ascontiguousarray(mesh.normals, np.float32)),
             "in_uv": ctx.buffer(np.ascontiguousarray(mesh.uvs if mesh.uvs is not None else np.zeros((n, 2)), np.float32)),
             "in_color": ctx.buffer(np.ascontiguousarray(mesh.colors if mesh.colors is not None else np.ones((n, 3)), np.float32)),
+            "in_tangent": ctx.buffer(np.ascontiguousarray(mesh.tangents if mesh.tangents is not None else np.zeros((n, 4)), np.float32)),
         }
-        self.formats = {"in_position": "3f", "in_normal": "3f", "in_uv": "2f", "in_color": "3f"}
+        self.formats = {"in_position": "3f", "in_normal": "3f", "in_uv": "2f", "in_color": "3f", "in_tangent": "4f"}
         self.index = ctx.buffer(np.ascontiguousarray(mesh.indices, np.uint32))
         self.own_texture = mesh.texture is not None
         if self.own_texture:
@@ -39,6 +40,19 @@ class GpuMesh:
             self.texture = tex
         else:
             self.texture = white
+        # a tangent-space normal map (linear RGB) and its scale; meshes without one get the flat
+        # map and scale 0, which the shaders take as "the interpolated normal"
+        self.own_normal_map = mesh.normal_map is not None and mesh.tangents is not None
+        if self.own_normal_map:
+            img = np.ascontiguousarray(mesh.normal_map[::-1, :, :3])
+            tex = ctx.texture((img.shape[1], img.shape[0]), 3, img.tobytes())
+            tex.build_mipmaps()
+            tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+            tex.repeat_x = tex.repeat_y = True
+            tex.anisotropy = 8.0
+            self.normal_map, self.normal_scale = tex, float(mesh.normal_scale)
+        else:
+            self.normal_map, self.normal_scale = flat, 0.0
         self._vaos: dict[int, moderngl.VertexArray] = {}
 
     def vao(self, ctx: moderngl.Context, program) -> moderngl.VertexArray:
@@ -57,6 +71,8 @@ class GpuMesh:
         self.index.release()
         if self.own_texture:
             self.texture.release()
+        if self.own_normal_map:
+            self.normal_map.release()
 
 
 class GpuScene:
@@ -66,12 +82,14 @@ class GpuScene:
         self.ctx = ctx
         self.scene = scene
         self.white = ctx.texture((1, 1), 4, bytes([255, 255, 255, 255]))
-        self.meshes = [GpuMesh(ctx, m, self.white) for m in scene.meshes]
+        self.flat = ctx.texture((1, 1), 3, bytes([128, 128, 255]))  # the unperturbed normal
+        self.meshes = [GpuMesh(ctx, m, self.white, self.flat) for m in scene.meshes]
         self.bounds = scene.bounds
         self.version = 0
         self.has_glass = any(m.transmittance is not None for m in self.meshes)
         self.has_cutouts = any(m.alpha_cutoff > 0 and m.transmittance is None for m in self.meshes)
         self.has_emission = any(any(m.emission) and m.transmittance is None for m in self.meshes)
+        self.has_normal_maps = any(m.own_normal_map and m.transmittance is None for m in self.meshes)
 
     def draw(self, program, per_mesh=None, glass: bool = False, cutouts: bool | None = None) -> None:
         """Draw the opaque meshes (glass: the glass ones instead) with `program`; cutouts: only
@@ -90,3 +108,4 @@ class GpuScene:
         for m in self.meshes:
             m.release()
         self.white.release()
+        self.flat.release()

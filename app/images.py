@@ -1,4 +1,5 @@
-"""Image output: atomic writes (temp file + rename), PNG via Pillow, HDR as .npy, buffer views."""
+"""Image I/O: atomic writes (temp file + rename), PNG via Pillow, linear radiance as .npy, OpenEXR
+or Radiance RGBE (.hdr), buffer views."""
 
 from __future__ import annotations
 
@@ -49,17 +50,165 @@ def write_npy(path, arr: np.ndarray) -> None:
             np.save(fh, np.ascontiguousarray(arr, np.float32))
 
 
+# Linear radiance files: float32 .npy (H, W, 3), OpenEXR (32-bit float R, G, B; ZIP), RGBE .hdr
+HDR_SUFFIXES = (".npy", ".exr", ".hdr")
+
+
+def is_hdr_path(path) -> bool:
+    return Path(path).suffix.lower() in HDR_SUFFIXES
+
+
+def check_hdr_path(path, flag: str) -> None:
+    """UserError unless `path` names a radiance format this module writes (checked before rendering)."""
+    if not is_hdr_path(path):
+        raise UserError(f"{flag} {path}: the linear radiance is written as .npy, .exr or .hdr, "
+                        f"not {Path(path).suffix or 'a file without a suffix'}")
+
+
+def write_radiance(path, img: np.ndarray) -> None:
+    """(H, W, 3) linear radiance, top row first, in the format the suffix names."""
+    img = np.ascontiguousarray(np.asarray(img, np.float32)[..., :3])
+    suffix = Path(path).suffix.lower()
+    if suffix == ".npy":
+        write_npy(path, img)
+        return
+    if suffix not in HDR_SUFFIXES:
+        check_hdr_path(path, "output")
+    with atomic_path(path) as tmp:
+        if suffix == ".exr":
+            write_exr(tmp, img)
+        else:
+            write_rgbe(tmp, np.maximum(np.nan_to_num(img, nan=0.0, posinf=0.0), 0.0))
+
+
+def read_radiance(path) -> np.ndarray:
+    """A .npy, .exr or .hdr file as (H, W, C) float32 (C = 3, or 1..4 for .npy/.exr); ValueError."""
+    suffix = Path(path).suffix.lower()
+    if suffix == ".npy":
+        try:
+            a = np.load(path)
+        except Exception as exc:
+            raise ValueError(f"not a readable .npy ({exc})") from None
+        if a.ndim == 2:
+            a = a[..., None]
+        return np.asarray(a, np.float32)
+    if suffix == ".exr":
+        return read_exr(path)
+    if suffix == ".hdr":
+        return read_rgbe(path)
+    raise ValueError(f"unknown radiance format {suffix!r} (.npy, .exr or .hdr)")
+
+
+def write_exr(path, img: np.ndarray) -> None:
+    """(H, W, 3) float32 as a scanline OpenEXR with FLOAT R, G, B channels, ZIP-compressed."""
+    import OpenEXR
+
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    OpenEXR.File(header, {"RGB": np.ascontiguousarray(img, np.float32)}).write(str(path))
+
+
+def read_exr(path) -> np.ndarray:
+    """An OpenEXR file's first part as (H, W, 3) float32 (R, G, B; a Y-only file is grey)."""
+    import OpenEXR
+
+    try:
+        with OpenEXR.File(str(path), separate_channels=True) as f:
+            ch = {k: np.asarray(v.pixels, np.float32) for k, v in f.channels().items()}
+    except Exception as exc:
+        raise ValueError(f"not a readable OpenEXR file ({exc})") from None
+    if all(k in ch for k in "RGB"):
+        return np.stack([ch["R"], ch["G"], ch["B"]], axis=-1)
+    if "Y" in ch:
+        return np.repeat(ch["Y"][..., None], 3, axis=-1)
+    raise ValueError(f"no R, G, B (or Y) channels, only {sorted(ch)}")
+
+
+def read_rgbe(path) -> np.ndarray:
+    """Read a Radiance RGBE (.hdr) file: (H, W, 3) float32, top row first. Raises ValueError.
+
+    Written by hand: the registries' image libraries (Pillow, imageio without FreeImage) do not
+    read RGBE, and the format is small (flat or new-style run-length scanlines).
+    """
+    data = Path(path).read_bytes()
+    if not (data.startswith(b"#?RADIANCE") or data.startswith(b"#?RGBE")):
+        raise ValueError("not a Radiance .hdr file (no #?RADIANCE header)")
+    pos = 0
+    fmt = None
+    while True:
+        end = data.find(b"\n", pos)
+        if end < 0:
+            raise ValueError("truncated header")
+        line = data[pos:end].strip()
+        pos = end + 1
+        if not line:
+            break
+        if line.startswith(b"FORMAT="):
+            fmt = line[7:].decode()
+    if fmt not in (None, "32-bit_rle_rgbe"):
+        raise ValueError(f"unsupported format {fmt}")
+    end = data.find(b"\n", pos)
+    res = data[pos:end].split()
+    pos = end + 1
+    if len(res) != 4 or res[0] != b"-Y" or res[2] != b"+X":
+        raise ValueError("unsupported resolution line (only -Y H +X W)")
+    h, w = int(res[1]), int(res[3])
+    buf = np.frombuffer(data, np.uint8, offset=pos)
+    out = np.empty((h, w, 4), np.uint8)
+    i = 0
+    for y in range(h):
+        if 8 <= w < 32768 and i + 4 <= len(buf) and buf[i] == 2 and buf[i + 1] == 2 and (buf[i + 2] << 8 | buf[i + 3]) == w:
+            i += 4
+            for ch in range(4):
+                x = 0
+                while x < w:
+                    if i >= len(buf):
+                        raise ValueError("truncated pixel data")
+                    n = int(buf[i])
+                    i += 1
+                    if n > 128:
+                        n -= 128
+                        out[y, x:x + n, ch] = buf[i]
+                        i += 1
+                    else:
+                        out[y, x:x + n, ch] = buf[i:i + n]
+                        i += n
+                    x += n
+        else:
+            if i + 4 * w > len(buf):
+                raise ValueError("truncated pixel data")
+            out[y] = buf[i:i + 4 * w].reshape(w, 4)
+            i += 4 * w
+    e = out[..., 3].astype(np.int32)
+    scale = np.where(e > 0, np.ldexp(1.0, e - 136), 0.0)
+    return (out[..., :3].astype(np.float64) * scale[..., None]).astype(np.float32)
+
+
+def write_rgbe(path, img: np.ndarray) -> None:
+    """Write (H, W, 3) float radiance as flat (uncompressed) RGBE."""
+    img = np.asarray(img, np.float64)
+    h, w, _ = img.shape
+    m = img.max(axis=2)
+    mant, exp = np.frexp(m)
+    scale = np.where(m > 1e-32, mant * 256.0 / np.maximum(m, 1e-300), 0.0)
+    rgbe = np.zeros((h, w, 4), np.uint8)
+    rgbe[..., :3] = np.clip(img * scale[..., None], 0, 255).astype(np.uint8)
+    rgbe[..., 3] = np.where(m > 1e-32, exp + 128, 0).astype(np.uint8)
+    header = f"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y {h} +X {w}\n".encode()
+    Path(path).write_bytes(header + rgbe.tobytes())
+
+
 def read_image(path) -> np.ndarray:
-    """An HDR .npy (float32 linear) or an 8-bit image as float32 in [0, 1] (still sRGB-encoded)."""
+    """Linear radiance (.npy, .exr, .hdr) as float32, or an 8-bit image as float32 in [0, 1]
+    (still sRGB-encoded)."""
     p = Path(path)
     if not p.is_file():
         raise UserError(f"{path}: file not found")
-    if p.suffix.lower() == ".npy":
+    if is_hdr_path(p):
         try:
-            a = np.load(p)
-        except Exception as exc:
-            raise UserError(f"{path}: not a readable .npy ({exc})") from None
-        return a.astype(np.float32)[..., :3]
+            a = read_radiance(p)
+        except ValueError as exc:
+            raise UserError(f"{path}: {exc}") from None
+        return a[..., :3]
     try:
         return np.asarray(Image.open(p).convert("RGB"), np.float32) / 255.0
     except Exception as exc:

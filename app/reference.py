@@ -84,7 +84,8 @@ def _srgb_decode(img_u8: np.ndarray) -> np.ndarray:
 
 
 def bsdf_dict(mesh, black: bool = False) -> dict:
-    """twosided(diffuse) with the mesh's albedo (x linear texture or x vertex colours)."""
+    """twosided(diffuse) with the mesh's albedo (x linear texture or x vertex colours), inside
+    a `normalmap` where the mesh has one."""
     mi = require_mitsuba()
     albedo = np.asarray(mesh.albedo, np.float64)[:3]
     if black:
@@ -100,7 +101,23 @@ def bsdf_dict(mesh, black: bool = False) -> dict:
         refl = {"type": "mesh_attribute", "name": "vertex_albedo"}  # colours x albedo, see mitsuba_mesh
     else:
         refl = {"type": "rgb", "value": [float(a) for a in albedo]}
-    return {"type": "twosided", "material": {"type": "diffuse", "reflectance": refl}}
+    bsdf = {"type": "diffuse", "reflectance": refl}
+    if mesh.normal_map is not None and mesh.uvs is not None and not black:
+        bsdf = {"type": "normalmap", "bsdf": bsdf, "normalmap": {
+            "type": "bitmap", "bitmap": mi.Bitmap(normal_map_bitmap(mesh.normal_map, mesh.normal_scale)), "raw": True,
+            "filter_type": "bilinear", "wrap_mode": "repeat"}}
+    return {"type": "twosided", "material": bsdf}
+
+
+def normal_map_bitmap(normal_map: np.ndarray, scale: float = 1.0) -> np.ndarray:
+    """Our 8-bit tangent-space normal map as the float image Mitsuba's `normalmap` reads (it
+    decodes x 2 - 1 and normalises), with the scale applied to X and Y first as our shader does.
+    Mitsuba takes the tangent along dP/du and the bitangent as n x tangent: a mirrored uv layout
+    (tangent w = -1) would have its Y the other way round there."""
+    m = np.asarray(normal_map, np.float64)[..., :3] / 255.0 * 2.0 - 1.0
+    m[..., :2] *= scale
+    m /= np.maximum(np.linalg.norm(m, axis=-1, keepdims=True), 1e-12)
+    return np.ascontiguousarray((m * 0.5 + 0.5).astype(np.float32))
 
 
 def mitsuba_mesh(mesh, black: bool = False):
@@ -114,7 +131,7 @@ def mitsuba_mesh(mesh, black: bool = False):
         area = float(np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1).sum() / 2)
         props["emitter"] = mi.load_dict({"type": "area", "radiance": {"type": "rgb", "value": _vec(mesh.emission)},
                                          "sampling_weight": _weight(np.pi * float(np.sum(mesh.emission)) * area)})
-    textured = mesh.texture is not None and mesh.uvs is not None and not black
+    textured = (mesh.texture is not None or mesh.normal_map is not None) and mesh.uvs is not None and not black
     out = mi.Mesh(mesh.name or "mesh", len(mesh.positions), len(mesh.indices), props,
                   has_vertex_normals=True, has_vertex_texcoords=textured)
     params = mi.traverse(out)
@@ -126,7 +143,7 @@ def mitsuba_mesh(mesh, black: bool = False):
         uv[:, 1] = 1.0 - uv[:, 1]  # GL: v = 0 is the bottom row; Mitsuba's bitmap: the top row
         params["vertex_texcoords"] = uv.ravel()
     params.update()
-    if mesh.colors is not None and not black and not textured:
+    if mesh.colors is not None and not black and not (mesh.texture is not None and mesh.uvs is not None):
         vals = (np.asarray(mesh.colors, np.float64) * np.asarray(mesh.albedo, np.float64)[:3]).astype(np.float32)
         out.add_attribute("vertex_albedo", 3, vals.ravel())
     return out
@@ -319,7 +336,7 @@ def add_arguments(p) -> None:
                      "Lambertian albedo, sun, sky and spots in the same units; max depth 3 (one indirect "
                      "bounce) or 2 with --direct-only.")
     p.add_argument("scene", help="built-in scene name, scene .toml, or mesh file")
-    p.add_argument("--out", required=True, help="HDR .npy to write: float32 (H, W, 3) linear radiance")
+    p.add_argument("--out", required=True, help="linear radiance to write: .exr, .hdr or .npy (float32 H x W x 3)")
     p.add_argument("--png", help="also write a tone-mapped PNG (auto exposure + ACES, like capture)")
     p.add_argument("--spp", type=int, default=256, help="samples per pixel (default 256)")
     p.add_argument("--width", type=int, default=320)
@@ -344,15 +361,14 @@ def run(a) -> int:
     for p in (a.out, a.png):
         if p is not None and not Path(p).parent.resolve().is_dir():
             raise UserError(f"{p}: directory {Path(p).parent} does not exist")
-    if not a.out.endswith(".npy"):
-        raise UserError(f"--out {a.out}: the HDR output is a .npy file")
+    images.check_hdr_path(a.out, "--out")
     require_mitsuba()
     scene = load_scene(a.scene)
     t0 = time.perf_counter()
     img = render_reference(scene, a.width, a.height, a.spp, a.direct_only, a.dome_lights, a.seed,
                            progress=not a.quiet)
     dt = time.perf_counter() - t0
-    images.write_npy(a.out, img)
+    images.write_radiance(a.out, img)
     if a.png:
         images.write_png(a.png, images.display(img))
     depth = 2 if a.direct_only else 3

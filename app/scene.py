@@ -18,6 +18,7 @@ import numpy as np
 
 from . import SCENE_DIR
 from .errors import SceneError
+from .images import read_radiance
 
 MESH_SUFFIXES = (".glb", ".gltf", ".obj", ".ply", ".stl", ".off")
 
@@ -51,6 +52,12 @@ class Mesh:
     # an area light: the radiance (W/sr/m^2, linear RGB) its front (normal) side emits (MTL Ke,
     # glTF emissiveFactor); the frame samples emitters into shadowed cosine spots (app/lights.py)
     emission: np.ndarray | None = None
+    # a tangent-space normal map (glTF normalTexture, MTL norm / map_Bump): (H, W, 3) uint8, linear,
+    # top row first; +X along increasing u (the tangent), +Y along increasing v (toward the image's
+    # top row, the OpenGL and glTF convention), +Z the surface normal. Needs uvs and tangents.
+    normal_map: np.ndarray | None = None
+    normal_scale: float = 1.0  # multiplies the map's X and Y (glTF normalTexture.scale, MTL -bm)
+    tangents: np.ndarray | None = None  # (N, 4) float32: unit tangent along +u, w = bitangent sign
 
 
 @dataclass
@@ -700,11 +707,56 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     if albedo_override is not None:
         albedo = np.array(albedo_override, np.float64)
         texture = None if cutoff is None else _alpha_only(texture)
-    if texture is None:
+    transmittance = _transmittance(mat, path, gltf_ext)
+    normal_map, normal_scale = (None, 1.0) if transmittance is not None else \
+        _normal_map(mat, path, uvs is not None, gltf_ext)
+    if texture is None and normal_map is None:
         uvs = None
-    return Mesh(name, v.astype(np.float32), n.astype(np.float32), f.astype(np.uint32), albedo, uvs,
-                colors if colors is not None and len(colors) == len(v) else None, texture,
-                _transmittance(mat, path, gltf_ext), cutoff, _emission(mat, gltf_ext))
+    v, n = v.astype(np.float32), n.astype(np.float32)
+    f = f.astype(np.uint32)
+    tangents = tangent_frames(v, n, uvs, f) if normal_map is not None else None
+    return Mesh(name, v, n, f, albedo, uvs, colors if colors is not None and len(colors) == len(v) else None,
+                texture, transmittance, cutoff, _emission(mat, gltf_ext), normal_map, normal_scale, tangents)
+
+
+def tangent_frames(positions: np.ndarray, normals: np.ndarray, uvs: np.ndarray, indices: np.ndarray) -> np.ndarray:
+    """Per-vertex tangents (N, 4) for normal mapping: xyz the unit direction of increasing u in the
+    vertex's tangent plane, w = +1 or -1 such that cross(normal, tangent) * w points along
+    increasing v (the bitangent), as glTF's TANGENT attribute.
+
+    Lengyel's method: each triangle's dP/du and dP/dv from its edges and uv differences, summed
+    over the triangles at a vertex (larger triangles weigh more), made orthogonal to the normal.
+    glTF asks for MikkTSpace when a file brings no tangents; for uv layouts without seams inside a
+    smoothing group the two agree. (trimesh does not keep a file's TANGENT attribute.) Vertices
+    whose triangles have degenerate uvs get any tangent perpendicular to the normal.
+    """
+    p = np.asarray(positions, np.float64)
+    n = np.asarray(normals, np.float64)
+    uv = np.asarray(uvs, np.float64)
+    tri = np.asarray(indices, np.int64).reshape(-1, 3)
+    e1, e2 = p[tri[:, 1]] - p[tri[:, 0]], p[tri[:, 2]] - p[tri[:, 0]]
+    d1, d2 = uv[tri[:, 1]] - uv[tri[:, 0]], uv[tri[:, 2]] - uv[tri[:, 0]]
+    det = d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]
+    ok = np.abs(det) > 1e-20
+    r = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)[:, None]
+    # scaled by |det| x (the triangle's uv area) so that weights follow the triangle's size, not its uv scale
+    w = np.abs(det)[:, None] * 0.5
+    sdir = (e1 * d2[:, 1:2] - e2 * d1[:, 1:2]) * r * w
+    tdir = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) * r * w
+    t = np.zeros_like(p)
+    b = np.zeros_like(p)
+    for k in range(3):
+        np.add.at(t, tri[:, k], sdir)
+        np.add.at(b, tri[:, k], tdir)
+    t -= n * np.sum(n * t, axis=1, keepdims=True)
+    length = np.linalg.norm(t, axis=1, keepdims=True)
+    # fallback: any direction perpendicular to the normal
+    helper = np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    alt = np.cross(n, helper)
+    alt /= np.maximum(np.linalg.norm(alt, axis=1, keepdims=True), 1e-20)
+    t = np.where(length > 1e-12, t / np.maximum(length, 1e-30), alt)
+    sign = np.where(np.sum(np.cross(n, t) * b, axis=1) < 0.0, -1.0, 1.0)
+    return np.concatenate([t, sign[:, None]], axis=1).astype(np.float32)
 
 
 GLASS_ILLUM = {4, 6, 7, 9}  # MTL illumination models with transparency (glass, refraction)
@@ -780,13 +832,19 @@ def _gltf_json(path: Path) -> dict:
 
 def _gltf_extensions(doc: dict) -> dict:
     """{material name: {"strength": KHR_materials_emissive_strength, "transmission":
-    KHR_materials_transmission's factor}} of a glTF file's JSON (trimesh drops both; Blender
-    writes the first for emission stronger than 1, the second for glass); {} for none."""
+    KHR_materials_transmission's factor, "normal_scale": normalTexture.scale}} of a glTF file's
+    JSON (trimesh drops all three; Blender writes the first for emission stronger than 1, the
+    second for glass, the third for a normal map's strength); {} for none."""
     out = {}
     materials = doc.get("materials")
     for m in materials if isinstance(materials, list) else []:
-        mext = m.get("extensions") if isinstance(m, dict) else None
-        if not isinstance(mext, dict) or not m.get("name"):
+        if not isinstance(m, dict) or not m.get("name"):
+            continue
+        nt = m.get("normalTexture")
+        if isinstance(nt, dict) and isinstance(nt.get("scale"), (int, float)) and math.isfinite(nt["scale"]):
+            out.setdefault(m["name"], {})["normal_scale"] = float(nt["scale"])
+        mext = m.get("extensions")
+        if not isinstance(mext, dict):
             continue
         for key, field_, out_key in (("KHR_materials_emissive_strength", "emissiveStrength", "strength"),
                                      ("KHR_materials_transmission", "transmissionFactor", "transmission")):
@@ -867,6 +925,63 @@ def _gltf_lights(doc: dict, path: Path):
         else:
             warnings.warn(f"{path.name}: glTF light {li} has an unknown type {kind!r}: left out", stacklevel=3)
     return suns, spots, points
+
+
+def _looks_like_normal_map(rgb: np.ndarray) -> bool:
+    """A tangent-space normal map: its texels decode (x 2 - 1) to roughly unit vectors whose Z
+    (along the surface normal) is positive; a height map (the usual MTL `bump`) is grey."""
+    px = rgb.reshape(-1, 3).astype(np.int16)
+    if np.mean((px[:, 0] == px[:, 1]) & (px[:, 1] == px[:, 2])) > 0.9:
+        return False
+    d = px / 255.0 * 2.0 - 1.0
+    length = np.linalg.norm(d, axis=1)
+    return 0.75 < float(np.median(length)) < 1.25 and float(np.mean(d[:, 2])) > 0.3
+
+
+def _normal_map(mat, path: Path, has_uvs: bool, gltf_ext: dict | None = None):
+    """(normal map (H, W, 3) uint8 or None, scale): glTF normalTexture (x its scale), MTL `norm`,
+    or MTL `map_Bump` / `bump` when that image is a normal map (-bm is its scale); a grey height
+    map there is not used (a warning says so)."""
+    if mat is None:
+        return None, 1.0
+    name = getattr(mat, "name", None) or "?"
+    if hasattr(mat, "alphaMode"):  # glTF PBR
+        img = getattr(mat, "normalTexture", None)
+        if img is None:
+            return None, 1.0
+        scale = (gltf_ext or {}).get(getattr(mat, "name", None), {}).get("normal_scale", 1.0)
+        source, rgb = "normalTexture", np.asarray(img.convert("RGB"), np.uint8)
+    else:
+        kw = getattr(mat, "kwargs", None) or {}
+        key = next((k for k in ("norm", "map_bump", "bump") if kw.get(k)), None)
+        if key is None:
+            return None, 1.0
+        ref = kw[key]
+        ref = [str(x) for x in ref] if isinstance(ref, (list, tuple)) else str(ref).split()
+        scale = 1.0
+        if "-bm" in ref[:-1]:
+            scale = (_floats(ref[ref.index("-bm") + 1]) or [1.0])[0]
+        source = f"{'map_Bump' if key == 'map_bump' else key} {ref[-1]!r}"  # options come first
+        try:
+            from PIL import Image
+
+            with Image.open(path.parent / ref[-1]) as img:
+                rgb = np.asarray(img.convert("RGB"), np.uint8)
+        except Exception as exc:
+            warnings.warn(f"{path.name}: material {name!r}: {source} cannot be read ({type(exc).__name__}): "
+                          "no normal map", stacklevel=4)
+            return None, 1.0
+        if key != "norm" and not _looks_like_normal_map(rgb):
+            warnings.warn(f"{path.name}: material {name!r}: {source} is a height (bump) map, which is not used; "
+                          "only tangent-space normal maps are", stacklevel=4)
+            return None, 1.0
+    if not has_uvs:
+        warnings.warn(f"{path.name}: material {name!r} has a normal map but the mesh has no texture coordinates: "
+                      "not used", stacklevel=4)
+        return None, 1.0
+    if not math.isfinite(scale):
+        scale = 1.0
+    return np.ascontiguousarray(rgb), float(scale)
 
 
 def _emission(mat, gltf_ext: dict | None = None) -> np.ndarray | None:
@@ -999,20 +1114,14 @@ def srgb_to_linear(c: np.ndarray) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------------------------
-# Environment maps (Radiance RGBE .hdr)
+# Environment maps (equirectangular .hdr, .exr or .npy)
 
 
 def _load_envmap(c: _Checker, path: Path) -> np.ndarray:
-    if path.suffix.lower() == ".npy":
-        try:
-            env = np.load(path).astype(np.float32)
-        except Exception as exc:
-            c.fail("sky.envmap", f"{path.name}: cannot be read ({exc})")
-    else:
-        try:
-            env = read_hdr(path)
-        except ValueError as exc:
-            c.fail("sky.envmap", f"{path.name}: {exc}")
+    try:
+        env = read_radiance(path)
+    except ValueError as exc:
+        c.fail("sky.envmap", f"{path.name}: {exc}")
     if env.ndim != 3 or env.shape[2] < 3 or env.shape[1] != 2 * env.shape[0]:
         c.fail("sky.envmap", f"{path.name}: expected an equirectangular image (width = 2 x height), got {env.shape}")
     env = env[..., :3]
@@ -1021,75 +1130,3 @@ def _load_envmap(c: _Checker, path: Path) -> np.ndarray:
     return np.ascontiguousarray(env)
 
 
-def read_hdr(path: Path) -> np.ndarray:
-    """Read a Radiance RGBE (.hdr) file: (H, W, 3) float32, top row first. Raises ValueError.
-
-    Written by hand: the registries' image libraries (Pillow, imageio without FreeImage) do not
-    read RGBE, and the format is small (flat or new-style run-length scanlines).
-    """
-    data = Path(path).read_bytes()
-    if not (data.startswith(b"#?RADIANCE") or data.startswith(b"#?RGBE")):
-        raise ValueError("not a Radiance .hdr file (no #?RADIANCE header)")
-    pos = 0
-    fmt = None
-    while True:
-        end = data.find(b"\n", pos)
-        if end < 0:
-            raise ValueError("truncated header")
-        line = data[pos:end].strip()
-        pos = end + 1
-        if not line:
-            break
-        if line.startswith(b"FORMAT="):
-            fmt = line[7:].decode()
-    if fmt not in (None, "32-bit_rle_rgbe"):
-        raise ValueError(f"unsupported format {fmt}")
-    end = data.find(b"\n", pos)
-    res = data[pos:end].split()
-    pos = end + 1
-    if len(res) != 4 or res[0] != b"-Y" or res[2] != b"+X":
-        raise ValueError("unsupported resolution line (only -Y H +X W)")
-    h, w = int(res[1]), int(res[3])
-    buf = np.frombuffer(data, np.uint8, offset=pos)
-    out = np.empty((h, w, 4), np.uint8)
-    i = 0
-    for y in range(h):
-        if 8 <= w < 32768 and i + 4 <= len(buf) and buf[i] == 2 and buf[i + 1] == 2 and (buf[i + 2] << 8 | buf[i + 3]) == w:
-            i += 4
-            for ch in range(4):
-                x = 0
-                while x < w:
-                    if i >= len(buf):
-                        raise ValueError("truncated pixel data")
-                    n = int(buf[i])
-                    i += 1
-                    if n > 128:
-                        n -= 128
-                        out[y, x:x + n, ch] = buf[i]
-                        i += 1
-                    else:
-                        out[y, x:x + n, ch] = buf[i:i + n]
-                        i += n
-                    x += n
-        else:
-            if i + 4 * w > len(buf):
-                raise ValueError("truncated pixel data")
-            out[y] = buf[i:i + 4 * w].reshape(w, 4)
-            i += 4 * w
-    e = out[..., 3].astype(np.int32)
-    scale = np.where(e > 0, np.ldexp(1.0, e - 136), 0.0)
-    return (out[..., :3].astype(np.float64) * scale[..., None]).astype(np.float32)
-
-
-def write_hdr(path: Path, img: np.ndarray) -> None:
-    """Write (H, W, 3) float radiance as flat (uncompressed) RGBE."""
-    img = np.asarray(img, np.float64)
-    h, w, _ = img.shape
-    m = img.max(axis=2)
-    mant, exp = np.frexp(m)
-    scale = np.where(m > 1e-32, mant * 256.0 / np.maximum(m, 1e-300), 0.0)
-    rgbe = np.zeros((h, w, 4), np.uint8)
-    rgbe[..., :3] = np.clip(img * scale[..., None], 0, 255).astype(np.uint8)
-    rgbe[..., 3] = np.where(m > 1e-32, exp + 128, 0).astype(np.uint8)
-    header = f"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y {h} +X {w}\n".encode()
-    Path(path).write_bytes(header + rgbe.tobytes())

@@ -37,7 +37,7 @@ void main() {
         if (t0.x + k < tiles.x) imageStore(block_irradiance, t0 + ivec2(k, 0), vec4(e[k], sampled[k]));
 #ifdef BLOCK_SKY
     for (int k = 0; k < GATHER_POINTS; ++k) e[k] = vec3(0.0);
-    dome_gather(x, n, e, dome_first, dome_end);
+    dome_gather(x, n, n, e, dome_first, dome_end);  // a block sample's offset: its own (averaged) normal
     for (int k = 0; k < GATHER_POINTS; ++k)
         if (t0.x + k < tiles.x) imageStore(block_sky, t0 + ivec2(k, 0), vec4(e[k], sampled[k]));
 #endif

@@ -7,6 +7,9 @@
 in vec2 uv;
 uniform sampler2D gbuf_position;
 uniform sampler2D gbuf_normal;
+#ifdef NORMAL_MAP
+uniform sampler2D gbuf_geo_normal;  // the shadow lookups' offset normal (scenes with normal maps)
+#endif
 uniform int n_pcf;             // dir_lights[0, n_pcf) take 3x3 PCF (the sun)
 uniform int n_spot;
 #include "include/dir_lights.glsl"
@@ -35,14 +38,16 @@ vec3 spot_shadow(DirLight L, vec3 p, vec3 n, float dist, float ndl) {
     return texture(shadow_atlas, vec3(at, s.z)) * GLASS_FILTER(at);
 }
 
-// Irradiance (W/m^2) at p with normal n from one spot: I * profile * cos / r^2 (x its shadow).
-vec3 spot_irradiance(SpotLight S, vec3 p, vec3 n) {
+// Irradiance (W/m^2) at p with normal n from one spot: I * profile * cos / r^2 (x its shadow, whose
+// normal offset goes along ng: the geometric normal where a normal map tilts n).
+vec3 spot_irradiance(SpotLight S, vec3 p, vec3 n, vec3 ng) {
     vec3 d = p - S.position.xyz;
     float r2 = max(dot(d, d), 1e-8);
     float ndl = dot(n, -d) * inversesqrt(r2);
     if (ndl <= 0.0) return vec3(0.0);
     vec3 e = S.intensity.rgb * spot_profile(S, d) * ndl / r2;
-    if (S.cone.z >= 0.0 && e != vec3(0.0)) e *= spot_shadow(dir_lights[int(S.cone.z)], p, n, sqrt(r2), ndl);
+    if (S.cone.z >= 0.0 && e != vec3(0.0))
+        e *= spot_shadow(dir_lights[int(S.cone.z)], p, ng, sqrt(r2), max(dot(ng, -d) * inversesqrt(r2), 0.0));
     return e;
 }
 
@@ -51,12 +56,17 @@ void main() {
     if (P.w <= 0.0) { e_direct = vec4(0.0); return; }
     vec3 p = P.xyz;
     vec3 n = normalize(texture(gbuf_normal, uv).xyz);
+#ifdef NORMAL_MAP
+    vec3 ng = texture(gbuf_geo_normal, uv).xyz;
+#else
+    vec3 ng = n;
+#endif
     vec3 e = vec3(0.0);
     for (int i = 0; i < n_pcf; ++i) {
         DirLight L = dir_lights[i];
         float ndl = dot(n, L.direction.xyz);
         if (ndl <= 0.0) continue;
-        e += L.irradiance.rgb * ndl * shadow_lookup(L, p, n, true);
+        e += L.irradiance.rgb * ndl * shadow_lookup(L, p, ng, true);
     }
 #ifdef LIGHT_CULLING
     // the tile's spots in index order (lowest bit first), as the plain loop would add them
@@ -67,11 +77,11 @@ void main() {
         while (bits != 0u) {
             int b = findLSB(bits);
             bits &= bits - 1u;
-            e += spot_irradiance(spot_lights[w * 32 + b], p, n);
+            e += spot_irradiance(spot_lights[w * 32 + b], p, n, ng);
         }
     }
 #else
-    for (int i = 0; i < n_spot; ++i) e += spot_irradiance(spot_lights[i], p, n);
+    for (int i = 0; i < n_spot; ++i) e += spot_irradiance(spot_lights[i], p, n, ng);
 #endif
     e_direct = vec4(e, 1.0);
 }

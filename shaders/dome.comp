@@ -14,6 +14,9 @@ layout(local_size_x = 8, local_size_y = 8) in;
 #endif
 uniform sampler2D gbuf_position;
 uniform sampler2D gbuf_normal;
+#ifdef NORMAL_MAP
+uniform sampler2D gbuf_geo_normal;  // the shadow lookups' offset normal (scenes with normal maps)
+#endif
 uniform int dome_first;        // the dome lights are dir_lights[dome_first, dome_end)
 uniform int dome_end;
 layout(binding = 0, rgba32f) uniform image2D e_direct;
@@ -39,7 +42,13 @@ void main() {
     vec3 x[GATHER_POINTS], n[GATHER_POINTS], e[GATHER_POINTS];
     gbuffer_points(gbuf_position, gbuf_normal, c, x, n);
     for (int k = 0; k < GATHER_POINTS; ++k) e[k] = vec3(0.0);
-    dome_gather(x, n, e, dome_first, dome_end);
+#ifdef NORMAL_MAP
+    vec3 ng[GATHER_POINTS];
+    for (int k = 0; k < GATHER_POINTS; ++k) ng[k] = texelFetch(gbuf_geo_normal, c[k], 0).xyz;
+    dome_gather(x, n, ng, e, dome_first, dome_end);
+#else
+    dome_gather(x, n, n, e, dome_first, dome_end);
+#endif
     for (int k = 0; k < GATHER_POINTS; ++k)
         if (valid[k]) imageStore(e_direct, c[k], imageLoad(e_direct, c[k]) + vec4(e[k], 0.0));
 }

@@ -5,6 +5,10 @@ in vec3 v_normal;
 in vec2 v_uv;
 in vec3 v_color;
 in float v_depth;
+#ifdef NORMAL_MAP
+in vec4 v_tangent;
+#include "include/normal_map.glsl"
+#endif
 uniform vec3 albedo;           // linear factor
 uniform sampler2D base_color;  // sRGB texture, decoded by the sampler (white when absent)
 uniform vec3 camera_position;
@@ -18,14 +22,29 @@ layout(location = 3) out vec4 gbuf_emission;
 layout(location = 0) out vec4 gbuf_position;
 layout(location = 1) out vec4 gbuf_normal;
 layout(location = 2) out vec4 gbuf_albedo;
+#ifdef NORMAL_MAP
+// the geometric (interpolated) normal facing the camera: the shadow lookups' normal offset
+// follows the real surface, not the map (whose tilt would leave acne)
+#ifdef EMISSION
+layout(location = 4) out vec4 gbuf_geo_normal;
+#else
+layout(location = 3) out vec4 gbuf_geo_normal;
+#endif
+#endif
 void main() {
     vec3 n = normalize(v_normal);
 #ifdef EMISSION
     // an emitter is seen from its front (the side its normal points to) only
     gbuf_emission = vec4(dot(n, camera_position - v_position) > 0.0 ? emission : vec3(0.0), 1.0);
 #endif
-    // Two-sided: real assets have inconsistent winding, so the normal faces the viewer.
-    if (dot(n, camera_position - v_position) < 0.0) n = -n;
+    // Two-sided: real assets have inconsistent winding, so the (geometric) normal faces the viewer;
+    // a normal map tilts it, and a back face's mapped normal is flipped whole (as glTF's doubleSided)
+    bool back = dot(n, camera_position - v_position) < 0.0;
+#ifdef NORMAL_MAP
+    gbuf_geo_normal = vec4(back ? -n : n, 1.0);
+    n = mapped_normal(n, v_tangent, v_uv);
+#endif
+    if (back) n = -n;
     vec4 t = texture(base_color, v_uv);
 #ifdef ALPHA_MASK
     if (t.a < alpha_cutoff) discard;  // (only in scenes with cut-outs: a discard can cost early depth tests)

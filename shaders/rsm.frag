@@ -8,6 +8,10 @@ in vec3 v_position;
 in vec3 v_normal;
 in vec2 v_uv;
 in vec3 v_color;
+#ifdef NORMAL_MAP
+in vec4 v_tangent;
+#include "include/normal_map.glsl"
+#endif
 uniform vec3 albedo;
 uniform sampler2D base_color;
 #ifdef ALPHA_MASK
@@ -26,7 +30,13 @@ layout(location = 2) out vec4 rsm_position;
 void main() {
     vec3 n = normalize(v_normal);
     vec3 to_light = light_kind == 0 ? light_dir : normalize(light_position - v_position);
-    if (dot(n, to_light) < 0.0) n = -n;  // two-sided, as in the G-buffer: the lit side reflects
+    bool back = dot(n, to_light) < 0.0;  // two-sided, as in the G-buffer: the lit side reflects
+    if (back) n = -n;
+    float cos_geo = dot(n, to_light);  // the texel's footprint follows the geometric surface
+#ifdef NORMAL_MAP
+    // the shading normal (flipped whole on a back face, as in the G-buffer) sets the irradiance
+    n = mapped_normal(normalize(v_normal), v_tangent, v_uv) * (back ? -1.0 : 1.0);
+#endif
     vec4 t = texture(base_color, v_uv);
 #ifdef ALPHA_MASK
     if (t.a < alpha_cutoff) discard;  // (only in scenes with cut-outs: a discard can cost early depth tests)
@@ -34,7 +44,7 @@ void main() {
     vec3 a = clamp(albedo * v_color * t.rgb, 0.0, 1.0);
     vec3 phi;
     float area;  // the surface area the texel covers (m^2), for the VPL's clamp radius
-    float cos_in = max(dot(n, to_light), 0.05);
+    float cos_in = max(cos_geo, 0.05);
     if (light_kind == 0) {
         phi = a * light_power * texel_measure;
         area = texel_measure / cos_in;
@@ -47,6 +57,10 @@ void main() {
         vec3 r = v_position - light_position;
         area = texel_measure * c * c * c * dot(r, r) / cos_in;
     }
+#ifdef NORMAL_MAP
+    // the texel's surface (area / cos_geo) takes the irradiance of its tilted normal (x cos_map)
+    if (normal_scale != 0.0) phi *= max(dot(n, to_light), 0.0) / cos_in;
+#endif
     rsm_flux = vec4(phi, max(area, 1e-12));  // w > 0 also marks the texel as covered
     rsm_normal = vec4(n, 1.0);
     rsm_position = vec4(v_position, 1.0);

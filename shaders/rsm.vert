@@ -3,6 +3,10 @@ in vec3 in_position;
 in vec3 in_normal;
 in vec2 in_uv;
 in vec3 in_color;
+#ifdef NORMAL_MAP
+in vec4 in_tangent;
+out vec4 v_tangent;
+#endif
 uniform mat4 light_vp;
 out vec3 v_position;
 out vec3 v_normal;
@@ -13,5 +17,8 @@ void main() {
     v_normal = in_normal;
     v_uv = in_uv;
     v_color = in_color;
+#ifdef NORMAL_MAP
+    v_tangent = in_tangent;
+#endif
     gl_Position = light_vp * vec4(in_position, 1.0);
 }

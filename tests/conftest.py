@@ -50,15 +50,19 @@ def render(ctx):
         f.release()
 
 
-# A camera 6 m straight above a 30 m grey plane lit by a sun: the base of several image tests.
-TOP_DOWN = """
-name = "top"
+# A camera 6 m straight above the origin, looking down (image right = +x, image up = -z).
+TOP_DOWN_CAMERA = """
 [camera]
 position = [0.0, 6.0, 0.001]
 target = [0.0, 0.0, 0.0]
 up = [0.0, 0.0, -1.0]
 fov_y = 40.0
-[[mesh]]
+"""
+
+# That camera over a 30 m grey plane lit by a sun: the base of several image tests.
+TOP_DOWN = """
+name = "top"
+""" + TOP_DOWN_CAMERA + """[[mesh]]
 primitive = "plane"
 size = [30.0, 30.0]
 albedo = [0.5, 0.5, 0.5]

@@ -145,10 +145,11 @@ def test_marker_lands_on_predicted_pixel(tmp_path, render):
 def test_envmap_sky_integrates_like_uniform(tmp_path, render):
     """A constant envmap gives the same dome irradiance as the uniform sky of that radiance."""
     from app.lights import dome_lights
-    from app.scene import Sky, write_hdr
+    from app.images import write_rgbe
+    from app.scene import Sky
 
     env = np.full((64, 128, 3), 0.25, np.float32)
-    write_hdr(tmp_path / "sky.hdr", env)
+    write_rgbe(tmp_path / "sky.hdr", env)
     errs = []
     for k in (16, 64, 256):
         lights = dome_lights(Sky(None, np.full((64, 128, 3), 0.25, np.float32), 1.0, k, True))

@@ -19,8 +19,9 @@ import numpy as np
 import pytest
 
 from app.errors import UserError
-from app.scene import Sky, load_scene, write_hdr
-from conftest import save_failure, write_scene
+from app.images import write_rgbe
+from app.scene import Sky, load_scene
+from conftest import TOP_DOWN_CAMERA, save_failure, write_scene
 
 mi = pytest.importorskip("mitsuba")
 pytest.importorskip("flip_evaluator")
@@ -108,7 +109,7 @@ def test_sun_irradiance_and_direction(tmp_path):
 
 
 def _env_scene(tmp_path, env, cam_pos, cam_target, hemisphere=False, mesh="plane_far"):
-    write_hdr(tmp_path / "env.hdr", env)
+    write_rgbe(tmp_path / "env.hdr", env)
     geo = {
         # a small plane far behind the camera: the camera sees only sky
         "plane_far": 'primitive = "plane"\nsize = [0.1, 0.1]\ntranslate = [0.0, -500.0, 0.0]',
@@ -383,3 +384,37 @@ def test_vertex_colours_multiply_the_albedo(tmp_path, render):
     assert np.allclose(ref, want, rtol=1e-3), ref.reshape(-1, 3).mean(axis=0)
     ours = render(scene, width=32, height=24, indirect=False, ao=False).hdr()
     assert np.allclose(ours, want, rtol=1e-2), ours.reshape(-1, 3).mean(axis=0)
+
+
+def test_normal_map_against_mitsuba(tmp_path, render):
+    """A floor whose normal map tilts one half toward +u and the other toward +v, under a sun
+    from a diagonal, against Mitsuba's `normalmap`: both halves' shading, direct only."""
+    import trimesh
+    from PIL import Image
+
+    tex = np.zeros((8, 8, 3), np.uint8)
+    tex[:, :4] = (191, 128, 238)  # left half (small u): the normal tilted 30 degrees toward +u
+    tex[:, 4:] = (128, 191, 238)  # right half: toward +v
+    v = np.array([[-4, 0, 4], [4, 0, 4], [4, 0, -4], [-4, 0, -4]], float)
+    uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    mat = trimesh.visual.material.PBRMaterial(name="floor", baseColorFactor=[0.5, 0.5, 0.5, 1.0],
+                                              normalTexture=Image.fromarray(tex))
+    trimesh.Trimesh(v, np.array([[0, 1, 2], [0, 2, 3]]), vertex_normals=np.tile([0.0, 1.0, 0.0], (4, 1)),
+                    visual=trimesh.visual.TextureVisuals(uv=uv, material=mat), process=False).export(tmp_path / "f.glb")
+    scene = load_scene(write_scene(tmp_path, 'name = "normal map"\n' + TOP_DOWN_CAMERA + """
+    [[mesh]]
+    file = "f.glb"
+    [sun]
+    direction = [-0.45, 0.8, 0.4]
+    irradiance = [3.0, 3.0, 3.0]
+    """))
+    assert scene.meshes[0].normal_map is not None
+    ref = render_reference(scene, W, H, 16, direct_only=True, progress=False)
+    ours = supersampled(render, scene, ss=2, indirect=False, ao=False)
+    check_close("normal_map_direct", ours, ref, 0.02, 0.05)
+    # each half against the plane's E cos with its tilted normal (tangent +x, bitangent -z)
+    s = np.array([-0.45, 0.8, 0.4]) / np.linalg.norm([-0.45, 0.8, 0.4])
+    for cols, n in ((slice(8, 56), [0.5, 0.866, 0.0]), (slice(72, 120), [0.0, 0.866, -0.5])):
+        want = 0.5 / math.pi * 3.0 * max(float(np.dot(n, s)), 0.0)
+        for img in (ours, ref):
+            assert np.median(img[8:-8, cols, 0]) == pytest.approx(want, rel=0.02)

@@ -229,7 +229,7 @@ class BlockShadingPass(Pass):
         if self.n_sky_pixels:
             list_dome = direct.dome_program(listed=True)
             direct.bind_sky(list_dome)
-            list_dome.textures(gbuf_position=pos, gbuf_normal=nrm)
+            direct.bind_gbuffer(list_dome)
             f.tex["e_direct"].bind_to_image(0, read=True, write=True)
             self.sky_buf.bind_to_storage_buffer(3)
             list_dome.set(n_pixels=int(self.n_sky_pixels))

@@ -90,7 +90,17 @@ class DirectPass(Pass):
         """Defines for a program that includes include/dir_lights.glsl and reads these records
         (SHADOW_GLASS: the scene has glass, whose filter the shadow lookups multiply in)."""
         d = {"MAX_DIR_LIGHTS": MAX_DIR_LIGHTS} if self.ubo else {}
+        if self.frame.gpu.has_normal_maps:
+            d["NORMAL_MAP"] = None  # the shadow lookups offset along gbuf_geo_normal
         return {**d, "SHADOW_GLASS": None} if self.frame.gpu.has_glass else d
+
+    def bind_gbuffer(self, prog) -> None:
+        """The G-buffer targets a program with sky_defines() reads: position, normal and, in
+        scenes with normal maps, the geometric normal."""
+        f = self.frame
+        prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"])
+        if f.gpu.has_normal_maps:
+            prog.textures(gbuf_geo_normal=f.tex["gbuf_geo_normal"])
 
     def _bind_records(self, prog) -> None:
         """The directional-light records (binding 0) and the shadow atlas with its uniforms, for
@@ -160,7 +170,7 @@ class DirectPass(Pass):
         assert not any(pcf[n_pcf:]), "PCF lights must come first (the sun is light 0)"
         assert (n_pcf, n_dir) == self.dome_range()
         prog.set(n_pcf=n_pcf if s.direct else 0)
-        prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"])
+        self.bind_gbuffer(prog)
         self._bind_records(prog)
         vao.render(vertices=3)
         # the dome lights: here for every pixel, or in block mode by the block passes (per block,
@@ -183,7 +193,7 @@ class DirectPass(Pass):
         g = f.gather_points
         prog = self.dome_program()
         self.bind_sky(prog)
-        prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"])
+        self.bind_gbuffer(prog)
         f.tex["e_direct"].bind_to_image(0, read=True, write=True)
         w, h = f.size
         prog.run(math.ceil(w / (8 * g)), math.ceil(h / 8))

@@ -15,16 +15,19 @@ class GBufferPass(Pass):
     inputs = {}
     outputs = {
         "gbuf_position": "world position (m) in xyz, linear view depth (m) in w, 0 where empty",
-        "gbuf_normal": "unit world normal facing the camera",
+        "gbuf_normal": "unit world shading normal facing the camera (normal-mapped where a mesh has a map)",
         "gbuf_albedo": "linear Lambertian albedo",
         "gbuf_emission": "(scenes with emitters) the radiance they emit toward the camera, W/sr/m^2",
+        "gbuf_geo_normal": "(scenes with normal maps) the geometric normal facing the camera, for shadow offsets",
     }
 
     def __init__(self, frame):
         super().__init__(frame)
         self.emission = frame.gpu.has_emission  # a fourth target: what emitters send to the camera
         self.cutouts = frame.gpu.has_cutouts
-        defines = {**({"EMISSION": None} if self.emission else {}), **({"ALPHA_MASK": None} if self.cutouts else {})}
+        self.normal_maps = frame.gpu.has_normal_maps
+        defines = {**({"EMISSION": None} if self.emission else {}), **({"ALPHA_MASK": None} if self.cutouts else {}),
+                   **({"NORMAL_MAP": None} if self.normal_maps else {})}
         self.prog = self.own(frame.shaders.program(defines=defines, vertex_shader="gbuffer.vert", fragment_shader="gbuffer.frag"))
         self.fbo = None
         self.glass_fbo = None
@@ -35,10 +38,12 @@ class GBufferPass(Pass):
     def resize(self, width, height):
         self.free_sized()
         size = (width, height)
-        cols = [self.sized(target(self.ctx, size, 4, dt)) for dt in ("f4", "f4", "f2") + (("f2",) if self.emission else ())]
+        names = ["gbuf_position", "gbuf_normal", "gbuf_albedo"] + (["gbuf_emission"] if self.emission else []) \
+            + (["gbuf_geo_normal"] if self.normal_maps else [])  # the shader's locations, in this order
+        cols = [self.sized(target(self.ctx, size, 4, "f4" if k < 2 else "f2")) for k in range(len(names))]
         depth = self.sized(self.ctx.depth_texture(size))
         self.fbo = self.sized(self.ctx.framebuffer(cols, depth))
-        for name, tex in zip(list(self.outputs)[:3] + ["gbuf_emission"], cols):
+        for name, tex in zip(names, cols):
             self.frame.tex[name] = tex
         self.frame.tex["gbuf_depth"] = depth
         if self.glass_prog is not None:
@@ -64,7 +69,13 @@ class GBufferPass(Pass):
                 prog.set(emission=m.emission)
             if m.own_texture and m.texture.anisotropy != aniso:
                 m.texture.anisotropy = aniso  # (the RSMs sample the same texture)
-            prog.textures(base_color=m.texture)
+            if self.normal_maps:
+                if m.own_normal_map and m.normal_map.anisotropy != aniso:
+                    m.normal_map.anisotropy = aniso
+                prog.set(normal_scale=m.normal_scale)
+                prog.textures(base_color=m.texture, normal_map=m.normal_map)
+            else:
+                prog.textures(base_color=m.texture)
 
         f.gpu.draw(self.prog, per_mesh)
         if self.glass_fbo is not None:

@@ -31,8 +31,9 @@ class RsmPass(Pass):
     def __init__(self, frame):
         super().__init__(frame)
         self.cutouts = frame.gpu.has_cutouts
-        self.prog = self.own(frame.shaders.program(defines={"ALPHA_MASK": None} if self.cutouts else {},
-                                                   vertex_shader="rsm.vert", fragment_shader="rsm.frag"))
+        self.normal_maps = frame.gpu.has_normal_maps
+        defines = {**({"ALPHA_MASK": None} if self.cutouts else {}), **({"NORMAL_MAP": None} if self.normal_maps else {})}
+        self.prog = self.own(frame.shaders.program(defines=defines, vertex_shader="rsm.vert", fragment_shader="rsm.frag"))
         self.fbo = None
         self.glass_fbo = None
         self.glass_prog = None
@@ -117,7 +118,11 @@ class RsmPass(Pass):
                 prog.set(albedo=m.albedo)
                 if self.cutouts:
                     prog.set(alpha_cutoff=m.alpha_cutoff)
-                prog.textures(base_color=m.texture)
+                if self.normal_maps:
+                    prog.set(normal_scale=m.normal_scale)
+                    prog.textures(base_color=m.texture, normal_map=m.normal_map)
+                else:
+                    prog.textures(base_color=m.texture)
 
             f.gpu.draw(self.prog, per_mesh)
             if self.glass_fbo is not None:

@@ -48,13 +48,15 @@ vec3 shadow_lookup(DirLight L, vec3 p, vec3 n, bool pcf) {
 #include "points.glsl"
 // e[k] += the irradiance (W/m^2) of the one-tap (dome) lights dir_lights[first, end) at p[k] with
 // normal n[k] (n[k] = 0: none), for GATHER_POINTS points at once: each light's record is loaded
-// once for all of them (see include/vpl_gather.glsl).
-void dome_gather(vec3 p[GATHER_POINTS], vec3 n[GATHER_POINTS], inout vec3 e[GATHER_POINTS], int first, int end) {
+// once for all of them (see include/vpl_gather.glsl). ng[k] is the normal the shadow lookup
+// offsets along: the geometric normal where a normal map tilts n[k], else n[k] itself.
+void dome_gather(vec3 p[GATHER_POINTS], vec3 n[GATHER_POINTS], vec3 ng[GATHER_POINTS], inout vec3 e[GATHER_POINTS],
+                 int first, int end) {
     for (int i = first; i < end; ++i) {
         DirLight L = dir_lights[i];
         for (int k = 0; k < GATHER_POINTS; ++k) {
             float ndl = dot(n[k], L.direction.xyz);
-            if (ndl > 0.0) e[k] += L.irradiance.rgb * ndl * shadow_lookup(L, p[k], n[k], false);
+            if (ndl > 0.0) e[k] += L.irradiance.rgb * ndl * shadow_lookup(L, p[k], ng[k], false);
         }
     }
 }

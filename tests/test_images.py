@@ -1,0 +1,114 @@
+"""Linear radiance files: OpenEXR, Radiance RGBE and .npy written and read back; `--hdr` formats
+on the command line; environment maps from .exr files."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import OpenEXR
+import pytest
+
+from app import ROOT, images
+from app.cli import main
+from conftest import TOP_DOWN, write_scene
+
+
+def _radiance(h=24, w=40, seed=1) -> np.ndarray:
+    """Values over many octaves (1e-4 .. 1e3), a black pixel and a row that marks the top."""
+    rng = np.random.default_rng(seed)
+    img = (10.0 ** rng.uniform(-4, 3, (h, w, 3))).astype(np.float32)
+    img[0] = [5.0, 0.5, 0.05]
+    img[-1, -1] = 0.0
+    return img
+
+
+def test_exr_round_trip_is_exact(tmp_path):
+    img = _radiance()
+    images.write_radiance(tmp_path / "a.exr", img)
+    back = images.read_radiance(tmp_path / "a.exr")
+    assert back.dtype == np.float32 and back.shape == img.shape
+    assert np.array_equal(back, img)  # 32-bit float channels, lossless ZIP
+    with OpenEXR.File(str(tmp_path / "a.exr"), separate_channels=True) as f:  # what other tools see
+        ch = f.channels()
+        assert sorted(ch) == ["B", "G", "R"]
+        assert np.array_equal(ch["R"].pixels[0], img[0, :, 0])  # top row first, R is red
+
+
+def test_rgbe_round_trip_keeps_8_bits_of_mantissa(tmp_path):
+    img = _radiance()
+    images.write_radiance(tmp_path / "a.hdr", img)
+    back = images.read_radiance(tmp_path / "a.hdr")
+    assert back.shape == img.shape
+    mx, mx_back = img.max(axis=2), back.max(axis=2)
+    lit = mx > 0
+    assert np.all(np.abs(mx_back[lit] - mx[lit]) / mx[lit] < 2.0 ** -7)  # the shared exponent's channel
+    assert np.all(np.abs(back - img) <= mx[..., None] * 2.0 ** -7)  # the others relative to it
+    assert np.all(back[-1, -1] == 0)
+    assert np.allclose(back[0, 0], [5.0, 0.5, 0.05], rtol=0.02, atol=5.0 * 2 ** -7)
+
+
+def test_exr_from_other_tools_half_floats_and_grey(tmp_path):
+    """Half-float R, G, B in separate channels (as most tools write), and a luminance-only file."""
+    img = _radiance(seed=2).astype(np.float16)
+    chans = {c: img[..., i].copy() for i, c in enumerate("RGB")}
+    chans["A"] = np.ones(img.shape[:2], np.float16)
+    hdr = {"compression": OpenEXR.PIZ_COMPRESSION, "type": OpenEXR.scanlineimage}
+    OpenEXR.File(hdr, chans).write(str(tmp_path / "half.exr"))
+    assert np.array_equal(images.read_radiance(tmp_path / "half.exr"), img.astype(np.float32))
+    OpenEXR.File(hdr, {"Y": img[..., 1].copy()}).write(str(tmp_path / "grey.exr"))
+    grey = images.read_radiance(tmp_path / "grey.exr")
+    assert np.array_equal(grey, np.repeat(img[..., 1:2].astype(np.float32), 3, axis=2))
+    OpenEXR.File(hdr, {"Z": img[..., 0].copy()}).write(str(tmp_path / "depth.exr"))
+    with pytest.raises(ValueError, match="no R, G, B"):
+        images.read_radiance(tmp_path / "depth.exr")
+    (tmp_path / "bad.exr").write_bytes(b"not an exr")
+    with pytest.raises(ValueError, match="OpenEXR"):
+        images.read_radiance(tmp_path / "bad.exr")
+
+
+def test_compare_reads_exr_and_refuses_exr_against_png(tmp_path, capsys):
+    img = _radiance()
+    images.write_radiance(tmp_path / "a.exr", img * 1.1)
+    images.write_radiance(tmp_path / "b.hdr", img)
+    images.write_png(tmp_path / "c.png", np.zeros((24, 40, 3), np.uint8))
+    assert main(["compare", str(tmp_path / "a.exr"), str(tmp_path / "b.hdr")]) == 0
+    out = capsys.readouterr().out
+    ratio = float(next(line for line in out.splitlines() if line.startswith("mean ratio G")).split()[-1])
+    assert ratio == pytest.approx(1.1, rel=0.01)
+    assert main(["compare", str(tmp_path / "a.exr"), str(tmp_path / "c.png")]) == 2
+    assert "HDR" in capsys.readouterr().err
+
+
+def test_capture_hdr_formats_agree(tmp_path, render):
+    """`capture --hdr F.exr` holds the frame's linear radiance, the same as `--hdr F.npy`; an
+    unknown suffix is refused before anything is rendered or written."""
+    scene = write_scene(tmp_path, TOP_DOWN)
+    size = ["--width", "64", "--height", "48"]
+    r = subprocess.run([sys.executable, "-m", "app", "capture", str(scene), "--out", str(tmp_path / "o.png"),
+                        "--hdr", str(tmp_path / "o.exr"), *size], capture_output=True, text=True, timeout=300,
+                       cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    exr = images.read_radiance(tmp_path / "o.exr")
+    ref = render(scene, width=64, height=48).hdr()
+    assert exr.shape == (48, 64, 3)
+    assert np.allclose(exr, ref, rtol=1e-5, atol=1e-7), np.abs(exr - ref).max()
+    assert main(["capture", str(scene), "--out", str(tmp_path / "p.png"), "--hdr", str(tmp_path / "p.tiff"),
+                 *size]) == 2
+    assert not (tmp_path / "p.png").exists() and not (tmp_path / "p.tiff").exists()
+
+
+def test_envmap_from_exr_matches_rgbe(tmp_path):
+    """An equirectangular .exr sky loads as the same radiance as that sky in RGBE (to RGBE's precision)."""
+    from app.scene import load_scene
+
+    env = np.ones((16, 32, 3), np.float32) * np.linspace(0.1, 2.0, 16, dtype=np.float32)[:, None, None]
+    images.write_radiance(tmp_path / "sky.exr", env)
+    images.write_radiance(tmp_path / "sky.hdr", env)
+    skies = {}
+    for ext in ("exr", "hdr"):
+        p = write_scene(tmp_path, TOP_DOWN + f'\n[sky]\nenvmap = "sky.{ext}"\n', f"s_{ext}.toml")
+        skies[ext] = load_scene(p).sky.envmap
+    assert np.array_equal(skies["exr"], env)
+    assert np.allclose(skies["hdr"], env, rtol=2.0 ** -7)

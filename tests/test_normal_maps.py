@@ -1,0 +1,189 @@
+"""Tangent-space normal maps (glTF normalTexture, MTL norm / map_Bump): a floor whose map tilts
+every normal by the same angle is lit like a tilted plane (against E cos to the tilted normal),
+the tangent frame follows the uvs (u, v, mirrored v), the glTF scale and the MTL -bm option
+apply, the RSM's flux and normals follow the map, and height maps are refused with a warning."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import trimesh
+from PIL import Image
+
+from app.scene import load_scene, tangent_frames
+from conftest import TOP_DOWN_CAMERA, edit_glb_json, sun_dir, write_scene
+
+E_SUN = 2.0
+RHO = 0.5
+
+
+def _texel(m) -> tuple[np.ndarray, np.ndarray]:
+    """A tangent-space normal as an 8-bit texel, and the unit normal that texel decodes to."""
+    m = np.asarray(m, np.float64) / np.linalg.norm(m)
+    rgb = np.clip(np.round((m * 0.5 + 0.5) * 255), 0, 255).astype(np.uint8)
+    dec = rgb / 255.0 * 2 - 1
+    return rgb, dec
+
+
+def _floor_glb(path, texel_rgb, v_sign: float = 1.0, size: float = 8.0):
+    """An 8 x 8 m floor at y = 0 facing +Y: u runs along +x, v along -z (v_sign -1: along +z,
+    a mirrored layout), with a constant normal map."""
+    h = size / 2
+    v = np.array([[-h, 0, h], [h, 0, h], [h, 0, -h], [-h, 0, -h]], float)
+    uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    if v_sign < 0:
+        uv[:, 1] = 1 - uv[:, 1]
+    faces = np.array([[0, 1, 2], [0, 2, 3]])
+    img = Image.fromarray(np.tile(np.asarray(texel_rgb, np.uint8), (8, 8, 1)))
+    mat = trimesh.visual.material.PBRMaterial(name="floor", baseColorFactor=[RHO, RHO, RHO, 1.0], normalTexture=img)
+    mesh = trimesh.Trimesh(v, faces, vertex_normals=np.tile([0.0, 1.0, 0.0], (4, 1)),
+                           visual=trimesh.visual.TextureVisuals(uv=uv, material=mat), process=False)
+    mesh.export(path)
+    return path
+
+
+def _scene(tmp_path, mesh_file, sun, name="s.toml"):
+    return write_scene(tmp_path, f"""
+name = "normal map"
+{TOP_DOWN_CAMERA}
+[[mesh]]
+file = "{mesh_file.name}"
+[sun]
+direction = {list(sun)}
+irradiance = [{E_SUN}, {E_SUN}, {E_SUN}]
+""", name)
+
+
+def _direct(render, scene):
+    f = render(scene, width=64, height=48, indirect=False, ao=False)
+    e = f.read("e_direct")[..., 0]
+    cover = f.read("gbuf_position")[..., 3] > 0
+    return e[cover], f
+
+
+def _expected(n, sun) -> float:
+    s = np.asarray(sun, np.float64) / np.linalg.norm(sun)
+    n = np.asarray(n, np.float64) / np.linalg.norm(n)
+    return E_SUN * max(float(n @ s), 0.0)
+
+
+def test_tangent_frames_follow_the_uvs():
+    p = np.array([[0, 0, 0], [1, 0, 0], [1, 0, -1], [0, 0, -1]], np.float32)
+    n = np.tile([0, 1, 0], (4, 1)).astype(np.float32)
+    uv = np.array([[0, 0], [2, 0], [2, 2], [0, 2]], np.float32)
+    f = np.array([[0, 1, 2], [0, 2, 3]], np.uint32)
+    t = tangent_frames(p, n, uv, f)
+    assert np.allclose(t, [[1, 0, 0, 1]] * 4, atol=1e-6)  # u along +x; cross(n, t) = -z: v runs along -z
+    assert np.allclose(tangent_frames(p, n, uv * [1, -1], f), [[1, 0, 0, -1]] * 4, atol=1e-6)  # mirrored
+    assert np.allclose(tangent_frames(p, n, uv[:, ::-1].copy(), f)[:, :3], [[0, 0, -1]] * 4, atol=1e-6)
+    # a curved surface: tangents stay unit and perpendicular to the normals
+    sphere = trimesh.creation.uv_sphere(radius=1.0, count=[16, 16])
+    uvs = np.stack([np.arctan2(sphere.vertices[:, 0], sphere.vertices[:, 2]) / (2 * np.pi),
+                    sphere.vertices[:, 1]], axis=1)
+    ts = tangent_frames(sphere.vertices, sphere.vertex_normals, uvs, sphere.faces)
+    assert np.allclose(np.linalg.norm(ts[:, :3], axis=1), 1, atol=1e-5)
+    assert np.abs(np.sum(ts[:, :3] * sphere.vertex_normals, axis=1)).max() < 1e-5
+
+
+@pytest.mark.parametrize("case", ["flat", "u_toward_sun", "u_away", "v", "v_mirrored"])
+def test_constant_map_lights_like_a_tilted_plane(tmp_path, render, case):
+    tilt = math.radians(30)
+    red = [math.sin(tilt), 0, math.cos(tilt)]
+    green = [0, math.sin(tilt), math.cos(tilt)]
+    texel, sun, v_sign = {
+        "flat": ([0, 0, 1], sun_dir(60, 0), 1),
+        "u_toward_sun": (red, [0.5, math.sqrt(3) / 2, 0], 1),
+        "u_away": (red, [-0.5, math.sqrt(3) / 2, 0], 1),
+        "v": (green, [0, math.sqrt(3) / 2, -0.5], 1),  # v along -z: the tilt faces a sun in -z
+        "v_mirrored": (green, [0, math.sqrt(3) / 2, -0.5], -1),  # v along +z: tilted away from it
+    }[case]
+    rgb, m = _texel(texel)
+    # the mapped normal in world space: tangent +x, bitangent along increasing v, normal +y
+    bitangent = np.array([0, 0, -1.0]) * v_sign
+    n_world = m[0] * np.array([1.0, 0, 0]) + m[1] * bitangent + m[2] * np.array([0, 1.0, 0])
+    glb = _floor_glb(tmp_path / "floor.glb", rgb, v_sign)
+    e, _ = _direct(render, _scene(tmp_path, glb, sun))
+    want = _expected(n_world, sun)
+    assert np.allclose(e, want, rtol=0.01), (float(e.min()), float(e.max()), want)
+    flat = _expected([0, 1, 0], sun)
+    if case != "flat":  # the map made a difference the test can see
+        assert abs(want - flat) > 0.1 * flat
+
+
+def test_gltf_normal_scale(tmp_path, render):
+    """normalTexture.scale multiplies the map's X and Y before normalising (glTF 2.0)."""
+    rgb, m = _texel([math.sin(math.radians(20)), 0, math.cos(math.radians(20))])
+    glb = _floor_glb(tmp_path / "floor.glb", rgb)
+
+    def scaled(doc):
+        doc["materials"][0]["normalTexture"]["scale"] = 2.0
+
+    edit_glb_json(glb, tmp_path / "scaled.glb", scaled)
+    sun = [-0.6, 0.8, 0.0]
+    e, _ = _direct(render, _scene(tmp_path, tmp_path / "scaled.glb", sun))
+    n = np.array([2 * m[0], m[2], -2 * m[1]])  # tangent +x, normal +y, bitangent -z
+    assert np.allclose(e, _expected(n, sun), rtol=0.01), (float(e.mean()), _expected(n, sun))
+    assert load_scene(_scene(tmp_path, tmp_path / "scaled.glb", sun)).meshes[0].normal_scale == 2.0
+
+
+def test_rsm_flux_and_normals_follow_the_map(tmp_path, render):
+    """The VPL candidates: each RSM texel's normal is the mapped normal and the floor's total flux
+    is rho E A cos(mapped normal, light), as against the flat floor."""
+    rgb, m = _texel([math.sin(math.radians(30)), 0, math.cos(math.radians(30))])
+    sun = [-0.5, math.sqrt(3) / 2, 0]  # the tilt toward +x faces away: cos 0.5 instead of 0.866
+    kw = dict(width=64, height=64, rsm_size=128, ao=False)
+    totals, normals = [], []
+    for name, texel in (("mapped", rgb), ("flat", _texel([0, 0, 1])[0])):
+        glb = _floor_glb(tmp_path / f"{name}.glb", texel)
+        fr = render(_scene(tmp_path, glb, sun, f"{name}.toml"), **kw)
+        rsm = fr.passes["rsm"].mirror[0].reshape(-1, 12)
+        lit = rsm[rsm[:, 3] > 0]
+        totals.append(lit[:, 0:3].sum(axis=0))
+        normals.append(lit[:, 4:7])
+    n_world = np.array([m[0], m[2], -m[1]]) / np.linalg.norm(m)  # tangent +x, normal +y, bitangent -z
+    s = np.asarray(sun) / np.linalg.norm(sun)
+    assert np.allclose(totals[1], RHO * E_SUN * 64.0 * s[1], rtol=0.03), totals[1]  # the flat floor
+    assert np.allclose(totals[0] / totals[1], (n_world @ s) / s[1], rtol=0.01), totals[0] / totals[1]
+    assert np.abs(normals[0] - n_world).max() < 2e-3
+    m0 = _texel([0, 0, 1])[1]  # 8 bits: (128, 128, 255) is (0.004, 0.004, 1)
+    assert np.abs(normals[1] - np.array([m0[0], m0[2], -m0[1]]) / np.linalg.norm(m0)).max() < 2e-3
+
+
+OBJ = """mtllib m.mtl
+v -4 0 4
+v 4 0 4
+v 4 0 -4
+v -4 0 -4
+vt 0 0
+vt 1 0
+vt 1 1
+vt 0 1
+vn 0 1 0
+usemtl floor
+f 1/1/1 2/2/1 3/3/1
+f 1/1/1 3/3/1 4/4/1
+"""
+
+
+@pytest.mark.parametrize("key", ["norm n.png", "map_Bump -bm 1.0 n.png", "bump height.png"])
+def test_obj_normal_maps_and_height_maps(tmp_path, render, key):
+    rgb, m = _texel([math.sin(math.radians(30)), 0, math.cos(math.radians(30))])
+    Image.fromarray(np.tile(rgb, (4, 4, 1))).save(tmp_path / "n.png")
+    Image.fromarray(np.full((4, 4), 90, np.uint8)).save(tmp_path / "height.png")
+    (tmp_path / "m.mtl").write_text(f"newmtl floor\nKd {RHO} {RHO} {RHO}\n{key}\n")
+    (tmp_path / "floor.obj").write_text(OBJ)
+    sun = [0.5, math.sqrt(3) / 2, 0]
+    scene = _scene(tmp_path, tmp_path / "floor.obj", sun)
+    if key.startswith("bump"):
+        with pytest.warns(UserWarning, match="height"):
+            sc = load_scene(scene)
+        assert sc.meshes[0].normal_map is None
+        want = _expected([0, 1, 0], sun)
+    else:
+        sc = load_scene(scene)
+        assert sc.meshes[0].normal_map is not None
+        want = _expected([m[0], m[2], -m[1]], sun)
+    e, _ = _direct(render, sc)
+    assert np.allclose(e, want, rtol=0.01), (float(e.mean()), want)
