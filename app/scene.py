@@ -58,6 +58,10 @@ class Mesh:
     normal_map: np.ndarray | None = None
     normal_scale: float = 1.0  # multiplies the map's X and Y (glTF normalTexture.scale, MTL -bm)
     tangents: np.ndarray | None = None  # (N, 4) float32: unit tangent along +u, w = bitangent sign
+    # an MTL bump (height) map not yet in use: (H, W) float32 heights in [0, 1] x its -bm, top row
+    # first. Heights have no unit of their own: a [[mesh]] entry's `bump_depth` (metres of
+    # displacement at height 1) turns it into normal_map (height_to_normal_map)
+    height_map: np.ndarray | None = None
 
 
 @dataclass
@@ -247,7 +251,7 @@ TOP_KEYS = {"name", "camera", "mesh", "sun", "sky", "spot", "point", "bench", "a
 AO_KEYS = {"radius"}
 CAMERA_KEYS = {"position", "target", "up", "fov_y"}
 MESH_KEYS = {"file", "primitive", "size", "radius", "albedo", "transmittance", "emission", "translate", "rotate_deg",
-             "scale", "name"}
+             "scale", "name", "bump_depth"}
 SUN_KEYS = {"direction", "irradiance"}
 SKY_KEYS = {"radiance", "envmap", "intensity", "dome_lights", "hemisphere"}
 SPOT_KEYS = {"position", "direction", "intensity", "cutoff_deg", "beam_deg", "spin_deg_per_s", "shadows"}
@@ -403,6 +407,7 @@ def _load_bare_mesh(path: Path) -> Scene:
     c = _Checker(path)
     bare: dict = {}
     meshes = _load_mesh_file(c, path, "mesh", None, bare)
+    meshes = _use_height_maps(meshes, None, path)
     lo = np.min([m.positions.min(0) for m in meshes], 0)
     hi = np.max([m.positions.max(0) for m in meshes], 0)
     camera = bare.get("camera") or frame_bounds(lo, hi, fov_y=45.0)  # the file's own camera if it has one
@@ -470,7 +475,76 @@ def _load_mesh_entry(c: _Checker, e, where: str) -> list[Mesh]:
     if emission is not None:
         meshes = [dataclasses.replace(m, emission=np.array(emission, np.float64) if np.any(emission > 0) else None)
                   for m in meshes]
-    return [_apply_transform(m, xf, label) for m in meshes]
+    depth = c.number(e, "bump_depth", where, lo=0.0) if "bump_depth" in e else None
+    if depth is not None and not any(m.height_map is not None for m in meshes):
+        warnings.warn(f"{where}.bump_depth: {e['file'] if 'file' in e else 'the primitive'} has no height (bump) maps",
+                      stacklevel=3)
+    meshes = [_apply_transform(m, xf, label) for m in meshes]
+    return _use_height_maps(meshes, depth, Path(e["file"]) if "file" in e else None)
+
+
+def _use_height_maps(meshes: list[Mesh], depth: float | None, path: Path | None) -> list[Mesh]:
+    """With a bump depth (metres at height 1), each mesh's height map becomes its normal map (in
+    world units, so after the mesh's transform); without one, one warning names them."""
+    unused = sorted({m.name for m in meshes if m.height_map is not None})
+    if depth is None:
+        if unused:
+            shown = ", ".join(repr(u) for u in unused[:4]) + (" ..." if len(unused) > 4 else "")
+            warnings.warn(f"{path.name if path else 'mesh'}: {len(unused)} mesh(es) have height (bump) maps ({shown}), "
+                          "which have no unit of their own: not used unless the scene file's [[mesh]] gives "
+                          "bump_depth = M (metres of displacement at height 1)", stacklevel=3)
+        return meshes
+    out = []
+    for m in meshes:
+        if m.height_map is not None and m.uvs is not None and depth > 0:
+            nm = height_to_normal_map(m.height_map, depth, m.positions, m.uvs, m.indices)
+            m = dataclasses.replace(m, normal_map=nm, normal_scale=1.0, height_map=None,
+                                    tangents=tangent_frames(m.positions, m.normals, m.uvs, m.indices))
+        out.append(m)
+    return out
+
+
+def uv_density(positions: np.ndarray, uvs: np.ndarray, indices: np.ndarray) -> tuple[float, float]:
+    """Metres per unit of u and of v over a mesh: |dP/du| and |dP/dv| per triangle (Lengyel),
+    their medians weighted by the triangles' areas (0 where the uvs are degenerate)."""
+    p = np.asarray(positions, np.float64)
+    uv = np.asarray(uvs, np.float64)
+    tri = np.asarray(indices, np.int64).reshape(-1, 3)
+    e1, e2 = p[tri[:, 1]] - p[tri[:, 0]], p[tri[:, 2]] - p[tri[:, 0]]
+    d1, d2 = uv[tri[:, 1]] - uv[tri[:, 0]], uv[tri[:, 2]] - uv[tri[:, 0]]
+    det = d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]
+    ok = np.abs(det) > 1e-20
+    if not ok.any():
+        return 0.0, 0.0
+    r = 1.0 / det[ok][:, None]
+    dpdu = (e1[ok] * d2[ok, 1:2] - e2[ok] * d1[ok, 1:2]) * r
+    dpdv = (e2[ok] * d1[ok, 0:1] - e1[ok] * d2[ok, 0:1]) * r
+    area = np.linalg.norm(np.cross(e1[ok], e2[ok]), axis=1)
+
+    def wmedian(x):
+        order = np.argsort(x)
+        c = np.cumsum(area[order])
+        return float(x[order][np.searchsorted(c, 0.5 * c[-1])])
+
+    return wmedian(np.linalg.norm(dpdu, axis=1)), wmedian(np.linalg.norm(dpdv, axis=1))
+
+
+def height_to_normal_map(height: np.ndarray, depth: float, positions, uvs, indices) -> np.ndarray:
+    """A tangent-space normal map (H, W, 3) uint8 from heights (H, W) in [0, 1] (top row first)
+    displaced `depth` metres at height 1: n = normalize(-dz/dx_u, -dz/dx_v, 1), where dz/dx_u is
+    the displacement's slope along u in metres per metre (central differences, wrapping as the
+    texture repeats, over the mesh's metres per uv unit, `uv_density`); likewise along v, which
+    runs toward the image's top row."""
+    h = np.asarray(height, np.float64)
+    rows, cols = h.shape
+    mu, mv = uv_density(positions, uvs, indices)
+    if not (mu > 0 and mv > 0):
+        return np.tile(np.array([128, 128, 255], np.uint8), (rows, cols, 1))
+    dh_du = (np.roll(h, -1, axis=1) - np.roll(h, 1, axis=1)) * (cols / 2.0)  # per unit of u
+    dh_dv = (np.roll(h, 1, axis=0) - np.roll(h, -1, axis=0)) * (rows / 2.0)  # v grows toward row 0
+    n = np.stack([-depth * dh_du / mu, -depth * dh_dv / mv, np.ones_like(h)], axis=-1)
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    return np.clip(np.round((n * 0.5 + 0.5) * 255.0), 0, 255).astype(np.uint8)
 
 
 def _apply_transform(m: Mesh, xf: np.ndarray, label: str | None) -> Mesh:
@@ -481,8 +555,9 @@ def _apply_transform(m: Mesh, xf: np.ndarray, label: str | None) -> Mesh:
     idx = m.indices
     if np.linalg.det(xf[:3, :3]) < 0:  # a mirror flips the winding
         idx = idx[:, ::-1].copy()
+    t = None if m.tangents is None else tangent_frames(p, n, m.uvs, idx)  # the uvs' directions, transformed
     return dataclasses.replace(m, name=label or m.name, positions=p.astype(np.float32), normals=n.astype(np.float32),
-                               indices=idx)
+                               indices=idx, tangents=t)
 
 
 def _primitive(c: _Checker, e: dict, where: str, albedo) -> Mesh:
@@ -708,15 +783,15 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
         albedo = np.array(albedo_override, np.float64)
         texture = None if cutoff is None else _alpha_only(texture)
     transmittance = _transmittance(mat, path, gltf_ext)
-    normal_map, normal_scale = (None, 1.0) if transmittance is not None else \
+    normal_map, normal_scale, height = (None, 1.0, None) if transmittance is not None else \
         _normal_map(mat, path, uvs is not None, gltf_ext)
-    if texture is None and normal_map is None:
+    if texture is None and normal_map is None and height is None:
         uvs = None
     v, n = v.astype(np.float32), n.astype(np.float32)
     f = f.astype(np.uint32)
     tangents = tangent_frames(v, n, uvs, f) if normal_map is not None else None
     return Mesh(name, v, n, f, albedo, uvs, colors if colors is not None and len(colors) == len(v) else None,
-                texture, transmittance, cutoff, _emission(mat, gltf_ext), normal_map, normal_scale, tangents)
+                texture, transmittance, cutoff, _emission(mat, gltf_ext), normal_map, normal_scale, tangents, height)
 
 
 def tangent_frames(positions: np.ndarray, normals: np.ndarray, uvs: np.ndarray, indices: np.ndarray) -> np.ndarray:
@@ -939,23 +1014,25 @@ def _looks_like_normal_map(rgb: np.ndarray) -> bool:
 
 
 def _normal_map(mat, path: Path, has_uvs: bool, gltf_ext: dict | None = None):
-    """(normal map (H, W, 3) uint8 or None, scale): glTF normalTexture (x its scale), MTL `norm`,
-    or MTL `map_Bump` / `bump` when that image is a normal map (-bm is its scale); a grey height
-    map there is not used (a warning says so)."""
+    """(normal map (H, W, 3) uint8 or None, its scale, height map (H, W) float32 or None): glTF
+    normalTexture (x its scale), MTL `norm`, or MTL `map_Bump` / `bump` when that image is a
+    normal map (-bm is its scale); a grey `map_Bump` / `bump` is a height map (x -bm), which a
+    [[mesh]]'s bump_depth turns into a normal map (_use_height_maps)."""
+    none = (None, 1.0, None)
     if mat is None:
-        return None, 1.0
+        return none
     name = getattr(mat, "name", None) or "?"
     if hasattr(mat, "alphaMode"):  # glTF PBR
         img = getattr(mat, "normalTexture", None)
         if img is None:
-            return None, 1.0
+            return none
         scale = (gltf_ext or {}).get(getattr(mat, "name", None), {}).get("normal_scale", 1.0)
-        source, rgb = "normalTexture", np.asarray(img.convert("RGB"), np.uint8)
+        rgb, height = np.asarray(img.convert("RGB"), np.uint8), None
     else:
         kw = getattr(mat, "kwargs", None) or {}
         key = next((k for k in ("norm", "map_bump", "bump") if kw.get(k)), None)
         if key is None:
-            return None, 1.0
+            return none
         ref = kw[key]
         ref = [str(x) for x in ref] if isinstance(ref, (list, tuple)) else str(ref).split()
         scale = 1.0
@@ -967,21 +1044,24 @@ def _normal_map(mat, path: Path, has_uvs: bool, gltf_ext: dict | None = None):
 
             with Image.open(path.parent / ref[-1]) as img:
                 rgb = np.asarray(img.convert("RGB"), np.uint8)
+                grey = np.asarray(img.convert("F") if img.mode in ("I", "I;16", "F") else img.convert("L"), np.float32)
         except Exception as exc:
             warnings.warn(f"{path.name}: material {name!r}: {source} cannot be read ({type(exc).__name__}): "
                           "no normal map", stacklevel=4)
-            return None, 1.0
+            return none
+        height = None
         if key != "norm" and not _looks_like_normal_map(rgb):
-            warnings.warn(f"{path.name}: material {name!r}: {source} is a height (bump) map, which is not used; "
-                          "only tangent-space normal maps are", stacklevel=4)
-            return None, 1.0
+            top = 65535.0 if grey.max() > 255.0 else 255.0  # 16-bit height maps
+            rgb, height = None, np.clip(grey / top, 0.0, 1.0)
     if not has_uvs:
-        warnings.warn(f"{path.name}: material {name!r} has a normal map but the mesh has no texture coordinates: "
-                      "not used", stacklevel=4)
-        return None, 1.0
+        warnings.warn(f"{path.name}: material {name!r} has a {'height' if height is not None else 'normal'} map but "
+                      "the mesh has no texture coordinates: not used", stacklevel=4)
+        return none
     if not math.isfinite(scale):
         scale = 1.0
-    return np.ascontiguousarray(rgb), float(scale)
+    if height is not None:
+        return None, 1.0, np.ascontiguousarray(height * scale, np.float32)
+    return np.ascontiguousarray(rgb), float(scale), None
 
 
 def _emission(mat, gltf_ext: dict | None = None) -> np.ndarray | None:

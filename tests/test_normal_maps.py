@@ -187,3 +187,47 @@ def test_obj_normal_maps_and_height_maps(tmp_path, render, key):
         want = _expected([m[0], m[2], -m[1]], sun)
     e, _ = _direct(render, sc)
     assert np.allclose(e, want, rtol=0.01), (float(e.mean()), want)
+
+
+def _ramp_obj(tmp_path, cols: int = 64):
+    """The 8 m OBJ floor (u along +x) whose bump map is a height ramp rising along +u (grey)."""
+    ramp = np.round(np.linspace(0, 255, cols)).astype(np.uint8)
+    Image.fromarray(np.tile(ramp, (16, 1))).save(tmp_path / "ramp.png")
+    (tmp_path / "m.mtl").write_text(f"newmtl floor\nKd {RHO} {RHO} {RHO}\nbump ramp.png\n")
+    (tmp_path / "floor.obj").write_text(OBJ)
+    return tmp_path / "floor.obj"
+
+
+@pytest.mark.parametrize("scale", [1.0, 0.5])
+def test_height_map_with_bump_depth_is_a_slope_in_metres(tmp_path, render, scale):
+    """A height ramp over the floor's 8 m (times the mesh's scale) displaced bump_depth metres at
+    height 1 is a slope bump_depth / (8 m x scale): at 30 degrees the floor is lit like a plane
+    tilted 30 degrees away from +x. Without bump_depth the map is not used (one warning)."""
+    obj = _ramp_obj(tmp_path)
+    depth = 8.0 * scale * math.tan(math.radians(30)) * (63 / 64)  # the ramp climbs 1 over 63 of 64 texels
+    sun = [-0.5, math.sqrt(3) / 2, 0.0]  # faces the tilted normal (-sin 30, cos 30, 0)
+    body = f"""
+name = "bump"
+{TOP_DOWN_CAMERA}
+[[mesh]]
+file = "{obj.name}"
+scale = [{scale}, 1.0, {scale}]
+bump_depth = {depth}
+[sun]
+direction = {sun}
+irradiance = [{E_SUN}, {E_SUN}, {E_SUN}]
+"""
+    sc = load_scene(write_scene(tmp_path, body))
+    assert sc.meshes[0].normal_map is not None and sc.meshes[0].height_map is None
+    f = render(sc, width=64, height=48, indirect=False, ao=False)
+    e = f.read("e_direct")[..., 0]
+    pos = f.read("gbuf_position")
+    u = pos[..., 0] / (8.0 * scale) + 0.5
+    inner = (pos[..., 3] > 0) & (np.abs(u - 0.5) < 0.45)  # away from the ramp's wrap-around at u = 0 and 1
+    assert inner.sum() > 1000
+    want = _expected([-0.5, math.sqrt(3) / 2, 0.0], sun)
+    assert np.allclose(e[inner], want, rtol=0.02), (float(np.median(e[inner])), want)
+    assert abs(want - _expected([0, 1, 0], sun)) > 0.1 * want
+    with pytest.warns(UserWarning, match="bump_depth"):
+        bare = load_scene(write_scene(tmp_path, body.replace(f"bump_depth = {depth}\n", ""), "bare.toml"))
+    assert bare.meshes[0].normal_map is None and bare.meshes[0].height_map is not None

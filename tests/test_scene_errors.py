@@ -40,6 +40,8 @@ CASES = {
     "ao_unknown_key": (GOOD_HEAD + PLANE + "[ao]\nstrength = 2.0\n", {}, ["ao.strength", "unknown key"]),
     "broken_glb": (GOOD_HEAD + '[[mesh]]\nfile = "broken.glb"\n', {"broken.glb": "glTF this is not"}, ["mesh[0].file", "cannot be read"]),
     "point_negative": (GOOD_HEAD + PLANE + "[[point]]\nposition=[0,2,0]\nintensity=[1,-1,1]\n", {}, ["point[0].intensity", "below 0"]),
+    "bump_depth_negative": (GOOD_HEAD + PLANE + "bump_depth = -0.01\n", {}, ["mesh[0].bump_depth", "below"]),
+    "bump_depth_text": (GOOD_HEAD + PLANE + 'bump_depth = "deep"\n', {}, ["mesh[0].bump_depth"]),
     "point_unknown_key": (GOOD_HEAD + PLANE + "[[point]]\nposition=[0,2,0]\nintensity=[1,1,1]\nradius=0.1\n", {},
                           ["point[0].radius", "unknown key"]),
 }
