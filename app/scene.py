@@ -505,21 +505,12 @@ def _use_height_maps(meshes: list[Mesh], depth: float | None, path: Path | None)
 
 
 def uv_density(positions: np.ndarray, uvs: np.ndarray, indices: np.ndarray) -> tuple[float, float]:
-    """Metres per unit of u and of v over a mesh: |dP/du| and |dP/dv| per triangle (Lengyel),
-    their medians weighted by the triangles' areas (0 where the uvs are degenerate)."""
-    p = np.asarray(positions, np.float64)
-    uv = np.asarray(uvs, np.float64)
-    tri = np.asarray(indices, np.int64).reshape(-1, 3)
-    e1, e2 = p[tri[:, 1]] - p[tri[:, 0]], p[tri[:, 2]] - p[tri[:, 0]]
-    d1, d2 = uv[tri[:, 1]] - uv[tri[:, 0]], uv[tri[:, 2]] - uv[tri[:, 0]]
-    det = d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]
-    ok = np.abs(det) > 1e-20
+    """Metres per unit of u and of v over a mesh: |dP/du| and |dP/dv| per triangle, their medians
+    weighted by the triangles' areas (0 where the uvs are degenerate)."""
+    dpdu, dpdv, area, ok = _uv_derivatives(positions, uvs, indices)
     if not ok.any():
         return 0.0, 0.0
-    r = 1.0 / det[ok][:, None]
-    dpdu = (e1[ok] * d2[ok, 1:2] - e2[ok] * d1[ok, 1:2]) * r
-    dpdv = (e2[ok] * d1[ok, 0:1] - e1[ok] * d2[ok, 0:1]) * r
-    area = np.linalg.norm(np.cross(e1[ok], e2[ok]), axis=1)
+    dpdu, dpdv, area = dpdu[ok], dpdv[ok], area[ok]
 
     def wmedian(x):
         order = np.argsort(x)
@@ -794,19 +785,10 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
                 texture, transmittance, cutoff, _emission(mat, gltf_ext), normal_map, normal_scale, tangents, height)
 
 
-def tangent_frames(positions: np.ndarray, normals: np.ndarray, uvs: np.ndarray, indices: np.ndarray) -> np.ndarray:
-    """Per-vertex tangents (N, 4) for normal mapping: xyz the unit direction of increasing u in the
-    vertex's tangent plane, w = +1 or -1 such that cross(normal, tangent) * w points along
-    increasing v (the bitangent), as glTF's TANGENT attribute.
-
-    Lengyel's method: each triangle's dP/du and dP/dv from its edges and uv differences, summed
-    over the triangles at a vertex (larger triangles weigh more), made orthogonal to the normal.
-    glTF asks for MikkTSpace when a file brings no tangents; for uv layouts without seams inside a
-    smoothing group the two agree. (trimesh does not keep a file's TANGENT attribute.) Vertices
-    whose triangles have degenerate uvs get any tangent perpendicular to the normal.
-    """
+def _uv_derivatives(positions, uvs, indices):
+    """Per triangle: dP/du and dP/dv (Lengyel: from the edges and the uv differences; 0 where the
+    uvs are degenerate), the triangle's area and whether its uvs are not degenerate."""
     p = np.asarray(positions, np.float64)
-    n = np.asarray(normals, np.float64)
     uv = np.asarray(uvs, np.float64)
     tri = np.asarray(indices, np.int64).reshape(-1, 3)
     e1, e2 = p[tri[:, 1]] - p[tri[:, 0]], p[tri[:, 2]] - p[tri[:, 0]]
@@ -814,10 +796,33 @@ def tangent_frames(positions: np.ndarray, normals: np.ndarray, uvs: np.ndarray, 
     det = d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]
     ok = np.abs(det) > 1e-20
     r = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)[:, None]
-    # scaled by |det| x (the triangle's uv area) so that weights follow the triangle's size, not its uv scale
-    w = np.abs(det)[:, None] * 0.5
-    sdir = (e1 * d2[:, 1:2] - e2 * d1[:, 1:2]) * r * w
-    tdir = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) * r * w
+    dpdu = (e1 * d2[:, 1:2] - e2 * d1[:, 1:2]) * r
+    dpdv = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) * r
+    area = 0.5 * np.linalg.norm(np.cross(e1, e2), axis=1)
+    return dpdu, dpdv, area, ok
+
+
+def tangent_frames(positions: np.ndarray, normals: np.ndarray, uvs: np.ndarray, indices: np.ndarray) -> np.ndarray:
+    """Per-vertex tangents (N, 4) for normal mapping: xyz the unit direction of increasing u in the
+    vertex's tangent plane, w = +1 or -1 such that cross(normal, tangent) * w points along
+    increasing v (the bitangent), as glTF's TANGENT attribute.
+
+    Lengyel's method: each triangle's dP/du and dP/dv from its edges and uv differences, their
+    directions summed over the triangles at a vertex weighted by area, made orthogonal to the
+    normal.
+    glTF asks for MikkTSpace when a file brings no tangents; for uv layouts without seams inside a
+    smoothing group the two agree. (trimesh does not keep a file's TANGENT attribute.) Vertices
+    whose triangles have degenerate uvs get any tangent perpendicular to the normal.
+    """
+    p = np.asarray(positions, np.float64)
+    n = np.asarray(normals, np.float64)
+    tri = np.asarray(indices, np.int64).reshape(-1, 3)
+    dpdu, dpdv, area, _ = _uv_derivatives(p, uvs, tri)
+
+    def unit(x):  # each triangle's direction, weighted by its area
+        return x / np.maximum(np.linalg.norm(x, axis=1, keepdims=True), 1e-30) * area[:, None]
+
+    sdir, tdir = unit(dpdu), unit(dpdv)
     t = np.zeros_like(p)
     b = np.zeros_like(p)
     for k in range(3):
