@@ -407,7 +407,7 @@ def _load_bare_mesh(path: Path) -> Scene:
     c = _Checker(path)
     bare: dict = {}
     meshes = _load_mesh_file(c, path, "mesh", None, bare)
-    meshes = _use_height_maps(meshes, None, path)
+    meshes = use_height_maps(meshes, None, path)
     lo = np.min([m.positions.min(0) for m in meshes], 0)
     hi = np.max([m.positions.max(0) for m in meshes], 0)
     camera = bare.get("camera") or frame_bounds(lo, hi, fov_y=45.0)  # the file's own camera if it has one
@@ -480,10 +480,10 @@ def _load_mesh_entry(c: _Checker, e, where: str) -> list[Mesh]:
         warnings.warn(f"{where}.bump_depth: {e['file'] if 'file' in e else 'the primitive'} has no height (bump) maps",
                       stacklevel=3)
     meshes = [_apply_transform(m, xf, label) for m in meshes]
-    return _use_height_maps(meshes, depth, Path(e["file"]) if "file" in e else None)
+    return use_height_maps(meshes, depth, Path(e["file"]) if "file" in e else None)
 
 
-def _use_height_maps(meshes: list[Mesh], depth: float | None, path: Path | None) -> list[Mesh]:
+def use_height_maps(meshes: list[Mesh], depth: float | None, path: Path | None) -> list[Mesh]:
     """With a bump depth (metres at height 1), each mesh's height map becomes its normal map (in
     world units, so after the mesh's transform); without one, one warning names them."""
     unused = sorted({m.name for m in meshes if m.height_map is not None})
@@ -1022,7 +1022,7 @@ def _normal_map(mat, path: Path, has_uvs: bool, gltf_ext: dict | None = None):
     """(normal map (H, W, 3) uint8 or None, its scale, height map (H, W) float32 or None): glTF
     normalTexture (x its scale), MTL `norm`, or MTL `map_Bump` / `bump` when that image is a
     normal map (-bm is its scale); a grey `map_Bump` / `bump` is a height map (x -bm), which a
-    [[mesh]]'s bump_depth turns into a normal map (_use_height_maps)."""
+    [[mesh]]'s bump_depth turns into a normal map (use_height_maps)."""
     none = (None, 1.0, None)
     if mat is None:
         return none
