@@ -769,6 +769,14 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
 
     albedo, texture, colors = _material(visual)
     mat = getattr(visual, "material", None)
+    mext = (gltf_ext or {}).get(getattr(mat, "name", None), {}) if hasattr(mat, "alphaMode") else {}
+    if "tex_coord" in mext:
+        warnings.warn(f"{path.name}: material {mat.name!r} maps a texture with uv set {mext['tex_coord']}: the "
+                      "first set (TEXCOORD_0) is used", stacklevel=3)
+    if uvs is not None and "uv_transform" in mext:
+        # trimesh's uvs are OpenGL's (v up): the transform applies to glTF's (v down)
+        g = np.stack([uvs[:, 0], 1.0 - uvs[:, 1], np.ones(len(uvs))], axis=1) @ mext["uv_transform"].T
+        uvs = np.stack([g[:, 0], 1.0 - g[:, 1]], axis=1).astype(np.float32)
     texture, cutoff = _alpha_mask(mat, texture, path, uvs is not None)
     if albedo_override is not None:
         albedo = np.array(albedo_override, np.float64)
@@ -912,14 +920,26 @@ def _gltf_json(path: Path) -> dict:
 
 def _gltf_extensions(doc: dict) -> dict:
     """{material name: {"strength": KHR_materials_emissive_strength, "transmission":
-    KHR_materials_transmission's factor, "normal_scale": normalTexture.scale}} of a glTF file's
-    JSON (trimesh drops all three; Blender writes the first for emission stronger than 1, the
-    second for glass, the third for a normal map's strength); {} for none."""
+    KHR_materials_transmission's factor, "normal_scale": normalTexture.scale, "uv_transform": its
+    textures' KHR_texture_transform as a 3 x 3 matrix, "tex_coord": a texture's uv set other than
+    0}} of a glTF file's JSON (trimesh drops all of them; Blender writes the first for emission
+    stronger than 1, the second for glass, the third for a normal map's strength, the fourth for a
+    mapping node); {} for none."""
     out = {}
     materials = doc.get("materials")
     for m in materials if isinstance(materials, list) else []:
         if not isinstance(m, dict) or not m.get("name"):
             continue
+        pbr = m.get("pbrMetallicRoughness") if isinstance(m.get("pbrMetallicRoughness"), dict) else {}
+        for tex in (pbr.get("baseColorTexture"), m.get("normalTexture"), m.get("emissiveTexture")):
+            if not isinstance(tex, dict):
+                continue
+            xf = (tex.get("extensions") or {}).get("KHR_texture_transform") if isinstance(tex.get("extensions"), dict) else None
+            coord = xf.get("texCoord", tex.get("texCoord", 0)) if isinstance(xf, dict) else tex.get("texCoord", 0)
+            if isinstance(coord, int) and coord != 0:
+                out.setdefault(m["name"], {})["tex_coord"] = coord
+            if isinstance(xf, dict) and "uv_transform" not in out.get(m["name"], {}):
+                out.setdefault(m["name"], {})["uv_transform"] = _texture_transform(xf)
         nt = m.get("normalTexture")
         if isinstance(nt, dict) and isinstance(nt.get("scale"), (int, float)) and math.isfinite(nt["scale"]):
             out.setdefault(m["name"], {})["normal_scale"] = float(nt["scale"])
@@ -934,6 +954,24 @@ def _gltf_extensions(doc: dict) -> dict:
                 if isinstance(v, (int, float)) and math.isfinite(v):
                     out.setdefault(m["name"], {})[out_key] = float(v)
     return out
+
+
+def _texture_transform(xf: dict) -> np.ndarray:
+    """KHR_texture_transform as the 3 x 3 matrix T R S of the extension's specification (on glTF
+    uvs, v down): offset, rotation (radians), scale."""
+    def num(v, n, default):
+        try:
+            a = [float(x) for x in (v if isinstance(v, (list, tuple)) else [v])][:n]
+        except (TypeError, ValueError):
+            return default
+        return a if len(a) == n and all(math.isfinite(x) for x in a) else default
+
+    ox, oy = num(xf.get("offset"), 2, [0.0, 0.0])
+    (r,) = num(xf.get("rotation"), 1, [0.0])
+    sx, sy = num(xf.get("scale"), 2, [1.0, 1.0])
+    t = np.array([[1, 0, ox], [0, 1, oy], [0, 0, 1]], np.float64)
+    rot = np.array([[math.cos(r), math.sin(r), 0], [-math.sin(r), math.cos(r), 0], [0, 0, 1]], np.float64)
+    return t @ rot @ np.diag([sx, sy, 1.0])
 
 
 LUMENS_PER_WATT = 683.0  # photometric -> radiometric: lm/W at 555 nm (Blender's glTF exporter uses it too)
@@ -1181,7 +1219,7 @@ def _material(visual):
         return default, None, None
     # 8-bit colours in trimesh are the file's linear values x 255 (MTL Kd, glTF baseColorFactor)
     if hasattr(mat, "baseColorFactor"):
-        albedo = default if mat.baseColorFactor is None else _base_color(mat)[:3]
+        albedo = _base_color(mat)[:3]  # glTF: an absent baseColorFactor is white
         img = getattr(mat, "baseColorTexture", None)
     else:
         dif = getattr(mat, "diffuse", None)

@@ -1,0 +1,105 @@
+"""glTF texture mapping that trimesh drops: KHR_texture_transform (offset, rotation, scale) on
+the uvs, and a warning for a texture on another uv set than the first."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import trimesh
+from PIL import Image
+
+from app.scene import load_scene
+from conftest import TOP_DOWN_CAMERA, edit_glb_json, write_scene
+
+# the quadrants of the image (glTF: v = 0 is its top row), each another colour
+QUADRANTS = {"top_left": (230, 40, 40), "top_right": (40, 230, 40), "bottom_left": (40, 40, 230),
+             "bottom_right": (230, 230, 40)}
+
+
+def _quad_glb(path, material_name="quad"):
+    """A 2 x 2 m quad at y = 0 facing +Y, u along +x and v (OpenGL) along -z, textured with the
+    four quadrants (64 x 64)."""
+    tex = np.zeros((64, 64, 3), np.uint8)
+    tex[:32, :32], tex[:32, 32:] = QUADRANTS["top_left"], QUADRANTS["top_right"]
+    tex[32:, :32], tex[32:, 32:] = QUADRANTS["bottom_left"], QUADRANTS["bottom_right"]
+    v = np.array([[-1, 0, 1], [1, 0, 1], [1, 0, -1], [-1, 0, -1]], float)
+    uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    mat = trimesh.visual.material.PBRMaterial(name=material_name, baseColorTexture=Image.fromarray(tex))
+    trimesh.Trimesh(v, np.array([[0, 1, 2], [0, 2, 3]]), vertex_normals=np.tile([0.0, 1.0, 0.0], (4, 1)),
+                    visual=trimesh.visual.TextureVisuals(uv=uv, material=mat), process=False).export(path)
+    return path
+
+
+def _with_transform(src, dst, **xf):
+    def change(doc):
+        doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"].setdefault("extensions", {})[
+            "KHR_texture_transform"] = xf
+        doc.setdefault("extensionsUsed", []).append("KHR_texture_transform")
+    return edit_glb_json(src, dst, change)
+
+
+def _albedo(render, tmp_path, glb):
+    scene = write_scene(tmp_path, 'name = "t"\n' + TOP_DOWN_CAMERA + f'[[mesh]]\nfile = "{glb.name}"\n'
+                        '[sun]\ndirection = [0.0, 1.0, 0.0]\nirradiance = [1.0, 1.0, 1.0]\n', f"{glb.stem}.toml")
+    f = render(scene, width=64, height=48, indirect=False, ao=False)
+    return f.read("gbuf_albedo")[..., :3], f.read("gbuf_position")
+
+
+def _linear(rgb):
+    c = np.asarray(rgb, np.float64) / 255.0
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+
+
+def _colour_at(albedo, pos, x, z):
+    """The albedo of the pixel nearest world (x, 0, z)."""
+    d = (pos[..., 0] - x) ** 2 + (pos[..., 2] - z) ** 2 + (pos[..., 3] <= 0) * 1e9
+    i = np.unravel_index(np.argmin(d), d.shape)
+    return albedo[i]
+
+
+def test_plain_quad_shows_the_quadrants_where_the_uvs_put_them(tmp_path, render):
+    albedo, pos = _albedo(render, tmp_path, _quad_glb(tmp_path / "plain.glb"))
+    # u along +x; OpenGL v along -z, so the image's top row (v = 1) is at z = -1
+    for (x, z), q in (((-0.5, -0.5), "top_left"), ((0.5, -0.5), "top_right"), ((-0.5, 0.5), "bottom_left"),
+                      ((0.5, 0.5), "bottom_right")):
+        assert np.allclose(_colour_at(albedo, pos, x, z), _linear(QUADRANTS[q]), atol=0.02), q
+
+
+@pytest.mark.parametrize("xf, quadrant", [
+    (dict(offset=[0.5, 0.0], scale=[0.5, 0.5]), "top_right"),  # the top right quarter, upright
+    (dict(offset=[0.0, 0.5], scale=[0.5, 0.5]), "bottom_left"),
+    # the specification's example: "only the lower left quadrant of the source image, rotated
+    # clockwise 90 degrees"; the rotation the wrong way round would show the top right one
+    (dict(offset=[0.0, 1.0], rotation=math.pi / 2, scale=[0.5, 0.5]), "bottom_left"),
+])
+def test_texture_transform_picks_the_quadrant(tmp_path, render, xf, quadrant):
+    glb = _with_transform(_quad_glb(tmp_path / "q.glb"), tmp_path / "xf.glb", **xf)
+    albedo, pos = _albedo(render, tmp_path, glb)
+    want = _linear(QUADRANTS[quadrant])
+    inner = (pos[..., 3] > 0) & (np.abs(pos[..., 0]) < 0.8) & (np.abs(pos[..., 2]) < 0.8)
+    assert inner.sum() > 300
+    assert np.allclose(np.median(albedo[inner], axis=0), want, atol=0.02), np.median(albedo[inner], axis=0)
+    assert np.mean(np.all(np.abs(albedo[inner] - want) < 0.05, axis=1)) > 0.95
+
+
+def test_rotation_turns_the_image(tmp_path, render):
+    """Rotation alone (a quarter turn about the uv origin, offset back into [0, 1]): the quadrant
+    at each corner moves round by one."""
+    glb = _with_transform(_quad_glb(tmp_path / "q.glb"), tmp_path / "rot.glb", offset=[0.0, 1.0],
+                          rotation=math.pi / 2)
+    albedo, pos = _albedo(render, tmp_path, glb)
+    # uv' = (v, 1 - u) on glTF uvs: the quad's glTF-top-left (u, v) ~ (0, 0) shows (0, 1), the
+    # image's bottom left; its top right (1, 0) shows (0, 0), the top left; and so on
+    for (x, z), q in (((-0.5, -0.5), "bottom_left"), ((0.5, -0.5), "top_left"), ((0.5, 0.5), "top_right"),
+                      ((-0.5, 0.5), "bottom_right")):
+        assert np.allclose(_colour_at(albedo, pos, x, z), _linear(QUADRANTS[q]), atol=0.02), q
+
+
+def test_other_uv_set_warns(tmp_path):
+    def change(doc):
+        doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["texCoord"] = 1
+    glb = edit_glb_json(_quad_glb(tmp_path / "q.glb"), tmp_path / "set1.glb", change)
+    with pytest.warns(UserWarning, match="uv set 1"):
+        load_scene(glb)
