@@ -10,6 +10,24 @@ from .scene import Scene
 GL_SRGB8_ALPHA8 = 0x8C43
 
 
+def _texture(ctx: moderngl.Context, img: np.ndarray, srgb: bool) -> moderngl.Texture:
+    """A mesh's image (H, W, 3|4) uint8, top row first, as a repeating, mipmapped texture with 8x
+    anisotropic filtering (the G-buffer pass sets the --anisotropy setting): sRGB-encoded colour
+    as GL_SRGB8_ALPHA8 (RGB gets an opaque alpha), else linear RGB."""
+    img = np.ascontiguousarray(np.asarray(img, np.uint8)[::-1])  # GL rows start at the bottom
+    if srgb:
+        if img.shape[2] == 3:
+            img = np.concatenate([img, np.full(img.shape[:2] + (1,), 255, np.uint8)], axis=2)
+        tex = ctx.texture((img.shape[1], img.shape[0]), 4, img.tobytes(), internal_format=GL_SRGB8_ALPHA8)
+    else:
+        tex = ctx.texture((img.shape[1], img.shape[0]), 3, np.ascontiguousarray(img[..., :3]).tobytes())
+    tex.build_mipmaps()
+    tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+    tex.repeat_x = tex.repeat_y = True
+    tex.anisotropy = 8.0
+    return tex
+
+
 class GpuMesh:
     def __init__(self, ctx: moderngl.Context, mesh, white: moderngl.Texture, flat: moderngl.Texture):
         n = len(mesh.positions)
@@ -29,30 +47,17 @@ class GpuMesh:
         }
         self.formats = {"in_position": "3f", "in_normal": "3f", "in_uv": "2f", "in_color": "3f", "in_tangent": "4f"}
         self.index = ctx.buffer(np.ascontiguousarray(mesh.indices, np.uint32))
+        # the base colour (sRGB RGBA, its alpha the cut-outs'), an emitter's texture (sRGB,
+        # multiplying its emission) and a tangent-space normal map (linear RGB) with its scale;
+        # meshes without them share white, white and the flat map with scale 0 (which the
+        # shaders take as "the interpolated normal")
         self.own_texture = mesh.texture is not None
-        if self.own_texture:
-            img = np.ascontiguousarray(mesh.texture[::-1])  # GL rows start at the bottom
-            tex = ctx.texture((img.shape[1], img.shape[0]), 4, img.tobytes(), internal_format=GL_SRGB8_ALPHA8)
-            tex.build_mipmaps()
-            tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
-            tex.repeat_x = tex.repeat_y = True
-            tex.anisotropy = 8.0
-            self.texture = tex
-        else:
-            self.texture = white
-        # a tangent-space normal map (linear RGB) and its scale; meshes without one get the flat
-        # map and scale 0, which the shaders take as "the interpolated normal"
+        self.texture = _texture(ctx, mesh.texture, srgb=True) if self.own_texture else white
+        self.own_emission_texture = mesh.emission_texture is not None and mesh.emission is not None
+        self.emission_texture = _texture(ctx, mesh.emission_texture, srgb=True) if self.own_emission_texture else white
         self.own_normal_map = mesh.normal_map is not None and mesh.tangents is not None
-        if self.own_normal_map:
-            img = np.ascontiguousarray(mesh.normal_map[::-1, :, :3])
-            tex = ctx.texture((img.shape[1], img.shape[0]), 3, img.tobytes())
-            tex.build_mipmaps()
-            tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
-            tex.repeat_x = tex.repeat_y = True
-            tex.anisotropy = 8.0
-            self.normal_map, self.normal_scale = tex, float(mesh.normal_scale)
-        else:
-            self.normal_map, self.normal_scale = flat, 0.0
+        self.normal_map = _texture(ctx, mesh.normal_map, srgb=False) if self.own_normal_map else flat
+        self.normal_scale = float(mesh.normal_scale) if self.own_normal_map else 0.0
         self._vaos: dict[int, moderngl.VertexArray] = {}
 
     def vao(self, ctx: moderngl.Context, program) -> moderngl.VertexArray:
@@ -73,6 +78,8 @@ class GpuMesh:
             self.texture.release()
         if self.own_normal_map:
             self.normal_map.release()
+        if self.own_emission_texture:
+            self.emission_texture.release()
 
 
 class GpuScene:

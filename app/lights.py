@@ -53,6 +53,50 @@ def dome_lights(sky: Sky | None, k: int | None = None) -> list[DirectionalLight]
 LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
 
 
+# barycentric points stratified over a triangle (4 x 4 sub-triangles' centroids, roughly)
+TRI_POINTS = [np.array([1.0 - a, a * (1.0 - c), a * c]) for a in np.sqrt((np.arange(4) + 0.5) / 4)
+              for c in (np.arange(4) + 0.5) / 4]
+
+
+TEXTURED_SUBTRIANGLES = 65536
+
+
+def split_triangles(tri: np.ndarray, s: int) -> np.ndarray:
+    """Each triangle (T, 3, C) of corner values (positions, uvs) as s x s smaller ones of equal
+    area, (T s^2, 3, C): the grid of barycentric points (i/s, j/s), s(s+1)/2 upright and
+    s(s-1)/2 inverted triangles per triangle."""
+    if s <= 1:
+        return tri
+    bary = []
+    for i in range(s):
+        for j in range(s - i):
+            bary.append([(i, j), (i + 1, j), (i, j + 1)])
+            if j < s - i - 1:
+                bary.append([(i + 1, j), (i + 1, j + 1), (i, j + 1)])
+    w = np.array([[[1.0 - (a + b) / s, a / s, b / s] for a, b in corners] for corners in bary])  # (s^2, 3, 3)
+    return np.einsum("skj,tjc->tskc", w, tri).reshape(-1, 3, tri.shape[2])
+
+
+def texture_lookup(img: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """Bilinear, wrapping lookup of an sRGB 8-bit image (H, W, C), top row first, at OpenGL uvs
+    (v up): (n, 3) linear values, as the GPU's sRGB sampler decodes them."""
+    from .scene import srgb_to_linear
+
+    h, w = img.shape[:2]
+    lin = srgb_to_linear(np.asarray(img, np.float64)[..., :3] / 255.0)
+    x = np.asarray(uv[:, 0], np.float64) * w - 0.5
+    y = (1.0 - np.asarray(uv[:, 1], np.float64)) * h - 0.5
+    x0, y0 = np.floor(x), np.floor(y)
+    fx, fy = (x - x0)[:, None], (y - y0)[:, None]
+    x0, y0 = x0.astype(np.int64), y0.astype(np.int64)
+
+    def at(yy, xx):
+        return lin[np.mod(yy, h), np.mod(xx, w)]
+
+    return (at(y0, x0) * (1 - fx) * (1 - fy) + at(y0, x0 + 1) * fx * (1 - fy)
+            + at(y0 + 1, x0) * (1 - fx) * fy + at(y0 + 1, x0 + 1) * fx * fy)
+
+
 def area_light_samples(meshes, k: int) -> list:
     """The emissive meshes (Mesh.emission, W/sr/m^2) as k shadowed cosine spots (SpotLight with
     cosine=True): points on their front sides, importance-sampled by emitted power (luminance x
@@ -63,7 +107,7 @@ def area_light_samples(meshes, k: int) -> list:
     """
     from .scene import SpotLight
 
-    tris, rad, nrm = [], [], []
+    tris, rad, nrm, tex = [], [], [], []
     for m in meshes:
         if m.emission is None or m.transmittance is not None:
             continue
@@ -74,7 +118,19 @@ def area_light_samples(meshes, k: int) -> list:
         n = np.where((np.sum(n * vn, axis=1) < 0)[:, None], -n, n)
         tris.append(p)
         nrm.append(n)
-        rad.append(np.broadcast_to(np.asarray(m.emission, np.float64), (len(p), 3)))
+        L = np.broadcast_to(np.asarray(m.emission, np.float64), (len(p), 3))
+        textured = m.emission_texture is not None and m.uvs is not None
+        if textured:
+            # split each triangle into s x s smaller ones (up to ~64k in all), so that the samples
+            # follow the texture inside a triangle too; each one's mean radiance from 16 points
+            s = int(np.clip(math.isqrt(max(TEXTURED_SUBTRIANGLES // len(p), 1)), 1, 8))
+            uv = m.uvs.astype(np.float64)[m.indices]
+            p, uv, n = split_triangles(p, s), split_triangles(uv, s), np.repeat(n, s * s, axis=0) / (s * s)
+            tris[-1], nrm[-1] = p, n
+            L = np.asarray(m.emission, np.float64) * np.mean(
+                [texture_lookup(m.emission_texture, np.einsum("j,tjc->tc", b, uv)) for b in TRI_POINTS], axis=0)
+        rad.append(L)
+        tex.append((m, len(p), uv if textured else None))  # its triangles' uvs, for the samples on them
     if k <= 0 or not tris:
         return []
     p, n, L = np.concatenate(tris), np.concatenate(nrm), np.concatenate(rad)
@@ -91,10 +147,21 @@ def area_light_samples(meshes, k: int) -> list:
     v = np.mod(0.5 + np.arange(k) * (math.sqrt(5.0) - 1.0) / 2.0, 1.0)  # golden-ratio second dimension
     b = np.stack([1.0 - su, su * (1.0 - v), su * v], axis=1)
     pts = np.einsum("kj,kjc->kc", b, p[t])
+    # the radiance at each sample point: a textured emitter's texture there (its triangle was
+    # drawn by the triangle's mean, so L(x) A_t / (k p_t) stays unbiased)
+    Lx = L[t].copy()
+    start = 0
+    for m, count, uvs in tex:
+        end = start + count
+        sel = np.nonzero((t >= start) & (t < end))[0]
+        if uvs is not None and len(sel):
+            uv = np.einsum("kj,kjc->kc", b[sel], uvs[t[sel] - start])
+            Lx[sel] = np.asarray(m.emission, np.float64) * texture_lookup(m.emission_texture, uv)
+        start = end
     unit = n[t] / np.maximum(np.linalg.norm(n[t], axis=1, keepdims=True), 1e-300)
     size = float(np.linalg.norm(p.reshape(-1, 3).max(axis=0) - p.reshape(-1, 3).min(axis=0)))
     pts = pts + unit * max(1e-4 * size, 1e-5)  # just off the surface: the emitter does not shadow itself
-    intensity = L[t] * (w.sum() / k) / lum[t][:, None]  # = L_t A_t / (k p_t)
+    intensity = Lx * (w.sum() / k) / lum[t][:, None]  # = L(x) A_t / (k p_t)
     return [SpotLight(pts[i], unit[i], intensity[i], 90.0, 90.0, shadows=True, cosine=True) for i in range(k)]
 
 

@@ -122,16 +122,26 @@ def normal_map_bitmap(normal_map: np.ndarray, scale: float = 1.0) -> np.ndarray:
 
 def mitsuba_mesh(mesh, black: bool = False):
     """An `mi.Mesh` from our world-space arrays; uvs flipped to Mitsuba's v (0 at the image's top
-    row); an emissive mesh (Mesh.emission) is an `area` emitter, black or not."""
+    row); an emissive mesh (Mesh.emission) is an `area` emitter, black or not (its radiance x
+    its emission texture, if any)."""
     mi = require_mitsuba()
     props = mi.Properties()
     props["bsdf"] = mi.load_dict(bsdf_dict(mesh, black))
     if mesh.emission is not None:
         p = np.asarray(mesh.positions, np.float64)[mesh.indices]
         area = float(np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1).sum() / 2)
-        props["emitter"] = mi.load_dict({"type": "area", "radiance": {"type": "rgb", "value": _vec(mesh.emission)},
-                                         "sampling_weight": _weight(np.pi * float(np.sum(mesh.emission)) * area)})
-    textured = (mesh.texture is not None or mesh.normal_map is not None) and mesh.uvs is not None and not black
+        radiance = {"type": "rgb", "value": _vec(mesh.emission)}
+        mean = np.asarray(mesh.emission, np.float64)
+        if mesh.emission_texture is not None and mesh.uvs is not None:  # factor x the linear texture
+            lin = (_srgb_decode(mesh.emission_texture) * mean).astype(np.float32)
+            radiance = {"type": "bitmap", "bitmap": mi.Bitmap(np.ascontiguousarray(lin)), "raw": True,
+                        "filter_type": "bilinear", "wrap_mode": "repeat"}
+            mean = lin.reshape(-1, 3).mean(axis=0)
+        props["emitter"] = mi.load_dict({"type": "area", "radiance": radiance,
+                                         "sampling_weight": _weight(np.pi * float(np.sum(mean)) * area)})
+    emissive_texture = mesh.emission is not None and mesh.emission_texture is not None
+    textured = ((mesh.texture is not None or mesh.normal_map is not None) and not black or emissive_texture) \
+        and mesh.uvs is not None
     out = mi.Mesh(mesh.name or "mesh", len(mesh.positions), len(mesh.indices), props,
                   has_vertex_normals=True, has_vertex_texcoords=textured)
     params = mi.traverse(out)

@@ -52,6 +52,9 @@ class Mesh:
     # an area light: the radiance (W/sr/m^2, linear RGB) its front (normal) side emits (MTL Ke,
     # glTF emissiveFactor); the frame samples emitters into shadowed cosine spots (app/lights.py)
     emission: np.ndarray | None = None
+    # the emission's texture (glTF emissiveTexture, MTL map_Ke): (H, W, 3) uint8 sRGB-encoded, top
+    # row first; it multiplies `emission`
+    emission_texture: np.ndarray | None = None
     # a tangent-space normal map (glTF normalTexture, MTL norm / map_Bump): (H, W, 3) uint8, linear,
     # top row first; +X along increasing u (the tangent), +Y along increasing v (toward the image's
     # top row, the OpenGL and glTF convention), +Z the surface normal. Needs uvs and tangents.
@@ -473,8 +476,8 @@ def _load_mesh_entry(c: _Checker, e, where: str) -> list[Mesh]:
         meshes = [dataclasses.replace(m, transmittance=np.array(glass, np.float64)) for m in meshes]
     emission = c.vec(e, "emission", where, lo=0.0)
     if emission is not None:
-        meshes = [dataclasses.replace(m, emission=np.array(emission, np.float64) if np.any(emission > 0) else None)
-                  for m in meshes]
+        meshes = [dataclasses.replace(m, emission=np.array(emission, np.float64) if np.any(emission > 0) else None,
+                                      emission_texture=None) for m in meshes]  # the radiance given, uniform
     depth = c.number(e, "bump_depth", where, lo=0.0) if "bump_depth" in e else None
     if depth is not None and not any(m.height_map is not None for m in meshes):
         warnings.warn(f"{where}.bump_depth: {e['file'] if 'file' in e else 'the primitive'} has no height (bump) maps",
@@ -784,13 +787,15 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     transmittance = _transmittance(mat, path, gltf_ext)
     normal_map, normal_scale, height = (None, 1.0, None) if transmittance is not None else \
         _normal_map(mat, path, uvs is not None, gltf_ext)
-    if texture is None and normal_map is None and height is None:
+    emission = _emission(mat, gltf_ext, path)
+    emission_texture = _emission_texture(mat, path, uvs is not None) if emission is not None else None
+    if texture is None and normal_map is None and height is None and emission_texture is None:
         uvs = None
     v, n = v.astype(np.float32), n.astype(np.float32)
     f = f.astype(np.uint32)
     tangents = tangent_frames(v, n, uvs, f) if normal_map is not None else None
     return Mesh(name, v, n, f, albedo, uvs, colors if colors is not None and len(colors) == len(v) else None,
-                texture, transmittance, cutoff, _emission(mat, gltf_ext), normal_map, normal_scale, tangents, height)
+                texture, transmittance, cutoff, emission, emission_texture, normal_map, normal_scale, tangents, height)
 
 
 def _uv_derivatives(positions, uvs, indices):
@@ -1107,23 +1112,57 @@ def _normal_map(mat, path: Path, has_uvs: bool, gltf_ext: dict | None = None):
     return np.ascontiguousarray(rgb), float(scale), None
 
 
-def _emission(mat, gltf_ext: dict | None = None) -> np.ndarray | None:
-    """Emitted radiance (W/sr/m^2) of a material: MTL Ke, glTF emissiveFactor (x its
-    KHR_materials_emissive_strength, by material name); None if black."""
+def _emission(mat, gltf_ext: dict | None = None, path: Path | None = None) -> np.ndarray | None:
+    """Emitted radiance (W/sr/m^2) of a material: MTL Ke (1 when only a map_Ke is given), glTF
+    emissiveFactor (x its KHR_materials_emissive_strength, by material name); None if black."""
     if mat is None:
         return None
     if hasattr(mat, "emissiveFactor"):
         e = getattr(mat, "emissiveFactor", None)
         e = [] if e is None else [float(x) for x in np.asarray(e, np.float64).reshape(-1)[:3]]
         e = [x * (gltf_ext or {}).get(getattr(mat, "name", None), {}).get("strength", 1.0) for x in e]
+        if not e and getattr(mat, "emissiveTexture", None) is not None and path is not None:
+            warnings.warn(f"{path.name}: material {getattr(mat, 'name', None) or '?'!r} has an emissiveTexture but "
+                          "no emissiveFactor (glTF's default is 0): not emissive", stacklevel=4)
     else:
-        e = _floats((getattr(mat, "kwargs", None) or {}).get("ke", []))
+        kw = getattr(mat, "kwargs", None) or {}
+        e = _floats(kw.get("ke", [1.0] if kw.get("map_ke") else []))
     if len(e) == 1:
         e = e * 3
     if len(e) != 3 or not all(math.isfinite(x) for x in e):
         return None
     e = np.maximum(np.array(e, np.float64), 0.0)
     return e if np.any(e > 0) else None
+
+
+def _emission_texture(mat, path: Path, has_uvs: bool) -> np.ndarray | None:
+    """An emitter's texture as (H, W, 3) uint8 sRGB: glTF emissiveTexture, MTL map_Ke."""
+    name = getattr(mat, "name", None) or "?"
+    if hasattr(mat, "emissiveFactor"):
+        img, source = getattr(mat, "emissiveTexture", None), "emissiveTexture"
+        if img is None:
+            return None
+        rgb = np.asarray(img.convert("RGB"), np.uint8)
+    else:
+        ref = (getattr(mat, "kwargs", None) or {}).get("map_ke")
+        if not ref:
+            return None
+        ref = [str(x) for x in ref] if isinstance(ref, (list, tuple)) else str(ref).split()
+        source = f"map_Ke {ref[-1]!r}"
+        try:
+            from PIL import Image
+
+            with Image.open(path.parent / ref[-1]) as img:
+                rgb = np.asarray(img.convert("RGB"), np.uint8)
+        except Exception as exc:
+            warnings.warn(f"{path.name}: material {name!r}: {source} cannot be read ({type(exc).__name__}): "
+                          "the emission is uniform", stacklevel=4)
+            return None
+    if not has_uvs:
+        warnings.warn(f"{path.name}: material {name!r} has an {source} but the mesh has no texture coordinates: "
+                      "the emission is uniform", stacklevel=4)
+        return None
+    return np.ascontiguousarray(rgb)
 
 
 def _alpha_mask(mat, texture, path: Path, has_uvs: bool):

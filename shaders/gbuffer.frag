@@ -17,6 +17,7 @@ uniform float alpha_cutoff;    // cut-outs: texels with alpha under this are hol
 #endif
 #ifdef EMISSION
 uniform vec3 emission;         // W/sr/m^2 from the front (normal) side; 0 for non-emitters
+uniform sampler2D emission_map; // sRGB, multiplies it (white when the emitter has no texture)
 layout(location = 3) out vec4 gbuf_emission;
 #endif
 layout(location = 0) out vec4 gbuf_position;
@@ -35,7 +36,8 @@ void main() {
     vec3 n = normalize(v_normal);
 #ifdef EMISSION
     // an emitter is seen from its front (the side its normal points to) only
-    gbuf_emission = vec4(dot(n, camera_position - v_position) > 0.0 ? emission : vec3(0.0), 1.0);
+    gbuf_emission = vec4(dot(n, camera_position - v_position) > 0.0 ? emission * texture(emission_map, v_uv).rgb
+                                                                     : vec3(0.0), 1.0);
 #endif
     // Two-sided: real assets have inconsistent winding, so the (geometric) normal faces the viewer;
     // a normal map tilts it, and a back face's mapped normal is flipped whole (as glTF's doubleSided)

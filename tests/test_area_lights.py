@@ -155,3 +155,101 @@ def test_gltf_emissive_and_its_strength(tmp_path):
     edit_glb_json(tmp_path / "e.glb", tmp_path / "s.glb", strength)
     mesh, = load_scene(tmp_path / "s.glb").meshes
     assert np.allclose(mesh.emission, [8.0, 4.0, 2.0])
+
+
+# A 1 x 1 m emitter at EMITTER_H facing down whose map_Ke is white for u < 0.5 (x < 0) and
+# linear 0.25 for u > 0.5: its radiance is LE there and LE / 4 here.
+TEX_OBJ = f"""mtllib e.mtl
+v -0.5 {EMITTER_H} 0.5
+v 0.5 {EMITTER_H} 0.5
+v 0.5 {EMITTER_H} -0.5
+v -0.5 {EMITTER_H} -0.5
+vt 0 0
+vt 1 0
+vt 1 1
+vt 0 1
+vn 0 -1 0
+usemtl lamp
+f 1/1/1 3/3/1 2/2/1
+f 1/1/1 4/4/1 3/3/1
+"""
+DIM = 0.25
+
+
+def _textured_emitter_scene(tmp_path, camera="side", name="t.toml"):
+    from PIL import Image
+
+    tex = np.full((64, 64, 3), 255, np.uint8)
+    tex[:, 32:] = 137  # sRGB 137 is linear 0.2502
+    Image.fromarray(tex).save(tmp_path / "lamp.png")
+    (tmp_path / "e.mtl").write_text(f"newmtl lamp\nKd 0 0 0\nKe {LE} {LE} {LE}\nmap_Ke lamp.png\n")
+    (tmp_path / "lamp.obj").write_text(TEX_OBJ)
+    cam = {"side": "position = [0.0, 0.6, 5.0]\ntarget = [0.0, 0.3, 0.0]",
+           "above": "position = [0.0, 6.0, 0.001]\ntarget = [0.0, 0.0, 0.0]\nup = [0.0, 0.0, -1.0]"}[camera]
+    return write_scene(tmp_path, f'name = "lamp"\n[camera]\n{cam}\nfov_y = 50.0\n{FLOOR}\n[[mesh]]\nfile = "lamp.obj"\n',
+                       name)
+
+
+def textured_square_irradiance(p: np.ndarray, n_grid: int = 100) -> np.ndarray:
+    """square_irradiance for the textured emitter: LE where x < 0, DIM x LE where x > 0."""
+    g = (np.arange(n_grid) + 0.5) / n_grid - 0.5
+    qx, qz = np.meshgrid(g, g)
+    q = np.stack([qx.ravel(), np.full(qx.size, EMITTER_H), qz.ravel()], axis=1)
+    L = np.where(q[:, 0] < 0, LE, DIM * LE)
+    d = q[None] - p[:, None]
+    r2 = np.sum(d * d, axis=2)
+    cos = d[..., 1] / np.sqrt(r2)
+    return np.sum(L[None] * cos * cos / r2, axis=1) / (n_grid * n_grid)
+
+
+def test_textured_emitter_is_seen_with_its_texture(tmp_path, render):
+    f = render(_textured_emitter_scene(tmp_path), indirect=False, ao=False, width=128, height=96)
+    p = f.read("gbuf_position")
+    on = (p[..., 3] > 0) & (np.abs(p[..., 1] - EMITTER_H) < 1e-3)
+    x = p[..., 0]
+    on &= (np.abs(x) < 0.45) & (np.abs(p[..., 2]) < 0.45)  # (the repeating texture wraps at the border)
+    bright, dim = on & (x < -0.15), on & (x > 0.15)  # (seen at a grazing angle: filtered across the edge)
+    assert bright.sum() > 10 and dim.sum() > 10
+    assert np.allclose(f.hdr()[bright], LE, rtol=0.01)
+    assert np.allclose(f.hdr()[dim], DIM * LE, rtol=0.01)
+
+
+def test_textured_emitter_samples_follow_the_texture(tmp_path, render):
+    """The samples go where the power is (4/5 of them on the bright half) and carry the texture's
+    radiance: the floor's irradiance against the integral of the textured radiance."""
+    scene = load_scene(_textured_emitter_scene(tmp_path, "above"))
+    assert scene.meshes[-1].emission_texture is not None
+    spots = area_light_samples(scene.meshes, 64)
+    bright = np.mean([s.position[0] < 0 for s in spots])
+    assert abs(bright - 0.8) < 0.05, bright
+    total = sum(float(s.intensity[0]) for s in spots)  # sum of I = integral of L dA in expectation
+    assert total == pytest.approx(LE * (0.5 + 0.5 * DIM), rel=0.02)
+    f = render(scene, indirect=False, ao=False, area_lights=64, shadow_size=256, width=128, height=96)
+    p = f.read("gbuf_position")
+    floor = (p[..., 3] > 0) & (np.abs(p[..., 1]) < 1e-3)
+    assert floor.sum() > 2000
+    got = f.read("e_direct")[..., 0][floor][::8]
+    want = textured_square_irradiance(p[floor][::8, :3].astype(np.float64))
+    err = np.abs(got / want - 1)
+    assert np.median(err) < 0.02 and err.max() < 0.08, (np.median(err), err.max())
+
+
+def test_gltf_emissive_texture(tmp_path):
+    """glTF emissiveTexture x emissiveFactor; a texture without a factor emits nothing (the
+    factor's default is 0), with a warning."""
+    import trimesh
+    from PIL import Image
+
+    tex = Image.fromarray(np.tile(np.array([255, 128, 0], np.uint8), (4, 4, 1)))
+    v = np.array([[-0.5, 1, 0.5], [0.5, 1, 0.5], [0.5, 1, -0.5], [-0.5, 1, -0.5]], float)
+    uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    for name, factor in (("lit", [1.0, 1.0, 1.0]), ("unlit", None)):
+        mat = trimesh.visual.material.PBRMaterial(name=name, emissiveFactor=factor, emissiveTexture=tex)
+        trimesh.Trimesh(v, np.array([[0, 2, 1], [0, 3, 2]]), visual=trimesh.visual.TextureVisuals(uv=uv, material=mat),
+                        process=False).export(tmp_path / f"{name}.glb")
+    m = load_scene(tmp_path / "lit.glb").meshes[0]
+    assert np.allclose(m.emission, 1.0) and m.emission_texture is not None
+    assert np.array_equal(m.emission_texture[0, 0], [255, 128, 0])
+    with pytest.warns(UserWarning, match="emissiveFactor"):
+        m = load_scene(tmp_path / "unlit.glb").meshes[0]
+    assert m.emission is None

@@ -418,3 +418,14 @@ def test_normal_map_against_mitsuba(tmp_path, render):
         want = 0.5 / math.pi * 3.0 * max(float(np.dot(n, s)), 0.0)
         for img in (ours, ref):
             assert np.median(img[8:-8, cols, 0]) == pytest.approx(want, rel=0.02)
+
+
+def test_textured_area_light_against_mitsuba(tmp_path, render):
+    """An emitter whose map_Ke makes one half 4x brighter than the other, over a floor, against
+    Mitsuba's area emitter with the same texture: the emitter as seen, and the light it gives."""
+    from test_area_lights import _textured_emitter_scene
+
+    scene = load_scene(_textured_emitter_scene(tmp_path, "side"))
+    ref = render_reference(scene, W, H, 64, direct_only=True, progress=False)
+    ours = supersampled(render, scene, ss=4, indirect=False, ao=False, area_lights=64)
+    check_close("textured_area_light_direct", ours, ref, 0.02, 0.03)

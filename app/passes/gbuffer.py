@@ -66,7 +66,10 @@ class GBufferPass(Pass):
             if self.cutouts:
                 prog.set(alpha_cutoff=m.alpha_cutoff)
             if self.emission:
+                if m.own_emission_texture and m.emission_texture.anisotropy != aniso:
+                    m.emission_texture.anisotropy = aniso
                 prog.set(emission=m.emission)
+                prog.textures(emission_map=m.emission_texture)
             if m.own_texture and m.texture.anisotropy != aniso:
                 m.texture.anisotropy = aniso  # (the RSMs sample the same texture)
             if self.normal_maps:
