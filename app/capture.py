@@ -1,4 +1,5 @@
-"""`radiance capture`: render one frame headless and write PNG / HDR / every pass's buffers."""
+"""`radiance capture`: render one frame headless and write PNG / HDR / every pass's buffers; or,
+with --frames N, a sequence along a camera path as numbered files or a video."""
 
 from __future__ import annotations
 
@@ -81,3 +82,153 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
     finally:
         ctx.release()
     return {"load_s": t_load, "render_s": t_render, "triangles": scene.triangle_count}
+
+
+VIDEO_SUFFIXES = (".mp4", ".gif")
+
+
+def _numbered(pattern: str, k: int) -> str:
+    try:
+        return pattern % k
+    except (TypeError, ValueError) as exc:
+        from .errors import UserError
+
+        raise UserError(f"{pattern}: not a frame-number pattern such as frames/f_%04d.png ({exc})") from None
+
+
+def check_sequence_outputs(out: str, hdr: str | None, frames: int) -> str:
+    """'video' or 'files' for a sequence's --out (a .mp4/.gif, or a pattern with %d; one frame
+    may be a plain .png); --hdr must be a pattern too. UserError otherwise, before rendering."""
+    from .errors import UserError
+
+    def numbered(p):
+        return "%" in p and _numbered(p, 0) != _numbered(p, 1)
+
+    kind = "video" if Path(out).suffix.lower() in VIDEO_SUFFIXES else "files"
+    if kind == "files":
+        if frames > 1 and not numbered(out):
+            raise UserError(f"--out {out}: a sequence needs a frame-number pattern (frames/f_%04d.png) or a .mp4 or .gif")
+        if Path(out).suffix.lower() != ".png":
+            raise UserError(f"--out {out}: the frames are PNG files (or give a .mp4 or .gif)")
+    if hdr is not None:
+        if frames > 1 and not numbered(hdr):
+            raise UserError(f"--hdr {hdr}: a sequence needs a frame-number pattern (frames/f_%04d.exr)")
+        images.check_hdr_path(_numbered(hdr, 0) if "%" in hdr else hdr, "--hdr")
+    for p in [out] + ([hdr] if hdr else []):
+        parent = Path(_numbered(p, 0) if "%" in p else p).parent
+        if not parent.resolve().is_dir():
+            raise UserError(f"{p}: directory {parent} does not exist")
+    if kind == "video" and Path(out).suffix.lower() == ".mp4":
+        try:
+            import imageio_ffmpeg  # noqa: F401
+        except ImportError:
+            raise UserError(f"--out {out}: writing MP4 needs imageio-ffmpeg "
+                            "(python3 -m pip install 'radiance[video]'); a .gif or PNG frames need nothing more") from None
+    return kind
+
+
+class _VideoWriter:
+    """Frames (H, W, 3) uint8 into `tmp` as an MP4 (H.264 through imageio-ffmpeg's ffmpeg,
+    yuv420p) or an animated GIF (Pillow), by the suffix of `path`."""
+
+    def __init__(self, tmp: Path, path: str, fps: float):
+        self.tmp, self.gif, self.fps = tmp, Path(path).suffix.lower() == ".gif", fps
+        self.frames, self._ffmpeg = [], None
+
+    def add(self, rgb: np.ndarray) -> None:
+        if self.gif:
+            from PIL import Image
+
+            self.frames.append(Image.fromarray(rgb))
+            return
+        if self._ffmpeg is None:
+            import imageio_ffmpeg
+
+            h, w = rgb.shape[:2]
+            self._ffmpeg = imageio_ffmpeg.write_frames(str(self.tmp), (w, h), fps=self.fps, codec="libx264",
+                                                       pix_fmt_out="yuv420p", quality=8, macro_block_size=2,
+                                                       ffmpeg_log_level="error", output_params=["-f", "mp4"])
+            self._ffmpeg.send(None)
+        self._ffmpeg.send(np.ascontiguousarray(rgb))
+
+    def finish(self) -> None:
+        if self.frames:
+            self.frames[0].save(self.tmp, format="GIF", save_all=True, append_images=self.frames[1:],
+                                duration=int(round(1000 / self.fps)), loop=0)
+        self.close()
+
+    def close(self) -> None:
+        if self._ffmpeg is not None:
+            self._ffmpeg.close()
+            self._ffmpeg = None
+
+
+def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int, fps: float = 30.0,
+                     hdr: str | None = None, camera_path: str | None = None, sun_spin: float = 0.0,
+                     progress: bool = True) -> dict:
+    """Render `frames` frames at 1/fps apart along a camera path: --camera-path's (a file the
+    viewer records with P), else the scene's bench path (its [bench] key frames, else an orbit);
+    spots spin at their rate and the sun turns by sun_spin degrees per second. Writes numbered
+    PNGs (and HDR files) or one video; on failure the files this call wrote are removed."""
+    import contextlib
+    import dataclasses
+
+    from .bench import camera_at, spun_sun
+    from .errors import UserError
+
+    settings.validate()
+    if frames < 1 or not (0.1 <= fps <= 240.0):
+        raise UserError(f"--frames {frames} / --fps {fps}: need at least 1 frame and 0.1..240 frames per second")
+    kind = check_sequence_outputs(out, hdr, frames)
+    path = None
+    if camera_path is not None:
+        from .viewer_input import CameraPath
+
+        path = CameraPath.load(camera_path)
+    t0 = time.perf_counter()
+    scene = dataclasses.replace(load_scene(scene_name))
+    t_load = time.perf_counter() - t0
+    base_sun = scene.sun
+    written: list[Path] = []
+    ctx = create_context()
+    try:
+        with contextlib.ExitStack() as stack:
+            video = None
+            if kind == "video":  # a temporary file beside `out`, renamed onto it when all went well
+                video = _VideoWriter(stack.enter_context(images.atomic_path(out)), out, fps)
+                stack.callback(video.close)
+            bar = None
+            if progress:
+                from tqdm import tqdm
+
+                bar = stack.enter_context(tqdm(total=frames, unit="frame", desc=f"capture {scene.name}", leave=False))
+            frame = Frame(ctx, scene, settings)
+            stack.callback(frame.release)
+            t1 = time.perf_counter()
+            for k in range(frames):
+                t = k / fps
+                if sun_spin and base_sun is not None:
+                    frame.scene.sun = spun_sun(base_sun, sun_spin, t)
+                frame.render(camera=path.at(t) if path is not None else camera_at(scene, t), time_s=t)
+                rgb = frame.image()
+                if video is not None:
+                    video.add(rgb)
+                else:
+                    written.append(Path(_numbered(out, k) if "%" in out else out))
+                    images.write_png(written[-1], rgb)
+                if hdr is not None:
+                    written.append(Path(_numbered(hdr, k) if "%" in hdr else hdr))
+                    images.write_radiance(written[-1], frame.hdr())
+                if bar is not None:
+                    bar.update(1)
+            ctx.finish()
+            t_render = time.perf_counter() - t1
+            if video is not None:
+                video.finish()
+    except BaseException:
+        for p in written:
+            p.unlink(missing_ok=True)
+        raise
+    finally:
+        ctx.release()
+    return {"load_s": t_load, "render_s": t_render, "triangles": scene.triangle_count, "frames": frames}

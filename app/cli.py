@@ -78,9 +78,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     c = sub.add_parser("capture", help="render one frame headless (EGL) to PNG / HDR")
     c.add_argument("scene", help="built-in scene name, scene .toml, or mesh file (glTF/GLB/OBJ/PLY)")
-    c.add_argument("--out", required=True, help="PNG to write")
+    c.add_argument("--out", required=True, help="PNG to write; with --frames N: a pattern (frames/f_%%04d.png), "
+                                                 "or a .mp4 or .gif")
     c.add_argument("--hdr", help="write the linear radiance (W/sr/m^2): F.exr (OpenEXR, float), F.hdr (RGBE) or F.npy (float32 H x W x 3)")
     c.add_argument("--buffers", help="directory for every pass's output as PNG")
+    c.add_argument("--frames", type=_positive_int, default=1, metavar="N",
+                   help="a sequence of N frames along a camera path (--camera-path, else the scene's bench path)")
+    c.add_argument("--fps", type=float, default=30.0, help="frames per second of the sequence (default 30)")
+    c.add_argument("--camera-path", metavar="F.json", help="a camera path the viewer recorded (P) for the sequence")
+    c.add_argument("--sun-spin", type=float, default=0.0, metavar="DEG_PER_S", help="turn the sun about +Y in the sequence")
     add_render_options(c)
 
     for name, (module, help_text) in PLUGINS.items():
@@ -111,9 +117,16 @@ def _plugin(module: str):
 
 
 def _cmd_capture(a) -> int:
-    from .capture import capture
+    from .capture import capture, capture_sequence
 
     s = settings_from_args(a)
+    if a.frames > 1 or a.camera_path or a.sun_spin:
+        if a.buffers:
+            raise UserError("--buffers: one frame's buffers only (not with --frames, --camera-path, --sun-spin)")
+        info = capture_sequence(a.scene, s, a.out, a.frames, a.fps, a.hdr, a.camera_path, a.sun_spin)
+        print(f"{a.out}: {info['frames']} frames at {a.fps:g} FPS, {s.width}x{s.height}, {info['triangles']} triangles, "
+              f"load {info['load_s']:.2f} s, render {info['render_s']:.2f} s")
+        return 0
     info = capture(a.scene, s, a.out, a.hdr, a.buffers)
     print(f"{a.out}: {s.width}x{s.height}, {info['triangles']} triangles, "
           f"load {info['load_s']:.2f} s, render {info['render_s']:.2f} s")

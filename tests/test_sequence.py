@@ -1,0 +1,130 @@
+"""`radiance capture --frames N`: a sequence along the bench path or a recorded camera path, as
+numbered PNG/HDR files, an MP4 or a GIF; bad outputs refused before rendering; a failure part
+way removes what the call wrote."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from app import ROOT, images
+from app.bench import camera_at
+from app.cli import main
+from app.frame import Frame
+from app.scene import load_scene
+from app.settings import Settings
+
+SIZE = ["--width", "64", "--height", "48"]
+
+
+def _run(tmp_path, *args):
+    r = subprocess.run([sys.executable, "-m", "app", "capture", "cornell", *args, *SIZE], capture_output=True,
+                       text=True, timeout=300, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    return r
+
+
+def test_numbered_frames_follow_the_bench_path(tmp_path, ctx):
+    _run(tmp_path, "--frames", "3", "--fps", "2", "--out", str(tmp_path / "f_%02d.png"),
+         "--hdr", str(tmp_path / "f_%02d.exr"))
+    assert sorted(p.name for p in tmp_path.iterdir()) == [f"f_0{k}.{e}" for k in range(3) for e in ("exr", "png")]
+    scene = load_scene("cornell")
+    f = Frame(ctx, scene, Settings(width=64, height=48))
+    try:
+        for k in (0, 2):  # the frame at t = k / fps along the scene's bench camera path
+            f.render(camera=camera_at(scene, k / 2.0), time_s=k / 2.0)
+            hdr = images.read_radiance(tmp_path / f"f_0{k}.exr")
+            assert np.allclose(hdr, f.hdr(), rtol=1e-4, atol=1e-6), k
+            png = np.asarray(Image.open(tmp_path / f"f_0{k}.png"), np.int16)
+            assert np.abs(png - f.image().astype(np.int16)).max() <= 1
+    finally:
+        f.release()
+    a, b = (np.asarray(Image.open(tmp_path / f"f_0{k}.png"), np.float64) for k in (0, 2))
+    assert np.abs(a - b).mean() > 1.0  # the camera moved
+
+
+def test_gif_and_mp4(tmp_path):
+    _run(tmp_path, "--frames", "4", "--out", str(tmp_path / "a.gif"))
+    with Image.open(tmp_path / "a.gif") as g:
+        assert g.n_frames == 4 and g.size == (64, 48)
+    _run(tmp_path, "--frames", "4", "--out", str(tmp_path / "f_%d.png"))
+    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
+    _run(tmp_path, "--frames", "4", "--out", str(tmp_path / "a.mp4"))
+    reader = imageio_ffmpeg.read_frames(str(tmp_path / "a.mp4"))
+    meta = next(reader)
+    assert tuple(meta["size"]) == (64, 48)
+    frames = [np.frombuffer(b, np.uint8).reshape(48, 64, 3) for b in reader]
+    assert len(frames) == 4
+    for k, fr in enumerate(frames):  # lossy, but the same pictures
+        png = np.asarray(Image.open(tmp_path / f"f_{k}.png"), np.float64)
+        assert np.abs(fr.astype(np.float64) - png).mean() < 6.0, k
+    assert not list(tmp_path.glob(".a.mp4*"))
+
+
+def test_recorded_camera_path(tmp_path, ctx):
+    from app.viewer_input import CameraPath
+
+    scene = load_scene("cornell")
+    path = CameraPath(scene="cornell", fov_y=scene.camera.fov_y)
+    path.add(0.0, scene.camera)
+    moved = camera_at(scene, 1.0)
+    path.add(1.0, moved)
+    path.save(tmp_path / "p.json")
+    _run(tmp_path, "--frames", "2", "--fps", "1", "--camera-path", str(tmp_path / "p.json"),
+         "--out", str(tmp_path / "p_%d.exr.png"), "--hdr", str(tmp_path / "p_%d.exr"))
+    f = Frame(ctx, scene, Settings(width=64, height=48))
+    try:
+        f.render(camera=path.at(1.0), time_s=1.0)
+        assert np.allclose(images.read_radiance(tmp_path / "p_1.exr"), f.hdr(), rtol=1e-4, atol=1e-6)
+    finally:
+        f.release()
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--frames", "3", "--out", "x.png"], "frame-number pattern"),
+    (["--frames", "3", "--out", "x_%d.jpg"], "PNG"),
+    (["--frames", "3", "--out", "x_%d.png", "--hdr", "x.exr"], "--hdr"),
+    (["--frames", "3", "--out", "x_%d.png", "--hdr", "x_%d.tiff"], ".npy, .exr or .hdr"),
+    (["--frames", "3", "--out", "x.mp4", "--buffers", "b"], "--buffers"),
+    (["--frames", "3", "--out", "x.gif", "--fps", "0"], "--fps"),
+    (["--frames", "2", "--out", "x_%d.png", "--camera-path", "nope.json"], "not found"),
+    (["--frames", "2", "--out", "no/dir/x_%d.png"], "does not exist"),
+])
+def test_bad_sequence_options(tmp_path, capsys, monkeypatch, args, needle):
+    monkeypatch.chdir(tmp_path)
+    assert main(["capture", "cornell", *args, *SIZE]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0], err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_failure_part_way_removes_the_frames(tmp_path, ctx, monkeypatch):
+    """The third frame fails: the two already written (PNG and HDR) are removed, and a video's
+    temporary file too."""
+    import app.capture as capture_mod
+
+    monkeypatch.setattr(capture_mod, "create_context", lambda: ctx)
+    monkeypatch.setattr(ctx, "release", lambda: None)  # the session's context stays
+    calls = {"n": 0}
+    real = Frame.render
+
+    def render(self, *a, **kw):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise RuntimeError("the third frame fails")
+        return real(self, *a, **kw)
+
+    monkeypatch.setattr(Frame, "render", render)
+    s = Settings(width=64, height=48)
+    with pytest.raises(RuntimeError):
+        capture_mod.capture_sequence("cornell", s, str(tmp_path / "f_%d.png"), 4, hdr=str(tmp_path / "f_%d.npy"),
+                                     progress=False)
+    assert list(tmp_path.iterdir()) == []
+    calls["n"] = 0
+    with pytest.raises(RuntimeError):
+        capture_mod.capture_sequence("cornell", s, str(tmp_path / "v.gif"), 4, progress=False)
+    assert list(tmp_path.iterdir()) == []
