@@ -1,4 +1,4 @@
-"""The `radiance` command: capture, view, bench, reference, compare."""
+"""The `radiance` command: capture, view, bench, reference, compare, info."""
 
 from __future__ import annotations
 
@@ -105,6 +105,7 @@ PLUGINS = {
     "bench": ("app.bench", "frame rate and per-pass timings"),
     "reference": ("app.reference", "path-traced ground truth (Mitsuba 3)"),
     "compare": ("app.compare", "error metrics between two images"),
+    "info": ("app.info", "what the loader read from a scene (meshes, materials, lights)"),
 }
 
 

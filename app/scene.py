@@ -413,6 +413,11 @@ def _load_bare_mesh(path: Path) -> Scene:
     meshes = use_height_maps(meshes, None, path)
     lo = np.min([m.positions.min(0) for m in meshes], 0)
     hi = np.max([m.positions.max(0) for m in meshes], 0)
+    size = float(np.max(hi - lo))
+    if size > 1000.0:
+        warnings.warn(f"{path.name}: {size:.4g} m across; lengths are metres here (the obscurance radius, the VPL "
+                      "clamp): if the file is in centimetres, give it a scene file with [[mesh]] scale = "
+                      "[0.01, 0.01, 0.01]", stacklevel=2)
     camera = bare.get("camera") or frame_bounds(lo, hi, fov_y=45.0)  # the file's own camera if it has one
     suns, spots, points = _gltf_lights(bare["gltf"], path)
     if len(suns) > 1:
@@ -589,6 +594,14 @@ def _flat(tm):
     return out
 
 
+# glTF extensions the loader reads (trimesh, or the file's JSON here); a file that *requires*
+# another one is refused with its name, as the glTF specification asks of a loader
+GLTF_EXTENSIONS_READ = {"KHR_texture_transform", "KHR_materials_emissive_strength", "KHR_materials_transmission",
+                        "KHR_lights_punctual"}
+GLTF_COMPRESSION = {"KHR_draco_mesh_compression", "EXT_meshopt_compression", "KHR_mesh_quantization",
+                    "KHR_texture_basisu", "EXT_texture_webp", "EXT_texture_avif"}
+
+
 def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: dict | None = None) -> list[Mesh]:
     """The meshes of a mesh file. bare: a dict for a bare mesh file (the whole scene), which gets
     the file's own "camera" (if any) and its glTF JSON "gltf" (for its lights); in a scene
@@ -597,6 +610,13 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
 
     if path.suffix.lower() not in MESH_SUFFIXES:
         c.fail(key, f"{path.name}: unsupported mesh type {path.suffix!r} (use one of {', '.join(MESH_SUFFIXES)})")
+    doc = _gltf_json(path)
+    required = doc.get("extensionsRequired") if isinstance(doc.get("extensionsRequired"), list) else []
+    missing = [str(e) for e in required if e not in GLTF_EXTENSIONS_READ]
+    if missing:
+        hint = " (compressed: decompress it first, e.g. with glTF-Transform)" if set(missing) & GLTF_COMPRESSION else ""
+        c.fail(key, f"{path.name}: requires glTF extension{'s' if len(missing) > 1 else ''} {', '.join(missing)}, "
+                    f"which this loader does not read{hint}")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
@@ -632,7 +652,6 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
     else:
         parts = [loaded]
     parts = [p for p in parts if isinstance(p, trimesh.Trimesh)]
-    doc = _gltf_json(path)
     if bare is not None:
         bare["gltf"] = doc
     elif _gltf_light_list(doc):

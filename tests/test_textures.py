@@ -103,3 +103,23 @@ def test_other_uv_set_warns(tmp_path):
     glb = edit_glb_json(_quad_glb(tmp_path / "q.glb"), tmp_path / "set1.glb", change)
     with pytest.warns(UserWarning, match="uv set 1"):
         load_scene(glb)
+
+
+@pytest.mark.parametrize("ext, ok", [("KHR_draco_mesh_compression", False), ("EXT_meshopt_compression", False),
+                                     ("KHR_materials_unlit", False), ("KHR_texture_transform", True)])
+def test_required_extensions(tmp_path, capsys, ext, ok):
+    """A file that requires an extension the loader does not read is refused in one line naming
+    it (exit 2); one it reads loads."""
+    from app.cli import main
+
+    def change(doc):
+        doc["extensionsUsed"] = doc["extensionsRequired"] = [ext]
+    glb = edit_glb_json(_quad_glb(tmp_path / "q.glb"), tmp_path / "req.glb", change)
+    rc = main(["capture", str(glb), "--out", str(tmp_path / "o.png"), "--width", "32", "--height", "24"]) if not ok else None
+    if ok:
+        assert len(load_scene(glb).meshes) == 1
+        return
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and ext in err[0] and "req.glb" in err[0], err
+    assert ("decompress" in err[0]) == ("compression" in ext)
+    assert not (tmp_path / "o.png").exists()

@@ -1,0 +1,128 @@
+"""`radiance info`: what the loader read from a scene: bounds, camera, each mesh's material
+(albedo, textures, normal map, glass, cut-outs, emission) and the lights, without rendering.
+
+    radiance info SCENE [--json F]
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .errors import UserError
+
+LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
+
+
+def _vec(v, digits: int = 3) -> str:
+    return "[" + ", ".join(f"{float(x):.{digits}g}" for x in np.asarray(v).reshape(-1)) + "]"
+
+
+def mesh_row(m) -> dict:
+    """One mesh as plain data: what the renderer will do with it."""
+    p = np.asarray(m.positions, np.float64)[m.indices]
+    area = float(np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1).sum() / 2)
+    row = {"name": m.name, "triangles": int(len(m.indices)), "area_m2": area,
+           "albedo": [float(x) for x in m.albedo],
+           "texture": None if m.texture is None else list(m.texture.shape[1::-1]),
+           "vertex_colours": m.colors is not None,
+           "normal_map": None if m.normal_map is None else list(m.normal_map.shape[1::-1]),
+           "height_map_unused": m.height_map is not None,
+           "glass_transmittance": None if m.transmittance is None else [float(x) for x in m.transmittance],
+           "cutout_alpha": m.alpha_cutoff, "emission": None if m.emission is None else [float(x) for x in m.emission],
+           "emission_texture": None if m.emission_texture is None else list(m.emission_texture.shape[1::-1])}
+    if m.emission is not None and m.transmittance is None:
+        # power of a Lambertian emitter: pi L A (the texture's mean where there is one)
+        mean = 1.0
+        if m.emission_texture is not None:
+            from .scene import srgb_to_linear
+
+            mean = srgb_to_linear(m.emission_texture[..., :3] / 255.0).reshape(-1, 3).mean(axis=0)
+        row["emitted_power_w"] = float(math.pi * area * (np.asarray(m.emission) * mean) @ LUMINANCE)
+    return row
+
+
+def describe(scene) -> dict:
+    lo, hi = scene.bounds
+    cam = scene.camera
+    out = {"name": scene.name, "source": str(scene.source) if scene.source else None,
+           "bounds_m": [lo.tolist(), hi.tolist()], "size_m": (hi - lo).tolist(),
+           "camera": {"position": np.asarray(cam.position).tolist(), "target": np.asarray(cam.target).tolist(),
+                      "fov_y_deg": float(cam.fov_y)},
+           "triangles": scene.triangle_count, "meshes": [mesh_row(m) for m in scene.meshes],
+           "sun": None, "sky": None,
+           "spots": [{"position": np.asarray(s.position).tolist(), "intensity_w_sr": np.asarray(s.intensity).tolist(),
+                      "cutoff_deg": s.cutoff_deg, "shadows": s.shadows} for s in scene.spots],
+           "points": [{"position": np.asarray(p.position).tolist(), "intensity_w_sr": np.asarray(p.intensity).tolist(),
+                       "shadows": p.shadows} for p in scene.points]}
+    if scene.sun is not None:
+        out["sun"] = {"direction": np.asarray(scene.sun.direction).tolist(),
+                      "irradiance_w_m2": np.asarray(scene.sun.irradiance).tolist()}
+    sky = scene.sky
+    if sky is not None:
+        out["sky"] = {"radiance_w_sr_m2": None if sky.radiance is None else np.asarray(sky.radiance).tolist(),
+                      "envmap": None if sky.envmap is None else list(sky.envmap.shape[1::-1]),
+                      "intensity": float(sky.intensity), "dome_lights": int(sky.dome_lights),
+                      "hemisphere": bool(sky.hemisphere)}
+    return out
+
+
+def text(d: dict) -> str:
+    lo, hi = d["bounds_m"]
+    lines = [f"scene {d['name']}" + (f" ({d['source']})" if d["source"] else ""),
+             f"bounds {_vec(lo)} .. {_vec(hi)} m, {' x '.join(f'{s:.3g}' for s in d['size_m'])} m",
+             f"camera at {_vec(d['camera']['position'])} looking at {_vec(d['camera']['target'])}, "
+             f"fov {d['camera']['fov_y_deg']:.3g} deg",
+             f"{len(d['meshes'])} meshes, {d['triangles']} triangles"]
+    rows = [("mesh", "triangles", "albedo", "texture", "normal map", "glass", "cut-out", "emission")]
+    for m in d["meshes"]:
+        emission = "-" if m["emission"] is None else _vec(m["emission"]) + (" x texture" if m["emission_texture"] else "") \
+            + (f", {m['emitted_power_w']:.3g} W" if "emitted_power_w" in m else "")
+        rows.append((m["name"], str(m["triangles"]), _vec(m["albedo"], 2) + (" x colours" if m["vertex_colours"] else ""),
+                     "x".join(map(str, m["texture"])) if m["texture"] else "-",
+                     "x".join(map(str, m["normal_map"])) if m["normal_map"] else
+                     ("height map, unused" if m["height_map_unused"] else "-"),
+                     _vec(m["glass_transmittance"], 2) if m["glass_transmittance"] else "-",
+                     f"alpha < {m['cutout_alpha']:g}" if m["cutout_alpha"] is not None else "-", emission))
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    lines += ["  " + "  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows]
+    if d["sun"]:
+        lines.append(f"sun toward {_vec(d['sun']['direction'])}, {_vec(d['sun']['irradiance_w_m2'])} W/m^2")
+    if d["sky"]:
+        s = d["sky"]
+        what = f"radiance {_vec(s['radiance_w_sr_m2'])} W/sr/m^2" if s["radiance_w_sr_m2"] is not None else \
+            f"envmap {'x'.join(map(str, s['envmap']))} x {s['intensity']:g}"
+        lines.append(f"sky {what}, {s['dome_lights']} dome lights, {'hemisphere' if s['hemisphere'] else 'sphere'}")
+    if d["spots"]:
+        lines.append(f"{len(d['spots'])} spot lights ({sum(s['shadows'] for s in d['spots'])} with shadow maps)")
+    if d["points"]:
+        lines.append(f"{len(d['points'])} point lights ({sum(p['shadows'] for p in d['points'])} with shadow maps)")
+    emitters = [m for m in d["meshes"] if "emitted_power_w" in m]
+    if emitters:
+        lines.append(f"{len(emitters)} emissive meshes (area lights), {sum(m['emitted_power_w'] for m in emitters):.3g} W")
+    if not (d["sun"] or d["sky"] or d["spots"] or d["points"] or emitters):
+        lines.append("no lights: the frame will be black")
+    return "\n".join(lines)
+
+
+def add_arguments(p) -> None:
+    p.description = __doc__.split("\n\n")[0]
+    p.add_argument("scene", help="built-in scene name, scene .toml, or mesh file (glTF/GLB/OBJ/PLY)")
+    p.add_argument("--json", metavar="F", help="also write it as JSON")
+
+
+def run(a) -> int:
+    from . import images
+    from .scene import load_scene
+
+    if a.json is not None and not Path(a.json).parent.resolve().is_dir():
+        raise UserError(f"{a.json}: directory {Path(a.json).parent} does not exist")
+    d = describe(load_scene(a.scene))
+    print(text(d))
+    if a.json:
+        with images.atomic_path(a.json) as tmp:
+            Path(tmp).write_text(json.dumps(d, indent=1) + "\n")
+    return 0

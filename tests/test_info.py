@@ -1,0 +1,56 @@
+"""`radiance info`: what the loader read, as text and JSON, without rendering; and the loader's
+note on files whose size suggests centimetres."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from app.cli import main
+
+
+def test_info_cornell(tmp_path, capsys):
+    assert main(["info", "cornell", "--json", str(tmp_path / "i.json")]) == 0
+    out = capsys.readouterr().out
+    assert "4 meshes, 132 triangles" in out and "cornell_red" in out and "sun toward" in out
+    d = json.loads((tmp_path / "i.json").read_text())
+    assert d["triangles"] == 132 and len(d["meshes"]) == 4
+    assert d["sun"]["irradiance_w_m2"] == [20.0, 19.0, 17.0]
+    assert sum(m["triangles"] for m in d["meshes"]) == 132
+
+
+def test_info_textured_emitter_power(tmp_path, capsys):
+    """The emitter's power pi L A with the texture's mean: 1 m^2 at LE on one half, LE x 0.2502
+    on the other."""
+    from test_area_lights import LE, _textured_emitter_scene
+
+    scene = _textured_emitter_scene(tmp_path)
+    assert main(["info", str(scene), "--json", str(tmp_path / "i.json")]) == 0
+    assert "1 emissive meshes" in capsys.readouterr().out
+    lamp = [m for m in json.loads((tmp_path / "i.json").read_text())["meshes"] if m["emission"]][0]
+    assert lamp["emission_texture"] == [64, 64]
+    assert lamp["emitted_power_w"] == pytest.approx(math.pi * 1.0 * LE * (0.5 + 0.5 * 0.2502), rel=2e-3)
+
+
+def test_info_bad_input(tmp_path, capsys):
+    assert main(["info", str(tmp_path / "nope.toml")]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    assert main(["info", "cornell", "--json", str(tmp_path / "no" / "i.json")]) == 2
+
+
+def test_centimetre_sized_file_warns(tmp_path):
+    from app.scene import load_scene
+
+    (tmp_path / "big.obj").write_text("v 0 0 0\nv 3000 0 0\nv 0 0 3000\nf 1 2 3\n")
+    with pytest.warns(UserWarning, match="centimetres"):
+        load_scene(tmp_path / "big.obj")
+
+
+@pytest.mark.parametrize("command", ["capture", "view", "bench", "reference", "compare", "info"])
+def test_every_command_answers_help(command, capsys):
+    with pytest.raises(SystemExit) as e:
+        main([command, "--help"])
+    assert e.value.code == 0
+    assert "usage: radiance " + command in capsys.readouterr().out
