@@ -231,3 +231,14 @@ irradiance = [{E_SUN}, {E_SUN}, {E_SUN}]
     with pytest.warns(UserWarning, match="bump_depth"):
         bare = load_scene(write_scene(tmp_path, body.replace(f"bump_depth = {depth}\n", ""), "bare.toml"))
     assert bare.meshes[0].normal_map is None and bare.meshes[0].height_map is not None
+
+
+def test_obscurance_of_a_flat_mapped_floor_is_one(tmp_path, render):
+    """The obscurance measures the geometry, not the map: a flat floor whose map tilts every
+    normal by 30 degrees is unoccluded, A = 1 within 1% (as without the map)."""
+    rgb, _ = _texel([math.sin(math.radians(30)), 0, math.cos(math.radians(30))])
+    glb = _floor_glb(tmp_path / "floor.glb", rgb, size=30.0)
+    f = render(_scene(tmp_path, glb, sun_dir(60, 0)), width=64, height=48, ao=True)
+    for name in ("obscurance_raw", "obscurance_final"):
+        inner = f.read(name)[..., 0][4:-4, 4:-4]
+        assert np.abs(inner - 1).max() <= 0.01, (name, float(inner.min()))

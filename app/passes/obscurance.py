@@ -60,7 +60,10 @@ class ObscurancePass(Pass):
         f, s = self.frame, self.frame.settings
         if self._step() != self.step:  # ao_resolution changed at the same frame size
             self.resize(*f.size)
-        pos, nrm = f.tex["gbuf_position"], f.tex["gbuf_normal"]
+        # the geometric normal where normal maps tilt the shading one: formula 3 measures how far
+        # nearby surface points rise above the point's tangent plane, and a map's tilt would make a
+        # flat floor occlude itself
+        pos, nrm = f.tex["gbuf_position"], f.tex.get("gbuf_geo_normal", f.tex["gbuf_normal"])
         h = f.size[1]
         proj_scale = h / (2.0 * math.tan(math.radians(f.view.fov_y) / 2.0))
         self.fb_raw.use()
