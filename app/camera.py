@@ -48,7 +48,7 @@ def orthographic(left, right, bottom, top, near, far) -> np.ndarray:
 class View:
     """A camera pose + lens for one frame: matrices and clip planes fitted to the scene bounds."""
 
-    def __init__(self, position, target, up, fov_y: float, aspect: float, bounds):
+    def __init__(self, position, target, up, fov_y: float, aspect: float, bounds, jitter_ndc=(0.0, 0.0)):
         self.position = np.asarray(position, np.float64)
         self.target = np.asarray(target, np.float64)
         self.up = np.asarray(up, np.float64)
@@ -61,6 +61,10 @@ class View:
         self.near = max(self.far * 1e-4, min(0.01 * radius, 0.05))
         self.view = look_at(self.position, self.target, self.up)
         self.proj = perspective(self.fov_y, self.aspect, self.near, self.far)
+        if jitter_ndc[0] or jitter_ndc[1]:  # a sub-pixel shift of the image (NDC units) after the divide
+            shift = np.eye(4)
+            shift[0, 3], shift[1, 3] = jitter_ndc
+            self.proj = shift @ self.proj
         self.view_proj = self.proj @ self.view
         self.inv_view_proj = np.linalg.inv(self.view_proj)
 

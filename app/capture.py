@@ -46,10 +46,56 @@ def frame_extra_buffers(frame: Frame) -> dict[str, np.ndarray]:
     return out
 
 
+R2 = (0.7548776662466927, 0.5698402909980532)  # the R2 sequence's steps (Roberts): well spread in 2D
+
+
+def render_samples(frame: Frame, samples: int, camera=None, time_s: float | None = None) -> np.ndarray:
+    """The mean linear radiance of `samples` frames that differ in what a single frame fixes:
+    a sub-pixel offset of the image (anti-aliasing), the VPL set (seeds vpl_seed + i) and a turn
+    of the sky's dome-light lattice about +Y; the display then shows that mean (tone-mapped
+    with the frame's settings, no edge AA: the offsets anti-alias). One sample is render() as
+    it is. Every light's maps are re-rendered for each sample (the pool's budget is lifted)."""
+    import dataclasses
+    import math
+
+    if samples <= 1:
+        frame.render(camera=camera, time_s=time_s)
+        return frame.hdr()
+    base = frame.settings
+    acc = None
+    try:
+        for i in range(samples):
+            u, v = (0.5 + i * R2[0]) % 1.0, (0.5 + i * R2[1]) % 1.0
+            frame.jitter = (u - 0.5, v - 0.5)
+            frame.dome_phi = 2.0 * math.pi * ((i * 0.6180339887498949) % 1.0)
+            frame.update(dataclasses.replace(base, rsm_budget=10 ** 6, vpl_seed=base.vpl_seed + i))
+            frame.render(camera=camera, time_s=time_s)
+            h = frame.hdr().astype(np.float64)
+            acc = h if acc is None else acc + h
+    finally:
+        frame.jitter, frame.dome_phi = (0.0, 0.0), 0.0
+        frame.update(dataclasses.replace(base, edge_aa=False))
+    mean = (acc / samples).astype(np.float32)
+    tex = frame.tex["radiance"]
+    rgba = np.concatenate([mean, np.ones(mean.shape[:2] + (1,), np.float32)], axis=2)[::-1]
+    tex.write(np.ascontiguousarray(rgba, np.float32).tobytes())
+    frame.passes["tonemap"].execute()
+    frame.update(base)
+    return mean
+
+
 def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | None = None,
-            buffers: str | None = None, log=print) -> dict:
+            buffers: str | None = None, log=print, samples: int = 1) -> dict:
     """Render once and write the requested files; returns timing facts."""
     settings.validate()
+    if not 1 <= samples <= 4096:
+        from .errors import UserError
+
+        raise UserError(f"--samples {samples}: must be 1..4096")
+    if buffers and samples > 1:
+        from .errors import UserError
+
+        raise UserError("--buffers: one frame's buffers (not with --samples)")
     if hdr is not None:
         images.check_hdr_path(hdr, "--hdr")
     for p in (out, hdr):
@@ -64,11 +110,10 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
     try:
         frame = Frame(ctx, scene, settings)
         t1 = time.perf_counter()
-        frame.render()
+        rad = render_samples(frame, samples)
         ctx.finish()
         t_render = time.perf_counter() - t1
         rgb = frame.image()
-        rad = frame.hdr()
         if buffers:
             bdir = Path(buffers)
             bdir.mkdir(parents=True, exist_ok=True)
@@ -165,7 +210,7 @@ class _VideoWriter:
 
 def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int, fps: float = 30.0,
                      hdr: str | None = None, camera_path: str | None = None, sun_spin: float = 0.0,
-                     progress: bool = True) -> dict:
+                     progress: bool = True, samples: int = 1) -> dict:
     """Render `frames` frames at 1/fps apart along a camera path: --camera-path's (a file the
     viewer records with P), else the scene's bench path (its [bench] key frames, else an orbit);
     spots spin at their rate and the sun turns by sun_spin degrees per second. Writes numbered
@@ -177,6 +222,8 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
     from .errors import UserError
 
     settings.validate()
+    if not 1 <= samples <= 4096:
+        raise UserError(f"--samples {samples}: must be 1..4096")
     if frames < 1 or not (0.1 <= fps <= 240.0):
         raise UserError(f"--frames {frames} / --fps {fps}: need at least 1 frame and 0.1..240 frames per second")
     kind = check_sequence_outputs(out, hdr, frames)
@@ -209,7 +256,7 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
                 t = k / fps
                 if sun_spin and base_sun is not None:
                     frame.scene.sun = spun_sun(base_sun, sun_spin, t)
-                frame.render(camera=path.at(t) if path is not None else camera_at(scene, t), time_s=t)
+                rad = render_samples(frame, samples, path.at(t) if path is not None else camera_at(scene, t), t)
                 rgb = frame.image()
                 if video is not None:
                     video.add(rgb)
@@ -218,7 +265,7 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
                     images.write_png(written[-1], rgb)
                 if hdr is not None:
                     written.append(Path(_numbered(hdr, k) if "%" in hdr else hdr))
-                    images.write_radiance(written[-1], frame.hdr())
+                    images.write_radiance(written[-1], rad)
                 if bar is not None:
                     bar.update(1)
             ctx.finish()

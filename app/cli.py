@@ -82,6 +82,9 @@ def build_parser() -> argparse.ArgumentParser:
                                                  "or a .mp4 or .gif")
     c.add_argument("--hdr", help="write the linear radiance (W/sr/m^2): F.exr (OpenEXR, float), F.hdr (RGBE) or F.npy (float32 H x W x 3)")
     c.add_argument("--buffers", help="directory for every pass's output as PNG")
+    c.add_argument("--samples", type=_positive_int, default=1, metavar="N",
+                   help="average N frames with sub-pixel offsets, other VPL sets and turned dome lights "
+                        "(anti-aliasing, less VPL noise and dome banding; N times the time)")
     c.add_argument("--frames", type=_positive_int, default=1, metavar="N",
                    help="a sequence of N frames along a camera path (--camera-path, else the scene's bench path)")
     c.add_argument("--fps", type=float, default=30.0, help="frames per second of the sequence (default 30)")
@@ -124,11 +127,12 @@ def _cmd_capture(a) -> int:
     if a.frames > 1 or a.camera_path or a.sun_spin:
         if a.buffers:
             raise UserError("--buffers: one frame's buffers only (not with --frames, --camera-path, --sun-spin)")
-        info = capture_sequence(a.scene, s, a.out, a.frames, a.fps, a.hdr, a.camera_path, a.sun_spin)
+        info = capture_sequence(a.scene, s, a.out, a.frames, a.fps, a.hdr, a.camera_path, a.sun_spin,
+                                samples=a.samples)
         print(f"{a.out}: {info['frames']} frames at {a.fps:g} FPS, {s.width}x{s.height}, {info['triangles']} triangles, "
               f"load {info['load_s']:.2f} s, render {info['render_s']:.2f} s")
         return 0
-    info = capture(a.scene, s, a.out, a.hdr, a.buffers)
+    info = capture(a.scene, s, a.out, a.hdr, a.buffers, samples=a.samples)
     print(f"{a.out}: {s.width}x{s.height}, {info['triangles']} triangles, "
           f"load {info['load_s']:.2f} s, render {info['render_s']:.2f} s")
     return 0

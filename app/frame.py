@@ -55,6 +55,10 @@ class Frame:
         self.counters: dict[str, int] = {}
         self.camera = scene.camera
         self._dome_key, self._dome = object(), []
+        # per-sample variations for capture --samples: a sub-pixel offset of the projection (pixels,
+        # x right, y up) and a turn of the dome lights' lattice about +Y (radians)
+        self.jitter = (0.0, 0.0)
+        self.dome_phi = 0.0
         self._area_key, self._area = None, []  # area-light samples, for settings.area_lights
         self._faces = [f for p in scene.points for f in point_light_faces(p)]  # point lights' cube faces
         self.passes: OrderedDict = OrderedDict()
@@ -115,9 +119,9 @@ class Frame:
         sky, k = self.scene.sky, self.settings.dome_lights
         key = None if sky is None else (
             k, sky.dome_lights, sky.hemisphere, sky.intensity, id(sky.envmap),
-            None if sky.radiance is None else tuple(np.asarray(sky.radiance, np.float64)))
+            None if sky.radiance is None else tuple(np.asarray(sky.radiance, np.float64)), self.dome_phi)
         if key != self._dome_key:
-            self._dome_key, self._dome = key, dome_lights(sky, k)
+            self._dome_key, self._dome = key, dome_lights(sky, k, self.dome_phi)
         return self._dome
 
     @property
@@ -139,7 +143,8 @@ class Frame:
     def view_for(self, camera=None) -> View:
         cam = camera or self.camera
         w, h = self.size
-        return View(cam.position, cam.target, cam.up, cam.fov_y, w / h, self.gpu.bounds)
+        return View(cam.position, cam.target, cam.up, cam.fov_y, w / h, self.gpu.bounds,
+                    jitter_ndc=(2.0 * self.jitter[0] / w, 2.0 * self.jitter[1] / h))
 
     def render(self, camera=None, time_s: float | None = None) -> None:
         """Run every pass once. camera: a scene Camera (default: the scene's). time_s: light animation."""

@@ -11,8 +11,9 @@ from .scene import DirectionalLight, Sky, envmap_directions
 GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))
 
 
-def dome_directions(k: int, hemisphere: bool = True) -> np.ndarray:
-    """K unit directions of a spherical Fibonacci lattice, equal-area stratified in y (Y up).
+def dome_directions(k: int, hemisphere: bool = True, phi0: float = 0.0) -> np.ndarray:
+    """K unit directions of a spherical Fibonacci lattice, equal-area stratified in y (Y up),
+    turned by phi0 radians about +Y (capture --samples turns it per sample).
 
     Cell i covers the band y in [1 - (i+1)/K, 1 - i/K] (times 2 on the sphere), so each cell
     has solid angle 2pi/K (4pi/K), and the midpoint rule in y is exact for cos-weighted sums.
@@ -20,18 +21,19 @@ def dome_directions(k: int, hemisphere: bool = True) -> np.ndarray:
     i = np.arange(k, dtype=np.float64)
     y = 1.0 - (i + 0.5) / k if hemisphere else 1.0 - 2.0 * (i + 0.5) / k
     r = np.sqrt(np.maximum(0.0, 1.0 - y * y))
-    phi = i * GOLDEN_ANGLE
+    phi = i * GOLDEN_ANGLE + phi0
     return np.stack([r * np.cos(phi), y, r * np.sin(phi)], axis=1)
 
 
-def dome_lights(sky: Sky | None, k: int | None = None) -> list[DirectionalLight]:
-    """Directional lights whose irradiances are the sky's radiance integrated over each cell."""
+def dome_lights(sky: Sky | None, k: int | None = None, phi0: float = 0.0) -> list[DirectionalLight]:
+    """Directional lights whose irradiances are the sky's radiance integrated over each cell
+    (the lattice turned by phi0 radians about +Y)."""
     if sky is None:
         return []
     k = sky.dome_lights if k is None else k
     if k <= 0:
         return []
-    dirs = dome_directions(k, sky.hemisphere)
+    dirs = dome_directions(k, sky.hemisphere, phi0)
     cell = (2 * math.pi if sky.hemisphere else 4 * math.pi) / k
     if sky.envmap is None:
         if not np.any(sky.radiance > 0):

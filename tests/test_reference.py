@@ -429,3 +429,19 @@ def test_textured_area_light_against_mitsuba(tmp_path, render):
     ref = render_reference(scene, W, H, 64, direct_only=True, progress=False)
     ours = supersampled(render, scene, ss=4, indirect=False, ao=False, area_lights=64)
     check_close("textured_area_light_direct", ours, ref, 0.02, 0.03)
+
+
+def test_samples_against_mitsuba(render):
+    """capture --samples 16 on cornell, direct light (sun + 16 dome lights), as captured at
+    128x96: the averaged sub-pixel offsets anti-alias and the turned dome lights soften their
+    banding, FLIP 0.155 -> 0.057 when this test was written (the supersampled comparisons above
+    take 8x8 = 64 samples a pixel for 0.022)."""
+    from app.capture import render_samples
+
+    scene = load_scene("cornell")
+    ref = render_reference(scene, W, H, 256, direct_only=True, progress=False)
+    single = render(scene, width=W, height=H, indirect=False, ao=False).hdr()
+    avg = render_samples(render(scene, frames=0, width=W, height=H, indirect=False, ao=False), 16)
+    m1 = compare(single, ref)
+    assert m1["flip"] > 0.12, describe(m1)
+    check_close("samples_16_direct", avg, ref, 0.01, 0.07)

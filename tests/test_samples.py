@@ -1,0 +1,64 @@
+"""capture --samples N: frames averaged over sub-pixel offsets, VPL sets and turned dome
+lights. One sample is the plain frame; the offsets move the image by what they say; a turned
+dome keeps the sky's irradiance; the average's VPL noise falls; the display shows the average.
+(Against Mitsuba: tests/test_reference.py::test_samples_against_mitsuba.)"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from app import images
+from app.camera import View
+from app.capture import render_samples
+from app.lights import dome_lights
+from app.scene import Sky
+
+
+def test_one_sample_is_the_plain_frame(render):
+    plain = render("cornell", width=64, height=48).hdr()
+    f = render("cornell", frames=0, width=64, height=48)
+    assert np.array_equal(render_samples(f, 1), plain)
+
+
+def test_jitter_moves_the_image_by_that_many_pixels():
+    bounds = (np.array([-1.0, -1, -1]), np.array([1.0, 1, 1]))
+    p = np.array([[0.3, 0.2, 0.1], [-0.5, 0.4, -0.2]])
+    base = View([0, 0, 5], [0, 0, 0], [0, 1, 0], 40, 4 / 3, bounds).project(p, 128, 96)
+    moved = View([0, 0, 5], [0, 0, 0], [0, 1, 0], 40, 4 / 3, bounds,
+                 jitter_ndc=(2 * 0.25 / 128, 2 * -0.4 / 96)).project(p, 128, 96)
+    assert np.allclose(moved - base, [[0.25, 0.4]] * 2)  # NDC y is up, pixel rows go down
+
+
+@pytest.mark.parametrize("phi0", [0.0, 0.3, 2.0])
+def test_turned_dome_keeps_the_sky_irradiance(phi0):
+    sky = Sky(np.array([0.2, 0.3, 0.4]), None, 1.0, 16, True)
+    lights = dome_lights(sky, 16, phi0)
+    e = sum(L.irradiance * L.direction[1] for L in lights)
+    assert np.allclose(e, math.pi * sky.radiance, rtol=1e-9)
+    if phi0:
+        assert not np.allclose(lights[0].direction, dome_lights(sky, 16)[0].direction)
+
+
+def test_average_has_less_vpl_noise(render):
+    """Two averages of 16 samples from different VPL seeds differ less than two single frames do
+    (the indirect light: pixel shading, no obscurance)."""
+    kw = dict(width=64, height=48, shading="pixel", ao=False, vpls=64)
+    single = [render("cornell", vpl_seed=s, **kw).hdr().astype(np.float64) for s in (0, 1000)]
+    avg = [render_samples(render("cornell", frames=0, vpl_seed=s, **kw), 16).astype(np.float64) for s in (0, 1000)]
+
+    def rms(a, b):
+        return float(np.sqrt(np.mean((a - b) ** 2)) / np.mean(b))
+
+    r_single, r_avg = rms(*single), rms(*avg)
+    assert r_avg < 0.5 * r_single, (r_single, r_avg)
+
+
+def test_display_shows_the_average(render):
+    f = render("cornell", frames=0, width=64, height=48)
+    mean = render_samples(f, 4)
+    assert np.array_equal(f.hdr(), mean)  # the radiance target holds the average too
+    want = images.display(mean, f.passes["tonemap"].exposure_scale)
+    assert np.abs(f.image().astype(int) - want.astype(int)).max() <= 1
