@@ -46,17 +46,14 @@ def frame_extra_buffers(frame: Frame) -> dict[str, np.ndarray]:
     return out
 
 
-R2 = (0.7548776662466927, 0.5698402909980532)  # the R2 sequence's steps (Roberts): well spread in 2D
-
-
 def render_samples(frame: Frame, samples: int, camera=None, time_s: float | None = None) -> np.ndarray:
-    """The mean linear radiance of `samples` frames that differ in what a single frame fixes:
-    a sub-pixel offset of the image (anti-aliasing), the VPL set (seeds vpl_seed + i) and a turn
-    of the sky's dome-light lattice about +Y; the display then shows that mean (tone-mapped
-    with the frame's settings, no edge AA: the offsets anti-alias). One sample is render() as
-    it is. Every light's maps are re-rendered for each sample (the pool's budget is lifted)."""
+    """The mean linear radiance of `samples` frames that differ in what a single frame fixes
+    (app/accumulate.set_sample: a sub-pixel offset, the VPL set, a turn of the dome lights); the
+    display then shows that mean. One sample is render() as it is. Every light's maps are
+    re-rendered for each sample (the pool's budget is lifted: the turned dome lights are new)."""
     import dataclasses
-    import math
+
+    from . import accumulate
 
     if samples <= 1:
         frame.render(camera=camera, time_s=time_s)
@@ -64,23 +61,20 @@ def render_samples(frame: Frame, samples: int, camera=None, time_s: float | None
     base = frame.settings
     acc = None
     try:
+        frame.update(dataclasses.replace(base, rsm_budget=10 ** 6))
         for i in range(samples):
-            u, v = (0.5 + i * R2[0]) % 1.0, (0.5 + i * R2[1]) % 1.0
-            frame.jitter = (u - 0.5, v - 0.5)
-            frame.dome_phi = 2.0 * math.pi * ((i * 0.6180339887498949) % 1.0)
-            frame.update(dataclasses.replace(base, rsm_budget=10 ** 6, vpl_seed=base.vpl_seed + i))
+            accumulate.set_sample(frame, i)
             frame.render(camera=camera, time_s=time_s)
             h = frame.hdr().astype(np.float64)
             acc = h if acc is None else acc + h
     finally:
-        frame.jitter, frame.dome_phi = (0.0, 0.0), 0.0
-        frame.update(dataclasses.replace(base, edge_aa=False))
+        accumulate.set_sample(frame, 0)
+        frame.update(base)
     mean = (acc / samples).astype(np.float32)
     tex = frame.tex["radiance"]
     rgba = np.concatenate([mean, np.ones(mean.shape[:2] + (1,), np.float32)], axis=2)[::-1]
     tex.write(np.ascontiguousarray(rgba, np.float32).tobytes())
-    frame.passes["tonemap"].execute()
-    frame.update(base)
+    accumulate.show(frame, tex)
     return mean
 
 

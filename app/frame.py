@@ -55,10 +55,12 @@ class Frame:
         self.counters: dict[str, int] = {}
         self.camera = scene.camera
         self._dome_key, self._dome = object(), []
-        # per-sample variations for capture --samples: a sub-pixel offset of the projection (pixels,
-        # x right, y up) and a turn of the dome lights' lattice about +Y (radians)
+        # per-sample variations for averaged frames (capture --samples, the viewer's refinement):
+        # a sub-pixel offset of the projection (pixels, x right, y up), a turn of the dome lights'
+        # lattice about +Y (radians) and an offset added to the VPL seed
         self.jitter = (0.0, 0.0)
         self.dome_phi = 0.0
+        self.vpl_seed_offset = 0
         self._area_key, self._area = None, []  # area-light samples, for settings.area_lights
         self._faces = [f for p in scene.points for f in point_light_faces(p)]  # point lights' cube faces
         self.passes: OrderedDict = OrderedDict()

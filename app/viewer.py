@@ -30,6 +30,7 @@ NO_DISPLAY = ("no display (DISPLAY and WAYLAND_DISPLAY are unset): `radiance vie
 MAX_DT = 1.0  # seconds: a longer stall (window drag, breakpoint) moves the camera as if 1 s passed
 PLOT_FRAMES = 240  # frame times kept for the rolling plot
 RENDER_SCALE = (0.25, 1.0)  # the frame's size over the window's (the viewer's --render-scale)
+DEFAULT_REFINE = 64  # samples a still view averages (--refine)
 STATS_SIZE = (64, 36)  # point samples read back to scale a buffer view (range, exposure)
 
 
@@ -53,6 +54,9 @@ def add_arguments(p) -> None:
                         "sampled at N evenly spaced times, otherwise played in real time")
     p.add_argument("--save-dir", default=".", metavar="DIR", help="where F12 screenshots and P recordings go")
     p.add_argument("--no-vsync", action="store_true", help="do not wait for the display's refresh")
+    p.add_argument("--refine", type=int, default=DEFAULT_REFINE, metavar="N",
+                   help=f"while the view is still, average up to N samples (sub-pixel offsets, other VPL "
+                        f"sets), then stop rendering (default {DEFAULT_REFINE}; 0 or 1: off)")
     p.add_argument("--render-scale", type=float, default=1.0, metavar="S",
                    help=f"render at S x the window's size and scale the picture up ({RENDER_SCALE[0]}..1; "
                         "0.5 is ~3x the frame rate on llvmpipe)")
@@ -70,6 +74,8 @@ def run(args) -> int:
             raise UserError(f"{opt} {path}: directory {Path(path).parent} does not exist")
     if not Path(args.save_dir).is_dir():
         raise UserError(f"--save-dir {args.save_dir}: not a directory")
+    if not 0 <= args.refine <= 4096:
+        raise UserError(f"--refine: {args.refine} is outside 0..4096")
     if not (RENDER_SCALE[0] <= args.render_scale <= RENDER_SCALE[1]):
         raise UserError(f"--render-scale: {args.render_scale} is outside {RENDER_SCALE[0]}..{RENDER_SCALE[1]}")
     settings = settings_from_args(args)
@@ -78,7 +84,8 @@ def run(args) -> int:
     scene = load_scene(args.scene)
     if path is not None and path.scene and path.scene != scene.name:
         warnings.warn(f"{args.camera_path}: recorded in scene {path.scene!r}, replayed in {scene.name!r}")
-    viewer = Viewer(scene, settings, vsync=not args.no_vsync, save_dir=args.save_dir, render_scale=args.render_scale)
+    viewer = Viewer(scene, settings, vsync=not args.no_vsync, save_dir=args.save_dir, render_scale=args.render_scale,
+                    refine=args.refine)
     try:
         summary = viewer.run(frames=args.frames, screenshot=args.screenshot, path=path)
     finally:
@@ -374,9 +381,12 @@ class Viewer:
     """
 
     def __init__(self, scene, settings, *, title: str | None = None, vsync: bool = True, save_dir=".",
-                 visible: bool = True, render_scale: float = 1.0):
+                 visible: bool = True, render_scale: float = 1.0, refine: int = 0):
         require_display()
         self.render_scale = float(render_scale)  # the frame is this fraction of the window, scaled up
+        # a still view is refined: up to `refine` samples averaged (app/accumulate.py), then no more
+        # rendering until something changes
+        self.refine, self.refine_n, self._still_key, self.accum = int(refine), 0, None, None
         from imgui_bundle import imgui  # before glfw: pyglfw then loads imgui-bundle's libglfw
 
         import glfw
@@ -682,7 +692,7 @@ class Viewer:
         cam = self._camera(dt)
         self.sim_time += dt
         self.frame.timing = self.time_passes
-        self.frame.render(camera=cam, time_s=self.sim_time)
+        self._render(cam)
         if self.view not in self.frame.tex:
             self.view = "display"
         tone_map = self._tone_map_index()
@@ -702,6 +712,40 @@ class Viewer:
         self.times.append(took)
         self.cpu_times.append(time.process_time() - cpu_start)
         return True
+
+    def _view_key(self, cam) -> tuple:
+        """What a frame depends on besides the samples' variations: equal keys, a still view."""
+        sun = self.frame.scene.sun
+        animated = self.replay is not None or any(sp.spin_deg_per_s for sp in self.scene.spots)
+        return (tuple(np.asarray(cam.position, float)), tuple(np.asarray(cam.target, float)),
+                tuple(np.asarray(cam.up, float)), float(cam.fov_y), self.settings, self.frame.size,
+                None if sun is None else (tuple(np.asarray(sun.direction, float)), tuple(np.asarray(sun.irradiance, float))),
+                self.sim_time if animated else None)
+
+    def _render(self, cam) -> None:
+        """One frame, or the next sample of a still view (its running mean shown), or nothing
+        when the still view has its `refine` samples."""
+        from .accumulate import Accumulator, set_sample, show
+
+        key = self._view_key(cam) if self.refine >= 2 else None  # (off: the next view starts afresh)
+        if key is None or key != self._still_key:
+            self._still_key, self.refine_n = key, 0
+        elif self.refine_n >= self.refine:
+            return  # converged: the display keeps the mean
+        if self.refine_n == 1:  # the view stayed: the last frame (sample 0) starts the mean
+            if self.accum is None:
+                self.accum = Accumulator(self.frame)
+            self.accum.reset()
+            self.accum.add(self.frame)
+        set_sample(self.frame, self.refine_n, turn_dome=False)  # (turned dome lights: new shadow maps each time)
+        try:
+            self.frame.render(camera=cam, time_s=self.sim_time)
+        finally:
+            set_sample(self.frame, 0, turn_dome=False)
+        self.refine_n += 1
+        if self.refine_n > 1:  # (a moving view costs nothing more)
+            self.accum.add(self.frame)
+            show(self.frame, self.accum.tex, self.frame.passes["tonemap"].exposure_scale)
 
     def _tone_map_index(self) -> int:
         from . import settings as S
@@ -782,6 +826,12 @@ class Viewer:
         changed, scale = imgui.slider_float("render scale", self.render_scale, RENDER_SCALE[0], RENDER_SCALE[1], "%.2f")
         if changed:
             self.set_render_scale(scale)
+        changed, refine = imgui.slider_int("refine (samples)", self.refine, 0, 256)
+        if changed:
+            self.refine = int(refine)
+        if self.refine >= 2 and self.refine_n > 1:
+            done = " (still: no more rendering)" if self.refine_n >= self.refine else ""
+            imgui.text(f"still view: {self.refine_n} samples averaged{done}")
         counters = self.frame.counters
         if "edge_pixels" in counters:  # block mode: how much was shaded per pixel
             n = max(fw * fh, 1)
@@ -967,6 +1017,9 @@ class Viewer:
         if self.bufview is not None:
             self.bufview.release()
             self.bufview = None
+        if self.accum is not None:
+            self.accum.release()
+            self.accum = None
         if self.frame is not None:
             self.frame.release()
             self.frame = None

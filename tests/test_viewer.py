@@ -264,7 +264,8 @@ def test_view_screenshot_matches_capture_outside_the_panel(xdisplay, tmp_path):
     w, h = 400, 240
     size = ["--width", str(w), "--height", str(h)]
     shot, ref = tmp_path / "s.png", tmp_path / "capture.png"
-    r = _radiance(["view", scene, "--frames", "20", "--screenshot", str(shot), "--no-vsync", *size], xdisplay, tmp_path)
+    r = _radiance(["view", scene, "--frames", "20", "--screenshot", str(shot), "--no-vsync", "--refine", "0", *size],
+                  xdisplay, tmp_path)
     assert r.returncode == 0, r.stderr
     assert "20 frames" in r.stdout and "FPS" in r.stdout
     r = _radiance(["capture", scene, "--out", str(ref), *size], xdisplay, tmp_path)
@@ -310,6 +311,14 @@ def test_window_keys_and_mouse_move_the_camera(worker):
     assert worker["reset_error"] < 1e-12
     assert worker["mode_after_second_tab"] == FLY
     assert worker["esc_closes"]
+
+
+def test_still_view_is_refined(worker):
+    assert worker["refine_n"] == 4  # stops at --refine samples
+    assert worker["refine_rendered_when_done"] == 0  # and then renders nothing
+    assert worker["refine_mean_err"] < 1e-5  # the running mean is the samples' mean
+    assert worker["refine_samples_differ"] > 1e-4  # the samples are not the same frame
+    assert worker["refine_after_move"] == 1  # moving starts a new view
 
 
 def test_panel_settings_are_the_settings_dataclass(worker):
@@ -445,6 +454,33 @@ def _worker(scene_path: str, out_dir: str) -> dict:
         v.step()
         res["bad_setting_message"] = v.message
         res["vpls_after_bad_request"] = v.settings.vpls
+
+        # a still view is refined: its samples averaged (the GPU running mean = the mean of the
+        # same samples rendered by hand), then nothing more is rendered; moving starts again
+        from app.accumulate import set_sample
+
+        v.refine = 4
+        v.step(dt=0.0)
+        for _ in range(5):
+            v.step(dt=0.0)
+        res["refine_n"] = v.refine_n
+        index_before = v.frame.frame_index
+        v.step(dt=0.0)
+        res["refine_rendered_when_done"] = v.frame.frame_index - index_before
+        gpu_mean = v.accum.mean().astype(np.float64)
+        cam, acc = v.controller.camera(), 0.0
+        for i in range(4):
+            set_sample(v.frame, i, turn_dome=False)
+            v.frame.render(camera=cam, time_s=v.sim_time)
+            acc = acc + v.frame.hdr().astype(np.float64)
+        set_sample(v.frame, 0, turn_dome=False)
+        res["refine_mean_err"] = float(np.abs(gpu_mean - acc / 4).max() / max(float((acc / 4).max()), 1e-12))
+        res["refine_samples_differ"] = float(np.abs(acc / 4 - v.frame.hdr()).max())
+        v.on_key(win, g.KEY_W, 0, g.PRESS, 0)
+        v.step(dt=0.05)
+        v.on_key(win, g.KEY_W, 0, g.RELEASE, 0)
+        res["refine_after_move"] = v.refine_n
+        v.refine = 0
 
         # every buffer the frame has, in the buffer view
         from app.viewer import panel_rect

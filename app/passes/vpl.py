@@ -70,12 +70,13 @@ class VplPass(Pass):
         if not s.indirect:
             return
         rsm = f.passes["rsm"]
-        key = (s.vpls, s.vpl_seed, rsm.layout)
+        seed = s.vpl_seed + f.vpl_seed_offset  # (the offset: another VPL set per averaged sample)
+        key = (s.vpls, seed, rsm.layout)
         if not rsm.changed and key == self._key:
             return
         self._key = key
         texels = rsm.mirror[: rsm.n_lights].reshape(-1, 12)
-        self.vpls = select_vpls(texels, s.vpls, s.vpl_seed)
+        self.vpls = select_vpls(texels, s.vpls, seed)
         rows = self.vpls
         if len(rows) <= VPL_UBO_MAX:  # the uniform block is declared with VPL_UBO_MAX entries
             rows = np.zeros((VPL_UBO_MAX, VPL_FLOATS), np.float32)

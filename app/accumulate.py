@@ -1,0 +1,78 @@
+"""Averaging frames: the per-sample variations (a sub-pixel offset of the image, another VPL set,
+a turned dome-light lattice), the display of a mean radiance, and a GPU running mean for the
+viewer's refinement of a still view. `capture --samples N` (app/capture.py) and `radiance view`
+(app/viewer.py) use them."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import moderngl
+import numpy as np
+
+R2 = (0.7548776662466927, 0.5698402909980532)  # the R2 sequence's steps (Roberts): well spread in 2D
+GOLDEN = 0.6180339887498949
+
+
+def set_sample(frame, i: int, turn_dome: bool = True) -> None:
+    """Make the frame's next render() sample i: sample 0 is the plain frame; sample i is offset by
+    the R2 sequence's point i within the pixel, uses VPL seed vpl_seed + i and (turn_dome) turns
+    the dome lights' lattice by 2 pi frac(i phi) about +Y."""
+    u, v = (0.5 + i * R2[0]) % 1.0, (0.5 + i * R2[1]) % 1.0
+    frame.jitter = (u - 0.5, v - 0.5)
+    frame.vpl_seed_offset = i
+    frame.dome_phi = 2.0 * math.pi * ((i * GOLDEN) % 1.0) if turn_dome else 0.0
+
+
+def show(frame, radiance: moderngl.Texture, exposure_scale: float | None = None) -> None:
+    """Tone-map `radiance` (a mean) into the frame's display as its settings say, without edge
+    AA (the sub-pixel offsets anti-alias); exposure_scale: use that instead of the settings' (or
+    the automatic) exposure (the viewer passes the last sample's: the mean's is about the same,
+    and measuring it again costs a mipmap chain of the mean every frame on llvmpipe)."""
+    base, own = frame.settings, frame.tex["radiance"]
+    try:
+        frame.tex["radiance"] = radiance
+        ev = base.exposure if exposure_scale is None else math.log2(max(exposure_scale, 1e-30))
+        frame.settings = dataclasses.replace(base, edge_aa=False, exposure=ev)
+        frame.passes["tonemap"].execute()
+    finally:
+        frame.tex["radiance"], frame.settings = own, base
+
+
+class Accumulator:
+    """The running mean of a frame's radiance over the samples of a still view (GPU)."""
+
+    def __init__(self, frame):
+        self.ctx = frame.ctx
+        self.prog = frame.shaders.compute("accumulate.comp")
+        self.tex = None
+        self.count = 0
+
+    def add(self, frame) -> None:
+        """Fold the frame's radiance into the mean (count 0: start a new one)."""
+        size = frame.tex["radiance"].size
+        if self.tex is None or self.tex.size != size:
+            if self.tex is not None:
+                self.tex.release()
+            self.tex = self.ctx.texture(size, 4, dtype="f4")
+            self.count = 0
+        self.count += 1
+        self.prog.set(weight=1.0 / self.count)
+        self.prog.textures(radiance=frame.tex["radiance"])
+        self.tex.bind_to_image(0, read=True, write=True)
+        self.prog.run(math.ceil(size[0] / 8), math.ceil(size[1] / 8))
+        self.ctx.memory_barrier()
+
+    def reset(self) -> None:
+        self.count = 0
+
+    def mean(self) -> np.ndarray:
+        from .frame import read_texture
+
+        return np.ascontiguousarray(read_texture(self.tex)[..., :3])
+
+    def release(self) -> None:
+        if self.tex is not None:
+            self.tex.release()
+        self.prog.release()
