@@ -15,10 +15,12 @@ def _texture(ctx: moderngl.Context, img: np.ndarray, srgb: bool) -> moderngl.Tex
     anisotropic filtering (the G-buffer pass sets the --anisotropy setting): sRGB-encoded colour
     as GL_SRGB8_ALPHA8 (RGB gets an opaque alpha), else linear RGB."""
     img = np.ascontiguousarray(np.asarray(img, np.uint8)[::-1])  # GL rows start at the bottom
-    if srgb:
+    if srgb and img.ndim == 3:
         if img.shape[2] == 3:
             img = np.concatenate([img, np.full(img.shape[:2] + (1,), 255, np.uint8)], axis=2)
         tex = ctx.texture((img.shape[1], img.shape[0]), 4, img.tobytes(), internal_format=GL_SRGB8_ALPHA8)
+    elif img.ndim == 2:  # one linear channel (an occlusion map)
+        tex = ctx.texture((img.shape[1], img.shape[0]), 1, img.tobytes())
     else:
         tex = ctx.texture((img.shape[1], img.shape[0]), 3, np.ascontiguousarray(img[..., :3]).tobytes())
     tex.build_mipmaps()
@@ -58,6 +60,10 @@ class GpuMesh:
         self.own_normal_map = mesh.normal_map is not None and mesh.tangents is not None
         self.normal_map = _texture(ctx, mesh.normal_map, srgb=False) if self.own_normal_map else flat
         self.normal_scale = float(mesh.normal_scale) if self.own_normal_map else 0.0
+        # baked ambient occlusion (glTF occlusionTexture, linear R) and its strength; white (1) when absent
+        self.own_occlusion = mesh.occlusion is not None and mesh.transmittance is None
+        self.occlusion = _texture(ctx, mesh.occlusion, srgb=False) if self.own_occlusion else white
+        self.occlusion_strength = float(mesh.occlusion_strength) if self.own_occlusion else 0.0
         self._vaos: dict[int, moderngl.VertexArray] = {}
 
     def vao(self, ctx: moderngl.Context, program) -> moderngl.VertexArray:
@@ -80,6 +86,8 @@ class GpuMesh:
             self.normal_map.release()
         if self.own_emission_texture:
             self.emission_texture.release()
+        if self.own_occlusion:
+            self.occlusion.release()
 
 
 class GpuScene:
@@ -97,6 +105,7 @@ class GpuScene:
         self.has_cutouts = any(m.alpha_cutoff > 0 and m.transmittance is None for m in self.meshes)
         self.has_emission = any(any(m.emission) and m.transmittance is None for m in self.meshes)
         self.has_normal_maps = any(m.own_normal_map and m.transmittance is None for m in self.meshes)
+        self.has_occlusion = any(m.own_occlusion for m in self.meshes)
 
     def draw(self, program, per_mesh=None, glass: bool = False, cutouts: bool | None = None) -> None:
         """Draw the opaque meshes (glass: the glass ones instead) with `program`; cutouts: only

@@ -33,7 +33,9 @@ def mesh_row(m) -> dict:
            "height_map_unused": m.height_map is not None,
            "glass_transmittance": None if m.transmittance is None else [float(x) for x in m.transmittance],
            "cutout_alpha": m.alpha_cutoff, "emission": None if m.emission is None else [float(x) for x in m.emission],
-           "emission_texture": None if m.emission_texture is None else list(m.emission_texture.shape[1::-1])}
+           "emission_texture": None if m.emission_texture is None else list(m.emission_texture.shape[1::-1]),
+           "occlusion": None if m.occlusion is None else list(m.occlusion.shape[1::-1]),
+           "occlusion_strength": float(m.occlusion_strength)}
     if m.emission is not None and m.transmittance is None:
         # power of a Lambertian emitter: pi L A (the texture's mean where there is one)
         mean = 1.0
@@ -82,7 +84,8 @@ def text(d: dict) -> str:
         emission = "-" if m["emission"] is None else _vec(m["emission"]) + (" x texture" if m["emission_texture"] else "") \
             + (f", {m['emitted_power_w']:.3g} W" if "emitted_power_w" in m else "")
         rows.append((m["name"], str(m["triangles"]), _vec(m["albedo"], 2) + (" x colours" if m["vertex_colours"] else ""),
-                     "x".join(map(str, m["texture"])) if m["texture"] else "-",
+                     ("x".join(map(str, m["texture"])) if m["texture"] else "-")
+                     + (f", occlusion {'x'.join(map(str, m['occlusion']))}" if m["occlusion"] else ""),
                      "x".join(map(str, m["normal_map"])) if m["normal_map"] else
                      ("height map, unused" if m["height_map_unused"] else "-"),
                      _vec(m["glass_transmittance"], 2) if m["glass_transmittance"] else "-",

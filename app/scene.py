@@ -61,6 +61,10 @@ class Mesh:
     normal_map: np.ndarray | None = None
     normal_scale: float = 1.0  # multiplies the map's X and Y (glTF normalTexture.scale, MTL -bm)
     tangents: np.ndarray | None = None  # (N, 4) float32: unit tangent along +u, w = bitangent sign
+    # glTF occlusionTexture (baked ambient occlusion): (H, W) uint8, its red channel, top row first;
+    # per glTF it scales the indirect light the surface receives, by 1 + strength (occlusion - 1)
+    occlusion: np.ndarray | None = None
+    occlusion_strength: float = 1.0
     # an MTL bump (height) map not yet in use: (H, W) float32 heights in [0, 1] x its -bm, top row
     # first. Heights have no unit of their own: a [[mesh]] entry's `bump_depth` (metres of
     # displacement at height 1) turns it into normal_map (height_to_normal_map)
@@ -808,13 +812,21 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
         _normal_map(mat, path, uvs is not None, gltf_ext)
     emission = _emission(mat, gltf_ext, path)
     emission_texture = _emission_texture(mat, path, uvs is not None) if emission is not None else None
-    if texture is None and normal_map is None and height is None and emission_texture is None:
+    occlusion = None
+    if transmittance is None and hasattr(mat, "alphaMode") and getattr(mat, "occlusionTexture", None) is not None:
+        if uvs is not None:
+            occlusion = np.ascontiguousarray(np.asarray(mat.occlusionTexture.convert("RGB"), np.uint8)[..., 0])
+        else:
+            warnings.warn(f"{path.name}: material {getattr(mat, 'name', None) or '?'!r} has an occlusionTexture but the "
+                          "mesh has no texture coordinates: not used", stacklevel=3)
+    if texture is None and normal_map is None and height is None and emission_texture is None and occlusion is None:
         uvs = None
     v, n = v.astype(np.float32), n.astype(np.float32)
     f = f.astype(np.uint32)
     tangents = tangent_frames(v, n, uvs, f) if normal_map is not None else None
     return Mesh(name, v, n, f, albedo, uvs, colors if colors is not None and len(colors) == len(v) else None,
-                texture, transmittance, cutoff, emission, emission_texture, normal_map, normal_scale, tangents, height)
+                texture, transmittance, cutoff, emission, emission_texture, normal_map, normal_scale, tangents,
+                occlusion, mext.get("occlusion_strength", 1.0), height)
 
 
 def _uv_derivatives(positions, uvs, indices):
@@ -967,6 +979,9 @@ def _gltf_extensions(doc: dict) -> dict:
         nt = m.get("normalTexture")
         if isinstance(nt, dict) and isinstance(nt.get("scale"), (int, float)) and math.isfinite(nt["scale"]):
             out.setdefault(m["name"], {})["normal_scale"] = float(nt["scale"])
+        ot = m.get("occlusionTexture")
+        if isinstance(ot, dict) and isinstance(ot.get("strength"), (int, float)) and math.isfinite(ot["strength"]):
+            out.setdefault(m["name"], {})["occlusion_strength"] = min(max(float(ot["strength"]), 0.0), 1.0)
         mext = m.get("extensions")
         if not isinstance(mext, dict):
             continue

@@ -35,11 +35,11 @@ void main() {
         vec4 b = inv_view_proj * vec4(uv * 2.0 - 1.0, 1.0, 1.0);
         L = sky(normalize(b.xyz / b.w - a.xyz / a.w));
     } else {
-        vec3 albedo = texture(gbuf_albedo, uv).rgb;
+        vec4 albedo = texture(gbuf_albedo, uv);  // .a: baked occlusion of the indirect light (1: none)
         vec3 ed = texture(e_direct, uv).rgb;
         vec3 ei = texture(e_indirect, uv).rgb;
         float A = texture(obscurance, uv).r;
-        L = albedo / PI * (ed + A * ei) + texture(gbuf_emission, uv).rgb;
+        L = albedo.rgb / PI * (ed + A * albedo.a * ei) + texture(gbuf_emission, uv).rgb;
     }
     radiance = vec4(L * texture(view_glass, uv).rgb, 1.0);
 }

@@ -22,7 +22,11 @@ layout(location = 3) out vec4 gbuf_emission;
 #endif
 layout(location = 0) out vec4 gbuf_position;
 layout(location = 1) out vec4 gbuf_normal;
-layout(location = 2) out vec4 gbuf_albedo;
+layout(location = 2) out vec4 gbuf_albedo;   // .a: the share of indirect light received (baked occlusion)
+#ifdef OCCLUSION
+uniform sampler2D occlusion_map;    // glTF occlusionTexture (R, linear; white when absent)
+uniform float occlusion_strength;   // glTF occlusionTexture.strength (0 when absent)
+#endif
 #ifdef NORMAL_MAP
 // the geometric (interpolated) normal facing the camera: the shadow lookups' normal offset
 // follows the real surface, not the map (whose tilt would leave acne)
@@ -54,5 +58,10 @@ void main() {
     vec3 a = albedo * v_color * t.rgb;
     gbuf_position = vec4(v_position, v_depth);
     gbuf_normal = vec4(n, 1.0);
-    gbuf_albedo = vec4(clamp(a, 0.0, 1.0), 1.0);
+#ifdef OCCLUSION
+    float occ = 1.0 + occlusion_strength * (texture(occlusion_map, v_uv).r - 1.0);
+#else
+    float occ = 1.0;
+#endif
+    gbuf_albedo = vec4(clamp(a, 0.0, 1.0), occ);
 }

@@ -90,12 +90,13 @@ albedo = [0.5, 0.5, 0.5]
 
 def test_composite_matches_numpy(render):
     f = render("cornell", width=96, height=72, ao=True)
-    alb = f.read("gbuf_albedo")[..., :3]
+    alb = f.read("gbuf_albedo")
     ed = f.read("e_direct")[..., :3]
     ei = f.read("e_indirect")[..., :3]
     a = f.read("obscurance_final")[..., :1]
     cover = f.read("gbuf_position")[..., 3] > 0
-    want = alb / math.pi * (ed + a * ei)
+    assert np.all(alb[cover, 3] == 1.0)  # no baked occlusion in cornell (tests/test_textures.py has some)
+    want = alb[..., :3] / math.pi * (ed + a * alb[..., 3:4] * ei)
     got = f.hdr()
     assert np.allclose(got[cover], want[cover], rtol=1e-3, atol=1e-6)
 

@@ -123,3 +123,41 @@ def test_required_extensions(tmp_path, capsys, ext, ok):
     assert rc == 2 and len(err) == 1 and ext in err[0] and "req.glb" in err[0], err
     assert ("decompress" in err[0]) == ("compression" in ext)
     assert not (tmp_path / "o.png").exists()
+
+
+def _occluded_floor(tmp_path, strength=None):
+    """An 8 m floor whose glTF occlusionTexture is 0.5 on its left half (x < 0) and 1 on the
+    right, beside a wall that sends it indirect light."""
+    occ = np.full((8, 8, 3), 255, np.uint8)
+    occ[:, :4, 0] = 128
+    v = np.array([[-4, 0, 4], [4, 0, 4], [4, 0, -4], [-4, 0, -4]], float)
+    uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    mat = trimesh.visual.material.PBRMaterial(name="floor", baseColorFactor=[0.6, 0.6, 0.6, 1.0],
+                                              occlusionTexture=Image.fromarray(occ))
+    trimesh.Trimesh(v, np.array([[0, 1, 2], [0, 2, 3]]), vertex_normals=np.tile([0.0, 1.0, 0.0], (4, 1)),
+                    visual=trimesh.visual.TextureVisuals(uv=uv, material=mat), process=False).export(tmp_path / "f.glb")
+    glb = tmp_path / "f.glb"
+    if strength is not None:
+        def change(doc):
+            doc["materials"][0]["occlusionTexture"]["strength"] = strength
+        glb = edit_glb_json(glb, tmp_path / "fs.glb", change)
+    return write_scene(tmp_path, 'name = "occ"\n' + TOP_DOWN_CAMERA + f'[[mesh]]\nfile = "{glb.name}"\n'
+                       '[[mesh]]\nprimitive = "box"\nsize = [0.4, 3.0, 8.0]\ntranslate = [0.0, 1.5, -2.5]\n'
+                       'albedo = [0.8, 0.8, 0.8]\n'
+                       '[sun]\ndirection = [0.6, 0.8, 0.0]\nirradiance = [3.0, 3.0, 3.0]\n', f"occ_{strength}.toml")
+
+
+@pytest.mark.parametrize("strength, left", [(None, 128 / 255), (0.5, 1 + 0.5 * (128 / 255 - 1))])
+def test_occlusion_texture_scales_the_indirect_light_only(tmp_path, render, strength, left):
+    """glTF occlusionTexture: L = albedo/pi (E_direct + A occ E_indirect), occ = 1 + strength (R - 1);
+    the direct light, the indirect irradiance and the obscurance are as without it."""
+    f = render(_occluded_floor(tmp_path, strength), width=64, height=48, ao=False)
+    pos, alb = f.read("gbuf_position"), f.read("gbuf_albedo")
+    floor = (pos[..., 3] > 0) & (np.abs(pos[..., 1]) < 1e-3) & (np.abs(pos[..., 0]) > 0.6)  # (1 m texels, filtered)
+    occ = np.where(pos[..., 0] < 0, left, 1.0)
+    assert np.allclose(alb[floor, 3], occ[floor], atol=2e-3)
+    ed, ei = f.read("e_direct")[..., :3], f.read("e_indirect")[..., :3]
+    want = alb[..., :3] / math.pi * (ed + occ[..., None] * ei)
+    assert np.allclose(f.hdr()[floor], want[floor], rtol=2e-3, atol=1e-6)
+    assert float(ei[floor].mean()) > 0.01  # there is indirect light for it to scale
+    assert load_scene(_occluded_floor(tmp_path, strength)).meshes[0].occlusion_strength == (strength or 1.0)

@@ -16,7 +16,7 @@ class GBufferPass(Pass):
     outputs = {
         "gbuf_position": "world position (m) in xyz, linear view depth (m) in w, 0 where empty",
         "gbuf_normal": "unit world shading normal facing the camera (normal-mapped where a mesh has a map)",
-        "gbuf_albedo": "linear Lambertian albedo",
+        "gbuf_albedo": "linear Lambertian albedo; alpha: the share of indirect light received (baked occlusion, 1: all)",
         "gbuf_emission": "(scenes with emitters) the radiance they emit toward the camera, W/sr/m^2",
         "gbuf_geo_normal": "(scenes with normal maps) the geometric normal facing the camera, for shadow offsets",
     }
@@ -26,8 +26,9 @@ class GBufferPass(Pass):
         self.emission = frame.gpu.has_emission  # a fourth target: what emitters send to the camera
         self.cutouts = frame.gpu.has_cutouts
         self.normal_maps = frame.gpu.has_normal_maps
+        self.occlusion = frame.gpu.has_occlusion
         defines = {**({"EMISSION": None} if self.emission else {}), **({"ALPHA_MASK": None} if self.cutouts else {}),
-                   **({"NORMAL_MAP": None} if self.normal_maps else {})}
+                   **({"NORMAL_MAP": None} if self.normal_maps else {}), **({"OCCLUSION": None} if self.occlusion else {})}
         self.prog = self.own(frame.shaders.program(defines=defines, vertex_shader="gbuffer.vert", fragment_shader="gbuffer.frag"))
         self.fbo = None
         self.glass_fbo = None
@@ -72,6 +73,9 @@ class GBufferPass(Pass):
                 prog.textures(emission_map=m.emission_texture)
             if m.own_texture and m.texture.anisotropy != aniso:
                 m.texture.anisotropy = aniso  # (the RSMs sample the same texture)
+            if self.occlusion:
+                prog.set(occlusion_strength=m.occlusion_strength)
+                prog.textures(occlusion_map=m.occlusion)
             if self.normal_maps:
                 if m.own_normal_map and m.normal_map.anisotropy != aniso:
                     m.normal_map.anisotropy = aniso
