@@ -10,6 +10,7 @@ import numpy as np
 
 from . import images
 from .context import create_context
+from .errors import UserError
 from .frame import Frame
 from .scene import load_scene
 from .settings import Settings
@@ -83,19 +84,13 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
     """Render once and write the requested files; returns timing facts."""
     settings.validate()
     if not 1 <= samples <= 4096:
-        from .errors import UserError
-
         raise UserError(f"--samples {samples}: must be 1..4096")
     if buffers and samples > 1:
-        from .errors import UserError
-
         raise UserError("--buffers: one frame's buffers (not with --samples)")
     if hdr is not None:
         images.check_hdr_path(hdr, "--hdr")
     for p in (out, hdr):
         if p is not None and not Path(p).parent.resolve().is_dir():
-            from .errors import UserError
-
             raise UserError(f"{p}: directory {Path(p).parent} does not exist")
     t0 = time.perf_counter()
     scene = load_scene(scene_name)
@@ -130,16 +125,12 @@ def _numbered(pattern: str, k: int) -> str:
     try:
         return pattern % k
     except (TypeError, ValueError) as exc:
-        from .errors import UserError
-
         raise UserError(f"{pattern}: not a frame-number pattern such as frames/f_%04d.png ({exc})") from None
 
 
 def check_sequence_outputs(out: str, hdr: str | None, frames: int) -> str:
     """'video' or 'files' for a sequence's --out (a .mp4/.gif, or a pattern with %d; one frame
     may be a plain .png); --hdr must be a pattern too. UserError otherwise, before rendering."""
-    from .errors import UserError
-
     def numbered(p):
         return "%" in p and _numbered(p, 0) != _numbered(p, 1)
 
@@ -213,8 +204,6 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
     import dataclasses
 
     from .bench import camera_at, spun_sun
-    from .errors import UserError
-
     settings.validate()
     if not 1 <= samples <= 4096:
         raise UserError(f"--samples {samples}: must be 1..4096")

@@ -812,13 +812,7 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
         _normal_map(mat, path, uvs is not None, gltf_ext)
     emission = _emission(mat, gltf_ext, path)
     emission_texture = _emission_texture(mat, path, uvs is not None) if emission is not None else None
-    occlusion = None
-    if transmittance is None and hasattr(mat, "alphaMode") and getattr(mat, "occlusionTexture", None) is not None:
-        if uvs is not None:
-            occlusion = np.ascontiguousarray(np.asarray(mat.occlusionTexture.convert("RGB"), np.uint8)[..., 0])
-        else:
-            warnings.warn(f"{path.name}: material {getattr(mat, 'name', None) or '?'!r} has an occlusionTexture but the "
-                          "mesh has no texture coordinates: not used", stacklevel=3)
+    occlusion = _occlusion(mat, path, uvs is not None) if transmittance is None else None
     if texture is None and normal_map is None and height is None and emission_texture is None and occlusion is None:
         uvs = None
     v, n = v.astype(np.float32), n.astype(np.float32)
@@ -1167,6 +1161,19 @@ def _emission(mat, gltf_ext: dict | None = None, path: Path | None = None) -> np
         return None
     e = np.maximum(np.array(e, np.float64), 0.0)
     return e if np.any(e > 0) else None
+
+
+def _occlusion(mat, path: Path, has_uvs: bool) -> np.ndarray | None:
+    """A glTF material's occlusionTexture as (H, W) uint8: its red channel (glTF packs occlusion,
+    roughness and metalness as R, G, B of one image)."""
+    img = getattr(mat, "occlusionTexture", None) if hasattr(mat, "alphaMode") else None
+    if img is None:
+        return None
+    if not has_uvs:
+        warnings.warn(f"{path.name}: material {getattr(mat, 'name', None) or '?'!r} has an occlusionTexture but the "
+                      "mesh has no texture coordinates: not used", stacklevel=4)
+        return None
+    return np.ascontiguousarray(np.asarray(img.convert("RGB"), np.uint8)[..., 0])
 
 
 def _emission_texture(mat, path: Path, has_uvs: bool) -> np.ndarray | None:
