@@ -39,17 +39,40 @@ def dome_lights(sky: Sky | None, k: int | None = None, phi0: float = 0.0) -> lis
         if not np.any(sky.radiance > 0):
             return []
         return [DirectionalLight(d, sky.radiance * cell) for d in dirs]
-    # envmap: every pixel's radiance x solid angle goes to its nearest dome direction
+    # envmap: every pixel's radiance x solid angle goes to its nearest dome direction (a k-d tree
+    # over the K directions: nearest on the unit sphere is largest dot product). Maps wider than
+    # ENVMAP_DOME_WIDTH are first summed over f x f blocks (the energy kept, at the blocks' centre
+    # directions): a 2k or 4k HDRI has pixels far smaller than any dome cell.
+    from scipy.spatial import cKDTree
+
     env = sky.envmap.astype(np.float64) * sky.intensity
-    pix_dirs, d_omega = envmap_directions(*env.shape[:2])
-    flat = pix_dirs.reshape(-1, 3)
-    keep = flat[:, 1] > 0 if sky.hemisphere else np.ones(len(flat), bool)
-    owner = np.argmax(flat @ dirs.T, axis=1)
+    h, w = env.shape[:2]
+    pix_dirs, d_omega = envmap_directions(h, w)
+    contrib = env * d_omega[..., None]
+    if sky.hemisphere:
+        contrib[pix_dirs[..., 1] <= 0] = 0.0
+    f = _block_factor(h, w)
+    if f > 1:
+        contrib = contrib.reshape(h // f, f, w // f, f, 3).sum(axis=(1, 3))
+        pix_dirs, _ = envmap_directions(h // f, w // f)
+    flat, contrib = pix_dirs.reshape(-1, 3), contrib.reshape(-1, 3)
+    lit = np.any(contrib > 0, axis=1)
+    _, owner = cKDTree(dirs).query(flat[lit])
     e = np.zeros((k, 3))
-    contrib = (env * d_omega[..., None]).reshape(-1, 3)
     for c in range(3):
-        e[:, c] = np.bincount(owner[keep], weights=contrib[keep, c], minlength=k)
+        e[:, c] = np.bincount(owner, weights=contrib[lit, c], minlength=k)
     return [DirectionalLight(d, e[i]) for i, d in enumerate(dirs) if np.any(e[i] > 0)]
+
+
+ENVMAP_DOME_WIDTH = 512  # an envmap is integrated into dome lights at most about this wide
+
+
+def _block_factor(h: int, w: int) -> int:
+    """The largest f with w / f >= ENVMAP_DOME_WIDTH (when wider) that divides both h and w."""
+    f = max(w // ENVMAP_DOME_WIDTH, 1)
+    while f > 1 and (h % f or w % f):
+        f -= 1
+    return f
 
 
 LUMINANCE = np.array([0.2126, 0.7152, 0.0722])

@@ -112,3 +112,31 @@ def test_envmap_from_exr_matches_rgbe(tmp_path):
         skies[ext] = load_scene(p).sky.envmap
     assert np.array_equal(skies["exr"], env)
     assert np.allclose(skies["hdr"], env, rtol=2.0 ** -7)
+
+
+def test_large_envmap_dome_lights_match_the_full_resolution_sum():
+    """A 2048 x 1024 map (a sky with a small bright sun) is summed over 4 x 4 blocks before its
+    pixels go to their nearest dome direction: against every pixel assigned at full resolution,
+    the horizontal irradiance within 0.5% and the sun in the same dome light for K = 32."""
+    from app.lights import dome_directions, dome_lights
+    from app.scene import Sky, envmap_directions
+
+    rng = np.random.default_rng(0)
+    env = (rng.random((1024, 2048, 3)) * 0.2).astype(np.float32)
+    env[200:206, 900:906] = 5000.0
+    for k in (32, 256):
+        dirs = dome_directions(k, True)
+        pix, dw = envmap_directions(1024, 2048)
+        flat, keep = pix.reshape(-1, 3), pix.reshape(-1, 3)[:, 1] > 0
+        contrib = (env.astype(np.float64) * dw[..., None]).reshape(-1, 3)[:, 0]
+        full = np.zeros(k)
+        for s in range(0, len(flat), 1 << 18):
+            owner = np.argmax(flat[s:s + (1 << 18)] @ dirs.T, axis=1)
+            kk = keep[s:s + (1 << 18)]
+            full += np.bincount(owner[kk], weights=contrib[s:s + (1 << 18)][kk], minlength=k)
+        lights = dome_lights(Sky(None, env, 1.0, k, True), k)
+        got = sum(L.irradiance[0] * L.direction[1] for L in lights)
+        assert got == pytest.approx(float(full @ dirs[:, 1]), rel=0.005), k
+        if k == 32:
+            sun = max(lights, key=lambda L: L.irradiance[0])
+            assert np.allclose(sun.direction, dirs[int(np.argmax(full))])
