@@ -387,6 +387,7 @@ class Viewer:
         # a still view is refined: up to `refine` samples averaged (app/accumulate.py), then no more
         # rendering until something changes
         self.refine, self.refine_n, self._still_key, self.accum = int(refine), 0, None, None
+        self._scene_text = None  # the panel's "Scene" section (app/info.py), made when first opened
         from imgui_bundle import imgui  # before glfw: pyglfw then loads imgui-bundle's libglfw
 
         import glfw
@@ -884,6 +885,16 @@ class Viewer:
         if self.view != "display":
             imgui.push_text_wrap_pos(0.0)
             imgui.text_disabled(self.bufview.info)
+            imgui.pop_text_wrap_pos()
+
+        # what the loader read (radiance info)
+        if imgui.collapsing_header(f"Scene: {len(self.scene.meshes)} meshes, {self.scene.triangle_count} triangles"):
+            if self._scene_text is None:
+                from .info import describe, text
+
+                self._scene_text = text(describe(self.scene))
+            imgui.push_text_wrap_pos(0.0)
+            imgui.text_unformatted(self._scene_text)
             imgui.pop_text_wrap_pos()
 
         # per-pass timings

@@ -313,6 +313,11 @@ def test_window_keys_and_mouse_move_the_camera(worker):
     assert worker["esc_closes"]
 
 
+def test_panel_scene_section_says_what_was_loaded(worker):
+    text = worker["scene_text"]
+    assert "2 meshes" in text and "sun toward" in text and "4 dome lights" in text, text
+
+
 def test_still_view_is_refined(worker):
     assert worker["refine_n"] == 4  # stops at --refine samples
     assert worker["refine_rendered_when_done"] == 0  # and then renders nothing
@@ -566,6 +571,15 @@ def _worker(scene_path: str, out_dir: str) -> dict:
                 v.step()
             v.step()
             res["x_events"] = {"forward_m": moved, "mode": c.mode, "look_turned": float(np.linalg.norm(c.forward - f1))}
+
+        # the panel's Scene section (opened): what the loader read, as `radiance info` says it
+        real_header = v.imgui.collapsing_header
+        v.imgui.collapsing_header = lambda label, *a: label.startswith("Scene") or real_header(label, *a)
+        try:
+            v.step()
+        finally:
+            v.imgui.collapsing_header = real_header
+        res["scene_text"] = v._scene_text
 
         # Esc: the window closes
         v.on_key(win, g.KEY_ESCAPE, 0, g.PRESS, 0)
