@@ -260,7 +260,7 @@ CAMERA_KEYS = {"position", "target", "up", "fov_y"}
 MESH_KEYS = {"file", "primitive", "size", "radius", "albedo", "transmittance", "emission", "translate", "rotate_deg",
              "scale", "name", "bump_depth"}
 SUN_KEYS = {"direction", "irradiance"}
-SKY_KEYS = {"radiance", "envmap", "intensity", "dome_lights", "hemisphere"}
+SKY_KEYS = {"radiance", "envmap", "intensity", "dome_lights", "hemisphere", "model", "turbidity"}
 SPOT_KEYS = {"position", "direction", "intensity", "cutoff_deg", "beam_deg", "spin_deg_per_s", "shadows"}
 POINT_KEYS = {"position", "intensity", "shadows"}
 BENCH_KEYS = {"seconds", "keyframe"}
@@ -341,14 +341,26 @@ def _load_toml(path: Path) -> Scene:
     sky = None
     if "sky" in data:
         s = c.table(data["sky"], "sky", SKY_KEYS)
-        if "radiance" in s and "envmap" in s:
-            c.fail("sky", "give either radiance or envmap, not both")
+        if sum(key in s for key in ("radiance", "envmap", "model")) > 1:
+            c.fail("sky", "give one of radiance, envmap or model")
         k = c.number(s, "dome_lights", "sky", default=32, lo=0, hi=256, integer=True)
         hemi = s.get("hemisphere", True)
         if not isinstance(hemi, bool):
             c.fail("sky.hemisphere", f"expected true or false, got {hemi!r}")
         intensity = float(c.number(s, "intensity", "sky", default=1.0, lo=0.0))
-        if "envmap" in s:
+        if "model" in s:
+            from .sky_model import TURBIDITY, preetham_envmap
+
+            c.string(s, "model", "sky", choices=("preetham",))
+            t = float(c.number(s, "turbidity", "sky", default=3.0, lo=TURBIDITY[0], hi=TURBIDITY[1]))
+            if sun is None:
+                c.fail("sky.model", "the preetham sky needs a [sun] (its direction sets the sky)")
+            if sun.direction[1] <= 0.0:
+                c.fail("sky.model", "the sun is at or below the horizon: the preetham sky needs it above")
+            sky = Sky(None, preetham_envmap(sun.direction, t), intensity, int(k), hemi)
+        elif "turbidity" in s:
+            c.fail("sky.turbidity", "only with model = \"preetham\"")
+        elif "envmap" in s:
             env = _load_envmap(c, c.file(s, "envmap", "sky"))
             sky = Sky(None, env, intensity, int(k), hemi)
         else:

@@ -1,0 +1,84 @@
+"""The Preetham clear sky ([sky] model = "preetham"): its zenith is the paper's zenith luminance
+and chromaticity (through 683 lm/W and sRGB back to xyY), it is brightest about the sun, bluer
+at the zenith than at the horizon and less blue in a hazier atmosphere, black below the
+horizon, and a scene file gets it as an environment map."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from app.scene import load_scene
+from app.sky_model import LUMENS_PER_WATT, XYZ_TO_LINEAR_SRGB, sky_radiance, zenith
+from conftest import write_scene
+
+SUN = np.array([0.0, math.sin(math.radians(40)), -math.cos(math.radians(40))])
+
+
+def _xyY(rgb):
+    xyz = np.linalg.solve(XYZ_TO_LINEAR_SRGB, np.asarray(rgb, np.float64) * LUMENS_PER_WATT)
+    return xyz[0] / xyz.sum(), xyz[1] / xyz.sum(), xyz[1]
+
+
+@pytest.mark.parametrize("turbidity", [2.0, 3.0, 6.0])
+def test_zenith_is_the_papers(turbidity):
+    x, y, lum = _xyY(sky_radiance(np.array([0.0, 1.0, 0.0]), SUN, turbidity))
+    yz, xz, yz_c = zenith(turbidity, math.radians(50))
+    assert lum == pytest.approx(yz * 1000.0, rel=1e-6)  # cd/m^2
+    assert (x, y) == pytest.approx((xz, yz_c), abs=1e-6)
+    assert 1000.0 < lum < 20000.0  # a clear day's zenith: a few kcd/m^2
+
+
+def test_sky_shape():
+    def at(elev, azim_from_sun):
+        e, a = math.radians(elev), math.radians(azim_from_sun)
+        s = math.atan2(SUN[0], -SUN[2])
+        d = np.array([math.cos(e) * math.sin(s + a), math.sin(e), -math.cos(e) * math.cos(s + a)])
+        return sky_radiance(d, SUN, 3.0)
+
+    near_sun, away = at(40, 10), at(40, 90)
+    assert near_sun.sum() > 2 * away.sum()  # brightest about the sun
+    zen, hor = at(90, 0), at(3, 180)
+    assert zen[2] / zen[0] > hor[2] / hor[0]  # bluer overhead than at the horizon
+    hazy = sky_radiance(np.array([0.0, 1.0, 0.0]), SUN, 8.0)
+    assert hazy[2] / hazy[0] < zen[2] / zen[0]  # haze whitens the sky
+    assert np.all(sky_radiance(np.array([0.0, -0.5, math.sqrt(0.75)]), SUN, 3.0) == 0)
+
+
+SCENE = """
+name = "sky"
+[camera]
+position = [0.0, 1.0, 4.0]
+target = [0.0, 1.0, 0.0]
+[[mesh]]
+primitive = "plane"
+size = [4.0, 4.0]
+"""
+
+
+def test_scene_file_sky_model(tmp_path):
+    body = SCENE + f"[sun]\ndirection = {SUN.tolist()}\nirradiance = [100.0, 100.0, 100.0]\n" \
+                   '[sky]\nmodel = "preetham"\nturbidity = 4.0\ndome_lights = 16\n'
+    sky = load_scene(write_scene(tmp_path, body)).sky
+    assert sky.envmap is not None and sky.envmap.shape == (256, 512, 3)
+    assert np.allclose(sky.sample(np.array([[0.0, 1.0, 0.0]]))[0], sky_radiance(np.array([0.0, 1.0, 0.0]), SUN, 4.0),
+                       rtol=0.02)
+
+
+@pytest.mark.parametrize("sky, sun, needle", [
+    ('model = "preetham"', None, "needs a [sun]"),
+    ('model = "preetham"', [0.3, -0.2, 0.5], "below the horizon"),
+    ('model = "preetham"\nturbidity = 20.0', [0.3, 0.5, 0.5], "sky.turbidity"),
+    ('model = "hosek"', [0.3, 0.5, 0.5], "sky.model"),
+    ('model = "preetham"\nradiance = [1.0, 1.0, 1.0]', [0.3, 0.5, 0.5], "one of radiance, envmap or model"),
+    ("turbidity = 3.0\nradiance = [1.0, 1.0, 1.0]", [0.3, 0.5, 0.5], "only with model"),
+])
+def test_bad_sky_model(tmp_path, capsys, sky, sun, needle):
+    from app.cli import main
+
+    body = SCENE + (f"[sun]\ndirection = {sun}\nirradiance = [1.0, 1.0, 1.0]\n" if sun else "") + f"[sky]\n{sky}\n"
+    assert main(["capture", str(write_scene(tmp_path, body)), "--out", str(tmp_path / "o.png")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0], err
