@@ -637,7 +637,11 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
         warnings.simplefilter("always")
         try:
             fixed = _obj_absolute_indices(path) if path.suffix.lower() == ".obj" else None
-            if fixed is None:
+            named = _gltf_unique_material_names(path, doc)
+            if named is not None:  # the file's JSON with every material named once (see there)
+                loaded = trimesh.load(io.BytesIO(named), file_type=path.suffix.lower()[1:], process=False,
+                                      resolver=trimesh.resolvers.FilePathResolver(str(path)))
+            elif fixed is None:
                 loaded = trimesh.load(str(path), process=False)
             else:
                 loaded = trimesh.load(io.BytesIO(fixed), file_type="obj", process=False,
@@ -958,6 +962,46 @@ def _gltf_json(path: Path) -> dict:
     except (OSError, ValueError, struct.error):
         return {}  # trimesh has read it: a JSON it cannot take apart here just has no extensions
     return doc if isinstance(doc, dict) else {}
+
+
+def _gltf_unique_material_names(path: Path, doc: dict) -> bytes | None:
+    """The glTF file's bytes with its unnamed and repeated material names made unique ("material
+    3", "Wood#2"), and `doc` changed to match; None when they already are (or for other files).
+
+    What trimesh drops from a material (extensions, texture transforms, strengths) is read from
+    the JSON by material name, which is the one thing trimesh keeps: an unnamed material (three.js
+    and CAD converters write them) or two of the same name would lose it or share it."""
+    import json
+
+    mats = doc.get("materials")
+    if not isinstance(mats, list) or not mats:
+        return None
+    names = [m.get("name") if isinstance(m, dict) and isinstance(m.get("name"), str) and m.get("name") else None
+             for m in mats]
+    if all(names) and len(set(names)) == len(names):
+        return None
+    seen: dict = {}
+    for i, (m, n) in enumerate(zip(mats, names)):
+        if not isinstance(m, dict):
+            continue
+        base = n or f"material {i}"
+        seen[base] = seen.get(base, 0) + 1
+        m["name"] = base if seen[base] == 1 and base not in names[:i] else f"{base}#{seen[base]}"
+    if path.suffix.lower() == ".gltf":
+        return json.dumps(doc).encode()
+    return glb_with_json(path.read_bytes(), doc)
+
+
+def glb_with_json(data: bytes, doc: dict) -> bytes:
+    """A GLB file's bytes with its JSON chunk replaced by `doc` (the binary chunk kept)."""
+    import json
+    import struct
+
+    n = struct.unpack("<I", data[12:16])[0]
+    js = json.dumps(doc).encode()
+    js += b" " * ((4 - len(js) % 4) % 4)  # chunks are 4-byte aligned
+    body = struct.pack("<II", len(js), 0x4E4F534A) + js + data[20 + n:]
+    return struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body
 
 
 def _gltf_extensions(doc: dict) -> dict:

@@ -103,14 +103,13 @@ def edit_glb_json(src: Path, dst: Path, change) -> Path:
     import json
     import struct
 
+    from app.scene import glb_with_json
+
     b = Path(src).read_bytes()
     n = struct.unpack("<I", b[12:16])[0]
     doc = json.loads(b[20:20 + n])
     change(doc)
-    js = json.dumps(doc).encode()
-    js += b" " * ((4 - len(js) % 4) % 4)  # chunks are 4-byte aligned
-    body = struct.pack("<II", len(js), 0x4E4F534A) + js + b[20 + n:]
-    Path(dst).write_bytes(struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body)
+    Path(dst).write_bytes(glb_with_json(b, doc))
     return Path(dst)
 
 

@@ -161,3 +161,27 @@ def test_occlusion_texture_scales_the_indirect_light_only(tmp_path, render, stre
     assert np.allclose(f.hdr()[floor], want[floor], rtol=2e-3, atol=1e-6)
     assert float(ei[floor].mean()) > 0.01  # there is indirect light for it to scale
     assert load_scene(_occluded_floor(tmp_path, strength)).meshes[0].occlusion_strength == (strength or 1.0)
+
+
+def test_unnamed_and_repeated_material_names(tmp_path):
+    """What the loader reads from the glTF JSON by material name (here KHR_materials_emissive_strength
+    and KHR_materials_transmission) reaches unnamed materials and each of two with one name."""
+    v = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1]], float)
+    scene = trimesh.Scene()
+    for i in range(3):
+        mat = trimesh.visual.material.PBRMaterial(name=f"m{i}", baseColorFactor=[0.5, 0.5, 0.5, 1.0],
+                                                  emissiveFactor=[1.0, 1.0, 1.0])
+        scene.add_geometry(trimesh.Trimesh(v + [2 * i, 0, 0], [[0, 1, 2]],
+                                           visual=trimesh.visual.TextureVisuals(uv=np.zeros((3, 2)), material=mat),
+                                           process=False), geom_name=f"g{i}")
+    scene.export(tmp_path / "three.glb")
+
+    def change(doc):
+        del doc["materials"][0]["name"]  # unnamed
+        doc["materials"][1]["name"] = doc["materials"][2]["name"] = "same"
+        for k, m in enumerate(doc["materials"]):
+            m["extensions"] = {"KHR_materials_emissive_strength": {"emissiveStrength": 2.0 + k}}
+    glb = edit_glb_json(tmp_path / "three.glb", tmp_path / "names.glb", change)
+    meshes = load_scene(glb).meshes
+    strengths = sorted(float(m.emission[0]) for m in meshes)
+    assert strengths == [2.0, 3.0, 4.0]
