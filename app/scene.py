@@ -659,7 +659,11 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
         parts = []
         for node in loaded.graph.nodes_geometry:
             xf, geom_name = loaded.graph[node]
-            g = loaded.geometry[geom_name].copy(include_cache=True)
+            src = loaded.geometry[geom_name]
+            g = src.copy(include_cache=True)
+            attrs = getattr(src.visual, "vertex_attributes", None)
+            if attrs is not None and "color" in attrs and "color" not in g.visual.vertex_attributes:
+                g.visual.vertex_attributes["color"] = attrs["color"]  # (glTF COLOR_0: copy() drops it)
             if not np.allclose(xf, np.eye(4)):
                 had = "vertex_normals" in g._cache.cache
                 normals = np.asarray(g.vertex_normals) if had else None
@@ -809,7 +813,7 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
         n = np.asarray(tm2.vertex_normals, np.float64)
     n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-20)
 
-    albedo, texture, colors = _material(visual)
+    albedo, texture, colors = _material(visual, linear_colours=path.suffix.lower() in (".glb", ".gltf"))
     mat = getattr(visual, "material", None)
     mext = (gltf_ext or {}).get(getattr(mat, "name", None), {}) if hasattr(mat, "alphaMode") else {}
     if "tex_coord" in mext:
@@ -1341,13 +1345,21 @@ def _base_color(mat) -> np.ndarray:
     return out
 
 
-def _material(visual):
-    """(albedo factor linear (3,), sRGB texture or None, per-vertex linear colours or None)."""
+def _material(visual, linear_colours: bool = False):
+    """(albedo factor linear (3,), sRGB texture or None, per-vertex linear colours or None).
+
+    Vertex colours: glTF's COLOR_0 is linear (linear_colours) and multiplies the base colour,
+    texture included (trimesh keeps it beside a material as the 'color' vertex attribute); 8-bit
+    colours of other files (PLY scans, OBJ) are taken as sRGB-encoded."""
     default = np.array([0.8, 0.8, 0.8])
     kind = getattr(visual, "kind", None)
+
+    def decode(c):
+        vc = np.asarray(c, np.float64)[:, :3] / 255.0
+        return (vc if linear_colours else srgb_to_linear(vc)).astype(np.float32)
+
     if kind == "vertex":
-        vc = np.asarray(visual.vertex_colors, np.float64)[:, :3] / 255.0
-        return np.ones(3), None, srgb_to_linear(vc).astype(np.float32)
+        return np.ones(3), None, decode(visual.vertex_colors)
     if kind == "face":
         return default, None, None
     mat = getattr(visual, "material", None)
@@ -1364,7 +1376,9 @@ def _material(visual):
     texture = None
     if img is not None:
         texture = np.asarray(img.convert("RGBA"), np.uint8)
-    return np.clip(albedo, 0.0, 1.0), texture, None
+    attrs = getattr(visual, "vertex_attributes", None)
+    colours = attrs.get("color") if attrs is not None and hasattr(attrs, "get") else None
+    return np.clip(albedo, 0.0, 1.0), texture, None if colours is None else decode(colours)
 
 
 def srgb_to_linear(c: np.ndarray) -> np.ndarray:

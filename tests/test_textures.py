@@ -185,3 +185,26 @@ def test_unnamed_and_repeated_material_names(tmp_path):
     meshes = load_scene(glb).meshes
     strengths = sorted(float(m.emission[0]) for m in meshes)
     assert strengths == [2.0, 3.0, 4.0]
+
+
+def test_gltf_vertex_colours_are_linear_and_multiply_the_texture(tmp_path):
+    """glTF COLOR_0 is linear and multiplies the base colour (factor x texture); a PLY's 8-bit
+    colours stay sRGB-encoded."""
+    v = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1]], float)
+    grey = np.full((2, 2, 3), 200, np.uint8)
+    for name, visual in (
+            ("tex", trimesh.visual.TextureVisuals(uv=np.zeros((3, 2)), material=trimesh.visual.material.PBRMaterial(
+                name="m", baseColorTexture=Image.fromarray(grey)))),
+            ("plain", trimesh.visual.ColorVisuals(vertex_colors=np.tile([128, 64, 255, 255], (3, 1))))):
+        m = trimesh.Trimesh(v, [[0, 1, 2]], visual=visual, process=False)
+        if name == "tex":
+            m.visual.vertex_attributes["color"] = np.tile(np.array([255, 128, 0, 255], np.uint8), (3, 1))
+        m.export(tmp_path / f"{name}.glb")
+        if name == "plain":
+            m.export(tmp_path / "plain.ply")
+    tex = load_scene(tmp_path / "tex.glb").meshes[0]
+    assert tex.texture is not None and np.allclose(tex.colors, [[1.0, 128 / 255, 0.0]] * 3, atol=1e-6)
+    plain = load_scene(tmp_path / "plain.glb").meshes[0]
+    assert np.allclose(plain.colors, [[128 / 255, 64 / 255, 1.0]] * 3, atol=1e-6)  # linear, as glTF says
+    ply = load_scene(tmp_path / "plain.ply").meshes[0]
+    assert np.allclose(ply.colors[0], _linear([128, 64, 255]), atol=1e-6)  # 8-bit sRGB
