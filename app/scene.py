@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from . import SCENE_DIR
+from . import gltf, maps
 from .errors import SceneError
 from .images import read_radiance
 
@@ -435,7 +436,7 @@ def _load_bare_mesh(path: Path) -> Scene:
                       "clamp): if the file is in centimetres, give it a scene file with [[mesh]] scale = "
                       "[0.01, 0.01, 0.01]", stacklevel=2)
     camera = bare.get("camera") or frame_bounds(lo, hi, fov_y=45.0)  # the file's own camera if it has one
-    suns, spots, points = _gltf_lights(bare["gltf"], path)
+    suns, spots, points = gltf.lights(bare["gltf"], path)
     if len(suns) > 1:
         warnings.warn(f"{path.name}: {len(suns)} directional glTF lights: the first is the sun, the rest are left out",
                       stacklevel=2)
@@ -521,45 +522,11 @@ def use_height_maps(meshes: list[Mesh], depth: float | None, path: Path | None) 
     out = []
     for m in meshes:
         if m.height_map is not None and m.uvs is not None and depth > 0:
-            nm = height_to_normal_map(m.height_map, depth, m.positions, m.uvs, m.indices)
+            nm = maps.height_to_normal_map(m.height_map, depth, m.positions, m.uvs, m.indices)
             m = dataclasses.replace(m, normal_map=nm, normal_scale=1.0, height_map=None,
-                                    tangents=tangent_frames(m.positions, m.normals, m.uvs, m.indices))
+                                    tangents=maps.tangent_frames(m.positions, m.normals, m.uvs, m.indices))
         out.append(m)
     return out
-
-
-def uv_density(positions: np.ndarray, uvs: np.ndarray, indices: np.ndarray) -> tuple[float, float]:
-    """Metres per unit of u and of v over a mesh: |dP/du| and |dP/dv| per triangle, their medians
-    weighted by the triangles' areas (0 where the uvs are degenerate)."""
-    dpdu, dpdv, area, ok = _uv_derivatives(positions, uvs, indices)
-    if not ok.any():
-        return 0.0, 0.0
-    dpdu, dpdv, area = dpdu[ok], dpdv[ok], area[ok]
-
-    def wmedian(x):
-        order = np.argsort(x)
-        c = np.cumsum(area[order])
-        return float(x[order][np.searchsorted(c, 0.5 * c[-1])])
-
-    return wmedian(np.linalg.norm(dpdu, axis=1)), wmedian(np.linalg.norm(dpdv, axis=1))
-
-
-def height_to_normal_map(height: np.ndarray, depth: float, positions, uvs, indices) -> np.ndarray:
-    """A tangent-space normal map (H, W, 3) uint8 from heights (H, W) in [0, 1] (top row first)
-    displaced `depth` metres at height 1: n = normalize(-dz/dx_u, -dz/dx_v, 1), where dz/dx_u is
-    the displacement's slope along u in metres per metre (central differences, wrapping as the
-    texture repeats, over the mesh's metres per uv unit, `uv_density`); likewise along v, which
-    runs toward the image's top row."""
-    h = np.asarray(height, np.float64)
-    rows, cols = h.shape
-    mu, mv = uv_density(positions, uvs, indices)
-    if not (mu > 0 and mv > 0):
-        return np.tile(np.array([128, 128, 255], np.uint8), (rows, cols, 1))
-    dh_du = (np.roll(h, -1, axis=1) - np.roll(h, 1, axis=1)) * (cols / 2.0)  # per unit of u
-    dh_dv = (np.roll(h, 1, axis=0) - np.roll(h, -1, axis=0)) * (rows / 2.0)  # v grows toward row 0
-    n = np.stack([-depth * dh_du / mu, -depth * dh_dv / mv, np.ones_like(h)], axis=-1)
-    n /= np.linalg.norm(n, axis=-1, keepdims=True)
-    return np.clip(np.round((n * 0.5 + 0.5) * 255.0), 0, 255).astype(np.uint8)
 
 
 def _apply_transform(m: Mesh, xf: np.ndarray, label: str | None) -> Mesh:
@@ -570,7 +537,7 @@ def _apply_transform(m: Mesh, xf: np.ndarray, label: str | None) -> Mesh:
     idx = m.indices
     if np.linalg.det(xf[:3, :3]) < 0:  # a mirror flips the winding
         idx = idx[:, ::-1].copy()
-    t = None if m.tangents is None else tangent_frames(p, n, m.uvs, idx)  # the uvs' directions, transformed
+    t = None if m.tangents is None else maps.tangent_frames(p, n, m.uvs, idx)  # the uvs' directions, transformed
     return dataclasses.replace(m, name=label or m.name, positions=p.astype(np.float32), normals=n.astype(np.float32),
                                indices=idx, tangents=t)
 
@@ -610,14 +577,6 @@ def _flat(tm):
     return out
 
 
-# glTF extensions the loader reads (trimesh, or the file's JSON here); a file that *requires*
-# another one is refused with its name, as the glTF specification asks of a loader
-GLTF_EXTENSIONS_READ = {"KHR_texture_transform", "KHR_materials_emissive_strength", "KHR_materials_transmission",
-                        "KHR_lights_punctual"}
-GLTF_COMPRESSION = {"KHR_draco_mesh_compression", "EXT_meshopt_compression", "KHR_mesh_quantization",
-                    "KHR_texture_basisu", "EXT_texture_webp", "EXT_texture_avif"}
-
-
 def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: dict | None = None) -> list[Mesh]:
     """The meshes of a mesh file. bare: a dict for a bare mesh file (the whole scene), which gets
     the file's own "camera" (if any) and its glTF JSON "gltf" (for its lights); in a scene
@@ -626,18 +585,18 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
 
     if path.suffix.lower() not in MESH_SUFFIXES:
         c.fail(key, f"{path.name}: unsupported mesh type {path.suffix!r} (use one of {', '.join(MESH_SUFFIXES)})")
-    doc = _gltf_json(path)
+    doc = gltf.read_json(path)
     required = doc.get("extensionsRequired") if isinstance(doc.get("extensionsRequired"), list) else []
-    missing = [str(e) for e in required if e not in GLTF_EXTENSIONS_READ]
+    missing = [str(e) for e in required if e not in gltf.GLTF_EXTENSIONS_READ]
     if missing:
-        hint = " (compressed: decompress it first, e.g. with glTF-Transform)" if set(missing) & GLTF_COMPRESSION else ""
+        hint = " (compressed: decompress it first, e.g. with glTF-Transform)" if set(missing) & gltf.GLTF_COMPRESSION else ""
         c.fail(key, f"{path.name}: requires glTF extension{'s' if len(missing) > 1 else ''} {', '.join(missing)}, "
                     f"which this loader does not read{hint}")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
             fixed = _obj_absolute_indices(path) if path.suffix.lower() == ".obj" else None
-            named = _gltf_unique_material_names(path, doc)
+            named = gltf.unique_material_names(path, doc)
             if named is not None:  # the file's JSON with every material named once (see there)
                 loaded = trimesh.load(io.BytesIO(named), file_type=path.suffix.lower()[1:], process=False,
                                       resolver=trimesh.resolvers.FilePathResolver(str(path)))
@@ -678,10 +637,10 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
     parts = [p for p in parts if isinstance(p, trimesh.Trimesh)]
     if bare is not None:
         bare["gltf"] = doc
-    elif _gltf_light_list(doc):
-        warnings.warn(f"{path.name}: {len(_gltf_light_list(doc))} glTF light(s) (KHR_lights_punctual) are not read in "
+    elif gltf.light_list(doc):
+        warnings.warn(f"{path.name}: {len(gltf.light_list(doc))} glTF light(s) (KHR_lights_punctual) are not read in "
                       "a scene file's [[mesh]]: give the scene its lights there ([sun], [[spot]], [[point]])", stacklevel=3)
-    gltf_ext = _gltf_extensions(doc)
+    gltf_ext = gltf.material_extensions(doc)
     meshes = []
     for i, tm in enumerate(parts):
         if len(tm.faces) == 0:
@@ -837,64 +796,10 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
         uvs = None
     v, n = v.astype(np.float32), n.astype(np.float32)
     f = f.astype(np.uint32)
-    tangents = tangent_frames(v, n, uvs, f) if normal_map is not None else None
+    tangents = maps.tangent_frames(v, n, uvs, f) if normal_map is not None else None
     return Mesh(name, v, n, f, albedo, uvs, colors if colors is not None and len(colors) == len(v) else None,
                 texture, transmittance, cutoff, emission, emission_texture, normal_map, normal_scale, tangents,
                 occlusion, mext.get("occlusion_strength", 1.0), height)
-
-
-def _uv_derivatives(positions, uvs, indices):
-    """Per triangle: dP/du and dP/dv (Lengyel: from the edges and the uv differences; 0 where the
-    uvs are degenerate), the triangle's area and whether its uvs are not degenerate."""
-    p = np.asarray(positions, np.float64)
-    uv = np.asarray(uvs, np.float64)
-    tri = np.asarray(indices, np.int64).reshape(-1, 3)
-    e1, e2 = p[tri[:, 1]] - p[tri[:, 0]], p[tri[:, 2]] - p[tri[:, 0]]
-    d1, d2 = uv[tri[:, 1]] - uv[tri[:, 0]], uv[tri[:, 2]] - uv[tri[:, 0]]
-    det = d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]
-    ok = np.abs(det) > 1e-20
-    r = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)[:, None]
-    dpdu = (e1 * d2[:, 1:2] - e2 * d1[:, 1:2]) * r
-    dpdv = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) * r
-    area = 0.5 * np.linalg.norm(np.cross(e1, e2), axis=1)
-    return dpdu, dpdv, area, ok
-
-
-def tangent_frames(positions: np.ndarray, normals: np.ndarray, uvs: np.ndarray, indices: np.ndarray) -> np.ndarray:
-    """Per-vertex tangents (N, 4) for normal mapping: xyz the unit direction of increasing u in the
-    vertex's tangent plane, w = +1 or -1 such that cross(normal, tangent) * w points along
-    increasing v (the bitangent), as glTF's TANGENT attribute.
-
-    Lengyel's method: each triangle's dP/du and dP/dv from its edges and uv differences, their
-    directions summed over the triangles at a vertex weighted by area, made orthogonal to the
-    normal.
-    glTF asks for MikkTSpace when a file brings no tangents; for uv layouts without seams inside a
-    smoothing group the two agree. (trimesh does not keep a file's TANGENT attribute.) Vertices
-    whose triangles have degenerate uvs get any tangent perpendicular to the normal.
-    """
-    p = np.asarray(positions, np.float64)
-    n = np.asarray(normals, np.float64)
-    tri = np.asarray(indices, np.int64).reshape(-1, 3)
-    dpdu, dpdv, area, _ = _uv_derivatives(p, uvs, tri)
-
-    def unit(x):  # each triangle's direction, weighted by its area
-        return x / np.maximum(np.linalg.norm(x, axis=1, keepdims=True), 1e-30) * area[:, None]
-
-    sdir, tdir = unit(dpdu), unit(dpdv)
-    t = np.zeros_like(p)
-    b = np.zeros_like(p)
-    for k in range(3):
-        np.add.at(t, tri[:, k], sdir)
-        np.add.at(b, tri[:, k], tdir)
-    t -= n * np.sum(n * t, axis=1, keepdims=True)
-    length = np.linalg.norm(t, axis=1, keepdims=True)
-    # fallback: any direction perpendicular to the normal
-    helper = np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-    alt = np.cross(n, helper)
-    alt /= np.maximum(np.linalg.norm(alt, axis=1, keepdims=True), 1e-20)
-    t = np.where(length > 1e-12, t / np.maximum(length, 1e-30), alt)
-    sign = np.where(np.sum(np.cross(n, t) * b, axis=1) < 0.0, -1.0, 1.0)
-    return np.concatenate([t, sign[:, None]], axis=1).astype(np.float32)
 
 
 GLASS_ILLUM = {4, 6, 7, 9}  # MTL illumination models with transparency (glass, refraction)
@@ -946,209 +851,6 @@ def _transmittance(mat, path: Path, gltf_ext: dict | None = None) -> np.ndarray 
     return _dissolve(dissolve, tf, name, path, "d")
 
 
-def _gltf_json(path: Path) -> dict:
-    """The JSON of a .glb / .gltf file ({} for other files, or one that cannot be taken apart)."""
-    import json
-    import struct
-
-    doc = {}
-    try:
-        if path.suffix.lower() == ".glb":
-            with open(path, "rb") as fh:  # the header and the JSON chunk only, not the binary one
-                n, kind = struct.unpack("<II", fh.read(20)[12:20])
-                if kind != 0x4E4F534A:  # "JSON"
-                    return {}
-                doc = json.loads(fh.read(n))
-        elif path.suffix.lower() == ".gltf":
-            doc = json.loads(path.read_text(encoding="utf-8"))
-        else:
-            return {}
-    except (OSError, ValueError, struct.error):
-        return {}  # trimesh has read it: a JSON it cannot take apart here just has no extensions
-    return doc if isinstance(doc, dict) else {}
-
-
-def _gltf_unique_material_names(path: Path, doc: dict) -> bytes | None:
-    """The glTF file's bytes with its unnamed and repeated material names made unique ("material
-    3", "Wood#2"), and `doc` changed to match; None when they already are (or for other files).
-
-    What trimesh drops from a material (extensions, texture transforms, strengths) is read from
-    the JSON by material name, which is the one thing trimesh keeps: an unnamed material (three.js
-    and CAD converters write them) or two of the same name would lose it or share it."""
-    import json
-
-    mats = doc.get("materials")
-    if not isinstance(mats, list) or not mats:
-        return None
-    names = [m.get("name") if isinstance(m, dict) and isinstance(m.get("name"), str) and m.get("name") else None
-             for m in mats]
-    if all(names) and len(set(names)) == len(names):
-        return None
-    seen: dict = {}
-    for i, (m, n) in enumerate(zip(mats, names)):
-        if not isinstance(m, dict):
-            continue
-        base = n or f"material {i}"
-        seen[base] = seen.get(base, 0) + 1
-        m["name"] = base if seen[base] == 1 and base not in names[:i] else f"{base}#{seen[base]}"
-    if path.suffix.lower() == ".gltf":
-        return json.dumps(doc).encode()
-    return glb_with_json(path.read_bytes(), doc)
-
-
-def glb_with_json(data: bytes, doc: dict) -> bytes:
-    """A GLB file's bytes with its JSON chunk replaced by `doc` (the binary chunk kept)."""
-    import json
-    import struct
-
-    n = struct.unpack("<I", data[12:16])[0]
-    js = json.dumps(doc).encode()
-    js += b" " * ((4 - len(js) % 4) % 4)  # chunks are 4-byte aligned
-    body = struct.pack("<II", len(js), 0x4E4F534A) + js + data[20 + n:]
-    return struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body
-
-
-def _gltf_extensions(doc: dict) -> dict:
-    """{material name: {"strength": KHR_materials_emissive_strength, "transmission":
-    KHR_materials_transmission's factor, "normal_scale": normalTexture.scale, "uv_transform": its
-    textures' KHR_texture_transform as a 3 x 3 matrix, "tex_coord": a texture's uv set other than
-    0}} of a glTF file's JSON (trimesh drops all of them; Blender writes the first for emission
-    stronger than 1, the second for glass, the third for a normal map's strength, the fourth for a
-    mapping node); {} for none."""
-    out = {}
-    materials = doc.get("materials")
-    for m in materials if isinstance(materials, list) else []:
-        if not isinstance(m, dict) or not m.get("name"):
-            continue
-        pbr = m.get("pbrMetallicRoughness") if isinstance(m.get("pbrMetallicRoughness"), dict) else {}
-        for tex in (pbr.get("baseColorTexture"), m.get("normalTexture"), m.get("emissiveTexture")):
-            if not isinstance(tex, dict):
-                continue
-            xf = (tex.get("extensions") or {}).get("KHR_texture_transform") if isinstance(tex.get("extensions"), dict) else None
-            coord = xf.get("texCoord", tex.get("texCoord", 0)) if isinstance(xf, dict) else tex.get("texCoord", 0)
-            if isinstance(coord, int) and coord != 0:
-                out.setdefault(m["name"], {})["tex_coord"] = coord
-            if isinstance(xf, dict) and "uv_transform" not in out.get(m["name"], {}):
-                out.setdefault(m["name"], {})["uv_transform"] = _texture_transform(xf)
-        nt = m.get("normalTexture")
-        if isinstance(nt, dict) and isinstance(nt.get("scale"), (int, float)) and math.isfinite(nt["scale"]):
-            out.setdefault(m["name"], {})["normal_scale"] = float(nt["scale"])
-        ot = m.get("occlusionTexture")
-        if isinstance(ot, dict) and isinstance(ot.get("strength"), (int, float)) and math.isfinite(ot["strength"]):
-            out.setdefault(m["name"], {})["occlusion_strength"] = min(max(float(ot["strength"]), 0.0), 1.0)
-        mext = m.get("extensions")
-        if not isinstance(mext, dict):
-            continue
-        for key, field_, out_key in (("KHR_materials_emissive_strength", "emissiveStrength", "strength"),
-                                     ("KHR_materials_transmission", "transmissionFactor", "transmission")):
-            ext = mext.get(key)
-            if isinstance(ext, dict):
-                v = ext.get(field_, 0.0 if out_key == "transmission" else 1.0)
-                if isinstance(v, (int, float)) and math.isfinite(v):
-                    out.setdefault(m["name"], {})[out_key] = float(v)
-    return out
-
-
-def _texture_transform(xf: dict) -> np.ndarray:
-    """KHR_texture_transform as the 3 x 3 matrix T R S of the extension's specification (on glTF
-    uvs, v down): offset, rotation (radians), scale."""
-    def num(v, n, default):
-        try:
-            a = [float(x) for x in (v if isinstance(v, (list, tuple)) else [v])][:n]
-        except (TypeError, ValueError):
-            return default
-        return a if len(a) == n and all(math.isfinite(x) for x in a) else default
-
-    ox, oy = num(xf.get("offset"), 2, [0.0, 0.0])
-    (r,) = num(xf.get("rotation"), 1, [0.0])
-    sx, sy = num(xf.get("scale"), 2, [1.0, 1.0])
-    t = np.array([[1, 0, ox], [0, 1, oy], [0, 0, 1]], np.float64)
-    rot = np.array([[math.cos(r), math.sin(r), 0], [-math.sin(r), math.cos(r), 0], [0, 0, 1]], np.float64)
-    return t @ rot @ np.diag([sx, sy, 1.0])
-
-
-LUMENS_PER_WATT = 683.0  # photometric -> radiometric: lm/W at 555 nm (Blender's glTF exporter uses it too)
-
-
-def _gltf_light_list(doc: dict) -> list:
-    ext = doc.get("extensions")
-    punctual = ext.get("KHR_lights_punctual") if isinstance(ext, dict) else None
-    lights = punctual.get("lights") if isinstance(punctual, dict) else None
-    return lights if isinstance(lights, list) else []
-
-
-def _node_matrix(node: dict) -> np.ndarray:
-    """A glTF node's local transform: `matrix` (column-major) or translation x rotation (xyzw) x scale."""
-    if isinstance(node.get("matrix"), list) and len(node["matrix"]) == 16:
-        return np.asarray(node["matrix"], np.float64).reshape(4, 4).T
-    t = np.asarray(node.get("translation", [0, 0, 0]), np.float64)
-    x, y, z, w = np.asarray(node.get("rotation", [0, 0, 0, 1]), np.float64)
-    s = np.asarray(node.get("scale", [1, 1, 1]), np.float64)
-    r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-    m = np.eye(4)
-    m[:3, :3] = r * s
-    m[:3, 3] = t
-    return m
-
-
-def _gltf_lights(doc: dict, path: Path):
-    """(suns, spots, points) from a glTF's KHR_lights_punctual lights on the default scene's nodes.
-    Units: candela (point, spot) and lux (directional) over LUMENS_PER_WATT give W/sr and W/m^2.
-    A light shines down its node's -Z; a spot's outerConeAngle is the cutoff, innerConeAngle the
-    beam; `range` is not modelled (1/r^2 everywhere)."""
-    defs = _gltf_light_list(doc)
-    nodes = doc.get("nodes") if isinstance(doc.get("nodes"), list) else []
-    scenes = doc.get("scenes") if isinstance(doc.get("scenes"), list) else []
-    roots = scenes[doc.get("scene", 0)].get("nodes", []) if scenes and isinstance(doc.get("scene", 0), int) \
-        and doc.get("scene", 0) < len(scenes) else list(range(len(nodes)))
-    suns, spots, points = [], [], []
-    stack = [(int(i), np.eye(4)) for i in roots if isinstance(i, int) and 0 <= i < len(nodes)]
-    seen = set()
-    while stack:
-        i, parent = stack.pop()
-        if i in seen or not isinstance(nodes[i], dict):
-            continue
-        seen.add(i)
-        node = nodes[i]
-        world = parent @ _node_matrix(node)
-        stack += [(int(k), world) for k in node.get("children", []) if isinstance(k, int) and 0 <= k < len(nodes)]
-        ref = (node.get("extensions") or {}).get("KHR_lights_punctual") if isinstance(node.get("extensions"), dict) else None
-        li = ref.get("light") if isinstance(ref, dict) else None
-        if not isinstance(li, int) or not 0 <= li < len(defs) or not isinstance(defs[li], dict):
-            continue
-        d = defs[li]
-        colour = np.clip(np.asarray(d.get("color", [1, 1, 1]), np.float64)[:3], 0.0, None)
-        power = colour * max(float(d.get("intensity", 1.0)), 0.0) / LUMENS_PER_WATT
-        pos = world[:3, 3]
-        axis = -world[:3, 2] / max(np.linalg.norm(world[:3, 2]), 1e-12)  # where it shines
-        kind = d.get("type")
-        if kind == "directional":
-            suns.append(DirectionalLight(-axis, power))
-        elif kind == "point":
-            points.append(PointLight(pos, power))
-        elif kind == "spot":
-            cone = d.get("spot") if isinstance(d.get("spot"), dict) else {}
-            outer = min(math.degrees(float(cone.get("outerConeAngle", math.pi / 4))), 89.9)
-            inner = min(math.degrees(float(cone.get("innerConeAngle", 0.0))), outer)
-            spots.append(SpotLight(pos, axis, power, max(outer, 0.1), max(inner, 0.0)))
-        else:
-            warnings.warn(f"{path.name}: glTF light {li} has an unknown type {kind!r}: left out", stacklevel=3)
-    return suns, spots, points
-
-
-def _looks_like_normal_map(rgb: np.ndarray) -> bool:
-    """A tangent-space normal map: its texels decode (x 2 - 1) to roughly unit vectors whose Z
-    (along the surface normal) is positive; a height map (the usual MTL `bump`) is grey."""
-    px = rgb.reshape(-1, 3).astype(np.int16)
-    if np.mean((px[:, 0] == px[:, 1]) & (px[:, 1] == px[:, 2])) > 0.9:
-        return False
-    d = px / 255.0 * 2.0 - 1.0
-    length = np.linalg.norm(d, axis=1)
-    return 0.75 < float(np.median(length)) < 1.25 and float(np.mean(d[:, 2])) > 0.3
-
-
 def _normal_map(mat, path: Path, has_uvs: bool, gltf_ext: dict | None = None):
     """(normal map (H, W, 3) uint8 or None, its scale, height map (H, W) float32 or None): glTF
     normalTexture (x its scale), MTL `norm`, or MTL `map_Bump` / `bump` when that image is a
@@ -1186,7 +888,7 @@ def _normal_map(mat, path: Path, has_uvs: bool, gltf_ext: dict | None = None):
                           "no normal map", stacklevel=4)
             return none
         height = None
-        if key != "norm" and not _looks_like_normal_map(rgb):
+        if key != "norm" and not maps.looks_like_normal_map(rgb):
             top = 65535.0 if grey.max() > 255.0 else 255.0  # 16-bit height maps
             rgb, height = None, np.clip(grey / top, 0.0, 1.0)
     if not has_uvs:

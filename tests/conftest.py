@@ -103,7 +103,7 @@ def edit_glb_json(src: Path, dst: Path, change) -> Path:
     import json
     import struct
 
-    from app.scene import glb_with_json
+    from app.gltf import glb_with_json
 
     b = Path(src).read_bytes()
     n = struct.unpack("<I", b[12:16])[0]

@@ -5,7 +5,6 @@ and (tests/test_reference.py) Mitsuba's area emitter on the McGuire Cornell box.
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import pytest

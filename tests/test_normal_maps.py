@@ -12,7 +12,8 @@ import pytest
 import trimesh
 from PIL import Image
 
-from app.scene import load_scene, tangent_frames
+from app.maps import tangent_frames
+from app.scene import load_scene
 from conftest import TOP_DOWN_CAMERA, edit_glb_json, sun_dir, write_scene
 
 E_SUN = 2.0

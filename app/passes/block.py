@@ -95,7 +95,6 @@ class BlockShadingPass(Pass):
 
     def __init__(self, frame):
         super().__init__(frame)
-        sh = frame.shaders
         self.classify = {}
         self.pixel_lists = {}  # sky per block or not -> pixel list program
         self.block_gathers = {}  # (VPL defines, sky per block) -> block_gather.comp
