@@ -89,7 +89,7 @@ def material_extensions(doc: dict) -> dict:
     """{material name: {"strength": KHR_materials_emissive_strength, "transmission":
     KHR_materials_transmission's factor, "normal_scale": normalTexture.scale, "uv_transform": its
     textures' KHR_texture_transform as a 3 x 3 matrix, "tex_coord": a texture's uv set other than
-    0}} of a glTF file's JSON (trimesh drops all of them; Blender writes the first for emission
+    0, "sampler": its texture's wrap and filter when not glTF's default}} of a glTF file's JSON (trimesh drops all of them; Blender writes the first for emission
     stronger than 1, the second for glass, the third for a normal map's strength, the fourth for a
     mapping node); {} for none."""
     out = {}
@@ -101,6 +101,9 @@ def material_extensions(doc: dict) -> dict:
         for tex in (pbr.get("baseColorTexture"), m.get("normalTexture"), m.get("emissiveTexture")):
             if not isinstance(tex, dict):
                 continue
+            sampler = _sampler(doc, tex)
+            if sampler is not None and "sampler" not in out.get(m["name"], {}):
+                out.setdefault(m["name"], {})["sampler"] = sampler
             xf = (tex.get("extensions") or {}).get("KHR_texture_transform") if isinstance(tex.get("extensions"), dict) else None
             coord = xf.get("texCoord", tex.get("texCoord", 0)) if isinstance(xf, dict) else tex.get("texCoord", 0)
             if isinstance(coord, int) and coord != 0:
@@ -124,6 +127,26 @@ def material_extensions(doc: dict) -> dict:
                 if isinstance(v, (int, float)) and math.isfinite(v):
                     out.setdefault(m["name"], {})[out_key] = float(v)
     return out
+
+
+GL_NEAREST, GL_CLAMP_TO_EDGE, GL_MIRRORED_REPEAT = 9728, 33071, 33648
+
+
+def _sampler(doc: dict, tex: dict) -> dict | None:
+    """A textureInfo's sampler as {"repeat": (s, t), "mirrored": (s, t), "nearest": magnification
+    without filtering}, or None for glTF's default (repeat, linear)."""
+    textures, samplers = doc.get("textures"), doc.get("samplers")
+    i = tex.get("index")
+    if not (isinstance(textures, list) and isinstance(samplers, list) and isinstance(i, int) and 0 <= i < len(textures)):
+        return None
+    j = textures[i].get("sampler") if isinstance(textures[i], dict) else None
+    if not isinstance(j, int) or not 0 <= j < len(samplers) or not isinstance(samplers[j], dict):
+        return None
+    s = samplers[j]
+    wrap = (s.get("wrapS", 10497), s.get("wrapT", 10497))
+    out = {"repeat": tuple(w != GL_CLAMP_TO_EDGE for w in wrap), "mirrored": tuple(w == GL_MIRRORED_REPEAT for w in wrap),
+           "nearest": s.get("magFilter") == GL_NEAREST}
+    return None if out == {"repeat": (True, True), "mirrored": (False, False), "nearest": False} else out
 
 
 def _texture_transform(xf: dict) -> np.ndarray:

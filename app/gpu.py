@@ -10,10 +10,11 @@ from .scene import Scene
 GL_SRGB8_ALPHA8 = 0x8C43
 
 
-def _texture(ctx: moderngl.Context, img: np.ndarray, srgb: bool) -> moderngl.Texture:
+def _texture(ctx: moderngl.Context, img: np.ndarray, srgb: bool, sampler: dict | None = None) -> moderngl.Texture:
     """A mesh's image (H, W, 3|4) uint8, top row first, as a repeating, mipmapped texture with 8x
     anisotropic filtering (the G-buffer pass sets the --anisotropy setting): sRGB-encoded colour
-    as GL_SRGB8_ALPHA8 (RGB gets an opaque alpha), else linear RGB."""
+    as GL_SRGB8_ALPHA8 (RGB gets an opaque alpha), else linear RGB. sampler (Mesh.sampler): the
+    file's wrap per axis and an unfiltered magnification."""
     img = np.ascontiguousarray(np.asarray(img, np.uint8)[::-1])  # GL rows start at the bottom
     if srgb and img.ndim == 3:
         if img.shape[2] == 3:
@@ -24,9 +25,10 @@ def _texture(ctx: moderngl.Context, img: np.ndarray, srgb: bool) -> moderngl.Tex
     else:
         tex = ctx.texture((img.shape[1], img.shape[0]), 3, np.ascontiguousarray(img[..., :3]).tobytes())
     tex.build_mipmaps()
-    tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
-    tex.repeat_x = tex.repeat_y = True
-    tex.anisotropy = 8.0
+    nearest = bool(sampler and sampler.get("nearest"))
+    tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.NEAREST if nearest else moderngl.LINEAR)
+    tex.repeat_x, tex.repeat_y = sampler["repeat"] if sampler else (True, True)
+    tex.anisotropy = 1.0 if nearest else 8.0  # (llvmpipe's anisotropic filter would filter magnification too)
     return tex
 
 
@@ -54,15 +56,17 @@ class GpuMesh:
         # meshes without them share white, white and the flat map with scale 0 (which the
         # shaders take as "the interpolated normal")
         self.own_texture = mesh.texture is not None
-        self.texture = _texture(ctx, mesh.texture, srgb=True) if self.own_texture else white
+        sampler = mesh.sampler
+        self.nearest = bool(sampler and sampler.get("nearest"))  # unfiltered: keeps anisotropy 1
+        self.texture = _texture(ctx, mesh.texture, True, sampler) if self.own_texture else white
         self.own_emission_texture = mesh.emission_texture is not None and mesh.emission is not None
-        self.emission_texture = _texture(ctx, mesh.emission_texture, srgb=True) if self.own_emission_texture else white
+        self.emission_texture = _texture(ctx, mesh.emission_texture, True, sampler) if self.own_emission_texture else white
         self.own_normal_map = mesh.normal_map is not None and mesh.tangents is not None
-        self.normal_map = _texture(ctx, mesh.normal_map, srgb=False) if self.own_normal_map else flat
+        self.normal_map = _texture(ctx, mesh.normal_map, False, sampler) if self.own_normal_map else flat
         self.normal_scale = float(mesh.normal_scale) if self.own_normal_map else 0.0
         # baked ambient occlusion (glTF occlusionTexture, linear R) and its strength; white (1) when absent
         self.own_occlusion = mesh.occlusion is not None and mesh.transmittance is None
-        self.occlusion = _texture(ctx, mesh.occlusion, srgb=False) if self.own_occlusion else white
+        self.occlusion = _texture(ctx, mesh.occlusion, False, sampler) if self.own_occlusion else white
         self.occlusion_strength = float(mesh.occlusion_strength) if self.own_occlusion else 0.0
         self._vaos: dict[int, moderngl.VertexArray] = {}
 

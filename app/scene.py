@@ -66,6 +66,10 @@ class Mesh:
     # per glTF it scales the indirect light the surface receives, by 1 + strength (occlusion - 1)
     occlusion: np.ndarray | None = None
     occlusion_strength: float = 1.0
+    # the file's texture sampler (glTF samplers: its base colour texture's), for all the mesh's
+    # maps: {"repeat": (s, t) (False: clamp to the edge), "nearest": no filtering when magnified};
+    # None: repeat and linear
+    sampler: dict | None = None
     # an MTL bump (height) map not yet in use: (H, W) float32 heights in [0, 1] x its -bm, top row
     # first. Heights have no unit of their own: a [[mesh]] entry's `bump_depth` (metres of
     # displacement at height 1) turns it into normal_map (height_to_normal_map)
@@ -797,9 +801,13 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     v, n = v.astype(np.float32), n.astype(np.float32)
     f = f.astype(np.uint32)
     tangents = maps.tangent_frames(v, n, uvs, f) if normal_map is not None else None
+    sampler = mext.get("sampler")
+    if sampler is not None and any(sampler["mirrored"]):
+        warnings.warn(f"{path.name}: material {mat.name!r}: a MIRRORED_REPEAT texture wrap is drawn as REPEAT",
+                      stacklevel=3)
     return Mesh(name, v, n, f, albedo, uvs, colors if colors is not None and len(colors) == len(v) else None,
                 texture, transmittance, cutoff, emission, emission_texture, normal_map, normal_scale, tangents,
-                occlusion, mext.get("occlusion_strength", 1.0), height)
+                occlusion, mext.get("occlusion_strength", 1.0), sampler, height)
 
 
 GLASS_ILLUM = {4, 6, 7, 9}  # MTL illumination models with transparency (glass, refraction)

@@ -208,3 +208,50 @@ def test_gltf_vertex_colours_are_linear_and_multiply_the_texture(tmp_path):
     assert np.allclose(plain.colors, [[128 / 255, 64 / 255, 1.0]] * 3, atol=1e-6)  # linear, as glTF says
     ply = load_scene(tmp_path / "plain.ply").meshes[0]
     assert np.allclose(ply.colors[0], _linear([128, 64, 255]), atol=1e-6)  # 8-bit sRGB
+
+
+def _tiny_quad(tmp_path, sampler=None):
+    """The 2 x 2 m quad with a 2 x 2 texel texture (one texel per quadrant), magnified; sampler:
+    a glTF sampler for its texture."""
+    tex = np.array([[QUADRANTS["top_left"], QUADRANTS["top_right"]],
+                    [QUADRANTS["bottom_left"], QUADRANTS["bottom_right"]]], np.uint8)
+    v = np.array([[-1, 0, 1], [1, 0, 1], [1, 0, -1], [-1, 0, -1]], float)
+    uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    mat = trimesh.visual.material.PBRMaterial(name="tiny", baseColorTexture=Image.fromarray(tex))
+    trimesh.Trimesh(v, np.array([[0, 1, 2], [0, 2, 3]]), vertex_normals=np.tile([0.0, 1.0, 0.0], (4, 1)),
+                    visual=trimesh.visual.TextureVisuals(uv=uv, material=mat), process=False).export(tmp_path / "t.glb")
+    if sampler is None:
+        return tmp_path / "t.glb"
+
+    def change(doc):
+        doc["samplers"] = [sampler]
+        for t in doc["textures"]:
+            t["sampler"] = 0
+    return edit_glb_json(tmp_path / "t.glb", tmp_path / "ts.glb", change)
+
+
+def test_gltf_sampler_nearest_and_clamp(tmp_path, render):
+    """glTF samplers: magFilter NEAREST shows each texel flat; CLAMP_TO_EDGE keeps the opposite
+    edge's texels out of a border; the default (REPEAT, LINEAR) blends both."""
+    colours = np.array([_linear(c) for c in QUADRANTS.values()])
+
+    def albedo(glb):
+        scene = write_scene(tmp_path, 'name = "t"\n' + TOP_DOWN_CAMERA.replace("6.0", "2.6") + f'[[mesh]]\nfile = "{glb.name}"\n'
+                            '[sun]\ndirection = [0.0, 1.0, 0.0]\nirradiance = [1.0, 1.0, 1.0]\n', f"{glb.stem}.toml")
+        f = render(scene, width=64, height=48, indirect=False, ao=False)
+        pos = f.read("gbuf_position")
+        on = (pos[..., 3] > 0) & (np.abs(pos[..., 0]) < 0.98) & (np.abs(pos[..., 2]) < 0.98)
+        return f.read("gbuf_albedo")[..., :3][on], pos[on]
+
+    def off_texels(a):  # each pixel's distance to the nearest texel colour
+        return np.min(np.abs(a[:, None, :] - colours[None]).max(axis=2), axis=1)
+
+    a, _ = albedo(_tiny_quad(tmp_path))
+    assert np.mean(off_texels(a) > 0.02) > 0.3  # linear: blends
+    a, _ = albedo(_tiny_quad(tmp_path, {"magFilter": 9728, "wrapS": 33071, "wrapT": 33071}))
+    assert off_texels(a).max() < 2e-3  # nearest: every pixel one texel
+    a, p = albedo(_tiny_quad(tmp_path, {"wrapS": 33071, "wrapT": 33071}))
+    corner = (p[:, 0] < -0.75) & (p[:, 2] < -0.75)  # the top left texel's outer quarter: clamped, not wrapped
+    assert corner.sum() > 3 and np.allclose(a[corner], _linear(QUADRANTS["top_left"]), atol=2e-3)
+    with pytest.warns(UserWarning, match="MIRRORED_REPEAT"):
+        assert load_scene(_tiny_quad(tmp_path, {"wrapS": 33648})).meshes[0].sampler["mirrored"] == (True, False)

@@ -63,26 +63,25 @@ class GBufferPass(Pass):
         aniso = float(f.settings.anisotropy)
 
         def per_mesh(prog, m):
+            # the --anisotropy setting on the mesh's own textures (the RSMs sample the same ones);
+            # an unfiltered (glTF NEAREST) mesh keeps 1
+            for tex, own in ((m.texture, m.own_texture), (m.emission_texture, m.own_emission_texture),
+                             (m.normal_map, m.own_normal_map)):
+                if own and not m.nearest and tex.anisotropy != aniso:
+                    tex.anisotropy = aniso
             prog.set(albedo=m.albedo)
             if self.cutouts:
                 prog.set(alpha_cutoff=m.alpha_cutoff)
             if self.emission:
-                if m.own_emission_texture and m.emission_texture.anisotropy != aniso:
-                    m.emission_texture.anisotropy = aniso
                 prog.set(emission=m.emission)
                 prog.textures(emission_map=m.emission_texture)
-            if m.own_texture and m.texture.anisotropy != aniso:
-                m.texture.anisotropy = aniso  # (the RSMs sample the same texture)
             if self.occlusion:
                 prog.set(occlusion_strength=m.occlusion_strength)
                 prog.textures(occlusion_map=m.occlusion)
             if self.normal_maps:
-                if m.own_normal_map and m.normal_map.anisotropy != aniso:
-                    m.normal_map.anisotropy = aniso
                 prog.set(normal_scale=m.normal_scale)
-                prog.textures(base_color=m.texture, normal_map=m.normal_map)
-            else:
-                prog.textures(base_color=m.texture)
+                prog.textures(normal_map=m.normal_map)
+            prog.textures(base_color=m.texture)
 
         f.gpu.draw(self.prog, per_mesh)
         if self.glass_fbo is not None:
