@@ -89,7 +89,8 @@ def test_directory_as_scene(tmp_path, capsys):
                                    ["--width", "0"], ["--shading", "fast"], ["--tile", "5"], ["--vpls", "many"],
                                    ["--ao-radius", "-1"], ["--ao-radius", "nan"], ["--block-sky", "maybe"],
                                    ["--gather-points", "0"], ["--gather-points", "17"], ["--ao-resolution", "quarter"],
-                                   ["--anisotropy", "3"]])
+                                   ["--anisotropy", "3"], ["--samples", "0"], ["--samples", "5000"],
+                                   ["--samples", "4", "--buffers", "b"], ["--hdr", "o.tiff"]])
 def test_bad_flags(tmp_path, capsys, flags):
     out = tmp_path / "o.png"
     assert main(["capture", "cornell", "--out", str(out), *flags]) == 2

@@ -624,3 +624,11 @@ def test_bad_render_scale_is_refused(capsys, tmp_path):
     assert main(["view", "cornell", "--render-scale", "0.1", "--frames", "1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--render-scale" in err[0]
+
+
+def test_bad_refine_is_refused(capsys):
+    from app.cli import main
+
+    assert main(["view", "cornell", "--refine", "-1", "--frames", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--refine" in err[0]
