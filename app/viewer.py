@@ -588,6 +588,8 @@ class Viewer:
             self.toggle_recording()
         elif key == glfw.KEY_F12:
             self.want_screenshot = True
+        elif key == glfw.KEY_F11:
+            self.save_hdr()
         elif key in self._key_actions:
             self.controller.press(self._key_actions[key])
 
@@ -636,6 +638,22 @@ class Viewer:
     # -- actions -----------------------------------------------------------------------------
     def _stamp(self) -> str:
         return datetime.now().strftime("%Y%m%d-%H%M%S")
+
+    def shown_radiance(self) -> np.ndarray:
+        """The linear radiance (H, W, 3) of what the window shows: a still view's mean of its
+        samples while it refines, else the frame's."""
+        if self.accum is not None and self.refine >= 2 and self.refine_n > 1 and self.accum.count > 1:
+            return self.accum.mean()
+        return self.frame.hdr()
+
+    def save_hdr(self) -> Path:
+        """F11: the shown linear radiance as OpenEXR in --save-dir (the frame's size, no panel)."""
+        from .images import write_radiance
+
+        out = self.save_dir / f"radiance-{self.scene.name}-{self._stamp()}.exr"
+        write_radiance(out, self.shown_radiance())
+        self._say(f"saved {out}")
+        return out
 
     def toggle_recording(self) -> Path | None:
         """P: start recording the camera path, or stop and save it; returns the file when saved."""
@@ -860,6 +878,9 @@ class Viewer:
             c.reset()
         if imgui.button("Screenshot (F12)"):
             self.want_screenshot = True
+        imgui.same_line()
+        if imgui.button("HDR (F11)"):
+            self.save_hdr()
         imgui.same_line()
         if imgui.button("Stop recording (P)" if self.recording is not None else "Record path (P)"):
             self.toggle_recording()

@@ -324,6 +324,8 @@ def test_still_view_is_refined(worker):
     assert worker["refine_mean_err"] < 1e-5  # the running mean is the samples' mean
     assert worker["refine_samples_differ"] > 1e-4  # the samples are not the same frame
     assert worker["refine_after_move"] == 1  # moving starts a new view
+    assert worker["hdr_saved"] == 1 and worker["hdr_matches_mean"] == 0.0  # F11: the mean as EXR
+    assert worker["hdr_shape"][2] == 3
 
 
 def test_panel_settings_are_the_settings_dataclass(worker):
@@ -485,6 +487,16 @@ def _worker(scene_path: str, out_dir: str) -> dict:
         v.step(dt=0.05)
         v.on_key(win, g.KEY_W, 0, g.RELEASE, 0)
         res["refine_after_move"] = v.refine_n
+        # F11: the shown radiance as EXR (here the refined mean before the move was rendered)
+        for _ in range(3):
+            v.step(dt=0.0)
+        from app.images import read_radiance
+
+        v.on_key(win, g.KEY_F11, 0, g.PRESS, 0)
+        exr = sorted(Path(out_dir).glob("radiance-*.exr"))
+        res["hdr_saved"] = len(exr)
+        res["hdr_matches_mean"] = float(np.abs(read_radiance(exr[-1]) - v.accum.mean()).max()) if exr else None
+        res["hdr_shape"] = list(read_radiance(exr[-1]).shape) if exr else None
         v.refine = 0
 
         # every buffer the frame has, in the buffer view
