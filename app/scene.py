@@ -263,7 +263,7 @@ TOP_KEYS = {"name", "camera", "mesh", "sun", "sky", "spot", "point", "bench", "a
 AO_KEYS = {"radius"}
 CAMERA_KEYS = {"position", "target", "up", "fov_y"}
 MESH_KEYS = {"file", "primitive", "size", "radius", "albedo", "transmittance", "emission", "translate", "rotate_deg",
-             "scale", "name", "bump_depth"}
+             "scale", "name", "bump_depth", "texture", "uv_scale"}
 SUN_KEYS = {"direction", "irradiance"}
 SKY_KEYS = {"radiance", "envmap", "intensity", "dome_lights", "hemisphere", "model", "turbidity"}
 SPOT_KEYS = {"position", "direction", "intensity", "cutoff_deg", "beam_deg", "spin_deg_per_s", "shadows"}
@@ -497,6 +497,8 @@ def _load_mesh_entry(c: _Checker, e, where: str) -> list[Mesh]:
     else:
         c.fail(where, "needs file or primitive")
     label = e.get("name") if isinstance(e.get("name"), str) else None
+    if "texture" in e or "uv_scale" in e:
+        meshes = _entry_texture(c, e, where, meshes)
     glass = c.vec(e, "transmittance", where, lo=0.0, hi=1.0)
     if glass is not None:
         meshes = [dataclasses.replace(m, transmittance=np.array(glass, np.float64)) for m in meshes]
@@ -510,6 +512,33 @@ def _load_mesh_entry(c: _Checker, e, where: str) -> list[Mesh]:
                       stacklevel=3)
     meshes = [_apply_transform(m, xf, label) for m in meshes]
     return use_height_maps(meshes, depth, Path(e["file"]) if "file" in e else None)
+
+
+def _entry_texture(c: _Checker, e: dict, where: str, meshes: list[Mesh]) -> list[Mesh]:
+    """A [[mesh]]'s `texture` (an sRGB image: the base colour, x albedo) and `uv_scale` (how many
+    times it repeats across each texture axis) on its meshes, which need texture coordinates
+    (planes and boxes have them; a sphere does not; a file its own)."""
+    scale = c.vec(e, "uv_scale", where, n=2, default=[1.0, 1.0], lo=1e-6)
+    img = None
+    if "texture" in e:
+        from PIL import Image
+
+        file = c.file(e, "texture", where)
+        try:
+            with Image.open(file) as im:
+                img = np.asarray(im.convert("RGBA"), np.uint8)
+        except Exception as exc:
+            c.fail(f"{where}.texture", f"{file.name}: not a readable image ({type(exc).__name__})")
+    out = []
+    for m in meshes:
+        if m.uvs is None:
+            c.fail(f"{where}.texture" if "texture" in e else f"{where}.uv_scale",
+                   f"{m.name}: has no texture coordinates (planes and boxes have them, spheres do not)")
+        m = dataclasses.replace(m, uvs=(m.uvs * scale).astype(np.float32))
+        if img is not None:
+            m = dataclasses.replace(m, texture=img, alpha_cutoff=None)
+        out.append(m)
+    return out
 
 
 def use_height_maps(meshes: list[Mesh], depth: float | None, path: Path | None) -> list[Mesh]:
@@ -566,8 +595,30 @@ def _primitive(c: _Checker, e: dict, where: str, albedo) -> Mesh:
     normals = np.asarray(tm.vertex_normals, np.float32)
     if kind == "plane":
         normals = np.tile(np.array([0, 1, 0], np.float32), (4, 1))
-    return Mesh(kind, np.asarray(tm.vertices, np.float32), normals, np.asarray(tm.faces, np.uint32),
-                np.array(albedo if albedo is not None else [0.8, 0.8, 0.8], np.float64))
+    v = np.asarray(tm.vertices, np.float64)
+    uvs = None if kind == "sphere" else _primitive_uvs(v, normals.astype(np.float64))
+    return Mesh(kind, v.astype(np.float32), normals, np.asarray(tm.faces, np.uint32),
+                np.array(albedo if albedo is not None else [0.8, 0.8, 0.8], np.float64), uvs)
+
+
+def _primitive_uvs(v: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """Texture coordinates for a plane's or a flat box's faces: each face's extent maps to [0, 1],
+    seen from outside with the image upright (+Y up on the sides; on top the image's top toward
+    -Z, underneath toward +Z)."""
+    uv = np.zeros((len(v), 2))
+    axis = np.argmax(np.abs(n), axis=1)
+    sign = np.sign(n[np.arange(len(n)), axis])
+    up = np.where((axis == 1)[:, None], np.array([[0.0, 0.0, -1.0]]) * sign[:, None], np.array([[0.0, 1.0, 0.0]]))
+    face_n = np.zeros_like(n)
+    face_n[np.arange(len(n)), axis] = sign
+    right = np.cross(up, face_n)
+    for k, (r, u) in enumerate(zip(right, up)):
+        uv[k] = [v[k] @ r, v[k] @ u]
+    for key in set(zip(axis, sign)):  # each face (one per axis and side) spans [0, 1]
+        sel = (axis == key[0]) & (sign == key[1])
+        lo, hi = uv[sel].min(axis=0), uv[sel].max(axis=0)
+        uv[sel] = (uv[sel] - lo) / np.maximum(hi - lo, 1e-12)
+    return uv.astype(np.float32)
 
 
 def _flat(tm):

@@ -255,3 +255,62 @@ def test_gltf_sampler_nearest_and_clamp(tmp_path, render):
     assert corner.sum() > 3 and np.allclose(a[corner], _linear(QUADRANTS["top_left"]), atol=2e-3)
     with pytest.warns(UserWarning, match="MIRRORED_REPEAT"):
         assert load_scene(_tiny_quad(tmp_path, {"wrapS": 33648})).meshes[0].sampler["mirrored"] == (True, False)
+
+
+def _quadrant_png(tmp_path):
+    tex = np.zeros((64, 64, 3), np.uint8)
+    tex[:32, :32], tex[:32, 32:] = QUADRANTS["top_left"], QUADRANTS["top_right"]
+    tex[32:, :32], tex[32:, 32:] = QUADRANTS["bottom_left"], QUADRANTS["bottom_right"]
+    Image.fromarray(tex).save(tmp_path / "q.png")
+    return "q.png"
+
+
+@pytest.mark.parametrize("uv_scale", [None, [2.0, 2.0]])
+def test_scene_file_texture_on_a_plane(tmp_path, render, uv_scale):
+    """[[mesh]] texture = "q.png" on a plane primitive: the image upright seen from above (its top
+    toward -Z, as a glTF quad's); uv_scale repeats it."""
+    extra = f"uv_scale = {uv_scale}\n" if uv_scale else ""
+    scene = write_scene(tmp_path, 'name = "t"\n' + TOP_DOWN_CAMERA + '[[mesh]]\nprimitive = "plane"\nsize = [2.0, 2.0]\n'
+                        f'albedo = [1.0, 1.0, 1.0]\ntexture = "{_quadrant_png(tmp_path)}"\n{extra}'
+                        '[sun]\ndirection = [0.0, 1.0, 0.0]\nirradiance = [1.0, 1.0, 1.0]\n')
+    f = render(scene, width=64, height=48, indirect=False, ao=False)
+    albedo, pos = f.read("gbuf_albedo")[..., :3], f.read("gbuf_position")
+    spots = (((-0.5, -0.5), "top_left"), ((0.5, -0.5), "top_right"), ((-0.5, 0.5), "bottom_left"),
+             ((0.5, 0.5), "bottom_right"))
+    if uv_scale:  # twice across: each quadrant of the plane shows the whole image
+        spots = (((-0.75, -0.75), "top_left"), ((-0.25, -0.75), "top_right"), ((0.25, -0.75), "top_left"),
+                 ((0.75, 0.75), "bottom_right"), ((0.75, 0.25), "top_right"))
+    for (x, z), q in spots:
+        assert np.allclose(_colour_at(albedo, pos, x, z), _linear(QUADRANTS[q]), atol=0.02), (x, z, q)
+
+
+@pytest.mark.parametrize("mesh, needle", [
+    ('primitive = "sphere"\ntexture = "q.png"', "no texture coordinates"),
+    ('primitive = "plane"\ntexture = "nope.png"', "not found"),
+    ('primitive = "plane"\ntexture = "bad.png"', "not a readable image"),
+    ('primitive = "plane"\nuv_scale = [0.0, 1.0]', "uv_scale"),
+])
+def test_scene_file_texture_errors(tmp_path, capsys, mesh, needle):
+    from app.cli import main
+
+    _quadrant_png(tmp_path)
+    (tmp_path / "bad.png").write_bytes(b"not a png")
+    scene = write_scene(tmp_path, 'name = "t"\n' + TOP_DOWN_CAMERA + f"[[mesh]]\n{mesh}\n")
+    assert main(["capture", str(scene), "--out", str(tmp_path / "o.png")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0] and "mesh[0]" in err[0], err
+
+
+def test_scene_file_texture_on_a_box_face_is_upright(tmp_path, render):
+    """A box's side seen from outside shows the image upright and unmirrored (+Y up)."""
+    scene = write_scene(tmp_path, 'name = "t"\n[camera]\nposition = [4.0, 0.5, 0.0]\ntarget = [0.0, 0.5, 0.0]\n'
+                        'fov_y = 30.0\n[[mesh]]\nprimitive = "box"\nsize = [1.0, 1.0, 1.0]\ntranslate = [0.0, 0.5, 0.0]\n'
+                        f'albedo = [1.0, 1.0, 1.0]\ntexture = "{_quadrant_png(tmp_path)}"\n'
+                        '[sun]\ndirection = [1.0, 0.3, 0.0]\nirradiance = [1.0, 1.0, 1.0]\n')
+    f = render(scene, width=64, height=48, indirect=False, ao=False)
+    albedo, pos = f.read("gbuf_albedo")[..., :3], f.read("gbuf_position")
+    on_face = (pos[..., 3] > 0) & (np.abs(pos[..., 0] - 0.5) < 1e-3)
+    for (y, z), q in (((0.75, 0.25), "top_left"), ((0.75, -0.25), "top_right"), ((0.25, 0.25), "bottom_left")):
+        d = (pos[..., 1] - y) ** 2 + (pos[..., 2] - z) ** 2 + (~on_face) * 1e9
+        i = np.unravel_index(np.argmin(d), d.shape)
+        assert np.allclose(albedo[i], _linear(QUADRANTS[q]), atol=0.02), (y, z, q)
