@@ -263,7 +263,7 @@ TOP_KEYS = {"name", "camera", "mesh", "sun", "sky", "spot", "point", "bench", "a
 AO_KEYS = {"radius"}
 CAMERA_KEYS = {"position", "target", "up", "fov_y"}
 MESH_KEYS = {"file", "primitive", "size", "radius", "albedo", "transmittance", "emission", "translate", "rotate_deg",
-             "scale", "name", "bump_depth", "texture", "uv_scale"}
+             "scale", "name", "bump_depth", "texture", "uv_scale", "normal_map"}
 SUN_KEYS = {"direction", "irradiance"}
 SKY_KEYS = {"radiance", "envmap", "intensity", "dome_lights", "hemisphere", "model", "turbidity"}
 SPOT_KEYS = {"position", "direction", "intensity", "cutoff_deg", "beam_deg", "spin_deg_per_s", "shadows"}
@@ -497,7 +497,7 @@ def _load_mesh_entry(c: _Checker, e, where: str) -> list[Mesh]:
     else:
         c.fail(where, "needs file or primitive")
     label = e.get("name") if isinstance(e.get("name"), str) else None
-    if "texture" in e or "uv_scale" in e:
+    if "texture" in e or "uv_scale" in e or "normal_map" in e:
         meshes = _entry_texture(c, e, where, meshes)
     glass = c.vec(e, "transmittance", where, lo=0.0, hi=1.0)
     if glass is not None:
@@ -515,28 +515,38 @@ def _load_mesh_entry(c: _Checker, e, where: str) -> list[Mesh]:
 
 
 def _entry_texture(c: _Checker, e: dict, where: str, meshes: list[Mesh]) -> list[Mesh]:
-    """A [[mesh]]'s `texture` (an sRGB image: the base colour, x albedo) and `uv_scale` (how many
-    times it repeats across each texture axis) on its meshes, which need texture coordinates
-    (planes and boxes have them; a sphere does not; a file its own)."""
-    scale = c.vec(e, "uv_scale", where, n=2, default=[1.0, 1.0], lo=1e-6)
-    img = None
-    if "texture" in e:
-        from PIL import Image
+    """A [[mesh]]'s `texture` (an sRGB image: the base colour, x albedo), `normal_map` (a
+    tangent-space normal map, OpenGL/glTF convention) and `uv_scale` (how many times they repeat
+    across each texture axis) on its meshes, which need texture coordinates (planes and boxes
+    have them; a sphere does not; a file its own)."""
+    from PIL import Image
 
-        file = c.file(e, "texture", where)
+    scale = c.vec(e, "uv_scale", where, n=2, default=[1.0, 1.0], lo=1e-6)
+
+    def image(key, mode):
+        if key not in e:
+            return None
+        file = c.file(e, key, where)
         try:
             with Image.open(file) as im:
-                img = np.asarray(im.convert("RGBA"), np.uint8)
+                return np.asarray(im.convert(mode), np.uint8)
         except Exception as exc:
-            c.fail(f"{where}.texture", f"{file.name}: not a readable image ({type(exc).__name__})")
+            c.fail(f"{where}.{key}", f"{file.name}: not a readable image ({type(exc).__name__})")
+
+    img, nmap = image("texture", "RGBA"), image("normal_map", "RGB")
     out = []
     for m in meshes:
         if m.uvs is None:
-            c.fail(f"{where}.texture" if "texture" in e else f"{where}.uv_scale",
-                   f"{m.name}: has no texture coordinates (planes and boxes have them, spheres do not)")
+            key = next(k for k in ("texture", "normal_map", "uv_scale") if k in e)
+            c.fail(f"{where}.{key}", f"{m.name}: has no texture coordinates (planes and boxes have them, spheres do not)")
         m = dataclasses.replace(m, uvs=(m.uvs * scale).astype(np.float32))
         if img is not None:
             m = dataclasses.replace(m, texture=img, alpha_cutoff=None)
+        if nmap is not None:
+            m = dataclasses.replace(m, normal_map=nmap, normal_scale=1.0, height_map=None,
+                                    tangents=maps.tangent_frames(m.positions, m.normals, m.uvs, m.indices))
+        elif m.tangents is not None:  # the uvs were scaled: the file's map's tangents again
+            m = dataclasses.replace(m, tangents=maps.tangent_frames(m.positions, m.normals, m.uvs, m.indices))
         out.append(m)
     return out
 

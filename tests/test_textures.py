@@ -314,3 +314,18 @@ def test_scene_file_texture_on_a_box_face_is_upright(tmp_path, render):
         d = (pos[..., 1] - y) ** 2 + (pos[..., 2] - z) ** 2 + (~on_face) * 1e9
         i = np.unravel_index(np.argmin(d), d.shape)
         assert np.allclose(albedo[i], _linear(QUADRANTS[q]), atol=0.02), (y, z, q)
+
+
+def test_scene_file_normal_map_on_a_plane(tmp_path, render):
+    """[[mesh]] normal_map on a plane primitive: tangent +x, bitangent -z (as the texture), so a
+    map tilting toward +u turns the plane's normal toward +x: the light from +x brightens it."""
+    rgb = np.array([191, 128, 238], np.uint8)  # 30 degrees toward +u
+    Image.fromarray(np.tile(rgb, (4, 4, 1))).save(tmp_path / "n.png")
+    m = rgb / 255.0 * 2 - 1
+    n = np.array([m[0], m[2], -m[1]]) / np.linalg.norm(m)
+    sun = np.array([0.5, math.sqrt(3) / 2, 0.0])
+    scene = write_scene(tmp_path, 'name = "t"\n' + TOP_DOWN_CAMERA + '[[mesh]]\nprimitive = "plane"\nsize = [8.0, 8.0]\n'
+                        'normal_map = "n.png"\n' f'[sun]\ndirection = {sun.tolist()}\nirradiance = [2.0, 2.0, 2.0]\n')
+    f = render(scene, width=64, height=48, indirect=False, ao=False)
+    e = f.read("e_direct")[..., 0][f.read("gbuf_position")[..., 3] > 0]
+    assert np.allclose(e, 2.0 * float(n @ sun), rtol=0.01), (float(e.mean()), 2.0 * float(n @ sun))
