@@ -128,3 +128,22 @@ def test_failure_part_way_removes_the_frames(tmp_path, ctx, monkeypatch):
     with pytest.raises(RuntimeError):
         capture_mod.capture_sequence("cornell", s, str(tmp_path / "v.gif"), 4, progress=False)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_sequence_frames_average_samples(tmp_path, ctx, monkeypatch):
+    """--frames N --samples S: each frame is the mean of S samples at its camera."""
+    import app.capture as capture_mod
+    from app.capture import render_samples
+
+    monkeypatch.setattr(capture_mod, "create_context", lambda: ctx)
+    monkeypatch.setattr(ctx, "release", lambda: None)  # the session's context stays
+    s = Settings(width=64, height=48)
+    capture_mod.capture_sequence("cornell", s, str(tmp_path / "f_%d.png"), 2, fps=2.0, hdr=str(tmp_path / "f_%d.npy"),
+                                 progress=False, samples=3)
+    scene = load_scene("cornell")
+    f = Frame(ctx, scene, s)
+    try:
+        want = render_samples(f, 3, camera_at(scene, 0.5), 0.5)
+    finally:
+        f.release()
+    assert np.allclose(np.load(tmp_path / "f_1.npy"), want, rtol=1e-5, atol=1e-7)
