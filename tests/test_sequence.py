@@ -147,3 +147,13 @@ def test_sequence_frames_average_samples(tmp_path, ctx, monkeypatch):
     finally:
         f.release()
     assert np.allclose(np.load(tmp_path / "f_1.npy"), want, rtol=1e-5, atol=1e-7)
+
+
+def test_mp4_without_imageio_ffmpeg_says_what_to_install(tmp_path, monkeypatch):
+    from app.capture import check_sequence_outputs
+    from app.errors import UserError
+
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)  # import fails as if not installed
+    with pytest.raises(UserError, match=r"radiance\[video\]"):
+        check_sequence_outputs(str(tmp_path / "a.mp4"), None, 3)
+    assert check_sequence_outputs(str(tmp_path / "a.gif"), None, 3) == "video"  # a GIF needs nothing more
