@@ -59,7 +59,8 @@ def describe(scene) -> dict:
            "spots": [{"position": np.asarray(s.position).tolist(), "intensity_w_sr": np.asarray(s.intensity).tolist(),
                       "cutoff_deg": s.cutoff_deg, "shadows": s.shadows} for s in scene.spots],
            "points": [{"position": np.asarray(p.position).tolist(), "intensity_w_sr": np.asarray(p.intensity).tolist(),
-                       "shadows": p.shadows} for p in scene.points]}
+                       "shadows": p.shadows} for p in scene.points],
+           "ignored_gltf_extensions": list(scene.ignored_gltf_extensions)}
     if scene.sun is not None:
         out["sun"] = {"direction": np.asarray(scene.sun.direction).tolist(),
                       "irradiance_w_m2": np.asarray(scene.sun.irradiance).tolist()}
@@ -108,6 +109,9 @@ def text(d: dict) -> str:
         lines.append(f"{len(emitters)} emissive meshes (area lights), {sum(m['emitted_power_w'] for m in emitters):.3g} W")
     if not (d["sun"] or d["sky"] or d["spots"] or d["points"] or emitters):
         lines.append("no lights: the frame will be black")
+    if d["ignored_gltf_extensions"]:
+        lines.append("glTF extensions used but not read (a Lambertian renderer): "
+                     + ", ".join(d["ignored_gltf_extensions"]))
     return "\n".join(lines)
 
 

@@ -168,6 +168,9 @@ class Scene:
     bench_seconds: float = 10.0
     ao_radius: float | None = None  # [ao] radius (m): the obscurance radius this scene's scale wants
     points: list[PointLight] = field(default_factory=list)
+    # glTF extensions its files use that the loader does not read (most describe specular, clearcoat
+    # and the like, which a Lambertian renderer has no use for); `radiance info` lists them
+    ignored_gltf_extensions: list[str] = field(default_factory=list)
 
     @property
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -187,6 +190,7 @@ class Scene:
 class _Checker:
     def __init__(self, path: Path):
         self.path = path
+        self.ignored_gltf: set[str] = set()  # glTF extensions the scene's files use that are not read
 
     def fail(self, key: str, why: str):
         raise SceneError(f"{self.path}: {key}: {why}")
@@ -409,7 +413,8 @@ def _load_toml(path: Path) -> Scene:
         if "radius" in a:
             ao_radius = float(c.number(a, "radius", "ao", lo=1e-6))
 
-    return Scene(name, path, camera, meshes, sun, sky, spots, keyframes, seconds, ao_radius, points)
+    return Scene(name, path, camera, meshes, sun, sky, spots, keyframes, seconds, ao_radius, points,
+                 sorted(c.ignored_gltf))
 
 
 def _entries(c: _Checker, data: dict, key: str, keys: set) -> list[tuple[str, dict]]:
@@ -446,8 +451,10 @@ def _load_bare_mesh(path: Path) -> Scene:
                       stacklevel=2)
     if suns or spots or points or any(m.emission is not None for m in meshes):
         # the file brings its own lights: no default sun or sky
-        return Scene(path.stem, path, camera, meshes, suns[0] if suns else None, None, spots, points=points)
-    return Scene(path.stem, path, camera, meshes, DEFAULT_SUN, Sky(DEFAULT_SKY_RADIANCE.copy(), dome_lights=32))
+        return Scene(path.stem, path, camera, meshes, suns[0] if suns else None, None, spots, points=points,
+                     ignored_gltf_extensions=sorted(c.ignored_gltf))
+    return Scene(path.stem, path, camera, meshes, DEFAULT_SUN, Sky(DEFAULT_SKY_RADIANCE.copy(), dome_lights=32),
+                 ignored_gltf_extensions=sorted(c.ignored_gltf))
 
 
 def frame_bounds(lo: np.ndarray, hi: np.ndarray, fov_y: float = 45.0) -> Camera:
@@ -651,6 +658,8 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
     if path.suffix.lower() not in MESH_SUFFIXES:
         c.fail(key, f"{path.name}: unsupported mesh type {path.suffix!r} (use one of {', '.join(MESH_SUFFIXES)})")
     doc = gltf.read_json(path)
+    used = doc.get("extensionsUsed") if isinstance(doc.get("extensionsUsed"), list) else []
+    c.ignored_gltf |= {str(e) for e in used if e not in gltf.GLTF_EXTENSIONS_READ}
     required = doc.get("extensionsRequired") if isinstance(doc.get("extensionsRequired"), list) else []
     missing = [str(e) for e in required if e not in gltf.GLTF_EXTENSIONS_READ]
     if missing:

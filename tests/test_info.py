@@ -54,3 +54,19 @@ def test_every_command_answers_help(command, capsys):
         main([command, "--help"])
     assert e.value.code == 0
     assert "usage: radiance " + command in capsys.readouterr().out
+
+
+def test_info_lists_gltf_extensions_not_read(tmp_path, capsys):
+    import trimesh
+
+    from conftest import edit_glb_json
+
+    trimesh.creation.box().export(tmp_path / "b.glb")
+
+    def change(doc):
+        doc["extensionsUsed"] = ["KHR_materials_clearcoat", "KHR_texture_transform", "KHR_materials_ior"]
+    glb = edit_glb_json(tmp_path / "b.glb", tmp_path / "e.glb", change)
+    assert main(["info", str(glb), "--json", str(tmp_path / "i.json")]) == 0
+    assert "not read" in capsys.readouterr().out
+    d = json.loads((tmp_path / "i.json").read_text())
+    assert d["ignored_gltf_extensions"] == ["KHR_materials_clearcoat", "KHR_materials_ior"]
