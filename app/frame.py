@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections import OrderedDict
 
@@ -125,6 +126,19 @@ class Frame:
         if key != self._dome_key:
             self._dome_key, self._dome = key, dome_lights(sky, k, self.dome_phi)
         return self._dome
+
+    def set_sun(self, sun) -> None:
+        """A new sun (a DirectionalLight, or None) for the next render(); an analytic sky
+        (`[sky] model`) is made again for its direction, background included."""
+        self.scene.sun = sun
+        sky = self.scene.sky
+        if sky is None or sky.model is None or sun is None or sun.direction[1] <= 0.0:
+            return
+        from .sky_model import preetham_envmap
+
+        env = preetham_envmap(sun.direction, sky.turbidity, sky.envmap.shape[0])
+        self.scene.sky = dataclasses.replace(sky, envmap=env)
+        self.passes["composite"].set_envmap(env)
 
     @property
     def ao_radius(self) -> float:

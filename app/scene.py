@@ -112,6 +112,10 @@ class Sky:
     intensity: float = 1.0
     dome_lights: int = 32
     hemisphere: bool = True
+    # an analytic sky (app/sky_model.py) made its envmap from the sun's direction: its model and
+    # turbidity, so that a new sun direction can re-make it (Frame.set_sun)
+    model: str | None = None
+    turbidity: float = 3.0
 
     def sample(self, dirs: np.ndarray) -> np.ndarray:
         """Radiance (..., 3) seen along unit directions (..., 3)."""
@@ -366,7 +370,7 @@ def _load_toml(path: Path) -> Scene:
                 c.fail("sky.model", "the preetham sky needs a [sun] (its direction sets the sky)")
             if sun.direction[1] <= 0.0:
                 c.fail("sky.model", "the sun is at or below the horizon: the preetham sky needs it above")
-            sky = Sky(None, preetham_envmap(sun.direction, t), intensity, int(k), hemi)
+            sky = Sky(None, preetham_envmap(sun.direction, t), intensity, int(k), hemi, "preetham", t)
         elif "turbidity" in s:
             c.fail("sky.turbidity", "only with model = \"preetham\"")
         elif "envmap" in s:

@@ -525,7 +525,7 @@ class Viewer:
 
         e, a = math.radians(self.sun_elevation), math.radians(self.sun_azimuth)
         d = np.array([math.cos(e) * math.cos(a), math.sin(e), math.cos(e) * math.sin(a)])
-        self.frame.scene.sun = DirectionalLight(d, self.sun_colour * self.sun_intensity)
+        self.frame.set_sun(DirectionalLight(d, self.sun_colour * self.sun_intensity))  # (re-makes a model sky)
 
     @property
     def settings(self):
@@ -976,7 +976,7 @@ class Viewer:
             self.sun_azimuth, self.sun_elevation, self.sun_intensity = a[1], e[1], i[1]
             self._apply_sun()
         if imgui.button("reset sun"):
-            self.frame.scene.sun = self._sun_home
+            self.frame.set_sun(self._sun_home)
             if self._sun_home is not None:
                 self._set_sun_controls(self._sun_home)
 

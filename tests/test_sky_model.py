@@ -82,3 +82,23 @@ def test_bad_sky_model(tmp_path, capsys, sky, sun, needle):
     assert main(["capture", str(write_scene(tmp_path, body)), "--out", str(tmp_path / "o.png")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0], err
+
+
+def test_a_new_sun_remakes_the_model_sky(tmp_path, render):
+    """Frame.set_sun (the viewer's sun controls) makes the analytic sky again for the new
+    direction: the dome lights and the background follow the sun."""
+    from app.scene import DirectionalLight
+
+    body = SCENE + f"[sun]\ndirection = {SUN.tolist()}\nirradiance = [100.0, 100.0, 100.0]\n" \
+                   '[sky]\nmodel = "preetham"\ndome_lights = 16\n'
+    f = render(write_scene(tmp_path, body), width=64, height=48)
+    before = f.hdr().copy()
+    low = np.array([0.8, 0.15, 0.58])
+    f.set_sun(DirectionalLight(low / np.linalg.norm(low), np.array([100.0, 100.0, 100.0])))
+    f.render()
+    env = f.scene.sky.envmap
+    assert np.allclose(f.scene.sky.sample(np.array([[0.0, 1.0, 0.0]]))[0],
+                       sky_radiance(np.array([0.0, 1.0, 0.0]), low / np.linalg.norm(low), 3.0), rtol=0.02)
+    sky_px = f.read("gbuf_position")[..., 3] <= 0
+    assert sky_px.sum() > 100 and not np.allclose(f.hdr()[sky_px], before[sky_px], rtol=0.05)
+    assert env.shape == (256, 512, 3)

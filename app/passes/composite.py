@@ -33,9 +33,17 @@ class CompositePass(Pass):
         sky = frame.scene.sky
         self.envmap = None
         if sky is not None and sky.envmap is not None:
-            env = np.ascontiguousarray(sky.envmap[::-1], np.float32)
-            self.envmap = self.own(self.ctx.texture((env.shape[1], env.shape[0]), 3, env.tobytes(), dtype="f4"))
-            self.envmap.repeat_x, self.envmap.repeat_y = True, False
+            self.set_envmap(sky.envmap)
+
+    def set_envmap(self, env: np.ndarray) -> None:
+        """The sky's equirectangular map (H, W, 3), top row +Y, as the background's texture (a new
+        one of the same size is written into the texture in place)."""
+        env = np.ascontiguousarray(np.asarray(env, np.float32)[::-1])
+        if self.envmap is not None and self.envmap.size == (env.shape[1], env.shape[0]):
+            self.envmap.write(env.tobytes())
+            return
+        self.envmap = self.own(self.ctx.texture((env.shape[1], env.shape[0]), 3, env.tobytes(), dtype="f4"))
+        self.envmap.repeat_x, self.envmap.repeat_y = True, False
 
     def resize(self, width, height):
         self.free_sized()
