@@ -444,10 +444,12 @@ def _load_bare_mesh(path: Path) -> Scene:
     lo = np.min([m.positions.min(0) for m in meshes], 0)
     hi = np.max([m.positions.max(0) for m in meshes], 0)
     size = float(np.max(hi - lo))
-    if size > 1000.0:
+    # glTF is in metres by its specification; OBJ, PLY and STL have no unit, and centimetre or
+    # millimetre files (the classic Cornell box is 556 mm) are common
+    if size > (10000.0 if path.suffix.lower() in (".glb", ".gltf") else 200.0):
         warnings.warn(f"{path.name}: {size:.4g} m across; lengths are metres here (the obscurance radius, the VPL "
-                      "clamp): if the file is in centimetres, give it a scene file with [[mesh]] scale = "
-                      "[0.01, 0.01, 0.01]", stacklevel=2)
+                      "clamp): if the file is in centimetres or millimetres, give it a scene file with [[mesh]] "
+                      "scale = [0.01, 0.01, 0.01] or [0.001, 0.001, 0.001]", stacklevel=2)
     camera = bare.get("camera") or frame_bounds(lo, hi, fov_y=45.0)  # the file's own camera if it has one
     suns, spots, points = gltf.lights(bare["gltf"], path)
     if len(suns) > 1:

@@ -70,3 +70,19 @@ def test_info_lists_gltf_extensions_not_read(tmp_path, capsys):
     assert "not read" in capsys.readouterr().out
     d = json.loads((tmp_path / "i.json").read_text())
     assert d["ignored_gltf_extensions"] == ["KHR_materials_clearcoat", "KHR_materials_ior"]
+
+
+def test_millimetre_cornell_box_warns_but_a_glb_of_that_size_does_not(tmp_path):
+    import warnings
+
+    import trimesh
+
+    from app.scene import load_scene
+
+    (tmp_path / "mm.obj").write_text("v 0 0 0\nv 556 0 0\nv 0 0 559\nf 1 2 3\n")
+    with pytest.warns(UserWarning, match="millimetres"):
+        load_scene(tmp_path / "mm.obj")
+    trimesh.Trimesh([[0, 0, 0], [556, 0, 0], [0, 0, 559]], [[0, 1, 2]]).export(tmp_path / "m.glb")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        load_scene(tmp_path / "m.glb")  # glTF is in metres: no warning
