@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from .scene import DirectionalLight, Sky, envmap_directions
+from .scene import DirectionalLight, Sky, envmap_directions, srgb_to_linear
 
 GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))
 
@@ -102,13 +102,10 @@ def split_triangles(tri: np.ndarray, s: int) -> np.ndarray:
     return np.einsum("skj,tjc->tskc", w, tri).reshape(-1, 3, tri.shape[2])
 
 
-def texture_lookup(img: np.ndarray, uv: np.ndarray) -> np.ndarray:
-    """Bilinear, wrapping lookup of an sRGB 8-bit image (H, W, C), top row first, at OpenGL uvs
-    (v up): (n, 3) linear values, as the GPU's sRGB sampler decodes them."""
-    from .scene import srgb_to_linear
-
-    h, w = img.shape[:2]
-    lin = srgb_to_linear(np.asarray(img, np.float64)[..., :3] / 255.0)
+def texture_lookup(lin: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """Bilinear, wrapping lookup of a linear image (H, W, 3), top row first, at OpenGL uvs (v up):
+    (n, 3) values (give it an sRGB texture decoded once, as the GPU's sRGB sampler decodes it)."""
+    h, w = lin.shape[:2]
     x = np.asarray(uv[:, 0], np.float64) * w - 0.5
     y = (1.0 - np.asarray(uv[:, 1], np.float64)) * h - 0.5
     x0, y0 = np.floor(x), np.floor(y)
@@ -152,10 +149,11 @@ def area_light_samples(meshes, k: int) -> list:
             uv = m.uvs.astype(np.float64)[m.indices]
             p, uv, n = split_triangles(p, s), split_triangles(uv, s), np.repeat(n, s * s, axis=0) / (s * s)
             tris[-1], nrm[-1] = p, n
+            lin = srgb_to_linear(np.asarray(m.emission_texture, np.float64)[..., :3] / 255.0)  # decoded once
             L = np.asarray(m.emission, np.float64) * np.mean(
-                [texture_lookup(m.emission_texture, np.einsum("j,tjc->tc", b, uv)) for b in TRI_POINTS], axis=0)
+                [texture_lookup(lin, np.einsum("j,tjc->tc", b, uv)) for b in TRI_POINTS], axis=0)
         rad.append(L)
-        tex.append((m, len(p), uv if textured else None))  # its triangles' uvs, for the samples on them
+        tex.append((m, len(p), (uv, lin) if textured else None))  # its triangles' uvs and texture, for the samples
     if k <= 0 or not tris:
         return []
     p, n, L = np.concatenate(tris), np.concatenate(nrm), np.concatenate(rad)
@@ -176,12 +174,13 @@ def area_light_samples(meshes, k: int) -> list:
     # drawn by the triangle's mean, so L(x) A_t / (k p_t) stays unbiased)
     Lx = L[t].copy()
     start = 0
-    for m, count, uvs in tex:
+    for m, count, mapped in tex:
         end = start + count
         sel = np.nonzero((t >= start) & (t < end))[0]
-        if uvs is not None and len(sel):
+        if mapped is not None and len(sel):
+            uvs, lin = mapped
             uv = np.einsum("kj,kjc->kc", b[sel], uvs[t[sel] - start])
-            Lx[sel] = np.asarray(m.emission, np.float64) * texture_lookup(m.emission_texture, uv)
+            Lx[sel] = np.asarray(m.emission, np.float64) * texture_lookup(lin, uv)
         start = end
     unit = n[t] / np.maximum(np.linalg.norm(n[t], axis=1, keepdims=True), 1e-300)
     size = float(np.linalg.norm(p.reshape(-1, 3).max(axis=0) - p.reshape(-1, 3).min(axis=0)))

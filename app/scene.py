@@ -889,6 +889,14 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
 GLASS_ILLUM = {4, 6, 7, 9}  # MTL illumination models with transparency (glass, refraction)
 
 
+def _mtl_words(v) -> list[str]:
+    """An MTL map statement's value as trimesh keeps it (a string or a list of words) as words:
+    options first (-bm 1.0 ...), the file name last; [] when absent."""
+    if not v:
+        return []
+    return [str(x) for x in v] if isinstance(v, (list, tuple)) else str(v).split()
+
+
 def _floats(v) -> list[float]:
     """An MTL value as trimesh keeps it (a number, or a list of strings) -> floats; [] if unreadable."""
     try:
@@ -955,8 +963,7 @@ def _normal_map(mat, path: Path, has_uvs: bool, gltf_ext: dict | None = None):
         key = next((k for k in ("norm", "map_bump", "bump") if kw.get(k)), None)
         if key is None:
             return none
-        ref = kw[key]
-        ref = [str(x) for x in ref] if isinstance(ref, (list, tuple)) else str(ref).split()
+        ref = _mtl_words(kw[key])
         scale = 1.0
         if "-bm" in ref[:-1]:
             scale = (_floats(ref[ref.index("-bm") + 1]) or [1.0])[0]
@@ -1031,10 +1038,9 @@ def _emission_texture(mat, path: Path, has_uvs: bool) -> np.ndarray | None:
             return None
         rgb = np.asarray(img.convert("RGB"), np.uint8)
     else:
-        ref = (getattr(mat, "kwargs", None) or {}).get("map_ke")
+        ref = _mtl_words((getattr(mat, "kwargs", None) or {}).get("map_ke"))
         if not ref:
             return None
-        ref = [str(x) for x in ref] if isinstance(ref, (list, tuple)) else str(ref).split()
         source = f"map_Ke {ref[-1]!r}"
         try:
             from PIL import Image
@@ -1070,10 +1076,10 @@ def _alpha_mask(mat, texture, path: Path, has_uvs: bool):
         tex[..., 3] = np.clip(tex[..., 3].astype(np.float64) * a + 0.5, 0, 255).astype(np.uint8)
         return tex, min(max(cutoff, 0.0), 1.0)
     kw = getattr(mat, "kwargs", None) or {}
-    ref = kw.get("map_d")
-    if not ref:
+    words = _mtl_words(kw.get("map_d"))
+    if not words:
         return texture, None
-    ref = ref[-1] if isinstance(ref, (list, tuple)) else str(ref)  # options (-bm 1 ...) come first
+    ref = words[-1]
     file = path.parent / ref
     if not has_uvs:
         warnings.warn(f"{path.name}: material {name!r} has a map_d but the mesh has no texture coordinates: drawn opaque",

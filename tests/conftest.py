@@ -97,6 +97,20 @@ def floor_under_camera(name: str, cam_h: float = 6.0, rho: float = 0.6) -> str:
     """)
 
 
+def quad_glb(path: Path, half: float, material=None, image=None, uv_scale: float = 1.0, uv=None) -> Path:
+    """A square 2 half wide at y = 0 facing +Y as GLB, its uvs (0, 0) .. (1, 1) x uv_scale with u
+    along +x and v (OpenGL) along -z; textured by a trimesh material, or by an image alone."""
+    import numpy as np
+    import trimesh
+
+    v = np.array([[-half, 0, half], [half, 0, half], [half, 0, -half], [-half, 0, -half]], float)
+    uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float) * uv_scale if uv is None else uv
+    visual = trimesh.visual.TextureVisuals(uv=uv, material=material, image=image)
+    trimesh.Trimesh(v, np.array([[0, 1, 2], [0, 2, 3]]), vertex_normals=np.tile([0.0, 1.0, 0.0], (4, 1)),
+                    visual=visual, process=False).export(path)
+    return Path(path)
+
+
 def edit_glb_json(src: Path, dst: Path, change) -> Path:
     """Copy the GLB `src` to `dst` with change(doc) applied to its JSON chunk (for the glTF
     extensions trimesh neither writes nor reads)."""

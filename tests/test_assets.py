@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from app.scene import load_scene
-from conftest import DATA, write_scene
+from conftest import DATA, quad_glb, write_scene
 
 
 def test_cornell_original_materials_are_linear_kd():
@@ -50,16 +50,11 @@ def test_cornell_embree_missing_mtl_warns_and_renders(render):
 
 def _checker_plane(path, n=256, check=16, repeat=4.0):
     """A 20 x 20 m plane (normal +Y) as GLB whose texture is a fine black/white checker, repeated."""
-    import trimesh
     from PIL import Image
 
     y, x = np.mgrid[0:n, 0:n] // check
     tex = np.where(((x + y) % 2 == 0)[..., None], 255, 0).astype(np.uint8).repeat(3, axis=2)
-    v = np.array([[-10, 0, 10], [10, 0, 10], [10, 0, -10], [-10, 0, -10]], float)
-    uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float) * repeat
-    f = np.array([[0, 1, 2], [0, 2, 3]])
-    visual = trimesh.visual.TextureVisuals(uv=uv, image=Image.fromarray(tex))
-    trimesh.Trimesh(v, f, vertex_normals=np.tile([0.0, 1.0, 0.0], (4, 1)), visual=visual, process=False).export(path)
+    quad_glb(path, 10.0, image=Image.fromarray(tex), uv_scale=repeat)
 
 
 def test_anisotropy_keeps_a_grazing_texture_sharp(tmp_path, render):

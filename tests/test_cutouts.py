@@ -12,28 +12,22 @@ import numpy as np
 import pytest
 
 from app.scene import load_scene
-from conftest import floor_under_camera, write_scene
+from conftest import floor_under_camera, quad_glb, write_scene
 
 CAM_H = 6.0
 E = 3.0
 
 
 def _cutout_glb(path, cutoff=0.5, alpha_factor=1.0):
-    import trimesh
     from PIL import Image
     from trimesh.visual.material import PBRMaterial
 
     tex = np.full((32, 32, 4), 200, np.uint8)
     tex[:, :16, 3] = 255  # u < 0.5: opaque
     tex[:, 16:, 3] = 0    # u > 0.5: a hole
-    v = np.array([[-1, 0, 1], [1, 0, 1], [1, 0, -1], [-1, 0, -1]], float)
-    uv = (v[:, [0, 2]] * [1, -1] + 1) / 2  # u grows with x
-    f = np.array([[0, 1, 2], [0, 2, 3]])
     mat = PBRMaterial(baseColorTexture=Image.fromarray(tex, "RGBA"), baseColorFactor=[1.0, 1.0, 1.0, alpha_factor],
                       alphaMode="MASK", alphaCutoff=cutoff)
-    m = trimesh.Trimesh(v, f, vertex_normals=np.tile([0.0, 1.0, 0.0], (4, 1)),
-                        visual=trimesh.visual.TextureVisuals(uv=uv, material=mat), process=False)
-    m.export(path)
+    quad_glb(path, 1.0, mat)  # u grows with x
 
 
 def _scene(tmp_path, name="s.toml"):

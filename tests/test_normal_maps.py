@@ -14,7 +14,7 @@ from PIL import Image
 
 from app.maps import tangent_frames
 from app.scene import load_scene
-from conftest import TOP_DOWN_CAMERA, edit_glb_json, sun_dir, write_scene
+from conftest import TOP_DOWN_CAMERA, edit_glb_json, quad_glb, sun_dir, write_scene
 
 E_SUN = 2.0
 RHO = 0.5
@@ -31,18 +31,12 @@ def _texel(m) -> tuple[np.ndarray, np.ndarray]:
 def _floor_glb(path, texel_rgb, v_sign: float = 1.0, size: float = 8.0):
     """An 8 x 8 m floor at y = 0 facing +Y: u runs along +x, v along -z (v_sign -1: along +z,
     a mirrored layout), with a constant normal map."""
-    h = size / 2
-    v = np.array([[-h, 0, h], [h, 0, h], [h, 0, -h], [-h, 0, -h]], float)
     uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
     if v_sign < 0:
         uv[:, 1] = 1 - uv[:, 1]
-    faces = np.array([[0, 1, 2], [0, 2, 3]])
     img = Image.fromarray(np.tile(np.asarray(texel_rgb, np.uint8), (8, 8, 1)))
     mat = trimesh.visual.material.PBRMaterial(name="floor", baseColorFactor=[RHO, RHO, RHO, 1.0], normalTexture=img)
-    mesh = trimesh.Trimesh(v, faces, vertex_normals=np.tile([0.0, 1.0, 0.0], (4, 1)),
-                           visual=trimesh.visual.TextureVisuals(uv=uv, material=mat), process=False)
-    mesh.export(path)
-    return path
+    return quad_glb(path, size / 2, mat, uv=uv)
 
 
 def _scene(tmp_path, mesh_file, sun, name="s.toml"):

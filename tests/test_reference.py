@@ -21,7 +21,7 @@ import pytest
 from app.errors import UserError
 from app.images import write_rgbe
 from app.scene import Sky, load_scene
-from conftest import TOP_DOWN_CAMERA, save_failure, write_scene
+from conftest import TOP_DOWN_CAMERA, quad_glb, save_failure, write_scene
 
 mi = pytest.importorskip("mitsuba")
 pytest.importorskip("flip_evaluator")
@@ -313,7 +313,6 @@ def test_point_light_against_mitsuba(tmp_path, render):
 
 def _textured_glb(path):
     """A 1 x 1 plane (normal +Y) as GLB with a 4 x 4 texture: every quadrant another colour."""
-    import trimesh
     from PIL import Image
 
     tex = np.zeros((4, 4, 3), np.uint8)
@@ -321,12 +320,7 @@ def _textured_glb(path):
     tex[:2, 2:] = (40, 230, 40)     # top right: green
     tex[2:, :2] = (40, 40, 230)     # bottom left: blue
     tex[2:, 2:] = (230, 230, 230)   # bottom right: white
-    v = np.array([[-0.5, 0, 0.5], [0.5, 0, 0.5], [0.5, 0, -0.5], [-0.5, 0, -0.5]], float)
-    uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
-    f = np.array([[0, 1, 2], [0, 2, 3]])
-    visual = trimesh.visual.TextureVisuals(uv=uv, image=Image.fromarray(tex).resize((64, 64), Image.NEAREST))
-    m = trimesh.Trimesh(v, f, vertex_normals=np.tile([0.0, 1.0, 0.0], (4, 1)), visual=visual, process=False)
-    m.export(path)
+    quad_glb(path, 0.5, image=Image.fromarray(tex).resize((64, 64), Image.NEAREST))
 
 
 def test_conversion_texture_spot_transform(tmp_path, render):
@@ -395,12 +389,9 @@ def test_normal_map_against_mitsuba(tmp_path, render):
     tex = np.zeros((8, 8, 3), np.uint8)
     tex[:, :4] = (191, 128, 238)  # left half (small u): the normal tilted 30 degrees toward +u
     tex[:, 4:] = (128, 191, 238)  # right half: toward +v
-    v = np.array([[-4, 0, 4], [4, 0, 4], [4, 0, -4], [-4, 0, -4]], float)
-    uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
     mat = trimesh.visual.material.PBRMaterial(name="floor", baseColorFactor=[0.5, 0.5, 0.5, 1.0],
                                               normalTexture=Image.fromarray(tex))
-    trimesh.Trimesh(v, np.array([[0, 1, 2], [0, 2, 3]]), vertex_normals=np.tile([0.0, 1.0, 0.0], (4, 1)),
-                    visual=trimesh.visual.TextureVisuals(uv=uv, material=mat), process=False).export(tmp_path / "f.glb")
+    quad_glb(tmp_path / "f.glb", 4.0, mat)
     scene = load_scene(write_scene(tmp_path, 'name = "normal map"\n' + TOP_DOWN_CAMERA + """
     [[mesh]]
     file = "f.glb"

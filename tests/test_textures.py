@@ -11,7 +11,7 @@ import trimesh
 from PIL import Image
 
 from app.scene import load_scene
-from conftest import TOP_DOWN_CAMERA, edit_glb_json, write_scene
+from conftest import TOP_DOWN_CAMERA, edit_glb_json, quad_glb, write_scene
 
 # the quadrants of the image (glTF: v = 0 is its top row), each another colour
 QUADRANTS = {"top_left": (230, 40, 40), "top_right": (40, 230, 40), "bottom_left": (40, 40, 230),
@@ -24,12 +24,8 @@ def _quad_glb(path, material_name="quad"):
     tex = np.zeros((64, 64, 3), np.uint8)
     tex[:32, :32], tex[:32, 32:] = QUADRANTS["top_left"], QUADRANTS["top_right"]
     tex[32:, :32], tex[32:, 32:] = QUADRANTS["bottom_left"], QUADRANTS["bottom_right"]
-    v = np.array([[-1, 0, 1], [1, 0, 1], [1, 0, -1], [-1, 0, -1]], float)
-    uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
     mat = trimesh.visual.material.PBRMaterial(name=material_name, baseColorTexture=Image.fromarray(tex))
-    trimesh.Trimesh(v, np.array([[0, 1, 2], [0, 2, 3]]), vertex_normals=np.tile([0.0, 1.0, 0.0], (4, 1)),
-                    visual=trimesh.visual.TextureVisuals(uv=uv, material=mat), process=False).export(path)
-    return path
+    return quad_glb(path, 1.0, mat)
 
 
 def _with_transform(src, dst, **xf):
@@ -130,13 +126,9 @@ def _occluded_floor(tmp_path, strength=None):
     right, beside a wall that sends it indirect light."""
     occ = np.full((8, 8, 3), 255, np.uint8)
     occ[:, :4, 0] = 128
-    v = np.array([[-4, 0, 4], [4, 0, 4], [4, 0, -4], [-4, 0, -4]], float)
-    uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
     mat = trimesh.visual.material.PBRMaterial(name="floor", baseColorFactor=[0.6, 0.6, 0.6, 1.0],
                                               occlusionTexture=Image.fromarray(occ))
-    trimesh.Trimesh(v, np.array([[0, 1, 2], [0, 2, 3]]), vertex_normals=np.tile([0.0, 1.0, 0.0], (4, 1)),
-                    visual=trimesh.visual.TextureVisuals(uv=uv, material=mat), process=False).export(tmp_path / "f.glb")
-    glb = tmp_path / "f.glb"
+    glb = quad_glb(tmp_path / "f.glb", 4.0, mat)
     if strength is not None:
         def change(doc):
             doc["materials"][0]["occlusionTexture"]["strength"] = strength
@@ -215,11 +207,8 @@ def _tiny_quad(tmp_path, sampler=None):
     a glTF sampler for its texture."""
     tex = np.array([[QUADRANTS["top_left"], QUADRANTS["top_right"]],
                     [QUADRANTS["bottom_left"], QUADRANTS["bottom_right"]]], np.uint8)
-    v = np.array([[-1, 0, 1], [1, 0, 1], [1, 0, -1], [-1, 0, -1]], float)
-    uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
     mat = trimesh.visual.material.PBRMaterial(name="tiny", baseColorTexture=Image.fromarray(tex))
-    trimesh.Trimesh(v, np.array([[0, 1, 2], [0, 2, 3]]), vertex_normals=np.tile([0.0, 1.0, 0.0], (4, 1)),
-                    visual=trimesh.visual.TextureVisuals(uv=uv, material=mat), process=False).export(tmp_path / "t.glb")
+    quad_glb(tmp_path / "t.glb", 1.0, mat)
     if sampler is None:
         return tmp_path / "t.glb"
 
