@@ -57,6 +57,8 @@ def add_arguments(p) -> None:
     p.add_argument("--refine", type=int, default=DEFAULT_REFINE, metavar="N",
                    help=f"while the view is still, average up to N samples (sub-pixel offsets, other VPL "
                         f"sets), then stop rendering (default {DEFAULT_REFINE}; 0 or 1: off)")
+    p.add_argument("--no-watch", action="store_true",
+                   help="do not reload the scene when its files change (F5 still reloads it)")
     p.add_argument("--render-scale", type=float, default=1.0, metavar="S",
                    help=f"render at S x the window's size and scale the picture up ({RENDER_SCALE[0]}..1; "
                         "0.5 is ~3x the frame rate on llvmpipe)")
@@ -85,7 +87,7 @@ def run(args) -> int:
     if path is not None and path.scene and path.scene != scene.name:
         warnings.warn(f"{args.camera_path}: recorded in scene {path.scene!r}, replayed in {scene.name!r}")
     viewer = Viewer(scene, settings, vsync=not args.no_vsync, save_dir=args.save_dir, render_scale=args.render_scale,
-                    refine=args.refine)
+                    refine=args.refine, watch=not args.no_watch)
     try:
         summary = viewer.run(frames=args.frames, screenshot=args.screenshot, path=path)
     finally:
@@ -373,6 +375,14 @@ class Summary:
                 f"{'' if self.vsync else ', no vsync'}")
 
 
+def _same_light(a, b) -> bool:
+    """Two DirectionalLights (or None) with the same direction and irradiance."""
+    if a is None or b is None:
+        return a is b
+    return bool(np.array_equal(np.asarray(a.direction), np.asarray(b.direction))
+                and np.array_equal(np.asarray(a.irradiance), np.asarray(b.irradiance)))
+
+
 class Viewer:
     """A window that renders `scene` with the frame pipeline under a live panel.
 
@@ -381,8 +391,10 @@ class Viewer:
     """
 
     def __init__(self, scene, settings, *, title: str | None = None, vsync: bool = True, save_dir=".",
-                 visible: bool = True, render_scale: float = 1.0, refine: int = 0):
+                 visible: bool = True, render_scale: float = 1.0, refine: int = 0, watch: bool = True):
         require_display()
+        # the scene's files are watched and a settled change reloads it (app/watch.py)
+        self.watch, self.watcher = bool(watch), None
         self.render_scale = float(render_scale)  # the frame is this fraction of the window, scaled up
         # a still view is refined: up to `refine` samples averaged (app/accumulate.py), then no more
         # rendering until something changes
@@ -442,6 +454,10 @@ class Viewer:
             settings = settings.with_(**self._frame_size(self.fb_size))
         self.frame = Frame(self.ctx, self.scene, settings)
         self.bufview = BufferView(self.ctx, self.frame.shaders)
+        if self.scene.source is not None:
+            from .watch import FileWatcher, scene_files
+
+            self.watcher = FileWatcher(scene_files(self.scene.source))
         self.renderer = self.ctx.info.get("GL_RENDERER", "?")
 
         lo, hi = self.frame.gpu.bounds
@@ -590,6 +606,8 @@ class Viewer:
             self.want_screenshot = True
         elif key == glfw.KEY_F11:
             self.save_hdr()
+        elif key == glfw.KEY_F5:
+            self.reload()
         elif key in self._key_actions:
             self.controller.press(self._key_actions[key])
 
@@ -691,6 +709,62 @@ class Viewer:
         self.controller.update(dt)
         return self.controller.camera()
 
+    # -- reload ------------------------------------------------------------------------------
+    def reload(self) -> bool:
+        """Load the scene from its file again (F5, or its files changed) and render it from the
+        next frame on, keeping the camera's pose, the settings and, unless the file's sun changed,
+        the sun controls. A file that does not load leaves the shown scene as it was and says why
+        in the panel (red) and on stdout. True when the new scene is shown."""
+        from .frame import Frame
+        from .scene import load_scene
+        from .watch import scene_files
+
+        source = self.scene.source
+        if source is None:
+            self._say("this scene has no file to reload", error=True)
+            return False
+        t0 = time.perf_counter()
+        try:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                scene = load_scene(source)
+                frame = Frame(self.ctx, scene, self.settings, shaders=self.frame.shaders)
+        except Exception as exc:  # (a viewer that a bad edit closes would lose the user's view)
+            if self.watcher is not None:  # keep watching what the last good scene read, and the file
+                self.watcher.watch(dict.fromkeys([*self.watcher.files, *scene_files(source)]))
+            why = str(exc) if isinstance(exc, UserError) else f"{type(exc).__name__}: {exc}"
+            self._say(f"reload failed, the last good scene stays: {why}", error=True)
+            return False
+        old_home_sun = self._sun_home
+        user_sun = self.frame.scene.sun
+        if self.accum is not None:
+            self.accum.release()
+            self.accum = None
+        self.frame.release()
+        self.frame, self.scene = frame, scene
+        self._scene_text, self._still_key, self.refine_n = None, None, 0
+        if self.watcher is not None:
+            self.watcher.watch(scene_files(source))
+        # the camera stays where the user put it; R goes to the file's (new) camera
+        c = self.controller
+        lo, hi = frame.gpu.bounds
+        c.home, c.world_up = scene.camera, np.asarray(scene.camera.up, np.float64) / max(
+            float(np.linalg.norm(scene.camera.up)), 1e-12)
+        c.pivot, c.scene_radius = (lo + hi) / 2, max(float(np.linalg.norm(hi - lo)) / 2, 1e-3)
+        self._sun_home = scene.sun
+        if _same_light(scene.sun, old_home_sun):  # the file's sun is as it was: keep the user's
+            if user_sun is not scene.sun:
+                frame.set_sun(user_sun)
+        elif scene.sun is not None:
+            self._set_sun_controls(scene.sun)
+        else:
+            self.sun_intensity = 0.0
+        self.glfw.set_window_title(self.window, f"radiance - {scene.name}")
+        note = f"; {len(caught)} warning(s): {caught[0].message}" if caught else ""
+        self._say(f"reloaded {source.name}: {len(scene.meshes)} meshes, {scene.triangle_count} triangles "
+                  f"({time.perf_counter() - t0:.2f} s){note}")
+        return True
+
     # -- one frame ---------------------------------------------------------------------------
     def step(self, dt: float | None = None, capture: bool = False) -> bool:
         """Poll input and draw one frame with the panel; False when nothing was drawn (minimised
@@ -707,6 +781,8 @@ class Viewer:
             self.controller.release_all()
             glfw.wait_events_timeout(0.05)
             return False
+        if self.watch and self.watcher is not None and self.watcher.changed():
+            self.reload()
         self._apply_pending()
         cam = self._camera(dt)
         self.sim_time += dt
@@ -816,7 +892,11 @@ class Viewer:
         imgui.begin("radiance")
         try:
             imgui.push_item_width(imgui.get_content_region_avail().x * 0.55)  # room for the labels
+            # Tab is the camera's fly/orbit key: imgui must not also take it to focus the next
+            # widget (a slider turns into a text field that then swallows WASD and Esc)
+            imgui.push_item_flag(imgui.ItemFlags_.no_tab_stop, True)
             self._panel_contents()
+            imgui.pop_item_flag()
             imgui.pop_item_width()
             pos, size = imgui.get_window_pos(), imgui.get_window_size()
             self._ui_rect = (pos.x, pos.y, size.x, size.y)
@@ -886,6 +966,12 @@ class Viewer:
             self.toggle_recording()
         if self.replay is not None:
             imgui.text(f"replaying a path of {self.replay.duration:.1f} s")
+        if self.watcher is not None:
+            if imgui.button("Reload (F5)"):
+                self.reload()
+            imgui.same_line()
+            n = len(self.watcher.files)
+            _, self.watch = imgui.checkbox(f"reload on change ({n} file{'s' if n != 1 else ''})", self.watch)
 
         # toggles
         imgui.separator()

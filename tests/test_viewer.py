@@ -313,6 +313,27 @@ def test_window_keys_and_mouse_move_the_camera(worker):
     assert worker["esc_closes"]
 
 
+def test_edited_scene_file_is_reloaded_in_place(worker):
+    assert worker["reload_after_one_poll"] == pytest.approx([0.8, 0.3, 0.2])  # not settled yet
+    assert worker["reload_albedo"] == pytest.approx([0.2, 0.3, 0.8])
+    assert worker["reload_message"].startswith("reloaded scene.toml: 2 meshes")
+    assert worker["reload_pose_moved"] < 1e-12  # the user's view stays
+    before, after = worker["reload_rgb_before"], worker["reload_rgb_after"]
+    assert before[0] > before[2] + 20 and after[2] > after[0] + 20  # the box went from red to blue
+    census_before, census_after = worker["reload_census"]
+    assert census_after == census_before  # the old frame's GL objects were released
+
+
+def test_scene_file_that_does_not_load_keeps_the_last_good_scene(worker):
+    msg = worker["broken_message"]
+    assert worker["broken_is_error"] and msg.startswith("reload failed") and "malformed TOML" in msg
+    assert "scene.toml" in msg
+    assert worker["broken_kept_albedo"] == pytest.approx([0.2, 0.3, 0.8])
+    assert worker["broken_still_draws"]
+    assert worker["unwatched_albedo"] == pytest.approx([0.2, 0.3, 0.8])  # watching off: no reload
+    assert worker["f5_albedo"] == pytest.approx([0.8, 0.3, 0.2]) and not worker["f5_message_is_error"]
+
+
 def test_panel_scene_section_says_what_was_loaded(worker):
     text = worker["scene_text"]
     assert "2 meshes" in text and "sun toward" in text and "4 dome lights" in text, text
@@ -361,6 +382,7 @@ def test_real_x_events_reach_the_handlers(worker):
     assert worker["x_events"]["forward_m"] > 0
     assert worker["x_events"]["mode"] == ORBIT
     assert worker["x_events"]["look_turned"] > 0.05  # a 40 px right drag
+    assert worker["x_events"]["keyboard_free_after_tab"]
 
 
 def test_unreachable_display_is_a_user_error(tmp_path):
@@ -581,8 +603,64 @@ def _worker(scene_path: str, out_dir: str) -> dict:
                         ["mousemove", "--window", xid, "440", "200"], ["mouseup", "3", "key", "Tab"]):
                 subprocess.run(["xdotool", *cmd], check=True, timeout=10)
                 v.step()
-            v.step()
-            res["x_events"] = {"forward_m": moved, "mode": c.mode, "look_turned": float(np.linalg.norm(c.forward - f1))}
+            for _ in range(4):
+                v.step()
+            res["x_events"] = {"forward_m": moved, "mode": c.mode, "look_turned": float(np.linalg.norm(c.forward - f1)),
+                               # Tab is the camera's: the panel did not take it to focus a widget
+                               "keyboard_free_after_tab": not v.imgui.get_io().want_capture_keyboard}
+
+        # reload: an edit of the scene file is shown once it has settled (two polls); the camera
+        # stays; a file that does not load keeps the last good scene; F5 reloads by hand
+        scene_file = Path(scene_path)
+        text = scene_file.read_text()
+        v.watcher.interval = 0.0
+        v.replay = None
+        v.refine = 0  # no still-view mean: the GL census below counts the frame's objects alone
+        if v.accum is not None:
+            v.accum.release()
+            v.accum = None
+        c.set_pose([0.6, 1.4, 2.6], [0.0, 0.4, 0.0])
+        pose = c.position.copy()
+
+        def edit(new_text: str, t: int) -> None:
+            scene_file.write_text(new_text)
+            os.utime(scene_file, ns=(t * 10**9, t * 10**9))
+
+        def box_rgb() -> list[float]:  # the box: the middle of the frame
+            img = v.frame.image().astype(np.float64)
+            h, w = img.shape[:2]
+            return img[h // 2 - 8:h // 2 + 8, w // 2 - 8:w // 2 + 8].reshape(-1, 3).mean(axis=0).tolist()
+
+        v.step(dt=0.0)
+        res["reload_rgb_before"] = box_rgb()
+        gc.collect()
+        census = live_gl_objects()
+        edit(text.replace("albedo = [0.8, 0.3, 0.2]", "albedo = [0.2, 0.3, 0.8]"), 2_000_000_000)
+        v.step(dt=0.0)
+        res["reload_after_one_poll"] = v.frame.scene.meshes[1].albedo.tolist()
+        v.step(dt=0.0)
+        res["reload_albedo"] = v.frame.scene.meshes[1].albedo.tolist()
+        res["reload_message"] = v.message
+        res["reload_pose_moved"] = float(np.linalg.norm(c.position - pose))
+        v.step(dt=0.0)
+        res["reload_rgb_after"] = box_rgb()
+        gc.collect()
+        res["reload_census"] = [census, live_gl_objects()]
+        edit(text.replace("[sun]", "[sun"), 2_000_000_010)
+        for _ in range(3):
+            drew = v.step(dt=0.0)
+        res["broken_message"], res["broken_is_error"] = v.message, v.message_is_error
+        res["broken_kept_albedo"] = v.frame.scene.meshes[1].albedo.tolist()
+        res["broken_still_draws"] = drew
+        edit(text, 2_000_000_020)
+        v.watch = False  # F5 alone
+        v.step(dt=0.0)
+        v.step(dt=0.0)
+        res["unwatched_albedo"] = v.frame.scene.meshes[1].albedo.tolist()
+        v.on_key(win, g.KEY_F5, 0, g.PRESS, 0)
+        res["f5_albedo"] = v.frame.scene.meshes[1].albedo.tolist()
+        res["f5_message_is_error"] = v.message_is_error
+        v.watch = True
 
         # the panel's Scene section (opened): what the loader read, as `radiance info` says it
         real_header = v.imgui.collapsing_header

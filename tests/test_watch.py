@@ -1,0 +1,96 @@
+"""The files a scene is made of, and the watcher behind the viewer's reload (no GL here; the
+reload itself is tested in the viewer's window worker, tests/test_viewer.py)."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+from app.watch import FileWatcher, scene_files
+
+def _names(files, root: Path) -> set[str]:
+    return {os.path.relpath(p, root) for p in files}
+
+
+def test_toml_scene_lists_its_meshes_materials_and_maps(tmp_path):
+    (tmp_path / "tex").mkdir()
+    for name in ("tex/wood.png", "tex/wood_n.png", "floor.png", "sky.hdr", "box.ply", "room.mtl"):
+        (tmp_path / name).write_bytes(b"x")
+    (tmp_path / "My Lib.mtl").write_text("newmtl a\nKd 1 1 1\nmap_Kd -s 2 2 1 tex/wood.png\n"
+                                         "norm tex/wood_n.png\nmap_Bump tex/missing.png\n")
+    (tmp_path / "room.obj").write_text("mtllib My Lib.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\n")
+    (tmp_path / "scene.toml").write_text(
+        '[[mesh]]\nfile = "room.obj"\n[[mesh]]\nfile = "box.ply"\n[[mesh]]\nprimitive = "plane"\n'
+        'texture = "floor.png"\n[[mesh]]\nfile = "room.obj"\n[sky]\nenvmap = "sky.hdr"\n')
+    files = scene_files(tmp_path / "scene.toml")
+    assert files[0] == tmp_path / "scene.toml"
+    assert _names(files, tmp_path) == {"scene.toml", "room.obj", "My Lib.mtl", "tex/wood.png", "tex/wood_n.png",
+                                      "box.ply", "floor.png", "sky.hdr"}  # once each; the missing map left out
+    assert len(files) == 8
+
+
+def test_gltf_lists_external_buffers_and_images_not_data_uris(tmp_path):
+    (tmp_path / "mesh.bin").write_bytes(b"\0" * 12)
+    (tmp_path / "base color.png").write_bytes(b"x")
+    doc = {"asset": {"version": "2.0"},
+           "buffers": [{"uri": "mesh.bin", "byteLength": 12}, {"uri": "data:application/octet-stream;base64,AAAA"}],
+           "images": [{"uri": "base%20color.png"}, {"bufferView": 0, "mimeType": "image/png"}]}
+    (tmp_path / "m.gltf").write_text(json.dumps(doc))
+    assert _names(scene_files(tmp_path / "m.gltf"), tmp_path) == {"m.gltf", "mesh.bin", "base color.png"}
+    (tmp_path / "broken.gltf").write_text("{not json")
+    assert _names(scene_files(tmp_path / "broken.gltf"), tmp_path) == {"broken.gltf"}
+
+
+def test_broken_toml_still_lists_itself(tmp_path):
+    (tmp_path / "s.toml").write_text("[[mesh]\nfile = ")
+    assert scene_files(tmp_path / "s.toml") == [tmp_path / "s.toml"]
+
+
+class _Clock:
+    def __init__(self):
+        self.t = 0.0
+
+    def __call__(self):
+        return self.t
+
+
+def _touch(p: Path, text: str, t: int) -> None:
+    p.write_text(text)
+    os.utime(p, ns=(t * 10**9, t * 10**9))
+
+
+def test_watcher_fires_once_after_a_change_settles(tmp_path):
+    a, b = tmp_path / "a.toml", tmp_path / "b.png"
+    _touch(a, "one", 1000)
+    _touch(b, "img", 1000)
+    clock = _Clock()
+    w = FileWatcher([a, b], interval=0.5, clock=clock)
+    clock.t = 1.0
+    assert not w.changed()  # nothing changed
+    _touch(a, "two", 1001)
+    clock.t = 1.2
+    assert not w.changed()  # within the interval: not even looked at
+    clock.t = 1.6
+    assert not w.changed()  # first seen: wait for it to settle
+    _touch(b, "img2", 1002)  # the exporter goes on writing
+    clock.t = 2.2
+    assert not w.changed()
+    clock.t = 2.8
+    assert w.changed()  # the same stamps twice: reload once
+    clock.t = 3.4
+    assert not w.changed()
+
+
+def test_watcher_sees_a_deleted_and_recreated_file(tmp_path):
+    a = tmp_path / "a.toml"
+    _touch(a, "one", 1000)
+    clock = _Clock()
+    w = FileWatcher([a], interval=0.0, clock=clock)
+    a.unlink()
+    assert not w.changed()
+    assert w.changed()  # gone, and settled: the loader will say so
+    _touch(a, "one", 1000)  # back again (an editor's save by rename)
+    assert not w.changed()
+    assert w.changed()
+    assert not w.changed()
