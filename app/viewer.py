@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import UserError
+from .probe import FRAME_VALUES, Probe, fit_rect, format_values, window_to_texel
 from .viewer_input import FLY, ORBIT, CameraController, CameraPath
 
 DEFAULT_WINDOW = (1280, 720)
@@ -144,17 +145,6 @@ def view_spec(name: str, tex) -> dict:
     if dtype == "f1":
         return {**spec, "mode": 0, "range": None}
     return {**spec, "mode": 3, "range": None}
-
-
-def fit_rect(tex_size, fb_size) -> tuple[int, int, int, int]:
-    """The largest viewport with the texture's aspect, centred in the framebuffer."""
-    tw, th = tex_size
-    fw, fh = fb_size
-    if tw * fh == th * fw:
-        return 0, 0, fw, fh
-    scale = min(fw / tw, fh / th)
-    w, h = max(1, round(tw * scale)), max(1, round(th * scale))
-    return (fw - w) // 2, (fh - h) // 2, w, h
 
 
 class BufferView:
@@ -454,6 +444,7 @@ class Viewer:
             settings = settings.with_(**self._frame_size(self.fb_size))
         self.frame = Frame(self.ctx, self.scene, settings)
         self.bufview = BufferView(self.ctx, self.frame.shaders)
+        self.probe, self.probe_on, self.probe_values = Probe(self.ctx), True, None  # values under the cursor
         if self.scene.source is not None:
             from .watch import FileWatcher, scene_files
 
@@ -709,6 +700,45 @@ class Viewer:
         self.controller.update(dt)
         return self.controller.camera()
 
+    # -- pixel probe -------------------------------------------------------------------------
+    def probe_pixel(self, cursor=None) -> dict | None:
+        """The shown buffer's texel under the cursor (window coordinates; default: where the
+        cursor is) and, for buffers of the frame's size, the frame's values there with their
+        units: {"pixel": (x, y from the top left), "size": (w, h), "rows": [(label, values, unit)]}.
+        None when the cursor is off the picture or over the panel."""
+        if self.window is None or self.drag is not None:
+            return None
+        if cursor is None:
+            if self._ui_wants("mouse"):
+                return None
+            cursor = self.cursor if self.cursor is not None else self.glfw.get_cursor_pos(self.window)
+        name = self.view if self.view in self.frame.tex else "display"
+        tex = self.frame.tex[name]
+        texel = window_to_texel(cursor, self.glfw.get_window_size(self.window), self.fb_size, tex.size)
+        if texel is None:
+            return None
+        x, y = texel
+        rows = []
+        if name == "display":
+            rows.append(("display (sRGB)", np.round(self.probe.read(tex, x, y)[:3] * 255.0), "/255"))
+        elif name not in {n for n, *_ in FRAME_VALUES}:
+            rows.append((name, self.probe.read(tex, x, y), ""))
+        if tex.size == tuple(self.frame.size):
+            mean = self.accum.tex if (self.accum is not None and self.refine_n > 1 and self.accum.tex is not None) else None
+            if mean is not None and mean.size == tex.size:
+                rows.append((f"radiance, mean of {self.refine_n}", self.probe.read(mean, x, y)[:3], "W/sr/m^2"))
+            for buf, label, unit, n in FRAME_VALUES:
+                if buf not in self.frame.tex or self.frame.tex[buf].size != tex.size:
+                    continue
+                v = self.probe.read(self.frame.tex[buf], x, y)
+                if buf == "gbuf_position":
+                    if v[3] <= 0.0:  # nothing drawn here: the sky
+                        rows.append(("position", np.zeros(0), "sky (no surface)"))
+                        continue
+                    rows.append(("view depth", v[3:4], "m"))
+                rows.append((label, v[:n], unit))
+        return {"pixel": (x, tex.size[1] - 1 - y), "size": tuple(tex.size), "buffer": name, "rows": rows}
+
     # -- reload ------------------------------------------------------------------------------
     def reload(self) -> bool:
         """Load the scene from its file again (F5, or its files changed) and render it from the
@@ -792,6 +822,7 @@ class Viewer:
             self.view = "display"
         tone_map = self._tone_map_index()
         self.bufview.draw(self.frame, self.view, self.ctx.screen, self.fb_size, tone_map)
+        self.probe_values = self.probe_pixel() if self.probe_on else None
         self._draw_panel()
         if self.want_screenshot:
             self.want_screenshot = False
@@ -993,6 +1024,26 @@ class Viewer:
             imgui.push_text_wrap_pos(0.0)
             imgui.text_disabled(self.bufview.info)
             imgui.pop_text_wrap_pos()
+
+        # the values under the cursor
+        if imgui.collapsing_header("Pixel probe", imgui.TreeNodeFlags_.default_open):
+            _, self.probe_on = imgui.checkbox("read the buffers under the cursor", self.probe_on)
+            pv = self.probe_values
+            if not self.probe_on:
+                pass
+            elif pv is None:
+                imgui.text_disabled("(the cursor is not over the picture)")
+            else:
+                x, y = pv["pixel"]
+                imgui.text(f"{pv['buffer']} pixel ({x}, {y}) of {pv['size'][0]}x{pv['size'][1]}, from the top left")
+                if pv["rows"] and imgui.begin_table("probe", 2, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_fixed_fit):
+                    for label, values, unit in pv["rows"]:
+                        imgui.table_next_row()
+                        imgui.table_next_column()
+                        imgui.text(label)
+                        imgui.table_next_column()
+                        imgui.text(format_values(values, unit))
+                    imgui.end_table()
 
         # what the loader read (radiance info)
         if imgui.collapsing_header(f"Scene: {len(self.scene.meshes)} meshes, {self.scene.triangle_count} triangles"):

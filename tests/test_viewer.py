@@ -334,6 +334,16 @@ def test_scene_file_that_does_not_load_keeps_the_last_good_scene(worker):
     assert worker["f5_albedo"] == pytest.approx([0.8, 0.3, 0.2]) and not worker["f5_message_is_error"]
 
 
+def test_pixel_probe_reads_the_buffers_under_the_cursor(worker):
+    assert worker["probe_pixel"] == [400, 135]  # the cursor at (400.0, 135.0): the pixel whose corner it is
+    errors = worker["probe_errors"]
+    assert all(e is not None and e < 1e-6 for e in errors.values()), errors
+    assert worker["probe_units"]["radiance"] == "W/sr/m^2" and worker["probe_units"]["E direct"] == "W/m^2"
+    label, probed, whole = worker["probe_depth_row"]
+    assert label == "gbuf_depth" and probed == pytest.approx(whole, abs=1e-6)
+    assert worker["probe_over_panel"] is None
+
+
 def test_panel_scene_section_says_what_was_loaded(worker):
     text = worker["scene_text"]
     assert "2 meshes" in text and "sun toward" in text and "4 dome lights" in text, text
@@ -661,6 +671,29 @@ def _worker(scene_path: str, out_dir: str) -> dict:
         res["f5_albedo"] = v.frame.scene.meshes[1].albedo.tolist()
         res["f5_message_is_error"] = v.message_is_error
         v.watch = True
+
+        # the pixel probe: the frame's values under the cursor, equal to the buffers read whole
+        v.on_cursor(win, 400.0, 135.0)  # right of the panel, over the picture
+        v.step(dt=0.0)
+        pv = v.probe_values
+        x, y = pv["pixel"]
+        res["probe_pixel"] = [x, y]
+        rows = {label: np.asarray(val, np.float64) for label, val, unit in pv["rows"]}
+        res["probe_units"] = {label: unit for label, val, unit in pv["rows"]}
+        want = {"radiance": v.frame.read("radiance")[y, x, :3], "E direct": v.frame.read("e_direct")[y, x, :3],
+                "E indirect": v.frame.read("e_indirect")[y, x, :3], "normal": v.frame.read("gbuf_normal")[y, x, :3],
+                "view depth": v.frame.read("gbuf_position")[y, x, 3:4],
+                "display (sRGB)": v.frame.read("display")[y, x, :3].astype(np.float64)}
+        res["probe_errors"] = {k: float(np.abs(rows[k] - w).max()) if k in rows else None for k, w in want.items()}
+        v.view = "gbuf_depth"  # another buffer: its raw value first
+        v.step(dt=0.0)
+        pv = v.probe_values
+        res["probe_depth_row"] = [pv["rows"][0][0], float(pv["rows"][0][1][0]),
+                                  float(v.frame.read("gbuf_depth")[y, x].ravel()[0])]
+        v.view = "display"
+        v.on_cursor(win, 20.0, 20.0)  # over the panel: no probe
+        v.step(dt=0.0)
+        res["probe_over_panel"] = v.probe_values
 
         # the panel's Scene section (opened): what the loader read, as `radiance info` says it
         real_header = v.imgui.collapsing_header
