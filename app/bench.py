@@ -628,6 +628,10 @@ def add_arguments(p) -> None:
     p.add_argument("--markdown", help="write the tables (paper's Tables 1-2 layout) here")
     p.add_argument("--plot", help="write a PNG: FPS vs VPLs, stacked per-pass bars")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--baseline", metavar="OLD.json",
+                   help="compare with an earlier --json report (medians per run and pass, with a noise test)")
+    p.add_argument("--compare", nargs=2, metavar=("OLD.json", "NEW.json"),
+                   help="compare two --json reports and render nothing")
     add_render_options(p)
 
 
@@ -640,8 +644,23 @@ def run(a) -> int:
     from .cli import settings_from_args
     from .context import create_context
 
+    from . import bench_compare as bc
+
     for path, flag in ((a.json, "--json"), (a.markdown, "--markdown"), (a.plot, "--plot")):
         _check_out(path, flag)
+    if a.compare:
+        if a.scenes or a.baseline or a.json or a.plot or a.sweep:
+            raise UserError("--compare OLD.json NEW.json reads two reports and renders nothing: "
+                            "leave out SCENE, --sweep, --baseline, --json and --plot")
+        old, new = (bc.load_report(f, "--compare") for f in a.compare)
+        cmp = bc.compare_reports(old, new)
+        for line in bc.compare_lines(cmp):
+            print(line)
+        if a.markdown:
+            Path(a.markdown).write_text(bc.compare_markdown(cmp, Path(a.compare[0]).name, Path(a.compare[1]).name))
+            print(f"wrote {a.markdown}")
+        return 0
+    baseline = bc.load_report(a.baseline, "--baseline") if a.baseline else None
     base = settings_from_args(a)
     sweeps = parse_sweeps(a.sweep)
     scenes = a.scenes or list(DEFAULT_SCENES)
@@ -656,11 +675,20 @@ def run(a) -> int:
     problems = validate_report(report)
     if problems:  # a bug of the program, not the user's
         raise RuntimeError("bench report does not follow its schema: " + "; ".join(problems[:5]))
+    cmp = None
+    if baseline is not None:
+        cmp = bc.compare_reports(baseline, report)
+        report["baseline"] = {"path": str(a.baseline), "comparison": cmp}
+        for line in bc.compare_lines(cmp):
+            print(line)
     if a.json:
         Path(a.json).write_text(json.dumps(report, indent=1) + "\n")
         print(f"wrote {a.json}")
     if a.markdown:
-        Path(a.markdown).write_text(markdown_report(report))
+        text = markdown_report(report)
+        if cmp is not None:
+            text += "\n" + bc.compare_markdown(cmp, Path(a.baseline).name)
+        Path(a.markdown).write_text(text)
         print(f"wrote {a.markdown}")
     if a.plot:
         plot_report(report, a.plot)

@@ -254,3 +254,110 @@ def test_300_frames_do_not_grow_the_process(ctx):
     assert min(run["rsm_rendered"][1:]) >= 1  # the pool really worked every frame
     growth = rss[299] - rss[49]
     assert growth < 20.0, f"RSS grew {growth:.1f} MB between frame 50 and frame 300"
+
+
+# -- comparing reports (--baseline, --compare) -------------------------------------------------
+
+def test_change_calls_only_what_is_larger_than_the_noise():
+    from app.bench_compare import change
+
+    rng = np.random.default_rng(0)
+    base = 100.0 + rng.normal(0.0, 2.0, 30)
+    same = 100.0 + rng.normal(0.0, 2.0, 30)
+    assert change(base, same)["verdict"] == "no clear change"
+    slower = change(base, 120.0 + rng.normal(0.0, 2.0, 30))
+    assert slower["verdict"] == "slower" and slower["ratio"] == pytest.approx(1.2, rel=0.03) and slower["p"] < 1e-6
+    assert change(base, 0.8 * base)["verdict"] == "faster"
+    # significant but under the 3% threshold: not called
+    assert change(base, 1.01 * base + 0.0)["verdict"] == "no clear change"
+    # noisy: a 10% shift in runs that scatter by 40% is not called
+    noisy = change(100.0 * rng.lognormal(0.0, 0.4, 8), 110.0 * rng.lognormal(0.0, 0.4, 8))
+    assert noisy["verdict"] == "no clear change" and noisy["p"] > 0.01
+    assert change([10.0, 11.0], [20.0, 21.0])["verdict"] == "too few frames"
+    assert change(np.zeros(10), np.ones(10))["verdict"] == "new"
+    assert change(np.ones(10), np.zeros(10))["verdict"] == "gone"
+
+
+@pytest.fixture(scope="module")
+def small_report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench") / "old.json"
+    assert main(["bench", "cornell", "--frames", "6", "--warmup", "1", "--width", "128", "--height", "96",
+                 "--json", str(out), "--no-progress"]) == 0
+    return out
+
+
+def _slowed(report: dict, pass_name: str, factor: float) -> dict:
+    """The report with one pass (and the frame) slower by what the pass gained."""
+    new = copy.deepcopy(report)
+    for run in new["runs"]:
+        for key in ("pass_ms", "pass_call_ms"):
+            run[key][pass_name] = [v * factor for v in run[key][pass_name]]
+        extra = [v * (factor - 1.0) for v in run["pass_ms"][pass_name]]
+        run["frame_ms"] = [f + e for f, e in zip(run["frame_ms"], extra)]
+    return new
+
+
+def test_compare_names_the_pass_that_got_slower(small_report, tmp_path, capsys):
+    old = json.loads(small_report.read_text())
+    # make the direct pass dominate the frame, so that the frame's change is larger than its noise
+    for run in old["runs"]:
+        for key in ("pass_ms", "pass_call_ms"):
+            run[key]["direct"] = [100.0 + i % 3 for i in range(len(run["frame_ms"]))]
+        run["frame_ms"] = [f + 100.0 + i % 3 for i, f in enumerate(run["frame_ms"])]
+    old_path, new_path, md = tmp_path / "old.json", tmp_path / "new.json", tmp_path / "cmp.md"
+    old_path.write_text(json.dumps(old))
+    new_path.write_text(json.dumps(_slowed(old, "direct", 1.5)))
+    assert main(["bench", "--compare", str(old_path), str(new_path), "--markdown", str(md)]) == 0
+    printed = capsys.readouterr().out
+    line = next(ln for ln in printed.splitlines() if ln.startswith("cornell default"))
+    assert "slower" in line.split(";")[0] and "passes: direct +50.0%" in line and "gbuffer" not in line
+    text = md.read_text()
+    assert "## Against old.json" in text and "| direct |" in text and "+50.0%" in text
+    assert "no clear change" in text  # the other passes
+    assert "moved together" not in printed  # one pass changed, not the machine
+    # the same report against itself: nothing called
+    assert main(["bench", "--compare", str(old_path), str(old_path)]) == 0
+    assert "passes:" not in capsys.readouterr().out
+    # every pass 30% slower: the machine, more likely than the code
+    drift = copy.deepcopy(old)
+    for run in drift["runs"]:
+        for key in ("pass_ms", "pass_call_ms"):
+            run[key] = {n: [1.0 + 1.3 * v for v in vals] for n, vals in run[key].items()}
+        run["frame_ms"] = [1.3 * f for f in run["frame_ms"]]
+    new_path.write_text(json.dumps(drift))
+    assert main(["bench", "--compare", str(old_path), str(new_path)]) == 0
+    assert "most passes changed together" in capsys.readouterr().out
+
+
+def test_baseline_runs_and_compares_and_warns_across_machines(small_report, tmp_path, capsys):
+    old = json.loads(small_report.read_text())
+    old["machine"]["cpu_model"] = "another CPU"
+    base = tmp_path / "base.json"
+    base.write_text(json.dumps(old))
+    out = tmp_path / "new.json"
+    assert main(["bench", "cornell", "--frames", "6", "--warmup", "1", "--width", "128", "--height", "96",
+                 "--vpls", "64", "--baseline", str(base), "--json", str(out), "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    assert "warning: the reports differ in their CPU" in printed
+    assert "cornell default: frame median" in printed
+    d = json.loads(out.read_text())
+    assert bench.validate_report(d) == []
+    pair = d["baseline"]["comparison"]["pairs"][0]
+    assert pair["settings_differ"]["vpls"] == [256, 64]
+    assert set(pair["passes"]) >= {"gbuffer", "direct"}
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--compare", "/nonexistent.json", "/nonexistent2.json"], "file not found"),
+    (["--compare", "NOTJSON", "NOTJSON"], "not a JSON file"),
+    (["--compare", "NOTREPORT", "NOTREPORT"], "not a `radiance bench --json` report"),
+    (["cornell", "--compare", "NOTREPORT", "NOTREPORT"], "renders nothing"),
+    (["cornell", "--baseline", "/nonexistent.json"], "--baseline /nonexistent.json: file not found"),
+])
+def test_compare_refuses_bad_input_in_one_line(argv, words, tmp_path, capsys):
+    (tmp_path / "bad.json").write_text("{not json")
+    (tmp_path / "other.json").write_text('{"runs": []}')
+    argv = [{"NOTJSON": str(tmp_path / "bad.json"), "NOTREPORT": str(tmp_path / "other.json")}.get(x, x) for x in argv]
+    assert main(["bench", "--no-progress", *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0], err

@@ -1,0 +1,168 @@
+"""Two bench reports side by side: `radiance bench --baseline OLD.json ...` (render now, compare)
+and `radiance bench --compare OLD.json NEW.json` (compare two files, render nothing).
+
+Runs are matched by scene, sweep label, resolution and sun spin. For the frame and for each pass
+the medians are compared, and a change is called only where it is both larger than THRESHOLD
+and unlikely to be noise: a two-sided Mann-Whitney U test of the two runs' per-frame times
+(scipy) under ALPHA. The test takes each run's frames as independent draws; it cannot see a
+machine whose speed changed between the two runs (on llvmpipe, 2 cores: three runs of `building`
+with the same settings minutes apart, frame medians 172.7, 177.0 and 199.6 ms; passes that a
+setting does not touch 20-35% slower in a separate run, not in one `--sweep`), so when the median
+pass moved by 2 x THRESHOLD or more a warning says so; settings are best compared within one
+process (`--sweep`), runs of two commits interleaved.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .errors import UserError
+
+THRESHOLD = 0.03  # relative change in the median below which no change is called
+ALPHA = 0.01  # p-value under which a change is called
+MIN_FRAMES = 5  # fewer frames than this in either run: no test
+
+
+def load_report(path: str, flag: str) -> dict:
+    """A bench report from a file; a missing, unreadable or non-report file is a UserError."""
+    from .bench import validate_report
+
+    p = Path(path)
+    if not p.is_file():
+        raise UserError(f"{flag} {path}: file not found")
+    try:
+        data = json.loads(p.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise UserError(f"{flag} {path}: not a JSON file ({type(exc).__name__}: {exc})") from None
+    problems = validate_report(data)
+    if problems:
+        raise UserError(f"{flag} {path}: not a `radiance bench --json` report ({problems[0]})")
+    return data
+
+
+def _key(run: dict) -> tuple:
+    return (run["scene"], run["label"], tuple(run["resolution"]), float(run["sun_spin_deg_per_s"]))
+
+
+def change(old, new) -> dict:
+    """Medians of two samples of times (ms), their ratio (new / old), the test's p-value and the
+    verdict: faster, slower, no clear change, too few frames, new (absent before), gone."""
+    from scipy.stats import mannwhitneyu
+
+    a, b = np.asarray(old, np.float64), np.asarray(new, np.float64)
+    out = {"old_median": float(np.median(a)) if a.size else 0.0, "new_median": float(np.median(b)) if b.size else 0.0,
+           "ratio": None, "p": None}
+    if out["old_median"] <= 0.0 and out["new_median"] <= 0.0:
+        return {**out, "verdict": "no clear change"}
+    if out["old_median"] <= 0.0:
+        return {**out, "verdict": "new"}
+    if out["new_median"] <= 0.0:
+        return {**out, "ratio": 0.0, "verdict": "gone"}
+    out["ratio"] = out["new_median"] / out["old_median"]
+    if a.size < MIN_FRAMES or b.size < MIN_FRAMES:
+        return {**out, "verdict": "too few frames"}
+    out["p"] = float(mannwhitneyu(a, b, alternative="two-sided").pvalue)
+    if out["p"] < ALPHA and abs(out["ratio"] - 1.0) >= THRESHOLD:
+        return {**out, "verdict": "faster" if out["ratio"] < 1.0 else "slower"}
+    return {**out, "verdict": "no clear change"}
+
+
+def compare_reports(old: dict, new: dict) -> dict:
+    """Every run of `new` against the run of `old` with the same scene, label, resolution and
+    sun spin: {"pairs": [...], "only_new": [...], "only_old": [...], "warnings": [...]}."""
+    from .bench import pass_cost_ms
+
+    warnings = []
+    for what, get in (("CPU", lambda r: (r["machine"]["cpu_model"], r["machine"]["cores"])),
+                      ("GL renderer", lambda r: r["gl"]["renderer"]), ("timer", lambda r: r["timer"]["method"])):
+        if get(old) != get(new):
+            warnings.append(f"the reports differ in their {what}: {get(old)} vs {get(new)}: the times are not comparable")
+    by_key: dict = {}
+    for run in old["runs"]:
+        by_key.setdefault(_key(run), run)
+    pairs, only_new, used = [], [], set()
+    for run in new["runs"]:
+        k = _key(run)
+        base = by_key.get(k)
+        if base is None:
+            only_new.append(f"{run['scene']} {run['label']}")
+            continue
+        used.add(k)
+        differ = {s: [base["settings"].get(s), v] for s, v in run["settings"].items() if base["settings"].get(s) != v}
+        names = list(dict.fromkeys([*base["pass_ms"], *run["pass_ms"]]))
+        passes = {n: change(pass_cost_ms(base, n), pass_cost_ms(run, n)) for n in names}
+        # the median pass's ratio (passes of 1 ms or more in both): when most passes moved
+        # together, the machine more likely changed speed between the runs than the code did
+        ratios = [c["ratio"] for c in passes.values()
+                  if c["ratio"] is not None and min(c["old_median"], c["new_median"]) >= 1.0]
+        common = float(np.median(ratios)) if len(ratios) >= 3 else None
+        if common is not None and abs(common - 1.0) >= 2 * THRESHOLD:
+            warnings.append(f"{run['scene']} {run['label']}: the median pass moved by {100 * (common - 1):+.0f}%: "
+                            "most passes changed together, as when the machine's speed changes between runs; "
+                            "repeat the runs interleaved (or in one --sweep) before believing a pass's change")
+        pairs.append({
+            "scene": run["scene"], "label": run["label"], "resolution": list(run["resolution"]),
+            "frames": [len(base["frame_ms"]), len(run["frame_ms"])],
+            "frame": change(base["frame_ms"], run["frame_ms"]),
+            "frame_cpu": change(base["frame_process_cpu_ms"], run["frame_process_cpu_ms"]),
+            "passes": passes, "median_pass_ratio": common,
+            "settings_differ": differ,
+        })
+    only_old = [f"{r['scene']} {r['label']}" for r in old["runs"] if _key(r) not in used]
+    return {"pairs": pairs, "only_new": only_new, "only_old": only_old, "warnings": warnings,
+            "threshold": THRESHOLD, "alpha": ALPHA, "old_created": old.get("created"), "new_created": new.get("created")}
+
+
+def _fmt_change(c: dict) -> str:
+    if c["ratio"] is None:
+        return c["verdict"]
+    pct = 100.0 * (c["ratio"] - 1.0)
+    p = f", p {c['p']:.2g}" if c["p"] is not None else ""
+    return f"{pct:+.1f}%{p}: {c['verdict']}"
+
+
+def compare_markdown(cmp: dict, old_name: str = "baseline", new_name: str = "this run") -> str:
+    """The comparison as Markdown: one table of frame medians, then each run's passes."""
+    out = [f"## Against {old_name}", "",
+           f"Medians in ms, {old_name} -> {new_name}; a change is called where the median moved by at least "
+           f"{100 * cmp['threshold']:.0f}% and a Mann-Whitney U test of the per-frame times gives p < {cmp['alpha']}.", ""]
+    out += [f"- **{w}**" for w in cmp["warnings"]]
+    if cmp["warnings"]:
+        out.append("")
+    out += ["| scene | run | resolution | frames | frame ms | change | process CPU ms | change |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for pr in cmp["pairs"]:
+        f, c = pr["frame"], pr["frame_cpu"]
+        out.append(f"| {pr['scene']} | {pr['label']} | {pr['resolution'][0]}x{pr['resolution'][1]} | "
+                   f"{pr['frames'][0]} / {pr['frames'][1]} | {f['old_median']:.1f} -> {f['new_median']:.1f} | {_fmt_change(f)} | "
+                   f"{c['old_median']:.1f} -> {c['new_median']:.1f} | {_fmt_change(c)} |")
+    for pr in cmp["pairs"]:
+        out += ["", f"### {pr['scene']} {pr['label']}: passes", ""]
+        if pr["settings_differ"]:
+            out += ["Settings that differ: " + ", ".join(f"`{k}` {a!r} -> {b!r}" for k, (a, b) in pr["settings_differ"].items()), ""]
+        out += ["| pass | ms | change |", "| --- | --- | --- |"]
+        for name, c in pr["passes"].items():
+            out.append(f"| {name} | {c['old_median']:.2f} -> {c['new_median']:.2f} | {_fmt_change(c)} |")
+    if cmp["only_new"]:
+        out += ["", f"Only in {new_name}: " + ", ".join(cmp["only_new"]) + "."]
+    if cmp["only_old"]:
+        out += ["", f"Only in {old_name}: " + ", ".join(cmp["only_old"]) + "."]
+    return "\n".join(out) + "\n"
+
+
+def compare_lines(cmp: dict) -> list[str]:
+    """Short stdout lines: each pair's frame change and the passes that changed."""
+    lines = [f"warning: {w}" for w in cmp["warnings"]]
+    for pr in cmp["pairs"]:
+        f = pr["frame"]
+        moved = [f"{n} {_fmt_change(c)}" for n, c in pr["passes"].items() if c["verdict"] in ("faster", "slower", "new", "gone")]
+        lines.append(f"{pr['scene']} {pr['label']}: frame median {f['old_median']:.1f} -> {f['new_median']:.1f} ms "
+                     f"({_fmt_change(f)})" + (f"; passes: {'; '.join(moved)}" if moved else ""))
+    if cmp["only_new"] or cmp["only_old"]:
+        lines.append(f"unmatched runs: new {cmp['only_new'] or '-'}, baseline {cmp['only_old'] or '-'}")
+    if not cmp["pairs"]:
+        lines.append("no run matches the baseline's (scene, sweep label, resolution, sun spin)")
+    return lines
