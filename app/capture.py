@@ -80,8 +80,11 @@ def render_samples(frame: Frame, samples: int, camera=None, time_s: float | None
 
 
 def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | None = None,
-            buffers: str | None = None, log=print, samples: int = 1) -> dict:
-    """Render once and write the requested files; returns timing facts."""
+            buffers: str | None = None, log=print, samples: int = 1, camera: dict | None = None) -> dict:
+    """Render once and write the requested files; returns timing facts. camera: overrides of the
+    scene's camera (app.cli.camera_overrides)."""
+    from .cli import with_camera
+
     settings.validate()
     if not 1 <= samples <= 4096:
         raise UserError(f"--samples {samples}: must be 1..4096")
@@ -93,7 +96,7 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
         if p is not None and not Path(p).parent.resolve().is_dir():
             raise UserError(f"{p}: directory {Path(p).parent} does not exist")
     t0 = time.perf_counter()
-    scene = load_scene(scene_name)
+    scene = with_camera(load_scene(scene_name), camera or {})
     t_load = time.perf_counter() - t0
     ctx = create_context()
     try:

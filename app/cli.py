@@ -60,6 +60,72 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
                         "scene's G-buffer time on llvmpipe)")
 
 
+def add_camera_options(p: argparse.ArgumentParser) -> None:
+    """A camera instead of the scene's (the viewer's C key copies its view as these flags)."""
+    g = p.add_argument_group("camera (instead of the scene's)")
+    g.add_argument("--camera-position", metavar="X,Y,Z", help="where the camera is (m, world space)")
+    g.add_argument("--camera-target", metavar="X,Y,Z", help="the point it looks at")
+    g.add_argument("--camera-up", metavar="X,Y,Z", help="its up direction (default: the scene's)")
+    g.add_argument("--fov", type=float, default=None, metavar="DEG", help="vertical field of view in degrees")
+
+
+def _triple(text: str, flag: str):
+    import math
+
+    import numpy as np
+
+    parts = text.replace(" ", "").split(",")
+    try:
+        v = [float(x) for x in parts]
+    except ValueError:
+        v = []
+    if len(v) != 3 or not all(math.isfinite(x) for x in v):
+        raise UserError(f"{flag} {text!r}: expected three finite numbers X,Y,Z")
+    return np.array(v, np.float64)
+
+
+def camera_overrides(a) -> dict:
+    """The camera flags that were given, parsed: {position, target, up, fov_y} (any subset)."""
+    out = {}
+    for key, flag in (("position", "--camera-position"), ("target", "--camera-target"), ("up", "--camera-up")):
+        text = getattr(a, flag[2:].replace("-", "_"), None)
+        if text is not None:
+            out[key] = _triple(text, flag)
+    fov = getattr(a, "fov", None)
+    if fov is not None:
+        if not (1.0 <= fov <= 179.0):
+            raise UserError(f"--fov {fov:g}: outside 1..179 degrees")
+        out["fov_y"] = float(fov)
+    return out
+
+
+def with_camera(scene, overrides: dict):
+    """The scene with its camera changed by camera_overrides(); a camera that cannot look is refused."""
+    import dataclasses
+
+    import numpy as np
+
+    if not overrides:
+        return scene
+    cam = dataclasses.replace(scene.camera, **overrides)
+    view = np.asarray(cam.target, np.float64) - np.asarray(cam.position, np.float64)
+    if np.linalg.norm(view) < 1e-9:
+        raise UserError("--camera-position and --camera-target: the same point (the camera has no direction)")
+    up = np.asarray(cam.up, np.float64)
+    if np.linalg.norm(np.cross(view / np.linalg.norm(view), up)) < 1e-6 * max(np.linalg.norm(up), 1e-12):
+        raise UserError("--camera-up: parallel to the view direction (give another --camera-up)")
+    return dataclasses.replace(scene, camera=cam)
+
+
+def camera_flags(cam) -> str:
+    """The flags that give this camera (what the viewer's C key copies)."""
+    def vec(v):
+        return ",".join(f"{float(x):.6g}" for x in v)
+
+    return (f"--camera-position {vec(cam.position)} --camera-target {vec(cam.target)} "
+            f"--camera-up {vec(cam.up)} --fov {float(cam.fov_y):.6g}")
+
+
 def settings_from_args(a) -> Settings:
     s = Settings(
         width=a.width, height=a.height, dome_lights=a.dome_lights, shadow_size=a.shadow_size,
@@ -91,6 +157,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--camera-path", metavar="F.json", help="a camera path the viewer recorded (P) for the sequence")
     c.add_argument("--sun-spin", type=float, default=0.0, metavar="DEG_PER_S", help="turn the sun about +Y in the sequence")
     add_render_options(c)
+    add_camera_options(c)
 
     for name, (module, help_text) in PLUGINS.items():
         sp = sub.add_parser(name, help=help_text)
@@ -124,7 +191,11 @@ def _cmd_capture(a) -> int:
     from .capture import capture, capture_sequence
 
     s = settings_from_args(a)
+    camera = camera_overrides(a)
     if a.frames > 1 or a.camera_path or a.sun_spin:
+        if camera:
+            raise UserError("--camera-position/--camera-target/--camera-up/--fov: one view; a sequence follows "
+                            "--camera-path or the scene's bench path")
         if a.buffers:
             raise UserError("--buffers: one frame's buffers only (not with --frames, --camera-path, --sun-spin)")
         info = capture_sequence(a.scene, s, a.out, a.frames, a.fps, a.hdr, a.camera_path, a.sun_spin,
@@ -132,7 +203,7 @@ def _cmd_capture(a) -> int:
         print(f"{a.out}: {info['frames']} frames at {a.fps:g} FPS, {s.width}x{s.height}, {info['triangles']} triangles, "
               f"load {info['load_s']:.2f} s, render {info['render_s']:.2f} s")
         return 0
-    info = capture(a.scene, s, a.out, a.hdr, a.buffers, samples=a.samples)
+    info = capture(a.scene, s, a.out, a.hdr, a.buffers, samples=a.samples, camera=camera)
     print(f"{a.out}: {s.width}x{s.height}, {info['triangles']} triangles, "
           f"load {info['load_s']:.2f} s, render {info['render_s']:.2f} s")
     return 0

@@ -342,6 +342,8 @@ def render_reference(scene, width: int = 320, height: int = 240, spp: int = 256,
 
 
 def add_arguments(p) -> None:
+    from .cli import add_camera_options
+
     p.description = ("Path-traced ground truth with Mitsuba 3 (scalar_rgb): the scene's camera, meshes, "
                      "Lambertian albedo, sun, sky and spots in the same units; max depth 3 (one indirect "
                      "bounce) or 2 with --direct-only.")
@@ -356,6 +358,7 @@ def add_arguments(p) -> None:
                    help="light the sky as the renderer's K directional dome lights instead of the continuous sky")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_camera_options(p)
 
 
 def run(a) -> int:
@@ -372,8 +375,11 @@ def run(a) -> int:
         if p is not None and not Path(p).parent.resolve().is_dir():
             raise UserError(f"{p}: directory {Path(p).parent} does not exist")
     images.check_hdr_path(a.out, "--out")
+    from .cli import camera_overrides, with_camera
+
+    camera = camera_overrides(a)
     require_mitsuba()
-    scene = load_scene(a.scene)
+    scene = with_camera(load_scene(a.scene), camera)
     t0 = time.perf_counter()
     img = render_reference(scene, a.width, a.height, a.spp, a.direct_only, a.dome_lights, a.seed,
                            progress=not a.quiet)

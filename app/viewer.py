@@ -41,11 +41,12 @@ STATS_SIZE = (64, 36)  # point samples read back to scale a buffer view (range, 
 
 def add_arguments(p) -> None:
     """The `radiance view` sub-parser: the scene, the shared render options and scripted runs."""
-    from .cli import add_render_options
+    from .cli import add_camera_options, add_render_options
 
     p.add_argument("scene", nargs="?", default="cornell",
                    help="built-in scene name, scene .toml, or mesh file (default: cornell)")
     add_render_options(p)
+    add_camera_options(p)
     # the window size unless --width/--height say otherwise (the frame follows the window)
     p.set_defaults(width=DEFAULT_WINDOW[0], height=DEFAULT_WINDOW[1])
     p.add_argument("--frames", type=int, default=None, metavar="N", help="quit after N frames")
@@ -67,7 +68,7 @@ def add_arguments(p) -> None:
 
 def run(args) -> int:
     """`radiance view`: open the window, loop until Esc / close / --frames, print a summary line."""
-    from .cli import settings_from_args
+    from .cli import camera_overrides, settings_from_args, with_camera
     from .scene import load_scene
 
     if args.frames is not None and args.frames < 1:
@@ -82,9 +83,10 @@ def run(args) -> int:
     if not (RENDER_SCALE[0] <= args.render_scale <= RENDER_SCALE[1]):
         raise UserError(f"--render-scale: {args.render_scale} is outside {RENDER_SCALE[0]}..{RENDER_SCALE[1]}")
     settings = settings_from_args(args)
+    camera = camera_overrides(args)
     path = CameraPath.load(args.camera_path) if args.camera_path else None
     require_display()
-    scene = load_scene(args.scene)
+    scene = with_camera(load_scene(args.scene), camera)
     if path is not None and path.scene and path.scene != scene.name:
         warnings.warn(f"{args.camera_path}: recorded in scene {path.scene!r}, replayed in {scene.name!r}")
     viewer = Viewer(scene, settings, vsync=not args.no_vsync, save_dir=args.save_dir, render_scale=args.render_scale,
@@ -599,6 +601,8 @@ class Viewer:
             self.save_hdr()
         elif key == glfw.KEY_F5:
             self.reload()
+        elif key == glfw.KEY_C:
+            self.copy_camera()
         elif key in self._key_actions:
             self.controller.press(self._key_actions[key])
 
@@ -699,6 +703,23 @@ class Viewer:
             return cam
         self.controller.update(dt)
         return self.controller.camera()
+
+    def copy_camera(self) -> str:
+        """C: the view as `capture`/`reference`/`view` flags, to the clipboard and stdout (with the
+        scene file's [camera] table for it)."""
+        from .cli import camera_flags
+
+        cam = self.controller.camera()
+        flags = camera_flags(cam)
+        self.glfw.set_clipboard_string(self.window, flags)
+
+        def vec(v):
+            return "[" + ", ".join(f"{float(x):.6g}" for x in v) + "]"
+
+        print(f"camera: {flags}\n[camera]\nposition = {vec(cam.position)}\ntarget = {vec(cam.target)}\n"
+              f"up = {vec(cam.up)}\nfov_y = {float(cam.fov_y):.6g}")
+        self._say("camera copied as flags (stdout also has its [camera] table)")
+        return flags
 
     # -- pixel probe -------------------------------------------------------------------------
     def probe_pixel(self, cursor=None) -> dict | None:
@@ -987,6 +1008,9 @@ class Viewer:
         imgui.same_line()
         if imgui.button("Reset (R)"):
             c.reset()
+        imgui.same_line()
+        if imgui.button("Copy camera (C)"):
+            self.copy_camera()
         if imgui.button("Screenshot (F12)"):
             self.want_screenshot = True
         imgui.same_line()
@@ -995,6 +1019,7 @@ class Viewer:
         imgui.same_line()
         if imgui.button("Stop recording (P)" if self.recording is not None else "Record path (P)"):
             self.toggle_recording()
+
         if self.replay is not None:
             imgui.text(f"replaying a path of {self.replay.duration:.1f} s")
         if self.watcher is not None:

@@ -73,6 +73,25 @@ irradiance = [2.0, 2.0, 2.0]
 
 
 # An 8 x 8 m floor of albedo 0.6 at y = 0, as a scene file's [[mesh]] entry.
+# a grey 4 m plane with a red 0.8 m box on it, a sun and a 4-light sky (no camera, no name)
+PLANE_AND_BOX = """\
+[[mesh]]
+primitive = "plane"
+size = [4.0, 4.0]
+albedo = [0.7, 0.7, 0.7]
+[[mesh]]
+primitive = "box"
+size = [0.8, 0.8, 0.8]
+translate = [0.0, 0.4, 0.0]
+albedo = [0.8, 0.3, 0.2]
+[sun]
+direction = [0.4, 1.0, 0.3]
+irradiance = [3.0, 3.0, 3.0]
+[sky]
+radiance = [0.1, 0.12, 0.15]
+dome_lights = 4
+"""
+
 FLOOR = """
 [[mesh]]
 primitive = "plane"

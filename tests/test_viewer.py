@@ -27,6 +27,7 @@ if str(ROOT) not in sys.path:
 from app.errors import UserError  # noqa: E402
 from app.scene import Camera  # noqa: E402
 from app.viewer_input import FLY, ORBIT, CameraController, CameraPath  # noqa: E402
+from conftest import PLANE_AND_BOX  # noqa: E402
 
 SCENE = """\
 name = "viewer_test"
@@ -34,22 +35,7 @@ name = "viewer_test"
 position = [0.0, 1.2, 3.0]
 target = [0.0, 0.4, 0.0]
 fov_y = 45.0
-[[mesh]]
-primitive = "plane"
-size = [4.0, 4.0]
-albedo = [0.7, 0.7, 0.7]
-[[mesh]]
-primitive = "box"
-size = [0.8, 0.8, 0.8]
-translate = [0.0, 0.4, 0.0]
-albedo = [0.8, 0.3, 0.2]
-[sun]
-direction = [0.4, 1.0, 0.3]
-irradiance = [3.0, 3.0, 3.0]
-[sky]
-radiance = [0.1, 0.12, 0.15]
-dome_lights = 4
-"""
+""" + PLANE_AND_BOX
 
 
 # ------------------------------------------------------------------------------------------
@@ -342,6 +328,11 @@ def test_pixel_probe_reads_the_buffers_under_the_cursor(worker):
     label, probed, whole = worker["probe_depth_row"]
     assert label == "gbuf_depth" and probed == pytest.approx(whole, abs=1e-6)
     assert worker["probe_over_panel"] is None
+
+
+def test_c_copies_the_view_as_command_line_flags(worker):
+    assert worker["copied_camera_error"] < 1e-5
+    assert worker["copied_fov"][0] == pytest.approx(worker["copied_fov"][1])
 
 
 def test_panel_scene_section_says_what_was_loaded(worker):
@@ -694,6 +685,18 @@ def _worker(scene_path: str, out_dir: str) -> dict:
         v.on_cursor(win, 20.0, 20.0)  # over the panel: no probe
         v.step(dt=0.0)
         res["probe_over_panel"] = v.probe_values
+
+        # C: the view as camera flags on the clipboard, which the command line reads back
+        from app.cli import build_parser, camera_overrides
+
+        c.set_pose([0.7, 1.3, 2.4], [0.1, 0.35, -0.05])
+        v.on_key(win, g.KEY_C, 0, g.PRESS, 0)
+        copied = g.get_clipboard_string(win)
+        copied = copied.decode() if isinstance(copied, bytes) else copied
+        args = build_parser().parse_args(["capture", "x", "--out", "y.png", *copied.split()])
+        got, cam = camera_overrides(args), c.camera()
+        res["copied_camera_error"] = max(float(np.abs(got[k] - getattr(cam, k)).max()) for k in ("position", "target", "up"))
+        res["copied_fov"] = [got["fov_y"], float(cam.fov_y)]
 
         # the panel's Scene section (opened): what the loader read, as `radiance info` says it
         real_header = v.imgui.collapsing_header

@@ -1,0 +1,77 @@
+"""--camera-position / --camera-target / --camera-up / --fov: a view instead of the scene's, for
+capture, reference and view (the viewer's C key copies its view as these flags: test_viewer.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from app.cli import build_parser, camera_flags, camera_overrides, main, with_camera
+from app.scene import load_scene
+from conftest import PLANE_AND_BOX, write_scene
+
+BODY = """\
+name = "flags"
+[camera]
+position = {position}
+target = {target}
+up = [0.0, 1.0, 0.0]
+fov_y = {fov}
+""" + PLANE_AND_BOX.replace("{", "{{").replace("}", "}}")
+SIZE = ["--width", "64", "--height", "48", "--vpls", "32", "--rsm-size", "32", "--shadow-size", "256"]
+
+
+def test_flags_give_the_image_of_a_scene_file_with_that_camera(tmp_path):
+    home = write_scene(tmp_path, BODY.format(position="[0.0, 1.5, 3.0]", target="[0.0, 0.3, 0.0]", fov=45.0), "home.toml")
+    moved = write_scene(tmp_path, BODY.format(position="[2.0, 1.0, 1.5]", target="[0.2, 0.4, -0.1]", fov=60.0), "moved.toml")
+    a, b, c = tmp_path / "a.png", tmp_path / "b.png", tmp_path / "c.png"
+    assert main(["capture", str(home), "--out", str(a), *SIZE, "--camera-position", "2,1,1.5",
+                 "--camera-target", "0.2, 0.4, -0.1", "--fov", "60"]) == 0
+    assert main(["capture", str(moved), "--out", str(b), *SIZE]) == 0
+    assert main(["capture", str(home), "--out", str(c), *SIZE]) == 0
+    img_a, img_b, img_c = (np.asarray(Image.open(p), np.int16) for p in (a, b, c))
+    assert np.array_equal(img_a, img_b)
+    assert np.abs(img_a - img_c).mean() > 5  # and it is another view than the file's
+
+
+def test_flags_round_trip_and_keep_what_is_not_given(tmp_path):
+    scene = load_scene(write_scene(tmp_path, BODY.format(position="[0.0, 1.5, 3.0]", target="[0.0, 0.3, 0.0]",
+                                                          fov=45.0)))
+    moved = with_camera(scene, {"position": np.array([1.0, 2.0, 3.0])})
+    np.testing.assert_allclose(moved.camera.target, [0.0, 0.3, 0.0])  # the file's target kept
+    assert moved.camera.fov_y == 45.0 and scene.camera.position[2] == 3.0  # the loaded scene untouched
+    args = build_parser().parse_args(["capture", "x", "--out", "y.png", *camera_flags(moved.camera).split()])
+    again = with_camera(scene, camera_overrides(args)).camera
+    for k in ("position", "target", "up"):
+        np.testing.assert_allclose(getattr(again, k), getattr(moved.camera, k), rtol=1e-6)
+    assert again.fov_y == pytest.approx(moved.camera.fov_y)
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--fov", "0.5"], "outside 1..179"),
+    (["--camera-position", "1,2"], "three finite numbers"),
+    (["--camera-target", "1,nan,2"], "three finite numbers"),
+    (["--camera-position", "0,0.4,0", "--camera-target", "0,0.4,0"], "the same point"),
+    (["--camera-position", "0,3,0", "--camera-target", "0,0,0"], "parallel to the view direction"),
+    (["--frames", "3", "--fov", "40"], "one view"),
+])
+def test_bad_camera_flags_are_refused_in_one_line(argv, words, tmp_path, capsys):
+    scene = write_scene(tmp_path, BODY.format(position="[0.0, 1.5, 3.0]", target="[0.0, 0.3, 0.0]", fov=45.0))
+    out = tmp_path / "x.png"
+    assert main(["capture", str(scene), "--out", str(out), *SIZE, *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0], err
+    assert not out.exists()
+
+
+def test_reference_takes_the_flags_too(tmp_path):
+    pytest.importorskip("mitsuba")
+    home = write_scene(tmp_path, BODY.format(position="[0.0, 1.5, 3.0]", target="[0.0, 0.3, 0.0]", fov=45.0), "home.toml")
+    moved = write_scene(tmp_path, BODY.format(position="[2.0, 1.0, 1.5]", target="[0.2, 0.4, -0.1]", fov=60.0), "moved.toml")
+    size = ["--width", "32", "--height", "24", "--spp", "2", "--quiet"]
+    a, b = tmp_path / "a.npy", tmp_path / "b.npy"
+    assert main(["reference", str(home), "--out", str(a), *size, "--camera-position", "2,1,1.5",
+                 "--camera-target", "0.2,0.4,-0.1", "--fov", "60"]) == 0
+    assert main(["reference", str(moved), "--out", str(b), *size]) == 0
+    np.testing.assert_array_equal(np.load(a), np.load(b))
