@@ -43,6 +43,10 @@ def dome_lights(sky: Sky | None, k: int | None = None, phi0: float = 0.0) -> lis
     # over the K directions: nearest on the unit sphere is largest dot product). Maps wider than
     # ENVMAP_DOME_WIDTH are first summed over f x f blocks (the energy kept, at the blocks' centre
     # directions): a 2k or 4k HDRI has pixels far smaller than any dome cell.
+    # Each light then points along its cell's irradiance vector V = sum L d dw (luminance), not
+    # the lattice point: a sun in the map casts its shadows from the sun, and since
+    # (n.dir)(V.dir) = n.V, a surface that sees the whole cell gets exactly the cell's irradiance;
+    # per channel E_c = V_c . dir.
     from scipy.spatial import cKDTree
 
     env = sky.envmap.astype(np.float64) * sky.intensity
@@ -58,10 +62,16 @@ def dome_lights(sky: Sky | None, k: int | None = None, phi0: float = 0.0) -> lis
     flat, contrib = pix_dirs.reshape(-1, 3), contrib.reshape(-1, 3)
     lit = np.any(contrib > 0, axis=1)
     _, owner = cKDTree(dirs).query(flat[lit])
-    e = np.zeros((k, 3))
+    vec = np.zeros((k, 3, 3))  # per light, per channel: sum of L d dw
     for c in range(3):
-        e[:, c] = np.bincount(owner, weights=contrib[lit, c], minlength=k)
-    return [DirectionalLight(d, e[i]) for i, d in enumerate(dirs) if np.any(e[i] > 0)]
+        for a in range(3):
+            vec[:, c, a] = np.bincount(owner, weights=contrib[lit, c] * flat[lit, a], minlength=k)
+    v_lum = np.einsum("c,kca->ka", LUMINANCE, vec)
+    norm = np.linalg.norm(v_lum, axis=1)
+    ok = norm > 1e-12 * max(float(norm.max()), 1e-300)
+    out_dirs = np.where(ok[:, None], v_lum / np.where(ok, norm, 1.0)[:, None], dirs)
+    e = np.einsum("kca,ka->kc", vec, out_dirs)
+    return [DirectionalLight(out_dirs[i], np.maximum(e[i], 0.0)) for i in range(k) if ok[i] and np.any(e[i] > 0)]
 
 
 ENVMAP_DOME_WIDTH = 512  # an envmap is integrated into dome lights at most about this wide

@@ -209,3 +209,60 @@ def test_spinning_spot_shadows_respect_the_pool_budget(render):
     f2 = render("spotlights", width=64, height=36, indirect=False, spot_shadows=True, rsm_cache=False)
     f2.render(time_s=0.1)
     assert f2.counters["shadow_rendered"] == n
+
+
+def _sun_envmap(h: int, sun_dir, sun: float = 2000.0, sky: float = 0.1):
+    from app.scene import envmap_directions
+
+    pix, _ = envmap_directions(h, 2 * h)
+    env = np.full((h, 2 * h, 3), sky, np.float32)
+    env[pix @ sun_dir > math.cos(math.radians(1.5))] = sun  # a 3-degree sun
+    return env
+
+
+@pytest.mark.parametrize("k", [16, 32, 64])
+def test_envmap_dome_lights_point_at_their_cells_light(k):
+    """An HDRI with a sun: the brightest dome light points at the sun (within 0.5 degrees; the
+    lattice point of its cell is 5-19 degrees off), and planes of any tilt get the map's exact
+    irradiance sum L max(n.d, 0) dw within 3% (the lattice points gave up to 80% off)."""
+    from app.lights import dome_lights
+    from app.scene import Sky, envmap_directions
+
+    e, a = math.radians(35.0), math.radians(70.0)
+    sun_dir = np.array([math.cos(e) * math.cos(a), math.sin(e), math.cos(e) * math.sin(a)])
+    env = _sun_envmap(256, sun_dir)
+    lights = dome_lights(Sky(None, env, 1.0, k, True), k)
+    brightest = max(lights, key=lambda L: L.irradiance[0])
+    assert math.degrees(math.acos(min(1.0, float(brightest.direction @ sun_dir)))) < 0.5
+    pix, dw = envmap_directions(*env.shape[:2])
+    above = pix[..., 1] > 0
+    for tilt in (0, 30, 60, 85):
+        for azn in (0, 90, 180, 270):
+            t, b = math.radians(tilt), math.radians(azn)
+            n = np.array([math.sin(t) * math.cos(b), math.cos(t), math.sin(t) * math.sin(b)])
+            exact = float((env[..., 0] * dw * np.maximum(pix @ n, 0) * above).sum())
+            got = sum(L.irradiance[0] * max(float(L.direction @ n), 0.0) for L in lights)
+            assert got == pytest.approx(exact, rel=0.03), (k, tilt, azn)
+
+
+def test_envmap_dome_lights_keep_colour_and_power():
+    """A cell's light carries each channel's irradiance along its direction: a red sun and a blue
+    sky stay red and blue, and the horizontal irradiance is the map's in every channel."""
+    from app.lights import dome_lights
+    from app.scene import Sky, envmap_directions
+
+    sun_dir = np.array([0.3, 0.8, 0.52]) / np.linalg.norm([0.3, 0.8, 0.52])
+    env = _sun_envmap(128, sun_dir, sun=1.0, sky=1.0)
+    pix, dw = envmap_directions(*env.shape[:2])
+    in_sun = (pix @ sun_dir > math.cos(math.radians(1.5)))
+    env[in_sun] = [3000.0, 100.0, 10.0]
+    env[~in_sun] = [0.05, 0.1, 0.3]
+    lights = dome_lights(Sky(None, env, 1.0, 32, True), 32)
+    above = (pix[..., 1] > 0)[..., None]
+    exact = (env * (dw * np.maximum(pix[..., 1], 0))[..., None] * above).sum(axis=(0, 1))
+    got = sum(L.irradiance * L.direction[1] for L in lights)
+    np.testing.assert_allclose(got, exact, rtol=0.01)
+    brightest = max(lights, key=lambda L: L.irradiance[0])
+    assert brightest.irradiance[0] > 10 * brightest.irradiance[2]
+    faint = min(lights, key=lambda L: L.irradiance[0])
+    assert faint.irradiance[2] > 2 * faint.irradiance[0]

@@ -6,6 +6,8 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import math
+
 import numpy as np
 import OpenEXR
 import pytest
@@ -116,27 +118,33 @@ def test_envmap_from_exr_matches_rgbe(tmp_path):
 
 def test_large_envmap_dome_lights_match_the_full_resolution_sum():
     """A 2048 x 1024 map (a sky with a small bright sun) is summed over 4 x 4 blocks before its
-    pixels go to their nearest dome direction: against every pixel assigned at full resolution,
-    the horizontal irradiance within 0.5% and the sun in the same dome light for K = 32."""
+    pixels go to their nearest dome direction: against every pixel assigned at full resolution
+    (each light along its cell's irradiance vector), the horizontal irradiance within 0.5%, and
+    the brightest light within 0.5 degrees of the full-resolution one for K = 32."""
     from app.lights import dome_directions, dome_lights
     from app.scene import Sky, envmap_directions
 
     rng = np.random.default_rng(0)
     env = (rng.random((1024, 2048, 3)) * 0.2).astype(np.float32)
     env[200:206, 900:906] = 5000.0
+    pix, dw = envmap_directions(1024, 2048)
+    flat, keep = pix.reshape(-1, 3), pix.reshape(-1, 3)[:, 1] > 0
+    contrib = (env.astype(np.float64) * dw[..., None]).reshape(-1, 3)[:, 0]
+    exact = float(np.sum(contrib[keep] * flat[keep, 1]))  # the map's horizontal irradiance (red)
     for k in (32, 256):
         dirs = dome_directions(k, True)
-        pix, dw = envmap_directions(1024, 2048)
-        flat, keep = pix.reshape(-1, 3), pix.reshape(-1, 3)[:, 1] > 0
-        contrib = (env.astype(np.float64) * dw[..., None]).reshape(-1, 3)[:, 0]
-        full = np.zeros(k)
+        vec = np.zeros((k, 3))  # each cell's irradiance vector (red), every pixel at full resolution
         for s in range(0, len(flat), 1 << 18):
             owner = np.argmax(flat[s:s + (1 << 18)] @ dirs.T, axis=1)
             kk = keep[s:s + (1 << 18)]
-            full += np.bincount(owner[kk], weights=contrib[s:s + (1 << 18)][kk], minlength=k)
+            for a in range(3):
+                vec[:, a] += np.bincount(owner[kk], weights=(contrib * flat[:, a])[s:s + (1 << 18)][kk], minlength=k)
+        full = vec[:, 1].sum()  # sum over cells of (up . dir)(V . dir) = up . V
         lights = dome_lights(Sky(None, env, 1.0, k, True), k)
         got = sum(L.irradiance[0] * L.direction[1] for L in lights)
-        assert got == pytest.approx(float(full @ dirs[:, 1]), rel=0.005), k
+        assert got == pytest.approx(full, rel=0.005), k
+        assert got == pytest.approx(exact, rel=0.005), k
         if k == 32:
             sun = max(lights, key=lambda L: L.irradiance[0])
-            assert np.allclose(sun.direction, dirs[int(np.argmax(full))])
+            want = vec[int(np.argmax(np.linalg.norm(vec, axis=1)))]
+            assert math.degrees(math.acos(min(1.0, float(sun.direction @ want / np.linalg.norm(want))))) < 0.5

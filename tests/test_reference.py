@@ -21,7 +21,7 @@ import pytest
 from app.errors import UserError
 from app.images import write_rgbe
 from app.scene import Sky, load_scene
-from conftest import TOP_DOWN_CAMERA, quad_glb, save_failure, write_scene
+from conftest import DATA, TOP_DOWN_CAMERA, quad_glb, save_failure, write_scene
 
 mi = pytest.importorskip("mitsuba")
 pytest.importorskip("flip_evaluator")
@@ -436,3 +436,15 @@ def test_samples_against_mitsuba(render):
     m1 = compare(single, ref)
     assert m1["flip"] > 0.12, describe(m1)
     check_close("samples_16_direct", avg, ref, 0.01, 0.07)
+
+
+def test_hdri_with_its_sun_against_mitsuba(render):
+    """docs/scenes/hdri_sun.toml: an environment map that holds a 3-degree sun, no [sun]; the dome
+    light of the sun's cell points along the cell's irradiance, so the box's shadow falls where
+    Mitsuba's does (along the cell's lattice centre it fell ~5 degrees off: FLIP 0.138 at this
+    size when this test was written, against 0.069 now; what is left is the 32 lights' stepped
+    sky shadow and the sun's hard edge). Direct light only."""
+    scene = load_scene(DATA.parent.parent / "docs" / "scenes" / "hdri_sun.toml")
+    ref = render_reference(scene, W, H, 64, direct_only=True, progress=False)
+    ours = supersampled(render, scene, ss=4, indirect=False, ao=False)
+    check_close("hdri_sun_direct", ours, ref, 0.03, 0.09)
