@@ -135,6 +135,20 @@ def envmap_uv(dirs: np.ndarray):
     return u, v
 
 
+def rotate_envmap(env: np.ndarray, degrees: float) -> np.ndarray:
+    """The map turned by `degrees` about +Y: what was seen along d is seen along R_y(degrees) d
+    (right-handed: +90 turns +x toward -z, seen from above counter-clockwise). By envmap_uv a
+    turn by a moves every column by -a/360 of the width: whole columns are rolled, a fraction
+    of one is blended linearly (each output column a mix of two, so the map's power is kept)."""
+    h, w = env.shape[:2]
+    shift = (float(degrees) / 360.0 * w) % w  # out[:, j] = env[:, j + shift]
+    whole, frac = int(math.floor(shift)), shift - math.floor(shift)
+    a = np.roll(env, -whole, axis=1)
+    if frac < 1e-9:
+        return np.ascontiguousarray(a)
+    return ((1.0 - frac) * a + frac * np.roll(a, -1, axis=1)).astype(env.dtype)
+
+
 def envmap_directions(h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
     """The inverse of envmap_uv at the pixel centres of an h x w map: unit directions (h, w, 3)
     and each pixel's solid angle (h, 1) in steradians."""
@@ -273,7 +287,7 @@ CAMERA_KEYS = {"position", "target", "up", "fov_y"}
 MESH_KEYS = {"file", "primitive", "size", "radius", "albedo", "transmittance", "emission", "translate", "rotate_deg",
              "scale", "name", "bump_depth", "texture", "uv_scale", "normal_map"}
 SUN_KEYS = {"direction", "irradiance"}
-SKY_KEYS = {"radiance", "envmap", "intensity", "dome_lights", "hemisphere", "model", "turbidity"}
+SKY_KEYS = {"radiance", "envmap", "intensity", "dome_lights", "hemisphere", "model", "turbidity", "rotate_deg"}
 SPOT_KEYS = {"position", "direction", "intensity", "cutoff_deg", "beam_deg", "spin_deg_per_s", "shadows"}
 POINT_KEYS = {"position", "intensity", "shadows"}
 BENCH_KEYS = {"seconds", "keyframe"}
@@ -364,6 +378,9 @@ def _load_toml(path: Path) -> Scene:
         if "model" in s:
             from .sky_model import TURBIDITY, preetham_envmap
 
+            if "rotate_deg" in s:
+                c.fail("sky.rotate_deg", "turns an envmap; a model sky follows the [sun]'s direction")
+
             c.string(s, "model", "sky", choices=("preetham",))
             t = float(c.number(s, "turbidity", "sky", default=3.0, lo=TURBIDITY[0], hi=TURBIDITY[1]))
             if sun is None:
@@ -373,9 +390,12 @@ def _load_toml(path: Path) -> Scene:
             sky = Sky(None, preetham_envmap(sun.direction, t), intensity, int(k), hemi, "preetham", t)
         elif "turbidity" in s:
             c.fail("sky.turbidity", "only with model = \"preetham\"")
+        elif "rotate_deg" in s and "envmap" not in s:
+            c.fail("sky.rotate_deg", "turns an envmap about +Y (a uniform sky has nothing to turn)")
         elif "envmap" in s:
             env = _load_envmap(c, c.file(s, "envmap", "sky"))
-            sky = Sky(None, env, intensity, int(k), hemi)
+            turn = c.number(s, "rotate_deg", "sky", default=0.0)
+            sky = Sky(None, rotate_envmap(env, float(turn)) if turn else env, intensity, int(k), hemi)
         else:
             rad = c.vec(s, "radiance", "sky", default=[0, 0, 0], lo=0.0)
             sky = Sky(rad * intensity, None, 1.0, int(k), hemi)

@@ -266,3 +266,45 @@ def test_envmap_dome_lights_keep_colour_and_power():
     assert brightest.irradiance[0] > 10 * brightest.irradiance[2]
     faint = min(lights, key=lambda L: L.irradiance[0])
     assert faint.irradiance[2] > 2 * faint.irradiance[0]
+
+
+@pytest.mark.parametrize("degrees", [90.0, -90.0, 180.0, 37.5, 400.0])
+def test_rotate_envmap_turns_the_sky_about_y(degrees):
+    """What was seen along +x is seen along R_y(a) (+x) = (cos a, 0, -sin a); the power is kept."""
+    from app.scene import envmap_directions, rotate_envmap
+
+    h = 64
+    pix, dw = envmap_directions(h, 2 * h)
+    env = np.zeros((h, 2 * h, 3), np.float32)
+    env[pix @ np.array([1.0, 0.0, 0.0]) > 0.99] = [1.0, 2.0, 3.0]
+    turned = rotate_envmap(env, degrees)
+    d = (pix * turned[..., :1]).reshape(-1, 3).sum(axis=0)
+    t = math.radians(degrees)
+    np.testing.assert_allclose(d / np.linalg.norm(d), [math.cos(t), 0.0, -math.sin(t)], atol=2e-3)
+    np.testing.assert_allclose((turned * dw[..., None]).sum(axis=(0, 1)), (env * dw[..., None]).sum(axis=(0, 1)), rtol=1e-5)
+
+
+def test_sky_rotate_deg_in_a_scene_file(tmp_path):
+    """[sky] rotate_deg turns the map the scene loads (so the dome lights, the background and the
+    Mitsuba reference all see it turned); it is refused where there is no map to turn."""
+    from app.images import write_radiance
+    from app.lights import dome_lights
+    from app.scene import SceneError, envmap_directions, rotate_envmap
+
+    pix, _ = envmap_directions(32, 64)
+    env = np.full((32, 64, 3), 0.05, np.float32)
+    sun = np.array([1.0, 1.0, 0.0]) / math.sqrt(2.0)
+    env[pix @ sun > 0.995] = 500.0
+    write_radiance(tmp_path / "sky.npy", env)
+    base = plane_scene(tmp_path).read_text()
+    path = write_scene(tmp_path, base + '[sky]\nenvmap = "sky.npy"\nrotate_deg = 90.0\ndome_lights = 16\n')
+    sky = load_scene(path).sky
+    np.testing.assert_array_equal(sky.envmap, rotate_envmap(env, 90.0))
+    brightest = max(dome_lights(sky, 16), key=lambda L: L.irradiance[0])
+    np.testing.assert_allclose(brightest.direction, [0.0, sun[1], -sun[0]], atol=0.03)
+    for sky_toml, words in (('[sky]\nradiance = [0.1, 0.1, 0.1]\nrotate_deg = 10.0\n', "a uniform sky"),
+                            ('[sun]\ndirection = [0.3, 1.0, 0.2]\nirradiance = [1.0, 1.0, 1.0]\n'
+                             '[sky]\nmodel = "preetham"\nrotate_deg = 10.0\n', "model sky")):
+        bad = write_scene(tmp_path, base + sky_toml, "bad.toml")
+        with pytest.raises(SceneError, match=f"sky.rotate_deg: .*{words}"):
+            load_scene(bad)
