@@ -494,6 +494,7 @@ class Viewer:
         glfw.set_scroll_callback(w, self.on_scroll)
         glfw.set_framebuffer_size_callback(w, self.on_framebuffer_size)
         glfw.set_window_focus_callback(w, self.on_focus)
+        glfw.set_drop_callback(w, self.on_drop)
         imgui.create_context()
         self._imgui_ready = True
         io = imgui.get_io()
@@ -766,14 +767,28 @@ class Viewer:
         next frame on, keeping the camera's pose, the settings and, unless the file's sun changed,
         the sun controls. A file that does not load leaves the shown scene as it was and says why
         in the panel (red) and on stdout. True when the new scene is shown."""
-        from .frame import Frame
-        from .scene import load_scene
-        from .watch import scene_files
-
-        source = self.scene.source
-        if source is None:
+        if self.scene.source is None:
             self._say("this scene has no file to reload", error=True)
             return False
+        return self._swap_scene(self.scene.source, keep_view=True)
+
+    def open_scene(self, path) -> bool:
+        """Show another scene (a file dropped on the window): its camera, its sun; the settings
+        stay. A file that does not load leaves the shown scene as it was and says why."""
+        return self._swap_scene(Path(path), keep_view=False)
+
+    def on_drop(self, window, paths) -> None:
+        if paths:
+            if len(paths) > 1:
+                self._say(f"{len(paths)} files dropped: opening the first, {Path(paths[0]).name}")
+            self.open_scene(paths[0])
+
+    def _swap_scene(self, source: Path, keep_view: bool) -> bool:
+        from .frame import Frame
+        from .scene import load_scene
+        from .watch import FileWatcher, scene_files
+
+        verb = "reload" if keep_view else "open"
         t0 = time.perf_counter()
         try:
             with warnings.catch_warnings(record=True) as caught:
@@ -781,10 +796,10 @@ class Viewer:
                 scene = load_scene(source)
                 frame = Frame(self.ctx, scene, self.settings, shaders=self.frame.shaders)
         except Exception as exc:  # (a viewer that a bad edit closes would lose the user's view)
-            if self.watcher is not None:  # keep watching what the last good scene read, and the file
+            if keep_view and self.watcher is not None:  # keep watching the last good scene's files, and the file
                 self.watcher.watch(dict.fromkeys([*self.watcher.files, *scene_files(source)]))
             why = str(exc) if isinstance(exc, UserError) else f"{type(exc).__name__}: {exc}"
-            self._say(f"reload failed, the last good scene stays: {why}", error=True)
+            self._say(f"{verb} failed, the last good scene stays: {why}", error=True)
             return False
         old_home_sun = self._sun_home
         user_sun = self.frame.scene.sun
@@ -796,23 +811,36 @@ class Viewer:
         self._scene_text, self._still_key, self.refine_n = None, None, 0
         if self.watcher is not None:
             self.watcher.watch(scene_files(source))
-        # the camera stays where the user put it; R goes to the file's (new) camera
-        c = self.controller
-        lo, hi = frame.gpu.bounds
-        c.home, c.world_up = scene.camera, np.asarray(scene.camera.up, np.float64) / max(
-            float(np.linalg.norm(scene.camera.up)), 1e-12)
-        c.pivot, c.scene_radius = (lo + hi) / 2, max(float(np.linalg.norm(hi - lo)) / 2, 1e-3)
-        self._sun_home = scene.sun
-        if _same_light(scene.sun, old_home_sun):  # the file's sun is as it was: keep the user's
-            if user_sun is not scene.sun:
-                frame.set_sun(user_sun)
-        elif scene.sun is not None:
-            self._set_sun_controls(scene.sun)
         else:
-            self.sun_intensity = 0.0
+            self.watcher = FileWatcher(scene_files(source))
+        lo, hi = frame.gpu.bounds
+        pivot, radius = (lo + hi) / 2, float(np.linalg.norm(hi - lo)) / 2
+        self._sun_home = scene.sun
+        if keep_view:
+            # the camera stays where the user put it; R goes to the file's (new) camera
+            c = self.controller
+            c.home, c.world_up = scene.camera, np.asarray(scene.camera.up, np.float64) / max(
+                float(np.linalg.norm(scene.camera.up)), 1e-12)
+            c.pivot, c.scene_radius = pivot, max(radius, 1e-3)
+            if _same_light(scene.sun, old_home_sun):  # the file's sun is as it was: keep the user's
+                if user_sun is not scene.sun:
+                    frame.set_sun(user_sun)
+            elif scene.sun is not None:
+                self._set_sun_controls(scene.sun)
+            else:
+                self.sun_intensity = 0.0
+        else:
+            from .scene import DEFAULT_SUN
+
+            mode = self.controller.mode
+            self.controller = CameraController(scene.camera, pivot, radius)
+            self.controller.mode = mode
+            self._set_sun_controls(scene.sun if scene.sun is not None else DEFAULT_SUN)
+            if scene.sun is None:
+                self.sun_intensity = 0.0
         self.glfw.set_window_title(self.window, f"radiance - {scene.name}")
         note = f"; {len(caught)} warning(s): {caught[0].message}" if caught else ""
-        self._say(f"reloaded {source.name}: {len(scene.meshes)} meshes, {scene.triangle_count} triangles "
+        self._say(f"{verb}ed {source.name}: {len(scene.meshes)} meshes, {scene.triangle_count} triangles "
                   f"({time.perf_counter() - t0:.2f} s){note}")
         return True
 

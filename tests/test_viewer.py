@@ -335,6 +335,17 @@ def test_c_copies_the_view_as_command_line_flags(worker):
     assert worker["copied_fov"][0] == pytest.approx(worker["copied_fov"][1])
 
 
+def test_dropped_file_opens_in_the_window(worker):
+    name, is_error, msg = worker["drop_junk"]
+    assert name == "viewer_test" and is_error and msg.startswith("open failed") and "notes.txt" in msg
+    name, msg, new_controller, cam_err, azimuth, title = worker["drop_other"]
+    assert name == "dropped" and msg.startswith("opened other.toml: 2 meshes")
+    assert new_controller and cam_err < 1e-9  # the dropped scene's camera
+    assert azimuth == pytest.approx(math.degrees(math.atan2(0.1, -0.4)))  # and its sun
+    assert title in (None, "radiance - dropped")
+    assert worker["drop_then_watched"] == pytest.approx([0.1, 0.9, 0.1])  # its file is watched from then on
+
+
 def test_panel_scene_section_says_what_was_loaded(worker):
     text = worker["scene_text"]
     assert "2 meshes" in text and "sun toward" in text and "4 dome lights" in text, text
@@ -697,6 +708,29 @@ def _worker(scene_path: str, out_dir: str) -> dict:
         got, cam = camera_overrides(args), c.camera()
         res["copied_camera_error"] = max(float(np.abs(got[k] - getattr(cam, k)).max()) for k in ("position", "target", "up"))
         res["copied_fov"] = [got["fov_y"], float(cam.fov_y)]
+
+        # a file dropped on the window opens it: its camera, its sun; a file that is no scene
+        # leaves the shown one
+        other = scene_file.parent / "other.toml"
+        other.write_text(text.replace('name = "viewer_test"', 'name = "dropped"')
+                         .replace("position = [0.0, 1.2, 3.0]", "position = [2.5, 1.0, 2.0]")
+                         .replace("direction = [0.4, 1.0, 0.3]", "direction = [-0.4, 1.0, 0.1]"))
+        junk = scene_file.parent / "notes.txt"
+        junk.write_text("not a scene")
+        v.on_drop(win, [str(junk)])
+        res["drop_junk"] = [v.scene.name, v.message_is_error, v.message]
+        v.on_drop(win, [str(other)])
+        v.step(dt=0.0)
+        res["drop_other"] = [v.scene.name, v.message, c is not v.controller,
+                             float(np.abs(v.controller.position - [2.5, 1.0, 2.0]).max()),
+                             float(v.sun_azimuth), v.glfw.get_window_title(win) if hasattr(v.glfw, "get_window_title") else None]
+        other.write_text(other.read_text().replace("albedo = [0.8, 0.3, 0.2]", "albedo = [0.1, 0.9, 0.1]"))
+        os.utime(other, ns=(2_000_000_030 * 10**9, 2_000_000_030 * 10**9))
+        v.step(dt=0.0)
+        v.step(dt=0.0)
+        res["drop_then_watched"] = v.frame.scene.meshes[1].albedo.tolist()
+        v.on_drop(win, [str(scene_file)])  # back to the first scene for what follows
+        c = v.controller
 
         # the panel's Scene section (opened): what the loader read, as `radiance info` says it
         real_header = v.imgui.collapsing_header
