@@ -37,6 +37,43 @@ def buffer_images(frame: Frame) -> dict[str, np.ndarray]:
     return out
 
 
+def aov_layers(frame: Frame) -> dict[str, np.ndarray]:
+    """The frame's linear buffers as EXR layers (`capture --aovs F.exr`), what the composite
+    combines: radiance = (albedo / pi (direct + obscurance occlusion indirect) + emission) glass.
+    Units: radiance and emission W/sr/m^2, direct and indirect irradiance W/m^2, position and
+    depth m (depth 0 and mask 0 where no surface was drawn)."""
+    from .frame import read_texture
+
+    h, w = frame.size[1], frame.size[0]
+    pos = frame.read("gbuf_position")
+    cover = (pos[..., 3] > 0).astype(np.float32)
+    alb = frame.read("gbuf_albedo").astype(np.float32)
+
+    def full(tex, comps: int) -> np.ndarray:  # a 1 x 1 stand-in (the pass turned off) spread
+        a = read_texture(tex).astype(np.float32)[..., :comps]
+        return np.broadcast_to(a, (h, w, comps)).copy() if a.shape[:2] != (h, w) else a
+
+    layers = {
+        "": frame.hdr(),
+        "direct": frame.read("e_direct")[..., :3],
+        "indirect": full(frame.indirect_texture(), 3),
+        "obscurance": full(frame.obscurance_texture(), 1)[..., 0],
+        "occlusion": alb[..., 3],
+        "albedo": alb[..., :3],
+        "normal": frame.read("gbuf_normal")[..., :3],
+        "position": pos[..., :3],
+        "depth": pos[..., 3] * cover,
+        "mask": cover,
+    }
+    for name, tex in (("emission", "gbuf_emission"), ("glass", "view_glass")):
+        if tex in frame.tex and frame.tex[tex].size == frame.size:
+            layers[name] = frame.read(tex)[..., :3]
+    for name, tex in (("edge_weight", "edge_weight"), ("per_pixel", "pixel_mode")):
+        if tex in frame.tex and frame.tex[tex].size == frame.size:
+            layers[name] = frame.read(tex)[..., 0]
+    return {k: np.ascontiguousarray(v, np.float32) for k, v in layers.items()}
+
+
 def frame_extra_buffers(frame: Frame) -> dict[str, np.ndarray]:
     """Buffers of the passes that add them (indirect, tiles, obscurance), via Pass.buffers()."""
     out = {}
@@ -80,9 +117,10 @@ def render_samples(frame: Frame, samples: int, camera=None, time_s: float | None
 
 
 def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | None = None,
-            buffers: str | None = None, log=print, samples: int = 1, camera: dict | None = None) -> dict:
+            buffers: str | None = None, log=print, samples: int = 1, camera: dict | None = None,
+            aovs: str | None = None) -> dict:
     """Render once and write the requested files; returns timing facts. camera: overrides of the
-    scene's camera (app.cli.camera_overrides)."""
+    scene's camera (app.cli.camera_overrides); aovs: a multi-layer EXR of the linear buffers."""
     from .cli import with_camera
 
     settings.validate()
@@ -90,9 +128,14 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
         raise UserError(f"--samples {samples}: must be 1..4096")
     if buffers and samples > 1:
         raise UserError("--buffers: one frame's buffers (not with --samples)")
+    if aovs is not None:
+        if samples > 1:
+            raise UserError("--aovs: one frame's buffers (not with --samples)")
+        if Path(aovs).suffix.lower() != ".exr":
+            raise UserError(f"--aovs {aovs}: the buffers are written as one multi-layer OpenEXR (.exr)")
     if hdr is not None:
         images.check_hdr_path(hdr, "--hdr")
-    for p in (out, hdr):
+    for p in (out, hdr, aovs):
         if p is not None and not Path(p).parent.resolve().is_dir():
             raise UserError(f"{p}: directory {Path(p).parent} does not exist")
     t0 = time.perf_counter()
@@ -113,6 +156,8 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
                 images.write_png(bdir / f"{name}.png", img)
         if hdr:
             images.write_radiance(hdr, rad)
+        if aovs:
+            images.write_exr_layers(aovs, aov_layers(frame))
         if out:
             images.write_png(out, rgb)
         frame.release()

@@ -148,6 +148,8 @@ def build_parser() -> argparse.ArgumentParser:
                                                  "or a .mp4 or .gif")
     c.add_argument("--hdr", help="write the linear radiance (W/sr/m^2): F.exr (OpenEXR, float), F.hdr (RGBE) or F.npy (float32 H x W x 3)")
     c.add_argument("--buffers", help="directory for every pass's output as PNG")
+    c.add_argument("--aovs", metavar="F.exr", help="the linear buffers as one multi-layer OpenEXR: radiance, direct and "
+                                                  "indirect irradiance, obscurance, albedo, normal, position, depth, mask")
     c.add_argument("--samples", type=_positive_int, default=1, metavar="N",
                    help="average N frames with sub-pixel offsets, other VPL sets and turned dome lights "
                         "(anti-aliasing, less VPL noise and dome banding; N times the time)")
@@ -196,14 +198,15 @@ def _cmd_capture(a) -> int:
         if camera:
             raise UserError("--camera-position/--camera-target/--camera-up/--fov: one view; a sequence follows "
                             "--camera-path or the scene's bench path")
-        if a.buffers:
-            raise UserError("--buffers: one frame's buffers only (not with --frames, --camera-path, --sun-spin)")
+        if a.buffers or a.aovs:
+            raise UserError(f"{'--buffers' if a.buffers else '--aovs'}: one frame's buffers only "
+                            "(not with --frames, --camera-path, --sun-spin)")
         info = capture_sequence(a.scene, s, a.out, a.frames, a.fps, a.hdr, a.camera_path, a.sun_spin,
                                 samples=a.samples)
         print(f"{a.out}: {info['frames']} frames at {a.fps:g} FPS, {s.width}x{s.height}, {info['triangles']} triangles, "
               f"load {info['load_s']:.2f} s, render {info['render_s']:.2f} s")
         return 0
-    info = capture(a.scene, s, a.out, a.hdr, a.buffers, samples=a.samples, camera=camera)
+    info = capture(a.scene, s, a.out, a.hdr, a.buffers, samples=a.samples, camera=camera, aovs=a.aovs)
     print(f"{a.out}: {s.width}x{s.height}, {info['triangles']} triangles, "
           f"load {info['load_s']:.2f} s, render {info['render_s']:.2f} s")
     return 0

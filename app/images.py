@@ -107,6 +107,38 @@ def write_exr(path, img: np.ndarray) -> None:
     OpenEXR.File(header, {"RGB": np.ascontiguousarray(img, np.float32)}).write(str(path))
 
 
+def write_exr_layers(path, layers: dict) -> None:
+    """A multi-layer OpenEXR (32-bit float, ZIP): {layer: (H, W, C) or (H, W) array}. Layer ""
+    gives the default R, G, B (what viewers show first); others are `layer.R/G/B` for 3 channels
+    named like colour, `layer.X/Y/Z` for vectors (a name in VECTOR_LAYERS), `layer.Y` for one."""
+    import OpenEXR
+
+    channels = {}
+    for name, arr in layers.items():
+        a = np.asarray(arr, np.float32)
+        if a.ndim == 2:
+            names = ["Z" if name == "depth" else "Y"]
+            a = a[..., None]
+        else:
+            names = list("XYZ" if name in VECTOR_LAYERS else "RGB")[:a.shape[2]]
+        for i, ch in enumerate(names):
+            channels[f"{name}.{ch}" if name else ch] = np.ascontiguousarray(a[..., i])
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    with atomic_path(path) as tmp:
+        OpenEXR.File(header, channels).write(str(tmp))
+
+
+VECTOR_LAYERS = ("normal", "position")
+
+
+def read_exr_channels(path) -> dict[str, np.ndarray]:
+    """Every channel of an OpenEXR file's first part by its full name, (H, W) float32."""
+    import OpenEXR
+
+    with OpenEXR.File(str(path), separate_channels=True) as f:
+        return {k: np.asarray(v.pixels, np.float32) for k, v in f.channels().items()}
+
+
 def read_exr(path) -> np.ndarray:
     """An OpenEXR file's first part as (H, W, 3) float32 (R, G, B; a Y-only file is grey)."""
     import OpenEXR

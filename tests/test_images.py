@@ -3,10 +3,9 @@ on the command line; environment maps from .exr files."""
 
 from __future__ import annotations
 
+import math
 import subprocess
 import sys
-
-import math
 
 import numpy as np
 import OpenEXR
@@ -148,3 +147,86 @@ def test_large_envmap_dome_lights_match_the_full_resolution_sum():
             sun = max(lights, key=lambda L: L.irradiance[0])
             want = vec[int(np.argmax(np.linalg.norm(vec, axis=1)))]
             assert math.degrees(math.acos(min(1.0, float(sun.direction @ want / np.linalg.norm(want))))) < 0.5
+
+
+AOV_SCENE = """
+name = "aovs"
+[camera]
+position = [0.0, 2.5, 3.5]
+target = [0.0, 0.3, 0.0]
+fov_y = 50.0
+[[mesh]]
+primitive = "plane"
+size = [6.0, 6.0]
+albedo = [0.6, 0.5, 0.4]
+[[mesh]]
+primitive = "box"
+size = [0.6, 0.6, 0.6]
+translate = [-0.8, 0.3, 0.0]
+albedo = [0.3, 0.3, 0.3]
+emission = [2.0, 1.0, 0.5]
+[[mesh]]
+primitive = "plane"
+size = [1.0, 1.0]
+rotate_deg = [80.0, 0.0, 0.0]
+translate = [0.6, 0.6, 1.2]
+transmittance = [0.4, 0.8, 0.9]
+[[mesh]]
+primitive = "box"
+size = [0.5, 1.0, 0.5]
+translate = [0.7, 0.5, -0.5]
+albedo = [0.8, 0.8, 0.8]
+[sun]
+direction = [0.3, 1.0, 0.4]
+irradiance = [3.0, 3.0, 3.0]
+[sky]
+radiance = [0.05, 0.06, 0.08]
+dome_lights = 8
+"""
+
+
+def test_aovs_are_the_buffers_the_composite_combines(tmp_path):
+    """`capture --aovs F.exr`: a multi-layer EXR whose default RGB is the --hdr radiance, and
+    whose layers give it back through the composite's formula, radiance = (albedo / pi (direct +
+    obscurance occlusion indirect) + emission) glass, on every pixel with a surface; the surfaces
+    facing up (+Y normals) lie at the floor's and the boxes' heights."""
+    scene = write_scene(tmp_path, AOV_SCENE)
+    size = ["--width", "96", "--height", "72", "--vpls", "64", "--rsm-size", "64", "--shadow-size", "512"]
+    assert main(["capture", str(scene), "--out", str(tmp_path / "o.png"), "--hdr", str(tmp_path / "o.exr"),
+                 "--aovs", str(tmp_path / "aov.exr"), *size]) == 0
+    ch = images.read_exr_channels(tmp_path / "aov.exr")
+
+    def layer(name, comps="RGB"):
+        return np.stack([ch[f"{name}.{c}" if name else c] for c in comps], axis=-1).astype(np.float64)
+
+    rad = layer("")
+    assert np.array_equal(rad.astype(np.float32), images.read_radiance(tmp_path / "o.exr"))
+    assert {"emission.R", "glass.R", "depth.Z", "mask.Y", "normal.X", "position.Z", "per_pixel.Y"} <= set(ch)
+    mask = ch["mask.Y"] > 0
+    assert 0.5 < mask.mean() < 1.0
+    want = (layer("albedo") / math.pi * (layer("direct") + (ch["obscurance.Y"] * ch["occlusion.Y"])[..., None]
+                                         * layer("indirect")) + layer("emission")) * layer("glass")
+    err = np.abs(want - rad)[mask].max() / rad[mask].max()
+    assert err < 1e-5, err
+    assert np.any(layer("indirect")[mask] > 0) and np.any(ch["obscurance.Y"][mask] < 0.99)
+    assert np.any(layer("glass")[mask] < 0.9) and np.any(layer("emission")[mask] > 0.5)
+    up = mask & (np.abs(ch["normal.Y"] - 1.0) < 1e-4)  # the floor and the boxes' tops
+    heights = ch["position.Y"][up]
+    assert up.mean() > 0.3 and np.mean(np.abs(heights) < 1e-4) > 0.8
+    assert np.min(np.abs(heights[:, None] - np.array([0.0, 0.6, 1.0])), axis=1).max() < 1e-4
+    assert np.all(ch["depth.Z"][mask] > 0) and np.all(ch["depth.Z"][~mask] == 0)
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--aovs", "AOV.png"], "multi-layer OpenEXR"),
+    (["--aovs", "AOV.exr", "--samples", "2"], "not with --samples"),
+    (["--aovs", "AOV.exr", "--frames", "3"], "not with --frames"),
+])
+def test_bad_aovs_are_refused(argv, words, tmp_path, capsys):
+    scene = write_scene(tmp_path, TOP_DOWN)
+    argv = [str(tmp_path / a) if a.startswith("AOV") else a for a in argv]
+    out = tmp_path / "o.png"
+    assert main(["capture", str(scene), "--out", str(out), "--width", "32", "--height", "24", *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0], err
+    assert not out.exists() and not any(tmp_path.glob("AOV*"))
