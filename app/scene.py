@@ -340,17 +340,17 @@ def _load_toml(path: Path) -> Scene:
     c.table(data, "", TOP_KEYS)
     name = c.string(data, "name", "scene") or path.stem
 
-    if "camera" not in data:
-        c.fail("camera", "missing")
-    cam = c.table(data["camera"], "camera", CAMERA_KEYS)
-    camera = Camera(
-        position=c.vec(cam, "position", "camera", required=True),
-        target=c.vec(cam, "target", "camera", required=True),
-        up=c.vec(cam, "up", "camera", default=[0, 1, 0], nonzero=True),
-        fov_y=float(c.number(cam, "fov_y", "camera", default=45.0, lo=1.0, hi=170.0)),
-    )
-    if np.linalg.norm(camera.target - camera.position) < 1e-9:
-        c.fail("camera.target", "equals camera.position")
+    camera = None  # without a [camera]: one framed on the meshes' bounds, as for a bare mesh file
+    if "camera" in data:
+        cam = c.table(data["camera"], "camera", CAMERA_KEYS)
+        camera = Camera(
+            position=c.vec(cam, "position", "camera", required=True),
+            target=c.vec(cam, "target", "camera", required=True),
+            up=c.vec(cam, "up", "camera", default=[0, 1, 0], nonzero=True),
+            fov_y=float(c.number(cam, "fov_y", "camera", default=45.0, lo=1.0, hi=170.0)),
+        )
+        if np.linalg.norm(camera.target - camera.position) < 1e-9:
+            c.fail("camera.target", "equals camera.position")
 
     mesh_list = data.get("mesh", [])
     if not isinstance(mesh_list, list) or not mesh_list:
@@ -437,6 +437,10 @@ def _load_toml(path: Path) -> Scene:
         if "radius" in a:
             ao_radius = float(c.number(a, "radius", "ao", lo=1e-6))
 
+    if camera is None:
+        lo = np.min([m.positions.min(axis=0) for m in meshes], axis=0).astype(np.float64)
+        hi = np.max([m.positions.max(axis=0) for m in meshes], axis=0).astype(np.float64)
+        camera = frame_bounds(lo, hi)
     return Scene(name, path, camera, meshes, sun, sky, spots, keyframes, seconds, ao_radius, points,
                  sorted(c.ignored_gltf))
 

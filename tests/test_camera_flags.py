@@ -75,3 +75,20 @@ def test_reference_takes_the_flags_too(tmp_path):
                  "--camera-target", "0.2,0.4,-0.1", "--fov", "60"]) == 0
     assert main(["reference", str(moved), "--out", str(b), *size]) == 0
     np.testing.assert_array_equal(np.load(a), np.load(b))
+
+
+def test_scene_without_a_camera_is_framed_on_its_bounds(tmp_path, render):
+    """No [camera]: the camera a bare mesh file gets, framed on the meshes' bounds: the corners of
+    the bounds project into the frame, the box at the centre is seen."""
+    from app.scene import frame_bounds
+
+    scene = load_scene(write_scene(tmp_path, 'name = "nocam"\n' + PLANE_AND_BOX))
+    lo, hi = scene.bounds
+    want = frame_bounds(lo, hi)
+    np.testing.assert_allclose(scene.camera.position, want.position)
+    np.testing.assert_allclose(scene.camera.target, (lo + hi) / 2)
+    f = render(tmp_path / "scene.toml", width=64, height=48, indirect=False, ao=False)
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    uv = f.view.project(corners, 64, 48)
+    assert np.all((uv >= 0) & (uv <= [64, 48])), uv  # the whole scene in the frame
+    assert f.read("gbuf_position")[24, 32, 3] > 0  # the box in the middle
