@@ -661,11 +661,16 @@ class Viewer:
         return self.frame.hdr()
 
     def save_hdr(self) -> Path:
-        """F11: the shown linear radiance as OpenEXR in --save-dir (the frame's size, no panel)."""
-        from .images import write_radiance
+        """F11: the shown linear radiance as OpenEXR in --save-dir (the frame's size, no panel),
+        with the frame's buffers as further layers (as `capture --aovs` writes them; those are
+        the last sample's while a still view refines, the default RGB its mean)."""
+        from .capture import aov_layers
+        from .images import write_exr_layers
 
         out = self.save_dir / f"radiance-{self.scene.name}-{self._stamp()}.exr"
-        write_radiance(out, self.shown_radiance())
+        layers = aov_layers(self.frame)
+        layers[""] = self.shown_radiance()
+        write_exr_layers(out, layers)
         self._say(f"saved {out}")
         return out
 

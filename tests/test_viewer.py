@@ -359,6 +359,7 @@ def test_still_view_is_refined(worker):
     assert worker["refine_after_move"] == 1  # moving starts a new view
     assert worker["hdr_saved"] == 1 and worker["hdr_matches_mean"] == 0.0  # F11: the mean as EXR
     assert worker["hdr_shape"][2] == 3
+    assert worker["hdr_direct_matches"] == 0.0  # and the frame's buffers as layers
 
 
 def test_panel_settings_are_the_settings_dataclass(worker):
@@ -531,6 +532,11 @@ def _worker(scene_path: str, out_dir: str) -> dict:
         res["hdr_saved"] = len(exr)
         res["hdr_matches_mean"] = float(np.abs(read_radiance(exr[-1]) - v.accum.mean()).max()) if exr else None
         res["hdr_shape"] = list(read_radiance(exr[-1]).shape) if exr else None
+        from app.images import read_exr_channels
+
+        layers = read_exr_channels(exr[-1]) if exr else {}
+        res["hdr_direct_matches"] = float(np.abs(layers["direct.R"] - v.frame.read("e_direct")[..., 0]).max()) \
+            if "direct.R" in layers else None
         v.refine = 0
 
         # every buffer the frame has, in the buffer view
