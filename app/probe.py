@@ -58,10 +58,16 @@ class Probe:
     def __init__(self, ctx):
         self.ctx = ctx
 
-    def read(self, tex, x: int, y: int) -> np.ndarray:
-        """The texel's raw values (components,), float64; 8-bit textures as 0..1."""
+    def read(self, tex, x: int, y: int) -> np.ndarray | None:
+        """The texel's raw values (components,), float64; 8-bit textures as 0..1. None for a
+        texture no framebuffer takes (three-channel float formats are not colour-renderable)."""
+        import moderngl
+
         depth = bool(getattr(tex, "depth", False))
-        fbo = self.ctx.framebuffer(depth_attachment=tex) if depth else self.ctx.framebuffer(color_attachments=[tex])
+        try:
+            fbo = self.ctx.framebuffer(depth_attachment=tex) if depth else self.ctx.framebuffer(color_attachments=[tex])
+        except moderngl.Error:
+            return None
         try:
             dtype = {"f1": "f1", "u4": "u4", "i4": "i4"}.get(tex.dtype, "f4")
             comps = 1 if depth else tex.components

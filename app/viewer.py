@@ -747,17 +747,23 @@ class Viewer:
         x, y = texel
         rows = []
         if name == "display":
-            rows.append(("display (sRGB)", np.round(self.probe.read(tex, x, y)[:3] * 255.0), "/255"))
+            v = self.probe.read(tex, x, y)
+            rows.append(("display (sRGB)", None if v is None else np.round(v[:3] * 255.0), "/255"))
         elif name not in {n for n, *_ in FRAME_VALUES}:
             rows.append((name, self.probe.read(tex, x, y), ""))
+        rows = [r for r in rows if r[1] is not None]
         if tex.size == tuple(self.frame.size):
             mean = self.accum.tex if (self.accum is not None and self.refine_n > 1 and self.accum.tex is not None) else None
             if mean is not None and mean.size == tex.size:
-                rows.append((f"radiance, mean of {self.refine_n}", self.probe.read(mean, x, y)[:3], "W/sr/m^2"))
+                v = self.probe.read(mean, x, y)
+                if v is not None:
+                    rows.append((f"radiance, mean of {self.refine_n}", v[:3], "W/sr/m^2"))
             for buf, label, unit, n in FRAME_VALUES:
                 if buf not in self.frame.tex or self.frame.tex[buf].size != tex.size:
                     continue
                 v = self.probe.read(self.frame.tex[buf], x, y)
+                if v is None:
+                    continue
                 if buf == "gbuf_position":
                     if v[3] <= 0.0:  # nothing drawn here: the sky
                         rows.append(("position", np.zeros(0), "sky (no surface)"))
