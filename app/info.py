@@ -94,7 +94,9 @@ def text(d: dict) -> str:
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     lines += ["  " + "  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows]
     if d["sun"]:
-        lines.append(f"sun toward {_vec(d['sun']['direction'])}, {_vec(d['sun']['irradiance_w_m2'])} W/m^2")
+        lux = 683.0 * float(np.asarray(d["sun"]["irradiance_w_m2"]) @ [0.2126, 0.7152, 0.0722])
+        lines.append(f"sun toward {_vec(d['sun']['direction'])}, {_vec(d['sun']['irradiance_w_m2'])} W/m^2 "
+                     f"(~{lux:.4g} lux at 683 lm/W)")
     if d["sky"]:
         s = d["sky"]
         what = f"radiance {_vec(s['radiance_w_sr_m2'])} W/sr/m^2" if s["radiance_w_sr_m2"] is not None else \

@@ -257,6 +257,27 @@ class _Checker:
             self.fail(f"{where}.{key}", "must not be the zero vector")
         return a
 
+    def light(self, data: dict, key: str, where: str, photometric: dict, required: bool = True):
+        """A light's linear RGB value in radiometric units: `key` itself (W-based RGB), or one of
+        the `photometric` keys (a number: lux, cd, lm or cd/m^2) times `colour` (linear RGB,
+        default white), converted through 683 lm/W so that the RGB's luminance is the number:
+        rgb = colour x value x factor / (683 Y(colour)), Y = Rec. 709 luminance; factor turns the
+        photometric key into the unit of `key` (1/(4 pi) for lumens of an isotropic point)."""
+        given = [k for k in (key, *photometric) if k in data]
+        if len(given) > 1:
+            self.fail(f"{where}.{given[1]}", f"give one of {', '.join((key, *photometric))}")
+        if not given or given[0] == key:
+            if "colour" in data:
+                hint = "; a surface's colour is its albedo" if where.startswith("mesh") else ""
+                self.fail(f"{where}.colour", f"only with {' or '.join(photometric)} (a colour for a photometric value{hint})")
+            return self.vec(data, key, where, required=required, lo=0.0)
+        value = float(self.number(data, given[0], where, lo=0.0))
+        colour = self.vec(data, "colour", where, default=[1.0, 1.0, 1.0], lo=0.0)
+        y = float(colour @ LUMA_709)
+        if y <= 0.0:
+            self.fail(f"{where}.colour", f"{colour.tolist()} has no luminance")
+        return colour * value * photometric[given[0]] / (LUMENS_PER_WATT * y)
+
     def string(self, data: dict, key: str, where: str, choices=None, required=False):
         if key not in data:
             if required:
@@ -284,14 +305,20 @@ class _Checker:
 TOP_KEYS = {"name", "camera", "mesh", "sun", "sky", "spot", "point", "bench", "ao"}
 AO_KEYS = {"radius"}
 CAMERA_KEYS = {"position", "target", "up", "fov_y"}
-MESH_KEYS = {"file", "primitive", "size", "radius", "albedo", "transmittance", "emission", "translate", "rotate_deg",
+MESH_KEYS = {"file", "primitive", "size", "radius", "albedo", "transmittance", "emission", "luminance", "colour",
+             "translate", "rotate_deg",
              "scale", "name", "bump_depth", "texture", "uv_scale", "normal_map"}
-SUN_KEYS = {"direction", "irradiance"}
-SKY_KEYS = {"radiance", "envmap", "intensity", "dome_lights", "hemisphere", "model", "turbidity", "rotate_deg"}
-SPOT_KEYS = {"position", "direction", "intensity", "cutoff_deg", "beam_deg", "spin_deg_per_s", "shadows"}
-POINT_KEYS = {"position", "intensity", "shadows"}
+SUN_KEYS = {"direction", "irradiance", "illuminance", "colour"}
+SKY_KEYS = {"radiance", "luminance", "colour", "envmap", "intensity", "dome_lights", "hemisphere", "model", "turbidity",
+            "rotate_deg"}
+SPOT_KEYS = {"position", "direction", "intensity", "luminous_intensity", "colour", "cutoff_deg", "beam_deg",
+             "spin_deg_per_s", "shadows"}
+POINT_KEYS = {"position", "intensity", "luminous_intensity", "luminous_power", "colour", "shadows"}
 BENCH_KEYS = {"seconds", "keyframe"}
 KEYFRAME_KEYS = {"position", "target"}
+
+LUMENS_PER_WATT = gltf.LUMENS_PER_WATT  # photometric -> radiometric, as the glTF lights are read
+LUMA_709 = np.array([0.2126, 0.7152, 0.0722])  # linear RGB -> luminance Y
 
 DEFAULT_SUN = DirectionalLight(np.array([0.3, 1.0, 0.2]) / np.linalg.norm([0.3, 1.0, 0.2]), np.array([3.0, 2.9, 2.7]))
 DEFAULT_SKY_RADIANCE = np.array([0.10, 0.12, 0.16])
@@ -363,13 +390,15 @@ def _load_toml(path: Path) -> Scene:
     if "sun" in data:
         s = c.table(data["sun"], "sun", SUN_KEYS)
         d = c.vec(s, "direction", "sun", required=True, nonzero=True)
-        sun = DirectionalLight(d / np.linalg.norm(d), c.vec(s, "irradiance", "sun", required=True, lo=0.0))
+        sun = DirectionalLight(d / np.linalg.norm(d), c.light(s, "irradiance", "sun", {"illuminance": 1.0}))
 
     sky = None
     if "sky" in data:
         s = c.table(data["sky"], "sky", SKY_KEYS)
-        if sum(key in s for key in ("radiance", "envmap", "model")) > 1:
-            c.fail("sky", "give one of radiance, envmap or model")
+        if sum(key in s for key in ("radiance", "luminance", "envmap", "model")) > 1:
+            c.fail("sky", "give one of radiance, luminance, envmap or model")
+        if "colour" in s and "luminance" not in s:
+            c.fail("sky.colour", "only with luminance (a colour for a photometric value)")
         k = c.number(s, "dome_lights", "sky", default=32, lo=0, hi=256, integer=True)
         hemi = s.get("hemisphere", True)
         if not isinstance(hemi, bool):
@@ -397,7 +426,8 @@ def _load_toml(path: Path) -> Scene:
             turn = c.number(s, "rotate_deg", "sky", default=0.0)
             sky = Sky(None, rotate_envmap(env, float(turn)) if turn else env, intensity, int(k), hemi)
         else:
-            rad = c.vec(s, "radiance", "sky", default=[0, 0, 0], lo=0.0)
+            rad = c.light(s, "radiance", "sky", {"luminance": 1.0}, required=False)
+            rad = np.zeros(3) if rad is None else rad
             sky = Sky(rad * intensity, None, 1.0, int(k), hemi)
 
     spots = []
@@ -410,12 +440,13 @@ def _load_toml(path: Path) -> Scene:
         spots.append(SpotLight(
             position=c.vec(e, "position", w, required=True),
             direction=d / np.linalg.norm(d),
-            intensity=c.vec(e, "intensity", w, required=True, lo=0.0),
+            intensity=c.light(e, "intensity", w, {"luminous_intensity": 1.0}),
             cutoff_deg=cutoff, beam_deg=beam,
             spin_deg_per_s=float(c.number(e, "spin_deg_per_s", w, default=0.0)),
             shadows=_flag(c, e, "shadows", w),
         ))
-    points = [PointLight(c.vec(e, "position", w, required=True), c.vec(e, "intensity", w, required=True, lo=0.0),
+    points = [PointLight(c.vec(e, "position", w, required=True),
+                         c.light(e, "intensity", w, {"luminous_intensity": 1.0, "luminous_power": 1.0 / (4.0 * math.pi)}),
                          _flag(c, e, "shadows", w))
               for w, e in _entries(c, data, "point", POINT_KEYS)]
 
@@ -539,7 +570,7 @@ def _load_mesh_entry(c: _Checker, e, where: str) -> list[Mesh]:
     glass = c.vec(e, "transmittance", where, lo=0.0, hi=1.0)
     if glass is not None:
         meshes = [dataclasses.replace(m, transmittance=np.array(glass, np.float64)) for m in meshes]
-    emission = c.vec(e, "emission", where, lo=0.0)
+    emission = c.light(e, "emission", where, {"luminance": 1.0}, required=False)
     if emission is not None:
         meshes = [dataclasses.replace(m, emission=np.array(emission, np.float64) if np.any(emission > 0) else None,
                                       emission_texture=None) for m in meshes]  # the radiance given, uniform

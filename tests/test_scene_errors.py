@@ -27,7 +27,8 @@ OBJ_TRI = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"
 CASES = {
     "missing_mesh": (GOOD_HEAD + '[[mesh]]\nfile = "nope.obj"\n', {}, ["mesh[0].file", "not found"]),
     "malformed_toml": (GOOD_HEAD + "[[mesh]\nfile = \n", {}, ["malformed TOML"]),
-    "unknown_key": (GOOD_HEAD + PLANE + "colour = [1, 0, 0]\n", {}, ["mesh[0].colour", "unknown key"]),
+    "unknown_key": (GOOD_HEAD + PLANE + "diffuse = [1, 0, 0]\n", {}, ["mesh[0].diffuse", "unknown key"]),
+    "colour_not_albedo": (GOOD_HEAD + PLANE + "colour = [1, 0, 0]\n", {}, ["mesh[0].colour", "its albedo"]),
     "wrong_type": (GOOD_HEAD.replace("[0.0, 1.0, 3.0]", '"here"') + PLANE, {}, ["camera.position", "list of 3"]),
     "nan_vertex": (GOOD_HEAD + '[[mesh]]\nfile = "bad.obj"\n', {"bad.obj": "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n"}, ["mesh[0].file", "NaN"]),
     "inf_vertex": (GOOD_HEAD + '[[mesh]]\nfile = "bad.obj"\n', {"bad.obj": "v 0 0 0\nv inf 0 0\nv 0 1 0\nf 1 2 3\n"}, ["mesh[0].file", "infinite"]),
