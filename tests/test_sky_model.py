@@ -72,7 +72,7 @@ def test_scene_file_sky_model(tmp_path):
     ('model = "preetham"', [0.3, -0.2, 0.5], "below the horizon"),
     ('model = "preetham"\nturbidity = 20.0', [0.3, 0.5, 0.5], "sky.turbidity"),
     ('model = "hosek"', [0.3, 0.5, 0.5], "sky.model"),
-    ('model = "preetham"\nradiance = [1.0, 1.0, 1.0]', [0.3, 0.5, 0.5], "one of radiance, envmap or model"),
+    ('model = "preetham"\nradiance = [1.0, 1.0, 1.0]', [0.3, 0.5, 0.5], "one of radiance, luminance, envmap or model"),
     ("turbidity = 3.0\nradiance = [1.0, 1.0, 1.0]", [0.3, 0.5, 0.5], "only with model"),
 ])
 def test_bad_sky_model(tmp_path, capsys, sky, sun, needle):
