@@ -7,7 +7,7 @@ import sys
 import warnings
 
 from .errors import UserError
-from .settings import Settings
+from .settings import TONE_MAPS, Settings
 
 
 class _Parser(argparse.ArgumentParser):
@@ -54,7 +54,8 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ao-resolution", choices=("full", "half"), default=d.ao_resolution,
                    help="obscurance at full resolution, or at half (then upsampled along edges): ~3x cheaper")
     p.add_argument("--exposure", type=float, default=None, help="EV (default: automatic)")
-    p.add_argument("--tone-map", choices=("aces", "reinhard", "linear"), default=d.tone_map)
+    p.add_argument("--tone-map", choices=TONE_MAPS, default=d.tone_map,
+                   help="aces (Narkowicz's fit, the default), reinhard, linear (clamp) or neutral (Khronos PBR Neutral)")
     p.add_argument("--anisotropy", type=int, choices=(1, 2, 4, 8, 16), default=d.anisotropy, metavar="N",
                    help="anisotropic texture filtering, 1|2|4|8|16 (default 8; 1 roughly halves a textured "
                         "scene's G-buffer time on llvmpipe)")

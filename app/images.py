@@ -256,6 +256,29 @@ def aces(x: np.ndarray) -> np.ndarray:
     return np.clip((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), 0.0, 1.0)
 
 
+def pbr_neutral(x: np.ndarray) -> np.ndarray:
+    """Khronos PBR Neutral (shaders/include/tonemap.glsl), on (..., 3) linear RGB."""
+    start, desaturation = 0.8 - 0.04, 0.15
+    x = np.asarray(x, np.float64)
+    lo = x.min(axis=-1, keepdims=True)
+    c = x - np.where(lo < 0.08, lo - 6.25 * lo * lo, 0.04)
+    peak = c.max(axis=-1, keepdims=True)
+    d = 1.0 - start
+    new_peak = 1.0 - d * d / (peak + d - start)
+    squeezed = c * new_peak / np.maximum(peak, 1e-30)
+    g = 1.0 - 1.0 / (desaturation * (peak - new_peak) + 1.0)
+    out = np.where(peak < start, c, squeezed * (1.0 - g) + new_peak * g)
+    return np.clip(out, 0.0, 1.0)
+
+
+# numpy twins of the display pass's tone maps, by name (app.settings.TONE_MAPS)
+TONE_MAP_FUNCTIONS = {
+    "aces": aces,
+    "reinhard": lambda x: x / (1.0 + x),
+    "linear": lambda x: np.clip(x, 0.0, 1.0),
+    "neutral": pbr_neutral,
+}
+
 KEY_VALUE = 0.18  # middle grey the automatic exposure maps the log-average luminance to
 
 
@@ -270,13 +293,14 @@ def exposure_from_luminance(lum: np.ndarray) -> float:
     return KEY_VALUE / math.exp(float(np.mean(np.log(np.maximum(lum, 0.02 * mean)))))
 
 
-def display(hdr: np.ndarray, exposure_scale: float | None = None) -> np.ndarray:
-    """Linear radiance -> 8-bit sRGB with ACES, auto exposure (log-average to 0.18) by default."""
+def display(hdr: np.ndarray, exposure_scale: float | None = None, tone_map: str = "aces") -> np.ndarray:
+    """Linear radiance -> 8-bit sRGB through a tone map (TONE_MAP_FUNCTIONS; ACES by default),
+    auto exposure (log-average to 0.18) by default."""
     hdr = np.nan_to_num(np.asarray(hdr, np.float64)[..., :3], nan=0.0, posinf=0.0)
     if exposure_scale is None:
         lum = hdr @ np.array([0.2126, 0.7152, 0.0722])
         exposure_scale = exposure_from_luminance(lum[lum > 0])  # empty pixels would drag it down
-    return (srgb_encode(aces(hdr * exposure_scale)) * 255 + 0.5).astype(np.uint8)
+    return (srgb_encode(TONE_MAP_FUNCTIONS[tone_map](hdr * exposure_scale)) * 255 + 0.5).astype(np.uint8)
 
 
 def normalized(x: np.ndarray, lo=None, hi=None) -> np.ndarray:

@@ -6,7 +6,7 @@ from dataclasses import dataclass, fields, replace
 
 from .errors import UserError
 
-TONE_MAPS = ("aces", "reinhard", "linear")
+TONE_MAPS = ("aces", "reinhard", "linear", "neutral")  # index order: shaders/include/tonemap.glsl
 SHADING_MODES = ("block", "pixel")
 TILE_SIZES = (4, 8, 16)
 AO_RESOLUTIONS = ("full", "half")

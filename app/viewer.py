@@ -296,7 +296,7 @@ def _widget_table() -> dict:
         "ao_blur": ("Ambient obscurance", "bool", "bilateral blur"),
         "ao_resolution": ("Ambient obscurance", "choice", tuple(getattr(S, "AO_RESOLUTIONS", ("full", "half")))),
         "exposure": ("Display", "exposure", (-10.0, 10.0)),
-        "tone_map": ("Display", "choice", tuple(getattr(S, "TONE_MAPS", ("aces", "reinhard", "linear")))),
+        "tone_map": ("Display", "choice", tuple(S.TONE_MAPS)),
         "anisotropy": ("Display", "choice", tuple(getattr(S, "ANISOTROPY", (1, 2, 4, 8, 16)))),
         "width": (None, None, None),  # the window decides
         "height": (None, None, None),
@@ -936,7 +936,7 @@ class Viewer:
     def _tone_map_index(self) -> int:
         from . import settings as S
 
-        maps = tuple(getattr(S, "TONE_MAPS", ("aces", "reinhard", "linear")))
+        maps = tuple(S.TONE_MAPS)
         tm = getattr(self.settings, "tone_map", "aces")
         return maps.index(tm) if tm in maps else 0
 

@@ -17,15 +17,10 @@ uniform vec4 lo;              // modes 4, 5: value shown black
 uniform vec4 hi;              // modes 4, 5: value shown white
 uniform int mask_channel;     // >= 0: texels whose value in this channel is 0 are shown black
 uniform float exposure_scale; // mode 3
-uniform int tone_map;         // mode 3: 0 ACES, 1 Reinhard, 2 linear clamp (as tonemap.frag)
+uniform int tone_map;         // mode 3: as tonemap.frag (include/tonemap.glsl)
 out vec4 color;
 
-vec3 aces(vec3 x) { return clamp((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), 0.0, 1.0); }
-
-vec3 srgb_encode(vec3 c) {
-    c = clamp(c, 0.0, 1.0);
-    return mix(c * 12.92, 1.055 * pow(c, vec3(1.0 / 2.4)) - 0.055, step(0.0031308, c));
-}
+#include "include/tonemap.glsl"
 
 vec4 fetch() {
 #if defined(SRC_UINT) || defined(SRC_INT)
@@ -49,7 +44,7 @@ void main() {
         c = srgb_encode(v.rgb);
     } else if (mode == 3) {
         vec3 x = max(v.rgb, vec3(0.0)) * exposure_scale;
-        vec3 m = tone_map == 0 ? aces(x) : (tone_map == 1 ? x / (1.0 + x) : clamp(x, 0.0, 1.0));
+        vec3 m = tone_mapped(x, tone_map);
         c = srgb_encode(m);
     } else if (mode == 4) {
         float g = clamp((v[channel] - lo[channel]) / max(hi[channel] - lo[channel], 1e-20), 0.0, 1.0);

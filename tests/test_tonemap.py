@@ -1,0 +1,35 @@
+"""The display pass's tone maps against their numpy twins (app/images.py), and Khronos PBR
+Neutral against values worked out from its definition."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app import images
+from app.settings import TONE_MAPS
+from conftest import PLANE_AND_BOX, write_scene
+
+
+@pytest.mark.parametrize("tone_map", TONE_MAPS)
+def test_display_is_the_numpy_tone_map_of_the_radiance(tmp_path, render, tone_map):
+    scene = write_scene(tmp_path, 'name = "tm"\n[camera]\nposition = [0.0, 1.2, 3.0]\ntarget = [0.0, 0.4, 0.0]\n'
+                        + PLANE_AND_BOX.replace("irradiance = [3.0, 3.0, 3.0]", "irradiance = [9.0, 6.0, 3.0]"))
+    f = render(scene, width=64, height=48, exposure=0.5, tone_map=tone_map, edge_aa=False, vpls=32)
+    want = images.display(f.hdr(), 2.0 ** 0.5, tone_map).astype(np.int16)
+    got = f.image().astype(np.int16)
+    assert np.abs(got - want).max() <= 1, np.abs(got - want).max()
+    lin = f.hdr() * 2.0 ** 0.5
+    assert lin.max() > 1.0  # some pixels are compressed, so the maps differ there
+
+
+def test_pbr_neutral_values():
+    n = images.pbr_neutral
+    np.testing.assert_allclose(n(np.array([0.5, 0.5, 0.5])), [0.46] * 3)  # linear below 0.76, minus the 0.04 offset
+    np.testing.assert_allclose(n(np.array([0.05, 0.05, 0.05])), [0.05 - (0.05 - 6.25 * 0.05 ** 2)] * 3)  # the toe
+    bright = n(np.array([40.0, 40.0, 40.0]))
+    assert np.all(bright > 0.99) and np.all(bright <= 1.0)
+    ramp = n(np.stack([np.linspace(0, 20, 400)] * 3, axis=1))[:, 0]
+    assert np.all(np.diff(ramp) >= -1e-12)  # monotone
+    hue = n(np.array([8.0, 2.0, 0.5]))
+    assert hue[0] > hue[1] > hue[2] and hue[0] <= 1.0  # the order of the channels is kept
