@@ -74,6 +74,41 @@ def aov_layers(frame: Frame) -> dict[str, np.ndarray]:
     return {k: np.ascontiguousarray(v, np.float32) for k, v in layers.items()}
 
 
+FALSE_COLOUR_QUANTITIES = {
+    "luminance": "luminance (cd/m^2)",
+    "illuminance": "illuminance on the surfaces (lux)",
+}
+
+
+def photometric(frame: Frame, what: str) -> np.ndarray:
+    """(H, W) photometric values at 683 lm/W: the luminance each pixel shows (cd/m^2; the sky's
+    too), or the illuminance on its surface (lux: direct + obscurance x occlusion x indirect
+    irradiance, NaN where no surface was drawn)."""
+    if what == "luminance":
+        return luminance_cd(frame.hdr())
+    a = aov_layers(frame)
+    e = a["direct"] + (a["obscurance"] * a["occlusion"])[..., None] * a["indirect"]
+    return np.where(a["mask"] > 0, luminance_cd(e), np.nan)
+
+
+def luminance_cd(rgb: np.ndarray) -> np.ndarray:
+    """683 lm/W x the Rec. 709 luminance of radiometric RGB (W/sr/m^2 -> cd/m^2, W/m^2 -> lux)."""
+    return 683.0 * (np.asarray(rgb, np.float64)[..., :3] @ np.array([0.2126, 0.7152, 0.0722]))
+
+
+def false_colour_image(values: np.ndarray, label: str, value_range=None) -> tuple[np.ndarray, tuple]:
+    """The false-colour picture of `values` (log scale, images.false_colour) with its colour bar
+    to the right; the picture's pixels are the file's top-left H x W. Returns (image, (lo, hi))."""
+    lo, hi = value_range if value_range is not None else images.false_colour_range(values)
+    pic = images.false_colour(values, lo, hi)
+    h, w = pic.shape[:2]
+    legend = images.false_colour_legend(lo, hi, max(h, 240), label)
+    out = np.full((max(h, legend.shape[0]), w + legend.shape[1], 3), 255, np.uint8)
+    out[:h, :w] = pic
+    out[:legend.shape[0], w:] = legend
+    return out, (lo, hi)
+
+
 def frame_extra_buffers(frame: Frame) -> dict[str, np.ndarray]:
     """Buffers of the passes that add them (indirect, tiles, obscurance), via Pass.buffers()."""
     out = {}
@@ -118,7 +153,8 @@ def render_samples(frame: Frame, samples: int, camera=None, time_s: float | None
 
 def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | None = None,
             buffers: str | None = None, log=print, samples: int = 1, camera: dict | None = None,
-            aovs: str | None = None) -> dict:
+            aovs: str | None = None, false_colour: str | None = None, false_colour_of: str = "luminance",
+            false_colour_range=None) -> dict:
     """Render once and write the requested files; returns timing facts. camera: overrides of the
     scene's camera (app.cli.camera_overrides); aovs: a multi-layer EXR of the linear buffers."""
     from .cli import with_camera
@@ -135,7 +171,17 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
             raise UserError(f"--aovs {aovs}: the buffers are written as one multi-layer OpenEXR (.exr)")
     if hdr is not None:
         images.check_hdr_path(hdr, "--hdr")
-    for p in (out, hdr, aovs):
+    if false_colour is not None:
+        if Path(false_colour).suffix.lower() != ".png":
+            raise UserError(f"--false-colour {false_colour}: the picture is written as PNG")
+        if false_colour_of not in FALSE_COLOUR_QUANTITIES:
+            raise UserError(f"--false-colour-of {false_colour_of}: one of {', '.join(FALSE_COLOUR_QUANTITIES)}")
+        if false_colour_of != "luminance" and samples > 1:
+            raise UserError(f"--false-colour-of {false_colour_of}: one frame's buffers (not with --samples)")
+        if false_colour_range is not None and not (0 < false_colour_range[0] < false_colour_range[1]):
+            raise UserError(f"--false-colour-range {false_colour_range[0]:g},{false_colour_range[1]:g}: "
+                            "need 0 < LO < HI (a log scale)")
+    for p in (out, hdr, aovs, false_colour):
         if p is not None and not Path(p).parent.resolve().is_dir():
             raise UserError(f"{p}: directory {Path(p).parent} does not exist")
     t0 = time.perf_counter()
@@ -158,6 +204,11 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
             images.write_radiance(hdr, rad)
         if aovs:
             images.write_exr_layers(aovs, aov_layers(frame))
+        if false_colour:
+            values = luminance_cd(rad) if false_colour_of == "luminance" else photometric(frame, false_colour_of)
+            pic, (lo, hi) = false_colour_image(values, FALSE_COLOUR_QUANTITIES[false_colour_of], false_colour_range)
+            images.write_png(false_colour, pic)
+            log(f"{false_colour}: {false_colour_of} {lo:.4g} .. {hi:.4g} on a log scale")
         if out:
             images.write_png(out, rgb)
         frame.release()

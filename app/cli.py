@@ -149,6 +149,12 @@ def build_parser() -> argparse.ArgumentParser:
                                                  "or a .mp4 or .gif")
     c.add_argument("--hdr", help="write the linear radiance (W/sr/m^2): F.exr (OpenEXR, float), F.hdr (RGBE) or F.npy (float32 H x W x 3)")
     c.add_argument("--buffers", help="directory for every pass's output as PNG")
+    c.add_argument("--false-colour", metavar="F.png",
+                   help="a false-colour picture (log scale, with its colour bar) of the luminance (cd/m^2) or illuminance (lux)")
+    c.add_argument("--false-colour-of", choices=("luminance", "illuminance"), default="luminance",
+                   help="luminance: what each pixel shows; illuminance: the light falling on its surface")
+    c.add_argument("--false-colour-range", metavar="LO,HI", default=None,
+                   help="the scale's ends (default: the 1st and 99th percentiles)")
     c.add_argument("--aovs", metavar="F.exr", help="the linear buffers as one multi-layer OpenEXR: radiance, direct and "
                                                   "indirect irradiance, obscurance, albedo, normal, position, depth, mask")
     c.add_argument("--samples", type=_positive_int, default=1, metavar="N",
@@ -199,15 +205,24 @@ def _cmd_capture(a) -> int:
         if camera:
             raise UserError("--camera-position/--camera-target/--camera-up/--fov: one view; a sequence follows "
                             "--camera-path or the scene's bench path")
-        if a.buffers or a.aovs:
-            raise UserError(f"{'--buffers' if a.buffers else '--aovs'}: one frame's buffers only "
-                            "(not with --frames, --camera-path, --sun-spin)")
+        if a.buffers or a.aovs or a.false_colour:
+            flag = "--buffers" if a.buffers else "--aovs" if a.aovs else "--false-colour"
+            raise UserError(f"{flag}: one frame's buffers only (not with --frames, --camera-path, --sun-spin)")
         info = capture_sequence(a.scene, s, a.out, a.frames, a.fps, a.hdr, a.camera_path, a.sun_spin,
                                 samples=a.samples)
         print(f"{a.out}: {info['frames']} frames at {a.fps:g} FPS, {s.width}x{s.height}, {info['triangles']} triangles, "
               f"load {info['load_s']:.2f} s, render {info['render_s']:.2f} s")
         return 0
-    info = capture(a.scene, s, a.out, a.hdr, a.buffers, samples=a.samples, camera=camera, aovs=a.aovs)
+    fc_range = None
+    if a.false_colour_range is not None:
+        try:
+            fc_range = tuple(float(x) for x in a.false_colour_range.split(","))
+        except ValueError:
+            fc_range = ()
+        if len(fc_range) != 2:
+            raise UserError(f"--false-colour-range {a.false_colour_range!r}: expected LO,HI")
+    info = capture(a.scene, s, a.out, a.hdr, a.buffers, samples=a.samples, camera=camera, aovs=a.aovs,
+                   false_colour=a.false_colour, false_colour_of=a.false_colour_of, false_colour_range=fc_range)
     print(f"{a.out}: {s.width}x{s.height}, {info['triangles']} triangles, "
           f"load {info['load_s']:.2f} s, render {info['render_s']:.2f} s")
     return 0

@@ -303,6 +303,59 @@ def display(hdr: np.ndarray, exposure_scale: float | None = None, tone_map: str 
     return (srgb_encode(TONE_MAP_FUNCTIONS[tone_map](hdr * exposure_scale)) * 255 + 0.5).astype(np.uint8)
 
 
+FALSE_COLOUR_MAP = "turbo"  # matplotlib's; the viewer's false-colour view uses the same table
+
+
+def false_colour_lut(n: int = 256) -> np.ndarray:
+    """(n, 3) uint8: the false-colour table, low values first."""
+    from matplotlib import colormaps
+
+    return (colormaps[FALSE_COLOUR_MAP](np.linspace(0.0, 1.0, n))[:, :3] * 255 + 0.5).astype(np.uint8)
+
+
+def false_colour(values: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """(H, W) values -> (H, W, 3) uint8 on a log scale from lo (the table's first entry) to hi
+    (its last), clipped at both ends; not finite or not positive: black."""
+    v = np.asarray(values, np.float64)
+    ok = np.isfinite(v) & (v > 0)
+    t = (np.log10(np.where(ok, v, lo)) - math.log10(lo)) / max(math.log10(hi) - math.log10(lo), 1e-12)
+    lut = false_colour_lut()
+    idx = np.clip(np.floor(t * len(lut)), 0, len(lut) - 1).astype(np.int64)
+    return np.where(ok[..., None], lut[idx], 0).astype(np.uint8)
+
+
+def false_colour_range(values: np.ndarray) -> tuple[float, float]:
+    """The 1st and 99th percentiles of the finite positive values (a decade if they are equal)."""
+    v = np.asarray(values, np.float64)
+    v = v[np.isfinite(v) & (v > 0)]
+    if v.size == 0:
+        return 1.0, 10.0
+    lo, hi = (float(x) for x in np.percentile(v, [1.0, 99.0]))
+    return (lo, hi) if hi > lo * 1.0001 else (lo / 3.0, lo * 3.0)
+
+
+def false_colour_legend(lo: float, hi: float, height: int, label: str, width: int = 150) -> np.ndarray:
+    """(height, width, 3) uint8: the colour bar from lo (bottom) to hi (top), log ticks, the label."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib import colors
+
+    dpi = 100
+    fig = plt.figure(figsize=(width / dpi, height / dpi), dpi=dpi, facecolor="white")
+    try:
+        ax = fig.add_axes([0.12, 0.04, 0.16, 0.92])
+        fig.colorbar(matplotlib.cm.ScalarMappable(colors.LogNorm(lo, hi), FALSE_COLOUR_MAP), cax=ax)
+        ax.tick_params(labelsize=7)
+        ax.set_ylabel(label, fontsize=8)
+        fig.canvas.draw()
+        img = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+    finally:
+        plt.close(fig)
+    return img
+
+
 def normalized(x: np.ndarray, lo=None, hi=None) -> np.ndarray:
     """A scalar image mapped to 8-bit grey over [lo, hi] (default: its finite range)."""
     x = np.asarray(x, np.float64)

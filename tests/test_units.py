@@ -1,5 +1,6 @@
 """Photometric light values in scene files: lux, candela, lumens and cd/m^2 (with a colour) turned
-into the renderer's radiometric RGB through 683 lm/W, so that the RGB's luminance is the value."""
+into the renderer's radiometric RGB through 683 lm/W, so that the RGB's luminance is the value;
+and the way back: `capture --false-colour` pictures of luminance and illuminance."""
 
 from __future__ import annotations
 
@@ -78,3 +79,62 @@ luminous_intensity = 50.0
 def test_bad_photometric_values_are_refused(tmp_path, body, key, words):
     with pytest.raises(SceneError, match=rf"{re.escape(key)}: .*{words}"):
         load_scene(write_scene(tmp_path, HEAD + body))
+
+
+def test_false_colour_scale():
+    from app import images
+
+    lut = images.false_colour_lut()
+    img = images.false_colour(np.array([[1.0, 1000.0, math.sqrt(1000.0)], [0.01, 1e6, np.nan]]), 1.0, 1000.0)
+    assert np.array_equal(img[0, 0], lut[0]) and np.array_equal(img[0, 1], lut[-1])
+    assert np.array_equal(img[0, 2], lut[len(lut) // 2])  # half way on the log scale
+    assert np.array_equal(img[1, 0], lut[0]) and np.array_equal(img[1, 1], lut[-1])  # clipped
+    assert np.array_equal(img[1, 2], [0, 0, 0])  # no value: black
+    lo, hi = images.false_colour_range(np.logspace(0, 4, 1001))
+    assert lo == pytest.approx(10 ** 0.04) and hi == pytest.approx(10 ** 3.96)
+
+
+def test_capture_false_colour_shows_the_lux_the_scene_gives(tmp_path, render):
+    """A sun of 2000 lux straight down on a plane (no sky, no indirect light): the illuminance
+    map reads 2000 lux on the plane; the luminance picture is the log-scaled 683 Y(radiance) of
+    the --hdr output, pixel for pixel, with the colour bar beside it."""
+    from PIL import Image
+
+    from app import images
+    from app.capture import photometric
+
+    body = HEAD + "[sun]\ndirection = [0.0, 1.0, 0.0]\nilluminance = 2000.0\n"
+    scene = write_scene(tmp_path, body)
+    f = render(scene, width=64, height=48, indirect=False, ao=False)
+    lux = photometric(f, "illuminance")
+    covered = np.isfinite(lux)
+    assert covered.mean() > 0.3
+    np.testing.assert_allclose(lux[covered], 2000.0, rtol=2e-3)
+    from app.cli import main
+
+    out, fc, hdr = tmp_path / "o.png", tmp_path / "fc.png", tmp_path / "o.npy"
+    assert main(["capture", str(scene), "--out", str(out), "--hdr", str(hdr), "--width", "64", "--height", "48",
+                 "--false-colour", str(fc), "--false-colour-range", "0.5,500"]) == 0
+    pic = np.asarray(Image.open(fc).convert("RGB"))
+    want = images.false_colour(683.0 * (np.load(hdr).astype(np.float64) @ LUMA_709), 0.5, 500.0)
+    assert np.array_equal(pic[:48, :64], want)
+    assert pic.shape[1] > 64 + 100 and pic.shape[0] >= 48  # the colour bar
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--false-colour", "FC.jpg"], "written as PNG"),
+    (["--false-colour", "FC.png", "--false-colour-range", "10,1"], "0 < LO < HI"),
+    (["--false-colour", "FC.png", "--false-colour-range", "abc"], "expected LO,HI"),
+    (["--false-colour", "FC.png", "--false-colour-of", "illuminance", "--samples", "2"], "not with --samples"),
+    (["--false-colour", "FC.png", "--frames", "2"], "one frame's buffers"),
+])
+def test_bad_false_colour_is_refused(argv, words, tmp_path, capsys):
+    from app.cli import main
+
+    scene = write_scene(tmp_path, HEAD + "[sun]\ndirection = [0.0, 1.0, 0.0]\nilluminance = 2000.0\n")
+    argv = [str(tmp_path / a) if a.startswith("FC") else a for a in argv]
+    out = tmp_path / "o.png"
+    assert main(["capture", str(scene), "--out", str(out), "--width", "32", "--height", "24", *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0], err
+    assert not out.exists() and not any(tmp_path.glob("FC*"))
