@@ -32,6 +32,7 @@ MAX_DT = 1.0  # seconds: a longer stall (window drag, breakpoint) moves the came
 PLOT_FRAMES = 240  # frame times kept for the rolling plot
 RENDER_SCALE = (0.25, 1.0)  # the frame's size over the window's (the viewer's --render-scale)
 DEFAULT_REFINE = 64  # samples a still view averages (--refine)
+LUMA = np.array([0.2126, 0.7152, 0.0722])  # Rec. 709 luminance of linear RGB
 STATS_SIZE = (64, 36)  # point samples read back to scale a buffer view (range, exposure)
 
 
@@ -159,6 +160,16 @@ class BufferView:
         self.stats_tex = ctx.texture(STATS_SIZE, 4, dtype="f4")
         self.stats_fbo = ctx.framebuffer([self.stats_tex])
         self.info = ""  # what the last draw showed, for the panel
+        import moderngl
+
+        from .images import false_colour_lut
+
+        # the false-colour table (mode 7), bound beside every source (samplers of different types
+        # must not share a unit)
+        self.lut_colours = false_colour_lut(256)
+        self.lut = ctx.texture((256, 1), 3, self.lut_colours.tobytes())
+        self.lut.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self.fc_range: tuple[float, float] | None = None  # the last false-colour view's scale
 
     def _program(self, kind: str):
         if kind not in self.programs:
@@ -172,7 +183,7 @@ class BufferView:
         """(N, 4) point samples of tex's raw values on a STATS_SIZE grid."""
         self.stats_fbo.use()
         self._set(prog, spec, mode=6)
-        prog.textures(src=tex)
+        prog.textures(src=tex, lut=self.lut)
         vao.render(vertices=3)
         return np.frombuffer(self.stats_fbo.read(components=4, dtype="f4"), np.float32).reshape(-1, 4)
 
@@ -182,12 +193,18 @@ class BufferView:
                  lo=tuple(float(x) for x in lo), hi=tuple(float(x) for x in hi),
                  exposure_scale=float(exposure), tone_map=int(tone_map))
 
-    def draw(self, frame, name: str, target, fb_size, tone_map: int = 0) -> None:
-        """Show frame.tex[name] on `target` (a moderngl framebuffer) sized fb_size, letterboxed."""
+    def draw(self, frame, name: str, target, fb_size, tone_map: int = 0, false_colour=None) -> None:
+        """Show frame.tex[name] on `target` (a moderngl framebuffer) sized fb_size, letterboxed.
+        false_colour: None, or {"source": a float colour texture, "scale": luminance unit (683:
+        cd/m^2 or lux), "range": (lo, hi) or None (the 1st and 99th percentiles of its samples)}:
+        the source's luminance on a log scale through the false-colour table instead."""
         import moderngl
 
-        tex = frame.tex[name]
+        tex = frame.tex[name] if false_colour is None else false_colour["source"]
         spec = view_spec(name, tex)
+        self.fc_range = None
+        if false_colour is not None:
+            spec = {**spec, "mode": 7, "range": None}
         prog, vao = self._program(spec["kind"])
         self.ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
         compare = tex.compare_func if getattr(tex, "depth", False) else None
@@ -199,6 +216,15 @@ class BufferView:
                 lo, hi = self._range(self._stats(prog, vao, tex, spec), spec)
             elif spec["mode"] in (4, 5):
                 lo, hi = (spec["range"][0],) * 4, (spec["range"][1],) * 4
+            elif spec["mode"] == 7:
+                from .images import false_colour_range
+
+                scale = float(false_colour["scale"])
+                if false_colour.get("range") is not None:
+                    self.fc_range = tuple(float(v) for v in false_colour["range"])
+                else:
+                    raw = self._stats(prog, vao, tex, spec)
+                    self.fc_range = false_colour_range(scale * (raw[:, :3].astype(np.float64) @ [0.2126, 0.7152, 0.0722]))
             elif spec["mode"] == 3:
                 if name == "radiance" and "tonemap" in frame.passes:
                     exposure = float(getattr(frame.passes["tonemap"], "exposure_scale", 1.0))
@@ -214,7 +240,10 @@ class BufferView:
             target.viewport = (x, y, w, h)
             target.use()
             self._set(prog, spec, lo=lo, hi=hi, exposure=exposure, tone_map=tone_map)
-            prog.textures(src=tex)
+            if self.fc_range is not None:
+                prog.set(fc_scale=float(false_colour["scale"]),
+                         fc_log_range=(math.log10(self.fc_range[0]), math.log10(self.fc_range[1])))
+            prog.textures(src=tex, lut=self.lut)
             vao.render(vertices=3)
             target.viewport = (0, 0, *fb_size)
             if name == "display" and (w, h) != tex.size:
@@ -223,9 +252,10 @@ class BufferView:
             if compare:
                 tex.compare_func = compare
         c = spec["channel"]
+        fc = "" if self.fc_range is None else f"false colour of {false_colour['scale']:g} Y: {self.fc_range[0]:.4g} .. {self.fc_range[1]:.4g}, log"
         self.info = {0: "as stored", 1: "n * 0.5 + 0.5", 2: "linear -> sRGB",
                      3: f"exposure x{exposure:.3g}, tone-mapped", 4: f"channel {'rgba'[c]}: {lo[c]:.4g} .. {hi[c]:.4g}",
-                     5: "xyz each over its range"}[spec["mode"]]
+                     5: "xyz each over its range", 7: fc}[spec["mode"]]
         self.info = f"{tex.size[0]}x{tex.size[1]} {tex.components}x{tex.dtype}{' depth' if getattr(tex, 'depth', False) else ''}, {self.info}"
 
     @staticmethod
@@ -255,6 +285,7 @@ class BufferView:
         self.programs.clear()
         self.stats_fbo.release()
         self.stats_tex.release()
+        self.lut.release()
 
 
 # ------------------------------------------------------------------------------------------
@@ -447,6 +478,7 @@ class Viewer:
         self.frame = Frame(self.ctx, self.scene, settings)
         self.bufview = BufferView(self.ctx, self.frame.shaders)
         self.probe, self.probe_on, self.probe_values = Probe(self.ctx), True, None  # values under the cursor
+        self.false_colour, self.fc_fixed = False, None  # the buffer view's false colour; its fixed (lo, hi)
         if self.scene.source is not None:
             from .watch import FileWatcher, scene_files
 
@@ -727,6 +759,22 @@ class Viewer:
         self._say("camera copied as flags (stdout also has its [camera] table)")
         return flags
 
+    def false_colour_source(self) -> dict | None:
+        """What the false-colour view shows for the chosen buffer: the display's radiance (a still
+        view's refined mean) in cd/m^2, an irradiance in lux, another float colour buffer as 683 Y;
+        None for buffers that are not linear colour (normals, depths, masks)."""
+        name = self.view if self.view in self.frame.tex else "display"
+        if name == "display":
+            mean = self.accum.tex if (self.accum is not None and self.refine_n > 1 and self.accum.tex is not None) else None
+            tex, unit = (mean if mean is not None and mean.size == self.frame.tex["radiance"].size
+                         else self.frame.tex["radiance"]), "cd/m^2"
+        else:
+            tex = self.frame.tex[name]
+            if view_spec(name, tex)["mode"] != 3:
+                return None
+            unit = "lux" if name.startswith("e_") or "irradiance" in name else "cd/m^2" if "radiance" in name else "683 Y"
+        return {"source": tex, "scale": 683.0, "range": self.fc_fixed, "unit": unit}
+
     # -- pixel probe -------------------------------------------------------------------------
     def probe_pixel(self, cursor=None) -> dict | None:
         """The shown buffer's texel under the cursor (window coordinates; default: where the
@@ -758,10 +806,14 @@ class Viewer:
                 v = self.probe.read(mean, x, y)
                 if v is not None:
                     rows.append((f"radiance, mean of {self.refine_n}", v[:3], "W/sr/m^2"))
+            # the indirect light and the obscurance as the composite takes them (a 1 x 1 black or
+            # white stand-in when they are off)
+            used = {"e_indirect": self.frame.indirect_texture(), "obscurance_final": self.frame.obscurance_texture()}
             for buf, label, unit, n in FRAME_VALUES:
-                if buf not in self.frame.tex or self.frame.tex[buf].size != tex.size:
+                src = used.get(buf, self.frame.tex.get(buf))
+                if src is None or src.size not in (tex.size, (1, 1)):
                     continue
-                v = self.probe.read(self.frame.tex[buf], x, y)
+                v = self.probe.read(src, *((x, y) if src.size == tex.size else (0, 0)))
                 if v is None:
                     continue
                 if buf == "gbuf_position":
@@ -770,6 +822,13 @@ class Viewer:
                         continue
                     rows.append(("view depth", v[3:4], "m"))
                 rows.append((label, v[:n], unit))
+        got = {label: v for label, v, _ in rows}
+        if "radiance" in got:  # the photometric equivalents at 683 lm/W
+            rows.append(("luminance", np.array([683.0 * float(got["radiance"] @ LUMA)]), "cd/m^2"))
+        if {"E direct", "E indirect", "obscurance A", "albedo"} <= set(got):
+            occ = self.probe.read(self.frame.tex["gbuf_albedo"], x, y)  # .a: baked occlusion of the indirect light
+            e = got["E direct"] + float(got["obscurance A"][0]) * float(occ[3]) * got["E indirect"]
+            rows.append(("illuminance", np.array([683.0 * float(e @ LUMA)]), "lux"))
         return {"pixel": (x, tex.size[1] - 1 - y), "size": tuple(tex.size), "buffer": name, "rows": rows}
 
     # -- reload ------------------------------------------------------------------------------
@@ -881,7 +940,8 @@ class Viewer:
         if self.view not in self.frame.tex:
             self.view = "display"
         tone_map = self._tone_map_index()
-        self.bufview.draw(self.frame, self.view, self.ctx.screen, self.fb_size, tone_map)
+        fc = self.false_colour_source() if self.false_colour else None
+        self.bufview.draw(self.frame, self.view, self.ctx.screen, self.fb_size, tone_map, false_colour=fc)
         self.probe_values = self.probe_pixel() if self.probe_on else None
         self._draw_panel()
         if self.want_screenshot:
@@ -1084,7 +1144,10 @@ class Viewer:
         changed, idx = imgui.combo("buffer", idx, items)
         if changed:
             self.view = items[idx]
-        if self.view != "display":
+        _, self.false_colour = imgui.checkbox("false colour (luminance, log scale)", self.false_colour)
+        if self.false_colour:
+            self._false_colour_legend()
+        if self.view != "display" or self.false_colour:
             imgui.push_text_wrap_pos(0.0)
             imgui.text_disabled(self.bufview.info)
             imgui.pop_text_wrap_pos()
@@ -1167,6 +1230,41 @@ class Viewer:
             imgui.push_text_wrap_pos(0.0)
             imgui.text_colored(colour, self.message)
             imgui.pop_text_wrap_pos()
+
+    def _false_colour_legend(self) -> None:
+        """The false-colour table as a bar with its ends and middle in the view's unit, and the
+        choice between the automatic range and a fixed one."""
+        imgui = self.imgui
+        fc = self.false_colour_source()
+        rng = self.bufview.fc_range
+        if fc is None or rng is None:
+            imgui.text_disabled("(this buffer is not linear colour)")
+            return
+        lut = self.bufview.lut_colours
+        pos, width = imgui.get_cursor_screen_pos(), imgui.get_content_region_avail().x
+        draw, n = imgui.get_window_draw_list(), 64
+        for i in range(n):
+            r, g, b = (int(v) for v in lut[i * len(lut) // n])
+            draw.add_rect_filled((pos.x + width * i / n, pos.y), (pos.x + width * (i + 1) / n + 1, pos.y + 14),
+                                 imgui.get_color_u32((r / 255, g / 255, b / 255, 1.0)))
+        imgui.dummy((width, 16))
+        lo, hi = rng
+        imgui.text(f"{lo:.3g}")
+        imgui.same_line(width * 0.5 - 20)
+        imgui.text(f"{math.sqrt(lo * hi):.3g}")
+        imgui.same_line(max(width - 60, 0))
+        imgui.text(f"{hi:.3g}")
+        imgui.text_disabled(f"(values in {fc['unit']}, 683 lm/W)" if fc["unit"] != "683 Y" else "(683 x luminance Y)")
+        fixed = self.fc_fixed is not None
+        changed, fixed = imgui.checkbox("fix the range", fixed)
+        if changed:
+            self.fc_fixed = (lo, hi) if fixed else None
+        if self.fc_fixed is not None:
+            a, b = (math.log10(v) for v in self.fc_fixed)
+            ch1, a = imgui.slider_float("log10 low", a, -4.0, 8.0, "%.2f")
+            ch2, b = imgui.slider_float("log10 high", b, -4.0, 8.0, "%.2f")
+            if (ch1 or ch2) and b > a + 0.01:
+                self.fc_fixed = (10.0 ** a, 10.0 ** b)
 
     def _sun_widgets(self) -> None:
         imgui = self.imgui

@@ -11,13 +11,17 @@ uniform sampler2D src;
 #endif
 uniform int mode;             // 0 copy (already display-encoded), 1 unit normal, 2 linear colour,
                               // 3 HDR (exposure + tone map), 4 grey of one channel over lo..hi,
-                              // 5 each channel over lo..hi, 6 raw value (statistics pass)
+                              // 5 each channel over lo..hi, 6 raw value (statistics pass),
+                              // 7 false colour of the luminance on a log scale
 uniform int channel;          // mode 4: which channel
 uniform vec4 lo;              // modes 4, 5: value shown black
 uniform vec4 hi;              // modes 4, 5: value shown white
 uniform int mask_channel;     // >= 0: texels whose value in this channel is 0 are shown black
 uniform float exposure_scale; // mode 3
 uniform int tone_map;         // mode 3: as tonemap.frag (include/tonemap.glsl)
+uniform sampler2D lut;        // mode 7: the false-colour table (app/images.py false_colour_lut), 256 x 1
+uniform float fc_scale;       // mode 7: luminance unit (683: W -> lm)
+uniform vec2 fc_log_range;    // mode 7: log10 of the values shown as the table's first and last entries
 out vec4 color;
 
 #include "include/tonemap.glsl"
@@ -46,6 +50,12 @@ void main() {
         vec3 x = max(v.rgb, vec3(0.0)) * exposure_scale;
         vec3 m = tone_mapped(x, tone_map);
         c = srgb_encode(m);
+    } else if (mode == 7) {
+        float y = fc_scale * dot(v.rgb, vec3(0.2126, 0.7152, 0.0722));
+        if (!(y > 0.0)) { color = vec4(0.0, 0.0, 0.0, 1.0); return; }
+        float t = (log(y) / log(10.0) - fc_log_range.x) / max(fc_log_range.y - fc_log_range.x, 1e-12);
+        ivec2 n = textureSize(lut, 0);
+        c = texelFetch(lut, ivec2(clamp(int(floor(t * float(n.x))), 0, n.x - 1), 0), 0).rgb;
     } else if (mode == 4) {
         float g = clamp((v[channel] - lo[channel]) / max(hi[channel] - lo[channel], 1e-20), 0.0, 1.0);
         c = vec3(g);

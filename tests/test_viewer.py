@@ -328,6 +328,8 @@ def test_pixel_probe_reads_the_buffers_under_the_cursor(worker):
     label, probed, whole = worker["probe_depth_row"]
     assert label == "gbuf_depth" and probed == pytest.approx(whole, abs=1e-6)
     assert worker["probe_over_panel"] is None
+    lum, want_lum, lux, want_lux = worker["probe_photometric"]
+    assert lum == pytest.approx(want_lum, rel=1e-5) and lux == pytest.approx(want_lux, rel=1e-4)
 
 
 def test_c_copies_the_view_as_command_line_flags(worker):
@@ -344,6 +346,15 @@ def test_dropped_file_opens_in_the_window(worker):
     assert azimuth == pytest.approx(math.degrees(math.atan2(0.1, -0.4)))  # and its sun
     assert title in (None, "radiance - dropped")
     assert worker["drop_then_watched"] == pytest.approx([0.1, 0.9, 0.1])  # its file is watched from then on
+
+
+def test_false_colour_view_is_the_log_luminance_through_the_table(worker):
+    assert worker["fc_match"] > 0.99  # (a few pixels on a bin's edge may round the other way)
+    lo, hi = worker["fc_range"]
+    assert 0 < lo < hi
+    assert worker["fc_unit_e"] == "lux"
+    assert worker["fc_fixed_range"] == [1.0, 100.0]
+    assert worker["fc_normal"] == [True, None]  # normals are not linear colour: shown as normals
 
 
 def test_panel_scene_section_says_what_was_loaded(worker):
@@ -693,6 +704,11 @@ def _worker(scene_path: str, out_dir: str) -> dict:
                 "view depth": v.frame.read("gbuf_position")[y, x, 3:4],
                 "display (sRGB)": v.frame.read("display")[y, x, :3].astype(np.float64)}
         res["probe_errors"] = {k: float(np.abs(rows[k] - w).max()) if k in rows else None for k, w in want.items()}
+        luma = np.array([0.2126, 0.7152, 0.0722])
+        lux = 683.0 * float((want["E direct"] + v.frame.read("obscurance_final")[y, x, 0]
+                             * v.frame.read("gbuf_albedo")[y, x, 3] * want["E indirect"]) @ luma)
+        res["probe_photometric"] = [float(rows["luminance"][0]), 683.0 * float(want["radiance"] @ luma),
+                                    float(rows["illuminance"][0]), lux]
         v.view = "gbuf_depth"  # another buffer: its raw value first
         v.step(dt=0.0)
         pv = v.probe_values
@@ -702,6 +718,30 @@ def _worker(scene_path: str, out_dir: str) -> dict:
         v.on_cursor(win, 20.0, 20.0)  # over the panel: no probe
         v.step(dt=0.0)
         res["probe_over_panel"] = v.probe_values
+
+        # false colour: the display's radiance as 683 Y on a log scale through the table,
+        # as app/images.py maps it; irradiance buffers in lux; a fixed range is used as given
+        from app import images
+        from app.viewer import panel_rect
+
+        v.false_colour, v.view = True, "display"
+        v.step(dt=0.0, capture=True)
+        lo, hi = v.bufview.fc_range
+        want = images.false_colour(683.0 * (v.frame.hdr().astype(np.float64) @ [0.2126, 0.7152, 0.0722]), lo, hi)
+        px, py, pw, ph = panel_rect(*v.fb_size)
+        got = v.last_pixels[:, px + pw + 2:]
+        res["fc_match"] = float(np.mean(np.all(got == want[:, px + pw + 2:], axis=2)))
+        res["fc_range"] = [lo, hi]
+        v.view = "e_direct"
+        v.step(dt=0.0)
+        res["fc_unit_e"] = v.false_colour_source()["unit"]
+        v.fc_fixed = (1.0, 100.0)
+        v.step(dt=0.0)
+        res["fc_fixed_range"] = list(v.bufview.fc_range)
+        v.view = "gbuf_normal"
+        v.step(dt=0.0)
+        res["fc_normal"] = [v.false_colour_source() is None, v.bufview.fc_range]
+        v.false_colour, v.fc_fixed, v.view = False, None, "display"
 
         # C: the view as camera flags on the clipboard, which the command line reads back
         from app.cli import build_parser, camera_overrides
