@@ -8,7 +8,10 @@
 uniform sampler2D radiance;
 uniform sampler2D edge_weight;
 uniform float exposure_scale;
-uniform int tone_map;          // 0 ACES (Narkowicz fit), 1 Reinhard, 2 linear clamp, 3 PBR Neutral
+#ifndef TONE_MAP
+#define TONE_MAP 0
+#endif
+const int tone_map = TONE_MAP;  // 0 ACES (Narkowicz fit), 1 Reinhard, 2 linear clamp, 3 PBR Neutral (a define)
 uniform int edge_aa;
 out vec4 color;
 

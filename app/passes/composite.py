@@ -82,10 +82,18 @@ class TonemapPass(Pass):
 
     def __init__(self, frame):
         super().__init__(frame)
-        self.prog = self.own(frame.shaders.program(vertex_shader="fullscreen.vert", fragment_shader="tonemap.frag"))
-        self.vao = self.own(self.ctx.vertex_array(self.prog.glo, []))
+        # one program per tone map, the map a compile-time constant (a uniform choice cost ~0.7 ms
+        # a frame at 640x360 on llvmpipe, which runs every branch); made when first used
+        self.programs: dict[str, tuple] = {}
         self.fbo = None
         self.exposure_scale = 1.0
+
+    def _program(self, tone_map: str):
+        if tone_map not in self.programs:
+            prog = self.own(self.frame.shaders.program(defines={"TONE_MAP": TONE_MAPS.index(tone_map)},
+                                                       vertex_shader="fullscreen.vert", fragment_shader="tonemap.frag"))
+            self.programs[tone_map] = (prog, self.own(self.ctx.vertex_array(prog.glo, [])))
+        return self.programs[tone_map]
 
     def resize(self, width, height):
         self.free_sized()
@@ -105,8 +113,9 @@ class TonemapPass(Pass):
         self.exposure_scale = self.auto_exposure() if s.exposure is None else 2.0 ** s.exposure
         self.fbo.use()
         aa = bool(s.edge_aa and "edge_weight" in self.frame.tex)
-        self.prog.set(exposure_scale=float(self.exposure_scale), tone_map=TONE_MAPS.index(s.tone_map), edge_aa=aa)
-        self.prog.textures(radiance=self.frame.tex["radiance"],
-                           edge_weight=self.frame.tex["edge_weight"] if aa else self.frame.black)
-        self.vao.render(vertices=3)
+        prog, vao = self._program(s.tone_map)
+        prog.set(exposure_scale=float(self.exposure_scale), edge_aa=aa)
+        prog.textures(radiance=self.frame.tex["radiance"],
+                      edge_weight=self.frame.tex["edge_weight"] if aa else self.frame.black)
+        vao.render(vertices=3)
 
