@@ -191,6 +191,26 @@ def rss_mb() -> float:
     return peak / (1024.0 * 1024.0) if sys.platform == "darwin" else peak / 1024.0
 
 
+def code_info() -> dict:
+    """The code that ran: the package version and, in a git checkout, its commit and whether the
+    tree had changes (so two reports say which code they timed)."""
+    import subprocess
+
+    from . import ROOT, __version__
+
+    info = {"version": __version__, "commit": None, "dirty": None}
+    try:
+        run = dict(cwd=ROOT, capture_output=True, text=True, timeout=10)
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], **run)
+        if head.returncode == 0:
+            info["commit"] = head.stdout.strip()
+            status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], **run)
+            info["dirty"] = bool(status.stdout.strip()) if status.returncode == 0 else None
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return info
+
+
 def machine_info() -> dict:
     model = platform.processor() or "?"
     try:
@@ -307,6 +327,7 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "command": list(command or []),
         "machine": machine_info(),
+        "code": code_info(),
         "gl": describe(ctx),
         "rss_mb": {"start": rss_mb()},
         "runs": [],

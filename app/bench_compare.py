@@ -113,7 +113,16 @@ def compare_reports(old: dict, new: dict) -> dict:
         })
     only_old = [f"{r['scene']} {r['label']}" for r in old["runs"] if _key(r) not in used]
     return {"pairs": pairs, "only_new": only_new, "only_old": only_old, "warnings": warnings,
-            "threshold": THRESHOLD, "alpha": ALPHA, "old_created": old.get("created"), "new_created": new.get("created")}
+            "threshold": THRESHOLD, "alpha": ALPHA, "old_created": old.get("created"), "new_created": new.get("created"),
+            "old_code": _code(old), "new_code": _code(new)}
+
+
+def _code(report: dict) -> str:
+    """The code a report timed, in words (reports before `code` was recorded: unknown)."""
+    c = report.get("code") or {}
+    if not c.get("commit"):
+        return f"version {c['version']}" if c.get("version") else "unknown code"
+    return f"commit {c['commit']}{' with changes' if c.get('dirty') else ''}"
 
 
 def _fmt_change(c: dict) -> str:
@@ -128,7 +137,8 @@ def compare_markdown(cmp: dict, old_name: str = "baseline", new_name: str = "thi
     """The comparison as Markdown: one table of frame medians, then each run's passes."""
     out = [f"## Against {old_name}", "",
            f"Medians in ms, {old_name} -> {new_name}; a change is called where the median moved by at least "
-           f"{100 * cmp['threshold']:.0f}% and a Mann-Whitney U test of the per-frame times gives p < {cmp['alpha']}.", ""]
+           f"{100 * cmp['threshold']:.0f}% and a Mann-Whitney U test of the per-frame times gives p < {cmp['alpha']}. "
+           f"Code: {cmp.get('old_code', 'unknown code')} -> {cmp.get('new_code', 'unknown code')}.", ""]
     out += [f"- **{w}**" for w in cmp["warnings"]]
     if cmp["warnings"]:
         out.append("")
@@ -155,7 +165,8 @@ def compare_markdown(cmp: dict, old_name: str = "baseline", new_name: str = "thi
 
 def compare_lines(cmp: dict) -> list[str]:
     """Short stdout lines: each pair's frame change and the passes that changed."""
-    lines = [f"warning: {w}" for w in cmp["warnings"]]
+    lines = [f"{cmp.get('old_code', 'unknown code')} -> {cmp.get('new_code', 'unknown code')}"]
+    lines += [f"warning: {w}" for w in cmp["warnings"]]
     for pr in cmp["pairs"]:
         f = pr["frame"]
         moved = [f"{n} {_fmt_change(c)}" for n, c in pr["passes"].items() if c["verdict"] in ("faster", "slower", "new", "gone")]

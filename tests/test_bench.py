@@ -342,6 +342,12 @@ def test_baseline_runs_and_compares_and_warns_across_machines(small_report, tmp_
     assert "cornell default: frame median" in printed
     d = json.loads(out.read_text())
     assert bench.validate_report(d) == []
+    from app import __version__
+
+    assert d["code"]["version"] == __version__  # and, in a git checkout, the commit it timed
+    assert d["code"]["commit"] is None or len(d["code"]["commit"]) >= 7
+    cmp = d["baseline"]["comparison"]
+    assert cmp["new_code"].startswith(("commit ", "version ")) and f"{cmp['old_code']} -> {cmp['new_code']}" in printed
     pair = d["baseline"]["comparison"]["pairs"][0]
     assert pair["settings_differ"]["vpls"] == [256, 64]
     assert set(pair["passes"]) >= {"gbuffer", "direct"}
