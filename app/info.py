@@ -17,6 +17,11 @@ from .errors import UserError
 LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
 
 
+def _photometric(rgb) -> float:
+    """683 lm/W x the Rec. 709 luminance of a radiometric RGB (W/m^2 -> lux, W/sr -> cd, ...)."""
+    return 683.0 * float(np.asarray(rgb, np.float64) @ [0.2126, 0.7152, 0.0722])
+
+
 def _vec(v, digits: int = 3) -> str:
     return "[" + ", ".join(f"{float(x):.{digits}g}" for x in np.asarray(v).reshape(-1)) + "]"
 
@@ -94,18 +99,18 @@ def text(d: dict) -> str:
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     lines += ["  " + "  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows]
     if d["sun"]:
-        lux = 683.0 * float(np.asarray(d["sun"]["irradiance_w_m2"]) @ [0.2126, 0.7152, 0.0722])
         lines.append(f"sun toward {_vec(d['sun']['direction'])}, {_vec(d['sun']['irradiance_w_m2'])} W/m^2 "
-                     f"(~{lux:.4g} lux at 683 lm/W)")
+                     f"(~{_photometric(d['sun']['irradiance_w_m2']):.4g} lux at 683 lm/W)")
     if d["sky"]:
         s = d["sky"]
-        what = f"radiance {_vec(s['radiance_w_sr_m2'])} W/sr/m^2" if s["radiance_w_sr_m2"] is not None else \
-            f"envmap {'x'.join(map(str, s['envmap']))} x {s['intensity']:g}"
+        what = f"radiance {_vec(s['radiance_w_sr_m2'])} W/sr/m^2 (~{_photometric(s['radiance_w_sr_m2']):.4g} cd/m^2)" \
+            if s["radiance_w_sr_m2"] is not None else f"envmap {'x'.join(map(str, s['envmap']))} x {s['intensity']:g}"
         lines.append(f"sky {what}, {s['dome_lights']} dome lights, {'hemisphere' if s['hemisphere'] else 'sphere'}")
-    if d["spots"]:
-        lines.append(f"{len(d['spots'])} spot lights ({sum(s['shadows'] for s in d['spots'])} with shadow maps)")
-    if d["points"]:
-        lines.append(f"{len(d['points'])} point lights ({sum(p['shadows'] for p in d['points'])} with shadow maps)")
+    for kind, items in (("spot", d["spots"]), ("point", d["points"])):
+        if items:
+            cd = [_photometric(x["intensity_w_sr"]) for x in items]
+            span = f"{min(cd):.4g} cd" if max(cd) - min(cd) <= 1e-9 * max(cd) else f"{min(cd):.4g} .. {max(cd):.4g} cd"
+            lines.append(f"{len(items)} {kind} lights ({sum(x['shadows'] for x in items)} with shadow maps), ~{span}")
     emitters = [m for m in d["meshes"] if "emitted_power_w" in m]
     if emitters:
         lines.append(f"{len(emitters)} emissive meshes (area lights), {sum(m['emitted_power_w'] for m in emitters):.3g} W")
