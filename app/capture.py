@@ -119,12 +119,16 @@ def frame_extra_buffers(frame: Frame) -> dict[str, np.ndarray]:
     return out
 
 
-def render_samples(frame: Frame, samples: int, camera=None, time_s: float | None = None) -> np.ndarray:
+def render_samples(frame: Frame, samples: int, camera=None, time_s: float | None = None,
+                   progress: bool = False) -> np.ndarray:
     """The mean linear radiance of `samples` frames that differ in what a single frame fixes
     (app/accumulate.set_sample: a sub-pixel offset, the VPL set, a turn of the dome lights); the
     display then shows that mean. One sample is render() as it is. Every light's maps are
-    re-rendered for each sample (the pool's budget is lifted: the turned dome lights are new)."""
+    re-rendered for each sample (the pool's budget is lifted: the turned dome lights are new).
+    progress: a progress bar on stderr while the samples render."""
     import dataclasses
+
+    from tqdm import tqdm
 
     from . import accumulate
 
@@ -135,7 +139,7 @@ def render_samples(frame: Frame, samples: int, camera=None, time_s: float | None
     acc = None
     try:
         frame.update(dataclasses.replace(base, rsm_budget=10 ** 6))
-        for i in range(samples):
+        for i in tqdm(range(samples), desc="samples", unit="sample", leave=False, disable=not progress):
             accumulate.set_sample(frame, i)
             frame.render(camera=camera, time_s=time_s)
             h = frame.hdr().astype(np.float64)
@@ -191,7 +195,7 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
     try:
         frame = Frame(ctx, scene, settings)
         t1 = time.perf_counter()
-        rad = render_samples(frame, samples)
+        rad = render_samples(frame, samples, progress=samples > 1)
         ctx.finish()
         t_render = time.perf_counter() - t1
         rgb = frame.image()
