@@ -171,7 +171,7 @@ def spun_sun(sun: DirectionalLight, deg_per_s: float, t: float) -> DirectionalLi
     a = math.radians(deg_per_s * t)
     c, s = math.cos(a), math.sin(a)
     d = sun.direction
-    return DirectionalLight(np.array([c * d[0] + s * d[2], d[1], -s * d[0] + c * d[2]], np.float64), sun.irradiance)
+    return dataclasses.replace(sun, direction=np.array([c * d[0] + s * d[2], d[1], -s * d[0] + c * d[2]], np.float64))
 
 
 # -- machine facts ---------------------------------------------------------------------------

@@ -222,6 +222,9 @@ def emitter_dicts(scene, dome_lights: int | None = None) -> dict:
     lo, hi = scene.bounds
     area = np.pi * (float(np.linalg.norm(hi - lo)) / 2) ** 2  # m^2: the scene's cross-section
     if scene.sun is not None and np.any(np.asarray(scene.sun.irradiance) > 0):
+        if scene.sun.angular_diameter_deg > 0:
+            warnings.warn(f"reference: the sun's {scene.sun.angular_diameter_deg:g}-degree size is left out "
+                          "(Mitsuba's directional emitter is a point: hard shadows)", stacklevel=2)
         out["sun"] = {"type": "directional", "direction": _vec(-np.asarray(scene.sun.direction)),
                       "irradiance": {"type": "rgb", "value": _vec(scene.sun.irradiance)},
                       "sampling_weight": _weight(np.sum(scene.sun.irradiance) * area)}

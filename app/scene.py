@@ -80,6 +80,9 @@ class Mesh:
 class DirectionalLight:
     direction: np.ndarray  # unit, from the scene toward the light
     irradiance: np.ndarray  # W/m^2 on a surface facing the light
+    # the disc the light comes from (the sun: 0.53): > 0 gives the sun's shadows penumbrae
+    # (shaders/include/dir_lights.glsl, soft_visibility); 0: a point, hard-edged (3x3 PCF)
+    angular_diameter_deg: float = 0.0
 
 
 @dataclass
@@ -308,7 +311,7 @@ CAMERA_KEYS = {"position", "target", "up", "fov_y"}
 MESH_KEYS = {"file", "primitive", "size", "radius", "albedo", "transmittance", "emission", "luminance", "colour",
              "translate", "rotate_deg",
              "scale", "name", "bump_depth", "texture", "uv_scale", "normal_map"}
-SUN_KEYS = {"direction", "irradiance", "illuminance", "colour"}
+SUN_KEYS = {"direction", "irradiance", "illuminance", "colour", "angular_diameter_deg"}
 SKY_KEYS = {"radiance", "luminance", "colour", "envmap", "intensity", "dome_lights", "hemisphere", "model", "turbidity",
             "rotate_deg"}
 SPOT_KEYS = {"position", "direction", "intensity", "luminous_intensity", "colour", "cutoff_deg", "beam_deg",
@@ -390,7 +393,8 @@ def _load_toml(path: Path) -> Scene:
     if "sun" in data:
         s = c.table(data["sun"], "sun", SUN_KEYS)
         d = c.vec(s, "direction", "sun", required=True, nonzero=True)
-        sun = DirectionalLight(d / np.linalg.norm(d), c.light(s, "irradiance", "sun", {"illuminance": 1.0}))
+        sun = DirectionalLight(d / np.linalg.norm(d), c.light(s, "irradiance", "sun", {"illuminance": 1.0}),
+                               float(c.number(s, "angular_diameter_deg", "sun", default=0.0, lo=0.0, hi=20.0)))
 
     sky = None
     if "sky" in data:

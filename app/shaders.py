@@ -180,6 +180,12 @@ class Program:
             tex.use(location=unit)
         return self
 
+    def unit(self, name: str) -> int:
+        """The texture unit of sampler `name` (set on the program), for a sampler object bound by hand."""
+        unit = self._units.setdefault(name, len(self._units))
+        self._member(name).value = unit
+        return unit
+
     def run(self, gx: int, gy: int = 1, gz: int = 1) -> None:
         self.glo.run(gx, gy, gz)
 

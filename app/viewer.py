@@ -560,6 +560,7 @@ class Viewer:
         self.sun_intensity = peak  # W/m^2 in the brightest channel
         self.sun_max = max(4.0 * peak, 10.0)
         self.sun_elevation = math.degrees(math.asin(max(-1.0, min(1.0, d[1]))))
+        self.sun_size = float(getattr(sun, "angular_diameter_deg", 0.0))  # degrees: soft shadows when > 0
         self.sun_azimuth = math.degrees(math.atan2(d[2], d[0]))  # from +x toward +z
 
     def _apply_sun(self) -> None:
@@ -567,7 +568,7 @@ class Viewer:
 
         e, a = math.radians(self.sun_elevation), math.radians(self.sun_azimuth)
         d = np.array([math.cos(e) * math.cos(a), math.sin(e), math.cos(e) * math.sin(a)])
-        self.frame.set_sun(DirectionalLight(d, self.sun_colour * self.sun_intensity))  # (re-makes a model sky)
+        self.frame.set_sun(DirectionalLight(d, self.sun_colour * self.sun_intensity, float(self.sun_size)))  # (re-makes a model sky)
 
     @property
     def settings(self):
@@ -1271,8 +1272,9 @@ class Viewer:
         a = imgui.slider_float("sun azimuth (deg)", self.sun_azimuth, -180.0, 180.0, "%.1f")
         e = imgui.slider_float("sun elevation (deg)", self.sun_elevation, 0.0, 90.0, "%.1f")
         i = imgui.slider_float("sun W/m^2 (peak)", self.sun_intensity, 0.0, self.sun_max, "%.2f")
-        if a[0] or e[0] or i[0]:
-            self.sun_azimuth, self.sun_elevation, self.sun_intensity = a[1], e[1], i[1]
+        z = imgui.slider_float("sun size (deg; 0.53 the sun's)", self.sun_size, 0.0, 5.0, "%.2f")
+        if a[0] or e[0] or i[0] or z[0]:
+            self.sun_azimuth, self.sun_elevation, self.sun_intensity, self.sun_size = a[1], e[1], i[1], z[1]
             self._apply_sun()
         if imgui.button("reset sun"):
             self.frame.set_sun(self._sun_home)

@@ -308,3 +308,65 @@ def test_sky_rotate_deg_in_a_scene_file(tmp_path):
         bad = write_scene(tmp_path, base + sky_toml, "bad.toml")
         with pytest.raises(SceneError, match=f"sky.rotate_deg: .*{words}"):
             load_scene(bad)
+
+
+SOFT_SCENE = """
+name = "soft"
+[camera]
+position = [0.0, 0.5, 0.0001]
+target = [0.0, 0.0, 0.0]
+up = [0.0, 0.0, -1.0]
+fov_y = 20.0
+[[mesh]]
+primitive = "plane"
+size = [6.0, 6.0]
+albedo = [0.5, 0.5, 0.5]
+[[mesh]]
+primitive = "box"
+size = [2.0, 0.02, 2.0]
+translate = [-1.0, 1.0, 0.0]
+albedo = [0.5, 0.5, 0.5]
+[sun]
+direction = [0.0, 1.0, 0.0]
+irradiance = [10.0, 10.0, 10.0]
+angular_diameter_deg = {size}
+"""
+
+
+def _disc_visibility(t: np.ndarray) -> np.ndarray:
+    """The visible share of a disc of radius 1 whose edge-on occluder cuts it at offset t."""
+    t = np.clip(t, -1.0, 1.0)
+    return 0.5 + (t * np.sqrt(1.0 - t * t) + np.arcsin(t)) / math.pi
+
+
+@pytest.mark.parametrize("size", [4.0, 2.0])
+def test_sun_with_a_size_casts_the_penumbra_of_a_disc(tmp_path, render, size):
+    """A plate's straight edge 0.99 m above the floor under a sun of angular diameter `size`: the
+    floor's visibility across the edge follows a disc-shaped sun's profile (a circular segment's
+    share), width 2 x 0.99 m x tan(size / 2); with no size the edge is hard."""
+    scene = write_scene(tmp_path, SOFT_SCENE.format(size=size))
+    f = render(scene, width=160, height=120, indirect=False, ao=False, shadow_size=2048)
+    pos = f.read("gbuf_position")
+    vis = f.read("e_direct")[..., 0] / 10.0
+    rows = slice(40, 80)  # the middle of the frame, across the edge (x grows to the right)
+    x = pos[rows, :, 0].ravel()
+    v = vis[rows].ravel()
+    alpha, depth = math.radians(size / 2.0), 0.99
+    want = _disc_visibility(np.arctan(x / depth) / alpha)
+    err = np.abs(v - want)
+    assert err.mean() < 0.03 and err.max() < 0.2, (err.mean(), err.max())  # (16 taps turned per pixel: noise)
+
+    def width(vis_rows):  # 10%-90% of the profile binned along x (2.5 mm bins), interpolated
+        bins = np.arange(-0.08, 0.08, 0.0025)
+        idx = np.digitize(x, bins)
+        centre = (bins[:-1] + bins[1:]) / 2
+        prof = np.array([vis_rows[idx == i].mean() if np.any(idx == i) else np.nan for i in range(1, len(bins))])
+        ok = np.isfinite(prof)
+        return float(np.interp(0.9, prof[ok], centre[ok]) - np.interp(0.1, prof[ok], centre[ok]))
+
+    soft_w = width(v)
+    assert soft_w == pytest.approx(2 * 0.687 * depth * math.tan(alpha), rel=0.12)  # t = +-0.687 of the radius
+    hard = render(write_scene(tmp_path, SOFT_SCENE.format(size=0.0), "hard.toml"), width=160, height=120,
+                  indirect=False, ao=False, shadow_size=2048)
+    hard_width = width((hard.read("e_direct")[..., 0] / 10.0)[rows].ravel())
+    assert hard_width < 0.5 * soft_w  # (3x3 PCF: ~2.5 texels of 4.2 mm)

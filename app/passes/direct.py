@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 
+import moderngl
 import numpy as np
 
 from ..lights import FACE_CONE_DEG
@@ -61,19 +62,24 @@ class DirectPass(Pass):
         # else in a storage buffer
         block_bytes = int(self.ctx.info.get("GL_MAX_UNIFORM_BLOCK_SIZE", 16384))
         self.ubo = block_bytes >= MAX_DIR_LIGHTS * DIR_LIGHT_FLOATS * 4
-        defines = self.sky_defines()
-        self.prog = self.own(frame.shaders.program(defines=defines, vertex_shader="fullscreen.vert",
-                                                   fragment_shader="direct.frag"))
-        self.vao = self.own(self.ctx.vertex_array(self.prog.glo, []))
-        self.prog_culled = self.own(frame.shaders.program(defines={"LIGHT_CULLING": None, **defines},
-                                                          vertex_shader="fullscreen.vert", fragment_shader="direct.frag"))
-        self.vao_culled = self.own(self.ctx.vertex_array(self.prog_culled.glo, []))
+        # direct.frag with / without tiled culling and with / without the sun's soft shadows
+        # (SOFT_SUN: compiled only for a sun with a size, so hard-shadowed scenes pay nothing)
+        self.programs: dict[tuple, tuple] = {}
+        self.depth_sampler = None  # the atlas's raw depths for the soft shadows' blocker search
         self.fbo = None
         self.dome_progs = {}  # (points per invocation, over a pixel list) -> dome.comp program
         # the uniform block is bound whole: its buffer has the block's full size
         size = MAX_DIR_LIGHTS * DIR_LIGHT_FLOATS * 4 if self.ubo else DIR_LIGHT_FLOATS * 4
         self.dir_buf = self.own(self.ctx.buffer(reserve=size))
         self.spot_buf = self.own(self.ctx.buffer(reserve=SPOT_FLOATS * 4))
+
+    def program(self, culled: bool, soft: bool):
+        key = (culled, soft)
+        if key not in self.programs:
+            d = {**self.sky_defines(), **({"LIGHT_CULLING": None} if culled else {}), **({"SOFT_SUN": None} if soft else {})}
+            prog = self.own(self.frame.shaders.program(defines=d, vertex_shader="fullscreen.vert", fragment_shader="direct.frag"))
+            self.programs[key] = (prog, self.own(self.ctx.vertex_array(prog.glo, [])))
+        return self.programs[key]
 
     def resize(self, width, height):
         self.free_sized()
@@ -128,10 +134,15 @@ class DirectPass(Pass):
         s = f.settings
         shadow = f.passes["shadow"]
         rows = []
+        soft = False
         for i, L in enumerate(f.dir_lights):
             vp = shadow.matrix(i)
+            sun = i == 0 and f.has_sun
+            # w: 2 tan(angular radius), the penumbra's width per metre between blocker and receiver
+            size = 2.0 * math.tan(math.radians(L.angular_diameter_deg) / 2.0) if sun else 0.0
+            soft |= size > 0.0 and bool(s.direct)
             rows.append((vp, L.direction, L.irradiance if s.direct else np.zeros(3), shadow.tile_uv(i),
-                         (f.light_footprints[i] / shadow.layout[2], 1.0 if i == 0 and f.has_sun else 0.0, 0, 0)))
+                         (f.light_footprints[i] / shadow.layout[2], 1.0 if sun else 0.0, 0, size)))
         n_dir = len(rows)
         # shadowed spots: their shadow records follow the directional lights (not lit as such)
         slots = [-1.0] * len(f.spots)
@@ -159,11 +170,11 @@ class DirectPass(Pass):
         self.fbo.use()
         cull = f.passes.get("light_cull")
         if cull is not None and cull.active:
-            prog, vao = self.prog_culled, self.vao_culled
+            prog, vao = self.program(True, soft)
             cull.tiles_buf.bind_to_storage_buffer(3)
             prog.set(tiles_x=cull.tiles[0], spot_words=cull.words)
         else:
-            prog, vao = self.prog, self.vao
+            prog, vao = self.program(False, soft)
             prog.set(n_spot=len(spots))
         pcf = [r[4][1] >= 0.5 for r in rows[:n_dir]]
         n_pcf = pcf.index(False) if False in pcf else len(pcf)
@@ -172,11 +183,28 @@ class DirectPass(Pass):
         prog.set(n_pcf=n_pcf if s.direct else 0)
         self.bind_gbuffer(prog)
         self._bind_records(prog)
+        unit = None
+        if soft:  # the same atlas through a sampler object without the depth comparison
+            if self.depth_sampler is None or self.depth_sampler.texture is not shadow.atlas:
+                if self.depth_sampler is not None:
+                    self.depth_sampler.release()
+                self.depth_sampler = self.ctx.sampler(texture=shadow.atlas, filter=(moderngl.NEAREST, moderngl.NEAREST),
+                                                      compare_func="", repeat_x=False, repeat_y=False)
+            unit = prog.unit("shadow_depth")
+            self.depth_sampler.use(unit)
         vao.render(vertices=3)
+        if unit is not None:  # a bound sampler object would filter whatever the next pass binds there
+            self.ctx.clear_samplers(unit, unit + 1)
         # the dome lights: here for every pixel, or in block mode by the block passes (per block,
         # per pixel on their lists)
         if s.direct and n_dir > n_pcf and not f.passes["block_gather"].shades_sky():
             self._dome()
+
+    def release(self) -> None:
+        if self.depth_sampler is not None:
+            self.depth_sampler.release()
+            self.depth_sampler = None
+        super().release()
 
     def dome_program(self, listed: bool = False):
         """dome.comp for this frame's points per invocation: over every pixel, or (listed) over a

@@ -18,6 +18,46 @@ layout(std140, binding = 0) uniform DirLights { DirLight dir_lights[MAX_DIR_LIGH
 layout(std430, binding = 0) readonly buffer DirLights { DirLight dir_lights[]; };
 #endif
 
+#ifdef SOFT_SUN
+// The sun's penumbrae (percentage-closer soft shadows): a blocker search in the raw depths, the
+// penumbra's width from the blockers' mean distance to the receiver times 2 tan(angular radius)
+// (params.w), then the comparison taps spread over a disc of half that width. The disc of taps
+// against a straight shadow edge gives a disc-shaped sun's profile (a circular segment's area).
+uniform sampler2D shadow_depth;  // the atlas without the comparison (a sampler object)
+const int SOFT_TAPS = 16;
+const float SOFT_MAX_TEXELS = 24.0;  // the widest kernel radius, in shadow texels
+// tap i of a Vogel disc (the golden-angle spiral: uniform over the unit disc's area), turned by a
+vec2 soft_tap(int i, float a) {
+    float r = sqrt((float(i) + 0.5) / float(SOFT_TAPS));
+    float t = float(i) * 2.39996323 + a;
+    return r * vec2(cos(t), sin(t));
+}
+
+float soft_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref) {
+    float texel_m = L.params.x;
+    // metres of the light's depth per unit of window depth (an orthographic map: 2 / |row 2|)
+    float depth_m = 2.0 / length(vec3(L.shadow_vp[0][2], L.shadow_vp[1][2], L.shadow_vp[2][2]));
+    // the taps turned per pixel (interleaved gradient noise): noise instead of the pattern's bands
+    float a = 6.2831853 * fract(52.9829189 * fract(dot(gl_FragCoord.xy, vec2(0.06711056, 0.00583715))));
+    // search as wide as the widest penumbra: a blocker at the map's near plane
+    float search = clamp(0.5 * ref * depth_m * L.params.w / texel_m, 1.0, SOFT_MAX_TEXELS);
+    float sum = 0.0, n = 0.0;
+    float d0 = textureLod(shadow_depth, clamp(base, lo, hi), 0.0).r;
+    if (d0 < ref) { sum += d0; n += 1.0; }
+    for (int i = 0; i < SOFT_TAPS; ++i) {
+        float d = textureLod(shadow_depth, clamp(base + soft_tap(i, a) * search * atlas_texel, lo, hi), 0.0).r;
+        if (d < ref) { sum += d; n += 1.0; }
+    }
+    if (n == 0.0) return 1.0;
+    float width_m = (ref - sum / n) * depth_m * L.params.w;
+    float radius = clamp(0.5 * width_m / texel_m, 1.0, SOFT_MAX_TEXELS);
+    float vis = 0.0;
+    for (int i = 0; i < SOFT_TAPS; ++i)
+        vis += texture(shadow_atlas, vec3(clamp(base + soft_tap(i, a) * radius * atlas_texel, lo, hi), ref));
+    return vis / float(SOFT_TAPS);
+}
+#endif
+
 // Visibility (x the glass filter in front, with SHADOW_GLASS) of p with normal n from L.
 vec3 shadow_lookup(DirLight L, vec3 p, vec3 n, bool pcf) {
     float ndl = clamp(dot(n, L.direction.xyz), 0.0, 1.0);
@@ -37,6 +77,9 @@ vec3 shadow_lookup(DirLight L, vec3 p, vec3 n, bool pcf) {
     if (!pcf) return textureLod(shadow_atlas, vec3(at, ref), 0.0) * GLASS_FILTER(at);
 #else
     if (!pcf) return texture(shadow_atlas, vec3(at, ref)) * GLASS_FILTER(at);
+#endif
+#ifdef SOFT_SUN
+    if (L.params.w > 0.0) return soft_visibility(L, base, lo, hi, ref) * GLASS_FILTER(at);
 #endif
     float sum = 0.0;
     for (int y = -1; y <= 1; ++y)
