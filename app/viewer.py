@@ -399,11 +399,12 @@ class Summary:
 
 
 def _same_light(a, b) -> bool:
-    """Two DirectionalLights (or None) with the same direction and irradiance."""
+    """Two DirectionalLights (or None) with the same direction, irradiance and size."""
     if a is None or b is None:
         return a is b
     return bool(np.array_equal(np.asarray(a.direction), np.asarray(b.direction))
-                and np.array_equal(np.asarray(a.irradiance), np.asarray(b.irradiance)))
+                and np.array_equal(np.asarray(a.irradiance), np.asarray(b.irradiance))
+                and a.angular_diameter_deg == b.angular_diameter_deg)
 
 
 class Viewer:
@@ -966,7 +967,8 @@ class Viewer:
         animated = self.replay is not None or any(sp.spin_deg_per_s for sp in self.scene.spots)
         return (tuple(np.asarray(cam.position, float)), tuple(np.asarray(cam.target, float)),
                 tuple(np.asarray(cam.up, float)), float(cam.fov_y), self.settings, self.frame.size,
-                None if sun is None else (tuple(np.asarray(sun.direction, float)), tuple(np.asarray(sun.irradiance, float))),
+                None if sun is None else (tuple(np.asarray(sun.direction, float)), tuple(np.asarray(sun.irradiance, float)),
+                                          float(sun.angular_diameter_deg)),
                 self.sim_time if animated else None)
 
     def _render(self, cam) -> None:
