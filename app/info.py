@@ -68,7 +68,8 @@ def describe(scene) -> dict:
            "ignored_gltf_extensions": list(scene.ignored_gltf_extensions)}
     if scene.sun is not None:
         out["sun"] = {"direction": np.asarray(scene.sun.direction).tolist(),
-                      "irradiance_w_m2": np.asarray(scene.sun.irradiance).tolist()}
+                      "irradiance_w_m2": np.asarray(scene.sun.irradiance).tolist(),
+                      "angular_diameter_deg": float(scene.sun.angular_diameter_deg)}
     sky = scene.sky
     if sky is not None:
         out["sky"] = {"radiance_w_sr_m2": None if sky.radiance is None else np.asarray(sky.radiance).tolist(),
@@ -100,7 +101,9 @@ def text(d: dict) -> str:
     lines += ["  " + "  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows]
     if d["sun"]:
         lines.append(f"sun toward {_vec(d['sun']['direction'])}, {_vec(d['sun']['irradiance_w_m2'])} W/m^2 "
-                     f"(~{_photometric(d['sun']['irradiance_w_m2']):.4g} lux at 683 lm/W)")
+                     f"(~{_photometric(d['sun']['irradiance_w_m2']):.4g} lux at 683 lm/W)"
+                     + (f", {d['sun']['angular_diameter_deg']:g} deg across (soft shadows)"
+                        if d["sun"].get("angular_diameter_deg") else ""))
     if d["sky"]:
         s = d["sky"]
         what = f"radiance {_vec(s['radiance_w_sr_m2'])} W/sr/m^2 (~{_photometric(s['radiance_w_sr_m2']):.4g} cd/m^2)" \

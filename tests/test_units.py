@@ -144,8 +144,8 @@ def test_info_prints_the_lights_photometric_values(tmp_path, capsys):
     from app.cli import main
 
     scene = write_scene(tmp_path, HEAD + "[sun]\ndirection = [0.0, 1.0, 0.0]\nilluminance = 2000.0\n"
-                        "[sky]\nluminance = 300.0\n[[spot]]\nposition = [0, 2, 0]\ndirection = [0, -1, 0]\n"
+                        "angular_diameter_deg = 0.53\n[sky]\nluminance = 300.0\n[[spot]]\nposition = [0, 2, 0]\ndirection = [0, -1, 0]\n"
                         "luminous_intensity = 150.0\n")
     assert main(["info", str(scene)]) == 0
     out = capsys.readouterr().out
-    assert "(~2000 lux at 683 lm/W)" in out and "(~300 cd/m^2)" in out and "1 spot lights (0 with shadow maps), ~150 cd" in out
+    assert "(~2000 lux at 683 lm/W), 0.53 deg across" in out and "(~300 cd/m^2)" in out and "1 spot lights (0 with shadow maps), ~150 cd" in out
