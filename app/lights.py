@@ -76,6 +76,47 @@ def dome_lights(sky: Sky | None, k: int | None = None, phi0: float = 0.0) -> lis
 
 ENVMAP_DOME_WIDTH = 512  # an envmap is integrated into dome lights at most about this wide
 
+SUN_PEAK_OVER_MEDIAN = 100.0  # a map's brightest pixel is a sun when this many times its median
+SUN_SEARCH_DEG = 10.0  # the sun's pixels: within this of the brightest, over SUN_SHARE of its luminance
+SUN_SHARE = 0.01
+
+
+def extract_sun(env: np.ndarray, hemisphere: bool = True):
+    """Take the sun out of an environment map (`[sky] sun_from_envmap`): the pixels within
+    SUN_SEARCH_DEG of the brightest one whose luminance is over SUN_SHARE of its, less the sky
+    around them (the mean of the other pixels within 1.5 x SUN_SEARCH_DEG), become a directional
+    light along their irradiance vector (E_c = V_c . dir, as a dome light's) with the angular
+    diameter of a disc of their solid angle; in the map they are filled with that sky. Returns
+    (DirectionalLight, the map without it), or (None, the map) when the brightest pixel is under
+    SUN_PEAK_OVER_MEDIAN times the median (no distinct sun)."""
+    src, env = env, np.asarray(env, np.float64)
+    h, w = env.shape[:2]
+    pix, dw = envmap_directions(h, w)
+    lum = env @ LUMINANCE
+    if hemisphere:
+        lum = np.where(pix[..., 1] > 0, lum, 0.0)
+    lit = lum[lum > 0]
+    if lit.size == 0:
+        return None, src
+    k = np.unravel_index(int(np.argmax(lum)), lum.shape)
+    peak = float(lum[k])
+    if peak < SUN_PEAK_OVER_MEDIAN * float(np.median(lit)):
+        return None, src
+    cos_to = pix @ pix[k]
+    region = (cos_to > math.cos(math.radians(SUN_SEARCH_DEG))) & (lum > SUN_SHARE * peak)
+    ring = (cos_to > math.cos(math.radians(1.5 * SUN_SEARCH_DEG))) & ~region & (lum > 0)
+    fill = env[ring].mean(axis=0) if np.any(ring) else np.zeros(3)
+    d_omega = np.broadcast_to(dw, lum.shape)[region]
+    excess = np.maximum(env[region] - fill, 0.0) * d_omega[:, None]
+    vec = excess.T @ pix[region]  # (3 channels, 3 axes): sum of (L - fill) d dw
+    v_lum = LUMINANCE @ vec
+    direction = v_lum / max(float(np.linalg.norm(v_lum)), 1e-300)
+    omega = float(d_omega.sum())
+    diameter = 2.0 * math.degrees(math.acos(max(-1.0, 1.0 - omega / (2.0 * math.pi))))
+    out = env.copy()
+    out[region] = fill
+    return DirectionalLight(direction, np.maximum(vec @ direction, 0.0), diameter), out.astype(np.asarray(src).dtype)
+
 
 def _block_factor(h: int, w: int) -> int:
     """The largest f with w / f >= ENVMAP_DOME_WIDTH (when wider) that divides both h and w."""

@@ -190,7 +190,8 @@ def _half_turn(img: np.ndarray) -> np.ndarray:
 
 
 def sky_emitter(sky, whole_sphere: bool = False) -> dict | None:
-    """The sky as a Mitsuba emitter: constant or envmap radiance in W/sr/m^2."""
+    """The sky as a Mitsuba emitter: constant or envmap radiance in W/sr/m^2 (the map as its file
+    has it: with its sun, where `sun_from_envmap` took that out as the scene's sun)."""
     mi = require_mitsuba()
     if sky is None:
         return None
@@ -203,7 +204,8 @@ def sky_emitter(sky, whole_sphere: bool = False) -> dict | None:
             return {"type": "constant", "radiance": {"type": "rgb", "value": [float(x) for x in rad]}}
         env = np.broadcast_to(rad.astype(np.float32), (ENVMAP_ROWS, 8, 3))
         return {"type": "envmap", "bitmap": mi.Bitmap(envmap_bitmap(env, True))}
-    return {"type": "envmap", "bitmap": mi.Bitmap(envmap_bitmap(sky.envmap, hemi)), "scale": float(sky.intensity)}
+    env = sky.source_envmap if sky.source_envmap is not None else sky.envmap
+    return {"type": "envmap", "bitmap": mi.Bitmap(envmap_bitmap(env, hemi)), "scale": float(sky.intensity)}
 
 
 def _vec(a) -> list[float]:
@@ -221,7 +223,9 @@ def emitter_dicts(scene, dome_lights: int | None = None) -> dict:
     out = {}
     lo, hi = scene.bounds
     area = np.pi * (float(np.linalg.norm(hi - lo)) / 2) ** 2  # m^2: the scene's cross-section
-    if scene.sun is not None and np.any(np.asarray(scene.sun.irradiance) > 0):
+    # a sun taken out of the envmap is in the map the path tracer sees (sky_emitter)
+    sun_in_map = scene.sky is not None and scene.sky.source_envmap is not None and dome_lights is None
+    if scene.sun is not None and np.any(np.asarray(scene.sun.irradiance) > 0) and not sun_in_map:
         if scene.sun.angular_diameter_deg > 0:
             warnings.warn(f"reference: the sun's {scene.sun.angular_diameter_deg:g}-degree size is left out "
                           "(Mitsuba's directional emitter is a point: hard shadows)", stacklevel=2)
@@ -231,7 +235,8 @@ def emitter_dicts(scene, dome_lights: int | None = None) -> dict:
     if dome_lights is None:
         sky = sky_emitter(scene.sky)
         if sky is not None:
-            rad = scene.sky.radiance if scene.sky.envmap is None else scene.sky.envmap.mean(axis=(0, 1)) * scene.sky.intensity
+            env = scene.sky.source_envmap if scene.sky.source_envmap is not None else scene.sky.envmap
+            rad = scene.sky.radiance if env is None else env.mean(axis=(0, 1)) * scene.sky.intensity
             sky["sampling_weight"] = _weight(np.pi * np.sum(rad) * area)
             out["sky"] = sky
     else:

@@ -119,6 +119,9 @@ class Sky:
     # turbidity, so that a new sun direction can re-make it (Frame.set_sun)
     model: str | None = None
     turbidity: float = 3.0
+    # `sun_from_envmap`: the map's sun was taken out as the scene's sun (app/lights.extract_sun);
+    # the map as the file has it, sun included, for the path-traced reference
+    source_envmap: np.ndarray | None = None
 
     def sample(self, dirs: np.ndarray) -> np.ndarray:
         """Radiance (..., 3) seen along unit directions (..., 3)."""
@@ -313,7 +316,7 @@ MESH_KEYS = {"file", "primitive", "size", "radius", "albedo", "transmittance", "
              "scale", "name", "bump_depth", "texture", "uv_scale", "normal_map"}
 SUN_KEYS = {"direction", "irradiance", "illuminance", "colour", "angular_diameter_deg"}
 SKY_KEYS = {"radiance", "luminance", "colour", "envmap", "intensity", "dome_lights", "hemisphere", "model", "turbidity",
-            "rotate_deg"}
+            "rotate_deg", "sun_from_envmap"}
 SPOT_KEYS = {"position", "direction", "intensity", "luminous_intensity", "colour", "cutoff_deg", "beam_deg",
              "spin_deg_per_s", "shadows"}
 POINT_KEYS = {"position", "intensity", "luminous_intensity", "luminous_power", "colour", "shadows"}
@@ -413,6 +416,8 @@ def _load_toml(path: Path) -> Scene:
 
             if "rotate_deg" in s:
                 c.fail("sky.rotate_deg", "turns an envmap; a model sky follows the [sun]'s direction")
+            if "sun_from_envmap" in s:
+                c.fail("sky.sun_from_envmap", "takes the sun out of an envmap; a model sky's sun is the [sun]")
 
             c.string(s, "model", "sky", choices=("preetham",))
             t = float(c.number(s, "turbidity", "sky", default=3.0, lo=TURBIDITY[0], hi=TURBIDITY[1]))
@@ -423,12 +428,27 @@ def _load_toml(path: Path) -> Scene:
             sky = Sky(None, preetham_envmap(sun.direction, t), intensity, int(k), hemi, "preetham", t)
         elif "turbidity" in s:
             c.fail("sky.turbidity", "only with model = \"preetham\"")
+        elif "sun_from_envmap" in s and "envmap" not in s:
+            c.fail("sky.sun_from_envmap", "takes the sun out of an envmap (there is none)")
         elif "rotate_deg" in s and "envmap" not in s:
             c.fail("sky.rotate_deg", "turns an envmap about +Y (a uniform sky has nothing to turn)")
         elif "envmap" in s:
             env = _load_envmap(c, c.file(s, "envmap", "sky"))
             turn = c.number(s, "rotate_deg", "sky", default=0.0)
-            sky = Sky(None, rotate_envmap(env, float(turn)) if turn else env, intensity, int(k), hemi)
+            env = rotate_envmap(env, float(turn)) if turn else env
+            sky = Sky(None, env, intensity, int(k), hemi)
+            if _flag(c, s, "sun_from_envmap", "sky"):
+                if sun is not None:
+                    c.fail("sky.sun_from_envmap", "the scene has a [sun]: give one or the other")
+                from .lights import extract_sun
+
+                found, rest = extract_sun(env, hemi)
+                if found is None:
+                    warnings.warn(f"{path.name}: sky.sun_from_envmap: no sun in the map (its brightest pixel is "
+                                  "under 100 x its median); the map lights the scene as it is", stacklevel=2)
+                else:
+                    sun = dataclasses.replace(found, irradiance=found.irradiance * intensity)
+                    sky = Sky(None, rest, intensity, int(k), hemi, source_envmap=env)
         else:
             rad = c.light(s, "radiance", "sky", {"luminance": 1.0}, required=False)
             rad = np.zeros(3) if rad is None else rad

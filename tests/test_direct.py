@@ -370,3 +370,55 @@ def test_sun_with_a_size_casts_the_penumbra_of_a_disc(tmp_path, render, size):
                   indirect=False, ao=False, shadow_size=2048)
     hard_width = width((hard.read("e_direct")[..., 0] / 10.0)[rows].ravel())
     assert hard_width < 0.5 * soft_w  # (3x3 PCF: ~2.5 texels of 4.2 mm)
+
+
+def test_sun_is_taken_out_of_an_envmap():
+    """[sky] sun_from_envmap: the brightest pixels become a directional light along the disc
+    (within 0.5 degrees) with its irradiance above the sky (2%) and its size (3 degrees); the map
+    keeps the sky; their sum lights a horizontal plane as the map did (0.5%)."""
+    from app.lights import extract_sun
+    from app.scene import envmap_directions
+
+    e, a = math.radians(35.0), math.radians(70.0)
+    sun_dir = np.array([math.cos(e) * math.cos(a), math.sin(e), math.cos(e) * math.sin(a)])
+    env = _sun_envmap(256, sun_dir, sun=2000.0, sky=0.1)
+    sun, rest = extract_sun(env)
+    pix, dw = envmap_directions(*env.shape[:2])
+    disc = pix @ sun_dir > math.cos(math.radians(1.5))
+    assert math.degrees(math.acos(min(1.0, float(sun.direction @ sun_dir)))) < 0.5
+    np.testing.assert_allclose(sun.irradiance, (2000.0 - 0.1) * float((dw * disc).sum()) * (sun.direction @ sun_dir),
+                               rtol=0.02)
+    assert sun.angular_diameter_deg == pytest.approx(3.0, abs=0.3)
+    assert rest.max() <= 0.2 and np.all(rest[~disc] == env[~disc])
+    up = (pix[..., 1] > 0) * np.maximum(pix[..., 1], 0) * dw
+    before = float((env[..., 0] * up).sum())
+    after = float((rest[..., 0] * up).sum()) + sun.irradiance[0] * sun.direction[1]
+    assert after == pytest.approx(before, rel=0.005)
+    overcast = np.full((64, 128, 3), 0.3, np.float32)
+    none, same = extract_sun(overcast)  # no sun: the map as it was
+    assert none is None and same is overcast
+
+
+def test_sun_from_envmap_in_a_scene_file(tmp_path):
+    from app.images import write_radiance
+    from app.scene import SceneError
+
+    e, a = math.radians(40.0), math.radians(10.0)
+    sun_dir = np.array([math.cos(e) * math.cos(a), math.sin(e), math.cos(e) * math.sin(a)])
+    write_radiance(tmp_path / "sky.npy", _sun_envmap(128, sun_dir, sun=3000.0))
+    write_radiance(tmp_path / "flat.npy", np.full((32, 64, 3), 0.2, np.float32))
+    base = plane_scene(tmp_path).read_text()
+    scene = load_scene(write_scene(tmp_path, base + '[sky]\nenvmap = "sky.npy"\nintensity = 2.0\nsun_from_envmap = true\n'))
+    assert scene.sun is not None and scene.sun.angular_diameter_deg > 2.0
+    assert float(scene.sun.direction @ sun_dir) > math.cos(math.radians(1.0))
+    assert scene.sky.source_envmap is not None and scene.sky.source_envmap.max() > 1000.0 > scene.sky.envmap.max()
+    single = load_scene(write_scene(tmp_path, base + '[sky]\nenvmap = "sky.npy"\nsun_from_envmap = true\n', "one.toml"))
+    np.testing.assert_allclose(scene.sun.irradiance, 2.0 * single.sun.irradiance)  # x the sky's intensity
+    with pytest.warns(UserWarning, match="no sun in the map"):
+        flat = load_scene(write_scene(tmp_path, base + '[sky]\nenvmap = "flat.npy"\nsun_from_envmap = true\n', "f.toml"))
+    assert flat.sun is None
+    for extra, words in (('[sun]\ndirection = [0, 1, 0]\nirradiance = [1, 1, 1]\n[sky]\nenvmap = "sky.npy"\n'
+                          'sun_from_envmap = true\n', "has a \\[sun\\]"),
+                         ('[sky]\nradiance = [0.1, 0.1, 0.1]\nsun_from_envmap = true\n', "there is none")):
+        with pytest.raises(SceneError, match=f"sky.sun_from_envmap: .*{words}"):
+            load_scene(write_scene(tmp_path, base + extra, "bad.toml"))

@@ -448,3 +448,14 @@ def test_hdri_with_its_sun_against_mitsuba(render):
     ref = render_reference(scene, W, H, 64, direct_only=True, progress=False)
     ours = supersampled(render, scene, ss=4, indirect=False, ao=False)
     check_close("hdri_sun_direct", ours, ref, 0.03, 0.09)
+
+
+def test_hdri_sun_taken_out_against_mitsuba(render):
+    """docs/scenes/hdri_sun_extracted.toml: the map's sun taken out as a 3-degree sun with soft
+    shadows (`sun_from_envmap`), against Mitsuba with the map as its file has it (sun included).
+    Direct light only."""
+    scene = load_scene(DATA.parent.parent / "docs" / "scenes" / "hdri_sun_extracted.toml")
+    assert scene.sky.source_envmap is not None
+    ref = render_reference(scene, W, H, 64, direct_only=True, progress=False)
+    ours = supersampled(render, scene, ss=4, indirect=False, ao=False)
+    check_close("hdri_sun_extracted_direct", ours, ref, 0.03, 0.09)

@@ -32,8 +32,8 @@ class CompositePass(Pass):
         self.fbo = None
         sky = frame.scene.sky
         self.envmap = None
-        if sky is not None and sky.envmap is not None:
-            self.set_envmap(sky.envmap)
+        if sky is not None and sky.envmap is not None:  # the background: the map with its sun, if one was taken out
+            self.set_envmap(sky.source_envmap if sky.source_envmap is not None else sky.envmap)
 
     def set_envmap(self, env: np.ndarray) -> None:
         """The sky's equirectangular map (H, W, 3), top row +Y, as the background's texture (a new
