@@ -74,6 +74,7 @@ def describe(scene) -> dict:
     if sky is not None:
         out["sky"] = {"radiance_w_sr_m2": None if sky.radiance is None else np.asarray(sky.radiance).tolist(),
                       "envmap": None if sky.envmap is None else list(sky.envmap.shape[1::-1]),
+                      "sun_from_envmap": sky.source_envmap is not None,
                       "intensity": float(sky.intensity), "dome_lights": int(sky.dome_lights),
                       "hemisphere": bool(sky.hemisphere)}
     return out
@@ -107,7 +108,8 @@ def text(d: dict) -> str:
     if d["sky"]:
         s = d["sky"]
         what = f"radiance {_vec(s['radiance_w_sr_m2'])} W/sr/m^2 (~{_photometric(s['radiance_w_sr_m2']):.4g} cd/m^2)" \
-            if s["radiance_w_sr_m2"] is not None else f"envmap {'x'.join(map(str, s['envmap']))} x {s['intensity']:g}"
+            if s["radiance_w_sr_m2"] is not None else f"envmap {'x'.join(map(str, s['envmap']))} x {s['intensity']:g}" \
+            + (" (its sun taken out as the sun)" if s.get("sun_from_envmap") else "")
         lines.append(f"sky {what}, {s['dome_lights']} dome lights, {'hemisphere' if s['hemisphere'] else 'sphere'}")
     for kind, items in (("spot", d["spots"]), ("point", d["points"])):
         if items:
