@@ -103,7 +103,7 @@ def text(d: dict) -> str:
     if d["sun"]:
         lines.append(f"sun toward {_vec(d['sun']['direction'])}, {_vec(d['sun']['irradiance_w_m2'])} W/m^2 "
                      f"(~{_photometric(d['sun']['irradiance_w_m2']):.4g} lux at 683 lm/W)"
-                     + (f", {d['sun']['angular_diameter_deg']:g} deg across (soft shadows)"
+                     + (f", {d['sun']['angular_diameter_deg']:.3g} deg across (soft shadows)"
                         if d["sun"].get("angular_diameter_deg") else ""))
     if d["sky"]:
         s = d["sky"]
