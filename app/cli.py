@@ -127,6 +127,46 @@ def camera_flags(cam) -> str:
             f"--camera-up {vec(cam.up)} --fov {float(cam.fov_y):.6g}")
 
 
+# Settings fields and the flags that set them (settings_from_args in reverse): (flag, kind) with
+# kind "value" (--flag V), "off" (--flag when False), "on" (--flag when True), "onoff" (--flag on|off)
+SETTING_FLAGS = {
+    "width": ("--width", "value"), "height": ("--height", "value"), "dome_lights": ("--dome-lights", "value"),
+    "shadow_size": ("--shadow-size", "value"), "direct": ("--no-direct", "off"),
+    "spot_shadows": ("--spot-shadows", "on"), "area_lights": ("--area-lights", "value"),
+    "light_culling": ("--light-culling", "onoff"), "indirect": ("--no-indirect", "off"), "vpls": ("--vpls", "value"),
+    "vpl_seed": ("--vpl-seed", "value"), "rsm_size": ("--rsm-size", "value"), "rsm_cache": ("--rsm-cache", "onoff"),
+    "rsm_budget": ("--rsm-budget", "value"), "vpl_eps": ("--vpl-eps", "value"),
+    "gather_points": ("--gather-points", "value"), "shading": ("--shading", "value"), "tile": ("--tile", "value"),
+    "block_sky": ("--block-sky", "onoff"), "edge_aa": ("--no-edge-aa", "off"), "ao": ("--no-ao", "off"),
+    "ao_radius": ("--ao-radius", "value"), "ao_resolution": ("--ao-resolution", "value"),
+    "exposure": ("--exposure", "value"), "tone_map": ("--tone-map", "value"), "anisotropy": ("--anisotropy", "value"),
+}
+
+
+def settings_flags(s: Settings) -> tuple[list[str], list[str]]:
+    """The flags that give these settings where they differ from the defaults, and the names of
+    the fields that differ but have no flag (the viewer's panel sets those)."""
+    import dataclasses
+
+    default = Settings()
+    flags, unflagged = [], []
+    for f in dataclasses.fields(s):
+        v = getattr(s, f.name)
+        if v == getattr(default, f.name):
+            continue
+        if f.name not in SETTING_FLAGS:
+            unflagged.append(f"{f.name} = {v!r}")
+            continue
+        flag, kind = SETTING_FLAGS[f.name]
+        if kind == "value":
+            flags += [flag, f"{v:.6g}" if isinstance(v, float) else str(v)]
+        elif kind == "onoff":
+            flags += [flag, "on" if v else "off"]
+        elif (kind == "off" and not v) or (kind == "on" and v):
+            flags.append(flag)
+    return flags, unflagged
+
+
 def settings_from_args(a) -> Settings:
     s = Settings(
         width=a.width, height=a.height, dome_lights=a.dome_lights, shadow_size=a.shadow_size,

@@ -745,21 +745,29 @@ class Viewer:
         return self.controller.camera()
 
     def copy_camera(self) -> str:
-        """C: the view as `capture`/`reference`/`view` flags, to the clipboard and stdout (with the
-        scene file's [camera] table for it)."""
-        from .cli import camera_flags
+        """C: the command that captures this view as the window shows it (the scene's file, the
+        camera's flags, every setting that differs from the defaults), to the clipboard and
+        stdout, with the scene file's [camera] table for the view. Returns the command."""
+        import shlex
+
+        from .cli import camera_flags, settings_flags
 
         cam = self.controller.camera()
-        flags = camera_flags(cam)
-        self.glfw.set_clipboard_string(self.window, flags)
+        flags, unflagged = settings_flags(self.settings)
+        source = str(self.scene.source) if self.scene.source is not None else self.scene.name
+        command = " ".join(["radiance", "capture", shlex.quote(source), "--out", shlex.quote(f"{self.scene.name}.png"),
+                            camera_flags(cam), *(shlex.quote(f) for f in flags)])
+        self.glfw.set_clipboard_string(self.window, command)
 
         def vec(v):
             return "[" + ", ".join(f"{float(x):.6g}" for x in v) + "]"
 
-        print(f"camera: {flags}\n[camera]\nposition = {vec(cam.position)}\ntarget = {vec(cam.target)}\n"
+        print(f"{command}\n[camera]\nposition = {vec(cam.position)}\ntarget = {vec(cam.target)}\n"
               f"up = {vec(cam.up)}\nfov_y = {float(cam.fov_y):.6g}")
-        self._say("camera copied as flags (stdout also has its [camera] table)")
-        return flags
+        if unflagged:
+            print(f"(set in the panel, no flag for them: {', '.join(unflagged)})")
+        self._say("capture command copied (stdout also has the view's [camera] table)")
+        return command
 
     def false_colour_source(self) -> dict | None:
         """What the false-colour view shows for the chosen buffer: the display's radiance (a still

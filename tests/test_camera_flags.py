@@ -92,3 +92,24 @@ def test_scene_without_a_camera_is_framed_on_its_bounds(tmp_path, render):
     uv = f.view.project(corners, 64, 48)
     assert np.all((uv >= 0) & (uv <= [64, 48])), uv  # the whole scene in the frame
     assert f.read("gbuf_position")[24, 32, 3] > 0  # the box in the middle
+
+
+def test_settings_flags_round_trip():
+    """settings_flags is settings_from_args in reverse for every field that has a flag; the others
+    are named (the viewer's C key prints them)."""
+    from app.cli import SETTING_FLAGS, settings_flags, settings_from_args
+    from app.settings import Settings
+
+    s = Settings(width=200, height=100, dome_lights=8, shadow_size=512, direct=False, spot_shadows=True,
+                 area_lights=4, light_culling=False, indirect=False, vpls=77, vpl_seed=3, rsm_size=64,
+                 rsm_cache=False, rsm_budget=2, vpl_eps=0.125, gather_points=2, shading="pixel", tile=16,
+                 block_sky=False, edge_aa=False, ao=False, ao_radius=0.25, ao_resolution="half", exposure=-1.5,
+                 tone_map="reinhard", anisotropy=1, ao_strength=3.0)
+    flags, unflagged = settings_flags(s)
+    args = build_parser().parse_args(["capture", "x", "--out", "y.png", *flags])
+    import dataclasses
+
+    assert settings_from_args(args) == dataclasses.replace(s, ao_strength=Settings().ao_strength)
+    assert unflagged == ["ao_strength = 3.0"]
+    assert settings_flags(Settings()) == ([], [])
+    assert set(SETTING_FLAGS) <= {f.name for f in dataclasses.fields(Settings)}

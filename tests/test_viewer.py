@@ -332,9 +332,11 @@ def test_pixel_probe_reads_the_buffers_under_the_cursor(worker):
     assert lum == pytest.approx(want_lum, rel=1e-5) and lux == pytest.approx(want_lux, rel=1e-4)
 
 
-def test_c_copies_the_view_as_command_line_flags(worker):
+def test_c_copies_the_views_capture_command(worker):
+    assert worker["copied_head"][:2] == ["radiance", "capture"] and worker["copied_head"][2].endswith("scene.toml")
     assert worker["copied_camera_error"] < 1e-5
     assert worker["copied_fov"][0] == pytest.approx(worker["copied_fov"][1])
+    assert worker["copied_settings_equal"]  # the window's size, VPLs, tone map, obscurance, exposure ...
 
 
 def test_dropped_file_opens_in_the_window(worker):
@@ -743,17 +745,27 @@ def _worker(scene_path: str, out_dir: str) -> dict:
         res["fc_normal"] = [v.false_colour_source() is None, v.bufview.fc_range]
         v.false_colour, v.fc_fixed, v.view = False, None, "display"
 
-        # C: the view as camera flags on the clipboard, which the command line reads back
-        from app.cli import build_parser, camera_overrides
+        # C: the capture command of the view on the clipboard, which the command line reads back
+        # to the same camera and settings
+        import shlex
+
+        from app.cli import build_parser, camera_overrides, settings_from_args
 
         c.set_pose([0.7, 1.3, 2.4], [0.1, 0.35, -0.05])
+        v.request(vpls=48, tone_map="neutral", ao=False, exposure=0.5)
+        v.step(dt=0.0)
         v.on_key(win, g.KEY_C, 0, g.PRESS, 0)
         copied = g.get_clipboard_string(win)
         copied = copied.decode() if isinstance(copied, bytes) else copied
-        args = build_parser().parse_args(["capture", "x", "--out", "y.png", *copied.split()])
+        words = shlex.split(copied)
+        res["copied_head"] = words[:3]
+        args = build_parser().parse_args(words[1:])
         got, cam = camera_overrides(args), c.camera()
         res["copied_camera_error"] = max(float(np.abs(got[k] - getattr(cam, k)).max()) for k in ("position", "target", "up"))
         res["copied_fov"] = [got["fov_y"], float(cam.fov_y)]
+        res["copied_settings_equal"] = settings_from_args(args) == v.settings
+        v.request(vpls=32, tone_map="aces", ao=True, exposure=None)
+        v.step(dt=0.0)
 
         # a file dropped on the window opens it: its camera, its sun; a file that is no scene
         # leaves the shown one
