@@ -766,6 +766,10 @@ class Viewer:
               f"up = {vec(cam.up)}\nfov_y = {float(cam.fov_y):.6g}")
         if unflagged:
             print(f"(set in the panel, no flag for them: {', '.join(unflagged)})")
+        sun = self.frame.scene.sun
+        if sun is not None and not _same_light(sun, self._sun_home):  # scene data: a [sun] table, not a flag
+            print(f"(the sun was changed in the panel: [sun]\ndirection = {vec(sun.direction)}\n"
+                  f"irradiance = {vec(sun.irradiance)}\nangular_diameter_deg = {sun.angular_diameter_deg:.6g})")
         self._say("capture command copied (stdout also has the view's [camera] table)")
         return command
 
