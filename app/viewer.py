@@ -1189,6 +1189,14 @@ class Viewer:
 
         # what the loader read (radiance info)
         if imgui.collapsing_header(f"Scene: {len(self.scene.meshes)} meshes, {self.scene.triangle_count} triangles"):
+            from .scene import builtin_scenes, resolve_scene_path
+
+            names = builtin_scenes()
+            current = names.index(self.scene.name) if self.scene.name in names else -1
+            changed, pick = imgui.combo("open a built-in scene", current, names)
+            if changed and 0 <= pick < len(names) and pick != current:
+                self.open_scene(resolve_scene_path(names[pick]))
+            imgui.text_disabled("(or drop a scene or mesh file on the window)")
             if self._scene_text is None:
                 from .info import describe, text
 

@@ -362,6 +362,7 @@ def test_false_colour_view_is_the_log_luminance_through_the_table(worker):
 def test_panel_scene_section_says_what_was_loaded(worker):
     text = worker["scene_text"]
     assert "2 meshes" in text and "sun toward" in text and "4 dome lights" in text, text
+    assert worker["builtin_opened"] in ("cornell", None)  # (None: no built-in scenes in this checkout)
 
 
 def test_still_view_is_refined(worker):
@@ -798,6 +799,19 @@ def _worker(scene_path: str, out_dir: str) -> dict:
         finally:
             v.imgui.collapsing_header = real_header
         res["scene_text"] = v._scene_text
+        # ... and its list of the built-in scenes opens one (the choice made for the panel)
+        from app.scene import builtin_scenes
+
+        real_combo = v.imgui.combo
+        pick = builtin_scenes().index("cornell") if "cornell" in builtin_scenes() else None
+        v.imgui.collapsing_header = lambda label, *a: label.startswith("Scene") or real_header(label, *a)
+        v.imgui.combo = lambda label, cur, items, *a: (True, pick) if label == "open a built-in scene" else real_combo(label, cur, items, *a)
+        try:
+            if pick is not None:
+                v.step()
+        finally:
+            v.imgui.collapsing_header, v.imgui.combo = real_header, real_combo
+        res["builtin_opened"] = v.scene.name if pick is not None else None
 
         # Esc: the window closes
         v.on_key(win, g.KEY_ESCAPE, 0, g.PRESS, 0)
