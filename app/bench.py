@@ -670,9 +670,9 @@ def run(a) -> int:
     for path, flag in ((a.json, "--json"), (a.markdown, "--markdown"), (a.plot, "--plot")):
         _check_out(path, flag)
     if a.compare:
-        if a.scenes or a.baseline or a.json or a.plot or a.sweep:
+        if a.scenes or a.baseline or a.json or a.sweep:
             raise UserError("--compare OLD.json NEW.json reads two reports and renders nothing: "
-                            "leave out SCENE, --sweep, --baseline, --json and --plot")
+                            "leave out SCENE, --sweep, --baseline and --json")
         old, new = (bc.load_report(f, "--compare") for f in a.compare)
         cmp = bc.compare_reports(old, new)
         for line in bc.compare_lines(cmp):
@@ -680,6 +680,9 @@ def run(a) -> int:
         if a.markdown:
             Path(a.markdown).write_text(bc.compare_markdown(cmp, Path(a.compare[0]).name, Path(a.compare[1]).name))
             print(f"wrote {a.markdown}")
+        if a.plot:
+            bc.plot_comparison(old, new, cmp, a.plot)
+            print(f"wrote {a.plot}")
         return 0
     baseline = bc.load_report(a.baseline, "--baseline") if a.baseline else None
     base = settings_from_args(a)
@@ -714,4 +717,8 @@ def run(a) -> int:
     if a.plot:
         plot_report(report, a.plot)
         print(f"wrote {a.plot}")
+        if baseline is not None and cmp["pairs"]:
+            extra = str(Path(a.plot).with_name(Path(a.plot).stem + "_vs_baseline" + Path(a.plot).suffix))
+            bc.plot_comparison(baseline, report, cmp, extra)
+            print(f"wrote {extra}")
     return 0

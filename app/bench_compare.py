@@ -177,3 +177,49 @@ def compare_lines(cmp: dict) -> list[str]:
     if not cmp["pairs"]:
         lines.append("no run matches the baseline's (scene, sweep label, resolution, sun spin)")
     return lines
+
+
+VERDICT_COLOURS = {"faster": "#2a9d3f", "slower": "#d1495b", "new": "#d1495b", "gone": "#2a9d3f"}
+
+
+def plot_comparison(old: dict, new: dict, cmp: dict, path: str, max_pairs: int = 4) -> None:
+    """Per matched run (at most max_pairs), each pass's median time before and after as paired
+    horizontal bars with the 25-75% range of its frames; the after bar green where the pass got
+    faster, red where slower, grey where no change is called."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .bench import pass_cost_ms
+
+    pairs = cmp["pairs"][:max_pairs]
+    if not pairs:
+        raise UserError("--plot: no run of the two reports matches the other's (scene, label, resolution, sun spin)")
+    by_key = {_key(r): r for r in old["runs"]}
+    news = {_key(r): r for r in new["runs"]}
+    fig, axes = plt.subplots(1, len(pairs), figsize=(6.5 * len(pairs), 5.5), squeeze=False)
+    for ax, pr in zip(axes[0], pairs):
+        key = (pr["scene"], pr["label"], tuple(pr["resolution"]),
+               float(next(r["sun_spin_deg_per_s"] for r in new["runs"] if r["scene"] == pr["scene"] and r["label"] == pr["label"])))
+        a, b = by_key[key], news[key]
+        names = sorted(pr["passes"], key=lambda n: pr["passes"][n]["new_median"])
+        y = np.arange(len(names))
+        for off, run, colours in ((0.2, a, ["#9aa5b1"] * len(names)),
+                                  (-0.2, b, [VERDICT_COLOURS.get(pr["passes"][n]["verdict"], "#5c6773") for n in names])):
+            costs = [pass_cost_ms(run, n) for n in names]
+            med = [float(np.median(c)) for c in costs]
+            q1 = [med[i] - float(np.percentile(c, 25)) for i, c in enumerate(costs)]
+            q3 = [float(np.percentile(c, 75)) - med[i] for i, c in enumerate(costs)]
+            ax.barh(y + off, med, height=0.38, color=colours, xerr=[q1, q3], error_kw={"elinewidth": 0.8, "capsize": 2})
+        ax.set_yticks(y)
+        ax.set_yticklabels(names, fontsize=8)
+        ax.set_xlabel("median ms per frame (whiskers: 25-75% of the frames)")
+        f = pr["frame"]
+        ax.set_title(f"{pr['scene']} {pr['label']} {pr['resolution'][0]}x{pr['resolution'][1]}\n"
+                     f"frame {f['old_median']:.1f} -> {f['new_median']:.1f} ms: {_fmt_change(f)}", fontsize=9)
+    fig.suptitle(f"{cmp.get('old_code', 'unknown code')} -> {cmp.get('new_code', 'unknown code')}\n"
+                 "upper bar before (grey), lower after: green faster, red slower, dark no clear change", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

@@ -313,6 +313,15 @@ def test_compare_names_the_pass_that_got_slower(small_report, tmp_path, capsys):
     assert "slower" in line.split(";")[0] and "passes: direct +50.0%" in line and "gbuffer" not in line
     text = md.read_text()
     assert "## Against old.json" in text and "| direct |" in text and "+50.0%" in text
+    png = tmp_path / "cmp.png"
+    assert main(["bench", "--compare", str(old_path), str(new_path), "--plot", str(png)]) == 0
+    capsys.readouterr()
+    from PIL import Image
+
+    with Image.open(png) as im:
+        assert im.size[0] >= 600 and im.size[1] >= 500
+        pixels = np.asarray(im.convert("RGB")).reshape(-1, 3)
+    assert np.any(np.all(pixels == [0xd1, 0x49, 0x5b], axis=1))  # the slower pass's bar is red
     assert "no clear change" in text  # the other passes
     assert "moved together" not in printed  # one pass changed, not the machine
     # the same report against itself: nothing called
