@@ -345,7 +345,9 @@ def test_baseline_runs_and_compares_and_warns_across_machines(small_report, tmp_
     base.write_text(json.dumps(old))
     out = tmp_path / "new.json"
     assert main(["bench", "cornell", "--frames", "6", "--warmup", "1", "--width", "128", "--height", "96",
-                 "--vpls", "64", "--baseline", str(base), "--json", str(out), "--no-progress"]) == 0
+                 "--vpls", "64", "--baseline", str(base), "--json", str(out), "--no-progress",
+                 "--plot", str(tmp_path / "p.png")]) == 0
+    assert (tmp_path / "p.png").is_file() and (tmp_path / "p_vs_baseline.png").is_file()
     printed = capsys.readouterr().out
     assert "warning: the reports differ in their CPU" in printed
     assert "cornell default: frame median" in printed
