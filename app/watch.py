@@ -98,7 +98,7 @@ def _stamp(p: Path):
 class FileWatcher:
     """Polls the files' modification stamps at most every `interval` seconds. `changed()` is True
     once after a change has settled: the new stamps seen on two polls in a row (an editor that
-    writes a file in steps, or a exporter writing .gltf, .bin and images one after another, is
+    writes a file in steps, or an exporter writing .gltf, .bin and images one after another, is
     reloaded once, when it is done)."""
 
     def __init__(self, files, interval: float = 0.5, clock=time.monotonic):
