@@ -1123,7 +1123,7 @@ class Viewer:
         if imgui.button("Reset (R)"):
             c.reset()
         imgui.same_line()
-        if imgui.button("Copy camera (C)"):
+        if imgui.button("Copy command (C)"):
             self.copy_camera()
         if imgui.button("Screenshot (F12)"):
             self.want_screenshot = True
