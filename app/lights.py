@@ -89,33 +89,43 @@ def extract_sun(env: np.ndarray, hemisphere: bool = True):
     diameter of a disc of their solid angle; in the map they are filled with that sky. Returns
     (DirectionalLight, the map without it), or (None, the map) when the brightest pixel is under
     SUN_PEAK_OVER_MEDIAN times the median (no distinct sun)."""
-    src, env = env, np.asarray(env, np.float64)
+    src = env
+    env = np.asarray(env, np.float32)
     h, w = env.shape[:2]
-    pix, dw = envmap_directions(h, w)
-    lum = env @ LUMINANCE
+    theta = (np.arange(h) + 0.5) / h * math.pi  # the rows' polar angles (envmap_directions)
+    lum = env @ LUMINANCE.astype(np.float32)
     if hemisphere:
-        lum = np.where(pix[..., 1] > 0, lum, 0.0)
-    lit = lum[lum > 0]
-    if lit.size == 0:
-        return None, src
+        lum[np.cos(theta) <= 0] = 0.0
     k = np.unravel_index(int(np.argmax(lum)), lum.shape)
     peak = float(lum[k])
-    if peak < SUN_PEAK_OVER_MEDIAN * float(np.median(lit)):
+    step = max(1, int(math.sqrt(h * w / 2.0e5)))  # the median from ~200k pixels of a large map
+    lit = lum[::step, ::step][lum[::step, ::step] > 0]
+    if peak <= 0.0 or lit.size == 0 or peak < SUN_PEAK_OVER_MEDIAN * float(np.median(lit)):
         return None, src
-    cos_to = pix @ pix[k]
-    region = (cos_to > math.cos(math.radians(SUN_SEARCH_DEG))) & (lum > SUN_SHARE * peak)
-    ring = (cos_to > math.cos(math.radians(1.5 * SUN_SEARCH_DEG))) & ~region & (lum > 0)
-    fill = env[ring].mean(axis=0) if np.any(ring) else np.zeros(3)
-    d_omega = np.broadcast_to(dw, lum.shape)[region]
-    excess = np.maximum(env[region] - fill, 0.0) * d_omega[:, None]
+    # the rows within the ring's reach of the peak: directions for that band only
+    reach = math.radians(1.5 * SUN_SEARCH_DEG) + 2.0 * math.pi / h
+    rows = np.nonzero(np.abs(theta - theta[k[0]]) <= reach)[0]
+    r0, r1 = int(rows[0]), int(rows[-1]) + 1
+    phi = ((np.arange(w) + 0.5) / w - 0.5) * 2 * math.pi  # (as envmap_directions lays them out)
+    st, ct = np.sin(theta[r0:r1]), np.cos(theta[r0:r1])
+    pix = np.stack(np.broadcast_arrays(st[:, None] * np.sin(phi)[None, :], ct[:, None],
+                                       -st[:, None] * np.cos(phi)[None, :]), axis=-1)
+    d_omega_rows = (math.pi / h) * (2 * math.pi / w) * st  # (envmap_directions' solid angles)
+    band, band_lum = env[r0:r1].astype(np.float64), lum[r0:r1].astype(np.float64)
+    cos_to = pix @ pix[k[0] - r0, k[1]]
+    region = (cos_to > math.cos(math.radians(SUN_SEARCH_DEG))) & (band_lum > SUN_SHARE * peak)
+    ring = (cos_to > math.cos(math.radians(1.5 * SUN_SEARCH_DEG))) & ~region & (band_lum > 0)
+    fill = band[ring].mean(axis=0) if np.any(ring) else np.zeros(3)
+    d_omega = np.broadcast_to(d_omega_rows[:, None], band_lum.shape)[region]
+    excess = np.maximum(band[region] - fill, 0.0) * d_omega[:, None]
     vec = excess.T @ pix[region]  # (3 channels, 3 axes): sum of (L - fill) d dw
     v_lum = LUMINANCE @ vec
     direction = v_lum / max(float(np.linalg.norm(v_lum)), 1e-300)
     omega = float(d_omega.sum())
     diameter = 2.0 * math.degrees(math.acos(max(-1.0, 1.0 - omega / (2.0 * math.pi))))
-    out = env.copy()
-    out[region] = fill
-    return DirectionalLight(direction, np.maximum(vec @ direction, 0.0), diameter), out.astype(np.asarray(src).dtype)
+    out = np.array(src, copy=True)
+    out[r0:r1][region] = fill
+    return DirectionalLight(direction, np.maximum(vec @ direction, 0.0), diameter), out
 
 
 def _block_factor(h: int, w: int) -> int:
