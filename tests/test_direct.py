@@ -372,14 +372,16 @@ def test_sun_with_a_size_casts_the_penumbra_of_a_disc(tmp_path, render, size):
     assert hard_width < 0.5 * soft_w  # (3x3 PCF: ~2.5 texels of 4.2 mm)
 
 
-def test_sun_is_taken_out_of_an_envmap():
+@pytest.mark.parametrize("elevation", [35.0, 87.0, 4.0])
+def test_sun_is_taken_out_of_an_envmap(elevation):
     """[sky] sun_from_envmap: the brightest pixels become a directional light along the disc
     (within 0.5 degrees) with its irradiance above the sky (2%) and its size (3 degrees); the map
-    keeps the sky; their sum lights a horizontal plane as the map did (0.5%)."""
+    keeps the sky; their sum lights a horizontal plane as the map did (0.5%). Also a sun near
+    the zenith (its pixels span every column) and one near the horizon (half below it)."""
     from app.lights import extract_sun
     from app.scene import envmap_directions
 
-    e, a = math.radians(35.0), math.radians(70.0)
+    e, a = math.radians(elevation), math.radians(70.0)
     sun_dir = np.array([math.cos(e) * math.cos(a), math.sin(e), math.cos(e) * math.sin(a)])
     env = _sun_envmap(256, sun_dir, sun=2000.0, sky=0.1)
     sun, rest = extract_sun(env)
