@@ -231,9 +231,10 @@ def _numbered(pattern: str, k: int) -> str:
         raise UserError(f"{pattern}: not a frame-number pattern such as frames/f_%04d.png ({exc})") from None
 
 
-def check_sequence_outputs(out: str, hdr: str | None, frames: int) -> str:
+def check_sequence_outputs(out: str, hdr: str | None, frames: int, aovs: str | None = None) -> str:
     """'video' or 'files' for a sequence's --out (a .mp4/.gif, or a pattern with %d; one frame
-    may be a plain .png); --hdr must be a pattern too. UserError otherwise, before rendering."""
+    may be a plain .png); --hdr and --aovs must be patterns too. UserError otherwise, before
+    rendering."""
     def numbered(p):
         return "%" in p and _numbered(p, 0) != _numbered(p, 1)
 
@@ -247,7 +248,12 @@ def check_sequence_outputs(out: str, hdr: str | None, frames: int) -> str:
         if frames > 1 and not numbered(hdr):
             raise UserError(f"--hdr {hdr}: a sequence needs a frame-number pattern (frames/f_%04d.exr)")
         images.check_hdr_path(_numbered(hdr, 0) if "%" in hdr else hdr, "--hdr")
-    for p in [out] + ([hdr] if hdr else []):
+    if aovs is not None:
+        if frames > 1 and not numbered(aovs):
+            raise UserError(f"--aovs {aovs}: a sequence needs a frame-number pattern (frames/aov_%04d.exr)")
+        if Path(_numbered(aovs, 0) if "%" in aovs else aovs).suffix.lower() != ".exr":
+            raise UserError(f"--aovs {aovs}: the buffers are written as one multi-layer OpenEXR (.exr) a frame")
+    for p in [out] + ([hdr] if hdr else []) + ([aovs] if aovs else []):
         parent = Path(_numbered(p, 0) if "%" in p else p).parent
         if not parent.resolve().is_dir():
             raise UserError(f"{p}: directory {parent} does not exist")
@@ -298,11 +304,12 @@ class _VideoWriter:
 
 def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int, fps: float = 30.0,
                      hdr: str | None = None, camera_path: str | None = None, sun_spin: float = 0.0,
-                     progress: bool = True, samples: int = 1) -> dict:
+                     progress: bool = True, samples: int = 1, aovs: str | None = None) -> dict:
     """Render `frames` frames at 1/fps apart along a camera path: --camera-path's (a file the
     viewer records with P), else the scene's bench path (its [bench] key frames, else an orbit);
     spots spin at their rate and the sun turns by sun_spin degrees per second. Writes numbered
-    PNGs (and HDR files) or one video; on failure the files this call wrote are removed."""
+    PNGs (and HDR files, and multi-layer EXRs of the buffers: a dataset of G-buffers and
+    radiance) or one video; on failure the files this call wrote are removed."""
     import contextlib
     import dataclasses
 
@@ -312,7 +319,9 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
         raise UserError(f"--samples {samples}: must be 1..4096")
     if frames < 1 or not (0.1 <= fps <= 240.0):
         raise UserError(f"--frames {frames} / --fps {fps}: need at least 1 frame and 0.1..240 frames per second")
-    kind = check_sequence_outputs(out, hdr, frames)
+    if aovs is not None and samples > 1:
+        raise UserError("--aovs: one frame's buffers (not with --samples)")
+    kind = check_sequence_outputs(out, hdr, frames, aovs)
     path = None
     if camera_path is not None:
         from .viewer_input import CameraPath
@@ -352,6 +361,9 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
                 if hdr is not None:
                     written.append(Path(_numbered(hdr, k) if "%" in hdr else hdr))
                     images.write_radiance(written[-1], rad)
+                if aovs is not None:
+                    written.append(Path(_numbered(aovs, k) if "%" in aovs else aovs))
+                    images.write_exr_layers(written[-1], aov_layers(frame))
                 if bar is not None:
                     bar.update(1)
             ctx.finish()

@@ -245,11 +245,11 @@ def _cmd_capture(a) -> int:
         if camera:
             raise UserError("--camera-position/--camera-target/--camera-up/--fov: one view; a sequence follows "
                             "--camera-path or the scene's bench path")
-        if a.buffers or a.aovs or a.false_colour:
-            flag = "--buffers" if a.buffers else "--aovs" if a.aovs else "--false-colour"
+        if a.buffers or a.false_colour:
+            flag = "--buffers" if a.buffers else "--false-colour"
             raise UserError(f"{flag}: one frame's buffers only (not with --frames, --camera-path, --sun-spin)")
         info = capture_sequence(a.scene, s, a.out, a.frames, a.fps, a.hdr, a.camera_path, a.sun_spin,
-                                samples=a.samples)
+                                samples=a.samples, aovs=a.aovs)
         print(f"{a.out}: {info['frames']} frames at {a.fps:g} FPS, {s.width}x{s.height}, {info['triangles']} triangles, "
               f"load {info['load_s']:.2f} s, render {info['render_s']:.2f} s")
         return 0

@@ -220,7 +220,7 @@ def test_aovs_are_the_buffers_the_composite_combines(tmp_path):
 @pytest.mark.parametrize("argv, words", [
     (["--aovs", "AOV.png"], "multi-layer OpenEXR"),
     (["--aovs", "AOV.exr", "--samples", "2"], "not with --samples"),
-    (["--aovs", "AOV.exr", "--frames", "3"], "not with --frames"),
+    (["--aovs", "AOV.exr", "--frames", "3"], "frame-number pattern"),
 ])
 def test_bad_aovs_are_refused(argv, words, tmp_path, capsys):
     scene = write_scene(tmp_path, TOP_DOWN)

@@ -29,9 +29,16 @@ def _run(tmp_path, *args):
 
 
 def test_numbered_frames_follow_the_bench_path(tmp_path, ctx):
+    """PNG, HDR and AOV files per frame (a dataset of buffers and radiance): each is the frame
+    rendered at that camera, and the AOV file's default RGB is its radiance."""
     _run(tmp_path, "--frames", "3", "--fps", "2", "--out", str(tmp_path / "f_%02d.png"),
-         "--hdr", str(tmp_path / "f_%02d.exr"))
-    assert sorted(p.name for p in tmp_path.iterdir()) == [f"f_0{k}.{e}" for k in range(3) for e in ("exr", "png")]
+         "--hdr", str(tmp_path / "f_%02d.exr"), "--aovs", str(tmp_path / "aov_%02d.exr"))
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        [f"f_0{k}.{e}" for k in range(3) for e in ("exr", "png")] + [f"aov_0{k}.exr" for k in range(3)])
+    for k in range(3):
+        ch = images.read_exr_channels(tmp_path / f"aov_0{k}.exr")
+        assert {"direct.R", "normal.X", "depth.Z"} <= set(ch)
+        np.testing.assert_array_equal(np.stack([ch[c] for c in "RGB"], -1), images.read_radiance(tmp_path / f"f_0{k}.exr"))
     scene = load_scene("cornell")
     f = Frame(ctx, scene, Settings(width=64, height=48))
     try:
@@ -90,6 +97,8 @@ def test_recorded_camera_path(tmp_path, ctx):
     (["--frames", "3", "--out", "x_%d.png", "--hdr", "x.exr"], "--hdr"),
     (["--frames", "3", "--out", "x_%d.png", "--hdr", "x_%d.tiff"], ".npy, .exr or .hdr"),
     (["--frames", "3", "--out", "x.mp4", "--buffers", "b"], "--buffers"),
+    (["--frames", "3", "--out", "x_%d.png", "--aovs", "a.exr"], "--aovs"),
+    (["--frames", "3", "--out", "x_%d.png", "--aovs", "a_%d.npy"], "multi-layer OpenEXR"),
     (["--frames", "3", "--out", "x.gif", "--fps", "0"], "--fps"),
     (["--frames", "2", "--out", "x_%d.png", "--camera-path", "nope.json"], "not found"),
     (["--frames", "2", "--out", "no/dir/x_%d.png"], "does not exist"),
