@@ -398,6 +398,11 @@ class Summary:
                 f"{'' if self.vsync else ', no vsync'}")
 
 
+def _why(exc: BaseException) -> str:
+    """A failure in one line: a UserError's own words, else the exception's type and text."""
+    return str(exc) if isinstance(exc, UserError) else f"{type(exc).__name__}: {exc}"
+
+
 def _same_light(a, b) -> bool:
     """Two DirectionalLights (or None) with the same direction, irradiance and size."""
     if a is None or b is None:
@@ -862,10 +867,65 @@ class Viewer:
         return self._swap_scene(Path(path), keep_view=False)
 
     def on_drop(self, window, paths) -> None:
+        """A scene or mesh file opens; an HDR image (.hdr, .exr, .npy) becomes the sky."""
+        from .images import HDR_SUFFIXES
+
         if paths:
             if len(paths) > 1:
                 self._say(f"{len(paths)} files dropped: opening the first, {Path(paths[0]).name}")
-            self.open_scene(paths[0])
+            if Path(paths[0]).suffix.lower() in HDR_SUFFIXES:
+                self.use_sky(paths[0])
+            else:
+                self.open_scene(paths[0])
+
+    def use_sky(self, path) -> bool:
+        """Light the scene with an environment map (an HDR file dropped on the window): its
+        distinct sun, if it has one, becomes the scene's sun (app/lights.extract_sun) in place of
+        the scene's; the dome keeps its K. Not written to the scene's file: a reload goes back to
+        the file's sky. A file that is no map leaves the sky as it was and says why."""
+        import dataclasses
+
+        from .frame import Frame
+        from .images import read_radiance
+        from .lights import extract_sun
+        from .scene import Sky
+
+        path = Path(path)
+        try:
+            try:
+                env = np.asarray(read_radiance(path), np.float32)
+            except (OSError, ValueError) as exc:
+                raise UserError(f"{path.name}: not a readable HDR image ({exc})") from None
+            if env.ndim != 3 or env.shape[2] < 3 or min(env.shape[:2]) < 2 or not np.all(np.isfinite(env)):
+                raise UserError(f"{path.name}: not an environment map (H x W x 3 finite values)")
+            env = np.ascontiguousarray(np.maximum(env[..., :3], 0.0))
+            old = self.scene.sky
+            sun, rest = extract_sun(env, True)
+            sky = Sky(None, rest if sun is not None else env, 1.0, old.dome_lights if old is not None else 32, True,
+                      source_envmap=env if sun is not None else None)
+            scene = dataclasses.replace(self.scene, sky=sky, sun=sun if sun is not None else self.scene.sun)
+            frame = Frame(self.ctx, scene, self.settings, shaders=self.frame.shaders)
+        except Exception as exc:
+            self._say(f"sky not changed: {_why(exc)}", error=True)
+            return False
+        self._show(frame, scene)
+        if sun is not None:
+            self._sun_home = sun
+            self._set_sun_controls(sun)
+        note = "" if sun is None else (f"; its sun ({sun.angular_diameter_deg:.2g} deg, "
+                                       f"{683.0 * float(sun.irradiance @ LUMA):.3g} lux) is the sun")
+        self._say(f"sky: {path.name} ({env.shape[1]}x{env.shape[0]}){note}")
+        return True
+
+    def _show(self, frame, scene) -> None:
+        """Render `scene` with `frame` from the next frame on; the old frame and a still view's
+        mean are released."""
+        if self.accum is not None:
+            self.accum.release()
+            self.accum = None
+        self.frame.release()
+        self.frame, self.scene = frame, scene
+        self._scene_text, self._still_key, self.refine_n = None, None, 0
 
     def _swap_scene(self, source: Path, keep_view: bool) -> bool:
         from .frame import Frame
@@ -882,17 +942,11 @@ class Viewer:
         except Exception as exc:  # (a viewer that a bad edit closes would lose the user's view)
             if keep_view and self.watcher is not None:  # keep watching the last good scene's files, and the file
                 self.watcher.watch(dict.fromkeys([*self.watcher.files, *scene_files(source)]))
-            why = str(exc) if isinstance(exc, UserError) else f"{type(exc).__name__}: {exc}"
-            self._say(f"{verb} failed, the last good scene stays: {why}", error=True)
+            self._say(f"{verb} failed, the last good scene stays: {_why(exc)}", error=True)
             return False
         old_home_sun = self._sun_home
         user_sun = self.frame.scene.sun
-        if self.accum is not None:
-            self.accum.release()
-            self.accum = None
-        self.frame.release()
-        self.frame, self.scene = frame, scene
-        self._scene_text, self._still_key, self.refine_n = None, None, 0
+        self._show(frame, scene)
         if self.watcher is not None:
             self.watcher.watch(scene_files(source))
         else:

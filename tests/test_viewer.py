@@ -339,6 +339,14 @@ def test_c_copies_the_views_capture_command(worker):
     assert worker["copied_settings_equal"]  # the window's size, VPLs, tone map, obscurance, exposure ...
 
 
+def test_dropped_hdr_image_becomes_the_sky(worker):
+    msg, shape, sun_size, kept_source = worker["drop_sky"]
+    assert msg.startswith("sky: hdri_sun.hdr (256x128); its sun (3 deg")
+    assert shape == [128, 256] and sun_size == pytest.approx(3.0, abs=0.3) and kept_source
+    is_error, msg, shape = worker["drop_bad_sky"]
+    assert is_error and msg.startswith("sky not changed: bad.npy") and shape == [128, 256]
+
+
 def test_dropped_file_opens_in_the_window(worker):
     name, is_error, msg = worker["drop_junk"]
     assert name == "viewer_test" and is_error and msg.startswith("open failed") and "notes.txt" in msg
@@ -788,6 +796,16 @@ def _worker(scene_path: str, out_dir: str) -> dict:
         v.step(dt=0.0)
         v.step(dt=0.0)
         res["drop_then_watched"] = v.frame.scene.meshes[1].albedo.tolist()
+        # an HDR image dropped on the window becomes the sky, its sun the scene's sun
+        hdri = ROOT / "docs" / "scenes" / "hdri_sun.hdr"
+        v.on_drop(win, [str(hdri)])
+        v.step(dt=0.0)
+        res["drop_sky"] = [v.message, v.scene.sky.envmap.shape[:2], v.scene.sun.angular_diameter_deg,
+                           v.scene.sky.source_envmap is not None]
+        bad = scene_file.parent / "bad.npy"
+        np.save(bad, np.zeros((4, 4), np.float32))
+        v.on_drop(win, [str(bad)])
+        res["drop_bad_sky"] = [v.message_is_error, v.message, v.scene.sky.envmap.shape[:2]]
         v.on_drop(win, [str(scene_file)])  # back to the first scene for what follows
         c = v.controller
 
