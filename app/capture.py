@@ -85,15 +85,10 @@ def photometric(frame: Frame, what: str) -> np.ndarray:
     too), or the illuminance on its surface (lux: direct + obscurance x occlusion x indirect
     irradiance, NaN where no surface was drawn)."""
     if what == "luminance":
-        return luminance_cd(frame.hdr())
+        return images.to_photometric(frame.hdr())
     a = aov_layers(frame)
     e = a["direct"] + (a["obscurance"] * a["occlusion"])[..., None] * a["indirect"]
-    return np.where(a["mask"] > 0, luminance_cd(e), np.nan)
-
-
-def luminance_cd(rgb: np.ndarray) -> np.ndarray:
-    """683 lm/W x the Rec. 709 luminance of radiometric RGB (W/sr/m^2 -> cd/m^2, W/m^2 -> lux)."""
-    return 683.0 * (np.asarray(rgb, np.float64)[..., :3] @ np.array([0.2126, 0.7152, 0.0722]))
+    return np.where(a["mask"] > 0, images.to_photometric(e), np.nan)
 
 
 def false_colour_image(values: np.ndarray, label: str, value_range=None) -> tuple[np.ndarray, tuple]:
@@ -209,7 +204,7 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
         if aovs:
             images.write_exr_layers(aovs, aov_layers(frame))
         if false_colour:
-            values = luminance_cd(rad) if false_colour_of == "luminance" else photometric(frame, false_colour_of)
+            values = images.to_photometric(rad) if false_colour_of == "luminance" else photometric(frame, false_colour_of)
             pic, (lo, hi) = false_colour_image(values, FALSE_COLOUR_QUANTITIES[false_colour_of], false_colour_range)
             images.write_png(false_colour, pic)
             log(f"{false_colour}: {false_colour_of} {lo:.4g} .. {hi:.4g} on a log scale")

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .images import LUMENS_PER_WATT  # candela, lux -> W/sr, W/m^2
+
 # glTF extensions the loader reads (trimesh, or the file's JSON here); a file that *requires*
 # another one is refused with its name, as the glTF specification asks of a loader
 GLTF_EXTENSIONS_READ = {"KHR_texture_transform", "KHR_materials_emissive_strength", "KHR_materials_transmission",
@@ -18,9 +20,6 @@ GLTF_EXTENSIONS_READ = {"KHR_texture_transform", "KHR_materials_emissive_strengt
 
 GLTF_COMPRESSION = {"KHR_draco_mesh_compression", "EXT_meshopt_compression", "KHR_mesh_quantization",
                     "KHR_texture_basisu", "EXT_texture_webp", "EXT_texture_avif"}
-
-
-LUMENS_PER_WATT = 683.0  # photometric -> radiometric: lm/W at 555 nm (Blender's glTF exporter uses it too)
 
 
 def read_json(path: Path) -> dict:

@@ -247,6 +247,16 @@ def read_image(path) -> np.ndarray:
         raise UserError(f"{path}: not a readable image ({exc})") from None
 
 
+LUMENS_PER_WATT = 683.0  # photometric <-> radiometric: lm/W at 555 nm (Blender's glTF exporter uses it too)
+LUMA_709 = np.array([0.2126, 0.7152, 0.0722])  # linear Rec. 709 RGB -> luminance Y
+
+
+def to_photometric(rgb) -> np.ndarray:
+    """683 lm/W x the Rec. 709 luminance of radiometric RGB (..., 3): W/sr/m^2 -> cd/m^2,
+    W/m^2 -> lux, W/sr -> cd."""
+    return LUMENS_PER_WATT * (np.asarray(rgb, np.float64)[..., :3] @ LUMA_709)
+
+
 def srgb_encode(x: np.ndarray) -> np.ndarray:
     x = np.clip(x, 0.0, 1.0)
     return np.where(x <= 0.0031308, x * 12.92, 1.055 * np.power(x, 1 / 2.4) - 0.055)

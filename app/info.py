@@ -13,13 +13,12 @@ from pathlib import Path
 import numpy as np
 
 from .errors import UserError
-
-LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
+from .images import LUMA_709 as LUMINANCE
+from .images import to_photometric
 
 
 def _photometric(rgb) -> float:
-    """683 lm/W x the Rec. 709 luminance of a radiometric RGB (W/m^2 -> lux, W/sr -> cd, ...)."""
-    return 683.0 * float(np.asarray(rgb, np.float64) @ [0.2126, 0.7152, 0.0722])
+    return float(to_photometric(rgb))
 
 
 def _vec(v, digits: int = 3) -> str:

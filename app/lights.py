@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from .images import LUMA_709
 from .scene import DirectionalLight, Sky, envmap_directions, srgb_to_linear
 
 GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))
@@ -66,12 +67,20 @@ def dome_lights(sky: Sky | None, k: int | None = None, phi0: float = 0.0) -> lis
     for c in range(3):
         for a in range(3):
             vec[:, c, a] = np.bincount(owner, weights=contrib[lit, c] * flat[lit, a], minlength=k)
+    out_dirs, e, ok = along_irradiance(vec, dirs)
+    return [DirectionalLight(out_dirs[i], e[i]) for i in range(k) if ok[i] and np.any(e[i] > 0)]
+
+
+def along_irradiance(vec: np.ndarray, fallback: np.ndarray):
+    """Directional lights for irradiance vectors vec (k, 3 channels, 3 axes) = sum of L d dw:
+    each along its luminance's vector (`fallback` where that is ~0), with E_c = V_c . dir (so a
+    surface that sees all of the light's pixels gets their irradiance exactly). Returns the
+    directions (k, 3), irradiances (k, 3) and which vectors were not ~0 (k,)."""
     v_lum = np.einsum("c,kca->ka", LUMINANCE, vec)
     norm = np.linalg.norm(v_lum, axis=1)
     ok = norm > 1e-12 * max(float(norm.max()), 1e-300)
-    out_dirs = np.where(ok[:, None], v_lum / np.where(ok, norm, 1.0)[:, None], dirs)
-    e = np.einsum("kca,ka->kc", vec, out_dirs)
-    return [DirectionalLight(out_dirs[i], np.maximum(e[i], 0.0)) for i in range(k) if ok[i] and np.any(e[i] > 0)]
+    dirs = np.where(ok[:, None], v_lum / np.where(ok, norm, 1.0)[:, None], fallback)
+    return dirs, np.maximum(np.einsum("kca,ka->kc", vec, dirs), 0.0), ok
 
 
 ENVMAP_DOME_WIDTH = 512  # an envmap is integrated into dome lights at most about this wide
@@ -106,26 +115,21 @@ def extract_sun(env: np.ndarray, hemisphere: bool = True):
     reach = math.radians(1.5 * SUN_SEARCH_DEG) + 2.0 * math.pi / h
     rows = np.nonzero(np.abs(theta - theta[k[0]]) <= reach)[0]
     r0, r1 = int(rows[0]), int(rows[-1]) + 1
-    phi = ((np.arange(w) + 0.5) / w - 0.5) * 2 * math.pi  # (as envmap_directions lays them out)
-    st, ct = np.sin(theta[r0:r1]), np.cos(theta[r0:r1])
-    pix = np.stack(np.broadcast_arrays(st[:, None] * np.sin(phi)[None, :], ct[:, None],
-                                       -st[:, None] * np.cos(phi)[None, :]), axis=-1)
-    d_omega_rows = (math.pi / h) * (2 * math.pi / w) * st  # (envmap_directions' solid angles)
+    pix, dw = envmap_directions(h, w, slice(r0, r1))
     band, band_lum = env[r0:r1].astype(np.float64), lum[r0:r1].astype(np.float64)
     cos_to = pix @ pix[k[0] - r0, k[1]]
     region = (cos_to > math.cos(math.radians(SUN_SEARCH_DEG))) & (band_lum > SUN_SHARE * peak)
     ring = (cos_to > math.cos(math.radians(1.5 * SUN_SEARCH_DEG))) & ~region & (band_lum > 0)
     fill = band[ring].mean(axis=0) if np.any(ring) else np.zeros(3)
-    d_omega = np.broadcast_to(d_omega_rows[:, None], band_lum.shape)[region]
+    d_omega = np.broadcast_to(dw, band_lum.shape)[region]
     excess = np.maximum(band[region] - fill, 0.0) * d_omega[:, None]
     vec = excess.T @ pix[region]  # (3 channels, 3 axes): sum of (L - fill) d dw
-    v_lum = LUMINANCE @ vec
-    direction = v_lum / max(float(np.linalg.norm(v_lum)), 1e-300)
+    direction, e, _ = along_irradiance(vec[None], pix[k[0] - r0, k[1]][None])
     omega = float(d_omega.sum())
     diameter = 2.0 * math.degrees(math.acos(max(-1.0, 1.0 - omega / (2.0 * math.pi))))
     out = np.array(src, copy=True)
     out[r0:r1][region] = fill
-    return DirectionalLight(direction, np.maximum(vec @ direction, 0.0), diameter), out
+    return DirectionalLight(direction[0], e[0], diameter), out
 
 
 def _block_factor(h: int, w: int) -> int:
@@ -136,7 +140,7 @@ def _block_factor(h: int, w: int) -> int:
     return f
 
 
-LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
+LUMINANCE = LUMA_709
 
 
 # barycentric points stratified over a triangle (4 x 4 sub-triangles' centroids, roughly)

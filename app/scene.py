@@ -19,7 +19,7 @@ import numpy as np
 from . import SCENE_DIR
 from . import gltf, maps
 from .errors import SceneError
-from .images import read_radiance
+from .images import LUMA_709, LUMENS_PER_WATT, read_radiance
 
 MESH_SUFFIXES = (".glb", ".gltf", ".obj", ".ply", ".stl", ".off")
 
@@ -155,10 +155,10 @@ def rotate_envmap(env: np.ndarray, degrees: float) -> np.ndarray:
     return ((1.0 - frac) * a + frac * np.roll(a, -1, axis=1)).astype(env.dtype)
 
 
-def envmap_directions(h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
+def envmap_directions(h: int, w: int, rows: slice = slice(None)) -> tuple[np.ndarray, np.ndarray]:
     """The inverse of envmap_uv at the pixel centres of an h x w map: unit directions (h, w, 3)
-    and each pixel's solid angle (h, 1) in steradians."""
-    theta = (np.arange(h) + 0.5) / h * np.pi
+    and each pixel's solid angle (h, 1) in steradians (of the rows `rows` only, if given)."""
+    theta = ((np.arange(h) + 0.5) / h * np.pi)[rows]
     phi = ((np.arange(w) + 0.5) / w - 0.5) * 2 * np.pi
     st = np.sin(theta)
     dirs = np.stack(np.broadcast_arrays(st[:, None] * np.sin(phi)[None, :], np.cos(theta)[:, None],
@@ -323,8 +323,6 @@ POINT_KEYS = {"position", "intensity", "luminous_intensity", "luminous_power", "
 BENCH_KEYS = {"seconds", "keyframe"}
 KEYFRAME_KEYS = {"position", "target"}
 
-LUMENS_PER_WATT = gltf.LUMENS_PER_WATT  # photometric -> radiometric, as the glTF lights are read
-LUMA_709 = np.array([0.2126, 0.7152, 0.0722])  # linear RGB -> luminance Y
 
 DEFAULT_SUN = DirectionalLight(np.array([0.3, 1.0, 0.2]) / np.linalg.norm([0.3, 1.0, 0.2]), np.array([3.0, 2.9, 2.7]))
 DEFAULT_SKY_RADIANCE = np.array([0.10, 0.12, 0.16])

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-LUMENS_PER_WATT = 683.0
+from .images import LUMENS_PER_WATT
 XYZ_TO_LINEAR_SRGB = np.array([[3.2404542, -1.5371385, -0.4985314],
                                [-0.9692660, 1.8760108, 0.0415560],
                                [0.0556434, -0.2040259, 1.0572252]])

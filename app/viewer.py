@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import UserError
+from .images import LUMA_709, LUMENS_PER_WATT, to_photometric
 from .probe import FRAME_VALUES, Probe, fit_rect, format_values, window_to_texel
 from .viewer_input import FLY, ORBIT, CameraController, CameraPath
 
@@ -32,7 +33,6 @@ MAX_DT = 1.0  # seconds: a longer stall (window drag, breakpoint) moves the came
 PLOT_FRAMES = 240  # frame times kept for the rolling plot
 RENDER_SCALE = (0.25, 1.0)  # the frame's size over the window's (the viewer's --render-scale)
 DEFAULT_REFINE = 64  # samples a still view averages (--refine)
-LUMA = np.array([0.2126, 0.7152, 0.0722])  # Rec. 709 luminance of linear RGB
 STATS_SIZE = (64, 36)  # point samples read back to scale a buffer view (range, exposure)
 
 
@@ -224,7 +224,7 @@ class BufferView:
                     self.fc_range = tuple(float(v) for v in false_colour["range"])
                 else:
                     raw = self._stats(prog, vao, tex, spec)
-                    self.fc_range = false_colour_range(scale * (raw[:, :3].astype(np.float64) @ [0.2126, 0.7152, 0.0722]))
+                    self.fc_range = false_colour_range(scale * (raw[:, :3].astype(np.float64) @ LUMA_709))
             elif spec["mode"] == 3:
                 if name == "radiance" and "tonemap" in frame.passes:
                     exposure = float(getattr(frame.passes["tonemap"], "exposure_scale", 1.0))
@@ -792,7 +792,7 @@ class Viewer:
             if view_spec(name, tex)["mode"] != 3:
                 return None
             unit = "lux" if name.startswith("e_") or "irradiance" in name else "cd/m^2" if "radiance" in name else "683 Y"
-        return {"source": tex, "scale": 683.0, "range": self.fc_fixed, "unit": unit}
+        return {"source": tex, "scale": LUMENS_PER_WATT, "range": self.fc_fixed, "unit": unit}
 
     # -- pixel probe -------------------------------------------------------------------------
     def probe_pixel(self, cursor=None) -> dict | None:
@@ -843,11 +843,11 @@ class Viewer:
                 rows.append((label, v[:n], unit))
         got = {label: v for label, v, _ in rows}
         if "radiance" in got:  # the photometric equivalents at 683 lm/W
-            rows.append(("luminance", np.array([683.0 * float(got["radiance"] @ LUMA)]), "cd/m^2"))
+            rows.append(("luminance", np.array([float(to_photometric(got["radiance"]))]), "cd/m^2"))
         if {"E direct", "E indirect", "obscurance A", "albedo"} <= set(got):
             occ = self.probe.read(self.frame.tex["gbuf_albedo"], x, y)  # .a: baked occlusion of the indirect light
             e = got["E direct"] + float(got["obscurance A"][0]) * float(occ[3]) * got["E indirect"]
-            rows.append(("illuminance", np.array([683.0 * float(e @ LUMA)]), "lux"))
+            rows.append(("illuminance", np.array([float(to_photometric(e))]), "lux"))
         return {"pixel": (x, tex.size[1] - 1 - y), "size": tuple(tex.size), "buffer": name, "rows": rows}
 
     # -- reload ------------------------------------------------------------------------------
@@ -913,7 +913,7 @@ class Viewer:
             self._sun_home = sun
             self._set_sun_controls(sun)
         note = "" if sun is None else (f"; its sun ({sun.angular_diameter_deg:.2g} deg, "
-                                       f"{683.0 * float(sun.irradiance @ LUMA):.3g} lux) is the sun")
+                                       f"{float(to_photometric(sun.irradiance)):.3g} lux) is the sun")
         self._say(f"sky: {path.name} ({env.shape[1]}x{env.shape[0]}){note}")
         return True
 
