@@ -5,6 +5,7 @@ docs/scenes.md and docs/architecture.md):
     python3 bench/feature_costs.py probe [SCENE] [--width 1280 --height 720] [--repeat 20]
     python3 bench/feature_costs.py hdri [--rows 1024 2048] [--repeat 2]  # extract_sun, dome_lights
     python3 bench/feature_costs.py soft-sun [SCENE] [--size 0.53] [--frames 12] [--pairs 2]
+    python3 bench/feature_costs.py dome                                 # accuracy, not time
 
 reload: what the viewer's reload does (the scene's files read, a new Frame on the same shader
 library), medians in s. probe: the pixel probe's one-texel reads of the frame's buffers after a
@@ -12,7 +13,10 @@ frame (app/probe.py; the viewer reads the same nine), median and max in ms. hdri
 with a small bright sun, 2:1, `rows` high: the sun taken out and the 32 dome lights made, each
 repeat in s (the first call is the slower). soft-sun: the scene as it is and with a sun of
 `size` degrees, alternated `pairs` times through app.bench.run_one (fenced), median frame and
-direct-pass ms.
+direct-pass ms. dome: an HDRI with a 3-degree sun (35 degrees up) and a Preetham sky, K = 16,
+32, 64 dome lights along their cells' irradiance (app/lights.py) and, as before, along the
+lattice centres: the irradiance of planes of 16 tilts against the map's exact sum (median and
+max relative error) and how far the brightest light is from the sun (degrees).
 """
 
 from __future__ import annotations
@@ -103,9 +107,45 @@ def soft_sun_cost(a) -> None:
     ctx.release()
 
 
+def dome_accuracy(a) -> None:
+    import math
+
+    from app.lights import dome_directions, dome_lights
+    from app.scene import Sky, envmap_directions
+    from app.sky_model import preetham_envmap
+
+    h = 256
+    pix, dw = envmap_directions(h, 2 * h)
+    e, az = math.radians(35.0), math.radians(70.0)
+    sun = np.array([math.cos(e) * math.cos(az), math.sin(e), math.cos(e) * math.sin(az)])
+    with_sun = np.full((h, 2 * h, 3), 0.1, np.float32)
+    with_sun[pix @ sun > math.cos(math.radians(1.5))] = 2000.0
+    p_sun = np.array([0.5, 0.6, 0.62]) / np.linalg.norm([0.5, 0.6, 0.62])
+    maps = {"3-degree sun": (with_sun, sun), "Preetham": (preetham_envmap(p_sun, 3.0, h), None)}
+    normals = [np.array([math.sin(t) * math.cos(b), math.cos(t), math.sin(t) * math.sin(b)])
+               for t in np.radians([0, 30, 60, 85]) for b in np.radians([0, 90, 180, 270])]
+    above = pix[..., 1] > 0
+    for name, (env, sun_dir) in maps.items():
+        exact = [float((env[..., 0] * dw * np.maximum(pix @ n, 0) * above).sum()) for n in normals]
+        for k in (16, 32, 64):
+            new = [(L.direction, L.irradiance[0]) for L in dome_lights(Sky(None, env, 1.0, k, True), k)]
+            cells = dome_directions(k, True)  # before: each pixel's energy along its nearest lattice point
+            own = np.argmax(pix[above] @ cells.T, axis=1)
+            e_old = np.bincount(own, weights=(env[..., 0] * dw)[above], minlength=k)
+            old = [(cells[i], e_old[i]) for i in range(k)]
+            line = f"dome {name} K={k}:"
+            for label, lights in (("irradiance directions", new), ("lattice centres", old)):
+                err = [abs(sum(E * max(float(d @ n), 0.0) for d, E in lights) / x - 1) for n, x in zip(normals, exact)]
+                line += f"  {label}: median {np.median(err):.4f}, max {max(err):.4f}"
+                if sun_dir is not None:
+                    d = max(lights, key=lambda t: t[1])[0]
+                    line += f", sun {math.degrees(math.acos(min(1.0, float(d @ sun_dir)))):.2f} deg off"
+            print(line)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("what", choices=("reload", "probe", "hdri", "soft-sun"))
+    ap.add_argument("what", choices=("reload", "probe", "hdri", "soft-sun", "dome"))
     ap.add_argument("scenes", nargs="*")
     ap.add_argument("--repeat", type=int, default=None)
     ap.add_argument("--width", type=int, default=1280)
@@ -116,7 +156,7 @@ def main() -> int:
     ap.add_argument("--pairs", type=int, default=2)
     a = ap.parse_args()
     a.repeat = a.repeat or {"reload": 3, "probe": 20, "hdri": 2}.get(a.what, 1)
-    {"reload": reload_cost, "probe": probe_cost, "hdri": hdri_cost, "soft-sun": soft_sun_cost}[a.what](a)
+    {"reload": reload_cost, "probe": probe_cost, "hdri": hdri_cost, "soft-sun": soft_sun_cost, "dome": dome_accuracy}[a.what](a)
     return 0
 
 
