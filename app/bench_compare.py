@@ -105,6 +105,7 @@ def compare_reports(old: dict, new: dict) -> dict:
                             "repeat the runs interleaved (or in one --sweep) before believing a pass's change")
         pairs.append({
             "scene": run["scene"], "label": run["label"], "resolution": list(run["resolution"]),
+            "sun_spin_deg_per_s": float(run["sun_spin_deg_per_s"]),
             "frames": [len(base["frame_ms"]), len(run["frame_ms"])],
             "frame": change(base["frame_ms"], run["frame_ms"]),
             "frame_cpu": change(base["frame_process_cpu_ms"], run["frame_process_cpu_ms"]),
@@ -200,8 +201,7 @@ def plot_comparison(old: dict, new: dict, cmp: dict, path: str, max_pairs: int =
     news = {_key(r): r for r in new["runs"]}
     fig, axes = plt.subplots(1, len(pairs), figsize=(6.5 * len(pairs), 5.5), squeeze=False)
     for ax, pr in zip(axes[0], pairs):
-        key = (pr["scene"], pr["label"], tuple(pr["resolution"]),
-               float(next(r["sun_spin_deg_per_s"] for r in new["runs"] if r["scene"] == pr["scene"] and r["label"] == pr["label"])))
+        key = (pr["scene"], pr["label"], tuple(pr["resolution"]), pr["sun_spin_deg_per_s"])
         a, b = by_key[key], news[key]
         names = sorted(pr["passes"], key=lambda n: pr["passes"][n]["new_median"])
         y = np.arange(len(names))
