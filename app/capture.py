@@ -27,8 +27,9 @@ def buffer_images(frame: Frame) -> dict[str, np.ndarray]:
     out["gbuffer_albedo"] = (images.srgb_encode(alb) * 255 + 0.5).astype(np.uint8)
     depth = np.where(cover, pos[..., 3], np.nan)
     out["gbuffer_depth"] = images.normalized(depth)
-    atlas = frame.read("shadow_atlas")[..., 0]
-    out["shadow_atlas"] = images.normalized(atlas, 0.0, 1.0)
+    out["shadow_atlas"] = images.normalized(frame.read("shadow_atlas")[..., 0], 0.0, 1.0)
+    if frame.spot_shadow_keys:  # the spots' perspective maps (their own atlas)
+        out["spot_atlas"] = images.normalized(frame.read("spot_atlas")[..., 0], 0.0, 1.0)
     ed = frame.read("e_direct")[..., :3]
     out["direct_irradiance"] = images.display(np.where(cover[..., None], ed, 0))
     for name, img in frame_extra_buffers(frame).items():

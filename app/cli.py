@@ -36,6 +36,8 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--spot-shadows", action="store_true", help="shadow maps for every spot (through the buffer pool)")
     p.add_argument("--area-lights", type=int, default=d.area_lights, metavar="K",
                    help="shadowed cosine spots sampled on the emissive surfaces (MTL Ke, glTF emissive), 0..127 (default 16)")
+    p.add_argument("--soft-area-shadows", choices=("on", "off"), default="on",
+                   help="area-light samples' shadows soft over the patch each stands for (off: hard, cheaper)")
     p.add_argument("--vpls", type=_positive_int, default=d.vpls, help="virtual point lights (1..4096)")
     p.add_argument("--vpl-seed", type=_positive_int, default=d.vpl_seed)
     p.add_argument("--rsm-size", type=_positive_int, default=d.rsm_size)
@@ -133,6 +135,7 @@ SETTING_FLAGS = {
     "width": ("--width", "value"), "height": ("--height", "value"), "dome_lights": ("--dome-lights", "value"),
     "shadow_size": ("--shadow-size", "value"), "direct": ("--no-direct", "off"),
     "spot_shadows": ("--spot-shadows", "on"), "area_lights": ("--area-lights", "value"),
+    "soft_area_shadows": ("--soft-area-shadows", "onoff"),
     "light_culling": ("--light-culling", "onoff"), "indirect": ("--no-indirect", "off"), "vpls": ("--vpls", "value"),
     "vpl_seed": ("--vpl-seed", "value"), "rsm_size": ("--rsm-size", "value"), "rsm_cache": ("--rsm-cache", "onoff"),
     "rsm_budget": ("--rsm-budget", "value"), "vpl_eps": ("--vpl-eps", "value"),
@@ -170,7 +173,7 @@ def settings_flags(s: Settings) -> tuple[list[str], list[str]]:
 def settings_from_args(a) -> Settings:
     s = Settings(
         width=a.width, height=a.height, dome_lights=a.dome_lights, shadow_size=a.shadow_size,
-        direct=not a.no_direct, spot_shadows=a.spot_shadows, area_lights=a.area_lights, light_culling=a.light_culling == "on", indirect=not a.no_indirect, vpls=a.vpls, vpl_seed=a.vpl_seed, rsm_size=a.rsm_size,
+        direct=not a.no_direct, spot_shadows=a.spot_shadows, area_lights=a.area_lights, soft_area_shadows=a.soft_area_shadows == "on", light_culling=a.light_culling == "on", indirect=not a.no_indirect, vpls=a.vpls, vpl_seed=a.vpl_seed, rsm_size=a.rsm_size,
         rsm_cache=a.rsm_cache == "on", rsm_budget=a.rsm_budget, vpl_eps=a.vpl_eps, gather_points=a.gather_points, shading=a.shading, tile=a.tile, block_sky=a.block_sky == "on",
         edge_aa=not a.no_edge_aa, ao=not a.no_ao, ao_radius=a.ao_radius, ao_resolution=a.ao_resolution, exposure=a.exposure, tone_map=a.tone_map,
         anisotropy=a.anisotropy,

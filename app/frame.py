@@ -11,7 +11,7 @@ import numpy as np
 
 from .camera import View, directional_light_matrix, spot_light_matrix
 from .gpu import GpuScene
-from .lights import area_light_samples, dome_lights, point_light_faces
+from .lights import HEMICUBE_CUTOFF_DEG, area_light_samples, dome_lights, hemicube_axes, point_light_faces
 from .passes.composite import CompositePass, TonemapPass
 from .passes.direct import DirectPass
 from .passes.gbuffer import GBufferPass
@@ -104,10 +104,27 @@ class Frame:
         self.light_keys = [_light_key(L) for L in lights]
         self.spot_matrices = [spot_light_matrix(sp.position, sp.direction, sp.cutoff_deg, bounds) for sp in self.spots]
         self.spot_keys = [_spot_key(sp) for sp in self.spots]
-        # the shadow-mapped lights: every directional light, then the spots that cast shadows
+        # the shadow-mapped lights: every directional light (the shadow atlas), then the spots
+        # that cast shadows (the spot atlas): one perspective map each, five for an area-light
+        # sample (a hemicube: its 180 degrees in one map would give texels of over a degree)
+        self.shadow_keys = self.light_keys
+        self.shadow_matrices = self.light_matrices
         self.shadow_spots = [i for i, sp in enumerate(self.spots) if sp.shadows or s.spot_shadows]
-        self.shadow_keys = self.light_keys + [self.spot_keys[i] for i in self.shadow_spots]
-        self.shadow_matrices = self.light_matrices + [self.spot_matrices[i] for i in self.shadow_spots]
+        self.spot_shadow_first, self.spot_shadow_axes = [], []
+        keys, mats = [], []
+        for i in self.shadow_spots:
+            sp = self.spots[i]
+            self.spot_shadow_first.append(len(keys))
+            if sp.cosine:
+                for face, axis in enumerate(hemicube_axes(sp.direction)):
+                    keys.append(self.spot_keys[i] + (face,))
+                    mats.append(spot_light_matrix(sp.position, axis, HEMICUBE_CUTOFF_DEG, bounds))
+                    self.spot_shadow_axes.append(axis)
+            else:
+                keys.append(self.spot_keys[i])
+                mats.append(self.spot_matrices[i])
+                self.spot_shadow_axes.append(np.asarray(sp.direction, np.float64))
+        self.spot_shadow_keys, self.spot_shadow_matrices = keys, mats
 
     def _area_lights(self):
         """The emissive meshes sampled into `area_lights` shadowed cosine spots (computed once per K)."""

@@ -251,7 +251,25 @@ def area_light_samples(meshes, k: int) -> list:
     size = float(np.linalg.norm(p.reshape(-1, 3).max(axis=0) - p.reshape(-1, 3).min(axis=0)))
     pts = pts + unit * max(1e-4 * size, 1e-5)  # just off the surface: the emitter does not shadow itself
     intensity = Lx * (w.sum() / k) / lum[t][:, None]  # = L(x) A_t / (k p_t)
-    return [SpotLight(pts[i], unit[i], intensity[i], 90.0, 90.0, shadows=True, cosine=True) for i in range(k)]
+    # the emitter area a sample stands for, A_t / (k p_t), as a disc: the size of its soft shadows
+    radius = np.sqrt(w.sum() / k / lum[t] / math.pi)
+    return [SpotLight(pts[i], unit[i], intensity[i], 90.0, 90.0, shadows=True, cosine=True, radius=float(radius[i]))
+            for i in range(k)]
+
+
+HEMICUBE_CUTOFF_DEG = 45.0  # a hemicube face's map: 92 degrees wide (spot_light_matrix), as a point light's faces
+
+
+def hemicube_axes(normal) -> list[np.ndarray]:
+    """The 5 axes of the hemicube about a unit normal: the normal, then +-t and +-b (a tangent
+    frame). A direction in front of the emitter lies in the face whose axis is nearest it."""
+    n = np.asarray(normal, np.float64)
+    n = n / np.linalg.norm(n)
+    a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    t = np.cross(n, a)
+    t /= np.linalg.norm(t)
+    b = np.cross(n, t)
+    return [n, t, -t, b, -b]
 
 
 CUBE_AXES = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], np.float64)

@@ -12,7 +12,7 @@ TILE_SIZES = (4, 8, 16)
 AO_RESOLUTIONS = ("full", "half")
 ANISOTROPY = (1, 2, 4, 8, 16)
 MAX_VPLS = 4096
-MAX_AREA_LIGHTS = 127  # each sample is a shadowed spot (app/passes/direct.py MAX_SHADOW_SPOTS)
+MAX_AREA_LIGHTS = 127  # each sample is a shadowed spot with 5 maps (app/passes/direct.py MAX_SPOT_MAPS)
 MAX_GATHER_POINTS = 16
 DEFAULT_AO_RADIUS = 0.5  # metres, for scenes without an [ao] radius
 
@@ -30,6 +30,7 @@ class Settings:
     direct: bool = True
     spot_shadows: bool = False  # shadow maps for every spot (scene spots with `shadows = true` always get one)
     area_lights: int = 16  # shadowed cosine spots sampled on the emissive meshes (area lights); 0: emitters light nothing
+    soft_area_shadows: bool = True  # area-light samples' shadows soft over the patch each stands for (PCSS); False: hard
     light_culling: bool = True  # spot lights through per-16x16-tile lists (light_cull pass); False: every pixel loops over every spot
     # indirect light (RSM + VPLs)
     indirect: bool = True

@@ -22,9 +22,77 @@ uniform int spot_words;
 #endif
 out vec4 e_direct;
 
-// A spot's perspective shadow map (its record follows the directional lights: params.x is the
-// texel's angle, so the normal offset grows with the distance to the spot). One filtered tap
-// (x the glass filter in front, with SHADOW_GLASS).
+// The shadowed spots' perspective maps (the spot atlas): a record per map, a spot's cone.z its
+// first; an area light's sample has 5 in a row (its hemicube). params.x: the texel's angle at the
+// map's centre (the normal offset grows with the distance to the spot); params.w: the emitting
+// disc's radius (m), soft shadows when > 0 (with SOFT_SPOTS). direction: the map's axis.
+#ifdef MAX_SPOT_MAPS
+layout(std140, binding = 4) uniform SpotMaps { DirLight spot_maps[MAX_SPOT_MAPS]; };
+#else
+layout(std430, binding = 4) readonly buffer SpotMaps { DirLight spot_maps[]; };
+#endif
+uniform sampler2DShadow spot_atlas;
+uniform vec2 spot_texel;       // 1 / spot atlas size
+#ifdef SHADOW_GLASS
+uniform sampler2D spot_glass;  // the glass filters in front of each texel's depth (shadow.py)
+#define SPOT_GLASS(uv) textureLod(spot_glass, uv, 0.0).rgb
+#else
+#define SPOT_GLASS(uv) vec3(1.0)
+#endif
+
+#ifdef SOFT_SPOTS
+// Penumbrae of a disc-shaped emitter of radius a (an area light's sample: the patch it stands for;
+// percentage-closer soft shadows, as the sun's in include/dir_lights.glsl): the blockers' mean
+// distance D_b along the map's axis from a search in the raw depths, then comparison taps over a
+// disc of the penumbra's half width a (D - D_b) / D_b at the receiver, in texels of D x the texel
+// angle. Each tap compares against the receiver's own plane there (its depth slope across the map
+// from the normal), so that wide kernels do not shadow a tilted receiver with itself.
+uniform sampler2D spot_depth;  // the spot atlas without the comparison (a sampler object)
+const int SPOT_TAPS = 12;
+const float SPOT_MAX_TEXELS = 32.0;  // the widest kernel radius, in texels
+
+vec2 spot_tap(int i, float a) {
+    float r = sqrt((float(i) + 0.5) / float(SPOT_TAPS));
+    float t = float(i) * 2.39996323 + a;
+    return r * vec2(cos(t), sin(t));
+}
+
+// A perspective map's depth: window depth z <-> metres along its axis, from the projection's
+// P22 and P23 (irradiance.xy of a spot map's record: app/passes/direct.py)
+float map_distance(vec2 pz, float z) { return pz.y / (2.0 * z - 1.0 + pz.x); }
+float map_depth(vec2 pz, float dist) { return 0.5 * (pz.y / dist - pz.x) + 0.5; }
+
+// slope: the receiver's distance change along the axis per metre across the map (tan of its tilt)
+float spot_soft(DirLight L, vec2 base, vec2 lo, vec2 hi, float D, float slope) {
+    float texel_m = D * L.params.x;  // metres across the map per texel, at the receiver
+    float a = L.params.w;
+    float turn = 6.2831853 * fract(52.9829189 * fract(dot(gl_FragCoord.xy, vec2(0.06711056, 0.00583715))));
+    // blockers can be anywhere between the emitter and the receiver: search as wide as the
+    // penumbra of a blocker at a quarter of the distance, (D - D/4) / (D/4) = 3
+    float search = clamp(3.0 * a / texel_m, 1.0, SPOT_MAX_TEXELS);
+    vec2 pz = L.irradiance.xy;
+    float sum = 0.0, n = 0.0;
+    for (int i = 0; i < SPOT_TAPS; ++i) {
+        vec2 o = spot_tap(i, turn) * search;
+        float Db = map_distance(pz, textureLod(spot_depth, clamp(base + o * spot_texel, lo, hi), 0.0).r);
+        // the receiver's own plane there, less a texel's worth
+        if (Db < D - slope * length(o) * texel_m - 1.5 * texel_m) { sum += Db; n += 1.0; }
+    }
+    if (n == 0.0) return 1.0;
+    float Db = sum / n;
+    float radius = clamp(a * (D - Db) / Db / texel_m, 0.5, SPOT_MAX_TEXELS);
+    // every tap of a search at least as wide as the kernel found a blocker: the umbra
+    if (n == float(SPOT_TAPS) && radius <= search) return 0.0;
+    float vis = 0.0;
+    for (int i = 0; i < SPOT_TAPS; ++i) {
+        vec2 o = spot_tap(i, turn) * radius;
+        float ref = map_depth(pz, D - slope * length(o) * texel_m - 1.5 * texel_m);
+        vis += texture(spot_atlas, vec3(clamp(base + o * spot_texel, lo, hi), ref));
+    }
+    return vis / float(SPOT_TAPS);
+}
+#endif
+
 vec3 spot_shadow(DirLight L, vec3 p, vec3 n, float dist, float ndl) {
     float slope = sqrt(max(1.0 - ndl * ndl, 0.0)) / max(ndl, 0.2);
     vec3 q = p + n * L.params.x * dist * shadow_bias * (0.5 + 0.5 * slope);
@@ -32,10 +100,29 @@ vec3 spot_shadow(DirLight L, vec3 p, vec3 n, float dist, float ndl) {
     if (c.w <= 0.0) return vec3(1.0);
     vec3 s = c.xyz / c.w * 0.5 + 0.5;
     if (any(lessThan(s, vec3(0.0))) || any(greaterThan(s, vec3(1.0)))) return vec3(1.0);
-    vec2 lo = L.tile.xy + atlas_texel * 0.5;
-    vec2 hi = L.tile.xy + L.tile.zw - atlas_texel * 0.5;
-    vec2 at = clamp(L.tile.xy + s.xy * L.tile.zw, lo, hi);
-    return texture(shadow_atlas, vec3(at, s.z)) * GLASS_FILTER(at);
+    vec2 lo = L.tile.xy + spot_texel * 0.5;
+    vec2 hi = L.tile.xy + L.tile.zw - spot_texel * 0.5;
+    vec2 base = L.tile.xy + s.xy * L.tile.zw;
+    vec2 at = clamp(base, lo, hi);
+#ifdef SOFT_SPOTS
+    // the receiver's tilt against the ray: its distance changes by `slope` per metre across the map
+    if (L.params.w > 0.0) return spot_soft(L, base, lo, hi, c.w, slope) * SPOT_GLASS(at);
+#endif
+    return texture(spot_atlas, vec3(at, s.z)) * SPOT_GLASS(at);
+}
+
+// The map of spot S that holds direction d (unit, from the spot): its only one, or of an area
+// light's hemicube the face whose axis is nearest d (the axes of app/lights.py hemicube_axes:
+// n, +-t, +-b, the tangent frame made here the same way).
+int spot_map(SpotLight S, vec3 d) {
+    int first = int(S.cone.z);
+    if (S.cone.w < 0.5 || S.cone.w > 1.5) return first;
+    vec3 n = S.direction.xyz;
+    vec3 t = normalize(cross(n, abs(n.x) < 0.9 ? vec3(1.0, 0.0, 0.0) : vec3(0.0, 1.0, 0.0)));
+    float dn = dot(d, n), dt = dot(d, t), db = dot(d, cross(n, t));
+    if (dn >= max(abs(dt), abs(db))) return first;
+    if (abs(dt) >= abs(db)) return first + (dt >= 0.0 ? 1 : 2);
+    return first + (db >= 0.0 ? 3 : 4);
 }
 
 // Irradiance (W/m^2) at p with normal n from one spot: I * profile * cos / r^2 (x its shadow, whose
@@ -47,7 +134,7 @@ vec3 spot_irradiance(SpotLight S, vec3 p, vec3 n, vec3 ng) {
     if (ndl <= 0.0) return vec3(0.0);
     vec3 e = S.intensity.rgb * spot_profile(S, d) * ndl / r2;
     if (S.cone.z >= 0.0 && e != vec3(0.0))
-        e *= spot_shadow(dir_lights[int(S.cone.z)], p, ng, sqrt(r2), max(dot(ng, -d) * inversesqrt(r2), 0.0));
+        e *= spot_shadow(spot_maps[spot_map(S, d * inversesqrt(r2))], p, ng, sqrt(r2), max(dot(ng, -d) * inversesqrt(r2), 0.0));
     return e;
 }
 

@@ -15,6 +15,14 @@ from conftest import DATA, FLOOR, edit_glb_json, write_scene
 
 LE = 5.0
 EMITTER_H = 2.0
+# a 1 x 1 m square emitter at EMITTER_H, facing down
+EMITTER = f"""[[mesh]]
+primitive = "plane"
+size = [1.0, 1.0]
+rotate_deg = [180.0, 0.0, 0.0]
+translate = [0.0, {EMITTER_H}, 0.0]
+albedo = [0.0, 0.0, 0.0]
+emission = [{LE}, {LE}, {LE}]"""
 
 
 def _scene(tmp_path, camera="side", slab=False, name="s.toml"):
@@ -26,13 +34,7 @@ name = "area"
 {cam}
 fov_y = 50.0
 {FLOOR}
-[[mesh]]
-primitive = "plane"
-size = [1.0, 1.0]
-rotate_deg = [180.0, 0.0, 0.0]
-translate = [0.0, {EMITTER_H}, 0.0]
-albedo = [0.0, 0.0, 0.0]
-emission = [{LE}, {LE}, {LE}]
+{EMITTER}
 """
     if slab:
         body += "[[mesh]]\nprimitive = \"box\"\nsize = [3.0, 0.1, 3.0]\ntranslate = [0.0, 1.0, 0.0]\n"
@@ -83,6 +85,88 @@ def test_a_slab_shadows_the_area_light(tmp_path, render):
     e_lit = lit.read("e_direct")[..., 0][under]
     e_shaded = shaded.read("e_direct")[..., 0][under]
     assert e_lit.min() > 0.3 and e_shaded.max() < 0.02 * e_lit.min()
+
+
+def _blocked_irradiance(p: np.ndarray, boxes, n_grid: int = 120) -> np.ndarray:
+    """square_irradiance with visibility: the emitter's points whose segment to p (N, 3) passes
+    through one of the axis-aligned boxes [(lo, hi), ...] are left out (a slab test per box)."""
+    g = (np.arange(n_grid) + 0.5) / n_grid - 0.5
+    qx, qz = np.meshgrid(g, g)
+    q = np.stack([qx.ravel(), np.full(qx.size, EMITTER_H), qz.ravel()], axis=1)
+    out = np.empty(len(p))
+    for i, x in enumerate(p):
+        d = q - x
+        r2 = np.sum(d * d, axis=1)
+        vis = np.ones(len(q), bool)
+        for lo, hi in boxes:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t0, t1 = (np.asarray(lo) - x) / d, (np.asarray(hi) - x) / d
+            near = np.nanmax(np.minimum(t0, t1), axis=1)
+            far = np.nanmin(np.maximum(t0, t1), axis=1)
+            vis &= ~((near <= far) & (far > 0) & (near < 1))
+        cos = d[:, 1] / np.sqrt(r2)
+        out[i] = LE * np.sum(cos * cos / r2 * vis) / len(q)
+    return out
+
+
+def _slab_scene(tmp_path, slabs, camera, name):
+    body = f"""
+name = "penumbra"
+[camera]
+{camera}
+{FLOOR}
+{EMITTER}
+"""
+    for (x, z), size in slabs:
+        body += f"[[mesh]]\nprimitive = \"box\"\nsize = [{size[0]}, 0.1, {size[1]}]\ntranslate = [{x}, 1.0, {z}]\n"
+    boxes = [((x - a / 2, 0.95, z - b / 2), (x + a / 2, 1.05, z + b / 2)) for (x, z), (a, b) in slabs]
+    return write_scene(tmp_path, body, name), boxes
+
+
+def test_area_light_penumbra_follows_the_emitter_soft_not_in_steps(tmp_path, render):
+    """A slab over x < 0 under the 1 x 1 m emitter: the floor's irradiance across the penumbra
+    (binned along x) against the integral over the emitter with visibility. Soft (each sample's
+    shadow spread over its own patch) it follows the integral; hard, the 16 samples' shadows add
+    up to a staircase (measured: max error 6.6% of the peak, steps 1.7x the integral's steepest)."""
+    cam = "position = [0.0, 0.5, 3.0]\ntarget = [0.0, 0.0, 0.0]\nfov_y = 60.0"
+    path, boxes = _slab_scene(tmp_path, [((-1.5, 0.0), (3.0, 3.0))], cam, "pen.toml")
+    bins = np.linspace(-1.2, 1.2, 49)
+    centres = 0.5 * (bins[1:] + bins[:-1])
+    want = _blocked_irradiance(np.stack([centres, np.zeros_like(centres), np.zeros_like(centres)], 1), boxes)
+    res = {}
+    for soft in (True, False):
+        f = render(path, indirect=False, ao=False, soft_area_shadows=soft, width=160, height=120)
+        p = f.read("gbuf_position")
+        e = f.read("e_direct")[..., 0]
+        sel = (p[..., 3] > 0) & (np.abs(p[..., 1]) < 1e-3) & (np.abs(p[..., 2]) < 0.3) & (np.abs(p[..., 0]) < 1.2)
+        x = p[..., 0][sel]
+        got = np.array([e[sel][(x >= a) & (x < b)].mean() for a, b in zip(bins[:-1], bins[1:])])
+        res[soft] = (np.abs(got - want).max() / want.max(), np.abs(np.diff(got)).max() / np.abs(np.diff(want)).max())
+    (err, step), (hard_err, hard_step) = res[True], res[False]
+    assert err < 0.05 and step < 1.3, res
+    assert hard_err > err and hard_step > step, res  # what the soft shadows are for
+
+
+def test_area_light_shadows_in_every_hemicube_face(tmp_path, render):
+    """A slab straight under the emitter (its hemicube's front face) and one out toward each of
+    +-x, +-z about 60 degrees off its normal (the four side faces): the floor's direct irradiance
+    against the integral with visibility, from above."""
+    cam = "position = [0.0, 9.0, 0.001]\ntarget = [0.0, 0.0, 0.0]\nup = [0.0, 0.0, -1.0]\nfov_y = 50.0"
+    slabs = [((0.0, 0.0), (0.6, 0.6)), ((1.7, 0.0), (0.8, 0.8)), ((-1.7, 0.0), (0.8, 0.8)),
+             ((0.0, 1.7), (0.8, 0.8)), ((0.0, -1.7), (0.8, 0.8))]
+    path, boxes = _slab_scene(tmp_path, slabs, cam, "faces.toml")
+    f = render(path, indirect=False, ao=False, width=128, height=128)
+    p = f.read("gbuf_position")
+    floor = (p[..., 3] > 0) & (np.abs(p[..., 1]) < 1e-3) & (np.abs(p[..., 0]) < 3.8) & (np.abs(p[..., 2]) < 3.8)
+    pts = p[floor][::7, :3].astype(np.float64)
+    got = f.read("e_direct")[..., 0][floor][::7]
+    want = _blocked_irradiance(pts, boxes, n_grid=60)
+    peak = want.max()
+    for (x, z), _ in slabs[1:]:  # each side slab's shadow, out past it on the floor
+        near = np.hypot(pts[:, 0] - 2 * x, pts[:, 2] - 2 * z) < 0.5  # the slab seen from the emitter's centre
+        assert near.sum() > 5 and want[near].mean() < 0.6 * _blocked_irradiance(pts[near], []).mean()
+        assert np.abs(got[near] - want[near]).mean() < 0.03 * peak, ((x, z), got[near].mean(), want[near].mean())
+    assert np.abs(got - want).mean() < 0.01 * peak, np.abs(got - want).mean() / peak
 
 
 def test_samples_carry_the_emitted_power(tmp_path):

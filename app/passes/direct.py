@@ -11,12 +11,13 @@ import math
 import moderngl
 import numpy as np
 
-from ..lights import FACE_CONE_DEG
+from ..lights import FACE_CONE_DEG, HEMICUBE_CUTOFF_DEG
 from .base import Pass, upload
 
 DIR_LIGHT_FLOATS = 16 + 4 * 4  # mat4 + direction, irradiance, tile, params
-MAX_SHADOW_SPOTS = 127
-MAX_DIR_LIGHTS = 1 + 256 + MAX_SHADOW_SPOTS  # the sun + Settings' most dome lights + shadowed spots' records
+MAX_DIR_LIGHTS = 1 + 256  # the sun + Settings' most dome lights
+MAX_SPOT_MAPS = 1024  # spot shadow maps: 32 x 32 tiles of 256 texels in an 8192-texel atlas
+UBO_SPOT_MAPS = 448  # spot maps' records in a uniform block (56 KiB) up to this many, else a storage buffer
 SPOT_FLOATS = 4 * 4
 
 
@@ -62,21 +63,27 @@ class DirectPass(Pass):
         # else in a storage buffer
         block_bytes = int(self.ctx.info.get("GL_MAX_UNIFORM_BLOCK_SIZE", 16384))
         self.ubo = block_bytes >= MAX_DIR_LIGHTS * DIR_LIGHT_FLOATS * 4
-        # direct.frag with / without tiled culling and with / without the sun's soft shadows
-        # (SOFT_SUN: compiled only for a sun with a size, so hard-shadowed scenes pay nothing)
+        # direct.frag with / without tiled culling, with / without the sun's soft shadows and the
+        # area-light samples' (SOFT_SUN, SOFT_SPOTS: compiled only where a light has a size, so
+        # hard-shadowed scenes pay nothing)
         self.programs: dict[tuple, tuple] = {}
-        self.depth_sampler = None  # the atlas's raw depths for the soft shadows' blocker search
+        self.depth_samplers = {}  # atlas name -> its raw depths, for the soft shadows' blocker search
         self.fbo = None
         self.dome_progs = {}  # (points per invocation, over a pixel list) -> dome.comp program
         # the uniform block is bound whole: its buffer has the block's full size
         size = MAX_DIR_LIGHTS * DIR_LIGHT_FLOATS * 4 if self.ubo else DIR_LIGHT_FLOATS * 4
         self.dir_buf = self.own(self.ctx.buffer(reserve=size))
         self.spot_buf = self.own(self.ctx.buffer(reserve=SPOT_FLOATS * 4))
+        # the spot maps' records: a uniform block (bound whole) where one holds them, as the directional ones
+        self.spot_map_ubo = self.own(self.ctx.buffer(reserve=UBO_SPOT_MAPS * DIR_LIGHT_FLOATS * 4)) \
+            if block_bytes >= UBO_SPOT_MAPS * DIR_LIGHT_FLOATS * 4 else None
+        self.spot_map_buf = self.own(self.ctx.buffer(reserve=DIR_LIGHT_FLOATS * 4))
 
-    def program(self, culled: bool, soft: bool):
-        key = (culled, soft)
+    def program(self, culled: bool, soft: bool, soft_spots: bool = False, spot_ubo: bool = False):
+        key = (culled, soft, soft_spots, spot_ubo)
         if key not in self.programs:
-            d = {**self.sky_defines(), **({"LIGHT_CULLING": None} if culled else {}), **({"SOFT_SUN": None} if soft else {})}
+            d = {**self.sky_defines(), **({"LIGHT_CULLING": None} if culled else {}), **({"SOFT_SUN": None} if soft else {}),
+                 **({"SOFT_SPOTS": None} if soft_spots else {}), **({"MAX_SPOT_MAPS": UBO_SPOT_MAPS} if spot_ubo else {})}
             prog = self.own(self.frame.shaders.program(defines=d, vertex_shader="fullscreen.vert", fragment_shader="direct.frag"))
             self.programs[key] = (prog, self.own(self.ctx.vertex_array(prog.glo, [])))
         return self.programs[key]
@@ -134,7 +141,7 @@ class DirectPass(Pass):
         s = f.settings
         shadow = f.passes["shadow"]
         rows = []
-        soft = False
+        soft = soft_spots = False
         for i, L in enumerate(f.dir_lights):
             vp = shadow.matrix(i)
             sun = i == 0 and f.has_sun
@@ -144,37 +151,58 @@ class DirectPass(Pass):
             rows.append((vp, L.direction, L.irradiance if s.direct else np.zeros(3), shadow.tile_uv(i),
                          (f.light_footprints[i] / shadow.layout[2], 1.0 if sun else 0.0, 0, size)))
         n_dir = len(rows)
-        # shadowed spots: their shadow records follow the directional lights (not lit as such)
-        slots = [-1.0] * len(f.spots)
-        if len(f.shadow_spots) > MAX_SHADOW_SPOTS:
-            from ..errors import UserError
-
-            raise UserError(f"{len(f.shadow_spots)} shadow-mapped spots (a point light counts 6, an area-light sample 1): "
-                            f"at most {MAX_SHADOW_SPOTS}")
-        for k, i in enumerate(f.shadow_spots):
-            sp, slot = f.spots[i], n_dir + k
-            fov = min(2 * sp.cutoff_deg + 2.0, 170.0)
-            texel_angle = 2.0 * np.tan(np.radians(fov) / 2) / shadow.layout[2]
-            rows.append((shadow.matrix(slot), sp.direction, np.zeros(3), shadow.tile_uv(slot), (texel_angle, 0.0, 1.0, 0.0)))
-            slots[i] = float(slot)
-        packed = pack_dir_lights(rows)
         if self.ubo:
             if len(rows) > MAX_DIR_LIGHTS:
                 raise ValueError(f"{len(rows)} directional lights: the direct pass holds at most {MAX_DIR_LIGHTS}")
-            self.dir_buf.write(packed.tobytes())
+            self.dir_buf.write(pack_dir_lights(rows).tobytes())
         else:
-            upload(self.dir_buf, packed.tobytes())
+            upload(self.dir_buf, pack_dir_lights(rows).tobytes())
+        # the shadowed spots' maps (the spot atlas), records in a storage buffer of their own: a
+        # spot's record index is its first map (an area-light sample's hemicube: 5 in a row)
+        if len(f.spot_shadow_keys) > MAX_SPOT_MAPS:
+            from ..errors import UserError
+
+            raise UserError(f"{len(f.spot_shadow_keys)} spot shadow maps (a point light counts 6, an area-light sample 5): "
+                            f"at most {MAX_SPOT_MAPS}")
+        spot_rows = []
+        atlas = shadow.spot
+        for k, axis in enumerate(f.spot_shadow_axes):
+            vp = atlas.matrix(k)
+            # P22, P23 of the map's projection (where the "irradiance" of a directional light's
+            # record is): window depth <-> metres along the axis, for the soft shadows
+            r2, r3 = vp[2], vp[3]
+            p22 = -float(np.dot(r2[:3], r3[:3]) / np.dot(r3[:3], r3[:3]))
+            spot_rows.append([vp, axis, (p22, float(r2[3] + p22 * r3[3]), 0.0), atlas.tile_uv(k), [0.0, 0.0, 1.0, 0.0]])
+        slots = [-1.0] * len(f.spots)
+        for k, i in enumerate(f.shadow_spots):
+            sp, first = f.spots[i], f.spot_shadow_first[k]
+            cutoff = HEMICUBE_CUTOFF_DEG if sp.cosine else sp.cutoff_deg
+            fov = min(2 * cutoff + 2.0, 170.0)
+            for row in spot_rows[first:first + (5 if sp.cosine else 1)]:
+                # x: the texel's angle at the centre (the normal offset grows with the distance); w: the
+                # emitting disc's radius (m), soft shadows when > 0
+                row[4] = [2.0 * math.tan(math.radians(fov) / 2) / atlas.tile, 0.0, 1.0,
+                          sp.radius if s.soft_area_shadows else 0.0]
+            soft_spots |= sp.radius > 0.0 and bool(s.direct) and s.soft_area_shadows
+            slots[i] = float(first)
+        spot_ubo = self.spot_map_ubo is not None and len(spot_rows) <= UBO_SPOT_MAPS
+        if spot_ubo:
+            self.spot_map_ubo.write(pack_dir_lights(spot_rows).tobytes())
+            self.spot_map_ubo.bind_to_uniform_block(4)
+        else:
+            upload(self.spot_map_buf, pack_dir_lights(spot_rows).tobytes())
+            self.spot_map_buf.bind_to_storage_buffer(4)
         spots = f.spots if s.direct else []
         upload(self.spot_buf, pack_spots(spots, slots if spots else None).tobytes())
         self.spot_buf.bind_to_storage_buffer(1)
         self.fbo.use()
         cull = f.passes.get("light_cull")
         if cull is not None and cull.active:
-            prog, vao = self.program(True, soft)
+            prog, vao = self.program(True, soft, soft_spots, spot_ubo)
             cull.tiles_buf.bind_to_storage_buffer(3)
             prog.set(tiles_x=cull.tiles[0], spot_words=cull.words)
         else:
-            prog, vao = self.program(False, soft)
+            prog, vao = self.program(False, soft, soft_spots, spot_ubo)
             prog.set(n_spot=len(spots))
         pcf = [r[4][1] >= 0.5 for r in rows[:n_dir]]
         n_pcf = pcf.index(False) if False in pcf else len(pcf)
@@ -183,27 +211,40 @@ class DirectPass(Pass):
         prog.set(n_pcf=n_pcf if s.direct else 0)
         self.bind_gbuffer(prog)
         self._bind_records(prog)
-        unit = None
-        if soft:  # the same atlas through a sampler object without the depth comparison
-            if self.depth_sampler is None or self.depth_sampler.texture is not shadow.atlas:
-                if self.depth_sampler is not None:
-                    self.depth_sampler.release()
-                self.depth_sampler = self.ctx.sampler(texture=shadow.atlas, filter=(moderngl.NEAREST, moderngl.NEAREST),
-                                                      compare_func="", repeat_x=False, repeat_y=False)
-            unit = prog.unit("shadow_depth")
-            self.depth_sampler.use(unit)
+        W, H = shadow.spot.texture.size
+        prog.set(spot_texel=(1.0 / W, 1.0 / H))
+        prog.textures(spot_atlas=shadow.spot.texture)
+        if shadow.spot.glass is not None:
+            prog.textures(spot_glass=shadow.spot.glass)
+        # the atlases through sampler objects without the depth comparison (the soft shadows'
+        # blocker search); a bound sampler object would filter whatever the next pass binds there
+        units = []
+        for on, name, texture in ((soft, "shadow_depth", shadow.dir.texture), (soft_spots, "spot_depth", shadow.spot.texture)):
+            if on:
+                units.append(prog.unit(name))
+                self.depth_sampler(name, texture).use(units[-1])
         vao.render(vertices=3)
-        if unit is not None:  # a bound sampler object would filter whatever the next pass binds there
+        for unit in units:
             self.ctx.clear_samplers(unit, unit + 1)
         # the dome lights: here for every pixel, or in block mode by the block passes (per block,
         # per pixel on their lists)
         if s.direct and n_dir > n_pcf and not f.passes["block_gather"].shades_sky():
             self._dome()
 
+    def depth_sampler(self, name: str, texture) -> moderngl.Sampler:
+        """A nearest, non-comparing sampler object over a depth atlas (made again for a new atlas)."""
+        old = self.depth_samplers.get(name)
+        if old is None or old.texture is not texture:
+            if old is not None:
+                old.release()
+            self.depth_samplers[name] = self.ctx.sampler(texture=texture, filter=(moderngl.NEAREST, moderngl.NEAREST),
+                                                         compare_func="", repeat_x=False, repeat_y=False)
+        return self.depth_samplers[name]
+
     def release(self) -> None:
-        if self.depth_sampler is not None:
-            self.depth_sampler.release()
-            self.depth_sampler = None
+        for sampler in self.depth_samplers.values():
+            sampler.release()
+        self.depth_samplers.clear()
         super().release()
 
     def dome_program(self, listed: bool = False):

@@ -1,11 +1,14 @@
-"""Shadow maps of the directional lights (sun + dome) and of the spots that cast shadows (their
-perspective maps follow the directional ones) in one depth atlas, kept in the buffer pool.
+"""Shadow maps in two depth atlases kept in the buffer pool: the directional lights' (sun + dome,
+orthographic) in `shadow_atlas`, the spots' (perspective: a spot's one map, a point light's six
+cube faces, an area-light sample's hemicube of five) in `spot_atlas`, so that many spots do not
+shrink the sun's tiles.
 
-moderngl has no depth texture arrays, so the pool's slots are tiles of one depth atlas; the
+moderngl has no depth texture arrays, so the pool's slots are tiles of a depth atlas; the
 direct pass samples it with hardware PCF (sampler2DShadow). A tile is re-rendered only when
 its light or the geometry changed (app/pool.py decides which, under the per-frame budget).
-When the scene has glass, a colour atlas beside it (`shadow_glass`) holds per texel the product
-of the glass filters between the light and the nearest opaque surface; lookups multiply by it.
+When the scene has glass, a colour atlas beside each (`shadow_glass`, `spot_glass`) holds per
+texel the product of the glass filters between the light and the nearest opaque surface;
+lookups multiply by it.
 """
 
 from __future__ import annotations
@@ -28,49 +31,41 @@ def atlas_layout(n: int, tile: int, max_size: int) -> tuple[int, int, int]:
     return cols, rows, tile
 
 
-class ShadowPass(Pass):
-    name = "shadow"
-    inputs = {}
-    outputs = {"shadow_atlas": "depth atlas: one tile per directional light, then per shadowed spot",
-               "shadow_glass": "(scenes with glass) the transmittance in front of each texel's depth, rgb"}
+class Atlas:
+    """One depth atlas (+ its glass filter atlas) and the pool of its tiles."""
 
-    def __init__(self, frame):
-        super().__init__(frame)
-        self.prog = self.own(frame.shaders.program(vertex_shader="shadow.vert", fragment_shader="shadow.frag"))
-        self.atlas = None
-        self.glass = None
-        self.fbo = None
-        self.glass_prog = None
-        self.cutout_prog = None
-        if frame.gpu.has_cutouts:  # alpha-tested meshes: a program that samples their alpha
-            self.cutout_prog = self.own(frame.shaders.program(defines={"ALPHA_MASK": None}, vertex_shader="shadow.vert",
-                                                              fragment_shader="shadow.frag"))
-        if frame.gpu.has_glass:
-            self.glass_prog = self.own(frame.shaders.program(vertex_shader="shadow.vert", fragment_shader="glass.frag"))
-        self.layout = None
+    def __init__(self, ctx, name: str, glass_name: str, has_glass: bool):
+        self.ctx, self.name, self.glass_name, self.has_glass = ctx, name, glass_name, has_glass
+        self.texture = self.glass = self.fbo = self.layout = None
         self.pool = SlotPool()
 
-    def _ensure(self, n: int):
+    def ensure(self, n: int, tile: int, tex: dict) -> bool:
+        """Storage for n tiles of at most `tile` texels; True when it was (re)allocated."""
         max_size = int(self.ctx.info.get("GL_MAX_TEXTURE_SIZE", 16384))
-        # at most 8192 texels a side (256 MiB of depth): many shadowed spots get smaller tiles
-        layout = atlas_layout(n, self.frame.settings.shadow_size, min(max_size, 8192))
+        # at most 8192 texels a side (256 MiB of depth): many lights get smaller tiles
+        layout = atlas_layout(n, tile, min(max_size, 8192))
         if layout == self.layout:
             return False
-        self._free()
+        self.free(tex)
         cols, rows, tile = layout
-        self.atlas = self.ctx.depth_texture((cols * tile, rows * tile))
-        self.atlas.compare_func = "<="
-        self.atlas.filter = (moderngl.LINEAR, moderngl.LINEAR)
-        if self.glass_prog is not None:
-            self.glass = self.ctx.texture(self.atlas.size, 4)  # RGBA8: the transmittance product
+        self.texture = self.ctx.depth_texture((cols * tile, rows * tile))
+        self.texture.compare_func = "<="
+        self.texture.filter = (moderngl.LINEAR, moderngl.LINEAR)
+        if self.has_glass:
+            self.glass = self.ctx.texture(self.texture.size, 4)  # RGBA8: the transmittance product
             self.glass.filter = (moderngl.LINEAR, moderngl.LINEAR)
-            self.fbo = self.ctx.framebuffer([self.glass], self.atlas)
-            self.frame.tex["shadow_glass"] = self.glass
+            self.fbo = self.ctx.framebuffer([self.glass], self.texture)
+            tex[self.glass_name] = self.glass
         else:
-            self.fbo = self.ctx.framebuffer(depth_attachment=self.atlas)
+            self.fbo = self.ctx.framebuffer(depth_attachment=self.texture)
         self.layout = layout
-        self.frame.tex["shadow_atlas"] = self.atlas
+        tex[self.name] = self.texture
+        self.pool.invalidate()
         return True
+
+    @property
+    def tile(self) -> int:
+        return self.layout[2]
 
     def tile_rect(self, i: int) -> tuple[int, int, int, int]:
         cols, rows, tile = self.layout
@@ -78,67 +73,124 @@ class ShadowPass(Pass):
 
     def tile_uv(self, i: int) -> tuple[float, float, float, float]:
         x, y, w, h = self.tile_rect(i)
-        W, H = self.atlas.size
+        W, H = self.texture.size
         return x / W, y / H, w / W, h / H
 
     def matrix(self, i: int) -> np.ndarray:
         """The light matrix slot i was rendered with (stale slots keep their old one)."""
         return self.pool.slots[i].payload
 
+    def free(self, tex: dict) -> None:
+        if self.fbo is not None:
+            self.fbo.release()
+            self.texture.release()
+            if self.glass is not None:
+                self.glass.release()
+                tex.pop(self.glass_name, None)
+            tex.pop(self.name, None)
+        self.fbo = self.texture = self.glass = None
+        self.layout = None
+
+
+class ShadowPass(Pass):
+    name = "shadow"
+    inputs = {}
+    outputs = {"shadow_atlas": "depth atlas: one tile per directional light (sun, dome lights)",
+               "spot_atlas": "depth atlas: the shadowed spots' perspective maps (a point light's 6 cube faces, "
+                             "an area-light sample's hemicube of 5)",
+               "shadow_glass": "(scenes with glass) the transmittance in front of each texel's depth, rgb",
+               "spot_glass": "(scenes with glass) the same for the spot atlas"}
+
+    def __init__(self, frame):
+        super().__init__(frame)
+        self.prog = self.own(frame.shaders.program(vertex_shader="shadow.vert", fragment_shader="shadow.frag"))
+        self.glass_prog = None
+        self.cutout_prog = None
+        if frame.gpu.has_cutouts:  # alpha-tested meshes: a program that samples their alpha
+            self.cutout_prog = self.own(frame.shaders.program(defines={"ALPHA_MASK": None}, vertex_shader="shadow.vert",
+                                                              fragment_shader="shadow.frag"))
+        if frame.gpu.has_glass:
+            self.glass_prog = self.own(frame.shaders.program(vertex_shader="shadow.vert", fragment_shader="glass.frag"))
+        has_glass = self.glass_prog is not None
+        self.dir = Atlas(self.ctx, "shadow_atlas", "shadow_glass", has_glass)
+        self.spot = Atlas(self.ctx, "spot_atlas", "spot_glass", has_glass)
+
+    # the directional lights' atlas, as before the spots had their own
+    @property
+    def atlas(self):
+        return self.dir.texture
+
+    @property
+    def glass(self):
+        return self.dir.glass
+
+    @property
+    def layout(self):
+        return self.dir.layout
+
+    @property
+    def pool(self):
+        return self.dir.pool
+
+    def tile_uv(self, i: int):
+        return self.dir.tile_uv(i)
+
+    def matrix(self, i: int) -> np.ndarray:
+        return self.dir.matrix(i)
+
     def execute(self):
         f = self.frame
         s = f.settings
-        if self._ensure(len(f.shadow_keys)):
-            self.pool.invalidate()
-        todo = self.pool.plan(f.shadow_keys, f.gpu.version, s.rsm_budget, s.rsm_cache)
-        f.counters["shadow_rendered"] = len(todo)
-        for i in todo:
-            self.pool.mark(i, f.shadow_keys[i], f.gpu.version, f.shadow_matrices[i])
-        self.pool.end_frame(todo)
-        if not todo:
-            return
-        self.fbo.use()
+        f.counters["shadow_rendered"] = 0
+        budget = s.rsm_budget
+        for atlas, keys, mats in ((self.dir, f.shadow_keys, f.shadow_matrices),
+                                  (self.spot, f.spot_shadow_keys, f.spot_shadow_matrices)):
+            atlas.ensure(len(keys), s.shadow_size, f.tex)
+            # one budget for both atlases: what the directional maps used is gone for the spots'
+            todo = atlas.pool.plan(keys, f.gpu.version, budget, s.rsm_cache)
+            budget = max(budget - sum(1 for i in todo if atlas.pool.slots[i].frame >= 0), 0)
+            f.counters["shadow_rendered"] += len(todo)
+            for i in todo:
+                atlas.pool.mark(i, keys[i], f.gpu.version, mats[i])
+            atlas.pool.end_frame(todo)
+            if todo:
+                self._render(atlas, todo, mats)
+
+    def _render(self, atlas: Atlas, todo: list[int], mats: list) -> None:
+        f = self.frame
+        fbo = atlas.fbo
+        fbo.use()
         self.ctx.enable(moderngl.DEPTH_TEST)
         self.ctx.disable(moderngl.CULL_FACE)
         # no slope-scaled polygon offset: it pushes grazing thin walls back until light leaks through
         # them; the lookup offsets along the normal by a slope-scaled number of texels instead
         for i in todo:
-            rect = self.tile_rect(i)
-            self.fbo.viewport = rect
-            self.fbo.scissor = rect
-            self.fbo.clear(1.0, 1.0, 1.0, 1.0, depth=1.0)
-            self.prog.set(light_vp=f.shadow_matrices[i])
-            if self.glass is not None:
-                self.fbo.color_mask = (False, False, False, False)  # shadow.frag writes depth only
-                self.fbo.use()  # (moderngl applies the masks when the framebuffer is bound)
+            rect = atlas.tile_rect(i)
+            fbo.viewport = rect
+            fbo.scissor = rect
+            fbo.clear(1.0, 1.0, 1.0, 1.0, depth=1.0)
+            self.prog.set(light_vp=mats[i])
+            if atlas.glass is not None:
+                fbo.color_mask = (False, False, False, False)  # shadow.frag writes depth only
+                fbo.use()  # (moderngl applies the masks when the framebuffer is bound)
             f.gpu.draw(self.prog, cutouts=False if self.cutout_prog is not None else None)
             if self.cutout_prog is not None:
-                self.cutout_prog.set(light_vp=f.shadow_matrices[i])
+                self.cutout_prog.set(light_vp=mats[i])
                 f.gpu.draw(self.cutout_prog, lambda p, m: (p.set(alpha_cutoff=m.alpha_cutoff), p.textures(base_color=m.texture)),
                            cutouts=True)
-            if self.glass is not None:
-                draw_glass(f, self.glass_prog, self.fbo, f.shadow_matrices[i])
-        self.fbo.scissor = None
+            if atlas.glass is not None:
+                draw_glass(f, self.glass_prog, fbo, mats[i])
+        fbo.scissor = None
         self.ctx.disable(moderngl.DEPTH_TEST)
 
     def buffers(self) -> dict:
         """The glass filter of each shadow-map texel (scenes with glass) for --buffers."""
-        if self.glass is None:
-            return {}
         from ..frame import read_texture
 
-        return {"shadow_glass": np.ascontiguousarray(read_texture(self.glass)[..., :3])}
-
-    def _free(self):
-        if self.fbo is not None:
-            self.fbo.release()
-            self.atlas.release()
-            if self.glass is not None:
-                self.glass.release()
-                self.frame.tex.pop("shadow_glass", None)
-        self.fbo = self.atlas = self.glass = None
-        self.layout = None
+        return {a.glass_name: np.ascontiguousarray(read_texture(a.glass)[..., :3])
+                for a in (self.dir, self.spot) if a.glass is not None}
 
     def release(self):
-        self._free()
+        self.dir.free(self.frame.tex)
+        self.spot.free(self.frame.tex)
         super().release()
