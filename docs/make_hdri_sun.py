@@ -27,7 +27,11 @@ ROWS = 128
 
 
 def main() -> int:
-    out = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "docs" / "scenes" / "hdri_sun.hdr"
+    import argparse
+
+    ap = argparse.ArgumentParser(description="Write the Preetham sky + 3-degree sun disc of docs/scenes/hdri_sun.toml.")
+    ap.add_argument("out", nargs="?", type=Path, default=ROOT / "docs" / "scenes" / "hdri_sun.hdr", help="the .hdr to write")
+    out = ap.parse_args().out
     e, a = math.radians(SUN_ELEVATION), math.radians(SUN_AZIMUTH)
     d = np.array([math.cos(e) * math.cos(a), math.sin(e), math.cos(e) * math.sin(a)])
     env = preetham_envmap(d, 3.0, ROWS).astype(np.float64)
