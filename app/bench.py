@@ -318,8 +318,10 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
         raise UserError(f"--frames {frames}: must be at least 1")
     if warmup < 0:
         raise UserError(f"--warmup {warmup}: must be at least 0")
-    if not (dt > 0):
-        raise UserError(f"--dt {dt}: must be > 0")
+    if not (0 < dt < math.inf):
+        raise UserError(f"--dt {dt}: must be > 0 and finite")
+    if not math.isfinite(sun_spin):
+        raise UserError(f"--sun-spin {sun_spin}: not a finite number of degrees per second")
     configs = sweep_configs(base, sweeps)
     loaded = [load_scene(name) for name in scenes]
     report = {

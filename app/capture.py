@@ -3,6 +3,7 @@ with --frames N, a sequence along a camera path as numbered files or a video."""
 
 from __future__ import annotations
 
+import math
 import time
 from pathlib import Path
 
@@ -177,9 +178,11 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
             raise UserError(f"--false-colour-of {false_colour_of}: one of {', '.join(FALSE_COLOUR_QUANTITIES)}")
         if false_colour_of != "luminance" and samples > 1:
             raise UserError(f"--false-colour-of {false_colour_of}: one frame's buffers (not with --samples)")
-        if false_colour_range is not None and not (0 < false_colour_range[0] < false_colour_range[1]):
+        if false_colour_range is not None and not (0 < false_colour_range[0] < false_colour_range[1] < math.inf):
             raise UserError(f"--false-colour-range {false_colour_range[0]:g},{false_colour_range[1]:g}: "
-                            "need 0 < LO < HI (a log scale)")
+                            "need 0 < LO < HI, both finite (a log scale)")
+    elif false_colour_range is not None:
+        raise UserError("--false-colour-range: the scale of --false-colour F.png (give that too)")
     for p in (out, hdr, aovs, false_colour):
         if p is not None and not Path(p).parent.resolve().is_dir():
             raise UserError(f"{p}: directory {Path(p).parent} does not exist")
@@ -314,6 +317,8 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
         raise UserError(f"--samples {samples}: must be 1..4096")
     if frames < 1 or not (0.1 <= fps <= 240.0):
         raise UserError(f"--frames {frames} / --fps {fps}: need at least 1 frame and 0.1..240 frames per second")
+    if not math.isfinite(sun_spin):
+        raise UserError(f"--sun-spin {sun_spin}: not a finite number of degrees per second")
     if aovs is not None and samples > 1:
         raise UserError("--aovs: one frame's buffers (not with --samples)")
     kind = check_sequence_outputs(out, hdr, frames, aovs)

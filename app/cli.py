@@ -15,12 +15,22 @@ class _Parser(argparse.ArgumentParser):
         raise UserError(f"{self.prog}: {message}")
 
 
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    return v
+def _int_at_least(low: int):
+    """An argparse type: an integer >= low (a count or size 1, a seed 0)."""
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if v < low:
+            raise argparse.ArgumentTypeError(f"{v} is below {low}")
+        return v
+
+    return parse
+
+
+_positive_int = _int_at_least(1)  # sizes and counts
+_natural_int = _int_at_least(0)  # seeds, and counts that may be 0
 
 
 def add_render_options(p: argparse.ArgumentParser) -> None:
@@ -28,7 +38,7 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
     d = Settings()
     p.add_argument("--width", type=_positive_int, default=d.width)
     p.add_argument("--height", type=_positive_int, default=d.height)
-    p.add_argument("--dome-lights", type=_positive_int, default=None, help="K directional lights for the sky (default: the scene's)")
+    p.add_argument("--dome-lights", type=_natural_int, default=None, help="K directional lights for the sky (default: the scene's)")
     p.add_argument("--shadow-size", type=_positive_int, default=d.shadow_size)
     p.add_argument("--no-direct", action="store_true", help="leave out direct light")
     p.add_argument("--light-culling", choices=("on", "off"), default="on", help="spot lights through per-tile light lists (off: every pixel loops over every spot)")
@@ -37,7 +47,7 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--area-lights", type=int, default=d.area_lights, metavar="K",
                    help="shadowed cosine spots sampled on the emissive surfaces (MTL Ke, glTF emissive), 0..127 (default 16)")
     p.add_argument("--vpls", type=_positive_int, default=d.vpls, help="virtual point lights (1..4096)")
-    p.add_argument("--vpl-seed", type=_positive_int, default=d.vpl_seed)
+    p.add_argument("--vpl-seed", type=_natural_int, default=d.vpl_seed)
     p.add_argument("--rsm-size", type=_positive_int, default=d.rsm_size)
     p.add_argument("--rsm-cache", choices=("on", "off"), default="on")
     p.add_argument("--rsm-budget", type=_positive_int, default=d.rsm_budget)
@@ -245,8 +255,8 @@ def _cmd_capture(a) -> int:
         if camera:
             raise UserError("--camera-position/--camera-target/--camera-up/--fov: one view; a sequence follows "
                             "--camera-path or the scene's bench path")
-        if a.buffers or a.false_colour:
-            flag = "--buffers" if a.buffers else "--false-colour"
+        if a.buffers or a.false_colour or a.false_colour_range:
+            flag = "--buffers" if a.buffers else "--false-colour" if a.false_colour else "--false-colour-range"
             raise UserError(f"{flag}: one frame's buffers only (not with --frames, --camera-path, --sun-spin)")
         info = capture_sequence(a.scene, s, a.out, a.frames, a.fps, a.hdr, a.camera_path, a.sun_spin,
                                 samples=a.samples, aovs=a.aovs)

@@ -26,6 +26,8 @@ def load_pair(a_path: str, b_path: str) -> tuple[np.ndarray, np.ndarray, bool]:
     for p, img in ((a_path, a), (b_path, b)):
         if img.ndim != 3 or img.shape[2] != 3:
             raise UserError(f"{p}: expected an (H, W, 3) image, got shape {img.shape}")
+        if img.size == 0:
+            raise UserError(f"{p}: an empty image ({img.shape[1]}x{img.shape[0]} pixels)")
     return a, b, hdr_a
 
 

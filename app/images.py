@@ -155,6 +155,9 @@ def read_exr(path) -> np.ndarray:
     raise ValueError(f"no R, G, B (or Y) channels, only {sorted(ch)}")
 
 
+MAX_RGBE_SIDE = 32768  # pixels per side a .hdr file may have (a header claiming more is refused)
+
+
 def read_rgbe(path) -> np.ndarray:
     """Read a Radiance RGBE (.hdr) file: (H, W, 3) float32, top row first. Raises ValueError.
 
@@ -181,10 +184,17 @@ def read_rgbe(path) -> np.ndarray:
     end = data.find(b"\n", pos)
     res = data[pos:end].split()
     pos = end + 1
-    if len(res) != 4 or res[0] != b"-Y" or res[2] != b"+X":
+    if len(res) != 4 or res[0] != b"-Y" or res[2] != b"+X" or not (res[1].isdigit() and res[3].isdigit()):
         raise ValueError("unsupported resolution line (only -Y H +X W)")
     h, w = int(res[1]), int(res[3])
+    if not (1 <= h <= MAX_RGBE_SIDE and 1 <= w <= MAX_RGBE_SIDE):
+        raise ValueError(f"resolution {w}x{h} is outside 1..{MAX_RGBE_SIDE} per side")
     buf = np.frombuffer(data, np.uint8, offset=pos)
+    # the fewest bytes a scanline can take: run-length (8 <= w < 32768) 4 + 4 channels x 2 bytes
+    # a run of up to 127, else flat 4 bytes a pixel; checked before the (H, W, 4) allocation
+    least = 4 + 8 * -(-w // 127) if 8 <= w < 32768 else 4 * w
+    if len(buf) < h * least:
+        raise ValueError(f"truncated pixel data ({len(buf)} bytes for {w}x{h} pixels)")
     out = np.empty((h, w, 4), np.uint8)
     i = 0
     for y in range(h):

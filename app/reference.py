@@ -35,6 +35,7 @@ from .errors import UserError
 VARIANT = "scalar_rgb"  # the LLVM variants abort with the system's LLVM 15
 INSTALL_HINT = "pip install -e '.[reference]'"
 CHUNK_SPP = 16  # samples per pixel per progress step
+MAX_SEED = 2 ** 32 - 1  # --seed: 0..MAX_SEED
 ENVMAP_ROWS = 512  # latitude rows of a uniform hemisphere sky's envmap (horizon blur: pi/512)
 
 
@@ -306,7 +307,7 @@ def render_reference(scene, width: int = 320, height: int = 240, spp: int = 256,
                      dome_lights: int | None = None, seed: int = 0, progress: bool = True) -> np.ndarray:
     """Path-traced linear radiance (H, W, 3) float32, top row first, in W/sr/m^2.
 
-    Rendered in chunks of CHUNK_SPP samples with seeds seed*100003 + chunk (deterministic for a
+    Rendered in chunks of CHUNK_SPP samples with seeds seed*100003 + chunk mod 2^32 (deterministic for a
     given seed and spp), averaged; a tqdm bar on stderr when `progress`.
     """
     for kind, names in (("glass (a thin filter)", [m.name for m in scene.meshes if m.transmittance is not None]),
@@ -332,7 +333,7 @@ def render_reference(scene, width: int = 320, height: int = 240, spp: int = 256,
         bar = tqdm(total=spp, unit="spp", desc=f"reference {scene.name} {width}x{height}", leave=True)
     try:
         for i, n in enumerate(chunks):
-            s = seed * 100003 + i
+            s = (seed * 100003 + i) % (MAX_SEED + 1)  # Mitsuba's seeds are 32-bit
             img = np.asarray(mi.render(main, spp=n, seed=s), np.float64)
             if bg is not None:
                 img = img + np.asarray(mi.render(bg, spp=n, seed=s), np.float64)
@@ -379,6 +380,8 @@ def run(a) -> int:
         raise UserError(f"--spp: {a.spp} must be at least 1")
     if a.dome_lights is not None and not (0 <= a.dome_lights <= 256):
         raise UserError(f"--dome-lights: {a.dome_lights} is outside 0..256")
+    if not 0 <= a.seed <= MAX_SEED:
+        raise UserError(f"--seed: {a.seed} is outside 0..{MAX_SEED}")
     for p in (a.out, a.png):
         if p is not None and not Path(p).parent.resolve().is_dir():
             raise UserError(f"{p}: directory {Path(p).parent} does not exist")

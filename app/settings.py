@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields, replace
 
 from .errors import UserError
@@ -15,6 +16,7 @@ MAX_VPLS = 4096
 MAX_AREA_LIGHTS = 127  # each sample is a shadowed spot (app/passes/direct.py MAX_SHADOW_SPOTS)
 MAX_GATHER_POINTS = 16
 DEFAULT_AO_RADIUS = 0.5  # metres, for scenes without an [ao] radius
+MAX_EV = 30.0  # --exposure: -MAX_EV..MAX_EV (2^30 is already ~1e9; beyond it the scale overflows)
 
 
 @dataclass(frozen=True)
@@ -75,6 +77,10 @@ class Settings:
         def bad(name, why):
             raise UserError(f"setting {name}: {why}")
 
+        for f in fields(self):  # a float setting (vpl_eps, ao_radius, exposure, ...) is finite
+            v = getattr(self, f.name)
+            if isinstance(v, float) and not math.isfinite(v):
+                bad(f.name, f"{v} is not a finite number")
         if not (16 <= self.width <= 8192 and 16 <= self.height <= 8192):
             bad("width/height", f"{self.width}x{self.height} is outside 16..8192")
         if self.dome_lights is not None and not (0 <= self.dome_lights <= 256):
@@ -85,6 +91,8 @@ class Settings:
             bad("area_lights", f"{self.area_lights} is outside 0..{MAX_AREA_LIGHTS}")
         if not (1 <= self.vpls <= MAX_VPLS):
             bad("vpls", f"{self.vpls} is outside 1..{MAX_VPLS}")
+        if self.vpl_seed < 0:
+            bad("vpl_seed", f"{self.vpl_seed} is negative")
         if self.rsm_size not in (16, 32, 64, 128, 256, 512):
             bad("rsm_size", f"{self.rsm_size} is not a power of two in 16..512")
         if self.rsm_budget < 1:
@@ -112,6 +120,8 @@ class Settings:
             bad("ao_radius", "must be > 0")
         if self.ao_resolution not in AO_RESOLUTIONS:
             bad("ao_resolution", f"{self.ao_resolution!r} is not one of {', '.join(AO_RESOLUTIONS)}")
+        if self.exposure is not None and not (-MAX_EV <= self.exposure <= MAX_EV):
+            bad("exposure", f"{self.exposure:g} EV is outside -{MAX_EV:g}..{MAX_EV:g}")
         if self.anisotropy not in ANISOTROPY:
             bad("anisotropy", f"{self.anisotropy} is not one of {', '.join(map(str, ANISOTROPY))}")
         if self.tone_map not in TONE_MAPS:
