@@ -658,19 +658,28 @@ def add_arguments(p) -> None:
     add_render_options(p)
 
 
-def _check_out(path: str | None, flag: str) -> None:
-    if path is not None and not Path(path).parent.resolve().is_dir():
-        raise UserError(f"{flag} {path}: directory {Path(path).parent} does not exist")
+PLOT_SUFFIXES = (".png", ".pdf", ".svg")  # what --plot may be (matplotlib writes each)
+
+
+def _baseline_plot(plot: str) -> str:
+    """The second plot of --plot with --baseline: the change against the baseline."""
+    return str(Path(plot).with_name(Path(plot).stem + "_vs_baseline" + Path(plot).suffix))
 
 
 def run(a) -> int:
+    from . import outputs
     from .cli import settings_from_args
     from .context import create_context
 
     from . import bench_compare as bc
 
-    for path, flag in ((a.json, "--json"), (a.markdown, "--markdown"), (a.plot, "--plot")):
-        _check_out(path, flag)
+    for path, flag in ((a.json, "--json"), (a.markdown, "--markdown")):
+        if path is not None:
+            outputs.check_file(path, flag)
+    if a.plot is not None:
+        outputs.check_file(a.plot, "--plot", PLOT_SUFFIXES)
+        if a.baseline:
+            outputs.check_file(_baseline_plot(a.plot), "--plot")
     if a.compare:
         if a.scenes or a.baseline or a.json or a.sweep:
             raise UserError("--compare OLD.json NEW.json reads two reports and renders nothing: "
@@ -679,12 +688,16 @@ def run(a) -> int:
         cmp = bc.compare_reports(old, new)
         for line in bc.compare_lines(cmp):
             print(line)
-        if a.markdown:
-            Path(a.markdown).write_text(bc.compare_markdown(cmp, Path(a.compare[0]).name, Path(a.compare[1]).name))
-            print(f"wrote {a.markdown}")
-        if a.plot:
-            bc.plot_comparison(old, new, cmp, a.plot)
-            print(f"wrote {a.plot}")
+        with outputs.Outputs() as outs:  # both land together, or neither
+            if a.markdown:
+                with outs.writing(a.markdown, "--markdown") as tmp:
+                    tmp.write_text(bc.compare_markdown(cmp, Path(a.compare[0]).name, Path(a.compare[1]).name))
+            if a.plot:
+                with outs.writing(a.plot, "--plot") as tmp:
+                    bc.plot_comparison(old, new, cmp, str(tmp))
+        for path in (a.markdown, a.plot):
+            if path:
+                print(f"wrote {path}")
         return 0
     baseline = bc.load_report(a.baseline, "--baseline") if a.baseline else None
     base = settings_from_args(a)
@@ -707,20 +720,28 @@ def run(a) -> int:
         report["baseline"] = {"path": str(a.baseline), "comparison": cmp}
         for line in bc.compare_lines(cmp):
             print(line)
-    if a.json:
-        Path(a.json).write_text(json.dumps(report, indent=1) + "\n")
-        print(f"wrote {a.json}")
-    if a.markdown:
-        text = markdown_report(report)
-        if cmp is not None:
-            text += "\n" + bc.compare_markdown(cmp, Path(a.baseline).name)
-        Path(a.markdown).write_text(text)
-        print(f"wrote {a.markdown}")
-    if a.plot:
-        plot_report(report, a.plot)
-        print(f"wrote {a.plot}")
-        if baseline is not None and cmp["pairs"]:
-            extra = str(Path(a.plot).with_name(Path(a.plot).stem + "_vs_baseline" + Path(a.plot).suffix))
-            bc.plot_comparison(baseline, report, cmp, extra)
-            print(f"wrote {extra}")
+    written = []
+    with outputs.Outputs() as outs:  # all land together, or none
+        if a.json:
+            with outs.writing(a.json, "--json") as tmp:
+                tmp.write_text(json.dumps(report, indent=1) + "\n")
+            written.append(a.json)
+        if a.markdown:
+            text = markdown_report(report)
+            if cmp is not None:
+                text += "\n" + bc.compare_markdown(cmp, Path(a.baseline).name)
+            with outs.writing(a.markdown, "--markdown") as tmp:
+                tmp.write_text(text)
+            written.append(a.markdown)
+        if a.plot:
+            with outs.writing(a.plot, "--plot") as tmp:
+                plot_report(report, str(tmp))
+            written.append(a.plot)
+            if baseline is not None and cmp["pairs"]:
+                extra = _baseline_plot(a.plot)
+                with outs.writing(extra, "--plot") as tmp:
+                    bc.plot_comparison(baseline, report, cmp, str(tmp))
+                written.append(extra)
+    for path in written:
+        print(f"wrote {path}")
     return 0

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import images
+from . import images, outputs
 from .context import create_context
 from .errors import UserError
 from .frame import Frame
@@ -183,9 +183,12 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
                             "need 0 < LO < HI, both finite (a log scale)")
     elif false_colour_range is not None:
         raise UserError("--false-colour-range: the scale of --false-colour F.png (give that too)")
-    for p in (out, hdr, aovs, false_colour):
-        if p is not None and not Path(p).parent.resolve().is_dir():
-            raise UserError(f"{p}: directory {Path(p).parent} does not exist")
+    for p, flag in ((out, "--out"), (hdr, "--hdr"), (aovs, "--aovs"), (false_colour, "--false-colour")):
+        if p is not None:
+            check_frame_path(p, flag)
+            outputs.check_file(p, flag)
+    if buffers:
+        outputs.check_dir(buffers, "--buffers")
     t0 = time.perf_counter()
     scene = with_camera(load_scene(scene_name), camera or {})
     t_load = time.perf_counter() - t0
@@ -197,22 +200,28 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
         ctx.finish()
         t_render = time.perf_counter() - t1
         rgb = frame.image()
-        if buffers:
-            bdir = Path(buffers)
-            bdir.mkdir(parents=True, exist_ok=True)
-            for name, img in buffer_images(frame).items():
-                images.write_png(bdir / f"{name}.png", img)
-        if hdr:
-            images.write_radiance(hdr, rad)
-        if aovs:
-            images.write_exr_layers(aovs, aov_layers(frame))
+        with outputs.Outputs() as outs:  # all land together, or none
+            if buffers:
+                bdir = outs.directory(buffers, "--buffers")
+                for name, img in buffer_images(frame).items():
+                    with outs.writing(bdir / f"{name}.png", "--buffers") as tmp:
+                        images.write_png(tmp, img)
+            if hdr:
+                with outs.writing(hdr, "--hdr") as tmp:
+                    images.write_radiance(tmp, rad)
+            if aovs:
+                with outs.writing(aovs, "--aovs") as tmp:
+                    images.write_exr_layers(tmp, aov_layers(frame))
+            if false_colour:
+                values = images.to_photometric(rad) if false_colour_of == "luminance" else photometric(frame, false_colour_of)
+                pic, (lo, hi) = false_colour_image(values, FALSE_COLOUR_QUANTITIES[false_colour_of], false_colour_range)
+                with outs.writing(false_colour, "--false-colour") as tmp:
+                    images.write_png(tmp, pic)
+            if out:
+                with outs.writing(out, "--out") as tmp:
+                    images.write_png(tmp, rgb)
         if false_colour:
-            values = images.to_photometric(rad) if false_colour_of == "luminance" else photometric(frame, false_colour_of)
-            pic, (lo, hi) = false_colour_image(values, FALSE_COLOUR_QUANTITIES[false_colour_of], false_colour_range)
-            images.write_png(false_colour, pic)
             log(f"{false_colour}: {false_colour_of} {lo:.4g} .. {hi:.4g} on a log scale")
-        if out:
-            images.write_png(out, rgb)
         frame.release()
     finally:
         ctx.release()
@@ -227,6 +236,35 @@ def _numbered(pattern: str, k: int) -> str:
         return pattern % k
     except (TypeError, ValueError) as exc:
         raise UserError(f"{pattern}: not a frame-number pattern such as frames/f_%04d.png ({exc})") from None
+
+
+def frame_path(pattern: str, k: int) -> str:
+    """Frame k's file of a sequence's --out/--hdr/--aovs (a pattern, or one file for one frame)."""
+    return _numbered(pattern, k) if "%" in pattern else pattern
+
+
+def _is_pattern(p: str) -> bool:
+    try:
+        return "%" in p and p % 0 != p % 1
+    except (TypeError, ValueError):
+        return False
+
+
+def is_sequence_path(out: str) -> bool:
+    """Whether --out names a sequence: a .mp4/.gif, or a frame-number pattern (f_%04d.png)."""
+    return _is_pattern(out) or Path(out).suffix.lower() in VIDEO_SUFFIXES
+
+
+def check_frame_path(path: str, flag: str) -> None:
+    """UserError unless an output of a single frame names one file (not a frame-number
+    pattern), and its --out a plain .png (not a video)."""
+    if _is_pattern(path):
+        raise UserError(f"{flag} {path}: a frame-number pattern is for a sequence (give --frames N)")
+    suffix = Path(path).suffix.lower()
+    if flag == "--out" and suffix in VIDEO_SUFFIXES:
+        raise UserError(f"--out {path}: a single frame is written as .png; give --frames N for a GIF/MP4 sequence")
+    if flag == "--out" and suffix != ".png":
+        raise UserError(f"--out {path}: a single frame is written as .png, not {suffix or 'a file without a suffix'}")
 
 
 def check_sequence_outputs(out: str, hdr: str | None, frames: int, aovs: str | None = None) -> str:
@@ -251,10 +289,11 @@ def check_sequence_outputs(out: str, hdr: str | None, frames: int, aovs: str | N
             raise UserError(f"--aovs {aovs}: a sequence needs a frame-number pattern (frames/aov_%04d.exr)")
         if Path(_numbered(aovs, 0) if "%" in aovs else aovs).suffix.lower() != ".exr":
             raise UserError(f"--aovs {aovs}: the buffers are written as one multi-layer OpenEXR (.exr) a frame")
-    for p in [out] + ([hdr] if hdr else []) + ([aovs] if aovs else []):
-        parent = Path(_numbered(p, 0) if "%" in p else p).parent
-        if not parent.resolve().is_dir():
-            raise UserError(f"{p}: directory {parent} does not exist")
+    if kind == "video":
+        outputs.check_file(out, "--out")
+    for p, flag in ((None if kind == "video" else out, "--out"), (hdr, "--hdr"), (aovs, "--aovs")):
+        for k in range(frames if p is not None else 0):  # every frame's file: none is a directory
+            outputs.check_file(frame_path(p, k), flag)
     if kind == "video" and Path(out).suffix.lower() == ".mp4":
         try:
             import imageio_ffmpeg  # noqa: F401
@@ -307,7 +346,8 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
     viewer records with P), else the scene's bench path (its [bench] key frames, else an orbit);
     spots spin at their rate and the sun turns by sun_spin degrees per second. Writes numbered
     PNGs (and HDR files, and multi-layer EXRs of the buffers: a dataset of G-buffers and
-    radiance) or one video; on failure the files this call wrote are removed."""
+    radiance) or one video, each beside its target first and all renamed into place at the end:
+    on failure none is left (and files of an earlier run stay as they were)."""
     import contextlib
     import dataclasses
 
@@ -331,13 +371,14 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
     scene = dataclasses.replace(load_scene(scene_name))
     t_load = time.perf_counter() - t0
     base_sun = scene.sun
-    written: list[Path] = []
     ctx = create_context()
     try:
         with contextlib.ExitStack() as stack:
+            # every file is written beside its target and all are renamed into place at the end
+            outs = stack.enter_context(outputs.Outputs())
             video = None
-            if kind == "video":  # a temporary file beside `out`, renamed onto it when all went well
-                video = _VideoWriter(stack.enter_context(images.atomic_path(out)), out, fps)
+            if kind == "video":
+                video = _VideoWriter(outs.temp(out, "--out"), out, fps)
                 stack.callback(video.close)
             bar = None
             if progress:
@@ -354,26 +395,24 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
                 rad = render_samples(frame, samples, path.at(t) if path is not None else camera_at(scene, t), t)
                 rgb = frame.image()
                 if video is not None:
-                    video.add(rgb)
+                    with outs.guard(out, "--out"):
+                        video.add(rgb)
                 else:
-                    written.append(Path(_numbered(out, k) if "%" in out else out))
-                    images.write_png(written[-1], rgb)
+                    with outs.writing(frame_path(out, k), "--out") as tmp:
+                        images.write_png(tmp, rgb)
                 if hdr is not None:
-                    written.append(Path(_numbered(hdr, k) if "%" in hdr else hdr))
-                    images.write_radiance(written[-1], rad)
+                    with outs.writing(frame_path(hdr, k), "--hdr") as tmp:
+                        images.write_radiance(tmp, rad)
                 if aovs is not None:
-                    written.append(Path(_numbered(aovs, k) if "%" in aovs else aovs))
-                    images.write_exr_layers(written[-1], aov_layers(frame))
+                    with outs.writing(frame_path(aovs, k), "--aovs") as tmp:
+                        images.write_exr_layers(tmp, aov_layers(frame))
                 if bar is not None:
                     bar.update(1)
             ctx.finish()
             t_render = time.perf_counter() - t1
             if video is not None:
-                video.finish()
-    except BaseException:
-        for p in written:
-            p.unlink(missing_ok=True)
-        raise
+                with outs.guard(out, "--out"):
+                    video.finish()
     finally:
         ctx.release()
     return {"load_s": t_load, "render_s": t_render, "triangles": scene.triangle_count, "frames": frames}

@@ -210,7 +210,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--samples", type=_positive_int, default=1, metavar="N",
                    help="average N frames with sub-pixel offsets, other VPL sets and turned dome lights "
                         "(anti-aliasing, less VPL noise and dome banding; N times the time)")
-    c.add_argument("--frames", type=_positive_int, default=1, metavar="N",
+    c.add_argument("--frames", type=_positive_int, default=None, metavar="N",
                    help="a sequence of N frames along a camera path (--camera-path, else the scene's bench path)")
     c.add_argument("--fps", type=float, default=30.0, help="frames per second of the sequence (default 30)")
     c.add_argument("--camera-path", metavar="F.json", help="a camera path the viewer recorded (P) for the sequence")
@@ -247,18 +247,20 @@ def _plugin(module: str):
 
 
 def _cmd_capture(a) -> int:
-    from .capture import capture, capture_sequence
+    from .capture import capture, capture_sequence, is_sequence_path
 
     s = settings_from_args(a)
     camera = camera_overrides(a)
-    if a.frames > 1 or a.camera_path or a.sun_spin:
+    frames = 1 if a.frames is None else a.frames
+    # a sequence: several frames, or --frames 1 into a video or a pattern, or what moves in time
+    if frames > 1 or (a.frames is not None and is_sequence_path(a.out)) or a.camera_path or a.sun_spin:
         if camera:
             raise UserError("--camera-position/--camera-target/--camera-up/--fov: one view; a sequence follows "
                             "--camera-path or the scene's bench path")
         if a.buffers or a.false_colour or a.false_colour_range:
             flag = "--buffers" if a.buffers else "--false-colour" if a.false_colour else "--false-colour-range"
             raise UserError(f"{flag}: one frame's buffers only (not with --frames, --camera-path, --sun-spin)")
-        info = capture_sequence(a.scene, s, a.out, a.frames, a.fps, a.hdr, a.camera_path, a.sun_spin,
+        info = capture_sequence(a.scene, s, a.out, frames, a.fps, a.hdr, a.camera_path, a.sun_spin,
                                 samples=a.samples, aovs=a.aovs)
         print(f"{a.out}: {info['frames']} frames at {a.fps:g} FPS, {s.width}x{s.height}, {info['triangles']} triangles, "
               f"load {info['load_s']:.2f} s, render {info['render_s']:.2f} s")

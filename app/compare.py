@@ -7,11 +7,10 @@ the same exposure and tone map: B's automatic exposure, ACES, sRGB) and an error
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 
-from . import images
+from . import images, outputs
 from .errors import UserError
 from .metrics import compare, error_image
 
@@ -54,17 +53,20 @@ def add_arguments(p) -> None:
 
 
 def run(a) -> int:
-    for p in (a.out, a.json):
-        if p is not None and not Path(p).parent.resolve().is_dir():
-            raise UserError(f"{p}: directory {Path(p).parent} does not exist")
+    if a.out is not None:
+        outputs.check_file(a.out, "--out", (".png",))
+    if a.json is not None:
+        outputs.check_file(a.json, "--json")
     img_a, img_b, hdr = load_pair(a.a, a.b)
     m = compare(img_a, img_b, hdr)
     print(table(m, a.a, a.b))
-    if a.out:
-        images.write_png(a.out, error_image(m["flip_map"]))
-    if a.json:
-        data = {"a": a.a, "b": a.b, "hdr": hdr, "rel_mse": m["rel_mse"],
-                "ratio": [float(x) for x in m["ratio"]], "flip": m["flip"]}
-        with images.atomic_path(a.json) as tmp:
-            tmp.write_text(json.dumps(data, indent=2) + "\n")
+    with outputs.Outputs() as outs:
+        if a.out:
+            with outs.writing(a.out, "--out") as tmp:
+                images.write_png(tmp, error_image(m["flip_map"]))
+        if a.json:
+            data = {"a": a.a, "b": a.b, "hdr": hdr, "rel_mse": m["rel_mse"],
+                    "ratio": [float(x) for x in m["ratio"]], "flip": m["flip"]}
+            with outs.writing(a.json, "--json") as tmp:
+                tmp.write_text(json.dumps(data, indent=2) + "\n")
     return 0

@@ -8,11 +8,9 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 
-from .errors import UserError
 from .images import LUMA_709 as LUMINANCE
 from .images import to_photometric
 
@@ -133,14 +131,14 @@ def add_arguments(p) -> None:
 
 
 def run(a) -> int:
-    from . import images
+    from . import outputs
     from .scene import load_scene
 
-    if a.json is not None and not Path(a.json).parent.resolve().is_dir():
-        raise UserError(f"{a.json}: directory {Path(a.json).parent} does not exist")
+    if a.json is not None:
+        outputs.check_file(a.json, "--json")
     d = describe(load_scene(a.scene))
     print(text(d))
     if a.json:
-        with images.atomic_path(a.json) as tmp:
-            Path(tmp).write_text(json.dumps(d, indent=1) + "\n")
+        with outputs.Outputs() as outs, outs.writing(a.json, "--json") as tmp:
+            tmp.write_text(json.dumps(d, indent=1) + "\n")
     return 0

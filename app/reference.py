@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import time
 import warnings
-from pathlib import Path
 
 import numpy as np
 
@@ -371,7 +370,7 @@ def add_arguments(p) -> None:
 
 
 def run(a) -> int:
-    from . import images
+    from . import images, outputs
     from .scene import load_scene
 
     if not (16 <= a.width <= 8192 and 16 <= a.height <= 8192):
@@ -382,10 +381,10 @@ def run(a) -> int:
         raise UserError(f"--dome-lights: {a.dome_lights} is outside 0..256")
     if not 0 <= a.seed <= MAX_SEED:
         raise UserError(f"--seed: {a.seed} is outside 0..{MAX_SEED}")
-    for p in (a.out, a.png):
-        if p is not None and not Path(p).parent.resolve().is_dir():
-            raise UserError(f"{p}: directory {Path(p).parent} does not exist")
     images.check_hdr_path(a.out, "--out")
+    outputs.check_file(a.out, "--out")
+    if a.png is not None:
+        outputs.check_file(a.png, "--png", (".png",))
     from .cli import camera_overrides, with_camera
 
     camera = camera_overrides(a)
@@ -395,9 +394,12 @@ def run(a) -> int:
     img = render_reference(scene, a.width, a.height, a.spp, a.direct_only, a.dome_lights, a.seed,
                            progress=not a.quiet)
     dt = time.perf_counter() - t0
-    images.write_radiance(a.out, img)
-    if a.png:
-        images.write_png(a.png, images.display(img))
+    with outputs.Outputs() as outs:  # both land together, or neither
+        with outs.writing(a.out, "--out") as tmp:
+            images.write_radiance(tmp, img)
+        if a.png:
+            with outs.writing(a.png, "--png") as tmp:
+                images.write_png(tmp, images.display(img))
     depth = 2 if a.direct_only else 3
     print(f"{a.out}: {a.width}x{a.height}, {a.spp} spp, max depth {depth}, {dt:.1f} s, "
           f"mean radiance {', '.join(f'{v:.4g}' for v in img.reshape(-1, 3).mean(axis=0))} W/sr/m^2")

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import outputs
 from .errors import UserError
 from .images import LUMA_709, LUMENS_PER_WATT, to_photometric
 from .probe import FRAME_VALUES, Probe, fit_rect, format_values, window_to_texel
@@ -74,9 +75,8 @@ def run(args) -> int:
 
     if args.frames is not None and args.frames < 1:
         raise UserError(f"--frames: {args.frames} is not a positive number of frames")
-    for opt, path in (("--screenshot", args.screenshot),):
-        if path is not None and not Path(path).resolve().parent.is_dir():
-            raise UserError(f"{opt} {path}: directory {Path(path).parent} does not exist")
+    if args.screenshot is not None:
+        outputs.check_file(args.screenshot, "--screenshot", (".png",))
     if not Path(args.save_dir).is_dir():
         raise UserError(f"--save-dir {args.save_dir}: not a directory")
     if not 0 <= args.refine <= 4096:
@@ -1096,7 +1096,8 @@ class Viewer:
         if screenshot is not None:
             if self.last_pixels is None:
                 raise UserError(f"--screenshot {screenshot}: no frame was drawn")
-            write_png(screenshot, self.last_pixels)
+            with outputs.Outputs() as outs, outs.writing(screenshot, "--screenshot") as tmp:
+                write_png(tmp, self.last_pixels)
         return Summary(self.scene.name, self.fb_size, self.times, self.renderer, self.vsync, self.cpu_times,
                        self.frame.size)
 

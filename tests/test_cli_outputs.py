@@ -49,14 +49,209 @@ def _capture(*args):
     return ["capture", "cornell", *args, *SIZE]
 
 
+# -- 1: paths that cannot be written, refused before rendering --------------------------------
+
+@pytest.mark.parametrize("args, needles", [
+    (["--out", "D.png"], ["--out", "is a directory"]),
+    (["--out", "/proc/o.png"], ["--out /proc/o.png", "cannot write in /proc"]),
+    (["--out", "no/such/o.png"], ["does not exist"]),
+    (["--out", "FILE/o.png"], ["FILE is not a directory"]),
+    (["--out", "o.png", "--hdr", "D.npy"], ["--hdr", "is a directory"]),
+    (["--out", "o.png", "--false-colour", "D.png"], ["--false-colour", "is a directory"]),
+    (["--out", "o.png", "--aovs", "D.exr"], ["--aovs", "is a directory"]),
+    (["--out", "o.png", "--buffers", "FILE"], ["--buffers", "is a file, not a directory"]),
+    (["--out", "o.png", "--buffers", "/proc/x"], ["--buffers /proc/x", "cannot write in /proc"]),
+    (["--out", "f_%d.png", "--frames", "2", "--hdr", "h_%d.npy"], ["--hdr h_1.npy", "is a directory"]),
+])
+def test_capture_refuses_unwritable_outputs_up_front(tmp_path, capsys, monkeypatch, args, needles):
+    monkeypatch.chdir(tmp_path)
+    for d in ("D.png", "D.npy", "D.exr", "h_1.npy"):
+        (tmp_path / d).mkdir()
+    (tmp_path / "FILE").write_text("x")
+    before = sorted(p.name for p in tmp_path.iterdir())
+    t0 = time.perf_counter()
+    refused(capsys, _capture(*args), *needles)
+    assert time.perf_counter() - t0 < 5.0  # before loading and rendering
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+@pytest.mark.parametrize("argv, needles", [
+    (["info", "cornell", "--json", "D"], ["--json D", "is a directory"]),
+    (["compare", "a.npy", "a.npy", "--out", "D.png"], ["--out D.png", "is a directory"]),
+    (["compare", "a.npy", "a.npy", "--json", "D"], ["--json D", "is a directory"]),
+    (["compare", "a.npy", "a.npy", "--json", "/proc/m.json"], ["cannot write in /proc"]),
+    (["reference", "cornell", "--out", "r.npy", "--png", "D.png"], ["--png D.png", "is a directory"]),
+    (["reference", "cornell", "--out", "D.npy"], ["--out D.npy", "is a directory"]),
+    (["view", "--screenshot", "D.png"], ["--screenshot D.png", "is a directory"]),
+    (["bench", "cornell", "--json", "D", "--no-progress"], ["--json D", "is a directory"]),
+    (["bench", "cornell", "--markdown", "/proc/b.md", "--no-progress"], ["cannot write in /proc"]),
+])
+def test_other_commands_refuse_unwritable_outputs(tmp_path, capsys, monkeypatch, argv, needles):
+    monkeypatch.chdir(tmp_path)
+    for d in ("D", "D.png", "D.npy"):
+        (tmp_path / d).mkdir()
+    np.save(tmp_path / "a.npy", np.ones((4, 4, 3), np.float32))
+    before = sorted(p.name for p in tmp_path.iterdir())
+    refused(capsys, argv, *needles)
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+def test_real_process_writing_into_a_directory_has_no_traceback(tmp_path):
+    (tmp_path / "o.png").mkdir()
+    r = subprocess.run([sys.executable, "-m", "app", "capture", "cornell", "--out", str(tmp_path / "o.png"), *SIZE],
+                       capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "is a directory" in r.stderr
+
+
+# -- 1 + 2: a write that fails: one line, and no output of the run stays -----------------------
+
+def _fail_writes_to(monkeypatch, name: str, err=errno.ENOSPC):
+    """images.write_png / write_radiance fail (an OSError) when they write the temporary file of `name`."""
+    for fn in ("write_png", "write_radiance"):
+        real = getattr(images, fn)
+
+        def failing(path, *a, _real=real, **kw):
+            if Path(path).name.startswith(f".{name}."):
+                raise OSError(err, "No space left on device")
+            return _real(path, *a, **kw)
+
+        monkeypatch.setattr(images, fn, failing)
+
+
+def test_failed_capture_leaves_no_output_and_keeps_earlier_files(tmp_path, capsys, session_ctx, monkeypatch):
+    """Buffers, HDR, AOVs and false colour are written before --out; --out failing removes them all
+    (and the --buffers directory the run made); a file of an earlier run is left as it was."""
+    old = np.full((2, 2, 3), 7.0, np.float32)
+    np.save(tmp_path / "o.npy", old)
+    _fail_writes_to(monkeypatch, "o.png")
+    refused(capsys, ["capture", "cornell", "--out", str(tmp_path / "o.png"), "--hdr", str(tmp_path / "o.npy"),
+                     "--buffers", str(tmp_path / "bufs" / "sub"), "--aovs", str(tmp_path / "a.exr"),
+                     "--false-colour", str(tmp_path / "fc.png"), *SIZE],
+            f"--out {tmp_path / 'o.png'}: cannot write (No space left on device)")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o.npy"]
+    assert np.array_equal(np.load(tmp_path / "o.npy"), old)
+
+
+def test_successful_capture_writes_every_output(tmp_path, capsys, session_ctx):
+    assert main(["capture", "cornell", "--out", str(tmp_path / "o.png"), "--hdr", str(tmp_path / "o.npy"),
+                 "--buffers", str(tmp_path / "b"), *SIZE]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["b", "o.npy", "o.png"]
+    assert (tmp_path / "b" / "radiance.png").is_file() and not list(tmp_path.glob("b/.*"))
+
+
+def test_sequence_failing_on_a_directory_made_part_way(tmp_path, capsys, session_ctx, monkeypatch):
+    """A frame's target turns into a directory after the checks: one line naming it; the
+    directory is not touched and no frame of the run stays (the ones renamed already removed)."""
+    from app.frame import Frame
+
+    real = Frame.render
+
+    def render(self, *a, **kw):
+        (tmp_path / "h_01.npy").mkdir(exist_ok=True)
+        return real(self, *a, **kw)
+
+    monkeypatch.setattr(Frame, "render", render)
+    refused(capsys, ["capture", "cornell", "--out", str(tmp_path / "f_%02d.png"), "--frames", "2",
+                     "--hdr", str(tmp_path / "h_%02d.npy"), *SIZE], "--hdr", "h_01.npy", "cannot write")
+    assert [p.name for p in tmp_path.iterdir()] == ["h_01.npy"]
+    assert list((tmp_path / "h_01.npy").iterdir()) == []
+
+
+def test_sequence_write_error_removes_only_the_runs_files(tmp_path, capsys, session_ctx, monkeypatch):
+    (tmp_path / "f_00.png").write_bytes(b"an earlier run's frame")
+    _fail_writes_to(monkeypatch, "h_01.npy")
+    refused(capsys, ["capture", "cornell", "--out", str(tmp_path / "f_%02d.png"), "--frames", "2",
+                     "--hdr", str(tmp_path / "h_%02d.npy"), *SIZE], "--hdr", "h_01.npy", "No space left")
+    assert [p.name for p in tmp_path.iterdir()] == ["f_00.png"]
+    assert (tmp_path / "f_00.png").read_bytes() == b"an earlier run's frame"
+
+
+def test_compare_outputs_land_together(tmp_path, capsys, monkeypatch):
+    import app.compare
+
+    np.save(tmp_path / "a.npy", np.random.default_rng(1).random((8, 8, 3)).astype(np.float32))
+    real = app.compare.compare
+
+    def compare(*a, **kw):  # the --json target becomes a directory after the checks
+        (tmp_path / "m.json").mkdir()
+        return real(*a, **kw)
+
+    monkeypatch.setattr(app.compare, "compare", compare)
+    a = str(tmp_path / "a.npy")
+    refused(capsys, ["compare", a, a, "--out", str(tmp_path / "e.png"), "--json", str(tmp_path / "m.json")],
+            "--json", "m.json", "cannot write")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.npy", "m.json"]
+
+
+def test_reference_outputs_land_together(tmp_path, capsys, monkeypatch):
+    pytest.importorskip("mitsuba")
+    import app.reference
+
+    def render_reference(*a, **kw):  # no path tracing: the --png write fails
+        return np.ones((24, 32, 3), np.float32)
+
+    monkeypatch.setattr(app.reference, "render_reference", render_reference)
+    _fail_writes_to(monkeypatch, "r.png")
+    refused(capsys, ["reference", "cornell", "--out", str(tmp_path / "r.npy"), "--png", str(tmp_path / "r.png"),
+                     "--width", "32", "--height", "24"], "--png", "No space left")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_bench_outputs_land_together(tmp_path, capsys, session_ctx, monkeypatch):
+    import app.bench
+
+    def plot_report(report, path):
+        raise OSError(errno.EACCES, "Permission denied")
+
+    monkeypatch.setattr(app.bench, "plot_report", plot_report)
+    refused(capsys, ["bench", "cornell", "--frames", "1", "--warmup", "0", "--no-progress", *SIZE,
+                     "--json", str(tmp_path / "r.json"), "--markdown", str(tmp_path / "r.md"),
+                     "--plot", str(tmp_path / "p.png")], "--plot", "p.png", "Permission denied")
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("plot", ["p.xyz", "p"])
+def test_bench_plot_suffix_is_checked_first(tmp_path, capsys, plot):
+    refused(capsys, ["bench", "cornell", "--no-progress", "--json", str(tmp_path / "r.json"),
+                     "--plot", str(tmp_path / plot)], "--plot", ".png or .pdf or .svg")
+    assert list(tmp_path.iterdir()) == []
+
+
+# -- 4, 5: frame counts and the format the suffix names -----------------------------------------
+
 @pytest.mark.parametrize("args, needles", [
     (["--out", "o.png", "--frames", "0"], ["--frames", "below 1"]),
     (["--out", "o.png", "--frames", "-3"], ["--frames", "below 1"]),
+    (["--out", "v.gif"], ["a single frame is written as .png; give --frames N for a GIF/MP4 sequence"]),
+    (["--out", "v.mp4"], ["give --frames N for a GIF/MP4"]),
+    (["--out", "f_%04d.png"], ["frame-number pattern", "--frames N"]),
+    (["--out", "o.png", "--hdr", "h_%d.npy"], ["--hdr", "frame-number pattern"]),
+    (["--out", "o.jpg"], ["--out o.jpg", "written as .png, not .jpg"]),
+    (["--out", "o"], ["written as .png, not a file without a suffix"]),
 ])
-def test_capture_frame_count(tmp_path, capsys, monkeypatch, args, needles):
+def test_capture_counts_and_suffixes(tmp_path, capsys, monkeypatch, args, needles):
     monkeypatch.chdir(tmp_path)
     refused(capsys, _capture(*args), *needles)
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("argv, needles", [
+    (["compare", "a.npy", "a.npy", "--out", "e.jpg"], ["--out e.jpg", "written as .png"]),
+    (["reference", "cornell", "--out", "r.npy", "--png", "r.jpg"], ["--png r.jpg", "written as .png"]),
+    (["view", "--screenshot", "s.jpg"], ["--screenshot s.jpg", "written as .png"]),
+])
+def test_other_png_outputs_need_png(tmp_path, capsys, monkeypatch, argv, needles):
+    monkeypatch.chdir(tmp_path)
+    np.save(tmp_path / "a.npy", np.ones((4, 4, 3), np.float32))
+    refused(capsys, argv, *needles)
+    assert [p.name for p in tmp_path.iterdir()] == ["a.npy"]
+
+
+def test_one_frame_sequence_into_a_pattern(tmp_path, capsys, session_ctx):
+    """--frames 1 with a pattern is a sequence of one: f_0000.png, not a file named with %04d."""
+    assert main(["capture", "cornell", "--frames", "1", "--out", str(tmp_path / "f_%04d.png"), *SIZE]) == 0
+    assert [p.name for p in tmp_path.iterdir()] == ["f_0000.png"]
 
 
 # -- 6-12: numbers -------------------------------------------------------------------------------

@@ -1,0 +1,169 @@
+"""The files a command writes: checked before any work (an existing directory in a file's place,
+a parent that is not a writable directory), then written as temporary files beside their
+targets and renamed into place together, so that a run that fails leaves nothing half-written."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
+from .errors import UserError
+
+
+def _name(path, flag: str | None) -> str:
+    return f"{flag} {path}" if flag else str(path)
+
+
+def _probe(parent: Path, name: str) -> None:
+    """UserError unless a file can be created in the directory `parent` (tried: permissions,
+    read-only file systems and /proc all say no only when one is made)."""
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".radiance-probe.", dir=parent)
+    except OSError as exc:
+        raise UserError(f"{name}: cannot write in {parent} ({exc.strerror or exc})") from None
+    os.close(fd)
+    os.unlink(tmp)
+
+
+def _writable_parent(path: Path, name: str) -> None:
+    parent = path.parent
+    if parent.is_dir():
+        _probe(parent, name)
+    elif parent.exists():
+        raise UserError(f"{name}: {parent} is not a directory")
+    else:
+        raise UserError(f"{name}: directory {parent} does not exist")
+
+
+def check_file(path, flag: str | None = None, suffixes: tuple[str, ...] | None = None) -> None:
+    """UserError before any work unless `path` can be written as a file: not an existing
+    directory, in a writable directory, with one of `suffixes` (lower case, '.png') if given."""
+    p, name = Path(path), _name(path, flag)
+    if suffixes is not None and p.suffix.lower() not in suffixes:
+        raise UserError(f"{name}: written as {' or '.join(suffixes)}, not "
+                        f"{p.suffix or 'a file without a suffix'}")
+    if p.is_dir():
+        raise UserError(f"{name}: is a directory (give a file name)")
+    _writable_parent(p, name)
+
+
+def check_dir(path, flag: str | None = None) -> None:
+    """UserError before any work unless `path` is, or can be made as, a writable directory."""
+    p, name = Path(path), _name(path, flag)
+    if p.exists() and not p.is_dir():
+        raise UserError(f"{name}: is a file, not a directory")
+    if p.is_dir():
+        _probe(p, name)
+        return
+    while not p.parent.exists() and p.parent != p:
+        p = p.parent
+    _writable_parent(p, name)
+
+
+def _open_mode(path) -> None:
+    """The mode a plain open() would give (mkstemp makes files 0600), the umask applied."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(path, 0o666 & ~umask)
+
+
+class Outputs:
+    """The outputs of one run. temp()/writing()/write() give a temporary file beside each target;
+    leaving the `with` block without an error renames them all into place, an error removes them
+    (and the directories directory() made). An OSError while writing becomes one UserError line
+    naming the target and the reason."""
+
+    def __init__(self):
+        self._pending: list[tuple[Path, Path, str]] = []  # (temporary, target, its name for errors)
+        self._made: list[Path] = []
+
+    def temp(self, target, flag: str | None = None) -> Path:
+        """A new empty temporary file beside `target` (with its suffix), renamed onto it on commit."""
+        target, name = Path(target), _name(target, flag)
+        parent = target.parent if str(target.parent) else Path(".")
+        if not parent.is_dir():
+            raise UserError(f"{name}: directory {parent} does not exist")
+        try:
+            fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix, dir=parent)
+        except OSError as exc:
+            raise UserError(f"{name}: cannot write ({exc.strerror or exc})") from None
+        os.close(fd)
+        self._pending.append((Path(tmp), target, name))
+        return Path(tmp)
+
+    @contextmanager
+    def guard(self, target, flag: str | None = None):
+        """An OSError in the block becomes a UserError naming `target` and the reason."""
+        try:
+            yield
+        except OSError as exc:
+            raise UserError(f"{_name(target, flag)}: cannot write ({exc.strerror or exc})") from None
+
+    @contextmanager
+    def writing(self, target, flag: str | None = None):
+        """Yield the temporary file for `target`; write it in the block."""
+        tmp = self.temp(target, flag)
+        with self.guard(target, flag):
+            yield tmp
+
+    def write(self, target, write, flag: str | None = None) -> None:
+        """write(temporary path) writes what goes to `target`."""
+        with self.writing(target, flag) as tmp:
+            write(tmp)
+
+    def directory(self, path, flag: str | None = None) -> Path:
+        """`path` as a directory, made (with missing parents) if need be; removed again on failure."""
+        path = Path(path)
+        missing = [p for p in [path, *path.parents] if not p.exists()]
+        with self.guard(path, flag):
+            for p in reversed(missing):
+                p.mkdir()
+                self._made.append(p)
+        return path
+
+    def commit(self) -> None:
+        """Rename every temporary file onto its target. A rename that fails removes the targets
+        already renamed (this run's, half a set) and the remaining temporaries."""
+        done: list[Path] = []
+        try:
+            for tmp, target, name in self._pending:
+                with self.guard(name):
+                    _open_mode(tmp)
+                    os.replace(tmp, target)
+                done.append(target)
+        except BaseException:
+            for target in done:
+                target.unlink(missing_ok=True)
+            self._pending = self._pending[len(done):]
+            self.discard()
+            raise
+        self._pending, self._made = [], []
+
+    def discard(self) -> None:
+        """Remove the temporary files and the directories this run made."""
+        for tmp, _, _ in self._pending:
+            tmp.unlink(missing_ok=True)
+        for d in reversed(self._made):
+            try:
+                d.rmdir()
+            except OSError:
+                pass
+        self._pending, self._made = [], []
+
+    def __enter__(self) -> "Outputs":
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.commit()
+        else:
+            self.discard()
+
+
+@contextmanager
+def atomic_path(path):
+    """Yield a temporary path beside `path`; rename it onto `path` only if the block succeeds."""
+    with Outputs() as outs:
+        yield outs.temp(path)
