@@ -15,12 +15,22 @@ class _Parser(argparse.ArgumentParser):
         raise UserError(f"{self.prog}: {message}")
 
 
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    return v
+def _int_at_least(low: int):
+    """An argparse type: an integer >= low (a count or size 1, a seed 0)."""
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if v < low:
+            raise argparse.ArgumentTypeError(f"{v} is below {low}")
+        return v
+
+    return parse
+
+
+_positive_int = _int_at_least(1)  # sizes and counts
+_natural_int = _int_at_least(0)  # seeds, and counts that may be 0
 
 
 def add_render_options(p: argparse.ArgumentParser) -> None:
@@ -28,7 +38,7 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
     d = Settings()
     p.add_argument("--width", type=_positive_int, default=d.width)
     p.add_argument("--height", type=_positive_int, default=d.height)
-    p.add_argument("--dome-lights", type=_positive_int, default=None, help="K directional lights for the sky (default: the scene's)")
+    p.add_argument("--dome-lights", type=_natural_int, default=None, help="K directional lights for the sky (default: the scene's)")
     p.add_argument("--shadow-size", type=_positive_int, default=d.shadow_size)
     p.add_argument("--no-direct", action="store_true", help="leave out direct light")
     p.add_argument("--light-culling", choices=("on", "off"), default="on", help="spot lights through per-tile light lists (off: every pixel loops over every spot)")
@@ -39,7 +49,7 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--soft-area-shadows", choices=("on", "off"), default="on",
                    help="area-light samples' shadows soft over the patch each stands for (off: hard, cheaper)")
     p.add_argument("--vpls", type=_positive_int, default=d.vpls, help="virtual point lights (1..4096)")
-    p.add_argument("--vpl-seed", type=_positive_int, default=d.vpl_seed)
+    p.add_argument("--vpl-seed", type=_natural_int, default=d.vpl_seed)
     p.add_argument("--rsm-size", type=_positive_int, default=d.rsm_size)
     p.add_argument("--rsm-cache", choices=("on", "off"), default="on")
     p.add_argument("--rsm-budget", type=_positive_int, default=d.rsm_budget)
@@ -204,7 +214,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--samples", type=_positive_int, default=1, metavar="N",
                    help="average N frames with sub-pixel offsets, other VPL sets and turned dome lights "
                         "(anti-aliasing, less VPL noise and dome banding; N times the time)")
-    c.add_argument("--frames", type=_positive_int, default=1, metavar="N",
+    c.add_argument("--frames", type=_positive_int, default=None, metavar="N",
                    help="a sequence of N frames along a camera path (--camera-path, else the scene's bench path)")
     c.add_argument("--fps", type=float, default=30.0, help="frames per second of the sequence (default 30)")
     c.add_argument("--camera-path", metavar="F.json", help="a camera path the viewer recorded (P) for the sequence")
@@ -241,18 +251,20 @@ def _plugin(module: str):
 
 
 def _cmd_capture(a) -> int:
-    from .capture import capture, capture_sequence
+    from .capture import capture, capture_sequence, is_sequence_path
 
     s = settings_from_args(a)
     camera = camera_overrides(a)
-    if a.frames > 1 or a.camera_path or a.sun_spin:
+    frames = 1 if a.frames is None else a.frames
+    # a sequence: several frames, or --frames 1 into a video or a pattern, or what moves in time
+    if frames > 1 or (a.frames is not None and is_sequence_path(a.out)) or a.camera_path or a.sun_spin:
         if camera:
             raise UserError("--camera-position/--camera-target/--camera-up/--fov: one view; a sequence follows "
                             "--camera-path or the scene's bench path")
-        if a.buffers or a.false_colour:
-            flag = "--buffers" if a.buffers else "--false-colour"
+        if a.buffers or a.false_colour or a.false_colour_range:
+            flag = "--buffers" if a.buffers else "--false-colour" if a.false_colour else "--false-colour-range"
             raise UserError(f"{flag}: one frame's buffers only (not with --frames, --camera-path, --sun-spin)")
-        info = capture_sequence(a.scene, s, a.out, a.frames, a.fps, a.hdr, a.camera_path, a.sun_spin,
+        info = capture_sequence(a.scene, s, a.out, frames, a.fps, a.hdr, a.camera_path, a.sun_spin,
                                 samples=a.samples, aovs=a.aovs)
         print(f"{a.out}: {info['frames']} frames at {a.fps:g} FPS, {s.width}x{s.height}, {info['triangles']} triangles, "
               f"load {info['load_s']:.2f} s, render {info['render_s']:.2f} s")

@@ -4,36 +4,13 @@ or Radiance RGBE (.hdr), buffer views."""
 from __future__ import annotations
 
 import math
-import os
-import tempfile
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 from PIL import Image
 
 from .errors import UserError
-
-
-@contextmanager
-def atomic_path(path: str | Path):
-    """Yield a temporary path beside `path`; rename it onto `path` only if the block succeeds."""
-    path = Path(path)
-    parent = path.parent if str(path.parent) else Path(".")
-    if not parent.is_dir():
-        raise UserError(f"{path}: directory {parent} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=parent)
-    os.close(fd)
-    try:
-        yield Path(tmp)
-        # mkstemp makes the file 0600: give the output the mode a plain open() would (umask applied)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+from .outputs import atomic_path
 
 
 def write_png(path, img: np.ndarray) -> None:
@@ -155,6 +132,9 @@ def read_exr(path) -> np.ndarray:
     raise ValueError(f"no R, G, B (or Y) channels, only {sorted(ch)}")
 
 
+MAX_RGBE_SIDE = 32768  # pixels per side a .hdr file may have (a header claiming more is refused)
+
+
 def read_rgbe(path) -> np.ndarray:
     """Read a Radiance RGBE (.hdr) file: (H, W, 3) float32, top row first. Raises ValueError.
 
@@ -181,10 +161,17 @@ def read_rgbe(path) -> np.ndarray:
     end = data.find(b"\n", pos)
     res = data[pos:end].split()
     pos = end + 1
-    if len(res) != 4 or res[0] != b"-Y" or res[2] != b"+X":
+    if len(res) != 4 or res[0] != b"-Y" or res[2] != b"+X" or not (res[1].isdigit() and res[3].isdigit()):
         raise ValueError("unsupported resolution line (only -Y H +X W)")
     h, w = int(res[1]), int(res[3])
+    if not (1 <= h <= MAX_RGBE_SIDE and 1 <= w <= MAX_RGBE_SIDE):
+        raise ValueError(f"resolution {w}x{h} is outside 1..{MAX_RGBE_SIDE} per side")
     buf = np.frombuffer(data, np.uint8, offset=pos)
+    # the fewest bytes a scanline can take: run-length (8 <= w < 32768) 4 + 4 channels x 2 bytes
+    # a run of up to 127, else flat 4 bytes a pixel; checked before the (H, W, 4) allocation
+    least = 4 + 8 * -(-w // 127) if 8 <= w < 32768 else 4 * w
+    if len(buf) < h * least:
+        raise ValueError(f"truncated pixel data ({len(buf)} bytes for {w}x{h} pixels)")
     out = np.empty((h, w, 4), np.uint8)
     i = 0
     for y in range(h):
