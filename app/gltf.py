@@ -44,22 +44,172 @@ def read_json(path: Path) -> dict:
     return doc if isinstance(doc, dict) else {}
 
 
-def unique_material_names(path: Path, doc: dict) -> bytes | None:
-    """The glTF file's bytes with its unnamed and repeated material names made unique ("material
-    3", "Wood#2"), and `doc` changed to match; None when they already are (or for other files).
+def for_trimesh(path: Path, doc: dict) -> tuple[bytes | None, list[str]]:
+    """(the file's bytes for trimesh, or None when it can read the file as it is; the primitives
+    it leaves out that are not triangles, as "'mesh' (MODE)").
+
+    What trimesh 5.2 reads wrongly is put right in a copy of the JSON: unnamed and repeated
+    material names made unique (`doc` changed to match, see _name_materials); camera nodes made
+    plain nodes (trimesh leaves a camera node out of its scene graph, so a mesh under it has no
+    path to the world; the loader reads the camera itself, `camera`); URIs percent-decoded (RFC
+    3986: "my%20data.bin" is the file "my data.bin"); TRIANGLE_FAN primitives made TRIANGLES and
+    sparse accessors made dense (trimesh drops the first and ignores the second), their data in
+    one more buffer. ValueError (naming the accessor) for data that cannot be read."""
+    import copy
+
+    changed = _name_materials(doc)
+    out = copy.deepcopy(doc)
+    for node in _list(out, "nodes"):
+        if isinstance(node, dict) and "camera" in node:
+            del node["camera"]
+            changed = True
+    for item in _list(out, "buffers") + _list(out, "images"):
+        uri = item.get("uri") if isinstance(item, dict) else None
+        if isinstance(uri, str) and not uri.startswith("data:") and unquote(uri) != uri:
+            item["uri"] = unquote(uri)
+            changed = True
+    extra, dropped = bytearray(), []
+    data = _Buffers(path, doc)
+    accessors = _list(out, "accessors")
+    for i, a in enumerate(accessors):
+        if isinstance(a, dict) and "sparse" in a:
+            try:
+                dense = data.accessor(i)
+            except (KeyError, IndexError, TypeError, ValueError) as exc:
+                raise ValueError(f"sparse accessor {i} cannot be read ({type(exc).__name__}: {exc})") from None
+            accessors[i] = {k: v for k, v in a.items() if k not in ("sparse", "byteOffset")}
+            accessors[i]["bufferView"] = _append_view(out, extra, dense)
+    for k, mesh in enumerate(_list(out, "meshes")):
+        name = mesh.get("name") if isinstance(mesh, dict) and isinstance(mesh.get("name"), str) else f"mesh {k}"
+        for prim in _list(mesh, "primitives") if isinstance(mesh, dict) else []:
+            mode = prim.get("mode", GL_TRIANGLES) if isinstance(prim, dict) else GL_TRIANGLES
+            if mode == GL_TRIANGLE_FAN:
+                try:
+                    fan = (data.accessor(prim["indices"]) if "indices" in prim else
+                           np.arange(data.count(prim["attributes"]["POSITION"]))).reshape(-1).astype(np.uint32)
+                except (KeyError, IndexError, TypeError, ValueError) as exc:
+                    raise ValueError(f"mesh {name!r}: its TRIANGLE_FAN cannot be read ({type(exc).__name__}: {exc})") from None
+                if len(fan) >= 3:
+                    tris = np.stack([np.full(len(fan) - 2, fan[0]), fan[1:-1], fan[2:]], axis=1).reshape(-1)
+                    accessors.append({"bufferView": _append_view(out, extra, tris), "componentType": 5125,
+                                      "count": len(tris), "type": "SCALAR"})
+                    prim.update(mode=GL_TRIANGLES, indices=len(accessors) - 1)
+                    continue
+            if mode not in (GL_POINTS, GL_LINES, GL_TRIANGLES, GL_TRIANGLE_STRIP):  # the ones trimesh reads
+                dropped.append(f"{name!r} ({GL_MODES.get(mode, f'mode {mode}')})")
+    if extra:
+        import base64
+
+        out.setdefault("buffers", []).append({"byteLength": len(extra), "uri": "data:application/octet-stream;base64,"
+                                              + base64.b64encode(bytes(extra)).decode()})
+        changed = True
+    if not changed:
+        return None, dropped
+    if path.suffix.lower() == ".gltf":
+        import json
+
+        return json.dumps(out).encode(), dropped
+    return glb_with_json(path.read_bytes(), out), dropped
+
+
+GL_POINTS, GL_LINES, GL_TRIANGLES, GL_TRIANGLE_STRIP, GL_TRIANGLE_FAN = 0, 1, 4, 5, 6
+GL_MODES = {0: "POINTS", 1: "LINES", 2: "LINE_LOOP", 3: "LINE_STRIP", 4: "TRIANGLES", 5: "TRIANGLE_STRIP",
+            6: "TRIANGLE_FAN"}
+
+
+def _list(d: dict, key: str) -> list:
+    v = d.get(key) if isinstance(d, dict) else None
+    return v if isinstance(v, list) else []
+
+
+def _append_view(doc: dict, extra: bytearray, a: np.ndarray) -> int:
+    """A bufferView on the buffer the loader adds (index len(buffers), `extra`) holding `a`."""
+    while len(extra) % 4:
+        extra.append(0)
+    doc.setdefault("bufferViews", []).append({"buffer": len(_list(doc, "buffers")), "byteOffset": len(extra),
+                                              "byteLength": a.nbytes})
+    extra += np.ascontiguousarray(a).tobytes()
+    return len(doc["bufferViews"]) - 1
+
+
+def unquote(uri: str) -> str:
+    """A relative glTF URI as a file name (percent-decoded, RFC 3986)."""
+    from urllib.parse import unquote as decode
+
+    return decode(uri)
+
+
+COMPONENTS = {5120: "i1", 5121: "u1", 5122: "<i2", 5123: "<u2", 5125: "<u4", 5126: "<f4"}
+WIDTHS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
+
+
+class _Buffers:
+    """A glTF file's accessors as numpy arrays (sparse ones applied), its buffers read when first
+    needed: the GLB's binary chunk, data: URIs, files beside it."""
+
+    def __init__(self, path: Path, doc: dict):
+        self.path, self.doc, self.data = path, doc, {}
+
+    def buffer(self, i: int) -> bytes:
+        if i not in self.data:
+            import base64
+
+            b = self.doc["buffers"][i]
+            uri = b.get("uri")
+            if uri is None:  # the GLB's binary chunk
+                raw = self.path.read_bytes()
+                n = int.from_bytes(raw[12:16], "little")
+                self.data[i] = raw[28 + n:28 + n + int.from_bytes(raw[20 + n:24 + n], "little")]
+            elif uri.startswith("data:"):
+                self.data[i] = base64.b64decode(uri.split(",", 1)[1])
+            else:
+                self.data[i] = (self.path.parent / unquote(uri)).read_bytes()
+        return self.data[i]
+
+    def count(self, i: int) -> int:
+        return int(self.doc["accessors"][i]["count"])
+
+    def view(self, v: int, offset: int, dtype: np.dtype, count: int, width: int) -> np.ndarray:
+        bv = self.doc["bufferViews"][v]
+        start = int(bv.get("byteOffset", 0)) + int(offset)
+        stride = int(bv.get("byteStride") or dtype.itemsize * width)
+        if count > 0 and start + (count - 1) * stride + dtype.itemsize * width > \
+                int(bv.get("byteOffset", 0)) + int(bv["byteLength"]):
+            raise ValueError(f"bufferView {v} is too short")
+        data = self.buffer(int(bv["buffer"]))
+        return np.ndarray((count, width), dtype, buffer=data, offset=start, strides=(stride, dtype.itemsize)).copy()
+
+    def accessor(self, i: int) -> np.ndarray:
+        """(count, width) in the accessor's own component type."""
+        a = self.doc["accessors"][i]
+        dtype, width, count = np.dtype(COMPONENTS[a["componentType"]]), WIDTHS[a["type"]], int(a["count"])
+        out = self.view(a["bufferView"], a.get("byteOffset", 0), dtype, count, width) if "bufferView" in a \
+            else np.zeros((count, width), dtype)
+        sparse = a.get("sparse")
+        if isinstance(sparse, dict):
+            n, ind, val = int(sparse["count"]), sparse["indices"], sparse["values"]
+            idx = self.view(ind["bufferView"], ind.get("byteOffset", 0), np.dtype(COMPONENTS[ind["componentType"]]),
+                            n, 1).reshape(-1)
+            if n and idx.max() >= count:
+                raise ValueError(f"a sparse index is over the count {count}")
+            out[idx] = self.view(val["bufferView"], val.get("byteOffset", 0), dtype, n, width)
+        return out
+
+
+def _name_materials(doc: dict) -> bool:
+    """Unnamed and repeated material names in `doc` made unique ("material 3", "Wood#2"); False
+    when they already are.
 
     What trimesh drops from a material (extensions, texture transforms, strengths) is read from
     the JSON by material name, which is the one thing trimesh keeps: an unnamed material (three.js
     and CAD converters write them) or two of the same name would lose it or share it."""
-    import json
-
     mats = doc.get("materials")
     if not isinstance(mats, list) or not mats:
-        return None
+        return False
     names = [m.get("name") if isinstance(m, dict) and isinstance(m.get("name"), str) and m.get("name") else None
              for m in mats]
     if all(names) and len(set(names)) == len(names):
-        return None
+        return False
     seen: dict = {}
     for i, (m, n) in enumerate(zip(mats, names)):
         if not isinstance(m, dict):
@@ -67,9 +217,7 @@ def unique_material_names(path: Path, doc: dict) -> bytes | None:
         base = n or f"material {i}"
         seen[base] = seen.get(base, 0) + 1
         m["name"] = base if seen[base] == 1 and base not in names[:i] else f"{base}#{seen[base]}"
-    if path.suffix.lower() == ".gltf":
-        return json.dumps(doc).encode()
-    return glb_with_json(path.read_bytes(), doc)
+    return True
 
 
 def glb_with_json(data: bytes, doc: dict) -> bytes:
@@ -189,6 +337,53 @@ def _node_matrix(node: dict) -> np.ndarray:
     return m
 
 
+def walk(doc: dict):
+    """(index, node, world matrix) of the default scene's nodes, each after its parent, in the
+    file's order."""
+    nodes = _list(doc, "nodes")
+    scenes = _list(doc, "scenes")
+    k = doc.get("scene", 0)
+    if isinstance(k, int) and 0 <= k < len(scenes) and isinstance(scenes[k], dict):
+        roots = _list(scenes[k], "nodes")
+    else:  # no scene: the nodes that are no node's child
+        children = {c for n in nodes for c in _list(n, "children")}
+        roots = [i for i in range(len(nodes)) if i not in children]
+    stack = [(i, np.eye(4)) for i in reversed(roots) if isinstance(i, int) and 0 <= i < len(nodes)]
+    seen = set()
+    while stack:
+        i, parent = stack.pop()
+        if i in seen or not isinstance(nodes[i], dict):
+            continue
+        seen.add(i)
+        world = parent @ _node_matrix(nodes[i])
+        yield i, nodes[i], world
+        stack += [(c, world) for c in reversed(_list(nodes[i], "children")) if isinstance(c, int) and 0 <= c < len(nodes)]
+
+
+def camera(doc: dict, path: Path) -> tuple[np.ndarray, float] | None:
+    """(world matrix, vertical field of view in degrees) of the default scene's first camera
+    node: its parents' transforms included, `yfov` alone enough (aspectRatio is optional in
+    glTF; the image's aspect is the renderer's). None without one; an orthographic camera, or a
+    perspective one without a usable yfov, is None with a warning."""
+    cams = _list(doc, "cameras")
+    for _, node, world in walk(doc):
+        i = node.get("camera")
+        if not isinstance(i, int) or not 0 <= i < len(cams) or not isinstance(cams[i], dict):
+            continue
+        if cams[i].get("type") == "orthographic" or "orthographic" in cams[i]:
+            warnings.warn(f"{path.name}: camera {i} is orthographic, which is not supported: the camera frames the "
+                          "bounds instead", stacklevel=3)
+            return None
+        persp = cams[i].get("perspective") if isinstance(cams[i].get("perspective"), dict) else {}
+        yfov = persp.get("yfov")
+        if isinstance(yfov, bool) or not isinstance(yfov, (int, float)) or not 1.0 <= math.degrees(yfov) <= 170.0:
+            warnings.warn(f"{path.name}: camera {i} has no usable perspective yfov ({yfov!r}): the camera frames the "
+                          "bounds instead", stacklevel=3)
+            return None
+        return world, math.degrees(yfov)
+    return None
+
+
 def lights(doc: dict, path: Path):
     """(suns, spots, points) from a glTF's KHR_lights_punctual lights on the default scene's nodes.
     Units: candela (point, spot) and lux (directional) over LUMENS_PER_WATT give W/sr and W/m^2.
@@ -197,21 +392,8 @@ def lights(doc: dict, path: Path):
     from .scene import DirectionalLight, PointLight, SpotLight
 
     defs = light_list(doc)
-    nodes = doc.get("nodes") if isinstance(doc.get("nodes"), list) else []
-    scenes = doc.get("scenes") if isinstance(doc.get("scenes"), list) else []
-    roots = scenes[doc.get("scene", 0)].get("nodes", []) if scenes and isinstance(doc.get("scene", 0), int) \
-        and doc.get("scene", 0) < len(scenes) else list(range(len(nodes)))
     suns, spots, points = [], [], []
-    stack = [(int(i), np.eye(4)) for i in roots if isinstance(i, int) and 0 <= i < len(nodes)]
-    seen = set()
-    while stack:
-        i, parent = stack.pop()
-        if i in seen or not isinstance(nodes[i], dict):
-            continue
-        seen.add(i)
-        node = nodes[i]
-        world = parent @ _node_matrix(node)
-        stack += [(int(k), world) for k in node.get("children", []) if isinstance(k, int) and 0 <= k < len(nodes)]
+    for _, node, world in walk(doc):
         ref = (node.get("extensions") or {}).get("KHR_lights_punctual") if isinstance(node.get("extensions"), dict) else None
         li = ref.get("light") if isinstance(ref, dict) else None
         if not isinstance(li, int) or not 0 <= li < len(defs) or not isinstance(defs[li], dict):

@@ -721,6 +721,24 @@ def _primitive_uvs(v: np.ndarray, n: np.ndarray) -> np.ndarray:
     return uv.astype(np.float32)
 
 
+def _smooth_normals(v: np.ndarray, f: np.ndarray):
+    """(vertices, faces, normals, source): normals averaged across edges under 30 degrees, the
+    vertices split along sharper ones; source[i] is the input vertex that output vertex i copies,
+    to carry the per-vertex attributes along (trimesh's smooth_shade re-indexes the vertices
+    component by component, and reorders the faces by component)."""
+    import trimesh
+
+    tm = trimesh.graph.smooth_shade(trimesh.Trimesh(v, f, process=False), angle=math.radians(30), facet_minarea=None)
+    faces = np.asarray(tm.faces, np.int64)
+    parts = tm.metadata.get("original_components")
+    order = np.arange(len(f)) if parts is None else np.hstack(parts).astype(np.int64)  # input face of each output face
+    if len(order) != len(faces):  # (trimesh warns "face count in smooth wrong"): flat, one vertex per corner
+        tm, faces, order = _flat(trimesh.Trimesh(v, f, process=False)), np.arange(f.size).reshape(-1, 3), np.arange(len(f))
+    source = np.minimum(np.arange(len(tm.vertices)), len(v) - 1)  # (vertices no face uses stay where they are)
+    source[faces.reshape(-1)] = f[order].reshape(-1)
+    return np.asarray(tm.vertices, np.float64), faces, np.asarray(tm.vertex_normals, np.float64), source
+
+
 def _flat(tm):
     """Unshared vertices so every face keeps its own normal (hard edges)."""
     import trimesh
@@ -749,13 +767,16 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
         hint = " (compressed: decompress it first, e.g. with glTF-Transform)" if set(missing) & gltf.GLTF_COMPRESSION else ""
         c.fail(key, f"{path.name}: requires glTF extension{'s' if len(missing) > 1 else ''} {', '.join(missing)}, "
                     f"which this loader does not read{hint}")
+    try:
+        prepared, dropped = gltf.for_trimesh(path, doc) if doc else (None, [])
+    except ValueError as exc:
+        c.fail(key, f"{path.name}: {exc}")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
             fixed = _obj_absolute_indices(path) if path.suffix.lower() == ".obj" else None
-            named = gltf.unique_material_names(path, doc)
-            if named is not None:  # the file's JSON with every material named once (see there)
-                loaded = trimesh.load(io.BytesIO(named), file_type=path.suffix.lower()[1:], process=False,
+            if prepared is not None:  # the file's JSON with what trimesh reads wrongly put right (see there)
+                loaded = trimesh.load(io.BytesIO(prepared), file_type=path.suffix.lower()[1:], process=False,
                                       resolver=trimesh.resolvers.FilePathResolver(str(path)))
             elif fixed is None:
                 loaded = trimesh.load(str(path), process=False)
@@ -765,8 +786,8 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
         except Exception as exc:  # trimesh raises many types for a broken file; the message says why
             c.fail(key, f"{path.name}: cannot be read as a mesh ({type(exc).__name__}: {exc})")
     _warn_missing_materials(path, caught)
-    if bare is not None and isinstance(loaded, trimesh.Scene) and loaded.has_camera:
-        cam = _file_camera(loaded)
+    if bare is not None:
+        cam = _file_camera(gltf.camera(doc, path))
         if cam is not None:
             bare["camera"] = cam
     if isinstance(loaded, trimesh.Scene):
@@ -776,6 +797,9 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
         for node in loaded.graph.nodes_geometry:
             xf, geom_name = loaded.graph[node]
             src = loaded.geometry[geom_name]
+            if not isinstance(src, trimesh.Trimesh):  # points, lines
+                dropped.append(f"{geom_name!r} ({_NOT_TRIANGLES.get(type(src).__name__, type(src).__name__)})")
+                continue
             g = src.copy(include_cache=True)
             attrs = getattr(src.visual, "vertex_attributes", None)
             if attrs is not None and "color" in attrs and "color" not in g.visual.vertex_attributes:
@@ -784,14 +808,21 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
                 had = "vertex_normals" in g._cache.cache
                 normals = np.asarray(g.vertex_normals) if had else None
                 g.vertices = trimesh.transform_points(g.vertices, xf)
+                if np.linalg.det(xf[:3, :3]) < 0:  # glTF: a mirroring node reverses the winding
+                    g.faces = g.faces[:, ::-1]
                 if had:
                     n = normals @ np.linalg.inv(xf[:3, :3])
                     g._cache["vertex_normals"] = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-20)
             g.metadata.setdefault("name", geom_name)
             parts.append(g)
-    else:
+    elif isinstance(loaded, trimesh.Trimesh):
         parts = [loaded]
-    parts = [p for p in parts if isinstance(p, trimesh.Trimesh)]
+    else:
+        parts = []
+        dropped.append(f"{path.name!r} ({_NOT_TRIANGLES.get(type(loaded).__name__, type(loaded).__name__)})")
+    if dropped:
+        shown = ", ".join(dropped[:6]) + (" ..." if len(dropped) > 6 else "")
+        warnings.warn(f"{path.name}: {len(dropped)} part(s) are not triangles and are left out: {shown}", stacklevel=3)
     if bare is not None:
         bare["gltf"] = doc
     elif gltf.light_list(doc):
@@ -808,16 +839,15 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
     return meshes
 
 
-def _file_camera(loaded) -> Camera | None:
-    """The camera a file brings (a glTF perspective camera node): it looks down its node's -Z
-    with +Y up, vertical field of view fov_y."""
-    try:
-        xf = np.asarray(loaded.camera_transform, np.float64)
-        fov_y = float(loaded.camera.fov[1])
-    except Exception:  # a camera trimesh cannot place: frame the bounds instead
+_NOT_TRIANGLES = {"PointCloud": "points", "Path3D": "lines", "Path2D": "lines"}  # trimesh's geometry that is not a mesh
+
+
+def _file_camera(found: tuple[np.ndarray, float] | None) -> Camera | None:
+    """The camera a file brings (gltf.camera: a glTF perspective camera node's world matrix and
+    vertical field of view): it looks down its node's -Z with +Y up."""
+    if found is None or not np.all(np.isfinite(found[0])):
         return None
-    if not (np.all(np.isfinite(xf)) and 1.0 <= fov_y <= 170.0):
-        return None
+    xf, fov_y = found
     forward = -xf[:3, 2] / max(np.linalg.norm(xf[:3, 2]), 1e-12)
     up = xf[:3, 1] / max(np.linalg.norm(xf[:3, 1]), 1e-12)
     pos = xf[:3, 3]
@@ -916,20 +946,17 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     uv = getattr(visual, "uv", None)
     if uv is not None and len(uv) == len(v):
         uvs = np.asarray(uv, np.float32)
+    albedo, texture, colors = _material(visual, linear_colours=path.suffix.lower() in (".glb", ".gltf"))
+    if colors is not None and len(colors) != len(v):
+        colors = None
     if not has_normals:
-        # no normals in the file: smooth only across edges under 30 degrees, keep hard edges hard
-        tm2 = trimesh.graph.smooth_shade(trimesh.Trimesh(v, f, process=False), angle=math.radians(30), facet_minarea=None)
-        if uvs is not None and len(tm2.vertices) != len(v):
-            uvs = None  # re-indexed: fall back to flat shading to keep the uv layout
-            tm2 = _flat(trimesh.Trimesh(v, f, process=False))
-            if uv is not None:
-                uvs = np.asarray(uv, np.float32)[f.reshape(-1)]
-        v = np.asarray(tm2.vertices, np.float64)
-        f = np.asarray(tm2.faces, np.int64)
-        n = np.asarray(tm2.vertex_normals, np.float64)
+        # no normals in the file: smooth only across edges under 30 degrees, keep hard edges hard;
+        # the vertices split along hard edges keep their per-vertex attributes (uvs, colours)
+        v, f, n, source = _smooth_normals(v, f)
+        uvs = None if uvs is None else uvs[source]
+        colors = None if colors is None else colors[source]
     n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-20)
 
-    albedo, texture, colors = _material(visual, linear_colours=path.suffix.lower() in (".glb", ".gltf"))
     mat = getattr(visual, "material", None)
     mext = (gltf_ext or {}).get(getattr(mat, "name", None), {}) if hasattr(mat, "alphaMode") else {}
     if "tex_coord" in mext:
@@ -958,7 +985,7 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     if sampler is not None and any(sampler["mirrored"]):
         warnings.warn(f"{path.name}: material {mat.name!r}: a MIRRORED_REPEAT texture wrap is drawn as REPEAT",
                       stacklevel=3)
-    return Mesh(name, v, n, f, albedo, uvs, colors if colors is not None and len(colors) == len(v) else None,
+    return Mesh(name, v, n, f, albedo, uvs, colors,
                 texture, transmittance, cutoff, emission, emission_texture, normal_map, normal_scale, tangents,
                 occlusion, mext.get("occlusion_strength", 1.0), sampler, height)
 

@@ -1,0 +1,288 @@
+"""Files real tools write that the loader used to read wrongly, crash on, or drop in silence:
+glTF cameras under other nodes or without aspectRatio, meshes under a camera, points and lines,
+fans, sparse accessors, mirrored nodes, percent-encoded URIs; vertex colours on meshes without
+normals; MTL map options and Windows paths; tiny scenes; values beyond float32."""
+
+from __future__ import annotations
+
+import base64
+import json
+import math
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from app.scene import SceneError, load_scene
+from conftest import write_scene
+
+
+class Gltf:
+    """A small glTF file built in memory: its data in one buffer (embedded, or a file beside it)."""
+
+    def __init__(self):
+        self.buf = bytearray()
+        self.doc = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": []}], "nodes": [], "meshes": [],
+                    "accessors": [], "bufferViews": []}
+
+    def view(self, a) -> int:
+        a = np.ascontiguousarray(a)
+        while len(self.buf) % 4:
+            self.buf.append(0)
+        self.doc["bufferViews"].append({"buffer": 0, "byteOffset": len(self.buf), "byteLength": a.nbytes})
+        self.buf += a.tobytes()
+        return len(self.doc["bufferViews"]) - 1
+
+    def accessor(self, a, **kw) -> int:
+        a = np.asarray(a)
+        kind = "SCALAR" if a.ndim == 1 else f"VEC{a.shape[1]}"
+        acc = {"bufferView": self.view(a), "componentType": {"f": 5126, "u": 5125}[a.dtype.kind], "count": len(a),
+               "type": kind}
+        if kind == "VEC3" and a.dtype.kind == "f":
+            acc.update(min=a.min(0).tolist(), max=a.max(0).tolist())
+        acc.update(kw)
+        self.doc["accessors"].append(acc)
+        return len(self.doc["accessors"]) - 1
+
+    def mesh(self, positions, indices=None, mode=None, name="m", **attributes) -> int:
+        prim = {"attributes": {"POSITION": self.accessor(np.asarray(positions, np.float32))}}
+        for key, a in attributes.items():
+            prim["attributes"][key] = self.accessor(np.asarray(a, np.float32))
+        if indices is not None:
+            prim["indices"] = self.accessor(np.asarray(indices, np.uint32).reshape(-1))
+        if mode is not None:
+            prim["mode"] = mode
+        self.doc["meshes"].append({"name": name, "primitives": [prim]})
+        return len(self.doc["meshes"]) - 1
+
+    def node(self, root: bool = True, **node) -> int:
+        self.doc["nodes"].append(node)
+        if root:
+            self.doc["scenes"][0]["nodes"].append(len(self.doc["nodes"]) - 1)
+        return len(self.doc["nodes"]) - 1
+
+    def save(self, path: Path, buffer_uri: str | None = None) -> Path:
+        """Write the .gltf; its buffer as a data: URI, or as the file `buffer_uri` (percent-decoded) beside it."""
+        from urllib.parse import unquote
+
+        if buffer_uri is None:
+            uri = "data:application/octet-stream;base64," + base64.b64encode(bytes(self.buf)).decode()
+        else:
+            uri = buffer_uri
+            (path.parent / unquote(buffer_uri)).parent.mkdir(parents=True, exist_ok=True)
+            (path.parent / unquote(buffer_uri)).write_bytes(bytes(self.buf))
+        self.doc["buffers"] = [{"byteLength": len(self.buf), "uri": uri}]
+        path.write_text(json.dumps(self.doc))
+        return path
+
+
+# a 2 m floor at y = 0 facing +Y (counter-clockwise seen from above)
+FLOOR = np.array([[-1, 0, -1], [-1, 0, 1], [1, 0, 1], [1, 0, -1]], np.float32)
+FLOOR_TRIS = [[0, 1, 2], [0, 2, 3]]
+UP = np.tile([0.0, 1.0, 0.0], (4, 1))
+
+
+def _quaternion(axis, deg):
+    a = math.radians(deg) / 2
+    return [*(np.asarray(axis, float) * math.sin(a)).tolist(), math.cos(a)]
+
+
+def _floor_file(tmp_path, **cameras) -> Gltf:
+    g = Gltf()
+    g.node(mesh=g.mesh(FLOOR, FLOOR_TRIS, NORMAL=UP, name="floor"))
+    g.doc["cameras"] = [cameras.get("camera", {"type": "perspective", "perspective": {"yfov": 0.6, "znear": 0.1}})]
+    return g
+
+
+def _quiet_load(path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        return load_scene(path)
+
+
+# ----------------------------------------------------------------------------------------- 1-3
+
+
+def test_camera_under_a_parent_node_takes_the_parents_transform(tmp_path):
+    g = _floor_file(tmp_path)
+    cam = g.node(root=False, camera=0, translation=[0, 0.5, 0])
+    g.node(name="rig", translation=[8, 1, 0], rotation=_quaternion([0, 1, 0], 90), children=[cam])
+    s = _quiet_load(g.save(tmp_path / "rig.gltf"))
+    np.testing.assert_allclose(s.camera.position, [8, 1.5, 0], atol=1e-9)
+    np.testing.assert_allclose(s.camera.target - s.camera.position, [-1, 0, 0], atol=1e-9)  # -Z turned to -X
+    assert s.camera.fov_y == pytest.approx(math.degrees(0.6))  # yfov alone: no aspectRatio in the file
+
+
+def test_orthographic_camera_warns_and_frames_the_bounds(tmp_path):
+    g = _floor_file(tmp_path, camera={"type": "orthographic", "orthographic": {"xmag": 1, "ymag": 1, "znear": 0.1,
+                                                                                  "zfar": 10}})
+    g.node(camera=0, translation=[0, 0, 5])
+    with pytest.warns(UserWarning, match="orthographic"):
+        s = load_scene(g.save(tmp_path / "ortho.gltf"))
+    assert not np.allclose(s.camera.position, [0, 0, 5])  # the framed camera
+
+
+def test_mesh_under_the_camera_node_loads_at_its_world_place(tmp_path):
+    g = _floor_file(tmp_path)
+    box = g.node(root=False, mesh=g.mesh(FLOOR * 0.1, FLOOR_TRIS, NORMAL=UP, name="held"), translation=[0, 0, -1])
+    g.node(camera=0, translation=[0, 1, 5], children=[box])
+    s = _quiet_load(g.save(tmp_path / "held.gltf"))
+    held = next(m for m in s.meshes if m.name == "held")
+    np.testing.assert_allclose(held.positions.mean(0), [0, 1, 4], atol=1e-6)
+    np.testing.assert_allclose(s.camera.position, [0, 1, 5])
+
+
+# ----------------------------------------------------------------------------------------- 4-5
+
+
+def test_points_and_lines_are_left_out_with_one_warning(tmp_path):
+    g = Gltf()
+    g.node(mesh=g.mesh(FLOOR, FLOOR_TRIS, NORMAL=UP, name="floor"))
+    pts = np.random.default_rng(0).random((10, 3))
+    g.node(mesh=g.mesh(pts, mode=0, name="dots"))
+    g.node(mesh=g.mesh(pts, mode=1, name="wires"))
+    g.node(mesh=g.mesh(pts, mode=3, name="strip"))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        s = load_scene(g.save(tmp_path / "mixed.gltf"))
+    msgs = [str(w.message) for w in caught]
+    assert len(msgs) == 1, msgs
+    assert all(n in msgs[0] for n in ("'dots' (points)", "'wires' (lines)", "'strip' (LINE_STRIP)")), msgs[0]
+    assert [m.name for m in s.meshes] == ["floor"]
+
+    only = Gltf()
+    only.node(mesh=only.mesh(pts, mode=0, name="dots"))
+    with pytest.warns(UserWarning, match="dots"), pytest.raises(SceneError, match="has no triangles"):
+        load_scene(only.save(tmp_path / "dots.gltf"))
+    (tmp_path / "lines.obj").write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nl 1 2 3\n")
+    with pytest.warns(UserWarning, match="not triangles"), pytest.raises(SceneError, match="has no triangles"):
+        load_scene(tmp_path / "lines.obj")
+
+
+def test_triangle_fan_becomes_triangles(tmp_path):
+    g = Gltf()
+    centre_first = np.array([[0, 0, 0], [1, 0, 1], [1, 0, -1], [-1, 0, -1], [-1, 0, 1]], np.float32)
+    g.node(mesh=g.mesh(centre_first, mode=6, name="fan"))  # no indices: the vertices in order
+    g.node(mesh=g.mesh(centre_first + [0, 1, 0], indices=[0, 4, 3, 2, 1], mode=6, name="indexed"))
+    s = _quiet_load(g.save(tmp_path / "fan.gltf"))
+    fan, indexed = sorted(s.meshes, key=lambda m: m.name)
+    for m in (fan, indexed):
+        assert len(m.indices) == 3
+        p = m.positions[m.indices]
+        area = np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1).sum() / 2
+        assert area == pytest.approx(3.0)  # three quarters of the square: the fan does not close
+    p = fan.positions[fan.indices[0]]
+    assert np.cross(p[1] - p[0], p[2] - p[0])[1] > 0  # (v0, v1, v2): counter-clockwise from above
+    assert np.all(fan.normals[:, 1] > 0.99)
+
+
+# ----------------------------------------------------------------------------------------- 6
+
+
+def _sparse_floor(g: Gltf) -> int:
+    """The floor with its vertex 2 moved up to y = 1.5 by a sparse accessor on POSITION."""
+    mi = g.mesh(FLOOR, FLOOR_TRIS, NORMAL=UP, name="floor")
+    acc = g.doc["accessors"][g.doc["meshes"][mi]["primitives"][0]["attributes"]["POSITION"]]
+    acc["sparse"] = {"count": 1, "indices": {"bufferView": g.view(np.array([2], np.uint32)), "componentType": 5125},
+                     "values": {"bufferView": g.view(np.array([[1, 1.5, 1]], np.float32))}}
+    acc["max"] = [1, 1.5, 1]
+    return mi
+
+
+def test_sparse_accessors_are_applied(tmp_path):
+    g = Gltf()
+    g.node(mesh=_sparse_floor(g))
+    # a triangle whose positions are all sparse, on no bufferView (zeros, then 3 values)
+    tri = g.accessor(np.zeros((3, 3), np.float32))
+    acc = g.doc["accessors"][tri]
+    del acc["bufferView"]
+    acc["sparse"] = {"count": 3, "indices": {"bufferView": g.view(np.arange(3, dtype=np.uint32)), "componentType": 5125},
+                     "values": {"bufferView": g.view(np.array([[3, 0, 0], [4, 0, 0], [3, 1, 0]], np.float32))}}
+    g.doc["meshes"].append({"name": "tri", "primitives": [{"attributes": {"POSITION": tri}}]})
+    g.node(mesh=len(g.doc["meshes"]) - 1)
+    s = load_scene(g.save(tmp_path / "sparse.gltf"))
+    floor, tri = sorted(s.meshes, key=lambda m: m.name)
+    np.testing.assert_allclose(floor.positions[2], [1, 1.5, 1])
+    np.testing.assert_allclose(np.sort(tri.positions[:, 0]), [3, 3, 4])
+
+
+def test_sparse_accessor_in_a_glb_and_one_that_cannot_be_read(tmp_path):
+    import trimesh
+
+    from conftest import edit_glb_json
+
+    trimesh.Trimesh(FLOOR, FLOOR_TRIS, process=False).export(tmp_path / "f.glb")
+    extra = np.array([2], np.uint32).tobytes() + np.array([[1, 1.5, 1]], np.float32).tobytes()
+
+    def change(doc):  # the sparse data in a second buffer (a data: URI beside the GLB's own chunk)
+        doc["buffers"].append({"byteLength": len(extra),
+                               "uri": "data:application/octet-stream;base64," + base64.b64encode(extra).decode()})
+        doc["bufferViews"] += [{"buffer": 1, "byteOffset": 0, "byteLength": 4},
+                               {"buffer": 1, "byteOffset": 4, "byteLength": 12}]
+        acc = doc["accessors"][doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"]]
+        acc["sparse"] = {"count": 1, "indices": {"bufferView": len(doc["bufferViews"]) - 2, "componentType": 5125},
+                         "values": {"bufferView": len(doc["bufferViews"]) - 1}}
+    s = load_scene(edit_glb_json(tmp_path / "f.glb", tmp_path / "sparse.glb", change))
+    assert s.meshes[0].positions[:, 1].max() == pytest.approx(1.5)
+
+    def broken(doc):
+        change(doc)
+        sparse = next(a for a in doc["accessors"] if "sparse" in a)
+        sparse["sparse"]["count"] = 100  # more values than its bufferView holds
+    edit_glb_json(tmp_path / "f.glb", tmp_path / "broken.glb", broken)
+    with pytest.raises(SceneError, match=r"sparse accessor \d cannot be read"):
+        load_scene(tmp_path / "broken.glb")
+
+
+# ----------------------------------------------------------------------------------------- 7
+
+
+# a unit cube on 8 shared corners (hard edges: 90 degrees), counter-clockwise outward, coloured by corner
+CORNERS = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], float)
+CUBE = [[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1], [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4],
+        [1, 5, 7], [1, 7, 3]]
+CORNER_RGB = CORNERS * 0.5 + 0.25  # a colour per corner, linear
+
+
+def _assert_corner_colours(mesh, srgb: bool):
+    from app.scene import srgb_to_linear
+
+    assert mesh.colors is not None and len(mesh.colors) == len(mesh.positions) > 8  # split along the hard edges
+    expect = mesh.positions.astype(float) * 0.5 + 0.25
+    if srgb:
+        expect = srgb_to_linear(np.round(expect * 255) / 255)
+    np.testing.assert_allclose(mesh.colors, expect, atol=2e-3)
+    n = mesh.normals[mesh.indices[:, 0]]
+    p = mesh.positions[mesh.indices]
+    assert np.all(np.sum(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]) * n, axis=1) > 0)  # flat faces, outward
+
+
+def test_vertex_colours_survive_the_hard_edge_split(tmp_path):
+    obj = "".join(f"v {x} {y} {z} {r:.6f} {gr:.6f} {b:.6f}\n" for (x, y, z), (r, gr, b) in zip(CORNERS, CORNER_RGB))
+    (tmp_path / "c.obj").write_text(obj + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in CUBE))
+    _assert_corner_colours(load_scene(tmp_path / "c.obj").meshes[0], srgb=True)
+
+    import trimesh
+
+    rgba = np.c_[np.round(CORNER_RGB * 255), np.full(8, 255)].astype(np.uint8)
+    trimesh.Trimesh(CORNERS, CUBE, vertex_colors=rgba, process=False).export(tmp_path / "c.ply")
+    _assert_corner_colours(load_scene(tmp_path / "c.ply").meshes[0], srgb=True)
+
+    g = Gltf()
+    g.node(mesh=g.mesh(CORNERS, CUBE, name="cube", COLOR_0=CORNER_RGB))  # COLOR_0 and no NORMAL
+    _assert_corner_colours(load_scene(g.save(tmp_path / "c.gltf")).meshes[0], srgb=False)
+
+
+# ----------------------------------------------------------------------------------------- 8
+
+
+@pytest.mark.parametrize("normals", [False, True])
+def test_mirrored_node_keeps_the_front_side(tmp_path, normals):
+    g = Gltf()
+    attrs = {"NORMAL": UP} if normals else {}
+    g.node(mesh=g.mesh(FLOOR, FLOOR_TRIS, name="mirrored", **attrs), scale=[1, 1, -1])  # det -1
+    m = _quiet_load(g.save(tmp_path / "mirror.gltf")).meshes[0]
+    assert np.all(m.normals[:, 1] > 0.99)  # still facing up
+    p = m.positions[m.indices]
+    assert np.all(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])[:, 1] > 0)  # and wound to face up
