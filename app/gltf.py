@@ -196,6 +196,43 @@ class _Buffers:
         return out
 
 
+def warn_unreadable_images(path: Path, doc: dict) -> None:
+    """One warning per image a material uses that is a file or data: URI that cannot be read
+    (missing, not an image): trimesh leaves such a texture out in silence."""
+    import io
+
+    from PIL import Image
+
+    textures, images = _list(doc, "textures"), _list(doc, "images")
+    users: dict = {}
+    for k, m in enumerate(_list(doc, "materials")):
+        if not isinstance(m, dict):
+            continue
+        pbr = m.get("pbrMetallicRoughness") if isinstance(m.get("pbrMetallicRoughness"), dict) else {}
+        for ref in (pbr.get("baseColorTexture"), m.get("normalTexture"), m.get("emissiveTexture"), m.get("occlusionTexture")):
+            t = ref.get("index") if isinstance(ref, dict) else None
+            src = textures[t].get("source") if isinstance(t, int) and 0 <= t < len(textures) and isinstance(textures[t], dict) else None
+            if isinstance(src, int) and 0 <= src < len(images) and isinstance(images[src], dict):
+                users.setdefault(src, []).append(str(m.get("name") or f"material {k}"))
+    for i, names in sorted(users.items()):
+        uri = images[i].get("uri")
+        if not isinstance(uri, str):
+            continue  # in a bufferView: trimesh reads it from the buffer
+        try:
+            if uri.startswith("data:"):
+                import base64
+
+                data = base64.b64decode(uri.split(",", 1)[1], validate=True)
+            else:
+                data = (path.parent / unquote(uri)).read_bytes()
+            with Image.open(io.BytesIO(data)) as img:
+                img.verify()
+        except Exception as exc:  # missing, unreadable or not an image
+            shown = ", ".join(repr(n) for n in dict.fromkeys(names))
+            warnings.warn(f"{path.name}: image {i} ({uri[:60]!r}) cannot be read ({type(exc).__name__}): {shown} "
+                          "drawn without it", stacklevel=3)
+
+
 def _name_materials(doc: dict) -> bool:
     """Unnamed and repeated material names in `doc` made unique ("material 3", "Wood#2"); False
     when they already are.

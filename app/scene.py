@@ -771,6 +771,7 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
         prepared, dropped = gltf.for_trimesh(path, doc) if doc else (None, [])
     except ValueError as exc:
         c.fail(key, f"{path.name}: {exc}")
+    gltf.warn_unreadable_images(path, doc)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:

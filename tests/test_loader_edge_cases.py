@@ -286,3 +286,35 @@ def test_mirrored_node_keeps_the_front_side(tmp_path, normals):
     assert np.all(m.normals[:, 1] > 0.99)  # still facing up
     p = m.positions[m.indices]
     assert np.all(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])[:, 1] > 0)  # and wound to face up
+
+
+# ----------------------------------------------------------------------------------------- 9
+
+
+def _textured(tmp_path, image_uri: str) -> Gltf:
+    g = Gltf()
+    uv = [[0, 0], [0, 1], [1, 1], [1, 0]]
+    g.node(mesh=g.mesh(FLOOR, FLOOR_TRIS, NORMAL=UP, TEXCOORD_0=uv, name="floor"))
+    g.doc["meshes"][0]["primitives"][0]["material"] = 0
+    g.doc["materials"] = [{"name": "wood", "pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}]
+    g.doc["textures"] = [{"source": 0}]
+    g.doc["images"] = [{"uri": image_uri}]
+    return g
+
+
+def test_percent_encoded_uris_are_decoded(tmp_path):
+    from PIL import Image
+
+    (tmp_path / "my maps").mkdir()
+    Image.new("RGB", (4, 2), (200, 10, 10)).save(tmp_path / "my maps" / "wood 1.png")
+    g = _textured(tmp_path, "my%20maps/wood%201.png")
+    m = _quiet_load(g.save(tmp_path / "t.gltf", buffer_uri="sub/my%20data.bin")).meshes[0]
+    assert (tmp_path / "sub" / "my data.bin").is_file()
+    assert m.texture is not None and m.texture.shape == (2, 4, 4)
+
+
+def test_a_missing_gltf_texture_warns(tmp_path):
+    g = _textured(tmp_path, "textures/none.png")
+    with pytest.warns(UserWarning, match=r"'textures/none.png'.*cannot be read.*'wood'"):
+        m = load_scene(g.save(tmp_path / "t.gltf")).meshes[0]
+    assert m.texture is None
