@@ -779,11 +779,11 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
             if prepared is not None:  # the file's JSON with what trimesh reads wrongly put right (see there)
                 loaded = trimesh.load(io.BytesIO(prepared), file_type=path.suffix.lower()[1:], process=False,
                                       resolver=trimesh.resolvers.FilePathResolver(str(path)))
-            elif fixed is None:
-                loaded = trimesh.load(str(path), process=False)
+            elif path.suffix.lower() == ".obj":
+                loaded = trimesh.load(io.BytesIO(path.read_bytes() if fixed is None else fixed), file_type="obj",
+                                      process=False, resolver=_obj_resolver(path))
             else:
-                loaded = trimesh.load(io.BytesIO(fixed), file_type="obj", process=False,
-                                      resolver=trimesh.resolvers.FilePathResolver(str(path)))
+                loaded = trimesh.load(str(path), process=False)
         except Exception as exc:  # trimesh raises many types for a broken file; the message says why
             c.fail(key, f"{path.name}: cannot be read as a mesh ({type(exc).__name__}: {exc})")
     _warn_missing_materials(path, caught)
@@ -903,12 +903,12 @@ def _warn_missing_materials(path: Path, caught) -> None:
                     (libs.append if parts[0] == "mtllib" else used.add)(name)
     defined, all_found = set(), True
     for lib in libs:
-        file = path.parent / lib
+        file = path.parent / lib.replace("\\", "/")
         if not file.is_file():
             all_found = False
             warnings.warn(f"{path}: material library {lib!r} not found; using the default albedo", stacklevel=3)
             continue
-        current = None
+        current, unused = None, {}
         for line in file.read_text(encoding="latin-1").splitlines():
             parts = line.split()
             if len(parts) < 2:
@@ -916,8 +916,18 @@ def _warn_missing_materials(path: Path, caught) -> None:
             if parts[0] == "newmtl":
                 current = " ".join(parts[1:])
                 defined.add(current)
-            elif parts[0].lower() == "map_kd" and not (file.parent / parts[-1]).is_file():  # options come first
-                warnings.warn(f"{lib}: material {current!r}: map_Kd {parts[-1]!r} not found; untextured", stacklevel=3)
+                continue
+            if not parts[0].lower().startswith("map_") and parts[0].lower() not in ("bump", "norm", "disp", "decal", "refl"):
+                continue
+            opts, ref = _mtl_map(parts[1:])
+            for o in _mtl_options_not_applied(opts):
+                unused.setdefault(f"{parts[0]} {o}", []).append(current)
+            if parts[0].lower() == "map_kd" and not (file.parent / ref).is_file():
+                warnings.warn(f"{lib}: material {current!r}: map_Kd {ref!r} not found; untextured", stacklevel=3)
+        if unused:
+            shown = "; ".join(f"{k} ({', '.join(repr(m) for m in dict.fromkeys(v))})" for k, v in unused.items())
+            warnings.warn(f"{lib}: texture map options not applied (the maps are drawn without them): {shown}",
+                          stacklevel=3)
     undefined = sorted(used - defined)
     if libs and all_found and undefined:
         shown = ", ".join(repr(u) for u in undefined[:5]) + (" ..." if len(undefined) > 5 else "")
@@ -994,12 +1004,61 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
 GLASS_ILLUM = {4, 6, 7, 9}  # MTL illumination models with transparency (glass, refraction)
 
 
-def _mtl_words(v) -> list[str]:
-    """An MTL map statement's value as trimesh keeps it (a string or a list of words) as words:
-    options first (-bm 1.0 ...), the file name last; [] when absent."""
-    if not v:
-        return []
-    return [str(x) for x in v] if isinstance(v, (list, tuple)) else str(v).split()
+# MTL map statement options (the MTL specification) and how many values each takes ("xyz": 1 to 3 numbers)
+MTL_MAP_OPTIONS = {"-blendu": 1, "-blendv": 1, "-boost": 1, "-mm": 2, "-o": "xyz", "-s": "xyz", "-t": "xyz",
+                   "-texres": 1, "-clamp": 1, "-bm": 1, "-imfchan": 1, "-type": 1, "-cc": 1}
+MTL_OPTIONS_USED = {"-bm", "-blendu", "-blendv", "-boost", "-texres", "-type"}  # the rest change the picture: a warning
+MTL_OPTION_DEFAULTS = {"-clamp": ["off"], "-cc": ["off"], "-o": [0.0] * 3, "-s": [1.0] * 3, "-t": [0.0] * 3, "-mm": [0.0, 1.0]}
+
+
+def _mtl_options_not_applied(opts: dict) -> list[str]:
+    """The options of an MTL map statement (_mtl_map) that change its picture and are not applied."""
+    def default(o, v):
+        d = MTL_OPTION_DEFAULTS.get(o)
+        return d is not None and ([x.lower() for x in v] == d if isinstance(d[0], str) else _floats(v) == d[:len(v)])
+    return [o for o, v in opts.items() if o not in MTL_OPTIONS_USED and not default(o, v)]
+
+
+def _mtl_map(v) -> tuple[dict, str]:
+    """An MTL map statement's value (a string, or the words trimesh keeps) as ({option: its
+    values}, file name): the options come first, the name is the rest (spaces kept), with
+    Windows separators made "/"; ({}, "") when absent."""
+    words = [str(x) for x in v] if isinstance(v, (list, tuple)) else str(v or "").split()
+    opts, i = {}, 0
+    while i < len(words) - 1 and words[i].lower() in MTL_MAP_OPTIONS:
+        n = MTL_MAP_OPTIONS[words[i].lower()]
+        if n == "xyz":
+            n = 0
+            while n < 3 and i + 1 + n < len(words) - 1 and _floats(words[i + 1 + n]):
+                n += 1
+        opts[words[i].lower()] = words[i + 1:i + 1 + n]
+        i += 1 + n
+    return opts, " ".join(words[i:]).replace("\\", "/")
+
+
+def _mtl_plain_map_kd(data: bytes) -> bytes:
+    """MTL text with each map_Kd statement as trimesh 5.2 reads it: the file name alone (it takes
+    the whole rest of the line as the name, options and backslashes included)."""
+    lines = data.decode("latin-1").splitlines()
+    for k, line in enumerate(lines):
+        words = line.split()
+        if words and words[0].lower() == "map_kd":
+            lines[k] = f"map_Kd {_mtl_map(words[1:])[1]}"
+    return "\n".join(lines).encode("latin-1")
+
+
+def _obj_resolver(path: Path):
+    """The resolver trimesh reads an OBJ's material library and textures through: names with
+    Windows separators found, map_Kd statements made plain (_mtl_plain_map_kd)."""
+    import trimesh
+
+    class Resolver(trimesh.resolvers.FilePathResolver):
+        def get(self, name: str):
+            name = name.replace("\\", "/")
+            data = super().get(name)
+            return _mtl_plain_map_kd(data) if name.lower().endswith(".mtl") else data
+
+    return Resolver(str(path))
 
 
 def _floats(v) -> list[float]:
@@ -1068,15 +1127,13 @@ def _normal_map(mat, path: Path, has_uvs: bool, gltf_ext: dict | None = None):
         key = next((k for k in ("norm", "map_bump", "bump") if kw.get(k)), None)
         if key is None:
             return none
-        ref = _mtl_words(kw[key])
-        scale = 1.0
-        if "-bm" in ref[:-1]:
-            scale = (_floats(ref[ref.index("-bm") + 1]) or [1.0])[0]
-        source = f"{'map_Bump' if key == 'map_bump' else key} {ref[-1]!r}"  # options come first
+        opts, file = _mtl_map(kw[key])
+        scale = (_floats(opts.get("-bm", [])) or [1.0])[0]
+        source = f"{'map_Bump' if key == 'map_bump' else key} {file!r}"
         try:
             from PIL import Image
 
-            with Image.open(path.parent / ref[-1]) as img:
+            with Image.open(path.parent / file) as img:
                 rgb = np.asarray(img.convert("RGB"), np.uint8)
                 grey = np.asarray(img.convert("F") if img.mode in ("I", "I;16", "F") else img.convert("L"), np.float32)
         except Exception as exc:
@@ -1143,14 +1200,14 @@ def _emission_texture(mat, path: Path, has_uvs: bool) -> np.ndarray | None:
             return None
         rgb = np.asarray(img.convert("RGB"), np.uint8)
     else:
-        ref = _mtl_words((getattr(mat, "kwargs", None) or {}).get("map_ke"))
-        if not ref:
+        file = _mtl_map((getattr(mat, "kwargs", None) or {}).get("map_ke"))[1]
+        if not file:
             return None
-        source = f"map_Ke {ref[-1]!r}"
+        source = f"map_Ke {file!r}"
         try:
             from PIL import Image
 
-            with Image.open(path.parent / ref[-1]) as img:
+            with Image.open(path.parent / file) as img:
                 rgb = np.asarray(img.convert("RGB"), np.uint8)
         except Exception as exc:
             warnings.warn(f"{path.name}: material {name!r}: {source} cannot be read ({type(exc).__name__}): "
@@ -1181,10 +1238,9 @@ def _alpha_mask(mat, texture, path: Path, has_uvs: bool):
         tex[..., 3] = np.clip(tex[..., 3].astype(np.float64) * a + 0.5, 0, 255).astype(np.uint8)
         return tex, min(max(cutoff, 0.0), 1.0)
     kw = getattr(mat, "kwargs", None) or {}
-    words = _mtl_words(kw.get("map_d"))
-    if not words:
+    ref = _mtl_map(kw.get("map_d"))[1]
+    if not ref:
         return texture, None
-    ref = words[-1]
     file = path.parent / ref
     if not has_uvs:
         warnings.warn(f"{path.name}: material {name!r} has a map_d but the mesh has no texture coordinates: drawn opaque",

@@ -8,6 +8,7 @@ from __future__ import annotations
 import base64
 import json
 import math
+import re
 import warnings
 from pathlib import Path
 
@@ -318,3 +319,34 @@ def test_a_missing_gltf_texture_warns(tmp_path):
     with pytest.warns(UserWarning, match=r"'textures/none.png'.*cannot be read.*'wood'"):
         m = load_scene(g.save(tmp_path / "t.gltf")).meshes[0]
     assert m.texture is None
+
+
+# ----------------------------------------------------------------------------------------- 10
+
+QUAD_OBJ = "mtllib m.mtl\nusemtl wood\nv -1 0 0\nv 1 0 0\nv 1 2 0\nv -1 2 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3 4/4\n"
+
+
+@pytest.mark.parametrize("statement, warns", [
+    ("map_Kd -s 2 2 1 textures/wood.png", "map_Kd -s"),
+    ("map_Kd -clamp on -o 0.5 0 textures/wood.png", "map_Kd -clamp.*map_Kd -o"),
+    ("map_Kd -blendu off -bm 1 -clamp off textures/wood.png", None),  # these change nothing
+    ("map_Kd textures\\wood.png", None),  # Windows separators
+    ("map_Kd textures/my wood.png", None),  # a space in the name
+])
+def test_mtl_map_options_and_windows_paths(tmp_path, statement, warns):
+    from PIL import Image
+
+    (tmp_path / "textures").mkdir()
+    for name in ("wood.png", "my wood.png"):
+        Image.new("RGB", (4, 2), (200, 120, 40)).save(tmp_path / "textures" / name)
+    (tmp_path / "m.mtl").write_text(f"newmtl wood\nKd 1 1 1\n{statement}\n")
+    (tmp_path / "q.obj").write_text(QUAD_OBJ)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        m = load_scene(tmp_path / "q.obj").meshes[0]
+    msgs = [str(w.message) for w in caught]
+    assert m.texture is not None and m.texture.shape == (2, 4, 4), msgs
+    if warns is None:
+        assert not msgs
+    else:
+        assert len(msgs) == 1 and re.search(warns + ".*'wood'", msgs[0]), msgs
