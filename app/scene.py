@@ -490,9 +490,10 @@ def _load_toml(path: Path) -> Scene:
         if "radius" in a:
             ao_radius = float(c.number(a, "radius", "ao", lo=1e-6))
 
+    lo = np.min([m.positions.min(axis=0) for m in meshes], axis=0).astype(np.float64)
+    hi = np.max([m.positions.max(axis=0) for m in meshes], axis=0).astype(np.float64)
+    _warn_small_scene(path, float(np.max(hi - lo)), ao_radius)
     if camera is None:
-        lo = np.min([m.positions.min(axis=0) for m in meshes], axis=0).astype(np.float64)
-        hi = np.max([m.positions.max(axis=0) for m in meshes], axis=0).astype(np.float64)
         camera = frame_bounds(lo, hi)
     return Scene(name, path, camera, meshes, sun, sky, spots, keyframes, seconds, ao_radius, points,
                  sorted(c.ignored_gltf))
@@ -527,6 +528,7 @@ def _load_bare_mesh(path: Path) -> Scene:
         warnings.warn(f"{path.name}: {size:.4g} m across; lengths are metres here (the obscurance radius, the VPL "
                       "clamp): if the file is in centimetres or millimetres, give it a scene file with [[mesh]] "
                       "scale = [0.01, 0.01, 0.01] or [0.001, 0.001, 0.001]", stacklevel=2)
+    _warn_small_scene(path, size, None)
     camera = bare.get("camera") or frame_bounds(lo, hi, fov_y=45.0)  # the file's own camera if it has one
     suns, spots, points = gltf.lights(bare["gltf"], path)
     if len(suns) > 1:
@@ -538,6 +540,27 @@ def _load_bare_mesh(path: Path) -> Scene:
                      ignored_gltf_extensions=sorted(c.ignored_gltf))
     return Scene(path.stem, path, camera, meshes, DEFAULT_SUN, Sky(DEFAULT_SKY_RADIANCE.copy(), dome_lights=32),
                  ignored_gltf_extensions=sorted(c.ignored_gltf))
+
+
+SMALL_SCENE = 0.25  # m across: under this the fixed VPL clamp and obscurance radius take half the indirect light or more
+
+
+def _warn_small_scene(path: Path, size: float, ao_radius: float | None) -> None:
+    """A warning for a scene under SMALL_SCENE across: vpl_eps (0.05 m) clamps the 1/r^4 of
+    every VPL near enough to matter (a 1 cm scene keeps 1e-5 of its indirect light), and the
+    default obscurance radius (0.5 m) spans the whole scene. Both are lengths in metres; the
+    fix is to scale them with the scene (or the scene with them)."""
+    from .settings import DEFAULT_AO_RADIUS, Settings
+
+    if size >= SMALL_SCENE:
+        return
+    fixes = [f"--vpl-eps {size / 100:.2g}"]
+    if ao_radius is None or ao_radius > size / 2:
+        fixes.append(f"--ao-radius {size / 4:.2g} (or a scene file's [ao] radius)")
+    warnings.warn(f"{path.name}: {size:.3g} m across; the VPL clamp (vpl_eps {Settings.vpl_eps} m) and the obscurance "
+                  f"radius ({DEFAULT_AO_RADIUS if ao_radius is None else ao_radius} m) are lengths for scenes of metres "
+                  f"and take most of this one's indirect light away: pass {' and '.join(fixes)}, or scale the scene up "
+                  "with a [[mesh]] scale", stacklevel=3)
 
 
 def frame_bounds(lo: np.ndarray, hi: np.ndarray, fov_y: float = 45.0) -> Camera:

@@ -350,3 +350,25 @@ def test_mtl_map_options_and_windows_paths(tmp_path, statement, warns):
         assert not msgs
     else:
         assert len(msgs) == 1 and re.search(warns + ".*'wood'", msgs[0]), msgs
+
+
+# ----------------------------------------------------------------------------------------- 11
+
+
+def test_a_centimetre_scene_warns_with_the_fix(tmp_path):
+    (tmp_path / "tiny.obj").write_text("v 0 0 0\nv 0.01 0 0\nv 0 0 0.01\nf 1 3 2\n")
+    with pytest.warns(UserWarning, match=r"0.01 m across.*--vpl-eps 0.0001 and --ao-radius 0.0025"):
+        load_scene(tmp_path / "tiny.obj")
+    scene = write_scene(tmp_path, """
+    [[mesh]]
+    file = "tiny.obj"
+    [ao]
+    radius = 0.002
+    """)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        load_scene(scene)
+    assert len(caught) == 1 and "--vpl-eps" in str(caught[0].message)
+    assert "--ao-radius" not in str(caught[0].message)  # the scene has set its radius
+    (tmp_path / "metre.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 0 1\nf 1 3 2\n")
+    _quiet_load(tmp_path / "metre.obj")
