@@ -22,6 +22,7 @@ from .errors import SceneError
 from .images import LUMA_709, LUMENS_PER_WATT, read_radiance
 
 MESH_SUFFIXES = (".glb", ".gltf", ".obj", ".ply", ".stl", ".off")
+FLOAT32_MAX = float(np.finfo(np.float32).max)  # scene values and vertices go to the GPU as float32
 
 
 @dataclass
@@ -238,6 +239,8 @@ class _Checker:
             self.fail(f"{where}.{key}", f"expected {'an integer' if integer else 'a number'}, got {v!r}")
         if not math.isfinite(v):
             self.fail(f"{where}.{key}", f"{v} is not finite")
+        if abs(v) > FLOAT32_MAX:
+            self.fail(f"{where}.{key}", f"{v} is beyond float32's range (+-{FLOAT32_MAX:.3g}), which the GPU computes in")
         if lo is not None and v < lo:
             self.fail(f"{where}.{key}", f"{v} is below {lo}")
         if hi is not None and v > hi:
@@ -255,6 +258,9 @@ class _Checker:
         a = np.array(v, np.float64)
         if not np.all(np.isfinite(a)):
             self.fail(f"{where}.{key}", f"{v} has a non-finite value")
+        if np.any(np.abs(a) > FLOAT32_MAX):
+            self.fail(f"{where}.{key}", f"{v} has a value beyond float32's range (+-{FLOAT32_MAX:.3g}), which the GPU "
+                                        "computes in")
         if lo is not None and np.any(a < lo):
             self.fail(f"{where}.{key}", f"{v} has a value below {lo}")
         if hi is not None and np.any(a > hi):
@@ -380,8 +386,7 @@ def _load_toml(path: Path) -> Scene:
             up=c.vec(cam, "up", "camera", default=[0, 1, 0], nonzero=True),
             fov_y=float(c.number(cam, "fov_y", "camera", default=45.0, lo=1.0, hi=170.0)),
         )
-        if np.linalg.norm(camera.target - camera.position) < 1e-9:
-            c.fail("camera.target", "equals camera.position")
+        _looks_somewhere(c, camera.position, camera.target, "camera")
 
     mesh_list = data.get("mesh", [])
     if not isinstance(mesh_list, list) or not mesh_list:
@@ -483,6 +488,7 @@ def _load_toml(path: Path) -> Scene:
             w = f"bench.keyframe[{i}]"
             kf = c.table(kf, w, KEYFRAME_KEYS)
             keyframes.append(Keyframe(c.vec(kf, "position", w, required=True), c.vec(kf, "target", w, required=True)))
+            _looks_somewhere(c, keyframes[-1].position, keyframes[-1].target, w)
 
     ao_radius = None
     if "ao" in data:
@@ -497,6 +503,12 @@ def _load_toml(path: Path) -> Scene:
         camera = frame_bounds(lo, hi)
     return Scene(name, path, camera, meshes, sun, sky, spots, keyframes, seconds, ao_radius, points,
                  sorted(c.ignored_gltf))
+
+
+def _looks_somewhere(c: _Checker, position: np.ndarray, target: np.ndarray, where: str) -> None:
+    """A camera (or a bench key frame) needs a direction to look in."""
+    if np.linalg.norm(target - position) < 1e-9:
+        c.fail(f"{where}.target", f"equals {where}.position")
 
 
 def _entries(c: _Checker, data: dict, key: str, keys: set) -> list[tuple[str, dict]]:
@@ -623,6 +635,9 @@ def _load_mesh_entry(c: _Checker, e, where: str) -> list[Mesh]:
     if depth is not None and not any(m.height_map is not None for m in meshes):
         warnings.warn(f"{where}.bump_depth: {e['file'] if 'file' in e else 'the primitive'} has no height (bump) maps",
                       stacklevel=3)
+    for m in meshes:
+        _check_float32(c, where, m.positions.astype(np.float64) @ xf[:3, :3].T + xf[:3, 3],
+                       m.name, " after translate, rotate_deg and scale")
     meshes = [_apply_transform(m, xf, label) for m in meshes]
     return use_height_maps(meshes, depth, Path(e["file"]) if "file" in e else None)
 
@@ -683,6 +698,13 @@ def use_height_maps(meshes: list[Mesh], depth: float | None, path: Path | None) 
                                     tangents=maps.tangent_frames(m.positions, m.normals, m.uvs, m.indices))
         out.append(m)
     return out
+
+
+def _check_float32(c: _Checker, key: str, p: np.ndarray, name: str, after: str = "") -> None:
+    """Positions (float64) must stay finite as the float32 the GPU gets."""
+    bad = int(np.count_nonzero(np.any(np.abs(p) > FLOAT32_MAX, axis=1)))
+    if bad:
+        c.fail(key, f"{name}: {bad} vertices are beyond float32's range (+-{FLOAT32_MAX:.3g}){after}")
 
 
 def _apply_transform(m: Mesh, xf: np.ndarray, label: str | None) -> Mesh:
@@ -967,6 +989,7 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     if not np.all(np.isfinite(v)):
         bad = int(np.count_nonzero(~np.all(np.isfinite(v), axis=1)))
         c.fail(key, f"{path.name}: {bad} vertices are NaN or infinite")
+    _check_float32(c, key, v, path.name)
     if f.min() < 0 or f.max() >= len(v):
         c.fail(key, f"{path.name}: face index out of range")
     has_normals = "vertex_normals" in tm._cache.cache
@@ -1372,7 +1395,10 @@ def _load_envmap(c: _Checker, path: Path) -> np.ndarray:
     except ValueError as exc:
         c.fail("sky.envmap", f"{path.name}: {exc}")
     if env.ndim != 3 or env.shape[2] < 3 or env.shape[1] != 2 * env.shape[0]:
-        c.fail("sky.envmap", f"{path.name}: expected an equirectangular image (width = 2 x height), got {env.shape}")
+        c.fail("sky.envmap", f"{path.name}: expected an equirectangular image (height x width = 2 height x 3 "
+                             f"channels), got an array of shape {env.shape}")
+    if env.size == 0:
+        c.fail("sky.envmap", f"{path.name}: is empty (shape {env.shape})")
     env = env[..., :3]
     if not np.all(np.isfinite(env)) or env.min() < 0:
         c.fail("sky.envmap", f"{path.name}: has negative or non-finite radiance")

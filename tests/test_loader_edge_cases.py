@@ -372,3 +372,39 @@ def test_a_centimetre_scene_warns_with_the_fix(tmp_path):
     assert "--ao-radius" not in str(caught[0].message)  # the scene has set its radius
     (tmp_path / "metre.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 0 1\nf 1 3 2\n")
     _quiet_load(tmp_path / "metre.obj")
+
+
+# ----------------------------------------------------------------------------------------- 12
+
+PLANE = '[[mesh]]\nprimitive = "plane"\n'
+TRI_OBJ = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"
+BAD_VALUES = {
+    "obj_vertex": (PLANE + '[[mesh]]\nfile = "big.obj"\n', {"big.obj": TRI_OBJ.replace("v 1 0 0", "v 1e39 0 0")},
+                   ["mesh[1].file", "float32"]),
+    "translate": (PLANE + "translate = [1e39, 0, 0]\n", {}, ["mesh[0].translate", "float32"]),
+    "scale": (PLANE + "scale = 1e300\n", {}, ["mesh[0].scale", "float32"]),
+    "scaled_vertices": (PLANE + "scale = 1e20\n" + '[[mesh]]\nfile = "far.obj"\nscale = 1e20\n',
+                        {"far.obj": TRI_OBJ.replace("v 1 0 0", "v 1e20 0 0")}, ["mesh[1]", "float32"]),
+    "irradiance": (PLANE + "[sun]\ndirection = [0, 1, 0]\nirradiance = [1e39, 1, 1]\n", {}, ["sun.irradiance", "float32"]),
+    "emission": (PLANE + "emission = [1e39, 1, 1]\n", {}, ["mesh[0].emission", "float32"]),
+    "empty_envmap": (PLANE + '[sky]\nenvmap = "e.npy"\n', {"e.npy": np.zeros((0, 0, 3), np.float32)},
+                     ["sky.envmap", "empty"]),
+    "1d_envmap": (PLANE + '[sky]\nenvmap = "e.npy"\n', {"e.npy": np.ones(5, np.float32)}, ["sky.envmap", "shape (5,)"]),
+    "keyframe_no_direction": (PLANE + "[bench]\n[[bench.keyframe]]\nposition = [0, 1, 2]\ntarget = [0, 1, 2]\n", {},
+                              ["bench.keyframe[0].target", "equals bench.keyframe[0].position"]),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_VALUES))
+def test_values_beyond_float32_and_bad_envmaps_are_one_line(tmp_path, capsys, case):
+    from app.cli import main
+
+    body, files, needles = BAD_VALUES[case]
+    for name, content in files.items():
+        if isinstance(content, np.ndarray):
+            np.save(tmp_path / name, content)
+        else:
+            (tmp_path / name).write_text(content)
+    assert main(["info", str(write_scene(tmp_path, body))]) == 2
+    err = [e for e in capsys.readouterr().err.strip().splitlines() if not e.startswith("warning:")]
+    assert len(err) == 1 and all(n in err[0] for n in needles), err
