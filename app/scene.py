@@ -22,6 +22,7 @@ from .errors import SceneError
 from .images import LUMA_709, LUMENS_PER_WATT, read_radiance
 
 MESH_SUFFIXES = (".glb", ".gltf", ".obj", ".ply", ".stl", ".off")
+FLOAT32_MAX = float(np.finfo(np.float32).max)  # scene values and vertices go to the GPU as float32
 
 
 @dataclass
@@ -239,6 +240,8 @@ class _Checker:
             self.fail(f"{where}.{key}", f"expected {'an integer' if integer else 'a number'}, got {v!r}")
         if not math.isfinite(v):
             self.fail(f"{where}.{key}", f"{v} is not finite")
+        if abs(v) > FLOAT32_MAX:
+            self.fail(f"{where}.{key}", f"{v} is beyond float32's range (+-{FLOAT32_MAX:.3g}), which the GPU computes in")
         if lo is not None and v < lo:
             self.fail(f"{where}.{key}", f"{v} is below {lo}")
         if hi is not None and v > hi:
@@ -256,6 +259,9 @@ class _Checker:
         a = np.array(v, np.float64)
         if not np.all(np.isfinite(a)):
             self.fail(f"{where}.{key}", f"{v} has a non-finite value")
+        if np.any(np.abs(a) > FLOAT32_MAX):
+            self.fail(f"{where}.{key}", f"{v} has a value beyond float32's range (+-{FLOAT32_MAX:.3g}), which the GPU "
+                                        "computes in")
         if lo is not None and np.any(a < lo):
             self.fail(f"{where}.{key}", f"{v} has a value below {lo}")
         if hi is not None and np.any(a > hi):
@@ -381,8 +387,7 @@ def _load_toml(path: Path) -> Scene:
             up=c.vec(cam, "up", "camera", default=[0, 1, 0], nonzero=True),
             fov_y=float(c.number(cam, "fov_y", "camera", default=45.0, lo=1.0, hi=170.0)),
         )
-        if np.linalg.norm(camera.target - camera.position) < 1e-9:
-            c.fail("camera.target", "equals camera.position")
+        _looks_somewhere(c, camera.position, camera.target, "camera")
 
     mesh_list = data.get("mesh", [])
     if not isinstance(mesh_list, list) or not mesh_list:
@@ -484,6 +489,7 @@ def _load_toml(path: Path) -> Scene:
             w = f"bench.keyframe[{i}]"
             kf = c.table(kf, w, KEYFRAME_KEYS)
             keyframes.append(Keyframe(c.vec(kf, "position", w, required=True), c.vec(kf, "target", w, required=True)))
+            _looks_somewhere(c, keyframes[-1].position, keyframes[-1].target, w)
 
     ao_radius = None
     if "ao" in data:
@@ -491,12 +497,19 @@ def _load_toml(path: Path) -> Scene:
         if "radius" in a:
             ao_radius = float(c.number(a, "radius", "ao", lo=1e-6))
 
+    lo = np.min([m.positions.min(axis=0) for m in meshes], axis=0).astype(np.float64)
+    hi = np.max([m.positions.max(axis=0) for m in meshes], axis=0).astype(np.float64)
+    _warn_small_scene(path, float(np.max(hi - lo)), ao_radius)
     if camera is None:
-        lo = np.min([m.positions.min(axis=0) for m in meshes], axis=0).astype(np.float64)
-        hi = np.max([m.positions.max(axis=0) for m in meshes], axis=0).astype(np.float64)
         camera = frame_bounds(lo, hi)
     return Scene(name, path, camera, meshes, sun, sky, spots, keyframes, seconds, ao_radius, points,
                  sorted(c.ignored_gltf))
+
+
+def _looks_somewhere(c: _Checker, position: np.ndarray, target: np.ndarray, where: str) -> None:
+    """A camera (or a bench key frame) needs a direction to look in."""
+    if np.linalg.norm(target - position) < 1e-9:
+        c.fail(f"{where}.target", f"equals {where}.position")
 
 
 def _entries(c: _Checker, data: dict, key: str, keys: set) -> list[tuple[str, dict]]:
@@ -528,6 +541,7 @@ def _load_bare_mesh(path: Path) -> Scene:
         warnings.warn(f"{path.name}: {size:.4g} m across; lengths are metres here (the obscurance radius, the VPL "
                       "clamp): if the file is in centimetres or millimetres, give it a scene file with [[mesh]] "
                       "scale = [0.01, 0.01, 0.01] or [0.001, 0.001, 0.001]", stacklevel=2)
+    _warn_small_scene(path, size, None)
     camera = bare.get("camera") or frame_bounds(lo, hi, fov_y=45.0)  # the file's own camera if it has one
     suns, spots, points = gltf.lights(bare["gltf"], path)
     if len(suns) > 1:
@@ -539,6 +553,27 @@ def _load_bare_mesh(path: Path) -> Scene:
                      ignored_gltf_extensions=sorted(c.ignored_gltf))
     return Scene(path.stem, path, camera, meshes, DEFAULT_SUN, Sky(DEFAULT_SKY_RADIANCE.copy(), dome_lights=32),
                  ignored_gltf_extensions=sorted(c.ignored_gltf))
+
+
+SMALL_SCENE = 0.25  # m across: under this the fixed VPL clamp and obscurance radius take half the indirect light or more
+
+
+def _warn_small_scene(path: Path, size: float, ao_radius: float | None) -> None:
+    """A warning for a scene under SMALL_SCENE across: vpl_eps (0.05 m) clamps the 1/r^4 of
+    every VPL near enough to matter (a 1 cm scene keeps 1e-5 of its indirect light), and the
+    default obscurance radius (0.5 m) spans the whole scene. Both are lengths in metres; the
+    fix is to scale them with the scene (or the scene with them)."""
+    from .settings import DEFAULT_AO_RADIUS, Settings
+
+    if size >= SMALL_SCENE:
+        return
+    fixes = [f"--vpl-eps {size / 100:.2g}"]
+    if ao_radius is None or ao_radius > size / 2:
+        fixes.append(f"--ao-radius {size / 4:.2g} (or a scene file's [ao] radius)")
+    warnings.warn(f"{path.name}: {size:.3g} m across; the VPL clamp (vpl_eps {Settings.vpl_eps} m) and the obscurance "
+                  f"radius ({DEFAULT_AO_RADIUS if ao_radius is None else ao_radius} m) are lengths for scenes of metres "
+                  f"and take most of this one's indirect light away: pass {' and '.join(fixes)}, or scale the scene up "
+                  "with a [[mesh]] scale", stacklevel=3)
 
 
 def frame_bounds(lo: np.ndarray, hi: np.ndarray, fov_y: float = 45.0) -> Camera:
@@ -601,6 +636,9 @@ def _load_mesh_entry(c: _Checker, e, where: str) -> list[Mesh]:
     if depth is not None and not any(m.height_map is not None for m in meshes):
         warnings.warn(f"{where}.bump_depth: {e['file'] if 'file' in e else 'the primitive'} has no height (bump) maps",
                       stacklevel=3)
+    for m in meshes:
+        _check_float32(c, where, m.positions.astype(np.float64) @ xf[:3, :3].T + xf[:3, 3],
+                       m.name, " after translate, rotate_deg and scale")
     meshes = [_apply_transform(m, xf, label) for m in meshes]
     return use_height_maps(meshes, depth, Path(e["file"]) if "file" in e else None)
 
@@ -663,6 +701,13 @@ def use_height_maps(meshes: list[Mesh], depth: float | None, path: Path | None) 
     return out
 
 
+def _check_float32(c: _Checker, key: str, p: np.ndarray, name: str, after: str = "") -> None:
+    """Positions (float64) must stay finite as the float32 the GPU gets."""
+    bad = int(np.count_nonzero(np.any(np.abs(p) > FLOAT32_MAX, axis=1)))
+    if bad:
+        c.fail(key, f"{name}: {bad} vertices are beyond float32's range (+-{FLOAT32_MAX:.3g}){after}")
+
+
 def _apply_transform(m: Mesh, xf: np.ndarray, label: str | None) -> Mesh:
     p = m.positions.astype(np.float64) @ xf[:3, :3].T + xf[:3, 3]
     nxf = np.linalg.inv(xf[:3, :3]).T
@@ -722,6 +767,24 @@ def _primitive_uvs(v: np.ndarray, n: np.ndarray) -> np.ndarray:
     return uv.astype(np.float32)
 
 
+def _smooth_normals(v: np.ndarray, f: np.ndarray):
+    """(vertices, faces, normals, source): normals averaged across edges under 30 degrees, the
+    vertices split along sharper ones; source[i] is the input vertex that output vertex i copies,
+    to carry the per-vertex attributes along (trimesh's smooth_shade re-indexes the vertices
+    component by component, and reorders the faces by component)."""
+    import trimesh
+
+    tm = trimesh.graph.smooth_shade(trimesh.Trimesh(v, f, process=False), angle=math.radians(30), facet_minarea=None)
+    faces = np.asarray(tm.faces, np.int64)
+    parts = tm.metadata.get("original_components")
+    order = np.arange(len(f)) if parts is None else np.hstack(parts).astype(np.int64)  # input face of each output face
+    if len(order) != len(faces):  # (trimesh warns "face count in smooth wrong"): flat, one vertex per corner
+        tm, faces, order = _flat(trimesh.Trimesh(v, f, process=False)), np.arange(f.size).reshape(-1, 3), np.arange(len(f))
+    source = np.minimum(np.arange(len(tm.vertices)), len(v) - 1)  # (vertices no face uses stay where they are)
+    source[faces.reshape(-1)] = f[order].reshape(-1)
+    return np.asarray(tm.vertices, np.float64), faces, np.asarray(tm.vertex_normals, np.float64), source
+
+
 def _flat(tm):
     """Unshared vertices so every face keeps its own normal (hard edges)."""
     import trimesh
@@ -750,24 +813,28 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
         hint = " (compressed: decompress it first, e.g. with glTF-Transform)" if set(missing) & gltf.GLTF_COMPRESSION else ""
         c.fail(key, f"{path.name}: requires glTF extension{'s' if len(missing) > 1 else ''} {', '.join(missing)}, "
                     f"which this loader does not read{hint}")
+    try:
+        prepared, dropped = gltf.for_trimesh(path, doc) if doc else (None, [])
+    except ValueError as exc:
+        c.fail(key, f"{path.name}: {exc}")
+    gltf.warn_unreadable_images(path, doc)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
             fixed = _obj_absolute_indices(path) if path.suffix.lower() == ".obj" else None
-            named = gltf.unique_material_names(path, doc)
-            if named is not None:  # the file's JSON with every material named once (see there)
-                loaded = trimesh.load(io.BytesIO(named), file_type=path.suffix.lower()[1:], process=False,
+            if prepared is not None:  # the file's JSON with what trimesh reads wrongly put right (see there)
+                loaded = trimesh.load(io.BytesIO(prepared), file_type=path.suffix.lower()[1:], process=False,
                                       resolver=trimesh.resolvers.FilePathResolver(str(path)))
-            elif fixed is None:
-                loaded = trimesh.load(str(path), process=False)
+            elif path.suffix.lower() == ".obj":
+                loaded = trimesh.load(io.BytesIO(path.read_bytes() if fixed is None else fixed), file_type="obj",
+                                      process=False, resolver=_obj_resolver(path))
             else:
-                loaded = trimesh.load(io.BytesIO(fixed), file_type="obj", process=False,
-                                      resolver=trimesh.resolvers.FilePathResolver(str(path)))
+                loaded = trimesh.load(str(path), process=False)
         except Exception as exc:  # trimesh raises many types for a broken file; the message says why
             c.fail(key, f"{path.name}: cannot be read as a mesh ({type(exc).__name__}: {exc})")
     _warn_missing_materials(path, caught)
-    if bare is not None and isinstance(loaded, trimesh.Scene) and loaded.has_camera:
-        cam = _file_camera(loaded)
+    if bare is not None:
+        cam = _file_camera(gltf.camera(doc, path))
         if cam is not None:
             bare["camera"] = cam
     if isinstance(loaded, trimesh.Scene):
@@ -777,6 +844,9 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
         for node in loaded.graph.nodes_geometry:
             xf, geom_name = loaded.graph[node]
             src = loaded.geometry[geom_name]
+            if not isinstance(src, trimesh.Trimesh):  # points, lines
+                dropped.append(f"{geom_name!r} ({_NOT_TRIANGLES.get(type(src).__name__, type(src).__name__)})")
+                continue
             g = src.copy(include_cache=True)
             attrs = getattr(src.visual, "vertex_attributes", None)
             if attrs is not None and "color" in attrs and "color" not in g.visual.vertex_attributes:
@@ -785,14 +855,21 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
                 had = "vertex_normals" in g._cache.cache
                 normals = np.asarray(g.vertex_normals) if had else None
                 g.vertices = trimesh.transform_points(g.vertices, xf)
+                if np.linalg.det(xf[:3, :3]) < 0:  # glTF: a mirroring node reverses the winding
+                    g.faces = g.faces[:, ::-1]
                 if had:
                     n = normals @ np.linalg.inv(xf[:3, :3])
                     g._cache["vertex_normals"] = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-20)
             g.metadata.setdefault("name", geom_name)
             parts.append(g)
-    else:
+    elif isinstance(loaded, trimesh.Trimesh):
         parts = [loaded]
-    parts = [p for p in parts if isinstance(p, trimesh.Trimesh)]
+    else:
+        parts = []
+        dropped.append(f"{path.name!r} ({_NOT_TRIANGLES.get(type(loaded).__name__, type(loaded).__name__)})")
+    if dropped:
+        shown = ", ".join(dropped[:6]) + (" ..." if len(dropped) > 6 else "")
+        warnings.warn(f"{path.name}: {len(dropped)} part(s) are not triangles and are left out: {shown}", stacklevel=3)
     if bare is not None:
         bare["gltf"] = doc
     elif gltf.light_list(doc):
@@ -809,16 +886,15 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
     return meshes
 
 
-def _file_camera(loaded) -> Camera | None:
-    """The camera a file brings (a glTF perspective camera node): it looks down its node's -Z
-    with +Y up, vertical field of view fov_y."""
-    try:
-        xf = np.asarray(loaded.camera_transform, np.float64)
-        fov_y = float(loaded.camera.fov[1])
-    except Exception:  # a camera trimesh cannot place: frame the bounds instead
+_NOT_TRIANGLES = {"PointCloud": "points", "Path3D": "lines", "Path2D": "lines"}  # trimesh's geometry that is not a mesh
+
+
+def _file_camera(found: tuple[np.ndarray, float] | None) -> Camera | None:
+    """The camera a file brings (gltf.camera: a glTF perspective camera node's world matrix and
+    vertical field of view): it looks down its node's -Z with +Y up."""
+    if found is None or not np.all(np.isfinite(found[0])):
         return None
-    if not (np.all(np.isfinite(xf)) and 1.0 <= fov_y <= 170.0):
-        return None
+    xf, fov_y = found
     forward = -xf[:3, 2] / max(np.linalg.norm(xf[:3, 2]), 1e-12)
     up = xf[:3, 1] / max(np.linalg.norm(xf[:3, 1]), 1e-12)
     pos = xf[:3, 3]
@@ -873,12 +949,12 @@ def _warn_missing_materials(path: Path, caught) -> None:
                     (libs.append if parts[0] == "mtllib" else used.add)(name)
     defined, all_found = set(), True
     for lib in libs:
-        file = path.parent / lib
+        file = path.parent / lib.replace("\\", "/")
         if not file.is_file():
             all_found = False
             warnings.warn(f"{path}: material library {lib!r} not found; using the default albedo", stacklevel=3)
             continue
-        current = None
+        current, unused = None, {}
         for line in file.read_text(encoding="latin-1").splitlines():
             parts = line.split()
             if len(parts) < 2:
@@ -886,8 +962,18 @@ def _warn_missing_materials(path: Path, caught) -> None:
             if parts[0] == "newmtl":
                 current = " ".join(parts[1:])
                 defined.add(current)
-            elif parts[0].lower() == "map_kd" and not (file.parent / parts[-1]).is_file():  # options come first
-                warnings.warn(f"{lib}: material {current!r}: map_Kd {parts[-1]!r} not found; untextured", stacklevel=3)
+                continue
+            if not parts[0].lower().startswith("map_") and parts[0].lower() not in ("bump", "norm", "disp", "decal", "refl"):
+                continue
+            opts, ref = _mtl_map(parts[1:])
+            for o in _mtl_options_not_applied(opts):
+                unused.setdefault(f"{parts[0]} {o}", []).append(current)
+            if parts[0].lower() == "map_kd" and not (file.parent / ref).is_file():
+                warnings.warn(f"{lib}: material {current!r}: map_Kd {ref!r} not found; untextured", stacklevel=3)
+        if unused:
+            shown = "; ".join(f"{k} ({', '.join(repr(m) for m in dict.fromkeys(v))})" for k, v in unused.items())
+            warnings.warn(f"{lib}: texture map options not applied (the maps are drawn without them): {shown}",
+                          stacklevel=3)
     undefined = sorted(used - defined)
     if libs and all_found and undefined:
         shown = ", ".join(repr(u) for u in undefined[:5]) + (" ..." if len(undefined) > 5 else "")
@@ -904,6 +990,7 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     if not np.all(np.isfinite(v)):
         bad = int(np.count_nonzero(~np.all(np.isfinite(v), axis=1)))
         c.fail(key, f"{path.name}: {bad} vertices are NaN or infinite")
+    _check_float32(c, key, v, path.name)
     if f.min() < 0 or f.max() >= len(v):
         c.fail(key, f"{path.name}: face index out of range")
     has_normals = "vertex_normals" in tm._cache.cache
@@ -917,20 +1004,17 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     uv = getattr(visual, "uv", None)
     if uv is not None and len(uv) == len(v):
         uvs = np.asarray(uv, np.float32)
+    albedo, texture, colors = _material(visual, linear_colours=path.suffix.lower() in (".glb", ".gltf"))
+    if colors is not None and len(colors) != len(v):
+        colors = None
     if not has_normals:
-        # no normals in the file: smooth only across edges under 30 degrees, keep hard edges hard
-        tm2 = trimesh.graph.smooth_shade(trimesh.Trimesh(v, f, process=False), angle=math.radians(30), facet_minarea=None)
-        if uvs is not None and len(tm2.vertices) != len(v):
-            uvs = None  # re-indexed: fall back to flat shading to keep the uv layout
-            tm2 = _flat(trimesh.Trimesh(v, f, process=False))
-            if uv is not None:
-                uvs = np.asarray(uv, np.float32)[f.reshape(-1)]
-        v = np.asarray(tm2.vertices, np.float64)
-        f = np.asarray(tm2.faces, np.int64)
-        n = np.asarray(tm2.vertex_normals, np.float64)
+        # no normals in the file: smooth only across edges under 30 degrees, keep hard edges hard;
+        # the vertices split along hard edges keep their per-vertex attributes (uvs, colours)
+        v, f, n, source = _smooth_normals(v, f)
+        uvs = None if uvs is None else uvs[source]
+        colors = None if colors is None else colors[source]
     n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-20)
 
-    albedo, texture, colors = _material(visual, linear_colours=path.suffix.lower() in (".glb", ".gltf"))
     mat = getattr(visual, "material", None)
     mext = (gltf_ext or {}).get(getattr(mat, "name", None), {}) if hasattr(mat, "alphaMode") else {}
     if "tex_coord" in mext:
@@ -959,7 +1043,7 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     if sampler is not None and any(sampler["mirrored"]):
         warnings.warn(f"{path.name}: material {mat.name!r}: a MIRRORED_REPEAT texture wrap is drawn as REPEAT",
                       stacklevel=3)
-    return Mesh(name, v, n, f, albedo, uvs, colors if colors is not None and len(colors) == len(v) else None,
+    return Mesh(name, v, n, f, albedo, uvs, colors,
                 texture, transmittance, cutoff, emission, emission_texture, normal_map, normal_scale, tangents,
                 occlusion, mext.get("occlusion_strength", 1.0), sampler, height)
 
@@ -967,12 +1051,61 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
 GLASS_ILLUM = {4, 6, 7, 9}  # MTL illumination models with transparency (glass, refraction)
 
 
-def _mtl_words(v) -> list[str]:
-    """An MTL map statement's value as trimesh keeps it (a string or a list of words) as words:
-    options first (-bm 1.0 ...), the file name last; [] when absent."""
-    if not v:
-        return []
-    return [str(x) for x in v] if isinstance(v, (list, tuple)) else str(v).split()
+# MTL map statement options (the MTL specification) and how many values each takes ("xyz": 1 to 3 numbers)
+MTL_MAP_OPTIONS = {"-blendu": 1, "-blendv": 1, "-boost": 1, "-mm": 2, "-o": "xyz", "-s": "xyz", "-t": "xyz",
+                   "-texres": 1, "-clamp": 1, "-bm": 1, "-imfchan": 1, "-type": 1, "-cc": 1}
+MTL_OPTIONS_USED = {"-bm", "-blendu", "-blendv", "-boost", "-texres", "-type"}  # the rest change the picture: a warning
+MTL_OPTION_DEFAULTS = {"-clamp": ["off"], "-cc": ["off"], "-o": [0.0] * 3, "-s": [1.0] * 3, "-t": [0.0] * 3, "-mm": [0.0, 1.0]}
+
+
+def _mtl_options_not_applied(opts: dict) -> list[str]:
+    """The options of an MTL map statement (_mtl_map) that change its picture and are not applied."""
+    def default(o, v):
+        d = MTL_OPTION_DEFAULTS.get(o)
+        return d is not None and ([x.lower() for x in v] == d if isinstance(d[0], str) else _floats(v) == d[:len(v)])
+    return [o for o, v in opts.items() if o not in MTL_OPTIONS_USED and not default(o, v)]
+
+
+def _mtl_map(v) -> tuple[dict, str]:
+    """An MTL map statement's value (a string, or the words trimesh keeps) as ({option: its
+    values}, file name): the options come first, the name is the rest (spaces kept), with
+    Windows separators made "/"; ({}, "") when absent."""
+    words = [str(x) for x in v] if isinstance(v, (list, tuple)) else str(v or "").split()
+    opts, i = {}, 0
+    while i < len(words) - 1 and words[i].lower() in MTL_MAP_OPTIONS:
+        n = MTL_MAP_OPTIONS[words[i].lower()]
+        if n == "xyz":
+            n = 0
+            while n < 3 and i + 1 + n < len(words) - 1 and _floats(words[i + 1 + n]):
+                n += 1
+        opts[words[i].lower()] = words[i + 1:i + 1 + n]
+        i += 1 + n
+    return opts, " ".join(words[i:]).replace("\\", "/")
+
+
+def _mtl_plain_map_kd(data: bytes) -> bytes:
+    """MTL text with each map_Kd statement as trimesh 5.2 reads it: the file name alone (it takes
+    the whole rest of the line as the name, options and backslashes included)."""
+    lines = data.decode("latin-1").splitlines()
+    for k, line in enumerate(lines):
+        words = line.split()
+        if words and words[0].lower() == "map_kd":
+            lines[k] = f"map_Kd {_mtl_map(words[1:])[1]}"
+    return "\n".join(lines).encode("latin-1")
+
+
+def _obj_resolver(path: Path):
+    """The resolver trimesh reads an OBJ's material library and textures through: names with
+    Windows separators found, map_Kd statements made plain (_mtl_plain_map_kd)."""
+    import trimesh
+
+    class Resolver(trimesh.resolvers.FilePathResolver):
+        def get(self, name: str):
+            name = name.replace("\\", "/")
+            data = super().get(name)
+            return _mtl_plain_map_kd(data) if name.lower().endswith(".mtl") else data
+
+    return Resolver(str(path))
 
 
 def _floats(v) -> list[float]:
@@ -1041,15 +1174,13 @@ def _normal_map(mat, path: Path, has_uvs: bool, gltf_ext: dict | None = None):
         key = next((k for k in ("norm", "map_bump", "bump") if kw.get(k)), None)
         if key is None:
             return none
-        ref = _mtl_words(kw[key])
-        scale = 1.0
-        if "-bm" in ref[:-1]:
-            scale = (_floats(ref[ref.index("-bm") + 1]) or [1.0])[0]
-        source = f"{'map_Bump' if key == 'map_bump' else key} {ref[-1]!r}"  # options come first
+        opts, file = _mtl_map(kw[key])
+        scale = (_floats(opts.get("-bm", [])) or [1.0])[0]
+        source = f"{'map_Bump' if key == 'map_bump' else key} {file!r}"
         try:
             from PIL import Image
 
-            with Image.open(path.parent / ref[-1]) as img:
+            with Image.open(path.parent / file) as img:
                 rgb = np.asarray(img.convert("RGB"), np.uint8)
                 grey = np.asarray(img.convert("F") if img.mode in ("I", "I;16", "F") else img.convert("L"), np.float32)
         except Exception as exc:
@@ -1116,14 +1247,14 @@ def _emission_texture(mat, path: Path, has_uvs: bool) -> np.ndarray | None:
             return None
         rgb = np.asarray(img.convert("RGB"), np.uint8)
     else:
-        ref = _mtl_words((getattr(mat, "kwargs", None) or {}).get("map_ke"))
-        if not ref:
+        file = _mtl_map((getattr(mat, "kwargs", None) or {}).get("map_ke"))[1]
+        if not file:
             return None
-        source = f"map_Ke {ref[-1]!r}"
+        source = f"map_Ke {file!r}"
         try:
             from PIL import Image
 
-            with Image.open(path.parent / ref[-1]) as img:
+            with Image.open(path.parent / file) as img:
                 rgb = np.asarray(img.convert("RGB"), np.uint8)
         except Exception as exc:
             warnings.warn(f"{path.name}: material {name!r}: {source} cannot be read ({type(exc).__name__}): "
@@ -1154,10 +1285,9 @@ def _alpha_mask(mat, texture, path: Path, has_uvs: bool):
         tex[..., 3] = np.clip(tex[..., 3].astype(np.float64) * a + 0.5, 0, 255).astype(np.uint8)
         return tex, min(max(cutoff, 0.0), 1.0)
     kw = getattr(mat, "kwargs", None) or {}
-    words = _mtl_words(kw.get("map_d"))
-    if not words:
+    ref = _mtl_map(kw.get("map_d"))[1]
+    if not ref:
         return texture, None
-    ref = words[-1]
     file = path.parent / ref
     if not has_uvs:
         warnings.warn(f"{path.name}: material {name!r} has a map_d but the mesh has no texture coordinates: drawn opaque",
@@ -1266,7 +1396,10 @@ def _load_envmap(c: _Checker, path: Path) -> np.ndarray:
     except ValueError as exc:
         c.fail("sky.envmap", f"{path.name}: {exc}")
     if env.ndim != 3 or env.shape[2] < 3 or env.shape[1] != 2 * env.shape[0]:
-        c.fail("sky.envmap", f"{path.name}: expected an equirectangular image (width = 2 x height), got {env.shape}")
+        c.fail("sky.envmap", f"{path.name}: expected an equirectangular image (height x width = 2 height x 3 "
+                             f"channels), got an array of shape {env.shape}")
+    if env.size == 0:
+        c.fail("sky.envmap", f"{path.name}: is empty (shape {env.shape})")
     env = env[..., :3]
     if not np.all(np.isfinite(env)) or env.min() < 0:
         c.fail("sky.envmap", f"{path.name}: has negative or non-finite radiance")
