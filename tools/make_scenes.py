@@ -888,7 +888,9 @@ def check() -> bool:
             # a grid of rays coming down along the sun direction over the whole scene
             lo, hi = tris.reshape(-1, 3).min(0), tris.reshape(-1, 3).max(0)
             gx, gz = np.meshgrid(np.linspace(lo[0], hi[0], 120), np.linspace(lo[2], hi[2], 120))
-            top = hi[1] + 1.0
+            # the rays cross the scene's top at the grid points (a plane higher up would shift
+            # them sideways by its height x the sun's slope: off a box half a metre wide)
+            top = hi[1] + 1e-3
             origins = np.stack([gx.ravel(), np.full(gx.size, top), gz.ravel()], 1) + sd * 20.0
             dd = np.repeat(-sd[None], len(origins), 0)
             t, i = ray_first_hit(tris, origins, dd)
@@ -898,11 +900,13 @@ def check() -> bool:
             report(back.sum() == 0, f"{name}: sun rays: {hit.sum()} hit, {back.sum()} hit a back face")
             floor_lit = hit & (pts[:, 1] < 0.05) & (fn[np.maximum(i, 0), 1] > 0.7)
             if name == "cornell":
-                inside = floor_lit & (np.abs(pts[:, 0]) < 0.27) & (np.abs(pts[:, 2]) < 0.27)
+                # through the ceiling's opening onto the inside (the sun is aimed at the red wall)
+                inside = hit & (pts[:, 1] < hi[1] - 0.02) & (np.abs(pts[:, 0]) < 0.28) & (np.abs(pts[:, 2]) < 0.28)
                 cell = (hi[0] - lo[0]) / 119 * (hi[2] - lo[2]) / 119
-                blocks = hit & (labels[np.maximum(i, 0)] == "meshes/cornell_blocks.glb")
-                report(inside.sum() > 20, f"cornell: sun reaches the floor through the opening: {inside.sum()} rays,"
-                       f" about {inside.sum() * cell:.3f} m^2 of floor, and {blocks.sum()} rays the block tops")
+                red = inside & (labels[np.maximum(i, 0)] == "meshes/cornell_red.glb")
+                report(inside.sum() > 20 and red.sum() > 0,
+                       f"cornell: sun reaches the inside through the opening: {inside.sum()} rays, about "
+                       f"{inside.sum() * cell:.3f} m^2 of the ray grid, {red.sum()} of them on the red wall")
             if name == "cave":
                 cell = (hi[0] - lo[0]) / 119 * (hi[2] - lo[2]) / 119
                 rock_inner = hit & (np.einsum("ij,ij->i", fn[np.maximum(i, 0)], pts - CAVE_C) < 0)
