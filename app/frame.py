@@ -23,7 +23,7 @@ from .passes.rsm import RsmPass
 from .passes.shadow import ShadowPass
 from .passes.vpl import VplPass
 from .scene import Scene
-from .settings import DEFAULT_AO_RADIUS, Settings
+from .settings import DEFAULT_AO_RADIUS, MAX_AREA_LIGHTS, Settings
 from .shaders import ShaderLibrary
 
 
@@ -63,6 +63,7 @@ class Frame:
         self.dome_phi = 0.0
         self.vpl_seed_offset = 0
         self._area_key, self._area = None, []  # area-light samples, for settings.area_lights
+        self._hemicubes: dict = {}  # (sample's key, bounds) -> its hemicube's axes and matrices
         self._faces = [f for p in scene.points for f in point_light_faces(p)]  # point lights' cube faces
         self.passes: OrderedDict = OrderedDict()
         self._build_passes()
@@ -116,15 +117,26 @@ class Frame:
             sp = self.spots[i]
             self.spot_shadow_first.append(len(keys))
             if sp.cosine:
-                for face, axis in enumerate(hemicube_axes(sp.direction)):
-                    keys.append(self.spot_keys[i] + (face,))
-                    mats.append(spot_light_matrix(sp.position, axis, HEMICUBE_CUTOFF_DEG, bounds))
-                    self.spot_shadow_axes.append(axis)
+                axes, cube = self._hemicube(sp, self.spot_keys[i], bounds)
+                keys += [self.spot_keys[i] + (face,) for face in range(len(axes))]
+                mats += cube
+                self.spot_shadow_axes += axes
             else:
                 keys.append(self.spot_keys[i])
                 mats.append(self.spot_matrices[i])
                 self.spot_shadow_axes.append(np.asarray(sp.direction, np.float64))
         self.spot_shadow_keys, self.spot_shadow_matrices = keys, mats
+
+    def _hemicube(self, sp, key, bounds) -> tuple[list, list]:
+        """An area-light sample's 5 hemicube axes and map matrices (made once per sample and bounds:
+        ~0.3 ms of numpy a sample, every frame otherwise)."""
+        k = (key, tuple(np.concatenate(bounds).round(9)))
+        if k not in self._hemicubes:
+            axes = hemicube_axes(sp.direction)
+            self._hemicubes[k] = axes, [spot_light_matrix(sp.position, a, HEMICUBE_CUTOFF_DEG, bounds) for a in axes]
+            if len(self._hemicubes) > 4 * MAX_AREA_LIGHTS:  # another K or new bounds: drop the old ones
+                self._hemicubes = {k: self._hemicubes[k]}
+        return self._hemicubes[k]
 
     def _area_lights(self):
         """The emissive meshes sampled into `area_lights` shadowed cosine spots (computed once per K)."""

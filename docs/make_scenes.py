@@ -67,7 +67,7 @@ def main() -> int:
         if sc is scene and has_glass:
             images.write_png(a.out / f"{stem}_view_glass.png", np.clip(f.read("view_glass")[..., :3], 0, 1))
             shadow = f.passes["shadow"]
-            x, y, w, h = shadow.tile_rect(0)
+            x, y, w, h = shadow.dir.tile_rect(0)
             g = f.read("shadow_glass")[::-1][y:y + h, x:x + w][::-1]  # GL rows: tile 0 is at the bottom
             images.write_png(a.out / f"{stem}_sun_glass.png", np.ascontiguousarray(g[..., :3]))
         f.release()

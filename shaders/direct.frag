@@ -51,11 +51,7 @@ uniform sampler2D spot_depth;  // the spot atlas without the comparison (a sampl
 const int SPOT_TAPS = 12;
 const float SPOT_MAX_TEXELS = 32.0;  // the widest kernel radius, in texels
 
-vec2 spot_tap(int i, float a) {
-    float r = sqrt((float(i) + 0.5) / float(SPOT_TAPS));
-    float t = float(i) * 2.39996323 + a;
-    return r * vec2(cos(t), sin(t));
-}
+vec2 spot_tap(int i, float a) { return vogel_tap(i, SPOT_TAPS, a); }
 
 // A perspective map's depth: window depth z <-> metres along its axis, from the projection's
 // P22 and P23 (irradiance.xy of a spot map's record: app/passes/direct.py)
@@ -66,7 +62,7 @@ float map_depth(vec2 pz, float dist) { return 0.5 * (pz.y / dist - pz.x) + 0.5; 
 float spot_soft(DirLight L, vec2 base, vec2 lo, vec2 hi, float D, float slope) {
     float texel_m = D * L.params.x;  // metres across the map per texel, at the receiver
     float a = L.params.w;
-    float turn = 6.2831853 * fract(52.9829189 * fract(dot(gl_FragCoord.xy, vec2(0.06711056, 0.00583715))));
+    float turn = tap_turn();
     // blockers can be anywhere between the emitter and the receiver: search as wide as the
     // penumbra of a blocker at a quarter of the distance, (D - D/4) / (D/4) = 3
     float search = clamp(3.0 * a / texel_m, 1.0, SPOT_MAX_TEXELS);

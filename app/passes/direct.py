@@ -123,11 +123,11 @@ class DirectPass(Pass):
             self.dir_buf.bind_to_uniform_block(0)
         else:
             self.dir_buf.bind_to_storage_buffer(0)
-        W, H = shadow.atlas.size
+        W, H = shadow.dir.texture.size
         prog.set(shadow_bias=self.frame.settings.shadow_bias, atlas_texel=(1.0 / W, 1.0 / H))
-        prog.textures(shadow_atlas=shadow.atlas)
-        if shadow.glass is not None:
-            prog.textures(shadow_glass=shadow.glass)
+        prog.textures(shadow_atlas=shadow.dir.texture)
+        if shadow.dir.glass is not None:
+            prog.textures(shadow_glass=shadow.dir.glass)
 
     def bind_sky(self, prog) -> None:
         """Bind this frame's directional-light records and shadow atlas to another program (the
@@ -143,13 +143,13 @@ class DirectPass(Pass):
         rows = []
         soft = soft_spots = False
         for i, L in enumerate(f.dir_lights):
-            vp = shadow.matrix(i)
+            vp = shadow.dir.matrix(i)
             sun = i == 0 and f.has_sun
             # w: 2 tan(angular radius), the penumbra's width per metre between blocker and receiver
             size = 2.0 * math.tan(math.radians(L.angular_diameter_deg) / 2.0) if sun else 0.0
             soft |= size > 0.0 and bool(s.direct)
-            rows.append((vp, L.direction, L.irradiance if s.direct else np.zeros(3), shadow.tile_uv(i),
-                         (f.light_footprints[i] / shadow.layout[2], 1.0 if sun else 0.0, 0, size)))
+            rows.append((vp, L.direction, L.irradiance if s.direct else np.zeros(3), shadow.dir.tile_uv(i),
+                         (f.light_footprints[i] / shadow.dir.tile, 1.0 if sun else 0.0, 0, size)))
         n_dir = len(rows)
         if self.ubo:
             if len(rows) > MAX_DIR_LIGHTS:
@@ -157,33 +157,32 @@ class DirectPass(Pass):
             self.dir_buf.write(pack_dir_lights(rows).tobytes())
         else:
             upload(self.dir_buf, pack_dir_lights(rows).tobytes())
-        # the shadowed spots' maps (the spot atlas), records in a storage buffer of their own: a
-        # spot's record index is its first map (an area-light sample's hemicube: 5 in a row)
+        # the shadowed spots' maps (the spot atlas), records of their own (binding 4): a spot's
+        # record index is its first map (an area-light sample's hemicube: 5 in a row)
         if len(f.spot_shadow_keys) > MAX_SPOT_MAPS:
             from ..errors import UserError
 
             raise UserError(f"{len(f.spot_shadow_keys)} spot shadow maps (a point light counts 6, an area-light sample 5): "
                             f"at most {MAX_SPOT_MAPS}")
-        spot_rows = []
         atlas = shadow.spot
-        for k, axis in enumerate(f.spot_shadow_axes):
-            vp = atlas.matrix(k)
-            # P22, P23 of the map's projection (where the "irradiance" of a directional light's
-            # record is): window depth <-> metres along the axis, for the soft shadows
-            r2, r3 = vp[2], vp[3]
-            p22 = -float(np.dot(r2[:3], r3[:3]) / np.dot(r3[:3], r3[:3]))
-            spot_rows.append([vp, axis, (p22, float(r2[3] + p22 * r3[3]), 0.0), atlas.tile_uv(k), [0.0, 0.0, 1.0, 0.0]])
+        spot_rows = []
         slots = [-1.0] * len(f.spots)
-        for k, i in enumerate(f.shadow_spots):
-            sp, first = f.spots[i], f.spot_shadow_first[k]
-            cutoff = HEMICUBE_CUTOFF_DEG if sp.cosine else sp.cutoff_deg
-            fov = min(2 * cutoff + 2.0, 170.0)
-            for row in spot_rows[first:first + (5 if sp.cosine else 1)]:
-                # x: the texel's angle at the centre (the normal offset grows with the distance); w: the
-                # emitting disc's radius (m), soft shadows when > 0
-                row[4] = [2.0 * math.tan(math.radians(fov) / 2) / atlas.tile, 0.0, 1.0,
-                          sp.radius if s.soft_area_shadows else 0.0]
-            soft_spots |= sp.radius > 0.0 and bool(s.direct) and s.soft_area_shadows
+        ends = f.spot_shadow_first[1:] + [len(f.spot_shadow_keys)]
+        for i, first, end in zip(f.shadow_spots, f.spot_shadow_first, ends):
+            sp = f.spots[i]
+            fov = min(2 * (HEMICUBE_CUTOFF_DEG if sp.cosine else sp.cutoff_deg) + 2.0, 170.0)
+            radius = sp.radius if s.soft_area_shadows and s.direct else 0.0
+            soft_spots |= radius > 0.0
+            # x: the texel's angle at the centre (the normal offset grows with the distance); w: the
+            # emitting disc's radius (m), soft shadows when > 0
+            params = (2.0 * math.tan(math.radians(fov) / 2) / atlas.tile, 0.0, 1.0, radius)
+            for k in range(first, end):
+                vp = atlas.matrix(k)
+                # P22, P23 of the map's projection (where a directional light's record has its
+                # irradiance): window depth <-> metres along the axis, for the soft shadows
+                r2, r3 = vp[2], vp[3]
+                p22 = -float(np.dot(r2[:3], r3[:3]) / np.dot(r3[:3], r3[:3]))
+                spot_rows.append((vp, f.spot_shadow_axes[k], (p22, float(r2[3] + p22 * r3[3]), 0.0), atlas.tile_uv(k), params))
             slots[i] = float(first)
         spot_ubo = self.spot_map_ubo is not None and len(spot_rows) <= UBO_SPOT_MAPS
         if spot_ubo:

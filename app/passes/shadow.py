@@ -115,29 +115,6 @@ class ShadowPass(Pass):
         self.dir = Atlas(self.ctx, "shadow_atlas", "shadow_glass", has_glass)
         self.spot = Atlas(self.ctx, "spot_atlas", "spot_glass", has_glass)
 
-    # the directional lights' atlas, as before the spots had their own
-    @property
-    def atlas(self):
-        return self.dir.texture
-
-    @property
-    def glass(self):
-        return self.dir.glass
-
-    @property
-    def layout(self):
-        return self.dir.layout
-
-    @property
-    def pool(self):
-        return self.dir.pool
-
-    def tile_uv(self, i: int):
-        return self.dir.tile_uv(i)
-
-    def matrix(self, i: int) -> np.ndarray:
-        return self.dir.matrix(i)
-
     def execute(self):
         f = self.frame
         s = f.settings

@@ -18,6 +18,18 @@ layout(std140, binding = 0) uniform DirLights { DirLight dir_lights[MAX_DIR_LIGH
 layout(std430, binding = 0) readonly buffer DirLights { DirLight dir_lights[]; };
 #endif
 
+#if defined(SOFT_SUN) || defined(SOFT_SPOTS)
+// tap i of n on a Vogel disc (the golden-angle spiral: uniform over the unit disc's area), turned by a
+vec2 vogel_tap(int i, int n, float a) {
+    float r = sqrt((float(i) + 0.5) / float(n));
+    float t = float(i) * 2.39996323 + a;
+    return r * vec2(cos(t), sin(t));
+}
+
+// the soft shadows' taps turned per pixel (interleaved gradient noise): noise instead of the pattern's bands
+float tap_turn() { return 6.2831853 * fract(52.9829189 * fract(dot(gl_FragCoord.xy, vec2(0.06711056, 0.00583715)))); }
+#endif
+
 #ifdef SOFT_SUN
 // The sun's penumbrae (percentage-closer soft shadows): a blocker search in the raw depths, the
 // penumbra's width from the blockers' mean distance to the receiver times 2 tan(angular radius)
@@ -26,19 +38,13 @@ layout(std430, binding = 0) readonly buffer DirLights { DirLight dir_lights[]; }
 uniform sampler2D shadow_depth;  // the atlas without the comparison (a sampler object)
 const int SOFT_TAPS = 16;
 const float SOFT_MAX_TEXELS = 24.0;  // the widest kernel radius, in shadow texels
-// tap i of a Vogel disc (the golden-angle spiral: uniform over the unit disc's area), turned by a
-vec2 soft_tap(int i, float a) {
-    float r = sqrt((float(i) + 0.5) / float(SOFT_TAPS));
-    float t = float(i) * 2.39996323 + a;
-    return r * vec2(cos(t), sin(t));
-}
+vec2 soft_tap(int i, float a) { return vogel_tap(i, SOFT_TAPS, a); }
 
 float soft_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref) {
     float texel_m = L.params.x;
     // metres of the light's depth per unit of window depth (an orthographic map: 2 / |row 2|)
     float depth_m = 2.0 / length(vec3(L.shadow_vp[0][2], L.shadow_vp[1][2], L.shadow_vp[2][2]));
-    // the taps turned per pixel (interleaved gradient noise): noise instead of the pattern's bands
-    float a = 6.2831853 * fract(52.9829189 * fract(dot(gl_FragCoord.xy, vec2(0.06711056, 0.00583715))));
+    float a = tap_turn();
     // search as wide as the widest penumbra: a blocker at the map's near plane
     float search = clamp(0.5 * ref * depth_m * L.params.w / texel_m, 1.0, SOFT_MAX_TEXELS);
     float sum = 0.0, n = 0.0;
