@@ -77,30 +77,81 @@ class View:
         return np.c_[x, y]
 
 
+def _look_at_rows(eye: np.ndarray, forward: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """look_at for N poses at once: eye, forward (need not be unit) and up are (N, 3); (N, 4, 4)."""
+    f = forward / np.linalg.norm(forward, axis=1, keepdims=True)
+    u0 = up / np.linalg.norm(up, axis=1, keepdims=True)
+    near_up = np.abs(np.sum(f * u0, axis=1)) > 0.999  # look_at's fallback up for a view along up
+    if np.any(near_up):
+        up = up.copy()
+        up[near_up] = np.where((np.abs(f[near_up, 2]) < 0.9)[:, None], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0])
+    s = np.cross(f, up)
+    s /= np.linalg.norm(s, axis=1, keepdims=True)
+    u = np.cross(s, f)
+    m = np.zeros((len(eye), 4, 4))
+    m[:, 0, :3], m[:, 1, :3], m[:, 2, :3], m[:, 3, 3] = s, u, -f, 1.0
+    m[:, :3, 3] = -np.einsum("nij,nj->ni", m[:, :3, :3], eye)
+    return m
+
+
+def _light_up(d: np.ndarray) -> np.ndarray:
+    """The up vector of a light's map looking along the rows of d: +Y, or +Z when d is within ~8
+    degrees of vertical."""
+    vertical = np.abs(d[:, 1] / np.linalg.norm(d, axis=1)) >= 0.99
+    return np.where(vertical[:, None], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0])
+
+
+def directional_light_matrices(directions, bounds) -> tuple[np.ndarray, float]:
+    """Orthographic view-projections (N, 4, 4) for directional lights along the rows of
+    `directions` (N, 3), each enclosing the scene's bounding sphere, and the width of their square
+    footprint in metres. (One numpy evaluation for all: a sky of 32 dome lights took ~5 ms a frame
+    one matrix at a time.)"""
+    lo, hi = bounds
+    centre = (np.asarray(lo, np.float64) + hi) / 2
+    radius = max(float(np.linalg.norm(np.asarray(hi, np.float64) - lo)) / 2, 1e-3) * 1.01
+    d = np.asarray(directions, np.float64).reshape(-1, 3)
+    if not len(d):
+        return np.zeros((0, 4, 4)), 2 * radius
+    d = d / np.linalg.norm(d, axis=1, keepdims=True)
+    eye = centre + d * radius * 2.0
+    view = _look_at_rows(eye, centre - eye, _light_up(d))
+    proj = orthographic(-radius, radius, -radius, radius, radius * 0.5, radius * 3.5)
+    return proj @ view, 2 * radius
+
+
 def directional_light_matrix(direction, bounds) -> tuple[np.ndarray, float]:
     """Orthographic view-projection for a directional light enclosing the scene's bounding sphere.
 
     Returns (matrix, width of the square footprint in metres).
     """
+    mats, width = directional_light_matrices([direction], bounds)
+    return mats[0], width
+
+
+def spot_light_matrices(positions, directions, cutoffs_deg, bounds) -> np.ndarray:
+    """Perspective view-projections (N, 4, 4) for spot lights at the rows of `positions` looking
+    along `directions` (N, 3), a field of view of 2 cutoff + 2 degrees (at most 170) each, their far
+    planes past the scene's bounding sphere."""
     lo, hi = bounds
+    lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
+    radius = max(float(np.linalg.norm(hi - lo)) / 2, 1e-3)
     centre = (lo + hi) / 2
-    radius = max(float(np.linalg.norm(hi - lo)) / 2, 1e-3) * 1.01
-    d = np.asarray(direction, np.float64)
-    d = d / np.linalg.norm(d)
-    eye = centre + d * radius * 2.0
-    up = np.array([0.0, 1.0, 0.0]) if abs(d[1]) < 0.99 else np.array([0.0, 0.0, 1.0])
-    view = look_at(eye, centre, up)
-    proj = orthographic(-radius, radius, -radius, radius, radius * 0.5, radius * 3.5)
-    return proj @ view, 2 * radius
+    pos = np.asarray(positions, np.float64).reshape(-1, 3)
+    if not len(pos):
+        return np.zeros((0, 4, 4))
+    d = np.asarray(directions, np.float64).reshape(-1, 3)
+    far = np.linalg.norm(centre - pos, axis=1) + radius * 1.1
+    near = np.maximum(far * 1e-3, 0.02)
+    view = _look_at_rows(pos, d, _light_up(d))
+    fov = np.minimum(2 * np.broadcast_to(np.asarray(cutoffs_deg, np.float64), far.shape) + 2.0, 170.0)
+    f = 1.0 / np.tan(np.radians(fov) / 2)
+    proj = np.zeros((len(pos), 4, 4))
+    proj[:, 0, 0] = proj[:, 1, 1] = f
+    proj[:, 2, 2] = (far + near) / (near - far)
+    proj[:, 2, 3] = 2 * far * near / (near - far)
+    proj[:, 3, 2] = -1.0
+    return proj @ view
 
 
 def spot_light_matrix(position, direction, cutoff_deg, bounds) -> np.ndarray:
-    lo, hi = bounds
-    radius = max(float(np.linalg.norm(hi - lo)) / 2, 1e-3)
-    centre = (lo + hi) / 2
-    far = float(np.linalg.norm(centre - position)) + radius * 1.1
-    near = max(far * 1e-3, 0.02)
-    d = np.asarray(direction, np.float64)
-    up = np.array([0.0, 1.0, 0.0]) if abs(d[1] / np.linalg.norm(d)) < 0.99 else np.array([0.0, 0.0, 1.0])
-    view = look_at(position, np.asarray(position) + d, up)
-    return perspective(min(2 * cutoff_deg + 2.0, 170.0), 1.0, near, far) @ view
+    return spot_light_matrices([position], [direction], [cutoff_deg], bounds)[0]

@@ -9,7 +9,7 @@ from collections import OrderedDict
 import moderngl
 import numpy as np
 
-from .camera import View, directional_light_matrix, spot_light_matrix
+from .camera import View, directional_light_matrices, spot_light_matrices
 from .gpu import GpuScene
 from .lights import HEMICUBE_CUTOFF_DEG, area_light_samples, dome_lights, hemicube_axes, point_light_faces
 from .passes.composite import CompositePass, TonemapPass
@@ -99,11 +99,12 @@ class Frame:
         self.dir_lights = lights
         self.spots = [sp.at_time(self.time) for sp in sc.spots] + self._faces + self._area_lights()
         bounds = self.gpu.bounds
-        mats = [directional_light_matrix(L.direction, bounds) for L in lights]
-        self.light_matrices = [m for m, _ in mats]
-        self.light_footprints = [w for _, w in mats]
+        mats, width = directional_light_matrices([L.direction for L in lights], bounds)
+        self.light_matrices = list(mats)
+        self.light_footprints = [width] * len(lights)
         self.light_keys = [_light_key(L) for L in lights]
-        self.spot_matrices = [spot_light_matrix(sp.position, sp.direction, sp.cutoff_deg, bounds) for sp in self.spots]
+        self.spot_matrices = list(spot_light_matrices([sp.position for sp in self.spots], [sp.direction for sp in self.spots],
+                                                      [sp.cutoff_deg for sp in self.spots], bounds))
         self.spot_keys = [_spot_key(sp) for sp in self.spots]
         # the shadow-mapped lights: every directional light (the shadow atlas), then the spots
         # that cast shadows (the spot atlas): one perspective map each, five for an area-light
@@ -133,7 +134,7 @@ class Frame:
         k = (key, tuple(np.concatenate(bounds).round(9)))
         if k not in self._hemicubes:
             axes = hemicube_axes(sp.direction)
-            self._hemicubes[k] = axes, [spot_light_matrix(sp.position, a, HEMICUBE_CUTOFF_DEG, bounds) for a in axes]
+            self._hemicubes[k] = axes, list(spot_light_matrices([sp.position] * len(axes), axes, HEMICUBE_CUTOFF_DEG, bounds))
             if len(self._hemicubes) > 4 * MAX_AREA_LIGHTS:  # another K or new bounds: drop the old ones
                 self._hemicubes = {k: self._hemicubes[k]}
         return self._hemicubes[k]

@@ -424,3 +424,31 @@ def test_sun_from_envmap_in_a_scene_file(tmp_path):
                          ('[sky]\nradiance = [0.1, 0.1, 0.1]\nsun_from_envmap = true\n', "there is none")):
         with pytest.raises(SceneError, match=f"sky.sun_from_envmap: .*{words}"):
             load_scene(write_scene(tmp_path, base + extra, "bad.toml"))
+
+
+def test_light_matrices_for_many_lights_match_one_at_a_time():
+    """The batched light matrices (one numpy evaluation for every dome light or spot of a frame)
+    are the per-light definitions: an orthographic map looking at the bounds' centre from twice
+    its radius, a spot's perspective map with a field of view of 2 cutoff + 2 degrees, with
+    look_at's fallback up for maps looking straight up or down."""
+    from app.camera import directional_light_matrices, look_at, orthographic, perspective, spot_light_matrices
+    rng = np.random.default_rng(7)
+    lo, hi = np.array([-1.0, 0.0, -2.0]), np.array([3.0, 2.5, 1.0])
+    d = rng.normal(size=(40, 3))
+    d[:4] = [[0, 1, 0], [0, -1, 0], [1e-3, -1, 0], [0, 0.995, 0.1]]  # straight and nearly vertical
+    pos = rng.uniform(-2, 2, size=(40, 3))
+    cut = rng.uniform(1, 89, 40)
+    mats, width = directional_light_matrices(d, (lo, hi))
+    spots = spot_light_matrices(pos, d, cut, (lo, hi))
+    centre, r = (lo + hi) / 2, float(np.linalg.norm(hi - lo)) / 2
+    for i in range(len(d)):
+        u = d[i] / np.linalg.norm(d[i])
+        up = [0.0, 1.0, 0.0] if abs(u[1]) < 0.99 else [0.0, 0.0, 1.0]
+        ortho = orthographic(-1.01 * r, 1.01 * r, -1.01 * r, 1.01 * r, 0.505 * r, 3.535 * r)
+        np.testing.assert_allclose(mats[i], ortho @ look_at(centre + u * 2.02 * r, centre, up), atol=1e-12)
+        far = float(np.linalg.norm(centre - pos[i])) + 1.1 * r
+        persp = perspective(min(2 * cut[i] + 2, 170), 1.0, max(far * 1e-3, 0.02), far)
+        np.testing.assert_allclose(spots[i], persp @ look_at(pos[i], pos[i] + d[i], up), atol=1e-12)
+    assert width == pytest.approx(2.02 * r)
+    assert directional_light_matrices(np.zeros((0, 3)), (lo, hi))[0].shape == (0, 4, 4)
+    assert spot_light_matrices(np.zeros((0, 3)), np.zeros((0, 3)), [], (lo, hi)).shape == (0, 4, 4)

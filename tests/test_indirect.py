@@ -94,6 +94,35 @@ def test_vpl_weights_preserve_energy_in_expectation():
     assert a.tobytes() == b.tobytes()  # same seed: bit-identical
 
 
+def test_vpl_draw_by_tiles_is_the_draw_over_all_texels():
+    """The RSM pass keeps each light's running luminance sum; drawing a tile by the tiles' totals
+    and then a texel in it must pick what one search of the whole running sum picks: the
+    stratified draw of the luminance CDF over every texel, written out here in numpy. Tiles
+    without light (and a light's last texels dark) are never drawn."""
+    from app.passes.vpl import LUMA, luminance_cdf
+    rng = np.random.default_rng(11)
+    lights, m = 9, 400
+    texels = np.zeros((lights, m, 12), np.float32)
+    texels[..., 0:3] = rng.uniform(0, 1, (lights, m, 3)) * rng.uniform(0, 1, (lights, m, 1)) ** 4
+    texels[..., 3] = rng.random((lights, m)) > 0.3
+    texels[[2, 5]] = 0.0  # lights that light nothing
+    texels[:, -40:, 3] = 0.0  # every tile ends with uncovered texels
+    texels[..., 4:] = rng.normal(size=(lights, m, 8))
+    flat = texels.reshape(-1, 12)
+    lum = np.where(flat[:, 3] > 0, np.maximum(flat[:, 0:3].astype(np.float64) @ LUMA, 0), 0)
+    cdf = luminance_cdf(texels)
+    for n, seed in ((1, 0), (256, 4), (4096, 9)):
+        got = select_vpls(flat, n, seed, cdf)
+        u = (np.arange(n) + np.random.default_rng(seed).random(n)) / n * lum.sum()
+        idx = np.searchsorted(np.cumsum(lum), u, side="right")
+        assert np.all(lum[idx] > 0)
+        np.testing.assert_array_equal(got[:, 0:3], flat[idx, 8:11])
+        np.testing.assert_array_equal(got[:, 4:7], flat[idx, 4:7])
+        np.testing.assert_allclose(got[:, 8:11], flat[idx, 0:3] * (lum.sum() / (n * lum[idx]))[:, None], rtol=1e-6)
+        assert got.tobytes() == select_vpls(flat, n, seed).tobytes()  # the same without the tiles' sums
+        assert not np.any(np.isin(idx // m, [2, 5]))
+
+
 def floor_wall_form_factor(p, half=2.0, n_grid=800):
     """Point-to-floor form factor for a point p on the wall x = half (normal -X): midpoint rule."""
     xs = (np.arange(n_grid) + 0.5) / n_grid * 2 * half - half

@@ -17,6 +17,7 @@ import numpy as np
 from ..pool import SlotPool
 from .base import Pass, draw_glass
 from .shadow import atlas_layout
+from .vpl import luminance_cdf
 
 
 class RsmPass(Pass):
@@ -42,6 +43,7 @@ class RsmPass(Pass):
         self.layout = None
         self.pool = SlotPool()
         self.mirror = None  # (n_lights, R, R, 3 attributes x 4) float32 copy of every tile
+        self.cdf = None  # (n_lights, R R) running sum of each tile's flux luminance (VPL selection)
         self.changed = False  # any tile re-rendered this frame
 
     def _ensure(self, n: int) -> bool:
@@ -61,6 +63,7 @@ class RsmPass(Pass):
             self.frame.tex[name] = t
         self.layout = layout
         self.mirror = np.zeros((max(n, 1), tile, tile, 12), np.float32)
+        self.cdf = np.zeros((max(n, 1), tile * tile))
         return True
 
     def tile_rect(self, i: int):
@@ -141,6 +144,7 @@ class RsmPass(Pass):
             for a in range(3):
                 raw = self.fbo.read(viewport=rect, components=4, attachment=a, dtype="f4")
                 self.mirror[i, :, :, 4 * a:4 * a + 4] = np.frombuffer(raw, np.float32).reshape(tile, tile, 4)
+            self.cdf[i] = luminance_cdf(self.mirror[i].reshape(-1, 12))
 
     def buffers(self) -> dict:
         """RSM flux and normal atlases as pictures for --buffers."""

@@ -28,26 +28,53 @@ def transfer(x, n, xp, np_, eps):
     return a * b / (np.pi * r2 * r2)
 
 
-def select_vpls(texels: np.ndarray, n: int, seed: int) -> np.ndarray:
+def luminance_cdf(texels: np.ndarray) -> np.ndarray:
+    """The running sum of the texels' flux luminance (0 where uncovered) along the last but one
+    axis: texels (..., m, 12) -> (..., m) float64. The RSM pass keeps one row per light's tile,
+    made when the tile is re-rendered, so that drawing VPLs does not go over every texel again."""
+    flux = texels[..., 0:3].astype(np.float64)
+    lum = np.where(texels[..., 3] > 0, np.maximum(flux @ LUMA, 0.0), 0.0)
+    return np.cumsum(lum, axis=-1)
+
+
+def select_vpls(texels: np.ndarray, n: int, seed: int, cdf: np.ndarray | None = None) -> np.ndarray:
     """texels: (T, 12) rows of flux(3) + texel surface area (m^2, > 0 where covered), normal(4),
-    position(4). Returns (n, 12) VPL rows: position + clamp radius (m), normal, weighted flux."""
+    position(4). Returns (n, 12) VPL rows: position + clamp radius (m), normal, weighted flux.
+
+    cdf: luminance_cdf of the texels as L tiles of T / L texels, (L, T / L), if known. The
+    stratified draws pick a tile by the tiles' totals, then a texel in it by the tile's cdf (the
+    same draw as one search of the whole running sum, without a pass over all T texels: 1.8 M
+    of them for 108 lights at 128 x 128)."""
     out = np.zeros((n, VPL_FLOATS), np.float32)
-    flux = texels[:, 0:3].astype(np.float64)
-    lum = np.where(texels[:, 3] > 0, np.maximum(flux @ LUMA, 0.0), 0.0)
-    total = float(lum.sum())
+    if cdf is None:
+        cdf = luminance_cdf(texels)[None]
+    totals = cdf[:, -1]
+    ends = np.cumsum(totals)
+    total = float(ends[-1])
     if not total > 0:
         return out
-    cdf = np.cumsum(lum)
     rng = np.random.default_rng(seed)
-    u = (np.arange(n) + rng.random(n)) / n * cdf[-1]
-    idx = np.minimum(np.searchsorted(cdf, u, side="right"), len(cdf) - 1)
-    q = lum[idx] / total
+    u = (np.arange(n) + rng.random(n)) / n * total  # increasing
+    # the tile: the first whose running end is past u; the texel: the first of the tile whose
+    # running sum is past the rest of u (at most its last texel with light, where rounding
+    # would step past the end)
+    tiles = np.minimum(np.searchsorted(ends, u, side="right"), len(ends) - 1)
+    rest = u - (ends[tiles] - totals[tiles])
+    idx = np.empty(n, np.int64)
+    m = cdf.shape[1]
+    cuts = np.flatnonzero(np.diff(tiles)) + 1
+    for lo, hi in zip(np.r_[0, cuts], np.r_[cuts, n]):
+        c = cdf[tiles[lo]]
+        last = np.searchsorted(c, c[-1], side="left")
+        idx[lo:hi] = tiles[lo] * m + np.minimum(np.searchsorted(c, rest[lo:hi], side="right"), last)
+    flux = texels[idx, 0:3].astype(np.float64)
+    q = np.maximum(flux @ LUMA, 0.0) / total  # (a drawn texel is covered and has light)
     out[:, 0:3] = texels[idx, 8:11]
     # the surface area the VPL stands for: its texel's area times the texels it represents
     # (1 / (N q)); position.w carries the radius of a disc of that area, the VPL's clamp scale
     out[:, 3] = np.sqrt(texels[idx, 3] / (n * q) / np.pi)
     out[:, 4:7] = texels[idx, 4:7]
-    out[:, 8:11] = flux[idx] / (n * q)[:, None]
+    out[:, 8:11] = flux / (n * q)[:, None]
     out[:, 11] = 1.0
     return out
 
@@ -76,7 +103,7 @@ class VplPass(Pass):
             return
         self._key = key
         texels = rsm.mirror[: rsm.n_lights].reshape(-1, 12)
-        self.vpls = select_vpls(texels, s.vpls, seed)
+        self.vpls = select_vpls(texels, s.vpls, seed, rsm.cdf[: rsm.n_lights])
         rows = self.vpls
         if len(rows) <= VPL_UBO_MAX:  # the uniform block is declared with VPL_UBO_MAX entries
             rows = np.zeros((VPL_UBO_MAX, VPL_FLOATS), np.float32)
