@@ -876,11 +876,12 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
         warnings.warn(f"{path.name}: {len(gltf.light_list(doc))} glTF light(s) (KHR_lights_punctual) are not read in "
                       "a scene file's [[mesh]]: give the scene its lights there ([sun], [[spot]], [[point]])", stacklevel=3)
     gltf_ext = gltf.material_extensions(doc)
+    mtl_ext = _mtl_texture_options(path)
     meshes = []
     for i, tm in enumerate(parts):
         if len(tm.faces) == 0:
             continue
-        meshes.append(_convert(c, tm, path, key, albedo_override, i, gltf_ext))
+        meshes.append(_convert(c, tm, path, key, albedo_override, i, gltf_ext, mtl_ext))
     if not meshes:
         c.fail(key, f"{path.name}: has no triangles (no faces)")
     return meshes
@@ -934,11 +935,8 @@ def _obj_absolute_indices(path: Path) -> bytes | None:
     return "\n".join(out).encode("latin-1")
 
 
-def _warn_missing_materials(path: Path, caught) -> None:
-    """What trimesh passes over in silence in an OBJ: a missing material library, a colour
-    texture (map_Kd) that is not there, a `usemtl` name no library defines."""
-    if path.suffix.lower() != ".obj":
-        return
+def _mtl_libraries(path: Path) -> tuple[list[str], set[str]]:
+    """An OBJ's mtllib names and the material names its usemtl statements use."""
     libs, used = [], set()
     with open(path, "rb") as fh:
         for raw in fh:
@@ -947,33 +945,53 @@ def _warn_missing_materials(path: Path, caught) -> None:
                 name = parts[1].strip() if len(parts) > 1 else ""
                 if name:
                     (libs.append if parts[0] == "mtllib" else used.add)(name)
-    defined, all_found = set(), True
-    for lib in libs:
+    return libs, used
+
+
+def _mtl_statements(path: Path, libs: list[str] | None = None):
+    """The material and map statements of an OBJ's material libraries (those found) as
+    (library, material, keyword, {option: values}, file name); a newmtl as (library, material,
+    None, {}, "")."""
+    for lib in _mtl_libraries(path)[0] if libs is None else libs:
         file = path.parent / lib.replace("\\", "/")
         if not file.is_file():
-            all_found = False
-            warnings.warn(f"{path}: material library {lib!r} not found; using the default albedo", stacklevel=3)
             continue
-        current, unused = None, {}
+        current = None
         for line in file.read_text(encoding="latin-1").splitlines():
             parts = line.split()
             if len(parts) < 2:
                 continue
             if parts[0] == "newmtl":
                 current = " ".join(parts[1:])
-                defined.add(current)
-                continue
-            if not parts[0].lower().startswith("map_") and parts[0].lower() not in ("bump", "norm", "disp", "decal", "refl"):
-                continue
-            opts, ref = _mtl_map(parts[1:])
-            for o in _mtl_options_not_applied(opts):
-                unused.setdefault(f"{parts[0]} {o}", []).append(current)
-            if parts[0].lower() == "map_kd" and not (file.parent / ref).is_file():
-                warnings.warn(f"{lib}: material {current!r}: map_Kd {ref!r} not found; untextured", stacklevel=3)
-        if unused:
-            shown = "; ".join(f"{k} ({', '.join(repr(m) for m in dict.fromkeys(v))})" for k, v in unused.items())
-            warnings.warn(f"{lib}: texture map options not applied (the maps are drawn without them): {shown}",
-                          stacklevel=3)
+                yield lib, current, None, {}, ""
+            elif parts[0].lower().startswith("map_") or parts[0].lower() in ("bump", "norm", "disp", "decal", "refl"):
+                yield (lib, current, parts[0]) + _mtl_map(parts[1:])
+
+
+def _warn_missing_materials(path: Path, caught) -> None:
+    """What trimesh passes over in silence in an OBJ: a missing material library, a colour
+    texture (map_Kd) that is not there, a `usemtl` name no library defines."""
+    if path.suffix.lower() != ".obj":
+        return
+    libs, used = _mtl_libraries(path)
+    all_found = True
+    for lib in libs:
+        if not (path.parent / lib.replace("\\", "/")).is_file():
+            all_found = False
+            warnings.warn(f"{path}: material library {lib!r} not found; using the default albedo", stacklevel=3)
+    defined, unused = set(), {}
+    for lib, current, keyword, opts, ref in _mtl_statements(path, libs):
+        if keyword is None:
+            defined.add(current)
+            continue
+        for o in _mtl_options_not_applied(opts):
+            unused.setdefault(lib, {}).setdefault(f"{keyword} {o}", []).append(current)
+        if keyword.lower() == "map_kd" and not ((path.parent / lib.replace("\\", "/")).parent / ref).is_file():
+            warnings.warn(f"{lib}: material {current!r}: map_Kd {ref!r} not found; untextured", stacklevel=3)
+    for lib, options in unused.items():
+        shown = "; ".join(f"{k} ({', '.join(repr(m) for m in dict.fromkeys(v))})" for k, v in options.items())
+        warnings.warn(f"{lib}: texture map options not applied (the maps are drawn without them): {shown}",
+                      stacklevel=3)
     undefined = sorted(used - defined)
     if libs and all_found and undefined:
         shown = ", ".join(repr(u) for u in undefined[:5]) + (" ..." if len(undefined) > 5 else "")
@@ -981,7 +999,8 @@ def _warn_missing_materials(path: Path, caught) -> None:
                       stacklevel=3)
 
 
-def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int, gltf_ext: dict | None = None) -> Mesh:
+def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int, gltf_ext: dict | None = None,
+             mtl_ext: dict | None = None) -> Mesh:
     import trimesh
 
     v = np.asarray(tm.vertices, np.float64)
@@ -1016,12 +1035,14 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-20)
 
     mat = getattr(visual, "material", None)
-    mext = (gltf_ext or {}).get(getattr(mat, "name", None), {}) if hasattr(mat, "alphaMode") else {}
+    # glTF: its material extensions; OBJ: its MTL maps' placement (_mtl_texture_options)
+    mext = (gltf_ext or {}).get(getattr(mat, "name", None), {}) if hasattr(mat, "alphaMode") else \
+        (mtl_ext or {}).get(getattr(mat, "name", None), {})
     if "tex_coord" in mext:
         warnings.warn(f"{path.name}: material {mat.name!r} maps a texture with uv set {mext['tex_coord']}: the "
                       "first set (TEXCOORD_0) is used", stacklevel=3)
     if uvs is not None and "uv_transform" in mext:
-        # trimesh's uvs are OpenGL's (v up): the transform applies to glTF's (v down)
+        # trimesh's uvs are OpenGL's (v up): the transform applies to glTF's (v down) (as does an MTL's)
         g = np.stack([uvs[:, 0], 1.0 - uvs[:, 1], np.ones(len(uvs))], axis=1) @ mext["uv_transform"].T
         uvs = np.stack([g[:, 0], 1.0 - g[:, 1]], axis=1).astype(np.float32)
     texture, cutoff = _alpha_mask(mat, texture, path, uvs is not None)
@@ -1054,16 +1075,61 @@ GLASS_ILLUM = {4, 6, 7, 9}  # MTL illumination models with transparency (glass, 
 # MTL map statement options (the MTL specification) and how many values each takes ("xyz": 1 to 3 numbers)
 MTL_MAP_OPTIONS = {"-blendu": 1, "-blendv": 1, "-boost": 1, "-mm": 2, "-o": "xyz", "-s": "xyz", "-t": "xyz",
                    "-texres": 1, "-clamp": 1, "-bm": 1, "-imfchan": 1, "-type": 1, "-cc": 1}
-MTL_OPTIONS_USED = {"-bm", "-blendu", "-blendv", "-boost", "-texres", "-type"}  # the rest change the picture: a warning
+MTL_OPTIONS_USED = {"-bm", "-blendu", "-blendv", "-boost", "-texres", "-type",  # the rest change the picture: a warning
+                    "-s", "-o", "-clamp"}  # (applied by _mtl_texture_options)
+MTL_UV_OPTIONS = ("-s", "-o", "-clamp")
 MTL_OPTION_DEFAULTS = {"-clamp": ["off"], "-cc": ["off"], "-o": [0.0] * 3, "-s": [1.0] * 3, "-t": [0.0] * 3, "-mm": [0.0, 1.0]}
+
+
+def _mtl_texture_options(path: Path) -> dict[str, dict]:
+    """An OBJ's materials' texture placement from their MTL map statements: {material: {"uv_transform":
+    3 x 3 matrix (as a glTF texture transform: on uvs with v down), "sampler": clamped}}. The MTL
+    specification's -s (scale) and -o (origin offset) give uv' = s uv + o; -clamp on maps one copy
+    (clamped to the edge) instead of repeating it. The options of map_Kd, else of the material's
+    first map that has any, apply to all its maps (a mesh has one set of uvs): other maps that
+    place theirs differently warn."""
+    if path.suffix.lower() != ".obj":
+        return {}
+    found: dict[str, dict] = {}
+    differ: dict[str, list] = {}
+    for lib, material, keyword, opts, _ref in _mtl_statements(path):
+        if material is None or keyword is None:
+            continue
+        place = tuple((o, tuple(_floats(opts[o]) if o != "-clamp" else [x.lower() for x in opts[o]]))
+                      for o in MTL_UV_OPTIONS if o in opts and not _is_default_option(o, opts[o]))
+        first = found.get(material)
+        if first is None or (keyword.lower() == "map_kd" and first["keyword"].lower() != "map_kd"):
+            if first is not None and first["place"] != place:
+                differ.setdefault(lib, []).append(f"{first['keyword']} of {material!r}")
+            found[material] = {"keyword": keyword, "place": place}
+        elif first["place"] != place:
+            differ.setdefault(lib, []).append(f"{keyword} of {material!r}")
+    for lib, which in differ.items():
+        warnings.warn(f"{lib}: {', '.join(dict.fromkeys(which))}: its -s/-o/-clamp differ from the material's "
+                      "map_Kd (one set of uvs for all maps of a material): drawn with map_Kd's", stacklevel=4)
+    out = {}
+    for material, f in found.items():
+        place = dict(f["place"])
+        if not place:
+            continue
+        su, sv = (list(place.get("-s", ())) + [1.0, 1.0])[:2]  # (v and w are optional: 1 and 0)
+        ou, ov = (list(place.get("-o", ())) + [0.0, 0.0])[:2]
+        # OBJ's v points up; in glTF's v-down convention v' = s v + o becomes v' = s v + (1 - s - o)
+        ext = {"uv_transform": np.array([[su, 0.0, ou], [0.0, sv, 1.0 - sv - ov], [0.0, 0.0, 1.0]])}
+        if place.get("-clamp") == ("on",):
+            ext["sampler"] = {"repeat": (False, False), "mirrored": (False, False), "nearest": False}
+        out[material] = ext
+    return out
+
+
+def _is_default_option(o: str, v) -> bool:
+    d = MTL_OPTION_DEFAULTS.get(o)
+    return d is not None and ([x.lower() for x in v] == d if isinstance(d[0], str) else _floats(v) == d[:len(v)])
 
 
 def _mtl_options_not_applied(opts: dict) -> list[str]:
     """The options of an MTL map statement (_mtl_map) that change its picture and are not applied."""
-    def default(o, v):
-        d = MTL_OPTION_DEFAULTS.get(o)
-        return d is not None and ([x.lower() for x in v] == d if isinstance(d[0], str) else _floats(v) == d[:len(v)])
-    return [o for o, v in opts.items() if o not in MTL_OPTIONS_USED and not default(o, v)]
+    return [o for o, v in opts.items() if o not in MTL_OPTIONS_USED and not _is_default_option(o, v)]
 
 
 def _mtl_map(v) -> tuple[dict, str]:

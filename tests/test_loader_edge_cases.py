@@ -327,8 +327,9 @@ QUAD_OBJ = "mtllib m.mtl\nusemtl wood\nv -1 0 0\nv 1 0 0\nv 1 2 0\nv -1 2 0\nvt 
 
 
 @pytest.mark.parametrize("statement, warns", [
-    ("map_Kd -s 2 2 1 textures/wood.png", "map_Kd -s"),
-    ("map_Kd -clamp on -o 0.5 0 textures/wood.png", "map_Kd -clamp.*map_Kd -o"),
+    ("map_Kd -mm 0.2 0.8 textures/wood.png", "map_Kd -mm"),
+    ("map_Kd -t 0.1 0 -cc on textures/wood.png", "map_Kd -t.*map_Kd -cc"),
+    ("map_Kd -s 2 2 1 -clamp on -o 0.5 0 textures/wood.png", None),  # applied (tests/test_textures.py)
     ("map_Kd -blendu off -bm 1 -clamp off textures/wood.png", None),  # these change nothing
     ("map_Kd textures\\wood.png", None),  # Windows separators
     ("map_Kd textures/my wood.png", None),  # a space in the name

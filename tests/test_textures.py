@@ -318,3 +318,47 @@ def test_scene_file_normal_map_on_a_plane(tmp_path, render):
     f = render(scene, width=64, height=48, indirect=False, ao=False)
     e = f.read("e_direct")[..., 0][f.read("gbuf_position")[..., 3] > 0]
     assert np.allclose(e, 2.0 * float(n @ sun), rtol=0.01), (float(e.mean()), 2.0 * float(n @ sun))
+
+
+# an OBJ quad as _quad_glb's: 2 x 2 m at y = 0 facing +Y, u along +x, v (up in OBJ) along -z
+QUAD_OBJ = ("mtllib q.mtl\nusemtl quad\nv -1 0 1\nv 1 0 1\nv 1 0 -1\nv -1 0 -1\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
+            "vn 0 1 0\nf 1/1/1 2/2/1 3/3/1 4/4/1\n")
+
+
+@pytest.mark.parametrize("options, where", [
+    ("", {(-0.5, -0.5): "top_left", (0.5, -0.5): "top_right", (-0.5, 0.5): "bottom_left", (0.5, 0.5): "bottom_right"}),
+    # uv' = s uv + o: s 0.5 and o (0.5, 0) keep u in the right half and v in the bottom half
+    ("-s 0.5 0.5 1 -o 0.5 0 0", {(x, z): "bottom_right" for x in (-0.7, 0.7) for z in (-0.7, 0.7)}),
+    ("-o 0 0.5 -s 0.5 0.5", {(x, z): "top_left" for x in (-0.7, 0.7) for z in (-0.7, 0.7)}),  # (options in any order)
+    # s 2: the image twice across (v' = 1.3 at z = -0.3: repeated, the bottom half again); clamped,
+    # beyond 1 the edge texels stretched
+    ("-s 2 2", {(-0.8, -0.3): "bottom_left", (-0.3, -0.3): "bottom_right", (0.3, -0.3): "bottom_left"}),
+    ("-clamp on -s 2 2", {(-0.8, -0.3): "top_left", (0.3, -0.3): "top_right", (0.8, 0.8): "bottom_right",
+                          (-0.8, 0.8): "bottom_left"}),
+])
+def test_mtl_map_scale_offset_and_clamp_place_the_texture(tmp_path, render, options, where):
+    """MTL map_Kd -s / -o / -clamp (the MTL specification): the texture scaled and moved on the
+    surface, one copy clamped at its edges instead of repeated; no warning for them."""
+    import warnings
+
+    (tmp_path / "q.mtl").write_text(f"newmtl quad\nKd 1 1 1\nmap_Kd {options} {_quadrant_png(tmp_path)}\n")
+    (tmp_path / "q.obj").write_text(QUAD_OBJ)
+    scene = write_scene(tmp_path, 'name = "t"\n' + TOP_DOWN_CAMERA + '[[mesh]]\nfile = "q.obj"\n'
+                        '[sun]\ndirection = [0.0, 1.0, 0.0]\nirradiance = [1.0, 1.0, 1.0]\n', "q.toml")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        f = render(scene, width=64, height=48, indirect=False, ao=False)
+    albedo, pos = f.read("gbuf_albedo")[..., :3], f.read("gbuf_position")
+    for (x, z), q in where.items():
+        assert np.allclose(_colour_at(albedo, pos, x, z), _linear(QUADRANTS[q]), atol=0.02), ((x, z), q)
+
+
+def test_mtl_maps_placed_differently_warn(tmp_path):
+    """A mesh has one set of uvs: a bump map placed unlike the material's map_Kd warns, and the
+    map_Kd's placement is the one used."""
+    (tmp_path / "q.mtl").write_text(f"newmtl quad\nmap_Bump -s 3 3 {_quadrant_png(tmp_path)}\n"
+                                    f"map_Kd -o 0.5 0 {_quadrant_png(tmp_path)}\n")
+    (tmp_path / "q.obj").write_text(QUAD_OBJ)
+    with pytest.warns(UserWarning, match=r"q.mtl: map_Bump of 'quad': its -s/-o/-clamp differ .* drawn with map_Kd's"):
+        m = load_scene(tmp_path / "q.obj").meshes[0]
+    assert np.allclose(np.sort(m.uvs[:, 0]), [0.5, 0.5, 1.5, 1.5]) and np.allclose(np.sort(m.uvs[:, 1]), [0, 0, 1, 1])
