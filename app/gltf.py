@@ -197,8 +197,8 @@ class _Buffers:
 
 
 def warn_unreadable_images(path: Path, doc: dict) -> None:
-    """One warning per image a material uses that is a file or data: URI that cannot be read
-    (missing, not an image): trimesh leaves such a texture out in silence."""
+    """One warning per image a material uses that cannot be read (a missing file, a data: URI or
+    a bufferView that holds no image): trimesh leaves such a texture out in silence."""
     import io
 
     from PIL import Image
@@ -214,12 +214,19 @@ def warn_unreadable_images(path: Path, doc: dict) -> None:
             src = textures[t].get("source") if isinstance(t, int) and 0 <= t < len(textures) and isinstance(textures[t], dict) else None
             if isinstance(src, int) and 0 <= src < len(images) and isinstance(images[src], dict):
                 users.setdefault(src, []).append(str(m.get("name") or f"material {k}"))
+    buffers = _Buffers(path, doc)
     for i, names in sorted(users.items()):
         uri = images[i].get("uri")
-        if not isinstance(uri, str):
-            continue  # in a bufferView: trimesh reads it from the buffer
+        view = images[i].get("bufferView")
+        if not isinstance(uri, str) and not isinstance(view, int):
+            continue
+        label = uri if isinstance(uri, str) else f"bufferView {view}"
         try:
-            if uri.startswith("data:"):
+            if not isinstance(uri, str):  # in a bufferView (a GLB's binary chunk, mostly)
+                bv = doc["bufferViews"][view]
+                start = int(bv.get("byteOffset", 0))
+                data = buffers.buffer(int(bv["buffer"]))[start:start + int(bv["byteLength"])]
+            elif uri.startswith("data:"):
                 import base64
 
                 data = base64.b64decode(uri.split(",", 1)[1], validate=True)
@@ -229,7 +236,7 @@ def warn_unreadable_images(path: Path, doc: dict) -> None:
                 img.verify()
         except Exception as exc:  # missing, unreadable or not an image
             shown = ", ".join(repr(n) for n in dict.fromkeys(names))
-            warnings.warn(f"{path.name}: image {i} ({uri[:60]!r}) cannot be read ({type(exc).__name__}): {shown} "
+            warnings.warn(f"{path.name}: image {i} ({label[:60]!r}) cannot be read ({type(exc).__name__}): {shown} "
                           "drawn without it", stacklevel=3)
 
 

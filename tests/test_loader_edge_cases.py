@@ -321,6 +321,28 @@ def test_a_missing_gltf_texture_warns(tmp_path):
     assert m.texture is None
 
 
+@pytest.mark.parametrize("good", [True, False])
+def test_an_image_in_a_buffer_view_that_is_no_image_warns(tmp_path, good):
+    """An image stored in a bufferView (as GLB exporters write them) that holds no image: trimesh
+    drops the texture in silence; the loader names it. A good one loads without a word."""
+    import io
+
+    from PIL import Image
+
+    g = _textured(tmp_path, "unused.png")
+    png = io.BytesIO()
+    Image.new("RGB", (4, 2), (200, 10, 10)).save(png, format="PNG")
+    data = png.getvalue() if good else b"\x89PNG garbage" + bytes(40)
+    g.doc["images"] = [{"bufferView": g.view(np.frombuffer(data, np.uint8)), "mimeType": "image/png"}]
+    path = g.save(tmp_path / "t.gltf")
+    if good:
+        m = _quiet_load(path).meshes[0]
+        assert m.texture is not None and m.texture.shape == (2, 4, 4)
+    else:
+        with pytest.warns(UserWarning, match=r"image 0 \('bufferView \d+'\) cannot be read.*'wood' drawn without it"):
+            assert load_scene(path).meshes[0].texture is None
+
+
 # ----------------------------------------------------------------------------------------- 10
 
 QUAD_OBJ = "mtllib m.mtl\nusemtl wood\nv -1 0 0\nv 1 0 0\nv 1 2 0\nv -1 2 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3 4/4\n"
