@@ -75,17 +75,20 @@ def calibration_problem(values_ns: Mapping[str, object], fenced_s: Mapping[str, 
 
 def trial_problem(values_ns: Mapping[str, object], wall_s: float, fenced_query_s: Mapping[str, float]) -> str | None:
     """query_problem for an unfenced frame, and every pass whose query said 5 ms or more in the last
-    fenced frame (`fenced_query_s`, s) within a third to three times that now. A driver that times
-    its queue, not the passes, moves one pass's work into the next once the fences are gone: seen
-    on llvmpipe. The slack is for a loaded machine and a moving camera."""
+    fenced frame (`fenced_query_s`, s) within a third to three times that now, and none over three
+    times its fenced value + 0.1 ms. A driver that times its queue, not the passes, moves one
+    pass's work into the next once the fences are gone: seen on llvmpipe, where the passes that
+    draw nothing (every map in the pool) then share a value of up to a millisecond. The slack is
+    for a loaded machine and a moving camera."""
     problem = query_problem(values_ns, wall_s)
     if problem is not None:
         return problem
     for name, ref in fenced_query_s.items():
-        if ref >= 5e-3 and name in values_ns:
-            q = values_ns[name] * 1e-9
-            if not (ref / 3 <= q <= 3 * ref):
-                return f"pass {name}: query said {q * 1e3:.1f} ms unfenced, {ref * 1e3:.1f} ms fenced a frame before"
+        if name not in values_ns:
+            continue
+        q = values_ns[name] * 1e-9
+        if (ref >= 5e-3 and not ref / 3 <= q <= 3 * ref) or q > 3 * ref + 1e-4:
+            return f"pass {name}: query said {q * 1e3:.3f} ms unfenced, {ref * 1e3:.3f} ms fenced a frame before"
     return None
 
 

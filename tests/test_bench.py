@@ -43,6 +43,12 @@ def test_query_problem_spots_garbage():
     fenced_q = {n: v * 1e-9 for n, v in good.items()}
     assert "unfenced" in trial_problem({**good, "direct": 8_000_000, "tonemap": 75_000_000}, wall, fenced_q)
     assert trial_problem(good, wall, fenced_q) is None
+    # passes that drew nothing when fenced get time once the fences are gone (llvmpipe: 0.1-1 ms each)
+    idle = {**good, "rsm": 15_000, "vpl": 9_000}
+    idle_q = {n: v * 1e-9 for n, v in idle.items()}
+    assert "pass rsm: query said 0.380 ms unfenced, 0.015 ms fenced" in trial_problem(
+        {**idle, "rsm": 380_000, "vpl": 380_000}, wall, idle_q)
+    assert trial_problem({**idle, "rsm": 40_000, "vpl": 2_000}, wall, idle_q) is None  # jitter of microseconds
 
 
 class FakeQuery:
