@@ -76,20 +76,28 @@ def read_radiance(path) -> np.ndarray:
     raise ValueError(f"unknown radiance format {suffix!r} (.npy, .exr or .hdr)")
 
 
-def write_exr(path, img: np.ndarray) -> None:
-    """(H, W, 3) float32 as a scanline OpenEXR with FLOAT R, G, B channels, ZIP-compressed."""
+def _write_exr_file(path, channels: dict) -> None:
+    """channels ({name: float32 array}) as a scanline OpenEXR, ZIP-compressed. OpenEXR reports a
+    failed write (disk full, file too large) as RuntimeError: it is raised as the OSError it is."""
     import OpenEXR
 
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
-    OpenEXR.File(header, {"RGB": np.ascontiguousarray(img, np.float32)}).write(str(path))
+    exr = OpenEXR.File(header, channels)
+    try:
+        exr.write(str(path))
+    except RuntimeError as exc:  # 'Failed to write pixel data to image file "F". File too large.'
+        raise OSError(str(exc).rstrip(".").rsplit(". ", 1)[-1]) from exc
+
+
+def write_exr(path, img: np.ndarray) -> None:
+    """(H, W, 3) float32 as a scanline OpenEXR with FLOAT R, G, B channels, ZIP-compressed."""
+    _write_exr_file(path, {"RGB": np.ascontiguousarray(img, np.float32)})
 
 
 def write_exr_layers(path, layers: dict) -> None:
     """A multi-layer OpenEXR (32-bit float, ZIP): {layer: (H, W, C) or (H, W) array}. Layer ""
     gives the default R, G, B (what viewers show first); others are `layer.R/G/B` for 3 channels
     named like colour, `layer.X/Y/Z` for vectors (a name in VECTOR_LAYERS), `layer.Y` for one."""
-    import OpenEXR
-
     channels = {}
     for name, arr in layers.items():
         a = np.asarray(arr, np.float32)
@@ -100,9 +108,8 @@ def write_exr_layers(path, layers: dict) -> None:
             names = list("XYZ" if name in VECTOR_LAYERS else "RGB")[:a.shape[2]]
         for i, ch in enumerate(names):
             channels[f"{name}.{ch}" if name else ch] = np.ascontiguousarray(a[..., i])
-    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
     with atomic_path(path) as tmp:
-        OpenEXR.File(header, channels).write(str(tmp))
+        _write_exr_file(tmp, channels)
 
 
 VECTOR_LAYERS = ("normal", "position")

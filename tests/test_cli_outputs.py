@@ -104,6 +104,23 @@ def test_real_process_writing_into_a_directory_has_no_traceback(tmp_path):
     assert len(r.stderr.strip().splitlines()) == 1 and "is a directory" in r.stderr
 
 
+def test_real_process_failing_to_write_an_exr_has_no_traceback(tmp_path):
+    """OpenEXR reports a write that fails (here: over the process's file size limit, EFBIG) as a
+    RuntimeError; it is the OS error it is: one line, exit 2, nothing left."""
+    import resource
+
+    def small_files():  # (Python ignores SIGXFSZ: the write fails instead of killing the process)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (4096, resource.getrlimit(resource.RLIMIT_FSIZE)[1]))
+
+    r = subprocess.run([sys.executable, "-m", "app", "capture", "cornell", "--out", str(tmp_path / "o.png"),
+                        "--hdr", str(tmp_path / "o.exr"), *SIZE],
+                       capture_output=True, text=True, timeout=120, cwd=ROOT, preexec_fn=small_files)
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr[-2000:]
+    lines = [e for e in r.stderr.strip().splitlines() if not e.startswith("warning:")]
+    assert lines == [f"radiance: error: --hdr {tmp_path / 'o.exr'}: cannot write (File too large)"]
+    assert list(tmp_path.iterdir()) == []
+
+
 # -- 1 + 2: a write that fails: one line, and no output of the run stays -----------------------
 
 def _fail_writes_to(monkeypatch, name: str, err=errno.ENOSPC):
