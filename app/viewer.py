@@ -12,6 +12,7 @@ from __future__ import annotations
 import ctypes
 import math
 import os
+import sys
 import time
 import warnings
 from collections import deque
@@ -79,6 +80,7 @@ def run(args) -> int:
         outputs.check_file(args.screenshot, "--screenshot", (".png",))
     if not Path(args.save_dir).is_dir():
         raise UserError(f"--save-dir {args.save_dir}: not a directory")
+    outputs.check_dir(args.save_dir, "--save-dir")  # writable: F12, F11 and P write there
     if not 0 <= args.refine <= 4096:
         raise UserError(f"--refine: {args.refine} is outside 0..4096")
     if not (RENDER_SCALE[0] <= args.render_scale <= RENDER_SCALE[1]):
@@ -399,6 +401,12 @@ class Summary:
                 f"{'' if self.vsync else ', no vsync'}")
 
 
+def _file_part(name: str) -> str:
+    """A scene's name as part of a file name: characters other than letters, digits, '.', '-'
+    and '_' (a path separator in a glTF scene's name, ...) become '_'."""
+    return "".join(c if c.isalnum() or c in "._-" else "_" for c in name).strip(".") or "scene"
+
+
 def _why(exc: BaseException) -> str:
     """A failure in one line: a UserError's own words, else the exception's type and text."""
     return str(exc) if isinstance(exc, UserError) else f"{type(exc).__name__}: {exc}"
@@ -511,7 +519,7 @@ class Viewer:
         self.cpu_times: list[float] = []
         self.sim_time = 0.0
         self._last_start = None
-        self.want_screenshot = False
+        self.want_screenshot: Path | None = None  # F12's file, written after the next frame
         self.recording: CameraPath | None = None
         self._record_t = 0.0
         self.replay: CameraPath | None = None
@@ -600,7 +608,7 @@ class Viewer:
     def _say(self, text: str, error: bool = False) -> None:
         self.message, self.message_is_error = text, error
         if error:
-            print(f"radiance view: {text}")
+            print(f"radiance view: {text}", file=sys.stderr)
 
     # -- input -------------------------------------------------------------------------------
     def _ui_wants(self, what: str) -> bool:
@@ -637,7 +645,7 @@ class Viewer:
         elif key == glfw.KEY_P:
             self.toggle_recording()
         elif key == glfw.KEY_F12:
-            self.want_screenshot = True
+            self.screenshot()
         elif key == glfw.KEY_F11:
             self.save_hdr()
         elif key == glfw.KEY_F5:
@@ -693,6 +701,42 @@ class Viewer:
     def _stamp(self) -> str:
         return datetime.now().strftime("%Y%m%d-%H%M%S")
 
+    def new_file(self, what: str, prefix: str, suffix: str, failed: str = "") -> Path | None:
+        """A file name in --save-dir for a save the user asked for, checked before any work:
+        PREFIX-SCENE-YYYYmmdd-HHMMSS.SUFFIX, with -2, -3 ... after it when that second already has
+        one (a second F12 must not replace the first). None, said in one line (`failed` after
+        it), when it cannot be written there (outputs.check_file)."""
+        base = f"{prefix}-{_file_part(self.scene.name)}-{self._stamp()}"
+        path, n = self.save_dir / f"{base}{suffix}", 1
+        while path.exists():
+            n += 1
+            path = self.save_dir / f"{base}-{n}{suffix}"
+        try:
+            outputs.check_file(path)
+        except UserError as exc:
+            self._say(f"{what} not saved: {exc}{failed}", error=True)
+            return None
+        return path
+
+    def write_file(self, what: str, path: Path, write, failed: str = "") -> Path | None:
+        """write(temporary path) writes `what`; the file is renamed onto `path` when complete
+        (outputs.Outputs, as `radiance capture` writes). An OS error (disk full, the directory
+        gone) is one line in the panel and on stderr, and nothing is left behind. The path, or None."""
+        try:
+            with outputs.Outputs() as outs, outs.writing(path) as tmp:
+                write(tmp)
+        except UserError as exc:
+            self._say(f"{what} not saved: {exc}{failed}", error=True)
+            return None
+        self._say(f"saved {path}")
+        return path
+
+    def screenshot(self) -> None:
+        """F12: the window, panel included, as PNG in --save-dir after the next frame is drawn."""
+        path = self.new_file("screenshot", "radiance", ".png")
+        if path is not None:
+            self.want_screenshot = path
+
     def shown_radiance(self) -> np.ndarray:
         """The linear radiance (H, W, 3) of what the window shows: a still view's mean of its
         samples while it refines, else the frame's."""
@@ -700,33 +744,40 @@ class Viewer:
             return self.accum.mean()
         return self.frame.hdr()
 
-    def save_hdr(self) -> Path:
+    def save_hdr(self) -> Path | None:
         """F11: the shown linear radiance as OpenEXR in --save-dir (the frame's size, no panel),
         with the frame's buffers as further layers (as `capture --aovs` writes them; those are
-        the last sample's while a still view refines, the default RGB its mean)."""
+        the last sample's while a still view refines, the default RGB its mean). The file, or
+        None when it could not be written (said in one line)."""
         from .capture import aov_layers
         from .images import write_exr_layers
 
-        out = self.save_dir / f"radiance-{self.scene.name}-{self._stamp()}.exr"
+        out = self.new_file("HDR image", "radiance", ".exr")
+        if out is None:
+            return None
         layers = aov_layers(self.frame)
         layers[""] = self.shown_radiance()
-        write_exr_layers(out, layers)
-        self._say(f"saved {out}")
-        return out
+        return self.write_file("HDR image", out, lambda tmp: write_exr_layers(tmp, layers))
 
-    def toggle_recording(self) -> Path | None:
-        """P: start recording the camera path, or stop and save it; returns the file when saved."""
+    def toggle_recording(self, closing: bool = False) -> Path | None:
+        """P: start recording the camera path, or stop and save it; returns the file when saved.
+        A path that cannot be saved stays recorded (the next P tries again; not when `closing`)."""
         if self.recording is None:
             self.recording = CameraPath(scene=self.scene.name)
             self._record_t = 0.0
             self._say("recording camera path (P stops)")
             return None
-        path, self.recording = self.recording, None
+        path = self.recording
         if len(path) == 0:
+            self.recording = None
             self._say("camera path empty: nothing saved")
             return None
-        out = self.save_dir / f"camera-path-{self.scene.name}-{self._stamp()}.json"
-        path.save(out)
+        failed = (f"; the viewer is closing: its {len(path)} poses are lost" if closing
+                  else f"; still recording ({len(path)} poses), P saves again")
+        out = self.new_file("camera path", "camera-path", ".json", failed)
+        if out is None or self.write_file("camera path", out, path.save, failed) is None:
+            return None
+        self.recording = None
         self._say(f"saved {out} ({len(path)} poses, {path.duration:.1f} s)")
         return out
 
@@ -1013,9 +1064,9 @@ class Viewer:
         self.bufview.draw(self.frame, self.view, self.ctx.screen, self.fb_size, tone_map, false_colour=fc)
         self.probe_values = self.probe_pixel() if self.probe_on else None
         self._draw_panel()
-        if self.want_screenshot:
-            self.want_screenshot = False
-            self._save_screenshot(self.save_dir / f"radiance-{self.scene.name}-{self._stamp()}.png")
+        if self.want_screenshot is not None:
+            path, self.want_screenshot = self.want_screenshot, None
+            self._save_screenshot(path)
         if capture:
             self.last_pixels = self.read_screen()
         glfw.swap_buffers(self.window)
@@ -1073,8 +1124,8 @@ class Viewer:
     def _save_screenshot(self, path) -> None:
         from .images import write_png
 
-        write_png(path, self.read_screen())
-        self._say(f"saved {path}")
+        pixels = self.read_screen()
+        self.write_file("screenshot", path, lambda tmp: write_png(tmp, pixels))
 
     def run(self, frames: int | None = None, screenshot=None, path: CameraPath | None = None) -> Summary:
         """Loop until the window closes, Esc, `frames` frames, or the end of a real-time replay."""
@@ -1093,7 +1144,7 @@ class Viewer:
             if path is not None and frames is None and self.replay_clock > path.duration:
                 break
         if self.recording is not None:
-            self.toggle_recording()
+            self.toggle_recording(closing=True)
         if screenshot is not None:
             if self.last_pixels is None:
                 raise UserError(f"--screenshot {screenshot}: no frame was drawn")
@@ -1182,7 +1233,7 @@ class Viewer:
         if imgui.button("Copy command (C)"):
             self.copy_camera()
         if imgui.button("Screenshot (F12)"):
-            self.want_screenshot = True
+            self.screenshot()
         imgui.same_line()
         if imgui.button("HDR (F11)"):
             self.save_hdr()

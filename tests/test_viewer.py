@@ -271,16 +271,21 @@ def test_view_screenshot_matches_capture_outside_the_panel(xdisplay, tmp_path):
     assert np.mean(panel_part > 8) > 0.5, "the panel region looks like the capture: no UI drawn"
 
 
+def _child(kind: str, display: str, d: Path) -> tuple[dict, str]:
+    """Run the scenario `kind` ("worker", "faults") in a child process on SCENE written in d:
+    its measurements (the last stdout line, JSON) and its stderr."""
+    scene = d / "scene.toml"
+    scene.write_text(SCENE)
+    r = subprocess.run([sys.executable, __file__, kind, str(scene), str(d)], cwd=d, env=_env(display),
+                       capture_output=True, text=True, timeout=180)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return json.loads(r.stdout.strip().splitlines()[-1]), r.stderr
+
+
 @pytest.fixture(scope="session")
 def worker(xdisplay, tmp_path_factory):
     """Run the input/resize/buffer-view scenario once in a child process; its measurements."""
-    d = tmp_path_factory.mktemp("viewer")
-    scene = d / "scene.toml"
-    scene.write_text(SCENE)
-    r = subprocess.run([sys.executable, __file__, "worker", str(scene), str(d)], cwd=d, env=_env(xdisplay),
-                       capture_output=True, text=True, timeout=180)
-    assert r.returncode == 0, r.stderr[-3000:]
-    return json.loads(r.stdout.strip().splitlines()[-1])
+    return _child("worker", xdisplay, tmp_path_factory.mktemp("viewer"))[0]
 
 
 def test_window_keys_and_mouse_move_the_camera(worker):
@@ -839,8 +844,6 @@ def _worker(scene_path: str, out_dir: str) -> dict:
     return res
 
 
-if __name__ == "__main__" and len(sys.argv) == 4 and sys.argv[1] == "worker":
-    print(json.dumps(_worker(sys.argv[2], sys.argv[3])))
 
 
 def test_render_scale_renders_smaller_and_fills_the_window(xdisplay, tmp_path):
@@ -882,3 +885,137 @@ def test_bad_refine_is_refused(capsys):
     assert main(["view", "cornell", "--refine", "-1", "--frames", "1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--refine" in err[0]
+
+
+def test_save_dir_that_cannot_be_written_is_refused(capsys):
+    from app.cli import main
+
+    assert main(["view", "cornell", "--save-dir", "/proc", "--frames", "1"]) == 2  # a directory, never writable
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--save-dir /proc" in err[0] and "cannot write" in err[0]
+
+
+# ------------------------------------------------------------------------------------------
+# What goes wrong while the viewer runs (a second child, at 128x96)
+
+
+@pytest.fixture(scope="session")
+def faults(xdisplay, tmp_path_factory):
+    """The failure scenario in a child process: its measurements and its stderr."""
+    return _child("faults", xdisplay, tmp_path_factory.mktemp("viewer_faults"))
+
+
+def _faults_ok(res: dict, key: str):
+    """res[key], after checking that the viewer did not raise in that part of the scenario."""
+    assert res.get(f"{key}_raised") is None, res[f"{key}_raised"]
+    return res[key]
+
+
+def test_two_saves_in_one_second_keep_both_files(faults):
+    names = _faults_ok(faults[0], "same_second")
+    assert len(names["png"]) == 2 and len(names["exr"]) == 2, names
+
+
+def test_saves_into_a_missing_directory_say_so_and_the_viewer_goes_on(faults):
+    r, stderr = _faults_ok(faults[0], "missing_dir"), faults[1]
+    line, queued, drew = r["f12"]
+    assert line.startswith("screenshot not saved: ") and "does not exist" in line and not queued and drew
+    assert r["f11"][0] is None and r["f11"][1].startswith("HDR image not saved: ")
+    assert r["p_kept"] and "P saves again" in r["p_message"]  # the recorded poses are not lost
+    assert r["p_saved_poses"] == r["p_poses"] >= 2
+    assert f"radiance view: {line}\n" in stderr  # one line on stderr too
+
+
+def test_an_os_error_while_writing_leaves_nothing_and_the_viewer_goes_on(faults):
+    r = _faults_ok(faults[0], "write_error")
+    for what in ("screenshot", "HDR image", "camera path"):
+        line, drew = r[what]
+        assert line.startswith(f"{what} not saved: ") and "File too large" in line and drew, line
+    assert r["left"] == [], "temporaries or half-written files were left"
+
+
+def _faults(scene_path: str, out_dir: str) -> dict:
+    import resource
+    import signal
+    import traceback
+
+    from app.scene import load_scene
+    from app.settings import Settings
+    from app.viewer import Viewer
+
+    out = Path(out_dir)
+    res: dict = {}
+    v = Viewer(load_scene(scene_path), Settings(width=128, height=96, vpls=16, rsm_size=16, shadow_size=256, tile=8),
+               save_dir=out, vsync=False)
+    g, win = v.glfw, v.window
+
+    def part(key, fn):  # a part that raises is reported to its test, and the others still run
+        try:
+            res[key] = fn()
+        except Exception:
+            res[key], res[f"{key}_raised"] = None, traceback.format_exc()[-2000:]
+
+    def saved(pattern):
+        return sorted(p.name for p in out.glob(pattern))
+
+    def same_second():
+        v._stamp = lambda: "20000101-000000"
+        for key in (g.KEY_F12, g.KEY_F11, g.KEY_F12, g.KEY_F11):
+            v.on_key(win, key, 0, g.PRESS, 0)
+            v.step(dt=0.0)
+        del v._stamp
+        return {"png": saved("radiance-*-20000101-000000*.png"), "exr": saved("radiance-*-20000101-000000*.exr")}
+
+    def missing_dir():
+        v.save_dir = out / "gone"
+        r = {}
+        v.on_key(win, g.KEY_F12, 0, g.PRESS, 0)  # refused at the key, before the frame is drawn
+        r["f12"] = [v.message, v.want_screenshot is not None, v.step(dt=0.0)]
+        r["f11"] = [v.save_hdr(), v.message]
+        v.on_key(win, g.KEY_P, 0, g.PRESS, 0)
+        v.step(dt=0.1)
+        v.step(dt=0.1)
+        v.on_key(win, g.KEY_P, 0, g.PRESS, 0)
+        r["p_kept"], r["p_message"], r["p_poses"] = v.recording is not None, v.message, len(v.recording or [])
+        v.save_dir.mkdir()
+        v.on_key(win, g.KEY_P, 0, g.PRESS, 0)  # P again: saved now
+        files = list(v.save_dir.glob("camera-path-*.json"))
+        r["p_saved_poses"] = len(CameraPath.load(files[0])) if len(files) == 1 else None
+        v.save_dir = out
+        return r
+
+    def write_error():
+        # a real OS error from the writes: files over 1 kB fail with EFBIG (SIGXFSZ ignored)
+        d = out / "small"
+        d.mkdir()
+        v.save_dir, r = d, {}
+        v.on_key(win, g.KEY_P, 0, g.PRESS, 0)
+        for _ in range(40):
+            v.step(dt=0.05)
+        limits = resource.getrlimit(resource.RLIMIT_FSIZE)
+        old = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (1000, limits[1]))
+        try:
+            for what, key in (("screenshot", g.KEY_F12), ("HDR image", g.KEY_F11), ("camera path", g.KEY_P)):
+                v.on_key(win, key, 0, g.PRESS, 0)
+                drew = v.step(dt=0.0)  # (F12 writes after this frame)
+                r[what] = [v.message, drew]
+        finally:
+            resource.setrlimit(resource.RLIMIT_FSIZE, limits)
+            signal.signal(signal.SIGXFSZ, old)
+        v.recording, v.save_dir = None, out
+        r["left"] = sorted(p.name for p in d.iterdir())
+        return r
+
+    try:
+        g.set_cursor_pos(win, 120, 90)
+        v.step(dt=0.0)
+        for key, fn in (("same_second", same_second), ("missing_dir", missing_dir), ("write_error", write_error)):
+            part(key, fn)
+    finally:
+        v.close()
+    return res
+
+
+if __name__ == "__main__" and len(sys.argv) == 4 and sys.argv[1] in ("worker", "faults"):
+    print(json.dumps({"worker": _worker, "faults": _faults}[sys.argv[1]](sys.argv[2], sys.argv[3])))
