@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from . import outputs
-from .errors import UserError
+from .errors import ShaderError, UserError
 from .images import LUMA_709, LUMENS_PER_WATT, to_photometric
 from .probe import FRAME_VALUES, Probe, fit_rect, format_values, window_to_texel
 from .viewer_input import FLY, ORBIT, CameraController, CameraPath
@@ -513,6 +513,7 @@ class Viewer:
         self.view = "display"
         self.time_passes = True
         self.pending: dict = {}
+        self._good_settings = None  # the settings of the last frame drawn (a failed change goes back to them)
         self.message, self.message_is_error = "", False
         self.frame_times: deque[float] = deque(maxlen=PLOT_FRAMES)
         self.times: list[float] = []
@@ -1052,11 +1053,10 @@ class Viewer:
             return False
         if self.watch and self.watcher is not None and self.watcher.changed():
             self.reload()
-        self._apply_pending()
         cam = self._camera(dt)
         self.sim_time += dt
         self.frame.timing = self.time_passes
-        self._render(cam)
+        self._render_settings(cam)
         if self.view not in self.frame.tex:
             self.view = "display"
         tone_map = self._tone_map_index()
@@ -1078,6 +1078,26 @@ class Viewer:
         self.times.append(took)
         self.cpu_times.append(time.process_time() - cpu_start)
         return True
+
+    def _render_settings(self, cam) -> None:
+        """The settings asked for, then _render(cam). A shader that does not compile or a GL
+        error under settings changed since the last frame drawn (a new shader variant, larger
+        targets) puts the last good settings back, says why in one line, and renders with them:
+        the viewer goes on (a shader edited while it runs is compiled when a setting needs it)."""
+        import moderngl
+
+        good = self._good_settings
+        try:
+            self._apply_pending()
+            self._render(cam)
+        except (ShaderError, moderngl.Error) as exc:
+            if good is None or good == self.settings:
+                raise
+            changed = [f.name for f in fields(good) if getattr(good, f.name) != getattr(self.settings, f.name)]
+            self.frame.update(good)
+            self._say(f"{', '.join(changed)} not applied: {_why(exc)}", error=True)
+            self._render(cam)
+        self._good_settings = self.settings
 
     def _view_key(self, cam) -> tuple:
         """What a frame depends on besides the samples' variations: equal keys, a still view."""

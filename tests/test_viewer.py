@@ -934,11 +934,20 @@ def test_an_os_error_while_writing_leaves_nothing_and_the_viewer_goes_on(faults)
     assert r["left"] == [], "temporaries or half-written files were left"
 
 
+def test_a_setting_whose_shader_does_not_compile_is_not_applied(faults):
+    r = _faults_ok(faults[0], "shader")
+    line, drew, tile = r["broken"]
+    assert drew and tile == 8
+    assert line.startswith("tile not applied: shaders/tile_classify.comp:"), line
+    assert r["fixed_tile"] == 16  # with the shader mended, the same setting applies
+
+
 def _faults(scene_path: str, out_dir: str) -> dict:
     import resource
     import signal
     import traceback
 
+    from app import SHADER_DIR
     from app.scene import load_scene
     from app.settings import Settings
     from app.viewer import Viewer
@@ -1007,10 +1016,31 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         r["left"] = sorted(p.name for p in d.iterdir())
         return r
 
+    def shader():
+        # a shader file broken while the viewer runs: the variant a new setting needs does not compile
+        broken = out / "shaders"
+        shutil.copytree(SHADER_DIR, broken)
+        f = broken / "tile_classify.comp"
+        f.write_text(f.read_text().replace("void main", "void main( garbage", 1))
+        root, v.frame.shaders.root = v.frame.shaders.root, broken
+        try:
+            v.request(tile=16)
+            r = {"broken": [None, v.step(dt=0.0), v.settings.tile]}
+            r["broken"][0] = v.message
+        finally:
+            v.frame.shaders.root = root
+        v.request(tile=16)
+        v.step(dt=0.0)
+        r["fixed_tile"] = v.settings.tile
+        v.request(tile=8)
+        v.step(dt=0.0)
+        return r
+
     try:
         g.set_cursor_pos(win, 120, 90)
         v.step(dt=0.0)
-        for key, fn in (("same_second", same_second), ("missing_dir", missing_dir), ("write_error", write_error)):
+        for key, fn in (("same_second", same_second), ("missing_dir", missing_dir), ("write_error", write_error),
+                        ("shader", shader)):
             part(key, fn)
     finally:
         v.close()
