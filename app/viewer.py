@@ -488,6 +488,7 @@ class Viewer:
         self.ctx = create_context(window=True)
         self.fb_size = tuple(glfw.get_framebuffer_size(self.window))
         self.minimised = self.fb_size[0] == 0 or self.fb_size[1] == 0
+        self.iconified = False
         if not self.minimised:
             settings = settings.with_(**self._frame_size(self.fb_size))
         self.frame = Frame(self.ctx, self.scene, settings)
@@ -543,6 +544,7 @@ class Viewer:
         glfw.set_framebuffer_size_callback(w, self.on_framebuffer_size)
         glfw.set_window_focus_callback(w, self.on_focus)
         glfw.set_drop_callback(w, self.on_drop)
+        glfw.set_window_iconify_callback(w, self.on_iconify)
         imgui.create_context()
         self._imgui_ready = True
         io = imgui.get_io()
@@ -690,6 +692,10 @@ class Viewer:
 
     def on_framebuffer_size(self, window, width, height) -> None:
         self.handle_resize(width, height)
+
+    def on_iconify(self, window, iconified) -> None:
+        """Iconified (on X11 the framebuffer keeps its size): no drawing until restored."""
+        self.iconified = bool(iconified)
 
     def handle_resize(self, width: int, height: int) -> None:
         """A new framebuffer size; 0 in either (minimised) keeps the targets and pauses drawing."""
@@ -1047,7 +1053,7 @@ class Viewer:
         self._last_start = start
         if glfw.window_should_close(self.window):
             return False
-        if self.minimised:
+        if self.minimised or self.iconified:
             self.controller.release_all()
             glfw.wait_events_timeout(0.05)
             return False

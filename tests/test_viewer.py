@@ -942,6 +942,15 @@ def test_a_setting_whose_shader_does_not_compile_is_not_applied(faults):
     assert r["fixed_tile"] == 16  # with the shader mended, the same setting applies
 
 
+def test_an_iconified_window_draws_nothing(faults):
+    drew, rendered, back = _faults_ok(faults[0], "iconify")
+    assert drew is False and rendered == 0 and back is True
+
+
+def test_odd_window_sizes_draw(faults):
+    assert _faults_ok(faults[0], "sizes") == {"1x1": [16, 16], "333x177": [333, 177], "17x9": [17, 16], "128x96": [128, 96]}
+
+
 def _faults(scene_path: str, out_dir: str) -> dict:
     import resource
     import signal
@@ -1036,11 +1045,27 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         v.step(dt=0.0)
         return r
 
+    def iconify():
+        v.on_iconify(win, 1)
+        n = v.frame.frame_index
+        drew = v.step(dt=0.0)
+        rendered = v.frame.frame_index - n
+        v.on_iconify(win, 0)
+        return [drew, rendered, v.step(dt=0.0)]
+
+    def sizes():
+        r = {}
+        for w, h in ((1, 1), (333, 177), (17, 9), (128, 96)):
+            v.handle_resize(w, h)
+            v.step(dt=0.0)
+            r[f"{w}x{h}"] = list(v.frame.size)
+        return r
+
     try:
         g.set_cursor_pos(win, 120, 90)
         v.step(dt=0.0)
         for key, fn in (("same_second", same_second), ("missing_dir", missing_dir), ("write_error", write_error),
-                        ("shader", shader)):
+                        ("shader", shader), ("iconify", iconify), ("sizes", sizes)):
             part(key, fn)
     finally:
         v.close()
