@@ -853,6 +853,16 @@ class Viewer:
             unit = "lux" if name.startswith("e_") or "irradiance" in name else "cd/m^2" if "radiance" in name else "683 Y"
         return {"source": tex, "scale": LUMENS_PER_WATT, "range": self.fc_fixed, "unit": unit}
 
+    def unlit_note(self) -> str | None:
+        """Why the picture is black when nothing lights the surfaces in the frame last drawn (no
+        sun or one of 0 W/m^2, no dome lights, spots, point lights or area-light samples), and
+        what lights it; None when something does."""
+        f = self.frame
+        if f.frame_index == 0 or f.dir_lights or f.spots:
+            return None
+        return ("nothing lights the surfaces (no sun, dome lights, spots, point or area lights): "
+                "raise the sun's W/m^2 under Lights, or give the scene a light")
+
     # -- pixel probe -------------------------------------------------------------------------
     def probe_pixel(self, cursor=None) -> dict | None:
         """The shown buffer's texel under the cursor (window coordinates; default: where the
@@ -1239,6 +1249,9 @@ class Viewer:
             imgui.text(line)
         imgui.push_text_wrap_pos(0.0)
         imgui.text_disabled(self.renderer)
+        note = self.unlit_note()
+        if note:
+            imgui.text_colored((1.0, 0.75, 0.3, 1.0), note)
         imgui.pop_text_wrap_pos()
 
         # camera and actions

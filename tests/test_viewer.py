@@ -947,6 +947,12 @@ def test_an_iconified_window_draws_nothing(faults):
     assert drew is False and rendered == 0 and back is True
 
 
+def test_a_scene_without_lights_says_why_it_is_black(faults):
+    note, shown, black, lit_note = _faults_ok(faults[0], "unlit")
+    assert black and note and note.startswith("nothing lights the surfaces") and shown
+    assert lit_note is None  # the sun slider lit it
+
+
 def test_odd_window_sizes_draw(faults):
     assert _faults_ok(faults[0], "sizes") == {"1x1": [16, 16], "333x177": [333, 177], "17x9": [17, 16], "128x96": [128, 96]}
 
@@ -1053,6 +1059,24 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         v.on_iconify(win, 0)
         return [drew, rendered, v.step(dt=0.0)]
 
+    def unlit():
+        dark = out / "dark.toml"
+        dark.write_text(SCENE.split("[sun]")[0])  # the plane and the box, no sun, no sky
+        assert v.open_scene(dark), v.message
+        shown, real = [], v.imgui.text_colored
+        v.imgui.text_colored = lambda colour, text, *a: (shown.append(text), real(colour, text, *a))[1]
+        try:
+            v.step(dt=0.0)
+        finally:
+            v.imgui.text_colored = real
+        note, black = v.unlit_note(), float(v.frame.hdr().max()) == 0.0
+        v.sun_intensity = 3.0
+        v._apply_sun()
+        v.step(dt=0.0)
+        lit = v.unlit_note()
+        assert v.open_scene(Path(scene_path)), v.message
+        return [note, note in shown, black, lit]
+
     def sizes():
         r = {}
         for w, h in ((1, 1), (333, 177), (17, 9), (128, 96)):
@@ -1065,7 +1089,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         g.set_cursor_pos(win, 120, 90)
         v.step(dt=0.0)
         for key, fn in (("same_second", same_second), ("missing_dir", missing_dir), ("write_error", write_error),
-                        ("shader", shader), ("iconify", iconify), ("sizes", sizes)):
+                        ("shader", shader), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes)):
             part(key, fn)
     finally:
         v.close()
