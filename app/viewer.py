@@ -42,10 +42,32 @@ STATS_SIZE = (64, 36)  # point samples read back to scale a buffer view (range, 
 # Command line
 
 
+CONTROLS = """\
+controls (docs/viewer.md):
+  W/A/S/D, Q/E     fly forward/left/back/right, up/down (world up); Shift: 4x speed
+  right drag       look around (fly); scroll: speed x1.25 per notch
+  Tab              orbit mode: left drag turns about the scene centre, scroll zooms
+  R                back to the scene's camera
+  P                start/stop recording a camera path (--camera-path replays it)
+  C                copy the `radiance capture` command of the view as shown
+  F12 / F11        screenshot PNG (panel included) / the linear radiance as OpenEXR,
+                   both into --save-dir
+  F5               reload the scene (it also reloads when its files change)
+  drop a file      open a scene or mesh; an HDR image (.hdr, .exr, .npy) becomes the sky
+  Esc              quit"""
+
+
 def add_arguments(p) -> None:
     """The `radiance view` sub-parser: the scene, the shared render options and scripted runs."""
+    import argparse
+
     from .cli import add_camera_options, add_render_options
 
+    p.description = ("A window that renders the scene as `radiance capture` does, under a live panel\n"
+                     "(settings, buffer views, pass timings, a pixel probe). The render options are\n"
+                     f"capture's; --width/--height give the window's size (default {DEFAULT_WINDOW[0]}x{DEFAULT_WINDOW[1]}).")
+    p.epilog = CONTROLS
+    p.formatter_class = argparse.RawDescriptionHelpFormatter  # the controls' lines as written
     p.add_argument("scene", nargs="?", default="cornell",
                    help="built-in scene name, scene .toml, or mesh file (default: cornell)")
     add_render_options(p)
@@ -57,7 +79,7 @@ def add_arguments(p) -> None:
     p.add_argument("--camera-path", metavar="F.json",
                    help="replay a recorded camera path (P records one); with --frames N it is "
                         "sampled at N evenly spaced times, otherwise played in real time")
-    p.add_argument("--save-dir", default=".", metavar="DIR", help="where F12 screenshots and P recordings go")
+    p.add_argument("--save-dir", default=".", metavar="DIR", help="where F12 screenshots, F11 OpenEXR images and P camera paths go (default: the current directory)")
     p.add_argument("--no-vsync", action="store_true", help="do not wait for the display's refresh")
     p.add_argument("--refine", type=int, default=DEFAULT_REFINE, metavar="N",
                    help=f"while the view is still, average up to N samples (sub-pixel offsets, other VPL "
@@ -305,6 +327,7 @@ def _widget_table() -> dict:
         "ao": ("toggles", "bool", "obscurance"),
         "edge_aa": ("toggles", "bool", "edge AA"),
         "light_culling": ("Lights", "bool", "spot lights through per-tile lists"),
+        "spot_shadows": ("Lights", "bool", "shadow maps for every spot"),
         "dome_lights": ("Lights", "dome", (0, 256)),
         "area_lights": ("Lights", "int", (0, getattr(S, "MAX_AREA_LIGHTS", 127))),
         "soft_area_shadows": ("Lights", "bool", "soft area-light shadows"),
@@ -335,6 +358,23 @@ def _widget_table() -> dict:
         "width": (None, None, None),  # the window decides
         "height": (None, None, None),
     }
+
+
+# units of the settings whose widget label would otherwise have none (the panel adds them)
+SETTING_UNITS = {"shadow_bias": "texels", "vpl_eps": "m", "ao_radius": "m"}
+
+
+def setting_hint(name: str) -> str:
+    """The tooltip of setting `name`'s widget: the command-line flag that sets it (the panel's
+    labels are not the flags' names: "obscurance" is --no-ao), or that it has none."""
+    from .cli import SETTING_FLAGS
+
+    if name not in SETTING_FLAGS:
+        return f"{name}: no command-line flag (C prints it)"
+    flag, kind = SETTING_FLAGS[name]
+    how = {"value": f"{flag} VALUE", "onoff": f"{flag} on|off",
+           "off": f"{flag} turns it off", "on": f"{flag} turns it on"}[kind]
+    return f"{name}: {how}"
 
 
 GROUP_ORDER = ("Lights", "Indirect light (RSM + VPLs)", "Block shading", "Ambient obscurance", "Display", "Other")
@@ -1232,9 +1272,11 @@ class Viewer:
         fw, fh = self.settings.width, self.settings.height
         imgui.text(f"{fw}x{fh}   RSMs rendered this frame: {self.frame.counters.get('rsm_rendered', 0)}")
         changed, scale = imgui.slider_float("render scale", self.render_scale, RENDER_SCALE[0], RENDER_SCALE[1], "%.2f")
+        imgui.set_item_tooltip("--render-scale S")
         if changed:
             self.set_render_scale(scale)
         changed, refine = imgui.slider_int("refine (samples)", self.refine, 0, 256)
+        imgui.set_item_tooltip("--refine N")
         if changed:
             self.refine = int(refine)
         if self.refine >= 2 and self.refine_n > 1:
@@ -1262,7 +1304,7 @@ class Viewer:
             imgui.text("orbit: left drag turns, scroll zooms")
         else:
             imgui.text(f"fly: WASD, Q/E up/down, right drag, {c.speed:.2g} m/s")
-        imgui.text_disabled(f"camera at ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f})")
+        imgui.text_disabled(f"camera at ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f}) m")
         if imgui.button("Fly/Orbit (Tab)"):
             c.toggle_mode()
         imgui.same_line()
@@ -1296,6 +1338,7 @@ class Viewer:
             if i:
                 imgui.same_line()
             changed, v = imgui.checkbox(table[n][2], bool(getattr(s, n)))
+            imgui.set_item_tooltip(setting_hint(n))
             if changed:
                 self.request(**{n: v})
 
@@ -1451,7 +1494,7 @@ class Viewer:
 
     def _field_widget(self, name: str, value, kind, arg) -> None:
         imgui = self.imgui
-        label = name.replace("_", " ")
+        label = name.replace("_", " ") + (f" ({SETTING_UNITS[name]})" if name in SETTING_UNITS else "")
         new = value
         if kind == "bool":
             changed, new = imgui.checkbox(arg, bool(value))
@@ -1499,6 +1542,7 @@ class Viewer:
             else:
                 imgui.text(f"{label}: {value!r}")
                 changed = False
+        imgui.set_item_tooltip(setting_hint(name))
         if changed and new != value:
             self.request(**{name: new})
 

@@ -887,6 +887,19 @@ def test_bad_refine_is_refused(capsys):
     assert len(err) == 1 and "--refine" in err[0]
 
 
+def test_view_help_lists_the_controls(capsys):
+    from app.cli import main
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["view", "--help"])
+    assert exit_.value.code == 0
+    out = capsys.readouterr().out
+    for key in ("W/A/S/D", "Q/E", "Shift", "right drag", "left drag", "scroll", "Tab", "R ", "P ", "C ", "F12",
+                "F11", "F5", "drop a file", "Esc", "1280x720"):
+        assert key in out, f"{key!r} is not in `radiance view --help`"
+    assert "--save-dir DIR where F12 screenshots, F11 OpenEXR images and P camera paths go" in " ".join(out.split())
+
+
 def test_save_dir_that_cannot_be_written_is_refused(capsys):
     from app.cli import main
 
@@ -955,6 +968,17 @@ def test_a_scene_without_lights_says_why_it_is_black(faults):
 
 def test_odd_window_sizes_draw(faults):
     assert _faults_ok(faults[0], "sizes") == {"1x1": [16, 16], "333x177": [333, 177], "17x9": [17, 16], "128x96": [128, 96]}
+
+
+def test_panel_names_each_settings_flag_and_unit(faults):
+    from app.cli import SETTING_FLAGS
+
+    tips, labels = _faults_ok(faults[0], "panel")
+    for name, (flag, _) in SETTING_FLAGS.items():
+        if name not in ("width", "height"):  # the window's
+            assert any(t.startswith(f"{name}: {flag}") for t in tips), f"no tooltip names {flag}"
+    for label in ("shadow bias (texels)", "vpl eps (m)", "ao radius (m)"):
+        assert label in labels
 
 
 def _faults(scene_path: str, out_dir: str) -> dict:
@@ -1085,11 +1109,24 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             r[f"{w}x{h}"] = list(v.frame.size)
         return r
 
+    def panel():
+        tips, labels = [], []
+        real = {n: getattr(v.imgui, n) for n in ("collapsing_header", "set_item_tooltip", "slider_float")}
+        v.imgui.collapsing_header = lambda label, *a: True  # every section open
+        v.imgui.set_item_tooltip = lambda text: (tips.append(text), real["set_item_tooltip"](text))[1]
+        v.imgui.slider_float = lambda label, *a: (labels.append(label), real["slider_float"](label, *a))[1]
+        try:
+            v.step(dt=0.0)
+        finally:
+            for n, f in real.items():
+                setattr(v.imgui, n, f)
+        return [tips, labels]
+
     try:
         g.set_cursor_pos(win, 120, 90)
         v.step(dt=0.0)
         for key, fn in (("same_second", same_second), ("missing_dir", missing_dir), ("write_error", write_error),
-                        ("shader", shader), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes)):
+                        ("shader", shader), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes), ("panel", panel)):
             part(key, fn)
     finally:
         v.close()
