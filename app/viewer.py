@@ -12,6 +12,7 @@ from __future__ import annotations
 import ctypes
 import math
 import os
+import sys
 import time
 import warnings
 from collections import deque
@@ -22,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from . import outputs
-from .errors import UserError
+from .errors import ShaderError, UserError
 from .images import LUMA_709, LUMENS_PER_WATT, to_photometric
 from .probe import FRAME_VALUES, Probe, fit_rect, format_values, window_to_texel
 from .viewer_input import FLY, ORBIT, CameraController, CameraPath
@@ -41,10 +42,32 @@ STATS_SIZE = (64, 36)  # point samples read back to scale a buffer view (range, 
 # Command line
 
 
+CONTROLS = """\
+controls (docs/viewer.md):
+  W/A/S/D, Q/E     fly forward/left/back/right, up/down (world up); Shift: 4x speed
+  right drag       look around (fly); scroll: speed x1.25 per notch
+  Tab              orbit mode: left drag turns about the scene centre, scroll zooms
+  R                back to the scene's camera
+  P                start/stop recording a camera path (--camera-path replays it)
+  C                copy the `radiance capture` command of the view as shown
+  F12 / F11        screenshot PNG (panel included) / the linear radiance as OpenEXR,
+                   both into --save-dir
+  F5               reload the scene (it also reloads when its files change)
+  drop a file      open a scene or mesh; an HDR image (.hdr, .exr, .npy) becomes the sky
+  Esc              quit"""
+
+
 def add_arguments(p) -> None:
     """The `radiance view` sub-parser: the scene, the shared render options and scripted runs."""
+    import argparse
+
     from .cli import add_camera_options, add_render_options
 
+    p.description = ("A window that renders the scene as `radiance capture` does, under a live panel\n"
+                     "(settings, buffer views, pass timings, a pixel probe). The render options are\n"
+                     f"capture's; --width/--height give the window's size (default {DEFAULT_WINDOW[0]}x{DEFAULT_WINDOW[1]}).")
+    p.epilog = CONTROLS
+    p.formatter_class = argparse.RawDescriptionHelpFormatter  # the controls' lines as written
     p.add_argument("scene", nargs="?", default="cornell",
                    help="built-in scene name, scene .toml, or mesh file (default: cornell)")
     add_render_options(p)
@@ -56,7 +79,7 @@ def add_arguments(p) -> None:
     p.add_argument("--camera-path", metavar="F.json",
                    help="replay a recorded camera path (P records one); with --frames N it is "
                         "sampled at N evenly spaced times, otherwise played in real time")
-    p.add_argument("--save-dir", default=".", metavar="DIR", help="where F12 screenshots and P recordings go")
+    p.add_argument("--save-dir", default=".", metavar="DIR", help="where F12 screenshots, F11 OpenEXR images and P camera paths go (default: the current directory)")
     p.add_argument("--no-vsync", action="store_true", help="do not wait for the display's refresh")
     p.add_argument("--refine", type=int, default=DEFAULT_REFINE, metavar="N",
                    help=f"while the view is still, average up to N samples (sub-pixel offsets, other VPL "
@@ -79,6 +102,7 @@ def run(args) -> int:
         outputs.check_file(args.screenshot, "--screenshot", (".png",))
     if not Path(args.save_dir).is_dir():
         raise UserError(f"--save-dir {args.save_dir}: not a directory")
+    outputs.check_dir(args.save_dir, "--save-dir")  # writable: F12, F11 and P write there
     if not 0 <= args.refine <= 4096:
         raise UserError(f"--refine: {args.refine} is outside 0..4096")
     if not (RENDER_SCALE[0] <= args.render_scale <= RENDER_SCALE[1]):
@@ -303,6 +327,7 @@ def _widget_table() -> dict:
         "ao": ("toggles", "bool", "obscurance"),
         "edge_aa": ("toggles", "bool", "edge AA"),
         "light_culling": ("Lights", "bool", "spot lights through per-tile lists"),
+        "spot_shadows": ("Lights", "bool", "shadow maps for every spot"),
         "dome_lights": ("Lights", "dome", (0, 256)),
         "area_lights": ("Lights", "int", (0, getattr(S, "MAX_AREA_LIGHTS", 127))),
         "soft_area_shadows": ("Lights", "bool", "soft area-light shadows"),
@@ -333,6 +358,23 @@ def _widget_table() -> dict:
         "width": (None, None, None),  # the window decides
         "height": (None, None, None),
     }
+
+
+# units of the settings whose widget label would otherwise have none (the panel adds them)
+SETTING_UNITS = {"shadow_bias": "texels", "vpl_eps": "m", "ao_radius": "m"}
+
+
+def setting_hint(name: str) -> str:
+    """The tooltip of setting `name`'s widget: the command-line flag that sets it (the panel's
+    labels are not the flags' names: "obscurance" is --no-ao), or that it has none."""
+    from .cli import SETTING_FLAGS
+
+    if name not in SETTING_FLAGS:
+        return f"{name}: no command-line flag (C prints it)"
+    flag, kind = SETTING_FLAGS[name]
+    how = {"value": f"{flag} VALUE", "onoff": f"{flag} on|off",
+           "off": f"{flag} turns it off", "on": f"{flag} turns it on"}[kind]
+    return f"{name}: {how}"
 
 
 GROUP_ORDER = ("Lights", "Indirect light (RSM + VPLs)", "Block shading", "Ambient obscurance", "Display", "Other")
@@ -397,6 +439,12 @@ class Summary:
         return (f"radiance view {self.scene}: {w}x{h}{scaled}, {n} frames, mean {fps:.2f} FPS "
                 f"({1000.0 / fps:.1f} ms/frame over {span}{cpu_text}), {self.renderer}"
                 f"{'' if self.vsync else ', no vsync'}")
+
+
+def _file_part(name: str) -> str:
+    """A scene's name as part of a file name: characters other than letters, digits, '.', '-'
+    and '_' (a path separator in a glTF scene's name, ...) become '_'."""
+    return "".join(c if c.isalnum() or c in "._-" else "_" for c in name).strip(".") or "scene"
 
 
 def _why(exc: BaseException) -> str:
@@ -480,6 +528,7 @@ class Viewer:
         self.ctx = create_context(window=True)
         self.fb_size = tuple(glfw.get_framebuffer_size(self.window))
         self.minimised = self.fb_size[0] == 0 or self.fb_size[1] == 0
+        self.iconified = False
         if not self.minimised:
             settings = settings.with_(**self._frame_size(self.fb_size))
         self.frame = Frame(self.ctx, self.scene, settings)
@@ -505,13 +554,14 @@ class Viewer:
         self.view = "display"
         self.time_passes = True
         self.pending: dict = {}
+        self._good_settings = None  # the settings of the last frame drawn (a failed change goes back to them)
         self.message, self.message_is_error = "", False
         self.frame_times: deque[float] = deque(maxlen=PLOT_FRAMES)
         self.times: list[float] = []
         self.cpu_times: list[float] = []
         self.sim_time = 0.0
         self._last_start = None
-        self.want_screenshot = False
+        self.want_screenshot: Path | None = None  # F12's file, written after the next frame
         self.recording: CameraPath | None = None
         self._record_t = 0.0
         self.replay: CameraPath | None = None
@@ -534,6 +584,7 @@ class Viewer:
         glfw.set_framebuffer_size_callback(w, self.on_framebuffer_size)
         glfw.set_window_focus_callback(w, self.on_focus)
         glfw.set_drop_callback(w, self.on_drop)
+        glfw.set_window_iconify_callback(w, self.on_iconify)
         imgui.create_context()
         self._imgui_ready = True
         io = imgui.get_io()
@@ -600,7 +651,7 @@ class Viewer:
     def _say(self, text: str, error: bool = False) -> None:
         self.message, self.message_is_error = text, error
         if error:
-            print(f"radiance view: {text}")
+            print(f"radiance view: {text}", file=sys.stderr)
 
     # -- input -------------------------------------------------------------------------------
     def _ui_wants(self, what: str) -> bool:
@@ -637,7 +688,7 @@ class Viewer:
         elif key == glfw.KEY_P:
             self.toggle_recording()
         elif key == glfw.KEY_F12:
-            self.want_screenshot = True
+            self.screenshot()
         elif key == glfw.KEY_F11:
             self.save_hdr()
         elif key == glfw.KEY_F5:
@@ -682,6 +733,10 @@ class Viewer:
     def on_framebuffer_size(self, window, width, height) -> None:
         self.handle_resize(width, height)
 
+    def on_iconify(self, window, iconified) -> None:
+        """Iconified (on X11 the framebuffer keeps its size): no drawing until restored."""
+        self.iconified = bool(iconified)
+
     def handle_resize(self, width: int, height: int) -> None:
         """A new framebuffer size; 0 in either (minimised) keeps the targets and pauses drawing."""
         self.fb_size = (int(width), int(height))
@@ -693,6 +748,42 @@ class Viewer:
     def _stamp(self) -> str:
         return datetime.now().strftime("%Y%m%d-%H%M%S")
 
+    def new_file(self, what: str, prefix: str, suffix: str, failed: str = "") -> Path | None:
+        """A file name in --save-dir for a save the user asked for, checked before any work:
+        PREFIX-SCENE-YYYYmmdd-HHMMSS.SUFFIX, with -2, -3 ... after it when that second already has
+        one (a second F12 must not replace the first). None, said in one line (`failed` after
+        it), when it cannot be written there (outputs.check_file)."""
+        base = f"{prefix}-{_file_part(self.scene.name)}-{self._stamp()}"
+        path, n = self.save_dir / f"{base}{suffix}", 1
+        while path.exists():
+            n += 1
+            path = self.save_dir / f"{base}-{n}{suffix}"
+        try:
+            outputs.check_file(path)
+        except UserError as exc:
+            self._say(f"{what} not saved: {exc}{failed}", error=True)
+            return None
+        return path
+
+    def write_file(self, what: str, path: Path, write, failed: str = "") -> Path | None:
+        """write(temporary path) writes `what`; the file is renamed onto `path` when complete
+        (outputs.Outputs, as `radiance capture` writes). An OS error (disk full, the directory
+        gone) is one line in the panel and on stderr, and nothing is left behind. The path, or None."""
+        try:
+            with outputs.Outputs() as outs, outs.writing(path) as tmp:
+                write(tmp)
+        except UserError as exc:
+            self._say(f"{what} not saved: {exc}{failed}", error=True)
+            return None
+        self._say(f"saved {path}")
+        return path
+
+    def screenshot(self) -> None:
+        """F12: the window, panel included, as PNG in --save-dir after the next frame is drawn."""
+        path = self.new_file("screenshot", "radiance", ".png")
+        if path is not None:
+            self.want_screenshot = path
+
     def shown_radiance(self) -> np.ndarray:
         """The linear radiance (H, W, 3) of what the window shows: a still view's mean of its
         samples while it refines, else the frame's."""
@@ -700,33 +791,40 @@ class Viewer:
             return self.accum.mean()
         return self.frame.hdr()
 
-    def save_hdr(self) -> Path:
+    def save_hdr(self) -> Path | None:
         """F11: the shown linear radiance as OpenEXR in --save-dir (the frame's size, no panel),
         with the frame's buffers as further layers (as `capture --aovs` writes them; those are
-        the last sample's while a still view refines, the default RGB its mean)."""
+        the last sample's while a still view refines, the default RGB its mean). The file, or
+        None when it could not be written (said in one line)."""
         from .capture import aov_layers
         from .images import write_exr_layers
 
-        out = self.save_dir / f"radiance-{self.scene.name}-{self._stamp()}.exr"
+        out = self.new_file("HDR image", "radiance", ".exr")
+        if out is None:
+            return None
         layers = aov_layers(self.frame)
         layers[""] = self.shown_radiance()
-        write_exr_layers(out, layers)
-        self._say(f"saved {out}")
-        return out
+        return self.write_file("HDR image", out, lambda tmp: write_exr_layers(tmp, layers))
 
-    def toggle_recording(self) -> Path | None:
-        """P: start recording the camera path, or stop and save it; returns the file when saved."""
+    def toggle_recording(self, closing: bool = False) -> Path | None:
+        """P: start recording the camera path, or stop and save it; returns the file when saved.
+        A path that cannot be saved stays recorded (the next P tries again; not when `closing`)."""
         if self.recording is None:
             self.recording = CameraPath(scene=self.scene.name)
             self._record_t = 0.0
             self._say("recording camera path (P stops)")
             return None
-        path, self.recording = self.recording, None
+        path = self.recording
         if len(path) == 0:
+            self.recording = None
             self._say("camera path empty: nothing saved")
             return None
-        out = self.save_dir / f"camera-path-{self.scene.name}-{self._stamp()}.json"
-        path.save(out)
+        failed = (f"; the viewer is closing: its {len(path)} poses are lost" if closing
+                  else f"; still recording ({len(path)} poses), P saves again")
+        out = self.new_file("camera path", "camera-path", ".json", failed)
+        if out is None or self.write_file("camera path", out, path.save, failed) is None:
+            return None
+        self.recording = None
         self._say(f"saved {out} ({len(path)} poses, {path.duration:.1f} s)")
         return out
 
@@ -794,6 +892,16 @@ class Viewer:
                 return None
             unit = "lux" if name.startswith("e_") or "irradiance" in name else "cd/m^2" if "radiance" in name else "683 Y"
         return {"source": tex, "scale": LUMENS_PER_WATT, "range": self.fc_fixed, "unit": unit}
+
+    def unlit_note(self) -> str | None:
+        """Why the picture is black when nothing lights the surfaces in the frame last drawn (no
+        sun or one of 0 W/m^2, no dome lights, spots, point lights or area-light samples), and
+        what lights it; None when something does."""
+        f = self.frame
+        if f.frame_index == 0 or f.dir_lights or f.spots:
+            return None
+        return ("nothing lights the surfaces (no sun, dome lights, spots, point or area lights): "
+                "raise the sun's W/m^2 under Lights, or give the scene a light")
 
     # -- pixel probe -------------------------------------------------------------------------
     def probe_pixel(self, cursor=None) -> dict | None:
@@ -995,17 +1103,16 @@ class Viewer:
         self._last_start = start
         if glfw.window_should_close(self.window):
             return False
-        if self.minimised:
+        if self.minimised or self.iconified:
             self.controller.release_all()
             glfw.wait_events_timeout(0.05)
             return False
         if self.watch and self.watcher is not None and self.watcher.changed():
             self.reload()
-        self._apply_pending()
         cam = self._camera(dt)
         self.sim_time += dt
         self.frame.timing = self.time_passes
-        self._render(cam)
+        self._render_settings(cam)
         if self.view not in self.frame.tex:
             self.view = "display"
         tone_map = self._tone_map_index()
@@ -1013,9 +1120,9 @@ class Viewer:
         self.bufview.draw(self.frame, self.view, self.ctx.screen, self.fb_size, tone_map, false_colour=fc)
         self.probe_values = self.probe_pixel() if self.probe_on else None
         self._draw_panel()
-        if self.want_screenshot:
-            self.want_screenshot = False
-            self._save_screenshot(self.save_dir / f"radiance-{self.scene.name}-{self._stamp()}.png")
+        if self.want_screenshot is not None:
+            path, self.want_screenshot = self.want_screenshot, None
+            self._save_screenshot(path)
         if capture:
             self.last_pixels = self.read_screen()
         glfw.swap_buffers(self.window)
@@ -1027,6 +1134,26 @@ class Viewer:
         self.times.append(took)
         self.cpu_times.append(time.process_time() - cpu_start)
         return True
+
+    def _render_settings(self, cam) -> None:
+        """The settings asked for, then _render(cam). A shader that does not compile or a GL
+        error under settings changed since the last frame drawn (a new shader variant, larger
+        targets) puts the last good settings back, says why in one line, and renders with them:
+        the viewer goes on (a shader edited while it runs is compiled when a setting needs it)."""
+        import moderngl
+
+        good = self._good_settings
+        try:
+            self._apply_pending()
+            self._render(cam)
+        except (ShaderError, moderngl.Error) as exc:
+            if good is None or good == self.settings:
+                raise
+            changed = [f.name for f in fields(good) if getattr(good, f.name) != getattr(self.settings, f.name)]
+            self.frame.update(good)
+            self._say(f"{', '.join(changed)} not applied: {_why(exc)}", error=True)
+            self._render(cam)
+        self._good_settings = self.settings
 
     def _view_key(self, cam) -> tuple:
         """What a frame depends on besides the samples' variations: equal keys, a still view."""
@@ -1073,8 +1200,8 @@ class Viewer:
     def _save_screenshot(self, path) -> None:
         from .images import write_png
 
-        write_png(path, self.read_screen())
-        self._say(f"saved {path}")
+        pixels = self.read_screen()
+        self.write_file("screenshot", path, lambda tmp: write_png(tmp, pixels))
 
     def run(self, frames: int | None = None, screenshot=None, path: CameraPath | None = None) -> Summary:
         """Loop until the window closes, Esc, `frames` frames, or the end of a real-time replay."""
@@ -1093,7 +1220,7 @@ class Viewer:
             if path is not None and frames is None and self.replay_clock > path.duration:
                 break
         if self.recording is not None:
-            self.toggle_recording()
+            self.toggle_recording(closing=True)
         if screenshot is not None:
             if self.last_pixels is None:
                 raise UserError(f"--screenshot {screenshot}: no frame was drawn")
@@ -1145,9 +1272,11 @@ class Viewer:
         fw, fh = self.settings.width, self.settings.height
         imgui.text(f"{fw}x{fh}   RSMs rendered this frame: {self.frame.counters.get('rsm_rendered', 0)}")
         changed, scale = imgui.slider_float("render scale", self.render_scale, RENDER_SCALE[0], RENDER_SCALE[1], "%.2f")
+        imgui.set_item_tooltip("--render-scale S")
         if changed:
             self.set_render_scale(scale)
         changed, refine = imgui.slider_int("refine (samples)", self.refine, 0, 256)
+        imgui.set_item_tooltip("--refine N")
         if changed:
             self.refine = int(refine)
         if self.refine >= 2 and self.refine_n > 1:
@@ -1162,6 +1291,9 @@ class Viewer:
             imgui.text(line)
         imgui.push_text_wrap_pos(0.0)
         imgui.text_disabled(self.renderer)
+        note = self.unlit_note()
+        if note:
+            imgui.text_colored((1.0, 0.75, 0.3, 1.0), note)
         imgui.pop_text_wrap_pos()
 
         # camera and actions
@@ -1172,7 +1304,7 @@ class Viewer:
             imgui.text("orbit: left drag turns, scroll zooms")
         else:
             imgui.text(f"fly: WASD, Q/E up/down, right drag, {c.speed:.2g} m/s")
-        imgui.text_disabled(f"camera at ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f})")
+        imgui.text_disabled(f"camera at ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f}) m")
         if imgui.button("Fly/Orbit (Tab)"):
             c.toggle_mode()
         imgui.same_line()
@@ -1182,7 +1314,7 @@ class Viewer:
         if imgui.button("Copy command (C)"):
             self.copy_camera()
         if imgui.button("Screenshot (F12)"):
-            self.want_screenshot = True
+            self.screenshot()
         imgui.same_line()
         if imgui.button("HDR (F11)"):
             self.save_hdr()
@@ -1206,6 +1338,7 @@ class Viewer:
             if i:
                 imgui.same_line()
             changed, v = imgui.checkbox(table[n][2], bool(getattr(s, n)))
+            imgui.set_item_tooltip(setting_hint(n))
             if changed:
                 self.request(**{n: v})
 
@@ -1361,7 +1494,7 @@ class Viewer:
 
     def _field_widget(self, name: str, value, kind, arg) -> None:
         imgui = self.imgui
-        label = name.replace("_", " ")
+        label = name.replace("_", " ") + (f" ({SETTING_UNITS[name]})" if name in SETTING_UNITS else "")
         new = value
         if kind == "bool":
             changed, new = imgui.checkbox(arg, bool(value))
@@ -1409,6 +1542,7 @@ class Viewer:
             else:
                 imgui.text(f"{label}: {value!r}")
                 changed = False
+        imgui.set_item_tooltip(setting_hint(name))
         if changed and new != value:
             self.request(**{name: new})
 

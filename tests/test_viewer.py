@@ -271,16 +271,21 @@ def test_view_screenshot_matches_capture_outside_the_panel(xdisplay, tmp_path):
     assert np.mean(panel_part > 8) > 0.5, "the panel region looks like the capture: no UI drawn"
 
 
+def _child(kind: str, display: str, d: Path) -> tuple[dict, str]:
+    """Run the scenario `kind` ("worker", "faults") in a child process on SCENE written in d:
+    its measurements (the last stdout line, JSON) and its stderr."""
+    scene = d / "scene.toml"
+    scene.write_text(SCENE)
+    r = subprocess.run([sys.executable, __file__, kind, str(scene), str(d)], cwd=d, env=_env(display),
+                       capture_output=True, text=True, timeout=180)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return json.loads(r.stdout.strip().splitlines()[-1]), r.stderr
+
+
 @pytest.fixture(scope="session")
 def worker(xdisplay, tmp_path_factory):
     """Run the input/resize/buffer-view scenario once in a child process; its measurements."""
-    d = tmp_path_factory.mktemp("viewer")
-    scene = d / "scene.toml"
-    scene.write_text(SCENE)
-    r = subprocess.run([sys.executable, __file__, "worker", str(scene), str(d)], cwd=d, env=_env(xdisplay),
-                       capture_output=True, text=True, timeout=180)
-    assert r.returncode == 0, r.stderr[-3000:]
-    return json.loads(r.stdout.strip().splitlines()[-1])
+    return _child("worker", xdisplay, tmp_path_factory.mktemp("viewer"))[0]
 
 
 def test_window_keys_and_mouse_move_the_camera(worker):
@@ -839,8 +844,6 @@ def _worker(scene_path: str, out_dir: str) -> dict:
     return res
 
 
-if __name__ == "__main__" and len(sys.argv) == 4 and sys.argv[1] == "worker":
-    print(json.dumps(_worker(sys.argv[2], sys.argv[3])))
 
 
 def test_render_scale_renders_smaller_and_fills_the_window(xdisplay, tmp_path):
@@ -882,3 +885,253 @@ def test_bad_refine_is_refused(capsys):
     assert main(["view", "cornell", "--refine", "-1", "--frames", "1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--refine" in err[0]
+
+
+def test_view_help_lists_the_controls(capsys):
+    from app.cli import main
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["view", "--help"])
+    assert exit_.value.code == 0
+    out = capsys.readouterr().out
+    for key in ("W/A/S/D", "Q/E", "Shift", "right drag", "left drag", "scroll", "Tab", "R ", "P ", "C ", "F12",
+                "F11", "F5", "drop a file", "Esc", "1280x720"):
+        assert key in out, f"{key!r} is not in `radiance view --help`"
+    assert "--save-dir DIR where F12 screenshots, F11 OpenEXR images and P camera paths go" in " ".join(out.split())
+
+
+def test_save_dir_that_cannot_be_written_is_refused(capsys):
+    from app.cli import main
+
+    assert main(["view", "cornell", "--save-dir", "/proc", "--frames", "1"]) == 2  # a directory, never writable
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--save-dir /proc" in err[0] and "cannot write" in err[0]
+
+
+# ------------------------------------------------------------------------------------------
+# What goes wrong while the viewer runs (a second child, at 128x96)
+
+
+@pytest.fixture(scope="session")
+def faults(xdisplay, tmp_path_factory):
+    """The failure scenario in a child process: its measurements and its stderr."""
+    return _child("faults", xdisplay, tmp_path_factory.mktemp("viewer_faults"))
+
+
+def _faults_ok(res: dict, key: str):
+    """res[key], after checking that the viewer did not raise in that part of the scenario."""
+    assert res.get(f"{key}_raised") is None, res[f"{key}_raised"]
+    return res[key]
+
+
+def test_two_saves_in_one_second_keep_both_files(faults):
+    names = _faults_ok(faults[0], "same_second")
+    assert len(names["png"]) == 2 and len(names["exr"]) == 2, names
+
+
+def test_saves_into_a_missing_directory_say_so_and_the_viewer_goes_on(faults):
+    r, stderr = _faults_ok(faults[0], "missing_dir"), faults[1]
+    line, queued, drew = r["f12"]
+    assert line.startswith("screenshot not saved: ") and "does not exist" in line and not queued and drew
+    assert r["f11"][0] is None and r["f11"][1].startswith("HDR image not saved: ")
+    assert r["p_kept"] and "P saves again" in r["p_message"]  # the recorded poses are not lost
+    assert r["p_saved_poses"] == r["p_poses"] >= 2
+    assert f"radiance view: {line}\n" in stderr  # one line on stderr too
+
+
+def test_an_os_error_while_writing_leaves_nothing_and_the_viewer_goes_on(faults):
+    r = _faults_ok(faults[0], "write_error")
+    for what in ("screenshot", "HDR image", "camera path"):
+        line, drew = r[what]
+        assert line.startswith(f"{what} not saved: ") and "File too large" in line and drew, line
+    assert r["left"] == [], "temporaries or half-written files were left"
+
+
+def test_a_setting_whose_shader_does_not_compile_is_not_applied(faults):
+    r = _faults_ok(faults[0], "shader")
+    line, drew, tile = r["broken"]
+    assert drew and tile == 8
+    assert line.startswith("tile not applied: shaders/tile_classify.comp:"), line
+    assert r["fixed_tile"] == 16  # with the shader mended, the same setting applies
+
+
+def test_an_iconified_window_draws_nothing(faults):
+    drew, rendered, back = _faults_ok(faults[0], "iconify")
+    assert drew is False and rendered == 0 and back is True
+
+
+def test_a_scene_without_lights_says_why_it_is_black(faults):
+    note, shown, black, lit_note = _faults_ok(faults[0], "unlit")
+    assert black and note and note.startswith("nothing lights the surfaces") and shown
+    assert lit_note is None  # the sun slider lit it
+
+
+def test_odd_window_sizes_draw(faults):
+    assert _faults_ok(faults[0], "sizes") == {"1x1": [16, 16], "333x177": [333, 177], "17x9": [17, 16], "128x96": [128, 96]}
+
+
+def test_panel_names_each_settings_flag_and_unit(faults):
+    from app.cli import SETTING_FLAGS
+
+    tips, labels = _faults_ok(faults[0], "panel")
+    for name, (flag, _) in SETTING_FLAGS.items():
+        if name not in ("width", "height"):  # the window's
+            assert any(t.startswith(f"{name}: {flag}") for t in tips), f"no tooltip names {flag}"
+    for label in ("shadow bias (texels)", "vpl eps (m)", "ao radius (m)"):
+        assert label in labels
+
+
+def _faults(scene_path: str, out_dir: str) -> dict:
+    import resource
+    import signal
+    import traceback
+
+    from app import SHADER_DIR
+    from app.scene import load_scene
+    from app.settings import Settings
+    from app.viewer import Viewer
+
+    out = Path(out_dir)
+    res: dict = {}
+    v = Viewer(load_scene(scene_path), Settings(width=128, height=96, vpls=16, rsm_size=16, shadow_size=256, tile=8),
+               save_dir=out, vsync=False)
+    g, win = v.glfw, v.window
+
+    def part(key, fn):  # a part that raises is reported to its test, and the others still run
+        try:
+            res[key] = fn()
+        except Exception:
+            res[key], res[f"{key}_raised"] = None, traceback.format_exc()[-2000:]
+
+    def saved(pattern):
+        return sorted(p.name for p in out.glob(pattern))
+
+    def same_second():
+        v._stamp = lambda: "20000101-000000"
+        for key in (g.KEY_F12, g.KEY_F11, g.KEY_F12, g.KEY_F11):
+            v.on_key(win, key, 0, g.PRESS, 0)
+            v.step(dt=0.0)
+        del v._stamp
+        return {"png": saved("radiance-*-20000101-000000*.png"), "exr": saved("radiance-*-20000101-000000*.exr")}
+
+    def missing_dir():
+        v.save_dir = out / "gone"
+        r = {}
+        v.on_key(win, g.KEY_F12, 0, g.PRESS, 0)  # refused at the key, before the frame is drawn
+        r["f12"] = [v.message, v.want_screenshot is not None, v.step(dt=0.0)]
+        r["f11"] = [v.save_hdr(), v.message]
+        v.on_key(win, g.KEY_P, 0, g.PRESS, 0)
+        v.step(dt=0.1)
+        v.step(dt=0.1)
+        v.on_key(win, g.KEY_P, 0, g.PRESS, 0)
+        r["p_kept"], r["p_message"], r["p_poses"] = v.recording is not None, v.message, len(v.recording or [])
+        v.save_dir.mkdir()
+        v.on_key(win, g.KEY_P, 0, g.PRESS, 0)  # P again: saved now
+        files = list(v.save_dir.glob("camera-path-*.json"))
+        r["p_saved_poses"] = len(CameraPath.load(files[0])) if len(files) == 1 else None
+        v.save_dir = out
+        return r
+
+    def write_error():
+        # a real OS error from the writes: files over 1 kB fail with EFBIG (SIGXFSZ ignored)
+        d = out / "small"
+        d.mkdir()
+        v.save_dir, r = d, {}
+        v.on_key(win, g.KEY_P, 0, g.PRESS, 0)
+        for _ in range(40):
+            v.step(dt=0.05)
+        limits = resource.getrlimit(resource.RLIMIT_FSIZE)
+        old = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (1000, limits[1]))
+        try:
+            for what, key in (("screenshot", g.KEY_F12), ("HDR image", g.KEY_F11), ("camera path", g.KEY_P)):
+                v.on_key(win, key, 0, g.PRESS, 0)
+                drew = v.step(dt=0.0)  # (F12 writes after this frame)
+                r[what] = [v.message, drew]
+        finally:
+            resource.setrlimit(resource.RLIMIT_FSIZE, limits)
+            signal.signal(signal.SIGXFSZ, old)
+        v.recording, v.save_dir = None, out
+        r["left"] = sorted(p.name for p in d.iterdir())
+        return r
+
+    def shader():
+        # a shader file broken while the viewer runs: the variant a new setting needs does not compile
+        broken = out / "shaders"
+        shutil.copytree(SHADER_DIR, broken)
+        f = broken / "tile_classify.comp"
+        f.write_text(f.read_text().replace("void main", "void main( garbage", 1))
+        root, v.frame.shaders.root = v.frame.shaders.root, broken
+        try:
+            v.request(tile=16)
+            r = {"broken": [None, v.step(dt=0.0), v.settings.tile]}
+            r["broken"][0] = v.message
+        finally:
+            v.frame.shaders.root = root
+        v.request(tile=16)
+        v.step(dt=0.0)
+        r["fixed_tile"] = v.settings.tile
+        v.request(tile=8)
+        v.step(dt=0.0)
+        return r
+
+    def iconify():
+        v.on_iconify(win, 1)
+        n = v.frame.frame_index
+        drew = v.step(dt=0.0)
+        rendered = v.frame.frame_index - n
+        v.on_iconify(win, 0)
+        return [drew, rendered, v.step(dt=0.0)]
+
+    def unlit():
+        dark = out / "dark.toml"
+        dark.write_text(SCENE.split("[sun]")[0])  # the plane and the box, no sun, no sky
+        assert v.open_scene(dark), v.message
+        shown, real = [], v.imgui.text_colored
+        v.imgui.text_colored = lambda colour, text, *a: (shown.append(text), real(colour, text, *a))[1]
+        try:
+            v.step(dt=0.0)
+        finally:
+            v.imgui.text_colored = real
+        note, black = v.unlit_note(), float(v.frame.hdr().max()) == 0.0
+        v.sun_intensity = 3.0
+        v._apply_sun()
+        v.step(dt=0.0)
+        lit = v.unlit_note()
+        assert v.open_scene(Path(scene_path)), v.message
+        return [note, note in shown, black, lit]
+
+    def sizes():
+        r = {}
+        for w, h in ((1, 1), (333, 177), (17, 9), (128, 96)):
+            v.handle_resize(w, h)
+            v.step(dt=0.0)
+            r[f"{w}x{h}"] = list(v.frame.size)
+        return r
+
+    def panel():
+        tips, labels = [], []
+        real = {n: getattr(v.imgui, n) for n in ("collapsing_header", "set_item_tooltip", "slider_float")}
+        v.imgui.collapsing_header = lambda label, *a: True  # every section open
+        v.imgui.set_item_tooltip = lambda text: (tips.append(text), real["set_item_tooltip"](text))[1]
+        v.imgui.slider_float = lambda label, *a: (labels.append(label), real["slider_float"](label, *a))[1]
+        try:
+            v.step(dt=0.0)
+        finally:
+            for n, f in real.items():
+                setattr(v.imgui, n, f)
+        return [tips, labels]
+
+    try:
+        g.set_cursor_pos(win, 120, 90)
+        v.step(dt=0.0)
+        for key, fn in (("same_second", same_second), ("missing_dir", missing_dir), ("write_error", write_error),
+                        ("shader", shader), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes), ("panel", panel)):
+            part(key, fn)
+    finally:
+        v.close()
+    return res
+
+
+if __name__ == "__main__" and len(sys.argv) == 4 and sys.argv[1] in ("worker", "faults"):
+    print(json.dumps({"worker": _worker, "faults": _faults}[sys.argv[1]](sys.argv[2], sys.argv[3])))
