@@ -36,10 +36,11 @@ _natural_int = _int_at_least(0)  # seeds, and counts that may be 0
 def add_render_options(p: argparse.ArgumentParser) -> None:
     """Options every rendering command shares; they fill one Settings."""
     d = Settings()
-    p.add_argument("--width", type=_positive_int, default=d.width)
-    p.add_argument("--height", type=_positive_int, default=d.height)
+    p.add_argument("--width", type=_positive_int, default=d.width, metavar="W", help="image width in pixels (view: the window's), 16..8192 (default %(default)s)")
+    p.add_argument("--height", type=_positive_int, default=d.height, metavar="H", help="image height in pixels (view: the window's), 16..8192 (default %(default)s)")
     p.add_argument("--dome-lights", type=_natural_int, default=None, help="K directional lights for the sky (default: the scene's)")
-    p.add_argument("--shadow-size", type=_positive_int, default=d.shadow_size)
+    p.add_argument("--shadow-size", type=_positive_int, default=d.shadow_size, metavar="N",
+                   help=f"texels a side of each light's shadow map: 256, 512, 1024 or 2048 (default {d.shadow_size})")
     p.add_argument("--no-direct", action="store_true", help="leave out direct light")
     p.add_argument("--light-culling", choices=("on", "off"), default="on", help="spot lights through per-tile light lists (off: every pixel loops over every spot)")
     p.add_argument("--no-indirect", action="store_true", help="direct light only")
@@ -49,18 +50,24 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--soft-area-shadows", choices=("on", "off"), default="on",
                    help="area-light samples' shadows soft over the patch each stands for (off: hard, cheaper)")
     p.add_argument("--vpls", type=_positive_int, default=d.vpls, help="virtual point lights (1..4096)")
-    p.add_argument("--vpl-seed", type=_natural_int, default=d.vpl_seed)
-    p.add_argument("--rsm-size", type=_positive_int, default=d.rsm_size)
-    p.add_argument("--rsm-cache", choices=("on", "off"), default="on")
-    p.add_argument("--rsm-budget", type=_positive_int, default=d.rsm_budget)
+    p.add_argument("--vpl-seed", type=_natural_int, default=d.vpl_seed, metavar="S",
+                   help="seed of the VPL draw (the same seed and scene give the same VPLs)")
+    p.add_argument("--rsm-size", type=_positive_int, default=d.rsm_size, metavar="N",
+                   help=f"texels a side of each light's reflective shadow map, a power of two in 16..512 (default {d.rsm_size})")
+    p.add_argument("--rsm-cache", choices=("on", "off"), default="on",
+                   help="the buffer pool: a light's maps re-rendered only when it or the geometry changes (off: every frame)")
+    p.add_argument("--rsm-budget", type=_positive_int, default=d.rsm_budget, metavar="N",
+                   help=f"most reflective shadow maps the pool re-renders in a frame (default {d.rsm_budget})")
     p.add_argument("--vpl-eps", type=float, default=d.vpl_eps, help="minimum VPL distance (m)")
     p.add_argument("--gather-points", type=_positive_int, default=None, metavar="N",
                    help="points per gather invocation, 1..16 (default: 8 on llvmpipe, 1 on a GPU)")
-    p.add_argument("--shading", choices=("block", "pixel"), default=d.shading)
-    p.add_argument("--tile", type=_positive_int, default=d.tile)
+    p.add_argument("--shading", choices=("block", "pixel"), default=d.shading,
+                   help="indirect light once per continuous tile and per pixel on edges (block, the default), or per pixel")
+    p.add_argument("--tile", type=_positive_int, default=d.tile, metavar="T",
+                   help=f"block shading's tile side in pixels: 4, 8 or 16 (default {d.tile})")
     p.add_argument("--block-sky", choices=("on", "off"), default="on",
                    help="block mode also shades the sky's dome lights per block (off: per pixel in the direct pass)")
-    p.add_argument("--no-edge-aa", action="store_true")
+    p.add_argument("--no-edge-aa", action="store_true", help="leave out the edge anti-aliasing of the display image")
     p.add_argument("--no-ao", action="store_true", help="leave out ambient obscurance")
     p.add_argument("--ao-radius", type=float, default=None, metavar="M", help="obscurance radius in metres (default: the scene's [ao] radius, else 0.5)")
     p.add_argument("--ao-resolution", choices=("full", "half"), default=d.ao_resolution,

@@ -121,6 +121,9 @@ def test_vpl_draw_by_tiles_is_the_draw_over_all_texels():
         np.testing.assert_allclose(got[:, 8:11], flat[idx, 0:3] * (lum.sum() / (n * lum[idx]))[:, None], rtol=1e-6)
         assert got.tobytes() == select_vpls(flat, n, seed).tobytes()  # the same without the tiles' sums
         assert not np.any(np.isin(idx // m, [2, 5]))
+    empty = np.zeros((0, 12), np.float32)  # a scene without lights
+    assert not select_vpls(empty, 8, 0, luminance_cdf(empty.reshape(0, m, 12))).any()
+    assert not select_vpls(empty, 8, 0).any()
 
 
 def floor_wall_form_factor(p, half=2.0, n_grid=800):

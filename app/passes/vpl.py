@@ -48,6 +48,8 @@ def select_vpls(texels: np.ndarray, n: int, seed: int, cdf: np.ndarray | None = 
     out = np.zeros((n, VPL_FLOATS), np.float32)
     if cdf is None:
         cdf = luminance_cdf(texels)[None]
+    if not cdf.size:  # no lights
+        return out
     totals = cdf[:, -1]
     ends = np.cumsum(totals)
     total = float(ends[-1])
