@@ -66,9 +66,13 @@ class Frame:
         self._hemicubes: dict = {}  # (sample's key, bounds) -> its hemicube's axes and matrices
         self._faces = [f for p in scene.points for f in point_light_faces(p)]  # point lights' cube faces
         self.passes: OrderedDict = OrderedDict()
-        self._build_passes()
         self.size = None
-        self.resize(settings.width, settings.height)
+        try:
+            self._build_passes()
+            self.resize(settings.width, settings.height)
+        except BaseException:  # a shader that does not compile, out of memory: free what was made
+            self.release()
+            raise
 
     # -- setup -------------------------------------------------------------------------------
     def _build_passes(self):

@@ -61,3 +61,25 @@ def test_all_product_shaders_compile(ctx):
         lib.program(vertex_shader=own_vertex.get(name, "fullscreen.vert"), fragment_shader=name).release()
     for comp in sorted(p.name for p in root.glob("*.comp")):
         lib.compute(comp, {"TILE": 8}).release()  # TILE: tile_classify's work-group size
+
+
+def test_a_frame_that_fails_to_build_frees_what_it_made(ctx, monkeypatch):
+    """A pass that cannot be built (a shader that does not compile, found when the viewer reloads
+    a scene) must not leave the passes built before it, and the scene's buffers, on the GPU."""
+    from app.frame import Frame
+    from app.passes import base
+    from app.passes.obscurance import ObscurancePass
+    from app.scene import load_scene
+    from app.settings import Settings
+
+    released = []
+    real = base.Pass.release
+    monkeypatch.setattr(base.Pass, "release", lambda self: (released.append(self.name), real(self)))
+
+    def broken(self, frame):
+        raise ShaderError("shaders/ambient_obscurance.frag:1: error: (a test)")
+
+    monkeypatch.setattr(ObscurancePass, "__init__", broken)
+    with pytest.raises(ShaderError, match="a test"):
+        Frame(ctx, load_scene("cornell"), Settings(width=32, height=24))
+    assert released[:3] == ["block_gather", "gather", "discontinuity"] and released[-1] == "gbuffer", released
