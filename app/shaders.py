@@ -67,6 +67,7 @@ class ShaderLibrary:
     def __init__(self, ctx: moderngl.Context, root: Path = SHADER_DIR):
         self.ctx = ctx
         self.root = Path(root)
+        self.compiled = 0  # programs compiled so far (the viewer leaves frames that compiled out of its FPS)
 
     def _label(self, path: Path) -> str:
         try:
@@ -123,6 +124,7 @@ class ShaderLibrary:
             prog = self.ctx.program(**{k: s.text for k, s in sources.items()})
         except moderngl.Error as exc:
             raise ShaderError(_explain_any(str(exc), sources)) from None
+        self.compiled += 1
         return Program(prog, "+".join(stages.values()))
 
     def compute(self, name: str, defines: dict | None = None) -> "Program":
@@ -131,6 +133,7 @@ class ShaderLibrary:
             prog = self.ctx.compute_shader(src.text)
         except moderngl.Error as exc:
             raise ShaderError(_explain_any(str(exc), {"compute_shader": src})) from None
+        self.compiled += 1
         return Program(prog, name)
 
 

@@ -557,6 +557,8 @@ class Viewer:
         self._good_settings = None  # the settings of the last frame drawn (a failed change goes back to them)
         self.message, self.message_is_error = "", False
         self.frame_times: deque[float] = deque(maxlen=PLOT_FRAMES)
+        self.compile_frames: deque[bool] = deque(maxlen=PLOT_FRAMES)  # beside frame_times: it compiled shaders
+        self._drawn_frame = None  # the Frame the last step drew
         self.times: list[float] = []
         self.cpu_times: list[float] = []
         self.sim_time = 0.0
@@ -1097,6 +1099,7 @@ class Viewer:
         or closing). dt: seconds to advance the camera (default: the wall time since the last step)."""
         glfw = self.glfw
         start, cpu_start = time.perf_counter(), time.process_time()
+        compiled = self.frame.shaders.compiled if self.frame is not None else 0
         glfw.poll_events()
         if dt is None:
             dt = 0.0 if self._last_start is None else min(start - self._last_start, MAX_DT)
@@ -1131,6 +1134,10 @@ class Viewer:
             self.recording.add(self._record_t, cam)
         took = time.perf_counter() - start
         self.frame_times.append(took)
+        # the panel's FPS leaves out frames that compiled shaders (the first of a scene, a new variant)
+        fresh = self.frame is not self._drawn_frame  # a new Frame: its first frame JIT-compiles on llvmpipe
+        self._drawn_frame = self.frame
+        self.compile_frames.append(fresh or (self.frame is not None and self.frame.shaders.compiled != compiled))
         self.times.append(took)
         self.cpu_times.append(time.process_time() - cpu_start)
         return True
@@ -1255,6 +1262,16 @@ class Viewer:
         imgui.render()
         imgui.backends.opengl3_render_draw_data(imgui.get_draw_data())
 
+    def panel_fps(self) -> tuple[float, float]:
+        """The panel's FPS and mean frame time (ms) over the last 30 frames drawn, leaving out
+        those that compiled shaders (a new scene's first frame, a new shader variant)."""
+        ft = np.asarray(self.frame_times, np.float64) * 1000.0
+        if len(self.compile_frames) == len(ft):
+            ft = ft[~np.asarray(self.compile_frames, bool)]
+        recent = ft[-30:]
+        ms = float(recent.mean()) if recent.size else 0.0
+        return (1000.0 / ms if ms > 0 else 0.0), ms
+
     def _panel_contents(self) -> None:
         imgui = self.imgui
         s = self.settings
@@ -1263,9 +1280,8 @@ class Viewer:
 
         # performance
         ft = np.asarray(self.frame_times, np.float32) * 1000.0
-        recent = ft[-30:]
-        fps = 1000.0 / float(recent.mean()) if recent.size and recent.mean() > 0 else 0.0
-        imgui.text(f"{fps:.1f} FPS   {float(recent.mean()) if recent.size else 0.0:.1f} ms/frame")
+        fps, ms = self.panel_fps()
+        imgui.text(f"{fps:.1f} FPS   {ms:.1f} ms/frame")
         if ft.size:
             imgui.plot_lines("##frame_time", ft, overlay_text=f"frame time (ms), max {ft.max():.0f}",
                              scale_min=0.0, scale_max=float(ft.max()) * 1.1, graph_size=(-1, 50))

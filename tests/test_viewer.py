@@ -966,6 +966,14 @@ def test_a_scene_without_lights_says_why_it_is_black(faults):
     assert lit_note is None  # the sun slider lit it
 
 
+def test_the_panels_fps_leaves_out_frames_that_compiled_shaders(faults):
+    """A new scene's first frame and a frame that compiles a new shader variant take far longer
+    than the rest: the panel's FPS leaves them out (it showed 1.6 FPS for a 1.9 FPS view)."""
+    compiled, kept_mean, (fps, ms) = _faults_ok(faults[0], "fps")
+    assert compiled == [True, False, False, True, False], compiled
+    assert ms == pytest.approx(kept_mean) and fps == pytest.approx(1000.0 / ms)
+
+
 def test_odd_window_sizes_draw(faults):
     assert _faults_ok(faults[0], "sizes") == {"1x1": [16, 16], "333x177": [333, 177], "17x9": [17, 16], "128x96": [128, 96]}
 
@@ -1122,11 +1130,22 @@ def _faults(scene_path: str, out_dir: str) -> dict:
                 setattr(v.imgui, n, f)
         return [tips, labels]
 
+    def fps():
+        assert v.open_scene(Path(scene_path)), v.message  # a new Frame: its first frame compiles
+        for _ in range(3):
+            v.step(dt=0.0)
+        v.request(tile=4)  # a shader variant not compiled yet
+        v.step(dt=0.0)
+        v.step(dt=0.0)
+        kept = [t * 1000.0 for t, c in zip(v.frame_times, v.compile_frames) if not c][-30:]
+        return [list(v.compile_frames)[-5:], sum(kept) / len(kept), list(v.panel_fps())]
+
     try:
         g.set_cursor_pos(win, 120, 90)
         v.step(dt=0.0)
         for key, fn in (("same_second", same_second), ("missing_dir", missing_dir), ("write_error", write_error),
-                        ("shader", shader), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes), ("panel", panel)):
+                        ("shader", shader), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes), ("panel", panel),
+                        ("fps", fps)):
             part(key, fn)
     finally:
         v.close()
