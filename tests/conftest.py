@@ -146,6 +146,14 @@ def edit_glb_json(src: Path, dst: Path, change) -> Path:
     return Path(dst)
 
 
+def camera_toml(position, target, fov_y: float, up=None) -> str:
+    """A scene file's [camera] table."""
+    rows = [f"position = {[float(v) for v in position]}", f"target = {[float(v) for v in target]}"]
+    if up is not None:
+        rows.append(f"up = {[float(v) for v in up]}")
+    return "[camera]\n" + "\n".join(rows) + f"\nfov_y = {float(fov_y)}\n"
+
+
 def write_scene(tmp_path: Path, body: str, name: str = "scene.toml") -> Path:
     p = tmp_path / name
     p.write_text(textwrap.dedent(body))

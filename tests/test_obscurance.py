@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import TOP_DOWN, write_scene
+from conftest import TOP_DOWN, camera_toml, write_scene
 
 
 @pytest.mark.parametrize("res", ["full", "half"])
@@ -209,3 +209,133 @@ def test_switching_the_obscurance_resolution_leaves_no_stale_target(render):
     f.render()
     assert "obscurance_blur" not in f.tex
     assert f.read("obscurance_raw").shape[:2] == (48, 64)
+
+
+# numpy twins of the obscurance shaders, on G-buffer arrays in GL order (row 0 at the bottom)
+_M32 = (1 << 32) - 1
+
+
+def _formula3(pos, nrm, cs, samples, radius, alpha, strength, proj_scale):
+    """ambient_obscurance.frag at the G-buffer pixels cs = (y, x) index grids: A (paper formula 3)."""
+    h, w = pos.shape[:2]
+    cy, cx = cs
+    hs = ((cx.astype(np.uint64) * 73856093) & _M32) ^ ((cy.astype(np.uint64) * 19349663) & _M32)
+    hs = ((hs ^ (hs >> np.uint64(13))) * 1274126177) & _M32
+    rot = (hs & 0xFFFF).astype(np.float64) / 65536.0 * 2.0 * math.pi
+    P = pos[cy, cx].astype(np.float64)
+    n = nrm[cy, cx, :3].astype(np.float64)
+    n /= np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-30)
+    cover = P[..., 3] > 0
+    r_px = radius * proj_scale / np.where(cover, P[..., 3], 1.0)
+    o = np.zeros(cy.shape)
+    for i in range(samples):
+        s = math.sqrt((i + 0.5) / samples) * r_px
+        ang = rot + i * 2.39996323
+        qx, qy = cx + np.round(np.cos(ang) * s).astype(int), cy + np.round(np.sin(ang) * s).astype(int)
+        ok = (qx >= 0) & (qy >= 0) & (qx < w) & (qy < h) & ~((qx == cx) & (qy == cy))
+        Q = pos[np.clip(qy, 0, h - 1), np.clip(qx, 0, w - 1)].astype(np.float64)
+        ok &= Q[..., 3] > 0
+        d = (Q[..., :3] - P[..., :3]) / radius
+        d2 = np.sum(d * d, axis=-1)
+        fall = d2 if alpha == 2.0 else d2 ** (0.5 * alpha)
+        o += np.where(ok, np.maximum(np.sum(d * n, axis=-1), 0.0) / (1.0 + fall), 0.0)
+    return np.where(cover, np.clip(1.0 - strength * o / samples, 0.0, 1.0), 1.0)
+
+
+def _unpack(nz):
+    depth = np.linalg.norm(nz, axis=-1)
+    return nz / np.maximum(depth, 1e-30)[..., None], depth, depth > 0
+
+
+def _normal_weight(n, m):
+    return np.maximum(np.sum(n * m, axis=-1), 0.0) ** 32
+
+
+def _blur(src, axis, kernel_radius, depth_sigma):
+    """One direction of bilateral_blur.frag (axis 1: along x, 0: along y) on an (h, w, 4) target."""
+    src = src.astype(np.float64)
+    n, depth, valid = _unpack(src[..., 1:])
+    sigma = kernel_radius * 0.5 + 0.5
+    total, wsum = np.zeros(src.shape[:2]), np.zeros(src.shape[:2])
+    size = src.shape[axis]
+    idx = np.arange(size)
+    for k in range(-kernel_radius, kernel_radius + 1):
+        j = idx + k
+        inside = (j >= 0) & (j < size)
+        T = np.take(src, np.clip(j, 0, size - 1), axis=axis)
+        nt, depth_t, valid_t = _unpack(T[..., 1:])
+        inside = inside[None, :] if axis == 1 else inside[:, None]
+        dz = (depth_t - depth) / np.where(valid, depth * depth_sigma, 1.0)
+        wk = np.exp(-k * k * 0.5 / sigma ** 2 - dz * dz) * _normal_weight(n, nt)
+        wk = np.where(inside & valid_t, wk, 0.0)
+        total += wk * T[..., 0]
+        wsum += wk
+    out = src.copy()
+    out[..., 0] = np.where(valid & (wsum > 0), total / np.where(wsum > 0, wsum, 1.0), src[..., 0])
+    return out
+
+
+def _upsample(src, pos, nrm, depth_sigma):
+    """ao_upsample.frag: the half-resolution (r: A, gba: normal x depth) target at full resolution."""
+    h, w = pos.shape[:2]
+    sh, sw = src.shape[:2]
+    cy, cx = np.mgrid[0:h, 0:w]
+    P = pos.astype(np.float64)
+    n = nrm[..., :3] / np.maximum(np.linalg.norm(nrm[..., :3], axis=-1, keepdims=True), 1e-30)
+    tx, ty = (cx % 2) * 0.5, (cy % 2) * 0.5
+    total, wsum = np.zeros((h, w)), np.zeros((h, w))
+    best, nearest = np.full((h, w), -1.0), np.ones((h, w))
+    for ox, oy, wb in ((0, 0, (1 - tx) * (1 - ty)), (1, 0, tx * (1 - ty)), (0, 1, (1 - tx) * ty), (1, 1, tx * ty)):
+        S = src[np.minimum(cy // 2 + oy, sh - 1), np.minimum(cx // 2 + ox, sw - 1)].astype(np.float64)
+        ns, depth, valid = _unpack(S[..., 1:])
+        dz = (depth - P[..., 3]) / np.where(P[..., 3] > 0, P[..., 3] * depth_sigma, 1.0)
+        similar = np.where(valid, np.exp(-dz * dz) * _normal_weight(n, ns), 0.0)
+        total += wb * similar * S[..., 0]
+        wsum += wb * similar
+        better = valid & (similar > best)
+        best, nearest = np.where(better, similar, best), np.where(better, S[..., 0], nearest)
+    up = np.where(wsum > 1e-4, total / np.where(wsum > 1e-4, wsum, 1.0), nearest)
+    return np.where(P[..., 3] > 0, up, 1.0)
+
+
+@pytest.mark.parametrize("res,alpha", [("full", 2.0), ("full", 1.0), ("half", 2.0)])
+def test_obscurance_blur_and_upsampling_match_numpy(tmp_path, render, res, alpha):
+    """Formula 3, the bilateral blur and the half-resolution upsampling against their numpy twins
+    on a box on a floor seen at an angle (concave and convex edges, depth steps, three normals):
+    the box's sides get samples above their tangent plane (the floor) and below it (the top)."""
+    from app.passes.obscurance import BLUR_DEPTH_SIGMA, BLUR_RADIUS
+
+    body = 'name = "ao-box"\n' + camera_toml([2.2, 2.0, 2.6], [0.0, 0.2, 0.0], 45.0) + """
+[[mesh]]
+primitive = "plane"
+size = [8.0, 8.0]
+[[mesh]]
+primitive = "box"
+size = [0.8, 0.35, 0.8]
+translate = [0.0, 0.175, 0.0]
+[sun]
+direction = [0.3, 1.0, 0.2]
+irradiance = [1.0, 1.0, 1.0]
+"""
+    f = render(write_scene(tmp_path, body), ao=True, ao_alpha=alpha, ao_resolution=res, vpls=16)
+    s = f.settings
+    gl = lambda name: f.read(name)[::-1].astype(np.float64)  # noqa: E731  (GL order: row 0 at the bottom)
+    pos, nrm = gl("gbuf_position"), gl("gbuf_normal")
+    h, w = pos.shape[:2]
+    step = 2 if res == "half" else 1
+    raw = gl("obscurance_raw")
+    cs = tuple(c * step for c in np.mgrid[0:raw.shape[0], 0:raw.shape[1]])
+    proj_scale = h / (2.0 * math.tan(math.radians(f.view.fov_y) / 2.0))
+    want = _formula3(pos, nrm, cs, s.ao_samples, f.ao_radius, alpha, s.ao_strength, proj_scale)
+    occluded = want < 0.999
+    assert occluded.mean() > 0.05 and (want < 0.8).sum() > 20  # corners to darken
+    # (llvmpipe: all within 1e-7; another driver's rounding of the spiral's float rotation may put
+    # a sample on the neighbouring pixel here and there)
+    err = np.abs(raw[..., 0] - want)
+    assert (err > 1e-4).mean() < 0.002, ((err > 1e-4).mean(), err.max())
+    blurred = _blur(_blur(raw, 1, BLUR_RADIUS, BLUR_DEPTH_SIGMA), 0, BLUR_RADIUS, BLUR_DEPTH_SIGMA)
+    if res == "half":
+        assert np.abs(gl("obscurance_blur")[..., 0] - blurred[..., 0]).max() < 1e-4
+        blurred = _upsample(gl("obscurance_blur"), pos, nrm, BLUR_DEPTH_SIGMA)[..., None]
+    final = gl("obscurance_final")[..., 0]
+    assert np.abs(final - blurred[..., 0]).max() < 1e-4, np.abs(final - blurred[..., 0]).max()
