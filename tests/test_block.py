@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from app.passes.block import edge_weights
-from conftest import TOP_DOWN, write_scene
+from conftest import PLANE_AND_BOX, TOP_DOWN, camera_toml, write_scene
 
 
 def tiles_of(mask: np.ndarray, t: int) -> np.ndarray:
@@ -135,12 +135,14 @@ def _srgb_encode(x):
     return np.where(x <= 0.0031308, x * 12.92, 1.055 * x ** (1 / 2.4) - 0.055) * 255
 
 
-def test_edge_aa_blends_edge_pixels_with_their_neighbours(tmp_path, render):
-    body = TOP_DOWN + """
+@pytest.mark.parametrize("size,translate", [([1.5, 1.0, 8.0], [0.37, 0.5, 0.0]), ([8.0, 1.0, 1.5], [0.0, 0.5, 0.37])])
+def test_edge_aa_blends_edge_pixels_with_their_neighbours(tmp_path, render, size, translate):
+    """The step runs down the image, then across it: all four neighbours count."""
+    body = TOP_DOWN + f"""
 [[mesh]]
 primitive = "box"
-size = [1.5, 1.0, 8.0]
-translate = [0.37, 0.5, 0.0]
+size = {size}
+translate = {translate}
 albedo = [0.9, 0.2, 0.1]
 """
     path = write_scene(tmp_path, body)
@@ -202,3 +204,132 @@ def test_gather_points_per_invocation_do_not_change_block_mode(render):
         f = render("building", gather_points=g, **kw)
         assert np.allclose(f.read("e_indirect"), e_ind, rtol=1e-5, atol=1e-7), f"gather_points={g}"
         assert np.allclose(f.read("e_direct"), e_dir, rtol=1e-5, atol=1e-7), f"gather_points={g}"
+
+
+# numpy twins of the block-shading shaders (tile_classify.comp, block_gather.comp, pixel_list.comp
+# with include/block.glsl), on arrays in GL order (row 0 at the bottom)
+LUMA = np.array([0.2126, 0.7152, 0.0722])
+
+
+def _classify(pos, nrm, edge, t):
+    """Per tile: (sample position, w: -1 block average or the sample pixel's x + 32 y in the tile;
+    sample normal, w: 0 continuous, 0.5 edge with a sample, 1 edge, -1 empty)."""
+    h, w = pos.shape[:2]
+    th, tw = -(-h // t), -(-w // t)
+    tp, tn = np.zeros((th, tw, 4)), np.zeros((th, tw, 4))
+    c = (np.arange(t) + 0.5 - 0.5 * t) ** 2
+    key = c[:, None] + c[None, :]  # (y, x) in the tile: squared distance to its centre
+    for ty in range(th):
+        for tx in range(tw):
+            P = pos[ty * t:(ty + 1) * t, tx * t:(tx + 1) * t]
+            cover = P[..., 3] > 0
+            if not cover.any():
+                tn[ty, tx, 3] = -1.0
+                continue
+            e = edge[ty * t:(ty + 1) * t, tx * t:(tx + 1) * t] > 0
+            if not (e & cover).any():
+                s = nrm[ty * t:(ty + 1) * t, tx * t:(tx + 1) * t][cover].sum(axis=0)
+                tp[ty, tx] = [*P[cover][:, :3].mean(axis=0), -1.0]
+                tn[ty, tx] = [*(s / np.linalg.norm(s)), 0.0]
+                continue
+            k = np.where(cover & ~e, key[:P.shape[0], :P.shape[1]], np.inf)
+            if not np.isfinite(k).any():
+                tn[ty, tx, 3] = 1.0
+                continue
+            ly, lx = np.unravel_index(np.argmin(k), k.shape)  # the first of equals, row by row
+            n = nrm[ty * t + ly, tx * t + lx]
+            tp[ty, tx] = [*P[ly, lx, :3], lx + 32 * ly]
+            tn[ty, tx] = [*(n / np.linalg.norm(n)), 0.5]
+    return tp, tn
+
+
+def _gather(x, n, vpls, eps, area_clamp):
+    """The VPL sum (include/vpl_gather.glsl) at points x with normals n (n = 0: nothing)."""
+    from app.passes.vpl import transfer
+
+    clamp = np.maximum(eps, area_clamp * vpls[:, 3].astype(np.float64))
+    tr = transfer(x[:, None, :], n[:, None, :], vpls[None, :, 0:3], vpls[None, :, 4:7], clamp[None, :])
+    return tr @ vpls[:, 8:11].astype(np.float64)
+
+
+def _interpolate(pos, nrm, edge, tp, tn, irr, t, depth_threshold, refine, min_weight):
+    """pixel_list.comp: (mode: 1 per pixel, 0 interpolated, -1 empty; the interpolated irradiance)."""
+    h, w = pos.shape[:2]
+    tiles = np.array(tp.shape[1::-1])  # (x, y)
+    cy, cx = np.mgrid[0:h, 0:w]
+    c = np.stack([cx, cy], axis=-1)
+    f = (c + 0.5) / t - 0.5
+    b0 = np.clip(np.floor(f).astype(int), 0, np.maximum(tiles - 2, 0))
+    p, n = pos.astype(np.float64), nrm[..., :3].astype(np.float64)
+    ok, s, bs, regular = [], [], [], np.ones((h, w), bool)
+    for off in ((0, 0), (1, 0), (0, 1), (1, 1)):
+        b = np.minimum(b0 + off, tiles - 1)
+        bp, bn, e = tp[b[..., 1], b[..., 0]], tn[b[..., 1], b[..., 0]], irr[b[..., 1], b[..., 0], :3]
+        usable = (bn[..., 3] >= 0) & (bn[..., 3] <= 0.75)
+        on_plane = np.abs(np.sum((p[..., :3] - bp[..., :3]) * bn[..., :3], axis=-1)) < depth_threshold * p[..., 3]
+        ok.append(usable & (np.sum(n * bn[..., :3], axis=-1) >= 0.97) & on_plane)
+        k = bp[..., 3:4]
+        ly = np.floor(k / 32.0)
+        s.append(np.where(k < 0, (b + 0.5) * t, b * t + np.concatenate([k - 32.0 * ly, ly], axis=-1) + 0.5))
+        bs.append(e)
+        regular &= ok[-1] & (bn[..., 3] == 0)
+    tt = f - b0
+    bilinear = [(1 - tt[..., 0]) * (1 - tt[..., 1]), tt[..., 0] * (1 - tt[..., 1]), (1 - tt[..., 0]) * tt[..., 1],
+                tt[..., 0] * tt[..., 1]]
+    tent = [np.where(ok[k], np.prod(np.maximum(1 - np.abs(c + 0.5 - s[k]) / t, 0), axis=-1), 0) for k in range(4)]
+    wts = [np.where(regular, bilinear[k], tent[k]) for k in range(4)]
+    total = np.where(regular, 1.0, sum(tent))
+    e = sum(wts[k][..., None] * bs[k] for k in range(4))
+    lo = np.min([np.where(wts[k] != 0, bs[k] @ LUMA, 1e30) for k in range(4)], axis=0)
+    hi = np.max([np.where(wts[k] != 0, bs[k] @ LUMA, 0.0) for k in range(4)], axis=0)
+    steep = (refine > 0) & (hi > lo * (1 + refine) + 1e-20)
+    per_pixel = (edge > 0) | (total < min_weight) | steep
+    mode = np.where(p[..., 3] <= 0, -1.0, np.where(per_pixel, 1.0, 0.0))
+    return mode, e / np.where(total > 0, total, 1.0)[..., None]
+
+
+def test_block_passes_match_numpy(tmp_path, render):
+    """Each block-mode pass against its numpy twin on a box on a floor seen at an angle (edges in
+    every direction), at a size that is not a multiple of the tile (partial tiles at the image's
+    right and top): edge weights, tile classification and samples, the block gather, the choice of
+    the per-pixel pixels, the interpolation between blocks, and the listed pixels' gather."""
+    from app.passes.block import MIN_BLOCK_WEIGHT
+
+    body = 'name = "blocks"\n' + camera_toml([2.5, 2.2, 3.0], [0.0, 0.3, 0.0], 50.0) + PLANE_AND_BOX.replace(
+        "size = [4.0, 4.0]", "size = [30.0, 30.0]").replace("translate = [0.0, 0.4, 0.0]",
+                                                          "translate = [0.0, 0.4, 0.0]\nrotate_deg = [0.0, 30.0, 0.0]")
+    t = 8
+    f = render(write_scene(tmp_path, body), width=124, height=90, shading="block", tile=t, vpls=64,
+               block_sky=False, ao=False)
+    s = f.settings
+    gl = lambda name: f.read(name)[::-1].astype(np.float64)  # noqa: E731
+    pos, nrm, edge = gl("gbuf_position"), gl("gbuf_normal")[..., :3], gl("edge_weight")[..., 0]
+    # discontinuity.frag
+    want_w = edge_weights(pos, nrm, s.depth_threshold, s.normal_threshold, s.edge_threshold)
+    assert np.allclose(edge, want_w, atol=1e-4) and (edge > 0).sum() > 100
+    # tile_classify.comp (partial tiles included)
+    tp, tn = gl("tile_position"), gl("tile_normal")
+    wtp, wtn = _classify(pos, nrm, edge, t)
+    assert tp.shape == (12, 16, 4)
+    assert np.array_equal(tn[..., 3], wtn[..., 3]) and set(np.unique(tn[..., 3])) >= {0.0, 0.5}
+    assert np.allclose(tn[..., :3], wtn[..., :3], atol=1e-4)
+    assert np.array_equal(tp[..., 3], wtp[..., 3]) and np.allclose(tp[..., :3], wtp[..., :3], atol=1e-4)
+    # block_gather.comp: the full VPL sum at each tile's sample
+    vpls = f.passes["vpl"].vpls
+    sampled = (tn[..., 3] >= 0) & (tn[..., 3] <= 0.75)
+    irr = gl("block_irradiance")
+    want_irr = _gather(tp[sampled][:, :3], tn[sampled][:, :3], vpls, s.vpl_eps, s.vpl_area_clamp)
+    assert np.allclose(irr[sampled][:, :3], want_irr, rtol=1e-3, atol=1e-4 * want_irr.max())
+    assert np.array_equal(irr[..., 3], sampled.astype(float))
+    # pixel_list.comp: which pixels are listed, and the interpolated ones' irradiance
+    mode, interp = _interpolate(pos, nrm, edge, tp, tn, irr, t, s.depth_threshold, s.block_refine, MIN_BLOCK_WEIGHT)
+    got_mode = gl("pixel_mode")[..., 0]
+    assert (got_mode != mode).sum() <= 5, (got_mode != mode).sum()  # (llvmpipe: none; float ties at the thresholds)
+    assert (mode == 0).mean() > 0.5 and (mode == 1).sum() > 100
+    e = gl("e_indirect")[..., :3]
+    both = (mode == 0) & (got_mode == 0)
+    assert np.allclose(e[both], interp[both], rtol=1e-4, atol=1e-6 * interp.max())
+    # pixel_gather.comp: the listed pixels' full VPL sum
+    listed = got_mode == 1
+    want_px = _gather(pos[listed][:, :3], nrm[listed], vpls, s.vpl_eps, s.vpl_area_clamp)
+    assert np.allclose(e[listed], want_px, rtol=1e-3, atol=1e-4 * want_px.max())
