@@ -9,7 +9,7 @@ import pytest
 
 from app.camera import View
 from app.scene import load_scene
-from conftest import save_failure, sun_dir, write_scene
+from conftest import camera_toml, save_failure, sun_dir, write_scene
 
 RHO = 0.6
 
@@ -163,6 +163,36 @@ def test_envmap_sky_integrates_like_uniform(tmp_path, render):
     cover = f.read("gbuf_position")[..., 3] > 0
     got = f.hdr()[cover]
     assert np.abs(got / (RHO * 0.25) - 1).max() < 0.03
+
+
+def test_envmap_background_is_the_map_along_each_view_ray(tmp_path, render):
+    """The background shows the sky's map along each pixel's view ray (envmap_uv's mapping): a map
+    whose texels hold 0.5 + 0.5 x their own direction shows that function of the ray."""
+    from app.images import write_radiance
+    from app.scene import envmap_directions
+
+    dirs, _ = envmap_directions(64, 128)
+    write_radiance(tmp_path / "dirs.npy", (0.5 + 0.5 * dirs).astype(np.float32))
+    path = write_scene(tmp_path, 'name = "background"\n' + camera_toml([0.0, 1.0, 0.0], [1.0, 1.5, -0.6], 60.0) + """
+    [[mesh]]
+    primitive = "plane"
+    size = [1.0, 1.0]
+    [sky]
+    envmap = "dirs.npy"
+    dome_lights = 8
+    """)
+    W, H = 96, 72
+    f = render(path, width=W, height=H, indirect=False, ao=False)
+    empty = f.read("gbuf_position")[..., 3] <= 0
+    assert empty.mean() > 0.9
+    ys, xs = np.mgrid[0:H, 0:W]
+    ndc = np.stack([(xs + 0.5) / W * 2 - 1, 1 - (ys + 0.5) / H * 2], axis=-1)
+    ends = [np.concatenate([ndc, np.full((H, W, 1), z), np.ones((H, W, 1))], axis=-1) @ f.view.inv_view_proj.T
+            for z in (-1.0, 1.0)]
+    ray = ends[1][..., :3] / ends[1][..., 3:] - ends[0][..., :3] / ends[0][..., 3:]
+    ray /= np.linalg.norm(ray, axis=-1, keepdims=True)
+    err = np.abs(f.hdr()[empty] - (0.5 + 0.5 * ray[empty]))
+    assert err.max() < 0.005, err.max()  # (measured 3e-4: bilinear over 2.8-degree texels)
 
 
 def test_spot_shadow(tmp_path, render):
@@ -424,3 +454,72 @@ def test_sun_from_envmap_in_a_scene_file(tmp_path):
                          ('[sky]\nradiance = [0.1, 0.1, 0.1]\nsun_from_envmap = true\n', "there is none")):
         with pytest.raises(SceneError, match=f"sky.sun_from_envmap: .*{words}"):
             load_scene(write_scene(tmp_path, base + extra, "bad.toml"))
+
+
+def _spot_falloff(theta, cutoff, beam):
+    """lights.glsl spot_falloff in angles: 1 inside the beam, 0 outside the cutoff, linear between."""
+    return np.clip((cutoff - theta) / (cutoff - beam), 0.0, 1.0)
+
+
+def test_spot_cone_falls_off_linearly_in_angle(tmp_path, render):
+    """A spot straight down over the floor: E = I profile(theta) cos / r^2, the profile 1 inside
+    the beam, 0 outside the cutoff and linear in the angle between (Mitsuba's `spot`)."""
+    h, i, cutoff, beam = 2.0, 10.0, 35.0, 20.0
+    path = plane_scene(tmp_path, extra=f"""
+    [[spot]]
+    position = [0.3, {h}, -0.2]
+    direction = [0.0, -1.0, 0.0]
+    intensity = [{i}, {i}, {i}]
+    cutoff_deg = {cutoff}
+    beam_deg = {beam}
+    """)
+    f = render(path, indirect=False, ao=False)
+    p = f.read("gbuf_position")
+    cover = p[..., 3] > 0
+    d = p[..., :3].astype(np.float64) - [0.3, h, -0.2]
+    r = np.linalg.norm(d, axis=-1)
+    theta = np.degrees(np.arccos(np.clip(-d[..., 1] / r, -1, 1)))
+    want = i * _spot_falloff(theta, cutoff, beam) * (h / r) / r ** 2
+    got = f.read("e_direct")[..., 0]
+    ramp = cover & (theta > beam + 1) & (theta < cutoff - 1)
+    assert ramp.sum() > 300 and (cover & (theta > cutoff + 1)).sum() > 300
+    err = np.abs(got[cover] - want[cover])
+    assert err.max() < 0.01 * i / h ** 2, err.max()
+
+
+def test_surfaces_facing_away_get_no_direct_light(tmp_path, render):
+    """A sphere lit by the sun from one side and an unshadowed spot from the other: E = E_sun
+    max(0, n.l) + I max(0, n.l_s) / r^2 where the sphere does not shadow itself (n.l_sun over 0.25,
+    or the sun behind), never a negative share from a light behind the surface."""
+    sun = np.array([1.0, 0.5, 0.3]) / np.linalg.norm([1.0, 0.5, 0.3])
+    spot = np.array([-2.0, 0.3, -1.0])
+    path = write_scene(tmp_path, 'name = "sphere"\n' + camera_toml([0.0, 0.3, 3.0], [0.0, 0.0, 0.0], 30.0) + f"""
+    [[mesh]]
+    primitive = "sphere"
+    radius = 0.5
+    [sun]
+    direction = {sun.tolist()}
+    irradiance = [2.0, 2.0, 2.0]
+    [[spot]]
+    position = {spot.tolist()}
+    direction = {(-spot / np.linalg.norm(spot)).tolist()}
+    intensity = [3.0, 3.0, 3.0]
+    cutoff_deg = 40.0
+    beam_deg = 30.0
+    """)
+    f = render(path, indirect=False, ao=False)
+    p = f.read("gbuf_position")
+    n = f.read("gbuf_normal")[..., :3].astype(np.float64)
+    cover = p[..., 3] > 0
+    d = spot - p[..., :3]
+    r2 = np.sum(d * d, axis=-1)
+    ndl_sun, ndl_spot = n @ sun, np.sum(n * d, axis=-1) / np.sqrt(r2)
+    want = 2.0 * np.maximum(ndl_sun, 0) + 3.0 * np.maximum(ndl_spot, 0) / r2  # the sphere is inside the beam
+    got = f.read("e_direct")[..., 0]
+    # (silhouette pixels whose interpolated normal turned from the camera were flipped by the
+    # two-sided G-buffer: left out)
+    cover &= np.sum(n * p[..., :3], axis=-1) > 0.45
+    sel = cover & ((ndl_sun > 0.25) | (ndl_sun < 0))
+    assert sel.sum() > 1000 and (cover & (ndl_sun < 0)).sum() > 300 and (cover & (ndl_spot < 0)).sum() > 300
+    assert np.abs(got[sel] - want[sel]).max() < 0.05 * 2.0  # (the facets' shadow-map acne: up to 3.5%)
+    assert got[cover].min() >= 0.0
