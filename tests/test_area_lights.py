@@ -11,7 +11,7 @@ import pytest
 
 from app.lights import area_light_samples
 from app.scene import load_scene
-from conftest import DATA, FLOOR, edit_glb_json, write_scene
+from conftest import DATA, FLOOR, camera_toml, edit_glb_json, write_scene
 
 LE = 5.0
 EMITTER_H = 2.0
@@ -167,6 +167,40 @@ def test_area_light_shadows_in_every_hemicube_face(tmp_path, render):
         assert near.sum() > 5 and want[near].mean() < 0.6 * _blocked_irradiance(pts[near], []).mean()
         assert np.abs(got[near] - want[near]).mean() < 0.03 * peak, ((x, z), got[near].mean(), want[near].mean())
     assert np.abs(got - want).mean() < 0.01 * peak, np.abs(got - want).mean() / peak
+
+
+def test_an_area_light_lights_nothing_behind_it(tmp_path, render):
+    """A ceiling above the emitter (behind its front side): the samples' cosine lobe gives it no
+    light at all, the floor in front gets it."""
+    body = _scene(tmp_path).read_text().replace("position = [0.0, 0.6, 5.0]\ntarget = [0.0, 0.3, 0.0]\nfov_y = 50.0",
+                                                "position = [0.0, 2.5, 5.0]\ntarget = [0.0, 2.5, 0.0]\nfov_y = 70.0")
+    body += "[[mesh]]\nprimitive = \"plane\"\nsize = [8.0, 8.0]\ntranslate = [0.0, 3.0, 0.0]\n"
+    f = render(write_scene(tmp_path, body, "ceiling.toml"), indirect=False, ao=False, area_lights=16, width=96, height=72)
+    p = f.read("gbuf_position")
+    e = f.read("e_direct")[..., 0]
+    ceiling = (p[..., 3] > 0) & (np.abs(p[..., 1] - 3.0) < 1e-3)
+    floor = (p[..., 3] > 0) & (np.abs(p[..., 1]) < 1e-3)
+    assert ceiling.sum() > 500 and floor.sum() > 500
+    assert e[ceiling].max() == 0.0 and e[floor].min() > 0.0
+
+
+def test_area_light_rsm_flux_follows_the_cosine_lobe(tmp_path, render):
+    """One sample of a small emitter 1 m over the floor (a cosine spot, I = L A): its RSM holds the
+    floor's reflected flux, rho x the integral of I cos(theta) cos(theta') / r^2 over the floor."""
+    small = EMITTER.replace("size = [1.0, 1.0]", "size = [0.1, 0.1]").replace(
+        f"translate = [0.0, {EMITTER_H}, 0.0]", "translate = [0.2, 1.0, -0.1]")
+    body = 'name = "small-emitter"\n' + camera_toml([0.0, 4.0, 4.0], [0.0, 0.0, 0.0], 40.0) + FLOOR + small
+    f = render(write_scene(tmp_path, body), area_lights=1, ao=False, width=64, height=48, rsm_size=256)
+    (sp,) = f.spots
+    assert sp.cosine and np.allclose(sp.intensity, LE * 0.01)
+    t = f.passes["rsm"].mirror.reshape(-1, 12)
+    t = t[(t[:, 3] > 0) & (np.abs(t[:, 9]) < 1e-3)]  # the floor's texels
+    g = (np.arange(800) + 0.5) / 800 * 8 - 4
+    x, z = np.meshgrid(g, g)
+    h = sp.position[1]
+    r2 = (x - sp.position[0]) ** 2 + h * h + (z - sp.position[2]) ** 2
+    want = 0.6 * sp.intensity[0] * np.sum(h * h / (r2 * r2)) * (8 / 800) ** 2
+    assert t[:, 0].sum() == pytest.approx(want, rel=0.02)
 
 
 def test_samples_carry_the_emitted_power(tmp_path):
