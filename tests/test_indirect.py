@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from app.camera import View
 from app.passes.vpl import select_vpls, transfer
@@ -77,8 +78,29 @@ def test_rsm_flux_equals_rho_e_projected_area(tmp_path, render):
     total = flux[flux[:, 3] > 0, 0:3].sum(axis=0)
     want = rho * e * size * size * math.sin(math.radians(elevation))  # lit area seen by the light
     assert np.allclose(total, want, rtol=0.01), (total, want)
+    # each texel's w: the surface area it covers (its footprint / cos), the plane's in all
+    assert flux[flux[:, 3] > 0, 3].sum() == pytest.approx(size * size, rel=0.01)
     vpls = f.passes["vpl"].vpls
     assert np.allclose(vpls[:, 8:11].sum(axis=0), total, rtol=0.01)
+
+
+def test_rsm_normals_face_the_light(tmp_path, render):
+    """A plane whose normal points away from the sun (its back side is lit, as with real assets'
+    inconsistent winding): its RSM texels and VPLs take the normal of the lit side, so they send
+    their light to that side (the same reflected light as the plane the right way up)."""
+    elevation = 60.0
+    up = render(lit_plane(tmp_path, elevation), rsm_size=128, vpls=64)
+    path = lit_plane(tmp_path, elevation)
+    path.write_text(path.read_text().replace("size = [6.0, 6.0]", "size = [6.0, 6.0]\nrotate_deg = [180.0, 0.0, 0.0]"))
+    down = render(path, rsm_size=128, vpls=64)
+    assert load_scene(path).meshes[0].normals[:, 1].max() < -0.99
+    sun = np.array(sun_dir(elevation, 20.0))
+    for f in (up, down):
+        t = f.passes["rsm"].mirror[0].reshape(-1, 12)
+        t = t[t[:, 3] > 0]
+        assert len(t) > 1000 and np.allclose(t[:, 4:7] @ sun, math.sin(math.radians(elevation)), atol=1e-4)
+        assert np.allclose(f.passes["vpl"].vpls[:, 4:7], [0.0, 1.0, 0.0], atol=1e-5)
+    assert np.allclose(up.passes["vpl"].vpls, down.passes["vpl"].vpls, rtol=1e-4, atol=1e-6)
 
 
 def test_vpl_weights_preserve_energy_in_expectation():
@@ -197,6 +219,22 @@ def test_pool_renders_only_what_changed(tmp_path, render):
     f.render()
     assert f.counters["rsm_rendered"] == 0
     assert sun_vec is not None
+
+
+def test_pool_budget_goes_round_the_dirty_slots_oldest_first():
+    """Lights that change every frame (spinning spots) under a budget of 3 of 10 slots: the oldest
+    are re-rendered first, so every slot's map is at most ceil(10 / 3) frames old."""
+    from app.pool import SlotPool
+
+    pool, n, budget = SlotPool(), 10, 3
+    for t in range(13):
+        keys = [(i, t) for i in range(n)]
+        todo = pool.plan(keys, 0, budget)
+        assert todo == list(range(n)) if t == 0 else len(todo) == budget  # never rendered: all at once
+        for i in todo:
+            pool.mark(i, keys[i], 0)
+        pool.end_frame(todo)
+        assert max(t - s.frame for s in pool.slots) < math.ceil(n / budget), [s.frame for s in pool.slots]
 
 
 def test_cache_off_renders_everything_every_frame(render):
