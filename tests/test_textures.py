@@ -179,9 +179,9 @@ def test_unnamed_and_repeated_material_names(tmp_path):
     assert strengths == [2.0, 3.0, 4.0]
 
 
-def test_gltf_vertex_colours_are_linear_and_multiply_the_texture(tmp_path):
-    """glTF COLOR_0 is linear and multiplies the base colour (factor x texture); a PLY's 8-bit
-    colours stay sRGB-encoded."""
+def test_gltf_vertex_colours_are_linear_and_multiply_the_texture(tmp_path, render):
+    """glTF COLOR_0 is linear and multiplies the base colour (factor x texture), in the loader and
+    in the G-buffer's albedo; a PLY's 8-bit colours stay sRGB-encoded."""
     v = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1]], float)
     grey = np.full((2, 2, 3), 200, np.uint8)
     for name, visual in (
@@ -200,6 +200,12 @@ def test_gltf_vertex_colours_are_linear_and_multiply_the_texture(tmp_path):
     assert np.allclose(plain.colors, [[128 / 255, 64 / 255, 1.0]] * 3, atol=1e-6)  # linear, as glTF says
     ply = load_scene(tmp_path / "plain.ply").meshes[0]
     assert np.allclose(ply.colors[0], _linear([128, 64, 255]), atol=1e-6)  # 8-bit sRGB
+    for name, mesh, texel in (("tex", tex, _linear([200] * 3)), ("plain", plain, 1.0)):
+        albedo, pos = _albedo(render, tmp_path, tmp_path / f"{name}.glb")
+        on = pos[..., 3] > 0
+        assert on.sum() > 20
+        np.testing.assert_allclose(albedo[on], np.broadcast_to(mesh.albedo * mesh.colors[0] * texel, albedo[on].shape),
+                                   atol=2e-3)
 
 
 def _tiny_quad(tmp_path, sampler=None):

@@ -33,3 +33,12 @@ def test_pbr_neutral_values():
     assert np.all(np.diff(ramp) >= -1e-12)  # monotone
     hue = n(np.array([8.0, 2.0, 0.5]))
     assert hue[0] > hue[1] > hue[2] and hue[0] <= 1.0  # the order of the channels is kept
+
+
+def test_auto_exposure_floors_dark_pixels_at_2_percent_of_the_mean():
+    """The log-average takes luminances floored at 2% of their mean: a tenth of a frame of
+    luminance 1 at almost 0 (1e-9) counts as 0.02 x 0.9, so the exposure is 0.18 / 0.018^0.1,
+    not set by the near-black pixels' logarithms (0.18 / (1e-9)^0.1, 6x brighter)."""
+    lum = np.r_[np.ones(90), np.full(10, 1e-9)]
+    assert images.exposure_from_luminance(np.ones(100)) == pytest.approx(0.18)
+    assert images.exposure_from_luminance(lum) == pytest.approx(0.18 / 0.018 ** 0.1)
