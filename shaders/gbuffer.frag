@@ -38,14 +38,19 @@ layout(location = 3) out vec4 gbuf_geo_normal;
 #endif
 void main() {
     vec3 n = normalize(v_normal);
+    // Two-sided: real assets have inconsistent winding, so the normal is made to face the viewer.
+    // Seen from behind is decided against the facet's own plane (its normal from the position's
+    // screen derivatives, turned to the viewer), not the interpolated normal, which turns from
+    // the camera at a smooth mesh's silhouette while the facet still faces it
+    vec3 to_eye = camera_position - v_position;
+    vec3 facet = cross(dFdx(v_position), dFdy(v_position));
+    vec3 side = dot(facet, facet) > 1e-30 ? facet * sign(dot(facet, to_eye)) : to_eye;
+    bool back = dot(n, side) < 0.0;
 #ifdef EMISSION
     // an emitter is seen from its front (the side its normal points to) only
-    gbuf_emission = vec4(dot(n, camera_position - v_position) > 0.0 ? emission * texture(emission_map, v_uv).rgb
-                                                                     : vec3(0.0), 1.0);
+    gbuf_emission = vec4(back ? vec3(0.0) : emission * texture(emission_map, v_uv).rgb, 1.0);
 #endif
-    // Two-sided: real assets have inconsistent winding, so the (geometric) normal faces the viewer;
-    // a normal map tilts it, and a back face's mapped normal is flipped whole (as glTF's doubleSided)
-    bool back = dot(n, camera_position - v_position) < 0.0;
+    // a normal map tilts the normal, and a back face's mapped normal is flipped whole (as glTF's doubleSided)
 #ifdef NORMAL_MAP
     gbuf_geo_normal = vec4(back ? -n : n, 1.0);
     n = mapped_normal(n, v_tangent, v_uv);

@@ -544,10 +544,39 @@ def test_surfaces_facing_away_get_no_direct_light(tmp_path, render):
     ndl_sun, ndl_spot = n @ sun, np.sum(n * d, axis=-1) / np.sqrt(r2)
     want = 2.0 * np.maximum(ndl_sun, 0) + 3.0 * np.maximum(ndl_spot, 0) / r2  # the sphere is inside the beam
     got = f.read("e_direct")[..., 0]
-    # (silhouette pixels whose interpolated normal turned from the camera were flipped by the
-    # two-sided G-buffer: left out)
-    cover &= np.sum(n * p[..., :3], axis=-1) > 0.45
     sel = cover & ((ndl_sun > 0.25) | (ndl_sun < 0))
     assert sel.sum() > 1000 and (cover & (ndl_sun < 0)).sum() > 300 and (cover & (ndl_spot < 0)).sum() > 300
     assert np.abs(got[sel] - want[sel]).max() < 0.05 * 2.0  # (the facets' shadow-map acne: up to 3.5%)
     assert got[cover].min() >= 0.0
+
+
+def test_a_spheres_normals_point_outward_up_to_its_silhouette(tmp_path, render):
+    """The two-sided G-buffer flips a normal only where the face itself is seen from behind: on a
+    sphere's silhouette the interpolated normal turns from the camera while the facet still faces
+    it, and must stay outward (deciding by the interpolated normal flipped 2 of 2840 pixels inward).
+    A plane seen from below still gets its normal flipped toward the camera."""
+    path = write_scene(tmp_path, 'name = "sphere"\n' + camera_toml([0.0, 0.3, 3.0], [0.0, 0.0, 0.0], 30.0) + """
+    [[mesh]]
+    primitive = "sphere"
+    radius = 0.5
+    [sun]
+    direction = [0.0, 1.0, 0.0]
+    irradiance = [1.0, 1.0, 1.0]
+    """)
+    f = render(path, indirect=False, ao=False)
+    p, n = f.read("gbuf_position"), f.read("gbuf_normal")[..., :3]
+    cover = p[..., 3] > 0
+    outward = np.sum(n * p[..., :3], axis=-1) / np.linalg.norm(p[..., :3], axis=-1)
+    assert cover.sum() > 2000 and outward[cover].min() > 0.5, np.sort(outward[cover])[:5]
+    below = write_scene(tmp_path, 'name = "under"\n' + camera_toml([0.3, -2.0, 0.2], [0.0, 0.0, 0.0], 40.0) + """
+    [[mesh]]
+    primitive = "plane"
+    size = [2.0, 2.0]
+    [sun]
+    direction = [0.0, 1.0, 0.0]
+    irradiance = [1.0, 1.0, 1.0]
+    """, "under.toml")
+    f = render(below, indirect=False, ao=False)
+    p, n = f.read("gbuf_position"), f.read("gbuf_normal")[..., :3]
+    cover = p[..., 3] > 0
+    assert cover.sum() > 1000 and np.allclose(n[cover], [0.0, -1.0, 0.0], atol=1e-5)
