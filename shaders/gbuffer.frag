@@ -38,14 +38,8 @@ layout(location = 3) out vec4 gbuf_geo_normal;
 #endif
 void main() {
     vec3 n = normalize(v_normal);
-    // Two-sided: real assets have inconsistent winding, so the normal is made to face the viewer.
-    // Seen from behind is decided against the facet's own plane (its normal from the position's
-    // screen derivatives, turned to the viewer), not the interpolated normal, which turns from
-    // the camera at a smooth mesh's silhouette while the facet still faces it
-    vec3 to_eye = camera_position - v_position;
-    vec3 facet = cross(dFdx(v_position), dFdy(v_position));
-    vec3 side = dot(facet, facet) > 1e-30 ? facet * sign(dot(facet, to_eye)) : to_eye;
-    bool back = dot(n, side) < 0.0;
+    // two-sided: the normal is made to face the viewer where the facet is seen from behind
+    bool back = seen_from_behind(n, v_position, camera_position - v_position);
 #ifdef EMISSION
     // an emitter is seen from its front (the side its normal points to) only
     gbuf_emission = vec4(back ? vec3(0.0) : emission * texture(emission_map, v_uv).rgb, 1.0);

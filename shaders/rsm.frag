@@ -30,7 +30,7 @@ layout(location = 2) out vec4 rsm_position;
 void main() {
     vec3 n = normalize(v_normal);
     vec3 to_light = light_kind == 0 ? light_dir : normalize(light_position - v_position);
-    bool back = dot(n, to_light) < 0.0;  // two-sided, as in the G-buffer: the lit side reflects
+    bool back = seen_from_behind(n, v_position, to_light);  // two-sided, as in the G-buffer: the lit side reflects
     if (back) n = -n;
     float cos_geo = dot(n, to_light);  // the texel's footprint follows the geometric surface
 #ifdef NORMAL_MAP

@@ -103,6 +103,29 @@ def test_rsm_normals_face_the_light(tmp_path, render):
     assert np.allclose(up.passes["vpl"].vpls, down.passes["vpl"].vpls, rtol=1e-4, atol=1e-6)
 
 
+def test_rsm_normals_of_a_sphere_point_outward_up_to_its_silhouette(tmp_path, render):
+    """As in the G-buffer: seen from the light, a sphere's rim texels keep their outward normal
+    (their interpolated normal turns from the light while the facet faces it); flipped, their
+    VPLs sent the light into the sphere."""
+    from conftest import write_scene
+
+    sun = np.array(sun_dir(50.0, 20.0))
+    path = write_scene(tmp_path, f"""
+    name = "sphere"
+    [[mesh]]
+    primitive = "sphere"
+    radius = 0.5
+    [sun]
+    direction = {sun.tolist()}
+    irradiance = [1.0, 1.0, 1.0]
+    """)
+    f = render(path, rsm_size=256, vpls=64)
+    t = f.passes["rsm"].mirror[0].reshape(-1, 12)
+    t = t[t[:, 3] > 0]
+    outward = np.sum(t[:, 4:7] * t[:, 8:11], axis=1) / np.linalg.norm(t[:, 8:11], axis=1)
+    assert len(t) > 1000 and outward.min() > 0.5, np.sort(outward)[:5]
+
+
 def test_vpl_weights_preserve_energy_in_expectation():
     rng = np.random.default_rng(3)
     t = 5000

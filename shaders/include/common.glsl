@@ -6,3 +6,16 @@
 const float PI = 3.14159265358979;
 
 float luminance(vec3 c) { return dot(c, vec3(0.2126, 0.7152, 0.0722)); }
+
+#ifdef FRAGMENT_SHADER
+// Two-sided surfaces (real assets have inconsistent winding): is the point at `position` with
+// interpolated normal n seen from behind by a viewer in direction `toward` (the camera, or a
+// light)? Decided against the facet's own plane (the position's screen derivatives, turned to
+// the viewer), not n, which turns away at a smooth mesh's silhouette while the facet faces the
+// viewer. Call it in uniform control flow (before any discard).
+bool seen_from_behind(vec3 n, vec3 position, vec3 toward) {
+    vec3 facet = cross(dFdx(position), dFdy(position));
+    vec3 side = dot(facet, facet) > 1e-30 ? facet * sign(dot(facet, toward)) : toward;
+    return dot(n, side) < 0.0;
+}
+#endif
