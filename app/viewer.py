@@ -1015,7 +1015,7 @@ class Viewer:
             sky = Sky(None, rest if sun is not None else env, 1.0, old.dome_lights if old is not None else 32, True,
                       source_envmap=env if sun is not None else None)
             scene = dataclasses.replace(self.scene, sky=sky, sun=sun if sun is not None else self.scene.sun)
-            frame = Frame(self.ctx, scene, self.settings, shaders=self.frame.shaders)
+            frame = self._first_render(Frame(self.ctx, scene, self.settings, shaders=self.frame.shaders))
         except Exception as exc:
             self._say(f"sky not changed: {_why(exc)}", error=True)
             return False
@@ -1027,6 +1027,18 @@ class Viewer:
                                        f"{float(to_photometric(sun.irradiance)):.3g} lux) is the sun")
         self._say(f"sky: {path.name} ({env.shape[1]}x{env.shape[0]}){note}")
         return True
+
+    @staticmethod
+    def _first_render(frame):
+        """`frame` after one render: the shader variants a scene needs (its cut-outs, normal maps,
+        area lights, ...) compile there, and one that does not must fail the open or reload (the
+        last good scene staying) rather than the next frame drawn."""
+        try:
+            frame.render()
+        except BaseException:
+            frame.release()
+            raise
+        return frame
 
     def _show(self, frame, scene) -> None:
         """Render `scene` with `frame` from the next frame on; the old frame and a still view's
@@ -1049,7 +1061,7 @@ class Viewer:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
                 scene = load_scene(source)
-                frame = Frame(self.ctx, scene, self.settings, shaders=self.frame.shaders)
+                frame = self._first_render(Frame(self.ctx, scene, self.settings, shaders=self.frame.shaders))
         except Exception as exc:  # (a viewer that a bad edit closes would lose the user's view)
             if keep_view and self.watcher is not None:  # keep watching the last good scene's files, and the file
                 self.watcher.watch(dict.fromkeys([*self.watcher.files, *scene_files(source)]))

@@ -955,6 +955,12 @@ def test_a_setting_whose_shader_does_not_compile_is_not_applied(faults):
     assert r["fixed_tile"] == 16  # with the shader mended, the same setting applies
 
 
+def test_a_scene_whose_first_render_does_not_compile_is_not_opened(faults):
+    opened, line, kept, drew = _faults_ok(faults[0], "reload_variant")
+    assert not opened and kept and drew
+    assert line.startswith("open failed, the last good scene stays: shaders/tonemap.frag:"), line
+
+
 def test_an_iconified_window_draws_nothing(faults):
     drew, rendered, back = _faults_ok(faults[0], "iconify")
     assert drew is False and rendered == 0 and back is True
@@ -1083,6 +1089,22 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         v.step(dt=0.0)
         return r
 
+    def reload_variant():
+        # a shader that fails only when a scene first renders (here the tone map's, made on first
+        # use) while another scene is opened: the open fails, the last good scene stays and draws
+        broken = out / "shaders_tm"
+        shutil.copytree(SHADER_DIR, broken)
+        f = broken / "tonemap.frag"
+        f.write_text(f.read_text().replace("void main", "void main( garbage", 1))
+        before = v.frame
+        root, v.frame.shaders.root = v.frame.shaders.root, broken
+        try:
+            opened = v.open_scene(Path(scene_path))
+            r = [opened, v.message, v.frame is before, v.step(dt=0.0)]
+        finally:
+            v.frame.shaders.root = root
+        return r
+
     def iconify():
         v.on_iconify(win, 1)
         n = v.frame.frame_index
@@ -1144,7 +1166,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         g.set_cursor_pos(win, 120, 90)
         v.step(dt=0.0)
         for key, fn in (("same_second", same_second), ("missing_dir", missing_dir), ("write_error", write_error),
-                        ("shader", shader), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes), ("panel", panel),
+                        ("shader", shader), ("reload_variant", reload_variant), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes), ("panel", panel),
                         ("fps", fps)):
             part(key, fn)
     finally:
