@@ -103,16 +103,28 @@ def parse_sweeps(items: list[str] | None) -> list[tuple[str, list]]:
         parse = SWEEP_KEYS[key][1]
         vals = []
         for v in values.split(","):
+            if not v.strip():
+                raise UserError(f"--sweep {item!r}: an empty value")
             try:
-                vals.append(parse(v.strip()))
+                val = parse(v.strip())
             except ValueError as exc:
                 raise UserError(f"--sweep {key}: {exc}") from None
+            if val in vals:  # two runs of one label: --compare could not tell them apart
+                raise UserError(f"--sweep {key}: {v.strip()} given twice")
+            vals.append(val)
         out.append((key, vals))
     return out
 
 
 def sweep_configs(base: Settings, sweeps: list[tuple[str, list]]) -> list[tuple[dict, Settings]]:
-    """The cartesian product of the sweeps over `base`: [(sweep values by key, Settings)]."""
+    """The cartesian product of the sweeps over `base`: [(sweep values by key, Settings)]. A value
+    out of its setting's range is a UserError naming the --sweep it came from."""
+    for key, vals in sweeps:
+        for v in vals:
+            try:
+                base.with_(**{SWEEP_KEYS[key][0]: v})
+            except UserError as exc:
+                raise UserError(f"--sweep {key}={_sweep_value(v)}: {exc}") from None
     keys = [k for k, _ in sweeps]
     out = []
     for combo in itertools.product(*[v for _, v in sweeps]):
@@ -122,11 +134,12 @@ def sweep_configs(base: Settings, sweeps: list[tuple[str, list]]) -> list[tuple[
     return out
 
 
-def sweep_label(chosen: dict) -> str:
-    def fmt(v):
-        return ("on" if v else "off") if isinstance(v, bool) else str(v)
+def _sweep_value(v) -> str:
+    return ("on" if v else "off") if isinstance(v, bool) else str(v)
 
-    return " ".join(f"{k}={fmt(v)}" for k, v in chosen.items()) or "default"
+
+def sweep_label(chosen: dict) -> str:
+    return " ".join(f"{k}={_sweep_value(v)}" for k, v in chosen.items()) or "default"
 
 
 # -- the deterministic path ------------------------------------------------------------------
@@ -703,6 +716,7 @@ def run(a) -> int:
     baseline = bc.load_report(a.baseline, "--baseline") if a.baseline else None
     base = settings_from_args(a)
     sweeps = parse_sweeps(a.sweep)
+    sweep_configs(base, sweeps)  # a value out of range: refused before the GL context starts
     scenes = a.scenes or list(DEFAULT_SCENES)
     ctx = create_context()
     try:

@@ -186,6 +186,10 @@ def test_bench_cornell_json_follows_the_schema(tmp_path, capsys):
     (["--sweep", "vpls=99999"], "vpls"),
     (["--sweep", "vpls"], "KEY=V1"),
     (["--sweep", "shading=fast"], "pixel or block"),
+    (["--sweep", "vpls=16,16"], "--sweep vpls: 16 given twice"),  # two runs of one label
+    (["--sweep", "vpls=16,,32"], "an empty value"),
+    (["--sweep", "tile=5"], "--sweep tile=5: setting tile: 5 is not one of 4, 8, 16"),
+    (["--sweep", "rsm-size=32,33"], "--sweep rsm-size=33: setting rsm_size"),
     (["--frames", "0"], "--frames"),
     (["--json", "/nonexistent/dir/b.json"], "does not exist"),
 ])
