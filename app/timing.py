@@ -25,6 +25,8 @@ import time
 from dataclasses import dataclass
 from typing import Callable, Mapping
 
+from .errors import UserError
+
 # what drivers answer when a query has no result: all ones in 32 or 64 bits
 SENTINELS = (0xFFFFFFFF, 0xFFFFFFFFFFFFFFFF)
 
@@ -136,6 +138,7 @@ class PassTimer:
         self._proc: dict[str, float] = {}
         self._frame_t0 = 0.0
         self._frame_p0 = 0.0
+        self._warm_up = False
         self._calibration: list[str | None] = []
         self._trial: list[str | None] = []
         self._last_fenced: dict[str, float] = {}
@@ -204,11 +207,13 @@ class PassTimer:
     def begin_frame(self, calibrate: str | None = None) -> None:
         """Call right before Frame.render(): drains earlier GPU work, starts the frame clock.
         calibrate (auto mode only; see decide()): "fenced" times this frame both ways, "trial"
-        with queries alone, checked against the frame's wall time."""
+        with queries alone, checked against the frame's wall time. Any calibrate value marks a
+        warm-up frame: with method "gl_query" requested, its unbelievable queries are not fatal."""
         if calibrate not in (None, "fenced", "trial"):
             raise ValueError(f"calibrate={calibrate!r}")
         auto = self.requested == "auto"
         self._mode = {"fenced": "calibration", "trial": "trial"}.get(calibrate) if (calibrate and auto) else self.method
+        self._warm_up = calibrate is not None
         self.ctx.finish()
         self._ran = []
         self._cpu = {}
@@ -239,7 +244,10 @@ class PassTimer:
         if problem is None:
             return FrameTiming(wall, {n: v * 1e-9 for n, v in vals.items()}, cpu, "gl_query", None, *extra)
         if self.requested == "gl_query":
-            raise RuntimeError(f"GL timer queries were requested but are not believable: {problem}")
+            if self._warm_up:  # not measured: the first queries of a new Frame may answer nothing (llvmpipe)
+                return FrameTiming(wall, dict(cpu), cpu, "cpu_unfenced", problem, *extra)
+            raise UserError(f"--timer gl_query: GL timer queries are not believable here: {problem} "
+                            "(--timer auto checks them and falls back to the fenced CPU clock)")
         self.method = "cpu_fence"
         self.reason = f"GL timer queries turned unbelievable mid-run: {problem}"
         return FrameTiming(wall, dict(cpu), cpu, "cpu_unfenced", problem, *extra)

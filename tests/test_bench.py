@@ -156,6 +156,19 @@ def test_timer_switches_when_queries_turn_bad_mid_run():
     assert [ft.method for ft in out[2:]] == ["gl_query", "cpu_unfenced", "cpu_fence"]
 
 
+def test_forced_queries_forgive_the_warm_up_and_refuse_garbage_in_one_line():
+    """--timer gl_query: llvmpipe answers the all-ones sentinel for a new Frame's first queries,
+    which the warm-up absorbs; garbage in a measured frame is the user's one-line error."""
+    answers = iter([GARBAGE] * 3 + [9_000_000 + k for k in range(6)] + [GARBAGE] * 3)
+    timer = PassTimer(FakeCtx(lambda: next(answers)), "gl_query", clock=FakeClock())
+    frame = FakeFrame()
+    timer.attach(frame)
+    out = _run(timer, frame, warmup=1, frames=2)
+    assert [ft.method for ft in out] == ["cpu_unfenced", "gl_query", "gl_query"]
+    with pytest.raises(UserError, match="--timer gl_query: GL timer queries are not believable here"):
+        _run(timer, frame, warmup=0, frames=1)
+
+
 # -- the command and its JSON ----------------------------------------------------------------------
 
 def test_bench_cornell_json_follows_the_schema(tmp_path, capsys):
