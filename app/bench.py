@@ -533,7 +533,7 @@ def markdown_report(report: dict) -> str:
         f"Timer: {t['label']} ({t['reason']}).",
         "",
     ]
-    if report.get("command") and report["command"][0] == "radiance":
+    if report.get("command") and report["command"][0] == "radiance":  # (older reports: python -m app's __main__.py)
         out += ["Command: `" + " ".join(report["command"]) + "`", ""]
     pairs = cache_pairs(report)
     if pairs:
@@ -721,7 +721,7 @@ def run(a) -> int:
     ctx = create_context()
     try:
         report = run_bench(ctx, scenes, base, sweeps, a.frames, a.warmup, a.dt, a.sun_spin, a.timer,
-                           progress=not a.no_progress, log=print, command=[Path(sys.argv[0]).name, *sys.argv[1:]])
+                           progress=not a.no_progress, log=print, command=["radiance", *getattr(a, "argv", sys.argv[1:])])
     finally:
         ctx.release()
     t = report["timer"]

@@ -308,6 +308,7 @@ def main(argv: list[str] | None = None) -> int:
     warnings.formatwarning = _format_warning
     try:
         args = build_parser().parse_args(argv)
+        args.argv = list(sys.argv[1:] if argv is None else argv)  # what was asked (bench records it)
         return _dispatch(args)
     except UserError as exc:
         print(f"radiance: error: {exc}", file=sys.stderr)

@@ -173,11 +173,14 @@ def test_forced_queries_forgive_the_warm_up_and_refuse_garbage_in_one_line():
 
 def test_bench_cornell_json_follows_the_schema(tmp_path, capsys):
     out = tmp_path / "b.json"
-    assert main(["bench", "cornell", "--frames", "3", "--json", str(out), "--no-progress"]) == 0
+    argv = ["bench", "cornell", "--frames", "3", "--json", str(out), "--no-progress"]
+    assert main(argv) == 0
     printed = capsys.readouterr().out
     assert "timer:" in printed and ("GL timer queries" in printed or "fenced CPU clock" in printed)
     d = json.loads(out.read_text())
     assert bench.validate_report(d) == []
+    assert d["command"] == ["radiance", *argv]  # what was run, also through main() or python -m app
+    assert f"Command: `radiance {' '.join(argv)}`" in bench.markdown_report(d)
     run = d["runs"][0]
     assert run["scene"] == "cornell" and run["resolution"] == [640, 360] and len(run["frame_ms"]) == 3
     assert {"gbuffer", "shadow", "rsm", "vpl", "direct", "light_cull"} <= set(run["pass_ms"])
