@@ -700,6 +700,8 @@ def run(a) -> int:
                             "leave out SCENE, --sweep, --baseline and --json")
         old, new = (bc.load_report(f, "--compare") for f in a.compare)
         cmp = bc.compare_reports(old, new)
+        if not cmp["pairs"]:
+            raise UserError(f"--compare: {bc.no_match(cmp)}")
         for line in bc.compare_lines(cmp):
             print(line)
         with outputs.Outputs() as outs:  # both land together, or neither

@@ -47,6 +47,17 @@ def _key(run: dict) -> tuple:
     return (run["scene"], run["label"], tuple(run["resolution"]), float(run["sun_spin_deg_per_s"]))
 
 
+def _run_name(run: dict) -> str:
+    """A run in words, with what matching looks at: scene, label, resolution (and sun spin)."""
+    spin = float(run["sun_spin_deg_per_s"])
+    return (f"{run['scene']} {run['label']} {run['resolution'][0]}x{run['resolution'][1]}"
+            + (f" sun-spin {spin:g}" if spin else ""))
+
+
+# what a run was asked for besides its Settings: another dt or warm-up renders other frames
+RUN_PARAMETERS = ("dt", "warmup")
+
+
 def change(old, new) -> dict:
     """Medians of two samples of times (ms), their ratio (new / old), the test's p-value and the
     verdict: faster, slower, no clear change, too few frames, new (absent before), gone."""
@@ -88,17 +99,23 @@ def compare_reports(old: dict, new: dict) -> dict:
         k = _key(run)
         base = by_key.get(k)
         if base is None:
-            only_new.append(f"{run['scene']} {run['label']}")
+            only_new.append(_run_name(run))
             continue
         used.add(k)
         differ = {s: [base["settings"].get(s), v] for s, v in run["settings"].items() if base["settings"].get(s) != v}
+        differ.update({p: [base.get(p), run.get(p)] for p in RUN_PARAMETERS if base.get(p) != run.get(p)})
+        if differ:
+            warnings.append(f"{run['scene']} {run['label']}: the runs differ in "
+                            + ", ".join(f"{s} {a!r} -> {b!r}" for s, (a, b) in differ.items())
+                            + ": a change may be due to them, not to the code")
         names = list(dict.fromkeys([*base["pass_ms"], *run["pass_ms"]]))
         passes = {n: change(pass_cost_ms(base, n), pass_cost_ms(run, n)) for n in names}
         # the median pass's ratio (passes of 1 ms or more in both): when most passes moved
         # together, the machine more likely changed speed between the runs than the code did
         ratios = [c["ratio"] for c in passes.values()
                   if c["ratio"] is not None and min(c["old_median"], c["new_median"]) >= 1.0]
-        common = float(np.median(ratios)) if len(ratios) >= 3 else None
+        enough = min(len(base["frame_ms"]), len(run["frame_ms"])) >= MIN_FRAMES
+        common = float(np.median(ratios)) if len(ratios) >= 3 and enough else None
         if common is not None and abs(common - 1.0) >= 2 * THRESHOLD:
             warnings.append(f"{run['scene']} {run['label']}: the median pass moved by {100 * (common - 1):+.0f}%: "
                             "most passes changed together, as when the machine's speed changes between runs; "
@@ -112,7 +129,7 @@ def compare_reports(old: dict, new: dict) -> dict:
             "passes": passes, "median_pass_ratio": common,
             "settings_differ": differ,
         })
-    only_old = [f"{r['scene']} {r['label']}" for r in old["runs"] if _key(r) not in used]
+    only_old = [_run_name(r) for r in old["runs"] if _key(r) not in used]
     return {"pairs": pairs, "only_new": only_new, "only_old": only_old, "warnings": warnings,
             "threshold": THRESHOLD, "alpha": ALPHA, "old_created": old.get("created"), "new_created": new.get("created"),
             "old_code": _code(old), "new_code": _code(new)}
@@ -153,7 +170,7 @@ def compare_markdown(cmp: dict, old_name: str = "baseline", new_name: str = "thi
     for pr in cmp["pairs"]:
         out += ["", f"### {pr['scene']} {pr['label']}: passes", ""]
         if pr["settings_differ"]:
-            out += ["Settings that differ: " + ", ".join(f"`{k}` {a!r} -> {b!r}" for k, (a, b) in pr["settings_differ"].items()), ""]
+            out += ["Settings (and run parameters) that differ: " + ", ".join(f"`{k}` {a!r} -> {b!r}" for k, (a, b) in pr["settings_differ"].items()), ""]
         out += ["| pass | ms | change |", "| --- | --- | --- |"]
         for name, c in pr["passes"].items():
             out.append(f"| {name} | {c['old_median']:.2f} -> {c['new_median']:.2f} | {_fmt_change(c)} |")
@@ -173,11 +190,18 @@ def compare_lines(cmp: dict) -> list[str]:
         moved = [f"{n} {_fmt_change(c)}" for n, c in pr["passes"].items() if c["verdict"] in ("faster", "slower", "new", "gone")]
         lines.append(f"{pr['scene']} {pr['label']}: frame median {f['old_median']:.1f} -> {f['new_median']:.1f} ms "
                      f"({_fmt_change(f)})" + (f"; passes: {'; '.join(moved)}" if moved else ""))
-    if cmp["only_new"] or cmp["only_old"]:
-        lines.append(f"unmatched runs: new {cmp['only_new'] or '-'}, baseline {cmp['only_old'] or '-'}")
     if not cmp["pairs"]:
-        lines.append("no run matches the baseline's (scene, sweep label, resolution, sun spin)")
+        lines.append(f"warning: {no_match(cmp)}")
+    elif cmp["only_new"] or cmp["only_old"]:
+        lines.append(f"unmatched runs: new: {', '.join(cmp['only_new']) or '-'}; "
+                     f"baseline: {', '.join(cmp['only_old']) or '-'}")
     return lines
+
+
+def no_match(cmp: dict) -> str:
+    """Why nothing was compared: the runs of each side, by what matching looks at."""
+    return (f"no run matches one of the baseline's by scene, sweep label, resolution and sun spin "
+            f"(baseline: {', '.join(cmp['only_old']) or 'no runs'}; new: {', '.join(cmp['only_new']) or 'no runs'})")
 
 
 VERDICT_COLOURS = {"faster": "#2a9d3f", "slower": "#d1495b", "new": "#d1495b", "gone": "#2a9d3f"}
@@ -196,7 +220,7 @@ def plot_comparison(old: dict, new: dict, cmp: dict, path: str, max_pairs: int =
 
     pairs = cmp["pairs"][:max_pairs]
     if not pairs:
-        raise UserError("--plot: no run of the two reports matches the other's (scene, label, resolution, sun spin)")
+        raise UserError(f"--plot: {no_match(cmp)}")
     by_key = {_key(r): r for r in old["runs"]}
     news = {_key(r): r for r in new["runs"]}
     fig, axes = plt.subplots(1, len(pairs), figsize=(6.5 * len(pairs), 5.5), squeeze=False)

@@ -362,6 +362,43 @@ def test_compare_names_the_pass_that_got_slower(small_report, tmp_path, capsys):
     new_path.write_text(json.dumps(drift))
     assert main(["bench", "--compare", str(old_path), str(new_path)]) == 0
     assert "most passes changed together" in capsys.readouterr().out
+    # ... but not from fewer frames than the verdicts need: those say "too few frames"
+    from app.bench_compare import MIN_FRAMES, compare_reports
+
+    few = [_first_frames(r, MIN_FRAMES - 1) for r in (old, drift)]
+    cmp = compare_reports(*few)
+    assert cmp["pairs"][0]["frame"]["verdict"] == "too few frames" and cmp["warnings"] == []
+
+
+def _first_frames(report: dict, n: int) -> dict:
+    out = copy.deepcopy(report)
+    for run in out["runs"]:
+        run["frames"] = n
+        for key in ("frame_ms", "frame_process_cpu_ms", "rsm_rendered", "timer_method"):
+            run[key] = run[key][:n]
+        for key in ("pass_ms", "pass_call_ms", "pass_process_cpu_ms", "counters"):
+            run[key] = {name: v[:n] for name, v in run[key].items()}
+    return out
+
+
+def test_compare_says_what_differs_and_refuses_runs_that_match_nothing(small_report, tmp_path, capsys):
+    old = json.loads(small_report.read_text())
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    a.write_text(json.dumps(old))
+    other = copy.deepcopy(old)
+    for run in other["runs"]:
+        run["dt"], run["settings"]["tile"] = 0.05, 16
+    b.write_text(json.dumps(other))
+    assert main(["bench", "--compare", str(a), str(b)]) == 0
+    printed = capsys.readouterr().out
+    assert "warning: cornell default: the runs differ in tile 8 -> 16, dt 0.03333333333333333 -> 0.05" in printed
+    # another resolution: nothing to compare, said in one line with what each side has
+    for run in other["runs"]:
+        run["resolution"] = [160, 90]
+    b.write_text(json.dumps(other))
+    assert main(["bench", "--compare", str(a), str(b)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "(baseline: cornell default 128x96; new: cornell default 160x90)" in err[0], err
 
 
 def test_baseline_runs_and_compares_and_warns_across_machines(small_report, tmp_path, capsys):
@@ -376,6 +413,7 @@ def test_baseline_runs_and_compares_and_warns_across_machines(small_report, tmp_
     assert (tmp_path / "p.png").is_file() and (tmp_path / "p_vs_baseline.png").is_file()
     printed = capsys.readouterr().out
     assert "warning: the reports differ in their CPU" in printed
+    assert "warning: cornell default: the runs differ in vpls 256 -> 64" in printed  # not only in the JSON
     assert "cornell default: frame median" in printed
     d = json.loads(out.read_text())
     assert bench.validate_report(d) == []
