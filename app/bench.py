@@ -375,10 +375,11 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
 
 def summary_line(rec: dict) -> str:
     st = rec["stats"]
-    rsm = float(np.mean(rec["rsm_rendered"])) if rec["rsm_rendered"] else 0.0
     return (f"{rec['scene']:<10} {rec['label']:<34} {rec['resolution'][0]}x{rec['resolution'][1]}  "
             f"mean {st['mean']:8.1f} ms  median {st['median']:8.1f}  p95 {st['p95']:8.1f}  p99 {st['p99']:8.1f}  "
-            f"FPS {st['fps']:6.2f}  RSMs/frame {rsm:5.2f}  process CPU median {rec['process_cpu_stats']['median']:8.1f} ms")
+            f"FPS {st['fps']:6.2f}  RSMs/frame {_per_frame(rec, 'rsm_rendered'):>5}  "
+            f"shadow maps/frame {_per_frame(rec, 'shadow_rendered'):>6}  "
+            f"process CPU median {rec['process_cpu_stats']['median']:8.1f} ms")
 
 
 # -- the report's schema -----------------------------------------------------------------------
@@ -520,6 +521,19 @@ def cache_pairs(report: dict) -> list[tuple[dict, dict]]:
     return [(g[False], g[True]) for g in groups.values() if True in g and False in g]
 
 
+TABLE_KEYS = ("rsm-cache", "vpls", "shading")  # sweep keys that Tables 1 and 2 have columns for
+
+
+def _per_frame(run: dict, counter: str, digits: int = 2) -> str:
+    """A counter's mean per measured frame (blank for reports from before it was counted)."""
+    v = run["counters"].get(counter)
+    return f"{np.mean(v):.{digits}f}" if v else ""
+
+
+def _resolutions(report: dict) -> str:
+    return ", ".join(dict.fromkeys(f"{r['resolution'][0]}x{r['resolution'][1]}" for r in report["runs"]))
+
+
 def _ratio(a: float, b: float) -> str:
     return f"{a / b:.0f}x" if b > 0 and a / b >= 10 else (f"{a / b:.1f}x" if b > 0 else "inf")
 
@@ -537,50 +551,69 @@ def markdown_report(report: dict) -> str:
         out += ["Command: `" + " ".join(report["command"]) + "`", ""]
     pairs = cache_pairs(report)
     if pairs:
-        out += ["**Table 1 (direct lighting).** Direct lighting = shadow maps + light culling + direct pass, mean "
+        # sweep keys besides the tables' own columns (rsm-cache, vpls, shading) tell the rows apart
+        other = {id(off): sweep_label({k: v for k, v in off["sweep"].items() if k not in TABLE_KEYS}) for off, _ in pairs}
+        extra = any(v != "default" for v in other.values())
+        col, sep = (" run |", " --- |") if extra else ("", "")
+
+        def row_head(off):
+            return (f"| {off['scene']} | {off['settings']['vpls']} | {off['settings']['shading']} |"
+                    + (f" {other[id(off)]} |" if col else ""))
+
+        out += [f"Runs at {_resolutions(report)}, the camera moving along the scene's bench path (an orbit where it has none)"
+                + "".join(f", the sun turning {v:g} degrees per simulated second (--sun-spin)"
+                          for v in sorted({float(off["sun_spin_deg_per_s"]) for off, _ in pairs}) if v) + ".", "",
+                "**Table 1 (direct lighting).** Direct lighting = shadow maps + light culling + direct pass, mean "
                 "ms per frame; FPS = 1000 / mean frame time. Per-frame SM: `rsm-cache off` (every shadow map "
                 "and RSM re-rendered every frame); buffer pool: `rsm-cache on`.", "",
-                "| Test model | VPLs | shading | Direct lighting (ms), per-frame SM | Direct lighting (ms), buffer pool "
-                "| FPS, per-frame SM | FPS, buffer pool | paper: direct ms / FPS SM / FPS pool |",
-                "| --- | ---: | --- | ---: | ---: | ---: | ---: | --- |"]
+                "| Test model | VPLs | shading |" + col + " Direct lighting (ms), per-frame SM | Direct lighting (ms), "
+                "buffer pool | FPS, per-frame SM | FPS, buffer pool | shadow maps per frame, SM / pool "
+                "| paper: direct ms / FPS SM / FPS pool |",
+                "| --- | ---: | --- |" + sep + " ---: | ---: | ---: | ---: | --- | --- |"]
         for off, on in pairs:
             p = PAPER_TABLE1.get(off["scene"])
             paper = f"{p[0]} / {p[1]} / {p[2]}" if p else ""
-            out.append(f"| {off['scene']} | {off['settings']['vpls']} | {off['settings']['shading']} "
-                       f"| {_pass_mean(off, DIRECT_PASSES):.1f} | {_pass_mean(on, DIRECT_PASSES):.1f} "
-                       f"| {off['stats']['fps']:.2f} | {on['stats']['fps']:.2f} | {paper} |")
+            out.append(f"{row_head(off)} {_pass_mean(off, DIRECT_PASSES):.1f} | {_pass_mean(on, DIRECT_PASSES):.1f} "
+                       f"| {off['stats']['fps']:.2f} | {on['stats']['fps']:.2f} "
+                       f"| {_per_frame(off, 'shadow_rendered', 1)} / {_per_frame(on, 'shadow_rendered')} | {paper} |")
         out += ["", "**Table 2 (global lighting).** Global lighting = RSM rendering + VPL selection (passes "
                 "`rsm` + `vpl`), mean ms per frame over the measured frames, camera moving.", "",
-                "| Test model | Number of VPLs | shading | Global lighting (ms), per-frame SM "
+                "| Test model | VPLs | shading |" + col + " Global lighting (ms), per-frame SM "
                 "| Global lighting (ms), buffer pool | per-frame / pool | RSMs per frame, SM / pool "
                 "| paper: SM / pool (ms) |",
-                "| --- | ---: | --- | ---: | ---: | ---: | --- | --- |"]
+                "| --- | ---: | --- |" + sep + " ---: | ---: | ---: | --- | --- |"]
         for off, on in pairs:
             a, b = _pass_mean(off, GLOBAL_PASSES), _pass_mean(on, GLOBAL_PASSES)
             p = PAPER_TABLE2.get((off["scene"], off["settings"]["vpls"]))
             paper = f"{p[0]} / {p[1]}" if p else ""
-            out.append(f"| {off['scene']} | {off['settings']['vpls']} | {off['settings']['shading']} | {a:.2f} "
-                       f"| {b:.2f} | {_ratio(a, b)} | {np.mean(off['rsm_rendered']):.1f} / "
-                       f"{np.mean(on['rsm_rendered']):.2f} | {paper} |")
+            out.append(f"{row_head(off)} {a:.2f} | {b:.2f} | {_ratio(a, b)} "
+                       f"| {_per_frame(off, 'rsm_rendered', 1)} / {_per_frame(on, 'rsm_rendered')} | {paper} |")
         out.append("")
     out += ["**Frame time** (ms over the measured frames; FPS = 1000 / mean).", "",
-            "| scene | run | size | frames | mean | median | p95 | p99 | FPS | RSMs/frame | process CPU ms, median |",
-            "| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+            "| scene | run | resolution | frames | mean | median | p95 | p99 | FPS | RSMs/frame | shadow maps/frame "
+            "| process CPU ms, median |",
+            "| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
     for r in report["runs"]:
         st = r["stats"]
         out.append(f"| {r['scene']} | {r['label']} | {r['resolution'][0]}x{r['resolution'][1]} | {r['frames']} "
                    f"| {st['mean']:.1f} | {st['median']:.1f} | {st['p95']:.1f} | {st['p99']:.1f} | {st['fps']:.2f} "
-                   f"| {np.mean(r['rsm_rendered']):.2f} | {r['process_cpu_stats']['median']:.1f} |")
+                   f"| {_per_frame(r, 'rsm_rendered')} | {_per_frame(r, 'shadow_rendered')} "
+                   f"| {r['process_cpu_stats']['median']:.1f} |")
     names = []
     for r in report["runs"]:
         names += [n for n in r["pass_ms"] if n not in names]
     out += ["", "**Per pass** (mean ms per frame; with timer queries the larger of the GPU time and the CPU "
-            "time spent in the pass's execute()).", "",
-            "| scene | run | " + " | ".join(names) + " |",
-            "| --- | --- | " + " | ".join("---:" for _ in names) + " |"]
+            "time spent in the pass's execute()). *frame - passes* is the frame's mean wall time less the "
+            "passes' sum: with fences the CPU work of a frame outside its passes (Frame.render's view and "
+            "lights' matrices before them); with timer queries it can be negative, where a pass's "
+            "execute() waits for earlier passes' GPU work that their queries count too.", "",
+            "| scene | run | " + " | ".join(names) + " | all passes | frame | frame - passes |",
+            "| --- | --- | " + " | ".join("---:" for _ in names) + " | ---: | ---: | ---: |"]
     for r in report["runs"]:
         cells = [f"{pass_cost_ms(r, n).mean():.1f}" if n in r["pass_ms"] else "" for n in names]
-        out.append(f"| {r['scene']} | {r['label']} | " + " | ".join(cells) + " |")
+        total = _pass_mean(r, r["pass_ms"])
+        out.append(f"| {r['scene']} | {r['label']} | " + " | ".join(cells)
+                   + f" | {total:.1f} | {r['stats']['mean']:.1f} | {r['stats']['mean'] - total:.1f} |")
     out += ["", "**Per pass, process CPU time** (median ms per frame, all threads; with fenced timing on "
             "llvmpipe this is the pass's rendering work, whatever else shares the cores).", "",
             "| scene | run | " + " | ".join(names) + " |",

@@ -177,6 +177,7 @@ def test_bench_cornell_json_follows_the_schema(tmp_path, capsys):
     assert main(argv) == 0
     printed = capsys.readouterr().out
     assert "timer:" in printed and ("GL timer queries" in printed or "fenced CPU clock" in printed)
+    assert "RSMs/frame  0.00  shadow maps/frame   0.00" in printed  # the pool with the lights still
     d = json.loads(out.read_text())
     assert bench.validate_report(d) == []
     assert d["command"] == ["radiance", *argv]  # what was run, also through main() or python -m app
@@ -254,16 +255,35 @@ def test_sun_spin_turns_about_y():
 
 def test_tables_and_plot(ctx, tmp_path):
     base = Settings(width=64, height=36, vpls=32, shadow_size=256, rsm_size=32, shading="pixel")
-    sweeps = bench.parse_sweeps(["rsm-cache=off,on", "vpls=32,64"])
+    sweeps = bench.parse_sweeps(["rsm-cache=off,on", "vpls=32,64", "tile=8,16"])
     report = bench.run_bench(ctx, ["cornell"], base, sweeps, frames=2, warmup=1, progress=False)
     assert bench.validate_report(report) == []
-    by = {(r["settings"]["rsm_cache"], r["settings"]["vpls"]): r for r in report["runs"]}
+    by = {(r["settings"]["rsm_cache"], r["settings"]["vpls"], r["settings"]["tile"]): r for r in report["runs"]}
     # per-frame maps re-render every light every frame; the pool renders none with the lights still
     n_lights = len(load_scene("cornell").spots) + 1 + (load_scene("cornell").sky.dome_lights if load_scene("cornell").sky else 0)
-    assert by[(False, 32)]["rsm_rendered"] == [n_lights] * 2
-    assert by[(True, 32)]["rsm_rendered"] == [0, 0]
+    assert by[(False, 32, 8)]["rsm_rendered"] == [n_lights] * 2
+    assert by[(True, 32, 8)]["rsm_rendered"] == [0, 0]
+    for r in report["runs"]:  # the statistics are numpy's of the measured frames, the warm-up left out
+        f = np.asarray(r["frame_ms"])
+        assert len(f) == 2 and r["time_s"][0] == pytest.approx(1 / 30)
+        want = {"mean": f.mean(), "median": np.median(f), "p95": np.percentile(f, 95), "p99": np.percentile(f, 99),
+                "fps": 1000 / f.mean()}
+        assert {k: r["stats"][k] for k in want} == pytest.approx(want)
     md = bench.markdown_report(report)
-    assert "Table 1" in md and "Table 2" in md and md.count("| cornell |") >= 2 + 2 + 4 + 4
+    assert "Table 1" in md and "Table 2" in md and md.count("| cornell |") >= 4 + 4 + 8 + 8
+    # the tables' rows are told apart by the sweep key they have no column for; shadow maps per frame
+    assert "| cornell | 32 | pixel | tile=16 |" in md and md.count("| cornell | 32 | pixel | tile=8 |") == 2
+    assert f"| {n_lights:.1f} / 0.00 |" in md
+    assert "Runs at 64x36, the camera moving" in md and "sun turning" not in md
+    # per pass: the passes' sum and the frame beside them
+    head = next(ln for ln in md.splitlines() if ln.endswith("| all passes | frame | frame - passes |"))
+    names = head.split(" | ")[2:-3]
+    row = next(ln for ln in md.splitlines()[md.splitlines().index(head):] if ln.startswith("| cornell | rsm-cache=off"))
+    cells = [float(c) for c in row.strip("| ").split(" | ")[2:]]
+    assert len(cells) == len(names) + 3
+    assert cells[-3] == pytest.approx(sum(cells[:-3]), abs=0.1 * len(names))
+    assert cells[-3] + cells[-1] == pytest.approx(cells[-2], abs=0.2)
+    assert cells[-2] == pytest.approx(by[(False, 32, 8)]["stats"]["mean"], abs=0.05)
     png = tmp_path / "b.png"
     bench.plot_report(report, str(png))
     assert png.stat().st_size > 10_000 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
