@@ -627,23 +627,40 @@ def markdown_report(report: dict) -> str:
 
 # -- plot --------------------------------------------------------------------------------------
 
-def plot_report(report: dict, path: str) -> None:
-    """Two panels: FPS vs VPL count per (scene, mode), and stacked mean per-pass time per run."""
+LINE_STYLES = ("-", "--", ":", "-.")  # one per scene in the FPS panel (the colour is the mode)
+MARKERS = ("o", "s", "^", "D", "v", "P", "X")
+
+
+def report_figure(report: dict):
+    """The plot's figure: FPS vs VPL count per (scene, mode), and each run's mean per-pass times
+    stacked, with its mean frame time marked. Legends stand beside the panels, never on the data;
+    the figure widens with the runs, whose labels turn upright when there are many."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     runs = report["runs"]
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(14, 5.5), gridspec_kw={"width_ratios": [1, 1.6]})
+    many = len(runs) > 8
+    if many:  # the bars below the FPS panel, as wide as their runs need
+        fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(min(max(14.0, 6.0 + 0.22 * len(runs)), 30.0), 12.0),
+                                       layout="constrained", gridspec_kw={"height_ratios": [1, 1.3]})
+    else:
+        fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(14, 5.5), layout="constrained",
+                                       gridspec_kw={"width_ratios": [1, 1.6]})
     lines: dict = {}
     for r in runs:
-        mode = " ".join(f"{k}={'on' if v is True else 'off' if v is False else v}" for k, v in r["sweep"].items()
-                        if k != "vpls") or "default"
+        mode = sweep_label({k: v for k, v in r["sweep"].items() if k != "vpls"})
         lines.setdefault((r["scene"], mode), []).append((r["settings"]["vpls"], r["stats"]["fps"]))
+    scenes = list(dict.fromkeys(sc for sc, _ in lines))
+    modes = list(dict.fromkeys(m for _, m in lines))
+    colours = plt.get_cmap("tab10" if len(modes) <= 10 else "tab20")
     for (scene, mode), pts in lines.items():
         pts.sort()
-        ax1.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", label=f"{scene}: {mode}")
+        i, j = modes.index(mode), scenes.index(scene)
+        ax1.plot([p[0] for p in pts], [p[1] for p in pts], color=colours(i % colours.N),
+                 linestyle=LINE_STYLES[j % len(LINE_STYLES)],
+                 marker=MARKERS[(j + i // colours.N) % len(MARKERS)], label=f"{scene}: {mode}")
     ax1.set_xscale("log", base=2)
     ticks = sorted({r["settings"]["vpls"] for r in runs})
     ax1.set_xticks(ticks, [str(v) for v in ticks])
@@ -652,7 +669,10 @@ def plot_report(report: dict, path: str) -> None:
     ax1.set_ylabel("FPS (1000 / mean frame ms)")
     ax1.set_title("FPS vs VPL count")
     ax1.grid(True, alpha=0.3)
-    ax1.legend(fontsize=7)
+    if many:
+        ax1.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), ncol=1 + (len(lines) - 1) // 16)
+    else:
+        ax1.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2 if len(lines) > 6 else 1)
 
     names = []
     for r in runs:
@@ -666,14 +686,28 @@ def plot_report(report: dict, path: str) -> None:
             continue
         ax2.bar(x, vals, bottom=bottom, label=n, color=cmap(j % 20))
         bottom += vals
+    ax2.scatter(x, [r["stats"]["mean"] for r in runs], marker="_", s=300 if not many else 60, color="black",
+                linewidths=1.5, zorder=3, label="frame (mean wall)")
     ax2.set_xticks(x)
-    ax2.set_xticklabels([f"{r['scene']}\n{r['label']}".replace(" ", "\n") for r in runs], fontsize=6)
+    if many:  # one upright line per run
+        ax2.set_xticklabels([f"{r['scene']} {r['label']}" for r in runs], fontsize=6, rotation=90)
+    else:
+        ax2.set_xticklabels([f"{r['scene']}\n{r['label']}".replace(" ", "\n") for r in runs], fontsize=6)
+    ax2.set_xlim(-0.6, len(runs) - 0.4)
     ax2.set_ylabel("mean ms per frame")
     ax2.set_title(f"Per-pass time ({report['timer']['label']})", fontsize=9)
-    ax2.legend(fontsize=7, ncol=2)
+    ax2.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     renderer = report["gl"]["renderer"]
-    fig.suptitle(f"radiance bench: {renderer}, {report['machine']['cores']} cores", fontsize=10)
-    fig.tight_layout()
+    fig.suptitle(f"radiance bench: {renderer}, {report['machine']['cores']} cores, {_resolutions(report)}",
+                 fontsize=10)
+    return fig
+
+
+def plot_report(report: dict, path: str) -> None:
+    """report_figure, written to `path` (.png, .pdf or .svg)."""
+    import matplotlib.pyplot as plt
+
+    fig = report_figure(report)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 

@@ -207,10 +207,11 @@ def no_match(cmp: dict) -> str:
 VERDICT_COLOURS = {"faster": "#2a9d3f", "slower": "#d1495b", "new": "#d1495b", "gone": "#2a9d3f"}
 
 
-def plot_comparison(old: dict, new: dict, cmp: dict, path: str, max_pairs: int = 4) -> None:
-    """Per matched run (at most max_pairs), each pass's median time before and after as paired
-    horizontal bars with the 25-75% range of its frames; the after bar green where the pass got
-    faster, red where slower, grey where no change is called."""
+def plot_comparison(old: dict, new: dict, cmp: dict, path: str, max_pairs: int = 16, columns: int = 4) -> None:
+    """Per matched run (at most max_pairs, in rows of `columns`; the title says how many were
+    left out), each pass's median time before and after as paired horizontal bars with the 25-75%
+    range of its frames; the after bar green where the pass got faster, red where slower, grey
+    where no change is called."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -223,8 +224,12 @@ def plot_comparison(old: dict, new: dict, cmp: dict, path: str, max_pairs: int =
         raise UserError(f"--plot: {no_match(cmp)}")
     by_key = {_key(r): r for r in old["runs"]}
     news = {_key(r): r for r in new["runs"]}
-    fig, axes = plt.subplots(1, len(pairs), figsize=(6.5 * len(pairs), 5.5), squeeze=False)
-    for ax, pr in zip(axes[0], pairs):
+    ncol = min(len(pairs), columns)
+    nrow = -(-len(pairs) // ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(6.5 * ncol, 5.5 * nrow), squeeze=False)
+    for ax in axes.flat[len(pairs):]:
+        ax.set_visible(False)
+    for ax, pr in zip(axes.flat, pairs):
         key = (pr["scene"], pr["label"], tuple(pr["resolution"]), pr["sun_spin_deg_per_s"])
         a, b = by_key[key], news[key]
         names = sorted(pr["passes"], key=lambda n: pr["passes"][n]["new_median"])
@@ -242,7 +247,9 @@ def plot_comparison(old: dict, new: dict, cmp: dict, path: str, max_pairs: int =
         f = pr["frame"]
         ax.set_title(f"{pr['scene']} {pr['label']} {pr['resolution'][0]}x{pr['resolution'][1]}\n"
                      f"frame {f['old_median']:.1f} -> {f['new_median']:.1f} ms: {_fmt_change(f)}", fontsize=9)
-    fig.suptitle(f"{cmp.get('old_code', 'unknown code')} -> {cmp.get('new_code', 'unknown code')}\n"
+    left_out = len(cmp["pairs"]) - len(pairs)
+    fig.suptitle(f"{cmp.get('old_code', 'unknown code')} -> {cmp.get('new_code', 'unknown code')}"
+                 + (f" (the first {len(pairs)} of {len(cmp['pairs'])} matched runs)" if left_out else "") + "\n"
                  "upper bar before (grey), lower after: green faster, red slower, dark no clear change", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=100)

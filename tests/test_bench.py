@@ -287,6 +287,42 @@ def test_tables_and_plot(ctx, tmp_path):
     png = tmp_path / "b.png"
     bench.plot_report(report, str(png))
     assert png.stat().st_size > 10_000 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert _layout_problems(bench.report_figure(report)) == []
+    # a sweep of many values: 2 scenes x 6 VPL counts x 4 modes, 48 bars and 8 lines
+    runs = []
+    for scene, vpls, (shading, tile) in itertools.product(("cave", "building"), (16, 32, 64, 128, 256, 512),
+                                                          itertools.product(("pixel", "block"), (8, 16))):
+        r = copy.deepcopy(report["runs"][0])
+        r["scene"], r["sweep"] = scene, {"vpls": vpls, "shading": shading, "tile": tile}
+        r["settings"].update(r["sweep"])
+        r["label"] = bench.sweep_label(r["sweep"])
+        r["stats"] = {**r["stats"], "fps": 1000 / (vpls ** 0.5 + tile)}
+        runs.append(r)
+    fig = bench.report_figure({**report, "runs": runs})
+    assert _layout_problems(fig) == []
+    styles = [(ln.get_color(), ln.get_linestyle(), ln.get_marker()) for ln in fig.axes[0].get_lines()]
+    assert len(styles) == 8 and len(set(styles)) == 8  # every (scene, mode) line told apart
+
+
+def _layout_problems(fig) -> list[str]:
+    """What a reader could not read: text outside the figure, overlapping tick labels, a legend on
+    a panel's data."""
+    import matplotlib.pyplot as plt
+
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    drawn, box = fig.get_tightbbox(r), fig.bbox_inches  # (inches) what was drawn, the page
+    bad = [] if (drawn.x0 >= -0.01 and drawn.y0 >= -0.01 and drawn.x1 <= box.x1 + 0.01 and drawn.y1 <= box.y1 + 0.01) \
+        else [f"cut off: drawn {drawn} on a page of {box}"]
+    for ax in fig.axes:
+        ticks = sorted((t.get_window_extent(r) for t in ax.get_xticklabels() if t.get_text()), key=lambda e: e.x0)
+        bad += [f"tick labels overlap: {a} {b}" for a, b in zip(ticks, ticks[1:]) if a.x1 > b.x0 + 0.5]
+        legend = ax.get_legend()
+        for other in fig.axes if legend is not None else []:
+            if legend.get_window_extent(r).overlaps(other.get_window_extent(r)):
+                bad.append(f"a legend stands on a panel: {[t.get_text() for t in legend.get_texts()][:2]}")
+    plt.close(fig)
+    return bad
 
 
 def test_300_frames_do_not_grow_the_process(ctx):
@@ -412,6 +448,16 @@ def test_compare_says_what_differs_and_refuses_runs_that_match_nothing(small_rep
     assert main(["bench", "--compare", str(a), str(b)]) == 0
     printed = capsys.readouterr().out
     assert "warning: cornell default: the runs differ in tile 8 -> 16, dt 0.03333333333333333 -> 0.05" in printed
+    # six matched runs: all six plotted, in rows of four (the plot showed the first four alone)
+    from PIL import Image
+
+    from app.bench_compare import compare_reports, plot_comparison
+
+    six = copy.deepcopy(old)
+    six["runs"] = [{**copy.deepcopy(old["runs"][0]), "label": f"vpls={v}"} for v in (16, 32, 64, 128, 256, 512)]
+    plot_comparison(six, six, compare_reports(six, six), str(tmp_path / "six.png"))
+    with Image.open(tmp_path / "six.png") as im:
+        assert im.size == (2600, 1100)
     # another resolution: nothing to compare, said in one line with what each side has
     for run in other["runs"]:
         run["resolution"] = [160, 90]
