@@ -723,19 +723,25 @@ def add_arguments(p) -> None:
     p.add_argument("--warmup", type=int, default=3, help="frames rendered first and not measured (default 3)")
     p.add_argument("--dt", type=float, default=1 / 30, help="simulated seconds per frame (default 1/30)")
     p.add_argument("--sweep", action="append", metavar="KEY=V1,V2",
-                   help=f"run every combination; keys: {', '.join(SWEEP_KEYS)}")
+                   help="a setting's values to run (on/off for switches); repeat for more keys, every "
+                        "combination runs, e.g. --sweep rsm-cache=off,on --sweep vpls=256,512; keys: "
+                        f"{', '.join(SWEEP_KEYS)}")
     p.add_argument("--sun-spin", type=float, default=0.0, metavar="DEG_PER_S",
-                   help="turn the sun about +Y at this rate of simulated time")
+                   help="turn the sun about +Y, degrees per simulated second (default 0: still)")
     p.add_argument("--timer", choices=("auto", "gl_query", "cpu_fence"), default="auto",
-                   help="per-pass timing: GL timer queries if believable (auto), or force one")
-    p.add_argument("--json", help="write every frame's numbers here")
-    p.add_argument("--markdown", help="write the tables (paper's Tables 1-2 layout) here")
-    p.add_argument("--plot", help="write a PNG: FPS vs VPLs, stacked per-pass bars")
+                   help="per-pass timing: gl_query (GPU time from GL timer queries), cpu_fence (ctx.finish() "
+                        "after each pass, CPU clock), or auto (the default: queries where the warm-up frames "
+                        "find them believable, else fences)")
+    p.add_argument("--json", metavar="F.json", help="write every frame's numbers here")
+    p.add_argument("--markdown", metavar="F.md", help="write the tables (paper's Tables 1-2 layout) here")
+    p.add_argument("--plot", metavar="F.png",
+                   help="write a plot (.png, .pdf or .svg): FPS vs VPLs and stacked per-pass bars; with --compare "
+                        "the two reports' passes; with --baseline also F_vs_baseline.png")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.add_argument("--baseline", metavar="OLD.json",
                    help="compare with an earlier --json report (medians per run and pass, with a noise test)")
     p.add_argument("--compare", nargs=2, metavar=("OLD.json", "NEW.json"),
-                   help="compare two --json reports and render nothing")
+                   help="compare two --json reports and render nothing (--markdown and --plot write the comparison)")
     add_render_options(p)
 
 

@@ -49,7 +49,7 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
                    help="shadowed cosine spots sampled on the emissive surfaces (MTL Ke, glTF emissive), 0..127 (default 16)")
     p.add_argument("--soft-area-shadows", choices=("on", "off"), default="on",
                    help="area-light samples' shadows soft over the patch each stands for (off: hard, cheaper)")
-    p.add_argument("--vpls", type=_positive_int, default=d.vpls, help="virtual point lights (1..4096)")
+    p.add_argument("--vpls", type=_positive_int, default=d.vpls, help=f"virtual point lights, 1..4096 (default {d.vpls})")
     p.add_argument("--vpl-seed", type=_natural_int, default=d.vpl_seed, metavar="S",
                    help="seed of the VPL draw (the same seed and scene give the same VPLs)")
     p.add_argument("--rsm-size", type=_positive_int, default=d.rsm_size, metavar="N",

@@ -216,6 +216,15 @@ def test_bench_refuses_bad_input_in_one_line(argv, words, capsys):
     assert len(err) == 1 and words in err[0], err
 
 
+def test_help_says_what_each_option_takes(capsys):
+    with pytest.raises(SystemExit):
+        main(["bench", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    for words in ("--sweep rsm-cache=off,on --sweep vpls=256,512", "cpu_fence (ctx.finish() after each pass",
+                  "degrees per simulated second", "(.png, .pdf or .svg)", "virtual point lights, 1..4096 (default 256)"):
+        assert words in text, words
+
+
 def test_sweeps_make_the_cartesian_product():
     sweeps = bench.parse_sweeps(["vpls=256,512", "rsm-cache=on,off", "shading=pixel"])
     configs = bench.sweep_configs(Settings(), sweeps)
