@@ -388,8 +388,10 @@ def _num(x) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
-def validate_report(d) -> list[str]:
-    """Problems with a bench report (empty when it follows the schema). A hand-written check."""
+def validate_report(d, all_settings: bool = True) -> list[str]:
+    """Problems with a bench report (empty when it follows the schema). A hand-written check.
+    all_settings=False: runs may lack Settings fields added after the report was written (an
+    earlier report read for --compare or --baseline)."""
     bad: list[str] = []
 
     def need(obj, key, kind, where):
@@ -439,7 +441,7 @@ def validate_report(d) -> list[str]:
         need(run, "label", str, w)
         need(run, "sweep", dict, w)
         s = need(run, "settings", dict, w)
-        if s is not None:
+        if s is not None and all_settings:
             missing = [f.name for f in dataclasses.fields(Settings) if f.name not in s]
             if missing:
                 bad.append(f"{w}.settings: missing {', '.join(missing)}")

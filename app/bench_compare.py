@@ -37,7 +37,7 @@ def load_report(path: str, flag: str) -> dict:
         data = json.loads(p.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise UserError(f"{flag} {path}: not a JSON file ({type(exc).__name__}: {exc})") from None
-    problems = validate_report(data)
+    problems = validate_report(data, all_settings=False)  # reports from before a setting was added still compare
     if problems:
         raise UserError(f"{flag} {path}: not a `radiance bench --json` report ({problems[0]})")
     return data
@@ -94,7 +94,7 @@ def compare_reports(old: dict, new: dict) -> dict:
     by_key: dict = {}
     for run in old["runs"]:
         by_key.setdefault(_key(run), run)
-    pairs, only_new, used = [], [], set()
+    pairs, only_new, used, unrecorded = [], [], set(), set()
     for run in new["runs"]:
         k = _key(run)
         base = by_key.get(k)
@@ -102,7 +102,9 @@ def compare_reports(old: dict, new: dict) -> dict:
             only_new.append(_run_name(run))
             continue
         used.add(k)
-        differ = {s: [base["settings"].get(s), v] for s, v in run["settings"].items() if base["settings"].get(s) != v}
+        unrecorded |= set(run["settings"]) ^ set(base["settings"])  # one report is from before the setting
+        differ = {s: [base["settings"][s], v] for s, v in run["settings"].items()
+                  if s in base["settings"] and base["settings"][s] != v}
         differ.update({p: [base.get(p), run.get(p)] for p in RUN_PARAMETERS if base.get(p) != run.get(p)})
         if differ:
             warnings.append(f"{run['scene']} {run['label']}: the runs differ in "
@@ -130,6 +132,9 @@ def compare_reports(old: dict, new: dict) -> dict:
             "settings_differ": differ,
         })
     only_old = [_run_name(r) for r in old["runs"] if _key(r) not in used]
+    if unrecorded:
+        warnings.append(f"settings recorded in one report only (the other is from before them): "
+                        f"{', '.join(sorted(unrecorded))}: not compared")
     return {"pairs": pairs, "only_new": only_new, "only_old": only_old, "warnings": warnings,
             "threshold": THRESHOLD, "alpha": ALPHA, "old_created": old.get("created"), "new_created": new.get("created"),
             "old_code": _code(old), "new_code": _code(new)}

@@ -435,6 +435,16 @@ def test_compare_names_the_pass_that_got_slower(small_report, tmp_path, capsys):
     assert cmp["pairs"][0]["frame"]["verdict"] == "too few frames" and cmp["warnings"] == []
 
 
+def test_the_published_reports_compare(capsys):
+    """docs/benchmarks.md's --compare of its own reports (written before later settings existed)."""
+    from app import ROOT
+
+    bench_dir = ROOT / "docs" / "bench"
+    assert main(["bench", "--compare", str(bench_dir / "compare_gather8.json"), str(bench_dir / "compare_gather1.json")]) == 0
+    printed = capsys.readouterr().out
+    assert "building default: frame median 172.7 -> 269.8 ms" in printed and "median pass moved by +27%" in printed
+
+
 def _first_frames(report: dict, n: int) -> dict:
     out = copy.deepcopy(report)
     for run in out["runs"]:
@@ -457,6 +467,15 @@ def test_compare_says_what_differs_and_refuses_runs_that_match_nothing(small_rep
     assert main(["bench", "--compare", str(a), str(b)]) == 0
     printed = capsys.readouterr().out
     assert "warning: cornell default: the runs differ in tile 8 -> 16, dt 0.03333333333333333 -> 0.05" in printed
+    # a report from before a setting was added still compares, and says so
+    older = copy.deepcopy(old)
+    for run in older["runs"]:
+        del run["settings"]["anisotropy"]
+    b.write_text(json.dumps(older))
+    assert main(["bench", "--compare", str(b), str(a)]) == 0
+    printed = capsys.readouterr().out
+    assert "warning: settings recorded in one report only (the other is from before them): anisotropy" in printed
+    assert "differ in" not in printed and "cornell default: frame median" in printed
     # six matched runs: all six plotted, in rows of four (the plot showed the first four alone)
     from PIL import Image
 
