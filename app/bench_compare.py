@@ -1,9 +1,10 @@
 """Two bench reports side by side: `radiance bench --baseline OLD.json ...` (render now, compare)
 and `radiance bench --compare OLD.json NEW.json` (compare two files, render nothing).
 
-Runs are matched by scene, sweep label, resolution and sun spin. For the frame and for each pass
-the medians are compared, and a change is called only where it is both larger than THRESHOLD
-and unlikely to be noise: a two-sided Mann-Whitney U test of the two runs' per-frame times
+Runs are matched by scene, sweep label, resolution and sun spin (else by scene, resolution, sun
+spin and equal settings: a sweep's run against one given the same settings by flags). For the
+frame and for each pass the medians are compared, and a change is called only where it is both
+larger than THRESHOLD and unlikely to be noise: a two-sided Mann-Whitney U test of the two runs' per-frame times
 (scipy) under ALPHA. The test takes each run's frames as independent draws; it cannot see a
 machine whose speed changed between the two runs (on llvmpipe, 2 cores: three runs of `building`
 with the same settings minutes apart, frame medians 172.7, 177.0 and 199.6 ms; passes that a
@@ -83,7 +84,8 @@ def change(old, new) -> dict:
 
 def compare_reports(old: dict, new: dict) -> dict:
     """Every run of `new` against the run of `old` with the same scene, label, resolution and
-    sun spin: {"pairs": [...], "only_new": [...], "only_old": [...], "warnings": [...]}."""
+    sun spin, or else the same settings (`_match`):
+    {"pairs": [...], "only_new": [...], "only_old": [...], "warnings": [...]}."""
     from .bench import pass_cost_ms
 
     warnings = []
@@ -91,17 +93,13 @@ def compare_reports(old: dict, new: dict) -> dict:
                       ("GL renderer", lambda r: r["gl"]["renderer"]), ("timer", lambda r: r["timer"]["method"])):
         if get(old) != get(new):
             warnings.append(f"the reports differ in their {what}: {get(old)} vs {get(new)}: the times are not comparable")
-    by_key: dict = {}
-    for run in old["runs"]:
-        by_key.setdefault(_key(run), run)
-    pairs, only_new, used, unrecorded = [], [], set(), set()
-    for run in new["runs"]:
-        k = _key(run)
-        base = by_key.get(k)
-        if base is None:
+    pairs, only_new, unrecorded = [], [], set()
+    matches = _match(old["runs"], new["runs"])
+    for j, (run, i) in enumerate(zip(new["runs"], matches)):
+        if i is None:
             only_new.append(_run_name(run))
             continue
-        used.add(k)
+        base = old["runs"][i]
         unrecorded |= set(run["settings"]) ^ set(base["settings"])  # one report is from before the setting
         differ = {s: [base["settings"][s], v] for s, v in run["settings"].items()
                   if s in base["settings"] and base["settings"][s] != v}
@@ -124,6 +122,7 @@ def compare_reports(old: dict, new: dict) -> dict:
                             "repeat the runs interleaved (or in one --sweep) before believing a pass's change")
         pairs.append({
             "scene": run["scene"], "label": run["label"], "resolution": list(run["resolution"]),
+            "baseline_label": base["label"], "runs": [i, j],  # the runs' places in the two reports
             "sun_spin_deg_per_s": float(run["sun_spin_deg_per_s"]),
             "frames": [len(base["frame_ms"]), len(run["frame_ms"])],
             "frame": change(base["frame_ms"], run["frame_ms"]),
@@ -131,13 +130,39 @@ def compare_reports(old: dict, new: dict) -> dict:
             "passes": passes, "median_pass_ratio": common,
             "settings_differ": differ,
         })
-    only_old = [_run_name(r) for r in old["runs"] if _key(r) not in used]
+    only_old = [_run_name(r) for i, r in enumerate(old["runs"]) if i not in matches]
     if unrecorded:
         warnings.append(f"settings recorded in one report only (the other is from before them): "
                         f"{', '.join(sorted(unrecorded))}: not compared")
     return {"pairs": pairs, "only_new": only_new, "only_old": only_old, "warnings": warnings,
             "threshold": THRESHOLD, "alpha": ALPHA, "old_created": old.get("created"), "new_created": new.get("created"),
             "old_code": _code(old), "new_code": _code(new)}
+
+
+def _match(old_runs: list, new_runs: list) -> list:
+    """For each new run, the index of its old run (or None): the first unmatched one with the same
+    scene, sweep label, resolution and sun spin, else one with the same scene, resolution, sun spin
+    and settings (a sweep's run against a run given the same settings by flags)."""
+    def same(run):
+        return (run["scene"], tuple(run["resolution"]), float(run["sun_spin_deg_per_s"]),
+                json.dumps(run["settings"], sort_keys=True, default=str))
+
+    out: list = [None] * len(new_runs)
+    for key in (_key, same):
+        free: dict = {}
+        for i, run in enumerate(old_runs):
+            if i not in out:
+                free.setdefault(key(run), []).append(i)
+        for j, run in enumerate(new_runs):
+            if out[j] is None and free.get(key(run)):
+                out[j] = free[key(run)].pop(0)
+    return out
+
+
+def _pair_label(pr: dict) -> str:
+    """A pair's sweep label, and the baseline's where it was matched by its settings instead."""
+    old = pr.get("baseline_label", pr["label"])
+    return pr["label"] if old == pr["label"] else f"{pr['label']} (baseline: {old})"
 
 
 def _code(report: dict) -> str:
@@ -169,11 +194,11 @@ def compare_markdown(cmp: dict, old_name: str = "baseline", new_name: str = "thi
             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for pr in cmp["pairs"]:
         f, c = pr["frame"], pr["frame_cpu"]
-        out.append(f"| {pr['scene']} | {pr['label']} | {pr['resolution'][0]}x{pr['resolution'][1]} | "
+        out.append(f"| {pr['scene']} | {_pair_label(pr)} | {pr['resolution'][0]}x{pr['resolution'][1]} | "
                    f"{pr['frames'][0]} / {pr['frames'][1]} | {f['old_median']:.1f} -> {f['new_median']:.1f} | {_fmt_change(f)} | "
                    f"{c['old_median']:.1f} -> {c['new_median']:.1f} | {_fmt_change(c)} |")
     for pr in cmp["pairs"]:
-        out += ["", f"### {pr['scene']} {pr['label']}: passes", ""]
+        out += ["", f"### {pr['scene']} {_pair_label(pr)}: passes", ""]
         if pr["settings_differ"]:
             out += ["Settings (and run parameters) that differ: " + ", ".join(f"`{k}` {a!r} -> {b!r}" for k, (a, b) in pr["settings_differ"].items()), ""]
         out += ["| pass | ms | change |", "| --- | --- | --- |"]
@@ -193,7 +218,7 @@ def compare_lines(cmp: dict) -> list[str]:
     for pr in cmp["pairs"]:
         f = pr["frame"]
         moved = [f"{n} {_fmt_change(c)}" for n, c in pr["passes"].items() if c["verdict"] in ("faster", "slower", "new", "gone")]
-        lines.append(f"{pr['scene']} {pr['label']}: frame median {f['old_median']:.1f} -> {f['new_median']:.1f} ms "
+        lines.append(f"{pr['scene']} {_pair_label(pr)}: frame median {f['old_median']:.1f} -> {f['new_median']:.1f} ms "
                      f"({_fmt_change(f)})" + (f"; passes: {'; '.join(moved)}" if moved else ""))
     if not cmp["pairs"]:
         lines.append(f"warning: {no_match(cmp)}")
@@ -205,7 +230,7 @@ def compare_lines(cmp: dict) -> list[str]:
 
 def no_match(cmp: dict) -> str:
     """Why nothing was compared: the runs of each side, by what matching looks at."""
-    return (f"no run matches one of the baseline's by scene, sweep label, resolution and sun spin "
+    return (f"no run matches one of the baseline's by scene, sweep label (or settings), resolution and sun spin "
             f"(baseline: {', '.join(cmp['only_old']) or 'no runs'}; new: {', '.join(cmp['only_new']) or 'no runs'})")
 
 
@@ -227,16 +252,13 @@ def plot_comparison(old: dict, new: dict, cmp: dict, path: str, max_pairs: int =
     pairs = cmp["pairs"][:max_pairs]
     if not pairs:
         raise UserError(f"--plot: {no_match(cmp)}")
-    by_key = {_key(r): r for r in old["runs"]}
-    news = {_key(r): r for r in new["runs"]}
     ncol = min(len(pairs), columns)
     nrow = -(-len(pairs) // ncol)
     fig, axes = plt.subplots(nrow, ncol, figsize=(6.5 * ncol, 5.5 * nrow), squeeze=False)
     for ax in axes.flat[len(pairs):]:
         ax.set_visible(False)
     for ax, pr in zip(axes.flat, pairs):
-        key = (pr["scene"], pr["label"], tuple(pr["resolution"]), pr["sun_spin_deg_per_s"])
-        a, b = by_key[key], news[key]
+        a, b = old["runs"][pr["runs"][0]], new["runs"][pr["runs"][1]]
         names = sorted(pr["passes"], key=lambda n: pr["passes"][n]["new_median"])
         y = np.arange(len(names))
         for off, run, colours in ((0.2, a, ["#9aa5b1"] * len(names)),
@@ -250,7 +272,7 @@ def plot_comparison(old: dict, new: dict, cmp: dict, path: str, max_pairs: int =
         ax.set_yticklabels(names, fontsize=8)
         ax.set_xlabel("median ms per frame (whiskers: 25-75% of the frames)")
         f = pr["frame"]
-        ax.set_title(f"{pr['scene']} {pr['label']} {pr['resolution'][0]}x{pr['resolution'][1]}\n"
+        ax.set_title(f"{pr['scene']} {_pair_label(pr)} {pr['resolution'][0]}x{pr['resolution'][1]}\n"
                      f"frame {f['old_median']:.1f} -> {f['new_median']:.1f} ms: {_fmt_change(f)}", fontsize=9)
     left_out = len(cmp["pairs"]) - len(pairs)
     fig.suptitle(f"{cmp.get('old_code', 'unknown code')} -> {cmp.get('new_code', 'unknown code')}"

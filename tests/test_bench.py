@@ -467,6 +467,13 @@ def test_compare_says_what_differs_and_refuses_runs_that_match_nothing(small_rep
     assert main(["bench", "--compare", str(a), str(b)]) == 0
     printed = capsys.readouterr().out
     assert "warning: cornell default: the runs differ in tile 8 -> 16, dt 0.03333333333333333 -> 0.05" in printed
+    # a sweep's run matches a run given the same settings by flags
+    swept = copy.deepcopy(old)
+    swept["runs"][0].update(label="vpls=256", sweep={"vpls": 256})
+    b.write_text(json.dumps(swept))
+    assert main(["bench", "--compare", str(a), str(b), "--plot", str(tmp_path / "swept.png")]) == 0
+    printed = capsys.readouterr().out
+    assert "cornell vpls=256 (baseline: default): frame median" in printed and "unmatched" not in printed
     # a report from before a setting was added still compares, and says so
     older = copy.deepcopy(old)
     for run in older["runs"]:
