@@ -55,8 +55,9 @@ def _run_name(run: dict) -> str:
             + (f" sun-spin {spin:g}" if spin else ""))
 
 
-# what a run was asked for besides its Settings: another dt or warm-up renders other frames
-RUN_PARAMETERS = ("dt", "warmup")
+# what a run was asked for besides its Settings: another dt, warm-up or frame count renders
+# other frames of the camera path, whose medians need not match
+RUN_PARAMETERS = ("dt", "warmup", "frames")
 
 
 def change(old, new) -> dict:

@@ -449,8 +449,9 @@ def _first_frames(report: dict, n: int) -> dict:
     out = copy.deepcopy(report)
     for run in out["runs"]:
         run["frames"] = n
-        for key in ("frame_ms", "frame_process_cpu_ms", "rsm_rendered", "timer_method"):
+        for key in ("frame_ms", "frame_process_cpu_ms", "rsm_rendered", "timer_method", "time_s"):
             run[key] = run[key][:n]
+        run["rss_mb"]["per_frame"] = run["rss_mb"]["per_frame"][:n]
         for key in ("pass_ms", "pass_call_ms", "pass_process_cpu_ms", "counters"):
             run[key] = {name: v[:n] for name, v in run[key].items()}
     return out
@@ -467,6 +468,9 @@ def test_compare_says_what_differs_and_refuses_runs_that_match_nothing(small_rep
     assert main(["bench", "--compare", str(a), str(b)]) == 0
     printed = capsys.readouterr().out
     assert "warning: cornell default: the runs differ in tile 8 -> 16, dt 0.03333333333333333 -> 0.05" in printed
+    b.write_text(json.dumps(_first_frames(old, 5)))  # fewer frames: a shorter stretch of the camera path
+    assert main(["bench", "--compare", str(a), str(b)]) == 0
+    assert "warning: cornell default: the runs differ in frames 6 -> 5" in capsys.readouterr().out
     # a sweep's run matches a run given the same settings by flags
     swept = copy.deepcopy(old)
     swept["runs"][0].update(label="vpls=256", sweep={"vpls": 256})
