@@ -188,8 +188,8 @@ def compare_markdown(cmp: dict, old_name: str = "baseline", new_name: str = "thi
            f"Medians in ms, {old_name} -> {new_name}; a change is called where the median moved by at least "
            f"{100 * cmp['threshold']:.0f}% and a Mann-Whitney U test of the per-frame times gives p < {cmp['alpha']}. "
            f"Code: {cmp.get('old_code', 'unknown code')} -> {cmp.get('new_code', 'unknown code')}.", ""]
-    out += [f"- **{w}**" for w in cmp["warnings"]]
-    if cmp["warnings"]:
+    out += [f"- **{w}**" for w in cmp["warnings"] + ([no_match(cmp)] if not cmp["pairs"] else [])]
+    if cmp["warnings"] or not cmp["pairs"]:
         out.append("")
     out += ["| scene | run | resolution | frames | frame ms | change | process CPU ms | change |",
             "| --- | --- | --- | --- | --- | --- | --- | --- |"]

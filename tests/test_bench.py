@@ -504,6 +504,9 @@ def test_compare_says_what_differs_and_refuses_runs_that_match_nothing(small_rep
     assert main(["bench", "--compare", str(a), str(b)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "(baseline: cornell default 128x96; new: cornell default 160x90)" in err[0], err
+    from app.bench_compare import compare_markdown
+
+    assert "- **no run matches" in compare_markdown(compare_reports(old, other))  # a --baseline run's Markdown
 
 
 def test_baseline_runs_and_compares_and_warns_across_machines(small_report, tmp_path, capsys):
