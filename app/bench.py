@@ -313,7 +313,8 @@ def run_one(ctx, timer, scene: Scene, settings: Settings, frames: int, warmup: i
     rec["rsm_rendered"] = list(rec["counters"].get("rsm_rendered", [0] * frames))
     rec["stats"] = stats_ms(rec["frame_ms"])
     rec["process_cpu_stats"] = stats_ms(rec["frame_process_cpu_ms"])
-    rec["pass_stats"] = {n: stats_ms(v) for n, v in rec["pass_ms"].items()}
+    rec["pass_stats"] = {n: {k: v for k, v in stats_ms(ms).items() if not k.startswith("fps")}  # a pass has no frame rate
+                         for n, ms in rec["pass_ms"].items()}
     rec["timer"]["methods_used"] = sorted(set(rec["timer_method"]))
     rec["timer"]["problems"] = problems[:3]
     return rec

@@ -185,6 +185,10 @@ def test_bench_cornell_json_follows_the_schema(tmp_path, capsys):
     run = d["runs"][0]
     assert run["scene"] == "cornell" and run["resolution"] == [640, 360] and len(run["frame_ms"]) == 3
     assert {"gbuffer", "shadow", "rsm", "vpl", "direct", "light_cull"} <= set(run["pass_ms"])
+    direct = np.asarray(run["pass_ms"]["direct"])
+    assert run["pass_stats"]["direct"] == pytest.approx(
+        {"mean": direct.mean(), "median": np.median(direct), "p95": np.percentile(direct, 95),
+         "p99": np.percentile(direct, 99), "min": direct.min(), "max": direct.max()})  # no "fps" of a pass
     assert d["gl"]["renderer"] and d["machine"]["cores"] >= 1
     assert d["rss_mb"]["end"] > 0
     # the check notices what is wrong
