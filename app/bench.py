@@ -507,6 +507,11 @@ def pass_cost_ms(run: dict, name: str) -> np.ndarray:
     return np.maximum(np.asarray(run["pass_ms"][name], float), np.asarray(run["pass_call_ms"][name], float))
 
 
+def pass_names(runs: list) -> list[str]:
+    """Every pass of the runs, in the order they first appear."""
+    return list(dict.fromkeys(n for r in runs for n in r["pass_ms"]))
+
+
 def _pass_mean(run: dict, names) -> float:
     return float(sum(pass_cost_ms(run, n).mean() for n in names))
 
@@ -602,29 +607,42 @@ def markdown_report(report: dict) -> str:
                    f"| {st['mean']:.1f} | {st['median']:.1f} | {st['p95']:.1f} | {st['p99']:.1f} | {st['fps']:.2f} "
                    f"| {_per_frame(r, 'rsm_rendered')} | {_per_frame(r, 'shadow_rendered')} "
                    f"| {r['process_cpu_stats']['median']:.1f} |")
-    names = []
-    for r in report["runs"]:
-        names += [n for n in r["pass_ms"] if n not in names]
-    out += ["", "**Per pass** (mean ms per frame; with timer queries the larger of the GPU time and the CPU "
-            "time spent in the pass's execute()). *frame - passes* is the frame's mean wall time less the "
-            "passes' sum: with fences the CPU work of a frame outside its passes (Frame.render's view and "
-            "lights' matrices before them); with timer queries it can be negative, where a pass's "
-            "execute() waits for earlier passes' GPU work that their queries count too.", "",
-            "| scene | run | " + " | ".join(names) + " | all passes | frame | frame - passes |",
-            "| --- | --- | " + " | ".join("---:" for _ in names) + " | ---: | ---: | ---: |"]
-    for r in report["runs"]:
-        cells = [f"{pass_cost_ms(r, n).mean():.1f}" if n in r["pass_ms"] else "" for n in names]
-        total = _pass_mean(r, r["pass_ms"])
-        out.append(f"| {r['scene']} | {r['label']} | " + " | ".join(cells)
-                   + f" | {total:.1f} | {r['stats']['mean']:.1f} | {r['stats']['mean'] - total:.1f} |")
-    out += ["", "**Per pass, process CPU time** (median ms per frame, all threads; with fenced timing on "
-            "llvmpipe this is the pass's rendering work, whatever else shares the cores).", "",
-            "| scene | run | " + " | ".join(names) + " |",
-            "| --- | --- | " + " | ".join("---:" for _ in names) + " |"]
-    for r in report["runs"]:
-        cells = [f"{np.median(r['pass_process_cpu_ms'][n]):.1f}" if n in r["pass_process_cpu_ms"] else ""
-                 for n in names]
-        out.append(f"| {r['scene']} | {r['label']} | " + " | ".join(cells) + " |")
+    names = pass_names(report["runs"])
+
+    def pass_table(caption, cell, extra=None):
+        """One row a run, one column a pass (blank where the run has no such pass); `extra`: more
+        (header, value of a run) columns after the passes."""
+        extra = extra or []
+        rows = ["", caption, "", "| scene | run | " + " | ".join([*names, *(h for h, _ in extra)]) + " |",
+                "| --- | --- | " + " | ".join("---:" for _ in [*names, *extra]) + " |"]
+        for r in report["runs"]:
+            cells = [cell(r, n) if n in r["pass_ms"] else "" for n in names] + [f(r) for _, f in extra]
+            rows.append(f"| {r['scene']} | {r['label']} | " + " | ".join(cells) + " |")
+        return rows
+
+    def passes_sum(r):
+        return _pass_mean(r, r["pass_ms"])
+
+    out += pass_table(
+        "**Per pass** (mean ms per frame; with timer queries the larger of the GPU time and the CPU time spent "
+        "in the pass's execute()). *frame - passes* is the frame's mean wall time less the passes' sum: with "
+        "fences the CPU work of a frame outside its passes (Frame.render's view and lights' matrices before "
+        "them); with timer queries it can be negative, where a pass's execute() waits for earlier passes' GPU "
+        "work that their queries count too.",
+        lambda r, n: f"{pass_cost_ms(r, n).mean():.1f}",
+        [("all passes", lambda r: f"{passes_sum(r):.1f}"), ("frame", lambda r: f"{r['stats']['mean']:.1f}"),
+         ("frame - passes", lambda r: f"{r['stats']['mean'] - passes_sum(r):.1f}")])
+    if any("gl_query" in r["timer_method"] for r in report["runs"]):
+        out += pass_table(
+            "**Per pass, GPU time** (mean ms per frame of the timer queries alone, in the runs they timed; "
+            "each frame's are checked to fit in its wall time).",
+            lambda r, n: f"{np.mean(r['pass_ms'][n]):.1f}" if "gl_query" in r["timer_method"] else "",
+            [("all passes", lambda r: f"{sum(np.mean(v) for v in r['pass_ms'].values()):.1f}"
+              if "gl_query" in r["timer_method"] else "")])
+    out += pass_table(
+        "**Per pass, process CPU time** (median ms per frame, all threads; with fenced timing on llvmpipe this "
+        "is the pass's rendering work, whatever else shares the cores).",
+        lambda r, n: f"{np.median(r['pass_process_cpu_ms'][n]):.1f}")
     return "\n".join(out) + "\n"
 
 
@@ -677,9 +695,7 @@ def report_figure(report: dict):
     else:
         ax1.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2 if len(lines) > 6 else 1)
 
-    names = []
-    for r in runs:
-        names += [n for n in r["pass_ms"] if n not in names]
+    names = pass_names(runs)
     x = np.arange(len(runs))
     bottom = np.zeros(len(runs))
     cmap = plt.get_cmap("tab20")

@@ -317,6 +317,21 @@ def test_tables_and_plot(ctx, tmp_path):
     assert len(styles) == 8 and len(set(styles)) == 8  # every (scene, mode) line told apart
 
 
+def test_markdown_of_a_timer_query_run_shows_the_gpu_times():
+    """docs/bench/whole_frame.json (timer queries): the larger-of rule counts block_gather's wait
+    for earlier passes, so its passes sum past the frame; the queries alone are shown beside."""
+    from app import ROOT
+
+    md = bench.markdown_report(json.loads((ROOT / "docs" / "bench" / "whole_frame.json").read_text()))
+    lines = md.splitlines()
+    cost = lines[lines.index(next(ln for ln in lines if ln.startswith("**Per pass** ("))) + 4]
+    gpu = lines[lines.index(next(ln for ln in lines if ln.startswith("**Per pass, GPU time**"))) + 4]
+    assert cost.endswith("| 66.3 | 27.9 | 6.9 | 7.4 | 140.7 | 126.1 | -14.6 |"), cost
+    assert gpu.endswith("| 51.6 | 27.9 | 4.7 | 7.4 | 123.3 |"), gpu
+    fenced = json.loads((ROOT / "docs" / "bench" / "tables.json").read_text())
+    assert "**Per pass, GPU time**" not in bench.markdown_report(fenced)
+
+
 def _layout_problems(fig) -> list[str]:
     """What a reader could not read: text outside the figure, overlapping tick labels, a legend on
     a panel's data."""
