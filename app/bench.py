@@ -103,16 +103,28 @@ def parse_sweeps(items: list[str] | None) -> list[tuple[str, list]]:
         parse = SWEEP_KEYS[key][1]
         vals = []
         for v in values.split(","):
+            if not v.strip():
+                raise UserError(f"--sweep {item!r}: an empty value")
             try:
-                vals.append(parse(v.strip()))
+                val = parse(v.strip())
             except ValueError as exc:
                 raise UserError(f"--sweep {key}: {exc}") from None
+            if val in vals:  # two runs of one label: --compare could not tell them apart
+                raise UserError(f"--sweep {key}: {v.strip()} given twice")
+            vals.append(val)
         out.append((key, vals))
     return out
 
 
 def sweep_configs(base: Settings, sweeps: list[tuple[str, list]]) -> list[tuple[dict, Settings]]:
-    """The cartesian product of the sweeps over `base`: [(sweep values by key, Settings)]."""
+    """The cartesian product of the sweeps over `base`: [(sweep values by key, Settings)]. A value
+    out of its setting's range is a UserError naming the --sweep it came from."""
+    for key, vals in sweeps:
+        for v in vals:
+            try:
+                base.with_(**{SWEEP_KEYS[key][0]: v})
+            except UserError as exc:
+                raise UserError(f"--sweep {key}={_sweep_value(v)}: {exc}") from None
     keys = [k for k, _ in sweeps]
     out = []
     for combo in itertools.product(*[v for _, v in sweeps]):
@@ -122,11 +134,12 @@ def sweep_configs(base: Settings, sweeps: list[tuple[str, list]]) -> list[tuple[
     return out
 
 
-def sweep_label(chosen: dict) -> str:
-    def fmt(v):
-        return ("on" if v else "off") if isinstance(v, bool) else str(v)
+def _sweep_value(v) -> str:
+    return ("on" if v else "off") if isinstance(v, bool) else str(v)
 
-    return " ".join(f"{k}={fmt(v)}" for k, v in chosen.items()) or "default"
+
+def sweep_label(chosen: dict) -> str:
+    return " ".join(f"{k}={_sweep_value(v)}" for k, v in chosen.items()) or "default"
 
 
 # -- the deterministic path ------------------------------------------------------------------
@@ -300,7 +313,8 @@ def run_one(ctx, timer, scene: Scene, settings: Settings, frames: int, warmup: i
     rec["rsm_rendered"] = list(rec["counters"].get("rsm_rendered", [0] * frames))
     rec["stats"] = stats_ms(rec["frame_ms"])
     rec["process_cpu_stats"] = stats_ms(rec["frame_process_cpu_ms"])
-    rec["pass_stats"] = {n: stats_ms(v) for n, v in rec["pass_ms"].items()}
+    rec["pass_stats"] = {n: {k: v for k, v in stats_ms(ms).items() if not k.startswith("fps")}  # a pass has no frame rate
+                         for n, ms in rec["pass_ms"].items()}
     rec["timer"]["methods_used"] = sorted(set(rec["timer_method"]))
     rec["timer"]["problems"] = problems[:3]
     return rec
@@ -362,10 +376,11 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
 
 def summary_line(rec: dict) -> str:
     st = rec["stats"]
-    rsm = float(np.mean(rec["rsm_rendered"])) if rec["rsm_rendered"] else 0.0
     return (f"{rec['scene']:<10} {rec['label']:<34} {rec['resolution'][0]}x{rec['resolution'][1]}  "
             f"mean {st['mean']:8.1f} ms  median {st['median']:8.1f}  p95 {st['p95']:8.1f}  p99 {st['p99']:8.1f}  "
-            f"FPS {st['fps']:6.2f}  RSMs/frame {rsm:5.2f}  process CPU median {rec['process_cpu_stats']['median']:8.1f} ms")
+            f"FPS {st['fps']:6.2f}  RSMs/frame {_per_frame(rec, 'rsm_rendered'):>5}  "
+            f"shadow maps/frame {_per_frame(rec, 'shadow_rendered'):>6}  "
+            f"process CPU median {rec['process_cpu_stats']['median']:8.1f} ms")
 
 
 # -- the report's schema -----------------------------------------------------------------------
@@ -374,8 +389,10 @@ def _num(x) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
-def validate_report(d) -> list[str]:
-    """Problems with a bench report (empty when it follows the schema). A hand-written check."""
+def validate_report(d, all_settings: bool = True) -> list[str]:
+    """Problems with a bench report (empty when it follows the schema). A hand-written check.
+    all_settings=False: runs may lack Settings fields added after the report was written (an
+    earlier report read for --compare or --baseline)."""
     bad: list[str] = []
 
     def need(obj, key, kind, where):
@@ -425,7 +442,7 @@ def validate_report(d) -> list[str]:
         need(run, "label", str, w)
         need(run, "sweep", dict, w)
         s = need(run, "settings", dict, w)
-        if s is not None:
+        if s is not None and all_settings:
             missing = [f.name for f in dataclasses.fields(Settings) if f.name not in s]
             if missing:
                 bad.append(f"{w}.settings: missing {', '.join(missing)}")
@@ -490,6 +507,11 @@ def pass_cost_ms(run: dict, name: str) -> np.ndarray:
     return np.maximum(np.asarray(run["pass_ms"][name], float), np.asarray(run["pass_call_ms"][name], float))
 
 
+def pass_names(runs: list) -> list[str]:
+    """Every pass of the runs, in the order they first appear."""
+    return list(dict.fromkeys(n for r in runs for n in r["pass_ms"]))
+
+
 def _pass_mean(run: dict, names) -> float:
     return float(sum(pass_cost_ms(run, n).mean() for n in names))
 
@@ -507,6 +529,19 @@ def cache_pairs(report: dict) -> list[tuple[dict, dict]]:
     return [(g[False], g[True]) for g in groups.values() if True in g and False in g]
 
 
+TABLE_KEYS = ("rsm-cache", "vpls", "shading")  # sweep keys that Tables 1 and 2 have columns for
+
+
+def _per_frame(run: dict, counter: str, digits: int = 2) -> str:
+    """A counter's mean per measured frame (blank for reports from before it was counted)."""
+    v = run["counters"].get(counter)
+    return f"{np.mean(v):.{digits}f}" if v else ""
+
+
+def _resolutions(report: dict) -> str:
+    return ", ".join(dict.fromkeys(f"{r['resolution'][0]}x{r['resolution'][1]}" for r in report["runs"]))
+
+
 def _ratio(a: float, b: float) -> str:
     return f"{a / b:.0f}x" if b > 0 and a / b >= 10 else (f"{a / b:.1f}x" if b > 0 else "inf")
 
@@ -520,84 +555,133 @@ def markdown_report(report: dict) -> str:
         f"Timer: {t['label']} ({t['reason']}).",
         "",
     ]
-    if report.get("command") and report["command"][0] == "radiance":
+    if report.get("command") and report["command"][0] == "radiance":  # (older reports: python -m app's __main__.py)
         out += ["Command: `" + " ".join(report["command"]) + "`", ""]
     pairs = cache_pairs(report)
     if pairs:
-        out += ["**Table 1 (direct lighting).** Direct lighting = shadow maps + light culling + direct pass, mean "
+        # sweep keys besides the tables' own columns (rsm-cache, vpls, shading) tell the rows apart
+        other = {id(off): sweep_label({k: v for k, v in off["sweep"].items() if k not in TABLE_KEYS}) for off, _ in pairs}
+        extra = any(v != "default" for v in other.values())
+        col, sep = (" run |", " --- |") if extra else ("", "")
+
+        def row_head(off):
+            return (f"| {off['scene']} | {off['settings']['vpls']} | {off['settings']['shading']} |"
+                    + (f" {other[id(off)]} |" if col else ""))
+
+        out += [f"Runs at {_resolutions(report)}, the camera moving along the scene's bench path (an orbit where it has none)"
+                + "".join(f", the sun turning {v:g} degrees per simulated second (--sun-spin)"
+                          for v in sorted({float(off["sun_spin_deg_per_s"]) for off, _ in pairs}) if v) + ".", "",
+                "**Table 1 (direct lighting).** Direct lighting = shadow maps + light culling + direct pass, mean "
                 "ms per frame; FPS = 1000 / mean frame time. Per-frame SM: `rsm-cache off` (every shadow map "
                 "and RSM re-rendered every frame); buffer pool: `rsm-cache on`.", "",
-                "| Test model | VPLs | shading | Direct lighting (ms), per-frame SM | Direct lighting (ms), buffer pool "
-                "| FPS, per-frame SM | FPS, buffer pool | paper: direct ms / FPS SM / FPS pool |",
-                "| --- | ---: | --- | ---: | ---: | ---: | ---: | --- |"]
+                "| Test model | VPLs | shading |" + col + " Direct lighting (ms), per-frame SM | Direct lighting (ms), "
+                "buffer pool | FPS, per-frame SM | FPS, buffer pool | shadow maps per frame, SM / pool "
+                "| paper: direct ms / FPS SM / FPS pool |",
+                "| --- | ---: | --- |" + sep + " ---: | ---: | ---: | ---: | --- | --- |"]
         for off, on in pairs:
             p = PAPER_TABLE1.get(off["scene"])
             paper = f"{p[0]} / {p[1]} / {p[2]}" if p else ""
-            out.append(f"| {off['scene']} | {off['settings']['vpls']} | {off['settings']['shading']} "
-                       f"| {_pass_mean(off, DIRECT_PASSES):.1f} | {_pass_mean(on, DIRECT_PASSES):.1f} "
-                       f"| {off['stats']['fps']:.2f} | {on['stats']['fps']:.2f} | {paper} |")
+            out.append(f"{row_head(off)} {_pass_mean(off, DIRECT_PASSES):.1f} | {_pass_mean(on, DIRECT_PASSES):.1f} "
+                       f"| {off['stats']['fps']:.2f} | {on['stats']['fps']:.2f} "
+                       f"| {_per_frame(off, 'shadow_rendered', 1)} / {_per_frame(on, 'shadow_rendered')} | {paper} |")
         out += ["", "**Table 2 (global lighting).** Global lighting = RSM rendering + VPL selection (passes "
                 "`rsm` + `vpl`), mean ms per frame over the measured frames, camera moving.", "",
-                "| Test model | Number of VPLs | shading | Global lighting (ms), per-frame SM "
+                "| Test model | VPLs | shading |" + col + " Global lighting (ms), per-frame SM "
                 "| Global lighting (ms), buffer pool | per-frame / pool | RSMs per frame, SM / pool "
                 "| paper: SM / pool (ms) |",
-                "| --- | ---: | --- | ---: | ---: | ---: | --- | --- |"]
+                "| --- | ---: | --- |" + sep + " ---: | ---: | ---: | --- | --- |"]
         for off, on in pairs:
             a, b = _pass_mean(off, GLOBAL_PASSES), _pass_mean(on, GLOBAL_PASSES)
             p = PAPER_TABLE2.get((off["scene"], off["settings"]["vpls"]))
             paper = f"{p[0]} / {p[1]}" if p else ""
-            out.append(f"| {off['scene']} | {off['settings']['vpls']} | {off['settings']['shading']} | {a:.2f} "
-                       f"| {b:.2f} | {_ratio(a, b)} | {np.mean(off['rsm_rendered']):.1f} / "
-                       f"{np.mean(on['rsm_rendered']):.2f} | {paper} |")
+            out.append(f"{row_head(off)} {a:.2f} | {b:.2f} | {_ratio(a, b)} "
+                       f"| {_per_frame(off, 'rsm_rendered', 1)} / {_per_frame(on, 'rsm_rendered')} | {paper} |")
         out.append("")
     out += ["**Frame time** (ms over the measured frames; FPS = 1000 / mean).", "",
-            "| scene | run | size | frames | mean | median | p95 | p99 | FPS | RSMs/frame | process CPU ms, median |",
-            "| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+            "| scene | run | resolution | frames | mean | median | p95 | p99 | FPS | RSMs/frame | shadow maps/frame "
+            "| process CPU ms, median |",
+            "| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
     for r in report["runs"]:
         st = r["stats"]
         out.append(f"| {r['scene']} | {r['label']} | {r['resolution'][0]}x{r['resolution'][1]} | {r['frames']} "
                    f"| {st['mean']:.1f} | {st['median']:.1f} | {st['p95']:.1f} | {st['p99']:.1f} | {st['fps']:.2f} "
-                   f"| {np.mean(r['rsm_rendered']):.2f} | {r['process_cpu_stats']['median']:.1f} |")
-    names = []
-    for r in report["runs"]:
-        names += [n for n in r["pass_ms"] if n not in names]
-    out += ["", "**Per pass** (mean ms per frame; with timer queries the larger of the GPU time and the CPU "
-            "time spent in the pass's execute()).", "",
-            "| scene | run | " + " | ".join(names) + " |",
-            "| --- | --- | " + " | ".join("---:" for _ in names) + " |"]
-    for r in report["runs"]:
-        cells = [f"{pass_cost_ms(r, n).mean():.1f}" if n in r["pass_ms"] else "" for n in names]
-        out.append(f"| {r['scene']} | {r['label']} | " + " | ".join(cells) + " |")
-    out += ["", "**Per pass, process CPU time** (median ms per frame, all threads; with fenced timing on "
-            "llvmpipe this is the pass's rendering work, whatever else shares the cores).", "",
-            "| scene | run | " + " | ".join(names) + " |",
-            "| --- | --- | " + " | ".join("---:" for _ in names) + " |"]
-    for r in report["runs"]:
-        cells = [f"{np.median(r['pass_process_cpu_ms'][n]):.1f}" if n in r["pass_process_cpu_ms"] else ""
-                 for n in names]
-        out.append(f"| {r['scene']} | {r['label']} | " + " | ".join(cells) + " |")
+                   f"| {_per_frame(r, 'rsm_rendered')} | {_per_frame(r, 'shadow_rendered')} "
+                   f"| {r['process_cpu_stats']['median']:.1f} |")
+    names = pass_names(report["runs"])
+
+    def pass_table(caption, cell, extra=None):
+        """One row a run, one column a pass (blank where the run has no such pass); `extra`: more
+        (header, value of a run) columns after the passes."""
+        extra = extra or []
+        rows = ["", caption, "", "| scene | run | " + " | ".join([*names, *(h for h, _ in extra)]) + " |",
+                "| --- | --- | " + " | ".join("---:" for _ in [*names, *extra]) + " |"]
+        for r in report["runs"]:
+            cells = [cell(r, n) if n in r["pass_ms"] else "" for n in names] + [f(r) for _, f in extra]
+            rows.append(f"| {r['scene']} | {r['label']} | " + " | ".join(cells) + " |")
+        return rows
+
+    def passes_sum(r):
+        return _pass_mean(r, r["pass_ms"])
+
+    out += pass_table(
+        "**Per pass** (mean ms per frame; with timer queries the larger of the GPU time and the CPU time spent "
+        "in the pass's execute()). *frame - passes* is the frame's mean wall time less the passes' sum: with "
+        "fences the CPU work of a frame outside its passes (Frame.render's view and lights' matrices before "
+        "them); with timer queries it can be negative, where a pass's execute() waits for earlier passes' GPU "
+        "work that their queries count too.",
+        lambda r, n: f"{pass_cost_ms(r, n).mean():.1f}",
+        [("all passes", lambda r: f"{passes_sum(r):.1f}"), ("frame", lambda r: f"{r['stats']['mean']:.1f}"),
+         ("frame - passes", lambda r: f"{r['stats']['mean'] - passes_sum(r):.1f}")])
+    if any("gl_query" in r["timer_method"] for r in report["runs"]):
+        out += pass_table(
+            "**Per pass, GPU time** (mean ms per frame of the timer queries alone, in the runs they timed; "
+            "each frame's are checked to fit in its wall time).",
+            lambda r, n: f"{np.mean(r['pass_ms'][n]):.1f}" if "gl_query" in r["timer_method"] else "",
+            [("all passes", lambda r: f"{sum(np.mean(v) for v in r['pass_ms'].values()):.1f}"
+              if "gl_query" in r["timer_method"] else "")])
+    out += pass_table(
+        "**Per pass, process CPU time** (median ms per frame, all threads; with fenced timing on llvmpipe this "
+        "is the pass's rendering work, whatever else shares the cores).",
+        lambda r, n: f"{np.median(r['pass_process_cpu_ms'][n]):.1f}")
     return "\n".join(out) + "\n"
 
 
 # -- plot --------------------------------------------------------------------------------------
 
-def plot_report(report: dict, path: str) -> None:
-    """Two panels: FPS vs VPL count per (scene, mode), and stacked mean per-pass time per run."""
+LINE_STYLES = ("-", "--", ":", "-.")  # one per scene in the FPS panel (the colour is the mode)
+MARKERS = ("o", "s", "^", "D", "v", "P", "X")
+
+
+def report_figure(report: dict):
+    """The plot's figure: FPS vs VPL count per (scene, mode), and each run's mean per-pass times
+    stacked, with its mean frame time marked. Legends stand beside the panels, never on the data;
+    the figure widens with the runs, whose labels turn upright when there are many."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     runs = report["runs"]
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(14, 5.5), gridspec_kw={"width_ratios": [1, 1.6]})
+    many = len(runs) > 8
+    if many:  # the bars below the FPS panel, as wide as their runs need
+        fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(min(max(14.0, 6.0 + 0.22 * len(runs)), 30.0), 12.0),
+                                       layout="constrained", gridspec_kw={"height_ratios": [1, 1.3]})
+    else:
+        fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(14, 5.5), layout="constrained",
+                                       gridspec_kw={"width_ratios": [1, 1.6]})
     lines: dict = {}
     for r in runs:
-        mode = " ".join(f"{k}={'on' if v is True else 'off' if v is False else v}" for k, v in r["sweep"].items()
-                        if k != "vpls") or "default"
+        mode = sweep_label({k: v for k, v in r["sweep"].items() if k != "vpls"})
         lines.setdefault((r["scene"], mode), []).append((r["settings"]["vpls"], r["stats"]["fps"]))
+    scenes = list(dict.fromkeys(sc for sc, _ in lines))
+    modes = list(dict.fromkeys(m for _, m in lines))
+    colours = plt.get_cmap("tab10" if len(modes) <= 10 else "tab20")
     for (scene, mode), pts in lines.items():
         pts.sort()
-        ax1.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", label=f"{scene}: {mode}")
+        i, j = modes.index(mode), scenes.index(scene)
+        ax1.plot([p[0] for p in pts], [p[1] for p in pts], color=colours(i % colours.N),
+                 linestyle=LINE_STYLES[j % len(LINE_STYLES)],
+                 marker=MARKERS[(j + i // colours.N) % len(MARKERS)], label=f"{scene}: {mode}")
     ax1.set_xscale("log", base=2)
     ticks = sorted({r["settings"]["vpls"] for r in runs})
     ax1.set_xticks(ticks, [str(v) for v in ticks])
@@ -606,11 +690,12 @@ def plot_report(report: dict, path: str) -> None:
     ax1.set_ylabel("FPS (1000 / mean frame ms)")
     ax1.set_title("FPS vs VPL count")
     ax1.grid(True, alpha=0.3)
-    ax1.legend(fontsize=7)
+    if many:
+        ax1.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), ncol=1 + (len(lines) - 1) // 16)
+    else:
+        ax1.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2 if len(lines) > 6 else 1)
 
-    names = []
-    for r in runs:
-        names += [n for n in r["pass_ms"] if n not in names]
+    names = pass_names(runs)
     x = np.arange(len(runs))
     bottom = np.zeros(len(runs))
     cmap = plt.get_cmap("tab20")
@@ -620,14 +705,28 @@ def plot_report(report: dict, path: str) -> None:
             continue
         ax2.bar(x, vals, bottom=bottom, label=n, color=cmap(j % 20))
         bottom += vals
+    ax2.scatter(x, [r["stats"]["mean"] for r in runs], marker="_", s=300 if not many else 60, color="black",
+                linewidths=1.5, zorder=3, label="frame (mean wall)")
     ax2.set_xticks(x)
-    ax2.set_xticklabels([f"{r['scene']}\n{r['label']}".replace(" ", "\n") for r in runs], fontsize=6)
+    if many:  # one upright line per run
+        ax2.set_xticklabels([f"{r['scene']} {r['label']}" for r in runs], fontsize=6, rotation=90)
+    else:
+        ax2.set_xticklabels([f"{r['scene']}\n{r['label']}".replace(" ", "\n") for r in runs], fontsize=6)
+    ax2.set_xlim(-0.6, len(runs) - 0.4)
     ax2.set_ylabel("mean ms per frame")
     ax2.set_title(f"Per-pass time ({report['timer']['label']})", fontsize=9)
-    ax2.legend(fontsize=7, ncol=2)
+    ax2.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     renderer = report["gl"]["renderer"]
-    fig.suptitle(f"radiance bench: {renderer}, {report['machine']['cores']} cores", fontsize=10)
-    fig.tight_layout()
+    fig.suptitle(f"radiance bench: {renderer}, {report['machine']['cores']} cores, {_resolutions(report)}",
+                 fontsize=10)
+    return fig
+
+
+def plot_report(report: dict, path: str) -> None:
+    """report_figure, written to `path` (.png, .pdf or .svg)."""
+    import matplotlib.pyplot as plt
+
+    fig = report_figure(report)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -643,19 +742,25 @@ def add_arguments(p) -> None:
     p.add_argument("--warmup", type=int, default=3, help="frames rendered first and not measured (default 3)")
     p.add_argument("--dt", type=float, default=1 / 30, help="simulated seconds per frame (default 1/30)")
     p.add_argument("--sweep", action="append", metavar="KEY=V1,V2",
-                   help=f"run every combination; keys: {', '.join(SWEEP_KEYS)}")
+                   help="a setting's values to run (on/off for switches); repeat for more keys, every "
+                        "combination runs, e.g. --sweep rsm-cache=off,on --sweep vpls=256,512; keys: "
+                        f"{', '.join(SWEEP_KEYS)}")
     p.add_argument("--sun-spin", type=float, default=0.0, metavar="DEG_PER_S",
-                   help="turn the sun about +Y at this rate of simulated time")
+                   help="turn the sun about +Y, degrees per simulated second (default 0: still)")
     p.add_argument("--timer", choices=("auto", "gl_query", "cpu_fence"), default="auto",
-                   help="per-pass timing: GL timer queries if believable (auto), or force one")
-    p.add_argument("--json", help="write every frame's numbers here")
-    p.add_argument("--markdown", help="write the tables (paper's Tables 1-2 layout) here")
-    p.add_argument("--plot", help="write a PNG: FPS vs VPLs, stacked per-pass bars")
+                   help="per-pass timing: gl_query (GPU time from GL timer queries), cpu_fence (ctx.finish() "
+                        "after each pass, CPU clock), or auto (the default: queries where the warm-up frames "
+                        "find them believable, else fences)")
+    p.add_argument("--json", metavar="F.json", help="write every frame's numbers here")
+    p.add_argument("--markdown", metavar="F.md", help="write the tables (paper's Tables 1-2 layout) here")
+    p.add_argument("--plot", metavar="F.png",
+                   help="write a plot (.png, .pdf or .svg): FPS vs VPLs and stacked per-pass bars; with --compare "
+                        "the two reports' passes; with --baseline also F_vs_baseline.png")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.add_argument("--baseline", metavar="OLD.json",
                    help="compare with an earlier --json report (medians per run and pass, with a noise test)")
     p.add_argument("--compare", nargs=2, metavar=("OLD.json", "NEW.json"),
-                   help="compare two --json reports and render nothing")
+                   help="compare two --json reports and render nothing (--markdown and --plot write the comparison)")
     add_render_options(p)
 
 
@@ -687,6 +792,8 @@ def run(a) -> int:
                             "leave out SCENE, --sweep, --baseline and --json")
         old, new = (bc.load_report(f, "--compare") for f in a.compare)
         cmp = bc.compare_reports(old, new)
+        if not cmp["pairs"]:
+            raise UserError(f"--compare: {bc.no_match(cmp)}")
         for line in bc.compare_lines(cmp):
             print(line)
         with outputs.Outputs() as outs:  # both land together, or neither
@@ -703,11 +810,12 @@ def run(a) -> int:
     baseline = bc.load_report(a.baseline, "--baseline") if a.baseline else None
     base = settings_from_args(a)
     sweeps = parse_sweeps(a.sweep)
+    sweep_configs(base, sweeps)  # a value out of range: refused before the GL context starts
     scenes = a.scenes or list(DEFAULT_SCENES)
     ctx = create_context()
     try:
         report = run_bench(ctx, scenes, base, sweeps, a.frames, a.warmup, a.dt, a.sun_spin, a.timer,
-                           progress=not a.no_progress, log=print, command=[Path(sys.argv[0]).name, *sys.argv[1:]])
+                           progress=not a.no_progress, log=print, command=["radiance", *getattr(a, "argv", sys.argv[1:])])
     finally:
         ctx.release()
     t = report["timer"]

@@ -156,18 +156,39 @@ def test_timer_switches_when_queries_turn_bad_mid_run():
     assert [ft.method for ft in out[2:]] == ["gl_query", "cpu_unfenced", "cpu_fence"]
 
 
+def test_forced_queries_forgive_the_warm_up_and_refuse_garbage_in_one_line():
+    """--timer gl_query: llvmpipe answers the all-ones sentinel for a new Frame's first queries,
+    which the warm-up absorbs; garbage in a measured frame is the user's one-line error."""
+    answers = iter([GARBAGE] * 3 + [9_000_000 + k for k in range(6)] + [GARBAGE] * 3)
+    timer = PassTimer(FakeCtx(lambda: next(answers)), "gl_query", clock=FakeClock())
+    frame = FakeFrame()
+    timer.attach(frame)
+    out = _run(timer, frame, warmup=1, frames=2)
+    assert [ft.method for ft in out] == ["cpu_unfenced", "gl_query", "gl_query"]
+    with pytest.raises(UserError, match="--timer gl_query: GL timer queries are not believable here"):
+        _run(timer, frame, warmup=0, frames=1)
+
+
 # -- the command and its JSON ----------------------------------------------------------------------
 
 def test_bench_cornell_json_follows_the_schema(tmp_path, capsys):
     out = tmp_path / "b.json"
-    assert main(["bench", "cornell", "--frames", "3", "--json", str(out), "--no-progress"]) == 0
+    argv = ["bench", "cornell", "--frames", "3", "--json", str(out), "--no-progress"]
+    assert main(argv) == 0
     printed = capsys.readouterr().out
     assert "timer:" in printed and ("GL timer queries" in printed or "fenced CPU clock" in printed)
+    assert "RSMs/frame  0.00  shadow maps/frame   0.00" in printed  # the pool with the lights still
     d = json.loads(out.read_text())
     assert bench.validate_report(d) == []
+    assert d["command"] == ["radiance", *argv]  # what was run, also through main() or python -m app
+    assert f"Command: `radiance {' '.join(argv)}`" in bench.markdown_report(d)
     run = d["runs"][0]
     assert run["scene"] == "cornell" and run["resolution"] == [640, 360] and len(run["frame_ms"]) == 3
     assert {"gbuffer", "shadow", "rsm", "vpl", "direct", "light_cull"} <= set(run["pass_ms"])
+    direct = np.asarray(run["pass_ms"]["direct"])
+    assert run["pass_stats"]["direct"] == pytest.approx(
+        {"mean": direct.mean(), "median": np.median(direct), "p95": np.percentile(direct, 95),
+         "p99": np.percentile(direct, 99), "min": direct.min(), "max": direct.max()})  # no "fps" of a pass
     assert d["gl"]["renderer"] and d["machine"]["cores"] >= 1
     assert d["rss_mb"]["end"] > 0
     # the check notices what is wrong
@@ -186,6 +207,10 @@ def test_bench_cornell_json_follows_the_schema(tmp_path, capsys):
     (["--sweep", "vpls=99999"], "vpls"),
     (["--sweep", "vpls"], "KEY=V1"),
     (["--sweep", "shading=fast"], "pixel or block"),
+    (["--sweep", "vpls=16,16"], "--sweep vpls: 16 given twice"),  # two runs of one label
+    (["--sweep", "vpls=16,,32"], "an empty value"),
+    (["--sweep", "tile=5"], "--sweep tile=5: setting tile: 5 is not one of 4, 8, 16"),
+    (["--sweep", "rsm-size=32,33"], "--sweep rsm-size=33: setting rsm_size"),
     (["--frames", "0"], "--frames"),
     (["--json", "/nonexistent/dir/b.json"], "does not exist"),
 ])
@@ -193,6 +218,15 @@ def test_bench_refuses_bad_input_in_one_line(argv, words, capsys):
     assert main(["bench", "cornell", "--no-progress", *argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and words in err[0], err
+
+
+def test_help_says_what_each_option_takes(capsys):
+    with pytest.raises(SystemExit):
+        main(["bench", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    for words in ("--sweep rsm-cache=off,on --sweep vpls=256,512", "cpu_fence (ctx.finish() after each pass",
+                  "degrees per simulated second", "(.png, .pdf or .svg)", "virtual point lights, 1..4096 (default 256)"):
+        assert words in text, words
 
 
 def test_sweeps_make_the_cartesian_product():
@@ -234,19 +268,89 @@ def test_sun_spin_turns_about_y():
 
 def test_tables_and_plot(ctx, tmp_path):
     base = Settings(width=64, height=36, vpls=32, shadow_size=256, rsm_size=32, shading="pixel")
-    sweeps = bench.parse_sweeps(["rsm-cache=off,on", "vpls=32,64"])
+    sweeps = bench.parse_sweeps(["rsm-cache=off,on", "vpls=32,64", "tile=8,16"])
     report = bench.run_bench(ctx, ["cornell"], base, sweeps, frames=2, warmup=1, progress=False)
     assert bench.validate_report(report) == []
-    by = {(r["settings"]["rsm_cache"], r["settings"]["vpls"]): r for r in report["runs"]}
+    by = {(r["settings"]["rsm_cache"], r["settings"]["vpls"], r["settings"]["tile"]): r for r in report["runs"]}
     # per-frame maps re-render every light every frame; the pool renders none with the lights still
     n_lights = len(load_scene("cornell").spots) + 1 + (load_scene("cornell").sky.dome_lights if load_scene("cornell").sky else 0)
-    assert by[(False, 32)]["rsm_rendered"] == [n_lights] * 2
-    assert by[(True, 32)]["rsm_rendered"] == [0, 0]
+    assert by[(False, 32, 8)]["rsm_rendered"] == [n_lights] * 2
+    assert by[(True, 32, 8)]["rsm_rendered"] == [0, 0]
+    for r in report["runs"]:  # the statistics are numpy's of the measured frames, the warm-up left out
+        f = np.asarray(r["frame_ms"])
+        assert len(f) == 2 and r["time_s"][0] == pytest.approx(1 / 30)
+        want = {"mean": f.mean(), "median": np.median(f), "p95": np.percentile(f, 95), "p99": np.percentile(f, 99),
+                "fps": 1000 / f.mean()}
+        assert {k: r["stats"][k] for k in want} == pytest.approx(want)
     md = bench.markdown_report(report)
-    assert "Table 1" in md and "Table 2" in md and md.count("| cornell |") >= 2 + 2 + 4 + 4
+    assert "Table 1" in md and "Table 2" in md and md.count("| cornell |") >= 4 + 4 + 8 + 8
+    # the tables' rows are told apart by the sweep key they have no column for; shadow maps per frame
+    assert "| cornell | 32 | pixel | tile=16 |" in md and md.count("| cornell | 32 | pixel | tile=8 |") == 2
+    assert f"| {n_lights:.1f} / 0.00 |" in md
+    assert "Runs at 64x36, the camera moving" in md and "sun turning" not in md
+    # per pass: the passes' sum and the frame beside them
+    head = next(ln for ln in md.splitlines() if ln.endswith("| all passes | frame | frame - passes |"))
+    names = head.split(" | ")[2:-3]
+    row = next(ln for ln in md.splitlines()[md.splitlines().index(head):] if ln.startswith("| cornell | rsm-cache=off"))
+    cells = [float(c) for c in row.strip("| ").split(" | ")[2:]]
+    assert len(cells) == len(names) + 3
+    assert cells[-3] == pytest.approx(sum(cells[:-3]), abs=0.1 * len(names))
+    assert cells[-3] + cells[-1] == pytest.approx(cells[-2], abs=0.2)
+    assert cells[-2] == pytest.approx(by[(False, 32, 8)]["stats"]["mean"], abs=0.05)
     png = tmp_path / "b.png"
     bench.plot_report(report, str(png))
     assert png.stat().st_size > 10_000 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert _layout_problems(bench.report_figure(report)) == []
+    # a sweep of many values: 2 scenes x 6 VPL counts x 4 modes, 48 bars and 8 lines
+    runs = []
+    for scene, vpls, (shading, tile) in itertools.product(("cave", "building"), (16, 32, 64, 128, 256, 512),
+                                                          itertools.product(("pixel", "block"), (8, 16))):
+        r = copy.deepcopy(report["runs"][0])
+        r["scene"], r["sweep"] = scene, {"vpls": vpls, "shading": shading, "tile": tile}
+        r["settings"].update(r["sweep"])
+        r["label"] = bench.sweep_label(r["sweep"])
+        r["stats"] = {**r["stats"], "fps": 1000 / (vpls ** 0.5 + tile)}
+        runs.append(r)
+    fig = bench.report_figure({**report, "runs": runs})
+    assert _layout_problems(fig) == []
+    styles = [(ln.get_color(), ln.get_linestyle(), ln.get_marker()) for ln in fig.axes[0].get_lines()]
+    assert len(styles) == 8 and len(set(styles)) == 8  # every (scene, mode) line told apart
+
+
+def test_markdown_of_a_timer_query_run_shows_the_gpu_times():
+    """docs/bench/whole_frame.json (timer queries): the larger-of rule counts block_gather's wait
+    for earlier passes, so its passes sum past the frame; the queries alone are shown beside."""
+    from app import ROOT
+
+    md = bench.markdown_report(json.loads((ROOT / "docs" / "bench" / "whole_frame.json").read_text()))
+    lines = md.splitlines()
+    cost = lines[lines.index(next(ln for ln in lines if ln.startswith("**Per pass** ("))) + 4]
+    gpu = lines[lines.index(next(ln for ln in lines if ln.startswith("**Per pass, GPU time**"))) + 4]
+    assert cost.endswith("| 66.3 | 27.9 | 6.9 | 7.4 | 140.7 | 126.1 | -14.6 |"), cost
+    assert gpu.endswith("| 51.6 | 27.9 | 4.7 | 7.4 | 123.3 |"), gpu
+    fenced = json.loads((ROOT / "docs" / "bench" / "tables.json").read_text())
+    assert "**Per pass, GPU time**" not in bench.markdown_report(fenced)
+
+
+def _layout_problems(fig) -> list[str]:
+    """What a reader could not read: text outside the figure, overlapping tick labels, a legend on
+    a panel's data."""
+    import matplotlib.pyplot as plt
+
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    drawn, box = fig.get_tightbbox(r), fig.bbox_inches  # (inches) what was drawn, the page
+    bad = [] if (drawn.x0 >= -0.01 and drawn.y0 >= -0.01 and drawn.x1 <= box.x1 + 0.01 and drawn.y1 <= box.y1 + 0.01) \
+        else [f"cut off: drawn {drawn} on a page of {box}"]
+    for ax in fig.axes:
+        ticks = sorted((t.get_window_extent(r) for t in ax.get_xticklabels() if t.get_text()), key=lambda e: e.x0)
+        bad += [f"tick labels overlap: {a} {b}" for a, b in zip(ticks, ticks[1:]) if a.x1 > b.x0 + 0.5]
+        legend = ax.get_legend()
+        for other in fig.axes if legend is not None else []:
+            if legend.get_window_extent(r).overlaps(other.get_window_extent(r)):
+                bad.append(f"a legend stands on a panel: {[t.get_text() for t in legend.get_texts()][:2]}")
+    plt.close(fig)
+    return bad
 
 
 def test_300_frames_do_not_grow_the_process(ctx):
@@ -342,6 +446,86 @@ def test_compare_names_the_pass_that_got_slower(small_report, tmp_path, capsys):
     new_path.write_text(json.dumps(drift))
     assert main(["bench", "--compare", str(old_path), str(new_path)]) == 0
     assert "most passes changed together" in capsys.readouterr().out
+    # ... but not from fewer frames than the verdicts need: those say "too few frames"
+    from app.bench_compare import MIN_FRAMES, compare_reports
+
+    few = [_first_frames(r, MIN_FRAMES - 1) for r in (old, drift)]
+    cmp = compare_reports(*few)
+    assert cmp["pairs"][0]["frame"]["verdict"] == "too few frames" and cmp["warnings"] == []
+
+
+def test_the_published_reports_compare(capsys):
+    """docs/benchmarks.md's --compare of its own reports (written before later settings existed)."""
+    from app import ROOT
+
+    bench_dir = ROOT / "docs" / "bench"
+    assert main(["bench", "--compare", str(bench_dir / "compare_gather8.json"), str(bench_dir / "compare_gather1.json")]) == 0
+    printed = capsys.readouterr().out
+    assert "building default: frame median 172.7 -> 269.8 ms" in printed and "median pass moved by +27%" in printed
+
+
+def _first_frames(report: dict, n: int) -> dict:
+    out = copy.deepcopy(report)
+    for run in out["runs"]:
+        run["frames"] = n
+        for key in ("frame_ms", "frame_process_cpu_ms", "rsm_rendered", "timer_method", "time_s"):
+            run[key] = run[key][:n]
+        run["rss_mb"]["per_frame"] = run["rss_mb"]["per_frame"][:n]
+        for key in ("pass_ms", "pass_call_ms", "pass_process_cpu_ms", "counters"):
+            run[key] = {name: v[:n] for name, v in run[key].items()}
+    return out
+
+
+def test_compare_says_what_differs_and_refuses_runs_that_match_nothing(small_report, tmp_path, capsys):
+    old = json.loads(small_report.read_text())
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    a.write_text(json.dumps(old))
+    other = copy.deepcopy(old)
+    for run in other["runs"]:
+        run["dt"], run["settings"]["tile"] = 0.05, 16
+    b.write_text(json.dumps(other))
+    assert main(["bench", "--compare", str(a), str(b)]) == 0
+    printed = capsys.readouterr().out
+    assert "warning: cornell default: the runs differ in tile 8 -> 16, dt 0.03333333333333333 -> 0.05" in printed
+    b.write_text(json.dumps(_first_frames(old, 5)))  # fewer frames: a shorter stretch of the camera path
+    assert main(["bench", "--compare", str(a), str(b)]) == 0
+    assert "warning: cornell default: the runs differ in frames 6 -> 5" in capsys.readouterr().out
+    # a sweep's run matches a run given the same settings by flags
+    swept = copy.deepcopy(old)
+    swept["runs"][0].update(label="vpls=256", sweep={"vpls": 256})
+    b.write_text(json.dumps(swept))
+    assert main(["bench", "--compare", str(a), str(b), "--plot", str(tmp_path / "swept.png")]) == 0
+    printed = capsys.readouterr().out
+    assert "cornell vpls=256 (baseline: default): frame median" in printed and "unmatched" not in printed
+    # a report from before a setting was added still compares, and says so
+    older = copy.deepcopy(old)
+    for run in older["runs"]:
+        del run["settings"]["anisotropy"]
+    b.write_text(json.dumps(older))
+    assert main(["bench", "--compare", str(b), str(a)]) == 0
+    printed = capsys.readouterr().out
+    assert "warning: settings recorded in one report only (the other is from before them): anisotropy" in printed
+    assert "differ in" not in printed and "cornell default: frame median" in printed
+    # six matched runs: all six plotted, in rows of four (the plot showed the first four alone)
+    from PIL import Image
+
+    from app.bench_compare import compare_reports, plot_comparison
+
+    six = copy.deepcopy(old)
+    six["runs"] = [{**copy.deepcopy(old["runs"][0]), "label": f"vpls={v}"} for v in (16, 32, 64, 128, 256, 512)]
+    plot_comparison(six, six, compare_reports(six, six), str(tmp_path / "six.png"))
+    with Image.open(tmp_path / "six.png") as im:
+        assert im.size == (2600, 1100)
+    # another resolution: nothing to compare, said in one line with what each side has
+    for run in other["runs"]:
+        run["resolution"] = [160, 90]
+    b.write_text(json.dumps(other))
+    assert main(["bench", "--compare", str(a), str(b)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "(baseline: cornell default 128x96; new: cornell default 160x90)" in err[0], err
+    from app.bench_compare import compare_markdown
+
+    assert "- **no run matches" in compare_markdown(compare_reports(old, other))  # a --baseline run's Markdown
 
 
 def test_baseline_runs_and_compares_and_warns_across_machines(small_report, tmp_path, capsys):
@@ -356,6 +540,7 @@ def test_baseline_runs_and_compares_and_warns_across_machines(small_report, tmp_
     assert (tmp_path / "p.png").is_file() and (tmp_path / "p_vs_baseline.png").is_file()
     printed = capsys.readouterr().out
     assert "warning: the reports differ in their CPU" in printed
+    assert "warning: cornell default: the runs differ in vpls 256 -> 64" in printed  # not only in the JSON
     assert "cornell default: frame median" in printed
     d = json.loads(out.read_text())
     assert bench.validate_report(d) == []
