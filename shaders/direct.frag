@@ -42,11 +42,16 @@ uniform sampler2D spot_glass;  // the glass filters in front of each texel's dep
 
 #ifdef SOFT_SPOTS
 // Penumbrae of a disc-shaped emitter of radius a (an area light's sample: the patch it stands for;
-// percentage-closer soft shadows, as the sun's in include/dir_lights.glsl): the blockers' mean
-// distance D_b along the map's axis from a search in the raw depths, then comparison taps over a
+// percentage-closer soft shadows, as the sun's in include/dir_lights.glsl): a blocker search in
+// the raw depths gives a blocker distance D_b along the map's axis, then comparison taps over a
 // disc of the penumbra's half width a (D - D_b) / D_b at the receiver, in texels of D x the texel
 // angle. Each tap compares against the receiver's own plane there (its depth slope across the map
 // from the normal), so that wide kernels do not shadow a tilted receiver with itself.
+// D_b is the blocker nearest the receiver of those that can hide part of the patch (a blocker
+// rho m from the receiver across the map only can when rho D_b / (D - D_b) <= a). The blockers'
+// mean let a box's top, far above the floor, widen the kernel at the box's base, where its wall
+// beside the receiver makes the shadow hard: the taps reached the lit floor past the wall and
+// let up to a tenth of the light into the contact shadow (tests/test_area_lights.py).
 uniform sampler2D spot_depth;  // the spot atlas without the comparison (a sampler object)
 const int SPOT_TAPS = 12;
 const float SPOT_MAX_TEXELS = 32.0;  // the widest kernel radius, in texels
@@ -67,18 +72,24 @@ float spot_soft(DirLight L, vec2 base, vec2 lo, vec2 hi, float D, float slope) {
     // penumbra of a blocker at a quarter of the distance, (D - D/4) / (D/4) = 3
     float search = clamp(3.0 * a / texel_m, 1.0, SPOT_MAX_TEXELS);
     vec2 pz = L.irradiance.xy;
-    float sum = 0.0, n = 0.0;
-    for (int i = 0; i < SPOT_TAPS; ++i) {
-        vec2 o = spot_tap(i, turn) * search;
+    float sum = 0.0, n = 0.0, nearest = 0.0;
+    // the receiver's own texel and the taps at radii spread evenly out to the search's (denser
+    // near the receiver than the comparison's disc: a wall standing on the receiver shows there)
+    for (int i = 0; i <= SPOT_TAPS; ++i) {
+        vec2 o = i == SPOT_TAPS ? vec2(0.0) : spot_tap(i, turn) * sqrt((float(i) + 0.5) / float(SPOT_TAPS)) * search;
+        float rho = length(o) * texel_m;
         float Db = map_distance(pz, textureLod(spot_depth, clamp(base + o * spot_texel, lo, hi), 0.0).r);
         // the receiver's own plane there, less a texel's worth
-        if (Db < D - slope * length(o) * texel_m - 1.5 * texel_m) { sum += Db; n += 1.0; }
+        if (Db < D - slope * rho - 1.5 * texel_m) {
+            sum += Db; n += 1.0;
+            if (rho * Db <= (a + texel_m) * (D - Db)) nearest = max(nearest, Db);
+        }
     }
     if (n == 0.0) return 1.0;
-    float Db = sum / n;
+    float Db = nearest > 0.0 ? nearest : sum / n;
     float radius = clamp(a * (D - Db) / Db / texel_m, 0.5, SPOT_MAX_TEXELS);
     // every tap of a search at least as wide as the kernel found a blocker: the umbra
-    if (n == float(SPOT_TAPS) && radius <= search) return 0.0;
+    if (n == float(SPOT_TAPS + 1) && radius <= search) return 0.0;
     float vis = 0.0;
     for (int i = 0; i < SPOT_TAPS; ++i) {
         vec2 o = spot_tap(i, turn) * radius;

@@ -147,6 +147,40 @@ def test_area_light_penumbra_follows_the_emitter_soft_not_in_steps(tmp_path, ren
     assert hard_err > err and hard_step > step, res  # what the soft shadows are for
 
 
+def test_area_light_contact_shadow_beside_a_box_stays_dark(tmp_path, render):
+    """A 0.4 x 0.6 x 0.4 m box standing on the floor beside the emitter (x in [-0.9, -0.5]): the
+    floor along its far face, 0.5 to 8 cm out, is in the umbra but near the corners, where light
+    comes round them. Against the integral with visibility: the umbra stays dark and the strip
+    follows it. Measured: with each sample's kernel sized by the mean blocker (the box's top, far
+    above the floor) the umbra got up to 9.8% of the peak (mean 0.39%), the strip 1.72% off on
+    average; hard shadows 0 and 1.15%."""
+    x0, x1, z0, z1, h = -0.9, -0.5, -0.2, 0.2, 0.6
+    cam = "position = [-1.6, 1.6, 1.2]\ntarget = [-0.9, 0.0, 0.1]\nfov_y = 40.0"
+    body = f"""
+name = "contact"
+[camera]
+{cam}
+{FLOOR}
+{EMITTER}
+[[mesh]]
+primitive = "box"
+size = [{x1 - x0}, {h}, {z1 - z0}]
+translate = [{(x0 + x1) / 2}, {h / 2}, {(z0 + z1) / 2}]
+"""
+    f = render(write_scene(tmp_path, body, "contact.toml"), indirect=False, ao=False, width=160, height=120)
+    p = f.read("gbuf_position")
+    e = f.read("e_direct")[..., 0]
+    x, z = p[..., 0], p[..., 2]
+    sel = (p[..., 3] > 0) & (np.abs(p[..., 1]) < 1e-3) & (x < x0 - 0.005) & (x > x0 - 0.08) & (z > z0 - 0.1) & (z < z1 + 0.15)
+    want = _blocked_irradiance(p[sel][:, :3].astype(np.float64), [((x0, 0.0, z0), (x1, h, z1))], n_grid=80)
+    peak = square_irradiance(np.zeros((1, 3)))[0]  # under the emitter's centre
+    err = (e[sel] - want) / peak
+    umbra = want < 0.002 * peak
+    assert umbra.sum() > 50 and (~umbra).sum() > 50, (umbra.sum(), (~umbra).sum())
+    assert err[umbra].mean() < 0.0025 and err[umbra].max() < 0.05, (err[umbra].mean(), err[umbra].max())
+    assert np.abs(err).mean() < 0.015, np.abs(err).mean()
+
+
 def test_area_light_shadows_in_every_hemicube_face(tmp_path, render):
     """A slab straight under the emitter (its hemicube's front face) and one out toward each of
     +-x, +-z about 60 degrees off its normal (the four side faces): the floor's direct irradiance
