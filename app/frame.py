@@ -127,6 +127,15 @@ class Frame:
                 self.spot_shadow_axes.append(np.asarray(sp.direction, np.float64))
         self.spot_shadow_keys, self.spot_shadow_matrices = keys, mats
 
+    def spot_shadow_maps(self) -> list[tuple[int, int, int, float]]:
+        """(spot index, first map, end map, soft radius) of each shadowed spot: its maps in the spot
+        atlas, [first, end), and the radius (m) its shadow is soft over (0: hard, also with
+        `soft_area_shadows` off or no direct light)."""
+        s = self.settings
+        ends = self.spot_shadow_first[1:] + [len(self.spot_shadow_keys)]
+        return [(i, first, end, self.spots[i].radius if s.soft_area_shadows and s.direct else 0.0)
+                for i, first, end in zip(self.shadow_spots, self.spot_shadow_first, ends)]
+
     def _hemicube(self, sp, key, bounds) -> tuple[list, list]:
         """An area-light sample's 5 hemicube axes and map matrices (made once per sample and bounds:
         ~0.3 ms of numpy a sample, every frame otherwise)."""

@@ -52,32 +52,61 @@ uniform sampler2D spot_glass;  // the glass filters in front of each texel's dep
 // mean let a box's top, far above the floor, widen the kernel at the box's base, where its wall
 // beside the receiver makes the shadow hard: the taps reached the lit floor past the wall and
 // let up to a tenth of the light into the contact shadow (tests/test_area_lights.py).
+// Where every texel the search can reach is behind the receiver, or every one in front of it,
+// one read of the spot atlas's depth ranges says so instead (app/passes/shadow.py DepthRanges).
+#include "include/spot_range.glsl"
 uniform sampler2D spot_depth;  // the spot atlas without the comparison (a sampler object)
-const int SPOT_TAPS = 12;
-const float SPOT_MAX_TEXELS = 32.0;  // the widest kernel radius, in texels
-
-vec2 spot_tap(int i, float a) { return vogel_tap(i, SPOT_TAPS, a); }
+uniform sampler2D spot_range;  // per cell of its tiles: the nearest and farthest depth a search reads
+// taps of the search (+ the receiver's own texel) and of the kernel: a uniform, not a constant,
+// so that the loops stay loops (llvmpipe leaves a loop once none of its pixels is left in it,
+// and runs every tap of an unrolled one)
+uniform int spot_taps;
+// the Vogel disc's turn from one tap to the next (include/dir_lights.glsl vogel_tap): the taps'
+// directions by one rotation each instead of a cos and a sin
+const float GOLDEN_ANGLE = 2.39996323;
+const mat2 GOLDEN_TURN = mat2(cos(GOLDEN_ANGLE), sin(GOLDEN_ANGLE), -sin(GOLDEN_ANGLE), cos(GOLDEN_ANGLE));
 
 // A perspective map's depth: window depth z <-> metres along its axis, from the projection's
 // P22 and P23 (irradiance.xy of a spot map's record: app/passes/direct.py)
 float map_distance(vec2 pz, float z) { return pz.y / (2.0 * z - 1.0 + pz.x); }
 float map_depth(vec2 pz, float dist) { return 0.5 * (pz.y / dist - pz.x) + 0.5; }
 
+// The depth range that a search from base (in L's tile) reads: its cell's (spot_range.frag)
+vec2 spot_range_at(DirLight L, vec2 base) {
+    ivec2 origin = ivec2(round(L.tile.xy / spot_texel));
+    int size = int(round(L.tile.z / spot_texel.x));
+    int cells = (size + SPOT_RANGE_CELL - 1) / SPOT_RANGE_CELL;
+    ivec2 c = ivec2(floor((base / spot_texel - vec2(origin)) / float(SPOT_RANGE_CELL)));
+    return texelFetch(spot_range, origin / size * cells + clamp(c, ivec2(0), ivec2(cells - 1)), 0).rg;
+}
+
 // slope: the receiver's distance change along the axis per metre across the map (tan of its tilt)
 float spot_soft(DirLight L, vec2 base, vec2 lo, vec2 hi, float D, float slope) {
     float texel_m = D * L.params.x;  // metres across the map per texel, at the receiver
     float a = L.params.w;
     float turn = tap_turn();
+    vec2 first_dir = vec2(cos(turn), sin(turn));  // tap 0's direction; tap i's is GOLDEN_TURN^i of it
     // blockers can be anywhere between the emitter and the receiver: search as wide as the
     // penumbra of a blocker at a quarter of the distance, (D - D/4) / (D/4) = 3
     float search = clamp(3.0 * a / texel_m, 1.0, SPOT_MAX_TEXELS);
     vec2 pz = L.irradiance.xy;
+    // every texel the search can read is behind the receiver's plane at the centre (where the
+    // search's test is strictest): no tap finds a blocker. Every one is in front of it where the
+    // test is loosest, and none so near the emitter that the kernel outgrows the search: every
+    // tap finds one, the umbra below.
+    vec2 range = spot_range_at(L, base);
+    float nearest_d = map_distance(pz, range.x), farthest_d = map_distance(pz, range.y);
+    if (nearest_d >= D - 1.5 * texel_m) return 1.0;
+    if (farthest_d < D - slope * search * texel_m - 1.5 * texel_m && (search >= SPOT_MAX_TEXELS || nearest_d >= 0.25 * D))
+        return 0.0;
     float sum = 0.0, n = 0.0, nearest = 0.0;
-    // the receiver's own texel and the taps at radii spread evenly out to the search's (denser
+    // the receiver's own texel, then taps at radii spread evenly out to the search's (denser
     // near the receiver than the comparison's disc: a wall standing on the receiver shows there)
-    for (int i = 0; i <= SPOT_TAPS; ++i) {
-        vec2 o = i == SPOT_TAPS ? vec2(0.0) : spot_tap(i, turn) * sqrt((float(i) + 0.5) / float(SPOT_TAPS)) * search;
-        float rho = length(o) * texel_m;
+    vec2 dir = first_dir * GOLDEN_TURN;  // (a turn back: tap 1 is the kernel's tap 0's direction)
+    for (int i = 0; i <= spot_taps; ++i, dir = GOLDEN_TURN * dir) {
+        float r = max(float(i) - 0.5, 0.0) / float(spot_taps) * search;
+        vec2 o = dir * r;
+        float rho = r * texel_m;
         float Db = map_distance(pz, textureLod(spot_depth, clamp(base + o * spot_texel, lo, hi), 0.0).r);
         // the receiver's own plane there, less a texel's worth
         if (Db < D - slope * rho - 1.5 * texel_m) {
@@ -89,14 +118,16 @@ float spot_soft(DirLight L, vec2 base, vec2 lo, vec2 hi, float D, float slope) {
     float Db = nearest > 0.0 ? nearest : sum / n;
     float radius = clamp(a * (D - Db) / Db / texel_m, 0.5, SPOT_MAX_TEXELS);
     // every tap of a search at least as wide as the kernel found a blocker: the umbra
-    if (n == float(SPOT_TAPS + 1) && radius <= search) return 0.0;
+    if (n == float(spot_taps + 1) && radius <= search) return 0.0;
     float vis = 0.0;
-    for (int i = 0; i < SPOT_TAPS; ++i) {
-        vec2 o = spot_tap(i, turn) * radius;
-        float ref = map_depth(pz, D - slope * length(o) * texel_m - 1.5 * texel_m);
+    dir = first_dir;
+    for (int i = 0; i < spot_taps; ++i, dir = GOLDEN_TURN * dir) {
+        float r = sqrt((float(i) + 0.5) / float(spot_taps)) * radius;
+        vec2 o = dir * r;
+        float ref = map_depth(pz, D - slope * r * texel_m - 1.5 * texel_m);
         vis += texture(spot_atlas, vec3(clamp(base + o * spot_texel, lo, hi), ref));
     }
-    return vis / float(SPOT_TAPS);
+    return vis / float(spot_taps);
 }
 #endif
 

@@ -147,6 +147,25 @@ def test_area_light_penumbra_follows_the_emitter_soft_not_in_steps(tmp_path, ren
     assert hard_err > err and hard_step > step, res  # what the soft shadows are for
 
 
+def _contact_scene(tmp_path, box):
+    """The floor, the emitter and a box ((x0, z0), (x1, z1), height) standing on the floor."""
+    (x0, z0), (x1, z1), h = box
+    body = f"""
+name = "contact"
+[camera]
+position = [-1.6, 1.6, 1.2]
+target = [-0.9, 0.0, 0.1]
+fov_y = 40.0
+{FLOOR}
+{EMITTER}
+[[mesh]]
+primitive = "box"
+size = [{x1 - x0}, {h}, {z1 - z0}]
+translate = [{(x0 + x1) / 2}, {h / 2}, {(z0 + z1) / 2}]
+"""
+    return write_scene(tmp_path, body, "contact.toml")
+
+
 def test_area_light_contact_shadow_beside_a_box_stays_dark(tmp_path, render):
     """A 0.4 x 0.6 x 0.4 m box standing on the floor beside the emitter (x in [-0.9, -0.5]): the
     floor along its far face, 0.5 to 8 cm out, is in the umbra but near the corners, where light
@@ -155,19 +174,7 @@ def test_area_light_contact_shadow_beside_a_box_stays_dark(tmp_path, render):
     above the floor) the umbra got up to 9.8% of the peak (mean 0.39%), the strip 1.72% off on
     average; hard shadows 0 and 1.15%."""
     x0, x1, z0, z1, h = -0.9, -0.5, -0.2, 0.2, 0.6
-    cam = "position = [-1.6, 1.6, 1.2]\ntarget = [-0.9, 0.0, 0.1]\nfov_y = 40.0"
-    body = f"""
-name = "contact"
-[camera]
-{cam}
-{FLOOR}
-{EMITTER}
-[[mesh]]
-primitive = "box"
-size = [{x1 - x0}, {h}, {z1 - z0}]
-translate = [{(x0 + x1) / 2}, {h / 2}, {(z0 + z1) / 2}]
-"""
-    f = render(write_scene(tmp_path, body, "contact.toml"), indirect=False, ao=False, width=160, height=120)
+    f = render(_contact_scene(tmp_path, ((x0, z0), (x1, z1), h)), indirect=False, ao=False, width=160, height=120)
     p = f.read("gbuf_position")
     e = f.read("e_direct")[..., 0]
     x, z = p[..., 0], p[..., 2]
@@ -179,6 +186,36 @@ translate = [{(x0 + x1) / 2}, {h / 2}, {(z0 + z1) / 2}]
     assert umbra.sum() > 50 and (~umbra).sum() > 50, (umbra.sum(), (~umbra).sum())
     assert err[umbra].mean() < 0.0025 and err[umbra].max() < 0.05, (err[umbra].mean(), err[umbra].max())
     assert np.abs(err).mean() < 0.015, np.abs(err).mean()
+
+
+def test_spot_atlas_depth_ranges(tmp_path, render):
+    """The depth ranges beside the spot atlas (app/passes/shadow.py DepthRanges), made the frame
+    after its maps: per 8 x 8 texels of a tile, the nearest and farthest depth within 5 cells
+    each way (the search's reach) inside the tile, as numpy makes them from the atlas; and the
+    soft shadows that use them are those without them, to the bit."""
+    from app.passes.shadow import RANGE_CELL
+
+    reach = 5  # (SPOT_MAX_TEXELS + SPOT_RANGE_CELL) / SPOT_RANGE_CELL, shaders/include/spot_range.glsl
+    f = render(_contact_scene(tmp_path, ((-0.9, -0.2), (-0.5, 0.2), 0.6)), indirect=False, ao=False, area_lights=4,
+               shadow_size=256, width=96, height=72)
+    without = f.read("e_direct").copy()
+    f.render()
+    assert np.array_equal(f.read("e_direct"), without)
+    atlas = f.read("spot_atlas")[::-1, :, 0]  # (GL's rows: bottom first)
+    ranges = f.read("spot_range")[::-1]
+    shadow = f.passes["shadow"]
+    assert not shadow.ranges.pending
+    for i in range(len(f.spot_shadow_keys)):
+        x, y, size, _ = shadow.spot.tile_rect(i)
+        bx, by, cells = shadow.ranges.block(i)
+        tile = np.pad(atlas[y:y + size, x:x + size], (0, cells * RANGE_CELL - size), mode="edge")
+        for k, reduce in enumerate((np.min, np.max)):
+            r = reduce(tile.reshape(cells, RANGE_CELL, cells, RANGE_CELL), axis=(1, 3))
+            idx = np.arange(cells)
+            for axis in (0, 1):
+                r = reduce([np.take(r, np.clip(idx + d, 0, cells - 1), axis=axis) for d in range(-reach, reach + 1)], axis=0)
+            # (the readback's depths differ from the shader's by the 24-bit depth's rounding)
+            assert np.allclose(ranges[by:by + cells, bx:bx + cells, k], r, rtol=0, atol=1e-6), (i, k)
 
 
 def test_area_light_shadows_in_every_hemicube_face(tmp_path, render):

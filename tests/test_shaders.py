@@ -5,6 +5,7 @@ from pathlib import Path
 import pytest
 
 from app.errors import ShaderError
+from app.passes.shadow import RANGE_CELL
 from app.shaders import ShaderLibrary
 
 FIX = Path(__file__).parent / "fixtures" / "shaders"
@@ -57,7 +58,8 @@ def test_all_product_shaders_compile(ctx):
     frags = sorted(p.name for p in root.glob("*.frag"))
     assert frags
     own_vertex = {"gbuffer.frag": "gbuffer.vert", "shadow.frag": "shadow.vert", "rsm.frag": "rsm.vert"}
+    defines = {"spot_range.frag": {"SPOT_RANGE_CELL": RANGE_CELL}}  # its cell size, from app/passes/shadow.py
     for name in frags:
-        lib.program(vertex_shader=own_vertex.get(name, "fullscreen.vert"), fragment_shader=name).release()
+        lib.program(defines.get(name), vertex_shader=own_vertex.get(name, "fullscreen.vert"), fragment_shader=name).release()
     for comp in sorted(p.name for p in root.glob("*.comp")):
         lib.compute(comp, {"TILE": 8}).release()  # TILE: tile_classify's work-group size

@@ -13,9 +13,11 @@ import numpy as np
 
 from ..lights import FACE_CONE_DEG, HEMICUBE_CUTOFF_DEG
 from .base import Pass, upload
+from .shadow import RANGE_CELL
 
 DIR_LIGHT_FLOATS = 16 + 4 * 4  # mat4 + direction, irradiance, tile, params
 MAX_DIR_LIGHTS = 1 + 256  # the sun + Settings' most dome lights
+SPOT_TAPS = 12  # the area lights' soft shadows: taps of the blocker search (+ the receiver's texel) and of the kernel
 MAX_SPOT_MAPS = 1024  # spot shadow maps: 32 x 32 tiles of 256 texels in an 8192-texel atlas
 UBO_SPOT_MAPS = 448  # spot maps' records in a uniform block (56 KiB) up to this many, else a storage buffer
 SPOT_FLOATS = 4 * 4
@@ -83,7 +85,8 @@ class DirectPass(Pass):
         key = (culled, soft, soft_spots, spot_ubo)
         if key not in self.programs:
             d = {**self.sky_defines(), **({"LIGHT_CULLING": None} if culled else {}), **({"SOFT_SUN": None} if soft else {}),
-                 **({"SOFT_SPOTS": None} if soft_spots else {}), **({"MAX_SPOT_MAPS": UBO_SPOT_MAPS} if spot_ubo else {})}
+                 **({"SOFT_SPOTS": None, "SPOT_RANGE_CELL": RANGE_CELL} if soft_spots else {}),
+                 **({"MAX_SPOT_MAPS": UBO_SPOT_MAPS} if spot_ubo else {})}
             prog = self.own(self.frame.shaders.program(defines=d, vertex_shader="fullscreen.vert", fragment_shader="direct.frag"))
             self.programs[key] = (prog, self.own(self.ctx.vertex_array(prog.glo, [])))
         return self.programs[key]
@@ -167,11 +170,9 @@ class DirectPass(Pass):
         atlas = shadow.spot
         spot_rows = []
         slots = [-1.0] * len(f.spots)
-        ends = f.spot_shadow_first[1:] + [len(f.spot_shadow_keys)]
-        for i, first, end in zip(f.shadow_spots, f.spot_shadow_first, ends):
+        for i, first, end, radius in f.spot_shadow_maps():
             sp = f.spots[i]
             fov = min(2 * (HEMICUBE_CUTOFF_DEG if sp.cosine else sp.cutoff_deg) + 2.0, 170.0)
-            radius = sp.radius if s.soft_area_shadows and s.direct else 0.0
             soft_spots |= radius > 0.0
             # x: the texel's angle at the centre (the normal offset grows with the distance); w: the
             # emitting disc's radius (m), soft shadows when > 0
@@ -215,6 +216,9 @@ class DirectPass(Pass):
         prog.textures(spot_atlas=shadow.spot.texture)
         if shadow.spot.glass is not None:
             prog.textures(spot_glass=shadow.spot.glass)
+        if soft_spots:
+            prog.set(spot_taps=SPOT_TAPS)
+            prog.textures(spot_range=shadow.ranges.texture)
         # the atlases through sampler objects without the depth comparison (the soft shadows'
         # blocker search); a bound sampler object would filter whatever the next pass binds there
         units = []

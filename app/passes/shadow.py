@@ -8,7 +8,8 @@ direct pass samples it with hardware PCF (sampler2DShadow). A tile is re-rendere
 its light or the geometry changed (app/pool.py decides which, under the per-frame budget).
 When the scene has glass, a colour atlas beside each (`shadow_glass`, `spot_glass`) holds per
 texel the product of the glass filters between the light and the nearest opaque surface;
-lookups multiply by it.
+lookups multiply by it. For the area lights' soft shadows the spot atlas has depth ranges beside
+it (`DepthRanges`), from which direct.frag tells a receiver certainly lit or in the umbra.
 """
 
 from __future__ import annotations
@@ -20,6 +21,9 @@ import numpy as np
 
 from ..pool import SlotPool
 from .base import Pass, draw_glass
+
+
+RANGE_CELL = 8  # texels a side of a cell of the spot atlas's depth ranges (shaders/spot_range.frag)
 
 
 def atlas_layout(n: int, tile: int, max_size: int) -> tuple[int, int, int]:
@@ -92,6 +96,87 @@ class Atlas:
         self.layout = None
 
 
+class DepthRanges:
+    """Per RANGE_CELL x RANGE_CELL texels of each spot-atlas tile, the nearest and farthest depth
+    that the soft shadows' blocker search reads from a receiver there (shaders/spot_range.frag;
+    RG32F in a block of cells per tile, in the atlas's layout). A tile's cells are made the frame
+    after it was rendered, so that a frame rendered once does not pay for them; till then they
+    hold (0, 1), from which direct.frag concludes nothing."""
+
+    def __init__(self, ctx, shaders):
+        self.ctx = ctx
+        defines = {"SPOT_RANGE_CELL": RANGE_CELL}
+        self.reduce = shaders.program(defines=defines, vertex_shader="fullscreen.vert", fragment_shader="spot_range.frag")
+        self.dilate = shaders.program(defines={**defines, "DILATE": None}, vertex_shader="fullscreen.vert",
+                                      fragment_shader="spot_range.frag")
+        self.vaos = [ctx.vertex_array(p.glo, []) for p in (self.reduce, self.dilate)]
+        self.depth = ctx.sampler(filter=(moderngl.NEAREST, moderngl.NEAREST), compare_func="", repeat_x=False, repeat_y=False)
+        self.texture = self.scratch = self.fbos = self.layout = None
+        self.pending: set[int] = set()  # slots rendered since their cells were made
+
+    def ensure(self, atlas: Atlas) -> None:
+        """Storage for the atlas's layout; new storage knows nothing, so every slot is pending."""
+        if atlas.layout == self.layout:
+            return
+        self.free()
+        cols, rows, tile = atlas.layout
+        cells = -(-tile // RANGE_CELL)
+        self.texture, self.scratch = (self.ctx.texture((cols * cells, rows * cells), 2, dtype="f4") for _ in range(2))
+        for t in (self.texture, self.scratch):
+            t.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self.fbos = [self.ctx.framebuffer([t]) for t in (self.texture, self.scratch)]
+        self.fbos[0].clear(0.0, 1.0)
+        self.layout = atlas.layout
+        self.pending = set(range(cols * rows))
+
+    def block(self, i: int) -> tuple[int, int, int]:
+        """(x, y, cells a side) of slot i's block of cells."""
+        cols, _, tile = self.layout
+        cells = -(-tile // RANGE_CELL)
+        return (i % cols) * cells, (i // cols) * cells, cells
+
+    def update(self, atlas: Atlas, rendered: list[int], wanted: set[int]) -> None:
+        """Make the cells of the wanted slots that were rendered before this frame and not since;
+        forget those of the slots rendered now (`rendered`), till the next frame."""
+        ready = sorted((self.pending - set(rendered)) & wanted)
+        for i in ready:
+            x, y, cells = self.block(i)
+            rect = (x, y, cells, cells)
+            tx, ty, size, _ = atlas.tile_rect(i)
+            target, scratch = self.fbos
+            self.depth.texture = atlas.texture
+            self.depth.use(0)
+            self._draw(False, target, rect, tile_origin=(tx, ty), tile_size=size, depth=0)
+            self.ctx.clear_samplers(0, 1)
+            self.texture.use(0)  # widened along x into the scratch, then along y back
+            self._draw(True, scratch, rect, cells=cells, dir=(1, 0), ranges=0)
+            self.scratch.use(0)
+            self._draw(True, target, rect, cells=cells, dir=(0, 1), ranges=0)
+        self.pending -= set(ready)
+        for i in rendered:
+            x, y, cells = self.block(i)
+            self.fbos[0].clear(0.0, 1.0, viewport=(x, y, cells, cells))
+        self.pending |= set(rendered)
+
+    def _draw(self, dilate: bool, fbo, rect, **uniforms) -> None:
+        """spot_range.frag (its DILATE pass or not) over the block `rect` of `fbo`."""
+        fbo.viewport = rect
+        fbo.use()
+        (self.reduce, self.dilate)[dilate].set(block_origin=rect[:2], **uniforms)
+        self.vaos[dilate].render(vertices=3)
+
+    def free(self) -> None:
+        if self.texture is not None:
+            for o in (*self.fbos, self.texture, self.scratch):
+                o.release()
+        self.texture = self.scratch = self.fbos = self.layout = None
+
+    def release(self) -> None:
+        self.free()
+        for o in (*self.vaos, self.reduce, self.dilate, self.depth):
+            o.release()
+
+
 class ShadowPass(Pass):
     name = "shadow"
     inputs = {}
@@ -99,7 +184,9 @@ class ShadowPass(Pass):
                "spot_atlas": "depth atlas: the shadowed spots' perspective maps (a point light's 6 cube faces, "
                              "an area-light sample's hemicube of 5)",
                "shadow_glass": "(scenes with glass) the transmittance in front of each texel's depth, rgb",
-               "spot_glass": "(scenes with glass) the same for the spot atlas"}
+               "spot_glass": "(scenes with glass) the same for the spot atlas",
+               "spot_range": "(soft area shadows) per 8 x 8 texels of the spot atlas, the nearest and farthest depth "
+                             "the soft shadows' blocker search reads from there"}
 
     def __init__(self, frame):
         super().__init__(frame)
@@ -114,12 +201,14 @@ class ShadowPass(Pass):
         has_glass = self.glass_prog is not None
         self.dir = Atlas(self.ctx, "shadow_atlas", "shadow_glass", has_glass)
         self.spot = Atlas(self.ctx, "spot_atlas", "spot_glass", has_glass)
+        self.ranges = None  # DepthRanges, made when a spot's shadow is soft
 
     def execute(self):
         f = self.frame
         s = f.settings
         f.counters["shadow_rendered"] = 0
         budget = s.rsm_budget
+        spot_rendered = []
         for atlas, keys, mats in ((self.dir, f.shadow_keys, f.shadow_matrices),
                                   (self.spot, f.spot_shadow_keys, f.spot_shadow_matrices)):
             atlas.ensure(len(keys), s.shadow_size, f.tex)
@@ -132,6 +221,21 @@ class ShadowPass(Pass):
             atlas.pool.end_frame(todo)
             if todo:
                 self._render(atlas, todo, mats)
+            if atlas is self.spot:
+                spot_rendered = todo
+        self._spot_ranges(spot_rendered)
+
+    def _spot_ranges(self, rendered: list[int]) -> None:
+        """The spot atlas's depth ranges, kept where a spot's shadow is soft (its maps' slots)."""
+        f = self.frame
+        wanted = {k for _, first, end, radius in f.spot_shadow_maps() if radius > 0.0 for k in range(first, end)}
+        if not wanted and self.ranges is None:
+            return
+        if self.ranges is None:
+            self.ranges = DepthRanges(self.ctx, f.shaders)
+        self.ranges.ensure(self.spot)
+        self.ranges.update(self.spot, rendered, wanted)
+        f.tex["spot_range"] = self.ranges.texture
 
     def _render(self, atlas: Atlas, todo: list[int], mats: list) -> None:
         f = self.frame
@@ -170,4 +274,7 @@ class ShadowPass(Pass):
     def release(self):
         self.dir.free(self.frame.tex)
         self.spot.free(self.frame.tex)
+        if self.ranges is not None:
+            self.ranges.release()
+            self.frame.tex.pop("spot_range", None)
         super().release()
