@@ -207,7 +207,7 @@ def test_spot_atlas_depth_ranges(tmp_path, render):
     assert not shadow.ranges.pending
     for i in range(len(f.spot_shadow_keys)):
         x, y, size, _ = shadow.spot.tile_rect(i)
-        bx, by, cells = shadow.ranges.block(i)
+        bx, by, cells, _ = shadow.ranges.block(i)
         tile = np.pad(atlas[y:y + size, x:x + size], (0, cells * RANGE_CELL - size), mode="edge")
         for k, reduce in enumerate((np.min, np.max)):
             r = reduce(tile.reshape(cells, RANGE_CELL, cells, RANGE_CELL), axis=(1, 3))

@@ -129,41 +129,44 @@ class DepthRanges:
         self.layout = atlas.layout
         self.pending = set(range(cols * rows))
 
-    def block(self, i: int) -> tuple[int, int, int]:
-        """(x, y, cells a side) of slot i's block of cells."""
-        cols, _, tile = self.layout
-        cells = -(-tile // RANGE_CELL)
-        return (i % cols) * cells, (i // cols) * cells, cells
-
     def update(self, atlas: Atlas, rendered: list[int], wanted: set[int]) -> None:
-        """Make the cells of the wanted slots that were rendered before this frame and not since;
-        forget those of the slots rendered now (`rendered`), till the next frame."""
+        """Make the cells of the wanted slots that were rendered before this frame and not since
+        (the whole atlas's in one draw a pass when they are most of its slots: what is made for
+        the others holds too); forget those of the slots rendered now (`rendered`), till the
+        next frame."""
         ready = sorted((self.pending - set(rendered)) & wanted)
-        for i in ready:
-            x, y, cells = self.block(i)
-            rect = (x, y, cells, cells)
-            tx, ty, size, _ = atlas.tile_rect(i)
+        cols, rows, tile = self.layout
+        cells = -(-tile // RANGE_CELL)
+        if ready:
+            rects = [(0, 0, cols * cells, rows * cells)] if 2 * len(ready) > cols * rows else [self.block(i) for i in ready]
             target, scratch = self.fbos
             self.depth.texture = atlas.texture
             self.depth.use(0)
-            self._draw(False, target, rect, tile_origin=(tx, ty), tile_size=size, depth=0)
+            self._draw(False, target, rects, cells=cells, tile_size=tile, depth=0)
             self.ctx.clear_samplers(0, 1)
             self.texture.use(0)  # widened along x into the scratch, then along y back
-            self._draw(True, scratch, rect, cells=cells, dir=(1, 0), ranges=0)
+            self._draw(True, scratch, rects, cells=cells, dir=(1, 0), ranges=0)
             self.scratch.use(0)
-            self._draw(True, target, rect, cells=cells, dir=(0, 1), ranges=0)
+            self._draw(True, target, rects, cells=cells, dir=(0, 1), ranges=0)
         self.pending -= set(ready)
         for i in rendered:
-            x, y, cells = self.block(i)
-            self.fbos[0].clear(0.0, 1.0, viewport=(x, y, cells, cells))
+            self.fbos[0].clear(0.0, 1.0, viewport=self.block(i))
         self.pending |= set(rendered)
 
-    def _draw(self, dilate: bool, fbo, rect, **uniforms) -> None:
-        """spot_range.frag (its DILATE pass or not) over the block `rect` of `fbo`."""
-        fbo.viewport = rect
-        fbo.use()
-        (self.reduce, self.dilate)[dilate].set(block_origin=rect[:2], **uniforms)
-        self.vaos[dilate].render(vertices=3)
+    def block(self, i: int) -> tuple[int, int, int, int]:
+        """Slot i's block of cells (x, y, width, height)."""
+        cols, _, tile = self.layout
+        cells = -(-tile // RANGE_CELL)
+        return (i % cols) * cells, (i // cols) * cells, cells, cells
+
+    def _draw(self, dilate: bool, fbo, rects, **uniforms) -> None:
+        """spot_range.frag (its DILATE pass or not) over each of `rects` of `fbo`."""
+        prog = self.dilate if dilate else self.reduce
+        prog.set(**uniforms)
+        for rect in rects:
+            fbo.viewport = rect
+            fbo.use()
+            self.vaos[int(dilate)].render(vertices=3)
 
     def free(self) -> None:
         if self.texture is not None:
