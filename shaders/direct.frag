@@ -58,8 +58,8 @@ uniform sampler2D spot_glass;  // the glass filters in front of each texel's dep
 uniform sampler2D spot_depth;  // the spot atlas without the comparison (a sampler object)
 uniform sampler2D spot_range;  // per cell of its tiles: the nearest and farthest depth a search reads
 // taps of the search (+ the receiver's own texel) and of the kernel: a uniform, not a constant,
-// so that the loops stay loops (llvmpipe leaves a loop once none of its pixels is left in it,
-// and runs every tap of an unrolled one)
+// so that the loops stay loops (llvmpipe shades blocks of pixels together and leaves a loop once
+// none of the block is left in it; unrolled, the early returns saved little)
 uniform int spot_taps;
 // the Vogel disc's turn from one tap to the next (include/dir_lights.glsl vogel_tap): the taps'
 // directions by one rotation each instead of a cos and a sin
