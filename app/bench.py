@@ -66,6 +66,14 @@ def _ao_resolution(text: str) -> str:
     return text
 
 
+def _tone_map(text: str) -> str:
+    from .passes.composite import TONE_MAPS
+
+    if text not in TONE_MAPS:
+        raise ValueError(f"{text!r} is not one of {', '.join(TONE_MAPS)}")
+    return text
+
+
 # --sweep KEY -> (Settings field, parser of one value)
 SWEEP_KEYS = {
     "vpls": ("vpls", _int),
@@ -85,6 +93,11 @@ SWEEP_KEYS = {
     "rsm-size": ("rsm_size", _int),
     "shadow-size": ("shadow_size", _int),
     "anisotropy": ("anisotropy", _int),
+    "spot-shadows": ("spot_shadows", _on_off),
+    "edge-aa": ("edge_aa", _on_off),
+    "tone-map": ("tone_map", _tone_map),
+    "vpl-seed": ("vpl_seed", _int),
+    "direct": ("direct", _on_off),
 }
 
 

@@ -239,6 +239,14 @@ def test_sweeps_make_the_cartesian_product():
     assert bench.sweep_label(chosen) == "vpls=256 rsm-cache=off shading=pixel"
     with pytest.raises(UserError):
         bench.parse_sweeps(["vpls=1", "vpls=2"])
+    # every key sets its own setting, each value parsed as the flag's
+    sweeps = bench.parse_sweeps(["spot-shadows=on,off", "edge-aa=off", "tone-map=neutral,aces", "vpl-seed=3",
+                                 "direct=off"])
+    chosen, s = bench.sweep_configs(Settings(), sweeps)[0]
+    assert (s.spot_shadows, s.edge_aa, s.tone_map, s.vpl_seed, s.direct) == (True, False, "neutral", 3, False)
+    assert bench.sweep_label(chosen) == "spot-shadows=on edge-aa=off tone-map=neutral vpl-seed=3 direct=off"
+    with pytest.raises(UserError, match="not one of aces"):
+        bench.parse_sweeps(["tone-map=filmic"])
 
 
 def test_camera_path_follows_the_key_frames():
