@@ -1106,7 +1106,8 @@ def _mtl_texture_options(path: Path) -> dict[str, dict]:
             differ.setdefault(lib, []).append(f"{keyword} of {material!r}")
     for lib, which in differ.items():
         warnings.warn(f"{lib}: {', '.join(dict.fromkeys(which))}: its -s/-o/-clamp differ from the material's "
-                      "map_Kd (one set of uvs for all maps of a material): drawn with map_Kd's", stacklevel=4)
+                      "map_Kd (else its first map; one set of uvs for all maps of a material): drawn with those",
+                      stacklevel=4)
     out = {}
     for material, f in found.items():
         place = dict(f["place"])
@@ -1114,6 +1115,10 @@ def _mtl_texture_options(path: Path) -> dict[str, dict]:
             continue
         su, sv = (list(place.get("-s", ())) + [1.0, 1.0])[:2]  # (v and w are optional: 1 and 0)
         ou, ov = (list(place.get("-o", ())) + [0.0, 0.0])[:2]
+        if not all(math.isfinite(x) and abs(x) < 1e6 for x in (su, sv, ou, ov)):
+            warnings.warn(f"material {material!r}: map -s/-o {su:g} {sv:g} / {ou:g} {ov:g} are not usable numbers: "
+                          "not applied", stacklevel=4)
+            continue
         # OBJ's v points up; in glTF's v-down convention v' = s v + o becomes v' = s v + (1 - s - o)
         ext = {"uv_transform": np.array([[su, 0.0, ou], [0.0, sv, 1.0 - sv - ov], [0.0, 0.0, 1.0]])}
         if place.get("-clamp") == ("on",):

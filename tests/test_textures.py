@@ -365,6 +365,14 @@ def test_mtl_maps_placed_differently_warn(tmp_path):
     (tmp_path / "q.mtl").write_text(f"newmtl quad\nmap_Bump -s 3 3 {_quadrant_png(tmp_path)}\n"
                                     f"map_Kd -o 0.5 0 {_quadrant_png(tmp_path)}\n")
     (tmp_path / "q.obj").write_text(QUAD_OBJ)
-    with pytest.warns(UserWarning, match=r"q.mtl: map_Bump of 'quad': its -s/-o/-clamp differ .* drawn with map_Kd's"):
+    with pytest.warns(UserWarning, match=r"q.mtl: map_Bump of 'quad': its -s/-o/-clamp differ .* drawn with those"):
         m = load_scene(tmp_path / "q.obj").meshes[0]
     assert np.allclose(np.sort(m.uvs[:, 0]), [0.5, 0.5, 1.5, 1.5]) and np.allclose(np.sort(m.uvs[:, 1]), [0, 0, 1, 1])
+
+
+def test_mtl_map_placement_that_is_no_number_warns(tmp_path):
+    (tmp_path / "q.mtl").write_text(f"newmtl quad\nmap_Kd -s inf 1 {_quadrant_png(tmp_path)}\n")
+    (tmp_path / "q.obj").write_text(QUAD_OBJ)
+    with pytest.warns(UserWarning, match=r"material 'quad': map -s/-o inf 1 / 0 0 are not usable numbers"):
+        m = load_scene(tmp_path / "q.obj").meshes[0]
+    assert np.all(np.isfinite(m.uvs)) and m.uvs.max() <= 1.0
