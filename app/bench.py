@@ -85,6 +85,7 @@ SWEEP_KEYS = {
     "dome-lights": ("dome_lights", _int),
     "area-lights": ("area_lights", _int),
     "soft-area-shadows": ("soft_area_shadows", _on_off),
+    "soft-dome-shadows": ("soft_dome_shadows", _on_off),
     "light-culling": ("light_culling", _on_off),
     "ao": ("ao", _on_off),
     "ao-resolution": ("ao_resolution", _ao_resolution),

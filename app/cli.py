@@ -49,6 +49,8 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
                    help="shadowed cosine spots sampled on the emissive surfaces (MTL Ke, glTF emissive), 0..127 (default 16)")
     p.add_argument("--soft-area-shadows", choices=("on", "off"), default="on",
                    help="area-light samples' shadows soft over the patch each stands for (off: hard, cheaper)")
+    p.add_argument("--soft-dome-shadows", choices=("on", "off"), default="on" if d.soft_dome_shadows else "off",
+                   help="each dome light's shadow soft over the cone of sky its cell stands for (off: one tap, cheaper)")
     p.add_argument("--vpls", type=_positive_int, default=d.vpls, help=f"virtual point lights, 1..4096 (default {d.vpls})")
     p.add_argument("--vpl-seed", type=_natural_int, default=d.vpl_seed, metavar="S",
                    help="seed of the VPL draw (the same seed and scene give the same VPLs)")
@@ -152,7 +154,7 @@ SETTING_FLAGS = {
     "width": ("--width", "value"), "height": ("--height", "value"), "dome_lights": ("--dome-lights", "value"),
     "shadow_size": ("--shadow-size", "value"), "direct": ("--no-direct", "off"),
     "spot_shadows": ("--spot-shadows", "on"), "area_lights": ("--area-lights", "value"),
-    "soft_area_shadows": ("--soft-area-shadows", "onoff"),
+    "soft_area_shadows": ("--soft-area-shadows", "onoff"), "soft_dome_shadows": ("--soft-dome-shadows", "onoff"),
     "light_culling": ("--light-culling", "onoff"), "indirect": ("--no-indirect", "off"), "vpls": ("--vpls", "value"),
     "vpl_seed": ("--vpl-seed", "value"), "rsm_size": ("--rsm-size", "value"), "rsm_cache": ("--rsm-cache", "onoff"),
     "rsm_budget": ("--rsm-budget", "value"), "vpl_eps": ("--vpl-eps", "value"),
@@ -190,7 +192,7 @@ def settings_flags(s: Settings) -> tuple[list[str], list[str]]:
 def settings_from_args(a) -> Settings:
     s = Settings(
         width=a.width, height=a.height, dome_lights=a.dome_lights, shadow_size=a.shadow_size,
-        direct=not a.no_direct, spot_shadows=a.spot_shadows, area_lights=a.area_lights, soft_area_shadows=a.soft_area_shadows == "on", light_culling=a.light_culling == "on", indirect=not a.no_indirect, vpls=a.vpls, vpl_seed=a.vpl_seed, rsm_size=a.rsm_size,
+        direct=not a.no_direct, spot_shadows=a.spot_shadows, area_lights=a.area_lights, soft_area_shadows=a.soft_area_shadows == "on", soft_dome_shadows=a.soft_dome_shadows == "on", light_culling=a.light_culling == "on", indirect=not a.no_indirect, vpls=a.vpls, vpl_seed=a.vpl_seed, rsm_size=a.rsm_size,
         rsm_cache=a.rsm_cache == "on", rsm_budget=a.rsm_budget, vpl_eps=a.vpl_eps, gather_points=a.gather_points, shading=a.shading, tile=a.tile, block_sky=a.block_sky == "on",
         edge_aa=not a.no_edge_aa, ao=not a.no_ao, ao_radius=a.ao_radius, ao_resolution=a.ao_resolution, exposure=a.exposure, tone_map=a.tone_map,
         anisotropy=a.anisotropy,

@@ -26,9 +26,16 @@ def dome_directions(k: int, hemisphere: bool = True, phi0: float = 0.0) -> np.nd
     return np.stack([r * np.cos(phi), y, r * np.sin(phi)], axis=1)
 
 
+def cell_diameter_deg(cell: float) -> float:
+    """The angular diameter (degrees) of a cone of solid angle `cell` sr: 2 acos(1 - cell / 2pi)."""
+    return 2.0 * math.degrees(math.acos(max(-1.0, 1.0 - cell / (2.0 * math.pi))))
+
+
 def dome_lights(sky: Sky | None, k: int | None = None, phi0: float = 0.0) -> list[DirectionalLight]:
     """Directional lights whose irradiances are the sky's radiance integrated over each cell
-    (the lattice turned by phi0 radians about +Y)."""
+    (the lattice turned by phi0 radians about +Y). Each one's angular diameter is the cone of
+    sky it stands for (its soft shadow's, `soft_dome_shadows`): a cone of the cell's solid angle,
+    or for an envmap one as concentrated as the cell's light (below), whichever is narrower."""
     if sky is None:
         return []
     k = sky.dome_lights if k is None else k
@@ -39,7 +46,8 @@ def dome_lights(sky: Sky | None, k: int | None = None, phi0: float = 0.0) -> lis
     if sky.envmap is None:
         if not np.any(sky.radiance > 0):
             return []
-        return [DirectionalLight(d, sky.radiance * cell) for d in dirs]
+        size = cell_diameter_deg(cell)
+        return [DirectionalLight(d, sky.radiance * cell, size) for d in dirs]
     # envmap: every pixel's radiance x solid angle goes to its nearest dome direction (a k-d tree
     # over the K directions: nearest on the unit sphere is largest dot product). Maps wider than
     # ENVMAP_DOME_WIDTH are first summed over f x f blocks (the energy kept, at the blocks' centre
@@ -68,7 +76,13 @@ def dome_lights(sky: Sky | None, k: int | None = None, phi0: float = 0.0) -> lis
         for a in range(3):
             vec[:, c, a] = np.bincount(owner, weights=contrib[lit, c] * flat[lit, a], minlength=k)
     out_dirs, e, ok = along_irradiance(vec, dirs)
-    return [DirectionalLight(out_dirs[i], e[i]) for i in range(k) if ok[i] and np.any(e[i] > 0)]
+    # the cone of the cell's light: a uniform cap of half angle a has |V| / power = the mean
+    # cosine about its axis, (1 + cos a) / 2, so a sun in the cell (|V| ~ power) keeps a hard shadow
+    power = np.bincount(owner, weights=contrib[lit] @ LUMINANCE, minlength=k)
+    v_lum = np.linalg.norm(np.einsum("c,kca->ka", LUMINANCE, vec), axis=1)
+    mean_cos = np.clip(v_lum / np.maximum(power, 1e-300), -1.0, 1.0)
+    size = np.minimum(2.0 * np.degrees(np.arccos(2.0 * mean_cos - 1.0)), cell_diameter_deg(cell))
+    return [DirectionalLight(out_dirs[i], e[i], float(size[i])) for i in range(k) if ok[i] and np.any(e[i] > 0)]
 
 
 def along_irradiance(vec: np.ndarray, fallback: np.ndarray):
@@ -126,7 +140,7 @@ def extract_sun(env: np.ndarray, hemisphere: bool = True):
     vec = excess.T @ pix[region]  # (3 channels, 3 axes): sum of (L - fill) d dw
     direction, e, _ = along_irradiance(vec[None], pix[k[0] - r0, k[1]][None])
     omega = float(d_omega.sum())
-    diameter = 2.0 * math.degrees(math.acos(max(-1.0, 1.0 - omega / (2.0 * math.pi))))
+    diameter = cell_diameter_deg(omega)
     out = np.array(src, copy=True)
     out[r0:r1][region] = fill
     return DirectionalLight(direction[0], e[0], diameter), out

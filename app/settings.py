@@ -33,6 +33,7 @@ class Settings:
     spot_shadows: bool = False  # shadow maps for every spot (scene spots with `shadows = true` always get one)
     area_lights: int = 16  # shadowed cosine spots sampled on the emissive meshes (area lights); 0: emitters light nothing
     soft_area_shadows: bool = True  # area-light samples' shadows soft over the patch each stands for (PCSS); False: hard
+    soft_dome_shadows: bool = False  # each dome light's shadow soft over the cone of sky its cell stands for (PCSS); False: one tap
     light_culling: bool = True  # spot lights through per-16x16-tile lists (light_cull pass); False: every pixel loops over every spot
     # indirect light (RSM + VPLs)
     indirect: bool = True

@@ -331,6 +331,7 @@ def _widget_table() -> dict:
         "dome_lights": ("Lights", "dome", (0, 256)),
         "area_lights": ("Lights", "int", (0, getattr(S, "MAX_AREA_LIGHTS", 127))),
         "soft_area_shadows": ("Lights", "bool", "soft area-light shadows"),
+        "soft_dome_shadows": ("Lights", "bool", "soft dome-light shadows"),
         "shadow_size": ("Lights", "choice", (256, 512, 1024, 2048)),
         "shadow_bias": ("Lights", "float", (0.0, 8.0)),
         "vpls": ("Indirect light (RSM + VPLs)", "int_log", (1, getattr(S, "MAX_VPLS", 4096))),

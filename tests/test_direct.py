@@ -49,9 +49,10 @@ def test_sun_on_plane_is_lambertian(tmp_path, render, elevation):
     assert rel.max() <= 0.01, f"max relative error {rel.max():.4f}"
 
 
-def test_uniform_sky_gives_rho_times_L(tmp_path, render):
+@pytest.mark.parametrize("soft", [False, True])
+def test_uniform_sky_gives_rho_times_L(tmp_path, render, soft):
     L = [0.2, 0.3, 0.4]
-    f = render(plane_scene(tmp_path, sky=(L, 64)), indirect=False, ao=False)
+    f = render(plane_scene(tmp_path, sky=(L, 64)), indirect=False, ao=False, soft_dome_shadows=soft)
     hdr = f.hdr()
     cover = f.read("gbuf_position")[..., 3] > 0
     want = RHO * np.array(L)  # rho/pi * (cos-weighted hemisphere integral pi*L)
@@ -340,27 +341,29 @@ def test_sky_rotate_deg_in_a_scene_file(tmp_path):
             load_scene(bad)
 
 
-SOFT_SCENE = """
-name = "soft"
+# a plate's straight edge (along z, the plate over x < 0) 0.99 m above a floor, seen from below it
+EDGE_SCENE = """
+name = "edge"
 [camera]
 position = [0.0, 0.5, 0.0001]
 target = [0.0, 0.0, 0.0]
 up = [0.0, 0.0, -1.0]
-fov_y = 20.0
+fov_y = {fov}
 [[mesh]]
 primitive = "plane"
-size = [6.0, 6.0]
+size = [{floor}, {floor}]
 albedo = [0.5, 0.5, 0.5]
 [[mesh]]
 primitive = "box"
-size = [2.0, 0.02, 2.0]
-translate = [-1.0, 1.0, 0.0]
+size = [{plate_x}, 0.02, {plate_z}]
+translate = [-{half_x}, 1.0, 0.0]
 albedo = [0.5, 0.5, 0.5]
-[sun]
+{light}
+"""
+SOFT_SCENE = EDGE_SCENE.format(fov=20.0, floor=6.0, plate_x=2.0, plate_z=2.0, half_x=1.0, light="""[sun]
 direction = [0.0, 1.0, 0.0]
 irradiance = [10.0, 10.0, 10.0]
-angular_diameter_deg = {size}
-"""
+angular_diameter_deg = {size}""")
 
 
 def _disc_visibility(t: np.ndarray) -> np.ndarray:
@@ -400,6 +403,67 @@ def test_sun_with_a_size_casts_the_penumbra_of_a_disc(tmp_path, render, size):
                   indirect=False, ao=False, shadow_size=2048)
     hard_width = width((hard.read("e_direct")[..., 0] / 10.0)[rows].ravel())
     assert hard_width < 0.5 * soft_w  # (3x3 PCF: ~2.5 texels of 4.2 mm)
+
+
+# a plate 8 m along the edge (the edge's sky nearly an infinite one's) under 32 dome lights
+DOME_EDGE_SCENE = EDGE_SCENE.format(fov=90.0, floor=10.0, plate_x=4.0, plate_z=8.0, half_x=2.0, light="""[sky]
+radiance = [1.0, 1.0, 1.0]
+dome_lights = 32""")
+
+
+def _dome_edge_model(x: np.ndarray, depth: float, lights) -> np.ndarray:
+    """The floor's irradiance at offsets x from a plate's straight edge (along z, the plate over
+    x < 0, `depth` m up) under dome lights each of a disc of sky of its angular diameter: per
+    light, the disc's visible share (a circular segment's) at the edge's offset across the light's
+    map over the penumbra's radius, distance along the light x tan(angular radius)."""
+    e = np.zeros_like(x)
+    for L in lights:
+        dx, dy = float(L.direction[0]), float(L.direction[1])
+        if dy <= 0.0:
+            continue
+        s = (x + depth * dx / dy) * dy / math.hypot(dx, dy)  # across the map, from the shadow's edge
+        radius = depth / dy * math.tan(math.radians(L.angular_diameter_deg / 2.0))
+        e += float(L.irradiance[0]) * dy * _disc_visibility(s / radius)
+    return e
+
+
+def test_dome_lights_shadows_are_soft_over_their_cells(tmp_path, render):
+    """A plate's straight edge 0.99 m above a floor under a uniform sky of 32 dome lights: with
+    soft_dome_shadows each light's shadow is soft over the cone of its cell (angular radius
+    acos(1 - 1/K), 14.4 degrees), so the floor's irradiance across the edge follows the sum of
+    their discs' visible shares, and lies nearer the continuous sky's (the visible share of the
+    cosine-weighted sky past an infinite edge, pi L (1 + x / sqrt(x^2 + d^2)) / 2) than the
+    one-tap shadows' staircase does."""
+    from app.lights import dome_lights
+
+    scene = write_scene(tmp_path, DOME_EDGE_SCENE)
+    depth = 0.99
+    lights = dome_lights(load_scene(scene).sky)
+    assert lights[0].angular_diameter_deg == pytest.approx(2 * math.degrees(math.acos(1 - 1 / 32)))
+    out = {}
+    for soft in (False, True):
+        # (1024 texels: the kernels, ~19 texels here, stay under their 32-texel bound)
+        f = render(scene, width=160, height=120, indirect=False, ao=False, shadow_size=1024, soft_dome_shadows=soft)
+        pos = f.read("gbuf_position")
+        rows = slice(50, 70)
+        x = pos[rows, :, 0].ravel()
+        out[soft] = x, f.read("e_direct")[rows, :, 0].ravel()
+    def deviation(x, e):  # the residual against the model, binned along x (5 cm), less its mean (the shadow bias's)
+        r = (e - _dome_edge_model(x, depth, lights)) / math.pi
+        idx = np.digitize(x, np.linspace(-0.65, 0.65, 27))
+        prof = np.array([r[idx == i].mean() for i in range(1, 27)])
+        return r.mean(), np.abs(prof - prof.mean()).max()
+
+    (x, e_soft), (x_hard, e_hard) = out[True], out[False]
+    bias, dev = deviation(x, e_soft)
+    _, hard_dev = deviation(x_hard, e_hard)
+    assert 0.0 <= bias < 0.04 and dev < 0.012, (bias, dev)  # (half or twice the radius: 0.016)  # (the lit side reaches past the edge: the normal offset)
+    assert hard_dev > 2 * dev, (hard_dev, dev)  # the one-tap shadows' steps are not the discs' penumbrae
+
+    def sky(x):
+        return math.pi * (1 + x / np.sqrt(x * x + depth * depth)) / 2
+
+    assert np.abs(e_soft - sky(x)).mean() < 0.85 * np.abs(e_hard - sky(x_hard)).mean()
 
 
 @pytest.mark.parametrize("elevation", [35.0, 87.0, 4.0])

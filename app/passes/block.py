@@ -12,6 +12,7 @@ directly) and, with block_sky, the dome lights of the pixels the blocks cannot g
 
 from __future__ import annotations
 
+import contextlib
 import math
 import struct
 
@@ -173,12 +174,13 @@ class BlockShadingPass(Pass):
         g = f.gather_points
         d = vpl.defines()
         key = tuple(sorted(d.items()))
-        if (key, sky) not in self.block_gathers:
-            bd = {**d, "BLOCK_SKY": None, **direct.sky_defines()} if sky else d
-            self.block_gathers[key, sky] = self.own(f.shaders.compute("block_gather.comp", bd))
+        sky_key = (sky, sky and s.soft_dome_shadows)
+        if (key, sky_key) not in self.block_gathers:
+            bd = {**d, "BLOCK_SKY": None, **direct.sky_defines(dome=True)} if sky else d
+            self.block_gathers[key, sky_key] = self.own(f.shaders.compute("block_gather.comp", bd))
         if key not in self.pixel_gathers:
             self.pixel_gathers[key] = self.own(f.shaders.compute("pixel_gather.comp", d))
-        block_gather, pixel_gather = self.block_gathers[key, sky], self.pixel_gathers[key]
+        block_gather, pixel_gather = self.block_gathers[key, sky_key], self.pixel_gathers[key]
         vpl.bind(block_gather)
         block_gather.set(n_vpl=len(vpl.vpls), eps=float(s.vpl_eps), area_clamp=float(s.vpl_area_clamp))
         block_gather.textures(tile_position=tpos, tile_normal=tnrm)
@@ -186,7 +188,8 @@ class BlockShadingPass(Pass):
         if sky:
             direct.bind_sky(block_gather)
             bsky.bind_to_image(1, read=False, write=True)
-        block_gather.run(math.ceil(self.tiles[0] / (8 * g)), math.ceil(self.tiles[1] / 8))
+        with direct.sky_depths(block_gather) if sky else contextlib.nullcontext():
+            block_gather.run(math.ceil(self.tiles[0] / (8 * g)), math.ceil(self.tiles[1] / 8))
         self.ctx.memory_barrier()
         # 3. every pixel the blocks can give, interpolated into e_indirect, and the compact list of
         # the rest (edges, uncovered, or steep between blocks); e_indirect starts as NaN, so a
@@ -232,7 +235,8 @@ class BlockShadingPass(Pass):
             f.tex["e_direct"].bind_to_image(0, read=True, write=True)
             self.sky_buf.bind_to_storage_buffer(3)
             list_dome.set(n_pixels=int(self.n_sky_pixels))
-            list_dome.run(math.ceil(self.n_sky_pixels / (64 * g)))
+            with direct.sky_depths(list_dome):
+                list_dome.run(math.ceil(self.n_sky_pixels / (64 * g)))
         self.ctx.memory_barrier()
         f.counters["edge_pixels"] = int(self.n_pixels)
         if sky:

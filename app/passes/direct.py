@@ -6,6 +6,7 @@ only the spots of its 16x16 tile's list; otherwise it loops over every spot (the
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import moderngl
@@ -17,6 +18,7 @@ from .shadow import RANGE_CELL
 
 DIR_LIGHT_FLOATS = 16 + 4 * 4  # mat4 + direction, irradiance, tile, params
 MAX_DIR_LIGHTS = 1 + 256  # the sun + Settings' most dome lights
+DOME_TAPS = 4  # the dome lights' soft shadows: taps of the blocker search (+ the receiver's texel) and of the kernel, each light
 SPOT_TAPS = 12  # the area lights' soft shadows: taps of the blocker search (+ the receiver's texel) and of the kernel
 MAX_SPOT_MAPS = 1024  # spot shadow maps: 32 x 32 tiles of 256 texels in an 8192-texel atlas
 UBO_SPOT_MAPS = 448  # spot maps' records in a uniform block (56 KiB) up to this many, else a storage buffer
@@ -102,10 +104,13 @@ class DirectPass(Pass):
         n = len(f.dir_lights)
         return (1 if f.has_sun and n else 0), n
 
-    def sky_defines(self) -> dict:
+    def sky_defines(self, dome: bool = False) -> dict:
         """Defines for a program that includes include/dir_lights.glsl and reads these records
-        (SHADOW_GLASS: the scene has glass, whose filter the shadow lookups multiply in)."""
+        (SHADOW_GLASS: the scene has glass, whose filter the shadow lookups multiply in); dome:
+        one that shades the dome lights (SOFT_DOME with soft_dome_shadows; bind it with bind_sky())."""
         d = {"MAX_DIR_LIGHTS": MAX_DIR_LIGHTS} if self.ubo else {}
+        if dome and self.frame.settings.soft_dome_shadows:
+            d["SOFT_DOME"] = None
         if self.frame.gpu.has_normal_maps:
             d["NORMAL_MAP"] = None  # the shadow lookups offset along gbuf_geo_normal
         return {**d, "SHADOW_GLASS": None} if self.frame.gpu.has_glass else d
@@ -134,10 +139,28 @@ class DirectPass(Pass):
 
     def bind_sky(self, prog) -> None:
         """Bind this frame's directional-light records and shadow atlas to another program (the
-        block passes, which shade the dome lights in block mode), after execute()."""
+        block passes, which shade the dome lights in block mode), after execute(); with
+        soft_dome_shadows also the atlas's raw depths (a sampler object: run the program within
+        `with direct.sky_depths(prog):`)."""
         first, end = self.dome_range()
         prog.set(dome_first=first, dome_end=end)
         self._bind_records(prog)
+        if self.frame.settings.soft_dome_shadows:
+            prog.set(dome_taps=DOME_TAPS)
+
+    @contextlib.contextmanager
+    def sky_depths(self, prog):
+        """The shadow atlas's raw depths bound for prog's soft dome shadows (soft_dome_shadows),
+        and unbound after: a bound sampler object would filter whatever the next pass binds there."""
+        if not self.frame.settings.soft_dome_shadows:
+            yield
+            return
+        unit = prog.unit("shadow_depth")
+        self.depth_sampler("shadow_depth", self.frame.passes["shadow"].dir.texture).use(unit)
+        try:
+            yield
+        finally:
+            self.ctx.clear_samplers(unit, unit + 1)
 
     def execute(self):
         f = self.frame
@@ -149,8 +172,9 @@ class DirectPass(Pass):
             vp = shadow.dir.matrix(i)
             sun = i == 0 and f.has_sun
             # w: 2 tan(angular radius), the penumbra's width per metre between blocker and receiver
-            size = 2.0 * math.tan(math.radians(L.angular_diameter_deg) / 2.0) if sun else 0.0
-            soft |= size > 0.0 and bool(s.direct)
+            # (a dome light's: its cone of sky, with soft_dome_shadows)
+            size = 2.0 * math.tan(math.radians(L.angular_diameter_deg) / 2.0) if sun or s.soft_dome_shadows else 0.0
+            soft |= sun and size > 0.0 and bool(s.direct)
             rows.append((vp, L.direction, L.irradiance if s.direct else np.zeros(3), shadow.dir.tile_uv(i),
                          (f.light_footprints[i] / shadow.dir.tile, 1.0 if sun else 0.0, 0, size)))
         n_dir = len(rows)
@@ -253,9 +277,9 @@ class DirectPass(Pass):
     def dome_program(self, listed: bool = False):
         """dome.comp for this frame's points per invocation: over every pixel, or (listed) over a
         pixel list (the block pass's). Bind it with bind_sky()."""
-        key = (self.frame.gather_points, listed)
+        key = (self.frame.gather_points, listed, self.frame.settings.soft_dome_shadows)
         if key not in self.dome_progs:
-            d = {"GATHER_POINTS": key[0], **self.sky_defines(), **({"PIXEL_LIST": None} if listed else {})}
+            d = {"GATHER_POINTS": key[0], **self.sky_defines(dome=True), **({"PIXEL_LIST": None} if listed else {})}
             self.dome_progs[key] = self.own(self.frame.shaders.compute("dome.comp", d))
         return self.dome_progs[key]
 
@@ -268,6 +292,7 @@ class DirectPass(Pass):
         self.bind_gbuffer(prog)
         f.tex["e_direct"].bind_to_image(0, read=True, write=True)
         w, h = f.size
-        prog.run(math.ceil(w / (8 * g)), math.ceil(h / 8))
+        with self.sky_depths(prog):
+            prog.run(math.ceil(w / (8 * g)), math.ceil(h / 8))
         self.ctx.memory_barrier()
 

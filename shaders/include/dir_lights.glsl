@@ -18,7 +18,7 @@ layout(std140, binding = 0) uniform DirLights { DirLight dir_lights[MAX_DIR_LIGH
 layout(std430, binding = 0) readonly buffer DirLights { DirLight dir_lights[]; };
 #endif
 
-#if defined(SOFT_SUN) || defined(SOFT_SPOTS)
+#if defined(SOFT_SUN) || defined(SOFT_SPOTS) || defined(SOFT_DOME)
 // tap i of n on a Vogel disc (the golden-angle spiral: uniform over the unit disc's area), turned by a
 vec2 vogel_tap(int i, int n, float a) {
     float r = sqrt((float(i) + 0.5) / float(n));
@@ -26,41 +26,85 @@ vec2 vogel_tap(int i, int n, float a) {
     return r * vec2(cos(t), sin(t));
 }
 
-// the soft shadows' taps turned per pixel (interleaved gradient noise): noise instead of the pattern's bands
-float tap_turn() { return 6.2831853 * fract(52.9829189 * fract(dot(gl_FragCoord.xy, vec2(0.06711056, 0.00583715)))); }
+// an angle from interleaved gradient noise of the coordinates c
+float noise_turn(vec2 c) { return 6.2831853 * fract(52.9829189 * fract(dot(c, vec2(0.06711056, 0.00583715)))); }
+#ifndef COMPUTE_SHADER
+// the soft shadows' taps turned per pixel: noise instead of the pattern's bands
+float tap_turn() { return noise_turn(gl_FragCoord.xy); }
+#endif
 #endif
 
-#ifdef SOFT_SUN
-// The sun's penumbrae (percentage-closer soft shadows): a blocker search in the raw depths, the
-// penumbra's width from the blockers' mean distance to the receiver times 2 tan(angular radius)
-// (params.w), then the comparison taps spread over a disc of half that width. The disc of taps
-// against a straight shadow edge gives a disc-shaped sun's profile (a circular segment's area).
+#if defined(SOFT_SUN) || defined(SOFT_DOME)
 uniform sampler2D shadow_depth;  // the atlas without the comparison (a sampler object)
-const int SOFT_TAPS = 16;
-const float SOFT_MAX_TEXELS = 24.0;  // the widest kernel radius, in shadow texels
-vec2 soft_tap(int i, float a) { return vogel_tap(i, SOFT_TAPS, a); }
 
-float soft_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref) {
+// Percentage-closer soft shadows of a directional light that stands for a disc of sky or sun:
+// a blocker search of `taps` raw depths (+ the receiver's texel) over the widest penumbra, the
+// penumbra's width from the blockers' mean distance to the receiver times 2 tan(angular radius)
+// (params.w), then `taps` comparison taps spread over a disc of half that width, turned by a.
+// The disc of taps against a straight shadow edge gives a disc-shaped light's profile (a
+// circular segment's area). Kernels stop at max_texels shadow texels. umbra: a search whose
+// every tap found a blocker, at least as wide as the kernel, is the umbra (no kernel taps).
+// slope: the receiver plane's window depth change per texel across the map (each tap compares
+// against the receiver's own plane there, less tol, so that a wide kernel does not shadow a
+// tilted receiver with itself).
+float pcss_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref, int taps, float max_texels, float a,
+                      bool umbra, vec2 slope, float tol) {
     float texel_m = L.params.x;
     // metres of the light's depth per unit of window depth (an orthographic map: 2 / |row 2|)
     float depth_m = 2.0 / length(vec3(L.shadow_vp[0][2], L.shadow_vp[1][2], L.shadow_vp[2][2]));
-    float a = tap_turn();
     // search as wide as the widest penumbra: a blocker at the map's near plane
-    float search = clamp(0.5 * ref * depth_m * L.params.w / texel_m, 1.0, SOFT_MAX_TEXELS);
+    float search = clamp(0.5 * ref * depth_m * L.params.w / texel_m, 1.0, max_texels);
     float sum = 0.0, n = 0.0;
     float d0 = textureLod(shadow_depth, clamp(base, lo, hi), 0.0).r;
     if (d0 < ref) { sum += d0; n += 1.0; }
-    for (int i = 0; i < SOFT_TAPS; ++i) {
-        float d = textureLod(shadow_depth, clamp(base + soft_tap(i, a) * search * atlas_texel, lo, hi), 0.0).r;
-        if (d < ref) { sum += d; n += 1.0; }
+    for (int i = 0; i < taps; ++i) {
+        vec2 o = vogel_tap(i, taps, a) * search;
+        float d = textureLod(shadow_depth, clamp(base + o * atlas_texel, lo, hi), 0.0).r;
+        if (d < ref + dot(slope, o) - tol) { sum += d; n += 1.0; }
     }
     if (n == 0.0) return 1.0;
     float width_m = (ref - sum / n) * depth_m * L.params.w;
-    float radius = clamp(0.5 * width_m / texel_m, 1.0, SOFT_MAX_TEXELS);
+    float radius = clamp(0.5 * width_m / texel_m, 1.0, max_texels);
+    // every tap of a search at least as wide as the kernel found a blocker: the umbra
+    if (umbra && n == float(taps + 1) && radius <= search) return 0.0;
     float vis = 0.0;
-    for (int i = 0; i < SOFT_TAPS; ++i)
-        vis += texture(shadow_atlas, vec3(clamp(base + soft_tap(i, a) * radius * atlas_texel, lo, hi), ref));
-    return vis / float(SOFT_TAPS);
+    for (int i = 0; i < taps; ++i) {
+        vec2 o = vogel_tap(i, taps, a) * radius;
+        vis += textureLod(shadow_atlas, vec3(clamp(base + o * atlas_texel, lo, hi), ref + dot(slope, o) - tol), 0.0);
+    }
+    return vis / float(taps);
+}
+#endif
+
+#ifdef SOFT_SUN
+// The sun's penumbrae: 16 taps each way, turned per pixel
+const int SOFT_TAPS = 16;
+const float SOFT_MAX_TEXELS = 24.0;  // the widest kernel radius, in shadow texels
+float soft_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref) {
+    return pcss_visibility(L, base, lo, hi, ref, SOFT_TAPS, SOFT_MAX_TEXELS, tap_turn(), false, vec2(0.0), 0.0);
+}
+#endif
+
+#ifdef SOFT_DOME
+// A dome light's penumbra: the cone of sky its cell stands for (params.w: 2 tan of the cone's
+// half angle, app/lights.py). Few taps each way (a uniform, so that the loops stay loops and
+// llvmpipe leaves them once none of its block of points is left in them): the K lights' taps
+// are turned independently, so their noise averages out over the sky. The turn comes from the
+// point's place in the light's map (interleaved gradient noise of its texel coordinates: any
+// shader stage, and each light's pattern its own).
+uniform int dome_taps;
+const float DOME_MAX_TEXELS = 32.0;
+float dome_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref, vec3 n) {
+    // the receiver's plane in the map: a step of (a, b) m along the map's axes u, v moves it
+    // -(a n.u + b n.v) / n.w m along w, the axis of growing depth (the light's ndl bounded, as the offset's)
+    mat4 M = L.shadow_vp;
+    vec3 u = normalize(vec3(M[0][0], M[1][0], M[2][0])), v = normalize(vec3(M[0][1], M[1][1], M[2][1]));
+    vec3 w = vec3(M[0][2], M[1][2], M[2][2]);
+    float depth_m = 2.0 / length(w);
+    float nw = min(dot(n, normalize(w)), -0.2);
+    vec2 slope = -vec2(dot(n, u), dot(n, v)) / nw * L.params.x / depth_m;
+    return pcss_visibility(L, base, lo, hi, ref, dome_taps, DOME_MAX_TEXELS, noise_turn(base / atlas_texel), true,
+                           slope, 1.5 * L.params.x / depth_m);
 }
 #endif
 
@@ -78,6 +122,9 @@ vec3 shadow_lookup(DirLight L, vec3 p, vec3 n, bool pcf) {
     vec2 hi = L.tile.xy + L.tile.zw - atlas_texel * 0.5;
     vec2 base = L.tile.xy + s.xy * L.tile.zw;
     vec2 at = clamp(base, lo, hi);
+#ifdef SOFT_DOME
+    if (!pcf && L.params.w > 0.0) return dome_visibility(L, base, lo, hi, ref, n) * GLASS_FILTER(at);
+#endif
 #ifdef COMPUTE_SHADER
     // an explicit LOD: llvmpipe samples a compute shader's texture() per lane, about 1.5x slower
     if (!pcf) return textureLod(shadow_atlas, vec3(at, ref), 0.0) * GLASS_FILTER(at);
