@@ -184,6 +184,38 @@ def texture_lookup(lin: np.ndarray, uv: np.ndarray) -> np.ndarray:
             + at(y0 + 1, x0) * (1 - fx) * fy + at(y0 + 1, x0 + 1) * fx * fy)
 
 
+def parallelogram_panels(p: np.ndarray, L: np.ndarray, plain: np.ndarray) -> dict:
+    """Pairs of consecutive triangles (t, t + 1) of p (T, 3, 3) that make a parallelogram of one
+    radiance (a quad face split in two): {t: (corner, U, V)}, the panel corner + a U + b V for a,
+    b in [0, 1]. plain: (T,) the triangles that may pair (not a textured emitter's)."""
+    panels = {}
+    t = 0
+    while t + 1 < len(p):
+        a, b = p[t], p[t + 1]
+        shared = [i for i in range(3) if np.any(np.all(np.isclose(b, a[i], rtol=0, atol=1e-9), axis=1))]
+        if plain[t] and plain[t + 1] and len(shared) == 2 and np.array_equal(L[t], L[t + 1]):
+            s0, s1 = a[shared[0]], a[shared[1]]
+            o0 = a[3 - sum(shared)]
+            o1 = b[~np.any([np.all(np.isclose(b, x, rtol=0, atol=1e-9), axis=1) for x in (s0, s1)], axis=0)][0]
+            U, V = s0 - o0, s1 - o0
+            if np.linalg.norm(o0 + o1 - s0 - s1) <= 1e-6 * max(np.linalg.norm(U), np.linalg.norm(V)):
+                panels[t] = (o0, U, V)
+                t += 2
+                continue
+        t += 1
+    return panels
+
+
+def panel_rows(m: float, U: np.ndarray, V: np.ndarray) -> int:
+    """Rows (along V) of a panel that holds m samples' strata: cells nearest square, and where m
+    is whole a divisor of it, so that every stratum is one cell."""
+    whole = abs(m - round(m)) < 1e-6 and round(m) >= 1
+    top = int(round(m)) if whole else int(math.ceil(m))
+    cands = [r for r in range(1, top + 1) if not whole or top % r == 0]
+    best = math.sqrt(max(m, 1.0) * np.linalg.norm(V) / max(np.linalg.norm(U), 1e-300))
+    return min(cands, key=lambda r: abs(math.log(r / best)))
+
+
 def area_light_samples(meshes, k: int) -> list:
     """The emissive meshes (Mesh.emission, W/sr/m^2) as k shadowed cosine spots (SpotLight with
     cosine=True): points on their front sides, importance-sampled by emitted power (luminance x
@@ -191,10 +223,18 @@ def area_light_samples(meshes, k: int) -> list:
     and area A_t, picked with probability p_t, has intensity I = L_t A_t / (k p_t) W/sr along its
     normal and I cos(theta) off it: the k samples' irradiance is the emitters' in expectation (a
     Lambertian emitter's dI = L cos(theta) dA), exact far from the emitter.
+
+    Each sample's stratum is the interval [i/k, (i+1)/k) of the emitted power's CDF. Where it lies
+    in a parallelogram of one radiance (a quad: parallelogram_panels), the panel's share of the CDF
+    runs along rows of cells (back and forth, panel_rows), so the stratum is a rectangle of the
+    panel: the sample sits at its centre and carries it as its patch (SpotLight.patch, two
+    half-extent vectors), what its soft shadow is over. Elsewhere (other triangles, textured
+    emitters) the point is drawn in the triangle and the patch is a square of its area, A_t /
+    (k p_t), in the emitter's plane.
     """
     from .scene import SpotLight
 
-    tris, rad, nrm, tex = [], [], [], []
+    tris, rad, nrm, tex, plain = [], [], [], [], []
     for m in meshes:
         if m.emission is None or m.transmittance is not None:
             continue
@@ -218,6 +258,7 @@ def area_light_samples(meshes, k: int) -> list:
             L = np.asarray(m.emission, np.float64) * np.mean(
                 [texture_lookup(lin, np.einsum("j,tjc->tc", b, uv)) for b in TRI_POINTS], axis=0)
         rad.append(L)
+        plain.append(np.full(len(p), not textured))
         tex.append((m, len(p), (uv, lin) if textured else None))  # its triangles' uvs and texture, for the samples
     if k <= 0 or not tris:
         return []
@@ -248,13 +289,34 @@ def area_light_samples(meshes, k: int) -> list:
             Lx[sel] = np.asarray(m.emission, np.float64) * texture_lookup(lin, uv)
         start = end
     unit = n[t] / np.maximum(np.linalg.norm(n[t], axis=1, keepdims=True), 1e-300)
+    # the patches: a square of the emitter area a sample stands for, A_t / (k p_t), in its plane
+    half = 0.5 * np.sqrt(w.sum() / k / lum[t])
+    patch = np.array([[axes[1] * h, axes[3] * h] for axes, h in ((hemicube_axes(x), h) for x, h in zip(unit, half))])
+    # or its stratum, a rectangle of a parallelogram panel
+    panels = parallelogram_panels(p, L, np.concatenate(plain))
+    for first, (corner, U, V) in panels.items():
+        c0 = cdf[first - 1] if first > 0 else 0.0
+        c1 = cdf[first + 1]
+        sel = np.nonzero((t == first) | (t == first + 1))[0]
+        if not len(sel) or c1 <= c0:
+            continue
+        rows = panel_rows(k * (c1 - c0), U, V)
+        for i in sel:
+            # the stratum's share of the panel, [f0, f1), and the row its middle falls in
+            f0, f1, mid = ((np.array([i, i + 1, i + 0.5]) / k - c0) / (c1 - c0)).clip(0.0, 1.0)
+            r = min(int(mid * rows), rows - 1)
+            g0, g1 = np.clip(np.array([f0, f1]) * rows - r, 0.0, 1.0)
+            if r % 2:
+                g0, g1 = 1.0 - g1, 1.0 - g0  # back the other way: the strata stay in one piece
+            pts[i] = corner + 0.5 * (g0 + g1) * U + (r + 0.5) / rows * V
+            patch[i] = (0.5 * (g1 - g0) * U, 0.5 / rows * V)
     size = float(np.linalg.norm(p.reshape(-1, 3).max(axis=0) - p.reshape(-1, 3).min(axis=0)))
     pts = pts + unit * max(1e-4 * size, 1e-5)  # just off the surface: the emitter does not shadow itself
     intensity = Lx * (w.sum() / k) / lum[t][:, None]  # = L(x) A_t / (k p_t)
-    # the emitter area a sample stands for, A_t / (k p_t), as a disc: the size of its soft shadows
+    # the emitter area a sample stands for, A_t / (k p_t), as a disc: the search's size
     radius = np.sqrt(w.sum() / k / lum[t] / math.pi)
-    return [SpotLight(pts[i], unit[i], intensity[i], 90.0, 90.0, shadows=True, cosine=True, radius=float(radius[i]))
-            for i in range(k)]
+    return [SpotLight(pts[i], unit[i], intensity[i], 90.0, 90.0, shadows=True, cosine=True, radius=float(radius[i]),
+                      patch=patch[i].copy()) for i in range(k)]
 
 
 HEMICUBE_CUTOFF_DEG = 45.0  # a hemicube face's map: 92 degrees wide (spot_light_matrix), as a point light's faces

@@ -98,6 +98,7 @@ class SpotLight:
     cosine: bool = False  # an area light's sample: a Lambertian profile (cos of the angle to the axis), no cone
     face: bool = False  # one of a point light's 6 cube faces: lights the directions whose major axis is `direction`
     radius: float = 0.0  # the emitting disc's radius (m): soft shadows when > 0 (an area light's sample: its patch)
+    patch: np.ndarray | None = None  # an area light's sample: its patch of the emitter, (2, 3) half-extent vectors (m)
 
     def at_time(self, t: float) -> "SpotLight":
         """The spot after t seconds of spinning about +Y (through its own position)."""

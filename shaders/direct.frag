@@ -25,7 +25,8 @@ out vec4 e_direct;
 // The shadowed spots' perspective maps (the spot atlas): a record per map, a spot's cone.z its
 // first; an area light's sample has 5 in a row (its hemicube). params.x: the texel's angle at the
 // map's centre (the normal offset grows with the distance to the spot); params.w: the emitting
-// disc's radius (m), soft shadows when > 0 (with SOFT_SPOTS). direction: the map's axis.
+// patch's size (the radius of a disc of its area, m), soft shadows when > 0 (with SOFT_SPOTS),
+// and then direction and irradiance.zw its axes (patch_u, patch_v); else direction: the map's axis.
 #ifdef MAX_SPOT_MAPS
 layout(std140, binding = 4) uniform SpotMaps { DirLight spot_maps[MAX_SPOT_MAPS]; };
 #else
@@ -41,17 +42,22 @@ uniform sampler2D spot_glass;  // the glass filters in front of each texel's dep
 #endif
 
 #ifdef SOFT_SPOTS
-// Penumbrae of a disc-shaped emitter of radius a (an area light's sample: the patch it stands for;
-// percentage-closer soft shadows, as the sun's in include/dir_lights.glsl): a blocker search in
-// the raw depths gives a blocker distance D_b along the map's axis, then comparison taps over a
-// disc of the penumbra's half width a (D - D_b) / D_b at the receiver, in texels of D x the texel
-// angle. Each tap compares against the receiver's own plane there (its depth slope across the map
-// from the normal), so that wide kernels do not shadow a tilted receiver with itself.
-// D_b is the blocker nearest the receiver of those that can hide part of the patch (a blocker
-// rho m from the receiver across the map only can when rho D_b / (D - D_b) <= a). The blockers'
-// mean let a box's top, far above the floor, widen the kernel at the box's base, where its wall
-// beside the receiver makes the shadow hard: the taps reached the lit floor past the wall and
-// let up to a tenth of the light into the contact shadow (tests/test_area_lights.py).
+// Penumbrae of an area light's sample over the patch of the emitter it stands for (its stratum, a
+// parallelogram in the emitter's plane: two half-extent vectors u, v in its maps' records,
+// app/lights.py area_light_samples; percentage-closer soft shadows, as the sun's in
+// include/dir_lights.glsl): a blocker search in the raw depths gives a blocker distance D_b along
+// the map's axis, then comparison taps over the patch seen from the receiver through the blocker's
+// depth: the patch's axes projected into the map at the receiver (U, V: texels across the map per
+// unit of (D - D_b) / D_b, foreshortened as the receiver sees the patch) times (D - D_b) / D_b.
+// Each tap compares against the receiver's own plane there (its depth slope across the map from
+// the normal), so that wide kernels do not shadow a tilted receiver with itself.
+// D_b is the blocker nearest the receiver of those that can hide part of the patch (a blocker at
+// texel offset o only can when o D_b / (D - D_b) lands in the patch). The blockers' mean let a
+// box's top, far above the floor, widen the kernel at the box's base, where its wall beside the
+// receiver makes the shadow hard: the taps reached the lit floor past the wall and let up to a
+// tenth of the light into the contact shadow (tests/test_area_lights.py). A disc of the patch's
+// area centred on the sample (the kernel until the patches were the strata) reached past the
+// emitter's edge from a sample at it.
 // Where every texel the search can reach is behind the receiver, or every one in front of it,
 // one read of the spot atlas's depth ranges says so instead (app/passes/shadow.py DepthRanges).
 #include "include/spot_range.glsl"
@@ -80,15 +86,25 @@ vec2 spot_range_at(DirLight L, vec2 base) {
     return texelFetch(spot_range, origin / size * cells + clamp(c, ivec2(0), ivec2(cells - 1)), 0).rg;
 }
 
-// slope: the receiver's distance change along the axis per metre across the map (tan of its tilt)
-float spot_soft(DirLight L, vec2 base, vec2 lo, vec2 hi, float D, float slope) {
+// An area light's sample's patch: half-extent vectors (world, m) in its maps' records, where a
+// plain spot map's record has its axis (app/passes/direct.py)
+vec3 patch_u(DirLight L) { return L.direction.xyz; }
+vec3 patch_v(DirLight L) { return vec3(L.direction.w, L.irradiance.zw); }
+
+// slope: the receiver's distance change along the axis per metre across the map (tan of its tilt);
+// U, V: the patch's half axes in texels across the map at the receiver, per unit of (D - D_b) / D_b
+float spot_soft(DirLight L, vec2 base, vec2 lo, vec2 hi, float D, float slope, vec2 U, vec2 V) {
     float texel_m = D * L.params.x;  // metres across the map per texel, at the receiver
-    float a = L.params.w;
     float turn = tap_turn();
-    vec2 first_dir = vec2(cos(turn), sin(turn));  // tap 0's direction; tap i's is GOLDEN_TURN^i of it
+    // how far across the map (either axis: the depth ranges' cells are squares) the patch's
+    // corners reach per unit of (D - D_b) / D_b; no tap goes past SPOT_MAX_TEXELS
+    vec2 corner = abs(U) + abs(V);
+    float reach = max(max(corner.x, corner.y), 1e-6);
+    float widest = SPOT_MAX_TEXELS / reach;
     // blockers can be anywhere between the emitter and the receiver: search as wide as the
-    // penumbra of a blocker at a quarter of the distance, (D - D/4) / (D/4) = 3
-    float search = clamp(3.0 * a / texel_m, 1.0, SPOT_MAX_TEXELS);
+    // penumbra of a blocker at a quarter of the distance, (D - D/4) / (D/4) = 3, at least a texel
+    float sf = clamp(3.0, 1.0 / reach, widest);
+    float search = max(length(U + V), length(U - V)) * sf;  // its farthest tap (texels)
     vec2 pz = L.irradiance.xy;
     // every texel the search can read is behind the receiver's plane at the centre (where the
     // search's test is strictest): no tap finds a blocker. Every one is in front of it where the
@@ -97,34 +113,39 @@ float spot_soft(DirLight L, vec2 base, vec2 lo, vec2 hi, float D, float slope) {
     vec2 range = spot_range_at(L, base);
     float nearest_d = map_distance(pz, range.x), farthest_d = map_distance(pz, range.y);
     if (nearest_d >= D - 1.5 * texel_m) return 1.0;
-    if (farthest_d < D - slope * search * texel_m - 1.5 * texel_m && (search >= SPOT_MAX_TEXELS || nearest_d >= 0.25 * D))
+    if (farthest_d < D - slope * search * texel_m - 1.5 * texel_m && (sf >= widest || nearest_d >= 0.25 * D))
         return 0.0;
+    // a texel's worth of the patch on either axis: a blocker that just misses it still counts
+    vec2 margin = 1.0 + 1.0 / max(vec2(length(U), length(V)), vec2(1e-6));
     float sum = 0.0, n = 0.0, nearest = 0.0;
-    // the receiver's own texel, then taps at radii spread evenly out to the search's (denser
-    // near the receiver than the comparison's disc: a wall standing on the receiver shows there)
-    vec2 dir = first_dir * GOLDEN_TURN;  // (a turn back: tap 1 is the kernel's tap 0's direction)
+    // the receiver's own texel, then taps on squares of the patch's axes spread evenly out to the
+    // search's (denser near the receiver than the comparison's: a wall standing on the receiver
+    // shows there)
+    vec2 dir = vec2(cos(turn), sin(turn));  // tap i's is GOLDEN_TURN^i of it
     for (int i = 0; i <= spot_taps; ++i, dir = GOLDEN_TURN * dir) {
-        float r = max(float(i) - 0.5, 0.0) / float(spot_taps) * search;
-        vec2 o = dir * r;
-        float rho = r * texel_m;
+        vec2 sq = dir / max(abs(dir.x), abs(dir.y)) * (max(float(i) - 0.5, 0.0) / float(spot_taps) * sf);
+        vec2 o = sq.x * U + sq.y * V;
+        float rho = length(o) * texel_m;
         float Db = map_distance(pz, textureLod(spot_depth, clamp(base + o * spot_texel, lo, hi), 0.0).r);
         // the receiver's own plane there, less a texel's worth
         if (Db < D - slope * rho - 1.5 * texel_m) {
             sum += Db; n += 1.0;
-            if (rho * Db <= (a + texel_m) * (D - Db)) nearest = max(nearest, Db);
+            if (all(lessThanEqual(abs(sq) * Db, margin * (D - Db)))) nearest = max(nearest, Db);
         }
     }
     if (n == 0.0) return 1.0;
     float Db = nearest > 0.0 ? nearest : sum / n;
-    float radius = clamp(a * (D - Db) / Db / texel_m, 0.5, SPOT_MAX_TEXELS);
+    float kf = clamp((D - Db) / Db, 0.5 / reach, widest);
     // every tap of a search at least as wide as the kernel found a blocker: the umbra
-    if (n == float(spot_taps + 1) && radius <= search) return 0.0;
+    if (n == float(spot_taps + 1) && kf <= sf) return 0.0;
+    // the kernel: a rank-1 lattice over the patch (its rows (i + 1/2) / n, its columns by the
+    // golden ratio), shifted per pixel
+    vec2 shift = vec2(turn / 6.2831853, fract(52.9829189 * turn));
     float vis = 0.0;
-    dir = first_dir;
-    for (int i = 0; i < spot_taps; ++i, dir = GOLDEN_TURN * dir) {
-        float r = sqrt((float(i) + 0.5) / float(spot_taps)) * radius;
-        vec2 o = dir * r;
-        float ref = map_depth(pz, D - slope * r * texel_m - 1.5 * texel_m);
+    for (int i = 0; i < spot_taps; ++i) {
+        vec2 g = 2.0 * fract(vec2((float(i) + 0.5) / float(spot_taps), 0.618034 * float(i)) + shift) - 1.0;
+        vec2 o = (g.x * U + g.y * V) * kf;
+        float ref = map_depth(pz, D - slope * length(o) * texel_m - 1.5 * texel_m);
         vis += texture(spot_atlas, vec3(clamp(base + o * spot_texel, lo, hi), ref));
     }
     return vis / float(spot_taps);
@@ -144,7 +165,13 @@ vec3 spot_shadow(DirLight L, vec3 p, vec3 n, float dist, float ndl) {
     vec2 at = clamp(base, lo, hi);
 #ifdef SOFT_SPOTS
     // the receiver's tilt against the ray: its distance changes by `slope` per metre across the map
-    if (L.params.w > 0.0) return spot_soft(L, base, lo, hi, c.w, slope) * SPOT_GLASS(at);
+    if (L.params.w > 0.0) {
+        // the patch's axes across the map at q: d(xy / w) of each, in texels
+        vec4 cu = L.shadow_vp * vec4(patch_u(L), 0.0), cv = L.shadow_vp * vec4(patch_v(L), 0.0);
+        vec2 ndc = c.xy / c.w, texels = 0.5 * L.tile.zw / spot_texel / c.w;
+        return spot_soft(L, base, lo, hi, c.w, slope, (cu.xy - ndc * cu.w) * texels, (cv.xy - ndc * cv.w) * texels)
+               * SPOT_GLASS(at);
+    }
 #endif
     return texture(spot_atlas, vec3(at, s.z)) * SPOT_GLASS(at);
 }

@@ -87,11 +87,13 @@ def test_a_slab_shadows_the_area_light(tmp_path, render):
     assert e_lit.min() > 0.3 and e_shaded.max() < 0.02 * e_lit.min()
 
 
-def _blocked_irradiance(p: np.ndarray, boxes, n_grid: int = 120) -> np.ndarray:
+def _blocked_irradiance(p: np.ndarray, boxes, n_grid: int = 120, size=(1.0, 1.0)) -> np.ndarray:
     """square_irradiance with visibility: the emitter's points whose segment to p (N, 3) passes
-    through one of the axis-aligned boxes [(lo, hi), ...] are left out (a slab test per box)."""
-    g = (np.arange(n_grid) + 0.5) / n_grid - 0.5
-    qx, qz = np.meshgrid(g, g)
+    through one of the axis-aligned boxes [(lo, hi), ...] are left out (a slab test per box).
+    size: the emitter's (x, z) extent, centred under EMITTER_H (n_grid points along the longer, at
+    least a quarter of that along the other)."""
+    gx, gz = [((np.arange(n) + 0.5) / n - 0.5) * a for a, n in ((a, max(round(n_grid * a / max(size)), n_grid // 4)) for a in size)]
+    qx, qz = np.meshgrid(gx, gz)
     q = np.stack([qx.ravel(), np.full(qx.size, EMITTER_H), qz.ravel()], axis=1)
     out = np.empty(len(p))
     for i, x in enumerate(p):
@@ -105,21 +107,21 @@ def _blocked_irradiance(p: np.ndarray, boxes, n_grid: int = 120) -> np.ndarray:
             far = np.nanmin(np.maximum(t0, t1), axis=1)
             vis &= ~((near <= far) & (far > 0) & (near < 1))
         cos = d[:, 1] / np.sqrt(r2)
-        out[i] = LE * np.sum(cos * cos / r2 * vis) / len(q)
+        out[i] = LE * size[0] * size[1] * np.sum(cos * cos / r2 * vis) / len(q)
     return out
 
 
-def _slab_scene(tmp_path, slabs, camera, name):
+def _slab_scene(tmp_path, slabs, camera, name, emitter=EMITTER, thick=0.1):
     body = f"""
 name = "penumbra"
 [camera]
 {camera}
 {FLOOR}
-{EMITTER}
+{emitter}
 """
     for (x, z), size in slabs:
-        body += f"[[mesh]]\nprimitive = \"box\"\nsize = [{size[0]}, 0.1, {size[1]}]\ntranslate = [{x}, 1.0, {z}]\n"
-    boxes = [((x - a / 2, 0.95, z - b / 2), (x + a / 2, 1.05, z + b / 2)) for (x, z), (a, b) in slabs]
+        body += f"[[mesh]]\nprimitive = \"box\"\nsize = [{size[0]}, {thick}, {size[1]}]\ntranslate = [{x}, 1.0, {z}]\n"
+    boxes = [((x - a / 2, 1.0 - thick / 2, z - b / 2), (x + a / 2, 1.0 + thick / 2, z + b / 2)) for (x, z), (a, b) in slabs]
     return write_scene(tmp_path, body, name), boxes
 
 
@@ -145,6 +147,35 @@ def test_area_light_penumbra_follows_the_emitter_soft_not_in_steps(tmp_path, ren
     (err, step), (hard_err, hard_step) = res[True], res[False]
     assert err < 0.05 and step < 1.3, res
     assert hard_err > err and hard_step > step, res  # what the soft shadows are for
+
+
+STRIP = (2.0, 0.2)  # a strip light: 2 m along x, 0.2 m across
+
+
+def test_strip_light_penumbrae_along_and_across_it(tmp_path, render):
+    """A 2 x 0.2 m strip emitter over a thin slab's edge, once across the strip (the slab over
+    x < 0: a penumbra 2 m wide on the floor) and once along it (over z < 0: 0.2 m wide): the
+    floor's irradiance (binned) against the integral with visibility. The 16 samples' patches are
+    the strip's strata, cells of 0.125 x 0.2 m with a sample at each one's centre: measured 0.4%
+    of the peak off in the wide penumbra and 4.4% in the narrow one. With the samples drawn inside the
+    triangles and each patch a disc of its area centred on its sample (reaching up to 9 cm past
+    the strip's long edges), 7.4% and 7.9%."""
+    emitter = EMITTER.replace("size = [1.0, 1.0]", f"size = [{STRIP[0]}, {STRIP[1]}]")
+    for axis, slab, cam, half in ((0, ((-1.5, 0.0), (3.0, 3.0)), "position = [0.0, 0.5, 3.0]\ntarget = [0.0, 0.0, 0.0]", 1.3),
+                                  (2, ((0.0, -1.5), (3.0, 3.0)), "position = [2.5, 0.6, 0.0]\ntarget = [0.0, 0.0, 0.0]", 0.4)):
+        path, boxes = _slab_scene(tmp_path, [slab], cam + "\nfov_y = 60.0", f"strip{axis}.toml", emitter, thick=0.01)
+        bins = np.linspace(-half, half, 33)
+        pts = np.zeros((4 * 32, 3))  # each bin's mean: 4 points across it (the narrow penumbra is 8 bins wide)
+        pts[:, axis] = bins[0] + (np.arange(4 * 32) + 0.5) * (bins[1] - bins[0]) / 4
+        want = _blocked_irradiance(pts, boxes, n_grid=160, size=STRIP).reshape(32, 4).mean(axis=1)
+        f = render(path, indirect=False, ao=False, width=320, height=240)
+        p = f.read("gbuf_position")
+        e = f.read("e_direct")[..., 0]
+        x, y = p[..., axis], p[..., 2 - axis]
+        sel = (p[..., 3] > 0) & (np.abs(p[..., 1]) < 1e-3) & (np.abs(y) < 0.2) & (np.abs(x) < half)
+        got = np.array([e[sel][(x[sel] >= a) & (x[sel] < b)].mean() for a, b in zip(bins[:-1], bins[1:])])
+        err = np.abs(got - want).max() / want.max()
+        assert err < (0.02 if axis == 0 else 0.06), (axis, err)
 
 
 def _contact_scene(tmp_path, box):
@@ -286,6 +317,27 @@ def test_samples_carry_the_emitted_power(tmp_path):
         pos = np.array([x.position for x in s])
         assert np.all(np.abs(pos[:, [0, 2]]) <= 0.5) and np.all(pos[:, 1] < EMITTER_H)
     assert area_light_samples(sc.meshes, 0) == []
+
+
+def test_area_light_patches_are_the_strata(tmp_path):
+    """A quad emitter's samples stand for its strata: rectangles of it (SpotLight.patch, half
+    extents) that tile it, each sample at its centre: the 1 x 1 m
+    square and the McGuire box's 0.47 x 0.38 m ceiling light."""
+    cornell = load_scene(DATA / "cornell-original" / "CornellBox-Original.obj").meshes
+    for meshes, lo, hi in ((load_scene(_scene(tmp_path)).meshes, (-0.5, -0.5), (0.5, 0.5)),
+                           (cornell, (-0.24, -0.22), (0.23, 0.16))):
+        area = (hi[0] - lo[0]) * (hi[1] - lo[1])
+        for k in (4, 7, 16, 64):
+            s = area_light_samples(meshes, k)
+            half = np.array([np.abs(x.patch).sum(axis=0)[[0, 2]] for x in s])  # (x, z) half extents
+            centre = np.array([x.position[[0, 2]] for x in s])
+            assert np.all(np.array([np.abs(x.patch[:, 1]).max() for x in s]) == 0)  # in the emitter's plane
+            assert np.all(centre - half >= np.array(lo) - 1e-6) and np.all(centre + half <= np.array(hi) + 1e-6), k
+            assert np.sum(4 * half[:, 0] * half[:, 1]) == pytest.approx(area, rel=1e-6), k
+            # no two overlap: with their areas summing to the emitter's, they tile it
+            for i in range(k):
+                gap = np.abs(centre[i] - centre[i + 1:]) - half[i] - half[i + 1:]
+                assert np.all(gap.max(axis=1) >= -1e-6), (k, i)
 
 
 def test_zero_area_lights_leave_the_emitter_visible_and_dark_around(tmp_path, render):

@@ -28,8 +28,8 @@ def pack_dir_lights(rows) -> np.ndarray:
     out = np.zeros((max(len(rows), 1), DIR_LIGHT_FLOATS), np.float32)
     for i, (vp, d, e, tile, params) in enumerate(rows):
         out[i, :16] = np.asarray(vp, np.float32).T.reshape(-1)  # column-major mat4
-        out[i, 16:19] = d
-        out[i, 20:23] = e
+        out[i, 16:16 + len(d)] = d  # (a soft spot map's record: 4 floats each, its patch's axes)
+        out[i, 20:20 + len(e)] = e
         out[i, 24:28] = tile
         out[i, 28:32] = params
     return out
@@ -177,13 +177,20 @@ class DirectPass(Pass):
             # x: the texel's angle at the centre (the normal offset grows with the distance); w: the
             # emitting disc's radius (m), soft shadows when > 0
             params = (2.0 * math.tan(math.radians(fov) / 2) / atlas.tile, 0.0, 1.0, radius)
+            # soft: the patch's half-extent vectors u, v (world, m) where the map's axis would be,
+            # direction = (u, v.x) and irradiance.zw = v.yz (direct.frag patch_u / patch_v)
+            u, v = sp.patch if radius > 0.0 and sp.patch is not None else np.zeros((2, 3))
             for k in range(first, end):
                 vp = atlas.matrix(k)
                 # P22, P23 of the map's projection (where a directional light's record has its
                 # irradiance): window depth <-> metres along the axis, for the soft shadows
                 r2, r3 = vp[2], vp[3]
                 p22 = -float(np.dot(r2[:3], r3[:3]) / np.dot(r3[:3], r3[:3]))
-                spot_rows.append((vp, f.spot_shadow_axes[k], (p22, float(r2[3] + p22 * r3[3]), 0.0), atlas.tile_uv(k), params))
+                pz = (p22, float(r2[3] + p22 * r3[3]))
+                if radius > 0.0:
+                    spot_rows.append((vp, (*u, v[0]), (*pz, v[1], v[2]), atlas.tile_uv(k), params))
+                else:
+                    spot_rows.append((vp, f.spot_shadow_axes[k], (*pz, 0.0), atlas.tile_uv(k), params))
             slots[i] = float(first)
         spot_ubo = self.spot_map_ubo is not None and len(spot_rows) <= UBO_SPOT_MAPS
         if spot_ubo:
