@@ -91,10 +91,22 @@ vec2 spot_range_at(DirLight L, vec2 base) {
 vec3 patch_u(DirLight L) { return L.direction.xyz; }
 vec3 patch_v(DirLight L) { return vec3(L.direction.w, L.irradiance.zw); }
 
-// slope: the receiver's distance change along the axis per metre across the map (tan of its tilt);
-// U, V: the patch's half axes in texels across the map at the receiver, per unit of (D - D_b) / D_b
-float spot_soft(DirLight L, vec2 base, vec2 lo, vec2 hi, float D, float slope, vec2 U, vec2 V) {
+// c: the receiver's clip position in the map; slope: the receiver's distance change along the
+// axis per metre across the map (tan of its tilt)
+float spot_soft(DirLight L, vec2 base, vec2 lo, vec2 hi, vec4 c, float slope) {
+    float D = c.w;
     float texel_m = D * L.params.x;  // metres across the map per texel, at the receiver
+    vec2 pz = L.irradiance.xy;
+    // every texel the search can read is behind the receiver's plane at the centre (where the
+    // search's test is strictest): no tap finds a blocker
+    vec2 range = spot_range_at(L, base);
+    float nearest_d = map_distance(pz, range.x), farthest_d = map_distance(pz, range.y);
+    if (nearest_d >= D - 1.5 * texel_m) return 1.0;
+    // U, V: the patch's half axes across the map at the receiver, d(xy / w) of each in texels, per
+    // unit of (D - D_b) / D_b
+    vec4 cu = L.shadow_vp * vec4(patch_u(L), 0.0), cv = L.shadow_vp * vec4(patch_v(L), 0.0);
+    vec2 ndc = c.xy / c.w, texels = 0.5 * L.tile.zw / spot_texel / c.w;
+    vec2 U = (cu.xy - ndc * cu.w) * texels, V = (cv.xy - ndc * cv.w) * texels;
     float turn = tap_turn();
     // how far across the map (either axis: the depth ranges' cells are squares) the patch's
     // corners reach per unit of (D - D_b) / D_b; no tap goes past SPOT_MAX_TEXELS
@@ -105,14 +117,9 @@ float spot_soft(DirLight L, vec2 base, vec2 lo, vec2 hi, float D, float slope, v
     // penumbra of a blocker at a quarter of the distance, (D - D/4) / (D/4) = 3, at least a texel
     float sf = clamp(3.0, 1.0 / reach, widest);
     float search = max(length(U + V), length(U - V)) * sf;  // its farthest tap (texels)
-    vec2 pz = L.irradiance.xy;
-    // every texel the search can read is behind the receiver's plane at the centre (where the
-    // search's test is strictest): no tap finds a blocker. Every one is in front of it where the
-    // test is loosest, and none so near the emitter that the kernel outgrows the search: every
-    // tap finds one, the umbra below.
-    vec2 range = spot_range_at(L, base);
-    float nearest_d = map_distance(pz, range.x), farthest_d = map_distance(pz, range.y);
-    if (nearest_d >= D - 1.5 * texel_m) return 1.0;
+    // every texel the search can read is in front of the receiver's plane where the test is
+    // loosest, and none so near the emitter that the kernel outgrows the search: every tap finds
+    // one, the umbra below
     if (farthest_d < D - slope * search * texel_m - 1.5 * texel_m && (sf >= widest || nearest_d >= 0.25 * D))
         return 0.0;
     // a texel's worth of the patch on either axis: a blocker that just misses it still counts
@@ -165,13 +172,7 @@ vec3 spot_shadow(DirLight L, vec3 p, vec3 n, float dist, float ndl) {
     vec2 at = clamp(base, lo, hi);
 #ifdef SOFT_SPOTS
     // the receiver's tilt against the ray: its distance changes by `slope` per metre across the map
-    if (L.params.w > 0.0) {
-        // the patch's axes across the map at q: d(xy / w) of each, in texels
-        vec4 cu = L.shadow_vp * vec4(patch_u(L), 0.0), cv = L.shadow_vp * vec4(patch_v(L), 0.0);
-        vec2 ndc = c.xy / c.w, texels = 0.5 * L.tile.zw / spot_texel / c.w;
-        return spot_soft(L, base, lo, hi, c.w, slope, (cu.xy - ndc * cu.w) * texels, (cv.xy - ndc * cv.w) * texels)
-               * SPOT_GLASS(at);
-    }
+    if (L.params.w > 0.0) return spot_soft(L, base, lo, hi, c, slope) * SPOT_GLASS(at);
 #endif
     return texture(spot_atlas, vec3(at, s.z)) * SPOT_GLASS(at);
 }
