@@ -129,7 +129,8 @@ def test_area_light_penumbra_follows_the_emitter_soft_not_in_steps(tmp_path, ren
     """A slab over x < 0 under the 1 x 1 m emitter: the floor's irradiance across the penumbra
     (binned along x) against the integral over the emitter with visibility. Soft (each sample's
     shadow spread over its own patch) it follows the integral; hard, the 16 samples' shadows add
-    up to a staircase (measured: max error 6.6% of the peak, steps 1.7x the integral's steepest)."""
+    up to a staircase (measured: soft 3.0% of the peak off, steps 1.14x the integral's steepest;
+    hard 9.8%, 3.1x, the samples on a 4 x 4 grid of the emitter's strata)."""
     cam = "position = [0.0, 0.5, 3.0]\ntarget = [0.0, 0.0, 0.0]\nfov_y = 60.0"
     path, boxes = _slab_scene(tmp_path, [((-1.5, 0.0), (3.0, 3.0))], cam, "pen.toml")
     bins = np.linspace(-1.2, 1.2, 49)
