@@ -191,9 +191,12 @@ def parallelogram_panels(p: np.ndarray, L: np.ndarray, plain: np.ndarray) -> dic
     panels = {}
     t = 0
     while t + 1 < len(p):
+        if not (plain[t] and plain[t + 1] and np.array_equal(L[t], L[t + 1])):
+            t += 1
+            continue
         a, b = p[t], p[t + 1]
         shared = [i for i in range(3) if np.any(np.all(np.isclose(b, a[i], rtol=0, atol=1e-9), axis=1))]
-        if plain[t] and plain[t + 1] and len(shared) == 2 and np.array_equal(L[t], L[t + 1]):
+        if len(shared) == 2:
             s0, s1 = a[shared[0]], a[shared[1]]
             o0 = a[3 - sum(shared)]
             o1 = b[~np.any([np.all(np.isclose(b, x, rtol=0, atol=1e-9), axis=1) for x in (s0, s1)], axis=0)][0]
