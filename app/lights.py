@@ -247,7 +247,9 @@ def area_light_samples(meshes, k: int) -> list:
     panel: the sample sits at its centre and carries it as its patch (SpotLight.patch, two
     half-extent vectors), what its soft shadow is over. Elsewhere (other triangles, textured
     emitters) the point is drawn in the triangle and the patch is a square of its area, A_t /
-    (k p_t), in the emitter's plane.
+    (k p_t), in the emitter's plane. A stratum that straddles two panels (several emitters, k not
+    a multiple of their shares) keeps only the part in its own panel as its patch: its penumbra
+    comes out a little harder; its intensity does not depend on the patch.
     """
     from .scene import SpotLight
 

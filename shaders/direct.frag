@@ -153,7 +153,7 @@ float spot_soft(DirLight L, vec2 base, vec2 lo, vec2 hi, vec4 c, float slope) {
         vec2 g = 2.0 * fract(vec2((float(i) + 0.5) / float(spot_taps), 0.618034 * float(i)) + shift) - 1.0;
         vec2 o = (g.x * U + g.y * V) * kf;
         float ref = map_depth(pz, D - slope * length(o) * texel_m - 1.5 * texel_m);
-        vis += texture(spot_atlas, vec3(clamp(base + o * spot_texel, lo, hi), ref));
+        vis += textureLod(spot_atlas, vec3(clamp(base + o * spot_texel, lo, hi), ref), 0.0);  // (after early returns)
     }
     return vis / float(spot_taps);
 }

@@ -326,3 +326,22 @@ def test_gather_points_per_invocation_do_not_change_the_sum(render):
         f = render("building", gather_points=g, **kw)
         assert np.allclose(f.read("e_indirect"), e_ind, rtol=1e-5, atol=1e-7), f"gather_points={g}"
         assert np.allclose(f.read("e_direct"), e_dir, rtol=1e-5, atol=1e-7), f"gather_points={g}"
+
+
+def test_more_lights_within_the_same_atlas_layout(ctx):
+    """3 and 4 lights share a 2 x 2 RSM atlas: adding a dome light keeps the layout, and the pass's
+    CPU copies must have a row for the new light (an IndexError ended the viewer's dome slider)."""
+    from app.frame import Frame
+    from app.settings import Settings
+
+    s = Settings(width=64, height=48, shadow_size=256, rsm_size=32, dome_lights=2, vpls=32)
+    f = Frame(ctx, load_scene("cornell"), s)
+    try:
+        f.render()
+        layout = f.passes["rsm"].layout
+        f.update(s.with_(dome_lights=3))
+        f.render()
+        assert f.passes["rsm"].layout == layout and f.passes["rsm"].n_lights == 4
+        assert np.isfinite(f.hdr()).all() and f.passes["vpl"].vpls[:, 8:11].sum() > 0
+    finally:
+        f.release()

@@ -173,7 +173,10 @@ class DirectPass(Pass):
             sun = i == 0 and f.has_sun
             # w: 2 tan(angular radius), the penumbra's width per metre between blocker and receiver
             # (a dome light's: its cone of sky, with soft_dome_shadows)
-            size = 2.0 * math.tan(math.radians(L.angular_diameter_deg) / 2.0) if sun or s.soft_dome_shadows else 0.0
+            # (a cone's half angle held under 90 degrees: one or two dome lights stand for half the
+            # sphere or all of it, whose tangent is meaningless; the kernel is clamped anyway)
+            half = math.radians(min(L.angular_diameter_deg, 179.0)) / 2.0
+            size = 2.0 * math.tan(half) if sun or s.soft_dome_shadows else 0.0
             soft |= sun and size > 0.0 and bool(s.direct)
             rows.append((vp, L.direction, L.irradiance if s.direct else np.zeros(3), shadow.dir.tile_uv(i),
                          (f.light_footprints[i] / shadow.dir.tile, 1.0 if sun else 0.0, 0, size)))

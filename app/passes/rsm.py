@@ -62,8 +62,10 @@ class RsmPass(Pass):
         for name, t in zip(self.outputs, cols_tex):
             self.frame.tex[name] = t
         self.layout = layout
-        self.mirror = np.zeros((max(n, 1), tile, tile, 12), np.float32)
-        self.cdf = np.zeros((max(n, 1), tile * tile))
+        # as many rows as the atlas has tiles: a light count that grows within the layout (3 -> 4
+        # lights share a 2 x 2 atlas) keeps the arrays
+        self.mirror = np.zeros((cols * rows, tile, tile, 12), np.float32)
+        self.cdf = np.zeros((cols * rows, tile * tile))
         return True
 
     def tile_rect(self, i: int):
