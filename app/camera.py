@@ -119,15 +119,6 @@ def directional_light_matrices(directions, bounds) -> tuple[np.ndarray, float]:
     return proj @ view, 2 * radius
 
 
-def directional_light_matrix(direction, bounds) -> tuple[np.ndarray, float]:
-    """Orthographic view-projection for a directional light enclosing the scene's bounding sphere.
-
-    Returns (matrix, width of the square footprint in metres).
-    """
-    mats, width = directional_light_matrices([direction], bounds)
-    return mats[0], width
-
-
 def spot_light_matrices(positions, directions, cutoffs_deg, bounds) -> np.ndarray:
     """Perspective view-projections (N, 4, 4) for spot lights at the rows of `positions` looking
     along `directions` (N, 3), a field of view of 2 cutoff + 2 degrees (at most 170) each, their far
@@ -151,7 +142,3 @@ def spot_light_matrices(positions, directions, cutoffs_deg, bounds) -> np.ndarra
     proj[:, 2, 3] = 2 * far * near / (near - far)
     proj[:, 3, 2] = -1.0
     return proj @ view
-
-
-def spot_light_matrix(position, direction, cutoff_deg, bounds) -> np.ndarray:
-    return spot_light_matrices([position], [direction], [cutoff_deg], bounds)[0]

@@ -338,7 +338,7 @@ def area_light_samples(meshes, k: int) -> list:
                       patch=patch[i].copy()) for i in range(k)]
 
 
-HEMICUBE_CUTOFF_DEG = 45.0  # a hemicube face's map: 92 degrees wide (spot_light_matrix), as a point light's faces
+HEMICUBE_CUTOFF_DEG = 45.0  # a hemicube face's map: 92 degrees wide (spot_light_matrices), as a point light's faces
 
 
 def hemicube_axes(normal) -> list[np.ndarray]:

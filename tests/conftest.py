@@ -160,6 +160,13 @@ def write_scene(tmp_path: Path, body: str, name: str = "scene.toml") -> Path:
     return p
 
 
+def one_mesh_scene(tmp_path: Path, mesh: str, sun=(0.0, 1.0, 0.0), camera: str = "", name: str = "scene.toml") -> Path:
+    """A scene file of one primitive (`mesh`: the [[mesh]] table's lines) under a sun of
+    irradiance 1 W/m^2 from `sun`, seen from the scene's default camera or `camera` (camera_toml)."""
+    return write_scene(tmp_path, f'name = "{Path(name).stem}"\n{camera}[[mesh]]\n{textwrap.dedent(mesh).strip()}\n'
+                                 f"[sun]\ndirection = {[float(v) for v in sun]}\nirradiance = [1.0, 1.0, 1.0]\n", name)
+
+
 def sun_dir(elevation_deg: float, azimuth_deg: float = 0.0) -> list[float]:
     e, a = math.radians(elevation_deg), math.radians(azimuth_deg)
     return [math.cos(e) * math.cos(a), math.sin(e), math.cos(e) * math.sin(a)]

@@ -9,7 +9,7 @@ import pytest
 
 from app.camera import View
 from app.scene import load_scene
-from conftest import camera_toml, save_failure, sun_dir, write_scene
+from conftest import camera_toml, one_mesh_scene, save_failure, sun_dir, write_scene
 
 RHO = 0.6
 
@@ -619,27 +619,15 @@ def test_a_spheres_normals_point_outward_up_to_its_silhouette(tmp_path, render):
     sphere's silhouette the interpolated normal turns from the camera while the facet still faces
     it, and must stay outward (deciding by the interpolated normal flipped 2 of 2840 pixels inward).
     A plane seen from below still gets its normal flipped toward the camera."""
-    path = write_scene(tmp_path, 'name = "sphere"\n' + camera_toml([0.0, 0.3, 3.0], [0.0, 0.0, 0.0], 30.0) + """
-    [[mesh]]
-    primitive = "sphere"
-    radius = 0.5
-    [sun]
-    direction = [0.0, 1.0, 0.0]
-    irradiance = [1.0, 1.0, 1.0]
-    """)
+    path = one_mesh_scene(tmp_path, 'primitive = "sphere"\nradius = 0.5',
+                          camera=camera_toml([0.0, 0.3, 3.0], [0.0, 0.0, 0.0], 30.0), name="sphere.toml")
     f = render(path, indirect=False, ao=False)
     p, n = f.read("gbuf_position"), f.read("gbuf_normal")[..., :3]
     cover = p[..., 3] > 0
     outward = np.sum(n * p[..., :3], axis=-1) / np.linalg.norm(p[..., :3], axis=-1)
     assert cover.sum() > 2000 and outward[cover].min() > 0.5, np.sort(outward[cover])[:5]
-    below = write_scene(tmp_path, 'name = "under"\n' + camera_toml([0.3, -2.0, 0.2], [0.0, 0.0, 0.0], 40.0) + """
-    [[mesh]]
-    primitive = "plane"
-    size = [2.0, 2.0]
-    [sun]
-    direction = [0.0, 1.0, 0.0]
-    irradiance = [1.0, 1.0, 1.0]
-    """, "under.toml")
+    below = one_mesh_scene(tmp_path, 'primitive = "plane"\nsize = [2.0, 2.0]',
+                           camera=camera_toml([0.3, -2.0, 0.2], [0.0, 0.0, 0.0], 40.0), name="under.toml")
     f = render(below, indirect=False, ao=False)
     p, n = f.read("gbuf_position"), f.read("gbuf_normal")[..., :3]
     cover = p[..., 3] > 0

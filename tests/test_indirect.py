@@ -107,18 +107,9 @@ def test_rsm_normals_of_a_sphere_point_outward_up_to_its_silhouette(tmp_path, re
     """As in the G-buffer: seen from the light, a sphere's rim texels keep their outward normal
     (their interpolated normal turns from the light while the facet faces it); flipped, their
     VPLs sent the light into the sphere."""
-    from conftest import write_scene
+    from conftest import one_mesh_scene
 
-    sun = np.array(sun_dir(50.0, 20.0))
-    path = write_scene(tmp_path, f"""
-    name = "sphere"
-    [[mesh]]
-    primitive = "sphere"
-    radius = 0.5
-    [sun]
-    direction = {sun.tolist()}
-    irradiance = [1.0, 1.0, 1.0]
-    """)
+    path = one_mesh_scene(tmp_path, 'primitive = "sphere"\nradius = 0.5', sun=sun_dir(50.0, 20.0), name="sphere.toml")
     f = render(path, rsm_size=256, vpls=64)
     t = f.passes["rsm"].mirror[0].reshape(-1, 12)
     t = t[t[:, 3] > 0]

@@ -1069,12 +1069,17 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         r["left"] = sorted(p.name for p in d.iterdir())
         return r
 
+    def broken_shaders(folder: str, name: str) -> Path:
+        """A copy of the shaders under out/folder with `name` made not to compile."""
+        broken = out / folder
+        shutil.copytree(SHADER_DIR, broken)
+        f = broken / name
+        f.write_text(f.read_text().replace("void main", "void main( garbage", 1))
+        return broken
+
     def shader():
         # a shader file broken while the viewer runs: the variant a new setting needs does not compile
-        broken = out / "shaders"
-        shutil.copytree(SHADER_DIR, broken)
-        f = broken / "tile_classify.comp"
-        f.write_text(f.read_text().replace("void main", "void main( garbage", 1))
+        broken = broken_shaders("shaders", "tile_classify.comp")
         root, v.frame.shaders.root = v.frame.shaders.root, broken
         try:
             v.request(tile=16)
@@ -1092,10 +1097,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
     def reload_variant():
         # a shader that fails only when a scene first renders (here the tone map's, made on first
         # use) while another scene is opened: the open fails, the last good scene stays and draws
-        broken = out / "shaders_tm"
-        shutil.copytree(SHADER_DIR, broken)
-        f = broken / "tonemap.frag"
-        f.write_text(f.read_text().replace("void main", "void main( garbage", 1))
+        broken = broken_shaders("shaders_tm", "tonemap.frag")
         before = v.frame
         root, v.frame.shaders.root = v.frame.shaders.root, broken
         try:
