@@ -69,7 +69,6 @@ uniform sampler2D spot_range;  // per cell of its tiles: the nearest and farthes
 uniform int spot_taps;
 // the Vogel disc's turn from one tap to the next (include/dir_lights.glsl vogel_tap): the taps'
 // directions by one rotation each instead of a cos and a sin
-const float GOLDEN_ANGLE = 2.39996323;
 const mat2 GOLDEN_TURN = mat2(cos(GOLDEN_ANGLE), sin(GOLDEN_ANGLE), -sin(GOLDEN_ANGLE), cos(GOLDEN_ANGLE));
 
 // A perspective map's depth: window depth z <-> metres along its axis, from the projection's

@@ -19,10 +19,11 @@ layout(std430, binding = 0) readonly buffer DirLights { DirLight dir_lights[]; }
 #endif
 
 #if defined(SOFT_SUN) || defined(SOFT_SPOTS) || defined(SOFT_DOME)
+const float GOLDEN_ANGLE = 2.39996323;  // radians: pi (3 - sqrt 5)
 // tap i of n on a Vogel disc (the golden-angle spiral: uniform over the unit disc's area), turned by a
 vec2 vogel_tap(int i, int n, float a) {
     float r = sqrt((float(i) + 0.5) / float(n));
-    float t = float(i) * 2.39996323 + a;
+    float t = float(i) * GOLDEN_ANGLE + a;
     return r * vec2(cos(t), sin(t));
 }
 
