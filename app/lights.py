@@ -198,58 +198,147 @@ def texture_lookup(lin: np.ndarray, uv: np.ndarray) -> np.ndarray:
             + at(y0 + 1, x0) * (1 - fx) * fy + at(y0 + 1, x0 + 1) * fx * fy)
 
 
-def parallelogram_panels(p: np.ndarray, L: np.ndarray, plain: np.ndarray) -> dict:
-    """Pairs of consecutive triangles (t, t + 1) of p (T, 3, 3) that make a parallelogram of one
-    radiance (a quad face split in two): {t: (corner, U, V)}, the panel corner + a U + b V for a,
-    b in [0, 1]. plain: (T,) the triangles that may pair (not a textured emitter's)."""
-    panels = {}
-    t = 0
-    while t + 1 < len(p):
-        if not (plain[t] and plain[t + 1] and np.array_equal(L[t], L[t + 1])):
-            t += 1
+def parallelogram_panels(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.ndarray) -> list:
+    """The pairs of triangles of p (T, 3, 3) that share an edge and make a parallelogram of one
+    radiance (a quad face split in two), wherever the file lists the two: [(t, u, corner, U, V)],
+    triangles t and u and the panel corner + a U + b V for a, b in [0, 1]. n: (T, 3) the
+    triangles' front normals; plain: (T,) the triangles that may pair (not a textured emitter's).
+
+    The same panels in the same order for any order of the triangles: vertices are shared where
+    their positions are equal, the corner is the panel's lexicographically smallest vertex, U x V
+    points to the front, and where a triangle could pair with more than one neighbour (a grid of
+    quads) the pairs whose parallelograms are nearest rectangles are taken first (then by their
+    vertices). Sorting, O(T log T), then one pass over the candidate pairs."""
+    idx = np.nonzero(plain)[0]
+    _, vid = np.unique(p[idx].reshape(-1, 3) + 0.0, axis=0, return_inverse=True)  # + 0.0: -0 is 0
+    vid = vid.reshape(-1, 3)
+    keep = (vid[:, 0] != vid[:, 1]) & (vid[:, 1] != vid[:, 2]) & (vid[:, 2] != vid[:, 0])
+    idx, vid = idx[keep], vid[keep]
+    if len(idx) < 2:
+        return []
+    # every triangle's 3 edges as (smaller id, larger id), each with the corner opposite it
+    tri, j = np.repeat(np.arange(len(idx)), 3), np.tile(np.arange(3), len(idx))
+    e0, e1 = vid[tri, (j + 1) % 3], vid[tri, (j + 2) % 3]
+    lo, hi = np.minimum(e0, e1), np.maximum(e0, e1)
+    order = np.lexsort((hi, lo))
+    lo, hi, tri, j = lo[order], hi[order], tri[order], j[order]
+    # the edges that exactly two triangles have
+    same = np.concatenate([[False], (lo[1:] == lo[:-1]) & (hi[1:] == hi[:-1]), [False]])
+    first = np.nonzero(same[1:-1] & ~same[:-2] & ~same[2:])[0]
+    ta, tb, ja, jb = tri[first], tri[first + 1], j[first], j[first + 1]
+    a, b = idx[ta], idx[tb]
+    # the corners in turn around the pair: a's opposite one, a shared one, b's opposite, the other
+    ids = np.stack([vid[ta, ja], vid[ta, (ja + 1) % 3], vid[tb, jb], vid[ta, (ja + 2) % 3]], axis=1)
+    pos = np.stack([p[a, ja], p[a, (ja + 1) % 3], p[b, jb], p[a, (ja + 2) % 3]], axis=1)
+    c = np.argmin(ids, axis=1)
+    r = np.arange(len(c))
+    corner = pos[r, c]
+    U, V = pos[r, (c + 1) % 4] - corner, pos[r, (c + 3) % 4] - corner
+    flip = (np.sum(np.cross(U, V) * (n[a] + n[b]), axis=1) < 0)[:, None]
+    U, V = np.where(flip, V, U), np.where(flip, U, V)
+    lu, lv = np.linalg.norm(U, axis=1), np.linalg.norm(V, axis=1)
+    scale = np.maximum(lu, lv)
+    ok = np.all(L[a] == L[b], axis=1) & (np.sum(n[a] * n[b], axis=1) > 0)
+    ok &= np.linalg.norm(pos[:, 0] + pos[:, 2] - pos[:, 1] - pos[:, 3], axis=1) <= 1e-6 * scale
+    ok &= np.linalg.norm(np.cross(U, V), axis=1) > 1e-9 * scale * scale
+    skew = np.abs(np.sum(U * V, axis=1)) / np.maximum(lu * lv, 1e-300)  # 0 for a rectangle
+    key = np.sort(ids, axis=1)
+    cand = np.nonzero(ok)[0]
+    cand = cand[np.lexsort((*key[cand].T[::-1], skew[cand]))]
+    used = np.zeros(len(p), bool)
+    taken = []
+    for i in cand:
+        if not (used[a[i]] or used[b[i]]):
+            used[a[i]] = used[b[i]] = True
+            taken.append(i)
+    taken = np.array(taken, np.int64)
+    taken = taken[np.lexsort(key[taken].T[::-1])] if len(taken) else taken
+    return [(int(a[i]), int(b[i]), corner[i], U[i], V[i]) for i in taken]
+
+
+def panel_rows(m: int, U: np.ndarray, V: np.ndarray) -> list[int]:
+    """How a panel (corner + a U + b V) is cut into m cells of equal area: the cells in each row
+    (rows along V, cells along U), each row as high as its share of the cells, so that the
+    counts of two rows differ by at most one. Of the numbers of rows, the one whose worst cell is
+    nearest square (fewer rows on a tie): on a square, m = 7 is rows of 3, 2, 2 (the worst cell
+    1.75 : 1), m = 13 rows of 4, 3, 3, 3 (1.44 : 1), m = 16 four of 4."""
+    wide = m * np.linalg.norm(U) / max(np.linalg.norm(V), 1e-300)  # a cell of a row of c: wide / c^2 : 1
+    best = None
+    for rows in range(1, m + 1):
+        q, extra = divmod(m, rows)
+        worst = max(abs(math.log(wide / (c * c))) for c in ((q, q + 1) if extra else (q,)))
+        if best is None or worst < best[0] - 1e-9:
+            best = (worst, [q + 1] * extra + [q] * (rows - extra))
+    return best[1]
+
+
+def panel_cells(m: int, U: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The m cells of a panel (panel_rows) in its coordinates (a along U, b along V, in [0, 1]):
+    their centres (m, 2) and half extents (m, 2), row by row."""
+    counts = panel_rows(m, U, V)
+    centre, half = [], []
+    b0 = 0.0
+    for c in counts:
+        b1 = b0 + c / m
+        for i in range(c):
+            centre.append(((i + 0.5) / c, 0.5 * (b0 + b1)))
+            half.append((0.5 / c, 0.5 * (b1 - b0)))
+        b0 = b1
+    return np.array(centre), np.array(half)
+
+
+def split_samples(quota: np.ndarray, k: int) -> tuple[np.ndarray, int]:
+    """Whole numbers of samples, summing to k, for panels whose quotas are `quota` (k x each
+    one's share of the emitted power) and for the rest of the emitters (k - sum(quota)): largest
+    remainders (ties: the one with fewer, then the earlier panel, the rest last). A panel that
+    gets none goes to the rest, and it all is shared out again; the rest gets at least one sample
+    where it has more than a 1e-9th of one's power (from the panel whose count is furthest over
+    its quota). Returns the panels' counts (0: sampled with the rest) and the rest's."""
+    active = np.ones(len(quota), bool)
+    while True:
+        q = np.append(quota[active], max(k - float(quota[active].sum()), 0.0))
+        count = np.floor(q + 1e-9).astype(np.int64)
+        # compared to 1e-9, so that the triangles' order (the sums' last bits) decides no tie
+        rem, qr = np.round(q - count, 9), np.round(q, 9)
+        if q[-1] <= 1e-9:
+            rem[-1] = -1.0
+        count[np.lexsort((np.arange(len(q)), count, -rem))[:k - int(count.sum())]] += 1
+        ids = np.nonzero(active)[0]
+        if np.any(count[:-1] == 0):
+            active[ids[count[:-1] == 0]] = False
             continue
-        a, b = p[t], p[t + 1]
-        shared = [i for i in range(3) if np.any(np.all(np.isclose(b, a[i], rtol=0, atol=1e-9), axis=1))]
-        if len(shared) == 2:
-            s0, s1 = a[shared[0]], a[shared[1]]
-            o0 = a[3 - sum(shared)]
-            o1 = b[~np.any([np.all(np.isclose(b, x, rtol=0, atol=1e-9), axis=1) for x in (s0, s1)], axis=0)][0]
-            U, V = s0 - o0, s1 - o0
-            if np.linalg.norm(o0 + o1 - s0 - s1) <= 1e-6 * max(np.linalg.norm(U), np.linalg.norm(V)):
-                panels[t] = (o0, U, V)
-                t += 2
+        if count[-1] == 0 and q[-1] > 1e-9:
+            spare = np.nonzero(count[:-1] >= 2)[0]
+            if not len(spare):  # every panel has one: the least goes to the rest
+                active[ids[np.argmin(qr[:-1])]] = False
                 continue
-        t += 1
-    return panels
-
-
-def panel_rows(m: float, U: np.ndarray, V: np.ndarray) -> int:
-    """Rows (along V) of a panel that holds m samples' strata: cells nearest square, and where m
-    is whole a divisor of it, so that every stratum is one cell."""
-    whole = abs(m - round(m)) < 1e-6 and round(m) >= 1
-    top = int(round(m)) if whole else int(math.ceil(m))
-    cands = [r for r in range(1, top + 1) if not whole or top % r == 0]
-    best = math.sqrt(max(m, 1.0) * np.linalg.norm(V) / max(np.linalg.norm(U), 1e-300))
-    return min(cands, key=lambda r: abs(math.log(r / best)))
+            count[spare[np.argmax(np.round(count[spare] / q[spare], 9))]] -= 1
+            count[-1] = 1
+        out = np.zeros(len(quota), np.int64)
+        out[active] = count[:-1]
+        return out, int(count[-1])
 
 
 def area_light_samples(meshes, k: int) -> list:
     """The emissive meshes (Mesh.emission, W/sr/m^2) as k shadowed cosine spots (SpotLight with
     cosine=True): points on their front sides, importance-sampled by emitted power (luminance x
-    area) and stratified, each carrying an equal share. A sample on triangle t of radiance L_t
-    and area A_t, picked with probability p_t, has intensity I = L_t A_t / (k p_t) W/sr along its
-    normal and I cos(theta) off it: the k samples' irradiance is the emitters' in expectation (a
-    Lambertian emitter's dI = L cos(theta) dA), exact far from the emitter.
+    area) and stratified. Each sample stands for a patch of the emitters whose power it carries:
+    I = L A_patch W/sr along its normal and I cos(theta) off it (a Lambertian emitter's
+    dI = L cos(theta) dA), so the samples' total is the emitters' exactly and their irradiance is
+    the emitters', exact far from them.
 
-    Each sample's stratum is the interval [i/k, (i+1)/k) of the emitted power's CDF. Where it lies
-    in a parallelogram of one radiance (a quad: parallelogram_panels), the panel's share of the CDF
-    runs along rows of cells (back and forth, panel_rows), so the stratum is a rectangle of the
-    panel: the sample sits at its centre and carries it as its patch (SpotLight.patch, two
-    half-extent vectors), what its soft shadow is over. Elsewhere (other triangles, textured
-    emitters) the point is drawn in the triangle and the patch is a square of its area, A_t /
-    (k p_t), in the emitter's plane. A stratum that straddles two panels (several emitters, k not
-    a multiple of their shares) keeps only the part in its own panel as its patch: its penumbra
-    comes out a little harder; its intensity does not depend on the patch.
+    Parallelograms of one radiance (quads: parallelogram_panels, their triangles paired by shared
+    edges in any order) are panels, each with a whole number of the samples in proportion to its
+    power (split_samples: largest remainders that keep k): a panel of m samples is cut into m
+    cells of equal area, near square for any m (panel_rows), and each sample sits at its cell's
+    centre and carries the cell as its patch (SpotLight.patch, two half-extent vectors), what its
+    soft shadow is over. So no sample's stratum straddles two panels, and the patches tile each
+    panel. The rest (other triangles, textured emitters, panels with under one sample's share
+    of the power) share the other samples: sample i picks triangle t by the stratum
+    [i/k_r, (i+1)/k_r) of the rest's power CDF (in the meshes' order), with probability p_t, and a
+    point in it; it carries I = L(x) A_t / (k_r p_t) and a square of that area, A_t / (k_r p_t),
+    in the emitter's plane as its patch (a textured emitter's triangle is drawn by its mean
+    radiance, so the radiance at the point keeps it unbiased).
     """
     from .scene import SpotLight
 
@@ -285,57 +374,64 @@ def area_light_samples(meshes, k: int) -> list:
     area = np.linalg.norm(n, axis=1) / 2
     lum = np.maximum(L @ LUMINANCE, 1e-12 * np.maximum(L.max(axis=1), 1e-30))
     w = lum * area
-    if not np.any(w > 0):
+    total = math.fsum(w)  # exactly rounded: the same for any order of the triangles
+    if not total > 0:
         return []
-    cdf = np.cumsum(w) / w.sum()
-    u = (np.arange(k) + 0.5) / k
-    t = np.minimum(np.searchsorted(cdf, u, side="right"), len(w) - 1)
-    lo = np.where(t > 0, cdf[np.maximum(t - 1, 0)], 0.0)
-    su = np.sqrt(np.clip((u - lo) / np.maximum(cdf[t] - lo, 1e-300), 0.0, 1.0))
-    v = np.mod(0.5 + np.arange(k) * (math.sqrt(5.0) - 1.0) / 2.0, 1.0)  # golden-ratio second dimension
-    b = np.stack([1.0 - su, su * (1.0 - v), su * v], axis=1)
-    pts = np.einsum("kj,kjc->kc", b, p[t])
-    # the radiance at each sample point: a textured emitter's texture there (its triangle was
-    # drawn by the triangle's mean, so L(x) A_t / (k p_t) stays unbiased)
-    Lx = L[t].copy()
-    start = 0
-    for m, count, mapped in tex:
-        end = start + count
-        sel = np.nonzero((t >= start) & (t < end))[0]
-        if mapped is not None and len(sel):
-            uvs, lin = mapped
-            uv = np.einsum("kj,kjc->kc", b[sel], uvs[t[sel] - start])
-            Lx[sel] = np.asarray(m.emission, np.float64) * texture_lookup(lin, uv)
-        start = end
-    unit = n[t] / np.maximum(np.linalg.norm(n[t], axis=1, keepdims=True), 1e-300)
-    # the patches: a square of the emitter area a sample stands for, A_t / (k p_t), in its plane
-    half = 0.5 * np.sqrt(w.sum() / k / lum[t])
-    patch = np.array([[axes[1] * h, axes[3] * h] for axes, h in ((hemicube_axes(x), h) for x, h in zip(unit, half))])
-    # or its stratum, a rectangle of a parallelogram panel
-    panels = parallelogram_panels(p, L, np.concatenate(plain))
-    for first, (corner, U, V) in panels.items():
-        c0 = cdf[first - 1] if first > 0 else 0.0
-        c1 = cdf[first + 1]
-        sel = np.nonzero((t == first) | (t == first + 1))[0]
-        if not len(sel) or c1 <= c0:
+    panels = parallelogram_panels(p, n, L, np.concatenate(plain))
+    counts, k_rest = split_samples(np.array([k * (w[t] + w[u]) / total for t, u, *_ in panels]), k)
+    pts, unit, intensity, patch, patch_area = [], [], [], [], []
+    rest = np.ones(len(p), bool)
+    for (t, u, corner, U, V), m in zip(panels, counts):
+        if m == 0:
             continue
-        rows = panel_rows(k * (c1 - c0), U, V)
-        for i in sel:
-            # the stratum's share of the panel, [f0, f1), and the row its middle falls in
-            f0, f1, mid = ((np.array([i, i + 1, i + 0.5]) / k - c0) / (c1 - c0)).clip(0.0, 1.0)
-            r = min(int(mid * rows), rows - 1)
-            g0, g1 = np.clip(np.array([f0, f1]) * rows - r, 0.0, 1.0)
-            if r % 2:
-                g0, g1 = 1.0 - g1, 1.0 - g0  # back the other way: the strata stay in one piece
-            pts[i] = corner + 0.5 * (g0 + g1) * U + (r + 0.5) / rows * V
-            patch[i] = (0.5 * (g1 - g0) * U, 0.5 / rows * V)
+        rest[[t, u]] = False
+        centre, half = panel_cells(int(m), U, V)
+        cross = np.cross(U, V)
+        pts.append(corner + centre[:, :1] * U + centre[:, 1:] * V)
+        unit.append(np.broadcast_to(cross / np.linalg.norm(cross), (m, 3)))
+        intensity.append(np.broadcast_to(L[t] * np.linalg.norm(cross) / m, (m, 3)))  # L x the cell's area
+        patch.append(np.stack([half[:, :1] * U, half[:, 1:] * V], axis=1))
+        patch_area.append(np.full(m, np.linalg.norm(cross) / m))
+    ri = np.nonzero(rest)[0]
+    if k_rest > 0:
+        w_rest = math.fsum(w[ri])
+        cdf = np.cumsum(w[ri]) / w_rest
+        uq = (np.arange(k_rest) + 0.5) / k_rest
+        s = np.minimum(np.searchsorted(cdf, uq, side="right"), len(ri) - 1)
+        lo = np.where(s > 0, cdf[np.maximum(s - 1, 0)], 0.0)
+        su = np.sqrt(np.clip((uq - lo) / np.maximum(cdf[s] - lo, 1e-300), 0.0, 1.0))
+        v = np.mod(0.5 + np.arange(k_rest) * (math.sqrt(5.0) - 1.0) / 2.0, 1.0)  # golden-ratio second dimension
+        t = ri[s]
+        b = np.stack([1.0 - su, su * (1.0 - v), su * v], axis=1)
+        pts.append(np.einsum("kj,kjc->kc", b, p[t]))
+        # the radiance at each sample point: a textured emitter's texture there (its triangle was
+        # drawn by the triangle's mean, so L(x) A_t / (k p_t) stays unbiased)
+        Lx = L[t].copy()
+        start = 0
+        for m, count, mapped in tex:
+            end = start + count
+            sel = np.nonzero((t >= start) & (t < end))[0]
+            if mapped is not None and len(sel):
+                uvs, lin = mapped
+                uv = np.einsum("kj,kjc->kc", b[sel], uvs[t[sel] - start])
+                Lx[sel] = np.asarray(m.emission, np.float64) * texture_lookup(lin, uv)
+            start = end
+        nt = n[t] / np.maximum(np.linalg.norm(n[t], axis=1, keepdims=True), 1e-300)
+        unit.append(nt)
+        a_t = w_rest / k_rest / lum[t]  # the emitter area a sample stands for, A_t / (k p_t)
+        intensity.append(Lx * a_t[:, None])
+        # its patch: a square of that area in the emitter's plane
+        h = 0.5 * np.sqrt(a_t)
+        patch.append(np.array([[axes[1] * x, axes[3] * x] for axes, x in ((hemicube_axes(d), x) for d, x in zip(nt, h))]))
+        patch_area.append(a_t)
+    pts, unit, intensity = np.concatenate(pts), np.concatenate(unit), np.concatenate(intensity)
+    patch, patch_area = np.concatenate(patch), np.concatenate(patch_area)
     size = float(np.linalg.norm(p.reshape(-1, 3).max(axis=0) - p.reshape(-1, 3).min(axis=0)))
     pts = pts + unit * max(1e-4 * size, 1e-5)  # just off the surface: the emitter does not shadow itself
-    intensity = Lx * (w.sum() / k) / lum[t][:, None]  # = L(x) A_t / (k p_t)
-    # the emitter area a sample stands for, A_t / (k p_t), as a disc: the search's size
-    radius = np.sqrt(w.sum() / k / lum[t] / math.pi)
-    return [SpotLight(pts[i], unit[i], intensity[i], 90.0, 90.0, shadows=True, cosine=True, radius=float(radius[i]),
-                      patch=patch[i].copy()) for i in range(k)]
+    # the patch as a disc of its area: the search's size
+    radius = np.sqrt(patch_area / math.pi)
+    return [SpotLight(pts[i], unit[i].copy(), intensity[i].copy(), 90.0, 90.0, shadows=True, cosine=True,
+                      radius=float(radius[i]), patch=patch[i].copy()) for i in range(k)]
 
 
 HEMICUBE_CUTOFF_DEG = 45.0  # a hemicube face's map: 92 degrees wide (spot_light_matrices), as a point light's faces

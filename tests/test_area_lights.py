@@ -328,7 +328,7 @@ def test_area_light_patches_are_the_strata(tmp_path):
     for meshes, lo, hi in ((load_scene(_scene(tmp_path)).meshes, (-0.5, -0.5), (0.5, 0.5)),
                            (cornell, (-0.24, -0.22), (0.23, 0.16))):
         area = (hi[0] - lo[0]) * (hi[1] - lo[1])
-        for k in (4, 7, 16, 64):
+        for k in (4, 7, 13, 16, 64):
             s = area_light_samples(meshes, k)
             half = np.array([np.abs(x.patch).sum(axis=0)[[0, 2]] for x in s])  # (x, z) half extents
             centre = np.array([x.position[[0, 2]] for x in s])
@@ -339,6 +339,155 @@ def test_area_light_patches_are_the_strata(tmp_path):
             for i in range(k):
                 gap = np.abs(centre[i] - centre[i + 1:]) - half[i] - half[i + 1:]
                 assert np.all(gap.max(axis=1) >= -1e-6), (k, i)
+
+
+def _emitter(rects, tris=(), seed=None):
+    """Emissive Meshes (one per radiance) facing down at EMITTER_H: rectangles (x0, z0, x1,
+    z1, L, diagonal), each two triangles split along the diagonal from (x0, z0) (diagonal 0) or
+    from (x1, z0) (1), and loose triangles ((x, z) x 3, L). With a seed, the triangles are
+    shuffled and each one's corners turned (its front kept)."""
+    from app.scene import Mesh
+
+    pos, rad = [], []
+    for x0, z0, x1, z1, le, diagonal in rects:
+        a, b, c, d = (x0, z0), (x1, z0), (x1, z1), (x0, z1)
+        pos += [(a, b, d), (b, c, d)] if diagonal else [(a, c, d), (a, b, c)]  # wound to face down
+        rad += [le, le]
+    for corners, le in tris:
+        pos.append(corners)
+        rad.append(le)
+    p = np.array([[(x, EMITTER_H, z) for x, z in t] for t in pos], np.float64)
+    rad = np.array(rad, np.float64)
+    if seed is not None:
+        rng = np.random.default_rng(seed)
+        order = rng.permutation(len(p))
+        turn = rng.integers(0, 3, len(p))
+        p = np.array([np.roll(p[t], s, axis=0) for t, s in zip(order, turn)])
+        rad = rad[order]
+    # one Mesh per radiance, as a loader makes them (a material each)
+    meshes = []
+    for le in np.unique(rad):
+        q = p[rad == le].reshape(-1, 3)
+        meshes.append(Mesh("e", q.astype(np.float32), np.tile([0.0, -1.0, 0.0], (len(q), 1)).astype(np.float32),
+                           np.arange(len(q), dtype=np.uint32).reshape(-1, 3), np.zeros(3), emission=np.full(3, le)))
+    return meshes
+
+
+# a 3 x 2 grid of 0.5 x 0.4 m quads that share edges, all cut along the same diagonal (so a
+# triangle also makes a sheared parallelogram with its neighbour across a quad's side), a
+# brighter 0.3 x 0.6 m quad apart, a loose triangle
+GRID = [(-0.75 + 0.5 * i, -0.4 + 0.4 * j, -0.25 + 0.5 * i, 0.4 * j, 5.0, 1) for j in range(2) for i in range(3)]
+APART = [(1.0, -0.3, 1.3, 0.3, 8.0, 0)]
+LOOSE = [(((-1.0, 1.0), (-1.0, 0.6), (-0.5, 1.0)), 5.0)]
+
+
+def _rect(s):
+    """A sample's patch as (x0, z0, x1, z1), its half extents (x, z) and its centre (x, z)."""
+    half = np.abs(s.patch).sum(axis=0)[[0, 2]]
+    c = s.position[[0, 2]]
+    return np.concatenate([c - half, c + half]), half, c
+
+
+def test_quads_pair_by_shared_edge_in_any_order():
+    """Triangles pair into panels by their shared edges, not by their order in the file: the
+    grid's six quads and the one apart are the panels, none sheared across two quads, and
+    shuffled triangles (their corners turned too) give the same panels and the same samples,
+    in the same order, bit for bit."""
+    from app.lights import parallelogram_panels
+
+    def panels(meshes):
+        p = np.concatenate([m.positions.astype(np.float64)[m.indices] for m in meshes])
+        L = np.concatenate([np.broadcast_to(m.emission, (len(m.indices), 3)) for m in meshes])
+        n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        return p, parallelogram_panels(p, n, L, np.ones(len(p), bool))
+
+    rects = GRID + APART
+    p, got = panels(_emitter(rects, LOOSE))
+    assert len(got) == len(rects)
+    want = sorted(r[:4] for r in rects)
+    for (t, u, corner, U, V), (x0, z0, x1, z1) in zip(got, want):
+        assert np.allclose(corner, [x0, EMITTER_H, z0], atol=1e-6)
+        ends = sorted([tuple(corner + U), tuple(corner + V)])
+        assert np.allclose(ends, [(x0, EMITTER_H, z1), (x1, EMITTER_H, z0)], atol=1e-6)
+        assert np.cross(U, V)[1] < 0  # to the front (down)
+        assert {tuple(np.round(x, 6)) for x in np.concatenate([p[t], p[u]])} == \
+            {(x, EMITTER_H, z) for x in (x0, x1) for z in (z0, z1)}
+    for seed in range(3):
+        _, shuffled = panels(_emitter(rects, LOOSE, seed))
+        assert [(c.tolist(), U.tolist(), V.tolist()) for _, _, c, U, V in shuffled] == \
+            [(c.tolist(), U.tolist(), V.tolist()) for _, _, c, U, V in got]
+        for k in (13, 16, 64):  # 13: four of the six grid quads get a second sample (a tie)
+            a = area_light_samples(_emitter(rects, LOOSE), k)
+            b = area_light_samples(_emitter(rects, LOOSE, seed), k)
+            assert len(a) == len(b) == k
+            for x, y in zip(a, b):
+                if x.position[2] > 0.5:
+                    continue  # the loose triangle's: drawn in it by the file's order of the rest
+                assert np.array_equal(x.position, y.position) and np.array_equal(x.intensity, y.intensity), (seed, k)
+                assert np.array_equal(x.patch, y.patch), (seed, k)
+
+
+def test_a_triangle_pairs_into_its_rectangle_first():
+    """A triangle that makes a parallelogram with either neighbour (its quad's other half, or
+    the next quad's half across its side, a sheared one) pairs into its rectangle, however the
+    three are turned in space (the vertices' order alone picks the sheared pair about half the
+    time)."""
+    from scipy.spatial.transform import Rotation
+
+    from app.lights import parallelogram_panels
+
+    p0 = np.array([[(x, 0.0, z) for x, z in t] for t in
+                   (((0, 0), (1, 1), (0, 1)), ((0, 0), (1, 0), (1, 1)), ((1, 0), (2, 1), (1, 1)))], np.float64)
+    for seed in range(20):
+        p = p0 @ Rotation.random(random_state=seed).as_matrix().T
+        n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        got = parallelogram_panels(p, n, np.ones((3, 3)), np.ones(3, bool))
+        assert [(t, u) for t, u, *_ in got] == [(0, 1)], seed
+        assert abs(np.dot(got[0][3], got[0][4])) < 1e-9
+
+
+@pytest.mark.parametrize("k", [7, 13])
+def test_panels_take_whole_samples_in_cells_near_square(tmp_path, k):
+    """K prime: the 1 m square's K cells stay within 2 : 1 (they were 1 x K strips); over two
+    quads of unequal power each takes a whole number of the samples, within one of K x its
+    share: every sample's patch lies in one quad (none straddles two), the patches tile each
+    quad, and each sample carries L x its patch's area."""
+    half = np.array([_rect(s)[1] for s in area_light_samples(load_scene(_scene(tmp_path)).meshes, k)])
+    assert np.max(half.max(axis=1) / half.min(axis=1)) <= 2.0
+    quads = [(-1.0, -0.5, 0.0, 0.5, 5.0, 0), (0.2, -0.3, 0.8, 0.3, 3.0, 1)]  # power 5 and 1.08 W/sr
+    power = [le * (x1 - x0) * (z1 - z0) for x0, z0, x1, z1, le, _ in quads]
+    s = area_light_samples(_emitter(quads), k)
+    assert len(s) == k
+    rect = np.array([_rect(x)[0] for x in s])
+    area = (rect[:, 2] - rect[:, 0]) * (rect[:, 3] - rect[:, 1])
+    inside = np.array([[np.all(r[:2] >= np.array(q[:2]) - 1e-6) and np.all(r[2:] <= np.array(q[2:4]) + 1e-6)
+                        for q in quads] for r in rect])
+    assert np.all(inside.sum(axis=1) == 1)
+    for j, (x0, z0, x1, z1, le, _) in enumerate(quads):
+        mine = inside[:, j]
+        assert abs(mine.sum() - k * power[j] / sum(power)) < 1.0
+        assert area[mine].sum() == pytest.approx((x1 - x0) * (z1 - z0), rel=1e-6)
+        assert np.allclose([x.intensity for x in np.array(s)[mine]], le * area[mine][:, None], rtol=1e-6)
+    for i in range(k):  # none overlaps another
+        gap = np.maximum(rect[i, :2] - rect[i + 1:, 2:], rect[i + 1:, :2] - rect[i, 2:])
+        assert np.all(gap.max(axis=1) >= -1e-6), i
+
+
+def test_a_small_emitter_beside_a_panel_gets_its_own_sample():
+    """An emitter under one sample's share of the power beside a quad (a 0.1 m^2 triangle at 1%
+    of the power, K = 16): it gets one sample, in it, that carries its power, and the quad the
+    other 15 as cells that tile it; the total is the emitters' exactly."""
+    quad = (-0.5, -0.5, 0.5, 0.5, 5.0, 0)
+    tri = (((1.0, 0.0), (1.0, 0.5), (1.4, 0.0)), 0.5)
+    s = area_light_samples(_emitter([quad], [tri]), 16)
+    total = sum(x.intensity for x in s)
+    assert np.allclose(total, 5.0 * 1.0 + 0.5 * 0.1, rtol=1e-9)
+    in_tri = [x for x in s if x.position[0] > 0.9]
+    assert len(in_tri) == 1 and np.allclose(in_tri[0].intensity, 0.5 * 0.1, rtol=1e-9)
+    x, z = in_tri[0].position[[0, 2]]
+    assert x >= 1.0 and z >= 0.0 and (x - 1.0) / 0.4 + z / 0.5 <= 1.0
+    rect = np.array([_rect(x)[0] for x in s if x.position[0] < 0.9])
+    assert np.sum((rect[:, 2] - rect[:, 0]) * (rect[:, 3] - rect[:, 1])) == pytest.approx(1.0, rel=1e-6)
 
 
 def test_zero_area_lights_leave_the_emitter_visible_and_dark_around(tmp_path, render):
