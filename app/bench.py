@@ -334,6 +334,30 @@ def run_one(ctx, timer, scene: Scene, settings: Settings, frames: int, warmup: i
     return rec
 
 
+def load_scenes(names: list[str]) -> list[Scene]:
+    """The scenes to bench, each once: a file given twice (`cornell` and `scenes/cornell.toml`
+    too) or two files of one scene name are a UserError, since the report, --compare and
+    --baseline tell runs apart by the scene's name."""
+    from .scene import resolve_scene_path
+
+    first: dict = {}
+    for name in names:
+        path = resolve_scene_path(name).resolve()
+        if path in first:
+            same = "" if first[path] == name else f" (as {first[path]})"
+            raise UserError(f"SCENE {name}: given twice{same}; each scene is benched once")
+        first[path] = name
+    loaded, by_name = [], {}
+    for name in names:
+        scene = load_scene(name)
+        if scene.name in by_name:
+            raise UserError(f"SCENE {by_name[scene.name]} and {name}: both scenes are named {scene.name!r}, "
+                            "and the report tells runs apart by the scene's name")
+        by_name[scene.name] = name
+        loaded.append(scene)
+    return loaded
+
+
 def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, list]], frames: int, warmup: int = 3,
               dt: float = 1 / 30, sun_spin: float = 0.0, timer_method: str = "auto", progress: bool = True,
               log=None, command: list[str] | None = None) -> dict:
@@ -352,7 +376,7 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
     if not math.isfinite(sun_spin):
         raise UserError(f"--sun-spin {sun_spin}: not a finite number of degrees per second")
     configs = sweep_configs(base, sweeps)
-    loaded = [load_scene(name) for name in scenes]
+    loaded = load_scenes(scenes)
     report = {
         "schema": SCHEMA,
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
@@ -751,7 +775,7 @@ def add_arguments(p) -> None:
     from .cli import add_render_options
 
     p.add_argument("scenes", nargs="*", metavar="SCENE",
-                   help=f"built-in names, scene .toml or mesh files (default: {' '.join(DEFAULT_SCENES)})")
+                   help=f"built-in names, scene .toml or mesh files, each scene once (default: {' '.join(DEFAULT_SCENES)})")
     p.add_argument("--frames", type=int, default=30, help="measured frames per run (default 30)")
     p.add_argument("--warmup", type=int, default=3, help="frames rendered first and not measured (default 3)")
     p.add_argument("--dt", type=float, default=1 / 30, help="simulated seconds per frame (default 1/30)")

@@ -10,7 +10,7 @@ import json
 import numpy as np
 import pytest
 
-from app import bench
+from app import ROOT, bench
 from app.cli import main
 from app.errors import UserError
 from app.scene import load_scene
@@ -218,6 +218,24 @@ def test_bench_refuses_bad_input_in_one_line(argv, words, capsys):
     assert main(["bench", "cornell", "--no-progress", *argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and words in err[0], err
+
+
+def test_bench_refuses_a_scene_given_twice(tmp_path, capsys):
+    """The report, --compare and --baseline tell runs apart by the scene's name: one scene is
+    benched once, whether given twice by one name, by its name and its file, or as two files of
+    one name."""
+    toml = ROOT / "scenes" / "cornell.toml"
+    copy_ = tmp_path / "other.toml"  # another file, the same `name = "cornell"` (its meshes beside it)
+    copy_.write_text((ROOT / "scenes" / "cornell.toml").read_text())
+    for f in (ROOT / "scenes").iterdir():
+        if f.is_dir():
+            (tmp_path / f.name).symlink_to(f)
+    for scenes, words in ((["cornell", "cornell"], "SCENE cornell: given twice; each scene is benched once"),
+                          (["cornell", str(toml)], f"SCENE {toml}: given twice (as cornell)"),
+                          (["cornell", str(copy_)], f"SCENE cornell and {copy_}: both scenes are named 'cornell'")):
+        assert main(["bench", *scenes, "--no-progress", "--frames", "1"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and words in err[0], err
 
 
 def test_help_says_what_each_option_takes(capsys):
