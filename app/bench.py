@@ -15,8 +15,8 @@ the timed time (`pass_ms`: GPU time with queries, fenced wall time otherwise), t
 inside its execute() (`pass_call_ms`) and the process CPU time over it (`pass_process_cpu_ms`).
 
 Outputs: a summary on stdout, JSON (`--json`, checked by `validate_report`), Markdown laid out
-like the paper's Tables 1 and 2 (`--markdown`), and a plot (`--plot`: FPS vs VPL count per mode,
-stacked per-pass bars). A tqdm progress bar on stderr.
+like the paper's Tables 1 and 2 (`--markdown`), and a plot (`--plot`: FPS vs VPL count per mode
+of the runs with indirect light, stacked per-pass bars). A tqdm progress bar on stderr.
 """
 
 from __future__ import annotations
@@ -690,23 +690,11 @@ LINE_STYLES = ("-", "--", ":", "-.")  # one per scene in the FPS panel (the colo
 MARKERS = ("o", "s", "^", "D", "v", "P", "X")
 
 
-def report_figure(report: dict):
-    """The plot's figure: FPS vs VPL count per (scene, mode), and each run's mean per-pass times
-    stacked, with its mean frame time marked. Legends stand beside the panels, never on the data;
-    the figure widens with the runs, whose labels turn upright when there are many."""
-    import matplotlib
-
-    matplotlib.use("Agg")
+def _fps_panel(ax1, runs: list, left_out: int, many: bool) -> None:
+    """FPS vs VPL count, one line per (scene, mode) of `runs` (those with indirect light); the
+    title counts the `left_out` runs without it."""
     import matplotlib.pyplot as plt
 
-    runs = report["runs"]
-    many = len(runs) > 8
-    if many:  # the bars below the FPS panel, as wide as their runs need
-        fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(min(max(14.0, 6.0 + 0.22 * len(runs)), 30.0), 12.0),
-                                       layout="constrained", gridspec_kw={"height_ratios": [1, 1.3]})
-    else:
-        fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(14, 5.5), layout="constrained",
-                                       gridspec_kw={"width_ratios": [1, 1.6]})
     lines: dict = {}
     for r in runs:
         mode = sweep_label({k: v for k, v in r["sweep"].items() if k != "vpls"})
@@ -726,12 +714,43 @@ def report_figure(report: dict):
     ax1.minorticks_off()
     ax1.set_xlabel("VPLs")
     ax1.set_ylabel("FPS (1000 / mean frame ms)")
-    ax1.set_title("FPS vs VPL count")
+    if left_out:
+        ax1.set_title(f"FPS vs VPL count ({left_out} run{'s' if left_out > 1 else ''} without indirect light "
+                      "left out)", fontsize=9)
+    else:
+        ax1.set_title("FPS vs VPL count")
     ax1.grid(True, alpha=0.3)
     if many:
         ax1.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), ncol=1 + (len(lines) - 1) // 16)
     else:
         ax1.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2 if len(lines) > 6 else 1)
+
+
+def report_figure(report: dict):
+    """The plot's figure: FPS vs VPL count per (scene, mode) of the runs with indirect light (the
+    VPL count means nothing without it: with no such run the panel is left out), and each run's
+    mean per-pass times stacked, with its mean frame time marked. Legends stand beside the
+    panels, never on the data; the figure widens with the runs, whose labels turn upright when
+    there are many."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    runs = report["runs"]
+    lit = [r for r in runs if r["settings"].get("indirect", True)]  # (a VPL count to plot against)
+    many = len(runs) > 8
+    if not lit:
+        fig, ax2 = plt.subplots(1, 1, figsize=(min(max(9.0, 3.0 + 0.22 * len(runs)), 30.0), 6.0 if many else 5.5),
+                                layout="constrained")
+    elif many:  # the bars below the FPS panel, as wide as their runs need
+        fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(min(max(14.0, 6.0 + 0.22 * len(runs)), 30.0), 12.0),
+                                       layout="constrained", gridspec_kw={"height_ratios": [1, 1.3]})
+    else:
+        fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(14, 5.5), layout="constrained",
+                                       gridspec_kw={"width_ratios": [1, 1.6]})
+    if lit:
+        _fps_panel(ax1, lit, len(runs) - len(lit), many)
 
     names = pass_names(runs)
     x = np.arange(len(runs))
@@ -792,7 +811,7 @@ def add_arguments(p) -> None:
     p.add_argument("--json", metavar="F.json", help="write every frame's numbers here")
     p.add_argument("--markdown", metavar="F.md", help="write the tables (paper's Tables 1-2 layout) here")
     p.add_argument("--plot", metavar="F.png",
-                   help="write a plot (.png, .pdf or .svg): FPS vs VPLs and stacked per-pass bars; with --compare "
+                   help="write a plot (.png, .pdf or .svg): FPS vs VPLs (runs with indirect light) and stacked per-pass bars; with --compare "
                         "the two reports' passes; with --baseline also F_vs_baseline.png")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.add_argument("--baseline", metavar="OLD.json",

@@ -341,6 +341,17 @@ def test_tables_and_plot(ctx, tmp_path):
     assert _layout_problems(fig) == []
     styles = [(ln.get_color(), ln.get_linestyle(), ln.get_marker()) for ln in fig.axes[0].get_lines()]
     assert len(styles) == 8 and len(set(styles)) == 8  # every (scene, mode) line told apart
+    # the VPL count means nothing without indirect light: no FPS-vs-VPL panel for such runs
+    dark = copy.deepcopy(report["runs"])
+    for r in dark:
+        r["settings"]["indirect"] = False
+    fig = bench.report_figure({**report, "runs": dark})
+    assert [ax.get_title() for ax in fig.axes] == [f"Per-pass time ({report['timer']['label']})"]
+    assert len(fig.axes[0].patches) > 0 and _layout_problems(fig) == []
+    fig = bench.report_figure({**report, "runs": report["runs"] + dark[:3]})  # some with it, some without
+    assert fig.axes[0].get_title() == "FPS vs VPL count (3 runs without indirect light left out)"
+    assert sum(len(ln.get_xdata()) for ln in fig.axes[0].get_lines()) == len(report["runs"])
+    assert len(fig.axes[1].get_xticklabels()) == len(report["runs"]) + 3 and _layout_problems(fig) == []
 
 
 def test_markdown_of_a_timer_query_run_shows_the_gpu_times():
