@@ -256,6 +256,28 @@ def machine_info() -> dict:
     return info
 
 
+# numpy's percentile q of n frames (linear interpolation) lies between the two slowest frames
+# while (n - 1) q / 100 > n - 2: up to 20 frames for p95, 100 for p99. The tables mark such
+# values (TAIL_MARK); the JSON keeps numpy's number beside the run's frame count.
+TAIL_FRAMES = {"p95": 21, "p99": 101}  # the fewest frames whose percentile is not between the two slowest
+TAIL_MARK = "*"
+MD_MARK = "\\*"  # (Markdown: a literal asterisk)
+TAIL_NOTE = (f"{TAIL_MARK} p95 of 20 frames or fewer, p99 of 100 or fewer: numpy's interpolation between the two "
+             "slowest frames, not a tail percentile (--frames 21 or 101 and more for one)")
+
+
+def percentile_text(run: dict, key: str, width: int = 0, mark: str = TAIL_MARK) -> str:
+    """A run's p95 or p99 frame time (ms) for a table, marked when too few frames make it (width:
+    the number's, then the mark or a space)."""
+    few = run["frames"] < TAIL_FRAMES[key]
+    return f"{run['stats'][key]:{width}.1f}" + (mark if few else " " if width else "")
+
+
+def few_frames(runs: list) -> bool:
+    """Whether a run's p95 or p99 is marked (fewer frames than TAIL_FRAMES)."""
+    return any(r["frames"] < max(TAIL_FRAMES.values()) for r in runs)
+
+
 def stats_ms(values_ms) -> dict:
     """mean, median, p95, p99, min, max (ms) and FPS (1000 / mean) and FPS at the median."""
     a = np.asarray(values_ms, np.float64)
@@ -401,6 +423,8 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
                     bar.write(summary_line(rec), file=sys.stdout)
     finally:
         bar.close()
+    if log is not None and few_frames(report["runs"]):
+        log(TAIL_NOTE)
     report["rss_mb"]["end"] = rss_mb()
     used = sorted({m for r in report["runs"] for m in r["timer_method"]})
     chosen = sorted({r["timer"]["method"] for r in report["runs"]})
@@ -415,7 +439,8 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
 def summary_line(rec: dict) -> str:
     st = rec["stats"]
     return (f"{rec['scene']:<10} {rec['label']:<34} {rec['resolution'][0]}x{rec['resolution'][1]}  "
-            f"mean {st['mean']:8.1f} ms  median {st['median']:8.1f}  p95 {st['p95']:8.1f}  p99 {st['p99']:8.1f}  "
+            f"mean {st['mean']:8.1f} ms  median {st['median']:8.1f}  p95 {percentile_text(rec, 'p95', 8)} "
+            f"p99 {percentile_text(rec, 'p99', 8)} "
             f"FPS {st['fps']:6.2f}  RSMs/frame {_per_frame(rec, 'rsm_rendered'):>5}  "
             f"shadow maps/frame {_per_frame(rec, 'shadow_rendered'):>6}  "
             f"process CPU median {rec['process_cpu_stats']['median']:8.1f} ms")
@@ -642,9 +667,13 @@ def markdown_report(report: dict) -> str:
     for r in report["runs"]:
         st = r["stats"]
         out.append(f"| {r['scene']} | {r['label']} | {r['resolution'][0]}x{r['resolution'][1]} | {r['frames']} "
-                   f"| {st['mean']:.1f} | {st['median']:.1f} | {st['p95']:.1f} | {st['p99']:.1f} | {st['fps']:.2f} "
+                   f"| {st['mean']:.1f} | {st['median']:.1f} | {percentile_text(r, 'p95', mark=MD_MARK)} "
+                   f"| {percentile_text(r, 'p99', mark=MD_MARK)} "
+                   f"| {st['fps']:.2f} "
                    f"| {_per_frame(r, 'rsm_rendered')} | {_per_frame(r, 'shadow_rendered')} "
                    f"| {r['process_cpu_stats']['median']:.1f} |")
+    if few_frames(report["runs"]):
+        out += ["", MD_MARK + TAIL_NOTE[len(TAIL_MARK):]]
     names = pass_names(report["runs"])
 
     def pass_table(caption, cell, extra=None):

@@ -178,10 +178,20 @@ def test_bench_cornell_json_follows_the_schema(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "timer:" in printed and ("GL timer queries" in printed or "fenced CPU clock" in printed)
     assert "RSMs/frame  0.00  shadow maps/frame   0.00" in printed  # the pool with the lights still
+    # p95 and p99 of 3 frames lie between the two slowest: marked, with the note once
+    assert "* p99 " in printed and "* FPS " in printed
+    assert printed.count(bench.TAIL_NOTE) == 1 and bench.TAIL_NOTE.startswith("* p95 of 20 frames or fewer")
     d = json.loads(out.read_text())
     assert bench.validate_report(d) == []
     assert d["command"] == ["radiance", *argv]  # what was run, also through main() or python -m app
-    assert f"Command: `radiance {' '.join(argv)}`" in bench.markdown_report(d)
+    md = bench.markdown_report(d)
+    assert f"Command: `radiance {' '.join(argv)}`" in md
+    st = d["runs"][0]["stats"]  # the JSON keeps numpy's numbers; the table marks them
+    assert f"| {st['p95']:.1f}\\* | {st['p99']:.1f}\\* |" in md and "\n\\* p95 of 20 frames or fewer" in md
+    for frames, marks in ((20, 2), (21, 1), (100, 1), (101, 0)):
+        many = {**d, "runs": [{**d["runs"][0], "frames": frames}]}
+        assert bench.markdown_report(many).count("\\*") == marks + (marks > 0), frames
+        assert bench.summary_line(many["runs"][0]).count("*") == marks, frames
     run = d["runs"][0]
     assert run["scene"] == "cornell" and run["resolution"] == [640, 360] and len(run["frame_ms"]) == 3
     assert {"gbuffer", "shadow", "rsm", "vpl", "direct", "light_cull"} <= set(run["pass_ms"])
