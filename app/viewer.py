@@ -35,6 +35,7 @@ MAX_DT = 1.0  # seconds: a longer stall (window drag, breakpoint) moves the came
 PLOT_FRAMES = 240  # frame times kept for the rolling plot
 RENDER_SCALE = (0.25, 1.0)  # the frame's size over the window's (the viewer's --render-scale)
 DEFAULT_REFINE = 64  # samples a still view averages (--refine)
+REFINE_RANGE = (0, 4096)  # what --refine and the panel's slider take
 STATS_SIZE = (64, 36)  # point samples read back to scale a buffer view (range, exposure)
 
 
@@ -83,7 +84,7 @@ def add_arguments(p) -> None:
     p.add_argument("--no-vsync", action="store_true", help="do not wait for the display's refresh")
     p.add_argument("--refine", type=int, default=DEFAULT_REFINE, metavar="N",
                    help=f"while the view is still, average up to N samples (sub-pixel offsets, other VPL "
-                        f"sets), then stop rendering (default {DEFAULT_REFINE}; 0 or 1: off)")
+                        f"sets), then stop rendering, {REFINE_RANGE[0]}..{REFINE_RANGE[1]} (default {DEFAULT_REFINE}; 0 or 1: off)")
     p.add_argument("--no-watch", action="store_true",
                    help="do not reload the scene when its files change (F5 still reloads it)")
     p.add_argument("--render-scale", type=float, default=1.0, metavar="S",
@@ -103,8 +104,8 @@ def run(args) -> int:
     if not Path(args.save_dir).is_dir():
         raise UserError(f"--save-dir {args.save_dir}: not a directory")
     outputs.check_dir(args.save_dir, "--save-dir")  # writable: F12, F11 and P write there
-    if not 0 <= args.refine <= 4096:
-        raise UserError(f"--refine: {args.refine} is outside 0..4096")
+    if not REFINE_RANGE[0] <= args.refine <= REFINE_RANGE[1]:
+        raise UserError(f"--refine: {args.refine} is outside {REFINE_RANGE[0]}..{REFINE_RANGE[1]}")
     if not (RENDER_SCALE[0] <= args.render_scale <= RENDER_SCALE[1]):
         raise UserError(f"--render-scale: {args.render_scale} is outside {RENDER_SCALE[0]}..{RENDER_SCALE[1]}")
     settings = settings_from_args(args)
@@ -353,13 +354,17 @@ def _widget_table() -> dict:
         "ao_strength": ("Ambient obscurance", "float", (0.0, 2.0)),
         "ao_blur": ("Ambient obscurance", "bool", "bilateral blur"),
         "ao_resolution": ("Ambient obscurance", "choice", tuple(getattr(S, "AO_RESOLUTIONS", ("full", "half")))),
-        "exposure": ("Display", "exposure", (-10.0, 10.0)),
+        "exposure": ("Display", "exposure", (-S.MAX_EV, S.MAX_EV)),
         "tone_map": ("Display", "choice", tuple(S.TONE_MAPS)),
         "anisotropy": ("Display", "choice", tuple(getattr(S, "ANISOTROPY", (1, 2, 4, 8, 16)))),
         "width": (None, None, None),  # the window decides
         "height": (None, None, None),
     }
 
+
+# a slider's tooltip ends with this: typed values are not clamped to the slider's ends (no
+# ImGuiSliderFlags_AlwaysClamp), so the panel reaches what a flag takes beyond a common range
+TYPE_HINT = "; Ctrl+click to type a value"
 
 # units of the settings whose widget label would otherwise have none (the panel adds them)
 SETTING_UNITS = {"shadow_bias": "texels", "vpl_eps": "m", "ao_radius": "m"}
@@ -605,6 +610,14 @@ class Viewer:
         """The frame's size for a window of fb_size: render_scale of it, at least 16 x 16."""
         w, h = (max(int(round(v * self.render_scale)), 1) for v in fb_size)
         return {"width": min(max(w, 16), 8192), "height": min(max(h, 16), 8192)}
+
+    def set_refine(self, n: int) -> None:
+        """Average up to n samples of a still view (--refine); a value outside REFINE_RANGE (typed
+        into the slider) is refused in one line."""
+        if not REFINE_RANGE[0] <= int(n) <= REFINE_RANGE[1]:
+            self._say(f"refine: {n} is outside {REFINE_RANGE[0]}..{REFINE_RANGE[1]}", error=True)
+            return
+        self.refine = int(n)
 
     def set_render_scale(self, scale: float) -> None:
         """Render at `scale` x the window's size from the next frame on."""
@@ -1304,10 +1317,11 @@ class Viewer:
         imgui.set_item_tooltip("--render-scale S")
         if changed:
             self.set_render_scale(scale)
-        changed, refine = imgui.slider_int("refine (samples)", self.refine, 0, 256)
-        imgui.set_item_tooltip("--refine N")
+        changed, refine = imgui.slider_int("refine (samples)", self.refine, *REFINE_RANGE, "%d",
+                                           imgui.SliderFlags_.logarithmic)
+        imgui.set_item_tooltip(f"--refine N, {REFINE_RANGE[0]}..{REFINE_RANGE[1]}{TYPE_HINT}")
         if changed:
-            self.refine = int(refine)
+            self.set_refine(refine)
         if self.refine >= 2 and self.refine_n > 1:
             done = " (still: no more rendering)" if self.refine_n >= self.refine else ""
             imgui.text(f"still view: {self.refine_n} samples averaged{done}")
@@ -1571,7 +1585,8 @@ class Viewer:
             else:
                 imgui.text(f"{label}: {value!r}")
                 changed = False
-        imgui.set_item_tooltip(setting_hint(name))
+        slider = kind in ("dome", "gather", "int", "int_log", "float", "float_log", "exposure")
+        imgui.set_item_tooltip(setting_hint(name) + (TYPE_HINT if slider else ""))
         if changed and new != value:
             self.request(**{name: new})
 

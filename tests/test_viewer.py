@@ -179,6 +179,57 @@ def test_camera_path_round_trip_and_interpolation(tmp_path):
 
 
 # ------------------------------------------------------------------------------------------
+# The panel's sliders against the flags
+
+
+def _flagged_sliders():
+    from app.cli import SETTING_FLAGS
+    from app.viewer import _widget_table
+
+    table = _widget_table()
+    return [n for n in SETTING_FLAGS if n in table and table[n][1] in
+            ("dome", "gather", "int", "int_log", "float", "float_log", "exposure")]
+
+
+@pytest.mark.parametrize("name", _flagged_sliders())
+def test_panel_sliders_reach_what_the_flags_take(name):
+    """Each end of a setting's slider is a value its flag takes; where the flag's range is
+    bounded on a side (--exposure -30..30, --vpls 1..4096), the slider reaches the bound; where
+    it is not (--vpl-eps any > 0, --rsm-budget any >= 1), Ctrl+click types the value (imgui
+    clamps typed values only with AlwaysClamp, tested under Xvfb below)."""
+    from app.settings import Settings
+    from app.viewer import _widget_table
+
+    kind, (lo, hi) = _widget_table()[name][1:]
+
+    def takes(v) -> bool:
+        try:
+            Settings().with_(**{name: v})
+        except UserError:
+            return False
+        return True
+
+    ints = kind in ("dome", "gather", "int", "int_log")
+    step = 1 if ints else 1e-6 * max(1.0, abs(lo), abs(hi))
+    assert takes(lo) and takes(hi), (lo, hi)
+    far_above, far_below = 10 ** 9, (lo / 1e6 if lo > 0 and not ints else lo - 10 ** 9)
+    if not takes(far_above):  # bounded above: the slider's end is the bound
+        assert not takes(hi + step), f"{name}: the flag takes {hi + step}, the slider ends at {hi}"
+    if not takes(far_below):
+        assert not takes(lo - step), f"{name}: the flag takes {lo - step}, the slider starts at {lo}"
+
+
+def test_refine_slider_is_the_flags_range(capsys):
+    from app.cli import main
+    from app.viewer import REFINE_RANGE
+
+    assert REFINE_RANGE == (0, 4096)
+    assert main(["view", "cornell", "--refine", "4097", "--frames", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--refine: 4097 is outside 0..4096" in err[0]
+
+
+# ------------------------------------------------------------------------------------------
 # No display
 
 
@@ -995,6 +1046,20 @@ def test_panel_names_each_settings_flag_and_unit(faults):
         assert label in labels
 
 
+def test_panel_keeps_values_beyond_its_sliders_and_types_them(faults):
+    """A value a flag gave beyond a slider's common range is not clamped by drawing the panel;
+    the exposure and refine sliders span --exposure's and --refine's ranges; Ctrl+click types
+    3.5 m into the VPL eps slider, which ends at 1 m."""
+    from app.settings import MAX_EV
+
+    r = _faults_ok(faults[0], "ranges")
+    assert r["kept"] == r["set"] == {"vpl_eps": 2.0, "ao_radius": 10.0, "rsm_budget": 100, "vpl_seed": 5000,
+                                     "exposure": -25.0, "refine": 4000}
+    assert r["spans"] == {"EV": [-MAX_EV, MAX_EV], "refine (samples)": [0, 4096]}
+    assert r["refine_refused"] == [4000, "refine: 5000 is outside 0..4096"]
+    assert r["typed"] == pytest.approx(3.5)
+
+
 def _faults(scene_path: str, out_dir: str) -> dict:
     import resource
     import signal
@@ -1164,12 +1229,79 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         kept = [t * 1000.0 for t, c in zip(v.frame_times, v.compile_frames) if not c][-30:]
         return [list(v.compile_frames)[-5:], sum(kept) / len(kept), list(v.panel_fps())]
 
+    def ranges():
+        # values beyond the sliders' common ranges (the flags take them): opening every section
+        # leaves them as they are; the exposure and refine sliders span their flags' ranges;
+        # Ctrl+click on a slider types a value beyond its end
+        im = v.imgui
+        wide = {"vpl_eps": 2.0, "ao_radius": 10.0, "rsm_budget": 100, "vpl_seed": 5000, "exposure": -25.0}
+        v.request(**wide)
+        v.refine = 4000
+        v.step(dt=0.0)
+        r = {"set": {**{k: getattr(v.settings, k) for k in wide}, "refine": v.refine}}
+        spans, centres = {}, {}
+        real = {n: getattr(im, n) for n in ("collapsing_header", "slider_float", "slider_int", "begin")}
+
+        def spy(fn):
+            def call(label, value, lo, hi, *a):
+                out = fn(label, value, lo, hi, *a)
+                spans[label] = [lo, hi]
+                a_, b_ = im.get_item_rect_min(), im.get_item_rect_max()
+                centres[label] = ((a_.x + b_.x) / 2, (a_.y + b_.y) / 2)
+                return out
+            return call
+
+        im.collapsing_header = lambda label, *a: True
+        im.slider_float, im.slider_int = spy(real["slider_float"]), spy(real["slider_int"])
+        try:
+            for _ in range(3):
+                v.step(dt=0.0)
+            r["kept"] = {**{k: getattr(v.settings, k) for k in wide}, "refine": v.refine}
+            r["spans"] = {k: spans[k] for k in ("EV", "refine (samples)")}
+            v.set_refine(5000)  # (typed into the slider)
+            r["refine_refused"] = [v.refine, v.message]
+            # Ctrl+click on the VPL eps slider (its section alone open, in a window it fits) and type 3.5
+            im.collapsing_header = lambda label, *a: label.startswith("Indirect")
+            # (the panel keeps the size it opened with: as the window's from here)
+            im.begin = lambda name, *a: (im.set_next_window_size((400, 680)), real["begin"](name, *a))[1]
+            g.set_window_size(win, 420, 700)
+            deadline = time.monotonic() + 5
+            while v.fb_size != (420, 700) and time.monotonic() < deadline:
+                g.poll_events()
+                time.sleep(0.01)
+            io = im.get_io()
+            for _ in range(3):
+                v.step(dt=0.0)
+                x, y = centres["vpl eps (m)"]
+                g.set_cursor_pos(win, x, y)
+                io.add_mouse_pos_event(x, y)
+            for events in ([(im.Key.mod_ctrl, True), (im.Key.left_ctrl, True), 0], [0, (im.Key.mod_ctrl, False),
+                           (im.Key.left_ctrl, False)], [(im.Key.mod_ctrl, True), (im.Key.a, True)],
+                           [(im.Key.a, False), (im.Key.mod_ctrl, False), "3.5"], [(im.Key.enter, True)],
+                           [(im.Key.enter, False)], []):
+                for e in events:
+                    if e == 0:  # the left button, pressed then released
+                        io.add_mouse_button_event(0, not io.mouse_down[0])
+                    elif isinstance(e, str):
+                        io.add_input_characters_utf8(e)
+                    else:
+                        io.add_key_event(*e)
+                v.step(dt=0.0)
+            v.step(dt=0.0)
+            r["typed"] = v.settings.vpl_eps
+        finally:
+            for n, f in real.items():
+                setattr(im, n, f)
+            g.set_window_size(win, 128, 96)
+            v.refine = 0
+        return r
+
     try:
         g.set_cursor_pos(win, 120, 90)
         v.step(dt=0.0)
         for key, fn in (("same_second", same_second), ("missing_dir", missing_dir), ("write_error", write_error),
                         ("shader", shader), ("reload_variant", reload_variant), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes), ("panel", panel),
-                        ("fps", fps)):
+                        ("fps", fps), ("ranges", ranges)):
             part(key, fn)
     finally:
         v.close()
