@@ -769,11 +769,7 @@ class Viewer:
         PREFIX-SCENE-YYYYmmdd-HHMMSS.SUFFIX, with -2, -3 ... after it when that second already has
         one (a second F12 must not replace the first). None, said in one line (`failed` after
         it), when it cannot be written there (outputs.check_file)."""
-        base = f"{prefix}-{_file_part(self.scene.name)}-{self._stamp()}"
-        path, n = self.save_dir / f"{base}{suffix}", 1
-        while path.exists():
-            n += 1
-            path = self.save_dir / f"{base}-{n}{suffix}"
+        path = self._free_path(self.save_dir, prefix, suffix)
         try:
             outputs.check_file(path)
         except UserError as exc:
@@ -781,13 +777,27 @@ class Viewer:
             return None
         return path
 
+    def _free_path(self, directory: Path, prefix: str, suffix: str) -> Path:
+        """DIRECTORY/PREFIX-SCENE-YYYYmmdd-HHMMSS.SUFFIX, with -2, -3 ... when taken."""
+        base = f"{prefix}-{_file_part(self.scene.name)}-{self._stamp()}"
+        path, n = directory / f"{base}{suffix}", 1
+        while path.exists():
+            n += 1
+            path = directory / f"{base}-{n}{suffix}"
+        return path
+
+    @staticmethod
+    def _write(path: Path, write) -> None:
+        """write(temporary path), renamed onto `path` when complete; a failure is a UserError."""
+        with outputs.Outputs() as outs, outs.writing(path) as tmp:
+            write(tmp)
+
     def write_file(self, what: str, path: Path, write, failed: str = "") -> Path | None:
         """write(temporary path) writes `what`; the file is renamed onto `path` when complete
         (outputs.Outputs, as `radiance capture` writes). An OS error (disk full, the directory
         gone) is one line in the panel and on stderr, and nothing is left behind. The path, or None."""
         try:
-            with outputs.Outputs() as outs, outs.writing(path) as tmp:
-                write(tmp)
+            self._write(path, write)
         except UserError as exc:
             self._say(f"{what} not saved: {exc}{failed}", error=True)
             return None
@@ -822,9 +832,9 @@ class Viewer:
         layers[""] = self.shown_radiance()
         return self.write_file("HDR image", out, lambda tmp: write_exr_layers(tmp, layers))
 
-    def toggle_recording(self, closing: bool = False) -> Path | None:
+    def toggle_recording(self) -> Path | None:
         """P: start recording the camera path, or stop and save it; returns the file when saved.
-        A path that cannot be saved stays recorded (the next P tries again; not when `closing`)."""
+        A path that cannot be saved stays recorded (the next P tries again)."""
         if self.recording is None:
             self.recording = CameraPath(scene=self.scene.name)
             self._record_t = 0.0
@@ -835,14 +845,45 @@ class Viewer:
             self.recording = None
             self._say("camera path empty: nothing saved")
             return None
-        failed = (f"; the viewer is closing: its {len(path)} poses are lost" if closing
-                  else f"; still recording ({len(path)} poses), P saves again")
+        failed = f"; still recording ({len(path)} poses), P saves again"
         out = self.new_file("camera path", "camera-path", ".json", failed)
         if out is None or self.write_file("camera path", out, path.save, failed) is None:
             return None
         self.recording = None
         self._say(f"saved {out} ({len(path)} poses, {path.duration:.1f} s)")
         return out
+
+    def save_recording_at_close(self) -> str | None:
+        """The camera path still being recorded when the viewer closes, saved: into --save-dir,
+        or where that fails (the directory gone, the disk full) into the current directory, else
+        the temporary directory, said in one line on stderr that names the file. None when saved
+        (or nothing was recording), else the one line that says it was lost and why."""
+        import tempfile
+
+        path = self.recording
+        if path is None or len(path) == 0:
+            self.recording = None
+            return None
+        tried, seen = [], set()
+        for directory in (self.save_dir, Path.cwd(), Path(tempfile.gettempdir())):
+            if directory.resolve() in seen:
+                continue
+            seen.add(directory.resolve())
+            out = self._free_path(directory, "camera-path", ".json")
+            try:
+                outputs.check_file(out)
+                self._write(out, path.save)
+            except UserError as exc:
+                tried.append(str(exc))
+                continue
+            self.recording = None
+            poses = f"{len(path)} poses, {path.duration:.1f} s"
+            if tried:
+                self._say(f"camera path not saved: {tried[0]}; saved {out} instead ({poses})", error=True)
+            else:
+                self._say(f"saved {out} ({poses})")
+            return None
+        return f"camera path of {len(path)} poses lost at close: " + "; ".join(tried)
 
     def read_screen(self) -> np.ndarray:
         """The window's back buffer as (H, W, 3) uint8, top row first."""
@@ -1252,13 +1293,14 @@ class Viewer:
                 break
             if path is not None and frames is None and self.replay_clock > path.duration:
                 break
-        if self.recording is not None:
-            self.toggle_recording(closing=True)
+        lost = self.save_recording_at_close()
         if screenshot is not None:
             if self.last_pixels is None:
                 raise UserError(f"--screenshot {screenshot}: no frame was drawn")
             with outputs.Outputs() as outs, outs.writing(screenshot, "--screenshot") as tmp:
                 write_png(tmp, self.last_pixels)
+        if lost is not None:
+            raise UserError(lost)
         return Summary(self.scene.name, self.fb_size, self.times, self.renderer, self.vsync, self.cpu_times,
                        self.frame.size)
 

@@ -1046,6 +1046,20 @@ def test_panel_names_each_settings_flag_and_unit(faults):
         assert label in labels
 
 
+def test_a_path_recording_at_close_is_saved_elsewhere_or_said_lost(faults):
+    r, stderr = _faults_ok(faults[0], "close_save"), faults[1]
+    gone = r["gone"]
+    assert gone["error"] is None and not gone["recording"] and len(gone["files"]) == 1 and gone["poses"][0] >= 3
+    line = gone["message"]
+    assert line.startswith("camera path not saved: ") and "does not exist; saved " in line, line
+    assert f"saved {gone['files'][0]} instead ({gone['poses'][0]} poses" in line and f"radiance view: {line}\n" in stderr
+    full = r["no space"]
+    assert full["files"] == [] and full["left"] == [], full
+    assert full["error"].startswith("camera path of ") and " poses lost at close: " in full["error"], full["error"]
+    assert "\n" not in full["error"] and full["error"].count("File too large") >= 2  # the current and temporary dirs
+    assert "does not exist" in full["error"]  # --save-dir's own failure first
+
+
 def test_panel_keeps_values_beyond_its_sliders_and_types_them(faults):
     """A value a flag gave beyond a slider's common range is not clamped by drawing the panel;
     the exposure and refine sliders span --exposure's and --refine's ranges; Ctrl+click types
@@ -1229,6 +1243,36 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         kept = [t * 1000.0 for t, c in zip(v.frame_times, v.compile_frames) if not c][-30:]
         return [list(v.compile_frames)[-5:], sum(kept) / len(kept), list(v.panel_fps())]
 
+    def close_save():
+        # a path still recording when the viewer closes: --save-dir gone, so into the current
+        # directory (the child's is `out`), one line naming the file; every write failing (a
+        # file size limit), the run ends in a UserError (exit 2) that says the poses are lost
+        r = {}
+        for case in ("gone", "no space"):
+            v.save_dir = out / "vanished"
+            before = set(out.glob("camera-path-*.json"))
+            v.toggle_recording()
+            for _ in range(2 if case == "gone" else 40):
+                v.step(dt=0.05)
+            limits, old = resource.getrlimit(resource.RLIMIT_FSIZE), signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+            if case == "no space":
+                resource.setrlimit(resource.RLIMIT_FSIZE, (1000, limits[1]))
+            try:
+                v.run(frames=1)
+                error = None
+            except UserError as exc:
+                error = str(exc)
+            finally:
+                resource.setrlimit(resource.RLIMIT_FSIZE, limits)
+                signal.signal(signal.SIGXFSZ, old)
+            new = sorted(set(out.glob("camera-path-*.json")) - before)
+            r[case] = {"error": error, "message": v.message, "recording": v.recording is not None,
+                       "files": [str(f) for f in new], "poses": [len(CameraPath.load(f)) for f in new],
+                       "left": sorted(p.name for p in out.iterdir() if p.name.startswith(".") or "tmp" in p.name)}
+            v.recording = None
+        v.save_dir = out
+        return r
+
     def ranges():
         # values beyond the sliders' common ranges (the flags take them): opening every section
         # leaves them as they are; the exposure and refine sliders span their flags' ranges;
@@ -1301,7 +1345,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         v.step(dt=0.0)
         for key, fn in (("same_second", same_second), ("missing_dir", missing_dir), ("write_error", write_error),
                         ("shader", shader), ("reload_variant", reload_variant), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes), ("panel", panel),
-                        ("fps", fps), ("ranges", ranges)):
+                        ("fps", fps), ("close_save", close_save), ("ranges", ranges)):
             part(key, fn)
     finally:
         v.close()
