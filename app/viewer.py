@@ -16,6 +16,7 @@ import sys
 import time
 import warnings
 from collections import deque
+from contextlib import contextmanager, nullcontext
 from dataclasses import fields
 from datetime import datetime
 from pathlib import Path
@@ -467,6 +468,42 @@ def _same_light(a, b) -> bool:
                 and a.angular_diameter_deg == b.angular_diameter_deg)
 
 
+class StepTimer:
+    """The viewer's own work in one frame (the still view's refinement, the buffer view, the
+    panel, the swap, ...), timed as the panel's pass table times the passes (Frame.timing): each
+    part fenced with ctx.finish() and read on the CPU clock. Off: nothing is timed or fenced."""
+
+    def __init__(self, ctx, on: bool):
+        self.ctx, self.on = ctx, bool(on)
+        self.rows: dict[str, float] = {}  # part -> seconds in this frame
+
+    @contextmanager
+    def part(self, name: str):
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            if self.on:
+                self.ctx.finish()
+                self.rows[name] = self.rows.get(name, 0.0) + time.perf_counter() - t0
+
+
+# the panel's timing rows of the viewer's own work, in the frame's order (the passes come after
+# PASSES_AFTER), and what each holds
+STEP_ROWS = {
+    "events": "events",
+    "reload": "reload",
+    "set-up": "set-up (settings, lights, view)",  # the render call less its passes and refinement
+    "refine": "refine (mean, tone map)",
+    "buffer view": "buffer view (to the window)",
+    "probe": "pixel probe",
+    "panel": "panel (this table)",
+    "screenshot": "screenshot (read back, write)",
+    "swap": "swap buffers",
+}
+PASSES_AFTER = "set-up"
+
+
 class Viewer:
     """A window that renders `scene` with the frame pipeline under a live panel.
 
@@ -559,6 +596,7 @@ class Viewer:
         # panel state
         self.view = "display"
         self.time_passes = True
+        self._step_timer, self.step_timings = None, None  # the frame being drawn's parts; the last drawn's rows
         self.pending: dict = {}
         self._good_settings = None  # the settings of the last frame drawn (a failed change goes back to them)
         self.message, self.message_is_error = "", False
@@ -1163,11 +1201,14 @@ class Viewer:
     # -- one frame ---------------------------------------------------------------------------
     def step(self, dt: float | None = None, capture: bool = False) -> bool:
         """Poll input and draw one frame with the panel; False when nothing was drawn (minimised
-        or closing). dt: seconds to advance the camera (default: the wall time since the last step)."""
+        or closing). dt: seconds to advance the camera (default: the wall time since the last step).
+        With the pass timing on, `step_timings` holds this frame's rows for the panel's table."""
         glfw = self.glfw
         start, cpu_start = time.perf_counter(), time.process_time()
         compiled = self.frame.shaders.compiled if self.frame is not None else 0
-        glfw.poll_events()
+        timer = self._step_timer = StepTimer(self.ctx, self.time_passes)
+        with timer.part("events"):
+            glfw.poll_events()
         if dt is None:
             dt = 0.0 if self._last_start is None else min(start - self._last_start, MAX_DT)
         self._last_start = start
@@ -1178,28 +1219,42 @@ class Viewer:
             glfw.wait_events_timeout(0.05)
             return False
         if self.watch and self.watcher is not None and self.watcher.changed():
-            self.reload()
+            with timer.part("reload"):
+                self.reload()
         cam = self._camera(dt)
         self.sim_time += dt
         self.frame.timing = self.time_passes
-        self._render_settings(cam)
+        self.frame.timings = {}  # (filled only if this frame renders: a refined still view may not)
+        with timer.part("set-up"):
+            self._render_settings(cam)
+        passes = dict(self.frame.timings)
+        if timer.on:  # the render call's own work besides its passes and the refinement
+            timer.rows["set-up"] = max(timer.rows["set-up"] - sum(passes.values()) - timer.rows.get("refine", 0.0), 0.0)
         if self.view not in self.frame.tex:
             self.view = "display"
         tone_map = self._tone_map_index()
-        fc = self.false_colour_source() if self.false_colour else None
-        self.bufview.draw(self.frame, self.view, self.ctx.screen, self.fb_size, tone_map, false_colour=fc)
-        self.probe_values = self.probe_pixel() if self.probe_on else None
-        self._draw_panel()
-        if self.want_screenshot is not None:
-            path, self.want_screenshot = self.want_screenshot, None
-            self._save_screenshot(path)
-        if capture:
-            self.last_pixels = self.read_screen()
-        glfw.swap_buffers(self.window)
+        with timer.part("buffer view"):
+            fc = self.false_colour_source() if self.false_colour else None
+            self.bufview.draw(self.frame, self.view, self.ctx.screen, self.fb_size, tone_map, false_colour=fc)
+        with timer.part("probe"):
+            self.probe_values = self.probe_pixel() if self.probe_on else None
+        with timer.part("panel"):
+            self._draw_panel()
+        if self.want_screenshot is not None or capture:
+            with timer.part("screenshot"):
+                if self.want_screenshot is not None:
+                    path, self.want_screenshot = self.want_screenshot, None
+                    self._save_screenshot(path)
+                if capture:
+                    self.last_pixels = self.read_screen()
+        with timer.part("swap"):
+            glfw.swap_buffers(self.window)
         if self.recording is not None:
             self._record_t += dt
             self.recording.add(self._record_t, cam)
         took = time.perf_counter() - start
+        # the next panel's table: this frame's passes and the viewer's parts, and its wall time
+        self.step_timings = {"passes": passes, "viewer": dict(timer.rows), "frame": took} if timer.on else None
         self.frame_times.append(took)
         # the panel's FPS leaves out frames that compiled shaders (the first of a scene, a new variant)
         fresh = self.frame is not self._drawn_frame  # a new Frame: its first frame JIT-compiles on llvmpipe
@@ -1250,10 +1305,11 @@ class Viewer:
         elif self.refine_n >= self.refine:
             return  # converged: the display keeps the mean
         if self.refine_n == 1:  # the view stayed: the last frame (sample 0) starts the mean
-            if self.accum is None:
-                self.accum = Accumulator(self.frame)
-            self.accum.reset()
-            self.accum.add(self.frame)
+            with self._timed("refine"):
+                if self.accum is None:
+                    self.accum = Accumulator(self.frame)
+                self.accum.reset()
+                self.accum.add(self.frame)
         set_sample(self.frame, self.refine_n, turn_dome=False)  # (turned dome lights: new shadow maps each time)
         try:
             self.frame.render(camera=cam, time_s=self.sim_time)
@@ -1261,8 +1317,13 @@ class Viewer:
             set_sample(self.frame, 0, turn_dome=False)
         self.refine_n += 1
         if self.refine_n > 1:  # (a moving view costs nothing more)
-            self.accum.add(self.frame)
-            show(self.frame, self.accum.tex, self.frame.passes["tonemap"].exposure_scale)
+            with self._timed("refine"):
+                self.accum.add(self.frame)
+                show(self.frame, self.accum.tex, self.frame.passes["tonemap"].exposure_scale)
+
+    def _timed(self, part: str):
+        """A part of the StepTimer of the frame being drawn (or of the last one drawn)."""
+        return self._step_timer.part(part) if self._step_timer is not None else nullcontext()
 
     def _tone_map_index(self) -> int:
         from . import settings as S
@@ -1329,6 +1390,22 @@ class Viewer:
             imgui.end()
         imgui.render()
         imgui.backends.opengl3_render_draw_data(imgui.get_draw_data())
+
+    def timing_rows(self) -> list[tuple[str, float]]:
+        """The pass table's rows (label, seconds) of the last frame drawn with the timing on: its
+        passes (none when a refined still view rendered nothing), then the viewer's own parts
+        (STEP_ROWS), each fenced as the passes are; they add up to that frame's wall time less the
+        few lines between them. Empty with the timing off."""
+        t = self.step_timings
+        if t is None:
+            return []
+        rows = []
+        for k, label in STEP_ROWS.items():
+            if k in t["viewer"]:
+                rows.append((label, t["viewer"][k]))
+            if k == PASSES_AFTER:
+                rows += t["passes"].items()
+        return rows
 
     def panel_fps(self) -> tuple[float, float]:
         """The panel's FPS and mean frame time (ms) over the last 30 frames drawn, leaving out
@@ -1482,26 +1559,27 @@ class Viewer:
         # per-pass timings
         if imgui.collapsing_header("Pass timings", imgui.TreeNodeFlags_.default_open):
             _, self.time_passes = imgui.checkbox("time passes (glFinish after each)", self.time_passes)
-            t = self.frame.timings
-            total = sum(t.values())
-            if t and imgui.begin_table("passes", 3, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_fixed_fit):
-                imgui.table_setup_column("pass")
+            rows = self.timing_rows()
+            if rows and imgui.begin_table("passes", 3, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_fixed_fit):
+                imgui.table_setup_column("last frame")
                 imgui.table_setup_column("ms")
                 imgui.table_setup_column("share", imgui.TableColumnFlags_.width_stretch)
                 imgui.table_headers_row()
-                for name, sec in t.items():
+                frame_s = self.step_timings["frame"]
+                for name, sec in rows:
                     imgui.table_next_row()
                     imgui.table_next_column()
                     imgui.text(name)
                     imgui.table_next_column()
                     imgui.text(f"{sec * 1000:.2f}")
                     imgui.table_next_column()
-                    imgui.progress_bar(sec / total if total > 0 else 0.0, (-1, 0), "")
-                imgui.table_next_row()
-                imgui.table_next_column()
-                imgui.text("total")
-                imgui.table_next_column()
-                imgui.text(f"{total * 1000:.2f}")
+                    imgui.progress_bar(sec / frame_s if frame_s > 0 else 0.0, (-1, 0), "")
+                for name, sec in (("total", sum(sec for _, sec in rows)), ("frame (wall)", frame_s)):
+                    imgui.table_next_row()
+                    imgui.table_next_column()
+                    imgui.text(name)
+                    imgui.table_next_column()
+                    imgui.text(f"{sec * 1000:.2f}")
                 imgui.end_table()
 
         # settings by group; fields the table does not know go under Other

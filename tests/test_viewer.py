@@ -1060,6 +1060,33 @@ def test_a_path_recording_at_close_is_saved_elsewhere_or_said_lost(faults):
     assert "does not exist" in full["error"]  # --save-dir's own failure first
 
 
+def test_pass_table_rows_add_up_to_the_frame(faults):
+    """The panel's pass table holds the passes and the viewer's own work (the still view's
+    refinement, the buffer view, the panel, the swap, ...), each fenced as the passes are: the
+    rows add up to the frame's wall time less the few lines between them."""
+    from app.viewer import STEP_ROWS
+
+    r = _faults_ok(faults[0], "timings")
+    steps = r["steps"]
+    refining = [s for s in steps if s["passes"] and s["refine_n"] > 1]
+    done = [s for s in steps if not s["passes"]]
+    assert refining and done and [s["refine_n"] for s in steps][-1] == 4
+    for s in steps:
+        labels = [name for name, _ in s["rows"]]
+        for part in ("events", "set-up", "buffer view", "probe", "panel", "swap"):
+            assert STEP_ROWS[part] in labels, (part, labels)
+        assert (STEP_ROWS["refine"] in labels) == (s in refining)
+        assert labels[labels.index(STEP_ROWS["set-up"]) + 1:][:len(s["passes"])] == s["passes"]  # in the frame's order
+        assert s["frame"] == s["frame_time"]
+        total = sum(sec for _, sec in s["rows"])
+        assert 0.0 < total <= s["frame"], s  # parts of one frame, none counted twice
+    # what is left out (a few lines of Python between the parts) is small beside a rendered frame
+    assert min(1.0 - sum(sec for _, sec in s["rows"]) / s["frame"] for s in refining) < 0.1
+    for label in ("refine (mean, tone map)", "panel (this table)", "block_gather", "total", "frame (wall)"):
+        assert label in r["texts"], label
+    assert r["untimed"] == [None, []]  # the fences off: no rows
+
+
 def test_panel_keeps_values_beyond_its_sliders_and_types_them(faults):
     """A value a flag gave beyond a slider's common range is not clamped by drawing the panel;
     the exposure and refine sliders span --exposure's and --refine's ranges; Ctrl+click types
@@ -1273,6 +1300,23 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         v.save_dir = out
         return r
 
+    def timings():
+        # the pass table of a still view being refined, then of one refined (nothing rendered)
+        v.refine, v.time_passes, steps = 4, True, []
+        texts, real = [], v.imgui.text
+        v.imgui.text = lambda t, *a: (texts.append(t), real(t, *a))[1]
+        try:
+            for _ in range(8):
+                v.step(dt=0.0)
+                t = v.step_timings
+                steps.append({"refine_n": v.refine_n, "passes": list(t["passes"]), "rows": v.timing_rows(),
+                              "frame": t["frame"], "frame_time": v.frame_times[-1]})
+        finally:
+            v.imgui.text, v.refine = real, 0
+        v.time_passes = False
+        v.step(dt=0.0)
+        return {"steps": steps, "texts": texts, "untimed": [v.step_timings, v.timing_rows()]}
+
     def ranges():
         # values beyond the sliders' common ranges (the flags take them): opening every section
         # leaves them as they are; the exposure and refine sliders span their flags' ranges;
@@ -1345,7 +1389,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         v.step(dt=0.0)
         for key, fn in (("same_second", same_second), ("missing_dir", missing_dir), ("write_error", write_error),
                         ("shader", shader), ("reload_variant", reload_variant), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes), ("panel", panel),
-                        ("fps", fps), ("close_save", close_save), ("ranges", ranges)):
+                        ("fps", fps), ("close_save", close_save), ("timings", timings), ("ranges", ranges)):
             part(key, fn)
     finally:
         v.close()
