@@ -1392,10 +1392,11 @@ class Viewer:
         imgui.backends.opengl3_render_draw_data(imgui.get_draw_data())
 
     def timing_rows(self) -> list[tuple[str, float]]:
-        """The pass table's rows (label, seconds) of the last frame drawn with the timing on: its
-        passes (none when a refined still view rendered nothing), then the viewer's own parts
-        (STEP_ROWS), each fenced as the passes are; they add up to that frame's wall time less the
-        few lines between them. Empty with the timing off."""
+        """The pass table's rows (label, seconds) of the last frame drawn with the timing on, in
+        the frame's order: the viewer's own parts (STEP_ROWS, each fenced as the passes are) with
+        the frame's passes after the set-up (none when a refined still view rendered nothing).
+        They add up to that frame's wall time less the few lines between them. Empty with the
+        timing off."""
         t = self.step_timings
         if t is None:
             return []
