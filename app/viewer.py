@@ -367,6 +367,8 @@ def _widget_table() -> dict:
 # ImGuiSliderFlags_AlwaysClamp), so the panel reaches what a flag takes beyond a common range
 TYPE_HINT = "; Ctrl+click to type a value"
 
+C_INT = (-2 ** 31, 2 ** 31 - 1)  # what imgui's integer widgets hold (--vpl-seed, --rsm-budget take more)
+
 # units of the settings whose widget label would otherwise have none (the panel adds them)
 SETTING_UNITS = {"shadow_bias": "texels", "vpl_eps": "m", "ao_radius": "m"}
 
@@ -1660,6 +1662,7 @@ class Viewer:
         imgui = self.imgui
         label = name.replace("_", " ") + (f" ({SETTING_UNITS[name]})" if name in SETTING_UNITS else "")
         new = value
+        beyond = kind in ("int", "int_log") and not C_INT[0] <= value <= C_INT[1]  # (a flag's, past imgui's ints)
         if kind == "bool":
             changed, new = imgui.checkbox(arg, bool(value))
         elif kind == "choice":
@@ -1675,6 +1678,9 @@ class Viewer:
         elif kind == "gather":  # None: the driver's choice, shown as the number in use
             shown = value if value is not None else self.frame.gather_points
             changed, new = imgui.slider_int("points per gather invocation", int(shown), arg[0], arg[1])
+        elif beyond:
+            imgui.text(f"{label}: {value}")
+            changed = False
         elif kind in ("int", "int_log"):
             flags = imgui.SliderFlags_.logarithmic if kind == "int_log" else 0
             changed, new = imgui.slider_int(label, int(value), arg[0], arg[1], "%d", flags)
@@ -1706,7 +1712,7 @@ class Viewer:
             else:
                 imgui.text(f"{label}: {value!r}")
                 changed = False
-        slider = kind in ("dome", "gather", "int", "int_log", "float", "float_log", "exposure")
+        slider = kind in ("dome", "gather", "int", "int_log", "float", "float_log", "exposure") and not beyond
         imgui.set_item_tooltip(setting_hint(name) + (TYPE_HINT if slider else ""))
         if changed and new != value:
             self.request(**{name: new})

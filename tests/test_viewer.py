@@ -1088,13 +1088,14 @@ def test_pass_table_rows_add_up_to_the_frame(faults):
 
 
 def test_panel_keeps_values_beyond_its_sliders_and_types_them(faults):
-    """A value a flag gave beyond a slider's common range is not clamped by drawing the panel;
+    """A value a flag gave beyond a slider's common range is not clamped by drawing the panel
+    (nor is a seed past imgui's 32-bit integers: shown as text, it used to end the viewer);
     the exposure and refine sliders span --exposure's and --refine's ranges; Ctrl+click types
     3.5 m into the VPL eps slider, which ends at 1 m."""
     from app.settings import MAX_EV
 
     r = _faults_ok(faults[0], "ranges")
-    assert r["kept"] == r["set"] == {"vpl_eps": 2.0, "ao_radius": 10.0, "rsm_budget": 100, "vpl_seed": 5000,
+    assert r["kept"] == r["set"] == {"vpl_eps": 2.0, "ao_radius": 10.0, "rsm_budget": 100, "vpl_seed": 2 ** 40,
                                      "exposure": -25.0, "refine": 4000}
     assert r["spans"] == {"EV": [-MAX_EV, MAX_EV], "refine (samples)": [0, 4096]}
     assert r["refine_refused"] == [4000, "refine: 5000 is outside 0..4096"]
@@ -1322,7 +1323,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         # leaves them as they are; the exposure and refine sliders span their flags' ranges;
         # Ctrl+click on a slider types a value beyond its end
         im = v.imgui
-        wide = {"vpl_eps": 2.0, "ao_radius": 10.0, "rsm_budget": 100, "vpl_seed": 5000, "exposure": -25.0}
+        wide = {"vpl_eps": 2.0, "ao_radius": 10.0, "rsm_budget": 100, "vpl_seed": 2 ** 40, "exposure": -25.0}
         v.request(**wide)
         v.refine = 4000
         v.step(dt=0.0)
