@@ -15,8 +15,8 @@ the timed time (`pass_ms`: GPU time with queries, fenced wall time otherwise), t
 inside its execute() (`pass_call_ms`) and the process CPU time over it (`pass_process_cpu_ms`).
 
 Outputs: a summary on stdout, JSON (`--json`, checked by `validate_report`), Markdown laid out
-like the paper's Tables 1 and 2 (`--markdown`), and a plot (`--plot`: FPS vs VPL count per mode,
-stacked per-pass bars). A tqdm progress bar on stderr.
+like the paper's Tables 1 and 2 (`--markdown`), and a plot (`--plot`: FPS vs VPL count per mode
+of the runs with indirect light, stacked per-pass bars). A tqdm progress bar on stderr.
 """
 
 from __future__ import annotations
@@ -256,6 +256,28 @@ def machine_info() -> dict:
     return info
 
 
+# numpy's percentile q of n frames (linear interpolation) lies between the two slowest frames
+# while (n - 1) q / 100 > n - 2: up to 20 frames for p95, 100 for p99. The tables mark such
+# values (TAIL_MARK); the JSON keeps numpy's number beside the run's frame count.
+TAIL_FRAMES = {"p95": 21, "p99": 101}  # the fewest frames whose percentile is not between the two slowest
+TAIL_MARK = "*"
+MD_MARK = "\\*"  # (Markdown: a literal asterisk)
+TAIL_NOTE = (f"{TAIL_MARK} p95 of 20 frames or fewer, p99 of 100 or fewer: numpy's interpolation between the two "
+             "slowest frames, not a tail percentile (--frames 21 or 101 and more for one)")
+
+
+def percentile_text(run: dict, key: str, width: int = 0, mark: str = TAIL_MARK) -> str:
+    """A run's p95 or p99 frame time (ms) for a table, marked when too few frames make it (width:
+    the number's, then the mark or a space)."""
+    few = run["frames"] < TAIL_FRAMES[key]
+    return f"{run['stats'][key]:{width}.1f}" + (mark if few else " " if width else "")
+
+
+def few_frames(runs: list) -> bool:
+    """Whether a run's p95 or p99 is marked (fewer frames than TAIL_FRAMES)."""
+    return any(r["frames"] < max(TAIL_FRAMES.values()) for r in runs)
+
+
 def stats_ms(values_ms) -> dict:
     """mean, median, p95, p99, min, max (ms) and FPS (1000 / mean) and FPS at the median."""
     a = np.asarray(values_ms, np.float64)
@@ -334,6 +356,30 @@ def run_one(ctx, timer, scene: Scene, settings: Settings, frames: int, warmup: i
     return rec
 
 
+def load_scenes(names: list[str]) -> list[Scene]:
+    """The scenes to bench, each once: a file given twice (`cornell` and `scenes/cornell.toml`
+    too) or two files of one scene name are a UserError, since the report, --compare and
+    --baseline tell runs apart by the scene's name."""
+    from .scene import resolve_scene_path
+
+    first: dict = {}
+    for name in names:
+        path = resolve_scene_path(name).resolve()
+        if path in first:
+            same = "" if first[path] == name else f" (as {first[path]})"
+            raise UserError(f"SCENE {name}: given twice{same}; each scene is benched once")
+        first[path] = name
+    loaded, by_name = [], {}
+    for name in names:
+        scene = load_scene(name)
+        if scene.name in by_name:
+            raise UserError(f"SCENE {by_name[scene.name]} and {name}: both scenes are named {scene.name!r}, "
+                            "and the report tells runs apart by the scene's name")
+        by_name[scene.name] = name
+        loaded.append(scene)
+    return loaded
+
+
 def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, list]], frames: int, warmup: int = 3,
               dt: float = 1 / 30, sun_spin: float = 0.0, timer_method: str = "auto", progress: bool = True,
               log=None, command: list[str] | None = None) -> dict:
@@ -352,7 +398,7 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
     if not math.isfinite(sun_spin):
         raise UserError(f"--sun-spin {sun_spin}: not a finite number of degrees per second")
     configs = sweep_configs(base, sweeps)
-    loaded = [load_scene(name) for name in scenes]
+    loaded = load_scenes(scenes)
     report = {
         "schema": SCHEMA,
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
@@ -377,6 +423,8 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
                     bar.write(summary_line(rec), file=sys.stdout)
     finally:
         bar.close()
+    if log is not None and few_frames(report["runs"]):
+        log(TAIL_NOTE)
     report["rss_mb"]["end"] = rss_mb()
     used = sorted({m for r in report["runs"] for m in r["timer_method"]})
     chosen = sorted({r["timer"]["method"] for r in report["runs"]})
@@ -391,7 +439,8 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
 def summary_line(rec: dict) -> str:
     st = rec["stats"]
     return (f"{rec['scene']:<10} {rec['label']:<34} {rec['resolution'][0]}x{rec['resolution'][1]}  "
-            f"mean {st['mean']:8.1f} ms  median {st['median']:8.1f}  p95 {st['p95']:8.1f}  p99 {st['p99']:8.1f}  "
+            f"mean {st['mean']:8.1f} ms  median {st['median']:8.1f}  p95 {percentile_text(rec, 'p95', 8)} "
+            f"p99 {percentile_text(rec, 'p99', 8)} "
             f"FPS {st['fps']:6.2f}  RSMs/frame {_per_frame(rec, 'rsm_rendered'):>5}  "
             f"shadow maps/frame {_per_frame(rec, 'shadow_rendered'):>6}  "
             f"process CPU median {rec['process_cpu_stats']['median']:8.1f} ms")
@@ -618,9 +667,13 @@ def markdown_report(report: dict) -> str:
     for r in report["runs"]:
         st = r["stats"]
         out.append(f"| {r['scene']} | {r['label']} | {r['resolution'][0]}x{r['resolution'][1]} | {r['frames']} "
-                   f"| {st['mean']:.1f} | {st['median']:.1f} | {st['p95']:.1f} | {st['p99']:.1f} | {st['fps']:.2f} "
+                   f"| {st['mean']:.1f} | {st['median']:.1f} | {percentile_text(r, 'p95', mark=MD_MARK)} "
+                   f"| {percentile_text(r, 'p99', mark=MD_MARK)} "
+                   f"| {st['fps']:.2f} "
                    f"| {_per_frame(r, 'rsm_rendered')} | {_per_frame(r, 'shadow_rendered')} "
                    f"| {r['process_cpu_stats']['median']:.1f} |")
+    if few_frames(report["runs"]):
+        out += ["", MD_MARK + TAIL_NOTE[len(TAIL_MARK):]]
     names = pass_names(report["runs"])
 
     def pass_table(caption, cell, extra=None):
@@ -666,23 +719,11 @@ LINE_STYLES = ("-", "--", ":", "-.")  # one per scene in the FPS panel (the colo
 MARKERS = ("o", "s", "^", "D", "v", "P", "X")
 
 
-def report_figure(report: dict):
-    """The plot's figure: FPS vs VPL count per (scene, mode), and each run's mean per-pass times
-    stacked, with its mean frame time marked. Legends stand beside the panels, never on the data;
-    the figure widens with the runs, whose labels turn upright when there are many."""
-    import matplotlib
-
-    matplotlib.use("Agg")
+def _fps_panel(ax1, runs: list, left_out: int, many: bool) -> None:
+    """FPS vs VPL count, one line per (scene, mode) of `runs` (those with indirect light); the
+    title counts the `left_out` runs without it."""
     import matplotlib.pyplot as plt
 
-    runs = report["runs"]
-    many = len(runs) > 8
-    if many:  # the bars below the FPS panel, as wide as their runs need
-        fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(min(max(14.0, 6.0 + 0.22 * len(runs)), 30.0), 12.0),
-                                       layout="constrained", gridspec_kw={"height_ratios": [1, 1.3]})
-    else:
-        fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(14, 5.5), layout="constrained",
-                                       gridspec_kw={"width_ratios": [1, 1.6]})
     lines: dict = {}
     for r in runs:
         mode = sweep_label({k: v for k, v in r["sweep"].items() if k != "vpls"})
@@ -702,12 +743,43 @@ def report_figure(report: dict):
     ax1.minorticks_off()
     ax1.set_xlabel("VPLs")
     ax1.set_ylabel("FPS (1000 / mean frame ms)")
-    ax1.set_title("FPS vs VPL count")
+    if left_out:
+        ax1.set_title(f"FPS vs VPL count ({left_out} run{'s' if left_out > 1 else ''} without indirect light "
+                      "left out)", fontsize=9)
+    else:
+        ax1.set_title("FPS vs VPL count")
     ax1.grid(True, alpha=0.3)
     if many:
         ax1.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), ncol=1 + (len(lines) - 1) // 16)
     else:
         ax1.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2 if len(lines) > 6 else 1)
+
+
+def report_figure(report: dict):
+    """The plot's figure: FPS vs VPL count per (scene, mode) of the runs with indirect light (the
+    VPL count means nothing without it: with no such run the panel is left out), and each run's
+    mean per-pass times stacked, with its mean frame time marked. Legends stand beside the
+    panels, never on the data; the figure widens with the runs, whose labels turn upright when
+    there are many."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    runs = report["runs"]
+    lit = [r for r in runs if r["settings"].get("indirect", True)]  # (a VPL count to plot against)
+    many = len(runs) > 8
+    if not lit:
+        fig, ax2 = plt.subplots(1, 1, figsize=(min(max(9.0, 3.0 + 0.22 * len(runs)), 30.0), 6.0 if many else 5.5),
+                                layout="constrained")
+    elif many:  # the bars below the FPS panel, as wide as their runs need
+        fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(min(max(14.0, 6.0 + 0.22 * len(runs)), 30.0), 12.0),
+                                       layout="constrained", gridspec_kw={"height_ratios": [1, 1.3]})
+    else:
+        fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(14, 5.5), layout="constrained",
+                                       gridspec_kw={"width_ratios": [1, 1.6]})
+    if lit:
+        _fps_panel(ax1, lit, len(runs) - len(lit), many)
 
     names = pass_names(runs)
     x = np.arange(len(runs))
@@ -751,7 +823,7 @@ def add_arguments(p) -> None:
     from .cli import add_render_options
 
     p.add_argument("scenes", nargs="*", metavar="SCENE",
-                   help=f"built-in names, scene .toml or mesh files (default: {' '.join(DEFAULT_SCENES)})")
+                   help=f"built-in names, scene .toml or mesh files, each scene once (default: {' '.join(DEFAULT_SCENES)})")
     p.add_argument("--frames", type=int, default=30, help="measured frames per run (default 30)")
     p.add_argument("--warmup", type=int, default=3, help="frames rendered first and not measured (default 3)")
     p.add_argument("--dt", type=float, default=1 / 30, help="simulated seconds per frame (default 1/30)")
@@ -768,7 +840,7 @@ def add_arguments(p) -> None:
     p.add_argument("--json", metavar="F.json", help="write every frame's numbers here")
     p.add_argument("--markdown", metavar="F.md", help="write the tables (paper's Tables 1-2 layout) here")
     p.add_argument("--plot", metavar="F.png",
-                   help="write a plot (.png, .pdf or .svg): FPS vs VPLs and stacked per-pass bars; with --compare "
+                   help="write a plot (.png, .pdf or .svg): FPS vs VPLs (runs with indirect light) and stacked per-pass bars; with --compare "
                         "the two reports' passes; with --baseline also F_vs_baseline.png")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.add_argument("--baseline", metavar="OLD.json",

@@ -16,6 +16,7 @@ import sys
 import time
 import warnings
 from collections import deque
+from contextlib import contextmanager, nullcontext
 from dataclasses import fields
 from datetime import datetime
 from pathlib import Path
@@ -35,6 +36,7 @@ MAX_DT = 1.0  # seconds: a longer stall (window drag, breakpoint) moves the came
 PLOT_FRAMES = 240  # frame times kept for the rolling plot
 RENDER_SCALE = (0.25, 1.0)  # the frame's size over the window's (the viewer's --render-scale)
 DEFAULT_REFINE = 64  # samples a still view averages (--refine)
+REFINE_RANGE = (0, 4096)  # what --refine and the panel's slider take
 STATS_SIZE = (64, 36)  # point samples read back to scale a buffer view (range, exposure)
 
 
@@ -83,7 +85,7 @@ def add_arguments(p) -> None:
     p.add_argument("--no-vsync", action="store_true", help="do not wait for the display's refresh")
     p.add_argument("--refine", type=int, default=DEFAULT_REFINE, metavar="N",
                    help=f"while the view is still, average up to N samples (sub-pixel offsets, other VPL "
-                        f"sets), then stop rendering (default {DEFAULT_REFINE}; 0 or 1: off)")
+                        f"sets), then stop rendering, {REFINE_RANGE[0]}..{REFINE_RANGE[1]} (default {DEFAULT_REFINE}; 0 or 1: off)")
     p.add_argument("--no-watch", action="store_true",
                    help="do not reload the scene when its files change (F5 still reloads it)")
     p.add_argument("--render-scale", type=float, default=1.0, metavar="S",
@@ -103,8 +105,8 @@ def run(args) -> int:
     if not Path(args.save_dir).is_dir():
         raise UserError(f"--save-dir {args.save_dir}: not a directory")
     outputs.check_dir(args.save_dir, "--save-dir")  # writable: F12, F11 and P write there
-    if not 0 <= args.refine <= 4096:
-        raise UserError(f"--refine: {args.refine} is outside 0..4096")
+    if not REFINE_RANGE[0] <= args.refine <= REFINE_RANGE[1]:
+        raise UserError(f"--refine: {args.refine} is outside {REFINE_RANGE[0]}..{REFINE_RANGE[1]}")
     if not (RENDER_SCALE[0] <= args.render_scale <= RENDER_SCALE[1]):
         raise UserError(f"--render-scale: {args.render_scale} is outside {RENDER_SCALE[0]}..{RENDER_SCALE[1]}")
     settings = settings_from_args(args)
@@ -353,13 +355,19 @@ def _widget_table() -> dict:
         "ao_strength": ("Ambient obscurance", "float", (0.0, 2.0)),
         "ao_blur": ("Ambient obscurance", "bool", "bilateral blur"),
         "ao_resolution": ("Ambient obscurance", "choice", tuple(getattr(S, "AO_RESOLUTIONS", ("full", "half")))),
-        "exposure": ("Display", "exposure", (-10.0, 10.0)),
+        "exposure": ("Display", "exposure", (-S.MAX_EV, S.MAX_EV)),
         "tone_map": ("Display", "choice", tuple(S.TONE_MAPS)),
         "anisotropy": ("Display", "choice", tuple(getattr(S, "ANISOTROPY", (1, 2, 4, 8, 16)))),
         "width": (None, None, None),  # the window decides
         "height": (None, None, None),
     }
 
+
+# a slider's tooltip ends with this: typed values are not clamped to the slider's ends (no
+# ImGuiSliderFlags_AlwaysClamp), so the panel reaches what a flag takes beyond a common range
+TYPE_HINT = "; Ctrl+click to type a value"
+
+C_INT = (-2 ** 31, 2 ** 31 - 1)  # what imgui's integer widgets hold (--vpl-seed, --rsm-budget take more)
 
 # units of the settings whose widget label would otherwise have none (the panel adds them)
 SETTING_UNITS = {"shadow_bias": "texels", "vpl_eps": "m", "ao_radius": "m"}
@@ -462,6 +470,42 @@ def _same_light(a, b) -> bool:
                 and a.angular_diameter_deg == b.angular_diameter_deg)
 
 
+class StepTimer:
+    """The viewer's own work in one frame (the still view's refinement, the buffer view, the
+    panel, the swap, ...), timed as the panel's pass table times the passes (Frame.timing): each
+    part fenced with ctx.finish() and read on the CPU clock. Off: nothing is timed or fenced."""
+
+    def __init__(self, ctx, on: bool):
+        self.ctx, self.on = ctx, bool(on)
+        self.rows: dict[str, float] = {}  # part -> seconds in this frame
+
+    @contextmanager
+    def part(self, name: str):
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            if self.on:
+                self.ctx.finish()
+                self.rows[name] = self.rows.get(name, 0.0) + time.perf_counter() - t0
+
+
+# the panel's timing rows of the viewer's own work, in the frame's order (the passes come after
+# PASSES_AFTER), and what each holds
+STEP_ROWS = {
+    "events": "events",
+    "reload": "reload",
+    "set-up": "set-up (settings, lights, view)",  # the render call less its passes and refinement
+    "refine": "refine (mean, tone map)",
+    "buffer view": "buffer view (to the window)",
+    "probe": "pixel probe",
+    "panel": "panel (this table)",
+    "screenshot": "screenshot (read back, write)",
+    "swap": "swap buffers",
+}
+PASSES_AFTER = "set-up"
+
+
 class Viewer:
     """A window that renders `scene` with the frame pipeline under a live panel.
 
@@ -554,6 +598,7 @@ class Viewer:
         # panel state
         self.view = "display"
         self.time_passes = True
+        self._step_timer, self.step_timings = None, None  # the frame being drawn's parts; the last drawn's rows
         self.pending: dict = {}
         self._good_settings = None  # the settings of the last frame drawn (a failed change goes back to them)
         self.message, self.message_is_error = "", False
@@ -605,6 +650,14 @@ class Viewer:
         """The frame's size for a window of fb_size: render_scale of it, at least 16 x 16."""
         w, h = (max(int(round(v * self.render_scale)), 1) for v in fb_size)
         return {"width": min(max(w, 16), 8192), "height": min(max(h, 16), 8192)}
+
+    def set_refine(self, n: int) -> None:
+        """Average up to n samples of a still view (--refine); a value outside REFINE_RANGE (typed
+        into the slider) is refused in one line."""
+        if not REFINE_RANGE[0] <= int(n) <= REFINE_RANGE[1]:
+            self._say(f"refine: {n} is outside {REFINE_RANGE[0]}..{REFINE_RANGE[1]}", error=True)
+            return
+        self.refine = int(n)
 
     def set_render_scale(self, scale: float) -> None:
         """Render at `scale` x the window's size from the next frame on."""
@@ -756,11 +809,7 @@ class Viewer:
         PREFIX-SCENE-YYYYmmdd-HHMMSS.SUFFIX, with -2, -3 ... after it when that second already has
         one (a second F12 must not replace the first). None, said in one line (`failed` after
         it), when it cannot be written there (outputs.check_file)."""
-        base = f"{prefix}-{_file_part(self.scene.name)}-{self._stamp()}"
-        path, n = self.save_dir / f"{base}{suffix}", 1
-        while path.exists():
-            n += 1
-            path = self.save_dir / f"{base}-{n}{suffix}"
+        path = self._free_path(self.save_dir, prefix, suffix)
         try:
             outputs.check_file(path)
         except UserError as exc:
@@ -768,13 +817,27 @@ class Viewer:
             return None
         return path
 
+    def _free_path(self, directory: Path, prefix: str, suffix: str) -> Path:
+        """DIRECTORY/PREFIX-SCENE-YYYYmmdd-HHMMSS.SUFFIX, with -2, -3 ... when taken."""
+        base = f"{prefix}-{_file_part(self.scene.name)}-{self._stamp()}"
+        path, n = directory / f"{base}{suffix}", 1
+        while path.exists():
+            n += 1
+            path = directory / f"{base}-{n}{suffix}"
+        return path
+
+    @staticmethod
+    def _write(path: Path, write) -> None:
+        """write(temporary path), renamed onto `path` when complete; a failure is a UserError."""
+        with outputs.Outputs() as outs, outs.writing(path) as tmp:
+            write(tmp)
+
     def write_file(self, what: str, path: Path, write, failed: str = "") -> Path | None:
         """write(temporary path) writes `what`; the file is renamed onto `path` when complete
         (outputs.Outputs, as `radiance capture` writes). An OS error (disk full, the directory
         gone) is one line in the panel and on stderr, and nothing is left behind. The path, or None."""
         try:
-            with outputs.Outputs() as outs, outs.writing(path) as tmp:
-                write(tmp)
+            self._write(path, write)
         except UserError as exc:
             self._say(f"{what} not saved: {exc}{failed}", error=True)
             return None
@@ -809,9 +872,9 @@ class Viewer:
         layers[""] = self.shown_radiance()
         return self.write_file("HDR image", out, lambda tmp: write_exr_layers(tmp, layers))
 
-    def toggle_recording(self, closing: bool = False) -> Path | None:
+    def toggle_recording(self) -> Path | None:
         """P: start recording the camera path, or stop and save it; returns the file when saved.
-        A path that cannot be saved stays recorded (the next P tries again; not when `closing`)."""
+        A path that cannot be saved stays recorded (the next P tries again)."""
         if self.recording is None:
             self.recording = CameraPath(scene=self.scene.name)
             self._record_t = 0.0
@@ -822,14 +885,45 @@ class Viewer:
             self.recording = None
             self._say("camera path empty: nothing saved")
             return None
-        failed = (f"; the viewer is closing: its {len(path)} poses are lost" if closing
-                  else f"; still recording ({len(path)} poses), P saves again")
+        failed = f"; still recording ({len(path)} poses), P saves again"
         out = self.new_file("camera path", "camera-path", ".json", failed)
         if out is None or self.write_file("camera path", out, path.save, failed) is None:
             return None
         self.recording = None
         self._say(f"saved {out} ({len(path)} poses, {path.duration:.1f} s)")
         return out
+
+    def save_recording_at_close(self) -> str | None:
+        """The camera path still being recorded when the viewer closes, saved: into --save-dir,
+        or where that fails (the directory gone, the disk full) into the current directory, else
+        the temporary directory, said in one line on stderr that names the file. None when saved
+        (or nothing was recording), else the one line that says it was lost and why."""
+        import tempfile
+
+        path = self.recording
+        if path is None or len(path) == 0:
+            self.recording = None
+            return None
+        tried, seen = [], set()
+        for directory in (self.save_dir, Path.cwd(), Path(tempfile.gettempdir())):
+            if directory.resolve() in seen:
+                continue
+            seen.add(directory.resolve())
+            out = self._free_path(directory, "camera-path", ".json")
+            try:
+                outputs.check_file(out)
+                self._write(out, path.save)
+            except UserError as exc:
+                tried.append(str(exc))
+                continue
+            self.recording = None
+            poses = f"{len(path)} poses, {path.duration:.1f} s"
+            if tried:
+                self._say(f"camera path not saved: {tried[0]}; saved {out} instead ({poses})", error=True)
+            else:
+                self._say(f"saved {out} ({poses})")
+            return None
+        return f"camera path of {len(path)} poses lost at close: " + "; ".join(tried)
 
     def read_screen(self) -> np.ndarray:
         """The window's back buffer as (H, W, 3) uint8, top row first."""
@@ -1109,11 +1203,14 @@ class Viewer:
     # -- one frame ---------------------------------------------------------------------------
     def step(self, dt: float | None = None, capture: bool = False) -> bool:
         """Poll input and draw one frame with the panel; False when nothing was drawn (minimised
-        or closing). dt: seconds to advance the camera (default: the wall time since the last step)."""
+        or closing). dt: seconds to advance the camera (default: the wall time since the last step).
+        With the pass timing on, `step_timings` holds this frame's rows for the panel's table."""
         glfw = self.glfw
         start, cpu_start = time.perf_counter(), time.process_time()
         compiled = self.frame.shaders.compiled if self.frame is not None else 0
-        glfw.poll_events()
+        timer = self._step_timer = StepTimer(self.ctx, self.time_passes)
+        with timer.part("events"):
+            glfw.poll_events()
         if dt is None:
             dt = 0.0 if self._last_start is None else min(start - self._last_start, MAX_DT)
         self._last_start = start
@@ -1124,28 +1221,42 @@ class Viewer:
             glfw.wait_events_timeout(0.05)
             return False
         if self.watch and self.watcher is not None and self.watcher.changed():
-            self.reload()
+            with timer.part("reload"):
+                self.reload()
         cam = self._camera(dt)
         self.sim_time += dt
         self.frame.timing = self.time_passes
-        self._render_settings(cam)
+        self.frame.timings = {}  # (filled only if this frame renders: a refined still view may not)
+        with timer.part("set-up"):
+            self._render_settings(cam)
+        passes = dict(self.frame.timings)
+        if timer.on:  # the render call's own work besides its passes and the refinement
+            timer.rows["set-up"] = max(timer.rows["set-up"] - sum(passes.values()) - timer.rows.get("refine", 0.0), 0.0)
         if self.view not in self.frame.tex:
             self.view = "display"
         tone_map = self._tone_map_index()
-        fc = self.false_colour_source() if self.false_colour else None
-        self.bufview.draw(self.frame, self.view, self.ctx.screen, self.fb_size, tone_map, false_colour=fc)
-        self.probe_values = self.probe_pixel() if self.probe_on else None
-        self._draw_panel()
-        if self.want_screenshot is not None:
-            path, self.want_screenshot = self.want_screenshot, None
-            self._save_screenshot(path)
-        if capture:
-            self.last_pixels = self.read_screen()
-        glfw.swap_buffers(self.window)
+        with timer.part("buffer view"):
+            fc = self.false_colour_source() if self.false_colour else None
+            self.bufview.draw(self.frame, self.view, self.ctx.screen, self.fb_size, tone_map, false_colour=fc)
+        with timer.part("probe"):
+            self.probe_values = self.probe_pixel() if self.probe_on else None
+        with timer.part("panel"):
+            self._draw_panel()
+        if self.want_screenshot is not None or capture:
+            with timer.part("screenshot"):
+                if self.want_screenshot is not None:
+                    path, self.want_screenshot = self.want_screenshot, None
+                    self._save_screenshot(path)
+                if capture:
+                    self.last_pixels = self.read_screen()
+        with timer.part("swap"):
+            glfw.swap_buffers(self.window)
         if self.recording is not None:
             self._record_t += dt
             self.recording.add(self._record_t, cam)
         took = time.perf_counter() - start
+        # the next panel's table: this frame's passes and the viewer's parts, and its wall time
+        self.step_timings = {"passes": passes, "viewer": dict(timer.rows), "frame": took} if timer.on else None
         self.frame_times.append(took)
         # the panel's FPS leaves out frames that compiled shaders (the first of a scene, a new variant)
         fresh = self.frame is not self._drawn_frame  # a new Frame: its first frame JIT-compiles on llvmpipe
@@ -1196,10 +1307,11 @@ class Viewer:
         elif self.refine_n >= self.refine:
             return  # converged: the display keeps the mean
         if self.refine_n == 1:  # the view stayed: the last frame (sample 0) starts the mean
-            if self.accum is None:
-                self.accum = Accumulator(self.frame)
-            self.accum.reset()
-            self.accum.add(self.frame)
+            with self._timed("refine"):
+                if self.accum is None:
+                    self.accum = Accumulator(self.frame)
+                self.accum.reset()
+                self.accum.add(self.frame)
         set_sample(self.frame, self.refine_n, turn_dome=False)  # (turned dome lights: new shadow maps each time)
         try:
             self.frame.render(camera=cam, time_s=self.sim_time)
@@ -1207,8 +1319,13 @@ class Viewer:
             set_sample(self.frame, 0, turn_dome=False)
         self.refine_n += 1
         if self.refine_n > 1:  # (a moving view costs nothing more)
-            self.accum.add(self.frame)
-            show(self.frame, self.accum.tex, self.frame.passes["tonemap"].exposure_scale)
+            with self._timed("refine"):
+                self.accum.add(self.frame)
+                show(self.frame, self.accum.tex, self.frame.passes["tonemap"].exposure_scale)
+
+    def _timed(self, part: str):
+        """A part of the StepTimer of the frame being drawn (or of the last one drawn)."""
+        return self._step_timer.part(part) if self._step_timer is not None else nullcontext()
 
     def _tone_map_index(self) -> int:
         from . import settings as S
@@ -1239,13 +1356,14 @@ class Viewer:
                 break
             if path is not None and frames is None and self.replay_clock > path.duration:
                 break
-        if self.recording is not None:
-            self.toggle_recording(closing=True)
+        lost = self.save_recording_at_close()
         if screenshot is not None:
             if self.last_pixels is None:
                 raise UserError(f"--screenshot {screenshot}: no frame was drawn")
             with outputs.Outputs() as outs, outs.writing(screenshot, "--screenshot") as tmp:
                 write_png(tmp, self.last_pixels)
+        if lost is not None:
+            raise UserError(lost)
         return Summary(self.scene.name, self.fb_size, self.times, self.renderer, self.vsync, self.cpu_times,
                        self.frame.size)
 
@@ -1274,6 +1392,23 @@ class Viewer:
             imgui.end()
         imgui.render()
         imgui.backends.opengl3_render_draw_data(imgui.get_draw_data())
+
+    def timing_rows(self) -> list[tuple[str, float]]:
+        """The pass table's rows (label, seconds) of the last frame drawn with the timing on, in
+        the frame's order: the viewer's own parts (STEP_ROWS, each fenced as the passes are) with
+        the frame's passes after the set-up (none when a refined still view rendered nothing).
+        They add up to that frame's wall time less the few lines between them. Empty with the
+        timing off."""
+        t = self.step_timings
+        if t is None:
+            return []
+        rows = []
+        for k, label in STEP_ROWS.items():
+            if k in t["viewer"]:
+                rows.append((label, t["viewer"][k]))
+            if k == PASSES_AFTER:
+                rows += t["passes"].items()
+        return rows
 
     def panel_fps(self) -> tuple[float, float]:
         """The panel's FPS and mean frame time (ms) over the last 30 frames drawn, leaving out
@@ -1304,10 +1439,11 @@ class Viewer:
         imgui.set_item_tooltip("--render-scale S")
         if changed:
             self.set_render_scale(scale)
-        changed, refine = imgui.slider_int("refine (samples)", self.refine, 0, 256)
-        imgui.set_item_tooltip("--refine N")
+        changed, refine = imgui.slider_int("refine (samples)", self.refine, *REFINE_RANGE, "%d",
+                                           imgui.SliderFlags_.logarithmic)
+        imgui.set_item_tooltip(f"--refine N, {REFINE_RANGE[0]}..{REFINE_RANGE[1]}{TYPE_HINT}")
         if changed:
-            self.refine = int(refine)
+            self.set_refine(refine)
         if self.refine >= 2 and self.refine_n > 1:
             done = " (still: no more rendering)" if self.refine_n >= self.refine else ""
             imgui.text(f"still view: {self.refine_n} samples averaged{done}")
@@ -1426,26 +1562,27 @@ class Viewer:
         # per-pass timings
         if imgui.collapsing_header("Pass timings", imgui.TreeNodeFlags_.default_open):
             _, self.time_passes = imgui.checkbox("time passes (glFinish after each)", self.time_passes)
-            t = self.frame.timings
-            total = sum(t.values())
-            if t and imgui.begin_table("passes", 3, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_fixed_fit):
-                imgui.table_setup_column("pass")
+            rows = self.timing_rows()
+            if rows and imgui.begin_table("passes", 3, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_fixed_fit):
+                imgui.table_setup_column("last frame")
                 imgui.table_setup_column("ms")
                 imgui.table_setup_column("share", imgui.TableColumnFlags_.width_stretch)
                 imgui.table_headers_row()
-                for name, sec in t.items():
+                frame_s = self.step_timings["frame"]
+                for name, sec in rows:
                     imgui.table_next_row()
                     imgui.table_next_column()
                     imgui.text(name)
                     imgui.table_next_column()
                     imgui.text(f"{sec * 1000:.2f}")
                     imgui.table_next_column()
-                    imgui.progress_bar(sec / total if total > 0 else 0.0, (-1, 0), "")
-                imgui.table_next_row()
-                imgui.table_next_column()
-                imgui.text("total")
-                imgui.table_next_column()
-                imgui.text(f"{total * 1000:.2f}")
+                    imgui.progress_bar(sec / frame_s if frame_s > 0 else 0.0, (-1, 0), "")
+                for name, sec in (("total", sum(sec for _, sec in rows)), ("frame (wall)", frame_s)):
+                    imgui.table_next_row()
+                    imgui.table_next_column()
+                    imgui.text(name)
+                    imgui.table_next_column()
+                    imgui.text(f"{sec * 1000:.2f}")
                 imgui.end_table()
 
         # settings by group; fields the table does not know go under Other
@@ -1525,6 +1662,7 @@ class Viewer:
         imgui = self.imgui
         label = name.replace("_", " ") + (f" ({SETTING_UNITS[name]})" if name in SETTING_UNITS else "")
         new = value
+        beyond = kind in ("int", "int_log") and not C_INT[0] <= value <= C_INT[1]  # (a flag's, past imgui's ints)
         if kind == "bool":
             changed, new = imgui.checkbox(arg, bool(value))
         elif kind == "choice":
@@ -1540,6 +1678,9 @@ class Viewer:
         elif kind == "gather":  # None: the driver's choice, shown as the number in use
             shown = value if value is not None else self.frame.gather_points
             changed, new = imgui.slider_int("points per gather invocation", int(shown), arg[0], arg[1])
+        elif beyond:
+            imgui.text(f"{label}: {value}")
+            changed = False
         elif kind in ("int", "int_log"):
             flags = imgui.SliderFlags_.logarithmic if kind == "int_log" else 0
             changed, new = imgui.slider_int(label, int(value), arg[0], arg[1], "%d", flags)
@@ -1571,7 +1712,8 @@ class Viewer:
             else:
                 imgui.text(f"{label}: {value!r}")
                 changed = False
-        imgui.set_item_tooltip(setting_hint(name))
+        slider = kind in ("dome", "gather", "int", "int_log", "float", "float_log", "exposure") and not beyond
+        imgui.set_item_tooltip(setting_hint(name) + (TYPE_HINT if slider else ""))
         if changed and new != value:
             self.request(**{name: new})
 

@@ -10,7 +10,7 @@ import json
 import numpy as np
 import pytest
 
-from app import bench
+from app import ROOT, bench
 from app.cli import main
 from app.errors import UserError
 from app.scene import load_scene
@@ -178,10 +178,20 @@ def test_bench_cornell_json_follows_the_schema(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "timer:" in printed and ("GL timer queries" in printed or "fenced CPU clock" in printed)
     assert "RSMs/frame  0.00  shadow maps/frame   0.00" in printed  # the pool with the lights still
+    # p95 and p99 of 3 frames lie between the two slowest: marked, with the note once
+    assert "* p99 " in printed and "* FPS " in printed
+    assert printed.count(bench.TAIL_NOTE) == 1 and bench.TAIL_NOTE.startswith("* p95 of 20 frames or fewer")
     d = json.loads(out.read_text())
     assert bench.validate_report(d) == []
     assert d["command"] == ["radiance", *argv]  # what was run, also through main() or python -m app
-    assert f"Command: `radiance {' '.join(argv)}`" in bench.markdown_report(d)
+    md = bench.markdown_report(d)
+    assert f"Command: `radiance {' '.join(argv)}`" in md
+    st = d["runs"][0]["stats"]  # the JSON keeps numpy's numbers; the table marks them
+    assert f"| {st['p95']:.1f}\\* | {st['p99']:.1f}\\* |" in md and "\n\\* p95 of 20 frames or fewer" in md
+    for frames, marks in ((20, 2), (21, 1), (100, 1), (101, 0)):
+        many = {**d, "runs": [{**d["runs"][0], "frames": frames}]}
+        assert bench.markdown_report(many).count("\\*") == marks + (marks > 0), frames
+        assert bench.summary_line(many["runs"][0]).count("*") == marks, frames
     run = d["runs"][0]
     assert run["scene"] == "cornell" and run["resolution"] == [640, 360] and len(run["frame_ms"]) == 3
     assert {"gbuffer", "shadow", "rsm", "vpl", "direct", "light_cull"} <= set(run["pass_ms"])
@@ -218,6 +228,24 @@ def test_bench_refuses_bad_input_in_one_line(argv, words, capsys):
     assert main(["bench", "cornell", "--no-progress", *argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and words in err[0], err
+
+
+def test_bench_refuses_a_scene_given_twice(tmp_path, capsys):
+    """The report, --compare and --baseline tell runs apart by the scene's name: one scene is
+    benched once, whether given twice by one name, by its name and its file, or as two files of
+    one name."""
+    toml = ROOT / "scenes" / "cornell.toml"
+    copy_ = tmp_path / "other.toml"  # another file, the same `name = "cornell"` (its meshes beside it)
+    copy_.write_text((ROOT / "scenes" / "cornell.toml").read_text())
+    for f in (ROOT / "scenes").iterdir():
+        if f.is_dir():
+            (tmp_path / f.name).symlink_to(f)
+    for scenes, words in ((["cornell", "cornell"], "SCENE cornell: given twice; each scene is benched once"),
+                          (["cornell", str(toml)], f"SCENE {toml}: given twice (as cornell)"),
+                          (["cornell", str(copy_)], f"SCENE cornell and {copy_}: both scenes are named 'cornell'")):
+        assert main(["bench", *scenes, "--no-progress", "--frames", "1"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and words in err[0], err
 
 
 def test_help_says_what_each_option_takes(capsys):
@@ -323,6 +351,17 @@ def test_tables_and_plot(ctx, tmp_path):
     assert _layout_problems(fig) == []
     styles = [(ln.get_color(), ln.get_linestyle(), ln.get_marker()) for ln in fig.axes[0].get_lines()]
     assert len(styles) == 8 and len(set(styles)) == 8  # every (scene, mode) line told apart
+    # the VPL count means nothing without indirect light: no FPS-vs-VPL panel for such runs
+    dark = copy.deepcopy(report["runs"])
+    for r in dark:
+        r["settings"]["indirect"] = False
+    fig = bench.report_figure({**report, "runs": dark})
+    assert [ax.get_title() for ax in fig.axes] == [f"Per-pass time ({report['timer']['label']})"]
+    assert len(fig.axes[0].patches) > 0 and _layout_problems(fig) == []
+    fig = bench.report_figure({**report, "runs": report["runs"] + dark[:3]})  # some with it, some without
+    assert fig.axes[0].get_title() == "FPS vs VPL count (3 runs without indirect light left out)"
+    assert sum(len(ln.get_xdata()) for ln in fig.axes[0].get_lines()) == len(report["runs"])
+    assert len(fig.axes[1].get_xticklabels()) == len(report["runs"]) + 3 and _layout_problems(fig) == []
 
 
 def test_markdown_of_a_timer_query_run_shows_the_gpu_times():
