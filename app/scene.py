@@ -985,7 +985,7 @@ def _warn_missing_materials(path: Path, caught) -> None:
         if keyword is None:
             defined.add(current)
             continue
-        for o in _mtl_options_not_applied(opts):
+        for o in _mtl_options_not_applied(keyword, opts):
             unused.setdefault(lib, {}).setdefault(f"{keyword} {o}", []).append(current)
         if keyword.lower() == "map_kd" and not ((path.parent / lib.replace("\\", "/")).parent / ref).is_file():
             warnings.warn(f"{lib}: material {current!r}: map_Kd {ref!r} not found; untextured", stacklevel=3)
@@ -1046,6 +1046,8 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
         # trimesh's uvs are OpenGL's (v up): the transform applies to glTF's (v down) (as does an MTL's)
         g = np.stack([uvs[:, 0], 1.0 - uvs[:, 1], np.ones(len(uvs))], axis=1) @ mext["uv_transform"].T
         uvs = np.stack([g[:, 0], 1.0 - g[:, 1]], axis=1).astype(np.float32)
+    if texture is not None and "colour_options" in mext:  # MTL map_Kd -mm
+        texture = np.concatenate([_mm_8bit(texture[..., :3], mext["colour_options"]), texture[..., 3:]], axis=-1)
     texture, cutoff = _alpha_mask(mat, texture, path, uvs is not None)
     if albedo_override is not None:
         albedo = np.array(albedo_override, np.float64)
@@ -1073,18 +1075,25 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
 GLASS_ILLUM = {4, 6, 7, 9}  # MTL illumination models with transparency (glass, refraction)
 
 
-# MTL map statement options (the MTL specification) and how many values each takes ("xyz": 1 to 3 numbers)
-MTL_MAP_OPTIONS = {"-blendu": 1, "-blendv": 1, "-boost": 1, "-mm": 2, "-o": "xyz", "-s": "xyz", "-t": "xyz",
+# MTL map statement options (the MTL specification) and how many values each takes (a word count, or
+# (1, k): 1 to k numbers, the later ones optional: "-o u [v [w]]", "-mm base [gain]")
+MTL_MAP_OPTIONS = {"-blendu": 1, "-blendv": 1, "-boost": 1, "-mm": (1, 2), "-o": (1, 3), "-s": (1, 3), "-t": (1, 3),
                    "-texres": 1, "-clamp": 1, "-bm": 1, "-imfchan": 1, "-type": 1, "-cc": 1}
 MTL_OPTIONS_USED = {"-bm", "-blendu", "-blendv", "-boost", "-texres", "-type",  # the rest change the picture: a warning
                     "-s", "-o", "-clamp"}  # (applied by _mtl_texture_options)
 MTL_UV_OPTIONS = ("-s", "-o", "-clamp")
+# maps whose values -mm (base + gain x value) is applied to: the colour maps drawn and the scalar maps read
+MTL_MM_MAPS = {"map_kd", "map_ke", "map_d", "bump", "map_bump"}
+# scalar maps whose channel -imfchan picks (the cut-out's dissolve, the bump map's heights)
+MTL_SCALAR_MAPS = {"map_d", "bump", "map_bump"}
+MTL_CHANNELS = {"r": "red", "g": "green", "b": "blue", "m": "matte (alpha)", "l": "luminance"}  # (z-depth: no image has one)
 MTL_OPTION_DEFAULTS = {"-clamp": ["off"], "-cc": ["off"], "-o": [0.0] * 3, "-s": [1.0] * 3, "-t": [0.0] * 3, "-mm": [0.0, 1.0]}
 
 
 def _mtl_texture_options(path: Path) -> dict[str, dict]:
     """An OBJ's materials' texture placement from their MTL map statements: {material: {"uv_transform":
-    3 x 3 matrix (as a glTF texture transform: on uvs with v down), "sampler": clamped}}. The MTL
+    3 x 3 matrix (as a glTF texture transform: on uvs with v down), "sampler": clamped,
+    "colour_options": its map_Kd's options when they have a -mm (_mm_8bit)}}. The MTL
     specification's -s (scale) and -o (origin offset) give uv' = s uv + o; -clamp on maps one copy
     (clamped to the edge) instead of repeating it. The options of map_Kd, else of the material's
     first map that has any, apply to all its maps (a mesh has one set of uvs): other maps that
@@ -1093,9 +1102,12 @@ def _mtl_texture_options(path: Path) -> dict[str, dict]:
         return {}
     found: dict[str, dict] = {}
     differ: dict[str, list] = {}
+    out: dict[str, dict] = {}
     for lib, material, keyword, opts, _ref in _mtl_statements(path):
         if material is None or keyword is None:
             continue
+        if keyword.lower() == "map_kd" and _mtl_mm(opts) is not None:  # (trimesh reads the image, not its options)
+            out.setdefault(material, {})["colour_options"] = opts
         place = tuple((o, tuple(_floats(opts[o]) if o != "-clamp" else [x.lower() for x in opts[o]]))
                       for o in MTL_UV_OPTIONS if o in opts and not _is_default_option(o, opts[o]))
         first = found.get(material)
@@ -1109,7 +1121,6 @@ def _mtl_texture_options(path: Path) -> dict[str, dict]:
         warnings.warn(f"{lib}: {', '.join(dict.fromkeys(which))}: its -s/-o/-clamp differ from the material's "
                       "map_Kd (else its first map; one set of uvs for all maps of a material): drawn with those",
                       stacklevel=4)
-    out = {}
     for material, f in found.items():
         place = dict(f["place"])
         if not place:
@@ -1121,10 +1132,10 @@ def _mtl_texture_options(path: Path) -> dict[str, dict]:
                           "not applied", stacklevel=4)
             continue
         # OBJ's v points up; in glTF's v-down convention v' = s v + o becomes v' = s v + (1 - s - o)
-        ext = {"uv_transform": np.array([[su, 0.0, ou], [0.0, sv, 1.0 - sv - ov], [0.0, 0.0, 1.0]])}
+        ext = out.setdefault(material, {})
+        ext["uv_transform"] = np.array([[su, 0.0, ou], [0.0, sv, 1.0 - sv - ov], [0.0, 0.0, 1.0]])
         if place.get("-clamp") == ("on",):
             ext["sampler"] = {"repeat": (False, False), "mirrored": (False, False), "nearest": False}
-        out[material] = ext
     return out
 
 
@@ -1133,9 +1144,70 @@ def _is_default_option(o: str, v) -> bool:
     return d is not None and ([x.lower() for x in v] == d if isinstance(d[0], str) else _floats(v) == d[:len(v)])
 
 
-def _mtl_options_not_applied(opts: dict) -> list[str]:
-    """The options of an MTL map statement (_mtl_map) that change its picture and are not applied."""
-    return [o for o, v in opts.items() if o not in MTL_OPTIONS_USED and not _is_default_option(o, v)]
+def _mtl_options_not_applied(keyword: str, opts: dict) -> list[str]:
+    """The options of an MTL map statement (_mtl_map) that change its picture and are not applied:
+    -mm on a map that is not in MTL_MM_MAPS (or not two usable numbers), -imfchan on a map that
+    is not a scalar one (or a channel no image has: z-depth, or no channel at all), -t and -cc."""
+    kind, out = keyword.lower(), []
+    for o, v in opts.items():
+        if o in MTL_OPTIONS_USED or _is_default_option(o, v):
+            continue
+        if o == "-mm" and kind in MTL_MM_MAPS and _mtl_mm(opts) is not None:
+            continue
+        if o == "-imfchan" and kind in MTL_SCALAR_MAPS and _mtl_channel(opts) is not None:
+            continue
+        out.append(f"{o} {' '.join(v)}" if o == "-imfchan" else o)
+    return out
+
+
+def _mtl_mm(opts: dict) -> tuple[float, float] | None:
+    """A map's -mm as (base, gain): its values become base + gain x value (the MTL specification:
+    base adds, gain expands the range; gain 1 when only base is given); None when absent, the
+    default (0, 1) or not finite numbers."""
+    v = _floats(opts.get("-mm", []))
+    if not v or not all(math.isfinite(x) and abs(x) < 1e6 for x in v):
+        return None
+    base, gain = (v + [1.0])[:2]
+    return None if (base, gain) == (0.0, 1.0) else (base, gain)
+
+
+def _mtl_channel(opts: dict) -> str | None:
+    """A map's -imfchan as one of MTL_CHANNELS (lower case), or None (absent, z, or unknown)."""
+    v = [x.lower() for x in opts.get("-imfchan", [])]
+    return v[0] if len(v) == 1 and v[0] in MTL_CHANNELS else None
+
+
+def _mtl_scalar_map(img, opts: dict, alpha_first: bool = False) -> tuple[np.ndarray, bool]:
+    """(values (H, W) float32, whether -imfchan m found no alpha): a scalar MTL map (map_d, bump)
+    read from a PIL image as the channel its -imfchan picks, in [0, 1] (16-bit greys over 65535),
+    then its -mm (base + gain x value, unclipped). Without -imfchan: luminance, the MTL
+    specification's default ("l"); with alpha_first (map_d), the alpha of an image that has one,
+    as Blender reads map_d. A single-channel image is its own red, green and blue; one without
+    alpha has a matte of 1."""
+    has_alpha = img.mode in ("RGBA", "LA", "PA", "RGBa", "La") or (img.mode == "P" and "transparency" in img.info)
+    chan = _mtl_channel(opts) or ("m" if alpha_first and has_alpha else "l")
+    wide = img.mode in ("I", "I;16", "I;16B", "I;16L", "F")  # 16-bit or float greys
+    if chan == "m":
+        v = np.asarray(img.convert("RGBA").getchannel("A"), np.float32) / 255.0 if has_alpha else \
+            np.ones(img.size[::-1], np.float32)
+    elif wide or chan == "l" or img.mode in ("L", "1"):
+        grey = np.asarray(img.convert("F") if wide else img.convert("L"), np.float32)
+        v = grey / (65535.0 if grey.max() > 255.0 else 255.0)
+    else:
+        v = np.asarray(img.convert("RGB"), np.float32)[..., "rgb".index(chan)] / 255.0
+    mm = _mtl_mm(opts)
+    if mm is not None:
+        v = mm[0] + mm[1] * v
+    return np.ascontiguousarray(v, np.float32), chan == "m" and not has_alpha
+
+
+def _mm_8bit(rgb: np.ndarray, opts: dict) -> np.ndarray:
+    """A colour map's 8-bit values (as the file has them, sRGB-encoded) under its -mm
+    (base + gain x value, clipped to [0, 1]); unchanged without one."""
+    mm = _mtl_mm(opts)
+    if mm is None:
+        return rgb
+    return np.clip(np.round((mm[0] + mm[1] * rgb.astype(np.float64) / 255.0) * 255.0), 0, 255).astype(np.uint8)
 
 
 def _mtl_map(v) -> tuple[dict, str]:
@@ -1146,9 +1218,9 @@ def _mtl_map(v) -> tuple[dict, str]:
     opts, i = {}, 0
     while i < len(words) - 1 and words[i].lower() in MTL_MAP_OPTIONS:
         n = MTL_MAP_OPTIONS[words[i].lower()]
-        if n == "xyz":
-            n = 0
-            while n < 3 and i + 1 + n < len(words) - 1 and _floats(words[i + 1 + n]):
+        if isinstance(n, tuple):  # as many numbers as follow, up to its most, the name left over
+            most, n = n[1], 0
+            while n < most and i + 1 + n < len(words) - 1 and _floats(words[i + 1 + n]):
                 n += 1
         opts[words[i].lower()] = words[i + 1:i + 1 + n]
         i += 1 + n
@@ -1254,15 +1326,21 @@ def _normal_map(mat, path: Path, has_uvs: bool, gltf_ext: dict | None = None):
 
             with Image.open(path.parent / file) as img:
                 rgb = np.asarray(img.convert("RGB"), np.uint8)
-                grey = np.asarray(img.convert("F") if img.mode in ("I", "I;16", "F") else img.convert("L"), np.float32)
+                grey, no_matte = _mtl_scalar_map(img, opts) if key != "norm" else (None, False)
         except Exception as exc:
             warnings.warn(f"{path.name}: material {name!r}: {source} cannot be read ({type(exc).__name__}): "
                           "no normal map", stacklevel=4)
             return none
         height = None
-        if key != "norm" and not maps.looks_like_normal_map(rgb):
-            top = 65535.0 if grey.max() > 255.0 else 255.0  # 16-bit height maps
-            rgb, height = None, np.clip(grey / top, 0.0, 1.0)
+        # a channel picked (-imfchan) is a height map whatever the image looks like
+        if key != "norm" and (_mtl_channel(opts) is not None or not maps.looks_like_normal_map(rgb)):
+            rgb, height = None, grey
+            if no_matte:
+                warnings.warn(f"{path.name}: material {name!r}: {source} -imfchan m: the image has no alpha (matte) "
+                              "channel: its heights are flat", stacklevel=4)
+        elif key != "norm" and _mtl_mm(opts) is not None:
+            warnings.warn(f"{path.name}: material {name!r}: {source} is a normal map: its -mm (for heights) is not "
+                          "applied", stacklevel=4)
     if not has_uvs:
         warnings.warn(f"{path.name}: material {name!r} has a {'height' if height is not None else 'normal'} map but "
                       "the mesh has no texture coordinates: not used", stacklevel=4)
@@ -1319,7 +1397,7 @@ def _emission_texture(mat, path: Path, has_uvs: bool) -> np.ndarray | None:
             return None
         rgb = np.asarray(img.convert("RGB"), np.uint8)
     else:
-        file = _mtl_map((getattr(mat, "kwargs", None) or {}).get("map_ke"))[1]
+        opts, file = _mtl_map((getattr(mat, "kwargs", None) or {}).get("map_ke"))
         if not file:
             return None
         source = f"map_Ke {file!r}"
@@ -1327,7 +1405,7 @@ def _emission_texture(mat, path: Path, has_uvs: bool) -> np.ndarray | None:
             from PIL import Image
 
             with Image.open(path.parent / file) as img:
-                rgb = np.asarray(img.convert("RGB"), np.uint8)
+                rgb = _mm_8bit(np.asarray(img.convert("RGB"), np.uint8), opts)
         except Exception as exc:
             warnings.warn(f"{path.name}: material {name!r}: {source} cannot be read ({type(exc).__name__}): "
                           "the emission is uniform", stacklevel=4)
@@ -1357,7 +1435,7 @@ def _alpha_mask(mat, texture, path: Path, has_uvs: bool):
         tex[..., 3] = np.clip(tex[..., 3].astype(np.float64) * a + 0.5, 0, 255).astype(np.uint8)
         return tex, min(max(cutoff, 0.0), 1.0)
     kw = getattr(mat, "kwargs", None) or {}
-    ref = _mtl_map(kw.get("map_d"))[1]
+    opts, ref = _mtl_map(kw.get("map_d"))
     if not ref:
         return texture, None
     file = path.parent / ref
@@ -1369,13 +1447,16 @@ def _alpha_mask(mat, texture, path: Path, has_uvs: bool):
         from PIL import Image
 
         with Image.open(file) as img:
-            # an image with alpha (often the map_Kd file itself): its alpha; else its grey
-            has_alpha = img.mode in ("RGBA", "LA", "PA") or (img.mode == "P" and "transparency" in img.info)
-            alpha = np.asarray(img.convert("RGBA").getchannel("A") if has_alpha else img.convert("L"), np.uint8)
+            # an image with alpha (often the map_Kd file itself): its alpha; else its grey (or its -imfchan)
+            value, no_matte = _mtl_scalar_map(img, opts, alpha_first=True)
     except Exception as exc:  # a missing or unreadable map: the surface stays opaque, as a viewer would show it
         warnings.warn(f"{path.name}: material {name!r}: map_d {ref!r} cannot be read ({type(exc).__name__}): drawn opaque",
                       stacklevel=4)
         return texture, None
+    if no_matte:
+        warnings.warn(f"{path.name}: material {name!r}: map_d -imfchan m: {ref!r} has no alpha (matte) channel: drawn "
+                      "opaque", stacklevel=4)
+    alpha = np.round(np.clip(value, 0.0, 1.0) * 255.0).astype(np.uint8)
     if texture is None:
         texture = np.full(alpha.shape + (4,), 255, np.uint8)
     elif texture.shape[:2] != alpha.shape:

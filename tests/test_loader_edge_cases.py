@@ -349,7 +349,9 @@ QUAD_OBJ = "mtllib m.mtl\nusemtl wood\nv -1 0 0\nv 1 0 0\nv 1 2 0\nv -1 2 0\nvt 
 
 
 @pytest.mark.parametrize("statement, warns", [
-    ("map_Kd -mm 0.2 0.8 textures/wood.png", "map_Kd -mm"),
+    ("map_Kd -mm 0.2 0.8 textures/wood.png", None),  # applied (test_mtl_colour_map_mm)
+    ("map_Kd -mm 0.2 textures/wood.png", None),  # (gain optional: the name is not taken for it)
+    ("map_Kd -imfchan r textures/wood.png", "map_Kd -imfchan r"),  # a colour map has no one channel
     ("map_Kd -t 0.1 0 -cc on textures/wood.png", "map_Kd -t.*map_Kd -cc"),
     ("map_Kd -s 2 2 1 -clamp on -o 0.5 0 textures/wood.png", None),  # applied (tests/test_textures.py)
     ("map_Kd -blendu off -bm 1 -clamp off textures/wood.png", None),  # these change nothing
@@ -373,6 +375,89 @@ def test_mtl_map_options_and_windows_paths(tmp_path, statement, warns):
         assert not msgs
     else:
         assert len(msgs) == 1 and re.search(warns + ".*'wood'", msgs[0]), msgs
+
+
+RGBA = (200, 100, 30, 150)  # a uniform image's channels; its luminance (Rec. 601, PIL's "L"):
+LUMA = round(0.299 * RGBA[0] + 0.587 * RGBA[1] + 0.114 * RGBA[2])  # 122
+
+
+def _quad_with(tmp_path, material: str, image=RGBA):
+    """The OBJ quad of material 'wood' (`material`: its MTL lines), beside c.png, a uniform image
+    of `image` (RGBA, or RGB without alpha); the mesh it loads to and the warnings' texts."""
+    from PIL import Image
+
+    Image.new("RGBA" if len(image) == 4 else "RGB", (4, 2), tuple(image)).save(tmp_path / "c.png")
+    (tmp_path / "m.mtl").write_text(f"newmtl wood\nKd 1 1 1\n{material}\n")
+    (tmp_path / "q.obj").write_text(QUAD_OBJ)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        m = load_scene(tmp_path / "q.obj").meshes[0]
+    return m, [str(w.message) for w in caught if "bump_depth" not in str(w.message)]
+
+
+@pytest.mark.parametrize("options, alpha", [
+    ("", RGBA[3]),  # an image with alpha: its alpha (as Blender reads map_d)
+    ("-imfchan r", RGBA[0]), ("-imfchan g", RGBA[1]), ("-imfchan b", RGBA[2]), ("-imfchan m", RGBA[3]),
+    ("-imfchan L", LUMA),  # (the letter in either case)
+    ("-imfchan r -mm 0.2 0.5", 0.2 * 255 + 0.5 * RGBA[0]),  # base + gain x value
+    ("-mm 0.1 -imfchan g", 0.1 * 255 + RGBA[1]),  # (gain 1 when only base is given)
+    ("-imfchan b -mm 0.5 10", 255),  # clipped to 1
+])
+def test_mtl_map_d_channel_and_range(tmp_path, options, alpha):
+    """map_d -imfchan r|g|b|m|l picks the cut-out's channel, -mm base gain rescales it (the MTL
+    specification), without a warning."""
+    m, msgs = _quad_with(tmp_path, f"map_d {options} c.png")
+    assert not msgs
+    assert m.alpha_cutoff == 0.5
+    assert np.allclose(m.texture[..., 3], alpha, atol=1), (m.texture[0, 0], alpha)
+
+
+def test_mtl_map_d_of_an_image_without_alpha(tmp_path):
+    """Without alpha the map's luminance ("l", the MTL specification's default); -imfchan m on it
+    has no matte to read: opaque, with a warning; -imfchan z (no image has a depth channel) is not
+    applied, with a warning."""
+    m, msgs = _quad_with(tmp_path, "map_d c.png", RGBA[:3])
+    assert not msgs and np.all(m.texture[..., 3] == LUMA)
+    m, msgs = _quad_with(tmp_path, "map_d -imfchan m c.png", RGBA[:3])
+    assert np.all(m.texture[..., 3] == 255)
+    assert len(msgs) == 1 and "map_d -imfchan m: 'c.png' has no alpha (matte) channel: drawn opaque" in msgs[0], msgs
+    m, msgs = _quad_with(tmp_path, "map_d -imfchan z c.png")
+    assert np.all(m.texture[..., 3] == RGBA[3])
+    assert len(msgs) == 1 and re.search(r"not applied.*map_d -imfchan z \('wood'\)", msgs[0]), msgs
+
+
+@pytest.mark.parametrize("statement, height", [
+    ("bump c.png", LUMA / 255),  # luminance, the MTL specification's default for bump maps
+    ("bump -imfchan g -bm 0.5 c.png", 0.5 * RGBA[1] / 255),
+    ("map_Bump -mm 0.25 2 -imfchan b c.png", 0.25 + 2 * RGBA[2] / 255),
+    ("bump -imfchan m -mm -0.5 c.png", RGBA[3] / 255 - 0.5),  # (heights are not clipped)
+])
+def test_mtl_bump_channel_and_range(tmp_path, statement, height):
+    m, msgs = _quad_with(tmp_path, statement)
+    assert not msgs and m.normal_map is None
+    assert np.allclose(m.height_map, height, atol=1e-6), (m.height_map[0, 0], height)
+
+
+def test_mtl_bump_channel_of_a_normal_map_image_is_a_height_map(tmp_path):
+    """An image that looks like a normal map is one, unless -imfchan picks a channel of it: then
+    that channel is a height map. -mm on a normal map (no heights to rescale) warns."""
+    flat = (128, 128, 255)
+    m, msgs = _quad_with(tmp_path, "map_Bump c.png", flat)
+    assert not msgs and m.normal_map is not None and m.height_map is None
+    m, msgs = _quad_with(tmp_path, "map_Bump -imfchan r c.png", flat)
+    assert not msgs and m.normal_map is None and np.allclose(m.height_map, 128 / 255)
+    m, msgs = _quad_with(tmp_path, "map_Bump -mm 0 2 c.png", flat)
+    assert m.normal_map is not None
+    assert len(msgs) == 1 and "map_Bump 'c.png' is a normal map: its -mm (for heights) is not applied" in msgs[0], msgs
+
+
+def test_mtl_colour_map_mm(tmp_path):
+    """-mm base gain on map_Kd and map_Ke: their 8-bit values base + gain x value (clipped), the
+    alpha kept; no warning."""
+    m, msgs = _quad_with(tmp_path, "map_Kd -mm 0.2 0.5 c.png\nKe 1 1 1\nmap_Ke -mm 0 3 c.png")
+    assert not msgs
+    assert np.all(m.texture[..., :3] == [151, 101, 66]) and np.all(m.texture[..., 3] == RGBA[3])
+    assert np.all(m.emission_texture == [255, 255, 90])
 
 
 # ----------------------------------------------------------------------------------------- 11
