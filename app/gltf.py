@@ -22,26 +22,46 @@ GLTF_COMPRESSION = {"KHR_draco_mesh_compression", "EXT_meshopt_compression", "KH
                     "KHR_texture_basisu", "EXT_texture_webp", "EXT_texture_avif"}
 
 
+GLB_MAGIC, GLB_JSON, GLB_BIN = 0x46546C67, 0x4E4F534A, 0x004E4942  # "glTF", "JSON", "BIN\0"
+
+
 def read_json(path: Path) -> dict:
-    """The JSON of a .glb / .gltf file ({} for other files, or one that cannot be taken apart)."""
+    """The JSON of a .glb / .gltf file ({} for other files). ValueError saying what is wrong with
+    one that is not glTF: not a GLB (its header), truncated (shorter than its header or a chunk
+    says), JSON that does not parse or is not an object."""
     import json
     import struct
 
-    doc = {}
+    suffix = path.suffix.lower()
+    if suffix not in (".glb", ".gltf"):
+        return {}
+    if suffix == ".gltf":
+        raw = path.read_bytes()
+    else:
+        size = path.stat().st_size
+        with open(path, "rb") as fh:  # the header and the JSON chunk only, not the binary one
+            head = fh.read(20)
+            if len(head) < 20 or head[:4] != b"glTF":
+                raise ValueError("not a GLB file (no glTF header)" if head[:4] != b"glTF" else
+                                 f"truncated: {size} bytes, too short for a GLB header")
+            version, length, n, kind = struct.unpack("<IIII", head[4:20])
+            if version != 2:
+                raise ValueError(f"GLB version {version}: only glTF 2 is read")
+            if length > size or 20 + n > size:
+                raise ValueError(f"truncated: {size} bytes of the {max(length, 20 + n)} its header gives")
+            if kind != GLB_JSON:
+                raise ValueError("its first chunk is not JSON")
+            raw = fh.read(n)
     try:
-        if path.suffix.lower() == ".glb":
-            with open(path, "rb") as fh:  # the header and the JSON chunk only, not the binary one
-                n, kind = struct.unpack("<II", fh.read(20)[12:20])
-                if kind != 0x4E4F534A:  # "JSON"
-                    return {}
-                doc = json.loads(fh.read(n))
-        elif path.suffix.lower() == ".gltf":
-            doc = json.loads(path.read_text(encoding="utf-8"))
-        else:
-            return {}
-    except (OSError, ValueError, struct.error):
-        return {}  # trimesh has read it: a JSON it cannot take apart here just has no extensions
-    return doc if isinstance(doc, dict) else {}
+        doc = json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise ValueError("its JSON is not UTF-8 text") from None
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"its JSON does not parse ({exc})") from None
+    if not isinstance(doc, dict):
+        raise ValueError(f"its JSON is {'an array' if isinstance(doc, list) else 'a ' + type(doc).__name__}, not a "
+                         "glTF object")
+    return doc
 
 
 def for_trimesh(path: Path, doc: dict) -> tuple[bytes | None, list[str]]:
@@ -54,7 +74,8 @@ def for_trimesh(path: Path, doc: dict) -> tuple[bytes | None, list[str]]:
     path to the world; the loader reads the camera itself, `camera`); URIs percent-decoded (RFC
     3986: "my%20data.bin" is the file "my data.bin"); TRIANGLE_FAN primitives made TRIANGLES and
     sparse accessors made dense (trimesh drops the first and ignores the second), their data in
-    one more buffer. ValueError (naming the accessor) for data that cannot be read."""
+    one more buffer; an image in a bufferView that does not exist left without one (trimesh
+    fails on it). ValueError (naming the accessor) for data that cannot be read."""
     import copy
 
     changed = _name_materials(doc)
@@ -67,6 +88,11 @@ def for_trimesh(path: Path, doc: dict) -> tuple[bytes | None, list[str]]:
         uri = item.get("uri") if isinstance(item, dict) else None
         if isinstance(uri, str) and not uri.startswith("data:") and unquote(uri) != uri:
             item["uri"] = unquote(uri)
+            changed = True
+    for item in _list(out, "images"):  # one in a bufferView that does not exist (warn_unreadable_images): none
+        view = item.get("bufferView") if isinstance(item, dict) else None
+        if view is not None and not (isinstance(view, int) and 0 <= view < len(_list(out, "bufferViews"))):
+            del item["bufferView"]
             changed = True
     extra, dropped = bytearray(), []
     data = _Buffers(path, doc)
@@ -152,19 +178,58 @@ class _Buffers:
 
     def buffer(self, i: int) -> bytes:
         if i not in self.data:
-            import base64
-
-            b = self.doc["buffers"][i]
-            uri = b.get("uri")
+            uri = self.doc["buffers"][i].get("uri")
             if uri is None:  # the GLB's binary chunk
                 raw = self.path.read_bytes()
-                n = int.from_bytes(raw[12:16], "little")
-                self.data[i] = raw[28 + n:28 + n + int.from_bytes(raw[20 + n:24 + n], "little")]
+                start, n = self._glb_chunk(i)
+                self.data[i] = raw[start:start + n]
             elif uri.startswith("data:"):
-                self.data[i] = base64.b64decode(uri.split(",", 1)[1])
+                self.data[i] = self._decoded(i, uri)
             else:
                 self.data[i] = (self.path.parent / unquote(uri)).read_bytes()
         return self.data[i]
+
+    def size(self, i: int) -> int:
+        """Buffer i's length in bytes, its file not read; ValueError naming what is not there
+        (the GLB's binary chunk, the file, base64 data)."""
+        uri = self.doc["buffers"][i].get("uri")
+        if uri is None:
+            return self._glb_chunk(i)[1]
+        if not isinstance(uri, str):
+            raise ValueError(f"buffer {i}: its uri {uri!r} is not a string")
+        if uri.startswith("data:"):
+            return len(self.buffer(i))
+        file = self.path.parent / unquote(uri)
+        if not file.is_file():
+            raise ValueError(f"buffer {i}: file {uri!r} not found")
+        return file.stat().st_size
+
+    def _glb_chunk(self, i: int) -> tuple[int, int]:
+        """(offset, length) of the GLB's binary chunk, which a buffer without a uri is."""
+        import struct
+
+        if self.path.suffix.lower() != ".glb":
+            raise ValueError(f"buffer {i} has no uri (only a GLB's buffer 0 may be its binary chunk)")
+        with open(self.path, "rb") as fh:
+            n = struct.unpack("<I", fh.read(16)[12:16])[0]
+            fh.seek(20 + n)
+            head = fh.read(8)
+        if len(head) < 8 or struct.unpack("<I", head[4:8])[0] != GLB_BIN:
+            raise ValueError(f"buffer {i}: the GLB has no binary chunk")
+        return 28 + n, struct.unpack("<I", head[:4])[0]
+
+    @staticmethod
+    def _decoded(i: int, uri: str) -> bytes:
+        import base64
+        import binascii
+
+        head, _, data = uri.partition(",")
+        if not head.endswith(";base64"):
+            raise ValueError(f"buffer {i}: its data: URI is not base64 ({head[:40]!r})")
+        try:
+            return base64.b64decode("".join(data.split()), validate=True)
+        except binascii.Error as exc:
+            raise ValueError(f"buffer {i}: its data: URI is not base64 ({exc})") from None
 
     def count(self, i: int) -> int:
         return int(self.doc["accessors"][i]["count"])
@@ -196,24 +261,135 @@ class _Buffers:
         return out
 
 
-def warn_unreadable_images(path: Path, doc: dict) -> None:
+def check(path: Path, doc: dict) -> None:
+    """ValueError naming the first reference of a glTF's geometry that points nowhere, or data
+    that is not there (trimesh fails on them with a bare IndexError or AssertionError, or reads
+    other data in silence): a scene's or a node's nodes, a node's mesh, a primitive's accessors
+    and material, an accessor's type, count and bufferView (long enough for it), a bufferView's
+    buffer (long enough for it), a buffer's file or data (as long as its byteLength)."""
+    def listed(key: str) -> list:
+        v = doc.get(key, [])
+        if not isinstance(v, list):
+            raise ValueError(f"{key} is not a list")
+        return v
+
+    def ref(i, key: str, where: str) -> dict:
+        items, one = listed(key), "mesh" if key == "meshes" else key[:-1]
+        if isinstance(i, bool) or not isinstance(i, int) or not 0 <= i < len(items):
+            raise ValueError(f"{where} refers to {one} {i!r}, which does not exist ({len(items)} in the file)")
+        if not isinstance(items[i], dict):
+            raise ValueError(f"{one} {i} is not a JSON object")
+        return items[i]
+
+    def whole(d: dict, key: str, where: str, default=None) -> int:
+        v = d.get(key, default)
+        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+            raise ValueError(f"{where}: {key} {v!r} is not a whole number")
+        return v
+
+    def numbers(d: dict, key: str, where: str, n: int) -> None:
+        if key in d and not _finite(d[key], n):
+            raise ValueError(f"{where}: {key} {json_text(d[key])} is not {n} finite numbers")
+
+    if "scene" in doc:
+        ref(doc["scene"], "scenes", "the file's scene")
+    for k, scene in enumerate(listed("scenes")):
+        for n in _list(scene, "nodes"):
+            ref(n, "nodes", f"scene {k}")
+    for k in range(len(listed("nodes"))):
+        node = ref(k, "nodes", "the file")
+        for n in _list(node, "children"):
+            ref(n, "nodes", f"node {k}'s children")
+        if "mesh" in node:
+            ref(node["mesh"], "meshes", f"node {k}")
+        for key, n in (("matrix", 16), ("translation", 3), ("rotation", 4), ("scale", 3)):
+            numbers(node, key, f"node {k}", n)
+    for k in range(len(listed("materials"))):
+        m = ref(k, "materials", "the file")
+        numbers(m.get("pbrMetallicRoughness") if isinstance(m.get("pbrMetallicRoughness"), dict) else {},
+                "baseColorFactor", f"material {k}", 4)
+        numbers(m, "emissiveFactor", f"material {k}", 3)
+    for k in range(len(listed("meshes"))):
+        for j, prim in enumerate(_list(ref(k, "meshes", "the file"), "primitives")):
+            where = f"mesh {k} primitive {j}"
+            attributes = prim.get("attributes") if isinstance(prim, dict) else None
+            if not isinstance(attributes, dict):
+                raise ValueError(f"{where} has no attributes")
+            for name, a in attributes.items():
+                ref(a, "accessors", f"{where} {name}")
+            for key, target in (("indices", "accessors"), ("material", "materials")):
+                if key in prim:
+                    ref(prim[key], target, f"{where} {key}")
+    buffers, sizes = _Buffers(path, doc), {}
+    for v in range(len(listed("bufferViews"))):
+        bv = ref(v, "bufferViews", "the file")
+        b = bv.get("buffer")
+        declared = whole(ref(b, "buffers", f"bufferView {v}"), "byteLength", f"buffer {b}")
+        if b not in sizes:
+            sizes[b] = buffers.size(b)
+            if sizes[b] < declared:
+                raise ValueError(f"buffer {b} holds {sizes[b]} bytes, its byteLength says {declared}")
+        start, n = whole(bv, "byteOffset", f"bufferView {v}", 0), whole(bv, "byteLength", f"bufferView {v}")
+        if start + n > sizes[b]:
+            raise ValueError(f"bufferView {v} spans bytes {start}..{start + n} of buffer {b}, which has {sizes[b]}")
+    for a in range(len(listed("accessors"))):
+        acc, where = ref(a, "accessors", "the file"), f"accessor {a}"
+        if acc.get("componentType") not in COMPONENTS:
+            raise ValueError(f"{where}: componentType {acc.get('componentType')!r} is not one of glTF's "
+                             f"({', '.join(map(str, COMPONENTS))})")
+        if acc.get("type") not in WIDTHS:
+            raise ValueError(f"{where}: type {acc.get('type')!r} is not one of {', '.join(WIDTHS)}")
+        count = whole(acc, "count", where)
+        if "bufferView" in acc and count:
+            bv = ref(acc["bufferView"], "bufferViews", where)
+            item = np.dtype(COMPONENTS[acc["componentType"]]).itemsize * WIDTHS[acc["type"]]
+            need = whole(acc, "byteOffset", where, 0) + (count - 1) * (whole(bv, "byteStride", where, 0) or item) + item
+            if need > bv["byteLength"]:
+                raise ValueError(f"{where} ({count} x {acc['type']}) needs {need} bytes of bufferView "
+                                 f"{acc['bufferView']}, which has {bv['byteLength']}")
+
+
+def json_text(v) -> str:
+    """A JSON value as the file has it, cut to a line's worth."""
+    import json
+
+    text = json.dumps(v)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def warn_unreadable_images(path: Path, doc: dict) -> set:
     """One warning per image a material uses that cannot be read (a missing file, a data: URI or
-    a bufferView that holds no image): trimesh leaves such a texture out in silence."""
+    a bufferView that holds no image), and per texture reference that points nowhere: trimesh
+    leaves such a texture out in silence. The names of the materials warned of."""
     import io
 
     from PIL import Image
 
     textures, images = _list(doc, "textures"), _list(doc, "images")
     users: dict = {}
+    warned = set()
     for k, m in enumerate(_list(doc, "materials")):
         if not isinstance(m, dict):
             continue
+        name = str(m.get("name") or f"material {k}")
         pbr = m.get("pbrMetallicRoughness") if isinstance(m.get("pbrMetallicRoughness"), dict) else {}
-        for ref in (pbr.get("baseColorTexture"), m.get("normalTexture"), m.get("emissiveTexture"), m.get("occlusionTexture")):
-            t = ref.get("index") if isinstance(ref, dict) else None
-            src = textures[t].get("source") if isinstance(t, int) and 0 <= t < len(textures) and isinstance(textures[t], dict) else None
-            if isinstance(src, int) and 0 <= src < len(images) and isinstance(images[src], dict):
-                users.setdefault(src, []).append(str(m.get("name") or f"material {k}"))
+        for slot, ref in (("baseColorTexture", pbr.get("baseColorTexture")), ("normalTexture", m.get("normalTexture")),
+                          ("emissiveTexture", m.get("emissiveTexture")), ("occlusionTexture", m.get("occlusionTexture"))):
+            if not isinstance(ref, dict):
+                continue
+            t = ref.get("index")
+            ok = isinstance(t, int) and 0 <= t < len(textures) and isinstance(textures[t], dict)
+            src = textures[t].get("source") if ok else None
+            missing = None if ok else f"texture {t!r} ({len(textures)} in the file)"
+            if ok and src is not None and not (isinstance(src, int) and 0 <= src < len(images)
+                                               and isinstance(images[src], dict)):
+                missing = f"texture {t}, whose image {src!r} ({len(images)} in the file)"
+            if missing:
+                warned.add(name)
+                warnings.warn(f"{path.name}: material {name!r}: its {slot} refers to {missing}, which does not exist: "
+                              "drawn without it", stacklevel=3)
+            elif src is not None:
+                users.setdefault(src, []).append(name)
     buffers = _Buffers(path, doc)
     for i, names in sorted(users.items()):
         uri = images[i].get("uri")
@@ -223,6 +399,8 @@ def warn_unreadable_images(path: Path, doc: dict) -> None:
         label = uri if isinstance(uri, str) else f"bufferView {view}"
         try:
             if not isinstance(uri, str):  # in a bufferView (a GLB's binary chunk, mostly)
+                if not 0 <= view < len(_list(doc, "bufferViews")):
+                    raise IndexError(f"no bufferView {view}")
                 bv = doc["bufferViews"][view]
                 start = int(bv.get("byteOffset", 0))
                 data = buffers.buffer(int(bv["buffer"]))[start:start + int(bv["byteLength"])]
@@ -236,8 +414,10 @@ def warn_unreadable_images(path: Path, doc: dict) -> None:
                 img.verify()
         except Exception as exc:  # missing, unreadable or not an image
             shown = ", ".join(repr(n) for n in dict.fromkeys(names))
+            warned.update(names)
             warnings.warn(f"{path.name}: image {i} ({label[:60]!r}) cannot be read ({type(exc).__name__}): {shown} "
                           "drawn without it", stacklevel=3)
+    return warned
 
 
 def _name_materials(doc: dict) -> bool:
@@ -272,8 +452,8 @@ def glb_with_json(data: bytes, doc: dict) -> bytes:
     n = struct.unpack("<I", data[12:16])[0]
     js = json.dumps(doc).encode()
     js += b" " * ((4 - len(js) % 4) % 4)  # chunks are 4-byte aligned
-    body = struct.pack("<II", len(js), 0x4E4F534A) + js + data[20 + n:]
-    return struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body
+    body = struct.pack("<II", len(js), GLB_JSON) + js + data[20 + n:]
+    return struct.pack("<III", GLB_MAGIC, 2, 12 + len(body)) + body
 
 
 def material_extensions(doc: dict) -> dict:
@@ -443,20 +623,33 @@ def lights(doc: dict, path: Path):
         if not isinstance(li, int) or not 0 <= li < len(defs) or not isinstance(defs[li], dict):
             continue
         d = defs[li]
-        colour = np.clip(np.asarray(d.get("color", [1, 1, 1]), np.float64)[:3], 0.0, None)
-        power = colour * max(float(d.get("intensity", 1.0)), 0.0) / LUMENS_PER_WATT
+        kind = d.get("type")
+        cone = d.get("spot") if isinstance(d.get("spot"), dict) else {}
+        values = {"color": d.get("color", [1.0, 1.0, 1.0]), "intensity": d.get("intensity", 1.0),
+                  "outerConeAngle": cone.get("outerConeAngle", math.pi / 4), "innerConeAngle": cone.get("innerConeAngle", 0.0)}
+        bad = next((k for k, v in values.items() if not _finite(v, 3 if k == "color" else None)), None)
+        if kind not in ("directional", "point", "spot") or bad is not None:
+            why = f" has an unknown type {kind!r}" if bad is None else f": its {bad} {json_text(values[bad])} is not " + \
+                ("3 finite numbers" if bad == "color" else "a finite number")
+            warnings.warn(f"{path.name}: glTF light {li}{why}: left out", stacklevel=3)
+            continue
+        colour = np.clip(np.asarray(values["color"], np.float64), 0.0, None)
+        power = colour * max(float(values["intensity"]), 0.0) / LUMENS_PER_WATT
         pos = world[:3, 3]
         axis = -world[:3, 2] / max(np.linalg.norm(world[:3, 2]), 1e-12)  # where it shines
-        kind = d.get("type")
         if kind == "directional":
             suns.append(DirectionalLight(-axis, power))
         elif kind == "point":
             points.append(PointLight(pos, power))
-        elif kind == "spot":
-            cone = d.get("spot") if isinstance(d.get("spot"), dict) else {}
-            outer = min(math.degrees(float(cone.get("outerConeAngle", math.pi / 4))), 89.9)
-            inner = min(math.degrees(float(cone.get("innerConeAngle", 0.0))), outer)
-            spots.append(SpotLight(pos, axis, power, max(outer, 0.1), max(inner, 0.0)))
         else:
-            warnings.warn(f"{path.name}: glTF light {li} has an unknown type {kind!r}: left out", stacklevel=3)
+            outer = min(math.degrees(float(values["outerConeAngle"])), 89.9)
+            inner = min(math.degrees(float(values["innerConeAngle"])), outer)
+            spots.append(SpotLight(pos, axis, power, max(outer, 0.1), max(inner, 0.0)))
     return suns, spots, points
+
+
+def _finite(v, n: int | None) -> bool:
+    """Whether a JSON value is a finite number (n None) or a list of n of them."""
+    items = v if n is not None and isinstance(v, list) and len(v) == n else [v] if n is None else None
+    return items is not None and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+                                     for x in items)

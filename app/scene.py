@@ -23,6 +23,7 @@ from .images import LUMA_709, LUMENS_PER_WATT, read_radiance
 
 MESH_SUFFIXES = (".glb", ".gltf", ".obj", ".ply", ".stl", ".off")
 FLOAT32_MAX = float(np.finfo(np.float32).max)  # scene values and vertices go to the GPU as float32
+DEFAULT_ALBEDO = (0.8, 0.8, 0.8)  # a surface without a material
 
 
 @dataclass
@@ -374,7 +375,7 @@ def _load_toml(path: Path) -> Scene:
     except tomllib.TOMLDecodeError as exc:
         raise SceneError(f"{path}: malformed TOML: {exc}") from None
     except UnicodeDecodeError:
-        raise SceneError(f"{path}: not a text file") from None
+        raise SceneError(f"{path}: not UTF-8 text (a scene file is TOML, which is UTF-8)") from None
     c = _Checker(path)
     c.table(data, "", TOP_KEYS)
     name = c.string(data, "name", "scene") or path.stem
@@ -623,7 +624,7 @@ def _load_mesh_entry(c: _Checker, e, where: str) -> list[Mesh]:
         meshes = [_primitive(c, e, where, albedo)]
     else:
         c.fail(where, "needs file or primitive")
-    label = e.get("name") if isinstance(e.get("name"), str) else None
+    label = c.string(e, "name", where)
     if "texture" in e or "uv_scale" in e or "normal_map" in e:
         meshes = _entry_texture(c, e, where, meshes)
     glass = c.vec(e, "transmittance", where, lo=0.0, hi=1.0)
@@ -659,7 +660,7 @@ def _entry_texture(c: _Checker, e: dict, where: str, meshes: list[Mesh]) -> list
         file = c.file(e, key, where)
         try:
             with Image.open(file) as im:
-                return np.asarray(im.convert(mode), np.uint8)
+                return pixels(im, mode)
         except Exception as exc:
             c.fail(f"{where}.{key}", f"{file.name}: not a readable image ({type(exc).__name__})")
 
@@ -745,7 +746,7 @@ def _primitive(c: _Checker, e: dict, where: str, albedo) -> Mesh:
     v = np.asarray(tm.vertices, np.float64)
     uvs = None if kind == "sphere" else _primitive_uvs(v, normals.astype(np.float64))
     return Mesh(kind, v.astype(np.float32), normals, np.asarray(tm.faces, np.uint32),
-                np.array(albedo if albedo is not None else [0.8, 0.8, 0.8], np.float64), uvs)
+                np.array(albedo if albedo is not None else DEFAULT_ALBEDO, np.float64), uvs)
 
 
 def _primitive_uvs(v: np.ndarray, n: np.ndarray) -> np.ndarray:
@@ -805,7 +806,10 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
 
     if path.suffix.lower() not in MESH_SUFFIXES:
         c.fail(key, f"{path.name}: unsupported mesh type {path.suffix!r} (use one of {', '.join(MESH_SUFFIXES)})")
-    doc = gltf.read_json(path)
+    try:
+        doc = gltf.read_json(path)
+    except ValueError as exc:
+        c.fail(key, f"{path.name}: {exc}")
     used = doc.get("extensionsUsed") if isinstance(doc.get("extensionsUsed"), list) else []
     c.ignored_gltf |= {str(e) for e in used if e not in gltf.GLTF_EXTENSIONS_READ}
     required = doc.get("extensionsRequired") if isinstance(doc.get("extensionsRequired"), list) else []
@@ -815,25 +819,41 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
         c.fail(key, f"{path.name}: requires glTF extension{'s' if len(missing) > 1 else ''} {', '.join(missing)}, "
                     f"which this loader does not read{hint}")
     try:
+        if doc:
+            gltf.check(path, doc)
         prepared, dropped = gltf.for_trimesh(path, doc) if doc else (None, [])
     except ValueError as exc:
         c.fail(key, f"{path.name}: {exc}")
-    gltf.warn_unreadable_images(path, doc)
+    warned = gltf.warn_unreadable_images(path, doc)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            fixed = _obj_absolute_indices(path) if path.suffix.lower() == ".obj" else None
+            fixed = _obj_checked(path) if path.suffix.lower() == ".obj" else None
+        except ValueError as exc:
+            c.fail(key, f"{path.name}: {exc}")
+        try:
             if prepared is not None:  # the file's JSON with what trimesh reads wrongly put right (see there)
                 loaded = trimesh.load(io.BytesIO(prepared), file_type=path.suffix.lower()[1:], process=False,
                                       resolver=trimesh.resolvers.FilePathResolver(str(path)))
             elif path.suffix.lower() == ".obj":
-                loaded = trimesh.load(io.BytesIO(path.read_bytes() if fixed is None else fixed), file_type="obj",
-                                      process=False, resolver=_obj_resolver(path))
+                loaded = trimesh.load(io.BytesIO(as_utf8(path.read_bytes() if fixed is None else fixed)),
+                                      file_type="obj", process=False, resolver=_obj_resolver(path))
             else:
                 loaded = trimesh.load(str(path), process=False)
         except Exception as exc:  # trimesh raises many types for a broken file; the message says why
-            c.fail(key, f"{path.name}: cannot be read as a mesh ({type(exc).__name__}: {exc})")
+            where = _obj_number_error(path) if path.suffix.lower() == ".obj" else None
+            c.fail(key, f"{path.name}: {where}" if where else
+                   f"{path.name}: cannot be read as a mesh ({type(exc).__name__}: {exc})")
     _warn_missing_materials(path, caught)
+    _drop_unreadable_images(loaded, path, warned)
+    if path.suffix.lower() == ".ply" and isinstance(loaded, trimesh.Trimesh):
+        # trimesh reads a text PLY that ends early as the elements it has, in silence
+        declared = _ply_elements(path)
+        got = {"vertex": (len(loaded.vertices), "vertices"), "face": (len(loaded.faces), "faces")}
+        if any(n < declared.get(k, 0) for k, (n, _) in got.items()):
+            c.fail(key, f"{path.name}: truncated: " + " and ".join(f"{n} of the {declared[k]} {name}"
+                                                                     for k, (n, name) in got.items() if k in declared)
+                   + " its header declares")
     if bare is not None:
         cam = _file_camera(gltf.camera(doc, path))
         if cam is not None:
@@ -868,8 +888,8 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
     else:
         parts = []
         dropped.append(f"{path.name!r} ({_NOT_TRIANGLES.get(type(loaded).__name__, type(loaded).__name__)})")
-    if dropped:
-        shown = ", ".join(dropped[:6]) + (" ..." if len(dropped) > 6 else "")
+    shown = ", ".join(dropped[:6]) + (" ..." if len(dropped) > 6 else "")
+    if dropped and any(len(tm.faces) for tm in parts):
         warnings.warn(f"{path.name}: {len(dropped)} part(s) are not triangles and are left out: {shown}", stacklevel=3)
     if bare is not None:
         bare["gltf"] = doc
@@ -884,8 +904,50 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
             continue
         meshes.append(_convert(c, tm, path, key, albedo_override, i, gltf_ext, mtl_ext))
     if not meshes:
-        c.fail(key, f"{path.name}: has no triangles (no faces)")
+        c.fail(key, f"{path.name}: has no triangles (" + (f"only {shown}" if dropped else "no faces") + ")")
     return meshes
+
+
+MATERIAL_IMAGES = {"image": "map_Kd", "baseColorTexture": "baseColorTexture", "normalTexture": "normalTexture",
+                   "emissiveTexture": "emissiveTexture", "occlusionTexture": "occlusionTexture"}  # trimesh's: the file's
+
+
+def _drop_unreadable_images(loaded, path: Path, warned: set) -> None:
+    """trimesh opens a material's images without reading their pixels: one that is truncated or
+    corrupt past its header fails only when they are first read, deep in PIL. Each is read
+    here; one that fails is left out, with a warning (drawn as a viewer would: untextured)
+    unless its material is in `warned` (gltf.warn_unreadable_images has named it)."""
+    import trimesh
+
+    geometry = loaded.geometry.values() if isinstance(loaded, trimesh.Scene) else [loaded]
+    done = set()
+    for g in geometry:
+        mat = getattr(getattr(g, "visual", None), "material", None)
+        for attr, slot in MATERIAL_IMAGES.items():
+            img = getattr(mat, attr, None)
+            if img is None or not hasattr(img, "load") or id(img) in done:
+                continue
+            done.add(id(img))
+            try:
+                img.load()
+            except Exception as exc:  # (PIL raises OSError, SyntaxError, ValueError ... for broken data)
+                setattr(mat, attr, None)
+                if getattr(mat, "name", None) not in warned:
+                    warnings.warn(f"{path.name}: material {getattr(mat, 'name', None) or '?'!r}: its {slot} image "
+                                  f"cannot be read ({type(exc).__name__}: {exc}): drawn without it", stacklevel=3)
+
+
+def _ply_elements(path: Path) -> dict[str, int]:
+    """A PLY header's element counts ({"vertex": N, "face": M, ...}); {} when it has none."""
+    out = {}
+    with open(path, "rb") as fh:
+        for raw in fh:
+            parts = raw.split()
+            if parts[:1] == [b"end_header"]:
+                break
+            if len(parts) == 3 and parts[0] == b"element" and parts[2].isdigit():
+                out[parts[1].decode("latin-1")] = int(parts[2])
+    return out
 
 
 _NOT_TRIANGLES = {"PointCloud": "points", "Path3D": "lines", "Path2D": "lines"}  # trimesh's geometry that is not a mesh
@@ -903,49 +965,139 @@ def _file_camera(found: tuple[np.ndarray, float] | None) -> Camera | None:
     return Camera(pos, pos + forward, up, fov_y)
 
 
-def _obj_absolute_indices(path: Path) -> bytes | None:
-    """OBJ text with relative (negative) face indices made absolute and tabs made spaces, or None
-    when the file needs neither.
+OBJ_ELEMENTS = {b"v": 0, b"vt": 1, b"vn": 2}  # what face references index (1-based), by field of "v/vt/vn"
+OBJ_REF_NAMES = (("vertex", "vertices"), ("texture coordinate (vt)", "texture coordinates"), ("normal (vn)", "normals"))
 
-    trimesh 5.2 skips `v<TAB>x y z` lines and resolves `f -4 -3 -2 -1` against the file's total
-    vertex count instead of the count so far (the OBJ spec); the McGuire archive's Cornell box
-    has both.
+
+def _obj_checked(path: Path) -> bytes | None:
+    """An OBJ's text made what trimesh 5.2 reads right, or None when it needs nothing; ValueError
+    ("line N: ...", _obj_index_error) for a face that refers to what is not there, which trimesh
+    drops or reads as other vertices in silence.
+
+    What is put right: trimesh skips `v<TAB>x y z` lines and resolves `f -4 -3 -2 -1` against
+    the file's total vertex count instead of the count so far (the OBJ specification); the
+    McGuire archive's Cornell box has both. Relative indices are made absolute, tabs spaces.
     """
+    import re
+
     data = path.read_bytes()
-    if b"\t" not in data and b" -" not in data:
-        return None
-    counts = {"v": 0, "vt": 0, "vn": 0}
-    out = []
-    for raw in data.decode("latin-1").splitlines():
+    # as trimesh reads it: a statement after each "\n", a line that ends in a backslash joined to the next
+    text = b"\n" + data.replace(b"\r\n", b"\n").replace(b"\\\n", b"")
+    fixed = None
+    if b"\t" in data or re.search(rb"\n[flp] [^\n]*[ /]-", text):
+        counts = [0, 0, 0]
+        out = []
+        for raw in data.splitlines():
+            parts = raw.split()
+            if parts and parts[0] in OBJ_ELEMENTS:
+                counts[OBJ_ELEMENTS[parts[0]]] += 1
+            elif parts and parts[0] in (b"f", b"l", b"p"):
+                for k, ref in enumerate(parts[1:], 1):
+                    fields = ref.split(b"/")
+                    for j, index in enumerate(fields[:3]):
+                        if index.startswith(b"-") and index[1:].isdigit():
+                            fields[j] = b"%d" % (counts[j] + 1 + int(index))
+                    parts[k] = b"/".join(fields)
+            out.append(b" ".join(parts))
+        fixed = b"\n".join(out)
+        text = b"\n" + fixed.replace(b"\\\n", b"")
+    if not _obj_indices_in_range(text):
+        raise ValueError(_obj_index_error(data) or "a face index is out of range")
+    return fixed
+
+
+def _obj_indices_in_range(text: bytes) -> bool:
+    """Whether every face, line and point statement of OBJ text as trimesh reads it (each
+    statement after a "\n", separated by spaces, indices absolute) refers by whole numbers from 1
+    to the count of its vertices, texture coordinates and normals (numpy over all references at
+    once: a line-by-line scan would add half the load time of a big file)."""
+    import re
+
+    refs = np.array(b" ".join(re.findall(rb"\n[flp] ([^\n]*)", text)).split(), dtype=bytes)
+    if refs.size == 0:
+        return True
+    v, _, rest = np.strings.partition(refs, b"/")
+    vt, _, vn = np.strings.partition(rest, b"/")
+    for j, (column, kind) in enumerate(zip((v, vt, vn), OBJ_ELEMENTS)):
+        given = column if j == 0 else column[np.strings.str_len(column) > 0]  # ("1//3": no texture coordinate)
+        if not given.size:
+            continue
+        if not np.strings.isdigit(given).all():
+            return False
+        i = given.astype(np.int64)
+        if i.min() < 1 or i.max() > text.count(b"\n" + kind + b" "):
+            return False
+    return True
+
+
+def _obj_index_error(data: bytes) -> str | None:
+    """The first face reference of an OBJ that refers to what is not there, as "line N: ...":
+    not a number, index 0 (OBJ counts from 1), a relative (negative) index before the first
+    element, a positive one beyond the file's last; None if there is none."""
+    counts, total = [0, 0, 0], [0, 0, 0]
+    lines = data.splitlines()
+    for raw in lines:
         parts = raw.split()
-        if parts and parts[0] in counts:
-            counts[parts[0]] += 1
-            raw = " ".join(parts)
-        elif parts and parts[0] in ("f", "l", "p"):
-            fixed = [parts[0]]
-            for ref in parts[1:]:
-                fields = ref.split("/")
-                for j, kind in enumerate(("v", "vt", "vn")):
-                    if j < len(fields) and fields[j].startswith("-"):
-                        fields[j] = str(counts[kind] + 1 + int(fields[j]))
-                fixed.append("/".join(fields))
-            raw = " ".join(fixed)
-        elif parts:
-            raw = " ".join(parts)
-        out.append(raw)
-    return "\n".join(out).encode("latin-1")
+        if parts and parts[0] in OBJ_ELEMENTS:
+            total[OBJ_ELEMENTS[parts[0]]] += 1
+    for number, raw in enumerate(lines, 1):
+        parts = raw.split()
+        if parts and parts[0] in OBJ_ELEMENTS:
+            counts[OBJ_ELEMENTS[parts[0]]] += 1
+        if not parts or parts[0] not in (b"f", b"l", b"p"):
+            continue
+        shown = repr(raw.decode("latin-1").strip()[:60])
+        for ref in parts[1:]:
+            for j, index in enumerate(ref.split(b"/")[:3]):
+                name, plural = OBJ_REF_NAMES[j]
+                if j > 0 and not index:
+                    continue
+                try:
+                    i = int(index)
+                except ValueError:
+                    return f"line {number}: {shown}: {index.decode('latin-1')!r} is not a {name} index"
+                if i == 0:
+                    return f"line {number}: {shown}: {name} index 0 (OBJ counts from 1)"
+                if i < 0 and i + counts[j] < 0:
+                    return f"line {number}: {shown}: relative {name} index {i} is before the first ({counts[j]} so far)"
+                if i > total[j]:
+                    return f"line {number}: {shown}: {name} index {i} is beyond the file's {total[j]} {plural}"
+    return None
+
+
+def _obj_number_error(path: Path) -> str | None:
+    """The first `v`, `vt` or `vn` line of an OBJ that does not hold numbers, as "line N: ...",
+    or None (to name what trimesh's parser stopped at)."""
+    for number, raw in enumerate(path.read_bytes().splitlines(), 1):
+        parts = raw.split()
+        if parts and parts[0] in OBJ_ELEMENTS:
+            try:
+                [float(x) for x in parts[1:]]
+            except ValueError:
+                return f"line {number}: {raw.decode('latin-1').strip()[:60]!r} is not numbers"
+    return None
+
+
+def as_utf8(data: bytes) -> bytes:
+    """Text as UTF-8: as it is when it is UTF-8, else read as Latin-1 (Windows tools write names
+    with accents so), so that trimesh (UTF-8, else a guess from the first 1000 bytes) and the
+    loader read the same material and file names from an OBJ and its MTL."""
+    try:
+        data.decode("utf-8")
+        return data
+    except UnicodeDecodeError:
+        return data.decode("latin-1").encode("utf-8")
 
 
 def _mtl_libraries(path: Path) -> tuple[list[str], set[str]]:
     """An OBJ's mtllib names and the material names its usemtl statements use."""
     libs, used = [], set()
-    with open(path, "rb") as fh:
-        for raw in fh:
-            if raw.startswith(b"mtllib") or raw.startswith(b"usemtl"):
-                parts = raw.decode("latin-1").split(None, 1)
-                name = parts[1].strip() if len(parts) > 1 else ""
-                if name:
-                    (libs.append if parts[0] == "mtllib" else used.add)(name)
+    for line in as_utf8(path.read_bytes()).decode("utf-8").splitlines():
+        if line.startswith("mtllib") or line.startswith("usemtl"):
+            parts = line.split(None, 1)
+            name = parts[1].strip() if len(parts) > 1 else ""
+            if name:
+                (libs.append if parts[0] == "mtllib" else used.add)(name)
     return libs, used
 
 
@@ -958,7 +1110,7 @@ def _mtl_statements(path: Path, libs: list[str] | None = None):
         if not file.is_file():
             continue
         current = None
-        for line in file.read_text(encoding="latin-1").splitlines():
+        for line in as_utf8(file.read_bytes()).decode("utf-8").splitlines():
             parts = line.split()
             if len(parts) < 2:
                 continue
@@ -987,8 +1139,17 @@ def _warn_missing_materials(path: Path, caught) -> None:
             continue
         for o in _mtl_options_not_applied(keyword, opts):
             unused.setdefault(lib, {}).setdefault(f"{keyword} {o}", []).append(current)
-        if keyword.lower() == "map_kd" and not ((path.parent / lib.replace("\\", "/")).parent / ref).is_file():
+        file = (path.parent / lib.replace("\\", "/")).parent / ref
+        if keyword.lower() == "map_kd" and not file.is_file():
             warnings.warn(f"{lib}: material {current!r}: map_Kd {ref!r} not found; untextured", stacklevel=3)
+        elif keyword.lower() == "map_kd":
+            from PIL import Image
+
+            try:  # (its header: one broken further on fails when read, _drop_unreadable_images)
+                Image.open(file).close()
+            except Exception as exc:
+                warnings.warn(f"{lib}: material {current!r}: map_Kd {ref!r} cannot be read ({type(exc).__name__}); "
+                              "untextured", stacklevel=3)
     for lib, options in unused.items():
         shown = "; ".join(f"{k} ({', '.join(repr(m) for m in dict.fromkeys(v))})" for k, v in options.items())
         warnings.warn(f"{lib}: texture map options not applied (the maps are drawn without them): {shown}",
@@ -1012,7 +1173,8 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
         c.fail(key, f"{path.name}: {bad} vertices are NaN or infinite")
     _check_float32(c, key, v, path.name)
     if f.min() < 0 or f.max() >= len(v):
-        c.fail(key, f"{path.name}: face index out of range")
+        c.fail(key, f"{path.name}: {name}: a face refers to vertex {f.min() if f.min() < 0 else f.max()} of its {len(v)} "
+                    "(counting from 0)")
     has_normals = "vertex_normals" in tm._cache.cache
     if has_normals:
         n = np.asarray(tm.vertex_normals, np.float64)
@@ -1025,6 +1187,11 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     if uv is not None and len(uv) == len(v):
         uvs = np.asarray(uv, np.float32)
     albedo, texture, colors = _material(visual, linear_colours=path.suffix.lower() in (".glb", ".gltf"))
+    mat = getattr(visual, "material", None)
+    if mat is not None and not hasattr(mat, "alphaMode") and not hasattr(mat, "_name"):
+        # trimesh's stand-in for no material (none in the file, its MTL or usemtl name missing): a
+        # grey of 0.4 times a 2 x 2 texture of sRGB 100 (albedo 0.05); the default albedo instead
+        albedo, texture, mat = np.array(DEFAULT_ALBEDO), None, None
     if colors is not None and len(colors) != len(v):
         colors = None
     if not has_normals:
@@ -1035,7 +1202,6 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
         colors = None if colors is None else colors[source]
     n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-20)
 
-    mat = getattr(visual, "material", None)
     # glTF: its material extensions; OBJ: its MTL maps' placement (_mtl_texture_options)
     mext = (gltf_ext or {}).get(getattr(mat, "name", None), {}) if hasattr(mat, "alphaMode") else \
         (mtl_ext or {}).get(getattr(mat, "name", None), {})
@@ -1186,7 +1352,7 @@ def _mtl_scalar_map(img, opts: dict, alpha_first: bool = False) -> tuple[np.ndar
     alpha has a matte of 1."""
     has_alpha = img.mode in ("RGBA", "LA", "PA", "RGBa", "La") or (img.mode == "P" and "transparency" in img.info)
     chan = _mtl_channel(opts) or ("m" if alpha_first and has_alpha else "l")
-    wide = img.mode in ("I", "I;16", "I;16B", "I;16L", "F")  # 16-bit or float greys
+    wide = img.mode in WIDE_MODES
     if chan == "m":
         v = np.asarray(img.convert("RGBA").getchannel("A"), np.float32) / 255.0 if has_alpha else \
             np.ones(img.size[::-1], np.float32)
@@ -1194,7 +1360,7 @@ def _mtl_scalar_map(img, opts: dict, alpha_first: bool = False) -> tuple[np.ndar
         grey = np.asarray(img.convert("F") if wide else img.convert("L"), np.float32)
         v = grey / (65535.0 if grey.max() > 255.0 else 255.0)
     else:
-        v = np.asarray(img.convert("RGB"), np.float32)[..., "rgb".index(chan)] / 255.0
+        v = pixels(img, "RGB")[..., "rgb".index(chan)].astype(np.float32) / 255.0
     mm = _mtl_mm(opts)
     if mm is not None:
         v = mm[0] + mm[1] * v
@@ -1228,14 +1394,14 @@ def _mtl_map(v) -> tuple[dict, str]:
 
 
 def _mtl_plain_map_kd(data: bytes) -> bytes:
-    """MTL text with each map_Kd statement as trimesh 5.2 reads it: the file name alone (it takes
-    the whole rest of the line as the name, options and backslashes included)."""
-    lines = data.decode("latin-1").splitlines()
+    """MTL text (as UTF-8, as_utf8) with each map_Kd statement as trimesh 5.2 reads it: the file
+    name alone (it takes the whole rest of the line as the name, options and backslashes included)."""
+    lines = as_utf8(data).decode("utf-8").splitlines()
     for k, line in enumerate(lines):
         words = line.split()
         if words and words[0].lower() == "map_kd":
             lines[k] = f"map_Kd {_mtl_map(words[1:])[1]}"
-    return "\n".join(lines).encode("latin-1")
+    return "\n".join(lines).encode("utf-8")
 
 
 def _obj_resolver(path: Path):
@@ -1312,7 +1478,7 @@ def _normal_map(mat, path: Path, has_uvs: bool, gltf_ext: dict | None = None):
         if img is None:
             return none
         scale = (gltf_ext or {}).get(getattr(mat, "name", None), {}).get("normal_scale", 1.0)
-        rgb, height = np.asarray(img.convert("RGB"), np.uint8), None
+        rgb, height = pixels(img, "RGB"), None
     else:
         kw = getattr(mat, "kwargs", None) or {}
         key = next((k for k in ("norm", "map_bump", "bump") if kw.get(k)), None)
@@ -1325,7 +1491,7 @@ def _normal_map(mat, path: Path, has_uvs: bool, gltf_ext: dict | None = None):
             from PIL import Image
 
             with Image.open(path.parent / file) as img:
-                rgb = np.asarray(img.convert("RGB"), np.uint8)
+                rgb = pixels(img, "RGB")
                 grey, no_matte = _mtl_scalar_map(img, opts) if key != "norm" else (None, False)
         except Exception as exc:
             warnings.warn(f"{path.name}: material {name!r}: {source} cannot be read ({type(exc).__name__}): "
@@ -1385,7 +1551,7 @@ def _occlusion(mat, path: Path, has_uvs: bool) -> np.ndarray | None:
         warnings.warn(f"{path.name}: material {getattr(mat, 'name', None) or '?'!r} has an occlusionTexture but the "
                       "mesh has no texture coordinates: not used", stacklevel=4)
         return None
-    return np.ascontiguousarray(np.asarray(img.convert("RGB"), np.uint8)[..., 0])
+    return np.ascontiguousarray(pixels(img, "RGB")[..., 0])
 
 
 def _emission_texture(mat, path: Path, has_uvs: bool) -> np.ndarray | None:
@@ -1395,7 +1561,7 @@ def _emission_texture(mat, path: Path, has_uvs: bool) -> np.ndarray | None:
         img, source = getattr(mat, "emissiveTexture", None), "emissiveTexture"
         if img is None:
             return None
-        rgb = np.asarray(img.convert("RGB"), np.uint8)
+        rgb = pixels(img, "RGB")
     else:
         opts, file = _mtl_map((getattr(mat, "kwargs", None) or {}).get("map_ke"))
         if not file:
@@ -1405,7 +1571,7 @@ def _emission_texture(mat, path: Path, has_uvs: bool) -> np.ndarray | None:
             from PIL import Image
 
             with Image.open(path.parent / file) as img:
-                rgb = _mm_8bit(np.asarray(img.convert("RGB"), np.uint8), opts)
+                rgb = _mm_8bit(pixels(img, "RGB"), opts)
         except Exception as exc:
             warnings.warn(f"{path.name}: material {name!r}: {source} cannot be read ({type(exc).__name__}): "
                           "the emission is uniform", stacklevel=4)
@@ -1504,7 +1670,7 @@ def _material(visual, linear_colours: bool = False):
     Vertex colours: glTF's COLOR_0 is linear (linear_colours) and multiplies the base colour,
     texture included (trimesh keeps it beside a material as the 'color' vertex attribute); 8-bit
     colours of other files (PLY scans, OBJ) are taken as sRGB-encoded."""
-    default = np.array([0.8, 0.8, 0.8])
+    default = np.array(DEFAULT_ALBEDO)
     kind = getattr(visual, "kind", None)
 
     def decode(c):
@@ -1528,10 +1694,25 @@ def _material(visual, linear_colours: bool = False):
         img = getattr(mat, "image", None)
     texture = None
     if img is not None:
-        texture = np.asarray(img.convert("RGBA"), np.uint8)
+        texture = pixels(img, "RGBA")
     attrs = getattr(visual, "vertex_attributes", None)
     colours = attrs.get("color") if attrs is not None and hasattr(attrs, "get") else None
     return np.clip(albedo, 0.0, 1.0), texture, None if colours is None else decode(colours)
+
+
+WIDE_MODES = ("I", "I;16", "I;16B", "I;16L", "F")  # PIL's modes of 16-bit (and 32-bit, float) greys
+
+
+def pixels(img, mode: str) -> np.ndarray:
+    """A PIL image as (H, W, len(mode)) uint8 in `mode` ("RGB" or "RGBA"): a 16-bit grey scaled
+    to 8 bits (PIL's convert clips its values at 255: a 16-bit texture came out white)."""
+    if img.mode in WIDE_MODES:
+        grey = np.asarray(img, np.float64)
+        grey = np.clip(np.round(grey / (257.0 if grey.max() > 255.0 else 1.0)), 0, 255).astype(np.uint8)
+        from PIL import Image
+
+        img = Image.fromarray(grey, "L")
+    return np.asarray(img.convert(mode), np.uint8)
 
 
 def srgb_to_linear(c: np.ndarray) -> np.ndarray:

@@ -130,6 +130,67 @@ def quad_glb(path: Path, half: float, material=None, image=None, uv_scale: float
     return Path(path)
 
 
+class Gltf:
+    """A small glTF file built in memory: its data in one buffer (embedded, or a file beside it)."""
+
+    def __init__(self):
+        self.buf = bytearray()
+        self.doc = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": []}], "nodes": [], "meshes": [],
+                    "accessors": [], "bufferViews": []}
+
+    def view(self, a) -> int:
+        a = np.ascontiguousarray(a)
+        while len(self.buf) % 4:
+            self.buf.append(0)
+        self.doc["bufferViews"].append({"buffer": 0, "byteOffset": len(self.buf), "byteLength": a.nbytes})
+        self.buf += a.tobytes()
+        return len(self.doc["bufferViews"]) - 1
+
+    def accessor(self, a, **kw) -> int:
+        a = np.asarray(a)
+        kind = "SCALAR" if a.ndim == 1 else f"VEC{a.shape[1]}"
+        acc = {"bufferView": self.view(a), "componentType": {"f": 5126, "u": 5125}[a.dtype.kind], "count": len(a),
+               "type": kind}
+        if kind == "VEC3" and a.dtype.kind == "f":
+            acc.update(min=a.min(0).tolist(), max=a.max(0).tolist())
+        acc.update(kw)
+        self.doc["accessors"].append(acc)
+        return len(self.doc["accessors"]) - 1
+
+    def mesh(self, positions, indices=None, mode=None, name="m", **attributes) -> int:
+        prim = {"attributes": {"POSITION": self.accessor(np.asarray(positions, np.float32))}}
+        for key, a in attributes.items():
+            prim["attributes"][key] = self.accessor(np.asarray(a, np.float32))
+        if indices is not None:
+            prim["indices"] = self.accessor(np.asarray(indices, np.uint32).reshape(-1))
+        if mode is not None:
+            prim["mode"] = mode
+        self.doc["meshes"].append({"name": name, "primitives": [prim]})
+        return len(self.doc["meshes"]) - 1
+
+    def node(self, root: bool = True, **node) -> int:
+        self.doc["nodes"].append(node)
+        if root:
+            self.doc["scenes"][0]["nodes"].append(len(self.doc["nodes"]) - 1)
+        return len(self.doc["nodes"]) - 1
+
+    def save(self, path: Path, buffer_uri: str | None = None) -> Path:
+        """Write the .gltf; its buffer as a data: URI, or as the file `buffer_uri` (percent-decoded) beside it."""
+        import base64
+        import json
+        from urllib.parse import unquote
+
+        if buffer_uri is None:
+            uri = "data:application/octet-stream;base64," + base64.b64encode(bytes(self.buf)).decode()
+        else:
+            uri = buffer_uri
+            (path.parent / unquote(buffer_uri)).parent.mkdir(parents=True, exist_ok=True)
+            (path.parent / unquote(buffer_uri)).write_bytes(bytes(self.buf))
+        self.doc["buffers"] = [{"byteLength": len(self.buf), "uri": uri}]
+        path.write_text(json.dumps(self.doc))
+        return path
+
+
 def edit_glb_json(src: Path, dst: Path, change) -> Path:
     """Copy the GLB `src` to `dst` with change(doc) applied to its JSON chunk (for the glTF
     extensions trimesh neither writes nor reads)."""

@@ -6,76 +6,15 @@ normals; MTL map options and Windows paths; tiny scenes; values beyond float32."
 from __future__ import annotations
 
 import base64
-import json
 import math
 import re
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from app.scene import SceneError, load_scene
-from conftest import write_scene
-
-
-class Gltf:
-    """A small glTF file built in memory: its data in one buffer (embedded, or a file beside it)."""
-
-    def __init__(self):
-        self.buf = bytearray()
-        self.doc = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": []}], "nodes": [], "meshes": [],
-                    "accessors": [], "bufferViews": []}
-
-    def view(self, a) -> int:
-        a = np.ascontiguousarray(a)
-        while len(self.buf) % 4:
-            self.buf.append(0)
-        self.doc["bufferViews"].append({"buffer": 0, "byteOffset": len(self.buf), "byteLength": a.nbytes})
-        self.buf += a.tobytes()
-        return len(self.doc["bufferViews"]) - 1
-
-    def accessor(self, a, **kw) -> int:
-        a = np.asarray(a)
-        kind = "SCALAR" if a.ndim == 1 else f"VEC{a.shape[1]}"
-        acc = {"bufferView": self.view(a), "componentType": {"f": 5126, "u": 5125}[a.dtype.kind], "count": len(a),
-               "type": kind}
-        if kind == "VEC3" and a.dtype.kind == "f":
-            acc.update(min=a.min(0).tolist(), max=a.max(0).tolist())
-        acc.update(kw)
-        self.doc["accessors"].append(acc)
-        return len(self.doc["accessors"]) - 1
-
-    def mesh(self, positions, indices=None, mode=None, name="m", **attributes) -> int:
-        prim = {"attributes": {"POSITION": self.accessor(np.asarray(positions, np.float32))}}
-        for key, a in attributes.items():
-            prim["attributes"][key] = self.accessor(np.asarray(a, np.float32))
-        if indices is not None:
-            prim["indices"] = self.accessor(np.asarray(indices, np.uint32).reshape(-1))
-        if mode is not None:
-            prim["mode"] = mode
-        self.doc["meshes"].append({"name": name, "primitives": [prim]})
-        return len(self.doc["meshes"]) - 1
-
-    def node(self, root: bool = True, **node) -> int:
-        self.doc["nodes"].append(node)
-        if root:
-            self.doc["scenes"][0]["nodes"].append(len(self.doc["nodes"]) - 1)
-        return len(self.doc["nodes"]) - 1
-
-    def save(self, path: Path, buffer_uri: str | None = None) -> Path:
-        """Write the .gltf; its buffer as a data: URI, or as the file `buffer_uri` (percent-decoded) beside it."""
-        from urllib.parse import unquote
-
-        if buffer_uri is None:
-            uri = "data:application/octet-stream;base64," + base64.b64encode(bytes(self.buf)).decode()
-        else:
-            uri = buffer_uri
-            (path.parent / unquote(buffer_uri)).parent.mkdir(parents=True, exist_ok=True)
-            (path.parent / unquote(buffer_uri)).write_bytes(bytes(self.buf))
-        self.doc["buffers"] = [{"byteLength": len(self.buf), "uri": uri}]
-        path.write_text(json.dumps(self.doc))
-        return path
+from conftest import Gltf, write_scene
 
 
 # a 2 m floor at y = 0 facing +Y (counter-clockwise seen from above)
@@ -154,11 +93,14 @@ def test_points_and_lines_are_left_out_with_one_warning(tmp_path):
 
     only = Gltf()
     only.node(mesh=only.mesh(pts, mode=0, name="dots"))
-    with pytest.warns(UserWarning, match="dots"), pytest.raises(SceneError, match="has no triangles"):
-        load_scene(only.save(tmp_path / "dots.gltf"))
-    (tmp_path / "lines.obj").write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nl 1 2 3\n")
-    with pytest.warns(UserWarning, match="not triangles"), pytest.raises(SceneError, match="has no triangles"):
-        load_scene(tmp_path / "lines.obj")
+    # nothing left: one error that says what there was, no warning before it
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(SceneError, match=r"has no triangles \(only 'dots' \(points\)\)"):
+            load_scene(only.save(tmp_path / "dots.gltf"))
+        (tmp_path / "lines.obj").write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nl 1 2 3\n")
+        with pytest.raises(SceneError, match=r"has no triangles \(only 'lines.obj' \(points\)\)"):
+            load_scene(tmp_path / "lines.obj")
 
 
 def test_triangle_fan_becomes_triangles(tmp_path):
@@ -516,3 +458,67 @@ def test_values_beyond_float32_and_bad_envmaps_are_one_line(tmp_path, capsys, ca
     assert main(["info", str(write_scene(tmp_path, body))]) == 2
     err = [e for e in capsys.readouterr().err.strip().splitlines() if not e.startswith("warning:")]
     assert len(err) == 1 and all(n in err[0] for n in needles), err
+
+
+# ----------------------------------------------------------------------------------------- 13
+
+
+@pytest.mark.parametrize("head", ["", "mtllib gone.mtl\nusemtl a\n", "mtllib m.mtl\nusemtl other\n"])
+def test_obj_without_a_material_has_the_default_albedo(tmp_path, head):
+    """Faces with texture coordinates and no material (none given, its library missing, its name
+    not defined): the default albedo, untextured, not trimesh's stand-in (a grey of 0.4 times a
+    2 x 2 texture of sRGB 100: albedo 0.05)."""
+    (tmp_path / "m.mtl").write_text("newmtl a\nKd 0.2 0.4 0.6\n")
+    (tmp_path / "q.obj").write_text(head + QUAD_OBJ.split("\n", 2)[2])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # (the missing library, the undefined name: tests/test_assets.py)
+        m = load_scene(tmp_path / "q.obj").meshes[0]
+    assert m.texture is None and np.allclose(m.albedo, 0.8)
+
+
+@pytest.mark.parametrize("mode", ["I;16", "LA", "P", "RGB;16"])
+def test_textures_of_16_bits_grey_alpha_and_palette(tmp_path, mode):
+    """A 16-bit grey texture (which PIL's convert clips to white), grey + alpha, a palette, 16-bit
+    RGB: the colour they show, as map_Kd, glTF base colour and a [[mesh]] texture."""
+    from PIL import Image
+
+    if mode == "I;16":
+        Image.fromarray(np.full((2, 4), 100 * 257, np.uint16)).save(tmp_path / "t.png")
+        want = [100, 100, 100, 255]
+    elif mode == "LA":
+        Image.new("LA", (4, 2), (100, 40)).save(tmp_path / "t.png")
+        want = [100, 100, 100, 40]
+    elif mode == "P":
+        img = Image.new("P", (4, 2), 1)
+        img.putpalette([0, 0, 0, 200, 120, 40] + [0] * 762)
+        img.save(tmp_path / "t.png")
+        want = [200, 120, 40, 255]
+    else:  # 16-bit RGB, as PNG writes it (PIL reads it as 8 bits)
+        import struct
+        import zlib
+
+        row = b"\0" + np.tile(np.array([200 * 257, 120 * 257, 40 * 257], ">u2"), 4).tobytes()
+        chunk = lambda kind, data: struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+        (tmp_path / "t.png").write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", 4, 2, 16, 2, 0, 0, 0))
+                                         + chunk(b"IDAT", zlib.compress(row * 2)) + chunk(b"IEND", b""))
+        want = [200, 120, 40, 255]
+    (tmp_path / "m.mtl").write_text("newmtl wood\nKd 1 1 1\nmap_Kd t.png\n")
+    (tmp_path / "q.obj").write_text(QUAD_OBJ)
+    g = _textured(tmp_path, "t.png")
+    scene = write_scene(tmp_path, '[[mesh]]\nprimitive = "plane"\ntexture = "t.png"\n')
+    for path in (tmp_path / "q.obj", g.save(tmp_path / "t.gltf"), scene):
+        m = _quiet_load(path).meshes[0]
+        assert m.texture is not None and np.all(m.texture == want), (path.name, m.texture[0, 0], want)
+
+
+@pytest.mark.parametrize("encoding", ["utf-8", "latin-1"])
+def test_obj_and_mtl_names_with_accents(tmp_path, encoding):
+    """Material and texture names with accents, in UTF-8 or in Latin-1 (Windows tools): the
+    usemtl finds its material, the map_Kd its file, and the material's map options apply."""
+    from PIL import Image
+
+    Image.new("RGB", (4, 2), (200, 100, 50)).save(tmp_path / "bois clair é.png")
+    (tmp_path / "m.mtl").write_bytes("newmtl Matériau\nKd 1 1 1\nmap_Kd -mm 0.2 0.5 bois clair é.png\n".encode(encoding))
+    (tmp_path / "q.obj").write_bytes(QUAD_OBJ.replace("usemtl wood", "usemtl Matériau").encode(encoding))
+    m = _quiet_load(tmp_path / "q.obj").meshes[0]
+    assert m.texture is not None and np.all(m.texture[..., :3] == [151, 101, 76])  # (-mm: 51 + 0.5 x value)

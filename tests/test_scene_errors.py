@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import base64
+import json
 import subprocess
 import sys
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from app.cli import main
@@ -39,7 +43,10 @@ CASES = {
     "beam_over_cutoff": (GOOD_HEAD + PLANE + "[[spot]]\nposition=[0,2,0]\ndirection=[0,-1,0]\nintensity=[1,1,1]\ncutoff_deg=20.0\nbeam_deg=30.0\n", {}, ["spot[0].beam_deg"]),
     "ao_radius_zero": (GOOD_HEAD + PLANE + "[ao]\nradius = 0.0\n", {}, ["ao.radius", "below"]),
     "ao_unknown_key": (GOOD_HEAD + PLANE + "[ao]\nstrength = 2.0\n", {}, ["ao.strength", "unknown key"]),
-    "broken_glb": (GOOD_HEAD + '[[mesh]]\nfile = "broken.glb"\n', {"broken.glb": "glTF this is not"}, ["mesh[0].file", "cannot be read"]),
+    "broken_glb": (GOOD_HEAD + '[[mesh]]\nfile = "broken.glb"\n', {"broken.glb": "glTF this is not"}, ["mesh[0].file", "truncated"]),
+    "obj_face_index_zero": (GOOD_HEAD + '[[mesh]]\nfile = "z.obj"\n', {"z.obj": "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n"},
+                            ["mesh[0].file", "z.obj: line 4: 'f 0 1 2': vertex index 0 (OBJ counts from 1)"]),
+    "mesh_name_not_text": (GOOD_HEAD + PLANE + "name = [1]\n", {}, ["mesh[0].name", "expected a string"]),
     "point_negative": (GOOD_HEAD + PLANE + "[[point]]\nposition=[0,2,0]\nintensity=[1,-1,1]\n", {}, ["point[0].intensity", "below 0"]),
     "bump_depth_negative": (GOOD_HEAD + PLANE + "bump_depth = -0.01\n", {}, ["mesh[0].bump_depth", "below"]),
     "bump_depth_text": (GOOD_HEAD + PLANE + 'bump_depth = "deep"\n', {}, ["mesh[0].bump_depth"]),
@@ -127,3 +134,192 @@ def test_no_opengl_is_one_line_exit_2(tmp_path):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "OpenGL" in lines[0] and "apt-get install" in lines[0], r.stderr
     assert not out.exists()
+
+
+# ------------------------------------------------------------------------------------------------
+# Broken mesh and texture files as `radiance info` meets them: one line and exit 2, or (where a
+# real tool carries on: a missing material library or texture, an unreadable image, a glTF light
+# that is not numbers) one warning, and the rest read.
+
+QUAD = np.array([[-1, 0, -1], [-1, 0, 1], [1, 0, 1], [1, 0, -1]], np.float32)
+QUAD_OBJ = "v -1 0 -1\nv -1 0 1\nv 1 0 1\nv 1 0 -1\nvt 0 0\nvt 0 1\nvt 1 1\nvt 1 0\nf 1/1 2/2 3/3 4/4\n"
+
+
+def _gltf(tmp_path, change=None, indices=((0, 1, 2), (0, 2, 3))):
+    """A floor as f.gltf, then change(doc) on its JSON (a texture: doc has one material 'm' of
+    baseColorTexture 0, image 0 'c.png')."""
+    from conftest import Gltf
+
+    g = Gltf()
+    g.node(mesh=g.mesh(QUAD, indices, TEXCOORD_0=[[0, 0], [0, 1], [1, 1], [1, 0]]))
+    g.doc["meshes"][0]["primitives"][0]["material"] = 0
+    g.doc["materials"] = [{"name": "m", "pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}]
+    g.doc["textures"], g.doc["images"] = [{"source": 0}], [{"uri": "c.png"}]
+    _image(tmp_path / "c.png")
+    path = g.save(tmp_path / "f.gltf")
+    if change is not None:
+        doc = json.loads(path.read_text())
+        change(doc)
+        path.write_text(json.dumps(doc))
+    return path
+
+
+def _image(path, broken=None):
+    """A 64 x 64 PNG; broken: "garbage" (a PNG signature and random bytes) or "truncated" (cut in
+    half)."""
+    import io
+
+    from PIL import Image
+
+    img = Image.fromarray(np.random.default_rng(0).integers(0, 255, (64, 64, 3), np.uint8))  # (noise: cut in half,
+    buf = io.BytesIO()  # its pixels are, not its header)
+    img.save(buf, format="PNG")
+    data = buf.getvalue()
+    if broken == "garbage":
+        data = data[:8] + np.random.default_rng(0).bytes(100)
+    elif broken == "truncated":
+        data = data[:len(data) // 2]
+    Path(path).write_bytes(data)
+    return Path(path)
+
+
+def _obj(tmp_path, obj=QUAD_OBJ, mtl=None, name="q.obj", encoding="utf-8"):
+    """An OBJ (`obj`: its statements after mtllib/usemtl), with material 'a' of the MTL lines `mtl`."""
+    head = "" if mtl is None else "mtllib q.mtl\nusemtl a\n"
+    if mtl is not None:
+        (tmp_path / "q.mtl").write_bytes(f"newmtl a\nKd 0.5 0.5 0.5\n{mtl}\n".encode(encoding))
+    (tmp_path / name).write_bytes((head + obj).encode(encoding))
+    return tmp_path / name
+
+
+def _glb(tmp_path, cut=None, patch=None):
+    import trimesh
+
+    trimesh.Trimesh(QUAD, [[0, 1, 2], [0, 2, 3]], process=False).export(tmp_path / "f.glb")
+    data = bytearray((tmp_path / "f.glb").read_bytes())
+    if patch is not None:
+        data[patch[0]:patch[0] + len(patch[1])] = patch[1]
+    (tmp_path / "f.glb").write_bytes(bytes(data[:cut]))
+    return tmp_path / "f.glb"
+
+
+def _buffer(doc, data: bytes):
+    doc["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64.b64encode(data).decode()
+
+
+PLY_HEAD = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+PLY_FACES = "element face 1\nproperty list uchar int vertex_indices\n"
+FAILS = {  # case: (make(tmp_path) -> the file, what the one line says)
+    "glb_garbage": (lambda t: (t / "f.glb").write_bytes(np.random.default_rng(1).bytes(200)) and t / "f.glb",
+                    "f.glb: not a GLB file (no glTF header)"),
+    "glb_truncated": (lambda t: _glb(t, cut=-100), "truncated: "),
+    "glb_version": (lambda t: _glb(t, patch=(4, b"\x03")), "GLB version 3: only glTF 2 is read"),
+    "gltf_bad_json": (lambda t: (t / "f.gltf").write_text('{"asset": {"version": "2.0"}, "meshes": [') and t / "f.gltf",
+                      "its JSON does not parse (Expecting value: line 1 column 42"),
+    "gltf_json_array": (lambda t: (t / "f.gltf").write_text("[1, 2]") and t / "f.gltf",
+                        "its JSON is an array, not a glTF object"),
+    "gltf_buffer_file_missing": (lambda t: _gltf(t, lambda d: d["buffers"][0].update(uri="gone.bin")),
+                                 "buffer 0: file 'gone.bin' not found"),
+    "gltf_buffer_short": (lambda t: _gltf(t, lambda d: _buffer(d, bytes(20))), "buffer 0 holds 20 bytes, its byteLength says"),
+    "gltf_accessor_too_long": (lambda t: _gltf(t, lambda d: d["accessors"][0].update(count=400)),
+                               "accessor 0 (400 x VEC3) needs 4800 bytes of bufferView 0, which has 48"),
+    "gltf_accessor_out_of_range": (lambda t: _gltf(t, lambda d: d["meshes"][0]["primitives"][0].update(indices=9)),
+                                   "mesh 0 primitive 0 indices refers to accessor 9, which does not exist (3 in the file)"),
+    "gltf_mesh_out_of_range": (lambda t: _gltf(t, lambda d: d["nodes"][0].update(mesh=5)),
+                               "node 0 refers to mesh 5, which does not exist (1 in the file)"),
+    "gltf_material_out_of_range": (lambda t: _gltf(t, lambda d: d["meshes"][0]["primitives"][0].update(material=4)),
+                                   "material refers to material 4, which does not exist (1 in the file)"),
+    "gltf_not_base64": (lambda t: _gltf(t, lambda d: d["buffers"][0].update(uri="data:application/octet-stream;base64,@@@@@")),
+                        "buffer 0: its data: URI is not base64"),
+    "gltf_component_type": (lambda t: _gltf(t, lambda d: d["accessors"][0].update(componentType=1234)),
+                            "accessor 0: componentType 1234 is not one of glTF's"),
+    "gltf_node_translation": (lambda t: _gltf(t, lambda d: d["nodes"][0].update(translation=[1, 2])),
+                              "node 0: translation [1, 2] is not 3 finite numbers"),
+    "gltf_vertex_index_beyond": (lambda t: _gltf(t, indices=((0, 1, 2), (0, 2, 30))), "a face refers to vertex 30 of its 4"),
+    "obj_index_beyond": (lambda t: _obj(t, QUAD_OBJ.replace("4/4", "9/4")), "line 9: 'f 1/1 2/2 3/3 9/4': vertex index 9 "
+                                                                          "is beyond the file's 4 vertices"),
+    "obj_uv_index_beyond": (lambda t: _obj(t, QUAD_OBJ.replace("4/4", "4/7")),
+                            "texture coordinate (vt) index 7 is beyond the file's 4 texture coordinates"),
+    "obj_index_zero": (lambda t: _obj(t, QUAD_OBJ.replace("1/1 ", "0/1 ")), "vertex index 0 (OBJ counts from 1)"),
+    "obj_relative_before_first": (lambda t: _obj(t, QUAD_OBJ.replace("1/1 2/2 3/3 4/4", "-1 -2 -9")),
+                                  "relative vertex index -9 is before the first (4 so far)"),
+    "obj_index_not_a_number": (lambda t: _obj(t, QUAD_OBJ.replace("1/1 ", "a/1 ")), "'a' is not a vertex index"),
+    "obj_vertex_not_numbers": (lambda t: _obj(t, QUAD_OBJ.replace("v 1 0 1", "v 1 zero 1")),
+                               "line 3: 'v 1 zero 1' is not numbers"),
+    "obj_nan_vertex": (lambda t: _obj(t, QUAD_OBJ.replace("v 1 0 1", "v nan 0 1")), "1 vertices are NaN or infinite"),
+    "obj_no_faces": (lambda t: _obj(t, QUAD_OBJ.split("vt")[0]), "has no triangles (only 'q.obj' (points))"),
+    "ply_no_faces": (lambda t: (t / "p.ply").write_text(PLY_HEAD + "end_header\n0 0 0\n1 0 0\n0 1 0\n") and t / "p.ply",
+                     "has no triangles (only 'p.ply' (points))"),
+    "ply_truncated": (lambda t: (t / "p.ply").write_text(PLY_HEAD + PLY_FACES + "end_header\n0 0 0\n1 0 0\n") and t / "p.ply",
+                      "truncated: 2 of the 3 vertices and 0 of the 1 faces its header declares"),
+    "toml_not_utf8": (lambda t: (t / "s.toml").write_bytes('name = "café"\n[[mesh]]\nprimitive = "plane"\n'.encode(
+        "latin-1")) and t / "s.toml", "not UTF-8 text"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(FAILS))
+def test_broken_file_is_one_line_exit_2(tmp_path, capsys, case):
+    import warnings
+
+    make, needle = FAILS[case]
+    path = make(tmp_path)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert main(["info", str(path)]) == 2
+    captured = capsys.readouterr()
+    err = captured.err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0] and str(path) in err[0], err
+    assert not caught, [str(w.message) for w in caught]  # (no warning before it either)
+    assert not captured.out
+
+
+CARRIES_ON = {  # case: (make(tmp_path) -> the file, what the one warning says, what the mesh then has)
+    "mtl_missing": (lambda t: (t / "q.obj").write_text("mtllib gone.mtl\nusemtl a\n" + QUAD_OBJ) and t / "q.obj",
+                    "material library 'gone.mtl' not found; using the default albedo", {"texture": None}),
+    "map_kd_missing": (lambda t: _obj(t, mtl="map_Kd gone.png"), "map_Kd 'gone.png' not found; untextured", {"texture": None}),
+    "map_kd_garbage": (lambda t: _image(t / "c.png", broken="garbage") and _obj(t, mtl="map_Kd c.png"),
+                       "map_Kd 'c.png' cannot be read (UnidentifiedImageError); untextured", {"texture": None}),
+    "map_kd_truncated": (lambda t: _image(t / "c.png", broken="truncated") and _obj(t, mtl="map_Kd c.png"),
+                         "its map_Kd image cannot be read (OSError: image file is truncated): drawn without it",
+                         {"texture": None}),
+    "map_d_garbage": (lambda t: _image(t / "c.png", broken="garbage") and _obj(t, mtl="map_d c.png"),
+                      "map_d 'c.png' cannot be read (UnidentifiedImageError): drawn opaque", {"alpha_cutoff": None}),
+    "bump_truncated": (lambda t: _image(t / "c.png", broken="truncated") and _obj(t, mtl="bump c.png"),
+                       "bump 'c.png' cannot be read (OSError): no normal map", {"height_map": None}),
+    "gltf_image_missing": (lambda t: _gltf(t, lambda d: d["images"][0].update(uri="gone.png")),
+                           "image 0 ('gone.png') cannot be read (FileNotFoundError): 'm' drawn without it", {"texture": None}),
+    "gltf_image_truncated": (lambda t: _gltf(t) and _image(t / "c.png", broken="truncated") and t / "f.gltf",
+                             "image 0 ('c.png') cannot be read (OSError): 'm' drawn without it", {"texture": None}),
+    "gltf_texture_out_of_range": (lambda t: _gltf(t, lambda d: d["materials"][0]["pbrMetallicRoughness"][
+        "baseColorTexture"].update(index=3)), "its baseColorTexture refers to texture 3 (1 in the file), which does not "
+                                              "exist: drawn without it", {"texture": None}),
+    "gltf_image_view_out_of_range": (lambda t: _gltf(t, lambda d: d["images"][0].update(bufferView=9, uri=None)),
+                                     "image 0 ('bufferView 9') cannot be read", {"texture": None}),
+    "gltf_light_not_numbers": (lambda t: _gltf(t, lambda d: _light(d, {"type": "point", "intensity": "bright"})),
+                               "glTF light 0: its intensity \"bright\" is not a finite number: left out", {}),
+}
+
+
+def _light(doc, light):
+    doc["extensions"] = {"KHR_lights_punctual": {"lights": [light]}}
+    doc["nodes"].append({"extensions": {"KHR_lights_punctual": {"light": 0}}, "translation": [0, 2, 0]})
+    doc["scenes"][0]["nodes"].append(1)
+
+
+@pytest.mark.parametrize("case", sorted(CARRIES_ON))
+def test_broken_texture_or_light_warns_and_the_rest_is_read(tmp_path, capsys, case):
+    import warnings
+
+    from app.scene import load_scene
+
+    make, needle, mesh = CARRIES_ON[case]
+    path = make(tmp_path)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert main(["info", str(path)]) == 0
+        m = load_scene(path).meshes[0]
+    msgs = [str(w.message) for w in caught]
+    assert len(msgs) == 2 and msgs[0] == msgs[1] and needle in msgs[0], msgs  # (once for info, once here)
+    assert not capsys.readouterr().err
+    for key, value in mesh.items():
+        assert getattr(m, key) is value, key
