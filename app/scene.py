@@ -23,6 +23,7 @@ from .images import LUMA_709, LUMENS_PER_WATT, read_radiance
 
 MESH_SUFFIXES = (".glb", ".gltf", ".obj", ".ply", ".stl", ".off")
 FLOAT32_MAX = float(np.finfo(np.float32).max)  # scene values and vertices go to the GPU as float32
+DEFAULT_ALBEDO = (0.8, 0.8, 0.8)  # a surface without a material
 
 
 @dataclass
@@ -374,7 +375,7 @@ def _load_toml(path: Path) -> Scene:
     except tomllib.TOMLDecodeError as exc:
         raise SceneError(f"{path}: malformed TOML: {exc}") from None
     except UnicodeDecodeError:
-        raise SceneError(f"{path}: not a text file") from None
+        raise SceneError(f"{path}: not UTF-8 text (a scene file is TOML, which is UTF-8)") from None
     c = _Checker(path)
     c.table(data, "", TOP_KEYS)
     name = c.string(data, "name", "scene") or path.stem
@@ -623,7 +624,7 @@ def _load_mesh_entry(c: _Checker, e, where: str) -> list[Mesh]:
         meshes = [_primitive(c, e, where, albedo)]
     else:
         c.fail(where, "needs file or primitive")
-    label = e.get("name") if isinstance(e.get("name"), str) else None
+    label = c.string(e, "name", where)
     if "texture" in e or "uv_scale" in e or "normal_map" in e:
         meshes = _entry_texture(c, e, where, meshes)
     glass = c.vec(e, "transmittance", where, lo=0.0, hi=1.0)
@@ -659,7 +660,7 @@ def _entry_texture(c: _Checker, e: dict, where: str, meshes: list[Mesh]) -> list
         file = c.file(e, key, where)
         try:
             with Image.open(file) as im:
-                return np.asarray(im.convert(mode), np.uint8)
+                return pixels(im, mode)
         except Exception as exc:
             c.fail(f"{where}.{key}", f"{file.name}: not a readable image ({type(exc).__name__})")
 
@@ -745,7 +746,7 @@ def _primitive(c: _Checker, e: dict, where: str, albedo) -> Mesh:
     v = np.asarray(tm.vertices, np.float64)
     uvs = None if kind == "sphere" else _primitive_uvs(v, normals.astype(np.float64))
     return Mesh(kind, v.astype(np.float32), normals, np.asarray(tm.faces, np.uint32),
-                np.array(albedo if albedo is not None else [0.8, 0.8, 0.8], np.float64), uvs)
+                np.array(albedo if albedo is not None else DEFAULT_ALBEDO, np.float64), uvs)
 
 
 def _primitive_uvs(v: np.ndarray, n: np.ndarray) -> np.ndarray:
@@ -805,7 +806,10 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
 
     if path.suffix.lower() not in MESH_SUFFIXES:
         c.fail(key, f"{path.name}: unsupported mesh type {path.suffix!r} (use one of {', '.join(MESH_SUFFIXES)})")
-    doc = gltf.read_json(path)
+    try:
+        doc = gltf.read_json(path)
+    except ValueError as exc:
+        c.fail(key, f"{path.name}: {exc}")
     used = doc.get("extensionsUsed") if isinstance(doc.get("extensionsUsed"), list) else []
     c.ignored_gltf |= {str(e) for e in used if e not in gltf.GLTF_EXTENSIONS_READ}
     required = doc.get("extensionsRequired") if isinstance(doc.get("extensionsRequired"), list) else []
@@ -815,25 +819,41 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
         c.fail(key, f"{path.name}: requires glTF extension{'s' if len(missing) > 1 else ''} {', '.join(missing)}, "
                     f"which this loader does not read{hint}")
     try:
+        if doc:
+            gltf.check(path, doc)
         prepared, dropped = gltf.for_trimesh(path, doc) if doc else (None, [])
     except ValueError as exc:
         c.fail(key, f"{path.name}: {exc}")
-    gltf.warn_unreadable_images(path, doc)
+    warned = gltf.warn_unreadable_images(path, doc)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            fixed = _obj_absolute_indices(path) if path.suffix.lower() == ".obj" else None
+            fixed = _obj_checked(path) if path.suffix.lower() == ".obj" else None
+        except ValueError as exc:
+            c.fail(key, f"{path.name}: {exc}")
+        try:
             if prepared is not None:  # the file's JSON with what trimesh reads wrongly put right (see there)
                 loaded = trimesh.load(io.BytesIO(prepared), file_type=path.suffix.lower()[1:], process=False,
                                       resolver=trimesh.resolvers.FilePathResolver(str(path)))
             elif path.suffix.lower() == ".obj":
-                loaded = trimesh.load(io.BytesIO(path.read_bytes() if fixed is None else fixed), file_type="obj",
-                                      process=False, resolver=_obj_resolver(path))
+                loaded = trimesh.load(io.BytesIO(as_utf8(path.read_bytes() if fixed is None else fixed)),
+                                      file_type="obj", process=False, resolver=_obj_resolver(path))
             else:
                 loaded = trimesh.load(str(path), process=False)
         except Exception as exc:  # trimesh raises many types for a broken file; the message says why
-            c.fail(key, f"{path.name}: cannot be read as a mesh ({type(exc).__name__}: {exc})")
+            where = _obj_number_error(path) if path.suffix.lower() == ".obj" else None
+            c.fail(key, f"{path.name}: {where}" if where else
+                   f"{path.name}: cannot be read as a mesh ({type(exc).__name__}: {exc})")
     _warn_missing_materials(path, caught)
+    _drop_unreadable_images(loaded, path, warned)
+    if path.suffix.lower() == ".ply" and isinstance(loaded, trimesh.Trimesh):
+        # trimesh reads a text PLY that ends early as the elements it has, in silence
+        declared = _ply_elements(path)
+        got = {"vertex": (len(loaded.vertices), "vertices"), "face": (len(loaded.faces), "faces")}
+        if any(n < declared.get(k, 0) for k, (n, _) in got.items()):
+            c.fail(key, f"{path.name}: truncated: " + " and ".join(f"{n} of the {declared[k]} {name}"
+                                                                     for k, (n, name) in got.items() if k in declared)
+                   + " its header declares")
     if bare is not None:
         cam = _file_camera(gltf.camera(doc, path))
         if cam is not None:
@@ -868,8 +888,8 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
     else:
         parts = []
         dropped.append(f"{path.name!r} ({_NOT_TRIANGLES.get(type(loaded).__name__, type(loaded).__name__)})")
-    if dropped:
-        shown = ", ".join(dropped[:6]) + (" ..." if len(dropped) > 6 else "")
+    shown = ", ".join(dropped[:6]) + (" ..." if len(dropped) > 6 else "")
+    if dropped and any(len(tm.faces) for tm in parts):
         warnings.warn(f"{path.name}: {len(dropped)} part(s) are not triangles and are left out: {shown}", stacklevel=3)
     if bare is not None:
         bare["gltf"] = doc
@@ -884,8 +904,50 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
             continue
         meshes.append(_convert(c, tm, path, key, albedo_override, i, gltf_ext, mtl_ext))
     if not meshes:
-        c.fail(key, f"{path.name}: has no triangles (no faces)")
+        c.fail(key, f"{path.name}: has no triangles (" + (f"only {shown}" if dropped else "no faces") + ")")
     return meshes
+
+
+MATERIAL_IMAGES = {"image": "map_Kd", "baseColorTexture": "baseColorTexture", "normalTexture": "normalTexture",
+                   "emissiveTexture": "emissiveTexture", "occlusionTexture": "occlusionTexture"}  # trimesh's: the file's
+
+
+def _drop_unreadable_images(loaded, path: Path, warned: set) -> None:
+    """trimesh opens a material's images without reading their pixels: one that is truncated or
+    corrupt past its header fails only when they are first read, deep in PIL. Each is read
+    here; one that fails is left out, with a warning (drawn as a viewer would: untextured)
+    unless its material is in `warned` (gltf.warn_unreadable_images has named it)."""
+    import trimesh
+
+    geometry = loaded.geometry.values() if isinstance(loaded, trimesh.Scene) else [loaded]
+    done = set()
+    for g in geometry:
+        mat = getattr(getattr(g, "visual", None), "material", None)
+        for attr, slot in MATERIAL_IMAGES.items():
+            img = getattr(mat, attr, None)
+            if img is None or not hasattr(img, "load") or id(img) in done:
+                continue
+            done.add(id(img))
+            try:
+                img.load()
+            except Exception as exc:  # (PIL raises OSError, SyntaxError, ValueError ... for broken data)
+                setattr(mat, attr, None)
+                if getattr(mat, "name", None) not in warned:
+                    warnings.warn(f"{path.name}: material {getattr(mat, 'name', None) or '?'!r}: its {slot} image "
+                                  f"cannot be read ({type(exc).__name__}: {exc}): drawn without it", stacklevel=3)
+
+
+def _ply_elements(path: Path) -> dict[str, int]:
+    """A PLY header's element counts ({"vertex": N, "face": M, ...}); {} when it has none."""
+    out = {}
+    with open(path, "rb") as fh:
+        for raw in fh:
+            parts = raw.split()
+            if parts[:1] == [b"end_header"]:
+                break
+            if len(parts) == 3 and parts[0] == b"element" and parts[2].isdigit():
+                out[parts[1].decode("latin-1")] = int(parts[2])
+    return out
 
 
 _NOT_TRIANGLES = {"PointCloud": "points", "Path3D": "lines", "Path2D": "lines"}  # trimesh's geometry that is not a mesh
@@ -903,49 +965,139 @@ def _file_camera(found: tuple[np.ndarray, float] | None) -> Camera | None:
     return Camera(pos, pos + forward, up, fov_y)
 
 
-def _obj_absolute_indices(path: Path) -> bytes | None:
-    """OBJ text with relative (negative) face indices made absolute and tabs made spaces, or None
-    when the file needs neither.
+OBJ_ELEMENTS = {b"v": 0, b"vt": 1, b"vn": 2}  # what face references index (1-based), by field of "v/vt/vn"
+OBJ_REF_NAMES = (("vertex", "vertices"), ("texture coordinate (vt)", "texture coordinates"), ("normal (vn)", "normals"))
 
-    trimesh 5.2 skips `v<TAB>x y z` lines and resolves `f -4 -3 -2 -1` against the file's total
-    vertex count instead of the count so far (the OBJ spec); the McGuire archive's Cornell box
-    has both.
+
+def _obj_checked(path: Path) -> bytes | None:
+    """An OBJ's text made what trimesh 5.2 reads right, or None when it needs nothing; ValueError
+    ("line N: ...", _obj_index_error) for a face that refers to what is not there, which trimesh
+    drops or reads as other vertices in silence.
+
+    What is put right: trimesh skips `v<TAB>x y z` lines and resolves `f -4 -3 -2 -1` against
+    the file's total vertex count instead of the count so far (the OBJ specification); the
+    McGuire archive's Cornell box has both. Relative indices are made absolute, tabs spaces.
     """
+    import re
+
     data = path.read_bytes()
-    if b"\t" not in data and b" -" not in data:
-        return None
-    counts = {"v": 0, "vt": 0, "vn": 0}
-    out = []
-    for raw in data.decode("latin-1").splitlines():
+    # as trimesh reads it: a statement after each "\n", a line that ends in a backslash joined to the next
+    text = b"\n" + data.replace(b"\r\n", b"\n").replace(b"\\\n", b"")
+    fixed = None
+    if b"\t" in data or re.search(rb"\n[flp] [^\n]*[ /]-", text):
+        counts = [0, 0, 0]
+        out = []
+        for raw in data.splitlines():
+            parts = raw.split()
+            if parts and parts[0] in OBJ_ELEMENTS:
+                counts[OBJ_ELEMENTS[parts[0]]] += 1
+            elif parts and parts[0] in (b"f", b"l", b"p"):
+                for k, ref in enumerate(parts[1:], 1):
+                    fields = ref.split(b"/")
+                    for j, index in enumerate(fields[:3]):
+                        if index.startswith(b"-") and index[1:].isdigit():
+                            fields[j] = b"%d" % (counts[j] + 1 + int(index))
+                    parts[k] = b"/".join(fields)
+            out.append(b" ".join(parts))
+        fixed = b"\n".join(out)
+        text = b"\n" + fixed.replace(b"\\\n", b"")
+    if not _obj_indices_in_range(text):
+        raise ValueError(_obj_index_error(data) or "a face index is out of range")
+    return fixed
+
+
+def _obj_indices_in_range(text: bytes) -> bool:
+    """Whether every face, line and point statement of OBJ text as trimesh reads it (each
+    statement after a "\n", separated by spaces, indices absolute) refers by whole numbers from 1
+    to the count of its vertices, texture coordinates and normals (numpy over all references at
+    once: a line-by-line scan would add half the load time of a big file)."""
+    import re
+
+    refs = np.array(b" ".join(re.findall(rb"\n[flp] ([^\n]*)", text)).split(), dtype=bytes)
+    if refs.size == 0:
+        return True
+    v, _, rest = np.strings.partition(refs, b"/")
+    vt, _, vn = np.strings.partition(rest, b"/")
+    for j, (column, kind) in enumerate(zip((v, vt, vn), OBJ_ELEMENTS)):
+        given = column if j == 0 else column[np.strings.str_len(column) > 0]  # ("1//3": no texture coordinate)
+        if not given.size:
+            continue
+        if not np.strings.isdigit(given).all():
+            return False
+        i = given.astype(np.int64)
+        if i.min() < 1 or i.max() > text.count(b"\n" + kind + b" "):
+            return False
+    return True
+
+
+def _obj_index_error(data: bytes) -> str | None:
+    """The first face reference of an OBJ that refers to what is not there, as "line N: ...":
+    not a number, index 0 (OBJ counts from 1), a relative (negative) index before the first
+    element, a positive one beyond the file's last; None if there is none."""
+    counts, total = [0, 0, 0], [0, 0, 0]
+    lines = data.splitlines()
+    for raw in lines:
         parts = raw.split()
-        if parts and parts[0] in counts:
-            counts[parts[0]] += 1
-            raw = " ".join(parts)
-        elif parts and parts[0] in ("f", "l", "p"):
-            fixed = [parts[0]]
-            for ref in parts[1:]:
-                fields = ref.split("/")
-                for j, kind in enumerate(("v", "vt", "vn")):
-                    if j < len(fields) and fields[j].startswith("-"):
-                        fields[j] = str(counts[kind] + 1 + int(fields[j]))
-                fixed.append("/".join(fields))
-            raw = " ".join(fixed)
-        elif parts:
-            raw = " ".join(parts)
-        out.append(raw)
-    return "\n".join(out).encode("latin-1")
+        if parts and parts[0] in OBJ_ELEMENTS:
+            total[OBJ_ELEMENTS[parts[0]]] += 1
+    for number, raw in enumerate(lines, 1):
+        parts = raw.split()
+        if parts and parts[0] in OBJ_ELEMENTS:
+            counts[OBJ_ELEMENTS[parts[0]]] += 1
+        if not parts or parts[0] not in (b"f", b"l", b"p"):
+            continue
+        shown = repr(raw.decode("latin-1").strip()[:60])
+        for ref in parts[1:]:
+            for j, index in enumerate(ref.split(b"/")[:3]):
+                name, plural = OBJ_REF_NAMES[j]
+                if j > 0 and not index:
+                    continue
+                try:
+                    i = int(index)
+                except ValueError:
+                    return f"line {number}: {shown}: {index.decode('latin-1')!r} is not a {name} index"
+                if i == 0:
+                    return f"line {number}: {shown}: {name} index 0 (OBJ counts from 1)"
+                if i < 0 and i + counts[j] < 0:
+                    return f"line {number}: {shown}: relative {name} index {i} is before the first ({counts[j]} so far)"
+                if i > total[j]:
+                    return f"line {number}: {shown}: {name} index {i} is beyond the file's {total[j]} {plural}"
+    return None
+
+
+def _obj_number_error(path: Path) -> str | None:
+    """The first `v`, `vt` or `vn` line of an OBJ that does not hold numbers, as "line N: ...",
+    or None (to name what trimesh's parser stopped at)."""
+    for number, raw in enumerate(path.read_bytes().splitlines(), 1):
+        parts = raw.split()
+        if parts and parts[0] in OBJ_ELEMENTS:
+            try:
+                [float(x) for x in parts[1:]]
+            except ValueError:
+                return f"line {number}: {raw.decode('latin-1').strip()[:60]!r} is not numbers"
+    return None
+
+
+def as_utf8(data: bytes) -> bytes:
+    """Text as UTF-8: as it is when it is UTF-8, else read as Latin-1 (Windows tools write names
+    with accents so), so that trimesh (UTF-8, else a guess from the first 1000 bytes) and the
+    loader read the same material and file names from an OBJ and its MTL."""
+    try:
+        data.decode("utf-8")
+        return data
+    except UnicodeDecodeError:
+        return data.decode("latin-1").encode("utf-8")
 
 
 def _mtl_libraries(path: Path) -> tuple[list[str], set[str]]:
     """An OBJ's mtllib names and the material names its usemtl statements use."""
     libs, used = [], set()
-    with open(path, "rb") as fh:
-        for raw in fh:
-            if raw.startswith(b"mtllib") or raw.startswith(b"usemtl"):
-                parts = raw.decode("latin-1").split(None, 1)
-                name = parts[1].strip() if len(parts) > 1 else ""
-                if name:
-                    (libs.append if parts[0] == "mtllib" else used.add)(name)
+    for line in as_utf8(path.read_bytes()).decode("utf-8").splitlines():
+        if line.startswith("mtllib") or line.startswith("usemtl"):
+            parts = line.split(None, 1)
+            name = parts[1].strip() if len(parts) > 1 else ""
+            if name:
+                (libs.append if parts[0] == "mtllib" else used.add)(name)
     return libs, used
 
 
@@ -958,7 +1110,7 @@ def _mtl_statements(path: Path, libs: list[str] | None = None):
         if not file.is_file():
             continue
         current = None
-        for line in file.read_text(encoding="latin-1").splitlines():
+        for line in as_utf8(file.read_bytes()).decode("utf-8").splitlines():
             parts = line.split()
             if len(parts) < 2:
                 continue
@@ -985,10 +1137,19 @@ def _warn_missing_materials(path: Path, caught) -> None:
         if keyword is None:
             defined.add(current)
             continue
-        for o in _mtl_options_not_applied(opts):
+        for o in _mtl_options_not_applied(keyword, opts):
             unused.setdefault(lib, {}).setdefault(f"{keyword} {o}", []).append(current)
-        if keyword.lower() == "map_kd" and not ((path.parent / lib.replace("\\", "/")).parent / ref).is_file():
+        file = (path.parent / lib.replace("\\", "/")).parent / ref
+        if keyword.lower() == "map_kd" and not file.is_file():
             warnings.warn(f"{lib}: material {current!r}: map_Kd {ref!r} not found; untextured", stacklevel=3)
+        elif keyword.lower() == "map_kd":
+            from PIL import Image
+
+            try:  # (its header: one broken further on fails when read, _drop_unreadable_images)
+                Image.open(file).close()
+            except Exception as exc:
+                warnings.warn(f"{lib}: material {current!r}: map_Kd {ref!r} cannot be read ({type(exc).__name__}); "
+                              "untextured", stacklevel=3)
     for lib, options in unused.items():
         shown = "; ".join(f"{k} ({', '.join(repr(m) for m in dict.fromkeys(v))})" for k, v in options.items())
         warnings.warn(f"{lib}: texture map options not applied (the maps are drawn without them): {shown}",
@@ -1012,7 +1173,8 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
         c.fail(key, f"{path.name}: {bad} vertices are NaN or infinite")
     _check_float32(c, key, v, path.name)
     if f.min() < 0 or f.max() >= len(v):
-        c.fail(key, f"{path.name}: face index out of range")
+        c.fail(key, f"{path.name}: {name}: a face refers to vertex {f.min() if f.min() < 0 else f.max()} of its {len(v)} "
+                    "(counting from 0)")
     has_normals = "vertex_normals" in tm._cache.cache
     if has_normals:
         n = np.asarray(tm.vertex_normals, np.float64)
@@ -1025,6 +1187,11 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     if uv is not None and len(uv) == len(v):
         uvs = np.asarray(uv, np.float32)
     albedo, texture, colors = _material(visual, linear_colours=path.suffix.lower() in (".glb", ".gltf"))
+    mat = getattr(visual, "material", None)
+    if mat is not None and not hasattr(mat, "alphaMode") and not hasattr(mat, "_name"):
+        # trimesh's stand-in for no material (none in the file, its MTL or usemtl name missing): a
+        # grey of 0.4 times a 2 x 2 texture of sRGB 100 (albedo 0.05); the default albedo instead
+        albedo, texture, mat = np.array(DEFAULT_ALBEDO), None, None
     if colors is not None and len(colors) != len(v):
         colors = None
     if not has_normals:
@@ -1035,7 +1202,6 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
         colors = None if colors is None else colors[source]
     n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-20)
 
-    mat = getattr(visual, "material", None)
     # glTF: its material extensions; OBJ: its MTL maps' placement (_mtl_texture_options)
     mext = (gltf_ext or {}).get(getattr(mat, "name", None), {}) if hasattr(mat, "alphaMode") else \
         (mtl_ext or {}).get(getattr(mat, "name", None), {})
@@ -1046,6 +1212,8 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
         # trimesh's uvs are OpenGL's (v up): the transform applies to glTF's (v down) (as does an MTL's)
         g = np.stack([uvs[:, 0], 1.0 - uvs[:, 1], np.ones(len(uvs))], axis=1) @ mext["uv_transform"].T
         uvs = np.stack([g[:, 0], 1.0 - g[:, 1]], axis=1).astype(np.float32)
+    if texture is not None and "colour_options" in mext:  # MTL map_Kd -mm
+        texture = np.concatenate([_mm_8bit(texture[..., :3], mext["colour_options"]), texture[..., 3:]], axis=-1)
     texture, cutoff = _alpha_mask(mat, texture, path, uvs is not None)
     if albedo_override is not None:
         albedo = np.array(albedo_override, np.float64)
@@ -1073,18 +1241,25 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
 GLASS_ILLUM = {4, 6, 7, 9}  # MTL illumination models with transparency (glass, refraction)
 
 
-# MTL map statement options (the MTL specification) and how many values each takes ("xyz": 1 to 3 numbers)
-MTL_MAP_OPTIONS = {"-blendu": 1, "-blendv": 1, "-boost": 1, "-mm": 2, "-o": "xyz", "-s": "xyz", "-t": "xyz",
+# MTL map statement options (the MTL specification) and how many values each takes (a word count, or
+# (1, k): 1 to k numbers, the later ones optional: "-o u [v [w]]", "-mm base [gain]")
+MTL_MAP_OPTIONS = {"-blendu": 1, "-blendv": 1, "-boost": 1, "-mm": (1, 2), "-o": (1, 3), "-s": (1, 3), "-t": (1, 3),
                    "-texres": 1, "-clamp": 1, "-bm": 1, "-imfchan": 1, "-type": 1, "-cc": 1}
 MTL_OPTIONS_USED = {"-bm", "-blendu", "-blendv", "-boost", "-texres", "-type",  # the rest change the picture: a warning
                     "-s", "-o", "-clamp"}  # (applied by _mtl_texture_options)
 MTL_UV_OPTIONS = ("-s", "-o", "-clamp")
+# maps whose values -mm (base + gain x value) is applied to: the colour maps drawn and the scalar maps read
+MTL_MM_MAPS = {"map_kd", "map_ke", "map_d", "bump", "map_bump"}
+# scalar maps whose channel -imfchan picks (the cut-out's dissolve, the bump map's heights)
+MTL_SCALAR_MAPS = {"map_d", "bump", "map_bump"}
+MTL_CHANNELS = {"r": "red", "g": "green", "b": "blue", "m": "matte (alpha)", "l": "luminance"}  # (z-depth: no image has one)
 MTL_OPTION_DEFAULTS = {"-clamp": ["off"], "-cc": ["off"], "-o": [0.0] * 3, "-s": [1.0] * 3, "-t": [0.0] * 3, "-mm": [0.0, 1.0]}
 
 
 def _mtl_texture_options(path: Path) -> dict[str, dict]:
     """An OBJ's materials' texture placement from their MTL map statements: {material: {"uv_transform":
-    3 x 3 matrix (as a glTF texture transform: on uvs with v down), "sampler": clamped}}. The MTL
+    3 x 3 matrix (as a glTF texture transform: on uvs with v down), "sampler": clamped,
+    "colour_options": its map_Kd's options when they have a -mm (_mm_8bit)}}. The MTL
     specification's -s (scale) and -o (origin offset) give uv' = s uv + o; -clamp on maps one copy
     (clamped to the edge) instead of repeating it. The options of map_Kd, else of the material's
     first map that has any, apply to all its maps (a mesh has one set of uvs): other maps that
@@ -1093,9 +1268,12 @@ def _mtl_texture_options(path: Path) -> dict[str, dict]:
         return {}
     found: dict[str, dict] = {}
     differ: dict[str, list] = {}
+    out: dict[str, dict] = {}
     for lib, material, keyword, opts, _ref in _mtl_statements(path):
         if material is None or keyword is None:
             continue
+        if keyword.lower() == "map_kd" and _mtl_mm(opts) is not None:  # (trimesh reads the image, not its options)
+            out.setdefault(material, {})["colour_options"] = opts
         place = tuple((o, tuple(_floats(opts[o]) if o != "-clamp" else [x.lower() for x in opts[o]]))
                       for o in MTL_UV_OPTIONS if o in opts and not _is_default_option(o, opts[o]))
         first = found.get(material)
@@ -1109,7 +1287,6 @@ def _mtl_texture_options(path: Path) -> dict[str, dict]:
         warnings.warn(f"{lib}: {', '.join(dict.fromkeys(which))}: its -s/-o/-clamp differ from the material's "
                       "map_Kd (else its first map; one set of uvs for all maps of a material): drawn with those",
                       stacklevel=4)
-    out = {}
     for material, f in found.items():
         place = dict(f["place"])
         if not place:
@@ -1121,10 +1298,10 @@ def _mtl_texture_options(path: Path) -> dict[str, dict]:
                           "not applied", stacklevel=4)
             continue
         # OBJ's v points up; in glTF's v-down convention v' = s v + o becomes v' = s v + (1 - s - o)
-        ext = {"uv_transform": np.array([[su, 0.0, ou], [0.0, sv, 1.0 - sv - ov], [0.0, 0.0, 1.0]])}
+        ext = out.setdefault(material, {})
+        ext["uv_transform"] = np.array([[su, 0.0, ou], [0.0, sv, 1.0 - sv - ov], [0.0, 0.0, 1.0]])
         if place.get("-clamp") == ("on",):
             ext["sampler"] = {"repeat": (False, False), "mirrored": (False, False), "nearest": False}
-        out[material] = ext
     return out
 
 
@@ -1133,9 +1310,70 @@ def _is_default_option(o: str, v) -> bool:
     return d is not None and ([x.lower() for x in v] == d if isinstance(d[0], str) else _floats(v) == d[:len(v)])
 
 
-def _mtl_options_not_applied(opts: dict) -> list[str]:
-    """The options of an MTL map statement (_mtl_map) that change its picture and are not applied."""
-    return [o for o, v in opts.items() if o not in MTL_OPTIONS_USED and not _is_default_option(o, v)]
+def _mtl_options_not_applied(keyword: str, opts: dict) -> list[str]:
+    """The options of an MTL map statement (_mtl_map) that change its picture and are not applied:
+    -mm on a map that is not in MTL_MM_MAPS (or not two usable numbers), -imfchan on a map that
+    is not a scalar one (or a channel no image has: z-depth, or no channel at all), -t and -cc."""
+    kind, out = keyword.lower(), []
+    for o, v in opts.items():
+        if o in MTL_OPTIONS_USED or _is_default_option(o, v):
+            continue
+        if o == "-mm" and kind in MTL_MM_MAPS and _mtl_mm(opts) is not None:
+            continue
+        if o == "-imfchan" and kind in MTL_SCALAR_MAPS and _mtl_channel(opts) is not None:
+            continue
+        out.append(f"{o} {' '.join(v)}" if o == "-imfchan" else o)
+    return out
+
+
+def _mtl_mm(opts: dict) -> tuple[float, float] | None:
+    """A map's -mm as (base, gain): its values become base + gain x value (the MTL specification:
+    base adds, gain expands the range; gain 1 when only base is given); None when absent, the
+    default (0, 1) or not finite numbers."""
+    v = _floats(opts.get("-mm", []))
+    if not v or not all(math.isfinite(x) and abs(x) < 1e6 for x in v):
+        return None
+    base, gain = (v + [1.0])[:2]
+    return None if (base, gain) == (0.0, 1.0) else (base, gain)
+
+
+def _mtl_channel(opts: dict) -> str | None:
+    """A map's -imfchan as one of MTL_CHANNELS (lower case), or None (absent, z, or unknown)."""
+    v = [x.lower() for x in opts.get("-imfchan", [])]
+    return v[0] if len(v) == 1 and v[0] in MTL_CHANNELS else None
+
+
+def _mtl_scalar_map(img, opts: dict, alpha_first: bool = False) -> tuple[np.ndarray, bool]:
+    """(values (H, W) float32, whether -imfchan m found no alpha): a scalar MTL map (map_d, bump)
+    read from a PIL image as the channel its -imfchan picks, in [0, 1] (16-bit greys over 65535),
+    then its -mm (base + gain x value, unclipped). Without -imfchan: luminance, the MTL
+    specification's default ("l"); with alpha_first (map_d), the alpha of an image that has one,
+    as Blender reads map_d. A single-channel image is its own red, green and blue; one without
+    alpha has a matte of 1."""
+    has_alpha = img.mode in ("RGBA", "LA", "PA", "RGBa", "La") or (img.mode == "P" and "transparency" in img.info)
+    chan = _mtl_channel(opts) or ("m" if alpha_first and has_alpha else "l")
+    wide = img.mode in WIDE_MODES
+    if chan == "m":
+        v = np.asarray(img.convert("RGBA").getchannel("A"), np.float32) / 255.0 if has_alpha else \
+            np.ones(img.size[::-1], np.float32)
+    elif wide or chan == "l" or img.mode in ("L", "1"):
+        grey = np.asarray(img.convert("F") if wide else img.convert("L"), np.float32)
+        v = grey / (65535.0 if grey.max() > 255.0 else 255.0)
+    else:
+        v = pixels(img, "RGB")[..., "rgb".index(chan)].astype(np.float32) / 255.0
+    mm = _mtl_mm(opts)
+    if mm is not None:
+        v = mm[0] + mm[1] * v
+    return np.ascontiguousarray(v, np.float32), chan == "m" and not has_alpha
+
+
+def _mm_8bit(rgb: np.ndarray, opts: dict) -> np.ndarray:
+    """A colour map's 8-bit values (as the file has them, sRGB-encoded) under its -mm
+    (base + gain x value, clipped to [0, 1]); unchanged without one."""
+    mm = _mtl_mm(opts)
+    if mm is None:
+        return rgb
+    return np.clip(np.round((mm[0] + mm[1] * rgb.astype(np.float64) / 255.0) * 255.0), 0, 255).astype(np.uint8)
 
 
 def _mtl_map(v) -> tuple[dict, str]:
@@ -1146,9 +1384,9 @@ def _mtl_map(v) -> tuple[dict, str]:
     opts, i = {}, 0
     while i < len(words) - 1 and words[i].lower() in MTL_MAP_OPTIONS:
         n = MTL_MAP_OPTIONS[words[i].lower()]
-        if n == "xyz":
-            n = 0
-            while n < 3 and i + 1 + n < len(words) - 1 and _floats(words[i + 1 + n]):
+        if isinstance(n, tuple):  # as many numbers as follow, up to its most, the name left over
+            most, n = n[1], 0
+            while n < most and i + 1 + n < len(words) - 1 and _floats(words[i + 1 + n]):
                 n += 1
         opts[words[i].lower()] = words[i + 1:i + 1 + n]
         i += 1 + n
@@ -1156,14 +1394,14 @@ def _mtl_map(v) -> tuple[dict, str]:
 
 
 def _mtl_plain_map_kd(data: bytes) -> bytes:
-    """MTL text with each map_Kd statement as trimesh 5.2 reads it: the file name alone (it takes
-    the whole rest of the line as the name, options and backslashes included)."""
-    lines = data.decode("latin-1").splitlines()
+    """MTL text (as UTF-8, as_utf8) with each map_Kd statement as trimesh 5.2 reads it: the file
+    name alone (it takes the whole rest of the line as the name, options and backslashes included)."""
+    lines = as_utf8(data).decode("utf-8").splitlines()
     for k, line in enumerate(lines):
         words = line.split()
         if words and words[0].lower() == "map_kd":
             lines[k] = f"map_Kd {_mtl_map(words[1:])[1]}"
-    return "\n".join(lines).encode("latin-1")
+    return "\n".join(lines).encode("utf-8")
 
 
 def _obj_resolver(path: Path):
@@ -1240,7 +1478,7 @@ def _normal_map(mat, path: Path, has_uvs: bool, gltf_ext: dict | None = None):
         if img is None:
             return none
         scale = (gltf_ext or {}).get(getattr(mat, "name", None), {}).get("normal_scale", 1.0)
-        rgb, height = np.asarray(img.convert("RGB"), np.uint8), None
+        rgb, height = pixels(img, "RGB"), None
     else:
         kw = getattr(mat, "kwargs", None) or {}
         key = next((k for k in ("norm", "map_bump", "bump") if kw.get(k)), None)
@@ -1253,16 +1491,22 @@ def _normal_map(mat, path: Path, has_uvs: bool, gltf_ext: dict | None = None):
             from PIL import Image
 
             with Image.open(path.parent / file) as img:
-                rgb = np.asarray(img.convert("RGB"), np.uint8)
-                grey = np.asarray(img.convert("F") if img.mode in ("I", "I;16", "F") else img.convert("L"), np.float32)
+                rgb = pixels(img, "RGB")
+                grey, no_matte = _mtl_scalar_map(img, opts) if key != "norm" else (None, False)
         except Exception as exc:
             warnings.warn(f"{path.name}: material {name!r}: {source} cannot be read ({type(exc).__name__}): "
                           "no normal map", stacklevel=4)
             return none
         height = None
-        if key != "norm" and not maps.looks_like_normal_map(rgb):
-            top = 65535.0 if grey.max() > 255.0 else 255.0  # 16-bit height maps
-            rgb, height = None, np.clip(grey / top, 0.0, 1.0)
+        # a channel picked (-imfchan) is a height map whatever the image looks like
+        if key != "norm" and (_mtl_channel(opts) is not None or not maps.looks_like_normal_map(rgb)):
+            rgb, height = None, grey
+            if no_matte:
+                warnings.warn(f"{path.name}: material {name!r}: {source} -imfchan m: the image has no alpha (matte) "
+                              "channel: its heights are flat", stacklevel=4)
+        elif key != "norm" and _mtl_mm(opts) is not None:
+            warnings.warn(f"{path.name}: material {name!r}: {source} is a normal map: its -mm (for heights) is not "
+                          "applied", stacklevel=4)
     if not has_uvs:
         warnings.warn(f"{path.name}: material {name!r} has a {'height' if height is not None else 'normal'} map but "
                       "the mesh has no texture coordinates: not used", stacklevel=4)
@@ -1307,7 +1551,7 @@ def _occlusion(mat, path: Path, has_uvs: bool) -> np.ndarray | None:
         warnings.warn(f"{path.name}: material {getattr(mat, 'name', None) or '?'!r} has an occlusionTexture but the "
                       "mesh has no texture coordinates: not used", stacklevel=4)
         return None
-    return np.ascontiguousarray(np.asarray(img.convert("RGB"), np.uint8)[..., 0])
+    return np.ascontiguousarray(pixels(img, "RGB")[..., 0])
 
 
 def _emission_texture(mat, path: Path, has_uvs: bool) -> np.ndarray | None:
@@ -1317,9 +1561,9 @@ def _emission_texture(mat, path: Path, has_uvs: bool) -> np.ndarray | None:
         img, source = getattr(mat, "emissiveTexture", None), "emissiveTexture"
         if img is None:
             return None
-        rgb = np.asarray(img.convert("RGB"), np.uint8)
+        rgb = pixels(img, "RGB")
     else:
-        file = _mtl_map((getattr(mat, "kwargs", None) or {}).get("map_ke"))[1]
+        opts, file = _mtl_map((getattr(mat, "kwargs", None) or {}).get("map_ke"))
         if not file:
             return None
         source = f"map_Ke {file!r}"
@@ -1327,7 +1571,7 @@ def _emission_texture(mat, path: Path, has_uvs: bool) -> np.ndarray | None:
             from PIL import Image
 
             with Image.open(path.parent / file) as img:
-                rgb = np.asarray(img.convert("RGB"), np.uint8)
+                rgb = _mm_8bit(pixels(img, "RGB"), opts)
         except Exception as exc:
             warnings.warn(f"{path.name}: material {name!r}: {source} cannot be read ({type(exc).__name__}): "
                           "the emission is uniform", stacklevel=4)
@@ -1357,7 +1601,7 @@ def _alpha_mask(mat, texture, path: Path, has_uvs: bool):
         tex[..., 3] = np.clip(tex[..., 3].astype(np.float64) * a + 0.5, 0, 255).astype(np.uint8)
         return tex, min(max(cutoff, 0.0), 1.0)
     kw = getattr(mat, "kwargs", None) or {}
-    ref = _mtl_map(kw.get("map_d"))[1]
+    opts, ref = _mtl_map(kw.get("map_d"))
     if not ref:
         return texture, None
     file = path.parent / ref
@@ -1369,13 +1613,16 @@ def _alpha_mask(mat, texture, path: Path, has_uvs: bool):
         from PIL import Image
 
         with Image.open(file) as img:
-            # an image with alpha (often the map_Kd file itself): its alpha; else its grey
-            has_alpha = img.mode in ("RGBA", "LA", "PA") or (img.mode == "P" and "transparency" in img.info)
-            alpha = np.asarray(img.convert("RGBA").getchannel("A") if has_alpha else img.convert("L"), np.uint8)
+            # an image with alpha (often the map_Kd file itself): its alpha; else its grey (or its -imfchan)
+            value, no_matte = _mtl_scalar_map(img, opts, alpha_first=True)
     except Exception as exc:  # a missing or unreadable map: the surface stays opaque, as a viewer would show it
         warnings.warn(f"{path.name}: material {name!r}: map_d {ref!r} cannot be read ({type(exc).__name__}): drawn opaque",
                       stacklevel=4)
         return texture, None
+    if no_matte:
+        warnings.warn(f"{path.name}: material {name!r}: map_d -imfchan m: {ref!r} has no alpha (matte) channel: drawn "
+                      "opaque", stacklevel=4)
+    alpha = np.round(np.clip(value, 0.0, 1.0) * 255.0).astype(np.uint8)
     if texture is None:
         texture = np.full(alpha.shape + (4,), 255, np.uint8)
     elif texture.shape[:2] != alpha.shape:
@@ -1423,7 +1670,7 @@ def _material(visual, linear_colours: bool = False):
     Vertex colours: glTF's COLOR_0 is linear (linear_colours) and multiplies the base colour,
     texture included (trimesh keeps it beside a material as the 'color' vertex attribute); 8-bit
     colours of other files (PLY scans, OBJ) are taken as sRGB-encoded."""
-    default = np.array([0.8, 0.8, 0.8])
+    default = np.array(DEFAULT_ALBEDO)
     kind = getattr(visual, "kind", None)
 
     def decode(c):
@@ -1447,10 +1694,25 @@ def _material(visual, linear_colours: bool = False):
         img = getattr(mat, "image", None)
     texture = None
     if img is not None:
-        texture = np.asarray(img.convert("RGBA"), np.uint8)
+        texture = pixels(img, "RGBA")
     attrs = getattr(visual, "vertex_attributes", None)
     colours = attrs.get("color") if attrs is not None and hasattr(attrs, "get") else None
     return np.clip(albedo, 0.0, 1.0), texture, None if colours is None else decode(colours)
+
+
+WIDE_MODES = ("I", "I;16", "I;16B", "I;16L", "F")  # PIL's modes of 16-bit (and 32-bit, float) greys
+
+
+def pixels(img, mode: str) -> np.ndarray:
+    """A PIL image as (H, W, len(mode)) uint8 in `mode` ("RGB" or "RGBA"): a 16-bit grey scaled
+    to 8 bits (PIL's convert clips its values at 255: a 16-bit texture came out white)."""
+    if img.mode in WIDE_MODES:
+        grey = np.asarray(img, np.float64)
+        grey = np.clip(np.round(grey / (257.0 if grey.max() > 255.0 else 1.0)), 0, 255).astype(np.uint8)
+        from PIL import Image
+
+        img = Image.fromarray(grey, "L")
+    return np.asarray(img.convert(mode), np.uint8)
 
 
 def srgb_to_linear(c: np.ndarray) -> np.ndarray:
