@@ -825,7 +825,7 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
     except ValueError as exc:
         c.fail(key, f"{path.name}: {exc}")
     warned = gltf.warn_unreadable_images(path, doc)
-    with warnings.catch_warnings(record=True) as caught:
+    with warnings.catch_warnings(record=True):  # (trimesh's own warnings: what matters is said below)
         warnings.simplefilter("always")
         try:
             fixed = _obj_checked(path) if path.suffix.lower() == ".obj" else None
@@ -844,7 +844,7 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
             where = _obj_number_error(path) if path.suffix.lower() == ".obj" else None
             c.fail(key, f"{path.name}: {where}" if where else
                    f"{path.name}: cannot be read as a mesh ({type(exc).__name__}: {exc})")
-    _warn_missing_materials(path, caught)
+    _warn_missing_materials(path)
     _drop_unreadable_images(loaded, path, warned)
     if path.suffix.lower() == ".ply" and isinstance(loaded, trimesh.Trimesh):
         # trimesh reads a text PLY that ends early as the elements it has, in silence
@@ -974,9 +974,11 @@ def _obj_checked(path: Path) -> bytes | None:
     ("line N: ...", _obj_index_error) for a face that refers to what is not there, which trimesh
     drops or reads as other vertices in silence.
 
-    What is put right: trimesh skips `v<TAB>x y z` lines and resolves `f -4 -3 -2 -1` against
-    the file's total vertex count instead of the count so far (the OBJ specification); the
-    McGuire archive's Cornell box has both. Relative indices are made absolute, tabs spaces.
+    What is put right: trimesh skips `v<TAB>x y z` lines, resolves `f -4 -3 -2 -1` against
+    the file's total vertex count instead of the count so far (the OBJ specification; the
+    McGuire archive's Cornell box has both) and fails on a comment after a vertex or a face
+    (`f 1 2 3 # quad half`, which tinyobjloader and Blender read). Relative indices are made
+    absolute, tabs spaces, such comments dropped.
     """
     import re
 
@@ -984,11 +986,13 @@ def _obj_checked(path: Path) -> bytes | None:
     # as trimesh reads it: a statement after each "\n", a line that ends in a backslash joined to the next
     text = b"\n" + data.replace(b"\r\n", b"\n").replace(b"\\\n", b"")
     fixed = None
-    if b"\t" in data or re.search(rb"\n[flp] [^\n]*[ /]-", text):
+    if b"\t" in data or re.search(rb"\n[flp] [^\n]*[ /]-", text) or re.search(rb"\n(?:v[tn]?|[flp])[ \t][^\n#]*#", text):
         counts = [0, 0, 0]
         out = []
         for raw in data.splitlines():
             parts = raw.split()
+            if parts and (parts[0] in OBJ_ELEMENTS or parts[0] in (b"f", b"l", b"p")):
+                parts = raw.split(b"#", 1)[0].split()  # (no number or index holds a "#")
             if parts and parts[0] in OBJ_ELEMENTS:
                 counts[OBJ_ELEMENTS[parts[0]]] += 1
             elif parts and parts[0] in (b"f", b"l", b"p"):
@@ -1121,7 +1125,7 @@ def _mtl_statements(path: Path, libs: list[str] | None = None):
                 yield (lib, current, parts[0]) + _mtl_map(parts[1:])
 
 
-def _warn_missing_materials(path: Path, caught) -> None:
+def _warn_missing_materials(path: Path) -> None:
     """What trimesh passes over in silence in an OBJ: a missing material library, a colour
     texture (map_Kd) that is not there, a `usemtl` name no library defines."""
     if path.suffix.lower() != ".obj":
@@ -1163,8 +1167,6 @@ def _warn_missing_materials(path: Path, caught) -> None:
 
 def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int, gltf_ext: dict | None = None,
              mtl_ext: dict | None = None) -> Mesh:
-    import trimesh
-
     v = np.asarray(tm.vertices, np.float64)
     f = np.asarray(tm.faces, np.int64)
     name = str(tm.metadata.get("name", "")) or f"{path.stem}[{index}]"

@@ -522,3 +522,16 @@ def test_obj_and_mtl_names_with_accents(tmp_path, encoding):
     (tmp_path / "q.obj").write_bytes(QUAD_OBJ.replace("usemtl wood", "usemtl Matériau").encode(encoding))
     m = _quiet_load(tmp_path / "q.obj").meshes[0]
     assert m.texture is not None and np.all(m.texture[..., :3] == [151, 101, 76])  # (-mm: 51 + 0.5 x value)
+
+
+def test_obj_comments_after_vertices_and_faces_are_dropped(tmp_path):
+    """`v 1 0 0 # corner`, `f 1 2 3 # half`: tinyobjloader and Blender read them; trimesh failed
+    on the whole file. The same quad as without the comments."""
+    plain = "v 0 0 0\nv 1 0 0\nv 1 0 1\nv 0 0 1\nvn 0 1 0\nf 1//1 2//1 3//1\nf 1//1 3//1 4//1\n"
+    (tmp_path / "plain.obj").write_text(plain)
+    (tmp_path / "notes.obj").write_text("# a quad\n" + plain.replace("v 1 0 0\n", "v 1 0 0 # corner\n")
+                                        .replace("vn 0 1 0\n", "vn 0 1 0#up\n")
+                                        .replace("3//1\nf", "3//1   # half\nf") + "f 1//1 4//1 3//1 # one more\n")
+    a, b = (load_scene(tmp_path / n).meshes[0] for n in ("plain.obj", "notes.obj"))
+    assert len(b.indices) == len(a.indices) + 1
+    assert np.array_equal(a.positions, b.positions[:len(a.positions)]) and np.allclose(b.normals, [0, 1, 0])
