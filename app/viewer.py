@@ -19,6 +19,7 @@ from collections import deque
 from contextlib import contextmanager, nullcontext
 from dataclasses import fields
 from datetime import datetime
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +39,7 @@ RENDER_SCALE = (0.25, 1.0)  # the frame's size over the window's (the viewer's -
 DEFAULT_REFINE = 64  # samples a still view averages (--refine)
 REFINE_RANGE = (0, 4096)  # what --refine and the panel's slider take
 STATS_SIZE = (64, 36)  # point samples read back to scale a buffer view (range, exposure)
+ERROR_COLOUR = (1.0, 0.45, 0.4, 1.0)  # the panel's lines that say something failed
 
 
 # ------------------------------------------------------------------------------------------
@@ -461,6 +463,14 @@ def _why(exc: BaseException) -> str:
     return str(exc) if isinstance(exc, UserError) else f"{type(exc).__name__}: {exc}"
 
 
+def _where(exc: BaseException) -> str:
+    """Where an exception was raised: file:line of the innermost Python frame of its traceback."""
+    import traceback
+
+    tb = traceback.extract_tb(exc.__traceback__)
+    return f"{Path(tb[-1].filename).name}:{tb[-1].lineno}" if tb else "?"
+
+
 def _same_light(a, b) -> bool:
     """Two DirectionalLights (or None) with the same direction, irradiance and size."""
     if a is None or b is None:
@@ -602,6 +612,7 @@ class Viewer:
         self.pending: dict = {}
         self._good_settings = None  # the settings of the last frame drawn (a failed change goes back to them)
         self.message, self.message_is_error = "", False
+        self._failed_sections: dict[str, tuple] = {}  # panel section -> (_panel_state(), frame, line) when it raised
         self.frame_times: deque[float] = deque(maxlen=PLOT_FRAMES)
         self.compile_frames: deque[bool] = deque(maxlen=PLOT_FRAMES)  # beside frame_times: it compiled shaders
         self._drawn_frame = None  # the Frame the last step drew
@@ -1376,22 +1387,88 @@ class Viewer:
         x, y, w, h = panel_rect(*self.fb_size)
         imgui.set_next_window_pos((x, y), imgui.Cond_.first_use_ever)
         imgui.set_next_window_size((w, h), imgui.Cond_.first_use_ever)
-        imgui.begin("radiance")
         try:
-            imgui.push_item_width(imgui.get_content_region_avail().x * 0.55)  # room for the labels
-            # Tab is the camera's fly/orbit key: imgui must not also take it to focus the next
-            # widget (a slider turns into a text field that then swallows WASD and Esc)
-            imgui.push_item_flag(imgui.ItemFlags_.no_tab_stop, True)
-            self._panel_contents()
-            imgui.pop_item_flag()
-            imgui.pop_item_width()
-            pos, size = imgui.get_window_pos(), imgui.get_window_size()
-            self._ui_rect = (pos.x, pos.y, size.x, size.y)
-            self._ui_popup = imgui.is_popup_open("", imgui.PopupFlags_.any_popup)
-        finally:
-            imgui.end()
+            # (the sections guard themselves; this is for the lines between them)
+            with self._imgui_recovery():
+                imgui.begin("radiance")
+                imgui.push_item_width(imgui.get_content_region_avail().x * 0.55)  # room for the labels
+                # Tab is the camera's fly/orbit key: imgui must not also take it to focus the next
+                # widget (a slider turns into a text field that then swallows WASD and Esc)
+                imgui.push_item_flag(imgui.ItemFlags_.no_tab_stop, True)
+                self._panel_contents()
+                imgui.pop_item_flag()
+                imgui.pop_item_width()
+                pos, size = imgui.get_window_pos(), imgui.get_window_size()
+                self._ui_rect = (pos.x, pos.y, size.x, size.y)
+                self._ui_popup = imgui.is_popup_open("", imgui.PopupFlags_.any_popup)
+                imgui.end()
+        except BaseException:
+            imgui.end_frame()  # (the next new_frame, or the shutdown, finds the frame ended)
+            raise
         imgui.render()
         imgui.backends.opengl3_render_draw_data(imgui.get_draw_data())
+
+    @contextmanager
+    def _imgui_recovery(self):
+        """On an exception inside: end and pop what the code inside opened in imgui (imgui's
+        error recovery: windows, tables, trees, ids, styles, item flags; then the item widths and
+        text wrap positions of the window, which it leaves), quietly, and let the exception go on
+        (instead of imgui's "Missing End..." assert that would hide it)."""
+        imgui = self.imgui
+        state = imgui.internal.ErrorRecoveryState()
+        imgui.internal.error_recovery_store_state(state)
+        window = imgui.internal.get_current_window_read()  # (get_current_window() would show the implicit "Debug" window)
+        widths, wraps = window.dc.item_width_stack.size(), window.dc.text_wrap_pos_stack.size()
+        try:
+            yield
+        except BaseException:
+            io = imgui.get_io()
+            said = (io.config_error_recovery_enable_assert, io.config_error_recovery_enable_debug_log,
+                    io.config_error_recovery_enable_tooltip)
+            io.config_error_recovery_enable_assert = io.config_error_recovery_enable_debug_log = False
+            io.config_error_recovery_enable_tooltip = False
+            try:
+                imgui.internal.error_recovery_try_to_recover_state(state)
+            finally:
+                (io.config_error_recovery_enable_assert, io.config_error_recovery_enable_debug_log,
+                 io.config_error_recovery_enable_tooltip) = said
+            now = imgui.internal.get_current_window_read()
+            if now.id_ == window.id_:
+                while now.dc.text_wrap_pos_stack.size() > wraps:
+                    imgui.pop_text_wrap_pos()
+                while now.dc.item_width_stack.size() > widths:
+                    imgui.pop_item_width()
+            raise
+
+    def _section(self, name: str, draw) -> None:
+        """draw() one section of the panel. A widget's code that raises there does not end the
+        viewer: what the section opened is ended (_imgui_recovery), the cause is one line in the
+        panel and on stderr, and the section shows a line in its place until the settings, the
+        scene or the panel's state change (or its retry button is pressed), then is drawn again."""
+        imgui = self.imgui
+        failed = self._failed_sections.get(name)
+        if failed is not None:
+            state, frame, line = failed
+            if state == self._panel_state() and frame is self.frame:
+                imgui.push_text_wrap_pos(0.0)
+                imgui.text_colored(ERROR_COLOUR, line)
+                imgui.pop_text_wrap_pos()
+                if imgui.small_button(f"retry##{name}"):
+                    del self._failed_sections[name]
+                return
+            del self._failed_sections[name]
+        try:
+            with self._imgui_recovery():
+                draw()
+        except Exception as exc:  # (said in one line, with where it was raised)
+            why = f"{_why(exc)} ({_where(exc)})"
+            self._failed_sections[name] = (self._panel_state(), self.frame, f"{name}: not shown, it failed: {why}")
+            self._say(f"the panel's {name} section failed and is skipped until a setting changes: {why}", error=True)
+
+    def _panel_state(self) -> tuple:
+        """What the panel's sections show besides the frame: the settings and the panel's own choices."""
+        return (self.settings, self.view, self.false_colour, self.fc_fixed, self.probe_on, self.time_passes,
+                self.render_scale, self.refine, self.watch)
 
     def timing_rows(self) -> list[tuple[str, float]]:
         """The pass table's rows (label, seconds) of the last frame drawn with the timing on, in
@@ -1421,12 +1498,21 @@ class Viewer:
         return (1000.0 / ms if ms > 0 else 0.0), ms
 
     def _panel_contents(self) -> None:
-        imgui = self.imgui
-        s = self.settings
-        names = {f.name for f in fields(s)}
-        table = _widget_table()
+        """The panel's sections in order, each through _section (one that raises is said and
+        skipped, the others drawn)."""
+        sections = [("performance", self._performance_section), ("camera", self._camera_section),
+                    ("toggles", self._toggles_section), ("buffer view", self._buffer_section),
+                    ("pixel probe", self._probe_section), ("scene", self._scene_section),
+                    ("pass timings", self._timings_section)]
+        for group, names in self._setting_groups():
+            sections.append((group, partial(self._settings_section, group, names)))
+        sections.append(("message", self._message_section))
+        for name, draw in sections:
+            self._section(name, draw)
 
-        # performance
+    def _performance_section(self) -> None:
+        """FPS, the frame-time plot, the render scale and refinement, the renderer."""
+        imgui = self.imgui
         ft = np.asarray(self.frame_times, np.float32) * 1000.0
         fps, ms = self.panel_fps()
         imgui.text(f"{fps:.1f} FPS   {ms:.1f} ms/frame")
@@ -1461,7 +1547,9 @@ class Viewer:
             imgui.text_colored((1.0, 0.75, 0.3, 1.0), note)
         imgui.pop_text_wrap_pos()
 
-        # camera and actions
+    def _camera_section(self) -> None:
+        """The camera's mode and position, and the action buttons."""
+        imgui = self.imgui
         c = self.controller
         imgui.separator()
         p = c.position
@@ -1496,8 +1584,12 @@ class Viewer:
             n = len(self.watcher.files)
             _, self.watch = imgui.checkbox(f"reload on change ({n} file{'s' if n != 1 else ''})", self.watch)
 
-        # toggles
+    def _toggles_section(self) -> None:
+        """The settings' on/off switches in a row."""
+        imgui = self.imgui
         imgui.separator()
+        s, table = self.settings, _widget_table()
+        names = {f.name for f in fields(s)}
         toggles = [n for n in names if table.get(n, (None,))[0] == "toggles"]
         for i, n in enumerate(n for n in table if n in toggles):
             if i:
@@ -1507,7 +1599,9 @@ class Viewer:
             if changed:
                 self.request(**{n: v})
 
-        # buffer view
+    def _buffer_section(self) -> None:
+        """Which buffer the window shows, and the false-colour view."""
+        imgui = self.imgui
         items = ["display"] + sorted(k for k in self.frame.tex if k != "display")
         idx = items.index(self.view) if self.view in items else 0
         changed, idx = imgui.combo("buffer", idx, items)
@@ -1521,7 +1615,9 @@ class Viewer:
             imgui.text_disabled(self.bufview.info)
             imgui.pop_text_wrap_pos()
 
-        # the values under the cursor
+    def _probe_section(self) -> None:
+        """The values under the cursor."""
+        imgui = self.imgui
         if imgui.collapsing_header("Pixel probe", imgui.TreeNodeFlags_.default_open):
             _, self.probe_on = imgui.checkbox("read the buffers under the cursor", self.probe_on)
             pv = self.probe_values
@@ -1541,7 +1637,9 @@ class Viewer:
                         imgui.text(format_values(values, unit))
                     imgui.end_table()
 
-        # what the loader read (radiance info)
+    def _scene_section(self) -> None:
+        """What the loader read (radiance info), and the built-in scenes to open."""
+        imgui = self.imgui
         if imgui.collapsing_header(f"Scene: {len(self.scene.meshes)} meshes, {self.scene.triangle_count} triangles"):
             from .scene import builtin_scenes, resolve_scene_path
 
@@ -1559,7 +1657,9 @@ class Viewer:
             imgui.text_unformatted(self._scene_text)
             imgui.pop_text_wrap_pos()
 
-        # per-pass timings
+    def _timings_section(self) -> None:
+        """The last frame's pass table."""
+        imgui = self.imgui
         if imgui.collapsing_header("Pass timings", imgui.TreeNodeFlags_.default_open):
             _, self.time_passes = imgui.checkbox("time passes (glFinish after each)", self.time_passes)
             rows = self.timing_rows()
@@ -1585,26 +1685,35 @@ class Viewer:
                     imgui.text(f"{sec * 1000:.2f}")
                 imgui.end_table()
 
-        # settings by group; fields the table does not know go under Other
+    def _setting_groups(self) -> list[tuple[str, list[str]]]:
+        """The settings' groups in GROUP_ORDER with their fields; fields the table does not know
+        go under Other, and Lights is there for the sun's sliders even without a field."""
+        table = _widget_table()
         groups: dict[str, list[str]] = {}
-        for f in fields(s):
+        for f in fields(self.settings):
             group = table.get(f.name, ("Other",))[0]
             if group is None or group == "toggles":
                 continue
             groups.setdefault(group, []).append(f.name)
-        for group in GROUP_ORDER:
-            if group not in groups and group != "Lights":
-                continue
-            if not imgui.collapsing_header(group):
-                continue
-            if group == "Lights":
-                self._sun_widgets()
-            for n in groups.get(group, []):
-                kind, arg = table.get(n, (None, None, None))[1:] if n in table else (None, None)
-                self._field_widget(n, getattr(s, n), kind, arg)
+        return [(g, groups.get(g, [])) for g in GROUP_ORDER if g in groups or g == "Lights"]
 
+    def _settings_section(self, group: str, names: list[str]) -> None:
+        """One group of settings under its header."""
+        imgui = self.imgui
+        if not imgui.collapsing_header(group):
+            return
+        if group == "Lights":
+            self._sun_widgets()
+        table = _widget_table()
+        for n in names:
+            kind, arg = table.get(n, (None, None, None))[1:] if n in table else (None, None)
+            self._field_widget(n, getattr(self.settings, n), kind, arg)
+
+    def _message_section(self) -> None:
+        """The last message (red: an error)."""
+        imgui = self.imgui
         if self.message:
-            colour = (1.0, 0.45, 0.4, 1.0) if self.message_is_error else (0.6, 0.9, 0.6, 1.0)
+            colour = ERROR_COLOUR if self.message_is_error else (0.6, 0.9, 0.6, 1.0)
             imgui.push_text_wrap_pos(0.0)
             imgui.text_colored(colour, self.message)
             imgui.pop_text_wrap_pos()

@@ -1087,6 +1087,23 @@ def test_pass_table_rows_add_up_to_the_frame(faults):
     assert r["untimed"] == [None, []]  # the fences off: no rows
 
 
+def test_a_panel_section_that_raises_is_said_and_skipped_and_the_viewer_goes_on(faults):
+    """A widget's exception used to end the viewer with imgui's "Missing EndTable()" assert
+    (the table, styles and wrap positions left open), hiding the cause."""
+    r, stderr = _faults_ok(faults[0], "panel_error"), faults[1]
+    assert r["drew"] == [True] * 4 and r["rendered"] == 4
+    line = r["message"]
+    assert line.startswith("the panel's pass timings section failed and is skipped until a setting changes: "
+                           "ValueError: a progress bar that raises (test_viewer.py:"), line
+    assert "\n" not in line and stderr.count(f"radiance view: {line}\n") == 2  # at the failure and at the retry
+    assert r["bars"] == 1  # skipped in the three frames after
+    assert len(r["in_place"]) == 3 and r["in_place"][0].startswith("pass timings: not shown, it failed: ValueError")
+    assert r["lights_headers"] == 4  # the sections after it are drawn every frame
+    assert r["bars_after_change"] == 2 and r["mended"] == [True, True]
+    assert r["between"] == "'between the sections'" and r["after_between"] is True
+    assert "IM_ASSERT" not in stderr and "Missing" not in stderr
+
+
 def test_panel_keeps_values_beyond_its_sliders_and_types_them(faults):
     """A value a flag gave beyond a slider's common range is not clamped by drawing the panel
     (nor is a seed past imgui's 32-bit integers: shown as text, it used to end the viewer);
@@ -1318,6 +1335,53 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         v.step(dt=0.0)
         return {"steps": steps, "texts": texts, "untimed": [v.step_timings, v.timing_rows()]}
 
+    def panel_error():
+        # a widget that raises inside the pass table (a style pushed, a table open): what it
+        # opened is ended, the cause said in one line, the section skipped while nothing changes
+        # and the sections after it drawn; the viewer goes on. A failure between the sections is
+        # raised as itself, and the next frame draws.
+        im, v.time_passes = v.imgui, True
+        real = {n: getattr(im, n) for n in ("progress_bar", "collapsing_header", "text_colored", "get_window_pos")}
+        bars, heads, shown = [], [], []
+
+        def broken_bar(*a):
+            bars.append(a)
+            im.push_style_color(im.Col_.text, (1.0, 0.0, 0.0, 1.0))
+            im.push_text_wrap_pos(0.0)
+            raise ValueError("a progress bar that raises")
+
+        def broken_pos():
+            raise KeyError("between the sections")
+
+        v.step(dt=0.0)  # (the pass table has rows from here)
+        im.progress_bar = broken_bar
+        im.collapsing_header = lambda label, *a: (heads.append(label), real["collapsing_header"](label, *a))[1]
+        im.text_colored = lambda colour, text, *a: (shown.append(text), real["text_colored"](colour, text, *a))[1]
+        n0, r = v.frame.frame_index, {}
+        try:
+            r["drew"] = [v.step(dt=0.0) for _ in range(4)]
+            r["rendered"], r["bars"], r["message"] = v.frame.frame_index - n0, len(bars), v.message
+            r["in_place"] = [t for t in shown if t.startswith("pass timings: ")]
+            r["lights_headers"] = heads.count("Lights")
+            v.request(vpls=17)  # a setting changes: the section is drawn again, and fails again
+            v.step(dt=0.0)
+            r["bars_after_change"] = len(bars)
+            im.progress_bar = lambda *a: (bars.append(a), real["progress_bar"](*a))[1]
+            v.request(vpls=16)
+            r["mended"] = [v.step(dt=0.0), len(bars) > r["bars_after_change"]]
+            im.get_window_pos = broken_pos
+            try:
+                v.step(dt=0.0)
+                r["between"] = None
+            except KeyError as exc:
+                r["between"] = str(exc)
+            im.get_window_pos = real["get_window_pos"]
+            r["after_between"] = v.step(dt=0.0)
+        finally:
+            for n, f in real.items():
+                setattr(im, n, f)
+        return r
+
     def ranges():
         # values beyond the sliders' common ranges (the flags take them): opening every section
         # leaves them as they are; the exposure and refine sliders span their flags' ranges;
@@ -1390,7 +1454,8 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         v.step(dt=0.0)
         for key, fn in (("same_second", same_second), ("missing_dir", missing_dir), ("write_error", write_error),
                         ("shader", shader), ("reload_variant", reload_variant), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes), ("panel", panel),
-                        ("fps", fps), ("close_save", close_save), ("timings", timings), ("ranges", ranges)):
+                        ("fps", fps), ("close_save", close_save), ("timings", timings), ("panel_error", panel_error),
+                        ("ranges", ranges)):
             part(key, fn)
     finally:
         v.close()
