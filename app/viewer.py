@@ -662,17 +662,26 @@ class Viewer:
         w, h = (max(int(round(v * self.render_scale)), 1) for v in fb_size)
         return {"width": min(max(w, 16), 8192), "height": min(max(h, 16), 8192)}
 
+    def _in_range(self, what: str, value, bounds) -> bool:
+        """Whether value lies in bounds (lo, hi); if not (typed into a slider with Ctrl+click,
+        which does not clamp), it is refused in one line, as the settings' own checks are."""
+        if bounds[0] <= value <= bounds[1]:
+            return True
+        self._say(f"{what}: {value:g} is outside {bounds[0]:g}..{bounds[1]:g}", error=True)
+        return False
+
     def set_refine(self, n: int) -> None:
-        """Average up to n samples of a still view (--refine); a value outside REFINE_RANGE (typed
-        into the slider) is refused in one line."""
-        if not REFINE_RANGE[0] <= int(n) <= REFINE_RANGE[1]:
-            self._say(f"refine: {n} is outside {REFINE_RANGE[0]}..{REFINE_RANGE[1]}", error=True)
-            return
-        self.refine = int(n)
+        """Average up to n samples of a still view (--refine); a value outside REFINE_RANGE is
+        refused in one line."""
+        if self._in_range("refine", int(n), REFINE_RANGE):
+            self.refine = int(n)
 
     def set_render_scale(self, scale: float) -> None:
-        """Render at `scale` x the window's size from the next frame on."""
-        self.render_scale = min(max(float(scale), RENDER_SCALE[0]), RENDER_SCALE[1])
+        """Render at `scale` x the window's size from the next frame on; a value outside
+        RENDER_SCALE is refused in one line (it used to be clamped without a word)."""
+        if not self._in_range("render scale", float(scale), RENDER_SCALE):
+            return
+        self.render_scale = float(scale)
         if not self.minimised:
             self.request(**self._frame_size(self.fb_size))
 
@@ -1522,7 +1531,7 @@ class Viewer:
         fw, fh = self.settings.width, self.settings.height
         imgui.text(f"{fw}x{fh}   RSMs rendered this frame: {self.frame.counters.get('rsm_rendered', 0)}")
         changed, scale = imgui.slider_float("render scale", self.render_scale, RENDER_SCALE[0], RENDER_SCALE[1], "%.2f")
-        imgui.set_item_tooltip("--render-scale S")
+        imgui.set_item_tooltip(f"--render-scale S, {RENDER_SCALE[0]:g}..{RENDER_SCALE[1]:g}{TYPE_HINT}")
         if changed:
             self.set_render_scale(scale)
         changed, refine = imgui.slider_int("refine (samples)", self.refine, *REFINE_RANGE, "%d",

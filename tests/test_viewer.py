@@ -1116,6 +1116,9 @@ def test_panel_keeps_values_beyond_its_sliders_and_types_them(faults):
                                      "exposure": -25.0, "refine": 4000}
     assert r["spans"] == {"EV": [-MAX_EV, MAX_EV], "refine (samples)": [0, 4096]}
     assert r["refine_refused"] == [4000, "refine: 5000 is outside 0..4096"]
+    # a render scale typed past the slider's ends is refused in one line, not clamped without a word
+    assert r["scale_refused"] == [[True, f"render scale: {t} is outside 0.25..1", {}] for t in ("2", "0.1", "nan")]
+    assert r["scale_taken"] == [0.5, {"width": 64, "height": 48}]
     assert r["typed"] == pytest.approx(3.5)
 
 
@@ -1413,6 +1416,15 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             r["spans"] = {k: spans[k] for k in ("EV", "refine (samples)")}
             v.set_refine(5000)  # (typed into the slider)
             r["refine_refused"] = [v.refine, v.message]
+            scale, v.message = v.render_scale, ""
+            r["scale_refused"] = []
+            for typed in (2.0, 0.1, float("nan")):
+                v.set_render_scale(typed)
+                r["scale_refused"].append([v.render_scale == scale, v.message, dict(v.pending)])
+            v.set_render_scale(0.5)
+            r["scale_taken"] = [v.render_scale, dict(v.pending)]
+            v.set_render_scale(scale)
+            v.pending.clear()
             # Ctrl+click on the VPL eps slider (its section alone open, in a window it fits) and type 3.5
             im.collapsing_header = lambda label, *a: label.startswith("Indirect")
             # (the panel keeps the size it opened with: as the window's from here)
