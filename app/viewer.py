@@ -121,7 +121,11 @@ def run(args) -> int:
     viewer = Viewer(scene, settings, vsync=not args.no_vsync, save_dir=args.save_dir, render_scale=args.render_scale,
                     refine=args.refine, watch=not args.no_watch)
     try:
-        summary = viewer.run(frames=args.frames, screenshot=args.screenshot, path=path)
+        try:
+            summary = viewer.run(frames=args.frames, screenshot=args.screenshot, path=path)
+        except UserError:  # (at close: a camera path lost, the --screenshot not written)
+            print(viewer.summary().line(), flush=True)  # what ran, before the line that says why it failed
+            raise
     finally:
         viewer.close()
     print(summary.line())
@@ -1384,6 +1388,10 @@ class Viewer:
                 write_png(tmp, self.last_pixels)
         if lost is not None:
             raise UserError(lost)
+        return self.summary()
+
+    def summary(self) -> Summary:
+        """What this viewer has drawn so far, for the exit line."""
         return Summary(self.scene.name, self.fb_size, self.times, self.renderer, self.vsync, self.cpu_times,
                        self.frame.size)
 

@@ -246,6 +246,41 @@ def test_no_display_says_so_and_exits_2(monkeypatch, capsys, tmp_path):
     assert "no display" in err[0] and "radiance capture" in err[0]
 
 
+def test_a_run_that_fails_at_close_prints_its_summary_then_the_error(monkeypatch):
+    """A run that ends in exit 2 at close (the camera path still recording could be written
+    nowhere) prints the exit line of what it drew first, then the one line that says why."""
+    import io
+
+    from app import viewer
+    from app.cli import main
+
+    class ClosesWithAnError:  # a Viewer whose run ends as save_recording_at_close's loss does
+        def __init__(self, scene, settings, **options):
+            self.scene, self.closed = scene, False
+            made.append(self)
+
+        def run(self, **what):
+            raise UserError("camera path of 3 poses lost at close: DIR: directory DIR does not exist")
+
+        def summary(self):
+            return viewer.Summary(self.scene.name, (128, 96), [0.5, 0.1, 0.1], "a renderer", True)
+
+        def close(self):
+            self.closed = True
+
+    made, out = [], io.StringIO()  # (stdout and stderr in the order written)
+    monkeypatch.setenv("DISPLAY", ":0")
+    monkeypatch.setattr(viewer, "Viewer", ClosesWithAnError)
+    monkeypatch.setattr(sys, "stdout", out)
+    monkeypatch.setattr(sys, "stderr", out)
+    assert main(["view", "cornell", "--frames", "3"]) == 2
+    lines = out.getvalue().splitlines()
+    assert len(lines) == 2, lines
+    assert lines[0] == "radiance view cornell: 128x96, 3 frames, mean 10.00 FPS (100.0 ms/frame over frames 2-3), a renderer"
+    assert "camera path of 3 poses lost at close" in lines[1]
+    assert made[0].closed
+
+
 # ------------------------------------------------------------------------------------------
 # Under Xvfb
 
