@@ -6,7 +6,7 @@ frames (a closed Catmull-Rom loop over `bench_seconds`), or an orbit of the boun
 are none; spot lights spin by their own rate and `--sun-spin` turns the sun about +Y, both in
 simulated time. So two runs see the same frames, and the buffer pool's work depends only on
 what moves. Pass times come from app.timing (GL timer queries where believable, else
-ctx.finish()-fenced CPU clock); the output says which.
+ctx.finish()-fenced CPU clock), one timer for every run of a report; the output says which.
 
 Per frame the record holds the wall time (`frame_ms`, CPU clock to ctx.finish()), the process's
 CPU time (`frame_process_cpu_ms`, all threads: on llvmpipe that is the rendering work itself,
@@ -382,8 +382,14 @@ def load_scenes(names: list[str]) -> list[Scene]:
 
 def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, list]], frames: int, warmup: int = 3,
               dt: float = 1 / 30, sun_spin: float = 0.0, timer_method: str = "auto", progress: bool = True,
-              log=None, command: list[str] | None = None) -> dict:
-    """Every scene x every sweep combination; returns the whole report (validate_report's schema)."""
+              log=None, command: list[str] | None = None, timer=None) -> dict:
+    """Every scene x every sweep combination; returns the whole report (validate_report's schema).
+    timer: the app.timing.PassTimer to time with (default: a new one of timer_method on ctx).
+
+    With timer_method "auto" every run of the report is timed one way, since per-pass times of
+    two timers do not compare: GL timer queries while each run's warm-up frames find them
+    believable; from the first run that refuses them (at its warm-up or mid-run) ctx.finish()
+    fences for every run, the runs timed with queries before it measured again with fences."""
     from tqdm import tqdm
 
     from .context import describe
@@ -409,30 +415,53 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
         "rss_mb": {"start": rss_mb()},
         "runs": [],
     }
-    timer = PassTimer(ctx, timer_method)
-    total = len(loaded) * len(configs) * (warmup + frames)
-    bar = tqdm(total=total, file=sys.stderr, unit="frame", dynamic_ncols=True, disable=not progress)
+    timer = PassTimer(ctx, timer_method) if timer is None else timer
+    jobs = [(scene, chosen, s) for scene in loaded for chosen, s in configs]
+    bar = tqdm(total=len(jobs) * (warmup + frames), file=sys.stderr, unit="frame", dynamic_ncols=True,
+               disable=not progress)
+
+    def measure(job) -> dict:
+        scene, chosen, s = job
+        label = sweep_label(chosen)
+        bar.set_description(f"{scene.name} {label}")
+        rec = run_one(ctx, timer, scene, s, frames, warmup, dt, sun_spin, bar, label, chosen)
+        if log is not None:
+            bar.write(summary_line(rec), file=sys.stdout)
+        return rec
+
+    runs = report["runs"]
     try:
-        for scene in loaded:
-            for chosen, s in configs:
-                label = sweep_label(chosen)
-                bar.set_description(f"{scene.name} {label}")
-                rec = run_one(ctx, timer, scene, s, frames, warmup, dt, sun_spin, bar, label, chosen)
-                report["runs"].append(rec)
-                if log is not None:
-                    bar.write(summary_line(rec), file=sys.stdout)
+        for job in jobs:
+            rec = measure(job)
+            runs.append(rec)
+            if timer.calibrates and set(rec["timer_method"]) != {"gl_query"}:  # this run refused the queries
+                again = [k for k, r in enumerate(runs) if set(r["timer_method"]) != {"cpu_fence"}]
+                where = f"{rec['scene']} {rec['label']}"
+                runs_again = f"{len(again)} run{'s' if len(again) != 1 else ''} timed with queries so far"
+                redo = f"; the {runs_again} measured again" if again else ""
+                timer.use_fences(f"{timer.reason} (run {where}); every run is timed with fences{redo}")
+                if again and log is not None:
+                    bar.write(f"timer: run {where} refused GL timer queries: measuring the {runs_again} again "
+                              "with fences, so that every run is timed one way", file=sys.stdout)
+                bar.total += len(again) * (warmup + frames)
+                bar.refresh()
+                for k in again:
+                    runs[k] = measure(jobs[k])
     finally:
         bar.close()
-    if log is not None and few_frames(report["runs"]):
+    if log is not None and few_frames(runs):
         log(TAIL_NOTE)
     report["rss_mb"]["end"] = rss_mb()
-    used = sorted({m for r in report["runs"] for m in r["timer_method"]})
-    chosen = sorted({r["timer"]["method"] for r in report["runs"]})
-    method = chosen[0] if len(chosen) == 1 else "mixed"
-    reasons = sorted({r["timer"]["reason"] for r in report["runs"]})
-    report["timer"] = {"method": method, "methods_used": used, "requested": timer_method,
+    used = sorted({m for r in runs for m in r["timer_method"]})
+    chosen = sorted({r["timer"]["method"] for r in runs})
+    method = chosen[0] if len(chosen) == 1 else "mixed"  # (auto mode times every run one way)
+    reason = timer.reason  # requested, or why every run is fenced
+    if timer.calibrates:  # auto, and the warm-up of every run found the queries believable
+        reason = runs[0]["timer"]["reason"] + (f" (the first run; those of the other {len(runs) - 1} agreed too)"
+                                               if len(runs) > 1 else "")
+    report["timer"] = {"method": method, "methods_used": used, "requested": timer.requested,
                        "label": LABELS.get(method, "GL timer queries in some runs, fenced CPU clock in others"),
-                       "reason": "; ".join(reasons)}
+                       "reason": reason}
     return report
 
 
@@ -836,7 +865,7 @@ def add_arguments(p) -> None:
     p.add_argument("--timer", choices=("auto", "gl_query", "cpu_fence"), default="auto",
                    help="per-pass timing: gl_query (GPU time from GL timer queries), cpu_fence (ctx.finish() "
                         "after each pass, CPU clock), or auto (the default: queries where the warm-up frames "
-                        "find them believable, else fences)")
+                        "of every run find them believable, else fences for every run)")
     p.add_argument("--json", metavar="F.json", help="write every frame's numbers here")
     p.add_argument("--markdown", metavar="F.md", help="write the tables (paper's Tables 1-2 layout) here")
     p.add_argument("--plot", metavar="F.png",

@@ -16,7 +16,8 @@ be a plausible number (`query_problem`) and agree with its fenced CPU time
 (`calibration_problem`); the last warm-up frame is a trial run with queries alone, whose values
 must fit in the frame's wall time and match the fenced per-pass times (`trial_problem`). Queries are used only if the last fenced frame and the trial
 pass, else fences. Measured frames are still checked against the wall clock; the first bad one
-switches the rest of the run to fences.
+switches the rest of the run to fences. A report of several runs times them all one way
+(`use_fences`, see app.bench.run_bench): per-pass times from two timers are not comparable.
 """
 
 from __future__ import annotations
@@ -142,6 +143,18 @@ class PassTimer:
         self._calibration: list[str | None] = []
         self._trial: list[str | None] = []
         self._last_fenced: dict[str, float] = {}
+        self._settled = False  # auto mode after use_fences(): fenced, no more calibration
+
+    @property
+    def calibrates(self) -> bool:
+        """Whether each run's warm-up frames check the timer queries (auto mode, not settled)."""
+        return self.requested == "auto" and not self._settled
+
+    def use_fences(self, reason: str) -> None:
+        """Auto mode: time every later run with ctx.finish() fences and skip the calibration
+        (a report whose runs must all be timed one way, once one of them refused the queries)."""
+        self._settled = True
+        self.method, self.reason = "cpu_fence", reason
 
     # -- wiring ------------------------------------------------------------------------------
     def attach(self, frame) -> None:
@@ -179,13 +192,13 @@ class PassTimer:
         """Forget the last run's calibration (a new Frame may answer differently)."""
         self._calibration = []
         self._trial = []
-        if self.requested == "auto":
+        if self.calibrates:
             self.method = "gl_query"
             self.reason = "not calibrated yet"
 
     def decide(self) -> str:
         """After the calibration frames (auto mode): the method for the measured frames."""
-        if self.requested != "auto":
+        if not self.calibrates:
             return self.method
         cal, trial = self._calibration, self._trial
         if not cal:
@@ -211,8 +224,7 @@ class PassTimer:
         warm-up frame: with method "gl_query" requested, its unbelievable queries are not fatal."""
         if calibrate not in (None, "fenced", "trial"):
             raise ValueError(f"calibrate={calibrate!r}")
-        auto = self.requested == "auto"
-        self._mode = {"fenced": "calibration", "trial": "trial"}.get(calibrate) if (calibrate and auto) else self.method
+        self._mode = {"fenced": "calibration", "trial": "trial"}.get(calibrate) if (calibrate and self.calibrates) else self.method
         self._warm_up = calibrate is not None
         self.ctx.finish()
         self._ran = []

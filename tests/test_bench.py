@@ -169,6 +169,72 @@ def test_forced_queries_forgive_the_warm_up_and_refuse_garbage_in_one_line():
         _run(timer, frame, warmup=0, frames=1)
 
 
+@pytest.mark.parametrize("case", ["queries everywhere", "the second refuses", "the first refuses", "the second mid-run"])
+def test_a_report_times_every_run_one_way(case, monkeypatch):
+    """--timer auto decided per run, and a sweep's report mixed GL timer queries and fences (seen
+    on llvmpipe at 128x96, --no-indirect), whose per-pass times do not compare. Now the first run
+    that refuses the queries, at its warm-up or mid-run, fences every run of the report, and the
+    runs timed with queries before it are measured again. Fake queries, one answer per run."""
+    from app import frame as frame_module
+
+    ticks = itertools.count()
+
+    def good():
+        return 9_000_000 + next(ticks)  # 9 ms per pass, under the fake clock's 10 ms
+
+    def mid_run():  # believable through the warm-up (3 frames of 3 passes) and a measured frame
+        return good() if next(asked) < 12 else GARBAGE
+
+    answers = {"queries everywhere": (good, good), "the second refuses": (good, lambda: GARBAGE),
+               "the first refuses": (lambda: GARBAGE, good), "the second mid-run": (good, mid_run)}[case]
+    asked, now, made, read = itertools.count(), {}, [], []
+
+    class Frame(FakeFrame):  # app.frame.Frame for run_one: run k's queries answer answers[k]
+        def __init__(self, ctx, scene, settings):
+            super().__init__()
+            k = [16, 32].index(settings.vpls)
+            made.append(k)
+            now["answer"] = answers[k]
+            self.counters = {"rsm_rendered": 0, "shadow_rendered": 0}
+
+        def render(self, camera=None, time_s=0.0):
+            super().render()
+
+        def release(self):
+            pass
+
+    def answer():
+        read.append(made[-1])
+        return now["answer"]()
+
+    ctx = FakeCtx(answer)
+    ctx.info = {}
+    monkeypatch.setattr(frame_module, "Frame", Frame)
+    report = bench.run_bench(ctx, ["cornell"], Settings(width=64, height=36), [("vpls", [16, 32])], frames=3,
+                             warmup=3, progress=False, timer=PassTimer(ctx, "auto", clock=FakeClock()))
+    runs, t = report["runs"], report["timer"]
+    assert [r["label"] for r in runs] == ["vpls=16", "vpls=32"]  # in the sweep's order, whatever ran again
+    method = "gl_query" if case == "queries everywhere" else "cpu_fence"
+    assert [r["timer_method"] for r in runs] == [[method] * 3] * 2, [r["timer_method"] for r in runs]
+    assert t["method"] == method and t["methods_used"] == [method] and t["requested"] == "auto"
+    assert bench.validate_report(report) == []
+    if case == "queries everywhere":
+        assert made == [0, 1] and t["reason"].endswith("(the first run; those of the other 1 agreed too)")
+    elif case == "the first refuses":
+        assert made == [0, 1] and 1 not in read  # the second run is fenced without checking its queries
+        assert t["reason"].startswith("GL timer queries are not believable here: pass gbuffer: query returned 4294967295 ns")
+        assert t["reason"].endswith("(run cornell vpls=16); every run is timed with fences")
+        assert runs[1]["timer"]["reason"] == t["reason"]
+    elif case == "the second refuses":
+        assert made == [0, 1, 0]  # the first run again, fenced
+        assert t["reason"].endswith("(run cornell vpls=32); every run is timed with fences; "
+                                    "the 1 run timed with queries so far measured again"), t["reason"]
+    else:
+        assert made == [0, 1, 0, 1]  # both again: the second's own frames were timed both ways
+        assert t["reason"].startswith("GL timer queries turned unbelievable mid-run: ")
+        assert t["reason"].endswith("the 2 runs timed with queries so far measured again"), t["reason"]
+
+
 # -- the command and its JSON ----------------------------------------------------------------------
 
 def test_bench_cornell_json_follows_the_schema(tmp_path, capsys):
