@@ -246,6 +246,41 @@ def test_no_display_says_so_and_exits_2(monkeypatch, capsys, tmp_path):
     assert "no display" in err[0] and "radiance capture" in err[0]
 
 
+def test_a_run_that_fails_at_close_prints_its_summary_then_the_error(monkeypatch):
+    """A run that ends in exit 2 at close (the camera path still recording could be written
+    nowhere) prints the exit line of what it drew first, then the one line that says why."""
+    import io
+
+    from app import viewer
+    from app.cli import main
+
+    class ClosesWithAnError:  # a Viewer whose run ends as save_recording_at_close's loss does
+        def __init__(self, scene, settings, **options):
+            self.scene, self.closed = scene, False
+            made.append(self)
+
+        def run(self, **what):
+            raise UserError("camera path of 3 poses lost at close: DIR: directory DIR does not exist")
+
+        def summary(self):
+            return viewer.Summary(self.scene.name, (128, 96), [0.5, 0.1, 0.1], "a renderer", True)
+
+        def close(self):
+            self.closed = True
+
+    made, out = [], io.StringIO()  # (stdout and stderr in the order written)
+    monkeypatch.setenv("DISPLAY", ":0")
+    monkeypatch.setattr(viewer, "Viewer", ClosesWithAnError)
+    monkeypatch.setattr(sys, "stdout", out)
+    monkeypatch.setattr(sys, "stderr", out)
+    assert main(["view", "cornell", "--frames", "3"]) == 2
+    lines = out.getvalue().splitlines()
+    assert len(lines) == 2, lines
+    assert lines[0] == "radiance view cornell: 128x96, 3 frames, mean 10.00 FPS (100.0 ms/frame over frames 2-3), a renderer"
+    assert "camera path of 3 poses lost at close" in lines[1]
+    assert made[0].closed
+
+
 # ------------------------------------------------------------------------------------------
 # Under Xvfb
 
@@ -1087,6 +1122,23 @@ def test_pass_table_rows_add_up_to_the_frame(faults):
     assert r["untimed"] == [None, []]  # the fences off: no rows
 
 
+def test_a_panel_section_that_raises_is_said_and_skipped_and_the_viewer_goes_on(faults):
+    """A widget's exception used to end the viewer with imgui's "Missing EndTable()" assert
+    (the table, styles and wrap positions left open), hiding the cause."""
+    r, stderr = _faults_ok(faults[0], "panel_error"), faults[1]
+    assert r["drew"] == [True] * 4 and r["rendered"] == 4
+    line = r["message"]
+    assert line.startswith("the panel's pass timings section failed and is skipped until a setting changes: "
+                           "ValueError: a progress bar that raises (test_viewer.py:"), line
+    assert "\n" not in line and stderr.count(f"radiance view: {line}\n") == 2  # at the failure and at the retry
+    assert r["bars"] == 1  # skipped in the three frames after
+    assert len(r["in_place"]) == 3 and r["in_place"][0].startswith("pass timings: not shown, it failed: ValueError")
+    assert r["lights_headers"] == 4  # the sections after it are drawn every frame
+    assert r["bars_after_change"] == 2 and r["mended"] == [True, True]
+    assert r["between"] == "'between the sections'" and r["after_between"] is True
+    assert "IM_ASSERT" not in stderr and "Missing" not in stderr
+
+
 def test_panel_keeps_values_beyond_its_sliders_and_types_them(faults):
     """A value a flag gave beyond a slider's common range is not clamped by drawing the panel
     (nor is a seed past imgui's 32-bit integers: shown as text, it used to end the viewer);
@@ -1099,6 +1151,9 @@ def test_panel_keeps_values_beyond_its_sliders_and_types_them(faults):
                                      "exposure": -25.0, "refine": 4000}
     assert r["spans"] == {"EV": [-MAX_EV, MAX_EV], "refine (samples)": [0, 4096]}
     assert r["refine_refused"] == [4000, "refine: 5000 is outside 0..4096"]
+    # a render scale typed past the slider's ends is refused in one line, not clamped without a word
+    assert r["scale_refused"] == [[True, f"render scale: {t} is outside 0.25..1", {}] for t in ("2", "0.1", "nan")]
+    assert r["scale_taken"] == [0.5, {"width": 64, "height": 48}]
     assert r["typed"] == pytest.approx(3.5)
 
 
@@ -1318,6 +1373,53 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         v.step(dt=0.0)
         return {"steps": steps, "texts": texts, "untimed": [v.step_timings, v.timing_rows()]}
 
+    def panel_error():
+        # a widget that raises inside the pass table (a style pushed, a table open): what it
+        # opened is ended, the cause said in one line, the section skipped while nothing changes
+        # and the sections after it drawn; the viewer goes on. A failure between the sections is
+        # raised as itself, and the next frame draws.
+        im, v.time_passes = v.imgui, True
+        real = {n: getattr(im, n) for n in ("progress_bar", "collapsing_header", "text_colored", "get_window_pos")}
+        bars, heads, shown = [], [], []
+
+        def broken_bar(*a):
+            bars.append(a)
+            im.push_style_color(im.Col_.text, (1.0, 0.0, 0.0, 1.0))
+            im.push_text_wrap_pos(0.0)
+            raise ValueError("a progress bar that raises")
+
+        def broken_pos():
+            raise KeyError("between the sections")
+
+        v.step(dt=0.0)  # (the pass table has rows from here)
+        im.progress_bar = broken_bar
+        im.collapsing_header = lambda label, *a: (heads.append(label), real["collapsing_header"](label, *a))[1]
+        im.text_colored = lambda colour, text, *a: (shown.append(text), real["text_colored"](colour, text, *a))[1]
+        n0, r = v.frame.frame_index, {}
+        try:
+            r["drew"] = [v.step(dt=0.0) for _ in range(4)]
+            r["rendered"], r["bars"], r["message"] = v.frame.frame_index - n0, len(bars), v.message
+            r["in_place"] = [t for t in shown if t.startswith("pass timings: ")]
+            r["lights_headers"] = heads.count("Lights")
+            v.request(vpls=17)  # a setting changes: the section is drawn again, and fails again
+            v.step(dt=0.0)
+            r["bars_after_change"] = len(bars)
+            im.progress_bar = lambda *a: (bars.append(a), real["progress_bar"](*a))[1]
+            v.request(vpls=16)
+            r["mended"] = [v.step(dt=0.0), len(bars) > r["bars_after_change"]]
+            im.get_window_pos = broken_pos
+            try:
+                v.step(dt=0.0)
+                r["between"] = None
+            except KeyError as exc:
+                r["between"] = str(exc)
+            im.get_window_pos = real["get_window_pos"]
+            r["after_between"] = v.step(dt=0.0)
+        finally:
+            for n, f in real.items():
+                setattr(im, n, f)
+        return r
+
     def ranges():
         # values beyond the sliders' common ranges (the flags take them): opening every section
         # leaves them as they are; the exposure and refine sliders span their flags' ranges;
@@ -1349,6 +1451,15 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             r["spans"] = {k: spans[k] for k in ("EV", "refine (samples)")}
             v.set_refine(5000)  # (typed into the slider)
             r["refine_refused"] = [v.refine, v.message]
+            scale, v.message = v.render_scale, ""
+            r["scale_refused"] = []
+            for typed in (2.0, 0.1, float("nan")):
+                v.set_render_scale(typed)
+                r["scale_refused"].append([v.render_scale == scale, v.message, dict(v.pending)])
+            v.set_render_scale(0.5)
+            r["scale_taken"] = [v.render_scale, dict(v.pending)]
+            v.set_render_scale(scale)
+            v.pending.clear()
             # Ctrl+click on the VPL eps slider (its section alone open, in a window it fits) and type 3.5
             im.collapsing_header = lambda label, *a: label.startswith("Indirect")
             # (the panel keeps the size it opened with: as the window's from here)
@@ -1390,7 +1501,8 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         v.step(dt=0.0)
         for key, fn in (("same_second", same_second), ("missing_dir", missing_dir), ("write_error", write_error),
                         ("shader", shader), ("reload_variant", reload_variant), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes), ("panel", panel),
-                        ("fps", fps), ("close_save", close_save), ("timings", timings), ("ranges", ranges)):
+                        ("fps", fps), ("close_save", close_save), ("timings", timings), ("panel_error", panel_error),
+                        ("ranges", ranges)):
             part(key, fn)
     finally:
         v.close()
