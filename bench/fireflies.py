@@ -10,6 +10,7 @@ since a thin face whose normal differs from its surroundings is legitimately bri
 """
 
 import argparse
+import json
 from pathlib import Path
 
 import numpy as np
@@ -74,6 +75,7 @@ def main():
     ap.add_argument("--shading", default="pixel")
     ap.add_argument("--ao-radius", type=float, help="obscurance radius (m); default: the scene's")
     ap.add_argument("--images", type=Path, help="directory for <scene>_fireflies_{no_ao,ao}.png (fireflies marked)")
+    ap.add_argument("--json", type=Path, help="the counts and means as JSON (bench/targets.py reads it)")
     a = ap.parse_args()
     ctx = create_context()
     base = Settings(width=a.width, height=a.height, vpls=a.vpls, shading=a.shading, vpl_area_clamp=a.area_clamp,
@@ -81,13 +83,17 @@ def main():
     print(f"{a.width}x{a.height}, {a.vpls} VPLs, {a.shading} shading, vpl_eps {base.vpl_eps} m, area clamp {a.area_clamp}")
     print("| scene | fireflies, no AO | fireflies, AO | drop | mean indirect change | off geometric edges: no AO / AO | any brightness: no AO / AO | mean vs eps-only clamp (no AO) |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    report = {"resolution": [a.width, a.height], "vpls": a.vpls, "shading": a.shading, "scenes": {}}
     for name in a.scenes:
         r = measure(ctx, name, base, a.images)
+        report["scenes"][name] = {"no_ao": r[False], "ao": r[True], "eps_only_mean": r["eps_only_mean"]}
         n0, n1 = r[False]["visible"], r[True]["visible"]
         drop = f"{1 - n1 / n0:.0%}" if n0 else "n/a"
         print(f"| {name} | {n0} | {n1} | {drop} | {r[True]['mean'] / r[False]['mean'] - 1:+.1%} | "
               f"{r[False]['off_edges']} / {r[True]['off_edges']} | {r[False]['any']} / {r[True]['any']} | "
               f"{r[False]['mean'] / r['eps_only_mean'] - 1:+.1%} |")
+    if a.json:
+        a.json.write_text(json.dumps(report, indent=1))
 
 
 if __name__ == "__main__":

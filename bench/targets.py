@@ -1,0 +1,158 @@
+"""Every measured claim of the method in one run: the paper's speed-ups and the project's own
+accuracy bounds, measured on this machine, each against its target.
+
+    python3 bench/targets.py --out DIR [--frames 20] [--width 640 --height 360] [--timer auto]
+
+Runs, each as its own process (outputs in DIR, their console output in DIR/log.txt):
+- `bench/block_vs_pixel.py building`: the indirect gather per pixel and per block (T = 4, 8, 16),
+  the edge-pixel fraction, the block vs pixel RMSE (block shading: >= 8x at T = 8, RMSE < 5%);
+- `bench/fireflies.py cave cornell` at 320x180: fireflies with and without the obscurance (at
+  least 80% fewer, the mean indirect radiance within 15%);
+- `radiance bench cave building --sweep rsm-cache=off,on --sweep vpls=256,512`: Tables 1 and 2
+  (RSM + VPL work per frame, camera moving, lights still: the pool >= 10x);
+- `radiance bench building --sweep shading=pixel,block` at 256 VPLs (the frame >= 3x faster in
+  block mode; its block run is also the whole frame's median FPS and the obscurance + blur time);
+- `radiance bench spotlights --no-indirect --sweep light-culling=off,on` (the direct pass
+  >= 3x faster with tiled culling).
+Then writes DIR/targets.md (and .json): each claim, what was measured, the target, met or not.
+On llvmpipe the whole run takes ~10 minutes at 640x360 (2 cores); `--frames 3 --width 160
+--height 90` checks the script in a minute.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from app.bench import GLOBAL_PASSES, cache_pairs, pass_cost_ms  # noqa: E402
+
+
+def _mean_ms(run: dict, names) -> float:
+    return float(sum(pass_cost_ms(run, n).mean() for n in names))
+
+
+def _run(label: str, args: list[str], log) -> None:
+    """One measurement as its own process (its GL context, its memory), its output into the log."""
+    t0 = time.perf_counter()
+    print(f"[targets] {label}: {' '.join(args)}", file=sys.stderr, flush=True)
+    log.write(f"$ {' '.join(args)}\n")
+    log.flush()
+    done = subprocess.run([sys.executable, *args], cwd=ROOT, stdout=log, stderr=subprocess.STDOUT)
+    log.write(f"(exit {done.returncode}, {time.perf_counter() - t0:.0f} s)\n\n")
+    log.flush()
+    if done.returncode != 0:
+        raise SystemExit(f"targets: {label} failed (exit {done.returncode}); see {log.name}")
+
+
+def _find(report: dict, scene: str, **sweep) -> dict:
+    def text(v):  # (a report keeps on/off sweep values as booleans)
+        return {True: "on", False: "off"}.get(v, str(v)) if isinstance(v, bool) else str(v)
+
+    for r in report["runs"]:
+        if r["scene"] == scene and all(text(r["sweep"].get(k)) == v for k, v in sweep.items()):
+            return r
+    raise SystemExit(f"targets: no run {scene} {sweep} in the report")
+
+
+def summarise(gather: dict, fireflies: dict, tables: dict, shading: dict, culling: dict) -> list[dict]:
+    """The claims as rows: {issue, claim, measured, target, met} (numbers from the reports)."""
+    rows = []
+
+    def row(issue, claim, value, target, met, text):
+        rows.append({"issue": issue, "claim": claim, "value": value, "target": target, "met": bool(met),
+                     "measured": text})
+
+    t8 = next(r for r in gather["rows"] if r["tile"] == 8)
+    row(4, "indirect gather, pixel / block at T = 8", t8["speedup"], ">= 8x", t8["speedup"] >= 8,
+        f"{t8['speedup']:.1f}x ({t8['pixel_ms']:.1f} / {t8['block_ms']:.1f} ms; edge pixels "
+        f"{t8['edge_pixel_fraction']:.1%}, shaded per pixel {t8['per_pixel_fraction']:.1%})")
+    row(4, "block vs pixel indirect irradiance at T = 8, relative RMSE", t8["relative_rmse"], "< 5%",
+        t8["relative_rmse"] < 0.05, f"{t8['relative_rmse']:.2%}")
+    row(4, "edge pixels, block vs pixel, max relative difference", t8["edge_max_rel_err"], "<= 1e-4",
+        t8["edge_max_rel_err"] <= 1e-4, f"{t8['edge_max_rel_err']:.1e}")
+    for scene, r in fireflies["scenes"].items():
+        n0, n1 = r["no_ao"]["visible"], r["ao"]["visible"]
+        drop = 1 - n1 / n0 if n0 else 0.0
+        row(5, f"{scene}: fireflies, obscurance on vs off", drop, ">= 80% fewer", n0 and drop >= 0.8,
+            f"{n0} -> {n1} ({drop:.0%} fewer)")
+        change = r["ao"]["mean"] / r["no_ao"]["mean"] - 1
+        row(5, f"{scene}: mean indirect radiance, obscurance on vs off", change, "within 15%", abs(change) < 0.15,
+            f"{change:+.1%}")
+    for off, on in cache_pairs(tables):
+        a, b = _mean_ms(off, GLOBAL_PASSES), _mean_ms(on, GLOBAL_PASSES)
+        ratio = a / b if b > 0 else float("inf")
+        row(7, f"{off['scene']}, {off['settings']['vpls']} VPLs: RSM + VPL per frame, per-frame / pool", ratio,
+            ">= 10x", ratio >= 10, f"{ratio:.0f}x ({a:.2f} / {b:.3f} ms)")
+    pixel, block = _find(shading, "building", shading="pixel"), _find(shading, "building", shading="block")
+    ratio = pixel["stats"]["median"] / block["stats"]["median"]
+    row(7, "building: frame, pixel / block shading (median)", ratio, ">= 3x", ratio >= 3,
+        f"{ratio:.2f}x ({pixel['stats']['median']:.1f} / {block['stats']['median']:.1f} ms)")
+    loop, tiled = _find(culling, "spotlights", **{"light-culling": "off"}), _find(culling, "spotlights", **{"light-culling": "on"})
+    a, b = _mean_ms(loop, ("direct",)), _mean_ms(tiled, ("direct",))
+    row(7, "spotlights: direct pass, loop / tiled culling", a / b, ">= 3x", a / b >= 3,
+        f"{a / b:.1f}x ({a:.1f} / {b:.1f} ms; with the culling pass {a / (b + _mean_ms(tiled, ('light_cull',))):.1f}x)")
+    fps = 1000.0 / block["stats"]["median"]
+    row(7, "building, block shading, obscurance on: median FPS", fps, "report", True,
+        f"{fps:.1f} FPS ({block['stats']['median']:.1f} ms median)")
+    ao = _mean_ms(block, ("obscurance",))
+    row(5, "building: obscurance + blur, mean", ao, "report", True, f"{ao:.1f} ms")
+    return rows
+
+
+def markdown(rows: list[dict], head: str) -> str:
+    out = [head, "", "| issue | claim | measured | target | met |", "| ---: | --- | --- | --- | --- |"]
+    for r in rows:
+        met = "yes" if r["met"] else "**no**"
+        out.append(f"| {r['issue']} | {r['claim']} | {r['measured']} | {r['target']} | "
+                   f"{met if r['target'] != 'report' else ''} |")
+    return "\n".join(out) + "\n"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", type=Path, required=True, help="directory for the reports and targets.md")
+    ap.add_argument("--frames", type=int, default=20, help="measured frames per bench run")
+    ap.add_argument("--width", type=int, default=640)
+    ap.add_argument("--height", type=int, default=360)
+    ap.add_argument("--timer", default="auto", choices=("auto", "gl_query", "cpu_fence"))
+    a = ap.parse_args()
+    if a.frames < 1 or a.width < 16 or a.height < 16:
+        ap.error("--frames must be >= 1, --width and --height >= 16")
+    a.out.mkdir(parents=True, exist_ok=True)
+    out = a.out.resolve()
+    size = ["--width", str(a.width), "--height", str(a.height)]
+    bench = ["-m", "app", "bench", "--frames", str(a.frames), "--warmup", "3", "--timer", a.timer, "--no-progress", *size]
+    with open(out / "log.txt", "w") as log:
+        _run("block vs pixel gather", ["bench/block_vs_pixel.py", "building", *size, "--vpls", "256",
+                                       "--repeat", str(max(3, min(a.frames, 9))), "--json", str(out / "gather.json")], log)
+        _run("fireflies", ["bench/fireflies.py", "cave", "cornell", "--vpls", "256",
+                           "--json", str(out / "fireflies.json")], log)
+        _run("Tables 1 and 2", [*bench, "cave", "building", "--sweep", "rsm-cache=off,on", "--sweep", "vpls=256,512",
+                                "--json", str(out / "tables.json"), "--markdown", str(out / "tables.md")], log)
+        _run("block vs pixel frame", [*bench, "building", "--vpls", "256", "--sweep", "shading=pixel,block",
+                                      "--json", str(out / "shading.json"), "--markdown", str(out / "shading.md")], log)
+        _run("light culling", [*bench, "spotlights", "--no-indirect", "--sweep", "light-culling=off,on",
+                               "--json", str(out / "culling.json"), "--markdown", str(out / "culling.md")], log)
+    reports = {k: json.loads((out / f"{k}.json").read_text())
+               for k in ("gather", "fireflies", "tables", "shading", "culling")}
+    rows = summarise(**reports)
+    gl, m = reports["tables"]["gl"], reports["tables"]["machine"]
+    head = (f"Measured by `python3 bench/targets.py --frames {a.frames} --width {a.width} --height {a.height} "
+            f"--timer {a.timer}` on {m['cpu_model']} ({m['cores']} cores), GL: {gl['renderer']}, {gl['version']}; "
+            f"timer: {reports['tables']['timer']['label']}. Fireflies at 320x180, 256 VPLs, pixel shading.")
+    (out / "targets.md").write_text(markdown(rows, head))
+    (out / "targets.json").write_text(json.dumps({"gl": gl, "machine": m, "rows": rows}, indent=1))
+    print(markdown(rows, head))
+
+
+if __name__ == "__main__":
+    main()

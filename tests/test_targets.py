@@ -1,0 +1,62 @@
+"""bench/targets.py: each claim read from its report, measured against its target."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+spec = importlib.util.spec_from_file_location("targets", Path(__file__).resolve().parent.parent / "bench" / "targets.py")
+targets = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(targets)
+
+
+def _run(scene, sweep, settings, passes, median, frames=4):
+    """A bench run with what the summary reads: per-frame pass times, the frame's median."""
+    return {"scene": scene, "sweep": sweep, "settings": {"vpls": 256, "rsm_cache": True, **settings},
+            "sun_spin_deg_per_s": 0.0, "frame_ms": [median] * frames, "stats": {"median": median},
+            "pass_ms": {k: [v] * frames for k, v in passes.items()},
+            "pass_call_ms": {k: [0.0] * frames for k in passes}}
+
+
+def _reports(gather_speedup=8.5, drop_to=5, pool=(60.0, 0.5), frames=(300.0, 90.0), direct=(200.0, 50.0)):
+    gather = {"rows": [{"tile": t, "speedup": gather_speedup, "pixel_ms": 40.0, "block_ms": 40.0 / gather_speedup,
+                        "edge_pixel_fraction": 0.05, "per_pixel_fraction": 0.06, "relative_rmse": 0.04,
+                        "edge_max_rel_err": 0.0} for t in (4, 8, 16)]}
+    fire = {"scenes": {"cave": {"no_ao": {"visible": 30, "mean": 1.0}, "ao": {"visible": drop_to, "mean": 0.9}}}}
+    tables = {"runs": [_run("cave", {"rsm-cache": False}, {"rsm_cache": False}, {"rsm": pool[0], "vpl": 0.0}, 100),
+                       _run("cave", {"rsm-cache": True}, {"rsm_cache": True}, {"rsm": pool[1], "vpl": 0.0}, 50)]}
+    shading = {"runs": [_run("building", {"shading": "pixel"}, {}, {"obscurance": 25.0}, frames[0]),
+                        _run("building", {"shading": "block"}, {}, {"obscurance": 25.0}, frames[1])]}
+    culling = {"runs": [_run("spotlights", {"light-culling": False}, {}, {"direct": direct[0], "light_cull": 0.0}, 300),
+                        _run("spotlights", {"light-culling": True}, {}, {"direct": direct[1], "light_cull": 5.0}, 100)]}
+    return dict(gather=gather, fireflies=fire, tables=tables, shading=shading, culling=culling)
+
+
+def _met(rows):
+    return {r["claim"]: r["met"] for r in rows if r["target"] != "report"}
+
+
+def test_every_claim_met():
+    met = _met(targets.summarise(**_reports()))
+    assert len(met) == 8 and all(met.values()), met
+
+
+@pytest.mark.parametrize("change, claim", [
+    (dict(gather_speedup=7.9), "indirect gather, pixel / block at T = 8"),
+    (dict(drop_to=7), "cave: fireflies, obscurance on vs off"),  # 77% fewer
+    (dict(pool=(60.0, 6.1)), "cave, 256 VPLs: RSM + VPL per frame, per-frame / pool"),
+    (dict(frames=(300.0, 101.0)), "building: frame, pixel / block shading (median)"),
+    (dict(direct=(200.0, 70.0)), "spotlights: direct pass, loop / tiled culling"),
+])
+def test_a_claim_short_of_its_target_is_not_met(change, claim):
+    met = _met(targets.summarise(**_reports(**change)))
+    assert not met.pop(claim) and all(met.values()), met
+
+
+def test_the_table_names_the_misses():
+    rows = targets.summarise(**_reports(frames=(300.0, 150.0)))
+    text = targets.markdown(rows, "head")
+    assert "2.00x (300.0 / 150.0 ms) | >= 3x | **no** |" in text
+    assert "FPS" in text and text.count("| yes |") == 7
