@@ -204,13 +204,17 @@ def read_rgbe(path) -> np.ndarray:
                 raise ValueError("truncated pixel data")
             out[y] = buf[i:i + 4 * w].reshape(w, 4)
             i += 4 * w
+    # a mantissa m stands for [m, m + 1) x 2^(e - 136): writers truncate (Radiance's, Blender's,
+    # write_rgbe), so the centre m + 0.5 is read, as Radiance and Blender read it (m alone is
+    # half a level low: the mean 0.3-0.6% dark)
     e = out[..., 3].astype(np.int32)
     scale = np.where(e > 0, np.ldexp(1.0, e - 136), 0.0)
-    return (out[..., :3].astype(np.float64) * scale[..., None]).astype(np.float32)
+    return ((out[..., :3].astype(np.float64) + 0.5) * scale[..., None]).astype(np.float32)
 
 
 def write_rgbe(path, img: np.ndarray) -> None:
-    """Write (H, W, 3) float radiance as flat (uncompressed) RGBE."""
+    """Write (H, W, 3) float radiance as flat (uncompressed) RGBE, mantissas truncated as
+    Radiance writes them (read_rgbe reads each level's centre)."""
     img = np.asarray(img, np.float64)
     h, w, _ = img.shape
     m = img.max(axis=2)

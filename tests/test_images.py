@@ -50,6 +50,18 @@ def test_rgbe_round_trip_keeps_8_bits_of_mantissa(tmp_path):
     assert np.allclose(back[0, 0], [5.0, 0.5, 0.05], rtol=0.02, atol=5.0 * 2 ** -7)
 
 
+def test_rgbe_round_trip_keeps_the_mean(tmp_path):
+    """A truncated mantissa is read at its level's centre, as Radiance reads it: the mean comes
+    back within 0.1% in every channel (read at the level's floor: 0.5% dark, and 2.4% in a
+    channel a fifth of the others, whose mantissas are small)."""
+    rng = np.random.default_rng(3)
+    img = (10.0 ** rng.uniform(-1, 1, (128, 128, 3))).astype(np.float32)
+    img[..., 2] *= 0.2
+    images.write_radiance(tmp_path / "a.hdr", img)
+    back = images.read_radiance(tmp_path / "a.hdr")
+    assert np.allclose(back.mean(axis=(0, 1)) / img.mean(axis=(0, 1)), 1.0, atol=1e-3)
+
+
 def test_exr_from_other_tools_half_floats_and_grey(tmp_path):
     """Half-float R, G, B in separate channels (as most tools write), and a luminance-only file."""
     img = _radiance(seed=2).astype(np.float16)
