@@ -230,6 +230,15 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
 
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
+GIF_MAX_FPS = 50.0  # 2 hundredths of a second a frame: browsers play 0 or 1 as 10
+
+
+def gif_delays_ms(frames: int, fps: float) -> list[int]:
+    """Each GIF frame's delay (ms, whole hundredths of a second as the format stores them), the
+    rounding carried from frame to frame so that frame k starts at k / fps to the hundredth:
+    30 FPS is 30, 30, 40, ... ms (one delay of 30 ms for all would play 33.3 FPS)."""
+    ends = [round(100.0 * (k + 1) / fps) for k in range(frames)]
+    return [10 * (b - a) for a, b in zip([0] + ends[:-1], ends)]
 
 
 def _numbered(pattern: str, k: int) -> str:
@@ -331,7 +340,7 @@ class _VideoWriter:
     def finish(self) -> None:
         if self.frames:
             self.frames[0].save(self.tmp, format="GIF", save_all=True, append_images=self.frames[1:],
-                                duration=int(round(1000 / self.fps)), loop=0)
+                                duration=gif_delays_ms(len(self.frames), self.fps), loop=0)
         self.close()
 
     def close(self) -> None:
@@ -358,6 +367,9 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
         raise UserError(f"--samples {samples}: must be 1..4096")
     if frames < 1 or not (0.1 <= fps <= 240.0):
         raise UserError(f"--frames {frames} / --fps {fps}: need at least 1 frame and 0.1..240 frames per second")
+    if Path(out).suffix.lower() == ".gif" and fps > GIF_MAX_FPS:
+        raise UserError(f"--fps {fps:g}: a GIF's frame delays are whole hundredths of a second and players slow "
+                        f"those under 0.02 s to 0.1 s: at most {GIF_MAX_FPS:g} for a .gif (or give a .mp4 or PNG frames)")
     if not math.isfinite(sun_spin):
         raise UserError(f"--sun-spin {sun_spin}: not a finite number of degrees per second")
     if aovs is not None and samples > 1:

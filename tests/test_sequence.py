@@ -72,6 +72,28 @@ def test_gif_and_mp4(tmp_path):
     assert not list(tmp_path.glob(".a.mp4*"))
 
 
+def test_gif_plays_at_its_frame_rate(tmp_path, capsys):
+    """A GIF stores delays in hundredths of a second: at 30 FPS they alternate so that 30 frames
+    take one second (one rounded delay for all played 33.3 FPS); past 50 FPS the delays would be
+    0 or 1 hundredth, which players slow to a tenth of a second (60 FPS played at 10): refused."""
+    from app.capture import _VideoWriter
+
+    w = _VideoWriter(tmp_path / "a.gif", "a.gif", 30.0)
+    for k in range(30):
+        w.add(np.full((8, 8, 3), 8 * k, np.uint8))
+    w.finish()
+    with Image.open(tmp_path / "a.gif") as g:
+        delays = []
+        for k in range(g.n_frames):
+            g.seek(k)
+            delays.append(g.info["duration"])
+    assert len(delays) == 30 and sum(delays) == 1000 and set(delays) == {30, 40}, delays
+    assert main(["capture", "cornell", "--frames", "3", "--fps", "60", "--out", str(tmp_path / "b.gif"), *SIZE]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--fps 60" in err[0] and "50" in err[0], err
+    assert not (tmp_path / "b.gif").exists()
+
+
 def test_recorded_camera_path(tmp_path, ctx):
     from app.viewer_input import CameraPath
 
