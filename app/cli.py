@@ -135,7 +135,10 @@ def with_camera(scene, overrides: dict):
         raise UserError("--camera-position and --camera-target: the same point (the camera has no direction)")
     up = np.asarray(cam.up, np.float64)
     if np.linalg.norm(np.cross(view / np.linalg.norm(view), up)) < 1e-6 * max(np.linalg.norm(up), 1e-12):
-        raise UserError("--camera-up: parallel to the view direction (give another --camera-up)")
+        if "up" in overrides:
+            raise UserError("--camera-up: parallel to the view direction (give another --camera-up)")
+        raise UserError(f"the scene's up [{', '.join(f'{x:g}' for x in up)}]: parallel to the view direction "
+                        "(give a --camera-up)")
     return dataclasses.replace(scene, camera=cam)
 
 

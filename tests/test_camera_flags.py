@@ -53,7 +53,8 @@ def test_flags_round_trip_and_keep_what_is_not_given(tmp_path):
     (["--camera-position", "1,2"], "three finite numbers"),
     (["--camera-target", "1,nan,2"], "three finite numbers"),
     (["--camera-position", "0,0.4,0", "--camera-target", "0,0.4,0"], "the same point"),
-    (["--camera-position", "0,3,0", "--camera-target", "0,0,0"], "parallel to the view direction"),
+    (["--camera-position", "0,3,0", "--camera-target", "0,0,0"], "the scene's up [0, 1, 0]: parallel to the view"),
+    (["--camera-position", "0,3,0", "--camera-target", "0,0,0", "--camera-up", "0,-1,0"], "--camera-up: parallel"),
     (["--frames", "3", "--fov", "40"], "one view"),
 ])
 def test_bad_camera_flags_are_refused_in_one_line(argv, words, tmp_path, capsys):
