@@ -55,11 +55,13 @@ def describe(scene) -> dict:
     out = {"name": scene.name, "source": str(scene.source) if scene.source else None,
            "bounds_m": [lo.tolist(), hi.tolist()], "size_m": (hi - lo).tolist(),
            "camera": {"position": np.asarray(cam.position).tolist(), "target": np.asarray(cam.target).tolist(),
-                      "fov_y_deg": float(cam.fov_y)},
+                      "up": np.asarray(cam.up).tolist(), "fov_y_deg": float(cam.fov_y)},
            "triangles": scene.triangle_count, "meshes": [mesh_row(m) for m in scene.meshes],
            "sun": None, "sky": None,
-           "spots": [{"position": np.asarray(s.position).tolist(), "intensity_w_sr": np.asarray(s.intensity).tolist(),
-                      "cutoff_deg": s.cutoff_deg, "shadows": s.shadows} for s in scene.spots],
+           "spots": [{"position": np.asarray(s.position).tolist(), "direction": np.asarray(s.direction).tolist(),
+                      "intensity_w_sr": np.asarray(s.intensity).tolist(), "cutoff_deg": s.cutoff_deg,
+                      "beam_deg": s.beam_deg, "spin_deg_per_s": s.spin_deg_per_s, "shadows": s.shadows}
+                     for s in scene.spots],
            "points": [{"position": np.asarray(p.position).tolist(), "intensity_w_sr": np.asarray(p.intensity).tolist(),
                        "shadows": p.shadows} for p in scene.points],
            "ignored_gltf_extensions": list(scene.ignored_gltf_extensions)}
@@ -71,7 +73,8 @@ def describe(scene) -> dict:
     if sky is not None:
         out["sky"] = {"radiance_w_sr_m2": None if sky.radiance is None else np.asarray(sky.radiance).tolist(),
                       "envmap": None if sky.envmap is None else list(sky.envmap.shape[1::-1]),
-                      "sun_from_envmap": sky.source_envmap is not None,
+                      "sun_from_envmap": sky.source_envmap is not None, "model": sky.model,
+                      "turbidity": float(sky.turbidity) if sky.model else None,
                       "intensity": float(sky.intensity), "dome_lights": int(sky.dome_lights),
                       "hemisphere": bool(sky.hemisphere)}
     return out
@@ -104,9 +107,14 @@ def text(d: dict) -> str:
                         if d["sun"].get("angular_diameter_deg") else ""))
     if d["sky"]:
         s = d["sky"]
-        what = f"radiance {_vec(s['radiance_w_sr_m2'])} W/sr/m^2 (~{_photometric(s['radiance_w_sr_m2']):.4g} cd/m^2)" \
-            if s["radiance_w_sr_m2"] is not None else f"envmap {'x'.join(map(str, s['envmap']))} x {s['intensity']:g}" \
-            + (" (its sun taken out as the sun)" if s.get("sun_from_envmap") else "")
+        if s["radiance_w_sr_m2"] is not None:
+            what = f"radiance {_vec(s['radiance_w_sr_m2'])} W/sr/m^2 (~{_photometric(s['radiance_w_sr_m2']):.4g} cd/m^2)"
+        elif s.get("model"):
+            what = f"{s['model']} (turbidity {s['turbidity']:g}) for the sun's direction, as an envmap " \
+                   f"{'x'.join(map(str, s['envmap']))} x {s['intensity']:g}"
+        else:
+            what = f"envmap {'x'.join(map(str, s['envmap']))} x {s['intensity']:g}" \
+                + (" (its sun taken out as the sun)" if s.get("sun_from_envmap") else "")
         lines.append(f"sky {what}, {s['dome_lights']} dome lights, {'hemisphere' if s['hemisphere'] else 'sphere'}")
     for kind, items in (("spot", d["spots"]), ("point", d["points"])):
         if items:

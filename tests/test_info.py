@@ -34,6 +34,23 @@ def test_info_textured_emitter_power(tmp_path, capsys):
     assert lamp["emitted_power_w"] == pytest.approx(math.pi * 1.0 * LE * (0.5 + 0.5 * 0.2502), rel=2e-3)
 
 
+def test_info_names_the_preetham_sky_and_the_lights_axes(tmp_path, capsys):
+    """A model sky is named as one (it was printed as a plain envmap); the JSON has the camera's
+    up and each spot's direction, beam and spin."""
+    from conftest import TOP_DOWN, write_scene
+
+    scene = write_scene(tmp_path, TOP_DOWN + '[sky]\nmodel = "preetham"\nturbidity = 4.0\n'
+                        '[[spot]]\nposition = [0, 3, 0]\ndirection = [0, -2, 0]\nintensity = [5, 5, 5]\n'
+                        'cutoff_deg = 30.0\nbeam_deg = 20.0\nspin_deg_per_s = 10.0\n')
+    assert main(["info", str(scene), "--json", str(tmp_path / "i.json")]) == 0
+    assert "sky preetham (turbidity 4)" in capsys.readouterr().out
+    d = json.loads((tmp_path / "i.json").read_text())
+    assert d["sky"]["model"] == "preetham" and d["sky"]["turbidity"] == 4.0
+    assert d["camera"]["up"] == [0.0, 0.0, -1.0]
+    spot = d["spots"][0]
+    assert spot["direction"] == [0.0, -1.0, 0.0] and spot["beam_deg"] == 20.0 and spot["spin_deg_per_s"] == 10.0
+
+
 def test_info_bad_input(tmp_path, capsys):
     assert main(["info", str(tmp_path / "nope.toml")]) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
