@@ -184,10 +184,12 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
                             "need 0 < LO < HI, both finite (a log scale)")
     elif false_colour_range is not None:
         raise UserError("--false-colour-range: the scale of --false-colour F.png (give that too)")
-    for p, flag in ((out, "--out"), (hdr, "--hdr"), (aovs, "--aovs"), (false_colour, "--false-colour")):
+    named = ((out, "--out"), (hdr, "--hdr"), (aovs, "--aovs"), (false_colour, "--false-colour"))
+    for p, flag in named:
         if p is not None:
             check_frame_path(p, flag)
             outputs.check_file(p, flag)
+    outputs.check_distinct(named)
     if buffers:
         outputs.check_dir(buffers, "--buffers")
     t0 = time.perf_counter()
@@ -301,9 +303,12 @@ def check_sequence_outputs(out: str, hdr: str | None, frames: int, aovs: str | N
             raise UserError(f"--aovs {aovs}: the buffers are written as one multi-layer OpenEXR (.exr) a frame")
     if kind == "video":
         outputs.check_file(out, "--out")
+    every = [(out, "--out")] if kind == "video" else []
     for p, flag in ((None if kind == "video" else out, "--out"), (hdr, "--hdr"), (aovs, "--aovs")):
         for k in range(frames if p is not None else 0):  # every frame's file: none is a directory
             outputs.check_file(frame_path(p, k), flag)
+            every.append((frame_path(p, k), flag))
+    outputs.check_distinct(every)
     if kind == "video" and Path(out).suffix.lower() == ".mp4":
         try:
             import imageio_ffmpeg  # noqa: F401

@@ -57,6 +57,7 @@ def run(a) -> int:
         outputs.check_file(a.out, "--out", (".png",))
     if a.json is not None:
         outputs.check_file(a.json, "--json")
+    outputs.check_distinct(((a.out, "--out"), (a.json, "--json")), inputs=((a.a, "image A"), (a.b, "image B")))
     img_a, img_b, hdr = load_pair(a.a, a.b)
     m = compare(img_a, img_b, hdr)
     print(table(m, a.a, a.b))

@@ -49,6 +49,27 @@ def check_file(path, flag: str | None = None, suffixes: tuple[str, ...] | None =
     _writable_parent(p, name)
 
 
+def _same_file(path) -> str:
+    return os.path.normcase(str(Path(path).resolve()))
+
+
+def check_distinct(named, inputs=()) -> None:
+    """UserError before any work when two outputs of one run are one file (the second would
+    overwrite the first) or an output is one of the run's inputs: `named` and `inputs` are
+    (path, flag) pairs; None paths are left out."""
+    seen = {}
+    for p, flag in inputs:
+        if p is not None:
+            seen.setdefault(_same_file(p), _name(p, flag))
+    for p, flag in named:
+        if p is None:
+            continue
+        key = _same_file(p)
+        if key in seen:
+            raise UserError(f"{_name(p, flag)}: the same file as {seen[key]} (one would overwrite the other)")
+        seen[key] = _name(p, flag)
+
+
 def check_dir(path, flag: str | None = None) -> None:
     """UserError before any work unless `path` is, or can be made as, a writable directory."""
     p, name = Path(path), _name(path, flag)
@@ -91,6 +112,9 @@ class Outputs:
             raise UserError(f"{name}: cannot write ({exc.strerror or exc})") from None
         os.close(fd)
         self._pending.append((Path(tmp), target, name))
+        for _, other, other_name in self._pending[:-1]:  # what check_distinct could not know before
+            if _same_file(other) == _same_file(target):
+                raise UserError(f"{name}: the same file as {other_name} (one would overwrite the other)")
         return Path(tmp)
 
     @contextmanager

@@ -96,6 +96,35 @@ def test_other_commands_refuse_unwritable_outputs(tmp_path, capsys, monkeypatch,
     assert sorted(p.name for p in tmp_path.iterdir()) == before
 
 
+@pytest.mark.parametrize("argv, needles", [
+    (_capture("--out", "o.png", "--false-colour", "./o.png"), ["--false-colour ./o.png", "the same file as --out o.png"]),
+    (_capture("--out", "o.png", "--hdr", "a.exr", "--aovs", "a.exr"), ["--aovs a.exr", "the same file as --hdr a.exr"]),
+    (_capture("--out", "f_%d.png", "--frames", "12", "--hdr", "h_%d.exr", "--aovs", "h_%02d.exr"),
+     ["--aovs h_10.exr", "the same file as --hdr h_10.exr"]),
+    (["compare", "a.npy", "a.npy", "--out", "m.png", "--json", "m.png"], ["--json m.png", "the same file as --out"]),
+    (["compare", "a.png", "a.png", "--out", "a.png"], ["--out a.png", "the same file as image A"]),
+])
+def test_two_outputs_of_one_file_are_refused_up_front(tmp_path, capsys, monkeypatch, argv, needles):
+    """Two outputs of a run that name one file (the second overwrote the first), or compare's
+    error map over its own input, are refused before any work; nothing is written."""
+    monkeypatch.chdir(tmp_path)
+    np.save(tmp_path / "a.npy", np.ones((4, 4, 3), np.float32))
+    images.write_png(tmp_path / "a.png", np.zeros((4, 4, 3), np.uint8))
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    t0 = time.perf_counter()
+    refused(capsys, argv, *needles)
+    assert time.perf_counter() - t0 < 5.0  # before loading and rendering
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+def test_an_output_over_a_buffer_file_is_refused(tmp_path, capsys, session_ctx):
+    """--out DIR/radiance.png beside --buffers DIR, which writes its own radiance.png: refused in
+    one line, nothing written."""
+    refused(capsys, _capture("--out", str(tmp_path / "radiance.png"), "--buffers", str(tmp_path)),
+            "--out", "the same file as --buffers")
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_real_process_writing_into_a_directory_has_no_traceback(tmp_path):
     (tmp_path / "o.png").mkdir()
     r = subprocess.run([sys.executable, "-m", "app", "capture", "cornell", "--out", str(tmp_path / "o.png"), *SIZE],
