@@ -164,18 +164,24 @@ def envmap_bitmap(env: np.ndarray, hemisphere: bool) -> np.ndarray:
 
     Mitsuba's `envmap` puts u = atan2(x, -z) / 2pi (ours is that + 0.5: the columns roll by half
     the width) and its rows on the grid theta_j = pi j / (rows - 1) (ours: pixel centres), so the
-    rows are resampled at those angles. A hemisphere sky is 0 below the horizon (half at it).
+    rows are resampled at those angles: 2 h + 1 of them, row k's centre and the midpoints between
+    centres (the mean of two rows), which Mitsuba's bilinear lookup joins into the map's linear
+    interpolation, each row's integral kept. A hemisphere sky is 0 below the horizon (half at it).
     """
     env = np.asarray(env, np.float32)[..., :3]
     h, w, _ = env.shape
+    if hemisphere:
+        env = env.copy()
+        env[(h + 1) // 2:] = 0.0  # the rows whose centres lie below the horizon
     rows = 2 * h + 1  # odd: one row lies on the horizon
-    theta = np.pi * np.arange(rows) / (rows - 1)
-    src = np.clip((theta / np.pi * h).astype(int), 0, h - 1)
-    out = env[src]
+    y = np.clip(np.arange(rows) / 2.0 - 0.5, 0.0, h - 1.0)  # theta_j in our rows (centres at integers), exact
+    k0 = np.floor(y).astype(int)
+    t = (y - k0)[:, None, None]
+    out = env[k0] * (1.0 - t) + env[np.minimum(k0 + 1, h - 1)] * t
     out = np.roll(out, -(w // 2), axis=1) if w % 2 == 0 else _half_turn(out)
     if hemisphere:
-        out = out.copy()
-        out[rows // 2] *= 0.5
+        if h % 2:  # the middle row is centred on the horizon (an even map's horizon is half its row above)
+            out[rows // 2] *= 0.5
         out[rows // 2 + 1:] = 0.0
     return np.ascontiguousarray(out, np.float32)
 

@@ -173,6 +173,24 @@ def test_envmap_hemisphere_lights_from_above_only(tmp_path):
     assert wall.mean() == pytest.approx(0.25, rel=0.03)
 
 
+@pytest.mark.parametrize("top", [8, 11, 15, 22])
+def test_envmap_sun_of_a_few_pixels_keeps_its_irradiance(tmp_path, top):
+    """A 2 x 2-pixel sun (rows top and top + 1 of a 64 x 128 map) lights an upward plane with the
+    map's own sum of L cos dw. Float rounding put some of the bitmap's resampled rows on the row
+    above (rows 11, 15, 22 and 30 of this map lost one of their two): the sun's irradiance came
+    out 0.75x there."""
+    from app.scene import envmap_directions
+
+    env = np.full((64, 128, 3), 0.01, np.float32)
+    env[top:top + 2, 95:97] = 2000.0
+    np.save(tmp_path / "sky.npy", env)
+    d, dw = envmap_directions(64, 128)
+    want = 0.5 / math.pi * (env * dw[..., None] * np.maximum(d[..., 1:2], 0.0)).sum(axis=(0, 1))
+    scene = load_scene(plane_scene(tmp_path, '[sky]\nenvmap = "sky.npy"\n'))
+    ref = render_reference(scene, 16, 12, 64, direct_only=True, progress=False)
+    assert np.allclose(ref.reshape(-1, 3).mean(axis=0), want, rtol=0.02), (ref.reshape(-1, 3).mean(axis=0), want)
+
+
 def test_envmap_bitmap_hemisphere_is_black_below_the_horizon():
     env = np.ones((8, 16, 3), np.float32)
     bm = envmap_bitmap(env, hemisphere=True)
