@@ -27,6 +27,9 @@ def load_pair(a_path: str, b_path: str) -> tuple[np.ndarray, np.ndarray, bool]:
             raise UserError(f"{p}: expected an (H, W, 3) image, got shape {img.shape}")
         if img.size == 0:
             raise UserError(f"{p}: an empty image ({img.shape[1]}x{img.shape[0]} pixels)")
+        bad = int(np.count_nonzero(~np.isfinite(img).all(axis=2)))
+        if bad:
+            raise UserError(f"{p}: {bad} of its {img.shape[0] * img.shape[1]} pixels are NaN or infinite")
     return a, b, hdr_a
 
 

@@ -96,6 +96,20 @@ def test_compare_command_refuses_bad_input(tmp_path, capsys, case):
     assert err.count("\n") == 1 and "error" in err
 
 
+@pytest.mark.parametrize("order", ["test", "reference"])
+def test_compare_names_the_image_with_nan(tmp_path, capsys, order):
+    """NaN or infinite pixels: the one line names the file that has them and how many."""
+    bad = _image()
+    bad[3, 4] = np.nan
+    bad[5, 6, 1] = np.inf
+    images.write_exr(tmp_path / "bad.exr", bad)
+    images.write_npy(tmp_path / "good.npy", _image())
+    pair = ["bad.exr", "good.npy"] if order == "test" else ["good.npy", "bad.exr"]
+    assert main(["compare", *(str(tmp_path / p) for p in pair)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"{tmp_path / 'bad.exr'}: 2 of its 3072 pixels are NaN or infinite" in err[0], err
+
+
 def test_written_files_get_the_umask_mode_and_no_temporary_stays(tmp_path):
     """Outputs are written to a temporary file and renamed; they get the mode open() would give."""
     import os
