@@ -136,7 +136,7 @@ def render_samples(frame: Frame, samples: int, camera=None, time_s: float | None
     acc = None
     try:
         frame.update(dataclasses.replace(base, rsm_budget=10 ** 6))
-        for i in tqdm(range(samples), desc="samples", unit="sample", leave=False, disable=not progress):
+        for i in tqdm(range(samples), desc="samples", unit="sample", leave=False, disable=None if progress else True):
             accumulate.set_sample(frame, i)
             frame.render(camera=camera, time_s=time_s)
             h = frame.hdr().astype(np.float64)
@@ -402,7 +402,8 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
             if progress:
                 from tqdm import tqdm
 
-                bar = stack.enter_context(tqdm(total=frames, unit="frame", desc=f"capture {scene.name}", leave=False))
+                bar = stack.enter_context(tqdm(total=frames, unit="frame", desc=f"capture {scene.name}", leave=False,
+                                               disable=None))  # None: no bar when stderr is not a terminal (a log)
             frame = Frame(ctx, scene, settings)
             stack.callback(frame.release)
             t1 = time.perf_counter()

@@ -335,7 +335,8 @@ def render_reference(scene, width: int = 320, height: int = 240, spp: int = 256,
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=spp, unit="spp", desc=f"reference {scene.name} {width}x{height}", leave=True)
+        bar = tqdm(total=spp, unit="spp", desc=f"reference {scene.name} {width}x{height}", leave=True,
+                   disable=None)  # None: no bar when stderr is not a terminal (a log)
     try:
         for i, n in enumerate(chunks):
             s = (seed * 100003 + i) % (MAX_SEED + 1)  # Mitsuba's seeds are 32-bit

@@ -72,6 +72,16 @@ def test_gif_and_mp4(tmp_path):
     assert not list(tmp_path.glob(".a.mp4*"))
 
 
+def test_no_progress_bar_into_a_log(tmp_path):
+    """Progress bars are for a terminal: with stderr a pipe or a file, the sequence's and the
+    samples' bars leave nothing there (they wrote their carriage-return updates into logs)."""
+    r = _run(tmp_path, "--frames", "2", "--samples", "2", "--out", str(tmp_path / "f_%d.png"))
+    assert r.stderr == "", r.stderr
+    r = subprocess.run([sys.executable, "-m", "app", "capture", "cornell", "--samples", "2", "--out",
+                        str(tmp_path / "one.png"), *SIZE], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert r.returncode == 0 and r.stderr == "", r.stderr
+
+
 def test_gif_plays_at_its_frame_rate(tmp_path, capsys):
     """A GIF stores delays in hundredths of a second: at 30 FPS they alternate so that 30 frames
     take one second (one rounded delay for all played 33.3 FPS); past 50 FPS the delays would be
