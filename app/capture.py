@@ -42,8 +42,9 @@ def buffer_images(frame: Frame) -> dict[str, np.ndarray]:
 def aov_layers(frame: Frame) -> dict[str, np.ndarray]:
     """The frame's linear buffers as EXR layers (`capture --aovs F.exr`), what the composite
     combines: radiance = (albedo / pi (direct + obscurance occlusion indirect) + emission) glass.
-    Units: radiance and emission W/sr/m^2, direct and indirect irradiance W/m^2, position and
-    depth m (depth 0 and mask 0 where no surface was drawn)."""
+    Units: radiance and emission W/sr/m^2, direct and indirect irradiance W/m^2, position (world)
+    and depth (along the view axis, not the distance to the eye) m; depth 0 and mask 0 where no
+    surface was drawn."""
     from .frame import read_texture
 
     h, w = frame.size[1], frame.size[0]
