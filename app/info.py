@@ -90,6 +90,7 @@ def text(d: dict) -> str:
     rows = [("mesh", "triangles", "albedo", "texture", "normal map", "glass", "cut-out", "emission")]
     for m in d["meshes"]:
         emission = "-" if m["emission"] is None else _vec(m["emission"]) + (" x texture" if m["emission_texture"] else "") \
+            + f" (~{_photometric(m['emission']):.4g} cd/m^2)" \
             + (f", {m['emitted_power_w']:.3g} W" if "emitted_power_w" in m else "")
         rows.append((m["name"], str(m["triangles"]), _vec(m["albedo"], 2) + (" x colours" if m["vertex_colours"] else ""),
                      ("x".join(map(str, m["texture"])) if m["texture"] else "-")
@@ -123,7 +124,9 @@ def text(d: dict) -> str:
             lines.append(f"{len(items)} {kind} lights ({sum(x['shadows'] for x in items)} with shadow maps), ~{span}")
     emitters = [m for m in d["meshes"] if "emitted_power_w" in m]
     if emitters:
-        lines.append(f"{len(emitters)} emissive meshes (area lights), {sum(m['emitted_power_w'] for m in emitters):.3g} W")
+        power = sum(m["emitted_power_w"] for m in emitters)
+        lines.append(f"{len(emitters)} emissive meshes (area lights), {power:.3g} W (~{_photometric([power] * 3):.4g} lm "
+                     "at 683 lm/W)")
     if not (d["sun"] or d["sky"] or d["spots"] or d["points"] or emitters):
         lines.append("no lights: the frame will be black")
     if d["ignored_gltf_extensions"]:

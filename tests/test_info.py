@@ -51,6 +51,18 @@ def test_info_names_the_preetham_sky_and_the_lights_axes(tmp_path, capsys):
     assert spot["direction"] == [0.0, -1.0, 0.0] and spot["beam_deg"] == 20.0 and spot["spin_deg_per_s"] == 10.0
 
 
+def test_info_prints_an_emitters_luminance_and_luminous_power(tmp_path, capsys):
+    """An emitter given as 500 cd/m^2 reads 500 cd/m^2 back; its power pi L A in lm too."""
+    from conftest import TOP_DOWN, write_scene
+
+    scene = write_scene(tmp_path, TOP_DOWN + '[[mesh]]\nprimitive = "plane"\nsize = [1.0, 2.0]\n'
+                        'translate = [0, 1, 0]\nluminance = 500.0\ncolour = [1.0, 0.8, 0.6]\n')
+    assert main(["info", str(scene)]) == 0
+    out = capsys.readouterr().out
+    assert "(~500 cd/m^2)" in out, out
+    assert f"(~{math.pi * 500 * 2:.4g} lm at 683 lm/W)" in out, out
+
+
 def test_info_bad_input(tmp_path, capsys):
     assert main(["info", str(tmp_path / "nope.toml")]) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
