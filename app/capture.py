@@ -42,8 +42,9 @@ def buffer_images(frame: Frame) -> dict[str, np.ndarray]:
 def aov_layers(frame: Frame) -> dict[str, np.ndarray]:
     """The frame's linear buffers as EXR layers (`capture --aovs F.exr`), what the composite
     combines: radiance = (albedo / pi (direct + obscurance occlusion indirect) + emission) glass.
-    Units: radiance and emission W/sr/m^2, direct and indirect irradiance W/m^2, position and
-    depth m (depth 0 and mask 0 where no surface was drawn)."""
+    Units: radiance and emission W/sr/m^2, direct and indirect irradiance W/m^2, position (world)
+    and depth (along the view axis, not the distance to the eye) m; depth 0 and mask 0 where no
+    surface was drawn."""
     from .frame import read_texture
 
     h, w = frame.size[1], frame.size[0]
@@ -136,7 +137,7 @@ def render_samples(frame: Frame, samples: int, camera=None, time_s: float | None
     acc = None
     try:
         frame.update(dataclasses.replace(base, rsm_budget=10 ** 6))
-        for i in tqdm(range(samples), desc="samples", unit="sample", leave=False, disable=not progress):
+        for i in tqdm(range(samples), desc="samples", unit="sample", leave=False, disable=None if progress else True):
             accumulate.set_sample(frame, i)
             frame.render(camera=camera, time_s=time_s)
             h = frame.hdr().astype(np.float64)
@@ -184,10 +185,12 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
                             "need 0 < LO < HI, both finite (a log scale)")
     elif false_colour_range is not None:
         raise UserError("--false-colour-range: the scale of --false-colour F.png (give that too)")
-    for p, flag in ((out, "--out"), (hdr, "--hdr"), (aovs, "--aovs"), (false_colour, "--false-colour")):
+    named = ((out, "--out"), (hdr, "--hdr"), (aovs, "--aovs"), (false_colour, "--false-colour"))
+    for p, flag in named:
         if p is not None:
             check_frame_path(p, flag)
             outputs.check_file(p, flag)
+    outputs.check_distinct(named)
     if buffers:
         outputs.check_dir(buffers, "--buffers")
     t0 = time.perf_counter()
@@ -230,6 +233,15 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
 
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
+GIF_MAX_FPS = 50.0  # 2 hundredths of a second a frame: browsers play 0 or 1 as 10
+
+
+def gif_delays_ms(frames: int, fps: float) -> list[int]:
+    """Each GIF frame's delay (ms, whole hundredths of a second as the format stores them), the
+    rounding carried from frame to frame so that frame k starts at k / fps to the hundredth:
+    30 FPS is 30, 30, 40, ... ms (one delay of 30 ms for all would play 33.3 FPS)."""
+    ends = [round(100.0 * (k + 1) / fps) for k in range(frames)]
+    return [10 * (b - a) for a, b in zip([0] + ends[:-1], ends)]
 
 
 def _numbered(pattern: str, k: int) -> str:
@@ -292,9 +304,12 @@ def check_sequence_outputs(out: str, hdr: str | None, frames: int, aovs: str | N
             raise UserError(f"--aovs {aovs}: the buffers are written as one multi-layer OpenEXR (.exr) a frame")
     if kind == "video":
         outputs.check_file(out, "--out")
+    every = [(out, "--out")] if kind == "video" else []
     for p, flag in ((None if kind == "video" else out, "--out"), (hdr, "--hdr"), (aovs, "--aovs")):
         for k in range(frames if p is not None else 0):  # every frame's file: none is a directory
             outputs.check_file(frame_path(p, k), flag)
+            every.append((frame_path(p, k), flag))
+    outputs.check_distinct(every)
     if kind == "video" and Path(out).suffix.lower() == ".mp4":
         try:
             import imageio_ffmpeg  # noqa: F401
@@ -331,7 +346,7 @@ class _VideoWriter:
     def finish(self) -> None:
         if self.frames:
             self.frames[0].save(self.tmp, format="GIF", save_all=True, append_images=self.frames[1:],
-                                duration=int(round(1000 / self.fps)), loop=0)
+                                duration=gif_delays_ms(len(self.frames), self.fps), loop=0)
         self.close()
 
     def close(self) -> None:
@@ -358,6 +373,9 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
         raise UserError(f"--samples {samples}: must be 1..4096")
     if frames < 1 or not (0.1 <= fps <= 240.0):
         raise UserError(f"--frames {frames} / --fps {fps}: need at least 1 frame and 0.1..240 frames per second")
+    if Path(out).suffix.lower() == ".gif" and fps > GIF_MAX_FPS:
+        raise UserError(f"--fps {fps:g}: a GIF's frame delays are whole hundredths of a second and players slow "
+                        f"those under 0.02 s to 0.1 s: at most {GIF_MAX_FPS:g} for a .gif (or give a .mp4 or PNG frames)")
     if not math.isfinite(sun_spin):
         raise UserError(f"--sun-spin {sun_spin}: not a finite number of degrees per second")
     if aovs is not None and samples > 1:
@@ -385,7 +403,8 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
             if progress:
                 from tqdm import tqdm
 
-                bar = stack.enter_context(tqdm(total=frames, unit="frame", desc=f"capture {scene.name}", leave=False))
+                bar = stack.enter_context(tqdm(total=frames, unit="frame", desc=f"capture {scene.name}", leave=False,
+                                               disable=None))  # None: no bar when stderr is not a terminal (a log)
             frame = Frame(ctx, scene, settings)
             stack.callback(frame.release)
             t1 = time.perf_counter()

@@ -27,6 +27,9 @@ def load_pair(a_path: str, b_path: str) -> tuple[np.ndarray, np.ndarray, bool]:
             raise UserError(f"{p}: expected an (H, W, 3) image, got shape {img.shape}")
         if img.size == 0:
             raise UserError(f"{p}: an empty image ({img.shape[1]}x{img.shape[0]} pixels)")
+        bad = int(np.count_nonzero(~np.isfinite(img).all(axis=2)))
+        if bad:
+            raise UserError(f"{p}: {bad} of its {img.shape[0] * img.shape[1]} pixels are NaN or infinite")
     return a, b, hdr_a
 
 
@@ -57,6 +60,7 @@ def run(a) -> int:
         outputs.check_file(a.out, "--out", (".png",))
     if a.json is not None:
         outputs.check_file(a.json, "--json")
+    outputs.check_distinct(((a.out, "--out"), (a.json, "--json")), inputs=((a.a, "image A"), (a.b, "image B")))
     img_a, img_b, hdr = load_pair(a.a, a.b)
     m = compare(img_a, img_b, hdr)
     print(table(m, a.a, a.b))

@@ -55,11 +55,13 @@ def describe(scene) -> dict:
     out = {"name": scene.name, "source": str(scene.source) if scene.source else None,
            "bounds_m": [lo.tolist(), hi.tolist()], "size_m": (hi - lo).tolist(),
            "camera": {"position": np.asarray(cam.position).tolist(), "target": np.asarray(cam.target).tolist(),
-                      "fov_y_deg": float(cam.fov_y)},
+                      "up": np.asarray(cam.up).tolist(), "fov_y_deg": float(cam.fov_y)},
            "triangles": scene.triangle_count, "meshes": [mesh_row(m) for m in scene.meshes],
            "sun": None, "sky": None,
-           "spots": [{"position": np.asarray(s.position).tolist(), "intensity_w_sr": np.asarray(s.intensity).tolist(),
-                      "cutoff_deg": s.cutoff_deg, "shadows": s.shadows} for s in scene.spots],
+           "spots": [{"position": np.asarray(s.position).tolist(), "direction": np.asarray(s.direction).tolist(),
+                      "intensity_w_sr": np.asarray(s.intensity).tolist(), "cutoff_deg": s.cutoff_deg,
+                      "beam_deg": s.beam_deg, "spin_deg_per_s": s.spin_deg_per_s, "shadows": s.shadows}
+                     for s in scene.spots],
            "points": [{"position": np.asarray(p.position).tolist(), "intensity_w_sr": np.asarray(p.intensity).tolist(),
                        "shadows": p.shadows} for p in scene.points],
            "ignored_gltf_extensions": list(scene.ignored_gltf_extensions)}
@@ -71,7 +73,8 @@ def describe(scene) -> dict:
     if sky is not None:
         out["sky"] = {"radiance_w_sr_m2": None if sky.radiance is None else np.asarray(sky.radiance).tolist(),
                       "envmap": None if sky.envmap is None else list(sky.envmap.shape[1::-1]),
-                      "sun_from_envmap": sky.source_envmap is not None,
+                      "sun_from_envmap": sky.source_envmap is not None, "model": sky.model,
+                      "turbidity": float(sky.turbidity) if sky.model else None,
                       "intensity": float(sky.intensity), "dome_lights": int(sky.dome_lights),
                       "hemisphere": bool(sky.hemisphere)}
     return out
@@ -87,6 +90,7 @@ def text(d: dict) -> str:
     rows = [("mesh", "triangles", "albedo", "texture", "normal map", "glass", "cut-out", "emission")]
     for m in d["meshes"]:
         emission = "-" if m["emission"] is None else _vec(m["emission"]) + (" x texture" if m["emission_texture"] else "") \
+            + f" (~{_photometric(m['emission']):.4g} cd/m^2)" \
             + (f", {m['emitted_power_w']:.3g} W" if "emitted_power_w" in m else "")
         rows.append((m["name"], str(m["triangles"]), _vec(m["albedo"], 2) + (" x colours" if m["vertex_colours"] else ""),
                      ("x".join(map(str, m["texture"])) if m["texture"] else "-")
@@ -104,9 +108,14 @@ def text(d: dict) -> str:
                         if d["sun"].get("angular_diameter_deg") else ""))
     if d["sky"]:
         s = d["sky"]
-        what = f"radiance {_vec(s['radiance_w_sr_m2'])} W/sr/m^2 (~{_photometric(s['radiance_w_sr_m2']):.4g} cd/m^2)" \
-            if s["radiance_w_sr_m2"] is not None else f"envmap {'x'.join(map(str, s['envmap']))} x {s['intensity']:g}" \
-            + (" (its sun taken out as the sun)" if s.get("sun_from_envmap") else "")
+        if s["radiance_w_sr_m2"] is not None:
+            what = f"radiance {_vec(s['radiance_w_sr_m2'])} W/sr/m^2 (~{_photometric(s['radiance_w_sr_m2']):.4g} cd/m^2)"
+        elif s.get("model"):
+            what = f"{s['model']} (turbidity {s['turbidity']:g}) for the sun's direction, as an envmap " \
+                   f"{'x'.join(map(str, s['envmap']))} x {s['intensity']:g}"
+        else:
+            what = f"envmap {'x'.join(map(str, s['envmap']))} x {s['intensity']:g}" \
+                + (" (its sun taken out as the sun)" if s.get("sun_from_envmap") else "")
         lines.append(f"sky {what}, {s['dome_lights']} dome lights, {'hemisphere' if s['hemisphere'] else 'sphere'}")
     for kind, items in (("spot", d["spots"]), ("point", d["points"])):
         if items:
@@ -115,7 +124,9 @@ def text(d: dict) -> str:
             lines.append(f"{len(items)} {kind} lights ({sum(x['shadows'] for x in items)} with shadow maps), ~{span}")
     emitters = [m for m in d["meshes"] if "emitted_power_w" in m]
     if emitters:
-        lines.append(f"{len(emitters)} emissive meshes (area lights), {sum(m['emitted_power_w'] for m in emitters):.3g} W")
+        power = sum(m["emitted_power_w"] for m in emitters)
+        lines.append(f"{len(emitters)} emissive meshes (area lights), {power:.3g} W (~{_photometric([power] * 3):.4g} lm "
+                     "at 683 lm/W)")
     if not (d["sun"] or d["sky"] or d["spots"] or d["points"] or emitters):
         lines.append("no lights: the frame will be black")
     if d["ignored_gltf_extensions"]:
