@@ -901,6 +901,10 @@ def run(a) -> int:
         outputs.check_file(a.plot, "--plot", PLOT_SUFFIXES)
         if a.baseline:
             outputs.check_file(_baseline_plot(a.plot), "--plot")
+    outputs.check_distinct(
+        [(a.json, "--json"), (a.markdown, "--markdown"), (a.plot, "--plot"),
+         (_baseline_plot(a.plot) if a.plot and a.baseline else None, "--plot (vs baseline)")],
+        inputs=[(a.baseline, "--baseline")] + [(f, "--compare") for f in (a.compare or ())])
     if a.compare:
         if a.scenes or a.baseline or a.json or a.sweep:
             raise UserError("--compare OLD.json NEW.json reads two reports and renders nothing: "

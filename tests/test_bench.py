@@ -296,6 +296,18 @@ def test_bench_refuses_bad_input_in_one_line(argv, words, capsys):
     assert len(err) == 1 and words in err[0], err
 
 
+def test_bench_refuses_two_outputs_in_one_file_before_it_runs(tmp_path, capsys, monkeypatch):
+    """--json and --markdown on one file kept the Markdown only, and said so after the whole run."""
+    monkeypatch.setattr(bench, "run_bench", lambda *a, **k: pytest.fail("benched before refusing"))
+    r = str(tmp_path / "r.json")
+    for argv, words in ((["--json", r, "--markdown", r], f"--markdown {r}: the same file as --json {r}"),
+                        (["--plot", r[:-4] + "png", "--markdown", r[:-4] + "png"], "the same file as --markdown")):
+        assert main(["bench", "cornell", "--no-progress", *argv]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and words in err[0], err
+    assert not list(tmp_path.iterdir())
+
+
 def test_bench_refuses_a_scene_given_twice(tmp_path, capsys):
     """The report, --compare and --baseline tell runs apart by the scene's name: one scene is
     benched once, whether given twice by one name, by its name and its file, or as two files of
