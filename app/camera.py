@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 
+FOV_DEG = (1.0, 179.0)  # the vertical field of view a camera may have, from a flag, a scene file or a path
+
 
 def look_at(eye, target, up) -> np.ndarray:
     """World -> view matrix (right-handed, camera looks down -Z)."""

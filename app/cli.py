@@ -115,8 +115,10 @@ def camera_overrides(a) -> dict:
             out[key] = _triple(text, flag)
     fov = getattr(a, "fov", None)
     if fov is not None:
-        if not (1.0 <= fov <= 179.0):
-            raise UserError(f"--fov {fov:g}: outside 1..179 degrees")
+        from .camera import FOV_DEG
+
+        if not (FOV_DEG[0] <= fov <= FOV_DEG[1]):
+            raise UserError(f"--fov {fov:g}: outside {FOV_DEG[0]:g}..{FOV_DEG[1]:g} degrees")
         out["fov_y"] = float(fov)
     return out
 

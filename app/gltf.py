@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .camera import FOV_DEG
 from .images import LUMENS_PER_WATT  # candela, lux -> W/sr, W/m^2
 
 # glTF extensions the loader reads (trimesh, or the file's JSON here); a file that *requires*
@@ -600,7 +601,7 @@ def camera(doc: dict, path: Path) -> tuple[np.ndarray, float] | None:
             return None
         persp = cams[i].get("perspective") if isinstance(cams[i].get("perspective"), dict) else {}
         yfov = persp.get("yfov")
-        if isinstance(yfov, bool) or not isinstance(yfov, (int, float)) or not 1.0 <= math.degrees(yfov) <= 170.0:
+        if isinstance(yfov, bool) or not isinstance(yfov, (int, float)) or not FOV_DEG[0] <= math.degrees(yfov) <= FOV_DEG[1]:
             warnings.warn(f"{path.name}: camera {i} has no usable perspective yfov ({yfov!r}): the camera frames the "
                           "bounds instead", stacklevel=3)
             return None

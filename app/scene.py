@@ -18,6 +18,7 @@ import numpy as np
 
 from . import SCENE_DIR
 from . import gltf, maps
+from .camera import FOV_DEG
 from .errors import SceneError
 from .images import LUMA_709, LUMENS_PER_WATT, read_radiance
 
@@ -387,7 +388,7 @@ def _load_toml(path: Path) -> Scene:
             position=c.vec(cam, "position", "camera", required=True),
             target=c.vec(cam, "target", "camera", required=True),
             up=c.vec(cam, "up", "camera", default=[0, 1, 0], nonzero=True),
-            fov_y=float(c.number(cam, "fov_y", "camera", default=45.0, lo=1.0, hi=170.0)),
+            fov_y=float(c.number(cam, "fov_y", "camera", default=45.0, lo=FOV_DEG[0], hi=FOV_DEG[1])),
         )
         _looks_somewhere(c, camera.position, camera.target, "camera")
 

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .camera import FOV_DEG
 from .errors import UserError
 from .scene import Camera
 
@@ -260,8 +261,8 @@ class CameraPath:
             fail("samples", "expected a non-empty list")
         out = cls(scene=str(data.get("scene", "")))
         fov = data.get("fov_y", 45.0)
-        if isinstance(fov, bool) or not isinstance(fov, (int, float)) or not (1.0 <= fov <= 170.0):
-            fail("fov_y", f"expected degrees in 1..170, got {fov!r}")
+        if isinstance(fov, bool) or not isinstance(fov, (int, float)) or not (FOV_DEG[0] <= fov <= FOV_DEG[1]):
+            fail("fov_y", f"expected degrees in {FOV_DEG[0]:g}..{FOV_DEG[1]:g}, got {fov!r}")
         out.fov_y = float(fov)
         out.up = vec(data.get("up", [0.0, 1.0, 0.0]), "up")
         if np.linalg.norm(out.up) < 1e-12:

@@ -535,3 +535,29 @@ def test_obj_comments_after_vertices_and_faces_are_dropped(tmp_path):
     a, b = (load_scene(tmp_path / n).meshes[0] for n in ("plain.obj", "notes.obj"))
     assert len(b.indices) == len(a.indices) + 1
     assert np.array_equal(a.positions, b.positions[:len(a.positions)]) and np.allclose(b.normals, [0, 1, 0])
+
+
+@pytest.mark.parametrize("fov, ok", [(175.0, True), (179.0, True), (179.5, False), (0.5, False)])
+def test_one_field_of_view_range_for_flags_scene_files_and_camera_paths(tmp_path, fov, ok, capsys):
+    """--fov took 1..179 degrees, a scene file's fov_y and a camera path's 1..170: a view the
+    viewer's C key copied as flags could not be written into a scene file."""
+    import json
+
+    from app.cli import main
+    from app.errors import UserError
+    from app.viewer_input import CameraPath
+    from conftest import camera_toml, one_mesh_scene
+
+    scene = one_mesh_scene(tmp_path, 'primitive = "plane"', camera=camera_toml([0, 2, 2], [0, 0, 0], fov))
+    path = tmp_path / "path.json"
+    path.write_text(json.dumps({"fov_y": fov, "samples": [{"t": 0, "position": [0, 2, 2], "target": [0, 0, 0]}]}))
+    if ok:
+        assert load_scene(scene).camera.fov_y == fov and CameraPath.load(path).fov_y == fov
+    else:
+        with pytest.raises(SceneError, match="fov_y"):
+            load_scene(scene)
+        with pytest.raises(UserError, match="fov_y"):
+            CameraPath.load(path)
+    assert main(["capture", "nope", "--fov", str(fov), "--out", str(tmp_path / "x.png")]) == 2
+    err = capsys.readouterr().err
+    assert ("--fov" in err) != ok, err
