@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -389,6 +390,9 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
     t0 = time.perf_counter()
     scene = dataclasses.replace(load_scene(scene_name))
     t_load = time.perf_counter() - t0
+    if path is not None and path.scene and path.scene != scene.name:
+        warnings.warn(f"--camera-path {camera_path}: recorded in scene {path.scene!r}, rendered in {scene.name!r}",
+                      stacklevel=2)
     base_sun = scene.sun
     ctx = create_context()
     try:

@@ -113,8 +113,13 @@ def test_recorded_camera_path(tmp_path, ctx):
     moved = camera_at(scene, 1.0)
     path.add(1.0, moved)
     path.save(tmp_path / "p.json")
-    _run(tmp_path, "--frames", "2", "--fps", "1", "--camera-path", str(tmp_path / "p.json"),
-         "--out", str(tmp_path / "p_%d.exr.png"), "--hdr", str(tmp_path / "p_%d.exr"))
+    r = _run(tmp_path, "--frames", "2", "--fps", "1", "--camera-path", str(tmp_path / "p.json"),
+             "--out", str(tmp_path / "p_%d.exr.png"), "--hdr", str(tmp_path / "p_%d.exr"))
+    assert "recorded in scene" not in r.stderr
+    path.scene = "building"  # a path of another scene still renders, with a word
+    path.save(tmp_path / "other.json")
+    r = _run(tmp_path, "--camera-path", str(tmp_path / "other.json"), "--out", str(tmp_path / "other.png"))
+    assert "recorded in scene 'building', rendered in 'cornell'" in r.stderr
     f = Frame(ctx, scene, Settings(width=64, height=48))
     try:
         f.render(camera=path.at(1.0), time_s=1.0)
