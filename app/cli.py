@@ -202,7 +202,13 @@ def settings_from_args(a) -> Settings:
         edge_aa=not a.no_edge_aa, ao=not a.no_ao, ao_radius=a.ao_radius, ao_resolution=a.ao_resolution, exposure=a.exposure, tone_map=a.tone_map,
         anisotropy=a.anisotropy,
     )
-    s.validate()
+    try:
+        s.validate()
+    except UserError as exc:  # named by the flag the user typed, not the field
+        names = getattr(exc, "setting", "").split("/")
+        if names[0] and all(n in SETTING_FLAGS for n in names):
+            raise UserError(f"{'/'.join(SETTING_FLAGS[n][0] for n in names)}: {exc.why}") from None
+        raise
     return s
 
 

@@ -77,7 +77,9 @@ class Settings:
     def validate(self) -> None:
         """Refuse out-of-range values with a UserError naming the setting."""
         def bad(name, why):
-            raise UserError(f"setting {name}: {why}")
+            err = UserError(f"setting {name}: {why}")
+            err.setting, err.why = name, why  # (the command line names its flag instead: cli.settings_from_args)
+            raise err
 
         for f in fields(self):  # a float setting (vpl_eps, ao_radius, exposure, ...) is finite
             v = getattr(self, f.name)
