@@ -319,6 +319,82 @@ def split_samples(quota: np.ndarray, k: int) -> tuple[np.ndarray, int]:
         return out, int(count[-1])
 
 
+def canonical_corners(positions: np.ndarray, indices: np.ndarray) -> np.ndarray:
+    """indices (T, 3) with each triangle's corners turned (the winding kept) to start at its
+    lexicographically smallest position (x, then y, then z; the first of equal ones)."""
+    q = positions[indices]
+
+    def less(u, v):  # u before v, lexicographically (T,)
+        x, y, z = (u[:, i] < v[:, i] for i in range(3))
+        ex, ey = u[:, 0] == v[:, 0], u[:, 1] == v[:, 1]
+        return x | (ex & (y | (ey & z)))
+
+    r = np.arange(len(q))
+    first = np.where(less(q[:, 1], q[:, 0]), 1, 0)
+    first = np.where(less(q[:, 2], q[r, first]), 2, first)
+    return np.take_along_axis(indices, (first[:, None] + np.arange(3)) % 3, axis=1)
+
+
+HILBERT_BITS = 16  # per axis: 65536 steps across the emitters' largest extent
+
+
+def hilbert_keys(q: np.ndarray, bits: int = HILBERT_BITS) -> np.ndarray:
+    """The index along a Hilbert curve of integer points q (N, d), each coordinate in
+    [0, 2^bits), d * bits <= 62 (Skilling, "Programming the Hilbert curve", 2004: the axes to
+    the transposed index, then its bits interleaved): consecutive indices are neighbouring cells,
+    so a run of the curve is a compact region."""
+    x = [np.asarray(q[:, i], np.int64) for i in range(q.shape[1])]
+    d = len(x)
+    top = 1 << (bits - 1)
+    b = top
+    while b > 1:  # undo the excess work: per bit from the top, invert or exchange the lower bits
+        low = b - 1
+        for i in range(d):
+            hit = (x[i] & b) != 0
+            t = (x[0] ^ x[i]) & low
+            x0 = np.where(hit, x[0] ^ low, x[0] ^ t)
+            if i:
+                x[i] = np.where(hit, x[i], x[i] ^ t)
+            x[0] = x0
+        b >>= 1
+    for i in range(1, d):  # Gray encode
+        x[i] = x[i] ^ x[i - 1]
+    t = np.zeros_like(x[0])
+    b = top
+    while b > 1:
+        t = np.where((x[d - 1] & b) != 0, t ^ (b - 1), t)
+        b >>= 1
+    h = np.zeros_like(x[0])
+    for bit in range(bits - 1, -1, -1):
+        for i in range(d):
+            h = (h << 1) | (((x[i] ^ t) >> bit) & 1)
+    return h
+
+
+def curve_order(p: np.ndarray, n: np.ndarray, lum: np.ndarray) -> np.ndarray:
+    """The order of triangles p (T, 3, 3) along a Hilbert curve through their centroids, in the
+    emitters' plane where they lie in one (the axes of their area-weighted normal n (T, 3),
+    the normal's left out when they are flat along it), else in 3D (world axes where the normals
+    cancel): a run of it, a stratum of the rest's power CDF, is compact. The same order for any
+    order of the triangles (exact sums, sorted corners; ties by centroid, then luminance lum)."""
+    if len(p) < 2:
+        return np.arange(len(p))
+    c = np.sort(p, axis=1).sum(axis=1) / 3.0  # each coordinate's corners summed in one order
+    normal = np.array([math.fsum(n[:, i]) for i in range(3)])
+    facing = np.linalg.norm(normal) > 1e-9 * math.fsum(np.linalg.norm(n, axis=1))
+    axes = np.array(hemicube_axes(normal))[[1, 3, 0]] if facing else np.eye(3)  # t, b, n
+    coords = np.stack([c[:, 0] * a[0] + c[:, 1] * a[1] + c[:, 2] * a[2] for a in axes], axis=1)
+    lo = coords.min(axis=0)
+    ext = coords.max(axis=0) - lo
+    keep = ext > 1e-6 * ext.max()
+    key = np.zeros(len(p), np.int64)
+    if np.any(keep):
+        steps = 1 << HILBERT_BITS
+        q = np.clip(np.floor((coords[:, keep] - lo[keep]) / ext.max() * steps), 0, steps - 1)
+        key = hilbert_keys(q)
+    return np.lexsort((lum, c[:, 2], c[:, 1], c[:, 0], key))
+
+
 def area_light_samples(meshes, k: int) -> list:
     """The emissive meshes (Mesh.emission, W/sr/m^2) as k shadowed cosine spots (SpotLight with
     cosine=True): points on their front sides, importance-sampled by emitted power (luminance x
@@ -333,12 +409,15 @@ def area_light_samples(meshes, k: int) -> list:
     cells of equal area, near square for any m (panel_rows), and each sample sits at its cell's
     centre and carries the cell as its patch (SpotLight.patch, two half-extent vectors), what its
     soft shadow is over. So no sample's stratum straddles two panels, and the patches tile each
-    panel. The rest (other triangles, textured emitters, panels with under one sample's share
-    of the power) share the other samples: sample i picks triangle t by the stratum
-    [i/k_r, (i+1)/k_r) of the rest's power CDF (in the meshes' order), with probability p_t, and a
-    point in it; it carries I = L(x) A_t / (k_r p_t) and a square of that area, A_t / (k_r p_t),
-    in the emitter's plane as its patch (a textured emitter's triangle is drawn by its mean
-    radiance, so the radiance at the point keeps it unbiased).
+    panel. The rest (other triangles, textured emitters, panels with
+    under one sample's share of the power) share the other samples: sample i picks triangle t by
+    the stratum [i/k_r, (i+1)/k_r) of the rest's power CDF, its triangles along a Hilbert curve
+    through their centroids (curve_order: each stratum a compact region), with probability p_t,
+    and a point in it; it carries I = L(x) A_t / (k_r p_t) and a square of that area,
+    A_t / (k_r p_t), in the emitter's plane as its patch (a textured emitter's triangle is drawn
+    by its mean radiance, so the radiance at the point keeps it unbiased).
+
+    The same samples, bit for bit, for any order of the meshes' triangles and of each one's corners.
     """
     from .scene import SpotLight
 
@@ -346,10 +425,13 @@ def area_light_samples(meshes, k: int) -> list:
     for m in meshes:
         if m.emission is None or m.transmittance is not None:
             continue
-        p = m.positions.astype(np.float64)[m.indices]
+        # each triangle's corners turned to start at its lexicographically smallest (the winding
+        # kept): its normal, area and sample points the same wherever the file starts it
+        ind = canonical_corners(m.positions.astype(np.float64), m.indices)
+        p = m.positions.astype(np.float64)[ind]
         n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
         # the front: the side the file's vertex normals point to
-        vn = m.normals.astype(np.float64)[m.indices].sum(axis=1)
+        vn = m.normals.astype(np.float64)[ind].sum(axis=1)
         n = np.where((np.sum(n * vn, axis=1) < 0)[:, None], -n, n)
         tris.append(p)
         nrm.append(n)
@@ -359,7 +441,7 @@ def area_light_samples(meshes, k: int) -> list:
             # split each triangle into s x s smaller ones (up to ~64k in all), so that the samples
             # follow the texture inside a triangle too; each one's mean radiance from 16 points
             s = int(np.clip(math.isqrt(max(TEXTURED_SUBTRIANGLES // len(p), 1)), 1, 8))
-            uv = m.uvs.astype(np.float64)[m.indices]
+            uv = m.uvs.astype(np.float64)[ind]
             p, uv, n = split_triangles(p, s), split_triangles(uv, s), np.repeat(n, s * s, axis=0) / (s * s)
             tris[-1], nrm[-1] = p, n
             lin = srgb_to_linear(np.asarray(m.emission_texture, np.float64)[..., :3] / 255.0)  # decoded once
@@ -372,7 +454,9 @@ def area_light_samples(meshes, k: int) -> list:
         return []
     p, n, L = np.concatenate(tris), np.concatenate(nrm), np.concatenate(rad)
     area = np.linalg.norm(n, axis=1) / 2
-    lum = np.maximum(L @ LUMINANCE, 1e-12 * np.maximum(L.max(axis=1), 1e-30))
+    # the luminance term by term: a matrix product's rounding can depend on the row's place
+    lum = np.maximum(L[:, 0] * LUMINANCE[0] + L[:, 1] * LUMINANCE[1] + L[:, 2] * LUMINANCE[2],
+                     1e-12 * np.maximum(L.max(axis=1), 1e-30))
     w = lum * area
     total = math.fsum(w)  # exactly rounded: the same for any order of the triangles
     if not total > 0:
@@ -393,6 +477,7 @@ def area_light_samples(meshes, k: int) -> list:
         patch.append(np.stack([half[:, :1] * U, half[:, 1:] * V], axis=1))
         patch_area.append(np.full(m, np.linalg.norm(cross) / m))
     ri = np.nonzero(rest)[0]
+    ri = ri[curve_order(p[ri], n[ri], lum[ri])]  # strata compact, and the same for any order of the file
     if k_rest > 0:
         w_rest = math.fsum(w[ri])
         cdf = np.cumsum(w[ri]) / w_rest

@@ -417,14 +417,58 @@ def test_quads_pair_by_shared_edge_in_any_order():
         assert [(c.tolist(), U.tolist(), V.tolist()) for _, _, c, U, V in shuffled] == \
             [(c.tolist(), U.tolist(), V.tolist()) for _, _, c, U, V in got]
         for k in (13, 16, 64):  # 13: four of the six grid quads get a second sample (a tie)
-            a = area_light_samples(_emitter(rects, LOOSE), k)
-            b = area_light_samples(_emitter(rects, LOOSE, seed), k)
-            assert len(a) == len(b) == k
-            for x, y in zip(a, b):
-                if x.position[2] > 0.5:
-                    continue  # the loose triangle's: drawn in it by the file's order of the rest
-                assert np.array_equal(x.position, y.position) and np.array_equal(x.intensity, y.intensity), (seed, k)
-                assert np.array_equal(x.patch, y.patch), (seed, k)
+            _same_samples(area_light_samples(_emitter(rects, LOOSE), k), area_light_samples(_emitter(rects, LOOSE, seed), k))
+
+
+def _same_samples(a, b, tol=0.0):
+    """Two lists of area-light samples are the same, in the same order (to tol, metres and W/sr)."""
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        assert np.allclose(x.position, y.position, rtol=0, atol=tol), (x.position, y.position)
+        assert np.allclose(x.intensity, y.intensity, rtol=0, atol=tol) and np.allclose(x.patch, y.patch, rtol=0, atol=tol)
+        assert np.array_equal(x.direction, y.direction) and x.radius == pytest.approx(y.radius, abs=tol)
+
+
+def test_the_rest_is_stratified_along_a_curve_the_same_for_any_order():
+    """Triangles that make no panel (a Delaunay triangulation of random points over a 1 m
+    square): their samples are the same, bit for bit, however the triangles are listed, and
+    each of the K = 16 strata of the power CDF is a compact region along a Hilbert curve
+    (measured: the widest one's centroids span 0.42 m, a square of its area 0.35 m), where in
+    the file's (shuffled) order a stratum spread over the whole square (1.37 m)."""
+    from scipy.spatial import Delaunay
+
+    from app.lights import curve_order
+
+    rng = np.random.default_rng(3)
+    pts = np.concatenate([rng.uniform(-0.5, 0.5, (300, 2)), [(-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5)]])
+    tri = [tuple(map(tuple, pts[s])) for s in Delaunay(pts).simplices]
+    loose = [(t if (t[1][0] - t[0][0]) * (t[2][1] - t[0][1]) > (t[1][1] - t[0][1]) * (t[2][0] - t[0][0]) else t[::-1], 5.0)
+             for t in tri]  # wound to face down
+    for k in (16, 64):
+        want = area_light_samples(_emitter([], loose), k)
+        for seed in range(3):
+            _same_samples(area_light_samples(_emitter([], loose, seed), k), want)
+    p = np.concatenate([m.positions.astype(np.float64)[m.indices] for m in _emitter([], loose, 0)])
+    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    w = np.linalg.norm(n, axis=1)
+    centroid = p.mean(axis=1)[:, [0, 2]]
+
+    def widest(order, k=16):  # the widest stratum's centroids' bounding box diagonal
+        stratum = np.minimum((np.cumsum(w[order]) - 0.5 * w[order]) / w.sum() * k, k - 1).astype(int)
+        return max(np.linalg.norm(np.ptp(centroid[order][stratum == i], axis=0)) for i in range(k))
+
+    assert widest(curve_order(p, n, np.ones(len(p)))) < 0.5 < widest(np.arange(len(p)))
+
+
+def test_hilbert_keys_step_to_a_neighbouring_cell():
+    """hilbert_keys numbers every cell of a 2^b grid once (2D and 3D), each next to the last."""
+    from app.lights import hilbert_keys
+
+    for d in (2, 3):
+        g = np.stack(np.meshgrid(*[np.arange(8)] * d, indexing="ij"), -1).reshape(-1, d)
+        key = hilbert_keys(g, 3)
+        assert sorted(key.tolist()) == list(range(len(g)))
+        assert np.all(np.abs(np.diff(g[np.argsort(key)], axis=0)).sum(axis=1) == 1)
 
 
 def test_a_triangle_pairs_into_its_rectangle_first():
