@@ -198,24 +198,29 @@ def texture_lookup(lin: np.ndarray, uv: np.ndarray) -> np.ndarray:
             + at(y0 + 1, x0) * (1 - fx) * fy + at(y0 + 1, x0 + 1) * fx * fy)
 
 
-def parallelogram_panels(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.ndarray) -> list:
-    """The pairs of triangles of p (T, 3, 3) that share an edge and make a parallelogram of one
-    radiance (a quad face split in two), wherever the file lists the two: [(t, u, corner, U, V)],
-    triangles t and u and the panel corner + a U + b V for a, b in [0, 1]. n: (T, 3) the
-    triangles' front normals; plain: (T,) the triangles that may pair (not a textured emitter's).
+def vertex_ids(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Ids of points q (N, 3): equal for equal positions (-0 is 0), numbered in the positions'
+    lexicographic order (x, then y, then z); and the distinct positions (M, 3), by id."""
+    q = q + 0.0
+    order = np.lexsort(q.T[::-1])
+    s = q[order]
+    new = np.concatenate([[True], np.any(s[1:] != s[:-1], axis=1)])[:len(q)]
+    ids = np.empty(len(q), np.int64)
+    ids[order] = np.cumsum(new) - 1
+    return ids, s[new]
 
-    The same panels in the same order for any order of the triangles: vertices are shared where
-    their positions are equal, the corner is the panel's lexicographically smallest vertex, U x V
-    points to the front, and where a triangle could pair with more than one neighbour (a grid of
-    quads) the pairs whose parallelograms are nearest rectangles are taken first (then by their
-    vertices). Sorting, O(T log T), then one pass over the candidate pairs."""
+
+def _pair_triangles(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.ndarray):
+    """parallelogram_panels as arrays: triangles a, b (P,), corner, U, V (P, 3), the panels'
+    corners as vertex ids (P, 4: corner, + U, + U + V, + V) and the vertices (M, 3) by id."""
     idx = np.nonzero(plain)[0]
-    _, vid = np.unique(p[idx].reshape(-1, 3) + 0.0, axis=0, return_inverse=True)  # + 0.0: -0 is 0
+    vid, verts = vertex_ids(p[idx].reshape(-1, 3))
     vid = vid.reshape(-1, 3)
     keep = (vid[:, 0] != vid[:, 1]) & (vid[:, 1] != vid[:, 2]) & (vid[:, 2] != vid[:, 0])
     idx, vid = idx[keep], vid[keep]
+    none = np.zeros(0, np.int64)
     if len(idx) < 2:
-        return []
+        return none, none, np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 4), np.int64), verts
     # every triangle's 3 edges as (smaller id, larger id), each with the corner opposite it
     tri, j = np.repeat(np.arange(len(idx)), 3), np.tile(np.arange(3), len(idx))
     e0, e1 = vid[tri, (j + 1) % 3], vid[tri, (j + 2) % 3]
@@ -236,6 +241,8 @@ def parallelogram_panels(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.
     U, V = pos[r, (c + 1) % 4] - corner, pos[r, (c + 3) % 4] - corner
     flip = (np.sum(np.cross(U, V) * (n[a] + n[b]), axis=1) < 0)[:, None]
     U, V = np.where(flip, V, U), np.where(flip, U, V)
+    turn = np.where(flip, np.array([0, 3, 2, 1]), np.arange(4))  # the corners' order: corner, + U, + U + V, + V
+    cyc = ids[r[:, None], (c[:, None] + turn) % 4]
     lu, lv = np.linalg.norm(U, axis=1), np.linalg.norm(V, axis=1)
     scale = np.maximum(lu, lv)
     ok = np.all(L[a] == L[b], axis=1) & (np.sum(n[a] * n[b], axis=1) > 0)
@@ -247,13 +254,127 @@ def parallelogram_panels(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.
     cand = cand[np.lexsort((*key[cand].T[::-1], skew[cand]))]
     used = np.zeros(len(p), bool)
     taken = []
-    for i in cand:
+    for i in cand.tolist():
         if not (used[a[i]] or used[b[i]]):
             used[a[i]] = used[b[i]] = True
             taken.append(i)
     taken = np.array(taken, np.int64)
     taken = taken[np.lexsort(key[taken].T[::-1])] if len(taken) else taken
-    return [(int(a[i]), int(b[i]), corner[i], U[i], V[i]) for i in taken]
+    return a[taken], b[taken], corner[taken], U[taken], V[taken], cyc[taken], verts
+
+
+def parallelogram_panels(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.ndarray) -> list:
+    """The pairs of triangles of p (T, 3, 3) that share an edge and make a parallelogram of one
+    radiance (a quad face split in two), wherever the file lists the two: [(t, u, corner, U, V)],
+    triangles t and u and the panel corner + a U + b V for a, b in [0, 1]. n: (T, 3) the
+    triangles' front normals; plain: (T,) the triangles that may pair (not a textured emitter's).
+
+    The same panels in the same order for any order of the triangles: vertices are shared where
+    their positions are equal, the corner is the panel's lexicographically smallest vertex, U x V
+    points to the front, and where a triangle could pair with more than one neighbour (a grid of
+    quads) the pairs whose parallelograms are nearest rectangles are taken first (then by their
+    vertices). Sorting, O(T log T), then one pass over the candidate pairs."""
+    a, b, corner, U, V, _, _ = _pair_triangles(p, n, L, plain)
+    return [(int(a[i]), int(b[i]), corner[i], U[i], V[i]) for i in range(len(a))]
+
+
+def merged_panels(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.ndarray) -> list:
+    """parallelogram_panels, with the panels that tile a larger parallelogram of one radiance
+    merged into it (a subdivided plane light, a tessellated emissive panel): [(triangles,
+    corner, U, V)], each panel's triangles (an index array) and its corner + a U + b V, the
+    corner its lexicographically smallest vertex and U x V to the front, as parallelogram_panels'.
+
+    Two panels are neighbours where they share a whole edge and their union is a parallelogram
+    (the sides that meet at the edge's ends go on straight, within 1e-6 radians: coplanar, one
+    front). A walk from each group's first panel gives every panel of the group its place
+    (i, j) and its axes (i along the first panel's U); then, in the order of (j, i), an unmerged
+    panel takes its right-hand neighbours while they last, and the row above while that row's
+    panels all are neighbours too (greedy rectangles: a whole grid becomes one panel, an L shape
+    two). The same panels for any order of the triangles; O(P) after parallelogram_panels' sort."""
+    a, b, _, _, _, cyc, verts = _pair_triangles(p, n, L, plain)
+    P = len(a)
+    # each panel's 4 edges (corner k to corner k + 1), the whole edges that two panels share
+    v0, v1 = cyc.ravel(), np.roll(cyc, -1, axis=1).ravel()
+    lo, hi = np.minimum(v0, v1), np.maximum(v0, v1)
+    order = np.lexsort((hi, lo))
+    same = np.concatenate([[False], (lo[order][1:] == lo[order][:-1]) & (hi[order][1:] == hi[order][:-1]), [False]])
+    first = np.nonzero(same[1:-1] & ~same[:-2] & ~same[2:])[0]
+    ka, kb = order[first], order[first + 1]
+    pa, ea, pb, eb = ka // 4, ka % 4, kb // 4, kb % 4
+    # at the edge's end a panel's side leaves it, the other's goes on straight from it
+    da = verts[cyc[pa, (ea + 3) % 4]] - verts[cyc[pa, ea]]
+    db = verts[cyc[pb, (eb + 2) % 4]] - verts[cyc[pb, (eb + 1) % 4]]
+    ok = (v0[ka] == v1[kb]) & np.all(L[a[pa]] == L[a[pb]], axis=1) & (np.sum(da * db, axis=1) < 0)
+    ok &= np.linalg.norm(np.cross(da, db), axis=1) <= 1e-6 * np.linalg.norm(da, axis=1) * np.linalg.norm(db, axis=1)
+    nbr = np.full((P, 4), -1, np.int64)
+    edge = np.zeros((P, 4), np.int64)
+    nbr[pa[ok], ea[ok]], edge[pa[ok], ea[ok]] = pb[ok], eb[ok]
+    nbr[pb[ok], eb[ok]], edge[pb[ok], eb[ok]] = pa[ok], ea[ok]
+    # a panel without neighbours is its own; the others are walked
+    alone = np.all(nbr < 0, axis=1)
+    n_alone = int(alone.sum())
+    owner = np.full(P, -1, np.int64)
+    owner[alone] = np.arange(n_alone)
+    owner = owner.tolist()
+    rot, place = [-1] * P, {}
+    nbr, edge, cyc_l = nbr.tolist(), edge.tolist(), cyc.tolist()
+    # the walk: a panel's axes as which of its corners is its (i, j) cell's lower left (rot);
+    # its side s (0: -j, 1: +i, 2: +j, 3: -i) is its edge rot + s, the neighbour's side s + 2
+    for seed in np.nonzero(~alone)[0].tolist():  # in parallelogram_panels' order
+        if rot[seed] >= 0:
+            continue
+        rot[seed], place[seed] = 0, (seed, 0, 0)
+        queue = [seed]
+        for x in queue:
+            g, i, j = place[x]
+            for s, (di, dj) in enumerate(((0, -1), (1, 0), (0, 1), (-1, 0))):
+                e = (rot[x] + s) % 4
+                y = nbr[x][e]
+                if y >= 0 and rot[y] < 0:
+                    rot[y], place[y] = (edge[x][e] - s - 2) % 4, (g, i + di, j + dj)
+                    queue.append(y)
+
+    def side(x, s):  # the neighbour on side s of x, where its axes agree with x's
+        e = (rot[x] + s) % 4
+        y = nbr[x][e]
+        return y if y >= 0 and rot[y] == (edge[x][e] - s - 2) % 4 else -1
+
+    def at(y, k):  # corner k (0 lower left, 1 lower right, 2 upper right, 3 upper left) of panel y
+        return cyc_l[y][(rot[y] + k) % 4]
+
+    walked = []
+    for x in sorted(place, key=lambda x: (place[x][0], place[x][2], place[x][1])):
+        if owner[x] >= 0:
+            continue
+        rect = n_alone + len(walked)
+        row = [x]
+        owner[x] = rect
+        while (y := side(row[-1], 1)) >= 0 and owner[y] < 0:
+            row.append(y)
+            owner[y] = rect
+        top = row
+        while True:
+            above = [side(y, 2) for y in top]
+            if any(y < 0 or owner[y] >= 0 for y in above) or any(side(y, 1) != z for y, z in zip(above, above[1:])):
+                break
+            for y in above:
+                owner[y] = rect
+            top = above
+        walked.append([at(row[0], 0), at(row[-1], 1), at(top[-1], 2), at(top[0], 3)])
+    outline = np.concatenate([cyc[alone], np.array(walked, np.int64).reshape(-1, 4)])
+    if not len(outline):
+        return []
+    c = np.argmin(outline, axis=1)
+    r = np.arange(len(c))
+    corner = verts[outline[r, c]]
+    U, V = verts[outline[r, (c + 1) % 4]] - corner, verts[outline[r, (c + 3) % 4]] - corner
+    # each panel's triangles: its cells' pairs, in parallelogram_panels' order
+    owner = np.array(owner, np.int64)
+    tris = np.stack([a, b], axis=1)[np.argsort(owner, kind="stable")].ravel()
+    count = 2 * np.bincount(owner, minlength=len(outline))
+    end = np.cumsum(count)
+    return [(tris[end[i] - count[i]:end[i]], corner[i], U[i], V[i])
+            for i in np.lexsort(np.sort(outline, axis=1).T[::-1]).tolist()]
 
 
 def panel_rows(m: int, U: np.ndarray, V: np.ndarray) -> list[int]:
@@ -404,12 +525,13 @@ def area_light_samples(meshes, k: int) -> list:
     the emitters', exact far from them.
 
     Parallelograms of one radiance (quads: parallelogram_panels, their triangles paired by shared
-    edges in any order) are panels, each with a whole number of the samples in proportion to its
-    power (split_samples: largest remainders that keep k): a panel of m samples is cut into m
-    cells of equal area, near square for any m (panel_rows), and each sample sits at its cell's
-    centre and carries the cell as its patch (SpotLight.patch, two half-extent vectors), what its
-    soft shadow is over. So no sample's stratum straddles two panels, and the patches tile each
-    panel. The rest (other triangles, textured emitters, panels with
+    edges in any order; grids of them merged into the parallelograms they tile: merged_panels) are
+    panels, each with a whole number of the samples in proportion to its power (split_samples:
+    largest remainders that keep k): a panel of m samples is cut into m cells of equal area, near
+    square for any m (panel_rows), and each sample sits at its cell's centre and carries the cell
+    as its patch (SpotLight.patch, two half-extent vectors), what its soft shadow is over. So no
+    sample's stratum straddles two panels, the patches tile each panel, and a quad cut into a
+    grid gives the quad's samples. The rest (other triangles, textured emitters, panels with
     under one sample's share of the power) share the other samples: sample i picks triangle t by
     the stratum [i/k_r, (i+1)/k_r) of the rest's power CDF, its triangles along a Hilbert curve
     through their centroids (curve_order: each stratum a compact region), with probability p_t,
@@ -461,19 +583,19 @@ def area_light_samples(meshes, k: int) -> list:
     total = math.fsum(w)  # exactly rounded: the same for any order of the triangles
     if not total > 0:
         return []
-    panels = parallelogram_panels(p, n, L, np.concatenate(plain))
-    counts, k_rest = split_samples(np.array([k * (w[t] + w[u]) / total for t, u, *_ in panels]), k)
+    panels = merged_panels(p, n, L, np.concatenate(plain))
+    counts, k_rest = split_samples(np.array([k * math.fsum(w[tri]) / total for tri, *_ in panels]), k)
     pts, unit, intensity, patch, patch_area = [], [], [], [], []
     rest = np.ones(len(p), bool)
-    for (t, u, corner, U, V), m in zip(panels, counts):
+    for (tri, corner, U, V), m in zip(panels, counts):
         if m == 0:
             continue
-        rest[[t, u]] = False
+        rest[tri] = False
         centre, half = panel_cells(int(m), U, V)
         cross = np.cross(U, V)
         pts.append(corner + centre[:, :1] * U + centre[:, 1:] * V)
         unit.append(np.broadcast_to(cross / np.linalg.norm(cross), (m, 3)))
-        intensity.append(np.broadcast_to(L[t] * np.linalg.norm(cross) / m, (m, 3)))  # L x the cell's area
+        intensity.append(np.broadcast_to(L[tri[0]] * np.linalg.norm(cross) / m, (m, 3)))  # L x the cell's area
         patch.append(np.stack([half[:, :1] * U, half[:, 1:] * V], axis=1))
         patch_area.append(np.full(m, np.linalg.norm(cross) / m))
     ri = np.nonzero(rest)[0]

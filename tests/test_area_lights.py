@@ -416,7 +416,7 @@ def test_quads_pair_by_shared_edge_in_any_order():
         _, shuffled = panels(_emitter(rects, LOOSE, seed))
         assert [(c.tolist(), U.tolist(), V.tolist()) for _, _, c, U, V in shuffled] == \
             [(c.tolist(), U.tolist(), V.tolist()) for _, _, c, U, V in got]
-        for k in (13, 16, 64):  # 13: four of the six grid quads get a second sample (a tie)
+        for k in (13, 16, 64):  # the grid merges into one panel; the loose triangle is the rest
             _same_samples(area_light_samples(_emitter(rects, LOOSE), k), area_light_samples(_emitter(rects, LOOSE, seed), k))
 
 
@@ -427,6 +427,77 @@ def _same_samples(a, b, tol=0.0):
         assert np.allclose(x.position, y.position, rtol=0, atol=tol), (x.position, y.position)
         assert np.allclose(x.intensity, y.intensity, rtol=0, atol=tol) and np.allclose(x.patch, y.patch, rtol=0, atol=tol)
         assert np.array_equal(x.direction, y.direction) and x.radius == pytest.approx(y.radius, abs=tol)
+
+
+def _grid_light(quad, cuts_u, cuts_v, seed=None):
+    """A quad emitter Mesh (corners A, B, C, D in turn) cut into a grid of quads at the fractions
+    cuts_u along A -> B and cuts_v along A -> D (0 and 1 included, corners exact), each cell two
+    triangles along a diagonal of its own; with a seed, the triangles shuffled, their corners turned."""
+    from app.scene import Mesh
+
+    A, B, C, D = (np.asarray(x, np.float64) for x in quad.positions[np.unique(quad.indices)][:4])
+    rng = np.random.default_rng(seed if seed is not None else 0)
+
+    def at(s, t):
+        return (1 - t) * ((1 - s) * A + s * B) + t * ((1 - s) * D + s * C)
+
+    tris = []
+    for s0, s1 in zip(cuts_u, cuts_u[1:]):
+        for t0, t1 in zip(cuts_v, cuts_v[1:]):
+            a, b, c, d = at(s0, t0), at(s1, t0), at(s1, t1), at(s0, t1)
+            tris += [(a, b, c), (a, c, d)] if rng.integers(2) else [(a, b, d), (b, c, d)]
+    p = np.array(tris)
+    if seed is not None:
+        p = np.array([np.roll(x, r, axis=0) for x, r in zip(p[rng.permutation(len(p))], rng.integers(0, 3, len(p)))])
+    q = p.reshape(-1, 3).astype(np.float32)
+    return Mesh("light", q, np.tile(quad.normals[0], (len(q), 1)), np.arange(len(q), dtype=np.uint32).reshape(-1, 3),
+                quad.albedo, emission=quad.emission)
+
+
+@pytest.mark.parametrize("k", [13, 16, 64])
+def test_a_subdivided_light_samples_as_the_plain_quad(k):
+    """The McGuire box's ceiling light cut into a 16 x 16 grid of quads, or an uneven 5 x 3 one
+    (each quad under one sample's share: they all went to the rest, square patches in the file's
+    order), shuffled or not: the grid merges back into the one rectangle, and its samples are the
+    plain quad's (positions, powers, patches)."""
+    scene = load_scene(DATA / "cornell-original" / "CornellBox-Original.obj")
+    quad = next(m for m in scene.meshes if m.emission is not None)
+    # a 4-vertex quad whose corners go around it (the grid's A, B, C, D)
+    assert len(quad.positions[np.unique(quad.indices)]) == 4
+    plain = area_light_samples([quad], k)
+    even = np.linspace(0.0, 1.0, 17)
+    for cuts in ((even, even), ([0.0, 0.1, 0.45, 0.5, 0.9, 1.0], [0.0, 0.3, 0.35, 1.0])):
+        for seed in (None, 0, 1):
+            _same_samples(area_light_samples([_grid_light(quad, *cuts, seed)], k), plain, tol=1e-9)
+
+
+def test_grids_merge_into_rectangles_of_one_radiance():
+    """merged_panels: an L of three quads is two rectangles that tile it; quads of two radiances,
+    or folded along their shared edge, stay apart; the same panels for any order."""
+    from app.lights import merged_panels
+
+    def panels(meshes):
+        p = np.concatenate([m.positions.astype(np.float64)[m.indices] for m in meshes])
+        L = np.concatenate([np.broadcast_to(m.emission, (len(m.indices), 3)) for m in meshes])
+        n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        n = np.where(n[:, 1:2] > 0, -n, n)  # the front: down
+        return merged_panels(p, n, L, np.ones(len(p), bool))
+
+    ell = [(0.0, 0.0, 1.0, 1.0, 5.0, 0), (1.0, 0.0, 2.0, 1.0, 5.0, 1), (0.0, 1.0, 1.0, 2.0, 5.0, 0)]
+    got = panels(_emitter(ell))
+    assert len(got) == 2
+    area = [np.linalg.norm(np.cross(U, V)) for _, _, U, V in got]
+    assert sorted(area) == pytest.approx([1.0, 2.0]) and sorted(len(t) for t, *_ in got) == [2, 4]
+    for seed in range(4):
+        shuffled = panels(_emitter(ell, seed=seed))
+        assert [(c.tolist(), U.tolist(), V.tolist()) for _, c, U, V in shuffled] == \
+            [(c.tolist(), U.tolist(), V.tolist()) for _, c, U, V in got]
+    assert len(panels(_emitter([(0.0, 0.0, 1.0, 1.0, 5.0, 0), (1.0, 0.0, 2.0, 1.0, 4.0, 0)]))) == 2
+    folded = _emitter([(0.0, 0.0, 1.0, 1.0, 5.0, 0), (1.0, 0.0, 2.0, 1.0, 5.0, 0)])
+    pos = folded[0].positions.copy()
+    pos[pos[:, 0] > 1.5, 1] -= 0.1  # the second quad's far side lowered: a fold along x = 1
+    folded[0].positions = pos
+    assert len(panels(folded)) == 2
 
 
 def test_the_rest_is_stratified_along_a_curve_the_same_for_any_order():
