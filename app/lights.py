@@ -289,8 +289,10 @@ def merged_panels(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.ndarray
     front). A walk from each group's first panel gives every panel of the group its place
     (i, j) and its axes (i along the first panel's U); then, in the order of (j, i), an unmerged
     panel takes its right-hand neighbours while they last, and the row above while that row's
-    panels all are neighbours too (greedy rectangles: a whole grid becomes one panel, an L shape
-    two). The same panels for any order of the triangles; O(P) after parallelogram_panels' sort."""
+    panels all are neighbours too (greedy rectangles: a whole grid becomes one panel, an L of
+    blocks two). A group that this cuts into more than sqrt(its panels) rectangles is left as
+    its panels. The same panels for any order of the triangles; O(P) after
+    parallelogram_panels' sort."""
     a, b, _, _, _, cyc, verts = _pair_triangles(p, n, L, plain)
     P = len(a)
     # each panel's 4 edges (corner k to corner k + 1), the whole edges that two panels share
@@ -312,10 +314,7 @@ def merged_panels(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.ndarray
     nbr[pb[ok], eb[ok]], edge[pb[ok], eb[ok]] = pa[ok], ea[ok]
     # a panel without neighbours is its own; the others are walked
     alone = np.all(nbr < 0, axis=1)
-    n_alone = int(alone.sum())
-    owner = np.full(P, -1, np.int64)
-    owner[alone] = np.arange(n_alone)
-    owner = owner.tolist()
+    owner = np.where(alone, 0, -1).tolist()  # >= 0: in a rectangle
     rot, place = [-1] * P, {}
     nbr, edge, cyc_l = nbr.tolist(), edge.tolist(), cyc.tolist()
     # the walk: a panel's axes as which of its corners is its (i, j) cell's lower left (rot);
@@ -342,26 +341,40 @@ def merged_panels(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.ndarray
     def at(y, k):  # corner k (0 lower left, 1 lower right, 2 upper right, 3 upper left) of panel y
         return cyc_l[y][(rot[y] + k) % 4]
 
-    walked = []
+    walked = []  # (group, its cells, its outline: corners' vertex ids)
     for x in sorted(place, key=lambda x: (place[x][0], place[x][2], place[x][1])):
         if owner[x] >= 0:
             continue
-        rect = n_alone + len(walked)
         row = [x]
-        owner[x] = rect
+        owner[x] = 0
         while (y := side(row[-1], 1)) >= 0 and owner[y] < 0:
             row.append(y)
-            owner[y] = rect
-        top = row
+            owner[y] = 0
+        rows = [row]
         while True:
-            above = [side(y, 2) for y in top]
+            above = [side(y, 2) for y in rows[-1]]
             if any(y < 0 or owner[y] >= 0 for y in above) or any(side(y, 1) != z for y, z in zip(above, above[1:])):
                 break
             for y in above:
-                owner[y] = rect
-            top = above
-        walked.append([at(row[0], 0), at(row[-1], 1), at(top[-1], 2), at(top[0], 3)])
-    outline = np.concatenate([cyc[alone], np.array(walked, np.int64).reshape(-1, 4)])
+                owner[y] = 0
+            rows.append(above)
+        walked.append((place[x][0], [y for r in rows for y in r],
+                       [at(row[0], 0), at(row[-1], 1), at(rows[-1][-1], 2), at(rows[-1][0], 3)]))
+    # a group that takes more than sqrt(its panels) rectangles is left as its panels: its lattice
+    # runs across its emitter's outline (quads poked into four triangles pair into a diamond
+    # lattice), and the rectangles are thin strips whose cells stratify worse than the rest's
+    cells_in = np.bincount([g for g, *_ in walked], weights=[len(c) for _, c, _ in walked], minlength=P)
+    rects_in = np.bincount([g for g, *_ in walked], minlength=P)
+    kept = [w for w in walked if rects_in[w[0]] ** 2 <= cells_in[w[0]]]
+    alone = np.array(alone)
+    for g, cells, _ in walked:
+        if rects_in[g] ** 2 > cells_in[g]:
+            alone[cells] = True
+    owner = np.full(P, -1, np.int64)
+    owner[alone] = np.arange(int(alone.sum()))
+    for r, (_, cells, _) in enumerate(kept):
+        owner[cells] = int(alone.sum()) + r
+    outline = np.concatenate([cyc[alone], np.array([o for *_, o in kept], np.int64).reshape(-1, 4)])
     if not len(outline):
         return []
     c = np.argmin(outline, axis=1)
@@ -369,7 +382,6 @@ def merged_panels(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.ndarray
     corner = verts[outline[r, c]]
     U, V = verts[outline[r, (c + 1) % 4]] - corner, verts[outline[r, (c + 3) % 4]] - corner
     # each panel's triangles: its cells' pairs, in parallelogram_panels' order
-    owner = np.array(owner, np.int64)
     tris = np.stack([a, b], axis=1)[np.argsort(owner, kind="stable")].ravel()
     count = 2 * np.bincount(owner, minlength=len(outline))
     end = np.cumsum(count)

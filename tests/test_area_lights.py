@@ -472,8 +472,10 @@ def test_a_subdivided_light_samples_as_the_plain_quad(k):
 
 
 def test_grids_merge_into_rectangles_of_one_radiance():
-    """merged_panels: an L of three quads is two rectangles that tile it; quads of two radiances,
-    or folded along their shared edge, stay apart; the same panels for any order."""
+    """merged_panels: an L of 2 x 2 blocks of quads is two rectangles that tile it, the same for
+    any order; quads of two radiances, or folded along their shared edge, stay apart; quads poked
+    into four triangles about their centres (pairs across the quads' edges: a diamond lattice
+    that rectangles would cut into thin strips) stay diamonds."""
     from app.lights import merged_panels
 
     def panels(meshes):
@@ -483,11 +485,12 @@ def test_grids_merge_into_rectangles_of_one_radiance():
         n = np.where(n[:, 1:2] > 0, -n, n)  # the front: down
         return merged_panels(p, n, L, np.ones(len(p), bool))
 
-    ell = [(0.0, 0.0, 1.0, 1.0, 5.0, 0), (1.0, 0.0, 2.0, 1.0, 5.0, 1), (0.0, 1.0, 1.0, 2.0, 5.0, 0)]
+    ell = [(x, z, x + 0.5, z + 0.5, 5.0, (4 * x + 2 * z) % 2 < 1) for x in np.arange(4) / 2 for z in np.arange(4) / 2
+           if x < 1 or z < 1]
     got = panels(_emitter(ell))
     assert len(got) == 2
     area = [np.linalg.norm(np.cross(U, V)) for _, _, U, V in got]
-    assert sorted(area) == pytest.approx([1.0, 2.0]) and sorted(len(t) for t, *_ in got) == [2, 4]
+    assert sorted(area) == pytest.approx([1.0, 2.0]) and sorted(len(t) for t, *_ in got) == [8, 16]
     for seed in range(4):
         shuffled = panels(_emitter(ell, seed=seed))
         assert [(c.tolist(), U.tolist(), V.tolist()) for _, c, U, V in shuffled] == \
@@ -498,6 +501,10 @@ def test_grids_merge_into_rectangles_of_one_radiance():
     pos[pos[:, 0] > 1.5, 1] -= 0.1  # the second quad's far side lowered: a fold along x = 1
     folded[0].positions = pos
     assert len(panels(folded)) == 2
+    poked = [(((x + 0.5, z + 0.5), a, b), 5.0) for x in range(6) for z in range(6)
+             for a, b in zip([(x, z), (x + 1, z), (x + 1, z + 1), (x, z + 1)], [(x + 1, z), (x + 1, z + 1), (x, z + 1), (x, z)])]
+    diamonds = panels(_emitter([], poked))
+    assert len(diamonds) == 2 * 6 * 5 and all(len(t) == 2 for t, *_ in diamonds)
 
 
 def test_the_rest_is_stratified_along_a_curve_the_same_for_any_order():
