@@ -528,6 +528,46 @@ def curve_order(p: np.ndarray, n: np.ndarray, lum: np.ndarray) -> np.ndarray:
     return np.lexsort((lum, c[:, 2], c[:, 1], c[:, 0], key))
 
 
+def stratum_sums(w: np.ndarray, total: float, k: int, q: np.ndarray) -> np.ndarray:
+    """Each of k strata of equal power over triangles of power w (T,) in their order (summing to
+    total) with its share of per-triangle quantities q (T, C): a triangle's split between two
+    strata in proportion to its power on either side. (k, C); they add up to q's sums."""
+    cdf = np.cumsum(w) / total
+    run = np.cumsum(q, axis=0)
+    u = np.arange(1, k) / k
+    i = np.minimum(np.searchsorted(cdf, u, side="left"), len(w) - 1)
+    prev = np.where(i > 0, cdf[np.maximum(i - 1, 0)], 0.0)
+    frac = np.clip((u - prev) / np.maximum(w[i] / total, 1e-300), 0.0, 1.0)
+    at = np.where((i > 0)[:, None], run[np.maximum(i - 1, 0)], 0.0) + frac[:, None] * q[i]
+    return np.diff(np.concatenate([np.zeros((1, q.shape[1])), at, run[-1:]]), axis=0)
+
+
+def stratum_points(p: np.ndarray, w: np.ndarray, total: float, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A point for each of k strata of equal power over triangles p (T, 3, 3) in their order
+    (power w (T,), summing to total), near its centre (k, 3): in the stratum's triangle whose
+    centroid is nearest the centre, at the centre's barycentrics there (clamped into it).
+    Returns each stratum's triangle (k,) and barycentrics (k, 3)."""
+    k = len(centre)
+    c = p.mean(axis=1)
+    cdf = np.cumsum(w) / total
+    edges = np.arange(k + 1) / k
+    first = np.searchsorted(cdf, edges[:-1], side="right")
+    last = np.minimum(np.searchsorted(cdf, edges[1:], side="left"), len(w) - 1)
+    tri = np.empty(k, np.int64)
+    for i in range(k):
+        cand = np.arange(min(first[i], last[i]), last[i] + 1)
+        cand = cand[w[cand] > 0] if np.any(w[cand] > 0) else cand
+        tri[i] = cand[np.argmin(np.sum((c[cand] - centre[i]) ** 2, axis=1))]
+    a, e0, e1 = p[tri, 0], p[tri, 1] - p[tri, 0], p[tri, 2] - p[tri, 0]
+    d = centre - a
+    d00, d01, d11 = np.sum(e0 * e0, 1), np.sum(e0 * e1, 1), np.sum(e1 * e1, 1)
+    d20, d21 = np.sum(d * e0, 1), np.sum(d * e1, 1)
+    det = np.maximum(d00 * d11 - d01 * d01, 1e-300)
+    beta, gamma = (d11 * d20 - d01 * d21) / det, (d00 * d21 - d01 * d20) / det
+    bary = np.maximum(np.stack([1.0 - beta - gamma, beta, gamma], axis=1), 0.0)
+    return tri, bary / bary.sum(axis=1, keepdims=True)
+
+
 def area_light_samples(meshes, k: int) -> list:
     """The emissive meshes (Mesh.emission, W/sr/m^2) as k shadowed cosine spots (SpotLight with
     cosine=True): points on their front sides, importance-sampled by emitted power (luminance x
@@ -544,18 +584,20 @@ def area_light_samples(meshes, k: int) -> list:
     as its patch (SpotLight.patch, two half-extent vectors), what its soft shadow is over. So no
     sample's stratum straddles two panels, the patches tile each panel, and a quad cut into a
     grid gives the quad's samples. The rest (other triangles, textured emitters, panels with
-    under one sample's share of the power) share the other samples: sample i picks triangle t by
-    the stratum [i/k_r, (i+1)/k_r) of the rest's power CDF, its triangles along a Hilbert curve
-    through their centroids (curve_order: each stratum a compact region), with probability p_t,
-    and a point in it; it carries I = L(x) A_t / (k_r p_t) and a square of that area,
-    A_t / (k_r p_t), in the emitter's plane as its patch (a textured emitter's triangle is drawn
-    by its mean radiance, so the radiance at the point keeps it unbiased).
+    under one sample's share of the power) share the other samples: sample i stands for the
+    stratum [i/k_r, (i+1)/k_r) of the rest's power CDF, its triangles along a Hilbert curve
+    through their centroids (curve_order: each stratum a compact region; a triangle on a
+    boundary split between two by its power), and sits at the stratum's power-weighted centre
+    (in the stratum's triangle nearest it: stratum_points); it carries the stratum's power,
+    I = the sum of L A over its part of the triangles (stratum_sums; a textured emitter's by its
+    small triangles' mean radiances), and a square of the stratum's area in the emitter's plane
+    as its patch.
 
     The same samples, bit for bit, for any order of the meshes' triangles and of each one's corners.
     """
     from .scene import SpotLight
 
-    tris, rad, nrm, tex, plain = [], [], [], [], []
+    tris, rad, nrm, plain = [], [], [], []
     for m in meshes:
         if m.emission is None or m.transmittance is not None:
             continue
@@ -583,7 +625,6 @@ def area_light_samples(meshes, k: int) -> list:
                 [texture_lookup(lin, np.einsum("j,tjc->tc", b, uv)) for b in TRI_POINTS], axis=0)
         rad.append(L)
         plain.append(np.full(len(p), not textured))
-        tex.append((m, len(p), (uv, lin) if textured else None))  # its triangles' uvs and texture, for the samples
     if k <= 0 or not tris:
         return []
     p, n, L = np.concatenate(tris), np.concatenate(nrm), np.concatenate(rad)
@@ -614,35 +655,19 @@ def area_light_samples(meshes, k: int) -> list:
     ri = ri[curve_order(p[ri], n[ri], lum[ri])]  # strata compact, and the same for any order of the file
     if k_rest > 0:
         w_rest = math.fsum(w[ri])
-        cdf = np.cumsum(w[ri]) / w_rest
-        uq = (np.arange(k_rest) + 0.5) / k_rest
-        s = np.minimum(np.searchsorted(cdf, uq, side="right"), len(ri) - 1)
-        lo = np.where(s > 0, cdf[np.maximum(s - 1, 0)], 0.0)
-        su = np.sqrt(np.clip((uq - lo) / np.maximum(cdf[s] - lo, 1e-300), 0.0, 1.0))
-        v = np.mod(0.5 + np.arange(k_rest) * (math.sqrt(5.0) - 1.0) / 2.0, 1.0)  # golden-ratio second dimension
+        # each stratum's power (W/sr per channel), area and power-weighted centre, exactly
+        sums = stratum_sums(w[ri], w_rest, k_rest, np.column_stack(
+            [L[ri] * area[ri, None], area[ri], w[ri, None] * p[ri].mean(axis=1), w[ri]]))
+        s, b = stratum_points(p[ri], w[ri], w_rest, sums[:, 4:7] / sums[:, 7:])
         t = ri[s]
-        b = np.stack([1.0 - su, su * (1.0 - v), su * v], axis=1)
         pts.append(np.einsum("kj,kjc->kc", b, p[t]))
-        # the radiance at each sample point: a textured emitter's texture there (its triangle was
-        # drawn by the triangle's mean, so L(x) A_t / (k p_t) stays unbiased)
-        Lx = L[t].copy()
-        start = 0
-        for m, count, mapped in tex:
-            end = start + count
-            sel = np.nonzero((t >= start) & (t < end))[0]
-            if mapped is not None and len(sel):
-                uvs, lin = mapped
-                uv = np.einsum("kj,kjc->kc", b[sel], uvs[t[sel] - start])
-                Lx[sel] = np.asarray(m.emission, np.float64) * texture_lookup(lin, uv)
-            start = end
         nt = n[t] / np.maximum(np.linalg.norm(n[t], axis=1, keepdims=True), 1e-300)
         unit.append(nt)
-        a_t = w_rest / k_rest / lum[t]  # the emitter area a sample stands for, A_t / (k p_t)
-        intensity.append(Lx * a_t[:, None])
-        # its patch: a square of that area in the emitter's plane
-        h = 0.5 * np.sqrt(a_t)
+        intensity.append(sums[:, :3])  # the stratum's power: L x area over its part of the triangles
+        # its patch: a square of the stratum's area in the emitter's plane
+        h = 0.5 * np.sqrt(sums[:, 3])
         patch.append(np.array([[axes[1] * x, axes[3] * x] for axes, x in ((hemicube_axes(d), x) for d, x in zip(nt, h))]))
-        patch_area.append(a_t)
+        patch_area.append(sums[:, 3])
     pts, unit, intensity = np.concatenate(pts), np.concatenate(unit), np.concatenate(intensity)
     patch, patch_area = np.concatenate(patch), np.concatenate(patch_area)
     size = float(np.linalg.norm(p.reshape(-1, 3).max(axis=0) - p.reshape(-1, 3).min(axis=0)))

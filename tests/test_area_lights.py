@@ -509,10 +509,13 @@ def test_grids_merge_into_rectangles_of_one_radiance():
 
 def test_the_rest_is_stratified_along_a_curve_the_same_for_any_order():
     """Triangles that make no panel (a Delaunay triangulation of random points over a 1 m
-    square): their samples are the same, bit for bit, however the triangles are listed, and
-    each of the K = 16 strata of the power CDF is a compact region along a Hilbert curve
-    (measured: the widest one's centroids span 0.42 m, a square of its area 0.35 m), where in
-    the file's (shuffled) order a stratum spread over the whole square (1.37 m)."""
+    square): their samples are the same, bit for bit, however the triangles are listed; each of
+    the K = 16 strata of the power CDF is a compact region along a Hilbert curve (measured: the
+    widest one's centroids span 0.42 m, a square of its area 0.35 m), where in the file's
+    (shuffled) order a stratum spread over the whole square (1.37 m); each sample carries its
+    stratum's power, the total exactly, and sits at its centre: no two samples nearer than half
+    a stratum's side (measured 0.216 / 0.075 m at K = 16 / 64; at the CDF's midpoints, on the
+    strata's edges, 0.118 / 0.023 m, in the file's order 0.021 / 0.026 m)."""
     from scipy.spatial import Delaunay
 
     from app.lights import curve_order
@@ -526,6 +529,11 @@ def test_the_rest_is_stratified_along_a_curve_the_same_for_any_order():
         want = area_light_samples(_emitter([], loose), k)
         for seed in range(3):
             _same_samples(area_light_samples(_emitter([], loose, seed), k), want)
+        power = np.array([x.intensity for x in want])
+        assert np.allclose(power.sum(axis=0), 5.0, rtol=1e-12, atol=0) and np.allclose(power, 5.0 / k, rtol=1e-12)
+        q = np.array([x.position[[0, 2]] for x in want])
+        gap = np.linalg.norm(q[:, None] - q[None], axis=2) + np.eye(k)
+        assert gap.min() > 0.5 * np.sqrt(1.0 / k), (k, gap.min())
     p = np.concatenate([m.positions.astype(np.float64)[m.indices] for m in _emitter([], loose, 0)])
     n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
     w = np.linalg.norm(n, axis=1)
@@ -727,15 +735,17 @@ def test_textured_emitter_is_seen_with_its_texture(tmp_path, render):
 
 
 def test_textured_emitter_samples_follow_the_texture(tmp_path, render):
-    """The samples go where the power is (4/5 of them on the bright half) and carry the texture's
-    radiance: the floor's irradiance against the integral of the textured radiance."""
+    """The samples go where the power is (4/5 of them on the bright half) and carry their strata's
+    power: the floor's irradiance against the integral of the textured radiance."""
     scene = load_scene(_textured_emitter_scene(tmp_path, "above"))
     assert scene.meshes[-1].emission_texture is not None
     spots = area_light_samples(scene.meshes, 64)
     bright = np.mean([s.position[0] < 0 for s in spots])
     assert abs(bright - 0.8) < 0.05, bright
-    total = sum(float(s.intensity[0]) for s in spots)  # sum of I = integral of L dA in expectation
-    assert total == pytest.approx(LE * (0.5 + 0.5 * DIM), rel=0.02)
+    # sum of I = the integral of L dA over the small triangles' mean radiances (measured 0.9998 of
+    # the texture's; 0.989 when each sample carried L(x) A_t / (k p_t), exact only in expectation)
+    total = sum(float(s.intensity[0]) for s in spots)
+    assert total == pytest.approx(LE * (0.5 + 0.5 * DIM), rel=1e-3)
     f = render(scene, indirect=False, ao=False, area_lights=64, shadow_size=256, width=128, height=96)
     p = f.read("gbuf_position")
     floor = (p[..., 3] > 0) & (np.abs(p[..., 1]) < 1e-3)
