@@ -471,6 +471,24 @@ def test_a_subdivided_light_samples_as_the_plain_quad(k):
             _same_samples(area_light_samples([_grid_light(quad, *cuts, seed)], k), plain, tol=1e-9)
 
 
+def test_make_split_light_writes_the_box_with_its_light_cut(tmp_path):
+    """docs/make_split_light.py (docs/scenes.md): the McGuire box with its light as a shuffled
+    16 x 16 grid samples as the file's quad; poked or triangulated, the light keeps its power."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parent.parent / "docs" / "make_split_light.py"
+    plain = area_light_samples(load_scene(DATA / "cornell-original" / "CornellBox-Original.obj").meshes, 16)
+    for args in (["--grid", "16", "--shuffle", "1"], ["--poked", "4"], ["--delaunay", "30"]):
+        out = tmp_path / f"{args[0][2:]}.obj"
+        subprocess.run([sys.executable, str(script), str(out), *args], check=True, capture_output=True)
+        got = area_light_samples(load_scene(out).meshes, 16)
+        if args[0] == "--grid":
+            _same_samples(got, plain, tol=1e-9)
+        assert np.allclose(sum(x.intensity for x in got), sum(x.intensity for x in plain), rtol=1e-6)
+
+
 def test_grids_merge_into_rectangles_of_one_radiance():
     """merged_panels: an L of 2 x 2 blocks of quads is two rectangles that tile it, the same for
     any order; quads of two radiances, or folded along their shared edge, stay apart; quads poked
