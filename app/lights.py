@@ -198,24 +198,29 @@ def texture_lookup(lin: np.ndarray, uv: np.ndarray) -> np.ndarray:
             + at(y0 + 1, x0) * (1 - fx) * fy + at(y0 + 1, x0 + 1) * fx * fy)
 
 
-def parallelogram_panels(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.ndarray) -> list:
-    """The pairs of triangles of p (T, 3, 3) that share an edge and make a parallelogram of one
-    radiance (a quad face split in two), wherever the file lists the two: [(t, u, corner, U, V)],
-    triangles t and u and the panel corner + a U + b V for a, b in [0, 1]. n: (T, 3) the
-    triangles' front normals; plain: (T,) the triangles that may pair (not a textured emitter's).
+def vertex_ids(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Ids of points q (N, 3): equal for equal positions (-0 is 0), numbered in the positions'
+    lexicographic order (x, then y, then z); and the distinct positions (M, 3), by id."""
+    q = q + 0.0
+    order = np.lexsort(q.T[::-1])
+    s = q[order]
+    new = np.concatenate([[True], np.any(s[1:] != s[:-1], axis=1)])[:len(q)]
+    ids = np.empty(len(q), np.int64)
+    ids[order] = np.cumsum(new) - 1
+    return ids, s[new]
 
-    The same panels in the same order for any order of the triangles: vertices are shared where
-    their positions are equal, the corner is the panel's lexicographically smallest vertex, U x V
-    points to the front, and where a triangle could pair with more than one neighbour (a grid of
-    quads) the pairs whose parallelograms are nearest rectangles are taken first (then by their
-    vertices). Sorting, O(T log T), then one pass over the candidate pairs."""
+
+def _pair_triangles(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.ndarray):
+    """parallelogram_panels as arrays: triangles a, b (P,), corner, U, V (P, 3), the panels'
+    corners as vertex ids (P, 4: corner, + U, + U + V, + V) and the vertices (M, 3) by id."""
     idx = np.nonzero(plain)[0]
-    _, vid = np.unique(p[idx].reshape(-1, 3) + 0.0, axis=0, return_inverse=True)  # + 0.0: -0 is 0
+    vid, verts = vertex_ids(p[idx].reshape(-1, 3))
     vid = vid.reshape(-1, 3)
     keep = (vid[:, 0] != vid[:, 1]) & (vid[:, 1] != vid[:, 2]) & (vid[:, 2] != vid[:, 0])
     idx, vid = idx[keep], vid[keep]
+    none = np.zeros(0, np.int64)
     if len(idx) < 2:
-        return []
+        return none, none, np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 4), np.int64), verts
     # every triangle's 3 edges as (smaller id, larger id), each with the corner opposite it
     tri, j = np.repeat(np.arange(len(idx)), 3), np.tile(np.arange(3), len(idx))
     e0, e1 = vid[tri, (j + 1) % 3], vid[tri, (j + 2) % 3]
@@ -236,6 +241,8 @@ def parallelogram_panels(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.
     U, V = pos[r, (c + 1) % 4] - corner, pos[r, (c + 3) % 4] - corner
     flip = (np.sum(np.cross(U, V) * (n[a] + n[b]), axis=1) < 0)[:, None]
     U, V = np.where(flip, V, U), np.where(flip, U, V)
+    turn = np.where(flip, np.array([0, 3, 2, 1]), np.arange(4))  # the corners' order: corner, + U, + U + V, + V
+    cyc = ids[r[:, None], (c[:, None] + turn) % 4]
     lu, lv = np.linalg.norm(U, axis=1), np.linalg.norm(V, axis=1)
     scale = np.maximum(lu, lv)
     ok = np.all(L[a] == L[b], axis=1) & (np.sum(n[a] * n[b], axis=1) > 0)
@@ -247,13 +254,139 @@ def parallelogram_panels(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.
     cand = cand[np.lexsort((*key[cand].T[::-1], skew[cand]))]
     used = np.zeros(len(p), bool)
     taken = []
-    for i in cand:
+    for i in cand.tolist():
         if not (used[a[i]] or used[b[i]]):
             used[a[i]] = used[b[i]] = True
             taken.append(i)
     taken = np.array(taken, np.int64)
     taken = taken[np.lexsort(key[taken].T[::-1])] if len(taken) else taken
-    return [(int(a[i]), int(b[i]), corner[i], U[i], V[i]) for i in taken]
+    return a[taken], b[taken], corner[taken], U[taken], V[taken], cyc[taken], verts
+
+
+def parallelogram_panels(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.ndarray) -> list:
+    """The pairs of triangles of p (T, 3, 3) that share an edge and make a parallelogram of one
+    radiance (a quad face split in two), wherever the file lists the two: [(t, u, corner, U, V)],
+    triangles t and u and the panel corner + a U + b V for a, b in [0, 1]. n: (T, 3) the
+    triangles' front normals; plain: (T,) the triangles that may pair (not a textured emitter's).
+
+    The same panels in the same order for any order of the triangles: vertices are shared where
+    their positions are equal, the corner is the panel's lexicographically smallest vertex, U x V
+    points to the front, and where a triangle could pair with more than one neighbour (a grid of
+    quads) the pairs whose parallelograms are nearest rectangles are taken first (then by their
+    vertices). Sorting, O(T log T), then one pass over the candidate pairs."""
+    a, b, corner, U, V, _, _ = _pair_triangles(p, n, L, plain)
+    return [(int(a[i]), int(b[i]), corner[i], U[i], V[i]) for i in range(len(a))]
+
+
+def merged_panels(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.ndarray) -> list:
+    """parallelogram_panels, with the panels that tile a larger parallelogram of one radiance
+    merged into it (a subdivided plane light, a tessellated emissive panel): [(triangles,
+    corner, U, V)], each panel's triangles (an index array) and its corner + a U + b V, the
+    corner its lexicographically smallest vertex and U x V to the front, as parallelogram_panels'.
+
+    Two panels are neighbours where they share a whole edge and their union is a parallelogram
+    (the sides that meet at the edge's ends go on straight, within 1e-6 radians: coplanar, one
+    front). A walk from each group's first panel gives every panel of the group its place
+    (i, j) and its axes (i along the first panel's U); then, in the order of (j, i), an unmerged
+    panel takes its right-hand neighbours while they last, and the row above while that row's
+    panels all are neighbours too (greedy rectangles: a whole grid becomes one panel, an L of
+    blocks two). A group that this cuts into more than sqrt(its panels) rectangles is left as
+    its panels. The same panels for any order of the triangles; O(P) after
+    parallelogram_panels' sort."""
+    a, b, _, _, _, cyc, verts = _pair_triangles(p, n, L, plain)
+    P = len(a)
+    # each panel's 4 edges (corner k to corner k + 1), the whole edges that two panels share
+    v0, v1 = cyc.ravel(), np.roll(cyc, -1, axis=1).ravel()
+    lo, hi = np.minimum(v0, v1), np.maximum(v0, v1)
+    order = np.lexsort((hi, lo))
+    same = np.concatenate([[False], (lo[order][1:] == lo[order][:-1]) & (hi[order][1:] == hi[order][:-1]), [False]])
+    first = np.nonzero(same[1:-1] & ~same[:-2] & ~same[2:])[0]
+    ka, kb = order[first], order[first + 1]
+    pa, ea, pb, eb = ka // 4, ka % 4, kb // 4, kb % 4
+    # at the edge's end a panel's side leaves it, the other's goes on straight from it
+    da = verts[cyc[pa, (ea + 3) % 4]] - verts[cyc[pa, ea]]
+    db = verts[cyc[pb, (eb + 2) % 4]] - verts[cyc[pb, (eb + 1) % 4]]
+    ok = (v0[ka] == v1[kb]) & np.all(L[a[pa]] == L[a[pb]], axis=1) & (np.sum(da * db, axis=1) < 0)
+    ok &= np.linalg.norm(np.cross(da, db), axis=1) <= 1e-6 * np.linalg.norm(da, axis=1) * np.linalg.norm(db, axis=1)
+    nbr = np.full((P, 4), -1, np.int64)
+    edge = np.zeros((P, 4), np.int64)
+    nbr[pa[ok], ea[ok]], edge[pa[ok], ea[ok]] = pb[ok], eb[ok]
+    nbr[pb[ok], eb[ok]], edge[pb[ok], eb[ok]] = pa[ok], ea[ok]
+    # a panel without neighbours is its own; the others are walked
+    alone = np.all(nbr < 0, axis=1)
+    owner = np.where(alone, 0, -1).tolist()  # >= 0: in a rectangle
+    rot, place = [-1] * P, {}
+    nbr, edge, cyc_l = nbr.tolist(), edge.tolist(), cyc.tolist()
+    # the walk: a panel's axes as which of its corners is its (i, j) cell's lower left (rot);
+    # its side s (0: -j, 1: +i, 2: +j, 3: -i) is its edge rot + s, the neighbour's side s + 2
+    for seed in np.nonzero(~alone)[0].tolist():  # in parallelogram_panels' order
+        if rot[seed] >= 0:
+            continue
+        rot[seed], place[seed] = 0, (seed, 0, 0)
+        queue = [seed]
+        for x in queue:
+            g, i, j = place[x]
+            for s, (di, dj) in enumerate(((0, -1), (1, 0), (0, 1), (-1, 0))):
+                e = (rot[x] + s) % 4
+                y = nbr[x][e]
+                if y >= 0 and rot[y] < 0:
+                    rot[y], place[y] = (edge[x][e] - s - 2) % 4, (g, i + di, j + dj)
+                    queue.append(y)
+
+    def side(x, s):  # the neighbour on side s of x, where its axes agree with x's
+        e = (rot[x] + s) % 4
+        y = nbr[x][e]
+        return y if y >= 0 and rot[y] == (edge[x][e] - s - 2) % 4 else -1
+
+    def at(y, k):  # corner k (0 lower left, 1 lower right, 2 upper right, 3 upper left) of panel y
+        return cyc_l[y][(rot[y] + k) % 4]
+
+    walked = []  # (group, its cells, its outline: corners' vertex ids)
+    for x in sorted(place, key=lambda x: (place[x][0], place[x][2], place[x][1])):
+        if owner[x] >= 0:
+            continue
+        row = [x]
+        owner[x] = 0
+        while (y := side(row[-1], 1)) >= 0 and owner[y] < 0:
+            row.append(y)
+            owner[y] = 0
+        rows = [row]
+        while True:
+            above = [side(y, 2) for y in rows[-1]]
+            if any(y < 0 or owner[y] >= 0 for y in above) or any(side(y, 1) != z for y, z in zip(above, above[1:])):
+                break
+            for y in above:
+                owner[y] = 0
+            rows.append(above)
+        walked.append((place[x][0], [y for r in rows for y in r],
+                       [at(row[0], 0), at(row[-1], 1), at(rows[-1][-1], 2), at(rows[-1][0], 3)]))
+    # a group that takes more than sqrt(its panels) rectangles is left as its panels: its lattice
+    # runs across its emitter's outline (quads poked into four triangles pair into a diamond
+    # lattice), and the rectangles are thin strips whose cells stratify worse than the rest's
+    cells_in = np.bincount([g for g, *_ in walked], weights=[len(c) for _, c, _ in walked], minlength=P)
+    rects_in = np.bincount([g for g, *_ in walked], minlength=P)
+    kept = [w for w in walked if rects_in[w[0]] ** 2 <= cells_in[w[0]]]
+    alone = np.array(alone)
+    for g, cells, _ in walked:
+        if rects_in[g] ** 2 > cells_in[g]:
+            alone[cells] = True
+    owner = np.full(P, -1, np.int64)
+    owner[alone] = np.arange(int(alone.sum()))
+    for r, (_, cells, _) in enumerate(kept):
+        owner[cells] = int(alone.sum()) + r
+    outline = np.concatenate([cyc[alone], np.array([o for *_, o in kept], np.int64).reshape(-1, 4)])
+    if not len(outline):
+        return []
+    c = np.argmin(outline, axis=1)
+    r = np.arange(len(c))
+    corner = verts[outline[r, c]]
+    U, V = verts[outline[r, (c + 1) % 4]] - corner, verts[outline[r, (c + 3) % 4]] - corner
+    # each panel's triangles: its cells' pairs, in parallelogram_panels' order
+    tris = np.stack([a, b], axis=1)[np.argsort(owner, kind="stable")].ravel()
+    count = 2 * np.bincount(owner, minlength=len(outline))
+    end = np.cumsum(count)
+    return [(tris[end[i] - count[i]:end[i]], corner[i], U[i], V[i])
+            for i in np.lexsort(np.sort(outline, axis=1).T[::-1]).tolist()]
 
 
 def panel_rows(m: int, U: np.ndarray, V: np.ndarray) -> list[int]:
@@ -319,6 +452,122 @@ def split_samples(quota: np.ndarray, k: int) -> tuple[np.ndarray, int]:
         return out, int(count[-1])
 
 
+def canonical_corners(positions: np.ndarray, indices: np.ndarray) -> np.ndarray:
+    """indices (T, 3) with each triangle's corners turned (the winding kept) to start at its
+    lexicographically smallest position (x, then y, then z; the first of equal ones)."""
+    q = positions[indices]
+
+    def less(u, v):  # u before v, lexicographically (T,)
+        x, y, z = (u[:, i] < v[:, i] for i in range(3))
+        ex, ey = u[:, 0] == v[:, 0], u[:, 1] == v[:, 1]
+        return x | (ex & (y | (ey & z)))
+
+    r = np.arange(len(q))
+    first = np.where(less(q[:, 1], q[:, 0]), 1, 0)
+    first = np.where(less(q[:, 2], q[r, first]), 2, first)
+    return np.take_along_axis(indices, (first[:, None] + np.arange(3)) % 3, axis=1)
+
+
+HILBERT_BITS = 16  # per axis: 65536 steps across the emitters' largest extent
+
+
+def hilbert_keys(q: np.ndarray, bits: int = HILBERT_BITS) -> np.ndarray:
+    """The index along a Hilbert curve of integer points q (N, d), each coordinate in
+    [0, 2^bits), d * bits <= 62 (Skilling, "Programming the Hilbert curve", 2004: the axes to
+    the transposed index, then its bits interleaved): consecutive indices are neighbouring cells,
+    so a run of the curve is a compact region."""
+    x = [np.asarray(q[:, i], np.int64) for i in range(q.shape[1])]
+    d = len(x)
+    top = 1 << (bits - 1)
+    b = top
+    while b > 1:  # undo the excess work: per bit from the top, invert or exchange the lower bits
+        low = b - 1
+        for i in range(d):
+            hit = (x[i] & b) != 0
+            t = (x[0] ^ x[i]) & low
+            x0 = np.where(hit, x[0] ^ low, x[0] ^ t)
+            if i:
+                x[i] = np.where(hit, x[i], x[i] ^ t)
+            x[0] = x0
+        b >>= 1
+    for i in range(1, d):  # Gray encode
+        x[i] = x[i] ^ x[i - 1]
+    t = np.zeros_like(x[0])
+    b = top
+    while b > 1:
+        t = np.where((x[d - 1] & b) != 0, t ^ (b - 1), t)
+        b >>= 1
+    h = np.zeros_like(x[0])
+    for bit in range(bits - 1, -1, -1):
+        for i in range(d):
+            h = (h << 1) | (((x[i] ^ t) >> bit) & 1)
+    return h
+
+
+def curve_order(p: np.ndarray, n: np.ndarray, lum: np.ndarray) -> np.ndarray:
+    """The order of triangles p (T, 3, 3) along a Hilbert curve through their centroids, in the
+    emitters' plane where they lie in one (the axes of their area-weighted normal n (T, 3),
+    the normal's left out when they are flat along it), else in 3D (world axes where the normals
+    cancel): a run of it, a stratum of the rest's power CDF, is compact. The same order for any
+    order of the triangles (exact sums, sorted corners; ties by centroid, then luminance lum)."""
+    if len(p) < 2:
+        return np.arange(len(p))
+    c = np.sort(p, axis=1).sum(axis=1) / 3.0  # each coordinate's corners summed in one order
+    normal = np.array([math.fsum(n[:, i]) for i in range(3)])
+    facing = np.linalg.norm(normal) > 1e-9 * math.fsum(np.linalg.norm(n, axis=1))
+    axes = np.array(hemicube_axes(normal))[[1, 3, 0]] if facing else np.eye(3)  # t, b, n
+    coords = np.stack([c[:, 0] * a[0] + c[:, 1] * a[1] + c[:, 2] * a[2] for a in axes], axis=1)
+    lo = coords.min(axis=0)
+    ext = coords.max(axis=0) - lo
+    keep = ext > 1e-6 * ext.max()
+    key = np.zeros(len(p), np.int64)
+    if np.any(keep):
+        steps = 1 << HILBERT_BITS
+        q = np.clip(np.floor((coords[:, keep] - lo[keep]) / ext.max() * steps), 0, steps - 1)
+        key = hilbert_keys(q)
+    return np.lexsort((lum, c[:, 2], c[:, 1], c[:, 0], key))
+
+
+def stratum_sums(w: np.ndarray, total: float, k: int, q: np.ndarray) -> np.ndarray:
+    """Each of k strata of equal power over triangles of power w (T,) in their order (summing to
+    total) with its share of per-triangle quantities q (T, C): a triangle's split between two
+    strata in proportion to its power on either side. (k, C); they add up to q's sums."""
+    cdf = np.cumsum(w) / total
+    run = np.cumsum(q, axis=0)
+    u = np.arange(1, k) / k
+    i = np.minimum(np.searchsorted(cdf, u, side="left"), len(w) - 1)
+    prev = np.where(i > 0, cdf[np.maximum(i - 1, 0)], 0.0)
+    frac = np.clip((u - prev) / np.maximum(w[i] / total, 1e-300), 0.0, 1.0)
+    at = np.where((i > 0)[:, None], run[np.maximum(i - 1, 0)], 0.0) + frac[:, None] * q[i]
+    return np.diff(np.concatenate([np.zeros((1, q.shape[1])), at, run[-1:]]), axis=0)
+
+
+def stratum_points(p: np.ndarray, w: np.ndarray, total: float, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A point for each of k strata of equal power over triangles p (T, 3, 3) in their order
+    (power w (T,), summing to total), near its centre (k, 3): in the stratum's triangle whose
+    centroid is nearest the centre, at the centre's barycentrics there (clamped into it).
+    Returns each stratum's triangle (k,) and barycentrics (k, 3)."""
+    k = len(centre)
+    c = p.mean(axis=1)
+    cdf = np.cumsum(w) / total
+    edges = np.arange(k + 1) / k
+    first = np.searchsorted(cdf, edges[:-1], side="right")
+    last = np.minimum(np.searchsorted(cdf, edges[1:], side="left"), len(w) - 1)
+    tri = np.empty(k, np.int64)
+    for i in range(k):
+        cand = np.arange(min(first[i], last[i]), last[i] + 1)
+        cand = cand[w[cand] > 0] if np.any(w[cand] > 0) else cand
+        tri[i] = cand[np.argmin(np.sum((c[cand] - centre[i]) ** 2, axis=1))]
+    a, e0, e1 = p[tri, 0], p[tri, 1] - p[tri, 0], p[tri, 2] - p[tri, 0]
+    d = centre - a
+    d00, d01, d11 = np.sum(e0 * e0, 1), np.sum(e0 * e1, 1), np.sum(e1 * e1, 1)
+    d20, d21 = np.sum(d * e0, 1), np.sum(d * e1, 1)
+    det = np.maximum(d00 * d11 - d01 * d01, 1e-300)
+    beta, gamma = (d11 * d20 - d01 * d21) / det, (d00 * d21 - d01 * d20) / det
+    bary = np.maximum(np.stack([1.0 - beta - gamma, beta, gamma], axis=1), 0.0)
+    return tri, bary / bary.sum(axis=1, keepdims=True)
+
+
 def area_light_samples(meshes, k: int) -> list:
     """The emissive meshes (Mesh.emission, W/sr/m^2) as k shadowed cosine spots (SpotLight with
     cosine=True): points on their front sides, importance-sampled by emitted power (luminance x
@@ -328,28 +577,37 @@ def area_light_samples(meshes, k: int) -> list:
     the emitters', exact far from them.
 
     Parallelograms of one radiance (quads: parallelogram_panels, their triangles paired by shared
-    edges in any order) are panels, each with a whole number of the samples in proportion to its
-    power (split_samples: largest remainders that keep k): a panel of m samples is cut into m
-    cells of equal area, near square for any m (panel_rows), and each sample sits at its cell's
-    centre and carries the cell as its patch (SpotLight.patch, two half-extent vectors), what its
-    soft shadow is over. So no sample's stratum straddles two panels, and the patches tile each
-    panel. The rest (other triangles, textured emitters, panels with under one sample's share
-    of the power) share the other samples: sample i picks triangle t by the stratum
-    [i/k_r, (i+1)/k_r) of the rest's power CDF (in the meshes' order), with probability p_t, and a
-    point in it; it carries I = L(x) A_t / (k_r p_t) and a square of that area, A_t / (k_r p_t),
-    in the emitter's plane as its patch (a textured emitter's triangle is drawn by its mean
-    radiance, so the radiance at the point keeps it unbiased).
+    edges in any order; grids of them merged into the parallelograms they tile: merged_panels) are
+    panels, each with a whole number of the samples in proportion to its power (split_samples:
+    largest remainders that keep k): a panel of m samples is cut into m cells of equal area, near
+    square for any m (panel_rows), and each sample sits at its cell's centre and carries the cell
+    as its patch (SpotLight.patch, two half-extent vectors), what its soft shadow is over. So no
+    sample's stratum straddles two panels, the patches tile each panel, and a quad cut into a
+    grid gives the quad's samples. The rest (other triangles, textured emitters, panels with
+    under one sample's share of the power) share the other samples: sample i stands for the
+    stratum [i/k_r, (i+1)/k_r) of the rest's power CDF, its triangles along a Hilbert curve
+    through their centroids (curve_order: each stratum a compact region; a triangle on a
+    boundary split between two by its power), and sits at the stratum's power-weighted centre
+    (in the stratum's triangle nearest it: stratum_points); it carries the stratum's power,
+    I = the sum of L A over its part of the triangles (stratum_sums; a textured emitter's by its
+    small triangles' mean radiances), and a square of the stratum's area in the emitter's plane
+    as its patch.
+
+    The same samples, bit for bit, for any order of the meshes' triangles and of each one's corners.
     """
     from .scene import SpotLight
 
-    tris, rad, nrm, tex, plain = [], [], [], [], []
+    tris, rad, nrm, plain = [], [], [], []
     for m in meshes:
         if m.emission is None or m.transmittance is not None:
             continue
-        p = m.positions.astype(np.float64)[m.indices]
+        # each triangle's corners turned to start at its lexicographically smallest (the winding
+        # kept): its normal, area and sample points the same wherever the file starts it
+        ind = canonical_corners(m.positions.astype(np.float64), m.indices)
+        p = m.positions.astype(np.float64)[ind]
         n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
         # the front: the side the file's vertex normals point to
-        vn = m.normals.astype(np.float64)[m.indices].sum(axis=1)
+        vn = m.normals.astype(np.float64)[ind].sum(axis=1)
         n = np.where((np.sum(n * vn, axis=1) < 0)[:, None], -n, n)
         tris.append(p)
         nrm.append(n)
@@ -359,7 +617,7 @@ def area_light_samples(meshes, k: int) -> list:
             # split each triangle into s x s smaller ones (up to ~64k in all), so that the samples
             # follow the texture inside a triangle too; each one's mean radiance from 16 points
             s = int(np.clip(math.isqrt(max(TEXTURED_SUBTRIANGLES // len(p), 1)), 1, 8))
-            uv = m.uvs.astype(np.float64)[m.indices]
+            uv = m.uvs.astype(np.float64)[ind]
             p, uv, n = split_triangles(p, s), split_triangles(uv, s), np.repeat(n, s * s, axis=0) / (s * s)
             tris[-1], nrm[-1] = p, n
             lin = srgb_to_linear(np.asarray(m.emission_texture, np.float64)[..., :3] / 255.0)  # decoded once
@@ -367,63 +625,49 @@ def area_light_samples(meshes, k: int) -> list:
                 [texture_lookup(lin, np.einsum("j,tjc->tc", b, uv)) for b in TRI_POINTS], axis=0)
         rad.append(L)
         plain.append(np.full(len(p), not textured))
-        tex.append((m, len(p), (uv, lin) if textured else None))  # its triangles' uvs and texture, for the samples
     if k <= 0 or not tris:
         return []
     p, n, L = np.concatenate(tris), np.concatenate(nrm), np.concatenate(rad)
     area = np.linalg.norm(n, axis=1) / 2
-    lum = np.maximum(L @ LUMINANCE, 1e-12 * np.maximum(L.max(axis=1), 1e-30))
+    # the luminance term by term: a matrix product's rounding can depend on the row's place
+    lum = np.maximum(L[:, 0] * LUMINANCE[0] + L[:, 1] * LUMINANCE[1] + L[:, 2] * LUMINANCE[2],
+                     1e-12 * np.maximum(L.max(axis=1), 1e-30))
     w = lum * area
     total = math.fsum(w)  # exactly rounded: the same for any order of the triangles
     if not total > 0:
         return []
-    panels = parallelogram_panels(p, n, L, np.concatenate(plain))
-    counts, k_rest = split_samples(np.array([k * (w[t] + w[u]) / total for t, u, *_ in panels]), k)
+    panels = merged_panels(p, n, L, np.concatenate(plain))
+    counts, k_rest = split_samples(np.array([k * math.fsum(w[tri]) / total for tri, *_ in panels]), k)
     pts, unit, intensity, patch, patch_area = [], [], [], [], []
     rest = np.ones(len(p), bool)
-    for (t, u, corner, U, V), m in zip(panels, counts):
+    for (tri, corner, U, V), m in zip(panels, counts):
         if m == 0:
             continue
-        rest[[t, u]] = False
+        rest[tri] = False
         centre, half = panel_cells(int(m), U, V)
         cross = np.cross(U, V)
         pts.append(corner + centre[:, :1] * U + centre[:, 1:] * V)
         unit.append(np.broadcast_to(cross / np.linalg.norm(cross), (m, 3)))
-        intensity.append(np.broadcast_to(L[t] * np.linalg.norm(cross) / m, (m, 3)))  # L x the cell's area
+        intensity.append(np.broadcast_to(L[tri[0]] * np.linalg.norm(cross) / m, (m, 3)))  # L x the cell's area
         patch.append(np.stack([half[:, :1] * U, half[:, 1:] * V], axis=1))
         patch_area.append(np.full(m, np.linalg.norm(cross) / m))
     ri = np.nonzero(rest)[0]
+    ri = ri[curve_order(p[ri], n[ri], lum[ri])]  # strata compact, and the same for any order of the file
     if k_rest > 0:
         w_rest = math.fsum(w[ri])
-        cdf = np.cumsum(w[ri]) / w_rest
-        uq = (np.arange(k_rest) + 0.5) / k_rest
-        s = np.minimum(np.searchsorted(cdf, uq, side="right"), len(ri) - 1)
-        lo = np.where(s > 0, cdf[np.maximum(s - 1, 0)], 0.0)
-        su = np.sqrt(np.clip((uq - lo) / np.maximum(cdf[s] - lo, 1e-300), 0.0, 1.0))
-        v = np.mod(0.5 + np.arange(k_rest) * (math.sqrt(5.0) - 1.0) / 2.0, 1.0)  # golden-ratio second dimension
+        # each stratum's power (W/sr per channel), area and power-weighted centre, exactly
+        sums = stratum_sums(w[ri], w_rest, k_rest, np.column_stack(
+            [L[ri] * area[ri, None], area[ri], w[ri, None] * p[ri].mean(axis=1), w[ri]]))
+        s, b = stratum_points(p[ri], w[ri], w_rest, sums[:, 4:7] / sums[:, 7:])
         t = ri[s]
-        b = np.stack([1.0 - su, su * (1.0 - v), su * v], axis=1)
         pts.append(np.einsum("kj,kjc->kc", b, p[t]))
-        # the radiance at each sample point: a textured emitter's texture there (its triangle was
-        # drawn by the triangle's mean, so L(x) A_t / (k p_t) stays unbiased)
-        Lx = L[t].copy()
-        start = 0
-        for m, count, mapped in tex:
-            end = start + count
-            sel = np.nonzero((t >= start) & (t < end))[0]
-            if mapped is not None and len(sel):
-                uvs, lin = mapped
-                uv = np.einsum("kj,kjc->kc", b[sel], uvs[t[sel] - start])
-                Lx[sel] = np.asarray(m.emission, np.float64) * texture_lookup(lin, uv)
-            start = end
         nt = n[t] / np.maximum(np.linalg.norm(n[t], axis=1, keepdims=True), 1e-300)
         unit.append(nt)
-        a_t = w_rest / k_rest / lum[t]  # the emitter area a sample stands for, A_t / (k p_t)
-        intensity.append(Lx * a_t[:, None])
-        # its patch: a square of that area in the emitter's plane
-        h = 0.5 * np.sqrt(a_t)
+        intensity.append(sums[:, :3])  # the stratum's power: L x area over its part of the triangles
+        # its patch: a square of the stratum's area in the emitter's plane
+        h = 0.5 * np.sqrt(sums[:, 3])
         patch.append(np.array([[axes[1] * x, axes[3] * x] for axes, x in ((hemicube_axes(d), x) for d, x in zip(nt, h))]))
-        patch_area.append(a_t)
+        patch_area.append(sums[:, 3])
     pts, unit, intensity = np.concatenate(pts), np.concatenate(unit), np.concatenate(intensity)
     patch, patch_area = np.concatenate(patch), np.concatenate(patch_area)
     size = float(np.linalg.norm(p.reshape(-1, 3).max(axis=0) - p.reshape(-1, 3).min(axis=0)))

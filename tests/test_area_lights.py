@@ -416,15 +416,163 @@ def test_quads_pair_by_shared_edge_in_any_order():
         _, shuffled = panels(_emitter(rects, LOOSE, seed))
         assert [(c.tolist(), U.tolist(), V.tolist()) for _, _, c, U, V in shuffled] == \
             [(c.tolist(), U.tolist(), V.tolist()) for _, _, c, U, V in got]
-        for k in (13, 16, 64):  # 13: four of the six grid quads get a second sample (a tie)
-            a = area_light_samples(_emitter(rects, LOOSE), k)
-            b = area_light_samples(_emitter(rects, LOOSE, seed), k)
-            assert len(a) == len(b) == k
-            for x, y in zip(a, b):
-                if x.position[2] > 0.5:
-                    continue  # the loose triangle's: drawn in it by the file's order of the rest
-                assert np.array_equal(x.position, y.position) and np.array_equal(x.intensity, y.intensity), (seed, k)
-                assert np.array_equal(x.patch, y.patch), (seed, k)
+        for k in (13, 16, 64):  # the grid merges into one panel; the loose triangle is the rest
+            _same_samples(area_light_samples(_emitter(rects, LOOSE), k), area_light_samples(_emitter(rects, LOOSE, seed), k))
+
+
+def _same_samples(a, b, tol=0.0):
+    """Two lists of area-light samples are the same, in the same order (to tol, metres and W/sr)."""
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        assert np.allclose(x.position, y.position, rtol=0, atol=tol), (x.position, y.position)
+        assert np.allclose(x.intensity, y.intensity, rtol=0, atol=tol) and np.allclose(x.patch, y.patch, rtol=0, atol=tol)
+        assert np.array_equal(x.direction, y.direction) and x.radius == pytest.approx(y.radius, abs=tol)
+
+
+def _grid_light(quad, cuts_u, cuts_v, seed=None):
+    """A quad emitter Mesh (corners A, B, C, D in turn) cut into a grid of quads at the fractions
+    cuts_u along A -> B and cuts_v along A -> D (0 and 1 included, corners exact), each cell two
+    triangles along a diagonal of its own; with a seed, the triangles shuffled, their corners turned."""
+    from app.scene import Mesh
+
+    A, B, C, D = (np.asarray(x, np.float64) for x in quad.positions[np.unique(quad.indices)][:4])
+    rng = np.random.default_rng(seed if seed is not None else 0)
+
+    def at(s, t):
+        return (1 - t) * ((1 - s) * A + s * B) + t * ((1 - s) * D + s * C)
+
+    tris = []
+    for s0, s1 in zip(cuts_u, cuts_u[1:]):
+        for t0, t1 in zip(cuts_v, cuts_v[1:]):
+            a, b, c, d = at(s0, t0), at(s1, t0), at(s1, t1), at(s0, t1)
+            tris += [(a, b, c), (a, c, d)] if rng.integers(2) else [(a, b, d), (b, c, d)]
+    p = np.array(tris)
+    if seed is not None:
+        p = np.array([np.roll(x, r, axis=0) for x, r in zip(p[rng.permutation(len(p))], rng.integers(0, 3, len(p)))])
+    q = p.reshape(-1, 3).astype(np.float32)
+    return Mesh("light", q, np.tile(quad.normals[0], (len(q), 1)), np.arange(len(q), dtype=np.uint32).reshape(-1, 3),
+                quad.albedo, emission=quad.emission)
+
+
+@pytest.mark.parametrize("k", [13, 16, 64])
+def test_a_subdivided_light_samples_as_the_plain_quad(k):
+    """The McGuire box's ceiling light cut into a 16 x 16 grid of quads, or an uneven 5 x 3 one
+    (each quad under one sample's share: they all went to the rest, square patches in the file's
+    order), shuffled or not: the grid merges back into the one rectangle, and its samples are the
+    plain quad's (positions, powers, patches)."""
+    scene = load_scene(DATA / "cornell-original" / "CornellBox-Original.obj")
+    quad = next(m for m in scene.meshes if m.emission is not None)
+    # a 4-vertex quad whose corners go around it (the grid's A, B, C, D)
+    assert len(quad.positions[np.unique(quad.indices)]) == 4
+    plain = area_light_samples([quad], k)
+    even = np.linspace(0.0, 1.0, 17)
+    for cuts in ((even, even), ([0.0, 0.1, 0.45, 0.5, 0.9, 1.0], [0.0, 0.3, 0.35, 1.0])):
+        for seed in (None, 0, 1):
+            _same_samples(area_light_samples([_grid_light(quad, *cuts, seed)], k), plain, tol=1e-9)
+
+
+def test_make_split_light_writes_the_box_with_its_light_cut(tmp_path):
+    """docs/make_split_light.py (docs/scenes.md): the McGuire box with its light as a shuffled
+    16 x 16 grid samples as the file's quad; poked or triangulated, the light keeps its power."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parent.parent / "docs" / "make_split_light.py"
+    plain = area_light_samples(load_scene(DATA / "cornell-original" / "CornellBox-Original.obj").meshes, 16)
+    for args in (["--grid", "16", "--shuffle", "1"], ["--poked", "4"], ["--delaunay", "30"]):
+        out = tmp_path / f"{args[0][2:]}.obj"
+        subprocess.run([sys.executable, str(script), str(out), *args], check=True, capture_output=True)
+        got = area_light_samples(load_scene(out).meshes, 16)
+        if args[0] == "--grid":
+            _same_samples(got, plain, tol=1e-9)
+        assert np.allclose(sum(x.intensity for x in got), sum(x.intensity for x in plain), rtol=1e-6)
+
+
+def test_grids_merge_into_rectangles_of_one_radiance():
+    """merged_panels: an L of 2 x 2 blocks of quads is two rectangles that tile it, the same for
+    any order; quads of two radiances, or folded along their shared edge, stay apart; quads poked
+    into four triangles about their centres (pairs across the quads' edges: a diamond lattice
+    that rectangles would cut into thin strips) stay diamonds."""
+    from app.lights import merged_panels
+
+    def panels(meshes):
+        p = np.concatenate([m.positions.astype(np.float64)[m.indices] for m in meshes])
+        L = np.concatenate([np.broadcast_to(m.emission, (len(m.indices), 3)) for m in meshes])
+        n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        n = np.where(n[:, 1:2] > 0, -n, n)  # the front: down
+        return merged_panels(p, n, L, np.ones(len(p), bool))
+
+    ell = [(x, z, x + 0.5, z + 0.5, 5.0, (4 * x + 2 * z) % 2 < 1) for x in np.arange(4) / 2 for z in np.arange(4) / 2
+           if x < 1 or z < 1]
+    got = panels(_emitter(ell))
+    assert len(got) == 2
+    area = [np.linalg.norm(np.cross(U, V)) for _, _, U, V in got]
+    assert sorted(area) == pytest.approx([1.0, 2.0]) and sorted(len(t) for t, *_ in got) == [8, 16]
+    for seed in range(4):
+        shuffled = panels(_emitter(ell, seed=seed))
+        assert [(c.tolist(), U.tolist(), V.tolist()) for _, c, U, V in shuffled] == \
+            [(c.tolist(), U.tolist(), V.tolist()) for _, c, U, V in got]
+    assert len(panels(_emitter([(0.0, 0.0, 1.0, 1.0, 5.0, 0), (1.0, 0.0, 2.0, 1.0, 4.0, 0)]))) == 2
+    folded = _emitter([(0.0, 0.0, 1.0, 1.0, 5.0, 0), (1.0, 0.0, 2.0, 1.0, 5.0, 0)])
+    pos = folded[0].positions.copy()
+    pos[pos[:, 0] > 1.5, 1] -= 0.1  # the second quad's far side lowered: a fold along x = 1
+    folded[0].positions = pos
+    assert len(panels(folded)) == 2
+    poked = [(((x + 0.5, z + 0.5), a, b), 5.0) for x in range(6) for z in range(6)
+             for a, b in zip([(x, z), (x + 1, z), (x + 1, z + 1), (x, z + 1)], [(x + 1, z), (x + 1, z + 1), (x, z + 1), (x, z)])]
+    diamonds = panels(_emitter([], poked))
+    assert len(diamonds) == 2 * 6 * 5 and all(len(t) == 2 for t, *_ in diamonds)
+
+
+def test_the_rest_is_stratified_along_a_curve_the_same_for_any_order():
+    """Triangles that make no panel (a Delaunay triangulation of random points over a 1 m
+    square): their samples are the same, bit for bit, however the triangles are listed; each of
+    the K = 16 strata of the power CDF is a compact region along a Hilbert curve (measured: the
+    widest one's centroids span 0.42 m, a square of its area 0.35 m), where in the file's
+    (shuffled) order a stratum spread over the whole square (1.37 m); each sample carries its
+    stratum's power, the total exactly, and sits at its centre: no two samples nearer than half
+    a stratum's side (measured 0.216 / 0.075 m at K = 16 / 64; at the CDF's midpoints, on the
+    strata's edges, 0.118 / 0.023 m, in the file's order 0.021 / 0.026 m)."""
+    from scipy.spatial import Delaunay
+
+    from app.lights import curve_order
+
+    rng = np.random.default_rng(3)
+    pts = np.concatenate([rng.uniform(-0.5, 0.5, (300, 2)), [(-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5)]])
+    tri = [tuple(map(tuple, pts[s])) for s in Delaunay(pts).simplices]
+    loose = [(t if (t[1][0] - t[0][0]) * (t[2][1] - t[0][1]) > (t[1][1] - t[0][1]) * (t[2][0] - t[0][0]) else t[::-1], 5.0)
+             for t in tri]  # wound to face down
+    for k in (16, 64):
+        want = area_light_samples(_emitter([], loose), k)
+        for seed in range(3):
+            _same_samples(area_light_samples(_emitter([], loose, seed), k), want)
+        power = np.array([x.intensity for x in want])
+        assert np.allclose(power.sum(axis=0), 5.0, rtol=1e-12, atol=0) and np.allclose(power, 5.0 / k, rtol=1e-12)
+        q = np.array([x.position[[0, 2]] for x in want])
+        gap = np.linalg.norm(q[:, None] - q[None], axis=2) + np.eye(k)
+        assert gap.min() > 0.5 * np.sqrt(1.0 / k), (k, gap.min())
+    p = np.concatenate([m.positions.astype(np.float64)[m.indices] for m in _emitter([], loose, 0)])
+    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    w = np.linalg.norm(n, axis=1)
+    centroid = p.mean(axis=1)[:, [0, 2]]
+
+    def widest(order, k=16):  # the widest stratum's centroids' bounding box diagonal
+        stratum = np.minimum((np.cumsum(w[order]) - 0.5 * w[order]) / w.sum() * k, k - 1).astype(int)
+        return max(np.linalg.norm(np.ptp(centroid[order][stratum == i], axis=0)) for i in range(k))
+
+    assert widest(curve_order(p, n, np.ones(len(p)))) < 0.5 < widest(np.arange(len(p)))
+
+
+def test_hilbert_keys_step_to_a_neighbouring_cell():
+    """hilbert_keys numbers every cell of a 2^b grid once (2D and 3D), each next to the last."""
+    from app.lights import hilbert_keys
+
+    for d in (2, 3):
+        g = np.stack(np.meshgrid(*[np.arange(8)] * d, indexing="ij"), -1).reshape(-1, d)
+        key = hilbert_keys(g, 3)
+        assert sorted(key.tolist()) == list(range(len(g)))
+        assert np.all(np.abs(np.diff(g[np.argsort(key)], axis=0)).sum(axis=1) == 1)
 
 
 def test_a_triangle_pairs_into_its_rectangle_first():
@@ -605,15 +753,17 @@ def test_textured_emitter_is_seen_with_its_texture(tmp_path, render):
 
 
 def test_textured_emitter_samples_follow_the_texture(tmp_path, render):
-    """The samples go where the power is (4/5 of them on the bright half) and carry the texture's
-    radiance: the floor's irradiance against the integral of the textured radiance."""
+    """The samples go where the power is (4/5 of them on the bright half) and carry their strata's
+    power: the floor's irradiance against the integral of the textured radiance."""
     scene = load_scene(_textured_emitter_scene(tmp_path, "above"))
     assert scene.meshes[-1].emission_texture is not None
     spots = area_light_samples(scene.meshes, 64)
     bright = np.mean([s.position[0] < 0 for s in spots])
     assert abs(bright - 0.8) < 0.05, bright
-    total = sum(float(s.intensity[0]) for s in spots)  # sum of I = integral of L dA in expectation
-    assert total == pytest.approx(LE * (0.5 + 0.5 * DIM), rel=0.02)
+    # sum of I = the integral of L dA over the small triangles' mean radiances (measured 0.9998 of
+    # the texture's; 0.989 when each sample carried L(x) A_t / (k p_t), exact only in expectation)
+    total = sum(float(s.intensity[0]) for s in spots)
+    assert total == pytest.approx(LE * (0.5 + 0.5 * DIM), rel=1e-3)
     f = render(scene, indirect=False, ao=False, area_lights=64, shadow_size=256, width=128, height=96)
     p = f.read("gbuf_position")
     floor = (p[..., 3] > 0) & (np.abs(p[..., 1]) < 1e-3)
