@@ -983,7 +983,7 @@ def _obj_checked(path: Path) -> bytes | None:
     """
     import re
 
-    data = path.read_bytes()
+    data = path.read_bytes().removeprefix(UTF8_BOM)  # (trimesh reads it as part of the first statement)
     # as trimesh reads it: a statement after each "\n", a line that ends in a backslash joined to the next
     text = b"\n" + data.replace(b"\r\n", b"\n").replace(b"\\\n", b"")
     fixed = None
@@ -1083,10 +1083,16 @@ def _obj_number_error(path: Path) -> str | None:
     return None
 
 
+UTF8_BOM = b"\xef\xbb\xbf"
+
+
 def as_utf8(data: bytes) -> bytes:
-    """Text as UTF-8: as it is when it is UTF-8, else read as Latin-1 (Windows tools write names
-    with accents so), so that trimesh (UTF-8, else a guess from the first 1000 bytes) and the
-    loader read the same material and file names from an OBJ and its MTL."""
+    """Text as UTF-8 without a byte order mark: as it is when it is UTF-8, else read as Latin-1
+    (Windows tools write names with accents so), so that trimesh (UTF-8, else a guess from the
+    first 1000 bytes) and the loader read the same material and file names from an OBJ and its
+    MTL. A byte order mark (Notepad writes one) is dropped: trimesh took it as part of the first
+    statement, so the first vertex or material was not one."""
+    data = data.removeprefix(UTF8_BOM)
     try:
         data.decode("utf-8")
         return data

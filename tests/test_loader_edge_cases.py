@@ -561,3 +561,20 @@ def test_one_field_of_view_range_for_flags_scene_files_and_camera_paths(tmp_path
     assert main(["capture", "nope", "--fov", str(fov), "--out", str(tmp_path / "x.png")]) == 2
     err = capsys.readouterr().err
     assert ("--fov" in err) != ok, err
+
+
+@pytest.mark.parametrize("bom_in", ["obj", "mtl", "both"])
+def test_obj_and_mtl_with_a_byte_order_mark(tmp_path, bom_in):
+    """A UTF-8 byte order mark at the start (Windows Notepad, some exporters): the first vertex
+    is still a vertex (the face kept, not refused as beyond the file's vertices) and the first
+    material is still defined."""
+    bom = b"\xef\xbb\xbf"
+    mtl = b"newmtl wood\nKd 0.2 0.4 0.6\n"
+    (tmp_path / "m.mtl").write_bytes((bom if bom_in != "obj" else b"") + mtl)
+    obj = b"v -1 0 0\nv 1 0 0\nv 1 2 0\nv -1 2 0\nmtllib m.mtl\nusemtl wood\nf 1 2 3 4\n"
+    (tmp_path / "q.obj").write_bytes((bom if bom_in != "mtl" else b"") + obj)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # (no "usemtl 'wood' not defined")
+        m = load_scene(tmp_path / "q.obj").meshes[0]
+    assert len(m.indices) == 2 and np.allclose(np.sort(m.positions[:, 0]), [-1, -1, 1, 1])
+    assert np.allclose(m.albedo, [0.2, 0.4, 0.6])
