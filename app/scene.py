@@ -1683,7 +1683,11 @@ def _material(visual, linear_colours: bool = False):
     kind = getattr(visual, "kind", None)
 
     def decode(c):
-        vc = np.asarray(c, np.float64)[:, :3] / 255.0
+        # trimesh's vertex_colors are 8-bit; glTF's COLOR_0 beside a material is the accessor as it
+        # is: float in [0, 1], or normalized 8- or 16-bit integers
+        c = np.asarray(c)
+        top = float(np.iinfo(c.dtype).max) if c.dtype.kind in "ui" else 1.0
+        vc = c[:, :3].astype(np.float64) / top
         return (vc if linear_colours else srgb_to_linear(vc)).astype(np.float32)
 
     if kind == "vertex":

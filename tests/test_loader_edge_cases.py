@@ -578,3 +578,28 @@ def test_obj_and_mtl_with_a_byte_order_mark(tmp_path, bom_in):
         m = load_scene(tmp_path / "q.obj").meshes[0]
     assert len(m.indices) == 2 and np.allclose(np.sort(m.positions[:, 0]), [-1, -1, 1, 1])
     assert np.allclose(m.albedo, [0.2, 0.4, 0.6])
+
+
+@pytest.mark.parametrize("component", ["float", "unsigned short", "unsigned byte"])
+def test_gltf_vertex_colours_of_a_textured_mesh(tmp_path, component):
+    """COLOR_0 beside a base colour texture (trimesh keeps it as the raw accessor): float in
+    [0, 1], or normalized 16-bit and 8-bit integers, all the same linear colours (float was
+    read over 255, near black; 16-bit 257 times too bright)."""
+    from PIL import Image
+
+    Image.new("RGB", (2, 2), (255, 255, 255)).save(tmp_path / "white.png")
+    rgba = np.array([[1.0, 0.0, 0.0, 1.0], [0.0, 0.5, 0.0, 1.0], [0.0, 0.0, 1.0, 1.0], [0.25, 0.25, 0.25, 1.0]])
+    g = _textured(tmp_path, "white.png")
+    if component == "float":
+        colours = {"bufferView": g.view(rgba.astype(np.float32)), "componentType": 5126}
+    else:
+        dtype, code = (np.uint16, 5123) if component == "unsigned short" else (np.uint8, 5121)
+        top = np.iinfo(dtype).max
+        colours = {"bufferView": g.view(np.round(rgba * top).astype(dtype)), "componentType": code, "normalized": True}
+    g.doc["accessors"].append(dict(colours, count=4, type="VEC4"))
+    g.doc["meshes"][0]["primitives"][0]["attributes"]["COLOR_0"] = len(g.doc["accessors"]) - 1
+    m = _quiet_load(g.save(tmp_path / "c.gltf")).meshes[0]
+    assert m.texture is not None and m.colors is not None
+    by_corner = {tuple(p): c for p, c in zip(FLOOR.tolist(), rgba[:, :3])}
+    want = np.array([by_corner[tuple(p)] for p in m.positions.tolist()])
+    np.testing.assert_allclose(m.colors, want, atol=3e-3)
