@@ -74,8 +74,9 @@ def for_trimesh(path: Path, doc: dict) -> tuple[bytes | None, list[str]]:
     plain nodes (trimesh leaves a camera node out of its scene graph, so a mesh under it has no
     path to the world; the loader reads the camera itself, `camera`); URIs percent-decoded (RFC
     3986: "my%20data.bin" is the file "my data.bin"); TRIANGLE_FAN primitives made TRIANGLES and
-    sparse accessors made dense (trimesh drops the first and ignores the second), their data in
-    one more buffer; an image in a bufferView that does not exist left without one (trimesh
+    sparse accessors made dense (trimesh drops the first and ignores the second) and normalized
+    integer accessors float (trimesh reads their integers as they are: texture coordinates of
+    65535), their data in one more buffer; an image in a bufferView that does not exist left without one (trimesh
     fails on it). ValueError (naming the accessor) for data that cannot be read."""
     import copy
 
@@ -99,12 +100,20 @@ def for_trimesh(path: Path, doc: dict) -> tuple[bytes | None, list[str]]:
     data = _Buffers(path, doc)
     accessors = _list(out, "accessors")
     for i, a in enumerate(accessors):
-        if isinstance(a, dict) and "sparse" in a:
+        normalized = isinstance(a, dict) and a.get("normalized") is True and a.get("componentType") in INTEGER_RANGE
+        if isinstance(a, dict) and ("sparse" in a or normalized):
+            what = "sparse" if "sparse" in a else "normalized"
             try:
                 dense = data.accessor(i)
             except (KeyError, IndexError, TypeError, ValueError) as exc:
-                raise ValueError(f"sparse accessor {i} cannot be read ({type(exc).__name__}: {exc})") from None
+                raise ValueError(f"{what} accessor {i} cannot be read ({type(exc).__name__}: {exc})") from None
             accessors[i] = {k: v for k, v in a.items() if k not in ("sparse", "byteOffset")}
+            if normalized:  # glTF: c / max, at least -1 (trimesh reads the integers as they are: uvs of 65535)
+                dense = np.maximum(dense.astype(np.float32) / INTEGER_RANGE[a["componentType"]], -1.0)
+                accessors[i].update(componentType=5126, normalized=False)
+                for key in ("min", "max"):
+                    if key in accessors[i]:  # (bounds are in the accessor's own integers)
+                        del accessors[i][key]
             accessors[i]["bufferView"] = _append_view(out, extra, dense)
     for k, mesh in enumerate(_list(out, "meshes")):
         name = mesh.get("name") if isinstance(mesh, dict) and isinstance(mesh.get("name"), str) else f"mesh {k}"
@@ -167,6 +176,7 @@ def unquote(uri: str) -> str:
 
 
 COMPONENTS = {5120: "i1", 5121: "u1", 5122: "<i2", 5123: "<u2", 5125: "<u4", 5126: "<f4"}
+INTEGER_RANGE = {5120: 127.0, 5121: 255.0, 5122: 32767.0, 5123: 65535.0}  # a normalized one's largest value
 WIDTHS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
 
 

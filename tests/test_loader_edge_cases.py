@@ -603,3 +603,32 @@ def test_gltf_vertex_colours_of_a_textured_mesh(tmp_path, component):
     by_corner = {tuple(p): c for p, c in zip(FLOOR.tolist(), rgba[:, :3])}
     want = np.array([by_corner[tuple(p)] for p in m.positions.tolist()])
     np.testing.assert_allclose(m.colors, want, atol=3e-3)
+
+
+@pytest.mark.parametrize("component", ["unsigned short", "unsigned byte"])
+def test_gltf_normalized_texture_coordinates_interleaved(tmp_path, component):
+    """TEXCOORD_0 as normalized integers (glTF 2.0 allows 8- and 16-bit ones), interleaved with
+    the positions in one bufferView with a byteStride: the same uvs as floats (trimesh read the
+    integers themselves: uvs of 0..65535)."""
+    from PIL import Image
+
+    Image.new("RGB", (2, 2), (255, 255, 255)).save(tmp_path / "white.png")
+    uv = np.array([[0, 0], [0, 1], [1, 1], [1, 0.5]])
+    dtype, code = (np.uint16, 5123) if component == "unsigned short" else (np.uint8, 5121)
+    packed = np.round(uv * np.iinfo(dtype).max).astype(dtype)
+    stride = 12 + 4
+    rows = b"".join(FLOOR[k].tobytes() + packed[k].tobytes().ljust(4, b"\0") for k in range(4))
+    g = _textured(tmp_path, "white.png")
+    prim = g.doc["meshes"][0]["primitives"][0]
+    view = g.view(np.frombuffer(rows, np.uint8))
+    g.doc["bufferViews"][view]["byteStride"] = stride
+    g.doc["accessors"][prim["attributes"]["POSITION"]].update(bufferView=view)
+    g.doc["accessors"].append({"bufferView": view, "byteOffset": 12, "componentType": code, "normalized": True,
+                               "count": 4, "type": "VEC2"})
+    prim["attributes"]["TEXCOORD_0"] = len(g.doc["accessors"]) - 1
+    m = _quiet_load(g.save(tmp_path / "n.gltf")).meshes[0]
+    assert m.uvs is not None
+    by_corner = {tuple(p): t for p, t in zip(FLOOR.tolist(), uv)}
+    want = np.array([by_corner[tuple(p)] for p in m.positions.tolist()])
+    np.testing.assert_allclose(m.uvs[:, 0], want[:, 0], atol=3e-3)
+    np.testing.assert_allclose(m.uvs[:, 1], 1.0 - want[:, 1], atol=3e-3)  # (glTF's v down, the mesh's up)
