@@ -240,7 +240,7 @@ GIF_MAX_FPS = 50.0  # 2 hundredths of a second a frame: browsers play 0 or 1 as 
 def gif_delays_ms(frames: int, fps: float) -> list[int]:
     """Each GIF frame's delay (ms, whole hundredths of a second as the format stores them), the
     rounding carried from frame to frame so that frame k starts at k / fps to the hundredth:
-    30 FPS is 30, 30, 40, ... ms (one delay of 30 ms for all would play 33.3 FPS)."""
+    30 FPS is 30, 40, 30, ... ms (one delay of 30 ms for all would play 33.3 FPS)."""
     ends = [round(100.0 * (k + 1) / fps) for k in range(frames)]
     return [10 * (b - a) for a, b in zip([0] + ends[:-1], ends)]
 
