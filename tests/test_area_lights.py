@@ -658,7 +658,7 @@ def test_bad_area_lights_flag(tmp_path, capsys, flags):
 
     assert main(["capture", "cornell", "--out", str(tmp_path / "o.png"), *flags]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "area_lights" in err[0]
+    assert len(err) == 1 and "--area-lights" in err[0] and "0..127" in err[0], err  # (the flag typed, not the field)
 
 
 def test_negative_emission_is_refused(tmp_path, capsys):
