@@ -978,8 +978,9 @@ def _obj_checked(path: Path) -> bytes | None:
     What is put right: trimesh skips `v<TAB>x y z` lines, resolves `f -4 -3 -2 -1` against
     the file's total vertex count instead of the count so far (the OBJ specification; the
     McGuire archive's Cornell box has both) and fails on a comment after a vertex or a face
-    (`f 1 2 3 # quad half`, which tinyobjloader and Blender read). Relative indices are made
-    absolute, tabs spaces, such comments dropped.
+    (`f 1 2 3 # quad half`) and skips indented statements (`  v 1 0 0`), which tinyobjloader
+    and Blender read. Relative indices are made absolute, tabs spaces, such comments and
+    indents dropped.
     """
     import re
 
@@ -987,7 +988,8 @@ def _obj_checked(path: Path) -> bytes | None:
     # as trimesh reads it: a statement after each "\n", a line that ends in a backslash joined to the next
     text = b"\n" + data.replace(b"\r\n", b"\n").replace(b"\\\n", b"")
     fixed = None
-    if b"\t" in data or re.search(rb"\n[flp] [^\n]*[ /]-", text) or re.search(rb"\n(?:v[tn]?|[flp])[ \t][^\n#]*#", text):
+    if (b"\t" in data or b"\n " in text or re.search(rb"\n[flp] [^\n]*[ /]-", text)
+            or re.search(rb"\n(?:v[tn]?|[flp])[ \t][^\n#]*#", text)):
         counts = [0, 0, 0]
         out = []
         for raw in data.splitlines():

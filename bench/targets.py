@@ -81,9 +81,9 @@ def summarise(gather: dict, fireflies: dict, tables: dict, shading: dict, cullin
         t8["edge_max_rel_err"] <= 1e-4, f"{t8['edge_max_rel_err']:.1e}")
     for scene, r in fireflies["scenes"].items():
         n0, n1 = r["no_ao"]["visible"], r["ao"]["visible"]
-        drop = 1 - n1 / n0 if n0 else 0.0
-        row(5, f"{scene}: fireflies, obscurance on vs off", drop, ">= 80% fewer", n0 and drop >= 0.8,
-            f"{n0} -> {n1} ({drop:.0%} fewer)")
+        drop = 1 - n1 / n0 if n0 else (0.0 if n1 == 0 else -float("inf"))  # (none to remove: met if none appear)
+        row(5, f"{scene}: fireflies, obscurance on vs off", drop, ">= 80% fewer", drop >= 0.8 or n0 == n1 == 0,
+            f"{n0} -> {n1}" + (f" ({drop:.0%} fewer)" if n0 else ""))
         change = r["ao"]["mean"] / r["no_ao"]["mean"] - 1
         row(5, f"{scene}: mean indirect radiance, obscurance on vs off", change, "within 15%", abs(change) < 0.15,
             f"{change:+.1%}")
@@ -98,8 +98,10 @@ def summarise(gather: dict, fireflies: dict, tables: dict, shading: dict, cullin
         f"{ratio:.2f}x ({pixel['stats']['median']:.1f} / {block['stats']['median']:.1f} ms)")
     loop, tiled = _find(culling, "spotlights", **{"light-culling": "off"}), _find(culling, "spotlights", **{"light-culling": "on"})
     a, b = _mean_ms(loop, ("direct",)), _mean_ms(tiled, ("direct",))
-    row(7, "spotlights: direct pass, loop / tiled culling", a / b, ">= 3x", a / b >= 3,
-        f"{a / b:.1f}x ({a:.1f} / {b:.1f} ms; with the culling pass {a / (b + _mean_ms(tiled, ('light_cull',))):.1f}x)")
+    with_cull = b + _mean_ms(tiled, ("light_cull",))
+    ratio = a / b if b > 0 else float("inf")
+    row(7, "spotlights: direct pass, loop / tiled culling", ratio, ">= 3x", ratio >= 3,
+        f"{ratio:.1f}x ({a:.1f} / {b:.1f} ms; with the culling pass {a / with_cull if with_cull > 0 else float('inf'):.1f}x)")
     fps = 1000.0 / block["stats"]["median"]
     row(7, "building, block shading, obscurance on: median FPS", fps, "report", True,
         f"{fps:.1f} FPS ({block['stats']['median']:.1f} ms median)")

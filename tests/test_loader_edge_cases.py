@@ -632,3 +632,10 @@ def test_gltf_normalized_texture_coordinates_interleaved(tmp_path, component):
     want = np.array([by_corner[tuple(p)] for p in m.positions.tolist()])
     np.testing.assert_allclose(m.uvs[:, 0], want[:, 0], atol=3e-3)
     np.testing.assert_allclose(m.uvs[:, 1], 1.0 - want[:, 1], atol=3e-3)  # (glTF's v down, the mesh's up)
+
+
+def test_obj_indented_statements_are_read(tmp_path):
+    """`  v 1 0 0`, `\tf 1 2 3`: trimesh skipped them (the file had no triangles)."""
+    (tmp_path / "i.obj").write_text("o quad\n  v 0 0 0\n  v 1 0 0\n  v 1 0 1\n v 0 0 1\n  f 1 2 3\n  f 1 3 4\n")
+    m = load_scene(tmp_path / "i.obj").meshes[0]
+    assert len(m.indices) == 2 and np.allclose(m.positions.max(axis=0), [1, 0, 1])

@@ -60,3 +60,11 @@ def test_the_table_names_the_misses():
     text = targets.markdown(rows, "head")
     assert "2.00x (300.0 / 150.0 ms) | >= 3x | **no** |" in text
     assert "FPS" in text and text.count("| yes |") == 7
+
+
+@pytest.mark.parametrize("before, after, met", [(0, 0, True), (0, 3, False), (10, 2, True), (10, 3, False)])
+def test_fireflies_with_none_to_remove(before, after, met):
+    reports = _reports()
+    reports["fireflies"]["scenes"]["cave"]["no_ao"]["visible"] = before
+    reports["fireflies"]["scenes"]["cave"]["ao"]["visible"] = after
+    assert _met(targets.summarise(**reports))["cave: fireflies, obscurance on vs off"] is met
