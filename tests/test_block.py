@@ -288,6 +288,32 @@ def _interpolate(pos, nrm, edge, tp, tn, irr, t, depth_threshold, refine, min_we
     return mode, e / np.where(total > 0, total, 1.0)[..., None]
 
 
+def _blocks_scene(tmp_path):
+    """A box on a floor seen at an angle: edges in every direction."""
+    body = 'name = "blocks"\n' + camera_toml([2.5, 2.2, 3.0], [0.0, 0.3, 0.0], 50.0) + PLANE_AND_BOX.replace(
+        "size = [4.0, 4.0]", "size = [30.0, 30.0]").replace("translate = [0.0, 0.4, 0.0]",
+                                                          "translate = [0.0, 0.4, 0.0]\nrotate_deg = [0.0, 30.0, 0.0]")
+    return write_scene(tmp_path, body)
+
+
+@pytest.mark.parametrize("tile", [4, 16])
+def test_edge_weights_of_both_passes_match_numpy(tmp_path, render, tile):
+    """The weights come from discontinuity.comp without block mode (for edge AA) and from the
+    tile classification's own dispatch in block mode (tile_classify.comp): both equal the numpy
+    twin, and each other, at a size with partial tiles and regions (T = 8 in the test below)."""
+    path = _blocks_scene(tmp_path)
+    kw = dict(width=124, height=90, vpls=64, ao=False)
+    b = render(path, shading="block", tile=tile, **kw)
+    p = render(path, shading="pixel", **kw)
+    s = b.settings
+    gl = lambda f, name: f.read(name)[::-1].astype(np.float64)  # noqa: E731
+    pos, nrm = gl(b, "gbuf_position"), gl(b, "gbuf_normal")[..., :3]
+    want = edge_weights(pos, nrm, s.depth_threshold, s.normal_threshold, s.edge_threshold)
+    got_b, got_p = gl(b, "edge_weight")[..., 0], gl(p, "edge_weight")[..., 0]
+    assert (want > 0).sum() > 100
+    assert np.allclose(got_b, want, atol=1e-4) and np.array_equal(got_b, got_p)
+
+
 def test_block_passes_match_numpy(tmp_path, render):
     """Each block-mode pass against its numpy twin on a box on a floor seen at an angle (edges in
     every direction), at a size that is not a multiple of the tile (partial tiles at the image's
@@ -295,16 +321,13 @@ def test_block_passes_match_numpy(tmp_path, render):
     the per-pixel pixels, the interpolation between blocks, and the listed pixels' gather."""
     from app.passes.block import MIN_BLOCK_WEIGHT
 
-    body = 'name = "blocks"\n' + camera_toml([2.5, 2.2, 3.0], [0.0, 0.3, 0.0], 50.0) + PLANE_AND_BOX.replace(
-        "size = [4.0, 4.0]", "size = [30.0, 30.0]").replace("translate = [0.0, 0.4, 0.0]",
-                                                          "translate = [0.0, 0.4, 0.0]\nrotate_deg = [0.0, 30.0, 0.0]")
     t = 8
-    f = render(write_scene(tmp_path, body), width=124, height=90, shading="block", tile=t, vpls=64,
+    f = render(_blocks_scene(tmp_path), width=124, height=90, shading="block", tile=t, vpls=64,
                block_sky=False, ao=False)
     s = f.settings
     gl = lambda name: f.read(name)[::-1].astype(np.float64)  # noqa: E731
     pos, nrm, edge = gl("gbuf_position"), gl("gbuf_normal")[..., :3], gl("edge_weight")[..., 0]
-    # discontinuity.frag
+    # the discontinuity weights (tile_classify.comp's dispatch in block mode)
     want_w = edge_weights(pos, nrm, s.depth_threshold, s.normal_threshold, s.edge_threshold)
     assert np.allclose(edge, want_w, atol=1e-4) and (edge > 0).sum() > 100
     # tile_classify.comp (partial tiles included)

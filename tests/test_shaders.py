@@ -62,7 +62,7 @@ def test_all_product_shaders_compile(ctx):
     for name in frags:
         lib.program(defines.get(name), vertex_shader=own_vertex.get(name, "fullscreen.vert"), fragment_shader=name).release()
     for comp in sorted(p.name for p in root.glob("*.comp")):
-        lib.compute(comp, {"TILE": 8}).release()  # TILE: tile_classify's work-group size
+        lib.compute(comp, {"TILE": 8}).release()  # TILE: tile_classify's tile, discontinuity's region
 
 
 def test_a_frame_that_fails_to_build_frees_what_it_made(ctx, monkeypatch):

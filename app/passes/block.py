@@ -7,7 +7,9 @@ similar normal, on the block's plane), so no block edges show. Edge pixels (weig
 threshold) and pixels no compatible block covers are listed compactly and shaded per pixel with
 the full VPL set, with the same loop as the per-pixel reference. Dispatches: classify, block
 gather, interpolate + list (pixel_list.comp), per-pixel gather (the last two write e_indirect
-directly) and, with block_sky, the dome lights of the pixels the blocks cannot give them to.
+directly) and, with block_sky, the dome lights of the pixels the blocks cannot give them to. The
+classification computes the discontinuity weights in the same dispatch (each tile's pixels and
+their neighbours are read once); DiscontinuityPass computes them for edge AA without block mode.
 """
 
 from __future__ import annotations
@@ -22,11 +24,13 @@ from .base import Pass, target
 
 MIN_BLOCK_WEIGHT = 0.3  # tent weight a pixel needs from compatible block samples to be interpolated
 PIXEL_LIST_SEGMENT = 8  # most pixels of a row per pixel_list.comp invocation (they share their 4 blocks)
+EDGE_REGION = 8  # discontinuity.comp: the weights of EDGE_REGION x EDGE_REGION pixels per invocation
 
 
 def edge_weights(pos: np.ndarray, nrm: np.ndarray, depth_threshold: float, normal_threshold: float,
                  edge_threshold: float) -> np.ndarray:
-    """Numpy mirror of shaders/discontinuity.frag: pos (H, W, 4) with view depth in w, nrm (H, W, 3)."""
+    """Numpy mirror of shaders/discontinuity.comp (and tile_classify.comp's weights): pos (H, W, 4)
+    with view depth in w, nrm (H, W, 3)."""
     h, w, _ = pos.shape
     out = np.zeros((h, w))
     cover = pos[..., 3] > 0
@@ -48,45 +52,55 @@ def edge_weights(pos: np.ndarray, nrm: np.ndarray, depth_threshold: float, norma
     return np.where(out > edge_threshold, out, 0.0)
 
 
+def block_mode(s) -> bool:
+    """Does the frame shade its indirect light by blocks (whose tile classification also computes
+    the discontinuity weights)?"""
+    return s.indirect and s.shading == "block"
+
+
 class DiscontinuityPass(Pass):
     name = "discontinuity"
     inputs = {"gbuf_position": "world position + view depth", "gbuf_normal": "world normal"}
-    outputs = {"edge_weight": "per-pixel discontinuity weight in [0, 1], 0 where continuous"}
+    outputs = {"edge_weight": "per-pixel discontinuity weight in [0, 1], 0 where continuous (for edge AA "
+                              "without block mode; block mode's tile classification writes it)"}
 
     def __init__(self, frame):
         super().__init__(frame)
-        self.prog = self.own(frame.shaders.program(vertex_shader="fullscreen.vert", fragment_shader="discontinuity.frag"))
-        self.vao = self.own(self.ctx.vertex_array(self.prog.glo, []))
-        self.fbo = None
+        self.prog = self.own(frame.shaders.compute("discontinuity.comp", {"TILE": EDGE_REGION}))
+        self.tex = None
 
     def resize(self, width, height):
         self.free_sized()
-        _, self.fbo = self.output_target("edge_weight", (width, height), 1, "f4")
+        self.tex = self.sized(target(self.ctx, (width, height), 1, "f4"))
+        self.frame.tex["edge_weight"] = self.tex
 
     def execute(self):
         f, s = self.frame, self.frame.settings
-        if not ((s.indirect and s.shading == "block") or s.edge_aa):
+        if block_mode(s) or not s.edge_aa:
             return
-        self.fbo.use()
         self.prog.set(depth_threshold=s.depth_threshold, normal_threshold=s.normal_threshold,
                       edge_threshold=s.edge_threshold)
         self.prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"])
-        self.vao.render(vertices=3)
+        self.tex.bind_to_image(0, read=False, write=True)
+        w, h = f.size
+        self.prog.run(math.ceil(w / (8 * EDGE_REGION)), math.ceil(h / (8 * EDGE_REGION)))
+        self.ctx.memory_barrier()
 
     def buffers(self) -> dict:
         from .. import images
 
         s = self.frame.settings
-        if not ((s.indirect and s.shading == "block") or s.edge_aa):
+        if not (block_mode(s) or s.edge_aa):
             return {}
         return {"edge_weight": images.normalized(self.frame.read("edge_weight")[..., 0], 0.0, 1.0)}
 
 class BlockShadingPass(Pass):
     name = "block_gather"
-    inputs = {"gbuf_position": "world position", "gbuf_normal": "world normal", "edge_weight": "edge weights",
+    inputs = {"gbuf_position": "world position + view depth", "gbuf_normal": "world normal",
               "vpl_buffer": "VPLs", "shadow_atlas": "(block_sky) the dome lights' shadow maps",
               "e_direct": "(block_sky) the sun + spots, from the direct pass"}
-    outputs = {"tile_position": "block sample position + depth per tile (average of a continuous tile)",
+    outputs = {"edge_weight": "per-pixel discontinuity weight (DiscontinuityPass's), from the tile classification",
+               "tile_position": "block sample position + depth per tile (average of a continuous tile)",
                "tile_normal": "block sample normal; w = 0 continuous, 0.5 edge tile with a sample, 1 edge, -1 empty",
                "block_irradiance": "indirect irradiance of each continuous block",
                "block_sky": "the dome lights' irradiance at each block sample (block_sky only)",
@@ -111,7 +125,7 @@ class BlockShadingPass(Pass):
         """Does this pass shade the sky's dome lights this frame (per block, per pixel where it
         lists pixels), instead of the direct pass? Block mode with `block_sky` and dome lights."""
         f, s = self.frame, self.frame.settings
-        if not (s.indirect and s.shading == "block" and s.block_sky and s.direct):
+        if not (block_mode(s) and s.block_sky and s.direct):
             return False
         first, end = f.passes["direct"].dome_range()
         return end > first
@@ -153,7 +167,7 @@ class BlockShadingPass(Pass):
         f, s = self.frame, self.frame.settings
         f.counters.pop("edge_pixels", None)
         f.counters.pop("sky_pixels", None)
-        if not (s.indirect and s.shading == "block"):
+        if not block_mode(s):
             return
         self._ensure_tiles()
         t = s.tile
@@ -162,11 +176,13 @@ class BlockShadingPass(Pass):
         tpos, tnrm, birr, bsky = self.targets
         sky = self.shades_sky()
         direct = f.passes["direct"]
-        # 1. tile classification + block averages
+        # 1. discontinuity weights, tile classification + block averages
         cls = self._classifier(t)
-        cls.textures(gbuf_position=pos, gbuf_normal=nrm, edge_weight=wgt)
+        cls.set(depth_threshold=s.depth_threshold, normal_threshold=s.normal_threshold, edge_threshold=s.edge_threshold)
+        cls.textures(gbuf_position=pos, gbuf_normal=nrm)
         tpos.bind_to_image(0, read=False, write=True)
         tnrm.bind_to_image(1, read=False, write=True)
+        wgt.bind_to_image(2, read=False, write=True)
         cls.run(math.ceil(self.tiles[0] / 8), math.ceil(self.tiles[1] / 8))
         self.ctx.memory_barrier()
         # 2. block gather for every tile with a sample
@@ -258,7 +274,7 @@ class BlockShadingPass(Pass):
         from .. import images
 
         f, s = self.frame, self.frame.settings
-        if not (s.indirect and s.shading == "block"):
+        if not block_mode(s):
             return {}
         frame_img = f.image().astype(np.float32) * 0.6
         tm = self.tile_map()
