@@ -3,7 +3,7 @@
 #include "include/block.glsl"
 #include "include/points.glsl"
 // Block-mode indirect irradiance of every pixel that blocks can give, and the list of the rest.
-// A pixel is shaded per pixel (appended to a compact list, atomic) when it is an edge pixel (weight
+// A pixel is shaded per pixel (appended to a compact list) when it is an edge pixel (weight
 // over the threshold), when no compatible block covers it, or when the blocks it would
 // interpolate differ a lot (refine). Every other pixel gets the interpolation of its compatible
 // blocks' irradiance written here; the listed ones are written by pixel_gather.comp. Nothing else
@@ -15,7 +15,10 @@
 // pixel (BLOCK_SKY), -1 no geometry.
 // One invocation per `segment` pixels of a row that interpolate the same 4 blocks (segment
 // divides the tile size; segments start at tile/2 + k segment), so the blocks' samples and
-// irradiance are fetched once for all of them: texel fetches are per lane on llvmpipe.
+// irradiance are fetched once for all of them (texel fetches are per lane on llvmpipe), with what
+// depends on the blocks alone (include/block.glsl: Blocks), and a segment's listed pixels take
+// one atomic per list. (llvmpipe runs an if's body for all 8 lanes of a vector whatever the
+// condition, so the work of a pixel is the same listed or not: only shared work saves.)
 layout(local_size_x = 8, local_size_y = 8) in;
 uniform int segment;
 uniform sampler2D gbuf_position;
@@ -43,19 +46,20 @@ layout(std430, binding = 4) buffer SkyList { uint sky_count; uint sky_pixels[]; 
 // shadow edges) and the pixel is shaded itself.
 bool steep(float lo, float hi) { return refine > 0.0 && hi > lo * (1.0 + refine) + 1e-20; }
 
-// The blocks one segment interpolates: their samples and values.
-struct Blocks {
-    ivec2 b0;
-    ivec2 tiles;
-    vec4 bp[4];
-    vec4 bn[4];
+// The values of the blocks one segment interpolates, and their luminances.
+struct BlockValues {
     vec3 irradiance[4];
+    float lum[4];
 #ifdef BLOCK_SKY
     vec3 sky[4];
+    float lum_sky[4];
 #endif
 };
 
-void shade_pixel(ivec2 c, Blocks B) {
+// Shade pixel c from the blocks B (values V); listed and sky_listed: does it go on the list
+// (the indirect light and the dome lights per pixel) and on the sky's list (the dome lights).
+void shade_pixel(ivec2 c, Blocks B, BlockValues V, out bool listed, out bool sky_listed) {
+    listed = sky_listed = false;
     vec4 p = texelFetch(gbuf_position, c, 0);
     if (p.w <= 0.0) {
         imageStore(pixel_mode, c, vec4(-1.0));
@@ -72,7 +76,7 @@ void shade_pixel(ivec2 c, Blocks B) {
     if (!edge) {
         vec4 w;
         vec3 n = texelFetch(gbuf_normal, c, 0).xyz;
-        float sum = block_weights(c, p, n, B.b0, B.tiles, B.bp, B.bn, w);
+        float sum = block_weights(c, p, n, B, w);
         bool covered = sum >= min_block_weight;
         per_pixel = per_pixel || !covered;
         if (covered) {
@@ -85,15 +89,13 @@ void shade_pixel(ivec2 c, Blocks B) {
 #endif
             for (int k = 0; k < 4; ++k) {
                 if (w[k] == 0.0) continue;
-                e += w[k] * B.irradiance[k];
-                float l = luminance(B.irradiance[k]);
-                lo = min(lo, l);
-                hi = max(hi, l);
+                e += w[k] * V.irradiance[k];
+                lo = min(lo, V.lum[k]);
+                hi = max(hi, V.lum[k]);
 #ifdef BLOCK_SKY
-                es += w[k] * B.sky[k];
-                float ls = luminance(B.sky[k]);
-                lo_s = min(lo_s, ls);
-                hi_s = max(hi_s, ls);
+                es += w[k] * V.sky[k];
+                lo_s = min(lo_s, V.lum_sky[k]);
+                hi_s = max(hi_s, V.lum_sky[k]);
 #endif
             }
             per_pixel = steep(lo, hi);
@@ -106,32 +108,50 @@ void shade_pixel(ivec2 c, Blocks B) {
     }
 #ifdef BLOCK_SKY
     float mode = per_pixel ? 1.0 : (sky_per_pixel ? 0.5 : 0.0);
-    if (sky_per_pixel) sky_pixels[atomicAdd(sky_count, 1u)] = pack_pixel(c);
+    sky_listed = sky_per_pixel;
 #else
     float mode = per_pixel ? 1.0 : 0.0;
 #endif
     imageStore(pixel_mode, c, vec4(mode));
-    if (per_pixel) pixels[atomicAdd(count, 1u)] = pack_pixel(c);
+    listed = per_pixel;
 }
+
+// Append the pixels (x0 + k, y) of bit k of `bits` to a list: one atomic for all of them
+// (atomics are per lane, and slow, on llvmpipe).
+#define APPEND(count, list, bits, x0, y) \
+    if (bits != 0u) { \
+        uint at = atomicAdd(count, uint(bitCount(bits))); \
+        for (uint b = bits; b != 0u; b &= b - 1u) list[at++] = pack_pixel(ivec2(x0 + findLSB(b), y)); \
+    }
 
 void main() {
     ivec2 size = textureSize(gbuf_position, 0);
     int y = int(gl_GlobalInvocationID.y);
     int x0 = int(gl_GlobalInvocationID.x) * segment - (tile / 2) % segment;
     if (y >= size.y || max(x0, 0) >= size.x) return;
-    Blocks B;
-    B.tiles = textureSize(tile_position, 0);
-    B.b0 = block_origin(ivec2(max(x0, 0), y), B.tiles);
-    fetch_blocks(B.b0, B.tiles, tile_position, tile_normal, B.bp, B.bn);
+    ivec2 tiles = textureSize(tile_position, 0);
+    Blocks B = fetch_blocks(block_origin(ivec2(max(x0, 0), y), tiles), tiles, tile_position, tile_normal);
+    BlockValues V;
     for (int k = 0; k < 4; ++k) {
-        ivec2 b = min(B.b0 + BLOCK_OFFSETS[k], B.tiles - 1);
-        B.irradiance[k] = texelFetch(block_irradiance, b, 0).rgb;
+        ivec2 b = min(B.b0 + BLOCK_OFFSETS[k], tiles - 1);
+        V.irradiance[k] = texelFetch(block_irradiance, b, 0).rgb;
+        V.lum[k] = luminance(V.irradiance[k]);
 #ifdef BLOCK_SKY
-        B.sky[k] = texelFetch(block_sky, b, 0).rgb;
+        V.sky[k] = texelFetch(block_sky, b, 0).rgb;
+        V.lum_sky[k] = luminance(V.sky[k]);
 #endif
     }
+    uint listed = 0u, sky_listed = 0u;  // bit k: pixel x0 + k goes on the list
     for (int k = 0; k < segment; ++k) {
         int x = x0 + k;
-        if (x >= 0 && x < size.x) shade_pixel(ivec2(x, y), B);
+        if (x < 0 || x >= size.x) continue;
+        bool l, ls;
+        shade_pixel(ivec2(x, y), B, V, l, ls);
+        listed |= uint(l) << k;
+        sky_listed |= uint(ls) << k;
     }
+    APPEND(count, pixels, listed, x0, y)
+#ifdef BLOCK_SKY
+    APPEND(sky_count, sky_pixels, sky_listed, x0, y)
+#endif
 }

@@ -8,12 +8,6 @@ uniform float depth_threshold;
 const float NORMAL_COS = 0.97;  // ~14 degrees: irradiance depends on the normal, so samples must match it
 const float PLANE_TOL = 1.0;    // x depth_threshold x depth: parallel surfaces behind one another differ
 
-bool block_compatible(vec4 p, vec3 n, vec4 bp, vec4 bn) {
-    if (bn.w < 0.0 || bn.w > 0.75) return false;        // empty, or an edge tile without a sample
-    if (dot(n, bn.xyz) < NORMAL_COS) return false;       // another surface orientation (or curved)
-    return abs(dot(p.xyz - bp.xyz, bn.xyz)) < PLANE_TOL * depth_threshold * p.w;  // off the sample's plane
-}
-
 // Pixel coordinates (centre) of block b's sample.
 vec2 sample_position(ivec2 b, vec4 bp) {
     if (bp.w < 0.0) return (vec2(b) + 0.5) * float(tile);
@@ -31,39 +25,60 @@ ivec2 block_origin(ivec2 c, ivec2 tiles) {
 
 const ivec2 BLOCK_OFFSETS[4] = ivec2[4](ivec2(0, 0), ivec2(1, 0), ivec2(0, 1), ivec2(1, 1));
 
-// The samples of the blocks b0 + (0|1, 0|1).
-void fetch_blocks(ivec2 b0, ivec2 tiles, sampler2D tile_position, sampler2D tile_normal,
-                  out vec4 bp[4], out vec4 bn[4]) {
+// The 4 blocks b0 + (0|1, 0|1) that a row segment of pixels interpolates (pixel_list.comp):
+// their samples and what depends on the samples alone, found once for the segment.
+struct Blocks {
+    ivec2 b0;
+    vec4 bp[4];         // tile_position
+    vec4 bn[4];         // tile_normal
+    vec2 s[4];          // the samples' pixel coordinates (centre)
+    bool usable[4];     // not empty, and not an edge tile without a sample
+    bool averages;      // all four are block averages (continuous tiles)
+};
+
+Blocks fetch_blocks(ivec2 b0, ivec2 tiles, sampler2D tile_position, sampler2D tile_normal) {
+    Blocks B;
+    B.b0 = b0;
+    B.averages = true;
     for (int k = 0; k < 4; ++k) {
         ivec2 b = min(b0 + BLOCK_OFFSETS[k], tiles - 1);
-        bp[k] = texelFetch(tile_position, b, 0);
-        bn[k] = texelFetch(tile_normal, b, 0);
+        B.bp[k] = texelFetch(tile_position, b, 0);
+        B.bn[k] = texelFetch(tile_normal, b, 0);
+        B.s[k] = sample_position(b, B.bp[k]);
+        B.usable[k] = !(B.bn[k].w < 0.0 || B.bn[k].w > 0.75);
+        B.averages = B.averages && B.bn[k].w == 0.0;
     }
+    return B;
 }
 
-// Returns the sum of the kept weights w of the blocks b0 + (0|1, 0|1) (their samples bp, bn from
-// fetch_blocks). When all four samples are usable block averages the weights are bilinear
-// (extrapolated linearly within half a tile of the image border); otherwise tent weights over
-// the samples' real positions, compatible ones only.
-float block_weights(ivec2 c, vec4 p, vec3 n, ivec2 b0, ivec2 tiles, vec4 bp[4], vec4 bn[4], out vec4 w) {
+// Is block k's sample on the surface of pixel p with normal n?
+bool block_compatible(vec4 p, vec3 n, Blocks B, int k) {
+    return B.usable[k]
+        && dot(n, B.bn[k].xyz) >= NORMAL_COS  // not another surface orientation (or curved)
+        && abs(dot(p.xyz - B.bp[k].xyz, B.bn[k].xyz)) < PLANE_TOL * depth_threshold * p.w;  // on the sample's plane
+}
+
+// Returns the sum of the kept weights w of the blocks B at pixel c. When all four samples are
+// block averages compatible with the pixel the weights are bilinear (extrapolated linearly
+// within half a tile of the image border); otherwise tent weights over the samples' real
+// positions, compatible ones only.
+float block_weights(ivec2 c, vec4 p, vec3 n, Blocks B, out vec4 w) {
     vec2 f = (vec2(c) + 0.5) / float(tile) - 0.5;
     bool ok[4];
-    vec2 s[4];
-    bool regular = true;
+    bool regular = B.averages;
     for (int k = 0; k < 4; ++k) {
-        ok[k] = block_compatible(p, n, bp[k], bn[k]);
-        s[k] = sample_position(min(b0 + BLOCK_OFFSETS[k], tiles - 1), bp[k]);
-        regular = regular && ok[k] && bn[k].w == 0.0;
+        ok[k] = block_compatible(p, n, B, k);
+        regular = regular && ok[k];
     }
     float sum = 0.0;
     if (regular) {
-        vec2 t = f - vec2(b0);
+        vec2 t = f - vec2(B.b0);
         w = vec4((1.0 - t.x) * (1.0 - t.y), t.x * (1.0 - t.y), (1.0 - t.x) * t.y, t.x * t.y);
         return 1.0;
     }
     vec2 pc = vec2(c) + 0.5;
     for (int k = 0; k < 4; ++k) {
-        vec2 d = abs(pc - s[k]) / float(tile);
+        vec2 d = abs(pc - B.s[k]) / float(tile);
         w[k] = ok[k] ? max(1.0 - d.x, 0.0) * max(1.0 - d.y, 0.0) : 0.0;
         sum += w[k];
     }
