@@ -3,7 +3,10 @@
 #include "include/vpl_gather.glsl"
 // The block samples, GATHER_POINTS tiles of a row per invocation: the full VPL sum at each tile's
 // sample position and normal, and (BLOCK_SKY) the sky's dome lights there, shadows included.
-layout(local_size_x = 8, local_size_y = 8) in;
+// The invocations run along the rows one after the other (a 1D dispatch), so that every lane of
+// llvmpipe's 8 is busy however few groups of tiles a row has (80 tiles at 640x360, T = 8: 10
+// invocations, which an 8 x 8 work group would give 16 lanes).
+layout(local_size_x = 64) in;
 uniform sampler2D tile_position;
 uniform sampler2D tile_normal;
 uniform int n_vpl;
@@ -19,8 +22,10 @@ layout(binding = 1, rgba32f) writeonly uniform image2D block_sky;
 #endif
 void main() {
     ivec2 tiles = textureSize(tile_position, 0);
-    ivec2 t0 = ivec2(int(gl_GlobalInvocationID.x) * GATHER_POINTS, int(gl_GlobalInvocationID.y));
-    if (t0.x >= tiles.x || t0.y >= tiles.y) return;
+    int groups = (tiles.x + GATHER_POINTS - 1) / GATHER_POINTS;  // per row
+    int i = int(gl_GlobalInvocationID.x);
+    ivec2 t0 = ivec2(i % groups * GATHER_POINTS, i / groups);
+    if (t0.y >= tiles.y) return;
     vec3 x[GATHER_POINTS], n[GATHER_POINTS], e[GATHER_POINTS];
     float sampled[GATHER_POINTS];
     for (int k = 0; k < GATHER_POINTS; ++k) {

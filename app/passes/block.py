@@ -205,7 +205,7 @@ class BlockShadingPass(Pass):
             direct.bind_sky(block_gather)
             bsky.bind_to_image(1, read=False, write=True)
         with direct.sky_depths(block_gather) if sky else contextlib.nullcontext():
-            block_gather.run(math.ceil(self.tiles[0] / (8 * g)), math.ceil(self.tiles[1] / 8))
+            block_gather.run(math.ceil(math.ceil(self.tiles[0] / g) * self.tiles[1] / 64))
         self.ctx.memory_barrier()
         # 3. every pixel the blocks can give, interpolated into e_indirect, and the compact list of
         # the rest (edges, uncovered, or steep between blocks); e_indirect starts as NaN, so a
