@@ -117,12 +117,14 @@ vec3 shadow_lookup(DirLight L, vec3 p, vec3 n, bool pcf) {
     vec3 q = p + n * L.params.x * shadow_bias * (0.5 + 0.5 * slope);
     vec4 c = L.shadow_vp * vec4(q, 1.0);
     vec3 s = c.xyz / c.w * 0.5 + 0.5;
-    if (any(lessThan(s.xy, vec2(0.0))) || any(greaterThan(s.xy, vec2(1.0)))) return vec3(1.0);
+    // the record's fields read before any branch: a batched caller's points (dome_gather) then
+    // share one load of each (a load per lane on llvmpipe, repeated in every branch that uses it)
     float ref = s.z - 2e-5;
     vec2 lo = L.tile.xy + atlas_texel * 0.5;
     vec2 hi = L.tile.xy + L.tile.zw - atlas_texel * 0.5;
     vec2 base = L.tile.xy + s.xy * L.tile.zw;
     vec2 at = clamp(base, lo, hi);
+    if (any(lessThan(s.xy, vec2(0.0))) || any(greaterThan(s.xy, vec2(1.0)))) return vec3(1.0);
 #ifdef SOFT_DOME
     if (!pcf && L.params.w > 0.0) return dome_visibility(L, base, lo, hi, ref, n) * GLASS_FILTER(at);
 #endif
@@ -151,9 +153,11 @@ void dome_gather(vec3 p[GATHER_POINTS], vec3 n[GATHER_POINTS], vec3 ng[GATHER_PO
                  int first, int end) {
     for (int i = first; i < end; ++i) {
         DirLight L = dir_lights[i];
+        // no branch on ndl > 0: llvmpipe runs an if's body for all 8 lanes anyway, and without
+        // one the points share the loads of L's fields (max(ndl, 0) adds 0 where L is behind)
         for (int k = 0; k < GATHER_POINTS; ++k) {
             float ndl = dot(n[k], L.direction.xyz);
-            if (ndl > 0.0) e[k] += L.irradiance.rgb * ndl * shadow_lookup(L, p[k], ng[k], false);
+            e[k] += L.irradiance.rgb * max(ndl, 0.0) * shadow_lookup(L, p[k], ng[k], false);
         }
     }
 }
