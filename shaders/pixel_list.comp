@@ -59,17 +59,14 @@ struct BlockValues {
 // Shade pixel c from the blocks B (values V); listed and sky_listed: does it go on the list
 // (the indirect light and the dome lights per pixel) and on the sky's list (the dome lights).
 void shade_pixel(ivec2 c, Blocks B, BlockValues V, out bool listed, out bool sky_listed) {
-    listed = sky_listed = false;
     vec4 p = texelFetch(gbuf_position, c, 0);
-    if (p.w <= 0.0) {
-        imageStore(pixel_mode, c, vec4(-1.0));
-        imageStore(e_indirect, c, vec4(0.0));
-        return;
-    }
+    bool geometry = p.w > 0.0;
     bool edge = texelFetch(edge_weight, c, 0).r > 0.0;
     bool per_pixel = edge;     // the indirect light (and the dome lights) per pixel: the first list
+    vec4 e_interpolated = vec4(0.0);
 #ifdef BLOCK_SKY
     bool sky_per_pixel = true; // the dome lights per pixel: the second list
+    vec4 sky_interpolated = vec4(0.0);
 #endif
     // Edge pixels take the dome lights per pixel too: creases are where the sky's visibility
     // changes within a pixel or two (contact shadows), which blocks beside them cannot see.
@@ -99,21 +96,25 @@ void shade_pixel(ivec2 c, Blocks B, BlockValues V, out bool listed, out bool sky
 #endif
             }
             per_pixel = steep(lo, hi);
-            if (!per_pixel) imageStore(e_indirect, c, vec4(e / sum, 1.0));
+            e_interpolated = vec4(e / sum, 1.0);
 #ifdef BLOCK_SKY
             sky_per_pixel = per_pixel || steep(lo_s, hi_s);
-            if (!sky_per_pixel) imageStore(e_direct, c, imageLoad(e_direct, c) + vec4(es / sum, 0.0));
+            sky_interpolated = vec4(es / sum, 0.0);
 #endif
         }
     }
+    // One store per image, for sky and geometry alike: on llvmpipe a store is a loop over the
+    // lanes, which costs at every store in the code, storing or not.
+    if (!geometry || !per_pixel) imageStore(e_indirect, c, geometry ? e_interpolated : vec4(0.0));
+    listed = geometry && per_pixel;
 #ifdef BLOCK_SKY
+    if (geometry && !sky_per_pixel) imageStore(e_direct, c, imageLoad(e_direct, c) + sky_interpolated);
     float mode = per_pixel ? 1.0 : (sky_per_pixel ? 0.5 : 0.0);
-    sky_listed = sky_per_pixel;
+    sky_listed = geometry && sky_per_pixel;
 #else
     float mode = per_pixel ? 1.0 : 0.0;
 #endif
-    imageStore(pixel_mode, c, vec4(mode));
-    listed = per_pixel;
+    imageStore(pixel_mode, c, vec4(geometry ? mode : -1.0));
 }
 
 // Append the pixels (x0 + k, y) of bit k of `bits` to a list: one atomic for all of them
