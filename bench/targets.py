@@ -23,12 +23,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
@@ -46,7 +46,9 @@ def _run(label: str, args: list[str], log) -> None:
     print(f"[targets] {label}: {' '.join(args)}", file=sys.stderr, flush=True)
     log.write(f"$ {' '.join(args)}\n")
     log.flush()
-    done = subprocess.run([sys.executable, *args], cwd=ROOT, stdout=log, stderr=subprocess.STDOUT)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, (str(ROOT), os.environ.get("PYTHONPATH")))))
+    # (this checkout's package, installed or not: `python3 bench/x.py` puts bench/ first on the path, not ROOT)
+    done = subprocess.run([sys.executable, *args], cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT)
     log.write(f"(exit {done.returncode}, {time.perf_counter() - t0:.0f} s)\n\n")
     log.flush()
     if done.returncode != 0:
