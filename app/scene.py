@@ -1103,14 +1103,20 @@ def as_utf8(data: bytes) -> bytes:
 
 
 def _mtl_libraries(path: Path) -> tuple[list[str], set[str]]:
-    """An OBJ's mtllib names and the material names its usemtl statements use."""
+    """An OBJ's material libraries and the material names its usemtl statements use. A mtllib
+    line's rest is one file name when that file is there (names with spaces), else the names it
+    lists (`mtllib a.mtl b.mtl`, as the OBJ specification allows); every mtllib line counts."""
     libs, used = [], set()
-    for line in as_utf8(path.read_bytes()).decode("utf-8").splitlines():
+    for line in as_utf8(path.read_bytes().removeprefix(UTF8_BOM)).decode("utf-8").splitlines():
+        line = line.strip()
         if line.startswith("mtllib") or line.startswith("usemtl"):
             parts = line.split(None, 1)
             name = parts[1].strip() if len(parts) > 1 else ""
-            if name:
-                (libs.append if parts[0] == "mtllib" else used.add)(name)
+            if name and parts[0] == "usemtl":
+                used.add(name)
+            elif name and parts[0] == "mtllib":
+                whole = (path.parent / name.replace("\\", "/")).is_file()
+                libs += [n for n in ([name] if whole else name.split()) if n not in libs]
     return libs, used
 
 
@@ -1420,9 +1426,16 @@ def _obj_resolver(path: Path):
     Windows separators found, map_Kd statements made plain (_mtl_plain_map_kd)."""
     import trimesh
 
+    libs = _mtl_libraries(path)[0]
+
     class Resolver(trimesh.resolvers.FilePathResolver):
         def get(self, name: str):
             name = name.replace("\\", "/")
+            if len(libs) > 1 and name.lower().endswith(".mtl") and (
+                    name == libs[0].replace("\\", "/") or not (path.parent / name).is_file()):
+                # trimesh reads the first mtllib line's rest as its one library: give it them all
+                found = [lib.replace("\\", "/") for lib in libs if (path.parent / lib.replace("\\", "/")).is_file()]
+                return _mtl_plain_map_kd(b"\n".join(super(Resolver, self).get(n).removeprefix(UTF8_BOM) for n in found))
             data = super().get(name)
             return _mtl_plain_map_kd(data) if name.lower().endswith(".mtl") else data
 

@@ -639,3 +639,20 @@ def test_obj_indented_statements_are_read(tmp_path):
     (tmp_path / "i.obj").write_text("o quad\n  v 0 0 0\n  v 1 0 0\n  v 1 0 1\n v 0 0 1\n  f 1 2 3\n  f 1 3 4\n")
     m = load_scene(tmp_path / "i.obj").meshes[0]
     assert len(m.indices) == 2 and np.allclose(m.positions.max(axis=0), [1, 0, 1])
+
+
+@pytest.mark.parametrize("head", ["mtllib a.mtl b.mtl\n", "mtllib a.mtl\nmtllib b.mtl\n", "mtllib my lib.mtl\n"])
+def test_obj_with_several_material_libraries(tmp_path, head):
+    """`mtllib a.mtl b.mtl` (the OBJ specification lists several) and two mtllib lines: trimesh
+    read the first line's rest as one file name (nothing found, or the first library only); a
+    name with a space that is one file stays one."""
+    (tmp_path / "a.mtl").write_text("newmtl red\nKd 0.6 0.1 0.1\n")
+    (tmp_path / "b.mtl").write_text("\ufeffnewmtl green\nKd 0.1 0.6 0.1\n", encoding="utf-8")
+    (tmp_path / "my lib.mtl").write_text("newmtl red\nKd 0.6 0.1 0.1\nnewmtl green\nKd 0.1 0.6 0.1\n")
+    quad = "v 0 0 0\nv 1 0 0\nv 1 0 1\nv 0 0 1\nv 2 0 0\nv 2 0 1\n"
+    (tmp_path / "q.obj").write_text(head + quad + "usemtl red\nf 1 2 3\nf 1 3 4\nusemtl green\nf 2 5 6\nf 2 6 3\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # (no library or material reported missing)
+        meshes = load_scene(tmp_path / "q.obj").meshes
+    albedo = sorted(tuple(float(x) for x in np.round(m.albedo, 2)) for m in meshes)  # (trimesh keeps Kd in 8 bits)
+    assert albedo == [(0.1, 0.6, 0.1), (0.6, 0.1, 0.1)], albedo
