@@ -978,17 +978,20 @@ def _obj_checked(path: Path) -> bytes | None:
     What is put right: trimesh skips `v<TAB>x y z` lines, resolves `f -4 -3 -2 -1` against
     the file's total vertex count instead of the count so far (the OBJ specification; the
     McGuire archive's Cornell box has both) and fails on a comment after a vertex or a face
-    (`f 1 2 3 # quad half`) and skips indented statements (`  v 1 0 0`), which tinyobjloader
-    and Blender read. Relative indices are made absolute, tabs spaces, such comments and
+    (`f 1 2 3 # quad half`), skips indented statements (`  v 1 0 0`) and reads a file with
+    classic Mac OS line ends (CR alone) as one line, which tinyobjloader and Blender read. Relative indices are made absolute, tabs spaces, such comments and
     indents dropped.
     """
     import re
 
     data = path.read_bytes().removeprefix(UTF8_BOM)  # (trimesh reads it as part of the first statement)
+    cr_only = b"\r" in data and b"\n" not in data  # classic Mac OS line ends: trimesh sees one line
+    if cr_only:
+        data = data.replace(b"\r", b"\n")
     # as trimesh reads it: a statement after each "\n", a line that ends in a backslash joined to the next
     text = b"\n" + data.replace(b"\r\n", b"\n").replace(b"\\\n", b"")
     fixed = None
-    if (b"\t" in data or b"\n " in text or re.search(rb"\n[flp] [^\n]*[ /]-", text)
+    if (cr_only or b"\t" in data or b"\n " in text or re.search(rb"\n[flp] [^\n]*[ /]-", text)
             or re.search(rb"\n(?:v[tn]?|[flp])[ \t][^\n#]*#", text)):
         counts = [0, 0, 0]
         out = []
@@ -1151,10 +1154,13 @@ def _warn_missing_materials(path: Path) -> None:
         if not (path.parent / lib.replace("\\", "/")).is_file():
             all_found = False
             warnings.warn(f"{path}: material library {lib!r} not found; using the default albedo", stacklevel=3)
-    defined, unused = set(), {}
+    defined, unused, unseen = set(), {}, {}
     for lib, current, keyword, opts, ref in _mtl_statements(path, libs):
         if keyword is None:
             defined.add(current)
+            continue
+        if keyword.lower() in MTL_MAPS_NOT_DRAWN:  # (they change what a renderer draws; map_Ks and the like do not here)
+            unseen.setdefault(lib, {}).setdefault(keyword, []).append(current)
             continue
         for o in _mtl_options_not_applied(keyword, opts):
             unused.setdefault(lib, {}).setdefault(f"{keyword} {o}", []).append(current)
@@ -1169,6 +1175,9 @@ def _warn_missing_materials(path: Path) -> None:
             except Exception as exc:
                 warnings.warn(f"{lib}: material {current!r}: map_Kd {ref!r} cannot be read ({type(exc).__name__}); "
                               "untextured", stacklevel=3)
+    for lib, maps in unseen.items():
+        shown = "; ".join(f"{k} ({', '.join(repr(m) for m in dict.fromkeys(v))})" for k, v in maps.items())
+        warnings.warn(f"{lib}: maps not drawn (decal and displacement maps are not applied): {shown}", stacklevel=3)
     for lib, options in unused.items():
         shown = "; ".join(f"{k} ({', '.join(repr(m) for m in dict.fromkeys(v))})" for k, v in options.items())
         warnings.warn(f"{lib}: texture map options not applied (the maps are drawn without them): {shown}",
@@ -1325,6 +1334,9 @@ def _mtl_texture_options(path: Path) -> dict[str, dict]:
 def _is_default_option(o: str, v) -> bool:
     d = MTL_OPTION_DEFAULTS.get(o)
     return d is not None and ([x.lower() for x in v] == d if isinstance(d[0], str) else _floats(v) == d[:len(v)])
+
+
+MTL_MAPS_NOT_DRAWN = ("decal", "map_decal", "disp", "map_disp")  # maps that would change the picture, not applied
 
 
 def _mtl_options_not_applied(keyword: str, opts: dict) -> list[str]:

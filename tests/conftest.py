@@ -245,3 +245,15 @@ def save_failure(name: str, **images):
         elif img.dtype != np.uint8:
             img = im.display(img)
         im.write_png(OUT / f"{name}.{key}.png", img)
+
+
+def load_with_warnings(path):
+    """load_scene(path) and the messages of every warning it gave."""
+    import warnings
+
+    from app.scene import load_scene
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        scene = load_scene(path)
+    return scene, [str(w.message) for w in caught]

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from app.scene import load_scene
-from conftest import DATA, quad_glb, write_scene
+from conftest import DATA, load_with_warnings, quad_glb, write_scene
 
 
 def test_cornell_original_materials_are_linear_kd():
@@ -108,10 +108,7 @@ def test_obj_missing_texture_and_undefined_material_warn(tmp_path):
     (tmp_path / "a.obj").write_text("mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\n"
                                     "usemtl nothere\nf 1/1 2/2 3/3\nusemtl tex\nf 1/1 3/3 2/2\n")
     (tmp_path / "m.mtl").write_text("newmtl tex\nKd 0.5 0.5 0.5\nmap_Kd -bm 1 missing.png\n")
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        sc = load_scene(tmp_path / "a.obj")
-    msgs = [str(w.message) for w in caught]
+    sc, msgs = load_with_warnings(tmp_path / "a.obj")
     assert any("'missing.png' not found" in m and "'tex'" in m for m in msgs), msgs
     assert any("'nothere' not defined" in m for m in msgs), msgs
     assert len(sc.meshes) == 2

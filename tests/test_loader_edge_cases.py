@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from app.scene import SceneError, load_scene
-from conftest import Gltf, write_scene
+from conftest import Gltf, load_with_warnings, write_scene
 
 
 # a 2 m floor at y = 0 facing +Y (counter-clockwise seen from above)
@@ -656,3 +656,21 @@ def test_obj_with_several_material_libraries(tmp_path, head):
         meshes = load_scene(tmp_path / "q.obj").meshes
     albedo = sorted(tuple(float(x) for x in np.round(m.albedo, 2)) for m in meshes)  # (trimesh keeps Kd in 8 bits)
     assert albedo == [(0.1, 0.6, 0.1), (0.6, 0.1, 0.1)], albedo
+
+
+def test_mtl_decal_and_displacement_maps_are_named_as_not_drawn(tmp_path):
+    """A decal or displacement map changes the picture a renderer draws; they were ignored without a word."""
+    (tmp_path / "m.mtl").write_text("newmtl a\nKd 0.5 0.5 0.5\ndecal -o 0.1 0 0 logo.png\ndisp bumps.png\n"
+                                    "newmtl b\nKd 0.5 0.5 0.5\nmap_Ks spec.png\n")
+    (tmp_path / "q.obj").write_text("mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 1 0 1\nusemtl a\nf 1 2 3\nusemtl b\nf 1 3 2\n")
+    said = load_with_warnings(tmp_path / "q.obj")[1]
+    drawn = [m for m in said if "not drawn" in m]
+    assert len(drawn) == 1 and "decal ('a')" in drawn[0] and "disp ('a')" in drawn[0] and "map_Ks" not in drawn[0], said
+    assert not any("options not applied" in m for m in said)  # (the decal's -o: said once, above)
+
+
+def test_obj_with_classic_mac_line_ends(tmp_path):
+    """CR alone between lines (classic Mac OS tools): trimesh read the file as one line."""
+    (tmp_path / "cr.obj").write_bytes(b"v 0 0 0\rv 1 0 0\rv 1 0 1\rv 0 0 1\rf 1 2 3\rf 1 3 4\r")
+    m = load_scene(tmp_path / "cr.obj").meshes[0]
+    assert len(m.indices) == 2 and np.allclose(m.positions.max(axis=0), [1, 0, 1])
