@@ -143,6 +143,17 @@ def panel_rect(width: int, height: int) -> tuple[int, int, int, int]:
     return 8, 8, min(w, max(width - 16, 1)), max(height - 16, 1)
 
 
+def refit_panel(rect, old_size, new_size) -> tuple[int, int, int, int]:
+    """Where the panel goes when the window changes from old_size to new_size (imgui keeps a
+    window's size, so a shrunk window cut the panel off and a grown one left it short): where it
+    was never moved or sized, where it opens in the new window; else as it was, made to fit."""
+    if tuple(int(round(v)) for v in rect) == panel_rect(*old_size):
+        return panel_rect(*new_size)
+    x, y, w, h = rect
+    w, h = min(w, max(new_size[0] - 16, 1)), min(h, max(new_size[1] - 16, 1))
+    return (int(max(0, min(x, new_size[0] - w))), int(max(0, min(y, new_size[1] - h))), int(w), int(h))
+
+
 # ------------------------------------------------------------------------------------------
 # Buffer views
 
@@ -586,6 +597,7 @@ class Viewer:
         glfw.swap_interval(1 if self.vsync else 0)
         self.ctx = create_context(window=True)
         self.fb_size = tuple(glfw.get_framebuffer_size(self.window))
+        self.panel_now = None  # the panel's rect (x, y, w, h) as last drawn, and the window size then
         self.minimised = self.fb_size[0] == 0 or self.fb_size[1] == 0
         self.iconified = False
         if not self.minimised:
@@ -1401,13 +1413,19 @@ class Viewer:
         imgui.backends.opengl3_new_frame()
         imgui.backends.glfw_new_frame()
         imgui.new_frame()
-        x, y, w, h = panel_rect(*self.fb_size)
-        imgui.set_next_window_pos((x, y), imgui.Cond_.first_use_ever)
-        imgui.set_next_window_size((w, h), imgui.Cond_.first_use_ever)
+        if self.panel_now is not None and self.panel_now[1] != self.fb_size:  # the window changed size
+            x, y, w, h = refit_panel(self.panel_now[0], self.panel_now[1], self.fb_size)
+            cond = imgui.Cond_.always
+        else:
+            (x, y, w, h), cond = panel_rect(*self.fb_size), imgui.Cond_.first_use_ever
+        imgui.set_next_window_pos((x, y), cond)
+        imgui.set_next_window_size((w, h), cond)
         try:
             # (the sections guard themselves; this is for the lines between them)
             with self._imgui_recovery():
                 imgui.begin("radiance")
+                pos, size = imgui.get_window_pos(), imgui.get_window_size()
+                self.panel_now = ((pos.x, pos.y, size.x, size.y), self.fb_size)  # (refit_panel after a resize)
                 imgui.push_item_width(imgui.get_content_region_avail().x * 0.55)  # room for the labels
                 # Tab is the camera's fly/orbit key: imgui must not also take it to focus the next
                 # widget (a slider turns into a text field that then swallows WASD and Esc)

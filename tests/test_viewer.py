@@ -493,10 +493,24 @@ def test_every_buffer_can_be_viewed(worker):
     assert views["gbuf_normal"]["mean"] != pytest.approx(views["gbuf_albedo"]["mean"])
 
 
+def test_a_moved_panel_keeps_its_place_and_fits_a_resized_window():
+    from app.viewer import panel_rect, refit_panel
+
+    assert refit_panel(panel_rect(1280, 720), (1280, 720), (640, 360)) == panel_rect(640, 360)
+    assert refit_panel((900, 100, 300, 500), (1280, 720), (1600, 900)) == (900, 100, 300, 500)  # moved: stays
+    x, y, w, h = refit_panel((900, 100, 300, 500), (1280, 720), (640, 360))
+    assert 0 <= x and x + w <= 640 and 0 <= y and y + h <= 360 and w == 300 and h == 344
+
+
 def test_resize_to_zero_and_back_keeps_gl_objects(worker):
     assert worker["drew_minimised"] is False
     assert worker["size_after_resize"] == [300, 200]
     assert worker["size_after_restore"] == [480, 270]
+    # the panel follows the window (imgui kept its first size: cut off in a smaller window)
+    from app.viewer import panel_rect
+
+    assert worker["panel_at_300x200"] == [list(panel_rect(300, 200)), [300, 200]]
+    assert worker["panel_at_480x270"] == [list(panel_rect(480, 270)), [480, 270]]
     assert worker["census_after"] == worker["census_before"]
     assert sum(worker["census_before"].values()) > 10
     assert worker["dropped_unreleased"] == 0
@@ -685,6 +699,7 @@ def _worker(scene_path: str, out_dir: str) -> dict:
             v.step()
             v.step()
             res["size_after_resize" if size == (300, 200) else "size_after_restore"] = list(v.frame.tex["display"].size)
+            res[f"panel_at_{size[0]}x{size[1]}"] = [list(map(round, v.panel_now[0])), list(v.panel_now[1])]
         gc.collect()
         res["census_before"], res["census_after"] = before, live_gl_objects()
         # moderngl 5.13 also queues objects that were released before they were collected (as
