@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from app.images import LUMA_709
 from app.passes.block import edge_weights
 from conftest import PLANE_AND_BOX, TOP_DOWN, camera_toml, write_scene
 
@@ -208,7 +209,6 @@ def test_gather_points_per_invocation_do_not_change_block_mode(render):
 
 # numpy twins of the block-shading shaders (tile_classify.comp, block_gather.comp, pixel_list.comp
 # with include/block.glsl), on arrays in GL order (row 0 at the bottom)
-LUMA = np.array([0.2126, 0.7152, 0.0722])
 
 
 def _classify(pos, nrm, edge, t):
@@ -280,8 +280,8 @@ def _interpolate(pos, nrm, edge, tp, tn, irr, t, depth_threshold, refine, min_we
     wts = [np.where(regular, bilinear[k], tent[k]) for k in range(4)]
     total = np.where(regular, 1.0, sum(tent))
     e = sum(wts[k][..., None] * bs[k] for k in range(4))
-    lo = np.min([np.where(wts[k] != 0, bs[k] @ LUMA, 1e30) for k in range(4)], axis=0)
-    hi = np.max([np.where(wts[k] != 0, bs[k] @ LUMA, 0.0) for k in range(4)], axis=0)
+    lo = np.min([np.where(wts[k] != 0, bs[k] @ LUMA_709, 1e30) for k in range(4)], axis=0)
+    hi = np.max([np.where(wts[k] != 0, bs[k] @ LUMA_709, 0.0) for k in range(4)], axis=0)
     steep = (refine > 0) & (hi > lo * (1 + refine) + 1e-20)
     per_pixel = (edge > 0) | (total < min_weight) | steep
     mode = np.where(p[..., 3] <= 0, -1.0, np.where(per_pixel, 1.0, 0.0))
