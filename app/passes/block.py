@@ -52,6 +52,12 @@ def edge_weights(pos: np.ndarray, nrm: np.ndarray, depth_threshold: float, norma
     return np.where(out > edge_threshold, out, 0.0)
 
 
+def edge_thresholds(s) -> dict:
+    """The uniforms of include/edges.glsl's weights (discontinuity.comp, tile_classify.comp)."""
+    return dict(depth_threshold=s.depth_threshold, normal_threshold=s.normal_threshold,
+                edge_threshold=s.edge_threshold)
+
+
 def block_mode(s) -> bool:
     """Does the frame shade its indirect light by blocks (whose tile classification also computes
     the discontinuity weights)?"""
@@ -78,8 +84,7 @@ class DiscontinuityPass(Pass):
         f, s = self.frame, self.frame.settings
         if block_mode(s) or not s.edge_aa:
             return
-        self.prog.set(depth_threshold=s.depth_threshold, normal_threshold=s.normal_threshold,
-                      edge_threshold=s.edge_threshold)
+        self.prog.set(**edge_thresholds(s))
         self.prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"])
         self.tex.bind_to_image(0, read=False, write=True)
         w, h = f.size
@@ -178,7 +183,7 @@ class BlockShadingPass(Pass):
         direct = f.passes["direct"]
         # 1. discontinuity weights, tile classification + block averages
         cls = self._classifier(t)
-        cls.set(depth_threshold=s.depth_threshold, normal_threshold=s.normal_threshold, edge_threshold=s.edge_threshold)
+        cls.set(**edge_thresholds(s))
         cls.textures(gbuf_position=pos, gbuf_normal=nrm)
         tpos.bind_to_image(0, read=False, write=True)
         tnrm.bind_to_image(1, read=False, write=True)
