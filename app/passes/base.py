@@ -34,12 +34,16 @@ class Pass:
             o.release()
         self._sized.clear()
 
+    def output_texture(self, name: str, size, components: int = 4, dtype: str = "f4") -> moderngl.Texture:
+        """A size-dependent texture published as frame.tex[name] (written as an image)."""
+        tex = self.sized(target(self.ctx, size, components, dtype))
+        self.frame.tex[name] = tex
+        return tex
+
     def output_target(self, name: str, size, components: int = 4, dtype: str = "f4"):
         """A size-dependent texture published as frame.tex[name] and a framebuffer drawing into it."""
-        tex = self.sized(target(self.ctx, size, components, dtype))
-        fbo = self.sized(self.ctx.framebuffer([tex]))
-        self.frame.tex[name] = tex
-        return tex, fbo
+        tex = self.output_texture(name, size, components, dtype)
+        return tex, self.sized(self.ctx.framebuffer([tex]))
 
     def resize(self, width: int, height: int) -> None:
         pass

@@ -77,8 +77,7 @@ class DiscontinuityPass(Pass):
 
     def resize(self, width, height):
         self.free_sized()
-        self.tex = self.sized(target(self.ctx, (width, height), 1, "f4"))
-        self.frame.tex["edge_weight"] = self.tex
+        self.tex = self.output_texture("edge_weight", (width, height), 1, "f4")
 
     def execute(self):
         f, s = self.frame, self.frame.settings
@@ -150,8 +149,7 @@ class BlockShadingPass(Pass):
         self.free_sized()
         self.list_buf = self.sized(self.ctx.buffer(reserve=4 + 4 * width * height))
         self.sky_buf = self.sized(self.ctx.buffer(reserve=4 + 4 * width * height))
-        self.mode_tex = self.sized(target(self.ctx, (width, height), 1, "f4"))
-        self.frame.tex["pixel_mode"] = self.mode_tex
+        self.mode_tex = self.output_texture("pixel_mode", (width, height), 1, "f4")
         self.tile_size = None
 
     def _ensure_tiles(self):
