@@ -210,6 +210,17 @@ def vertex_ids(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return ids, s[new]
 
 
+def edges_of_two(v0: np.ndarray, v1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The edges v0[i] -- v1[i] (vertex ids, either way round) that exactly two entries have: for
+    each, in the order of (smaller id, larger id), the two entries' indices (the earlier first)."""
+    lo, hi = np.minimum(v0, v1), np.maximum(v0, v1)
+    order = np.lexsort((hi, lo))
+    lo, hi = lo[order], hi[order]
+    same = np.concatenate([[False], (lo[1:] == lo[:-1]) & (hi[1:] == hi[:-1]), [False]])
+    first = np.nonzero(same[1:-1] & ~same[:-2] & ~same[2:])[0]
+    return order[first], order[first + 1]
+
+
 def _pair_triangles(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.ndarray):
     """parallelogram_panels as arrays: triangles a, b (P,), corner, U, V (P, 3), the panels'
     corners as vertex ids (P, 4: corner, + U, + U + V, + V) and the vertices (M, 3) by id."""
@@ -221,16 +232,11 @@ def _pair_triangles(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.ndarr
     none = np.zeros(0, np.int64)
     if len(idx) < 2:
         return none, none, np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 4), np.int64), verts
-    # every triangle's 3 edges as (smaller id, larger id), each with the corner opposite it
+    # every triangle's 3 edges, each with the corner opposite it (j)
     tri, j = np.repeat(np.arange(len(idx)), 3), np.tile(np.arange(3), len(idx))
-    e0, e1 = vid[tri, (j + 1) % 3], vid[tri, (j + 2) % 3]
-    lo, hi = np.minimum(e0, e1), np.maximum(e0, e1)
-    order = np.lexsort((hi, lo))
-    lo, hi, tri, j = lo[order], hi[order], tri[order], j[order]
     # the edges that exactly two triangles have
-    same = np.concatenate([[False], (lo[1:] == lo[:-1]) & (hi[1:] == hi[:-1]), [False]])
-    first = np.nonzero(same[1:-1] & ~same[:-2] & ~same[2:])[0]
-    ta, tb, ja, jb = tri[first], tri[first + 1], j[first], j[first + 1]
+    ka, kb = edges_of_two(vid[tri, (j + 1) % 3], vid[tri, (j + 2) % 3])
+    ta, tb, ja, jb = tri[ka], tri[kb], j[ka], j[kb]
     a, b = idx[ta], idx[tb]
     # the corners in turn around the pair: a's opposite one, a shared one, b's opposite, the other
     ids = np.stack([vid[ta, ja], vid[ta, (ja + 1) % 3], vid[tb, jb], vid[ta, (ja + 2) % 3]], axis=1)
@@ -297,11 +303,7 @@ def merged_panels(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.ndarray
     P = len(a)
     # each panel's 4 edges (corner k to corner k + 1), the whole edges that two panels share
     v0, v1 = cyc.ravel(), np.roll(cyc, -1, axis=1).ravel()
-    lo, hi = np.minimum(v0, v1), np.maximum(v0, v1)
-    order = np.lexsort((hi, lo))
-    same = np.concatenate([[False], (lo[order][1:] == lo[order][:-1]) & (hi[order][1:] == hi[order][:-1]), [False]])
-    first = np.nonzero(same[1:-1] & ~same[:-2] & ~same[2:])[0]
-    ka, kb = order[first], order[first + 1]
+    ka, kb = edges_of_two(v0, v1)
     pa, ea, pb, eb = ka // 4, ka % 4, kb // 4, kb % 4
     # at the edge's end a panel's side leaves it, the other's goes on straight from it
     da = verts[cyc[pa, (ea + 3) % 4]] - verts[cyc[pa, ea]]
