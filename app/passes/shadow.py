@@ -136,7 +136,7 @@ class DepthRanges:
         next frame."""
         ready = sorted((self.pending - set(rendered)) & wanted)
         cols, rows, tile = self.layout
-        cells = -(-tile // RANGE_CELL)
+        cells = self.cells
         if ready:
             rects = [(0, 0, cols * cells, rows * cells)] if 2 * len(ready) > cols * rows else [self.block(i) for i in ready]
             target, scratch = self.fbos
@@ -153,10 +153,14 @@ class DepthRanges:
             self.fbos[0].clear(0.0, 1.0, viewport=self.block(i))
         self.pending |= set(rendered)
 
+    @property
+    def cells(self) -> int:
+        """Cells a side of a tile's block (its last ones partly past the tile), as ensure() made them."""
+        return -(-self.layout[2] // RANGE_CELL)
+
     def block(self, i: int) -> tuple[int, int, int, int]:
         """Slot i's block of cells (x, y, width, height)."""
-        cols, _, tile = self.layout
-        cells = -(-tile // RANGE_CELL)
+        cols, cells = self.layout[0], self.cells
         return (i % cols) * cells, (i // cols) * cells, cells, cells
 
     def _draw(self, dilate: bool, fbo, rects, **uniforms) -> None:
