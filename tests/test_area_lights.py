@@ -388,6 +388,13 @@ def _rect(s):
     return np.concatenate([c - half, c + half]), half, c
 
 
+def _triangles(meshes):
+    """The meshes' triangles (T, 3, 3), their normals as wound (T, 3, not unit) and radiances (T, 3)."""
+    p = np.concatenate([m.positions.astype(np.float64)[m.indices] for m in meshes])
+    L = np.concatenate([np.broadcast_to(m.emission, (len(m.indices), 3)) for m in meshes])
+    return p, np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), L
+
+
 def test_quads_pair_by_shared_edge_in_any_order():
     """Triangles pair into panels by their shared edges, not by their order in the file: the
     grid's six quads and the one apart are the panels, none sheared across two quads, and
@@ -396,9 +403,7 @@ def test_quads_pair_by_shared_edge_in_any_order():
     from app.lights import parallelogram_panels
 
     def panels(meshes):
-        p = np.concatenate([m.positions.astype(np.float64)[m.indices] for m in meshes])
-        L = np.concatenate([np.broadcast_to(m.emission, (len(m.indices), 3)) for m in meshes])
-        n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        p, n, L = _triangles(meshes)
         return p, parallelogram_panels(p, n, L, np.ones(len(p), bool))
 
     rects = GRID + APART
@@ -497,9 +502,7 @@ def test_grids_merge_into_rectangles_of_one_radiance():
     from app.lights import merged_panels
 
     def panels(meshes):
-        p = np.concatenate([m.positions.astype(np.float64)[m.indices] for m in meshes])
-        L = np.concatenate([np.broadcast_to(m.emission, (len(m.indices), 3)) for m in meshes])
-        n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        p, n, L = _triangles(meshes)
         n = np.where(n[:, 1:2] > 0, -n, n)  # the front: down
         return merged_panels(p, n, L, np.ones(len(p), bool))
 
@@ -552,8 +555,7 @@ def test_the_rest_is_stratified_along_a_curve_the_same_for_any_order():
         q = np.array([x.position[[0, 2]] for x in want])
         gap = np.linalg.norm(q[:, None] - q[None], axis=2) + np.eye(k)
         assert gap.min() > 0.5 * np.sqrt(1.0 / k), (k, gap.min())
-    p = np.concatenate([m.positions.astype(np.float64)[m.indices] for m in _emitter([], loose, 0)])
-    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    p, n, _ = _triangles(_emitter([], loose, 0))
     w = np.linalg.norm(n, axis=1)
     centroid = p.mean(axis=1)[:, [0, 2]]
 
