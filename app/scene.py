@@ -826,6 +826,7 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
     except ValueError as exc:
         c.fail(key, f"{path.name}: {exc}")
     warned = gltf.warn_unreadable_images(path, doc)
+    libs, used = _mtl_libraries(path) if path.suffix.lower() == ".obj" else ([], set())
     with warnings.catch_warnings(record=True):  # (trimesh's own warnings: what matters is said below)
         warnings.simplefilter("always")
         try:
@@ -838,14 +839,14 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
                                       resolver=trimesh.resolvers.FilePathResolver(str(path)))
             elif path.suffix.lower() == ".obj":
                 loaded = trimesh.load(io.BytesIO(as_utf8(path.read_bytes() if fixed is None else fixed)),
-                                      file_type="obj", process=False, resolver=_obj_resolver(path))
+                                      file_type="obj", process=False, resolver=_obj_resolver(path, libs))
             else:
                 loaded = trimesh.load(str(path), process=False)
         except Exception as exc:  # trimesh raises many types for a broken file; the message says why
             where = _obj_number_error(path) if path.suffix.lower() == ".obj" else None
             c.fail(key, f"{path.name}: {where}" if where else
                    f"{path.name}: cannot be read as a mesh ({type(exc).__name__}: {exc})")
-    _warn_missing_materials(path)
+    _warn_missing_materials(path, libs, used)
     _drop_unreadable_images(loaded, path, warned)
     if path.suffix.lower() == ".ply" and isinstance(loaded, trimesh.Trimesh):
         # trimesh reads a text PLY that ends early as the elements it has, in silence
@@ -898,7 +899,7 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
         warnings.warn(f"{path.name}: {len(gltf.light_list(doc))} glTF light(s) (KHR_lights_punctual) are not read in "
                       "a scene file's [[mesh]]: give the scene its lights there ([sun], [[spot]], [[point]])", stacklevel=3)
     gltf_ext = gltf.material_extensions(doc)
-    mtl_ext = _mtl_texture_options(path)
+    mtl_ext = _mtl_texture_options(path, libs)
     meshes = []
     for i, tm in enumerate(parts):
         if len(tm.faces) == 0:
@@ -1123,11 +1124,11 @@ def _mtl_libraries(path: Path) -> tuple[list[str], set[str]]:
     return libs, used
 
 
-def _mtl_statements(path: Path, libs: list[str] | None = None):
+def _mtl_statements(path: Path, libs: list[str]):
     """The material and map statements of an OBJ's material libraries (those found) as
     (library, material, keyword, {option: values}, file name); a newmtl as (library, material,
     None, {}, "")."""
-    for lib in _mtl_libraries(path)[0] if libs is None else libs:
+    for lib in libs:
         file = path.parent / lib.replace("\\", "/")
         if not file.is_file():
             continue
@@ -1143,12 +1144,12 @@ def _mtl_statements(path: Path, libs: list[str] | None = None):
                 yield (lib, current, parts[0]) + _mtl_map(parts[1:])
 
 
-def _warn_missing_materials(path: Path) -> None:
-    """What trimesh passes over in silence in an OBJ: a missing material library, a colour
-    texture (map_Kd) that is not there, a `usemtl` name no library defines."""
+def _warn_missing_materials(path: Path, libs: list[str], used: set[str]) -> None:
+    """What trimesh passes over in silence in an OBJ (its libraries and usemtl names,
+    _mtl_libraries): a missing material library, a colour texture (map_Kd) that is not there, a
+    `usemtl` name no library defines."""
     if path.suffix.lower() != ".obj":
         return
-    libs, used = _mtl_libraries(path)
     all_found = True
     for lib in libs:
         if not (path.parent / lib.replace("\\", "/")).is_file():
@@ -1282,10 +1283,11 @@ MTL_CHANNELS = {"r": "red", "g": "green", "b": "blue", "m": "matte (alpha)", "l"
 MTL_OPTION_DEFAULTS = {"-clamp": ["off"], "-cc": ["off"], "-o": [0.0] * 3, "-s": [1.0] * 3, "-t": [0.0] * 3, "-mm": [0.0, 1.0]}
 
 
-def _mtl_texture_options(path: Path) -> dict[str, dict]:
-    """An OBJ's materials' texture placement from their MTL map statements: {material: {"uv_transform":
-    3 x 3 matrix (as a glTF texture transform: on uvs with v down), "sampler": clamped,
-    "colour_options": its map_Kd's options when they have a -mm (_mm_8bit)}}. The MTL
+def _mtl_texture_options(path: Path, libs: list[str]) -> dict[str, dict]:
+    """An OBJ's materials' texture placement from the map statements of its libraries
+    (_mtl_libraries): {material: {"uv_transform": 3 x 3 matrix (as a glTF texture transform: on
+    uvs with v down), "sampler": clamped, "colour_options": its map_Kd's options when they have a
+    -mm (_mm_8bit)}}. The MTL
     specification's -s (scale) and -o (origin offset) give uv' = s uv + o; -clamp on maps one copy
     (clamped to the edge) instead of repeating it. The options of map_Kd, else of the material's
     first map that has any, apply to all its maps (a mesh has one set of uvs): other maps that
@@ -1295,7 +1297,7 @@ def _mtl_texture_options(path: Path) -> dict[str, dict]:
     found: dict[str, dict] = {}
     differ: dict[str, list] = {}
     out: dict[str, dict] = {}
-    for lib, material, keyword, opts, _ref in _mtl_statements(path):
+    for lib, material, keyword, opts, _ref in _mtl_statements(path, libs):
         if material is None or keyword is None:
             continue
         if keyword.lower() == "map_kd" and _mtl_mm(opts) is not None:  # (trimesh reads the image, not its options)
@@ -1433,12 +1435,10 @@ def _mtl_plain_map_kd(data: bytes) -> bytes:
     return "\n".join(lines).encode("utf-8")
 
 
-def _obj_resolver(path: Path):
+def _obj_resolver(path: Path, libs: list[str]):
     """The resolver trimesh reads an OBJ's material library and textures through: names with
     Windows separators found, map_Kd statements made plain (_mtl_plain_map_kd)."""
     import trimesh
-
-    libs = _mtl_libraries(path)[0]
 
     class Resolver(trimesh.resolvers.FilePathResolver):
         def get(self, name: str):
