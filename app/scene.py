@@ -1111,8 +1111,8 @@ def _mtl_libraries(path: Path) -> tuple[list[str], set[str]]:
     line's rest is one file name when that file is there (names with spaces), else the names it
     lists (`mtllib a.mtl b.mtl`, as the OBJ specification allows); every mtllib line counts."""
     libs, used = [], set()
-    for line in as_utf8(path.read_bytes().removeprefix(UTF8_BOM)).decode("utf-8").splitlines():
-        line = line.strip()
+    lines = as_utf8(path.read_bytes()).decode("utf-8").splitlines()
+    for line in (x.strip() for x in lines if "mtllib" in x or "usemtl" in x):
         if line.startswith("mtllib") or line.startswith("usemtl"):
             parts = line.split(None, 1)
             name = parts[1].strip() if len(parts) > 1 else ""
