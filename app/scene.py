@@ -826,7 +826,7 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
     except ValueError as exc:
         c.fail(key, f"{path.name}: {exc}")
     warned = gltf.warn_unreadable_images(path, doc)
-    libs, used = _mtl_libraries(path) if path.suffix.lower() == ".obj" else ([], set())
+    libs, usemtl = _mtl_libraries(path) if path.suffix.lower() == ".obj" else ([], set())
     with warnings.catch_warnings(record=True):  # (trimesh's own warnings: what matters is said below)
         warnings.simplefilter("always")
         try:
@@ -846,7 +846,7 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
             where = _obj_number_error(path) if path.suffix.lower() == ".obj" else None
             c.fail(key, f"{path.name}: {where}" if where else
                    f"{path.name}: cannot be read as a mesh ({type(exc).__name__}: {exc})")
-    _warn_missing_materials(path, libs, used)
+    _warn_missing_materials(path, libs, usemtl)
     _drop_unreadable_images(loaded, path, warned)
     if path.suffix.lower() == ".ply" and isinstance(loaded, trimesh.Trimesh):
         # trimesh reads a text PLY that ends early as the elements it has, in silence
