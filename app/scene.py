@@ -838,7 +838,7 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
                 loaded = trimesh.load(io.BytesIO(prepared), file_type=path.suffix.lower()[1:], process=False,
                                       resolver=trimesh.resolvers.FilePathResolver(str(path)))
             elif path.suffix.lower() == ".obj":
-                loaded = trimesh.load(io.BytesIO(as_utf8(path.read_bytes() if fixed is None else fixed)),
+                loaded = trimesh.load(io.BytesIO(as_utf8(fixed)),
                                       file_type="obj", process=False, resolver=_obj_resolver(path, libs))
             else:
                 loaded = trimesh.load(str(path), process=False)
@@ -971,10 +971,10 @@ OBJ_ELEMENTS = {b"v": 0, b"vt": 1, b"vn": 2}  # what face references index (1-ba
 OBJ_REF_NAMES = (("vertex", "vertices"), ("texture coordinate (vt)", "texture coordinates"), ("normal (vn)", "normals"))
 
 
-def _obj_checked(path: Path) -> bytes | None:
-    """An OBJ's text made what trimesh 5.2 reads right, or None when it needs nothing; ValueError
-    ("line N: ...", _obj_index_error) for a face that refers to what is not there, which trimesh
-    drops or reads as other vertices in silence.
+def _obj_checked(path: Path) -> bytes:
+    """An OBJ's text made what trimesh 5.2 reads right (the file's, byte order mark dropped, when
+    it needs nothing else); ValueError ("line N: ...", _obj_index_error) for a face that refers
+    to what is not there, which trimesh drops or reads as other vertices in silence.
 
     What is put right: trimesh skips `v<TAB>x y z` lines, resolves `f -4 -3 -2 -1` against
     the file's total vertex count instead of the count so far (the OBJ specification; the
@@ -1014,7 +1014,7 @@ def _obj_checked(path: Path) -> bytes | None:
         text = b"\n" + fixed.replace(b"\\\n", b"")
     if not _obj_indices_in_range(text):
         raise ValueError(_obj_index_error(data) or "a face index is out of range")
-    return fixed
+    return data if fixed is None else fixed
 
 
 def _obj_indices_in_range(text: bytes) -> bool:
