@@ -453,14 +453,13 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
         log(TAIL_NOTE)
     report["rss_mb"]["end"] = rss_mb()
     used = sorted({m for r in runs for m in r["timer_method"]})
-    chosen = sorted({r["timer"]["method"] for r in runs})
-    method = chosen[0] if len(chosen) == 1 else "mixed"  # (auto mode times every run one way)
+    method = timer.method  # every run's: one timer for the report (auto: use_fences)
     reason = timer.reason  # requested, or why every run is fenced
     if timer.calibrates:  # auto, and the warm-up of every run found the queries believable
         reason = runs[0]["timer"]["reason"] + (f" (the first run; those of the other {len(runs) - 1} agreed too)"
                                                if len(runs) > 1 else "")
     report["timer"] = {"method": method, "methods_used": used, "requested": timer.requested,
-                       "label": LABELS.get(method, "GL timer queries in some runs, fenced CPU clock in others"),
+                       "label": LABELS[method],
                        "reason": reason}
     return report
 
@@ -516,7 +515,7 @@ def validate_report(d, all_settings: bool = True) -> list[str]:
     t = need(d, "timer", dict, "report")
     if t is not None:
         meth = need(t, "method", str, "timer")
-        if meth is not None and meth not in ("gl_query", "cpu_fence", "mixed"):
+        if meth is not None and meth not in ("gl_query", "cpu_fence", "mixed"):  # mixed: reports from before one timer a report
             bad.append(f"timer.method: {meth!r} is not gl_query, cpu_fence or mixed")
         need(t, "reason", str, "timer")
         need(t, "methods_used", list, "timer")
