@@ -57,17 +57,20 @@ def check_distinct(named, inputs=()) -> None:
     """UserError before any work when two outputs of one run are one file (the second would
     overwrite the first) or an output is one of the run's inputs: `named` and `inputs` are
     (path, flag) pairs; None paths are left out."""
+    _distinct([(p, _name(p, flag)) for p, flag in named if p is not None],
+              [(p, _name(p, flag)) for p, flag in inputs if p is not None])
+
+
+def _distinct(named, inputs=()) -> None:
+    """check_distinct's check, of (path, its name for errors) pairs."""
     seen = {}
-    for p, flag in inputs:
-        if p is not None:
-            seen.setdefault(_same_file(p), _name(p, flag))
-    for p, flag in named:
-        if p is None:
-            continue
+    for p, name in inputs:
+        seen.setdefault(_same_file(p), name)
+    for p, name in named:
         key = _same_file(p)
         if key in seen:
-            raise UserError(f"{_name(p, flag)}: the same file as {seen[key]} (one would overwrite the other)")
-        seen[key] = _name(p, flag)
+            raise UserError(f"{name}: the same file as {seen[key]} (one would overwrite the other)")
+        seen[key] = name
 
 
 def check_dir(path, flag: str | None = None) -> None:
@@ -112,9 +115,7 @@ class Outputs:
             raise UserError(f"{name}: cannot write ({exc.strerror or exc})") from None
         os.close(fd)
         self._pending.append((Path(tmp), target, name))
-        for _, other, other_name in self._pending[:-1]:  # what check_distinct could not know before
-            if _same_file(other) == _same_file(target):
-                raise UserError(f"{name}: the same file as {other_name} (one would overwrite the other)")
+        _distinct([(t, n) for _, t, n in self._pending])  # what check_distinct could not know before
         return Path(tmp)
 
     @contextmanager
