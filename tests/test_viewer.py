@@ -1135,6 +1135,7 @@ def test_pass_table_rows_add_up_to_the_frame(faults):
     for label in ("refine (mean, tone map)", "panel (this table)", "block_gather", "total", "frame (wall)"):
         assert label in r["texts"], label
     assert r["untimed"] == [None, []]  # the fences off: no rows
+    assert r["untimed_fences"] == 0  # and no ctx.finish() in a frame drawn with the timing off
 
 
 def test_a_panel_section_that_raises_is_said_and_skipped_and_the_viewer_goes_on(faults):
@@ -1385,8 +1386,14 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         finally:
             v.imgui.text, v.refine = real, 0
         v.time_passes = False
-        v.step(dt=0.0)
-        return {"steps": steps, "texts": texts, "untimed": [v.step_timings, v.timing_rows()]}
+        fences, finish = [], v.ctx.finish
+        v.ctx.finish = lambda: (fences.append(1), finish())[1]
+        try:
+            v.step(dt=0.0)
+        finally:
+            del v.ctx.finish
+        return {"steps": steps, "texts": texts, "untimed": [v.step_timings, v.timing_rows()],
+                "untimed_fences": len(fences)}
 
     def panel_error():
         # a widget that raises inside the pass table (a style pushed, a table open): what it
