@@ -19,7 +19,7 @@ from collections import deque
 from contextlib import contextmanager, nullcontext
 from dataclasses import fields
 from datetime import datetime
-from functools import partial
+from functools import cache, partial
 from pathlib import Path
 
 import numpy as np
@@ -335,6 +335,7 @@ class BufferView:
 # Panel widgets for the Settings fields (only the fields that exist are shown)
 
 
+@cache  # (built once, not in every frame's sections; read only)
 def _widget_table() -> dict:
     from . import settings as S
 
