@@ -603,7 +603,7 @@ def pass_names(runs: list) -> list[str]:
     return list(dict.fromkeys(n for r in runs for n in r["pass_ms"]))
 
 
-def _pass_mean(run: dict, names) -> float:
+def pass_mean(run: dict, names) -> float:
     return float(sum(pass_cost_ms(run, n).mean() for n in names))
 
 
@@ -672,7 +672,7 @@ def markdown_report(report: dict) -> str:
         for off, on in pairs:
             p = PAPER_TABLE1.get(off["scene"])
             paper = f"{p[0]} / {p[1]} / {p[2]}" if p else ""
-            out.append(f"{row_head(off)} {_pass_mean(off, DIRECT_PASSES):.1f} | {_pass_mean(on, DIRECT_PASSES):.1f} "
+            out.append(f"{row_head(off)} {pass_mean(off, DIRECT_PASSES):.1f} | {pass_mean(on, DIRECT_PASSES):.1f} "
                        f"| {off['stats']['fps']:.2f} | {on['stats']['fps']:.2f} "
                        f"| {_per_frame(off, 'shadow_rendered', 1)} / {_per_frame(on, 'shadow_rendered')} | {paper} |")
         out += ["", "**Table 2 (global lighting).** Global lighting = RSM rendering + VPL selection (passes "
@@ -682,7 +682,7 @@ def markdown_report(report: dict) -> str:
                 "| paper: SM / pool (ms) |",
                 "| --- | ---: | --- |" + sep + " ---: | ---: | ---: | --- | --- |"]
         for off, on in pairs:
-            a, b = _pass_mean(off, GLOBAL_PASSES), _pass_mean(on, GLOBAL_PASSES)
+            a, b = pass_mean(off, GLOBAL_PASSES), pass_mean(on, GLOBAL_PASSES)
             p = PAPER_TABLE2.get((off["scene"], off["settings"]["vpls"]))
             paper = f"{p[0]} / {p[1]}" if p else ""
             out.append(f"{row_head(off)} {a:.2f} | {b:.2f} | {_ratio(a, b)} "
@@ -716,7 +716,7 @@ def markdown_report(report: dict) -> str:
         return rows
 
     def passes_sum(r):
-        return _pass_mean(r, r["pass_ms"])
+        return pass_mean(r, r["pass_ms"])
 
     out += pass_table(
         "**Per pass** (mean ms per frame; with timer queries the larger of the GPU time and the CPU time spent "

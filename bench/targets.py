@@ -33,11 +33,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from app.bench import GLOBAL_PASSES, cache_pairs, pass_cost_ms  # noqa: E402
-
-
-def _mean_ms(run: dict, names) -> float:
-    return float(sum(pass_cost_ms(run, n).mean() for n in names))
+from app.bench import GLOBAL_PASSES, cache_pairs, pass_mean  # noqa: E402
 
 
 def _run(label: str, args: list[str], log) -> None:
@@ -90,7 +86,7 @@ def summarise(gather: dict, fireflies: dict, tables: dict, shading: dict, cullin
         row(5, f"{scene}: mean indirect radiance, obscurance on vs off", change, "within 15%", abs(change) < 0.15,
             f"{change:+.1%}")
     for off, on in cache_pairs(tables):
-        a, b = _mean_ms(off, GLOBAL_PASSES), _mean_ms(on, GLOBAL_PASSES)
+        a, b = pass_mean(off, GLOBAL_PASSES), pass_mean(on, GLOBAL_PASSES)
         ratio = a / b if b > 0 else float("inf")
         row(7, f"{off['scene']}, {off['settings']['vpls']} VPLs: RSM + VPL per frame, per-frame / pool", ratio,
             ">= 10x", ratio >= 10, f"{ratio:.0f}x ({a:.2f} / {b:.3f} ms)")
@@ -99,15 +95,15 @@ def summarise(gather: dict, fireflies: dict, tables: dict, shading: dict, cullin
     row(7, "building: frame, pixel / block shading (median)", ratio, ">= 3x", ratio >= 3,
         f"{ratio:.2f}x ({pixel['stats']['median']:.1f} / {block['stats']['median']:.1f} ms)")
     loop, tiled = _find(culling, "spotlights", **{"light-culling": "off"}), _find(culling, "spotlights", **{"light-culling": "on"})
-    a, b = _mean_ms(loop, ("direct",)), _mean_ms(tiled, ("direct",))
-    with_cull = b + _mean_ms(tiled, ("light_cull",))
+    a, b = pass_mean(loop, ("direct",)), pass_mean(tiled, ("direct",))
+    with_cull = b + pass_mean(tiled, ("light_cull",))
     ratio = a / b if b > 0 else float("inf")
     row(7, "spotlights: direct pass, loop / tiled culling", ratio, ">= 3x", ratio >= 3,
         f"{ratio:.1f}x ({a:.1f} / {b:.1f} ms; with the culling pass {a / with_cull if with_cull > 0 else float('inf'):.1f}x)")
     fps = 1000.0 / block["stats"]["median"]
     row(7, "building, block shading, obscurance on: median FPS", fps, "report", True,
         f"{fps:.1f} FPS ({block['stats']['median']:.1f} ms median)")
-    ao = _mean_ms(block, ("obscurance",))
+    ao = pass_mean(block, ("obscurance",))
     row(5, "building: obscurance + blur, mean", ao, "report", True, f"{ao:.1f} ms")
     return rows
 
