@@ -15,12 +15,23 @@ R2 = (0.7548776662466927, 0.5698402909980532)  # the R2 sequence's steps (Robert
 GOLDEN = 0.6180339887498949
 
 
+def jitter(i: int) -> tuple[float, float]:
+    """Sample i's sub-pixel offset (pixels, within the pixel: |u|, |v| <= 0.5): the R2 sequence's points taken
+    from the middle out, 0, 1, -1, 2, -2, ... (point k is frac(0.5 + k R2) - 0.5, and point -k is
+    point k mirrored through the pixel's centre). Any 2K + 1 first samples are then 2K + 1
+    consecutive points of the sequence (as well spread as any) whose mean is exactly the pixel's
+    centre: counting up from point 0 instead shifts the average image (16 samples: by -0.088 px
+    in x and -0.039 px in y)."""
+    k = (i + 1) // 2
+    u, v = (0.5 + k * R2[0]) % 1.0 - 0.5, (0.5 + k * R2[1]) % 1.0 - 0.5
+    return (-u, -v) if i % 2 == 0 and i else (u, v)
+
+
 def set_sample(frame, i: int, turn_dome: bool = True) -> None:
     """Make the frame's next render() sample i: sample 0 is the plain frame; sample i is offset by
-    the R2 sequence's point i within the pixel, uses VPL seed vpl_seed + i and (turn_dome) turns
-    the dome lights' lattice by 2 pi frac(i phi) about +Y."""
-    u, v = (0.5 + i * R2[0]) % 1.0, (0.5 + i * R2[1]) % 1.0
-    frame.jitter = (u - 0.5, v - 0.5)
+    jitter(i) within the pixel, uses VPL seed vpl_seed + i and (turn_dome) turns the dome lights'
+    lattice by 2 pi frac(i phi) about +Y."""
+    frame.jitter = jitter(i)
     frame.vpl_seed_offset = i
     frame.dome_phi = 2.0 * math.pi * ((i * GOLDEN) % 1.0) if turn_dome else 0.0
 

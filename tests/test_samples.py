@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from app import images
+from app.accumulate import R2, jitter
 from app.camera import View
 from app.capture import render_samples
 from app.lights import dome_lights
@@ -30,6 +31,24 @@ def test_jitter_moves_the_image_by_that_many_pixels():
     moved = View([0, 0, 5], [0, 0, 0], [0, 1, 0], 40, 4 / 3, bounds,
                  jitter_ndc=(2 * 0.25 / 128, 2 * -0.4 / 96)).project(p, 128, 96)
     assert np.allclose(moved - base, [[0.25, 0.4]] * 2)  # NDC y is up, pixel rows go down
+
+
+def test_offsets_average_to_the_pixel_centre():
+    """Any odd number of samples has its offsets' mean exactly at the pixel's centre (the average
+    image is not shifted), an even number within 0.5 / N; and the first 2K + 1 are 2K + 1
+    consecutive points of the R2 sequence, so they spread over the pixel as well as any."""
+    for n in range(1, 130):
+        j = np.array([jitter(i) for i in range(n)])
+        assert np.all(np.abs(j) <= 0.5)
+        bound = 1e-12 if n % 2 else 0.5 / n
+        assert np.all(np.abs(j.mean(axis=0)) <= bound), (n, j.mean(axis=0))
+    k = np.arange(-8, 9)
+    lattice = (0.5 + k[:, None] * np.array(R2)) % 1.0 - 0.5
+    got = np.array([jitter(i) for i in range(17)])
+    assert np.allclose(np.sort(got, axis=0), np.sort(lattice, axis=0))
+    for axis in (0, 1):  # 17 points: each quarter of the pixel holds 3 to 6 of them
+        counts = np.histogram(got[:, axis], bins=4, range=(-0.5, 0.5))[0]
+        assert counts.min() >= 3 and counts.max() <= 6, counts
 
 
 @pytest.mark.parametrize("phi0", [0.0, 0.3, 2.0])
