@@ -85,3 +85,34 @@ def test_a_frame_that_fails_to_build_frees_what_it_made(ctx, monkeypatch):
     with pytest.raises(ShaderError, match="a test"):
         Frame(ctx, load_scene("cornell"), Settings(width=32, height=24))
     assert released[:3] == ["block_gather", "gather", "discontinuity"] and released[-1] == "gbuffer", released
+
+
+def test_raw_depth_samplers_are_made_in_one_place(tmp_path, render, monkeypatch):
+    """The sampler objects over the depth atlases' raw depths (the soft shadows' blocker search in
+    the direct pass, the spot atlas's depth ranges) all come from base.raw_depth_sampler: nearest,
+    clamped, no comparison."""
+    import moderngl
+
+    from app.passes import base
+    from conftest import FLOOR, PLANE_AND_BOX, write_scene
+
+    emitter = ('[[mesh]]\nprimitive = "plane"\nsize = [0.5, 0.5]\nrotate_deg = [180.0, 0.0, 0.0]\n'
+               'translate = [0.0, 2.0, 0.0]\nalbedo = [0.0, 0.0, 0.0]\nemission = [5.0, 5.0, 5.0]\n')
+    body = 'name = "raw"\n[camera]\nposition = [0.0, 2.0, 4.0]\ntarget = [0.0, 0.0, 0.0]\n' + FLOOR + PLANE_AND_BOX + emitter
+    made = []
+    real = base.raw_depth_sampler
+
+    def spy(ctx, texture=None):
+        made.append(real(ctx, texture))
+        return made[-1]
+
+    monkeypatch.setattr("app.passes.direct.raw_depth_sampler", spy)
+    monkeypatch.setattr("app.passes.shadow.raw_depth_sampler", spy)
+    f = render(write_scene(tmp_path, body), frames=2, soft_dome_shadows=True, area_lights=2, indirect=False,
+               ao=False, shadow_size=256, width=32, height=24)
+    owned = [f.passes["shadow"].ranges.depth, *f.passes["direct"].depth_samplers.values()]
+    assert len(owned) == 3 and all(any(s is m for m in made) for s in owned)
+    for s in owned:
+        # (moderngl reads a sampler without a comparison back as "?")
+        assert s.filter == (moderngl.NEAREST, moderngl.NEAREST) and s.compare_func in ("", "?")
+        assert not s.repeat_x and not s.repeat_y

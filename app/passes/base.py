@@ -73,6 +73,15 @@ def target(ctx: moderngl.Context, size, components=4, dtype="f4", nearest=True) 
     return tex
 
 
+def raw_depth_sampler(ctx: moderngl.Context, texture=None) -> moderngl.Sampler:
+    """A nearest, clamped sampler object without the depth comparison, over a depth atlas
+    (`texture`, or set later): its raw depths, for the soft shadows' blocker search and the spot
+    atlas's depth ranges. Unbind it after use (ctx.clear_samplers): a bound sampler object
+    would filter whatever the next pass binds to its unit."""
+    return ctx.sampler(texture=texture, filter=(moderngl.NEAREST, moderngl.NEAREST), compare_func="",
+                       repeat_x=False, repeat_y=False)
+
+
 def draw_glass(frame, prog, fbo, matrix) -> None:
     """Multiply the transmittance of every glass mesh in front of `fbo`'s depth into its colour
     attachments (cleared to 1 by the caller): the thin-filter product along each texel's ray.

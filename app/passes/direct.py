@@ -13,7 +13,7 @@ import moderngl
 import numpy as np
 
 from ..lights import FACE_CONE_DEG, HEMICUBE_CUTOFF_DEG
-from .base import Pass, upload
+from .base import Pass, raw_depth_sampler, upload
 from .shadow import RANGE_CELL
 
 DIR_LIGHT_FLOATS = 16 + 4 * 4  # mat4 + direction, irradiance, tile, params
@@ -274,8 +274,7 @@ class DirectPass(Pass):
         if old is None or old.texture is not texture:
             if old is not None:
                 old.release()
-            self.depth_samplers[name] = self.ctx.sampler(texture=texture, filter=(moderngl.NEAREST, moderngl.NEAREST),
-                                                         compare_func="", repeat_x=False, repeat_y=False)
+            self.depth_samplers[name] = raw_depth_sampler(self.ctx, texture)
         return self.depth_samplers[name]
 
     def release(self) -> None:

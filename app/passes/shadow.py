@@ -20,7 +20,7 @@ import moderngl
 import numpy as np
 
 from ..pool import SlotPool
-from .base import Pass, draw_glass
+from .base import Pass, draw_glass, raw_depth_sampler
 
 
 RANGE_CELL = 8  # texels a side of a cell of the spot atlas's depth ranges (shaders/spot_range.frag)
@@ -110,7 +110,7 @@ class DepthRanges:
         self.dilate = shaders.program(defines={**defines, "DILATE": None}, vertex_shader="fullscreen.vert",
                                       fragment_shader="spot_range.frag")
         self.vaos = [ctx.vertex_array(p.glo, []) for p in (self.reduce, self.dilate)]
-        self.depth = ctx.sampler(filter=(moderngl.NEAREST, moderngl.NEAREST), compare_func="", repeat_x=False, repeat_y=False)
+        self.depth = raw_depth_sampler(ctx)
         self.texture = self.scratch = self.fbos = self.layout = None
         self.pending: set[int] = set()  # slots rendered since their cells were made
 
