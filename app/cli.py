@@ -7,7 +7,8 @@ import sys
 import warnings
 
 from .errors import UserError
-from .settings import TONE_MAPS, Settings
+from . import settings as S
+from .settings import TONE_MAPS, Settings, listed
 
 
 class _Parser(argparse.ArgumentParser):
@@ -36,59 +37,68 @@ _natural_int = _int_at_least(0)  # seeds, and counts that may be 0
 def add_render_options(p: argparse.ArgumentParser) -> None:
     """Options every rendering command shares; they fill one Settings."""
     d = Settings()
-    p.add_argument("--width", type=_positive_int, default=d.width, metavar="W", help="image width in pixels (view: the window's), 16..8192 (default %(default)s)")
-    p.add_argument("--height", type=_positive_int, default=d.height, metavar="H", help="image height in pixels (view: the window's), 16..8192 (default %(default)s)")
-    p.add_argument("--dome-lights", type=_natural_int, default=None, help="K directional lights for the sky (default: the scene's)")
+    size = "{}..{}".format(*S.IMAGE_SIZE)  # (the limits are settings.py's, as validate() holds them)
+    p.add_argument("--width", type=_positive_int, default=d.width, metavar="W",
+                   help=f"image width in pixels (view: the window's), {size} (default %(default)s)")
+    p.add_argument("--height", type=_positive_int, default=d.height, metavar="H",
+                   help=f"image height in pixels (view: the window's), {size} (default %(default)s)")
+    p.add_argument("--dome-lights", type=_natural_int, default=None,
+                   help=f"K directional lights for the sky, 0..{S.MAX_DOME_LIGHTS} (default: the scene's)")
     p.add_argument("--shadow-size", type=_positive_int, default=d.shadow_size, metavar="N",
-                   help=f"texels a side of each light's shadow map: 256, 512, 1024 or 2048 (default {d.shadow_size})")
+                   help=f"texels a side of each light's shadow map: {listed(S.SHADOW_SIZES, ' or ')} (default {d.shadow_size})")
     p.add_argument("--no-direct", action="store_true", help="leave out direct light")
     p.add_argument("--light-culling", choices=("on", "off"), default="on", help="spot lights through per-tile light lists (off: every pixel loops over every spot)")
     p.add_argument("--no-indirect", action="store_true", help="direct light only")
     p.add_argument("--spot-shadows", action="store_true", help="shadow maps for every spot (through the buffer pool)")
     p.add_argument("--area-lights", type=int, default=d.area_lights, metavar="K",
-                   help="shadowed cosine spots sampled on the emissive surfaces (MTL Ke, glTF emissive), 0..127 (default 16)")
+                   help=f"shadowed cosine spots sampled on the emissive surfaces (MTL Ke, glTF emissive), "
+                        f"0..{S.MAX_AREA_LIGHTS} (default {d.area_lights})")
     p.add_argument("--soft-area-shadows", choices=("on", "off"), default="on",
                    help="area-light samples' shadows soft over the patch each stands for (off: hard, cheaper)")
     p.add_argument("--soft-dome-shadows", choices=("on", "off"), default="on" if d.soft_dome_shadows else "off",
                    help="each dome light's shadow soft over the cone of sky its cell stands for (off: one tap, cheaper)")
-    p.add_argument("--vpls", type=_positive_int, default=d.vpls, help=f"virtual point lights, 1..4096 (default {d.vpls})")
+    p.add_argument("--vpls", type=_positive_int, default=d.vpls, help=f"virtual point lights, 1..{S.MAX_VPLS} (default {d.vpls})")
     p.add_argument("--vpl-seed", type=_natural_int, default=d.vpl_seed, metavar="S",
                    help="seed of the VPL draw (the same seed and scene give the same VPLs)")
     p.add_argument("--rsm-size", type=_positive_int, default=d.rsm_size, metavar="N",
-                   help=f"texels a side of each light's reflective shadow map, a power of two in 16..512 (default {d.rsm_size})")
+                   help=f"texels a side of each light's reflective shadow map, a power of two in "
+                        f"{S.RSM_SIZES[0]}..{S.RSM_SIZES[-1]} (default {d.rsm_size})")
     p.add_argument("--rsm-cache", choices=("on", "off"), default="on",
                    help="the buffer pool: a light's maps re-rendered only when it or the geometry changes (off: every frame)")
     p.add_argument("--rsm-budget", type=_positive_int, default=d.rsm_budget, metavar="N",
                    help=f"most reflective shadow maps the pool re-renders in a frame (default {d.rsm_budget})")
     p.add_argument("--vpl-eps", type=float, default=d.vpl_eps, help="minimum VPL distance (m)")
     p.add_argument("--gather-points", type=_positive_int, default=None, metavar="N",
-                   help="points per gather invocation, 1..16 (default: 8 on llvmpipe, 1 on a GPU)")
-    p.add_argument("--shading", choices=("block", "pixel"), default=d.shading,
+                   help=f"points per gather invocation, 1..{S.MAX_GATHER_POINTS} (default: 8 on llvmpipe, 1 on a GPU)")
+    p.add_argument("--shading", choices=S.SHADING_MODES, default=d.shading,
                    help="indirect light once per continuous tile and per pixel on edges (block, the default), or per pixel")
     p.add_argument("--tile", type=_positive_int, default=d.tile, metavar="T",
-                   help=f"block shading's tile side in pixels: 4, 8 or 16 (default {d.tile})")
+                   help=f"block shading's tile side in pixels: {listed(S.TILE_SIZES, ' or ')} (default {d.tile})")
     p.add_argument("--block-sky", choices=("on", "off"), default="on",
                    help="block mode also shades the sky's dome lights per block (off: per pixel in the direct pass)")
     p.add_argument("--no-edge-aa", action="store_true", help="leave out the edge anti-aliasing of the display image")
     p.add_argument("--no-ao", action="store_true", help="leave out ambient obscurance")
-    p.add_argument("--ao-radius", type=float, default=None, metavar="M", help="obscurance radius in metres (default: the scene's [ao] radius, else 0.5)")
-    p.add_argument("--ao-resolution", choices=("full", "half"), default=d.ao_resolution,
+    p.add_argument("--ao-radius", type=float, default=None, metavar="M",
+                   help=f"obscurance radius in metres (default: the scene's [ao] radius, else {S.DEFAULT_AO_RADIUS:g})")
+    p.add_argument("--ao-resolution", choices=S.AO_RESOLUTIONS, default=d.ao_resolution,
                    help="obscurance at full resolution, or at half (then upsampled along edges): ~3x cheaper")
-    p.add_argument("--exposure", type=float, default=None, help="EV (default: automatic)")
+    p.add_argument("--exposure", type=float, default=None, help=f"EV, -{S.MAX_EV:g}..{S.MAX_EV:g} (default: automatic)")
     p.add_argument("--tone-map", choices=TONE_MAPS, default=d.tone_map,
                    help="aces (Narkowicz's fit, the default), reinhard, linear (clamp) or neutral (Khronos PBR Neutral)")
-    p.add_argument("--anisotropy", type=int, choices=(1, 2, 4, 8, 16), default=d.anisotropy, metavar="N",
-                   help="anisotropic texture filtering, 1|2|4|8|16 (default 8; 1 roughly halves a textured "
-                        "scene's G-buffer time on llvmpipe)")
+    p.add_argument("--anisotropy", type=int, choices=S.ANISOTROPY, default=d.anisotropy, metavar="N",
+                   help=f"anisotropic texture filtering, {'|'.join(map(str, S.ANISOTROPY))} "
+                        f"(default {d.anisotropy}; 1 roughly halves a textured scene's G-buffer time on llvmpipe)")
 
 
 def add_camera_options(p: argparse.ArgumentParser) -> None:
     """A camera instead of the scene's (the viewer's C key copies its view as these flags)."""
+    from .camera import FOV_DEG
+
     g = p.add_argument_group("camera (instead of the scene's)")
     g.add_argument("--camera-position", metavar="X,Y,Z", help="where the camera is (m, world space)")
     g.add_argument("--camera-target", metavar="X,Y,Z", help="the point it looks at")
     g.add_argument("--camera-up", metavar="X,Y,Z", help="its up direction (default: the scene's)")
-    g.add_argument("--fov", type=float, default=None, metavar="DEG", help="vertical field of view in degrees")
+    g.add_argument("--fov", type=float, default=None, metavar="DEG", help="vertical field of view in degrees, {:g}..{:g}".format(*FOV_DEG))
 
 
 def _triple(text: str, flag: str):

@@ -30,6 +30,7 @@ import warnings
 import numpy as np
 
 from .errors import UserError
+from .settings import IMAGE_SIZE, MAX_DOME_LIGHTS
 
 VARIANT = "scalar_rgb"  # the LLVM variants abort with the system's LLVM 15
 INSTALL_HINT = "pip install -e '.[reference]'"
@@ -366,11 +367,13 @@ def add_arguments(p) -> None:
     p.add_argument("--out", required=True, help="linear radiance to write: .exr, .hdr or .npy (float32 H x W x 3)")
     p.add_argument("--png", help="also write a tone-mapped PNG (auto exposure + ACES, like capture)")
     p.add_argument("--spp", type=int, default=256, help="samples per pixel (default 256)")
-    p.add_argument("--width", type=int, default=320)
-    p.add_argument("--height", type=int, default=240)
+    size = "{}..{}".format(*IMAGE_SIZE)
+    p.add_argument("--width", type=int, default=320, help=f"image width in pixels, {size} (default %(default)s)")
+    p.add_argument("--height", type=int, default=240, help=f"image height in pixels, {size} (default %(default)s)")
     p.add_argument("--direct-only", action="store_true", help="max depth 2: direct light only")
     p.add_argument("--dome-lights", type=int, default=None,
-                   help="light the sky as the renderer's K directional dome lights instead of the continuous sky")
+                   help=f"light the sky as the renderer's K directional dome lights (0..{MAX_DOME_LIGHTS}) instead of "
+                        "the continuous sky")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_camera_options(p)
@@ -380,12 +383,13 @@ def run(a) -> int:
     from . import images, outputs
     from .scene import load_scene
 
-    if not (16 <= a.width <= 8192 and 16 <= a.height <= 8192):
-        raise UserError(f"--width/--height: {a.width}x{a.height} is outside 16..8192")
+    lo, hi = IMAGE_SIZE
+    if not (lo <= a.width <= hi and lo <= a.height <= hi):
+        raise UserError(f"--width/--height: {a.width}x{a.height} is outside {lo}..{hi}")
     if a.spp < 1:
         raise UserError(f"--spp: {a.spp} must be at least 1")
-    if a.dome_lights is not None and not (0 <= a.dome_lights <= 256):
-        raise UserError(f"--dome-lights: {a.dome_lights} is outside 0..256")
+    if a.dome_lights is not None and not (0 <= a.dome_lights <= MAX_DOME_LIGHTS):
+        raise UserError(f"--dome-lights: {a.dome_lights} is outside 0..{MAX_DOME_LIGHTS}")
     if not 0 <= a.seed <= MAX_SEED:
         raise UserError(f"--seed: {a.seed} is outside 0..{MAX_SEED}")
     images.check_hdr_path(a.out, "--out")

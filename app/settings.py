@@ -7,16 +7,29 @@ from dataclasses import dataclass, fields, replace
 
 from .errors import UserError
 
+# The limits validate() holds the settings to; the command line's help texts and the viewer's
+# widgets are made from these too (app/cli.py add_render_options, app/viewer.py _widget_table).
 TONE_MAPS = ("aces", "reinhard", "linear", "neutral")  # index order: shaders/include/tonemap.glsl
 SHADING_MODES = ("block", "pixel")
 TILE_SIZES = (4, 8, 16)
 AO_RESOLUTIONS = ("full", "half")
 ANISOTROPY = (1, 2, 4, 8, 16)
+IMAGE_SIZE = (16, 8192)  # pixels a side (width, height): the least and the most
+MAX_DOME_LIGHTS = 256
+SHADOW_SIZES = (256, 512, 1024, 2048)  # texels a side of a light's shadow map
+RSM_SIZES = (16, 32, 64, 128, 256, 512)  # texels a side of a light's reflective shadow map
 MAX_VPLS = 4096
 MAX_AREA_LIGHTS = 127  # each sample is a shadowed spot with 5 maps (app/passes/direct.py MAX_SPOT_MAPS)
 MAX_GATHER_POINTS = 16
+MAX_AO_SAMPLES = 64
 DEFAULT_AO_RADIUS = 0.5  # metres, for scenes without an [ao] radius
 MAX_EV = 30.0  # --exposure: -MAX_EV..MAX_EV (2^30 is already ~1e9; beyond it the scale overflows)
+
+
+def listed(values, last: str = ", ") -> str:
+    """(256, 512, 1024) -> "256, 512, 1024"; with last=" or ": "256, 512 or 1024"."""
+    words = [str(v) for v in values]
+    return ", ".join(words[:-1]) + last + words[-1] if len(words) > 1 else "".join(words)
 
 
 @dataclass(frozen=True)
@@ -85,20 +98,21 @@ class Settings:
             v = getattr(self, f.name)
             if isinstance(v, float) and not math.isfinite(v):
                 bad(f.name, f"{v} is not a finite number")
-        if not (16 <= self.width <= 8192 and 16 <= self.height <= 8192):
-            bad("width/height", f"{self.width}x{self.height} is outside 16..8192")
-        if self.dome_lights is not None and not (0 <= self.dome_lights <= 256):
-            bad("dome_lights", f"{self.dome_lights} is outside 0..256")
-        if self.shadow_size not in (256, 512, 1024, 2048):
-            bad("shadow_size", f"{self.shadow_size} is not one of 256, 512, 1024, 2048")
+        lo, hi = IMAGE_SIZE
+        if not (lo <= self.width <= hi and lo <= self.height <= hi):
+            bad("width/height", f"{self.width}x{self.height} is outside {lo}..{hi}")
+        if self.dome_lights is not None and not (0 <= self.dome_lights <= MAX_DOME_LIGHTS):
+            bad("dome_lights", f"{self.dome_lights} is outside 0..{MAX_DOME_LIGHTS}")
+        if self.shadow_size not in SHADOW_SIZES:
+            bad("shadow_size", f"{self.shadow_size} is not one of {listed(SHADOW_SIZES)}")
         if not (0 <= self.area_lights <= MAX_AREA_LIGHTS):
             bad("area_lights", f"{self.area_lights} is outside 0..{MAX_AREA_LIGHTS}")
         if not (1 <= self.vpls <= MAX_VPLS):
             bad("vpls", f"{self.vpls} is outside 1..{MAX_VPLS}")
         if self.vpl_seed < 0:
             bad("vpl_seed", f"{self.vpl_seed} is negative")
-        if self.rsm_size not in (16, 32, 64, 128, 256, 512):
-            bad("rsm_size", f"{self.rsm_size} is not a power of two in 16..512")
+        if self.rsm_size not in RSM_SIZES:
+            bad("rsm_size", f"{self.rsm_size} is not a power of two in {RSM_SIZES[0]}..{RSM_SIZES[-1]}")
         if self.rsm_budget < 1:
             bad("rsm_budget", "must be at least 1")
         if not (self.vpl_area_clamp >= 0):
@@ -108,9 +122,9 @@ class Settings:
         if self.gather_points is not None and not (1 <= self.gather_points <= MAX_GATHER_POINTS):
             bad("gather_points", f"{self.gather_points} is outside 1..{MAX_GATHER_POINTS}")
         if self.shading not in SHADING_MODES:
-            bad("shading", f"{self.shading!r} is not one of {', '.join(SHADING_MODES)}")
+            bad("shading", f"{self.shading!r} is not one of {listed(SHADING_MODES)}")
         if self.tile not in TILE_SIZES:
-            bad("tile", f"{self.tile} is not one of 4, 8, 16")
+            bad("tile", f"{self.tile} is not one of {listed(TILE_SIZES)}")
         for name in ("depth_threshold", "normal_threshold"):
             if not (getattr(self, name) > 0):
                 bad(name, "must be > 0")
@@ -118,18 +132,18 @@ class Settings:
             bad("block_refine", "must be >= 0")
         if not (0 <= self.edge_threshold < 1):
             bad("edge_threshold", f"{self.edge_threshold} is outside [0, 1)")
-        if not (1 <= self.ao_samples <= 64):
-            bad("ao_samples", f"{self.ao_samples} is outside 1..64")
+        if not (1 <= self.ao_samples <= MAX_AO_SAMPLES):
+            bad("ao_samples", f"{self.ao_samples} is outside 1..{MAX_AO_SAMPLES}")
         if self.ao_radius is not None and not (self.ao_radius > 0):
             bad("ao_radius", "must be > 0")
         if self.ao_resolution not in AO_RESOLUTIONS:
-            bad("ao_resolution", f"{self.ao_resolution!r} is not one of {', '.join(AO_RESOLUTIONS)}")
+            bad("ao_resolution", f"{self.ao_resolution!r} is not one of {listed(AO_RESOLUTIONS)}")
         if self.exposure is not None and not (-MAX_EV <= self.exposure <= MAX_EV):
             bad("exposure", f"{self.exposure:g} EV is outside -{MAX_EV:g}..{MAX_EV:g}")
         if self.anisotropy not in ANISOTROPY:
-            bad("anisotropy", f"{self.anisotropy} is not one of {', '.join(map(str, ANISOTROPY))}")
+            bad("anisotropy", f"{self.anisotropy} is not one of {listed(ANISOTROPY)}")
         if self.tone_map not in TONE_MAPS:
-            bad("tone_map", f"{self.tone_map!r} is not one of {', '.join(TONE_MAPS)}")
+            bad("tone_map", f"{self.tone_map!r} is not one of {listed(TONE_MAPS)}")
 
     def as_dict(self) -> dict:
         return {f.name: getattr(self, f.name) for f in fields(self)}

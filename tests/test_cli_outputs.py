@@ -336,6 +336,41 @@ def test_settings_validate_covers_every_entry_point(change):
     Settings(exposure=-30.0).validate()
 
 
+def test_help_states_the_limits_the_settings_hold():
+    """The help's ranges and choices are the ones Settings.validate() holds the flags to (both
+    made from app/settings.py's constants): each flag's stated ends are taken, one past them refused."""
+    import argparse
+
+    from app import settings as S
+    from app.cli import build_parser, settings_from_args
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    capture = sub.choices["capture"]
+    helps = {a.dest: " ".join((a.help or "").split()) for a in capture._actions}
+    lo, hi = S.IMAGE_SIZE
+    bounded = {  # flag's dest: (what its help says, values taken, values refused)
+        "width": (f"{lo}..{hi}", (lo, hi), (lo - 1, hi + 1)),
+        "dome_lights": (f"0..{S.MAX_DOME_LIGHTS}", (0, S.MAX_DOME_LIGHTS), (S.MAX_DOME_LIGHTS + 1,)),
+        "shadow_size": (S.listed(S.SHADOW_SIZES, " or "), S.SHADOW_SIZES, (S.SHADOW_SIZES[0] // 2, S.SHADOW_SIZES[-1] * 2)),
+        "area_lights": (f"0..{S.MAX_AREA_LIGHTS}", (0, S.MAX_AREA_LIGHTS), (S.MAX_AREA_LIGHTS + 1,)),
+        "vpls": (f"1..{S.MAX_VPLS}", (1, S.MAX_VPLS), (S.MAX_VPLS + 1,)),
+        "rsm_size": (f"{S.RSM_SIZES[0]}..{S.RSM_SIZES[-1]}", S.RSM_SIZES, (S.RSM_SIZES[0] // 2, S.RSM_SIZES[-1] * 2)),
+        "gather_points": (f"1..{S.MAX_GATHER_POINTS}", (1, S.MAX_GATHER_POINTS), (S.MAX_GATHER_POINTS + 1,)),
+        "tile": (S.listed(S.TILE_SIZES, " or "), S.TILE_SIZES, (2, 32)),
+        "exposure": (f"-{S.MAX_EV:g}..{S.MAX_EV:g}", (-S.MAX_EV, S.MAX_EV), (S.MAX_EV + 1,)),
+        "anisotropy": ("|".join(map(str, S.ANISOTROPY)), S.ANISOTROPY, ()),
+    }
+    for dest, (text, taken, beyond) in bounded.items():
+        assert text in helps[dest], (dest, helps[dest])
+        flag = "--" + dest.replace("_", "-")
+        for v in taken:
+            settings_from_args(capture.parse_args(["s", "--out", "o.png", flag, str(v)]))
+        for v in beyond:
+            with pytest.raises(UserError, match=flag):
+                settings_from_args(capture.parse_args(["s", "--out", "o.png", flag, str(v)]))
+    assert f"else {S.DEFAULT_AO_RADIUS:g})" in helps["ao_radius"]
+
+
 @pytest.mark.parametrize("args, needles", [
     (["--dt", "inf"], ["--dt", "finite"]),
     (["--dt", "nan"], ["--dt"]),
