@@ -284,7 +284,7 @@ def parallelogram_panels(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.
     return [(int(a[i]), int(b[i]), corner[i], U[i], V[i]) for i in range(len(a))]
 
 
-def merged_panels(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.ndarray) -> list:
+def merged_panels(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.ndarray, strips: bool = False) -> list:
     """parallelogram_panels, with the panels that tile a larger parallelogram of one radiance
     merged into it (a subdivided plane light, a tessellated emissive panel): [(triangles,
     corner, U, V)], each panel's triangles (an index array) and its corner + a U + b V, the
@@ -297,8 +297,8 @@ def merged_panels(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.ndarray
     panel takes its right-hand neighbours while they last, and the row above while that row's
     panels all are neighbours too (greedy rectangles: a whole grid becomes one panel, an L of
     blocks two). A group that this cuts into more than sqrt(its panels) rectangles is left as
-    its panels. The same panels for any order of the triangles; O(P) after
-    parallelogram_panels' sort."""
+    its panels (strips=True: merged all the same, what docs/split_light_numbers.py measures).
+    The same panels for any order of the triangles; O(P) after parallelogram_panels' sort."""
     a, b, _, _, _, cyc, verts = _pair_triangles(p, n, L, plain)
     P = len(a)
     # each panel's 4 edges (corner k to corner k + 1), the whole edges that two panels share
@@ -367,10 +367,10 @@ def merged_panels(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.ndarray
     # lattice), and the rectangles are thin strips whose cells stratify worse than the rest's
     cells_in = np.bincount([g for g, *_ in walked], weights=[len(c) for _, c, _ in walked], minlength=P)
     rects_in = np.bincount([g for g, *_ in walked], minlength=P)
-    kept = [w for w in walked if rects_in[w[0]] ** 2 <= cells_in[w[0]]]
+    kept = [w for w in walked if strips or rects_in[w[0]] ** 2 <= cells_in[w[0]]]
     alone = np.array(alone)
     for g, cells, _ in walked:
-        if rects_in[g] ** 2 > cells_in[g]:
+        if not strips and rects_in[g] ** 2 > cells_in[g]:
             alone[cells] = True
     owner = np.full(P, -1, np.int64)
     owner[alone] = np.arange(int(alone.sum()))

@@ -498,13 +498,14 @@ def test_grids_merge_into_rectangles_of_one_radiance():
     """merged_panels: an L of 2 x 2 blocks of quads is two rectangles that tile it, the same for
     any order; quads of two radiances, or folded along their shared edge, stay apart; quads poked
     into four triangles about their centres (pairs across the quads' edges: a diamond lattice
-    that rectangles would cut into thin strips) stay diamonds."""
+    that rectangles would cut into thin strips) stay diamonds, unless strips=True (what
+    docs/split_light_numbers.py measures)."""
     from app.lights import merged_panels
 
-    def panels(meshes):
+    def panels(meshes, **kw):
         p, n, L = _triangles(meshes)
         n = np.where(n[:, 1:2] > 0, -n, n)  # the front: down
-        return merged_panels(p, n, L, np.ones(len(p), bool))
+        return merged_panels(p, n, L, np.ones(len(p), bool), **kw)
 
     ell = [(x, z, x + 0.5, z + 0.5, 5.0, (4 * x + 2 * z) % 2 < 1) for x in np.arange(4) / 2 for z in np.arange(4) / 2
            if x < 1 or z < 1]
@@ -526,6 +527,24 @@ def test_grids_merge_into_rectangles_of_one_radiance():
              for a, b in zip([(x, z), (x + 1, z), (x + 1, z + 1), (x, z + 1)], [(x + 1, z), (x + 1, z + 1), (x, z + 1), (x, z)])]
     diamonds = panels(_emitter([], poked))
     assert len(diamonds) == 2 * 6 * 5 and all(len(t) == 2 for t, *_ in diamonds)
+    strips = panels(_emitter([], poked), strips=True)
+    assert sorted(np.concatenate([t for t, *_ in strips]).tolist()) == sorted(np.concatenate([t for t, *_ in diamonds]).tolist())
+    assert len(diamonds) > len(strips) > len(diamonds) ** 0.5  # (more rectangles than the rule allows)
+
+
+def test_split_light_numbers_prints_the_docs_overhang():
+    """docs/split_light_numbers.py overhang prints the overhang docs/scenes.md quotes."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    out = subprocess.run([sys.executable, str(root / "docs" / "split_light_numbers.py"), "overhang"], check=True,
+                         capture_output=True, text=True).stdout
+    assert "K = 16: the rest's square patches reach up to 2.3 cm" in out, out
+    assert "K = 64: the rest's square patches reach up to 1.5 cm" in out, out
+    doc = " ".join((root / "docs" / "scenes.md").read_text().split())
+    assert "up to 2.3 cm on the Delaunay light at K = 16, 1.5 cm at K = 64" in doc
 
 
 def test_the_rest_is_stratified_along_a_curve_the_same_for_any_order():
