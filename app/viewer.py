@@ -95,6 +95,14 @@ def add_arguments(p) -> None:
                         "0.5 is ~3x the frame rate on llvmpipe)")
 
 
+def out_of_range(value, bounds) -> str | None:
+    """Why value is not in bounds (lo, hi), "V is outside LO..HI", or None where it is: the one
+    check of --refine and --render-scale, given as flags (run) or typed into the panel's sliders
+    (Viewer.set_refine, set_render_scale)."""
+    lo, hi = bounds
+    return None if lo <= value <= hi else f"{value:g} is outside {lo:g}..{hi:g}"
+
+
 def run(args) -> int:
     """`radiance view`: open the window, loop until Esc / close / --frames, print a summary line."""
     from .cli import camera_overrides, settings_from_args, with_camera
@@ -107,10 +115,10 @@ def run(args) -> int:
     if not Path(args.save_dir).is_dir():
         raise UserError(f"--save-dir {args.save_dir}: not a directory")
     outputs.check_dir(args.save_dir, "--save-dir")  # writable: F12, F11 and P write there
-    if not REFINE_RANGE[0] <= args.refine <= REFINE_RANGE[1]:
-        raise UserError(f"--refine: {args.refine} is outside {REFINE_RANGE[0]}..{REFINE_RANGE[1]}")
-    if not (RENDER_SCALE[0] <= args.render_scale <= RENDER_SCALE[1]):
-        raise UserError(f"--render-scale: {args.render_scale} is outside {RENDER_SCALE[0]}..{RENDER_SCALE[1]}")
+    for flag, value, bounds in (("--refine", args.refine, REFINE_RANGE), ("--render-scale", args.render_scale, RENDER_SCALE)):
+        why = out_of_range(value, bounds)
+        if why is not None:
+            raise UserError(f"{flag}: {why}")
     settings = settings_from_args(args)
     camera = camera_overrides(args)
     path = CameraPath.load(args.camera_path) if args.camera_path else None
@@ -682,10 +690,10 @@ class Viewer:
     def _in_range(self, what: str, value, bounds) -> bool:
         """Whether value lies in bounds (lo, hi); if not (typed into a slider with Ctrl+click,
         which does not clamp), it is refused in one line, as the settings' own checks are."""
-        if bounds[0] <= value <= bounds[1]:
-            return True
-        self._say(f"{what}: {value:g} is outside {bounds[0]:g}..{bounds[1]:g}", error=True)
-        return False
+        why = out_of_range(value, bounds)
+        if why is not None:
+            self._say(f"{what}: {why}", error=True)
+        return why is None
 
     def set_refine(self, n: int) -> None:
         """Average up to n samples of a still view (--refine); a value outside REFINE_RANGE is

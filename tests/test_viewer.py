@@ -220,13 +220,20 @@ def test_panel_sliders_reach_what_the_flags_take(name):
 
 
 def test_refine_slider_is_the_flags_range(capsys):
+    """--refine and --render-scale are checked by one function, out_of_range, in one message: on
+    the command line, and in the panel (set_refine, set_render_scale: "refine: 5000 is outside
+    0..4096" in test_panel_keeps_values_beyond_its_sliders_and_types_them)."""
     from app.cli import main
-    from app.viewer import REFINE_RANGE
+    from app.viewer import REFINE_RANGE, RENDER_SCALE, out_of_range
 
     assert REFINE_RANGE == (0, 4096)
-    assert main(["view", "cornell", "--refine", "4097", "--frames", "1"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "--refine: 4097 is outside 0..4096" in err[0]
+    assert out_of_range(0, REFINE_RANGE) is None and out_of_range(4096, REFINE_RANGE) is None
+    for argv, needle in ((["--refine", "4097"], "--refine: 4097 is outside 0..4096"),
+                         (["--refine", "-1"], "--refine: -1 is outside 0..4096"),
+                         (["--render-scale", "0.1"], f"--render-scale: {out_of_range(0.1, RENDER_SCALE)}")):
+        assert main(["view", "cornell", *argv, "--frames", "1"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and needle in err[0], err
 
 
 # ------------------------------------------------------------------------------------------
