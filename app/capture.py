@@ -14,6 +14,7 @@ from . import images, outputs
 from .context import create_context
 from .errors import UserError
 from .frame import Frame
+from .settings import MAX_SAMPLES
 from .scene import load_scene
 from .settings import Settings
 
@@ -154,6 +155,12 @@ def render_samples(frame: Frame, samples: int, camera=None, time_s: float | None
     return mean
 
 
+def check_samples(samples: int) -> None:
+    """--samples N: 1..MAX_SAMPLES frames averaged."""
+    if not 1 <= samples <= MAX_SAMPLES:
+        raise UserError(f"--samples {samples}: must be 1..{MAX_SAMPLES}")
+
+
 def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | None = None,
             buffers: str | None = None, log=print, samples: int = 1, camera: dict | None = None,
             aovs: str | None = None, false_colour: str | None = None, false_colour_of: str = "luminance",
@@ -163,8 +170,7 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
     from .cli import with_camera
 
     settings.validate()
-    if not 1 <= samples <= 4096:
-        raise UserError(f"--samples {samples}: must be 1..4096")
+    check_samples(samples)
     if buffers and samples > 1:
         raise UserError("--buffers: one frame's buffers (not with --samples)")
     if aovs is not None:
@@ -370,8 +376,7 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
 
     from .bench import camera_at, spun_sun
     settings.validate()
-    if not 1 <= samples <= 4096:
-        raise UserError(f"--samples {samples}: must be 1..4096")
+    check_samples(samples)
     if frames < 1 or not (0.1 <= fps <= 240.0):
         raise UserError(f"--frames {frames} / --fps {fps}: need at least 1 frame and 0.1..240 frames per second")
     if Path(out).suffix.lower() == ".gif" and fps > GIF_MAX_FPS:

@@ -243,7 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
                                                   "(scenes with them), normal, position, depth, mask, edge_weight, per_pixel")
     c.add_argument("--samples", type=_positive_int, default=1, metavar="N",
                    help="average N frames with sub-pixel offsets, other VPL sets and turned dome lights "
-                        "(anti-aliasing, less VPL noise and dome banding; N times the time)")
+                        f"(anti-aliasing, less VPL noise and dome banding; N times the time), 1..{S.MAX_SAMPLES}")
     c.add_argument("--frames", type=_positive_int, default=None, metavar="N",
                    help="a sequence of N frames along a camera path (--camera-path, else the scene's bench path)")
     c.add_argument("--fps", type=float, default=30.0, help="frames per second of the sequence (default 30)")

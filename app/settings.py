@@ -19,6 +19,7 @@ MAX_DOME_LIGHTS = 256
 SHADOW_SIZES = (256, 512, 1024, 2048)  # texels a side of a light's shadow map
 RSM_SIZES = (16, 32, 64, 128, 256, 512)  # texels a side of a light's reflective shadow map
 MAX_VPLS = 4096
+MAX_SAMPLES = 4096  # capture --samples: frames averaged
 MAX_AREA_LIGHTS = 127  # each sample is a shadowed spot with 5 maps (app/passes/direct.py MAX_SPOT_MAPS)
 MAX_GATHER_POINTS = 16
 MAX_AO_SAMPLES = 64

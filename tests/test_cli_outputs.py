@@ -369,6 +369,11 @@ def test_help_states_the_limits_the_settings_hold():
             with pytest.raises(UserError, match=flag):
                 settings_from_args(capture.parse_args(["s", "--out", "o.png", flag, str(v)]))
     assert f"else {S.DEFAULT_AO_RADIUS:g})" in helps["ao_radius"]
+    from app.capture import check_samples  # --samples: checked before the scene loads, against the same constant
+    assert f"1..{S.MAX_SAMPLES}" in helps["samples"]
+    check_samples(S.MAX_SAMPLES)
+    with pytest.raises(UserError, match="--samples"):
+        check_samples(S.MAX_SAMPLES + 1)
 
 
 @pytest.mark.parametrize("args, needles", [
