@@ -347,7 +347,7 @@ class BufferView:
 def _widget_table() -> dict:
     from . import settings as S
 
-    tiles = tuple(getattr(S, "TILE_SIZES", (4, 8, 16)))
+    tiles = tuple(S.TILE_SIZES)
     return {
         # name: (group, kind, argument)
         "direct": ("toggles", "bool", "direct"),
@@ -357,19 +357,19 @@ def _widget_table() -> dict:
         "light_culling": ("Lights", "bool", "spot lights through per-tile lists"),
         "spot_shadows": ("Lights", "bool", "shadow maps for every spot"),
         "dome_lights": ("Lights", "dome", (0, S.MAX_DOME_LIGHTS)),
-        "area_lights": ("Lights", "int", (0, getattr(S, "MAX_AREA_LIGHTS", 127))),
+        "area_lights": ("Lights", "int", (0, S.MAX_AREA_LIGHTS)),
         "soft_area_shadows": ("Lights", "bool", "soft area-light shadows"),
         "soft_dome_shadows": ("Lights", "bool", "soft dome-light shadows"),
         "shadow_size": ("Lights", "choice", S.SHADOW_SIZES),
         "shadow_bias": ("Lights", "float", (0.0, 8.0)),
-        "vpls": ("Indirect light (RSM + VPLs)", "int_log", (1, getattr(S, "MAX_VPLS", 4096))),
+        "vpls": ("Indirect light (RSM + VPLs)", "int_log", (1, S.MAX_VPLS)),
         "rsm_size": ("Indirect light (RSM + VPLs)", "choice", S.RSM_SIZES),
         "rsm_cache": ("Indirect light (RSM + VPLs)", "bool", "buffer pool (RSM cache)"),
         "rsm_budget": ("Indirect light (RSM + VPLs)", "int", (1, 64)),
         "vpl_seed": ("Indirect light (RSM + VPLs)", "int", (0, 999)),
         "vpl_eps": ("Indirect light (RSM + VPLs)", "float_log", (0.001, 1.0)),
-        "gather_points": ("Indirect light (RSM + VPLs)", "gather", (1, getattr(S, "MAX_GATHER_POINTS", 16))),
-        "shading": ("Block shading", "choice", tuple(getattr(S, "SHADING_MODES", ("block", "pixel")))),
+        "gather_points": ("Indirect light (RSM + VPLs)", "gather", (1, S.MAX_GATHER_POINTS)),
+        "shading": ("Block shading", "choice", tuple(S.SHADING_MODES)),
         "tile": ("Block shading", "choice", tiles),
         "block_sky": ("Block shading", "bool", "dome lights per block too"),
         "depth_threshold": ("Block shading", "float_log", (0.001, 0.2)),
@@ -380,10 +380,10 @@ def _widget_table() -> dict:
         "ao_alpha": ("Ambient obscurance", "float", (0.1, 8.0)),
         "ao_strength": ("Ambient obscurance", "float", (0.0, 2.0)),
         "ao_blur": ("Ambient obscurance", "bool", "bilateral blur"),
-        "ao_resolution": ("Ambient obscurance", "choice", tuple(getattr(S, "AO_RESOLUTIONS", ("full", "half")))),
+        "ao_resolution": ("Ambient obscurance", "choice", tuple(S.AO_RESOLUTIONS)),
         "exposure": ("Display", "exposure", (-S.MAX_EV, S.MAX_EV)),
         "tone_map": ("Display", "choice", tuple(S.TONE_MAPS)),
-        "anisotropy": ("Display", "choice", tuple(getattr(S, "ANISOTROPY", (1, 2, 4, 8, 16)))),
+        "anisotropy": ("Display", "choice", tuple(S.ANISOTROPY)),
         "width": (None, None, None),  # the window decides
         "height": (None, None, None),
     }
