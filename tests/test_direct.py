@@ -35,8 +35,10 @@ def plane_scene(tmp_path, sun=None, sky=None, extra=""):
     return write_scene(tmp_path, body)
 
 
-@pytest.mark.parametrize("elevation", [90.0, 60.0, 35.0])
+@pytest.mark.parametrize("elevation", [90.0, 60.0, 35.0, 12.0, 5.0])
 def test_sun_on_plane_is_lambertian(tmp_path, render, elevation):
+    """E cos(theta) within 1% everywhere, also at grazing elevations (no shadow acne: the PCF taps'
+    receiver plane bounded at the light's ndl 0.2 shadowed 9% of the plane lit at 5 degrees)."""
     e = [3.0, 2.0, 1.0]
     f = render(plane_scene(tmp_path, sun=(sun_dir(elevation, 30.0), e)), indirect=False, ao=False)
     hdr = f.hdr()
@@ -104,6 +106,61 @@ def test_box_shadow_footprint(tmp_path, render):
         save_failure("box_shadow", hdr=f.hdr())
     assert len(crossings) == 1
     assert abs(crossings[0] + 1.0 - edge_px) <= 2.0, f"edge at {crossings[0] + 1} px, geometry says {edge_px:.1f}"
+
+
+@pytest.mark.parametrize("azimuth", [0.0, 30.0])
+def test_sun_shadow_edges_where_the_geometry_puts_them(tmp_path, render, azimuth):
+    """A 1 x 1 m slab 1.2 m over the plane, the sun at 30 degrees: along the row through the
+    middle of its shadow both edges (the 50% crossings of the 17-sample average) lie within 0.65
+    px (2.9 cm, 2.6 shadow texels) of the slab's corners projected along the sun. The normal
+    offset moves them toward the sun by shadow_bias x sin(theta) x tan(theta) texels (2.25, 0.55
+    px; measured 0.37-0.54 px); the tan(theta)-scaled offset before moved them 3.55 texels
+    (0.87 px; measured 0.67-0.81 px)."""
+    from app.capture import render_samples
+
+    elevation, y0, t, a, x0 = 30.0, 1.2, 0.05, 0.5, 1.0  # (x0: the shadow beside the slab in the view)
+    sun = sun_dir(elevation, azimuth)
+    extra = f"""
+    [[mesh]]
+    primitive = "box"
+    size = [{2 * a}, {t}, {2 * a}]
+    translate = [{x0}, {y0 + t / 2}, 0.0]
+    albedo = [0.5, 0.5, 0.5]
+    """
+    path = plane_scene(tmp_path, sun=(sun, [4.0, 4.0, 4.0]), extra=extra)
+    W, H = 128, 96
+    f = render(path, frames=0, width=W, height=H, indirect=False, ao=False)
+    hdr = render_samples(f, 17)[..., 0]
+    scene = load_scene(path)
+    view = View(scene.camera.position, scene.camera.target, scene.camera.up, scene.camera.fov_y, W / H, scene.bounds)
+    # the slab's corners projected onto y = 0 along the sun; the shadow's edges along the row
+    # through the middle of the shadow, where it crosses the line z = zc
+    d = np.array(sun)
+    corners = np.array([[x0 + x, y, z] for x in (-a, a) for y in (y0, y0 + t) for z in (-a, a)])
+    shadow = corners - corners[:, 1:2] / d[1] * d
+    centre = shadow.mean(axis=0)
+    u = view.project(shadow, W, H)
+    (cu, cv), = view.project(centre[None], W, H)
+    row = int(cv)
+    lit = RHO / math.pi * 4.0 * math.sin(math.radians(elevation))
+    seg = hdr[row]
+    # the crossings of half the lit level by linear interpolation between pixel centres (u = i + 0.5)
+    i = np.nonzero((seg[:-1] - 0.5 * lit) * (seg[1:] - 0.5 * lit) < 0)[0]
+    found = np.sort(i + 0.5 + (0.5 * lit - seg[i]) / (seg[i + 1] - seg[i]))
+    # the geometric edges on that row: the shadow polygon (convex hull of the projected corners)
+    # cut by the image row through its centre, in pixels
+    from scipy.spatial import ConvexHull
+
+    hull = u[ConvexHull(u).vertices]
+    xs = []
+    for p0, p1 in zip(hull, np.roll(hull, -1, axis=0)):
+        if (p0[1] - (row + 0.5)) * (p1[1] - (row + 0.5)) < 0:
+            xs.append(p0[0] + (row + 0.5 - p0[1]) / (p1[1] - p0[1]) * (p1[0] - p0[0]))
+    want = np.sort(xs)
+    if len(found) != 2 or np.abs(found - want).max() > 0.65:
+        save_failure(f"slab_shadow_{azimuth:.0f}", hdr=render_samples(f, 1))
+    assert len(found) == 2, f"{len(found)} crossings on row {row}: {found}"
+    assert np.abs(found - want).max() <= 0.65, f"edges at {found} px, geometry says {want}"
 
 
 def test_marker_lands_on_predicted_pixel(tmp_path, render):

@@ -18,6 +18,20 @@ layout(std140, binding = 0) uniform DirLights { DirLight dir_lights[MAX_DIR_LIGH
 layout(std430, binding = 0) readonly buffer DirLights { DirLight dir_lights[]; };
 #endif
 
+// The receiver's plane in L's map (Isidoro 2006, receiver plane depth bias): a step of (a, b) m
+// along the map's axes u, v moves it -(a n.u + b n.v) / n.w m along w, the axis of growing depth.
+// Returns the window depth change per shadow texel along u and v; depth_m: metres of the light's
+// depth per unit of window depth (an orthographic map: 2 / |row 2|). The light's ndl is bounded
+// below by ndl_min (the slope at most sqrt(1 - ndl_min^2) / ndl_min texels of depth per texel).
+vec2 receiver_slope(DirLight L, vec3 n, float ndl_min, out float depth_m) {
+    mat4 M = L.shadow_vp;
+    vec3 u = normalize(vec3(M[0][0], M[1][0], M[2][0])), v = normalize(vec3(M[0][1], M[1][1], M[2][1]));
+    vec3 w = vec3(M[0][2], M[1][2], M[2][2]);
+    depth_m = 2.0 / length(w);
+    float nw = min(dot(n, normalize(w)), -ndl_min);
+    return -vec2(dot(n, u), dot(n, v)) / nw * L.params.x / depth_m;
+}
+
 #if defined(SOFT_SUN) || defined(SOFT_SPOTS) || defined(SOFT_DOME)
 const float GOLDEN_ANGLE = 2.39996323;  // radians: pi (3 - sqrt 5)
 // tap i of n on a Vogel disc (the golden-angle spiral: uniform over the unit disc's area), turned by a
@@ -96,14 +110,8 @@ float soft_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref) {
 uniform int dome_taps;
 const float DOME_MAX_TEXELS = 32.0;
 float dome_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref, vec3 n) {
-    // the receiver's plane in the map: a step of (a, b) m along the map's axes u, v moves it
-    // -(a n.u + b n.v) / n.w m along w, the axis of growing depth (the light's ndl bounded, as the offset's)
-    mat4 M = L.shadow_vp;
-    vec3 u = normalize(vec3(M[0][0], M[1][0], M[2][0])), v = normalize(vec3(M[0][1], M[1][1], M[2][1]));
-    vec3 w = vec3(M[0][2], M[1][2], M[2][2]);
-    float depth_m = 2.0 / length(w);
-    float nw = min(dot(n, normalize(w)), -0.2);
-    vec2 slope = -vec2(dot(n, u), dot(n, v)) / nw * L.params.x / depth_m;
+    float depth_m;
+    vec2 slope = receiver_slope(L, n, 0.2, depth_m);
     return pcss_visibility(L, base, lo, hi, ref, dome_taps, DOME_MAX_TEXELS, noise_turn(base / atlas_texel), true,
                            slope, 1.5 * L.params.x / depth_m);
 }
@@ -112,9 +120,18 @@ float dome_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref, vec3 n
 // Visibility (x the glass filter in front, with SHADOW_GLASS) of p with normal n from L.
 vec3 shadow_lookup(DirLight L, vec3 p, vec3 n, bool pcf) {
     float ndl = clamp(dot(n, L.direction.xyz), 0.0, 1.0);
-    // normal offset grows with the slope: tan(theta) bounded
-    float slope = sqrt(max(1.0 - ndl * ndl, 0.0)) / max(ndl, 0.2);
-    vec3 q = p + n * L.params.x * shadow_bias * (0.5 + 0.5 * slope);
+    // The lookup point leaves the surface by shadow_bias texels x sin(theta) along the normal: a
+    // point d m off a plane is d / cos(theta) m in front of it along the light, d / sin(theta)
+    // m of the map's plane wide, so the bilinear comparison's texels, up to a texel away in u and
+    // in v, pass (the PCF taps further out compare against the receiver's plane, below). The
+    // boundaries it moves into the shadow move by d tan(theta) = shadow_bias x sin(theta) map
+    // texels as the receiver sees them; the tan(theta)-scaled offset this replaces moved them 2-3x
+    // as far (docs/validation.md "Shadow-map bias"). Half a texel toward the light besides, which
+    // moves no boundary but a contact's: for interpolated normals where the shading normal faces
+    // the light but the triangle does not (the cave's floor-wall crease). No slope-scaled polygon
+    // offset in the shadow pass (app/passes/shadow.py): it let light through grazing thin walls.
+    float sin_theta = sqrt(max(1.0 - ndl * ndl, 0.0));
+    vec3 q = p + (n * (shadow_bias * sin_theta) + L.direction.xyz * 0.5) * L.params.x;
     vec4 c = L.shadow_vp * vec4(q, 1.0);
     vec3 s = c.xyz / c.w * 0.5 + 0.5;
     // the record's fields read before any branch: a batched caller's points (dome_gather) then
@@ -137,10 +154,14 @@ vec3 shadow_lookup(DirLight L, vec3 p, vec3 n, bool pcf) {
 #ifdef SOFT_SUN
     if (L.params.w > 0.0) return soft_visibility(L, base, lo, hi, ref) * GLASS_FILTER(at);
 #endif
+    // each tap against the receiver's plane where it looks (the light's ndl bounded at 0.05: at
+    // 0.2 a plane lit at 5 degrees got acne)
+    float depth_m;
+    vec2 slope = receiver_slope(L, n, 0.05, depth_m);
     float sum = 0.0;
     for (int y = -1; y <= 1; ++y)
         for (int x = -1; x <= 1; ++x)
-            sum += texture(shadow_atlas, vec3(clamp(base + vec2(x, y) * atlas_texel, lo, hi), ref));
+            sum += texture(shadow_atlas, vec3(clamp(base + vec2(x, y) * atlas_texel, lo, hi), ref + dot(slope, vec2(x, y))));
     return sum / 9.0 * GLASS_FILTER(at);
 }
 
