@@ -276,71 +276,22 @@ def write_doc(meta: dict) -> None:
                          f"{row['rel_mse']:.4f} | {row['flip']:.3f} | {fmt_ratio(row['ratio_ss'])} | {row['flip_ss']:.3f} | "
                          f"{row['reference_noise_flip']:.3f} |")
         lines += ["", f"FLIP error maps: ![{name} FLIP maps](validation/{name}_flip.png)", ""]
-    lines += NOTES
+    lines += notes_of(DOC)
     with images.atomic_path(DOC) as tmp:
         tmp.write_text("\n".join(lines) + "\n")
 
 
-NOTES = [
-    "## What the differences are",
-    "",
-    "Measured beside this page (128x96 unless said; SS: the renderer supersampled 4x4 or 8x8):",
-    "",
-    "- **Aliasing.** The renderer has no anti-aliasing: it takes one sample at each pixel's centre.",
-    "  On cornell, sun only, direct: ratio 1.015 and FLIP 0.111 as captured, 1.000 and 0.022 with",
-    "  SS 8x8. Where lit parts are slivers a pixel or two high the captured mean can be off by 10%.",
-    "- **Dome lights.** The sky is K directional lights with hard shadow maps; their overlapping",
-    "  shadows band where the sky's light comes through an opening. The mean is right for any K;",
-    "  FLIP falls with K (cornell, direct, sun + sky, SS, against the continuous sky: K = 16, 32,",
-    "  64, 128, 256 give FLIP 0.077, 0.055, 0.038, 0.030, 0.025; ratio 1.000 for all). In the",
-    "  cave, where all the sky comes through one opening, K = 16 puts the sky's light in 16 patches",
-    "  (sky only: ratio 0.72 at K = 16, 1.006 at K = 64).",
-    "- **Shadow-map bias.** The sun's and dome lights' lookups (`include/dir_lights.glsl`",
-    "  `shadow_lookup`) leave the surface by `shadow_bias` (1.5) texels x sin(theta) along the normal",
-    "  plus half a texel toward the light, and each of the sun's 3x3 PCF taps compares against the",
-    "  receiver's plane where it looks (a receiver-plane depth bias from the normal, Isidoro 2006).",
-    "  The normal offset still moves shadow boundaries toward the light, by shadow_bias x sin(theta)",
-    "  x tan(theta) texels as the receiver sees them; the tan(theta)-scaled offset before (1.5 x",
-    "  (0.5 + 0.5 tan(theta)) texels, 3x3 taps against one depth) moved them 1.6-2x as far.",
-    "  Direct light only, 128x96, ours `--samples 17` against 256-spp references (`radiance",
-    "  reference SCENE --width 128 --height 96 --spp 256 --direct-only`, `radiance capture SCENE",
-    "  --width 128 --height 96 --samples 17 --no-indirect --no-ao --hdr a.exr`, `radiance compare`),",
-    "  relative MSE / mean ratio G / FLIP, before -> after: cornell 2.25 / 1.003 / 0.040 -> 0.58 /",
-    "  1.002 / 0.039 (the tall block's sunlit face under a sun-shadow boundary); cave 593 / 1.038 /",
-    "  0.277 -> 298 / 1.025 / 0.276 (the excess light, nearly all at the sun patch's edges, 3.8% -> 2.5%; 2.2% at",
-    "  `shadow_size` 2048 before); building 2.92 / 1.011 / 0.074 -> 0.86 / 1.001 / 0.070. One sample",
-    "  (the goldens' setting): cornell 0.153 -> 0.045, cave 275 -> 81, building 3.39 -> 0.99.",
-    "  Variants that lost (same measurement): a smaller coefficient gives acne, and the mean ratio",
-    "  shows it first (sin(theta) offset + plane taps: 1.0 -> cornell 0.999, cave 0.977; 0.7 ->",
-    "  0.966, 0.924; the old offset at 1.0: 0.969, at 0.5: 0.80); without the half texel toward the",
-    "  light, interpolated normals at the cave's floor-wall crease, which face the sun more than their",
-    "  triangles, darken that row by ~20% (cave 1.002 only by cancelling the patch's excess); a",
-    "  constant part in the normal offset instead (0.25 + sin(theta)) moves the boundaries back",
-    "  (cave 1.032); a receiver-side slope-scaled depth bias instead of the normal offset (0.5 + 1.5",
-    "  tan(theta) texels toward the light: cornell 0.10, cave 40 / 0.998, building 0.32) lets light",
-    "  through thin occluders near walls lit at grazing angles (building's back wall at the light's",
-    "  ndl 0.17: 20 cm of bias, bright lines across the arcade's openings); exact plane depths per",
-    "  texel (4 gathers of raw depths, 16 comparisons: cornell 0.053, building 0.16) but concave creases",
-    "  then shadow the 2.5-texel footprint (cave 0.982, building 0.988). The PCF taps' plane is bounded at",
-    "  the light's ndl 0.05 (at 0.2 a plane lit at 5 degrees lost 0.6%; `tests/test_direct.py`",
-    "  checks 5 and 12 degrees, and a slab's shadow edges within 0.65 px of the geometry's, which the",
-    "  old offset missed by 0.67-0.81 px). Cost: none measurable (building 640x360, block, 256 VPLs,",
-    "  `radiance bench building --frames 10 --warmup 3 --vpls 256 --shading block --timer cpu_fence`,",
-    "  6 alternated runs: median 219.5 ms before, 203.7 ms after, each run 173-240 ms). Spot shadows",
-    "  (`direct.frag` `spot_shadow`) keep the tan(theta)-scaled offset: not measured again.",
-    "- **Spot shadows are off by default** (`Settings.spot_shadows`, or `shadows = true` per",
-    "  spot) and the spotlights scene turns none on; the path tracer's spots are always occluded.",
-    "  spotlights, direct, SS 4x4: ratio 1.047 as on this page, 1.003 with `spot_shadows=True`;",
-    "  the same spots on the floor alone: 1.000 (the cone, intensity and falloff agree).",
-    "- **Indirect light without visibility.** A VPL lights every point it faces, through the",
-    "  geometry between them too, and near a VPL the 1/r^2 transfer is only clamped. On cornell",
-    "  (pixel, 1024 VPLs, no obscurance, SS) the indirect light is 1.06x the reference's overall,",
-    "  0.97x on the red wall and 0.96x on the floor but 1.4-1.5x on the green wall, which the",
-    "  blocks hide from the sunlit red wall; mean FLIP 0.18. Obscurance (the method's correction)",
-    "  with a 0.5 m radius brings the green wall to 1.16-1.25x and FLIP to 0.12, and darkens the",
-    "  rest (0.75-0.92x). `cornell.toml` now sets 0.15 m (`[ao] radius`), since the obscurance",
-    "  must not darken a frame's indirect light by 15% or more: FLIP 0.147 in that comparison.",
-]
+NOTES_HEADING = "## What the differences are"
+
+
+def notes_of(doc: Path) -> list[str]:
+    """The page's hand-written part, from NOTES_HEADING to the end, as the page holds it now (the
+    measurements beside the tables, each with its own command): kept as it is when the tables are
+    made again. A page without it gets the heading alone."""
+    text = doc.read_text() if doc.exists() else ""
+    if NOTES_HEADING not in text:
+        return [NOTES_HEADING, ""]
+    return text[text.index(NOTES_HEADING):].rstrip("\n").split("\n")
 
 
 if __name__ == "__main__":

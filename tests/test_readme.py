@@ -29,3 +29,19 @@ def test_readme_first_command_parses():
     cmd = re.search(r"radiance (capture [^\n]+)", text).group(1).split()
     args = build_parser().parse_args(cmd)
     assert args.command == "capture" and args.out and args.hdr
+
+
+def test_validation_page_keeps_its_notes_when_remade(tmp_path):
+    """docs/make_validation.py makes the tables again and keeps the page's hand-written notes (from
+    its notes heading on) as the page holds them: sections added there are not lost."""
+    import runpy
+
+    ns = runpy.run_path(str(ROOT / "docs" / "make_validation.py"), run_name="not_main")
+    page = (ROOT / "docs" / "validation.md").read_text()
+    notes = ns["notes_of"](ROOT / "docs" / "validation.md")
+    assert notes[0] == ns["NOTES_HEADING"] and any(line.startswith("### Averaging samples") for line in notes)
+    assert page.endswith("\n".join(notes) + "\n")
+    doc = tmp_path / "v.md"
+    doc.write_text("# tables\n\nold table\n\n" + ns["NOTES_HEADING"] + "\n\n- a note added by hand\n")
+    assert ns["notes_of"](doc) == [ns["NOTES_HEADING"], "", "- a note added by hand"]
+    assert ns["notes_of"](tmp_path / "absent.md") == [ns["NOTES_HEADING"], ""]
