@@ -42,7 +42,7 @@ class Settings:
     # direct light
     dome_lights: int | None = None  # None: the scene's [sky] dome_lights
     shadow_size: int = 1024  # texels per side of each light's shadow map
-    shadow_bias: float = 1.5  # normal offset in shadow-map texels, x sin(theta) (sun, dome), x 0.5 + 0.5 tan(theta) (spots)
+    shadow_bias: float = 1.5  # normal offset in shadow-map texels, x sin(theta) (sun, dome; spots: theta to the map's axis)
     direct: bool = True
     spot_shadows: bool = False  # shadow maps for every spot (scene spots with `shadows = true` always get one)
     area_lights: int = 16  # shadowed cosine spots sampled on the emissive meshes (area lights); 0: emitters light nothing

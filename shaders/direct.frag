@@ -49,8 +49,10 @@ uniform sampler2D spot_glass;  // the glass filters in front of each texel's dep
 // the map's axis, then comparison taps over the patch seen from the receiver through the blocker's
 // depth: the patch's axes projected into the map at the receiver (U, V: texels across the map per
 // unit of (D - D_b) / D_b, foreshortened as the receiver sees the patch) times (D - D_b) / D_b.
-// Each tap compares against the receiver's own plane there (its depth slope across the map from
-// the normal), so that wide kernels do not shadow a tilted receiver with itself.
+// Each tap compares against the receiver's own plane there (exact for a perspective map: 1 / the
+// plane's distance along the axis is linear across the map), so that wide kernels do not shadow a
+// tilted receiver with itself; the isotropic bound before (the distance less tan(theta) x the tap's
+// reach, theta against the ray) missed blockers within that of the plane on its far side.
 // D_b is the blocker nearest the receiver of those that can hide part of the patch (a blocker at
 // texel offset o only can when o D_b / (D - D_b) lands in the patch). The blockers' mean let a
 // box's top, far above the floor, widen the kernel at the box's base, where its wall beside the
@@ -90,9 +92,13 @@ vec2 spot_range_at(DirLight L, vec2 base) {
 vec3 patch_u(DirLight L) { return L.direction.xyz; }
 vec3 patch_v(DirLight L) { return vec3(L.direction.w, L.irradiance.zw); }
 
-// c: the receiver's clip position in the map; slope: the receiver's distance change along the
-// axis per metre across the map (tan of its tilt)
-float spot_soft(DirLight L, vec2 base, vec2 lo, vec2 hi, vec4 c, float slope) {
+// The receiver's plane's distance along the map's axis at texel offset o from the receiver (at D):
+// 1 / D changes by grad per texel (beyond the plane's horizon: 1000 D)
+float plane_at(float D, vec2 grad, vec2 o) { return 1.0 / max(1.0 / D + dot(grad, o), 1e-3 / D); }
+
+// c: the receiver's clip position in the map; grad: its plane's d(1 / distance along the axis) per
+// texel across the map
+float spot_soft(DirLight L, vec2 base, vec2 lo, vec2 hi, vec4 c, vec2 grad) {
     float D = c.w;
     float texel_m = D * L.params.x;  // metres across the map per texel, at the receiver
     vec2 pz = L.irradiance.xy;
@@ -119,7 +125,8 @@ float spot_soft(DirLight L, vec2 base, vec2 lo, vec2 hi, vec4 c, float slope) {
     // every texel the search can read is in front of the receiver's plane where the test is
     // loosest, and none so near the emitter that the kernel outgrows the search: every tap finds
     // one, the umbra below
-    if (farthest_d < D - slope * search * texel_m - 1.5 * texel_m && (sf >= widest || nearest_d >= 0.25 * D))
+    float loosest = 1.0 / (1.0 / D + length(grad) * search);  // the plane's nearest over the search
+    if (farthest_d < loosest - 1.5 * texel_m && (sf >= widest || nearest_d >= 0.25 * D))
         return 0.0;
     // a texel's worth of the patch on either axis: a blocker that just misses it still counts
     vec2 margin = 1.0 + 1.0 / max(vec2(length(U), length(V)), vec2(1e-6));
@@ -131,10 +138,9 @@ float spot_soft(DirLight L, vec2 base, vec2 lo, vec2 hi, vec4 c, float slope) {
     for (int i = 0; i <= spot_taps; ++i, dir = GOLDEN_TURN * dir) {
         vec2 sq = dir / max(abs(dir.x), abs(dir.y)) * (max(float(i) - 0.5, 0.0) / float(spot_taps) * sf);
         vec2 o = sq.x * U + sq.y * V;
-        float rho = length(o) * texel_m;
         float Db = map_distance(pz, textureLod(spot_depth, clamp(base + o * spot_texel, lo, hi), 0.0).r);
         // the receiver's own plane there, less a texel's worth
-        if (Db < D - slope * rho - 1.5 * texel_m) {
+        if (Db < plane_at(D, grad, o) - 1.5 * texel_m) {
             sum += Db; n += 1.0;
             if (all(lessThanEqual(abs(sq) * Db, margin * (D - Db)))) nearest = max(nearest, Db);
         }
@@ -151,16 +157,29 @@ float spot_soft(DirLight L, vec2 base, vec2 lo, vec2 hi, vec4 c, float slope) {
     for (int i = 0; i < spot_taps; ++i) {
         vec2 g = 2.0 * fract(vec2((float(i) + 0.5) / float(spot_taps), 0.618034 * float(i)) + shift) - 1.0;
         vec2 o = (g.x * U + g.y * V) * kf;
-        float ref = map_depth(pz, D - slope * length(o) * texel_m - 1.5 * texel_m);
+        float ref = map_depth(pz, plane_at(D, grad, o) - 1.5 * texel_m);
         vis += textureLod(spot_atlas, vec3(clamp(base + o * spot_texel, lo, hi), ref), 0.0);  // (after early returns)
     }
     return vis / float(spot_taps);
 }
 #endif
 
-vec3 spot_shadow(DirLight L, vec3 p, vec3 n, float dist, float ndl) {
-    float slope = sqrt(max(1.0 - ndl * ndl, 0.0)) / max(ndl, 0.2);
-    vec3 q = p + n * L.params.x * dist * shadow_bias * (0.5 + 0.5 * slope);
+// Visibility of p (normal n, l: unit toward the spot, dist: metres to it) in the spot map L.
+vec3 spot_shadow(DirLight L, vec3 p, vec3 n, float dist, vec3 l) {
+    // The lookup point leaves the surface by shadow_bias x sin(a) texels along the normal, a the
+    // normal's angle to the map's axis w, the texel's width taken at p's distance z along w. The map
+    // compares distances along w; across (du, dv) of its tangent plane the receiver's plane changes
+    // z by z (n.u du + n.v dv) / |n.(p - spot)|, and a point d off the plane is d z / |n.(p - spot)|
+    // in front of it along its ray: d >= z texel (|n.u| + |n.v|) puts the bilinear comparison's
+    // texels, up to a texel away in u and in v, behind it (shadow_bias 1.5 >= sqrt 2 covers it), as
+    // sin(theta) does for an orthographic map (include/dir_lights.glsl shadow_lookup). Half a texel
+    // toward the spot besides (moves no boundary). The tan(theta)-scaled offset before, theta
+    // against the ray, moved boundaries into the shadow (docs/validation.md "Shadow-map bias").
+    vec3 w = vec3(L.shadow_vp[0][3], L.shadow_vp[1][3], L.shadow_vp[2][3]);  // row 3: clip w = z
+    float z = dot(w, p) + L.shadow_vp[3][3], nw = dot(n, w) / length(w);
+    float ndl = max(dot(n, l), 0.0);
+    vec3 offset = (n * (shadow_bias * sqrt(max(1.0 - nw * nw, 0.0))) + l * 0.5) * L.params.x * z;
+    vec3 q = p + offset;
     vec4 c = L.shadow_vp * vec4(q, 1.0);
     if (c.w <= 0.0) return vec3(1.0);
     vec3 s = c.xyz / c.w * 0.5 + 0.5;
@@ -170,8 +189,15 @@ vec3 spot_shadow(DirLight L, vec3 p, vec3 n, float dist, float ndl) {
     vec2 base = L.tile.xy + s.xy * L.tile.zw;
     vec2 at = clamp(base, lo, hi);
 #ifdef SOFT_SPOTS
-    // the receiver's tilt against the ray: its distance changes by `slope` per metre across the map
-    if (L.params.w > 0.0) return spot_soft(L, base, lo, hi, c, slope) * SPOT_GLASS(at);
+    if (L.params.w > 0.0) {
+        // the receiver's plane through q: 1 / its z is linear across the map, d(1 / z) = (n.u du +
+        // n.v dv) / n.(q - spot) (du, dv: the map's tangent; a texel is params.x); the spot's ndl
+        // bounded at 0.05 (the plane's horizon no nearer than 1 / (0.05 dist) across the map)
+        vec3 u = normalize(vec3(L.shadow_vp[0][0], L.shadow_vp[1][0], L.shadow_vp[2][0]));
+        vec3 v = normalize(vec3(L.shadow_vp[0][1], L.shadow_vp[1][1], L.shadow_vp[2][1]));
+        float plane = dot(n, offset) - max(ndl, 0.05) * dist;
+        return spot_soft(L, base, lo, hi, c, vec2(dot(n, u), dot(n, v)) * L.params.x / plane) * SPOT_GLASS(at);
+    }
 #endif
     return texture(spot_atlas, vec3(at, s.z)) * SPOT_GLASS(at);
 }
@@ -199,7 +225,7 @@ vec3 spot_irradiance(SpotLight S, vec3 p, vec3 n, vec3 ng) {
     if (ndl <= 0.0) return vec3(0.0);
     vec3 e = S.intensity.rgb * spot_profile(S, d) * ndl / r2;
     if (S.cone.z >= 0.0 && e != vec3(0.0))
-        e *= spot_shadow(spot_maps[spot_map(S, d * inversesqrt(r2))], p, ng, sqrt(r2), max(dot(ng, -d) * inversesqrt(r2), 0.0));
+        e *= spot_shadow(spot_maps[spot_map(S, d * inversesqrt(r2))], p, ng, sqrt(r2), -d * inversesqrt(r2));
     return e;
 }
 

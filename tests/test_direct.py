@@ -108,6 +108,17 @@ def test_box_shadow_footprint(tmp_path, render):
     assert abs(crossings[0] + 1.0 - edge_px) <= 2.0, f"edge at {crossings[0] + 1} px, geometry says {edge_px:.1f}"
 
 
+def slab_toml(x0, y0, t, a):
+    """A [[mesh]] entry: a 2a x 2a slab t thick, its underside y0 over the floor, centred at x = x0."""
+    return f"""
+    [[mesh]]
+    primitive = "box"
+    size = [{2 * a}, {t}, {2 * a}]
+    translate = [{x0}, {y0 + t / 2}, 0.0]
+    albedo = [0.5, 0.5, 0.5]
+    """
+
+
 @pytest.mark.parametrize("azimuth", [0.0, 30.0])
 def test_sun_shadow_edges_where_the_geometry_puts_them(tmp_path, render, azimuth):
     """A 1 x 1 m slab 1.2 m over the plane, the sun at 30 degrees: along the row through the
@@ -120,14 +131,7 @@ def test_sun_shadow_edges_where_the_geometry_puts_them(tmp_path, render, azimuth
 
     elevation, y0, t, a, x0 = 30.0, 1.2, 0.05, 0.5, 1.0  # (x0: the shadow beside the slab in the view)
     sun = sun_dir(elevation, azimuth)
-    extra = f"""
-    [[mesh]]
-    primitive = "box"
-    size = [{2 * a}, {t}, {2 * a}]
-    translate = [{x0}, {y0 + t / 2}, 0.0]
-    albedo = [0.5, 0.5, 0.5]
-    """
-    path = plane_scene(tmp_path, sun=(sun, [4.0, 4.0, 4.0]), extra=extra)
+    path = plane_scene(tmp_path, sun=(sun, [4.0, 4.0, 4.0]), extra=slab_toml(x0, y0, t, a))
     W, H = 128, 96
     f = render(path, frames=0, width=W, height=H, indirect=False, ao=False)
     hdr = render_samples(f, 17)[..., 0]
@@ -689,3 +693,77 @@ def test_a_spheres_normals_point_outward_up_to_its_silhouette(tmp_path, render):
     p, n = f.read("gbuf_position"), f.read("gbuf_normal")[..., :3]
     cover = p[..., 3] > 0
     assert cover.sum() > 1000 and np.allclose(n[cover], [0.0, -1.0, 0.0], atol=1e-5)
+
+
+def test_spot_shadow_edges_where_the_geometry_puts_them(tmp_path, render):
+    """A 1 x 1 m slab 1 m over the floor beside a spot 2.5 m up pointing down: along the image row
+    through the middle of the slab's shadow, its far edge (the 50% crossing of the 17-sample
+    average, against I cos / r^2 there; the near one is behind the slab as the camera sees it) lies
+    within 0.2 px (0.9 cm, a shadow texel) of the slab's top far edge projected from the spot
+    (measured 0.12 px beyond it). The floor is square to the map's axis, so the normal offset
+    (shadow_bias x sin of the normal's angle to the axis) is nil there and moves no edge; the
+    tan(theta)-scaled offset before (theta 46 degrees against the ray) moved it 0.39 px toward the
+    spot."""
+    from app.capture import render_samples
+
+    h, y0, t, a, x0, i = 2.5, 1.0, 0.05, 0.5, 1.0, 10.0
+    extra = slab_toml(x0, y0, t, a) + f"""
+    [[spot]]
+    position = [0.0, {h}, 0.0]
+    direction = [0.0, -1.0, 0.0]
+    intensity = [{i}, {i}, {i}]
+    cutoff_deg = 60.0
+    beam_deg = 55.0
+    shadows = true
+    """
+    path = plane_scene(tmp_path, extra=extra)
+    W, H = 128, 96
+    f = render(path, frames=0, width=W, height=H, indirect=False, ao=False)
+    hdr = render_samples(f, 17)[..., 0]
+    scene = load_scene(path)
+    view = View(scene.camera.position, scene.camera.target, scene.camera.up, scene.camera.fov_y, W / H, scene.bounds)
+    # the slab's top far edge (x = x0 + a, y = y0 + t) projected onto y = 0 from the spot, on z = 0
+    edge = np.array([(x0 + a) * h / (h - y0 - t), 0.0, 0.0])
+    r = np.linalg.norm(edge - [0.0, h, 0.0])
+    half = 0.5 * RHO / math.pi * i * (h / r) / r ** 2
+    (u, v), = view.project(edge[None], W, H)
+    seg = hdr[int(v)]
+    # the crossing of half the lit level nearest the edge, by linear interpolation between pixel
+    # centres (u = k + 0.5)
+    k = np.nonzero((seg[:-1] - half) * (seg[1:] - half) < 0)[0]
+    k = k[np.argmin(np.abs(k + 1.0 - u))]
+    found = k + 0.5 + (half - seg[k]) / (seg[k + 1] - seg[k])
+    if abs(found - u) > 0.2:
+        save_failure("spot_slab_shadow", hdr=render_samples(f, 1))
+    assert abs(found - u) <= 0.2, f"edge at u = {found:.2f} px, geometry says {u:.2f}"
+
+
+@pytest.mark.parametrize("height", [0.4, 1.0])
+def test_spot_lit_plane_at_grazing_angles_has_no_acne(tmp_path, render, height):
+    """A shadowed spot low over the floor, its axis 10 degrees down: E = I profile cos / r^2 within
+    1% wherever the floor is lit at 5 degrees or more (0.4 m up: 5-54 degrees across the view; 1 m:
+    9-53), the floor not shadowing itself with the sin-scaled normal offset (at shadow_bias 0.5
+    29-40% of it is off by more than 1%)."""
+    i, pos = 10.0, np.array([-3.0, height, 0.0])
+    axis = np.array([math.cos(math.radians(10.0)), -math.sin(math.radians(10.0)), 0.0])
+    path = plane_scene(tmp_path, extra=f"""
+    [[spot]]
+    position = {pos.tolist()}
+    direction = {axis.tolist()}
+    intensity = [{i}, {i}, {i}]
+    cutoff_deg = 50.0
+    beam_deg = 45.0
+    shadows = true
+    """)
+    f = render(path, indirect=False, ao=False)
+    p = f.read("gbuf_position")
+    d = p[..., :3].astype(np.float64) - pos
+    r = np.linalg.norm(d, axis=-1)
+    theta = np.degrees(np.arccos(np.clip(d @ axis / r, -1, 1)))
+    cos = -d[..., 1] / r
+    want = i * _spot_falloff(theta, 50.0, 45.0) * cos / r ** 2
+    got = f.read("e_direct")[..., 0]
+    sel = (p[..., 3] > 0) & (theta < 44.0) & (cos > math.sin(math.radians(5.0)))
+    assert sel.sum() > 3000
+    err = np.abs(got[sel] / want[sel] - 1)
+    assert err.max() < 0.01, f"{err.max():.4f}, {np.mean(err > 0.01):.3%} of the plane off by 1% or more"
