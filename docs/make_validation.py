@@ -160,6 +160,7 @@ def main(argv=None) -> int:
                 _, _, dt = reference(scene, name, a.spp, direct_only, a.cache)
                 print(f"{name} max depth {2 if direct_only else 3}: {dt:.0f} s", flush=True)
         return 0
+    state = git_state()  # (before this run's pictures make the tree differ)
     OUT_DIR.mkdir(parents=True, exist_ok=True)
     ctx = create_context()
     results = {}
@@ -199,7 +200,7 @@ def main(argv=None) -> int:
         results[name] = {"modes": rows, "reference_seconds": {"depth2": t_direct, "depth3": t_full},
                          "triangles": scene.triangle_count, "spots": len(scene.spots)}
     ctx.release()
-    meta = {"date": datetime.date.today().isoformat(), "git": git_state(), "spp": a.spp, "size": [W, H],
+    meta = {"date": datetime.date.today().isoformat(), "git": state, "spp": a.spp, "size": [W, H],
             "mitsuba": mitsuba.__version__, "passes": passes, "scenes": results}
     old = {}
     mpath = OUT_DIR / "metrics.json"
