@@ -100,7 +100,10 @@ def out_of_range(value, bounds) -> str | None:
     check of --refine and --render-scale, given as flags (run) or typed into the panel's sliders
     (Viewer.set_refine, set_render_scale)."""
     lo, hi = bounds
-    return None if lo <= value <= hi else f"{value:g} is outside {lo:g}..{hi:g}"
+    if lo <= value <= hi:
+        return None
+    shown = f"{value:g}"  # as typed: :g alone rounds to 6 digits (1.0000001 -> "1", 1234567 -> "1.23457e+06")
+    return f"{shown if float(shown) == value else value} is outside {lo:g}..{hi:g}"
 
 
 def run(args) -> int:

@@ -226,11 +226,13 @@ def test_refine_slider_is_the_flags_range(capsys):
     from app.cli import main
     from app.viewer import REFINE_RANGE, RENDER_SCALE, out_of_range
 
-    assert REFINE_RANGE == (0, 4096)
+    assert REFINE_RANGE == (0, 4096) and RENDER_SCALE == (0.25, 1.0)
     assert out_of_range(0, REFINE_RANGE) is None and out_of_range(4096, REFINE_RANGE) is None
     for argv, needle in ((["--refine", "4097"], "--refine: 4097 is outside 0..4096"),
                          (["--refine", "-1"], "--refine: -1 is outside 0..4096"),
-                         (["--render-scale", "0.1"], f"--render-scale: {out_of_range(0.1, RENDER_SCALE)}")):
+                         (["--refine", "1234567"], "--refine: 1234567 is outside 0..4096"),
+                         (["--render-scale", "0.1"], "--render-scale: 0.1 is outside 0.25..1"),
+                         (["--render-scale", "1.0000001"], "--render-scale: 1.0000001 is outside 0.25..1")):
         assert main(["view", "cornell", *argv, "--frames", "1"]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and needle in err[0], err
