@@ -45,7 +45,8 @@ def test_offsets_average_to_the_pixel_centre():
     k = np.arange(-8, 9)
     lattice = (0.5 + k[:, None] * np.array(R2)) % 1.0 - 0.5
     got = np.array([jitter(i) for i in range(17)])
-    assert np.allclose(np.sort(got, axis=0), np.sort(lattice, axis=0))
+    rows = lambda a: a[np.lexsort(a.T[::-1])]  # the points as (u, v) pairs, not each axis sorted alone
+    assert np.allclose(rows(got), rows(lattice))
     for axis in (0, 1):  # 17 points: each quarter of the pixel holds 3 to 6 of them
         counts = np.histogram(got[:, axis], bins=4, range=(-0.5, 0.5))[0]
         assert counts.min() >= 3 and counts.max() <= 6, counts
