@@ -14,9 +14,8 @@ from . import images, outputs
 from .context import create_context
 from .errors import UserError
 from .frame import Frame
-from .settings import MAX_SAMPLES
 from .scene import load_scene
-from .settings import Settings
+from .settings import MAX_SAMPLES, Settings
 
 
 def buffer_images(frame: Frame) -> dict[str, np.ndarray]:
