@@ -30,24 +30,29 @@ def plane_scene(tmp_path, sun=None, sky=None, extra=""):
     """
     if sun:
         body += f"\n[sun]\ndirection = {sun[0]}\nirradiance = {sun[1]}\n"
+        if len(sun) > 2:
+            body += f"angular_diameter_deg = {sun[2]}\n"
     if sky:
         body += f"\n[sky]\nradiance = {sky[0]}\ndome_lights = {sky[1]}\n"
     return write_scene(tmp_path, body)
 
 
-@pytest.mark.parametrize("elevation", [90.0, 60.0, 35.0, 12.0, 5.0])
-def test_sun_on_plane_is_lambertian(tmp_path, render, elevation):
+@pytest.mark.parametrize("diameter", [0.0, 0.53, 2.0])
+@pytest.mark.parametrize("elevation", [90.0, 60.0, 35.0, 20.0, 12.0, 5.0])
+def test_sun_on_plane_is_lambertian(tmp_path, render, elevation, diameter):
     """E cos(theta) within 1% everywhere, also at grazing elevations (no shadow acne: the PCF taps'
-    receiver plane bounded at the light's ndl 0.2 shadowed 9% of the plane lit at 5 degrees)."""
+    receiver plane bounded at the light's ndl 0.2 shadowed 9% of the plane lit at 5 degrees), and
+    from a sun of some size (its soft shadows' taps against one depth shadowed 4-26% of the plane
+    lit at 20-5 degrees by up to 2-17%)."""
     e = [3.0, 2.0, 1.0]
-    f = render(plane_scene(tmp_path, sun=(sun_dir(elevation, 30.0), e)), indirect=False, ao=False)
+    f = render(plane_scene(tmp_path, sun=(sun_dir(elevation, 30.0), e, diameter)), indirect=False, ao=False)
     hdr = f.hdr()
     cover = f.read("gbuf_position")[..., 3] > 0
     assert cover.mean() > 0.9
     want = RHO / math.pi * np.array(e) * math.cos(math.radians(90 - elevation))
     rel = np.abs(hdr[cover] / want - 1)
     if rel.max() > 0.01:
-        save_failure(f"sun_plane_{elevation}", hdr=hdr)
+        save_failure(f"sun_plane_{elevation}_{diameter}", hdr=hdr)
     assert rel.max() <= 0.01, f"max relative error {rel.max():.4f}"
 
 

@@ -95,8 +95,12 @@ float pcss_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref, int ta
 // The sun's penumbrae: 16 taps each way, turned per pixel
 const int SOFT_TAPS = 16;
 const float SOFT_MAX_TEXELS = 24.0;  // the widest kernel radius, in shadow texels
-float soft_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref) {
-    return pcss_visibility(L, base, lo, hi, ref, SOFT_TAPS, SOFT_MAX_TEXELS, tap_turn(), false, vec2(0.0), 0.0);
+float soft_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref, vec3 n) {
+    // the taps against the receiver's plane, as the 3x3 PCF's (the normal offset covers a texel's
+    // footprint only: against one depth a plane lit at 20 degrees or less shadowed itself)
+    float depth_m;
+    vec2 slope = receiver_slope(L, n, 0.05, depth_m);
+    return pcss_visibility(L, base, lo, hi, ref, SOFT_TAPS, SOFT_MAX_TEXELS, tap_turn(), false, slope, 0.0);
 }
 #endif
 
@@ -152,7 +156,7 @@ vec3 shadow_lookup(DirLight L, vec3 p, vec3 n, bool pcf) {
     if (!pcf) return texture(shadow_atlas, vec3(at, ref)) * GLASS_FILTER(at);
 #endif
 #ifdef SOFT_SUN
-    if (L.params.w > 0.0) return soft_visibility(L, base, lo, hi, ref) * GLASS_FILTER(at);
+    if (L.params.w > 0.0) return soft_visibility(L, base, lo, hi, ref, n) * GLASS_FILTER(at);
 #endif
     // each tap against the receiver's plane where it looks (the light's ndl bounded at 0.05: at
     // 0.2 a plane lit at 5 degrees got acne)
