@@ -125,15 +125,17 @@ float dome_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref, vec3 n
 vec3 shadow_lookup(DirLight L, vec3 p, vec3 n, bool pcf) {
     float ndl = clamp(dot(n, L.direction.xyz), 0.0, 1.0);
     // The lookup point leaves the surface by shadow_bias texels x sin(theta) along the normal: a
-    // point d m off a plane is d / cos(theta) m in front of it along the light, d / sin(theta)
-    // m of the map's plane wide, so the bilinear comparison's texels, up to a texel away in u and
-    // in v, pass (the PCF taps further out compare against the receiver's plane, below). The
-    // boundaries it moves into the shadow move by d tan(theta) = shadow_bias x sin(theta) map
-    // texels as the receiver sees them; the tan(theta)-scaled offset this replaces moved them 2-3x
-    // as far (docs/validation.md "Shadow-map bias"). Half a texel toward the light besides, which
-    // moves no boundary but a contact's: for interpolated normals where the shading normal faces
-    // the light but the triangle does not (the cave's floor-wall crease). No slope-scaled polygon
-    // offset in the shadow pass (app/passes/shadow.py): it let light through grazing thin walls.
+    // point d m off a plane is d / cos(theta) m in front of it along the light, d / sin(theta) m of
+    // the map's plane wide, so the bilinear comparison's texels, up to a texel away in u and in v,
+    // pass (the PCF and soft taps further out compare against the receiver's plane). The boundaries
+    // it moves into the shadow move by d tan(theta) = shadow_bias x sin(theta) x tan(theta) texels
+    // along the receiver; the tan(theta)-scaled offset this replaces moved them (0.5 + 0.5
+    // tan(theta)) / sin(theta) as far: 1.4x at 45 degrees, 1.6x at 30 and 60, 2x at 20 and 70, ~3x
+    // at 10 and 78 (docs/validation.md "Shadow-map bias"). Half a texel toward the light besides,
+    // which moves no boundary but a contact's: for interpolated normals where the shading normal
+    // faces the light but the triangle does not (the cave's floor-wall crease). No slope-scaled
+    // polygon offset in the shadow pass (app/passes/shadow.py): it let light through grazing thin
+    // walls.
     float sin_theta = sqrt(max(1.0 - ndl * ndl, 0.0));
     vec3 q = p + (n * (shadow_bias * sin_theta) + L.direction.xyz * 0.5) * L.params.x;
     vec4 c = L.shadow_vp * vec4(q, 1.0);
