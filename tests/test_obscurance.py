@@ -252,7 +252,7 @@ def _normal_weight(n, m):
 
 
 def _blur(src, axis, kernel_radius, depth_sigma):
-    """One direction of bilateral_blur.frag (axis 1: along x, 0: along y) on an (h, w, 4) target."""
+    """One direction of bilateral_blur.comp (axis 1: along x, 0: along y) on an (h, w, 4) target."""
     src = src.astype(np.float64)
     n, depth, valid = _unpack(src[..., 1:])
     sigma = kernel_radius * 0.5 + 0.5
@@ -339,3 +339,34 @@ irradiance = [1.0, 1.0, 1.0]
         blurred = _upsample(gl("obscurance_blur"), pos, nrm, BLUR_DEPTH_SIGMA)[..., None]
     final = gl("obscurance_final")[..., 0]
     assert np.abs(final - blurred[..., 0]).max() < 1e-4, np.abs(final - blurred[..., 0]).max()
+
+
+@pytest.mark.parametrize("size", [(21, 13), (8, 8), (3, 17)])
+def test_blur_of_a_small_image_matches_numpy(render, size):
+    """bilateral_blur.comp on a synthetic target against _blur: random A, normals and depths with a
+    depth step, texels off the geometry (normal x depth = 0) and sizes that are not multiples of
+    the run (BLUR_RUN pixels per invocation), so that runs end at the image borders."""
+    from app.passes.obscurance import BLUR_DEPTH_SIGMA, BLUR_RADIUS
+    from app.passes.base import target
+
+    f = render("cornell", width=32, height=24, ao=True, vpls=16)
+    ob, ctx = f.passes["obscurance"], f.ctx
+    w, h = size
+    rng = np.random.default_rng(w * 100 + h)
+    n = rng.normal(size=(h, w, 3)) * 0.15 + [0.0, 0.0, 1.0]
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    depth = np.where(np.arange(w)[None, :] < w // 2, 2.0, 2.5) * (1.0 + 0.01 * rng.random((h, w)))
+    depth[rng.random((h, w)) < 0.15] = 0.0
+    src = np.concatenate([rng.random((h, w, 1)), n * depth[..., None]], axis=-1).astype(np.float32)
+    tex = target(ctx, (w, h), 4, "f4")
+    tex.write(src.tobytes())
+    tmp, out1, out4 = target(ctx, (w, h), 1, "f4"), target(ctx, (w, h), 1, "f4"), target(ctx, (w, h), 4, "f4")
+    want = _blur(_blur(src, 1, BLUR_RADIUS, BLUR_DEPTH_SIGMA), 0, BLUR_RADIUS, BLUR_DEPTH_SIGMA)
+    for dst, rgba in ((out1, False), (out4, True)):
+        ob.blur(tex, tmp, dst, rgba=rgba)
+        got = np.frombuffer(dst.read(), np.float32).reshape(h, w, -1)
+        assert np.abs(got[..., 0] - want[..., 0]).max() < 1e-5, np.abs(got[..., 0] - want[..., 0]).max()
+        if rgba:
+            assert np.array_equal(got[..., 1:], src[..., 1:])
+    for t in (tex, tmp, out1, out4):
+        t.release()

@@ -14,6 +14,7 @@ from .base import Pass
 
 BLUR_RADIUS = 4
 BLUR_DEPTH_SIGMA = 0.02
+BLUR_RUN = 8  # pixels per invocation of bilateral_blur.comp, along the blur direction
 
 
 class ObscurancePass(Pass):
@@ -26,9 +27,11 @@ class ObscurancePass(Pass):
         super().__init__(frame)
         sh = frame.shaders
         self.ao = self.own(sh.program(vertex_shader="fullscreen.vert", fragment_shader="ambient_obscurance.frag"))
-        self.blur = self.own(sh.program(vertex_shader="fullscreen.vert", fragment_shader="bilateral_blur.frag"))
+        d = {"RADIUS": BLUR_RADIUS, "RUN": BLUR_RUN}
+        self.blur_h = self.own(sh.compute("bilateral_blur.comp", {**d, "HORIZONTAL": None}))
+        self.blur_v = {rgba: self.own(sh.compute("bilateral_blur.comp", {**d, "OUT_RGBA": None} if rgba else d))
+                       for rgba in (False, True)}
         self.vao_ao = self.own(self.ctx.vertex_array(self.ao.glo, []))
-        self.vao_blur = self.own(self.ctx.vertex_array(self.blur.glo, []))
         self.up = self.own(sh.program(vertex_shader="fullscreen.vert", fragment_shader="ao_upsample.frag"))
         self.vao_up = self.own(self.ctx.vertex_array(self.up.glo, []))
         self.step = 1
@@ -42,7 +45,8 @@ class ObscurancePass(Pass):
         size = (math.ceil(width / self.step), math.ceil(height / self.step))
         # r: A; gba: normal x view depth, which the blur reads in the same fetch
         self.raw, self.fb_raw = self.output_target("obscurance_raw", size, 4, "f4")
-        self.tmp, self.fb_tmp = self.output_target("obscurance_blur_h", size, 4, "f4")
+        # the first blur direction's A (bilateral_blur.comp takes the normal x depth from raw)
+        self.tmp = self.output_texture("obscurance_blur_h", size, 1, "f4")
         if self.step > 1:  # the second blur direction's half-resolution target, then the upsampling
             self.blurred, self.fb_blurred = self.output_target("obscurance_blur", size, 4, "f4")
         else:
@@ -73,12 +77,7 @@ class ObscurancePass(Pass):
         self.vao_ao.render(vertices=3)
         half = self.step > 1
         if s.ao_blur:
-            last = self.fb_blurred if half else self.fb_final
-            for src, dst, d in ((self.raw, self.fb_tmp, (1, 0)), (self.tmp, last, (0, 1))):
-                dst.use()
-                self.blur.set(direction=d, kernel_radius=BLUR_RADIUS, depth_sigma=BLUR_DEPTH_SIGMA)
-                self.blur.textures(source=src)
-                self.vao_blur.render(vertices=3)
+            self.blur(self.raw, self.tmp, self.blurred if half else self.final, rgba=half)
         if half:
             self.fb_final.use()
             self.up.set(depth_sigma=BLUR_DEPTH_SIGMA)
@@ -88,6 +87,21 @@ class ObscurancePass(Pass):
             self.fb_final.use()
             self.fb_final.clear()
             self.ctx.copy_framebuffer(self.fb_final, self.fb_raw)
+
+    def blur(self, src, tmp, dst, rgba: bool) -> None:
+        """Both directions of the bilateral blur (bilateral_blur.comp, BLUR_RUN pixels per
+        invocation) of src (r: A, gba: normal x view depth) into dst, the same size: r32f, or with
+        rgba A and src's normal x depth; tmp (r32f) takes the first direction's A."""
+        w, h = src.size
+        tmp.bind_to_image(0, read=False, write=True)
+        self.blur_h.set(depth_sigma=BLUR_DEPTH_SIGMA).textures(source=src)
+        self.blur_h.run(math.ceil(math.ceil(w / BLUR_RUN) / 8), math.ceil(h / 8))
+        self.ctx.memory_barrier()
+        dst.bind_to_image(0, read=False, write=True)
+        v = self.blur_v[rgba]
+        v.set(depth_sigma=BLUR_DEPTH_SIGMA).textures(source=src, source_a=tmp)
+        v.run(math.ceil(w / 8), math.ceil(math.ceil(h / BLUR_RUN) / 8))
+        self.ctx.memory_barrier()
 
     def buffers(self) -> dict:
         from .. import images
