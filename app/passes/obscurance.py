@@ -48,9 +48,9 @@ class ObscurancePass(Pass):
         # the first blur direction's A (bilateral_blur.comp takes the normal x depth from raw)
         self.tmp = self.output_texture("obscurance_blur_h", size, 1, "f4")
         if self.step > 1:  # the second blur direction's half-resolution target, then the upsampling
-            self.blurred, self.fb_blurred = self.output_target("obscurance_blur", size, 4, "f4")
+            self.blurred = self.output_texture("obscurance_blur", size, 4, "f4")
         else:
-            self.blurred = self.fb_blurred = None
+            self.blurred = None
             self.frame.tex.pop("obscurance_blur", None)  # a half-resolution run's, released above
         self.final, self.fb_final = self.output_target("obscurance_final", (width, height), 1, "f4")
 
