@@ -367,11 +367,12 @@ def merged_panels(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.ndarray
     # lattice), and the rectangles are thin strips whose cells stratify worse than the rest's
     cells_in = np.bincount([g for g, *_ in walked], weights=[len(c) for _, c, _ in walked], minlength=P)
     rects_in = np.bincount([g for g, *_ in walked], minlength=P)
-    kept = [w for w in walked if strips or rects_in[w[0]] ** 2 <= cells_in[w[0]]]
-    alone = np.array(alone)
-    for g, cells, _ in walked:
-        if not strips and rects_in[g] ** 2 > cells_in[g]:
-            alone[cells] = True
+    kept = []
+    for w in walked:
+        if strips or rects_in[w[0]] ** 2 <= cells_in[w[0]]:
+            kept.append(w)
+        else:
+            alone[w[1]] = True
     owner = np.full(P, -1, np.int64)
     owner[alone] = np.arange(int(alone.sum()))
     for r, (_, cells, _) in enumerate(kept):
