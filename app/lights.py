@@ -571,6 +571,45 @@ def stratum_points(p: np.ndarray, w: np.ndarray, total: float, centre: np.ndarra
     return tri, bary / bary.sum(axis=1, keepdims=True)
 
 
+def emitter_triangles(meshes):
+    """The emissive meshes' triangles as area_light_samples samples them: p (T, 3, 3), each
+    one's corners turned to start at its lexicographically smallest; n (T, 3), its front normal
+    (the side the file's vertex normals point to), 2 x its area long; L (T, 3), its radiance
+    (a textured emitter's triangles split, each with its mean radiance); plain (T,), not a
+    textured emitter's. None where there are no emitters."""
+    tris, rad, nrm, plain = [], [], [], []
+    for m in meshes:
+        if m.emission is None or m.transmittance is not None:
+            continue
+        # each triangle's corners turned to start at its lexicographically smallest (the winding
+        # kept): its normal, area and sample points the same wherever the file starts it
+        ind = canonical_corners(m.positions.astype(np.float64), m.indices)
+        p = m.positions.astype(np.float64)[ind]
+        n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        # the front: the side the file's vertex normals point to
+        vn = m.normals.astype(np.float64)[ind].sum(axis=1)
+        n = np.where((np.sum(n * vn, axis=1) < 0)[:, None], -n, n)
+        tris.append(p)
+        nrm.append(n)
+        L = np.broadcast_to(np.asarray(m.emission, np.float64), (len(p), 3))
+        textured = m.emission_texture is not None and m.uvs is not None
+        if textured:
+            # split each triangle into s x s smaller ones (up to ~64k in all), so that the samples
+            # follow the texture inside a triangle too; each one's mean radiance from 16 points
+            s = int(np.clip(math.isqrt(max(TEXTURED_SUBTRIANGLES // len(p), 1)), 1, 8))
+            uv = m.uvs.astype(np.float64)[ind]
+            p, uv, n = split_triangles(p, s), split_triangles(uv, s), np.repeat(n, s * s, axis=0) / (s * s)
+            tris[-1], nrm[-1] = p, n
+            lin = srgb_to_linear(np.asarray(m.emission_texture, np.float64)[..., :3] / 255.0)  # decoded once
+            L = np.asarray(m.emission, np.float64) * np.mean(
+                [texture_lookup(lin, np.einsum("j,tjc->tc", b, uv)) for b in TRI_POINTS], axis=0)
+        rad.append(L)
+        plain.append(np.full(len(p), not textured))
+    if not tris:
+        return None
+    return np.concatenate(tris), np.concatenate(nrm), np.concatenate(rad), np.concatenate(plain)
+
+
 def area_light_samples(meshes, k: int) -> list:
     """The emissive meshes (Mesh.emission, W/sr/m^2) as k shadowed cosine spots (SpotLight with
     cosine=True): points on their front sides, importance-sampled by emitted power (luminance x
@@ -600,37 +639,10 @@ def area_light_samples(meshes, k: int) -> list:
     """
     from .scene import SpotLight
 
-    tris, rad, nrm, plain = [], [], [], []
-    for m in meshes:
-        if m.emission is None or m.transmittance is not None:
-            continue
-        # each triangle's corners turned to start at its lexicographically smallest (the winding
-        # kept): its normal, area and sample points the same wherever the file starts it
-        ind = canonical_corners(m.positions.astype(np.float64), m.indices)
-        p = m.positions.astype(np.float64)[ind]
-        n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-        # the front: the side the file's vertex normals point to
-        vn = m.normals.astype(np.float64)[ind].sum(axis=1)
-        n = np.where((np.sum(n * vn, axis=1) < 0)[:, None], -n, n)
-        tris.append(p)
-        nrm.append(n)
-        L = np.broadcast_to(np.asarray(m.emission, np.float64), (len(p), 3))
-        textured = m.emission_texture is not None and m.uvs is not None
-        if textured:
-            # split each triangle into s x s smaller ones (up to ~64k in all), so that the samples
-            # follow the texture inside a triangle too; each one's mean radiance from 16 points
-            s = int(np.clip(math.isqrt(max(TEXTURED_SUBTRIANGLES // len(p), 1)), 1, 8))
-            uv = m.uvs.astype(np.float64)[ind]
-            p, uv, n = split_triangles(p, s), split_triangles(uv, s), np.repeat(n, s * s, axis=0) / (s * s)
-            tris[-1], nrm[-1] = p, n
-            lin = srgb_to_linear(np.asarray(m.emission_texture, np.float64)[..., :3] / 255.0)  # decoded once
-            L = np.asarray(m.emission, np.float64) * np.mean(
-                [texture_lookup(lin, np.einsum("j,tjc->tc", b, uv)) for b in TRI_POINTS], axis=0)
-        rad.append(L)
-        plain.append(np.full(len(p), not textured))
-    if k <= 0 or not tris:
+    emitters = emitter_triangles(meshes)
+    if k <= 0 or emitters is None:
         return []
-    p, n, L = np.concatenate(tris), np.concatenate(nrm), np.concatenate(rad)
+    p, n, L, plain = emitters
     area = np.linalg.norm(n, axis=1) / 2
     # the luminance term by term: a matrix product's rounding can depend on the row's place
     lum = np.maximum(L[:, 0] * LUMINANCE[0] + L[:, 1] * LUMINANCE[1] + L[:, 2] * LUMINANCE[2],
@@ -639,7 +651,7 @@ def area_light_samples(meshes, k: int) -> list:
     total = math.fsum(w)  # exactly rounded: the same for any order of the triangles
     if not total > 0:
         return []
-    panels = merged_panels(p, n, L, np.concatenate(plain))
+    panels = merged_panels(p, n, L, plain)
     counts, k_rest = split_samples(np.array([k * math.fsum(w[tri]) / total for tri, *_ in panels]), k)
     pts, unit, intensity, patch, patch_area = [], [], [], [], []
     rest = np.ones(len(p), bool)

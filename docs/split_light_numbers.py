@@ -68,7 +68,7 @@ def strips(tmp: Path, reference: Path) -> None:
     merged = functools.partial(lights.merged_panels, strips=True)
     # a diamond's side: half a quad's diagonal
     side = math.hypot((X1 - X0) / 16, (Z1 - Z0) / 16) / 2
-    panels = merged(*_emitter_arrays(load_scene(str(obj)).meshes))
+    panels = merged(*lights.emitter_triangles(load_scene(str(obj)).meshes))
     diamonds = sum(len(tri) for tri, *_ in panels) // 2
     dims = [sorted((round(np.linalg.norm(U) / side), round(np.linalg.norm(V) / side))) for _, _, U, V in panels]
     print(f"poked 16 x 16 light: its {diamonds} diamonds merged into {len(panels)} rectangles (more than "
@@ -88,24 +88,6 @@ def strips(tmp: Path, reference: Path) -> None:
             m = compare(images.read_image(str(hdr)), ref, True)
             print(f"{name}, K = {k}: relMSE {m['rel_mse']:.4g}, FLIP {m['flip']:.4f}, "
                   f"mean ratio {'/'.join(f'{r:.4f}' for r in m['ratio'])}")
-
-
-def _emitter_arrays(meshes):
-    """What area_light_samples hands merged_panels (p, n, L, plain) for these meshes: taken from
-    a call of it, so that the two cannot differ."""
-    got = []
-    original = lights.merged_panels
-
-    def spy(*args, **kw):
-        got.append(args)
-        return original(*args, **kw)
-
-    lights.merged_panels = spy
-    try:
-        lights.area_light_samples(meshes, 1)
-    finally:
-        lights.merged_panels = original
-    return got[0]
 
 
 def main() -> int:
