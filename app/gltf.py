@@ -190,10 +190,11 @@ class _Buffers:
     def buffer(self, i: int) -> bytes:
         if i not in self.data:
             uri = self.doc["buffers"][i].get("uri")
-            if uri is None:  # the GLB's binary chunk
-                raw = self.path.read_bytes()
+            if uri is None:  # the GLB's binary chunk (that chunk read, not the whole file)
                 start, n = self._glb_chunk(i)
-                self.data[i] = raw[start:start + n]
+                with open(self.path, "rb") as fh:
+                    fh.seek(start)
+                    self.data[i] = fh.read(n)
             elif uri.startswith("data:"):
                 self.data[i] = self._decoded(i, uri)
             else:
