@@ -826,11 +826,12 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
     except ValueError as exc:
         c.fail(key, f"{path.name}: {exc}")
     warned = gltf.warn_unreadable_images(path, doc)
-    libs, usemtl = _mtl_libraries(path) if path.suffix.lower() == ".obj" else ([], set())
+    obj = path.read_bytes() if path.suffix.lower() == ".obj" else None  # (read once: libraries, checks, trimesh)
+    libs, usemtl = _mtl_libraries(path, obj) if obj is not None else ([], set())
     with warnings.catch_warnings(record=True):  # (trimesh's own warnings: what matters is said below)
         warnings.simplefilter("always")
         try:
-            fixed = _obj_checked(path) if path.suffix.lower() == ".obj" else None
+            fixed = _obj_checked(obj) if obj is not None else None
         except ValueError as exc:
             c.fail(key, f"{path.name}: {exc}")
         try:
@@ -843,7 +844,7 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
             else:
                 loaded = trimesh.load(str(path), process=False)
         except Exception as exc:  # trimesh raises many types for a broken file; the message says why
-            where = _obj_number_error(path) if path.suffix.lower() == ".obj" else None
+            where = _obj_number_error(obj) if obj is not None else None
             c.fail(key, f"{path.name}: {where}" if where else
                    f"{path.name}: cannot be read as a mesh ({type(exc).__name__}: {exc})")
     _warn_missing_materials(path, libs, usemtl)
@@ -971,10 +972,11 @@ OBJ_ELEMENTS = {b"v": 0, b"vt": 1, b"vn": 2}  # what face references index (1-ba
 OBJ_REF_NAMES = (("vertex", "vertices"), ("texture coordinate (vt)", "texture coordinates"), ("normal (vn)", "normals"))
 
 
-def _obj_checked(path: Path) -> bytes:
-    """An OBJ's text made what trimesh 5.2 reads right (the file's, byte order mark dropped, when
-    it needs nothing else); ValueError ("line N: ...", _obj_index_error) for a face that refers
-    to what is not there, which trimesh drops or reads as other vertices in silence.
+def _obj_checked(data: bytes) -> bytes:
+    """An OBJ's text (`data`, the file's bytes) made what trimesh 5.2 reads right (the file's,
+    byte order mark dropped, when it needs nothing else); ValueError ("line N: ...",
+    _obj_index_error) for a face that refers to what is not there, which trimesh drops or reads
+    as other vertices in silence.
 
     What is put right: trimesh skips `v<TAB>x y z` lines, resolves `f -4 -3 -2 -1` against
     the file's total vertex count instead of the count so far (the OBJ specification; the
@@ -985,7 +987,7 @@ def _obj_checked(path: Path) -> bytes:
     """
     import re
 
-    data = path.read_bytes().removeprefix(UTF8_BOM)  # (trimesh reads it as part of the first statement)
+    data = data.removeprefix(UTF8_BOM)  # (trimesh reads it as part of the first statement)
     cr_only = b"\r" in data and b"\n" not in data  # classic Mac OS line ends: trimesh sees one line
     if cr_only:
         data = data.replace(b"\r", b"\n")
@@ -1076,10 +1078,10 @@ def _obj_index_error(data: bytes) -> str | None:
     return None
 
 
-def _obj_number_error(path: Path) -> str | None:
+def _obj_number_error(data: bytes) -> str | None:
     """The first `v`, `vt` or `vn` line of an OBJ that does not hold numbers, as "line N: ...",
     or None (to name what trimesh's parser stopped at)."""
-    for number, raw in enumerate(path.read_bytes().splitlines(), 1):
+    for number, raw in enumerate(data.splitlines(), 1):
         parts = raw.split()
         if parts and parts[0] in OBJ_ELEMENTS:
             try:
@@ -1106,12 +1108,13 @@ def as_utf8(data: bytes) -> bytes:
         return data.decode("latin-1").encode("utf-8")
 
 
-def _mtl_libraries(path: Path) -> tuple[list[str], set[str]]:
-    """An OBJ's material libraries and the material names its usemtl statements use. A mtllib
-    line's rest is one file name when that file is there (names with spaces), else the names it
-    lists (`mtllib a.mtl b.mtl`, as the OBJ specification allows); every mtllib line counts."""
+def _mtl_libraries(path: Path, data: bytes) -> tuple[list[str], set[str]]:
+    """An OBJ's (`data`: the bytes of the file `path`) material libraries and the material names
+    its usemtl statements use. A mtllib line's rest is one file name when that file is there
+    (names with spaces), else the names it lists (`mtllib a.mtl b.mtl`, as the OBJ
+    specification allows); every mtllib line counts."""
     libs, used = [], set()
-    lines = as_utf8(path.read_bytes()).decode("utf-8").splitlines()
+    lines = as_utf8(data).decode("utf-8").splitlines()
     for line in (x.strip() for x in lines if "mtllib" in x or "usemtl" in x):
         if line.startswith("mtllib") or line.startswith("usemtl"):
             parts = line.split(None, 1)
