@@ -83,10 +83,7 @@ def test_points_and_lines_are_left_out_with_one_warning(tmp_path):
     g.node(mesh=g.mesh(pts, mode=0, name="dots"))
     g.node(mesh=g.mesh(pts, mode=1, name="wires"))
     g.node(mesh=g.mesh(pts, mode=3, name="strip"))
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        s = load_scene(g.save(tmp_path / "mixed.gltf"))
-    msgs = [str(w.message) for w in caught]
+    s, msgs = load_with_warnings(g.save(tmp_path / "mixed.gltf"))
     assert len(msgs) == 1, msgs
     assert all(n in msgs[0] for n in ("'dots' (points)", "'wires' (lines)", "'strip' (LINE_STRIP)")), msgs[0]
     assert [m.name for m in s.meshes] == ["floor"]
@@ -308,10 +305,8 @@ def test_mtl_map_options_and_windows_paths(tmp_path, statement, warns):
         Image.new("RGB", (4, 2), (200, 120, 40)).save(tmp_path / "textures" / name)
     (tmp_path / "m.mtl").write_text(f"newmtl wood\nKd 1 1 1\n{statement}\n")
     (tmp_path / "q.obj").write_text(QUAD_OBJ)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        m = load_scene(tmp_path / "q.obj").meshes[0]
-    msgs = [str(w.message) for w in caught]
+    scene, msgs = load_with_warnings(tmp_path / "q.obj")
+    m = scene.meshes[0]
     assert m.texture is not None and m.texture.shape == (2, 4, 4), msgs
     if warns is None:
         assert not msgs
@@ -331,10 +326,8 @@ def _quad_with(tmp_path, material: str, image=RGBA):
     Image.new("RGBA" if len(image) == 4 else "RGB", (4, 2), tuple(image)).save(tmp_path / "c.png")
     (tmp_path / "m.mtl").write_text(f"newmtl wood\nKd 1 1 1\n{material}\n")
     (tmp_path / "q.obj").write_text(QUAD_OBJ)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        m = load_scene(tmp_path / "q.obj").meshes[0]
-    return m, [str(w.message) for w in caught if "bump_depth" not in str(w.message)]
+    scene, msgs = load_with_warnings(tmp_path / "q.obj")
+    return scene.meshes[0], [m for m in msgs if "bump_depth" not in m]
 
 
 @pytest.mark.parametrize("options, alpha", [
