@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from .images import LUMA_709 as LUMINANCE
-from .images import to_photometric
+from .images import LUMENS_PER_WATT, to_photometric
 
 
 def _photometric(rgb) -> float:
@@ -103,7 +103,7 @@ def text(d: dict) -> str:
     lines += ["  " + "  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows]
     if d["sun"]:
         lines.append(f"sun toward {_vec(d['sun']['direction'])}, {_vec(d['sun']['irradiance_w_m2'])} W/m^2 "
-                     f"(~{_photometric(d['sun']['irradiance_w_m2']):.4g} lux at 683 lm/W)"
+                     f"(~{_photometric(d['sun']['irradiance_w_m2']):.4g} lux at {LUMENS_PER_WATT:g} lm/W)"
                      + (f", {d['sun']['angular_diameter_deg']:.3g} deg across (soft shadows)"
                         if d["sun"].get("angular_diameter_deg") else ""))
     if d["sky"]:
@@ -125,8 +125,8 @@ def text(d: dict) -> str:
     emitters = [m for m in d["meshes"] if "emitted_power_w" in m]
     if emitters:
         power = sum(m["emitted_power_w"] for m in emitters)
-        lines.append(f"{len(emitters)} emissive meshes (area lights), {power:.3g} W (~{_photometric([power] * 3):.4g} lm "
-                     "at 683 lm/W)")
+        lines.append(f"{len(emitters)} emissive meshes (area lights), {power:.3g} W (~{power * LUMENS_PER_WATT:.4g} lm "
+                     f"at {LUMENS_PER_WATT:g} lm/W)")
     if not (d["sun"] or d["sky"] or d["spots"] or d["points"] or emitters):
         lines.append("no lights: the frame will be black")
     if d["ignored_gltf_extensions"]:
