@@ -28,6 +28,7 @@ from . import outputs
 from .errors import ShaderError, UserError
 from .images import LUMA_709, LUMENS_PER_WATT, to_photometric
 from .probe import FRAME_VALUES, Probe, fit_rect, format_values, window_to_texel
+from .settings import IMAGE_SIZE
 from .viewer_input import FLY, ORBIT, CameraController, CameraPath
 
 DEFAULT_WINDOW = (1280, 720)
@@ -686,9 +687,10 @@ class Viewer:
         self._imgui_gl = True
 
     def _frame_size(self, fb_size) -> dict:
-        """The frame's size for a window of fb_size: render_scale of it, at least 16 x 16."""
+        """The frame's size for a window of fb_size: render_scale of it, within the settings' IMAGE_SIZE."""
+        lo, hi = IMAGE_SIZE
         w, h = (max(int(round(v * self.render_scale)), 1) for v in fb_size)
-        return {"width": min(max(w, 16), 8192), "height": min(max(h, 16), 8192)}
+        return {"width": min(max(w, lo), hi), "height": min(max(h, lo), hi)}
 
     def _in_range(self, what: str, value, bounds) -> bool:
         """Whether value lies in bounds (lo, hi); if not (typed into a slider with Ctrl+click,
