@@ -61,9 +61,10 @@ def check_distinct(named, inputs=()) -> None:
               [(p, _name(p, flag)) for p, flag in inputs if p is not None])
 
 
-def _distinct(named, inputs=()) -> None:
-    """check_distinct's check, of (path, its name for errors) pairs."""
-    seen = {}
+def _distinct(named, inputs=(), seen=None) -> None:
+    """check_distinct's check, of (path, its name for errors) pairs; `seen` (file key -> name,
+    added to): the paths already checked, which `named` must not repeat either."""
+    seen = {} if seen is None else seen
     for p, name in inputs:
         seen.setdefault(_same_file(p), name)
     for p, name in named:
@@ -102,6 +103,7 @@ class Outputs:
     def __init__(self):
         self._pending: list[tuple[Path, Path, str]] = []  # (temporary, target, its name for errors)
         self._made: list[Path] = []
+        self._targets: dict[str, str] = {}  # the pending targets' file keys -> their names (_distinct)
 
     def temp(self, target, flag: str | None = None) -> Path:
         """A new empty temporary file beside `target` (with its suffix), renamed onto it on commit."""
@@ -115,7 +117,7 @@ class Outputs:
             raise UserError(f"{name}: cannot write ({exc.strerror or exc})") from None
         os.close(fd)
         self._pending.append((Path(tmp), target, name))
-        _distinct([(t, n) for _, t, n in self._pending])  # what check_distinct could not know before
+        _distinct([(target, name)], seen=self._targets)  # what check_distinct could not know before
         return Path(tmp)
 
     @contextmanager
