@@ -53,7 +53,7 @@ def _run(label: str, args: list[str], log) -> None:
 
 def _find(report: dict, scene: str, **sweep) -> dict:
     def text(v):  # (a report keeps on/off sweep values as booleans)
-        return {True: "on", False: "off"}.get(v, str(v)) if isinstance(v, bool) else str(v)
+        return ("on" if v else "off") if isinstance(v, bool) else str(v)
 
     for r in report["runs"]:
         if r["scene"] == scene and all(text(r["sweep"].get(k)) == v for k, v in sweep.items()):
