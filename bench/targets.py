@@ -145,10 +145,11 @@ def main() -> None:
     reports = {k: json.loads((out / f"{k}.json").read_text())
                for k in ("gather", "fireflies", "tables", "shading", "culling")}
     rows = summarise(**reports)
-    gl, m = reports["tables"]["gl"], reports["tables"]["machine"]
+    gl, m, ff = reports["tables"]["gl"], reports["tables"]["machine"], reports["fireflies"]
     head = (f"Measured by `python3 bench/targets.py --frames {a.frames} --width {a.width} --height {a.height} "
             f"--timer {a.timer}` on {m['cpu_model']} ({m['cores']} cores), GL: {gl['renderer']}, {gl['version']}; "
-            f"timer: {reports['tables']['timer']['label']}. Fireflies at 320x180, 256 VPLs, pixel shading.")
+            f"timer: {reports['tables']['timer']['label']}. Fireflies at {ff['resolution'][0]}x{ff['resolution'][1]}, "
+            f"{ff['vpls']} VPLs, {ff['shading']} shading.")
     (out / "targets.md").write_text(markdown(rows, head))
     (out / "targets.json").write_text(json.dumps({"gl": gl, "machine": m, "rows": rows}, indent=1))
     print(markdown(rows, head))
