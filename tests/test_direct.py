@@ -113,6 +113,13 @@ def test_box_shadow_footprint(tmp_path, render):
     assert abs(crossings[0] + 1.0 - edge_px) <= 2.0, f"edge at {crossings[0] + 1} px, geometry says {edge_px:.1f}"
 
 
+def level_crossings(seg, level):
+    """Where the image row seg crosses level: the pixels k whose value and the next's lie either
+    side of it, and the crossings by linear interpolation between pixel centres (u = k + 0.5)."""
+    k = np.nonzero((seg[:-1] - level) * (seg[1:] - level) < 0)[0]
+    return k, k + 0.5 + (level - seg[k]) / (seg[k + 1] - seg[k])
+
+
 def slab_toml(x0, y0, t, a):
     """A [[mesh]] entry: a 2a x 2a slab t thick, its underside y0 over the floor, centred at x = x0."""
     return f"""
@@ -153,9 +160,7 @@ def test_sun_shadow_edges_where_the_geometry_puts_them(tmp_path, render, azimuth
     row = int(cv)
     lit = RHO / math.pi * 4.0 * math.sin(math.radians(elevation))
     seg = hdr[row]
-    # the crossings of half the lit level by linear interpolation between pixel centres (u = i + 0.5)
-    i = np.nonzero((seg[:-1] - 0.5 * lit) * (seg[1:] - 0.5 * lit) < 0)[0]
-    found = np.sort(i + 0.5 + (0.5 * lit - seg[i]) / (seg[i + 1] - seg[i]))
+    found = np.sort(level_crossings(seg, 0.5 * lit)[1])  # of half the lit level
     # the geometric edges on that row: the shadow polygon (convex hull of the projected corners)
     # cut by the image row through its centre, in pixels
     from scipy.spatial import ConvexHull
@@ -733,11 +738,8 @@ def test_spot_shadow_edges_where_the_geometry_puts_them(tmp_path, render):
     half = 0.5 * RHO / math.pi * i * (h / r) / r ** 2
     (u, v), = view.project(edge[None], W, H)
     seg = hdr[int(v)]
-    # the crossing of half the lit level nearest the edge, by linear interpolation between pixel
-    # centres (u = k + 0.5)
-    k = np.nonzero((seg[:-1] - half) * (seg[1:] - half) < 0)[0]
-    k = k[np.argmin(np.abs(k + 1.0 - u))]
-    found = k + 0.5 + (half - seg[k]) / (seg[k + 1] - seg[k])
+    k, crossings = level_crossings(seg, half)  # of half the lit level: the one nearest the edge
+    found = crossings[np.argmin(np.abs(k + 1.0 - u))]
     if abs(found - u) > 0.2:
         save_failure("spot_slab_shadow", hdr=render_samples(f, 1))
     assert abs(found - u) <= 0.2, f"edge at u = {found:.2f} px, geometry says {u:.2f}"
