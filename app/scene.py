@@ -847,7 +847,8 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
             where = _obj_number_error(obj) if obj is not None else None
             c.fail(key, f"{path.name}: {where}" if where else
                    f"{path.name}: cannot be read as a mesh ({type(exc).__name__}: {exc})")
-    _warn_missing_materials(path, libs, usemtl)
+    statements = list(_mtl_statements(path, libs)) if obj is not None else []  # (each library read once)
+    _warn_missing_materials(path, libs, usemtl, statements)
     _drop_unreadable_images(loaded, path, warned)
     if path.suffix.lower() == ".ply" and isinstance(loaded, trimesh.Trimesh):
         # trimesh reads a text PLY that ends early as the elements it has, in silence
@@ -900,7 +901,7 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
         warnings.warn(f"{path.name}: {len(gltf.light_list(doc))} glTF light(s) (KHR_lights_punctual) are not read in "
                       "a scene file's [[mesh]]: give the scene its lights there ([sun], [[spot]], [[point]])", stacklevel=3)
     gltf_ext = gltf.material_extensions(doc)
-    mtl_ext = _mtl_texture_options(path, libs)
+    mtl_ext = _mtl_texture_options(path, statements)
     meshes = []
     for i, tm in enumerate(parts):
         if len(tm.faces) == 0:
@@ -1147,10 +1148,10 @@ def _mtl_statements(path: Path, libs: list[str]):
                 yield (lib, current, parts[0]) + _mtl_map(parts[1:])
 
 
-def _warn_missing_materials(path: Path, libs: list[str], used: set[str]) -> None:
+def _warn_missing_materials(path: Path, libs: list[str], used: set[str], statements: list) -> None:
     """What trimesh passes over in silence in an OBJ (its libraries and usemtl names,
-    _mtl_libraries): a missing material library, a colour texture (map_Kd) that is not there, a
-    `usemtl` name no library defines."""
+    _mtl_libraries; their statements, _mtl_statements): a missing material library, a colour
+    texture (map_Kd) that is not there, a `usemtl` name no library defines."""
     if path.suffix.lower() != ".obj":
         return
     all_found = True
@@ -1159,7 +1160,7 @@ def _warn_missing_materials(path: Path, libs: list[str], used: set[str]) -> None
             all_found = False
             warnings.warn(f"{path}: material library {lib!r} not found; using the default albedo", stacklevel=3)
     defined, unused, unseen = set(), {}, {}
-    for lib, current, keyword, opts, ref in _mtl_statements(path, libs):
+    for lib, current, keyword, opts, ref in statements:
         if keyword is None:
             defined.add(current)
             continue
@@ -1286,9 +1287,9 @@ MTL_CHANNELS = {"r": "red", "g": "green", "b": "blue", "m": "matte (alpha)", "l"
 MTL_OPTION_DEFAULTS = {"-clamp": ["off"], "-cc": ["off"], "-o": [0.0] * 3, "-s": [1.0] * 3, "-t": [0.0] * 3, "-mm": [0.0, 1.0]}
 
 
-def _mtl_texture_options(path: Path, libs: list[str]) -> dict[str, dict]:
+def _mtl_texture_options(path: Path, statements: list) -> dict[str, dict]:
     """An OBJ's materials' texture placement from the map statements of its libraries
-    (_mtl_libraries): {material: {"uv_transform": 3 x 3 matrix (as a glTF texture transform: on
+    (_mtl_statements): {material: {"uv_transform": 3 x 3 matrix (as a glTF texture transform: on
     uvs with v down), "sampler": clamped, "colour_options": its map_Kd's options when they have a
     -mm (_mm_8bit)}}. The MTL
     specification's -s (scale) and -o (origin offset) give uv' = s uv + o; -clamp on maps one copy
@@ -1300,7 +1301,7 @@ def _mtl_texture_options(path: Path, libs: list[str]) -> dict[str, dict]:
     found: dict[str, dict] = {}
     differ: dict[str, list] = {}
     out: dict[str, dict] = {}
-    for lib, material, keyword, opts, _ref in _mtl_statements(path, libs):
+    for lib, material, keyword, opts, _ref in statements:
         if material is None or keyword is None:
             continue
         if keyword.lower() == "map_kd" and _mtl_mm(opts) is not None:  # (trimesh reads the image, not its options)
