@@ -65,7 +65,7 @@ def read_json(path: Path) -> dict:
     return doc
 
 
-def for_trimesh(path: Path, doc: dict) -> tuple[bytes | None, list[str]]:
+def for_trimesh(path: Path, doc: dict, buffers: "Buffers | None" = None) -> tuple[bytes | None, list[str]]:
     """(the file's bytes for trimesh, or None when it can read the file as it is; the primitives
     it leaves out that are not triangles, as "'mesh' (MODE)").
 
@@ -97,7 +97,7 @@ def for_trimesh(path: Path, doc: dict) -> tuple[bytes | None, list[str]]:
             del item["bufferView"]
             changed = True
     extra, dropped = bytearray(), []
-    data = _Buffers(path, doc)
+    data = Buffers(path, doc) if buffers is None else buffers
     accessors = _list(out, "accessors")
     for i, a in enumerate(accessors):
         normalized = isinstance(a, dict) and a.get("normalized") is True and a.get("componentType") in INTEGER_RANGE
@@ -180,9 +180,10 @@ INTEGER_RANGE = {5120: 127.0, 5121: 255.0, 5122: 32767.0, 5123: 65535.0}  # a no
 WIDTHS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
 
 
-class _Buffers:
+class Buffers:
     """A glTF file's accessors as numpy arrays (sparse ones applied), its buffers read when first
-    needed: the GLB's binary chunk, data: URIs, files beside it."""
+    needed, each once: the GLB's binary chunk, data: URIs, files beside it. One for a file is
+    shared by check, for_trimesh and warn_unreadable_images (their `buffers`)."""
 
     def __init__(self, path: Path, doc: dict):
         self.path, self.doc, self.data = path, doc, {}
@@ -273,7 +274,7 @@ class _Buffers:
         return out
 
 
-def check(path: Path, doc: dict) -> None:
+def check(path: Path, doc: dict, buffers: "Buffers | None" = None) -> None:
     """ValueError naming the first reference of a glTF's geometry that points nowhere, or data
     that is not there (trimesh fails on them with a bare IndexError or AssertionError, or reads
     other data in silence): a scene's or a node's nodes, a node's mesh, a primitive's accessors
@@ -332,7 +333,7 @@ def check(path: Path, doc: dict) -> None:
             for key, target in (("indices", "accessors"), ("material", "materials")):
                 if key in prim:
                     ref(prim[key], target, f"{where} {key}")
-    buffers, sizes = _Buffers(path, doc), {}
+    buffers, sizes = Buffers(path, doc) if buffers is None else buffers, {}
     for v in range(len(listed("bufferViews"))):
         bv = ref(v, "bufferViews", "the file")
         b = bv.get("buffer")
@@ -369,7 +370,7 @@ def json_text(v) -> str:
     return text if len(text) <= 40 else text[:37] + "..."
 
 
-def warn_unreadable_images(path: Path, doc: dict) -> set:
+def warn_unreadable_images(path: Path, doc: dict, buffers: "Buffers | None" = None) -> set:
     """One warning per image a material uses that cannot be read (a missing file, a data: URI or
     a bufferView that holds no image), and per texture reference that points nowhere: trimesh
     leaves such a texture out in silence. The names of the materials warned of."""
@@ -402,7 +403,7 @@ def warn_unreadable_images(path: Path, doc: dict) -> set:
                               "drawn without it", stacklevel=3)
             elif src is not None:
                 users.setdefault(src, []).append(name)
-    buffers = _Buffers(path, doc)
+    buffers = Buffers(path, doc) if buffers is None else buffers
     for i, names in sorted(users.items()):
         uri = images[i].get("uri")
         view = images[i].get("bufferView")

@@ -819,13 +819,14 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
         hint = " (compressed: decompress it first, e.g. with glTF-Transform)" if set(missing) & gltf.GLTF_COMPRESSION else ""
         c.fail(key, f"{path.name}: requires glTF extension{'s' if len(missing) > 1 else ''} {', '.join(missing)}, "
                     f"which this loader does not read{hint}")
+    buffers = gltf.Buffers(path, doc)  # (each buffer read or decoded once for the three)
     try:
         if doc:
-            gltf.check(path, doc)
-        prepared, dropped = gltf.for_trimesh(path, doc) if doc else (None, [])
+            gltf.check(path, doc, buffers)
+        prepared, dropped = gltf.for_trimesh(path, doc, buffers) if doc else (None, [])
     except ValueError as exc:
         c.fail(key, f"{path.name}: {exc}")
-    warned = gltf.warn_unreadable_images(path, doc)
+    warned = gltf.warn_unreadable_images(path, doc, buffers)
     obj = path.read_bytes() if path.suffix.lower() == ".obj" else None  # (read once: libraries, checks, trimesh)
     libs, usemtl = _mtl_libraries(path, obj) if obj is not None else ([], set())
     with warnings.catch_warnings(record=True):  # (trimesh's own warnings: what matters is said below)

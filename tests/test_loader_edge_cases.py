@@ -147,6 +147,22 @@ def test_sparse_accessors_are_applied(tmp_path):
     np.testing.assert_allclose(np.sort(tri.positions[:, 0]), [3, 3, 4])
 
 
+def test_a_buffer_is_decoded_once(tmp_path, monkeypatch):
+    """The geometry check, the sparse accessors' densifying and the image check share one reader:
+    a data: URI buffer is decoded once for them all (trimesh decodes its own copy)."""
+    from app import gltf
+
+    g = Gltf()
+    g.node(mesh=_sparse_floor(g))
+    path = g.save(tmp_path / "sparse.gltf")
+    decoded = []
+    plain = gltf.Buffers._decoded
+    monkeypatch.setattr(gltf.Buffers, "_decoded", staticmethod(lambda i, uri: decoded.append(i) or plain(i, uri)))
+    s = load_scene(path)
+    np.testing.assert_allclose(s.meshes[0].positions[2], [1, 1.5, 1])
+    assert decoded == [0]
+
+
 def test_sparse_accessor_in_a_glb_and_one_that_cannot_be_read(tmp_path):
     import trimesh
 
