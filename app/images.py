@@ -206,7 +206,8 @@ def read_rgbe(path) -> np.ndarray:
             i += 4 * w
     # a mantissa m stands for [m, m + 1) x 2^(e - 136): writers truncate (Radiance's, Blender's,
     # write_rgbe), so the centre m + 0.5 is read, as Radiance and Blender read it (m alone is
-    # half a level low: the mean 0.3-0.6% dark)
+    # half a level low: the mean 0.3-0.6% dark, cornell at 96x64 0.997/0.996/0.994 of the float
+    # frame, the centre 1.000/1.000/0.999: python3 docs/rgbe_numbers.py)
     e = out[..., 3].astype(np.int32)
     scale = np.where(e > 0, np.ldexp(1.0, e - 136), 0.0)
     return ((out[..., :3].astype(np.float64) + 0.5) * scale[..., None]).astype(np.float32)

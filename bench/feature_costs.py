@@ -3,15 +3,15 @@ docs/scenes.md and docs/architecture.md):
 
     python3 bench/feature_costs.py reload [SCENE ...] [--repeat 3]    # load_scene + Frame, shaders kept
     python3 bench/feature_costs.py probe [SCENE] [--width 1280 --height 720] [--repeat 20]
-    python3 bench/feature_costs.py hdri [--rows 1024 2048] [--repeat 2]  # extract_sun, dome_lights
+    python3 bench/feature_costs.py hdri [--rows 1024 2048] [--k 32] [--repeat 2]  # extract_sun, dome_lights
     python3 bench/feature_costs.py soft-sun [SCENE] [--size 0.53] [--frames 12] [--pairs 2]
     python3 bench/feature_costs.py dome                                 # accuracy, not time
 
 reload: what the viewer's reload does (the scene's files read, a new Frame on the same shader
 library), medians in s. probe: the pixel probe's one-texel reads of the frame's buffers after a
 frame (app/probe.py; the viewer reads the same nine), median and max in ms. hdri: a random map
-with a small bright sun, 2:1, `rows` high: the sun taken out and the 32 dome lights made, each
-repeat in s (the first call is the slower). soft-sun: the scene as it is and with a sun of
+with a small bright sun, 2:1, `rows` high: the sun taken out and the K dome lights made (each
+of `--k`), each repeat in s (the first call is the slower). soft-sun: the scene as it is and with a sun of
 `size` degrees, alternated `pairs` times through app.bench.run_one (fenced), median frame and
 direct-pass ms. dome: an HDRI with a 3-degree sun (35 degrees up) and a Preetham sky, K = 16,
 32, 64 dome lights along their cells' irradiance (app/lights.py) and, as before, along the
@@ -83,9 +83,12 @@ def hdri_cost(a) -> None:
             t0 = time.perf_counter()
             sun, rest = extract_sun(env)
             t1 = time.perf_counter()
-            dome_lights(Sky(None, rest, 1.0, 32, True), 32)
-            t2 = time.perf_counter()
-            print(f"hdri {2 * h}x{h} #{rep}: sun taken out {t1 - t0:.2f} s, 32 dome lights {t2 - t1:.2f} s")
+            made = []
+            for k in a.k:
+                t2 = time.perf_counter()
+                dome_lights(Sky(None, rest, 1.0, k, True), k)
+                made.append(f"{k} dome lights {time.perf_counter() - t2:.2f} s")
+            print(f"hdri {2 * h}x{h} #{rep}: sun taken out {t1 - t0:.2f} s, {', '.join(made)}")
 
 
 def soft_sun_cost(a) -> None:
@@ -151,6 +154,7 @@ def main() -> int:
     ap.add_argument("--width", type=int, default=1280)
     ap.add_argument("--height", type=int, default=720)
     ap.add_argument("--rows", type=int, nargs="+", default=[1024, 2048])
+    ap.add_argument("--k", type=int, nargs="+", default=[32], help="(hdri) dome lights, each in turn")
     ap.add_argument("--size", type=float, default=0.53)
     ap.add_argument("--frames", type=int, default=12)
     ap.add_argument("--pairs", type=int, default=2)
