@@ -18,11 +18,12 @@ uniform float alpha_cutoff;    // cut-outs: texels with alpha under this are hol
 #ifdef EMISSION
 uniform vec3 emission;         // W/sr/m^2 from the front (normal) side; 0 for non-emitters
 uniform sampler2D emission_map; // sRGB, multiplies it (white when the emitter has no texture)
-layout(location = 3) out vec4 gbuf_emission;
+layout(location = 4) out vec4 gbuf_emission;
 #endif
 layout(location = 0) out vec4 gbuf_position;
 layout(location = 1) out vec4 gbuf_normal;
 layout(location = 2) out vec4 gbuf_albedo;   // .a: the share of indirect light received (baked occlusion)
+layout(location = 3) out float gbuf_view_depth;  // gbuf_position.w alone: the obscurance samples' one-channel fetch
 #ifdef OCCLUSION
 uniform sampler2D occlusion_map;    // glTF occlusionTexture (R, linear; white when absent)
 uniform float occlusion_strength;   // glTF occlusionTexture.strength (0 when absent)
@@ -31,9 +32,9 @@ uniform float occlusion_strength;   // glTF occlusionTexture.strength (0 when ab
 // the geometric (interpolated) normal facing the camera: the shadow lookups' normal offset
 // follows the real surface, not the map (whose tilt would leave acne)
 #ifdef EMISSION
-layout(location = 4) out vec4 gbuf_geo_normal;
+layout(location = 5) out vec4 gbuf_geo_normal;
 #else
-layout(location = 3) out vec4 gbuf_geo_normal;
+layout(location = 4) out vec4 gbuf_geo_normal;
 #endif
 #endif
 void main() {
@@ -56,6 +57,7 @@ void main() {
 #endif
     vec3 a = albedo * v_color * t.rgb;
     gbuf_position = vec4(v_position, v_depth);
+    gbuf_view_depth = v_depth;
     gbuf_normal = vec4(n, 1.0);
 #ifdef OCCLUSION
     float occ = 1.0 + occlusion_strength * (texture(occlusion_map, v_uv).r - 1.0);

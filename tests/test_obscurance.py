@@ -298,11 +298,14 @@ def _upsample(src, pos, nrm, depth_sigma):
     return np.where(P[..., 3] > 0, up, 1.0)
 
 
-@pytest.mark.parametrize("res,alpha", [("full", 2.0), ("full", 1.0), ("half", 2.0)])
-def test_obscurance_blur_and_upsampling_match_numpy(tmp_path, render, res, alpha):
+@pytest.mark.parametrize("res,alpha,jitter", [("full", 2.0, None), ("full", 1.0, None), ("half", 2.0, None),
+                                              ("full", 2.0, (0.31, -0.27))])
+def test_obscurance_blur_and_upsampling_match_numpy(tmp_path, render, res, alpha, jitter):
     """Formula 3, the bilateral blur and the half-resolution upsampling against their numpy twins
     on a box on a floor seen at an angle (concave and convex edges, depth steps, three normals):
-    the box's sides get samples above their tangent plane (the floor) and below it (the top)."""
+    the box's sides get samples above their tangent plane (the floor) and below it (the top).
+    The twin takes the samples' points from gbuf_position, the shader rebuilds them from
+    gbuf_view_depth and the pixel (also under a sub-pixel jitter of the projection)."""
     from app.passes.obscurance import BLUR_DEPTH_SIGMA, BLUR_RADIUS
 
     body = 'name = "ao-box"\n' + camera_toml([2.2, 2.0, 2.6], [0.0, 0.2, 0.0], 45.0) + """
@@ -318,9 +321,13 @@ direction = [0.3, 1.0, 0.2]
 irradiance = [1.0, 1.0, 1.0]
 """
     f = render(write_scene(tmp_path, body), ao=True, ao_alpha=alpha, ao_resolution=res, vpls=16)
+    if jitter is not None:
+        f.jitter = jitter
+        f.render()
     s = f.settings
     gl = lambda name: f.read(name)[::-1].astype(np.float64)  # noqa: E731  (GL order: row 0 at the bottom)
     pos, nrm = gl("gbuf_position"), gl("gbuf_normal")
+    assert np.array_equal(gl("gbuf_view_depth")[..., 0], pos[..., 3])
     h, w = pos.shape[:2]
     step = 2 if res == "half" else 1
     raw = gl("obscurance_raw")

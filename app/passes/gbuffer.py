@@ -1,6 +1,7 @@
-"""G-buffer pass (MRT): world position + view depth, normal, albedo in one draw of the opaque
-meshes; then, when the scene has glass, the product of the glass filters in front of each pixel's
-surface (`view_glass`, which the composite multiplies into the radiance)."""
+"""G-buffer pass (MRT): world position + view depth, normal, albedo and the view depth alone
+(r32f, the obscurance samples' one-channel fetch) in one draw of the opaque meshes; then, when
+the scene has glass, the product of the glass filters in front of each pixel's surface
+(`view_glass`, which the composite multiplies into the radiance)."""
 
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ class GBufferPass(Pass):
         "gbuf_position": "world position (m) in xyz, linear view depth (m) in w, 0 where empty",
         "gbuf_normal": "unit world shading normal facing the camera (normal-mapped where a mesh has a map)",
         "gbuf_albedo": "linear Lambertian albedo; alpha: the share of indirect light received (baked occlusion, 1: all)",
+        "gbuf_view_depth": "gbuf_position's w alone (r32f): linear view depth (m), 0 where empty",
         "gbuf_emission": "(scenes with emitters) the radiance they emit toward the camera, W/sr/m^2",
         "gbuf_geo_normal": "(scenes with normal maps) the geometric normal facing the camera, for shadow offsets",
     }
@@ -39,9 +41,11 @@ class GBufferPass(Pass):
     def resize(self, width, height):
         self.free_sized()
         size = (width, height)
-        names = ["gbuf_position", "gbuf_normal", "gbuf_albedo"] + (["gbuf_emission"] if self.emission else []) \
+        names = ["gbuf_position", "gbuf_normal", "gbuf_albedo", "gbuf_view_depth"] \
+            + (["gbuf_emission"] if self.emission else []) \
             + (["gbuf_geo_normal"] if self.normal_maps else [])  # the shader's locations, in this order
-        cols = [self.sized(target(self.ctx, size, 4, "f4" if k < 2 else "f2")) for k in range(len(names))]
+        formats = {"gbuf_position": (4, "f4"), "gbuf_normal": (4, "f4"), "gbuf_view_depth": (1, "f4")}
+        cols = [self.sized(target(self.ctx, size, *formats.get(name, (4, "f2")))) for name in names]
         depth = self.sized(self.ctx.depth_texture(size))
         self.fbo = self.sized(self.ctx.framebuffer(cols, depth))
         for name, tex in zip(names, cols):

@@ -19,7 +19,8 @@ BLUR_RUN = 8  # pixels per invocation of bilateral_blur.comp, along the blur dir
 
 class ObscurancePass(Pass):
     name = "obscurance"
-    inputs = {"gbuf_position": "world position + view depth", "gbuf_normal": "world normal"}
+    inputs = {"gbuf_view_depth": "linear view depth (the samples' points are rebuilt from it and the pixel)",
+              "gbuf_normal": "world normal"}
     outputs = {"obscurance_raw": "A from formula 3, before the blur (gba: normal x view depth, for the blur)",
                "obscurance_final": "A after the bilateral blur (what the composite uses)"}
 
@@ -67,13 +68,13 @@ class ObscurancePass(Pass):
         # the geometric normal where normal maps tilt the shading one: formula 3 measures how far
         # nearby surface points rise above the point's tangent plane, and a map's tilt would make a
         # flat floor occlude itself
-        pos, nrm = f.tex["gbuf_position"], f.tex.get("gbuf_geo_normal", f.tex["gbuf_normal"])
+        depth, nrm = f.tex["gbuf_view_depth"], f.tex.get("gbuf_geo_normal", f.tex["gbuf_normal"])
         h = f.size[1]
         proj_scale = h / (2.0 * math.tan(math.radians(f.view.fov_y) / 2.0))
         self.fb_raw.use()
         self.ao.set(samples=s.ao_samples, radius=f.ao_radius, alpha=s.ao_alpha, strength=s.ao_strength,
-                    proj_scale=proj_scale, step=self.step)
-        self.ao.textures(gbuf_position=pos, gbuf_normal=nrm)
+                    proj_scale=proj_scale, step=self.step, **self.reconstruction())
+        self.ao.textures(gbuf_view_depth=depth, gbuf_normal=nrm)
         self.vao_ao.render(vertices=3)
         half = self.step > 1
         if s.ao_blur:
@@ -81,12 +82,24 @@ class ObscurancePass(Pass):
         if half:
             self.fb_final.use()
             self.up.set(depth_sigma=BLUR_DEPTH_SIGMA)
-            self.up.textures(source=self.blurred if s.ao_blur else self.raw, gbuf_position=pos, gbuf_normal=nrm)
+            self.up.textures(source=self.blurred if s.ao_blur else self.raw, gbuf_view_depth=depth, gbuf_normal=nrm)
             self.vao_up.render(vertices=3)
         elif not s.ao_blur:
             self.fb_final.use()
             self.fb_final.clear()
             self.ctx.copy_framebuffer(self.fb_final, self.fb_raw)
+
+    def reconstruction(self) -> dict:
+        """ambient_obscurance.frag's uniforms that rebuild a sample's view-space point from its
+        pixel q and view depth z: z (q ray_scale + ray_offset, -1) at q's centre (the point the
+        G-buffer interpolated there); view_rotation (world -> view) for the normal."""
+        v = self.frame.view
+        w, h = self.frame.size
+        p = v.proj
+        # ndc x = (p00 x + p02 z_e) / -z_e at the pixel centre (q + 0.5) 2 / w - 1, likewise y
+        scale = (2.0 / (w * p[0, 0]), 2.0 / (h * p[1, 1]))
+        offset = ((1.0 / w - 1.0 + p[0, 2]) / p[0, 0], (1.0 / h - 1.0 + p[1, 2]) / p[1, 1])
+        return {"ray_scale": scale, "ray_offset": offset, "view_rotation": v.view[:3, :3]}
 
     def blur(self, src, tmp, dst, rgba: bool) -> None:
         """Both directions of the bilateral blur (bilateral_blur.comp, BLUR_RUN pixels per
