@@ -8,7 +8,7 @@
 // same order as the plain loop. The test is conservative: a culled spot adds exactly zero.
 layout(local_size_x = 16, local_size_y = 16) in;
 
-uniform sampler2D gbuf_position;   // xyz world position (m), w linear view depth (m), 0 = empty
+uniform sampler2D gbuf_view_depth;  // linear view depth (m), 0 = empty (gbuf_position's w alone)
 uniform ivec2 size;                // image size in pixels
 uniform int n_spot;
 uniform int words;                 // mask words per tile: ceil(n_spot / 32)
@@ -42,7 +42,7 @@ void main() {
     barrier();
     ivec2 px = ivec2(gl_GlobalInvocationID.xy);
     if (all(lessThan(px, size))) {
-        float z = texelFetch(gbuf_position, px, 0).w;
+        float z = texelFetch(gbuf_view_depth, px, 0).x;
         if (z > 0.0) {
             // positive floats order like their bit patterns
             atomicMin(z_min_bits, floatBitsToUint(z));

@@ -22,7 +22,7 @@ TILE = 16  # pixels per tile side; the workgroup size in shaders/light_cull.comp
 
 class LightCullPass(Pass):
     name = "light_cull"
-    inputs = {"gbuf_position": "world position (m) and linear view depth (m) in w"}
+    inputs = {"gbuf_view_depth": "linear view depth (m), 0 where empty"}
     outputs = {"spot_tiles": "per tile: bitmask of the spots whose cone reaches the tile's depth range (SSBO, binding 3)"}
 
     def __init__(self, frame):
@@ -56,7 +56,7 @@ class LightCullPass(Pass):
         tan_y = math.tan(math.radians(f.view.fov_y) / 2)
         self.prog.set(size=(w, h), n_spot=n, words=self.words, inv_view=np.linalg.inv(f.view.view),
                       tan_half_fov=(tan_y * f.view.aspect, tan_y))
-        self.prog.textures(gbuf_position=f.tex["gbuf_position"])
+        self.prog.textures(gbuf_view_depth=f.tex["gbuf_view_depth"])
         self.prog.run(tx, ty)
         # the direct pass reads the lists as a storage buffer
         self.ctx.memory_barrier()
