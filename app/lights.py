@@ -221,6 +221,18 @@ def edges_of_two(v0: np.ndarray, v1: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return order[first], order[first + 1]
 
 
+# Mesh.positions are float32: a coordinate x is off by up to half an ulp, <= 2^-24 |x|, so a sum
+# or difference of 4 corners by up to 2 eps32 of their largest |coordinate| per axis, 2 sqrt(3)
+# eps32 as a vector; the parallelogram tests allow ROUNDING_EPS32 of it
+ROUNDING_EPS32 = 4.0
+
+
+def float32_rounding(corners: np.ndarray) -> np.ndarray:
+    """How far (m) a sum of 4 of corners (N, C, 3)'s points may be off by their float32 rounding
+    (N,): ROUNDING_EPS32 float32 eps of their largest |coordinate|."""
+    return ROUNDING_EPS32 * float(np.finfo(np.float32).eps) * np.abs(corners).max(axis=(1, 2))
+
+
 def _pair_triangles(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.ndarray):
     """parallelogram_panels as arrays: triangles a, b (P,), corner, U, V (P, 3), the panels'
     corners as vertex ids (P, 4: corner, + U, + U + V, + V) and the vertices (M, 3) by id."""
@@ -252,7 +264,11 @@ def _pair_triangles(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.ndarr
     lu, lv = np.linalg.norm(U, axis=1), np.linalg.norm(V, axis=1)
     scale = np.maximum(lu, lv)
     ok = np.all(L[a] == L[b], axis=1) & (np.sum(n[a] * n[b], axis=1) > 0)
-    ok &= np.linalg.norm(pos[:, 0] + pos[:, 2] - pos[:, 1] - pos[:, 3], axis=1) <= 1e-6 * scale
+    # a parallelogram to 1e-6 of its edge or to its corners' float32 rounding (1e-6 of the edge
+    # alone is tighter than that away from the origin: a poked 16 x 16 light's diamonds up to 1.12x
+    # it, 441 of its 480 paired)
+    tol = np.maximum(1e-6 * scale, float32_rounding(pos))
+    ok &= np.linalg.norm(pos[:, 0] + pos[:, 2] - pos[:, 1] - pos[:, 3], axis=1) <= tol
     ok &= np.linalg.norm(np.cross(U, V), axis=1) > 1e-9 * scale * scale
     skew = np.abs(np.sum(U * V, axis=1)) / np.maximum(lu * lv, 1e-300)  # 0 for a rectangle
     key = np.sort(ids, axis=1)
@@ -272,7 +288,8 @@ def _pair_triangles(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.ndarr
 def parallelogram_panels(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.ndarray) -> list:
     """The pairs of triangles of p (T, 3, 3) that share an edge and make a parallelogram of one
     radiance (a quad face split in two), wherever the file lists the two: [(t, u, corner, U, V)],
-    triangles t and u and the panel corner + a U + b V for a, b in [0, 1]. n: (T, 3) the
+    triangles t and u and the panel corner + a U + b V for a, b in [0, 1] (a parallelogram to
+    1e-6 of its edges or its corners' float32 rounding, float32_rounding). n: (T, 3) the
     triangles' front normals; plain: (T,) the triangles that may pair (not a textured emitter's).
 
     The same panels in the same order for any order of the triangles: vertices are shared where
@@ -291,12 +308,12 @@ def merged_panels(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.ndarray
     corner its lexicographically smallest vertex and U x V to the front, as parallelogram_panels'.
 
     Two panels are neighbours where they share a whole edge and their union is a parallelogram
-    (the sides that meet at the edge's ends go on straight, within 1e-6 radians: coplanar, one
-    front). A walk from each group's first panel gives every panel of the group its place
-    (i, j) and its axes (i along the first panel's U); then, in the order of (j, i), an unmerged
-    panel takes its right-hand neighbours while they last, and the row above while that row's
-    panels all are neighbours too (greedy rectangles: a whole grid becomes one panel, an L of
-    blocks two). A group that this cuts into more than sqrt(its panels) rectangles is left as
+    (the sides that meet at the edge's ends go on straight, within 1e-6 radians or their corners'
+    float32 rounding: coplanar, one front). A walk from each group's first panel gives every
+    panel of the group its place (i, j) and its axes (i along the first panel's U); then, in the
+    order of (j, i), an unmerged panel takes its right-hand neighbours while they last, and the
+    row above while that row's panels all are neighbours too (greedy rectangles: a whole grid
+    becomes one panel, an L of blocks two). A group that this cuts into more than sqrt(its panels) rectangles is left as
     its panels (strips=True: merged all the same, what docs/split_light_numbers.py measures).
     The same panels for any order of the triangles; O(P) after parallelogram_panels' sort."""
     a, b, _, _, _, cyc, verts = _pair_triangles(p, n, L, plain)
@@ -309,7 +326,11 @@ def merged_panels(p: np.ndarray, n: np.ndarray, L: np.ndarray, plain: np.ndarray
     da = verts[cyc[pa, (ea + 3) % 4]] - verts[cyc[pa, ea]]
     db = verts[cyc[pb, (eb + 2) % 4]] - verts[cyc[pb, (eb + 1) % 4]]
     ok = (v0[ka] == v1[kb]) & np.all(L[a[pa]] == L[a[pb]], axis=1) & (np.sum(da * db, axis=1) < 0)
-    ok &= np.linalg.norm(np.cross(da, db), axis=1) <= 1e-6 * np.linalg.norm(da, axis=1) * np.linalg.norm(db, axis=1)
+    # straight within 1e-6 radians or the sides' ends' float32 rounding (|da x db| moves by up to
+    # the rounding x (|da| + |db|): 30 of the poked 16 x 16 light's 900 shared edges up to 1.11e-6)
+    la, lb = np.linalg.norm(da, axis=1), np.linalg.norm(db, axis=1)
+    ends = verts[np.stack([cyc[pa, (ea + 3) % 4], cyc[pa, ea], cyc[pb, (eb + 2) % 4], cyc[pb, (eb + 1) % 4]], axis=1)]
+    ok &= np.linalg.norm(np.cross(da, db), axis=1) <= np.maximum(1e-6 * la * lb, float32_rounding(ends) * (la + lb))
     nbr = np.full((P, 4), -1, np.int64)
     edge = np.zeros((P, 4), np.int64)
     nbr[pa[ok], ea[ok]], edge[pa[ok], ea[ok]] = pb[ok], eb[ok]

@@ -532,6 +532,56 @@ def test_grids_merge_into_rectangles_of_one_radiance():
     assert len(diamonds) > len(strips) > len(diamonds) ** 0.5  # (more rectangles than the rule allows)
 
 
+def _quads_in_space(quads, rotation, centre):
+    """Triangles p (2 Q, 3, 3), two per quad (its corners (x, y, h) in turn, h off the plane),
+    turned by rotation and moved to centre, rounded to float32 as a Mesh's positions; n (2 Q, 3)
+    their normals; their radiances L (2 Q, 3) and plain (2 Q,), all ones."""
+    q = np.array(quads, np.float64) @ rotation.T + centre
+    p = np.concatenate([q[:, [0, 1, 2]], q[:, [0, 2, 3]]]).astype(np.float32).astype(np.float64)
+    return p, np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), np.ones((len(p), 3)), np.ones(len(p), bool)
+
+
+def test_float32_rounded_parallelograms_pair_and_merge_and_others_do_not(tmp_path):
+    """Parallelograms whose corners are rounded to float32 (a Mesh's positions) pair and merge:
+    the poked 16 x 16 light of docs/make_split_light.py pairs into all of its 2 x 16 x 15
+    diamonds (441 with a bound of 1e-6 of the edge alone); two 2 x 3 cm rectangles that share a
+    side, 2 m from the origin and turned any way, are two panels that merge into one. A quad
+    with a corner moved 5x the bound off its parallelogram, in its plane, near the origin or 2 m
+    from it, stays two triangles; the two rectangles folded along their side (the far one's far
+    side lifted 5x the bound) stay two panels."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from scipy.spatial.transform import Rotation
+
+    from app.lights import emitter_triangles, float32_rounding, merged_panels, parallelogram_panels
+
+    out = tmp_path / "poked.obj"
+    script = Path(__file__).resolve().parent.parent / "docs" / "make_split_light.py"
+    subprocess.run([sys.executable, str(script), str(out), "--poked", "16"], check=True, capture_output=True)
+    emitters = emitter_triangles(load_scene(out).meshes)
+    assert len(parallelogram_panels(*emitters)) == len(merged_panels(*emitters)) == 2 * 16 * 15
+
+    centre = np.array([1.3, 1.98, -0.7])
+    far = 5 * float(float32_rounding(centre[None, None])[0])  # 5x the bound 2 m away (4.7e-6 m)
+
+    def two(lift=0.0):
+        return [[(0, 0, 0), (0.02, 0, 0), (0.02, 0.03, 0), (0, 0.03, 0)],
+                [(0.02, 0, 0), (0.04, 0, lift), (0.04, 0.03, lift), (0.02, 0.03, 0)]]
+
+    for seed in range(20):
+        rot = Rotation.random(random_state=seed).as_matrix()
+        assert len(parallelogram_panels(*_quads_in_space(two(), rot, centre))) == 2, seed
+        got = merged_panels(*_quads_in_space(two(), rot, centre))
+        assert len(got) == 1, seed
+        assert np.linalg.norm(np.cross(got[0][2], got[0][3])) == pytest.approx(0.04 * 0.03, rel=1e-5)
+        assert len(merged_panels(*_quads_in_space(two(far), rot, centre))) == 2, seed
+        for c, moved in ((np.zeros(3), 5e-6 * 0.03), (centre, far)):  # 5x 1e-6 of the edge near the origin
+            bent = [[(0, 0, 0), (0.02, 0, 0), (0.02 + moved, 0.03, 0), (0, 0.03, 0)]]
+            assert parallelogram_panels(*_quads_in_space(bent, rot, c)) == [], (seed, c)
+
+
 def test_split_light_numbers_prints_the_docs_overhang():
     """docs/split_light_numbers.py overhang prints the overhang docs/scenes.md quotes."""
     import subprocess
