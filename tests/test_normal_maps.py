@@ -237,3 +237,21 @@ def test_obscurance_of_a_flat_mapped_floor_is_one(tmp_path, render):
     for name in ("obscurance_raw", "obscurance_final"):
         inner = f.read(name)[..., 0][4:-4, 4:-4]
         assert np.abs(inner - 1).max() <= 0.01, (name, float(inner.min()))
+
+
+@pytest.mark.parametrize("below_deg", [5, 20, 35])
+def test_a_mapped_floor_beyond_its_terminator_stays_in_its_own_shadow(tmp_path, render, below_deg):
+    """A floor whose map tilts its normals 60 degrees toward a sun below its horizon: the mapped
+    normals face the sun, the floor does not, and the floor itself (in the sun's map) shadows
+    every point of it. Each 3 x 3 PCF tap compares against the floor's own plane there: the
+    receiver plane's slope with the sign of the side the floor faces (its n.l bounded away from 0
+    on that side) makes every tap agree with the centre's; bounded on the lit side instead, the
+    slope's sign flipped and the column of taps nearer the sun saw past the floor (E a third of
+    E n.l)."""
+    tilt = math.radians(60)
+    rgb, m = _texel([math.sin(tilt), 0, math.cos(tilt)])
+    sun = sun_dir(-below_deg, 0)
+    n_world = m[0] * np.array([1.0, 0, 0]) + m[2] * np.array([0, 1.0, 0])
+    assert _expected(n_world, sun) > 0.25 * E_SUN and sun[1] < 0  # lit by n.l, behind the floor
+    e, _ = _direct(render, _scene(tmp_path, _floor_glb(tmp_path / "floor.glb", rgb), sun))
+    assert e.max() <= 1e-3 * E_SUN, (float(e.mean()), float(e.max()))

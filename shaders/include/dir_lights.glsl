@@ -21,14 +21,20 @@ layout(std430, binding = 0) readonly buffer DirLights { DirLight dir_lights[]; }
 // The receiver's plane in L's map (Isidoro 2006, receiver plane depth bias): a step of (a, b) m
 // along the map's axes u, v moves it -(a n.u + b n.v) / n.w m along w, the axis of growing depth.
 // Returns the window depth change per shadow texel along u and v; depth_m: metres of the light's
-// depth per unit of window depth (an orthographic map: 2 / |row 2|). The light's ndl is bounded
-// below by ndl_min (the slope at most sqrt(1 - ndl_min^2) / ndl_min texels of depth per texel).
+// depth per unit of window depth (an orthographic map: 2 / |row 2|). |n.w| is bounded below by
+// ndl_min (the slope at most sqrt(1 - ndl_min^2) / ndl_min texels of depth per texel) on the side
+// n faces: a receiver facing away from the light (n.w > 0: a normal map's geometric normal past
+// its terminator, where the mapped one faces the light) is in the map itself, its own plane's
+// depth rising the other way; bounded on the lit side, its slope's sign flipped and the column of
+// a 3x3 PCF's taps nearer the light saw past it where the centre's found it (a third of the light
+// through: tests/test_normal_maps.py).
 vec2 receiver_slope(DirLight L, vec3 n, float ndl_min, out float depth_m) {
     mat4 M = L.shadow_vp;
     vec3 u = normalize(vec3(M[0][0], M[1][0], M[2][0])), v = normalize(vec3(M[0][1], M[1][1], M[2][1]));
     vec3 w = vec3(M[0][2], M[1][2], M[2][2]);
     depth_m = 2.0 / length(w);
-    float nw = min(dot(n, normalize(w)), -ndl_min);
+    float nw = dot(n, normalize(w));
+    nw = nw > 0.0 ? max(nw, ndl_min) : min(nw, -ndl_min);
     return -vec2(dot(n, u), dot(n, v)) / nw * L.params.x / depth_m;
 }
 
