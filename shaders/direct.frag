@@ -193,8 +193,8 @@ vec3 spot_shadow(DirLight L, vec3 p, vec3 n, float dist, vec3 l) {
         // the receiver's plane through q: 1 / its z is linear across the map, d(1 / z) = (n.u du +
         // n.v dv) / n.(q - spot) (du, dv: the map's tangent; a texel is params.x); the spot's ndl
         // bounded at 0.05 (the plane's horizon no nearer than 1 / (0.05 dist) across the map)
-        vec3 u = normalize(vec3(L.shadow_vp[0][0], L.shadow_vp[1][0], L.shadow_vp[2][0]));
-        vec3 v = normalize(vec3(L.shadow_vp[0][1], L.shadow_vp[1][1], L.shadow_vp[2][1]));
+        vec3 u, v;
+        map_axes(L, u, v);
         float plane = dot(n, offset) - max(ndl, 0.05) * dist;
         return spot_soft(L, base, lo, hi, c, vec2(dot(n, u), dot(n, v)) * L.params.x / plane) * SPOT_GLASS(at);
     }

@@ -18,6 +18,15 @@ layout(std140, binding = 0) uniform DirLights { DirLight dir_lights[MAX_DIR_LIGH
 layout(std430, binding = 0) readonly buffer DirLights { DirLight dir_lights[]; };
 #endif
 
+// The unit axes u, v of L's map (an orthographic one's or a spot's) in world space: its
+// view-projection's rows 0 and 1, along which the receiver's plane is stepped (receiver_slope here,
+// direct.frag spot_shadow).
+void map_axes(DirLight L, out vec3 u, out vec3 v) {
+    mat4 M = L.shadow_vp;
+    u = normalize(vec3(M[0][0], M[1][0], M[2][0]));
+    v = normalize(vec3(M[0][1], M[1][1], M[2][1]));
+}
+
 // The receiver's plane in L's map (Isidoro 2006, receiver plane depth bias): a step of (a, b) m
 // along the map's axes u, v moves it -(a n.u + b n.v) / n.w m along w, the axis of growing depth.
 // Returns the window depth change per shadow texel along u and v; depth_m: metres of the light's
@@ -29,8 +38,9 @@ layout(std430, binding = 0) readonly buffer DirLights { DirLight dir_lights[]; }
 // a 3x3 PCF's taps nearer the light saw past it where the centre's found it (a third of the light
 // through: tests/test_normal_maps.py).
 vec2 receiver_slope(DirLight L, vec3 n, float ndl_min, out float depth_m) {
+    vec3 u, v;
+    map_axes(L, u, v);
     mat4 M = L.shadow_vp;
-    vec3 u = normalize(vec3(M[0][0], M[1][0], M[2][0])), v = normalize(vec3(M[0][1], M[1][1], M[2][1]));
     vec3 w = vec3(M[0][2], M[1][2], M[2][2]);
     depth_m = 2.0 / length(w);
     float nw = dot(n, normalize(w));
