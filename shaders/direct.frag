@@ -177,7 +177,7 @@ vec3 spot_shadow(DirLight L, vec3 p, vec3 n, float dist, vec3 l) {
     // against the ray, moved boundaries into the shadow (docs/validation.md "Shadow-map bias").
     vec3 w = vec3(L.shadow_vp[0][3], L.shadow_vp[1][3], L.shadow_vp[2][3]);  // row 3: clip w = z
     float z = dot(w, p) + L.shadow_vp[3][3], nw = dot(n, w) / length(w);
-    float ndl = max(dot(n, l), 0.0);
+    float ndl = dot(n, l);
     vec3 offset = (n * (shadow_bias * sqrt(max(1.0 - nw * nw, 0.0))) + l * 0.5) * L.params.x * z;
     vec3 q = p + offset;
     vec4 c = L.shadow_vp * vec4(q, 1.0);
@@ -191,11 +191,13 @@ vec3 spot_shadow(DirLight L, vec3 p, vec3 n, float dist, vec3 l) {
 #ifdef SOFT_SPOTS
     if (L.params.w > 0.0) {
         // the receiver's plane through q: 1 / its z is linear across the map, d(1 / z) = (n.u du +
-        // n.v dv) / n.(q - spot) (du, dv: the map's tangent; a texel is params.x); the spot's ndl
-        // bounded at 0.05 (the plane's horizon no nearer than 1 / (0.05 dist) across the map)
+        // n.v dv) / n.(q - spot) (du, dv: the map's tangent; a texel is params.x); the spot's |ndl|
+        // bounded at 0.05 (the plane's horizon no nearer than 1 / (0.05 dist) across the map) on
+        // the side n faces, as receiver_slope's (include/dir_lights.glsl): a receiver facing away
+        // is in the map itself, and bounded on the lit side its plane's slope flipped
         vec3 u, v;
         map_axes(L, u, v);
-        float plane = dot(n, offset) - max(ndl, 0.05) * dist;
+        float plane = dot(n, offset) - (ndl >= 0.0 ? max(ndl, 0.05) : min(ndl, -0.05)) * dist;
         return spot_soft(L, base, lo, hi, c, vec2(dot(n, u), dot(n, v)) * L.params.x / plane) * SPOT_GLASS(at);
     }
 #endif

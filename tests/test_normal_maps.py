@@ -255,3 +255,44 @@ def test_a_mapped_floor_beyond_its_terminator_stays_in_its_own_shadow(tmp_path, 
     assert _expected(n_world, sun) > 0.25 * E_SUN and sun[1] < 0  # lit by n.l, behind the floor
     e, _ = _direct(render, _scene(tmp_path, _floor_glb(tmp_path / "floor.glb", rgb), sun))
     assert e.max() <= 1e-3 * E_SUN, (float(e.mean()), float(e.max()))
+
+
+def test_a_mapped_floor_beyond_its_terminator_stays_in_its_own_shadow_from_an_area_light(tmp_path, render):
+    """The same floor (normals tilted 60 degrees toward +x) and a 0.5 m square emitter under it,
+    at x = 3, facing -x and 10 degrees up: where the mapped normals face the emitter the floor
+    does not, and the floor itself shadows it. The area-light samples' soft shadows compare
+    their taps against the receiver's plane, n.(q - spot) bounded away from 0 on the side the
+    receiver faces: a metre or more from the emitter (x < 2) none comes through (bounded on the
+    lit side, its sign flipped, every such point was lit: mean E 0.223 W/m^2). Nearer, the soft
+    taps still let some through (37 of 240 such points at x >= 2, mean 0.096 W/m^2, 1.28
+    before), not checked here."""
+    from app.lights import area_light_samples
+
+    tilt = math.radians(60)
+    rgb, m = _texel([math.sin(tilt), 0, math.cos(tilt)])
+    _floor_glb(tmp_path / "floor.glb", rgb)
+    scene = write_scene(tmp_path, f"""
+name = "normal map, area light"
+{TOP_DOWN_CAMERA}
+[[mesh]]
+file = "floor.glb"
+[[mesh]]
+primitive = "plane"
+size = [0.5, 0.5]
+rotate_deg = [0.0, 0.0, 80.0]
+translate = [3.0, -0.3, 0.0]
+albedo = [0.0, 0.0, 0.0]
+emission = [50.0, 50.0, 50.0]
+""", "s.toml")
+    s = area_light_samples(load_scene(scene).meshes, 4)
+    assert all(x.direction[0] < -0.9 and x.direction[1] > 0.1 for x in s)  # toward -x, a little up
+    f = render(scene, width=64, height=48, indirect=False, ao=False, area_lights=4, soft_area_shadows=True)
+    P = f.read("gbuf_position")
+    e = f.read("e_direct")[..., 0][P[..., 3] > 0]
+    x = P[..., 0][P[..., 3] > 0]
+    # the points that n.l lights (the mapped normal toward the emitter), a metre or more from it
+    n_world = m[0] * np.array([1.0, 0, 0]) + m[2] * np.array([0, 1.0, 0])
+    to = np.array([3.0, -0.3, 0.0]) - np.stack([x, np.zeros_like(x), np.zeros_like(x)], axis=1)
+    far = (to @ n_world > 0.5 * np.linalg.norm(to, axis=1)) & (x < 2.0)
+    assert far.sum() > 0.3 * len(x)
+    assert e[far].max() <= 1e-6, (float(e[far].mean()), float(e[far].max()))
