@@ -57,7 +57,9 @@ void main() {
     float z0 = uintBitsToFloat(z_min_bits);
     float z1 = uintBitsToFloat(z_max_bits);
 
-    // the tile's frustum slice in view space (camera looks down -z), bounded by a sphere
+    // the tile's frustum slice in view space (camera looks down -z), bounded by a sphere; the
+    // unjittered projection's: a sample's jitter (app.accumulate.jitter, at most half a pixel)
+    // keeps every pixel centre's ray within the tile's edges, which the sphere bounds
     vec2 lo = vec2(gl_WorkGroupID.xy * 16u) / vec2(size) * 2.0 - 1.0;
     vec2 hi = vec2(min(ivec2(gl_WorkGroupID.xy * 16u) + 16, size)) / vec2(size) * 2.0 - 1.0;
     vec3 corners[8];
