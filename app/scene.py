@@ -827,6 +827,7 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
     except ValueError as exc:
         c.fail(key, f"{path.name}: {exc}")
     warned = gltf.warn_unreadable_images(path, doc, buffers)
+    del buffers  # (its buffers, a GLB's whole binary chunk when an image is in it: not held while trimesh reads the file)
     obj = path.read_bytes() if path.suffix.lower() == ".obj" else None  # (read once: libraries, checks, trimesh)
     libs, usemtl = _mtl_libraries(path, obj) if obj is not None else ([], set())
     with warnings.catch_warnings(record=True):  # (trimesh's own warnings: what matters is said below)

@@ -163,6 +163,30 @@ def test_a_buffer_is_decoded_once(tmp_path, monkeypatch):
     assert decoded == [0]
 
 
+def test_the_shared_reader_is_let_go_before_trimesh_reads_the_file(tmp_path, monkeypatch):
+    """The image check reads a GLB's binary chunk (its images are in it) into the shared reader:
+    that copy is not kept while trimesh reads the whole file again (a 12.6 MB GLB held 12.6 MB
+    more at trimesh.load)."""
+    import gc
+
+    import trimesh
+    from PIL import Image
+
+    from app import gltf
+    from conftest import quad_glb
+
+    path = quad_glb(tmp_path / "textured.glb", 1.0, image=Image.new("RGB", (64, 64), (200, 100, 50)))
+    held, load = [], trimesh.load
+
+    def checked(*args, **kw):
+        held.extend(sum(map(len, o.data.values())) for o in gc.get_objects() if isinstance(o, gltf.Buffers))
+        return load(*args, **kw)
+
+    monkeypatch.setattr(trimesh, "load", checked)
+    s = load_scene(path)
+    assert s.meshes and not any(held), held
+
+
 def test_sparse_accessor_in_a_glb_and_one_that_cannot_be_read(tmp_path):
     import trimesh
 
