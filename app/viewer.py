@@ -174,7 +174,7 @@ def view_spec(name: str, tex) -> dict:
     """How the buffer view shows texture `name`: a mode of shaders/view_buffer.frag and its inputs.
 
     display: as is; normals: n * 0.5 + 0.5; albedo: linear -> sRGB; gbuf_position: its linear
-    view depth (w) over the visible range; other positions: each axis over its range; one
+    view depth (w) over the visible range, as gbuf_view_depth; other positions: each axis over its range; one
     channel, depth textures and integer maps: grey over their range (obscurance and weights over
     0..1); glass transmittance as is; other float colour: HDR through an automatic exposure and the frame's tone map.
     """
@@ -188,8 +188,8 @@ def view_spec(name: str, tex) -> dict:
         return spec
     if tokens & {"obscurance", "ao", "weight", "mask"}:
         return {**spec, "range": (0.0, 1.0)}
-    if comps == 1:
-        return spec
+    if comps == 1:  # gbuf_view_depth: over the visible range, as gbuf_position's w, black where nothing was drawn
+        return {**spec, "mask": 0} if {"gbuf", "depth"} <= tokens else spec
     if "normal" in tokens and comps >= 3:
         return {**spec, "mode": 1, "range": None}
     if "albedo" in tokens:

@@ -502,6 +502,20 @@ def test_every_buffer_can_be_viewed(worker):
     assert views["gbuf_normal"]["mean"] != pytest.approx(views["gbuf_albedo"]["mean"])
 
 
+def test_the_view_depth_target_is_shown_over_the_visible_depths():
+    """gbuf_view_depth (r32f) is shown as gbuf_position's w: its grey range over the drawn
+    texels, the empty ones (0) black, not 0 .. far with the sky in the range."""
+    from types import SimpleNamespace
+
+    from app.viewer import view_spec
+
+    depth = view_spec("gbuf_view_depth", SimpleNamespace(dtype="f4", components=1))
+    position = view_spec("gbuf_position", SimpleNamespace(dtype="f4", components=4))
+    assert (depth["mode"], depth["mask"], depth["range"]) == (4, 0, "stats")
+    assert (position["mode"], position["mask"], position["range"]) == (4, 3, "stats")
+    assert view_spec("obscurance_blur_h", SimpleNamespace(dtype="f4", components=1))["mask"] == -1
+
+
 def test_a_moved_panel_keeps_its_place_and_fits_a_resized_window():
     from app.viewer import panel_rect, refit_panel
 
