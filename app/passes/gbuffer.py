@@ -25,7 +25,7 @@ class GBufferPass(Pass):
 
     def __init__(self, frame):
         super().__init__(frame)
-        self.emission = frame.gpu.has_emission  # a fourth target: what emitters send to the camera
+        self.emission = frame.gpu.has_emission  # a fifth target (location 4): what emitters send to the camera
         self.cutouts = frame.gpu.has_cutouts
         self.normal_maps = frame.gpu.has_normal_maps
         self.occlusion = frame.gpu.has_occlusion
