@@ -35,6 +35,9 @@ radiance (one panel) and with neighbouring quads of 7 radiances in turn (no two 
 alike: no panels, all of it the rest), now and at --before REV (default 1fbe566), alternated,
 --runs times each (seconds, process time).
 
+midpoint, orders, textured and timing run old app/lights.py from the repository's history (git
+show, from any working directory): without it (a tarball, a shallow clone) they exit saying so.
+
 The reference is the plain file's, 256 spp, direct light:
 
     radiance reference tests/data/cornell-original/CornellBox-Original.obj --width 320 --height 240 --spp 256 --direct-only --out ref.exr
@@ -110,9 +113,19 @@ def strips(tmp: Path, reference: Path) -> None:
 
 
 def lights_at(rev: str):
-    """app/lights.py as it was at commit rev (git show), a module of the app package."""
-    src = subprocess.run(["git", "-C", str(HERE.parent), "show", f"{rev}:app/lights.py"], capture_output=True,
-                         text=True, check=True).stdout
+    """app/lights.py as it was at commit rev (git show), a module of the app package; without git
+    or without rev in the checkout's history (a tarball, a shallow clone) the script exits saying
+    so (midpoint, orders, textured and timing need it)."""
+    where = f"app/lights.py at {rev}"
+    try:
+        got = subprocess.run(["git", "-C", str(HERE.parent), "show", f"{rev}:app/lights.py"], capture_output=True,
+                             text=True)
+    except FileNotFoundError:
+        sys.exit(f"split_light_numbers.py: {where} is read with git, which is not on PATH")
+    if got.returncode != 0:
+        sys.exit(f"split_light_numbers.py: {where} could not be read ({got.stderr.strip() or 'git show failed'}): "
+                 f"this measurement needs the repository's history (a full clone; a shallow one: git fetch --unshallow)")
+    src = got.stdout
     mod = types.ModuleType(f"app.lights_at_{rev}")
     mod.__package__ = "app"
     exec(compile(src, f"{rev}:app/lights.py", "exec"), mod.__dict__)

@@ -597,6 +597,29 @@ def test_split_light_numbers_prints_the_docs_overhang():
     assert "up to 2.3 cm on the Delaunay light at K = 16, 1.5 cm at K = 64" in doc
 
 
+def test_split_light_numbers_without_the_history_says_so(tmp_path):
+    """docs/split_light_numbers.py's old samplers come from git show: in a copy without the
+    repository's history (a tarball), run from elsewhere, timing exits with a line saying what it
+    needs, not a traceback."""
+    import os
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    copy = tmp_path / "copy"
+    shutil.copytree(root / "app", copy / "app", ignore=shutil.ignore_patterns("__pycache__"))
+    (copy / "docs").mkdir()
+    for name in ("split_light_numbers.py", "make_split_light.py"):
+        shutil.copy(root / "docs" / name, copy / "docs" / name)
+    env = dict(os.environ, GIT_CEILING_DIRECTORIES=str(tmp_path))  # no repository above the copy either
+    got = subprocess.run([sys.executable, str(copy / "docs" / "split_light_numbers.py"), "timing", "--runs", "1"],
+                         capture_output=True, text=True, cwd=tmp_path, env=env)
+    assert got.returncode != 0 and "Traceback" not in got.stderr, got.stderr
+    assert "app/lights.py at 1fbe566" in got.stderr and "needs the repository's history" in got.stderr, got.stderr
+
+
 def test_the_rest_is_stratified_along_a_curve_the_same_for_any_order():
     """Triangles that make no panel (a Delaunay triangulation of random points over a 1 m
     square): their samples are the same, bit for bit, however the triangles are listed; each of
