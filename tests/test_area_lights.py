@@ -546,16 +546,18 @@ def test_float32_rounded_parallelograms_pair_and_merge_and_others_do_not(tmp_pat
     the poked 16 x 16 light of docs/make_split_light.py pairs into all of its 2 x 16 x 15
     diamonds (441 with a bound of 1e-6 of the edge alone); two 2 x 3 cm rectangles that share a
     side, 2 m from the origin and turned any way, are two panels that merge into one. A quad
-    with a corner moved 5x the bound off its parallelogram, in its plane, near the origin or 2 m
-    from it, stays two triangles; the two rectangles folded along their side (the far one's far
-    side lifted 5x the bound) stay two panels."""
+    with a corner moved off its parallelogram, in its plane, stays two triangles: near the origin
+    by 5x 1e-6 of its edge, 2 m from it by 2 um (2.1x the float32 bound there, 4 eps32 x 2 m); the
+    two rectangles folded along their side, the far one's far side lifted 4 um over its 2 cm
+    (2.1x the neighbours' bound), stay two panels. The 2 m cases are fixed lengths, not multiples
+    of float32_rounding: a bound 2.2x as loose as it says (ROUNDING_EPS32 9) pairs them."""
     import subprocess
     import sys
     from pathlib import Path
 
     from scipy.spatial.transform import Rotation
 
-    from app.lights import emitter_triangles, float32_rounding, merged_panels, parallelogram_panels
+    from app.lights import emitter_triangles, merged_panels, parallelogram_panels
 
     out = tmp_path / "poked.obj"
     script = Path(__file__).resolve().parent.parent / "docs" / "make_split_light.py"
@@ -564,7 +566,11 @@ def test_float32_rounded_parallelograms_pair_and_merge_and_others_do_not(tmp_pat
     assert len(parallelogram_panels(*emitters)) == len(merged_panels(*emitters)) == 2 * 16 * 15
 
     centre = np.array([1.3, 1.98, -0.7])
-    far = 5 * float(float32_rounding(centre[None, None])[0])  # 5x the bound 2 m away (4.7e-6 m)
+    bound = 4 * float(np.finfo(np.float32).eps) * 1.98  # the docs' bound 2 m away: 9.4e-7 m
+    # a corner 2 um off its parallelogram, a far side lifted 4 um over 2 cm (the neighbours' bound:
+    # |da x db| <= the rounding x (|da| + |db|), a lift of 2 x the rounding over one side): 2.1x each
+    bent_far, lift = 2e-6, 4e-6
+    assert 2 < bent_far / bound < 2.2 and 2 < lift / (2 * bound) < 2.2
 
     def two(lift=0.0):
         return [[(0, 0, 0), (0.02, 0, 0), (0.02, 0.03, 0), (0, 0.03, 0)],
@@ -576,8 +582,8 @@ def test_float32_rounded_parallelograms_pair_and_merge_and_others_do_not(tmp_pat
         got = merged_panels(*_quads_in_space(two(), rot, centre))
         assert len(got) == 1, seed
         assert np.linalg.norm(np.cross(got[0][2], got[0][3])) == pytest.approx(0.04 * 0.03, rel=1e-5)
-        assert len(merged_panels(*_quads_in_space(two(far), rot, centre))) == 2, seed
-        for c, moved in ((np.zeros(3), 5e-6 * 0.03), (centre, far)):  # 5x 1e-6 of the edge near the origin
+        assert len(merged_panels(*_quads_in_space(two(lift), rot, centre))) == 2, seed
+        for c, moved in ((np.zeros(3), 5e-6 * 0.03), (centre, bent_far)):  # 5x 1e-6 of the edge near the origin
             bent = [[(0, 0, 0), (0.02, 0, 0), (0.02 + moved, 0.03, 0), (0, 0.03, 0)]]
             assert parallelogram_panels(*_quads_in_space(bent, rot, c)) == [], (seed, c)
 
