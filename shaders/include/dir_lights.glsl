@@ -176,8 +176,8 @@ vec3 shadow_lookup(DirLight L, vec3 p, vec3 n, bool pcf) {
 #ifdef SOFT_SUN
     if (L.params.w > 0.0) return soft_visibility(L, base, lo, hi, ref, n) * GLASS_FILTER(at);
 #endif
-    // each tap against the receiver's plane where it looks (the light's ndl bounded at 0.05: at
-    // 0.2 a plane lit at 5 degrees got acne)
+    // each tap against the receiver's plane where it looks (the light's |ndl| bounded at 0.05 on
+    // the side n faces, receiver_slope: at 0.2 a plane lit at 5 degrees got acne)
     float depth_m;
     vec2 slope = receiver_slope(L, n, 0.05, depth_m);
     float sum = 0.0;
