@@ -695,8 +695,8 @@ def test_a_spheres_normals_point_outward_up_to_its_silhouette(tmp_path, render):
     f = render(path, indirect=False, ao=False)
     p, n = f.read("gbuf_position"), f.read("gbuf_normal")[..., :3]
     cover = p[..., 3] > 0
-    outward = np.sum(n * p[..., :3], axis=-1) / np.linalg.norm(p[..., :3], axis=-1)
-    assert cover.sum() > 2000 and outward[cover].min() > 0.5, np.sort(outward[cover])[:5]
+    outward = np.sum(n[cover] * p[cover, :3], axis=-1) / np.linalg.norm(p[cover, :3], axis=-1)
+    assert cover.sum() > 2000 and outward.min() > 0.5, np.sort(outward)[:5]
     below = one_mesh_scene(tmp_path, 'primitive = "plane"\nsize = [2.0, 2.0]',
                            camera=camera_toml([0.3, -2.0, 0.2], [0.0, 0.0, 0.0], 40.0), name="under.toml")
     f = render(below, indirect=False, ao=False)

@@ -111,8 +111,8 @@ def test_sun_irradiance_and_direction(tmp_path):
 def _env_scene(tmp_path, env, cam_pos, cam_target, hemisphere=False, mesh="plane_far"):
     write_rgbe(tmp_path / "env.hdr", env)
     geo = {
-        # a small plane far behind the camera: the camera sees only sky
-        "plane_far": 'primitive = "plane"\nsize = [0.1, 0.1]\ntranslate = [0.0, -500.0, 0.0]',
+        # a small plane far below the camera (1 m: smaller warns that the scene is under 0.25 m across): only sky is seen
+        "plane_far": 'primitive = "plane"\nsize = [1.0, 1.0]\ntranslate = [0.0, -500.0, 0.0]',
         # a wall facing +X in front of the camera
         "wall": 'primitive = "plane"\nsize = [8.0, 8.0]\nrotate_deg = [0.0, 0.0, -90.0]\nalbedo = [0.5, 0.5, 0.5]',
     }[mesh]

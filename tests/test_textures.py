@@ -4,6 +4,7 @@ the uvs, and a warning for a texture on another uv set than the first."""
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -11,7 +12,7 @@ import trimesh
 from PIL import Image
 
 from app.scene import load_scene
-from conftest import TOP_DOWN_CAMERA, edit_glb_json, quad_glb, write_scene
+from conftest import TOP_DOWN_CAMERA, edit_glb_json, load_with_warnings, quad_glb, write_scene
 
 # the quadrants of the image (glTF: v = 0 is its top row), each another colour
 QUADRANTS = {"top_left": (230, 40, 40), "top_right": (40, 230, 40), "bottom_left": (40, 40, 230),
@@ -365,8 +366,10 @@ def test_mtl_maps_placed_differently_warn(tmp_path):
     (tmp_path / "q.mtl").write_text(f"newmtl quad\nmap_Bump -s 3 3 {_quadrant_png(tmp_path)}\n"
                                     f"map_Kd -o 0.5 0 {_quadrant_png(tmp_path)}\n")
     (tmp_path / "q.obj").write_text(QUAD_OBJ)
-    with pytest.warns(UserWarning, match=r"q.mtl: map_Bump of 'quad': its -s/-o/-clamp differ .* drawn with those"):
-        m = load_scene(tmp_path / "q.obj").meshes[0]
+    scene, said = load_with_warnings(tmp_path / "q.obj")
+    m = scene.meshes[0]
+    assert any(re.search(r"q.mtl: map_Bump of 'quad': its -s/-o/-clamp differ .* drawn with those", w) for w in said), said
+    assert any("height (bump) maps" in w for w in said), said  # (not drawn without bump_depth: said too)
     assert np.allclose(np.sort(m.uvs[:, 0]), [0.5, 0.5, 1.5, 1.5]) and np.allclose(np.sort(m.uvs[:, 1]), [0, 0, 1, 1])
 
 
