@@ -12,7 +12,7 @@ import numpy as np
 
 from . import images, outputs
 from .errors import UserError
-from .metrics import compare, error_image
+from .metrics import compare, error_image, worst_share
 
 
 def load_pair(a_path: str, b_path: str) -> tuple[np.ndarray, np.ndarray, bool]:
@@ -34,6 +34,8 @@ def load_pair(a_path: str, b_path: str) -> tuple[np.ndarray, np.ndarray, bool]:
 
 
 def table(m: dict, a_name: str, b_name: str) -> str:
+    """The metrics as aligned rows; with m["worst"] = (n, share), a row for the worst n pixels'
+    share of the relative MSE."""
     r = m["ratio"]
     rows = [("metric", "value"),
             ("mean ratio R (A/B)", f"{r[0]:.4f}"),
@@ -41,6 +43,9 @@ def table(m: dict, a_name: str, b_name: str) -> str:
             ("mean ratio B (A/B)", f"{r[2]:.4f}"),
             ("relative MSE", f"{m['rel_mse']:.5f}"),
             ("mean FLIP", f"{m['flip']:.4f}")]
+    if m.get("worst") is not None:
+        n, share = m["worst"]
+        rows.insert(5, (f"worst {n} pixels' share of it", f"{100 * share:.1f}%"))
     w = max(len(k) for k, _ in rows)
     lines = [f"A = {a_name}", f"B = {b_name} (reference)"]
     lines += [f"{k:<{w}}  {v}" for k, v in rows]
@@ -53,6 +58,8 @@ def add_arguments(p) -> None:
     p.add_argument("b", help="reference image, the same kind and size")
     p.add_argument("--out", help="write the FLIP error map as a PNG")
     p.add_argument("--json", help="write the metrics as JSON")
+    p.add_argument("--worst", type=int, metavar="N",
+                   help="also the share of the relative MSE that its worst N pixels carry")
 
 
 def run(a) -> int:
@@ -61,8 +68,12 @@ def run(a) -> int:
     if a.json is not None:
         outputs.check_file(a.json, "--json")
     outputs.check_distinct(((a.out, "--out"), (a.json, "--json")), inputs=((a.a, "image A"), (a.b, "image B")))
+    if a.worst is not None and a.worst < 1:
+        raise UserError(f"--worst {a.worst}: give a number of pixels, 1 or more")
     img_a, img_b, hdr = load_pair(a.a, a.b)
     m = compare(img_a, img_b, hdr)
+    if a.worst is not None:
+        m["worst"] = (a.worst, worst_share(img_a, img_b, a.worst))
     print(table(m, a.a, a.b))
     with outputs.Outputs() as outs:
         if a.out:
@@ -71,6 +82,8 @@ def run(a) -> int:
         if a.json:
             data = {"a": a.a, "b": a.b, "hdr": hdr, "rel_mse": m["rel_mse"],
                     "ratio": [float(x) for x in m["ratio"]], "flip": m["flip"]}
+            if a.worst is not None:
+                data["worst"] = {"pixels": a.worst, "rel_mse_share": m["worst"][1]}
             with outs.writing(a.json, "--json") as tmp:
                 tmp.write_text(json.dumps(data, indent=2) + "\n")
     return 0

@@ -30,12 +30,29 @@ def mean_ratio(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return r
 
 
-def rel_mse(a: np.ndarray, b: np.ndarray) -> float:
-    """mean((A - B)^2 / (B^2 + eps)), eps = (1e-2 x mean(B))^2 keeps black pixels from dominating."""
+def _rel_se(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(A - B)^2 / (B^2 + eps) per value, float64, eps = (1e-2 x mean(B))^2."""
     a = np.asarray(a, np.float64)
     b = np.asarray(b, np.float64)
     eps = (REL_MSE_EPS * max(float(b.mean()), 1e-12)) ** 2
-    return float(np.mean((a - b) ** 2 / (b * b + eps)))
+    return (a - b) ** 2 / (b * b + eps)
+
+
+def rel_mse(a: np.ndarray, b: np.ndarray) -> float:
+    """mean((A - B)^2 / (B^2 + eps)), eps = (1e-2 x mean(B))^2 keeps black pixels from dominating."""
+    return float(np.mean(_rel_se(a, b)))
+
+
+def worst_share(a: np.ndarray, b: np.ndarray, n: int) -> float:
+    """The share (0..1) of `rel_mse` of (H, W, C) images that its worst n pixels carry (a pixel's
+    part: its channels' terms summed); 0 where rel_mse is 0."""
+    se = _rel_se(a, b)
+    per_pixel = se.reshape(se.shape[0] * se.shape[1], -1).sum(axis=1)
+    total = float(per_pixel.sum())
+    if total <= 0.0 or n <= 0:
+        return 0.0
+    n = min(n, per_pixel.size)
+    return float(np.partition(per_pixel, per_pixel.size - n)[per_pixel.size - n:].sum() / total)
 
 
 def shared_exposure(reference: np.ndarray) -> float:

@@ -9,7 +9,7 @@ import pytest
 
 from app import images
 from app.cli import main
-from app.metrics import compare, mean_ratio, rel_mse
+from app.metrics import compare, mean_ratio, rel_mse, worst_share
 
 pytest.importorskip("flip_evaluator")
 
@@ -82,6 +82,38 @@ def test_compare_command_pngs(tmp_path, capsys):
     images.write_png(tmp_path / "a.png", b)
     assert main(["compare", str(tmp_path / "a.png"), str(tmp_path / "b.png")]) == 0
     assert "0.0000" in capsys.readouterr().out
+
+
+def test_worst_share_of_rel_mse():
+    b = _image()
+    a = b * 1.01
+    a[5, 7] += 2.0  # one pixel off by far more than the rest together
+    a[9, 3, 1] += 1.0  # a second, in one channel
+    se = (a.astype(np.float64) - b) ** 2 / (b.astype(np.float64) ** 2 + (1e-2 * b.mean()) ** 2)
+    per_pixel = se.sum(axis=2).ravel()
+    top2 = np.sort(per_pixel)[-2:].sum() / per_pixel.sum()
+    assert 0.9 < top2 < 1.0
+    assert worst_share(a, b, 2) == pytest.approx(top2, rel=1e-9)
+    assert worst_share(a, b, 1) == pytest.approx(per_pixel.max() / per_pixel.sum(), rel=1e-9)
+    assert worst_share(a, b, b.shape[0] * b.shape[1] + 10) == pytest.approx(1.0)
+    assert worst_share(b, b.copy(), 5) == 0.0
+
+
+def test_compare_command_worst(tmp_path, capsys):
+    b = _image()
+    a = b * 1.01
+    a[5, 7] += 2.0
+    images.write_npy(tmp_path / "b.npy", b)
+    images.write_npy(tmp_path / "a.npy", a)
+    rc = main(["compare", str(tmp_path / "a.npy"), str(tmp_path / "b.npy"), "--worst", "1",
+               "--json", str(tmp_path / "m.json")])
+    assert rc == 0
+    share = worst_share(a, b, 1)
+    assert f"worst 1 pixels' share of it  {100 * share:.1f}%" in capsys.readouterr().out
+    data = json.loads((tmp_path / "m.json").read_text())
+    assert data["worst"] == {"pixels": 1, "rel_mse_share": pytest.approx(share)}
+    assert main(["compare", str(tmp_path / "a.npy"), str(tmp_path / "b.npy"), "--worst", "0"]) == 2
+    assert "--worst 0" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("case", ["size", "missing", "mixed"])
