@@ -10,7 +10,8 @@ one frame, as `radiance capture` draws it (one sample at each pixel's centre). T
 mean LDR FLIP after one exposure (the max-depth-3 reference's) + ACES + sRGB for both. The same
 metrics are also given for the renderer supersampled 4x4 (rendered at 1280x960, box-averaged),
 which takes the aliasing of a renderer without anti-aliasing out of the comparison.
---cache DIR keeps the references as .npy (keyed by scene, size, spp, depth) for reruns.
+--cache DIR keeps the references as .npz (keyed by scene, size, spp, depth) for reruns;
+--references-only also writes each one's mean of its halves beside it as .npy, for `radiance compare`.
 """
 
 from __future__ import annotations
@@ -52,8 +53,7 @@ def reference(scene, name: str, spp: int, direct_only: bool, cache: Path | None)
     and 1) averaged; the halves' difference measures the reference's own noise."""
     from app.reference import render_reference
 
-    depth = 2 if direct_only else 3
-    f = cache / f"{name}_{scene_digest(scene)}_{W}x{H}_{spp}spp_depth{depth}.npz" if cache else None
+    f = cache_file(cache, scene, name, spp, direct_only) if cache else None
     if f is not None and f.is_file():
         d = np.load(f)
         return (d["a"] + d["b"]) / 2, (d["a"], d["b"]), float(d["seconds"])
@@ -65,6 +65,13 @@ def reference(scene, name: str, spp: int, direct_only: bool, cache: Path | None)
         f.parent.mkdir(parents=True, exist_ok=True)
         np.savez(f, a=a, b=b, seconds=dt)
     return (a + b) / 2, (a, b), dt
+
+
+def cache_file(cache: Path, scene, name: str, spp: int, direct_only: bool) -> Path:
+    """Where --cache keeps a reference's two halves (.npz; with --references-only their mean
+    beside it as .npy, for `radiance compare`)."""
+    depth = 2 if direct_only else 3
+    return cache / f"{name}_{scene_digest(scene)}_{W}x{H}_{spp}spp_depth{depth}.npz"
 
 
 def scene_digest(scene) -> str:
@@ -157,8 +164,10 @@ def main(argv=None) -> int:
         for name in scenes:
             scene = load_scene(name)
             for direct_only in (True, False):
-                _, _, dt = reference(scene, name, a.spp, direct_only, a.cache)
-                print(f"{name} max depth {2 if direct_only else 3}: {dt:.0f} s", flush=True)
+                ref, _, dt = reference(scene, name, a.spp, direct_only, a.cache)
+                mean = cache_file(a.cache, scene, name, a.spp, direct_only).with_suffix(".npy")
+                images.write_npy(mean, ref.astype(np.float32))
+                print(f"{name} max depth {2 if direct_only else 3}: {dt:.0f} s, {mean}", flush=True)
         return 0
     state = git_state()  # (before this run's pictures make the tree differ)
     OUT_DIR.mkdir(parents=True, exist_ok=True)

@@ -7,6 +7,8 @@ import re
 import subprocess
 import sys
 
+import pytest
+
 from app import ROOT
 
 
@@ -45,3 +47,22 @@ def test_validation_page_keeps_its_notes_when_remade(tmp_path):
     doc.write_text("# tables\n\nold table\n\n" + ns["NOTES_HEADING"] + "\n\n- a note added by hand\n")
     assert ns["notes_of"](doc) == [ns["NOTES_HEADING"], "", "- a note added by hand"]
     assert ns["notes_of"](tmp_path / "absent.md") == [ns["NOTES_HEADING"], ""]
+
+
+def test_validation_references_only_writes_the_mean_for_compare(tmp_path, capsys):
+    """make_validation.py --references-only writes each reference's mean of its halves beside
+    the cache's .npz as .npy, so `radiance compare` can take it (docs/obscurance.md's commands)."""
+    import runpy
+
+    import numpy as np
+
+    pytest.importorskip("mitsuba")
+    ns = runpy.run_path(str(ROOT / "docs" / "make_validation.py"), run_name="not_main")
+    g = ns["main"].__globals__
+    g["reference"] = lambda scene, name, spp, direct_only, cache: (np.full((2, 3, 3), 1.0 + direct_only), None, 0.5)
+    assert ns["main"](["--spp", "256", "--cache", str(tmp_path), "--references-only", "--scenes", "cornell"]) == 0
+    out = capsys.readouterr().out
+    for direct_only, depth in ((True, 2), (False, 3)):
+        f = g["cache_file"](tmp_path, g["load_scene"]("cornell"), "cornell", 256, direct_only).with_suffix(".npy")
+        assert f.name.endswith(f"_depth{depth}.npy") and str(f) in out
+        assert np.array_equal(np.load(f), np.full((2, 3, 3), 1.0 + direct_only, np.float32))
