@@ -194,7 +194,8 @@ vec3 spot_shadow(DirLight L, vec3 p, vec3 n, float dist, vec3 l) {
         // n.v dv) / n.(q - spot) (du, dv: the map's tangent; a texel is params.x); the spot's |ndl|
         // bounded at 0.05 (the plane's horizon no nearer than 1 / (0.05 dist) across the map) on
         // the side n faces, as receiver_slope's (include/dir_lights.glsl): a receiver facing away
-        // is in the map itself, and bounded on the lit side its plane's slope flipped
+        // is in the map itself, and bounded on the lit side its plane's slope flipped (with normal
+        // maps spot_irradiance gives such a receiver nothing before this: the geometric terminator)
         vec3 u, v;
         map_axes(L, u, v);
         float plane = dot(n, offset) - (ndl >= 0.0 ? max(ndl, 0.05) : min(ndl, -0.05)) * dist;
@@ -225,6 +226,13 @@ vec3 spot_irradiance(SpotLight S, vec3 p, vec3 n, vec3 ng) {
     float r2 = max(dot(d, d), 1e-8);
     float ndl = dot(n, -d) * inversesqrt(r2);
     if (ndl <= 0.0) return vec3(0.0);
+#ifdef NORMAL_MAP
+    // a normal map moves no terminator: past the geometric one the surface itself hides the spot
+    // (include/dir_lights.glsl dome_gather). Left to the soft shadows, an area light under a mapped
+    // floor lit it within a metre (the lookup point only 1-2.5 texels behind the floor along the
+    // map's axis, the taps' tolerance 1.5: tests/test_normal_maps.py)
+    if (dot(ng, d) >= 0.0) return vec3(0.0);
+#endif
     vec3 e = S.intensity.rgb * spot_profile(S, d) * ndl / r2;
     if (S.cone.z >= 0.0 && e != vec3(0.0))
         e *= spot_shadow(spot_maps[spot_map(S, d * inversesqrt(r2))], p, ng, sqrt(r2), -d * inversesqrt(r2));
@@ -246,6 +254,9 @@ void main() {
         DirLight L = dir_lights[i];
         float ndl = dot(n, L.direction.xyz);
         if (ndl <= 0.0) continue;
+#ifdef NORMAL_MAP
+        if (dot(ng, L.direction.xyz) <= 0.0) continue;  // past the geometric terminator (spot_irradiance)
+#endif
         e += L.irradiance.rgb * ndl * shadow_lookup(L, p, ng, true);
     }
 #ifdef LIGHT_CULLING

@@ -239,33 +239,42 @@ def test_obscurance_of_a_flat_mapped_floor_is_one(tmp_path, render):
         assert np.abs(inner - 1).max() <= 0.01, (name, float(inner.min()))
 
 
+@pytest.mark.parametrize("size_deg", [0.0, 2.0, 8.0])
 @pytest.mark.parametrize("below_deg", [5, 20, 35])
-def test_a_mapped_floor_beyond_its_terminator_stays_in_its_own_shadow(tmp_path, render, below_deg):
+def test_a_mapped_floor_beyond_its_terminator_stays_in_its_own_shadow(tmp_path, render, below_deg, size_deg):
     """A floor whose map tilts its normals 60 degrees toward a sun below its horizon: the mapped
-    normals face the sun, the floor does not, and the floor itself (in the sun's map) shadows
-    every point of it. Each 3 x 3 PCF tap compares against the floor's own plane there: the
+    normals face the sun, the floor does not, and the floor itself shadows every point of it:
+    no light past the geometric normal's terminator (direct.frag, as the spots' and the dome
+    lights'), with the 3 x 3 PCF (size_deg 0) and the soft sun's PCSS. Before that cut the
+    shadow map had it alone: each PCF tap compares against the floor's own plane there, the
     receiver plane's slope with the sign of the side the floor faces (its n.l bounded away from 0
-    on that side) makes every tap agree with the centre's; bounded on the lit side instead, the
-    slope's sign flipped and the column of taps nearer the sun saw past the floor (E a third of
-    E n.l)."""
+    on that side), which makes every tap agree with the centre's; bounded on the lit side
+    instead, the slope's sign flipped and the column of taps nearer the sun saw past the floor
+    (E a third of E n.l). (The soft sun's taps, against the same plane, let none through.)"""
     tilt = math.radians(60)
     rgb, m = _texel([math.sin(tilt), 0, math.cos(tilt)])
     sun = sun_dir(-below_deg, 0)
     n_world = m[0] * np.array([1.0, 0, 0]) + m[2] * np.array([0, 1.0, 0])
     assert _expected(n_world, sun) > 0.25 * E_SUN and sun[1] < 0  # lit by n.l, behind the floor
-    e, _ = _direct(render, _scene(tmp_path, _floor_glb(tmp_path / "floor.glb", rgb), sun))
+    scene = _scene(tmp_path, _floor_glb(tmp_path / "floor.glb", rgb), sun)
+    scene.write_text(scene.read_text().replace("[sun]\n", f"[sun]\nangular_diameter_deg = {size_deg}\n"))
+    assert load_scene(scene).sun.angular_diameter_deg == size_deg
+    e, _ = _direct(render, scene)
     assert e.max() <= 1e-3 * E_SUN, (float(e.mean()), float(e.max()))
 
 
 def test_a_mapped_floor_beyond_its_terminator_stays_in_its_own_shadow_from_an_area_light(tmp_path, render):
     """The same floor (normals tilted 60 degrees toward +x) and a 0.5 m square emitter under it,
     at x = 3, facing -x and 10 degrees up: where the mapped normals face the emitter the floor
-    does not, and the floor itself shadows it. The area-light samples' soft shadows compare
-    their taps against the receiver's plane, n.(q - spot) bounded away from 0 on the side the
-    receiver faces: a metre or more from the emitter (x < 2) none comes through (bounded on the
-    lit side, its sign flipped, every such point was lit: mean E 0.223 W/m^2). Nearer, the soft
-    taps still let some through (37 of 240 such points at x >= 2, mean 0.096 W/m^2, 1.28
-    before), not checked here."""
+    does not, and the floor itself shadows all of it, near the emitter too. The soft shadows'
+    taps compare against the receiver's own plane less 1.5 texels (so that a receiver does not
+    shadow itself), and within a metre of the emitter the normal offset left the lookup point
+    only 1-2.5 texels behind the floor along the map's axis (the rays steeper to the floor, the
+    hemicube's axis nearer its normal): 116 points lit (37 of the 240 n.l-lit ones at x >= 2, mean
+    0.096 W/m^2; up to 8 W/m^2 nearer still), none past the geometric terminator's cut
+    (direct.frag spot_irradiance) now. A metre or more from the emitter the plane's slope sign
+    decides (bounded on the lit side, its sign flipped, every such point was lit: mean E 0.223
+    W/m^2)."""
     from app.lights import area_light_samples
 
     tilt = math.radians(60)
@@ -293,6 +302,42 @@ emission = [50.0, 50.0, 50.0]
     # the points that n.l lights (the mapped normal toward the emitter), a metre or more from it
     n_world = m[0] * np.array([1.0, 0, 0]) + m[2] * np.array([0, 1.0, 0])
     to = np.array([3.0, -0.3, 0.0]) - np.stack([x, np.zeros_like(x), np.zeros_like(x)], axis=1)
-    far = (to @ n_world > 0.5 * np.linalg.norm(to, axis=1)) & (x < 2.0)
-    assert far.sum() > 0.3 * len(x)
-    assert e[far].max() <= 1e-6, (float(e[far].mean()), float(e[far].max()))
+    lit = to @ n_world > 0.5 * np.linalg.norm(to, axis=1)
+    assert lit.sum() > 0.3 * len(x) and (lit & (x >= 2.0)).sum() > 100
+    assert e.max() <= 1e-6, (int((e > 1e-6).sum()), float(e[lit & (x >= 2.0)].mean()), float(e.max()))
+
+
+@pytest.mark.parametrize("soft", [False, True])
+def test_a_mapped_floor_gets_no_dome_light_from_below_its_horizon(tmp_path, render, soft):
+    """The same floor (normals tilted 60 degrees toward +x) under a uniform sky over the whole
+    sphere (hemisphere = false, 32 dome lights): the mapped normals face the dome lights below
+    the horizon toward +x (n.l gives them 0.37x what it gives those above), the floor does not,
+    and the floor itself hides them. E is the lights above the horizon's, no more (the soft dome
+    shadows, PCSS against the receiver's plane less 1.5 texels, let the floor's own depths pass
+    for the lights below: up to 1.19x of it, mean 1.066x, before the geometric terminator's cut
+    in include/dir_lights.glsl dome_gather), and with one tap each exactly that. (The soft
+    shadows keep 0.91-1x of it, mean 0.95; an unmapped floor under that sky 0.98-1x.)"""
+    from app.lights import dome_lights
+
+    tilt = math.radians(60)
+    rgb, m = _texel([math.sin(tilt), 0, math.cos(tilt)])
+    _floor_glb(tmp_path / "floor.glb", rgb)
+    sc = load_scene(write_scene(tmp_path, f"""
+name = "normal map, sky"
+{TOP_DOWN_CAMERA}
+[[mesh]]
+file = "floor.glb"
+[sky]
+radiance = [1.0, 1.0, 1.0]
+dome_lights = 32
+hemisphere = false
+""", "s.toml"))
+    n_world = m[0] * np.array([1.0, 0, 0]) + m[2] * np.array([0, 1.0, 0])
+    lights = dome_lights(sc.sky)
+    above = sum(L.irradiance[0] * max(float(n_world @ L.direction), 0.0) for L in lights if L.direction[1] > 0)
+    below = sum(L.irradiance[0] * max(float(n_world @ L.direction), 0.0) for L in lights if L.direction[1] <= 0)
+    assert below > 0.3 * above
+    f = render(sc, width=64, height=48, indirect=False, ao=False, soft_dome_shadows=soft)
+    e = f.read("e_direct")[..., 0][f.read("gbuf_position")[..., 3] > 0]
+    assert e.max() <= above * 1.001, (float(e.mean()) / above, float(e.max()) / above)
+    assert e.min() >= above * (0.85 if soft else 0.999), float(e.min()) / above

@@ -36,7 +36,8 @@ void map_axes(DirLight L, out vec3 u, out vec3 v) {
 // its terminator, where the mapped one faces the light) is in the map itself, its own plane's
 // depth rising the other way; bounded on the lit side, its slope's sign flipped and the column of
 // a 3x3 PCF's taps nearer the light saw past it where the centre's found it (a third of the light
-// through: tests/test_normal_maps.py).
+// through: tests/test_normal_maps.py). (The shading gives such a receiver nothing now before any
+// lookup, dome_gather and direct.frag: the geometric terminator.)
 vec2 receiver_slope(DirLight L, vec3 n, float ndl_min, out float depth_m) {
     vec3 u, v;
     map_axes(L, u, v);
@@ -192,6 +193,12 @@ vec3 shadow_lookup(DirLight L, vec3 p, vec3 n, bool pcf) {
 // normal n[k] (n[k] = 0: none), for GATHER_POINTS points at once: each light's record is loaded
 // once for all of them (see include/vpl_gather.glsl). ng[k] is the normal the shadow lookup
 // offsets along: the geometric normal where a normal map tilts n[k], else n[k] itself.
+// A normal map moves no terminator: a light behind ng's plane (a mapped normal past the
+// geometric terminator, still facing it) gets nothing, the surface itself hides it, as n.l <= 0
+// does without a map (direct.frag's sun and spots alike). The shadow maps alone left that to the
+// lookup point's normal offset behind the surface against the taps' tolerance before the
+// receiver's plane: the soft dome shadows (1.5 texels) let a floor's own depths pass for the
+// lights below its horizon (tests/test_normal_maps.py: up to 1.19x the light above it).
 void dome_gather(vec3 p[GATHER_POINTS], vec3 n[GATHER_POINTS], vec3 ng[GATHER_POINTS], inout vec3 e[GATHER_POINTS],
                  int first, int end) {
     for (int i = first; i < end; ++i) {
@@ -200,6 +207,9 @@ void dome_gather(vec3 p[GATHER_POINTS], vec3 n[GATHER_POINTS], vec3 ng[GATHER_PO
         // one the points share the loads of L's fields (max(ndl, 0) adds 0 where L is behind)
         for (int k = 0; k < GATHER_POINTS; ++k) {
             float ndl = dot(n[k], L.direction.xyz);
+#ifdef NORMAL_MAP
+            ndl = dot(ng[k], L.direction.xyz) > 0.0 ? ndl : 0.0;  // past ng's terminator: none
+#endif
             e[k] += L.irradiance.rgb * max(ndl, 0.0) * shadow_lookup(L, p[k], ng[k], false);
         }
     }
