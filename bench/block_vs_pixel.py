@@ -3,7 +3,9 @@
     python3 bench/block_vs_pixel.py building --width 640 --height 360 --vpls 256 [--images docs/block]
 
 Times are fenced with ctx.finish() and a CPU clock (GL timer queries are garbage on llvmpipe);
-each is the median of --repeat frames with the lights still (the pool keeps RSMs and VPLs).
+each is the median of --repeat frames with the lights still (the pool keeps RSMs and VPLs). The
+four frames (pixel, block at T = 4, 8, 16) are rendered in turn, one timed frame each per round,
+so that a slow stretch of a shared machine falls on all of them alike rather than on one mode.
 """
 
 from __future__ import annotations
@@ -22,14 +24,19 @@ from app.scene import load_scene
 from app.settings import Settings
 
 
-def gather_time(frame: Frame, repeat: int) -> float:
-    frame.timing = True
-    times = []
+def gather_times(frames: list[Frame], repeat: int) -> list[float]:
+    """Each frame's median indirect-gather time (s) over `repeat` rounds that render the frames in
+    turn (after one untimed frame each)."""
+    times: list[list[float]] = [[] for _ in frames]
+    for f in frames:
+        f.render()
+        f.timing = True
     for _ in range(repeat):
-        frame.render()
-        t = frame.timings
-        times.append(t.get("gather", 0.0) + t.get("block_gather", 0.0) + t.get("discontinuity", 0.0))
-    return statistics.median(times)
+        for f, ts in zip(frames, times):
+            f.render()
+            t = f.timings
+            ts.append(t.get("gather", 0.0) + t.get("block_gather", 0.0) + t.get("discontinuity", 0.0))
+    return [statistics.median(ts) for ts in times]
 
 
 def main() -> None:
@@ -51,13 +58,13 @@ def main() -> None:
                     block_refine=a.refine, block_sky=False)
     rows = []
     pf = Frame(ctx, scene, base.with_(shading="pixel"))
-    t_pixel = gather_time(pf, a.repeat)
+    tiles = (4, 8, 16)
+    blocks = [Frame(ctx, scene, base.with_(shading="block", tile=tile)) for tile in tiles]
+    t_pixel, *t_blocks = gather_times([pf, *blocks], a.repeat)
     ref = pf.read("e_indirect")[..., :3]
     ref_img = pf.image()
     cover = pf.read("gbuf_position")[..., 3] > 0
-    for tile in (4, 8, 16):
-        bf = Frame(ctx, scene, base.with_(shading="block", tile=tile))
-        t_block = gather_time(bf, a.repeat)
+    for tile, bf, t_block in zip(tiles, blocks, t_blocks):
         img = bf.read("e_indirect")[..., :3]
         rmse = float(np.sqrt(np.mean((img[cover] - ref[cover]) ** 2)) / np.sqrt(np.mean(ref[cover] ** 2)))
         edge = bf.read("edge_weight")[..., 0] > 0
