@@ -68,3 +68,18 @@ def test_fireflies_with_none_to_remove(before, after, met):
     reports["fireflies"]["scenes"]["cave"]["no_ao"]["visible"] = before
     reports["fireflies"]["scenes"]["cave"]["ao"]["visible"] = after
     assert _met(targets.summarise(**reports))["cave: fireflies, obscurance on vs off"] is met
+
+
+def test_the_frame_ratio_is_the_median_rounds():
+    """Rounds of the pixel / block sweep: the median round's ratio, FPS and obscurance time, every round shown."""
+    reports = _reports()
+    one = lambda frames, ao: {"runs": [_run("building", {"shading": "pixel"}, {}, {"obscurance": ao}, frames[0]),
+                                       _run("building", {"shading": "block"}, {}, {"obscurance": ao}, frames[1])]}
+    reports["shading"] = [one((300.0, 100.0), 20.0), one((300.0, 200.0), 40.0), one((300.0, 80.0), 10.0)]
+    rows = {r["claim"]: r for r in targets.summarise(**reports)}
+    frame = rows["building: frame, pixel / block shading (median)"]
+    assert frame["value"] == 3.0 and frame["met"]
+    assert frame["measured"] == "3.00x (300.0 / 100.0 ms; rounds: 3.00x, 1.50x, 3.75x)"
+    assert rows["building, block shading, obscurance on: median FPS"]["value"] == 10.0
+    assert rows["building: obscurance + blur, mean"]["value"] == 20.0
+
