@@ -69,6 +69,26 @@ def test_uniform_sky_gives_rho_times_L(tmp_path, render, soft):
     assert np.allclose(hdr[~cover], L, rtol=1e-5) if (~cover).any() else True
 
 
+@pytest.mark.parametrize("soft", [False, True])
+def test_open_plane_under_a_whole_sky_gets_all_its_lights_above_the_horizon(tmp_path, render, soft):
+    """The plane under a uniform sky over the whole sphere (hemisphere = false, 32 dome lights, the
+    lowest above the horizon at 1.8, 5.4 and 9.0 degrees): E is the sum of E n.l of the dome lights
+    above its horizon within 0.1%, with soft dome shadows too. The soft shadows' PCSS compares
+    against the receiver's plane bounded at the light's ndl 0.2, and its blocker search found the
+    plane itself for the lights below 11.5 degrees (0.25-1x of each one's light, the plane
+    0.98-1x of E, mean 0.989); a depth on the receiver's exact plane is the receiver now
+    (include/dir_lights.glsl pcss_visibility)."""
+    from app.lights import dome_lights
+
+    text = plane_scene(tmp_path).read_text() + "\n[sky]\nradiance = [1.0, 1.0, 1.0]\ndome_lights = 32\nhemisphere = false\n"
+    path = write_scene(tmp_path, text, "sky.toml")
+    scene = load_scene(path)
+    above = sum(L.irradiance[0] * L.direction[1] for L in dome_lights(scene.sky) if L.direction[1] > 0)
+    f = render(scene, width=64, height=48, indirect=False, ao=False, soft_dome_shadows=soft)
+    e = f.read("e_direct")[..., 0][f.read("gbuf_position")[..., 3] > 0]
+    assert e.max() <= above * 1.001 and e.min() >= above * 0.999, (float(e.mean()) / above, float(e.min()) / above)
+
+
 def test_box_shadow_footprint(tmp_path, render):
     """A 1 m box on the plane, sun from +X at 45 degrees: the shadow reaches x = -0.5 - h."""
     h, a = 1.0, 0.5
@@ -534,7 +554,16 @@ def test_dome_lights_shadows_are_soft_over_their_cells(tmp_path, render):
     def sky(x):
         return math.pi * (1 + x / np.sqrt(x * x + depth * depth)) / 2
 
-    assert np.abs(e_soft - sky(x)).mean() < 0.85 * np.abs(e_hard - sky(x_hard)).mean()
+    # Both lie above the infinite edge's sky by about as much: the plate is 4 m across, so its
+    # shadow lets in the sky below ~16 degrees from -x and ~14 degrees along the edge (ray-cast
+    # over the 32 lights: 0.094 W/m^2 above the discs' model on average; the hard mean 0.097,
+    # the soft 0.090). The soft shadows' blocker search took the floor itself for a blocker of
+    # those lights (its plane bounded at their ndl 0.2), and the soft mean was 0.058. Across the
+    # edge (the offsets' means removed) the soft profile is nearer the continuous sky's: 0.036
+    # against the hard's 0.062.
+    r_soft, r_hard = e_soft - sky(x), e_hard - sky(x_hard)
+    assert abs(r_soft.mean() - r_hard.mean()) < 0.015, (float(r_soft.mean()), float(r_hard.mean()))
+    assert np.abs(r_soft - r_soft.mean()).mean() < 0.85 * np.abs(r_hard - r_hard.mean()).mean()
 
 
 @pytest.mark.parametrize("elevation", [35.0, 87.0, 4.0])

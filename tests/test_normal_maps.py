@@ -315,8 +315,11 @@ def test_a_mapped_floor_gets_no_dome_light_from_below_its_horizon(tmp_path, rend
     and the floor itself hides them. E is the lights above the horizon's, no more (the soft dome
     shadows, PCSS against the receiver's plane less 1.5 texels, let the floor's own depths pass
     for the lights below: up to 1.19x of it, mean 1.066x, before the geometric terminator's cut
-    in include/dir_lights.glsl dome_gather), and with one tap each exactly that. (The soft
-    shadows keep 0.91-1x of it, mean 0.95; an unmapped floor under that sky 0.98-1x.)"""
+    in include/dir_lights.glsl dome_gather), and no less, within 0.1%, with one tap each and
+    soft. (The soft shadows kept 0.91-1x of it, mean 0.95, while their blocker search took the
+    floor for a blocker of the light 9 degrees up, toward the mapped normals, which gets 0.16 of
+    E: its plane bounded at the light's ndl 0.2; pcss_visibility now tells the receiver's own
+    depths by its exact plane. The unmapped floor: tests/test_direct.py.)"""
     from app.lights import dome_lights
 
     tilt = math.radians(60)
@@ -340,4 +343,4 @@ hemisphere = false
     f = render(sc, width=64, height=48, indirect=False, ao=False, soft_dome_shadows=soft)
     e = f.read("e_direct")[..., 0][f.read("gbuf_position")[..., 3] > 0]
     assert e.max() <= above * 1.001, (float(e.mean()) / above, float(e.max()) / above)
-    assert e.min() >= above * (0.85 if soft else 0.999), float(e.min()) / above
+    assert e.min() >= above * 0.999, (float(e.mean()) / above, float(e.min()) / above)

@@ -38,15 +38,21 @@ void map_axes(DirLight L, out vec3 u, out vec3 v) {
 // a 3x3 PCF's taps nearer the light saw past it where the centre's found it (a third of the light
 // through: tests/test_normal_maps.py). (The shading gives such a receiver nothing now before any
 // lookup, dome_gather and direct.frag: the geometric terminator.)
-vec2 receiver_slope(DirLight L, vec3 n, float ndl_min, out float depth_m) {
+vec2 receiver_slope(DirLight L, vec3 n, float ndl_min, out float depth_m, out vec2 exact) {
     vec3 u, v;
     map_axes(L, u, v);
     mat4 M = L.shadow_vp;
     vec3 w = vec3(M[0][2], M[1][2], M[2][2]);
     depth_m = 2.0 / length(w);
     float nw = dot(n, normalize(w));
-    nw = nw > 0.0 ? max(nw, ndl_min) : min(nw, -ndl_min);
-    return -vec2(dot(n, u), dot(n, v)) / nw * L.params.x / depth_m;
+    vec2 g = -vec2(dot(n, u), dot(n, v)) * L.params.x / depth_m;
+    // exact: bounded at ndl 0.01 only (0.6 degrees), for pcss_visibility's test of the receiver's own depths
+    exact = g / (nw > 0.0 ? max(nw, 0.01) : min(nw, -0.01));
+    return g / (nw > 0.0 ? max(nw, ndl_min) : min(nw, -ndl_min));
+}
+vec2 receiver_slope(DirLight L, vec3 n, float ndl_min, out float depth_m) {
+    vec2 exact;
+    return receiver_slope(L, n, ndl_min, depth_m, exact);
 }
 
 #if defined(SOFT_SUN) || defined(SOFT_SPOTS) || defined(SOFT_DOME)
@@ -78,9 +84,14 @@ uniform sampler2D shadow_depth;  // the atlas without the comparison (a sampler 
 // every tap found a blocker, at least as wide as the kernel, is the umbra (no kernel taps).
 // slope: the receiver plane's window depth change per texel across the map (each tap compares
 // against the receiver's own plane there, less tol, so that a wide kernel does not shadow a
-// tilted receiver with itself).
+// tilted receiver with itself). own_tol > 0: the search's taps take a depth within own_tol of
+// the receiver's exact plane (plane: its slope, unbounded but at ndl 0.01; own: the receiver's
+// own place, atlas texels and window depth) at the texel's centre for the receiver, no blocker:
+// where slope is bounded (the light grazing the receiver) the bounded plane lies behind the
+// receiver's own depths toward the light, and the search took them for blockers (docs/
+// validation.md "Shadow-map bias").
 float pcss_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref, int taps, float max_texels, float a,
-                      bool umbra, vec2 slope, float tol) {
+                      bool umbra, vec2 slope, float tol, vec2 plane, vec3 own, float own_tol) {
     float texel_m = L.params.x;
     // metres of the light's depth per unit of window depth (an orthographic map: 2 / |row 2|)
     float depth_m = 2.0 / length(vec3(L.shadow_vp[0][2], L.shadow_vp[1][2], L.shadow_vp[2][2]));
@@ -91,8 +102,12 @@ float pcss_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref, int ta
     if (d0 < ref) { sum += d0; n += 1.0; }
     for (int i = 0; i < taps; ++i) {
         vec2 o = vogel_tap(i, taps, a) * search;
-        float d = textureLod(shadow_depth, clamp(base + o * atlas_texel, lo, hi), 0.0).r;
-        if (d < ref + dot(slope, o) - tol) { sum += d; n += 1.0; }
+        // the nearest texel, fetched by its index: (own_tol > 0) a depth on the receiver's own
+        // plane at that texel's centre is the receiver
+        vec2 t = floor(clamp(base + o * atlas_texel, lo, hi) / atlas_texel);
+        float d = texelFetch(shadow_depth, ivec2(t), 0).r;
+        bool self = own_tol > 0.0 && abs(d - own.z - dot(plane, t + 0.5 - own.xy)) <= own_tol;
+        if (d < ref + dot(slope, o) - tol && !self) { sum += d; n += 1.0; }
     }
     if (n == 0.0) return 1.0;
     float width_m = (ref - sum / n) * depth_m * L.params.w;
@@ -117,7 +132,8 @@ float soft_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref, vec3 n
     // footprint only: against one depth a plane lit at 20 degrees or less shadowed itself)
     float depth_m;
     vec2 slope = receiver_slope(L, n, 0.05, depth_m);
-    return pcss_visibility(L, base, lo, hi, ref, SOFT_TAPS, SOFT_MAX_TEXELS, tap_turn(), false, slope, 0.0);
+    return pcss_visibility(L, base, lo, hi, ref, SOFT_TAPS, SOFT_MAX_TEXELS, tap_turn(), false, slope, 0.0, slope,
+                           vec3(0.0), 0.0);
 }
 #endif
 
@@ -130,11 +146,27 @@ float soft_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref, vec3 n
 // shader stage, and each light's pattern its own).
 uniform int dome_taps;
 const float DOME_MAX_TEXELS = 32.0;
-float dome_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref, vec3 n) {
+float dome_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref, vec3 n, vec3 p) {
     float depth_m;
-    vec2 slope = receiver_slope(L, n, 0.2, depth_m);
+    vec2 plane;
+    vec2 slope = receiver_slope(L, n, 0.2, depth_m, plane);
+    float tol = 1.5 * L.params.x / depth_m;
+    // where the bound changed the plane (the light's ndl under 0.2): the receiver's exact plane,
+    // through p's own place in the map, tells its own depths from blockers in the search (an
+    // open plane lost 0.25-1x of each light under 11.5 degrees up before). The kernel's taps keep
+    // the bounded plane: exempting their texels too lit building's shadowed gallery interiors
+    // (FLIP 0.0931 -> 0.0939: a tap r texels out in the map is r / ndl texels along the
+    // receiver's plane, where the plane is often another surface).
+    vec3 own = vec3(0.0);
+    float own_tol = 0.0;
+    if (any(notEqual(plane, slope))) {
+        vec4 c = L.shadow_vp * vec4(p, 1.0);
+        vec3 s = c.xyz / c.w * 0.5 + 0.5;
+        own = vec3((L.tile.xy + s.xy * L.tile.zw) / atlas_texel, s.z);
+        own_tol = tol;
+    }
     return pcss_visibility(L, base, lo, hi, ref, dome_taps, DOME_MAX_TEXELS, noise_turn(base / atlas_texel), true,
-                           slope, 1.5 * L.params.x / depth_m);
+                           slope, tol, plane, own, own_tol);
 }
 #endif
 
@@ -166,7 +198,7 @@ vec3 shadow_lookup(DirLight L, vec3 p, vec3 n, bool pcf) {
     vec2 at = clamp(base, lo, hi);
     if (any(lessThan(s.xy, vec2(0.0))) || any(greaterThan(s.xy, vec2(1.0)))) return vec3(1.0);
 #ifdef SOFT_DOME
-    if (!pcf && L.params.w > 0.0) return dome_visibility(L, base, lo, hi, ref, n) * GLASS_FILTER(at);
+    if (!pcf && L.params.w > 0.0) return dome_visibility(L, base, lo, hi, ref, n, p) * GLASS_FILTER(at);
 #endif
 #ifdef COMPUTE_SHADER
     // an explicit LOD: llvmpipe samples a compute shader's texture() per lane, about 1.5x slower
