@@ -89,6 +89,42 @@ def test_open_plane_under_a_whole_sky_gets_all_its_lights_above_the_horizon(tmp_
     assert e.max() <= above * 1.001 and e.min() >= above * 0.999, (float(e.mean()) / above, float(e.min()) / above)
 
 
+# a 1.2 m slab 1 cm thick, 2 cm over an 8 m floor, seen from inside the gap
+SLAB_GAP_SCENE = 'name = "slab gap"\n' + camera_toml((-0.3, 0.012, -0.7), (-0.3, 0.0, 1.2), 50.0) + """
+[[mesh]]
+primitive = "plane"
+size = [8.0, 8.0]
+albedo = [0.5, 0.5, 0.5]
+[[mesh]]
+primitive = "box"
+size = [1.2, 0.01, 1.2]
+translate = [-0.3, 0.025, -0.2]
+albedo = [0.5, 0.5, 0.5]
+[sky]
+radiance = [1.0, 1.0, 1.0]
+dome_lights = 32
+"""
+
+
+def test_soft_dome_shadows_keep_the_light_out_of_a_thin_gap(tmp_path, render):
+    """A 1.2 m slab 2 cm (~1.8 shadow texels) over a floor under a uniform sky of 32 dome lights:
+    the floor under it, 0.3 m or more in from its edges, is nearly dark with soft dome shadows as
+    with the one-tap ones (Mitsuba: ~0.01 W/m^2 of the open floor's pi). The soft shadows' taps
+    compared 1.5 texels before the receiver's plane and the search and kernel passed the slab for
+    the higher lights: 0.47 W/m^2 (0.15 of pi), ~0.03 now (include/dir_lights.glsl dome_visibility)."""
+    scene = write_scene(tmp_path, SLAB_GAP_SCENE)
+    means = {}
+    for soft in (False, True):
+        f = render(scene, width=64, height=48, indirect=False, ao=False, soft_dome_shadows=soft)
+        pos = f.read("gbuf_position")
+        under = (pos[..., 3] > 0) & (np.abs(pos[..., 1]) < 1e-3)
+        under &= (np.abs(pos[..., 0] + 0.3) < 0.3) & (pos[..., 2] > -0.5) & (pos[..., 2] < 0.1)
+        assert under.sum() > 100
+        means[soft] = float(f.read("e_direct")[..., 0][under].mean())
+    assert means[False] < 0.02, means
+    assert means[True] < 0.1, means
+
+
 def test_box_shadow_footprint(tmp_path, render):
     """A 1 m box on the plane, sun from +X at 45 degrees: the shadow reaches x = -0.5 - h."""
     h, a = 1.0, 0.5

@@ -150,7 +150,14 @@ float dome_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref, vec3 n
     float depth_m;
     vec2 plane;
     vec2 slope = receiver_slope(L, n, 0.2, depth_m, plane);
-    float tol = 1.5 * L.params.x / depth_m;
+    // The taps' tolerance before the receiver's plane: only where the bound changed the plane (a
+    // receiver lit at ndl under 0.2, its bounded plane off its own depths r texels out). On its
+    // exact plane the normal offset already keeps a tap's bilinear texels behind the lookup point
+    // (shadow_lookup: 0.5 + shadow_bias tan(theta) texels of depth before the plane against at
+    // most sqrt(2) tan(theta) across a texel), and 1.5 texels more let the light through under
+    // a blocker within ~2 texels: a slab 2 cm over a floor (1.1 cm texels) left it 0.075 W/sr/m^2
+    // where Mitsuba gives 0.0015 (tests/test_direct.py).
+    float tol = any(notEqual(plane, slope)) ? 1.5 * L.params.x / depth_m : 0.0;
     // where the bound changed the plane (the light's ndl under 0.2): the receiver's exact plane,
     // through p's own place in the map, tells its own depths from blockers in the search (an
     // open plane lost 0.25-1x of each light under 11.5 degrees up before). The kernel's taps keep
