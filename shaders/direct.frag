@@ -198,7 +198,7 @@ vec3 spot_shadow(DirLight L, vec3 p, vec3 n, float dist, vec3 l) {
         // maps spot_irradiance gives such a receiver nothing before this: the geometric terminator)
         vec3 u, v;
         map_axes(L, u, v);
-        float plane = dot(n, offset) - (ndl >= 0.0 ? max(ndl, 0.05) : min(ndl, -0.05)) * dist;
+        float plane = dot(n, offset) - away_from_zero(ndl, 0.05) * dist;
         return spot_soft(L, base, lo, hi, c, vec2(dot(n, u), dot(n, v)) * L.params.x / plane) * SPOT_GLASS(at);
     }
 #endif

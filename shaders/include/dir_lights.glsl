@@ -27,6 +27,10 @@ void map_axes(DirLight L, out vec3 u, out vec3 v) {
     v = normalize(vec3(M[0][1], M[1][1], M[2][1]));
 }
 
+// x, at least m from 0 on its own side (0 counts as positive): the receiver-plane bounds on n.l,
+// kept on the side the receiver faces (receiver_slope, direct.frag spot_shadow)
+float away_from_zero(float x, float m) { return x >= 0.0 ? max(x, m) : min(x, -m); }
+
 // The receiver's plane in L's map (Isidoro 2006, receiver plane depth bias): a step of (a, b) m
 // along the map's axes u, v moves it -(a n.u + b n.v) / n.w m along w, the axis of growing depth.
 // Returns the window depth change per shadow texel along u and v; depth_m: metres of the light's
@@ -47,8 +51,8 @@ vec2 receiver_slope(DirLight L, vec3 n, float ndl_min, out float depth_m, out ve
     float nw = dot(n, normalize(w));
     vec2 g = -vec2(dot(n, u), dot(n, v)) * L.params.x / depth_m;
     // exact: bounded at ndl 0.01 only (0.6 degrees), for pcss_visibility's test of the receiver's own depths
-    exact = g / (nw > 0.0 ? max(nw, 0.01) : min(nw, -0.01));
-    return g / (nw > 0.0 ? max(nw, ndl_min) : min(nw, -ndl_min));
+    exact = -g / away_from_zero(-nw, 0.01);  // (-nw: the lit side's n.l, 0 counted lit)
+    return -g / away_from_zero(-nw, ndl_min);
 }
 vec2 receiver_slope(DirLight L, vec3 n, float ndl_min, out float depth_m) {
     vec2 exact;
@@ -84,14 +88,14 @@ uniform sampler2D shadow_depth;  // the atlas without the comparison (a sampler 
 // every tap found a blocker, at least as wide as the kernel, is the umbra (no kernel taps).
 // slope: the receiver plane's window depth change per texel across the map (each tap compares
 // against the receiver's own plane there, less tol, so that a wide kernel does not shadow a
-// tilted receiver with itself). own_tol > 0: the search's taps take a depth within own_tol of
-// the receiver's exact plane (plane: its slope, unbounded but at ndl 0.01; own: the receiver's
-// own place, atlas texels and window depth) at the texel's centre for the receiver, no blocker:
-// where slope is bounded (the light grazing the receiver) the bounded plane lies behind the
-// receiver's own depths toward the light, and the search took them for blockers (docs/
-// validation.md "Shadow-map bias").
+// tilted receiver with itself). tol > 0 (given only where slope is bounded, dome_visibility):
+// the search's taps also take a depth within tol of the receiver's exact plane (plane: its
+// slope, unbounded but at ndl 0.01; own: the receiver's own place, atlas texels and window
+// depth) at the texel's centre for the receiver, no blocker: where slope is bounded (the light
+// grazing the receiver) the bounded plane lies behind the receiver's own depths toward the
+// light, and the search took them for blockers (docs/validation.md "Shadow-map bias").
 float pcss_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref, int taps, float max_texels, float a,
-                      bool umbra, vec2 slope, float tol, vec2 plane, vec3 own, float own_tol) {
+                      bool umbra, vec2 slope, float tol, vec2 plane, vec3 own) {
     float texel_m = L.params.x;
     // metres of the light's depth per unit of window depth (an orthographic map: 2 / |row 2|)
     float depth_m = 2.0 / length(vec3(L.shadow_vp[0][2], L.shadow_vp[1][2], L.shadow_vp[2][2]));
@@ -102,11 +106,11 @@ float pcss_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref, int ta
     if (d0 < ref) { sum += d0; n += 1.0; }
     for (int i = 0; i < taps; ++i) {
         vec2 o = vogel_tap(i, taps, a) * search;
-        // the nearest texel, fetched by its index: (own_tol > 0) a depth on the receiver's own
+        // the nearest texel, fetched by its index: (tol > 0) a depth on the receiver's own
         // plane at that texel's centre is the receiver
         vec2 t = floor(clamp(base + o * atlas_texel, lo, hi) / atlas_texel);
         float d = texelFetch(shadow_depth, ivec2(t), 0).r;
-        bool self = own_tol > 0.0 && abs(d - own.z - dot(plane, t + 0.5 - own.xy)) <= own_tol;
+        bool self = tol > 0.0 && abs(d - own.z - dot(plane, t + 0.5 - own.xy)) <= tol;
         if (d < ref + dot(slope, o) - tol && !self) { sum += d; n += 1.0; }
     }
     if (n == 0.0) return 1.0;
@@ -133,7 +137,7 @@ float soft_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref, vec3 n
     float depth_m;
     vec2 slope = receiver_slope(L, n, 0.05, depth_m);
     return pcss_visibility(L, base, lo, hi, ref, SOFT_TAPS, SOFT_MAX_TEXELS, tap_turn(), false, slope, 0.0, slope,
-                           vec3(0.0), 0.0);
+                           vec3(0.0));
 }
 #endif
 
@@ -157,23 +161,22 @@ float dome_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref, vec3 n
     // most sqrt(2) tan(theta) across a texel), and 1.5 texels more let the light through under
     // a blocker within ~2 texels: a slab 2 cm over a floor (1.1 cm texels) left it 0.075 W/sr/m^2
     // where Mitsuba gives 0.0015 (tests/test_direct.py).
-    float tol = any(notEqual(plane, slope)) ? 1.5 * L.params.x / depth_m : 0.0;
-    // where the bound changed the plane (the light's ndl under 0.2): the receiver's exact plane,
-    // through p's own place in the map, tells its own depths from blockers in the search (an
+    // Where the bound changed the plane (the light's ndl under 0.2) the receiver's exact plane,
+    // through p's own place in the map, also tells its own depths from blockers in the search (an
     // open plane lost 0.25-1x of each light under 11.5 degrees up before). The kernel's taps keep
     // the bounded plane: exempting their texels too lit building's shadowed gallery interiors
     // (FLIP 0.0931 -> 0.0939: a tap r texels out in the map is r / ndl texels along the
     // receiver's plane, where the plane is often another surface).
+    float tol = 0.0;
     vec3 own = vec3(0.0);
-    float own_tol = 0.0;
     if (any(notEqual(plane, slope))) {
+        tol = 1.5 * L.params.x / depth_m;
         vec4 c = L.shadow_vp * vec4(p, 1.0);
         vec3 s = c.xyz / c.w * 0.5 + 0.5;
         own = vec3((L.tile.xy + s.xy * L.tile.zw) / atlas_texel, s.z);
-        own_tol = tol;
     }
     return pcss_visibility(L, base, lo, hi, ref, dome_taps, DOME_MAX_TEXELS, noise_turn(base / atlas_texel), true,
-                           slope, tol, plane, own, own_tol);
+                           slope, tol, plane, own);
 }
 #endif
 
