@@ -148,6 +148,19 @@ def read_rgbe(path) -> np.ndarray:
     Written by hand: the registries' image libraries (Pillow, imageio without FreeImage) do not
     read RGBE, and the format is small (flat or new-style run-length scanlines).
     """
+    out = read_rgbe_pixels(path)
+    # a mantissa m stands for [m, m + 1) x 2^(e - 136): writers truncate (Radiance's, Blender's,
+    # write_rgbe), so the centre m + 0.5 is read, as Radiance and Blender read it (m alone is
+    # half a level low: the mean 0.3-0.6% dark, cornell at 96x64 0.997/0.996/0.994 of the float
+    # frame, the centre 1.000/1.000/0.999: python3 docs/rgbe_numbers.py)
+    e = out[..., 3].astype(np.int32)
+    scale = np.where(e > 0, np.ldexp(1.0, e - 136), 0.0)
+    return ((out[..., :3].astype(np.float64) + 0.5) * scale[..., None]).astype(np.float32)
+
+
+def read_rgbe_pixels(path) -> np.ndarray:
+    """A Radiance RGBE (.hdr) file's pixels as stored: (H, W, 4) uint8 (R, G, B mantissas and the
+    shared exponent), top row first, run-length scanlines expanded (read_rgbe decodes them)."""
     data = Path(path).read_bytes()
     if not (data.startswith(b"#?RADIANCE") or data.startswith(b"#?RGBE")):
         raise ValueError("not a Radiance .hdr file (no #?RADIANCE header)")
@@ -204,13 +217,7 @@ def read_rgbe(path) -> np.ndarray:
                 raise ValueError("truncated pixel data")
             out[y] = buf[i:i + 4 * w].reshape(w, 4)
             i += 4 * w
-    # a mantissa m stands for [m, m + 1) x 2^(e - 136): writers truncate (Radiance's, Blender's,
-    # write_rgbe), so the centre m + 0.5 is read, as Radiance and Blender read it (m alone is
-    # half a level low: the mean 0.3-0.6% dark, cornell at 96x64 0.997/0.996/0.994 of the float
-    # frame, the centre 1.000/1.000/0.999: python3 docs/rgbe_numbers.py)
-    e = out[..., 3].astype(np.int32)
-    scale = np.where(e > 0, np.ldexp(1.0, e - 136), 0.0)
-    return ((out[..., :3].astype(np.float64) + 0.5) * scale[..., None]).astype(np.float32)
+    return out
 
 
 def write_rgbe(path, img: np.ndarray) -> None:

@@ -26,12 +26,8 @@ from app import images  # noqa: E402
 
 
 def level_bottoms(path: Path) -> np.ndarray:
-    """A flat (uncompressed) RGBE file as write_rgbe writes it, each mantissa read as m alone."""
-    data = path.read_bytes()
-    head = data.index(b"\n\n") + 2
-    end = data.index(b"\n", head)
-    _, h, _, w = data[head:end].split()
-    px = np.frombuffer(data, np.uint8, offset=end + 1).reshape(int(h), int(w), 4)
+    """An RGBE file with each mantissa read as m alone (read_rgbe reads m + 0.5)."""
+    px = images.read_rgbe_pixels(path)
     e = px[..., 3].astype(np.int32)
     scale = np.where(e > 0, np.ldexp(1.0, e - 136), 0.0)
     return (px[..., :3].astype(np.float64) * scale[..., None]).astype(np.float32)
