@@ -148,12 +148,24 @@ def test_sparse_accessors_are_applied(tmp_path):
 
 
 def test_a_buffer_is_decoded_once(tmp_path, monkeypatch):
-    """The geometry check, the sparse accessors' densifying and the image check share one reader:
-    a data: URI buffer is decoded once for them all (trimesh decodes its own copy)."""
+    """The geometry check, the sparse accessors' densifying and the image check (a texture in a
+    bufferView) share one reader: a data: URI buffer is decoded once for them all (trimesh
+    decodes its own copy)."""
+    import io
+
+    from PIL import Image
+
     from app import gltf
 
     g = Gltf()
-    g.node(mesh=_sparse_floor(g))
+    mi = _sparse_floor(g)
+    png = io.BytesIO()
+    Image.new("RGB", (4, 4), (200, 100, 50)).save(png, format="PNG")
+    g.doc["images"] = [{"bufferView": g.view(np.frombuffer(png.getvalue(), np.uint8)), "mimeType": "image/png"}]
+    g.doc["textures"] = [{"source": 0}]
+    g.doc["materials"] = [{"name": "tex", "pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}]
+    g.doc["meshes"][mi]["primitives"][0]["material"] = 0
+    g.node(mesh=mi)
     path = g.save(tmp_path / "sparse.gltf")
     decoded = []
     plain = gltf.Buffers._decoded
