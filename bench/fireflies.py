@@ -7,6 +7,13 @@ its 9x9 neighbourhood and is visible: brighter than 5% of the frame's mean indir
 (without that floor, specks of 1e-5 on an unlit floor whose neighbours are exactly 0 count; the
 count without it is printed too). Also printed: the count off geometric edges (edge weight 0),
 since a thin face whose normal differs from its surroundings is legitimately brighter or darker.
+
+With `--reference SPP` (Mitsuba 3; `--cache DIR` keeps the renders) the same count is taken on the
+path-traced one-bounce indirect radiance (max depth 3 less max depth 2, each in two independent
+halves of SPP/2 samples): a reference pixel counts when it is a firefly in both halves, so that the
+reference's own noise does not; printed with how many of the renderer's fireflies (obscurance off)
+are among them, and the renderer's mean indirect radiance over its fireflies against the
+reference's there (obscurance off and on).
 """
 
 import argparse
@@ -39,9 +46,32 @@ def firefly_image(frame, hit: np.ndarray) -> np.ndarray:
     return np.repeat(np.repeat(img.astype(np.uint8), 2, axis=0), 2, axis=1)  # 2x, nearest: the pixels show
 
 
-def measure(ctx, name: str, settings: Settings, image_dir: Path | None = None) -> dict:
+def reference_indirect(scene, name: str, width: int, height: int, spp: int, cache: Path | None):
+    """Two independent halves (seeds 0 and 1) of the path-traced one-bounce indirect radiance, mean of RGB."""
+    from app.reference import render_reference
+
+    halves = []
+    for seed in (0, 1):
+        parts = []
+        for direct_only in (False, True):
+            f = cache / f"{name}_{width}x{height}_{spp}spp_seed{seed}_depth{2 if direct_only else 3}.npy" if cache else None
+            if f is not None and f.is_file():
+                img = np.load(f)
+            else:
+                img = render_reference(scene, width, height, spp // 2, direct_only=direct_only, seed=seed)
+                if f is not None:
+                    f.parent.mkdir(parents=True, exist_ok=True)
+                    np.save(f, img)
+            parts.append(img.astype(np.float64))
+        halves.append((parts[0] - parts[1]).mean(axis=2))
+    return halves
+
+
+def measure(ctx, name: str, settings: Settings, image_dir: Path | None = None, reference_spp: int = 0,
+            cache: Path | None = None) -> dict:
     scene = load_scene(name)
     res = {}
+    lis = {}
     for ao in (False, True):
         f = Frame(ctx, scene, settings.with_(ao=ao))
         f.render()
@@ -55,7 +85,18 @@ def measure(ctx, name: str, settings: Settings, image_dir: Path | None = None) -
             images.write_png(image_dir / f"{name}_fireflies_{'ao' if ao else 'no_ao'}.png", firefly_image(f, hit))
         res[ao] = {"visible": fireflies(li, cover, VISIBLE * mean), "any": fireflies(li, cover, 0.0), "mean": mean,
                    "off_edges": fireflies(li, cover, VISIBLE * mean, smooth)}
+        lis[ao] = li
         f.release()
+    if reference_spp:
+        a, b = reference_indirect(scene, name, settings.width, settings.height, reference_spp, cache)
+        ref = (a + b) / 2
+        in_ref = (firefly_mask(a, cover, VISIBLE * float(a[cover].mean()))
+                  & firefly_mask(b, cover, VISIBLE * float(b[cover].mean())))
+        ours = firefly_mask(lis[False], cover, VISIBLE * res[False]["mean"])
+        res["reference"] = {"spp": reference_spp, "fireflies": int(in_ref.sum()), "shared": int(np.sum(ours & in_ref)),
+                            "mean_ratio": res[False]["mean"] / float(ref[cover].mean()),
+                            "at_fireflies_no_ao": float(lis[False][ours].mean() / ref[ours].mean()) if ours.any() else None,
+                            "at_fireflies_ao": float(lis[True][ours].mean() / ref[ours].mean()) if ours.any() else None}
     # the clamp's bias: mean indirect radiance (no AO) against the fixed eps clamp alone
     f = Frame(ctx, scene, settings.with_(ao=False, vpl_area_clamp=0.0))
     f.render()
@@ -76,6 +117,9 @@ def main():
     ap.add_argument("--ao-radius", type=float, help="obscurance radius (m); default: the scene's")
     ap.add_argument("--images", type=Path, help="directory for <scene>_fireflies_{no_ao,ao}.png (fireflies marked)")
     ap.add_argument("--json", type=Path, help="the counts and means as JSON (bench/targets.py reads it)")
+    ap.add_argument("--reference", type=int, default=0, metavar="SPP",
+                    help="also count the fireflies of a Mitsuba one-bounce reference of SPP samples (two halves)")
+    ap.add_argument("--cache", type=Path, help="directory to keep the reference renders in")
     a = ap.parse_args()
     ctx = create_context()
     base = Settings(width=a.width, height=a.height, vpls=a.vpls, shading=a.shading, vpl_area_clamp=a.area_clamp,
@@ -85,13 +129,23 @@ def main():
     print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     report = {"resolution": [a.width, a.height], "vpls": a.vpls, "shading": a.shading, "scenes": {}}
     for name in a.scenes:
-        r = measure(ctx, name, base, a.images)
+        r = measure(ctx, name, base, a.images, a.reference, a.cache)
         report["scenes"][name] = {"no_ao": r[False], "ao": r[True], "eps_only_mean": r["eps_only_mean"]}
+        if "reference" in r:
+            report["scenes"][name]["reference"] = r["reference"]
         n0, n1 = r[False]["visible"], r[True]["visible"]
         drop = f"{1 - n1 / n0:.0%}" if n0 else "n/a"
         print(f"| {name} | {n0} | {n1} | {drop} | {r[True]['mean'] / r[False]['mean'] - 1:+.1%} | "
               f"{r[False]['off_edges']} / {r[True]['off_edges']} | {r[False]['any']} / {r[True]['any']} | "
               f"{r[False]['mean'] / r['eps_only_mean'] - 1:+.1%} |")
+    if a.reference:
+        print(f"\nAgainst Mitsuba (one-bounce indirect radiance, {a.reference} spp in two halves; a reference firefly is one in both halves):")
+        print("| scene | reference's fireflies | ours (no AO) among them | mean indirect, ours / reference (no AO) | at our fireflies, ours / reference: no AO / AO |")
+        print("| --- | --- | --- | --- | --- |")
+        for name, r in report["scenes"].items():
+            q, n0 = r["reference"], r["no_ao"]["visible"]
+            at = f"{q['at_fireflies_no_ao']:.2f} / {q['at_fireflies_ao']:.2f}" if n0 else "n/a"
+            print(f"| {name} | {q['fireflies']} | {q['shared']} of {n0} | {q['mean_ratio']:.3f} | {at} |")
     if a.json:
         a.json.write_text(json.dumps(report, indent=1))
 
