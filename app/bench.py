@@ -14,6 +14,12 @@ and unlike the wall time it does not grow when other processes share the cores),
 the timed time (`pass_ms`: GPU time with queries, fenced wall time otherwise), the wall time
 inside its execute() (`pass_call_ms`) and the process CPU time over it (`pass_process_cpu_ms`).
 
+`--rounds N` runs every configuration of a scene N times in turn (round 1: each configuration's
+whole run, round 2: each again, ...), every run a plain one, so that a slow stretch of a shared
+machine falls on all configurations alike; a configuration's record then holds the frames of all
+its rounds, each round's statistics and the rounds' spread, and ratios between runs in the
+Markdown are taken per round, the median round's reported (see "rounds" below).
+
 Outputs: a summary on stdout, JSON (`--json`, checked by `validate_report`), Markdown laid out
 like the paper's Tables 1 and 2 (`--markdown`), and a plot (`--plot`: FPS vs VPL count per mode
 of the runs with indirect light, stacked per-pass bars). A tqdm progress bar on stderr.
@@ -269,13 +275,13 @@ TAIL_NOTE = (f"{TAIL_MARK} p95 of 20 frames or fewer, p99 of 100 or fewer: numpy
 def percentile_text(run: dict, key: str, width: int = 0, mark: str = TAIL_MARK) -> str:
     """A run's p95 or p99 frame time (ms) for a table, marked when too few frames make it (width:
     the number's, then the mark or a space)."""
-    few = run["frames"] < TAIL_FRAMES[key]
+    few = measured_frames(run) < TAIL_FRAMES[key]
     return f"{run['stats'][key]:{width}.1f}" + (mark if few else " " if width else "")
 
 
 def few_frames(runs: list) -> bool:
     """Whether a run's p95 or p99 is marked (fewer frames than TAIL_FRAMES)."""
-    return any(r["frames"] < max(TAIL_FRAMES.values()) for r in runs)
+    return any(measured_frames(r) < max(TAIL_FRAMES.values()) for r in runs)
 
 
 def stats_ms(values_ms) -> dict:
@@ -289,6 +295,124 @@ def stats_ms(values_ms) -> dict:
         "min": float(a.min()), "max": float(a.max()),
         "fps": 1000.0 / mean if mean > 0 else 0.0, "fps_median": 1000.0 / med if med > 0 else 0.0,
     }
+
+
+# -- rounds ------------------------------------------------------------------------------------
+# `--rounds N` runs every configuration of a scene N times in turn (round 1: each config's whole
+# run, round 2: each again, ...), each round's run a plain run (its own Frame, warm-up and camera
+# path from t = 0). A configuration's record then holds every frame of its N runs, round after
+# round (`frames` stays the frames of one run: the series have frames x N entries), its stats
+# over them all, and `rounds`: each round's statistics, the round medians and their spread.
+
+def round_count(obj: dict) -> int:
+    """The rounds of a run or a report (1 for a plain one)."""
+    r = obj.get("rounds")
+    return int(r["count"]) if isinstance(r, dict) and "count" in r else 1
+
+
+def measured_frames(run: dict) -> int:
+    """The frames a run's statistics are over: frames of one run x rounds."""
+    return run["frames"] * round_count(run)
+
+
+def _spread(values) -> float:
+    """(max - min) / median of the round medians: 0 when the rounds agree."""
+    med = float(np.median(values))
+    return float((max(values) - min(values)) / med) if med > 0 else 0.0
+
+
+def _pass_stats(pass_ms: dict) -> dict:
+    return {n: {k: v for k, v in stats_ms(ms).items() if not k.startswith("fps")}  # a pass has no frame rate
+            for n, ms in pass_ms.items()}
+
+
+SERIES = ("frame_ms", "frame_process_cpu_ms", "timer_method", "time_s", "rsm_rendered")
+SERIES_BY_NAME = ("pass_ms", "pass_call_ms", "pass_process_cpu_ms", "counters")
+
+
+def merge_rounds(recs: list[dict]) -> dict:
+    """One configuration's N runs (round order) as one record: every per-frame series the runs'
+    one after the other, the statistics over all of them, and `rounds` (validate_report)."""
+    if len(recs) == 1:
+        return recs[0]
+    first = recs[0]
+    out = dict(first)
+    for key in SERIES:
+        out[key] = [x for r in recs for x in r[key]]
+    for key in SERIES_BY_NAME:
+        names = dict.fromkeys(n for r in recs for n in r[key])  # (a pass absent in a round: zeros there)
+        out[key] = {n: [x for r in recs for x in r[key].get(n, [0] * len(r["frame_ms"]))] for n in names}
+    out["rss_mb"] = {"start": first["rss_mb"]["start"],
+                     "per_frame": [x for r in recs for x in r["rss_mb"]["per_frame"]], "end": recs[-1]["rss_mb"]["end"]}
+    out["stats"] = stats_ms(out["frame_ms"])
+    out["process_cpu_stats"] = stats_ms(out["frame_process_cpu_ms"])
+    out["pass_stats"] = _pass_stats(out["pass_ms"])
+    out["timer"] = {**first["timer"], "methods_used": sorted(set(out["timer_method"])),
+                    "problems": [p for r in recs for p in r["timer"]["problems"]][:3]}
+    medians = [r["stats"]["median"] for r in recs]
+    out["rounds"] = {
+        "count": len(recs), "medians": medians, "spread": _spread(medians),
+        "process_cpu_medians": [r["process_cpu_stats"]["median"] for r in recs],
+        "per_round": [{"stats": r["stats"], "process_cpu_stats": r["process_cpu_stats"], "timer": r["timer"],
+                       "rss_mb": {"start": r["rss_mb"]["start"], "end": r["rss_mb"]["end"]}} for r in recs],
+    }
+    return out
+
+
+def round_view(run: dict, k: int) -> dict:
+    """Round k (from 0) of a run as a plain run: every per-frame series cut to that round's frames,
+    the statistics of those (a plain run: itself)."""
+    n, count = run["frames"], round_count(run)
+    if count == 1:
+        return run
+    if not 0 <= k < count:
+        raise IndexError(f"round {k} of {count}")
+    total, cut = n * count, slice(k * n, (k + 1) * n)
+
+    def part(v):
+        if isinstance(v, list) and len(v) == total:
+            return v[cut]
+        if isinstance(v, dict):
+            return {name: part(x) for name, x in v.items()}
+        return v
+
+    out = {key: part(v) for key, v in run.items() if key not in ("rounds", "stats", "process_cpu_stats", "pass_stats", "timer")}
+    if "frame_ms" in run:
+        out["stats"] = stats_ms(out["frame_ms"])
+    if "frame_process_cpu_ms" in run:
+        out["process_cpu_stats"] = stats_ms(out["frame_process_cpu_ms"])
+    if "pass_stats" in run:
+        out["pass_stats"] = _pass_stats(out["pass_ms"])
+    per = (run["rounds"].get("per_round") or [{}] * count)[k]
+    if "timer" in run:
+        out["timer"] = per.get("timer", run["timer"])
+    return out
+
+
+def round_reports(report: dict) -> list[dict]:
+    """The report as one report per round, each run cut to that round (round_view): [report] for
+    a plain one."""
+    count = round_count(report)
+    if count == 1:
+        return [report]
+    rest = {key: v for key, v in report.items() if key not in ("rounds", "runs")}
+    return [{**rest, "runs": [round_view(r, k) for r in report["runs"]]} for k in range(count)]
+
+
+def median_round(values: list[float]) -> int:
+    """The round whose value is the median (of an even count the upper one of the middle two)."""
+    return sorted(range(len(values)), key=values.__getitem__)[len(values) // 2]
+
+
+def round_ratios(a: dict, b: dict, value) -> tuple[float, list[float]]:
+    """value(round of a) / value(round of b) in each round, and the median round's ratio (the
+    runs' own ratio for plain runs)."""
+    count = min(round_count(a), round_count(b))
+    ratios = []
+    for k in range(count):
+        x, y = value(round_view(a, k)), value(round_view(b, k))
+        ratios.append(x / y if y > 0 else math.inf)
+    return ratios[median_round(ratios)], ratios
 
 
 # -- running ---------------------------------------------------------------------------------
@@ -349,8 +473,7 @@ def run_one(ctx, timer, scene: Scene, settings: Settings, frames: int, warmup: i
     rec["rsm_rendered"] = list(rec["counters"].get("rsm_rendered", [0] * frames))
     rec["stats"] = stats_ms(rec["frame_ms"])
     rec["process_cpu_stats"] = stats_ms(rec["frame_process_cpu_ms"])
-    rec["pass_stats"] = {n: {k: v for k, v in stats_ms(ms).items() if not k.startswith("fps")}  # a pass has no frame rate
-                         for n, ms in rec["pass_ms"].items()}
+    rec["pass_stats"] = _pass_stats(rec["pass_ms"])
     rec["timer"]["methods_used"] = sorted(set(rec["timer_method"]))
     rec["timer"]["problems"] = problems[:3]
     return rec
@@ -382,9 +505,13 @@ def load_scenes(names: list[str]) -> list[Scene]:
 
 def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, list]], frames: int, warmup: int = 3,
               dt: float = 1 / 30, sun_spin: float = 0.0, timer_method: str = "auto", progress: bool = True,
-              log=None, command: list[str] | None = None, timer=None) -> dict:
+              log=None, command: list[str] | None = None, timer=None, rounds: int = 1) -> dict:
     """Every scene x every sweep combination; returns the whole report (validate_report's schema).
     timer: the app.timing.PassTimer to time with (default: a new one of timer_method on ctx).
+
+    rounds: per scene, every combination's run `rounds` times in turn (round 1: each combination,
+    round 2: each again, ...), each run a plain one; a combination's record holds them all
+    (merge_rounds) and the report's `rounds` the order they ran in. 1: one run each, no `rounds`.
 
     With timer_method "auto" every run of the report is timed one way, since per-pass times of
     two timers do not compare: GL timer queries while each run's warm-up frames find them
@@ -403,6 +530,8 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
         raise UserError(f"--dt {dt}: must be > 0 and finite")
     if not math.isfinite(sun_spin):
         raise UserError(f"--sun-spin {sun_spin}: not a finite number of degrees per second")
+    if isinstance(rounds, bool) or not isinstance(rounds, int) or rounds < 1:
+        raise UserError(f"--rounds {rounds}: must be at least 1")
     configs = sweep_configs(base, sweeps)
     loaded = load_scenes(scenes)
     report = {
@@ -417,26 +546,30 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
     }
     timer = PassTimer(ctx, timer_method) if timer is None else timer
     jobs = [(scene, chosen, s) for scene in loaded for chosen, s in configs]
-    bar = tqdm(total=len(jobs) * (warmup + frames), file=sys.stderr, unit="frame", dynamic_ncols=True,
+    # (job, round) in the order they run: per scene, round after round of all its combinations
+    order = [(i * len(configs) + j, r) for i in range(len(loaded)) for r in range(rounds) for j in range(len(configs))]
+    bar = tqdm(total=len(order) * (warmup + frames), file=sys.stderr, unit="frame", dynamic_ncols=True,
                disable=not progress)
+    ran: list[dict] = []  # what ran, in order (re-measured runs too): the report's rounds.order
 
-    def measure(job) -> dict:
-        scene, chosen, s = job
+    def measure(key) -> dict:
+        (scene, chosen, s), r = jobs[key[0]], key[1]
         label = sweep_label(chosen)
-        bar.set_description(f"{scene.name} {label}")
+        bar.set_description(f"{scene.name} {label}" + (f" (round {r + 1}/{rounds})" if rounds > 1 else ""))
         rec = run_one(ctx, timer, scene, s, frames, warmup, dt, sun_spin, bar, label, chosen)
+        ran.append({"scene": scene.name, "label": label, "round": r + 1})
         if log is not None:
-            bar.write(summary_line(rec), file=sys.stdout)
+            bar.write((f"round {r + 1}/{rounds} " if rounds > 1 else "") + summary_line(rec), file=sys.stdout)
         return rec
 
-    runs = report["runs"]
+    done: dict = {}  # (job, round) -> its run
     try:
-        for job in jobs:
-            rec = measure(job)
-            runs.append(rec)
+        for key in order:
+            rec = measure(key)
+            done[key] = rec
             if timer.calibrates and set(rec["timer_method"]) != {"gl_query"}:  # this run refused the queries
-                again = [k for k, r in enumerate(runs) if set(r["timer_method"]) != {"cpu_fence"}]
-                where = f"{rec['scene']} {rec['label']}"
+                again = [k for k, r in done.items() if set(r["timer_method"]) != {"cpu_fence"}]
+                where = f"{rec['scene']} {rec['label']}" + (f" round {key[1] + 1}" if rounds > 1 else "")
                 runs_again = f"{len(again)} run{'s' if len(again) != 1 else ''} timed with queries so far"
                 redo = f"; the {runs_again} measured again" if again else ""
                 timer.use_fences(f"{timer.reason} (run {where}); every run is timed with fences{redo}")
@@ -446,9 +579,16 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
                 bar.total += len(again) * (warmup + frames)
                 bar.refresh()
                 for k in again:
-                    runs[k] = measure(jobs[k])
+                    done[k] = measure(k)
     finally:
         bar.close()
+    runs = report["runs"]
+    runs += [merge_rounds([done[(j, r)] for r in range(rounds)]) for j in range(len(jobs))]
+    if rounds > 1:
+        report["rounds"] = {"count": rounds, "mode": "runs in turn", "order": ran}
+        if log is not None:
+            for rec in runs:
+                log(rounds_line(rec))
     if log is not None and few_frames(runs):
         log(TAIL_NOTE)
     report["rss_mb"]["end"] = rss_mb()
@@ -456,12 +596,21 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
     method = timer.method  # every run's: one timer for the report (auto: use_fences)
     reason = timer.reason  # requested, or why every run is fenced
     if timer.calibrates:  # auto, and the warm-up of every run found the queries believable
-        reason = runs[0]["timer"]["reason"] + (f" (the first run; those of the other {len(runs) - 1} agreed too)"
-                                               if len(runs) > 1 else "")
+        n = len(runs) * rounds
+        reason = runs[0]["timer"]["reason"] + (f" (the first run; those of the other {n - 1} agreed too)"
+                                               if n > 1 else "")
     report["timer"] = {"method": method, "methods_used": used, "requested": timer.requested,
                        "label": LABELS[method],
                        "reason": reason}
     return report
+
+
+def rounds_line(rec: dict) -> str:
+    """A configuration over its rounds: the median of all its frames, each round's, their spread."""
+    ro = rec["rounds"]
+    return (f"{rec['scene']:<10} {rec['label']:<34} {ro['count']} rounds x {rec['frames']} frames: median "
+            f"{rec['stats']['median']:8.1f} ms; rounds {' / '.join(f'{m:.1f}' for m in ro['medians'])} "
+            f"(spread {ro['spread']:.0%})")
 
 
 def summary_line(rec: dict) -> str:
@@ -524,6 +673,20 @@ def validate_report(d, all_settings: bool = True) -> list[str]:
         need(r, "start", "number", "rss_mb")
         need(r, "end", "number", "rss_mb")
     runs = need(d, "runs", list, "report")
+    if "rounds" in d:  # --rounds N (N > 1); reports without it: one run each
+        ro = need(d, "rounds", dict, "report")
+        if ro is not None:
+            count = need(ro, "count", int, "rounds")
+            if count is not None and count < 2:
+                bad.append(f"rounds.count: {count}, expected 2 or more (a plain report has no rounds)")
+            need(ro, "mode", str, "rounds")
+            order = need(ro, "order", list, "rounds")
+            if order is not None and not all(isinstance(o, dict) and isinstance(o.get("round"), int) for o in order):
+                bad.append("rounds.order: expected {scene, label, round} per run")
+            if count is not None:
+                for i, run in enumerate(runs or []):
+                    if isinstance(run, dict) and round_count(run) != count:
+                        bad.append(f"runs[{i}].rounds: expected {count} rounds like the report")
     for i, run in enumerate(runs or []):
         w = f"runs[{i}]"
         if not isinstance(run, dict):
@@ -541,6 +704,9 @@ def validate_report(d, all_settings: bool = True) -> list[str]:
         if res is not None and not (len(res) == 2 and all(isinstance(x, int) and x > 0 for x in res)):
             bad.append(f"{w}.resolution: expected [width, height], got {res!r}")
         n = need(run, "frames", int, w)
+        if n is not None and "rounds" in run:
+            count = _check_rounds(run, w, bad)
+            n = None if count is None else n * count  # every series: the rounds' frames one after the other
         need(run, "warmup", int, w)
         need(run, "dt", "number", w)
         need(run, "sun_spin_deg_per_s", "number", w)
@@ -580,6 +746,38 @@ def validate_report(d, all_settings: bool = True) -> list[str]:
     return bad
 
 
+def _check_rounds(run: dict, w: str, bad: list) -> int | None:
+    """A run's `rounds` (merge_rounds): its count, or None (the problems in `bad`)."""
+    ro = run["rounds"]
+    if not isinstance(ro, dict):
+        bad.append(f"{w}.rounds: expected an object")
+        return None
+    count = ro.get("count")
+    if not (isinstance(count, int) and not isinstance(count, bool) and count >= 2):
+        bad.append(f"{w}.rounds.count: expected an integer of 2 or more, got {count!r}")
+        return None
+    meds = ro.get("medians")
+    if not (isinstance(meds, list) and len(meds) == count and all(_num(x) and x >= 0 for x in meds)):
+        bad.append(f"{w}.rounds.medians: expected {count} non-negative numbers")
+        meds = None
+    if not _num(ro.get("spread")):
+        bad.append(f"{w}.rounds.spread: expected a number")
+    elif meds is not None and not math.isclose(ro["spread"], _spread(meds), rel_tol=1e-9, abs_tol=1e-12):
+        bad.append(f"{w}.rounds.spread: {ro['spread']} is not (max - min) / median of the round medians")
+    per = ro.get("per_round")
+    if not (isinstance(per, list) and len(per) == count and all(
+            isinstance(p, dict) and isinstance(p.get("stats"), dict) and _num(p["stats"].get("median")) for p in per)):
+        bad.append(f"{w}.rounds.per_round: expected {count} objects with stats")
+    fm, n = run.get("frame_ms"), run.get("frames")
+    if meds is not None and isinstance(fm, list) and isinstance(n, int) and len(fm) == n * count \
+            and all(_num(x) for x in fm):
+        for k, m in enumerate(meds):  # each round's median: of its own frames
+            own = float(np.median(fm[k * n:(k + 1) * n]))
+            if not math.isclose(m, own, rel_tol=1e-9, abs_tol=1e-9):
+                bad.append(f"{w}.rounds.medians[{k}]: {m} is not the median of round {k + 1}'s frames ({own})")
+    return count
+
+
 # -- Markdown: the paper's Tables 1 and 2 --------------------------------------------------------
 
 PAPER_TABLE1 = {"cave": (2.9, 9.1, 50.1), "building": (8.5, 2.6, 40.7)}  # direct ms, FPS per-frame SM, FPS pool
@@ -607,17 +805,40 @@ def pass_mean(run: dict, names) -> float:
     return float(sum(pass_cost_ms(run, n).mean() for n in names))
 
 
-def cache_pairs(report: dict) -> list[tuple[dict, dict]]:
-    """(per-frame run, pool run) pairs: same scene and settings except rsm_cache off / on."""
+def _pairs(report: dict, setting: str, a, b) -> list[tuple[dict, dict]]:
+    """(run with `setting` a, run with b) pairs: same scene, sun spin and other settings."""
     def key(run):
         s = dict(run["settings"])
-        s.pop("rsm_cache", None)
+        s.pop(setting, None)
         return (run["scene"], run["sun_spin_deg_per_s"], json.dumps(s, sort_keys=True, default=str))
 
     groups: dict = {}
     for run in report["runs"]:
-        groups.setdefault(key(run), {})[bool(run["settings"]["rsm_cache"])] = run
-    return [(g[False], g[True]) for g in groups.values() if True in g and False in g]
+        groups.setdefault(key(run), {})[run["settings"].get(setting)] = run
+    return [(g[a], g[b]) for g in groups.values() if a in g and b in g]
+
+
+def cache_pairs(report: dict) -> list[tuple[dict, dict]]:
+    """(per-frame run, pool run) pairs: same scene and settings except rsm_cache off / on."""
+    return _pairs(report, "rsm_cache", False, True)
+
+
+def shading_pairs(report: dict) -> list[tuple[dict, dict]]:
+    """(pixel run, block run) pairs: same scene and settings except the shading."""
+    return _pairs(report, "shading", "pixel", "block")
+
+
+def _median_frame(run: dict) -> float:
+    return run["stats"]["median"]
+
+
+def _median_cpu(run: dict) -> float:
+    return run["process_cpu_stats"]["median"]
+
+
+def _ratio_rounds(text: str, ratios: list[float], fmt) -> str:
+    """The median round's ratio, then every round's (a plain run: the ratio alone)."""
+    return text if len(ratios) < 2 else f"{text} (rounds: {', '.join(fmt(x) for x in ratios)})"
 
 
 TABLE_KEYS = ("rsm-cache", "vpls", "shading")  # sweep keys that Tables 1 and 2 have columns for
@@ -685,21 +906,50 @@ def markdown_report(report: dict) -> str:
             a, b = pass_mean(off, GLOBAL_PASSES), pass_mean(on, GLOBAL_PASSES)
             p = PAPER_TABLE2.get((off["scene"], off["settings"]["vpls"]))
             paper = f"{p[0]} / {p[1]}" if p else ""
-            out.append(f"{row_head(off)} {a:.2f} | {b:.2f} | {_ratio(a, b)} "
+            ratio = _ratio(a, b)
+            if round_count(off) > 1 and round_count(on) > 1:  # the median round's ratio, every round's beside it
+                med, each = round_ratios(off, on, lambda r: pass_mean(r, GLOBAL_PASSES))
+                ratio = _ratio_rounds(_ratio(med, 1.0), each, lambda x: _ratio(x, 1.0))
+            out.append(f"{row_head(off)} {a:.2f} | {b:.2f} | {ratio} "
                        f"| {_per_frame(off, 'rsm_rendered', 1)} / {_per_frame(on, 'rsm_rendered')} | {paper} |")
         out.append("")
+    rounds = round_count(report)
+    if rounds > 1:
+        out += [f"**Rounds.** {rounds} rounds: per scene, every run's configuration ran once per round, in "
+                "turn, each run a plain one (its own warm-up and camera path from t = 0). The statistics are "
+                "over the frames of all rounds; *round medians* are each round's median frame, *spread* "
+                "(max - min) / median of them; a ratio between two runs is each round's, the median "
+                "round's first.", ""]
+        head, rule = " round medians | spread |", " ---: | ---: |"
+    else:
+        head, rule = "", ""
     out += ["**Frame time** (ms over the measured frames; FPS = 1000 / mean).", "",
             "| scene | run | resolution | frames | mean | median | p95 | p99 | FPS | RSMs/frame | shadow maps/frame "
-            "| process CPU ms, median |",
-            "| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+            "| process CPU ms, median |" + head,
+            "| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |" + rule]
     for r in report["runs"]:
         st = r["stats"]
-        out.append(f"| {r['scene']} | {r['label']} | {r['resolution'][0]}x{r['resolution'][1]} | {r['frames']} "
+        ro = r.get("rounds")
+        frames = f"{round_count(r)} x {r['frames']}" if ro else f"{r['frames']}"
+        more = (f" {' / '.join(f'{m:.1f}' for m in ro['medians'])} | {ro['spread']:.0%} |" if ro
+                else " | |" if head else "")
+        out.append(f"| {r['scene']} | {r['label']} | {r['resolution'][0]}x{r['resolution'][1]} | {frames} "
                    f"| {st['mean']:.1f} | {st['median']:.1f} | {percentile_text(r, 'p95', mark=MD_MARK)} "
                    f"| {percentile_text(r, 'p99', mark=MD_MARK)} "
                    f"| {st['fps']:.2f} "
                    f"| {_per_frame(r, 'rsm_rendered')} | {_per_frame(r, 'shadow_rendered')} "
-                   f"| {r['process_cpu_stats']['median']:.1f} |")
+                   f"| {r['process_cpu_stats']['median']:.1f} |" + more)
+    shading = shading_pairs(report) if rounds > 1 else []
+    if shading:
+        out += ["", "**Pixel / block shading** (median frame of the pixel run / of the block run, wall and "
+                "process CPU: the median round's ratio, then every round's).", "",
+                "| scene | pixel run | block run | frame, wall | frame, process CPU |", "| --- | --- | --- | --- | --- |"]
+        for px, bl in shading:
+            cells = []
+            for value in (_median_frame, _median_cpu):
+                med, each = round_ratios(px, bl, value)
+                cells.append(_ratio_rounds(f"{med:.2f}x", each, lambda x: f"{x:.2f}x"))
+            out.append(f"| {px['scene']} | {px['label']} | {bl['label']} | {cells[0]} | {cells[1]} |")
     if few_frames(report["runs"]):
         out += ["", MD_MARK + TAIL_NOTE[len(TAIL_MARK):]]
     names = pass_names(report["runs"])
@@ -859,6 +1109,11 @@ def add_arguments(p) -> None:
                    help="a setting's values to run (on/off for switches); repeat for more keys, every "
                         "combination runs, e.g. --sweep rsm-cache=off,on --sweep vpls=256,512; keys: "
                         f"{', '.join(SWEEP_KEYS)}")
+    p.add_argument("--rounds", type=int, default=1, metavar="N",
+                   help="run every configuration of a scene N times in turn (round 1: each, round 2: each "
+                        "again, ...; each run a plain one), so that a slow stretch of a shared machine falls on "
+                        "all configurations alike; reports each configuration over all its frames, each "
+                        "round's median and their spread, ratios between runs per round (default 1)")
     p.add_argument("--sun-spin", type=float, default=0.0, metavar="DEG_PER_S",
                    help="turn the sun about +Y, degrees per simulated second (default 0: still)")
     p.add_argument("--timer", choices=("auto", "gl_query", "cpu_fence"), default="auto",
@@ -905,9 +1160,9 @@ def run(a) -> int:
          (_baseline_plot(a.plot) if a.plot and a.baseline else None, "--plot (vs baseline)")],
         inputs=[(a.baseline, "--baseline")] + [(f, "--compare") for f in (a.compare or ())])
     if a.compare:
-        if a.scenes or a.baseline or a.json or a.sweep:
+        if a.scenes or a.baseline or a.json or a.sweep or a.rounds != 1:
             raise UserError("--compare OLD.json NEW.json reads two reports and renders nothing: "
-                            "leave out SCENE, --sweep, --baseline and --json")
+                            "leave out SCENE, --sweep, --rounds, --baseline and --json")
         old, new = (bc.load_report(f, "--compare") for f in a.compare)
         cmp = bc.compare_reports(old, new)
         if not cmp["pairs"]:
@@ -929,11 +1184,14 @@ def run(a) -> int:
     base = settings_from_args(a)
     sweeps = parse_sweeps(a.sweep)
     sweep_configs(base, sweeps)  # a value out of range: refused before the GL context starts
+    if a.rounds < 1:
+        raise UserError(f"--rounds {a.rounds}: must be at least 1")
     scenes = a.scenes or list(DEFAULT_SCENES)
     ctx = create_context()
     try:
         report = run_bench(ctx, scenes, base, sweeps, a.frames, a.warmup, a.dt, a.sun_spin, a.timer,
-                           progress=not a.no_progress, log=print, command=["radiance", *getattr(a, "argv", sys.argv[1:])])
+                           progress=not a.no_progress, log=print, command=["radiance", *getattr(a, "argv", sys.argv[1:])],
+                           rounds=a.rounds)
     finally:
         ctx.release()
     t = report["timer"]

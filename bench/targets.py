@@ -10,7 +10,7 @@ Runs, each as its own process (outputs in DIR, their console output in DIR/log.t
   least 80% fewer, the mean indirect radiance within 15%);
 - `radiance bench cave building --sweep rsm-cache=off,on --sweep vpls=256,512`: Tables 1 and 2
   (RSM + VPL work per frame, camera moving, lights still: the pool >= 10x);
-- `radiance bench building --sweep shading=pixel,block` at 256 VPLs, three times (the frame >= 3x
+- `radiance bench building --sweep shading=pixel,block --rounds 3` at 256 VPLs (the frame >= 3x
   faster in block mode: the median round's ratio, each round's shown; that round's block run is
   also the whole frame's median FPS and the obscurance + blur time);
 - `radiance bench spotlights --no-indirect --sweep light-culling=off,on` (the direct pass
@@ -34,10 +34,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from app.bench import GLOBAL_PASSES, cache_pairs, pass_mean  # noqa: E402
+from app.bench import GLOBAL_PASSES, cache_pairs, pass_mean, round_reports  # noqa: E402
 
 
-SHADING_ROUNDS = 3  # the pixel / block frame sweep, run this many times in turn (its ratio: the median round's)
+SHADING_ROUNDS = 3  # the pixel / block frame sweep's --rounds (its ratio: the median round's)
 
 
 def _run(label: str, args: list[str], log) -> None:
@@ -67,8 +67,9 @@ def _find(report: dict, scene: str, **sweep) -> dict:
 
 def summarise(gather: dict, fireflies: dict, tables: dict, shading: dict | list[dict], culling: dict) -> list[dict]:
     """The claims as rows: {issue, claim, measured, target, met} (numbers from the reports).
-    shading: one report of the pixel / block sweep, or several (rounds run in turn): the frame's
-    ratio is the median round's, whose block run also gives the FPS and the obscurance time."""
+    shading: the report of the pixel / block sweep (with --rounds: its rounds), or several
+    reports (rounds run as separate commands): the frame's ratio is the median round's, whose
+    block run also gives the FPS and the obscurance time."""
     rows = []
 
     def row(issue, claim, value, target, met, text):
@@ -96,7 +97,7 @@ def summarise(gather: dict, fireflies: dict, tables: dict, shading: dict | list[
         ratio = a / b if b > 0 else float("inf")
         row(7, f"{off['scene']}, {off['settings']['vpls']} VPLs: RSM + VPL per frame, per-frame / pool", ratio,
             ">= 10x", ratio >= 10, f"{ratio:.0f}x ({a:.2f} / {b:.3f} ms)")
-    rounds = shading if isinstance(shading, list) else [shading]
+    rounds = shading if isinstance(shading, list) else round_reports(shading)
     pairs = [(_find(r, "building", shading="pixel"), _find(r, "building", shading="block")) for r in rounds]
     ratios = [p["stats"]["median"] / b["stats"]["median"] for p, b in pairs]
     k = sorted(range(len(ratios)), key=ratios.__getitem__)[len(ratios) // 2]  # the round of the median ratio
@@ -148,14 +149,13 @@ def main() -> None:
                            "--json", str(out / "fireflies.json")], log)
         _run("Tables 1 and 2", [*bench, "cave", "building", "--sweep", "rsm-cache=off,on", "--sweep", "vpls=256,512",
                                 "--json", str(out / "tables.json"), "--markdown", str(out / "tables.md")], log)
-        for i in range(1, SHADING_ROUNDS + 1):  # (a slow stretch of a shared machine can fall on one mode)
-            _run(f"block vs pixel frame, round {i}", [*bench, "building", "--vpls", "256", "--sweep", "shading=pixel,block",
-                                                      "--json", str(out / f"shading_{i}.json"),
-                                                      "--markdown", str(out / f"shading_{i}.md")], log)
+        # rounds: a slow stretch of a shared machine falls on both modes, not on one
+        _run("block vs pixel frame", [*bench, "building", "--vpls", "256", "--sweep", "shading=pixel,block",
+                                      "--rounds", str(SHADING_ROUNDS),
+                                      "--json", str(out / "shading.json"), "--markdown", str(out / "shading.md")], log)
         _run("light culling", [*bench, "spotlights", "--no-indirect", "--sweep", "light-culling=off,on",
                                "--json", str(out / "culling.json"), "--markdown", str(out / "culling.md")], log)
-    reports = {k: json.loads((out / f"{k}.json").read_text()) for k in ("gather", "fireflies", "tables", "culling")}
-    reports["shading"] = [json.loads((out / f"shading_{i}.json").read_text()) for i in range(1, SHADING_ROUNDS + 1)]
+    reports = {k: json.loads((out / f"{k}.json").read_text()) for k in ("gather", "fireflies", "tables", "shading", "culling")}
     rows = summarise(**reports)
     gl, m, ff = reports["tables"]["gl"], reports["tables"]["machine"], reports["fireflies"]
     head = (f"Measured by `python3 bench/targets.py --frames {a.frames} --width {a.width} --height {a.height} "

@@ -288,6 +288,7 @@ def test_bench_cornell_json_follows_the_schema(tmp_path, capsys):
     (["--sweep", "tile=5"], "--sweep tile=5: setting tile: 5 is not one of 4, 8, 16"),
     (["--sweep", "rsm-size=32,33"], "--sweep rsm-size=33: setting rsm_size"),
     (["--frames", "0"], "--frames"),
+    (["--rounds", "0"], "--rounds 0: must be at least 1"),
     (["--json", "/nonexistent/dir/b.json"], "does not exist"),
 ])
 def test_bench_refuses_bad_input_in_one_line(argv, words, capsys):
@@ -685,6 +686,7 @@ def test_baseline_runs_and_compares_and_warns_across_machines(small_report, tmp_
     (["--compare", "NOTJSON", "NOTJSON"], "not a JSON file"),
     (["--compare", "NOTREPORT", "NOTREPORT"], "not a `radiance bench --json` report"),
     (["cornell", "--compare", "NOTREPORT", "NOTREPORT"], "renders nothing"),
+    (["--rounds", "3", "--compare", "NOTREPORT", "NOTREPORT"], "leave out SCENE, --sweep, --rounds"),
     (["cornell", "--baseline", "/nonexistent.json"], "--baseline /nonexistent.json: file not found"),
 ])
 def test_compare_refuses_bad_input_in_one_line(argv, words, tmp_path, capsys):
@@ -694,3 +696,147 @@ def test_compare_refuses_bad_input_in_one_line(argv, words, tmp_path, capsys):
     assert main(["bench", "--no-progress", *argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and words in err[0], err
+
+
+# -- --rounds ------------------------------------------------------------------------------------
+
+ROUND_LABELS = ["shading=pixel", "shading=block"]
+
+
+@pytest.fixture(scope="module")
+def round_runs(ctx):
+    """cornell at 64x48, --sweep shading=pixel,block, 2 frames after 1 of warm-up: 3 rounds, then
+    a plain run; every Frame.render call recorded (the Frame, its shading, simulated time, camera)."""
+    from app import frame as frame_module
+
+    calls: list = []
+    render = frame_module.Frame.render
+
+    def recorded(self, camera=None, time_s=0.0, **kw):
+        calls.append((id(self), self.settings.shading, time_s, tuple(np.round(camera.position, 12))))
+        return render(self, camera=camera, time_s=time_s, **kw)
+
+    base = Settings(width=64, height=48, vpls=16, shadow_size=256, rsm_size=32)
+    sweeps = bench.parse_sweeps(["shading=pixel,block"])
+    out = {}
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(frame_module.Frame, "render", recorded)
+        for rounds in (3, 1):
+            calls.clear()
+            report = bench.run_bench(ctx, ["cornell"], base, sweeps, frames=2, warmup=1, timer_method="cpu_fence",
+                                     progress=False, rounds=rounds)
+            out[rounds] = (report, list(calls))
+    return out
+
+
+def _per_frame_object(calls):
+    """The render calls grouped by Frame, in the order the Frames were made: [(shading, [(t, camera)])]."""
+    groups: dict = {}
+    for fid, shading, t, pos in calls:
+        groups.setdefault(fid, (shading, []))[1].append((t, pos))
+    return list(groups.values())
+
+
+def test_rounds_run_every_configuration_in_turn_each_as_a_plain_run(round_runs):
+    report, calls = round_runs[3]
+    plain, plain_calls = round_runs[1]
+    assert "rounds" not in plain and all("rounds" not in r for r in plain["runs"])  # --rounds 1: as before
+    assert report["rounds"]["count"] == 3 and report["rounds"]["mode"] == "runs in turn"
+    assert report["rounds"]["order"] == [{"scene": "cornell", "label": label, "round": k}
+                                         for k in (1, 2, 3) for label in ROUND_LABELS]
+    # six Frames (pixel, block, pixel, block, ...), each rendering the plain run's frames of its mode
+    frames = _per_frame_object(calls)
+    assert [shading for shading, _ in frames] == ["pixel", "block"] * 3
+    plain_frames = dict(_per_frame_object(plain_calls))
+    assert len(plain_frames["pixel"]) == 3 and plain_frames["pixel"] == plain_frames["block"]
+    for shading, seq in frames:
+        assert seq == plain_frames[shading]  # warm-up + measured: same times, same camera
+    assert [r["label"] for r in report["runs"]] == ROUND_LABELS
+    for run, one in zip(report["runs"], plain["runs"]):
+        assert run["frames"] == 2 and len(run["frame_ms"]) == 6 and len(run["time_s"]) == 6
+        assert all(len(v) == 6 for key in ("pass_ms", "pass_call_ms", "counters") for v in run[key].values())
+        assert run["time_s"] == one["time_s"] * 3 and bench.measured_frames(run) == 6
+        ro = run["rounds"]
+        assert ro["count"] == 3 and len(ro["per_round"]) == 3
+        for k in range(3):
+            view = bench.round_view(run, k)
+            assert view["frame_ms"] == run["frame_ms"][2 * k:2 * k + 2] and "rounds" not in view
+            assert view["stats"] == ro["per_round"][k]["stats"]
+            assert ro["medians"][k] == view["stats"]["median"]
+            assert set(view["pass_ms"]) == set(one["pass_ms"]) and bench.validate_report({**plain, "runs": [view]}) == []
+        assert run["stats"] == bench.stats_ms(run["frame_ms"])  # over every frame of every round
+        assert ro["spread"] == pytest.approx((max(ro["medians"]) - min(ro["medians"])) / np.median(ro["medians"]))
+    assert bench.validate_report(report) == [] and bench.validate_report(plain) == []
+    views = bench.round_reports(report)
+    assert len(views) == 3 and all("rounds" not in v and bench.validate_report(v) == [] for v in views)
+    assert bench.round_reports(plain) == [plain]
+
+
+def test_the_schema_check_rejects_malformed_rounds(round_runs):
+    report = round_runs[3][0]
+    for path in sorted((ROOT / "docs" / "bench").glob("*.json")):  # reports from before --rounds
+        old = json.loads(path.read_text())
+        if old.get("schema") == bench.SCHEMA:
+            assert bench.validate_report(old, all_settings=False) == [], path
+
+    def problems(change):
+        bad = copy.deepcopy(report)
+        change(bad)
+        return bench.validate_report(bad)
+
+    def set_(obj, key, value):
+        obj[key] = value
+
+    run = lambda d: d["runs"][0]  # noqa: E731
+    cases = {
+        "medians[1]: ": lambda d: run(d)["rounds"]["medians"].__setitem__(1, 1e6),  # not its round's median
+        "rounds.medians: expected 3": lambda d: run(d)["rounds"]["medians"].pop(),
+        "rounds.count: expected an integer of 2 or more": lambda d: set_(run(d)["rounds"], "count", 1),
+        "runs[0].frame_ms: expected 6": lambda d: run(d)["frame_ms"].pop(),  # one round's frames only: 2 x 3 needed
+        "per_round: expected 3": lambda d: run(d)["rounds"]["per_round"].pop(),
+        "rounds.spread: expected a number": lambda d: set_(run(d)["rounds"], "spread", "wide"),
+        "rounds.spread: 9.0 is not": lambda d: set_(run(d)["rounds"], "spread", 9.0),
+        "runs[0].rounds: expected an object": lambda d: set_(run(d), "rounds", [1, 2, 3]),
+        "runs[1].rounds: expected 3 rounds like the report": lambda d: [
+            d["runs"].__setitem__(1, bench.round_view(d["runs"][1], 0))],
+        "rounds.count: 1, expected 2 or more": lambda d: set_(d["rounds"], "count", 1),
+        "rounds.order": lambda d: set_(d["rounds"], "order", ["pixel"]),
+    }
+    for words, change in cases.items():
+        found = problems(change)
+        assert any(words in p for p in found), (words, found)
+
+
+def _with_medians(run: dict, per_round: list[float]) -> None:
+    """Every frame of round k of the (3-round, 2-frame) run at per_round[k] ms."""
+    run["frame_ms"] = [m for m in per_round for _ in range(run["frames"])]
+    run["rounds"]["medians"] = list(per_round)
+    run["rounds"]["spread"] = (max(per_round) - min(per_round)) / float(np.median(per_round))
+    run["stats"] = bench.stats_ms(run["frame_ms"])
+
+
+def test_ratios_between_runs_are_the_median_rounds(round_runs):
+    report = copy.deepcopy(round_runs[3][0])
+    pixel, block = report["runs"]
+    _with_medians(pixel, [300.0, 300.0, 300.0])
+    _with_medians(block, [100.0, 200.0, 80.0])  # ratios 3, 1.5, 3.75: the median round's is the first's
+    assert bench.validate_report(report) == []
+    med, each = bench.round_ratios(pixel, block, lambda r: r["stats"]["median"])
+    assert each == [3.0, 1.5, 3.75] and med == 3.0
+    assert bench.median_round([3.0, 1.5, 3.75]) == 0 and bench.median_round([4.0, 1.0, 3.0, 2.0]) == 2  # (upper middle)
+    md = bench.markdown_report(report)
+    assert "| cornell | shading=pixel | shading=block | 3.00x (rounds: 3.00x, 1.50x, 3.75x) |" in md
+    assert "| 64x48 | 3 x 2 |" in md and "| 100.0 / 200.0 / 80.0 | 120% |" in md  # (200 - 80) / 100
+    # the plain report's Markdown has neither the rounds columns nor the ratios
+    plain = bench.markdown_report(round_runs[1][0])
+    assert "round medians" not in plain and "Pixel / block" not in plain and "| 64x48 | 2 |" in plain
+
+
+def test_a_rounds_report_compares_with_a_plain_one(round_runs):
+    from app import bench_compare as bc
+
+    report, plain = round_runs[3][0], round_runs[1][0]
+    cmp = bc.compare_reports(plain, report)
+    assert [p["label"] for p in cmp["pairs"]] == ROUND_LABELS
+    assert all(p["frames"] == [2, 6] and not p["settings_differ"] for p in cmp["pairs"])  # the same frames of the path
+    assert bc.compare_markdown(cmp) and bc.compare_reports(report, report)["pairs"]

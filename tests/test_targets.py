@@ -15,7 +15,7 @@ spec.loader.exec_module(targets)
 def _run(scene, sweep, settings, passes, median, frames=4):
     """A bench run with what the summary reads: per-frame pass times, the frame's median."""
     return {"scene": scene, "sweep": sweep, "settings": {"vpls": 256, "rsm_cache": True, **settings},
-            "sun_spin_deg_per_s": 0.0, "frame_ms": [median] * frames, "stats": {"median": median},
+            "sun_spin_deg_per_s": 0.0, "frames": frames, "frame_ms": [median] * frames, "stats": {"median": median},
             "pass_ms": {k: [v] * frames for k, v in passes.items()},
             "pass_call_ms": {k: [0.0] * frames for k in passes}}
 
@@ -83,3 +83,25 @@ def test_the_frame_ratio_is_the_median_rounds():
     assert rows["building, block shading, obscurance on: median FPS"]["value"] == 10.0
     assert rows["building: obscurance + blur, mean"]["value"] == 20.0
 
+
+
+def test_a_rounds_report_gives_the_rounds_commands_numbers():
+    """`radiance bench --rounds 3` (one report, each run's frames round after round) reads as the
+    three reports of three commands did."""
+    one = lambda frames, ao: {"runs": [_run("building", {"shading": "pixel"}, {}, {"obscurance": ao}, frames[0]),
+                                       _run("building", {"shading": "block"}, {}, {"obscurance": ao}, frames[1])]}
+    rounds = [one((300.0, 100.0), 20.0), one((300.0, 200.0), 40.0), one((300.0, 80.0), 10.0)]
+    merged = {"rounds": {"count": 3}, "runs": []}
+    for i, run in enumerate(rounds[0]["runs"]):
+        per = [r["runs"][i] for r in rounds]
+        merged["runs"].append({**run, "frame_ms": [x for r in per for x in r["frame_ms"]],
+                               "stats": {"median": float(sorted(x for r in per for x in r["frame_ms"])[6])},
+                               "pass_ms": {k: [x for r in per for x in r["pass_ms"][k]] for k in run["pass_ms"]},
+                               "pass_call_ms": {k: [x for r in per for x in r["pass_call_ms"][k]] for k in run["pass_ms"]},
+                               "rounds": {"count": 3, "medians": [r["stats"]["median"] for r in per]}})
+    reports = _reports()
+    by_commands = targets.summarise(**{**reports, "shading": rounds})
+    by_rounds = targets.summarise(**{**reports, "shading": merged})
+    assert by_rounds == by_commands
+    frame = {r["claim"]: r for r in by_rounds}["building: frame, pixel / block shading (median)"]
+    assert frame["measured"] == "3.00x (300.0 / 100.0 ms; rounds: 3.00x, 1.50x, 3.75x)"
