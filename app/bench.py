@@ -360,30 +360,34 @@ def merge_rounds(recs: list[dict]) -> dict:
 
 
 def round_view(run: dict, k: int) -> dict:
-    """Round k (from 0) of a run as a plain run: every per-frame series cut to that round's frames,
-    the statistics of those (a plain run: itself)."""
+    """Round k (from 0) of a run as a plain run: every per-frame series (SERIES, SERIES_BY_NAME,
+    rss_mb.per_frame) cut to that round's frames, the statistics of those, the round's timer and
+    RSS (a plain run: itself). Nothing else is cut, whatever its length (`resolution` has 2
+    entries, as many as the series of 1 frame x 2 rounds)."""
     n, count = run["frames"], round_count(run)
     if count == 1:
         return run
     if not 0 <= k < count:
         raise IndexError(f"round {k} of {count}")
-    total, cut = n * count, slice(k * n, (k + 1) * n)
-
-    def part(v):
-        if isinstance(v, list) and len(v) == total:
-            return v[cut]
-        if isinstance(v, dict):
-            return {name: part(x) for name, x in v.items()}
-        return v
-
-    out = {key: part(v) for key, v in run.items() if key not in ("rounds", "stats", "process_cpu_stats", "pass_stats", "timer")}
+    cut = slice(k * n, (k + 1) * n)
+    out = {key: v for key, v in run.items() if key not in ("rounds", "stats", "process_cpu_stats", "pass_stats", "timer")}
+    for key in SERIES:
+        if key in run:
+            out[key] = run[key][cut]
+    for key in SERIES_BY_NAME:
+        if key in run:
+            out[key] = {name: v[cut] for name, v in run[key].items()}
+    per = (run["rounds"].get("per_round") or [{}] * count)[k]
+    if isinstance(run.get("rss_mb"), dict):
+        out["rss_mb"] = {**run["rss_mb"], **per.get("rss_mb", {})}
+        if "per_frame" in run["rss_mb"]:
+            out["rss_mb"]["per_frame"] = run["rss_mb"]["per_frame"][cut]
     if "frame_ms" in run:
         out["stats"] = stats_ms(out["frame_ms"])
     if "frame_process_cpu_ms" in run:
         out["process_cpu_stats"] = stats_ms(out["frame_process_cpu_ms"])
     if "pass_stats" in run:
         out["pass_stats"] = _pass_stats(out["pass_ms"])
-    per = (run["rounds"].get("per_round") or [{}] * count)[k]
     if "timer" in run:
         out["timer"] = per.get("timer", run["timer"])
     return out

@@ -840,3 +840,25 @@ def test_a_rounds_report_compares_with_a_plain_one(round_runs):
     assert [p["label"] for p in cmp["pairs"]] == ROUND_LABELS
     assert all(p["frames"] == [2, 6] and not p["settings_differ"] for p in cmp["pairs"])  # the same frames of the path
     assert bc.compare_markdown(cmp) and bc.compare_reports(report, report)["pairs"]
+
+
+def _one_frame_rounds(plain: dict, count: int = 2) -> dict:
+    """The plain report's first frame of each run as `count` rounds of 1 frame (merge_rounds): the
+    series have `count` entries, as many as `resolution` has for 2."""
+    one = _first_frames(plain, 1)
+    for run in one["runs"]:
+        run["stats"], run["process_cpu_stats"] = bench.stats_ms(run["frame_ms"]), bench.stats_ms(run["frame_process_cpu_ms"])
+    order = [{"scene": r["scene"], "label": r["label"], "round": k} for k in range(1, count + 1) for r in one["runs"]]
+    return {**one, "rounds": {"count": count, "mode": "runs in turn", "order": order},
+            "runs": [bench.merge_rounds([copy.deepcopy(r) for _ in range(count)]) for r in one["runs"]]}
+
+
+def test_a_round_of_one_frame_keeps_the_resolution(round_runs):
+    report = _one_frame_rounds(round_runs[1][0])
+    assert bench.validate_report(report) == []
+    for view in bench.round_reports(report):
+        assert [r["resolution"] for r in view["runs"]] == [[64, 48], [64, 48]]
+        assert all(r["settings"] == p["settings"] for r, p in zip(view["runs"], round_runs[1][0]["runs"]))
+        assert bench.validate_report(view) == [], bench.validate_report(view)
+    view = bench.round_view(round_runs[3][0]["runs"][0], 1)  # a round's own RSS at its start and end
+    assert view["rss_mb"]["start"] == round_runs[3][0]["runs"][0]["rounds"]["per_round"][1]["rss_mb"]["start"]
