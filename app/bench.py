@@ -687,10 +687,21 @@ def validate_report(d, all_settings: bool = True) -> list[str]:
             order = need(ro, "order", list, "rounds")
             if order is not None and not all(isinstance(o, dict) and isinstance(o.get("round"), int) for o in order):
                 bad.append("rounds.order: expected {scene, label, round} per run")
+                order = None
             if count is not None:
+                ran = {(o.get("scene"), o.get("label"), o["round"]) for o in order or ()}
                 for i, run in enumerate(runs or []):
                     if isinstance(run, dict) and round_count(run) != count:
                         bad.append(f"runs[{i}].rounds: expected {count} rounds like the report")
+                    elif isinstance(run, dict) and order is not None:
+                        missing = [k for k in range(1, count + 1) if (run.get("scene"), run.get("label"), k) not in ran]
+                        if missing:
+                            bad.append(f"rounds.order: no round {', '.join(map(str, missing))} of runs[{i}] "
+                                       f"({run.get('scene')} {run.get('label')})")
+    else:
+        for i, run in enumerate(runs or []):
+            if isinstance(run, dict) and "rounds" in run:
+                bad.append(f"runs[{i}].rounds: the report has no rounds (a plain report's runs have none)")
     for i, run in enumerate(runs or []):
         w = f"runs[{i}]"
         if not isinstance(run, dict):
@@ -772,13 +783,26 @@ def _check_rounds(run: dict, w: str, bad: list) -> int | None:
     if not (isinstance(per, list) and len(per) == count and all(
             isinstance(p, dict) and isinstance(p.get("stats"), dict) and _num(p["stats"].get("median")) for p in per)):
         bad.append(f"{w}.rounds.per_round: expected {count} objects with stats")
-    fm, n = run.get("frame_ms"), run.get("frames")
-    if meds is not None and isinstance(fm, list) and isinstance(n, int) and len(fm) == n * count \
-            and all(_num(x) for x in fm):
-        for k, m in enumerate(meds):  # each round's median: of its own frames
+        per = None
+    cpu = ro.get("process_cpu_medians")
+    if not (isinstance(cpu, list) and len(cpu) == count and all(_num(x) and x >= 0 for x in cpu)):
+        bad.append(f"{w}.rounds.process_cpu_medians: expected {count} non-negative numbers")
+        cpu = None
+    n = run.get("frames")
+    for key, values, what in (("frame_ms", meds, "medians"), ("frame_process_cpu_ms", cpu, "process_cpu_medians")):
+        fm = run.get(key)
+        if values is None or not (isinstance(fm, list) and isinstance(n, int) and len(fm) == n * count
+                                  and all(_num(x) for x in fm)):
+            continue
+        for k, m in enumerate(values):  # each round's median: of its own frames
             own = float(np.median(fm[k * n:(k + 1) * n]))
             if not math.isclose(m, own, rel_tol=1e-9, abs_tol=1e-9):
-                bad.append(f"{w}.rounds.medians[{k}]: {m} is not the median of round {k + 1}'s frames ({own})")
+                bad.append(f"{w}.rounds.{what}[{k}]: {m} is not the median of round {k + 1}'s {key} ({own})")
+    if per is not None and meds is not None:
+        for k, (p, m) in enumerate(zip(per, meds)):  # a round's stats: its median's
+            if not math.isclose(p["stats"]["median"], m, rel_tol=1e-9, abs_tol=1e-9):
+                bad.append(f"{w}.rounds.per_round[{k}].stats.median: {p['stats']['median']} is not "
+                           f"rounds.medians[{k}] ({m})")
     return count
 
 

@@ -801,6 +801,12 @@ def test_the_schema_check_rejects_malformed_rounds(round_runs):
             d["runs"].__setitem__(1, bench.round_view(d["runs"][1], 0))],
         "rounds.count: 1, expected 2 or more": lambda d: set_(d["rounds"], "count", 1),
         "rounds.order": lambda d: set_(d["rounds"], "order", ["pixel"]),
+        "rounds.order: no round 3 of runs[1] (cornell shading=block)": lambda d: d["rounds"]["order"].pop(),
+        "runs[0].rounds: the report has no rounds": lambda d: d.pop("rounds"),  # rounds in a plain report
+        "per_round[1].stats.median: 1000000.0 is not rounds.medians[1]":
+            lambda d: set_(run(d)["rounds"]["per_round"][1]["stats"], "median", 1e6),
+        "rounds.process_cpu_medians: expected 3": lambda d: run(d)["rounds"].pop("process_cpu_medians"),
+        "rounds.process_cpu_medians[2]: ": lambda d: run(d)["rounds"]["process_cpu_medians"].__setitem__(2, 1e6),
     }
     for words, change in cases.items():
         found = problems(change)
@@ -813,6 +819,8 @@ def _with_medians(run: dict, per_round: list[float]) -> None:
     run["rounds"]["medians"] = list(per_round)
     run["rounds"]["spread"] = (max(per_round) - min(per_round)) / float(np.median(per_round))
     run["stats"] = bench.stats_ms(run["frame_ms"])
+    for p, m in zip(run["rounds"]["per_round"], per_round):
+        p["stats"] = bench.stats_ms([m] * run["frames"])
 
 
 def test_ratios_between_runs_are_the_median_rounds(round_runs):
