@@ -883,7 +883,14 @@ def _resolutions(report: dict) -> str:
 
 
 def _ratio(a: float, b: float) -> str:
-    return f"{a / b:.0f}x" if b > 0 and a / b >= 10 else (f"{a / b:.1f}x" if b > 0 else "inf")
+    if not (b > 0 and math.isfinite(a / b)):  # (round_ratios: a round over a run of 0 ms is inf)
+        return "inf"
+    return f"{a / b:.0f}x" if a / b >= 10 else f"{a / b:.1f}x"
+
+
+def _times(x: float) -> str:
+    """A ratio to 2 decimals, `inf` where the divisor was 0."""
+    return f"{x:.2f}x" if math.isfinite(x) else "inf"
 
 
 def markdown_report(report: dict) -> str:
@@ -897,6 +904,16 @@ def markdown_report(report: dict) -> str:
     ]
     if report.get("command") and report["command"][0] == "radiance":  # (older reports: python -m app's __main__.py)
         out += ["Command: `" + " ".join(report["command"]) + "`", ""]
+    rounds = round_count(report)
+    if rounds > 1:
+        out += [f"**Rounds.** {rounds} rounds: per scene, every run's configuration ran once per round, in "
+                "turn, each run a plain one (its own warm-up and camera path from t = 0). The statistics are "
+                "over the frames of all rounds; *round medians* are each round's median frame, *spread* "
+                "(max - min) / median of them; a ratio between two runs is each round's, the median "
+                "round's first (of an even number of rounds the upper of the middle two).", ""]
+        head, rule = " round medians | spread |", " ---: | ---: |"
+    else:
+        head, rule = "", ""
     pairs = cache_pairs(report)
     if pairs:
         # sweep keys besides the tables' own columns (rsm-cache, vpls, shading) tell the rows apart
@@ -925,7 +942,9 @@ def markdown_report(report: dict) -> str:
                        f"| {off['stats']['fps']:.2f} | {on['stats']['fps']:.2f} "
                        f"| {_per_frame(off, 'shadow_rendered', 1)} / {_per_frame(on, 'shadow_rendered')} | {paper} |")
         out += ["", "**Table 2 (global lighting).** Global lighting = RSM rendering + VPL selection (passes "
-                "`rsm` + `vpl`), mean ms per frame over the measured frames, camera moving.", "",
+                "`rsm` + `vpl`), mean ms per frame over the measured frames, camera moving."
+                + (" Per-frame / pool: the median round's ratio, then every round's (not the ratio of the "
+                   "two means beside it, which are over all rounds)." if rounds > 1 else ""), "",
                 "| Test model | VPLs | shading |" + col + " Global lighting (ms), per-frame SM "
                 "| Global lighting (ms), buffer pool | per-frame / pool | RSMs per frame, SM / pool "
                 "| paper: SM / pool (ms) |",
@@ -941,16 +960,6 @@ def markdown_report(report: dict) -> str:
             out.append(f"{row_head(off)} {a:.2f} | {b:.2f} | {ratio} "
                        f"| {_per_frame(off, 'rsm_rendered', 1)} / {_per_frame(on, 'rsm_rendered')} | {paper} |")
         out.append("")
-    rounds = round_count(report)
-    if rounds > 1:
-        out += [f"**Rounds.** {rounds} rounds: per scene, every run's configuration ran once per round, in "
-                "turn, each run a plain one (its own warm-up and camera path from t = 0). The statistics are "
-                "over the frames of all rounds; *round medians* are each round's median frame, *spread* "
-                "(max - min) / median of them; a ratio between two runs is each round's, the median "
-                "round's first.", ""]
-        head, rule = " round medians | spread |", " ---: | ---: |"
-    else:
-        head, rule = "", ""
     out += ["**Frame time** (ms over the measured frames; FPS = 1000 / mean).", "",
             "| scene | run | resolution | frames | mean | median | p95 | p99 | FPS | RSMs/frame | shadow maps/frame "
             "| process CPU ms, median |" + head,
@@ -976,7 +985,7 @@ def markdown_report(report: dict) -> str:
             cells = []
             for value in (_median_frame, _median_cpu):
                 med, each = round_ratios(px, bl, value)
-                cells.append(_ratio_rounds(f"{med:.2f}x", each, lambda x: f"{x:.2f}x"))
+                cells.append(_ratio_rounds(_times(med), each, _times))
             out.append(f"| {px['scene']} | {px['label']} | {bl['label']} | {cells[0]} | {cells[1]} |")
     if few_frames(report["runs"]):
         out += ["", MD_MARK + TAIL_NOTE[len(TAIL_MARK):]]

@@ -6,6 +6,7 @@ from __future__ import annotations
 import copy
 import itertools
 import json
+import math
 
 import numpy as np
 import pytest
@@ -817,7 +818,8 @@ def _with_medians(run: dict, per_round: list[float]) -> None:
     """Every frame of round k of the (3-round, 2-frame) run at per_round[k] ms."""
     run["frame_ms"] = [m for m in per_round for _ in range(run["frames"])]
     run["rounds"]["medians"] = list(per_round)
-    run["rounds"]["spread"] = (max(per_round) - min(per_round)) / float(np.median(per_round))
+    median = float(np.median(per_round))
+    run["rounds"]["spread"] = (max(per_round) - min(per_round)) / median if median > 0 else 0.0
     run["stats"] = bench.stats_ms(run["frame_ms"])
     for p, m in zip(run["rounds"]["per_round"], per_round):
         p["stats"] = bench.stats_ms([m] * run["frames"])
@@ -870,3 +872,25 @@ def test_a_round_of_one_frame_keeps_the_resolution(round_runs):
         assert bench.validate_report(view) == [], bench.validate_report(view)
     view = bench.round_view(round_runs[3][0]["runs"][0], 1)  # a round's own RSS at its start and end
     assert view["rss_mb"]["start"] == round_runs[3][0]["runs"][0]["rounds"]["per_round"][1]["rss_mb"]["start"]
+
+
+def test_a_rounds_reports_tables_say_first_what_their_ratios_are(round_runs):
+    """Rounds with rsm-cache off / on: the Rounds paragraph before Tables 1 and 2 (whose numbers
+    are over all rounds too), Table 2 saying that its ratio is the median round's, and a round
+    over a run of 0 ms an `inf` ratio as in a plain report."""
+    report = copy.deepcopy(round_runs[3][0])
+    off, on = report["runs"]
+    for run, cache in ((off, False), (on, True)):
+        run["settings"] = {**run["settings"], "shading": "block", "rsm_cache": cache}
+        run["sweep"] = {"rsm-cache": cache}
+    assert bench.cache_pairs(report) == [(off, on)]
+    md = bench.markdown_report(report)
+    assert md.index("**Rounds.**") < md.index("**Table 1") < md.index("**Table 2")
+    assert "Per-frame / pool: the median round's ratio, then every round's" in md
+    assert bench._ratio(math.inf, 1.0) == "inf" and bench._ratio(1.0, 0.0) == "inf" and bench._ratio(30.0, 2.0) == "15x"
+    pixel, block = copy.deepcopy(round_runs[3][0])["runs"]
+    _with_medians(pixel, [300.0, 300.0, 300.0])
+    _with_medians(block, [0.0, 0.0, 80.0])  # ratios inf, inf, 3.75: the median round's inf
+    md = bench.markdown_report({**round_runs[3][0], "runs": [pixel, block]})
+    assert "| cornell | shading=pixel | shading=block | inf (rounds: inf, inf, 3.75x) |" in md
+    assert "infx" not in md
