@@ -1118,8 +1118,9 @@ def report_figure(report: dict):
     ax2.set_title(f"Per-pass time ({report['timer']['label']})", fontsize=9)
     ax2.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     renderer = report["gl"]["renderer"]
-    fig.suptitle(f"radiance bench: {renderer}, {report['machine']['cores']} cores, {_resolutions(report)}",
-                 fontsize=10)
+    rounds = round_count(report)
+    fig.suptitle(f"radiance bench: {renderer}, {report['machine']['cores']} cores, {_resolutions(report)}"
+                 + (f"; {rounds} rounds, each run's times over all of them" if rounds > 1 else ""), fontsize=10)
     return fig
 
 

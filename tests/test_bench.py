@@ -894,3 +894,13 @@ def test_a_rounds_reports_tables_say_first_what_their_ratios_are(round_runs):
     md = bench.markdown_report({**round_runs[3][0], "runs": [pixel, block]})
     assert "| cornell | shading=pixel | shading=block | inf (rounds: inf, inf, 3.75x) |" in md
     assert "infx" not in md
+
+
+def test_the_plot_of_a_rounds_report_says_its_times_are_over_all_rounds(round_runs):
+    import matplotlib.pyplot as plt
+
+    for rounds, words in ((3, "; 3 rounds, each run's times over all of them"), (1, "")):
+        fig = bench.report_figure(round_runs[rounds][0])
+        title = fig._suptitle.get_text()
+        plt.close(fig)
+        assert title.endswith("64x48" + words), title
