@@ -111,7 +111,11 @@ def test_soft_dome_shadows_keep_the_light_out_of_a_thin_gap(tmp_path, render):
     the floor under it, 0.3 m or more in from its edges, is nearly dark with soft dome shadows as
     with the one-tap ones (Mitsuba: ~0.01 W/m^2 of the open floor's pi). The soft shadows' taps
     compared 1.5 texels before the receiver's plane and the search and kernel passed the slab for
-    the higher lights: 0.47 W/m^2 (0.15 of pi), ~0.03 now (include/dir_lights.glsl dome_visibility)."""
+    the higher lights: 0.47 W/m^2 (0.15 of pi), then ~0.017 (include/dir_lights.glsl
+    dome_visibility): the kernel's taps, parallel lines from the receiver's plane, passed over the
+    slab's band in the map for the lights 3-10 degrees up, where their rays meet its underside.
+    Moved to where their rays meet the blockers' layer (pcss_visibility, layer): ~0.0045, and the
+    continuous sky's, ray-cast over the same points, 0.0042."""
     scene = write_scene(tmp_path, SLAB_GAP_SCENE)
     means = {}
     for soft in (False, True):
@@ -122,7 +126,7 @@ def test_soft_dome_shadows_keep_the_light_out_of_a_thin_gap(tmp_path, render):
         assert under.sum() > 100
         means[soft] = float(f.read("e_direct")[..., 0][under].mean())
     assert means[False] < 0.02, means
-    assert means[True] < 0.1, means
+    assert means[True] < 0.008, means
 
 
 def test_box_shadow_footprint(tmp_path, render):
@@ -554,13 +558,43 @@ def _dome_edge_model(x: np.ndarray, depth: float, lights) -> np.ndarray:
     return e
 
 
+def _dome_edge_cones(x: np.ndarray, depth: float, lights, plate_x: float = 4.0, plate_z: float = 8.0) -> np.ndarray:
+    """The floor's irradiance at offsets x (z = 0) from the edge of DOME_EDGE_SCENE's plate (over
+    -plate_x < x < 0, |z| < plate_z / 2, its underside `depth` m up), each dome light's share that of
+    its cone (the cell's angular diameter) whose directions miss the plate, ray-cast over 4000
+    directions uniform in the cone (seeded). Directions under the horizon count as seen, as an
+    open floor sees all of each light. _dome_edge_model's discs are this to first order in the
+    cone's angle: their radius the distance along the light x tan(angular radius) at the edge."""
+    rng = np.random.default_rng(0)
+    e = np.zeros_like(x, dtype=np.float64)
+    for L in lights:
+        d = np.asarray(L.direction, np.float64)
+        if d[1] <= 0.0:
+            continue
+        c = math.cos(math.radians(L.angular_diameter_deg / 2.0))
+        cos_t = 1.0 - rng.random(4000) * (1.0 - c)
+        sin_t, phi = np.sqrt(1.0 - cos_t**2), 2.0 * math.pi * rng.random(4000)
+        t = np.cross(d, [1.0, 0.0, 0.0] if abs(d[1]) > 0.9 else [0.0, 1.0, 0.0])
+        t /= np.linalg.norm(t)
+        w = cos_t[:, None] * d + (sin_t * np.cos(phi))[:, None] * t + (sin_t * np.sin(phi))[:, None] * np.cross(d, t)
+        up = w[:, 1] > 0.0
+        s = depth / np.where(up, w[:, 1], 1.0)  # along each direction to the plate's plane
+        hx = x[:, None] + s * w[:, 0]
+        hit = up & (hx > -plate_x) & (hx < 0.0) & (np.abs(s * w[:, 2]) < plate_z / 2.0)
+        e += float(L.irradiance[0]) * d[1] * (1.0 - hit.mean(axis=1))
+    return e
+
+
 def test_dome_lights_shadows_are_soft_over_their_cells(tmp_path, render):
     """A plate's straight edge 0.99 m above a floor under a uniform sky of 32 dome lights: with
     soft_dome_shadows each light's shadow is soft over the cone of its cell (angular radius
     acos(1 - 1/K), 14.4 degrees), so the floor's irradiance across the edge follows the sum of
     their discs' visible shares, and lies nearer the continuous sky's (the visible share of the
     cosine-weighted sky past an infinite edge, pi L (1 + x / sqrt(x^2 + d^2)) / 2) than the
-    one-tap shadows' staircase does."""
+    one-tap shadows' staircase does. Against the cones ray-cast (_dome_edge_cones) the profile
+    across the edge is within 0.0095 of pi with the kernel's taps moved to where their rays meet
+    the plate's plane (include/dir_lights.glsl pcss_visibility, layer), 0.011 off before, when the
+    taps' parallel lines looked for the plate from the receiver's plane."""
     from app.lights import dome_lights
 
     scene = write_scene(tmp_path, DOME_EDGE_SCENE)
@@ -575,8 +609,8 @@ def test_dome_lights_shadows_are_soft_over_their_cells(tmp_path, render):
         rows = slice(50, 70)
         x = pos[rows, :, 0].ravel()
         out[soft] = x, f.read("e_direct")[rows, :, 0].ravel()
-    def deviation(x, e):  # the residual against the model, binned along x (5 cm), less its mean (the shadow bias's)
-        r = (e - _dome_edge_model(x, depth, lights)) / math.pi
+    def deviation(x, e, model=_dome_edge_model):  # the residual against the model, binned along x (5 cm), less its mean (the shadow bias's)
+        r = (e - model(x, depth, lights)) / math.pi
         idx = np.digitize(x, np.linspace(-0.65, 0.65, 27))
         prof = np.array([r[idx == i].mean() for i in range(1, 27)])
         return r.mean(), np.abs(prof - prof.mean()).max()
@@ -584,8 +618,14 @@ def test_dome_lights_shadows_are_soft_over_their_cells(tmp_path, render):
     (x, e_soft), (x_hard, e_hard) = out[True], out[False]
     bias, dev = deviation(x, e_soft)
     _, hard_dev = deviation(x_hard, e_hard)
-    assert 0.0 <= bias < 0.04 and dev < 0.012, (bias, dev)  # (half or twice the radius: 0.016)  # (the lit side reaches past the edge: the normal offset)
+    assert 0.0 <= bias < 0.04, bias  # (the lit side reaches past the edge: the normal offset)
     assert hard_dev > 2 * dev, (hard_dev, dev)  # the one-tap shadows' steps are not the discs' penumbrae
+    # against the cones themselves (the discs' model is 0.020 off them): 0.0082 (0.0077-0.0087 over
+    # other seeds of the cones' directions), 0.0110 with the taps' parallel lines; hard 0.053
+    grid = np.linspace(-0.7, 0.7, 141)
+    cones = np.interp(x, grid, _dome_edge_cones(grid, depth, lights))
+    bias, dev = deviation(x, e_soft, lambda *_: cones)
+    assert abs(bias) < 0.012 and dev < 0.0095, (bias, dev)
 
     def sky(x):
         return math.pi * (1 + x / np.sqrt(x * x + depth * depth)) / 2

@@ -94,14 +94,24 @@ uniform sampler2D shadow_depth;  // the atlas without the comparison (a sampler 
 // depth) at the texel's centre for the receiver, no blocker: where slope is bounded (the light
 // grazing the receiver) the bounded plane lies behind the receiver's own depths toward the
 // light, and the search took them for blockers (docs/validation.md "Shadow-map bias").
+// layer (the dome lights'): each kernel tap at o stands for the ray from the receiver to o at the
+// blockers' mean depth; where that ray rises over the receiver's exact plane faster than the
+// blockers lie over it (their mean height over the plane, from the search's blockers and where
+// they were), it reaches their layer before o, and the tap looks where it does (o scaled by the
+// ratio of the heights). The parallel lines of a tap at o passed over a blocker parallel to the
+// receiver: a slab 2 cm over a floor, a light 2.7 degrees up, a 9-texel kernel whose taps more
+// than ~6 texels out passed over the slab's band in the map, though their rays met its underside
+// within 2 (docs/validation.md "Soft dome-light shadows"). For a blocker over the receiver's
+// plane at one height (a plate over a floor) this is where the ray meets the plate's plane.
 float pcss_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref, int taps, float max_texels, float a,
-                      bool umbra, vec2 slope, float tol, vec2 plane, vec3 own) {
+                      bool umbra, vec2 slope, float tol, vec2 plane, vec3 own, bool layer) {
     float texel_m = L.params.x;
     // metres of the light's depth per unit of window depth (an orthographic map: 2 / |row 2|)
     float depth_m = 2.0 / length(vec3(L.shadow_vp[0][2], L.shadow_vp[1][2], L.shadow_vp[2][2]));
     // search as wide as the widest penumbra: a blocker at the map's near plane
     float search = clamp(0.5 * ref * depth_m * L.params.w / texel_m, 1.0, max_texels);
     float sum = 0.0, n = 0.0;
+    vec2 offsets = vec2(0.0);  // the sum of the blockers' offsets in the map (the receiver's texel's: 0)
     float d0 = textureLod(shadow_depth, clamp(base, lo, hi), 0.0).r;
     if (d0 < ref) { sum += d0; n += 1.0; }
     for (int i = 0; i < taps; ++i) {
@@ -111,7 +121,7 @@ float pcss_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref, int ta
         vec2 t = floor(clamp(base + o * atlas_texel, lo, hi) / atlas_texel);
         float d = texelFetch(shadow_depth, ivec2(t), 0).r;
         bool self = tol > 0.0 && abs(d - own.z - dot(plane, t + 0.5 - own.xy)) <= tol;
-        if (d < ref + dot(slope, o) - tol && !self) { sum += d; n += 1.0; }
+        if (d < ref + dot(slope, o) - tol && !self) { sum += d; n += 1.0; offsets += o; }
     }
     if (n == 0.0) return 1.0;
     float width_m = (ref - sum / n) * depth_m * L.params.w;
@@ -119,8 +129,12 @@ float pcss_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref, int ta
     // every tap of a search at least as wide as the kernel found a blocker: the umbra
     if (umbra && n == float(taps + 1) && radius <= search) return 0.0;
     float vis = 0.0;
+    // heights over the receiver's exact plane, in window depth: the blockers' (mean), a tap's ray's at o
+    float above = ref - sum / n + dot(plane, offsets / n);
     for (int i = 0; i < taps; ++i) {
         vec2 o = vogel_tap(i, taps, a) * radius;
+        float rise = ref - sum / n + dot(plane, o);
+        if (layer && above > 0.0 && rise > above) o *= above / rise;
         vis += textureLod(shadow_atlas, vec3(clamp(base + o * atlas_texel, lo, hi), ref + dot(slope, o) - tol), 0.0);
     }
     return vis / float(taps);
@@ -137,7 +151,7 @@ float soft_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref, vec3 n
     float depth_m;
     vec2 slope = receiver_slope(L, n, 0.05, depth_m);
     return pcss_visibility(L, base, lo, hi, ref, SOFT_TAPS, SOFT_MAX_TEXELS, tap_turn(), false, slope, 0.0, slope,
-                           vec3(0.0));
+                           vec3(0.0), false);
 }
 #endif
 
@@ -176,7 +190,7 @@ float dome_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref, vec3 n
         own = vec3((L.tile.xy + s.xy * L.tile.zw) / atlas_texel, s.z);
     }
     return pcss_visibility(L, base, lo, hi, ref, dome_taps, DOME_MAX_TEXELS, noise_turn(base / atlas_texel), true,
-                           slope, tol, plane, own);
+                           slope, tol, plane, own, true);
 }
 #endif
 
