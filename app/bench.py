@@ -903,7 +903,8 @@ def run(a) -> int:
     outputs.check_distinct(
         [(a.json, "--json"), (a.markdown, "--markdown"), (a.plot, "--plot"),
          (_baseline_plot(a.plot) if a.plot and a.baseline else None, "--plot (vs baseline)")],
-        inputs=[(a.baseline, "--baseline")] + [(f, "--compare") for f in (a.compare or ())])
+        inputs=[(a.baseline, "--baseline")] + [(f, "--compare") for f in (a.compare or ())]
+        + outputs.scene_inputs(*(a.scenes or (() if a.compare else DEFAULT_SCENES))))
     if a.compare:
         if a.scenes or a.baseline or a.json or a.sweep:
             raise UserError("--compare OLD.json NEW.json reads two reports and renders nothing: "

@@ -196,7 +196,7 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
         if p is not None:
             check_frame_path(p, flag)
             outputs.check_file(p, flag)
-    outputs.check_distinct(named)
+    outputs.check_distinct(named, inputs=outputs.scene_inputs(scene_name))
     if buffers:
         outputs.check_dir(buffers, "--buffers")
     t0 = time.perf_counter()
@@ -286,10 +286,10 @@ def check_frame_path(path: str, flag: str) -> None:
         raise UserError(f"--out {path}: a single frame is written as .png, not {suffix or 'a file without a suffix'}")
 
 
-def check_sequence_outputs(out: str, hdr: str | None, frames: int, aovs: str | None = None) -> str:
+def check_sequence_outputs(out: str, hdr: str | None, frames: int, aovs: str | None = None, inputs=()) -> str:
     """'video' or 'files' for a sequence's --out (a .mp4/.gif, or a pattern with %d; one frame
-    may be a plain .png); --hdr and --aovs must be patterns too. UserError otherwise, before
-    rendering."""
+    may be a plain .png); --hdr and --aovs must be patterns too; no file is one of `inputs`
+    ((path, name) pairs: the scene's files). UserError otherwise, before rendering."""
     def numbered(p):
         return "%" in p and _numbered(p, 0) != _numbered(p, 1)
 
@@ -315,7 +315,7 @@ def check_sequence_outputs(out: str, hdr: str | None, frames: int, aovs: str | N
         for k in range(frames if p is not None else 0):  # every frame's file: none is a directory
             outputs.check_file(frame_path(p, k), flag)
             every.append((frame_path(p, k), flag))
-    outputs.check_distinct(every)
+    outputs.check_distinct(every, inputs=inputs)
     if kind == "video" and Path(out).suffix.lower() == ".mp4":
         try:
             import imageio_ffmpeg  # noqa: F401
@@ -385,7 +385,7 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
         raise UserError(f"--sun-spin {sun_spin}: not a finite number of degrees per second")
     if aovs is not None and samples > 1:
         raise UserError("--aovs: one frame's buffers (not with --samples)")
-    kind = check_sequence_outputs(out, hdr, frames, aovs)
+    kind = check_sequence_outputs(out, hdr, frames, aovs, inputs=outputs.scene_inputs(scene_name))
     path = None
     if camera_path is not None:
         from .viewer_input import CameraPath

@@ -147,6 +147,7 @@ def run(a) -> int:
 
     if a.json is not None:
         outputs.check_file(a.json, "--json")
+        outputs.check_distinct(((a.json, "--json"),), inputs=outputs.scene_inputs(a.scene))
     d = describe(load_scene(a.scene))
     print(text(d))
     if a.json:

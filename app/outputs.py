@@ -74,6 +74,24 @@ def _distinct(named, inputs=(), seen=None) -> None:
         seen[key] = name
 
 
+def scene_inputs(*scenes) -> list[tuple[Path, str]]:
+    """The files the scenes are read from (the scene file, its meshes, material libraries,
+    textures and sky map) as check_distinct's inputs: an output must not overwrite one of them.
+    A scene that does not resolve gives none (the loader says why, later)."""
+    from .errors import SceneError
+    from .scene import resolve_scene_path
+    from .watch import scene_files
+
+    found = []
+    for s in scenes:
+        try:
+            path = resolve_scene_path(str(s))
+        except SceneError:
+            continue
+        found += [(f, "the scene's file") for f in scene_files(path)]
+    return found
+
+
 def check_dir(path, flag: str | None = None) -> None:
     """UserError before any work unless `path` is, or can be made as, a writable directory."""
     p, name = Path(path), _name(path, flag)

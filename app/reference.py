@@ -396,6 +396,7 @@ def run(a) -> int:
     outputs.check_file(a.out, "--out")
     if a.png is not None:
         outputs.check_file(a.png, "--png", (".png",))
+    outputs.check_distinct(((a.out, "--out"), (a.png, "--png")), inputs=outputs.scene_inputs(a.scene))
     from .cli import camera_overrides, with_camera
 
     camera = camera_overrides(a)

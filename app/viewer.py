@@ -116,6 +116,7 @@ def run(args) -> int:
         raise UserError(f"--frames: {args.frames} is not a positive number of frames")
     if args.screenshot is not None:
         outputs.check_file(args.screenshot, "--screenshot", (".png",))
+        outputs.check_distinct(((args.screenshot, "--screenshot"),), inputs=outputs.scene_inputs(args.scene))
     if not Path(args.save_dir).is_dir():
         raise UserError(f"--save-dir {args.save_dir}: not a directory")
     outputs.check_dir(args.save_dir, "--save-dir")  # writable: F12, F11 and P write there

@@ -117,6 +117,36 @@ def test_two_outputs_of_one_file_are_refused_up_front(tmp_path, capsys, monkeypa
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
 
 
+@pytest.mark.parametrize("argv, needles", [
+    (["capture", "s.toml", "--out", "tex.png", *SIZE], ["--out tex.png", "the same file as the scene's file"]),
+    (["capture", "s.toml", "--out", "o.png", "--hdr", "./env.npy", *SIZE], ["--hdr ./env.npy", "env.npy"]),
+    (["capture", "s.toml", "--out", "o.gif", "--frames", "1", "--hdr", "env.npy", *SIZE], ["--hdr env.npy"]),
+    (["capture", "quad.obj", "--out", "o.png", "--aovs", "quad.obj", *SIZE], ["--aovs"]),
+    (["reference", "s.toml", "--out", "env.npy"], ["--out env.npy", "the scene's file"]),
+    (["info", "s.toml", "--json", "s.toml"], ["--json s.toml", "the scene's file s.toml"]),
+    (["info", "quad.obj", "--json", "quad.obj"], ["--json quad.obj"]),
+    (["bench", "s.toml", "--json", "tex.png", "--no-progress"], ["--json tex.png", "the scene's file"]),
+    (["bench", "s.toml", "--markdown", "s.toml", "--no-progress"], ["--markdown s.toml"]),
+    (["view", "s.toml", "--screenshot", "tex.png"], ["--screenshot tex.png", "the scene's file"]),
+])
+def test_an_output_over_one_of_the_scenes_files_is_refused(tmp_path, capsys, monkeypatch, argv, needles):
+    """An output that names a file the scene is read from (the scene .toml, a mesh, its texture,
+    the sky map) is refused before any work: `radiance info s.toml --json s.toml` and
+    `bench s.toml --json s.toml` used to write their JSON over the scene, `capture --out
+    tex.png` its picture over the scene's texture."""
+    monkeypatch.chdir(tmp_path)
+    images.write_png(tmp_path / "tex.png", np.full((4, 4, 3), 200, np.uint8))
+    np.save(tmp_path / "env.npy", np.ones((8, 16, 3), np.float32))
+    (tmp_path / "quad.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    (tmp_path / "s.toml").write_text('name = "s"\n[[mesh]]\nprimitive = "plane"\nsize = [2.0, 2.0]\n'
+                                     'texture = "tex.png"\n[sky]\nenvmap = "env.npy"\n')
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    t0 = time.perf_counter()
+    refused(capsys, argv, *needles)
+    assert time.perf_counter() - t0 < 5.0  # before loading and rendering
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
 def test_an_output_over_a_buffer_file_is_refused(tmp_path, capsys, session_ctx):
     """--out DIR/radiance.png beside --buffers DIR, which writes its own radiance.png: refused in
     one line, nothing written."""
