@@ -381,6 +381,9 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
     if Path(out).suffix.lower() == ".gif" and fps > GIF_MAX_FPS:
         raise UserError(f"--fps {fps:g}: a GIF's frame delays are whole hundredths of a second and players slow "
                         f"those under 0.02 s to 0.1 s: at most {GIF_MAX_FPS:g} for a .gif (or give a .mp4 or PNG frames)")
+    if Path(out).suffix.lower() == ".mp4" and (settings.width % 2 or settings.height % 2):
+        raise UserError(f"--out {out}: an MP4 (H.264, yuv420p) needs an even width and height, not "
+                        f"{settings.width}x{settings.height} (ffmpeg would stretch every frame; or give a .gif or PNG frames)")
     if not math.isfinite(sun_spin):
         raise UserError(f"--sun-spin {sun_spin}: not a finite number of degrees per second")
     if aovs is not None and samples > 1:

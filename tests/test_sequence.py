@@ -72,6 +72,18 @@ def test_gif_and_mp4(tmp_path):
     assert not list(tmp_path.glob(".a.mp4*"))
 
 
+@pytest.mark.parametrize("size", [(33, 48), (64, 31)])
+def test_mp4_of_an_odd_size_is_refused(tmp_path, capsys, monkeypatch, size):
+    """H.264 in yuv420p has no odd sizes: a 33x31 sequence came out as a 34x32 MP4, every frame
+    stretched by imageio's resize under a library warning, while the summary said 33x31."""
+    monkeypatch.chdir(tmp_path)
+    w, h = size
+    assert main(["capture", "cornell", "--frames", "2", "--out", "a.mp4", "--width", str(w), "--height", str(h)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "even width and height" in err[0] and f"{w}x{h}" in err[0], err
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_no_progress_bar_into_a_log(tmp_path):
     """Progress bars are for a terminal: with stderr a pipe or a file, the sequence's and the
     samples' bars leave nothing there (they wrote their carriage-return updates into logs)."""
