@@ -62,6 +62,10 @@ def read_radiance(path) -> np.ndarray:
     """A .npy, .exr or .hdr file as (H, W, C) float32 (C = 3, or 1..4 for .npy/.exr); ValueError."""
     suffix = Path(path).suffix.lower()
     if suffix == ".npy":
+        with open(path, "rb") as f:
+            magic = f.read(6)
+        if magic != b"\x93NUMPY":  # else np.load takes it for a pickle and suggests allow_pickle
+            raise ValueError("not a .npy file (it does not start with the NumPy header)")
         try:
             a = np.load(path)
         except Exception as exc:

@@ -242,3 +242,14 @@ def test_bad_aovs_are_refused(argv, words, tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and words in err[0], err
     assert not out.exists() and not any(tmp_path.glob("AOV*"))
+
+
+def test_a_file_that_is_no_npy_is_not_taken_for_a_pickle(tmp_path, capsys):
+    """A .npy that is not one (text, a truncated download) said 'This file contains pickled
+    (object) data. If you trust the file you can load it unsafely using the `allow_pickle=`
+    keyword argument': the wrong cause, and advice to load it unsafely. Now: no NumPy header."""
+    (tmp_path / "a.npy").write_text("junk\n")
+    np.save(tmp_path / "b.npy", np.ones((4, 4, 3), np.float32))
+    assert main(["compare", str(tmp_path / "a.npy"), str(tmp_path / "b.npy")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "a.npy: not a .npy file" in err[0] and "pickle" not in err[0], err
