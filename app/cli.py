@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 import warnings
 
@@ -11,9 +12,33 @@ from . import settings as S
 from .settings import TONE_MAPS, Settings, listed
 
 
+VECTOR_FLAGS = ("--camera-position", "--camera-target", "--camera-up")
+
+
+def _join_negative_vectors(argv: list[str]) -> list[str]:
+    """`--camera-position -1.5,0.3,2` as `--camera-position=-1.5,0.3,2`: argparse takes a value
+    that starts with '-' for an option unless it is a plain negative number, and refused it
+    ('expected one argument')."""
+    out, i = [], 0
+    while i < len(argv):
+        if argv[i] == "--":
+            return out + argv[i:]
+        if argv[i] in VECTOR_FLAGS and i + 1 < len(argv) and re.match(r"-\.?\d", argv[i + 1]):
+            out.append(f"{argv[i]}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(argv[i])
+        i += 1
+    return out
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line, exit 2 (argparse's default prints usage too)
         raise UserError(f"{self.prog}: {message}")
+
+    def parse_known_args(self, args=None, namespace=None):
+        args = list(sys.argv[1:] if args is None else args)
+        return super().parse_known_args(_join_negative_vectors(args), namespace)
 
 
 def _int_at_least(low: int):

@@ -114,3 +114,19 @@ def test_settings_flags_round_trip():
     assert unflagged == ["ao_strength = 3.0"]
     assert settings_flags(Settings()) == ([], [])
     assert set(SETTING_FLAGS) <= {f.name for f in dataclasses.fields(Settings)}
+
+
+def test_negative_coordinates_after_a_space(tmp_path):
+    """`--camera-position -1.5,0.3,2` (as README writes the flags, and as the viewer's C key copies
+    a view left of the origin) was refused by argparse, which took the value for an option:
+    'argument --camera-position: expected one argument'."""
+    args = build_parser().parse_args(["capture", "x", "--out", "y.png", "--camera-position", "-1.5,0.3,2",
+                                      "--camera-target", "-.5,-1e-3,-2", "--camera-up", "-0,1,0", "--exposure", "-2"])
+    cam = camera_overrides(args)
+    np.testing.assert_allclose(cam["position"], [-1.5, 0.3, 2.0])
+    np.testing.assert_allclose(cam["target"], [-0.5, -1e-3, -2.0])
+    assert args.exposure == -2.0
+    scene = load_scene(write_scene(tmp_path, BODY.format(position="[0.0, 1.5, 3.0]", target="[0.0, 0.3, 0.0]", fov=45.0)))
+    moved = with_camera(scene, {"position": np.array([-2.0, 1.0, -1.5]), "target": np.array([-0.2, -0.4, 0.1])})
+    again = build_parser().parse_args(["capture", "x", "--out", "y.png", *camera_flags(moved.camera).split()])
+    np.testing.assert_allclose(camera_overrides(again)["position"], [-2.0, 1.0, -1.5])
