@@ -259,8 +259,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--buffers", help="directory for every pass's output as PNG")
     c.add_argument("--false-colour", metavar="F.png",
                    help="a false-colour picture (log scale, with its colour bar) of the luminance (cd/m^2) or illuminance (lux)")
-    c.add_argument("--false-colour-of", choices=("luminance", "illuminance"), default="luminance",
-                   help="luminance: what each pixel shows; illuminance: the light falling on its surface")
+    c.add_argument("--false-colour-of", choices=("luminance", "illuminance"), default=None,
+                   help="luminance (the default): what each pixel shows; illuminance: the light falling on its surface")
     c.add_argument("--false-colour-range", metavar="LO,HI", default=None,
                    help="the scale's ends (default: the 1st and 99th percentiles)")
     c.add_argument("--aovs", metavar="F.exr", help="the linear buffers as one multi-layer OpenEXR: radiance, direct and "
@@ -271,7 +271,7 @@ def build_parser() -> argparse.ArgumentParser:
                         f"(anti-aliasing, less VPL noise and dome banding; N times the time), 1..{S.MAX_SAMPLES}")
     c.add_argument("--frames", type=_positive_int, default=None, metavar="N",
                    help="a sequence of N frames along a camera path (--camera-path, else the scene's bench path)")
-    c.add_argument("--fps", type=float, default=30.0, help="frames per second of the sequence (default 30)")
+    c.add_argument("--fps", type=float, default=None, help="frames per second of the sequence (default 30)")
     c.add_argument("--camera-path", metavar="F.json", help="a camera path the viewer recorded (P) for the sequence")
     c.add_argument("--sun-spin", type=float, default=0.0, metavar="DEG_PER_S", help="turn the sun about +Y in the sequence")
     add_render_options(c)
@@ -316,14 +316,21 @@ def _cmd_capture(a) -> int:
         if camera:
             raise UserError("--camera-position/--camera-target/--camera-up/--fov: one view; a sequence follows "
                             "--camera-path or the scene's bench path")
-        if a.buffers or a.false_colour or a.false_colour_range:
-            flag = "--buffers" if a.buffers else "--false-colour" if a.false_colour else "--false-colour-range"
-            raise UserError(f"{flag}: one frame's buffers only (not with --frames, --camera-path, --sun-spin)")
-        info = capture_sequence(a.scene, s, a.out, frames, a.fps, a.hdr, a.camera_path, a.sun_spin,
+        given = [(a.buffers, "--buffers"), (a.false_colour, "--false-colour"),
+                 (a.false_colour_range, "--false-colour-range"), (a.false_colour_of, "--false-colour-of")]
+        for value, flag in given:
+            if value is not None:
+                raise UserError(f"{flag}: one frame's buffers only (not with --frames, --camera-path, --sun-spin)")
+        fps = 30.0 if a.fps is None else a.fps
+        info = capture_sequence(a.scene, s, a.out, frames, fps, a.hdr, a.camera_path, a.sun_spin,
                                 samples=a.samples, aovs=a.aovs)
-        print(f"{a.out}: {info['frames']} frames at {a.fps:g} FPS, {s.width}x{s.height}, {info['triangles']} triangles, "
+        print(f"{a.out}: {info['frames']} frames at {fps:g} FPS, {s.width}x{s.height}, {info['triangles']} triangles, "
               f"load {info['load_s']:.2f} s, render {info['render_s']:.2f} s")
         return 0
+    if a.fps is not None:  # (it was taken and left unused)
+        raise UserError("--fps: the frame rate of a sequence (give --frames N, --camera-path or --sun-spin)")
+    if a.false_colour_of is not None and a.false_colour is None:
+        raise UserError(f"--false-colour-of {a.false_colour_of}: what --false-colour F.png pictures (give that too)")
     fc_range = None
     if a.false_colour_range is not None:
         try:
@@ -333,7 +340,8 @@ def _cmd_capture(a) -> int:
         if len(fc_range) != 2:
             raise UserError(f"--false-colour-range {a.false_colour_range!r}: expected LO,HI")
     info = capture(a.scene, s, a.out, a.hdr, a.buffers, samples=a.samples, camera=camera, aovs=a.aovs,
-                   false_colour=a.false_colour, false_colour_of=a.false_colour_of, false_colour_range=fc_range)
+                   false_colour=a.false_colour, false_colour_of=a.false_colour_of or "luminance",
+                   false_colour_range=fc_range)
     print(f"{a.out}: {s.width}x{s.height}, {info['triangles']} triangles, "
           f"load {info['load_s']:.2f} s, render {info['render_s']:.2f} s")
     return 0

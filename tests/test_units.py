@@ -127,6 +127,11 @@ def test_capture_false_colour_shows_the_lux_the_scene_gives(tmp_path, render):
     (["--false-colour", "FC.png", "--false-colour-range", "abc"], "expected LO,HI"),
     (["--false-colour", "FC.png", "--false-colour-of", "illuminance", "--samples", "2"], "not with --samples"),
     (["--false-colour", "FC.png", "--frames", "2"], "one frame's buffers"),
+    # given without --false-colour it was taken and left unused (exit 0, no picture)
+    (["--false-colour-of", "illuminance"], "--false-colour-of illuminance: what --false-colour F.png pictures"),
+    (["--false-colour-of", "luminance", "--frames", "2", "--out", "f_%d.png"], "--false-colour-of: one frame's buffers"),
+    # so was --fps without a sequence
+    (["--fps", "24"], "--fps: the frame rate of a sequence"),
 ])
 def test_bad_false_colour_is_refused(argv, words, tmp_path, capsys):
     from app.cli import main
