@@ -326,12 +326,14 @@ def check_sequence_outputs(out: str, hdr: str | None, frames: int, aovs: str | N
 
 
 class _VideoWriter:
-    """Frames (H, W, 3) uint8 into `tmp` as an MP4 (H.264 through imageio-ffmpeg's ffmpeg,
-    yuv420p) or an animated GIF (Pillow), by the suffix of `path`."""
+    """Frames (H, W, 3) uint8 into `tmp` as an MP4 (H.264, yuv420p, by imageio-ffmpeg's ffmpeg)
+    or an animated GIF (Pillow), by the suffix of `path`. ffmpeg runs as a pipe whose exit
+    status finish() checks: an MP4 it could not finish (a full disk fails the trailer) is an
+    OSError with ffmpeg's reason, not a truncated file."""
 
     def __init__(self, tmp: Path, path: str, fps: float):
         self.tmp, self.gif, self.fps = tmp, Path(path).suffix.lower() == ".gif", fps
-        self.frames, self._ffmpeg = [], None
+        self.frames, self._ffmpeg, self._log = [], None, None
 
     def add(self, rgb: np.ndarray) -> None:
         if self.gif:
@@ -340,25 +342,59 @@ class _VideoWriter:
             self.frames.append(Image.fromarray(rgb))
             return
         if self._ffmpeg is None:
+            import subprocess
+            import tempfile
+
             import imageio_ffmpeg
 
             h, w = rgb.shape[:2]
-            self._ffmpeg = imageio_ffmpeg.write_frames(str(self.tmp), (w, h), fps=self.fps, codec="libx264",
-                                                       pix_fmt_out="yuv420p", quality=8, macro_block_size=2,
-                                                       ffmpeg_log_level="error", output_params=["-f", "mp4"])
-            self._ffmpeg.send(None)
-        self._ffmpeg.send(np.ascontiguousarray(rgb))
+            cmd = [imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-f", "rawvideo", "-vcodec", "rawvideo", "-s", f"{w}x{h}",
+                   "-pix_fmt", "rgb24", "-r", repr(float(self.fps)), "-i", "-", "-an", "-vcodec", "libx264",
+                   "-pix_fmt", "yuv420p", "-crf", "10", "-v", "error", "-f", "mp4", str(self.tmp)]
+            self._log = tempfile.TemporaryFile()  # ffmpeg's messages: the reason if it fails
+            self._ffmpeg = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._log)
+        try:
+            self._ffmpeg.stdin.write(np.ascontiguousarray(rgb, np.uint8).tobytes())
+        except BrokenPipeError:  # ffmpeg quit: its reason
+            self._finish_ffmpeg()
+            raise OSError("ffmpeg stopped taking frames") from None
 
     def finish(self) -> None:
         if self.frames:
             self.frames[0].save(self.tmp, format="GIF", save_all=True, append_images=self.frames[1:],
                                 duration=gif_delays_ms(len(self.frames), self.fps), loop=0)
-        self.close()
+        if self._ffmpeg is not None:
+            self._finish_ffmpeg()
+
+    def _finish_ffmpeg(self) -> None:
+        """Close ffmpeg's input, wait for it; OSError (its last message) unless it exited 0."""
+        p, log = self._ffmpeg, self._log
+        self._ffmpeg = self._log = None
+        try:
+            try:
+                p.stdin.close()
+            except BrokenPipeError:
+                pass
+            rc = p.wait()
+            if rc != 0:
+                log.seek(0)
+                lines = [ln.strip() for ln in log.read().decode("utf-8", "replace").splitlines() if ln.strip()]
+                why = lines[-1] if lines else f"exit status {rc}"
+                if why.startswith("[") and "] " in why:  # '[out#0/mp4 @ 0x55...] Error writing trailer: ...'
+                    why = why.split("] ", 1)[1]
+                raise OSError(f"ffmpeg: {why}")
+        finally:
+            log.close()
 
     def close(self) -> None:
+        """Stop ffmpeg without a check (a run that failed elsewhere discards the file)."""
         if self._ffmpeg is not None:
-            self._ffmpeg.close()
-            self._ffmpeg = None
+            p, self._ffmpeg = self._ffmpeg, None
+            p.kill()
+            p.wait()
+            p.stdin.close()
+            self._log.close()
+            self._log = None
 
 
 def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int, fps: float = 30.0,

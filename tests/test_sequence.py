@@ -215,3 +215,25 @@ def test_mp4_without_imageio_ffmpeg_says_what_to_install(tmp_path, monkeypatch):
     with pytest.raises(UserError, match=r"radiance\[video\]"):
         check_sequence_outputs(str(tmp_path / "a.mp4"), None, 3)
     assert check_sequence_outputs(str(tmp_path / "a.gif"), None, 3) == "video"  # a GIF needs nothing more
+
+
+def test_mp4_that_ffmpeg_cannot_finish_is_an_error(tmp_path, capsys, ctx, monkeypatch):
+    """On a full disk ffmpeg fails writing the MP4's trailer: capture printed ffmpeg's two lines,
+    exited 0 and left a truncated .mp4 (a 48 KiB tmpfs, 30 frames at 320x240). Now one line with
+    ffmpeg's reason, exit 2, no file. (An ffmpeg stand-in that fails as that one did.)"""
+    import app.capture as capture_mod
+    import imageio_ffmpeg
+
+    fake = tmp_path / "ffmpeg"
+    fake.write_text("#!/bin/sh\ncat > /dev/null\n"
+                    "echo '[out#0/mp4 @ 0x55d0] Error writing trailer: No space left on device' >&2\nexit 1\n")
+    fake.chmod(0o755)
+    monkeypatch.setattr(imageio_ffmpeg, "get_ffmpeg_exe", lambda: str(fake))
+    monkeypatch.setattr(capture_mod, "create_context", lambda: ctx)
+    monkeypatch.setattr(ctx, "release", lambda: None)
+    out = tmp_path / "v" / "a.mp4"
+    out.parent.mkdir()
+    assert main(["capture", "cornell", "--frames", "2", "--out", str(out), *SIZE]) == 2
+    err = [e for e in capsys.readouterr().err.strip().splitlines() if not e.startswith("capture cornell")]
+    assert len(err) == 1 and f"--out {out}: cannot write (ffmpeg: Error writing trailer: No space left on device)" in err[0], err
+    assert list(out.parent.iterdir()) == []
