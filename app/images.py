@@ -3,6 +3,7 @@ or Radiance RGBE (.hdr), buffer views."""
 
 from __future__ import annotations
 
+import io
 import math
 from pathlib import Path
 
@@ -22,9 +23,11 @@ def write_png(path, img: np.ndarray) -> None:
 
 
 def write_npy(path, arr: np.ndarray) -> None:
+    buf = io.BytesIO()  # np.save into a real file writes with fwrite(), whose short write on a full disk
+    np.save(buf, np.ascontiguousarray(arr, np.float32))  # is "12288 requested and 992 written"; write() says ENOSPC
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as fh:
-            np.save(fh, np.ascontiguousarray(arr, np.float32))
+            fh.write(buf.getbuffer())
 
 
 # Linear radiance files: float32 .npy (H, W, 3), OpenEXR (32-bit float R, G, B; ZIP), RGBE .hdr

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import OpenEXR
@@ -253,3 +254,23 @@ def test_a_file_that_is_no_npy_is_not_taken_for_a_pickle(tmp_path, capsys):
     assert main(["compare", str(tmp_path / "a.npy"), str(tmp_path / "b.npy")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "a.npy: not a .npy file" in err[0] and "pickle" not in err[0], err
+
+
+def test_npy_that_the_disk_cannot_take_says_why(tmp_path):
+    """`reference cornell --out r.npy` (and capture --hdr r.npy) on a full disk said 'cannot write
+    (12288 requested and 992 written)': numpy's fwrite() count, no reason. Here a file size
+    limit (RLIMIT_FSIZE, its signal ignored) stops the write part way as a full disk does."""
+    resource = pytest.importorskip("resource")
+    import signal
+
+    old_sig = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    old_lim = resource.getrlimit(resource.RLIMIT_FSIZE)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (4096, old_lim[1]))
+    try:
+        with pytest.raises(OSError) as exc:
+            images.write_npy(tmp_path / "r.npy", np.ones((64, 64, 3), np.float32))
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, old_lim)
+        signal.signal(signal.SIGXFSZ, old_sig)
+    assert exc.value.errno is not None and exc.value.strerror, exc.value
+    assert list(tmp_path.iterdir()) == []
