@@ -502,6 +502,7 @@ def _load_toml(path: Path) -> Scene:
 
     lo = np.min([m.positions.min(axis=0) for m in meshes], axis=0).astype(np.float64)
     hi = np.max([m.positions.max(axis=0) for m in meshes], axis=0).astype(np.float64)
+    _check_some_area(path, meshes)
     _warn_small_scene(path, float(np.max(hi - lo)), ao_radius)
     if camera is None:
         camera = frame_bounds(lo, hi)
@@ -544,6 +545,7 @@ def _load_bare_mesh(path: Path) -> Scene:
         warnings.warn(f"{path.name}: {size:.4g} m across; lengths are metres here (the obscurance radius, the VPL "
                       "clamp): if the file is in centimetres or millimetres, give it a scene file with [[mesh]] "
                       "scale = [0.01, 0.01, 0.01] or [0.001, 0.001, 0.001]", stacklevel=2)
+    _check_some_area(path, meshes)
     _warn_small_scene(path, size, None)
     camera = bare.get("camera") or frame_bounds(lo, hi, fov_y=45.0)  # the file's own camera if it has one
     suns, spots, points = gltf.lights(bare["gltf"], path)
@@ -559,6 +561,19 @@ def _load_bare_mesh(path: Path) -> Scene:
 
 
 SMALL_SCENE = 0.25  # m across: under this the fixed VPL clamp and obscurance radius take half the indirect light or more
+
+
+def _check_some_area(path: Path, meshes: list[Mesh]) -> None:
+    """SceneError when no triangle of the scene has an area (its vertices all at one point, or on
+    one line): nothing would be drawn, and the small-scene warning's fixes (--vpl-eps and
+    --ao-radius a hundredth and a quarter of 0 m) are values the flags refuse."""
+    for m in meshes:
+        t = m.positions.astype(np.float64)[m.indices.astype(np.int64)]
+        if len(t) and np.any(np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1) > 0):
+            return
+    n = sum(len(m.indices) for m in meshes)
+    raise SceneError(f"{path}: none of its {n} triangles has an area (every vertex at one point or on one line): "
+                     "nothing to draw")
 
 
 def _warn_small_scene(path: Path, size: float, ao_radius: float | None) -> None:

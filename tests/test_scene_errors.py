@@ -36,6 +36,11 @@ CASES = {
     "wrong_type": (GOOD_HEAD.replace("[0.0, 1.0, 3.0]", '"here"') + PLANE, {}, ["camera.position", "list of 3"]),
     "nan_vertex": (GOOD_HEAD + '[[mesh]]\nfile = "bad.obj"\n', {"bad.obj": "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n"}, ["mesh[0].file", "NaN"]),
     "inf_vertex": (GOOD_HEAD + '[[mesh]]\nfile = "bad.obj"\n', {"bad.obj": "v 0 0 0\nv inf 0 0\nv 0 1 0\nf 1 2 3\n"}, ["mesh[0].file", "infinite"]),
+    # drawn as an empty image, with a small-scene warning that advised --vpl-eps 0 --ao-radius 0 (refused)
+    "all_vertices_at_one_point": (GOOD_HEAD + '[[mesh]]\nfile = "pt.obj"\n', {"pt.obj": "v 1 1 1\nv 1 1 1\nv 1 1 1\nf 1 2 3\n"},
+                                  ["none of its 1 triangles has an area"]),
+    "collinear_triangles": (GOOD_HEAD + '[[mesh]]\nfile = "line.obj"\n', {"line.obj": "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\nf 3 2 1\n"},
+                            ["none of its 2 triangles has an area"]),
     "no_faces": (GOOD_HEAD + '[[mesh]]\nfile = "pts.obj"\n', {"pts.obj": "v 0 0 0\nv 1 0 0\nv 0 1 0\n"}, ["mesh[0].file", "no"]),
     "negative_irradiance": (GOOD_HEAD + PLANE + "[sun]\ndirection = [0, 1, 0]\nirradiance = [1.0, -2.0, 1.0]\n", {}, ["sun.irradiance", "below 0"]),
     "zero_byte_mesh": (GOOD_HEAD + '[[mesh]]\nfile = "empty.glb"\n', {"empty.glb": ""}, ["mesh[0].file", "empty"]),
