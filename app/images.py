@@ -243,8 +243,8 @@ def write_rgbe(path, img: np.ndarray) -> None:
 
 
 def read_image(path) -> np.ndarray:
-    """Linear radiance (.npy, .exr, .hdr) as float32, or an 8-bit image as float32 in [0, 1]
-    (still sRGB-encoded)."""
+    """Linear radiance (.npy, .exr, .hdr) as float32, or an 8-bit (or 16-bit grey) image as
+    float32 in [0, 1] (still sRGB-encoded)."""
     p = Path(path)
     if not p.is_file():
         raise UserError(f"{path}: file not found")
@@ -255,7 +255,12 @@ def read_image(path) -> np.ndarray:
             raise UserError(f"{path}: {exc}") from None
         return a[..., :3]
     try:
-        return np.asarray(Image.open(p).convert("RGB"), np.float32) / 255.0
+        with Image.open(p) as im:
+            if im.mode.startswith("I;16") or (im.mode == "I" and im.format == "PNG"):
+                # 16-bit grey (Pillow's "I" for a PNG): convert("RGB") clips it at 255 of 65535
+                grey = np.asarray(im, np.float32) / 65535.0
+                return np.repeat(grey[..., None], 3, axis=2)
+            return np.asarray(im.convert("RGB"), np.float32) / 255.0
     except Exception as exc:
         raise UserError(f"{path}: not a readable image ({exc})") from None
 

@@ -156,3 +156,18 @@ def test_written_files_get_the_umask_mode_and_no_temporary_stays(tmp_path):
     for name in ("a.png", "a.npy"):
         assert stat.S_IMODE((tmp_path / name).stat().st_mode) == 0o644
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.npy", "a.png"]
+
+
+def test_a_16_bit_grey_png_is_read_at_its_scale(tmp_path, capsys):
+    """A 16-bit grey PNG against the same picture at 8 bits: compare said mean ratio 1.9958,
+    relative MSE 270 (Pillow's convert('RGB') clips 16-bit values at 255); now the same picture."""
+    from PIL import Image
+
+    grey = np.linspace(0, 65535, 64 * 48).reshape(48, 64).astype(np.uint16)
+    Image.fromarray(grey).save(tmp_path / "a16.png")
+    images.write_png(tmp_path / "b8.png", np.repeat((grey >> 8).astype(np.uint8)[..., None], 3, axis=2))
+    img = images.read_image(tmp_path / "a16.png")
+    assert img.shape == (48, 64, 3) and abs(float(img.max()) - 1.0) < 1e-6
+    assert main(["compare", str(tmp_path / "a16.png"), str(tmp_path / "b8.png"), "--json", str(tmp_path / "m.json")]) == 0
+    m = json.loads((tmp_path / "m.json").read_text())
+    assert all(abs(r - 1.0) < 0.01 for r in m["ratio"]) and m["flip"] < 0.05, m
