@@ -209,6 +209,7 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
         rad = render_samples(frame, samples, progress=samples > 1)
         ctx.finish()
         t_render = time.perf_counter() - t1
+        warn_if_unlit(frame)
         rgb = frame.image()
         with outputs.Outputs() as outs:  # all land together, or none
             if buffers:
@@ -267,6 +268,15 @@ def _is_pattern(p: str) -> bool:
         return "%" in p and p % 0 != p % 1
     except (TypeError, ValueError):
         return False
+
+
+def warn_if_unlit(frame: Frame) -> None:
+    """A warning when nothing lit the surfaces of the frame just rendered (no sun, or one of
+    0 W/m^2, no dome lights, spots, point lights or area-light samples): its picture is black
+    (but for emitters), which a capture wrote without a word."""
+    if not (frame.dir_lights or frame.spots):
+        warnings.warn(f"{frame.scene.name}: nothing lights the surfaces (no sun, sky, spots, point or area lights): "
+                      "the image is black but for emissive surfaces", stacklevel=2)
 
 
 def is_sequence_path(out: str) -> bool:
@@ -460,6 +470,8 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
                 if sun_spin and base_sun is not None:
                     frame.scene.sun = spun_sun(base_sun, sun_spin, t)
                 rad = render_samples(frame, samples, path.at(t) if path is not None else camera_at(scene, t), t)
+                if k == 0:
+                    warn_if_unlit(frame)
                 rgb = frame.image()
                 if video is not None:
                     with outs.guard(out, "--out"):

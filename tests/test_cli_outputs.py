@@ -438,3 +438,17 @@ def test_rgbe_header_is_checked_before_allocating(tmp_path, capsys, res, needle)
     with pytest.raises(ValueError, match=needle):
         images.read_rgbe(p)
     refused(capsys, ["compare", str(p), str(p)], "big.hdr", needle)
+
+
+def test_a_scene_that_nothing_lights_is_warned_of(tmp_path, capsys, session_ctx):
+    """A scene without a sun, sky, spot, point light or emitter was captured as a black PNG with
+    exit 0 and not a word (`radiance info` says 'no lights', the viewer shows a note)."""
+    (tmp_path / "dark.toml").write_text('name = "dark"\n[[mesh]]\nprimitive = "plane"\nsize = [2.0, 2.0]\n')
+    with pytest.warns(UserWarning, match="dark: nothing lights the surfaces"):
+        assert main(["capture", str(tmp_path / "dark.toml"), "--out", str(tmp_path / "d.png"), *SIZE]) == 0
+    import warnings
+
+    with warnings.catch_warnings(record=True) as got:
+        warnings.simplefilter("always")
+        assert main(["capture", "cornell", "--out", str(tmp_path / "c.png"), *SIZE]) == 0
+    assert not [w for w in got if "nothing lights" in str(w.message)]
