@@ -1269,7 +1269,7 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     transmittance = _transmittance(mat, path, gltf_ext)
     normal_map, normal_scale, height = (None, 1.0, None) if transmittance is not None else \
         _normal_map(mat, path, uvs is not None, gltf_ext)
-    emission = _emission(mat, gltf_ext, path)
+    emission = _emission(mat, gltf_ext, path, c, key)
     emission_texture = _emission_texture(mat, path, uvs is not None) if emission is not None else None
     occlusion = _occlusion(mat, path, uvs is not None) if transmittance is None else None
     if texture is None and normal_map is None and height is None and emission_texture is None and occlusion is None:
@@ -1575,9 +1575,12 @@ def _normal_map(mat, path: Path, has_uvs: bool, gltf_ext: dict | None = None):
     return np.ascontiguousarray(rgb), float(scale), None
 
 
-def _emission(mat, gltf_ext: dict | None = None, path: Path | None = None) -> np.ndarray | None:
+def _emission(mat, gltf_ext: dict | None = None, path: Path | None = None, c: _Checker | None = None,
+              key: str = "mesh") -> np.ndarray | None:
     """Emitted radiance (W/sr/m^2) of a material: MTL Ke (1 when only a map_Ke is given), glTF
-    emissiveFactor (x its KHR_materials_emissive_strength, by material name); None if black."""
+    emissiveFactor (x its KHR_materials_emissive_strength, by material name); None if black.
+    With a checker `c`, one that is not finite or beyond float32 (an MTL `Ke 1e39 1 1` made inf
+    pixels, `Ke nan 1 1` went dark without a word) is its error, as a scene file's emission is."""
     if mat is None:
         return None
     if hasattr(mat, "emissiveFactor"):
@@ -1592,6 +1595,10 @@ def _emission(mat, gltf_ext: dict | None = None, path: Path | None = None) -> np
         e = _floats(kw.get("ke", [1.0] if kw.get("map_ke") else []))
     if len(e) == 1:
         e = e * 3
+    if len(e) == 3 and c is not None and not all(math.isfinite(x) and abs(x) <= FLOAT32_MAX for x in e):
+        c.fail(key, f"{path.name if path is not None else '?'}: material {getattr(mat, 'name', None) or '?'!r}: "
+                    f"emission [{', '.join(f'{x:g}' for x in e)}] is not finite or beyond float32's range "
+                    f"(+-{FLOAT32_MAX:.3g}), which the GPU computes in")
     if len(e) != 3 or not all(math.isfinite(x) for x in e):
         return None
     e = np.maximum(np.array(e, np.float64), 0.0)

@@ -215,6 +215,13 @@ def _buffer(doc, data: bytes):
 PLY_HEAD = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
 PLY_FACES = "element face 1\nproperty list uchar int vertex_indices\n"
 FAILS = {  # case: (make(tmp_path) -> the file, what the one line says)
+    # an emission float32 cannot hold made inf pixels (exit 0); a NaN one went dark without a word
+    "mtl_ke_beyond_float32": (lambda t: _obj(t, mtl="Ke 1e39 1 1"), "material 'a': emission [1e+39, 1, 1] is not finite"),
+    "mtl_ke_nan": (lambda t: _obj(t, mtl="Ke nan 1 1"), "material 'a': emission [nan, 1, 1] is not finite"),
+    "gltf_emissive_strength_beyond_float32": (
+        lambda t: _gltf(t, lambda d: d["materials"][0].update(
+            emissiveFactor=[1.0, 1.0, 1.0], extensions={"KHR_materials_emissive_strength": {"emissiveStrength": 1e39}})),
+        "emission [1e+39, 1e+39, 1e+39] is not finite"),
     "glb_garbage": (lambda t: (t / "f.glb").write_bytes(np.random.default_rng(1).bytes(200)) and t / "f.glb",
                     "f.glb: not a GLB file (no glTF header)"),
     "glb_truncated": (lambda t: _glb(t, cut=-100), "truncated: "),
