@@ -4,6 +4,7 @@ with --frames N, a sequence along a camera path as numbered files or a video."""
 from __future__ import annotations
 
 import math
+import os
 import time
 import warnings
 from pathlib import Path
@@ -251,22 +252,29 @@ def gif_delays_ms(frames: int, fps: float) -> list[int]:
     return [10 * (b - a) for a, b in zip([0] + ends[:-1], ends)]
 
 
+def _in_name(pattern: str) -> bool:
+    """Whether the file name (not a directory: `runs/100%/f_%04d.png`) has a '%'."""
+    return "%" in os.path.basename(pattern)
+
+
 def _numbered(pattern: str, k: int) -> str:
+    """The pattern's file name formatted with k; its directories stay as they are."""
+    head, name = os.path.split(pattern)
     try:
-        return pattern % k
+        return os.path.join(head, name % k) if head else name % k
     except (TypeError, ValueError) as exc:
         raise UserError(f"{pattern}: not a frame-number pattern such as frames/f_%04d.png ({exc})") from None
 
 
 def frame_path(pattern: str, k: int) -> str:
     """Frame k's file of a sequence's --out/--hdr/--aovs (a pattern, or one file for one frame)."""
-    return _numbered(pattern, k) if "%" in pattern else pattern
+    return _numbered(pattern, k) if _in_name(pattern) else pattern
 
 
 def _is_pattern(p: str) -> bool:
     try:
-        return "%" in p and p % 0 != p % 1
-    except (TypeError, ValueError):
+        return _in_name(p) and _numbered(p, 0) != _numbered(p, 1)
+    except UserError:
         return False
 
 
@@ -301,7 +309,7 @@ def check_sequence_outputs(out: str, hdr: str | None, frames: int, aovs: str | N
     may be a plain .png); --hdr and --aovs must be patterns too; no file is one of `inputs`
     ((path, name) pairs: the scene's files). UserError otherwise, before rendering."""
     def numbered(p):
-        return "%" in p and _numbered(p, 0) != _numbered(p, 1)
+        return _in_name(p) and _numbered(p, 0) != _numbered(p, 1)
 
     kind = "video" if Path(out).suffix.lower() in VIDEO_SUFFIXES else "files"
     if kind == "files":
@@ -312,11 +320,11 @@ def check_sequence_outputs(out: str, hdr: str | None, frames: int, aovs: str | N
     if hdr is not None:
         if frames > 1 and not numbered(hdr):
             raise UserError(f"--hdr {hdr}: a sequence needs a frame-number pattern (frames/f_%04d.exr)")
-        images.check_hdr_path(_numbered(hdr, 0) if "%" in hdr else hdr, "--hdr")
+        images.check_hdr_path(frame_path(hdr, 0), "--hdr")
     if aovs is not None:
         if frames > 1 and not numbered(aovs):
             raise UserError(f"--aovs {aovs}: a sequence needs a frame-number pattern (frames/aov_%04d.exr)")
-        if Path(_numbered(aovs, 0) if "%" in aovs else aovs).suffix.lower() != ".exr":
+        if Path(frame_path(aovs, 0)).suffix.lower() != ".exr":
             raise UserError(f"--aovs {aovs}: the buffers are written as one multi-layer OpenEXR (.exr) a frame")
     if kind == "video":
         outputs.check_file(out, "--out")

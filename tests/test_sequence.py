@@ -237,3 +237,16 @@ def test_mp4_that_ffmpeg_cannot_finish_is_an_error(tmp_path, capsys, ctx, monkey
     err = [e for e in capsys.readouterr().err.strip().splitlines() if not e.startswith("capture cornell")]
     assert len(err) == 1 and f"--out {out}: cannot write (ffmpeg: Error writing trailer: No space left on device)" in err[0], err
     assert list(out.parent.iterdir()) == []
+
+
+def test_a_percent_sign_in_a_directory_is_not_the_frame_number(tmp_path):
+    """`--out 'runs/100%/f_%03d.png' --frames 2` was refused: 'not a frame-number pattern ...
+    (unsupported format character '/' (0x2f) at index 4)', the whole path being %-formatted. The
+    number goes into the file name; a directory's '%' stays as it is."""
+    from app.capture import check_sequence_outputs, frame_path
+
+    d = tmp_path / "100%"
+    d.mkdir()
+    assert frame_path(str(d / "f_%03d.png"), 7) == str(d / "f_007.png")
+    assert check_sequence_outputs(str(d / "f_%03d.png"), str(d / "h_%d.npy"), 2) == "files"
+    assert frame_path(str(d / "one.png"), 3) == str(d / "one.png")
