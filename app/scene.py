@@ -1011,6 +1011,10 @@ def _obj_checked(data: bytes) -> bytes:
         data = data.replace(b"\r", b"\n")
     # as trimesh reads it: a statement after each "\n", a line that ends in a backslash joined to the next
     text = b"\n" + data.replace(b"\r\n", b"\n").replace(b"\\\n", b"")
+    short = re.search(rb"\n[ \t]*v(?:[ \t]+[^ \t\r\n#]+){0,2}[ \t]*(?=[\r\n#]|$)", text)
+    if short:  # trimesh makes every vertex of the file 2-D (positions of shape (N, 2)) and fails later
+        number = text[:short.start() + 1].count(b"\n")
+        raise ValueError(f"line {number}: {short.group().strip().decode('latin-1')[:60]!r}: a vertex needs x, y and z")
     fixed = None
     if (cr_only or b"\t" in data or b"\n " in text or re.search(rb"\n[flp] [^\n]*[ /]-", text)
             or re.search(rb"\n(?:v[tn]?|[flp])[ \t][^\n#]*#", text)):
