@@ -175,6 +175,9 @@ def unquote(uri: str) -> str:
     return decode(uri)
 
 
+# the accessor types the specification gives the vertex attributes (3.7.2.1)
+ATTRIBUTE_TYPES = {"POSITION": ("VEC3",), "NORMAL": ("VEC3",), "TANGENT": ("VEC4",), "TEXCOORD": ("VEC2",),
+                   "COLOR": ("VEC3", "VEC4")}
 COMPONENTS = {5120: "i1", 5121: "u1", 5122: "<i2", 5123: "<u2", 5125: "<u4", 5126: "<f4"}
 INTEGER_RANGE = {5120: 127.0, 5121: 255.0, 5122: 32767.0, 5123: 65535.0}  # a normalized one's largest value
 WIDTHS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
@@ -328,8 +331,15 @@ def check(path: Path, doc: dict, buffers: "Buffers | None" = None) -> None:
             attributes = prim.get("attributes") if isinstance(prim, dict) else None
             if not isinstance(attributes, dict):
                 raise ValueError(f"{where} has no attributes")
+            if "POSITION" not in attributes:  # (trimesh: KeyError: 'POSITION')
+                raise ValueError(f"{where} has no POSITION attribute")
             for name, a in attributes.items():
-                ref(a, "accessors", f"{where} {name}")
+                acc = ref(a, "accessors", f"{where} {name}")
+                want = ATTRIBUTE_TYPES.get(name.split("_")[0] if name.startswith(("TEXCOORD_", "COLOR_")) else name)
+                if want is not None and isinstance(acc, dict) and acc.get("type") not in want:
+                    # (a VEC2 POSITION: trimesh made 2-D vertices and the loader failed later)
+                    raise ValueError(f"{where} {name}: accessor {a} is {json_text(acc.get('type'))}, "
+                                     f"glTF's {name} is {' or '.join(want)}")
             for key, target in (("indices", "accessors"), ("material", "materials")):
                 if key in prim:
                     ref(prim[key], target, f"{where} {key}")

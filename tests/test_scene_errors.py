@@ -218,6 +218,10 @@ FAILS = {  # case: (make(tmp_path) -> the file, what the one line says)
     # trimesh made every vertex 2-D and the loader failed with a traceback (AxisError / broadcast)
     "obj_vertex_of_two_numbers": (lambda t: _obj(t, obj="v 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"),
                                   "line 1: 'v 0 0': a vertex needs x, y and z"),
+    # a VEC2 POSITION: trimesh made 2-D vertices and the loader ended in a traceback (AxisError)
+    "gltf_position_vec2": (lambda t: _gltf(t, lambda d: d["accessors"][d["meshes"][0]["primitives"][0]["attributes"]["POSITION"]]
+                                            .update(type="VEC2")),
+                           "POSITION: accessor 0 is \"VEC2\", glTF's POSITION is VEC3"),
     # an emission float32 cannot hold made inf pixels (exit 0); a NaN one went dark without a word
     "mtl_ke_beyond_float32": (lambda t: _obj(t, mtl="Ke 1e39 1 1"), "material 'a': emission [1e+39, 1, 1] is not finite"),
     "mtl_ke_nan": (lambda t: _obj(t, mtl="Ke nan 1 1"), "material 'a': emission [nan, 1, 1] is not finite"),
