@@ -4,6 +4,7 @@ with --frames N, a sequence along a camera path as numbered files or a video."""
 from __future__ import annotations
 
 import math
+import os
 import time
 import warnings
 from pathlib import Path
@@ -196,7 +197,7 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
         if p is not None:
             check_frame_path(p, flag)
             outputs.check_file(p, flag)
-    outputs.check_distinct(named)
+    outputs.check_distinct(named, inputs=outputs.scene_inputs(scene_name))
     if buffers:
         outputs.check_dir(buffers, "--buffers")
     t0 = time.perf_counter()
@@ -209,6 +210,7 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
         rad = render_samples(frame, samples, progress=samples > 1)
         ctx.finish()
         t_render = time.perf_counter() - t1
+        warn_if_unlit(frame)
         rgb = frame.image()
         with outputs.Outputs() as outs:  # all land together, or none
             if buffers:
@@ -250,23 +252,39 @@ def gif_delays_ms(frames: int, fps: float) -> list[int]:
     return [10 * (b - a) for a, b in zip([0] + ends[:-1], ends)]
 
 
+def _in_name(pattern: str) -> bool:
+    """Whether the file name (not a directory: `runs/100%/f_%04d.png`) has a '%'."""
+    return "%" in os.path.basename(pattern)
+
+
 def _numbered(pattern: str, k: int) -> str:
+    """The pattern's file name formatted with k; its directories stay as they are."""
+    head, name = os.path.split(pattern)
     try:
-        return pattern % k
+        return os.path.join(head, name % k) if head else name % k
     except (TypeError, ValueError) as exc:
         raise UserError(f"{pattern}: not a frame-number pattern such as frames/f_%04d.png ({exc})") from None
 
 
 def frame_path(pattern: str, k: int) -> str:
     """Frame k's file of a sequence's --out/--hdr/--aovs (a pattern, or one file for one frame)."""
-    return _numbered(pattern, k) if "%" in pattern else pattern
+    return _numbered(pattern, k) if _in_name(pattern) else pattern
 
 
 def _is_pattern(p: str) -> bool:
     try:
-        return "%" in p and p % 0 != p % 1
-    except (TypeError, ValueError):
+        return _in_name(p) and _numbered(p, 0) != _numbered(p, 1)
+    except UserError:
         return False
+
+
+def warn_if_unlit(frame: Frame) -> None:
+    """A warning when nothing lit the surfaces of the frame just rendered (no sun, or one of
+    0 W/m^2, no dome lights, spots, point lights or area-light samples): its picture is black
+    (but for emitters), which a capture wrote without a word."""
+    if not (frame.dir_lights or frame.spots):
+        warnings.warn(f"{frame.scene.name}: nothing lights the surfaces (no sun, sky, spots, point or area lights): "
+                      "the image is black but for emissive surfaces", stacklevel=2)
 
 
 def is_sequence_path(out: str) -> bool:
@@ -286,12 +304,12 @@ def check_frame_path(path: str, flag: str) -> None:
         raise UserError(f"--out {path}: a single frame is written as .png, not {suffix or 'a file without a suffix'}")
 
 
-def check_sequence_outputs(out: str, hdr: str | None, frames: int, aovs: str | None = None) -> str:
+def check_sequence_outputs(out: str, hdr: str | None, frames: int, aovs: str | None = None, inputs=()) -> str:
     """'video' or 'files' for a sequence's --out (a .mp4/.gif, or a pattern with %d; one frame
-    may be a plain .png); --hdr and --aovs must be patterns too. UserError otherwise, before
-    rendering."""
+    may be a plain .png); --hdr and --aovs must be patterns too; no file is one of `inputs`
+    ((path, name) pairs: the scene's files). UserError otherwise, before rendering."""
     def numbered(p):
-        return "%" in p and _numbered(p, 0) != _numbered(p, 1)
+        return _in_name(p) and _numbered(p, 0) != _numbered(p, 1)
 
     kind = "video" if Path(out).suffix.lower() in VIDEO_SUFFIXES else "files"
     if kind == "files":
@@ -302,11 +320,11 @@ def check_sequence_outputs(out: str, hdr: str | None, frames: int, aovs: str | N
     if hdr is not None:
         if frames > 1 and not numbered(hdr):
             raise UserError(f"--hdr {hdr}: a sequence needs a frame-number pattern (frames/f_%04d.exr)")
-        images.check_hdr_path(_numbered(hdr, 0) if "%" in hdr else hdr, "--hdr")
+        images.check_hdr_path(frame_path(hdr, 0), "--hdr")
     if aovs is not None:
         if frames > 1 and not numbered(aovs):
             raise UserError(f"--aovs {aovs}: a sequence needs a frame-number pattern (frames/aov_%04d.exr)")
-        if Path(_numbered(aovs, 0) if "%" in aovs else aovs).suffix.lower() != ".exr":
+        if Path(frame_path(aovs, 0)).suffix.lower() != ".exr":
             raise UserError(f"--aovs {aovs}: the buffers are written as one multi-layer OpenEXR (.exr) a frame")
     if kind == "video":
         outputs.check_file(out, "--out")
@@ -315,7 +333,7 @@ def check_sequence_outputs(out: str, hdr: str | None, frames: int, aovs: str | N
         for k in range(frames if p is not None else 0):  # every frame's file: none is a directory
             outputs.check_file(frame_path(p, k), flag)
             every.append((frame_path(p, k), flag))
-    outputs.check_distinct(every)
+    outputs.check_distinct(every, inputs=inputs)
     if kind == "video" and Path(out).suffix.lower() == ".mp4":
         try:
             import imageio_ffmpeg  # noqa: F401
@@ -326,12 +344,14 @@ def check_sequence_outputs(out: str, hdr: str | None, frames: int, aovs: str | N
 
 
 class _VideoWriter:
-    """Frames (H, W, 3) uint8 into `tmp` as an MP4 (H.264 through imageio-ffmpeg's ffmpeg,
-    yuv420p) or an animated GIF (Pillow), by the suffix of `path`."""
+    """Frames (H, W, 3) uint8 into `tmp` as an MP4 (H.264, yuv420p, by imageio-ffmpeg's ffmpeg)
+    or an animated GIF (Pillow), by the suffix of `path`. ffmpeg runs as a pipe whose exit
+    status finish() checks: an MP4 it could not finish (a full disk fails the trailer) is an
+    OSError with ffmpeg's reason, not a truncated file."""
 
     def __init__(self, tmp: Path, path: str, fps: float):
         self.tmp, self.gif, self.fps = tmp, Path(path).suffix.lower() == ".gif", fps
-        self.frames, self._ffmpeg = [], None
+        self.frames, self._ffmpeg, self._log = [], None, None
 
     def add(self, rgb: np.ndarray) -> None:
         if self.gif:
@@ -340,25 +360,59 @@ class _VideoWriter:
             self.frames.append(Image.fromarray(rgb))
             return
         if self._ffmpeg is None:
+            import subprocess
+            import tempfile
+
             import imageio_ffmpeg
 
             h, w = rgb.shape[:2]
-            self._ffmpeg = imageio_ffmpeg.write_frames(str(self.tmp), (w, h), fps=self.fps, codec="libx264",
-                                                       pix_fmt_out="yuv420p", quality=8, macro_block_size=2,
-                                                       ffmpeg_log_level="error", output_params=["-f", "mp4"])
-            self._ffmpeg.send(None)
-        self._ffmpeg.send(np.ascontiguousarray(rgb))
+            cmd = [imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-f", "rawvideo", "-vcodec", "rawvideo", "-s", f"{w}x{h}",
+                   "-pix_fmt", "rgb24", "-r", repr(float(self.fps)), "-i", "-", "-an", "-vcodec", "libx264",
+                   "-pix_fmt", "yuv420p", "-crf", "10", "-v", "error", "-f", "mp4", str(self.tmp)]
+            self._log = tempfile.TemporaryFile()  # ffmpeg's messages: the reason if it fails
+            self._ffmpeg = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._log)
+        try:
+            self._ffmpeg.stdin.write(np.ascontiguousarray(rgb, np.uint8).tobytes())
+        except BrokenPipeError:  # ffmpeg quit: its reason
+            self._finish_ffmpeg()
+            raise OSError("ffmpeg stopped taking frames") from None
 
     def finish(self) -> None:
         if self.frames:
             self.frames[0].save(self.tmp, format="GIF", save_all=True, append_images=self.frames[1:],
                                 duration=gif_delays_ms(len(self.frames), self.fps), loop=0)
-        self.close()
+        if self._ffmpeg is not None:
+            self._finish_ffmpeg()
+
+    def _finish_ffmpeg(self) -> None:
+        """Close ffmpeg's input, wait for it; OSError (its last message) unless it exited 0."""
+        p, log = self._ffmpeg, self._log
+        self._ffmpeg = self._log = None
+        try:
+            try:
+                p.stdin.close()
+            except BrokenPipeError:
+                pass
+            rc = p.wait()
+            if rc != 0:
+                log.seek(0)
+                lines = [ln.strip() for ln in log.read().decode("utf-8", "replace").splitlines() if ln.strip()]
+                why = lines[-1] if lines else f"exit status {rc}"
+                if why.startswith("[") and "] " in why:  # '[out#0/mp4 @ 0x55...] Error writing trailer: ...'
+                    why = why.split("] ", 1)[1]
+                raise OSError(f"ffmpeg: {why}")
+        finally:
+            log.close()
 
     def close(self) -> None:
+        """Stop ffmpeg without a check (a run that failed elsewhere discards the file)."""
         if self._ffmpeg is not None:
-            self._ffmpeg.close()
-            self._ffmpeg = None
+            p, self._ffmpeg = self._ffmpeg, None
+            p.kill()
+            p.wait()
+            p.stdin.close()
+            self._log.close()
+            self._log = None
 
 
 def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int, fps: float = 30.0,
@@ -381,11 +435,14 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
     if Path(out).suffix.lower() == ".gif" and fps > GIF_MAX_FPS:
         raise UserError(f"--fps {fps:g}: a GIF's frame delays are whole hundredths of a second and players slow "
                         f"those under 0.02 s to 0.1 s: at most {GIF_MAX_FPS:g} for a .gif (or give a .mp4 or PNG frames)")
+    if Path(out).suffix.lower() == ".mp4" and (settings.width % 2 or settings.height % 2):
+        raise UserError(f"--out {out}: an MP4 (H.264, yuv420p) needs an even width and height, not "
+                        f"{settings.width}x{settings.height} (ffmpeg would stretch every frame; or give a .gif or PNG frames)")
     if not math.isfinite(sun_spin):
         raise UserError(f"--sun-spin {sun_spin}: not a finite number of degrees per second")
     if aovs is not None and samples > 1:
         raise UserError("--aovs: one frame's buffers (not with --samples)")
-    kind = check_sequence_outputs(out, hdr, frames, aovs)
+    kind = check_sequence_outputs(out, hdr, frames, aovs, inputs=outputs.scene_inputs(scene_name))
     path = None
     if camera_path is not None:
         from .viewer_input import CameraPath
@@ -421,6 +478,8 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
                 if sun_spin and base_sun is not None:
                     frame.scene.sun = spun_sun(base_sun, sun_spin, t)
                 rad = render_samples(frame, samples, path.at(t) if path is not None else camera_at(scene, t), t)
+                if k == 0:
+                    warn_if_unlit(frame)
                 rgb = frame.image()
                 if video is not None:
                     with outs.guard(out, "--out"):

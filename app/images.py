@@ -3,6 +3,7 @@ or Radiance RGBE (.hdr), buffer views."""
 
 from __future__ import annotations
 
+import io
 import math
 from pathlib import Path
 
@@ -22,9 +23,11 @@ def write_png(path, img: np.ndarray) -> None:
 
 
 def write_npy(path, arr: np.ndarray) -> None:
+    buf = io.BytesIO()  # np.save into a real file writes with fwrite(), whose short write on a full disk
+    np.save(buf, np.ascontiguousarray(arr, np.float32))  # is "12288 requested and 992 written"; write() says ENOSPC
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as fh:
-            np.save(fh, np.ascontiguousarray(arr, np.float32))
+            fh.write(buf.getbuffer())
 
 
 # Linear radiance files: float32 .npy (H, W, 3), OpenEXR (32-bit float R, G, B; ZIP), RGBE .hdr
@@ -62,6 +65,10 @@ def read_radiance(path) -> np.ndarray:
     """A .npy, .exr or .hdr file as (H, W, C) float32 (C = 3, or 1..4 for .npy/.exr); ValueError."""
     suffix = Path(path).suffix.lower()
     if suffix == ".npy":
+        with open(path, "rb") as f:
+            magic = f.read(6)
+        if magic != b"\x93NUMPY":  # else np.load takes it for a pickle and suggests allow_pickle
+            raise ValueError("not a .npy file (it does not start with the NumPy header)")
         try:
             a = np.load(path)
         except Exception as exc:
@@ -236,8 +243,8 @@ def write_rgbe(path, img: np.ndarray) -> None:
 
 
 def read_image(path) -> np.ndarray:
-    """Linear radiance (.npy, .exr, .hdr) as float32, or an 8-bit image as float32 in [0, 1]
-    (still sRGB-encoded)."""
+    """Linear radiance (.npy, .exr, .hdr) as float32, or an 8-bit (or 16-bit grey) image as
+    float32 in [0, 1] (still sRGB-encoded)."""
     p = Path(path)
     if not p.is_file():
         raise UserError(f"{path}: file not found")
@@ -248,7 +255,12 @@ def read_image(path) -> np.ndarray:
             raise UserError(f"{path}: {exc}") from None
         return a[..., :3]
     try:
-        return np.asarray(Image.open(p).convert("RGB"), np.float32) / 255.0
+        with Image.open(p) as im:
+            if im.mode.startswith("I;16") or (im.mode == "I" and im.format == "PNG"):
+                # 16-bit grey (Pillow's "I" for a PNG): convert("RGB") clips it at 255 of 65535
+                grey = np.asarray(im, np.float32) / 65535.0
+                return np.repeat(grey[..., None], 3, axis=2)
+            return np.asarray(im.convert("RGB"), np.float32) / 255.0
     except Exception as exc:
         raise UserError(f"{path}: not a readable image ({exc})") from None
 

@@ -502,6 +502,7 @@ def _load_toml(path: Path) -> Scene:
 
     lo = np.min([m.positions.min(axis=0) for m in meshes], axis=0).astype(np.float64)
     hi = np.max([m.positions.max(axis=0) for m in meshes], axis=0).astype(np.float64)
+    _check_some_area(path, meshes)
     _warn_small_scene(path, float(np.max(hi - lo)), ao_radius)
     if camera is None:
         camera = frame_bounds(lo, hi)
@@ -544,6 +545,7 @@ def _load_bare_mesh(path: Path) -> Scene:
         warnings.warn(f"{path.name}: {size:.4g} m across; lengths are metres here (the obscurance radius, the VPL "
                       "clamp): if the file is in centimetres or millimetres, give it a scene file with [[mesh]] "
                       "scale = [0.01, 0.01, 0.01] or [0.001, 0.001, 0.001]", stacklevel=2)
+    _check_some_area(path, meshes)
     _warn_small_scene(path, size, None)
     camera = bare.get("camera") or frame_bounds(lo, hi, fov_y=45.0)  # the file's own camera if it has one
     suns, spots, points = gltf.lights(bare["gltf"], path)
@@ -559,6 +561,19 @@ def _load_bare_mesh(path: Path) -> Scene:
 
 
 SMALL_SCENE = 0.25  # m across: under this the fixed VPL clamp and obscurance radius take half the indirect light or more
+
+
+def _check_some_area(path: Path, meshes: list[Mesh]) -> None:
+    """SceneError when no triangle of the scene has an area (its vertices all at one point, or on
+    one line): nothing would be drawn, and the small-scene warning's fixes (--vpl-eps and
+    --ao-radius a hundredth and a quarter of 0 m) are values the flags refuse."""
+    for m in meshes:
+        t = m.positions.astype(np.float64)[m.indices.astype(np.int64)]
+        if len(t) and np.any(np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1) > 0):
+            return
+    n = sum(len(m.indices) for m in meshes)
+    raise SceneError(f"{path}: none of its {n} triangles has an area (every vertex at one point or on one line): "
+                     "nothing to draw")
 
 
 def _warn_small_scene(path: Path, size: float, ao_radius: float | None) -> None:
@@ -996,6 +1011,10 @@ def _obj_checked(data: bytes) -> bytes:
         data = data.replace(b"\r", b"\n")
     # as trimesh reads it: a statement after each "\n", a line that ends in a backslash joined to the next
     text = b"\n" + data.replace(b"\r\n", b"\n").replace(b"\\\n", b"")
+    short = re.search(rb"\n[ \t]*v(?:[ \t]+[^ \t\r\n#]+){0,2}[ \t]*(?=[\r\n#]|$)", text)
+    if short:  # trimesh makes every vertex of the file 2-D (positions of shape (N, 2)) and fails later
+        number = text[:short.start() + 1].count(b"\n")
+        raise ValueError(f"line {number}: {short.group().strip().decode('latin-1')[:60]!r}: a vertex needs x, y and z")
     fixed = None
     if (cr_only or b"\t" in data or b"\n " in text or re.search(rb"\n[flp] [^\n]*[ /]-", text)
             or re.search(rb"\n(?:v[tn]?|[flp])[ \t][^\n#]*#", text)):
@@ -1254,7 +1273,7 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     transmittance = _transmittance(mat, path, gltf_ext)
     normal_map, normal_scale, height = (None, 1.0, None) if transmittance is not None else \
         _normal_map(mat, path, uvs is not None, gltf_ext)
-    emission = _emission(mat, gltf_ext, path)
+    emission = _emission(mat, gltf_ext, path, c, key)
     emission_texture = _emission_texture(mat, path, uvs is not None) if emission is not None else None
     occlusion = _occlusion(mat, path, uvs is not None) if transmittance is None else None
     if texture is None and normal_map is None and height is None and emission_texture is None and occlusion is None:
@@ -1560,9 +1579,12 @@ def _normal_map(mat, path: Path, has_uvs: bool, gltf_ext: dict | None = None):
     return np.ascontiguousarray(rgb), float(scale), None
 
 
-def _emission(mat, gltf_ext: dict | None = None, path: Path | None = None) -> np.ndarray | None:
+def _emission(mat, gltf_ext: dict | None = None, path: Path | None = None, c: _Checker | None = None,
+              key: str = "mesh") -> np.ndarray | None:
     """Emitted radiance (W/sr/m^2) of a material: MTL Ke (1 when only a map_Ke is given), glTF
-    emissiveFactor (x its KHR_materials_emissive_strength, by material name); None if black."""
+    emissiveFactor (x its KHR_materials_emissive_strength, by material name); None if black.
+    With a checker `c`, one that is not finite or beyond float32 (an MTL `Ke 1e39 1 1` made inf
+    pixels, `Ke nan 1 1` went dark without a word) is its error, as a scene file's emission is."""
     if mat is None:
         return None
     if hasattr(mat, "emissiveFactor"):
@@ -1577,6 +1599,10 @@ def _emission(mat, gltf_ext: dict | None = None, path: Path | None = None) -> np
         e = _floats(kw.get("ke", [1.0] if kw.get("map_ke") else []))
     if len(e) == 1:
         e = e * 3
+    if len(e) == 3 and c is not None and not all(math.isfinite(x) and abs(x) <= FLOAT32_MAX for x in e):
+        c.fail(key, f"{path.name if path is not None else '?'}: material {getattr(mat, 'name', None) or '?'!r}: "
+                    f"emission [{', '.join(f'{x:g}' for x in e)}] is not finite or beyond float32's range "
+                    f"(+-{FLOAT32_MAX:.3g}), which the GPU computes in")
     if len(e) != 3 or not all(math.isfinite(x) for x in e):
         return None
     e = np.maximum(np.array(e, np.float64), 0.0)

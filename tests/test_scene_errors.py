@@ -36,6 +36,11 @@ CASES = {
     "wrong_type": (GOOD_HEAD.replace("[0.0, 1.0, 3.0]", '"here"') + PLANE, {}, ["camera.position", "list of 3"]),
     "nan_vertex": (GOOD_HEAD + '[[mesh]]\nfile = "bad.obj"\n', {"bad.obj": "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n"}, ["mesh[0].file", "NaN"]),
     "inf_vertex": (GOOD_HEAD + '[[mesh]]\nfile = "bad.obj"\n', {"bad.obj": "v 0 0 0\nv inf 0 0\nv 0 1 0\nf 1 2 3\n"}, ["mesh[0].file", "infinite"]),
+    # drawn as an empty image, with a small-scene warning that advised --vpl-eps 0 --ao-radius 0 (refused)
+    "all_vertices_at_one_point": (GOOD_HEAD + '[[mesh]]\nfile = "pt.obj"\n', {"pt.obj": "v 1 1 1\nv 1 1 1\nv 1 1 1\nf 1 2 3\n"},
+                                  ["none of its 1 triangles has an area"]),
+    "collinear_triangles": (GOOD_HEAD + '[[mesh]]\nfile = "line.obj"\n', {"line.obj": "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\nf 3 2 1\n"},
+                            ["none of its 2 triangles has an area"]),
     "no_faces": (GOOD_HEAD + '[[mesh]]\nfile = "pts.obj"\n', {"pts.obj": "v 0 0 0\nv 1 0 0\nv 0 1 0\n"}, ["mesh[0].file", "no"]),
     "negative_irradiance": (GOOD_HEAD + PLANE + "[sun]\ndirection = [0, 1, 0]\nirradiance = [1.0, -2.0, 1.0]\n", {}, ["sun.irradiance", "below 0"]),
     "zero_byte_mesh": (GOOD_HEAD + '[[mesh]]\nfile = "empty.glb"\n', {"empty.glb": ""}, ["mesh[0].file", "empty"]),
@@ -210,6 +215,20 @@ def _buffer(doc, data: bytes):
 PLY_HEAD = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
 PLY_FACES = "element face 1\nproperty list uchar int vertex_indices\n"
 FAILS = {  # case: (make(tmp_path) -> the file, what the one line says)
+    # trimesh made every vertex 2-D and the loader failed with a traceback (AxisError / broadcast)
+    "obj_vertex_of_two_numbers": (lambda t: _obj(t, obj="v 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"),
+                                  "line 1: 'v 0 0': a vertex needs x, y and z"),
+    # a VEC2 POSITION: trimesh made 2-D vertices and the loader ended in a traceback (AxisError)
+    "gltf_position_vec2": (lambda t: _gltf(t, lambda d: d["accessors"][d["meshes"][0]["primitives"][0]["attributes"]["POSITION"]]
+                                            .update(type="VEC2")),
+                           "POSITION: accessor 0 is \"VEC2\", glTF's POSITION is VEC3"),
+    # an emission float32 cannot hold made inf pixels (exit 0); a NaN one went dark without a word
+    "mtl_ke_beyond_float32": (lambda t: _obj(t, mtl="Ke 1e39 1 1"), "material 'a': emission [1e+39, 1, 1] is not finite"),
+    "mtl_ke_nan": (lambda t: _obj(t, mtl="Ke nan 1 1"), "material 'a': emission [nan, 1, 1] is not finite"),
+    "gltf_emissive_strength_beyond_float32": (
+        lambda t: _gltf(t, lambda d: d["materials"][0].update(
+            emissiveFactor=[1.0, 1.0, 1.0], extensions={"KHR_materials_emissive_strength": {"emissiveStrength": 1e39}})),
+        "emission [1e+39, 1e+39, 1e+39] is not finite"),
     "glb_garbage": (lambda t: (t / "f.glb").write_bytes(np.random.default_rng(1).bytes(200)) and t / "f.glb",
                     "f.glb: not a GLB file (no glTF header)"),
     "glb_truncated": (lambda t: _glb(t, cut=-100), "truncated: "),

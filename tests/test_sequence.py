@@ -72,6 +72,18 @@ def test_gif_and_mp4(tmp_path):
     assert not list(tmp_path.glob(".a.mp4*"))
 
 
+@pytest.mark.parametrize("size", [(33, 48), (64, 31)])
+def test_mp4_of_an_odd_size_is_refused(tmp_path, capsys, monkeypatch, size):
+    """H.264 in yuv420p has no odd sizes: a 33x31 sequence came out as a 34x32 MP4, every frame
+    stretched by imageio's resize under a library warning, while the summary said 33x31."""
+    monkeypatch.chdir(tmp_path)
+    w, h = size
+    assert main(["capture", "cornell", "--frames", "2", "--out", "a.mp4", "--width", str(w), "--height", str(h)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "even width and height" in err[0] and f"{w}x{h}" in err[0], err
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_no_progress_bar_into_a_log(tmp_path):
     """Progress bars are for a terminal: with stderr a pipe or a file, the sequence's and the
     samples' bars leave nothing there (they wrote their carriage-return updates into logs)."""
@@ -203,3 +215,38 @@ def test_mp4_without_imageio_ffmpeg_says_what_to_install(tmp_path, monkeypatch):
     with pytest.raises(UserError, match=r"radiance\[video\]"):
         check_sequence_outputs(str(tmp_path / "a.mp4"), None, 3)
     assert check_sequence_outputs(str(tmp_path / "a.gif"), None, 3) == "video"  # a GIF needs nothing more
+
+
+def test_mp4_that_ffmpeg_cannot_finish_is_an_error(tmp_path, capsys, ctx, monkeypatch):
+    """On a full disk ffmpeg fails writing the MP4's trailer: capture printed ffmpeg's two lines,
+    exited 0 and left a truncated .mp4 (a 48 KiB tmpfs, 30 frames at 320x240). Now one line with
+    ffmpeg's reason, exit 2, no file. (An ffmpeg stand-in that fails as that one did.)"""
+    import app.capture as capture_mod
+    import imageio_ffmpeg
+
+    fake = tmp_path / "ffmpeg"
+    fake.write_text("#!/bin/sh\ncat > /dev/null\n"
+                    "echo '[out#0/mp4 @ 0x55d0] Error writing trailer: No space left on device' >&2\nexit 1\n")
+    fake.chmod(0o755)
+    monkeypatch.setattr(imageio_ffmpeg, "get_ffmpeg_exe", lambda: str(fake))
+    monkeypatch.setattr(capture_mod, "create_context", lambda: ctx)
+    monkeypatch.setattr(ctx, "release", lambda: None)
+    out = tmp_path / "v" / "a.mp4"
+    out.parent.mkdir()
+    assert main(["capture", "cornell", "--frames", "2", "--out", str(out), *SIZE]) == 2
+    err = [e for e in capsys.readouterr().err.strip().splitlines() if not e.startswith("capture cornell")]
+    assert len(err) == 1 and f"--out {out}: cannot write (ffmpeg: Error writing trailer: No space left on device)" in err[0], err
+    assert list(out.parent.iterdir()) == []
+
+
+def test_a_percent_sign_in_a_directory_is_not_the_frame_number(tmp_path):
+    """`--out 'runs/100%/f_%03d.png' --frames 2` was refused: 'not a frame-number pattern ...
+    (unsupported format character '/' (0x2f) at index 4)', the whole path being %-formatted. The
+    number goes into the file name; a directory's '%' stays as it is."""
+    from app.capture import check_sequence_outputs, frame_path
+
+    d = tmp_path / "100%"
+    d.mkdir()
+    assert frame_path(str(d / "f_%03d.png"), 7) == str(d / "f_007.png")
+    assert check_sequence_outputs(str(d / "f_%03d.png"), str(d / "h_%d.npy"), 2) == "files"
+    assert frame_path(str(d / "one.png"), 3) == str(d / "one.png")
