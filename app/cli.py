@@ -34,7 +34,9 @@ def _join_negative_vectors(argv: list[str]) -> list[str]:
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line, exit 2 (argparse's default prints usage too)
-        raise UserError(f"{self.prog}: {message}")
+        # main() prints "radiance: error: ", so a subcommand's parser adds its own name alone
+        sub = self.prog.partition(" ")[2]
+        raise UserError(f"{sub}: {message}" if sub else message)
 
     def parse_known_args(self, args=None, namespace=None):
         args = list(sys.argv[1:] if args is None else args)

@@ -112,6 +112,15 @@ def test_bad_flags(tmp_path, capsys, flags):
     assert not out.exists()
 
 
+def test_a_flags_error_names_the_program_once(tmp_path, capsys):
+    """argparse's message under main()'s 'radiance: error: ' prefix: the subcommand named once,
+    not 'radiance: error: radiance capture: ...'."""
+    assert main(["capture", "cornell", "--out", str(tmp_path / "o.png"), "--width", "x"]) == 2
+    assert capsys.readouterr().err == "radiance: error: capture: argument --width: 'x' is not an integer\n"
+    assert main(["bench", "--rounds", "x"]) == 2
+    assert capsys.readouterr().err.startswith("radiance: error: bench: argument --rounds")
+
+
 def test_real_process_has_no_traceback(tmp_path):
     """The console entry point: exit status 2 and a single line, no Python traceback."""
     scene = _make(tmp_path, *CASES["unknown_key"][:2])
@@ -225,6 +234,9 @@ FAILS = {  # case: (make(tmp_path) -> the file, what the one line says)
     # an emission float32 cannot hold made inf pixels (exit 0); a NaN one went dark without a word
     "mtl_ke_beyond_float32": (lambda t: _obj(t, mtl="Ke 1e39 1 1"), "material 'a': emission [1e+39, 1, 1] is not finite"),
     "mtl_ke_nan": (lambda t: _obj(t, mtl="Ke nan 1 1"), "material 'a': emission [nan, 1, 1] is not finite"),
+    # trimesh keeps Kd as 8 bits: a NaN became 0 without a word
+    "mtl_kd_nan": (lambda t: _obj(t, mtl="Kd 0.5 nan 0.5"), "material 'a': Kd '0.5 nan 0.5' is not a colour of finite numbers"),
+    "mtl_kd_words": (lambda t: _obj(t, mtl="Kd 1 x 1"), "material 'a': Kd '1 x 1' is not a colour of finite numbers"),
     "gltf_emissive_strength_beyond_float32": (
         lambda t: _gltf(t, lambda d: d["materials"][0].update(
             emissiveFactor=[1.0, 1.0, 1.0], extensions={"KHR_materials_emissive_strength": {"emissiveStrength": 1e39}})),
@@ -296,6 +308,8 @@ CARRIES_ON = {  # case: (make(tmp_path) -> the file, what the one warning says, 
     "mtl_missing": (lambda t: (t / "q.obj").write_text("mtllib gone.mtl\nusemtl a\n" + QUAD_OBJ) and t / "q.obj",
                     "material library 'gone.mtl' not found; using the default albedo", {"texture": None}),
     "map_kd_missing": (lambda t: _obj(t, mtl="map_Kd gone.png"), "map_Kd 'gone.png' not found; untextured", {"texture": None}),
+    "kd_over_one": (lambda t: _obj(t, mtl="Kd 2.0 -0.5 0.3"), "material 'a': Kd 2.0 -0.5 0.3 is outside 0..1 (a diffuse "
+                    "albedo reflects at most what it receives): clamped to it", {"albedo": [1.0, 0.0, 0.3]}),
     "map_kd_garbage": (lambda t: _image(t / "c.png", broken="garbage") and _obj(t, mtl="map_Kd c.png"),
                        "map_Kd 'c.png' cannot be read (UnidentifiedImageError); untextured", {"texture": None}),
     "map_kd_truncated": (lambda t: _image(t / "c.png", broken="truncated") and _obj(t, mtl="map_Kd c.png"),
@@ -341,4 +355,7 @@ def test_broken_texture_or_light_warns_and_the_rest_is_read(tmp_path, capsys, ca
     assert len(msgs) == 2 and msgs[0] == msgs[1] and needle in msgs[0], msgs  # (once for info, once here)
     assert not capsys.readouterr().err
     for key, value in mesh.items():
-        assert getattr(m, key) is value, key
+        if value is None:
+            assert getattr(m, key) is None, key
+        else:  # (8-bit colours: within a step)
+            assert np.allclose(getattr(m, key), value, atol=1 / 255), (key, getattr(m, key))
