@@ -7,6 +7,7 @@ the same exposure and tone map: B's automatic exposure, ACES, sRGB) and an error
 from __future__ import annotations
 
 import json
+import warnings
 
 import numpy as np
 
@@ -71,6 +72,9 @@ def run(a) -> int:
     if a.worst is not None and a.worst < 1:
         raise UserError(f"--worst {a.worst}: give a number of pixels, 1 or more")
     img_a, img_b, hdr = load_pair(a.a, a.b)
+    if not np.any(img_b) and np.any(img_a):
+        warnings.warn(f"{a.b}: the reference is black everywhere, so the mean ratios (inf) and the relative MSE "
+                      f"have nothing to be relative to; FLIP still compares the two")
     m = compare(img_a, img_b, hdr)
     if a.worst is not None:
         m["worst"] = (a.worst, worst_share(img_a, img_b, a.worst))

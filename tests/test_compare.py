@@ -171,3 +171,19 @@ def test_a_16_bit_grey_png_is_read_at_its_scale(tmp_path, capsys):
     assert main(["compare", str(tmp_path / "a16.png"), str(tmp_path / "b8.png"), "--json", str(tmp_path / "m.json")]) == 0
     m = json.loads((tmp_path / "m.json").read_text())
     assert all(abs(r - 1.0) < 0.01 for r in m["ratio"]) and m["flip"] < 0.05, m
+
+
+def test_a_black_reference_is_said_to_be_one(tmp_path, capsys):
+    """Against a reference of zeros the ratios are inf and the relative MSE ~1e28: a warning says
+    why; two black images compare as identical, without it."""
+    z = np.zeros((8, 8, 3), np.float32)
+    images.write_npy(tmp_path / "zero.npy", z)
+    images.write_npy(tmp_path / "a.npy", _image()[:8, :8])
+    with pytest.warns(UserWarning, match="reference is black everywhere"):
+        assert main(["compare", str(tmp_path / "a.npy"), str(tmp_path / "zero.npy")]) == 0
+    assert "inf" in capsys.readouterr().out
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert main(["compare", str(tmp_path / "zero.npy"), str(tmp_path / "zero.npy")]) == 0
+    assert "1.0000" in capsys.readouterr().out
