@@ -1152,7 +1152,7 @@ def _mtl_libraries(path: Path, data: bytes) -> tuple[list[str], set[str]]:
 def _mtl_statements(path: Path, libs: list[str]):
     """The material and map statements of an OBJ's material libraries (those found) as
     (library, material, keyword, {option: values}, file name); a newmtl as (library, material,
-    None, {}, "")."""
+    None, {}, ""); a diffuse colour as (library, material, "Kd", {}, its values as written)."""
     for lib in libs:
         file = path.parent / lib.replace("\\", "/")
         if not file.is_file():
@@ -1167,6 +1167,8 @@ def _mtl_statements(path: Path, libs: list[str]):
                 yield lib, current, None, {}, ""
             elif parts[0].lower().startswith("map_") or parts[0].lower() in ("bump", "norm", "disp", "decal", "refl"):
                 yield (lib, current, parts[0]) + _mtl_map(parts[1:])
+            elif parts[0] == "Kd":
+                yield lib, current, "Kd", {}, " ".join(parts[1:])
 
 
 def _warn_missing_materials(path: Path, libs: list[str], used: set[str], statements: list) -> None:
@@ -1184,6 +1186,18 @@ def _warn_missing_materials(path: Path, libs: list[str], used: set[str], stateme
     for lib, current, keyword, opts, ref in statements:
         if keyword is None:
             defined.add(current)
+            continue
+        if keyword == "Kd":  # trimesh keeps it as 8 bits (clipped; NaN as whatever the cast gives)
+            values = ref.split()
+            try:
+                kd = [float(x) for x in values]
+            except ValueError:
+                kd = None
+            if kd is None or not kd or not all(math.isfinite(x) for x in kd):  # as a NaN emission (Ke) is
+                raise SceneError(f"{path}: {lib}: material {current!r}: Kd {ref!r} is not a colour of finite numbers")
+            elif not all(0.0 <= x <= 1.0 for x in kd):
+                warnings.warn(f"{lib}: material {current!r}: Kd {ref} is outside 0..1 (a diffuse albedo reflects at "
+                              "most what it receives): clamped to it", stacklevel=3)
             continue
         if keyword.lower() in MTL_MAPS_NOT_DRAWN:  # (they change what a renderer draws; map_Ks and the like do not here)
             unseen.setdefault(lib, {}).setdefault(keyword, []).append(current)
@@ -1323,7 +1337,7 @@ def _mtl_texture_options(path: Path, statements: list) -> dict[str, dict]:
     differ: dict[str, list] = {}
     out: dict[str, dict] = {}
     for lib, material, keyword, opts, _ref in statements:
-        if material is None or keyword is None:
+        if material is None or keyword is None or keyword == "Kd":
             continue
         if keyword.lower() == "map_kd" and _mtl_mm(opts) is not None:  # (trimesh reads the image, not its options)
             out.setdefault(material, {})["colour_options"] = opts
