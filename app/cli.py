@@ -326,7 +326,8 @@ def _cmd_capture(a) -> int:
         fps = 30.0 if a.fps is None else a.fps
         info = capture_sequence(a.scene, s, a.out, frames, fps, a.hdr, a.camera_path, a.sun_spin,
                                 samples=a.samples, aovs=a.aovs)
-        print(f"{a.out}: {info['frames']} frames at {fps:g} FPS, {s.width}x{s.height}, {info['triangles']} triangles, "
+        n = info["frames"]
+        print(f"{a.out}: {n} frame{'' if n == 1 else 's'} at {fps:g} FPS, {s.width}x{s.height}, {info['triangles']} triangles, "
               f"load {info['load_s']:.2f} s, render {info['render_s']:.2f} s")
         return 0
     if a.fps is not None:  # (it was taken and left unused)

@@ -250,3 +250,10 @@ def test_a_percent_sign_in_a_directory_is_not_the_frame_number(tmp_path):
     assert frame_path(str(d / "f_%03d.png"), 7) == str(d / "f_007.png")
     assert check_sequence_outputs(str(d / "f_%03d.png"), str(d / "h_%d.npy"), 2) == "files"
     assert frame_path(str(d / "one.png"), 3) == str(d / "one.png")
+
+
+def test_a_sequence_of_one_frame_says_one_frame(tmp_path, capsys):
+    """--sun-spin alone is a sequence of one frame (what moves in time): its line says '1 frame'."""
+    out = tmp_path / "o.png"
+    assert main(["capture", "cornell", "--sun-spin", "10", "--out", str(out), "--width", "32", "--height", "24"]) == 0
+    assert capsys.readouterr().out.startswith(f"{out}: 1 frame at 30 FPS, 32x24")
