@@ -109,13 +109,19 @@ dome_lights = 32
 def test_soft_dome_shadows_keep_the_light_out_of_a_thin_gap(tmp_path, render):
     """A 1.2 m slab 2 cm (~1.8 shadow texels) over a floor under a uniform sky of 32 dome lights:
     the floor under it, 0.3 m or more in from its edges, is nearly dark with soft dome shadows as
-    with the one-tap ones (Mitsuba: ~0.01 W/m^2 of the open floor's pi). The soft shadows' taps
+    with the one-tap ones (Mitsuba: 0.00064 W/sr/m^2 there, ~0.004 W/m^2 off the 0.5 albedo, of
+    the open floor's pi; docs/validation.md "Soft dome-light shadows"). The soft shadows' taps
     compared 1.5 texels before the receiver's plane and the search and kernel passed the slab for
     the higher lights: 0.47 W/m^2 (0.15 of pi), then ~0.017 (include/dir_lights.glsl
     dome_visibility): the kernel's taps, parallel lines from the receiver's plane, passed over the
     slab's band in the map for the lights 3-10 degrees up, where their rays meet its underside.
     Moved to where their rays meet the blockers' layer (pcss_visibility, layer): ~0.0045, and the
-    continuous sky's, ray-cast over the same points, 0.0042."""
+    continuous sky's, ray-cast over the same points, 0.0042. Bound at 0.006 (1.5x Mitsuba's): the
+    blockers' height measured over the receiver's plane at the receiver's texel instead of at
+    their own offsets (`above` without its dot(plane, offsets / n)) lets in 0.0067, and neither
+    this test at 0.008 nor the plate's edge (test_dome_lights_shadows_are_soft_over_their_cells)
+    told it apart (nor the taps moved half way, or by the heights' ratio's square root: 0.0116 /
+    0.0091 here, both within the plate's edge's bound)."""
     scene = write_scene(tmp_path, SLAB_GAP_SCENE)
     means = {}
     for soft in (False, True):
@@ -126,7 +132,7 @@ def test_soft_dome_shadows_keep_the_light_out_of_a_thin_gap(tmp_path, render):
         assert under.sum() > 100
         means[soft] = float(f.read("e_direct")[..., 0][under].mean())
     assert means[False] < 0.02, means
-    assert means[True] < 0.008, means
+    assert means[True] < 0.006, means
 
 
 def test_box_shadow_footprint(tmp_path, render):

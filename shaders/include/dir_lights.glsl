@@ -102,7 +102,10 @@ uniform sampler2D shadow_depth;  // the atlas without the comparison (a sampler 
 // receiver: a slab 2 cm over a floor, a light 2.7 degrees up, a 9-texel kernel whose taps more
 // than ~6 texels out passed over the slab's band in the map, though their rays met its underside
 // within 2 (docs/validation.md "Soft dome-light shadows"). For a blocker over the receiver's
-// plane at one height (a plate over a floor) this is where the ray meets the plate's plane.
+// plane at one height (a plate over a floor) a moved tap is where its ray meets the plate's
+// plane; a tap whose ray meets it only past o (rise <= above) stays at o (moved out as well, at
+// most max_texels: under the slab 0.0043 -> 0.0078 W/m^2, and the plate's edge darker than the
+// one-tap shadows by 0.015 W/m^2 on average, tests/test_direct.py).
 float pcss_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref, int taps, float max_texels, float a,
                       bool umbra, vec2 slope, float tol, vec2 plane, vec3 own, bool layer) {
     float texel_m = L.params.x;
