@@ -254,7 +254,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     c = sub.add_parser("capture", help="render one frame headless (EGL) to PNG / HDR")
-    c.add_argument("scene", help="built-in scene name, scene .toml, or mesh file (glTF/GLB/OBJ/PLY)")
+    c.add_argument("scene", help="built-in scene name, scene .toml, or mesh file (glTF/GLB/OBJ/PLY/STL/OFF)")
     c.add_argument("--out", required=True, help="PNG to write; with --frames N: a pattern (frames/f_%%04d.png), "
                                                  "or a .mp4 or .gif")
     c.add_argument("--hdr", help="write the linear radiance (W/sr/m^2): F.exr (OpenEXR, float), F.hdr (RGBE) or F.npy (float32 H x W x 3)")

@@ -118,3 +118,19 @@ def test_documented_commands_take_their_flags():
                 if flag not in opts[sub]:
                     bad.append(f"{page.relative_to(ROOT)}: {sub} has no {flag}: {' '.join(cmd.split())[:100]}")
     assert bad == []
+
+
+def unnamed_mesh_formats(text: str) -> list[str]:
+    from app.scene import MESH_SUFFIXES
+
+    names = {".gltf": "glTF"}
+    return [s for s in MESH_SUFFIXES if names.get(s, s[1:].upper()) not in text]
+
+
+def test_every_mesh_format_the_loader_takes_is_named():
+    """The README and capture's help name every suffix a bare mesh scene may have (STL and OFF
+    load, and were named nowhere but the viewer's page)."""
+    from app.cli import build_parser
+
+    assert unnamed_mesh_formats((ROOT / "README.md").read_text()) == []
+    assert unnamed_mesh_formats(build_parser()._subparsers._group_actions[0].choices["capture"].format_help()) == []
