@@ -134,3 +134,17 @@ def test_every_mesh_format_the_loader_takes_is_named():
 
     assert unnamed_mesh_formats((ROOT / "README.md").read_text()) == []
     assert unnamed_mesh_formats(build_parser()._subparsers._group_actions[0].choices["capture"].format_help()) == []
+
+
+def broken_links(page, text: str) -> list[str]:
+    out = []
+    for target in re.findall(r"\]\(([^)\s]+)\)", text):
+        path = target.split("#")[0]
+        if path and not re.match(r"[a-z]+:", path) and not (page.parent / path).exists():
+            out.append(f"{page.relative_to(ROOT)}: {target}")
+    return out
+
+
+def test_markdown_links_and_images_resolve():
+    """Every relative `](path)` of the README and docs/ (links and images) names a file that is there."""
+    assert [b for page in _pages() for b in broken_links(page, page.read_text())] == []
