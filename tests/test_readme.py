@@ -148,3 +148,47 @@ def broken_links(page, text: str) -> list[str]:
 def test_markdown_links_and_images_resolve():
     """Every relative `](path)` of the README and docs/ (links and images) names a file that is there."""
     assert [b for page in _pages() for b in broken_links(page, page.read_text())] == []
+
+
+SCENE_TABLES = {"camera": "CAMERA_KEYS", "mesh": "MESH_KEYS", "sun": "SUN_KEYS", "sky": "SKY_KEYS",
+                "spot": "SPOT_KEYS", "point": "POINT_KEYS", "ao": "AO_KEYS", "bench": "BENCH_KEYS",
+                "bench.keyframe": "KEYFRAME_KEYS"}
+
+
+def scene_key_drift(page: str) -> list[str]:
+    """The example scene file of docs/architecture.md against the loader's keys: each key it sets
+    (in the TOML or in a comment's 'key = ...') is one its table takes, and each key a table takes
+    is set so in that table's lines."""
+    import app.scene as S
+
+    block = re.search(r"```toml\n(.*?)```", page, re.S).group(1)
+    sections: dict[str, list[str]] = {"": []}
+    table = ""
+    for line in block.splitlines():
+        m = re.match(r"\s*\[\[?([a-z.]+)\]\]?", line)
+        if m:
+            table = m.group(1)
+            sections.setdefault(table, [])
+            if "." in table:  # [[bench.keyframe]] names bench's keyframe
+                sections.setdefault(table.rsplit(".", 1)[0], []).append(table.rsplit(".", 1)[1] + " = [...]")
+        sections[table].append(line)
+    out = []
+    for table, lines in sections.items():
+        accepted = S.TOP_KEYS if table == "" else getattr(S, SCENE_TABLES[table]) if table in SCENE_TABLES else None
+        if accepted is None:
+            out.append(f"[{table}]: not a table of the loader")
+            continue
+        body = "\n".join(re.sub(r"^\s*\[\[?[a-z.]+\]\]?", "", ln) for ln in lines)
+        assigned = set(re.findall(r"(?<![\w.\"])([a-z_]+)\s*=(?!=)", body))
+        for key in sorted(assigned - set(accepted)):
+            out.append(f"[{table}] {key}: documented, not taken by the loader")
+        if table:
+            for key in sorted(accepted - assigned):
+                out.append(f"[{table}] {key}: taken by the loader, not documented")
+    return out
+
+
+def test_scene_file_keys_in_architecture_are_the_loaders():
+    """docs/architecture.md's scene file names every key app/scene.py takes and none it refuses
+    ([[mesh]] name, the lights' photometric keys and their colour were missing)."""
+    assert scene_key_drift((ROOT / "docs" / "architecture.md").read_text()) == []
