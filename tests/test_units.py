@@ -137,12 +137,13 @@ def test_bad_false_colour_is_refused(argv, words, tmp_path, capsys):
     from app.cli import main
 
     scene = write_scene(tmp_path, HEAD + "[sun]\ndirection = [0.0, 1.0, 0.0]\nilluminance = 2000.0\n")
-    argv = [str(tmp_path / a) if a.startswith("FC") else a for a in argv]
+    # (outputs into tmp_path: a relative f_%d.png went to the working directory when the refusal failed)
+    argv = [str(tmp_path / a) if a.startswith(("FC", "f_")) else a for a in argv]
     out = tmp_path / "o.png"
     assert main(["capture", str(scene), "--out", str(out), "--width", "32", "--height", "24", *argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and words in err[0], err
-    assert not out.exists() and not any(tmp_path.glob("FC*"))
+    assert not out.exists() and not any(tmp_path.glob("FC*")) and not any(tmp_path.glob("f_*"))
 
 
 def test_info_prints_the_lights_photometric_values(tmp_path, capsys):
