@@ -114,7 +114,7 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
                    help="aces (Narkowicz's fit, the default), reinhard, linear (clamp) or neutral (Khronos PBR Neutral)")
     p.add_argument("--anisotropy", type=int, choices=S.ANISOTROPY, default=d.anisotropy, metavar="N",
                    help=f"anisotropic texture filtering, {'|'.join(map(str, S.ANISOTROPY))} "
-                        f"(default {d.anisotropy}; 1 roughly halves a textured scene's G-buffer time on llvmpipe)")
+                        f"(default {d.anisotropy}; 1 takes a textured scene's G-buffer to ~0.4x the time on llvmpipe)")
 
 
 def add_camera_options(p: argparse.ArgumentParser) -> None:
