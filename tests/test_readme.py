@@ -136,6 +136,15 @@ def test_every_mesh_format_the_loader_takes_is_named():
     assert unnamed_mesh_formats(build_parser()._subparsers._group_actions[0].choices["capture"].format_help()) == []
 
 
+def test_the_readme_names_every_built_in_scene():
+    """SCENE's built-in names in the README are the loader's (scenes/*.toml)."""
+    from app.scene import builtin_scenes
+
+    text = (ROOT / "README.md").read_text()
+    sentence = re.search(r"`SCENE` is a built-in name \(([^)]*)\)", text).group(1)
+    assert sorted(re.findall(r"`([a-z_]+)`", sentence)) == sorted(builtin_scenes())
+
+
 def broken_links(page, text: str) -> list[str]:
     out = []
     for target in re.findall(r"\]\(([^)\s]+)\)", text):
