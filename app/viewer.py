@@ -93,7 +93,7 @@ def add_arguments(p) -> None:
                    help="do not reload the scene when its files change (F5 still reloads it)")
     p.add_argument("--render-scale", type=float, default=1.0, metavar="S",
                    help=f"render at S x the window's size and scale the picture up ({RENDER_SCALE[0]}..1; "
-                        "0.5 is ~3x the frame rate on llvmpipe)")
+                        "0.5: 2.6-2.8x the frame rate on llvmpipe, docs/viewer.md)")
 
 
 def out_of_range(value, bounds) -> str | None:
