@@ -108,7 +108,7 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ao-radius", type=float, default=None, metavar="M",
                    help=f"obscurance radius in metres (default: the scene's [ao] radius, else {S.DEFAULT_AO_RADIUS:g})")
     p.add_argument("--ao-resolution", choices=S.AO_RESOLUTIONS, default=d.ao_resolution,
-                   help="obscurance at full resolution, or at half (then upsampled along edges): ~3x cheaper")
+                   help="obscurance at full resolution, or at half (then upsampled along edges): ~1.9x cheaper, the upsampling included")
     p.add_argument("--exposure", type=float, default=None, help=f"EV, -{S.MAX_EV:g}..{S.MAX_EV:g} (default: automatic)")
     p.add_argument("--tone-map", choices=TONE_MAPS, default=d.tone_map,
                    help="aces (Narkowicz's fit, the default), reinhard, linear (clamp) or neutral (Khronos PBR Neutral)")
