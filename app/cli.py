@@ -76,7 +76,7 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-direct", action="store_true", help="leave out direct light")
     p.add_argument("--light-culling", choices=("on", "off"), default="on", help="spot lights through per-tile light lists (off: every pixel loops over every spot)")
     p.add_argument("--no-indirect", action="store_true", help="direct light only")
-    p.add_argument("--spot-shadows", action="store_true", help="shadow maps for every spot (through the buffer pool)")
+    p.add_argument("--spot-shadows", action="store_true", help="shadow maps for every spot and point light (through the buffer pool)")
     p.add_argument("--area-lights", type=int, default=d.area_lights, metavar="K",
                    help=f"shadowed cosine spots sampled on the emissive surfaces (MTL Ke, glTF emissive), "
                         f"0..{S.MAX_AREA_LIGHTS} (default {d.area_lights})")

@@ -360,7 +360,7 @@ def _widget_table() -> dict:
         "ao": ("toggles", "bool", "obscurance"),
         "edge_aa": ("toggles", "bool", "edge AA"),
         "light_culling": ("Lights", "bool", "spot lights through per-tile lists"),
-        "spot_shadows": ("Lights", "bool", "shadow maps for every spot"),
+        "spot_shadows": ("Lights", "bool", "shadow maps for every spot and point light"),
         "dome_lights": ("Lights", "dome", (0, S.MAX_DOME_LIGHTS)),
         "area_lights": ("Lights", "int", (0, S.MAX_AREA_LIGHTS)),
         "soft_area_shadows": ("Lights", "bool", "soft area-light shadows"),
