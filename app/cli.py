@@ -69,7 +69,7 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
                    help=f"image width in pixels (view: the window's), {size} (default %(default)s)")
     p.add_argument("--height", type=_positive_int, default=d.height, metavar="H",
                    help=f"image height in pixels (view: the window's), {size} (default %(default)s)")
-    p.add_argument("--dome-lights", type=_natural_int, default=None,
+    p.add_argument("--dome-lights", type=_natural_int, default=None, metavar="K",
                    help=f"K directional lights for the sky, 0..{S.MAX_DOME_LIGHTS} (default: the scene's)")
     p.add_argument("--shadow-size", type=_positive_int, default=d.shadow_size, metavar="N",
                    help=f"texels a side of each light's shadow map: {listed(S.SHADOW_SIZES, ' or ')} (default {d.shadow_size})")
@@ -84,7 +84,7 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
                    help="area-light samples' shadows soft over the patch each stands for (off: hard, cheaper)")
     p.add_argument("--soft-dome-shadows", choices=("on", "off"), default="on" if d.soft_dome_shadows else "off",
                    help="each dome light's shadow soft over the cone of sky its cell stands for (off: one tap, cheaper)")
-    p.add_argument("--vpls", type=_positive_int, default=d.vpls, help=f"virtual point lights, 1..{S.MAX_VPLS} (default {d.vpls})")
+    p.add_argument("--vpls", type=_positive_int, default=d.vpls, metavar="N", help=f"virtual point lights, 1..{S.MAX_VPLS} (default {d.vpls})")
     p.add_argument("--vpl-seed", type=_natural_int, default=d.vpl_seed, metavar="S",
                    help="seed of the VPL draw (the same seed and scene give the same VPLs)")
     p.add_argument("--rsm-size", type=_positive_int, default=d.rsm_size, metavar="N",
@@ -94,7 +94,8 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
                    help="the buffer pool: a light's maps re-rendered only when it or the geometry changes (off: every frame)")
     p.add_argument("--rsm-budget", type=_positive_int, default=d.rsm_budget, metavar="N",
                    help=f"most reflective shadow maps the pool re-renders in a frame (default {d.rsm_budget})")
-    p.add_argument("--vpl-eps", type=float, default=d.vpl_eps, help="minimum VPL distance (m)")
+    p.add_argument("--vpl-eps", type=float, default=d.vpl_eps, metavar="M",
+                   help=f"minimum VPL distance in the transfer, metres (default {d.vpl_eps:g})")
     p.add_argument("--gather-points", type=_positive_int, default=None, metavar="N",
                    help=f"points per gather invocation, 1..{S.MAX_GATHER_POINTS} (default: 8 on llvmpipe, 1 on a GPU)")
     p.add_argument("--shading", choices=S.SHADING_MODES, default=d.shading,
@@ -109,7 +110,7 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
                    help=f"obscurance radius in metres (default: the scene's [ao] radius, else {S.DEFAULT_AO_RADIUS:g})")
     p.add_argument("--ao-resolution", choices=S.AO_RESOLUTIONS, default=d.ao_resolution,
                    help="obscurance at full resolution, or at half (then upsampled along edges): ~1.9x cheaper, the upsampling included")
-    p.add_argument("--exposure", type=float, default=None, help=f"EV, -{S.MAX_EV:g}..{S.MAX_EV:g} (default: automatic)")
+    p.add_argument("--exposure", type=float, default=None, metavar="EV", help=f"EV, -{S.MAX_EV:g}..{S.MAX_EV:g} (default: automatic)")
     p.add_argument("--tone-map", choices=TONE_MAPS, default=d.tone_map,
                    help="aces (Narkowicz's fit, the default), reinhard, linear (clamp) or neutral (Khronos PBR Neutral)")
     p.add_argument("--anisotropy", type=int, choices=S.ANISOTROPY, default=d.anisotropy, metavar="N",

@@ -361,20 +361,21 @@ def add_arguments(p) -> None:
     from .cli import add_camera_options
 
     p.description = ("Path-traced ground truth with Mitsuba 3 (scalar_rgb): the scene's camera, meshes, "
-                     "Lambertian albedo, sun, sky and spots in the same units; max depth 3 (one indirect "
-                     "bounce) or 2 with --direct-only.")
+                     "Lambertian albedo, sun, sky, spots, point lights and emitters in the same units; max depth 3 "
+                     "(one indirect bounce) or 2 with --direct-only. Scenes with glass or cut-outs are refused.")
     p.add_argument("scene", help="built-in scene name, scene .toml, or mesh file")
     p.add_argument("--out", required=True, help="linear radiance to write: .exr, .hdr or .npy (float32 H x W x 3)")
     p.add_argument("--png", help="also write a tone-mapped PNG (auto exposure + ACES, like capture)")
-    p.add_argument("--spp", type=int, default=256, help="samples per pixel (default 256)")
+    p.add_argument("--spp", type=int, default=256, metavar="N", help="samples per pixel (default 256)")
     size = "{}..{}".format(*IMAGE_SIZE)
-    p.add_argument("--width", type=int, default=320, help=f"image width in pixels, {size} (default %(default)s)")
-    p.add_argument("--height", type=int, default=240, help=f"image height in pixels, {size} (default %(default)s)")
+    p.add_argument("--width", type=int, default=320, metavar="W", help=f"image width in pixels, {size} (default %(default)s)")
+    p.add_argument("--height", type=int, default=240, metavar="H", help=f"image height in pixels, {size} (default %(default)s)")
     p.add_argument("--direct-only", action="store_true", help="max depth 2: direct light only")
-    p.add_argument("--dome-lights", type=int, default=None,
+    p.add_argument("--dome-lights", type=int, default=None, metavar="K",
                    help=f"light the sky as the renderer's K directional dome lights (0..{MAX_DOME_LIGHTS}) instead of "
                         "the continuous sky")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, metavar="S",
+                   help=f"the path tracer's seed, 0..{MAX_SEED} (default 0; another seed gives independent noise)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_camera_options(p)
 
