@@ -1140,9 +1140,9 @@ def add_arguments(p) -> None:
 
     p.add_argument("scenes", nargs="*", metavar="SCENE",
                    help=f"built-in names, scene .toml or mesh files, each scene once (default: {' '.join(DEFAULT_SCENES)})")
-    p.add_argument("--frames", type=int, default=30, help="measured frames per run (default 30)")
-    p.add_argument("--warmup", type=int, default=3, help="frames rendered first and not measured (default 3)")
-    p.add_argument("--dt", type=float, default=1 / 30, help="simulated seconds per frame (default 1/30)")
+    p.add_argument("--frames", type=int, default=30, metavar="N", help="measured frames per run (default 30)")
+    p.add_argument("--warmup", type=int, default=3, metavar="N", help="frames rendered first and not measured (default 3)")
+    p.add_argument("--dt", type=float, default=1 / 30, metavar="S", help="simulated seconds per frame (default 1/30)")
     p.add_argument("--sweep", action="append", metavar="KEY=V1,V2",
                    help="a setting's values to run (on/off for switches); repeat for more keys, every "
                         "combination runs, e.g. --sweep rsm-cache=off,on --sweep vpls=256,512; keys: "
