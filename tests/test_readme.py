@@ -120,6 +120,25 @@ def test_documented_commands_take_their_flags():
     assert bad == []
 
 
+def test_documented_scripts_take_their_flags():
+    """Every `python3 bench/X.py ...` (or docs/, tools/) command in the README and docs/ names a
+    script that is there, and each of its flags is one the script defines (as a string in it)."""
+    bad = []
+    for page in _pages():
+        text = page.read_text()
+        spans = re.findall(r"`python3 ((?:bench|docs|tools)/[\w/]+\.py)([^`]*)`", text)
+        spans += re.findall(r"^ {4}python3 ((?:bench|docs|tools)/[\w/]+\.py)((?:[^\n]*\\\n)*[^\n]*)", text, re.M)
+        for script, args in spans:
+            if not (ROOT / script).is_file():
+                bad.append(f"{page.relative_to(ROOT)}: no {script}")
+                continue
+            source = (ROOT / script).read_text()
+            for flag in re.findall(r"(?<![\w-])--[a-z][a-z0-9-]*", args.split("#")[0]):
+                if f'"{flag}"' not in source and f"'{flag}'" not in source:
+                    bad.append(f"{page.relative_to(ROOT)}: {script} has no {flag}")
+    assert bad == []
+
+
 def unnamed_mesh_formats(text: str) -> list[str]:
     from app.scene import MESH_SUFFIXES
 
