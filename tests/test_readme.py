@@ -103,7 +103,9 @@ def test_every_capture_flag_is_in_the_readme():
 
 def test_documented_commands_take_their_flags():
     """Every `radiance SUB ...` command in the README and docs/ (in backticks or an indented
-    block, continued lines included) uses only flags SUB has."""
+    block, continued lines included) uses only flags SUB has, and bench's --sweep only its keys."""
+    from app.bench import SWEEP_KEYS
+
     opts = _subcommand_options()
     bad = []
     for page in _pages():
@@ -117,6 +119,9 @@ def test_documented_commands_take_their_flags():
             for flag in re.findall(r"(?<![\w-])--[a-z][a-z0-9-]*", cmd.split("#")[0]):
                 if flag not in opts[sub]:
                     bad.append(f"{page.relative_to(ROOT)}: {sub} has no {flag}: {' '.join(cmd.split())[:100]}")
+            for key in re.findall(r"--sweep\s+([a-z-]+)=", cmd):
+                if key not in SWEEP_KEYS:
+                    bad.append(f"{page.relative_to(ROOT)}: bench has no --sweep key {key}")
     assert bad == []
 
 
