@@ -101,6 +101,15 @@ def test_every_capture_flag_is_in_the_readme():
     assert missing_capture_flags((ROOT / "README.md").read_text()) == []
 
 
+def test_every_flag_of_every_command_is_documented():
+    """Each subcommand's flags are named in the README or a page of docs/ (--rsm-size and reference's
+    --png, --seed and --quiet were named nowhere)."""
+    text = "\n".join(page.read_text() for page in _pages())
+    missing = [f"{sub} {flag}" for sub, flags in _subcommand_options().items()
+               for flag in sorted(flags - {"--help"}) if not _named(flag, text)]
+    assert missing == []
+
+
 def test_documented_commands_take_their_flags():
     """Every `radiance SUB ...` command in the README and docs/ (in backticks or an indented
     block, continued lines included) uses only flags SUB has, and bench's --sweep only its keys."""
