@@ -69,14 +69,14 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
                    help=f"image width in pixels (view: the window's), {size} (default %(default)s)")
     p.add_argument("--height", type=_positive_int, default=d.height, metavar="H",
                    help=f"image height in pixels (view: the window's), {size} (default %(default)s)")
-    p.add_argument("--dome-lights", type=_natural_int, default=None,
+    p.add_argument("--dome-lights", type=_natural_int, default=None, metavar="K",
                    help=f"K directional lights for the sky, 0..{S.MAX_DOME_LIGHTS} (default: the scene's)")
     p.add_argument("--shadow-size", type=_positive_int, default=d.shadow_size, metavar="N",
                    help=f"texels a side of each light's shadow map: {listed(S.SHADOW_SIZES, ' or ')} (default {d.shadow_size})")
     p.add_argument("--no-direct", action="store_true", help="leave out direct light")
     p.add_argument("--light-culling", choices=("on", "off"), default="on", help="spot lights through per-tile light lists (off: every pixel loops over every spot)")
     p.add_argument("--no-indirect", action="store_true", help="direct light only")
-    p.add_argument("--spot-shadows", action="store_true", help="shadow maps for every spot (through the buffer pool)")
+    p.add_argument("--spot-shadows", action="store_true", help="shadow maps for every spot and point light (through the buffer pool)")
     p.add_argument("--area-lights", type=int, default=d.area_lights, metavar="K",
                    help=f"shadowed cosine spots sampled on the emissive surfaces (MTL Ke, glTF emissive), "
                         f"0..{S.MAX_AREA_LIGHTS} (default {d.area_lights})")
@@ -84,7 +84,7 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
                    help="area-light samples' shadows soft over the patch each stands for (off: hard, cheaper)")
     p.add_argument("--soft-dome-shadows", choices=("on", "off"), default="on" if d.soft_dome_shadows else "off",
                    help="each dome light's shadow soft over the cone of sky its cell stands for (off: one tap, cheaper)")
-    p.add_argument("--vpls", type=_positive_int, default=d.vpls, help=f"virtual point lights, 1..{S.MAX_VPLS} (default {d.vpls})")
+    p.add_argument("--vpls", type=_positive_int, default=d.vpls, metavar="N", help=f"virtual point lights, 1..{S.MAX_VPLS} (default {d.vpls})")
     p.add_argument("--vpl-seed", type=_natural_int, default=d.vpl_seed, metavar="S",
                    help="seed of the VPL draw (the same seed and scene give the same VPLs)")
     p.add_argument("--rsm-size", type=_positive_int, default=d.rsm_size, metavar="N",
@@ -94,7 +94,8 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
                    help="the buffer pool: a light's maps re-rendered only when it or the geometry changes (off: every frame)")
     p.add_argument("--rsm-budget", type=_positive_int, default=d.rsm_budget, metavar="N",
                    help=f"most reflective shadow maps the pool re-renders in a frame (default {d.rsm_budget})")
-    p.add_argument("--vpl-eps", type=float, default=d.vpl_eps, help="minimum VPL distance (m)")
+    p.add_argument("--vpl-eps", type=float, default=d.vpl_eps, metavar="M",
+                   help=f"minimum VPL distance in the transfer, metres (default {d.vpl_eps:g})")
     p.add_argument("--gather-points", type=_positive_int, default=None, metavar="N",
                    help=f"points per gather invocation, 1..{S.MAX_GATHER_POINTS} (default: 8 on llvmpipe, 1 on a GPU)")
     p.add_argument("--shading", choices=S.SHADING_MODES, default=d.shading,
@@ -108,13 +109,13 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ao-radius", type=float, default=None, metavar="M",
                    help=f"obscurance radius in metres (default: the scene's [ao] radius, else {S.DEFAULT_AO_RADIUS:g})")
     p.add_argument("--ao-resolution", choices=S.AO_RESOLUTIONS, default=d.ao_resolution,
-                   help="obscurance at full resolution, or at half (then upsampled along edges): ~3x cheaper")
-    p.add_argument("--exposure", type=float, default=None, help=f"EV, -{S.MAX_EV:g}..{S.MAX_EV:g} (default: automatic)")
+                   help="obscurance at full resolution, or at half (then upsampled along edges): ~1.9x cheaper, the upsampling included")
+    p.add_argument("--exposure", type=float, default=None, metavar="EV", help=f"EV, -{S.MAX_EV:g}..{S.MAX_EV:g} (default: automatic)")
     p.add_argument("--tone-map", choices=TONE_MAPS, default=d.tone_map,
                    help="aces (Narkowicz's fit, the default), reinhard, linear (clamp) or neutral (Khronos PBR Neutral)")
     p.add_argument("--anisotropy", type=int, choices=S.ANISOTROPY, default=d.anisotropy, metavar="N",
                    help=f"anisotropic texture filtering, {'|'.join(map(str, S.ANISOTROPY))} "
-                        f"(default {d.anisotropy}; 1 roughly halves a textured scene's G-buffer time on llvmpipe)")
+                        f"(default {d.anisotropy}; 1 takes a textured scene's G-buffer to ~0.4x the time on llvmpipe)")
 
 
 def add_camera_options(p: argparse.ArgumentParser) -> None:
@@ -254,7 +255,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     c = sub.add_parser("capture", help="render one frame headless (EGL) to PNG / HDR")
-    c.add_argument("scene", help="built-in scene name, scene .toml, or mesh file (glTF/GLB/OBJ/PLY)")
+    c.add_argument("scene", help="built-in scene name, scene .toml, or mesh file (glTF/GLB/OBJ/PLY/STL/OFF)")
     c.add_argument("--out", required=True, help="PNG to write; with --frames N: a pattern (frames/f_%%04d.png), "
                                                  "or a .mp4 or .gif")
     c.add_argument("--hdr", help="write the linear radiance (W/sr/m^2): F.exr (OpenEXR, float), F.hdr (RGBE) or F.npy (float32 H x W x 3)")

@@ -1,5 +1,6 @@
 """The README's promises: its Python block runs as it stands, and its first command's options
-exist. (CI runs the second command, the tests, itself.)"""
+exist (CI runs the second command, the tests, itself); and what the README and docs/ say of the
+command line, the loader's formats and keys, and their own links, against the code."""
 
 from __future__ import annotations
 
@@ -66,3 +67,170 @@ def test_validation_references_only_writes_the_mean_for_compare(tmp_path, capsys
         f = g["cache_file"](tmp_path, g["load_scene"]("cornell"), "cornell", 256, direct_only).with_suffix(".npy")
         assert f.name.endswith(f"_depth{depth}.npy") and str(f) in out
         assert np.array_equal(np.load(f), np.full((2, 3, 3), 1.0 + direct_only, np.float32))
+
+
+# Doc drift the pages cannot keep by hand: flags, formats, scene-file keys and links, each against
+# the code that defines them.
+
+def _subcommand_options() -> dict[str, set[str]]:
+    import argparse
+
+    from app.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    return {name: {o for a in sp._actions for o in a.option_strings if o.startswith("--")}
+            for name, sp in sub.choices.items()}
+
+
+def _pages() -> list:
+    return [ROOT / "README.md"] + sorted((ROOT / "docs").rglob("*.md"))
+
+
+def _named(flag: str, text: str) -> bool:
+    return re.search(re.escape(flag) + r"(?![\w-])", text) is not None
+
+
+def missing_capture_flags(readme: str) -> list[str]:
+    """capture's options that the README (its table and its 'Useful capture options') leaves out."""
+    return sorted(f for f in _subcommand_options()["capture"] - {"--help"} if not _named(f, readme))
+
+
+def test_every_capture_flag_is_in_the_readme():
+    """The README lists capture's options: a flag added to app/cli.py is named there too (--sun-spin,
+    --vpl-seed, --vpl-eps and --rsm-size were not)."""
+    assert missing_capture_flags((ROOT / "README.md").read_text()) == []
+
+
+def test_every_flag_of_every_command_is_documented():
+    """Each subcommand's flags are named in the README or a page of docs/ (--rsm-size and reference's
+    --png, --seed and --quiet were named nowhere)."""
+    text = "\n".join(page.read_text() for page in _pages())
+    missing = [f"{sub} {flag}" for sub, flags in _subcommand_options().items()
+               for flag in sorted(flags - {"--help"}) if not _named(flag, text)]
+    assert missing == []
+
+
+def test_documented_commands_take_their_flags():
+    """Every `radiance SUB ...` command in the README and docs/ (in backticks or an indented
+    block, continued lines included) uses only flags SUB has, and bench's --sweep only its keys."""
+    from app.bench import SWEEP_KEYS
+
+    opts = _subcommand_options()
+    bad = []
+    for page in _pages():
+        text = page.read_text()
+        spans = re.findall(r"`(radiance [a-z]+\b[^`]*)`", text)
+        spans += re.findall(r"^ {4}(radiance [a-z]+(?:[^\n]*\\\n)*[^\n]*)", text, re.M)
+        for cmd in spans:
+            sub = cmd.split()[1]
+            if sub not in opts:
+                continue
+            for flag in re.findall(r"(?<![\w-])--[a-z][a-z0-9-]*", cmd.split("#")[0]):
+                if flag not in opts[sub]:
+                    bad.append(f"{page.relative_to(ROOT)}: {sub} has no {flag}: {' '.join(cmd.split())[:100]}")
+            for key in re.findall(r"--sweep\s+([a-z-]+)=", cmd):
+                if key not in SWEEP_KEYS:
+                    bad.append(f"{page.relative_to(ROOT)}: bench has no --sweep key {key}")
+    assert bad == []
+
+
+def test_documented_scripts_take_their_flags():
+    """Every `python3 bench/X.py ...` (or docs/, tools/) command in the README and docs/ names a
+    script that is there, and each of its flags is one the script defines (as a string in it)."""
+    bad = []
+    for page in _pages():
+        text = page.read_text()
+        spans = re.findall(r"`python3 ((?:bench|docs|tools)/[\w/]+\.py)([^`]*)`", text)
+        spans += re.findall(r"^ {4}python3 ((?:bench|docs|tools)/[\w/]+\.py)((?:[^\n]*\\\n)*[^\n]*)", text, re.M)
+        for script, args in spans:
+            if not (ROOT / script).is_file():
+                bad.append(f"{page.relative_to(ROOT)}: no {script}")
+                continue
+            source = (ROOT / script).read_text()
+            for flag in re.findall(r"(?<![\w-])--[a-z][a-z0-9-]*", args.split("#")[0]):
+                if f'"{flag}"' not in source and f"'{flag}'" not in source:
+                    bad.append(f"{page.relative_to(ROOT)}: {script} has no {flag}")
+    assert bad == []
+
+
+def unnamed_mesh_formats(text: str) -> list[str]:
+    from app.scene import MESH_SUFFIXES
+
+    names = {".gltf": "glTF"}
+    return [s for s in MESH_SUFFIXES if names.get(s, s[1:].upper()) not in text]
+
+
+def test_every_mesh_format_the_loader_takes_is_named():
+    """The README and capture's help name every suffix a bare mesh scene may have (STL and OFF
+    load, and were named nowhere but the viewer's page)."""
+    from app.cli import build_parser
+
+    assert unnamed_mesh_formats((ROOT / "README.md").read_text()) == []
+    assert unnamed_mesh_formats(build_parser()._subparsers._group_actions[0].choices["capture"].format_help()) == []
+
+
+def test_the_readme_names_every_built_in_scene():
+    """SCENE's built-in names in the README are the loader's (scenes/*.toml)."""
+    from app.scene import builtin_scenes
+
+    text = (ROOT / "README.md").read_text()
+    sentence = re.search(r"`SCENE` is a built-in name \(([^)]*)\)", text).group(1)
+    assert sorted(re.findall(r"`([a-z_]+)`", sentence)) == sorted(builtin_scenes())
+
+
+def broken_links(page, text: str) -> list[str]:
+    out = []
+    for target in re.findall(r"\]\(([^)\s]+)\)", text):
+        path = target.split("#")[0]
+        if path and not re.match(r"[a-z]+:", path) and not (page.parent / path).exists():
+            out.append(f"{page.relative_to(ROOT)}: {target}")
+    return out
+
+
+def test_markdown_links_and_images_resolve():
+    """Every relative `](path)` of the README and docs/ (links and images) names a file that is there."""
+    assert [b for page in _pages() for b in broken_links(page, page.read_text())] == []
+
+
+SCENE_TABLES = {"camera": "CAMERA_KEYS", "mesh": "MESH_KEYS", "sun": "SUN_KEYS", "sky": "SKY_KEYS",
+                "spot": "SPOT_KEYS", "point": "POINT_KEYS", "ao": "AO_KEYS", "bench": "BENCH_KEYS",
+                "bench.keyframe": "KEYFRAME_KEYS"}
+
+
+def scene_key_drift(page: str) -> list[str]:
+    """The example scene file of docs/architecture.md against the loader's keys: each key it sets
+    (in the TOML or in a comment's 'key = ...') is one its table takes, and each key a table takes
+    is set so in that table's lines."""
+    import app.scene as S
+
+    block = re.search(r"```toml\n(.*?)```", page, re.S).group(1)
+    sections: dict[str, list[str]] = {"": []}
+    table = ""
+    for line in block.splitlines():
+        m = re.match(r"\s*\[\[?([a-z.]+)\]\]?", line)
+        if m:
+            table = m.group(1)
+            sections.setdefault(table, [])
+            if "." in table:  # [[bench.keyframe]] names bench's keyframe
+                sections.setdefault(table.rsplit(".", 1)[0], []).append(table.rsplit(".", 1)[1] + " = [...]")
+        sections[table].append(line)
+    out = []
+    for table, lines in sections.items():
+        accepted = S.TOP_KEYS if table == "" else getattr(S, SCENE_TABLES[table]) if table in SCENE_TABLES else None
+        if accepted is None:
+            out.append(f"[{table}]: not a table of the loader")
+            continue
+        body = "\n".join(re.sub(r"^\s*\[\[?[a-z.]+\]\]?", "", ln) for ln in lines)
+        assigned = set(re.findall(r"(?<![\w.\"])([a-z_]+)\s*=(?!=)", body))
+        for key in sorted(assigned - set(accepted)):
+            out.append(f"[{table}] {key}: documented, not taken by the loader")
+        if table:
+            for key in sorted(accepted - assigned):
+                out.append(f"[{table}] {key}: taken by the loader, not documented")
+    return out
+
+
+def test_scene_file_keys_in_architecture_are_the_loaders():
+    """docs/architecture.md's scene file names every key app/scene.py takes and none it refuses
+    ([[mesh]] name, the lights' photometric keys and their colour were missing)."""
+    assert scene_key_drift((ROOT / "docs" / "architecture.md").read_text()) == []
