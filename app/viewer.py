@@ -150,6 +150,9 @@ def require_display() -> None:
         raise UserError(NO_DISPLAY)
 
 
+IMGUI_MIN_WINDOW = 32  # imgui's style.window_min_size: no window is smaller
+
+
 def panel_rect(width: int, height: int) -> tuple[int, int, int, int]:
     """Where the panel opens (x, y, w, h in window pixels, y down): a column on the left."""
     w = int(min(380, max(220, 0.3 * width)))
@@ -159,8 +162,12 @@ def panel_rect(width: int, height: int) -> tuple[int, int, int, int]:
 def refit_panel(rect, old_size, new_size) -> tuple[int, int, int, int]:
     """Where the panel goes when the window changes from old_size to new_size (imgui keeps a
     window's size, so a shrunk window cut the panel off and a grown one left it short): where it
-    was never moved or sized, where it opens in the new window; else as it was, made to fit."""
-    if tuple(int(round(v)) for v in rect) == panel_rect(*old_size):
+    was never moved or sized, where it opens in the new window; else as it was, made to fit.
+    In a window too small for the opening place (under imgui's least window size, 32x32) imgui
+    moves and grows the panel itself, so it counts as never moved (it was taken for moved, and
+    stayed 32x32 in the corner once the window grew again)."""
+    home = panel_rect(*old_size)
+    if tuple(int(round(v)) for v in rect) == home or min(home[2:]) < IMGUI_MIN_WINDOW:
         return panel_rect(*new_size)
     x, y, w, h = rect
     w, h = min(w, max(new_size[0] - 16, 1)), min(h, max(new_size[1] - 16, 1))

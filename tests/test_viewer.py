@@ -525,6 +525,16 @@ def test_a_moved_panel_keeps_its_place_and_fits_a_resized_window():
     assert 0 <= x and x + w <= 640 and 0 <= y and y + h <= 360 and w == 300 and h == 344
 
 
+def test_a_window_too_small_for_the_panel_gives_it_back_its_place_when_it_grows():
+    """In a 20x20 window imgui grows the panel to its least size (32x32) and moves it to (1, 1),
+    which no longer equals the opening place: it was taken for a panel the user moved, and stayed
+    32x32 in the corner of the 1280x720 window it grew back to (tests: the faults child's sizes)."""
+    from app.viewer import panel_rect, refit_panel
+
+    assert refit_panel((1, 1, 32, 32), (20, 20), (1280, 720)) == panel_rect(1280, 720)
+    assert refit_panel((8, 8, 32, 32), (20, 20), (400, 240)) == panel_rect(400, 240)
+
+
 def test_resize_to_zero_and_back_keeps_gl_objects(worker):
     assert worker["drew_minimised"] is False
     assert worker["size_after_resize"] == [300, 200]
@@ -1105,7 +1115,10 @@ def test_the_panels_fps_leaves_out_frames_that_compiled_shaders(faults):
 
 
 def test_odd_window_sizes_draw(faults):
-    assert _faults_ok(faults[0], "sizes") == {"1x1": [16, 16], "333x177": [333, 177], "17x9": [17, 16], "128x96": [128, 96]}
+    from app.viewer import panel_rect
+
+    assert _faults_ok(faults[0], "sizes") == {"1x1": [16, 16], "333x177": [333, 177], "17x9": [17, 16], "128x96": [128, 96],
+                                              "panel": list(panel_rect(128, 96))}
 
 
 def test_panel_names_each_settings_flag_and_unit(faults):
@@ -1340,6 +1353,8 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             v.handle_resize(w, h)
             v.step(dt=0.0)
             r[f"{w}x{h}"] = list(v.frame.size)
+        v.step(dt=0.0)
+        r["panel"] = list(v._ui_rect)  # (after 1x1: where it opens in 128x96, not 32x32 in the corner)
         return r
 
     def panel():
