@@ -1435,11 +1435,15 @@ class Viewer:
         imgui.backends.opengl3_new_frame()
         imgui.backends.glfw_new_frame()
         imgui.new_frame()
-        if self.panel_now is not None and self.panel_now[1] != self.fb_size:  # the window changed size
-            x, y, w, h = refit_panel(self.panel_now[0], self.panel_now[1], self.fb_size)
+        # the panel is placed in imgui's coordinates: the window's size, not the framebuffer's (on a
+        # high-DPI display the framebuffer has 2x the pixels, and a panel sized from it ran off the window)
+        shown = imgui.get_io().display_size
+        size_now = (int(shown.x), int(shown.y))
+        if self.panel_now is not None and self.panel_now[1] != size_now:  # the window changed size
+            x, y, w, h = refit_panel(self.panel_now[0], self.panel_now[1], size_now)
             cond = imgui.Cond_.always
         else:
-            (x, y, w, h), cond = panel_rect(*self.fb_size), imgui.Cond_.first_use_ever
+            (x, y, w, h), cond = panel_rect(*size_now), imgui.Cond_.first_use_ever
         imgui.set_next_window_pos((x, y), cond)
         imgui.set_next_window_size((w, h), cond)
         try:
@@ -1447,7 +1451,7 @@ class Viewer:
             with self._imgui_recovery():
                 imgui.begin("radiance")
                 pos, size = imgui.get_window_pos(), imgui.get_window_size()
-                self.panel_now = ((pos.x, pos.y, size.x, size.y), self.fb_size)  # (refit_panel after a resize)
+                self.panel_now = ((pos.x, pos.y, size.x, size.y), size_now)  # (refit_panel after a resize)
                 imgui.push_item_width(imgui.get_content_region_avail().x * 0.55)  # room for the labels
                 # Tab is the camera's fly/orbit key: imgui must not also take it to focus the next
                 # widget (a slider turns into a text field that then swallows WASD and Esc)

@@ -1121,6 +1121,14 @@ def test_odd_window_sizes_draw(faults):
                                               "panel": list(panel_rect(128, 96))}
 
 
+def test_the_panel_fits_a_high_dpi_window(faults):
+    """A high-DPI window's framebuffer has 2x its size in pixels, imgui's coordinates are the
+    window's: the panel was sized from the framebuffer and ran off the window (220x176 in 128x96)."""
+    (x, y, w, h), (dw, dh), size = _faults_ok(faults[0], "hidpi")
+    assert (dw, dh) == (128, 96) and size == [256, 192]
+    assert x >= 0 and y >= 0 and x + w <= dw and y + h <= dh, (x, y, w, h)
+
+
 def test_panel_names_each_settings_flag_and_unit(faults):
     from app.cli import SETTING_FLAGS
 
@@ -1357,6 +1365,19 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         r["panel"] = list(v._ui_rect)  # (after 1x1: where it opens in 128x96, not 32x32 in the corner)
         return r
 
+    def hidpi():
+        # a high-DPI window (macOS, a scaled Wayland output) reports a framebuffer of 2x its size:
+        # imgui's coordinates stay the window's
+        v.handle_resize(256, 192)
+        try:
+            v.step(dt=0.0)
+            v.step(dt=0.0)
+            shown = v.imgui.get_io().display_size
+            return [list(v._ui_rect), [shown.x, shown.y], list(v.frame.size)]
+        finally:
+            v.handle_resize(128, 96)
+            v.step(dt=0.0)
+
     def panel():
         tips, labels = [], []
         real = {n: getattr(v.imgui, n) for n in ("collapsing_header", "set_item_tooltip", "slider_float")}
@@ -1560,7 +1581,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         g.set_cursor_pos(win, 120, 90)
         v.step(dt=0.0)
         for key, fn in (("same_second", same_second), ("missing_dir", missing_dir), ("write_error", write_error),
-                        ("shader", shader), ("reload_variant", reload_variant), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes), ("panel", panel),
+                        ("shader", shader), ("reload_variant", reload_variant), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes), ("hidpi", hidpi), ("panel", panel),
                         ("fps", fps), ("close_save", close_save), ("timings", timings), ("panel_error", panel_error),
                         ("ranges", ranges)):
             part(key, fn)
