@@ -1824,9 +1824,18 @@ class Viewer:
             self.sun_azimuth, self.sun_elevation, self.sun_intensity, self.sun_size = a[1], e[1], i[1], z[1]
             self._apply_sun()
         if imgui.button("reset sun"):
-            self.frame.set_sun(self._sun_home)
-            if self._sun_home is not None:
-                self._set_sun_controls(self._sun_home)
+            self.reset_sun()
+
+    def reset_sun(self) -> None:
+        """The panel's "reset sun": the scene's own sun, and the sliders at it; a scene without a
+        sun has none again, its sliders at the default sun switched off (they kept the sun the
+        user had set, and the next slider move brought it back)."""
+        from .scene import DEFAULT_SUN
+
+        self.frame.set_sun(self._sun_home)
+        self._set_sun_controls(self._sun_home if self._sun_home is not None else DEFAULT_SUN)
+        if self._sun_home is None:
+            self.sun_intensity = 0.0
 
     def _field_widget(self, name: str, value, kind, arg) -> None:
         imgui = self.imgui

@@ -1101,9 +1101,12 @@ def test_an_iconified_window_draws_nothing(faults):
 
 
 def test_a_scene_without_lights_says_why_it_is_black(faults):
-    note, shown, black, lit_note = _faults_ok(faults[0], "unlit")
+    note, shown, black, lit_note, reset = _faults_ok(faults[0], "unlit")
     assert black and note and note.startswith("nothing lights the surfaces") and shown
     assert lit_note is None  # the sun slider lit it
+    # "reset sun" takes it away again, sliders included (they kept 3 W/m^2, and a slider's next
+    # move lit the scene again)
+    assert reset == [True, 0.0, True]
 
 
 def test_the_panels_fps_leaves_out_frames_that_compiled_shaders(faults):
@@ -1352,8 +1355,22 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         v._apply_sun()
         v.step(dt=0.0)
         lit = v.unlit_note()
+        # the panel's "reset sun" (Lights open, the button clicked): no sun again, and the
+        # sliders say so, so that moving one does not bring back the sun the user had set
+        real = {n: getattr(v.imgui, n) for n in ("collapsing_header", "button")}
+        v.imgui.collapsing_header = lambda label, *a: label == "Lights"
+        v.imgui.button = lambda label, *a: label == "reset sun" or real["button"](label, *a)
+        try:
+            v.step(dt=0.0)
+        finally:
+            for n, f in real.items():
+                setattr(v.imgui, n, f)
+        reset = [v.frame.scene.sun is None, v.sun_intensity]
+        v._apply_sun()  # (a slider moved)
+        v.step(dt=0.0)
+        reset.append(v.unlit_note() is not None)
         assert v.open_scene(Path(scene_path)), v.message
-        return [note, note in shown, black, lit]
+        return [note, note in shown, black, lit, reset]
 
     def sizes():
         r = {}
