@@ -1722,11 +1722,12 @@ class Viewer:
         """The last frame's pass table."""
         imgui = self.imgui
         if imgui.collapsing_header("Pass timings", imgui.TreeNodeFlags_.default_open):
-            _, self.time_passes = imgui.checkbox("time passes (glFinish after each)", self.time_passes)
+            # (the timer named: perf_counter between glFinish fences; GL timer queries are garbage on llvmpipe)
+            _, self.time_passes = imgui.checkbox("time passes (glFinish after each, CPU clock)", self.time_passes)
             rows = self.timing_rows()
             if rows and imgui.begin_table("passes", 3, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_fixed_fit):
                 imgui.table_setup_column("last frame")
-                imgui.table_setup_column("ms")
+                imgui.table_setup_column("ms (CPU clock)")
                 imgui.table_setup_column("share", imgui.TableColumnFlags_.width_stretch)
                 imgui.table_headers_row()
                 frame_s = self.step_timings["frame"]
