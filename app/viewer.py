@@ -198,8 +198,12 @@ def view_spec(name: str, tex) -> dict:
         return {**spec, "range": (0.0, 1.0)}
     if comps == 1:  # gbuf_view_depth: over the visible range, as gbuf_position's w, black where nothing was drawn
         return {**spec, "mask": 0} if {"gbuf", "depth"} <= tokens else spec
+    # the reflective shadow maps' atlas: w is 1 where a light's map saw a surface, 0 in the texels
+    # no map covers (most of the atlas): those black, and out of the position's range (they showed
+    # (0.5, 0.03, 0.5), a purple next to a NaN's magenta, and pulled each axis's range to 0)
+    covered = 3 if "rsm" in tokens and comps == 4 else -1
     if "normal" in tokens and comps >= 3:
-        return {**spec, "mode": 1, "range": None}
+        return {**spec, "mode": 1, "range": None, "mask": covered}
     if "albedo" in tokens:
         return {**spec, "mode": 2, "range": None}
     if "glass" in tokens:  # transmittance products in [0, 1]: as they are
@@ -207,7 +211,7 @@ def view_spec(name: str, tex) -> dict:
     if "position" in tokens and "gbuf" in tokens and comps == 4:
         return {**spec, "channel": 3, "mask": 3}  # w: linear view depth, 0 where nothing was drawn
     if "position" in tokens and comps >= 3:
-        return {**spec, "mode": 5}
+        return {**spec, "mode": 5, "mask": covered}
     if dtype == "f1":
         return {**spec, "mode": 0, "range": None}
     return {**spec, "mode": 3, "range": None}

@@ -516,6 +516,25 @@ def test_the_view_depth_target_is_shown_over_the_visible_depths():
     assert view_spec("obscurance_blur_h", SimpleNamespace(dtype="f4", components=1))["mask"] == -1
 
 
+def test_the_rsm_atlas_texels_no_map_covers_are_black_and_out_of_the_range():
+    """rsm_position and rsm_normal have w = 1 where a map saw a surface, 0 in the atlas's empty
+    texels (62% of `building`'s): those were shown (128, 8, 128), a purple beside a NaN's magenta,
+    and rsm_position's zeros were in each axis's range."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from app.viewer import BufferView, view_spec
+
+    rgba = SimpleNamespace(dtype="f4", components=4)
+    position, normal = view_spec("rsm_position", rgba), view_spec("rsm_normal", rgba)
+    assert (position["mode"], position["mask"]) == (5, 3) and (normal["mode"], normal["mask"]) == (1, 3)
+    assert view_spec("tile_position", rgba)["mask"] == -1  # (its w is the sample's pixel: 0 is one of them)
+    samples = np.array([[2.0, 3.0, 4.0, 1.0], [5.0, 6.0, 8.0, 1.0], [0.0, 0.0, 0.0, 0.0]], np.float32)
+    lo, hi = BufferView._range(samples, position)
+    assert lo[:3] == (2.0, 3.0, 4.0) and hi[:3] == (5.0, 6.0, 8.0)
+
+
 def test_a_moved_panel_keeps_its_place_and_fits_a_resized_window():
     from app.viewer import panel_rect, refit_panel
 
