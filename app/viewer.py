@@ -761,8 +761,16 @@ class Viewer:
         try:
             new = self.settings.with_(**changes)
         except UserError as exc:
+            # the refused value alone is not applied: the others asked for in the same frame (the
+            # window's new size above all) are, each as it validates (the whole lot used to be
+            # dropped, and the frame kept its old size in the resized window)
             self._say(str(exc), error=True)
-            return
+            new = self.settings
+            for name, value in changes.items():
+                try:
+                    new = new.with_(**{name: value})
+                except UserError:
+                    pass
         if new != self.settings:
             self.frame.update(new)
 

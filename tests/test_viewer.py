@@ -1143,6 +1143,13 @@ def test_odd_window_sizes_draw(faults):
                                               "panel": list(panel_rect(128, 96))}
 
 
+def test_a_resize_in_the_frame_of_a_refused_value_is_applied(faults):
+    """A settings request that fails validation dropped every change asked for in that frame:
+    the window's new size with it, and the frame stayed 128x96 in a 160x120 window."""
+    size, vpls, message = _faults_ok(faults[0], "resize_and_refused")
+    assert size == [160, 120] and vpls == 16 and "vpls" in message
+
+
 def test_the_panel_fits_a_high_dpi_window(faults):
     """A high-DPI window's framebuffer has 2x its size in pixels, imgui's coordinates are the
     window's: the panel was sized from the framebuffer and ran off the window (220x176 in 128x96)."""
@@ -1402,6 +1409,16 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         r["panel"] = list(v._ui_rect)  # (after 1x1: where it opens in 128x96, not 32x32 in the corner)
         return r
 
+    def resize_and_refused():
+        # the window resized in the frame a refused value is typed: the new size is still applied
+        v.handle_resize(160, 120)
+        v.request(vpls=0)
+        v.step(dt=0.0)
+        r = [list(v.frame.size), v.settings.vpls, v.message]
+        v.handle_resize(128, 96)
+        v.step(dt=0.0)
+        return r
+
     def hidpi():
         # a high-DPI window (macOS, a scaled Wayland output) reports a framebuffer of 2x its size:
         # imgui's coordinates stay the window's
@@ -1619,7 +1636,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         g.set_cursor_pos(win, 120, 90)
         v.step(dt=0.0)
         for key, fn in (("same_second", same_second), ("missing_dir", missing_dir), ("write_error", write_error),
-                        ("shader", shader), ("reload_variant", reload_variant), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes), ("hidpi", hidpi), ("panel", panel),
+                        ("shader", shader), ("reload_variant", reload_variant), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes), ("hidpi", hidpi), ("resize_and_refused", resize_and_refused), ("panel", panel),
                         ("fps", fps), ("close_save", close_save), ("timings", timings), ("panel_error", panel_error),
                         ("ranges", ranges)):
             part(key, fn)
