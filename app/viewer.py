@@ -1348,12 +1348,24 @@ class Viewer:
             self._apply_pending()
             self._render(cam)
         except (ShaderError, moderngl.Error) as exc:
-            if good is None or good == self.settings:
+            asked = self.settings
+            if good is None or good == asked:
                 raise
-            changed = [f.name for f in fields(good) if getattr(good, f.name) != getattr(self.settings, f.name)]
-            self.frame.update(good)
+            # first the last good settings at the window's new size (a resize in the same frame is
+            # not what failed: it used to be taken back too, the frame keeping its old size in the
+            # resized window), then, if that fails as well (the targets refused), the last good ones
+            sized = good.with_(width=asked.width, height=asked.height)
+            for back in ([sized] if sized not in (good, asked) else []) + [good]:
+                self.frame.update(back)
+                try:
+                    self._render(cam)
+                except (ShaderError, moderngl.Error):
+                    if back is good:
+                        raise
+                    continue
+                break
+            changed = [f.name for f in fields(back) if getattr(back, f.name) != getattr(asked, f.name)]
             self._say(f"{', '.join(changed)} not applied: {_why(exc)}", error=True)
-            self._render(cam)
         self._good_settings = self.settings
 
     def _view_key(self, cam) -> tuple:

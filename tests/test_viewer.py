@@ -1108,6 +1108,15 @@ def test_a_setting_whose_shader_does_not_compile_is_not_applied(faults):
     assert r["fixed_tile"] == 16  # with the shader mended, the same setting applies
 
 
+def test_a_resize_in_the_frame_of_a_setting_that_does_not_compile_stays(faults):
+    """Taking back a setting whose shader does not compile took back the window's new size asked
+    for in the same frame too ('width, height, tile not applied'), the frame staying 128x96 in a
+    160x120 window."""
+    size, tile, line = _faults_ok(faults[0], "shader_and_resize")
+    assert size == [160, 120] and tile == 8
+    assert line.startswith("tile not applied: shaders/tile_classify.comp:"), line
+
+
 def test_a_scene_whose_first_render_does_not_compile_is_not_opened(faults):
     opened, line, kept, drew = _faults_ok(faults[0], "reload_variant")
     assert not opened and kept and drew
@@ -1344,6 +1353,22 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         r["fixed_tile"] = v.settings.tile
         v.request(tile=8)
         v.step(dt=0.0)
+        return r
+
+    def shader_and_resize():
+        # the window resized in the frame of a setting whose shader does not compile: the setting
+        # is taken back, the new size stays
+        broken = broken_shaders("shaders_rs", "tile_classify.comp")
+        root, v.frame.shaders.root = v.frame.shaders.root, broken
+        try:
+            v.handle_resize(160, 120)
+            v.request(tile=4)
+            v.step(dt=0.0)
+            r = [list(v.frame.size), v.settings.tile, v.message]
+        finally:
+            v.frame.shaders.root = root
+            v.handle_resize(128, 96)
+            v.step(dt=0.0)
         return r
 
     def reload_variant():
@@ -1636,7 +1661,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         g.set_cursor_pos(win, 120, 90)
         v.step(dt=0.0)
         for key, fn in (("same_second", same_second), ("missing_dir", missing_dir), ("write_error", write_error),
-                        ("shader", shader), ("reload_variant", reload_variant), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes), ("hidpi", hidpi), ("resize_and_refused", resize_and_refused), ("panel", panel),
+                        ("shader", shader), ("shader_and_resize", shader_and_resize), ("reload_variant", reload_variant), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes), ("hidpi", hidpi), ("resize_and_refused", resize_and_refused), ("panel", panel),
                         ("fps", fps), ("close_save", close_save), ("timings", timings), ("panel_error", panel_error),
                         ("ranges", ranges)):
             part(key, fn)
