@@ -255,6 +255,15 @@ def test_no_display_says_so_and_exits_2(monkeypatch, capsys, tmp_path):
     assert "no display" in err[0] and "radiance capture" in err[0]
 
 
+def test_the_exit_line_of_one_frame_says_one_frame():
+    """`radiance view cornell --frames 1` ended with '128x96, 1 frames, mean ...'."""
+    from app.viewer import Summary
+
+    one = Summary("cornell", (128, 96), [0.5], "a renderer", True).line()
+    assert ", 1 frame, mean 2.00 FPS (500.0 ms/frame over frame 1)" in one, one
+    assert ", 3 frames, " in Summary("cornell", (128, 96), [0.5, 0.1, 0.1], "a renderer", True).line()
+
+
 def test_a_run_that_fails_at_close_prints_its_summary_then_the_error(monkeypatch):
     """A run that ends in exit 2 at close (the camera path still recording could be written
     nowhere) prints the exit line of what it drew first, then the one line that says why."""
