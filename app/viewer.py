@@ -492,6 +492,11 @@ class Summary:
                 f"{'' if self.vsync else ', no vsync'}")
 
 
+def _counted(n: int, one: str, many: str | None = None) -> str:
+    """'1 mesh', '2 meshes': a count with its noun (the viewer's lines said '1 meshes', '1 poses')."""
+    return f"{n} {one if n == 1 else (many or one + 's')}"
+
+
 def _file_part(name: str) -> str:
     """A scene's name as part of a file name: characters other than letters, digits, '.', '-'
     and '_' (a path separator in a glTF scene's name, ...) become '_'."""
@@ -955,12 +960,12 @@ class Viewer:
             self.recording = None
             self._say("camera path empty: nothing saved")
             return None
-        failed = f"; still recording ({len(path)} poses), P saves again"
+        failed = f"; still recording ({_counted(len(path), 'pose')}), P saves again"
         out = self.new_file("camera path", "camera-path", ".json", failed)
         if out is None or self.write_file("camera path", out, path.save, failed) is None:
             return None
         self.recording = None
-        self._say(f"saved {out} ({len(path)} poses, {path.duration:.1f} s)")
+        self._say(f"saved {out} ({_counted(len(path), 'pose')}, {path.duration:.1f} s)")
         return out
 
     def save_recording_at_close(self) -> str | None:
@@ -987,13 +992,13 @@ class Viewer:
                 tried.append(str(exc))
                 continue
             self.recording = None
-            poses = f"{len(path)} poses, {path.duration:.1f} s"
+            poses = f"{_counted(len(path), 'pose')}, {path.duration:.1f} s"
             if tried:
                 self._say(f"camera path not saved: {tried[0]}; saved {out} instead ({poses})", error=True)
             else:
                 self._say(f"saved {out} ({poses})")
             return None
-        return f"camera path of {len(path)} poses lost at close: " + "; ".join(tried)
+        return f"camera path of {_counted(len(path), 'pose')} lost at close: " + "; ".join(tried)
 
     def read_screen(self) -> np.ndarray:
         """The window's back buffer as (H, W, 3) uint8, top row first."""
@@ -1266,7 +1271,7 @@ class Viewer:
                 self.sun_intensity = 0.0
         self.glfw.set_window_title(self.window, f"radiance - {scene.name}")
         note = f"; {len(caught)} warning(s): {caught[0].message}" if caught else ""
-        self._say(f"{verb}ed {source.name}: {len(scene.meshes)} meshes, {scene.triangle_count} triangles "
+        self._say(f"{verb}ed {source.name}: {_counted(len(scene.meshes), 'mesh', 'meshes')}, {_counted(scene.triangle_count, 'triangle')} "
                   f"({time.perf_counter() - t0:.2f} s){note}")
         return True
 
@@ -1725,7 +1730,8 @@ class Viewer:
     def _scene_section(self) -> None:
         """What the loader read (radiance info), and the built-in scenes to open."""
         imgui = self.imgui
-        if imgui.collapsing_header(f"Scene: {len(self.scene.meshes)} meshes, {self.scene.triangle_count} triangles"):
+        if imgui.collapsing_header(f"Scene: {_counted(len(self.scene.meshes), 'mesh', 'meshes')}, "
+                                    f"{_counted(self.scene.triangle_count, 'triangle')}"):
             from .scene import builtin_scenes, resolve_scene_path
 
             names = builtin_scenes()

@@ -1168,6 +1168,17 @@ def test_a_resize_in_the_frame_of_a_refused_value_is_applied(faults):
     assert size == [160, 120] and vpls == 16 and "vpls" in message
 
 
+def test_one_mesh_is_counted_as_one(faults):
+    """A dropped file of one mesh said 'opened cornell_red.glb: 1 meshes, ...', the panel's
+    header 'Scene: 1 meshes, ...' (and one pose saved '1 poses')."""
+    line, header = _faults_ok(faults[0], "one_mesh")
+    assert line.startswith("opened cornell_red.glb: 1 mesh, ") and " triangles (" in line, line
+    assert header.startswith("Scene: 1 mesh, ") and header.endswith(" triangles"), header
+    from app.viewer import _counted
+
+    assert (_counted(1, "pose"), _counted(3, "pose"), _counted(2, "mesh", "meshes")) == ("1 pose", "3 poses", "2 meshes")
+
+
 def test_the_panel_fits_a_high_dpi_window(faults):
     """A high-DPI window's framebuffer has 2x its size in pixels, imgui's coordinates are the
     window's: the panel was sized from the framebuffer and ran off the window (220x176 in 128x96)."""
@@ -1363,6 +1374,19 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         v.request(tile=8)
         v.step(dt=0.0)
         return r
+
+    def one_mesh():
+        # a file of one mesh opened (dropped on the window): its line and the Scene header count it
+        labels, real = [], v.imgui.collapsing_header
+        assert v.open_scene(ROOT / "scenes" / "meshes" / "cornell_red.glb"), v.message
+        r = [v.message]
+        v.imgui.collapsing_header = lambda label, *a: (labels.append(label), real(label, *a))[1]
+        try:
+            v.step(dt=0.0)
+        finally:
+            v.imgui.collapsing_header = real
+        assert v.open_scene(Path(scene_path)), v.message
+        return r + [next(label for label in labels if label.startswith("Scene"))]
 
     def shader_and_resize():
         # the window resized in the frame of a setting whose shader does not compile: the setting
@@ -1672,7 +1696,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         for key, fn in (("same_second", same_second), ("missing_dir", missing_dir), ("write_error", write_error),
                         ("shader", shader), ("shader_and_resize", shader_and_resize), ("reload_variant", reload_variant), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes), ("hidpi", hidpi), ("resize_and_refused", resize_and_refused), ("panel", panel),
                         ("fps", fps), ("close_save", close_save), ("timings", timings), ("panel_error", panel_error),
-                        ("ranges", ranges)):
+                        ("ranges", ranges), ("one_mesh", one_mesh)):
             part(key, fn)
     finally:
         v.close()
