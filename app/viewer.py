@@ -150,6 +150,9 @@ def require_display() -> None:
         raise UserError(NO_DISPLAY)
 
 
+IMGUI_MIN_WINDOW = 32  # imgui's style.window_min_size: no window is smaller
+
+
 def panel_rect(width: int, height: int) -> tuple[int, int, int, int]:
     """Where the panel opens (x, y, w, h in window pixels, y down): a column on the left."""
     w = int(min(380, max(220, 0.3 * width)))
@@ -159,8 +162,12 @@ def panel_rect(width: int, height: int) -> tuple[int, int, int, int]:
 def refit_panel(rect, old_size, new_size) -> tuple[int, int, int, int]:
     """Where the panel goes when the window changes from old_size to new_size (imgui keeps a
     window's size, so a shrunk window cut the panel off and a grown one left it short): where it
-    was never moved or sized, where it opens in the new window; else as it was, made to fit."""
-    if tuple(int(round(v)) for v in rect) == panel_rect(*old_size):
+    was never moved or sized, where it opens in the new window; else as it was, made to fit.
+    In a window too small for the opening place (under imgui's least window size, 32x32) imgui
+    moves and grows the panel itself, so it counts as never moved (it was taken for moved, and
+    stayed 32x32 in the corner once the window grew again)."""
+    home = panel_rect(*old_size)
+    if tuple(int(round(v)) for v in rect) == home or min(home[2:]) < IMGUI_MIN_WINDOW:
         return panel_rect(*new_size)
     x, y, w, h = rect
     w, h = min(w, max(new_size[0] - 16, 1)), min(h, max(new_size[1] - 16, 1))
@@ -191,8 +198,12 @@ def view_spec(name: str, tex) -> dict:
         return {**spec, "range": (0.0, 1.0)}
     if comps == 1:  # gbuf_view_depth: over the visible range, as gbuf_position's w, black where nothing was drawn
         return {**spec, "mask": 0} if {"gbuf", "depth"} <= tokens else spec
+    # the reflective shadow maps' atlas: w is 1 where a light's map saw a surface, 0 in the texels
+    # no map covers (most of the atlas): those black, and out of the position's range (they showed
+    # (0.5, 0.03, 0.5), a purple next to a NaN's magenta, and pulled each axis's range to 0)
+    covered = 3 if "rsm" in tokens and comps == 4 else -1
     if "normal" in tokens and comps >= 3:
-        return {**spec, "mode": 1, "range": None}
+        return {**spec, "mode": 1, "range": None, "mask": covered}
     if "albedo" in tokens:
         return {**spec, "mode": 2, "range": None}
     if "glass" in tokens:  # transmittance products in [0, 1]: as they are
@@ -200,7 +211,7 @@ def view_spec(name: str, tex) -> dict:
     if "position" in tokens and "gbuf" in tokens and comps == 4:
         return {**spec, "channel": 3, "mask": 3}  # w: linear view depth, 0 where nothing was drawn
     if "position" in tokens and comps >= 3:
-        return {**spec, "mode": 5}
+        return {**spec, "mode": 5, "mask": covered}
     if dtype == "f1":
         return {**spec, "mode": 0, "range": None}
     return {**spec, "mode": 3, "range": None}
@@ -476,9 +487,14 @@ class Summary:
         cpu = self.cpu_times[1:] if len(self.cpu_times) > 1 else self.cpu_times
         cpu_text = f", process CPU {1000.0 * sum(cpu) / len(cpu):.0f} ms/frame" if cpu else ""
         scaled = f" (rendered at {self.frame_size[0]}x{self.frame_size[1]})" if self.frame_size != tuple(self.size) else ""
-        return (f"radiance view {self.scene}: {w}x{h}{scaled}, {n} frames, mean {fps:.2f} FPS "
+        return (f"radiance view {self.scene}: {w}x{h}{scaled}, {n} frame{'s' if n != 1 else ''}, mean {fps:.2f} FPS "
                 f"({1000.0 / fps:.1f} ms/frame over {span}{cpu_text}), {self.renderer}"
                 f"{'' if self.vsync else ', no vsync'}")
+
+
+def _counted(n: int, one: str, many: str | None = None) -> str:
+    """'1 mesh', '2 meshes': a count with its noun (the viewer's lines said '1 meshes', '1 poses')."""
+    return f"{n} {one if n == 1 else (many or one + 's')}"
 
 
 def _file_part(name: str) -> str:
@@ -750,8 +766,16 @@ class Viewer:
         try:
             new = self.settings.with_(**changes)
         except UserError as exc:
+            # the refused value alone is not applied: the others asked for in the same frame (the
+            # window's new size above all) are, each as it validates (the whole lot used to be
+            # dropped, and the frame kept its old size in the resized window)
             self._say(str(exc), error=True)
-            return
+            new = self.settings
+            for name, value in changes.items():
+                try:
+                    new = new.with_(**{name: value})
+                except UserError:
+                    pass
         if new != self.settings:
             self.frame.update(new)
 
@@ -936,12 +960,12 @@ class Viewer:
             self.recording = None
             self._say("camera path empty: nothing saved")
             return None
-        failed = f"; still recording ({len(path)} poses), P saves again"
+        failed = f"; still recording ({_counted(len(path), 'pose')}), P saves again"
         out = self.new_file("camera path", "camera-path", ".json", failed)
         if out is None or self.write_file("camera path", out, path.save, failed) is None:
             return None
         self.recording = None
-        self._say(f"saved {out} ({len(path)} poses, {path.duration:.1f} s)")
+        self._say(f"saved {out} ({_counted(len(path), 'pose')}, {path.duration:.1f} s)")
         return out
 
     def save_recording_at_close(self) -> str | None:
@@ -968,13 +992,13 @@ class Viewer:
                 tried.append(str(exc))
                 continue
             self.recording = None
-            poses = f"{len(path)} poses, {path.duration:.1f} s"
+            poses = f"{_counted(len(path), 'pose')}, {path.duration:.1f} s"
             if tried:
                 self._say(f"camera path not saved: {tried[0]}; saved {out} instead ({poses})", error=True)
             else:
                 self._say(f"saved {out} ({poses})")
             return None
-        return f"camera path of {len(path)} poses lost at close: " + "; ".join(tried)
+        return f"camera path of {_counted(len(path), 'pose')} lost at close: " + "; ".join(tried)
 
     def read_screen(self) -> np.ndarray:
         """The window's back buffer as (H, W, 3) uint8, top row first."""
@@ -1247,7 +1271,7 @@ class Viewer:
                 self.sun_intensity = 0.0
         self.glfw.set_window_title(self.window, f"radiance - {scene.name}")
         note = f"; {len(caught)} warning(s): {caught[0].message}" if caught else ""
-        self._say(f"{verb}ed {source.name}: {len(scene.meshes)} meshes, {scene.triangle_count} triangles "
+        self._say(f"{verb}ed {source.name}: {_counted(len(scene.meshes), 'mesh', 'meshes')}, {_counted(scene.triangle_count, 'triangle')} "
                   f"({time.perf_counter() - t0:.2f} s){note}")
         return True
 
@@ -1329,12 +1353,24 @@ class Viewer:
             self._apply_pending()
             self._render(cam)
         except (ShaderError, moderngl.Error) as exc:
-            if good is None or good == self.settings:
+            asked = self.settings
+            if good is None or good == asked:
                 raise
-            changed = [f.name for f in fields(good) if getattr(good, f.name) != getattr(self.settings, f.name)]
-            self.frame.update(good)
+            # first the last good settings at the window's new size (a resize in the same frame is
+            # not what failed: it used to be taken back too, the frame keeping its old size in the
+            # resized window), then, if that fails as well (the targets refused), the last good ones
+            sized = good.with_(width=asked.width, height=asked.height)
+            for back in ([sized] if sized not in (good, asked) else []) + [good]:
+                self.frame.update(back)
+                try:
+                    self._render(cam)
+                except (ShaderError, moderngl.Error):
+                    if back is good:
+                        raise
+                    continue
+                break
+            changed = [f.name for f in fields(back) if getattr(back, f.name) != getattr(asked, f.name)]
             self._say(f"{', '.join(changed)} not applied: {_why(exc)}", error=True)
-            self._render(cam)
         self._good_settings = self.settings
 
     def _view_key(self, cam) -> tuple:
@@ -1428,11 +1464,15 @@ class Viewer:
         imgui.backends.opengl3_new_frame()
         imgui.backends.glfw_new_frame()
         imgui.new_frame()
-        if self.panel_now is not None and self.panel_now[1] != self.fb_size:  # the window changed size
-            x, y, w, h = refit_panel(self.panel_now[0], self.panel_now[1], self.fb_size)
+        # the panel is placed in imgui's coordinates: the window's size, not the framebuffer's (on a
+        # high-DPI display the framebuffer has 2x the pixels, and a panel sized from it ran off the window)
+        shown = imgui.get_io().display_size
+        size_now = (int(shown.x), int(shown.y))
+        if self.panel_now is not None and self.panel_now[1] != size_now:  # the window changed size
+            x, y, w, h = refit_panel(self.panel_now[0], self.panel_now[1], size_now)
             cond = imgui.Cond_.always
         else:
-            (x, y, w, h), cond = panel_rect(*self.fb_size), imgui.Cond_.first_use_ever
+            (x, y, w, h), cond = panel_rect(*size_now), imgui.Cond_.first_use_ever
         imgui.set_next_window_pos((x, y), cond)
         imgui.set_next_window_size((w, h), cond)
         try:
@@ -1440,7 +1480,7 @@ class Viewer:
             with self._imgui_recovery():
                 imgui.begin("radiance")
                 pos, size = imgui.get_window_pos(), imgui.get_window_size()
-                self.panel_now = ((pos.x, pos.y, size.x, size.y), self.fb_size)  # (refit_panel after a resize)
+                self.panel_now = ((pos.x, pos.y, size.x, size.y), size_now)  # (refit_panel after a resize)
                 imgui.push_item_width(imgui.get_content_region_avail().x * 0.55)  # room for the labels
                 # Tab is the camera's fly/orbit key: imgui must not also take it to focus the next
                 # widget (a slider turns into a text field that then swallows WASD and Esc)
@@ -1690,7 +1730,8 @@ class Viewer:
     def _scene_section(self) -> None:
         """What the loader read (radiance info), and the built-in scenes to open."""
         imgui = self.imgui
-        if imgui.collapsing_header(f"Scene: {len(self.scene.meshes)} meshes, {self.scene.triangle_count} triangles"):
+        if imgui.collapsing_header(f"Scene: {_counted(len(self.scene.meshes), 'mesh', 'meshes')}, "
+                                    f"{_counted(self.scene.triangle_count, 'triangle')}"):
             from .scene import builtin_scenes, resolve_scene_path
 
             names = builtin_scenes()
@@ -1711,11 +1752,12 @@ class Viewer:
         """The last frame's pass table."""
         imgui = self.imgui
         if imgui.collapsing_header("Pass timings", imgui.TreeNodeFlags_.default_open):
-            _, self.time_passes = imgui.checkbox("time passes (glFinish after each)", self.time_passes)
+            # (the timer named: perf_counter between glFinish fences; GL timer queries are garbage on llvmpipe)
+            _, self.time_passes = imgui.checkbox("time passes (glFinish after each, CPU clock)", self.time_passes)
             rows = self.timing_rows()
             if rows and imgui.begin_table("passes", 3, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_fixed_fit):
                 imgui.table_setup_column("last frame")
-                imgui.table_setup_column("ms")
+                imgui.table_setup_column("ms (CPU clock)")
                 imgui.table_setup_column("share", imgui.TableColumnFlags_.width_stretch)
                 imgui.table_headers_row()
                 frame_s = self.step_timings["frame"]
@@ -1813,9 +1855,18 @@ class Viewer:
             self.sun_azimuth, self.sun_elevation, self.sun_intensity, self.sun_size = a[1], e[1], i[1], z[1]
             self._apply_sun()
         if imgui.button("reset sun"):
-            self.frame.set_sun(self._sun_home)
-            if self._sun_home is not None:
-                self._set_sun_controls(self._sun_home)
+            self.reset_sun()
+
+    def reset_sun(self) -> None:
+        """The panel's "reset sun": the scene's own sun, and the sliders at it; a scene without a
+        sun has none again, its sliders at the default sun switched off (they kept the sun the
+        user had set, and the next slider move brought it back)."""
+        from .scene import DEFAULT_SUN
+
+        self.frame.set_sun(self._sun_home)
+        self._set_sun_controls(self._sun_home if self._sun_home is not None else DEFAULT_SUN)
+        if self._sun_home is None:
+            self.sun_intensity = 0.0
 
     def _field_widget(self, name: str, value, kind, arg) -> None:
         imgui = self.imgui

@@ -255,6 +255,15 @@ def test_no_display_says_so_and_exits_2(monkeypatch, capsys, tmp_path):
     assert "no display" in err[0] and "radiance capture" in err[0]
 
 
+def test_the_exit_line_of_one_frame_says_one_frame():
+    """`radiance view cornell --frames 1` ended with '128x96, 1 frames, mean ...'."""
+    from app.viewer import Summary
+
+    one = Summary("cornell", (128, 96), [0.5], "a renderer", True).line()
+    assert ", 1 frame, mean 2.00 FPS (500.0 ms/frame over frame 1)" in one, one
+    assert ", 3 frames, " in Summary("cornell", (128, 96), [0.5, 0.1, 0.1], "a renderer", True).line()
+
+
 def test_a_run_that_fails_at_close_prints_its_summary_then_the_error(monkeypatch):
     """A run that ends in exit 2 at close (the camera path still recording could be written
     nowhere) prints the exit line of what it drew first, then the one line that says why."""
@@ -516,6 +525,25 @@ def test_the_view_depth_target_is_shown_over_the_visible_depths():
     assert view_spec("obscurance_blur_h", SimpleNamespace(dtype="f4", components=1))["mask"] == -1
 
 
+def test_the_rsm_atlas_texels_no_map_covers_are_black_and_out_of_the_range():
+    """rsm_position and rsm_normal have w = 1 where a map saw a surface, 0 in the atlas's empty
+    texels (62% of `building`'s): those were shown (128, 8, 128), a purple beside a NaN's magenta,
+    and rsm_position's zeros were in each axis's range."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from app.viewer import BufferView, view_spec
+
+    rgba = SimpleNamespace(dtype="f4", components=4)
+    position, normal = view_spec("rsm_position", rgba), view_spec("rsm_normal", rgba)
+    assert (position["mode"], position["mask"]) == (5, 3) and (normal["mode"], normal["mask"]) == (1, 3)
+    assert view_spec("tile_position", rgba)["mask"] == -1  # (its w is the sample's pixel: 0 is one of them)
+    samples = np.array([[2.0, 3.0, 4.0, 1.0], [5.0, 6.0, 8.0, 1.0], [0.0, 0.0, 0.0, 0.0]], np.float32)
+    lo, hi = BufferView._range(samples, position)
+    assert lo[:3] == (2.0, 3.0, 4.0) and hi[:3] == (5.0, 6.0, 8.0)
+
+
 def test_a_moved_panel_keeps_its_place_and_fits_a_resized_window():
     from app.viewer import panel_rect, refit_panel
 
@@ -523,6 +551,16 @@ def test_a_moved_panel_keeps_its_place_and_fits_a_resized_window():
     assert refit_panel((900, 100, 300, 500), (1280, 720), (1600, 900)) == (900, 100, 300, 500)  # moved: stays
     x, y, w, h = refit_panel((900, 100, 300, 500), (1280, 720), (640, 360))
     assert 0 <= x and x + w <= 640 and 0 <= y and y + h <= 360 and w == 300 and h == 344
+
+
+def test_a_window_too_small_for_the_panel_gives_it_back_its_place_when_it_grows():
+    """In a 20x20 window imgui grows the panel to its least size (32x32) and moves it to (1, 1),
+    which no longer equals the opening place: it was taken for a panel the user moved, and stayed
+    32x32 in the corner of the 1280x720 window it grew back to (tests: the faults child's sizes)."""
+    from app.viewer import panel_rect, refit_panel
+
+    assert refit_panel((1, 1, 32, 32), (20, 20), (1280, 720)) == panel_rect(1280, 720)
+    assert refit_panel((8, 8, 32, 32), (20, 20), (400, 240)) == panel_rect(400, 240)
 
 
 def test_resize_to_zero_and_back_keeps_gl_objects(worker):
@@ -1079,6 +1117,15 @@ def test_a_setting_whose_shader_does_not_compile_is_not_applied(faults):
     assert r["fixed_tile"] == 16  # with the shader mended, the same setting applies
 
 
+def test_a_resize_in_the_frame_of_a_setting_that_does_not_compile_stays(faults):
+    """Taking back a setting whose shader does not compile took back the window's new size asked
+    for in the same frame too ('width, height, tile not applied'), the frame staying 128x96 in a
+    160x120 window."""
+    size, tile, line = _faults_ok(faults[0], "shader_and_resize")
+    assert size == [160, 120] and tile == 8
+    assert line.startswith("tile not applied: shaders/tile_classify.comp:"), line
+
+
 def test_a_scene_whose_first_render_does_not_compile_is_not_opened(faults):
     opened, line, kept, drew = _faults_ok(faults[0], "reload_variant")
     assert not opened and kept and drew
@@ -1091,9 +1138,12 @@ def test_an_iconified_window_draws_nothing(faults):
 
 
 def test_a_scene_without_lights_says_why_it_is_black(faults):
-    note, shown, black, lit_note = _faults_ok(faults[0], "unlit")
+    note, shown, black, lit_note, reset = _faults_ok(faults[0], "unlit")
     assert black and note and note.startswith("nothing lights the surfaces") and shown
     assert lit_note is None  # the sun slider lit it
+    # "reset sun" takes it away again, sliders included (they kept 3 W/m^2, and a slider's next
+    # move lit the scene again)
+    assert reset == [True, 0.0, True]
 
 
 def test_the_panels_fps_leaves_out_frames_that_compiled_shaders(faults):
@@ -1105,7 +1155,36 @@ def test_the_panels_fps_leaves_out_frames_that_compiled_shaders(faults):
 
 
 def test_odd_window_sizes_draw(faults):
-    assert _faults_ok(faults[0], "sizes") == {"1x1": [16, 16], "333x177": [333, 177], "17x9": [17, 16], "128x96": [128, 96]}
+    from app.viewer import panel_rect
+
+    assert _faults_ok(faults[0], "sizes") == {"1x1": [16, 16], "333x177": [333, 177], "17x9": [17, 16], "128x96": [128, 96],
+                                              "panel": list(panel_rect(128, 96))}
+
+
+def test_a_resize_in_the_frame_of_a_refused_value_is_applied(faults):
+    """A settings request that fails validation dropped every change asked for in that frame:
+    the window's new size with it, and the frame stayed 128x96 in a 160x120 window."""
+    size, vpls, message = _faults_ok(faults[0], "resize_and_refused")
+    assert size == [160, 120] and vpls == 16 and "vpls" in message
+
+
+def test_one_mesh_is_counted_as_one(faults):
+    """A dropped file of one mesh said 'opened cornell_red.glb: 1 meshes, ...', the panel's
+    header 'Scene: 1 meshes, ...' (and one pose saved '1 poses')."""
+    line, header = _faults_ok(faults[0], "one_mesh")
+    assert line.startswith("opened cornell_red.glb: 1 mesh, ") and " triangles (" in line, line
+    assert header.startswith("Scene: 1 mesh, ") and header.endswith(" triangles"), header
+    from app.viewer import _counted
+
+    assert (_counted(1, "pose"), _counted(3, "pose"), _counted(2, "mesh", "meshes")) == ("1 pose", "3 poses", "2 meshes")
+
+
+def test_the_panel_fits_a_high_dpi_window(faults):
+    """A high-DPI window's framebuffer has 2x its size in pixels, imgui's coordinates are the
+    window's: the panel was sized from the framebuffer and ran off the window (220x176 in 128x96)."""
+    (x, y, w, h), (dw, dh), size = _faults_ok(faults[0], "hidpi")
+    assert (dw, dh) == (128, 96) and size == [256, 192]
+    assert x >= 0 and y >= 0 and x + w <= dw and y + h <= dh, (x, y, w, h)
 
 
 def test_panel_names_each_settings_flag_and_unit(faults):
@@ -1155,7 +1234,8 @@ def test_pass_table_rows_add_up_to_the_frame(faults):
         assert 0.0 < total <= s["frame"], s  # parts of one frame, none counted twice
     # what is left out (a few lines of Python between the parts) is small beside a rendered frame
     assert min(1.0 - sum(sec for _, sec in s["rows"]) / s["frame"] for s in refining) < 0.1
-    for label in ("refine (mean, tone map)", "panel (this table)", "block_gather", "total", "frame (wall)"):
+    for label in ("refine (mean, tone map)", "panel (this table)", "block_gather", "total", "frame (wall)",
+                  "ms (CPU clock)"):  # the timer the times are of (the column said "ms")
         assert label in r["texts"], label
     assert r["untimed"] == [None, []]  # the fences off: no rows
     assert r["untimed_fences"] == 0  # and no ctx.finish() in a frame drawn with the timing off
@@ -1295,6 +1375,35 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         v.step(dt=0.0)
         return r
 
+    def one_mesh():
+        # a file of one mesh opened (dropped on the window): its line and the Scene header count it
+        labels, real = [], v.imgui.collapsing_header
+        assert v.open_scene(ROOT / "scenes" / "meshes" / "cornell_red.glb"), v.message
+        r = [v.message]
+        v.imgui.collapsing_header = lambda label, *a: (labels.append(label), real(label, *a))[1]
+        try:
+            v.step(dt=0.0)
+        finally:
+            v.imgui.collapsing_header = real
+        assert v.open_scene(Path(scene_path)), v.message
+        return r + [next(label for label in labels if label.startswith("Scene"))]
+
+    def shader_and_resize():
+        # the window resized in the frame of a setting whose shader does not compile: the setting
+        # is taken back, the new size stays
+        broken = broken_shaders("shaders_rs", "tile_classify.comp")
+        root, v.frame.shaders.root = v.frame.shaders.root, broken
+        try:
+            v.handle_resize(160, 120)
+            v.request(tile=4)
+            v.step(dt=0.0)
+            r = [list(v.frame.size), v.settings.tile, v.message]
+        finally:
+            v.frame.shaders.root = root
+            v.handle_resize(128, 96)
+            v.step(dt=0.0)
+        return r
+
     def reload_variant():
         # a shader that fails only when a scene first renders (here the tone map's, made on first
         # use) while another scene is opened: the open fails, the last good scene stays and draws
@@ -1331,8 +1440,22 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         v._apply_sun()
         v.step(dt=0.0)
         lit = v.unlit_note()
+        # the panel's "reset sun" (Lights open, the button clicked): no sun again, and the
+        # sliders say so, so that moving one does not bring back the sun the user had set
+        real = {n: getattr(v.imgui, n) for n in ("collapsing_header", "button")}
+        v.imgui.collapsing_header = lambda label, *a: label == "Lights"
+        v.imgui.button = lambda label, *a: label == "reset sun" or real["button"](label, *a)
+        try:
+            v.step(dt=0.0)
+        finally:
+            for n, f in real.items():
+                setattr(v.imgui, n, f)
+        reset = [v.frame.scene.sun is None, v.sun_intensity]
+        v._apply_sun()  # (a slider moved)
+        v.step(dt=0.0)
+        reset.append(v.unlit_note() is not None)
         assert v.open_scene(Path(scene_path)), v.message
-        return [note, note in shown, black, lit]
+        return [note, note in shown, black, lit, reset]
 
     def sizes():
         r = {}
@@ -1340,7 +1463,32 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             v.handle_resize(w, h)
             v.step(dt=0.0)
             r[f"{w}x{h}"] = list(v.frame.size)
+        v.step(dt=0.0)
+        r["panel"] = list(v._ui_rect)  # (after 1x1: where it opens in 128x96, not 32x32 in the corner)
         return r
+
+    def resize_and_refused():
+        # the window resized in the frame a refused value is typed: the new size is still applied
+        v.handle_resize(160, 120)
+        v.request(vpls=0)
+        v.step(dt=0.0)
+        r = [list(v.frame.size), v.settings.vpls, v.message]
+        v.handle_resize(128, 96)
+        v.step(dt=0.0)
+        return r
+
+    def hidpi():
+        # a high-DPI window (macOS, a scaled Wayland output) reports a framebuffer of 2x its size:
+        # imgui's coordinates stay the window's
+        v.handle_resize(256, 192)
+        try:
+            v.step(dt=0.0)
+            v.step(dt=0.0)
+            shown = v.imgui.get_io().display_size
+            return [list(v._ui_rect), [shown.x, shown.y], list(v.frame.size)]
+        finally:
+            v.handle_resize(128, 96)
+            v.step(dt=0.0)
 
     def panel():
         tips, labels = [], []
@@ -1398,8 +1546,9 @@ def _faults(scene_path: str, out_dir: str) -> dict:
     def timings():
         # the pass table of a still view being refined, then of one refined (nothing rendered)
         v.refine, v.time_passes, steps = 4, True, []
-        texts, real = [], v.imgui.text
+        texts, real, real_column = [], v.imgui.text, v.imgui.table_setup_column
         v.imgui.text = lambda t, *a: (texts.append(t), real(t, *a))[1]
+        v.imgui.table_setup_column = lambda t, *a: (texts.append(t), real_column(t, *a))[1]
         try:
             for _ in range(8):
                 v.step(dt=0.0)
@@ -1407,7 +1556,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
                 steps.append({"refine_n": v.refine_n, "passes": list(t["passes"]), "rows": v.timing_rows(),
                               "frame": t["frame"], "frame_time": v.frame_times[-1]})
         finally:
-            v.imgui.text, v.refine = real, 0
+            v.imgui.text, v.imgui.table_setup_column, v.refine = real, real_column, 0
         v.time_passes = False
         fences, finish = [], v.ctx.finish
         v.ctx.finish = lambda: (fences.append(1), finish())[1]
@@ -1545,9 +1694,9 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         g.set_cursor_pos(win, 120, 90)
         v.step(dt=0.0)
         for key, fn in (("same_second", same_second), ("missing_dir", missing_dir), ("write_error", write_error),
-                        ("shader", shader), ("reload_variant", reload_variant), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes), ("panel", panel),
+                        ("shader", shader), ("shader_and_resize", shader_and_resize), ("reload_variant", reload_variant), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes), ("hidpi", hidpi), ("resize_and_refused", resize_and_refused), ("panel", panel),
                         ("fps", fps), ("close_save", close_save), ("timings", timings), ("panel_error", panel_error),
-                        ("ranges", ranges)):
+                        ("ranges", ranges), ("one_mesh", one_mesh)):
             part(key, fn)
     finally:
         v.close()
