@@ -82,6 +82,9 @@ def for_trimesh(path: Path, doc: dict, buffers: "Buffers | None" = None) -> tupl
 
     changed = _name_materials(doc)
     out = copy.deepcopy(doc)
+    if not _list(out, "scenes") and _list(out, "nodes"):  # no scene: the nodes that are no node's child (as walk)
+        out["scenes"], out["scene"] = [{"nodes": root_nodes(out)}], 0
+        changed = True
     for node in _list(out, "nodes"):
         if isinstance(node, dict) and "camera" in node:
             del node["camera"]
@@ -584,6 +587,19 @@ def _node_matrix(node: dict) -> np.ndarray:
     return m
 
 
+def root_nodes(doc: dict) -> list[int]:
+    """The nodes that are no node's child: what a file without scenes draws (glTF leaves that
+    to the loader; three.js and Blender export a scene, some converters none)."""
+    nodes = _list(doc, "nodes")
+    children = {c for n in nodes for c in _list(n, "children")}
+    return [i for i in range(len(nodes)) if i not in children]
+
+
+def unplaced_meshes(doc: dict) -> bool:
+    """Whether a glTF has meshes but no node of its scene (walk) refers to one."""
+    return bool(_list(doc, "meshes")) and not any("mesh" in node for _, node, _ in walk(doc))
+
+
 def walk(doc: dict):
     """(index, node, world matrix) of the default scene's nodes, each after its parent, in the
     file's order."""
@@ -593,8 +609,7 @@ def walk(doc: dict):
     if isinstance(k, int) and 0 <= k < len(scenes) and isinstance(scenes[k], dict):
         roots = _list(scenes[k], "nodes")
     else:  # no scene: the nodes that are no node's child
-        children = {c for n in nodes for c in _list(n, "children")}
-        roots = [i for i in range(len(nodes)) if i not in children]
+        roots = root_nodes(doc)
     stack = [(i, np.eye(4)) for i in reversed(roots) if isinstance(i, int) and 0 <= i < len(nodes)]
     seen = set()
     while stack:

@@ -924,6 +924,10 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
         if len(tm.faces) == 0:
             continue
         meshes.append(_convert(c, tm, path, key, albedo_override, i, gltf_ext, mtl_ext))
+    if not meshes and gltf.unplaced_meshes(doc):
+        n = len(gltf._list(doc, "meshes"))
+        c.fail(key, f"{path.name}: has {n} mesh{'es' if n > 1 else ''} but no node of its scene places one (glTF "
+                    "draws the meshes of the scene's nodes): nothing to draw")
     if not meshes:
         c.fail(key, f"{path.name}: has no triangles (" + (f"only {shown}" if dropped else "no faces") + ")")
     return meshes

@@ -1,0 +1,45 @@
+"""glTF 2.0 files as the specification allows them and exporters write them, read as the
+specification says: a file without scenes, meshes no node places, flat normals where a
+primitive has none, KHR_mesh_quantization, a texture's second uv set."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from app.scene import SceneError, load_scene
+from conftest import Gltf
+
+# a 2 m floor at y = 0 facing +Y (counter-clockwise seen from above)
+FLOOR = np.array([[-1, 0, -1], [-1, 0, 1], [1, 0, 1], [1, 0, -1]], np.float32)
+FLOOR_TRIS = [[0, 1, 2], [0, 2, 3]]
+UP = np.tile([0.0, 1.0, 0.0], (4, 1))
+
+
+def _quiet_load(path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        return load_scene(path)
+
+
+def test_a_file_without_scenes_draws_its_root_nodes(tmp_path):
+    """No `scenes` (the specification allows it): the nodes that are no node's child are drawn,
+    with their transforms, as the file's camera and lights already were (trimesh drew nothing:
+    'has no triangles (no faces)')."""
+    g = Gltf()
+    del g.doc["scene"], g.doc["scenes"]
+    child = g.node(root=False, mesh=g.mesh(FLOOR, FLOOR_TRIS, NORMAL=UP, name="floor"), translation=[0, 2, 0])
+    g.node(root=False, children=[child], translation=[3, 0, 0])
+    (m,) = _quiet_load(g.save(tmp_path / "noscene.gltf")).meshes
+    np.testing.assert_allclose(m.positions.min(0), [2, 2, -1])
+    np.testing.assert_allclose(m.positions.max(0), [4, 2, 1])
+
+
+def test_meshes_no_node_places_are_named(tmp_path):
+    g = Gltf()
+    g.mesh(FLOOR, FLOOR_TRIS, NORMAL=UP, name="orphan")  # in no node
+    with pytest.raises(SceneError, match="has 1 mesh but no node of its scene places one"):
+        load_scene(g.save(tmp_path / "nonodes.gltf"))
