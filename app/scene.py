@@ -1264,7 +1264,16 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
         albedo, texture, mat = np.array(DEFAULT_ALBEDO), None, None
     if colors is not None and len(colors) != len(v):
         colors = None
-    if not has_normals:
+    if not has_normals and path.suffix.lower() in (".glb", ".gltf"):
+        # glTF: "When normals are not specified, client implementations MUST calculate flat
+        # normals" (3.7.2.1): one vertex per corner, each with its face's normal
+        source = f.reshape(-1)
+        p = v[f]
+        n = np.repeat(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), 3, axis=0)
+        v, f = v[source], np.arange(len(source)).reshape(-1, 3)
+        uvs = None if uvs is None else uvs[source]
+        colors = None if colors is None else colors[source]
+    elif not has_normals:
         # no normals in the file: smooth only across edges under 30 degrees, keep hard edges hard;
         # the vertices split along hard edges keep their per-vertex attributes (uvs, colours)
         v, f, n, source = _smooth_normals(v, f)

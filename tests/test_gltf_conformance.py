@@ -43,3 +43,24 @@ def test_meshes_no_node_places_are_named(tmp_path):
     g.mesh(FLOOR, FLOOR_TRIS, NORMAL=UP, name="orphan")  # in no node
     with pytest.raises(SceneError, match="has 1 mesh but no node of its scene places one"):
         load_scene(g.save(tmp_path / "nonodes.gltf"))
+
+
+def test_a_primitive_without_normals_is_flat_shaded(tmp_path):
+    """glTF 3.7.2.1: without NORMAL, flat normals. Two quads meeting at 20 degrees (smoothed
+    across before: the shared vertices had the mean normal, (-0.17, 0.98, 0)); each face's
+    vertices now have its own normal, and COLOR_0 stays on its corners."""
+    a = math.radians(20)
+    v = np.array([[0, 0, 0], [0, 0, 1], [1, 0, 0], [1, 0, 1], [1 + math.cos(a), math.sin(a), 0],
+                  [1 + math.cos(a), math.sin(a), 1]], np.float32)
+    colours = np.linspace(0.1, 0.9, 18).reshape(6, 3)
+    g = Gltf()
+    g.node(mesh=g.mesh(v, [[0, 1, 3], [0, 3, 2], [2, 3, 5], [2, 5, 4]], name="bent", COLOR_0=colours))
+    (m,) = _quiet_load(g.save(tmp_path / "flat.gltf")).meshes
+    p = m.positions[m.indices]
+    face = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    face /= np.linalg.norm(face, axis=1, keepdims=True)
+    for k in range(3):
+        np.testing.assert_allclose(m.normals[m.indices[:, k]], face, atol=1e-6)
+    np.testing.assert_allclose(np.unique(m.normals.round(4), axis=0), [[-0.342, 0.9397, 0], [0, 1, 0]], atol=1e-4)
+    by_corner = {tuple(q): c for q, c in zip(v.tolist(), colours)}
+    np.testing.assert_allclose(m.colors, [by_corner[tuple(q)] for q in m.positions.tolist()], atol=3e-3)
