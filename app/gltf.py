@@ -16,10 +16,10 @@ from .images import LUMENS_PER_WATT  # candela, lux -> W/sr, W/m^2
 # glTF extensions the loader reads (trimesh, or the file's JSON here); a file that *requires*
 # another one is refused with its name, as the glTF specification asks of a loader
 GLTF_EXTENSIONS_READ = {"KHR_texture_transform", "KHR_materials_emissive_strength", "KHR_materials_transmission",
-                        "KHR_lights_punctual"}
+                        "KHR_lights_punctual", "KHR_mesh_quantization"}
 
 
-GLTF_COMPRESSION = {"KHR_draco_mesh_compression", "EXT_meshopt_compression", "KHR_mesh_quantization",
+GLTF_COMPRESSION = {"KHR_draco_mesh_compression", "EXT_meshopt_compression",
                     "KHR_texture_basisu", "EXT_texture_webp", "EXT_texture_avif"}
 
 
@@ -102,10 +102,11 @@ def for_trimesh(path: Path, doc: dict, buffers: "Buffers | None" = None) -> tupl
     extra, dropped = bytearray(), []
     data = Buffers(path, doc) if buffers is None else buffers
     accessors = _list(out, "accessors")
+    integers = _integer_attributes(out)
     for i, a in enumerate(accessors):
         normalized = isinstance(a, dict) and a.get("normalized") is True and a.get("componentType") in INTEGER_RANGE
-        if isinstance(a, dict) and ("sparse" in a or normalized):
-            what = "sparse" if "sparse" in a else "normalized"
+        if isinstance(a, dict) and ("sparse" in a or normalized or i in integers):
+            what = "sparse" if "sparse" in a else "normalized" if normalized else "integer"
             try:
                 dense = data.accessor(i)
             except (KeyError, IndexError, TypeError, ValueError) as exc:
@@ -117,6 +118,9 @@ def for_trimesh(path: Path, doc: dict, buffers: "Buffers | None" = None) -> tupl
                 for key in ("min", "max"):
                     if key in accessors[i]:  # (bounds are in the accessor's own integers)
                         del accessors[i][key]
+            elif i in integers:  # KHR_mesh_quantization: the integers as floats (trimesh's 1 - v wraps round in uint16)
+                dense = dense.astype(np.float32)
+                accessors[i].update(componentType=5126)
             accessors[i]["bufferView"] = _append_view(out, extra, dense)
     for k, mesh in enumerate(_list(out, "meshes")):
         name = mesh.get("name") if isinstance(mesh, dict) and isinstance(mesh.get("name"), str) else f"mesh {k}"
@@ -149,6 +153,23 @@ def for_trimesh(path: Path, doc: dict, buffers: "Buffers | None" = None) -> tupl
 
         return json.dumps(out).encode(), dropped
     return glb_with_json(path.read_bytes(), out), dropped
+
+
+def _integer_attributes(doc: dict) -> set[int]:
+    """The accessors of vertex attributes in integers that are not normalized
+    (KHR_mesh_quantization's positions and texture coordinates), which for_trimesh makes floats
+    of the same values; joints aside, and colours (only normalized ones are glTF, and trimesh
+    reads an 8-bit one without the flag as the 8-bit colour it means)."""
+    accessors, out = _list(doc, "accessors"), set()
+    for mesh in _list(doc, "meshes"):
+        for prim in _list(mesh, "primitives"):
+            attrs = prim.get("attributes") if isinstance(prim, dict) else None
+            for key, i in (attrs.items() if isinstance(attrs, dict) else ()):
+                if not str(key).startswith(("JOINTS_", "COLOR_")) and isinstance(i, int) and 0 <= i < len(accessors) and \
+                        isinstance(accessors[i], dict) and accessors[i].get("componentType") in INTEGER_RANGE and \
+                        accessors[i].get("normalized") is not True:
+                    out.add(i)
+    return out
 
 
 GL_POINTS, GL_LINES, GL_TRIANGLES, GL_TRIANGLE_STRIP, GL_TRIANGLE_FAN = 0, 1, 4, 5, 6

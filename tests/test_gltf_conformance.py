@@ -64,3 +64,38 @@ def test_a_primitive_without_normals_is_flat_shaded(tmp_path):
     np.testing.assert_allclose(np.unique(m.normals.round(4), axis=0), [[-0.342, 0.9397, 0], [0, 1, 0]], atol=1e-4)
     by_corner = {tuple(q): c for q, c in zip(v.tolist(), colours)}
     np.testing.assert_allclose(m.colors, [by_corner[tuple(q)] for q in m.positions.tolist()], atol=3e-3)
+
+
+def test_mesh_quantization_is_read(tmp_path):
+    """KHR_mesh_quantization (gltfpack, glTF-Transform quantize) required: 16-bit integer
+    positions padded to an 8-byte stride, 8-bit normalized normals, 16-bit integer uvs scaled by
+    KHR_texture_transform. Was refused ('requires ... which this loader does not read
+    (compressed: ...)'), and when only used its integer uvs came out as v = 32768 (trimesh's
+    1 - v in uint16)."""
+    from PIL import Image
+
+    Image.new("RGB", (2, 2), (255, 255, 255)).save(tmp_path / "white.png")
+    g = Gltf()
+    pos = np.c_[FLOOR.astype(np.int16), np.zeros(4, np.int16)]
+    pv = g.view(pos)
+    g.doc["bufferViews"][pv]["byteStride"] = 8
+    nv = g.view(np.tile(np.array([0, 127, 0, 0], np.int8), (4, 1)))
+    g.doc["bufferViews"][nv]["byteStride"] = 4
+    uv = np.array([[0, 0], [0, 2], [2, 2], [2, 1]], np.uint16)
+    g.doc["accessors"] += [
+        {"bufferView": pv, "componentType": 5122, "count": 4, "type": "VEC3", "min": [-1, 0, -1], "max": [1, 0, 1]},
+        {"bufferView": nv, "componentType": 5120, "normalized": True, "count": 4, "type": "VEC3"},
+        {"bufferView": g.view(uv), "componentType": 5123, "count": 4, "type": "VEC2"}]
+    indices = g.accessor(np.array(FLOOR_TRIS, np.uint32).reshape(-1))
+    g.doc["meshes"].append({"name": "q", "primitives": [
+        {"attributes": {"POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2}, "indices": indices, "material": 0}]})
+    transform = {"KHR_texture_transform": {"scale": [0.5, 0.5]}}
+    g.doc["materials"] = [{"name": "w", "pbrMetallicRoughness": {"baseColorTexture": {"index": 0, "extensions": transform}}}]
+    g.doc["textures"], g.doc["images"] = [{"source": 0}], [{"uri": "white.png"}]
+    g.node(mesh=0, scale=[2, 2, 2])
+    g.doc["extensionsUsed"] = g.doc["extensionsRequired"] = ["KHR_mesh_quantization", "KHR_texture_transform"]
+    (m,) = _quiet_load(g.save(tmp_path / "q.gltf")).meshes
+    np.testing.assert_allclose(m.positions, FLOOR * 2)
+    np.testing.assert_allclose(m.normals, UP, atol=1e-6)
+    # glTF uvs (0, 0), (0, 1), (1, 1), (1, 0.5) after the transform; the mesh's v is up
+    np.testing.assert_allclose(m.uvs, [[0, 1], [0, 0], [1, 0], [1, 0.5]], atol=1e-6)
