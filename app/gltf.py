@@ -122,9 +122,16 @@ def for_trimesh(path: Path, doc: dict, buffers: "Buffers | None" = None) -> tupl
                 dense = dense.astype(np.float32)
                 accessors[i].update(componentType=5126)
             accessors[i]["bufferView"] = _append_view(out, extra, dense)
+    materials = _list(out, "materials")
     for k, mesh in enumerate(_list(out, "meshes")):
         name = mesh.get("name") if isinstance(mesh, dict) and isinstance(mesh.get("name"), str) else f"mesh {k}"
         for prim in _list(mesh, "primitives") if isinstance(mesh, dict) else []:
+            mi = prim.get("material") if isinstance(prim, dict) else None
+            sets = texture_sets(materials[mi]) if isinstance(mi, int) and 0 <= mi < len(materials) else set()
+            attrs = prim.get("attributes") if isinstance(prim, dict) else None
+            if len(sets) == 1 and 0 not in sets and isinstance(attrs, dict) and f"TEXCOORD_{min(sets)}" in attrs:
+                attrs["TEXCOORD_0"] = attrs[f"TEXCOORD_{min(sets)}"]  # (trimesh reads TEXCOORD_0 alone)
+                changed = True
             mode = prim.get("mode", GL_TRIANGLES) if isinstance(prim, dict) else GL_TRIANGLES
             if mode == GL_TRIANGLE_FAN:
                 try:
@@ -506,13 +513,22 @@ def glb_with_json(data: bytes, doc: dict) -> bytes:
 def material_extensions(doc: dict) -> dict:
     """{material name: {"strength": KHR_materials_emissive_strength, "transmission":
     KHR_materials_transmission's factor, "normal_scale": normalTexture.scale, "uv_transform": its
-    textures' KHR_texture_transform as a 3 x 3 matrix, "tex_coord": a texture's uv set other than
-    0, "sampler": its texture's wrap and filter when not glTF's default}} of a glTF file's JSON (trimesh drops all of them; Blender writes the first for emission
+    textures' KHR_texture_transform as a 3 x 3 matrix, "tex_coord": the uv set other than 0 of
+    a material whose maps use more than one (texture_sets; one alone is read, for_trimesh), "sampler": its texture's wrap and filter when not glTF's default}} of a glTF file's JSON (trimesh drops all of them; Blender writes the first for emission
     stronger than 1, the second for glass, the third for a normal map's strength, the fourth for a
     mapping node); {} for none."""
     out = {}
     materials = doc.get("materials")
-    for m in materials if isinstance(materials, list) else []:
+    lacking = set()  # materials with a primitive that lacks the one uv set other than 0 their maps use
+    for mesh in _list(doc, "meshes"):
+        for prim in _list(mesh, "primitives"):
+            mi = prim.get("material") if isinstance(prim, dict) else None
+            attrs = prim.get("attributes") if isinstance(prim.get("attributes"), dict) else {}
+            if isinstance(mi, int) and 0 <= mi < len(_list(doc, "materials")):
+                sets = texture_sets(doc["materials"][mi])
+                if len(sets) == 1 and f"TEXCOORD_{min(sets)}" not in attrs:
+                    lacking.add(mi)
+    for k, m in enumerate(materials if isinstance(materials, list) else []):
         if not isinstance(m, dict) or not m.get("name"):
             continue
         pbr = m.get("pbrMetallicRoughness") if isinstance(m.get("pbrMetallicRoughness"), dict) else {}
@@ -523,11 +539,11 @@ def material_extensions(doc: dict) -> dict:
             if sampler is not None and "sampler" not in out.get(m["name"], {}):
                 out.setdefault(m["name"], {})["sampler"] = sampler
             xf = (tex.get("extensions") or {}).get("KHR_texture_transform") if isinstance(tex.get("extensions"), dict) else None
-            coord = xf.get("texCoord", tex.get("texCoord", 0)) if isinstance(xf, dict) else tex.get("texCoord", 0)
-            if isinstance(coord, int) and coord != 0:
-                out.setdefault(m["name"], {})["tex_coord"] = coord
             if isinstance(xf, dict) and "uv_transform" not in out.get(m["name"], {}):
                 out.setdefault(m["name"], {})["uv_transform"] = _texture_transform(xf)
+        sets = texture_sets(m)
+        if len(sets) > 1 or (sets and 0 not in sets and k in lacking):  # (one set other than 0, which its
+            out.setdefault(m["name"], {})["tex_coord"] = max(sets)  # primitives have: for_trimesh reads it)
         nt = m.get("normalTexture")
         if isinstance(nt, dict) and isinstance(nt.get("scale"), (int, float)) and math.isfinite(nt["scale"]):
             out.setdefault(m["name"], {})["normal_scale"] = float(nt["scale"])
@@ -544,6 +560,29 @@ def material_extensions(doc: dict) -> dict:
                 v = ext.get(field_, 0.0 if out_key == "transmission" else 1.0)
                 if isinstance(v, (int, float)) and math.isfinite(v):
                     out.setdefault(m["name"], {})[out_key] = float(v)
+    return out
+
+
+TEXTURE_SLOTS = (("pbrMetallicRoughness", "baseColorTexture"), ("pbrMetallicRoughness", "metallicRoughnessTexture"),
+                 (None, "normalTexture"), (None, "occlusionTexture"), (None, "emissiveTexture"))
+
+
+def texture_sets(material) -> set[int]:
+    """The uv sets (TEXCOORD_n) a glTF material's maps use: textureInfo.texCoord, or the one
+    its KHR_texture_transform gives instead."""
+    out = set()
+    if not isinstance(material, dict):
+        return out
+    for outer, key in TEXTURE_SLOTS:
+        holder = material.get(outer) if outer else material
+        tex = holder.get(key) if isinstance(holder, dict) else None
+        if not isinstance(tex, dict):
+            continue
+        ext = tex.get("extensions")
+        xf = ext.get("KHR_texture_transform") if isinstance(ext, dict) else None
+        coord = xf.get("texCoord", tex.get("texCoord", 0)) if isinstance(xf, dict) else tex.get("texCoord", 0)
+        if isinstance(coord, int) and not isinstance(coord, bool) and coord >= 0:
+            out.add(coord)
     return out
 
 

@@ -99,3 +99,23 @@ def test_mesh_quantization_is_read(tmp_path):
     np.testing.assert_allclose(m.normals, UP, atol=1e-6)
     # glTF uvs (0, 0), (0, 1), (1, 1), (1, 0.5) after the transform; the mesh's v is up
     np.testing.assert_allclose(m.uvs, [[0, 1], [0, 0], [1, 0], [1, 0.5]], atol=1e-6)
+
+
+@pytest.mark.parametrize("where", ["textureInfo", "KHR_texture_transform"])
+def test_a_base_colour_texture_on_the_second_uv_set(tmp_path, where):
+    """baseColorTexture.texCoord 1 (Blender writes it for a UV Map node picking the second map;
+    KHR_texture_transform's texCoord overrides it): the mesh's uvs are TEXCOORD_1 (were
+    TEXCOORD_0, with a warning that the first set is used)."""
+    from PIL import Image
+
+    Image.new("RGB", (2, 2), (255, 255, 255)).save(tmp_path / "white.png")
+    g = Gltf()
+    first, second = np.zeros((4, 2)), [[0, 0], [0, 1], [1, 1], [1, 0.5]]
+    g.node(mesh=g.mesh(FLOOR, FLOOR_TRIS, NORMAL=UP, TEXCOORD_0=first, TEXCOORD_1=second, name="floor"))
+    g.doc["meshes"][0]["primitives"][0]["material"] = 0
+    info = {"index": 0, "texCoord": 1} if where == "textureInfo" else \
+        {"index": 0, "extensions": {"KHR_texture_transform": {"texCoord": 1}}}
+    g.doc["materials"] = [{"name": "w", "pbrMetallicRoughness": {"baseColorTexture": info}}]
+    g.doc["textures"], g.doc["images"] = [{"source": 0}], [{"uri": "white.png"}]
+    (m,) = _quiet_load(g.save(tmp_path / "uv1.gltf")).meshes
+    np.testing.assert_allclose(m.uvs, [[0, 1], [0, 0], [1, 0], [1, 0.5]], atol=1e-6)  # (the mesh's v is up)

@@ -95,6 +95,8 @@ def test_rotation_turns_the_image(tmp_path, render):
 
 
 def test_other_uv_set_warns(tmp_path):
+    """texCoord 1 on a mesh with TEXCOORD_0 alone (one that has TEXCOORD_1 uses it:
+    test_gltf_conformance.py)."""
     def change(doc):
         doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["texCoord"] = 1
     glb = edit_glb_json(_quad_glb(tmp_path / "q.glb"), tmp_path / "set1.glb", change)
