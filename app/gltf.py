@@ -122,6 +122,10 @@ def for_trimesh(path: Path, doc: dict, buffers: "Buffers | None" = None) -> tupl
                 dense = dense.astype(np.float32)
                 accessors[i].update(componentType=5126)
             accessors[i]["bufferView"] = _append_view(out, extra, dense)
+    try:
+        changed |= _apply_morph_weights(out, data, extra)
+    except (KeyError, IndexError, TypeError, ValueError) as exc:
+        raise ValueError(f"a morph target cannot be read ({type(exc).__name__}: {exc})") from None
     materials = _list(out, "materials")
     for k, mesh in enumerate(_list(out, "meshes")):
         name = mesh.get("name") if isinstance(mesh, dict) and isinstance(mesh.get("name"), str) else f"mesh {k}"
@@ -160,6 +164,60 @@ def for_trimesh(path: Path, doc: dict, buffers: "Buffers | None" = None) -> tupl
 
         return json.dumps(out).encode(), dropped
     return glb_with_json(path.read_bytes(), out), dropped
+
+
+MORPHED = ("POSITION", "NORMAL", "TANGENT")  # the attributes glTF morph targets displace
+
+
+def _apply_morph_weights(out: dict, data: "Buffers", extra: bytearray) -> bool:
+    """Morph targets at their default weights (a node's `weights`, else its mesh's) applied to
+    the positions, normals and tangents, in new accessors (trimesh draws the base shape alone:
+    a Blender shape key left at 0.5 was drawn at 0); a mesh that nodes give other weights is
+    copied for them. False when no weight is other than 0."""
+    import copy
+
+    meshes, accessors, changed = _list(out, "meshes"), _list(out, "accessors"), False
+    originals = len(meshes)
+    for node in _list(out, "nodes"):
+        k = node.get("mesh") if isinstance(node, dict) else None
+        if isinstance(k, int) and 0 <= k < originals and isinstance(node.get("weights"), list) and \
+                isinstance(meshes[k], dict) and node["weights"] != meshes[k].get("weights"):
+            twin = copy.deepcopy(meshes[k])
+            twin["weights"] = node["weights"]
+            meshes.append(twin)
+            node["mesh"] = len(meshes) - 1
+    for mesh in meshes:
+        weights = mesh.get("weights") if isinstance(mesh, dict) else None
+        if not isinstance(weights, list) or not any(_finite(w, None) and w != 0 for w in weights):
+            continue
+        for prim in _list(mesh, "primitives"):
+            attrs, targets = prim.get("attributes"), _list(prim, "targets")
+            if not isinstance(attrs, dict) or not targets:
+                continue
+            for key in MORPHED:
+                if key not in attrs:
+                    continue
+                values = _floats(data, attrs[key])
+                for target, w in zip(targets, weights):
+                    if isinstance(target, dict) and key in target and _finite(w, None) and w != 0:
+                        values[:, :3] += float(w) * _floats(data, target[key])[:, :3]
+                acc = {"bufferView": _append_view(out, extra, values), "componentType": 5126,
+                       "count": len(values), "type": f"VEC{values.shape[1]}"}
+                if key == "POSITION":
+                    acc.update(min=values.min(0).tolist(), max=values.max(0).tolist())
+                accessors.append(acc)
+                attrs[key] = len(accessors) - 1
+                changed = True
+    return changed
+
+
+def _floats(data: "Buffers", i: int) -> np.ndarray:
+    """Accessor i of the file as float32 values (a normalized one's integers over their range)."""
+    a = data.doc["accessors"][i]
+    values = data.accessor(i).astype(np.float32)
+    if a.get("normalized") is True and a.get("componentType") in INTEGER_RANGE:
+        values = np.maximum(values / INTEGER_RANGE[a["componentType"]], -1.0)
+    return values
 
 
 def _integer_attributes(doc: dict) -> set[int]:

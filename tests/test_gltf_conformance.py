@@ -119,3 +119,21 @@ def test_a_base_colour_texture_on_the_second_uv_set(tmp_path, where):
     g.doc["textures"], g.doc["images"] = [{"source": 0}], [{"uri": "white.png"}]
     (m,) = _quiet_load(g.save(tmp_path / "uv1.gltf")).meshes
     np.testing.assert_allclose(m.uvs, [[0, 1], [0, 0], [1, 0], [1, 0.5]], atol=1e-6)  # (the mesh's v is up)
+
+
+def test_morph_targets_at_their_default_weights(tmp_path):
+    """A mesh's `weights` (Blender writes a shape key's value there) displace its positions and
+    normals; a node's `weights` override them for that node (both were drawn as the base shape)."""
+    g = Gltf()
+    m = g.mesh(FLOOR, FLOOR_TRIS, NORMAL=UP, name="floor")
+    lift = g.accessor(np.tile(np.array([0, 1, 0], np.float32), (4, 1)))
+    tilt = g.accessor(np.tile(np.array([1, -1, 0], np.float32), (4, 1)))  # (0, 1, 0) -> (1, 0, 0) at weight 1
+    g.doc["meshes"][m]["primitives"][0]["targets"] = [{"POSITION": lift}, {"NORMAL": tilt}]
+    g.doc["meshes"][m]["weights"] = [0.5, 0.0]
+    g.node(mesh=m)
+    g.node(mesh=m, translation=[5, 0, 0], weights=[2.0, 1.0])
+    a, b = sorted(_quiet_load(g.save(tmp_path / "morph.gltf")).meshes, key=lambda mesh: mesh.positions[0, 0])
+    np.testing.assert_allclose(a.positions, FLOOR + [0, 0.5, 0], atol=1e-6)
+    np.testing.assert_allclose(a.normals, UP, atol=1e-6)
+    np.testing.assert_allclose(b.positions, FLOOR + [5, 2, 0], atol=1e-6)
+    np.testing.assert_allclose(b.normals, np.tile([1.0, 0, 0], (4, 1)), atol=1e-6)
