@@ -126,6 +126,10 @@ def for_trimesh(path: Path, doc: dict, buffers: "Buffers | None" = None) -> tupl
         changed |= _apply_morph_weights(out, data, extra)
     except (KeyError, IndexError, TypeError, ValueError) as exc:
         raise ValueError(f"a morph target cannot be read ({type(exc).__name__}: {exc})") from None
+    try:
+        changed |= _apply_skins(out, data, extra)
+    except (KeyError, IndexError, TypeError, ValueError, np.linalg.LinAlgError) as exc:
+        raise ValueError(f"a skin cannot be read ({type(exc).__name__}: {exc})") from None
     materials = _list(out, "materials")
     for k, mesh in enumerate(_list(out, "meshes")):
         name = mesh.get("name") if isinstance(mesh, dict) and isinstance(mesh.get("name"), str) else f"mesh {k}"
@@ -209,6 +213,86 @@ def _apply_morph_weights(out: dict, data: "Buffers", extra: bytearray) -> bool:
                 attrs[key] = len(accessors) - 1
                 changed = True
     return changed
+
+
+def _apply_skins(out: dict, data: "Buffers", extra: bytearray) -> bool:
+    """Skinned meshes in the pose their joints' nodes give (glTF: jointMatrix = the joint's world
+    transform x its inverseBindMatrix, blended by WEIGHTS_n over JOINTS_n; the skinned mesh
+    node's own transform MUST be ignored). trimesh ignores skins and applies the node's
+    transform, which is the skin's pose only when the two agree; the skinned positions and
+    normals go in new accessors of a copy of the mesh, through the inverse of the node's world
+    transform, which trimesh then applies."""
+    import copy
+
+    nodes, meshes, skins = _list(out, "nodes"), _list(out, "meshes"), _list(out, "skins")
+    accessors, changed = _list(out, "accessors"), False
+    parent = {c: i for i, n in enumerate(nodes) for c in _list(n, "children") if isinstance(c, int)}
+    worlds: dict = {}
+
+    def world(i: int, seen=()) -> np.ndarray:  # (any node's, in a scene or not: a skin's joints may be in none)
+        if i not in worlds:
+            p = parent.get(i)
+            above = world(p, seen + (i,)) if p is not None and p not in seen else np.eye(4)
+            worlds[i] = above @ _node_matrix(nodes[i] if isinstance(nodes[i], dict) else {})
+        return worlds[i]
+
+    for k, node in enumerate(nodes):
+        if not isinstance(node, dict) or not isinstance(node.get("skin"), int) or not isinstance(node.get("mesh"), int):
+            continue
+        skin = skins[node["skin"]]
+        joints = [world(j) for j in skin["joints"]]
+        ibm = _floats(data, skin["inverseBindMatrices"]).reshape(-1, 4, 4).transpose(0, 2, 1) \
+            if "inverseBindMatrices" in skin else np.tile(np.eye(4), (len(joints), 1, 1))
+        joint_m = np.stack([j @ b for j, b in zip(joints, ibm)])
+        to_node = np.linalg.inv(world(k))
+        mesh = copy.deepcopy(meshes[node["mesh"]])
+        for prim in _list(mesh, "primitives"):
+            attrs = prim.get("attributes")
+            if not isinstance(attrs, dict) or "POSITION" not in attrs or "JOINTS_0" not in attrs:
+                continue
+            pos = _out_floats(out, data, extra, attrs["POSITION"])
+            blend = np.zeros((len(pos), 4, 4))
+            n_set = 0
+            while f"JOINTS_{n_set}" in attrs and f"WEIGHTS_{n_set}" in attrs:
+                j = data.accessor(attrs[f"JOINTS_{n_set}"]).astype(np.int64)
+                w = _floats(data, attrs[f"WEIGHTS_{n_set}"])
+                blend += np.einsum("vk,vkij->vij", w, joint_m[j])
+                n_set += 1
+            m = np.einsum("ij,vjk->vik", to_node, blend)
+            pos = np.einsum("vij,vj->vi", m[:, :3, :3], pos[:, :3]) + m[:, :3, 3]
+            values = {"POSITION": pos.astype(np.float32)}
+            if "NORMAL" in attrs:
+                nrm = _out_floats(out, data, extra, attrs["NORMAL"])[:, :3]
+                values["NORMAL"] = np.einsum("vji,vj->vi", np.linalg.inv(m[:, :3, :3]), nrm).astype(np.float32)
+            for key, v in values.items():
+                acc = {"bufferView": _append_view(out, extra, v), "componentType": 5126, "count": len(v), "type": "VEC3"}
+                if key == "POSITION":
+                    acc.update(min=v.min(0).tolist(), max=v.max(0).tolist())
+                accessors.append(acc)
+                attrs[key] = len(accessors) - 1
+            attrs.pop("TANGENT", None)  # (the loader makes its tangent frames itself)
+            if np.linalg.det(to_node[:3, :3]) < 0 and prim.get("mode", GL_TRIANGLES) == GL_TRIANGLES:
+                # the loader reverses a mirroring node's winding (scene.py), which the skinned positions do not have
+                tris = (data.accessor(prim["indices"]) if "indices" in prim else np.arange(len(pos))).reshape(-1, 3)
+                flipped = np.ascontiguousarray(tris[:, ::-1].reshape(-1).astype(np.uint32))
+                accessors.append({"bufferView": _append_view(out, extra, flipped), "componentType": 5125,
+                                  "count": len(flipped), "type": "SCALAR"})
+                prim["indices"] = len(accessors) - 1
+            changed = True
+        meshes.append(mesh)
+        node["mesh"] = len(meshes) - 1
+        del node["skin"]
+    return changed
+
+
+def _out_floats(out: dict, data: "Buffers", extra: bytearray, i: int) -> np.ndarray:
+    """Accessor i as floats: the file's (_floats), or one for_trimesh made in `extra`."""
+    if i < len(_list(data.doc, "accessors")):
+        return _floats(data, i)
+    a = out["accessors"][i]
+    bv = out["bufferViews"][a["bufferView"]]
+    width = WIDTHS[a["type"]]
+    return np.frombuffer(bytes(extra), np.float32, int(a["count"]) * width, int(bv["byteOffset"])).reshape(-1, width).copy()
 
 
 def _floats(data: "Buffers", i: int) -> np.ndarray:

@@ -137,3 +137,38 @@ def test_morph_targets_at_their_default_weights(tmp_path):
     np.testing.assert_allclose(a.normals, UP, atol=1e-6)
     np.testing.assert_allclose(b.positions, FLOOR + [5, 2, 0], atol=1e-6)
     np.testing.assert_allclose(b.normals, np.tile([1.0, 0, 0], (4, 1)), atol=1e-6)
+
+
+def _quaternion(axis, deg):
+    a = math.radians(deg) / 2
+    return [*(np.asarray(axis, float) * math.sin(a)).tolist(), math.cos(a)]
+
+
+@pytest.mark.parametrize("scale", [[1, 1, 1], [-1, 1, 1]])
+def test_a_skinned_mesh_takes_its_joints_pose_not_its_nodes_transform(tmp_path, scale):
+    """glTF: a skinned mesh's vertices are placed by its joints (joint world x inverseBindMatrix,
+    blended by WEIGHTS_0); the skinned mesh node's transform MUST be ignored. Joint 0 at its bind
+    pose (y = 5, inverse bind y = -5), joint 1 at y = 2 with no inverse bind; the two far corners
+    half on each. Was drawn at the node's transform (x + 100, turned 90 degrees), skin ignored."""
+    g = Gltf()
+    m = g.mesh(FLOOR, FLOOR_TRIS, NORMAL=UP, name="skinned")
+    prim = g.doc["meshes"][m]["primitives"][0]
+    g.doc["accessors"].append({"bufferView": g.view(np.array([[0, 1, 0, 0]] * 4, np.uint8)), "componentType": 5121,
+                               "count": 4, "type": "VEC4"})
+    prim["attributes"]["JOINTS_0"] = len(g.doc["accessors"]) - 1
+    prim["attributes"]["WEIGHTS_0"] = g.accessor(np.array([[1, 0, 0, 0], [1, 0, 0, 0], [0.5, 0.5, 0, 0],
+                                                           [0.5, 0.5, 0, 0]], np.float32))
+    bind = np.tile(np.eye(4, dtype=np.float32), (2, 1, 1))
+    bind[0, 1, 3] = -5.0
+    g.doc["accessors"].append({"bufferView": g.view(bind.transpose(0, 2, 1).reshape(2, 16)), "componentType": 5126,
+                               "count": 2, "type": "MAT4"})
+    joints = [g.node(translation=[0, 5, 0]), g.node(translation=[0, 2, 0])]
+    g.doc["skins"] = [{"joints": joints, "inverseBindMatrices": len(g.doc["accessors"]) - 1}]
+    g.node(mesh=m, skin=0, translation=[100, 0, 0], rotation=_quaternion([1, 0, 0], 90), scale=scale)
+    (mesh,) = _quiet_load(g.save(tmp_path / "skin.gltf")).meshes
+    want = FLOOR + np.array([[0, 0, 0], [0, 0, 0], [0, 1, 0], [0, 1, 0]], np.float32)
+    got = {tuple(np.round(p, 4)) for p in mesh.positions.tolist()}
+    assert got == {tuple(p) for p in want.tolist()}
+    p = mesh.positions[mesh.indices]
+    face = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    assert np.all(face[:, 1] > 0) and np.all(mesh.normals[:, 1] > 0.99)  # up, as the file's normals
