@@ -1305,16 +1305,32 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     occlusion = _occlusion(mat, path, uvs is not None) if transmittance is None else None
     if texture is None and normal_map is None and height is None and emission_texture is None and occlusion is None:
         uvs = None
+    sampler = mext.get("sampler")
+    if sampler is not None and any(sampler["mirrored"]) and uvs is not None:
+        texture, normal_map, emission_texture, occlusion, height = (
+            _mirror_tiled(im, sampler["mirrored"]) for im in (texture, normal_map, emission_texture, occlusion, height))
+        uvs = (uvs * np.where(sampler["mirrored"], 0.5, 1.0)).astype(np.float32)
+        sampler = dict(sampler, mirrored=(False, False))
     v, n = v.astype(np.float32), n.astype(np.float32)
     f = f.astype(np.uint32)
     tangents = maps.tangent_frames(v, n, uvs, f) if normal_map is not None else None
-    sampler = mext.get("sampler")
-    if sampler is not None and any(sampler["mirrored"]):
-        warnings.warn(f"{path.name}: material {mat.name!r}: a MIRRORED_REPEAT texture wrap is drawn as REPEAT",
-                      stacklevel=3)
     return Mesh(name, v, n, f, albedo, uvs, colors,
                 texture, transmittance, cutoff, emission, emission_texture, normal_map, normal_scale, tangents,
                 occlusion, mext.get("occlusion_strength", 1.0), sampler, height)
+
+
+def _mirror_tiled(img: np.ndarray | None, mirrored: tuple[bool, bool]) -> np.ndarray | None:
+    """A map with glTF's MIRRORED_REPEAT wrap (moderngl has only repeat and clamp) as one twice
+    as wide (u) or tall (v) holding it and its mirror image, to draw with REPEAT at half the uvs:
+    uvs in [1, 2] then show the image mirrored, as the wrap does. Rows are top first and the
+    mesh's v is up: at v / 2 in [0, 0.5] the bottom half, the image itself."""
+    if img is None:
+        return None
+    if mirrored[0]:
+        img = np.concatenate([img, img[:, ::-1]], axis=1)
+    if mirrored[1]:
+        img = np.concatenate([img[::-1], img], axis=0)
+    return np.ascontiguousarray(img)
 
 
 GLASS_ILLUM = {4, 6, 7, 9}  # MTL illumination models with transparency (glass, refraction)

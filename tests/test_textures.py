@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import re
+import warnings
 
 import numpy as np
 import pytest
@@ -251,8 +252,39 @@ def test_gltf_sampler_nearest_and_clamp(tmp_path, render):
     a, p = albedo(_tiny_quad(tmp_path, {"wrapS": 33071, "wrapT": 33071}))
     corner = (p[:, 0] < -0.75) & (p[:, 2] < -0.75)  # the top left texel's outer quarter: clamped, not wrapped
     assert corner.sum() > 3 and np.allclose(a[corner], _linear(QUADRANTS["top_left"]), atol=2e-3)
-    with pytest.warns(UserWarning, match="MIRRORED_REPEAT"):
-        assert load_scene(_tiny_quad(tmp_path, {"wrapS": 33648})).meshes[0].sampler["mirrored"] == (True, False)
+
+
+@pytest.mark.parametrize("wrap", [(33648, 33648), (33648, 10497)])
+def test_gltf_sampler_mirrored_repeat(tmp_path, render, wrap):
+    """MIRRORED_REPEAT (moderngl has no such wrap; it was drawn as REPEAT with a warning): the
+    2 x 2-texel texture over uvs 0 .. 2, unfiltered, shows the image and then its mirror image
+    along a mirrored axis, the image again along a repeated one."""
+    tmp_path = tmp_path / str(wrap[1])
+    tmp_path.mkdir()
+    tex = np.array([[QUADRANTS["top_left"], QUADRANTS["top_right"]],
+                    [QUADRANTS["bottom_left"], QUADRANTS["bottom_right"]]], np.uint8)
+    quad_glb(tmp_path / "t.glb", 1.0, trimesh.visual.material.PBRMaterial(name="tiny", baseColorTexture=Image.fromarray(tex)),
+             uv_scale=2.0)
+
+    def change(doc):
+        doc["samplers"] = [{"magFilter": 9728, "wrapS": wrap[0], "wrapT": wrap[1]}]
+        for t in doc["textures"]:
+            t["sampler"] = 0
+    glb = edit_glb_json(tmp_path / "t.glb", tmp_path / "m.glb", change)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        load_scene(glb)
+    albedo, pos = _albedo(render, tmp_path, glb)
+
+    def wrapped(t, mirrored):
+        return (2.0 - t if t > 1.0 else t) if mirrored else t % 1.0
+
+    for x in (-0.75, -0.25, 0.25, 0.75):
+        for z in (-0.75, -0.25, 0.25, 0.75):
+            u = wrapped(x + 1.0, True)  # u along +x, OpenGL v along -z (quad_glb)
+            v = 1.0 - wrapped(1.0 - z, wrap[1] == 33648)  # glTF's v (down): the image's rows
+            want = _linear(tex[min(int(v * 2), 1), min(int(u * 2), 1)])
+            assert np.allclose(_colour_at(albedo, pos, x, z), want, atol=2e-3), (x, z)
 
 
 def _quadrant_png(tmp_path):
