@@ -674,15 +674,26 @@ def material_extensions(doc: dict) -> dict:
         if not isinstance(m, dict) or not m.get("name"):
             continue
         pbr = m.get("pbrMetallicRoughness") if isinstance(m.get("pbrMetallicRoughness"), dict) else {}
-        for tex in (pbr.get("baseColorTexture"), m.get("normalTexture"), m.get("emissiveTexture")):
+        placed = {}  # each map's texture transform (identity without one)
+        for slot, tex in (("baseColorTexture", pbr.get("baseColorTexture")), ("normalTexture", m.get("normalTexture")),
+                          ("emissiveTexture", m.get("emissiveTexture")), ("occlusionTexture", m.get("occlusionTexture"))):
             if not isinstance(tex, dict):
+                continue
+            ext = tex.get("extensions")
+            xf = ext.get("KHR_texture_transform") if isinstance(ext, dict) else None
+            placed[slot] = _texture_transform(xf) if isinstance(xf, dict) else np.eye(3)
+            if slot == "occlusionTexture":  # (its sampler and transform are not the ones drawn: listed only)
                 continue
             sampler = _sampler(doc, tex)
             if sampler is not None and "sampler" not in out.get(m["name"], {}):
                 out.setdefault(m["name"], {})["sampler"] = sampler
-            xf = (tex.get("extensions") or {}).get("KHR_texture_transform") if isinstance(tex.get("extensions"), dict) else None
             if isinstance(xf, dict) and "uv_transform" not in out.get(m["name"], {}):
-                out.setdefault(m["name"], {})["uv_transform"] = _texture_transform(xf)
+                out.setdefault(m["name"], {})["uv_transform"] = placed[slot]
+                out[m["name"]]["uv_transform_of"] = slot
+        used = out.get(m["name"], {}).get("uv_transform", np.eye(3))
+        differ = [slot for slot, xf in placed.items() if not np.allclose(xf, used)]
+        if differ:  # (the mesh has one set of uvs: one transform for all its maps)
+            out.setdefault(m["name"], {})["uv_transform_differs"] = differ
         sets = texture_sets(m)
         if len(sets) > 1 or (sets and 0 not in sets and k in lacking):  # (one set other than 0, which its
             out.setdefault(m["name"], {})["tex_coord"] = max(sets)  # primitives have: for_trimesh reads it)

@@ -1287,6 +1287,11 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     if "tex_coord" in mext:
         warnings.warn(f"{path.name}: material {mat.name!r} maps a texture with uv set {mext['tex_coord']}: the "
                       "first set (TEXCOORD_0) is used", stacklevel=3)
+    if "uv_transform_differs" in mext:  # (one set of uvs: one texture transform for all the maps)
+        differ, of = mext["uv_transform_differs"], mext.get("uv_transform_of")
+        used = f"its {of}'s" if of else "none"
+        warnings.warn(f"{path.name}: material {mat.name!r}: its {', '.join(differ)} {'has' if len(differ) == 1 else 'have'} "
+                      f"another KHR_texture_transform: {used} is used for all its maps", stacklevel=3)
     if uvs is not None and "uv_transform" in mext:
         # trimesh's uvs are OpenGL's (v up): the transform applies to glTF's (v down) (as does an MTL's)
         g = np.stack([uvs[:, 0], 1.0 - uvs[:, 1], np.ones(len(uvs))], axis=1) @ mext["uv_transform"].T

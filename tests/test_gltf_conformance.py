@@ -172,3 +172,25 @@ def test_a_skinned_mesh_takes_its_joints_pose_not_its_nodes_transform(tmp_path, 
     p = mesh.positions[mesh.indices]
     face = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
     assert np.all(face[:, 1] > 0) and np.all(mesh.normals[:, 1] > 0.99)  # up, as the file's normals
+
+
+@pytest.mark.parametrize("base", [{"scale": [2, 2]}, None])
+def test_maps_with_different_texture_transforms_warn(tmp_path, base):
+    """The mesh has one set of uvs, so one KHR_texture_transform serves all a material's maps: a
+    normal map placed otherwise than the base colour (or a base colour without one, which took
+    the normal map's transform) is named (both were drawn with one transform in silence)."""
+    from PIL import Image
+
+    Image.new("RGB", (2, 2), (255, 255, 255)).save(tmp_path / "white.png")
+    Image.new("RGB", (2, 2), (128, 128, 255)).save(tmp_path / "flat.png")
+    g = Gltf()
+    g.node(mesh=g.mesh(FLOOR, FLOOR_TRIS, NORMAL=UP, TEXCOORD_0=[[0, 0], [0, 1], [1, 1], [1, 0]], name="floor"))
+    g.doc["meshes"][0]["primitives"][0]["material"] = 0
+    colour = {"index": 0} if base is None else {"index": 0, "extensions": {"KHR_texture_transform": base}}
+    g.doc["materials"] = [{"name": "w", "pbrMetallicRoughness": {"baseColorTexture": colour},
+                           "normalTexture": {"index": 1, "extensions": {"KHR_texture_transform": {"scale": [5, 5]}}}}]
+    g.doc["textures"], g.doc["images"] = [{"source": 0}, {"source": 1}], [{"uri": "white.png"}, {"uri": "flat.png"}]
+    which = "normalTexture has another KHR_texture_transform: its baseColorTexture's" if base else \
+        "baseColorTexture has another KHR_texture_transform: its normalTexture's"
+    with pytest.warns(UserWarning, match=which):
+        load_scene(g.save(tmp_path / "xf.gltf"))
