@@ -1,6 +1,7 @@
 """glTF 2.0 files as the specification allows them and exporters write them, read as the
 specification says: a file without scenes, meshes no node places, flat normals where a
-primitive has none, KHR_mesh_quantization, a texture's second uv set."""
+primitive has none, KHR_mesh_quantization, a texture's second uv set, morph target weights,
+skins, maps placed by different texture transforms."""
 
 from __future__ import annotations
 
