@@ -16,10 +16,10 @@ from .images import LUMENS_PER_WATT  # candela, lux -> W/sr, W/m^2
 # glTF extensions the loader reads (trimesh, or the file's JSON here); a file that *requires*
 # another one is refused with its name, as the glTF specification asks of a loader
 GLTF_EXTENSIONS_READ = {"KHR_texture_transform", "KHR_materials_emissive_strength", "KHR_materials_transmission",
-                        "KHR_lights_punctual"}
+                        "KHR_lights_punctual", "KHR_mesh_quantization"}
 
 
-GLTF_COMPRESSION = {"KHR_draco_mesh_compression", "EXT_meshopt_compression", "KHR_mesh_quantization",
+GLTF_COMPRESSION = {"KHR_draco_mesh_compression", "EXT_meshopt_compression",
                     "KHR_texture_basisu", "EXT_texture_webp", "EXT_texture_avif"}
 
 
@@ -82,6 +82,9 @@ def for_trimesh(path: Path, doc: dict, buffers: "Buffers | None" = None) -> tupl
 
     changed = _name_materials(doc)
     out = copy.deepcopy(doc)
+    if not _list(out, "scenes") and _list(out, "nodes"):  # no scene: the nodes that are no node's child (as walk)
+        out["scenes"], out["scene"] = [{"nodes": root_nodes(out)}], 0
+        changed = True
     for node in _list(out, "nodes"):
         if isinstance(node, dict) and "camera" in node:
             del node["camera"]
@@ -99,10 +102,11 @@ def for_trimesh(path: Path, doc: dict, buffers: "Buffers | None" = None) -> tupl
     extra, dropped = bytearray(), []
     data = Buffers(path, doc) if buffers is None else buffers
     accessors = _list(out, "accessors")
+    integers = _integer_attributes(out)
     for i, a in enumerate(accessors):
         normalized = isinstance(a, dict) and a.get("normalized") is True and a.get("componentType") in INTEGER_RANGE
-        if isinstance(a, dict) and ("sparse" in a or normalized):
-            what = "sparse" if "sparse" in a else "normalized"
+        if isinstance(a, dict) and ("sparse" in a or normalized or i in integers):
+            what = "sparse" if "sparse" in a else "normalized" if normalized else "integer"
             try:
                 dense = data.accessor(i)
             except (KeyError, IndexError, TypeError, ValueError) as exc:
@@ -114,10 +118,28 @@ def for_trimesh(path: Path, doc: dict, buffers: "Buffers | None" = None) -> tupl
                 for key in ("min", "max"):
                     if key in accessors[i]:  # (bounds are in the accessor's own integers)
                         del accessors[i][key]
+            elif i in integers:  # KHR_mesh_quantization: the integers as floats (trimesh's 1 - v wraps round in uint16)
+                dense = dense.astype(np.float32)
+                accessors[i].update(componentType=5126)
             accessors[i]["bufferView"] = _append_view(out, extra, dense)
+    try:
+        changed |= _apply_morph_weights(out, data, extra)
+    except (KeyError, IndexError, TypeError, ValueError) as exc:
+        raise ValueError(f"a morph target cannot be read ({type(exc).__name__}: {exc})") from None
+    try:
+        changed |= _apply_skins(out, data, extra)
+    except (KeyError, IndexError, TypeError, ValueError, np.linalg.LinAlgError) as exc:
+        raise ValueError(f"a skin cannot be read ({type(exc).__name__}: {exc})") from None
+    materials = _list(out, "materials")
     for k, mesh in enumerate(_list(out, "meshes")):
         name = mesh.get("name") if isinstance(mesh, dict) and isinstance(mesh.get("name"), str) else f"mesh {k}"
         for prim in _list(mesh, "primitives") if isinstance(mesh, dict) else []:
+            mi = prim.get("material") if isinstance(prim, dict) else None
+            sets = texture_sets(materials[mi]) if isinstance(mi, int) and 0 <= mi < len(materials) else set()
+            attrs = prim.get("attributes") if isinstance(prim, dict) else None
+            if len(sets) == 1 and 0 not in sets and isinstance(attrs, dict) and f"TEXCOORD_{min(sets)}" in attrs:
+                attrs["TEXCOORD_0"] = attrs[f"TEXCOORD_{min(sets)}"]  # (trimesh reads TEXCOORD_0 alone)
+                changed = True
             mode = prim.get("mode", GL_TRIANGLES) if isinstance(prim, dict) else GL_TRIANGLES
             if mode == GL_TRIANGLE_FAN:
                 try:
@@ -146,6 +168,157 @@ def for_trimesh(path: Path, doc: dict, buffers: "Buffers | None" = None) -> tupl
 
         return json.dumps(out).encode(), dropped
     return glb_with_json(path.read_bytes(), out), dropped
+
+
+MORPHED = ("POSITION", "NORMAL", "TANGENT")  # the attributes glTF morph targets displace
+
+
+def _apply_morph_weights(out: dict, data: "Buffers", extra: bytearray) -> bool:
+    """Morph targets at their default weights (a node's `weights`, else its mesh's) applied to
+    the positions, normals and tangents, in new accessors (trimesh draws the base shape alone:
+    a Blender shape key left at 0.5 was drawn at 0); a mesh that nodes give other weights is
+    copied for them. False when no weight is other than 0."""
+    import copy
+
+    meshes, accessors, changed = _list(out, "meshes"), _list(out, "accessors"), False
+    originals = len(meshes)
+    for node in _list(out, "nodes"):
+        k = node.get("mesh") if isinstance(node, dict) else None
+        if isinstance(k, int) and 0 <= k < originals and isinstance(node.get("weights"), list) and \
+                isinstance(meshes[k], dict) and node["weights"] != meshes[k].get("weights"):
+            twin = copy.deepcopy(meshes[k])
+            twin["weights"] = node["weights"]
+            meshes.append(twin)
+            node["mesh"] = len(meshes) - 1
+    for mesh in meshes:
+        weights = mesh.get("weights") if isinstance(mesh, dict) else None
+        if not isinstance(weights, list) or not any(_finite(w, None) and w != 0 for w in weights):
+            continue
+        for prim in _list(mesh, "primitives"):
+            attrs, targets = prim.get("attributes"), _list(prim, "targets")
+            if not isinstance(attrs, dict) or not targets:
+                continue
+            for key in MORPHED:
+                if key not in attrs:
+                    continue
+                values = _floats(data, attrs[key])
+                for target, w in zip(targets, weights):
+                    if isinstance(target, dict) and key in target and _finite(w, None) and w != 0:
+                        values[:, :3] += float(w) * _floats(data, target[key])[:, :3]
+                acc = {"bufferView": _append_view(out, extra, values), "componentType": 5126,
+                       "count": len(values), "type": f"VEC{values.shape[1]}"}
+                if key == "POSITION":
+                    acc.update(min=values.min(0).tolist(), max=values.max(0).tolist())
+                accessors.append(acc)
+                attrs[key] = len(accessors) - 1
+                changed = True
+    return changed
+
+
+def _apply_skins(out: dict, data: "Buffers", extra: bytearray) -> bool:
+    """Skinned meshes in the pose their joints' nodes give (glTF: jointMatrix = the joint's world
+    transform x its inverseBindMatrix, blended by WEIGHTS_n over JOINTS_n; the skinned mesh
+    node's own transform MUST be ignored). trimesh ignores skins and applies the node's
+    transform, which is the skin's pose only when the two agree; the skinned positions and
+    normals go in new accessors of a copy of the mesh, through the inverse of the node's world
+    transform, which trimesh then applies."""
+    import copy
+
+    nodes, meshes, skins = _list(out, "nodes"), _list(out, "meshes"), _list(out, "skins")
+    accessors, changed = _list(out, "accessors"), False
+    parent = {c: i for i, n in enumerate(nodes) for c in _list(n, "children") if isinstance(c, int)}
+    worlds: dict = {}
+
+    def world(i: int, seen=()) -> np.ndarray:  # (any node's, in a scene or not: a skin's joints may be in none)
+        if i not in worlds:
+            p = parent.get(i)
+            above = world(p, seen + (i,)) if p is not None and p not in seen else np.eye(4)
+            worlds[i] = above @ _node_matrix(nodes[i] if isinstance(nodes[i], dict) else {})
+        return worlds[i]
+
+    for k, node in enumerate(nodes):
+        if not isinstance(node, dict) or not isinstance(node.get("skin"), int) or not isinstance(node.get("mesh"), int):
+            continue
+        skin = skins[node["skin"]]
+        joints = [world(j) for j in skin["joints"]]
+        ibm = _floats(data, skin["inverseBindMatrices"]).reshape(-1, 4, 4).transpose(0, 2, 1) \
+            if "inverseBindMatrices" in skin else np.tile(np.eye(4), (len(joints), 1, 1))
+        joint_m = np.stack([j @ b for j, b in zip(joints, ibm)])
+        to_node = np.linalg.inv(world(k))
+        mesh = copy.deepcopy(meshes[node["mesh"]])
+        for prim in _list(mesh, "primitives"):
+            attrs = prim.get("attributes")
+            if not isinstance(attrs, dict) or "POSITION" not in attrs or "JOINTS_0" not in attrs:
+                continue
+            pos = _out_floats(out, data, extra, attrs["POSITION"])
+            blend = np.zeros((len(pos), 4, 4))
+            n_set = 0
+            while f"JOINTS_{n_set}" in attrs and f"WEIGHTS_{n_set}" in attrs:
+                j = data.accessor(attrs[f"JOINTS_{n_set}"]).astype(np.int64)
+                w = _floats(data, attrs[f"WEIGHTS_{n_set}"])
+                blend += np.einsum("vk,vkij->vij", w, joint_m[j])
+                n_set += 1
+            m = np.einsum("ij,vjk->vik", to_node, blend)
+            pos = np.einsum("vij,vj->vi", m[:, :3, :3], pos[:, :3]) + m[:, :3, 3]
+            values = {"POSITION": pos.astype(np.float32)}
+            if "NORMAL" in attrs:
+                nrm = _out_floats(out, data, extra, attrs["NORMAL"])[:, :3]
+                values["NORMAL"] = np.einsum("vji,vj->vi", np.linalg.inv(m[:, :3, :3]), nrm).astype(np.float32)
+            for key, v in values.items():
+                acc = {"bufferView": _append_view(out, extra, v), "componentType": 5126, "count": len(v), "type": "VEC3"}
+                if key == "POSITION":
+                    acc.update(min=v.min(0).tolist(), max=v.max(0).tolist())
+                accessors.append(acc)
+                attrs[key] = len(accessors) - 1
+            attrs.pop("TANGENT", None)  # (the loader makes its tangent frames itself)
+            if np.linalg.det(to_node[:3, :3]) < 0 and prim.get("mode", GL_TRIANGLES) == GL_TRIANGLES:
+                # the loader reverses a mirroring node's winding (scene.py), which the skinned positions do not have
+                tris = (data.accessor(prim["indices"]) if "indices" in prim else np.arange(len(pos))).reshape(-1, 3)
+                flipped = np.ascontiguousarray(tris[:, ::-1].reshape(-1).astype(np.uint32))
+                accessors.append({"bufferView": _append_view(out, extra, flipped), "componentType": 5125,
+                                  "count": len(flipped), "type": "SCALAR"})
+                prim["indices"] = len(accessors) - 1
+            changed = True
+        meshes.append(mesh)
+        node["mesh"] = len(meshes) - 1
+        del node["skin"]
+    return changed
+
+
+def _out_floats(out: dict, data: "Buffers", extra: bytearray, i: int) -> np.ndarray:
+    """Accessor i as floats: the file's (_floats), or one for_trimesh made in `extra`."""
+    if i < len(_list(data.doc, "accessors")):
+        return _floats(data, i)
+    a = out["accessors"][i]
+    bv = out["bufferViews"][a["bufferView"]]
+    width = WIDTHS[a["type"]]
+    return np.frombuffer(bytes(extra), np.float32, int(a["count"]) * width, int(bv["byteOffset"])).reshape(-1, width).copy()
+
+
+def _floats(data: "Buffers", i: int) -> np.ndarray:
+    """Accessor i of the file as float32 values (a normalized one's integers over their range)."""
+    a = data.doc["accessors"][i]
+    values = data.accessor(i).astype(np.float32)
+    if a.get("normalized") is True and a.get("componentType") in INTEGER_RANGE:
+        values = np.maximum(values / INTEGER_RANGE[a["componentType"]], -1.0)
+    return values
+
+
+def _integer_attributes(doc: dict) -> set[int]:
+    """The accessors of vertex attributes in integers that are not normalized
+    (KHR_mesh_quantization's positions and texture coordinates), which for_trimesh makes floats
+    of the same values; joints aside, and colours (only normalized ones are glTF, and trimesh
+    reads an 8-bit one without the flag as the 8-bit colour it means)."""
+    accessors, out = _list(doc, "accessors"), set()
+    for mesh in _list(doc, "meshes"):
+        for prim in _list(mesh, "primitives"):
+            attrs = prim.get("attributes") if isinstance(prim, dict) else None
+            for key, i in (attrs.items() if isinstance(attrs, dict) else ()):
+                if not str(key).startswith(("JOINTS_", "COLOR_")) and isinstance(i, int) and 0 <= i < len(accessors) and \
+                        isinstance(accessors[i], dict) and accessors[i].get("componentType") in INTEGER_RANGE and \
+                        accessors[i].get("normalized") is not True:
+                    out.add(i)
+    return out
 
 
 GL_POINTS, GL_LINES, GL_TRIANGLES, GL_TRIANGLE_STRIP, GL_TRIANGLE_FAN = 0, 1, 4, 5, 6
@@ -482,28 +655,48 @@ def glb_with_json(data: bytes, doc: dict) -> bytes:
 def material_extensions(doc: dict) -> dict:
     """{material name: {"strength": KHR_materials_emissive_strength, "transmission":
     KHR_materials_transmission's factor, "normal_scale": normalTexture.scale, "uv_transform": its
-    textures' KHR_texture_transform as a 3 x 3 matrix, "tex_coord": a texture's uv set other than
-    0, "sampler": its texture's wrap and filter when not glTF's default}} of a glTF file's JSON (trimesh drops all of them; Blender writes the first for emission
+    textures' KHR_texture_transform as a 3 x 3 matrix, "tex_coord": the uv set other than 0 of
+    a material whose maps use more than one (texture_sets; one alone is read, for_trimesh), "sampler": its texture's wrap and filter when not glTF's default}} of a glTF file's JSON (trimesh drops all of them; Blender writes the first for emission
     stronger than 1, the second for glass, the third for a normal map's strength, the fourth for a
     mapping node); {} for none."""
     out = {}
     materials = doc.get("materials")
-    for m in materials if isinstance(materials, list) else []:
+    lacking = set()  # materials with a primitive that lacks the one uv set other than 0 their maps use
+    for mesh in _list(doc, "meshes"):
+        for prim in _list(mesh, "primitives"):
+            mi = prim.get("material") if isinstance(prim, dict) else None
+            attrs = prim.get("attributes") if isinstance(prim.get("attributes"), dict) else {}
+            if isinstance(mi, int) and 0 <= mi < len(_list(doc, "materials")):
+                sets = texture_sets(doc["materials"][mi])
+                if len(sets) == 1 and f"TEXCOORD_{min(sets)}" not in attrs:
+                    lacking.add(mi)
+    for k, m in enumerate(materials if isinstance(materials, list) else []):
         if not isinstance(m, dict) or not m.get("name"):
             continue
         pbr = m.get("pbrMetallicRoughness") if isinstance(m.get("pbrMetallicRoughness"), dict) else {}
-        for tex in (pbr.get("baseColorTexture"), m.get("normalTexture"), m.get("emissiveTexture")):
+        placed = {}  # each map's texture transform (identity without one)
+        for slot, tex in (("baseColorTexture", pbr.get("baseColorTexture")), ("normalTexture", m.get("normalTexture")),
+                          ("emissiveTexture", m.get("emissiveTexture")), ("occlusionTexture", m.get("occlusionTexture"))):
             if not isinstance(tex, dict):
+                continue
+            ext = tex.get("extensions")
+            xf = ext.get("KHR_texture_transform") if isinstance(ext, dict) else None
+            placed[slot] = _texture_transform(xf) if isinstance(xf, dict) else np.eye(3)
+            if slot == "occlusionTexture":  # (its sampler and transform are not the ones drawn: listed only)
                 continue
             sampler = _sampler(doc, tex)
             if sampler is not None and "sampler" not in out.get(m["name"], {}):
                 out.setdefault(m["name"], {})["sampler"] = sampler
-            xf = (tex.get("extensions") or {}).get("KHR_texture_transform") if isinstance(tex.get("extensions"), dict) else None
-            coord = xf.get("texCoord", tex.get("texCoord", 0)) if isinstance(xf, dict) else tex.get("texCoord", 0)
-            if isinstance(coord, int) and coord != 0:
-                out.setdefault(m["name"], {})["tex_coord"] = coord
             if isinstance(xf, dict) and "uv_transform" not in out.get(m["name"], {}):
-                out.setdefault(m["name"], {})["uv_transform"] = _texture_transform(xf)
+                out.setdefault(m["name"], {})["uv_transform"] = placed[slot]
+                out[m["name"]]["uv_transform_of"] = slot
+        used = out.get(m["name"], {}).get("uv_transform", np.eye(3))
+        differ = [slot for slot, xf in placed.items() if not np.allclose(xf, used)]
+        if differ:  # (the mesh has one set of uvs: one transform for all its maps)
+            out.setdefault(m["name"], {})["uv_transform_differs"] = differ
+        sets = texture_sets(m)
+        if len(sets) > 1 or (sets and 0 not in sets and k in lacking):  # (one set other than 0, which its
+            out.setdefault(m["name"], {})["tex_coord"] = max(sets)  # primitives have: for_trimesh reads it)
         nt = m.get("normalTexture")
         if isinstance(nt, dict) and isinstance(nt.get("scale"), (int, float)) and math.isfinite(nt["scale"]):
             out.setdefault(m["name"], {})["normal_scale"] = float(nt["scale"])
@@ -520,6 +713,29 @@ def material_extensions(doc: dict) -> dict:
                 v = ext.get(field_, 0.0 if out_key == "transmission" else 1.0)
                 if isinstance(v, (int, float)) and math.isfinite(v):
                     out.setdefault(m["name"], {})[out_key] = float(v)
+    return out
+
+
+TEXTURE_SLOTS = (("pbrMetallicRoughness", "baseColorTexture"), ("pbrMetallicRoughness", "metallicRoughnessTexture"),
+                 (None, "normalTexture"), (None, "occlusionTexture"), (None, "emissiveTexture"))
+
+
+def texture_sets(material) -> set[int]:
+    """The uv sets (TEXCOORD_n) a glTF material's maps use: textureInfo.texCoord, or the one
+    its KHR_texture_transform gives instead."""
+    out = set()
+    if not isinstance(material, dict):
+        return out
+    for outer, key in TEXTURE_SLOTS:
+        holder = material.get(outer) if outer else material
+        tex = holder.get(key) if isinstance(holder, dict) else None
+        if not isinstance(tex, dict):
+            continue
+        ext = tex.get("extensions")
+        xf = ext.get("KHR_texture_transform") if isinstance(ext, dict) else None
+        coord = xf.get("texCoord", tex.get("texCoord", 0)) if isinstance(xf, dict) else tex.get("texCoord", 0)
+        if isinstance(coord, int) and not isinstance(coord, bool) and coord >= 0:
+            out.add(coord)
     return out
 
 
@@ -584,6 +800,19 @@ def _node_matrix(node: dict) -> np.ndarray:
     return m
 
 
+def root_nodes(doc: dict) -> list[int]:
+    """The nodes that are no node's child: what a file without scenes draws (glTF leaves that
+    to the loader; three.js and Blender export a scene, some converters none)."""
+    nodes = _list(doc, "nodes")
+    children = {c for n in nodes for c in _list(n, "children")}
+    return [i for i in range(len(nodes)) if i not in children]
+
+
+def unplaced_meshes(doc: dict) -> bool:
+    """Whether a glTF has meshes but no node of its scene (walk) refers to one."""
+    return bool(_list(doc, "meshes")) and not any("mesh" in node for _, node, _ in walk(doc))
+
+
 def walk(doc: dict):
     """(index, node, world matrix) of the default scene's nodes, each after its parent, in the
     file's order."""
@@ -593,8 +822,7 @@ def walk(doc: dict):
     if isinstance(k, int) and 0 <= k < len(scenes) and isinstance(scenes[k], dict):
         roots = _list(scenes[k], "nodes")
     else:  # no scene: the nodes that are no node's child
-        children = {c for n in nodes for c in _list(n, "children")}
-        roots = [i for i in range(len(nodes)) if i not in children]
+        roots = root_nodes(doc)
     stack = [(i, np.eye(4)) for i in reversed(roots) if isinstance(i, int) and 0 <= i < len(nodes)]
     seen = set()
     while stack:

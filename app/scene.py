@@ -924,6 +924,10 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
         if len(tm.faces) == 0:
             continue
         meshes.append(_convert(c, tm, path, key, albedo_override, i, gltf_ext, mtl_ext))
+    if not meshes and gltf.unplaced_meshes(doc):
+        n = len(gltf._list(doc, "meshes"))
+        c.fail(key, f"{path.name}: has {n} mesh{'es' if n > 1 else ''} but no node of its scene places one (glTF "
+                    "draws the meshes of the scene's nodes): nothing to draw")
     if not meshes:
         c.fail(key, f"{path.name}: has no triangles (" + (f"only {shown}" if dropped else "no faces") + ")")
     return meshes
@@ -1260,7 +1264,16 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
         albedo, texture, mat = np.array(DEFAULT_ALBEDO), None, None
     if colors is not None and len(colors) != len(v):
         colors = None
-    if not has_normals:
+    if not has_normals and path.suffix.lower() in (".glb", ".gltf"):
+        # glTF: "When normals are not specified, client implementations MUST calculate flat
+        # normals" (3.7.2.1): one vertex per corner, each with its face's normal
+        source = f.reshape(-1)
+        p = v[f]
+        n = np.repeat(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), 3, axis=0)
+        v, f = v[source], np.arange(len(source)).reshape(-1, 3)
+        uvs = None if uvs is None else uvs[source]
+        colors = None if colors is None else colors[source]
+    elif not has_normals:
         # no normals in the file: smooth only across edges under 30 degrees, keep hard edges hard;
         # the vertices split along hard edges keep their per-vertex attributes (uvs, colours)
         v, f, n, source = _smooth_normals(v, f)
@@ -1274,6 +1287,11 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     if "tex_coord" in mext:
         warnings.warn(f"{path.name}: material {mat.name!r} maps a texture with uv set {mext['tex_coord']}: the "
                       "first set (TEXCOORD_0) is used", stacklevel=3)
+    if "uv_transform_differs" in mext:  # (one set of uvs: one texture transform for all the maps)
+        differ, of = mext["uv_transform_differs"], mext.get("uv_transform_of")
+        used = f"its {of}'s" if of else "none"
+        warnings.warn(f"{path.name}: material {mat.name!r}: its {', '.join(differ)} {'has' if len(differ) == 1 else 'have'} "
+                      f"another KHR_texture_transform: {used} is used for all its maps", stacklevel=3)
     if uvs is not None and "uv_transform" in mext:
         # trimesh's uvs are OpenGL's (v up): the transform applies to glTF's (v down) (as does an MTL's)
         g = np.stack([uvs[:, 0], 1.0 - uvs[:, 1], np.ones(len(uvs))], axis=1) @ mext["uv_transform"].T
@@ -1292,16 +1310,32 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     occlusion = _occlusion(mat, path, uvs is not None) if transmittance is None else None
     if texture is None and normal_map is None and height is None and emission_texture is None and occlusion is None:
         uvs = None
+    sampler = mext.get("sampler")
+    if sampler is not None and any(sampler["mirrored"]) and uvs is not None:
+        texture, normal_map, emission_texture, occlusion, height = (
+            _mirror_tiled(im, sampler["mirrored"]) for im in (texture, normal_map, emission_texture, occlusion, height))
+        uvs = (uvs * np.where(sampler["mirrored"], 0.5, 1.0)).astype(np.float32)
+        sampler = dict(sampler, mirrored=(False, False))
     v, n = v.astype(np.float32), n.astype(np.float32)
     f = f.astype(np.uint32)
     tangents = maps.tangent_frames(v, n, uvs, f) if normal_map is not None else None
-    sampler = mext.get("sampler")
-    if sampler is not None and any(sampler["mirrored"]):
-        warnings.warn(f"{path.name}: material {mat.name!r}: a MIRRORED_REPEAT texture wrap is drawn as REPEAT",
-                      stacklevel=3)
     return Mesh(name, v, n, f, albedo, uvs, colors,
                 texture, transmittance, cutoff, emission, emission_texture, normal_map, normal_scale, tangents,
                 occlusion, mext.get("occlusion_strength", 1.0), sampler, height)
+
+
+def _mirror_tiled(img: np.ndarray | None, mirrored: tuple[bool, bool]) -> np.ndarray | None:
+    """A map with glTF's MIRRORED_REPEAT wrap (moderngl has only repeat and clamp) as one twice
+    as wide (u) or tall (v) holding it and its mirror image, to draw with REPEAT at half the uvs:
+    uvs in [1, 2] then show the image mirrored, as the wrap does. Rows are top first and the
+    mesh's v is up: at v / 2 in [0, 0.5] the bottom half, the image itself."""
+    if img is None:
+        return None
+    if mirrored[0]:
+        img = np.concatenate([img, img[:, ::-1]], axis=1)
+    if mirrored[1]:
+        img = np.concatenate([img[::-1], img], axis=0)
+    return np.ascontiguousarray(img)
 
 
 GLASS_ILLUM = {4, 6, 7, 9}  # MTL illumination models with transparency (glass, refraction)

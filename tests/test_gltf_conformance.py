@@ -1,0 +1,197 @@
+"""glTF 2.0 files as the specification allows them and exporters write them, read as the
+specification says: a file without scenes, meshes no node places, flat normals where a
+primitive has none, KHR_mesh_quantization, a texture's second uv set, morph target weights,
+skins, maps placed by different texture transforms."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from app.scene import SceneError, load_scene
+from conftest import Gltf
+
+# a 2 m floor at y = 0 facing +Y (counter-clockwise seen from above)
+FLOOR = np.array([[-1, 0, -1], [-1, 0, 1], [1, 0, 1], [1, 0, -1]], np.float32)
+FLOOR_TRIS = [[0, 1, 2], [0, 2, 3]]
+UP = np.tile([0.0, 1.0, 0.0], (4, 1))
+
+
+def _quiet_load(path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        return load_scene(path)
+
+
+def test_a_file_without_scenes_draws_its_root_nodes(tmp_path):
+    """No `scenes` (the specification allows it): the nodes that are no node's child are drawn,
+    with their transforms, as the file's camera and lights already were (trimesh drew nothing:
+    'has no triangles (no faces)')."""
+    g = Gltf()
+    del g.doc["scene"], g.doc["scenes"]
+    child = g.node(root=False, mesh=g.mesh(FLOOR, FLOOR_TRIS, NORMAL=UP, name="floor"), translation=[0, 2, 0])
+    g.node(root=False, children=[child], translation=[3, 0, 0])
+    (m,) = _quiet_load(g.save(tmp_path / "noscene.gltf")).meshes
+    np.testing.assert_allclose(m.positions.min(0), [2, 2, -1])
+    np.testing.assert_allclose(m.positions.max(0), [4, 2, 1])
+
+
+def test_meshes_no_node_places_are_named(tmp_path):
+    g = Gltf()
+    g.mesh(FLOOR, FLOOR_TRIS, NORMAL=UP, name="orphan")  # in no node
+    with pytest.raises(SceneError, match="has 1 mesh but no node of its scene places one"):
+        load_scene(g.save(tmp_path / "nonodes.gltf"))
+
+
+def test_a_primitive_without_normals_is_flat_shaded(tmp_path):
+    """glTF 3.7.2.1: without NORMAL, flat normals. Two quads meeting at 20 degrees (smoothed
+    across before: the shared vertices had the mean normal, (-0.17, 0.98, 0)); each face's
+    vertices now have its own normal, and COLOR_0 stays on its corners."""
+    a = math.radians(20)
+    v = np.array([[0, 0, 0], [0, 0, 1], [1, 0, 0], [1, 0, 1], [1 + math.cos(a), math.sin(a), 0],
+                  [1 + math.cos(a), math.sin(a), 1]], np.float32)
+    colours = np.linspace(0.1, 0.9, 18).reshape(6, 3)
+    g = Gltf()
+    g.node(mesh=g.mesh(v, [[0, 1, 3], [0, 3, 2], [2, 3, 5], [2, 5, 4]], name="bent", COLOR_0=colours))
+    (m,) = _quiet_load(g.save(tmp_path / "flat.gltf")).meshes
+    p = m.positions[m.indices]
+    face = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    face /= np.linalg.norm(face, axis=1, keepdims=True)
+    for k in range(3):
+        np.testing.assert_allclose(m.normals[m.indices[:, k]], face, atol=1e-6)
+    np.testing.assert_allclose(np.unique(m.normals.round(4), axis=0), [[-0.342, 0.9397, 0], [0, 1, 0]], atol=1e-4)
+    by_corner = {tuple(q): c for q, c in zip(v.tolist(), colours)}
+    np.testing.assert_allclose(m.colors, [by_corner[tuple(q)] for q in m.positions.tolist()], atol=3e-3)
+
+
+def test_mesh_quantization_is_read(tmp_path):
+    """KHR_mesh_quantization (gltfpack, glTF-Transform quantize) required: 16-bit integer
+    positions padded to an 8-byte stride, 8-bit normalized normals, 16-bit integer uvs scaled by
+    KHR_texture_transform. Was refused ('requires ... which this loader does not read
+    (compressed: ...)'), and when only used its integer uvs came out as v = 32768 (trimesh's
+    1 - v in uint16)."""
+    from PIL import Image
+
+    Image.new("RGB", (2, 2), (255, 255, 255)).save(tmp_path / "white.png")
+    g = Gltf()
+    pos = np.c_[FLOOR.astype(np.int16), np.zeros(4, np.int16)]
+    pv = g.view(pos)
+    g.doc["bufferViews"][pv]["byteStride"] = 8
+    nv = g.view(np.tile(np.array([0, 127, 0, 0], np.int8), (4, 1)))
+    g.doc["bufferViews"][nv]["byteStride"] = 4
+    uv = np.array([[0, 0], [0, 2], [2, 2], [2, 1]], np.uint16)
+    g.doc["accessors"] += [
+        {"bufferView": pv, "componentType": 5122, "count": 4, "type": "VEC3", "min": [-1, 0, -1], "max": [1, 0, 1]},
+        {"bufferView": nv, "componentType": 5120, "normalized": True, "count": 4, "type": "VEC3"},
+        {"bufferView": g.view(uv), "componentType": 5123, "count": 4, "type": "VEC2"}]
+    indices = g.accessor(np.array(FLOOR_TRIS, np.uint32).reshape(-1))
+    g.doc["meshes"].append({"name": "q", "primitives": [
+        {"attributes": {"POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2}, "indices": indices, "material": 0}]})
+    transform = {"KHR_texture_transform": {"scale": [0.5, 0.5]}}
+    g.doc["materials"] = [{"name": "w", "pbrMetallicRoughness": {"baseColorTexture": {"index": 0, "extensions": transform}}}]
+    g.doc["textures"], g.doc["images"] = [{"source": 0}], [{"uri": "white.png"}]
+    g.node(mesh=0, scale=[2, 2, 2])
+    g.doc["extensionsUsed"] = g.doc["extensionsRequired"] = ["KHR_mesh_quantization", "KHR_texture_transform"]
+    (m,) = _quiet_load(g.save(tmp_path / "q.gltf")).meshes
+    np.testing.assert_allclose(m.positions, FLOOR * 2)
+    np.testing.assert_allclose(m.normals, UP, atol=1e-6)
+    # glTF uvs (0, 0), (0, 1), (1, 1), (1, 0.5) after the transform; the mesh's v is up
+    np.testing.assert_allclose(m.uvs, [[0, 1], [0, 0], [1, 0], [1, 0.5]], atol=1e-6)
+
+
+@pytest.mark.parametrize("where", ["textureInfo", "KHR_texture_transform"])
+def test_a_base_colour_texture_on_the_second_uv_set(tmp_path, where):
+    """baseColorTexture.texCoord 1 (Blender writes it for a UV Map node picking the second map;
+    KHR_texture_transform's texCoord overrides it): the mesh's uvs are TEXCOORD_1 (were
+    TEXCOORD_0, with a warning that the first set is used)."""
+    from PIL import Image
+
+    Image.new("RGB", (2, 2), (255, 255, 255)).save(tmp_path / "white.png")
+    g = Gltf()
+    first, second = np.zeros((4, 2)), [[0, 0], [0, 1], [1, 1], [1, 0.5]]
+    g.node(mesh=g.mesh(FLOOR, FLOOR_TRIS, NORMAL=UP, TEXCOORD_0=first, TEXCOORD_1=second, name="floor"))
+    g.doc["meshes"][0]["primitives"][0]["material"] = 0
+    info = {"index": 0, "texCoord": 1} if where == "textureInfo" else \
+        {"index": 0, "extensions": {"KHR_texture_transform": {"texCoord": 1}}}
+    g.doc["materials"] = [{"name": "w", "pbrMetallicRoughness": {"baseColorTexture": info}}]
+    g.doc["textures"], g.doc["images"] = [{"source": 0}], [{"uri": "white.png"}]
+    (m,) = _quiet_load(g.save(tmp_path / "uv1.gltf")).meshes
+    np.testing.assert_allclose(m.uvs, [[0, 1], [0, 0], [1, 0], [1, 0.5]], atol=1e-6)  # (the mesh's v is up)
+
+
+def test_morph_targets_at_their_default_weights(tmp_path):
+    """A mesh's `weights` (Blender writes a shape key's value there) displace its positions and
+    normals; a node's `weights` override them for that node (both were drawn as the base shape)."""
+    g = Gltf()
+    m = g.mesh(FLOOR, FLOOR_TRIS, NORMAL=UP, name="floor")
+    lift = g.accessor(np.tile(np.array([0, 1, 0], np.float32), (4, 1)))
+    tilt = g.accessor(np.tile(np.array([1, -1, 0], np.float32), (4, 1)))  # (0, 1, 0) -> (1, 0, 0) at weight 1
+    g.doc["meshes"][m]["primitives"][0]["targets"] = [{"POSITION": lift}, {"NORMAL": tilt}]
+    g.doc["meshes"][m]["weights"] = [0.5, 0.0]
+    g.node(mesh=m)
+    g.node(mesh=m, translation=[5, 0, 0], weights=[2.0, 1.0])
+    a, b = sorted(_quiet_load(g.save(tmp_path / "morph.gltf")).meshes, key=lambda mesh: mesh.positions[0, 0])
+    np.testing.assert_allclose(a.positions, FLOOR + [0, 0.5, 0], atol=1e-6)
+    np.testing.assert_allclose(a.normals, UP, atol=1e-6)
+    np.testing.assert_allclose(b.positions, FLOOR + [5, 2, 0], atol=1e-6)
+    np.testing.assert_allclose(b.normals, np.tile([1.0, 0, 0], (4, 1)), atol=1e-6)
+
+
+def _quaternion(axis, deg):
+    a = math.radians(deg) / 2
+    return [*(np.asarray(axis, float) * math.sin(a)).tolist(), math.cos(a)]
+
+
+@pytest.mark.parametrize("scale", [[1, 1, 1], [-1, 1, 1]])
+def test_a_skinned_mesh_takes_its_joints_pose_not_its_nodes_transform(tmp_path, scale):
+    """glTF: a skinned mesh's vertices are placed by its joints (joint world x inverseBindMatrix,
+    blended by WEIGHTS_0); the skinned mesh node's transform MUST be ignored. Joint 0 at its bind
+    pose (y = 5, inverse bind y = -5), joint 1 at y = 2 with no inverse bind; the two far corners
+    half on each. Was drawn at the node's transform (x + 100, turned 90 degrees), skin ignored."""
+    g = Gltf()
+    m = g.mesh(FLOOR, FLOOR_TRIS, NORMAL=UP, name="skinned")
+    prim = g.doc["meshes"][m]["primitives"][0]
+    g.doc["accessors"].append({"bufferView": g.view(np.array([[0, 1, 0, 0]] * 4, np.uint8)), "componentType": 5121,
+                               "count": 4, "type": "VEC4"})
+    prim["attributes"]["JOINTS_0"] = len(g.doc["accessors"]) - 1
+    prim["attributes"]["WEIGHTS_0"] = g.accessor(np.array([[1, 0, 0, 0], [1, 0, 0, 0], [0.5, 0.5, 0, 0],
+                                                           [0.5, 0.5, 0, 0]], np.float32))
+    bind = np.tile(np.eye(4, dtype=np.float32), (2, 1, 1))
+    bind[0, 1, 3] = -5.0
+    g.doc["accessors"].append({"bufferView": g.view(bind.transpose(0, 2, 1).reshape(2, 16)), "componentType": 5126,
+                               "count": 2, "type": "MAT4"})
+    joints = [g.node(translation=[0, 5, 0]), g.node(translation=[0, 2, 0])]
+    g.doc["skins"] = [{"joints": joints, "inverseBindMatrices": len(g.doc["accessors"]) - 1}]
+    g.node(mesh=m, skin=0, translation=[100, 0, 0], rotation=_quaternion([1, 0, 0], 90), scale=scale)
+    (mesh,) = _quiet_load(g.save(tmp_path / "skin.gltf")).meshes
+    want = FLOOR + np.array([[0, 0, 0], [0, 0, 0], [0, 1, 0], [0, 1, 0]], np.float32)
+    got = {tuple(np.round(p, 4)) for p in mesh.positions.tolist()}
+    assert got == {tuple(p) for p in want.tolist()}
+    p = mesh.positions[mesh.indices]
+    face = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    assert np.all(face[:, 1] > 0) and np.all(mesh.normals[:, 1] > 0.99)  # up, as the file's normals
+
+
+@pytest.mark.parametrize("base", [{"scale": [2, 2]}, None])
+def test_maps_with_different_texture_transforms_warn(tmp_path, base):
+    """The mesh has one set of uvs, so one KHR_texture_transform serves all a material's maps: a
+    normal map placed otherwise than the base colour (or a base colour without one, which took
+    the normal map's transform) is named (both were drawn with one transform in silence)."""
+    from PIL import Image
+
+    Image.new("RGB", (2, 2), (255, 255, 255)).save(tmp_path / "white.png")
+    Image.new("RGB", (2, 2), (128, 128, 255)).save(tmp_path / "flat.png")
+    g = Gltf()
+    g.node(mesh=g.mesh(FLOOR, FLOOR_TRIS, NORMAL=UP, TEXCOORD_0=[[0, 0], [0, 1], [1, 1], [1, 0]], name="floor"))
+    g.doc["meshes"][0]["primitives"][0]["material"] = 0
+    colour = {"index": 0} if base is None else {"index": 0, "extensions": {"KHR_texture_transform": base}}
+    g.doc["materials"] = [{"name": "w", "pbrMetallicRoughness": {"baseColorTexture": colour},
+                           "normalTexture": {"index": 1, "extensions": {"KHR_texture_transform": {"scale": [5, 5]}}}}]
+    g.doc["textures"], g.doc["images"] = [{"source": 0}, {"source": 1}], [{"uri": "white.png"}, {"uri": "flat.png"}]
+    which = "normalTexture has another KHR_texture_transform: its baseColorTexture's" if base else \
+        "baseColorTexture has another KHR_texture_transform: its normalTexture's"
+    with pytest.warns(UserWarning, match=which):
+        load_scene(g.save(tmp_path / "xf.gltf"))
