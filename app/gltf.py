@@ -251,19 +251,41 @@ def _apply_skins(out: dict, data: "Buffers", extra: bytearray) -> bool:
             if not isinstance(attrs, dict) or "POSITION" not in attrs or "JOINTS_0" not in attrs:
                 continue
             pos = _out_floats(out, data, extra, attrs["POSITION"])
-            blend = np.zeros((len(pos), 4, 4))
+            blend, total = np.zeros((len(pos), 4, 4)), np.zeros(len(pos))
+            first = None  # each vertex's first joint (a vertex without weight is bound to it)
             n_set = 0
             while f"JOINTS_{n_set}" in attrs and f"WEIGHTS_{n_set}" in attrs:
                 j = data.accessor(attrs[f"JOINTS_{n_set}"]).astype(np.int64)
-                w = _floats(data, attrs[f"WEIGHTS_{n_set}"])
+                w = _floats(data, attrs[f"WEIGHTS_{n_set}"]).astype(np.float64)
                 blend += np.einsum("vk,vkij->vij", w, joint_m[j])
+                total += w.sum(1)
+                first = j[:, 0] if first is None else first
                 n_set += 1
+            # weights that do not sum to 1 (the specification: they SHOULD, to 1 / 255 in 8 bits)
+            # are rescaled, as three.js does, rather than shrinking the vertex to the joint origin
+            weighed = total > 1e-12
+            blend[weighed] /= total[weighed, None, None]
+            if first is not None:
+                blend[~weighed] = joint_m[first[~weighed]]
             m = np.einsum("ij,vjk->vik", to_node, blend)
             pos = np.einsum("vij,vj->vi", m[:, :3, :3], pos[:, :3]) + m[:, :3, 3]
             values = {"POSITION": pos.astype(np.float32)}
+            lin = blend[:, :3, :3]
+            det = np.linalg.det(lin)
             if "NORMAL" in attrs:
-                nrm = _out_floats(out, data, extra, attrs["NORMAL"])[:, :3]
-                values["NORMAL"] = np.einsum("vji,vj->vi", np.linalg.inv(m[:, :3, :3]), nrm).astype(np.float32)
+                # the inverse transpose as the cofactor matrix x sign(det), defined where the blend is
+                # singular too (a joint scaled to 0 to hide a part, a 180 degree twist half way); in
+                # the world, then through the node's world transform's transpose, which trimesh's
+                # inverse transpose (scene.py) undoes
+                nrm = _out_floats(out, data, extra, attrs["NORMAL"])[:, :3].astype(np.float64)
+                rows = [lin[:, 0], lin[:, 1], lin[:, 2]]
+                cof = np.stack([np.cross(rows[1], rows[2]), np.cross(rows[2], rows[0]), np.cross(rows[0], rows[1])], 1)
+                nw = np.einsum("vij,vj->vi", cof, nrm) * np.where(det < 0, -1.0, 1.0)[:, None]
+                flat = np.linalg.norm(nw, axis=1) < 1e-12  # (squashed to a line or a point: the blend itself)
+                nw[flat] = np.einsum("vij,vj->vi", lin[flat], nrm[flat])
+                flat = np.linalg.norm(nw, axis=1) < 1e-12
+                nw[flat] = nrm[flat]
+                values["NORMAL"] = np.einsum("ji,vj->vi", np.linalg.inv(to_node[:3, :3]), nw).astype(np.float32)
             for key, v in values.items():
                 acc = {"bufferView": _append_view(out, extra, v), "componentType": 5126, "count": len(v), "type": "VEC3"}
                 if key == "POSITION":
@@ -271,13 +293,19 @@ def _apply_skins(out: dict, data: "Buffers", extra: bytearray) -> bool:
                 accessors.append(acc)
                 attrs[key] = len(accessors) - 1
             attrs.pop("TANGENT", None)  # (the loader makes its tangent frames itself)
-            if np.linalg.det(to_node[:3, :3]) < 0 and prim.get("mode", GL_TRIANGLES) == GL_TRIANGLES:
-                # the loader reverses a mirroring node's winding (scene.py), which the skinned positions do not have
+            if prim.get("mode", GL_TRIANGLES) == GL_TRIANGLES:
+                # glTF: a mirroring transform reverses the winding. A skin's transform is each
+                # vertex's own: a triangle is reversed where its corners' blends mirror (the sign of
+                # their determinants' sum), and the loader reverses a mirroring node's (scene.py),
+                # which the skinned positions do not have
                 tris = (data.accessor(prim["indices"]) if "indices" in prim else np.arange(len(pos))).reshape(-1, 3)
-                flipped = np.ascontiguousarray(tris[:, ::-1].reshape(-1).astype(np.uint32))
-                accessors.append({"bufferView": _append_view(out, extra, flipped), "componentType": 5125,
-                                  "count": len(flipped), "type": "SCALAR"})
-                prim["indices"] = len(accessors) - 1
+                turned = (det[tris].sum(1) < 0) != (np.linalg.det(to_node[:3, :3]) < 0)
+                if turned.any():
+                    tris = np.where(turned[:, None], tris[:, ::-1], tris)
+                    flipped = np.ascontiguousarray(tris.reshape(-1).astype(np.uint32))
+                    accessors.append({"bufferView": _append_view(out, extra, flipped), "componentType": 5125,
+                                      "count": len(flipped), "type": "SCALAR"})
+                    prim["indices"] = len(accessors) - 1
             changed = True
         meshes.append(mesh)
         node["mesh"] = len(meshes) - 1

@@ -195,3 +195,52 @@ def test_maps_with_different_texture_transforms_warn(tmp_path, base):
         "baseColorTexture has another KHR_texture_transform: its normalTexture's"
     with pytest.warns(UserWarning, match=which):
         load_scene(g.save(tmp_path / "xf.gltf"))
+
+
+def _skinned_floor(weights, joint_nodes, normals=True):
+    """FLOOR skinned to two joints (JOINTS_0 = 0, 1 at every corner, no inverse bind matrices:
+    identity), `weights` its WEIGHTS_0 as floats."""
+    g = Gltf()
+    m = g.mesh(FLOOR, FLOOR_TRIS, name="skinned", **({"NORMAL": UP} if normals else {}))
+    prim = g.doc["meshes"][m]["primitives"][0]
+    g.doc["accessors"].append({"bufferView": g.view(np.array([[0, 1, 0, 0]] * 4, np.uint8)), "componentType": 5121,
+                               "count": 4, "type": "VEC4"})
+    prim["attributes"]["JOINTS_0"] = len(g.doc["accessors"]) - 1
+    prim["attributes"]["WEIGHTS_0"] = g.accessor(np.asarray(weights, np.float32))
+    g.doc["skins"] = [{"joints": [g.node(**n) for n in joint_nodes]}]
+    g.node(mesh=m, skin=0)
+    return g
+
+
+def test_a_skin_whose_blend_is_singular_is_drawn(tmp_path):
+    """A joint scaled to 0 (rigs hide a part so) and a vertex with no weight (three.js binds it
+    to its first joint) give blends without an inverse: the file was refused ('a skin cannot be
+    read (LinAlgError: Singular matrix)'); the normals are the blend's cofactor matrix's."""
+    g = _skinned_floor([[0, 1, 0, 0], [0, 0, 0, 0], [1, 0, 0, 0], [1, 0, 0, 0]],
+                       [{"translation": [0, 1, 0]}, {"scale": [0, 0, 0]}])
+    (mesh,) = _quiet_load(g.save(tmp_path / "hidden.gltf")).meshes
+    got = {tuple(np.round(p, 4) + 0.0) for p in mesh.positions.tolist()}
+    assert got == {(0, 0, 0), (-1, 1, 1), (1, 1, 1), (1, 1, -1)}
+    np.testing.assert_allclose(mesh.normals, np.tile([0.0, 1, 0], (len(mesh.normals), 1)), atol=1e-6)
+
+
+def test_skin_weights_that_do_not_sum_to_one_are_rescaled(tmp_path):
+    """Float weights summing to 0.5 (the specification: SHOULD be 1): each vertex is where its
+    joints put it, not half way to the joint's origin (as three.js's normalizeSkinWeights)."""
+    g = _skinned_floor([[0.25, 0.25, 0, 0]] * 4, [{"translation": [0, 1, 0]}, {"translation": [0, 1, 0]}])
+    (mesh,) = _quiet_load(g.save(tmp_path / "half.gltf")).meshes
+    np.testing.assert_allclose(np.sort(mesh.positions, 0), np.sort(FLOOR + [0, 1, 0], 0), atol=1e-6)
+
+
+@pytest.mark.parametrize("normals", [True, False])
+def test_a_mirroring_joint_reverses_its_triangles(tmp_path, normals):
+    """A joint scaled by -1 in y mirrors the floor (facing -Y then, the inverse transpose of the
+    file's normals): its triangles' winding is reversed as glTF reverses a mirroring node's,
+    per triangle (each vertex has its own skin transform), so the winding agrees with the
+    normals and a primitive without NORMAL gets flat normals facing -Y (they faced +Y)."""
+    g = _skinned_floor([[1, 0, 0, 0]] * 4, [{"scale": [1, -1, 1]}, {}], normals=normals)
+    (mesh,) = _quiet_load(g.save(tmp_path / "mirror.gltf")).meshes
+    p = mesh.positions[mesh.indices]
+    face = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    assert np.all(face[:, 1] < 0)
+    np.testing.assert_allclose(mesh.normals, np.tile([0.0, -1, 0], (len(mesh.normals), 1)), atol=1e-6)
