@@ -1249,7 +1249,20 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     if has_normals:
         n = np.asarray(tm.vertex_normals, np.float64)
         ok = np.isfinite(n).all(axis=1) & (np.linalg.norm(n, axis=1) > 1e-12)
-        if not ok.all():
+        if not ok.all() and path.suffix.lower() in (".glb", ".gltf"):
+            # glTF's flat normals are for a primitive without NORMAL: one that has it keeps its
+            # normals, a zero or NaN one (exporters write them for degenerate corners) replaced
+            # by its faces' area-weighted mean (the whole primitive was flat-shaded)
+            n = np.where(ok[:, None], n, 0.0)
+            p = v[f]
+            area = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+            around = np.zeros_like(v)
+            for k in range(3):
+                np.add.at(around, f[:, k], area)
+            n[~ok] = around[~ok]
+            lost = np.linalg.norm(n, axis=1) <= 1e-12  # (in no face with an area: not drawn)
+            n[lost] = (0.0, 0.0, 1.0)
+        elif not ok.all():
             has_normals = False
     uvs = None
     visual = tm.visual

@@ -244,3 +244,23 @@ def test_a_mirroring_joint_reverses_its_triangles(tmp_path, normals):
     face = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
     assert np.all(face[:, 1] < 0)
     np.testing.assert_allclose(mesh.normals, np.tile([0.0, -1, 0], (len(mesh.normals), 1)), atol=1e-6)
+
+
+def test_a_zero_normal_is_repaired_not_the_primitive_flat_shaded(tmp_path):
+    """Flat normals are for a primitive without NORMAL: one whose NORMAL has a zero vector (as
+    exporters write at degenerate corners) keeps the file's normals, the zero one replaced by
+    its faces' mean (the whole primitive was flat-shaded, 12 vertices for 6)."""
+    a = math.radians(20)
+    v = np.array([[0, 0, 0], [0, 0, 1], [1, 0, 0], [1, 0, 1], [1 + math.cos(a), math.sin(a), 0],
+                  [1 + math.cos(a), math.sin(a), 1]], np.float32)
+    smooth = [-math.sin(a / 2), math.cos(a / 2), 0]
+    normals = np.array([[0, 1, 0], [0, 1, 0], smooth, smooth, [-math.sin(a), math.cos(a), 0], [0, 0, 0]], np.float32)
+    g = Gltf()
+    g.node(mesh=g.mesh(v, [[0, 1, 3], [0, 3, 2], [2, 3, 5], [2, 5, 4]], NORMAL=normals, name="bent"))
+    (m,) = _quiet_load(g.save(tmp_path / "zero.gltf")).meshes
+    assert len(m.positions) == 6
+    want = normals.copy()
+    want[5] = want[4]  # (its two faces are the second quad's)
+    by_corner = {tuple(np.round(q, 5)): k for k, q in enumerate(v.tolist())}
+    order = [by_corner[tuple(np.round(q, 5))] for q in m.positions.tolist()]
+    np.testing.assert_allclose(m.normals, want[order], atol=1e-5)
