@@ -254,12 +254,12 @@ def test_gltf_sampler_nearest_and_clamp(tmp_path, render):
     assert corner.sum() > 3 and np.allclose(a[corner], _linear(QUADRANTS["top_left"]), atol=2e-3)
 
 
-@pytest.mark.parametrize("wrap", [(33648, 33648), (33648, 10497)])
+@pytest.mark.parametrize("wrap", [(33648, 33648), (33648, 10497), (10497, 33648), (33071, 33648)])
 def test_gltf_sampler_mirrored_repeat(tmp_path, render, wrap):
     """MIRRORED_REPEAT (moderngl has no such wrap; it was drawn as REPEAT with a warning): the
     2 x 2-texel texture over uvs 0 .. 2, unfiltered, shows the image and then its mirror image
     along a mirrored axis, the image again along a repeated one."""
-    tmp_path = tmp_path / str(wrap[1])
+    tmp_path = tmp_path / f"{wrap[0]}-{wrap[1]}"
     tmp_path.mkdir()
     tex = np.array([[QUADRANTS["top_left"], QUADRANTS["top_right"]],
                     [QUADRANTS["bottom_left"], QUADRANTS["bottom_right"]]], np.uint8)
@@ -276,13 +276,13 @@ def test_gltf_sampler_mirrored_repeat(tmp_path, render, wrap):
         load_scene(glb)
     albedo, pos = _albedo(render, tmp_path, glb)
 
-    def wrapped(t, mirrored):
-        return (2.0 - t if t > 1.0 else t) if mirrored else t % 1.0
+    def wrapped(t, mode):
+        return (2.0 - t if t > 1.0 else t) if mode == 33648 else min(t, 0.99) if mode == 33071 else t % 1.0
 
     for x in (-0.75, -0.25, 0.25, 0.75):
         for z in (-0.75, -0.25, 0.25, 0.75):
-            u = wrapped(x + 1.0, True)  # u along +x, OpenGL v along -z (quad_glb)
-            v = 1.0 - wrapped(1.0 - z, wrap[1] == 33648)  # glTF's v (down): the image's rows
+            u = wrapped(x + 1.0, wrap[0])  # u along +x, OpenGL v along -z (quad_glb)
+            v = 1.0 - wrapped(1.0 - z, wrap[1])  # glTF's v (down): the image's rows
             want = _linear(tex[min(int(v * 2), 1), min(int(u * 2), 1)])
             assert np.allclose(_colour_at(albedo, pos, x, z), want, atol=2e-3), (x, z)
 
