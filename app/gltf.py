@@ -293,24 +293,38 @@ def _apply_skins(out: dict, data: "Buffers", extra: bytearray) -> bool:
                 accessors.append(acc)
                 attrs[key] = len(accessors) - 1
             attrs.pop("TANGENT", None)  # (the loader makes its tangent frames itself)
-            if prim.get("mode", GL_TRIANGLES) == GL_TRIANGLES:
+            mode = prim.get("mode", GL_TRIANGLES)
+            if mode in (GL_TRIANGLES, GL_TRIANGLE_STRIP, GL_TRIANGLE_FAN):
                 # glTF: a mirroring transform reverses the winding. A skin's transform is each
                 # vertex's own: a triangle is reversed where its corners' blends mirror (the sign of
                 # their determinants' sum), and the loader reverses a mirroring node's (scene.py),
-                # which the skinned positions do not have
-                tris = (data.accessor(prim["indices"]) if "indices" in prim else np.arange(len(pos))).reshape(-1, 3)
+                # which the skinned positions do not have; strips and fans made triangles for it
+                order = (data.accessor(prim["indices"]).reshape(-1) if "indices" in prim else
+                         np.arange(len(pos))).astype(np.int64)
+                tris = _triangles(order, mode)
                 turned = (det[tris].sum(1) < 0) != (np.linalg.det(to_node[:3, :3]) < 0)
-                if turned.any():
+                if turned.any() or mode != GL_TRIANGLES:
                     tris = np.where(turned[:, None], tris[:, ::-1], tris)
                     flipped = np.ascontiguousarray(tris.reshape(-1).astype(np.uint32))
                     accessors.append({"bufferView": _append_view(out, extra, flipped), "componentType": 5125,
                                       "count": len(flipped), "type": "SCALAR"})
-                    prim["indices"] = len(accessors) - 1
+                    prim.update(indices=len(accessors) - 1, mode=GL_TRIANGLES)
             changed = True
         meshes.append(mesh)
         node["mesh"] = len(meshes) - 1
         del node["skin"]
     return changed
+
+
+def _triangles(order: np.ndarray, mode: int) -> np.ndarray:
+    """(n, 3) corners of a TRIANGLES, TRIANGLE_STRIP or TRIANGLE_FAN primitive's vertex order
+    (glTF 3.7.2.1: a strip's triangle i is v_i, v_(i + 1 + i % 2), v_(i + 2 - i % 2))."""
+    if mode == GL_TRIANGLES:
+        return order[:len(order) // 3 * 3].reshape(-1, 3)
+    i = np.arange(max(len(order) - 2, 0))
+    if mode == GL_TRIANGLE_FAN:
+        return np.stack([np.full(len(i), order[0] if len(order) else 0), order[i + 1], order[i + 2]], 1)
+    return np.stack([order[i], order[i + 1 + i % 2], order[i + 2 - i % 2]], 1)
 
 
 def _out_floats(out: dict, data: "Buffers", extra: bytearray, i: int) -> np.ndarray:

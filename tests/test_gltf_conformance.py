@@ -232,14 +232,19 @@ def test_skin_weights_that_do_not_sum_to_one_are_rescaled(tmp_path):
     np.testing.assert_allclose(np.sort(mesh.positions, 0), np.sort(FLOOR + [0, 1, 0], 0), atol=1e-6)
 
 
-@pytest.mark.parametrize("normals", [True, False])
-def test_a_mirroring_joint_reverses_its_triangles(tmp_path, normals):
+@pytest.mark.parametrize("normals, mode", [(True, None), (False, None), (False, 6), (False, 5)])
+def test_a_mirroring_joint_reverses_its_triangles(tmp_path, normals, mode):
     """A joint scaled by -1 in y mirrors the floor (facing -Y then, the inverse transpose of the
     file's normals): its triangles' winding is reversed as glTF reverses a mirroring node's,
     per triangle (each vertex has its own skin transform), so the winding agrees with the
-    normals and a primitive without NORMAL gets flat normals facing -Y (they faced +Y)."""
+    normals and a primitive without NORMAL gets flat normals facing -Y (they faced +Y); a fan's
+    and a strip's too (made triangles)."""
     g = _skinned_floor([[1, 0, 0, 0]] * 4, [{"scale": [1, -1, 1]}, {}], normals=normals)
+    if mode is not None:  # the floor as a TRIANGLE_FAN (0 1 2, 0 2 3) or TRIANGLE_STRIP (1 2 0, 0 2 3)
+        prim = g.doc["meshes"][0]["primitives"][0]
+        prim["mode"], prim["indices"] = mode, g.accessor(np.array([0, 1, 2, 3] if mode == 6 else [1, 2, 0, 3], np.uint32))
     (mesh,) = _quiet_load(g.save(tmp_path / "mirror.gltf")).meshes
+    assert len(mesh.indices) == 2
     p = mesh.positions[mesh.indices]
     face = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
     assert np.all(face[:, 1] < 0)
