@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import moderngl
 import numpy as np
 
@@ -10,12 +12,34 @@ from .scene import Scene
 GL_SRGB8_ALPHA8 = 0x8C43
 
 
-def _texture(ctx: moderngl.Context, img: np.ndarray, srgb: bool, sampler: dict | None = None) -> moderngl.Texture:
+def fit_texture(img: np.ndarray, max_size: int, what: str) -> np.ndarray:
+    """An image wider or taller than the driver's GL_MAX_TEXTURE_SIZE, box-filtered down by the
+    least power of two that fits it, with a warning (GL refuses such a texture with
+    GL_INVALID_VALUE, which moderngl does not raise: the mesh was drawn untextured in silence).
+    The filter runs on the stored values (sRGB-encoded for colour), as image tools resize."""
+    h, w = img.shape[:2]
+    f = 1
+    while -(-w // f) > max_size or -(-h // f) > max_size:
+        f *= 2
+    if f == 1:
+        return img
+    from PIL import Image
+
+    size = (-(-w // f), -(-h // f))
+    out = np.asarray(Image.fromarray(np.ascontiguousarray(img)).resize(size, Image.Resampling.BOX))
+    warnings.warn(f"{what}: its {w}x{h} image is larger than this OpenGL's {max_size}-texel textures: drawn at "
+                  f"{size[0]}x{size[1]}", stacklevel=2)
+    return out
+
+
+def _texture(ctx: moderngl.Context, img: np.ndarray, srgb: bool, sampler: dict | None = None,
+             what: str = "a mesh") -> moderngl.Texture:
     """A mesh's image (H, W, 3|4) uint8, top row first, as a repeating, mipmapped texture with 8x
     anisotropic filtering (the G-buffer pass sets the --anisotropy setting): sRGB-encoded colour
     as GL_SRGB8_ALPHA8 (RGB gets an opaque alpha), else linear RGB. sampler (Mesh.sampler): the
-    file's wrap per axis and an unfiltered magnification."""
-    img = np.ascontiguousarray(np.asarray(img, np.uint8)[::-1])  # GL rows start at the bottom
+    file's wrap per axis and an unfiltered magnification. Larger than GL takes: fit_texture."""
+    img = fit_texture(np.asarray(img, np.uint8), int(ctx.info.get("GL_MAX_TEXTURE_SIZE", 16384)), what)
+    img = np.ascontiguousarray(img[::-1])  # GL rows start at the bottom
     if srgb and img.ndim == 3:
         if img.shape[2] == 3:
             img = np.concatenate([img, np.full(img.shape[:2] + (1,), 255, np.uint8)], axis=2)
@@ -58,15 +82,15 @@ class GpuMesh:
         self.own_texture = mesh.texture is not None
         sampler = mesh.sampler
         self.nearest = bool(sampler and sampler.get("nearest"))  # unfiltered: keeps anisotropy 1
-        self.texture = _texture(ctx, mesh.texture, True, sampler) if self.own_texture else white
+        self.texture = _texture(ctx, mesh.texture, True, sampler, f"the base colour of mesh {mesh.name!r}") if self.own_texture else white
         self.own_emission_texture = mesh.emission_texture is not None and mesh.emission is not None
-        self.emission_texture = _texture(ctx, mesh.emission_texture, True, sampler) if self.own_emission_texture else white
+        self.emission_texture = _texture(ctx, mesh.emission_texture, True, sampler, f"the emission map of mesh {mesh.name!r}") if self.own_emission_texture else white
         self.own_normal_map = mesh.normal_map is not None and mesh.tangents is not None
-        self.normal_map = _texture(ctx, mesh.normal_map, False, sampler) if self.own_normal_map else flat
+        self.normal_map = _texture(ctx, mesh.normal_map, False, sampler, f"the normal map of mesh {mesh.name!r}") if self.own_normal_map else flat
         self.normal_scale = float(mesh.normal_scale) if self.own_normal_map else 0.0
         # baked ambient occlusion (glTF occlusionTexture, linear R) and its strength; white (1) when absent
         self.own_occlusion = mesh.occlusion is not None and mesh.transmittance is None
-        self.occlusion = _texture(ctx, mesh.occlusion, False, sampler) if self.own_occlusion else white
+        self.occlusion = _texture(ctx, mesh.occlusion, False, sampler, f"the occlusion map of mesh {mesh.name!r}") if self.own_occlusion else white
         self.occlusion_strength = float(mesh.occlusion_strength) if self.own_occlusion else 0.0
         self._vaos: dict[int, moderngl.VertexArray] = {}
 

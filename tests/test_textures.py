@@ -413,3 +413,27 @@ def test_mtl_map_placement_that_is_no_number_warns(tmp_path):
     with pytest.warns(UserWarning, match=r"material 'quad': map -s/-o inf 1 / 0 0 are not usable numbers"):
         m = load_scene(tmp_path / "q.obj").meshes[0]
     assert np.all(np.isfinite(m.uvs)) and m.uvs.max() <= 1.0
+
+
+def test_an_image_larger_than_gl_takes_is_drawn_smaller_not_black(tmp_path, render, ctx):
+    """A texture wider than GL_MAX_TEXTURE_SIZE: GL refuses it (GL_INVALID_VALUE, which moderngl
+    does not raise) and the quad was drawn with an incomplete texture, black, in silence. It is
+    box-filtered down by 2 with a warning: the left half keeps its colour, the right half its."""
+    from app.gpu import fit_texture
+
+    limit = int(ctx.info["GL_MAX_TEXTURE_SIZE"])
+    left, right = (230, 40, 40), (40, 40, 230)
+    tex = np.zeros((4, limit + 16, 3), np.uint8)
+    tex[:, : tex.shape[1] // 2], tex[:, tex.shape[1] // 2:] = left, right
+    mat = trimesh.visual.material.PBRMaterial(name="wide", baseColorTexture=Image.fromarray(tex))
+    glb = quad_glb(tmp_path / "wide.glb", 1.0, mat)
+    with pytest.warns(UserWarning, match=rf"its {limit + 16}x4 image is larger than this OpenGL's {limit}-texel "
+                                         rf"textures: drawn at {limit // 2 + 8}x2"):
+        albedo, pos = _albedo(render, tmp_path, glb)
+    for x, colour in ((-0.5, left), (0.5, right)):
+        assert np.allclose(_colour_at(albedo, pos, x, 0.0), _linear(colour), atol=0.02), x
+    small = np.arange(2 * 6 * 3, dtype=np.uint8).reshape(2, 6, 3)
+    assert fit_texture(small, 6, "x") is small  # (within the limit: untouched)
+    with pytest.warns(UserWarning):
+        half = fit_texture(small, 5, "x")  # 6 -> 3 x 1: each output texel the mean of a 2 x 2 box
+    assert half.shape == (1, 3, 3) and np.allclose(half, small.reshape(1, 2, 3, 2, 3).mean(axis=(1, 3)), atol=1)
