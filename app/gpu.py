@@ -12,23 +12,35 @@ from .scene import Scene
 GL_SRGB8_ALPHA8 = 0x8C43
 
 
+def max_texture_size(ctx: moderngl.Context) -> int:
+    """GL_MAX_TEXTURE_SIZE: the widest and tallest texture the driver takes."""
+    return int(ctx.info.get("GL_MAX_TEXTURE_SIZE", 16384))
+
+
 def fit_texture(img: np.ndarray, max_size: int, what: str) -> np.ndarray:
-    """An image wider or taller than the driver's GL_MAX_TEXTURE_SIZE, box-filtered down by the
-    least power of two that fits it, with a warning (GL refuses such a texture with
-    GL_INVALID_VALUE, which moderngl does not raise: the mesh was drawn untextured in silence).
-    The filter runs on the stored values (sRGB-encoded for colour), as image tools resize."""
+    """An image (H, W[, C]) wider or taller than the driver's GL_MAX_TEXTURE_SIZE, box-filtered
+    down by the least power of two f that fits it (each texel the mean of an f x f box, the edge
+    texels repeated to fill the last boxes), in its own dtype, with a warning: GL refuses such a
+    texture with GL_INVALID_VALUE, which moderngl does not raise, and the mesh (or the sky) was
+    drawn black in silence. The filter runs on the stored values (sRGB-encoded for colour), as
+    image tools resize."""
     h, w = img.shape[:2]
     f = 1
     while -(-w // f) > max_size or -(-h // f) > max_size:
         f *= 2
     if f == 1:
         return img
-    from PIL import Image
-
-    size = (-(-w // f), -(-h // f))
-    out = np.asarray(Image.fromarray(np.ascontiguousarray(img)).resize(size, Image.Resampling.BOX))
+    oh, ow = -(-h // f), -(-w // f)
+    out = np.empty((oh, ow) + img.shape[2:], img.dtype)
+    band = max(1, (1 << 22) // max(1, w * f))  # output rows per step: a few MB of float32 at a time
+    for r in range(0, oh, band):
+        rows = img[r * f:min(h, (r + band) * f)].astype(np.float32)
+        n = -(-rows.shape[0] // f)
+        pad = [(0, n * f - rows.shape[0]), (0, ow * f - w)] + [(0, 0)] * (img.ndim - 2)
+        rows = np.pad(rows, pad, mode="edge").reshape((n, f, ow, f) + img.shape[2:]).mean(axis=(1, 3))
+        out[r:r + n] = np.rint(rows) if np.issubdtype(img.dtype, np.integer) else rows
     warnings.warn(f"{what}: its {w}x{h} image is larger than this OpenGL's {max_size}-texel textures: drawn at "
-                  f"{size[0]}x{size[1]}", stacklevel=2)
+                  f"{ow}x{oh}", stacklevel=2)
     return out
 
 
@@ -38,7 +50,7 @@ def _texture(ctx: moderngl.Context, img: np.ndarray, srgb: bool, sampler: dict |
     anisotropic filtering (the G-buffer pass sets the --anisotropy setting): sRGB-encoded colour
     as GL_SRGB8_ALPHA8 (RGB gets an opaque alpha), else linear RGB. sampler (Mesh.sampler): the
     file's wrap per axis and an unfiltered magnification. Larger than GL takes: fit_texture."""
-    img = fit_texture(np.asarray(img, np.uint8), int(ctx.info.get("GL_MAX_TEXTURE_SIZE", 16384)), what)
+    img = fit_texture(np.asarray(img, np.uint8), max_texture_size(ctx), what)
     img = np.ascontiguousarray(img[::-1])  # GL rows start at the bottom
     if srgb and img.ndim == 3:
         if img.shape[2] == 3:

@@ -437,3 +437,23 @@ def test_an_image_larger_than_gl_takes_is_drawn_smaller_not_black(tmp_path, rend
     with pytest.warns(UserWarning):
         half = fit_texture(small, 5, "x")  # 6 -> 3 x 1: each output texel the mean of a 2 x 2 box
     assert half.shape == (1, 3, 3) and np.allclose(half, small.reshape(1, 2, 3, 2, 3).mean(axis=(1, 3)), atol=1)
+
+
+def test_an_environment_map_larger_than_gl_takes_still_shows(tmp_path, render, monkeypatch):
+    """The sky's background texture goes through the same fit: an equirectangular map wider than
+    GL_MAX_TEXTURE_SIZE (a 2:1 map over 16384 texels wide: 1.6 GB, so the limit is made 32 here)
+    is drawn at half width, the background's radiance kept."""
+    from app import gpu
+    from app.images import write_radiance
+
+    write_radiance(tmp_path / "wide.npy", np.full((24, 48, 3), 0.25, np.float32))
+    scene = write_scene(tmp_path, 'name = "sky"\n[camera]\nposition = [0.0, 1.0, 0.0]\ntarget = [0.0, 1.5, -4.0]\n'
+                        '[[mesh]]\nprimitive = "plane"\nsize = [2.0, 2.0]\n[sky]\nenvmap = "wide.npy"\ndome_lights = 4\n',
+                        "sky.toml")
+    monkeypatch.setattr(gpu, "max_texture_size", lambda ctx: 32)
+    with pytest.warns(UserWarning, match="the sky's environment map .*: its 48x24 image is larger than this OpenGL's "
+                                         "32-texel textures: drawn at 24x12"):
+        f = render(scene, width=32, height=24, indirect=False, ao=False)
+    sky = f.read("gbuf_position")[..., 3] <= 0
+    assert sky.mean() > 0.5
+    assert np.allclose(f.hdr()[sky], 0.25, rtol=1e-3)

@@ -38,7 +38,11 @@ class CompositePass(Pass):
     def set_envmap(self, env: np.ndarray) -> None:
         """The sky's equirectangular map (H, W, 3), top row +Y, as the background's texture (a new
         one of the same size is written into the texture in place)."""
-        env = np.ascontiguousarray(np.asarray(env, np.float32)[::-1])
+        from .. import gpu
+
+        env = gpu.fit_texture(np.asarray(env, np.float32), gpu.max_texture_size(self.ctx),
+                              "the sky's environment map (the background)")
+        env = np.ascontiguousarray(env[::-1])
         if self.envmap is not None and self.envmap.size == (env.shape[1], env.shape[0]):
             self.envmap.write(env.tobytes())
             return
