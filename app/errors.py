@@ -15,3 +15,8 @@ class ShaderError(UserError):
 
 class GLUnavailable(UserError):
     """No OpenGL context could be created."""
+
+
+class GLErrorWarning(UserWarning):
+    """OpenGL reported an error during a frame (glGetError): something was not drawn as asked
+    (moderngl raises for few of them)."""

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import dataclasses
 import time
+import warnings
 from collections import OrderedDict
 
 import moderngl
 import numpy as np
 
 from .camera import View, directional_light_matrices, spot_light_matrices
+from .errors import GLErrorWarning
 from .gpu import GpuScene
 from .lights import HEMICUBE_CUTOFF_DEG, area_light_samples, dome_lights, hemicube_axes, point_light_faces
 from .passes.composite import CompositePass, TonemapPass
@@ -67,6 +69,7 @@ class Frame:
         self._faces = [f for p in scene.points for f in point_light_faces(p)]  # point lights' cube faces
         self.passes: OrderedDict = OrderedDict()
         self.size = None
+        self._gl_error_said = False
         try:
             self._build_passes()
             self.resize(settings.width, settings.height)
@@ -213,12 +216,18 @@ class Frame:
         self._lights()
         self.timings = {}
         self.counters = {}
+        self.ctx.error  # (clears what came before the frame)
         for name, p in self.passes.items():
             t0 = time.perf_counter()
             p.execute()
             if self.timing:
                 self.ctx.finish()
                 self.timings[name] = time.perf_counter() - t0
+        err = self.ctx.error
+        if err != "GL_NO_ERROR" and not self._gl_error_said:
+            self._gl_error_said = True  # (once a Frame: the viewer renders it on and on)
+            warnings.warn(f"OpenGL reported {err} during the frame: something may not be drawn as asked",
+                          GLErrorWarning, stacklevel=2)
         self.frame_index += 1
 
     def indirect_texture(self) -> moderngl.Texture:

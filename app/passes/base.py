@@ -5,6 +5,15 @@ from __future__ import annotations
 import moderngl
 
 
+def release_gl(ctx: moderngl.Context, obj) -> None:
+    """Release a GL object; a framebuffer that is bound is unbound first (framebuffer 0 bound):
+    moderngl binds its last framebuffer again after making a new one, and a deleted one is
+    GL_INVALID_OPERATION (every Frame made after another one's release reported it)."""
+    if isinstance(obj, moderngl.Framebuffer) and ctx.fbo is not None and ctx.fbo.glo == obj.glo and obj.glo:
+        ctx.detect_framebuffer(0).use()
+    obj.release()
+
+
 class Pass:
     """A render pass. `inputs`/`outputs` map port names (= sampler / out names in its GLSL) to a
     one-line description; execute() reads frame.tex[input] and writes frame.tex[output]."""
@@ -31,7 +40,7 @@ class Pass:
 
     def free_sized(self) -> None:
         for o in reversed(self._sized):
-            o.release()
+            release_gl(self.ctx, o)
         self._sized.clear()
 
     def output_texture(self, name: str, size, components: int = 4, dtype: str = "f4") -> moderngl.Texture:
@@ -54,7 +63,7 @@ class Pass:
     def release(self) -> None:
         self.free_sized()
         for o in self._owned:
-            o.release()
+            release_gl(self.ctx, o)
         self._owned.clear()
 
 

@@ -1,0 +1,53 @@
+"""OpenGL errors: none in a normal frame (pyproject's filterwarnings makes the frame's
+GLErrorWarning fail any test), and one that happens is said once per Frame."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from app.errors import GLErrorWarning
+from app.frame import Frame
+from app.scene import load_scene
+from app.settings import Settings
+
+
+def test_a_frame_made_after_another_ones_release_is_free_of_gl_errors(ctx):
+    """moderngl binds its last framebuffer again after making one: a Frame released while its
+    framebuffer was bound left the next Frame's every framebuffer GL_INVALID_OPERATION."""
+    scene = load_scene("cornell")
+    for _ in range(2):
+        ctx.error  # (clear)
+        f = Frame(ctx, scene, Settings(width=32, height=24))
+        assert ctx.error == "GL_NO_ERROR"
+        f.render()
+        f.resize(40, 30)  # a resize frees a bound framebuffer too
+        assert ctx.error == "GL_NO_ERROR"
+        f.render()
+        f.release()
+
+
+def test_a_gl_error_during_a_frame_is_said_once(ctx, monkeypatch):
+    scene = load_scene("cornell")
+    f = Frame(ctx, scene, Settings(width=32, height=24))
+    try:
+        limit = int(ctx.info["GL_MAX_TEXTURE_SIZE"])
+        tone = f.passes["tonemap"]
+        made = []
+
+        def bad_execute(orig=tone.execute):
+            orig()
+            made.append(ctx.texture((limit + 1, 1), 1, np.zeros(limit + 1, np.uint8).tobytes()))  # GL_INVALID_VALUE
+
+        monkeypatch.setattr(tone, "execute", bad_execute)
+        with pytest.warns(GLErrorWarning, match="OpenGL reported GL_INVALID_VALUE during the frame"):
+            f.render()
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            f.render()  # (said once a Frame)
+        for t in made:
+            t.release()
+    finally:
+        f.release()
