@@ -51,3 +51,29 @@ def test_a_gl_error_during_a_frame_is_said_once(ctx, monkeypatch):
             t.release()
     finally:
         f.release()
+
+
+@pytest.mark.parametrize("failing", ["rsm", "vpl"])
+def test_a_frame_released_after_a_failed_render_leaves_no_gl_error(ctx, failing):
+    """A render that fails in a pass (a shader variant that does not compile: the viewer's open
+    or reload releases that Frame and keeps the last good one) leaves the shadow or RSM pass's
+    framebuffer bound; released as it was (not through release_gl), the next framebuffer made
+    was GL_INVALID_OPERATION."""
+    scene = load_scene("cornell")
+    f = Frame(ctx, scene, Settings(width=32, height=24))
+    try:
+        def fail():
+            raise RuntimeError("a shader variant that does not compile")
+
+        f.passes[failing].execute = fail
+        with pytest.raises(RuntimeError):
+            f.render()
+    finally:
+        f.release()
+    ctx.error  # (clear)
+    g = Frame(ctx, scene, Settings(width=32, height=24))
+    try:
+        assert ctx.error == "GL_NO_ERROR"
+        g.render()
+    finally:
+        g.release()

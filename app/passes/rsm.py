@@ -15,7 +15,7 @@ import moderngl
 import numpy as np
 
 from ..pool import SlotPool
-from .base import Pass, draw_glass
+from .base import Pass, draw_glass, release_gl
 from .shadow import atlas_layout
 from .vpl import luminance_cdf
 
@@ -168,9 +168,9 @@ class RsmPass(Pass):
             for t in self.fbo.color_attachments:
                 t.release()
             self.fbo.depth_attachment.release()
-            self.fbo.release()
+            release_gl(self.ctx, self.fbo)  # (bound: a Frame whose render failed after this pass)
             if self.glass_fbo is not None:
-                self.glass_fbo.release()
+                release_gl(self.ctx, self.glass_fbo)
         self.fbo = self.glass_fbo = None
         self.layout = None
 

@@ -20,7 +20,7 @@ import moderngl
 import numpy as np
 
 from ..pool import SlotPool
-from .base import Pass, draw_glass, raw_depth_sampler
+from .base import Pass, draw_glass, raw_depth_sampler, release_gl
 
 
 RANGE_CELL = 8  # texels a side of a cell of the spot atlas's depth ranges (shaders/spot_range.frag)
@@ -86,7 +86,7 @@ class Atlas:
 
     def free(self, tex: dict) -> None:
         if self.fbo is not None:
-            self.fbo.release()
+            release_gl(self.ctx, self.fbo)  # (bound: a Frame whose render failed after this pass)
             self.texture.release()
             if self.glass is not None:
                 self.glass.release()
@@ -175,7 +175,7 @@ class DepthRanges:
     def free(self) -> None:
         if self.texture is not None:
             for o in (*self.fbos, self.texture, self.scratch):
-                o.release()
+                release_gl(self.ctx, o)
         self.texture = self.scratch = self.fbos = self.layout = None
 
     def release(self) -> None:
