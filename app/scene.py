@@ -1171,7 +1171,7 @@ def _mtl_statements(path: Path, libs: list[str]):
                 yield lib, current, None, {}, ""
             elif parts[0].lower().startswith("map_") or parts[0].lower() in ("bump", "norm", "disp", "decal", "refl"):
                 yield (lib, current, parts[0]) + _mtl_map(parts[1:])
-            elif parts[0] == "Kd":
+            elif parts[0].lower() == "kd" and current is not None:  # (as trimesh: any case, in a material)
                 yield lib, current, "Kd", {}, " ".join(parts[1:])
 
 

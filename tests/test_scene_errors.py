@@ -237,6 +237,8 @@ FAILS = {  # case: (make(tmp_path) -> the file, what the one line says)
     # trimesh keeps Kd as 8 bits: a NaN became 0 without a word
     "mtl_kd_nan": (lambda t: _obj(t, mtl="Kd 0.5 nan 0.5"), "material 'a': Kd '0.5 nan 0.5' is not a colour of finite numbers"),
     "mtl_kd_words": (lambda t: _obj(t, mtl="Kd 1 x 1"), "material 'a': Kd '1 x 1' is not a colour of finite numbers"),
+    "mtl_kd_nan_lower_case": (lambda t: _obj(t, mtl="kd 0.5 nan 0.5"),  # (trimesh reads 'kd' as 'Kd')
+                              "material 'a': Kd '0.5 nan 0.5' is not a colour of finite numbers"),
     "gltf_emissive_strength_beyond_float32": (
         lambda t: _gltf(t, lambda d: d["materials"][0].update(
             emissiveFactor=[1.0, 1.0, 1.0], extensions={"KHR_materials_emissive_strength": {"emissiveStrength": 1e39}})),
@@ -359,3 +361,17 @@ def test_broken_texture_or_light_warns_and_the_rest_is_read(tmp_path, capsys, ca
             assert getattr(m, key) is None, key
         else:  # (8-bit colours: within a step)
             assert np.allclose(getattr(m, key), value, atol=1 / 255), (key, getattr(m, key))
+
+
+def test_a_kd_before_any_material_is_passed_over(tmp_path):
+    """trimesh reads a Kd before the first newmtl as no material's: no error naming material None."""
+    import warnings
+
+    from app.scene import load_scene
+
+    (tmp_path / "q.mtl").write_text("Kd nan 2 0\nnewmtl a\nKd 0.5 0.5 0.5\n")
+    (tmp_path / "q.obj").write_text("mtllib q.mtl\nusemtl a\n" + QUAD_OBJ)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        scene = load_scene(tmp_path / "q.obj")
+    assert np.allclose(scene.meshes[0].albedo, 0.5, atol=1 / 255)
