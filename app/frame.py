@@ -44,6 +44,8 @@ class Frame:
     def __init__(self, ctx: moderngl.Context, scene: Scene, settings: Settings, shaders: ShaderLibrary | None = None):
         settings.validate()
         self.ctx = ctx
+        ctx.error  # (clears what came before the Frame: its making is checked, _check_gl)
+        self._gl_error_said = False
         self.scene = scene
         self.settings = settings
         self.shaders = shaders or ShaderLibrary(ctx)
@@ -69,7 +71,6 @@ class Frame:
         self._faces = [f for p in scene.points for f in point_light_faces(p)]  # point lights' cube faces
         self.passes: OrderedDict = OrderedDict()
         self.size = None
-        self._gl_error_said = False
         try:
             self._build_passes()
             self.resize(settings.width, settings.height)
@@ -87,9 +88,13 @@ class Frame:
     def resize(self, width: int, height: int) -> None:
         if self.size == (width, height):
             return
+        if self.size is not None:  # (what came before, not this Frame's; a first one checks its making too)
+            self.ctx.error
         self.size = (width, height)
         for p in self.passes.values():
             p.resize(width, height)
+        # (a framebuffer or texture GL refused here was cleared unsaid by the next render's start)
+        self._check_gl("while the frame was made or resized")
 
     def update(self, settings: Settings) -> None:
         """New settings take effect on the next render()."""
@@ -223,12 +228,16 @@ class Frame:
             if self.timing:
                 self.ctx.finish()
                 self.timings[name] = time.perf_counter() - t0
+        self._check_gl("during the frame")
+        self.frame_index += 1
+
+    def _check_gl(self, when: str) -> None:
+        """glGetError, said once a Frame (the viewer renders it on and on) as a GLErrorWarning."""
         err = self.ctx.error
         if err != "GL_NO_ERROR" and not self._gl_error_said:
-            self._gl_error_said = True  # (once a Frame: the viewer renders it on and on)
-            warnings.warn(f"OpenGL reported {err} during the frame: something may not be drawn as asked",
-                          GLErrorWarning, stacklevel=2)
-        self.frame_index += 1
+            self._gl_error_said = True
+            warnings.warn(f"OpenGL reported {err} {when}: something may not be drawn as asked",
+                          GLErrorWarning, stacklevel=3)
 
     def indirect_texture(self) -> moderngl.Texture:
         """The indirect irradiance the composite uses (black when indirect light is off)."""

@@ -77,3 +77,36 @@ def test_a_frame_released_after_a_failed_render_leaves_no_gl_error(ctx, failing)
         g.render()
     finally:
         g.release()
+
+
+def test_a_gl_error_while_a_frame_is_made_or_resized_is_said(ctx, monkeypatch):
+    """The render's start clears what came before it: a framebuffer or texture GL refused while
+    the Frame was made or resized (the bug release_gl fixes was one) went unsaid."""
+    from app.passes.composite import TonemapPass
+
+    limit = int(ctx.info["GL_MAX_TEXTURE_SIZE"])
+    made = []
+
+    def bad_resize(self, width, height, orig=TonemapPass.resize):
+        orig(self, width, height)
+        if width == 40:
+            made.append(ctx.texture((limit + 1, 1), 1, np.zeros(limit + 1, np.uint8).tobytes()))  # GL_INVALID_VALUE
+
+    monkeypatch.setattr(TonemapPass, "resize", bad_resize)
+    scene = load_scene("cornell")
+    for first in (40, 32):  # made at 40; made at 32, resized to 40
+        with pytest.warns(GLErrorWarning, match="OpenGL reported GL_INVALID_VALUE while the frame was made or resized"):
+            f = Frame(ctx, scene, Settings(width=first, height=24))
+            try:
+                f.resize(40, 30)
+            except BaseException:
+                f.release()
+                raise
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")
+                f.render()
+        finally:
+            f.release()
+    for t in made:
+        t.release()
