@@ -1193,6 +1193,10 @@ def _warn_missing_materials(path: Path, libs: list[str], used: set[str], stateme
             continue
         if keyword == "Kd":  # trimesh keeps it as 8 bits (clipped; NaN as whatever the cast gives)
             values = ref.split()
+            if values and values[0].lower() in ("spectral", "xyz"):  # MTL's other forms: trimesh skips them
+                warnings.warn(f"{lib}: material {current!r}: Kd {values[0]} (a spectral or CIE XYZ colour) is not "
+                              "read: the albedo is as if the line were not there", stacklevel=3)
+                continue
             try:
                 kd = [float(x) for x in values]
             except ValueError:

@@ -310,6 +310,9 @@ CARRIES_ON = {  # case: (make(tmp_path) -> the file, what the one warning says, 
     "mtl_missing": (lambda t: (t / "q.obj").write_text("mtllib gone.mtl\nusemtl a\n" + QUAD_OBJ) and t / "q.obj",
                     "material library 'gone.mtl' not found; using the default albedo", {"texture": None}),
     "map_kd_missing": (lambda t: _obj(t, mtl="map_Kd gone.png"), "map_Kd 'gone.png' not found; untextured", {"texture": None}),
+    "kd_spectral": (lambda t: _obj(t, mtl="Kd spectral red.rfl"), "material 'a': Kd spectral (a spectral or CIE XYZ "
+                    "colour) is not read: the albedo is as if the line were not there", {}),
+    "kd_xyz": (lambda t: _obj(t, mtl="Kd xyz 0.3 0.3 0.3"), "Kd xyz (a spectral or CIE XYZ colour) is not read", {}),
     "kd_over_one": (lambda t: _obj(t, mtl="Kd 2.0 -0.5 0.3"), "material 'a': Kd 2.0 -0.5 0.3 is outside 0..1 (a diffuse "
                     "albedo reflects at most what it receives): clamped to it", {"albedo": [1.0, 0.0, 0.3]}),
     "map_kd_garbage": (lambda t: _image(t / "c.png", broken="garbage") and _obj(t, mtl="map_Kd c.png"),
