@@ -75,6 +75,11 @@ def run(a) -> int:
     if not np.any(img_b) and np.any(img_a):
         warnings.warn(f"{a.b}: the reference is black everywhere, so the mean ratios (inf) and the relative MSE "
                       f"have nothing to be relative to; FLIP still compares the two")
+    else:
+        dark = [c for i, c in enumerate("RGB") if not np.any(img_b[..., i]) and np.any(img_a[..., i])]
+        if dark:
+            warnings.warn(f"{a.b}: the reference's {'/'.join(dark)} channel{'s are' if len(dark) > 1 else ' is'} "
+                          f"black everywhere, so that mean ratio is inf")
     m = compare(img_a, img_b, hdr)
     if a.worst is not None:
         m["worst"] = (a.worst, worst_share(img_a, img_b, a.worst))

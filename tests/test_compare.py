@@ -187,3 +187,15 @@ def test_a_black_reference_is_said_to_be_one(tmp_path, capsys):
         warnings.simplefilter("error")
         assert main(["compare", str(tmp_path / "zero.npy"), str(tmp_path / "zero.npy")]) == 0
     assert "1.0000" in capsys.readouterr().out
+
+
+def test_a_reference_black_in_one_channel_is_said_to_be(tmp_path, capsys):
+    """A reference with no blue (a red-lit scene) against a test image with some: its blue ratio is
+    inf, which a warning names."""
+    b = _image()[:8, :8].copy()
+    b[..., 2] = 0.0
+    images.write_npy(tmp_path / "b.npy", b)
+    images.write_npy(tmp_path / "a.npy", _image()[:8, :8])
+    with pytest.warns(UserWarning, match="the reference's B channel is black everywhere, so that mean ratio is inf"):
+        assert main(["compare", str(tmp_path / "a.npy"), str(tmp_path / "b.npy")]) == 0
+    assert "inf" in capsys.readouterr().out
