@@ -862,6 +862,9 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
                 loaded = trimesh.load(str(path), process=False)
         except Exception as exc:  # trimesh raises many types for a broken file; the message says why
             where = _obj_number_error(obj) if obj is not None else None
+            if (path.suffix.lower() == ".ply" and isinstance(exc, KeyError) and exc.args
+                    and exc.args[0] in ("x", "y", "z")):  # (trimesh's whole message: "'y'")
+                where = f"its vertices have no {exc.args[0]!r} property (a PLY's vertex element needs x, y and z)"
             c.fail(key, f"{path.name}: {where}" if where else
                    f"{path.name}: cannot be read as a mesh ({type(exc).__name__}: {exc})")
     statements = list(_mtl_statements(path, libs)) if obj is not None else []  # (each library read once)

@@ -281,6 +281,10 @@ FAILS = {  # case: (make(tmp_path) -> the file, what the one line says)
                                "line 3: 'v 1 zero 1' is not numbers"),
     "obj_nan_vertex": (lambda t: _obj(t, QUAD_OBJ.replace("v 1 0 1", "v nan 0 1")), "1 vertices are NaN or infinite"),
     "obj_no_faces": (lambda t: _obj(t, QUAD_OBJ.split("vt")[0]), "has no triangles (only 'q.obj' (points))"),
+    # trimesh's KeyError alone ("cannot be read as a mesh (KeyError: 'y')") named no cause
+    "ply_no_y": (lambda t: (t / "p.ply").write_text("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+                                                   + PLY_FACES + "end_header\n0\n1\n2\n3 0 1 2\n") and t / "p.ply",
+                 "p.ply: its vertices have no 'y' property (a PLY's vertex element needs x, y and z)"),
     "ply_no_faces": (lambda t: (t / "p.ply").write_text(PLY_HEAD + "end_header\n0 0 0\n1 0 0\n0 1 0\n") and t / "p.ply",
                      "has no triangles (only 'p.ply' (points))"),
     "ply_truncated": (lambda t: (t / "p.ply").write_text(PLY_HEAD + PLY_FACES + "end_header\n0 0 0\n1 0 0\n") and t / "p.ply",
