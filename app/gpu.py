@@ -32,12 +32,13 @@ def fit_texture(img: np.ndarray, max_size: int, what: str) -> np.ndarray:
         return img
     oh, ow = -(-h // f), -(-w // f)
     out = np.empty((oh, ow) + img.shape[2:], img.dtype)
-    band = max(1, (1 << 22) // max(1, w * f))  # output rows per step: a few MB of float32 at a time
+    band = max(1, (1 << 22) // max(1, w * f))  # output rows per step: a few MB at a time
     for r in range(0, oh, band):
-        rows = img[r * f:min(h, (r + band) * f)].astype(np.float32)
+        rows = img[r * f:min(h, (r + band) * f)]
         n = -(-rows.shape[0] // f)
         pad = [(0, n * f - rows.shape[0]), (0, ow * f - w)] + [(0, 0)] * (img.ndim - 2)
-        rows = np.pad(rows, pad, mode="edge").reshape((n, f, ow, f) + img.shape[2:]).mean(axis=(1, 3), dtype=np.float64)
+        rows = np.pad(rows, pad, mode="edge").reshape((n, f, ow, f) + img.shape[2:]).mean(axis=(1, 3),
+                                                                                         dtype=np.float64)
         out[r:r + n] = np.rint(rows) if np.issubdtype(img.dtype, np.integer) else rows
     warnings.warn(f"{what}: its {w}x{h} image is larger than this OpenGL's {max_size}-texel textures: drawn at "
                   f"{ow}x{oh}", stacklevel=2)

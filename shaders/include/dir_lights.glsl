@@ -127,16 +127,17 @@ float pcss_visibility(DirLight L, vec2 base, vec2 lo, vec2 hi, float ref, int ta
         if (d < ref + dot(slope, o) - tol && !self) { sum += d; n += 1.0; offsets += o; }
     }
     if (n == 0.0) return 1.0;
-    float width_m = (ref - sum / n) * depth_m * L.params.w;
+    float gap = ref - sum / n;  // window depth from the blockers' mean to the receiver
+    float width_m = gap * depth_m * L.params.w;
     float radius = clamp(0.5 * width_m / texel_m, 1.0, max_texels);
     // every tap of a search at least as wide as the kernel found a blocker: the umbra
     if (umbra && n == float(taps + 1) && radius <= search) return 0.0;
     float vis = 0.0;
     // heights over the receiver's exact plane, in window depth: the blockers' (mean), a tap's ray's at o
-    float above = ref - sum / n + dot(plane, offsets / n);
+    float above = gap + dot(plane, offsets / n);
     for (int i = 0; i < taps; ++i) {
         vec2 o = vogel_tap(i, taps, a) * radius;
-        float rise = ref - sum / n + dot(plane, o);
+        float rise = gap + dot(plane, o);
         if (layer && above > 0.0 && rise > above) o *= above / rise;
         vis += textureLod(shadow_atlas, vec3(clamp(base + o * atlas_texel, lo, hi), ref + dot(slope, o) - tol), 0.0);
     }
