@@ -34,7 +34,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from app.bench import GLOBAL_PASSES, cache_pairs, pass_mean, round_reports  # noqa: E402
+from app.bench import GLOBAL_PASSES, cache_pairs, median_round, pass_mean, round_reports  # noqa: E402
 
 
 SHADING_ROUNDS = 3  # the pixel / block frame sweep's --rounds (its ratio: the median round's)
@@ -100,7 +100,7 @@ def summarise(gather: dict, fireflies: dict, tables: dict, shading: dict | list[
     rounds = shading if isinstance(shading, list) else round_reports(shading)
     pairs = [(_find(r, "building", shading="pixel"), _find(r, "building", shading="block")) for r in rounds]
     ratios = [p["stats"]["median"] / b["stats"]["median"] for p, b in pairs]
-    k = sorted(range(len(ratios)), key=ratios.__getitem__)[len(ratios) // 2]  # the round of the median ratio
+    k = median_round(ratios)  # the round of the median ratio
     (pixel, block), ratio = pairs[k], ratios[k]
     each = f"; rounds: {', '.join(f'{x:.2f}x' for x in ratios)}" if len(ratios) > 1 else ""
     row(7, "building: frame, pixel / block shading (median)", ratio, ">= 3x", ratio >= 3,
