@@ -487,7 +487,7 @@ class Summary:
         cpu = self.cpu_times[1:] if len(self.cpu_times) > 1 else self.cpu_times
         cpu_text = f", process CPU {1000.0 * sum(cpu) / len(cpu):.0f} ms/frame" if cpu else ""
         scaled = f" (rendered at {self.frame_size[0]}x{self.frame_size[1]})" if self.frame_size != tuple(self.size) else ""
-        return (f"radiance view {self.scene}: {w}x{h}{scaled}, {n} frame{'s' if n != 1 else ''}, mean {fps:.2f} FPS "
+        return (f"radiance view {self.scene}: {w}x{h}{scaled}, {_counted(n, 'frame')}, mean {fps:.2f} FPS "
                 f"({1000.0 / fps:.1f} ms/frame over {span}{cpu_text}), {self.renderer}"
                 f"{'' if self.vsync else ', no vsync'}")
 
