@@ -148,7 +148,7 @@ def for_trimesh(path: Path, doc: dict, buffers: "Buffers | None" = None) -> tupl
                 except (KeyError, IndexError, TypeError, ValueError) as exc:
                     raise ValueError(f"mesh {name!r}: its TRIANGLE_FAN cannot be read ({type(exc).__name__}: {exc})") from None
                 if len(fan) >= 3:
-                    tris = np.stack([np.full(len(fan) - 2, fan[0]), fan[1:-1], fan[2:]], axis=1).reshape(-1)
+                    tris = _triangles(fan, GL_TRIANGLE_FAN).reshape(-1)
                     accessors.append({"bufferView": _append_view(out, extra, tris), "componentType": 5125,
                                       "count": len(tris), "type": "SCALAR"})
                     prim.update(mode=GL_TRIANGLES, indices=len(accessors) - 1)
