@@ -205,12 +205,7 @@ def _apply_morph_weights(out: dict, data: "Buffers", extra: bytearray) -> bool:
                 for target, w in zip(targets, weights):
                     if isinstance(target, dict) and key in target and _finite(w, None) and w != 0:
                         values[:, :3] += float(w) * _floats(data, target[key])[:, :3]
-                acc = {"bufferView": _append_view(out, extra, values), "componentType": 5126,
-                       "count": len(values), "type": f"VEC{values.shape[1]}"}
-                if key == "POSITION":
-                    acc.update(min=values.min(0).tolist(), max=values.max(0).tolist())
-                accessors.append(acc)
-                attrs[key] = len(accessors) - 1
+                attrs[key] = _append_floats(out, accessors, extra, values, key == "POSITION")
                 changed = True
     return changed
 
@@ -287,11 +282,7 @@ def _apply_skins(out: dict, data: "Buffers", extra: bytearray) -> bool:
                 nw[flat] = nrm[flat]
                 values["NORMAL"] = np.einsum("ji,vj->vi", np.linalg.inv(to_node[:3, :3]), nw).astype(np.float32)
             for key, v in values.items():
-                acc = {"bufferView": _append_view(out, extra, v), "componentType": 5126, "count": len(v), "type": "VEC3"}
-                if key == "POSITION":
-                    acc.update(min=v.min(0).tolist(), max=v.max(0).tolist())
-                accessors.append(acc)
-                attrs[key] = len(accessors) - 1
+                attrs[key] = _append_floats(out, accessors, extra, v, key == "POSITION")
             attrs.pop("TANGENT", None)  # (the loader makes its tangent frames itself)
             mode = prim.get("mode", GL_TRIANGLES)
             if mode in (GL_TRIANGLES, GL_TRIANGLE_STRIP, GL_TRIANGLE_FAN):
@@ -314,6 +305,17 @@ def _apply_skins(out: dict, data: "Buffers", extra: bytearray) -> bool:
         node["mesh"] = len(meshes) - 1
         del node["skin"]
     return changed
+
+
+def _append_floats(out: dict, accessors: list, extra: bytearray, values: np.ndarray, bounds: bool) -> int:
+    """A new float32 VECn accessor (its min and max with `bounds`, as POSITION needs) holding
+    `values` (n, 2..4) in `extra`: its index."""
+    acc = {"bufferView": _append_view(out, extra, values), "componentType": 5126, "count": len(values),
+           "type": f"VEC{values.shape[1]}"}
+    if bounds:
+        acc.update(min=values.min(0).tolist(), max=values.max(0).tolist())
+    accessors.append(acc)
+    return len(accessors) - 1
 
 
 def _triangles(order: np.ndarray, mode: int) -> np.ndarray:
