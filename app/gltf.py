@@ -113,7 +113,7 @@ def for_trimesh(path: Path, doc: dict, buffers: "Buffers | None" = None) -> tupl
                 raise ValueError(f"{what} accessor {i} cannot be read ({type(exc).__name__}: {exc})") from None
             accessors[i] = {k: v for k, v in a.items() if k not in ("sparse", "byteOffset")}
             if normalized:  # glTF: c / max, at least -1 (trimesh reads the integers as they are: uvs of 65535)
-                dense = np.maximum(dense.astype(np.float32) / INTEGER_RANGE[a["componentType"]], -1.0)
+                dense = _as_floats(a, dense)
                 accessors[i].update(componentType=5126, normalized=False)
                 for key in ("min", "max"):
                     if key in accessors[i]:  # (bounds are in the accessor's own integers)
@@ -340,9 +340,13 @@ def _out_floats(out: dict, data: "Buffers", extra: bytearray, i: int) -> np.ndar
 
 
 def _floats(data: "Buffers", i: int) -> np.ndarray:
-    """Accessor i of the file as float32 values (a normalized one's integers over their range)."""
-    a = data.doc["accessors"][i]
-    values = data.accessor(i).astype(np.float32)
+    """Accessor i of the file as float32 values (_as_floats)."""
+    return _as_floats(data.doc["accessors"][i], data.accessor(i))
+
+
+def _as_floats(a: dict, values: np.ndarray) -> np.ndarray:
+    """Accessor a's values as float32: a normalized one's integers over their range (c / max, at least -1)."""
+    values = values.astype(np.float32)
     if a.get("normalized") is True and a.get("componentType") in INTEGER_RANGE:
         values = np.maximum(values / INTEGER_RANGE[a["componentType"]], -1.0)
     return values
