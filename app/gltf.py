@@ -113,7 +113,7 @@ def for_trimesh(path: Path, doc: dict, buffers: "Buffers | None" = None) -> tupl
                 raise ValueError(f"{what} accessor {i} cannot be read ({type(exc).__name__}: {exc})") from None
             accessors[i] = {k: v for k, v in a.items() if k not in ("sparse", "byteOffset")}
             if normalized:  # glTF: c / max, at least -1 (trimesh reads the integers as they are: uvs of 65535)
-                dense = np.maximum(dense.astype(np.float32) / INTEGER_RANGE[a["componentType"]], -1.0)
+                dense = _as_floats(a, dense)
                 accessors[i].update(componentType=5126, normalized=False)
                 for key in ("min", "max"):
                     if key in accessors[i]:  # (bounds are in the accessor's own integers)
@@ -148,7 +148,7 @@ def for_trimesh(path: Path, doc: dict, buffers: "Buffers | None" = None) -> tupl
                 except (KeyError, IndexError, TypeError, ValueError) as exc:
                     raise ValueError(f"mesh {name!r}: its TRIANGLE_FAN cannot be read ({type(exc).__name__}: {exc})") from None
                 if len(fan) >= 3:
-                    tris = np.stack([np.full(len(fan) - 2, fan[0]), fan[1:-1], fan[2:]], axis=1).reshape(-1)
+                    tris = _triangles(fan, GL_TRIANGLE_FAN).reshape(-1)
                     accessors.append({"bufferView": _append_view(out, extra, tris), "componentType": 5125,
                                       "count": len(tris), "type": "SCALAR"})
                     prim.update(mode=GL_TRIANGLES, indices=len(accessors) - 1)
@@ -205,12 +205,7 @@ def _apply_morph_weights(out: dict, data: "Buffers", extra: bytearray) -> bool:
                 for target, w in zip(targets, weights):
                     if isinstance(target, dict) and key in target and _finite(w, None) and w != 0:
                         values[:, :3] += float(w) * _floats(data, target[key])[:, :3]
-                acc = {"bufferView": _append_view(out, extra, values), "componentType": 5126,
-                       "count": len(values), "type": f"VEC{values.shape[1]}"}
-                if key == "POSITION":
-                    acc.update(min=values.min(0).tolist(), max=values.max(0).tolist())
-                accessors.append(acc)
-                attrs[key] = len(accessors) - 1
+                attrs[key] = _append_floats(out, accessors, extra, values, key == "POSITION")
                 changed = True
     return changed
 
@@ -287,11 +282,7 @@ def _apply_skins(out: dict, data: "Buffers", extra: bytearray) -> bool:
                 nw[flat] = nrm[flat]
                 values["NORMAL"] = np.einsum("ji,vj->vi", np.linalg.inv(to_node[:3, :3]), nw).astype(np.float32)
             for key, v in values.items():
-                acc = {"bufferView": _append_view(out, extra, v), "componentType": 5126, "count": len(v), "type": "VEC3"}
-                if key == "POSITION":
-                    acc.update(min=v.min(0).tolist(), max=v.max(0).tolist())
-                accessors.append(acc)
-                attrs[key] = len(accessors) - 1
+                attrs[key] = _append_floats(out, accessors, extra, v, key == "POSITION")
             attrs.pop("TANGENT", None)  # (the loader makes its tangent frames itself)
             mode = prim.get("mode", GL_TRIANGLES)
             if mode in (GL_TRIANGLES, GL_TRIANGLE_STRIP, GL_TRIANGLE_FAN):
@@ -316,6 +307,17 @@ def _apply_skins(out: dict, data: "Buffers", extra: bytearray) -> bool:
     return changed
 
 
+def _append_floats(out: dict, accessors: list, extra: bytearray, values: np.ndarray, bounds: bool) -> int:
+    """A new float32 VECn accessor (its min and max with `bounds`, as POSITION needs) holding
+    `values` (n, 2..4) in `extra`: its index."""
+    acc = {"bufferView": _append_view(out, extra, values), "componentType": 5126, "count": len(values),
+           "type": f"VEC{values.shape[1]}"}
+    if bounds:
+        acc.update(min=values.min(0).tolist(), max=values.max(0).tolist())
+    accessors.append(acc)
+    return len(accessors) - 1
+
+
 def _triangles(order: np.ndarray, mode: int) -> np.ndarray:
     """(n, 3) corners of a TRIANGLES, TRIANGLE_STRIP or TRIANGLE_FAN primitive's vertex order
     (glTF 3.7.2.1: a strip's triangle i is v_i, v_(i + 1 + i % 2), v_(i + 2 - i % 2))."""
@@ -338,9 +340,13 @@ def _out_floats(out: dict, data: "Buffers", extra: bytearray, i: int) -> np.ndar
 
 
 def _floats(data: "Buffers", i: int) -> np.ndarray:
-    """Accessor i of the file as float32 values (a normalized one's integers over their range)."""
-    a = data.doc["accessors"][i]
-    values = data.accessor(i).astype(np.float32)
+    """Accessor i of the file as float32 values (_as_floats)."""
+    return _as_floats(data.doc["accessors"][i], data.accessor(i))
+
+
+def _as_floats(a: dict, values: np.ndarray) -> np.ndarray:
+    """Accessor a's values as float32: a normalized one's integers over their range (c / max, at least -1)."""
+    values = values.astype(np.float32)
     if a.get("normalized") is True and a.get("componentType") in INTEGER_RANGE:
         values = np.maximum(values / INTEGER_RANGE[a["componentType"]], -1.0)
     return values
