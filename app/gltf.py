@@ -884,27 +884,43 @@ def walk(doc: dict):
 
 
 def camera(doc: dict, path: Path) -> tuple[np.ndarray, float] | None:
-    """(world matrix, vertical field of view in degrees) of the default scene's first camera
-    node: its parents' transforms included, `yfov` alone enough (aspectRatio is optional in
-    glTF; the image's aspect is the renderer's). None without one; an orthographic camera, or a
-    perspective one without a usable yfov, is None with a warning."""
+    """(world matrix, vertical field of view in degrees) of the default scene's first usable
+    camera node (depth first, the scene's node order): its parents' transforms included, `yfov`
+    alone enough (aspectRatio is optional in glTF; the image's aspect is the renderer's). None
+    without one. An orthographic camera, or a perspective one without a usable yfov, is passed
+    over with a warning; when the file has more camera nodes than the one used, a warning names
+    the one that frames the image."""
     cams = _list(doc, "cameras")
-    for _, node, world in walk(doc):
+    found, seen = None, 0
+    for n, node, world in walk(doc):
         i = node.get("camera")
         if not isinstance(i, int) or not 0 <= i < len(cams) or not isinstance(cams[i], dict):
             continue
+        seen += 1
+        if found is not None:
+            continue
         if cams[i].get("type") == "orthographic" or "orthographic" in cams[i]:
-            warnings.warn(f"{path.name}: camera {i} is orthographic, which is not supported: the camera frames the "
-                          "bounds instead", stacklevel=3)
-            return None
+            warnings.warn(f"{path.name}: camera {i} is orthographic, which is not supported: passed over",
+                          stacklevel=3)
+            continue
         persp = cams[i].get("perspective") if isinstance(cams[i].get("perspective"), dict) else {}
         yfov = persp.get("yfov")
         if isinstance(yfov, bool) or not isinstance(yfov, (int, float)) or not FOV_DEG[0] <= math.degrees(yfov) <= FOV_DEG[1]:
-            warnings.warn(f"{path.name}: camera {i} has no usable perspective yfov ({yfov!r}): the camera frames the "
-                          "bounds instead", stacklevel=3)
-            return None
-        return world, math.degrees(yfov)
-    return None
+            warnings.warn(f"{path.name}: camera {i} has no usable perspective yfov ({yfov!r}): passed over",
+                          stacklevel=3)
+            continue
+        found = (world, math.degrees(yfov), i, n)
+    if found is None:
+        if seen:
+            warnings.warn(f"{path.name}: no usable camera: the camera frames the bounds instead", stacklevel=3)
+        return None
+    world, fov, i, n = found
+    if seen > 1:
+        name = doc["nodes"][n].get("name")
+        label = f"node {n}" + (f" ({name!r})" if isinstance(name, str) and name else "")
+        warnings.warn(f"{path.name}: {seen} camera nodes: the first usable one, camera {i} on {label}, frames "
+                      "the image (the others are not used)", stacklevel=3)
+    return world, fov
 
 
 def lights(doc: dict, path: Path):

@@ -269,3 +269,31 @@ def test_a_zero_normal_is_repaired_not_the_primitive_flat_shaded(tmp_path):
     by_corner = {tuple(np.round(q, 5)): k for k, q in enumerate(v.tolist())}
     order = [by_corner[tuple(np.round(q, 5))] for q in m.positions.tolist()]
     np.testing.assert_allclose(m.normals, want[order], atol=1e-5)
+
+
+def test_several_cameras_the_first_usable_one_frames_the_image_and_says_so(tmp_path):
+    """A file with an orthographic camera first and two perspective ones (exporters write every
+    camera of the scene): the orthographic one is passed over (it used to end the search, so the
+    bounds were framed though a usable camera was there) and the one used is named."""
+    from conftest import load_with_warnings
+
+    g = Gltf()
+    g.node(mesh=g.mesh(FLOOR, FLOOR_TRIS, NORMAL=UP, name="floor"))
+    g.doc["cameras"] = [{"type": "orthographic", "orthographic": {"xmag": 1, "ymag": 1, "znear": 0.1, "zfar": 9}},
+                        {"type": "perspective", "perspective": {"yfov": 0.7, "znear": 0.1}},
+                        {"type": "perspective", "perspective": {"yfov": 0.5, "znear": 0.1}}]
+    g.node(camera=0, translation=[0, 0, 9])
+    g.node(camera=1, translation=[0, 1, 5], name="Main")
+    g.node(camera=2, translation=[0, 2, 7])
+    s, msgs = load_with_warnings(g.save(tmp_path / "cams.gltf"))
+    np.testing.assert_allclose(s.camera.position, [0, 1, 5])
+    assert s.camera.fov_y == pytest.approx(math.degrees(0.7))
+    assert any("camera 0 is orthographic" in m and "passed over" in m for m in msgs), msgs
+    assert any("3 camera nodes" in m and "camera 1 on node 2 ('Main')" in m for m in msgs), msgs
+
+    one = Gltf()  # one camera: no warning
+    one.node(mesh=one.mesh(FLOOR, FLOOR_TRIS, NORMAL=UP, name="floor"))
+    one.doc["cameras"] = [g.doc["cameras"][2]]
+    one.node(camera=0, translation=[0, 2, 7])
+    s = _quiet_load(one.save(tmp_path / "one.gltf"))
+    np.testing.assert_allclose(s.camera.position, [0, 2, 7])
