@@ -25,7 +25,7 @@ def load_pair(a_path: str, b_path: str) -> tuple[np.ndarray, np.ndarray, bool]:
         raise UserError(f"{a_path} and {b_path}: one is HDR (.npy/.exr/.hdr) and one is 8-bit; compare like with like")
     for p, img in ((a_path, a), (b_path, b)):
         if img.ndim != 3 or img.shape[2] != 3:
-            raise UserError(f"{p}: expected an (H, W, 3) image, got shape {img.shape}")
+            raise UserError(f"{p}: expected a grey (H, W) or an RGB (H, W, 3) image, got shape {img.shape}")
         if img.size == 0:
             raise UserError(f"{p}: an empty image ({img.shape[1]}x{img.shape[0]} pixels)")
         bad = int(np.count_nonzero(~np.isfinite(img).all(axis=2)))

@@ -244,7 +244,8 @@ def write_rgbe(path, img: np.ndarray) -> None:
 
 def read_image(path) -> np.ndarray:
     """Linear radiance (.npy, .exr, .hdr) as float32, or an 8-bit (or 16-bit grey) image as
-    float32 in [0, 1] (still sRGB-encoded)."""
+    float32 in [0, 1] (still sRGB-encoded); (H, W, 3), grey repeated in each channel and
+    alpha left out."""
     p = Path(path)
     if not p.is_file():
         raise UserError(f"{path}: file not found")
@@ -253,6 +254,8 @@ def read_image(path) -> np.ndarray:
             a = read_radiance(p)
         except ValueError as exc:
             raise UserError(f"{path}: {exc}") from None
+        if a.ndim == 3 and a.shape[2] == 1:  # grey (a 2-D .npy, an EXR's Y alone): as grey PNGs are
+            return np.repeat(a, 3, axis=2)
         return a[..., :3]
     try:
         with Image.open(p) as im:

@@ -199,3 +199,18 @@ def test_a_reference_black_in_one_channel_is_said_to_be(tmp_path, capsys):
     with pytest.warns(UserWarning, match="the reference's B channel is black everywhere, so that mean ratio is inf"):
         assert main(["compare", str(tmp_path / "a.npy"), str(tmp_path / "b.npy")]) == 0
     assert "inf" in capsys.readouterr().out
+
+
+def test_a_grey_npy_is_compared_as_grey(tmp_path, capsys):
+    """A 2-D .npy (one channel, as np.save writes a grey buffer) against the same values in RGB:
+    compare said 'expected an (H, W, 3) image, got shape (48, 64, 1)'; now grey in each channel.
+    Two channels stay refused."""
+    grey = _image()[..., 0]
+    np.save(tmp_path / "g.npy", grey)
+    images.write_npy(tmp_path / "rgb.npy", np.repeat(grey[..., None], 3, axis=2))
+    assert main(["compare", str(tmp_path / "g.npy"), str(tmp_path / "rgb.npy"), "--json", str(tmp_path / "m.json")]) == 0
+    m = json.loads((tmp_path / "m.json").read_text())
+    assert m["ratio"] == [1.0, 1.0, 1.0] and m["rel_mse"] == 0.0, m
+    np.save(tmp_path / "two.npy", np.stack([grey, grey], axis=2))
+    assert main(["compare", str(tmp_path / "two.npy"), str(tmp_path / "rgb.npy")]) == 2
+    assert "got shape (48, 64, 2)" in capsys.readouterr().err
