@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from . import outputs
-from .errors import ShaderError, UserError
+from .errors import GLErrorWarning, ShaderError, UserError
 from .images import LUMA_709, LUMENS_PER_WATT, to_photometric
 from .probe import FRAME_VALUES, Probe, fit_rect, format_values, window_to_texel
 from .settings import IMAGE_SIZE
@@ -571,6 +571,7 @@ class Viewer:
     def __init__(self, scene, settings, *, title: str | None = None, vsync: bool = True, save_dir=".",
                  visible: bool = True, render_scale: float = 1.0, refine: int = 0, watch: bool = True):
         require_display()
+        self._gl_error_said = False  # (_check_gl: said once a window)
         # the scene's files are watched and a settled change reloads it (app/watch.py)
         self.watch, self.watcher = bool(watch), None
         self.render_scale = float(render_scale)  # the frame is this fraction of the window, scaled up
@@ -1000,6 +1001,16 @@ class Viewer:
             return None
         return f"camera path of {_counted(len(path), 'pose')} lost at close: " + "; ".join(tried)
 
+    def _check_gl(self) -> None:
+        """glGetError after the buffer view, the probe and the panel (the frame checks its own
+        passes, Frame._check_gl; what these draw after it would be cleared unread by the next
+        frame): said once a window, as a GLErrorWarning."""
+        err = self.ctx.error
+        if err != "GL_NO_ERROR" and not self._gl_error_said:
+            self._gl_error_said = True
+            warnings.warn(f"OpenGL reported {err} while the window's buffer view or panel was drawn: "
+                          "something may not be drawn as asked", GLErrorWarning, stacklevel=3)
+
     def read_screen(self) -> np.ndarray:
         """The window's back buffer as (H, W, 3) uint8, top row first."""
         w, h = self.fb_size
@@ -1317,6 +1328,7 @@ class Viewer:
             self.probe_values = self.probe_pixel() if self.probe_on else None
         with timer.part("panel"):
             self._draw_panel()
+        self._check_gl()
         if self.want_screenshot is not None or capture:
             with timer.part("screenshot"):
                 if self.want_screenshot is not None:

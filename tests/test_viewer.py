@@ -1086,6 +1086,14 @@ def _faults_ok(res: dict, key: str):
     return res[key]
 
 
+def test_a_gl_error_while_the_panel_is_drawn_is_said_once(faults):
+    """The frame checks glGetError after its passes; the buffer view and the panel draw after
+    that, and their errors were cleared unread by the next frame."""
+    said = _faults_ok(faults[0], "gl_error")
+    assert said == [[True, "OpenGL reported GL_INVALID_VALUE while the window's buffer view or panel was drawn: "
+                           "something may not be drawn as asked"]], said  # once, for two frames
+
+
 def test_two_saves_in_one_second_keep_both_files(faults):
     names = _faults_ok(faults[0], "same_second")
     assert len(names["png"]) == 2 and len(names["exr"]) == 2, names
@@ -1690,10 +1698,33 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             v.refine = 0
         return r
 
+    def gl_error():  # a GL error while the panel is drawn (after the frame's own check)
+        import warnings
+
+        from app.errors import GLErrorWarning
+
+        limit, made, draw = int(v.ctx.info["GL_MAX_TEXTURE_SIZE"]), [], v._draw_panel
+
+        def bad_panel():
+            draw()
+            made.append(v.ctx.texture((limit + 1, 1), 1, bytes(limit + 1)))  # GL_INVALID_VALUE
+
+        v._draw_panel = bad_panel
+        try:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                v.step(dt=0.0)
+                v.step(dt=0.0)
+        finally:
+            del v._draw_panel
+            for t in made:
+                t.release()
+        return [(w.category is GLErrorWarning, str(w.message)) for w in caught]
+
     try:
         g.set_cursor_pos(win, 120, 90)
         v.step(dt=0.0)
-        for key, fn in (("same_second", same_second), ("missing_dir", missing_dir), ("write_error", write_error),
+        for key, fn in (("gl_error", gl_error), ("same_second", same_second), ("missing_dir", missing_dir), ("write_error", write_error),
                         ("shader", shader), ("shader_and_resize", shader_and_resize), ("reload_variant", reload_variant), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes), ("hidpi", hidpi), ("resize_and_refused", resize_and_refused), ("panel", panel),
                         ("fps", fps), ("close_save", close_save), ("timings", timings), ("panel_error", panel_error),
                         ("ranges", ranges), ("one_mesh", one_mesh)):
@@ -1704,4 +1735,9 @@ def _faults(scene_path: str, out_dir: str) -> dict:
 
 
 if __name__ == "__main__" and len(sys.argv) == 4 and sys.argv[1] in ("worker", "faults"):
+    import warnings
+
+    from app.errors import GLErrorWarning
+
+    warnings.simplefilter("error", GLErrorWarning)  # (as pyproject's filterwarnings does for the tests)
     print(json.dumps({"worker": _worker, "faults": _faults}[sys.argv[1]](sys.argv[2], sys.argv[3])))
