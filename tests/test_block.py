@@ -136,16 +136,31 @@ def _srgb_encode(x):
     return np.where(x <= 0.0031308, x * 12.92, 1.055 * x ** (1 / 2.4) - 0.055) * 255
 
 
-@pytest.mark.parametrize("size,translate", [([1.5, 1.0, 8.0], [0.37, 0.5, 0.0]), ([8.0, 1.0, 1.5], [0.0, 0.5, 0.37])])
-def test_edge_aa_blends_edge_pixels_with_their_neighbours(tmp_path, render, size, translate):
-    """The step runs down the image, then across it: all four neighbours count."""
-    body = TOP_DOWN + f"""
+def _box(size, translate, albedo=(0.9, 0.2, 0.1), rotate=(0.0, 0.0, 0.0)) -> str:
+    return (f'[[mesh]]\nprimitive = "box"\nsize = {list(size)}\ntranslate = {list(translate)}\n'
+            f'rotate_deg = {list(rotate)}\nalbedo = {list(albedo)}\n')
+
+
+# Over TOP_DOWN's floor: a ramp at 25 degrees that dips into it (a shallow crease: 1 - cos 25 is
+# 0.31 of normal_threshold, a weight between edge_threshold and 1) and a box turned 4 degrees,
+# whose long sides cross the image almost along its rows (so they cross each of the weight passes'
+# 8-row regions' first rows somewhere: a window off by a row shows there).
+CREASE_AND_SLANTED_STEP = """
 [[mesh]]
-primitive = "box"
-size = {size}
-translate = {translate}
-albedo = [0.9, 0.2, 0.1]
-"""
+primitive = "plane"
+size = [3.0, 2.0]
+rotate_deg = [25.0, 0.0, 0.0]
+translate = [-0.4, 0.4, -0.6]
+albedo = [0.5, 0.8, 0.3]
+""" + _box([6.0, 0.6, 0.8], [0.3, 0.3, 1.1], rotate=[0.0, 4.0, 0.0])
+
+
+@pytest.mark.parametrize("meshes", [_box([1.5, 1.0, 8.0], [0.37, 0.5, 0.0]), _box([8.0, 1.0, 1.5], [0.0, 0.5, 0.37]),
+                                    CREASE_AND_SLANTED_STEP], ids=["down", "across", "crease"])
+def test_edge_aa_blends_edge_pixels_with_their_neighbours(tmp_path, render, meshes):
+    """The step runs down the image, then across it: all four neighbours count; and weights under
+    1 (the crease) blend by half of what they are."""
+    body = TOP_DOWN + meshes
     path = write_scene(tmp_path, body)
     off = render(path, edge_aa=False, indirect=False, exposure=0.0)
     on = render(path, edge_aa=True, indirect=False, exposure=0.0)
@@ -312,6 +327,21 @@ def test_edge_weights_of_both_passes_match_numpy(tmp_path, render, tile):
     got_b, got_p = gl(b, "edge_weight")[..., 0], gl(p, "edge_weight")[..., 0]
     assert (want > 0).sum() > 100
     assert np.allclose(got_b, want, atol=1e-4) and np.array_equal(got_b, got_p)
+
+
+@pytest.mark.parametrize("shading", ["pixel", "block"])
+def test_weights_under_one_and_a_slanted_step_match_numpy(tmp_path, render, shading):
+    """Weights between edge_threshold and 1 (a shallow crease), not only the 1 of the steps and
+    right-angle creases above, and a step that runs almost along the rows (it passes through the
+    first row of every 8-row region of the weight passes): discontinuity.comp (pixel mode, for edge
+    AA) and tile_classify.comp (block mode) equal the numpy twin."""
+    f = render(write_scene(tmp_path, TOP_DOWN + CREASE_AND_SLANTED_STEP), shading=shading, tile=8, vpls=16, ao=False)
+    s = f.settings
+    pos, nrm = f.read("gbuf_position").astype(np.float64), f.read("gbuf_normal")[..., :3].astype(np.float64)
+    want = edge_weights(pos, nrm, s.depth_threshold, s.normal_threshold, s.edge_threshold)
+    assert ((want > 0) & (want < 0.9)).sum() > 50 and (want == 1).sum() > 500
+    got = f.read("edge_weight")[..., 0]
+    assert np.abs(got - want).max() < 1e-4, np.abs(got - want).max()
 
 
 def test_block_passes_match_numpy(tmp_path, render):
