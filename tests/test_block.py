@@ -386,3 +386,30 @@ def test_block_passes_match_numpy(tmp_path, render):
     listed = got_mode == 1
     want_px = _gather(pos[listed][:, :3], nrm[listed], vpls, s.vpl_eps, s.vpl_area_clamp)
     assert np.allclose(e[listed], want_px, rtol=1e-3, atol=1e-4 * want_px.max())
+
+
+def test_block_sky_interpolation_matches_numpy(tmp_path, render):
+    """block_sky: pixel_list.comp interpolates the blocks' dome-light irradiance into e_direct with
+    the weights of the indirect light, normalised by their sum (the tent weights beside the box do
+    not sum to 1). A sky without a sun, so that e_direct is the dome lights alone: at the pixels
+    whose dome light is interpolated (mode 0) it equals the numpy twin's interpolation of
+    block_sky."""
+    from app.passes.block import MIN_BLOCK_WEIGHT
+
+    t = 8
+    path = _blocks_scene(tmp_path)
+    body = path.read_text()
+    sun = '[sun]\ndirection = [0.4, 1.0, 0.3]\nirradiance = [3.0, 3.0, 3.0]\n'
+    assert body.count(sun) == 1
+    path.write_text(body.replace(sun, "").replace("dome_lights = 4", "dome_lights = 16"))
+    f = render(path, width=124, height=90, shading="block", tile=t, vpls=16, ao=False)
+    s = f.settings
+    gl = lambda name: f.read(name)[::-1].astype(np.float64)  # noqa: E731
+    pos, nrm, edge = gl("gbuf_position"), gl("gbuf_normal")[..., :3], gl("edge_weight")[..., 0]
+    tp, tn, sky = gl("tile_position"), gl("tile_normal"), gl("block_sky")
+    _, interp = _interpolate(pos, nrm, edge, tp, tn, sky, t, s.depth_threshold, s.block_refine, MIN_BLOCK_WEIGHT)
+    mode = gl("pixel_mode")[..., 0]
+    both = mode == 0  # the indirect light and the dome lights interpolated
+    assert both.mean() > 0.5
+    e = gl("e_direct")[..., :3]
+    assert np.allclose(e[both], interp[both], rtol=1e-4, atol=1e-6 * interp.max())
