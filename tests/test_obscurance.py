@@ -377,3 +377,52 @@ def test_blur_of_a_small_image_matches_numpy(render, size):
             assert np.array_equal(got[..., 1:], src[..., 1:])
     for t in (tex, tmp, out1, out4):
         t.release()
+
+
+def _blur_synthetic(f, a, n, depth):
+    """ObscurancePass.blur (both directions, r32f out) of a synthetic target: A, unit normals, depths."""
+    from app.passes.base import target
+
+    h, w = a.shape
+    src = np.concatenate([a[..., None], n * depth[..., None]], axis=-1).astype(np.float32)
+    tex, tmp, out = target(f.ctx, (w, h), 4, "f4"), target(f.ctx, (w, h), 1, "f4"), target(f.ctx, (w, h), 1, "f4")
+    try:
+        tex.write(src.tobytes())
+        f.passes["obscurance"].blur(tex, tmp, out, rgba=False)
+        return np.frombuffer(out.read(), np.float32).reshape(h, w).astype(np.float64)
+    finally:
+        for t in (tex, tmp, out):
+            t.release()
+
+
+def test_blur_of_a_flat_surface_is_the_9_tap_gaussian(render):
+    """On one plane (constant depth and normal) the bilateral blur is a plain separable Gaussian:
+    9 taps, sigma 2.5 pixels (docs/obscurance.md), normalised. Written out here rather than from
+    the pass's constants (the numpy twin above takes them from the pass)."""
+    f = render("cornell", width=32, height=24, ao=True, vpls=16)
+    rng = np.random.default_rng(7)
+    h, w = 24, 40
+    a = rng.random((h, w))
+    n = np.broadcast_to([0.0, 0.0, 1.0], (h, w, 3))
+    got = _blur_synthetic(f, a, n, np.full((h, w), 3.0))
+    k = np.exp(-np.arange(-4, 5) ** 2 / (2 * 2.5 ** 2))
+    k /= k.sum()
+    want = np.apply_along_axis(lambda r: np.convolve(r, k, "valid"), 1, a)  # x, then y
+    want = np.apply_along_axis(lambda c: np.convolve(c, k, "valid"), 0, want)
+    assert np.abs(got[4:-4, 4:-4] - want).max() < 1e-5, np.abs(got[4:-4, 4:-4] - want).max()
+
+
+@pytest.mark.parametrize("step", ["depth", "normal"])
+def test_blur_keeps_each_side_of_a_step(render, step):
+    """The blur's edge stopping: A = 0.2 on one side of a step and 1 on the other stays so after
+    the blur, across a 10% depth step of one plane's normal, and across a 60-degree crease at one
+    depth (cos^32 60 = 2e-10)."""
+    f = render("cornell", width=32, height=24, ao=True, vpls=16)
+    h, w = 20, 30
+    left = np.arange(w)[None, :].repeat(h, 0) < w // 2
+    a = np.where(left, 0.2, 1.0)
+    depth = np.where(left, 2.0, 2.2) if step == "depth" else np.full((h, w), 2.0)
+    tilt = [math.sin(math.radians(60)), 0.0, math.cos(math.radians(60))]
+    n = np.where(left[..., None], [0.0, 0.0, 1.0], [0.0, 0.0, 1.0] if step == "depth" else tilt)
+    got = _blur_synthetic(f, a, n, depth)
+    assert np.abs(got - a).max() < 1e-4, np.abs(got - a).max()
