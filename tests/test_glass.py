@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from app.scene import load_scene
-from conftest import edit_glb_json, floor_under_camera, write_scene
+from conftest import camera_toml, edit_glb_json, floor_under_camera, write_scene
 
 T = [0.2, 0.5, 0.9]
 RHO = 0.6
@@ -237,3 +237,31 @@ def test_gltf_transmission_is_glass(tmp_path, factor, want):
         assert m.transmittance is None and any("transmissionFactor" in str(w.message) for w in caught)
     else:
         assert np.allclose(m.transmittance, want, atol=0.003)  # trimesh keeps the base colour in 8 bits
+
+
+def test_sky_seen_through_a_pane_is_filtered(tmp_path, render):
+    """The composite multiplies the background too by the glass in front (docs/architecture.md:
+    "the radiance (sky included)"): a pane upright in front of a uniform sky shows T x the sky's
+    radiance, the sky beside it the radiance itself."""
+    sky = np.array([0.3, 0.4, 0.5])
+    body = 'name = "pane-sky"\n' + camera_toml([0.0, 1.0, 0.0], [0.0, 1.0, -5.0], 50.0) + f"""
+[[mesh]]
+primitive = "plane"
+size = [4.0, 4.0]
+translate = [0.0, -3.0, 0.0]
+[[mesh]]
+primitive = "plane"
+size = [1.5, 1.5]
+rotate_deg = [90.0, 0.0, 0.0]
+translate = [0.0, 1.0, -2.0]
+transmittance = {T}
+[sky]
+radiance = {sky.tolist()}
+dome_lights = 4
+"""
+    f = render(write_scene(tmp_path, body), width=96, height=72, indirect=False, ao=False)
+    assert f.read("gbuf_position")[..., 3].max() <= 0  # nothing opaque in view: all background
+    hdr = f.hdr().astype(np.float64)
+    centre, corner = hdr[30:42, 42:54].reshape(-1, 3), hdr[:6, :6].reshape(-1, 3)
+    assert np.allclose(centre, sky * np.array(T), rtol=2e-3), centre.mean(axis=0)
+    assert np.allclose(corner, sky, rtol=1e-5), corner.mean(axis=0)
