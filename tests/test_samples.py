@@ -82,3 +82,44 @@ def test_display_shows_the_average(render):
     assert np.array_equal(f.hdr(), mean)  # the radiance target holds the average too
     want = images.display(mean, f.passes["tonemap"].exposure_scale)
     assert np.abs(f.image().astype(int) - want.astype(int)).max() <= 1
+
+
+def test_accumulator_is_the_running_mean_and_reset_starts_a_new_one(render):
+    """app/accumulate.Accumulator (accumulate.comp; the viewer refines a still view with it): after n
+    samples it holds their mean, and reset() (the view moved) starts a new mean, so that the
+    moved view's first sample is shown alone, not mixed with the old view's mean."""
+    from app.accumulate import Accumulator, set_sample
+
+    f = render("cornell", frames=0, width=64, height=48, shading="pixel", vpls=16, ao=False)
+    acc = Accumulator(f)
+    try:
+        samples = []
+        for i in range(3):
+            set_sample(f, i)
+            f.render()
+            samples.append(f.hdr().astype(np.float64))
+            acc.add(f)
+        assert np.abs(samples[1] - samples[0]).max() > 1e-3  # the samples differ
+        assert np.allclose(acc.mean(), np.mean(samples, axis=0), rtol=1e-5, atol=1e-6)
+        acc.reset()
+        set_sample(f, 3)
+        f.render()
+        acc.add(f)
+        assert np.allclose(acc.mean(), f.hdr(), rtol=1e-6, atol=1e-7)
+    finally:
+        set_sample(f, 0)
+        acc.release()
+
+
+def test_mean_of_samples_of_a_uniformly_lit_plane_is_its_radiance(tmp_path, render):
+    """capture --samples N divides the sum by N: a plane that fills the view under a sun, direct
+    light only, has the same radiance albedo/pi E n.l in every sample (the offsets move the image,
+    not the light), so the mean of 5 samples is that radiance (within 2e-3: a few pixels' shadow
+    lookups differ by 4e-4; one sample too many or too few would be 17% or 25% off)."""
+    from conftest import TOP_DOWN, write_scene
+
+    f = render(write_scene(tmp_path, TOP_DOWN), frames=0, width=64, height=48, indirect=False, ao=False)
+    sun = np.array([0.2, 1.0, 0.1])
+    want = 0.5 / math.pi * 2.0 * sun[1] / np.linalg.norm(sun)
+    mean = render_samples(f, 5)
+    assert np.allclose(mean, want, rtol=2e-3), (mean.min(), mean.max(), want)
