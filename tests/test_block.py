@@ -334,7 +334,8 @@ def test_weights_under_one_and_a_slanted_step_match_numpy(tmp_path, render, shad
     """Weights between edge_threshold and 1 (a shallow crease), not only the 1 of the steps and
     right-angle creases above, and a step that runs almost along the rows (it passes through the
     first row of every 8-row region of the weight passes): discontinuity.comp (pixel mode, for edge
-    AA) and tile_classify.comp (block mode) equal the numpy twin."""
+    AA) and tile_classify.comp (block mode) equal the numpy twin, and in block mode the edge tiles
+    are the tiles with any weight."""
     f = render(write_scene(tmp_path, TOP_DOWN + CREASE_AND_SLANTED_STEP), shading=shading, tile=8, vpls=16, ao=False)
     s = f.settings
     pos, nrm = f.read("gbuf_position").astype(np.float64), f.read("gbuf_normal")[..., :3].astype(np.float64)
@@ -342,6 +343,8 @@ def test_weights_under_one_and_a_slanted_step_match_numpy(tmp_path, render, shad
     assert ((want > 0) & (want < 0.9)).sum() > 50 and (want == 1).sum() > 500
     got = f.read("edge_weight")[..., 0]
     assert np.abs(got - want).max() < 1e-4, np.abs(got - want).max()
+    if shading == "block":  # a tile whose only edge pixels have weights under 1 is an edge tile too
+        assert np.array_equal(f.passes["block_gather"].tile_map() == 1, tiles_of(want > 0, 8))
 
 
 def test_block_passes_match_numpy(tmp_path, render):
