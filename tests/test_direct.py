@@ -305,7 +305,8 @@ def test_envmap_sky_integrates_like_uniform(tmp_path, render):
 
 def test_envmap_background_is_the_map_along_each_view_ray(tmp_path, render):
     """The background shows the sky's map along each pixel's view ray (envmap_uv's mapping): a map
-    whose texels hold 0.5 + 0.5 x their own direction shows that function of the ray."""
+    whose texels hold 0.5 + 0.5 x their own direction shows that function of the ray, times the
+    [sky] intensity (2 here: the background is scaled as the dome lights are)."""
     from app.images import write_radiance
     from app.scene import envmap_directions
 
@@ -317,6 +318,7 @@ def test_envmap_background_is_the_map_along_each_view_ray(tmp_path, render):
     size = [1.0, 1.0]
     [sky]
     envmap = "dirs.npy"
+    intensity = 2.0
     dome_lights = 8
     """)
     W, H = 96, 72
@@ -329,7 +331,7 @@ def test_envmap_background_is_the_map_along_each_view_ray(tmp_path, render):
             for z in (-1.0, 1.0)]
     ray = ends[1][..., :3] / ends[1][..., 3:] - ends[0][..., :3] / ends[0][..., 3:]
     ray /= np.linalg.norm(ray, axis=-1, keepdims=True)
-    err = np.abs(f.hdr()[empty] - (0.5 + 0.5 * ray[empty]))
+    err = np.abs(f.hdr()[empty] / 2.0 - (0.5 + 0.5 * ray[empty]))
     assert err.max() < 0.005, err.max()  # (measured 3e-4: bilinear over 2.8-degree texels)
 
 
