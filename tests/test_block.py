@@ -347,15 +347,25 @@ def test_weights_under_one_and_a_slanted_step_match_numpy(tmp_path, render, shad
         assert np.array_equal(f.passes["block_gather"].tile_map() == 1, tiles_of(want > 0, 8))
 
 
-def test_block_passes_match_numpy(tmp_path, render):
+def _slab_scene(tmp_path):
+    """A low slab seen from straight above: its top is parallel to the floor and 0.3 m over it
+    (the floor pixels beside it lie behind the top's plane, which the blocks' plane test must
+    tell from in front of it), under a sun and a sky."""
+    return write_scene(tmp_path, TOP_DOWN + _box([1.6, 0.3, 1.6], [0.2, 0.15, 0.1]) + PLANE_AND_BOX[
+        PLANE_AND_BOX.index("[sky]"):], "slab.toml")
+
+
+@pytest.mark.parametrize("scene", [_blocks_scene, _slab_scene], ids=["box", "slab"])
+def test_block_passes_match_numpy(tmp_path, render, scene):
     """Each block-mode pass against its numpy twin on a box on a floor seen at an angle (edges in
-    every direction), at a size that is not a multiple of the tile (partial tiles at the image's
-    right and top): edge weights, tile classification and samples, the block gather, the choice of
-    the per-pixel pixels, the interpolation between blocks, and the listed pixels' gather."""
+    every direction), and on a slab seen from above, at a size that is not a multiple of the tile
+    (partial tiles at the image's right and top): edge weights, tile classification and samples,
+    the block gather, the choice of the per-pixel pixels, the interpolation between blocks, and the
+    listed pixels' gather."""
     from app.passes.block import MIN_BLOCK_WEIGHT
 
     t = 8
-    f = render(_blocks_scene(tmp_path), width=124, height=90, shading="block", tile=t, vpls=64,
+    f = render(scene(tmp_path), width=124, height=90, shading="block", tile=t, vpls=64,
                block_sky=False, ao=False)
     s = f.settings
     gl = lambda name: f.read(name)[::-1].astype(np.float64)  # noqa: E731
