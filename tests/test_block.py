@@ -136,16 +136,31 @@ def _srgb_encode(x):
     return np.where(x <= 0.0031308, x * 12.92, 1.055 * x ** (1 / 2.4) - 0.055) * 255
 
 
-@pytest.mark.parametrize("size,translate", [([1.5, 1.0, 8.0], [0.37, 0.5, 0.0]), ([8.0, 1.0, 1.5], [0.0, 0.5, 0.37])])
-def test_edge_aa_blends_edge_pixels_with_their_neighbours(tmp_path, render, size, translate):
-    """The step runs down the image, then across it: all four neighbours count."""
-    body = TOP_DOWN + f"""
+def _box(size, translate, albedo=(0.9, 0.2, 0.1), rotate=(0.0, 0.0, 0.0)) -> str:
+    return (f'[[mesh]]\nprimitive = "box"\nsize = {list(size)}\ntranslate = {list(translate)}\n'
+            f'rotate_deg = {list(rotate)}\nalbedo = {list(albedo)}\n')
+
+
+# Over TOP_DOWN's floor: a ramp at 25 degrees that dips into it (a shallow crease: 1 - cos 25 is
+# 0.31 of normal_threshold, a weight between edge_threshold and 1) and a box turned 4 degrees,
+# whose long sides cross the image almost along its rows (so they cross each of the weight passes'
+# 8-row regions' first rows somewhere: a window off by a row shows there).
+CREASE_AND_SLANTED_STEP = """
 [[mesh]]
-primitive = "box"
-size = {size}
-translate = {translate}
-albedo = [0.9, 0.2, 0.1]
-"""
+primitive = "plane"
+size = [3.0, 2.0]
+rotate_deg = [25.0, 0.0, 0.0]
+translate = [-0.4, 0.4, -0.6]
+albedo = [0.5, 0.8, 0.3]
+""" + _box([6.0, 0.6, 0.8], [0.3, 0.3, 1.1], rotate=[0.0, 4.0, 0.0])
+
+
+@pytest.mark.parametrize("meshes", [_box([1.5, 1.0, 8.0], [0.37, 0.5, 0.0]), _box([8.0, 1.0, 1.5], [0.0, 0.5, 0.37]),
+                                    CREASE_AND_SLANTED_STEP], ids=["down", "across", "crease"])
+def test_edge_aa_blends_edge_pixels_with_their_neighbours(tmp_path, render, meshes):
+    """The step runs down the image, then across it: all four neighbours count; and weights under
+    1 (the crease) blend by half of what they are."""
+    body = TOP_DOWN + meshes
     path = write_scene(tmp_path, body)
     off = render(path, edge_aa=False, indirect=False, exposure=0.0)
     on = render(path, edge_aa=True, indirect=False, exposure=0.0)
@@ -314,15 +329,43 @@ def test_edge_weights_of_both_passes_match_numpy(tmp_path, render, tile):
     assert np.allclose(got_b, want, atol=1e-4) and np.array_equal(got_b, got_p)
 
 
-def test_block_passes_match_numpy(tmp_path, render):
+@pytest.mark.parametrize("shading", ["pixel", "block"])
+def test_weights_under_one_and_a_slanted_step_match_numpy(tmp_path, render, shading):
+    """Weights between edge_threshold and 1 (a shallow crease), not only the 1 of the steps and
+    right-angle creases above, and a step that runs almost along the rows (it passes through the
+    first row of every 8-row region of the weight passes): discontinuity.comp (pixel mode, for edge
+    AA) and tile_classify.comp (block mode) equal the numpy twin, and in block mode the edge tiles
+    are the tiles with any weight."""
+    f = render(write_scene(tmp_path, TOP_DOWN + CREASE_AND_SLANTED_STEP), shading=shading, tile=8, vpls=16, ao=False)
+    s = f.settings
+    pos, nrm = f.read("gbuf_position").astype(np.float64), f.read("gbuf_normal")[..., :3].astype(np.float64)
+    want = edge_weights(pos, nrm, s.depth_threshold, s.normal_threshold, s.edge_threshold)
+    assert ((want > 0) & (want < 0.9)).sum() > 50 and (want == 1).sum() > 500
+    got = f.read("edge_weight")[..., 0]
+    assert np.abs(got - want).max() < 1e-4, np.abs(got - want).max()
+    if shading == "block":  # a tile whose only edge pixels have weights under 1 is an edge tile too
+        assert np.array_equal(f.passes["block_gather"].tile_map() == 1, tiles_of(want > 0, 8))
+
+
+def _slab_scene(tmp_path):
+    """A low slab seen from straight above: its top is parallel to the floor and 0.3 m over it
+    (the floor pixels beside it lie behind the top's plane, which the blocks' plane test must
+    tell from in front of it), under a sun and a sky."""
+    return write_scene(tmp_path, TOP_DOWN + _box([1.6, 0.3, 1.6], [0.2, 0.15, 0.1]) + PLANE_AND_BOX[
+        PLANE_AND_BOX.index("[sky]"):], "slab.toml")
+
+
+@pytest.mark.parametrize("scene", [_blocks_scene, _slab_scene], ids=["box", "slab"])
+def test_block_passes_match_numpy(tmp_path, render, scene):
     """Each block-mode pass against its numpy twin on a box on a floor seen at an angle (edges in
-    every direction), at a size that is not a multiple of the tile (partial tiles at the image's
-    right and top): edge weights, tile classification and samples, the block gather, the choice of
-    the per-pixel pixels, the interpolation between blocks, and the listed pixels' gather."""
+    every direction), and on a slab seen from above, at a size that is not a multiple of the tile
+    (partial tiles at the image's right and top): edge weights, tile classification and samples,
+    the block gather, the choice of the per-pixel pixels, the interpolation between blocks, and the
+    listed pixels' gather."""
     from app.passes.block import MIN_BLOCK_WEIGHT
 
     t = 8
-    f = render(_blocks_scene(tmp_path), width=124, height=90, shading="block", tile=t, vpls=64,
+    f = render(scene(tmp_path), width=124, height=90, shading="block", tile=t, vpls=64,
                block_sky=False, ao=False)
     s = f.settings
     gl = lambda name: f.read(name)[::-1].astype(np.float64)  # noqa: E731
@@ -356,3 +399,30 @@ def test_block_passes_match_numpy(tmp_path, render):
     listed = got_mode == 1
     want_px = _gather(pos[listed][:, :3], nrm[listed], vpls, s.vpl_eps, s.vpl_area_clamp)
     assert np.allclose(e[listed], want_px, rtol=1e-3, atol=1e-4 * want_px.max())
+
+
+def test_block_sky_interpolation_matches_numpy(tmp_path, render):
+    """block_sky: pixel_list.comp interpolates the blocks' dome-light irradiance into e_direct with
+    the weights of the indirect light, normalised by their sum (the tent weights beside the box do
+    not sum to 1). A sky without a sun, so that e_direct is the dome lights alone: at the pixels
+    whose dome light is interpolated (mode 0) it equals the numpy twin's interpolation of
+    block_sky."""
+    from app.passes.block import MIN_BLOCK_WEIGHT
+
+    t = 8
+    path = _blocks_scene(tmp_path)
+    body = path.read_text()
+    sun = '[sun]\ndirection = [0.4, 1.0, 0.3]\nirradiance = [3.0, 3.0, 3.0]\n'
+    assert body.count(sun) == 1
+    path.write_text(body.replace(sun, "").replace("dome_lights = 4", "dome_lights = 16"))
+    f = render(path, width=124, height=90, shading="block", tile=t, vpls=16, ao=False)
+    s = f.settings
+    gl = lambda name: f.read(name)[::-1].astype(np.float64)  # noqa: E731
+    pos, nrm, edge = gl("gbuf_position"), gl("gbuf_normal")[..., :3], gl("edge_weight")[..., 0]
+    tp, tn, sky = gl("tile_position"), gl("tile_normal"), gl("block_sky")
+    _, interp = _interpolate(pos, nrm, edge, tp, tn, sky, t, s.depth_threshold, s.block_refine, MIN_BLOCK_WEIGHT)
+    mode = gl("pixel_mode")[..., 0]
+    both = mode == 0  # the indirect light and the dome lights interpolated
+    assert both.mean() > 0.5
+    e = gl("e_direct")[..., :3]
+    assert np.allclose(e[both], interp[both], rtol=1e-4, atol=1e-6 * interp.max())
