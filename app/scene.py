@@ -1027,7 +1027,8 @@ def _obj_checked(data: bytes) -> bytes:
             or re.search(rb"\n(?:v[tn]?|[flp])[ \t][^\n#]*#", text)):
         counts = [0, 0, 0]
         out = []
-        for raw in data.splitlines():
+        # (a statement continued on the next line, `\` at its end, joined to it: as trimesh reads it)
+        for raw in data.replace(b"\\\r\n", b"").replace(b"\\\n", b"").splitlines():
             parts = raw.split()
             if parts and (parts[0] in OBJ_ELEMENTS or parts[0] in (b"f", b"l", b"p")):
                 parts = raw.split(b"#", 1)[0].split()  # (no number or index holds a "#")
@@ -1045,7 +1046,117 @@ def _obj_checked(data: bytes) -> bytes:
         text = b"\n" + fixed.replace(b"\\\n", b"")
     if not _obj_indices_in_range(text):
         raise ValueError(_obj_index_error(data) or "a face index is out of range")
-    return data if fixed is None else fixed
+    out = data if fixed is None else fixed
+    positions = _obj_positions(text) if re.search(rb"\n[ \t]*f[ \t]+(?:[^ \t\n]+[ \t]+){3}[^ \t\n#]", text) else None
+    if positions is not None and _obj_has_concave_polygon(text, positions):
+        out = _obj_split_concave(out, positions)
+    return out
+
+
+def _obj_split_concave(data: bytes, positions: np.ndarray) -> bytes:
+    """OBJ text (indices absolute) with each concave face of more than 3 corners written as the
+    triangles that cover it (_polygon_triangles), the rest as it was."""
+    out = []
+    # (a statement continued on the next line, `\` at its end, joined to it: as trimesh reads it)
+    for raw in data.replace(b"\\\r\n", b"").replace(b"\\\n", b"").splitlines():
+        parts = raw.split(b"#", 1)[0].split()
+        split = _polygon_triangles(parts[1:], positions) if len(parts) > 4 and parts[0] == b"f" else None
+        out.append(raw if split is None else b"\n".join(b"f " + b" ".join(t) for t in split))
+    return b"\n".join(out)
+
+
+def _obj_positions(text: bytes) -> np.ndarray | None:
+    """The (N, 3) float64 positions of OBJ text as trimesh reads it (each statement after a
+    "\n"), in order; None when a `v` line's first three values are not numbers (that error is
+    named later) or there are no vertices."""
+    import re
+
+    found = re.findall(rb"\n[ \t]*v[ \t]+([^ \t\r\n#]+[ \t]+[^ \t\r\n#]+[ \t]+[^ \t\r\n#]+)", text)
+    if not found:
+        return None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # (numpy warns, or raises, at what it cannot parse)
+        try:
+            flat = np.fromstring(b" ".join(found).decode("latin-1"), sep=" ")
+        except ValueError:
+            return None
+    return flat.reshape(-1, 3) if flat.size == 3 * len(found) else None
+
+
+def _obj_has_concave_polygon(text: bytes, positions: np.ndarray) -> bool:
+    """Whether a face of OBJ text (as trimesh reads it, indices absolute) of more than 3 corners
+    is concave where trimesh's split is wrong: it splits a quad along its first and third
+    corners and fans a larger polygon from its first, which for a concave one covers what is
+    outside it (and reverses the winding there). Quads over numpy, larger polygons one by one."""
+    import re
+
+    quads = re.findall(rb"\n[ \t]*f[ \t]+(\d+)[^ \t\n]*[ \t]+(\d+)[^ \t\n]*[ \t]+(\d+)[^ \t\n]*[ \t]+(\d+)[^ \t\n]*"
+                       rb"[ \t]*(?=\n|$)", text)
+    if quads:
+        i = np.fromstring(b" ".join(b" ".join(q) for q in quads).decode("latin-1"), sep=" ", dtype=np.int64)
+        i = i.reshape(-1, 4) - 1
+        i = i[np.all((i >= 0) & (i < len(positions)), axis=1)]
+        p = positions[i]
+        # the split along corners 0 and 2 is right where its two triangles face the same way
+        first = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        second = np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 0])
+        if np.any(np.einsum("mc,mc->m", first, second) < 0):
+            return True
+    polygons = re.findall(rb"\n[ \t]*f[ \t]+((?:[^ \t\n]+[ \t]+){4,}[^ \t\n#]+)[ \t]*(?=\n|$)", text)
+    return any(_polygon_triangles(w.split(), positions) is not None for w in polygons)
+
+
+def _reflex_corners(p: np.ndarray) -> np.ndarray:
+    """(K,) bool: the corners of a polygon (K, 3) that turn against its orientation (its Newell
+    normal): its concave corners."""
+    nxt = np.roll(p, -1, axis=0)
+    normal = np.cross(p, nxt).sum(axis=0)  # (Newell: twice the area vector)
+    edge_in, edge_out = p - np.roll(p, 1, axis=0), nxt - p
+    turn = np.cross(edge_in, edge_out) @ normal
+    scale = np.linalg.norm(edge_in, axis=1) * np.linalg.norm(edge_out, axis=1) * np.linalg.norm(normal)
+    return turn < -1e-9 * scale
+
+
+def _polygon_triangles(refs: list[bytes], positions: np.ndarray) -> list[list[bytes]] | None:
+    """A concave OBJ face (its references "v/vt/vn", absolute) as triangles that cover it, by ear
+    clipping in the plane of its Newell normal (each triangle keeps the face's winding); None
+    when it is convex (a fan from any corner is right) or refers to a vertex not there (an
+    error named later)."""
+    try:
+        i = np.array([int(r.split(b"/", 1)[0]) for r in refs], np.int64) - 1
+    except ValueError:
+        return None
+    if i.min() < 0 or i.max() >= len(positions):
+        return None
+    p = positions[i]
+    if not _reflex_corners(p).any():
+        return None
+    normal = np.cross(p, np.roll(p, -1, axis=0)).sum(axis=0)
+    n = normal / max(float(np.linalg.norm(normal)), 1e-300)
+    a = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+    a /= np.linalg.norm(a)
+    q = np.stack([p @ a, p @ np.cross(n, a)], axis=1)  # counter-clockwise seen along -n
+
+    def cross(o, u, w):
+        return (q[u, 0] - q[o, 0]) * (q[w, 1] - q[o, 1]) - (q[u, 1] - q[o, 1]) * (q[w, 0] - q[o, 0])
+
+    left, out = list(range(len(refs))), []
+    while len(left) > 3:
+        k = len(left)
+        for j in range(k):
+            o, u, w = left[j - 1], left[j], left[(j + 1) % k]
+            if cross(o, u, w) <= 0:  # a reflex (or straight) corner is no ear
+                continue
+            if not any(cross(o, u, x) >= 0 and cross(u, w, x) >= 0 and cross(w, o, x) >= 0
+                       for x in left if x not in (o, u, w)):
+                out.append([refs[o], refs[u], refs[w]])
+                del left[j]
+                break
+        else:  # (self-intersecting: no ear) the rest as a fan, as trimesh would
+            out += [[refs[left[0]], refs[left[m]], refs[left[m + 1]]] for m in range(1, len(left) - 1)]
+            return out
+    out.append([refs[x] for x in left])
+    return out
 
 
 def _obj_indices_in_range(text: bytes) -> bool:

@@ -1,0 +1,53 @@
+"""OBJ / MTL (and PLY) files as the Wavefront specification and real exporters write them, where
+trimesh 5.2 reads them otherwise: each case is a small file written here."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import load_with_warnings
+
+
+def _area_and_facing(mesh):
+    """(total area, the signs of the triangles' normals along +z) of a mesh in the z = 0 plane."""
+    p = mesh.positions.astype(np.float64)[mesh.indices.astype(np.int64)]
+    cross = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    return float(np.linalg.norm(cross, axis=1).sum() / 2), set(np.sign(np.round(cross[:, 2], 9)).tolist())
+
+
+@pytest.mark.parametrize("corners, area", [
+    # an arrowhead (concave at its last corner, then at its second): trimesh split it along
+    # corners 1 and 3 into a triangle of area 2 and one facing the other way (area 3 in all)
+    ("v 0 0 0\nv 2 1 0\nv 0 2 0\nv 1 1 0\nf 1 2 3 4\n", 1.0),
+    ("v 1 1 0\nv 0 0 0\nv 2 1 0\nv 0 2 0\nf 1 2 3 4\n", 1.0),
+    # a 2 x 2 square notched at its top (1, 1): fanned from the first corner, 5 m^2 with one
+    # triangle reversed
+    ("v 2 2 0\nv 1 1 0\nv 0 2 0\nv 0 0 0\nv 2 0 0\nf 1 2 3 4 5\n", 3.0),
+    # an L of 6 corners, with texture coordinates and normals, by relative indices
+    ("v 2 1 0\nv 1 1 0\nv 1 2 0\nv 0 2 0\nv 0 0 0\nv 2 0 0\nvt 0 0\nvn 0 0 1\n"
+     "f -6/1/1 -5/1/1 -4/1/1 -3/1/1 -2/1/1 -1/1/1\n", 3.0),
+    # convex ones stay as they were
+    ("v 0 0 0\nv 2 0 0\nv 3 1 0\nv 2 2 0\nv 0 2 0\nv -1 1 0\nf 1 2 3 4 5 6\n", 6.0),
+])
+def test_concave_polygons_are_triangulated_inside_their_outline(tmp_path, corners, area):
+    (tmp_path / "p.obj").write_text(corners)
+    scene, messages = load_with_warnings(tmp_path / "p.obj")
+    got, facing = _area_and_facing(scene.meshes[0])
+    assert got == pytest.approx(area) and facing == {1.0}, (got, facing)
+    assert np.all(scene.meshes[0].normals[:, 2] > 0.99)
+
+
+def test_a_concave_quad_is_drawn_with_its_notch(tmp_path, render):
+    """The arrowhead (0, 0), (2, 1), (0, 2), (1, 1), seen from +z: the notch between (0, 0),
+    (1, 1) and (0, 2) is empty (it was drawn)."""
+    from conftest import write_scene
+
+    (tmp_path / "p.obj").write_text("v 0 0 0\nv 2 1 0\nv 0 2 0\nv 1 1 0\nf 1 2 3 4\n")
+    scene = write_scene(tmp_path, 'name = "t"\n[camera]\nposition = [1.0, 1.0, 6.0]\ntarget = [1.0, 1.0, 0.0]\n'
+                        'fov_y = 30.0\n[[mesh]]\nfile = "p.obj"\n[sun]\ndirection = [0.0, 0.0, 1.0]\n'
+                        'irradiance = [1.0, 1.0, 1.0]\n')
+    pos = render(scene, width=64, height=64, indirect=False, ao=False).read("gbuf_position")
+    x, y, hit = pos[..., 0], pos[..., 1], pos[..., 3] > 0
+    in_notch = hit & (x > 0.05) & (y > x + 0.05) & (y < 2.0 - x - 0.05)
+    assert hit.sum() > 100 and not in_notch.any(), (hit.sum(), in_notch.sum())
