@@ -1267,6 +1267,15 @@ def _mtl_libraries(path: Path, data: bytes) -> tuple[list[str], set[str]]:
     return libs, used
 
 
+def _mtl_lines(data: bytes) -> list[str]:
+    """An MTL's lines (as UTF-8, as_utf8) without their comments: from a "#" at a line's start or
+    after a space to its end (`Kd 0.8 0.8 0.8  # grey`; trimesh read that Kd as no colour, and
+    an emission `Ke 17 12 4 # lamp` as none)."""
+    import re
+
+    return [re.sub(r"(^|[ \t])#.*", "", line) for line in as_utf8(data).decode("utf-8").splitlines()]
+
+
 def _mtl_statements(path: Path, libs: list[str]):
     """The material and map statements of an OBJ's material libraries (those found) as
     (library, material, keyword, {option: values}, file name); a newmtl as (library, material,
@@ -1276,11 +1285,11 @@ def _mtl_statements(path: Path, libs: list[str]):
         if not file.is_file():
             continue
         current = None
-        for line in as_utf8(file.read_bytes()).decode("utf-8").splitlines():
+        for line in _mtl_lines(file.read_bytes()):
             parts = line.split()
             if len(parts) < 2:
                 continue
-            if parts[0] == "newmtl":
+            if parts[0].lower() == "newmtl":  # (keywords in any case, as trimesh reads them)
                 current = " ".join(parts[1:])
                 yield lib, current, None, {}, ""
             elif parts[0].lower().startswith("map_") or parts[0].lower() in ("bump", "norm", "disp", "decal", "refl"):
@@ -1395,6 +1404,13 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
         albedo, texture, mat = np.array(DEFAULT_ALBEDO), None, None
     if colors is not None and len(colors) != len(v):
         colors = None
+    if mat is not None and path.suffix.lower() == ".obj":
+        # MTL Kd as written (trimesh keeps 8 bits: Kd 0.001 was 0, "Kd 0.5" alone, g and b being
+        # r, the default albedo); a material without Kd: trimesh's 0.4 grey before, now the
+        # default albedo, or white under its map_Kd (the map is the colour)
+        kd = ((mtl_ext or {}).get(getattr(mat, "name", None)) or {}).get("kd")
+        albedo = np.clip(np.array(kd, np.float64), 0.0, 1.0) if kd is not None else \
+            (np.ones(3) if texture is not None else np.array(DEFAULT_ALBEDO))
     if not has_normals and path.suffix.lower() in (".glb", ".gltf"):
         # glTF: "When normals are not specified, client implementations MUST calculate flat
         # normals" (3.7.2.1): one vertex per corner, each with its face's normal
@@ -1491,7 +1507,7 @@ def _mtl_texture_options(path: Path, statements: list) -> dict[str, dict]:
     """An OBJ's materials' texture placement from the map statements of its libraries
     (_mtl_statements): {material: {"uv_transform": 3 x 3 matrix (as a glTF texture transform: on
     uvs with v down), "sampler": clamped, "colour_options": its map_Kd's options when they have a
-    -mm (_mm_8bit)}}. The MTL
+    -mm (_mm_8bit), "kd": its Kd as written (trimesh keeps 8 bits of it)}}. The MTL
     specification's -s (scale) and -o (origin offset) give uv' = s uv + o; -clamp on maps one copy
     (clamped to the edge) instead of repeating it. The options of map_Kd, else of the material's
     first map that has any, apply to all its maps (a mesh has one set of uvs): other maps that
@@ -1502,7 +1518,12 @@ def _mtl_texture_options(path: Path, statements: list) -> dict[str, dict]:
     differ: dict[str, list] = {}
     out: dict[str, dict] = {}
     for lib, material, keyword, opts, _ref in statements:
-        if material is None or keyword is None or keyword == "Kd":
+        if keyword == "Kd" and material is not None:
+            kd = _floats(_ref.split())
+            if kd and all(math.isfinite(x) for x in kd):  # (the rest warned of: _warn_missing_materials)
+                out.setdefault(material, {})["kd"] = (kd + kd[:1] * 2)[:3]  # ("Kd r": g and b are r)
+            continue
+        if material is None or keyword is None:
             continue
         if keyword.lower() == "map_kd" and _mtl_mm(opts) is not None:  # (trimesh reads the image, not its options)
             out.setdefault(material, {})["colour_options"] = opts
@@ -1629,13 +1650,17 @@ def _mtl_map(v) -> tuple[dict, str]:
 
 
 def _mtl_plain_map_kd(data: bytes) -> bytes:
-    """MTL text (as UTF-8, as_utf8) with each map_Kd statement as trimesh 5.2 reads it: the file
-    name alone (it takes the whole rest of the line as the name, options and backslashes included)."""
-    lines = as_utf8(data).decode("utf-8").splitlines()
+    """MTL text (as UTF-8, without comments: _mtl_lines) with each map_Kd statement as trimesh
+    5.2 reads it: the file name alone (it takes the whole rest of the line as the name, options
+    and backslashes included); a colour of one value (Kd, Ka, Ks) as its three."""
+    lines = _mtl_lines(data)
     for k, line in enumerate(lines):
         words = line.split()
         if words and words[0].lower() == "map_kd":
             lines[k] = f"map_Kd {_mtl_map(words[1:])[1]}"
+        elif words and words[0].lower() in ("kd", "ka", "ks") and len(words) in (2, 3) and _floats(words[1:]):
+            # "Kd r" (g and b are r): trimesh's material of one or two values fails, and so is dropped
+            lines[k] = " ".join(words[:1] + (words[1:] + words[1:2] * 2)[:3])
     return "\n".join(lines).encode("utf-8")
 
 

@@ -51,3 +51,37 @@ def test_a_concave_quad_is_drawn_with_its_notch(tmp_path, render):
     x, y, hit = pos[..., 0], pos[..., 1], pos[..., 3] > 0
     in_notch = hit & (x > 0.05) & (y > x + 0.05) & (y < 2.0 - x - 0.05)
     assert hit.sum() > 100 and not in_notch.any(), (hit.sum(), in_notch.sum())
+
+
+QUAD = "mtllib m.mtl\nusemtl t\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3 4/4\n"
+
+
+def _png(path, rgb=(200, 100, 50)):
+    from PIL import Image
+
+    Image.fromarray(np.full((2, 2, 3), rgb, np.uint8)).save(path)
+    return path.name
+
+
+@pytest.mark.parametrize("mtl, albedo, textured", [
+    ("Kd 0.001 0.73 0.999", [0.001, 0.73, 0.999], False),  # (trimesh's 8 bits: 0, 0.7294, 1)
+    ("Kd 0.5", [0.5, 0.5, 0.5], False),  # "Kd r": g and b are r (trimesh dropped the material)
+    ("Ks 0.2", [0.8, 0.8, 0.8], False),  # no Kd: the default albedo (trimesh's 0.4 before)
+    ("map_Kd {png}", [1.0, 1.0, 1.0], True),  # no Kd under a map: the map is the colour (was 0.4 x)
+    ("Kd 0.5 0.5 0.5\nKs 0.5\nmap_Kd {png}", [0.5, 0.5, 0.5], True),  # (Ks of one value dropped it all)
+    ("KD 0.5 0.25 0.125  # a comment\nillum 2 # another", [0.5, 0.25, 0.125], False),  # (a SceneError before)
+])
+def test_mtl_diffuse_colour_as_written(tmp_path, mtl, albedo, textured):
+    (tmp_path / "m.mtl").write_text("NEWMTL t\n" + mtl.format(png=_png(tmp_path / "a.png")) + "\n")
+    (tmp_path / "q.obj").write_text(QUAD)
+    scene, messages = load_with_warnings(tmp_path / "q.obj")
+    m = scene.meshes[0]
+    assert messages == []  # (NEWMTL in capitals: "usemtl 't' not defined" before)
+    assert np.allclose(m.albedo, albedo, atol=1e-9) and (m.texture is not None) == textured, (m.albedo, m.texture)
+
+
+def test_mtl_emission_with_a_comment(tmp_path):
+    (tmp_path / "m.mtl").write_text("newmtl t\nKd 0 0 0\nKe 17 12 4 # the lamp\n")
+    (tmp_path / "q.obj").write_text(QUAD)
+    scene, messages = load_with_warnings(tmp_path / "q.obj")
+    assert messages == [] and np.allclose(scene.meshes[0].emission, [17, 12, 4])  # (not emissive before)
