@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import io
 import math
+import os
 import tomllib
 import warnings
 from dataclasses import dataclass, field
@@ -1292,7 +1293,7 @@ def _mtl_statements(path: Path, libs: list[str]):
             if parts[0].lower() == "newmtl":  # (keywords in any case, as trimesh reads them)
                 current = " ".join(parts[1:])
                 yield lib, current, None, {}, ""
-            elif parts[0].lower().startswith("map_") or parts[0].lower() in ("bump", "norm", "disp", "decal", "refl"):
+            elif _is_mtl_map(parts[0]):
                 yield (lib, current, parts[0]) + _mtl_map(parts[1:])
             elif parts[0].lower() == "kd" and current is not None:  # (as trimesh: any case, in a material)
                 yield lib, current, "Kd", {}, " ".join(parts[1:])
@@ -1335,8 +1336,8 @@ def _warn_missing_materials(path: Path, libs: list[str], used: set[str], stateme
             continue
         for o in _mtl_options_not_applied(keyword, opts):
             unused.setdefault(lib, {}).setdefault(f"{keyword} {o}", []).append(current)
-        file = (path.parent / lib.replace("\\", "/")).parent / ref
-        if keyword.lower() == "map_kd" and not file.is_file():
+        file = _mtl_file(path, lib, ref)
+        if keyword.lower() == "map_kd" and file is None:
             warnings.warn(f"{lib}: material {current!r}: map_Kd {ref!r} not found; untextured", stacklevel=3)
         elif keyword.lower() == "map_kd":
             from PIL import Image
@@ -1649,15 +1650,44 @@ def _mtl_map(v) -> tuple[dict, str]:
     return opts, " ".join(words[i:]).replace("\\", "/")
 
 
-def _mtl_plain_map_kd(data: bytes) -> bytes:
+def _mtl_file(path: Path, lib: str, ref: str) -> Path | None:
+    """The image an MTL map statement of the OBJ `path`'s library `lib` names (`ref`, "/"
+    separators: _mtl_map): beside the library, else beside the OBJ, else its file name alone in
+    either folder (an
+    absolute path of the machine that wrote the file: `C:/Users/me/wood.png`); None if none is."""
+    if not ref:
+        return None
+    folders = ((path.parent / lib.replace("\\", "/")).parent, path.parent)
+    for name in (ref, ref.rsplit("/", 1)[-1]):
+        for folder in folders:
+            if (folder / name).is_file():
+                return (folder / name).resolve()
+    return None
+
+
+def _is_mtl_map(keyword: str) -> bool:
+    return keyword.lower().startswith("map_") or keyword.lower() in ("bump", "norm", "disp", "decal", "refl")
+
+
+def _mtl_plain_map_kd(data: bytes, path: Path, lib: str) -> bytes:
     """MTL text (as UTF-8, without comments: _mtl_lines) with each map_Kd statement as trimesh
     5.2 reads it: the file name alone (it takes the whole rest of the line as the name, options
-    and backslashes included); a colour of one value (Kd, Ka, Ks) as its three."""
+    and backslashes included); a colour of one value (Kd, Ka, Ks) as its three. Every map's
+    image found (_mtl_file) is named by its path from the OBJ's folder: trimesh looks for it beside the OBJ
+    only, and not at all in a folder above it (`../textures/wood.png`: an untextured surface
+    without a word); the loader's other maps (map_Ke, map_d, bump, norm) are read from these
+    names too."""
     lines = _mtl_lines(data)
     for k, line in enumerate(lines):
         words = line.split()
-        if words and words[0].lower() == "map_kd":
-            lines[k] = f"map_Kd {_mtl_map(words[1:])[1]}"
+        if words and _is_mtl_map(words[0]):
+            opts, ref = _mtl_map(words[1:])
+            found = _mtl_file(path, lib, ref)
+            name = ref if found is None else Path(os.path.relpath(found, path.parent.resolve())).as_posix()
+            if words[0].lower() == "map_kd":
+                lines[k] = f"map_Kd {name}"
+            elif found is not None:
+                lines[k] = " ".join(words[:len(words) - len(ref.split())] + [name])
         elif words and words[0].lower() in ("kd", "ka", "ks") and len(words) in (2, 3) and _floats(words[1:]):
             # "Kd r" (g and b are r): trimesh's material of one or two values fails, and so is dropped
             lines[k] = " ".join(words[:1] + (words[1:] + words[1:2] * 2)[:3])
@@ -1676,11 +1706,13 @@ def _obj_resolver(path: Path, libs: list[str]):
                     name == libs[0].replace("\\", "/") or not (path.parent / name).is_file()):
                 # trimesh reads the first mtllib line's rest as its one library: give it them all
                 found = [lib.replace("\\", "/") for lib in libs if (path.parent / lib.replace("\\", "/")).is_file()]
-                return _mtl_plain_map_kd(b"\n".join(super(Resolver, self).get(n).removeprefix(UTF8_BOM) for n in found))
+                return b"\n".join(_mtl_plain_map_kd(super(Resolver, self).get(n), path, n) for n in found)
             data = super().get(name)
-            return _mtl_plain_map_kd(data) if name.lower().endswith(".mtl") else data
+            return _mtl_plain_map_kd(data, path, name) if name.lower().endswith(".mtl") else data
 
-    return Resolver(str(path))
+    # (allow_anywhere: a library or image in a folder above the OBJ's, `mtllib ../m.mtl`, is read,
+    # as every modelling tool reads it; trimesh 5 refuses it, and the surface lost its material)
+    return Resolver(str(path), allow_anywhere=True)
 
 
 def _floats(v) -> list[float]:

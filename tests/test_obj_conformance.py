@@ -85,3 +85,26 @@ def test_mtl_emission_with_a_comment(tmp_path):
     (tmp_path / "q.obj").write_text(QUAD)
     scene, messages = load_with_warnings(tmp_path / "q.obj")
     assert messages == [] and np.allclose(scene.meshes[0].emission, [17, 12, 4])  # (not emissive before)
+
+
+@pytest.mark.parametrize("obj_lib, mtl_at, image_at, ref", [
+    ("mats/m.mtl", "mats/m.mtl", "tex/a.png", "../tex/a.png"),  # beside the library, a folder up from it
+    ("mats/m.mtl", "mats/m.mtl", "mats/a.png", "a.png"),  # beside the library (trimesh looked beside the OBJ)
+    ("mats/m.mtl", "mats/m.mtl", "a.png", "a.png"),  # beside the OBJ ("not found; untextured" though it was)
+    ("m.mtl", "m.mtl", "a.png", "C:\\Users\\me\\textures\\a.png"),  # another machine's path: its name beside
+    ("../m.mtl", "../m.mtl", "../tex/a.png", "tex/a.png"),  # a library above the OBJ (trimesh refused it)
+])
+def test_mtl_images_are_found_where_the_library_points(tmp_path, obj_lib, mtl_at, image_at, ref):
+    """Every map of a library in another folder, found from the library (as Blender reads it),
+    else from the OBJ: map_Kd (trimesh's), map_Ke and map_d (the loader's)."""
+    root = tmp_path / "scene" / "obj"
+    for rel in (mtl_at, image_at):
+        (root / rel).parent.mkdir(parents=True, exist_ok=True)
+    _png(root / image_at)
+    (root / mtl_at).write_text(f"newmtl t\nKd 1 1 1\nKe 1 1 1\nmap_Kd {ref}\nmap_Ke {ref}\nmap_d -imfchan r {ref}\n")
+    (root / "q.obj").write_text(QUAD.replace("m.mtl", obj_lib))
+    scene, messages = load_with_warnings(root / "q.obj")
+    m = scene.meshes[0]
+    assert messages == []
+    assert m.texture is not None and m.texture[0, 0, :3].tolist() == [200, 100, 50]
+    assert m.emission_texture is not None and m.alpha_cutoff == 0.5
