@@ -1653,8 +1653,8 @@ def _mtl_map(v) -> tuple[dict, str]:
 def _mtl_file(path: Path, lib: str, ref: str) -> Path | None:
     """The image an MTL map statement of the OBJ `path`'s library `lib` names (`ref`, "/"
     separators: _mtl_map): beside the library, else beside the OBJ, else its file name alone in
-    either folder (an
-    absolute path of the machine that wrote the file: `C:/Users/me/wood.png`); None if none is."""
+    either folder (an absolute path of the machine that wrote the file: `C:/Users/me/wood.png`);
+    None if none is."""
     if not ref:
         return None
     folders = ((path.parent / lib.replace("\\", "/")).parent, path.parent)
