@@ -1396,7 +1396,10 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     visual = tm.visual
     uv = getattr(visual, "uv", None)
     if uv is not None and len(uv) == len(v):
-        uvs = np.asarray(uv, np.float32)
+        uvs = np.asarray(uv, np.float32).reshape(len(v), -1)
+        if uvs.shape[1] < 2:  # OBJ `vt u` (v is optional, 0): trimesh keeps one column, drawn as garbage
+            uvs = np.concatenate([uvs, np.zeros((len(v), 2 - uvs.shape[1]), np.float32)], axis=1)
+        uvs = np.ascontiguousarray(uvs[:, :2])
     albedo, texture, colors = _material(visual, linear_colours=path.suffix.lower() in (".glb", ".gltf"))
     mat = getattr(visual, "material", None)
     if mat is not None and not hasattr(mat, "alphaMode") and not hasattr(mat, "_name"):

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from app.scene import load_scene
 from conftest import load_with_warnings
 
 
@@ -108,3 +109,35 @@ def test_mtl_images_are_found_where_the_library_points(tmp_path, obj_lib, mtl_at
     assert messages == []
     assert m.texture is not None and m.texture[0, 0, :3].tolist() == [200, 100, 50]
     assert m.emission_texture is not None and m.alpha_cutoff == 0.5
+
+
+@pytest.mark.parametrize("vt", ["vt 0\nvt 1\nvt 1\nvt 0\n", "vt 0 0 0\nvt 1 0 0\nvt 1 1 0.5\nvt 0 1 1\n"])
+def test_texture_coordinates_of_one_or_three_values(tmp_path, render, vt):
+    """`vt u [v [w]]`: v is 0 when absent (one column of uvs was drawn as garbage), w is left
+    out. With u only, the quad shows the image's bottom edge, where a repeating texture's
+    filter takes half of its bottom row and half of its top one: red + blue on the left half,
+    green + white on the right one."""
+    from PIL import Image
+    from conftest import write_scene
+
+    img = np.zeros((64, 64, 3), np.uint8)
+    img[:32, :32], img[:32, 32:], img[32:, :32], img[32:, 32:] = (255, 0, 0), (0, 255, 0), (0, 0, 255), 255
+    Image.fromarray(img).save(tmp_path / "a.png")
+    (tmp_path / "m.mtl").write_text("newmtl t\nKd 1 1 1\nmap_Kd a.png\n")
+    (tmp_path / "q.obj").write_text("mtllib m.mtl\nusemtl t\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n" + vt
+                                    + "f 1/1 2/2 3/3 4/4\n")
+    m = load_scene(tmp_path / "q.obj").meshes[0]
+    assert m.uvs.shape == (4, 2)
+    if vt.startswith("vt 0\n"):
+        assert np.allclose(m.uvs, [[0, 0], [1, 0], [1, 0], [0, 0]])
+        scene = write_scene(tmp_path, 'name = "t"\n[camera]\nposition = [0.5, 0.5, 3.0]\ntarget = [0.5, 0.5, 0.0]\n'
+                            '[[mesh]]\nfile = "q.obj"\n[sun]\ndirection = [0.0, 0.0, 1.0]\nirradiance = [1.0, 1.0, 1.0]\n')
+        f = render(scene, width=64, height=48, indirect=False, ao=False)
+        albedo, pos = f.read("gbuf_albedo")[..., :3], f.read("gbuf_position")
+        hit = pos[..., 3] > 0
+        left = hit & (pos[..., 0] < 0.2)
+        right = hit & (pos[..., 0] > 0.8)
+        assert np.allclose(np.median(albedo[left], 0), [0.5, 0, 0.5], atol=0.05)  # (the edge's pixels filter wider)
+        assert np.allclose(np.median(albedo[right], 0), [0.5, 1, 0.5], atol=0.05)
+    else:
+        assert np.allclose(m.uvs, [[0, 0], [1, 0], [1, 1], [0, 1]])
