@@ -787,10 +787,11 @@ def _primitive_uvs(v: np.ndarray, n: np.ndarray) -> np.ndarray:
 
 
 def _smooth_normals(v: np.ndarray, f: np.ndarray):
-    """(vertices, faces, normals, source): normals averaged across edges under 30 degrees, the
-    vertices split along sharper ones; source[i] is the input vertex that output vertex i copies,
-    to carry the per-vertex attributes along (trimesh's smooth_shade re-indexes the vertices
-    component by component, and reorders the faces by component)."""
+    """(vertices, faces, normals, source, order): normals averaged across edges under 30 degrees,
+    the vertices split along sharper ones; source[i] is the input vertex that output vertex i
+    copies, to carry the per-vertex attributes along, order[j] the input face of output face j
+    (trimesh's smooth_shade re-indexes the vertices component by component, and reorders the
+    faces by component)."""
     import trimesh
 
     tm = trimesh.graph.smooth_shade(trimesh.Trimesh(v, f, process=False), angle=math.radians(30), facet_minarea=None)
@@ -801,7 +802,7 @@ def _smooth_normals(v: np.ndarray, f: np.ndarray):
         tm, faces, order = _flat(trimesh.Trimesh(v, f, process=False)), np.arange(f.size).reshape(-1, 3), np.arange(len(f))
     source = np.minimum(np.arange(len(tm.vertices)), len(v) - 1)  # (vertices no face uses stay where they are)
     source[faces.reshape(-1)] = f[order].reshape(-1)
-    return np.asarray(tm.vertices, np.float64), faces, np.asarray(tm.vertex_normals, np.float64), source
+    return np.asarray(tm.vertices, np.float64), faces, np.asarray(tm.vertex_normals, np.float64), source, order
 
 
 def _flat(tm):
@@ -1408,6 +1409,11 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
         albedo, texture, mat = np.array(DEFAULT_ALBEDO), None, None
     if colors is not None and len(colors) != len(v):
         colors = None
+    face_colours = None
+    if getattr(visual, "kind", None) == "face" and len(visual.face_colors) == len(f):
+        # a PLY's (or OFF's) colour per face, 8-bit sRGB: each face's corners get it (below)
+        face_colours = srgb_to_linear(np.asarray(visual.face_colors)[:, :3] / 255.0).astype(np.float32)
+        albedo = np.ones(3)
     if mat is not None and path.suffix.lower() == ".obj":
         # MTL Kd as written (trimesh keeps 8 bits: Kd 0.001 was 0, "Kd 0.5" alone, g and b being
         # r, the default albedo); a material without Kd: trimesh's 0.4 grey before, now the
@@ -1427,10 +1433,16 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     elif not has_normals:
         # no normals in the file: smooth only across edges under 30 degrees, keep hard edges hard;
         # the vertices split along hard edges keep their per-vertex attributes (uvs, colours)
-        v, f, n, source = _smooth_normals(v, f)
+        v, f, n, source, order = _smooth_normals(v, f)
         uvs = None if uvs is None else uvs[source]
         colors = None if colors is None else colors[source]
+        face_colours = None if face_colours is None else face_colours[order]
     n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-20)
+    if face_colours is not None:  # (trimesh's face colours were left out: the default albedo)
+        corner = f.reshape(-1)
+        v, n, f = v[corner], n[corner], np.arange(len(corner)).reshape(-1, 3)
+        uvs = None if uvs is None else uvs[corner]
+        colors = np.repeat(face_colours, 3, axis=0)
 
     # glTF: its material extensions; OBJ: its MTL maps' placement (_mtl_texture_options)
     mext = (gltf_ext or {}).get(getattr(mat, "name", None), {}) if hasattr(mat, "alphaMode") else \

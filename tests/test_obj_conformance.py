@@ -141,3 +141,28 @@ def test_texture_coordinates_of_one_or_three_values(tmp_path, render, vt):
         assert np.allclose(np.median(albedo[right], 0), [0.5, 1, 0.5], atol=0.05)
     else:
         assert np.allclose(m.uvs, [[0, 0], [1, 0], [1, 1], [0, 1]])
+
+
+@pytest.mark.parametrize("normals", [False, True])
+def test_ply_face_colours(tmp_path, normals):
+    """A PLY's colour per face (MeshLab writes them) colours its face: each corner of it, sRGB
+    decoded (they were left out: the default albedo). Two pieces, their faces interleaved in the
+    file, which the smoothing of a file without normals reorders."""
+    nprop = "property float nx\nproperty float ny\nproperty float nz\n" if normals else ""
+    nval = " 0 0 1" if normals else ""
+    corners = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (5, 0, 0), (6, 0, 0), (6, 1, 0), (0, 1, 0)]
+    faces = [((0, 1, 2), (255, 0, 0)), ((3, 4, 5), (0, 255, 0)), ((0, 2, 6), (0, 0, 255))]
+    (tmp_path / "c.ply").write_text(
+        f"ply\nformat ascii 1.0\nelement vertex {len(corners)}\nproperty float x\nproperty float y\nproperty float z\n"
+        f"{nprop}element face {len(faces)}\nproperty list uchar int vertex_indices\nproperty uchar red\n"
+        "property uchar green\nproperty uchar blue\nend_header\n"
+        + "".join(f"{x} {y} {z}{nval}\n" for x, y, z in corners)
+        + "".join(f"3 {a} {b} {c} {r} {g} {bl}\n" for (a, b, c), (r, g, bl) in faces))
+    scene, messages = load_with_warnings(tmp_path / "c.ply")
+    m = scene.meshes[0]
+    assert messages == [] and np.allclose(m.albedo, 1.0) and m.colors is not None
+    centre = m.positions[m.indices].mean(axis=1)
+    for (a, b, c), rgb in faces:
+        want = np.mean([corners[a], corners[b], corners[c]], axis=0)
+        k = int(np.argmin(np.linalg.norm(centre - want, axis=1)))
+        assert np.allclose(m.colors[m.indices[k]], np.array(rgb) / 255.0), (rgb, m.colors[m.indices[k]])
