@@ -914,6 +914,15 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
     else:
         parts = []
         dropped.append(f"{path.name!r} ({_NOT_TRIANGLES.get(type(loaded).__name__, type(loaded).__name__)})")
+    if fixed is not None:
+        # an OBJ's `l` and `p` statements: trimesh leaves them out in silence, and reads a file
+        # of nothing else as a point cloud of its vertices ("only ... (points)" for lines)
+        import re
+
+        found = re.findall(rb"\n[ \t]*([lp])[ \t]", b"\n" + fixed)
+        elements = [f"`{k.decode()}` ({name}) x {found.count(k)}" for k, name in ((b"l", "lines"), (b"p", "points"))
+                    if k in found]
+        dropped = elements if elements and not any(len(tm.faces) for tm in parts) else dropped + elements
     shown = ", ".join(dropped[:6]) + (" ..." if len(dropped) > 6 else "")
     if dropped and any(len(tm.faces) for tm in parts):
         warnings.warn(f"{path.name}: {len(dropped)} part(s) are not triangles and are left out: {shown}", stacklevel=3)

@@ -96,7 +96,7 @@ def test_points_and_lines_are_left_out_with_one_warning(tmp_path):
         with pytest.raises(SceneError, match=r"has no triangles \(only 'dots' \(points\)\)"):
             load_scene(only.save(tmp_path / "dots.gltf"))
         (tmp_path / "lines.obj").write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nl 1 2 3\n")
-        with pytest.raises(SceneError, match=r"has no triangles \(only 'lines.obj' \(points\)\)"):
+        with pytest.raises(SceneError, match=r"has no triangles \(only `l` \(lines\) x 1\)"):  # (not "points")
             load_scene(tmp_path / "lines.obj")
 
 
