@@ -1418,6 +1418,11 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
         albedo, texture, mat = np.array(DEFAULT_ALBEDO), None, None
     if colors is not None and len(colors) != len(v):
         colors = None
+    if texture is not None and uvs is None and path.suffix.lower() == ".obj":
+        # (drawn, it was the texel at uv (0, 0) all over; the path-traced reference leaves it out)
+        warnings.warn(f"{path.name}: material {getattr(mat, 'name', None) or '?'!r} has a map_Kd but the mesh has no "
+                      "texture coordinates (vt), or not on every face: drawn without it", stacklevel=3)
+        texture = None
     face_colours = None
     if getattr(visual, "kind", None) == "face" and len(visual.face_colors) == len(f):
         # a PLY's (or OFF's) colour per face, 8-bit sRGB: each face's corners get it (below)

@@ -179,3 +179,17 @@ def test_obj_lines_and_points_are_named_when_left_out(tmp_path):
 
     with pytest.raises(SceneError, match=r"b\.obj: has no triangles \(only `l` \(lines\) x 1\)$"):  # ("points" before)
         load_scene(tmp_path / "b.obj")
+
+
+@pytest.mark.parametrize("faces", ["f 1 2 3\nf 1 3 4\n", "f 1/1 2/2 3/3\nf 1 3 4\n"])
+def test_a_map_kd_without_texture_coordinates_warns_and_is_left_out(tmp_path, faces):
+    """Drawn, a map_Kd on faces without vt was its texel at uv (0, 0) all over (and the
+    path-traced reference left it out): now left out, with a warning."""
+    _png(tmp_path / "a.png")
+    (tmp_path / "m.mtl").write_text("newmtl t\nKd 0.5 0.5 0.5\nmap_Kd a.png\n")
+    (tmp_path / "q.obj").write_text(QUAD.split("f ")[0] + faces)
+    scene, messages = load_with_warnings(tmp_path / "q.obj")
+    m = scene.meshes[0]
+    assert m.texture is None and np.allclose(m.albedo, 0.5)
+    assert messages == ["q.obj: material 't' has a map_Kd but the mesh has no texture coordinates (vt), or not on every "
+                        "face: drawn without it"]
