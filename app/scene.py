@@ -880,6 +880,10 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
             c.fail(key, f"{path.name}: truncated: " + " and ".join(f"{n} of the {declared[k]} {name}"
                                                                      for k, (n, name) in got.items() if k in declared)
                    + " its header declares")
+    if path.suffix.lower() == ".stl":
+        declared, got = _stl_triangles(path)
+        if declared is not None and got < declared:  # (trimesh reads such a file as one without faces)
+            c.fail(key, f"{path.name}: truncated: {got} of the {declared} triangles its binary STL header declares")
     if bare is not None:
         cam = _file_camera(gltf.camera(doc, path))
         if cam is not None:
@@ -974,6 +978,17 @@ def _drop_unreadable_images(loaded, path: Path, warned: set) -> None:
                 if getattr(mat, "name", None) not in warned:
                     warnings.warn(f"{path.name}: material {getattr(mat, 'name', None) or '?'!r}: its {slot} image "
                                   f"cannot be read ({type(exc).__name__}: {exc}): drawn without it", stacklevel=3)
+
+
+def _stl_triangles(path: Path) -> tuple[int | None, int]:
+    """(the triangle count a binary STL's header declares, how many whole ones follow it);
+    (None, 0) for a text STL ("solid" and a "facet" near the start)."""
+    with open(path, "rb") as fh:
+        head = fh.read(1024)
+    size = path.stat().st_size
+    if size < 84 or (head[:5].lower() == b"solid" and b"facet" in head):
+        return None, 0
+    return int(np.frombuffer(head[80:84], "<u4")[0]), (size - 84) // 50
 
 
 def _ply_elements(path: Path) -> dict[str, int]:

@@ -193,3 +193,17 @@ def test_a_map_kd_without_texture_coordinates_warns_and_is_left_out(tmp_path, fa
     assert m.texture is None and np.allclose(m.albedo, 0.5)
     assert messages == ["q.obj: material 't' has a map_Kd but the mesh has no texture coordinates (vt), or not on every "
                         "face: drawn without it"]
+
+
+@pytest.mark.parametrize("header", [b"\0" * 80, b"solid written by a CAD tool".ljust(80, b" ")])
+def test_a_truncated_binary_stl_says_so(tmp_path, header):
+    import struct
+
+    from app.errors import SceneError
+
+    tri = struct.pack("<12fH", 0, 0, 1, 0, 0, 0, 1, 0, 0, 1, 1, 0, 0)
+    (tmp_path / "whole.stl").write_bytes(header + struct.pack("<I", 2) + tri * 2)
+    assert len(load_scene(tmp_path / "whole.stl").meshes[0].indices) == 2
+    (tmp_path / "cut.stl").write_bytes(header + struct.pack("<I", 2) + tri + tri[:30])
+    with pytest.raises(SceneError, match=r"cut\.stl: truncated: 1 of the 2 triangles its binary STL header declares$"):
+        load_scene(tmp_path / "cut.stl")  # ("has no triangles (no faces)" before)
