@@ -1034,7 +1034,8 @@ def _obj_checked(data: bytes) -> bytes:
     McGuire archive's Cornell box has both) and fails on a comment after a vertex or a face
     (`f 1 2 3 # quad half`), skips indented statements (`  v 1 0 0`) and reads a file with
     classic Mac OS line ends (CR alone) as one line, which tinyobjloader and Blender read. Relative indices are made absolute, tabs spaces, such comments and
-    indents dropped.
+    indents dropped (and a usemtl name's runs of spaces made one, as trimesh reads
+    newmtl names).
     """
     import re
 
@@ -1050,7 +1051,8 @@ def _obj_checked(data: bytes) -> bytes:
         raise ValueError(f"line {number}: {short.group().strip().decode('latin-1')[:60]!r}: a vertex needs x, y and z")
     fixed = None
     if (cr_only or b"\t" in data or b"\n " in text or re.search(rb"\n[flp] [^\n]*[ /]-", text)
-            or re.search(rb"\n(?:v[tn]?|[flp])[ \t][^\n#]*#", text)):
+            or re.search(rb"\n(?:v[tn]?|[flp])[ \t][^\n#]*#", text)
+            or re.search(rb"\nusemtl [^\n]*\S  +\S", text)):  # (a material name of two spaces in a row: one)
         counts = [0, 0, 0]
         out = []
         # (a statement continued on the next line, `\` at its end, joined to it: as trimesh reads it)
@@ -1286,7 +1288,7 @@ def _mtl_libraries(path: Path, data: bytes) -> tuple[list[str], set[str]]:
             parts = line.split(None, 1)
             name = parts[1].strip() if len(parts) > 1 else ""
             if name and parts[0] == "usemtl":
-                used.add(name)
+                used.add(" ".join(name.split()))  # (as newmtl names are read, by trimesh and _mtl_statements)
             elif name and parts[0] == "mtllib":
                 whole = (path.parent / name.replace("\\", "/")).is_file()
                 libs += [n for n in ([name] if whole else name.split()) if n not in libs]

@@ -207,3 +207,14 @@ def test_a_truncated_binary_stl_says_so(tmp_path, header):
     (tmp_path / "cut.stl").write_bytes(header + struct.pack("<I", 2) + tri + tri[:30])
     with pytest.raises(SceneError, match=r"cut\.stl: truncated: 1 of the 2 triangles its binary STL header declares$"):
         load_scene(tmp_path / "cut.stl")  # ("has no triangles (no faces)" before)
+
+
+def test_material_names_with_spaces(tmp_path):
+    """Names with spaces (3ds Max, Rhino), two in a row too: trimesh reads a newmtl's words
+    joined by one space and a usemtl's as written, so "my  green" was not found (and warned)."""
+    (tmp_path / "m.mtl").write_text("newmtl my red mat\nKd 1 0 0\nnewmtl my  green\nKd 0 1 0\n")
+    (tmp_path / "q.obj").write_text("mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
+                                    "usemtl my red mat\nf 1 2 3\nusemtl my  green\nf 1 3 4\n")
+    scene, messages = load_with_warnings(tmp_path / "q.obj")
+    assert messages == []
+    assert sorted(m.albedo.tolist() for m in scene.meshes) == [[0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]
