@@ -919,13 +919,14 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
         parts = []
         dropped.append(f"{path.name!r} ({_NOT_TRIANGLES.get(type(loaded).__name__, type(loaded).__name__)})")
     if fixed is not None:
-        # an OBJ's `l` and `p` statements: trimesh leaves them out in silence, and reads a file
-        # of nothing else as a point cloud of its vertices ("only ... (points)" for lines)
+        # an OBJ's `l` and `p` statements and free-form curves and surfaces: trimesh leaves them
+        # out in silence, and reads a file of nothing else as a point cloud of its vertices
+        # ("only ... (points)" for lines)
         import re
 
-        found = re.findall(rb"\n[ \t]*([lp])[ \t]", b"\n" + fixed)
-        elements = [f"`{k.decode()}` ({name}) x {found.count(k)}" for k, name in ((b"l", "lines"), (b"p", "points"))
-                    if k in found]
+        found = re.findall(rb"\n[ \t]*(l|p|curv|surf)[ \t]", b"\n" + fixed)
+        elements = [f"`{k.decode()}` ({name}) x {found.count(k)}" for k, name in (
+            (b"l", "lines"), (b"p", "points"), (b"curv", "free-form curves"), (b"surf", "free-form surfaces")) if k in found]
         dropped = elements if elements and not any(len(tm.faces) for tm in parts) else dropped + elements
     shown = ", ".join(dropped[:6]) + (" ..." if len(dropped) > 6 else "")
     if dropped and any(len(tm.faces) for tm in parts):

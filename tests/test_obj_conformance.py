@@ -170,10 +170,12 @@ def test_ply_face_colours(tmp_path, normals):
 
 def test_obj_lines_and_points_are_named_when_left_out(tmp_path):
     quad = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
-    (tmp_path / "a.obj").write_text(quad + "l 1 2 3\nl 3 4\np 4\nf 1 2 3\n")
+    (tmp_path / "a.obj").write_text(quad + "l 1 2 3\nl 3 4\np 4\nf 1 2 3\ncstype bspline\ndeg 3\ncurv 0 1 1 2 3 4\n"
+                                    "parm u 0 0 0 0 1 1 1 1\nend\n")
     scene, messages = load_with_warnings(tmp_path / "a.obj")  # (left out in silence before)
     assert len(scene.meshes[0].indices) == 1
-    assert messages == ["a.obj: 2 part(s) are not triangles and are left out: `l` (lines) x 2, `p` (points) x 1"]
+    assert messages == ["a.obj: 3 part(s) are not triangles and are left out: `l` (lines) x 2, `p` (points) x 1, "
+                        "`curv` (free-form curves) x 1"]
     (tmp_path / "b.obj").write_text(quad + "l 1 2 3 4 1\n")
     from app.errors import SceneError
 
