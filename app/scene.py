@@ -880,6 +880,8 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
             c.fail(key, f"{path.name}: truncated: " + " and ".join(f"{n} of the {declared[k]} {name}"
                                                                      for k, (n, name) in got.items() if k in declared)
                    + " its header declares")
+    if path.suffix.lower() == ".ply" and isinstance(loaded, trimesh.Trimesh):
+        _ply_split_concave_quads(loaded)
     if path.suffix.lower() == ".stl":
         declared, got = _stl_triangles(path)
         if declared is not None and got < declared:  # (trimesh reads such a file as one without faces)
@@ -979,6 +981,33 @@ def _drop_unreadable_images(loaded, path: Path, warned: set) -> None:
                 if getattr(mat, "name", None) not in warned:
                     warnings.warn(f"{path.name}: material {getattr(mat, 'name', None) or '?'!r}: its {slot} image "
                                   f"cannot be read ({type(exc).__name__}: {exc}): drawn without it", stacklevel=3)
+
+
+def _ply_split_concave_quads(tm) -> None:
+    """A PLY of quads alone, each split along its other diagonal where it is concave at its
+    second or fourth corner: trimesh splits the n quads q as q[:, [0, 1, 2]] for its first n
+    triangles and q[:, [2, 3, 0]] for the next n (which this recognises, and otherwise leaves the
+    mesh as it is: a PLY of triangles and quads is left as trimesh split it), which for such a
+    quad covers what is outside it and reverses the winding there (as for an OBJ's quads,
+    _obj_has_concave_polygon)."""
+    f = np.asarray(tm.faces)
+    n = len(f) // 2
+    if n == 0 or len(f) % 2 or not (np.array_equal(f[n:, 0], f[:n, 2]) and np.array_equal(f[n:, 2], f[:n, 0])):
+        return
+    q = np.concatenate([f[:n], f[n:, 1:2]], axis=1)
+    p = np.asarray(tm.vertices, np.float64)[q]
+    first = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    second = np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 0])
+    bad = np.einsum("mc,mc->m", first, second) < 0
+    if not bad.any():
+        return
+    had = "vertex_normals" in tm._cache.cache
+    normals = np.asarray(tm.vertex_normals) if had else None
+    out = f.copy()
+    out[:n][bad], out[n:][bad] = q[bad][:, [1, 2, 3]], q[bad][:, [3, 0, 1]]
+    tm.faces = out
+    if had:  # (setting the faces clears the file's normals from trimesh's cache)
+        tm._cache["vertex_normals"] = normals
 
 
 def _stl_triangles(path: Path) -> tuple[int | None, int]:

@@ -220,3 +220,30 @@ def test_material_names_with_spaces(tmp_path):
     scene, messages = load_with_warnings(tmp_path / "q.obj")
     assert messages == []
     assert sorted(m.albedo.tolist() for m in scene.meshes) == [[0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]
+
+
+@pytest.mark.parametrize("binary", [False, True])
+def test_ply_concave_quads(tmp_path, binary):
+    """A PLY of quads (MeshLab, Blender): trimesh splits them along corners 0-2, which for the
+    arrowhead covered 3 m^2 (one half reversed); its normals (here the file's -z, against the
+    winding) and colours are kept. A convex square beside it stays as it was."""
+    import struct
+
+    corners = [(0, 0, 0), (2, 1, 0), (0, 2, 0), (1, 1, 0), (3, 0, 0), (4, 0, 0), (4, 1, 0), (3, 1, 0)]
+    quads = [(0, 1, 2, 3), (4, 5, 6, 7)]
+    head = (f"ply\nformat {'binary_little_endian' if binary else 'ascii'} 1.0\nelement vertex {len(corners)}\n"
+            "property float x\nproperty float y\nproperty float z\nproperty float nx\nproperty float ny\n"
+            "property float nz\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n"
+            f"element face {len(quads)}\nproperty list uchar int vertex_indices\nend_header\n").encode()
+    if binary:
+        body = b"".join(struct.pack("<6f3B", *c, 0, 0, -1, 255, 0, 0) for c in corners)
+        body += b"".join(struct.pack("<B4i", 4, *q) for q in quads)
+    else:
+        body = "".join(f"{x} {y} {z} 0 0 -1 255 0 0\n" for x, y, z in corners).encode()
+        body += "".join("4 " + " ".join(map(str, q)) + "\n" for q in quads).encode()
+    (tmp_path / "q.ply").write_bytes(head + body)
+    scene, messages = load_with_warnings(tmp_path / "q.ply")
+    m = scene.meshes[0]
+    area, facing = _area_and_facing(m)
+    assert area == pytest.approx(2.0) and facing == {1.0}, (area, facing)
+    assert np.allclose(m.normals, [0, 0, -1]) and np.allclose(m.colors, [1, 0, 0])
