@@ -995,10 +995,7 @@ def _ply_split_concave_quads(tm) -> None:
     if n == 0 or len(f) % 2 or not (np.array_equal(f[n:, 0], f[:n, 2]) and np.array_equal(f[n:, 2], f[:n, 0])):
         return
     q = np.concatenate([f[:n], f[n:, 1:2]], axis=1)
-    p = np.asarray(tm.vertices, np.float64)[q]
-    first = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-    second = np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 0])
-    bad = np.einsum("mc,mc->m", first, second) < 0
+    bad = _quads_folded(np.asarray(tm.vertices, np.float64)[q])
     if not bad.any():
         return
     had = "vertex_normals" in tm._cache.cache
@@ -1154,14 +1151,18 @@ def _obj_has_concave_polygon(text: bytes, positions: np.ndarray) -> bool:
         i = np.fromstring(b" ".join(b" ".join(q) for q in quads).decode("latin-1"), sep=" ", dtype=np.int64)
         i = i.reshape(-1, 4) - 1
         i = i[np.all((i >= 0) & (i < len(positions)), axis=1)]
-        p = positions[i]
-        # the split along corners 0 and 2 is right where its two triangles face the same way
-        first = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-        second = np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 0])
-        if np.any(np.einsum("mc,mc->m", first, second) < 0):
+        if np.any(_quads_folded(positions[i])):
             return True
     polygons = re.findall(rb"\n[ \t]*f[ \t]+((?:[^ \t\n]+[ \t]+){4,}[^ \t\n#]+)[ \t]*(?=\n|$)", text)
     return any(_polygon_triangles(w.split(), positions) is not None for w in polygons)
+
+
+def _quads_folded(p: np.ndarray) -> np.ndarray:
+    """(M,) bool: the quads (M, 4, 3) whose split along corners 0 and 2 is wrong, its two
+    triangles facing opposite ways (the quad is concave at corner 1 or 3)."""
+    first = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    second = np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 0])
+    return np.einsum("mc,mc->m", first, second) < 0
 
 
 def _reflex_corners(p: np.ndarray) -> np.ndarray:
