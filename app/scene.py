@@ -1180,7 +1180,10 @@ def _polygon_triangles(refs: list[bytes], positions: np.ndarray) -> list[list[by
     """A concave OBJ face (its references "v/vt/vn", absolute) as triangles that cover it, by ear
     clipping in the plane of its Newell normal (each triangle keeps the face's winding); None
     when it is convex (a fan from any corner is right) or refers to a vertex not there (an
-    error named later)."""
+    error named later). A corner at the same place as the one before it is left out (it has
+    no area, and its zero-length edge hid the turn there), and a corner at the same place as
+    one of an ear's does not block the ear (a face with a hole, written as one outline through
+    a cut there and back: `keyhole`)."""
     try:
         i = np.array([int(r.split(b"/", 1)[0]) for r in refs], np.int64) - 1
     except ValueError:
@@ -1188,6 +1191,10 @@ def _polygon_triangles(refs: list[bytes], positions: np.ndarray) -> list[list[by
     if i.min() < 0 or i.max() >= len(positions):
         return None
     p = positions[i]
+    keep = np.any(p != np.roll(p, 1, axis=0), axis=1)
+    if keep.sum() < 3:
+        return None
+    refs, p = [r for r, k in zip(refs, keep) if k], p[keep]
     if not _reflex_corners(p).any():
         return None
     normal = np.cross(p, np.roll(p, -1, axis=0)).sum(axis=0)
@@ -1196,20 +1203,21 @@ def _polygon_triangles(refs: list[bytes], positions: np.ndarray) -> list[list[by
     a /= np.linalg.norm(a)
     q = np.stack([p @ a, p @ np.cross(n, a)], axis=1)  # counter-clockwise seen along -n
 
-    def cross(o, u, w):
+    def cross(o, u, w):  # (w may be an array of corners)
         return (q[u, 0] - q[o, 0]) * (q[w, 1] - q[o, 1]) - (q[u, 1] - q[o, 1]) * (q[w, 0] - q[o, 0])
 
-    left, out = list(range(len(refs))), []
+    left, out, j = np.arange(len(refs)), [], 0
     while len(left) > 3:
         k = len(left)
-        for j in range(k):
-            o, u, w = left[j - 1], left[j], left[(j + 1) % k]
+        for step in range(k):  # (on from the last ear: each corner tried once between two ears)
+            m = (j + step) % k
+            o, u, w = left[m - 1], left[m], left[(m + 1) % k]
             if cross(o, u, w) <= 0:  # a reflex (or straight) corner is no ear
                 continue
-            if not any(cross(o, u, x) >= 0 and cross(u, w, x) >= 0 and cross(w, o, x) >= 0
-                       for x in left if x not in (o, u, w)):
+            x = left[(np.abs(q[left][:, None] - q[[o, u, w]][None]).sum(axis=2) > 0).all(axis=1)]
+            if not np.any((cross(o, u, x) >= 0) & (cross(u, w, x) >= 0) & (cross(w, o, x) >= 0)):
                 out.append([refs[o], refs[u], refs[w]])
-                del left[j]
+                left, j = np.delete(left, m), max(m - 1, 0)
                 break
         else:  # (self-intersecting: no ear) the rest as a fan, as trimesh would
             out += [[refs[left[0]], refs[left[m]], refs[left[m + 1]]] for m in range(1, len(left) - 1)]

@@ -28,6 +28,13 @@ def _area_and_facing(mesh):
     # an L of 6 corners, with texture coordinates and normals, by relative indices
     ("v 2 1 0\nv 1 1 0\nv 1 2 0\nv 0 2 0\nv 0 0 0\nv 2 0 0\nvt 0 0\nvn 0 0 1\n"
      "f -6/1/1 -5/1/1 -4/1/1 -3/1/1 -2/1/1 -1/1/1\n", 3.0),
+    # the L with a corner written twice (the same vertex, then another at the same place): its
+    # zero-length edge hid the notch's turn, and trimesh's fan covered the notch
+    ("v 2 1 0\nv 1 1 0\nv 1 2 0\nv 0 2 0\nv 0 0 0\nv 2 0 0\nf 1 2 2 3 4 5 6\n", 3.0),
+    ("v 2 1 0\nv 1 1 0\nv 1 1 0\nv 1 2 0\nv 0 2 0\nv 0 0 0\nv 2 0 0\nf 1 2 3 4 5 6 7\n", 3.0),
+    # a 4 x 4 square with a 2 x 2 hole, one outline through a cut to the hole and back (the cut's
+    # ends, written twice, blocked every ear at them: the rest was fanned, 24 m^2 both ways)
+    ("v 0 0 0\nv 4 0 0\nv 4 4 0\nv 0 4 0\nv 1 1 0\nv 1 3 0\nv 3 3 0\nv 3 1 0\nf 1 2 3 4 1 5 6 7 8 5\n", 12.0),
     # convex ones stay as they were
     ("v 0 0 0\nv 2 0 0\nv 3 1 0\nv 2 2 0\nv 0 2 0\nv -1 1 0\nf 1 2 3 4 5 6\n", 6.0),
 ])
