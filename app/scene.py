@@ -1110,13 +1110,31 @@ def _obj_checked(data: bytes) -> bytes:
 
 def _obj_split_concave(data: bytes, positions: np.ndarray) -> bytes:
     """OBJ text (indices absolute) with each concave face of more than 3 corners written as the
-    triangles that cover it (_polygon_triangles), the rest as it was."""
-    out = []
+    triangles that cover it (_polygon_triangles), the rest as it was. Quads are tried only where
+    trimesh's split is wrong (_quads_folded, over numpy: one concave quad among 160 000 made
+    each of them go through _polygon_triangles, 15 s more)."""
     # (a statement continued on the next line, `\` at its end, joined to it: as trimesh reads it)
-    for raw in data.replace(b"\\\r\n", b"").replace(b"\\\n", b"").splitlines():
+    out = data.replace(b"\\\r\n", b"").replace(b"\\\n", b"").splitlines()
+    faces = {}
+    for k, raw in enumerate(out):
         parts = raw.split(b"#", 1)[0].split()
-        split = _polygon_triangles(parts[1:], positions) if len(parts) > 4 and parts[0] == b"f" else None
-        out.append(raw if split is None else b"\n".join(b"f " + b" ".join(t) for t in split))
+        if len(parts) > 4 and parts[0] == b"f":
+            faces[k] = parts[1:]
+    quads = [k for k, refs in faces.items() if len(refs) == 4]
+    try:
+        i = np.array([[int(r.split(b"/", 1)[0]) for r in faces[k]] for k in quads], np.int64).reshape(-1, 4) - 1
+    except ValueError:  # (not a number: each one tried, and left for the error named later)
+        i = None
+    if i is not None:
+        inside = np.all((i >= 0) & (i < len(positions)), axis=1)
+        folded = inside.copy()
+        folded[inside] = _quads_folded(positions[i[inside]])
+        faces = {k: refs for k, refs in faces.items() if len(refs) > 4} | {quads[j]: faces[quads[j]] for j in
+                                                                           np.flatnonzero(folded)}
+    for k, refs in faces.items():
+        split = _polygon_triangles(refs, positions)
+        if split is not None:
+            out[k] = b"\n".join(b"f " + b" ".join(t) for t in split)
     return b"\n".join(out)
 
 

@@ -254,3 +254,25 @@ def test_ply_concave_quads(tmp_path, binary):
     area, facing = _area_and_facing(m)
     assert area == pytest.approx(2.0) and facing == {1.0}, (area, facing)
     assert np.allclose(m.normals, [0, 0, -1]) and np.allclose(m.colors, [1, 0, 0])
+
+
+def test_only_the_quads_split_wrongly_are_ear_clipped(tmp_path, monkeypatch):
+    """One concave quad among many: the others are not each run through the ear clipping (one
+    among 160 000 quads took 15 s more to load), and stay as they were."""
+    import app.scene as scene_module
+
+    tried = []
+    clip = scene_module._polygon_triangles
+    monkeypatch.setattr(scene_module, "_polygon_triangles", lambda refs, p: tried.append(refs) or clip(refs, p))
+    n = 30
+    x, y = np.meshgrid(np.arange(n + 1.0), np.arange(n + 1.0))
+    v = np.stack([x.ravel(), y.ravel(), np.zeros(x.size)], axis=1)
+    v[1] = (0.4, 0.6, 0)  # (the first quad concave at its second corner, where trimesh's split is wrong)
+    a = (np.arange(n)[:, None] * (n + 1) + np.arange(n)[None, :]).ravel() + 1
+    quads = np.stack([a, a + 1, a + n + 2, a + n + 1], axis=1)
+    (tmp_path / "g.obj").write_text("".join("v %g %g %g\n" % tuple(p) for p in v)
+                                    + "".join("f %d %d %d %d\n" % tuple(q) for q in quads))
+    scene, messages = load_with_warnings(tmp_path / "g.obj")
+    assert len(tried) <= 2, len(tried)  # (the folded quads: the concave one, its neighbour bent too)
+    got, facing = _area_and_facing(scene.meshes[0])
+    assert got == pytest.approx(n * n - 0.6) and facing == {1.0}, (got, facing)  # (the notch: 2 x 0.6 / 2)
