@@ -881,7 +881,7 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
                                                                      for k, (n, name) in got.items() if k in declared)
                    + " its header declares")
     if path.suffix.lower() == ".ply" and isinstance(loaded, trimesh.Trimesh):
-        _ply_split_concave_quads(loaded)
+        _ply_split_concave_quads(loaded, _ply_elements(path).get("face"))
     if path.suffix.lower() == ".stl":
         declared, got = _stl_triangles(path)
         if declared is not None and got < declared:  # (trimesh reads such a file as one without faces)
@@ -983,19 +983,24 @@ def _drop_unreadable_images(loaded, path: Path, warned: set) -> None:
                                   f"cannot be read ({type(exc).__name__}: {exc}): drawn without it", stacklevel=3)
 
 
-def _ply_split_concave_quads(tm) -> None:
+def _ply_split_concave_quads(tm, declared: int | None) -> None:
     """A PLY of quads alone, each split along its other diagonal where it is concave at its
     second or fourth corner: trimesh splits the n quads q as q[:, [0, 1, 2]] for its first n
-    triangles and q[:, [2, 3, 0]] for the next n (which this recognises, and otherwise leaves the
-    mesh as it is: a PLY of triangles and quads is left as trimesh split it), which for such a
-    quad covers what is outside it and reverses the winding there (as for an OBJ's quads,
-    _obj_has_concave_polygon)."""
+    triangles and q[:, [2, 3, 0]] for the next n (which this recognises, with the header's
+    `declared` face count n, and otherwise leaves the mesh as it is: a PLY of triangles, which
+    may come in that order, or of triangles and quads is left as trimesh split it), which for
+    such a quad covers what is outside it and reverses the winding there (as for an OBJ's quads,
+    _obj_has_concave_polygon). A quad convex in its plane whose halves face apart (bent by more
+    than 90 degrees along its 0-2 diagonal) stays too, as in an OBJ."""
     f = np.asarray(tm.faces)
     n = len(f) // 2
-    if n == 0 or len(f) % 2 or not (np.array_equal(f[n:, 0], f[:n, 2]) and np.array_equal(f[n:, 2], f[:n, 0])):
+    if n == 0 or declared != n or len(f) % 2 or not (np.array_equal(f[n:, 0], f[:n, 2])
+                                                     and np.array_equal(f[n:, 2], f[:n, 0])):
         return
     q = np.concatenate([f[:n], f[n:, 1:2]], axis=1)
-    bad = _quads_folded(np.asarray(tm.vertices, np.float64)[q])
+    p = np.asarray(tm.vertices, np.float64)[q]
+    bad = _quads_folded(p)
+    bad[bad] = _reflex_corners(p[bad])[:, [1, 3]].any(axis=1)
     if not bad.any():
         return
     had = "vertex_normals" in tm._cache.cache
@@ -1184,13 +1189,13 @@ def _quads_folded(p: np.ndarray) -> np.ndarray:
 
 
 def _reflex_corners(p: np.ndarray) -> np.ndarray:
-    """(K,) bool: the corners of a polygon (K, 3) that turn against its orientation (its Newell
-    normal): its concave corners."""
-    nxt = np.roll(p, -1, axis=0)
-    normal = np.cross(p, nxt).sum(axis=0)  # (Newell: twice the area vector)
-    edge_in, edge_out = p - np.roll(p, 1, axis=0), nxt - p
-    turn = np.cross(edge_in, edge_out) @ normal
-    scale = np.linalg.norm(edge_in, axis=1) * np.linalg.norm(edge_out, axis=1) * np.linalg.norm(normal)
+    """(..., K) bool: the corners of a polygon (..., K, 3) that turn against its orientation (its
+    Newell normal): its concave corners."""
+    nxt = np.roll(p, -1, axis=-2)
+    normal = np.cross(p, nxt).sum(axis=-2, keepdims=True)  # (Newell: twice the area vector)
+    edge_in, edge_out = p - np.roll(p, 1, axis=-2), nxt - p
+    turn = (np.cross(edge_in, edge_out) * normal).sum(axis=-1)
+    scale = np.linalg.norm(edge_in, axis=-1) * np.linalg.norm(edge_out, axis=-1) * np.linalg.norm(normal, axis=-1)
     return turn < -1e-9 * scale
 
 

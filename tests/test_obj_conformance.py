@@ -276,3 +276,20 @@ def test_only_the_quads_split_wrongly_are_ear_clipped(tmp_path, monkeypatch):
     assert len(tried) <= 2, len(tried)  # (the folded quads: the concave one, its neighbour bent too)
     got, facing = _area_and_facing(scene.meshes[0])
     assert got == pytest.approx(n * n - 0.6) and facing == {1.0}, (got, facing)  # (the notch: 2 x 0.6 / 2)
+
+
+@pytest.mark.parametrize("faces", ["3 0 1 2\n3 2 3 0\n", "4 0 1 2 3\n"])
+def test_ply_folds_stay_as_written(tmp_path, faces):
+    """Two triangles (0, 1, 2), (2, 3, 0) as a PLY of triangles writes them (trimesh's order for
+    split quads), and a quad convex in its plane, both folded along 0-2 to a ridge sharper than
+    90 degrees: their halves face apart, but they are no concave quads, and were resplit along
+    1-3 into another surface (a valley)."""
+    corners = [(0, 0, 0), (1, 1, -2), (0, 2, 0), (-1, 1, -2)]
+    (tmp_path / "f.ply").write_text(
+        f"ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+        f"element face {faces.count(chr(10))}\nproperty list uchar int vertex_indices\nend_header\n"
+        + "".join("%g %g %g\n" % c for c in corners) + faces)
+    m = load_scene(tmp_path / "f.ply").meshes[0]
+    assert sorted(sorted(map(tuple, t)) for t in m.positions[m.indices].round(6).tolist()) == \
+        sorted(sorted(corners[k] for k in t) for t in ((0, 1, 2), (2, 3, 0)))
+
