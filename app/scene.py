@@ -881,6 +881,7 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
                                                                      for k, (n, name) in got.items() if k in declared)
                    + " its header declares")
     if path.suffix.lower() == ".ply" and isinstance(loaded, trimesh.Trimesh):
+        _ply_face_colours_per_triangle(loaded)
         _ply_split_concave_quads(loaded, _ply_elements(path).get("face"))
     if path.suffix.lower() == ".stl":
         declared, got = _stl_triangles(path)
@@ -981,6 +982,26 @@ def _drop_unreadable_images(loaded, path: Path, warned: set) -> None:
                 if getattr(mat, "name", None) not in warned:
                     warnings.warn(f"{path.name}: material {getattr(mat, 'name', None) or '?'!r}: its {slot} image "
                                   f"cannot be read ({type(exc).__name__}: {exc}): drawn without it", stacklevel=3)
+
+
+def _ply_face_colours_per_triangle(tm) -> None:
+    """A PLY's colours per face given to the triangles trimesh splits its quads and larger
+    polygons into (it keeps one colour per face of the file, which then matched no triangle and
+    was left out: the default albedo), in trimesh's order: the triangles, then the quads' first
+    halves, their second halves, the larger polygons' fans (geometry.triangulate_quads)."""
+    visual, raw = tm.visual, (tm.metadata.get("_ply_raw") or {}).get("face", {}).get("data")
+    if getattr(visual, "kind", None) != "face" or not isinstance(raw, dict):
+        return
+    colours = np.asarray(visual.face_colors)
+    corners = next((raw[k] for k in ("vertex_indices", "vertex_index") if k in raw), None)
+    if corners is None or len(colours) != len(corners) or len(colours) == len(tm.faces):
+        return
+    lengths = np.array([len(c) for c in corners])
+    face = np.arange(len(lengths))
+    source = np.concatenate([face[lengths == 3], face[lengths == 4], face[lengths == 4],
+                             np.repeat(face[lengths > 4], np.maximum(lengths[lengths > 4] - 2, 0))])
+    if len(source) == len(tm.faces):
+        visual.face_colors = colours[source]
 
 
 def _ply_split_concave_quads(tm, declared: int | None) -> None:

@@ -293,3 +293,28 @@ def test_ply_folds_stay_as_written(tmp_path, faces):
     assert sorted(sorted(map(tuple, t)) for t in m.positions[m.indices].round(6).tolist()) == \
         sorted(sorted(corners[k] for k in t) for t in ((0, 1, 2), (2, 3, 0)))
 
+
+@pytest.mark.parametrize("polygons", [[4, 4], [4, 3, 5, 4]])
+def test_ply_face_colours_of_quads_and_polygons(tmp_path, polygons):
+    """A PLY's colours per face on quads and larger polygons (MeshLab's quad meshes): trimesh
+    kept one colour per face of the file for its twice as many triangles, so none were used."""
+    rng = np.random.default_rng(1)
+    corners, faces = [], []
+    for k, size in enumerate(polygons):  # (each face convex, 3 m to the right of the one before)
+        a = 2 * np.pi * np.arange(size) / size
+        faces.append(list(range(len(corners), len(corners) + size)))
+        corners += [(3.0 * k + np.cos(t), np.sin(t), 0.0) for t in a]
+    colours = rng.integers(0, 256, (len(faces), 3))
+    (tmp_path / "c.ply").write_text(
+        f"ply\nformat ascii 1.0\nelement vertex {len(corners)}\nproperty float x\nproperty float y\nproperty float z\n"
+        f"element face {len(faces)}\nproperty list uchar int vertex_indices\nproperty uchar red\n"
+        "property uchar green\nproperty uchar blue\nend_header\n" + "".join("%g %g %g\n" % c for c in corners)
+        + "".join(f"{len(f)} {' '.join(map(str, f))} {r} {g} {b}\n" for f, (r, g, b) in zip(faces, colours)))
+    scene, messages = load_with_warnings(tmp_path / "c.ply")
+    m = scene.meshes[0]
+    assert messages == [] and m.colors is not None and np.allclose(m.albedo, 1.0)
+    from app.scene import srgb_to_linear
+
+    face = np.round(m.positions[m.indices].mean(axis=1)[:, 0] / 3.0).astype(int)
+    assert len(m.indices) == sum(n - 2 for n in polygons)
+    assert np.allclose(m.colors[m.indices[:, 0]], srgb_to_linear(colours[face] / 255.0), atol=1e-6)
