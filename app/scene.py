@@ -885,7 +885,8 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
         _ply_split_concave_quads(loaded, _ply_elements(path).get("face"))
     if path.suffix.lower() == ".stl":
         declared, got = _stl_triangles(path)
-        if declared is not None and got < declared:  # (trimesh reads such a file as one without faces)
+        # (trimesh reads such a file as one without faces; a text STL it reads is not one)
+        if declared is not None and got < declared and not len(getattr(loaded, "faces", ())):
             c.fail(key, f"{path.name}: truncated: {got} of the {declared} triangles its binary STL header declares")
     if bare is not None:
         cam = _file_camera(gltf.camera(doc, path))
@@ -1035,11 +1036,15 @@ def _ply_split_concave_quads(tm, declared: int | None) -> None:
 
 def _stl_triangles(path: Path) -> tuple[int | None, int]:
     """(the triangle count a binary STL's header declares, how many whole ones follow it);
-    (None, 0) for a text STL ("solid" and a "facet" near the start)."""
+    (None, 0) for a text STL ("solid" at the start, after any blanks or byte order mark, and a
+    "facet" near it or "endsolid" at the end)."""
     with open(path, "rb") as fh:
-        head = fh.read(1024)
+        head = fh.read(4096)
+        fh.seek(max(path.stat().st_size - 256, 0))
+        tail = fh.read()
     size = path.stat().st_size
-    if size < 84 or (head[:5].lower() == b"solid" and b"facet" in head):
+    text = head.removeprefix(UTF8_BOM).lstrip()[:5].lower() == b"solid" and (b"facet" in head or b"endsolid" in tail)
+    if size < 84 or text:
         return None, 0
     return int(np.frombuffer(head[80:84], "<u4")[0]), (size - 84) // 50
 

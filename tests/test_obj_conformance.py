@@ -318,3 +318,14 @@ def test_ply_face_colours_of_quads_and_polygons(tmp_path, polygons):
     face = np.round(m.positions[m.indices].mean(axis=1)[:, 0] / 3.0).astype(int)
     assert len(m.indices) == sum(n - 2 for n in polygons)
     assert np.allclose(m.colors[m.indices[:, 0]], srgb_to_linear(colours[face] / 255.0), atol=1e-6)
+
+
+@pytest.mark.parametrize("start", ["\n", "  ", "\ufeff", "solid " + "n" * 1100 + "\n"])
+def test_a_text_stl_is_no_truncated_binary_one(tmp_path, start):
+    """A text STL that starts with a blank line, an indent, a byte order mark, or a long solid
+    name (no "facet" in its first 1024 bytes) was taken for a binary one and failed as truncated
+    ('0 of the 807416096 triangles'); trimesh reads it."""
+    tri = "facet normal 0 0 1\n outer loop\n  vertex 0 0 0\n  vertex 1 0 0\n  vertex 0 1 0\n endloop\nendfacet\n"
+    head = start if start.startswith("solid") else start + "solid x\n"
+    (tmp_path / "t.stl").write_text(head + tri * 2 + "endsolid x\n", encoding="utf-8")
+    assert len(load_scene(tmp_path / "t.stl").meshes[0].indices) == 2
