@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import io
 import math
+import os
 import tomllib
 import warnings
 from dataclasses import dataclass, field
@@ -786,10 +787,11 @@ def _primitive_uvs(v: np.ndarray, n: np.ndarray) -> np.ndarray:
 
 
 def _smooth_normals(v: np.ndarray, f: np.ndarray):
-    """(vertices, faces, normals, source): normals averaged across edges under 30 degrees, the
-    vertices split along sharper ones; source[i] is the input vertex that output vertex i copies,
-    to carry the per-vertex attributes along (trimesh's smooth_shade re-indexes the vertices
-    component by component, and reorders the faces by component)."""
+    """(vertices, faces, normals, source, order): normals averaged across edges under 30 degrees,
+    the vertices split along sharper ones; source[i] is the input vertex that output vertex i
+    copies, to carry the per-vertex attributes along, order[j] the input face of output face j
+    (trimesh's smooth_shade re-indexes the vertices component by component, and reorders the
+    faces by component)."""
     import trimesh
 
     tm = trimesh.graph.smooth_shade(trimesh.Trimesh(v, f, process=False), angle=math.radians(30), facet_minarea=None)
@@ -800,7 +802,7 @@ def _smooth_normals(v: np.ndarray, f: np.ndarray):
         tm, faces, order = _flat(trimesh.Trimesh(v, f, process=False)), np.arange(f.size).reshape(-1, 3), np.arange(len(f))
     source = np.minimum(np.arange(len(tm.vertices)), len(v) - 1)  # (vertices no face uses stay where they are)
     source[faces.reshape(-1)] = f[order].reshape(-1)
-    return np.asarray(tm.vertices, np.float64), faces, np.asarray(tm.vertex_normals, np.float64), source
+    return np.asarray(tm.vertices, np.float64), faces, np.asarray(tm.vertex_normals, np.float64), source, order
 
 
 def _flat(tm):
@@ -878,6 +880,14 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
             c.fail(key, f"{path.name}: truncated: " + " and ".join(f"{n} of the {declared[k]} {name}"
                                                                      for k, (n, name) in got.items() if k in declared)
                    + " its header declares")
+    if path.suffix.lower() == ".ply" and isinstance(loaded, trimesh.Trimesh):
+        _ply_face_colours_per_triangle(loaded)
+        _ply_split_concave_quads(loaded, _ply_elements(path).get("face"))
+    if path.suffix.lower() == ".stl":
+        declared, got = _stl_triangles(path)
+        # (trimesh reads such a file as one without faces; a text STL it reads is not one)
+        if declared is not None and got < declared and not len(getattr(loaded, "faces", ())):
+            c.fail(key, f"{path.name}: truncated: {got} of the {declared} triangles its binary STL header declares")
     if bare is not None:
         cam = _file_camera(gltf.camera(doc, path))
         if cam is not None:
@@ -912,6 +922,16 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
     else:
         parts = []
         dropped.append(f"{path.name!r} ({_NOT_TRIANGLES.get(type(loaded).__name__, type(loaded).__name__)})")
+    if fixed is not None:
+        # an OBJ's `l` and `p` statements and free-form curves and surfaces: trimesh leaves them
+        # out in silence, and reads a file of nothing else as a point cloud of its vertices
+        # ("only ... (points)" for lines)
+        import re
+
+        found = re.findall(rb"\n[ \t]*(l|p|curv|surf)[ \t]", b"\n" + fixed)
+        elements = [f"`{k.decode()}` ({name}) x {found.count(k)}" for k, name in (
+            (b"l", "lines"), (b"p", "points"), (b"curv", "free-form curves"), (b"surf", "free-form surfaces")) if k in found]
+        dropped = elements if elements and not any(len(tm.faces) for tm in parts) else dropped + elements
     shown = ", ".join(dropped[:6]) + (" ..." if len(dropped) > 6 else "")
     if dropped and any(len(tm.faces) for tm in parts):
         warnings.warn(f"{path.name}: {len(dropped)} part(s) are not triangles and are left out: {shown}", stacklevel=3)
@@ -965,6 +985,70 @@ def _drop_unreadable_images(loaded, path: Path, warned: set) -> None:
                                   f"cannot be read ({type(exc).__name__}: {exc}): drawn without it", stacklevel=3)
 
 
+def _ply_face_colours_per_triangle(tm) -> None:
+    """A PLY's colours per face given to the triangles trimesh splits its quads and larger
+    polygons into (it keeps one colour per face of the file, which then matched no triangle and
+    was left out: the default albedo), in trimesh's order: the triangles, then the quads' first
+    halves, their second halves, the larger polygons' fans (geometry.triangulate_quads)."""
+    visual, raw = tm.visual, (tm.metadata.get("_ply_raw") or {}).get("face", {}).get("data")
+    if getattr(visual, "kind", None) != "face" or not isinstance(raw, dict):
+        return
+    colours = np.asarray(visual.face_colors)
+    corners = next((raw[k] for k in ("vertex_indices", "vertex_index") if k in raw), None)
+    if corners is None or len(colours) != len(corners) or len(colours) == len(tm.faces):
+        return
+    lengths = np.array([len(c) for c in corners])
+    face = np.arange(len(lengths))
+    source = np.concatenate([face[lengths == 3], face[lengths == 4], face[lengths == 4],
+                             np.repeat(face[lengths > 4], np.maximum(lengths[lengths > 4] - 2, 0))])
+    if len(source) == len(tm.faces):
+        visual.face_colors = colours[source]
+
+
+def _ply_split_concave_quads(tm, declared: int | None) -> None:
+    """A PLY of quads alone, each split along its other diagonal where it is concave at its
+    second or fourth corner: trimesh splits the n quads q as q[:, [0, 1, 2]] for its first n
+    triangles and q[:, [2, 3, 0]] for the next n (which this recognises, with the header's
+    `declared` face count n, and otherwise leaves the mesh as it is: a PLY of triangles, which
+    may come in that order, or of triangles and quads is left as trimesh split it), which for
+    such a quad covers what is outside it and reverses the winding there (as for an OBJ's quads,
+    _obj_has_concave_polygon). A quad convex in its plane whose halves face apart (bent by more
+    than 90 degrees along its 0-2 diagonal) stays too, as in an OBJ."""
+    f = np.asarray(tm.faces)
+    n = len(f) // 2
+    if n == 0 or declared != n or len(f) % 2 or not (np.array_equal(f[n:, 0], f[:n, 2])
+                                                     and np.array_equal(f[n:, 2], f[:n, 0])):
+        return
+    q = np.concatenate([f[:n], f[n:, 1:2]], axis=1)
+    p = np.asarray(tm.vertices, np.float64)[q]
+    bad = _quads_folded(p)
+    bad[bad] = _reflex_corners(p[bad])[:, [1, 3]].any(axis=1)
+    if not bad.any():
+        return
+    had = "vertex_normals" in tm._cache.cache
+    normals = np.asarray(tm.vertex_normals) if had else None
+    out = f.copy()
+    out[:n][bad], out[n:][bad] = q[bad][:, [1, 2, 3]], q[bad][:, [3, 0, 1]]
+    tm.faces = out
+    if had:  # (setting the faces clears the file's normals from trimesh's cache)
+        tm._cache["vertex_normals"] = normals
+
+
+def _stl_triangles(path: Path) -> tuple[int | None, int]:
+    """(the triangle count a binary STL's header declares, how many whole ones follow it);
+    (None, 0) for a text STL ("solid" at the start, after any blanks or byte order mark, and a
+    "facet" near it or "endsolid" at the end)."""
+    with open(path, "rb") as fh:
+        head = fh.read(4096)
+        fh.seek(max(path.stat().st_size - 256, 0))
+        tail = fh.read()
+    size = path.stat().st_size
+    text = head.removeprefix(UTF8_BOM).lstrip()[:5].lower() == b"solid" and (b"facet" in head or b"endsolid" in tail)
+    if size < 84 or text:
+        return None, 0
+    return int(np.frombuffer(head[80:84], "<u4")[0]), (size - 84) // 50
+
+
 def _ply_elements(path: Path) -> dict[str, int]:
     """A PLY header's element counts ({"vertex": N, "face": M, ...}); {} when it has none."""
     out = {}
@@ -1008,7 +1092,8 @@ def _obj_checked(data: bytes) -> bytes:
     McGuire archive's Cornell box has both) and fails on a comment after a vertex or a face
     (`f 1 2 3 # quad half`), skips indented statements (`  v 1 0 0`) and reads a file with
     classic Mac OS line ends (CR alone) as one line, which tinyobjloader and Blender read. Relative indices are made absolute, tabs spaces, such comments and
-    indents dropped.
+    indents dropped (and a usemtl name's runs of spaces made one, as trimesh reads
+    newmtl names).
     """
     import re
 
@@ -1024,10 +1109,12 @@ def _obj_checked(data: bytes) -> bytes:
         raise ValueError(f"line {number}: {short.group().strip().decode('latin-1')[:60]!r}: a vertex needs x, y and z")
     fixed = None
     if (cr_only or b"\t" in data or b"\n " in text or re.search(rb"\n[flp] [^\n]*[ /]-", text)
-            or re.search(rb"\n(?:v[tn]?|[flp])[ \t][^\n#]*#", text)):
+            or re.search(rb"\n(?:v[tn]?|[flp])[ \t][^\n#]*#", text)
+            or re.search(rb"\nusemtl [^\n]*\S  +\S", text)):  # (a material name of two spaces in a row: one)
         counts = [0, 0, 0]
         out = []
-        for raw in data.splitlines():
+        # (a statement continued on the next line, `\` at its end, joined to it: as trimesh reads it)
+        for raw in data.replace(b"\\\r\n", b"").replace(b"\\\n", b"").splitlines():
             parts = raw.split()
             if parts and (parts[0] in OBJ_ELEMENTS or parts[0] in (b"f", b"l", b"p")):
                 parts = raw.split(b"#", 1)[0].split()  # (no number or index holds a "#")
@@ -1045,7 +1132,147 @@ def _obj_checked(data: bytes) -> bytes:
         text = b"\n" + fixed.replace(b"\\\n", b"")
     if not _obj_indices_in_range(text):
         raise ValueError(_obj_index_error(data) or "a face index is out of range")
-    return data if fixed is None else fixed
+    out = data if fixed is None else fixed
+    positions = _obj_positions(text) if re.search(rb"\n[ \t]*f[ \t]+(?:[^ \t\n]+[ \t]+){3}[^ \t\n#]", text) else None
+    if positions is not None and _obj_has_concave_polygon(text, positions):
+        out = _obj_split_concave(out, positions)
+    return out
+
+
+def _obj_split_concave(data: bytes, positions: np.ndarray) -> bytes:
+    """OBJ text (indices absolute) with each concave face of more than 3 corners written as the
+    triangles that cover it (_polygon_triangles), the rest as it was. Quads are tried only where
+    trimesh's split is wrong (_quads_folded, over numpy: one concave quad among 160 000 made
+    each of them go through _polygon_triangles, 15 s more)."""
+    # (a statement continued on the next line, `\` at its end, joined to it: as trimesh reads it)
+    out = data.replace(b"\\\r\n", b"").replace(b"\\\n", b"").splitlines()
+    faces = {}
+    for k, raw in enumerate(out):
+        parts = raw.split(b"#", 1)[0].split()
+        if len(parts) > 4 and parts[0] == b"f":
+            faces[k] = parts[1:]
+    quads = [k for k, refs in faces.items() if len(refs) == 4]
+    try:
+        i = np.array([[int(r.split(b"/", 1)[0]) for r in faces[k]] for k in quads], np.int64).reshape(-1, 4) - 1
+    except ValueError:  # (not a number: each one tried, and left for the error named later)
+        i = None
+    if i is not None:
+        inside = np.all((i >= 0) & (i < len(positions)), axis=1)
+        folded = inside.copy()
+        folded[inside] = _quads_folded(positions[i[inside]])
+        faces = {k: refs for k, refs in faces.items() if len(refs) > 4} | {quads[j]: faces[quads[j]] for j in
+                                                                           np.flatnonzero(folded)}
+    for k, refs in faces.items():
+        split = _polygon_triangles(refs, positions)
+        if split is not None:
+            out[k] = b"\n".join(b"f " + b" ".join(t) for t in split)
+    return b"\n".join(out)
+
+
+def _obj_positions(text: bytes) -> np.ndarray | None:
+    """The (N, 3) float64 positions of OBJ text as trimesh reads it (each statement after a
+    "\n"), in order; None when a `v` line's first three values are not numbers (that error is
+    named later) or there are no vertices."""
+    import re
+
+    found = re.findall(rb"\n[ \t]*v[ \t]+([^ \t\r\n#]+[ \t]+[^ \t\r\n#]+[ \t]+[^ \t\r\n#]+)", text)
+    if not found:
+        return None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # (numpy warns, or raises, at what it cannot parse)
+        try:
+            flat = np.fromstring(b" ".join(found).decode("latin-1"), sep=" ")
+        except ValueError:
+            return None
+    return flat.reshape(-1, 3) if flat.size == 3 * len(found) else None
+
+
+def _obj_has_concave_polygon(text: bytes, positions: np.ndarray) -> bool:
+    """Whether a face of OBJ text (as trimesh reads it, indices absolute) of more than 3 corners
+    is concave where trimesh's split is wrong: it splits a quad along its first and third
+    corners and fans a larger polygon from its first, which for a concave one covers what is
+    outside it (and reverses the winding there). Quads over numpy, larger polygons one by one."""
+    import re
+
+    quads = re.findall(rb"\n[ \t]*f[ \t]+(\d+)[^ \t\n]*[ \t]+(\d+)[^ \t\n]*[ \t]+(\d+)[^ \t\n]*[ \t]+(\d+)[^ \t\n]*"
+                       rb"[ \t]*(?=\n|$)", text)
+    if quads:
+        i = np.fromstring(b" ".join(b" ".join(q) for q in quads).decode("latin-1"), sep=" ", dtype=np.int64)
+        i = i.reshape(-1, 4) - 1
+        i = i[np.all((i >= 0) & (i < len(positions)), axis=1)]
+        if np.any(_quads_folded(positions[i])):
+            return True
+    polygons = re.findall(rb"\n[ \t]*f[ \t]+((?:[^ \t\n]+[ \t]+){4,}[^ \t\n#]+)[ \t]*(?=\n|$)", text)
+    return any(_polygon_triangles(w.split(), positions) is not None for w in polygons)
+
+
+def _quads_folded(p: np.ndarray) -> np.ndarray:
+    """(M,) bool: the quads (M, 4, 3) whose split along corners 0 and 2 is wrong, its two
+    triangles facing opposite ways (the quad is concave at corner 1 or 3)."""
+    first = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    second = np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 0])
+    return np.einsum("mc,mc->m", first, second) < 0
+
+
+def _reflex_corners(p: np.ndarray) -> np.ndarray:
+    """(..., K) bool: the corners of a polygon (..., K, 3) that turn against its orientation (its
+    Newell normal): its concave corners."""
+    nxt = np.roll(p, -1, axis=-2)
+    normal = np.cross(p, nxt).sum(axis=-2, keepdims=True)  # (Newell: twice the area vector)
+    edge_in, edge_out = p - np.roll(p, 1, axis=-2), nxt - p
+    turn = (np.cross(edge_in, edge_out) * normal).sum(axis=-1)
+    scale = np.linalg.norm(edge_in, axis=-1) * np.linalg.norm(edge_out, axis=-1) * np.linalg.norm(normal, axis=-1)
+    return turn < -1e-9 * scale
+
+
+def _polygon_triangles(refs: list[bytes], positions: np.ndarray) -> list[list[bytes]] | None:
+    """A concave OBJ face (its references "v/vt/vn", absolute) as triangles that cover it, by ear
+    clipping in the plane of its Newell normal (each triangle keeps the face's winding); None
+    when it is convex (a fan from any corner is right) or refers to a vertex not there (an
+    error named later). A corner at the same place as the one before it is left out (it has
+    no area, and its zero-length edge hid the turn there), and a corner at the same place as
+    one of an ear's does not block the ear (a face with a hole, written as one outline through
+    a cut there and back: `keyhole`)."""
+    try:
+        i = np.array([int(r.split(b"/", 1)[0]) for r in refs], np.int64) - 1
+    except ValueError:
+        return None
+    if i.min() < 0 or i.max() >= len(positions):
+        return None
+    p = positions[i]
+    keep = np.any(p != np.roll(p, 1, axis=0), axis=1)
+    if keep.sum() < 3:
+        return None
+    refs, p = [r for r, k in zip(refs, keep) if k], p[keep]
+    if not _reflex_corners(p).any():
+        return None
+    normal = np.cross(p, np.roll(p, -1, axis=0)).sum(axis=0)
+    n = normal / max(float(np.linalg.norm(normal)), 1e-300)
+    a = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+    a /= np.linalg.norm(a)
+    q = np.stack([p @ a, p @ np.cross(n, a)], axis=1)  # counter-clockwise seen along -n
+
+    def cross(o, u, w):  # (w may be an array of corners)
+        return (q[u, 0] - q[o, 0]) * (q[w, 1] - q[o, 1]) - (q[u, 1] - q[o, 1]) * (q[w, 0] - q[o, 0])
+
+    left, out, j = np.arange(len(refs)), [], 0
+    while len(left) > 3:
+        k = len(left)
+        for step in range(k):  # (on from the last ear: each corner tried once between two ears)
+            m = (j + step) % k
+            o, u, w = left[m - 1], left[m], left[(m + 1) % k]
+            if cross(o, u, w) <= 0:  # a reflex (or straight) corner is no ear
+                continue
+            x = left[(np.abs(q[left][:, None] - q[[o, u, w]][None]).sum(axis=2) > 0).all(axis=1)]
+            if not np.any((cross(o, u, x) >= 0) & (cross(u, w, x) >= 0) & (cross(w, o, x) >= 0)):
+                out.append([refs[o], refs[u], refs[w]])
+                left, j = np.delete(left, m), max(m - 1, 0)
+                break
+        else:  # (self-intersecting: no ear) the rest as a fan, as trimesh would
+            out += [[refs[left[0]], refs[left[m]], refs[left[m + 1]]] for m in range(1, len(left) - 1)]
+            return out
+    out.append([refs[x] for x in left])
+    return out
 
 
 def _obj_indices_in_range(text: bytes) -> bool:
@@ -1149,11 +1376,20 @@ def _mtl_libraries(path: Path, data: bytes) -> tuple[list[str], set[str]]:
             parts = line.split(None, 1)
             name = parts[1].strip() if len(parts) > 1 else ""
             if name and parts[0] == "usemtl":
-                used.add(name)
+                used.add(" ".join(name.split()))  # (as newmtl names are read, by trimesh and _mtl_statements)
             elif name and parts[0] == "mtllib":
                 whole = (path.parent / name.replace("\\", "/")).is_file()
                 libs += [n for n in ([name] if whole else name.split()) if n not in libs]
     return libs, used
+
+
+def _mtl_lines(data: bytes) -> list[str]:
+    """An MTL's lines (as UTF-8, as_utf8) without their comments: from a "#" at a line's start or
+    after a space to its end (`Kd 0.8 0.8 0.8  # grey`; trimesh read that Kd as no colour, and
+    an emission `Ke 17 12 4 # lamp` as none)."""
+    import re
+
+    return [re.sub(r"(^|[ \t])#.*", "", line) for line in as_utf8(data).decode("utf-8").splitlines()]
 
 
 def _mtl_statements(path: Path, libs: list[str]):
@@ -1165,14 +1401,14 @@ def _mtl_statements(path: Path, libs: list[str]):
         if not file.is_file():
             continue
         current = None
-        for line in as_utf8(file.read_bytes()).decode("utf-8").splitlines():
+        for line in _mtl_lines(file.read_bytes()):
             parts = line.split()
             if len(parts) < 2:
                 continue
-            if parts[0] == "newmtl":
+            if parts[0].lower() == "newmtl":  # (keywords in any case, as trimesh reads them)
                 current = " ".join(parts[1:])
                 yield lib, current, None, {}, ""
-            elif parts[0].lower().startswith("map_") or parts[0].lower() in ("bump", "norm", "disp", "decal", "refl"):
+            elif _is_mtl_map(parts[0]):
                 yield (lib, current, parts[0]) + _mtl_map(parts[1:])
             elif parts[0].lower() == "kd" and current is not None:  # (as trimesh: any case, in a material)
                 yield lib, current, "Kd", {}, " ".join(parts[1:])
@@ -1215,8 +1451,8 @@ def _warn_missing_materials(path: Path, libs: list[str], used: set[str], stateme
             continue
         for o in _mtl_options_not_applied(keyword, opts):
             unused.setdefault(lib, {}).setdefault(f"{keyword} {o}", []).append(current)
-        file = (path.parent / lib.replace("\\", "/")).parent / ref
-        if keyword.lower() == "map_kd" and not file.is_file():
+        file = _mtl_file(path, lib, ref)
+        if keyword.lower() == "map_kd" and file is None:
             warnings.warn(f"{lib}: material {current!r}: map_Kd {ref!r} not found; untextured", stacklevel=3)
         elif keyword.lower() == "map_kd":
             from PIL import Image
@@ -1275,7 +1511,10 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     visual = tm.visual
     uv = getattr(visual, "uv", None)
     if uv is not None and len(uv) == len(v):
-        uvs = np.asarray(uv, np.float32)
+        uvs = np.asarray(uv, np.float32).reshape(len(v), -1)
+        if uvs.shape[1] < 2:  # OBJ `vt u` (v is optional, 0): trimesh keeps one column, drawn as garbage
+            uvs = np.concatenate([uvs, np.zeros((len(v), 2 - uvs.shape[1]), np.float32)], axis=1)
+        uvs = np.ascontiguousarray(uvs[:, :2])
     albedo, texture, colors = _material(visual, linear_colours=path.suffix.lower() in (".glb", ".gltf"))
     mat = getattr(visual, "material", None)
     if mat is not None and not hasattr(mat, "alphaMode") and not hasattr(mat, "_name"):
@@ -1284,6 +1523,23 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
         albedo, texture, mat = np.array(DEFAULT_ALBEDO), None, None
     if colors is not None and len(colors) != len(v):
         colors = None
+    if texture is not None and uvs is None and path.suffix.lower() == ".obj":
+        # (drawn, it was the texel at uv (0, 0) all over; the path-traced reference leaves it out)
+        warnings.warn(f"{path.name}: material {getattr(mat, 'name', None) or '?'!r} has a map_Kd but the mesh has no "
+                      "texture coordinates (vt), or not on every face: drawn without it", stacklevel=3)
+        texture = None
+    face_colours = None
+    if getattr(visual, "kind", None) == "face" and len(visual.face_colors) == len(f):
+        # a PLY's (or OFF's) colour per face, 8-bit sRGB: each face's corners get it (below)
+        face_colours = srgb_to_linear(np.asarray(visual.face_colors)[:, :3] / 255.0).astype(np.float32)
+        albedo = np.ones(3)
+    if mat is not None and path.suffix.lower() == ".obj":
+        # MTL Kd as written (trimesh keeps 8 bits: Kd 0.001 was 0, "Kd 0.5" alone, g and b being
+        # r, the default albedo); a material without Kd: trimesh's 0.4 grey before, now the
+        # default albedo, or white under its map_Kd (the map is the colour)
+        kd = ((mtl_ext or {}).get(getattr(mat, "name", None)) or {}).get("kd")
+        albedo = np.clip(np.array(kd, np.float64), 0.0, 1.0) if kd is not None else \
+            (np.ones(3) if texture is not None else np.array(DEFAULT_ALBEDO))
     if not has_normals and path.suffix.lower() in (".glb", ".gltf"):
         # glTF: "When normals are not specified, client implementations MUST calculate flat
         # normals" (3.7.2.1): one vertex per corner, each with its face's normal
@@ -1296,10 +1552,16 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     elif not has_normals:
         # no normals in the file: smooth only across edges under 30 degrees, keep hard edges hard;
         # the vertices split along hard edges keep their per-vertex attributes (uvs, colours)
-        v, f, n, source = _smooth_normals(v, f)
+        v, f, n, source, order = _smooth_normals(v, f)
         uvs = None if uvs is None else uvs[source]
         colors = None if colors is None else colors[source]
+        face_colours = None if face_colours is None else face_colours[order]
     n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-20)
+    if face_colours is not None:  # (trimesh's face colours were left out: the default albedo)
+        corner = f.reshape(-1)
+        v, n, f = v[corner], n[corner], np.arange(len(corner)).reshape(-1, 3)
+        uvs = None if uvs is None else uvs[corner]
+        colors = np.repeat(face_colours, 3, axis=0)
 
     # glTF: its material extensions; OBJ: its MTL maps' placement (_mtl_texture_options)
     mext = (gltf_ext or {}).get(getattr(mat, "name", None), {}) if hasattr(mat, "alphaMode") else \
@@ -1380,7 +1642,7 @@ def _mtl_texture_options(path: Path, statements: list) -> dict[str, dict]:
     """An OBJ's materials' texture placement from the map statements of its libraries
     (_mtl_statements): {material: {"uv_transform": 3 x 3 matrix (as a glTF texture transform: on
     uvs with v down), "sampler": clamped, "colour_options": its map_Kd's options when they have a
-    -mm (_mm_8bit)}}. The MTL
+    -mm (_mm_8bit), "kd": its Kd as written (trimesh keeps 8 bits of it)}}. The MTL
     specification's -s (scale) and -o (origin offset) give uv' = s uv + o; -clamp on maps one copy
     (clamped to the edge) instead of repeating it. The options of map_Kd, else of the material's
     first map that has any, apply to all its maps (a mesh has one set of uvs): other maps that
@@ -1391,7 +1653,12 @@ def _mtl_texture_options(path: Path, statements: list) -> dict[str, dict]:
     differ: dict[str, list] = {}
     out: dict[str, dict] = {}
     for lib, material, keyword, opts, _ref in statements:
-        if material is None or keyword is None or keyword == "Kd":
+        if keyword == "Kd" and material is not None:
+            kd = _floats(_ref.split())
+            if kd and all(math.isfinite(x) for x in kd):  # (the rest warned of: _warn_missing_materials)
+                out.setdefault(material, {})["kd"] = (kd + kd[:1] * 2)[:3]  # ("Kd r": g and b are r)
+            continue
+        if material is None or keyword is None:
             continue
         if keyword.lower() == "map_kd" and _mtl_mm(opts) is not None:  # (trimesh reads the image, not its options)
             out.setdefault(material, {})["colour_options"] = opts
@@ -1517,14 +1784,47 @@ def _mtl_map(v) -> tuple[dict, str]:
     return opts, " ".join(words[i:]).replace("\\", "/")
 
 
-def _mtl_plain_map_kd(data: bytes) -> bytes:
-    """MTL text (as UTF-8, as_utf8) with each map_Kd statement as trimesh 5.2 reads it: the file
-    name alone (it takes the whole rest of the line as the name, options and backslashes included)."""
-    lines = as_utf8(data).decode("utf-8").splitlines()
+def _mtl_file(path: Path, lib: str, ref: str) -> Path | None:
+    """The image an MTL map statement of the OBJ `path`'s library `lib` names (`ref`, "/"
+    separators: _mtl_map): beside the library, else beside the OBJ, else its file name alone in
+    either folder (an absolute path of the machine that wrote the file: `C:/Users/me/wood.png`);
+    None if none is."""
+    if not ref:
+        return None
+    folders = ((path.parent / lib.replace("\\", "/")).parent, path.parent)
+    for name in (ref, ref.rsplit("/", 1)[-1]):
+        for folder in folders:
+            if (folder / name).is_file():
+                return (folder / name).resolve()
+    return None
+
+
+def _is_mtl_map(keyword: str) -> bool:
+    return keyword.lower().startswith("map_") or keyword.lower() in ("bump", "norm", "disp", "decal", "refl")
+
+
+def _mtl_plain_map_kd(data: bytes, path: Path, lib: str) -> bytes:
+    """MTL text (as UTF-8, without comments: _mtl_lines) with each map_Kd statement as trimesh
+    5.2 reads it: the file name alone (it takes the whole rest of the line as the name, options
+    and backslashes included); a colour of one value (Kd, Ka, Ks) as its three. Every map's
+    image found (_mtl_file) is named by its path from the OBJ's folder: trimesh looks for it beside the OBJ
+    only, and not at all in a folder above it (`../textures/wood.png`: an untextured surface
+    without a word); the loader's other maps (map_Ke, map_d, bump, norm) are read from these
+    names too."""
+    lines = _mtl_lines(data)
     for k, line in enumerate(lines):
         words = line.split()
-        if words and words[0].lower() == "map_kd":
-            lines[k] = f"map_Kd {_mtl_map(words[1:])[1]}"
+        if words and _is_mtl_map(words[0]):
+            opts, ref = _mtl_map(words[1:])
+            found = _mtl_file(path, lib, ref)
+            name = ref if found is None else Path(os.path.relpath(found, path.parent.resolve())).as_posix()
+            if words[0].lower() == "map_kd":
+                lines[k] = f"map_Kd {name}"
+            elif found is not None:
+                lines[k] = " ".join(words[:len(words) - len(ref.split())] + [name])
+        elif words and words[0].lower() in ("kd", "ka", "ks") and len(words) in (2, 3) and _floats(words[1:]):
+            # "Kd r" (g and b are r): trimesh's material of one or two values fails, and so is dropped
+            lines[k] = " ".join(words[:1] + (words[1:] + words[1:2] * 2)[:3])
     return "\n".join(lines).encode("utf-8")
 
 
@@ -1540,11 +1840,13 @@ def _obj_resolver(path: Path, libs: list[str]):
                     name == libs[0].replace("\\", "/") or not (path.parent / name).is_file()):
                 # trimesh reads the first mtllib line's rest as its one library: give it them all
                 found = [lib.replace("\\", "/") for lib in libs if (path.parent / lib.replace("\\", "/")).is_file()]
-                return _mtl_plain_map_kd(b"\n".join(super(Resolver, self).get(n).removeprefix(UTF8_BOM) for n in found))
+                return b"\n".join(_mtl_plain_map_kd(super(Resolver, self).get(n), path, n) for n in found)
             data = super().get(name)
-            return _mtl_plain_map_kd(data) if name.lower().endswith(".mtl") else data
+            return _mtl_plain_map_kd(data, path, name) if name.lower().endswith(".mtl") else data
 
-    return Resolver(str(path))
+    # (allow_anywhere: a library or image in a folder above the OBJ's, `mtllib ../m.mtl`, is read,
+    # as every modelling tool reads it; trimesh 5 refuses it, and the surface lost its material)
+    return Resolver(str(path), allow_anywhere=True)
 
 
 def _floats(v) -> list[float]:
