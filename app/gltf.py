@@ -701,7 +701,7 @@ def glb_with_json(data: bytes, doc: dict) -> bytes:
 
 
 def material_extensions(doc: dict) -> dict:
-    """{material name: {"strength": KHR_materials_emissive_strength, "transmission":
+    """{material name: {"base_color": baseColorFactor as floats, "strength": KHR_materials_emissive_strength, "transmission":
     KHR_materials_transmission's factor, "normal_scale": normalTexture.scale, "uv_transform": its
     textures' KHR_texture_transform as a 3 x 3 matrix, "tex_coord": the uv set other than 0 of
     a material whose maps use more than one (texture_sets; one alone is read, for_trimesh), "sampler": its texture's wrap and filter when not glTF's default}} of a glTF file's JSON (trimesh drops all of them; Blender writes the first for emission
@@ -722,6 +722,8 @@ def material_extensions(doc: dict) -> dict:
         if not isinstance(m, dict) or not m.get("name"):
             continue
         pbr = m.get("pbrMetallicRoughness") if isinstance(m.get("pbrMetallicRoughness"), dict) else {}
+        if _finite(pbr.get("baseColorFactor"), 4):  # (trimesh keeps it as 8 bits: 0.002 became 1/255)
+            out.setdefault(m["name"], {})["base_color"] = [float(x) for x in pbr["baseColorFactor"]]
         placed = {}  # each map's texture transform (identity without one)
         for slot, tex in (("baseColorTexture", pbr.get("baseColorTexture")), ("normalTexture", m.get("normalTexture")),
                           ("emissiveTexture", m.get("emissiveTexture")), ("occlusionTexture", m.get("occlusionTexture"))):

@@ -1515,7 +1515,8 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
         if uvs.shape[1] < 2:  # OBJ `vt u` (v is optional, 0): trimesh keeps one column, drawn as garbage
             uvs = np.concatenate([uvs, np.zeros((len(v), 2 - uvs.shape[1]), np.float32)], axis=1)
         uvs = np.ascontiguousarray(uvs[:, :2])
-    albedo, texture, colors = _material(visual, linear_colours=path.suffix.lower() in (".glb", ".gltf"))
+    albedo, texture, colors = _material(visual, linear_colours=path.suffix.lower() in (".glb", ".gltf"),
+                                        gltf_ext=gltf_ext)
     mat = getattr(visual, "material", None)
     if mat is not None and not hasattr(mat, "alphaMode") and not hasattr(mat, "_name"):
         # trimesh's stand-in for no material (none in the file, its MTL or usemtl name missing): a
@@ -1523,10 +1524,12 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
         albedo, texture, mat = np.array(DEFAULT_ALBEDO), None, None
     if colors is not None and len(colors) != len(v):
         colors = None
-    if texture is not None and uvs is None and path.suffix.lower() == ".obj":
+    if texture is not None and uvs is None and path.suffix.lower() in (".obj", ".gltf", ".glb"):
         # (drawn, it was the texel at uv (0, 0) all over; the path-traced reference leaves it out)
-        warnings.warn(f"{path.name}: material {getattr(mat, 'name', None) or '?'!r} has a map_Kd but the mesh has no "
-                      "texture coordinates (vt), or not on every face: drawn without it", stacklevel=3)
+        what = ("a map_Kd but the mesh has no texture coordinates (vt), or not on every face"
+                if path.suffix.lower() == ".obj" else "a baseColorTexture but the primitive has no texture coordinates (TEXCOORD_n) for it")
+        warnings.warn(f"{path.name}: material {getattr(mat, 'name', None) or '?'!r} has {what}: drawn without it",
+                      stacklevel=3)
         texture = None
     face_colours = None
     if getattr(visual, "kind", None) == "face" and len(visual.face_colors) == len(f):
@@ -1580,7 +1583,7 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
         uvs = np.stack([g[:, 0], 1.0 - g[:, 1]], axis=1).astype(np.float32)
     if texture is not None and "colour_options" in mext:  # MTL map_Kd -mm
         texture = np.concatenate([_mm_8bit(texture[..., :3], mext["colour_options"]), texture[..., 3:]], axis=-1)
-    texture, cutoff = _alpha_mask(mat, texture, path, uvs is not None)
+    texture, cutoff = _alpha_mask(mat, texture, path, uvs is not None, gltf_ext)
     if albedo_override is not None:
         albedo = np.array(albedo_override, np.float64)
         texture = None if cutoff is None else _alpha_only(texture)
@@ -1875,14 +1878,14 @@ def _transmittance(mat, path: Path, gltf_ext: dict | None = None) -> np.ndarray 
         if t > 0:
             t = min(t, 1.0)
             if t > 0.5:
-                return t * np.clip(_base_color(mat)[:3], 0.0, 1.0)
+                return t * np.clip(_base_color(mat, gltf_ext)[:3], 0.0, 1.0)
             warnings.warn(f"{path.name}: material {name!r} is partly transmissive (transmissionFactor {t:g}): drawn "
                           "opaque (the G-buffer holds one surface per pixel; over 0.5 it would be glass)", stacklevel=4)
             return None
         mode = str(getattr(mat, "alphaMode", None) or "OPAQUE").upper()
         if mode != "BLEND":
             return None
-        return _dissolve(float(_base_color(mat)[3]), np.ones(3), name, path, "alpha")
+        return _dissolve(float(_base_color(mat, gltf_ext)[3]), np.ones(3), name, path, "alpha")
     kw = getattr(mat, "kwargs", None) or {}
     tf = _floats(kw.get("tf", [1.0]))
     tf = np.clip(np.array((tf * 3)[:3] if len(tf) == 1 else (tf + [1.0] * 3)[:3], np.float64), 0.0, 1.0)
@@ -2021,7 +2024,7 @@ def _emission_texture(mat, path: Path, has_uvs: bool) -> np.ndarray | None:
     return np.ascontiguousarray(rgb)
 
 
-def _alpha_mask(mat, texture, path: Path, has_uvs: bool):
+def _alpha_mask(mat, texture, path: Path, has_uvs: bool, gltf_ext: dict | None = None):
     """(texture, alpha cutoff or None): glTF alphaMode MASK cuts where the base colour's alpha
     (texture alpha x baseColorFactor alpha) is under alphaCutoff (default 0.5); an MTL `map_d`
     (a grey dissolve map) cuts where it is under 0.5. The alpha goes into the texture's alpha
@@ -2032,7 +2035,7 @@ def _alpha_mask(mat, texture, path: Path, has_uvs: bool):
     if hasattr(mat, "alphaMode"):
         if str(getattr(mat, "alphaMode", None) or "OPAQUE").upper() != "MASK":
             return texture, None
-        a = float(_base_color(mat)[3])
+        a = float(_base_color(mat, gltf_ext)[3])
         cutoff = getattr(mat, "alphaCutoff", None)
         cutoff = 0.5 if cutoff is None else float(cutoff)
         tex = np.full((1, 1, 4), 255, np.uint8) if texture is None else texture.copy()
@@ -2090,9 +2093,13 @@ def _dissolve(opacity: float, filt: np.ndarray, name: str, path: Path, key: str)
     return (1.0 - opacity) * filt
 
 
-def _base_color(mat) -> np.ndarray:
-    """A glTF material's baseColorFactor as linear RGBA floats (trimesh may keep it as 8-bit
-    values x 255); white when absent."""
+def _base_color(mat, gltf_ext: dict | None = None) -> np.ndarray:
+    """A glTF material's baseColorFactor as linear RGBA floats: as the file's JSON has it
+    (gltf.material_extensions, by material name), else trimesh's (8-bit values x 255, which
+    made a dark 0.002 1/255 and 0.5 128/255); white when absent."""
+    exact = (gltf_ext or {}).get(getattr(mat, "name", None), {}).get("base_color")
+    if exact is not None:
+        return np.array(exact, np.float64)
     fac = getattr(mat, "baseColorFactor", None)
     if fac is None:
         return np.ones(4)
@@ -2102,7 +2109,7 @@ def _base_color(mat) -> np.ndarray:
     return out
 
 
-def _material(visual, linear_colours: bool = False):
+def _material(visual, linear_colours: bool = False, gltf_ext: dict | None = None):
     """(albedo factor linear (3,), sRGB texture or None, per-vertex linear colours or None).
 
     Vertex colours: glTF's COLOR_0 is linear (linear_colours) and multiplies the base colour,
@@ -2128,7 +2135,7 @@ def _material(visual, linear_colours: bool = False):
         return default, None, None
     # 8-bit colours in trimesh are the file's linear values x 255 (MTL Kd, glTF baseColorFactor)
     if hasattr(mat, "baseColorFactor"):
-        albedo = _base_color(mat)[:3]  # glTF: an absent baseColorFactor is white
+        albedo = _base_color(mat, gltf_ext)[:3]  # glTF: an absent baseColorFactor is white
         img = getattr(mat, "baseColorTexture", None)
     else:
         dif = getattr(mat, "diffuse", None)

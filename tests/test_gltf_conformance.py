@@ -122,6 +122,48 @@ def test_a_base_colour_texture_on_the_second_uv_set(tmp_path, where):
     np.testing.assert_allclose(m.uvs, [[0, 1], [0, 0], [1, 0], [1, 0.5]], atol=1e-6)  # (the mesh's v is up)
 
 
+def test_a_base_colour_texture_without_texture_coordinates_is_left_out(tmp_path):
+    """A primitive with a baseColorTexture and no TEXCOORD_n (as OBJ faces with a map_Kd and no
+    vt): drawn with its baseColorFactor alone and a warning (it was the texel at uv (0, 0) all
+    over: here the dark red corner of the texture instead of the factor's grey)."""
+    from PIL import Image
+
+    from conftest import load_with_warnings
+
+    img = Image.new("RGB", (2, 2), (255, 255, 255))
+    img.putpixel((0, 1), (120, 0, 0))  # (uv (0, 0) is the image's bottom-left texel)
+    img.putpixel((0, 0), (120, 0, 0))
+    img.save(tmp_path / "tex.png")
+    g = Gltf()
+    g.node(mesh=g.mesh(FLOOR, FLOOR_TRIS, NORMAL=UP, name="floor"))
+    g.doc["meshes"][0]["primitives"][0]["material"] = 0
+    g.doc["materials"] = [{"name": "painted", "pbrMetallicRoughness": {"baseColorTexture": {"index": 0},
+                                                                       "baseColorFactor": [0.5, 0.5, 0.5, 1]}}]
+    g.doc["textures"], g.doc["images"] = [{"source": 0}], [{"uri": "tex.png"}]
+    s, msgs = load_with_warnings(g.save(tmp_path / "nouv.gltf"))
+    (m,) = s.meshes
+    assert m.texture is None
+    np.testing.assert_allclose(m.albedo, [0.5, 0.5, 0.5], atol=1e-6)
+    assert any("'painted' has a baseColorTexture but the primitive has no texture coordinates" in x for x in msgs), msgs
+
+
+def test_base_colour_factor_is_read_as_written(tmp_path):
+    """baseColorFactor [0.002, 0.5, 0.9, 0.3]: trimesh keeps it as 8 bits (1/255 = 0.0039, twice
+    the dark channel; 128/255), read from the JSON instead; its alpha (BLEND: a pane passing
+    1 - alpha) too."""
+    g = Gltf()
+    g.node(mesh=g.mesh(FLOOR, FLOOR_TRIS, NORMAL=UP, name="floor"))
+    g.node(mesh=g.mesh(FLOOR + [0, 1, 0], FLOOR_TRIS, NORMAL=UP, name="pane"))
+    g.doc["meshes"][0]["primitives"][0]["material"] = 0
+    g.doc["meshes"][1]["primitives"][0]["material"] = 1
+    g.doc["materials"] = [{"name": "dark", "pbrMetallicRoughness": {"baseColorFactor": [0.002, 0.5, 0.9, 1]}},
+                          {"name": "pane", "alphaMode": "BLEND", "pbrMetallicRoughness": {"baseColorFactor": [1, 1, 1, 0.3]}}]
+    s = _quiet_load(g.save(tmp_path / "dark.gltf"))
+    floor, pane = sorted(s.meshes, key=lambda m: m.name)
+    np.testing.assert_allclose(floor.albedo, [0.002, 0.5, 0.9], rtol=1e-6)
+    np.testing.assert_allclose(pane.transmittance, [0.7, 0.7, 0.7], rtol=1e-6)
+
+
 def test_morph_targets_at_their_default_weights(tmp_path):
     """A mesh's `weights` (Blender writes a shape key's value there) displace its positions and
     normals; a node's `weights` override them for that node (both were drawn as the base shape)."""
