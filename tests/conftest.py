@@ -233,6 +233,16 @@ def sun_dir(elevation_deg: float, azimuth_deg: float = 0.0) -> list[float]:
     return [math.cos(e) * math.cos(a), math.sin(e), math.cos(e) * math.sin(a)]
 
 
+def vpl_sum(x, n, vpls, eps, area_clamp):
+    """The VPL sum (include/vpl_gather.glsl) at points x (m, 3) with normals n (n = 0: nothing),
+    from a frame's VPL rows (app/passes/vpl.py select_vpls): (m, 3) float64 irradiance."""
+    from app.passes.vpl import transfer
+
+    clamp = np.maximum(eps, area_clamp * vpls[:, 3].astype(np.float64))
+    tr = transfer(x[:, None, :], n[:, None, :], vpls[None, :, 0:3], vpls[None, :, 4:7], clamp[None, :])
+    return tr @ vpls[:, 8:11].astype(np.float64)
+
+
 def save_failure(name: str, **images):
     """Write images (HDR arrays or uint8) under test-output/ for a failing image test."""
     from app import images as im

@@ -7,7 +7,7 @@ import pytest
 
 from app.images import LUMA_709
 from app.passes.block import edge_weights
-from conftest import PLANE_AND_BOX, TOP_DOWN, camera_toml, write_scene
+from conftest import PLANE_AND_BOX, TOP_DOWN, camera_toml, vpl_sum, write_scene
 
 
 def tiles_of(mask: np.ndarray, t: int) -> np.ndarray:
@@ -243,15 +243,6 @@ def _classify(pos, nrm, edge, t):
     return tp, tn
 
 
-def _gather(x, n, vpls, eps, area_clamp):
-    """The VPL sum (include/vpl_gather.glsl) at points x with normals n (n = 0: nothing)."""
-    from app.passes.vpl import transfer
-
-    clamp = np.maximum(eps, area_clamp * vpls[:, 3].astype(np.float64))
-    tr = transfer(x[:, None, :], n[:, None, :], vpls[None, :, 0:3], vpls[None, :, 4:7], clamp[None, :])
-    return tr @ vpls[:, 8:11].astype(np.float64)
-
-
 def _interpolate(pos, nrm, edge, tp, tn, irr, t, depth_threshold, refine, min_weight):
     """pixel_list.comp: (mode: 1 per pixel, 0 interpolated, -1 empty; the interpolated irradiance)."""
     h, w = pos.shape[:2]
@@ -341,7 +332,7 @@ def test_block_passes_match_numpy(tmp_path, render):
     vpls = f.passes["vpl"].vpls
     sampled = (tn[..., 3] >= 0) & (tn[..., 3] <= 0.75)
     irr = gl("block_irradiance")
-    want_irr = _gather(tp[sampled][:, :3], tn[sampled][:, :3], vpls, s.vpl_eps, s.vpl_area_clamp)
+    want_irr = vpl_sum(tp[sampled][:, :3], tn[sampled][:, :3], vpls, s.vpl_eps, s.vpl_area_clamp)
     assert np.allclose(irr[sampled][:, :3], want_irr, rtol=1e-3, atol=1e-4 * want_irr.max())
     assert np.array_equal(irr[..., 3], sampled.astype(float))
     # pixel_list.comp: which pixels are listed, and the interpolated ones' irradiance
@@ -354,5 +345,5 @@ def test_block_passes_match_numpy(tmp_path, render):
     assert np.allclose(e[both], interp[both], rtol=1e-4, atol=1e-6 * interp.max())
     # pixel_gather.comp: the listed pixels' full VPL sum
     listed = got_mode == 1
-    want_px = _gather(pos[listed][:, :3], nrm[listed], vpls, s.vpl_eps, s.vpl_area_clamp)
+    want_px = vpl_sum(pos[listed][:, :3], nrm[listed], vpls, s.vpl_eps, s.vpl_area_clamp)
     assert np.allclose(e[listed], want_px, rtol=1e-3, atol=1e-4 * want_px.max())

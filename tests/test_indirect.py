@@ -13,7 +13,7 @@ from app.camera import View
 from app.passes.vpl import select_vpls, transfer
 from app.scene import DirectionalLight, load_scene
 from app.shaders import ShaderLibrary
-from conftest import save_failure, sun_dir, write_scene
+from conftest import save_failure, sun_dir, vpl_sum, write_scene
 
 FIX = Path(__file__).parent / "fixtures" / "shaders"
 
@@ -174,10 +174,10 @@ def floor_wall_form_factor(p, half=2.0, n_grid=800):
     return float(np.sum(np.maximum(cos_wall, 0) * cos_floor / (np.pi * r2)) * da)
 
 
-def test_one_bounce_matches_form_factor(tmp_path, render):
-    """Floor lit from straight above, a wall beside it: E_ind(wall) = rho_f * E * F(point, floor)."""
-    rho_f, e, half = 0.8, 10.0, 2.0
-    path = write_scene(tmp_path, f"""
+def floor_wall(tmp_path, rho_f=0.8, e=10.0, half=2.0):
+    """A floor 2 half m a side lit from straight above and a 2 m wall of albedo 0.5 standing on its
+    edge x = half, the camera looking at the wall."""
+    return write_scene(tmp_path, f"""
     name = "floor-wall"
     [camera]
     position = [-1.5, 1.0, 0.0]
@@ -197,6 +197,12 @@ def test_one_bounce_matches_form_factor(tmp_path, render):
     direction = [0.0, 1.0, 0.0]
     irradiance = [{e}, {e}, {e}]
     """)
+
+
+def test_one_bounce_matches_form_factor(tmp_path, render):
+    """Floor lit from straight above, a wall beside it: E_ind(wall) = rho_f * E * F(point, floor)."""
+    rho_f, e, half = 0.8, 10.0, 2.0
+    path = floor_wall(tmp_path, rho_f, e, half)
     W, H = 160, 120
     f = render(path, width=W, height=H, vpls=1024, rsm_size=256, shading="pixel", ao=False)
     scene = load_scene(path)
@@ -214,6 +220,29 @@ def test_one_bounce_matches_form_factor(tmp_path, render):
     if np.abs(errs).max() > 0.05:
         save_failure("one_bounce", indirect=f.read("e_indirect")[..., :3])
     assert np.abs(errs).max() <= 0.05, errs.round(4)
+
+
+def test_pixel_gather_is_the_vpl_sum_at_every_pixel(tmp_path, render):
+    """--shading pixel (gather.comp): every covered pixel's E_indirect is the sum over the frame's
+    VPLs of flux x transfer at its G-buffer point and normal (numpy, include/vpl_gather.glsl's
+    twin), each VPL counted once; the background is 0. The form-factor test allows 5% and the
+    block test's listed pixels 1e-3 of a sum over 64 VPLs: a loop that stops one VPL short
+    (i < n_vpl - 1) passed them both. Here every VPL is on the floor, which the wall sees whole, so
+    each of the 32 lights part of the image (cornell's last VPL lit none of its pixels)."""
+    f = render(floor_wall(tmp_path), width=64, height=48, vpls=32, rsm_size=128, shading="pixel", ao=False)
+    s = f.settings
+    vpls = f.passes["vpl"].vpls
+    assert len(vpls) == 32 and vpls[:, 8:11].min() > 0 and np.abs(vpls[:, 1]).max() < 1e-4  # all on the floor
+    pos, nrm = f.read("gbuf_position"), f.read("gbuf_normal")[..., :3]
+    cover = pos[..., 3] > 0
+    got = f.read("e_indirect")
+    want = vpl_sum(pos[cover][:, :3], nrm[cover], vpls, s.vpl_eps, s.vpl_area_clamp)
+    assert cover.mean() > 0.5 and want.max() > 0
+    rel = np.abs(got[cover][:, :3] - want) / np.maximum(want, 1e-3 * want.max())
+    if rel.max() > 1e-3:
+        save_failure("pixel_gather_sum", got=got[..., :3])
+    assert rel.max() <= 1e-3, f"max relative difference {rel.max():.2e}"
+    assert not got[~cover].any()
 
 
 def test_convergence_in_vpl_count(render):
