@@ -90,3 +90,36 @@ def test_direct_pass_storage_buffer_fallback_gives_the_same_image(render, spotli
     ssbo = render("building", width=96, height=54, indirect=False)
     assert not ssbo.passes["direct"].ubo
     assert np.array_equal(ubo.read("e_direct"), ssbo.read("e_direct"))
+
+
+def test_tiles_behind_a_spots_apex_keep_it_where_their_slice_reaches_past_it(tmp_path, render):
+    """A wide spot 10 cm over a floor, aimed along it (+x), seen from above: the tiles whose depth slice
+    straddles the plane through its apex (their bounding sphere's centre behind the apex, part of
+    the sphere in front, in the cone) keep it, and the floor in front of the apex there is lit as
+    in the plain loop. A test that wants the sphere's centre in front of the apex (v_axis >= 0,
+    not >= -radius) culled those tiles and left the brightest floor, just past the spot, dark:
+    the spotlights scene's spots are all meters above their tiles."""
+    from conftest import floor_under_camera, write_scene
+
+    body = floor_under_camera("apex") + """
+    [[spot]]
+    position = [-0.2, 0.1, 0.3]
+    direction = [1.0, -0.15, 0.0]
+    intensity = [1.0, 1.0, 1.0]
+    cutoff_deg = 80.0
+    beam_deg = 70.0
+    """
+    path = write_scene(tmp_path, body)
+    loop = render(path, indirect=False, ao=False, light_culling=False)
+    tiled = render(path, indirect=False, ao=False, light_culling=True)
+    assert tiled.passes["light_cull"].active
+    a, b = loop.read("e_direct")[..., 0], tiled.read("e_direct")[..., 0]
+    pos = loop.read("gbuf_position")
+    # the apex 0.2 m into the 16-pixel tile column [-0.73, 0] m (0.045 m a pixel): the floor
+    # brightest just past the apex, in the tiles whose centre is behind it
+    lit = (pos[..., 3] > 0) & (pos[..., 0] > -0.2) & (pos[..., 0] < 0.0) & (a > 1.0)
+    assert lit.sum() > 10, lit.sum()
+    rel = np.abs(b - a) / np.maximum(a, 1e-6)
+    if rel.max() > 1e-4:
+        save_failure("light_cull_apex", loop=a, tiled=b)
+    assert rel.max() <= 1e-4, f"max relative difference {rel.max():.2e} ({(rel > 1e-4).sum()} pixels)"
