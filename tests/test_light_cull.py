@@ -123,3 +123,33 @@ def test_tiles_behind_a_spots_apex_keep_it_where_their_slice_reaches_past_it(tmp
     if rel.max() > 1e-4:
         save_failure("light_cull_apex", loop=a, tiled=b)
     assert rel.max() <= 1e-4, f"max relative difference {rel.max():.2e} ({(rel > 1e-4).sum()} pixels)"
+
+
+def test_a_tiles_last_pixel_column_and_row_are_in_its_slice(tmp_path, render):
+    """A hard-edged spot of 0.3 degrees 1 m over the centre of the top-right pixel of a tile (GL
+    pixel (79, 63), tile (4, 3)) lights that pixel alone, and the tiled image equals the plain loop
+    there: the tile's frustum slice spans its 16 pixels' edges, so its bounding sphere reaches
+    that pixel's centre, 8 sqrt 2 pixels from the tile's centre. Spanning 15 (`+ 15` for the far
+    edges) the sphere's radius is 15 / sqrt 2 pixels and the spot was culled from its tile; the
+    spotlights scene's soft-edged cones never hit a tile's corner alone."""
+    from conftest import floor_under_camera, write_scene
+
+    W, H = 128, 96
+    base = floor_under_camera("corner")
+    probe = render(write_scene(tmp_path, base, "floor.toml"), width=W, height=H, indirect=False, ao=False)
+    row, col = H - 1 - (3 * TILE + TILE - 1), 4 * TILE + TILE - 1  # read() is top row first
+    x, y, z = (float(v) for v in probe.read("gbuf_position")[row, col, :3])
+    path = write_scene(tmp_path, base + f"""
+    [[spot]]
+    position = [{x}, {y + 1.0}, {z}]
+    direction = [0.0, -1.0, 0.0]
+    intensity = [1.0, 1.0, 1.0]
+    cutoff_deg = 0.3
+    beam_deg = 0.3
+    """)
+    loop = render(path, width=W, height=H, indirect=False, ao=False, light_culling=False)
+    tiled = render(path, width=W, height=H, indirect=False, ao=False, light_culling=True)
+    assert tiled.passes["light_cull"].active
+    a, b = loop.read("e_direct")[..., 0], tiled.read("e_direct")[..., 0]
+    assert a[row, col] == pytest.approx(1.0, rel=0.01) and (a > 0).sum() == 1  # I / r^2 at 1 m
+    assert np.abs(b - a).max() <= 1e-4 * a.max(), (float(a[row, col]), float(b[row, col]))
