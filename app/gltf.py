@@ -678,13 +678,19 @@ def _name_materials(doc: dict) -> bool:
              for m in mats]
     if all(names) and len(set(names)) == len(names):
         return False
-    seen: dict = {}
+    taken, given = {n for n in names if n}, set()  # (a made name is none of the file's: "A", "A", "A#2")
     for i, (m, n) in enumerate(zip(mats, names)):
         if not isinstance(m, dict):
             continue
-        base = n or f"material {i}"
-        seen[base] = seen.get(base, 0) + 1
-        m["name"] = base if seen[base] == 1 and base not in names[:i] else f"{base}#{seen[base]}"
+        if n and names.index(n) == i:  # the first material of a name keeps it
+            name = n
+        else:
+            base, k = n or f"material {i}", 2
+            name = base if n is None else f"{base}#2"
+            while name in taken or name in given:
+                name, k = f"{base}#{k}", k + 1
+        m["name"] = name
+        given.add(name)
     return True
 
 

@@ -164,6 +164,21 @@ def test_base_colour_factor_is_read_as_written(tmp_path):
     np.testing.assert_allclose(pane.transmittance, [0.7, 0.7, 0.7], rtol=1e-6)
 
 
+def test_base_colour_factors_of_materials_renamed_apart(tmp_path):
+    """Two materials named "A" and a third named "A#2", each its own colour: the baseColorFactor
+    is read from the JSON by material name, and the second "A" was renamed "A#2" too, so it had
+    the third one's colour."""
+    colours = [[0.002, 0.5, 0.9], [0.3, 0.01, 0.6], [0.7, 0.7, 0.05]]
+    g = Gltf()
+    for k in range(3):
+        g.node(mesh=g.mesh(FLOOR + [0, k, 0], FLOOR_TRIS, NORMAL=UP, name=f"m{k}"))
+        g.doc["meshes"][k]["primitives"][0]["material"] = k
+    g.doc["materials"] = [{"name": n, "pbrMetallicRoughness": {"baseColorFactor": c + [1]}}
+                          for n, c in zip(["A", "A", "A#2"], colours)]
+    meshes = sorted(_quiet_load(g.save(tmp_path / "names.gltf")).meshes, key=lambda m: m.positions[:, 1].min())
+    np.testing.assert_allclose([m.albedo for m in meshes], colours, rtol=1e-6)
+
+
 def test_morph_targets_at_their_default_weights(tmp_path):
     """A mesh's `weights` (Blender writes a shape key's value there) displace its positions and
     normals; a node's `weights` override them for that node (both were drawn as the base shape)."""
