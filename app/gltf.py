@@ -895,8 +895,8 @@ def camera(doc: dict, path: Path) -> tuple[np.ndarray, float] | None:
     """(world matrix, vertical field of view in degrees) of the default scene's first usable
     camera node (depth first, the scene's node order): its parents' transforms included, `yfov`
     alone enough (aspectRatio is optional in glTF; the image's aspect is the renderer's). None
-    without one. An orthographic camera, or a perspective one without a usable yfov, is passed
-    over with a warning; when the file has more camera nodes than the one used, a warning names
+    without one. An orthographic camera, a perspective one without a usable yfov, or one whose
+    world transform is not finite or scales it to nothing, is passed over with a warning; when the file has more camera nodes than the one used, a warning names
     the one that frames the image."""
     cams = _list(doc, "cameras")
     found, seen = None, 0
@@ -916,6 +916,11 @@ def camera(doc: dict, path: Path) -> tuple[np.ndarray, float] | None:
         if isinstance(yfov, bool) or not isinstance(yfov, (int, float)) or not FOV_DEG[0] <= math.degrees(yfov) <= FOV_DEG[1]:
             warnings.warn(f"{path.name}: camera {i} has no usable perspective yfov ({yfov!r}): passed over",
                           stacklevel=3)
+            continue
+        if not np.all(np.isfinite(world)) or min(np.linalg.norm(world[:3, 1]), np.linalg.norm(world[:3, 2])) < 1e-12:
+            # (a scale of 0 on its path: no direction to look in; one that overflows: inf)
+            warnings.warn(f"{path.name}: camera {i} on node {n} has a world transform that is not finite or scales "
+                          "it to nothing: passed over", stacklevel=3)
             continue
         found = (world, math.degrees(yfov), i, n)
     if found is None:

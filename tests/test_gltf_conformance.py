@@ -348,6 +348,26 @@ def test_several_cameras_the_first_usable_one_frames_the_image_and_says_so(tmp_p
     assert any("camera 0 is orthographic" in m and "passed over" in m for m in msgs), msgs
     assert any("3 camera nodes" in m and "camera 1 on node 2 ('Main')" in m for m in msgs), msgs
 
+    for inf in (False, True):  # a scale of 0 (no direction to look in); 1e200 x 1e200 (inf)
+        bad = Gltf()
+        bad.node(mesh=bad.mesh(FLOOR, FLOOR_TRIS, NORMAL=UP, name="floor"))
+        bad.doc["cameras"] = g.doc["cameras"][1:]
+        if inf:
+            bad.node(scale=[1e200] * 3, children=[3])
+        else:
+            bad.node(camera=0, translation=[0, 0, 9], scale=[0, 0, 0])
+        bad.node(camera=1, translation=[0, 2, 7])
+        if inf:
+            bad.node(root=False, camera=0, scale=[1e200] * 3)
+        with warnings.catch_warnings(record=True) as caught:  # (numpy's overflow as well)
+            warnings.simplefilter("always")
+            s = load_scene(bad.save(tmp_path / "bad.gltf"))
+        msgs = [str(w.message) for w in caught]
+        np.testing.assert_allclose(s.camera.position, [0, 2, 7])  # (was the bounds framed, or no direction)
+        assert any(f"camera 0 on node {3 if inf else 1} has a world transform that is not finite or scales it to "
+                   "nothing: passed over" in m for m in msgs), msgs
+        assert any("2 camera nodes" in m and "camera 1 on node 2" in m for m in msgs), msgs
+
     one = Gltf()  # one camera: no warning
     one.node(mesh=one.mesh(FLOOR, FLOOR_TRIS, NORMAL=UP, name="floor"))
     one.doc["cameras"] = [g.doc["cameras"][2]]
