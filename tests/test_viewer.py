@@ -1717,6 +1717,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
                 v.step(dt=0.0)
         finally:
             del v._draw_panel
+            v._gl_error_said = False  # (said once a window: a GL error of the parts after this one is said too)
             for t in made:
                 t.release()
         return [(w.category is GLErrorWarning, str(w.message)) for w in caught]
