@@ -150,18 +150,23 @@ def test_a_base_colour_texture_without_texture_coordinates_is_left_out(tmp_path)
 def test_base_colour_factor_is_read_as_written(tmp_path):
     """baseColorFactor [0.002, 0.5, 0.9, 0.3]: trimesh keeps it as 8 bits (1/255 = 0.0039, twice
     the dark channel; 128/255), read from the JSON instead; its alpha (BLEND: a pane passing
-    1 - alpha) too."""
+    1 - alpha) and a transmissive material's tint too."""
     g = Gltf()
     g.node(mesh=g.mesh(FLOOR, FLOOR_TRIS, NORMAL=UP, name="floor"))
     g.node(mesh=g.mesh(FLOOR + [0, 1, 0], FLOOR_TRIS, NORMAL=UP, name="pane"))
+    g.node(mesh=g.mesh(FLOOR + [0, 2, 0], FLOOR_TRIS, NORMAL=UP, name="tinted"))
     g.doc["meshes"][0]["primitives"][0]["material"] = 0
     g.doc["meshes"][1]["primitives"][0]["material"] = 1
+    g.doc["meshes"][2]["primitives"][0]["material"] = 2
     g.doc["materials"] = [{"name": "dark", "pbrMetallicRoughness": {"baseColorFactor": [0.002, 0.5, 0.9, 1]}},
-                          {"name": "pane", "alphaMode": "BLEND", "pbrMetallicRoughness": {"baseColorFactor": [1, 1, 1, 0.3]}}]
+                          {"name": "pane", "alphaMode": "BLEND", "pbrMetallicRoughness": {"baseColorFactor": [1, 1, 1, 0.3]}},
+                          {"name": "glass", "pbrMetallicRoughness": {"baseColorFactor": [0.002, 0.5, 0.9, 1]},
+                           "extensions": {"KHR_materials_transmission": {"transmissionFactor": 1.0}}}]
     s = _quiet_load(g.save(tmp_path / "dark.gltf"))
-    floor, pane = sorted(s.meshes, key=lambda m: m.name)
+    floor, pane, tinted = sorted(s.meshes, key=lambda m: m.name)
     np.testing.assert_allclose(floor.albedo, [0.002, 0.5, 0.9], rtol=1e-6)
     np.testing.assert_allclose(pane.transmittance, [0.7, 0.7, 0.7], rtol=1e-6)
+    np.testing.assert_allclose(tinted.transmittance, [0.002, 0.5, 0.9], rtol=1e-6)  # (tinted glass)
 
 
 def test_base_colour_factors_of_materials_renamed_apart(tmp_path):
