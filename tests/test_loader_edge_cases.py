@@ -58,8 +58,9 @@ def test_orthographic_camera_warns_and_frames_the_bounds(tmp_path):
     g = _floor_file(tmp_path, camera={"type": "orthographic", "orthographic": {"xmag": 1, "ymag": 1, "znear": 0.1,
                                                                                   "zfar": 10}})
     g.node(camera=0, translation=[0, 0, 5])
-    with pytest.warns(UserWarning, match="orthographic"):
-        s = load_scene(g.save(tmp_path / "ortho.gltf"))
+    s, msgs = load_with_warnings(g.save(tmp_path / "ortho.gltf"))
+    assert msgs == ["ortho.gltf: camera 0 is orthographic, which is not supported: passed over",
+                    "ortho.gltf: no usable camera: the camera frames the bounds instead"], msgs
     assert not np.allclose(s.camera.position, [0, 0, 5])  # the framed camera
 
 
@@ -170,7 +171,8 @@ def test_a_buffer_is_decoded_once(tmp_path, monkeypatch):
     decoded = []
     plain = gltf.Buffers._decoded
     monkeypatch.setattr(gltf.Buffers, "_decoded", staticmethod(lambda i, uri: decoded.append(i) or plain(i, uri)))
-    s = load_scene(path)
+    with pytest.warns(UserWarning, match="'tex' has a baseColorTexture but the primitive has no texture coordinates"):
+        s = load_scene(path)  # (the floor has no uvs)
     np.testing.assert_allclose(s.meshes[0].positions[2], [1, 1.5, 1])
     assert decoded == [0]
 
