@@ -344,3 +344,40 @@ hemisphere = false
     e = f.read("e_direct")[..., 0][f.read("gbuf_position")[..., 3] > 0]
     assert e.max() <= above * 1.001, (float(e.mean()) / above, float(e.max()) / above)
     assert e.min() >= above * 0.999, (float(e.mean()) / above, float(e.min()) / above)
+
+
+def _quad(width_u: float, height_v: float, uv_span: float = 1.0, x0: float = 0.0):
+    """A width_u x height_v m quad in the xy plane (u along +x, v along +y), uvs 0..uv_span."""
+    p = np.array([[0, 0, 0], [width_u, 0, 0], [width_u, height_v, 0], [0, height_v, 0]], np.float64) + [x0, 0, 0]
+    uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], np.float64) * uv_span
+    return p, uv, np.array([0, 1, 2, 0, 2, 3])
+
+
+def test_uv_density_is_the_area_weighted_median_per_axis():
+    """Metres per uv unit: a 2 m x 1 m quad with uvs 0..1 has 2 along u and 1 along v; three 1 m
+    quads whose uvs span 1, 1/2 and 1/3 (1, 2 and 3 m per unit, equal areas) have the median 2."""
+    from app.maps import uv_density
+
+    assert uv_density(*_quad(2.0, 1.0)) == pytest.approx((2.0, 1.0))
+    quads = [_quad(1.0, 1.0, span, x0=2.0 * k) for k, span in enumerate((1.0, 0.5, 1.0 / 3.0))]
+    p = np.concatenate([q[0] for q in quads])
+    uv = np.concatenate([q[1] for q in quads])
+    idx = np.concatenate([q[2] + 4 * k for k, q in enumerate(quads)])
+    assert uv_density(p, uv, idx) == pytest.approx((2.0, 2.0))
+
+
+def test_height_plane_becomes_the_normal_of_its_slope_along_u_and_v():
+    """A height map rising linearly along u and along v (toward the image's top row) over a quad
+    2 m along u and 1 m along v, displaced `depth` m at height 1: inside (central differences of a
+    linear function are exact) every texel's normal is normalize(-depth gu / 2, -depth gv / 1, 1),
+    gu and gv the height's rise per uv unit, in the map's (x 2 - 1) encoding."""
+    from app.maps import height_to_normal_map
+
+    rows, cols, depth, gu, gv = 32, 64, 0.5, 0.25, 0.75
+    u = (np.arange(cols) + 0.5) / cols
+    v = 1.0 - (np.arange(rows) + 0.5) / rows  # row 0 is the top: v = 1
+    height = gu * u[None, :] + gv * v[:, None]
+    got = height_to_normal_map(height, depth, *_quad(2.0, 1.0)).astype(np.float64) / 255.0 * 2.0 - 1.0
+    n = np.array([-depth * gu / 2.0, -depth * gv / 1.0, 1.0])
+    n /= np.linalg.norm(n)
+    assert np.allclose(got[1:-1, 1:-1], n, atol=1.5 / 255.0), (got[rows // 2, cols // 2], n)
