@@ -887,3 +887,51 @@ def test_spot_lit_plane_at_grazing_angles_has_no_acne(tmp_path, render, height):
     assert sel.sum() > 3000
     err = np.abs(got[sel] / want[sel] - 1)
     assert err.max() < 0.01, f"{err.max():.4f}, {np.mean(err > 0.01):.3%} of the plane off by 1% or more"
+
+
+def test_a_coloured_cell_lights_a_plane_facing_it_with_the_maps_irradiance_per_channel():
+    """One dome light for the whole upper hemisphere of a map with a red patch and a blue patch
+    34 degrees apart: the light points along the luminance's irradiance vector, and a plane
+    facing it gets, in every channel, the map's exact irradiance sum L max(n.d, 0) dw (both
+    patches are in front of it): E_c = V_c . dir, not |V_c| (the channels' vectors differ)."""
+    from app.lights import dome_lights
+    from app.scene import Sky, envmap_directions
+
+    env = np.zeros((128, 256, 3), np.float32)
+    pix, dw = envmap_directions(*env.shape[:2])
+    a, b = np.array(sun_dir(70.0, 0.0)), np.array(sun_dir(50.0, 60.0))
+    env[pix @ a > math.cos(math.radians(4.0))] = [5.0, 0.5, 0.0]
+    env[pix @ b > math.cos(math.radians(4.0))] = [0.0, 0.5, 20.0]
+    (light,) = dome_lights(Sky(None, env, 1.0, 1, True), 1)
+    n = light.direction
+    exact = (env * (dw * np.maximum(pix @ n, 0.0))[..., None]).sum(axis=(0, 1))
+    np.testing.assert_allclose(light.irradiance, exact, rtol=1e-5)
+    assert math.degrees(math.acos(a @ b)) > 30 and min(a @ n, b @ n) > 0.5
+
+
+def test_sun_taken_out_of_an_envmap_leaves_the_sky_behind_it():
+    """extract_sun under a sky bright beside the sun (4 around a disc of 500: 0.8% of it): the
+    light is the disc's radiance above the sky, sum (L - 4) d dw, while the disc's pixels keep the
+    4 of the sky, so sun + map light a plane of any tilt as the map did (1e-4, where counting the sky
+    twice was 6e-4 over). The sun must be 100 times the map's median: 50 times is none."""
+    from app.lights import extract_sun
+    from app.scene import envmap_directions
+
+    s = np.array(sun_dir(40.0, 70.0))
+    env = np.full((256, 512, 3), 4.0, np.float32)
+    pix, dw = envmap_directions(*env.shape[:2])
+    disc = pix @ s > math.cos(math.radians(1.5))
+    env[disc] = 500.0
+    sun, rest = extract_sun(env)
+    v = (496.0 * dw * disc)[..., None] * pix
+    v = v.sum(axis=(0, 1))
+    np.testing.assert_allclose(sun.irradiance, np.linalg.norm(v), rtol=1e-4)
+    assert np.all(rest[disc] == 4.0) and np.all(rest[~disc] == env[~disc])
+    for n in (np.array([0.0, 1.0, 0.0]), s, np.array(sun_dir(20.0, 200.0))):
+        before = (env[..., 0] * dw * np.maximum(pix @ n, 0.0) * (pix[..., 1] > 0)).sum()
+        after = (rest[..., 0] * dw * np.maximum(pix @ n, 0.0) * (pix[..., 1] > 0)).sum()
+        assert after + sun.irradiance[0] * max(float(sun.direction @ n), 0.0) == pytest.approx(before, rel=1e-4)
+    env[disc] = 4.0 * 50.0
+    assert extract_sun(env)[0] is None
+    env[disc] = 4.0 * 101.0
+    assert extract_sun(env)[0] is not None
