@@ -157,6 +157,35 @@ def test_timer_switches_when_queries_turn_bad_mid_run():
     assert [ft.method for ft in out[2:]] == ["gl_query", "cpu_unfenced", "cpu_fence"]
 
 
+def test_timer_decides_by_the_last_fenced_frame_and_the_unfenced_trial():
+    """Of the warm-up frames the last fenced one decides (llvmpipe's first query of a new Frame
+    is the all-ones sentinel: an earlier bad frame is forgiven, so queries are used), and an
+    unfenced trial whose passes moved their work into another (believable with fences, not
+    without) makes the run use fences."""
+    good = [9_000_000 + k for k in range(6)]
+    answers = iter([GARBAGE] * 3 + good + [8_000_000 + k for k in range(6)])
+    timer = PassTimer(FakeCtx(lambda: next(answers)), "auto", clock=FakeClock())
+    frame = FakeFrame()
+    timer.attach(frame)
+    out = _run(timer, frame, warmup=4, frames=1)  # fenced, fenced, fenced, trial
+    assert timer.method == "gl_query" and "in 2 of 3 warm-up frames" in timer.reason, timer.reason
+    assert out[-1].method == "gl_query"
+    moved = [1_000_000, 9_000_000, 17_000_000]  # gbuffer's 9 ms (fenced) mostly in tonemap's
+    answers = iter(good + moved)
+    timer, frame = PassTimer(FakeCtx(lambda: next(answers)), "auto", clock=FakeClock()), FakeFrame()
+    timer.attach(frame)
+    out = _run(timer, frame, warmup=3, frames=1)  # fenced, fenced, trial
+    assert timer.method == "cpu_fence" and "without fences" in timer.reason, timer.reason
+    assert out[-1].method == "cpu_fence"
+
+
+def test_queries_of_nanoseconds_in_a_long_frame_are_garbage():
+    """Passes summing to under a thousandth of a frame of more than 5 ms: a driver that answers
+    (nearly) zero, not the GPU's time."""
+    assert "all zero" in query_problem({"gbuffer": 20_000, "direct": 30_000, "tonemap": 40_000}, 0.120)
+    assert query_problem({"gbuffer": 20_000, "direct": 30_000, "tonemap": 40_000}, 0.004) is None
+
+
 def test_forced_queries_forgive_the_warm_up_and_refuse_garbage_in_one_line():
     """--timer gl_query: llvmpipe answers the all-ones sentinel for a new Frame's first queries,
     which the warm-up absorbs; garbage in a measured frame is the user's one-line error."""
