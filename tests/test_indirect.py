@@ -4,6 +4,7 @@ convergence in N, and the buffer pool's behaviour."""
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +14,7 @@ from app.camera import View
 from app.passes.vpl import select_vpls, transfer
 from app.scene import DirectionalLight, load_scene
 from app.shaders import ShaderLibrary
-from conftest import save_failure, sun_dir, write_scene
+from conftest import floor_under_camera, save_failure, sun_dir, write_scene
 
 FIX = Path(__file__).parent / "fixtures" / "shaders"
 
@@ -336,3 +337,120 @@ def test_more_lights_within_the_same_atlas_layout(ctx):
         assert np.isfinite(f.hdr()).all() and f.passes["vpl"].vpls[:, 8:11].sum() > 0
     finally:
         f.release()
+
+
+def _same_image(a, b) -> bool:
+    return np.array_equal(a, b) or np.abs(a - b).max() <= 1e-5 * max(float(b.max()), 1e-9)
+
+
+def test_a_new_map_size_renders_every_map_again(render):
+    """The viewer's rsm_size and shadow_size widgets reallocate the atlases: every slot's map is
+    gone (app/pool.py invalidate), so every light renders again in that frame and the image is the
+    one of a Frame made at that size, not the old keys' "nothing changed" over empty atlases."""
+    f = render("cornell", frames=2, width=64, height=48)
+    n = len(f.dir_lights)
+    assert f.counters["rsm_rendered"] == 0 and n > f.settings.rsm_budget
+    f.update(f.settings.with_(rsm_size=64, shadow_size=512))
+    f.render()
+    assert f.counters["rsm_rendered"] == n + len(f.spots) and f.counters["shadow_rendered"] == n
+    fresh = render("cornell", width=64, height=48, rsm_size=64, shadow_size=512)
+    assert _same_image(f.hdr(), fresh.hdr())
+
+
+def test_indirect_turned_off_leaves_no_indirect_light(render):
+    """Indirect light switched off after frames with it (the viewer's checkbox): the composite
+    adds no indirect irradiance, though the gather's texture still holds the last frame's."""
+    f = render("cornell", width=64, height=48)
+    f.update(f.settings.with_(indirect=False))
+    f.render()
+    assert _same_image(f.hdr(), render("cornell", width=64, height=48, indirect=False).hdr())
+
+
+def test_a_new_vpl_seed_draws_a_new_vpl_set(render):
+    """Another vpl_seed (the viewer's field; capture --samples adds one per sample) with nothing
+    else changed: the VPLs are drawn again with it, those of a Frame made with that seed."""
+    f = render("cornell", width=64, height=48)
+    before = f.passes["vpl"].vpls.copy()
+    f.update(f.settings.with_(vpl_seed=7))
+    f.render()
+    assert f.counters["rsm_rendered"] == 0 and f.counters["vpls_rebuilt"] == 1
+    fresh = render("cornell", width=64, height=48, vpl_seed=7)
+    assert np.array_equal(f.passes["vpl"].vpls, fresh.passes["vpl"].vpls)
+    assert not np.array_equal(f.passes["vpl"].vpls, before)
+    f.vpl_seed_offset = 3  # (an averaged sample's)
+    f.render()
+    assert f.counters["vpls_rebuilt"] == 1
+    assert np.array_equal(f.passes["vpl"].vpls, render("cornell", width=64, height=48, vpl_seed=10).passes["vpl"].vpls)
+
+
+def test_a_turned_dome_lattice_turns_the_dome_lights(render):
+    """capture --samples turns the dome's lattice per sample (Frame.dome_phi): the frame's dome
+    lights are then the turned lattice's (lights.dome_lights with that turn), their maps
+    re-rendered, not the first sample's lights again."""
+    from app.lights import dome_lights
+
+    f = render("cornell", width=64, height=48, rsm_budget=64)
+    k = f.scene.sky.dome_lights
+    first = [L.direction for L in f.dir_lights[1:]]
+    f.dome_phi = 0.9
+    f.render()
+    want = dome_lights(f.scene.sky, k, 0.9)
+    got = f.dir_lights[1:]
+    assert len(got) == len(want) == k
+    assert np.allclose([L.direction for L in got], [L.direction for L in want])
+    assert np.allclose([L.irradiance for L in got], [L.irradiance for L in want])
+    assert not np.allclose([L.direction for L in got], first, atol=1e-3)
+    assert f.counters["rsm_rendered"] == k and f.counters["shadow_rendered"] == k
+
+
+def _spot_over_floor(tmp_path, rho: float, spot: str):
+    """An 8 m floor of albedo rho under a camera, lit by one [[spot]] (its table's lines)."""
+    return write_scene(tmp_path, floor_under_camera("spot", rho=rho) + "[[spot]]\n" + textwrap.dedent(spot).strip() + "\n")
+
+
+@pytest.mark.parametrize("change", [dict(intensity=np.array([30.0, 20.0, 10.0])), dict(cutoff_deg=25.0),
+                                    dict(beam_deg=5.0), dict(position=np.array([0.5, 2.5, 0.0]))])
+def test_a_changed_spot_renders_its_rsm_again(tmp_path, render, change):
+    """A spot whose intensity, cone or position changed has a stale RSM (its texels' flux is
+    I x the texel's solid angle within the cone): the pool renders it again and the frame is the
+    one of a Frame made with the changed spot."""
+    import dataclasses
+
+    path = _spot_over_floor(tmp_path, 0.6, """
+    position = [-1.0, 3.0, 0.5]
+    direction = [0.3, -1.0, 0.0]
+    intensity = [10.0, 10.0, 10.0]
+    cutoff_deg = 40.0
+    beam_deg = 30.0
+    """)
+    f = render(path, frames=2, width=64, height=48, vpls=64)
+    assert f.counters["rsm_rendered"] == 0
+    f.scene.spots[0] = dataclasses.replace(f.scene.spots[0], **change)
+    f.render()
+    assert f.counters["rsm_rendered"] == 1
+    fresh_scene = load_scene(path)
+    fresh_scene.spots[0] = dataclasses.replace(fresh_scene.spots[0], **change)
+    fresh = render(fresh_scene, width=64, height=48, vpls=64)
+    assert np.allclose(f.passes["rsm"].mirror[0], fresh.passes["rsm"].mirror[0])
+    assert _same_image(f.hdr(), fresh.hdr())
+
+
+def test_spot_rsm_flux_is_rho_times_the_cone_integral(tmp_path, render):
+    """A spot straight down over a plane that catches its whole cone: the RSM's flux sums to
+    rho x the integral of I x the cone profile (1 inside the beam, 0 past the cutoff, linear in
+    the angle between: include/lights.glsl spot_falloff) over the sphere, in numpy."""
+    rho, intensity, cutoff, beam = 0.5, 10.0, 30.0, 10.0
+    path = _spot_over_floor(tmp_path, rho, f"""
+    position = [0.0, 2.0, 0.0]
+    direction = [0.0, -1.0, 0.0]
+    intensity = [{intensity}, {intensity}, {intensity}]
+    cutoff_deg = {cutoff}
+    beam_deg = {beam}
+    """)
+    f = render(path, width=64, height=48, rsm_size=256, vpls=64)
+    t = f.passes["rsm"].mirror[0].reshape(-1, 12)
+    total = t[t[:, 3] > 0, 0:3].sum(axis=0)
+    theta = (np.arange(20000) + 0.5) / 20000 * math.radians(cutoff)
+    profile = np.clip((math.radians(cutoff) - theta) / math.radians(cutoff - beam), 0.0, 1.0)
+    want = rho * intensity * 2 * math.pi * np.sum(profile * np.sin(theta)) * (theta[1] - theta[0])
+    assert np.allclose(total, want, rtol=0.02), (total, want)
