@@ -102,3 +102,23 @@ def test_a_new_sun_remakes_the_model_sky(tmp_path, render):
     sky_px = f.read("gbuf_position")[..., 3] <= 0
     assert sky_px.sum() > 100 and not np.allclose(f.hdr()[sky_px], before[sky_px], rtol=0.05)
     assert env.shape == (256, 512, 3)
+
+
+def test_luminance_off_the_zenith_follows_the_perez_distribution():
+    """Away from the zenith the luminance is Y_z F(theta, gamma) / F(0, theta_s), with Perez's
+    F = (1 + A e^(B / cos theta)) (1 + C e^(D gamma) + E cos^2 gamma) and the paper's luminance
+    coefficients (appendix A.2) for T = 3, at directions near and far from the sun."""
+    t = 3.0
+    a, b, c, d, e = 0.1787 * t - 1.4630, -0.3554 * t + 0.4275, -0.0227 * t + 5.3251, 0.1206 * t - 2.5771, -0.0670 * t + 0.3703
+
+    def f(theta, gamma):
+        return (1 + a * math.exp(b / math.cos(theta))) * (1 + c * math.exp(d * gamma) + e * math.cos(gamma) ** 2)
+
+    theta_s = math.radians(50)
+    zenith_lum = _xyY(sky_radiance(np.array([0.0, 1.0, 0.0]), SUN, t))[2]
+    for elev, azim in ((40, 10), (40, 90), (20, 180), (70, 45)):
+        el, az = math.radians(elev), math.radians(azim)
+        direction = np.array([math.cos(el) * math.sin(az), math.sin(el), -math.cos(el) * math.cos(az)])
+        gamma = math.acos(float(direction @ SUN))
+        want = f(math.pi / 2 - el, gamma) / f(0.0, theta_s)
+        assert _xyY(sky_radiance(direction, SUN, t))[2] / zenith_lum == pytest.approx(want, rel=1e-6), (elev, azim)
