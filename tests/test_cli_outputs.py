@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from app import ROOT, images
+from app import settings as S
 from app.cli import main
 from app.errors import UserError
 from app.settings import Settings
@@ -366,12 +367,25 @@ def test_settings_validate_covers_every_entry_point(change):
     Settings(exposure=-30.0).validate()
 
 
+@pytest.mark.parametrize("field, ok, bad", [
+    ("vpls", 1, 0), ("vpls", S.MAX_VPLS, S.MAX_VPLS + 1), ("rsm_budget", 1, 0), ("dome_lights", 0, -1),
+    ("dome_lights", S.MAX_DOME_LIGHTS, S.MAX_DOME_LIGHTS + 1), ("edge_threshold", 0.0, 1.0),
+    ("ao_samples", S.MAX_AO_SAMPLES, S.MAX_AO_SAMPLES + 1), ("ao_samples", 1, 0),
+    ("gather_points", S.MAX_GATHER_POINTS, S.MAX_GATHER_POINTS + 1), ("area_lights", S.MAX_AREA_LIGHTS, S.MAX_AREA_LIGHTS + 1),
+])
+def test_settings_hold_each_bound_where_it_is_stated(field, ok, bad):
+    """Settings.validate() itself (the viewer, a bench --sweep and the API reach it past the
+    command line's own checks) takes each limit and refuses the value just past it, naming it."""
+    Settings(**{field: ok}).validate()
+    with pytest.raises(UserError, match=f"setting {field}:"):
+        Settings(**{field: bad}).validate()
+
+
 def test_help_states_the_limits_the_settings_hold():
     """The help's ranges and choices are the ones Settings.validate() holds the flags to (both
     made from app/settings.py's constants): each flag's stated ends are taken, one past them refused."""
     import argparse
 
-    from app import settings as S
     from app.cli import build_parser, settings_from_args
 
     sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
