@@ -540,6 +540,8 @@ def test_change_calls_only_what_is_larger_than_the_noise():
     noisy = change(100.0 * rng.lognormal(0.0, 0.4, 8), 110.0 * rng.lognormal(0.0, 0.4, 8))
     assert noisy["verdict"] == "no clear change" and noisy["p"] > 0.01
     assert change([10.0, 11.0], [20.0, 21.0])["verdict"] == "too few frames"
+    # one run short is enough: 3 frames against 30 are not tested (p would be 4e-4 here)
+    assert change([10.0, 11.0, 10.5], 20.0 + rng.normal(0.0, 0.5, 30))["verdict"] == "too few frames"
     assert change(np.zeros(10), np.ones(10))["verdict"] == "new"
     assert change(np.ones(10), np.zeros(10))["verdict"] == "gone"
 
