@@ -935,3 +935,20 @@ def test_sun_taken_out_of_an_envmap_leaves_the_sky_behind_it():
     assert extract_sun(env)[0] is None
     env[disc] = 4.0 * 101.0
     assert extract_sun(env)[0] is not None
+
+
+@pytest.mark.parametrize("k", [16, 64])
+def test_a_sphere_of_dome_lights_lights_a_plane_from_below_as_from_above(k):
+    """`hemisphere = false`: the K cells of 4 pi / K each cover the whole sphere, so a uniform sky
+    of radiance L gives a plane facing up and one facing down each pi L (the midpoint rule in y is
+    exact for these cosine sums when no band straddles the horizon: K even) and the lights' irradiances sum to 4 pi L."""
+    from app.lights import dome_lights
+    from app.scene import Sky
+
+    radiance = np.array([0.2, 0.3, 0.4])
+    lights = dome_lights(Sky(radiance, None, 1.0, k, False), k)
+    assert len(lights) == k
+    np.testing.assert_allclose(sum(L.irradiance for L in lights), 4 * math.pi * radiance, rtol=1e-12)
+    for n in (np.array([0.0, 1.0, 0.0]), np.array([0.0, -1.0, 0.0])):
+        e = sum(L.irradiance * max(float(L.direction @ n), 0.0) for L in lights)
+        np.testing.assert_allclose(e, math.pi * radiance, rtol=1e-9)
