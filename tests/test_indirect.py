@@ -366,9 +366,9 @@ def test_indirect_turned_off_leaves_no_indirect_light(render):
     assert _same_image(f.hdr(), render("cornell", width=64, height=48, indirect=False).hdr())
 
 
-def test_a_new_vpl_seed_draws_a_new_vpl_set(render):
-    """Another vpl_seed (the viewer's field; capture --samples adds one per sample) with nothing
-    else changed: the VPLs are drawn again with it, those of a Frame made with that seed."""
+def test_a_new_vpl_count_or_seed_draws_a_new_vpl_set(render):
+    """Another VPL count or vpl_seed (the viewer's fields; capture --samples adds one to the seed
+    per sample) with nothing else changed: the VPLs are drawn again, those of a Frame made so."""
     f = render("cornell", width=64, height=48)
     before = f.passes["vpl"].vpls.copy()
     f.update(f.settings.with_(vpl_seed=7))
@@ -381,6 +381,9 @@ def test_a_new_vpl_seed_draws_a_new_vpl_set(render):
     f.render()
     assert f.counters["vpls_rebuilt"] == 1
     assert np.array_equal(f.passes["vpl"].vpls, render("cornell", width=64, height=48, vpl_seed=10).passes["vpl"].vpls)
+    f.update(f.settings.with_(vpls=128))
+    f.render()
+    assert f.counters["vpls_rebuilt"] == 1 and len(f.passes["vpl"].vpls) == 128
 
 
 def test_a_turned_dome_lattice_turns_the_dome_lights(render):
@@ -454,3 +457,18 @@ def test_spot_rsm_flux_is_rho_times_the_cone_integral(tmp_path, render):
     profile = np.clip((math.radians(cutoff) - theta) / math.radians(cutoff - beam), 0.0, 1.0)
     want = rho * intensity * 2 * math.pi * np.sum(profile * np.sin(theta)) * (theta[1] - theta[0])
     assert np.allclose(total, want, rtol=0.02), (total, want)
+
+
+def test_a_sun_turned_by_a_tenth_of_a_degree_renders_its_maps_again(render):
+    """The viewer's sun slider and bench --sun-spin move the sun by fractions of a degree a frame:
+    its shadow map and RSM are stale then too (the pool's key is the direction to 1e-9), so both
+    render again and the frame is the one of a Frame made with that sun."""
+    from app.bench import spun_sun
+
+    f = render("cornell", frames=2, width=64, height=48)
+    f.scene.sun = spun_sun(f.scene.sun, 1.0, 0.1)
+    f.render()
+    assert f.counters["rsm_rendered"] == 1 and f.counters["shadow_rendered"] == 1
+    fresh = load_scene("cornell")
+    fresh.sun = f.scene.sun
+    assert _same_image(f.hdr(), render(fresh, width=64, height=48).hdr())
