@@ -9,7 +9,7 @@ import pytest
 
 from app import images
 from app.cli import main
-from app.metrics import compare, mean_ratio, rel_mse, worst_share
+from app.metrics import compare, flip, mean_ratio, rel_mse, to_display, worst_share
 
 pytest.importorskip("flip_evaluator")
 
@@ -43,6 +43,17 @@ def test_ten_percent_brighter_copy_has_ratio_1_1():
     assert 0.0 < m["flip"] < 0.2  # visible, small
     # and the other way round
     assert np.allclose(compare(b, a)["ratio"], 1 / 1.1, rtol=1e-5)
+
+
+def test_both_images_are_shown_at_the_references_exposure():
+    """FLIP sees both images after one exposure, the reference's automatic one (log-average
+    luminance to 0.18): 0.36 for a grey reference of luminance 0.5 whatever the test image (twice
+    as bright here, whose own would be 0.18), and the FLIP is that of the two displays at 0.36."""
+    ref = np.full((32, 32, 3), 0.5, np.float32)
+    m = compare(2.0 * ref, ref)
+    assert m["exposure"] == pytest.approx(0.36)
+    want, _ = flip(to_display(2.0 * ref, True, 0.36), to_display(ref, True, 0.36))
+    assert m["flip"] == pytest.approx(want) and want > 0.05
 
 
 def test_flip_grows_with_the_difference():
