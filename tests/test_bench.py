@@ -157,6 +157,35 @@ def test_timer_switches_when_queries_turn_bad_mid_run():
     assert [ft.method for ft in out[2:]] == ["gl_query", "cpu_unfenced", "cpu_fence"]
 
 
+def test_timer_decides_by_the_last_fenced_frame_and_the_unfenced_trial():
+    """Of the warm-up frames the last fenced one decides (llvmpipe's first query of a new Frame
+    is the all-ones sentinel: an earlier bad frame is forgiven, so queries are used), and an
+    unfenced trial whose passes moved their work into another (believable with fences, not
+    without) makes the run use fences."""
+    good = [9_000_000 + k for k in range(6)]
+    answers = iter([GARBAGE] * 3 + good + [8_000_000 + k for k in range(6)])
+    timer = PassTimer(FakeCtx(lambda: next(answers)), "auto", clock=FakeClock())
+    frame = FakeFrame()
+    timer.attach(frame)
+    out = _run(timer, frame, warmup=4, frames=1)  # fenced, fenced, fenced, trial
+    assert timer.method == "gl_query" and "in 2 of 3 warm-up frames" in timer.reason, timer.reason
+    assert out[-1].method == "gl_query"
+    moved = [1_000_000, 9_000_000, 17_000_000]  # gbuffer's 9 ms (fenced) mostly in tonemap's
+    answers = iter(good + moved)
+    timer, frame = PassTimer(FakeCtx(lambda: next(answers)), "auto", clock=FakeClock()), FakeFrame()
+    timer.attach(frame)
+    out = _run(timer, frame, warmup=3, frames=1)  # fenced, fenced, trial
+    assert timer.method == "cpu_fence" and "without fences" in timer.reason, timer.reason
+    assert out[-1].method == "cpu_fence"
+
+
+def test_queries_of_nanoseconds_in_a_long_frame_are_garbage():
+    """Passes summing to under a thousandth of a frame of more than 5 ms: a driver that answers
+    (nearly) zero, not the GPU's time."""
+    assert "all zero" in query_problem({"gbuffer": 20_000, "direct": 30_000, "tonemap": 40_000}, 0.120)
+    assert query_problem({"gbuffer": 20_000, "direct": 30_000, "tonemap": 40_000}, 0.004) is None
+
+
 def test_forced_queries_forgive_the_warm_up_and_refuse_garbage_in_one_line():
     """--timer gl_query: llvmpipe answers the all-ones sentinel for a new Frame's first queries,
     which the warm-up absorbs; garbage in a measured frame is the user's one-line error."""
@@ -511,6 +540,8 @@ def test_change_calls_only_what_is_larger_than_the_noise():
     noisy = change(100.0 * rng.lognormal(0.0, 0.4, 8), 110.0 * rng.lognormal(0.0, 0.4, 8))
     assert noisy["verdict"] == "no clear change" and noisy["p"] > 0.01
     assert change([10.0, 11.0], [20.0, 21.0])["verdict"] == "too few frames"
+    # one run short is enough: 3 frames against 30 are not tested (p would be 4e-4 here)
+    assert change([10.0, 11.0, 10.5], 20.0 + rng.normal(0.0, 0.5, 30))["verdict"] == "too few frames"
     assert change(np.zeros(10), np.ones(10))["verdict"] == "new"
     assert change(np.ones(10), np.zeros(10))["verdict"] == "gone"
 
