@@ -468,24 +468,34 @@ def test_a_changed_spot_renders_its_rsm_again(tmp_path, render, change):
 
 
 def test_spot_rsm_flux_is_rho_times_the_cone_integral(tmp_path, render):
-    """A spot straight down over a plane that catches its whole cone: the RSM's flux sums to
-    rho x the integral of I x the cone profile (1 inside the beam, 0 past the cutoff, linear in
-    the angle between: include/lights.glsl spot_falloff) over the sphere, in numpy."""
-    rho, intensity, cutoff, beam = 0.5, 10.0, 30.0, 10.0
+    """A tilted spot over a plane that catches its whole cone: the RSM's flux sums to the floor
+    integral of rho I(theta) cos / r^2, the profile 1 inside the beam, 0 past the cutoff, linear
+    in the angle between (include/lights.glsl spot_falloff), in numpy; each texel's w (the area
+    it covers: the VPL's clamp radius) sums to the cone's footprint on the floor. (The spot's
+    to-light vector, its cos^3 and the texel area's r^2 were caught by the spotlights golden
+    image alone, or not at all.)"""
+    pos, axis, cutoff, beam, rho, inten = np.array([0.2, 1.5, -0.1]), np.array([0.3, -1.0, 0.2]), 30.0, 10.0, 0.5, 4.0
     path = _spot_over_floor(tmp_path, rho, f"""
-    position = [0.0, 2.0, 0.0]
-    direction = [0.0, -1.0, 0.0]
-    intensity = [{intensity}, {intensity}, {intensity}]
+    position = {pos.tolist()}
+    direction = {axis.tolist()}
+    intensity = [{inten}, {inten}, {inten}]
     cutoff_deg = {cutoff}
     beam_deg = {beam}
     """)
     f = render(path, width=64, height=48, rsm_size=256, vpls=64)
     t = f.passes["rsm"].mirror[0].reshape(-1, 12)
-    total = t[t[:, 3] > 0, 0:3].sum(axis=0)
-    theta = (np.arange(20000) + 0.5) / 20000 * math.radians(cutoff)
-    profile = np.clip((math.radians(cutoff) - theta) / math.radians(cutoff - beam), 0.0, 1.0)
-    want = rho * intensity * 2 * math.pi * np.sum(profile * np.sin(theta)) * (theta[1] - theta[0])
-    assert np.allclose(total, want, rtol=0.02), (total, want)
+    t = t[t[:, 3] > 0]
+    floor = np.abs(t[:, 9]) < 1e-3
+    g = (np.arange(1600) + 0.5) / 1600 * 8 - 4
+    x, z = np.meshgrid(g, g)
+    d = np.stack([x - pos[0], np.full_like(x, -pos[1]), z - pos[2]], axis=-1)
+    r = np.linalg.norm(d, axis=-1)
+    theta = np.degrees(np.arccos(np.clip(d @ (axis / np.linalg.norm(axis)) / r, -1, 1)))
+    profile = np.clip((cutoff - theta) / (cutoff - beam), 0.0, 1.0)
+    want = rho * np.sum(inten * profile * pos[1] / r / r ** 2) * (8 / 1600) ** 2
+    assert np.allclose(t[floor, 0:3].sum(axis=0), want, rtol=0.02), (t[floor, 0:3].sum(axis=0), want)
+    lit = floor & (t[:, 0] > 0)
+    assert t[lit, 3].sum() == pytest.approx(np.sum(theta < cutoff) * (8 / 1600) ** 2, rel=0.02)
 
 
 def test_a_sun_turned_by_a_tenth_of_a_degree_renders_its_maps_again(render):

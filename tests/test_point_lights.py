@@ -1,6 +1,6 @@
 """Point lights ([[point]]: position, intensity W/sr, shadows): 6 cube-face spots that together
 light every direction once. Checked against E = I cos(theta) / r^2 on a floor and a wall that
-see all six faces, a box's shadow, tiled culling against the loop, the RSM's flux (and a spot's), and
+see all six faces, a box's shadow, tiled culling against the loop, the RSM's flux, and
 (test_reference.py) Mitsuba's point emitter."""
 
 from __future__ import annotations
@@ -162,39 +162,3 @@ def test_gltf_lights_in_a_scene_files_mesh_are_left_out_with_a_warning(tmp_path)
     assert not sc.points and not sc.spots and sc.sun is None
     assert any("KHR_lights_punctual" in str(w.message) for w in caught)
 
-
-def test_spot_light_rsm_flux(tmp_path, render):
-    """A tilted spot's RSM holds each lit floor texel's flux rho I(theta) cos / r^2 x area, its
-    cone falling off linearly in angle from beam to cutoff: the floor's total is the integral
-    over the floor (the point light's faces are spots of their own kind; a spot's own to-light
-    vector and its texels' r^2 were checked only by the spotlights golden image)."""
-    pos, axis, cutoff, beam, inten = np.array([0.2, 1.5, -0.1]), np.array([0.3, -1.0, 0.2]), 30.0, 20.0, 4.0
-    body = f"""
-name = "spot"
-[camera]
-position = [0.0, 4.0, 6.0]
-target = [0.0, 0.0, 0.0]
-{FLOOR}
-[[spot]]
-position = {pos.tolist()}
-direction = {axis.tolist()}
-intensity = [{inten}, {inten}, {inten}]
-cutoff_deg = {cutoff}
-beam_deg = {beam}
-"""
-    f = render(write_scene(tmp_path, body), ao=False, width=64, height=48, rsm_size=256)
-    t = f.passes["rsm"].mirror.reshape(-1, 12)
-    t = t[t[:, 3] > 0]
-    total = t[np.abs(t[:, 9]) < 1e-3, 0:3].sum(axis=0)
-    g = (np.arange(1600) + 0.5) / 1600 * 8 - 4
-    x, z = np.meshgrid(g, g)
-    d = np.stack([x - pos[0], -pos[1] * np.ones_like(x), z - pos[2]], axis=-1)
-    r = np.linalg.norm(d, axis=-1)
-    theta = np.degrees(np.arccos(np.clip(d @ (axis / np.linalg.norm(axis)) / r, -1, 1)))
-    profile = np.clip((cutoff - theta) / (cutoff - beam), 0.0, 1.0)
-    want = 0.6 * np.sum(inten * profile * pos[1] / r / r ** 2) * (8 / 1600) ** 2
-    assert np.allclose(total, want, rtol=0.02), (total, want)
-    # each texel's w: the floor area it covers (the VPL's clamp radius); summed inside the cone,
-    # the cone's footprint on the floor
-    lit = (np.abs(t[:, 9]) < 1e-3) & (t[:, 0] > 0)
-    assert t[lit, 3].sum() == pytest.approx(np.sum(theta < cutoff) * (8 / 1600) ** 2, rel=0.02)
