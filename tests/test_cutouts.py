@@ -18,20 +18,22 @@ CAM_H = 6.0
 E = 3.0
 
 
-def _cutout_glb(path, cutoff=0.5, alpha_factor=1.0):
+def _cutout_glb(path, cutoff=0.5, alpha_factor=1.0, tex=None):
+    """The cut-out plane's GLB; its RGBA texture `tex`, by default opaque for u < 0.5 only."""
     from PIL import Image
     from trimesh.visual.material import PBRMaterial
 
-    tex = np.full((32, 32, 4), 200, np.uint8)
-    tex[:, :16, 3] = 255  # u < 0.5: opaque
-    tex[:, 16:, 3] = 0    # u > 0.5: a hole
+    if tex is None:
+        tex = np.full((32, 32, 4), 200, np.uint8)
+        tex[:, :16, 3] = 255  # u < 0.5: opaque
+        tex[:, 16:, 3] = 0    # u > 0.5: a hole
     mat = PBRMaterial(baseColorTexture=Image.fromarray(tex, "RGBA"), baseColorFactor=[1.0, 1.0, 1.0, alpha_factor],
                       alphaMode="MASK", alphaCutoff=cutoff)
     quad_glb(path, 1.0, mat)  # u grows with x
 
 
-def _scene(tmp_path, name="s.toml"):
-    _cutout_glb(tmp_path / "cutout.glb")
+def _scene(tmp_path, name="s.toml", tex=None):
+    _cutout_glb(tmp_path / "cutout.glb", tex=tex)
     return write_scene(tmp_path, floor_under_camera("cutout", CAM_H) + f"""
     [[mesh]]
     file = "cutout.glb"
@@ -137,3 +139,29 @@ def test_reference_refuses_cutouts(tmp_path, capsys):
     assert main(["reference", str(_scene(tmp_path)), "--out", str(tmp_path / "r.npy"), "--spp", "1", "--quiet"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "alpha-tested" in err
+
+
+def test_shadow_holes_are_the_surface_holes_along_v_and_under_the_cutoff(tmp_path, render):
+    """The shadow map's cut-outs are the G-buffer's: alpha that varies along v (rows of the
+    texture) and an alpha that is under the cutoff without being 0. The opaque half (x < 0) is
+    opaque only for z > 0 (v < 0.5); for z < 0 its alpha is 0.35, under the cutoff 0.5. So the
+    plane is seen and casts its shadow (1 m to +x) only at z > 0: a shadow pass that read v
+    flipped, or tested alpha against another cutoff, shadowed the floor at z < 0 too."""
+    tex = np.zeros((32, 32, 4), np.uint8)
+    tex[..., :3] = 200
+    tex[16:, :16, 3] = 255  # the image's bottom rows (v < 0.5, z > 0), u < 0.5: opaque
+    tex[:16, :16, 3] = 90   # its top rows (v > 0.5, z < 0): alpha 0.35, a hole at cutoff 0.5
+    f = render(load_scene(_scene(tmp_path, tex=tex)), indirect=False, ao=False, width=160, height=160)
+    p = f.read("gbuf_position")
+    cover = p[..., 3] > 0
+    x, y, z = p[..., 0], p[..., 1], p[..., 2]
+    on_plane = cover & (np.abs(y - 1.0) < 1e-3)
+    on_floor = cover & (np.abs(y) < 1e-3)
+    # the G-buffer: the plane only where it is opaque, x < 0 and z > 0
+    assert on_plane.sum() > 100 and (x[on_plane] < 0.02).all() and (z[on_plane] > -0.02).all()
+    e = f.read("e_direct")[..., 0]
+    band = on_floor & (x > 0.05) & (x < 0.95)  # under the opaque half's shadow, 1 m to +x
+    shadow, lit = band & (z > 0.05) & (z < 0.95), band & (z < -0.05) & (z > -0.95)
+    assert shadow.sum() > 100 and lit.sum() > 100
+    assert e[shadow].max() < 0.01 * E
+    assert np.allclose(e[lit], E * np.sqrt(0.5), rtol=0.01), e[lit].min()
