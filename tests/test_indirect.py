@@ -365,3 +365,55 @@ def test_more_lights_within_the_same_atlas_layout(ctx):
         assert np.isfinite(f.hdr()).all() and f.passes["vpl"].vpls[:, 8:11].sum() > 0
     finally:
         f.release()
+
+
+def test_rsm_albedo_is_the_texture_and_the_vertex_colours_where_each_texel_lies(tmp_path, render):
+    """Each RSM texel's flux is albedo(x) E a at its own surface point: a quad whose base-colour
+    texture changes along u only (left half one colour, right half another) and a quad with
+    glTF vertex colours (COLOR_0, linear) of three different channels, under a sun straight
+    above (a = the texel's area w). A texel's flux / (E w) is the texture's colour on its half,
+    and the vertex colour, channel by channel: the RSM pass that read the texture at (v, u), or
+    the colours' channels in another order, sent the VPLs' light in the wrong colour."""
+    from PIL import Image
+    from trimesh.visual.material import PBRMaterial
+
+    from conftest import Gltf, quad_glb
+    from app.scene import srgb_to_linear
+
+    left, right = (200, 120, 40), (40, 120, 200)
+    tex = np.zeros((16, 16, 3), np.uint8)
+    tex[:, :8], tex[:, 8:] = left, right
+    quad_glb(tmp_path / "tex.glb", 1.0, PBRMaterial(baseColorTexture=Image.fromarray(tex)))
+    g = Gltf()
+    quad = [[-1, 0, 1], [1, 0, 1], [1, 0, -1], [-1, 0, -1]]
+    colour = (0.9, 0.5, 0.2)
+    g.node(mesh=g.mesh(quad, [0, 1, 2, 0, 2, 3], NORMAL=[[0, 1, 0]] * 4, COLOR_0=[colour] * 4))
+    g.save(tmp_path / "col.gltf")
+    e = 2.0
+    path = write_scene(tmp_path, f"""
+    name = "rsm_albedo"
+    [camera]
+    position = [0.0, 6.0, 0.001]
+    target = [0.0, 0.0, 0.0]
+    up = [0.0, 0.0, -1.0]
+    [[mesh]]
+    file = "tex.glb"
+    translate = [-1.5, 0.0, 0.0]
+    [[mesh]]
+    file = "col.gltf"
+    translate = [1.5, 0.0, 0.0]
+    [sun]
+    direction = [0.0, 1.0, 0.0]
+    irradiance = [{e}, {e}, {e}]
+    """)
+    f = render(path, rsm_size=128, vpls=64, ao=False)
+    t = f.passes["rsm"].mirror[0].reshape(-1, 12)
+    t = t[t[:, 3] > 0]
+    x, z = t[:, 8], t[:, 10]
+    rho = t[:, 0:3] / (e * t[:, 3:4])
+    lin = srgb_to_linear(np.array([left, right]) / 255.0)
+    for sel, want in (((x > -2.4) & (x < -1.6), lin[0]), ((x > -1.4) & (x < -0.6), lin[1]),
+                      ((x > 0.6) & (x < 2.4), colour)):
+        sel &= np.abs(z) < 0.9
+        assert sel.sum() > 50
+        assert np.allclose(rho[sel], want, rtol=0.03, atol=0.005), (want, rho[sel].min(0), rho[sel].max(0))
