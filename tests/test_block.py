@@ -417,3 +417,71 @@ def test_block_sky_interpolation_matches_numpy(tmp_path, render):
     assert both.mean() > 0.5
     e = gl("e_direct")[..., :3]
     assert np.allclose(e[both], interp[both], rtol=1e-4, atol=1e-6 * interp.max())
+
+
+def _v_fold_scene(tmp_path, half_angle_deg=3.0, length=4.0):
+    """A card folded along the y axis to a V of this half-angle, its opening toward a camera on
+    +z: across the crease the two inner faces' normals (each facing the camera) are nearly opposite."""
+    import math
+
+    a = math.radians(half_angle_deg)
+    sx, cz = length * math.sin(a), length * math.cos(a)
+    v = [(0, -2, 0), (0, 2, 0), (-sx, 2, cz), (-sx, -2, cz), (sx, 2, cz), (sx, -2, cz)]
+    (tmp_path / "fold.obj").write_text("".join(f"v {x} {y} {z}\n" for x, y, z in v)
+                                       + "f 1 2 3\nf 1 3 4\nf 1 6 5\nf 1 5 2\n")
+    return write_scene(tmp_path, 'name = "fold"\n' + camera_toml([0.0, 0.0, 7.0], [0.0, 0.0, 0.0], 30.0) + """
+[[mesh]]
+file = "fold.obj"
+albedo = [0.8, 0.8, 0.8]
+[sun]
+direction = [0.05, 0.2, 1.0]
+irradiance = [3.0, 3.0, 3.0]
+""")
+
+
+@pytest.mark.parametrize("shading", ["pixel", "block"])
+def test_opposite_normals_across_a_fold_weigh_one(tmp_path, render, shading):
+    """Across the crease of a sharply folded card seen into its opening, neighbours' normals are
+    nearly opposite (n.n' < -0.9): the normal term 1 - n.n' is then ~2 / normal_threshold, weight
+    1, in both weight passes as in the numpy twin. A term of 1 - |n.n'| took them for one
+    orientation, and left only the depth term (~0.5 here): the edge AA's blend at the crease
+    moved by up to 28 of 255 levels."""
+    f = render(_v_fold_scene(tmp_path), shading=shading, tile=8, vpls=16, ao=False)
+    s = f.settings
+    pos, nrm = f.read("gbuf_position").astype(np.float64), f.read("gbuf_normal")[..., :3].astype(np.float64)
+    cover = pos[..., 3] > 0
+    opposite = cover[:, 1:] & cover[:, :-1] & (np.sum(nrm[:, 1:] * nrm[:, :-1], axis=-1) < -0.9)
+    assert opposite.sum() > 50
+    want = edge_weights(pos, nrm, s.depth_threshold, s.normal_threshold, s.edge_threshold)
+    assert np.all(want[:, 1:][opposite] == 1.0)
+    got = f.read("edge_weight")[..., 0]
+    assert np.abs(got - want).max() < 1e-4, np.abs(got - want).max()
+
+
+def test_a_continuous_tile_samples_the_normalised_mean_normal(tmp_path, render):
+    """A continuous tile's block sample normal is the unit mean of its pixels' normals: on a
+    sphere the mean of unit normals is shorter than 1 (here under 0.995 in some tiles), and a
+    mean divided by the count instead of its length shaded the blocks dark (the VPL and sky
+    transfers scale with |n|; up to 46 of 255 levels on this sphere)."""
+    body = ('name = "sphere"\n'
+            + 'mesh = [{primitive = "plane", size = [6.0, 6.0], albedo = [0.7, 0.7, 0.7]},\n'
+            + '        {primitive = "sphere", radius = 0.6, translate = [0.0, 0.6, 0.0], albedo = [0.8, 0.8, 0.8]}]\n'
+            + camera_toml([0.0, 1.0, 3.0], [0.0, 0.6, 0.0], 40.0)
+            + "[sun]\ndirection = [0.5, 1.0, 0.3]\nirradiance = [3.0, 3.0, 3.0]\n")
+    t = 8
+    f = render(write_scene(tmp_path, body), shading="block", tile=t, vpls=16, ao=False, width=160, height=120)
+    gl = lambda name: f.read(name)[::-1].astype(np.float64)  # noqa: E731  (GL rows: tile t covers t * T ..)
+    pos, nrm = gl("gbuf_position"), gl("gbuf_normal")[..., :3]
+    tn = gl("tile_normal")
+    h, w = pos.shape[:2]
+    short = 0
+    checked = 0
+    for ty, tx in zip(*np.nonzero(tn[..., 3] == 0.0)):
+        sl = (slice(ty * t, min(h, ty * t + t)), slice(tx * t, min(w, tx * t + t)))
+        cover = pos[sl][..., 3] > 0
+        n = nrm[sl][cover]
+        mean = n.sum(axis=0)
+        short += np.linalg.norm(mean) / len(n) < 0.995
+        assert np.allclose(tn[ty, tx, :3], mean / np.linalg.norm(mean), atol=1e-4), (ty, tx, tn[ty, tx])
+        checked += 1
+    assert checked > 100 and short >= 5, (checked, short)
