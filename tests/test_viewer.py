@@ -1741,3 +1741,73 @@ if __name__ == "__main__" and len(sys.argv) == 4 and sys.argv[1] in ("worker", "
 
     warnings.simplefilter("error", GLErrorWarning)  # (as pyproject's filterwarnings does for the tests)
     print(json.dumps({"worker": _worker, "faults": _faults}[sys.argv[1]](sys.argv[2], sys.argv[3])))
+
+
+def test_buffer_views_of_normals_albedo_and_radiance_are_their_numpy_twins(tmp_path, render, ctx):
+    """The viewer's buffer view (view_buffer.frag) drawn into an off-screen framebuffer of the
+    texture's size, against numpy: gbuf_normal as n * 0.5 + 0.5, gbuf_albedo sRGB-encoded,
+    radiance through the frame's exposure, its tone map (ACES and Reinhard) and the sRGB encode
+    (images.display); within one 8-bit level. Only the views' means and spreads were tested:
+    a normal view without its + 0.5, an albedo or radiance view without the sRGB encode or
+    with another exposure went unnoticed."""
+    import numpy as np
+
+    from app import images
+    from app.frame import read_texture
+    from app.settings import TONE_MAPS
+    from app.viewer import BufferView, view_spec
+    from conftest import PLANE_AND_BOX, camera_toml, write_scene
+
+    path = write_scene(tmp_path, 'name = "views"\n' + camera_toml([2.0, 2.0, 3.0], [0.0, 0.3, 0.0], 45.0) + PLANE_AND_BOX)
+    f = render(path, width=64, height=48)
+    view = BufferView(ctx, f.shaders)
+    out = ctx.texture((64, 48), 4)
+    fbo = ctx.framebuffer([out])
+    try:
+        def shown(name, tone_map=0):
+            view.draw(f, name, fbo, (64, 48), tone_map=tone_map)
+            return read_texture(out)[..., :3].astype(np.int32)
+
+        n = f.read("gbuf_normal")[..., :3]
+        assert np.abs(n).max() > 0.5
+        want = (np.clip(n * 0.5 + 0.5, 0, 1) * 255 + 0.5).astype(np.int32)
+        assert np.abs(shown("gbuf_normal") - want).max() <= 1
+        a = f.read("gbuf_albedo")[..., :3]
+        want = (images.srgb_encode(a) * 255 + 0.5).astype(np.int32)
+        assert np.abs(shown("gbuf_albedo") - want).max() <= 1
+        k = float(f.passes["tonemap"].exposure_scale)
+        for tm in ("aces", "reinhard"):
+            want = images.display(f.hdr(), k, tm).astype(np.int32)
+            got = shown("radiance", TONE_MAPS.index(tm))
+            assert np.abs(got - want).max() <= 1, tm
+        # positions (mode 5): each axis over the range the view found, x red, y green, z blue,
+        # the RSM atlas's uncovered texels (w = 0) black
+        tex = f.tex["rsm_position"]
+        spec = view_spec("rsm_position", tex)
+        prog, vao = view._program("f")
+        lo, hi = view._range(view._stats(prog, vao, tex, spec), spec)
+        out2 = ctx.texture(tex.size, 4)
+        fbo2 = ctx.framebuffer([out2])
+        try:
+            view.draw(f, "rsm_position", fbo2, tex.size)
+            got = read_texture(out2)[..., :3].astype(np.int32)
+        finally:
+            fbo2.release()
+            out2.release()
+        p = read_texture(tex)
+        g = np.clip((p[..., :3] - np.array(lo[:3])) / np.maximum(np.array(hi[:3]) - np.array(lo[:3]), 1e-20), 0, 1)
+        want = np.where(p[..., 3:4] == 0.0, 0, (g * 255 + 0.5).astype(np.int32))
+        assert (p[..., 3] > 0).sum() > 100 and np.ptp(p[p[..., 3] > 0, 0]) > 1.0
+        assert np.abs(got - want).max() <= 1
+        # an integer map (a tile map's kind): texel (i, j) fills its 8 x 8 block of the view, grey over 0 .. 47
+        f.tex["probe_uint"] = probe = ctx.texture((8, 6), 1, np.arange(48, dtype=np.uint32).tobytes(), dtype="u4")
+        try:
+            got = shown("probe_uint")[..., 0]
+        finally:
+            f.tex.pop("probe_uint")
+            probe.release()
+        want = np.repeat(np.repeat(np.arange(48).reshape(6, 8)[::-1], 8, axis=0), 8, axis=1) * 255.0 / 47
+        assert np.abs(got - want).max() <= 1
+    finally:
+        fbo.release()
+        out.release()
