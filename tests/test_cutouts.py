@@ -32,8 +32,8 @@ def _cutout_glb(path, cutoff=0.5, alpha_factor=1.0, tex=None):
     quad_glb(path, 1.0, mat)  # u grows with x
 
 
-def _scene(tmp_path, name="s.toml", tex=None):
-    _cutout_glb(tmp_path / "cutout.glb", tex=tex)
+def _scene(tmp_path, name="s.toml", tex=None, cutoff=0.5):
+    _cutout_glb(tmp_path / "cutout.glb", cutoff, tex=tex)
     return write_scene(tmp_path, floor_under_camera("cutout", CAM_H) + f"""
     [[mesh]]
     file = "cutout.glb"
@@ -141,27 +141,34 @@ def test_reference_refuses_cutouts(tmp_path, capsys):
     assert err.count("\n") == 1 and "alpha-tested" in err
 
 
-def test_shadow_holes_are_the_surface_holes_along_v_and_under_the_cutoff(tmp_path, render):
+@pytest.mark.parametrize("cutoff", [0.5, 0.3])
+def test_shadow_holes_are_the_surface_holes_along_v_and_at_the_cutoff(tmp_path, render, cutoff):
     """The shadow map's cut-outs are the G-buffer's: alpha that varies along v (rows of the
-    texture) and an alpha that is under the cutoff without being 0. The opaque half (x < 0) is
-    opaque only for z > 0 (v < 0.5); for z < 0 its alpha is 0.35, under the cutoff 0.5. So the
-    plane is seen and casts its shadow (1 m to +x) only at z > 0: a shadow pass that read v
-    flipped, or tested alpha against another cutoff, shadowed the floor at z < 0 too."""
+    texture), and an alpha of 0.35, neither 0 nor 1, against the mesh's own cutoff. The opaque
+    half (x < 0) is opaque for z > 0 (v < 0.5); for z < 0 its alpha is 0.35: a hole at cutoff
+    0.5, opaque at 0.3. So the plane is seen and casts its shadow (1 m to +x) at z > 0, and at
+    z < 0 too at cutoff 0.3 only: a shadow pass that read v flipped or tested alpha against
+    another cutoff, or a G-buffer that took 0.5 for every mesh's cutoff, got one of them wrong."""
+    hole = cutoff > 0.35
     tex = np.zeros((32, 32, 4), np.uint8)
     tex[..., :3] = 200
     tex[16:, :16, 3] = 255  # the image's bottom rows (v < 0.5, z > 0), u < 0.5: opaque
-    tex[:16, :16, 3] = 90   # its top rows (v > 0.5, z < 0): alpha 0.35, a hole at cutoff 0.5
-    f = render(load_scene(_scene(tmp_path, tex=tex)), indirect=False, ao=False, width=160, height=160)
+    tex[:16, :16, 3] = 90   # its top rows (v > 0.5, z < 0): alpha 0.35
+    f = render(load_scene(_scene(tmp_path, tex=tex, cutoff=cutoff)), indirect=False, ao=False, width=160, height=160)
     p = f.read("gbuf_position")
     cover = p[..., 3] > 0
     x, y, z = p[..., 0], p[..., 1], p[..., 2]
     on_plane = cover & (np.abs(y - 1.0) < 1e-3)
     on_floor = cover & (np.abs(y) < 1e-3)
-    # the G-buffer: the plane only where it is opaque, x < 0 and z > 0
-    assert on_plane.sum() > 100 and (x[on_plane] < 0.02).all() and (z[on_plane] > -0.02).all()
+    # the G-buffer: the plane only where it is opaque, x < 0 (and z > 0 at cutoff 0.5)
+    assert on_plane.sum() > 100 and (x[on_plane] < 0.02).all()
+    assert (z[on_plane] > -0.02).all() if hole else (z[on_plane] < -0.05).sum() > 100
     e = f.read("e_direct")[..., 0]
     band = on_floor & (x > 0.05) & (x < 0.95)  # under the opaque half's shadow, 1 m to +x
-    shadow, lit = band & (z > 0.05) & (z < 0.95), band & (z < -0.05) & (z > -0.95)
-    assert shadow.sum() > 100 and lit.sum() > 100
+    shadow, back = band & (z > 0.05) & (z < 0.95), band & (z < -0.05) & (z > -0.95)
+    assert shadow.sum() > 100 and back.sum() > 100
     assert e[shadow].max() < 0.01 * E
-    assert np.allclose(e[lit], E * np.sqrt(0.5), rtol=0.01), e[lit].min()
+    if hole:
+        assert np.allclose(e[back], E * np.sqrt(0.5), rtol=0.01), e[back].min()
+    else:
+        assert e[back].max() < 0.01 * E
