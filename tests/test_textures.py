@@ -457,3 +457,26 @@ def test_an_environment_map_larger_than_gl_takes_still_shows(tmp_path, render, m
     sky = f.read("gbuf_position")[..., 3] <= 0
     assert sky.mean() > 0.5
     assert np.allclose(f.hdr()[sky], 0.25, rtol=1e-3)
+
+
+def test_fit_texture_repeats_the_edge_texels_into_the_last_boxes_and_rounds():
+    """An image whose sides are not multiples of the factor: the last row's and column's boxes
+    are filled with the edge texels repeated (not zeros, which darkened the texture's far edge),
+    an 8-bit mean is rounded to the nearest level (not truncated: half a level dark on average),
+    and the factor is the least that fits the rounded-up side (a side of 2 x limit + 1 at factor 2
+    is limit + 1 texels: refused by GL, drawn black)."""
+    from app.gpu import fit_texture
+
+    img = np.array([[0, 10, 20, 31, 200], [1, 12, 23, 35, 100], [3, 91, 7, 9, 50]], np.uint8)[..., None].repeat(3, axis=2)
+    with pytest.warns(UserWarning, match="its 5x3 image .* drawn at 3x2"):
+        got = fit_texture(img, 4, "x")
+    h, w = img.shape[:2]
+    want = np.array([[np.mean([img[min(2 * i + a, h - 1), min(2 * j + b, w - 1), 0] for a in (0, 1) for b in (0, 1)])
+                      for j in range(3)] for i in range(2)])
+    assert want[0, 0] % 1 == 0.75 and want[1, 2] == 50  # (a mean to round up; the corner's one texel, 4 times)
+    assert got.dtype == np.uint8 and np.array_equal(got[..., 0], np.floor(want + 0.5)), (got[..., 0], want)
+    with pytest.warns(UserWarning):
+        assert np.array_equal(fit_texture(img.astype(np.float32), 4, "x")[..., 0], want.astype(np.float32))
+    for n in (9, 15, 17):  # a side one past twice (or four times) the limit still has to fit it
+        with pytest.warns(UserWarning):
+            assert max(fit_texture(np.zeros((1, n, 3), np.uint8), 4, "x").shape[:2]) <= 4, n
