@@ -8,7 +8,7 @@ import pytest
 
 from app import images
 from app.settings import TONE_MAPS
-from conftest import PLANE_AND_BOX, write_scene
+from conftest import PLANE_AND_BOX, camera_toml, one_mesh_scene, write_scene
 
 
 @pytest.mark.parametrize("tone_map", TONE_MAPS)
@@ -42,3 +42,18 @@ def test_auto_exposure_floors_dark_pixels_at_2_percent_of_the_mean():
     lum = np.r_[np.ones(90), np.full(10, 1e-9)]
     assert images.exposure_from_luminance(np.ones(100)) == pytest.approx(0.18)
     assert images.exposure_from_luminance(lum) == pytest.approx(0.18 / 0.018 ** 0.1)
+
+
+def test_auto_exposure_leaves_the_empty_background_out(tmp_path, render):
+    """The display pass's automatic exposure is images.display's: the log-average over the pixels
+    with light only. Without a sky most of this view is empty (radiance 0); counted, those pixels
+    (floored at 2% of the mean) pulled the log-average down and over-exposed the floor. At 128 x 96
+    the exposure is read from mip level 0, pixel by pixel, so the two agree to float precision."""
+    from app.images import LUMA_709, exposure_from_luminance
+
+    path = one_mesh_scene(tmp_path, 'primitive = "plane"\nsize = [1.5, 1.5]\nalbedo = [0.5, 0.5, 0.5]', sun=(0.2, 1.0, 0.1),
+                          camera=camera_toml([0.0, 3.0, 3.0], [0.0, 0.0, 0.0], 45.0))
+    f = render(path, indirect=False)
+    lum = f.hdr().astype(np.float64) @ LUMA_709
+    assert 0.1 < (lum > 0).mean() < 0.7
+    assert f.passes["tonemap"].exposure_scale == pytest.approx(exposure_from_luminance(lum[lum > 0]), rel=1e-4)
