@@ -274,3 +274,18 @@ def test_npy_that_the_disk_cannot_take_says_why(tmp_path):
         signal.signal(signal.SIGXFSZ, old_sig)
     assert exc.value.errno is not None and exc.value.strerror, exc.value
     assert list(tmp_path.iterdir()) == []
+
+
+def test_write_png_rounds_floats_to_the_nearest_level(tmp_path):
+    """images.write_png quantises a float image in [0, 1] to round(255 x), clipped: values a
+    hundredth of a level under and over each half-level land on either side of it (truncation
+    would put both on the lower level), and out-of-range values clip to 0 and 255."""
+    from PIL import Image
+
+    k = np.arange(255, dtype=np.float64)
+    x = np.concatenate([(k + 0.49) / 255, (k + 0.51) / 255, [-0.2, 0.0, 1.0, 1.3]])
+    img = np.repeat(x.reshape(1, -1, 1), 3, axis=2).astype(np.float32)
+    images.write_png(tmp_path / "q.png", img)
+    got = np.asarray(Image.open(tmp_path / "q.png"))[0, :, 0]
+    want = np.concatenate([k, k + 1, [0, 0, 255, 255]]).astype(np.uint8)
+    np.testing.assert_array_equal(got, want)
