@@ -325,14 +325,54 @@ def test_envmap_background_is_the_map_along_each_view_ray(tmp_path, render):
     f = render(path, width=W, height=H, indirect=False, ao=False)
     empty = f.read("gbuf_position")[..., 3] <= 0
     assert empty.mean() > 0.9
+    ray = _view_rays(f, W, H)
+    err = np.abs(f.hdr()[empty] / 2.0 - (0.5 + 0.5 * ray[empty]))
+    assert err.max() < 0.005, err.max()  # (measured 3e-4: bilinear over 2.8-degree texels)
+
+
+def _view_rays(f, W: int, H: int) -> np.ndarray:
+    """(H, W, 3) unit world directions of the view rays through the pixel centres of Frame f."""
     ys, xs = np.mgrid[0:H, 0:W]
     ndc = np.stack([(xs + 0.5) / W * 2 - 1, 1 - (ys + 0.5) / H * 2], axis=-1)
     ends = [np.concatenate([ndc, np.full((H, W, 1), z), np.ones((H, W, 1))], axis=-1) @ f.view.inv_view_proj.T
             for z in (-1.0, 1.0)]
     ray = ends[1][..., :3] / ends[1][..., 3:] - ends[0][..., :3] / ends[0][..., 3:]
-    ray /= np.linalg.norm(ray, axis=-1, keepdims=True)
-    err = np.abs(f.hdr()[empty] / 2.0 - (0.5 + 0.5 * ray[empty]))
-    assert err.max() < 0.005, err.max()  # (measured 3e-4: bilinear over 2.8-degree texels)
+    return ray / np.linalg.norm(ray, axis=-1, keepdims=True)
+
+
+def test_envmap_background_wraps_across_the_seam(tmp_path, render):
+    """The background's map wraps around in u: toward +Z (u = 0 and 1, composite.frag's
+    atan(d.x, -d.z)) a pixel between the last column's texel centre and the first's is their
+    bilinear mix, as numpy mixes them with the column index taken modulo the width (clamped at
+    the edge, the half-texel on each side of the seam showed one column alone). The map varies
+    along u only, so its rows' filtering does not enter."""
+    from app.images import write_radiance
+
+    h, w = 16, 32
+    cols = np.random.default_rng(3).uniform(0.1, 1.0, w)
+    cols[0], cols[-1] = 1.0, 0.0  # the seam between the most different values
+    write_radiance(tmp_path / "cols.npy", np.repeat(np.tile(cols[None, :, None], (h, 1, 1)), 3, axis=2).astype(np.float32))
+    path = write_scene(tmp_path, 'name = "seam"\n' + camera_toml([0.0, 1.0, 0.0], [0.0, 1.2, 5.0], 30.0) + """
+    [[mesh]]
+    primitive = "plane"
+    size = [1.0, 1.0]
+    translate = [0.0, -3.0, 0.0]
+    [sky]
+    envmap = "cols.npy"
+    dome_lights = 4
+    """)
+    W, H = 64, 48
+    f = render(path, width=W, height=H, indirect=False, ao=False)
+    empty = f.read("gbuf_position")[..., 3] <= 0
+    assert empty.all()
+    ray = _view_rays(f, W, H)
+    s = (0.5 + np.arctan2(ray[..., 0], -ray[..., 2]) / (2 * math.pi)) * w - 0.5  # texel-centre coordinate along u
+    j = np.floor(s).astype(int)
+    want = (1 - (s - j)) * cols[j % w] + (s - j) * cols[(j + 1) % w]
+    near = (s > w - 1) | (s < 0)  # between the last texel's centre and the first's (across u = 0 / 1)
+    assert near.sum() > 100, near.sum()
+    err = np.abs(f.hdr()[..., 0] - want)
+    assert err.max() < 1e-3, (err[near].max(), err.max())  # (measured 9e-6; clamped 0.47 beside the seam)
 
 
 def test_spot_shadow(tmp_path, render):
