@@ -340,6 +340,14 @@ def _view_rays(f, W: int, H: int) -> np.ndarray:
     return ray / np.linalg.norm(ray, axis=-1, keepdims=True)
 
 
+def _sky_only_scene(envmap: str, target, extra: str = "") -> str:
+    """Scene TOML: a camera at (0, 1, 0) looking at `target` (fov 30) at nothing but the envmap
+    sky (its one mesh, a 1 m plane 3 m below, out of view), 4 dome lights; `extra` for [sky]."""
+    return ('name = "sky-only"\n' + camera_toml([0.0, 1.0, 0.0], target, 30.0)
+            + '[[mesh]]\nprimitive = "plane"\nsize = [1.0, 1.0]\ntranslate = [0.0, -3.0, 0.0]\n'
+            + f'[sky]\nenvmap = "{envmap}"\ndome_lights = 4\n' + extra)
+
+
 def test_envmap_background_wraps_across_the_seam(tmp_path, render):
     """The background's map wraps around in u: toward +Z (u = 0 and 1, composite.frag's
     atan(d.x, -d.z)) a pixel between the last column's texel centre and the first's is their
@@ -352,15 +360,7 @@ def test_envmap_background_wraps_across_the_seam(tmp_path, render):
     cols = np.random.default_rng(3).uniform(0.1, 1.0, w)
     cols[0], cols[-1] = 1.0, 0.0  # the seam between the most different values
     write_radiance(tmp_path / "cols.npy", np.repeat(np.tile(cols[None, :, None], (h, 1, 1)), 3, axis=2).astype(np.float32))
-    path = write_scene(tmp_path, 'name = "seam"\n' + camera_toml([0.0, 1.0, 0.0], [0.0, 1.2, 5.0], 30.0) + """
-    [[mesh]]
-    primitive = "plane"
-    size = [1.0, 1.0]
-    translate = [0.0, -3.0, 0.0]
-    [sky]
-    envmap = "cols.npy"
-    dome_lights = 4
-    """)
+    path = write_scene(tmp_path, _sky_only_scene("cols.npy", [0.0, 1.2, 5.0]))
     W, H = 64, 48
     f = render(path, width=W, height=H, indirect=False, ao=False)
     empty = f.read("gbuf_position")[..., 3] <= 0
@@ -742,6 +742,28 @@ def test_sun_from_envmap_in_a_scene_file(tmp_path):
                          ('[sky]\nradiance = [0.1, 0.1, 0.1]\nsun_from_envmap = true\n', "there is none")):
         with pytest.raises(SceneError, match=f"sky.sun_from_envmap: .*{words}"):
             load_scene(write_scene(tmp_path, base + extra, "bad.toml"))
+
+
+def test_sun_from_envmap_background_keeps_the_maps_sun(tmp_path, render):
+    """With `sun_from_envmap` the sun lights the scene as the [sun], but the background is the
+    map as the file has it (CompositePass: source_envmap, as the reference renders it): looking at
+    the sun, the background is that of the same map without sun_from_envmap, to the bit, its disc
+    there at 2000 x the intensity (the map without its sun showed the sky's 0.1 in its place)."""
+    from app.images import write_radiance
+
+    e, a = math.radians(40.0), math.radians(-30.0)
+    sun_dir = np.array([math.cos(e) * math.cos(a), math.sin(e), math.cos(e) * math.sin(a)])
+    write_radiance(tmp_path / "sky.npy", _sun_envmap(256, sun_dir, sun=2000.0, sky=0.1))
+    body = _sky_only_scene("sky.npy", (np.array([0.0, 1.0, 0.0]) + 5 * sun_dir).tolist(), "intensity = 2.0\n")
+    W, H = 64, 48
+    kw = dict(width=W, height=H, indirect=False, ao=False)
+    taken = render(write_scene(tmp_path, body + "sun_from_envmap = true\n", "taken.toml"), **kw)
+    kept = render(write_scene(tmp_path, body, "kept.toml"), **kw)
+    assert taken.scene.sun is not None and kept.scene.sun is None
+    assert taken.read("gbuf_position")[..., 3].max() <= 0  # all background
+    centre = taken.hdr()[H // 2 - 1:H // 2 + 1, W // 2 - 1:W // 2 + 1]  # the sun's direction, at the image's centre
+    assert np.allclose(centre, 4000.0, rtol=1e-3), centre.reshape(-1, 3).mean(axis=0)
+    np.testing.assert_array_equal(taken.hdr(), kept.hdr())
 
 
 def test_light_matrices_for_many_lights_match_one_at_a_time():
