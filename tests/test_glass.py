@@ -265,3 +265,49 @@ dome_lights = 4
     centre, corner = hdr[30:42, 42:54].reshape(-1, 3), hdr[:6, :6].reshape(-1, 3)
     assert np.allclose(centre, sky * np.array(T), rtol=2e-3), centre.mean(axis=0)
     assert np.allclose(corner, sky, rtol=1e-5), corner.mean(axis=0)
+
+
+def test_view_filter_is_the_product_of_the_panes_in_front_of_the_surface(tmp_path, render):
+    """The view filter (view_glass) of each pixel multiplies exactly the panes between the camera
+    and the opaque surface the G-buffer holds there: two overlapping panes give T1 T2 (the nearer
+    one drawn first: a glass draw that wrote depth hid the farther one), one pane T1 or T2, and a
+    box above the panes (in front of them) 1 (a glass pass that cleared the opaque depth with
+    its filter tinted it). The G-buffer is the scene's without the panes: glass hides nothing."""
+    t1, t2 = [0.3, 0.6, 0.9], [0.8, 0.5, 0.4]
+    panes = [(1.5, 0.6, t1), (1.0, -0.6, t2)]  # (height, centre x, T): 2 x 2 m each, the nearer first
+    box = """
+    [[mesh]]
+    primitive = "box"
+    size = [0.6, 0.6, 0.6]
+    translate = [-0.6, 2.5, 0.0]
+    """
+    body = floor_under_camera("panes", CAM_H, RHO) + box + "\n[sun]\ndirection = [0.3, 1.0, 0.2]\nirradiance = [3.0, 3.0, 3.0]\n"
+    glass = body + "".join(f"""
+    [[mesh]]
+    primitive = "plane"
+    size = [2.0, 2.0]
+    translate = [{x}, {h}, 0.0]
+    transmittance = {t}
+    """ for h, x, t in panes)
+    kw = dict(indirect=False, ao=False, width=128, height=128)
+    clear_f = render(write_scene(tmp_path, body, "clear.toml"), **kw)
+    glass_f = render(write_scene(tmp_path, glass, "glass.toml"), **kw)
+    p = glass_f.read("gbuf_position")
+    np.testing.assert_allclose(p, clear_f.read("gbuf_position"), atol=1e-4)
+    cover = p[..., 3] > 0
+    want = np.ones(p.shape[:2] + (3,))
+    ok, over = cover.copy(), np.zeros(p.shape[:2], bool)
+    for h, cx, t in panes:  # where the ray from the camera (0, CAM_H, 0) to the surface crosses the pane's plane
+        k = (CAM_H - h) / np.maximum(CAM_H - p[..., 1], 1e-6)
+        d = np.maximum(np.abs(p[..., 0] * k - cx), np.abs(p[..., 2] * k))
+        crossed = (p[..., 1] < h) & (d < 1.0)
+        over |= d < 1.0  # the pane is on the line of sight, in front of the surface or behind it
+        want[crossed] *= t
+        ok &= (np.abs(d - 1.0) > 0.03) | (p[..., 1] > h)  # clear of the pane's edges
+    got = glass_f.read("view_glass")[..., :3]
+    on_box = cover & (p[..., 1] > 2.0) & over  # the box's faces with a pane behind them
+    both = np.all(np.isclose(want, np.multiply(t1, t2)), axis=-1)
+    for region in (on_box, both, np.all(np.isclose(want, t1), axis=-1), np.all(np.isclose(want, t2), axis=-1)):
+        assert (region & ok).sum() > 30, "the test geometry should give every region"
+    err = np.abs(got[ok] - want[ok]).max()
+    assert err < 2e-3, err  # (half floats: measured 4e-4; 0.76 with the depth cleared, 0.54 with glass writing depth)
