@@ -893,3 +893,37 @@ def test_gltf_emissive_texture(tmp_path):
     with pytest.warns(UserWarning, match="emissiveFactor"):
         m = load_scene(tmp_path / "unlit.glb").meshes[0]
     assert m.emission is None
+
+
+def test_spot_atlas_depth_ranges_are_forgotten_when_their_maps_are_rendered_again(tmp_path, render):
+    """The depth ranges of slots whose maps were rendered again this frame are reset (0, 1) till
+    the next frame (DepthRanges.update): with K = 6 area lights and a shadowed spot (31 maps)
+    turned into K = 7 (36 maps, the same 6 x 6 atlas, so nothing is reallocated and every slot is
+    rendered anew), the first frame after the change is, to the bit, that of a fresh Frame with
+    K = 7 (kept, the ranges of the K = 6 samples' maps made that frame's soft shadows from the
+    wrong blockers: measured 10% of the peak off)."""
+    import dataclasses
+
+    from app.passes.shadow import atlas_layout
+
+    spot = """
+[[spot]]
+position = [1.2, 1.5, 1.0]
+direction = [-0.5, -1.0, -0.3]
+intensity = [4.0, 4.0, 4.0]
+cutoff_deg = 40.0
+shadows = true
+"""
+    path = _contact_scene(tmp_path, ((-0.9, -0.2), (-0.5, 0.2), 0.6))
+    path.write_text(path.read_text() + spot)
+    kw = dict(indirect=False, ao=False, shadow_size=256, width=96, height=72)
+    f = render(path, frames=2, area_lights=6, **kw)
+    tiles = len(f.spot_shadow_keys)
+    assert tiles == 31 and atlas_layout(31, 256, 8192) == atlas_layout(36, 256, 8192)
+    assert f.passes["shadow"].ranges.pending.isdisjoint(range(1, 31))  # the K = 6 maps' ranges were made (0: the hard spot)
+    f.update(dataclasses.replace(f.settings, area_lights=7))
+    f.render()
+    assert len(f.spot_shadow_keys) == 36 and f.counters["shadow_rendered"] == 36  # every map again
+    fresh = render(path, area_lights=7, **kw)
+    e, want = f.read("e_direct"), fresh.read("e_direct")
+    assert np.array_equal(e, want), np.abs(e - want).max() / np.abs(want).max()
