@@ -130,7 +130,7 @@ def for_trimesh(path: Path, doc: dict, buffers: "Buffers | None" = None) -> tupl
         changed |= _apply_skins(out, data, extra)
     except (KeyError, IndexError, TypeError, ValueError, np.linalg.LinAlgError) as exc:
         raise ValueError(f"a skin cannot be read ({type(exc).__name__}: {exc})") from None
-    materials = _list(out, "materials")
+    materials, default = _list(out, "materials"), None
     for k, mesh in enumerate(_list(out, "meshes")):
         name = mesh.get("name") if isinstance(mesh, dict) and isinstance(mesh.get("name"), str) else f"mesh {k}"
         for prim in _list(mesh, "primitives") if isinstance(mesh, dict) else []:
@@ -139,6 +139,13 @@ def for_trimesh(path: Path, doc: dict, buffers: "Buffers | None" = None) -> tupl
             attrs = prim.get("attributes") if isinstance(prim, dict) else None
             if len(sets) == 1 and 0 not in sets and isinstance(attrs, dict) and f"TEXCOORD_{min(sets)}" in attrs:
                 attrs["TEXCOORD_0"] = attrs[f"TEXCOORD_{min(sets)}"]  # (trimesh reads TEXCOORD_0 alone)
+                changed = True
+            if isinstance(attrs, dict) and "COLOR_0" in attrs and not isinstance(mi, int):
+                # glTF's default material (white) for a coloured primitive without one: trimesh keeps
+                # COLOR_0 as the file has it beside a material, but makes 8-bit vertex colours of it
+                # without one (linear 0.002 became 1/255)
+                default = _default_material(out) if default is None else default
+                prim["material"] = default
                 changed = True
             mode = prim.get("mode", GL_TRIANGLES) if isinstance(prim, dict) else GL_TRIANGLES
             if mode == GL_TRIANGLE_FAN:
@@ -168,6 +175,19 @@ def for_trimesh(path: Path, doc: dict, buffers: "Buffers | None" = None) -> tupl
 
         return json.dumps(out).encode(), dropped
     return glb_with_json(path.read_bytes(), out), dropped
+
+
+def _default_material(doc: dict) -> int:
+    """The index of a material added to doc's materials with no properties (glTF's default
+    material: base colour white), under a name no material of the file has."""
+    mats = doc.setdefault("materials", [])
+    names = {m.get("name") for m in mats if isinstance(m, dict)}
+    name, k = "glTF default material", 1
+    while name in names:
+        k += 1
+        name = f"glTF default material#{k}"
+    mats.append({"name": name})
+    return len(mats) - 1
 
 
 MORPHED = ("POSITION", "NORMAL", "TANGENT")  # the attributes glTF morph targets displace
