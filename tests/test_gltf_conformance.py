@@ -188,17 +188,22 @@ def test_vertex_colours_without_a_material_are_read_as_written(tmp_path):
     """COLOR_0 (linear) on a primitive without a material: trimesh made 8-bit vertex colours of
     it (0.002 became 1/255, twice it); now read as the file has it, under glTF's default material
     (white), as it was beside a material. A material of the file named like the one added keeps
-    its own colour."""
+    its own colour, and an uncoloured primitive without a material the loader's default albedo."""
+    from app.scene import DEFAULT_ALBEDO
+
     g = Gltf()
     col = np.array([[0.002, 0.5, 0.9, 1.0]] * 4, np.float32)
     g.node(mesh=g.mesh(FLOOR, FLOOR_TRIS, NORMAL=UP, COLOR_0=col, name="scan"))
     g.node(mesh=g.mesh(FLOOR + [0, 1, 0], FLOOR_TRIS, NORMAL=UP, name="named"))
+    g.node(mesh=g.mesh(FLOOR + [0, 2, 0], FLOOR_TRIS, NORMAL=UP, name="plain"))
     g.doc["meshes"][1]["primitives"][0]["material"] = 0
     g.doc["materials"] = [{"name": "glTF default material", "pbrMetallicRoughness": {"baseColorFactor": [0.3, 0.2, 0.1, 1]}}]
-    named, scan = sorted(_quiet_load(g.save(tmp_path / "scan.gltf")).meshes, key=lambda m: m.name)
+    named, plain, scan = sorted(_quiet_load(g.save(tmp_path / "scan.gltf")).meshes, key=lambda m: m.name)
     np.testing.assert_allclose(scan.albedo, [1, 1, 1])
     np.testing.assert_allclose(scan.colors, col[:, :3], rtol=1e-6)
     np.testing.assert_allclose(named.albedo, [0.3, 0.2, 0.1], rtol=1e-6)
+    np.testing.assert_allclose(plain.albedo, DEFAULT_ALBEDO)
+    assert plain.colors is None
 
 
 def test_morph_targets_at_their_default_weights(tmp_path):
