@@ -1,5 +1,8 @@
 """Errors a user can cause and fix: the CLI prints them as one line and exits with status 2."""
 
+import warnings
+
+
 
 class UserError(Exception):
     """Bad input (scene, flag, environment). The message is the whole report: one line."""
@@ -20,3 +23,15 @@ class GLUnavailable(UserError):
 class GLErrorWarning(UserWarning):
     """OpenGL reported an error during a frame (glGetError): something was not drawn as asked
     (moderngl raises for few of them)."""
+
+
+def say_gl_error(ctx, when: str, said: bool) -> bool:
+    """Reads glGetError (ctx.error, which clears it) and warns of an error `when` ("during the
+    frame") as a GLErrorWarning, unless one was `said` already (a Frame, a window: said once,
+    as they render on and on); whether one is said now."""
+    err = ctx.error
+    if err != "GL_NO_ERROR" and not said:
+        warnings.warn(f"OpenGL reported {err} {when}: something may not be drawn as asked", GLErrorWarning,
+                      stacklevel=4)
+        return True
+    return said

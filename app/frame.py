@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import dataclasses
 import time
-import warnings
 from collections import OrderedDict
 
 import moderngl
 import numpy as np
 
 from .camera import View, directional_light_matrices, spot_light_matrices
-from .errors import GLErrorWarning
+from .errors import say_gl_error
 from .gpu import GpuScene
 from .lights import HEMICUBE_CUTOFF_DEG, area_light_samples, dome_lights, hemicube_axes, point_light_faces
 from .passes.composite import CompositePass, TonemapPass
@@ -233,11 +232,7 @@ class Frame:
 
     def _check_gl(self, when: str) -> None:
         """glGetError, said once a Frame (the viewer renders it on and on) as a GLErrorWarning."""
-        err = self.ctx.error
-        if err != "GL_NO_ERROR" and not self._gl_error_said:
-            self._gl_error_said = True
-            warnings.warn(f"OpenGL reported {err} {when}: something may not be drawn as asked",
-                          GLErrorWarning, stacklevel=3)
+        self._gl_error_said = say_gl_error(self.ctx, when, self._gl_error_said)
 
     def indirect_texture(self) -> moderngl.Texture:
         """The indirect irradiance the composite uses (black when indirect light is off)."""

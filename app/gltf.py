@@ -916,8 +916,9 @@ def camera(doc: dict, path: Path) -> tuple[np.ndarray, float] | None:
     camera node (depth first, the scene's node order): its parents' transforms included, `yfov`
     alone enough (aspectRatio is optional in glTF; the image's aspect is the renderer's). None
     without one. An orthographic camera, a perspective one without a usable yfov, or one whose
-    world transform is not finite or scales it to nothing, is passed over with a warning; when the file has more camera nodes than the one used, a warning names
-    the one that frames the image."""
+    world transform is not finite or scales it to nothing, is passed over with a warning; when
+    the file has more camera nodes than the one used, a warning names the one that frames the
+    image."""
     cams = _list(doc, "cameras")
     found, seen = None, 0
     for n, node, world in walk(doc):

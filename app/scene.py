@@ -1038,11 +1038,11 @@ def _stl_triangles(path: Path) -> tuple[int | None, int]:
     """(the triangle count a binary STL's header declares, how many whole ones follow it);
     (None, 0) for a text STL ("solid" at the start, after any blanks or byte order mark, and a
     "facet" near it or "endsolid" at the end)."""
+    size = path.stat().st_size
     with open(path, "rb") as fh:
         head = fh.read(4096)
-        fh.seek(max(path.stat().st_size - 256, 0))
+        fh.seek(max(size - 256, 0))
         tail = fh.read()
-    size = path.stat().st_size
     text = head.removeprefix(UTF8_BOM).lstrip()[:5].lower() == b"solid" and (b"facet" in head or b"endsolid" in tail)
     if size < 84 or text:
         return None, 0
@@ -1067,8 +1067,9 @@ _NOT_TRIANGLES = {"PointCloud": "points", "Path3D": "lines", "Path2D": "lines"} 
 
 def _file_camera(found: tuple[np.ndarray, float] | None) -> Camera | None:
     """The camera a file brings (gltf.camera: a glTF perspective camera node's world matrix and
-    vertical field of view): it looks down its node's -Z with +Y up."""
-    if found is None or not np.all(np.isfinite(found[0])):
+    vertical field of view; one whose transform is not finite or scales it to nothing was passed
+    over there): it looks down its node's -Z with +Y up."""
+    if found is None:
         return None
     xf, fov_y = found
     forward = -xf[:3, 2] / max(np.linalg.norm(xf[:3, 2]), 1e-12)
@@ -1102,7 +1103,7 @@ def _obj_checked(data: bytes) -> bytes:
     if cr_only:
         data = data.replace(b"\r", b"\n")
     # as trimesh reads it: a statement after each "\n", a line that ends in a backslash joined to the next
-    text = b"\n" + data.replace(b"\r\n", b"\n").replace(b"\\\n", b"")
+    text = b"\n" + _obj_joined(data.replace(b"\r\n", b"\n"))
     short = re.search(rb"\n[ \t]*v(?:[ \t]+[^ \t\r\n#]+){0,2}[ \t]*(?=[\r\n#]|$)", text)
     if short:  # trimesh makes every vertex of the file 2-D (positions of shape (N, 2)) and fails later
         number = text[:short.start() + 1].count(b"\n")
@@ -1113,8 +1114,7 @@ def _obj_checked(data: bytes) -> bytes:
             or re.search(rb"\nusemtl [^\n]*\S  +\S", text)):  # (a material name of two spaces in a row: one)
         counts = [0, 0, 0]
         out = []
-        # (a statement continued on the next line, `\` at its end, joined to it: as trimesh reads it)
-        for raw in data.replace(b"\\\r\n", b"").replace(b"\\\n", b"").splitlines():
+        for raw in _obj_joined(data).splitlines():
             parts = raw.split()
             if parts and (parts[0] in OBJ_ELEMENTS or parts[0] in (b"f", b"l", b"p")):
                 parts = raw.split(b"#", 1)[0].split()  # (no number or index holds a "#")
@@ -1129,7 +1129,7 @@ def _obj_checked(data: bytes) -> bytes:
                     parts[k] = b"/".join(fields)
             out.append(b" ".join(parts))
         fixed = b"\n".join(out)
-        text = b"\n" + fixed.replace(b"\\\n", b"")
+        text = b"\n" + _obj_joined(fixed)
     if not _obj_indices_in_range(text):
         raise ValueError(_obj_index_error(data) or "a face index is out of range")
     out = data if fixed is None else fixed
@@ -1139,13 +1139,18 @@ def _obj_checked(data: bytes) -> bytes:
     return out
 
 
+def _obj_joined(data: bytes) -> bytes:
+    """OBJ text with each statement continued on the next line (`\\` at its end) joined to it,
+    as trimesh reads it."""
+    return data.replace(b"\\\r\n", b"").replace(b"\\\n", b"")
+
+
 def _obj_split_concave(data: bytes, positions: np.ndarray) -> bytes:
     """OBJ text (indices absolute) with each concave face of more than 3 corners written as the
     triangles that cover it (_polygon_triangles), the rest as it was. Quads are tried only where
     trimesh's split is wrong (_quads_folded, over numpy: one concave quad among 160 000 made
     each of them go through _polygon_triangles, 15 s more)."""
-    # (a statement continued on the next line, `\` at its end, joined to it: as trimesh reads it)
-    out = data.replace(b"\\\r\n", b"").replace(b"\\\n", b"").splitlines()
+    out = _obj_joined(data).splitlines()
     faces = {}
     for k, raw in enumerate(out):
         parts = raw.split(b"#", 1)[0].split()
@@ -2133,7 +2138,8 @@ def _material(visual, linear_colours: bool = False, gltf_ext: dict | None = None
     mat = getattr(visual, "material", None)
     if mat is None:
         return default, None, None
-    # 8-bit colours in trimesh are the file's linear values x 255 (MTL Kd, glTF baseColorFactor)
+    # 8-bit colours in trimesh are the file's linear values x 255 (MTL Kd, glTF baseColorFactor): both are
+    # read as written instead, glTF's here (_base_color), an OBJ's Kd in _convert
     if hasattr(mat, "baseColorFactor"):
         albedo = _base_color(mat, gltf_ext)[:3]  # glTF: an absent baseColorFactor is white
         img = getattr(mat, "baseColorTexture", None)

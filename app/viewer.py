@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from . import outputs
-from .errors import GLErrorWarning, ShaderError, UserError
+from .errors import ShaderError, UserError, say_gl_error
 from .images import LUMA_709, LUMENS_PER_WATT, to_photometric
 from .probe import FRAME_VALUES, Probe, fit_rect, format_values, window_to_texel
 from .settings import IMAGE_SIZE
@@ -1005,11 +1005,8 @@ class Viewer:
         """glGetError after the buffer view, the probe and the panel (the frame checks its own
         passes, Frame._check_gl; what these draw after it would be cleared unread by the next
         frame): said once a window, as a GLErrorWarning."""
-        err = self.ctx.error
-        if err != "GL_NO_ERROR" and not self._gl_error_said:
-            self._gl_error_said = True
-            warnings.warn(f"OpenGL reported {err} while the window's buffer view or panel was drawn: "
-                          "something may not be drawn as asked", GLErrorWarning, stacklevel=3)
+        self._gl_error_said = say_gl_error(self.ctx, "while the window's buffer view or panel was drawn",
+                                           self._gl_error_said)
 
     def read_screen(self) -> np.ndarray:
         """The window's back buffer as (H, W, 3) uint8, top row first."""
