@@ -112,6 +112,23 @@ def _open_mode(path) -> None:
     os.chmod(path, 0o666 & ~umask)
 
 
+def _keep(target: Path) -> Path | None:
+    """A hard link beside `target` to the file it is now (None: there is none, or the file
+    system makes no hard links), so that a failed run can put it back."""
+    if not os.path.lexists(target) or os.path.isdir(target):
+        return None
+    for i in range(100):
+        old = target.with_name(f".{target.name}.{os.getpid()}-{i}.old")
+        try:
+            os.link(target, old, follow_symlinks=False)
+            return old
+        except FileExistsError:
+            continue
+        except OSError:
+            return None
+    return None
+
+
 class Outputs:
     """The outputs of one run. temp()/writing()/write() give a temporary file beside each target;
     leaving the `with` block without an error renames them all into place, an error removes them
@@ -169,33 +186,67 @@ class Outputs:
         return path
 
     def commit(self) -> None:
-        """Rename every temporary file onto its target. A rename that fails removes the targets
-        already renamed (this run's, half a set) and the remaining temporaries."""
+        """Rename every temporary file onto its target. A target that is a directory by now
+        fails before any rename; a rename that fails part way removes the targets already
+        renamed (this run's, half a set) and puts back the files of an earlier run they
+        replaced (kept as hard links beside them till the end), and removes the remaining
+        temporaries."""
         done: list[Path] = []
+        kept: dict[Path, Path] = {}  # target -> a hard link to the file it held before this run
         try:
             for tmp, target, name in self._pending:
+                if target.is_dir():  # (os.replace would fail on it after the others had landed)
+                    raise UserError(f"{name}: cannot write (Is a directory)")
+            for tmp, target, name in self._pending:
+                old = _keep(target)
+                if old is not None:
+                    kept[target] = old
                 with self.guard(name):
                     _open_mode(tmp)
                     os.replace(tmp, target)
                 done.append(target)
         except BaseException:
-            for target in done:
-                target.unlink(missing_ok=True)
+            left = []
+            for target in reversed(done):
+                try:
+                    if target in kept:
+                        os.replace(kept[target], target)
+                        del kept[target]
+                    else:
+                        target.unlink(missing_ok=True)
+                except OSError:  # (the earlier file, if kept, stays beside it: named too)
+                    left += [target, *([kept.pop(target)] if target in kept else [])]
             self._pending = self._pending[len(done):]
-            self.discard()
+            self._unlink(list(kept.values()), left)
+            self.discard(left)
             raise
+        self._unlink(list(kept.values()), [])
         self._pending, self._made = [], []
 
-    def discard(self) -> None:
-        """Remove the temporary files and the directories this run made."""
-        for tmp, _, _ in self._pending:
-            tmp.unlink(missing_ok=True)
+    @staticmethod
+    def _unlink(paths, left: list) -> None:
+        for p in paths:
+            try:
+                p.unlink(missing_ok=True)
+            except OSError:
+                left.append(p)
+
+    def discard(self, left: list | None = None) -> None:
+        """Remove the temporary files and the directories this run made, as far as they can be
+        removed (a directory made read-only meanwhile keeps them: a warning names them; the
+        error that ended the run is the one reported); `left`: more such files to name."""
+        left = [] if left is None else left
+        self._unlink([tmp for tmp, _, _ in self._pending], left)
         for d in reversed(self._made):
             try:
                 d.rmdir()
             except OSError:
                 pass
         self._pending, self._made = [], []
+        if left:
+            import warnings
+
+            warnings.warn(f"the run failed and could not remove {', '.join(map(str, left))}", stacklevel=3)
 
     def __enter__(self) -> "Outputs":
         return self

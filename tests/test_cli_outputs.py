@@ -5,6 +5,7 @@ outputs of one run land together or not at all (nothing half-written left behind
 from __future__ import annotations
 
 import errno
+import os
 import subprocess
 import sys
 import time
@@ -242,6 +243,86 @@ def test_sequence_write_error_removes_only_the_runs_files(tmp_path, capsys, sess
                      "--hdr", str(tmp_path / "h_%02d.npy"), *SIZE], "--hdr", "h_01.npy", "No space left")
     assert [p.name for p in tmp_path.iterdir()] == ["f_00.png"]
     assert (tmp_path / "f_00.png").read_bytes() == b"an earlier run's frame"
+
+
+def test_sequence_into_a_directory_made_read_only_part_way(tmp_path, capsys, session_ctx, monkeypatch):
+    """The output directory turns read-only after the first frame (as for `chmod a-w` on it, which
+    root's tests cannot feel: its two refusals, a new file and a removal, are made here): one
+    line naming the frame's file and the reason, exit 2; the first frame's temporaries, which
+    can no longer be removed, are named in a warning. A PermissionError of the clean-up ended
+    the run in a traceback (exit 1), the real error only its context."""
+    import tempfile
+
+    from app import outputs
+    from app.frame import Frame
+
+    out = tmp_path / "out"
+    out.mkdir()
+    real_render, real_mkstemp, real_unlink = Frame.render, tempfile.mkstemp, Path.unlink
+    state = {"frames": 0}
+
+    def render(self, *a, **kw):
+        state["frames"] += 1
+        return real_render(self, *a, **kw)
+
+    def read_only(p) -> bool:
+        return state["frames"] >= 2 and Path(p).parent == out
+
+    def mkstemp(*a, dir=None, **kw):
+        if read_only(Path(dir) / "x"):
+            raise PermissionError(errno.EACCES, "Permission denied")
+        return real_mkstemp(*a, dir=dir, **kw)
+
+    def unlink(self, *a, **kw):
+        if read_only(self):
+            raise PermissionError(errno.EACCES, "Permission denied", str(self))
+        return real_unlink(self, *a, **kw)
+
+    monkeypatch.setattr(Frame, "render", render)
+    monkeypatch.setattr(outputs.tempfile, "mkstemp", mkstemp)
+    monkeypatch.setattr(Path, "unlink", unlink)
+    with pytest.warns(UserWarning, match=r"could not remove .*\.f_0\.png\..*\.h_0\.npy\."):
+        refused(capsys, ["capture", "cornell", "--out", str(out / "f_%d.png"), "--frames", "3",
+                         "--hdr", str(out / "h_%d.npy"), *SIZE], f"--out {out / 'f_1.png'}: cannot write (Permission denied)")
+    assert all(p.name.startswith((".f_0.png.", ".h_0.npy.")) for p in out.iterdir())  # no frame's file
+
+
+def test_a_rename_failing_part_way_puts_back_the_earlier_files(tmp_path, capsys, session_ctx, monkeypatch):
+    """The renames into place fail at the fourth file (f_00, h_00, f_01 renamed): the three are
+    taken back and the files of an earlier run that two of them replaced are as they were (they
+    were removed with this run's). And a target that is a directory by the end fails before any
+    rename."""
+    from app import outputs
+
+    (tmp_path / "f_00.png").write_bytes(b"an earlier run's frame")
+    (tmp_path / "h_00.npy").write_bytes(b"an earlier run's radiance")
+    real = os.replace
+
+    def replace(src, dst, *a, **kw):
+        if Path(dst).name == "h_01.npy" and Path(src).name.startswith(".h_01.npy."):
+            raise OSError(errno.EIO, "Input/output error")
+        return real(src, dst, *a, **kw)
+
+    monkeypatch.setattr(outputs.os, "replace", replace)
+    refused(capsys, ["capture", "cornell", "--out", str(tmp_path / "f_%02d.png"), "--frames", "2",
+                     "--hdr", str(tmp_path / "h_%02d.npy"), *SIZE], "--hdr", "h_01.npy", "Input/output error")
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == {
+        "f_00.png": b"an earlier run's frame", "h_00.npy": b"an earlier run's radiance"}
+    monkeypatch.setattr(outputs.os, "replace", real)
+
+    from app.frame import Frame
+
+    real_render = Frame.render
+
+    def render(self, *a, **kw):  # h_01.npy becomes a directory while the frames render
+        (tmp_path / "h_01.npy").mkdir(exist_ok=True)
+        return real_render(self, *a, **kw)
+
+    monkeypatch.setattr(Frame, "render", render)
+    refused(capsys, ["capture", "cornell", "--out", str(tmp_path / "f_%02d.png"), "--frames", "2",
+                     "--hdr", str(tmp_path / "h_%02d.npy"), *SIZE], "--hdr", "h_01.npy", "cannot write")
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()} == {
+        "f_00.png": b"an earlier run's frame", "h_00.npy": b"an earlier run's radiance"}
 
 
 def test_compare_outputs_land_together(tmp_path, capsys, monkeypatch):
