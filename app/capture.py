@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import time
 import warnings
 from pathlib import Path
@@ -257,18 +258,25 @@ def _in_name(pattern: str) -> bool:
     return "%" in os.path.basename(pattern)
 
 
-def _numbered(pattern: str, k: int) -> str:
-    """The pattern's file name formatted with k; its directories stay as they are."""
+# the frame number in a pattern's file name: %d or %0Nd, as ffmpeg's image2 (f_%04d.png) reads it
+_FRAME_NUMBER = re.compile(r"%(?:0[1-9][0-9]?)?d")
+
+
+def _numbered(pattern: str, k: int, flag: str | None = None) -> str:
+    """The pattern's file name with k for its one %d or %0Nd ('%%' is a '%'); its directories
+    stay as they are. UserError for any other '%' (%s, %x, %f, %c, %5d, two numbers, ...): they
+    wrote frames named in hex, with spaces or a NUL byte (a traceback), out of order."""
     head, name = os.path.split(pattern)
-    try:
-        return os.path.join(head, name % k) if head else name % k
-    except (TypeError, ValueError) as exc:
-        raise UserError(f"{pattern}: not a frame-number pattern such as frames/f_%04d.png ({exc})") from None
+    rest = name.replace("%%", "")
+    if rest.count("%") != 1 or len(_FRAME_NUMBER.findall(rest)) != 1:
+        raise UserError(f"{flag + ' ' if flag else ''}{pattern}: not a frame-number pattern such as frames/f_%04d.png "
+                        "(the file name needs one %d or %0Nd for the frame number, and %% for a '%')")
+    return os.path.join(head, name % k) if head else name % k
 
 
-def frame_path(pattern: str, k: int) -> str:
+def frame_path(pattern: str, k: int, flag: str | None = None) -> str:
     """Frame k's file of a sequence's --out/--hdr/--aovs (a pattern, or one file for one frame)."""
-    return _numbered(pattern, k) if _in_name(pattern) else pattern
+    return _numbered(pattern, k, flag) if _in_name(pattern) else pattern
 
 
 def _is_pattern(p: str) -> bool:
@@ -288,8 +296,9 @@ def warn_if_unlit(frame: Frame) -> None:
 
 
 def is_sequence_path(out: str) -> bool:
-    """Whether --out names a sequence: a .mp4/.gif, or a frame-number pattern (f_%04d.png)."""
-    return _is_pattern(out) or Path(out).suffix.lower() in VIDEO_SUFFIXES
+    """Whether --out (with --frames) names a sequence: a .mp4/.gif, or a file name with a '%'
+    (a frame-number pattern such as f_%04d.png, which check_sequence_outputs holds to that)."""
+    return _in_name(out) or Path(out).suffix.lower() in VIDEO_SUFFIXES
 
 
 def check_frame_path(path: str, flag: str) -> None:
@@ -308,24 +317,26 @@ def check_sequence_outputs(out: str, hdr: str | None, frames: int, aovs: str | N
     """'video' or 'files' for a sequence's --out (a .mp4/.gif, or a pattern with %d; one frame
     may be a plain .png); --hdr and --aovs must be patterns too; no file is one of `inputs`
     ((path, name) pairs: the scene's files). UserError otherwise, before rendering."""
-    def numbered(p):
-        return _in_name(p) and _numbered(p, 0) != _numbered(p, 1)
+    def numbered(p, flag):
+        return _in_name(p) and _numbered(p, 0, flag) != _numbered(p, 1, flag)
 
     kind = "video" if Path(out).suffix.lower() in VIDEO_SUFFIXES else "files"
     if kind == "files":
-        if frames > 1 and not numbered(out):
+        if frames > 1 and not numbered(out, "--out"):
             raise UserError(f"--out {out}: a sequence needs a frame-number pattern (frames/f_%04d.png) or a .mp4 or .gif")
         if Path(out).suffix.lower() != ".png":
             raise UserError(f"--out {out}: the frames are PNG files (or give a .mp4 or .gif)")
     if hdr is not None:
-        if frames > 1 and not numbered(hdr):
+        if frames > 1 and not numbered(hdr, "--hdr"):
             raise UserError(f"--hdr {hdr}: a sequence needs a frame-number pattern (frames/f_%04d.exr)")
-        images.check_hdr_path(frame_path(hdr, 0), "--hdr")
+        images.check_hdr_path(frame_path(hdr, 0, "--hdr"), "--hdr")
     if aovs is not None:
-        if frames > 1 and not numbered(aovs):
+        if frames > 1 and not numbered(aovs, "--aovs"):
             raise UserError(f"--aovs {aovs}: a sequence needs a frame-number pattern (frames/aov_%04d.exr)")
-        if Path(frame_path(aovs, 0)).suffix.lower() != ".exr":
+        if Path(frame_path(aovs, 0, "--aovs")).suffix.lower() != ".exr":
             raise UserError(f"--aovs {aovs}: the buffers are written as one multi-layer OpenEXR (.exr) a frame")
+    if kind == "files":
+        frame_path(out, 0, "--out")  # one frame into a name with a '%': a pattern all the same
     if kind == "video":
         outputs.check_file(out, "--out")
     every = [(out, "--out")] if kind == "video" else []

@@ -239,6 +239,42 @@ def test_mp4_that_ffmpeg_cannot_finish_is_an_error(tmp_path, capsys, ctx, monkey
     assert list(out.parent.iterdir()) == []
 
 
+@pytest.mark.parametrize("args, flag", [
+    (["--out", "f_%c.png"], "--out"),  # chr(0) in the name: a traceback (embedded null byte)
+    (["--out", "f_%s.png"], "--out"),
+    (["--out", "f_%x.png"], "--out"),  # f_a.png after f_9.png
+    (["--out", "f_%5.2f.png"], "--out"),  # 'f_ 0.00.png'
+    (["--out", "f_%4d.png"], "--out"),  # spaces (ffmpeg reads %4d as %04d)
+    (["--out", "f_%d_%d.png"], "--out"),
+    (["--out", "f_%%d.png"], "--out"),  # a '%' and no number
+    (["--out", "f_%d.png", "--hdr", "h_%c.exr"], "--hdr"),
+    (["--out", "f_%d.png", "--aovs", "a_%e.exr"], "--aovs"),
+    (["--out", "1%.png", "--frames", "1"], "--out"),  # with --frames, a '%' in the name is a pattern's
+])
+def test_frame_number_patterns_have_one_decimal_number(tmp_path, capsys, monkeypatch, args, flag):
+    """A pattern's file name has one %d or %0Nd ('%%' for a '%'); anything else is refused before
+    rendering in one line naming the flag, nothing written: %c ended in a traceback, and %s, %x,
+    %f, %e and %4d wrote frames named 'f_ 0.00.png', 'f_0.000000e+00.png' or in hex."""
+    monkeypatch.chdir(tmp_path)
+    argv = ["capture", "cornell", *args, *SIZE]
+    if "--frames" not in args:
+        argv += ["--frames", "2"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"{flag} " in err[0] and "not a frame-number pattern" in err[0] and "%0Nd" in err[0], err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_literal_percent_sign_in_a_pattern(tmp_path, ctx, monkeypatch):
+    """'%%' is a '%' in the file name beside the frame number (as in printf and ffmpeg)."""
+    import app.capture as capture_mod
+
+    monkeypatch.setattr(capture_mod, "create_context", lambda: ctx)
+    monkeypatch.setattr(ctx, "release", lambda: None)  # the session's context stays
+    assert main(["capture", "cornell", "--frames", "2", "--out", str(tmp_path / "f_%03d_100%%.png"), *SIZE]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f_000_100%.png", "f_001_100%.png"]
+
+
 def test_a_percent_sign_in_a_directory_is_not_the_frame_number(tmp_path):
     """`--out 'runs/100%/f_%03d.png' --frames 2` was refused: 'not a frame-number pattern ...
     (unsupported format character '/' (0x2f) at index 4)', the whole path being %-formatted. The
