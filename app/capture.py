@@ -46,8 +46,9 @@ def aov_layers(frame: Frame) -> dict[str, np.ndarray]:
     """The frame's linear buffers as EXR layers (`capture --aovs F.exr`), what the composite
     combines: radiance = (albedo / pi (direct + obscurance occlusion indirect) + emission) glass.
     Units: radiance and emission W/sr/m^2, direct and indirect irradiance W/m^2, position (world)
-    and depth (along the view axis, not the distance to the eye) m; depth 0 and mask 0 where no
-    surface was drawn."""
+    and depth (along the view axis, not the distance to the eye) m; normal: world space, unit,
+    facing the camera; depth 0 and mask 0 where no surface was drawn (the formula holds where
+    mask is 1: elsewhere the radiance is the background, through any glass)."""
     from .frame import read_texture
 
     h, w = frame.size[1], frame.size[0]
@@ -71,9 +72,13 @@ def aov_layers(frame: Frame) -> dict[str, np.ndarray]:
         "depth": pos[..., 3] * cover,
         "mask": cover,
     }
-    for name, tex in (("emission", "gbuf_emission"), ("glass", "view_glass")):
+    # in every file, as the composite takes them in a scene without emitters or glass (black,
+    # white): one set of layers for every scene of a dataset, and the formula as it stands
+    for name, tex, none in (("emission", "gbuf_emission", 0.0), ("glass", "view_glass", 1.0)):
         if tex in frame.tex and frame.tex[tex].size == frame.size:
             layers[name] = frame.read(tex)[..., :3]
+        else:
+            layers[name] = np.full((h, w, 3), none, np.float32)
     for name, tex in (("edge_weight", "edge_weight"), ("per_pixel", "pixel_mode")):
         if tex in frame.tex and frame.tex[tex].size == frame.size:
             layers[name] = frame.read(tex)[..., 0]

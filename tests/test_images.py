@@ -230,6 +230,39 @@ def test_aovs_are_the_buffers_the_composite_combines(tmp_path):
     assert np.all(ch["depth.Z"][mask] > 0) and np.all(ch["depth.Z"][~mask] == 0)
 
 
+def test_aovs_of_a_plane_at_a_known_distance(tmp_path):
+    """A plane 6 m under a camera looking straight down (image right = +x, up = -z): every pixel's
+    depth is 6 m (along the view axis: the distance to the eye is up to 6.9 m in the corners),
+    its position the ray's point on the plane (top row first), its normal world +Y. A scene
+    without emitters or glass has the emission (0) and glass (1) layers all the same (they were
+    left out: the formula and a dataset's reader met a KeyError on such scenes), and the
+    formula holds with them."""
+    scene = write_scene(tmp_path, TOP_DOWN)
+    w, h = 64, 48
+    assert main(["capture", str(scene), "--out", str(tmp_path / "o.png"), "--aovs", str(tmp_path / "a.exr"),
+                 "--width", str(w), "--height", str(h)]) == 0
+    ch = images.read_exr_channels(tmp_path / "a.exr")
+    assert all(ch[k].dtype == np.float32 and ch[k].shape == (h, w) for k in ch)
+    assert np.all(ch["mask.Y"] == 1)
+    np.testing.assert_allclose(ch["depth.Z"], 6.0, atol=2e-3)
+    t = math.tan(math.radians(20.0))
+    x = ((np.arange(w) + 0.5) / w * 2 - 1) * t * w / h * 6.0
+    z = -(1 - (np.arange(h) + 0.5) / h * 2) * t * 6.0
+    np.testing.assert_allclose(ch["position.X"], np.broadcast_to(x, (h, w)), atol=2e-3)
+    np.testing.assert_allclose(ch["position.Z"], np.broadcast_to(z[:, None], (h, w)), atol=2e-3)
+    np.testing.assert_allclose(ch["position.Y"], 0.0, atol=1e-5)
+    np.testing.assert_allclose(np.stack([ch[f"normal.{c}"] for c in "XYZ"], -1), np.broadcast_to([0, 1, 0], (h, w, 3)),
+                               atol=1e-6)
+    assert all(np.all(ch[f"emission.{c}"] == 0) and np.all(ch[f"glass.{c}"] == 1) for c in "RGB")
+
+    def layer(name):
+        return np.stack([ch[f"{name}.{c}" if name else c] for c in "RGB"], axis=-1).astype(np.float64)
+
+    want = (layer("albedo") / math.pi * (layer("direct") + (ch["obscurance.Y"] * ch["occlusion.Y"])[..., None]
+                                         * layer("indirect")) + layer("emission")) * layer("glass")
+    assert np.abs(want - layer("")).max() < 1e-5 * layer("").max()
+
+
 @pytest.mark.parametrize("argv, words", [
     (["--aovs", "AOV.png"], "multi-layer OpenEXR"),
     (["--aovs", "AOV.exr", "--samples", "2"], "not with --samples"),
