@@ -359,8 +359,16 @@ def check_sequence_outputs(out: str, hdr: str | None, frames: int, aovs: str | N
     return kind
 
 
+# The frames are sRGB: converted to YUV by the BT.709 matrix (ffmpeg's default is BT.601's) into
+# limited range, and the stream says so (primaries BT.709, transfer sRGB, matrix BT.709), so that
+# a player does not guess the matrix from the frame size (BT.601 under 720 lines, a colour shift
+# where it guesses other than the encoder used).
+MP4_COLOUR = ("-vf", "scale=out_color_matrix=bt709:out_range=tv",
+              "-x264-params", "colorprim=bt709:transfer=iec61966-2-1:colormatrix=bt709:range=tv")
+
+
 class _VideoWriter:
-    """Frames (H, W, 3) uint8 into `tmp` as an MP4 (H.264, yuv420p, by imageio-ffmpeg's ffmpeg)
+    """Frames (H, W, 3) uint8 into `tmp` as an MP4 (H.264, yuv420p, BT.709, by imageio-ffmpeg's ffmpeg)
     or an animated GIF (Pillow), by the suffix of `path`. ffmpeg runs as a pipe whose exit
     status finish() checks: an MP4 it could not finish (a full disk fails the trailer) is an
     OSError with ffmpeg's reason, not a truncated file."""
@@ -384,7 +392,7 @@ class _VideoWriter:
             h, w = rgb.shape[:2]
             cmd = [imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-f", "rawvideo", "-vcodec", "rawvideo", "-s", f"{w}x{h}",
                    "-pix_fmt", "rgb24", "-r", repr(float(self.fps)), "-i", "-", "-an", "-vcodec", "libx264",
-                   "-pix_fmt", "yuv420p", "-crf", "10", "-v", "error", "-f", "mp4", str(self.tmp)]
+                   *MP4_COLOUR, "-pix_fmt", "yuv420p", "-crf", "10", "-v", "error", "-f", "mp4", str(self.tmp)]
             self._log = tempfile.TemporaryFile()  # ffmpeg's messages: the reason if it fails
             self._ffmpeg = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._log)
         try:

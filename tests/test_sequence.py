@@ -72,6 +72,29 @@ def test_gif_and_mp4(tmp_path):
     assert not list(tmp_path.glob(".a.mp4*"))
 
 
+def test_mp4_is_bt709_and_says_so(tmp_path):
+    """The MP4's stream is tagged BT.709 (primaries, matrix, limited range) with the sRGB transfer,
+    and its luma is that matrix's: Y = 16 + 219 (0.2126 R + 0.7152 G + 0.0722 B) / 255 of the PNG
+    frames on the saturated walls of the box, within ~1 level (by ffmpeg's default BT.601 matrix
+    the luma is ~7 levels off that there)."""
+    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
+    _run(tmp_path, "--frames", "2", "--out", str(tmp_path / "f_%d.png"))
+    _run(tmp_path, "--frames", "2", "--out", str(tmp_path / "a.mp4"))
+    exe = imageio_ffmpeg.get_ffmpeg_exe()
+    probe = subprocess.run([exe, "-hide_banner", "-i", str(tmp_path / "a.mp4")], capture_output=True, text=True).stderr
+    assert "yuv420p(tv, bt709/bt709/iec61966-2-1" in probe, probe
+    raw = subprocess.run([exe, "-v", "error", "-i", str(tmp_path / "a.mp4"), "-f", "rawvideo", "-pix_fmt", "yuv420p", "-"],
+                         capture_output=True, check=True).stdout
+    planes = np.frombuffer(raw, np.uint8).reshape(2, 48 * 64 * 3 // 2)
+    for k in range(2):
+        luma = planes[k, :48 * 64].reshape(48, 64).astype(np.float64)
+        png = np.asarray(Image.open(tmp_path / f"f_{k}.png"), np.float64)
+        saturated = (png.max(axis=2) - png.min(axis=2)) > 60
+        assert saturated.mean() > 0.1  # the red and green walls
+        bt709 = 16 + 219 * (png @ [0.2126, 0.7152, 0.0722]) / 255
+        assert np.abs(luma - bt709)[saturated].mean() < 2.5, k
+
+
 @pytest.mark.parametrize("size", [(33, 48), (64, 31)])
 def test_mp4_of_an_odd_size_is_refused(tmp_path, capsys, monkeypatch, size):
     """H.264 in yuv420p has no odd sizes: a 33x31 sequence came out as a 34x32 MP4, every frame
