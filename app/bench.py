@@ -702,28 +702,54 @@ def validate_report(d, all_settings: bool = True) -> list[str]:
         for i, run in enumerate(runs or []):
             if isinstance(run, dict) and "rounds" in run:
                 bad.append(f"runs[{i}].rounds: the report has no rounds (a plain report's runs have none)")
+    seen: dict = {}
     for i, run in enumerate(runs or []):
         w = f"runs[{i}]"
         if not isinstance(run, dict):
             bad.append(f"{w}: expected an object")
             continue
-        need(run, "scene", str, w)
-        need(run, "label", str, w)
-        need(run, "sweep", dict, w)
+        scene = need(run, "scene", str, w)
+        label = need(run, "label", str, w)
+        if scene is not None and label is not None:  # --compare and --baseline tell runs apart by these
+            if (scene, label) in seen:
+                bad.append(f"{w}: the same scene and label as runs[{seen[scene, label]}] ({scene} {label})")
+            seen.setdefault((scene, label), i)
+        sweep = need(run, "sweep", dict, w)
         s = need(run, "settings", dict, w)
         if s is not None and all_settings:
             missing = [f.name for f in dataclasses.fields(Settings) if f.name not in s]
             if missing:
                 bad.append(f"{w}.settings: missing {', '.join(missing)}")
+        if sweep is not None:
+            unknown = [k for k in sweep if k not in SWEEP_KEYS]
+            if unknown:
+                bad.append(f"{w}.sweep: unknown keys {', '.join(map(str, unknown))}")
+            elif label is not None and label != sweep_label(sweep):
+                bad.append(f"{w}.label: {label!r} is not its sweep's {sweep_label(sweep)!r}")
+            elif s is not None:
+                differ = [k for k, v in sweep.items() if SWEEP_KEYS[k][0] in s and s[SWEEP_KEYS[k][0]] != v]
+                if differ:
+                    bad.append(f"{w}.sweep: {', '.join(differ)} not as in its settings")
         res = need(run, "resolution", list, w)
-        if res is not None and not (len(res) == 2 and all(isinstance(x, int) and x > 0 for x in res)):
+        if res is not None and not (len(res) == 2 and all(isinstance(x, int) and not isinstance(x, bool) and x > 0
+                                                         for x in res)):
             bad.append(f"{w}.resolution: expected [width, height], got {res!r}")
+        elif res is not None and s is not None and [s.get("width", res[0]), s.get("height", res[1])] != res:
+            bad.append(f"{w}.resolution: {res!r} is not its settings' width and height")
         n = need(run, "frames", int, w)
+        if n is not None and n < 1:
+            bad.append(f"{w}.frames: {n}, expected 1 or more")
+            n = None
+        n_run = n  # one run's frames (a round's)
         if n is not None and "rounds" in run:
             count = _check_rounds(run, w, bad)
             n = None if count is None else n * count  # every series: the rounds' frames one after the other
-        need(run, "warmup", int, w)
-        need(run, "dt", "number", w)
+        warmup = need(run, "warmup", int, w)
+        if warmup is not None and warmup < 0:
+            bad.append(f"{w}.warmup: {warmup}, expected 0 or more")
+        dt = need(run, "dt", "number", w)
+        if dt is not None and dt <= 0:
+            bad.append(f"{w}.dt: {dt}, expected more than 0")
         need(run, "sun_spin_deg_per_s", "number", w)
 
         def series(v, where, n=n):
@@ -733,14 +759,29 @@ def validate_report(d, all_settings: bool = True) -> list[str]:
         series(run.get("frame_ms"), f"{w}.frame_ms")
         series(run.get("rsm_rendered"), f"{w}.rsm_rendered")
         series(run.get("frame_process_cpu_ms"), f"{w}.frame_process_cpu_ms")
+        series(run.get("time_s"), f"{w}.time_s")
+        times = run.get("time_s")
+        if n_run is not None and warmup is not None and dt is not None and isinstance(times, list) \
+                and len(times) == (n or 0) and all(_num(x) for x in times):
+            # frame k of a run (from 0, warm-up included) at k dt: the measured ones from k = warmup, each round anew
+            off = [j for j, t in enumerate(times) if not math.isclose(t, (warmup + j % n_run) * dt, rel_tol=1e-9, abs_tol=1e-12)]
+            if off:
+                bad.append(f"{w}.time_s[{off[0]}]: {times[off[0]]}, expected {(warmup + off[0] % n_run) * dt} "
+                           "((warmup + frame) x dt)")
         for key in ("pass_ms", "pass_call_ms", "pass_process_cpu_ms", "counters"):
             dd = need(run, key, dict, w)
             for name, v in (dd or {}).items():
                 series(v, f"{w}.{key}.{name}")
         if isinstance(run.get("pass_ms"), dict) and not run["pass_ms"]:
             bad.append(f"{w}.pass_ms: no passes")
+        for key in ("pass_call_ms", "pass_process_cpu_ms"):  # every pass timed three ways (pass_cost_ms reads two)
+            if isinstance(run.get("pass_ms"), dict) and isinstance(run.get(key), dict) \
+                    and set(run[key]) != set(run["pass_ms"]):
+                bad.append(f"{w}.{key}: passes {sorted(run[key])}, expected pass_ms's {sorted(run['pass_ms'])}")
         if isinstance(run.get("counters"), dict) and "rsm_rendered" not in run["counters"]:
             bad.append(f"{w}.counters: rsm_rendered missing")
+        elif isinstance(run.get("counters"), dict) and run.get("rsm_rendered") != run["counters"]["rsm_rendered"]:
+            bad.append(f"{w}.rsm_rendered: not counters.rsm_rendered")
         methods = run.get("timer_method")
         if not isinstance(methods, list) or len(methods) != (n or 0) or \
                 not all(x in ("gl_query", "cpu_fence", "cpu_unfenced") for x in methods):
@@ -749,16 +790,43 @@ def validate_report(d, all_settings: bool = True) -> list[str]:
         if rt is not None:
             need(rt, "method", str, f"{w}.timer")
             need(rt, "reason", str, f"{w}.timer")
-        st = need(run, "stats", dict, w)
-        for key in ("mean", "median", "p95", "p99", "fps"):
+        for key, frames_key in (("stats", "frame_ms"), ("process_cpu_stats", "frame_process_cpu_ms")):
+            st = need(run, key, dict, w)
             if st is not None:
-                need(st, key, "number", f"{w}.stats")
+                _check_stats(st, run.get(frames_key), f"{w}.{key}", bad)
+        ps = need(run, "pass_stats", dict, w)
+        if ps is not None and isinstance(run.get("pass_ms"), dict):
+            if set(ps) != set(run["pass_ms"]):
+                bad.append(f"{w}.pass_stats: passes {sorted(ps)}, expected pass_ms's {sorted(run['pass_ms'])}")
+            else:
+                for name, v in ps.items():
+                    if not isinstance(v, dict):
+                        bad.append(f"{w}.pass_stats.{name}: expected an object")
+                    else:
+                        _check_stats(v, run["pass_ms"][name], f"{w}.pass_stats.{name}", bad, STAT_KEYS[:-2])
         rr = need(run, "rss_mb", dict, w)
         if rr is not None:
             need(rr, "start", "number", f"{w}.rss_mb")
             need(rr, "end", "number", f"{w}.rss_mb")
             series(rr.get("per_frame"), f"{w}.rss_mb.per_frame")
     return bad
+
+
+STAT_KEYS = ("mean", "median", "p95", "p99", "min", "max", "fps", "fps_median")  # stats_ms's (a pass's: no fps)
+
+
+def _check_stats(st: dict, values, where: str, bad: list, keys=STAT_KEYS) -> None:
+    """Statistics (stats_ms) against the series they are of: every key a number, and each the
+    series' own (a report whose tables and --compare would say two things)."""
+    got = [k for k in keys if _num(st.get(k))]
+    bad.extend(f"{where}.{k}: missing or not a number" for k in keys if k not in got)
+    if not (isinstance(values, list) and values and all(_num(x) for x in values)):
+        return  # (the series' own problem, reported beside)
+    want = stats_ms(values)
+    for k in got:
+        if not math.isclose(st[k], want[k], rel_tol=1e-9, abs_tol=1e-9):
+            bad.append(f"{where}.{k}: {st[k]} is not its frames' {want[k]}")
+            return
 
 
 def _check_rounds(run: dict, w: str, bad: list) -> int | None:
@@ -1100,14 +1168,15 @@ def report_figure(report: dict):
     x = np.arange(len(runs))
     bottom = np.zeros(len(runs))
     cmap = plt.get_cmap("tab20")
+    bars = []
     for j, n in enumerate(names):
         vals = np.array([pass_cost_ms(r, n).mean() for r in runs])
         if not np.any(vals > 0):
             continue
-        ax2.bar(x, vals, bottom=bottom, label=n, color=cmap(j % 20))
+        bars.append(ax2.bar(x, vals, bottom=bottom, label=n, color=cmap(j % 20)))
         bottom += vals
-    ax2.scatter(x, [r["stats"]["mean"] for r in runs], marker="_", s=300 if not many else 60, color="black",
-                linewidths=1.5, zorder=3, label="frame (mean wall)")
+    frame_mark = ax2.scatter(x, [r["stats"]["mean"] for r in runs], marker="_", s=300 if not many else 60,
+                             color="black", linewidths=1.5, zorder=3, label="frame (mean wall)")
     ax2.set_xticks(x)
     if many:  # one upright line per run
         ax2.set_xticklabels([f"{r['scene']} {r['label']}" for r in runs], fontsize=6, rotation=90)
@@ -1116,7 +1185,8 @@ def report_figure(report: dict):
     ax2.set_xlim(-0.6, len(runs) - 0.4)
     ax2.set_ylabel("mean ms per frame")
     ax2.set_title(f"Per-pass time ({report['timer']['label']})", fontsize=9)
-    ax2.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    # the legend top-down as the stack: the frame's mark, then the passes from the top bar down
+    ax2.legend(handles=[frame_mark, *bars[::-1]], fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     renderer = report["gl"]["renderer"]
     rounds = round_count(report)
     fig.suptitle(f"radiance bench: {renderer}, {report['machine']['cores']} cores, {_resolutions(report)}"
@@ -1165,9 +1235,11 @@ def add_arguments(p) -> None:
                         "the two reports' passes; with --baseline also F_vs_baseline.png")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.add_argument("--baseline", metavar="OLD.json",
-                   help="compare with an earlier --json report (medians per run and pass, with a noise test)")
+                   help="compare with an earlier --json report (per run and pass, with a noise test over the runs: "
+                        "a verdict needs --rounds 2 or more on both sides)")
     p.add_argument("--compare", nargs=2, metavar=("OLD.json", "NEW.json"),
-                   help="compare two --json reports and render nothing (--markdown and --plot write the comparison)")
+                   help="compare two --json reports and render nothing (--markdown and --plot write the comparison; "
+                        "a verdict needs reports of --rounds 2 or more)")
     add_render_options(p)
 
 

@@ -3,28 +3,39 @@ and `radiance bench --compare OLD.json NEW.json` (compare two files, render noth
 
 Runs are matched by scene, sweep label, resolution and sun spin (else by scene, resolution, sun
 spin and equal settings: a sweep's run against one given the same settings by flags). For the
-frame and for each pass the medians are compared, and a change is called only where it is both
-larger than THRESHOLD and unlikely to be noise: a two-sided Mann-Whitney U test of the two runs' per-frame times
-(scipy) under ALPHA. The test takes each run's frames as independent draws; it cannot see a
-machine whose speed changed between the two runs (on llvmpipe, 2 cores: three runs of `building`
-with the same settings minutes apart, frame medians 172.7, 177.0 and 199.6 ms; passes that a
-setting does not touch 20-35% slower in a separate run, not in one `--sweep`), so when the median
-pass moved by 2 x THRESHOLD or more a warning says so; settings are best compared within one
-process (`--sweep`), runs of two commits interleaved.
+frame and for each pass a change is called only where it is both larger than THRESHOLD and
+unlikely to be noise, and the noise that matters is the run's, not the frame's: two runs of one
+command differ as wholes (on llvmpipe, 2 cores: cornell at 160x90, six plain runs of one
+command, every frame of one run ~8% slower than every frame of another; three runs of `building`
+minutes apart, frame medians 172.7, 177.0 and 199.6 ms), so frames are not independent draws of
+the code's speed, and a test of the two runs' frames (the Mann-Whitney U test this used) called
+6 of the 15 pairs of those six runs "slower" or "faster" at p < 0.01. So the sample is the runs:
+each run's median (a --rounds N run gives N), compared on a log scale with a two-sample t test
+(pooled variance, so one run on one side against several on the other is a prediction test)
+under ALPHA. Fewer than MIN_RUNS runs of a pair together (one run each: a plain report against a
+plain one) is "too few runs": the ratio is shown, nothing is called. A pair's passes are tested
+together, their p-values Holm-adjusted (twelve passes tested at ALPHA each: one called by chance
+alone in 11% of the comparisons). The runs of one side still share their process and hour, which
+its rounds cannot show: six `--rounds 4` commands of one configuration, 15 pairs, called no
+frame but 3 process-CPU times and 3 passes (one process's tone map 1.6x another's in all its
+rounds). A machine whose speed changed between the two commands moves every pass, and when the
+median pass moved by 2 x THRESHOLD or more a warning says so; settings are best compared within
+one process (`--sweep` with `--rounds`), commits with runs interleaved.
 """
 
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
 
 from .errors import UserError
 
-THRESHOLD = 0.03  # relative change in the median below which no change is called
-ALPHA = 0.01  # p-value under which a change is called
-MIN_FRAMES = 5  # fewer frames than this in either run: no test
+THRESHOLD = 0.03  # relative change below which no change is called
+ALPHA = 0.01  # p-value (a pass's: Holm-adjusted over the pair's passes) under which a change is called
+MIN_RUNS = 4  # fewer runs than this of a pair's two sides together: no test (the t test's 2 degrees of freedom)
 
 
 def load_report(path: str, flag: str) -> dict:
@@ -59,15 +70,34 @@ def _run_name(run: dict) -> str:
 # other frames of the camera path, whose medians need not match
 RUN_PARAMETERS = ("dt", "warmup", "frames")
 
+TEST = "two-sample t test of the runs' log medians (pooled variance); a pair's passes Holm-adjusted"
+
+
+def run_series(run: dict, series) -> list[np.ndarray]:
+    """series(plain run) -> per-frame times, for each run of a record: its rounds' (round_view),
+    or the one run of a plain record."""
+    from .bench import round_count, round_view
+
+    return [np.asarray(series(round_view(run, k)), np.float64) for k in range(round_count(run))]
+
 
 def change(old, new) -> dict:
-    """Medians of two samples of times (ms), their ratio (new / old), the test's p-value and the
-    verdict: faster, slower, no clear change, too few frames, new (absent before), gone."""
-    from scipy.stats import mannwhitneyu
+    """Two configurations' times (ms), each as its runs' per-frame times (one sequence per run: a
+    --rounds N record's N rounds, a plain record's one run): each side's typical run (the geometric
+    mean of its runs' medians: a plain run's median), their ratio (new / old), the p-value of a
+    two-sample t test of the runs' log medians (pooled variance) and the verdict: faster, slower,
+    no clear change, too few runs (fewer than MIN_RUNS together), new (absent before), gone."""
+    from scipy.stats import t as student_t
 
-    a, b = np.asarray(old, np.float64), np.asarray(new, np.float64)
-    out = {"old_median": float(np.median(a)) if a.size else 0.0, "new_median": float(np.median(b)) if b.size else 0.0,
-           "ratio": None, "p": None}
+    a = np.array([float(np.median(x)) if len(x) else 0.0 for x in old])
+    b = np.array([float(np.median(x)) if len(x) else 0.0 for x in new])
+
+    def centre(m):
+        if not m.size:
+            return 0.0
+        return float(np.exp(np.mean(np.log(m)))) if np.all(m > 0) else float(np.median(m))
+
+    out = {"old_median": centre(a), "new_median": centre(b), "ratio": None, "p": None, "runs": [int(a.size), int(b.size)]}
     if out["old_median"] <= 0.0 and out["new_median"] <= 0.0:
         return {**out, "verdict": "no clear change"}
     if out["old_median"] <= 0.0:
@@ -75,19 +105,46 @@ def change(old, new) -> dict:
     if out["new_median"] <= 0.0:
         return {**out, "ratio": 0.0, "verdict": "gone"}
     out["ratio"] = out["new_median"] / out["old_median"]
-    if a.size < MIN_FRAMES or b.size < MIN_FRAMES:
-        return {**out, "verdict": "too few frames"}
-    out["p"] = float(mannwhitneyu(a, b, alternative="two-sided").pvalue)
-    if out["p"] < ALPHA and abs(out["ratio"] - 1.0) >= THRESHOLD:
-        return {**out, "verdict": "faster" if out["ratio"] < 1.0 else "slower"}
-    return {**out, "verdict": "no clear change"}
+    if a.size + b.size < MIN_RUNS or not a.size or not b.size:
+        return {**out, "verdict": "too few runs"}
+    if not (np.all(a > 0) and np.all(b > 0)):  # a pass that did not run in some run: no log scale
+        return {**out, "verdict": "no clear change"}
+    la, lb = np.log(a), np.log(b)
+    dof = a.size + b.size - 2
+    pooled = (float(np.sum((la - la.mean()) ** 2)) + float(np.sum((lb - lb.mean()) ** 2))) / dof
+    diff = float(lb.mean() - la.mean())
+    se = math.sqrt(pooled * (1.0 / a.size + 1.0 / b.size))
+    if se > 0.0:
+        out["p"] = float(2.0 * student_t.sf(abs(diff) / se, dof))
+    else:  # every run of both sides alike to the bit
+        out["p"] = 0.0 if diff != 0.0 else 1.0
+    return {**out, "verdict": _verdict(out, out["p"])}
+
+
+def _verdict(c: dict, p: float | None) -> str:
+    if p is not None and p < ALPHA and abs(c["ratio"] - 1.0) >= THRESHOLD:
+        return "faster" if c["ratio"] < 1.0 else "slower"
+    return "no clear change"
+
+
+def holm(changes: dict) -> dict:
+    """The changes (name -> change) with their p-values Holm-adjusted over all of them that have one
+    (`p_holm`), and the verdicts drawn from those: the chance that any of a run's passes is called
+    by noise alone stays under ALPHA."""
+    tested = sorted((c["p"], n) for n, c in changes.items() if c["p"] is not None)
+    out = dict(changes)
+    running = 0.0
+    for i, (p, n) in enumerate(tested):
+        running = max(running, min(1.0, (len(tested) - i) * p))
+        out[n] = {**changes[n], "p_holm": running, "verdict": _verdict(changes[n], running)}
+    return out
 
 
 def compare_reports(old: dict, new: dict) -> dict:
     """Every run of `new` against the run of `old` with the same scene, label, resolution and
     sun spin, or else the same settings (`_match`):
     {"pairs": [...], "only_new": [...], "only_old": [...], "warnings": [...]}."""
-    from .bench import pass_cost_ms
+    from .bench import pass_cost_ms, round_count
 
     warnings = []
     for what, get in (("CPU", lambda r: (r["machine"]["cpu_model"], r["machine"]["cores"])),
@@ -110,13 +167,13 @@ def compare_reports(old: dict, new: dict) -> dict:
                             + ", ".join(f"{s} {a!r} -> {b!r}" for s, (a, b) in differ.items())
                             + ": a change may be due to them, not to the code")
         names = list(dict.fromkeys([*base["pass_ms"], *run["pass_ms"]]))
-        passes = {n: change(pass_cost_ms(base, n), pass_cost_ms(run, n)) for n in names}
+        passes = holm({n: change(run_series(base, lambda r, n=n: pass_cost_ms(r, n)),
+                                 run_series(run, lambda r, n=n: pass_cost_ms(r, n))) for n in names})
         # the median pass's ratio (passes of 1 ms or more in both): when most passes moved
         # together, the machine more likely changed speed between the runs than the code did
         ratios = [c["ratio"] for c in passes.values()
                   if c["ratio"] is not None and min(c["old_median"], c["new_median"]) >= 1.0]
-        enough = min(len(base["frame_ms"]), len(run["frame_ms"])) >= MIN_FRAMES
-        common = float(np.median(ratios)) if len(ratios) >= 3 and enough else None
+        common = float(np.median(ratios)) if len(ratios) >= 3 else None
         if common is not None and abs(common - 1.0) >= 2 * THRESHOLD:
             warnings.append(f"{run['scene']} {run['label']}: the median pass moved by {100 * (common - 1):+.0f}%: "
                             "most passes changed together, as when the machine's speed changes between runs; "
@@ -126,8 +183,10 @@ def compare_reports(old: dict, new: dict) -> dict:
             "baseline_label": base["label"], "runs": [i, j],  # the runs' places in the two reports
             "sun_spin_deg_per_s": float(run["sun_spin_deg_per_s"]),
             "frames": [len(base["frame_ms"]), len(run["frame_ms"])],
-            "frame": change(base["frame_ms"], run["frame_ms"]),
-            "frame_cpu": change(base["frame_process_cpu_ms"], run["frame_process_cpu_ms"]),
+            "runs_compared": [round_count(base), round_count(run)],
+            "frame": change(run_series(base, lambda r: r["frame_ms"]), run_series(run, lambda r: r["frame_ms"])),
+            "frame_cpu": change(run_series(base, lambda r: r["frame_process_cpu_ms"]),
+                                run_series(run, lambda r: r["frame_process_cpu_ms"])),
             "passes": passes, "median_pass_ratio": common,
             "settings_differ": differ,
         })
@@ -136,7 +195,7 @@ def compare_reports(old: dict, new: dict) -> dict:
         warnings.append(f"settings recorded in one report only (the other is from before them): "
                         f"{', '.join(sorted(unrecorded))}: not compared")
     return {"pairs": pairs, "only_new": only_new, "only_old": only_old, "warnings": warnings,
-            "threshold": THRESHOLD, "alpha": ALPHA, "old_created": old.get("created"), "new_created": new.get("created"),
+            "threshold": THRESHOLD, "alpha": ALPHA, "min_runs": MIN_RUNS, "test": TEST, "old_created": old.get("created"), "new_created": new.get("created"),
             "old_code": _code(old), "new_code": _code(new)}
 
 
@@ -178,25 +237,49 @@ def _fmt_change(c: dict) -> str:
     if c["ratio"] is None:
         return c["verdict"]
     pct = 100.0 * (c["ratio"] - 1.0)
-    p = f", p {c['p']:.2g}" if c["p"] is not None else ""
+    if c.get("p_holm") is not None:
+        p = f", p {c['p_holm']:.2g} (Holm)"
+    else:
+        p = f", p {c['p']:.2g}" if c["p"] is not None else ""
     return f"{pct:+.1f}%{p}: {c['verdict']}"
+
+
+def _runs_text(pr: dict) -> str:
+    """A pair's runs and frames, `runs x frames` where a side has rounds."""
+    runs = pr.get("runs_compared", [1, 1])
+    return " / ".join(f"{f}" if r == 1 else f"{r} x {f // r}" for r, f in zip(runs, pr["frames"]))
+
+
+def untested_note(cmp: dict) -> str | None:
+    """What to do where pairs had too few runs for a verdict (None where every pair was tested)."""
+    few = [pr for pr in cmp["pairs"] if pr["frame"]["verdict"] == "too few runs"]
+    if not few:
+        return None
+    return (f"{len(few)} of {len(cmp['pairs'])} pairs had fewer than {cmp.get('min_runs', MIN_RUNS)} runs between their "
+            "two sides (a plain report holds one run of each configuration, a --rounds N report N), too few to "
+            "tell a change from the run-to-run noise: their ratios are shown, nothing is called; give both "
+            "--rounds 2 or more (with --baseline, the old report's command and this one)")
 
 
 def compare_markdown(cmp: dict, old_name: str = "baseline", new_name: str = "this run") -> str:
     """The comparison as Markdown: one table of frame medians, then each run's passes."""
     out = [f"## Against {old_name}", "",
-           f"Medians in ms, {old_name} -> {new_name}; a change is called where the median moved by at least "
-           f"{100 * cmp['threshold']:.0f}% and a Mann-Whitney U test of the per-frame times gives p < {cmp['alpha']}. "
+           f"Times in ms, {old_name} -> {new_name}: each side's run median (with rounds, the geometric mean "
+           f"of its rounds' medians). A change is called where it is at least {100 * cmp['threshold']:.0f}% and "
+           f"p < {cmp['alpha']} in a {cmp.get('test', TEST)}: the sample is the runs (each round one), not "
+           f"the frames, since two runs of one command differ as wholes; fewer than {cmp.get('min_runs', MIN_RUNS)} "
+           "runs of a pair together are too few for a test. "
            f"Code: {cmp.get('old_code', 'unknown code')} -> {cmp.get('new_code', 'unknown code')}.", ""]
-    out += [f"- **{w}**" for w in cmp["warnings"] + ([no_match(cmp)] if not cmp["pairs"] else [])]
-    if cmp["warnings"] or not cmp["pairs"]:
+    note = untested_note(cmp)
+    out += [f"- **{w}**" for w in cmp["warnings"] + ([no_match(cmp)] if not cmp["pairs"] else []) + ([note] if note else [])]
+    if cmp["warnings"] or not cmp["pairs"] or note:
         out.append("")
-    out += ["| scene | run | resolution | frames | frame ms | change | process CPU ms | change |",
+    out += ["| scene | run | resolution | frames (runs x frames) | frame ms | change | process CPU ms | change |",
             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for pr in cmp["pairs"]:
         f, c = pr["frame"], pr["frame_cpu"]
         out.append(f"| {pr['scene']} | {_pair_label(pr)} | {pr['resolution'][0]}x{pr['resolution'][1]} | "
-                   f"{pr['frames'][0]} / {pr['frames'][1]} | {f['old_median']:.1f} -> {f['new_median']:.1f} | {_fmt_change(f)} | "
+                   f"{_runs_text(pr)} | {f['old_median']:.1f} -> {f['new_median']:.1f} | {_fmt_change(f)} | "
                    f"{c['old_median']:.1f} -> {c['new_median']:.1f} | {_fmt_change(c)} |")
     for pr in cmp["pairs"]:
         out += ["", f"### {pr['scene']} {_pair_label(pr)}: passes", ""]
@@ -223,7 +306,10 @@ def compare_lines(cmp: dict) -> list[str]:
                      f"({_fmt_change(f)})" + (f"; passes: {'; '.join(moved)}" if moved else ""))
     if not cmp["pairs"]:
         lines.append(f"warning: {no_match(cmp)}")
-    elif cmp["only_new"] or cmp["only_old"]:
+    note = untested_note(cmp)
+    if note:
+        lines.append(f"note: {note}")
+    if cmp["pairs"] and (cmp["only_new"] or cmp["only_old"]):
         lines.append(f"unmatched runs: new: {', '.join(cmp['only_new']) or '-'}; "
                      f"baseline: {', '.join(cmp['only_old']) or '-'}")
     return lines
@@ -278,7 +364,8 @@ def plot_comparison(old: dict, new: dict, cmp: dict, path: str, max_pairs: int =
     left_out = len(cmp["pairs"]) - len(pairs)
     fig.suptitle(f"{cmp.get('old_code', 'unknown code')} -> {cmp.get('new_code', 'unknown code')}"
                  + (f" (the first {len(pairs)} of {len(cmp['pairs'])} matched runs)" if left_out else "") + "\n"
-                 "upper bar before (grey), lower after: green faster, red slower, dark no clear change", fontsize=8)
+                 "upper bar before (grey), lower after: green faster, red slower, dark no clear change (or too few runs to test)",
+                 fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)

@@ -446,6 +446,14 @@ def test_tables_and_plot(ctx, tmp_path):
     bench.plot_report(report, str(png))
     assert png.stat().st_size > 10_000 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert _layout_problems(bench.report_figure(report)) == []
+    # the bars' legend reads top-down as the stack: the frame's mark, then the top pass down to the bottom one
+    import matplotlib.pyplot as plt
+
+    fig = bench.report_figure(report)
+    legend = [t.get_text() for t in fig.axes[1].get_legend().get_texts()]
+    plt.close(fig)
+    drawn = [n for n in bench.pass_names(report["runs"]) if any(bench.pass_cost_ms(r, n).mean() > 0 for r in report["runs"])]
+    assert legend == ["frame (mean wall)", *drawn[::-1]] and drawn[0] == "gbuffer", legend
     # a sweep of many values: 2 scenes x 6 VPL counts x 4 modes, 48 bars and 8 lines
     runs = []
     for scene, vpls, (shading, tile) in itertools.product(("cave", "building"), (16, 32, 64, 128, 256, 512),
@@ -524,26 +532,70 @@ def test_300_frames_do_not_grow_the_process(ctx):
 
 # -- comparing reports (--baseline, --compare) -------------------------------------------------
 
-def test_change_calls_only_what_is_larger_than_the_noise():
-    from app.bench_compare import change
+def _runs(rng, medians, frames=30, sd=0.01):
+    """One per-frame sequence per run: run k's frames scattered by `sd` (relative) about medians[k]."""
+    return [m * (1.0 + rng.normal(0.0, sd, frames)) for m in medians]
+
+
+def test_change_tests_the_runs_not_the_frames():
+    """Two runs of one command differ as wholes (llvmpipe, cornell 160x90: every frame of one run
+    ~8% slower than every frame of another), so frames are no independent draws of the code's
+    speed: the Mann-Whitney U test of two runs' frames called 6 of 15 pairs of six runs of one
+    command "slower" or "faster". The sample is the runs: each run's median (a round each)."""
+    from app.bench_compare import ALPHA, MIN_RUNS, change
 
     rng = np.random.default_rng(0)
-    base = 100.0 + rng.normal(0.0, 2.0, 30)
-    same = 100.0 + rng.normal(0.0, 2.0, 30)
-    assert change(base, same)["verdict"] == "no clear change"
-    slower = change(base, 120.0 + rng.normal(0.0, 2.0, 30))
-    assert slower["verdict"] == "slower" and slower["ratio"] == pytest.approx(1.2, rel=0.03) and slower["p"] < 1e-6
-    assert change(base, 0.8 * base)["verdict"] == "faster"
+    # one run each, 8% apart with tight frames: the U test's p would be ~1e-11; no verdict from one run a side
+    one = change(_runs(rng, [100.0]), _runs(rng, [108.0]))
+    assert one["verdict"] == "too few runs" and one["p"] is None and one["ratio"] == pytest.approx(1.08, rel=0.01)
+    assert one["runs"] == [1, 1] and MIN_RUNS == 4
+    # rounds whose medians scatter by ~5% from run to run: 4% apart is that noise, not a change
+    same = change(_runs(rng, [100.0, 95.0, 106.0, 99.0]), _runs(rng, [104.0, 108.0, 97.0, 103.0]))
+    assert same["verdict"] == "no clear change" and same["p"] > ALPHA
+    slower = change(_runs(rng, [100.0, 102.0, 98.0, 101.0]), _runs(rng, [120.0, 123.0, 118.0, 121.0]))
+    assert slower["verdict"] == "slower" and slower["p"] < 1e-4 and slower["ratio"] == pytest.approx(1.2, rel=0.01)
+    assert change(_runs(rng, [120.0, 123.0, 118.0]), _runs(rng, [100.0, 102.0, 98.0]))["verdict"] == "faster"
+    # the typical run: the geometric mean of the runs' medians (a plain run: its median)
+    assert change([[1.0, 2.0, 4.0]], [[2.0], [8.0]])["new_median"] == pytest.approx(4.0)
     # significant but under the 3% threshold: not called
-    assert change(base, 1.01 * base + 0.0)["verdict"] == "no clear change"
-    # noisy: a 10% shift in runs that scatter by 40% is not called
-    noisy = change(100.0 * rng.lognormal(0.0, 0.4, 8), 110.0 * rng.lognormal(0.0, 0.4, 8))
-    assert noisy["verdict"] == "no clear change" and noisy["p"] > 0.01
-    assert change([10.0, 11.0], [20.0, 21.0])["verdict"] == "too few frames"
-    # one run short is enough: 3 frames against 30 are not tested (p would be 4e-4 here)
-    assert change([10.0, 11.0, 10.5], 20.0 + rng.normal(0.0, 0.5, 30))["verdict"] == "too few frames"
-    assert change(np.zeros(10), np.ones(10))["verdict"] == "new"
-    assert change(np.ones(10), np.zeros(10))["verdict"] == "gone"
+    tight = change(_runs(rng, [100.0, 100.1, 99.9], sd=1e-4), _runs(rng, [101.0, 101.1, 100.9], sd=1e-4))
+    assert tight["p"] < 1e-3 and tight["verdict"] == "no clear change"
+    # one run against four: a prediction test, its variance from the four
+    assert change([np.full(10, 130.0)], _runs(rng, [100.0, 102.0, 98.0, 101.0]))["verdict"] == "faster"
+    assert change([np.full(10, 103.0)], _runs(rng, [100.0, 106.0, 96.0, 101.0]))["verdict"] == "no clear change"
+    assert change(_runs(rng, [1.0, 1.0]), [np.zeros(5), np.zeros(5)])["verdict"] == "gone"
+    assert change([np.zeros(5)] * 2, _runs(rng, [1.0, 1.0]))["verdict"] == "new"
+    # every run alike to the bit on both sides: a difference is certain, none is none
+    assert change([[5.0]] * 2, [[5.0]] * 2)["p"] == 1.0 and change([[5.0]] * 2, [[6.0]] * 2)["verdict"] == "slower"
+
+
+def test_the_test_calls_noise_about_as_often_as_alpha_says():
+    """Simulated commands of one configuration: each run ~5% off by itself (run-to-run noise),
+    its frames 1% about that. The run test calls a change in about ALPHA of them; the U test of
+    the frames called most. A pair's 12 passes, Holm-adjusted, call any at all about as rarely."""
+    from scipy.stats import mannwhitneyu
+
+    from app.bench_compare import ALPHA, change, holm
+
+    rng = np.random.default_rng(1)
+
+    def command(rounds):
+        return _runs(rng, 100.0 * np.exp(rng.normal(0.0, 0.05, rounds)))
+
+    trials = 400
+    called = sum(change(command(4), command(4))["verdict"] != "no clear change" for _ in range(trials))
+    assert called <= 3 * ALPHA * trials, called  # (expected: under ALPHA x trials, the 3% threshold too)
+    frames = 0
+    for _ in range(100):
+        a, b = command(1)[0], command(1)[0]
+        frames += mannwhitneyu(a, b).pvalue < ALPHA and abs(np.median(b) / np.median(a) - 1) >= 0.03
+    assert frames > 30  # the old test of the frames: noise called "slower" or "faster"
+    any_pass = 0
+    for _ in range(200):
+        passes = holm({f"p{i}": change(command(3), command(3)) for i in range(12)})
+        assert all(c["p_holm"] >= c["p"] for c in passes.values())
+        any_pass += any(c["verdict"] != "no clear change" for c in passes.values())
+    assert any_pass <= 8, any_pass  # (12 passes unadjusted: about 1 - 0.99^12 = 11% of the pairs, 23 of 200)
 
 
 @pytest.fixture(scope="module")
@@ -562,25 +614,65 @@ def _slowed(report: dict, pass_name: str, factor: float) -> dict:
             run[key][pass_name] = [v * factor for v in run[key][pass_name]]
         extra = [v * (factor - 1.0) for v in run["pass_ms"][pass_name]]
         run["frame_ms"] = [f + e for f, e in zip(run["frame_ms"], extra)]
-    return new
+    return _restat(new)
+
+
+def _restat(report: dict) -> dict:
+    """The report's statistics again from its (edited) per-frame series; a rounds run's through its
+    rounds (round_view, merge_rounds)."""
+    for i, run in enumerate(report["runs"]):
+        if "rounds" in run:
+            report["runs"][i] = bench.merge_rounds([bench.round_view(run, k) for k in range(bench.round_count(run))])
+        else:
+            run["stats"], run["process_cpu_stats"] = bench.stats_ms(run["frame_ms"]), bench.stats_ms(run["frame_process_cpu_ms"])
+            run["pass_stats"] = bench._pass_stats(run["pass_ms"])
+    return report
+
+
+TIMES = ("frame_ms", "frame_process_cpu_ms")
+PASS_TIMES = ("pass_ms", "pass_call_ms", "pass_process_cpu_ms")
+
+
+def _as_rounds(plain: dict, factors: list[float]) -> dict:
+    """The plain report's runs as len(factors) rounds, round k's every time x factors[k] (a run
+    slower or faster as a whole: the run-to-run noise)."""
+    runs = []
+    for run in plain["runs"]:
+        recs = []
+        for f in factors:
+            rec = copy.deepcopy(run)
+            for key in TIMES:
+                rec[key] = [f * v for v in rec[key]]
+            for key in PASS_TIMES:
+                rec[key] = {n: [f * v for v in vals] for n, vals in rec[key].items()}
+            recs.append(_restat({"runs": [rec]})["runs"][0])
+        runs.append(bench.merge_rounds(recs))
+    order = [{"scene": r["scene"], "label": r["label"], "round": k + 1} for k in range(len(factors)) for r in runs]
+    return {**copy.deepcopy(plain), "runs": runs, "rounds": {"count": len(factors), "mode": "runs in turn", "order": order}}
 
 
 def test_compare_names_the_pass_that_got_slower(small_report, tmp_path, capsys):
-    old = json.loads(small_report.read_text())
+    plain = json.loads(small_report.read_text())
     # make the direct pass dominate the frame, so that the frame's change is larger than its noise
-    for run in old["runs"]:
+    for run in plain["runs"]:
         for key in ("pass_ms", "pass_call_ms"):
             run[key]["direct"] = [100.0 + i % 3 for i in range(len(run["frame_ms"]))]
         run["frame_ms"] = [f + 100.0 + i % 3 for i, f in enumerate(run["frame_ms"])]
+    _restat(plain)
+    # three rounds a side, each a few percent off as a whole (the same three: the same typical run)
+    old, new = _as_rounds(plain, [1.0, 1.03, 0.98]), _as_rounds(_slowed(plain, "direct", 1.5), [0.98, 1.0, 1.03])
+    assert bench.validate_report(old) == [] and bench.validate_report(new) == []
     old_path, new_path, md = tmp_path / "old.json", tmp_path / "new.json", tmp_path / "cmp.md"
     old_path.write_text(json.dumps(old))
-    new_path.write_text(json.dumps(_slowed(old, "direct", 1.5)))
+    new_path.write_text(json.dumps(new))
     assert main(["bench", "--compare", str(old_path), str(new_path), "--markdown", str(md)]) == 0
     printed = capsys.readouterr().out
     line = next(ln for ln in printed.splitlines() if ln.startswith("cornell default"))
-    assert "slower" in line.split(";")[0] and "passes: direct +50.0%" in line and "gbuffer" not in line
+    assert "slower" in line.split(";")[0] and "passes: direct +50.0%" in line and "(Holm): slower" in line
+    assert "gbuffer" not in line and "note:" not in printed
     text = md.read_text()
     assert "## Against old.json" in text and "| direct |" in text and "+50.0%" in text
+    assert "| 3 x 6 / 3 x 6 |" in text and "the sample is the runs" in text
     png = tmp_path / "cmp.png"
     assert main(["bench", "--compare", str(old_path), str(new_path), "--plot", str(png)]) == 0
     capsys.readouterr()
@@ -595,21 +687,54 @@ def test_compare_names_the_pass_that_got_slower(small_report, tmp_path, capsys):
     # the same report against itself: nothing called
     assert main(["bench", "--compare", str(old_path), str(old_path)]) == 0
     assert "passes:" not in capsys.readouterr().out
-    # every pass 30% slower: the machine, more likely than the code
-    drift = copy.deepcopy(old)
+    # one run each (plain reports): the ratios, nothing called, and what to do for a verdict
+    plain_path = tmp_path / "plain.json"
+    plain_path.write_text(json.dumps(plain))
+    new_path.write_text(json.dumps(_slowed(plain, "direct", 1.5)))
+    assert main(["bench", "--compare", str(plain_path), str(new_path), "--markdown", str(md)]) == 0
+    printed = capsys.readouterr().out
+    assert "cornell default: frame median" in printed and "%: too few runs)" in printed and "passes:" not in printed
+    assert "note: 1 of 1 pairs had fewer than 4 runs" in printed and "--rounds 2 or more" in printed
+    assert "| direct | 101.00 -> 151.50 | +50.0%: too few runs |" in md.read_text()
+    # every pass 30% slower: the machine, more likely than the code (one run each too)
+    drift = copy.deepcopy(plain)
     for run in drift["runs"]:
         for key in ("pass_ms", "pass_call_ms"):
             run[key] = {n: [1.0 + 1.3 * v for v in vals] for n, vals in run[key].items()}
         run["frame_ms"] = [1.3 * f for f in run["frame_ms"]]
-    new_path.write_text(json.dumps(drift))
-    assert main(["bench", "--compare", str(old_path), str(new_path)]) == 0
+    new_path.write_text(json.dumps(_restat(drift)))
+    assert main(["bench", "--compare", str(plain_path), str(new_path)]) == 0
     assert "most passes changed together" in capsys.readouterr().out
-    # ... but not from fewer frames than the verdicts need: those say "too few frames"
-    from app.bench_compare import MIN_FRAMES, compare_reports
 
-    few = [_first_frames(r, MIN_FRAMES - 1) for r in (old, drift)]
-    cmp = compare_reports(*few)
-    assert cmp["pairs"][0]["frame"]["verdict"] == "too few frames" and cmp["warnings"] == []
+
+def test_two_runs_of_one_command_are_not_called_different(small_report):
+    """The frames of one run against another's: llvmpipe gives two runs of one command whose every
+    frame differs by ~8% (here: 16.9 vs 15.6 ms medians, frames 0.3 ms about them). The U test of
+    the frames called that "slower" (p ~1e-7); one run a side is too few to tell it from the
+    run-to-run noise, and three rounds a side that scatter as much say no clear change."""
+    from app.bench_compare import compare_reports
+
+    rng = np.random.default_rng(3)
+    plain = json.loads(small_report.read_text())
+
+    def run_at(report, median):
+        out = copy.deepcopy(report)
+        for run in out["runs"]:
+            n = len(run["frame_ms"])
+            run["frame_ms"] = list(median + rng.normal(0.0, 0.3, n))
+            run["frame_process_cpu_ms"] = list(run["frame_ms"])
+        return _restat(out)
+
+    a, b = run_at(plain, 15.6), run_at(plain, 16.9)
+    pair = compare_reports(a, b)["pairs"][0]
+    assert pair["frame"]["verdict"] == "too few runs" and pair["frame"]["ratio"] == pytest.approx(1.08, abs=0.02)
+    noisy_a = _as_rounds(plain, [1.0, 1.08, 0.95])
+    noisy_b = _as_rounds(plain, [1.07, 0.97, 1.03])
+    for key in TIMES:  # the rounds' frames scattered a little, as a run's are
+        for run in (*noisy_a["runs"], *noisy_b["runs"]):
+            run[key] = [v * (1.0 + rng.normal(0.0, 0.01)) for v in run[key]]
+    pair = compare_reports(_restat(noisy_a), _restat(noisy_b))["pairs"][0]
+    assert pair["runs_compared"] == [3, 3] and pair["frame"]["verdict"] == "no clear change", pair["frame"]
 
 
 def test_the_published_reports_compare(capsys):
@@ -631,7 +756,7 @@ def _first_frames(report: dict, n: int) -> dict:
         run["rss_mb"]["per_frame"] = run["rss_mb"]["per_frame"][:n]
         for key in ("pass_ms", "pass_call_ms", "pass_process_cpu_ms", "counters"):
             run[key] = {name: v[:n] for name, v in run[key].items()}
-    return out
+    return _restat(out)
 
 
 def test_compare_says_what_differs_and_refuses_runs_that_match_nothing(small_report, tmp_path, capsys):
@@ -641,6 +766,7 @@ def test_compare_says_what_differs_and_refuses_runs_that_match_nothing(small_rep
     other = copy.deepcopy(old)
     for run in other["runs"]:
         run["dt"], run["settings"]["tile"] = 0.05, 16
+        run["time_s"] = [(run["warmup"] + k) * 0.05 for k in range(run["frames"])]  # (frame k of the run at k dt)
     b.write_text(json.dumps(other))
     assert main(["bench", "--compare", str(a), str(b)]) == 0
     printed = capsys.readouterr().out
@@ -677,6 +803,7 @@ def test_compare_says_what_differs_and_refuses_runs_that_match_nothing(small_rep
     # another resolution: nothing to compare, said in one line with what each side has
     for run in other["runs"]:
         run["resolution"] = [160, 90]
+        run["settings"].update(width=160, height=90)
     b.write_text(json.dumps(other))
     assert main(["bench", "--compare", str(a), str(b)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
@@ -711,6 +838,54 @@ def test_baseline_runs_and_compares_and_warns_across_machines(small_report, tmp_
     pair = d["baseline"]["comparison"]["pairs"][0]
     assert pair["settings_differ"]["vpls"] == [256, 64]
     assert set(pair["passes"]) >= {"gbuffer", "direct"}
+
+
+def test_the_schema_check_holds_a_report_to_its_own_numbers(small_report, tmp_path, capsys):
+    """validate_report checked that statistics were numbers, not that they were their frames'; a
+    pass timed in pass_ms but not pass_call_ms passed it and --compare of that file ended in a
+    KeyError traceback (exit 1)."""
+    good = json.loads(small_report.read_text())
+    assert bench.validate_report(good) == []
+    run = lambda d: d["runs"][0]  # noqa: E731
+
+    def set_(obj, key, value):
+        obj[key] = value
+
+    cases = {
+        "pass_call_ms: passes": lambda d: run(d)["pass_call_ms"].pop("direct"),
+        "pass_process_cpu_ms: passes": lambda d: run(d)["pass_process_cpu_ms"].pop("gbuffer"),
+        "stats.median: 999.0 is not its frames'": lambda d: set_(run(d)["stats"], "median", 999.0),
+        "stats.p95: ": lambda d: set_(run(d)["stats"], "p95", run(d)["stats"]["p95"] + 1.0),
+        "stats.fps_median: missing": lambda d: run(d)["stats"].pop("fps_median"),
+        "process_cpu_stats: missing": lambda d: run(d).pop("process_cpu_stats"),
+        "process_cpu_stats.mean: ": lambda d: set_(run(d)["process_cpu_stats"], "mean", 0.5),
+        "pass_stats.direct.max: ": lambda d: set_(run(d)["pass_stats"]["direct"], "max", 1e6),
+        "pass_stats: passes": lambda d: run(d)["pass_stats"].pop("tonemap"),
+        "time_s[0]: ": lambda d: set_(run(d), "time_s", [t - run(d)["dt"] for t in run(d)["time_s"]]),
+        "time_s: expected 6": lambda d: run(d)["time_s"].pop(),
+        "rsm_rendered: not counters.rsm_rendered": lambda d: set_(run(d), "rsm_rendered", [5] * 6),
+        "resolution: expected [width, height], got [True, 96]": lambda d: set_(run(d), "resolution", [True, 96]),
+        "resolution: [160, 96] is not its settings'": lambda d: set_(run(d), "resolution", [160, 96]),
+        "label: 'vpls=64' is not its sweep's 'default'": lambda d: set_(run(d), "label", "vpls=64"),
+        "sweep: vpls not as in its settings": lambda d: run(d).update(sweep={"vpls": 64}, label="vpls=64"),
+        "sweep: unknown keys colour": lambda d: set_(run(d), "sweep", {"colour": 1}),
+        "runs[1]: the same scene and label as runs[0]": lambda d: d["runs"].append(copy.deepcopy(run(d))),
+        "warmup: -1, expected 0 or more": lambda d: set_(run(d), "warmup", -1),
+        "dt: 0.0, expected more than 0": lambda d: set_(run(d), "dt", 0.0),
+        "frames: 0, expected 1 or more": lambda d: set_(run(d), "frames", 0),
+    }
+    for words, change in cases.items():
+        bad = copy.deepcopy(good)
+        change(bad)
+        found = bench.validate_report(bad)
+        assert any(words in p for p in found), (words, found)
+    # such a file is refused in one line, not a traceback
+    bad = copy.deepcopy(good)
+    run(bad)["pass_call_ms"].pop("direct")
+    (tmp_path / "bad.json").write_text(json.dumps(bad))
+    assert main(["bench", "--compare", str(small_report), str(tmp_path / "bad.json")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not a `radiance bench --json` report (runs[0].pass_call_ms: passes" in err[0], err
 
 
 @pytest.mark.parametrize("argv, words", [
