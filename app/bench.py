@@ -1236,10 +1236,10 @@ def add_arguments(p) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.add_argument("--baseline", metavar="OLD.json",
                    help="compare with an earlier --json report (per run and pass, with a noise test over the runs: "
-                        "a verdict needs --rounds 2 or more on both sides)")
+                        "a verdict needs 4 runs between the two, as --rounds 2 on both sides)")
     p.add_argument("--compare", nargs=2, metavar=("OLD.json", "NEW.json"),
                    help="compare two --json reports and render nothing (--markdown and --plot write the comparison; "
-                        "a verdict needs reports of --rounds 2 or more)")
+                        "a verdict needs 4 runs between the two, as --rounds 2 on both sides)")
     add_render_options(p)
 
 
