@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import os
 import re
+import select
+import signal
 import sys
 import warnings
 
@@ -364,17 +367,40 @@ def _format_warning(message, category, filename, lineno, line=None):
     return f"warning: {message}\n"
 
 
+def _stdout_gone() -> bool:
+    """Whether standard output is a pipe whose reader has gone (`radiance info x | head -1`)."""
+    try:
+        poll = select.poll()
+        poll.register(sys.stdout.fileno(), select.POLLOUT)
+        return any(events & select.POLLERR for _, events in poll.poll(0))
+    except (AttributeError, OSError, ValueError):
+        return False
+
+
 def main(argv: list[str] | None = None) -> int:
     warnings.formatwarning = _format_warning
     try:
-        args = build_parser().parse_args(argv)
+        try:
+            args = build_parser().parse_args(argv)
+        except SystemExit:  # --help, or argparse's usage error
+            sys.stdout.flush()
+            raise
         args.argv = list(sys.argv[1:] if argv is None else argv)  # what was asked (bench records it)
-        return _dispatch(args)
+        code = _dispatch(args)
+        sys.stdout.flush()  # here, so that a reader gone is seen below, not at the interpreter's exit
+        return code
     except UserError as exc:
         print(f"radiance: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:
+        if not _stdout_gone():
+            raise
+        # the reader stopped reading, as `head` does: stop quietly with the status of a process
+        # killed by SIGPIPE (Python ignores the signal), the rest of the output to /dev/null
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 128 + signal.SIGPIPE
 
 
 if __name__ == "__main__":

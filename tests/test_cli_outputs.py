@@ -547,3 +547,28 @@ def test_a_scene_that_nothing_lights_is_warned_of(tmp_path, capsys, session_ctx)
         warnings.simplefilter("always")
         assert main(["capture", "cornell", "--out", str(tmp_path / "c.png"), *SIZE]) == 0
     assert not [w for w in got if "nothing lights" in str(w.message)]
+
+
+@pytest.mark.parametrize("argv", [["info", "cornell"], ["info", "building", "--json", "/dev/stdout"]])
+def test_a_reader_that_stops_reading_ends_the_command_quietly(argv):
+    """`radiance info x | head -1`: the pipe's reader gone before the output is written is the
+    status of a process killed by SIGPIPE (141) and not a word on stderr (it was a
+    BrokenPipeError traceback, exit 1)."""
+    p = subprocess.Popen([sys.executable, "-m", "app", *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT)
+    p.stdout.close()  # the only read end: the child's first write finds no reader
+    err = p.stderr.read().decode()
+    assert p.wait(timeout=120) == 141, err
+    assert err == ""
+
+
+def test_a_broken_pipe_not_on_stdout_is_not_hidden(monkeypatch, capsys):
+    """Only a reader gone from stdout is quiet: a BrokenPipeError from another pipe (ffmpeg's, a
+    child's) still goes up as the error it is."""
+    import app.cli as cli
+
+    def dispatch(args):
+        raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setattr(cli, "_dispatch", dispatch)
+    with pytest.raises(BrokenPipeError):
+        main(["info", "cornell"])
