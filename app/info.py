@@ -64,6 +64,10 @@ def describe(scene) -> dict:
                      for s in scene.spots],
            "points": [{"position": np.asarray(p.position).tolist(), "intensity_w_sr": np.asarray(p.intensity).tolist(),
                        "shadows": p.shadows} for p in scene.points],
+           "ao_radius_m": scene.ao_radius,
+           "bench": {"seconds": float(scene.bench_seconds),
+                     "keyframes": [{"position": np.asarray(k.position).tolist(), "target": np.asarray(k.target).tolist()}
+                                   for k in scene.bench_keyframes]},
            "ignored_gltf_extensions": list(scene.ignored_gltf_extensions)}
     if scene.sun is not None:
         out["sun"] = {"direction": np.asarray(scene.sun.direction).tolist(),
@@ -129,6 +133,12 @@ def text(d: dict) -> str:
                      f"at {LUMENS_PER_WATT:g} lm/W)")
     if not (d["sun"] or d["sky"] or d["spots"] or d["points"] or emitters):
         lines.append("no lights: the frame will be black")
+    if d.get("ao_radius_m") is not None:
+        lines.append(f"obscurance radius {d['ao_radius_m']:.3g} m ([ao] radius; --ao-radius overrides it)")
+    bench = d.get("bench")
+    if bench is not None and bench["keyframes"]:
+        n = len(bench["keyframes"])
+        lines.append(f"bench path: {n} key frame{'s' if n > 1 else ''}, {bench['seconds']:.3g} s a lap")
     if d["ignored_gltf_extensions"]:
         lines.append("glTF extensions used but not read (a Lambertian renderer): "
                      + ", ".join(d["ignored_gltf_extensions"]))

@@ -217,6 +217,11 @@ class Scene:
 # Schema checks: every error names the file and the key.
 
 
+def _key(where: str, key: str) -> str:
+    """A key's name in messages: `mesh[0].albedo`, or a top-level key's own name (`where` "")."""
+    return f"{where}.{key}" if where else key
+
+
 class _Checker:
     def __init__(self, path: Path):
         self.path = path
@@ -230,48 +235,55 @@ class _Checker:
             self.fail(key, f"expected a table, got {type(data).__name__}")
         for k in data:
             if k not in allowed:
-                self.fail(f"{key}.{k}" if key else k, f"unknown key (allowed: {', '.join(sorted(allowed))})")
+                self.fail(f"{key}.{k}" if key else k, f"unknown key (allowed: {', '.join(sorted(allowed))})"
+                          + (_misplaced_hint(k) if key else ""))
         return data
 
     def number(self, data: dict, key: str, where: str, default=None, lo=None, hi=None, required=False, integer=False):
         if key not in data:
             if required:
-                self.fail(f"{where}.{key}", "missing")
+                self.fail(_key(where, key), "missing")
             return default
         v = data[key]
         ok = isinstance(v, int) if integer else isinstance(v, (int, float))
         if isinstance(v, bool) or not ok:
-            self.fail(f"{where}.{key}", f"expected {'an integer' if integer else 'a number'}, got {v!r}")
+            self.fail(_key(where, key), f"expected {'an integer' if integer else 'a number'}, got {v!r}")
+        if isinstance(v, int) and abs(v) > FLOAT32_MAX:  # (TOML integers have no bound here; float() overflows)
+            self.fail(_key(where, key), f"an integer of {len(str(abs(v)))} digits is beyond float32's range "
+                                        f"(+-{FLOAT32_MAX:.3g}), which the GPU computes in")
         if not math.isfinite(v):
-            self.fail(f"{where}.{key}", f"{v} is not finite")
+            self.fail(_key(where, key), f"{v} is not finite")
         if abs(v) > FLOAT32_MAX:
-            self.fail(f"{where}.{key}", f"{v} is beyond float32's range (+-{FLOAT32_MAX:.3g}), which the GPU computes in")
+            self.fail(_key(where, key), f"{v} is beyond float32's range (+-{FLOAT32_MAX:.3g}), which the GPU computes in")
         if lo is not None and v < lo:
-            self.fail(f"{where}.{key}", f"{v} is below {lo}")
+            self.fail(_key(where, key), f"{v} is below {lo}")
         if hi is not None and v > hi:
-            self.fail(f"{where}.{key}", f"{v} is above {hi}")
+            self.fail(_key(where, key), f"{v} is above {hi}")
         return v
 
     def vec(self, data: dict, key: str, where: str, n: int = 3, default=None, lo=None, hi=None, required=False, nonzero=False):
         if key not in data:
             if required:
-                self.fail(f"{where}.{key}", "missing")
+                self.fail(_key(where, key), "missing")
             return None if default is None else np.array(default, np.float64)
         v = data[key]
         if not isinstance(v, list) or len(v) != n or any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in v):
-            self.fail(f"{where}.{key}", f"expected a list of {n} numbers, got {v!r}")
+            self.fail(_key(where, key), f"expected a list of {n} numbers, got {v!r}")
+        if any(isinstance(x, int) and abs(x) > FLOAT32_MAX for x in v):  # (float() of such an int overflows)
+            self.fail(_key(where, key), f"has a value beyond float32's range (+-{FLOAT32_MAX:.3g}), which the GPU "
+                                        "computes in")
         a = np.array(v, np.float64)
         if not np.all(np.isfinite(a)):
-            self.fail(f"{where}.{key}", f"{v} has a non-finite value")
+            self.fail(_key(where, key), f"{v} has a non-finite value")
         if np.any(np.abs(a) > FLOAT32_MAX):
-            self.fail(f"{where}.{key}", f"{v} has a value beyond float32's range (+-{FLOAT32_MAX:.3g}), which the GPU "
+            self.fail(_key(where, key), f"{v} has a value beyond float32's range (+-{FLOAT32_MAX:.3g}), which the GPU "
                                         "computes in")
         if lo is not None and np.any(a < lo):
-            self.fail(f"{where}.{key}", f"{v} has a value below {lo}")
+            self.fail(_key(where, key), f"{v} has a value below {lo}")
         if hi is not None and np.any(a > hi):
-            self.fail(f"{where}.{key}", f"{v} has a value above {hi}")
+            self.fail(_key(where, key), f"{v} has a value above {hi}")
         if nonzero and np.linalg.norm(a) < 1e-12:
-            self.fail(f"{where}.{key}", "must not be the zero vector")
+            self.fail(_key(where, key), "must not be the zero vector")
         return a
 
     def light(self, data: dict, key: str, where: str, photometric: dict, required: bool = True):
@@ -282,43 +294,51 @@ class _Checker:
         photometric key into the unit of `key` (1/(4 pi) for lumens of an isotropic point)."""
         given = [k for k in (key, *photometric) if k in data]
         if len(given) > 1:
-            self.fail(f"{where}.{given[1]}", f"give one of {', '.join((key, *photometric))}")
+            self.fail(_key(where, given[1]), f"give one of {', '.join((key, *photometric))}")
         if not given or given[0] == key:
             if "colour" in data:
                 hint = "; a surface's colour is its albedo" if where.startswith("mesh") else ""
-                self.fail(f"{where}.colour", f"only with {' or '.join(photometric)} (a colour for a photometric value{hint})")
+                self.fail(_key(where, "colour"), f"only with {' or '.join(photometric)} (a colour for a photometric value{hint})")
             return self.vec(data, key, where, required=required, lo=0.0)
         value = float(self.number(data, given[0], where, lo=0.0))
         colour = self.vec(data, "colour", where, default=[1.0, 1.0, 1.0], lo=0.0)
         y = float(colour @ LUMA_709)
         if y <= 0.0:
-            self.fail(f"{where}.colour", f"{colour.tolist()} has no luminance")
+            self.fail(_key(where, "colour"), f"{colour.tolist()} has no luminance")
         return colour * value * photometric[given[0]] / (LUMENS_PER_WATT * y)
 
     def string(self, data: dict, key: str, where: str, choices=None, required=False):
         if key not in data:
             if required:
-                self.fail(f"{where}.{key}", "missing")
+                self.fail(_key(where, key), "missing")
             return None
         v = data[key]
         if not isinstance(v, str):
-            self.fail(f"{where}.{key}", f"expected a string, got {v!r}")
+            self.fail(_key(where, key), f"expected a string, got {v!r}")
         if choices and v not in choices:
-            self.fail(f"{where}.{key}", f"{v!r} is not one of {', '.join(choices)}")
+            self.fail(_key(where, key), f"{v!r} is not one of {', '.join(choices)}")
         return v
 
     def file(self, data: dict, key: str, where: str) -> Path:
+        """The file `key` names, relative to the scene file's folder (from any working directory)."""
         rel = self.string(data, key, where, required=True)
+        if not rel.strip():
+            self.fail(_key(where, key), "is empty (give a file name, relative to the scene file)")
         p = (self.path.parent / rel)
-        if not p.exists():
-            self.fail(f"{where}.{key}", f"file {rel!r} not found")
+        try:
+            st = p.stat()
+        except (FileNotFoundError, NotADirectoryError):
+            self.fail(_key(where, key), f"file {rel!r} not found")
+        except (OSError, ValueError) as exc:  # (a name too long, a NUL byte, a loop of links)
+            self.fail(_key(where, key), f"{rel!r}: {getattr(exc, 'strerror', None) or exc}")
         if p.is_dir():
-            self.fail(f"{where}.{key}", f"{rel!r} is a directory, not a file")
-        if p.stat().st_size == 0:
-            self.fail(f"{where}.{key}", f"file {rel!r} is empty (0 bytes)")
+            self.fail(_key(where, key), f"{rel!r} is a directory, not a file")
+        if st.st_size == 0:
+            self.fail(_key(where, key), f"file {rel!r} is empty (0 bytes)")
         return p
 
 
+PRIMITIVES = ("box", "sphere", "plane")
 TOP_KEYS = {"name", "camera", "mesh", "sun", "sky", "spot", "point", "bench", "ao"}
 AO_KEYS = {"radius"}
 CAMERA_KEYS = {"position", "target", "up", "fov_y"}
@@ -335,20 +355,38 @@ BENCH_KEYS = {"seconds", "keyframe"}
 KEYFRAME_KEYS = {"position", "target"}
 
 
+def _misplaced_hint(k: str) -> str:
+    """For a key a table does not take: where it belongs, if that is elsewhere (TOML gives a key
+    to the table whose header is above it, so a key meant for the top or for another table that
+    is written below a header lands in that header's table)."""
+    if k in TOP_KEYS:
+        return f"; {k} is a top-level key: put it above the first [table] header"
+    tables = {"camera": CAMERA_KEYS, "[mesh]": MESH_KEYS, "sun": SUN_KEYS, "sky": SKY_KEYS, "[spot]": SPOT_KEYS,
+              "[point]": POINT_KEYS, "bench": BENCH_KEYS, "[bench.keyframe]": KEYFRAME_KEYS, "ao": AO_KEYS}
+    homes = [f"[{t}]" for t, keys in tables.items() if k in keys]
+    return f"; {k} is a key of {' or '.join(homes)}: put it under that header" if homes else ""
+
+
 DEFAULT_SUN = DirectionalLight(np.array([0.3, 1.0, 0.2]) / np.linalg.norm([0.3, 1.0, 0.2]), np.array([3.0, 2.9, 2.7]))
 DEFAULT_SKY_RADIANCE = np.array([0.10, 0.12, 0.16])
 
 
 def resolve_scene_path(name: str) -> Path:
     """A built-in name (`cornell`), a .toml path, or a mesh path."""
+    if not name.strip():
+        raise SceneError(f"{name!r}: no scene named (a built-in name, a scene .toml or a mesh file)")
     p = Path(name)
-    if p.suffix == "" and not p.exists():
+    try:
+        exists = p.exists()
+    except (OSError, ValueError) as exc:  # (a name too long: exists() raises for it)
+        raise SceneError(f"{name}: {getattr(exc, 'strerror', None) or exc}") from None
+    if p.suffix == "" and not exists:
         cand = SCENE_DIR / f"{name}.toml"
         if cand.is_file():
             return cand
         builtins = ", ".join(sorted(q.stem for q in SCENE_DIR.glob("*.toml")))
         raise SceneError(f"{name}: no such scene file or built-in scene (built-ins: {builtins})")
-    if not p.exists():
+    if not exists:
         raise SceneError(f"{name}: file not found")
     if p.is_dir():
         raise SceneError(f"{name}: is a directory, not a scene file")
@@ -371,16 +409,24 @@ def load_scene(name: str | Path) -> Scene:
     raise SceneError(f"{path}: unknown scene type {path.suffix!r} (expected .toml or one of {', '.join(MESH_SUFFIXES)})")
 
 
+def toml_text(path: Path) -> str:
+    """A scene file's text: UTF-8 whatever the locale, a byte-order mark (Windows editors write
+    one) left out. OSError and UnicodeDecodeError pass on."""
+    return path.read_bytes().decode("utf-8-sig")
+
+
 def _load_toml(path: Path) -> Scene:
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(toml_text(path))
     except tomllib.TOMLDecodeError as exc:
         raise SceneError(f"{path}: malformed TOML: {exc}") from None
     except UnicodeDecodeError:
         raise SceneError(f"{path}: not UTF-8 text (a scene file is TOML, which is UTF-8)") from None
+    except OSError as exc:
+        raise SceneError(f"{path}: cannot be read ({exc.strerror or exc})") from None
     c = _Checker(path)
     c.table(data, "", TOP_KEYS)
-    name = c.string(data, "name", "scene") or path.stem
+    name = c.string(data, "name", "") or path.stem
 
     camera = None  # without a [camera]: one framed on the meshes' bounds, as for a bare mesh file
     if "camera" in data:
@@ -392,6 +438,11 @@ def _load_toml(path: Path) -> Scene:
             fov_y=float(c.number(cam, "fov_y", "camera", default=45.0, lo=FOV_DEG[0], hi=FOV_DEG[1])),
         )
         _looks_somewhere(c, camera.position, camera.target, "camera")
+        view = (camera.target - camera.position) / np.linalg.norm(camera.target - camera.position)
+        if np.linalg.norm(np.cross(view, camera.up)) < 1e-6 * np.linalg.norm(camera.up):
+            # (a view along up has no image up: drawn with a made-up one, and refused once a camera flag was given)
+            c.fail("camera.up", f"{_numbers(camera.up)} is parallel to the view direction (camera.target - "
+                                f"camera.position){'' if 'up' in cam else ', the default up'}: give another up")
 
     mesh_list = data.get("mesh", [])
     if not isinstance(mesh_list, list) or not mesh_list:
@@ -459,7 +510,9 @@ def _load_toml(path: Path) -> Scene:
                     sky = Sky(None, rest, intensity, int(k), hemi, source_envmap=env)
         else:
             rad = c.light(s, "radiance", "sky", {"luminance": 1.0}, required=False)
-            rad = np.zeros(3) if rad is None else rad
+            if rad is None:  # (it was a black sky, its dome lights' maps rendered for nothing)
+                c.fail("sky", "gives no light: give radiance, luminance, envmap or model (radiance = [0, 0, 0] for "
+                              "a black sky)")
             sky = Sky(rad * intensity, None, 1.0, int(k), hemi)
 
     spots = []
@@ -509,6 +562,10 @@ def _load_toml(path: Path) -> Scene:
         camera = frame_bounds(lo, hi)
     return Scene(name, path, camera, meshes, sun, sky, spots, keyframes, seconds, ao_radius, points,
                  sorted(c.ignored_gltf))
+
+
+def _numbers(v) -> str:
+    return "[" + ", ".join(f"{float(x):g}" for x in v) + "]"
 
 
 def _looks_somewhere(c: _Checker, position: np.ndarray, target: np.ndarray, where: str) -> None:
@@ -610,14 +667,18 @@ def frame_bounds(lo: np.ndarray, hi: np.ndarray, fov_y: float = 45.0) -> Camera:
 
 
 def _transform_matrix(c: _Checker, e: dict, where: str) -> np.ndarray:
+    """The [[mesh]]'s transform: scale first, then rotate_deg about X, then Y, then Z (fixed axes,
+    right-handed: [0, 90, 0] turns +x toward -z), then translate."""
     t = c.vec(e, "translate", where, default=[0, 0, 0])
     r = np.radians(c.vec(e, "rotate_deg", where, default=[0, 0, 0]))
     if "scale" in e and isinstance(e["scale"], (int, float)) and not isinstance(e["scale"], bool):
-        s = np.full(3, float(c.number(e, "scale", where, lo=1e-9)))
+        s = np.full(3, float(c.number(e, "scale", where)))  # a number: the same on every axis
+    elif "scale" in e and not isinstance(e["scale"], list):
+        c.fail(f"{where}.scale", f"expected a number or a list of 3 numbers, got {e['scale']!r}")
     else:
         s = c.vec(e, "scale", where, default=[1, 1, 1])
-        if np.any(np.abs(s) < 1e-12):
-            c.fail(f"{where}.scale", "must not be zero")
+    if np.any(np.abs(s) < 1e-9):  # (a negative scale mirrors: allowed)
+        c.fail(f"{where}.scale", f"{e['scale']} scales an axis to nothing (each must be at least 1e-9 in size)")
     cx, cy, cz = np.cos(r)
     sx, sy, sz = np.sin(r)
     rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
@@ -635,12 +696,20 @@ def _load_mesh_entry(c: _Checker, e, where: str) -> list[Mesh]:
     xf = _transform_matrix(c, e, where)
     if "file" in e and "primitive" in e:
         c.fail(where, "give either file or primitive, not both")
+    if "file" not in e and "primitive" not in e:
+        c.fail(where, "needs file or primitive")
+    kind = c.string(e, "primitive", where, choices=PRIMITIVES) if "file" not in e else None
+    for key, kinds in (("size", ("box", "plane")), ("radius", ("sphere",))):
+        if key in e and kind not in kinds:  # (it was left out in silence)
+            c.fail(f"{where}.{key}", f"only with primitive = {' or '.join(repr(k) for k in kinds)} "
+                                     f"({'a file' if 'file' in e else repr(kind)} has no {key}; scale resizes a mesh)")
     if "file" in e:
         meshes = _load_mesh_file(c, c.file(e, "file", where), f"{where}.file", albedo)
-    elif "primitive" in e:
-        meshes = [_primitive(c, e, where, albedo)]
     else:
-        c.fail(where, "needs file or primitive")
+        # a primitive has no material: under a texture its albedo is white (the image is the
+        # colour, as under an MTL map_Kd without Kd), else the default albedo
+        plain = albedo if albedo is not None else (1.0, 1.0, 1.0) if "texture" in e else None
+        meshes = [_primitive(c, e, where, plain)]
     label = c.string(e, "name", where)
     if "texture" in e or "uv_scale" in e or "normal_map" in e:
         meshes = _entry_texture(c, e, where, meshes)
@@ -743,7 +812,7 @@ def _apply_transform(m: Mesh, xf: np.ndarray, label: str | None) -> Mesh:
 def _primitive(c: _Checker, e: dict, where: str, albedo) -> Mesh:
     import trimesh
 
-    kind = c.string(e, "primitive", where, choices=("box", "sphere", "plane"))
+    kind = c.string(e, "primitive", where, choices=PRIMITIVES)
     if kind == "box":
         size = c.vec(e, "size", where, default=[1, 1, 1], lo=1e-6)
         tm = trimesh.creation.box(extents=size)
@@ -1589,9 +1658,10 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     if texture is not None and "colour_options" in mext:  # MTL map_Kd -mm
         texture = np.concatenate([_mm_8bit(texture[..., :3], mext["colour_options"]), texture[..., 3:]], axis=-1)
     texture, cutoff = _alpha_mask(mat, texture, path, uvs is not None, gltf_ext)
-    if albedo_override is not None:
+    if albedo_override is not None:  # the [[mesh]]'s albedo instead of the file's colours: maps and vertex colours
         albedo = np.array(albedo_override, np.float64)
         texture = None if cutoff is None else _alpha_only(texture)
+        colors = None
     transmittance = _transmittance(mat, path, gltf_ext)
     normal_map, normal_scale, height = (None, 1.0, None) if transmittance is not None else \
         _normal_map(mat, path, uvs is not None, gltf_ext)

@@ -24,8 +24,10 @@ def scene_files(path) -> list[Path]:
     path = Path(path)
     out: list[Path] = [path]
     if path.suffix.lower() == ".toml":
+        from .scene import toml_text
+
         try:
-            data = tomllib.loads(path.read_text())
+            data = tomllib.loads(toml_text(path))
         except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
             data = {}
         refs = []
@@ -46,10 +48,18 @@ def scene_files(path) -> list[Path]:
     seen, files = set(), []
     for p in out:
         key = os.path.normpath(p)
-        if key not in seen and p.is_file():
+        if key not in seen and _is_file(p):
             seen.add(key)
             files.append(p)
     return files
+
+
+def _is_file(p: Path) -> bool:
+    """Path.is_file, False for a name the system refuses (too long: is_file raises OSError then)."""
+    try:
+        return p.is_file()
+    except (OSError, ValueError):
+        return False
 
 
 def mesh_files(path: Path) -> list[Path]:

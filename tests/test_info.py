@@ -63,6 +63,23 @@ def test_info_prints_an_emitters_luminance_and_luminous_power(tmp_path, capsys):
     assert f"(~{math.pi * 500 * 2:.4g} lm at 683 lm/W)" in out, out
 
 
+def test_info_prints_the_obscurance_radius_and_the_bench_path(tmp_path, capsys):
+    """[ao] radius and [bench] (its seconds and key frames) were read but not in `radiance info`."""
+    assert main(["info", "cornell", "--json", str(tmp_path / "i.json")]) == 0
+    out = capsys.readouterr().out
+    assert "obscurance radius 0.15 m ([ao] radius" in out and "bench path: 4 key frames, 10 s a lap" in out, out
+    d = json.loads((tmp_path / "i.json").read_text())
+    assert d["ao_radius_m"] == 0.15 and d["bench"]["seconds"] == 10.0 and len(d["bench"]["keyframes"]) == 4
+    assert d["bench"]["keyframes"][1] == {"position": [0.22, 0.42, 0.78], "target": [-0.04, 0.2, -0.12]}
+    from conftest import TOP_DOWN, write_scene
+
+    assert main(["info", str(write_scene(tmp_path, TOP_DOWN)), "--json", str(tmp_path / "j.json")]) == 0
+    out = capsys.readouterr().out
+    assert "obscurance radius" not in out and "bench path" not in out
+    d = json.loads((tmp_path / "j.json").read_text())
+    assert d["ao_radius_m"] is None and d["bench"]["keyframes"] == []
+
+
 def test_info_bad_input(tmp_path, capsys):
     assert main(["info", str(tmp_path / "nope.toml")]) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1

@@ -721,3 +721,44 @@ def test_obj_with_classic_mac_line_ends(tmp_path):
     (tmp_path / "cr.obj").write_bytes(b"v 0 0 0\rv 1 0 0\rv 1 0 1\rv 0 0 1\rf 1 2 3\rf 1 3 4\r")
     m = load_scene(tmp_path / "cr.obj").meshes[0]
     assert len(m.indices) == 2 and np.allclose(m.positions.max(axis=0), [1, 0, 1])
+
+
+def test_a_mesh_entrys_albedo_replaces_the_files_vertex_colours(tmp_path):
+    """[[mesh]] albedo is an override: it replaced the file's base colour and texture but kept its
+    vertex (or PLY face) colours, which then multiplied it: albedo [1, 0, 0] over green faces was
+    black. Without the override the face colours stay."""
+    (tmp_path / "c.ply").write_text(
+        "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+        "element face 2\nproperty list uchar int vertex_indices\nproperty uchar red\nproperty uchar green\n"
+        "property uchar blue\nend_header\n-1 0 -1\n1 0 -1\n1 0 1\n-1 0 1\n3 0 2 1 0 255 0\n3 0 3 2 0 255 0\n")
+    coloured = load_scene(write_scene(tmp_path, '[[mesh]]\nfile = "c.ply"\n', "a.toml")).meshes[0]
+    assert coloured.colors is not None and np.allclose(coloured.colors, [0.0, 1.0, 0.0])
+    red = load_scene(write_scene(tmp_path, '[[mesh]]\nfile = "c.ply"\nalbedo = [1.0, 0.0, 0.0]\n', "b.toml")).meshes[0]
+    assert red.colors is None and red.texture is None and np.array_equal(red.albedo, [1.0, 0.0, 0.0])
+
+
+def test_a_textured_primitive_without_an_albedo_is_the_image(tmp_path):
+    """A primitive has no material: `texture` alone was the image x the default albedo 0.8 (a
+    fifth darker than the file); as under an MTL map_Kd without Kd, the image is the colour.
+    An albedo given still multiplies it, and an untextured primitive keeps the default."""
+    from PIL import Image
+
+    Image.new("RGB", (4, 4), (200, 100, 50)).save(tmp_path / "t.png")
+    plane = '[[mesh]]\nprimitive = "plane"\n'
+    assert np.array_equal(load_scene(write_scene(tmp_path, plane + 'texture = "t.png"\n')).meshes[0].albedo, [1, 1, 1])
+    given = load_scene(write_scene(tmp_path, plane + 'texture = "t.png"\nalbedo = [0.5, 0.5, 0.5]\n')).meshes[0]
+    assert np.array_equal(given.albedo, [0.5, 0.5, 0.5]) and given.texture is not None
+    assert np.allclose(load_scene(write_scene(tmp_path, plane)).meshes[0].albedo, 0.8)
+
+
+def test_a_mesh_entrys_transform_scales_then_turns_about_x_y_z_then_moves(tmp_path):
+    """docs/architecture.md: scale, then rotate_deg about X, then Y, then Z (fixed, right-handed
+    axes: +90 about Y turns +x toward -z), then translate; normals follow (inverse transpose)."""
+    (tmp_path / "t.obj").write_text("v 1 0 0\nv 1 1 0\nv 1 0 1\nf 1 2 3\n")
+    m = load_scene(write_scene(tmp_path, '[[mesh]]\nfile = "t.obj"\nscale = [2, 3, 1]\nrotate_deg = [90, 90, 0]\n'
+                                         'translate = [10, 0, 0]\n')).meshes[0]
+    # (1, 0, 0) -> scale (2, 0, 0) -> X: (2, 0, 0) -> Y: (0, 0, -2) -> +10 x
+    # (1, 1, 0) -> (2, 3, 0) -> X: (2, 0, 3) -> Y: (3, 0, -2);  (1, 0, 1) -> (2, 0, 1) -> X: (2, -1, 0) -> Y: (0, -1, -2)
+    got = {tuple(np.round(p, 5)) for p in m.positions.astype(np.float64)}
+    assert got == {(10.0, 0.0, -2.0), (13.0, 0.0, -2.0), (10.0, -1.0, -2.0)}
+    assert np.allclose(np.abs(m.normals), [0.0, 0.0, 1.0], atol=1e-6)  # the face's plane z = -2

@@ -57,6 +57,37 @@ CASES = {
     "bump_depth_text": (GOOD_HEAD + PLANE + 'bump_depth = "deep"\n', {}, ["mesh[0].bump_depth"]),
     "point_unknown_key": (GOOD_HEAD + PLANE + "[[point]]\nposition=[0,2,0]\nintensity=[1,1,1]\nradius=0.1\n", {},
                           ["point[0].radius", "unknown key"]),
+    # a key only some primitives take was left out in silence elsewhere (a 1 m box, a 0.5 m sphere, the file's size)
+    "radius_on_a_box": (GOOD_HEAD + '[[mesh]]\nprimitive = "box"\nradius = 2.0\n', {},
+                        ["mesh[0].radius", "only with primitive = 'sphere'"]),
+    "size_on_a_sphere": (GOOD_HEAD + '[[mesh]]\nprimitive = "sphere"\nsize = [2, 2, 2]\n', {},
+                         ["mesh[0].size", "only with primitive = 'box' or 'plane'"]),
+    "size_on_a_file": (GOOD_HEAD + '[[mesh]]\nfile = "t.obj"\nsize = [5, 5, 5]\n', {"t.obj": OBJ_TRI},
+                       ["mesh[0].size", "a file has no size; scale resizes a mesh"]),
+    # TOML integers have no bound: float() of one past 1e308 raised OverflowError (a traceback)
+    "integer_beyond_float": (GOOD_HEAD + "fov_y = 1" + "0" * 400 + "\n" + PLANE, {},
+                             ["camera.fov_y", "401 digits is beyond float32's range"]),
+    "integer_beyond_float_in_a_list": (GOOD_HEAD + PLANE + "translate = [0, 1" + "0" * 400 + ", 0]\n", {},
+                                       ["mesh[0].translate", "beyond float32's range"]),
+    # the stat of a name the system refuses raised OSError (a traceback), first in the output check
+    "file_name_too_long": (GOOD_HEAD + '[[mesh]]\nfile = "' + "a" * 300 + '.obj"\n', {},
+                           ["mesh[0].file", "File name too long"]),
+    "file_name_empty": (GOOD_HEAD + '[[mesh]]\nfile = ""\n', {}, ["mesh[0].file", "is empty (give a file name"]),
+    # drawn with a made-up up vector, and refused as "the scene's up" once any camera flag was given
+    "camera_up_along_the_view": ("[camera]\nposition = [0, 3, 0]\ntarget = [0, 0, 0]\n" + PLANE, {},
+                                 ["camera.up", "parallel to the view direction", "the default up"]),
+    # a black sky, its dome lights' shadow maps rendered for nothing
+    "sky_without_light": (GOOD_HEAD + PLANE + "[sky]\ndome_lights = 8\n", {}, ["sky: gives no light"]),
+    # a vector scale of 1e-11 was taken where a number 1e-10 was refused
+    "scale_to_nothing": (GOOD_HEAD + PLANE + "scale = [1e-11, 1, 1]\n", {}, ["mesh[0].scale", "scales an axis to nothing"]),
+    "scale_not_a_number": (GOOD_HEAD + PLANE + 'scale = "big"\n', {},
+                           ["mesh[0].scale", "expected a number or a list of 3 numbers"]),
+    "top_level_name_not_text": ("name = 5\n" + PLANE, {}, ["scene.toml: name: expected a string"]),
+    # TOML gives a key to the table above it: the line says where the key belongs
+    "sky_key_under_a_mesh": (GOOD_HEAD + PLANE + "dome_lights = 8\n", {},
+                             ["mesh[0].dome_lights", "unknown key", "dome_lights is a key of [sky]"]),
+    "top_level_key_under_a_table": (GOOD_HEAD + PLANE + '[sun]\ndirection = [0, 1, 0]\nirradiance = [1, 1, 1]\nname = "x"\n',
+                                    {}, ["sun.name", "name is a top-level key"]),
 }
 
 
@@ -91,6 +122,45 @@ def test_zero_byte_scene_file(tmp_path, capsys):
     p.write_text("")
     assert main(["capture", str(p), "--out", str(tmp_path / "o.png")]) == 2
     assert "empty" in capsys.readouterr().err
+
+
+def test_a_scene_file_with_a_byte_order_mark_is_read(tmp_path):
+    """Notepad and other Windows editors start UTF-8 with a BOM: it was "malformed TOML: Invalid
+    statement (at line 1, column 1)"."""
+    from app.scene import load_scene
+
+    plain = _make(tmp_path, GOOD_HEAD + PLANE, {})
+    bom = tmp_path / "bom.toml"
+    bom.write_bytes(b"\xef\xbb\xbf" + plain.read_bytes())
+    a, b = load_scene(plain), load_scene(bom)
+    assert b.name == a.name == "t" and np.array_equal(b.meshes[0].positions, a.meshes[0].positions)
+
+
+def test_a_scene_file_that_cannot_be_read_is_one_line(tmp_path, capsys, monkeypatch):
+    """An OSError reading the scene file (no permission: the tests run as root, so it is made) was a traceback."""
+    scene = _make(tmp_path, GOOD_HEAD + PLANE, {})
+    real = Path.read_bytes
+
+    def refuse(self):
+        if self.name == "scene.toml":
+            raise PermissionError(13, "Permission denied", str(self))
+        return real(self)
+
+    monkeypatch.setattr(Path, "read_bytes", refuse)
+    assert main(["info", str(scene)]) == 2
+    assert capsys.readouterr().err == f"radiance: error: {scene}: cannot be read (Permission denied)\n"
+
+
+@pytest.mark.parametrize("name, words", [("a" * 300, "File name too long"), ("a" * 300 + ".toml", "File name too long"),
+                                         ("", "no scene named")], ids=["too_long", "too_long_toml", "empty"])
+def test_a_scene_name_the_system_refuses_is_one_line(tmp_path, capsys, name, words):
+    """A name too long for the file system raised OSError from Path.exists (a traceback); an empty
+    one was ": is a directory" (the working directory)."""
+    for argv in (["info", name], ["capture", name, "--out", str(tmp_path / "o.png")]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and words in err[0], err
+    assert not (tmp_path / "o.png").exists()
 
 
 def test_directory_as_scene(tmp_path, capsys):

@@ -155,3 +155,63 @@ def test_info_prints_the_lights_photometric_values(tmp_path, capsys):
     assert main(["info", str(scene)]) == 0
     out = capsys.readouterr().out
     assert "(~2000 lux at 683 lm/W), 0.53 deg across" in out and "(~300 cd/m^2)" in out and "1 spot lights (0 with shadow maps), ~150 cd" in out
+
+
+TOP_DOWN_PLANE = """
+name = "plane"
+[camera]
+position = [0.0, 6.0, 0.001]
+target = [0.0, 0.0, 0.0]
+up = [0.0, 0.0, -1.0]
+fov_y = 40.0
+[[mesh]]
+primitive = "plane"
+size = [30.0, 30.0]
+albedo = [0.5, 0.5, 0.5]
+"""
+
+
+def _plane_points(scene_path, width: int, height: int) -> np.ndarray:
+    """The point of the plane y = 0 each pixel centre sees, (height, width, 3), by the capture's camera."""
+    from app.camera import View
+
+    scene = load_scene(scene_path)
+    cam = scene.camera
+    view = View(cam.position, cam.target, cam.up, cam.fov_y, width / height, scene.bounds)
+    ys, xs = np.mgrid[0:height, 0:width]
+    ndc = np.stack([(xs + 0.5) / width * 2 - 1, 1 - (ys + 0.5) / height * 2], -1)
+
+    def unproject(z):
+        p = np.concatenate([ndc, np.full((height, width, 1), z), np.ones((height, width, 1))], -1) @ view.inv_view_proj.T
+        return p[..., :3] / p[..., 3:]
+
+    near, far = unproject(-1.0), unproject(1.0)
+    t = -near[..., 1] / (far[..., 1] - near[..., 1])
+    return near + t[..., None] * (far - near)
+
+
+@pytest.mark.parametrize("light, irradiance", [
+    # a sun 60 degrees from the zenith: E cos 60
+    ("[sun]\ndirection = [0.8660254, 0.5, 0.0]\nirradiance = [2.0, 2.0, 2.0]\n", lambda x: np.full(x.shape[:2], 1.0)),
+    ("[sun]\ndirection = [0.0, 1.0, 0.0]\nilluminance = 1366.0\n", lambda x: np.full(x.shape[:2], 2.0)),  # 2 W/m^2
+    # a point light 1.5 m up: I cos / r^2, I in W/sr (4 W/sr given as such and as lumens, 4 x 683 x 4 pi lm)
+    ("[[point]]\nposition = [0.3, 1.5, 0.2]\nintensity = [4.0, 4.0, 4.0]\n", None),
+    (f"[[point]]\nposition = [0.3, 1.5, 0.2]\nluminous_power = {4.0 * 683.0 * 4.0 * math.pi!r}\n", None),
+])
+def test_the_hdr_output_is_the_lights_irradiance_on_a_plane_as_the_docs_state_it(tmp_path, light, irradiance):
+    """What the scene file says, through `radiance capture --hdr --no-indirect --no-ao`, against the
+    plane's analytic radiance albedo / pi x E: the units the docs give each key (W/m^2 and lux for
+    the sun, W/sr and lumens for a point light)."""
+    from app.cli import main
+
+    scene, hdr = write_scene(tmp_path, TOP_DOWN_PLANE + light), tmp_path / "o.npy"
+    assert main(["capture", str(scene), "--out", str(tmp_path / "o.png"), "--hdr", str(hdr), "--width", "64",
+                 "--height", "48", "--no-indirect", "--no-ao"]) == 0
+    x = _plane_points(scene, 64, 48)
+    if irradiance is None:
+        r2 = ((x - np.array([0.3, 0.0, 0.2])) ** 2).sum(-1) + 1.5 ** 2
+        e = 4.0 * (1.5 / np.sqrt(r2)) / r2
+    else:
+        e = irradiance(x)
+    img = np.load(hdr).astype(np.float64)
+    np.testing.assert_allclose(img, np.repeat((0.5 / math.pi * e)[..., None], 3, axis=-1), rtol=2e-3)

@@ -94,3 +94,13 @@ def test_watcher_sees_a_deleted_and_recreated_file(tmp_path):
     assert not w.changed()
     assert w.changed()
     assert not w.changed()
+
+
+def test_a_scene_file_with_a_byte_order_mark_or_a_name_too_long_lists_its_files(tmp_path):
+    """The loader reads a UTF-8 BOM (Windows editors write one): the watcher too, which saw no
+    meshes in such a file; a file name too long for the system raised OSError from is_file (a
+    traceback before the loader could say what is wrong)."""
+    (tmp_path / "room.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    (tmp_path / "scene.toml").write_bytes(b"\xef\xbb\xbf" + b'[[mesh]]\nfile = "room.obj"\n[[mesh]]\nfile = "'
+                                          + b"a" * 300 + b'.obj"\n')
+    assert _names(scene_files(tmp_path / "scene.toml"), tmp_path) == {"scene.toml", "room.obj"}
