@@ -162,3 +162,20 @@ def test_gltf_lights_in_a_scene_files_mesh_are_left_out_with_a_warning(tmp_path)
     assert not sc.points and not sc.spots and sc.sun is None
     assert any("KHR_lights_punctual" in str(w.message) for w in caught)
 
+
+
+def test_too_many_shadow_maps_is_one_line_naming_the_scene_file(tmp_path, capsys):
+    """171 shadowed point lights are 1026 spot shadow maps, over the 1024 the spot atlas holds: the
+    line said so without naming the scene file that asked for them."""
+    from app.cli import main
+
+    points = "".join(
+        f"[[point]]\nposition = [{i % 13 * 0.2 - 1.2:.1f}, 1.0, {i // 13 * 0.2 - 1.2:.1f}]\nintensity = [0.01, 0.01, 0.01]\n"
+        "shadows = true\n" for i in range(171))
+    scene = write_scene(tmp_path, FLOOR + points, "many.toml")
+    out = tmp_path / "o.png"
+    assert main(["capture", str(scene), "--out", str(out), "--width", "32", "--height", "24", "--no-indirect",
+                 "--no-ao"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"radiance: error: {scene}: 1026 spot shadow maps") and "at most 1024" in err, err
+    assert len(err.strip().splitlines()) == 1 and not out.exists()

@@ -192,8 +192,9 @@ class DirectPass(Pass):
         if len(f.spot_shadow_keys) > MAX_SPOT_MAPS:
             from ..errors import UserError
 
-            raise UserError(f"{len(f.spot_shadow_keys)} spot shadow maps (a point light counts 6, an area-light sample 5): "
-                            f"at most {MAX_SPOT_MAPS}")
+            sc = f.scene
+            raise UserError(f"{sc.source if sc.source is not None else f'scene {sc.name!r}'}: {len(f.spot_shadow_keys)} "
+                            f"spot shadow maps (a point light counts 6, an area-light sample 5): at most {MAX_SPOT_MAPS}")
         atlas = shadow.spot
         spot_rows = []
         slots = [-1.0] * len(f.spots)
