@@ -9,12 +9,24 @@ import numpy as np
 FOV_DEG = (1.0, 179.0)  # the vertical field of view a camera may have, from a flag, a scene file or a path
 
 
+UP_ALONG_VIEW = 1e-6  # |view x up| under this x |up| (view a unit vector): no image up (the sine of 0.2 arc seconds)
+
+
+def up_along_view(view, up) -> bool:
+    """Whether `up` is parallel to the direction `view` (either need not be unit): the one case
+    where it gives no image up. The loader and the camera flags refuse it; look_at makes one up
+    only then (it did within 2.6 degrees, where the up still gives one: a camera 0.2 m off
+    straight down from 5 m, under the default up, was drawn upside down against one 0.5 m off)."""
+    view, up = np.asarray(view, np.float64), np.asarray(up, np.float64)
+    return bool(np.linalg.norm(np.cross(view / np.linalg.norm(view), up)) < UP_ALONG_VIEW * max(np.linalg.norm(up), 1e-300))
+
+
 def look_at(eye, target, up) -> np.ndarray:
     """World -> view matrix (right-handed, camera looks down -Z)."""
     eye, target, up = (np.asarray(a, np.float64) for a in (eye, target, up))
     f = target - eye
     f /= np.linalg.norm(f)
-    if abs(np.dot(f, up / np.linalg.norm(up))) > 0.999:
+    if up_along_view(f, up):
         up = np.array([0.0, 0.0, 1.0]) if abs(f[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
     s = np.cross(f, up)
     s /= np.linalg.norm(s)
@@ -83,7 +95,7 @@ def _look_at_rows(eye: np.ndarray, forward: np.ndarray, up: np.ndarray) -> np.nd
     """look_at for N poses at once: eye, forward (need not be unit) and up are (N, 3); (N, 4, 4)."""
     f = forward / np.linalg.norm(forward, axis=1, keepdims=True)
     u0 = up / np.linalg.norm(up, axis=1, keepdims=True)
-    near_up = np.abs(np.sum(f * u0, axis=1)) > 0.999  # look_at's fallback up for a view along up
+    near_up = np.linalg.norm(np.cross(f, u0), axis=1) < UP_ALONG_VIEW  # look_at's fallback up for a view along up
     if np.any(near_up):
         up = up.copy()
         up[near_up] = np.where((np.abs(f[near_up, 2]) < 0.9)[:, None], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0])

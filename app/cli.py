@@ -170,6 +170,8 @@ def with_camera(scene, overrides: dict):
 
     import numpy as np
 
+    from .camera import up_along_view
+
     if not overrides:
         return scene
     cam = dataclasses.replace(scene.camera, **overrides)
@@ -177,7 +179,7 @@ def with_camera(scene, overrides: dict):
     if np.linalg.norm(view) < 1e-9:
         raise UserError("--camera-position and --camera-target: the same point (the camera has no direction)")
     up = np.asarray(cam.up, np.float64)
-    if np.linalg.norm(np.cross(view / np.linalg.norm(view), up)) < 1e-6 * max(np.linalg.norm(up), 1e-12):
+    if up_along_view(view, up):
         if "up" in overrides:
             raise UserError("--camera-up: parallel to the view direction (give another --camera-up)")
         raise UserError(f"the scene's up [{', '.join(f'{x:g}' for x in up)}]: parallel to the view direction "

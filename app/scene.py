@@ -19,7 +19,7 @@ import numpy as np
 
 from . import SCENE_DIR
 from . import gltf, maps
-from .camera import FOV_DEG
+from .camera import FOV_DEG, up_along_view
 from .errors import SceneError
 from .images import LUMA_709, LUMENS_PER_WATT, read_radiance
 
@@ -438,8 +438,7 @@ def _load_toml(path: Path) -> Scene:
             fov_y=float(c.number(cam, "fov_y", "camera", default=45.0, lo=FOV_DEG[0], hi=FOV_DEG[1])),
         )
         _looks_somewhere(c, camera.position, camera.target, "camera")
-        view = (camera.target - camera.position) / np.linalg.norm(camera.target - camera.position)
-        if np.linalg.norm(np.cross(view, camera.up)) < 1e-6 * np.linalg.norm(camera.up):
+        if up_along_view(camera.target - camera.position, camera.up):
             # (a view along up has no image up: drawn with a made-up one, and refused once a camera flag was given)
             c.fail("camera.up", f"{_numbers(camera.up)} is parallel to the view direction (camera.target - "
                                 f"camera.position){'' if 'up' in cam else ', the default up'}: give another up")
@@ -538,6 +537,8 @@ def _load_toml(path: Path) -> Scene:
     keyframes, seconds = [], 10.0
     if "bench" in data:
         b = c.table(data["bench"], "bench", BENCH_KEYS)
+        if not b:  # (it was the default orbit, as without it)
+            c.fail("bench", "is empty: give seconds (a lap) or [[bench.keyframe]] entries, or leave [bench] out")
         seconds = float(c.number(b, "seconds", "bench", default=10.0, lo=0.01))
         kfs = b.get("keyframe", [])
         if not isinstance(kfs, list):
@@ -551,8 +552,7 @@ def _load_toml(path: Path) -> Scene:
     ao_radius = None
     if "ao" in data:
         a = c.table(data["ao"], "ao", AO_KEYS)
-        if "radius" in a:
-            ao_radius = float(c.number(a, "radius", "ao", lo=1e-6))
+        ao_radius = float(c.number(a, "radius", "ao", lo=1e-6, required=True))  # ([ao] alone was the default radius)
 
     lo = np.min([m.positions.min(axis=0) for m in meshes], axis=0).astype(np.float64)
     hi = np.max([m.positions.max(axis=0) for m in meshes], axis=0).astype(np.float64)
@@ -560,6 +560,10 @@ def _load_toml(path: Path) -> Scene:
     _warn_small_scene(path, float(np.max(hi - lo)), ao_radius)
     if camera is None:
         camera = frame_bounds(lo, hi)
+    for i, kf in enumerate(keyframes):  # (the bench camera has the scene camera's up: drawn with a made-up one)
+        if up_along_view(kf.target - kf.position, camera.up):
+            c.fail(f"bench.keyframe[{i}]", f"looks along the camera's up {_numbers(camera.up)} (target - position is "
+                                           "parallel to it): move the target or give [camera] another up")
     return Scene(name, path, camera, meshes, sun, sky, spots, keyframes, seconds, ao_radius, points,
                  sorted(c.ignored_gltf))
 

@@ -130,3 +130,15 @@ def test_negative_coordinates_after_a_space(tmp_path):
     moved = with_camera(scene, {"position": np.array([-2.0, 1.0, -1.5]), "target": np.array([-0.2, -0.4, 0.1])})
     again = build_parser().parse_args(["capture", "x", "--out", "y.png", *camera_flags(moved.camera).split()])
     np.testing.assert_allclose(camera_overrides(again)["position"], [-2.0, 1.0, -1.5])
+
+
+@pytest.mark.parametrize("off", [0.5, 0.2, 0.05, 1e-4])
+def test_a_camera_a_little_off_straight_down_keeps_its_ups_side_of_the_image(off):
+    """look_at made up an up (+Z) for any view within 2.6 degrees of the up, where the loader and
+    the camera flags take the camera: from 5 m above, 0.2 m off to +z, the default up gave an
+    image upside down against 0.5 m off. Now only an up parallel to the view (which they refuse)
+    gets one: the image's top is toward -z (the up's side of the view) at every offset."""
+    from app.camera import look_at
+
+    image_up = look_at([0.0, 5.0, off], [0.0, 0.0, 0.0], [0.0, 1.0, 0.0])[1, :3]
+    assert image_up[2] < -0.99, image_up

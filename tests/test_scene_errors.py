@@ -82,6 +82,14 @@ CASES = {
     "scale_to_nothing": (GOOD_HEAD + PLANE + "scale = [1e-11, 1, 1]\n", {}, ["mesh[0].scale", "scales an axis to nothing"]),
     "scale_not_a_number": (GOOD_HEAD + PLANE + 'scale = "big"\n', {},
                            ["mesh[0].scale", "expected a number or a list of 3 numbers"]),
+    # tables that say nothing were taken as if left out: [ao] alone was the default radius, [bench] the default orbit
+    "ao_empty": (GOOD_HEAD + PLANE + "[ao]\n", {}, ["ao.radius: missing"]),
+    "bench_empty": (GOOD_HEAD + PLANE + "[bench]\n", {}, ["bench: is empty"]),
+    # the bench camera has the scene camera's up: a key frame looking along it was drawn with a made-up up
+    "keyframe_along_the_up": (GOOD_HEAD + PLANE + "[[bench.keyframe]]\nposition = [0, 5, 0]\ntarget = [0, 0, 0]\n", {},
+                              ["bench.keyframe[0]: looks along the camera's up [0, 1, 0]"]),
+    "keyframe_along_the_framed_cameras_up": (PLANE + "[[bench.keyframe]]\nposition = [1, 0, 1]\ntarget = [1, 2, 1]\n", {},
+                                             ["bench.keyframe[0]: looks along the camera's up"]),
     "top_level_name_not_text": ("name = 5\n" + PLANE, {}, ["scene.toml: name: expected a string"]),
     # TOML gives a key to the table above it: the line says where the key belongs
     "sky_key_under_a_mesh": (GOOD_HEAD + PLANE + "dome_lights = 8\n", {},
