@@ -708,7 +708,8 @@ def _load_mesh_entry(c: _Checker, e, where: str) -> list[Mesh]:
             c.fail(f"{where}.{key}", f"only with primitive = {' or '.join(repr(k) for k in kinds)} "
                                      f"({'a file' if 'file' in e else repr(kind)} has no {key}; scale resizes a mesh)")
     if "file" in e:
-        meshes = _load_mesh_file(c, c.file(e, "file", where), f"{where}.file", albedo)
+        meshes = _load_mesh_file(c, c.file(e, "file", where), f"{where}.file", albedo,
+                                 keep_uvs=any(k in e for k in ("texture", "normal_map", "uv_scale")))
     else:
         # a primitive has no material: under a texture its albedo is white (the image is the
         # colour, as under an MTL map_Kd without Kd), else the default albedo
@@ -889,10 +890,13 @@ def _flat(tm):
     return out
 
 
-def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: dict | None = None) -> list[Mesh]:
+def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: dict | None = None,
+                    keep_uvs: bool = False) -> list[Mesh]:
     """The meshes of a mesh file. bare: a dict for a bare mesh file (the whole scene), which gets
     the file's own "camera" (if any) and its glTF JSON "gltf" (for its lights); in a scene
-    file's [[mesh]] (bare None) the file's glTF lights are left out, with a warning."""
+    file's [[mesh]] (bare None) the file's glTF lights are left out, with a warning. keep_uvs:
+    the file's texture coordinates are kept where no map of its own is drawn (for the [[mesh]]'s
+    texture, normal_map or uv_scale)."""
     import trimesh
 
     if path.suffix.lower() not in MESH_SUFFIXES:
@@ -1019,7 +1023,7 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
     for i, tm in enumerate(parts):
         if len(tm.faces) == 0:
             continue
-        meshes.append(_convert(c, tm, path, key, albedo_override, i, gltf_ext, mtl_ext))
+        meshes.append(_convert(c, tm, path, key, albedo_override, i, gltf_ext, mtl_ext, keep_uvs))
     if not meshes and gltf.unplaced_meshes(doc):
         n = len(gltf._list(doc, "meshes"))
         c.fail(key, f"{path.name}: has {n} mesh{'es' if n > 1 else ''} but no node of its scene places one (glTF "
@@ -1555,7 +1559,7 @@ def _warn_missing_materials(path: Path, libs: list[str], used: set[str], stateme
 
 
 def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int, gltf_ext: dict | None = None,
-             mtl_ext: dict | None = None) -> Mesh:
+             mtl_ext: dict | None = None, keep_uvs: bool = False) -> Mesh:
     v = np.asarray(tm.vertices, np.float64)
     f = np.asarray(tm.faces, np.int64)
     name = str(tm.metadata.get("name", "")) or f"{path.stem}[{index}]"
@@ -1672,7 +1676,8 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     emission = _emission(mat, gltf_ext, path, c, key)
     emission_texture = _emission_texture(mat, path, uvs is not None) if emission is not None else None
     occlusion = _occlusion(mat, path, uvs is not None) if transmittance is None else None
-    if texture is None and normal_map is None and height is None and emission_texture is None and occlusion is None:
+    if texture is None and normal_map is None and height is None and emission_texture is None and occlusion is None \
+            and not keep_uvs:  # (kept for the [[mesh]]'s own maps: "has no texture coordinates" was said of a file with them)
         uvs = None
     sampler = mext.get("sampler")
     if sampler is not None and any(sampler["mirrored"]) and uvs is not None:

@@ -762,3 +762,23 @@ def test_a_mesh_entrys_transform_scales_then_turns_about_x_y_z_then_moves(tmp_pa
     got = {tuple(np.round(p, 5)) for p in m.positions.astype(np.float64)}
     assert got == {(10.0, 0.0, -2.0), (13.0, 0.0, -2.0), (10.0, -1.0, -2.0)}
     assert np.allclose(np.abs(m.normals), [0.0, 0.0, 1.0], atol=1e-6)  # the face's plane z = -2
+
+
+def test_a_mesh_entrys_texture_on_a_file_uses_the_files_texture_coordinates(tmp_path):
+    """The loader dropped a file's uvs where none of its own maps was drawn, so `texture` (or
+    normal_map, uv_scale) on an OBJ with vt but no map_Kd, or with albedo on a textured file
+    (the override drops the file's map), was "has no texture coordinates"."""
+    from PIL import Image
+
+    Image.new("RGB", (4, 4), (200, 100, 50)).save(tmp_path / "t.png")
+    (tmp_path / "uv.obj").write_text("v -1 0 -1\nv 1 0 -1\nv 1 0 1\nv -1 0 1\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
+                                     "f 1/1 3/3 2/2\nf 1/1 4/4 3/3\n")
+    (tmp_path / "m.mtl").write_text("newmtl m\nKd 0.5 0.5 0.5\nmap_Kd t.png\n")
+    (tmp_path / "tex.obj").write_text("mtllib m.mtl\nusemtl m\n" + (tmp_path / "uv.obj").read_text())
+    for file, extra in (("uv.obj", ""), ("uv.obj", "albedo = [1.0, 0.0, 0.0]\n"), ("tex.obj", "albedo = [1.0, 0.0, 0.0]\n"),
+                        ("uv.obj", "uv_scale = [2.0, 2.0]\n")):
+        body = f'[[mesh]]\nfile = "{file}"\n{extra}' + ('' if "uv_scale" in extra else 'texture = "t.png"\n')
+        m = load_scene(write_scene(tmp_path, body, "s.toml")).meshes[0]
+        assert m.uvs is not None and len(m.uvs) == len(m.positions), (file, extra)
+        assert "uv_scale" in extra or (m.texture is not None and m.texture.shape[:2] == (4, 4)), (file, extra)
+    assert np.allclose(sorted(set(m.uvs[:, 0].round(3))), [0.0, 2.0])  # uv_scale on the file's own uvs
