@@ -67,7 +67,7 @@ def mesh_files(path: Path) -> list[Path]:
     suffix = path.suffix.lower()
     try:
         if suffix == ".gltf":
-            doc = json.loads(path.read_text())
+            doc = json.loads(path.read_bytes().decode("utf-8"))  # (UTF-8 as the loader reads it, whatever the locale)
             uris = [b.get("uri") for b in doc.get("buffers", []) if isinstance(b, dict)]
             uris += [i.get("uri") for i in doc.get("images", []) if isinstance(i, dict)]
             return [path.parent / unquote(u) for u in uris if isinstance(u, str) and not u.startswith("data:")]
@@ -85,16 +85,14 @@ def mesh_files(path: Path) -> list[Path]:
 
 def _statements(path: Path, starts: tuple[str, ...]) -> list[list[str]]:
     """Lines of an OBJ/MTL file whose first word starts with one of `starts`, split into words."""
-    out = []
+    from .scene import as_utf8
+
     try:
-        with open(path, "rb") as fh:
-            for raw in fh:
-                line = raw.decode("utf-8", "replace").strip()
-                if line.lower().startswith(starts):
-                    out.append(line.split())
+        text = as_utf8(path.read_bytes()).decode("utf-8")  # as the loader reads them: a BOM left out, else Latin-1
     except OSError:
-        pass
-    return out
+        return []
+    lines = (line.strip() for line in text.splitlines())
+    return [line.split() for line in lines if line.lower().startswith(starts)]
 
 
 def _stamp(p: Path):

@@ -104,3 +104,33 @@ def test_a_scene_file_with_a_byte_order_mark_or_a_name_too_long_lists_its_files(
     (tmp_path / "scene.toml").write_bytes(b"\xef\xbb\xbf" + b'[[mesh]]\nfile = "room.obj"\n[[mesh]]\nfile = "'
                                           + b"a" * 300 + b'.obj"\n')
     assert _names(scene_files(tmp_path / "scene.toml"), tmp_path) == {"scene.toml", "room.obj"}
+
+
+def test_an_obj_the_loader_reads_lists_its_material_files_bom_latin_1_and_cr_line_ends(tmp_path):
+    """The loader reads an OBJ or MTL with a byte-order mark, in Latin-1 (Windows tools' accented
+    names) or with classic Mac line ends (app.scene.as_utf8); the watcher did not: its mtllib on
+    the BOM's line, a Latin-1 name and a CR-ended file's statements were missed, so editing the
+    MTL or its texture did not reload."""
+    (tmp_path / "caf\u00e9.mtl").write_bytes(b"\xef\xbb\xbfnewmtl m\rmap_Kd t.png\r")
+    (tmp_path / "t.png").write_bytes(b"x")
+    (tmp_path / "a.obj").write_bytes(b"\xef\xbb\xbfmtllib caf\xe9.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl m\nf 1 2 3\n")
+    assert _names(scene_files(tmp_path / "a.obj"), tmp_path) == {"a.obj", "caf\u00e9.mtl", "t.png"}
+
+
+def test_a_gltfs_images_are_listed_whatever_the_locale(tmp_path):
+    """The loader reads a .gltf as UTF-8; the watcher read it in the locale's encoding, so under
+    an ASCII locale a non-ASCII name anywhere in it (a material's) left all its files unwatched."""
+    import subprocess
+    import sys
+
+    (tmp_path / "b.bin").write_bytes(b"\0" * 4)
+    (tmp_path / "t.png").write_bytes(b"x")
+    doc = {"asset": {"version": "2.0"}, "materials": [{"name": "caf\u00e9"}], "buffers": [{"uri": "b.bin", "byteLength": 4}],
+           "images": [{"uri": "t.png"}]}
+    (tmp_path / "m.gltf").write_bytes(json.dumps(doc, ensure_ascii=False).encode("utf-8"))
+    env = dict(os.environ, LC_ALL="C", LANG="C", PYTHONUTF8="0", PYTHONCOERCECLOCALE="0")
+    code = ("import sys; from app.watch import scene_files; "
+            "print(sorted(p.name for p in scene_files(sys.argv[1])))")
+    got = subprocess.run([sys.executable, "-c", code, str(tmp_path / "m.gltf")], env=env, capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert got == "['b.bin', 'm.gltf', 't.png']", got
