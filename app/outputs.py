@@ -112,20 +112,26 @@ def _open_mode(path) -> None:
     os.chmod(path, 0o666 & ~umask)
 
 
-def _keep(target: Path) -> Path | None:
-    """A hard link beside `target` to the file it is now (None: there is none, or the file
-    system makes no hard links), so that a failed run can put it back."""
+def _keep(target: Path) -> tuple[Path, bool] | None:
+    """Keep the file `target` is now (a file of an earlier run), so that a failed run can put it
+    back: a hard link beside it, else (a file system without hard links, or Linux's
+    protected_hardlinks refusing a file of another user) the file itself renamed beside it.
+    Returns (the kept path, whether it was moved: `target` is gone till it is put back), or
+    None where there is no file."""
     if not os.path.lexists(target) or os.path.isdir(target):
         return None
     for i in range(100):
         old = target.with_name(f".{target.name}.{os.getpid()}-{i}.old")
+        if os.path.lexists(old):
+            continue
         try:
             os.link(target, old, follow_symlinks=False)
-            return old
+            return old, False
         except FileExistsError:
             continue
         except OSError:
-            return None
+            os.replace(target, old)  # (an OSError here: this target fails, nothing renamed yet)
+            return old, True
     return None
 
 
@@ -189,38 +195,39 @@ class Outputs:
         """Rename every temporary file onto its target. A target that is a directory by now
         fails before any rename; a rename that fails part way removes the targets already
         renamed (this run's, half a set) and puts back the files of an earlier run they
-        replaced (kept as hard links beside them till the end), and removes the remaining
+        replaced (kept beside them till the end: _keep), and removes the remaining
         temporaries."""
         done: list[Path] = []
-        kept: dict[Path, Path] = {}  # target -> a hard link to the file it held before this run
+        kept: dict[Path, tuple[Path, bool]] = {}  # target -> the file it held before this run (_keep)
         try:
             for tmp, target, name in self._pending:
                 if target.is_dir():  # (os.replace would fail on it after the others had landed)
                     raise UserError(f"{name}: cannot write (Is a directory)")
             for tmp, target, name in self._pending:
-                old = _keep(target)
-                if old is not None:
-                    kept[target] = old
                 with self.guard(name):
+                    old = _keep(target)
+                    if old is not None:
+                        kept[target] = old
                     _open_mode(tmp)
                     os.replace(tmp, target)
                 done.append(target)
         except BaseException:
             left = []
-            for target in reversed(done):
+            moved = [t for t, (_, m) in kept.items() if m and t not in done]  # the one that failed
+            for target in [*reversed(done), *moved]:
                 try:
                     if target in kept:
-                        os.replace(kept[target], target)
+                        os.replace(kept[target][0], target)
                         del kept[target]
                     else:
                         target.unlink(missing_ok=True)
                 except OSError:  # (the earlier file, if kept, stays beside it: named too)
-                    left += [target, *([kept.pop(target)] if target in kept else [])]
+                    left += [target, *([kept.pop(target)[0]] if target in kept else [])]
             self._pending = self._pending[len(done):]
-            self._unlink(list(kept.values()), left)
+            self._unlink([old for old, _ in kept.values()], left)
             self.discard(left)
             raise
-        self._unlink(list(kept.values()), [])
+        self._unlink([old for old, _ in kept.values()], [])
         self._pending, self._made = [], []
 
     @staticmethod

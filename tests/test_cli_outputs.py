@@ -287,27 +287,35 @@ def test_sequence_into_a_directory_made_read_only_part_way(tmp_path, capsys, ses
     assert all(p.name.startswith((".f_0.png.", ".h_0.npy.")) for p in out.iterdir())  # no frame's file
 
 
-def test_a_rename_failing_part_way_puts_back_the_earlier_files(tmp_path, capsys, session_ctx, monkeypatch):
+@pytest.mark.parametrize("links", [True, False])
+def test_a_rename_failing_part_way_puts_back_the_earlier_files(tmp_path, capsys, session_ctx, monkeypatch, links):
     """The renames into place fail at the fourth file (f_00, h_00, f_01 renamed): the three are
-    taken back and the files of an earlier run that two of them replaced are as they were (they
-    were removed with this run's). And a target that is a directory by the end fails before any
-    rename."""
+    taken back and the files of an earlier run that three of them replaced or would have are as
+    they were (they were removed with this run's). Also where no hard link can be made (a file
+    system without them, or protected_hardlinks on a file of another user): the earlier files
+    were lost then. And a target that is a directory by the end fails before any rename."""
     from app import outputs
 
-    (tmp_path / "f_00.png").write_bytes(b"an earlier run's frame")
-    (tmp_path / "h_00.npy").write_bytes(b"an earlier run's radiance")
+    earlier = {"f_00.png": b"an earlier run's frame", "h_00.npy": b"an earlier run's radiance",
+               "h_01.npy": b"an earlier run's second radiance"}
+    for name, data in earlier.items():
+        (tmp_path / name).write_bytes(data)
     real = os.replace
 
     def replace(src, dst, *a, **kw):
-        if Path(dst).name == "h_01.npy" and Path(src).name.startswith(".h_01.npy."):
+        if Path(dst).name == "h_01.npy" and Path(src).name.startswith(".h_01.npy.") and Path(src).suffix == ".npy":
             raise OSError(errno.EIO, "Input/output error")
         return real(src, dst, *a, **kw)
 
+    def link(*a, **kw):
+        raise PermissionError(errno.EPERM, "Operation not permitted")
+
     monkeypatch.setattr(outputs.os, "replace", replace)
+    if not links:
+        monkeypatch.setattr(outputs.os, "link", link)
     refused(capsys, ["capture", "cornell", "--out", str(tmp_path / "f_%02d.png"), "--frames", "2",
                      "--hdr", str(tmp_path / "h_%02d.npy"), *SIZE], "--hdr", "h_01.npy", "Input/output error")
-    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == {
-        "f_00.png": b"an earlier run's frame", "h_00.npy": b"an earlier run's radiance"}
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == earlier
     monkeypatch.setattr(outputs.os, "replace", real)
 
     from app.frame import Frame
@@ -319,10 +327,11 @@ def test_a_rename_failing_part_way_puts_back_the_earlier_files(tmp_path, capsys,
         return real_render(self, *a, **kw)
 
     monkeypatch.setattr(Frame, "render", render)
+    (tmp_path / "h_01.npy").unlink()
+    del earlier["h_01.npy"]
     refused(capsys, ["capture", "cornell", "--out", str(tmp_path / "f_%02d.png"), "--frames", "2",
                      "--hdr", str(tmp_path / "h_%02d.npy"), *SIZE], "--hdr", "h_01.npy", "cannot write")
-    assert {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()} == {
-        "f_00.png": b"an earlier run's frame", "h_00.npy": b"an earlier run's radiance"}
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()} == earlier
 
 
 def test_compare_outputs_land_together(tmp_path, capsys, monkeypatch):
