@@ -300,10 +300,11 @@ def warn_if_unlit(frame: Frame) -> None:
                       "the image is black but for emissive surfaces", stacklevel=2)
 
 
-def is_sequence_path(out: str) -> bool:
-    """Whether --out (with --frames) names a sequence: a .mp4/.gif, or a file name with a '%'
-    (a frame-number pattern such as f_%04d.png, which check_sequence_outputs holds to that)."""
-    return _in_name(out) or Path(out).suffix.lower() in VIDEO_SUFFIXES
+def is_sequence_path(out: str, *more: str | None) -> bool:
+    """Whether --out and `more` (--hdr, --aovs) with --frames name a sequence: --out a .mp4/.gif,
+    or any of them a file name with a '%' (a frame-number pattern such as f_%04d.exr, which
+    check_sequence_outputs holds to that)."""
+    return any(_in_name(p) for p in (out, *more) if p is not None) or Path(out).suffix.lower() in VIDEO_SUFFIXES
 
 
 def check_frame_path(path: str, flag: str) -> None:

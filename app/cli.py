@@ -315,7 +315,7 @@ def _cmd_capture(a) -> int:
     camera = camera_overrides(a)
     frames = 1 if a.frames is None else a.frames
     # a sequence: several frames, or --frames 1 into a video or a pattern, or what moves in time
-    if frames > 1 or (a.frames is not None and is_sequence_path(a.out)) or a.camera_path or a.sun_spin:
+    if frames > 1 or (a.frames is not None and is_sequence_path(a.out, a.hdr, a.aovs)) or a.camera_path or a.sun_spin:
         if camera:
             raise UserError("--camera-position/--camera-target/--camera-up/--fov: one view; a sequence follows "
                             "--camera-path or the scene's bench path")

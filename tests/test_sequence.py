@@ -298,6 +298,20 @@ def test_a_literal_percent_sign_in_a_pattern(tmp_path, ctx, monkeypatch):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f_000_100%.png", "f_001_100%.png"]
 
 
+@pytest.mark.parametrize("flag, pattern, first", [("--hdr", "h_%04d.exr", "h_0000.exr"), ("--aovs", "a_%d.exr", "a_0.exr")])
+def test_one_frame_into_a_pattern_of_hdr_or_aovs_alone(tmp_path, ctx, monkeypatch, flag, pattern, first):
+    """--frames 1 with a plain --out and a pattern in --hdr or --aovs is a sequence of one, as a
+    pattern in --out makes it: it was refused with '--hdr h_%04d.exr: a frame-number pattern is
+    for a sequence (give --frames N)', --frames given."""
+    import app.capture as capture_mod
+
+    monkeypatch.setattr(capture_mod, "create_context", lambda: ctx)
+    monkeypatch.setattr(ctx, "release", lambda: None)  # the session's context stays
+    assert main(["capture", "cornell", "--frames", "1", "--out", str(tmp_path / "f.png"),
+                 flag, str(tmp_path / pattern), *SIZE]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([first, "f.png"])
+
+
 def test_a_percent_sign_in_a_directory_is_not_the_frame_number(tmp_path):
     """`--out 'runs/100%/f_%03d.png' --frames 2` was refused: 'not a frame-number pattern ...
     (unsupported format character '/' (0x2f) at index 4)', the whole path being %-formatted. The
