@@ -363,9 +363,11 @@ def check_sequence_outputs(out: str, hdr: str | None, frames: int, aovs: str | N
 # The frames are sRGB: converted to YUV by the BT.709 matrix (ffmpeg's default is BT.601's) into
 # limited range, and the stream says so (primaries BT.709, transfer sRGB, matrix BT.709), so that
 # a player does not guess the matrix from the frame size (BT.601 under 720 lines, a colour shift
-# where it guesses other than the encoder used).
-MP4_COLOUR = ("-vf", "scale=out_color_matrix=bt709:out_range=tv",
-              "-x264-params", "colorprim=bt709:transfer=iec61966-2-1:colormatrix=bt709:range=tv")
+# where it guesses other than the encoder used). Set on the frames (setparams), the tags go into
+# both the H.264 stream (VUI) and the MP4 file's colour box (colr, nclx), which players that read
+# the container take (given to x264 alone, the file had no colour box).
+MP4_COLOUR = ("-vf", "scale=out_color_matrix=bt709:out_range=tv,"
+                     "setparams=color_primaries=bt709:color_trc=iec61966-2-1:colorspace=bt709:range=tv")
 
 
 class _VideoWriter:

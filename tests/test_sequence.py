@@ -4,6 +4,7 @@ way removes what the call wrote."""
 
 from __future__ import annotations
 
+import struct
 import subprocess
 import sys
 
@@ -83,6 +84,9 @@ def test_mp4_is_bt709_and_says_so(tmp_path):
     exe = imageio_ffmpeg.get_ffmpeg_exe()
     probe = subprocess.run([exe, "-hide_banner", "-i", str(tmp_path / "a.mp4")], capture_output=True, text=True).stderr
     assert "yuv420p(tv, bt709/bt709/iec61966-2-1" in probe, probe
+    data = (tmp_path / "a.mp4").read_bytes()  # the file's colour box too: primaries 1, transfer 13, matrix 1, not full
+    box = data.find(b"colrnclx")
+    assert box > 0 and struct.unpack(">HHHB", data[box + 8:box + 15]) == (1, 13, 1, 0)
     raw = subprocess.run([exe, "-v", "error", "-i", str(tmp_path / "a.mp4"), "-f", "rawvideo", "-pix_fmt", "yuv420p", "-"],
                          capture_output=True, check=True).stdout
     planes = np.frombuffer(raw, np.uint8).reshape(2, 48 * 64 * 3 // 2)
