@@ -4,6 +4,7 @@ way removes what the call wrote."""
 
 from __future__ import annotations
 
+import struct
 import subprocess
 import sys
 
@@ -83,6 +84,9 @@ def test_mp4_is_bt709_and_says_so(tmp_path):
     exe = imageio_ffmpeg.get_ffmpeg_exe()
     probe = subprocess.run([exe, "-hide_banner", "-i", str(tmp_path / "a.mp4")], capture_output=True, text=True).stderr
     assert "yuv420p(tv, bt709/bt709/iec61966-2-1" in probe, probe
+    data = (tmp_path / "a.mp4").read_bytes()  # the file's colour box too: primaries 1, transfer 13, matrix 1, not full
+    box = data.find(b"colrnclx")
+    assert box > 0 and struct.unpack(">HHHB", data[box + 8:box + 15]) == (1, 13, 1, 0)
     raw = subprocess.run([exe, "-v", "error", "-i", str(tmp_path / "a.mp4"), "-f", "rawvideo", "-pix_fmt", "yuv420p", "-"],
                          capture_output=True, check=True).stdout
     planes = np.frombuffer(raw, np.uint8).reshape(2, 48 * 64 * 3 // 2)
@@ -296,6 +300,20 @@ def test_a_literal_percent_sign_in_a_pattern(tmp_path, ctx, monkeypatch):
     monkeypatch.setattr(ctx, "release", lambda: None)  # the session's context stays
     assert main(["capture", "cornell", "--frames", "2", "--out", str(tmp_path / "f_%03d_100%%.png"), *SIZE]) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f_000_100%.png", "f_001_100%.png"]
+
+
+@pytest.mark.parametrize("flag, pattern, first", [("--hdr", "h_%04d.exr", "h_0000.exr"), ("--aovs", "a_%d.exr", "a_0.exr")])
+def test_one_frame_into_a_pattern_of_hdr_or_aovs_alone(tmp_path, ctx, monkeypatch, flag, pattern, first):
+    """--frames 1 with a plain --out and a pattern in --hdr or --aovs is a sequence of one, as a
+    pattern in --out makes it: it was refused with '--hdr h_%04d.exr: a frame-number pattern is
+    for a sequence (give --frames N)', --frames given."""
+    import app.capture as capture_mod
+
+    monkeypatch.setattr(capture_mod, "create_context", lambda: ctx)
+    monkeypatch.setattr(ctx, "release", lambda: None)  # the session's context stays
+    assert main(["capture", "cornell", "--frames", "1", "--out", str(tmp_path / "f.png"),
+                 flag, str(tmp_path / pattern), *SIZE]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([first, "f.png"])
 
 
 def test_a_percent_sign_in_a_directory_is_not_the_frame_number(tmp_path):
