@@ -10,6 +10,7 @@ imgui-bundle's libglfw and both talk to the same window.
 from __future__ import annotations
 
 import ctypes
+import json
 import math
 import os
 import sys
@@ -579,6 +580,7 @@ class Viewer:
         # rendering until something changes
         self.refine, self.refine_n, self._still_key, self.accum = int(refine), 0, None, None
         self._scene_text = None  # the panel's "Scene" section (app/info.py), made when first opened
+        self._dropped_sky = None  # (the HDR file dropped on the window, whether its sun became the scene's)
         from imgui_bundle import imgui  # before glfw: pyglfw then loads imgui-bundle's libglfw
 
         import glfw
@@ -640,7 +642,7 @@ class Viewer:
         if self.scene.source is not None:
             from .watch import FileWatcher, scene_files
 
-            self.watcher = FileWatcher(scene_files(self.scene.source))
+            self.watcher = FileWatcher(scene_files(self.scene.source, missing=True))
         self.renderer = self.ctx.info.get("GL_RENDERER", "?")
 
         lo, hi = self.frame.gpu.bounds
@@ -793,7 +795,9 @@ class Viewer:
         if not self._imgui_ready:
             return False
         if what == "keyboard":
-            return bool(self.imgui.get_io().want_capture_keyboard)
+            # imgui's flag is set in new_frame, a frame old: a slider Ctrl+clicked in the last frame
+            # is a text field now (the active item) while the flag still says the keys are free
+            return bool(self.imgui.get_io().want_capture_keyboard or self.imgui.is_any_item_active())
         if self._ui_popup:
             return True
         if self._ui_rect is None or self.window is None:
@@ -1050,6 +1054,11 @@ class Viewer:
               f"up = {vec(cam.up)}\nfov_y = {float(cam.fov_y):.6g}")
         if unflagged:
             print(f"(set in the panel, no flag for them: {', '.join(unflagged)})")
+        if self._dropped_sky is not None:  # scene data too: a [sky] table (capture would render the file's sky)
+            path, its_sun = self._dropped_sky
+            print(f"(the sky is the map dropped on the window: [sky]\nenvmap = {json.dumps(str(path))}\n"
+                  f"dome_lights = {self.frame.scene.sky.dome_lights}"
+                  + ("\nsun_from_envmap = true\nin the scene file, without its [sun])" if its_sun else "\nin the scene file)"))
         sun = self.frame.scene.sun
         if sun is not None and not _same_light(sun, self._sun_home):  # scene data: a [sun] table, not a flag
             print(f"(the sun was changed in the panel: [sun]\ndirection = {vec(sun.direction)}\n"
@@ -1198,6 +1207,7 @@ class Viewer:
             self._say(f"sky not changed: {_why(exc)}", error=True)
             return False
         self._show(frame, scene)
+        self._dropped_sky = (path.resolve(), sun is not None)
         if sun is not None:
             self._sun_home = sun
             self._set_sun_controls(sun)
@@ -1231,27 +1241,32 @@ class Viewer:
     def _swap_scene(self, source: Path, keep_view: bool) -> bool:
         from .frame import Frame
         from .scene import load_scene
-        from .watch import FileWatcher, scene_files
+        from .watch import FileWatcher, scene_files, stamps
 
         verb = "reload" if keep_view else "open"
         t0 = time.perf_counter()
+        # the files and their stamps before they are read: one saved again while the scene loads
+        # (a second save, an exporter's next file) reloads it once more (it was taken as loaded)
+        files = scene_files(source, missing=True)
+        before = stamps(files)
         try:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
                 scene = load_scene(source)
                 frame = self._first_render(Frame(self.ctx, scene, self.settings, shaders=self.frame.shaders))
         except Exception as exc:  # (a viewer that a bad edit closes would lose the user's view)
-            if keep_view and self.watcher is not None:  # keep watching the last good scene's files, and the file
-                self.watcher.watch(dict.fromkeys([*self.watcher.files, *scene_files(source)]))
+            if keep_view and self.watcher is not None:  # keep watching the last good scene's files, and the file's
+                # (those it names that are not there too: a mesh named before it is exported reloads when it appears)
+                self.watcher.watch(dict.fromkeys([*self.watcher.files, *files]), before)
             self._say(f"{verb} failed, the last good scene stays: {_why(exc)}", error=True)
             return False
         old_home_sun = self._sun_home
         user_sun = self.frame.scene.sun
         self._show(frame, scene)
-        if self.watcher is not None:
-            self.watcher.watch(scene_files(source))
-        else:
-            self.watcher = FileWatcher(scene_files(source))
+        self._dropped_sky = None  # (the file's sky)
+        if self.watcher is None:
+            self.watcher = FileWatcher(files)
+        self.watcher.watch(files, before)
         lo, hi = frame.gpu.bounds
         pivot, radius = (lo + hi) / 2, float(np.linalg.norm(hi - lo)) / 2
         self._sun_home = scene.sun
@@ -1351,17 +1366,20 @@ class Viewer:
         return True
 
     def _render_settings(self, cam) -> None:
-        """The settings asked for, then _render(cam). A shader that does not compile or a GL
-        error under settings changed since the last frame drawn (a new shader variant, larger
-        targets) puts the last good settings back, says why in one line, and renders with them:
-        the viewer goes on (a shader edited while it runs is compiled when a setting needs it)."""
+        """The settings asked for, then _render(cam). A shader that does not compile, a GL error
+        or a pass's refusal (a UserError: more spot shadow maps than the atlas holds) under
+        settings changed since the last frame drawn (a new shader variant, larger targets, more
+        area-light samples) puts the last good settings back, says why in one line, and renders
+        with them: the viewer goes on (a shader edited while it runs is compiled when a setting
+        needs it; a refusal used to end the viewer, exit 2, at a slider's move)."""
         import moderngl
 
+        refused = (ShaderError, UserError, moderngl.Error)
         good = self._good_settings
         try:
             self._apply_pending()
             self._render(cam)
-        except (ShaderError, moderngl.Error) as exc:
+        except refused as exc:
             asked = self.settings
             if good is None or good == asked:
                 raise
@@ -1373,7 +1391,7 @@ class Viewer:
                 self.frame.update(back)
                 try:
                     self._render(cam)
-                except (ShaderError, moderngl.Error):
+                except refused:
                     if back is good:
                         raise
                     continue
@@ -1487,16 +1505,25 @@ class Viewer:
         try:
             # (the sections guard themselves; this is for the lines between them)
             with self._imgui_recovery():
-                imgui.begin("radiance")
+                # (the sections scroll in a child window of their own: the window itself does not)
+                imgui.begin("radiance", None, imgui.WindowFlags_.no_scrollbar | imgui.WindowFlags_.no_scroll_with_mouse)
                 pos, size = imgui.get_window_pos(), imgui.get_window_size()
+                if imgui.is_window_collapsed():  # its size is its title bar's: refit the size it opens to
+                    # (the title bar's was set as its size after a resize, and it opened 32 px high)
+                    size = imgui.internal.get_current_window_read().size_full
                 self.panel_now = ((pos.x, pos.y, size.x, size.y), size_now)  # (refit_panel after a resize)
-                imgui.push_item_width(imgui.get_content_region_avail().x * 0.55)  # room for the labels
-                # Tab is the camera's fly/orbit key: imgui must not also take it to focus the next
-                # widget (a slider turns into a text field that then swallows WASD and Esc)
-                imgui.push_item_flag(imgui.ItemFlags_.no_tab_stop, True)
-                self._panel_contents()
-                imgui.pop_item_flag()
-                imgui.pop_item_width()
+                # the last message (an edit that does not load, a file not saved) is pinned under the
+                # sections, which scroll above it: as the last section it was out of sight at 1280x720
+                if imgui.begin_child("sections", (0.0, -self._message_height())):
+                    imgui.push_item_width(imgui.get_content_region_avail().x * 0.55)  # room for the labels
+                    # Tab is the camera's fly/orbit key: imgui must not also take it to focus the next
+                    # widget (a slider turns into a text field that then swallows WASD and Esc)
+                    imgui.push_item_flag(imgui.ItemFlags_.no_tab_stop, True)
+                    self._panel_contents()
+                    imgui.pop_item_flag()
+                    imgui.pop_item_width()
+                imgui.end_child()
+                self._section("message", self._message_section)
                 pos, size = imgui.get_window_pos(), imgui.get_window_size()
                 self._ui_rect = (pos.x, pos.y, size.x, size.y)
                 self._ui_popup = imgui.is_popup_open("", imgui.PopupFlags_.any_popup)
@@ -1605,8 +1632,7 @@ class Viewer:
                     ("pass timings", self._timings_section)]
         for group, names in self._setting_groups():
             sections.append((group, partial(self._settings_section, group, names)))
-        sections.append(("message", self._message_section))
-        for name, draw in sections:
+        for name, draw in sections:  # (the message is pinned under them: _draw_panel)
             self._section(name, draw)
 
     def _performance_section(self) -> None:
@@ -1680,7 +1706,7 @@ class Viewer:
             if imgui.button("Reload (F5)"):
                 self.reload()
             imgui.same_line()
-            n = len(self.watcher.files)
+            n = sum(stamp is not None for stamp in self.watcher.stamps.values())  # (those there: the others are awaited)
             _, self.watch = imgui.checkbox(f"reload on change ({n} file{'s' if n != 1 else ''})", self.watch)
 
     def _toggles_section(self) -> None:
@@ -1810,11 +1836,21 @@ class Viewer:
             kind, arg = table.get(n, (None, None, None))[1:] if n in table else (None, None)
             self._field_widget(n, getattr(self.settings, n), kind, arg)
 
+    def _message_height(self) -> float:
+        """The height the last message takes under the sections (_message_section), 0 without one."""
+        imgui = self.imgui
+        if not self.message:
+            return 0.0
+        spacing = imgui.get_style().item_spacing.y
+        text = imgui.calc_text_size(self.message, False, imgui.get_content_region_avail().x)
+        return text.y + 2.0 * spacing + 2.0  # (the space after the sections, the separator, the text)
+
     def _message_section(self) -> None:
-        """The last message (red: an error)."""
+        """The last message (red: an error), under a separator."""
         imgui = self.imgui
         if self.message:
             colour = ERROR_COLOUR if self.message_is_error else (0.6, 0.9, 0.6, 1.0)
+            imgui.separator()
             imgui.push_text_wrap_pos(0.0)
             imgui.text_colored(colour, self.message)
             imgui.pop_text_wrap_pos()

@@ -3,8 +3,11 @@ reload: edit a scene .toml, re-export a glTF or repaint a texture, and the windo
 
 `scene_files(path)` follows what the loaders read: a scene .toml's mesh files, textures, normal
 maps and sky map; a .gltf's external buffers and images; an OBJ's material libraries and the
-files their map statements name. (A .glb, PLY or STL is one file.) Files that do not exist are
-left out, so a broken reference is the loader's error, not the watcher's.
+files their map statements name, found as the loader finds them (app/scene.py: `mtllib a.mtl
+b.mtl`, Windows separators, a map beside the OBJ rather than its library). (A .glb, PLY or STL
+is one file.) Files that do not exist are left out, so a broken reference is the loader's error,
+not the watcher's; `missing=True` keeps them (the viewer watches them: a mesh the scene names
+before it is exported reloads the scene when it appears).
 """
 
 from __future__ import annotations
@@ -16,11 +19,10 @@ import tomllib
 from pathlib import Path
 from urllib.parse import unquote
 
-MTL_MAPS = ("map_", "bump", "norm", "disp", "decal", "refl")  # MTL statements whose last word is a file
 
-
-def scene_files(path) -> list[Path]:
-    """The scene file and every file it draws from that exists now, without duplicates."""
+def scene_files(path, missing: bool = False) -> list[Path]:
+    """The scene file and every file it draws from that exists now, without duplicates; with
+    `missing`, also those it names that are not there (yet)."""
     path = Path(path)
     out: list[Path] = [path]
     if path.suffix.lower() == ".toml":
@@ -47,8 +49,11 @@ def scene_files(path) -> list[Path]:
         out += mesh_files(path)
     seen, files = set(), []
     for p in out:
-        key = os.path.normpath(p)
-        if key not in seen and _is_file(p):
+        try:
+            key = os.path.realpath(p)  # (the loader names some files by their resolved path)
+        except ValueError:  # (a NUL in the name: no file has it)
+            continue
+        if key not in seen and (missing or _is_file(p)):
             seen.add(key)
             files.append(p)
     return files
@@ -72,35 +77,33 @@ def mesh_files(path: Path) -> list[Path]:
             uris += [i.get("uri") for i in doc.get("images", []) if isinstance(i, dict)]
             return [path.parent / unquote(u) for u in uris if isinstance(u, str) and not u.startswith("data:")]
         if suffix == ".obj":
-            out = []
-            for lib in _statements(path, ("mtllib",)):
-                mtl = path.parent / " ".join(lib[1:])  # a library's name may hold spaces
-                out.append(mtl)
-                out += [mtl.parent / words[-1] for words in _statements(mtl, MTL_MAPS) if len(words) > 1]
+            # the loader's own reading of the libraries and their maps (a reading of its own here
+            # watched "a.mtl b.mtl" as one file, `mats\room.mtl` and a map beside the OBJ not at all)
+            from .scene import _mtl_file, _mtl_libraries, _mtl_statements
+
+            libs, _ = _mtl_libraries(path, path.read_bytes())
+            out = [path.parent / lib.replace("\\", "/") for lib in libs]
+            for lib, _, keyword, _, ref in _mtl_statements(path, libs):
+                if keyword not in (None, "Kd") and ref:
+                    found = _mtl_file(path, lib, ref)
+                    out.append(found if found is not None else (path.parent / lib.replace("\\", "/")).parent / ref)
             return out
     except (OSError, UnicodeDecodeError, ValueError, AttributeError):
         return []
     return []
 
 
-def _statements(path: Path, starts: tuple[str, ...]) -> list[list[str]]:
-    """Lines of an OBJ/MTL file whose first word starts with one of `starts`, split into words."""
-    from .scene import as_utf8
-
-    try:
-        text = as_utf8(path.read_bytes()).decode("utf-8")  # as the loader reads them: a BOM left out, else Latin-1
-    except OSError:
-        return []
-    lines = (line.strip() for line in text.splitlines())
-    return [line.split() for line in lines if line.lower().startswith(starts)]
-
-
 def _stamp(p: Path):
     try:
         st = p.stat()
-    except OSError:
+    except (OSError, ValueError):
         return None  # gone (an editor between its delete and its write, or removed)
     return (st.st_mtime_ns, st.st_size, st.st_ino)
+
+
+def stamps(files) -> dict:
+    """The files' modification stamps now (None: not there), for FileWatcher.watch(files, stamps)."""
+    return {str(p): _stamp(Path(p)) for p in files}
 
 
 class FileWatcher:
@@ -113,15 +116,18 @@ class FileWatcher:
         self.interval, self.clock = float(interval), clock
         self.watch(files)
 
-    def watch(self, files) -> None:
-        """Watch these files from now on (after a reload: the new scene's list)."""
+    def watch(self, files, since: dict | None = None) -> None:
+        """Watch these files from now on (after a reload: the new scene's list), against the
+        stamps `since` (stamps(), taken before the files were read: a file saved again while the
+        scene loaded is a change, seen at the next looks) where it has them, else their stamps now."""
         self.files = [Path(p) for p in files]
-        self.stamps = self._stamps()
+        now = self._stamps()
+        self.stamps = now if since is None else {k: since.get(k, v) for k, v in now.items()}
         self._pending = None
         self._last = self.clock()
 
     def _stamps(self) -> dict:
-        return {str(p): _stamp(p) for p in self.files}
+        return stamps(self.files)
 
     def changed(self) -> bool:
         now = self.clock()

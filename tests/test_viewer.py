@@ -452,6 +452,10 @@ def test_dropped_hdr_image_becomes_the_sky(worker):
     msg, shape, sun_size, kept_source = worker["drop_sky"]
     assert msg.startswith("sky: hdri_sun.hdr (256x128); its sun (3 deg")
     assert shape == [128, 256] and sun_size == pytest.approx(3.0, abs=0.3) and kept_source
+    table = worker["drop_sky_table"]  # C: the [sky] table that gives it (the command alone rendered the file's sky)
+    assert table is not None and table.startswith("[sky]\nenvmap = ") and "hdri_sun.hdr" in table, table
+    envmap, direction, irradiance, same_k = worker["drop_sky_recipe"]
+    assert envmap < 1e-6 and direction < 1e-6 and irradiance < 1e-4 and same_k
     is_error, msg, shape = worker["drop_bad_sky"]
     assert is_error and msg.startswith("sky not changed: bad.npy") and shape == [128, 256]
 
@@ -969,6 +973,24 @@ def _worker(scene_path: str, out_dir: str) -> dict:
         v.step(dt=0.0)
         res["drop_sky"] = [v.message, v.scene.sky.envmap.shape[:2], v.scene.sun.angular_diameter_deg,
                            v.scene.sky.source_envmap is not None]
+        # C says how a scene file gives that sky (capture has no flag for it: it rendered the file's)
+        import contextlib
+        import io
+
+        printed = io.StringIO()
+        with contextlib.redirect_stdout(printed):
+            v.copy_camera()
+        head, tail = "(the sky is the map dropped on the window: ", "\nin the scene file"
+        table = printed.getvalue().split(head)[1].split(tail)[0] if head in printed.getvalue() else None
+        res["drop_sky_table"] = table
+        if table is not None:
+            recipe = scene_file.parent / "recipe.toml"
+            recipe.write_text(SCENE.split("[sun]")[0] + table + "\n")  # the plane and box, that sky, no [sun]
+            got = load_scene(recipe)
+            res["drop_sky_recipe"] = [float(np.abs(got.sky.envmap - v.scene.sky.envmap).max()),
+                                      float(np.abs(got.sun.direction - v.scene.sun.direction).max()),
+                                      float(np.abs(got.sun.irradiance - v.scene.sun.irradiance).max()),
+                                      got.sky.dome_lights == v.scene.sky.dome_lights]
         bad = scene_file.parent / "bad.npy"
         np.save(bad, np.zeros((4, 4), np.float32))
         v.on_drop(win, [str(bad)])
@@ -1282,6 +1304,64 @@ def test_panel_keeps_values_beyond_its_sliders_and_types_them(faults):
     assert r["scale_refused"] == [[True, f"render scale: {t} is outside 0.25..1", {}] for t in ("2", "0.1", "nan")]
     assert r["scale_taken"] == [0.5, {"width": 64, "height": 48}]
     assert r["typed"] == pytest.approx(3.5)
+
+
+def test_a_setting_a_pass_refuses_at_render_is_taken_back(faults):
+    """A settings change the frame refuses as it renders (a UserError of a pass: more spot shadow
+    maps than the atlas holds, as 100 shadowed point lights and the area-light slider at 127 make)
+    escaped the viewer's loop, and the window closed with exit 2 at the slider's move."""
+    drew, is_error, line, spot_shadows, drew_after = _faults_ok(faults[0], "refused_at_render")
+    assert drew and drew_after and is_error and spot_shadows is False
+    assert line.startswith("spot_shadows not applied: ") and "\n" not in line, line
+    assert line.endswith("3 spot shadow maps (a point light counts 6, an area-light sample 5): at most 2"), line
+
+
+def test_the_last_message_is_in_sight_under_the_sections(faults):
+    """The panel's message (a reload that failed, a file not saved) was its last section: with the
+    pixel probe and the pass table open, as they are at first, it lay below the panel's bottom,
+    at 1280x720 too, and the user saw no word of why the edit did not show."""
+    from app.viewer import ERROR_COLOUR
+
+    (x0, y0, x1, y1, colour), (px, py, pw, ph) = _faults_ok(faults[0], "message_in_sight")
+    assert colour == list(ERROR_COLOUR)
+    assert px <= x0 and x1 <= px + pw and py < y0 and y1 <= py + ph, ((x0, y0, x1, y1), (px, py, pw, ph))
+
+
+def test_a_panel_collapsed_while_the_window_is_resized_opens_at_its_place(faults):
+    """A collapsed panel's size is its title bar's: a resize refitted that as the panel's size,
+    and the panel opened again 32 px high (to be dragged back to its size by hand)."""
+    from app.viewer import panel_rect
+
+    opened, collapsed, reopened = _faults_ok(faults[0], "collapsed_resize")
+    assert opened == list(panel_rect(400, 300)) and collapsed[3] < 40  # (collapsed: the title bar alone)
+    assert reopened == list(panel_rect(500, 360)), reopened
+
+
+def test_keys_typed_into_a_slider_just_made_a_text_field_do_not_move_the_camera(faults):
+    """Ctrl+click turns a slider into a text field in the frame of the click; imgui's
+    want_capture_keyboard, set at that frame's start, still said the keyboard was free, so the
+    "e" of a "1e-3" typed at once (at a few frames a second, the next poll) also moved the camera
+    down, and started the still view's refinement over."""
+    field, moved, scale, still_active = _faults_ok(faults[0], "typed_keys")
+    assert field and not still_active  # (a text field was typed into, then given up with Esc)
+    assert moved == 0.0 and scale == 1.0
+
+
+def test_a_mesh_named_before_it_exists_reloads_the_scene_when_it_appears(faults):
+    """Only the files that were there were watched: a scene file saved with a mesh not exported
+    yet failed its reload ("not found"), and the mesh appearing did nothing."""
+    (is_error, line, meshes), meshes_after, msg = _faults_ok(faults[0], "missing_then_made")
+    assert is_error and line.startswith("reload failed, the last good scene stays: ") and "later.off" in line, line
+    assert meshes == 2 and meshes_after == 3 and msg.startswith("reloaded scene.toml: 3 meshes"), msg
+
+
+def test_a_scene_file_saved_again_while_it_reloads_is_reloaded_again(faults):
+    """The watcher took the files' stamps after the reload had read them: a save made while the
+    scene loaded (2.5 s for `building` on llvmpipe, most of it the first render's shadow maps)
+    was taken as loaded, and the window kept the first save's scene."""
+    saved, first, last = _faults_ok(faults[0], "saved_while_loading")
+    assert saved and first == pytest.approx([0.2, 0.3, 0.8])
+    assert last == pytest.approx([0.1, 0.9, 0.1])
 
 
 def _faults(scene_path: str, out_dir: str) -> dict:
@@ -1698,6 +1778,202 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             v.refine = 0
         return r
 
+    def sized(w, h):  # the window at w x h, its framebuffer callback seen
+        g.set_window_size(win, w, h)
+        deadline = time.monotonic() + 5
+        while v.fb_size != (w, h) and time.monotonic() < deadline:
+            g.poll_events()
+            time.sleep(0.01)
+
+    def typed_keys():
+        # Ctrl+click makes a slider a text field in the frame of the click: the keys of the next
+        # poll ("e" of "1e-3", the camera's down key) are the field's, not the camera's (imgui's
+        # want_capture_keyboard is set in new_frame, before the click made the field: it still
+        # said the keyboard was free, and the camera went down while the user typed)
+        im, c, io = v.imgui, v.controller, v.imgui.get_io()
+        centres, real = {}, im.slider_float
+
+        def spy(label, *a):
+            out_ = real(label, *a)
+            lo, hi = im.get_item_rect_min(), im.get_item_rect_max()
+            centres[label] = ((lo.x + hi.x) / 2, (lo.y + hi.y) / 2)
+            return out_
+
+        im.slider_float = spy
+        sized(420, 300)  # (the render scale slider shown)
+        try:
+            for _ in range(2):
+                v.step(dt=0.0)
+            x, y = centres["render scale"]
+            g.set_cursor_pos(win, x, y)
+            v.on_cursor(win, x, y)
+            io.add_mouse_pos_event(x, y)
+            v.step(dt=0.0)
+            io.add_key_event(im.Key.mod_ctrl, True)
+            io.add_key_event(im.Key.left_ctrl, True)
+            io.add_mouse_button_event(0, True)
+            v.step(dt=0.0)  # the Ctrl+click: a text field from this frame on
+            field = im.is_any_item_active()
+            io.add_mouse_button_event(0, False)
+            io.add_key_event(im.Key.mod_ctrl, False)
+            io.add_key_event(im.Key.left_ctrl, False)
+            p0 = c.position.copy()
+            v.on_key(win, g.KEY_E, 0, g.PRESS, 0)  # the next poll's "e": glfw's callback, and imgui's
+            io.add_key_event(im.Key.e, True)
+            io.add_input_character(ord("e"))
+            v.step(dt=0.25)
+            v.on_key(win, g.KEY_E, 0, g.RELEASE, 0)
+            io.add_key_event(im.Key.e, False)
+            v.step(dt=0.25)
+            moved = float(np.linalg.norm(c.position - p0))
+            io.add_key_event(im.Key.escape, True)  # (the field given up)
+            v.step(dt=0.0)
+            io.add_key_event(im.Key.escape, False)
+            v.step(dt=0.0)
+            return [field, moved, v.render_scale, im.is_any_item_active()]
+        finally:
+            im.slider_float = real
+            sized(128, 96)
+            g.set_cursor_pos(win, 120, 90)
+            v.on_cursor(win, 120.0, 90.0)
+            v.step(dt=0.0)
+
+    def collapsed_resize():
+        # the panel collapsed (its title bar's arrow clicked), the window resized, the panel opened
+        # again: at its opening place in the new size (its title bar's height was taken for its
+        # size, and it opened 32 px high)
+        io = v.imgui.get_io()
+
+        def click_arrow():
+            x, y = v._ui_rect[0] + 10, v._ui_rect[1] + 9  # (the collapse arrow, left in the title bar)
+            io.add_mouse_pos_event(x, y)
+            v.step(dt=0.0)
+            io.add_mouse_button_event(0, True)
+            v.step(dt=0.0)
+            io.add_mouse_button_event(0, False)
+            v.step(dt=0.0)
+
+        sized(400, 300)
+        try:
+            v.step(dt=0.0)
+            opened = list(v._ui_rect)
+            click_arrow()
+            v.step(dt=0.0)
+            collapsed = list(v._ui_rect)
+            sized(500, 360)
+            v.step(dt=0.0)
+            click_arrow()
+            v.step(dt=0.0)
+            return [opened, collapsed, list(v._ui_rect)]
+        finally:
+            io.add_mouse_pos_event(120, 90)
+            sized(128, 96)
+            v.step(dt=0.0)
+
+    def message_in_sight():
+        # the last message (here a reload's failure) while the sections fill more than the panel
+        # (the probe and the pass table are open at first): it is drawn inside the panel (as the
+        # last section it was out of sight below the panel's bottom, at 1280x720 too)
+        im, shown = v.imgui, []
+        real = im.text_colored
+
+        def spy(colour, text, *a):
+            out_ = real(colour, text, *a)
+            if text == v.message:
+                lo, hi = im.get_item_rect_min(), im.get_item_rect_max()
+                shown.append([lo.x, lo.y, hi.x, hi.y, tuple(colour)])
+            return out_
+
+        sized(480, 270)
+        try:
+            v._say("reload failed, the last good scene stays: scene.toml: malformed TOML: Expected ']' at the "
+                   "end of a table declaration (at line 2, column 5)", error=True)
+            im.text_colored = spy
+            v.step(dt=0.0)
+            v.step(dt=0.0)
+            return [shown[-1] if shown else None, list(v._ui_rect)]
+        finally:
+            im.text_colored = real
+            v.message, v.message_is_error = "", False
+            sized(128, 96)
+            v.step(dt=0.0)
+
+    def refused_at_render():
+        # a setting a pass refuses when it renders (a UserError: more spot shadow maps than the
+        # atlas holds; 100 shadowed point lights and 127 area-light samples make 1235 of 1024)
+        # is taken back in one line, as a shader that does not compile is; it ended the viewer
+        # (exit 2) at the slider's move. Here the atlas holds 2 maps and the scene has 3 spots.
+        from app.passes import direct
+
+        spots = "".join(f"[[spot]]\nposition = [{x}, 2.0, 0.0]\ndirection = [0.0, 1.0, 0.0]\nintensity = [2.0, 2.0, 2.0]\n"
+                        for x in (-1.0, 0.0, 1.0))
+        lit = out / "spots.toml"
+        lit.write_text(SCENE + spots)
+        assert v.open_scene(lit), v.message
+        most, direct.MAX_SPOT_MAPS = direct.MAX_SPOT_MAPS, 2
+        try:
+            v.step(dt=0.0)
+            v.request(spot_shadows=True)
+            r = [v.step(dt=0.0), v.message_is_error, v.message, v.settings.spot_shadows, v.step(dt=0.0)]
+        finally:
+            direct.MAX_SPOT_MAPS = most
+        assert v.open_scene(Path(scene_path)), v.message
+        return r
+
+    def edited(text: str, t: int) -> None:  # the scene file saved with `text`, its time t s
+        f = Path(scene_path)
+        f.write_text(text)
+        os.utime(f, ns=(t * 10**9, t * 10**9))
+
+    def missing_then_made():
+        # a mesh the scene file names before it is there (the file saved before the mesh is
+        # exported): the reload fails, and the mesh appearing reloads the scene (only the files
+        # there were watched: nothing happened until the scene file was saved again)
+        text, interval = Path(scene_path).read_text(), v.watcher.interval
+        v.watcher.interval = 0.0
+        try:
+            edited(text + '[[mesh]]\nfile = "later.off"\n', 2_000_000_100)
+            for _ in range(3):
+                v.step(dt=0.0)
+            failed = [v.message_is_error, v.message, len(v.scene.meshes)]
+            (out / "later.off").write_text("OFF\n3 1 0\n0 0 0\n0.1 0 0\n0 0.1 0\n3 0 1 2\n")
+            for _ in range(3):
+                v.step(dt=0.0)
+            return [failed, len(v.scene.meshes), v.message]
+        finally:
+            edited(text, 2_000_000_110)
+            v.reload()
+            v.watcher.interval = interval
+
+    def saved_while_loading():
+        # the scene file saved again while a reload loads it (a second save, an exporter's next
+        # file): the scene is loaded once more, as the file has it (the stamps were taken after
+        # the load, as if it had read the second save: the box stayed as the first one had it)
+        text, interval = Path(scene_path).read_text(), v.watcher.interval
+        v.watcher.interval, saved, real = 0.0, [], v._first_render
+
+        def and_saved_again(frame):
+            shown = real(frame)
+            if not saved:
+                edited(text.replace("albedo = [0.8, 0.3, 0.2]", "albedo = [0.1, 0.9, 0.1]"), 2_000_000_130)
+                saved.append(True)
+            return shown
+
+        try:
+            edited(text.replace("albedo = [0.8, 0.3, 0.2]", "albedo = [0.2, 0.3, 0.8]"), 2_000_000_120)
+            v._first_render = and_saved_again
+            v.step(dt=0.0)
+            v.step(dt=0.0)  # seen, settled: reloaded (and saved again meanwhile)
+            first = v.frame.scene.meshes[1].albedo.tolist()
+            for _ in range(3):
+                v.step(dt=0.0)
+            return [saved == [True], first, v.frame.scene.meshes[1].albedo.tolist()]
+        finally:
+            v.__dict__.pop("_first_render", None)
+            edited(text, 2_000_000_140)
+            v.reload()
+            v.watcher.interval = interval
+
     def gl_error():  # a GL error while the panel is drawn (after the frame's own check)
         import warnings
 
@@ -1728,7 +2004,10 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         for key, fn in (("gl_error", gl_error), ("same_second", same_second), ("missing_dir", missing_dir), ("write_error", write_error),
                         ("shader", shader), ("shader_and_resize", shader_and_resize), ("reload_variant", reload_variant), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes), ("hidpi", hidpi), ("resize_and_refused", resize_and_refused), ("panel", panel),
                         ("fps", fps), ("close_save", close_save), ("timings", timings), ("panel_error", panel_error),
-                        ("ranges", ranges), ("one_mesh", one_mesh)):
+                        ("ranges", ranges), ("one_mesh", one_mesh), ("typed_keys", typed_keys),
+                        ("missing_then_made", missing_then_made), ("saved_while_loading", saved_while_loading),
+                        ("message_in_sight", message_in_sight), ("collapsed_resize", collapsed_resize),
+                        ("refused_at_render", refused_at_render)):
             part(key, fn)
     finally:
         v.close()

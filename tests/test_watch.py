@@ -7,7 +7,7 @@ import json
 import os
 from pathlib import Path
 
-from app.watch import FileWatcher, scene_files
+from app.watch import FileWatcher, scene_files, stamps
 
 def _names(files, root: Path) -> set[str]:
     return {os.path.relpath(p, root) for p in files}
@@ -40,6 +40,65 @@ def test_gltf_lists_external_buffers_and_images_not_data_uris(tmp_path):
     assert _names(scene_files(tmp_path / "m.gltf"), tmp_path) == {"m.gltf", "mesh.bin", "base color.png"}
     (tmp_path / "broken.gltf").write_text("{not json")
     assert _names(scene_files(tmp_path / "broken.gltf"), tmp_path) == {"broken.gltf"}
+
+
+def test_obj_libraries_and_maps_are_the_files_the_loader_reads(tmp_path):
+    """`mtllib a.mtl b.mtl` names two libraries, `mtllib mats\\c.mtl` one with a Windows
+    separator, a map may be found beside the OBJ rather than its library, and a map's name may
+    hold spaces: the loader reads them all so (app/scene.py). The watcher read the mtllib line's
+    rest as one file name and its maps beside the library only: here it watched the OBJ alone,
+    and an edit of b.mtl (the material the surface uses) did not reload the scene."""
+    import warnings
+
+    from app.scene import load_scene
+
+    (tmp_path / "mats").mkdir()
+    (tmp_path / "tex").mkdir()
+    for name in ("my wood.png", "floor.png", "tex/bump.png"):
+        (tmp_path / name).write_bytes(b"x")
+    (tmp_path / "a.mtl").write_text("newmtl a\nKd 1 0 0\n")
+    (tmp_path / "b.mtl").write_text("newmtl b\nKd 0 1 0\nmap_Ks my wood.png\n")
+    (tmp_path / "mats" / "c.mtl").write_text("newmtl c\nKd 0 0 1\nmap_Ks -s 2 2 1 floor.png\nmap_Bump tex\\bump.png\n")
+    (tmp_path / "m.obj").write_text("mtllib a.mtl b.mtl\nmtllib mats\\c.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl b\nf 1 2 3\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert load_scene(tmp_path / "m.obj").meshes[0].albedo.tolist() == [0.0, 1.0, 0.0]  # b.mtl's, read
+    assert _names(scene_files(tmp_path / "m.obj"), tmp_path) == {
+        "m.obj", "a.mtl", "b.mtl", os.path.join("mats", "c.mtl"), "my wood.png", "floor.png", os.path.join("tex", "bump.png")}
+
+
+def test_files_named_but_not_there_are_listed_with_missing(tmp_path):
+    """scene_files(missing=True) keeps the files the scene names that are not there (yet): the
+    viewer watches them, and a mesh exported after the scene file was saved reloads it."""
+    (tmp_path / "box.ply").write_bytes(b"x")
+    (tmp_path / "s.toml").write_text('[[mesh]]\nfile = "box.ply"\n[[mesh]]\nfile = "later.ply"\n'
+                                     '[[mesh]]\nfile = "m.obj"\n')
+    (tmp_path / "m.obj").write_text("mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    assert _names(scene_files(tmp_path / "s.toml"), tmp_path) == {"s.toml", "box.ply", "m.obj"}
+    files = scene_files(tmp_path / "s.toml", missing=True)
+    assert _names(files, tmp_path) == {"s.toml", "box.ply", "later.ply", "m.obj", "m.mtl"}
+    clock = _Clock()
+    w = FileWatcher(files, interval=0.0, clock=clock)
+    assert not w.changed() and not w.changed()
+    _touch(tmp_path / "later.ply", "ply", 1000)  # exported now
+    assert not w.changed()
+    assert w.changed()
+
+
+def test_watch_since_stamps_taken_before_the_files_were_read(tmp_path):
+    """watch(files, since): a file saved again after its stamps were taken (while the scene
+    loaded) is a change; watch(files) takes the stamps now."""
+    a = tmp_path / "a.toml"
+    _touch(a, "one", 1000)
+    clock = _Clock()
+    w = FileWatcher([a], interval=0.0, clock=clock)
+    before = stamps([a])
+    _touch(a, "two", 1001)  # saved while it loaded
+    w.watch([a], before)
+    assert not w.changed()
+    assert w.changed()
+    w.watch([a])
+    assert not w.changed() and not w.changed()
 
 
 def test_broken_toml_still_lists_itself(tmp_path):
