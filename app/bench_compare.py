@@ -109,10 +109,12 @@ def change(old, new) -> dict:
         return {**out, "verdict": "too few runs"}
     if not (np.all(a > 0) and np.all(b > 0)):  # a pass that did not run in some run: no log scale
         return {**out, "verdict": "no clear change"}
-    la, lb = np.log(a), np.log(b)
+    # the log medians about each side's first: runs alike to the bit are then exactly 0 apart (a mean
+    # of n equal logs is not always that log, and 1e-16 over a spread of 1e-17 made p anything)
+    da, db = np.log(a) - math.log(a[0]), np.log(b) - math.log(b[0])
     dof = a.size + b.size - 2
-    pooled = (float(np.sum((la - la.mean()) ** 2)) + float(np.sum((lb - lb.mean()) ** 2))) / dof
-    diff = float(lb.mean() - la.mean())
+    pooled = (float(np.sum((da - da.mean()) ** 2)) + float(np.sum((db - db.mean()) ** 2))) / dof
+    diff = (math.log(b[0]) - math.log(a[0])) + float(db.mean() - da.mean())
     se = math.sqrt(pooled * (1.0 / a.size + 1.0 / b.size))
     if se > 0.0:
         out["p"] = float(2.0 * student_t.sf(abs(diff) / se, dof))

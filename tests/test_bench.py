@@ -569,6 +569,32 @@ def test_change_tests_the_runs_not_the_frames():
     assert change([[5.0]] * 2, [[5.0]] * 2)["p"] == 1.0 and change([[5.0]] * 2, [[6.0]] * 2)["verdict"] == "slower"
 
 
+def test_change_p_is_the_pooled_t_tests_and_runs_alike_give_p_1():
+    """The p-value: scipy's pooled two-sample t test of the log run medians (one run a side: the
+    prediction test, its variance from the other side's runs). Runs alike to the bit on both sides
+    gave p anywhere in 0-1 (0.16 for 7 runs against 3 at 199.90045 ms): the mean of n equal logs is
+    not always that log, and a difference of 1e-16 over a spread of 1e-17 is a t of ~1."""
+    from scipy import stats
+
+    from app.bench_compare import change
+
+    rng = np.random.default_rng(5)
+    for na, nb in ((2, 2), (3, 5), (4, 4), (5, 2)):
+        a, b = _runs(rng, 100.0 * np.exp(rng.normal(0, 0.05, na))), _runs(rng, 104.0 * np.exp(rng.normal(0, 0.05, nb)))
+        la, lb = (np.log([np.median(x) for x in s]) for s in (a, b))
+        assert change(a, b)["p"] == pytest.approx(stats.ttest_ind(la, lb).pvalue, rel=1e-9)
+    one, many = _runs(rng, [97.0]), _runs(rng, [100.0, 104.0, 98.0])
+    lm = np.log([np.median(x) for x in many])
+    t = (math.log(np.median(one[0])) - lm.mean()) / (lm.std(ddof=1) * math.sqrt(1 + 1 / 3))
+    assert change(one, many)["p"] == pytest.approx(2 * stats.t.sf(abs(t), 2), rel=1e-9)
+    for x in (199.90045022511256, 17.3, 1e-3):
+        for na, nb in ((7, 3), (3, 2), (5, 5)):
+            same = change([[x]] * na, [[x]] * nb)
+            assert same["p"] == 1.0 and same["verdict"] == "no clear change", (x, na, nb, same)
+            apart = change([[x]] * na, [[1.05 * x]] * nb)
+            assert apart["p"] == 0.0 and apart["verdict"] == "slower"
+
+
 def test_the_test_calls_noise_about_as_often_as_alpha_says():
     """Simulated commands of one configuration: each run ~5% off by itself (run-to-run noise),
     its frames 1% about that. The run test calls a change in about ALPHA of them; the U test of
