@@ -538,6 +538,10 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
         raise UserError(f"--rounds {rounds}: must be at least 1")
     configs = sweep_configs(base, sweeps)
     loaded = load_scenes(scenes)
+    sunless = [sc.name for sc in loaded if sc.sun is None]
+    if sun_spin and sunless:  # nothing would turn there, and its report would say the sun turned
+        raise UserError(f"--sun-spin {sun_spin:g}: {', '.join(sunless)} {'has' if len(sunless) == 1 else 'have'} "
+                        "no sun to turn; bench it without --sun-spin")
     report = {
         "schema": SCHEMA,
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
@@ -940,10 +944,11 @@ def _ratio_rounds(text: str, ratios: list[float], fmt) -> str:
 TABLE_KEYS = ("rsm-cache", "vpls", "shading")  # sweep keys that Tables 1 and 2 have columns for
 
 
-def _per_frame(run: dict, counter: str, digits: int = 2) -> str:
-    """A counter's mean per measured frame (blank for reports from before it was counted)."""
+def _per_frame(run: dict, counter: str) -> str:
+    """A counter's mean per measured frame, to 2 decimals in every table (blank for reports from
+    before it was counted)."""
     v = run["counters"].get(counter)
-    return f"{np.mean(v):.{digits}f}" if v else ""
+    return f"{np.mean(v):.2f}" if v else ""
 
 
 def _resolutions(report: dict) -> str:
@@ -1008,7 +1013,7 @@ def markdown_report(report: dict) -> str:
             paper = f"{p[0]} / {p[1]} / {p[2]}" if p else ""
             out.append(f"{row_head(off)} {pass_mean(off, DIRECT_PASSES):.1f} | {pass_mean(on, DIRECT_PASSES):.1f} "
                        f"| {off['stats']['fps']:.2f} | {on['stats']['fps']:.2f} "
-                       f"| {_per_frame(off, 'shadow_rendered', 1)} / {_per_frame(on, 'shadow_rendered')} | {paper} |")
+                       f"| {_per_frame(off, 'shadow_rendered')} / {_per_frame(on, 'shadow_rendered')} | {paper} |")
         out += ["", "**Table 2 (global lighting).** Global lighting = RSM rendering + VPL selection (passes "
                 "`rsm` + `vpl`), mean ms per frame over the measured frames, camera moving."
                 + (" Per-frame / pool: the median round's ratio, then every round's (not the ratio of the "
@@ -1026,7 +1031,7 @@ def markdown_report(report: dict) -> str:
                 med, each = round_ratios(off, on, lambda r: pass_mean(r, GLOBAL_PASSES))
                 ratio = _ratio_rounds(_ratio(med, 1.0), each, lambda x: _ratio(x, 1.0))
             out.append(f"{row_head(off)} {a:.2f} | {b:.2f} | {ratio} "
-                       f"| {_per_frame(off, 'rsm_rendered', 1)} / {_per_frame(on, 'rsm_rendered')} | {paper} |")
+                       f"| {_per_frame(off, 'rsm_rendered')} / {_per_frame(on, 'rsm_rendered')} | {paper} |")
         out.append("")
     out += ["**Frame time** (ms over the measured frames; FPS = 1000 / mean).", "",
             "| scene | run | resolution | frames | mean | median | p95 | p99 | FPS | RSMs/frame | shadow maps/frame "
@@ -1044,16 +1049,18 @@ def markdown_report(report: dict) -> str:
                    f"| {st['fps']:.2f} "
                    f"| {_per_frame(r, 'rsm_rendered')} | {_per_frame(r, 'shadow_rendered')} "
                    f"| {r['process_cpu_stats']['median']:.1f} |" + more)
-    shading = shading_pairs(report) if rounds > 1 else []
+    shading = shading_pairs(report)
     if shading:
         out += ["", "**Pixel / block shading** (median frame of the pixel run / of the block run, wall and "
-                "process CPU: the median round's ratio, then every round's).", "",
+                "process CPU: " + ("the median round's ratio, then every round's)." if rounds > 1 else
+                                   "one run each, so one ratio of two medians, with nothing to show how much "
+                                   "it moves from run to run; `--rounds 3` gives a ratio per round)."), "",
                 "| scene | pixel run | block run | frame, wall | frame, process CPU |", "| --- | --- | --- | --- | --- |"]
         for px, bl in shading:
             cells = []
             for value in (_median_frame, _median_cpu):
                 med, each = round_ratios(px, bl, value)
-                cells.append(_ratio_rounds(_times(med), each, _times))
+                cells.append(_ratio_rounds(_times(med), each, _times) if len(each) > 1 else f"{_times(med)} (one run)")
             out.append(f"| {px['scene']} | {px['label']} | {bl['label']} | {cells[0]} | {cells[1]} |")
     if few_frames(report["runs"]):
         out += ["", MD_MARK + TAIL_NOTE[len(TAIL_MARK):]]
@@ -1126,6 +1133,7 @@ def _fps_panel(ax1, runs: list, left_out: int, many: bool) -> None:
     ax1.minorticks_off()
     ax1.set_xlabel("VPLs")
     ax1.set_ylabel("FPS (1000 / mean frame ms)")
+    ax1.set_ylim(bottom=0.0)  # from 0: a difference of 1% looks like one, not like the whole panel
     if left_out:
         ax1.set_title(f"FPS vs VPL count ({left_out} run{'s' if left_out > 1 else ''} without indirect light "
                       "left out)", fontsize=9)
@@ -1223,7 +1231,8 @@ def add_arguments(p) -> None:
                         "all configurations alike; reports each configuration over all its frames, each "
                         "round's median and their spread, ratios between runs per round (default 1)")
     p.add_argument("--sun-spin", type=float, default=0.0, metavar="DEG_PER_S",
-                   help="turn the sun about +Y, degrees per simulated second (default 0: still)")
+                   help="turn the sun about +Y, degrees per simulated second (default 0: still; a scene "
+                        "without a sun, as spotlights, is refused)")
     p.add_argument("--timer", choices=("auto", "gl_query", "cpu_fence"), default="auto",
                    help="per-pass timing: gl_query (GPU time from GL timer queries), cpu_fence (ctx.finish() "
                         "after each pass, CPU clock), or auto (the default: queries where the warm-up frames "

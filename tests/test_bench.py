@@ -411,6 +411,19 @@ def test_sun_spin_turns_about_y():
     assert np.dot(s.direction[[0, 2]], sun.direction[[0, 2]]) == pytest.approx(0.0, abs=1e-12)
 
 
+def test_sun_spin_refuses_a_scene_without_a_sun(tmp_path, capsys):
+    """`--sun-spin` on spotlights (spot lights, no sun) turned nothing, and its Markdown said "the
+    sun turning 30 degrees per simulated second": refused, in one line naming the scene, and nothing
+    written."""
+    out = tmp_path / "b.json"
+    small = ["--width", "32", "--height", "24", "--frames", "1", "--warmup", "0", "--no-progress", "--json", str(out)]
+    for scenes in (["spotlights"], ["cornell", "spotlights"]):
+        assert main(["bench", *scenes, "--sun-spin", "30", *small]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "--sun-spin 30: spotlights has no sun to turn" in err[0], err
+        assert not out.exists()
+
+
 def test_tables_and_plot(ctx, tmp_path):
     base = Settings(width=64, height=36, vpls=32, shadow_size=256, rsm_size=32, shading="pixel")
     sweeps = bench.parse_sweeps(["rsm-cache=off,on", "vpls=32,64", "tile=8,16"])
@@ -431,7 +444,8 @@ def test_tables_and_plot(ctx, tmp_path):
     assert "Table 1" in md and "Table 2" in md and md.count("| cornell |") >= 4 + 4 + 8 + 8
     # the tables' rows are told apart by the sweep key they have no column for; shadow maps per frame
     assert "| cornell | 32 | pixel | tile=16 |" in md and md.count("| cornell | 32 | pixel | tile=8 |") == 2
-    assert f"| {n_lights:.1f} / 0.00 |" in md
+    # the maps per frame of both runs to the same 2 decimals, in Table 1 and in Table 2 (they read "17.0 / 0.00")
+    assert md.count(f"| {n_lights:.2f} / 0.00 |") == 2 * 4 and f"| {n_lights:.1f} / " not in md
     assert "Runs at 64x36, the camera moving" in md and "sun turning" not in md
     # per pass: the passes' sum and the frame beside them
     head = next(ln for ln in md.splitlines() if ln.endswith("| all passes | frame | frame - passes |"))
@@ -468,6 +482,8 @@ def test_tables_and_plot(ctx, tmp_path):
     assert _layout_problems(fig) == []
     styles = [(ln.get_color(), ln.get_linestyle(), ln.get_marker()) for ln in fig.axes[0].get_lines()]
     assert len(styles) == 8 and len(set(styles)) == 8  # every (scene, mode) line told apart
+    # the FPS axis from 0 (here 26-50 FPS, which it spread over the whole panel from 25 up)
+    assert fig.axes[0].get_ylim()[0] == 0.0 and fig.axes[0].get_ylim()[1] > 50.0
     # the VPL count means nothing without indirect light: no FPS-vs-VPL panel for such runs
     dark = copy.deepcopy(report["runs"])
     for r in dark:
@@ -1069,9 +1085,15 @@ def test_ratios_between_runs_are_the_median_rounds(round_runs):
     md = bench.markdown_report(report)
     assert "| cornell | shading=pixel | shading=block | 3.00x (rounds: 3.00x, 1.50x, 3.75x) |" in md
     assert "| 64x48 | 3 x 2 |" in md and "| 100.0 / 200.0 / 80.0 | 120% |" in md  # (200 - 80) / 100
-    # the plain report's Markdown has neither the rounds columns nor the ratios
-    plain = bench.markdown_report(round_runs[1][0])
-    assert "round medians" not in plain and "Pixel / block" not in plain and "| 64x48 | 2 |" in plain
+    # the plain report's Markdown: no rounds columns; its pixel / block ratios are of one run each, and say so
+    report = round_runs[1][0]
+    plain = bench.markdown_report(report)
+    assert "round medians" not in plain and "| 64x48 | 2 |" in plain and "(rounds:" not in plain
+    pixel, block = report["runs"]
+    assert "**Pixel / block shading**" in plain and "one run each, so one ratio of two medians" in plain
+    wall = pixel["stats"]["median"] / block["stats"]["median"]
+    cpu = pixel["process_cpu_stats"]["median"] / block["process_cpu_stats"]["median"]
+    assert f"| cornell | shading=pixel | shading=block | {wall:.2f}x (one run) | {cpu:.2f}x (one run) |" in plain
 
 
 def test_a_rounds_report_compares_with_a_plain_one(round_runs):
