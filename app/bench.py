@@ -860,16 +860,28 @@ def _check_rounds(run: dict, w: str, bad: list) -> int | None:
     if not (isinstance(cpu, list) and len(cpu) == count and all(_num(x) and x >= 0 for x in cpu)):
         bad.append(f"{w}.rounds.process_cpu_medians: expected {count} non-negative numbers")
         cpu = None
+    for k, p in enumerate(per or []):  # what round_view takes from a round besides its frames: its timer and RSS
+        if not (isinstance(p.get("timer"), dict) and isinstance(p["timer"].get("method"), str)):
+            bad.append(f"{w}.rounds.per_round[{k}].timer: expected an object with a method")
+        rr = p.get("rss_mb")
+        if not (isinstance(rr, dict) and _num(rr.get("start")) and _num(rr.get("end"))):
+            bad.append(f"{w}.rounds.per_round[{k}].rss_mb: expected an object with start and end numbers")
     n = run.get("frames")
-    for key, values, what in (("frame_ms", meds, "medians"), ("frame_process_cpu_ms", cpu, "process_cpu_medians")):
+    for key, values, what, stats in (("frame_ms", meds, "medians", "stats"),
+                                      ("frame_process_cpu_ms", cpu, "process_cpu_medians", "process_cpu_stats")):
         fm = run.get(key)
-        if values is None or not (isinstance(fm, list) and isinstance(n, int) and len(fm) == n * count
-                                  and all(_num(x) for x in fm)):
+        if not (isinstance(fm, list) and isinstance(n, int) and len(fm) == n * count and all(_num(x) for x in fm)):
             continue
-        for k, m in enumerate(values):  # each round's median: of its own frames
+        for k, m in enumerate(values or []):  # each round's median: of its own frames
             own = float(np.median(fm[k * n:(k + 1) * n]))
             if not math.isclose(m, own, rel_tol=1e-9, abs_tol=1e-9):
                 bad.append(f"{w}.rounds.{what}[{k}]: {m} is not the median of round {k + 1}'s {key} ({own})")
+        for k, p in enumerate(per or []):  # and each round's statistics: of them too
+            where = f"{w}.rounds.per_round[{k}].{stats}"
+            if isinstance(p.get(stats), dict):
+                _check_stats(p[stats], fm[k * n:(k + 1) * n], where, bad)
+            else:
+                bad.append(f"{where}: missing or not an object")
     if per is not None and meds is not None:
         for k, (p, m) in enumerate(zip(per, meds)):  # a round's stats: its median's
             if not math.isclose(p["stats"]["median"], m, rel_tol=1e-9, abs_tol=1e-9):

@@ -1056,10 +1056,30 @@ def test_the_schema_check_rejects_malformed_rounds(round_runs):
             lambda d: set_(run(d)["rounds"]["per_round"][1]["stats"], "median", 1e6),
         "rounds.process_cpu_medians: expected 3": lambda d: run(d)["rounds"].pop("process_cpu_medians"),
         "rounds.process_cpu_medians[2]: ": lambda d: run(d)["rounds"]["process_cpu_medians"].__setitem__(2, 1e6),
+        # a round's statistics its own frames', and the timer and RSS that round_view makes its run's objects
+        "per_round[0].stats.p95: ": lambda d: set_(run(d)["rounds"]["per_round"][0]["stats"], "p95", 1e6),
+        "per_round[2].process_cpu_stats.mean: ":
+            lambda d: set_(run(d)["rounds"]["per_round"][2]["process_cpu_stats"], "mean", 1e6),
+        "per_round[1].process_cpu_stats: missing": lambda d: run(d)["rounds"]["per_round"][1].pop("process_cpu_stats"),
+        "per_round[0].rss_mb: expected an object": lambda d: set_(run(d)["rounds"]["per_round"][0], "rss_mb", 5),
+        "per_round[1].timer: expected an object": lambda d: set_(run(d)["rounds"]["per_round"][1], "timer", "fences"),
     }
     for words, change in cases.items():
         found = problems(change)
         assert any(words in p for p in found), (words, found)
+
+
+def test_a_rounds_report_with_a_broken_round_is_refused_in_one_line(round_runs, tmp_path, capsys):
+    """A round's rss_mb that is not an object passed validate_report, and --compare ended in a
+    TypeError traceback (exit 1) where round_view merged it into the round's run."""
+    good, bad = tmp_path / "good.json", tmp_path / "bad.json"
+    good.write_text(json.dumps(round_runs[3][0]))
+    broken = copy.deepcopy(round_runs[3][0])
+    broken["runs"][0]["rounds"]["per_round"][0]["rss_mb"] = 5
+    bad.write_text(json.dumps(broken))
+    assert main(["bench", "--compare", str(good), str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "runs[0].rounds.per_round[0].rss_mb: expected an object" in err[0], err
 
 
 def _with_medians(run: dict, per_round: list[float]) -> None:
