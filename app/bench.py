@@ -720,6 +720,10 @@ def validate_report(d, all_settings: bool = True) -> list[str]:
             seen.setdefault((scene, label), i)
         sweep = need(run, "sweep", dict, w)
         s = need(run, "settings", dict, w)
+        if s is not None:  # (a NaN here went on into --baseline's comparison, and its JSON was no JSON)
+            nan = [k for k, v in s.items() if isinstance(v, float) and not math.isfinite(v)]
+            if nan:
+                bad.append(f"{w}.settings: {', '.join(nan)} not a finite number")
         if s is not None and all_settings:
             missing = [f.name for f in dataclasses.fields(Settings) if f.name not in s]
             if missing:

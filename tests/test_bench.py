@@ -915,6 +915,8 @@ def test_the_schema_check_holds_a_report_to_its_own_numbers(small_report, tmp_pa
         "warmup: -1, expected 0 or more": lambda d: set_(run(d), "warmup", -1),
         "dt: 0.0, expected more than 0": lambda d: set_(run(d), "dt", 0.0),
         "frames: 0, expected 1 or more": lambda d: set_(run(d), "frames", 0),
+        "settings: ao_radius not a finite number": lambda d: set_(run(d)["settings"], "ao_radius", math.nan),
+        "settings: exposure not a finite number": lambda d: set_(run(d)["settings"], "exposure", -math.inf),
     }
     for words, change in cases.items():
         bad = copy.deepcopy(good)
