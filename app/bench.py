@@ -676,6 +676,8 @@ def validate_report(d, all_settings: bool = True) -> list[str]:
             bad.append(f"timer.method: {meth!r} is not gl_query, cpu_fence or mixed")
         need(t, "reason", str, "timer")
         need(t, "methods_used", list, "timer")
+    if "code" in d:  # (reports from before it have none)
+        need(d, "code", dict, "report")
     r = need(d, "rss_mb", dict, "report")
     if r is not None:
         need(r, "start", "number", "rss_mb")
@@ -689,15 +691,19 @@ def validate_report(d, all_settings: bool = True) -> list[str]:
                 bad.append(f"rounds.count: {count}, expected 2 or more (a plain report has no rounds)")
             need(ro, "mode", str, "rounds")
             order = need(ro, "order", list, "rounds")
-            if order is not None and not all(isinstance(o, dict) and isinstance(o.get("round"), int) for o in order):
+            if order is not None and not all(isinstance(o, dict) and isinstance(o.get("round"), int) and
+                                             isinstance(o.get("scene"), str) and isinstance(o.get("label"), str)
+                                             for o in order):
                 bad.append("rounds.order: expected {scene, label, round} per run")
                 order = None
             if count is not None:
-                ran = {(o.get("scene"), o.get("label"), o["round"]) for o in order or ()}
+                ran = {(o["scene"], o["label"], o["round"]) for o in order or ()}
                 for i, run in enumerate(runs or []):
-                    if isinstance(run, dict) and round_count(run) != count:
+                    own = run.get("rounds") if isinstance(run, dict) else None
+                    if isinstance(run, dict) and (own.get("count") if isinstance(own, dict) else 1) != count:
                         bad.append(f"runs[{i}].rounds: expected {count} rounds like the report")
-                    elif isinstance(run, dict) and order is not None:
+                    elif isinstance(run, dict) and order is not None and isinstance(run.get("scene"), str) \
+                            and isinstance(run.get("label"), str):  # (else: said below)
                         missing = [k for k in range(1, count + 1) if (run.get("scene"), run.get("label"), k) not in ran]
                         if missing:
                             bad.append(f"rounds.order: no round {', '.join(map(str, missing))} of runs[{i}] "

@@ -1084,6 +1084,30 @@ def test_a_rounds_report_with_a_broken_round_is_refused_in_one_line(round_runs, 
     assert len(err) == 1 and "runs[0].rounds.per_round[0].rss_mb: expected an object" in err[0], err
 
 
+@pytest.mark.parametrize("where, value, words", [
+    (("code",), 5, "report.code: expected dict, got int"),
+    (("runs", 0, "scene"), ["cornell"], "runs[0].scene: expected str, got list"),
+    (("runs", 1, "label"), {"shading": "block"}, "runs[1].label: expected str, got dict"),
+    (("runs", 0, "rounds", "count"), "three", "runs[0].rounds: expected 3 rounds like the report"),
+    (("rounds", "order", 0, "scene"), ["cornell"], "rounds.order: expected {scene, label, round} per run"),
+])
+def test_a_report_of_odd_types_is_refused_in_one_line(round_runs, tmp_path, capsys, where, value, words):
+    """Values of the wrong type where the schema check hashed or converted them (a scene or label
+    that is a list, a round count that is a string) or --compare read them (a `code` that is not
+    an object) ended in a TypeError, ValueError or AttributeError traceback (exit 1)."""
+    good, bad = tmp_path / "good.json", tmp_path / "bad.json"
+    good.write_text(json.dumps(round_runs[3][0]))
+    broken = copy.deepcopy(round_runs[3][0])
+    obj = broken
+    for key in where[:-1]:
+        obj = obj[key]
+    obj[where[-1]] = value
+    bad.write_text(json.dumps(broken))
+    assert main(["bench", "--compare", str(good), str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"not a `radiance bench --json` report ({words}" in err[0], err
+
+
 def _with_medians(run: dict, per_round: list[float]) -> None:
     """Every frame of round k of the (3-round, 2-frame) run at per_round[k] ms."""
     run["frame_ms"] = [m for m in per_round for _ in range(run["frames"])]
