@@ -411,6 +411,19 @@ def test_sun_spin_turns_about_y():
     assert np.dot(s.direction[[0, 2]], sun.direction[[0, 2]]) == pytest.approx(0.0, abs=1e-12)
 
 
+def test_sun_spin_refuses_a_scene_without_a_sun(tmp_path, capsys):
+    """`--sun-spin` on spotlights (spot lights, no sun) turned nothing, and its Markdown said "the
+    sun turning 30 degrees per simulated second": refused, in one line naming the scene, and nothing
+    written."""
+    out = tmp_path / "b.json"
+    small = ["--width", "32", "--height", "24", "--frames", "1", "--warmup", "0", "--no-progress", "--json", str(out)]
+    for scenes in (["spotlights"], ["cornell", "spotlights"]):
+        assert main(["bench", *scenes, "--sun-spin", "30", *small]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "--sun-spin 30: spotlights has no sun to turn" in err[0], err
+        assert not out.exists()
+
+
 def test_tables_and_plot(ctx, tmp_path):
     base = Settings(width=64, height=36, vpls=32, shadow_size=256, rsm_size=32, shading="pixel")
     sweeps = bench.parse_sweeps(["rsm-cache=off,on", "vpls=32,64", "tile=8,16"])
@@ -431,7 +444,8 @@ def test_tables_and_plot(ctx, tmp_path):
     assert "Table 1" in md and "Table 2" in md and md.count("| cornell |") >= 4 + 4 + 8 + 8
     # the tables' rows are told apart by the sweep key they have no column for; shadow maps per frame
     assert "| cornell | 32 | pixel | tile=16 |" in md and md.count("| cornell | 32 | pixel | tile=8 |") == 2
-    assert f"| {n_lights:.1f} / 0.00 |" in md
+    # the maps per frame of both runs to the same 2 decimals, in Table 1 and in Table 2 (they read "17.0 / 0.00")
+    assert md.count(f"| {n_lights:.2f} / 0.00 |") == 2 * 4 and f"| {n_lights:.1f} / " not in md
     assert "Runs at 64x36, the camera moving" in md and "sun turning" not in md
     # per pass: the passes' sum and the frame beside them
     head = next(ln for ln in md.splitlines() if ln.endswith("| all passes | frame | frame - passes |"))
@@ -468,6 +482,8 @@ def test_tables_and_plot(ctx, tmp_path):
     assert _layout_problems(fig) == []
     styles = [(ln.get_color(), ln.get_linestyle(), ln.get_marker()) for ln in fig.axes[0].get_lines()]
     assert len(styles) == 8 and len(set(styles)) == 8  # every (scene, mode) line told apart
+    # the FPS axis from 0 (here 26-50 FPS, which it spread over the whole panel from 25 up)
+    assert fig.axes[0].get_ylim()[0] == 0.0 and fig.axes[0].get_ylim()[1] > 50.0
     # the VPL count means nothing without indirect light: no FPS-vs-VPL panel for such runs
     dark = copy.deepcopy(report["runs"])
     for r in dark:
@@ -567,6 +583,32 @@ def test_change_tests_the_runs_not_the_frames():
     assert change([np.zeros(5)] * 2, _runs(rng, [1.0, 1.0]))["verdict"] == "new"
     # every run alike to the bit on both sides: a difference is certain, none is none
     assert change([[5.0]] * 2, [[5.0]] * 2)["p"] == 1.0 and change([[5.0]] * 2, [[6.0]] * 2)["verdict"] == "slower"
+
+
+def test_change_p_is_the_pooled_t_tests_and_runs_alike_give_p_1():
+    """The p-value: scipy's pooled two-sample t test of the log run medians (one run a side: the
+    prediction test, its variance from the other side's runs). Runs alike to the bit on both sides
+    gave p anywhere in 0-1 (0.16 for 7 runs against 3 at 199.90045 ms): the mean of n equal logs is
+    not always that log, and a difference of 1e-16 over a spread of 1e-17 is a t of ~1."""
+    from scipy import stats
+
+    from app.bench_compare import change
+
+    rng = np.random.default_rng(5)
+    for na, nb in ((2, 2), (3, 5), (4, 4), (5, 2)):
+        a, b = _runs(rng, 100.0 * np.exp(rng.normal(0, 0.05, na))), _runs(rng, 104.0 * np.exp(rng.normal(0, 0.05, nb)))
+        la, lb = (np.log([np.median(x) for x in s]) for s in (a, b))
+        assert change(a, b)["p"] == pytest.approx(stats.ttest_ind(la, lb).pvalue, rel=1e-9)
+    one, many = _runs(rng, [97.0]), _runs(rng, [100.0, 104.0, 98.0])
+    lm = np.log([np.median(x) for x in many])
+    t = (math.log(np.median(one[0])) - lm.mean()) / (lm.std(ddof=1) * math.sqrt(1 + 1 / 3))
+    assert change(one, many)["p"] == pytest.approx(2 * stats.t.sf(abs(t), 2), rel=1e-9)
+    for x in (199.90045022511256, 17.3, 1e-3):
+        for na, nb in ((7, 3), (3, 2), (5, 5)):
+            same = change([[x]] * na, [[x]] * nb)
+            assert same["p"] == 1.0 and same["verdict"] == "no clear change", (x, na, nb, same)
+            apart = change([[x]] * na, [[1.05 * x]] * nb)
+            assert apart["p"] == 0.0 and apart["verdict"] == "slower"
 
 
 def test_the_test_calls_noise_about_as_often_as_alpha_says():
@@ -873,6 +915,8 @@ def test_the_schema_check_holds_a_report_to_its_own_numbers(small_report, tmp_pa
         "warmup: -1, expected 0 or more": lambda d: set_(run(d), "warmup", -1),
         "dt: 0.0, expected more than 0": lambda d: set_(run(d), "dt", 0.0),
         "frames: 0, expected 1 or more": lambda d: set_(run(d), "frames", 0),
+        "settings: ao_radius not a finite number": lambda d: set_(run(d)["settings"], "ao_radius", math.nan),
+        "settings: exposure not a finite number": lambda d: set_(run(d)["settings"], "exposure", -math.inf),
     }
     for words, change in cases.items():
         bad = copy.deepcopy(good)
@@ -1014,10 +1058,54 @@ def test_the_schema_check_rejects_malformed_rounds(round_runs):
             lambda d: set_(run(d)["rounds"]["per_round"][1]["stats"], "median", 1e6),
         "rounds.process_cpu_medians: expected 3": lambda d: run(d)["rounds"].pop("process_cpu_medians"),
         "rounds.process_cpu_medians[2]: ": lambda d: run(d)["rounds"]["process_cpu_medians"].__setitem__(2, 1e6),
+        # a round's statistics its own frames', and the timer and RSS that round_view makes its run's objects
+        "per_round[0].stats.p95: ": lambda d: set_(run(d)["rounds"]["per_round"][0]["stats"], "p95", 1e6),
+        "per_round[2].process_cpu_stats.mean: ":
+            lambda d: set_(run(d)["rounds"]["per_round"][2]["process_cpu_stats"], "mean", 1e6),
+        "per_round[1].process_cpu_stats: missing": lambda d: run(d)["rounds"]["per_round"][1].pop("process_cpu_stats"),
+        "per_round[0].rss_mb: expected an object": lambda d: set_(run(d)["rounds"]["per_round"][0], "rss_mb", 5),
+        "per_round[1].timer: expected an object": lambda d: set_(run(d)["rounds"]["per_round"][1], "timer", "fences"),
     }
     for words, change in cases.items():
         found = problems(change)
         assert any(words in p for p in found), (words, found)
+
+
+def test_a_rounds_report_with_a_broken_round_is_refused_in_one_line(round_runs, tmp_path, capsys):
+    """A round's rss_mb that is not an object passed validate_report, and --compare ended in a
+    TypeError traceback (exit 1) where round_view merged it into the round's run."""
+    good, bad = tmp_path / "good.json", tmp_path / "bad.json"
+    good.write_text(json.dumps(round_runs[3][0]))
+    broken = copy.deepcopy(round_runs[3][0])
+    broken["runs"][0]["rounds"]["per_round"][0]["rss_mb"] = 5
+    bad.write_text(json.dumps(broken))
+    assert main(["bench", "--compare", str(good), str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "runs[0].rounds.per_round[0].rss_mb: expected an object" in err[0], err
+
+
+@pytest.mark.parametrize("where, value, words", [
+    (("code",), 5, "report.code: expected dict, got int"),
+    (("runs", 0, "scene"), ["cornell"], "runs[0].scene: expected str, got list"),
+    (("runs", 1, "label"), {"shading": "block"}, "runs[1].label: expected str, got dict"),
+    (("runs", 0, "rounds", "count"), "three", "runs[0].rounds: expected 3 rounds like the report"),
+    (("rounds", "order", 0, "scene"), ["cornell"], "rounds.order: expected {scene, label, round} per run"),
+])
+def test_a_report_of_odd_types_is_refused_in_one_line(round_runs, tmp_path, capsys, where, value, words):
+    """Values of the wrong type where the schema check hashed or converted them (a scene or label
+    that is a list, a round count that is a string) or --compare read them (a `code` that is not
+    an object) ended in a TypeError, ValueError or AttributeError traceback (exit 1)."""
+    good, bad = tmp_path / "good.json", tmp_path / "bad.json"
+    good.write_text(json.dumps(round_runs[3][0]))
+    broken = copy.deepcopy(round_runs[3][0])
+    obj = broken
+    for key in where[:-1]:
+        obj = obj[key]
+    obj[where[-1]] = value
+    bad.write_text(json.dumps(broken))
+    assert main(["bench", "--compare", str(good), str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"not a `radiance bench --json` report ({words}" in err[0], err
 
 
 def _with_medians(run: dict, per_round: list[float]) -> None:
@@ -1043,9 +1131,15 @@ def test_ratios_between_runs_are_the_median_rounds(round_runs):
     md = bench.markdown_report(report)
     assert "| cornell | shading=pixel | shading=block | 3.00x (rounds: 3.00x, 1.50x, 3.75x) |" in md
     assert "| 64x48 | 3 x 2 |" in md and "| 100.0 / 200.0 / 80.0 | 120% |" in md  # (200 - 80) / 100
-    # the plain report's Markdown has neither the rounds columns nor the ratios
-    plain = bench.markdown_report(round_runs[1][0])
-    assert "round medians" not in plain and "Pixel / block" not in plain and "| 64x48 | 2 |" in plain
+    # the plain report's Markdown: no rounds columns; its pixel / block ratios are of one run each, and say so
+    report = round_runs[1][0]
+    plain = bench.markdown_report(report)
+    assert "round medians" not in plain and "| 64x48 | 2 |" in plain and "(rounds:" not in plain
+    pixel, block = report["runs"]
+    assert "**Pixel / block shading**" in plain and "one run each, so one ratio of two medians" in plain
+    wall = pixel["stats"]["median"] / block["stats"]["median"]
+    cpu = pixel["process_cpu_stats"]["median"] / block["process_cpu_stats"]["median"]
+    assert f"| cornell | shading=pixel | shading=block | {wall:.2f}x (one run) | {cpu:.2f}x (one run) |" in plain
 
 
 def test_a_rounds_report_compares_with_a_plain_one(round_runs):
