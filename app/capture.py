@@ -478,6 +478,8 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
     t0 = time.perf_counter()
     scene = dataclasses.replace(load_scene(scene_name))
     t_load = time.perf_counter() - t0
+    if sun_spin and scene.sun is None:  # (it turned nothing, in silence)
+        raise UserError(f"--sun-spin {sun_spin:g}: {scene.name} has no sun to turn; capture it without --sun-spin")
     if path is not None and path.scene and path.scene != scene.name:
         warnings.warn(f"--camera-path {camera_path}: recorded in scene {path.scene!r}, rendered in {scene.name!r}",
                       stacklevel=2)

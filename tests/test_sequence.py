@@ -334,3 +334,13 @@ def test_a_sequence_of_one_frame_says_one_frame(tmp_path, capsys):
     out = tmp_path / "o.png"
     assert main(["capture", "cornell", "--sun-spin", "10", "--out", str(out), "--width", "32", "--height", "24"]) == 0
     assert capsys.readouterr().out.startswith(f"{out}: 1 frame at 30 FPS, 32x24")
+
+
+def test_sun_spin_on_a_scene_without_a_sun_is_refused(tmp_path, capsys):
+    """spotlights has no sun: --sun-spin would turn nothing (it was taken in silence, as it was
+    by bench, which refuses it too); one line, exit 2, no frame written."""
+    out = tmp_path / "f_%02d.png"
+    assert main(["capture", "spotlights", "--frames", "2", "--sun-spin", "30", "--out", str(out), *SIZE]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--sun-spin 30" in err[0] and "no sun" in err[0], err
+    assert list(tmp_path.iterdir()) == []
