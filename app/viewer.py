@@ -152,6 +152,7 @@ def require_display() -> None:
 
 
 IMGUI_MIN_WINDOW = 32  # imgui's style.window_min_size: no window is smaller
+MESSAGE_SHARE = 0.4  # the most of the panel's height the last message takes (a longer one scrolls)
 
 
 def panel_rect(width: int, height: int) -> tuple[int, int, int, int]:
@@ -581,6 +582,7 @@ class Viewer:
         self.refine, self.refine_n, self._still_key, self.accum = int(refine), 0, None, None
         self._scene_text = None  # the panel's "Scene" section (app/info.py), made when first opened
         self._dropped_sky = None  # (the HDR file dropped on the window, whether its sun became the scene's)
+        self._message_scrolled = None  # (the message its child was last scrolled to the top for)
         from imgui_bundle import imgui  # before glfw: pyglfw then loads imgui-bundle's libglfw
 
         import glfw
@@ -1837,23 +1839,33 @@ class Viewer:
             self._field_widget(n, getattr(self.settings, n), kind, arg)
 
     def _message_height(self) -> float:
-        """The height the last message takes under the sections (_message_section), 0 without one."""
+        """The height the last message takes under the sections (_message_section), 0 without one:
+        its text's, but at most MESSAGE_SHARE of the panel's room (a long one scrolls in a child of
+        its own: a loader's line with a long path took the whole panel below 1280x720, the sections
+        squeezed to 4 px, and ran out of the panel's bottom, unreadable)."""
         imgui = self.imgui
         if not self.message:
             return 0.0
-        spacing = imgui.get_style().item_spacing.y
-        text = imgui.calc_text_size(self.message, False, imgui.get_content_region_avail().x)
-        return text.y + 2.0 * spacing + 2.0  # (the space after the sections, the separator, the text)
+        extra = 2.0 * imgui.get_style().item_spacing.y + 2.0  # (the space after the sections, the separator)
+        avail = imgui.get_content_region_avail()
+        text = imgui.calc_text_size(self.message, False, avail.x).y
+        return min(text, max(imgui.get_text_line_height(), MESSAGE_SHARE * avail.y - extra)) + extra
 
     def _message_section(self) -> None:
-        """The last message (red: an error), under a separator."""
+        """The last message (red: an error), under a separator, in a child that scrolls when the
+        text is taller than _message_height gave it."""
         imgui = self.imgui
         if self.message:
             colour = ERROR_COLOUR if self.message_is_error else (0.6, 0.9, 0.6, 1.0)
             imgui.separator()
-            imgui.push_text_wrap_pos(0.0)
-            imgui.text_colored(colour, self.message)
-            imgui.pop_text_wrap_pos()
+            if imgui.begin_child("message", (0.0, 0.0)):
+                if self._message_scrolled != self.message:  # (a new message is read from its start)
+                    self._message_scrolled = self.message
+                    imgui.set_scroll_y(0.0)
+                imgui.push_text_wrap_pos(0.0)
+                imgui.text_colored(colour, self.message)
+                imgui.pop_text_wrap_pos()
+            imgui.end_child()
 
     def _false_colour_legend(self) -> None:
         """The false-colour table as a bar with its ends and middle in the view's unit, and the

@@ -1327,6 +1327,17 @@ def test_the_last_message_is_in_sight_under_the_sections(faults):
     assert px <= x0 and x1 <= px + pw and py < y0 and y1 <= py + ph, ((x0, y0, x1, y1), (px, py, pw, ph))
 
 
+def test_a_long_message_in_a_small_window_scrolls_under_the_sections(faults):
+    """A long message (a loader's line with a long path) took the height it needed under the
+    sections: below 1280x720 the sections were squeezed to 4 px (no control left to reach) and
+    the message ran past the panel's bottom, where nothing scrolls. It takes at most 40% of the
+    panel now, in a child that scrolls to its last line."""
+    sections, (text_h, x, y, w, h, scroll_max), (px, py, pw, ph) = _faults_ok(faults[0], "long_message")
+    assert sections > 0.4 * ph, (sections, ph)  # (4 px, as the message took the rest)
+    assert px <= x and x + w <= px + pw and py < y and y + h <= py + ph, ((x, y, w, h), (px, py, pw, ph))
+    assert h < text_h and scroll_max == pytest.approx(text_h - h, abs=1.0), (text_h, h, scroll_max)
+
+
 def test_a_panel_collapsed_while_the_window_is_resized_opens_at_its_place(faults):
     """A collapsed panel's size is its title bar's: a resize refitted that as the panel's size,
     and the panel opened again 32 px high (to be dragged back to its size by hand)."""
@@ -1898,6 +1909,41 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             sized(128, 96)
             v.step(dt=0.0)
 
+    def long_message():
+        # a long message (a loader's line with a long path) in a small window: the sections keep
+        # the most of the panel, and the message scrolls in its own child to its last line (it
+        # squeezed the sections to 4 px and ran past the panel's bottom, unreadable)
+        im, seen, real_text, real_child = v.imgui, {}, v.imgui.text_colored, v.imgui.begin_child
+
+        def text(colour, line, *a):
+            out_ = real_text(colour, line, *a)
+            if line == v.message:
+                lo, hi = im.get_item_rect_min(), im.get_item_rect_max()
+                pos, size = im.get_window_pos(), im.get_window_size()
+                seen["message"] = [hi.y - lo.y, pos.x, pos.y, size.x, size.y, im.get_scroll_max_y()]
+            return out_
+
+        def child(name, *a):
+            out_ = real_child(name, *a)
+            if name == "sections":
+                seen["sections"] = im.get_window_size().y
+            return out_
+
+        sized(240, 180)
+        try:
+            v._say("reload failed, the last good scene stays: " + "/a/long/path/to/the/scene/directory" * 8
+                   + "/scene.toml: malformed TOML: Expected ']' at the end of a table declaration (at line 2, column 5)",
+                   error=True)
+            im.text_colored, im.begin_child = text, child
+            for _ in range(4):  # (a scrollbar that appears narrows the text: its height settles a frame later)
+                v.step(dt=0.0)
+            return [seen.get("sections"), seen.get("message"), list(v._ui_rect)]
+        finally:
+            im.text_colored, im.begin_child = real_text, real_child
+            v.message, v.message_is_error = "", False
+            sized(128, 96)
+            v.step(dt=0.0)
+
     def refused_at_render():
         # a setting a pass refuses when it renders (a UserError: more spot shadow maps than the
         # atlas holds; 100 shadowed point lights and 127 area-light samples make 1235 of 1024)
@@ -2006,7 +2052,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
                         ("fps", fps), ("close_save", close_save), ("timings", timings), ("panel_error", panel_error),
                         ("ranges", ranges), ("one_mesh", one_mesh), ("typed_keys", typed_keys),
                         ("missing_then_made", missing_then_made), ("saved_while_loading", saved_while_loading),
-                        ("message_in_sight", message_in_sight), ("collapsed_resize", collapsed_resize),
+                        ("message_in_sight", message_in_sight), ("long_message", long_message), ("collapsed_resize", collapsed_resize),
                         ("refused_at_render", refused_at_render)):
             part(key, fn)
     finally:
