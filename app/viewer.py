@@ -1056,13 +1056,17 @@ class Viewer:
               f"up = {vec(cam.up)}\nfov_y = {float(cam.fov_y):.6g}")
         if unflagged:
             print(f"(set in the panel, no flag for them: {', '.join(unflagged)})")
+        sun = self.frame.scene.sun
+        sun_moved = sun is not None and not _same_light(sun, self._sun_home)
         if self._dropped_sky is not None:  # scene data too: a [sky] table (capture would render the file's sky)
             path, its_sun = self._dropped_sky
             print(f"(the sky is the map dropped on the window: [sky]\nenvmap = {json.dumps(str(path))}\n"
                   f"dome_lights = {self.frame.scene.sky.dome_lights}"
                   + ("\nsun_from_envmap = true\nin the scene file, without its [sun])" if its_sun else "\nin the scene file)"))
-        sun = self.frame.scene.sun
-        if sun is not None and not _same_light(sun, self._sun_home):  # scene data: a [sun] table, not a flag
+            if its_sun and sun_moved:  # (its [sun] table too made a file the loader refuses: one or the other)
+                print("(the sun changed in the panel has no table beside sun_from_envmap: the capture has the map's sun)")
+                sun_moved = False
+        if sun_moved:  # scene data: a [sun] table, not a flag
             print(f"(the sun was changed in the panel: [sun]\ndirection = {vec(sun.direction)}\n"
                   f"irradiance = {vec(sun.irradiance)}\nangular_diameter_deg = {sun.angular_diameter_deg:.6g})")
         self._say("capture command copied (stdout also has the view's [camera] table)")

@@ -456,6 +456,9 @@ def test_dropped_hdr_image_becomes_the_sky(worker):
     assert table is not None and table.startswith("[sky]\nenvmap = ") and "hdri_sun.hdr" in table, table
     envmap, direction, irradiance, same_k = worker["drop_sky_recipe"]
     assert envmap < 1e-6 and direction < 1e-6 and irradiance < 1e-4 and same_k
+    loaded, printed = worker["drop_sky_moved_sun"]  # the sun moved in the panel after the drop
+    assert loaded is True, (loaded, printed)
+    assert "the sun changed in the panel has no table beside sun_from_envmap" in printed, printed
     is_error, msg, shape = worker["drop_bad_sky"]
     assert is_error and msg.startswith("sky not changed: bad.npy") and shape == [128, 256]
 
@@ -991,6 +994,25 @@ def _worker(scene_path: str, out_dir: str) -> dict:
                                       float(np.abs(got.sun.direction - v.scene.sun.direction).max()),
                                       float(np.abs(got.sun.irradiance - v.scene.sun.irradiance).max()),
                                       got.sky.dome_lights == v.scene.sky.dome_lights]
+            # the sun moved in the panel then: no [sun] table beside sun_from_envmap (the two made
+            # a file the loader refuses, "give one or the other"); what C prints loads
+            home = v.scene.sun
+            v.sun_azimuth += 40.0
+            v._apply_sun()  # (as the slider does)
+            v.step(dt=0.0)
+            printed = io.StringIO()
+            with contextlib.redirect_stdout(printed):
+                v.copy_camera()
+            tables = [part.split(")")[0].split("\nin the scene file")[0] for part in printed.getvalue().split("(")[1:]
+                      if part.startswith(("the sky", "the sun"))]
+            recipe.write_text(SCENE.split("[sun]")[0] + "\n".join(t[t.index("["):] for t in tables if "[" in t) + "\n")
+            try:
+                res["drop_sky_moved_sun"] = [load_scene(recipe).sun is not None, printed.getvalue()]
+            except UserError as exc:
+                res["drop_sky_moved_sun"] = [str(exc), printed.getvalue()]
+            v._set_sun_controls(home)
+            v._apply_sun()
+            v.step(dt=0.0)
         bad = scene_file.parent / "bad.npy"
         np.save(bad, np.zeros((4, 4), np.float32))
         v.on_drop(win, [str(bad)])
