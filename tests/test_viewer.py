@@ -456,6 +456,9 @@ def test_dropped_hdr_image_becomes_the_sky(worker):
     assert table is not None and table.startswith("[sky]\nenvmap = ") and "hdri_sun.hdr" in table, table
     envmap, direction, irradiance, same_k = worker["drop_sky_recipe"]
     assert envmap < 1e-6 and direction < 1e-6 and irradiance < 1e-4 and same_k
+    loaded, printed = worker["drop_sky_moved_sun"]  # the sun moved in the panel after the drop
+    assert loaded is True, (loaded, printed)
+    assert "the sun changed in the panel has no table beside sun_from_envmap" in printed, printed
     is_error, msg, shape = worker["drop_bad_sky"]
     assert is_error and msg.startswith("sky not changed: bad.npy") and shape == [128, 256]
 
@@ -991,6 +994,25 @@ def _worker(scene_path: str, out_dir: str) -> dict:
                                       float(np.abs(got.sun.direction - v.scene.sun.direction).max()),
                                       float(np.abs(got.sun.irradiance - v.scene.sun.irradiance).max()),
                                       got.sky.dome_lights == v.scene.sky.dome_lights]
+            # the sun moved in the panel then: no [sun] table beside sun_from_envmap (the two made
+            # a file the loader refuses, "give one or the other"); what C prints loads
+            home = v.scene.sun
+            v.sun_azimuth += 40.0
+            v._apply_sun()  # (as the slider does)
+            v.step(dt=0.0)
+            printed = io.StringIO()
+            with contextlib.redirect_stdout(printed):
+                v.copy_camera()
+            tables = [part.split(")")[0].split("\nin the scene file")[0] for part in printed.getvalue().split("(")[1:]
+                      if part.startswith(("the sky", "the sun"))]
+            recipe.write_text(SCENE.split("[sun]")[0] + "\n".join(t[t.index("["):] for t in tables if "[" in t) + "\n")
+            try:
+                res["drop_sky_moved_sun"] = [load_scene(recipe).sun is not None, printed.getvalue()]
+            except UserError as exc:
+                res["drop_sky_moved_sun"] = [str(exc), printed.getvalue()]
+            v._set_sun_controls(home)
+            v._apply_sun()
+            v.step(dt=0.0)
         bad = scene_file.parent / "bad.npy"
         np.save(bad, np.zeros((4, 4), np.float32))
         v.on_drop(win, [str(bad)])
@@ -1325,6 +1347,17 @@ def test_the_last_message_is_in_sight_under_the_sections(faults):
     (x0, y0, x1, y1, colour), (px, py, pw, ph) = _faults_ok(faults[0], "message_in_sight")
     assert colour == list(ERROR_COLOUR)
     assert px <= x0 and x1 <= px + pw and py < y0 and y1 <= py + ph, ((x0, y0, x1, y1), (px, py, pw, ph))
+
+
+def test_a_long_message_in_a_small_window_scrolls_under_the_sections(faults):
+    """A long message (a loader's line with a long path) took the height it needed under the
+    sections: below 1280x720 the sections were squeezed to 4 px (no control left to reach) and
+    the message ran past the panel's bottom, where nothing scrolls. It takes at most 40% of the
+    panel now, in a child that scrolls to its last line."""
+    sections, (text_h, x, y, w, h, scroll_max), (px, py, pw, ph) = _faults_ok(faults[0], "long_message")
+    assert sections > 0.4 * ph, (sections, ph)  # (4 px, as the message took the rest)
+    assert px <= x and x + w <= px + pw and py < y and y + h <= py + ph, ((x, y, w, h), (px, py, pw, ph))
+    assert h < text_h and scroll_max == pytest.approx(text_h - h, abs=1.0), (text_h, h, scroll_max)
 
 
 def test_a_panel_collapsed_while_the_window_is_resized_opens_at_its_place(faults):
@@ -1898,6 +1931,41 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             sized(128, 96)
             v.step(dt=0.0)
 
+    def long_message():
+        # a long message (a loader's line with a long path) in a small window: the sections keep
+        # the most of the panel, and the message scrolls in its own child to its last line (it
+        # squeezed the sections to 4 px and ran past the panel's bottom, unreadable)
+        im, seen, real_text, real_child = v.imgui, {}, v.imgui.text_colored, v.imgui.begin_child
+
+        def text(colour, line, *a):
+            out_ = real_text(colour, line, *a)
+            if line == v.message:
+                lo, hi = im.get_item_rect_min(), im.get_item_rect_max()
+                pos, size = im.get_window_pos(), im.get_window_size()
+                seen["message"] = [hi.y - lo.y, pos.x, pos.y, size.x, size.y, im.get_scroll_max_y()]
+            return out_
+
+        def child(name, *a):
+            out_ = real_child(name, *a)
+            if name == "sections":
+                seen["sections"] = im.get_window_size().y
+            return out_
+
+        sized(240, 180)
+        try:
+            v._say("reload failed, the last good scene stays: " + "/a/long/path/to/the/scene/directory" * 8
+                   + "/scene.toml: malformed TOML: Expected ']' at the end of a table declaration (at line 2, column 5)",
+                   error=True)
+            im.text_colored, im.begin_child = text, child
+            for _ in range(4):  # (a scrollbar that appears narrows the text: its height settles a frame later)
+                v.step(dt=0.0)
+            return [seen.get("sections"), seen.get("message"), list(v._ui_rect)]
+        finally:
+            im.text_colored, im.begin_child = real_text, real_child
+            v.message, v.message_is_error = "", False
+            sized(128, 96)
+            v.step(dt=0.0)
+
     def refused_at_render():
         # a setting a pass refuses when it renders (a UserError: more spot shadow maps than the
         # atlas holds; 100 shadowed point lights and 127 area-light samples make 1235 of 1024)
@@ -2006,7 +2074,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
                         ("fps", fps), ("close_save", close_save), ("timings", timings), ("panel_error", panel_error),
                         ("ranges", ranges), ("one_mesh", one_mesh), ("typed_keys", typed_keys),
                         ("missing_then_made", missing_then_made), ("saved_while_loading", saved_while_loading),
-                        ("message_in_sight", message_in_sight), ("collapsed_resize", collapsed_resize),
+                        ("message_in_sight", message_in_sight), ("long_message", long_message), ("collapsed_resize", collapsed_resize),
                         ("refused_at_render", refused_at_render)):
             part(key, fn)
     finally:
