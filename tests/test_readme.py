@@ -104,10 +104,111 @@ def test_every_capture_flag_is_in_the_readme():
 def test_every_flag_of_every_command_is_documented():
     """Each subcommand's flags are named in the README or a page of docs/ (--rsm-size and reference's
     --png, --seed and --quiet were named nowhere)."""
-    text = "\n".join(page.read_text() for page in _pages())
-    missing = [f"{sub} {flag}" for sub, flags in _subcommand_options().items()
-               for flag in sorted(flags - {"--help"}) if not _named(flag, text)]
-    assert missing == []
+    assert undocumented_flags("\n".join(page.read_text() for page in _pages())) == []
+
+
+def undocumented_flags(text: str) -> list[str]:
+    """`SUB --flag` for each flag of each subcommand's --help that the text does not name."""
+    return [f"{sub} {flag}" for sub, flags in _subcommand_options().items()
+            for flag in sorted(flags - {"--help"}) if not _named(flag, text)]
+
+
+def test_every_help_flag_is_in_the_readme_or_architecture():
+    """What --help lists, the README or docs/architecture.md's command line names too, so a user
+    needs no other page to find a flag (view's --no-vsync and --no-watch, bench's --dt and
+    --markdown were only in docs/viewer.md and docs/benchmarks.md)."""
+    text = (ROOT / "README.md").read_text() + (ROOT / "docs" / "architecture.md").read_text()
+    assert undocumented_flags(text) == []
+
+
+def _capture_actions() -> dict:
+    import argparse
+
+    from app.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    return {a.option_strings[-1]: a for a in sub.choices["capture"]._actions if a.option_strings}
+
+
+def readme_default_drift(readme: str) -> list[str]:
+    """The README's 'Useful capture options' against capture's parser: each option there that takes
+    a value (not a switch, nor on|off, nor the camera) says `default X`, and X is the code's
+    (the words after 'default' up to ';', ':' or ')'; the defaults that depend on the scene or the
+    driver in the words of app/settings.py, app/scene.py and capture's help)."""
+    import argparse
+    import dataclasses
+
+    from app import settings as S
+    from app.scene import Sky
+
+    para = readme[readme.index("Useful `capture` options"):readme.index("`--buffers DIR` writes")]
+    actions = _capture_actions()
+    dome = next(f.default for f in dataclasses.fields(Sky) if f.name == "dome_lights")
+    by_words = {"--width": f"{actions['--width'].default}x{actions['--height'].default}",
+                "--vpl-eps": f"{actions['--vpl-eps'].default:g} m",
+                "--dome-lights": f"the scene's [sky] dome_lights, else {dome}",
+                "--ao-radius": f"the scene's [ao] radius, else {S.DEFAULT_AO_RADIUS:g} m"}
+    for flag in ("--exposure", "--gather-points"):  # the driver's or the frame's: as the help says
+        by_words[flag] = re.search(r"default: ([^;:)]+)", actions[flag].help).group(1)
+    out = []
+    for m in re.finditer(r"`(--[a-z-]+)[^`]*`([^`]*)", para):
+        flag, after = m.group(1), m.group(2)
+        a = actions.get(flag)
+        if a is None or isinstance(a, argparse._StoreTrueAction) or a.choices in (("on", "off"),) \
+                or flag.startswith(("--camera-", "--fov")):
+            continue
+        stated = re.match(r"\s*\((?:[^();:]*, )?default:? ([^;:)]+)", after)
+        want = by_words.get(flag, f"{a.default:g}" if isinstance(a.default, float) else str(a.default))
+        if stated is None:
+            out.append(f"{flag}: no default stated (the code's: {want})")
+        elif " ".join(stated.group(1).split()) != want:
+            out.append(f"{flag}: README says default {' '.join(stated.group(1).split())!r}, the code {want!r}")
+    return out
+
+
+def test_the_readme_states_capture_defaults_as_the_code_has_them():
+    """Each value option of the README's 'Useful capture options' states its default, the code's
+    (only --rsm-size's was stated; the tile, VPL count, shadow size, tone map, exposure, obscurance
+    radius and the rest were not)."""
+    assert readme_default_drift((ROOT / "README.md").read_text()) == []
+
+
+# Numbers the README quotes from a page that measured them: (what, README pattern, page, the page's
+# pattern), each pattern with one group, the number; the README rounds the page's figure.
+QUOTED = [
+    ("block gather speed-up, T = 8, 256 VPLs", r"indirect gather ([\d.]+)x faster at T = 8",
+     "docs/block_shading.md", r"\n\| 8 \| [\d.]+ \| [\d.]+ \| ([\d.]+)x \|"),
+    ("block gather speed-up, T = 8, 1024 VPLs", r"at T = 8 with\s+256 VPLs, ([\d.]+)x with 1024",
+     "docs/block_shading.md", r"T = 4 / 8 / 16: [\d.]+x / \*\*([\d.]+)x\*\*"),
+    ("whole-frame FPS on building", r"([\d.]+) FPS median on `building`", "docs/benchmarks.md",
+     r"([\d.]+) FPS median\*\*"),
+    ("viewer FPS on cornell", r"([\d.]+) FPS on `cornell`", "docs/viewer.md", r"\| `cornell` \| ([\d.]+) \|"),
+    ("viewer FPS on building", r"([\d.]+) FPS on `building`", "docs/viewer.md", r"\| `building` \| ([\d.]+) \|"),
+    ("building at render scale 0.5", r"`building` [\d.]+ -> ([\d.]+) FPS", "docs/viewer.md",
+     r"`building` [\d.]+ -> \*\*([\d.]+) FPS"),
+    ("one sample, FLIP", r"FLIP ([\d.]+) with one sample", "docs/validation.md", r"\n\| 1 \| [\d.]+, [\d.]+, ([\d.]+)"),
+    ("averaging 17 samples, FLIP", r"([\d.]+) with 17:", "docs/validation.md", r"\n\| 17 \| [\d.]+, [\d.]+, ([\d.]+)"),
+]
+
+
+def quoted_number_drift(readme: str, pages: dict[str, str]) -> list[str]:
+    out = []
+    for what, mine, page, theirs in QUOTED:
+        a, b = re.search(mine, readme), re.search(theirs, pages[page])
+        if a is None or b is None:
+            out.append(f"{what}: {'README' if a is None else page} no longer says it")
+            continue
+        digits = len(a.group(1).partition(".")[2])
+        if float(a.group(1)) != round(float(b.group(1)), digits):
+            out.append(f"{what}: README {a.group(1)}, {page} {b.group(1)}")
+    return out
+
+
+def test_numbers_the_readme_quotes_are_their_pages():
+    """A figure the README quotes is the one on the page that measured it (the README gave the block
+    gather 1.7x at T = 8, an older run's, where docs/block_shading.md's table says 2.1x)."""
+    pages = {page: (ROOT / page).read_text() for _, _, page, _ in QUOTED}
+    assert quoted_number_drift((ROOT / "README.md").read_text(), pages) == []
 
 
 def test_documented_commands_take_their_flags():
