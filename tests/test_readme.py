@@ -211,6 +211,20 @@ def test_numbers_the_readme_quotes_are_their_pages():
     assert quoted_number_drift((ROOT / "README.md").read_text(), pages) == []
 
 
+def test_the_readme_table_gives_every_flag_of_reference_compare_and_info():
+    """The commands table's row of `reference`, `compare` and `info` names each flag of the command
+    (the camera's aside: the README's capture options name them for reference too); reference's
+    --width, --height and --dome-lights were in its --help alone."""
+    opts = _subcommand_options()
+    readme = (ROOT / "README.md").read_text()
+    missing = []
+    for sub in ("reference", "compare", "info"):
+        row = re.search(rf"^\| `radiance {sub} .*$", readme, re.M).group(0)
+        missing += [f"{sub} {f}" for f in sorted(opts[sub] - {"--help"})
+                    if not f.startswith(("--camera-", "--fov")) and not _named(f, row)]
+    assert missing == []
+
+
 def test_documented_commands_take_their_flags():
     """Every `radiance SUB ...` command in the README and docs/ (in backticks or an indented
     block, continued lines included) uses only flags SUB has, and bench's --sweep only its keys."""
