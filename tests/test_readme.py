@@ -173,42 +173,48 @@ def test_the_readme_states_capture_defaults_as_the_code_has_them():
     assert readme_default_drift((ROOT / "README.md").read_text()) == []
 
 
-# Numbers the README quotes from a page that measured them: (what, README pattern, page, the page's
-# pattern), each pattern with one group, the number; the README rounds the page's figure.
+# Numbers a page quotes from the page that measured them: (what, quoting page, its pattern, the
+# measuring page, its pattern), each pattern with one group, the number; the quote rounds it.
 QUOTED = [
-    ("block gather speed-up, T = 8, 256 VPLs", r"indirect gather ([\d.]+)x faster at T = 8",
+    ("block gather speed-up, T = 8, 256 VPLs", "README.md", r"indirect gather ([\d.]+)x faster at T = 8",
      "docs/block_shading.md", r"\n\| 8 \| [\d.]+ \| [\d.]+ \| ([\d.]+)x \|"),
-    ("block gather speed-up, T = 8, 1024 VPLs", r"at T = 8 with\s+256 VPLs, ([\d.]+)x with 1024",
+    ("block gather speed-up, T = 8, 1024 VPLs", "README.md", r"at T = 8 with\s+256 VPLs, ([\d.]+)x with 1024",
      "docs/block_shading.md", r"T = 4 / 8 / 16: [\d.]+x / \*\*([\d.]+)x\*\*"),
-    ("whole-frame FPS on building", r"([\d.]+) FPS median on `building`", "docs/benchmarks.md",
+    ("whole-frame FPS on building", "README.md", r"([\d.]+) FPS median on `building`", "docs/benchmarks.md",
      r"([\d.]+) FPS median\*\*"),
-    ("viewer FPS on cornell", r"([\d.]+) FPS on `cornell`", "docs/viewer.md", r"\| `cornell` \| ([\d.]+) \|"),
-    ("viewer FPS on building", r"([\d.]+) FPS on `building`", "docs/viewer.md", r"\| `building` \| ([\d.]+) \|"),
-    ("building at render scale 0.5", r"`building` [\d.]+ -> ([\d.]+) FPS", "docs/viewer.md",
+    ("viewer FPS on cornell", "README.md", r"([\d.]+) FPS on `cornell`", "docs/viewer.md", r"\| `cornell` \| ([\d.]+) \|"),
+    ("viewer FPS on building", "README.md", r"([\d.]+) FPS on `building`", "docs/viewer.md", r"\| `building` \| ([\d.]+) \|"),
+    ("building at render scale 0.5", "README.md", r"`building` [\d.]+ -> ([\d.]+) FPS", "docs/viewer.md",
      r"`building` [\d.]+ -> \*\*([\d.]+) FPS"),
-    ("one sample, FLIP", r"FLIP ([\d.]+) with one sample", "docs/validation.md", r"\n\| 1 \| [\d.]+, [\d.]+, ([\d.]+)"),
-    ("averaging 17 samples, FLIP", r"([\d.]+) with 17:", "docs/validation.md", r"\n\| 17 \| [\d.]+, [\d.]+, ([\d.]+)"),
+    ("one sample, FLIP", "README.md", r"FLIP ([\d.]+) with one sample", "docs/validation.md", r"\n\| 1 \| [\d.]+, [\d.]+, ([\d.]+)"),
+    ("batched per-pixel gather, ms", "docs/architecture.md", r"gather went from ~[\d.]+ to ~([\d.]+) ms",
+     "docs/benchmarks.md", r"\| VPL gather / block pass, mean wall \(ms\) \| [\d.]+ \| ([\d.]+) \|"),
+    ("batched per-pixel gather, ms", "docs/benchmarks.md", r"per-pixel gather from ~[\d.]+ to ~([\d.]+) ms",
+     "docs/benchmarks.md", r"\| VPL gather / block pass, mean wall \(ms\) \| [\d.]+ \| ([\d.]+) \|"),
+    ("averaging 17 samples, FLIP", "README.md", r"([\d.]+) with 17:", "docs/validation.md", r"\n\| 17 \| [\d.]+, [\d.]+, ([\d.]+)"),
 ]
 
 
-def quoted_number_drift(readme: str, pages: dict[str, str]) -> list[str]:
+def quoted_number_drift(pages: dict[str, str]) -> list[str]:
     out = []
-    for what, mine, page, theirs in QUOTED:
-        a, b = re.search(mine, readme), re.search(theirs, pages[page])
+    for what, quoting, mine, page, theirs in QUOTED:
+        a, b = re.search(mine, pages[quoting]), re.search(theirs, pages[page])
         if a is None or b is None:
-            out.append(f"{what}: {'README' if a is None else page} no longer says it")
+            out.append(f"{what}: {quoting if a is None else page} no longer says it")
             continue
         digits = len(a.group(1).partition(".")[2])
         if float(a.group(1)) != round(float(b.group(1)), digits):
-            out.append(f"{what}: README {a.group(1)}, {page} {b.group(1)}")
+            out.append(f"{what}: {quoting} {a.group(1)}, {page} {b.group(1)}")
     return out
 
 
 def test_numbers_the_readme_quotes_are_their_pages():
-    """A figure the README quotes is the one on the page that measured it (the README gave the block
-    gather 1.7x at T = 8, an older run's, where docs/block_shading.md's table says 2.1x)."""
-    pages = {page: (ROOT / page).read_text() for _, _, page, _ in QUOTED}
-    assert quoted_number_drift((ROOT / "README.md").read_text(), pages) == []
+    """A figure a page quotes is the one on the page that measured it (the README gave the block
+    gather 1.7x at T = 8, an older run's, where docs/block_shading.md's table says 2.1x;
+    docs/architecture.md the batched per-pixel gather ~160 -> ~43 ms and docs/benchmarks.md ~170 -> ~42
+    ms, for the 171.5 -> 42.7 ms of its table: the ~43 is held)."""
+    pages = {page: (ROOT / page).read_text() for q in QUOTED for page in (q[1], q[3])}
+    assert quoted_number_drift(pages) == []
 
 
 def test_the_readme_table_gives_every_flag_of_reference_compare_and_info():
