@@ -259,7 +259,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="radiance", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    c = sub.add_parser("capture", help="render one frame headless (EGL) to PNG / HDR")
+    c = sub.add_parser("capture", help="render headless (EGL): a frame to PNG / HDR, or a sequence")
     c.add_argument("scene", help="built-in scene name, scene .toml, or mesh file (glTF/GLB/OBJ/PLY/STL/OFF)")
     c.add_argument("--out", required=True, help="PNG to write; with --frames N: a pattern (frames/f_%%04d.png), "
                                                  "or a .mp4 or .gif")
