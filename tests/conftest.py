@@ -100,18 +100,18 @@ albedo = [0.6, 0.6, 0.6]
 """
 
 
-def floor_under_camera(name: str, cam_h: float = 6.0, rho: float = 0.6) -> str:
-    """Scene TOML: a camera cam_h m straight above an 8 x 8 m floor of albedo rho (fov 50)."""
+def floor_under_camera(name: str, cam_h: float = 6.0, rho: float = 0.6, size: float = 8.0, fov: float = 50.0) -> str:
+    """Scene TOML: a camera cam_h m straight above a size x size m floor of albedo rho (fov in degrees)."""
     return textwrap.dedent(f"""
     name = "{name}"
     [camera]
     position = [0.0, {cam_h}, 0.001]
     target = [0.0, 0.0, 0.0]
     up = [0.0, 0.0, -1.0]
-    fov_y = 50.0
+    fov_y = {fov}
     [[mesh]]
     primitive = "plane"
-    size = [8.0, 8.0]
+    size = [{size}, {size}]
     albedo = [{rho}, {rho}, {rho}]
     """)
 

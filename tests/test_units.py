@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from app.scene import LUMA_709, SceneError, load_scene
-from conftest import write_scene
+from conftest import floor_under_camera, write_scene
 
 HEAD = """
 name = "units"
@@ -157,18 +157,7 @@ def test_info_prints_the_lights_photometric_values(tmp_path, capsys):
     assert "(~2000 lux at 683 lm/W), 0.53 deg across" in out and "(~300 cd/m^2)" in out and "1 spot lights (0 with shadow maps), ~150 cd" in out
 
 
-TOP_DOWN_PLANE = """
-name = "plane"
-[camera]
-position = [0.0, 6.0, 0.001]
-target = [0.0, 0.0, 0.0]
-up = [0.0, 0.0, -1.0]
-fov_y = 40.0
-[[mesh]]
-primitive = "plane"
-size = [30.0, 30.0]
-albedo = [0.5, 0.5, 0.5]
-"""
+TOP_DOWN_PLANE = floor_under_camera("plane", rho=0.5, size=30.0, fov=40.0)
 
 
 def _plane_points(scene_path, width: int, height: int) -> np.ndarray:
