@@ -242,6 +242,25 @@ def write_rgbe(path, img: np.ndarray) -> None:
     Path(path).write_bytes(header + rgbe.tobytes())
 
 
+WIDE_MODES = ("I", "I;16", "I;16B", "I;16L", "I;16N", "F")  # PIL's modes of 16-bit, 32-bit and float greys
+
+
+def wide_grey(im) -> np.ndarray | None:
+    """A PIL image of 16-bit, 32-bit integer or float grey (WIDE_MODES) as float64 in [0, 1]: a
+    16-bit one over 65535 (Pillow reads a 16-bit PNG as I;16, or I), whatever its values (a dark
+    16-bit image is not an 8-bit one: taking one whose values are all under 256 as 8 bits made
+    it 257 times too bright), a 32-bit integer one over 65535 unless a value exceeds it (then over
+    2^32 - 1), a float one (a 32-bit TIFF) as it is, clipped to [0, 1] (Pillow's convert rounds
+    it to 0 or 1: near black). None for any other mode (8 bits a channel)."""
+    if im.mode not in WIDE_MODES:
+        return None
+    a = np.asarray(im, np.float64)
+    if im.mode == "F":
+        return np.clip(np.nan_to_num(a, nan=0.0), 0.0, 1.0)
+    top = 65535.0 if im.mode != "I" or not a.size or a.max() <= 65535.0 else 4294967295.0
+    return np.clip(a / top, 0.0, 1.0)
+
+
 def read_image(path) -> np.ndarray:
     """Linear radiance (.npy, .exr, .hdr) as float32, or an 8-bit (or 16-bit grey) image as
     float32 in [0, 1] (still sRGB-encoded); (H, W, 3), grey repeated in each channel and
@@ -259,10 +278,9 @@ def read_image(path) -> np.ndarray:
         return a[..., :3]
     try:
         with Image.open(p) as im:
-            if im.mode.startswith("I;16") or (im.mode == "I" and im.format == "PNG"):
-                # 16-bit grey (Pillow's "I" for a PNG): convert("RGB") clips it at 255 of 65535
-                grey = np.asarray(im, np.float32) / 65535.0
-                return np.repeat(grey[..., None], 3, axis=2)
+            grey = wide_grey(im)  # (convert("RGB") clips a 16-bit grey at 255 of 65535)
+            if grey is not None:
+                return np.repeat(grey[..., None], 3, axis=2).astype(np.float32)
             return np.asarray(im.convert("RGB"), np.float32) / 255.0
     except Exception as exc:
         raise UserError(f"{path}: not a readable image ({exc})") from None

@@ -21,7 +21,7 @@ from . import SCENE_DIR
 from . import gltf, maps
 from .camera import FOV_DEG, up_along_view
 from .errors import SceneError
-from .images import LUMA_709, LUMENS_PER_WATT, read_radiance
+from .images import LUMA_709, LUMENS_PER_WATT, read_radiance, wide_grey
 
 MESH_SUFFIXES = (".glb", ".gltf", ".obj", ".ply", ".stl", ".off")
 FLOAT32_MAX = float(np.finfo(np.float32).max)  # scene values and vertices go to the GPU as float32
@@ -1830,13 +1830,14 @@ def _mtl_scalar_map(img, opts: dict, alpha_first: bool = False) -> tuple[np.ndar
     alpha has a matte of 1."""
     has_alpha = img.mode in ("RGBA", "LA", "PA", "RGBa", "La") or (img.mode == "P" and "transparency" in img.info)
     chan = _mtl_channel(opts) or ("m" if alpha_first and has_alpha else "l")
-    wide = img.mode in WIDE_MODES
+    wide = wide_grey(img)
     if chan == "m":
         v = np.asarray(img.convert("RGBA").getchannel("A"), np.float32) / 255.0 if has_alpha else \
             np.ones(img.size[::-1], np.float32)
-    elif wide or chan == "l" or img.mode in ("L", "1"):
-        grey = np.asarray(img.convert("F") if wide else img.convert("L"), np.float32)
-        v = grey / (65535.0 if grey.max() > 255.0 else 255.0)
+    elif wide is not None:
+        v = wide.astype(np.float32)
+    elif chan == "l" or img.mode in ("L", "1"):
+        v = np.asarray(img.convert("L"), np.float32) / 255.0
     else:
         v = pixels(img, "RGB")[..., "rgb".index(chan)].astype(np.float32) / 255.0
     mm = _mtl_mm(opts)
@@ -2234,15 +2235,13 @@ def _material(visual, linear_colours: bool = False, gltf_ext: dict | None = None
     return np.clip(albedo, 0.0, 1.0), texture, None if colours is None else decode(colours)
 
 
-WIDE_MODES = ("I", "I;16", "I;16B", "I;16L", "F")  # PIL's modes of 16-bit (and 32-bit, float) greys
-
-
 def pixels(img, mode: str) -> np.ndarray:
-    """A PIL image as (H, W, len(mode)) uint8 in `mode` ("RGB" or "RGBA"): a 16-bit grey scaled
-    to 8 bits (PIL's convert clips its values at 255: a 16-bit texture came out white)."""
-    if img.mode in WIDE_MODES:
-        grey = np.asarray(img, np.float64)
-        grey = np.clip(np.round(grey / (257.0 if grey.max() > 255.0 else 1.0)), 0, 255).astype(np.uint8)
+    """A PIL image as (H, W, len(mode)) uint8 in `mode` ("RGB" or "RGBA"): a 16-bit (or float)
+    grey scaled to 8 bits (images.wide_grey: PIL's convert clips 16-bit values at 255, a 16-bit
+    texture came out white)."""
+    grey = wide_grey(img)
+    if grey is not None:
+        grey = np.round(grey * 255.0).astype(np.uint8)
         from PIL import Image
 
         img = Image.fromarray(grey, "L")

@@ -523,14 +523,23 @@ def test_obj_without_a_material_has_the_default_albedo(tmp_path, head):
     assert m.texture is None and np.allclose(m.albedo, 0.8)
 
 
-@pytest.mark.parametrize("mode", ["I;16", "LA", "P", "RGB;16"])
+@pytest.mark.parametrize("mode", ["I;16", "I;16 dark", "F", "LA", "P", "RGB;16"])
 def test_textures_of_16_bits_grey_alpha_and_palette(tmp_path, mode):
-    """A 16-bit grey texture (which PIL's convert clips to white), grey + alpha, a palette, 16-bit
-    RGB: the colour they show, as map_Kd, glTF base colour and a [[mesh]] texture."""
+    """A 16-bit grey texture (which PIL's convert clips to white), a dark one (all its values
+    under 256 of 65535: it was read as 8 bits, 257 times too bright), a 32-bit float TIFF (PIL's
+    convert rounds [0, 1] to 0 or 1: it was near black), grey + alpha, a palette, 16-bit RGB: the
+    colour they show, as map_Kd, glTF base colour and a [[mesh]] texture."""
     from PIL import Image
 
     if mode == "I;16":
         Image.fromarray(np.full((2, 4), 100 * 257, np.uint16)).save(tmp_path / "t.png")
+        want = [100, 100, 100, 255]
+    elif mode == "I;16 dark":
+        Image.fromarray(np.full((2, 4), 200, np.uint16)).save(tmp_path / "t.png")
+        want = [1, 1, 1, 255]  # 200 / 65535 x 255 = 0.78
+    elif mode == "F":
+        Image.fromarray(np.full((2, 4), 100 / 255, np.float32)).save(tmp_path / "t.tif")
+        (tmp_path / "t.tif").rename(tmp_path / "t.png")  # (PIL reads the file by its content)
         want = [100, 100, 100, 255]
     elif mode == "LA":
         Image.new("LA", (4, 2), (100, 40)).save(tmp_path / "t.png")
@@ -556,6 +565,20 @@ def test_textures_of_16_bits_grey_alpha_and_palette(tmp_path, mode):
     for path in (tmp_path / "q.obj", g.save(tmp_path / "t.gltf"), scene):
         m = _quiet_load(path).meshes[0]
         assert m.texture is not None and np.all(m.texture == want), (path.name, m.texture[0, 0], want)
+
+
+def test_a_dark_16_bit_height_map_is_read_over_65535(tmp_path):
+    """An MTL bump map of 16 bits whose heights are all under 256 of 65535 (a shallow relief): its
+    heights as the file has them, not 257 times higher (it was read as 8 bits)."""
+    from PIL import Image
+
+    h = np.array([[0, 100, 200, 250]] * 2, np.uint16)
+    Image.fromarray(h).save(tmp_path / "h.png")
+    (tmp_path / "m.mtl").write_text("newmtl wood\nKd 1 1 1\nbump h.png\n")
+    (tmp_path / "q.obj").write_text(QUAD_OBJ)
+    with pytest.warns(UserWarning, match="bump_depth"):  # (a bare file's heights are not used)
+        m = load_scene(tmp_path / "q.obj").meshes[0]
+    assert m.height_map is not None and np.allclose(m.height_map, h / 65535.0, atol=1e-6), m.height_map
 
 
 @pytest.mark.parametrize("encoding", ["utf-8", "latin-1"])
