@@ -2259,17 +2259,25 @@ def srgb_to_linear(c: np.ndarray) -> np.ndarray:
 
 def _load_envmap(c: _Checker, path: Path) -> np.ndarray:
     try:
-        env = read_radiance(path)
+        return read_envmap(path)
     except ValueError as exc:
         c.fail("sky.envmap", f"{path.name}: {exc}")
+
+
+def read_envmap(path: Path) -> np.ndarray:
+    """An environment map's file (.hdr, .exr, .npy) as (H, 2H, 3) float32 radiance (a fourth
+    channel, alpha, left out); ValueError saying what is wrong with it: unreadable, not H x 2H x 3,
+    empty, negative or not finite. The scene loader's [sky] envmap and a map dropped on the viewer
+    alike."""
+    env = read_radiance(path)
     if env.ndim != 3 or env.shape[2] < 3 or env.shape[1] != 2 * env.shape[0]:
-        c.fail("sky.envmap", f"{path.name}: expected an equirectangular image (height x width = 2 height x 3 "
-                             f"channels), got an array of shape {env.shape}")
+        raise ValueError(f"expected an equirectangular image (height x width = 2 height x 3 channels), got an "
+                         f"array of shape {env.shape}")
     if env.size == 0:
-        c.fail("sky.envmap", f"{path.name}: is empty (shape {env.shape})")
+        raise ValueError(f"is empty (shape {env.shape})")
     env = env[..., :3]
     if not np.all(np.isfinite(env)) or env.min() < 0:
-        c.fail("sky.envmap", f"{path.name}: has negative or non-finite radiance")
+        raise ValueError("has negative or non-finite radiance")
     return np.ascontiguousarray(env)
 
 

@@ -1190,19 +1190,15 @@ class Viewer:
         import dataclasses
 
         from .frame import Frame
-        from .images import read_radiance
         from .lights import extract_sun
-        from .scene import Sky
+        from .scene import Sky, read_envmap
 
         path = Path(path)
         try:
-            try:
-                env = np.asarray(read_radiance(path), np.float32)
+            try:  # (as the scene loader reads a [sky] envmap: a map it refuses is not shown here either)
+                env = read_envmap(path)
             except (OSError, ValueError) as exc:
-                raise UserError(f"{path.name}: not a readable HDR image ({exc})") from None
-            if env.ndim != 3 or env.shape[2] < 3 or min(env.shape[:2]) < 2 or not np.all(np.isfinite(env)):
-                raise UserError(f"{path.name}: not an environment map (H x W x 3 finite values)")
-            env = np.ascontiguousarray(np.maximum(env[..., :3], 0.0))
+                raise UserError(f"{path.name}: {exc}") from None
             old = self.scene.sky
             sun, rest = extract_sun(env, True)
             sky = Sky(None, rest if sun is not None else env, 1.0, old.dome_lights if old is not None else 32, True,

@@ -461,6 +461,11 @@ def test_dropped_hdr_image_becomes_the_sky(worker):
     assert "the sun changed in the panel has no table beside sun_from_envmap" in printed, printed
     is_error, msg, shape = worker["drop_bad_sky"]
     assert is_error and msg.startswith("sky not changed: bad.npy") and shape == [128, 256]
+    # what the scene loader refuses as a [sky] envmap (a map not H x 2H, negative radiance) is
+    # refused here too (it was shown stretched, or clamped at 0)
+    (sq_err, sq_msg, sq_shape), (neg_err, neg_msg, neg_shape) = worker["drop_refused_skies"]
+    assert sq_err and "square.npy: expected an equirectangular image" in sq_msg and sq_shape == [128, 256], sq_msg
+    assert neg_err and "negative.npy: has negative or non-finite radiance" in neg_msg and neg_shape == [128, 256], neg_msg
 
 
 def test_dropped_file_opens_in_the_window(worker):
@@ -1017,6 +1022,12 @@ def _worker(scene_path: str, out_dir: str) -> dict:
         np.save(bad, np.zeros((4, 4), np.float32))
         v.on_drop(win, [str(bad)])
         res["drop_bad_sky"] = [v.message_is_error, v.message, v.scene.sky.envmap.shape[:2]]
+        res["drop_refused_skies"] = []
+        for name, env in (("square.npy", np.ones((4, 4, 3), np.float32)),
+                          ("negative.npy", np.full((2, 4, 3), -0.5, np.float32))):
+            np.save(scene_file.parent / name, env)
+            v.on_drop(win, [str(scene_file.parent / name)])
+            res["drop_refused_skies"].append([v.message_is_error, v.message, v.scene.sky.envmap.shape[:2]])
         v.on_drop(win, [str(scene_file)])  # back to the first scene for what follows
         c = v.controller
 
