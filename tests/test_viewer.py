@@ -471,6 +471,10 @@ def test_dropped_hdr_image_becomes_the_sky(worker):
 def test_dropped_file_opens_in_the_window(worker):
     name, is_error, msg = worker["drop_junk"]
     assert name == "viewer_test" and is_error and msg.startswith("open failed") and "notes.txt" in msg
+    # a JPEG or PNG panorama is said to be no sky (it was "unknown scene type '.jpg'")
+    name, is_error, msg, no_map = worker["drop_ldr_sky"]
+    assert name == "viewer_test" and is_error and no_map, msg
+    assert msg.startswith("sky not changed: sky.jpg: an 8-bit image holds no radiance"), msg
     name, msg, new_controller, cam_err, azimuth, title = worker["drop_other"]
     assert name == "dropped" and msg.startswith("opened other.toml: 2 meshes")
     assert new_controller and cam_err < 1e-9  # the dropped scene's camera
@@ -965,6 +969,12 @@ def _worker(scene_path: str, out_dir: str) -> dict:
         junk.write_text("not a scene")
         v.on_drop(win, [str(junk)])
         res["drop_junk"] = [v.scene.name, v.message_is_error, v.message]
+        from PIL import Image
+
+        photo = scene_file.parent / "sky.jpg"
+        Image.fromarray(np.full((4, 8, 3), 200, np.uint8)).save(photo)
+        v.on_drop(win, [str(photo)])
+        res["drop_ldr_sky"] = [v.scene.name, v.message_is_error, v.message, v.scene.sky.envmap is None]
         v.on_drop(win, [str(other)])
         v.step(dt=0.0)
         res["drop_other"] = [v.scene.name, v.message, c is not v.controller,
