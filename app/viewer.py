@@ -505,6 +505,9 @@ def _file_part(name: str) -> str:
     return "".join(c if c.isalnum() or c in "._-" else "_" for c in name).strip(".") or "scene"
 
 
+LDR_IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".webp", ".bmp", ".tga", ".gif")  # dropped: no sky
+
+
 def _why(exc: BaseException) -> str:
     """A failure in one line: a UserError's own words, else the exception's type and text."""
     return str(exc) if isinstance(exc, UserError) else f"{type(exc).__name__}: {exc}"
@@ -1177,8 +1180,12 @@ class Viewer:
         if paths:
             if len(paths) > 1:
                 self._say(f"{len(paths)} files dropped: opening the first, {Path(paths[0]).name}")
-            if Path(paths[0]).suffix.lower() in HDR_SUFFIXES:
+            suffix = Path(paths[0]).suffix.lower()
+            if suffix in HDR_SUFFIXES:
                 self.use_sky(paths[0])
+            elif suffix in LDR_IMAGE_SUFFIXES:  # (it was "unknown scene type": as if images were not understood)
+                self._say(f"sky not changed: {Path(paths[0]).name}: an 8-bit image holds no radiance: a sky is an "
+                          f"HDR map ({', '.join(HDR_SUFFIXES)})", error=True)
             else:
                 self.open_scene(paths[0])
 
@@ -1190,19 +1197,15 @@ class Viewer:
         import dataclasses
 
         from .frame import Frame
-        from .images import read_radiance
         from .lights import extract_sun
-        from .scene import Sky
+        from .scene import Sky, read_envmap
 
         path = Path(path)
         try:
-            try:
-                env = np.asarray(read_radiance(path), np.float32)
+            try:  # (as the scene loader reads a [sky] envmap: a map it refuses is not shown here either)
+                env = read_envmap(path)
             except (OSError, ValueError) as exc:
-                raise UserError(f"{path.name}: not a readable HDR image ({exc})") from None
-            if env.ndim != 3 or env.shape[2] < 3 or min(env.shape[:2]) < 2 or not np.all(np.isfinite(env)):
-                raise UserError(f"{path.name}: not an environment map (H x W x 3 finite values)")
-            env = np.ascontiguousarray(np.maximum(env[..., :3], 0.0))
+                raise UserError(f"{path.name}: {exc}") from None
             old = self.scene.sky
             sun, rest = extract_sun(env, True)
             sky = Sky(None, rest if sun is not None else env, 1.0, old.dome_lights if old is not None else 32, True,

@@ -461,11 +461,20 @@ def test_dropped_hdr_image_becomes_the_sky(worker):
     assert "the sun changed in the panel has no table beside sun_from_envmap" in printed, printed
     is_error, msg, shape = worker["drop_bad_sky"]
     assert is_error and msg.startswith("sky not changed: bad.npy") and shape == [128, 256]
+    # what the scene loader refuses as a [sky] envmap (a map not H x 2H, negative radiance) is
+    # refused here too (it was shown stretched, or clamped at 0)
+    (sq_err, sq_msg, sq_shape), (neg_err, neg_msg, neg_shape) = worker["drop_refused_skies"]
+    assert sq_err and "square.npy: expected an equirectangular image" in sq_msg and sq_shape == [128, 256], sq_msg
+    assert neg_err and "negative.npy: has negative or non-finite radiance" in neg_msg and neg_shape == [128, 256], neg_msg
 
 
 def test_dropped_file_opens_in_the_window(worker):
     name, is_error, msg = worker["drop_junk"]
     assert name == "viewer_test" and is_error and msg.startswith("open failed") and "notes.txt" in msg
+    # a JPEG or PNG panorama is said to be no sky (it was "unknown scene type '.jpg'")
+    name, is_error, msg, no_map = worker["drop_ldr_sky"]
+    assert name == "viewer_test" and is_error and no_map, msg
+    assert msg.startswith("sky not changed: sky.jpg: an 8-bit image holds no radiance"), msg
     name, msg, new_controller, cam_err, azimuth, title = worker["drop_other"]
     assert name == "dropped" and msg.startswith("opened other.toml: 2 meshes")
     assert new_controller and cam_err < 1e-9  # the dropped scene's camera
@@ -960,6 +969,12 @@ def _worker(scene_path: str, out_dir: str) -> dict:
         junk.write_text("not a scene")
         v.on_drop(win, [str(junk)])
         res["drop_junk"] = [v.scene.name, v.message_is_error, v.message]
+        from PIL import Image
+
+        photo = scene_file.parent / "sky.jpg"
+        Image.fromarray(np.full((4, 8, 3), 200, np.uint8)).save(photo)
+        v.on_drop(win, [str(photo)])
+        res["drop_ldr_sky"] = [v.scene.name, v.message_is_error, v.message, v.scene.sky.envmap is None]
         v.on_drop(win, [str(other)])
         v.step(dt=0.0)
         res["drop_other"] = [v.scene.name, v.message, c is not v.controller,
@@ -1017,6 +1032,12 @@ def _worker(scene_path: str, out_dir: str) -> dict:
         np.save(bad, np.zeros((4, 4), np.float32))
         v.on_drop(win, [str(bad)])
         res["drop_bad_sky"] = [v.message_is_error, v.message, v.scene.sky.envmap.shape[:2]]
+        res["drop_refused_skies"] = []
+        for name, env in (("square.npy", np.ones((4, 4, 3), np.float32)),
+                          ("negative.npy", np.full((2, 4, 3), -0.5, np.float32))):
+            np.save(scene_file.parent / name, env)
+            v.on_drop(win, [str(scene_file.parent / name)])
+            res["drop_refused_skies"].append([v.message_is_error, v.message, v.scene.sky.envmap.shape[:2]])
         v.on_drop(win, [str(scene_file)])  # back to the first scene for what follows
         c = v.controller
 
