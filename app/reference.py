@@ -17,9 +17,11 @@ The conversion follows ARCHITECTURE.md's radiometric conventions, one Mitsuba pl
   2 with `direct_only`.
 
 The background: the renderer shows the sky's radiance wherever no geometry is, below the horizon
-of a hemisphere sky too. So the lighting render hides directly seen emitters, and a second cheap
-render (max_depth 1: camera rays only, every surface black) adds the sky of the whole sphere
-where the camera sees past the geometry.
+of a hemisphere sky too. The lighting render sees the emitters as they light (a hemisphere sky: 0
+below its horizon), and for a hemisphere sky a second cheap render (max_depth 1: camera rays only,
+every surface black, no emitter but the sky's part below the horizon) adds that part where the
+camera sees past the geometry. (Mitsuba's `hide_emitters` is not used for this: it lets camera
+rays pass through area emitters, so an emissive surface would not hide what is behind it.)
 """
 
 from __future__ import annotations
@@ -95,19 +97,30 @@ def bsdf_dict(mesh, black: bool = False) -> dict:
         if mesh.colors is not None:
             warnings.warn(f"mesh {mesh.name!r}: texture and vertex colours; the reference uses the texture only",
                           stacklevel=2)
-        lin = (_srgb_decode(mesh.texture) * albedo).astype(np.float32)
-        refl = {"type": "bitmap", "bitmap": mi.Bitmap(np.ascontiguousarray(lin)), "raw": True,
-                "filter_type": "bilinear", "wrap_mode": "repeat"}
+        refl = bitmap_texture(mi, _srgb_decode(mesh.texture) * albedo, mesh)
     elif mesh.colors is not None:
         refl = {"type": "mesh_attribute", "name": "vertex_albedo"}  # colours x albedo, see mitsuba_mesh
     else:
         refl = {"type": "rgb", "value": [float(a) for a in albedo]}
     bsdf = {"type": "diffuse", "reflectance": refl}
     if mesh.normal_map is not None and mesh.uvs is not None and not black:
-        bsdf = {"type": "normalmap", "bsdf": bsdf, "normalmap": {
-            "type": "bitmap", "bitmap": mi.Bitmap(normal_map_bitmap(mesh.normal_map, mesh.normal_scale)), "raw": True,
-            "filter_type": "bilinear", "wrap_mode": "repeat"}}
+        bsdf = {"type": "normalmap", "bsdf": bsdf,
+                "normalmap": bitmap_texture(mi, normal_map_bitmap(mesh.normal_map, mesh.normal_scale), mesh)}
     return {"type": "twosided", "material": bsdf}
+
+
+def bitmap_texture(mi, img: np.ndarray, mesh) -> dict:
+    """A linear float image as a Mitsuba `bitmap` texture, sampled as the renderer samples the
+    mesh's maps (Mesh.sampler: repeat or clamp to the edge, bilinear or nearest; Mitsuba has one
+    wrap mode for both axes, so a map that repeats along one axis only is repeated, with a warning)."""
+    sampler = mesh.sampler or {}
+    repeat = tuple(sampler.get("repeat", (True, True)))
+    if repeat[0] != repeat[1]:
+        warnings.warn(f"mesh {mesh.name!r}: its texture repeats along one axis and is clamped along the other; "
+                      "the reference repeats it along both", stacklevel=3)
+    return {"type": "bitmap", "bitmap": mi.Bitmap(np.ascontiguousarray(img, np.float32)), "raw": True,
+            "filter_type": "nearest" if sampler.get("nearest") else "bilinear",
+            "wrap_mode": "repeat" if any(repeat) else "clamp"}
 
 
 def normal_map_bitmap(normal_map: np.ndarray, scale: float = 1.0) -> np.ndarray:
@@ -123,24 +136,23 @@ def normal_map_bitmap(normal_map: np.ndarray, scale: float = 1.0) -> np.ndarray:
 
 def mitsuba_mesh(mesh, black: bool = False):
     """An `mi.Mesh` from our world-space arrays; uvs flipped to Mitsuba's v (0 at the image's top
-    row); an emissive mesh (Mesh.emission) is an `area` emitter, black or not (its radiance x
-    its emission texture, if any)."""
+    row); an emissive mesh (Mesh.emission) is an `area` emitter (its radiance x its emission
+    texture, if any); black: no emission and a black BSDF."""
     mi = require_mitsuba()
     props = mi.Properties()
     props["bsdf"] = mi.load_dict(bsdf_dict(mesh, black))
-    if mesh.emission is not None:
+    if mesh.emission is not None and not black:
         p = np.asarray(mesh.positions, np.float64)[mesh.indices]
         area = float(np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1).sum() / 2)
         radiance = {"type": "rgb", "value": _vec(mesh.emission)}
         mean = np.asarray(mesh.emission, np.float64)
         if mesh.emission_texture is not None and mesh.uvs is not None:  # factor x the linear texture
             lin = (_srgb_decode(mesh.emission_texture) * mean).astype(np.float32)
-            radiance = {"type": "bitmap", "bitmap": mi.Bitmap(np.ascontiguousarray(lin)), "raw": True,
-                        "filter_type": "bilinear", "wrap_mode": "repeat"}
+            radiance = bitmap_texture(mi, lin, mesh)
             mean = lin.reshape(-1, 3).mean(axis=0)
         props["emitter"] = mi.load_dict({"type": "area", "radiance": radiance,
                                          "sampling_weight": _weight(np.pi * float(np.sum(mean)) * area)})
-    emissive_texture = mesh.emission is not None and mesh.emission_texture is not None
+    emissive_texture = mesh.emission is not None and mesh.emission_texture is not None and not black
     textured = ((mesh.texture is not None or mesh.normal_map is not None) and not black or emissive_texture) \
         and mesh.uvs is not None
     out = mi.Mesh(mesh.name or "mesh", len(mesh.positions), len(mesh.indices), props,
@@ -196,23 +208,29 @@ def _half_turn(img: np.ndarray) -> np.ndarray:
     return img[:, x0] * (1 - t) + img[:, (x0 + 1) % w] * t
 
 
-def sky_emitter(sky, whole_sphere: bool = False) -> dict | None:
+def sky_emitter(sky, below_horizon: bool = False) -> dict | None:
     """The sky as a Mitsuba emitter: constant or envmap radiance in W/sr/m^2 (the map as its file
-    has it: with its sun, where `sun_from_envmap` took that out as the scene's sun)."""
+    has it: with its sun, where `sun_from_envmap` took that out as the scene's sun); 0 below the
+    horizon of a hemisphere sky. below_horizon: only what a hemisphere sky leaves out there (the
+    background the renderer shows; None for a whole-sphere sky), so that the two add up to the
+    whole sphere's map."""
     mi = require_mitsuba()
-    if sky is None:
+    if sky is None or (below_horizon and not sky.hemisphere):
         return None
-    hemi = sky.hemisphere and not whole_sphere
     if sky.envmap is None:
         rad = np.asarray(sky.radiance, np.float64)
         if not np.any(rad > 0):
             return None
-        if not hemi:
+        if not sky.hemisphere:
             return {"type": "constant", "radiance": {"type": "rgb", "value": [float(x) for x in rad]}}
-        env = np.broadcast_to(rad.astype(np.float32), (ENVMAP_ROWS, 8, 3))
-        return {"type": "envmap", "bitmap": mi.Bitmap(envmap_bitmap(env, True))}
-    env = sky.source_envmap if sky.source_envmap is not None else sky.envmap
-    return {"type": "envmap", "bitmap": mi.Bitmap(envmap_bitmap(env, hemi)), "scale": float(sky.intensity)}
+        env, scale = np.broadcast_to(rad.astype(np.float32), (ENVMAP_ROWS, 8, 3)), 1.0
+    else:
+        env = sky.source_envmap if sky.source_envmap is not None else sky.envmap
+        scale = float(sky.intensity)
+    bitmap = envmap_bitmap(env, sky.hemisphere)
+    if below_horizon:
+        bitmap = np.maximum(envmap_bitmap(env, False) - bitmap, 0.0)
+    return {"type": "envmap", "bitmap": mi.Bitmap(np.ascontiguousarray(bitmap, np.float32)), "scale": scale}
 
 
 def _vec(a) -> list[float]:
@@ -282,7 +300,7 @@ def scene_dict(scene, width: int, height: int, direct_only: bool = False, dome_l
                spp: int = CHUNK_SPP) -> dict:
     """The Mitsuba scene (a dict for mi.load_dict) that lights the scene like the renderer."""
     d = {"type": "scene",
-         "integrator": {"type": "path", "max_depth": 2 if direct_only else 3, "hide_emitters": True},
+         "integrator": {"type": "path", "max_depth": 2 if direct_only else 3},
          "sensor": sensor_dict(scene, width, height, spp)}
     for i, m in enumerate(scene.meshes):
         d[f"mesh_{i:04d}"] = mitsuba_mesh(m)
@@ -291,15 +309,14 @@ def scene_dict(scene, width: int, height: int, direct_only: bool = False, dome_l
 
 
 def background_dict(scene, width: int, height: int, spp: int = CHUNK_SPP) -> dict | None:
-    """Black geometry in front of the whole-sphere sky, camera rays only: the visible background
-    and the emitters seen directly (the main pass hides emitters)."""
-    sky = sky_emitter(scene.sky, whole_sphere=True)
-    if sky is None and not any(m.emission is not None for m in scene.meshes):
+    """Black geometry, emitting nothing, in front of a hemisphere sky's part below the horizon,
+    camera rays only: the background there, which the main pass (its sky 0 below the horizon)
+    leaves out; None without such a part."""
+    sky = sky_emitter(scene.sky, below_horizon=True)
+    if sky is None:
         return None
     d = {"type": "scene", "integrator": {"type": "path", "max_depth": 1},
-         "sensor": sensor_dict(scene, width, height, spp)}
-    if sky is not None:
-        d["sky"] = sky
+         "sensor": sensor_dict(scene, width, height, spp), "sky": sky}
     for i, m in enumerate(scene.meshes):
         d[f"mesh_{i:04d}"] = mitsuba_mesh(m, black=True)
     return d

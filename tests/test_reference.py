@@ -477,3 +477,74 @@ def test_hdri_sun_taken_out_against_mitsuba(render):
     ref = render_reference(scene, W, H, 64, direct_only=True, progress=False)
     ours = supersampled(render, scene, ss=4, indirect=False, ao=False)
     check_close("hdri_sun_extracted_direct", ours, ref, 0.03, 0.09)
+
+
+def test_an_emitter_hides_what_is_behind_it(tmp_path):
+    """A 1 m^2 emitter facing down at 1 m over a sunlit floor, seen from above: its back (black)
+    covers the floor. Mitsuba's hide_emitters let camera rays through area emitters: the floor
+    under it showed (0.31 W/sr/m^2 where the back is 0)."""
+    scene = load_scene(plane_scene(tmp_path, """
+    [[mesh]]
+    primitive = "plane"
+    size = [1.0, 1.0]
+    rotate_deg = [180.0, 0.0, 0.0]
+    translate = [0.0, 1.0, 0.0]
+    emission = [2.0, 2.0, 2.0]
+    albedo = [0.0, 0.0, 0.0]
+    [sun]
+    direction = [0.0, 1.0, 0.0]
+    irradiance = [3.0, 3.0, 3.0]
+    """))
+    ref = render_reference(scene, 32, 24, 16, direct_only=True, progress=False)
+    # the camera 6 m up, fov 40: the quad at 5 m spans 1 / (2 x 5 tan 20) of the height, 6.6 px
+    assert np.abs(ref[10:14, 14:18]).max() < 1e-6, ref[10:14, 14:18, 0]
+    assert ref[1, 1, 0] == pytest.approx(0.5 / math.pi * 3.0 + 0.0, rel=0.05)  # the floor: sun (+ a little emitter)
+
+
+@pytest.mark.parametrize("hemisphere", [True, False])
+def test_the_background_is_the_sky_above_and_below_the_horizon(tmp_path, hemisphere):
+    """The renderer shows the sky's radiance wherever no geometry is, below a hemisphere sky's
+    horizon too: a camera looking at the horizon sees L everywhere."""
+    L = [0.2, 0.3, 0.4]
+    scene = load_scene(write_scene(tmp_path, f"""
+    name = "bg"
+    [camera]
+    position = [0.0, 0.0, 0.0]
+    target = [1.0, 0.0, 0.0]
+    up = [0.0, 1.0, 0.0]
+    fov_y = 60.0
+    [[mesh]]
+    primitive = "plane"
+    size = [1.0, 1.0]
+    translate = [0.0, 0.0, 50.0]
+    [sky]
+    radiance = {L}
+    hemisphere = {str(hemisphere).lower()}
+    """))
+    ref = render_reference(scene, 32, 24, 16, direct_only=True, progress=False)
+    assert np.allclose(ref, L, rtol=1e-3), (ref[:, :, 0].min(), ref[:, :, 0].max())
+
+
+@pytest.mark.parametrize("repeat", [True, False])
+def test_texture_sampler_clamps_and_filters_as_the_renderers(tmp_path, render, repeat):
+    """A 2 x 2 texel map (one column red, one grey) on a plane whose uvs run 0..2, under a sun,
+    against the renderer: repeated (red, grey, red, grey across the plane) or clamped to the edge
+    (a glTF sampler's CLAMP_TO_EDGE, MTL -clamp on: red, then grey to the far edge), nearest
+    filtering (hard texel edges). The reference always repeated and filtered bilinearly."""
+    import dataclasses
+
+    from PIL import Image
+
+    Image.fromarray(np.array([[[255, 0, 0], [128, 128, 128]]] * 2, np.uint8)).save(tmp_path / "tex.png")
+    scene = load_scene(plane_scene(tmp_path, 'texture = "tex.png"\nuv_scale = [2.0, 2.0]\n'
+                                   '[sun]\ndirection = [0.0, 1.0, 0.0]\nirradiance = [3.0, 3.0, 3.0]\n'))
+    mesh = scene.meshes[0]
+    assert mesh.texture is not None and float(mesh.uvs.max()) == pytest.approx(2.0)
+    scene.meshes[0] = dataclasses.replace(mesh, sampler={"repeat": (repeat, repeat), "nearest": True})
+    ref = render_reference(scene, 64, 48, 4, direct_only=True, progress=False)
+    ours = render(scene, width=64, height=48, indirect=False, ao=False).hdr()
+    for img in (ref, ours):
+        red = img[..., 1] < 0.01 * img[..., 0]
+        grey = np.abs(img[..., 1] / np.maximum(img[..., 0], 1e-9) - 1) < 1e-3
+        assert red.mean() == pytest.approx((ours[..., 1] < 0.01 * ours[..., 0]).mean(), abs=0.04), red.mean()
+        assert (~(red | grey)).mean() < 0.1  # blends only in the pixels across a texel's edge (bilinear: everywhere)
