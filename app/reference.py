@@ -6,7 +6,10 @@ The conversion follows ARCHITECTURE.md's radiometric conventions, one Mitsuba pl
   pixel filter; Mitsuba's film is top row first like our HDR arrays.
 - meshes: `mi.Mesh` objects from the world-space arrays (positions, normals, faces, uvs) with a
   `twosided` `diffuse` BSDF (the G-buffer turns every normal toward the viewer); the albedo, times
-  the base-colour texture decoded from sRGB to linear, or times the vertex colours.
+  the base-colour texture decoded from sRGB to linear, or times the vertex colours; the maps
+  sampled as the mesh's sampler says (repeat or clamp, bilinear or nearest); a normal map through
+  `normalmap` (Y turned for mirrored uvs); an occlusion map left out, with a warning (the path
+  tracer's geometry occludes its indirect light).
 - sun: `directional` with the same `irradiance`; its `direction` is minus ours (Mitsuba's points
   the way the light travels, ours toward the light).
 - sky: `constant` (uniform, whole sphere) or `envmap` of the same radiance, the envmap laid out
@@ -48,7 +51,12 @@ def require_mitsuba():
     except ImportError:
         raise UserError(f"radiance reference needs Mitsuba 3: {INSTALL_HINT}") from None
     if mi.variant() != VARIANT:
-        mi.set_variant(VARIANT)
+        try:
+            mi.set_variant(VARIANT)
+        except ImportError:  # a Mitsuba build without it: "Requested an unsupported variant ..."
+            have = ", ".join(mi.variants()) or "none"
+            raise UserError(f"radiance reference needs Mitsuba 3's {VARIANT} variant, which this Mitsuba "
+                            f"{getattr(mi, '__version__', '')} lacks (it has: {have}): {INSTALL_HINT}") from None
     return mi
 
 
@@ -104,8 +112,12 @@ def bsdf_dict(mesh, black: bool = False) -> dict:
         refl = {"type": "rgb", "value": [float(a) for a in albedo]}
     bsdf = {"type": "diffuse", "reflectance": refl}
     if mesh.normal_map is not None and mesh.uvs is not None and not black:
-        bsdf = {"type": "normalmap", "bsdf": bsdf,
-                "normalmap": bitmap_texture(mi, normal_map_bitmap(mesh.normal_map, mesh.normal_scale), mesh)}
+        w = np.sign(np.asarray(mesh.tangents, np.float64)[:, 3]) if mesh.tangents is not None else np.ones(1)
+        if np.any(w < 0) and np.any(w > 0):
+            warnings.warn(f"mesh {mesh.name!r}: its uvs are mirrored in part (tangents' w both +1 and -1); the "
+                          "reference's normal map takes them all as not mirrored", stacklevel=2)
+        bsdf = {"type": "normalmap", "bsdf": bsdf, "normalmap": bitmap_texture(
+            mi, normal_map_bitmap(mesh.normal_map, mesh.normal_scale, mirrored=bool(np.all(w < 0))), mesh)}
     return {"type": "twosided", "material": bsdf}
 
 
@@ -123,13 +135,15 @@ def bitmap_texture(mi, img: np.ndarray, mesh) -> dict:
             "wrap_mode": "repeat" if any(repeat) else "clamp"}
 
 
-def normal_map_bitmap(normal_map: np.ndarray, scale: float = 1.0) -> np.ndarray:
+def normal_map_bitmap(normal_map: np.ndarray, scale: float = 1.0, mirrored: bool = False) -> np.ndarray:
     """Our 8-bit tangent-space normal map as the float image Mitsuba's `normalmap` reads (it
     decodes x 2 - 1 and normalises), with the scale applied to X and Y first as our shader does.
-    Mitsuba takes the tangent along dP/du and the bitangent as n x tangent: a mirrored uv layout
-    (tangent w = -1) would have its Y the other way round there."""
+    Mitsuba takes the tangent along dP/du and the bitangent as n x tangent: for a mirrored uv
+    layout (tangent w = -1, our bitangent -n x tangent) Y is turned the other way round."""
     m = np.asarray(normal_map, np.float64)[..., :3] / 255.0 * 2.0 - 1.0
     m[..., :2] *= scale
+    if mirrored:
+        m[..., 1] *= -1.0
     m /= np.maximum(np.linalg.norm(m, axis=-1, keepdims=True), 1e-12)
     return np.ascontiguousarray((m * 0.5 + 0.5).astype(np.float32))
 
@@ -304,6 +318,11 @@ def scene_dict(scene, width: int, height: int, direct_only: bool = False, dome_l
          "sensor": sensor_dict(scene, width, height, spp)}
     for i, m in enumerate(scene.meshes):
         d[f"mesh_{i:04d}"] = mitsuba_mesh(m)
+    baked = [m.name for m in scene.meshes if m.occlusion is not None]
+    if baked:  # the renderer darkens the indirect light with it; the path tracer's geometry occludes it
+        warnings.warn(f"reference: the occlusion map of mesh {baked[0]!r} ({len(baked)} mesh{'es' if len(baked) > 1 else ''} "
+                      "with one) is left out: the path tracer's indirect light is occluded by the geometry itself",
+                      stacklevel=2)
     d.update(emitter_dicts(scene, dome_lights))
     return d
 

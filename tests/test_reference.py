@@ -249,6 +249,25 @@ def test_missing_mitsuba_is_a_user_error(monkeypatch):
         require_mitsuba()
 
 
+def test_a_mitsuba_without_the_variant_is_one_line(tmp_path, monkeypatch, capsys):
+    """A Mitsuba build without scalar_rgb: set_variant's ImportError was a traceback (exit 1)."""
+    import types
+
+    from app.cli import main
+
+    def set_variant(name):
+        raise ImportError(f'Requested an unsupported variant "{name}".')
+
+    fake = types.SimpleNamespace(__version__="3.9.1", variant=lambda: None, variants=lambda: ["llvm_ad_rgb"],
+                                 set_variant=set_variant)
+    monkeypatch.setitem(sys.modules, "mitsuba", fake)
+    out = tmp_path / "ref.npy"
+    assert main(["reference", "cornell", "--out", str(out), "--spp", "1", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "scalar_rgb variant" in err and "llvm_ad_rgb" in err, err
+    assert not out.exists()
+
+
 def test_reference_command(tmp_path, capsys):
     from app import images
     from app.cli import main
@@ -398,9 +417,12 @@ def test_vertex_colours_multiply_the_albedo(tmp_path, render):
     assert np.allclose(ours, want, rtol=1e-2), ours.reshape(-1, 3).mean(axis=0)
 
 
-def test_normal_map_against_mitsuba(tmp_path, render):
+@pytest.mark.parametrize("mirrored", [False, True])
+def test_normal_map_against_mitsuba(tmp_path, render, mirrored):
     """A floor whose normal map tilts one half toward +u and the other toward +v, under a sun
-    from a diagonal, against Mitsuba's `normalmap`: both halves' shading, direct only."""
+    from a diagonal, against Mitsuba's `normalmap`: both halves' shading, direct only. Mirrored:
+    u along -x (tangents' w = -1); Mitsuba's bitangent is n x dP/du whatever the uvs' handedness,
+    so its +v half was tilted toward +z instead of -z (0.893 of E instead of 0.493)."""
     import trimesh
     from PIL import Image
 
@@ -409,7 +431,7 @@ def test_normal_map_against_mitsuba(tmp_path, render):
     tex[:, 4:] = (128, 191, 238)  # right half: toward +v
     mat = trimesh.visual.material.PBRMaterial(name="floor", baseColorFactor=[0.5, 0.5, 0.5, 1.0],
                                               normalTexture=Image.fromarray(tex))
-    quad_glb(tmp_path / "f.glb", 4.0, mat)
+    quad_glb(tmp_path / "f.glb", 4.0, mat, uv=np.array([[1, 0], [0, 0], [0, 1], [1, 1]], float) if mirrored else None)
     scene = load_scene(write_scene(tmp_path, 'name = "normal map"\n' + TOP_DOWN_CAMERA + """
     [[mesh]]
     file = "f.glb"
@@ -418,12 +440,16 @@ def test_normal_map_against_mitsuba(tmp_path, render):
     irradiance = [3.0, 3.0, 3.0]
     """))
     assert scene.meshes[0].normal_map is not None
+    assert np.all(scene.meshes[0].tangents[:, 3] == (-1.0 if mirrored else 1.0))
     ref = render_reference(scene, W, H, 16, direct_only=True, progress=False)
     ours = supersampled(render, scene, ss=2, indirect=False, ao=False)
     check_close("normal_map_direct", ours, ref, 0.02, 0.05)
     # each half against the plane's E cos with its tilted normal (tangent +x, bitangent -z)
     s = np.array([-0.45, 0.8, 0.4]) / np.linalg.norm([-0.45, 0.8, 0.4])
-    for cols, n in ((slice(8, 56), [0.5, 0.866, 0.0]), (slice(72, 120), [0.0, 0.866, -0.5])):
+    halves = ((slice(8, 56), [0.5, 0.866, 0.0]), (slice(72, 120), [0.0, 0.866, -0.5]))
+    if mirrored:  # the small u (toward +u: -x) on the right
+        halves = ((slice(72, 120), [-0.5, 0.866, 0.0]), (slice(8, 56), [0.0, 0.866, -0.5]))
+    for cols, n in halves:
         want = 0.5 / math.pi * 3.0 * max(float(np.dot(n, s)), 0.0)
         for img in (ours, ref):
             assert np.median(img[8:-8, cols, 0]) == pytest.approx(want, rel=0.02)
@@ -548,3 +574,16 @@ def test_texture_sampler_clamps_and_filters_as_the_renderers(tmp_path, render, r
         grey = np.abs(img[..., 1] / np.maximum(img[..., 0], 1e-9) - 1) < 1e-3
         assert red.mean() == pytest.approx((ours[..., 1] < 0.01 * ours[..., 0]).mean(), abs=0.04), red.mean()
         assert (~(red | grey)).mean() < 0.1  # blends only in the pixels across a texel's edge (bilinear: everywhere)
+
+
+def test_a_left_out_occlusion_map_is_named(tmp_path):
+    """A glTF occlusionTexture (the renderer darkens the mesh's indirect light with it) has no
+    Mitsuba counterpart: it was dropped in silence; now a warning names it."""
+    import dataclasses
+
+    from app.reference import scene_dict
+
+    scene = load_scene(plane_scene(tmp_path, "[sun]\ndirection = [0.0, 1.0, 0.0]\nirradiance = [1.0, 1.0, 1.0]\n"))
+    scene.meshes[0] = dataclasses.replace(scene.meshes[0], name="floor", occlusion=np.full((4, 4), 128, np.uint8))
+    with pytest.warns(UserWarning, match="the occlusion map of mesh 'floor' .* is left out"):
+        scene_dict(scene, 32, 24)
