@@ -56,9 +56,12 @@ def worst_share(a: np.ndarray, b: np.ndarray, n: int) -> float:
 
 
 def shared_exposure(reference: np.ndarray) -> float:
-    """The automatic exposure of `images.display` for the reference (log-average luminance to 0.18)."""
-    lum = np.asarray(reference, np.float64)[..., :3] @ np.array([0.2126, 0.7152, 0.0722])
-    return float(0.18 / np.exp(np.mean(np.log(np.maximum(lum, 1e-6)))))
+    """The automatic exposure of `images.display` for the reference: the log-average luminance of
+    its lit pixels, each floored at 2% of their mean, to 0.18 (`images.exposure_from_luminance`)."""
+    from .images import LUMA_709, exposure_from_luminance
+
+    lum = np.asarray(reference, np.float64)[..., :3] @ LUMA_709
+    return float(exposure_from_luminance(lum[lum > 0]))
 
 
 def to_display(img: np.ndarray, hdr: bool, exposure: float) -> np.ndarray:

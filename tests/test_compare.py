@@ -56,6 +56,19 @@ def test_both_images_are_shown_at_the_references_exposure():
     assert m["flip"] == pytest.approx(want) and want > 0.05
 
 
+def test_the_exposure_is_the_displays_for_a_reference_with_black_pixels():
+    """A reference half black (a shadow, no sky) and half 0.5: display() exposes it by its lit
+    pixels (0.36); compare took the log-average over every pixel with each floored at 1e-6 (254.6),
+    which saturated both images to white: a copy 10% brighter had FLIP 0."""
+    from app.metrics import shared_exposure
+
+    ref = np.full((32, 32, 3), 0.5, np.float32)
+    ref[:, :16] = 0.0
+    assert shared_exposure(ref) == pytest.approx(0.36)
+    assert np.array_equal(to_display(ref, True, shared_exposure(ref)), images.display(ref) / np.float32(255.0))
+    assert compare(1.1 * ref, ref)["flip"] > 0.02
+
+
 def test_flip_grows_with_the_difference():
     b = _image()
     small = compare(b * 1.05, b)["flip"]
