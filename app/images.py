@@ -243,9 +243,8 @@ def write_rgbe(path, img: np.ndarray) -> None:
 
 
 def read_image(path) -> np.ndarray:
-    """Linear radiance (.npy, .exr, .hdr) as float32, or an 8-bit (or 16-bit grey) image as
-    float32 in [0, 1] (still sRGB-encoded); (H, W, 3), grey repeated in each channel and
-    alpha left out."""
+    """Linear radiance (.npy, .exr, .hdr) as float32, or an 8- or 16-bit image as float32 in
+    [0, 1] (still sRGB-encoded); (H, W, 3), grey repeated in each channel and alpha left out."""
     p = Path(path)
     if not p.is_file():
         raise UserError(f"{path}: file not found")
@@ -257,6 +256,9 @@ def read_image(path) -> np.ndarray:
         if a.ndim == 3 and a.shape[2] == 1:  # grey (a 2-D .npy, an EXR's Y alone): as grey PNGs are
             return np.repeat(a, 3, axis=2)
         return a[..., :3]
+    deep = _png16_colour(p)
+    if deep is not None:
+        return deep
     try:
         with Image.open(p) as im:
             if im.mode.startswith("I;16") or (im.mode == "I" and im.format == "PNG"):
@@ -266,6 +268,33 @@ def read_image(path) -> np.ndarray:
             return np.asarray(im.convert("RGB"), np.float32) / 255.0
     except Exception as exc:
         raise UserError(f"{path}: not a readable image ({exc})") from None
+
+
+def _png16_colour(p: Path) -> np.ndarray | None:
+    """A 16-bit PNG with colour or alpha (RGB, RGBA, grey + alpha) as (H, W, 3) float32 in [0, 1],
+    alpha left out; None for any other file. Pillow has no 16-bit modes with more than one channel
+    and keeps the high byte of each value (1000 of 65535 read as 3 of 255: 0.0118 for 0.0153), so
+    these are read with Mitsuba's PNG reader (`radiance compare`'s FLIP needs the same extra),
+    without it at Pillow's 8 bits, with a warning."""
+    with open(p, "rb") as f:
+        head = f.read(26)
+    if len(head) < 26 or head[:8] != b"\x89PNG\r\n\x1a\n" or head[24] != 16 or head[25] not in (2, 4, 6):
+        return None
+    try:
+        import mitsuba as mi
+    except ImportError:
+        import warnings
+
+        warnings.warn(f"{p}: a 16-bit PNG read at 8 bits (Pillow); with Mitsuba installed it is read at 16",
+                      stacklevel=3)
+        return None
+    if mi.variant() is None:
+        mi.set_variant(*[v for v in mi.variants() if v.startswith("scalar")][:1] or mi.variants()[:1])
+    try:
+        a = np.array(mi.Bitmap(str(p)), np.float32) / 65535.0
+    except Exception as exc:
+        raise UserError(f"{p}: not a readable image ({exc})") from None
+    return np.repeat(a[..., :1], 3, axis=2) if head[25] == 4 else np.ascontiguousarray(a[..., :3])
 
 
 LUMENS_PER_WATT = 683.0  # photometric <-> radiometric: lm/W at 555 nm (Blender's glTF exporter uses it too)

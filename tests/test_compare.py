@@ -238,3 +238,33 @@ def test_a_grey_npy_is_compared_as_grey(tmp_path, capsys):
     np.save(tmp_path / "two.npy", np.stack([grey, grey], axis=2))
     assert main(["compare", str(tmp_path / "two.npy"), str(tmp_path / "rgb.npy")]) == 2
     assert "got shape (48, 64, 2)" in capsys.readouterr().err
+
+
+def _png16(path, arr: np.ndarray, colour_type: int) -> None:
+    """A 16-bit PNG of (H, W, C) uint16 values written by hand (Pillow writes no 16-bit colour)."""
+    import struct
+    import zlib
+
+    h, w = arr.shape[:2]
+    raw = b"".join(b"\x00" + arr[y].astype(">u2").tobytes() for y in range(h))
+
+    def chunk(kind, data):
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+
+    path.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 16, colour_type, 0, 0, 0))
+                     + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b""))
+
+
+@pytest.mark.parametrize("colour_type, channels", [(2, 3), (6, 4), (4, 2)])
+def test_a_16_bit_colour_png_is_read_at_16_bits(tmp_path, colour_type, channels):
+    """16-bit RGB, RGBA and grey + alpha PNGs: Pillow kept each value's high byte (1000 / 65535 =
+    0.0153 read as 3 / 255 = 0.0118, 32768 as 0.50196); now every bit, alpha left out."""
+    pytest.importorskip("mitsuba")
+    rng = np.random.default_rng(1)
+    vals = rng.integers(0, 65536, (12, 16, channels)).astype(np.uint16)
+    vals[0, 0, :] = 1000
+    _png16(tmp_path / "a.png", vals, colour_type)
+    want = vals.astype(np.float32) / 65535.0
+    want = np.repeat(want[..., :1], 3, axis=2) if channels == 2 else want[..., :3]
+    img = images.read_image(tmp_path / "a.png")
+    assert img.shape == (12, 16, 3) and np.allclose(img, want, atol=1e-7), (img[0, 0], want[0, 0])
