@@ -470,7 +470,8 @@ def test_samples_against_mitsuba(render):
     """capture --samples 16 on cornell, direct light (sun + 16 dome lights), as captured at
     128x96: the averaged sub-pixel offsets anti-alias and the turned dome lights soften their
     banding, FLIP 0.155 -> 0.057 when this test was written (the supersampled comparisons above
-    take 8x8 = 64 samples a pixel for 0.022)."""
+    take 8x8 = 64 samples a pixel for 0.022); 0.117 -> 0.031 at display()'s exposure, which leaves
+    out the black pixels compare's exposure once counted."""
     from app.capture import render_samples
 
     scene = load_scene("cornell")
@@ -478,7 +479,7 @@ def test_samples_against_mitsuba(render):
     single = render(scene, width=W, height=H, indirect=False, ao=False).hdr()
     avg = render_samples(render(scene, frames=0, width=W, height=H, indirect=False, ao=False), 16)
     m1 = compare(single, ref)
-    assert m1["flip"] > 0.12, describe(m1)
+    assert m1["flip"] > 0.1, describe(m1)
     check_close("samples_16_direct", avg, ref, 0.01, 0.07)
 
 
