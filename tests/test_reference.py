@@ -249,6 +249,25 @@ def test_missing_mitsuba_is_a_user_error(monkeypatch):
         require_mitsuba()
 
 
+def test_a_mitsuba_without_the_variant_is_one_line(tmp_path, monkeypatch, capsys):
+    """A Mitsuba build without scalar_rgb: set_variant's ImportError was a traceback (exit 1)."""
+    import types
+
+    from app.cli import main
+
+    def set_variant(name):
+        raise ImportError(f'Requested an unsupported variant "{name}".')
+
+    fake = types.SimpleNamespace(__version__="3.9.1", variant=lambda: None, variants=lambda: ["llvm_ad_rgb"],
+                                 set_variant=set_variant)
+    monkeypatch.setitem(sys.modules, "mitsuba", fake)
+    out = tmp_path / "ref.npy"
+    assert main(["reference", "cornell", "--out", str(out), "--spp", "1", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "scalar_rgb variant" in err and "llvm_ad_rgb" in err, err
+    assert not out.exists()
+
+
 def test_reference_command(tmp_path, capsys):
     from app import images
     from app.cli import main
@@ -398,9 +417,12 @@ def test_vertex_colours_multiply_the_albedo(tmp_path, render):
     assert np.allclose(ours, want, rtol=1e-2), ours.reshape(-1, 3).mean(axis=0)
 
 
-def test_normal_map_against_mitsuba(tmp_path, render):
+@pytest.mark.parametrize("mirrored", [False, True])
+def test_normal_map_against_mitsuba(tmp_path, render, mirrored):
     """A floor whose normal map tilts one half toward +u and the other toward +v, under a sun
-    from a diagonal, against Mitsuba's `normalmap`: both halves' shading, direct only."""
+    from a diagonal, against Mitsuba's `normalmap`: both halves' shading, direct only. Mirrored:
+    u along -x (tangents' w = -1); Mitsuba's bitangent is n x dP/du whatever the uvs' handedness,
+    so its +v half was tilted toward +z instead of -z (0.893 of E instead of 0.493)."""
     import trimesh
     from PIL import Image
 
@@ -409,7 +431,7 @@ def test_normal_map_against_mitsuba(tmp_path, render):
     tex[:, 4:] = (128, 191, 238)  # right half: toward +v
     mat = trimesh.visual.material.PBRMaterial(name="floor", baseColorFactor=[0.5, 0.5, 0.5, 1.0],
                                               normalTexture=Image.fromarray(tex))
-    quad_glb(tmp_path / "f.glb", 4.0, mat)
+    quad_glb(tmp_path / "f.glb", 4.0, mat, uv=np.array([[1, 0], [0, 0], [0, 1], [1, 1]], float) if mirrored else None)
     scene = load_scene(write_scene(tmp_path, 'name = "normal map"\n' + TOP_DOWN_CAMERA + """
     [[mesh]]
     file = "f.glb"
@@ -418,12 +440,16 @@ def test_normal_map_against_mitsuba(tmp_path, render):
     irradiance = [3.0, 3.0, 3.0]
     """))
     assert scene.meshes[0].normal_map is not None
+    assert np.all(scene.meshes[0].tangents[:, 3] == (-1.0 if mirrored else 1.0))
     ref = render_reference(scene, W, H, 16, direct_only=True, progress=False)
     ours = supersampled(render, scene, ss=2, indirect=False, ao=False)
     check_close("normal_map_direct", ours, ref, 0.02, 0.05)
     # each half against the plane's E cos with its tilted normal (tangent +x, bitangent -z)
     s = np.array([-0.45, 0.8, 0.4]) / np.linalg.norm([-0.45, 0.8, 0.4])
-    for cols, n in ((slice(8, 56), [0.5, 0.866, 0.0]), (slice(72, 120), [0.0, 0.866, -0.5])):
+    halves = ((slice(8, 56), [0.5, 0.866, 0.0]), (slice(72, 120), [0.0, 0.866, -0.5]))
+    if mirrored:  # the small u (toward +u: -x) on the right
+        halves = ((slice(72, 120), [-0.5, 0.866, 0.0]), (slice(8, 56), [0.0, 0.866, -0.5]))
+    for cols, n in halves:
         want = 0.5 / math.pi * 3.0 * max(float(np.dot(n, s)), 0.0)
         for img in (ours, ref):
             assert np.median(img[8:-8, cols, 0]) == pytest.approx(want, rel=0.02)
@@ -444,7 +470,8 @@ def test_samples_against_mitsuba(render):
     """capture --samples 16 on cornell, direct light (sun + 16 dome lights), as captured at
     128x96: the averaged sub-pixel offsets anti-alias and the turned dome lights soften their
     banding, FLIP 0.155 -> 0.057 when this test was written (the supersampled comparisons above
-    take 8x8 = 64 samples a pixel for 0.022)."""
+    take 8x8 = 64 samples a pixel for 0.022); 0.117 -> 0.031 at display()'s exposure, which leaves
+    out the black pixels compare's exposure once counted."""
     from app.capture import render_samples
 
     scene = load_scene("cornell")
@@ -452,7 +479,7 @@ def test_samples_against_mitsuba(render):
     single = render(scene, width=W, height=H, indirect=False, ao=False).hdr()
     avg = render_samples(render(scene, frames=0, width=W, height=H, indirect=False, ao=False), 16)
     m1 = compare(single, ref)
-    assert m1["flip"] > 0.12, describe(m1)
+    assert m1["flip"] > 0.1, describe(m1)
     check_close("samples_16_direct", avg, ref, 0.01, 0.07)
 
 
@@ -477,3 +504,87 @@ def test_hdri_sun_taken_out_against_mitsuba(render):
     ref = render_reference(scene, W, H, 64, direct_only=True, progress=False)
     ours = supersampled(render, scene, ss=4, indirect=False, ao=False)
     check_close("hdri_sun_extracted_direct", ours, ref, 0.03, 0.09)
+
+
+def test_an_emitter_hides_what_is_behind_it(tmp_path):
+    """A 1 m^2 emitter facing down at 1 m over a sunlit floor, seen from above: its back (black)
+    covers the floor. Mitsuba's hide_emitters let camera rays through area emitters: the floor
+    under it showed (0.31 W/sr/m^2 where the back is 0)."""
+    scene = load_scene(plane_scene(tmp_path, """
+    [[mesh]]
+    primitive = "plane"
+    size = [1.0, 1.0]
+    rotate_deg = [180.0, 0.0, 0.0]
+    translate = [0.0, 1.0, 0.0]
+    emission = [2.0, 2.0, 2.0]
+    albedo = [0.0, 0.0, 0.0]
+    [sun]
+    direction = [0.0, 1.0, 0.0]
+    irradiance = [3.0, 3.0, 3.0]
+    """))
+    ref = render_reference(scene, 32, 24, 16, direct_only=True, progress=False)
+    # the camera 6 m up, fov 40: the quad at 5 m spans 1 / (2 x 5 tan 20) of the height, 6.6 px
+    assert np.abs(ref[10:14, 14:18]).max() < 1e-6, ref[10:14, 14:18, 0]
+    assert ref[1, 1, 0] == pytest.approx(0.5 / math.pi * 3.0 + 0.0, rel=0.05)  # the floor: sun (+ a little emitter)
+
+
+@pytest.mark.parametrize("hemisphere", [True, False])
+def test_the_background_is_the_sky_above_and_below_the_horizon(tmp_path, hemisphere):
+    """The renderer shows the sky's radiance wherever no geometry is, below a hemisphere sky's
+    horizon too: a camera looking at the horizon sees L everywhere."""
+    L = [0.2, 0.3, 0.4]
+    scene = load_scene(write_scene(tmp_path, f"""
+    name = "bg"
+    [camera]
+    position = [0.0, 0.0, 0.0]
+    target = [1.0, 0.0, 0.0]
+    up = [0.0, 1.0, 0.0]
+    fov_y = 60.0
+    [[mesh]]
+    primitive = "plane"
+    size = [1.0, 1.0]
+    translate = [0.0, 0.0, 50.0]
+    [sky]
+    radiance = {L}
+    hemisphere = {str(hemisphere).lower()}
+    """))
+    ref = render_reference(scene, 32, 24, 16, direct_only=True, progress=False)
+    assert np.allclose(ref, L, rtol=1e-3), (ref[:, :, 0].min(), ref[:, :, 0].max())
+
+
+@pytest.mark.parametrize("repeat", [True, False])
+def test_texture_sampler_clamps_and_filters_as_the_renderers(tmp_path, render, repeat):
+    """A 2 x 2 texel map (one column red, one grey) on a plane whose uvs run 0..2, under a sun,
+    against the renderer: repeated (red, grey, red, grey across the plane) or clamped to the edge
+    (a glTF sampler's CLAMP_TO_EDGE, MTL -clamp on: red, then grey to the far edge), nearest
+    filtering (hard texel edges). The reference always repeated and filtered bilinearly."""
+    import dataclasses
+
+    from PIL import Image
+
+    Image.fromarray(np.array([[[255, 0, 0], [128, 128, 128]]] * 2, np.uint8)).save(tmp_path / "tex.png")
+    scene = load_scene(plane_scene(tmp_path, 'texture = "tex.png"\nuv_scale = [2.0, 2.0]\n'
+                                   '[sun]\ndirection = [0.0, 1.0, 0.0]\nirradiance = [3.0, 3.0, 3.0]\n'))
+    mesh = scene.meshes[0]
+    assert mesh.texture is not None and float(mesh.uvs.max()) == pytest.approx(2.0)
+    scene.meshes[0] = dataclasses.replace(mesh, sampler={"repeat": (repeat, repeat), "nearest": True})
+    ref = render_reference(scene, 64, 48, 4, direct_only=True, progress=False)
+    ours = render(scene, width=64, height=48, indirect=False, ao=False).hdr()
+    for img in (ref, ours):
+        red = img[..., 1] < 0.01 * img[..., 0]
+        grey = np.abs(img[..., 1] / np.maximum(img[..., 0], 1e-9) - 1) < 1e-3
+        assert red.mean() == pytest.approx((ours[..., 1] < 0.01 * ours[..., 0]).mean(), abs=0.04), red.mean()
+        assert (~(red | grey)).mean() < 0.1  # blends only in the pixels across a texel's edge (bilinear: everywhere)
+
+
+def test_a_left_out_occlusion_map_is_named(tmp_path):
+    """A glTF occlusionTexture (the renderer darkens the mesh's indirect light with it) has no
+    Mitsuba counterpart: it was dropped in silence; now a warning names it."""
+    import dataclasses
+
+    from app.reference import scene_dict
+
+    scene = load_scene(plane_scene(tmp_path, "[sun]\ndirection = [0.0, 1.0, 0.0]\nirradiance = [1.0, 1.0, 1.0]\n"))
+    scene.meshes[0] = dataclasses.replace(scene.meshes[0], name="floor", occlusion=np.full((4, 4), 128, np.uint8))
+    with pytest.warns(UserWarning, match="the occlusion map of mesh 'floor' .* is left out"):
+        scene_dict(scene, 32, 24)
