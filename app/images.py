@@ -30,6 +30,8 @@ def write_npy(path, arr: np.ndarray) -> None:
             fh.write(buf.getbuffer())
 
 
+FLOAT32_MAX = float(np.finfo(np.float32).max)  # radiance and scene values go to the GPU as float32
+
 # Linear radiance files: float32 .npy (H, W, 3), OpenEXR (32-bit float R, G, B; ZIP), RGBE .hdr
 HDR_SUFFIXES = (".npy", ".exr", ".hdr")
 
@@ -73,6 +75,14 @@ def read_radiance(path) -> np.ndarray:
             a = np.load(path)
         except Exception as exc:
             raise ValueError(f"not a readable .npy ({exc})") from None
+        if a.dtype.kind not in "biuf":  # (complex and structured arrays were cast without a word)
+            raise ValueError(f"holds {a.dtype} values, not real numbers")
+        if a.dtype.kind == "f" and a.dtype.itemsize > 4 and a.size:
+            wide = np.where(np.isfinite(a), a, 0.0)
+            v = float(wide.flat[np.argmax(np.abs(wide))])
+            if abs(v) > FLOAT32_MAX:  # (the cast made it inf, called "non-finite" as if the file held one)
+                raise ValueError(f"has a value {v:g}, beyond float32's range (+-{FLOAT32_MAX:.3g}), the "
+                                 "precision radiance is computed in")
         if a.ndim == 2:
             a = a[..., None]
         return np.asarray(a, np.float32)

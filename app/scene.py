@@ -21,10 +21,9 @@ from . import SCENE_DIR
 from . import gltf, maps
 from .camera import FOV_DEG, up_along_view
 from .errors import SceneError
-from .images import LUMA_709, LUMENS_PER_WATT, read_radiance, wide_grey
+from .images import FLOAT32_MAX, LUMA_709, LUMENS_PER_WATT, read_radiance, wide_grey
 
 MESH_SUFFIXES = (".glb", ".gltf", ".obj", ".ply", ".stl", ".off")
-FLOAT32_MAX = float(np.finfo(np.float32).max)  # scene values and vertices go to the GPU as float32
 DEFAULT_ALBEDO = (0.8, 0.8, 0.8)  # a surface without a material
 
 
@@ -2248,6 +2247,7 @@ def pixels(img, mode: str) -> np.ndarray:
     return np.asarray(img.convert(mode), np.uint8)
 
 
+
 def srgb_to_linear(c: np.ndarray) -> np.ndarray:
     c = np.asarray(c, np.float64)
     return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
@@ -2267,8 +2267,8 @@ def _load_envmap(c: _Checker, path: Path) -> np.ndarray:
 def read_envmap(path: Path) -> np.ndarray:
     """An environment map's file (.hdr, .exr, .npy) as (H, 2H, 3) float32 radiance (a fourth
     channel, alpha, left out); ValueError saying what is wrong with it: unreadable, not H x 2H x 3,
-    empty, negative or not finite. The scene loader's [sky] envmap and a map dropped on the viewer
-    alike."""
+    empty, beyond float32, not finite or negative (each said as such). The scene loader's [sky]
+    envmap and a map dropped on the viewer alike."""
     env = read_radiance(path)
     if env.ndim != 3 or env.shape[2] < 3 or env.shape[1] != 2 * env.shape[0]:
         raise ValueError(f"expected an equirectangular image (height x width = 2 height x 3 channels), got an "
@@ -2276,8 +2276,13 @@ def read_envmap(path: Path) -> np.ndarray:
     if env.size == 0:
         raise ValueError(f"is empty (shape {env.shape})")
     env = env[..., :3]
-    if not np.all(np.isfinite(env)) or env.min() < 0:
-        raise ValueError("has negative or non-finite radiance")
+    bad = ~np.isfinite(env)
+    if bad.any():
+        kinds = " and ".join(k for k, m in (("NaN", np.isnan(env)), ("infinite", np.isinf(env))) if m.any())
+        raise ValueError(f"has {int(bad.sum())} {kinds} values (radiance must be finite)")
+    if env.min() < 0:
+        raise ValueError(f"has {int((env < 0).sum())} negative values, down to {float(env.min()):g} (radiance is "
+                         "0 or more)")
     return np.ascontiguousarray(env)
 
 

@@ -487,6 +487,16 @@ BAD_VALUES = {
     "empty_envmap": (PLANE + '[sky]\nenvmap = "e.npy"\n', {"e.npy": np.zeros((0, 0, 3), np.float32)},
                      ["sky.envmap", "empty"]),
     "1d_envmap": (PLANE + '[sky]\nenvmap = "e.npy"\n', {"e.npy": np.ones(5, np.float32)}, ["sky.envmap", "shape (5,)"]),
+    # what is wrong, said as such: a float64 value float32 cannot hold (the cast made it inf: it was
+    # "negative or non-finite radiance"), NaN, a negative value, complex numbers (cast without a word)
+    "huge_envmap": (PLANE + '[sky]\nenvmap = "e.npy"\n', {"e.npy": np.full((2, 4, 3), 1e300)},
+                    ["sky.envmap", "e.npy: has a value 1e+300, beyond float32's range"]),
+    "nan_envmap": (PLANE + '[sky]\nenvmap = "e.npy"\n', {"e.npy": np.full((2, 4, 3), np.nan, np.float32)},
+                   ["sky.envmap", "e.npy: has 24 NaN values"]),
+    "negative_envmap": (PLANE + '[sky]\nenvmap = "e.npy"\n', {"e.npy": np.full((2, 4, 3), -0.5, np.float32)},
+                        ["sky.envmap", "e.npy: has 24 negative values, down to -0.5"]),
+    "complex_envmap": (PLANE + '[sky]\nenvmap = "e.npy"\n', {"e.npy": np.ones((2, 4, 3), np.complex64)},
+                       ["sky.envmap", "e.npy: holds complex64 values, not real numbers"]),
     "keyframe_no_direction": (PLANE + "[bench]\n[[bench.keyframe]]\nposition = [0, 1, 2]\ntarget = [0, 1, 2]\n", {},
                               ["bench.keyframe[0].target", "equals bench.keyframe[0].position"]),
 }
@@ -505,6 +515,27 @@ def test_values_beyond_float32_and_bad_envmaps_are_one_line(tmp_path, capsys, ca
     assert main(["info", str(write_scene(tmp_path, body))]) == 2
     err = [e for e in capsys.readouterr().err.strip().splitlines() if not e.startswith("warning:")]
     assert len(err) == 1 and all(n in err[0] for n in needles), err
+
+
+@pytest.mark.parametrize("name", ["e.hdr", "e.exr", "f16.npy", "f32.npy", "f64.npy", "int.npy", "uint8.npy",
+                                  "rgba.npy", "tiny.npy"])
+def test_envmaps_of_every_format_and_type_load(tmp_path, name):
+    """RGBE, OpenEXR and .npy maps of float16, 32 and 64, integers, four channels, 1 x 2 pixels:
+    [sky] envmap reads each as its radiance (a float64 map is refused only beyond float32)."""
+    from app.images import write_exr, write_rgbe
+
+    want = np.full((1, 2, 3) if name == "tiny.npy" else (2, 4, 3), 2.0)
+    if name == "e.hdr":
+        write_rgbe(tmp_path / name, want)
+    elif name == "e.exr":
+        write_exr(tmp_path / name, want.astype(np.float32))
+    else:
+        dtype = {"f16": np.float16, "f32": np.float32, "int": np.int64, "uint8": np.uint8}.get(name[:-4], np.float64)
+        np.save(tmp_path / name, np.concatenate([want, want[..., :1]], axis=2) if name == "rgba.npy" else
+                want.astype(dtype))
+    sky = load_scene(write_scene(tmp_path, PLANE + f'[sky]\nenvmap = "{name}"\n')).sky
+    assert sky.envmap.dtype == np.float32 and sky.envmap.shape == want.shape, sky.envmap.shape
+    assert np.allclose(sky.envmap, want, rtol=0.01), sky.envmap[0, 0]  # (RGBE reads a level's centre)
 
 
 # ----------------------------------------------------------------------------------------- 13

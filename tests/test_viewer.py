@@ -465,7 +465,7 @@ def test_dropped_hdr_image_becomes_the_sky(worker):
     # refused here too (it was shown stretched, or clamped at 0)
     (sq_err, sq_msg, sq_shape), (neg_err, neg_msg, neg_shape) = worker["drop_refused_skies"]
     assert sq_err and "square.npy: expected an equirectangular image" in sq_msg and sq_shape == [128, 256], sq_msg
-    assert neg_err and "negative.npy: has negative or non-finite radiance" in neg_msg and neg_shape == [128, 256], neg_msg
+    assert neg_err and "negative.npy: has 24 negative values, down to -0.5" in neg_msg and neg_shape == [128, 256], neg_msg
 
 
 def test_dropped_file_opens_in_the_window(worker):
