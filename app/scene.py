@@ -1827,6 +1827,7 @@ def _mtl_scalar_map(img, opts: dict, alpha_first: bool = False) -> tuple[np.ndar
     specification's default ("l"); with alpha_first (map_d), the alpha of an image that has one,
     as Blender reads map_d. A single-channel image is its own red, green and blue; one without
     alpha has a matte of 1."""
+    img = straight_alpha(img)
     has_alpha = img.mode in ("RGBA", "LA", "PA", "RGBa", "La") or (img.mode == "P" and "transparency" in img.info)
     chan = _mtl_channel(opts) or ("m" if alpha_first and has_alpha else "l")
     wide = wide_grey(img)
@@ -2244,8 +2245,14 @@ def pixels(img, mode: str) -> np.ndarray:
         from PIL import Image
 
         img = Image.fromarray(grey, "L")
-    return np.asarray(img.convert(mode), np.uint8)
+    return np.asarray(straight_alpha(img).convert(mode), np.uint8)
 
+
+def straight_alpha(img):
+    """A PIL image of grey + premultiplied alpha (mode La: a TIFF's associated alpha) as grey +
+    straight alpha (LA), the one mode PIL converts La to (convert("RGBA") or "L" of it is a
+    ValueError: the texture failed to load); any other image as it is."""
+    return img.convert("LA") if img.mode == "La" else img
 
 
 def srgb_to_linear(c: np.ndarray) -> np.ndarray:

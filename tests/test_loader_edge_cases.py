@@ -9,6 +9,7 @@ import base64
 import math
 import re
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -554,15 +555,37 @@ def test_obj_without_a_material_has_the_default_albedo(tmp_path, head):
     assert m.texture is None and np.allclose(m.albedo, 0.8)
 
 
-@pytest.mark.parametrize("mode", ["I;16", "I;16 dark", "F", "LA", "P", "RGB;16"])
+def _premultiplied_grey_tiff(path, grey: int, alpha: int) -> None:
+    """A TIFF of grey + associated (premultiplied) alpha, which PIL opens as mode La (PIL writes LA
+    as unassociated alpha: its ExtraSamples tag is set to 1 here)."""
+    import io
+
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.new("LA", (4, 2), (grey, alpha)).save(buf, format="TIFF")
+    entry = (338).to_bytes(2, "little") + b"\x03\x00\x01\x00\x00\x00"  # ExtraSamples, SHORT, 1 value
+    data = buf.getvalue()
+    assert data.count(entry + b"\x02\x00") == 1
+    Path(path).write_bytes(data.replace(entry + b"\x02\x00", entry + b"\x01\x00"))
+    with Image.open(path) as im:
+        assert im.mode == "La"
+
+
+@pytest.mark.parametrize("mode", ["I;16", "I;16 dark", "F", "LA", "La", "P", "RGB;16"])
 def test_textures_of_16_bits_grey_alpha_and_palette(tmp_path, mode):
     """A 16-bit grey texture (which PIL's convert clips to white), a dark one (all its values
     under 256 of 65535: it was read as 8 bits, 257 times too bright), a 32-bit float TIFF (PIL's
-    convert rounds [0, 1] to 0 or 1: it was near black), grey + alpha, a palette, 16-bit RGB: the
-    colour they show, as map_Kd, glTF base colour and a [[mesh]] texture."""
+    convert rounds [0, 1] to 0 or 1: it was near black), grey + alpha, grey + premultiplied alpha
+    (a TIFF's associated alpha, mode La, which PIL converts to LA alone: it was "not a readable
+    image", or the load failed), a palette, 16-bit RGB: the colour they show, as map_Kd, glTF base
+    colour and a [[mesh]] texture."""
     from PIL import Image
 
-    if mode == "I;16":
+    if mode == "La":
+        _premultiplied_grey_tiff(tmp_path / "t.png", 40, 100)
+        want = [102, 102, 102, 100]  # 40 / 100 x 255, unpremultiplied
+    elif mode == "I;16":
         Image.fromarray(np.full((2, 4), 100 * 257, np.uint16)).save(tmp_path / "t.png")
         want = [100, 100, 100, 255]
     elif mode == "I;16 dark":
@@ -596,6 +619,17 @@ def test_textures_of_16_bits_grey_alpha_and_palette(tmp_path, mode):
     for path in (tmp_path / "q.obj", g.save(tmp_path / "t.gltf"), scene):
         m = _quiet_load(path).meshes[0]
         assert m.texture is not None and np.all(m.texture == want), (path.name, m.texture[0, 0], want)
+
+
+def test_a_premultiplied_grey_cut_out_is_its_alpha(tmp_path):
+    """map_d of a grey + premultiplied alpha TIFF (mode La): its alpha is the cut-out (PIL
+    converts La to LA alone: the map was "cannot be read", drawn opaque)."""
+    _premultiplied_grey_tiff(tmp_path / "d.tif", 40, 100)
+    (tmp_path / "m.mtl").write_text("newmtl wood\nKd 1 1 1\nmap_d d.tif\n")
+    (tmp_path / "q.obj").write_text(QUAD_OBJ)
+    scene, msgs = load_with_warnings(tmp_path / "q.obj")
+    m = scene.meshes[0]
+    assert not msgs and m.alpha_cutoff == 0.5 and np.all(m.texture[..., 3] == 100), (msgs, m.texture)
 
 
 def test_a_dark_16_bit_height_map_is_read_over_65535(tmp_path):
