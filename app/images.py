@@ -261,11 +261,21 @@ def wide_grey(im) -> np.ndarray | None:
     16-bit image is not an 8-bit one: taking one whose values are all under 256 as 8 bits made
     it 257 times too bright), a 32-bit integer one over 65535 unless a value exceeds it (then over
     2^32 - 1), a float one (a 32-bit TIFF) as it is, clipped to [0, 1] (Pillow's convert rounds
-    it to 0 or 1: near black). None for any other mode (8 bits a channel)."""
+    it to 0 or 1: near black), NaN as 0, with a warning when a value is outside [0, 1] (a float
+    TIFF of 0-255 came out white without a word). None for any other mode (8 bits a channel)."""
     if im.mode not in WIDE_MODES:
         return None
     a = np.asarray(im, np.float64)
     if im.mode == "F":
+        out = ~(np.abs(a - 0.5) <= 0.5)  # (NaN included)
+        if out.any():
+            import warnings
+
+            fin = a[np.isfinite(a)]
+            span = f"from {fin.min():g} to {fin.max():g}" if fin.size else "none finite"
+            warnings.warn(f"{Path(getattr(im, 'filename', '') or 'a float image').name}: {int(out.sum())} of its "
+                          f"{a.size} float values are outside [0, 1] ({span}): clipped to [0, 1] (NaN as 0)",
+                          stacklevel=2)
         return np.clip(np.nan_to_num(a, nan=0.0), 0.0, 1.0)
     top = 65535.0 if im.mode != "I" or not a.size or a.max() <= 65535.0 else 4294967295.0
     return np.clip(a / top, 0.0, 1.0)

@@ -632,6 +632,20 @@ def test_a_premultiplied_grey_cut_out_is_its_alpha(tmp_path):
     assert not msgs and m.alpha_cutoff == 0.5 and np.all(m.texture[..., 3] == 100), (msgs, m.texture)
 
 
+@pytest.mark.parametrize("values, span", [(200.0, "from 200 to 200"), (-1.0, "from -1 to -1"),
+                                          (np.nan, "none finite")])
+def test_a_float_texture_outside_0_1_is_clipped_with_a_warning(tmp_path, values, span):
+    """A 32-bit float TIFF texture whose values are outside [0, 1] (one written as 0-255, a
+    negative one, NaN): clipped to [0, 1], and said (it came out white or black without a word)."""
+    from PIL import Image
+
+    Image.fromarray(np.full((2, 4), values, np.float32)).save(tmp_path / "t.tif")
+    scene, msgs = load_with_warnings(write_scene(tmp_path, '[[mesh]]\nprimitive = "plane"\ntexture = "t.tif"\n'))
+    want = 255 if values == 200.0 else 0
+    assert np.all(scene.meshes[0].texture[..., :3] == want), scene.meshes[0].texture[0, 0]
+    assert any(f"t.tif: 8 of its 8 float values are outside [0, 1] ({span}): clipped" in m for m in msgs), msgs
+
+
 def test_a_dark_16_bit_height_map_is_read_over_65535(tmp_path):
     """An MTL bump map of 16 bits whose heights are all under 256 of 65535 (a shallow relief): its
     heights as the file has them, not 257 times higher (it was read as 8 bits)."""
