@@ -36,6 +36,10 @@ FLOAT32_MAX = float(np.finfo(np.float32).max)  # radiance and scene values go to
 HDR_SUFFIXES = (".npy", ".exr", ".hdr")
 
 
+# images of display-encoded values (8 or 16 bits): no radiance, though they are images
+LDR_IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".webp", ".bmp", ".tga", ".gif")
+
+
 def is_hdr_path(path) -> bool:
     return Path(path).suffix.lower() in HDR_SUFFIXES
 
@@ -90,6 +94,9 @@ def read_radiance(path) -> np.ndarray:
         return read_exr(path)
     if suffix == ".hdr":
         return read_rgbe(path)
+    if suffix in LDR_IMAGE_SUFFIXES:  # (a PNG sky was an "unknown radiance format", as if not an image)
+        raise ValueError(f"a {suffix} image holds no radiance (its values are display-encoded): radiance is read "
+                         "from .npy, .exr or .hdr")
     raise ValueError(f"unknown radiance format {suffix!r} (.npy, .exr or .hdr)")
 
 

@@ -505,9 +505,6 @@ def _file_part(name: str) -> str:
     return "".join(c if c.isalnum() or c in "._-" else "_" for c in name).strip(".") or "scene"
 
 
-LDR_IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".webp", ".bmp", ".tga", ".gif")  # dropped: no sky
-
-
 def _why(exc: BaseException) -> str:
     """A failure in one line: a UserError's own words, else the exception's type and text."""
     return str(exc) if isinstance(exc, UserError) else f"{type(exc).__name__}: {exc}"
@@ -1175,17 +1172,15 @@ class Viewer:
 
     def on_drop(self, window, paths) -> None:
         """A scene or mesh file opens; an HDR image (.hdr, .exr, .npy) becomes the sky."""
-        from .images import HDR_SUFFIXES
+        from .images import HDR_SUFFIXES, LDR_IMAGE_SUFFIXES
 
         if paths:
             if len(paths) > 1:
                 self._say(f"{len(paths)} files dropped: opening the first, {Path(paths[0]).name}")
-            suffix = Path(paths[0]).suffix.lower()
-            if suffix in HDR_SUFFIXES:
+            # a PNG or JPEG is refused as the scene loader refuses it as a [sky] envmap, in its words
+            # (it was "unknown scene type": as if images were not understood)
+            if Path(paths[0]).suffix.lower() in HDR_SUFFIXES + LDR_IMAGE_SUFFIXES:
                 self.use_sky(paths[0])
-            elif suffix in LDR_IMAGE_SUFFIXES:  # (it was "unknown scene type": as if images were not understood)
-                self._say(f"sky not changed: {Path(paths[0]).name}: an 8-bit image holds no radiance: a sky is an "
-                          f"HDR map ({', '.join(HDR_SUFFIXES)})", error=True)
             else:
                 self.open_scene(paths[0])
 

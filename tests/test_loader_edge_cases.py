@@ -496,6 +496,10 @@ BAD_VALUES = {
                    ["sky.envmap", "e.npy: has 24 NaN values"]),
     "negative_envmap": (PLANE + '[sky]\nenvmap = "e.npy"\n', {"e.npy": np.full((2, 4, 3), -0.5, np.float32)},
                         ["sky.envmap", "e.npy: has 24 negative values, down to -0.5"]),
+    # a PNG is no sky, said as the viewer says it of one dropped (it was "unknown radiance format")
+    "png_envmap": (PLANE + '[sky]\nenvmap = "e.png"\n', {"e.png": "(not read)"},
+                   ["sky.envmap: e.png: a .png image holds no radiance (its values are display-encoded): radiance "
+                    "is read from .npy, .exr or .hdr"]),
     "complex_envmap": (PLANE + '[sky]\nenvmap = "e.npy"\n', {"e.npy": np.ones((2, 4, 3), np.complex64)},
                        ["sky.envmap", "e.npy: holds complex64 values, not real numbers"]),
     "keyframe_no_direction": (PLANE + "[bench]\n[[bench.keyframe]]\nposition = [0, 1, 2]\ntarget = [0, 1, 2]\n", {},

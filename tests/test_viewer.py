@@ -471,10 +471,12 @@ def test_dropped_hdr_image_becomes_the_sky(worker):
 def test_dropped_file_opens_in_the_window(worker):
     name, is_error, msg = worker["drop_junk"]
     assert name == "viewer_test" and is_error and msg.startswith("open failed") and "notes.txt" in msg
-    # a JPEG or PNG panorama is said to be no sky (it was "unknown scene type '.jpg'")
+    # a JPEG or PNG panorama is said to be no sky (it was "unknown scene type '.jpg'"), in the
+    # scene loader's words for it as a [sky] envmap (test_loader_edge_cases)
     name, is_error, msg, no_map = worker["drop_ldr_sky"]
     assert name == "viewer_test" and is_error and no_map, msg
-    assert msg.startswith("sky not changed: sky.jpg: an 8-bit image holds no radiance"), msg
+    assert msg == "sky not changed: sky.jpg: a .jpg image holds no radiance (its values are display-encoded): " \
+                  "radiance is read from .npy, .exr or .hdr", msg
     name, msg, new_controller, cam_err, azimuth, title = worker["drop_other"]
     assert name == "dropped" and msg.startswith("opened other.toml: 2 meshes")
     assert new_controller and cam_err < 1e-9  # the dropped scene's camera
