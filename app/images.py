@@ -267,7 +267,7 @@ def wide_grey(im) -> np.ndarray | None:
     16-bit one over 65535 (Pillow reads a 16-bit PNG as I;16, or I), whatever its values (a dark
     16-bit image is not an 8-bit one: taking one whose values are all under 256 as 8 bits made
     it 257 times too bright), a 32-bit integer one over 65535 unless a value exceeds it (then over
-    2^32 - 1), a float one (a 32-bit TIFF) as it is, clipped to [0, 1] (Pillow's convert rounds
+    2^32 - 1, an unsigned TIFF's values read as unsigned), a float one (a 32-bit TIFF) as it is, clipped to [0, 1] (Pillow's convert rounds
     it to 0 or 1: near black), NaN as 0, with a warning when a value is outside [0, 1] (a float
     TIFF of 0-255 came out white without a word). None for any other mode (8 bits a channel)."""
     if im.mode not in WIDE_MODES:
@@ -284,8 +284,20 @@ def wide_grey(im) -> np.ndarray | None:
                           f"{a.size} float values are outside [0, 1] ({span}): clipped to [0, 1] (NaN as 0)",
                           stacklevel=2)
         return np.clip(np.nan_to_num(a, nan=0.0), 0.0, 1.0)
+    if im.mode == "I" and a.size and a.min() < 0 and _unsigned_32_bits(im):
+        a %= 2.0 ** 32  # (PIL's I is signed: an unsigned TIFF's values from 2^31 came out negative, black)
     top = 65535.0 if im.mode != "I" or not a.size or a.max() <= 65535.0 else 4294967295.0
     return np.clip(a / top, 0.0, 1.0)
+
+
+def _unsigned_32_bits(im) -> bool:
+    """Whether a PIL image of mode I was read from 32-bit unsigned samples (a TIFF's
+    BitsPerSample 32, SampleFormat 1 or absent)."""
+    tags = getattr(im, "tag_v2", None)
+    if tags is None:
+        return False
+    one = lambda v: v[0] if isinstance(v, tuple) and v else v
+    return one(tags.get(258)) == 32 and one(tags.get(339, 1)) == 1
 
 
 def read_image(path) -> np.ndarray:

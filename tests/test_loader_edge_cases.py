@@ -636,6 +636,24 @@ def test_a_premultiplied_grey_cut_out_is_its_alpha(tmp_path):
     assert not msgs and m.alpha_cutoff == 0.5 and np.all(m.texture[..., 3] == 100), (msgs, m.texture)
 
 
+def test_an_unsigned_32_bit_texture_is_read_over_2_to_the_32(tmp_path):
+    """A 32-bit unsigned integer TIFF (PIL reads it as signed mode I): its values over 2^32 - 1
+    (those from 2^31 were negative: white came out black)."""
+    import io
+
+    from PIL import Image
+
+    v = np.array([[0, 2 ** 31, 3_000_000_000, 2 ** 32 - 1]] * 2, np.uint32)
+    buf = io.BytesIO()
+    Image.fromarray(v.view(np.int32)).save(buf, format="TIFF")  # (PIL writes I as signed: SampleFormat 2)
+    entry = (339).to_bytes(2, "little") + b"\x03\x00\x01\x00\x00\x00"  # SampleFormat, SHORT, 1 value
+    assert buf.getvalue().count(entry + b"\x02\x00") == 1
+    (tmp_path / "t.tif").write_bytes(buf.getvalue().replace(entry + b"\x02\x00", entry + b"\x01\x00"))
+    scene = _quiet_load(write_scene(tmp_path, '[[mesh]]\nprimitive = "plane"\ntexture = "t.tif"\n'))
+    want = np.round(v / (2.0 ** 32 - 1) * 255.0)  # 0, 128, 178, 255
+    assert np.all(scene.meshes[0].texture[..., 0] == want), scene.meshes[0].texture[..., 0]
+
+
 @pytest.mark.parametrize("values, span", [(200.0, "from 200 to 200"), (-1.0, "from -1 to -1"),
                                           (np.nan, "none finite")])
 def test_a_float_texture_outside_0_1_is_clipped_with_a_warning(tmp_path, values, span):
