@@ -300,6 +300,13 @@ def _unsigned_32_bits(im) -> bool:
     return one(tags.get(258)) == 32 and one(tags.get(339, 1)) == 1
 
 
+def straight_alpha(img):
+    """A PIL image of grey + premultiplied alpha (mode La: a TIFF's associated alpha) as grey +
+    straight alpha (LA), the one mode PIL converts La to (convert("RGBA") or "L" of it is a
+    ValueError: a texture failed to load); any other image as it is."""
+    return img.convert("LA") if img.mode == "La" else img
+
+
 def read_image(path) -> np.ndarray:
     """Linear radiance (.npy, .exr, .hdr) as float32, or an 8-bit (or 16-bit grey) image as
     float32 in [0, 1] (still sRGB-encoded); (H, W, 3), grey repeated in each channel and
@@ -320,7 +327,7 @@ def read_image(path) -> np.ndarray:
             grey = wide_grey(im)  # (convert("RGB") clips a 16-bit grey at 255 of 65535)
             if grey is not None:
                 return np.repeat(grey[..., None], 3, axis=2).astype(np.float32)
-            return np.asarray(im.convert("RGB"), np.float32) / 255.0
+            return np.asarray(straight_alpha(im).convert("RGB"), np.float32) / 255.0
     except Exception as exc:
         raise UserError(f"{path}: not a readable image ({exc})") from None
 

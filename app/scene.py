@@ -21,7 +21,7 @@ from . import SCENE_DIR
 from . import gltf, maps
 from .camera import FOV_DEG, up_along_view
 from .errors import SceneError
-from .images import FLOAT32_MAX, LUMA_709, LUMENS_PER_WATT, read_radiance, wide_grey
+from .images import FLOAT32_MAX, LUMA_709, LUMENS_PER_WATT, read_radiance, straight_alpha, wide_grey
 
 MESH_SUFFIXES = (".glb", ".gltf", ".obj", ".ply", ".stl", ".off")
 DEFAULT_ALBEDO = (0.8, 0.8, 0.8)  # a surface without a material
@@ -2247,12 +2247,6 @@ def pixels(img, mode: str) -> np.ndarray:
         img = Image.fromarray(grey, "L")
     return np.asarray(straight_alpha(img).convert(mode), np.uint8)
 
-
-def straight_alpha(img):
-    """A PIL image of grey + premultiplied alpha (mode La: a TIFF's associated alpha) as grey +
-    straight alpha (LA), the one mode PIL converts La to (convert("RGBA") or "L" of it is a
-    ValueError: the texture failed to load); any other image as it is."""
-    return img.convert("LA") if img.mode == "La" else img
 
 
 def srgb_to_linear(c: np.ndarray) -> np.ndarray:

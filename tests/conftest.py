@@ -267,3 +267,20 @@ def load_with_warnings(path):
         warnings.simplefilter("always")
         scene = load_scene(path)
     return scene, [str(w.message) for w in caught]
+
+
+def premultiplied_grey_tiff(path, grey: int, alpha: int) -> None:
+    """A TIFF of grey + associated (premultiplied) alpha, which PIL opens as mode La (PIL writes LA
+    as unassociated alpha: its ExtraSamples tag is set to 1 here)."""
+    import io
+
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.new("LA", (4, 2), (grey, alpha)).save(buf, format="TIFF")
+    entry = (338).to_bytes(2, "little") + b"\x03\x00\x01\x00\x00\x00"  # ExtraSamples, SHORT, 1 value
+    data = buf.getvalue()
+    assert data.count(entry + b"\x02\x00") == 1
+    Path(path).write_bytes(data.replace(entry + b"\x02\x00", entry + b"\x01\x00"))
+    with Image.open(path) as im:
+        assert im.mode == "La"

@@ -184,6 +184,16 @@ def test_a_16_bit_grey_png_is_read_at_its_scale(tmp_path, capsys):
     assert all(abs(r - 1.0) < 0.01 for r in m["ratio"]) and m["flip"] < 0.05, m
 
 
+def test_a_premultiplied_grey_tiff_is_read(tmp_path):
+    """A grey + premultiplied alpha TIFF (PIL's mode La, which it converts to LA alone): its grey,
+    unpremultiplied (it was "not a readable image (conversion from La to RGB not supported)")."""
+    from conftest import premultiplied_grey_tiff
+
+    premultiplied_grey_tiff(tmp_path / "a.tif", 40, 100)
+    img = images.read_image(tmp_path / "a.tif")
+    assert img.shape == (2, 4, 3) and np.allclose(img, 102 / 255.0), img[0, 0]
+
+
 def test_a_black_reference_is_said_to_be_one(tmp_path, capsys):
     """Against a reference of zeros the ratios are inf and the relative MSE ~1e28: a warning says
     why; two black images compare as identical, without it."""

@@ -9,13 +9,12 @@ import base64
 import math
 import re
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from app.scene import SceneError, load_scene
-from conftest import Gltf, load_with_warnings, write_scene
+from conftest import Gltf, load_with_warnings, premultiplied_grey_tiff, write_scene
 
 
 # a 2 m floor at y = 0 facing +Y (counter-clockwise seen from above)
@@ -559,23 +558,6 @@ def test_obj_without_a_material_has_the_default_albedo(tmp_path, head):
     assert m.texture is None and np.allclose(m.albedo, 0.8)
 
 
-def _premultiplied_grey_tiff(path, grey: int, alpha: int) -> None:
-    """A TIFF of grey + associated (premultiplied) alpha, which PIL opens as mode La (PIL writes LA
-    as unassociated alpha: its ExtraSamples tag is set to 1 here)."""
-    import io
-
-    from PIL import Image
-
-    buf = io.BytesIO()
-    Image.new("LA", (4, 2), (grey, alpha)).save(buf, format="TIFF")
-    entry = (338).to_bytes(2, "little") + b"\x03\x00\x01\x00\x00\x00"  # ExtraSamples, SHORT, 1 value
-    data = buf.getvalue()
-    assert data.count(entry + b"\x02\x00") == 1
-    Path(path).write_bytes(data.replace(entry + b"\x02\x00", entry + b"\x01\x00"))
-    with Image.open(path) as im:
-        assert im.mode == "La"
-
-
 @pytest.mark.parametrize("mode", ["I;16", "I;16 dark", "F", "LA", "La", "P", "RGB;16"])
 def test_textures_of_16_bits_grey_alpha_and_palette(tmp_path, mode):
     """A 16-bit grey texture (which PIL's convert clips to white), a dark one (all its values
@@ -587,7 +569,7 @@ def test_textures_of_16_bits_grey_alpha_and_palette(tmp_path, mode):
     from PIL import Image
 
     if mode == "La":
-        _premultiplied_grey_tiff(tmp_path / "t.png", 40, 100)
+        premultiplied_grey_tiff(tmp_path / "t.png", 40, 100)
         want = [102, 102, 102, 100]  # 40 / 100 x 255, unpremultiplied
     elif mode == "I;16":
         Image.fromarray(np.full((2, 4), 100 * 257, np.uint16)).save(tmp_path / "t.png")
@@ -628,7 +610,7 @@ def test_textures_of_16_bits_grey_alpha_and_palette(tmp_path, mode):
 def test_a_premultiplied_grey_cut_out_is_its_alpha(tmp_path):
     """map_d of a grey + premultiplied alpha TIFF (mode La): its alpha is the cut-out (PIL
     converts La to LA alone: the map was "cannot be read", drawn opaque)."""
-    _premultiplied_grey_tiff(tmp_path / "d.tif", 40, 100)
+    premultiplied_grey_tiff(tmp_path / "d.tif", 40, 100)
     (tmp_path / "m.mtl").write_text("newmtl wood\nKd 1 1 1\nmap_d d.tif\n")
     (tmp_path / "q.obj").write_text(QUAD_OBJ)
     scene, msgs = load_with_warnings(tmp_path / "q.obj")
