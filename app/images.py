@@ -267,9 +267,10 @@ def wide_grey(im) -> np.ndarray | None:
     16-bit one over 65535 (Pillow reads a 16-bit PNG as I;16, or I), whatever its values (a dark
     16-bit image is not an 8-bit one: taking one whose values are all under 256 as 8 bits made
     it 257 times too bright), a 32-bit integer one over 65535 unless a value exceeds it (then over
-    2^32 - 1, an unsigned TIFF's values read as unsigned), a float one (a 32-bit TIFF) as it is, clipped to [0, 1] (Pillow's convert rounds
-    it to 0 or 1: near black), NaN as 0, with a warning when a value is outside [0, 1] (a float
-    TIFF of 0-255 came out white without a word). None for any other mode (8 bits a channel)."""
+    2^32 - 1, an unsigned TIFF's values read as unsigned), a float one (a 32-bit TIFF) as it is,
+    clipped to [0, 1] (Pillow's convert rounds it to 0 or 1: near black), NaN as 0, with a warning
+    when a value is outside [0, 1] (a float TIFF of 0-255 came out white without a word). None for
+    any other mode (8 bits a channel)."""
     if im.mode not in WIDE_MODES:
         return None
     a = np.asarray(im, np.float64)

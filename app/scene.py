@@ -2248,7 +2248,6 @@ def pixels(img, mode: str) -> np.ndarray:
     return np.asarray(straight_alpha(img).convert(mode), np.uint8)
 
 
-
 def srgb_to_linear(c: np.ndarray) -> np.ndarray:
     c = np.asarray(c, np.float64)
     return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
