@@ -30,8 +30,14 @@ def write_npy(path, arr: np.ndarray) -> None:
             fh.write(buf.getbuffer())
 
 
+FLOAT32_MAX = float(np.finfo(np.float32).max)  # radiance and scene values go to the GPU as float32
+
 # Linear radiance files: float32 .npy (H, W, 3), OpenEXR (32-bit float R, G, B; ZIP), RGBE .hdr
 HDR_SUFFIXES = (".npy", ".exr", ".hdr")
+
+
+# images of display-encoded values (8 or 16 bits): no radiance, though they are images
+LDR_IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".webp", ".bmp", ".tga", ".gif")
 
 
 def is_hdr_path(path) -> bool:
@@ -73,6 +79,14 @@ def read_radiance(path) -> np.ndarray:
             a = np.load(path)
         except Exception as exc:
             raise ValueError(f"not a readable .npy ({exc})") from None
+        if a.dtype.kind not in "biuf":  # (complex and structured arrays were cast without a word)
+            raise ValueError(f"holds {a.dtype} values, not real numbers")
+        if a.dtype.kind == "f" and a.dtype.itemsize > 4 and a.size:
+            wide = np.where(np.isfinite(a), a, 0.0)
+            v = float(wide.flat[np.argmax(np.abs(wide))])
+            if abs(v) > FLOAT32_MAX:  # (the cast made it inf, called "non-finite" as if the file held one)
+                raise ValueError(f"has a value {v:g}, beyond float32's range (+-{FLOAT32_MAX:.3g}), the "
+                                 "precision radiance is computed in")
         if a.ndim == 2:
             a = a[..., None]
         return np.asarray(a, np.float32)
@@ -80,6 +94,9 @@ def read_radiance(path) -> np.ndarray:
         return read_exr(path)
     if suffix == ".hdr":
         return read_rgbe(path)
+    if suffix in LDR_IMAGE_SUFFIXES:  # (a PNG sky was an "unknown radiance format", as if not an image)
+        raise ValueError(f"a {suffix} image holds no radiance (its values are display-encoded): radiance is read "
+                         "from .npy, .exr or .hdr")
     raise ValueError(f"unknown radiance format {suffix!r} (.npy, .exr or .hdr)")
 
 
@@ -250,15 +267,45 @@ def wide_grey(im) -> np.ndarray | None:
     16-bit one over 65535 (Pillow reads a 16-bit PNG as I;16, or I), whatever its values (a dark
     16-bit image is not an 8-bit one: taking one whose values are all under 256 as 8 bits made
     it 257 times too bright), a 32-bit integer one over 65535 unless a value exceeds it (then over
-    2^32 - 1), a float one (a 32-bit TIFF) as it is, clipped to [0, 1] (Pillow's convert rounds
-    it to 0 or 1: near black). None for any other mode (8 bits a channel)."""
+    2^32 - 1, an unsigned TIFF's values read as unsigned), a float one (a 32-bit TIFF) as it is,
+    clipped to [0, 1] (Pillow's convert rounds it to 0 or 1: near black), NaN as 0, with a warning
+    when a value is outside [0, 1] (a float TIFF of 0-255 came out white without a word). None for
+    any other mode (8 bits a channel)."""
     if im.mode not in WIDE_MODES:
         return None
     a = np.asarray(im, np.float64)
     if im.mode == "F":
+        out = ~(np.abs(a - 0.5) <= 0.5)  # (NaN included)
+        if out.any():
+            import warnings
+
+            fin = a[np.isfinite(a)]
+            span = f"from {fin.min():g} to {fin.max():g}" if fin.size else "none finite"
+            warnings.warn(f"{Path(getattr(im, 'filename', '') or 'a float image').name}: {int(out.sum())} of its "
+                          f"{a.size} float values are outside [0, 1] ({span}): clipped to [0, 1] (NaN as 0)",
+                          stacklevel=2)
         return np.clip(np.nan_to_num(a, nan=0.0), 0.0, 1.0)
+    if im.mode == "I" and a.size and a.min() < 0 and _unsigned_32_bits(im):
+        a %= 2.0 ** 32  # (PIL's I is signed: an unsigned TIFF's values from 2^31 came out negative, black)
     top = 65535.0 if im.mode != "I" or not a.size or a.max() <= 65535.0 else 4294967295.0
     return np.clip(a / top, 0.0, 1.0)
+
+
+def _unsigned_32_bits(im) -> bool:
+    """Whether a PIL image of mode I was read from 32-bit unsigned samples (a TIFF's
+    BitsPerSample 32, SampleFormat 1 or absent)."""
+    tags = getattr(im, "tag_v2", None)
+    if tags is None:
+        return False
+    one = lambda v: v[0] if isinstance(v, tuple) and v else v
+    return one(tags.get(258)) == 32 and one(tags.get(339, 1)) == 1
+
+
+def straight_alpha(img):
+    """A PIL image of grey + premultiplied alpha (mode La: a TIFF's associated alpha) as grey +
+    straight alpha (LA), the one mode PIL converts La to (convert("RGBA") or "L" of it is a
+    ValueError: a texture failed to load); any other image as it is."""
+    return img.convert("LA") if img.mode == "La" else img
 
 
 def read_image(path) -> np.ndarray:
@@ -283,7 +330,7 @@ def read_image(path) -> np.ndarray:
             grey = wide_grey(im)  # (convert("RGB") clips a 16-bit grey at 255 of 65535)
             if grey is not None:
                 return np.repeat(grey[..., None], 3, axis=2).astype(np.float32)
-            return np.asarray(im.convert("RGB"), np.float32) / 255.0
+            return np.asarray(straight_alpha(im).convert("RGB"), np.float32) / 255.0
     except Exception as exc:
         raise UserError(f"{path}: not a readable image ({exc})") from None
 

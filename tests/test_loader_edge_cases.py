@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from app.scene import SceneError, load_scene
-from conftest import Gltf, load_with_warnings, write_scene
+from conftest import Gltf, load_with_warnings, premultiplied_grey_tiff, write_scene
 
 
 # a 2 m floor at y = 0 facing +Y (counter-clockwise seen from above)
@@ -487,6 +487,20 @@ BAD_VALUES = {
     "empty_envmap": (PLANE + '[sky]\nenvmap = "e.npy"\n', {"e.npy": np.zeros((0, 0, 3), np.float32)},
                      ["sky.envmap", "empty"]),
     "1d_envmap": (PLANE + '[sky]\nenvmap = "e.npy"\n', {"e.npy": np.ones(5, np.float32)}, ["sky.envmap", "shape (5,)"]),
+    # what is wrong, said as such: a float64 value float32 cannot hold (the cast made it inf: it was
+    # "negative or non-finite radiance"), NaN, a negative value, complex numbers (cast without a word)
+    "huge_envmap": (PLANE + '[sky]\nenvmap = "e.npy"\n', {"e.npy": np.full((2, 4, 3), 1e300)},
+                    ["sky.envmap", "e.npy: has a value 1e+300, beyond float32's range"]),
+    "nan_envmap": (PLANE + '[sky]\nenvmap = "e.npy"\n', {"e.npy": np.full((2, 4, 3), np.nan, np.float32)},
+                   ["sky.envmap", "e.npy: has 24 NaN values"]),
+    "negative_envmap": (PLANE + '[sky]\nenvmap = "e.npy"\n', {"e.npy": np.full((2, 4, 3), -0.5, np.float32)},
+                        ["sky.envmap", "e.npy: has 24 negative values, down to -0.5"]),
+    # a PNG is no sky, said as the viewer says it of one dropped (it was "unknown radiance format")
+    "png_envmap": (PLANE + '[sky]\nenvmap = "e.png"\n', {"e.png": "(not read)"},
+                   ["sky.envmap: e.png: a .png image holds no radiance (its values are display-encoded): radiance "
+                    "is read from .npy, .exr or .hdr"]),
+    "complex_envmap": (PLANE + '[sky]\nenvmap = "e.npy"\n', {"e.npy": np.ones((2, 4, 3), np.complex64)},
+                       ["sky.envmap", "e.npy: holds complex64 values, not real numbers"]),
     "keyframe_no_direction": (PLANE + "[bench]\n[[bench.keyframe]]\nposition = [0, 1, 2]\ntarget = [0, 1, 2]\n", {},
                               ["bench.keyframe[0].target", "equals bench.keyframe[0].position"]),
 }
@@ -507,6 +521,27 @@ def test_values_beyond_float32_and_bad_envmaps_are_one_line(tmp_path, capsys, ca
     assert len(err) == 1 and all(n in err[0] for n in needles), err
 
 
+@pytest.mark.parametrize("name", ["e.hdr", "e.exr", "f16.npy", "f32.npy", "f64.npy", "int.npy", "uint8.npy",
+                                  "rgba.npy", "tiny.npy"])
+def test_envmaps_of_every_format_and_type_load(tmp_path, name):
+    """RGBE, OpenEXR and .npy maps of float16, 32 and 64, integers, four channels, 1 x 2 pixels:
+    [sky] envmap reads each as its radiance (a float64 map is refused only beyond float32)."""
+    from app.images import write_exr, write_rgbe
+
+    want = np.full((1, 2, 3) if name == "tiny.npy" else (2, 4, 3), 2.0)
+    if name == "e.hdr":
+        write_rgbe(tmp_path / name, want)
+    elif name == "e.exr":
+        write_exr(tmp_path / name, want.astype(np.float32))
+    else:
+        dtype = {"f16": np.float16, "f32": np.float32, "int": np.int64, "uint8": np.uint8}.get(name[:-4], np.float64)
+        np.save(tmp_path / name, np.concatenate([want, want[..., :1]], axis=2) if name == "rgba.npy" else
+                want.astype(dtype))
+    sky = load_scene(write_scene(tmp_path, PLANE + f'[sky]\nenvmap = "{name}"\n')).sky
+    assert sky.envmap.dtype == np.float32 and sky.envmap.shape == want.shape, sky.envmap.shape
+    assert np.allclose(sky.envmap, want, rtol=0.01), sky.envmap[0, 0]  # (RGBE reads a level's centre)
+
+
 # ----------------------------------------------------------------------------------------- 13
 
 
@@ -523,15 +558,20 @@ def test_obj_without_a_material_has_the_default_albedo(tmp_path, head):
     assert m.texture is None and np.allclose(m.albedo, 0.8)
 
 
-@pytest.mark.parametrize("mode", ["I;16", "I;16 dark", "F", "LA", "P", "RGB;16"])
+@pytest.mark.parametrize("mode", ["I;16", "I;16 dark", "F", "LA", "La", "P", "RGB;16"])
 def test_textures_of_16_bits_grey_alpha_and_palette(tmp_path, mode):
     """A 16-bit grey texture (which PIL's convert clips to white), a dark one (all its values
     under 256 of 65535: it was read as 8 bits, 257 times too bright), a 32-bit float TIFF (PIL's
-    convert rounds [0, 1] to 0 or 1: it was near black), grey + alpha, a palette, 16-bit RGB: the
-    colour they show, as map_Kd, glTF base colour and a [[mesh]] texture."""
+    convert rounds [0, 1] to 0 or 1: it was near black), grey + alpha, grey + premultiplied alpha
+    (a TIFF's associated alpha, mode La, which PIL converts to LA alone: it was "not a readable
+    image", or the load failed), a palette, 16-bit RGB: the colour they show, as map_Kd, glTF base
+    colour and a [[mesh]] texture."""
     from PIL import Image
 
-    if mode == "I;16":
+    if mode == "La":
+        premultiplied_grey_tiff(tmp_path / "t.png", 40, 100)
+        want = [102, 102, 102, 100]  # 40 / 100 x 255, unpremultiplied
+    elif mode == "I;16":
         Image.fromarray(np.full((2, 4), 100 * 257, np.uint16)).save(tmp_path / "t.png")
         want = [100, 100, 100, 255]
     elif mode == "I;16 dark":
@@ -565,6 +605,49 @@ def test_textures_of_16_bits_grey_alpha_and_palette(tmp_path, mode):
     for path in (tmp_path / "q.obj", g.save(tmp_path / "t.gltf"), scene):
         m = _quiet_load(path).meshes[0]
         assert m.texture is not None and np.all(m.texture == want), (path.name, m.texture[0, 0], want)
+
+
+def test_a_premultiplied_grey_cut_out_is_its_alpha(tmp_path):
+    """map_d of a grey + premultiplied alpha TIFF (mode La): its alpha is the cut-out (PIL
+    converts La to LA alone: the map was "cannot be read", drawn opaque)."""
+    premultiplied_grey_tiff(tmp_path / "d.tif", 40, 100)
+    (tmp_path / "m.mtl").write_text("newmtl wood\nKd 1 1 1\nmap_d d.tif\n")
+    (tmp_path / "q.obj").write_text(QUAD_OBJ)
+    scene, msgs = load_with_warnings(tmp_path / "q.obj")
+    m = scene.meshes[0]
+    assert not msgs and m.alpha_cutoff == 0.5 and np.all(m.texture[..., 3] == 100), (msgs, m.texture)
+
+
+def test_an_unsigned_32_bit_texture_is_read_over_2_to_the_32(tmp_path):
+    """A 32-bit unsigned integer TIFF (PIL reads it as signed mode I): its values over 2^32 - 1
+    (those from 2^31 were negative: white came out black)."""
+    import io
+
+    from PIL import Image
+
+    v = np.array([[0, 2 ** 31, 3_000_000_000, 2 ** 32 - 1]] * 2, np.uint32)
+    buf = io.BytesIO()
+    Image.fromarray(v.view(np.int32)).save(buf, format="TIFF")  # (PIL writes I as signed: SampleFormat 2)
+    entry = (339).to_bytes(2, "little") + b"\x03\x00\x01\x00\x00\x00"  # SampleFormat, SHORT, 1 value
+    assert buf.getvalue().count(entry + b"\x02\x00") == 1
+    (tmp_path / "t.tif").write_bytes(buf.getvalue().replace(entry + b"\x02\x00", entry + b"\x01\x00"))
+    scene = _quiet_load(write_scene(tmp_path, '[[mesh]]\nprimitive = "plane"\ntexture = "t.tif"\n'))
+    want = np.round(v / (2.0 ** 32 - 1) * 255.0)  # 0, 128, 178, 255
+    assert np.all(scene.meshes[0].texture[..., 0] == want), scene.meshes[0].texture[..., 0]
+
+
+@pytest.mark.parametrize("values, span", [(200.0, "from 200 to 200"), (-1.0, "from -1 to -1"),
+                                          (np.nan, "none finite")])
+def test_a_float_texture_outside_0_1_is_clipped_with_a_warning(tmp_path, values, span):
+    """A 32-bit float TIFF texture whose values are outside [0, 1] (one written as 0-255, a
+    negative one, NaN): clipped to [0, 1], and said (it came out white or black without a word)."""
+    from PIL import Image
+
+    Image.fromarray(np.full((2, 4), values, np.float32)).save(tmp_path / "t.tif")
+    scene, msgs = load_with_warnings(write_scene(tmp_path, '[[mesh]]\nprimitive = "plane"\ntexture = "t.tif"\n'))
+    want = 255 if values == 200.0 else 0
+    assert np.all(scene.meshes[0].texture[..., :3] == want), scene.meshes[0].texture[0, 0]
+    assert any(f"t.tif: 8 of its 8 float values are outside [0, 1] ({span}): clipped" in m for m in msgs), msgs
 
 
 def test_a_dark_16_bit_height_map_is_read_over_65535(tmp_path):

@@ -465,16 +465,18 @@ def test_dropped_hdr_image_becomes_the_sky(worker):
     # refused here too (it was shown stretched, or clamped at 0)
     (sq_err, sq_msg, sq_shape), (neg_err, neg_msg, neg_shape) = worker["drop_refused_skies"]
     assert sq_err and "square.npy: expected an equirectangular image" in sq_msg and sq_shape == [128, 256], sq_msg
-    assert neg_err and "negative.npy: has negative or non-finite radiance" in neg_msg and neg_shape == [128, 256], neg_msg
+    assert neg_err and "negative.npy: has 24 negative values, down to -0.5" in neg_msg and neg_shape == [128, 256], neg_msg
 
 
 def test_dropped_file_opens_in_the_window(worker):
     name, is_error, msg = worker["drop_junk"]
     assert name == "viewer_test" and is_error and msg.startswith("open failed") and "notes.txt" in msg
-    # a JPEG or PNG panorama is said to be no sky (it was "unknown scene type '.jpg'")
+    # a JPEG or PNG panorama is said to be no sky (it was "unknown scene type '.jpg'"), in the
+    # scene loader's words for it as a [sky] envmap (test_loader_edge_cases)
     name, is_error, msg, no_map = worker["drop_ldr_sky"]
     assert name == "viewer_test" and is_error and no_map, msg
-    assert msg.startswith("sky not changed: sky.jpg: an 8-bit image holds no radiance"), msg
+    assert msg == "sky not changed: sky.jpg: a .jpg image holds no radiance (its values are display-encoded): " \
+                  "radiance is read from .npy, .exr or .hdr", msg
     name, msg, new_controller, cam_err, azimuth, title = worker["drop_other"]
     assert name == "dropped" and msg.startswith("opened other.toml: 2 meshes")
     assert new_controller and cam_err < 1e-9  # the dropped scene's camera
