@@ -23,7 +23,8 @@ The background: the renderer shows the sky's radiance wherever no geometry is, b
 of a hemisphere sky too. The lighting render sees the emitters as they light (a hemisphere sky: 0
 below its horizon), and for a hemisphere sky a second cheap render (max_depth 1: camera rays only,
 every surface black, no emitter but the sky's part below the horizon) adds that part where the
-camera sees past the geometry. (Mitsuba's `hide_emitters` is not used for this: it lets camera
+camera sees past the geometry; with `--dome-lights` (directional emitters, which no camera ray
+sees) that render shows the whole sphere's sky. (Mitsuba's `hide_emitters` is not used for this: it lets camera
 rays pass through area emitters, so an emissive surface would not hide what is behind it.)
 """
 
@@ -222,26 +223,28 @@ def _half_turn(img: np.ndarray) -> np.ndarray:
     return img[:, x0] * (1 - t) + img[:, (x0 + 1) % w] * t
 
 
-def sky_emitter(sky, below_horizon: bool = False) -> dict | None:
+def sky_emitter(sky, below_horizon: bool = False, whole_sphere: bool = False) -> dict | None:
     """The sky as a Mitsuba emitter: constant or envmap radiance in W/sr/m^2 (the map as its file
     has it: with its sun, where `sun_from_envmap` took that out as the scene's sun); 0 below the
     horizon of a hemisphere sky. below_horizon: only what a hemisphere sky leaves out there (the
     background the renderer shows; None for a whole-sphere sky), so that the two add up to the
-    whole sphere's map."""
+    whole sphere's map. whole_sphere: the whole sphere's map, a hemisphere sky's too (the
+    background alone, where dome lights light the scene)."""
     mi = require_mitsuba()
-    if sky is None or (below_horizon and not sky.hemisphere):
+    hemi = sky is not None and sky.hemisphere and not whole_sphere
+    if sky is None or (below_horizon and not hemi):
         return None
     if sky.envmap is None:
         rad = np.asarray(sky.radiance, np.float64)
         if not np.any(rad > 0):
             return None
-        if not sky.hemisphere:
+        if not hemi:
             return {"type": "constant", "radiance": {"type": "rgb", "value": [float(x) for x in rad]}}
         env, scale = np.broadcast_to(rad.astype(np.float32), (ENVMAP_ROWS, 8, 3)), 1.0
     else:
         env = sky.source_envmap if sky.source_envmap is not None else sky.envmap
         scale = float(sky.intensity)
-    bitmap = envmap_bitmap(env, sky.hemisphere)
+    bitmap = envmap_bitmap(env, hemi)
     if below_horizon:
         bitmap = np.maximum(envmap_bitmap(env, False) - bitmap, 0.0)
     return {"type": "envmap", "bitmap": mi.Bitmap(np.ascontiguousarray(bitmap, np.float32)), "scale": scale}
@@ -327,11 +330,13 @@ def scene_dict(scene, width: int, height: int, direct_only: bool = False, dome_l
     return d
 
 
-def background_dict(scene, width: int, height: int, spp: int = CHUNK_SPP) -> dict | None:
+def background_dict(scene, width: int, height: int, spp: int = CHUNK_SPP,
+                    dome_lights: int | None = None) -> dict | None:
     """Black geometry, emitting nothing, in front of a hemisphere sky's part below the horizon,
     camera rays only: the background there, which the main pass (its sky 0 below the horizon)
-    leaves out; None without such a part."""
-    sky = sky_emitter(scene.sky, below_horizon=True)
+    leaves out; with dome lights (which no camera ray sees) the whole sphere's sky; None without
+    such a part."""
+    sky = sky_emitter(scene.sky, below_horizon=dome_lights is None, whole_sphere=dome_lights is not None)
     if sky is None:
         return None
     d = {"type": "scene", "integrator": {"type": "path", "max_depth": 1},
@@ -365,7 +370,7 @@ def render_reference(scene, width: int = 320, height: int = 240, spp: int = 256,
         raise UserError(f"--spp {spp}: must be at least 1")
     chunks = [CHUNK_SPP] * (spp // CHUNK_SPP) + ([spp % CHUNK_SPP] if spp % CHUNK_SPP else [])
     main = mi.load_dict(scene_dict(scene, width, height, direct_only, dome_lights))
-    bg_d = background_dict(scene, width, height)
+    bg_d = background_dict(scene, width, height, dome_lights=dome_lights)
     bg = mi.load_dict(bg_d) if bg_d is not None else None
     acc = np.zeros((height, width, 3), np.float64)
     bar = None

@@ -528,10 +528,13 @@ def test_an_emitter_hides_what_is_behind_it(tmp_path):
     assert ref[1, 1, 0] == pytest.approx(0.5 / math.pi * 3.0 + 0.0, rel=0.05)  # the floor: sun (+ a little emitter)
 
 
+@pytest.mark.parametrize("dome_lights", [None, 4])
 @pytest.mark.parametrize("hemisphere", [True, False])
-def test_the_background_is_the_sky_above_and_below_the_horizon(tmp_path, hemisphere):
+def test_the_background_is_the_sky_above_and_below_the_horizon(tmp_path, hemisphere, dome_lights):
     """The renderer shows the sky's radiance wherever no geometry is, below a hemisphere sky's
-    horizon too: a camera looking at the horizon sees L everywhere."""
+    horizon too: a camera looking at the horizon sees L everywhere. With --dome-lights the main
+    pass has no sky emitter (directional lights, which no camera ray sees): the background was
+    black above the horizon (a whole-sphere sky: everywhere)."""
     L = [0.2, 0.3, 0.4]
     scene = load_scene(write_scene(tmp_path, f"""
     name = "bg"
@@ -548,7 +551,7 @@ def test_the_background_is_the_sky_above_and_below_the_horizon(tmp_path, hemisph
     radiance = {L}
     hemisphere = {str(hemisphere).lower()}
     """))
-    ref = render_reference(scene, 32, 24, 16, direct_only=True, progress=False)
+    ref = render_reference(scene, 32, 24, 16, direct_only=True, dome_lights=dome_lights, progress=False)
     assert np.allclose(ref, L, rtol=1e-3), (ref[:, :, 0].min(), ref[:, :, 0].max())
 
 
