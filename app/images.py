@@ -300,14 +300,16 @@ def _png16_colour(p: Path) -> np.ndarray | None:
         return None
     try:
         import mitsuba as mi
-    except ImportError:
+
+        if mi.variant() is None:
+            mi.set_variant(*[v for v in mi.variants() if v.startswith("scalar")][:1] or mi.variants()[:1])
+    except (ImportError, RuntimeError, TypeError) as exc:  # none installed, or none of its variants loads here
         import warnings
 
-        warnings.warn(f"{p}: a 16-bit PNG read at 8 bits (Pillow); with Mitsuba installed it is read at 16",
-                      stacklevel=3)
+        why = "with Mitsuba installed it is read at 16" if isinstance(exc, ModuleNotFoundError) else \
+            f"Mitsuba, which reads it at 16, has no variant that loads here ({exc})"
+        warnings.warn(f"{p}: a 16-bit PNG read at 8 bits (Pillow); {why}", stacklevel=3)
         return None
-    if mi.variant() is None:
-        mi.set_variant(*[v for v in mi.variants() if v.startswith("scalar")][:1] or mi.variants()[:1])
     try:
         a = np.array(mi.Bitmap(str(p)), np.float32) / 65535.0
     except Exception as exc:

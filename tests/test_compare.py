@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 
 import numpy as np
 import pytest
@@ -268,3 +269,20 @@ def test_a_16_bit_colour_png_is_read_at_16_bits(tmp_path, colour_type, channels)
     want = np.repeat(want[..., :1], 3, axis=2) if channels == 2 else want[..., :3]
     img = images.read_image(tmp_path / "a.png")
     assert img.shape == (12, 16, 3) and np.allclose(img, want, atol=1e-7), (img[0, 0], want[0, 0])
+
+
+def test_a_16_bit_colour_png_without_a_loadable_mitsuba_variant_is_read_at_8_bits(tmp_path, monkeypatch):
+    """A Mitsuba whose only variants do not load here (a GPU build on a machine without one):
+    set_variant's ImportError was a traceback out of read_image; now Pillow's 8 bits, with a warning."""
+    import types
+
+    def set_variant(name):
+        raise ImportError(f'Requested an unsupported variant "{name}".')
+
+    monkeypatch.setitem(sys.modules, "mitsuba", types.SimpleNamespace(variant=lambda: None, set_variant=set_variant,
+                                                                      variants=lambda: ["cuda_ad_rgb"]))
+    vals = np.full((4, 5, 3), 32768, np.uint16)
+    _png16(tmp_path / "a.png", vals, 2)
+    with pytest.warns(UserWarning, match="read at 8 bits .*no variant that loads here"):
+        img = images.read_image(tmp_path / "a.png")
+    assert img.shape == (4, 5, 3) and np.allclose(img, 128 / 255.0)
