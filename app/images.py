@@ -308,6 +308,20 @@ def straight_alpha(img):
     return img.convert("LA") if img.mode == "La" else img
 
 
+def key_alpha(img) -> np.ndarray | None:
+    """The alpha (H, W) uint8 of a PIL image of one transparent colour (a PNG's tRNS on a grey,
+    16-bit grey or RGB image: Pillow's info["transparency"]): 0 on the texels of that colour,
+    255 elsewhere, as browsers and Blender show it; None for any other image (a palette's tRNS
+    is Pillow's own: convert("RGBA") applies it, as it does for 8-bit grey and RGB but not for a
+    16-bit grey, whose transparency was lost)."""
+    key = img.info.get("transparency")
+    if img.mode not in ("L", "RGB") + WIDE_MODES or key is None or isinstance(key, bytes):
+        return None
+    a = np.asarray(img)
+    match = a == key if a.ndim == 2 else np.all(a[..., :3] == np.asarray(key).reshape(-1)[:3], axis=-1)
+    return np.where(match, 0, 255).astype(np.uint8)
+
+
 def read_image(path) -> np.ndarray:
     """Linear radiance (.npy, .exr, .hdr) as float32, or an 8- or 16-bit image as float32 in
     [0, 1] (still sRGB-encoded); (H, W, 3), grey repeated in each channel and alpha left out."""

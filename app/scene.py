@@ -21,7 +21,7 @@ from . import SCENE_DIR
 from . import gltf, maps
 from .camera import FOV_DEG, up_along_view
 from .errors import SceneError
-from .images import FLOAT32_MAX, LUMA_709, LUMENS_PER_WATT, read_radiance, straight_alpha, wide_grey
+from .images import FLOAT32_MAX, LUMA_709, LUMENS_PER_WATT, key_alpha, read_radiance, straight_alpha, wide_grey
 
 MESH_SUFFIXES = (".glb", ".gltf", ".obj", ".ply", ".stl", ".off")
 DEFAULT_ALBEDO = (0.8, 0.8, 0.8)  # a surface without a material
@@ -1828,11 +1828,14 @@ def _mtl_scalar_map(img, opts: dict, alpha_first: bool = False) -> tuple[np.ndar
     as Blender reads map_d. A single-channel image is its own red, green and blue; one without
     alpha has a matte of 1."""
     img = straight_alpha(img)
-    has_alpha = img.mode in ("RGBA", "LA", "PA", "RGBa", "La") or (img.mode == "P" and "transparency" in img.info)
+    key = key_alpha(img)  # (a tRNS colour's texels: transparent)
+    has_alpha = img.mode in ("RGBA", "LA", "PA", "RGBa", "La") or (img.mode == "P" and "transparency" in img.info) \
+        or key is not None
     chan = _mtl_channel(opts) or ("m" if alpha_first and has_alpha else "l")
     wide = wide_grey(img)
     if chan == "m":
-        v = np.asarray(img.convert("RGBA").getchannel("A"), np.float32) / 255.0 if has_alpha else \
+        v = key / np.float32(255.0) if key is not None else \
+            np.asarray(img.convert("RGBA").getchannel("A"), np.float32) / 255.0 if has_alpha else \
             np.ones(img.size[::-1], np.float32)
     elif wide is not None:
         v = wide.astype(np.float32)
@@ -2238,14 +2241,20 @@ def _material(visual, linear_colours: bool = False, gltf_ext: dict | None = None
 def pixels(img, mode: str) -> np.ndarray:
     """A PIL image as (H, W, len(mode)) uint8 in `mode` ("RGB" or "RGBA"): a 16-bit (or float)
     grey scaled to 8 bits (images.wide_grey: PIL's convert clips 16-bit values at 255, a 16-bit
-    texture came out white)."""
+    texture came out white); in RGBA, a PNG's tRNS colour transparent (images.key_alpha: a 16-bit
+    grey's was opaque)."""
+    key = key_alpha(img) if mode == "RGBA" else None
     grey = wide_grey(img)
     if grey is not None:
         grey = np.round(grey * 255.0).astype(np.uint8)
         from PIL import Image
 
         img = Image.fromarray(grey, "L")
-    return np.asarray(straight_alpha(img).convert(mode), np.uint8)
+    out = np.asarray(straight_alpha(img).convert(mode), np.uint8)
+    if key is not None:
+        out = out.copy()
+        out[..., 3] = key
+    return out
 
 
 def srgb_to_linear(c: np.ndarray) -> np.ndarray:

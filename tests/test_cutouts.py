@@ -172,3 +172,41 @@ def test_shadow_holes_are_the_surface_holes_along_v_and_at_the_cutoff(tmp_path, 
         assert np.allclose(e[back], E * np.sqrt(0.5), rtol=0.01), e[back].min()
     else:
         assert e[back].max() < 0.01 * E
+
+
+def _keyed_png(path, kind, grey):
+    """`grey` (H, W) uint8 as a PNG whose tRNS makes the grey 77 transparent: an 8-bit grey, an
+    RGB or a 16-bit grey image (one transparent colour, not a palette)."""
+    from PIL import Image
+
+    if kind == "L":
+        Image.fromarray(grey, "L").save(path, transparency=77)
+    elif kind == "RGB":
+        Image.fromarray(np.dstack([grey] * 3), "RGB").save(path, transparency=(77, 77, 77))
+    else:
+        Image.fromarray(grey.astype(np.uint16) * 257).save(path, transparency=77 * 257)
+
+
+@pytest.mark.parametrize("kind", ["L", "RGB", "I16"])
+def test_png_transparent_colour_is_alpha(tmp_path, kind):
+    """A PNG's tRNS colour is alpha 0 where alpha is used: an MTL map_d (it read the image's grey
+    instead, 77 / 255: cut, but the grey 200 beside it was not a texel of alpha 1) and a glTF
+    MASK's base colour texture (a 16-bit grey's transparent colour was opaque)."""
+    from conftest import Gltf
+
+    grey = np.full((8, 8), 200, np.uint8)
+    grey[:, 4:] = 77
+    _keyed_png(tmp_path / "d.png", kind, grey)
+    (tmp_path / "m.mtl").write_text("newmtl leaf\nKd 0.3 0.6 0.2\nmap_d d.png\n")
+    (tmp_path / "m.obj").write_text(OBJ)
+    m, = load_scene(tmp_path / "m.obj").meshes
+    assert m.alpha_cutoff == pytest.approx(0.5)
+    assert (m.texture[:, :4, 3] == 255).all() and (m.texture[:, 4:, 3] == 0).all()
+    g = Gltf()
+    g.node(mesh=g.mesh([[-1, 0, 1], [1, 0, 1], [1, 0, -1]], [0, 1, 2], TEXCOORD_0=[[0, 0], [1, 0], [1, 1]]))
+    g.doc["meshes"][0]["primitives"][0]["material"] = 0
+    g.doc.update(images=[{"uri": "d.png"}], textures=[{"source": 0}],
+                 materials=[{"alphaMode": "MASK", "pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}])
+    m, = load_scene(g.save(tmp_path / "t.gltf")).meshes
+    assert m.alpha_cutoff == pytest.approx(0.5)
+    assert (m.texture[:, :4, 3] == 255).all() and (m.texture[:, 4:, 3] == 0).all()
