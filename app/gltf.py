@@ -130,7 +130,7 @@ def for_trimesh(path: Path, doc: dict, buffers: "Buffers | None" = None) -> tupl
         changed |= _apply_skins(out, data, extra)
     except (KeyError, IndexError, TypeError, ValueError, np.linalg.LinAlgError) as exc:
         raise ValueError(f"a skin cannot be read ({type(exc).__name__}: {exc})") from None
-    materials, default = _list(out, "materials"), None
+    materials, default, bare = _list(out, "materials"), None, None
     for k, mesh in enumerate(_list(out, "meshes")):
         name = mesh.get("name") if isinstance(mesh, dict) and isinstance(mesh.get("name"), str) else f"mesh {k}"
         for prim in _list(mesh, "primitives") if isinstance(mesh, dict) else []:
@@ -146,6 +146,12 @@ def for_trimesh(path: Path, doc: dict, buffers: "Buffers | None" = None) -> tupl
                 # without one (linear 0.002 became 1/255)
                 default = _default_material(out) if default is None else default
                 prim["material"] = default
+                changed = True
+            elif isinstance(attrs, dict) and "TEXCOORD_0" in attrs and not isinstance(mi, int):
+                # trimesh reads TEXCOORD_0 only beside a material: a stand-in for none keeps the uvs
+                # (for a [[mesh]]'s texture), the loader drawing it as no material (NO_MATERIAL)
+                bare = _default_material(out, NO_MATERIAL) if bare is None else bare
+                prim["material"] = bare
                 changed = True
             mode = prim.get("mode", GL_TRIANGLES) if isinstance(prim, dict) else GL_TRIANGLES
             if mode == GL_TRIANGLE_FAN:
@@ -177,17 +183,25 @@ def for_trimesh(path: Path, doc: dict, buffers: "Buffers | None" = None) -> tupl
     return glb_with_json(path.read_bytes(), out), dropped
 
 
-def _default_material(doc: dict) -> int:
-    """The index of a material added to doc's materials with no properties (glTF's default
-    material: base colour white), under a name no material of the file has."""
-    mats = doc.setdefault("materials", [])
-    names = {m.get("name") for m in mats if isinstance(m, dict)}
-    name, k = "glTF default material", 1
+NO_MATERIAL = "glTF no material"  # the stand-in material of primitives with uvs but no material
+
+
+def made_material_name(doc: dict, base: str) -> str:
+    """`base`, else base#2, #3 ...: the first that no material of doc has."""
+    names = {m.get("name") for m in _list(doc, "materials") if isinstance(m, dict)}
+    name, k = base, 1
     while name in names:
         k += 1
-        name = f"glTF default material#{k}"
-    mats.append({"name": name})
-    return len(mats) - 1
+        name = f"{base}#{k}"
+    return name
+
+
+def _default_material(doc: dict, base: str = "glTF default material") -> int:
+    """The index of a material added to doc's materials with no properties (glTF's default
+    material: base colour white), under a name no material of the file has (made_material_name)."""
+    name = made_material_name(doc, base)
+    doc.setdefault("materials", []).append({"name": name})
+    return len(doc["materials"]) - 1
 
 
 MORPHED = ("POSITION", "NORMAL", "TANGENT")  # the attributes glTF morph targets displace

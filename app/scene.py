@@ -708,7 +708,8 @@ def _load_mesh_entry(c: _Checker, e, where: str) -> list[Mesh]:
                                      f"({'a file' if 'file' in e else repr(kind)} has no {key}; scale resizes a mesh)")
     if "file" in e:
         meshes = _load_mesh_file(c, c.file(e, "file", where), f"{where}.file", albedo,
-                                 keep_uvs=any(k in e for k in ("texture", "normal_map", "uv_scale")))
+                                 keep_uvs=any(k in e for k in ("texture", "normal_map", "uv_scale")),
+                                 textured="texture" in e)
     else:
         # a primitive has no material: under a texture its albedo is white (the image is the
         # colour, as under an MTL map_Kd without Kd), else the default albedo
@@ -890,12 +891,13 @@ def _flat(tm):
 
 
 def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: dict | None = None,
-                    keep_uvs: bool = False) -> list[Mesh]:
+                    keep_uvs: bool = False, textured: bool = False) -> list[Mesh]:
     """The meshes of a mesh file. bare: a dict for a bare mesh file (the whole scene), which gets
     the file's own "camera" (if any) and its glTF JSON "gltf" (for its lights); in a scene
     file's [[mesh]] (bare None) the file's glTF lights are left out, with a warning. keep_uvs:
     the file's texture coordinates are kept where no map of its own is drawn (for the [[mesh]]'s
-    texture, normal_map or uv_scale)."""
+    texture, normal_map or uv_scale). textured: the [[mesh]] gives a texture, which is the
+    colour of the meshes without a material (white albedo, as on a primitive)."""
     import trimesh
 
     if path.suffix.lower() not in MESH_SUFFIXES:
@@ -1022,7 +1024,8 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
     for i, tm in enumerate(parts):
         if len(tm.faces) == 0:
             continue
-        meshes.append(_convert(c, tm, path, key, albedo_override, i, gltf_ext, mtl_ext, keep_uvs))
+        meshes.append(_convert(c, tm, path, key, albedo_override, i, gltf_ext, mtl_ext, keep_uvs, textured,
+                               gltf.made_material_name(doc, gltf.NO_MATERIAL)))
     if not meshes and gltf.unplaced_meshes(doc):
         n = len(gltf._list(doc, "meshes"))
         c.fail(key, f"{path.name}: has {n} mesh{'es' if n > 1 else ''} but no node of its scene places one (glTF "
@@ -1558,7 +1561,8 @@ def _warn_missing_materials(path: Path, libs: list[str], used: set[str], stateme
 
 
 def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int, gltf_ext: dict | None = None,
-             mtl_ext: dict | None = None, keep_uvs: bool = False) -> Mesh:
+             mtl_ext: dict | None = None, keep_uvs: bool = False, textured: bool = False,
+             no_material: str | None = None) -> Mesh:
     v = np.asarray(tm.vertices, np.float64)
     f = np.asarray(tm.faces, np.int64)
     name = str(tm.metadata.get("name", "")) or f"{path.stem}[{index}]"
@@ -1599,10 +1603,14 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     albedo, texture, colors = _material(visual, linear_colours=path.suffix.lower() in (".glb", ".gltf"),
                                         gltf_ext=gltf_ext)
     mat = getattr(visual, "material", None)
-    if mat is not None and not hasattr(mat, "alphaMode") and not hasattr(mat, "_name"):
+    if mat is not None and (not hasattr(mat, "alphaMode") and not hasattr(mat, "_name")
+                            or hasattr(mat, "alphaMode") and getattr(mat, "name", None) == no_material):
         # trimesh's stand-in for no material (none in the file, its MTL or usemtl name missing): a
         # grey of 0.4 times a 2 x 2 texture of sRGB 100 (albedo 0.05); the default albedo instead
+        # (glTF: the loader's stand-in for a primitive with uvs, gltf.NO_MATERIAL)
         albedo, texture, mat = np.array(DEFAULT_ALBEDO), None, None
+    if mat is None and textured:  # (the [[mesh]]'s texture is the colour, as on a primitive)
+        albedo = np.ones(3)
     if colors is not None and len(colors) != len(v):
         colors = None
     if texture is not None and uvs is None and path.suffix.lower() in (".obj", ".gltf", ".glb"):

@@ -480,3 +480,47 @@ def test_fit_texture_repeats_the_edge_texels_into_the_last_boxes_and_rounds():
     for n in (9, 15, 17):  # a side one past twice (or four times) the limit still has to fit it
         with pytest.warns(UserWarning):
             assert max(fit_texture(np.zeros((1, n, 3), np.uint8), 4, "x").shape[:2]) <= 4, n
+
+
+_QUAD_V = "v -1 0 1\nv 1 0 1\nv 1 0 -1\nv -1 0 -1\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvn 0 1 0\n"
+_QUAD_F = "f 1/1/1 2/2/1 3/3/1\nf 1/1/1 3/3/1 4/4/1\n"
+
+
+def _materialless_file(tmp_path, kind):
+    """A 2 x 2 m quad at y = 0 with uvs: without a material (an OBJ with vt and no mtllib, a PLY
+    with uvs and no colours, a glTF primitive with TEXCOORD_0 and no material) or with an MTL Kd 0.8."""
+    from conftest import Gltf
+
+    if kind == "obj":
+        (tmp_path / "q.obj").write_text(_QUAD_V + _QUAD_F)
+    elif kind == "kd":
+        (tmp_path / "m.mtl").write_text("newmtl grey\nKd 0.8 0.8 0.8\n")
+        (tmp_path / "q.obj").write_text("mtllib m.mtl\n" + _QUAD_V + "usemtl grey\n" + _QUAD_F)
+    elif kind == "ply":
+        (tmp_path / "q.ply").write_text(
+            "ply\nformat ascii 1.0\nelement vertex 4\n" + "".join(f"property float {p}\n" for p in "xyzst")
+            + "element face 2\nproperty list uchar int vertex_indices\nend_header\n"
+            "-1 0 1 0 0\n1 0 1 1 0\n1 0 -1 1 1\n-1 0 -1 0 1\n3 0 1 2\n3 0 2 3\n")
+    else:
+        g = Gltf()
+        g.node(mesh=g.mesh([[-1, 0, 1], [1, 0, 1], [1, 0, -1], [-1, 0, -1]], [0, 1, 2, 0, 2, 3],
+                           NORMAL=[[0, 1, 0]] * 4, TEXCOORD_0=[[0, 1], [1, 1], [1, 0], [0, 0]]))
+        g.save(tmp_path / "q.gltf")
+    return {"obj": "q.obj", "kd": "q.obj", "ply": "q.ply", "gltf": "q.gltf"}[kind]
+
+
+@pytest.mark.parametrize("kind", ["obj", "ply", "gltf", "kd"])
+def test_scene_file_texture_on_a_file_without_a_material(tmp_path, render, kind):
+    """[[mesh]] texture on a file mesh without a material: the image alone, as on a primitive
+    (albedo white; it was the default 0.8 x the image, and a glTF primitive without a material
+    lost its TEXCOORD_0 in trimesh: "has no texture coordinates"); a material's Kd 0.8 still
+    multiplies it."""
+    Image.fromarray(np.full((8, 8, 3), (200, 120, 40), np.uint8)).save(tmp_path / "c.png")
+    scene = write_scene(tmp_path, 'name = "t"\n' + TOP_DOWN_CAMERA + f'[[mesh]]\nfile = "{_materialless_file(tmp_path, kind)}"\n'
+                        'texture = "c.png"\n[sun]\ndirection = [0.0, 1.0, 0.0]\nirradiance = [1.0, 1.0, 1.0]\n')
+    m, = load_scene(scene).meshes
+    f = render(scene, width=64, height=48, indirect=False, ao=False)
+    albedo, pos = f.read("gbuf_albedo")[..., :3], f.read("gbuf_position")
+    want = _linear((200, 120, 40)) * (0.8 if kind == "kd" else 1.0)
+    assert np.allclose(m.albedo, 0.8 if kind == "kd" else 1.0)
+    assert np.allclose(_colour_at(albedo, pos, 0.3, -0.2), want, atol=0.01)
