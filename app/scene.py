@@ -1020,12 +1020,14 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
                       "a scene file's [[mesh]]: give the scene its lights there ([sun], [[spot]], [[point]])", stacklevel=3)
     gltf_ext = gltf.material_extensions(doc)
     mtl_ext = _mtl_texture_options(path, statements)
+    obj_colours = _obj_vertex_colours(fixed) if fixed is not None and any(
+        getattr(tm.visual, "kind", None) != "vertex" for tm in parts) else None
     meshes = []
     for i, tm in enumerate(parts):
         if len(tm.faces) == 0:
             continue
         meshes.append(_convert(c, tm, path, key, albedo_override, i, gltf_ext, mtl_ext, keep_uvs, textured,
-                               gltf.made_material_name(doc, gltf.NO_MATERIAL)))
+                               gltf.made_material_name(doc, gltf.NO_MATERIAL), obj_colours))
     if not meshes and gltf.unplaced_meshes(doc):
         n = len(gltf._list(doc, "meshes"))
         c.fail(key, f"{path.name}: has {n} mesh{'es' if n > 1 else ''} but no node of its scene places one (glTF "
@@ -1560,9 +1562,40 @@ def _warn_missing_materials(path: Path, libs: list[str], used: set[str], stateme
                       stacklevel=3)
 
 
+def _obj_vertex_colours(fixed: bytes) -> tuple[np.ndarray, np.ndarray] | None:
+    """(positions (N, 3) float64, 8-bit RGBA colours (N, 4)) of an OBJ's `v x y z r g b`
+    statements, parsed as trimesh parses them (the same positions to the bit), or None when its
+    vertices have no colours. trimesh keeps the colours only on a mesh with neither uvs (vt) nor
+    a material: beside either its visual is a texture one, and they were dropped."""
+    import re
+
+    import trimesh
+
+    first = re.search(rb"(?:^|\n)[ \t]*v[ \t]([^\n]*)", fixed)
+    if first is None or len(first.group(1).split()) < 6:  # (trimesh reads colours only so)
+        return None
+    text = as_utf8(fixed).decode("utf-8", "replace").strip().replace("\r\n", "\n")
+    text = f"\n{text}\n".replace("\\\n", "")  # (as trimesh's load_obj makes it)
+    v, _, _, vc = trimesh.exchange.obj._parse_vertices(text=text)  # (what trimesh.load reads them with)
+    return None if v is None or vc is None else (np.asarray(v, np.float64), trimesh.visual.color.to_rgba(vc))
+
+
+def _colours_by_position(v: np.ndarray, obj_colours: tuple[np.ndarray, np.ndarray]) -> np.ndarray | None:
+    """The 8-bit colours (len(v), 4) of the OBJ vertices at the positions v (trimesh's copies of
+    them, split by uv and normal); None when a position is none of the OBJ's. Vertices at one
+    position take the last one's colour."""
+    pos, rgba = obj_colours
+    _, inverse = np.unique(np.concatenate([pos, v]), axis=0, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    of = np.full(inverse.max() + 1, -1, np.int64)
+    of[inverse[:len(pos)]] = np.arange(len(pos))
+    k = of[inverse[len(pos):]]
+    return None if (k < 0).any() else rgba[k]
+
+
 def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int, gltf_ext: dict | None = None,
              mtl_ext: dict | None = None, keep_uvs: bool = False, textured: bool = False,
-             no_material: str | None = None) -> Mesh:
+             no_material: str | None = None, obj_colours: tuple | None = None) -> Mesh:
     v = np.asarray(tm.vertices, np.float64)
     f = np.asarray(tm.faces, np.int64)
     name = str(tm.metadata.get("name", "")) or f"{path.stem}[{index}]"
@@ -1603,14 +1636,17 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     albedo, texture, colors = _material(visual, linear_colours=path.suffix.lower() in (".glb", ".gltf"),
                                         gltf_ext=gltf_ext)
     mat = getattr(visual, "material", None)
+    rgba = _colours_by_position(v, obj_colours) if obj_colours is not None and colors is None else None
+    if rgba is not None:  # an OBJ's vertex colours beside vt or a material (trimesh dropped them): sRGB, as without
+        colors = srgb_to_linear(rgba[:, :3] / 255.0).astype(np.float32)
     if mat is not None and (not hasattr(mat, "alphaMode") and not hasattr(mat, "_name")
                             or hasattr(mat, "alphaMode") and getattr(mat, "name", None) == no_material):
         # trimesh's stand-in for no material (none in the file, its MTL or usemtl name missing): a
         # grey of 0.4 times a 2 x 2 texture of sRGB 100 (albedo 0.05); the default albedo instead
         # (glTF: the loader's stand-in for a primitive with uvs, gltf.NO_MATERIAL)
         albedo, texture, mat = np.array(DEFAULT_ALBEDO), None, None
-    if mat is None and textured:  # (the [[mesh]]'s texture is the colour, as on a primitive)
-        albedo = np.ones(3)
+    if mat is None and (textured or rgba is not None):  # (the [[mesh]]'s texture or the vertex colours are the
+        albedo = np.ones(3)                              # colour, as on a primitive, or as without vt)
     if colors is not None and len(colors) != len(v):
         colors = None
     if texture is not None and uvs is None and path.suffix.lower() in (".obj", ".gltf", ".glb"):

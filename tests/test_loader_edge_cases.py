@@ -888,3 +888,33 @@ def test_a_mesh_entrys_texture_on_a_file_uses_the_files_texture_coordinates(tmp_
         assert m.uvs is not None and len(m.uvs) == len(m.positions), (file, extra)
         assert "uv_scale" in extra or (m.texture is not None and m.texture.shape[:2] == (4, 4)), (file, extra)
     assert np.allclose(sorted(set(m.uvs[:, 0].round(3))), [0.0, 2.0])  # uv_scale on the file's own uvs
+
+
+_COLOURED_V = "v -1 0 1 1 0 0\nv 1 0 1 0 1 0\nv 1 0 -1 0 0 1\nv -1 0 -1 1 1 0\nvn 0 1 0\n"
+
+
+@pytest.mark.parametrize("extra", ["vt", "material", "both"])
+def test_obj_vertex_colours_beside_uvs_or_a_material(tmp_path, extra):
+    """An OBJ's vertex colours (`v x y z r g b`) beside vt or a material multiply the albedo as
+    they do without them (trimesh keeps them only on a mesh with neither: they were dropped, the
+    faces drawn in the default 0.8 or the Kd). The vt split vertex 1 (two uvs): its copies keep its colour."""
+    (tmp_path / "plain.obj").write_text(_COLOURED_V + "f 1//1 2//1 3//1\nf 1//1 3//1 4//1\n")
+    want, = _quiet_load(tmp_path / "plain.obj").meshes
+    assert want.colors is not None and np.allclose(want.albedo, 1.0)
+    head, faces = _COLOURED_V, "f 1//1 2//1 3//1\nf 1//1 3//1 4//1\n"
+    if extra in ("vt", "both"):
+        head += "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvt 0.5 0.5\n"
+        faces = "f 1/1/1 2/2/1 3/3/1\nf 1/5/1 3/3/1 4/4/1\n"
+    if extra in ("material", "both"):
+        (tmp_path / "m.mtl").write_text("newmtl half\nKd 0.5 0.5 0.5\n")
+        head, faces = "mtllib m.mtl\n" + head, "usemtl half\n" + faces
+    (tmp_path / "m.obj").write_text(head + faces)
+    m, = _quiet_load(tmp_path / "m.obj").meshes
+    assert m.colors is not None and len(m.colors) == len(m.positions) >= 4
+    kd = 0.5 if extra != "vt" else 1.0
+    assert np.allclose(m.albedo, kd)
+    for p, col in zip(m.positions, m.colors):  # each vertex its position's colour
+        k = np.flatnonzero(np.all(np.isclose(want.positions, p), axis=1))[0]
+        assert np.allclose(col, want.colors[k])
+    if extra != "material":
+        assert len(m.positions) == 5  # (vertex 1 twice)
