@@ -92,10 +92,13 @@ def change(old, new) -> dict:
     a = np.array([float(np.median(x)) if len(x) else 0.0 for x in old])
     b = np.array([float(np.median(x)) if len(x) else 0.0 for x in new])
 
-    def centre(m):
+    def centre(m):  # (about the first run, as the test below: runs alike to the bit give that run's median)
         if not m.size:
             return 0.0
-        return float(np.exp(np.mean(np.log(m)))) if np.all(m > 0) else float(np.median(m))
+        if not np.all(m > 0):
+            return float(np.median(m))
+        lm = np.log(m)
+        return float(m[0] * np.exp(np.mean(lm - lm[0])))
 
     out = {"old_median": centre(a), "new_median": centre(b), "ratio": None, "p": None, "runs": [int(a.size), int(b.size)]}
     if out["old_median"] <= 0.0 and out["new_median"] <= 0.0:

@@ -611,6 +611,23 @@ def test_change_p_is_the_pooled_t_tests_and_runs_alike_give_p_1():
             assert apart["p"] == 0.0 and apart["verdict"] == "slower"
 
 
+def test_runs_alike_to_the_bit_have_that_median_and_a_ratio_of_1():
+    """Each side's typical run, the geometric mean of its run medians, is taken about its first run
+    as the p-value is: of 3 runs alike to the bit against 7 it was 199.90045022511248 against
+    199.9004502251123 ms (the mean of n equal logs is not always that log), a ratio of 1 - 9e-16,
+    and the comparison line said "-0.0%"."""
+    from app.bench_compare import _fmt_change, change
+
+    for x in (199.90045022511256, 17.3, 699.2279486256472):
+        for na, nb in ((3, 7), (7, 3), (2, 1), (5, 5)):
+            c = change([[x]] * na, [[x]] * nb)
+            assert c["old_median"] == x and c["new_median"] == x and c["ratio"] == 1.0, (x, na, nb, c)
+            assert _fmt_change(c).startswith("+0.0%")
+    medians = [100.0, 110.0, 95.0]  # runs that differ: still their geometric mean
+    assert change([[m] for m in medians], [[1.0]] * 2)["old_median"] == pytest.approx(
+        math.exp(np.mean(np.log(medians))), rel=1e-12)
+
+
 def test_the_test_calls_noise_about_as_often_as_alpha_says():
     """Simulated commands of one configuration: each run ~5% off by itself (run-to-run noise),
     its frames 1% about that. The run test calls a change in about ALPHA of them; the U test of
