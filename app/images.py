@@ -359,15 +359,15 @@ def _png16_colour(p: Path) -> np.ndarray | None:
         head = f.read(26)
     if len(head) < 26 or head[:8] != b"\x89PNG\r\n\x1a\n" or head[24] != 16 or head[25] not in (2, 4, 6):
         return None
-    try:
-        import mitsuba as mi
+    from .reference import require_mitsuba
 
-        if mi.variant() is None:
-            mi.set_variant(*[v for v in mi.variants() if v.startswith("scalar")][:1] or mi.variants()[:1])
-    except (ImportError, RuntimeError, TypeError) as exc:  # none installed, or none of its variants loads here
+    try:
+        mi = require_mitsuba()  # the reference's variant
+    except UserError as exc:  # none installed, or its variant does not load here
+        import sys
         import warnings
 
-        why = "with Mitsuba installed it is read at 16" if isinstance(exc, ModuleNotFoundError) else \
+        why = "with Mitsuba installed it is read at 16" if sys.modules.get("mitsuba") is None else \
             f"Mitsuba, which reads it at 16, has no variant that loads here ({exc})"
         warnings.warn(f"{p}: a 16-bit PNG read at 8 bits (Pillow); {why}", stacklevel=3)
         return None
