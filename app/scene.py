@@ -1576,7 +1576,10 @@ def _obj_vertex_colours(fixed: bytes) -> tuple[np.ndarray, np.ndarray] | None:
         return None
     text = as_utf8(fixed).decode("utf-8", "replace").strip().replace("\r\n", "\n")
     text = f"\n{text}\n".replace("\\\n", "")  # (as trimesh's load_obj makes it)
-    v, _, _, vc = trimesh.exchange.obj._parse_vertices(text=text)  # (what trimesh.load reads them with)
+    try:  # (what trimesh.load reads them with; a private function, so another trimesh may lack it)
+        v, _, _, vc = trimesh.exchange.obj._parse_vertices(text=text)
+    except (AttributeError, TypeError, ValueError):
+        return None  # (the colours left out, as trimesh leaves them)
     return None if v is None or vc is None else (np.asarray(v, np.float64), trimesh.visual.color.to_rgba(vc))
 
 
