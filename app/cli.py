@@ -263,7 +263,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("scene", help="built-in scene name, scene .toml, or mesh file (glTF/GLB/OBJ/PLY/STL/OFF)")
     c.add_argument("--out", required=True, help="PNG to write; with --frames N: a pattern (frames/f_%%04d.png), "
                                                  "or a .mp4 or .gif")
-    c.add_argument("--hdr", help="write the linear radiance (W/sr/m^2): F.exr (OpenEXR, float), F.hdr (RGBE) or F.npy (float32 H x W x 3)")
+    c.add_argument("--hdr", help="write the linear radiance (W/sr/m^2): F.exr (OpenEXR, float), F.hdr (RGBE), F.pfm (Portable Float Map) or F.npy (float32 H x W x 3)")
     c.add_argument("--buffers", help="directory for every pass's output as PNG")
     c.add_argument("--false-colour", metavar="F.png",
                    help="a false-colour picture (log scale, with its colour bar) of the luminance (cd/m^2) or illuminance (lux)")

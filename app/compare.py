@@ -17,12 +17,12 @@ from .metrics import compare, error_image, worst_share
 
 
 def load_pair(a_path: str, b_path: str) -> tuple[np.ndarray, np.ndarray, bool]:
-    """Both images and whether they are HDR (.npy, .exr, .hdr); an HDR file and a PNG are not
+    """Both images and whether they are HDR (.npy, .exr, .hdr, .pfm); an HDR file and a PNG are not
     compared."""
     hdr_a, hdr_b = images.is_hdr_path(a_path), images.is_hdr_path(b_path)
     a, b = images.read_image(a_path), images.read_image(b_path)
     if hdr_a != hdr_b:
-        raise UserError(f"{a_path} and {b_path}: one is HDR (.npy/.exr/.hdr) and one is 8-bit; compare like with like")
+        raise UserError(f"{a_path} and {b_path}: one is HDR (.npy/.exr/.hdr/.pfm) and one is 8-bit; compare like with like")
     for p, img in ((a_path, a), (b_path, b)):
         if img.ndim != 3 or img.shape[2] != 3:
             raise UserError(f"{p}: expected a grey (H, W) or an RGB (H, W, 3) image, got shape {img.shape}")
@@ -55,7 +55,7 @@ def table(m: dict, a_name: str, b_name: str) -> str:
 
 def add_arguments(p) -> None:
     p.description = __doc__.split("\n\n")[0]
-    p.add_argument("a", help="test image: linear radiance (.npy, .exr, .hdr) or PNG")
+    p.add_argument("a", help="test image: linear radiance (.npy, .exr, .hdr, .pfm) or PNG")
     p.add_argument("b", help="reference image, the same kind and size")
     p.add_argument("--out", help="write the FLIP error map as a PNG")
     p.add_argument("--json", help="write the metrics as JSON")

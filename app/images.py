@@ -1,5 +1,5 @@
-"""Image I/O: atomic writes (temp file + rename), PNG via Pillow, linear radiance as .npy, OpenEXR
-or Radiance RGBE (.hdr), buffer views."""
+"""Image I/O: atomic writes (temp file + rename), PNG via Pillow, linear radiance as .npy, OpenEXR,
+Radiance RGBE (.hdr) or Portable Float Map (.pfm), buffer views."""
 
 from __future__ import annotations
 
@@ -32,8 +32,10 @@ def write_npy(path, arr: np.ndarray) -> None:
 
 FLOAT32_MAX = float(np.finfo(np.float32).max)  # radiance and scene values go to the GPU as float32
 
-# Linear radiance files: float32 .npy (H, W, 3), OpenEXR (32-bit float R, G, B; ZIP), RGBE .hdr
-HDR_SUFFIXES = (".npy", ".exr", ".hdr")
+# Linear radiance files: float32 .npy (H, W, 3), OpenEXR (32-bit float R, G, B; ZIP), RGBE .hdr,
+# Portable Float Map .pfm (32-bit float R, G, B, little-endian)
+HDR_SUFFIXES = (".npy", ".exr", ".hdr", ".pfm")
+HDR_FORMATS = ".npy, .exr, .hdr or .pfm"  # HDR_SUFFIXES as the messages name them
 
 
 # images of display-encoded values (8 or 16 bits): no radiance, though they are images
@@ -47,7 +49,7 @@ def is_hdr_path(path) -> bool:
 def check_hdr_path(path, flag: str) -> None:
     """UserError unless `path` names a radiance format this module writes (checked before rendering)."""
     if not is_hdr_path(path):
-        raise UserError(f"{flag} {path}: the linear radiance is written as .npy, .exr or .hdr, "
+        raise UserError(f"{flag} {path}: the linear radiance is written as {HDR_FORMATS}, "
                         f"not {Path(path).suffix or 'a file without a suffix'}")
 
 
@@ -63,12 +65,15 @@ def write_radiance(path, img: np.ndarray) -> None:
     with atomic_path(path) as tmp:
         if suffix == ".exr":
             write_exr(tmp, img)
+        elif suffix == ".pfm":
+            write_pfm(tmp, img)
         else:
             write_rgbe(tmp, np.maximum(np.nan_to_num(img, nan=0.0, posinf=0.0), 0.0))
 
 
 def read_radiance(path) -> np.ndarray:
-    """A .npy, .exr or .hdr file as (H, W, C) float32 (C = 3, or 1..4 for .npy/.exr); ValueError."""
+    """A .npy, .exr, .hdr or .pfm file as (H, W, C) float32, top row first (C = 3, or 1..4 for
+    .npy; a grey .exr or .pfm repeated in 3); ValueError."""
     suffix = Path(path).suffix.lower()
     if suffix == ".npy":
         with open(path, "rb") as f:
@@ -94,10 +99,12 @@ def read_radiance(path) -> np.ndarray:
         return read_exr(path)
     if suffix == ".hdr":
         return read_rgbe(path)
+    if suffix == ".pfm":
+        return read_pfm(path)
     if suffix in LDR_IMAGE_SUFFIXES:  # (a PNG sky was an "unknown radiance format", as if not an image)
         raise ValueError(f"a {suffix} image holds no radiance (its values are display-encoded): radiance is read "
-                         "from .npy, .exr or .hdr")
-    raise ValueError(f"unknown radiance format {suffix!r} (.npy, .exr or .hdr)")
+                         f"from {HDR_FORMATS}")
+    raise ValueError(f"unknown radiance format {suffix!r} ({HDR_FORMATS})")
 
 
 def _write_exr_file(path, channels: dict) -> None:
@@ -259,6 +266,67 @@ def write_rgbe(path, img: np.ndarray) -> None:
     Path(path).write_bytes(header + rgbe.tobytes())
 
 
+MAX_PFM_SIDE = MAX_RGBE_SIDE  # pixels per side a .pfm file may have
+
+
+def read_pfm(path) -> np.ndarray:
+    """Read a Portable Float Map (.pfm): (H, W, 3) float32, top row first (the file stores the
+    bottom row first); "PF" is R, G, B, "Pf" grey (repeated in the 3 channels, as an OpenEXR's Y
+    alone is). The scale's sign gives the byte order (negative: little-endian); its magnitude is
+    not applied: the values are the radiance, as Pillow, OpenCV and HDRShop read them (a map in
+    other units is scaled by [sky] intensity). Raises ValueError: no PF/Pf header, a header that is
+    not "width height scale", a side outside 1..MAX_PFM_SIDE, fewer bytes than the pixels take.
+
+    Written by hand: Pillow reads only the grey "Pf" kind, and the format is small.
+    """
+    data = Path(path).read_bytes()
+    if data[:2] not in (b"PF", b"Pf") or (len(data) > 2 and not data[2:3].isspace()):
+        raise ValueError("not a Portable Float Map (no PF or Pf header)")
+    channels = 3 if data[:2] == b"PF" else 1
+    tokens, pos = [], 2
+    while len(tokens) < 3:  # width, height and scale, separated by white space
+        while pos < len(data) and data[pos:pos + 1].isspace():
+            pos += 1
+        end = pos
+        while end < len(data) and not data[end:end + 1].isspace() and end - pos < 32:
+            end += 1
+        if end >= len(data) or end == pos or end - pos >= 32:
+            raise ValueError("truncated or malformed header (expected width, height and scale)")
+        tokens.append(data[pos:end])
+        pos = end + 1  # exactly one white space character ends the scale: the pixels follow it
+    w_tok, h_tok, s_tok = tokens
+    if not (w_tok.isdigit() and h_tok.isdigit()):
+        raise ValueError(f"malformed size {w_tok.decode(errors='replace')} x {h_tok.decode(errors='replace')} "
+                         "(expected two whole numbers)")
+    w, h = int(w_tok), int(h_tok)
+    if not (1 <= h <= MAX_PFM_SIDE and 1 <= w <= MAX_PFM_SIDE):
+        raise ValueError(f"resolution {w}x{h} is outside 1..{MAX_PFM_SIDE} per side")
+    try:
+        scale = float(s_tok)
+    except ValueError:
+        scale = math.nan
+    if not (math.isfinite(scale) and scale != 0.0):
+        raise ValueError(f"malformed scale {s_tok.decode(errors='replace')!r} (a non-zero number: negative for "
+                         "little-endian, positive for big-endian)")
+    need = w * h * channels * 4
+    if len(data) - pos < need:
+        raise ValueError(f"truncated pixel data ({len(data) - pos} bytes for {w}x{h} pixels x {channels} "
+                         f"channel{'s' if channels > 1 else ''}, {need} needed)")
+    a = np.frombuffer(data, "<f4" if scale < 0 else ">f4", w * h * channels, pos).reshape(h, w, channels)
+    a = np.ascontiguousarray(a[::-1], np.float32)
+    return np.repeat(a, 3, axis=2) if channels == 1 else a
+
+
+def write_pfm(path, img: np.ndarray) -> None:
+    """Write (H, W, 3) float radiance as a little-endian colour Portable Float Map (PF, scale -1),
+    bottom row first as the format stores it; float32 values as they are (read_pfm reads them back
+    to the bit)."""
+    img = np.asarray(img, np.float32)
+    h, w, _ = img.shape
+    header = f"PF\n{w} {h}\n-1.0\n".encode()
+    Path(path).write_bytes(header + np.ascontiguousarray(img[::-1, :, :3], "<f4").tobytes())
+
+
 WIDE_MODES = ("I", "I;16", "I;16B", "I;16L", "I;16N", "F")  # PIL's modes of 16-bit, 32-bit and float greys
 
 
@@ -323,7 +391,7 @@ def key_alpha(img) -> np.ndarray | None:
 
 
 def read_image(path) -> np.ndarray:
-    """Linear radiance (.npy, .exr, .hdr) as float32, or an 8- or 16-bit image as float32 in
+    """Linear radiance (.npy, .exr, .hdr, .pfm) as float32, or an 8- or 16-bit image as float32 in
     [0, 1] (still sRGB-encoded); (H, W, 3), grey repeated in each channel and alpha left out."""
     p = Path(path)
     if not p.is_file():

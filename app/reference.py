@@ -405,7 +405,7 @@ def add_arguments(p) -> None:
                      "Lambertian albedo, sun, sky, spots, point lights and emitters in the same units; max depth 3 "
                      "(one indirect bounce) or 2 with --direct-only. Scenes with glass or cut-outs are refused.")
     p.add_argument("scene", help="built-in scene name, scene .toml, or mesh file")
-    p.add_argument("--out", required=True, help="linear radiance to write: .exr, .hdr or .npy (float32 H x W x 3)")
+    p.add_argument("--out", required=True, help="linear radiance to write: .exr, .hdr, .pfm or .npy (float32 H x W x 3)")
     p.add_argument("--png", help="also write a tone-mapped PNG (auto exposure + ACES, like capture)")
     p.add_argument("--spp", type=int, default=256, metavar="N", help="samples per pixel (default 256)")
     size = "{}..{}".format(*IMAGE_SIZE)

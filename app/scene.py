@@ -2310,7 +2310,7 @@ def srgb_to_linear(c: np.ndarray) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------------------------
-# Environment maps (equirectangular .hdr, .exr or .npy)
+# Environment maps (equirectangular .hdr, .exr, .pfm or .npy)
 
 
 def _load_envmap(c: _Checker, path: Path) -> np.ndarray:
@@ -2321,8 +2321,8 @@ def _load_envmap(c: _Checker, path: Path) -> np.ndarray:
 
 
 def read_envmap(path: Path) -> np.ndarray:
-    """An environment map's file (.hdr, .exr, .npy) as (H, 2H, 3) float32 radiance (a fourth
-    channel, alpha, left out); ValueError saying what is wrong with it: unreadable, not H x 2H x 3,
+    """An environment map's file (.hdr, .exr, .pfm, .npy) as (H, 2H, 3) float32 radiance (a
+    fourth channel, alpha, left out; a grey .exr or .pfm is 3 equal channels); ValueError saying what is wrong with it: unreadable, not H x 2H x 3,
     empty, beyond float32, not finite or negative (each said as such). The scene loader's [sky]
     envmap and a map dropped on the viewer alike."""
     env = read_radiance(path)

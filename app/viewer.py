@@ -59,7 +59,7 @@ controls (docs/viewer.md):
   F12 / F11        screenshot PNG (panel included) / the linear radiance as OpenEXR,
                    both into --save-dir
   F5               reload the scene (it also reloads when its files change)
-  drop a file      open a scene or mesh; an HDR image (.hdr, .exr, .npy) becomes the sky
+  drop a file      open a scene or mesh; an HDR image (.hdr, .exr, .pfm, .npy) becomes the sky
   Esc              quit"""
 
 
@@ -1171,7 +1171,7 @@ class Viewer:
         return self._swap_scene(Path(path), keep_view=False)
 
     def on_drop(self, window, paths) -> None:
-        """A scene or mesh file opens; an HDR image (.hdr, .exr, .npy) becomes the sky."""
+        """A scene or mesh file opens; an HDR image (.hdr, .exr, .pfm, .npy) becomes the sky."""
         from .images import HDR_SUFFIXES, LDR_IMAGE_SUFFIXES
 
         if paths:

@@ -95,21 +95,25 @@ def test_compare_reads_exr_and_refuses_exr_against_png(tmp_path, capsys):
     assert "HDR" in capsys.readouterr().err
 
 
-def test_capture_hdr_formats_agree(tmp_path, render):
-    """`capture --hdr F.exr` holds the frame's linear radiance, the same as `--hdr F.npy`; an
-    unknown suffix is refused before anything is rendered or written."""
+@pytest.mark.parametrize("suffix", [".exr", ".pfm"])
+def test_capture_hdr_formats_agree(tmp_path, render, capsys, suffix):
+    """`capture --hdr F.exr` (or F.pfm: once refused, "written as .npy, .exr or .hdr") holds the
+    frame's linear radiance, the same as `--hdr F.npy`, and nothing else is left beside it; an
+    unknown suffix is refused before anything is rendered or written, naming the formats."""
     scene = write_scene(tmp_path, TOP_DOWN)
     size = ["--width", "64", "--height", "48"]
     r = subprocess.run([sys.executable, "-m", "app", "capture", str(scene), "--out", str(tmp_path / "o.png"),
-                        "--hdr", str(tmp_path / "o.exr"), *size], capture_output=True, text=True, timeout=300,
+                        "--hdr", str(tmp_path / f"o{suffix}"), *size], capture_output=True, text=True, timeout=300,
                        cwd=ROOT)
     assert r.returncode == 0, r.stderr
-    exr = images.read_radiance(tmp_path / "o.exr")
+    hdr = images.read_radiance(tmp_path / f"o{suffix}")
     ref = render(scene, width=64, height=48).hdr()
-    assert exr.shape == (48, 64, 3)
-    assert np.allclose(exr, ref, rtol=1e-5, atol=1e-7), np.abs(exr - ref).max()
+    assert hdr.shape == (48, 64, 3)
+    assert np.allclose(hdr, ref, rtol=1e-5, atol=1e-7), np.abs(hdr - ref).max()
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([f"o{suffix}", "o.png", "scene.toml"])
     assert main(["capture", str(scene), "--out", str(tmp_path / "p.png"), "--hdr", str(tmp_path / "p.tiff"),
                  *size]) == 2
+    assert ".npy, .exr, .hdr or .pfm, not .tiff" in capsys.readouterr().err
     assert not (tmp_path / "p.png").exists() and not (tmp_path / "p.tiff").exists()
 
 

@@ -498,7 +498,7 @@ BAD_VALUES = {
     # a PNG is no sky, said as the viewer says it of one dropped (it was "unknown radiance format")
     "png_envmap": (PLANE + '[sky]\nenvmap = "e.png"\n', {"e.png": "(not read)"},
                    ["sky.envmap: e.png: a .png image holds no radiance (its values are display-encoded): radiance "
-                    "is read from .npy, .exr or .hdr"]),
+                    "is read from .npy, .exr, .hdr or .pfm"]),
     "complex_envmap": (PLANE + '[sky]\nenvmap = "e.npy"\n', {"e.npy": np.ones((2, 4, 3), np.complex64)},
                        ["sky.envmap", "e.npy: holds complex64 values, not real numbers"]),
     "keyframe_no_direction": (PLANE + "[bench]\n[[bench.keyframe]]\nposition = [0, 1, 2]\ntarget = [0, 1, 2]\n", {},
