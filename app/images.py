@@ -334,39 +334,55 @@ def wide_grey(im) -> np.ndarray | None:
     """A PIL image of 16-bit, 32-bit integer or float grey (WIDE_MODES) as float64 in [0, 1]: a
     16-bit one over 65535 (Pillow reads a 16-bit PNG as I;16, or I), whatever its values (a dark
     16-bit image is not an 8-bit one: taking one whose values are all under 256 as 8 bits made
-    it 257 times too bright), a 32-bit integer one over 65535 unless a value exceeds it (then over
-    2^32 - 1, an unsigned TIFF's values read as unsigned), a float one (a 32-bit TIFF) as it is,
-    clipped to [0, 1] (Pillow's convert rounds it to 0 or 1: near black), NaN as 0, with a warning
-    when a value is outside [0, 1] (a float TIFF of 0-255 came out white without a word). None for
-    any other mode (8 bits a channel)."""
+    it 257 times too bright), a 32-bit integer one over 65535 unless a value exceeds it (then
+    over 2^32 - 1, an unsigned TIFF's values read as unsigned), a float one (a 32-bit TIFF) as it
+    is, clipped to [0, 1] (Pillow's convert rounds it to 0 or 1: near black), NaN as 0, with a
+    warning when a value is outside [0, 1] (a float TIFF of 0-255 came out white without a word).
+    A TIFF of signed samples (SampleFormat 2) as OpenGL, Vulkan and glTF read signed normalised
+    integers, value / (2^(bits - 1) - 1) (32767 for 16 bits), then clipped to [0, 1] with a
+    warning when a value is negative; 32-bit ones so unless all values are in 0..65535 (then over
+    65535 as above: Pillow writes every mode I image as signed 32 bits, whatever it holds). (Over
+    65535 or 2^32 - 1, a signed TIFF's top value was 0.5 and its negative ones 0 without a word.)
+    None for any other mode (8 bits a channel)."""
     if im.mode not in WIDE_MODES:
         return None
     a = np.asarray(im, np.float64)
     if im.mode == "F":
-        out = ~(np.abs(a - 0.5) <= 0.5)  # (NaN included)
-        if out.any():
-            import warnings
-
-            fin = a[np.isfinite(a)]
-            span = f"from {fin.min():g} to {fin.max():g}" if fin.size else "none finite"
-            warnings.warn(f"{Path(getattr(im, 'filename', '') or 'a float image').name}: {int(out.sum())} of its "
-                          f"{a.size} float values are outside [0, 1] ({span}): clipped to [0, 1] (NaN as 0)",
-                          stacklevel=2)
-        return np.clip(np.nan_to_num(a, nan=0.0), 0.0, 1.0)
-    if im.mode == "I" and a.size and a.min() < 0 and _unsigned_32_bits(im):
+        return _clipped(im, a, a, ~(np.abs(a - 0.5) <= 0.5), "float", "outside [0, 1]",  # (NaN included)
+                        "clipped to [0, 1] (NaN as 0)")
+    bits, signed = _tiff_samples(im)
+    if im.mode == "I" and a.size and a.min() < 0 and bits == 32 and not signed:
         a %= 2.0 ** 32  # (PIL's I is signed: an unsigned TIFF's values from 2^31 came out negative, black)
-    top = 65535.0 if im.mode != "I" or not a.size or a.max() <= 65535.0 else 4294967295.0
+    in_16_bits = not a.size or a.max() <= 65535.0
+    if signed and bits in (16, 32) and (bits == 16 or not (in_16_bits and a.min() >= 0)):
+        top = 2 ** (bits - 1) - 1
+        return _clipped(im, a / top, a, a < 0, f"signed {bits}-bit", "negative", f"read over {top}, clipped to 0")
+    top = 65535.0 if im.mode != "I" or in_16_bits else 4294967295.0
     return np.clip(a / top, 0.0, 1.0)
 
 
-def _unsigned_32_bits(im) -> bool:
-    """Whether a PIL image of mode I was read from 32-bit unsigned samples (a TIFF's
-    BitsPerSample 32, SampleFormat 1 or absent)."""
+def _clipped(im, a: np.ndarray, raw: np.ndarray, out: np.ndarray, kind: str, outside: str, fix: str) -> np.ndarray:
+    """`a` clipped to [0, 1] (NaN as 0), with a warning when any of the `out` values are: the
+    image's name, how many of its `kind` values are `outside`, the span of its `raw` values and
+    what was done (`fix`)."""
+    if out.any():
+        import warnings
+
+        fin = raw[np.isfinite(raw)]
+        span = f"from {fin.min():g} to {fin.max():g}" if fin.size else "none finite"
+        warnings.warn(f"{Path(getattr(im, 'filename', '') or f'a {kind} image').name}: {int(out.sum())} of its "
+                      f"{a.size} {kind} values are {outside} ({span}): {fix}", stacklevel=3)
+    return np.clip(np.nan_to_num(a, nan=0.0), 0.0, 1.0)
+
+
+def _tiff_samples(im) -> tuple[int | None, bool]:
+    """(bits a sample, whether signed) of a PIL image read from a TIFF (its BitsPerSample and
+    SampleFormat: 2 is signed, 1 or absent unsigned); (None, False) for another image."""
     tags = getattr(im, "tag_v2", None)
     if tags is None:
-        return False
+        return None, False
     one = lambda v: v[0] if isinstance(v, tuple) and v else v
-    return one(tags.get(258)) == 32 and one(tags.get(339, 1)) == 1
+    return one(tags.get(258)), one(tags.get(339, 1)) == 2
 
 
 def straight_alpha(img):

@@ -650,6 +650,59 @@ def test_a_float_texture_outside_0_1_is_clipped_with_a_warning(tmp_path, values,
     assert any(f"t.tif: 8 of its 8 float values are outside [0, 1] ({span}): clipped" in m for m in msgs), msgs
 
 
+
+def _signed_16_bit_tiff(path, values) -> None:
+    """An int16 array as a TIFF of signed 16-bit samples (BitsPerSample 16, SampleFormat 2, as
+    libtiff, OpenCV and tifffile write one): Pillow writes its bits as I;16, told they are signed."""
+    from PIL import Image
+
+    Image.fromarray(np.asarray(values, np.int16).view(np.uint16)).save(path, tiffinfo={339: 2})
+    with Image.open(path) as im:
+        assert im.tag_v2[258] == (16,) and im.tag_v2[339] == (2,) and np.array_equal(np.asarray(im), values)
+
+
+@pytest.mark.parametrize("bits", [16, 32])
+def test_a_signed_integer_texture_is_read_as_signed_normalised(tmp_path, bits):
+    """A TIFF texture of signed 16- or 32-bit samples: value / (2^(bits-1) - 1), as OpenGL and
+    glTF read signed normalised integers (the top value white, half of it mid grey), negative
+    values 0, said in a warning (over 65535 or 2^32 - 1, the top value was 0.5, at 128 of 255,
+    and the negative ones black without a word)."""
+    from PIL import Image
+
+    top = 2 ** (bits - 1) - 1
+    v = np.array([[-top - 1, -7, 0, top // 4, top // 2 + 1, top]] * 2, np.int64)
+    if bits == 16:
+        _signed_16_bit_tiff(tmp_path / "t.tif", v)
+    else:
+        Image.fromarray(v.astype(np.int32)).save(tmp_path / "t.tif")  # (Pillow writes I as signed 32 bits)
+    scene, msgs = load_with_warnings(write_scene(tmp_path, '[[mesh]]\nprimitive = "plane"\ntexture = "t.tif"\n'))
+    assert np.all(scene.meshes[0].texture[..., 0] == [0, 0, 0, 64, 128, 255]), scene.meshes[0].texture[..., 0]
+    want = f"t.tif: 4 of its 12 signed {bits}-bit values are negative (from {-top - 1:g} to {top:g}): " \
+           f"read over {top}, clipped to 0"
+    assert any(want in m for m in msgs), msgs
+
+
+def test_a_signed_16_bit_height_map_and_image_keep_their_full_range(tmp_path, capsys):
+    """An MTL bump map of signed 16 bits (0 .. 32767, no negative value: no warning) is its
+    heights over 32767, the top one 1 (it was 0.5: half the relief); `radiance compare` reads two
+    such TIFFs alike; a signed 32-bit TIFF whose values are all in 0..65535 (what Pillow writes
+    for any 32-bit integer image) is still read over 65535."""
+    from PIL import Image
+
+    from app.images import read_image
+
+    h = np.array([[0, 100, 16384, 32767]] * 2, np.int16)
+    _signed_16_bit_tiff(tmp_path / "h.tif", h)
+    (tmp_path / "m.mtl").write_text("newmtl wood\nKd 1 1 1\nbump h.tif\n")
+    (tmp_path / "q.obj").write_text(QUAD_OBJ)
+    scene, msgs = load_with_warnings(tmp_path / "q.obj")
+    assert [m for m in msgs if "bump_depth" not in m] == [], msgs  # (a bare file's heights are not used)
+    m = scene.meshes[0]
+    assert m.height_map is not None and np.allclose(m.height_map, h / 32767.0, atol=1e-6), m.height_map
+    assert np.allclose(read_image(tmp_path / "h.tif")[..., 1], h / 32767.0, atol=1e-6)
+    Image.fromarray(np.array([[0, 1000, 65535]], np.int32)).save(tmp_path / "w.tif")
+    assert np.allclose(read_image(tmp_path / "w.tif")[0, :, 0], [0, 1000 / 65535, 1], atol=1e-6)
+
 def test_a_dark_16_bit_height_map_is_read_over_65535(tmp_path):
     """An MTL bump map of 16 bits whose heights are all under 256 of 65535 (a shallow relief): its
     heights as the file has them, not 257 times higher (it was read as 8 bits)."""
