@@ -936,7 +936,7 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
                 loaded = trimesh.load(io.BytesIO(prepared), file_type=path.suffix.lower()[1:], process=False,
                                       resolver=trimesh.resolvers.FilePathResolver(str(path)))
             elif path.suffix.lower() == ".obj":
-                loaded = trimesh.load(io.BytesIO(as_utf8(fixed)),
+                loaded = trimesh.load(io.BytesIO(as_utf8(_obj_smoothing_groups(fixed))),
                                       file_type="obj", process=False, resolver=_obj_resolver(path, libs))
             else:
                 loaded = trimesh.load(str(path), process=False)
@@ -1252,6 +1252,72 @@ def _obj_split_concave(data: bytes, positions: np.ndarray) -> bytes:
         split = _polygon_triangles(refs, positions)
         if split is not None:
             out[k] = b"\n".join(b"f " + b" ".join(t) for t in split)
+    return b"\n".join(out)
+
+
+def _obj_smoothing_groups(data: bytes) -> bytes:
+    """OBJ text (as _obj_checked makes it: indices absolute) of a file without normals (`vn`)
+    whose faces are in smoothing groups (`s N`) given the normals its groups say, as `vn`
+    statements its faces refer to: a face of no group (`s off`, `s 0`, or before the first `s`)
+    its own normal (flat), the faces of a group at each vertex (by index) they share the
+    area-weighted mean of their normals there, smooth within the group whatever the angle and
+    hard where it meets another group or a flat face, as Blender and Maya read them (trimesh
+    skips `s`: every such file got the 30-degree crease). The text as it is without an `s`, with
+    a `vn`, or with a vertex or face reference that is no number in range (said later)."""
+    import re
+
+    text = b"\n" + _obj_joined(data)
+    if re.search(rb"\n[ \t]*vn[ \t]", text) or not re.search(rb"\n[ \t]*s[ \t]", text):
+        return data
+    positions = _obj_positions(text)
+    if positions is None:
+        return data
+    lines = _obj_joined(data).splitlines()
+    group, groups, faces = 0, {b"off": 0, b"0": 0}, []  # faces: (line, refs, group), in order
+    for k, raw in enumerate(lines):
+        parts = raw.split(b"#", 1)[0].split()
+        if parts and parts[0] == b"s":
+            name = parts[1].lower() if len(parts) > 1 else b"0"
+            group = groups.setdefault(b"%d" % int(name) if name.isdigit() else name, len(groups) - 1)
+        elif parts and parts[0] == b"f":
+            faces.append((k, parts[1:], group))
+    if not faces:
+        return data
+    try:
+        corner_v = np.array([int(r.split(b"/", 1)[0]) - 1 for _, refs, _ in faces for r in refs], np.int64)
+    except ValueError:
+        return data
+    if len(corner_v) == 0 or corner_v.min() < 0 or corner_v.max() >= len(positions):
+        return data
+    counts = np.array([len(refs) for _, refs, _ in faces], np.int64)
+    face_of = np.repeat(np.arange(len(faces)), counts)
+    first = np.repeat(np.cumsum(counts) - counts, counts)
+    after = first + (np.arange(len(corner_v)) - first + 1) % np.repeat(np.maximum(counts, 1), counts)
+    origin = positions[corner_v[first]]  # (about a corner of the face: far from the origin, fewer digits lost)
+    area = np.zeros((len(faces), 3))  # Newell: half the sum of p_i x p_i+1, the polygon's vector area
+    np.add.at(area, face_of, 0.5 * np.cross(positions[corner_v] - origin, positions[corner_v[after]] - origin))
+
+    def unit(n: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+        length = np.linalg.norm(n, axis=1, keepdims=True)
+        return np.where(length > 1e-30, n / np.maximum(length, 1e-300), fallback)
+
+    face_n = unit(area, np.array([0.0, 0.0, 1.0]))  # (a face of no area draws nothing: any normal)
+    corner_g = np.array([g for _, _, g in faces], np.int64)[face_of]
+    smooth = corner_g > 0
+    key = np.where(smooth, corner_v * len(groups) + corner_g, -1 - face_of)  # flat: one normal a face
+    keys, at, inverse = np.unique(key, return_index=True, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    total = np.zeros((len(keys), 3))
+    np.add.at(total, inverse, area[face_of])
+    normals = unit(total, face_n[face_of[at]])  # (faces of a group that cancel there: the first one's)
+    out = list(lines)
+    c = 0
+    for k, refs, _ in faces:
+        fields = [r.split(b"/") for r in refs]
+        out[k] = b"f " + b" ".join(b"%s/%s/%d" % (f[0], f[1] if len(f) > 1 else b"", inverse[c + j] + 1)
+                                   for j, f in enumerate(fields))
+        c += len(refs)
+    out += [b"vn %.9g %.9g %.9g" % tuple(n) for n in normals]
     return b"\n".join(out)
 
 
@@ -1681,7 +1747,8 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
         uvs = None if uvs is None else uvs[source]
         colors = None if colors is None else colors[source]
     elif not has_normals:
-        # no normals in the file: smooth only across edges under 30 degrees, keep hard edges hard;
+        # no normals in the file (nor an OBJ's smoothing groups, made its vn: _obj_smoothing_groups):
+        # smooth only across edges under 30 degrees, keep hard edges hard;
         # the vertices split along hard edges keep their per-vertex attributes (uvs, colours)
         v, f, n, source, order = _smooth_normals(v, f)
         uvs = None if uvs is None else uvs[source]

@@ -329,3 +329,110 @@ def test_a_text_stl_is_no_truncated_binary_one(tmp_path, start):
     head = start if start.startswith("solid") else start + "solid x\n"
     (tmp_path / "t.stl").write_text(head + tri * 2 + "endsolid x\n", encoding="utf-8")
     assert len(load_scene(tmp_path / "t.stl").meshes[0].indices) == 2
+
+
+# a unit cube on 8 shared corners, each face a counter-clockwise (outward) quad, by name
+SG_CUBE_V = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n"
+SG_CUBE_F = {"-z": "1 4 3 2", "+z": "5 6 7 8", "-y": "1 2 6 5", "+y": "3 4 8 7", "+x": "2 3 7 6", "-x": "1 5 8 4"}
+# two unit quads folded 20 degrees apart along their shared edge (y = 1): under the 30-degree crease
+S20, C20 = np.sin(np.radians(20)), np.cos(np.radians(20))
+SG_ROOF = f"v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 1 {1 + C20} {S20}\nv 0 {1 + C20} {S20}\n"
+
+
+def _corner_normals(mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(position, normal, its triangle's face normal) of every triangle corner, (3M, 3) each."""
+    i = mesh.indices.astype(np.int64)
+    p = mesh.positions.astype(np.float64)[i]
+    face = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    face /= np.linalg.norm(face, axis=1, keepdims=True)
+    return p.reshape(-1, 3), mesh.normals.astype(np.float64)[i].reshape(-1, 3), np.repeat(face, 3, axis=0)
+
+
+def _cube(groups: dict, uvs: bool = False) -> str:
+    """The cube with its faces in smoothing groups ({face: the `s` value}, in SG_CUBE_F's order);
+    with uvs, each face its own four texture coordinates (every edge a uv seam)."""
+    out = SG_CUBE_V + ("vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n" if uvs else "")
+    for face, refs in SG_CUBE_F.items():
+        refs = " ".join(f"{r}/{k}" for k, r in enumerate(refs.split(), 1)) if uvs else refs
+        out += f"s {groups[face]}\nf {refs}\n"
+    return out
+
+
+@pytest.mark.parametrize("off", ["off", "0", "OFF", "00"])
+def test_obj_smoothing_group_off_makes_faces_flat(tmp_path, off):
+    """`s off` (or `s 0`) in a file without normals: flat faces, each corner its face's normal,
+    where the 30-degree crease smoothed across the fold of 20 degrees (trimesh skips `s`); the
+    same file without `s` is smoothed there, as before."""
+    roof = SG_ROOF + f"s {off}\nf 1 2 3 4\nf 4 3 5 6\n"
+    (tmp_path / "flat.obj").write_text(roof)
+    (tmp_path / "plain.obj").write_text(roof.replace(f"s {off}\n", ""))
+    _, n, face = _corner_normals(load_scene(tmp_path / "flat.obj").meshes[0])
+    np.testing.assert_allclose(n, face, atol=1e-6)
+    p, n, face = _corner_normals(load_scene(tmp_path / "plain.obj").meshes[0])
+    on_fold = np.isclose(p[:, 1], 1.0)
+    assert np.all(np.abs(np.einsum("ij,ij->i", n[on_fold], face[on_fold])) < 0.999)  # (not flat: smoothed)
+
+
+def test_obj_smoothing_group_is_smooth_whatever_the_angle(tmp_path):
+    """`s 1` on the whole cube: one group, smooth across its 90-degree edges (the crease kept them
+    hard): each corner the mean of its three faces' normals, (+-1, +-1, +-1) / sqrt(3); on the
+    fold, the mean of both quads' normals (equal areas)."""
+    (tmp_path / "c.obj").write_text(_cube(dict.fromkeys(SG_CUBE_F, 1)))
+    m = load_scene(tmp_path / "c.obj").meshes[0]
+    p, n, _ = _corner_normals(m)
+    assert len(m.positions) == 8
+    np.testing.assert_allclose(n, (p - 0.5) * 2 / np.sqrt(3), atol=1e-6)
+    (tmp_path / "r.obj").write_text(SG_ROOF + "s 1\nf 1 2 3 4\nf 4 3 5 6\n")
+    p, n, _ = _corner_normals(load_scene(tmp_path / "r.obj").meshes[0])
+    fold = np.array([0.0, -S20, 1.0 + C20]) / np.linalg.norm([0.0, -S20, 1.0 + C20])
+    on_fold = np.isclose(p[:, 1], 1.0)
+    np.testing.assert_allclose(n[on_fold], np.tile(fold, (on_fold.sum(), 1)), atol=1e-6)
+
+
+def test_obj_smoothing_groups_meet_at_hard_edges(tmp_path):
+    """The cube's top (+z) in group 2, a side (-x) flat, the rest in group 1: the top's corners
+    face +z, the flat side's its own way, and the group-1 faces at each corner the mean of those
+    of them that meet there (two or three)."""
+    groups = dict.fromkeys(SG_CUBE_F, 1) | {"+z": 2, "-x": "off"}
+    (tmp_path / "c.obj").write_text(_cube(groups))
+    p, n, face = _corner_normals(load_scene(tmp_path / "c.obj").meshes[0])
+    top, flat = face[:, 2] > 0.5, face[:, 0] < -0.5
+    np.testing.assert_allclose(n[top], np.tile([0.0, 0.0, 1.0], (top.sum(), 1)), atol=1e-6)
+    np.testing.assert_allclose(n[flat], np.tile([-1.0, 0.0, 0.0], (flat.sum(), 1)), atol=1e-6)
+    rest = ~top & ~flat
+    want = (p[rest] - 0.5) * 2  # (+-1, +-1, +-1): the faces of group 1 at each corner
+    want[:, 0] = np.where(want[:, 0] < 0, 0.0, want[:, 0])  # (not the flat -x side)
+    want[:, 2] = np.where(want[:, 2] > 0, 0.0, want[:, 2])  # (nor the top of group 2)
+    np.testing.assert_allclose(n[rest], want / np.linalg.norm(want, axis=1, keepdims=True), atol=1e-6)
+
+
+def test_obj_smoothing_group_is_smooth_across_uv_seams_and_keeps_the_uvs(tmp_path):
+    """A textured cube, every face its own texture coordinates (trimesh splits each corner into
+    three vertices, one a face), `s 1`: smooth across the seams all the same (the normals are a
+    vertex's by its index in the file), each corner's uv the one its face gives it."""
+    _png(tmp_path / "t.png")
+    (tmp_path / "m.mtl").write_text("newmtl t\nKd 1 1 1\nmap_Kd t.png\n")
+    (tmp_path / "c.obj").write_text("mtllib m.mtl\nusemtl t\n" + _cube(dict.fromkeys(SG_CUBE_F, 1), uvs=True))
+    m = load_scene(tmp_path / "c.obj").meshes[0]
+    p, n, _ = _corner_normals(m)
+    np.testing.assert_allclose(n, (p - 0.5) * 2 / np.sqrt(3), atol=1e-6)
+    assert m.uvs is not None and len(m.positions) > 8  # (split where a corner's uvs differ)
+    uv = m.uvs.astype(np.float64)[m.indices.astype(np.int64)]  # (per triangle: 2 of each quad's 4)
+    assert {tuple(t) for t in np.round(uv.reshape(-1, 2), 6)} == {(0, 0), (1, 0), (1, 1), (0, 1)}
+    seen = {tuple(sorted(map(tuple, np.round(t, 6)))) for t in uv}
+    assert seen == {((0, 0), (1, 0), (1, 1)), ((0, 0), (0, 1), (1, 1))}
+
+
+def test_obj_smoothing_groups_leave_a_files_normals_and_faces_before_them(tmp_path):
+    """A file with `vn` keeps its normals (`s` is for files without); faces before the first `s`
+    are of no group: flat."""
+    vn = SG_CUBE_V + "vn 0 0 1\n" + "".join(f"s 1\nf {' '.join(r + '//1' for r in refs.split())}\n"
+                                            for refs in SG_CUBE_F.values())
+    (tmp_path / "vn.obj").write_text(vn)
+    _, n, _ = _corner_normals(load_scene(tmp_path / "vn.obj").meshes[0])
+    np.testing.assert_allclose(n, np.tile([0.0, 0.0, 1.0], (len(n), 1)), atol=1e-6)
+    (tmp_path / "r.obj").write_text(SG_ROOF + "f 1 2 3 4\ns 1\nf 4 3 5 6\n")
+    p, n, face = _corner_normals(load_scene(tmp_path / "r.obj").meshes[0])
+    first = face[:, 2] > 0.999  # (the quad in z = 0, before the `s`)
+    np.testing.assert_allclose(n[first], face[first], atol=1e-6)
+    np.testing.assert_allclose(n[~first], face[~first], atol=1e-6)  # (alone in its group: its own normal)
