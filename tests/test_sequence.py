@@ -171,7 +171,7 @@ def test_recorded_camera_path(tmp_path, ctx):
     (["--frames", "3", "--out", "x.png"], "frame-number pattern"),
     (["--frames", "3", "--out", "x_%d.jpg"], "PNG"),
     (["--frames", "3", "--out", "x_%d.png", "--hdr", "x.exr"], "--hdr"),
-    (["--frames", "3", "--out", "x_%d.png", "--hdr", "x_%d.tiff"], ".npy, .exr or .hdr"),
+    (["--frames", "3", "--out", "x_%d.png", "--hdr", "x_%d.tiff"], ".npy, .exr, .hdr or .pfm"),
     (["--frames", "3", "--out", "x.mp4", "--buffers", "b"], "--buffers"),
     (["--frames", "3", "--out", "x_%d.png", "--aovs", "a.exr"], "--aovs"),
     (["--frames", "3", "--out", "x_%d.png", "--aovs", "a_%d.npy"], "multi-layer OpenEXR"),

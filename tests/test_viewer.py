@@ -476,7 +476,7 @@ def test_dropped_file_opens_in_the_window(worker):
     name, is_error, msg, no_map = worker["drop_ldr_sky"]
     assert name == "viewer_test" and is_error and no_map, msg
     assert msg == "sky not changed: sky.jpg: a .jpg image holds no radiance (its values are display-encoded): " \
-                  "radiance is read from .npy, .exr or .hdr", msg
+                  "radiance is read from .npy, .exr, .hdr or .pfm", msg
     name, msg, new_controller, cam_err, azimuth, title = worker["drop_other"]
     assert name == "dropped" and msg.startswith("opened other.toml: 2 meshes")
     assert new_controller and cam_err < 1e-9  # the dropped scene's camera
