@@ -340,8 +340,9 @@ def wide_grey(im) -> np.ndarray | None:
     warning when a value is outside [0, 1] (a float TIFF of 0-255 came out white without a word).
     A TIFF of signed samples (SampleFormat 2) as OpenGL, Vulkan and glTF read signed normalised
     integers, value / (2^(bits - 1) - 1) (32767 for 16 bits), then clipped to [0, 1] with a
-    warning when a value is negative; 32-bit ones so unless all values are in 0..65535 (then over
-    65535 as above: Pillow writes every mode I image as signed 32 bits, whatever it holds). (Over
+    warning when a value is negative; 32-bit ones so unless no value exceeds 65535 (then over
+    65535 as above, negative values 0 with the warning: Pillow writes every mode I image as signed
+    32 bits, whatever it holds; one of 0..65535 with a -1 was black over 2^31 - 1). (Over
     65535 or 2^32 - 1, a signed TIFF's top value was 0.5 and its negative ones 0 without a word.)
     None for any other mode (8 bits a channel)."""
     if im.mode not in WIDE_MODES:
@@ -354,8 +355,8 @@ def wide_grey(im) -> np.ndarray | None:
     if im.mode == "I" and a.size and a.min() < 0 and bits == 32 and not signed:
         a %= 2.0 ** 32  # (PIL's I is signed: an unsigned TIFF's values from 2^31 came out negative, black)
     in_16_bits = not a.size or a.max() <= 65535.0
-    if signed and bits in (16, 32) and (bits == 16 or not (in_16_bits and a.min() >= 0)):
-        top = 2 ** (bits - 1) - 1
+    if signed and bits in (16, 32):  # (a 32-bit one of values up to 65535, a negative one too: over 65535)
+        top = 2 ** (bits - 1) - 1 if bits == 16 or not in_16_bits else 65535
         return _clipped(im, a / top, a, a < 0, f"signed {bits}-bit", "negative", f"read over {top}, clipped to 0")
     top = 65535.0 if im.mode != "I" or in_16_bits else 4294967295.0
     return np.clip(a / top, 0.0, 1.0)

@@ -703,6 +703,19 @@ def test_a_signed_16_bit_height_map_and_image_keep_their_full_range(tmp_path, ca
     Image.fromarray(np.array([[0, 1000, 65535]], np.int32)).save(tmp_path / "w.tif")
     assert np.allclose(read_image(tmp_path / "w.tif")[0, :, 0], [0, 1000 / 65535, 1], atol=1e-6)
 
+def test_a_signed_32_bit_texture_of_16_bit_values_with_a_negative_one_keeps_its_range(tmp_path):
+    """A signed 32-bit TIFF (what Pillow writes for any int32 array) of values up to 65535 with a
+    negative one among them (a -1 "no data"): still over 65535, the negative value 0 with a
+    warning; it was read over 2^31 - 1, every texel black (65535 at 3e-5)."""
+    from PIL import Image
+
+    Image.fromarray(np.array([[-1, 0, 32768, 65535]] * 2, np.int32)).save(tmp_path / "t.tif")
+    scene, msgs = load_with_warnings(write_scene(tmp_path, '[[mesh]]\nprimitive = "plane"\ntexture = "t.tif"\n'))
+    assert np.all(scene.meshes[0].texture[..., 0] == [0, 0, 128, 255]), scene.meshes[0].texture[..., 0]
+    want = "t.tif: 2 of its 8 signed 32-bit values are negative (from -1 to 65535): read over 65535, clipped to 0"
+    assert any(want in m for m in msgs), msgs
+
+
 def test_a_dark_16_bit_height_map_is_read_over_65535(tmp_path):
     """An MTL bump map of 16 bits whose heights are all under 256 of 65535 (a shallow relief): its
     heights as the file has them, not 257 times higher (it was read as 8 bits)."""
