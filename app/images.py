@@ -273,9 +273,10 @@ def read_pfm(path) -> np.ndarray:
     """Read a Portable Float Map (.pfm): (H, W, 3) float32, top row first (the file stores the
     bottom row first); "PF" is R, G, B, "Pf" grey (repeated in the 3 channels, as an OpenEXR's Y
     alone is). The scale's sign gives the byte order (negative: little-endian); its magnitude is
-    not applied: the values are the radiance, as Pillow, OpenCV and HDRShop read them (a map in
-    other units is scaled by [sky] intensity). Raises ValueError: no PF/Pf header, a header that is
-    not "width height scale", a side outside 1..MAX_PFM_SIDE, fewer bytes than the pixels take.
+    not applied: the values are the radiance, as Pillow reads them (OpenCV's reader divides them
+    by it; a map in other units is scaled by [sky] intensity). Raises ValueError: no PF/Pf
+    header, a header that is not "width height scale", a side outside 1..MAX_PFM_SIDE, fewer
+    bytes than the pixels take.
 
     Written by hand: Pillow reads only the grey "Pf" kind, and the format is small.
     """
