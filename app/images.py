@@ -274,7 +274,8 @@ def read_pfm(path) -> np.ndarray:
     bottom row first); "PF" is R, G, B, "Pf" grey (repeated in the 3 channels, as an OpenEXR's Y
     alone is). The scale's sign gives the byte order (negative: little-endian); its magnitude is
     not applied: the values are the radiance, as Pillow reads them (OpenCV's reader divides them
-    by it; a map in other units is scaled by [sky] intensity). Raises ValueError: no PF/Pf
+    by it; a map in other units is scaled by [sky] intensity). Header lines may end in CR LF
+    (Windows text mode). Raises ValueError: no PF/Pf
     header, a header that is not "width height scale", a side outside 1..MAX_PFM_SIDE, fewer
     bytes than the pixels take.
 
@@ -310,6 +311,8 @@ def read_pfm(path) -> np.ndarray:
         raise ValueError(f"malformed scale {s_tok.decode(errors='replace')!r} (a non-zero number: negative for "
                          "little-endian, positive for big-endian)")
     need = w * h * channels * 4
+    if data[pos - 1:pos + 1] == b"\r\n" and len(data) - pos == need + 1:
+        pos += 1  # (a header in Windows text mode: the scale's line ends in CR LF, the pixels follow the LF)
     if len(data) - pos < need:
         raise ValueError(f"truncated pixel data ({len(data) - pos} bytes for {w}x{h} pixels x {channels} "
                          f"channel{'s' if channels > 1 else ''}, {need} needed)")

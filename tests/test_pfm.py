@@ -63,6 +63,18 @@ def test_grey_pfm_is_three_equal_channels_as_pillow_reads_it(tmp_path):
     assert np.array_equal(images.read_radiance(tmp_path / "pillow.pfm")[..., 2], grey)
 
 
+def test_pfm_whose_header_lines_end_in_crlf_is_read_right(tmp_path):
+    """A header written in Windows text mode ("PF\\r\\n4 2\\r\\n-1\\r\\n", the pixels binary): the
+    "\\n" after the scale's "\\r" is no pixel byte (the file is one byte longer than the pixels
+    take); it was read as the first, every value shifted a byte: garbage, without a word."""
+    img = _radiance(seed=3)
+    for big_endian in (False, True):
+        lf = _pfm(img, big_endian)
+        head = lf[:len(lf) - img.size * 4]
+        (tmp_path / "w.pfm").write_bytes(head.replace(b"\n", b"\r\n") + lf[len(head):])
+        assert np.array_equal(images.read_radiance(tmp_path / "w.pfm"), img)
+
+
 GOOD = _pfm(np.ones((2, 4, 3), np.float32))
 BAD_PFM = {
     "magic": (b"P6\n4 2\n255\n" + bytes(24), "no PF or Pf header"),
