@@ -1260,7 +1260,8 @@ def _obj_smoothing_groups(data: bytes) -> bytes:
     whose faces are in smoothing groups (`s N`) given the normals its groups say, as `vn`
     statements its faces refer to: a face of no group (`s off`, `s 0`, or before the first `s`)
     its own normal (flat), the faces of a group at each vertex (by index) they share the
-    area-weighted mean of their normals there, smooth within the group whatever the angle and
+    area-weighted mean of their normals there (each its own where they cancel: a sheet drawn from
+    both sides on the same vertices), smooth within the group whatever the angle and
     hard where it meets another group or a flat face, as Blender and Maya read them (trimesh
     skips `s`: every such file got the 30-degree crease). The text as it is without an `s`, with
     a `vn`, or with a vertex or face reference that is no number in range (said later)."""
@@ -1301,15 +1302,26 @@ def _obj_smoothing_groups(data: bytes) -> bytes:
         length = np.linalg.norm(n, axis=1, keepdims=True)
         return np.where(length > 1e-30, n / np.maximum(length, 1e-300), fallback)
 
-    face_n = unit(area, np.array([0.0, 0.0, 1.0]))  # (a face of no area draws nothing: any normal)
     corner_g = np.array([g for _, _, g in faces], np.int64)[face_of]
     smooth = corner_g > 0
     key = np.where(smooth, corner_v * len(groups) + corner_g, -1 - face_of)  # flat: one normal a face
-    keys, at, inverse = np.unique(key, return_index=True, return_inverse=True)
-    inverse = inverse.reshape(-1)
-    total = np.zeros((len(keys), 3))
-    np.add.at(total, inverse, area[face_of])
-    normals = unit(total, face_n[face_of[at]])  # (faces of a group that cancel there: the first one's)
+    size = np.linalg.norm(area, axis=1)[face_of]
+
+    def summed(key: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(each corner's key number, each key's sum of its corners' face vector areas, and of
+        their lengths)."""
+        keys, inverse = np.unique(key, return_inverse=True)
+        inverse = inverse.reshape(-1)
+        total, length = np.zeros((len(keys), 3)), np.zeros(len(keys))
+        np.add.at(total, inverse, area[face_of])
+        np.add.at(length, inverse, size)
+        return inverse, total, length
+
+    inverse, total, length = summed(key)
+    cancel = np.linalg.norm(total, axis=1) <= 1e-6 * length  # faces of a group that cancel there (a sheet
+    if cancel.any():  # drawn from both sides on the same vertices): each its own normal there, not a residual's
+        inverse, total, length = summed(np.where(cancel[inverse], -1 - face_of, key))
+    normals = unit(total, np.array([0.0, 0.0, 1.0]))  # (a face of no area draws nothing: any normal)
     out = list(lines)
     c = 0
     for k, refs, _ in faces:

@@ -436,3 +436,15 @@ def test_obj_smoothing_groups_leave_a_files_normals_and_faces_before_them(tmp_pa
     first = face[:, 2] > 0.999  # (the quad in z = 0, before the `s`)
     np.testing.assert_allclose(n[first], face[first], atol=1e-6)
     np.testing.assert_allclose(n[~first], face[~first], atol=1e-6)  # (alone in its group: its own normal)
+
+
+def test_obj_smoothing_group_of_a_double_sided_sheet_gives_each_face_its_own_normal(tmp_path):
+    """A sheet drawn from both sides on the same vertices (front quads and the same quads wound
+    the other way), all `s 1`: where the group's normals cancel, each face keeps its own normal,
+    so both sides face out; the back faces had their front's normal (facing away from them) and
+    two vertices a direction the residual of the cancelling sums gave, (0, 1, 0)."""
+    v = "v 0.1 0.3 0.7\nv 1.3 0.2 0.9\nv 2.7 0.1 1.1\nv 0.2 1.7 0.3\nv 1.1 1.3 0.6\nv 2.3 1.9 0.2\n"
+    (tmp_path / "d.obj").write_text(v + "s 1\nf 1 2 5 4\nf 2 3 6 5\nf 1 4 5 2\nf 2 5 6 3\n")
+    _, n, face = _corner_normals(load_scene(tmp_path / "d.obj").meshes[0])
+    facing = np.einsum("ij,ij->i", n, face)
+    assert len(n) == 24 and np.all(facing > 0.95), facing.round(3)  # (each quad a little bent: not 1)
