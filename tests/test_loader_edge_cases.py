@@ -650,7 +650,6 @@ def test_a_float_texture_outside_0_1_is_clipped_with_a_warning(tmp_path, values,
     assert any(f"t.tif: 8 of its 8 float values are outside [0, 1] ({span}): clipped" in m for m in msgs), msgs
 
 
-
 def _signed_16_bit_tiff(path, values) -> None:
     """An int16 array as a TIFF of signed 16-bit samples (BitsPerSample 16, SampleFormat 2, as
     libtiff, OpenCV and tifffile write one): Pillow writes its bits as I;16, told they are signed."""
@@ -702,6 +701,7 @@ def test_a_signed_16_bit_height_map_and_image_keep_their_full_range(tmp_path, ca
     assert np.allclose(read_image(tmp_path / "h.tif")[..., 1], h / 32767.0, atol=1e-6)
     Image.fromarray(np.array([[0, 1000, 65535]], np.int32)).save(tmp_path / "w.tif")
     assert np.allclose(read_image(tmp_path / "w.tif")[0, :, 0], [0, 1000 / 65535, 1], atol=1e-6)
+
 
 def test_a_signed_32_bit_texture_of_16_bit_values_with_a_negative_one_keeps_its_range(tmp_path):
     """A signed 32-bit TIFF (what Pillow writes for any int32 array) of values up to 65535 with a

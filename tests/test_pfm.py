@@ -190,4 +190,3 @@ def test_pfm_that_the_disk_cannot_take_leaves_nothing(tmp_path):
         resource.setrlimit(resource.RLIMIT_FSIZE, old_lim)
         signal.signal(signal.SIGXFSZ, old_sig)
     assert list(tmp_path.iterdir()) == []
-
