@@ -876,7 +876,24 @@ def _smooth_normals(v: np.ndarray, f: np.ndarray):
         tm, faces, order = _flat(trimesh.Trimesh(v, f, process=False)), np.arange(f.size).reshape(-1, 3), np.arange(len(f))
     source = np.minimum(np.arange(len(tm.vertices)), len(v) - 1)  # (vertices no face uses stay where they are)
     source[faces.reshape(-1)] = f[order].reshape(-1)
-    return np.asarray(tm.vertices, np.float64), faces, np.asarray(tm.vertex_normals, np.float64), source, order
+    verts, normals = np.asarray(tm.vertices, np.float64), np.asarray(tm.vertex_normals, np.float64)
+    # a face with a corner normal that cancelled (trimesh's are unit or zero) or faces away from it
+    # (a sheet drawn from both sides on the same vertices: trimesh averages the sides to zero) gets
+    # vertices of its own with its face normal; the other faces keep the smooth normals
+    fn = np.cross(verts[faces[:, 1]] - verts[faces[:, 0]], verts[faces[:, 2]] - verts[faces[:, 0]])
+    fn = fn / np.maximum(np.linalg.norm(fn, axis=1, keepdims=True), 1e-300)
+    cn = normals[faces]
+    length = np.linalg.norm(cn, axis=2)
+    bad = np.any((length < 0.5) | (np.einsum("fcj,fj->fc", cn, fn) <= 0.0), axis=1) & (np.abs(fn).sum(axis=1) > 0)
+    if bad.any():
+        corners = faces[bad].reshape(-1)
+        start = len(verts)
+        verts = np.vstack([verts, verts[corners]])
+        normals = np.vstack([normals, np.repeat(fn[bad], 3, axis=0)])
+        source = np.concatenate([source, source[corners]])
+        faces = faces.copy()
+        faces[bad] = start + np.arange(len(corners)).reshape(-1, 3)
+    return verts, faces, normals, source, order
 
 
 def _flat(tm):

@@ -448,3 +448,20 @@ def test_obj_smoothing_group_of_a_double_sided_sheet_gives_each_face_its_own_nor
     _, n, face = _corner_normals(load_scene(tmp_path / "d.obj").meshes[0])
     facing = np.einsum("ij,ij->i", n, face)
     assert len(n) == 24 and np.all(facing > 0.95), facing.round(3)  # (each quad a little bent: not 1)
+
+
+def test_double_sided_sheet_without_normals_or_groups_faces_out_on_both_sides(tmp_path):
+    """The same sheet with neither vn nor s (the 30-degree crease): trimesh's smooth shading gave
+    the shared vertices the zero sum of the two sides' normals, so the sheet had no normal at
+    all; now each face whose corner normal cancelled or faces away keeps its own normal, and a
+    bent sheet drawn once stays smooth across its crease."""
+    v = "v 0.1 0.3 0.7\nv 1.3 0.2 0.9\nv 2.7 0.1 1.1\nv 0.2 1.7 0.3\nv 1.1 1.3 0.6\nv 2.3 1.9 0.2\n"
+    (tmp_path / "d.obj").write_text(v + "f 1 2 5 4\nf 2 3 6 5\nf 1 4 5 2\nf 2 5 6 3\n")
+    _, n, face = _corner_normals(load_scene(tmp_path / "d.obj").meshes[0])
+    facing = np.einsum("ij,ij->i", n, face)
+    assert len(n) == 24 and np.all(facing > 0.95), facing.round(3)
+    (tmp_path / "s.obj").write_text(v + "f 1 2 5 4\nf 2 3 6 5\n")
+    p, n, face = _corner_normals(load_scene(tmp_path / "s.obj").meshes[0])
+    for shared in ([1.3, 0.2, 0.9], [1.1, 1.3, 0.6]):  # one smooth normal at each vertex the two quads share
+        at = np.isclose(p, shared).all(axis=1)
+        assert at.sum() == 3 and np.ptp(n[at], axis=0).max() < 1e-6
