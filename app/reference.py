@@ -15,7 +15,9 @@ The conversion follows ARCHITECTURE.md's radiometric conventions, one Mitsuba pl
 - sky: `constant` (uniform, whole sphere) or `envmap` of the same radiance, the envmap laid out
   like `app.scene.envmap_uv`; a hemisphere sky is 0 below the horizon.
 - spots: `spot` with the same intensity, `cutoff_angle` and `beam_width` (the renderer's
-  `spot_profile` uses Mitsuba's falloff: linear in the angle from the beam to the cutoff).
+  `spot_profile` uses Mitsuba's falloff: linear in the angle from the beam to the cutoff);
+  point lights: `point`. Both always cast shadows (Mitsuba's emitters have no switch for it),
+  the renderer's only with `shadows = true` or `--spot-shadows`: a warning counts those without.
 - integrator: `path` with max_depth 3 (one indirect bounce, what the renderer approximates),
   2 with `direct_only`.
 
@@ -288,6 +290,7 @@ def emitter_dicts(scene, dome_lights: int | None = None) -> dict:
             out[f"dome_{i:03d}"] = {"type": "directional", "direction": _vec(-np.asarray(L.direction)),
                                     "irradiance": {"type": "rgb", "value": _vec(L.irradiance)},
                                     "sampling_weight": _weight(np.sum(L.irradiance) * area)}
+    _warn_unshadowed(scene)
     for i, s in enumerate(scene.spots):
         pos = np.asarray(s.position, np.float64)
         d = np.asarray(s.direction, np.float64)
@@ -306,6 +309,18 @@ def emitter_dicts(scene, dome_lights: int | None = None) -> dict:
                                  "intensity": {"type": "rgb", "value": _vec(p.intensity)},
                                  "sampling_weight": _weight(np.sum(p.intensity) * 4 * np.pi)}
     return out
+
+
+def _warn_unshadowed(scene) -> None:
+    """Mitsuba's spot and point emitters always cast shadows; the renderer's only with their
+    `shadows = true` (or `--spot-shadows`): say how many of the scene's do not, and how to match."""
+    counts = [(sum(not s.shadows for s in scene.spots), "spot light"),
+              (sum(not p.shadows for p in scene.points), "point light")]
+    named = [f"{n} {what}{'s' if n > 1 else ''}" for n, what in counts if n]
+    if named:
+        warnings.warn(f"reference: {' and '.join(named)} of the scene cast no shadows in the renderer but do here "
+                      "(Mitsuba's emitters always do): compare with `radiance capture --spot-shadows`, or set "
+                      "`shadows = true` on them in the scene file", stacklevel=3)
 
 
 def _weight(power: float) -> float:
@@ -403,7 +418,9 @@ def add_arguments(p) -> None:
 
     p.description = ("Path-traced ground truth with Mitsuba 3 (scalar_rgb): the scene's camera, meshes, "
                      "Lambertian albedo, sun, sky, spots, point lights and emitters in the same units; max depth 3 "
-                     "(one indirect bounce) or 2 with --direct-only. Scenes with glass or cut-outs are refused.")
+                     "(one indirect bounce) or 2 with --direct-only. Scenes with glass or cut-outs are refused. "
+                     "Every spot and point light casts shadows here (the renderer's only with their `shadows = true` "
+                     "or --spot-shadows: a warning says how many do not).")
     p.add_argument("scene", help="built-in scene name, scene .toml, or mesh file")
     p.add_argument("--out", required=True, help="linear radiance to write: .exr, .hdr or .npy (float32 H x W x 3)")
     p.add_argument("--png", help="also write a tone-mapped PNG (auto exposure + ACES, like capture)")

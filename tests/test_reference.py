@@ -591,3 +591,47 @@ def test_a_left_out_occlusion_map_is_named(tmp_path):
     scene.meshes[0] = dataclasses.replace(scene.meshes[0], name="floor", occlusion=np.full((4, 4), 128, np.uint8))
     with pytest.warns(UserWarning, match="the occlusion map of mesh 'floor' .* is left out"):
         scene_dict(scene, 32, 24)
+
+
+def test_unshadowed_spots_and_point_lights_are_counted(tmp_path):
+    """Mitsuba's spot and point emitters always cast shadows, the renderer's only with `shadows =
+    true` (or --spot-shadows): a reference of such lights (the built-in spotlights scene's 100
+    spots) was not like-for-like, in silence. A warning now counts them and says how to match."""
+    import warnings
+
+    from app.reference import emitter_dicts
+
+    lights = """
+    [[spot]]
+    position = [0.0, 3.0, 0.0]
+    direction = [0.0, -1.0, 0.0]
+    intensity = [5.0, 5.0, 5.0]
+    [[spot]]
+    position = [1.0, 3.0, 0.0]
+    direction = [0.0, -1.0, 0.0]
+    intensity = [5.0, 5.0, 5.0]
+    shadows = {s}
+    [[point]]
+    position = [0.0, 2.0, 1.0]
+    intensity = [3.0, 3.0, 3.0]
+    shadows = {p}
+    """
+    scene = load_scene(plane_scene(tmp_path, lights.format(s="false", p="false")))
+    with pytest.warns(UserWarning, match=r"^reference: 2 spot lights and 1 point light of the scene cast no shadows "
+                                         r"in the renderer but do here .*--spot-shadows.*`shadows = true`"):
+        emitter_dicts(scene)
+    scene = load_scene(plane_scene(tmp_path, lights.format(s="true", p="false")))
+    with pytest.warns(UserWarning, match=r"^reference: 1 spot light and 1 point light of the scene"):
+        emitter_dicts(scene)
+    scene = load_scene(plane_scene(tmp_path, lights.format(s="true", p="true")))
+    scene.spots[0].shadows = True
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # every light shadowed: nothing to say
+        emitter_dicts(scene)
+    # the command warns of it (app.cli prints a warning as one line)
+    from app.cli import main
+
+    scene_file = plane_scene(tmp_path, lights.format(s="true", p="false"))
+    with pytest.warns(UserWarning, match="^reference: 1 spot light and 1 point light of the scene cast no shadows"):
+        assert main(["reference", str(scene_file), "--out", str(tmp_path / "r.npy"), "--spp", "1", "--width", "32",
+                     "--height", "24", "--direct-only", "--quiet"]) == 0
