@@ -507,6 +507,26 @@ def load_scenes(names: list[str]) -> list[Scene]:
     return loaded
 
 
+def refuse_sunless(sun_spin: float, sunless: list[str], command: str = "bench") -> None:
+    """UserError for --sun-spin where these scenes have no sun: nothing would turn there (and a
+    bench report would say the sun turned)."""
+    if sun_spin and sunless:
+        raise UserError(f"--sun-spin {sun_spin:g}: {', '.join(sunless)} {'has' if len(sunless) == 1 else 'have'} "
+                        f"no sun to turn; {command} it without --sun-spin")
+
+
+def check_sun_spin(sun_spin: float, scenes: list[str], command: str = "bench") -> None:
+    """UserError for a --sun-spin that is not finite, or given for scenes whose files say they
+    have no sun (scene.sun_in_scene_file): before the GL context starts and the meshes load (the
+    rest are refused once loaded, refuse_sunless)."""
+    from .scene import sun_in_scene_file
+
+    if not math.isfinite(sun_spin):
+        raise UserError(f"--sun-spin {sun_spin}: not a finite number of degrees per second")
+    if sun_spin:
+        refuse_sunless(sun_spin, [n for n, has in map(sun_in_scene_file, scenes) if has is False], command)
+
+
 def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, list]], frames: int, warmup: int = 3,
               dt: float = 1 / 30, sun_spin: float = 0.0, timer_method: str = "auto", progress: bool = True,
               log=None, command: list[str] | None = None, timer=None, rounds: int = 1) -> dict:
@@ -532,16 +552,12 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
         raise UserError(f"--warmup {warmup}: must be at least 0")
     if not (0 < dt < math.inf):
         raise UserError(f"--dt {dt}: must be > 0 and finite")
-    if not math.isfinite(sun_spin):
-        raise UserError(f"--sun-spin {sun_spin}: not a finite number of degrees per second")
+    check_sun_spin(sun_spin, scenes)
     if isinstance(rounds, bool) or not isinstance(rounds, int) or rounds < 1:
         raise UserError(f"--rounds {rounds}: must be at least 1")
     configs = sweep_configs(base, sweeps)
     loaded = load_scenes(scenes)
-    sunless = [sc.name for sc in loaded if sc.sun is None]
-    if sun_spin and sunless:  # nothing would turn there, and its report would say the sun turned
-        raise UserError(f"--sun-spin {sun_spin:g}: {', '.join(sunless)} {'has' if len(sunless) == 1 else 'have'} "
-                        "no sun to turn; bench it without --sun-spin")
+    refuse_sunless(sun_spin, [sc.name for sc in loaded if sc.sun is None])
     report = {
         "schema": SCHEMA,
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
@@ -1329,6 +1345,7 @@ def run(a) -> int:
     if a.rounds < 1:
         raise UserError(f"--rounds {a.rounds}: must be at least 1")
     scenes = a.scenes or list(DEFAULT_SCENES)
+    check_sun_spin(a.sun_spin, scenes)  # (once after the context and the meshes: a while later)
     ctx = create_context()
     try:
         report = run_bench(ctx, scenes, base, sweeps, a.frames, a.warmup, a.dt, a.sun_spin, a.timer,

@@ -454,7 +454,7 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
     import contextlib
     import dataclasses
 
-    from .bench import camera_at, spun_sun
+    from .bench import camera_at, check_sun_spin, refuse_sunless, spun_sun
     settings.validate()
     check_samples(samples)
     if frames < 1 or not (0.1 <= fps <= 240.0):
@@ -465,11 +465,10 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
     if Path(out).suffix.lower() == ".mp4" and (settings.width % 2 or settings.height % 2):
         raise UserError(f"--out {out}: an MP4 (H.264, yuv420p) needs an even width and height, not "
                         f"{settings.width}x{settings.height} (ffmpeg would stretch every frame; or give a .gif or PNG frames)")
-    if not math.isfinite(sun_spin):
-        raise UserError(f"--sun-spin {sun_spin}: not a finite number of degrees per second")
     if aovs is not None and samples > 1:
         raise UserError("--aovs: one frame's buffers (not with --samples)")
     kind = check_sequence_outputs(out, hdr, frames, aovs, inputs=outputs.scene_inputs(scene_name))
+    check_sun_spin(sun_spin, [scene_name], "capture")  # before the meshes load
     path = None
     if camera_path is not None:
         from .viewer_input import CameraPath
@@ -478,8 +477,7 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
     t0 = time.perf_counter()
     scene = dataclasses.replace(load_scene(scene_name))
     t_load = time.perf_counter() - t0
-    if sun_spin and scene.sun is None:  # (it turned nothing, in silence)
-        raise UserError(f"--sun-spin {sun_spin:g}: {scene.name} has no sun to turn; capture it without --sun-spin")
+    refuse_sunless(sun_spin, [scene.name] if scene.sun is None else [], "capture")  # (it turned nothing, in silence)
     if path is not None and path.scene and path.scene != scene.name:
         warnings.warn(f"--camera-path {camera_path}: recorded in scene {path.scene!r}, rendered in {scene.name!r}",
                       stacklevel=2)

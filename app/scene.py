@@ -408,6 +408,25 @@ def load_scene(name: str | Path) -> Scene:
     raise SceneError(f"{path}: unknown scene type {path.suffix!r} (expected .toml or one of {', '.join(MESH_SUFFIXES)})")
 
 
+def sun_in_scene_file(name: str) -> tuple[str, bool | None]:
+    """(the scene's name, whether it has a sun) as far as its scene file says it, without loading
+    its meshes: True with a [sun], False without (and without an envmap whose sun it takes out),
+    None where only load_scene can tell (a bare mesh file, `sun_from_envmap`, a file that does not
+    parse: load_scene says why). SceneError where the name finds no file."""
+    path = resolve_scene_path(str(name))
+    if path.suffix.lower() != ".toml":
+        return path.stem, None
+    try:
+        data = tomllib.loads(toml_text(path))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError, OSError):
+        return path.stem, None
+    scene_name = data.get("name") or path.stem
+    sky = data.get("sky")
+    if not isinstance(scene_name, str) or (isinstance(sky, dict) and sky.get("sun_from_envmap")):
+        return path.stem, None
+    return scene_name, "sun" in data
+
+
 def toml_text(path: Path) -> str:
     """A scene file's text: UTF-8 whatever the locale, a byte-order mark (Windows editors write
     one) left out. OSError and UnicodeDecodeError pass on."""

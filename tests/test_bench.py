@@ -411,17 +411,37 @@ def test_sun_spin_turns_about_y():
     assert np.dot(s.direction[[0, 2]], sun.direction[[0, 2]]) == pytest.approx(0.0, abs=1e-12)
 
 
-def test_sun_spin_refuses_a_scene_without_a_sun(tmp_path, capsys):
+def test_sun_spin_refuses_a_scene_without_a_sun(tmp_path, capsys, monkeypatch):
     """`--sun-spin` on spotlights (spot lights, no sun) turned nothing, and its Markdown said "the
     sun turning 30 degrees per simulated second": refused, in one line naming the scene, and nothing
-    written."""
+    written. Its file says so: refused before a GL context is made and the meshes load (it was
+    refused after both)."""
+    import app.context
+
+    monkeypatch.setattr(app.context, "create_context", lambda: pytest.fail("made a GL context before refusing"))
+    monkeypatch.setattr(bench, "load_scene", lambda *a: pytest.fail("loaded a scene before refusing"))
     out = tmp_path / "b.json"
     small = ["--width", "32", "--height", "24", "--frames", "1", "--warmup", "0", "--no-progress", "--json", str(out)]
     for scenes in (["spotlights"], ["cornell", "spotlights"]):
         assert main(["bench", *scenes, "--sun-spin", "30", *small]) == 2
         err = capsys.readouterr().err.strip().splitlines()
-        assert len(err) == 1 and "--sun-spin 30: spotlights has no sun to turn" in err[0], err
+        assert err == ["radiance: error: --sun-spin 30: spotlights has no sun to turn; bench it without --sun-spin"], err
         assert not out.exists()
+
+
+def test_sun_in_scene_file(tmp_path):
+    """What a scene file says of its sun without loading it: a [sun], none, or only loading tells."""
+    from app.scene import sun_in_scene_file
+
+    assert sun_in_scene_file("spotlights") == ("spotlights", False)
+    assert sun_in_scene_file("cornell") == ("cornell", True)
+    (tmp_path / "env.toml").write_text('name = "env"\n[[mesh]]\nprimitive = "plane"\n'
+                                       '[sky]\nenvmap = "sky.hdr"\nsun_from_envmap = true\n')
+    assert sun_in_scene_file(str(tmp_path / "env.toml")) == ("env", None)  # the map's sun: found on loading
+    (tmp_path / "bad.toml").write_text("name = \n")
+    assert sun_in_scene_file(str(tmp_path / "bad.toml")) == ("bad", None)  # load_scene says what is wrong
+    (tmp_path / "m.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    assert sun_in_scene_file(str(tmp_path / "m.obj")) == ("m", None)  # a bare mesh: its lights are in the file
 
 
 def test_tables_and_plot(ctx, tmp_path):

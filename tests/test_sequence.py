@@ -336,11 +336,33 @@ def test_a_sequence_of_one_frame_says_one_frame(tmp_path, capsys):
     assert capsys.readouterr().out.startswith(f"{out}: 1 frame at 30 FPS, 32x24")
 
 
-def test_sun_spin_on_a_scene_without_a_sun_is_refused(tmp_path, capsys):
+def test_sun_spin_on_a_scene_without_a_sun_is_refused(tmp_path, capsys, monkeypatch):
     """spotlights has no sun: --sun-spin would turn nothing (it was taken in silence, as it was
-    by bench, which refuses it too); one line, exit 2, no frame written."""
+    by bench, which refuses it too); one line, exit 2, no frame written. Its file says so: the
+    refusal comes before the meshes load (it came after), and before a GL context."""
+    from app import capture as capture_mod
+
+    monkeypatch.setattr(capture_mod, "load_scene", lambda *a: pytest.fail("loaded the scene before refusing"))
+    monkeypatch.setattr(capture_mod, "create_context", lambda: pytest.fail("made a GL context before refusing"))
     out = tmp_path / "f_%02d.png"
     assert main(["capture", "spotlights", "--frames", "2", "--sun-spin", "30", "--out", str(out), *SIZE]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "--sun-spin 30" in err[0] and "no sun" in err[0], err
+    assert err == ["radiance: error: --sun-spin 30: spotlights has no sun to turn; capture it without --sun-spin"]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_sun_spin_on_a_mesh_file_without_a_sun_is_refused_once_loaded(tmp_path, capsys):
+    """A bare mesh file's lights are known once it is read (an emissive one has no default sun):
+    refused then, before a GL context, in the same words."""
+    import trimesh
+
+    box = trimesh.creation.box((1.0, 1.0, 1.0))
+    box.visual = trimesh.visual.TextureVisuals(material=trimesh.visual.material.PBRMaterial(emissiveFactor=[1, 1, 1]))
+    box.export(tmp_path / "glow.glb")
+    assert load_scene(tmp_path / "glow.glb").sun is None
+    out = tmp_path / "f_%02d.png"
+    assert main(["capture", str(tmp_path / "glow.glb"), "--frames", "2", "--sun-spin", "30", "--out", str(out),
+                 *SIZE]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["radiance: error: --sun-spin 30: glow has no sun to turn; capture it without --sun-spin"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["glow.glb"]
