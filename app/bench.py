@@ -1293,6 +1293,21 @@ def add_arguments(p) -> None:
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")  # what --plot may be (matplotlib writes each)
 
 
+COMPARE_OPTIONS = ("compare", "markdown", "plot", "no_progress")  # the options --compare uses (and --no-progress)
+
+
+def run_flags_given(a) -> list[str]:
+    """The options of a benchmark run given other than as their defaults, as typed (SCENE,
+    --frames, --vpls, ...): all but COMPARE_OPTIONS, which --compare alone reads."""
+    import argparse
+
+    p = argparse.ArgumentParser()
+    add_arguments(p)
+    defaults = vars(p.parse_args([]))
+    return ["SCENE" if dest == "scenes" else "--" + dest.replace("_", "-")
+            for dest, default in defaults.items() if dest not in COMPARE_OPTIONS and getattr(a, dest, default) != default]
+
+
 def _baseline_plot(plot: str) -> str:
     """The second plot of --plot with --baseline: the change against the baseline."""
     return str(Path(plot).with_name(Path(plot).stem + "_vs_baseline" + Path(plot).suffix))
@@ -1318,9 +1333,10 @@ def run(a) -> int:
         inputs=[(a.baseline, "--baseline")] + [(f, "--compare") for f in (a.compare or ())]
         + outputs.scene_inputs(*(a.scenes or (() if a.compare else DEFAULT_SCENES))))
     if a.compare:
-        if a.scenes or a.baseline or a.json or a.sweep or a.rounds != 1:
+        given = run_flags_given(a)
+        if given:  # (the render flags and --frames, --dt, ... were taken and had no effect)
             raise UserError("--compare OLD.json NEW.json reads two reports and renders nothing: "
-                            "leave out SCENE, --sweep, --rounds, --baseline and --json")
+                            f"leave out {', '.join(given[:-1]) + ' and ' if len(given) > 1 else ''}{given[-1]}")
         old, new = (bc.load_report(f, "--compare") for f in a.compare)
         cmp = bc.compare_reports(old, new)
         if not cmp["pairs"]:

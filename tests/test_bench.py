@@ -974,7 +974,13 @@ def test_the_schema_check_holds_a_report_to_its_own_numbers(small_report, tmp_pa
     (["--compare", "NOTJSON", "NOTJSON"], "not a JSON file"),
     (["--compare", "NOTREPORT", "NOTREPORT"], "not a `radiance bench --json` report"),
     (["cornell", "--compare", "NOTREPORT", "NOTREPORT"], "renders nothing"),
-    (["--rounds", "3", "--compare", "NOTREPORT", "NOTREPORT"], "leave out SCENE, --sweep, --rounds"),
+    (["--rounds", "3", "--compare", "NOTREPORT", "NOTREPORT"], "renders nothing: leave out --rounds"),
+    # a run's flags were taken and had no effect (the reports' runs were compared as they are)
+    (["--shading", "pixel", "--vpls", "64", "--frames", "5", "--compare", "NOTREPORT", "NOTREPORT"],
+     "renders nothing: leave out --frames, --vpls and --shading"),
+    (["--compare", "NOTREPORT", "NOTREPORT", "--warmup", "0", "--dt", "0.05", "--sun-spin", "10", "--timer",
+      "cpu_fence", "--no-ao", "--width", "64", "--dome-lights", "4", "--sweep", "vpls=8,16", "--json", "x.json"],
+     "leave out --warmup, --dt, --sweep, --sun-spin, --timer, --json, --width, --dome-lights and --no-ao"),
     (["cornell", "--baseline", "/nonexistent.json"], "--baseline /nonexistent.json: file not found"),
 ])
 def test_compare_refuses_bad_input_in_one_line(argv, words, tmp_path, capsys):
