@@ -49,8 +49,11 @@ ENVMAP_ROWS = 512  # latitude rows of a uniform hemisphere sky's envmap (horizon
 
 def require_mitsuba():
     """The `mitsuba` module with the scalar_rgb variant set, or a UserError saying how to install it."""
+    from .interrupts import held
+
     try:
-        import mitsuba as mi
+        with held():  # (a Ctrl-C while drjit's extension starts became a NameError's traceback)
+            import mitsuba as mi
     except ImportError:
         raise UserError(f"radiance reference needs Mitsuba 3: {INSTALL_HINT}") from None
     if mi.variant() != VARIANT:

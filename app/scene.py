@@ -427,6 +427,16 @@ def sun_in_scene_file(name: str) -> tuple[str, bool | None]:
     return scene_name, "sun" in data
 
 
+def _trimesh():
+    """The trimesh module, imported with Ctrl-C held over the import (app.interrupts: its modules
+    catch BaseException around their own imports, and a Ctrl-C there was lost)."""
+    from .interrupts import held
+
+    with held():
+        import trimesh
+    return trimesh
+
+
 def toml_text(path: Path) -> str:
     """A scene file's text: UTF-8 whatever the locale, a byte-order mark (Windows editors write
     one) left out. OSError and UnicodeDecodeError pass on."""
@@ -834,7 +844,7 @@ def _apply_transform(m: Mesh, xf: np.ndarray, label: str | None) -> Mesh:
 
 
 def _primitive(c: _Checker, e: dict, where: str, albedo) -> Mesh:
-    import trimesh
+    trimesh = _trimesh()
 
     kind = c.string(e, "primitive", where, choices=PRIMITIVES)
     if kind == "box":
@@ -885,7 +895,7 @@ def _smooth_normals(v: np.ndarray, f: np.ndarray):
     copies, to carry the per-vertex attributes along, order[j] the input face of output face j
     (trimesh's smooth_shade re-indexes the vertices component by component, and reorders the
     faces by component)."""
-    import trimesh
+    trimesh = _trimesh()
 
     tm = trimesh.graph.smooth_shade(trimesh.Trimesh(v, f, process=False), angle=math.radians(30), facet_minarea=None)
     faces = np.asarray(tm.faces, np.int64)
@@ -900,7 +910,7 @@ def _smooth_normals(v: np.ndarray, f: np.ndarray):
 
 def _flat(tm):
     """Unshared vertices so every face keeps its own normal (hard edges)."""
-    import trimesh
+    trimesh = _trimesh()
 
     v = tm.vertices[tm.faces].reshape(-1, 3)
     f = np.arange(len(v)).reshape(-1, 3)
@@ -917,7 +927,7 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
     the file's texture coordinates are kept where no map of its own is drawn (for the [[mesh]]'s
     texture, normal_map or uv_scale). textured: the [[mesh]] gives a texture, which is the
     colour of the meshes without a material (white albedo, as on a primitive)."""
-    import trimesh
+    trimesh = _trimesh()
 
     if path.suffix.lower() not in MESH_SUFFIXES:
         c.fail(key, f"{path.name}: unsupported mesh type {path.suffix!r} (use one of {', '.join(MESH_SUFFIXES)})")
@@ -1065,7 +1075,7 @@ def _drop_unreadable_images(loaded, path: Path, warned: set) -> None:
     corrupt past its header fails only when they are first read, deep in PIL. Each is read
     here; one that fails is left out, with a warning (drawn as a viewer would: untextured)
     unless its material is in `warned` (gltf.warn_unreadable_images has named it)."""
-    import trimesh
+    trimesh = _trimesh()
 
     geometry = loaded.geometry.values() if isinstance(loaded, trimesh.Scene) else [loaded]
     done = set()
@@ -1588,7 +1598,7 @@ def _obj_vertex_colours(fixed: bytes) -> tuple[np.ndarray, np.ndarray] | None:
     a material: beside either its visual is a texture one, and they were dropped."""
     import re
 
-    import trimesh
+    trimesh = _trimesh()
 
     first = re.search(rb"(?:^|\n)[ \t]*v[ \t]([^\n]*)", fixed)
     if first is None or len(first.group(1).split()) < 6:  # (trimesh reads colours only so)
@@ -1988,7 +1998,7 @@ def _mtl_plain_map_kd(data: bytes, path: Path, lib: str) -> bytes:
 def _obj_resolver(path: Path, libs: list[str]):
     """The resolver trimesh reads an OBJ's material library and textures through: names with
     Windows separators found, map_Kd statements made plain (_mtl_plain_map_kd)."""
-    import trimesh
+    trimesh = _trimesh()
 
     class Resolver(trimesh.resolvers.FilePathResolver):
         def get(self, name: str):

@@ -1,0 +1,82 @@
+"""Ctrl-C in the first second of a command, while trimesh (or Mitsuba) imports, ends it as a
+Ctrl-C later does: exit 130, nothing printed (app.interrupts)."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+
+import pytest
+
+from app import ROOT
+from app.interrupts import held
+
+# A command whose SIGINT comes the moment module TARGET starts to import (signal.raise_signal
+# runs the handler before it returns): where a Ctrl-C typed then lands, on any machine's speed.
+CHILD = r"""
+import signal, sys
+from pathlib import Path
+
+target, marker = sys.argv[1], Path(sys.argv[2])
+
+class InterruptAt:
+    def find_spec(self, name, path=None, target_=None):
+        if name == target and not marker.exists():
+            marker.write_text(name)
+            signal.raise_signal(signal.SIGINT)
+        return None
+
+sys.meta_path.insert(0, InterruptAt())
+from app.cli import main
+sys.exit(main(sys.argv[3:]))
+"""
+
+
+def interrupted(tmp_path, target: str, *argv: str) -> subprocess.CompletedProcess:
+    marker = tmp_path / "interrupted"
+    r = subprocess.run([sys.executable, "-c", CHILD, target, str(marker), *argv], capture_output=True, text=True,
+                       timeout=300, cwd=ROOT)
+    assert marker.exists(), f"{target} was not imported: nothing interrupted ({r.stderr[-2000:]})"
+    return r
+
+
+def test_ctrl_c_while_trimesh_imports_ends_the_command(tmp_path):
+    """trimesh imports scipy.spatial inside `try: ... except BaseException`: a Ctrl-C there was
+    taken for a missing scipy and `radiance info cornell` went on and printed the scene (exit 0)."""
+    r = interrupted(tmp_path, "scipy.spatial", "info", "cornell")
+    assert (r.returncode, r.stdout, r.stderr) == (130, "", "")
+
+
+def test_ctrl_c_while_mitsuba_imports_ends_the_command(tmp_path):
+    """A Ctrl-C while drjit's extension starts was a NameError's traceback (exit 1), and in
+    Mitsuba's own extension an abort (exit 134)."""
+    pytest.importorskip("mitsuba")
+    for target in ("drjit.llvm", "mitsuba.python"):
+        (tmp_path / "interrupted").unlink(missing_ok=True)
+        out = tmp_path / "ref.npy"
+        r = interrupted(tmp_path, target, "reference", "cornell", "--out", str(out), "--spp", "1", "--width", "32",
+                        "--height", "24", "--quiet")
+        assert (r.returncode, r.stdout, r.stderr) == (130, "", ""), (target, r.stderr[-2000:])
+        assert not out.exists()
+
+
+def test_held_raises_after_the_block():
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    ran = []
+    with pytest.raises(KeyboardInterrupt):
+        with held():
+            signal.raise_signal(signal.SIGINT)
+            ran.append("on")  # the block goes on to its end
+    assert ran == ["on"] and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    with held():  # no Ctrl-C: nothing raised
+        pass
+    # a handler of the program's own is left to do its work
+    seen = []
+    old = signal.signal(signal.SIGINT, lambda *a: seen.append(1))
+    try:
+        with held():
+            signal.raise_signal(signal.SIGINT)
+        assert seen == [1]
+    finally:
+        signal.signal(signal.SIGINT, old)
