@@ -161,29 +161,45 @@ def camera_overrides(a) -> dict:
         if not (FOV_DEG[0] <= fov <= FOV_DEG[1]):
             raise UserError(f"--fov {fov:g}: outside {FOV_DEG[0]:g}..{FOV_DEG[1]:g} degrees")
         out["fov_y"] = float(fov)
+    if "position" in out and "target" in out:  # a view that cannot look, refused before the scene loads
+        _check_view(out["position"], out["target"], out.get("up"), True)
     return out
+
+
+def _same_point(a, b) -> bool:
+    import numpy as np
+
+    return bool(np.linalg.norm(np.asarray(b, np.float64) - np.asarray(a, np.float64)) < 1e-9)
+
+
+def _check_view(position, target, up, up_given: bool) -> None:
+    """UserError for a camera that cannot look: at its own position, or with its up along the
+    view direction (up None: not known yet)."""
+    import numpy as np
+
+    from .camera import up_along_view
+
+    if _same_point(position, target):
+        raise UserError("--camera-position and --camera-target: the same point (the camera has no direction)")
+    if up is None:
+        return
+    view = np.asarray(target, np.float64) - np.asarray(position, np.float64)
+    up = np.asarray(up, np.float64)
+    if up_along_view(view, up):
+        if up_given:
+            raise UserError("--camera-up: parallel to the view direction (give another --camera-up)")
+        raise UserError(f"the scene's up [{', '.join(f'{x:g}' for x in up)}]: parallel to the view direction "
+                        "(give a --camera-up)")
 
 
 def with_camera(scene, overrides: dict):
     """The scene with its camera changed by camera_overrides(); a camera that cannot look is refused."""
     import dataclasses
 
-    import numpy as np
-
-    from .camera import up_along_view
-
     if not overrides:
         return scene
     cam = dataclasses.replace(scene.camera, **overrides)
-    view = np.asarray(cam.target, np.float64) - np.asarray(cam.position, np.float64)
-    if np.linalg.norm(view) < 1e-9:
-        raise UserError("--camera-position and --camera-target: the same point (the camera has no direction)")
-    up = np.asarray(cam.up, np.float64)
-    if up_along_view(view, up):
-        if "up" in overrides:
-            raise UserError("--camera-up: parallel to the view direction (give another --camera-up)")
-        raise UserError(f"the scene's up [{', '.join(f'{x:g}' for x in up)}]: parallel to the view direction "
-                        "(give a --camera-up)")
+    _check_view(cam.position, cam.target, cam.up, "up" in overrides)
     return dataclasses.replace(scene, camera=cam)
 
 

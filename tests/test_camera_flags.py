@@ -66,6 +66,27 @@ def test_bad_camera_flags_are_refused_in_one_line(argv, words, tmp_path, capsys)
     assert not out.exists()
 
 
+@pytest.mark.parametrize("command", [["capture", "building", "--out", "x.png"], ["reference", "building", "--out", "x.npy"],
+                                     ["view", "building"]])
+def test_a_view_that_cannot_look_is_refused_before_the_scene_loads(command, tmp_path, monkeypatch, capsys):
+    """Position, target (and up) all given say alone that the camera cannot look: refused before
+    the scene's meshes load (they were loaded first, seconds for a large scene)."""
+    import app.capture
+    import app.scene
+
+    for module in (app.scene, app.capture):
+        monkeypatch.setattr(module, "load_scene", lambda *a: pytest.fail("loaded the scene before refusing"))
+    monkeypatch.chdir(tmp_path)
+    for flags, words in ((["--camera-position", "0,0.4,0", "--camera-target", "0,0.4,0"],
+                          "--camera-position and --camera-target: the same point"),
+                         (["--camera-position", "0,3,0", "--camera-target", "0,0,0", "--camera-up", "0,-1,0"],
+                          "--camera-up: parallel to the view direction")):
+        assert main([*command, *flags]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and words in err[0], err
+    assert not list(tmp_path.iterdir())
+
+
 def test_reference_takes_the_flags_too(tmp_path):
     pytest.importorskip("mitsuba")
     home = write_scene(tmp_path, BODY.format(position="[0.0, 1.5, 3.0]", target="[0.0, 0.3, 0.0]", fov=45.0), "home.toml")
