@@ -483,11 +483,11 @@ def run_one(ctx, timer, scene: Scene, settings: Settings, frames: int, warmup: i
     return rec
 
 
-def load_scenes(names: list[str]) -> list[Scene]:
-    """The scenes to bench, each once: a file given twice (`cornell` and `scenes/cornell.toml`
-    too) or two files of one scene name are a UserError, since the report, --compare and
-    --baseline tell runs apart by the scene's name."""
-    from .scene import resolve_scene_path
+def check_scene_list(names: list[str]) -> None:
+    """UserError for a scene file given twice (`cornell` and `scenes/cornell.toml` too) or two files
+    of one scene name, since the report, --compare and --baseline tell runs apart by the scene's
+    name: from the files (scene.peek_scene), before any is loaded."""
+    from .scene import peek_scene, resolve_scene_path
 
     first: dict = {}
     for name in names:
@@ -496,15 +496,13 @@ def load_scenes(names: list[str]) -> list[Scene]:
             same = "" if first[path] == name else f" (as {first[path]})"
             raise UserError(f"SCENE {name}: given twice{same}; each scene is benched once")
         first[path] = name
-    loaded, by_name = [], {}
+    by_name: dict = {}
     for name in names:
-        scene = load_scene(name)
-        if scene.name in by_name:
-            raise UserError(f"SCENE {by_name[scene.name]} and {name}: both scenes are named {scene.name!r}, "
+        scene_name = peek_scene(name)[0]
+        if scene_name in by_name:
+            raise UserError(f"SCENE {by_name[scene_name]} and {name}: both scenes are named {scene_name!r}, "
                             "and the report tells runs apart by the scene's name")
-        by_name[scene.name] = name
-        loaded.append(scene)
-    return loaded
+        by_name[scene_name] = name
 
 
 def refuse_sunless(sun_spin: float, sunless: list[str], command: str = "bench") -> None:
@@ -517,14 +515,29 @@ def refuse_sunless(sun_spin: float, sunless: list[str], command: str = "bench") 
 
 def check_sun_spin(sun_spin: float, scenes: list[str], command: str = "bench") -> None:
     """UserError for a --sun-spin that is not finite, or given for scenes whose files say they
-    have no sun (scene.sun_in_scene_file): before the GL context starts and the meshes load (the
-    rest are refused once loaded, refuse_sunless)."""
-    from .scene import sun_in_scene_file
+    have no sun (scene.peek_scene): before the GL context starts and the meshes load (the rest
+    are refused once loaded, refuse_sunless)."""
+    from .scene import peek_scene
 
     if not math.isfinite(sun_spin):
         raise UserError(f"--sun-spin {sun_spin}: not a finite number of degrees per second")
     if sun_spin:
-        refuse_sunless(sun_spin, [n for n, has in map(sun_in_scene_file, scenes) if has is False], command)
+        refuse_sunless(sun_spin, [n for n, has in map(peek_scene, scenes) if has is False], command)
+
+
+def check_run(scenes: list[str], frames: int, warmup: int, dt: float, sun_spin: float, rounds: int) -> None:
+    """UserError for what run_bench would refuse before it renders, from the flags and the scene
+    files alone: bench.run asks before it makes a GL context and loads the meshes."""
+    if frames < 1:
+        raise UserError(f"--frames {frames}: must be at least 1")
+    if warmup < 0:
+        raise UserError(f"--warmup {warmup}: must be at least 0")
+    if not (0 < dt < math.inf):
+        raise UserError(f"--dt {dt}: must be > 0 and finite")
+    if isinstance(rounds, bool) or not isinstance(rounds, int) or rounds < 1:
+        raise UserError(f"--rounds {rounds}: must be at least 1")
+    check_scene_list(scenes)
+    check_sun_spin(sun_spin, scenes)
 
 
 def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, list]], frames: int, warmup: int = 3,
@@ -546,17 +559,9 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
     from .context import describe
     from .timing import LABELS, PassTimer
 
-    if frames < 1:
-        raise UserError(f"--frames {frames}: must be at least 1")
-    if warmup < 0:
-        raise UserError(f"--warmup {warmup}: must be at least 0")
-    if not (0 < dt < math.inf):
-        raise UserError(f"--dt {dt}: must be > 0 and finite")
-    check_sun_spin(sun_spin, scenes)
-    if isinstance(rounds, bool) or not isinstance(rounds, int) or rounds < 1:
-        raise UserError(f"--rounds {rounds}: must be at least 1")
+    check_run(scenes, frames, warmup, dt, sun_spin, rounds)
     configs = sweep_configs(base, sweeps)
-    loaded = load_scenes(scenes)
+    loaded = [load_scene(name) for name in scenes]
     refuse_sunless(sun_spin, [sc.name for sc in loaded if sc.sun is None])
     report = {
         "schema": SCHEMA,
@@ -1358,10 +1363,9 @@ def run(a) -> int:
     base = settings_from_args(a)
     sweeps = parse_sweeps(a.sweep)
     sweep_configs(base, sweeps)  # a value out of range: refused before the GL context starts
-    if a.rounds < 1:
-        raise UserError(f"--rounds {a.rounds}: must be at least 1")
     scenes = a.scenes or list(DEFAULT_SCENES)
-    check_sun_spin(a.sun_spin, scenes)  # (once after the context and the meshes: a while later)
+    # and so are bad --frames, --warmup, --dt, --sun-spin, scenes given twice (once after the context)
+    check_run(scenes, a.frames, a.warmup, a.dt, a.sun_spin, a.rounds)
     ctx = create_context()
     try:
         report = run_bench(ctx, scenes, base, sweeps, a.frames, a.warmup, a.dt, a.sun_spin, a.timer,

@@ -408,11 +408,12 @@ def load_scene(name: str | Path) -> Scene:
     raise SceneError(f"{path}: unknown scene type {path.suffix!r} (expected .toml or one of {', '.join(MESH_SUFFIXES)})")
 
 
-def sun_in_scene_file(name: str) -> tuple[str, bool | None]:
-    """(the scene's name, whether it has a sun) as far as its scene file says it, without loading
-    its meshes: True with a [sun], False without (and without an envmap whose sun it takes out),
-    None where only load_scene can tell (a bare mesh file, `sun_from_envmap`, a file that does not
-    parse: load_scene says why). SceneError where the name finds no file."""
+def peek_scene(name: str) -> tuple[str, bool | None]:
+    """(the scene's name, whether it has a sun) as its file says them, without loading its meshes:
+    the name load_scene gives it, and True with a [sun], False without (and without an envmap whose
+    sun it takes out), None where only load_scene can tell (a bare mesh file, `sun_from_envmap`).
+    A scene file that does not parse gives (its stem, None): load_scene says why. SceneError where
+    the name finds no file."""
     path = resolve_scene_path(str(name))
     if path.suffix.lower() != ".toml":
         return path.stem, None
@@ -421,9 +422,11 @@ def sun_in_scene_file(name: str) -> tuple[str, bool | None]:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError, OSError):
         return path.stem, None
     scene_name = data.get("name") or path.stem
-    sky = data.get("sky")
-    if not isinstance(scene_name, str) or (isinstance(sky, dict) and sky.get("sun_from_envmap")):
+    if not isinstance(scene_name, str):
         return path.stem, None
+    sky = data.get("sky")
+    if isinstance(sky, dict) and sky.get("sun_from_envmap"):
+        return scene_name, None
     return scene_name, "sun" in data
 
 

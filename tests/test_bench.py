@@ -317,11 +317,20 @@ def test_bench_cornell_json_follows_the_schema(tmp_path, capsys):
     (["--sweep", "vpls=16,,32"], "an empty value"),
     (["--sweep", "tile=5"], "--sweep tile=5: setting tile: 5 is not one of 4, 8, 16"),
     (["--sweep", "rsm-size=32,33"], "--sweep rsm-size=33: setting rsm_size"),
-    (["--frames", "0"], "--frames"),
+    (["--frames", "0"], "--frames 0: must be at least 1"),
+    (["--warmup", "-1"], "--warmup -1: must be at least 0"),
+    (["--dt", "0"], "--dt 0.0: must be > 0 and finite"),
+    (["--sun-spin", "nan"], "--sun-spin nan: not a finite number"),
     (["--rounds", "0"], "--rounds 0: must be at least 1"),
     (["--json", "/nonexistent/dir/b.json"], "does not exist"),
 ])
-def test_bench_refuses_bad_input_in_one_line(argv, words, capsys):
+def test_bench_refuses_bad_input_in_one_line(argv, words, capsys, monkeypatch):
+    """Before a GL context is made and the scene loads (--frames, --warmup, --dt and --sun-spin
+    were refused after both)."""
+    import app.context
+
+    monkeypatch.setattr(app.context, "create_context", lambda: pytest.fail("made a GL context before refusing"))
+    monkeypatch.setattr(bench, "load_scene", lambda *a: pytest.fail("loaded a scene before refusing"))
     assert main(["bench", "cornell", "--no-progress", *argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and words in err[0], err
@@ -339,10 +348,15 @@ def test_bench_refuses_two_outputs_in_one_file_before_it_runs(tmp_path, capsys, 
     assert not list(tmp_path.iterdir())
 
 
-def test_bench_refuses_a_scene_given_twice(tmp_path, capsys):
+def test_bench_refuses_a_scene_given_twice(tmp_path, capsys, monkeypatch):
     """The report, --compare and --baseline tell runs apart by the scene's name: one scene is
     benched once, whether given twice by one name, by its name and its file, or as two files of
-    one name."""
+    one name. Refused before a GL context is made and the scenes load (two files of one name
+    were refused after both)."""
+    import app.context
+
+    monkeypatch.setattr(app.context, "create_context", lambda: pytest.fail("made a GL context before refusing"))
+    monkeypatch.setattr(bench, "load_scene", lambda *a: pytest.fail("loaded a scene before refusing"))
     toml = ROOT / "scenes" / "cornell.toml"
     copy_ = tmp_path / "other.toml"  # another file, the same `name = "cornell"` (its meshes beside it)
     copy_.write_text((ROOT / "scenes" / "cornell.toml").read_text())
@@ -429,19 +443,24 @@ def test_sun_spin_refuses_a_scene_without_a_sun(tmp_path, capsys, monkeypatch):
         assert not out.exists()
 
 
-def test_sun_in_scene_file(tmp_path):
-    """What a scene file says of its sun without loading it: a [sun], none, or only loading tells."""
-    from app.scene import sun_in_scene_file
+def test_peek_scene(tmp_path):
+    """What a scene file says of its name and sun without loading it: a [sun], none, or only
+    loading tells; the name load_scene gives the scene."""
+    from app.scene import peek_scene
 
-    assert sun_in_scene_file("spotlights") == ("spotlights", False)
-    assert sun_in_scene_file("cornell") == ("cornell", True)
-    (tmp_path / "env.toml").write_text('name = "env"\n[[mesh]]\nprimitive = "plane"\n'
-                                       '[sky]\nenvmap = "sky.hdr"\nsun_from_envmap = true\n')
-    assert sun_in_scene_file(str(tmp_path / "env.toml")) == ("env", None)  # the map's sun: found on loading
+    assert peek_scene("spotlights") == ("spotlights", False)
+    assert peek_scene("cornell") == ("cornell", True)
+    (tmp_path / "e.toml").write_text('name = "env"\n[[mesh]]\nprimitive = "plane"\n'
+                                     '[sky]\nenvmap = "sky.hdr"\nsun_from_envmap = true\n')
+    assert peek_scene(str(tmp_path / "e.toml")) == ("env", None)  # the map's sun: found on loading
+    (tmp_path / "anon.toml").write_text('[[mesh]]\nprimitive = "plane"\n')
+    assert peek_scene(str(tmp_path / "anon.toml")) == ("anon", False)
+    assert load_scene(tmp_path / "anon.toml").name == "anon"
     (tmp_path / "bad.toml").write_text("name = \n")
-    assert sun_in_scene_file(str(tmp_path / "bad.toml")) == ("bad", None)  # load_scene says what is wrong
+    assert peek_scene(str(tmp_path / "bad.toml")) == ("bad", None)  # load_scene says what is wrong
     (tmp_path / "m.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
-    assert sun_in_scene_file(str(tmp_path / "m.obj")) == ("m", None)  # a bare mesh: its lights are in the file
+    assert peek_scene(str(tmp_path / "m.obj")) == ("m", None)  # a bare mesh: its lights are in the file
+    assert load_scene(tmp_path / "m.obj").name == "m"
 
 
 def test_tables_and_plot(ctx, tmp_path):
