@@ -498,8 +498,8 @@ def check_scene_list(names: list[str]) -> None:
         first[path] = name
     by_name: dict = {}
     for name in names:
-        scene_name = peek_scene(name)[0]
-        if scene_name in by_name:
+        scene_name = peek_scene(name)[0]  # (None: a file that load_scene refuses)
+        if scene_name is not None and scene_name in by_name:
             raise UserError(f"SCENE {by_name[scene_name]} and {name}: both scenes are named {scene_name!r}, "
                             "and the report tells runs apart by the scene's name")
         by_name[scene_name] = name

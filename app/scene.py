@@ -408,22 +408,22 @@ def load_scene(name: str | Path) -> Scene:
     raise SceneError(f"{path}: unknown scene type {path.suffix!r} (expected .toml or one of {', '.join(MESH_SUFFIXES)})")
 
 
-def peek_scene(name: str) -> tuple[str, bool | None]:
+def peek_scene(name: str) -> tuple[str | None, bool | None]:
     """(the scene's name, whether it has a sun) as its file says them, without loading its meshes:
     the name load_scene gives it, and True with a [sun], False without (and without an envmap whose
     sun it takes out), None where only load_scene can tell (a bare mesh file, `sun_from_envmap`).
-    A scene file that does not parse gives (its stem, None): load_scene says why. SceneError where
-    the name finds no file."""
+    A scene file that does not parse, or whose name is no string, gives (None, None): load_scene
+    refuses it and says why. SceneError where the name finds no file."""
     path = resolve_scene_path(str(name))
     if path.suffix.lower() != ".toml":
         return path.stem, None
     try:
         data = tomllib.loads(toml_text(path))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError, OSError):
-        return path.stem, None
+        return None, None
     scene_name = data.get("name") or path.stem
     if not isinstance(scene_name, str):
-        return path.stem, None
+        return None, None
     sky = data.get("sky")
     if isinstance(sky, dict) and sky.get("sun_from_envmap"):
         return scene_name, None

@@ -443,7 +443,7 @@ def test_sun_spin_refuses_a_scene_without_a_sun(tmp_path, capsys, monkeypatch):
         assert not out.exists()
 
 
-def test_peek_scene(tmp_path):
+def test_peek_scene(tmp_path, capsys):
     """What a scene file says of its name and sun without loading it: a [sun], none, or only
     loading tells; the name load_scene gives the scene."""
     from app.scene import peek_scene
@@ -457,7 +457,12 @@ def test_peek_scene(tmp_path):
     assert peek_scene(str(tmp_path / "anon.toml")) == ("anon", False)
     assert load_scene(tmp_path / "anon.toml").name == "anon"
     (tmp_path / "bad.toml").write_text("name = \n")
-    assert peek_scene(str(tmp_path / "bad.toml")) == ("bad", None)  # load_scene says what is wrong
+    assert peek_scene(str(tmp_path / "bad.toml")) == (None, None)  # load_scene says what is wrong
+    (tmp_path / "cornell.toml").write_text("name = 5\n")  # not taken for a second cornell: refused as it is
+    assert peek_scene(str(tmp_path / "cornell.toml")) == (None, None)
+    assert main(["bench", "cornell", str(tmp_path / "cornell.toml"), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cornell.toml: name" in err[0] and "both scenes" not in err[0], err
     (tmp_path / "m.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
     assert peek_scene(str(tmp_path / "m.obj")) == ("m", None)  # a bare mesh: its lights are in the file
     assert load_scene(tmp_path / "m.obj").name == "m"
