@@ -321,8 +321,9 @@ def _warn_unshadowed(scene) -> None:
               (sum(not p.shadows for p in scene.points), "point light")]
     named = [f"{n} {what}{'s' if n > 1 else ''}" for n, what in counts if n]
     if named:
-        warnings.warn(f"reference: {' and '.join(named)} of the scene cast no shadows in the renderer but do here "
-                      "(Mitsuba's emitters always do): compare with `radiance capture --spot-shadows`, or set "
+        casts, does = ("casts", "does") if sum(n for n, _ in counts) == 1 else ("cast", "do")
+        warnings.warn(f"reference: {' and '.join(named)} of the scene {casts} no shadows in the renderer but {does} "
+                      "here (Mitsuba's emitters always do): compare with `radiance capture --spot-shadows`, or set "
                       "`shadows = true` on them in the scene file", stacklevel=3)
 
 

@@ -624,6 +624,10 @@ def test_unshadowed_spots_and_point_lights_are_counted(tmp_path):
     with pytest.warns(UserWarning, match=r"^reference: 1 spot light and 1 point light of the scene"):
         emitter_dicts(scene)
     scene = load_scene(plane_scene(tmp_path, lights.format(s="true", p="true")))
+    scene.points.clear()
+    with pytest.warns(UserWarning, match=r"^reference: 1 spot light of the scene casts no shadows in the renderer "
+                                         r"but does here"):
+        emitter_dicts(scene)
     scene.spots[0].shadows = True
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # every light shadowed: nothing to say
