@@ -411,7 +411,8 @@ def load_scene(name: str | Path) -> Scene:
 def peek_scene(name: str) -> tuple[str | None, bool | None]:
     """(the scene's name, whether it has a sun) as its file says them, without loading its meshes:
     the name load_scene gives it, and True with a [sun], False without (and without an envmap whose
-    sun it takes out), None where only load_scene can tell (a bare mesh file, `sun_from_envmap`).
+    sun it takes out), None where only load_scene can tell (a bare mesh file, `sun_from_envmap`,
+    a key it does not take: a misspelt or misplaced [sun] is named by it, not called no sun).
     A scene file that does not parse, or whose name is no string, gives (None, None): load_scene
     refuses it and says why. SceneError where the name finds no file."""
     path = resolve_scene_path(str(name))
@@ -421,13 +422,31 @@ def peek_scene(name: str) -> tuple[str | None, bool | None]:
         data = tomllib.loads(toml_text(path))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError, OSError):
         return None, None
-    scene_name = data.get("name") or path.stem
-    if not isinstance(scene_name, str):
+    scene_name = data.get("name", "")
+    if not isinstance(scene_name, str):  # (false, 0 or [] too: load_scene refuses them, not takes the stem)
         return None, None
+    scene_name = scene_name or path.stem
     sky = data.get("sky")
     if isinstance(sky, dict) and sky.get("sun_from_envmap"):
         return scene_name, None
+    if not _keys_known(data):  # ([Sun], or sun = {...} under [sky]: load_scene names the key, not "no sun")
+        return scene_name, None
     return scene_name, "sun" in data
+
+
+def _keys_known(data: dict) -> bool:
+    """Whether every table of a scene file is where load_scene takes it, with only keys it takes
+    (TOP_KEYS, CAMERA_KEYS, ...): else load_scene refuses the file and names the key."""
+    def known(table, keys: set, arrays: dict | None = None) -> bool:
+        if not isinstance(table, dict) or not set(table) <= keys:
+            return False
+        return all(isinstance(table.get(k, []), list) and all(known(e, sub) for e in table.get(k, []))
+                   for k, sub in (arrays or {}).items())
+
+    tables = {"camera": CAMERA_KEYS, "sun": SUN_KEYS, "sky": SKY_KEYS, "ao": AO_KEYS}
+    return (known(data, TOP_KEYS, {"mesh": MESH_KEYS, "spot": SPOT_KEYS, "point": POINT_KEYS})
+            and all(known(data[k], keys) for k, keys in tables.items() if k in data)
+            and ("bench" not in data or known(data["bench"], BENCH_KEYS, {"keyframe": KEYFRAME_KEYS})))
 
 
 def _trimesh():

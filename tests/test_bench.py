@@ -468,6 +468,30 @@ def test_peek_scene(tmp_path, capsys):
     assert load_scene(tmp_path / "m.obj").name == "m"
 
 
+def test_peek_scene_leaves_a_misspelt_sun_to_the_loader(tmp_path, capsys):
+    """A [Sun], or a sun = {...} that TOML put under [sky], is no [sun] to peek_scene, but a key
+    load_scene refuses and names (with where it belongs): --sun-spin said "has no sun to turn"
+    instead. So did a name of false (load_scene: not a string). The loader's line is the one seen."""
+    from app.scene import peek_scene
+
+    plane = '[[mesh]]\nprimitive = "plane"\n'
+    files = {"typo": (plane + "[Sun]\ndirection = [0, 1, 0]\nirradiance = [1, 1, 1]\n", "typo.toml: Sun: unknown key"),
+             "under": (plane + "[sky]\nradiance = [0.1, 0.1, 0.1]\nsun = { direction = [0, 1, 0] }\n",
+                       "under.toml: sky.sun: unknown key"),
+             "kf": (plane + "[[bench.keyframe]]\nposition = [0, 1, 5]\ntarget = [0, 0, 0]\nsun = 1\n",
+                    "kf.toml: bench.keyframe[0].sun: unknown key"),
+             "nameless": ("name = false\n" + plane, "nameless.toml: name: expected a string")}
+    for stem, (text, says) in files.items():
+        (tmp_path / f"{stem}.toml").write_text(text)
+        assert peek_scene(str(tmp_path / f"{stem}.toml"))[1] is None, stem
+        for cmd in (["capture", "--frames", "2", "--out", str(tmp_path / "f_%02d.png")], ["bench", "--no-progress"]):
+            assert main([cmd[0], str(tmp_path / f"{stem}.toml"), *cmd[1:], "--sun-spin", "30"]) == 2
+            err = capsys.readouterr().err.strip().splitlines()
+            assert len(err) == 1 and says in err[0], (stem, err)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(f"{stem}.toml" for stem in files)
+    assert peek_scene(str(tmp_path / "nameless.toml")) == (None, None)
+
+
 def test_tables_and_plot(ctx, tmp_path):
     base = Settings(width=64, height=36, vpls=32, shadow_size=256, rsm_size=32, shading="pixel")
     sweeps = bench.parse_sweeps(["rsm-cache=off,on", "vpls=32,64", "tile=8,16"])
