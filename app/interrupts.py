@@ -17,14 +17,21 @@ import threading
 @contextlib.contextmanager
 def held():
     """SIGINT inside the block is held until the block ends, then raised as KeyboardInterrupt
-    (an error of the block's own then comes as its context). Off the main thread, or where the
+    (an error of the block's own then comes as its context); a second one is raised at once, and
+    the block's end raises it again if the block caught it. Off the main thread, or where the
     program has a SIGINT handler of its own (not Python's default), the block runs as it is."""
     if (threading.current_thread() is not threading.main_thread()
             or signal.getsignal(signal.SIGINT) is not signal.default_int_handler):
         yield
         return
     came = []
-    signal.signal(signal.SIGINT, lambda signum, frame: came.append(signum))
+
+    def hold(signum, frame):
+        came.append(signum)
+        if len(came) > 1:  # a second Ctrl-C: the import hangs (a slow disk), and it is stopped now
+            raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, hold)
     try:
         yield
     finally:

@@ -80,3 +80,25 @@ def test_held_raises_after_the_block():
         assert seen == [1]
     finally:
         signal.signal(signal.SIGINT, old)
+
+
+def test_a_second_ctrl_c_in_held_stops_the_block_at_once():
+    """An import that hangs (a slow disk) could not be stopped: every Ctrl-C was held until it
+    ended. The second is raised where the block is; where the block catches it, as trimesh's
+    imports catch BaseException, the block's end raises it all the same."""
+    ran, caught = [], []
+    with pytest.raises(KeyboardInterrupt):
+        with held():
+            signal.raise_signal(signal.SIGINT)
+            ran.append("after the first")
+            signal.raise_signal(signal.SIGINT)
+            ran.append("after the second")
+    assert ran == ["after the first"] and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    with pytest.raises(KeyboardInterrupt):
+        with held():
+            signal.raise_signal(signal.SIGINT)
+            try:
+                signal.raise_signal(signal.SIGINT)
+            except BaseException:  # (trimesh: taken for a missing module)
+                caught.append(1)
+    assert caught == [1] and signal.getsignal(signal.SIGINT) is signal.default_int_handler
