@@ -321,10 +321,10 @@ def _warn_unshadowed(scene) -> None:
               (sum(not p.shadows for p in scene.points), "point light")]
     named = [f"{n} {what}{'s' if n > 1 else ''}" for n, what in counts if n]
     if named:
-        casts, does = ("casts", "does") if sum(n for n, _ in counts) == 1 else ("cast", "do")
+        casts, does, them = ("casts", "does", "it") if sum(n for n, _ in counts) == 1 else ("cast", "do", "them")
         warnings.warn(f"reference: {' and '.join(named)} of the scene {casts} no shadows in the renderer but {does} "
                       "here (Mitsuba's emitters always do): compare with `radiance capture --spot-shadows`, or set "
-                      "`shadows = true` on them in the scene file", stacklevel=3)
+                      f"`shadows = true` on {them} in the scene file", stacklevel=3)
 
 
 def _weight(power: float) -> float:

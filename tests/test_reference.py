@@ -618,7 +618,7 @@ def test_unshadowed_spots_and_point_lights_are_counted(tmp_path):
     """
     scene = load_scene(plane_scene(tmp_path, lights.format(s="false", p="false")))
     with pytest.warns(UserWarning, match=r"^reference: 2 spot lights and 1 point light of the scene cast no shadows "
-                                         r"in the renderer but do here .*--spot-shadows.*`shadows = true`"):
+                                         r"in the renderer but do here .*--spot-shadows.*`shadows = true` on them in"):
         emitter_dicts(scene)
     scene = load_scene(plane_scene(tmp_path, lights.format(s="true", p="false")))
     with pytest.warns(UserWarning, match=r"^reference: 1 spot light and 1 point light of the scene"):
@@ -626,7 +626,7 @@ def test_unshadowed_spots_and_point_lights_are_counted(tmp_path):
     scene = load_scene(plane_scene(tmp_path, lights.format(s="true", p="true")))
     scene.points.clear()
     with pytest.warns(UserWarning, match=r"^reference: 1 spot light of the scene casts no shadows in the renderer "
-                                         r"but does here"):
+                                         r"but does here .*`shadows = true` on it in the scene file$"):
         emitter_dicts(scene)
     scene.spots[0].shadows = True
     with warnings.catch_warnings():
