@@ -413,9 +413,15 @@ def peek_scene(name: str) -> tuple[str | None, bool | None]:
     the name load_scene gives it, and True with a [sun], False without (and without an envmap whose
     sun it takes out), None where only load_scene can tell (a bare mesh file, `sun_from_envmap`,
     a key it does not take: a misspelt or misplaced [sun] is named by it, not called no sun).
-    A scene file that does not parse, or whose name is no string, gives (None, None): load_scene
-    refuses it and says why. SceneError where the name finds no file."""
+    A file that is empty, of no scene type, does not parse, or whose name is no string, gives
+    (None, None): load_scene refuses it and says why. SceneError where the name finds no file."""
     path = resolve_scene_path(str(name))
+    try:
+        empty = path.stat().st_size == 0
+    except OSError:
+        return None, None
+    if empty or path.suffix.lower() not in (".toml", *MESH_SUFFIXES):  # (refused by load_scene, in its words)
+        return None, None
     if path.suffix.lower() != ".toml":
         return path.stem, None
     try:

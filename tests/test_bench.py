@@ -492,6 +492,23 @@ def test_peek_scene_leaves_a_misspelt_sun_to_the_loader(tmp_path, capsys):
     assert peek_scene(str(tmp_path / "nameless.toml")) == (None, None)
 
 
+def test_peek_scene_leaves_empty_and_unknown_files_to_the_loader(tmp_path, capsys):
+    """An empty scene file was "no sun to turn" to --sun-spin, and two .txt files of one stem
+    "both scenes are named": load_scene refuses each first, in its own words, and so it still does."""
+    from app.scene import peek_scene
+
+    (tmp_path / "empty.toml").write_bytes(b"")
+    for d in ("a", "b"):
+        (tmp_path / d).mkdir()
+        (tmp_path / d / "x.txt").write_text((ROOT / "scenes" / "cornell.toml").read_text())
+    assert [peek_scene(str(tmp_path / f)) for f in ("empty.toml", "a/x.txt")] == [(None, None)] * 2
+    assert main(["capture", str(tmp_path / "empty.toml"), "--frames", "2", "--sun-spin", "30",
+                 "--out", str(tmp_path / "f_%02d.png")]) == 2
+    assert capsys.readouterr().err.strip() == f"radiance: error: {tmp_path / 'empty.toml'}: file is empty (0 bytes)"
+    assert main(["bench", str(tmp_path / "a/x.txt"), str(tmp_path / "b/x.txt"), "--no-progress"]) == 2
+    assert capsys.readouterr().err.strip().startswith(f"radiance: error: {tmp_path / 'a/x.txt'}: unknown scene type '.txt'")
+
+
 def test_tables_and_plot(ctx, tmp_path):
     base = Settings(width=64, height=36, vpls=32, shadow_size=256, rsm_size=32, shading="pixel")
     sweeps = bench.parse_sweeps(["rsm-cache=off,on", "vpls=32,64", "tile=8,16"])
