@@ -147,8 +147,9 @@ def _triple(text: str, flag: str):
     return np.array(v, np.float64)
 
 
-def camera_overrides(a) -> dict:
-    """The camera flags that were given, parsed: {position, target, up, fov_y} (any subset)."""
+def camera_overrides(a, look: bool = True) -> dict:
+    """The camera flags that were given, parsed: {position, target, up, fov_y} (any subset); look:
+    a position, target (and up) that cannot look are refused here, before the scene loads."""
     out = {}
     for key, flag in (("position", "--camera-position"), ("target", "--camera-target"), ("up", "--camera-up")):
         text = getattr(a, flag[2:].replace("-", "_"), None)
@@ -161,7 +162,7 @@ def camera_overrides(a) -> dict:
         if not (FOV_DEG[0] <= fov <= FOV_DEG[1]):
             raise UserError(f"--fov {fov:g}: outside {FOV_DEG[0]:g}..{FOV_DEG[1]:g} degrees")
         out["fov_y"] = float(fov)
-    if "position" in out and "target" in out:  # a view that cannot look, refused before the scene loads
+    if look and "position" in out and "target" in out:  # a view that cannot look, refused before the scene loads
         _check_view(out["position"], out["target"], out.get("up"), True)
     return out
 
@@ -333,10 +334,11 @@ def _cmd_capture(a) -> int:
     from .capture import capture, capture_sequence, is_sequence_path
 
     s = settings_from_args(a)
-    camera = camera_overrides(a)
     frames = 1 if a.frames is None else a.frames
     # a sequence: several frames, or --frames 1 into a video or a pattern, or what moves in time
-    if frames > 1 or (a.frames is not None and is_sequence_path(a.out, a.hdr, a.aovs)) or a.camera_path or a.sun_spin:
+    sequence = frames > 1 or (a.frames is not None and is_sequence_path(a.out, a.hdr, a.aovs)) or a.camera_path or a.sun_spin
+    camera = camera_overrides(a, look=not sequence)  # (a sequence takes none: said so, not how they cannot look)
+    if sequence:
         if camera:
             raise UserError("--camera-position/--camera-target/--camera-up/--fov: one view; a sequence follows "
                             "--camera-path or the scene's bench path")

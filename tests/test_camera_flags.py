@@ -56,6 +56,8 @@ def test_flags_round_trip_and_keep_what_is_not_given(tmp_path):
     (["--camera-position", "0,3,0", "--camera-target", "0,0,0"], "the scene's up [0, 1, 0]: parallel to the view"),
     (["--camera-position", "0,3,0", "--camera-target", "0,0,0", "--camera-up", "0,-1,0"], "--camera-up: parallel"),
     (["--frames", "3", "--fov", "40"], "one view"),
+    # a sequence takes no camera flags: said before how these could not look
+    (["--frames", "3", "--camera-position", "0,1,0", "--camera-target", "0,1,0"], "one view; a sequence follows"),
 ])
 def test_bad_camera_flags_are_refused_in_one_line(argv, words, tmp_path, capsys):
     scene = write_scene(tmp_path, BODY.format(position="[0.0, 1.5, 3.0]", target="[0.0, 0.3, 0.0]", fov=45.0))
