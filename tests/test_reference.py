@@ -392,7 +392,8 @@ def test_conversion_texture_spot_transform(tmp_path, render):
     """)
     scene = load_scene(path)
     assert scene.meshes[0].texture is not None and scene.meshes[0].uvs is not None
-    ref = render_reference(scene, W, H, 64, direct_only=True, progress=False)
+    with pytest.warns(UserWarning, match="^reference: 1 spot light of the scene casts no shadows"):  # (the box's)
+        ref = render_reference(scene, W, H, 64, direct_only=True, progress=False)
     ours = supersampled(render, scene, indirect=False, ao=False)
     check_close("convert_texture_spot", ours, ref, 0.03, 0.05)
     # the texture is the right way round: the quadrants' colours sit at the same pixels
