@@ -483,11 +483,11 @@ def run_one(ctx, timer, scene: Scene, settings: Settings, frames: int, warmup: i
     return rec
 
 
-def load_scenes(names: list[str]) -> list[Scene]:
-    """The scenes to bench, each once: a file given twice (`cornell` and `scenes/cornell.toml`
-    too) or two files of one scene name are a UserError, since the report, --compare and
-    --baseline tell runs apart by the scene's name."""
-    from .scene import resolve_scene_path
+def check_scene_list(names: list[str]) -> None:
+    """UserError for a scene file given twice (`cornell` and `scenes/cornell.toml` too) or two files
+    of one scene name, since the report, --compare and --baseline tell runs apart by the scene's
+    name: from the files (scene.peek_scene), before any is loaded."""
+    from .scene import peek_scene, resolve_scene_path
 
     first: dict = {}
     for name in names:
@@ -496,15 +496,48 @@ def load_scenes(names: list[str]) -> list[Scene]:
             same = "" if first[path] == name else f" (as {first[path]})"
             raise UserError(f"SCENE {name}: given twice{same}; each scene is benched once")
         first[path] = name
-    loaded, by_name = [], {}
+    by_name: dict = {}
     for name in names:
-        scene = load_scene(name)
-        if scene.name in by_name:
-            raise UserError(f"SCENE {by_name[scene.name]} and {name}: both scenes are named {scene.name!r}, "
+        scene_name = peek_scene(name)[0]  # (None: a file that load_scene refuses)
+        if scene_name is not None and scene_name in by_name:
+            raise UserError(f"SCENE {by_name[scene_name]} and {name}: both scenes are named {scene_name!r}, "
                             "and the report tells runs apart by the scene's name")
-        by_name[scene.name] = name
-        loaded.append(scene)
-    return loaded
+        by_name[scene_name] = name
+
+
+def refuse_sunless(sun_spin: float, sunless: list[str], command: str = "bench") -> None:
+    """UserError for --sun-spin where these scenes have no sun: nothing would turn there (and a
+    bench report would say the sun turned)."""
+    if sun_spin and sunless:
+        raise UserError(f"--sun-spin {sun_spin:g}: {', '.join(sunless)} {'has' if len(sunless) == 1 else 'have'} "
+                        f"no sun to turn; {command} it without --sun-spin")
+
+
+def check_sun_spin(sun_spin: float, scenes: list[str], command: str = "bench") -> None:
+    """UserError for a --sun-spin that is not finite, or given for scenes whose files say they
+    have no sun (scene.peek_scene): before the GL context starts and the meshes load (the rest
+    are refused once loaded, refuse_sunless)."""
+    from .scene import peek_scene
+
+    if not math.isfinite(sun_spin):
+        raise UserError(f"--sun-spin {sun_spin}: not a finite number of degrees per second")
+    if sun_spin:
+        refuse_sunless(sun_spin, [n for n, has in map(peek_scene, scenes) if has is False], command)
+
+
+def check_run(scenes: list[str], frames: int, warmup: int, dt: float, sun_spin: float, rounds: int) -> None:
+    """UserError for what run_bench would refuse before it renders, from the flags and the scene
+    files alone: bench.run asks before it makes a GL context and loads the meshes."""
+    if frames < 1:
+        raise UserError(f"--frames {frames}: must be at least 1")
+    if warmup < 0:
+        raise UserError(f"--warmup {warmup}: must be at least 0")
+    if not (0 < dt < math.inf):
+        raise UserError(f"--dt {dt}: must be > 0 and finite")
+    if isinstance(rounds, bool) or not isinstance(rounds, int) or rounds < 1:
+        raise UserError(f"--rounds {rounds}: must be at least 1")
+    check_scene_list(scenes)
+    check_sun_spin(sun_spin, scenes)
 
 
 def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, list]], frames: int, warmup: int = 3,
@@ -526,22 +559,10 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
     from .context import describe
     from .timing import LABELS, PassTimer
 
-    if frames < 1:
-        raise UserError(f"--frames {frames}: must be at least 1")
-    if warmup < 0:
-        raise UserError(f"--warmup {warmup}: must be at least 0")
-    if not (0 < dt < math.inf):
-        raise UserError(f"--dt {dt}: must be > 0 and finite")
-    if not math.isfinite(sun_spin):
-        raise UserError(f"--sun-spin {sun_spin}: not a finite number of degrees per second")
-    if isinstance(rounds, bool) or not isinstance(rounds, int) or rounds < 1:
-        raise UserError(f"--rounds {rounds}: must be at least 1")
+    check_run(scenes, frames, warmup, dt, sun_spin, rounds)
     configs = sweep_configs(base, sweeps)
-    loaded = load_scenes(scenes)
-    sunless = [sc.name for sc in loaded if sc.sun is None]
-    if sun_spin and sunless:  # nothing would turn there, and its report would say the sun turned
-        raise UserError(f"--sun-spin {sun_spin:g}: {', '.join(sunless)} {'has' if len(sunless) == 1 else 'have'} "
-                        "no sun to turn; bench it without --sun-spin")
+    loaded = [load_scene(name) for name in scenes]
+    refuse_sunless(sun_spin, [sc.name for sc in loaded if sc.sun is None])
     report = {
         "schema": SCHEMA,
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
@@ -1277,6 +1298,21 @@ def add_arguments(p) -> None:
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")  # what --plot may be (matplotlib writes each)
 
 
+COMPARE_OPTIONS = ("compare", "markdown", "plot", "no_progress")  # the options --compare uses (and --no-progress)
+
+
+def run_flags_given(a) -> list[str]:
+    """The options of a benchmark run given other than as their defaults, as typed (SCENE,
+    --frames, --vpls, ...): all but COMPARE_OPTIONS, which --compare alone reads."""
+    import argparse
+
+    p = argparse.ArgumentParser()
+    add_arguments(p)
+    defaults = vars(p.parse_args([]))
+    return ["SCENE" if dest == "scenes" else "--" + dest.replace("_", "-")
+            for dest, default in defaults.items() if dest not in COMPARE_OPTIONS and getattr(a, dest, default) != default]
+
+
 def _baseline_plot(plot: str) -> str:
     """The second plot of --plot with --baseline: the change against the baseline."""
     return str(Path(plot).with_name(Path(plot).stem + "_vs_baseline" + Path(plot).suffix))
@@ -1302,9 +1338,10 @@ def run(a) -> int:
         inputs=[(a.baseline, "--baseline")] + [(f, "--compare") for f in (a.compare or ())]
         + outputs.scene_inputs(*(a.scenes or (() if a.compare else DEFAULT_SCENES))))
     if a.compare:
-        if a.scenes or a.baseline or a.json or a.sweep or a.rounds != 1:
+        given = run_flags_given(a)
+        if given:  # (the render flags and --frames, --dt, ... were taken and had no effect)
             raise UserError("--compare OLD.json NEW.json reads two reports and renders nothing: "
-                            "leave out SCENE, --sweep, --rounds, --baseline and --json")
+                            f"leave out {', '.join(given[:-1]) + ' and ' if len(given) > 1 else ''}{given[-1]}")
         old, new = (bc.load_report(f, "--compare") for f in a.compare)
         cmp = bc.compare_reports(old, new)
         if not cmp["pairs"]:
@@ -1326,9 +1363,9 @@ def run(a) -> int:
     base = settings_from_args(a)
     sweeps = parse_sweeps(a.sweep)
     sweep_configs(base, sweeps)  # a value out of range: refused before the GL context starts
-    if a.rounds < 1:
-        raise UserError(f"--rounds {a.rounds}: must be at least 1")
     scenes = a.scenes or list(DEFAULT_SCENES)
+    # and so are bad --frames, --warmup, --dt, --sun-spin, scenes given twice (once after the context)
+    check_run(scenes, a.frames, a.warmup, a.dt, a.sun_spin, a.rounds)
     ctx = create_context()
     try:
         report = run_bench(ctx, scenes, base, sweeps, a.frames, a.warmup, a.dt, a.sun_spin, a.timer,

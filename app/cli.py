@@ -147,8 +147,9 @@ def _triple(text: str, flag: str):
     return np.array(v, np.float64)
 
 
-def camera_overrides(a) -> dict:
-    """The camera flags that were given, parsed: {position, target, up, fov_y} (any subset)."""
+def camera_overrides(a, look: bool = True) -> dict:
+    """The camera flags that were given, parsed: {position, target, up, fov_y} (any subset); look:
+    a position, target (and up) that cannot look are refused here, before the scene loads."""
     out = {}
     for key, flag in (("position", "--camera-position"), ("target", "--camera-target"), ("up", "--camera-up")):
         text = getattr(a, flag[2:].replace("-", "_"), None)
@@ -161,29 +162,45 @@ def camera_overrides(a) -> dict:
         if not (FOV_DEG[0] <= fov <= FOV_DEG[1]):
             raise UserError(f"--fov {fov:g}: outside {FOV_DEG[0]:g}..{FOV_DEG[1]:g} degrees")
         out["fov_y"] = float(fov)
+    if look and "position" in out and "target" in out:  # a view that cannot look, refused before the scene loads
+        _check_view(out["position"], out["target"], out.get("up"), True)
     return out
+
+
+def _same_point(a, b) -> bool:
+    import numpy as np
+
+    return bool(np.linalg.norm(np.asarray(b, np.float64) - np.asarray(a, np.float64)) < 1e-9)
+
+
+def _check_view(position, target, up, up_given: bool) -> None:
+    """UserError for a camera that cannot look: at its own position, or with its up along the
+    view direction (up None: not known yet)."""
+    import numpy as np
+
+    from .camera import up_along_view
+
+    if _same_point(position, target):
+        raise UserError("--camera-position and --camera-target: the same point (the camera has no direction)")
+    if up is None:
+        return
+    view = np.asarray(target, np.float64) - np.asarray(position, np.float64)
+    up = np.asarray(up, np.float64)
+    if up_along_view(view, up):
+        if up_given:
+            raise UserError("--camera-up: parallel to the view direction (give another --camera-up)")
+        raise UserError(f"the scene's up [{', '.join(f'{x:g}' for x in up)}]: parallel to the view direction "
+                        "(give a --camera-up)")
 
 
 def with_camera(scene, overrides: dict):
     """The scene with its camera changed by camera_overrides(); a camera that cannot look is refused."""
     import dataclasses
 
-    import numpy as np
-
-    from .camera import up_along_view
-
     if not overrides:
         return scene
     cam = dataclasses.replace(scene.camera, **overrides)
-    view = np.asarray(cam.target, np.float64) - np.asarray(cam.position, np.float64)
-    if np.linalg.norm(view) < 1e-9:
-        raise UserError("--camera-position and --camera-target: the same point (the camera has no direction)")
-    up = np.asarray(cam.up, np.float64)
-    if up_along_view(view, up):
-        if "up" in overrides:
-            raise UserError("--camera-up: parallel to the view direction (give another --camera-up)")
-        raise UserError(f"the scene's up [{', '.join(f'{x:g}' for x in up)}]: parallel to the view direction "
-                        "(give a --camera-up)")
+    _check_view(cam.position, cam.target, cam.up, "up" in overrides)
     return dataclasses.replace(scene, camera=cam)
 
 
@@ -317,10 +334,11 @@ def _cmd_capture(a) -> int:
     from .capture import capture, capture_sequence, is_sequence_path
 
     s = settings_from_args(a)
-    camera = camera_overrides(a)
     frames = 1 if a.frames is None else a.frames
     # a sequence: several frames, or --frames 1 into a video or a pattern, or what moves in time
-    if frames > 1 or (a.frames is not None and is_sequence_path(a.out, a.hdr, a.aovs)) or a.camera_path or a.sun_spin:
+    sequence = frames > 1 or (a.frames is not None and is_sequence_path(a.out, a.hdr, a.aovs)) or a.camera_path or a.sun_spin
+    camera = camera_overrides(a, look=not sequence)  # (a sequence takes none: said so, not how they cannot look)
+    if sequence:
         if camera:
             raise UserError("--camera-position/--camera-target/--camera-up/--fov: one view; a sequence follows "
                             "--camera-path or the scene's bench path")

@@ -408,6 +408,63 @@ def load_scene(name: str | Path) -> Scene:
     raise SceneError(f"{path}: unknown scene type {path.suffix!r} (expected .toml or one of {', '.join(MESH_SUFFIXES)})")
 
 
+def peek_scene(name: str) -> tuple[str | None, bool | None]:
+    """(the scene's name, whether it has a sun) as its file says them, without loading its meshes:
+    the name load_scene gives it, and True with a [sun], False without (and without an envmap whose
+    sun it takes out), None where only load_scene can tell (a bare mesh file, `sun_from_envmap`,
+    a key it does not take: a misspelt or misplaced [sun] is named by it, not called no sun).
+    A file that is empty, of no scene type, does not parse, or whose name is no string, gives
+    (None, None): load_scene refuses it and says why. SceneError where the name finds no file."""
+    path = resolve_scene_path(str(name))
+    try:
+        empty = path.stat().st_size == 0
+    except OSError:
+        return None, None
+    if empty or path.suffix.lower() not in (".toml", *MESH_SUFFIXES):  # (refused by load_scene, in its words)
+        return None, None
+    if path.suffix.lower() != ".toml":
+        return path.stem, None
+    try:
+        data = tomllib.loads(toml_text(path))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError, OSError):
+        return None, None
+    scene_name = data.get("name", "")
+    if not isinstance(scene_name, str):  # (false, 0 or [] too: load_scene refuses them, not takes the stem)
+        return None, None
+    scene_name = scene_name or path.stem
+    sky = data.get("sky")
+    if isinstance(sky, dict) and sky.get("sun_from_envmap"):
+        return scene_name, None
+    if not _keys_known(data):  # ([Sun], or sun = {...} under [sky]: load_scene names the key, not "no sun")
+        return scene_name, None
+    return scene_name, "sun" in data
+
+
+def _keys_known(data: dict) -> bool:
+    """Whether every table of a scene file is where load_scene takes it, with only keys it takes
+    (TOP_KEYS, CAMERA_KEYS, ...): else load_scene refuses the file and names the key."""
+    def known(table, keys: set, arrays: dict | None = None) -> bool:
+        if not isinstance(table, dict) or not set(table) <= keys:
+            return False
+        return all(isinstance(table.get(k, []), list) and all(known(e, sub) for e in table.get(k, []))
+                   for k, sub in (arrays or {}).items())
+
+    tables = {"camera": CAMERA_KEYS, "sun": SUN_KEYS, "sky": SKY_KEYS, "ao": AO_KEYS}
+    return (known(data, TOP_KEYS, {"mesh": MESH_KEYS, "spot": SPOT_KEYS, "point": POINT_KEYS})
+            and all(known(data[k], keys) for k, keys in tables.items() if k in data)
+            and ("bench" not in data or known(data["bench"], BENCH_KEYS, {"keyframe": KEYFRAME_KEYS})))
+
+
+def _trimesh():
+    """The trimesh module, imported with Ctrl-C held over the import (app.interrupts: its modules
+    catch BaseException around their own imports, and a Ctrl-C there was lost)."""
+    from .interrupts import held
+
+    with held():
+        import trimesh
+    return trimesh
+
+
 def toml_text(path: Path) -> str:
     """A scene file's text: UTF-8 whatever the locale, a byte-order mark (Windows editors write
     one) left out. OSError and UnicodeDecodeError pass on."""
@@ -815,7 +872,7 @@ def _apply_transform(m: Mesh, xf: np.ndarray, label: str | None) -> Mesh:
 
 
 def _primitive(c: _Checker, e: dict, where: str, albedo) -> Mesh:
-    import trimesh
+    trimesh = _trimesh()
 
     kind = c.string(e, "primitive", where, choices=PRIMITIVES)
     if kind == "box":
@@ -866,7 +923,7 @@ def _smooth_normals(v: np.ndarray, f: np.ndarray):
     copies, to carry the per-vertex attributes along, order[j] the input face of output face j
     (trimesh's smooth_shade re-indexes the vertices component by component, and reorders the
     faces by component)."""
-    import trimesh
+    trimesh = _trimesh()
 
     tm = trimesh.graph.smooth_shade(trimesh.Trimesh(v, f, process=False), angle=math.radians(30), facet_minarea=None)
     faces = np.asarray(tm.faces, np.int64)
@@ -898,7 +955,7 @@ def _smooth_normals(v: np.ndarray, f: np.ndarray):
 
 def _flat(tm):
     """Unshared vertices so every face keeps its own normal (hard edges)."""
-    import trimesh
+    trimesh = _trimesh()
 
     v = tm.vertices[tm.faces].reshape(-1, 3)
     f = np.arange(len(v)).reshape(-1, 3)
@@ -915,7 +972,7 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
     the file's texture coordinates are kept where no map of its own is drawn (for the [[mesh]]'s
     texture, normal_map or uv_scale). textured: the [[mesh]] gives a texture, which is the
     colour of the meshes without a material (white albedo, as on a primitive)."""
-    import trimesh
+    trimesh = _trimesh()
 
     if path.suffix.lower() not in MESH_SUFFIXES:
         c.fail(key, f"{path.name}: unsupported mesh type {path.suffix!r} (use one of {', '.join(MESH_SUFFIXES)})")
@@ -1063,7 +1120,7 @@ def _drop_unreadable_images(loaded, path: Path, warned: set) -> None:
     corrupt past its header fails only when they are first read, deep in PIL. Each is read
     here; one that fails is left out, with a warning (drawn as a viewer would: untextured)
     unless its material is in `warned` (gltf.warn_unreadable_images has named it)."""
-    import trimesh
+    trimesh = _trimesh()
 
     geometry = loaded.geometry.values() if isinstance(loaded, trimesh.Scene) else [loaded]
     done = set()
@@ -1664,7 +1721,7 @@ def _obj_vertex_colours(fixed: bytes) -> tuple[np.ndarray, np.ndarray] | None:
     a material: beside either its visual is a texture one, and they were dropped."""
     import re
 
-    import trimesh
+    trimesh = _trimesh()
 
     first = re.search(rb"(?:^|\n)[ \t]*v[ \t]([^\n]*)", fixed)
     if first is None or len(first.group(1).split()) < 6:  # (trimesh reads colours only so)
@@ -2065,7 +2122,7 @@ def _mtl_plain_map_kd(data: bytes, path: Path, lib: str) -> bytes:
 def _obj_resolver(path: Path, libs: list[str]):
     """The resolver trimesh reads an OBJ's material library and textures through: names with
     Windows separators found, map_Kd statements made plain (_mtl_plain_map_kd)."""
-    import trimesh
+    trimesh = _trimesh()
 
     class Resolver(trimesh.resolvers.FilePathResolver):
         def get(self, name: str):

@@ -317,11 +317,20 @@ def test_bench_cornell_json_follows_the_schema(tmp_path, capsys):
     (["--sweep", "vpls=16,,32"], "an empty value"),
     (["--sweep", "tile=5"], "--sweep tile=5: setting tile: 5 is not one of 4, 8, 16"),
     (["--sweep", "rsm-size=32,33"], "--sweep rsm-size=33: setting rsm_size"),
-    (["--frames", "0"], "--frames"),
+    (["--frames", "0"], "--frames 0: must be at least 1"),
+    (["--warmup", "-1"], "--warmup -1: must be at least 0"),
+    (["--dt", "0"], "--dt 0.0: must be > 0 and finite"),
+    (["--sun-spin", "nan"], "--sun-spin nan: not a finite number"),
     (["--rounds", "0"], "--rounds 0: must be at least 1"),
     (["--json", "/nonexistent/dir/b.json"], "does not exist"),
 ])
-def test_bench_refuses_bad_input_in_one_line(argv, words, capsys):
+def test_bench_refuses_bad_input_in_one_line(argv, words, capsys, monkeypatch):
+    """Before a GL context is made and the scene loads (--frames, --warmup, --dt and --sun-spin
+    were refused after both)."""
+    import app.context
+
+    monkeypatch.setattr(app.context, "create_context", lambda: pytest.fail("made a GL context before refusing"))
+    monkeypatch.setattr(bench, "load_scene", lambda *a: pytest.fail("loaded a scene before refusing"))
     assert main(["bench", "cornell", "--no-progress", *argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and words in err[0], err
@@ -339,10 +348,15 @@ def test_bench_refuses_two_outputs_in_one_file_before_it_runs(tmp_path, capsys, 
     assert not list(tmp_path.iterdir())
 
 
-def test_bench_refuses_a_scene_given_twice(tmp_path, capsys):
+def test_bench_refuses_a_scene_given_twice(tmp_path, capsys, monkeypatch):
     """The report, --compare and --baseline tell runs apart by the scene's name: one scene is
     benched once, whether given twice by one name, by its name and its file, or as two files of
-    one name."""
+    one name. Refused before a GL context is made and the scenes load (two files of one name
+    were refused after both)."""
+    import app.context
+
+    monkeypatch.setattr(app.context, "create_context", lambda: pytest.fail("made a GL context before refusing"))
+    monkeypatch.setattr(bench, "load_scene", lambda *a: pytest.fail("loaded a scene before refusing"))
     toml = ROOT / "scenes" / "cornell.toml"
     copy_ = tmp_path / "other.toml"  # another file, the same `name = "cornell"` (its meshes beside it)
     copy_.write_text((ROOT / "scenes" / "cornell.toml").read_text())
@@ -411,17 +425,88 @@ def test_sun_spin_turns_about_y():
     assert np.dot(s.direction[[0, 2]], sun.direction[[0, 2]]) == pytest.approx(0.0, abs=1e-12)
 
 
-def test_sun_spin_refuses_a_scene_without_a_sun(tmp_path, capsys):
+def test_sun_spin_refuses_a_scene_without_a_sun(tmp_path, capsys, monkeypatch):
     """`--sun-spin` on spotlights (spot lights, no sun) turned nothing, and its Markdown said "the
     sun turning 30 degrees per simulated second": refused, in one line naming the scene, and nothing
-    written."""
+    written. Its file says so: refused before a GL context is made and the meshes load (it was
+    refused after both)."""
+    import app.context
+
+    monkeypatch.setattr(app.context, "create_context", lambda: pytest.fail("made a GL context before refusing"))
+    monkeypatch.setattr(bench, "load_scene", lambda *a: pytest.fail("loaded a scene before refusing"))
     out = tmp_path / "b.json"
     small = ["--width", "32", "--height", "24", "--frames", "1", "--warmup", "0", "--no-progress", "--json", str(out)]
     for scenes in (["spotlights"], ["cornell", "spotlights"]):
         assert main(["bench", *scenes, "--sun-spin", "30", *small]) == 2
         err = capsys.readouterr().err.strip().splitlines()
-        assert len(err) == 1 and "--sun-spin 30: spotlights has no sun to turn" in err[0], err
+        assert err == ["radiance: error: --sun-spin 30: spotlights has no sun to turn; bench it without --sun-spin"], err
         assert not out.exists()
+
+
+def test_peek_scene(tmp_path, capsys):
+    """What a scene file says of its name and sun without loading it: a [sun], none, or only
+    loading tells; the name load_scene gives the scene."""
+    from app.scene import peek_scene
+
+    assert peek_scene("spotlights") == ("spotlights", False)
+    assert peek_scene("cornell") == ("cornell", True)
+    (tmp_path / "e.toml").write_text('name = "env"\n[[mesh]]\nprimitive = "plane"\n'
+                                     '[sky]\nenvmap = "sky.hdr"\nsun_from_envmap = true\n')
+    assert peek_scene(str(tmp_path / "e.toml")) == ("env", None)  # the map's sun: found on loading
+    (tmp_path / "anon.toml").write_text('[[mesh]]\nprimitive = "plane"\n')
+    assert peek_scene(str(tmp_path / "anon.toml")) == ("anon", False)
+    assert load_scene(tmp_path / "anon.toml").name == "anon"
+    (tmp_path / "bad.toml").write_text("name = \n")
+    assert peek_scene(str(tmp_path / "bad.toml")) == (None, None)  # load_scene says what is wrong
+    (tmp_path / "cornell.toml").write_text("name = 5\n")  # not taken for a second cornell: refused as it is
+    assert peek_scene(str(tmp_path / "cornell.toml")) == (None, None)
+    assert main(["bench", "cornell", str(tmp_path / "cornell.toml"), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cornell.toml: name" in err[0] and "both scenes" not in err[0], err
+    (tmp_path / "m.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    assert peek_scene(str(tmp_path / "m.obj")) == ("m", None)  # a bare mesh: its lights are in the file
+    assert load_scene(tmp_path / "m.obj").name == "m"
+
+
+def test_peek_scene_leaves_a_misspelt_sun_to_the_loader(tmp_path, capsys):
+    """A [Sun], or a sun = {...} that TOML put under [sky], is no [sun] to peek_scene, but a key
+    load_scene refuses and names (with where it belongs): --sun-spin said "has no sun to turn"
+    instead. So did a name of false (load_scene: not a string). The loader's line is the one seen."""
+    from app.scene import peek_scene
+
+    plane = '[[mesh]]\nprimitive = "plane"\n'
+    files = {"typo": (plane + "[Sun]\ndirection = [0, 1, 0]\nirradiance = [1, 1, 1]\n", "typo.toml: Sun: unknown key"),
+             "under": (plane + "[sky]\nradiance = [0.1, 0.1, 0.1]\nsun = { direction = [0, 1, 0] }\n",
+                       "under.toml: sky.sun: unknown key"),
+             "kf": (plane + "[[bench.keyframe]]\nposition = [0, 1, 5]\ntarget = [0, 0, 0]\nsun = 1\n",
+                    "kf.toml: bench.keyframe[0].sun: unknown key"),
+             "nameless": ("name = false\n" + plane, "nameless.toml: name: expected a string")}
+    for stem, (text, says) in files.items():
+        (tmp_path / f"{stem}.toml").write_text(text)
+        assert peek_scene(str(tmp_path / f"{stem}.toml"))[1] is None, stem
+        for cmd in (["capture", "--frames", "2", "--out", str(tmp_path / "f_%02d.png")], ["bench", "--no-progress"]):
+            assert main([cmd[0], str(tmp_path / f"{stem}.toml"), *cmd[1:], "--sun-spin", "30"]) == 2
+            err = capsys.readouterr().err.strip().splitlines()
+            assert len(err) == 1 and says in err[0], (stem, err)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(f"{stem}.toml" for stem in files)
+    assert peek_scene(str(tmp_path / "nameless.toml")) == (None, None)
+
+
+def test_peek_scene_leaves_empty_and_unknown_files_to_the_loader(tmp_path, capsys):
+    """An empty scene file was "no sun to turn" to --sun-spin, and two .txt files of one stem
+    "both scenes are named": load_scene refuses each first, in its own words, and so it still does."""
+    from app.scene import peek_scene
+
+    (tmp_path / "empty.toml").write_bytes(b"")
+    for d in ("a", "b"):
+        (tmp_path / d).mkdir()
+        (tmp_path / d / "x.txt").write_text((ROOT / "scenes" / "cornell.toml").read_text())
+    assert [peek_scene(str(tmp_path / f)) for f in ("empty.toml", "a/x.txt")] == [(None, None)] * 2
+    assert main(["capture", str(tmp_path / "empty.toml"), "--frames", "2", "--sun-spin", "30",
+                 "--out", str(tmp_path / "f_%02d.png")]) == 2
+    assert capsys.readouterr().err.strip() == f"radiance: error: {tmp_path / 'empty.toml'}: file is empty (0 bytes)"
+    assert main(["bench", str(tmp_path / "a/x.txt"), str(tmp_path / "b/x.txt"), "--no-progress"]) == 2
+    assert capsys.readouterr().err.strip().startswith(f"radiance: error: {tmp_path / 'a/x.txt'}: unknown scene type '.txt'")
 
 
 def test_tables_and_plot(ctx, tmp_path):
@@ -954,7 +1039,13 @@ def test_the_schema_check_holds_a_report_to_its_own_numbers(small_report, tmp_pa
     (["--compare", "NOTJSON", "NOTJSON"], "not a JSON file"),
     (["--compare", "NOTREPORT", "NOTREPORT"], "not a `radiance bench --json` report"),
     (["cornell", "--compare", "NOTREPORT", "NOTREPORT"], "renders nothing"),
-    (["--rounds", "3", "--compare", "NOTREPORT", "NOTREPORT"], "leave out SCENE, --sweep, --rounds"),
+    (["--rounds", "3", "--compare", "NOTREPORT", "NOTREPORT"], "renders nothing: leave out --rounds"),
+    # a run's flags were taken and had no effect (the reports' runs were compared as they are)
+    (["--shading", "pixel", "--vpls", "64", "--frames", "5", "--compare", "NOTREPORT", "NOTREPORT"],
+     "renders nothing: leave out --frames, --vpls and --shading"),
+    (["--compare", "NOTREPORT", "NOTREPORT", "--warmup", "0", "--dt", "0.05", "--sun-spin", "10", "--timer",
+      "cpu_fence", "--no-ao", "--width", "64", "--dome-lights", "4", "--sweep", "vpls=8,16", "--json", "x.json"],
+     "leave out --warmup, --dt, --sweep, --sun-spin, --timer, --json, --width, --dome-lights and --no-ao"),
     (["cornell", "--baseline", "/nonexistent.json"], "--baseline /nonexistent.json: file not found"),
 ])
 def test_compare_refuses_bad_input_in_one_line(argv, words, tmp_path, capsys):
