@@ -769,8 +769,9 @@ def test_sun_from_envmap_background_keeps_the_maps_sun(tmp_path, render):
 def test_light_matrices_for_many_lights_match_one_at_a_time():
     """The batched light matrices (one numpy evaluation for every dome light or spot of a frame)
     are the per-light definitions: an orthographic map looking at the bounds' centre from twice
-    its radius, a spot's perspective map with a field of view of 2 cutoff + 2 degrees, with
-    look_at's fallback up for maps looking straight up or down."""
+    its radius, a spot's perspective map with a field of view of 2 cutoff + 2 degrees and its near
+    plane at a thousandth of its far one, with look_at's fallback up for maps looking straight up
+    or down."""
     from app.camera import directional_light_matrices, look_at, orthographic, perspective, spot_light_matrices
     rng = np.random.default_rng(7)
     lo, hi = np.array([-1.0, 0.0, -2.0]), np.array([3.0, 2.5, 1.0])
@@ -787,7 +788,7 @@ def test_light_matrices_for_many_lights_match_one_at_a_time():
         ortho = orthographic(-1.01 * r, 1.01 * r, -1.01 * r, 1.01 * r, 0.505 * r, 3.535 * r)
         np.testing.assert_allclose(mats[i], ortho @ look_at(centre + u * 2.02 * r, centre, up), atol=1e-12)
         far = float(np.linalg.norm(centre - pos[i])) + 1.1 * r
-        persp = perspective(min(2 * cut[i] + 2, 170), 1.0, max(far * 1e-3, 0.02), far)
+        persp = perspective(min(2 * cut[i] + 2, 170), 1.0, far * 1e-3, far)
         np.testing.assert_allclose(spots[i], persp @ look_at(pos[i], pos[i] + d[i], up), atol=1e-12)
     assert width == pytest.approx(2.02 * r)
     assert directional_light_matrices(np.zeros((0, 3)), (lo, hi))[0].shape == (0, 4, 4)

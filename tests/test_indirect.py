@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import textwrap
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -563,3 +564,47 @@ def test_rsm_albedo_is_the_texture_and_the_vertex_colours_where_each_texel_lies(
         sel &= np.abs(z) < 0.9
         assert sel.sum() > 50
         assert np.allclose(rho[sel], want, rtol=0.03, atol=0.005), (want, rho[sel].min(0), rho[sel].max(0))
+
+
+def test_a_scene_a_hundred_times_smaller_gives_the_same_image(tmp_path, render):
+    # Lengths x s, spot intensity x s^2 (W/sr: the same irradiance at s times the distance), the
+    # VPL clamp and the obscurance radius x s: every pixel's radiance is the same. The spots'
+    # maps had a near plane of 2 cm, which at s = 0.01 left the whole scene out of the spot's
+    # RSM (99% of the indirect light here gone) and its shadow map.
+    def scene(s):
+        return write_scene(tmp_path, f"""
+name = "scaled"
+[camera]
+position = [0.0, {2.0 * s}, {4.0 * s}]
+target = [0.0, {0.5 * s}, 0.0]
+fov_y = 50.0
+[[mesh]]
+primitive = "plane"
+size = [{4.0 * s}, {4.0 * s}]
+albedo = [0.6, 0.6, 0.6]
+[[mesh]]
+primitive = "box"
+size = [{0.8 * s}, {0.8 * s}, {0.8 * s}]
+translate = [{0.6 * s}, {0.4 * s}, 0.0]
+albedo = [0.8, 0.2, 0.2]
+[ao]
+radius = {0.5 * s}
+[[spot]]
+position = [{-0.5 * s}, {1.5 * s}, {0.5 * s}]
+direction = [0.4, -1.0, -0.2]
+intensity = [{8.0 * s * s}, {8.0 * s * s}, {8.0 * s * s}]
+cutoff_deg = 60.0
+beam_deg = 50.0
+shadows = true
+""", f"s{s}.toml")
+
+    images = []
+    for s in (1.0, 0.01):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the 5.7 cm scene's warning about its lengths
+            f = render(scene(s), width=64, height=48, vpl_eps=0.05 * s, dome_lights=0)
+        images.append((f.hdr(), f.read("e_indirect")[..., :3]))
+    (a, ia), (b, ib) = images
+    assert ia.mean() > 0.01
+    assert abs(ib.mean() / ia.mean() - 1) < 1e-3, (ia.mean(), ib.mean())
+    assert np.abs(b - a).max() < 1e-3 * a.max(), np.abs(b - a).max()

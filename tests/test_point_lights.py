@@ -5,6 +5,8 @@ see all six faces, a box's shadow, tiled culling against the loop, the RSM's flu
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -179,3 +181,39 @@ def test_too_many_shadow_maps_is_one_line_naming_the_scene_file(tmp_path, capsys
     err = capsys.readouterr().err
     assert err.startswith(f"radiance: error: {scene}: 1026 spot shadow maps") and "at most 1024" in err, err
     assert len(err.strip().splitlines()) == 1 and not out.exists()
+
+
+@pytest.mark.parametrize("scale", [1.0, 0.01])
+def test_a_blocker_a_centimetre_from_a_shadowed_light_casts_its_shadow(tmp_path, render, scale):
+    # A 10 cm plate 1 cm under a point light (or the same 100 times smaller) shadows the floor
+    # below it out to ~7 m; the spot maps' near plane was a fixed 2 cm, which left the plate (and
+    # at 1/100 the whole scene) out of the maps: the floor was lit through it.
+    s = scale
+    light = np.array([0.0, 1.5, 0.0]) * s
+    body = f"""
+name = "close blocker"
+[camera]
+position = [0.0, {4.0 * s}, {3.0 * s}]
+target = [0.0, 0.0, 0.0]
+fov_y = 50.0
+[[mesh]]
+primitive = "plane"
+size = [{4.0 * s}, {4.0 * s}]
+albedo = [0.6, 0.6, 0.6]
+[[mesh]]
+primitive = "plane"
+size = [{0.1 * s}, {0.1 * s}]
+translate = [0.0, {1.49 * s}, 0.0]
+[[point]]
+position = {light.tolist()}
+intensity = [{I * s * s}, {I * s * s}, {I * s * s}]
+shadows = true
+"""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the 4 cm scene's warning about its lengths
+        f = render(write_scene(tmp_path, body), indirect=False, ao=False, width=64, height=48)
+    p = f.read("gbuf_position")
+    floor = (p[..., 3] > 0) & (np.abs(p[..., 1]) < 1e-3 * s)
+    e = f.read("e_direct")[..., 0][floor]
+    assert floor.sum() > 1000
+    assert e.max() < 1e-4 * I / 1.5 ** 2, e.max()
