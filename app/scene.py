@@ -557,6 +557,7 @@ def _load_toml(path: Path) -> Scene:
     hi = np.max([m.positions.max(axis=0) for m in meshes], axis=0).astype(np.float64)
     _check_some_area(path, meshes)
     _warn_small_scene(path, float(np.max(hi - lo)), ao_radius)
+    _warn_far_from_origin(path, lo, hi)
     if camera is None:
         camera = frame_bounds(lo, hi)
     for i, kf in enumerate(keyframes):  # (the bench camera has the scene camera's up: drawn with a made-up one)
@@ -608,6 +609,7 @@ def _load_bare_mesh(path: Path) -> Scene:
                       "scale = [0.01, 0.01, 0.01] or [0.001, 0.001, 0.001]", stacklevel=2)
     _check_some_area(path, meshes)
     _warn_small_scene(path, size, None)
+    _warn_far_from_origin(path, lo, hi)
     camera = bare.get("camera") or frame_bounds(lo, hi, fov_y=45.0)  # the file's own camera if it has one
     suns, spots, points = gltf.lights(bare["gltf"], path)
     if len(suns) > 1:
@@ -653,6 +655,27 @@ def _warn_small_scene(path: Path, size: float, ao_radius: float | None) -> None:
                   f"radius ({DEFAULT_AO_RADIUS if ao_radius is None else ao_radius} m) are lengths for scenes of metres "
                   f"and take most of this one's indirect light away: pass {' and '.join(fixes)}, or scale the scene up "
                   "with a [[mesh]] scale", stacklevel=3)
+
+
+FAR_FROM_ORIGIN = 1e-4  # float32 spacing at the scene's farthest coordinate over its size: above it, shadows speckle
+
+
+def _warn_far_from_origin(path: Path, lo: np.ndarray, hi: np.ndarray) -> None:
+    """A warning for a scene whose coordinates are so large against its size that float32 (the
+    GPU's positions, and the shadow lookups' light-space arithmetic on them) cannot tell points a
+    shadow texel apart: an 8 m scene at 1e5 m from the origin has positions 7.8 mm apart and
+    acne on 1.2% of its pixels (0.1% at 1e4 m, none at 3000 m). The fix is to move the scene."""
+    lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
+    size = float(np.max(hi - lo))
+    far = float(np.max(np.abs(np.r_[lo, hi])))
+    spacing = float(np.spacing(np.float32(far)))
+    if not size > 0 or spacing <= FAR_FROM_ORIGIN * size:
+        return
+    centre = (lo + hi) / 2
+    move = ", ".join(f"{-v:.6g}" for v in centre)
+    warnings.warn(f"{path.name}: {size:.3g} m across but {far:.3g} m from the origin, where the GPU's float32 "
+                  f"positions are {spacing:.2g} m apart: its shadows will speckle; move it near the origin, by "
+                  f"[{move}] (a [[mesh]] translate; its camera and lights with it)", stacklevel=3)
 
 
 def frame_bounds(lo: np.ndarray, hi: np.ndarray, fov_y: float = 45.0) -> Camera:

@@ -471,6 +471,30 @@ def test_a_centimetre_scene_warns_with_the_fix(tmp_path):
     _quiet_load(tmp_path / "metre.obj")
 
 
+def test_a_scene_far_from_the_origin_warns_with_the_move(tmp_path):
+    """An 8 m scene 1e5 m out has float32 positions 7.8 mm apart (a 1024 shadow map's texel over
+    it is 8 mm): its shadows speckled on 1.2% of the pixels without a word. 3 km out is fine."""
+    (tmp_path / "room.obj").write_text("v 0 0 0\nv 8 0 0\nv 0 0 8\nv 0 3 0\nf 1 3 2\nf 1 2 4\n")
+    for far, warns in ((1e5, True), (3000.0, False), (0.0, False)):
+        scene = write_scene(tmp_path, f"""
+        [[mesh]]
+        file = "room.obj"
+        translate = [{far}, 0, {far}]
+        """)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            load_scene(scene)
+        said = [str(w.message) for w in caught]
+        if warns:
+            assert len(said) == 1 and "8 m across but 1e+05 m from the origin" in said[0], said
+            assert "0.0078 m apart" in said[0] and "by [-100004, -1.5, -100004]" in said[0], said
+        else:
+            assert not said, said
+    (tmp_path / "far.obj").write_text("v 1e5 0 0\nv 100008 0 0\nv 1e5 0 8\nf 1 3 2\n")
+    with pytest.warns(UserWarning, match=r"far.obj: 8 m across but 1e\+05 m from the origin"):
+        load_scene(tmp_path / "far.obj")
+
+
 # ----------------------------------------------------------------------------------------- 12
 
 PLANE = '[[mesh]]\nprimitive = "plane"\n'
