@@ -76,6 +76,19 @@ def test_emitter_is_seen_from_its_front_only(tmp_path, render):
     assert back.sum() > 20 and above.hdr()[back].max() < 1e-6
 
 
+@pytest.mark.parametrize("le", [2e5, 3e-6])
+def test_an_emitter_is_seen_with_its_radiance_however_bright_or_dim(tmp_path, render, le):
+    # 2e5 W/sr/m^2 (1.4e8 cd/m^2: an LED, a sun's disc is 2e7 W/sr/m^2) and 3e-6 W/sr/m^2: the
+    # G-buffer's emission target was half-float, which stopped at 65504 (the emitter seen 3.05x
+    # too dark, tone mapped and in the --hdr output alike) and 1e-6 4.6% off
+    body = _scene(tmp_path, "side").read_text().replace(f"emission = [{LE}, {LE}, {LE}]", f"emission = [{le}, {le}, {le}]")
+    f = render(write_scene(tmp_path, body, "b.toml"), indirect=False, ao=False, width=64, height=48)
+    p = f.read("gbuf_position")
+    on = (p[..., 3] > 0) & (np.abs(p[..., 1] - EMITTER_H) < 1e-3)
+    assert on.sum() > 5
+    np.testing.assert_allclose(f.hdr()[on], le, rtol=1e-5)
+
+
 def test_a_slab_shadows_the_area_light(tmp_path, render):
     lit = render(_scene(tmp_path, name="a.toml"), indirect=False, ao=False, width=128, height=96)
     shaded = render(_scene(tmp_path, slab=True, name="b.toml"), indirect=False, ao=False, width=128, height=96)

@@ -44,7 +44,9 @@ class GBufferPass(Pass):
         names = ["gbuf_position", "gbuf_normal", "gbuf_albedo", "gbuf_view_depth"] \
             + (["gbuf_emission"] if self.emission else []) \
             + (["gbuf_geo_normal"] if self.normal_maps else [])  # the shader's locations, in this order
-        formats = {"gbuf_position": (4, "f4"), "gbuf_normal": (4, "f4"), "gbuf_view_depth": (1, "f4")}
+        # (the emission is radiance: half floats stop at 65504 W/sr/m^2, under half a 1e8 cd/m^2 LED's)
+        formats = {"gbuf_position": (4, "f4"), "gbuf_normal": (4, "f4"), "gbuf_view_depth": (1, "f4"),
+                   "gbuf_emission": (4, "f4")}
         cols = [self.sized(target(self.ctx, size, *formats.get(name, (4, "f2")))) for name in names]
         depth = self.sized(self.ctx.depth_texture(size))
         self.fbo = self.sized(self.ctx.framebuffer(cols, depth))
