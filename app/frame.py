@@ -12,7 +12,7 @@ import numpy as np
 from .camera import View, directional_light_matrices, spot_light_matrices
 from .errors import say_gl_error
 from .gpu import GpuScene
-from .lights import HEMICUBE_CUTOFF_DEG, area_light_samples, dome_lights, hemicube_axes, point_light_faces
+from .lights import HEMICUBE_CUTOFF_DEG, area_light_samples, dome_lights, hemicube_axes, hemicube_maps, point_light_faces
 from .passes.composite import CompositePass, TonemapPass
 from .passes.direct import DirectPass
 from .passes.gbuffer import GBufferPass
@@ -128,7 +128,7 @@ class Frame:
         for i in self.shadow_spots:
             sp = self.spots[i]
             self.spot_shadow_first.append(len(keys))
-            if sp.cosine:
+            if hemicube_maps(sp):
                 axes, cube = self._hemicube(sp, self.spot_keys[i], bounds)
                 keys += [self.spot_keys[i] + (face,) for face in range(len(axes))]
                 mats += cube

@@ -719,6 +719,15 @@ def area_light_samples(meshes, k: int) -> list:
 
 
 HEMICUBE_CUTOFF_DEG = 45.0  # a hemicube face's map: 92 degrees wide (spot_light_matrices), as a point light's faces
+SPOT_MAP_MAX_FOV_DEG = 170.0  # one perspective map is at most this wide (spot_light_matrices: 2 cutoff + 2 degrees)
+
+
+def hemicube_maps(spot) -> bool:
+    """Does the spot's shadow take a hemicube of 5 maps? An area light's sample does (its
+    Lambertian profile reaches 90 degrees), and so does a cone wider than one map holds (cutoff
+    over 84 degrees): one 170-degree map left its rim from 85 degrees out unshadowed, lit
+    through walls."""
+    return spot.cosine or (not spot.face and 2 * spot.cutoff_deg + 2.0 > SPOT_MAP_MAX_FOV_DEG)
 
 
 def hemicube_axes(normal) -> list[np.ndarray]:

@@ -210,7 +210,7 @@ vec3 spot_shadow(DirLight L, vec3 p, vec3 n, float dist, vec3 l) {
 // n, +-t, +-b, the tangent frame made here the same way).
 int spot_map(SpotLight S, vec3 d) {
     int first = int(S.cone.z);
-    if (S.cone.w < 0.5 || S.cone.w > 1.5) return first;
+    if (S.cone.w < 0.5 || (S.cone.w > 1.5 && S.cone.w < 2.5)) return first;  // (3: a cone over 84 degrees)
     vec3 n = S.direction.xyz;
     vec3 t = normalize(cross(n, abs(n.x) < 0.9 ? vec3(1.0, 0.0, 0.0) : vec3(0.0, 1.0, 0.0)));
     float dn = dot(d, n), dt = dot(d, t), db = dot(d, cross(n, t));

@@ -1015,3 +1015,47 @@ def test_a_sphere_of_dome_lights_lights_a_plane_from_below_as_from_above(k):
     for n in (np.array([0.0, 1.0, 0.0]), np.array([0.0, -1.0, 0.0])):
         e = sum(L.irradiance * max(float(L.direction @ n), 0.0) for L in lights)
         np.testing.assert_allclose(e, math.pi * radiance, rtol=1e-9)
+
+
+def test_a_spot_wider_than_one_map_shadows_its_rim(tmp_path, render):
+    # A spot 89.5 degrees wide (cutoff) pointing down, and a wall 4 m to the side that its rim
+    # lights (85-89 degrees off its axis) behind a small plate: one perspective map is at most 170
+    # degrees wide, so the rim from 85 degrees out had no shadow and the wall was lit through the
+    # plate; such a spot's shadow is a hemicube of maps now, as an area light's sample's.
+    body = """
+name = "wide spot"
+[camera]
+position = [1.0, -0.2, 2.5]
+target = [4.0, -0.2, 0.0]
+fov_y = 30.0
+[[mesh]]
+primitive = "plane"
+size = [2.0, 2.0]
+rotate_deg = [0.0, 0.0, 90.0]
+translate = [4.0, 0.0, 0.0]
+albedo = [0.6, 0.6, 0.6]
+[[mesh]]
+primitive = "box"
+size = [0.01, 0.1, 0.6]
+translate = [2.0, -0.1, 0.0]
+[[spot]]
+position = [0.0, 0.0, 0.0]
+direction = [0.0, -1.0, 0.0]
+intensity = [10.0, 10.0, 10.0]
+cutoff_deg = 89.5
+beam_deg = 89.0
+shadows = true
+"""
+    f = render(write_scene(tmp_path, body), indirect=False, ao=False, width=96, height=72)
+    p = f.read("gbuf_position")[..., :3]
+    e = f.read("e_direct")[..., 0]
+    wall = (f.read("gbuf_position")[..., 3] > 0) & (np.abs(p[..., 0] - 4.0) < 1e-3)
+    y, z = p[..., 1], p[..., 2]
+    # the plate (x = 2, y -0.15..-0.05, z -0.3..0.3) hides y -0.3..-0.1, |z| < 0.6 on the wall
+    hidden = wall & (y > -0.27) & (y < -0.13) & (np.abs(z) < 0.5)
+    lit = wall & (y < -0.35) & (y > -0.9)  # 77-85 degrees off the axis, inside the beam, in no shadow
+    r2 = 16.0 + y * y + z * z
+    want = 10.0 * 4.0 / np.sqrt(r2) / r2
+    assert hidden.sum() > 30 and lit.sum() > 100
+    assert e[hidden].max() < 1e-3 * want[hidden].min(), e[hidden].max()
+    np.testing.assert_allclose(e[lit], want[lit], rtol=0.01)

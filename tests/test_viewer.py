@@ -1358,7 +1358,7 @@ def test_a_setting_a_pass_refuses_at_render_is_taken_back(faults):
     drew, is_error, line, spot_shadows, drew_after = _faults_ok(faults[0], "refused_at_render")
     assert drew and drew_after and is_error and spot_shadows is False
     assert line.startswith("spot_shadows not applied: ") and "\n" not in line, line
-    assert line.endswith("3 spot shadow maps (a point light counts 6, an area-light sample 5): at most 2"), line
+    assert line.endswith("3 spot shadow maps (a point light counts 6, an area-light sample or a spot over 84 degrees 5): at most 2"), line
 
 
 def test_the_last_message_is_in_sight_under_the_sections(faults):

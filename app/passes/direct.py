@@ -12,7 +12,7 @@ import math
 import moderngl
 import numpy as np
 
-from ..lights import FACE_CONE_DEG, HEMICUBE_CUTOFF_DEG
+from ..lights import FACE_CONE_DEG, HEMICUBE_CUTOFF_DEG, SPOT_MAP_MAX_FOV_DEG, hemicube_maps
 from .base import Pass, raw_depth_sampler, upload
 from .shadow import RANGE_CELL
 
@@ -47,7 +47,8 @@ def pack_spots(spots, shadow_slots=None) -> np.ndarray:
         out[i, 12] = np.cos(np.radians(FACE_CONE_DEG if s.face else s.cutoff_deg))  # the light cull's cone
         out[i, 13] = np.cos(np.radians(s.beam_deg))
         out[i, 14] = -1.0 if shadow_slots is None else shadow_slots[i]
-        out[i, 15] = 1.0 if s.cosine else (2.0 if s.face else 0.0)  # the profile: cone, cosine, cube face
+        # the profile and maps: cone, cosine (hemicube), cube face, or a cone too wide for one map (hemicube)
+        out[i, 15] = 1.0 if s.cosine else (2.0 if s.face else (3.0 if hemicube_maps(s) else 0.0))
     return out
 
 
@@ -194,13 +195,14 @@ class DirectPass(Pass):
 
             sc = f.scene
             raise UserError(f"{sc.source if sc.source is not None else f'scene {sc.name!r}'}: {len(f.spot_shadow_keys)} "
-                            f"spot shadow maps (a point light counts 6, an area-light sample 5): at most {MAX_SPOT_MAPS}")
+                            f"spot shadow maps (a point light counts 6, an area-light sample or a spot over 84 degrees 5): "
+                            f"at most {MAX_SPOT_MAPS}")
         atlas = shadow.spot
         spot_rows = []
         slots = [-1.0] * len(f.spots)
         for i, first, end, radius in f.spot_shadow_maps():
             sp = f.spots[i]
-            fov = min(2 * (HEMICUBE_CUTOFF_DEG if sp.cosine else sp.cutoff_deg) + 2.0, 170.0)
+            fov = min(2 * (HEMICUBE_CUTOFF_DEG if hemicube_maps(sp) else sp.cutoff_deg) + 2.0, SPOT_MAP_MAX_FOV_DEG)
             soft_spots |= radius > 0.0
             # x: the texel's angle at the centre (the normal offset grows with the distance); w: the
             # emitting disc's radius (m), soft shadows when > 0

@@ -12,7 +12,8 @@ struct SpotLight {
     vec4 direction;     // xyz unit, where the cone points
     vec4 intensity;     // rgb W/sr
     vec4 cone;          // x: cos(cutoff), y: cos(beam), z: shadow slot (-1 none), w: profile 0 cone,
-                        // 1 cosine (an area light's sample), 2 cube face (a point light's)
+                        // 1 cosine (an area light's sample), 2 cube face (a point light's), 3 cone
+                        // (over 84 degrees: its shadow a hemicube of maps, as 1's)
 };
 
 // Spot cone profile from the cosine of the angle to the axis: 1 inside the beam, 0 outside the
@@ -36,7 +37,7 @@ float face_profile(vec3 d, vec3 axis) {
 float spot_profile(SpotLight s, vec3 to_point) {
     vec3 d = normalize(to_point);
     float c = dot(d, s.direction.xyz);
-    if (s.cone.w > 1.5) return face_profile(d, s.direction.xyz);
-    if (s.cone.w > 0.5) return max(c, 0.0);  // an area light's sample: Lambertian, I cos(theta)
+    if (s.cone.w > 1.5 && s.cone.w < 2.5) return face_profile(d, s.direction.xyz);
+    if (s.cone.w > 0.5 && s.cone.w < 1.5) return max(c, 0.0);  // an area light's sample: Lambertian, I cos(theta)
     return spot_falloff(c, s.cone.x, s.cone.y);
 }
