@@ -664,7 +664,8 @@ def _warn_far_from_origin(path: Path, lo: np.ndarray, hi: np.ndarray) -> None:
     """A warning for a scene whose coordinates are so large against its size that float32 (the
     GPU's positions, and the shadow lookups' light-space arithmetic on them) cannot tell points a
     shadow texel apart: an 8 m scene at 1e5 m from the origin has positions 7.8 mm apart and
-    acne on 1.2% of its pixels (0.1% at 1e4 m, none at 3000 m). The fix is to move the scene."""
+    acne on 1.2% of its pixels (0.1% at 1e4 m, 0.02% at 3000 m, where it does not warn: pixels
+    off the scene at the origin by over 10% of its mean, 160x90). The fix is to move the scene."""
     lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
     size = float(np.max(hi - lo))
     far = float(np.max(np.abs(np.r_[lo, hi])))
