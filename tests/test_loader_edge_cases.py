@@ -473,7 +473,8 @@ def test_a_centimetre_scene_warns_with_the_fix(tmp_path):
 
 def test_a_scene_far_from_the_origin_warns_with_the_move(tmp_path):
     """An 8 m scene 1e5 m out has float32 positions 7.8 mm apart (a 1024 shadow map's texel over
-    it is 8 mm): its shadows speckled on 1.2% of the pixels without a word. 3 km out is fine."""
+    it is 11 mm): its shadows speckled on 1.2% of the pixels without a word (3 km out: 0.02%, and
+    no warning)."""
     (tmp_path / "room.obj").write_text("v 0 0 0\nv 8 0 0\nv 0 0 8\nv 0 3 0\nf 1 3 2\nf 1 2 4\n")
     for far, warns in ((1e5, True), (3000.0, False), (0.0, False)):
         scene = write_scene(tmp_path, f"""
