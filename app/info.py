@@ -23,6 +23,17 @@ def _vec(v, digits: int = 3) -> str:
     return "[" + ", ".join(f"{float(x):.{digits}g}" for x in np.asarray(v).reshape(-1)) + "]"
 
 
+def _place_digits(lo, hi) -> int:
+    """Significant digits that tell places apart within the scene: 3, and one more for each
+    power of ten its farthest coordinate is beyond its size (a 10 m room 2e5 m out printed all
+    its corners and its camera as 2e+05 with 3)."""
+    lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
+    size, far = float(np.max(hi - lo)), float(np.max(np.abs(np.r_[lo, hi])))
+    if not size > 0 or far <= size:
+        return 3
+    return min(3 + math.ceil(math.log10(far / size)), 9)
+
+
 def mesh_row(m) -> dict:
     """One mesh as plain data: what the renderer will do with it."""
     p = np.asarray(m.positions, np.float64)[m.indices]
@@ -86,9 +97,10 @@ def describe(scene) -> dict:
 
 def text(d: dict) -> str:
     lo, hi = d["bounds_m"]
+    k = _place_digits(lo, hi)
     lines = [f"scene {d['name']}" + (f" ({d['source']})" if d["source"] else ""),
-             f"bounds {_vec(lo)} .. {_vec(hi)} m, {' x '.join(f'{s:.3g}' for s in d['size_m'])} m",
-             f"camera at {_vec(d['camera']['position'])} looking at {_vec(d['camera']['target'])}, "
+             f"bounds {_vec(lo, k)} .. {_vec(hi, k)} m, {' x '.join(f'{s:.3g}' for s in d['size_m'])} m",
+             f"camera at {_vec(d['camera']['position'], k)} looking at {_vec(d['camera']['target'], k)}, "
              f"fov {d['camera']['fov_y_deg']:.3g} deg",
              f"{len(d['meshes'])} meshes, {d['triangles']} triangles"]
     rows = [("mesh", "triangles", "albedo", "texture", "normal map", "glass", "cut-out", "emission")]

@@ -132,3 +132,24 @@ def test_millimetre_cornell_box_warns_but_a_glb_of_that_size_does_not(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         load_scene(tmp_path / "m.glb")  # glTF is in metres: no warning
+
+
+def test_info_of_a_scene_far_out_prints_its_bounds_and_camera_apart(tmp_path, capsys):
+    # 3 significant digits printed a 10 m room 2e5 m out as "bounds [2e+05, 0, 2e+05] .. [2e+05,
+    # 3, 2e+05]" and its camera as "[2e+05, 1.5, 2e+05]": the corners and the camera the same
+    (tmp_path / "room.obj").write_text("v 0 0 0\nv 10 0 0\nv 0 0 10\nv 0 3 0\nf 1 3 2\nf 1 2 4\n")
+    (tmp_path / "far.toml").write_text("""
+[camera]
+position = [200005.0, 1.5, 200020.0]
+target = [200005.0, 1.5, 200005.0]
+[[mesh]]
+file = "room.obj"
+translate = [200000.0, 0.0, 200000.0]
+""")
+    with pytest.warns(UserWarning, match="from the origin"):
+        assert main(["info", str(tmp_path / "far.toml")]) == 0
+    out = capsys.readouterr().out
+    assert "bounds [200000, 0, 200000] .. [200010, 3, 200010] m, 10 x 3 x 10 m" in out, out
+    assert "camera at [200005, 1.5, 200020] looking at [200005, 1.5, 200005]" in out, out
+    assert main(["info", "cornell"]) == 0  # a scene at the origin as before
+    assert "bounds [-0.298, -0.02, -0.3] .. [0.298, 0.569, 0.28] m" in capsys.readouterr().out
