@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import re
 import select
@@ -189,8 +190,11 @@ def with_camera(scene, overrides: dict):
 
 def camera_flags(cam) -> str:
     """The flags that give this camera (what the viewer's C key copies)."""
+    def num(x: float) -> str:  # 6 significant digits, more over 100 m: down to 1e-4 m (a scene far out)
+        return f"{x:.{max(6, math.floor(math.log10(abs(x))) + 5) if x else 6}g}"
+
     def vec(v):
-        return ",".join(f"{float(x):.6g}" for x in v)
+        return ",".join(num(float(x)) for x in v)
 
     return (f"--camera-position {vec(cam.position)} --camera-target {vec(cam.target)} "
             f"--camera-up {vec(cam.up)} --fov {float(cam.fov_y):.6g}")

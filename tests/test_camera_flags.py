@@ -142,3 +142,17 @@ def test_a_camera_a_little_off_straight_down_keeps_its_ups_side_of_the_image(off
 
     image_up = look_at([0.0, 5.0, off], [0.0, 0.0, 0.0], [0.0, 1.0, 0.0])[1, :3]
     assert image_up[2] < -0.99, image_up
+
+
+def test_the_flags_of_a_camera_far_out_keep_its_place_to_a_tenth_of_a_millimetre():
+    # 6 significant digits (the viewer's C key) put a camera 2e5 m out in a 10 m room up to half a
+    # metre off, and its view direction (target - position, 3.7 m) here 11.5 degrees off
+    from app.scene import Camera
+    cam = Camera(np.array([200005.37, 1.64, 200020.44]), np.array([200002.21, 1.02, 200018.61]),
+                 np.array([0.0, 1.0, 0.0]), 40.0)
+    args = build_parser().parse_args(["capture", "x", "--out", "y.png", *camera_flags(cam).split()])
+    got = camera_overrides(args)
+    np.testing.assert_allclose(got["position"], cam.position, rtol=0, atol=1e-4)
+    np.testing.assert_allclose(got["target"], cam.target, rtol=0, atol=1e-4)
+    near = Camera(np.array([-1.5, 0.3, 2.0]), np.array([0.25, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]), 39.3)
+    assert camera_flags(near) == "--camera-position -1.5,0.3,2 --camera-target 0.25,0,0 --camera-up 0,1,0 --fov 39.3"
