@@ -188,13 +188,17 @@ def with_camera(scene, overrides: dict):
     return dataclasses.replace(scene, camera=cam)
 
 
+def coordinate(x: float) -> str:
+    """A camera coordinate as the C key writes it (the flags and the [camera] table): 6 significant
+    digits, more over 100 m: down to 1e-4 m (a scene far out)."""
+    x = float(x)
+    return f"{x:.{max(6, math.floor(math.log10(abs(x))) + 5) if x else 6}g}"
+
+
 def camera_flags(cam) -> str:
     """The flags that give this camera (what the viewer's C key copies)."""
-    def num(x: float) -> str:  # 6 significant digits, more over 100 m: down to 1e-4 m (a scene far out)
-        return f"{x:.{max(6, math.floor(math.log10(abs(x))) + 5) if x else 6}g}"
-
     def vec(v):
-        return ",".join(num(float(x)) for x in v)
+        return ",".join(coordinate(x) for x in v)
 
     return (f"--camera-position {vec(cam.position)} --camera-target {vec(cam.target)} "
             f"--camera-up {vec(cam.up)} --fov {float(cam.fov_y):.6g}")

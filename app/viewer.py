@@ -1040,7 +1040,7 @@ class Viewer:
         stdout, with the scene file's [camera] table for the view. Returns the command."""
         import shlex
 
-        from .cli import camera_flags, settings_flags
+        from .cli import camera_flags, coordinate, settings_flags
 
         cam = self.controller.camera()
         flags, unflagged = settings_flags(self.settings)
@@ -1052,8 +1052,11 @@ class Viewer:
         def vec(v):
             return "[" + ", ".join(f"{float(x):.6g}" for x in v) + "]"
 
-        print(f"{command}\n[camera]\nposition = {vec(cam.position)}\ntarget = {vec(cam.target)}\n"
-              f"up = {vec(cam.up)}\nfov_y = {float(cam.fov_y):.6g}")
+        def place(v):  # (the camera's: to 1e-4 m, as its flags, in a scene far out too)
+            return "[" + ", ".join(coordinate(x) for x in v) + "]"
+
+        print(f"{command}\n[camera]\nposition = {place(cam.position)}\ntarget = {place(cam.target)}\n"
+              f"up = {place(cam.up)}\nfov_y = {float(cam.fov_y):.6g}")
         if unflagged:
             print(f"(set in the panel, no flag for them: {', '.join(unflagged)})")
         sun = self.frame.scene.sun

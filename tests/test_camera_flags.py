@@ -156,3 +156,29 @@ def test_the_flags_of_a_camera_far_out_keep_its_place_to_a_tenth_of_a_millimetre
     np.testing.assert_allclose(got["target"], cam.target, rtol=0, atol=1e-4)
     near = Camera(np.array([-1.5, 0.3, 2.0]), np.array([0.25, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]), 39.3)
     assert camera_flags(near) == "--camera-position -1.5,0.3,2 --camera-target 0.25,0,0 --camera-up 0,1,0 --fov 39.3"
+
+
+def test_the_camera_table_the_c_key_prints_keeps_a_camera_far_out(tmp_path, capsys):
+    # Beside the flags, C prints the view's [camera] table for the scene file; it had 6 significant
+    # digits, which put a camera 2e5 m out in a 10 m room up to half a metre off (the flags were
+    # fixed to a tenth of a millimetre, the table pasted into the file was not)
+    from types import SimpleNamespace
+
+    from app.scene import Camera
+    from app.settings import Settings
+    from app.viewer import Viewer
+
+    cam = Camera(np.array([200005.37, 1.64, 200020.44]), np.array([200002.21, 1.02, 200018.61]),
+                 np.array([0.0, 1.0, 0.0]), 40.0)
+    scene = SimpleNamespace(source=None, name="far", sun=None)
+    viewer = SimpleNamespace(controller=SimpleNamespace(camera=lambda: cam), settings=Settings(), scene=scene,
+                             glfw=SimpleNamespace(set_clipboard_string=lambda window, text: None), window=None,
+                             frame=SimpleNamespace(scene=scene), _sun_home=None, _dropped_sky=None,
+                             _say=lambda text: None)
+    Viewer.copy_camera(viewer)
+    table = capsys.readouterr().out.split("\n", 1)[1]
+    assert table.startswith("[camera]\n"), table
+    got = load_scene(write_scene(tmp_path, table + PLANE_AND_BOX)).camera
+    for k in ("position", "target", "up"):
+        np.testing.assert_allclose(getattr(got, k), getattr(cam, k), rtol=0, atol=1e-4)
+    assert got.fov_y == pytest.approx(cam.fov_y)
