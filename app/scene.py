@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import io
+import json
 import math
 import os
 import tomllib
@@ -666,7 +667,7 @@ def _load_bare_mesh(path: Path) -> Scene:
                       "scale = [0.01, 0.01, 0.01] or [0.001, 0.001, 0.001]", stacklevel=2)
     _check_some_area(path, meshes)
     _warn_small_scene(path, size, None)
-    _warn_far_from_origin(path, lo, hi)
+    _warn_far_from_origin(path, lo, hi, bare=True)
     camera = bare.get("camera") or frame_bounds(lo, hi, fov_y=45.0)  # the file's own camera if it has one
     suns, spots, points = gltf.lights(bare["gltf"], path)
     if len(suns) > 1:
@@ -717,12 +718,13 @@ def _warn_small_scene(path: Path, size: float, ao_radius: float | None) -> None:
 FAR_FROM_ORIGIN = 1e-4  # float32 spacing at the scene's farthest coordinate over its size: above it, shadows speckle
 
 
-def _warn_far_from_origin(path: Path, lo: np.ndarray, hi: np.ndarray) -> None:
+def _warn_far_from_origin(path: Path, lo: np.ndarray, hi: np.ndarray, bare: bool = False) -> None:
     """A warning for a scene whose coordinates are so large against its size that float32 (the
     GPU's positions, and the shadow lookups' light-space arithmetic on them) cannot tell points a
     shadow texel apart: an 8 m scene at 1e5 m from the origin has positions 7.8 mm apart and
     acne on 1.2% of its pixels (0.1% at 1e4 m, 0.02% at 3000 m, where it does not warn: pixels
-    off the scene at the origin by over 10% of its mean, 160x90). The fix is to move the scene."""
+    off the scene at the origin by over 10% of its mean, 160x90). The fix is to move the scene:
+    bare, the mesh file given as the scene, which has no [[mesh]] to translate it."""
     lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
     size = float(np.max(hi - lo))
     far = float(np.max(np.abs(np.r_[lo, hi])))
@@ -730,10 +732,12 @@ def _warn_far_from_origin(path: Path, lo: np.ndarray, hi: np.ndarray) -> None:
     if not size > 0 or spacing <= FAR_FROM_ORIGIN * size:
         return
     centre = (lo + hi) / 2
-    move = ", ".join(f"{-v:.6g}" for v in centre)
+    move = ", ".join(f"{-v + 0.0:.6g}" for v in centre)  # (+ 0.0: no "-0")
+    how = (f"a scene file with a [[mesh]] file = {json.dumps(path.name)} and translate = [{move}], its camera and "
+           "lights placed there") if bare else f"[{move}] (a [[mesh]] translate; its camera and lights with it)"
     warnings.warn(f"{path.name}: {size:.3g} m across but {far:.3g} m from the origin, where the GPU's float32 "
                   f"positions are {spacing:.2g} m apart: its shadows will speckle; move it near the origin, by "
-                  f"[{move}] (a [[mesh]] translate; its camera and lights with it)", stacklevel=3)
+                  f"{how}", stacklevel=3)
 
 
 def frame_bounds(lo: np.ndarray, hi: np.ndarray, fov_y: float = 45.0) -> Camera:

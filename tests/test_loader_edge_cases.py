@@ -492,8 +492,15 @@ def test_a_scene_far_from_the_origin_warns_with_the_move(tmp_path):
         else:
             assert not said, said
     (tmp_path / "far.obj").write_text("v 1e5 0 0\nv 100008 0 0\nv 1e5 0 8\nf 1 3 2\n")
-    with pytest.warns(UserWarning, match=r"far.obj: 8 m across but 1e\+05 m from the origin"):
+    with pytest.warns(UserWarning, match=r"far.obj: 8 m across but 1e\+05 m from the origin") as caught:
         load_scene(tmp_path / "far.obj")
+    # a bare mesh file has no [[mesh]] to translate: the warning says to give it a scene file that does
+    said = str(caught[0].message)
+    assert 'a scene file with a [[mesh]] file = "far.obj" and translate = [-100004, 0, -4]' in said, said
+    (tmp_path / "s.toml").write_text('[[mesh]]\nfile = "far.obj"\ntranslate = [-100004, 0, -4]\n')
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        load_scene(tmp_path / "s.toml")  # (the move it says brings the scene back: no warning)
 
 
 # ----------------------------------------------------------------------------------------- 12
