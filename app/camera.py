@@ -133,10 +133,11 @@ def directional_light_matrices(directions, bounds) -> tuple[np.ndarray, float]:
     return proj @ view, 2 * radius
 
 
-def spot_light_matrices(positions, directions, cutoffs_deg, bounds) -> np.ndarray:
+def spot_light_matrices(positions, directions, cutoffs_deg, bounds, ups=None) -> np.ndarray:
     """Perspective view-projections (N, 4, 4) for spot lights at the rows of `positions` looking
     along `directions` (N, 3), a field of view of 2 cutoff + 2 degrees (at most 170) each, their far
-    planes past the scene's bounding sphere and their near planes at a thousandth of that."""
+    planes past the scene's bounding sphere and their near planes at a thousandth of that. ups:
+    the maps' up vectors (N, 3), _light_up's by default."""
     lo, hi = bounds
     lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
     radius = max(float(np.linalg.norm(hi - lo)) / 2, 1e-3)
@@ -149,7 +150,7 @@ def spot_light_matrices(positions, directions, cutoffs_deg, bounds) -> np.ndarra
     # a ratio, not a length: a fixed 2 cm left out a blocker a centimetre from the light (an
     # emitter's fixture, a lamp shade) and, in a scene of centimetres, the whole scene
     near = far * 1e-3
-    view = _look_at_rows(pos, d, _light_up(d))
+    view = _look_at_rows(pos, d, _light_up(d) if ups is None else np.asarray(ups, np.float64).reshape(-1, 3))
     fov = np.minimum(2 * np.broadcast_to(np.asarray(cutoffs_deg, np.float64), far.shape) + 2.0, 170.0)
     f = 1.0 / np.tan(np.radians(fov) / 2)
     proj = np.zeros((len(pos), 4, 4))

@@ -9,7 +9,7 @@ from collections import OrderedDict
 import moderngl
 import numpy as np
 
-from .camera import View, directional_light_matrices, spot_light_matrices
+from .camera import View, _light_up, directional_light_matrices, spot_light_matrices
 from .errors import say_gl_error
 from .gpu import GpuScene
 from .lights import HEMICUBE_CUTOFF_DEG, area_light_samples, dome_lights, hemicube_axes, hemicube_maps, point_light_faces
@@ -154,7 +154,12 @@ class Frame:
         k = (key, tuple(np.concatenate(bounds).round(9)))
         if k not in self._hemicubes:
             axes = hemicube_axes(sp.direction)
-            self._hemicubes[k] = axes, list(spot_light_matrices([sp.position] * len(axes), axes, HEMICUBE_CUTOFF_DEG, bounds))
+            # each map's edges along the frame (its up the frame axis nearest +Y's, +Z's when
+            # vertical): a face's directions (direct.frag spot_map) are then the square of its 90
+            # degrees in its 92-degree map; rolled, a tilted emitter's corners lay outside it
+            ups = [max((s * b for b in axes if abs(b @ a) < 0.5 for s in (1.0, -1.0)), key=lambda u: float(u @ lu))
+                   for a, lu in zip(axes, _light_up(np.array(axes)))]
+            self._hemicubes[k] = axes, list(spot_light_matrices([sp.position] * len(axes), axes, HEMICUBE_CUTOFF_DEG, bounds, ups))
             if len(self._hemicubes) > 4 * MAX_AREA_LIGHTS:  # another K or new bounds: drop the old ones
                 self._hemicubes = {k: self._hemicubes[k]}
         return self._hemicubes[k]

@@ -940,3 +940,29 @@ shadows = true
     fresh = render(path, area_lights=7, **kw)
     e, want = f.read("e_direct"), fresh.read("e_direct")
     assert np.array_equal(e, want), np.abs(e - want).max() / np.abs(want).max()
+
+
+def test_a_tilted_hemicubes_faces_lie_inside_their_maps(ctx):
+    """Each hemicube map's edges run along the frame of lights.hemicube_axes: the corners of the
+    square of directions a face owns (direct.frag spot_map) project inside its 92-degree map, for
+    a tilted emitter too. With the maps' up +Y, such a face's square was rolled in its map and
+    its corners (up to 45 degrees from its edges) lay outside: no shadow there."""
+    from app.frame import Frame
+    from app.lights import hemicube_axes
+    from app.scene import SpotLight, load_scene
+    from app.settings import Settings
+
+    f = Frame(ctx, load_scene("cornell"), Settings(width=16, height=16))
+    try:
+        for normal in ([0.0, -1.0, 0.0], [0.2, -1.0, 0.3], [0.7, 0.1, -0.7]):
+            sp = SpotLight(np.zeros(3), np.array(normal) / np.linalg.norm(normal), np.ones(3), 90.0, 90.0, cosine=True)
+            axes, mats = f._hemicube(sp, ("probe", tuple(normal)), f.gpu.bounds)
+            for a, m in zip(axes, mats):
+                others = [b for b in hemicube_axes(normal) if abs(b @ a) < 0.5]
+                for u in others:
+                    for v in others:
+                        if abs(u @ v) < 0.5:
+                            clip = m @ np.append(a + u + v, 1.0)
+                            assert np.all(np.abs(clip[:2] / clip[3]) < 1.0), (normal, a, clip[:2] / clip[3])
+    finally:
+        f.release()
