@@ -133,9 +133,18 @@ def directional_light_matrices(directions, bounds) -> tuple[np.ndarray, float]:
     return proj @ view, 2 * radius
 
 
+SPOT_MAP_MAX_FOV_DEG = 170.0  # one perspective map is at most this wide
+
+
+def spot_map_fov_deg(cutoff_deg):
+    """A spot map's field of view (degrees) for a cone of `cutoff_deg` (scalar or array): 2
+    cutoff + 2 degrees, at most SPOT_MAP_MAX_FOV_DEG."""
+    return np.minimum(2 * np.asarray(cutoff_deg, np.float64) + 2.0, SPOT_MAP_MAX_FOV_DEG)
+
+
 def spot_light_matrices(positions, directions, cutoffs_deg, bounds, ups=None) -> np.ndarray:
     """Perspective view-projections (N, 4, 4) for spot lights at the rows of `positions` looking
-    along `directions` (N, 3), a field of view of 2 cutoff + 2 degrees (at most 170) each, their far
+    along `directions` (N, 3), a field of view of spot_map_fov_deg(cutoff) each, their far
     planes past the scene's bounding sphere and their near planes at a thousandth of that. ups:
     the maps' up vectors (N, 3), _light_up's by default."""
     lo, hi = bounds
@@ -151,7 +160,7 @@ def spot_light_matrices(positions, directions, cutoffs_deg, bounds, ups=None) ->
     # emitter's fixture, a lamp shade) and, in a scene of centimetres, the whole scene
     near = far * 1e-3
     view = _look_at_rows(pos, d, _light_up(d) if ups is None else np.asarray(ups, np.float64).reshape(-1, 3))
-    fov = np.minimum(2 * np.broadcast_to(np.asarray(cutoffs_deg, np.float64), far.shape) + 2.0, 170.0)
+    fov = spot_map_fov_deg(np.broadcast_to(np.asarray(cutoffs_deg, np.float64), far.shape))
     f = 1.0 / np.tan(np.radians(fov) / 2)
     proj = np.zeros((len(pos), 4, 4))
     proj[:, 0, 0] = proj[:, 1, 1] = f

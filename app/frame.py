@@ -12,7 +12,7 @@ import numpy as np
 from .camera import View, _light_up, directional_light_matrices, spot_light_matrices
 from .errors import say_gl_error
 from .gpu import GpuScene
-from .lights import HEMICUBE_CUTOFF_DEG, area_light_samples, dome_lights, hemicube_axes, hemicube_maps, point_light_faces
+from .lights import HEMICUBE_CUTOFF_DEG, area_light_samples, dome_lights, hemicube_axes, hemicube_maps, point_light_faces, wide_cone
 from .passes.composite import CompositePass, TonemapPass
 from .passes.direct import DirectPass
 from .passes.gbuffer import GBufferPass
@@ -117,6 +117,22 @@ class Frame:
         self.spot_matrices = list(spot_light_matrices([sp.position for sp in self.spots], [sp.direction for sp in self.spots],
                                                       [sp.cutoff_deg for sp in self.spots], bounds))
         self.spot_keys = [_spot_key(sp) for sp in self.spots]
+        # the RSM tiles: one per directional light and per spot, and a hemicube of 5 for a cone
+        # wider than one map holds (one 170-degree map gave its rim past 85 degrees no VPLs).
+        # Each: (light index, directional lights then spots; its hemicube face or -1; the map's
+        # axis; its cutoff)
+        self.rsm_tiles = [(i, -1, np.asarray(L.direction, np.float64), 0.0) for i, L in enumerate(lights)]
+        self.rsm_keys, self.rsm_matrices = list(self.light_keys), list(self.light_matrices)
+        for j, sp in enumerate(self.spots):
+            if wide_cone(sp):
+                axes, cube = self._hemicube(sp, self.spot_keys[j], bounds)
+                self.rsm_tiles += [(len(lights) + j, face, a, HEMICUBE_CUTOFF_DEG) for face, a in enumerate(axes)]
+                self.rsm_keys += [self.spot_keys[j] + (face,) for face in range(len(axes))]
+                self.rsm_matrices += cube
+            else:
+                self.rsm_tiles.append((len(lights) + j, -1, np.asarray(sp.direction, np.float64), sp.cutoff_deg))
+                self.rsm_keys.append(self.spot_keys[j])
+                self.rsm_matrices.append(self.spot_matrices[j])
         # the shadow-mapped lights: every directional light (the shadow atlas), then the spots
         # that cast shadows (the spot atlas): one perspective map each, five for an area-light
         # sample (a hemicube: its 180 degrees in one map would give texels of over a degree)
@@ -149,8 +165,8 @@ class Frame:
                 for i, first, end in zip(self.shadow_spots, self.spot_shadow_first, ends)]
 
     def _hemicube(self, sp, key, bounds) -> tuple[list, list]:
-        """An area-light sample's 5 hemicube axes and map matrices (made once per sample and bounds:
-        ~0.3 ms of numpy a sample, every frame otherwise)."""
+        """An area-light sample's (or a wide cone's) 5 hemicube axes and map matrices (made once per
+        sample and bounds: ~0.3 ms of numpy a sample, every frame otherwise)."""
         k = (key, tuple(np.concatenate(bounds).round(9)))
         if k not in self._hemicubes:
             axes = hemicube_axes(sp.direction)

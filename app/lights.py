@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from .camera import SPOT_MAP_MAX_FOV_DEG, spot_map_fov_deg
 from .images import LUMA_709
 from .scene import DirectionalLight, Sky, envmap_directions, srgb_to_linear
 
@@ -719,7 +720,6 @@ def area_light_samples(meshes, k: int) -> list:
 
 
 HEMICUBE_CUTOFF_DEG = 45.0  # a hemicube face's map: 92 degrees wide (spot_light_matrices), as a point light's faces
-SPOT_MAP_MAX_FOV_DEG = 170.0  # one perspective map is at most this wide (spot_light_matrices: 2 cutoff + 2 degrees)
 
 
 def hemicube_maps(spot) -> bool:
@@ -727,7 +727,13 @@ def hemicube_maps(spot) -> bool:
     Lambertian profile reaches 90 degrees), and so does a cone wider than one map holds (cutoff
     over 84 degrees): one 170-degree map left its rim from 85 degrees out unshadowed, lit
     through walls."""
-    return spot.cosine or (not spot.face and 2 * spot.cutoff_deg + 2.0 > SPOT_MAP_MAX_FOV_DEG)
+    return spot.cosine or wide_cone(spot)
+
+
+def wide_cone(spot) -> bool:
+    """Is the spot a cone wider than one perspective map holds (cutoff over 84 degrees: 2 cutoff +
+    2 > SPOT_MAP_MAX_FOV_DEG)? Its shadow and its RSM take a hemicube of 5 maps."""
+    return not spot.cosine and not spot.face and 2 * spot.cutoff_deg + 2.0 > SPOT_MAP_MAX_FOV_DEG
 
 
 def hemicube_axes(normal) -> list[np.ndarray]:

@@ -22,7 +22,10 @@ uniform vec3 light_dir;        // directional: toward the light; spot: cone axis
 uniform vec3 light_power;      // directional: irradiance E (W/m^2); spot: intensity I (W/sr)
 uniform vec3 light_position;   // spot only
 uniform vec2 spot_cone;        // cos(cutoff), cos(beam)
-uniform int spot_kind;         // profile: 0 the cone, 1 cosine (an area light's sample), 2 a point light's cube face
+uniform int spot_kind;         // profile: 0 the cone, 1 cosine (an area light's sample), 2 a point light's cube face,
+                               // 3 the cone on one face of a hemicube (a cone over 84 degrees)
+uniform int map_face;          // kind 3: which face (0 the axis, 1 +t, 2 -t, 3 +b, 4 -b)
+uniform vec3 map_axis;         // the map's axis (light_dir but on a hemicube's side face): omega_0 cos^3 about it
 uniform float texel_measure;   // directional: texel area a (m^2); spot: solid angle of a central texel (sr)
 layout(location = 0) out vec4 rsm_flux;
 layout(location = 1) out vec4 rsm_normal;
@@ -53,9 +56,18 @@ void main() {
         float c = dot(d, light_dir);
         float profile = spot_kind == 2 ? face_profile(d, light_dir)  // the direct pass's profiles
                       : (spot_kind == 1 ? max(c, 0.0) : spot_falloff(c, spot_cone.x, spot_cone.y));
-        phi = a * light_power * profile * texel_measure * c * c * c;  // omega = omega_0 cos^3
+        if (spot_kind == 3) {
+            // this face's directions only: its axis the nearest of the hemicube's (the tangent
+            // frame of lights.hemicube_axes and direct.frag spot_map)
+            vec3 t = normalize(cross(light_dir, abs(light_dir.x) < 0.9 ? vec3(1.0, 0.0, 0.0) : vec3(0.0, 1.0, 0.0)));
+            float dt = dot(d, t), db = dot(d, cross(light_dir, t));
+            int face = c >= max(abs(dt), abs(db)) ? 0 : (abs(dt) >= abs(db) ? (dt >= 0.0 ? 1 : 2) : (db >= 0.0 ? 3 : 4));
+            if (face != map_face) profile = 0.0;
+        }
+        float cm = dot(d, map_axis);  // the texel's solid angle: omega = omega_0 cos^3 off the map's axis
+        phi = a * light_power * profile * texel_measure * cm * cm * cm;
         vec3 r = v_position - light_position;
-        area = texel_measure * c * c * c * dot(r, r) / cos_in;
+        area = texel_measure * cm * cm * cm * dot(r, r) / cos_in;
     }
 #ifdef NORMAL_MAP
     // the texel's surface (area / cos_geo) takes the irradiance of its tilted normal (x cos_map)

@@ -608,3 +608,96 @@ shadows = true
     assert ia.mean() > 0.01
     assert abs(ib.mean() / ia.mean() - 1) < 1e-3, (ia.mean(), ib.mean())
     assert np.abs(b - a).max() < 1e-3 * a.max(), np.abs(b - a).max()
+
+
+def _cone_power(inten: float, cutoff: float, beam: float) -> float:
+    """The power (W) a spot of intensity `inten` sends into its cone: 2 pi x the integral of its
+    profile (spot_falloff: 1 inside the beam, linear in the angle to 0 at the cutoff) sin(theta)."""
+    th = (np.arange(200000) + 0.5) / 200000 * math.radians(cutoff)
+    profile = np.clip((math.radians(cutoff) - th) / math.radians(cutoff - beam), 0.0, 1.0)
+    return inten * 2 * math.pi * float(np.sum(profile * np.sin(th))) * math.radians(cutoff) / 200000
+
+
+@pytest.mark.parametrize("cutoff, beam, tiles", [(40.0, 30.0, 1), (84.0, 75.0, 1), (89.0, 80.0, 5), (89.9, 60.0, 5)])
+def test_spot_rsm_carries_its_whole_cone_also_past_84_degrees(tmp_path, render, cutoff, beam, tiles):
+    """A spot at the centre of a sphere (every direction of its cone meets it): its RSM's flux,
+    and its VPLs', is rho x its power into the cone, for a cone too wide for one map too (over 84
+    degrees: the 5 tiles of a hemicube, each face's texels the directions nearest its axis). One
+    170-degree map gave such a cone's rim from 85 degrees out no VPLs: up to ~8.6% of its power
+    (89.9 degrees, uniform) was missing from the bounce light."""
+    rho, inten = 0.5, 4.0
+    path = write_scene(tmp_path, f"""
+    name = "inside"
+    [camera]
+    position = [0.0, 0.0, 1.0]
+    target = [0.0, 0.0, 0.0]
+    [[mesh]]
+    primitive = "sphere"
+    radius = 3.0
+    albedo = [{rho}, {rho}, {rho}]
+    [[spot]]
+    position = [0.0, 0.0, 0.0]
+    direction = [0.2, -1.0, 0.3]
+    intensity = [{inten}, {inten}, {inten}]
+    cutoff_deg = {cutoff}
+    beam_deg = {beam}
+    """)
+    f = render(path, width=32, height=24, rsm_size=128, vpls=256)
+    rsm = f.passes["rsm"]
+    assert rsm.n_lights == tiles and f.counters["rsm_rendered"] == tiles
+    t = rsm.mirror[:tiles].reshape(-1, 12)
+    want = rho * _cone_power(inten, cutoff, beam)
+    assert np.allclose(t[:, 0:3].sum(axis=0), want, rtol=0.02), (t[:, 0:3].sum(axis=0), want)
+    assert np.allclose(f.passes["vpl"].vpls[:, 8:11].sum(axis=0), want, rtol=0.02)
+
+
+def test_a_spot_whose_cutoff_crosses_84_degrees_plans_its_rsm_tiles_again(tmp_path, render):
+    """A spot widened past 84 degrees at runtime (1 RSM tile -> the 5 of a hemicube) and back,
+    under a budget of one tile a frame: every tile renders again at once (the pool's slots
+    changed) and the RSM and the frame are those of a Frame made with that cutoff."""
+    import dataclasses
+
+    path = _spot_over_floor(tmp_path, 0.6, """
+    position = [-1.0, 0.8, 0.5]
+    direction = [0.3, -1.0, 0.2]
+    intensity = [10.0, 10.0, 10.0]
+    cutoff_deg = 60.0
+    beam_deg = 50.0
+    """)
+    f = render(path, frames=2, width=48, height=36, vpls=64, rsm_budget=1)
+    for cutoff, tiles in ((88.0, 5), (60.0, 1)):
+        f.scene.spots[0] = dataclasses.replace(f.scene.spots[0], cutoff_deg=cutoff)
+        f.render()
+        assert f.counters["rsm_rendered"] == tiles and f.passes["rsm"].n_lights == tiles
+        fresh_scene = load_scene(path)
+        fresh_scene.spots[0] = dataclasses.replace(fresh_scene.spots[0], cutoff_deg=cutoff)
+        fresh = render(fresh_scene, width=48, height=36, vpls=64, rsm_budget=1)
+        assert np.array_equal(f.passes["rsm"].mirror[:tiles], fresh.passes["rsm"].mirror[:tiles])
+        assert _same_image(f.hdr(), fresh.hdr())
+
+
+def test_a_wide_spots_rim_on_the_floor_has_its_flux_in_the_rsm(tmp_path, render):
+    """A spot 10 cm over a 16 m floor, its cone 89 degrees: the RSM flux of the floor's texels,
+    binned by their angle off the axis, is rho x the power the spot sends into each band of
+    angles (2 pi I x the integral of its profile sin(theta)), the rim from 85 degrees out
+    included (one 170-degree map gave it none: ~6% of the power, 1.1 to 5.7 m from the foot)."""
+    rho, inten, cutoff, beam, h = 0.5, 2.0, 89.0, 88.0, 0.1
+    path = write_scene(tmp_path, floor_under_camera("rim", rho=rho, size=16.0) + textwrap.dedent(f"""
+    [[spot]]
+    position = [0.0, {h}, 0.0]
+    direction = [0.0, -1.0, 0.0]
+    intensity = [{inten}, {inten}, {inten}]
+    cutoff_deg = {cutoff}
+    beam_deg = {beam}
+    """))
+    f = render(path, width=32, height=24, rsm_size=256, vpls=64)
+    t = f.passes["rsm"].mirror[: f.passes["rsm"].n_lights].reshape(-1, 12)
+    t = t[t[:, 0] > 0]
+    d = t[:, 8:11] - [0.0, h, 0.0]
+    theta = np.degrees(np.arccos(-d[:, 1] / np.linalg.norm(d, axis=1)))
+    for lo, hi in ((0.0, 45.0), (45.0, 70.0), (70.0, 85.0), (85.0, 89.0)):
+        th = lo + (np.arange(20000) + 0.5) / 20000 * (hi - lo)
+        profile = np.clip((cutoff - th) / (cutoff - beam), 0.0, 1.0)
+        want = rho * inten * 2 * math.pi * float(np.sum(profile * np.sin(np.radians(th)))) * math.radians(hi - lo) / 20000
+        got = t[(theta >= lo) & (theta < hi), 0].sum()
+        assert got == pytest.approx(want, rel=0.03), (lo, hi, got, want)

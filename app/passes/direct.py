@@ -12,7 +12,8 @@ import math
 import moderngl
 import numpy as np
 
-from ..lights import FACE_CONE_DEG, HEMICUBE_CUTOFF_DEG, SPOT_MAP_MAX_FOV_DEG, hemicube_maps
+from ..camera import spot_map_fov_deg
+from ..lights import FACE_CONE_DEG, HEMICUBE_CUTOFF_DEG, hemicube_maps
 from .base import Pass, raw_depth_sampler, upload
 from .shadow import RANGE_CELL
 
@@ -202,7 +203,7 @@ class DirectPass(Pass):
         slots = [-1.0] * len(f.spots)
         for i, first, end, radius in f.spot_shadow_maps():
             sp = f.spots[i]
-            fov = min(2 * (HEMICUBE_CUTOFF_DEG if hemicube_maps(sp) else sp.cutoff_deg) + 2.0, SPOT_MAP_MAX_FOV_DEG)
+            fov = float(spot_map_fov_deg(HEMICUBE_CUTOFF_DEG if hemicube_maps(sp) else sp.cutoff_deg))
             soft_spots |= radius > 0.0
             # x: the texel's angle at the centre (the normal offset grows with the distance); w: the
             # emitting disc's radius (m), soft shadows when > 0

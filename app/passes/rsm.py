@@ -5,6 +5,8 @@ re-rendered only when its light or the geometry changed, at most `rsm_budget` pe
 first; never-rendered slots always render); with `rsm_cache` off every tile renders every frame.
 After rendering, the changed tiles are copied to a CPU mirror that the VPL selection samples.
 Glass is no VPL: it tints the flux of the surfaces behind it (multiplied into rsm_flux).
+A light has one tile (Frame.rsm_tiles), a spot whose cone is over 84 degrees five: the hemicube of
+its shadow, each face's texels the directions nearest its axis, so the tiles hold its whole cone.
 """
 
 from __future__ import annotations
@@ -14,6 +16,8 @@ import math
 import moderngl
 import numpy as np
 
+from ..camera import spot_map_fov_deg
+from ..lights import wide_cone
 from ..pool import SlotPool
 from .base import Pass, draw_glass, release_gl
 from .shadow import atlas_layout
@@ -74,7 +78,8 @@ class RsmPass(Pass):
 
     @property
     def n_lights(self) -> int:
-        return len(self.frame.dir_lights) + len(self.frame.spots)
+        """The RSM tiles in use (Frame.rsm_tiles): one per light, five for a cone over 84 degrees."""
+        return len(self.frame.rsm_tiles)
 
     def execute(self):
         f = self.frame
@@ -86,7 +91,7 @@ class RsmPass(Pass):
         n = self.n_lights
         if self._ensure(n):
             self.pool.invalidate()
-        keys = f.light_keys + f.spot_keys
+        keys = f.rsm_keys
         todo = self.pool.plan(keys, f.gpu.version, s.rsm_budget, s.rsm_cache)
         f.counters["rsm_rendered"] = len(todo)
         self.pool.end_frame(todo)
@@ -103,21 +108,25 @@ class RsmPass(Pass):
             self.fbo.viewport = rect
             self.fbo.scissor = rect
             self.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-            if i < n_dir:
-                L = f.dir_lights[i]
-                texel = f.light_footprints[i] / tile
-                self.prog.set(light_vp=f.light_matrices[i], light_kind=0, light_dir=tuple(L.direction),
-                              light_power=tuple(L.irradiance), light_position=(0.0, 0.0, 0.0),
+            light, face, axis, cutoff = f.rsm_tiles[i]
+            if light < n_dir:
+                L = f.dir_lights[light]
+                texel = f.light_footprints[light] / tile
+                self.prog.set(light_vp=f.rsm_matrices[i], light_kind=0, light_dir=tuple(L.direction),
+                              light_power=tuple(L.irradiance), light_position=(0.0, 0.0, 0.0), map_axis=tuple(L.direction),
                               spot_cone=(0.0, 1.0), spot_kind=0, texel_measure=texel * texel)
             else:
-                sp = f.spots[i - n_dir]
-                fov = min(2 * sp.cutoff_deg + 2.0, 170.0)
+                sp = f.spots[light - n_dir]
+                fov = float(spot_map_fov_deg(cutoff))
                 side = 2.0 * math.tan(math.radians(fov) / 2) / tile  # texel size on the plane at distance 1
-                self.prog.set(light_vp=f.spot_matrices[i - n_dir], light_kind=1, light_dir=tuple(sp.direction),
+                # a wide cone's hemicube face (kind 3): the cone's profile about its axis, over the
+                # directions whose nearest hemicube axis is this map's (each direction in one face)
+                kind = 1 if sp.cosine else (2 if sp.face else (3 if wide_cone(sp) else 0))
+                self.prog.set(light_vp=f.rsm_matrices[i], light_kind=1, light_dir=tuple(sp.direction),
                               light_power=tuple(sp.intensity), light_position=tuple(sp.position),
+                              map_axis=tuple(float(v) for v in axis),
                               spot_cone=(math.cos(math.radians(sp.cutoff_deg)), math.cos(math.radians(sp.beam_deg))),
-                              spot_kind=1 if sp.cosine else (2 if sp.face else 0),
-                              texel_measure=side * side)
+                              spot_kind=kind, map_face=max(face, 0), texel_measure=side * side)
 
             def per_mesh(prog, m):
                 prog.set(albedo=m.albedo)
@@ -133,8 +142,7 @@ class RsmPass(Pass):
             if self.glass_fbo is not None:
                 self.glass_fbo.use()
                 self.glass_fbo.viewport = self.glass_fbo.scissor = rect
-                draw_glass(f, self.glass_prog, self.glass_fbo,
-                           f.light_matrices[i] if i < n_dir else f.spot_matrices[i - n_dir])
+                draw_glass(f, self.glass_prog, self.glass_fbo, f.rsm_matrices[i])
                 self.fbo.use()
             self.pool.mark(i, keys[i], f.gpu.version)
         self.fbo.scissor = None
