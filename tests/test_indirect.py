@@ -676,13 +676,9 @@ def test_a_spot_whose_cutoff_crosses_84_degrees_plans_its_rsm_tiles_again(tmp_pa
         assert _same_image(f.hdr(), fresh.hdr())
 
 
-def test_a_wide_spots_rim_on_the_floor_has_its_flux_in_the_rsm(tmp_path, render):
-    """A spot 10 cm over a 16 m floor, its cone 89 degrees: the RSM flux of the floor's texels,
-    binned by their angle off the axis, is rho x the power the spot sends into each band of
-    angles (2 pi I x the integral of its profile sin(theta)), the rim from 85 degrees out
-    included (one 170-degree map gave it none: ~6% of the power, 1.1 to 5.7 m from the foot)."""
-    rho, inten, cutoff, beam, h = 0.5, 2.0, 89.0, 88.0, 0.1
-    path = write_scene(tmp_path, floor_under_camera("rim", rho=rho, size=16.0) + textwrap.dedent(f"""
+def _low_wide_spot(tmp_path, rho, inten, cutoff, beam, h):
+    """A 16 m floor of albedo rho under a downward spot h m over its centre."""
+    return write_scene(tmp_path, floor_under_camera("rim", rho=rho, size=16.0) + textwrap.dedent(f"""
     [[spot]]
     position = [0.0, {h}, 0.0]
     direction = [0.0, -1.0, 0.0]
@@ -690,6 +686,15 @@ def test_a_wide_spots_rim_on_the_floor_has_its_flux_in_the_rsm(tmp_path, render)
     cutoff_deg = {cutoff}
     beam_deg = {beam}
     """))
+
+
+def test_a_wide_spots_rim_on_the_floor_has_its_flux_in_the_rsm(tmp_path, render):
+    """A spot 10 cm over a 16 m floor, its cone 89 degrees: the RSM flux of the floor's texels,
+    binned by their angle off the axis, is rho x the power the spot sends into each band of
+    angles (2 pi I x the integral of its profile sin(theta)), the rim from 85 degrees out
+    included (one 170-degree map gave it none: ~6% of the power, 1.1 to 5.7 m from the foot)."""
+    rho, inten, cutoff, beam, h = 0.5, 2.0, 89.0, 88.0, 0.1
+    path = _low_wide_spot(tmp_path, rho, inten, cutoff, beam, h)
     f = render(path, width=32, height=24, rsm_size=256, vpls=64)
     t = f.passes["rsm"].mirror[: f.passes["rsm"].n_lights].reshape(-1, 12)
     t = t[t[:, 0] > 0]
@@ -701,3 +706,35 @@ def test_a_wide_spots_rim_on_the_floor_has_its_flux_in_the_rsm(tmp_path, render)
         want = rho * inten * 2 * math.pi * float(np.sum(profile * np.sin(np.radians(th)))) * math.radians(hi - lo) / 20000
         got = t[(theta >= lo) & (theta < hi), 0].sum()
         assert got == pytest.approx(want, rel=0.03), (lo, hi, got, want)
+
+
+def test_a_wide_spots_rim_on_the_floor_lights_a_wall(tmp_path, render):
+    """The bounce light that the floor under a low wide spot sends to a wall 3 m from its foot
+    (points 0.3 to 0.8 m up, facing the spot): the VPL sum of the frame's 4096 VPLs at those
+    points is the floor's, in numpy (the floor's flux rho I profile d omega per direction, a
+    Lambertian emitter where the direction meets the floor, cut to the floor and in front of the
+    wall), to 4% on average (measured 1.4%). The rim past 85 degrees (1.1 to 5.7 m out) had no
+    VPLs: the wall 10% darker on average, 15% at its lowest points."""
+    from conftest import vpl_sum
+
+    rho, inten, cutoff, beam, h, wall = 0.5, 2.0, 89.0, 88.0, 0.1, 3.0
+    path = _low_wide_spot(tmp_path, rho, inten, cutoff, beam, h)
+    f = render(path, width=32, height=24, rsm_size=256, vpls=4096)
+    ys, zs = np.meshgrid([0.3, 0.5, 0.8], [-1.0, 0.0, 1.0])
+    x = np.stack([np.full(ys.size, wall), ys.ravel(), zs.ravel()], axis=1)
+    n = np.tile([-1.0, 0.0, 0.0], (len(x), 1))
+    got = vpl_sum(x, n, f.passes["vpl"].vpls, f.settings.vpl_eps, f.settings.vpl_area_clamp)[:, 0]
+    th = (np.arange(3000) + 0.5) / 3000 * math.radians(cutoff)
+    ph = (np.arange(720) + 0.5) / 720 * 2 * math.pi
+    th, ph = np.meshgrid(th, ph)
+    profile = np.clip((cutoff - np.degrees(th)) / (cutoff - beam), 0.0, 1.0)
+    phi = rho * inten * profile * np.sin(th) * (math.radians(cutoff) / 3000) * (2 * math.pi / 720)
+    y = np.stack([h * np.tan(th) * np.cos(ph), np.zeros_like(th), h * np.tan(th) * np.sin(ph)], axis=-1).reshape(-1, 3)
+    phi = np.where((np.abs(y[:, 0]) < 8) & (np.abs(y[:, 2]) < 8) & (y[:, 0] < wall), phi.ravel(), 0.0)
+    want = []
+    for p in x:
+        d = p - y
+        r2 = np.sum(d * d, axis=1)
+        want.append(np.sum(phi / math.pi * d[:, 1] * np.maximum(d[:, 0], 0.0) / r2 ** 2))
+    want = np.array(want)
+    assert np.allclose(got.mean(), want.mean(), rtol=0.04) and np.allclose(got, want, rtol=0.1), (got, want)
