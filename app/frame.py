@@ -12,7 +12,7 @@ import numpy as np
 from .camera import View, _light_up, directional_light_matrices, spot_light_matrices
 from .errors import say_gl_error
 from .gpu import GpuScene
-from .lights import HEMICUBE_CUTOFF_DEG, area_light_samples, dome_lights, hemicube_axes, hemicube_maps, point_light_faces, wide_cone
+from .lights import HEMICUBE_CUTOFF_DEG, HEMICUBE_RSM_CUTOFF_DEG, area_light_samples, dome_lights, hemicube_axes, hemicube_maps, point_light_faces, wide_cone
 from .passes.composite import CompositePass, TonemapPass
 from .passes.direct import DirectPass
 from .passes.gbuffer import GBufferPass
@@ -125,8 +125,8 @@ class Frame:
         self.rsm_keys, self.rsm_matrices = list(self.light_keys), list(self.light_matrices)
         for j, sp in enumerate(self.spots):
             if wide_cone(sp):
-                axes, cube = self._hemicube(sp, self.spot_keys[j], bounds)
-                self.rsm_tiles += [(len(lights) + j, face, a, HEMICUBE_CUTOFF_DEG) for face, a in enumerate(axes)]
+                axes, cube = self._hemicube(sp, self.spot_keys[j], bounds, HEMICUBE_RSM_CUTOFF_DEG)
+                self.rsm_tiles += [(len(lights) + j, face, a, HEMICUBE_RSM_CUTOFF_DEG) for face, a in enumerate(axes)]
                 self.rsm_keys += [self.spot_keys[j] + (face,) for face in range(len(axes))]
                 self.rsm_matrices += cube
             else:
@@ -164,10 +164,11 @@ class Frame:
         return [(i, first, end, self.spots[i].radius if s.soft_area_shadows and s.direct else 0.0)
                 for i, first, end in zip(self.shadow_spots, self.spot_shadow_first, ends)]
 
-    def _hemicube(self, sp, key, bounds) -> tuple[list, list]:
-        """An area-light sample's (or a wide cone's) 5 hemicube axes and map matrices (made once per
-        sample and bounds: ~0.3 ms of numpy a sample, every frame otherwise)."""
-        k = (key, tuple(np.concatenate(bounds).round(9)))
+    def _hemicube(self, sp, key, bounds, cutoff=HEMICUBE_CUTOFF_DEG) -> tuple[list, list]:
+        """An area-light sample's (or a wide cone's) 5 hemicube axes and map matrices, maps of
+        spot_map_fov_deg(cutoff) (made once per sample, bounds and cutoff: ~0.3 ms of numpy a
+        sample, every frame otherwise)."""
+        k = (key, cutoff, tuple(np.concatenate(bounds).round(9)))
         if k not in self._hemicubes:
             axes = hemicube_axes(sp.direction)
             # each map's edges along the frame (its up the frame axis nearest +Y's, +Z's when
@@ -175,7 +176,7 @@ class Frame:
             # degrees in its 92-degree map; rolled, a tilted emitter's corners lay outside it
             ups = [max((s * b for b in axes if abs(b @ a) < 0.5 for s in (1.0, -1.0)), key=lambda u: float(u @ lu))
                    for a, lu in zip(axes, _light_up(np.array(axes)))]
-            self._hemicubes[k] = axes, list(spot_light_matrices([sp.position] * len(axes), axes, HEMICUBE_CUTOFF_DEG, bounds, ups))
+            self._hemicubes[k] = axes, list(spot_light_matrices([sp.position] * len(axes), axes, cutoff, bounds, ups))
             if len(self._hemicubes) > 4 * MAX_AREA_LIGHTS:  # another K or new bounds: drop the old ones
                 self._hemicubes = {k: self._hemicubes[k]}
         return self._hemicubes[k]

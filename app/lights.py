@@ -720,6 +720,11 @@ def area_light_samples(meshes, k: int) -> list:
 
 
 HEMICUBE_CUTOFF_DEG = 45.0  # a hemicube face's map: 92 degrees wide (spot_light_matrices), as a point light's faces
+# a wide cone's RSM faces: 90-degree maps (spot_map_fov_deg), so that the boundaries between the
+# faces' squares of directions lie on texel edges. In the 92-degree maps of its shadow they cut
+# through texels, each counted whole by the face owning its centre: the RSM's flux of a sphere round
+# an 88-degree spot 4.7% too high at rsm_size 16, 3.8% too low at 32, 0.4% too high at 64 and 128
+HEMICUBE_RSM_CUTOFF_DEG = 44.0
 
 
 def hemicube_maps(spot) -> bool:

@@ -618,15 +618,10 @@ def _cone_power(inten: float, cutoff: float, beam: float) -> float:
     return inten * 2 * math.pi * float(np.sum(profile * np.sin(th))) * math.radians(cutoff) / 200000
 
 
-@pytest.mark.parametrize("cutoff, beam, tiles", [(40.0, 30.0, 1), (84.0, 75.0, 1), (89.0, 80.0, 5), (89.9, 60.0, 5)])
-def test_spot_rsm_carries_its_whole_cone_also_past_84_degrees(tmp_path, render, cutoff, beam, tiles):
-    """A spot at the centre of a sphere (every direction of its cone meets it): its RSM's flux,
-    and its VPLs', is rho x its power into the cone, for a cone too wide for one map too (over 84
-    degrees: the 5 tiles of a hemicube, each face's texels the directions nearest its axis). One
-    170-degree map gave such a cone's rim from 85 degrees out no VPLs: up to ~8.6% of its power
-    (89.9 degrees, uniform) was missing from the bounce light."""
-    rho, inten = 0.5, 4.0
-    path = write_scene(tmp_path, f"""
+def _spot_in_sphere(tmp_path, rho, inten, cutoff, beam):
+    """A tilted spot at the centre of a sphere of radius 3 m and albedo rho: every direction of its
+    cone meets the sphere."""
+    return write_scene(tmp_path, f"""
     name = "inside"
     [camera]
     position = [0.0, 0.0, 1.0]
@@ -642,6 +637,17 @@ def test_spot_rsm_carries_its_whole_cone_also_past_84_degrees(tmp_path, render, 
     cutoff_deg = {cutoff}
     beam_deg = {beam}
     """)
+
+
+@pytest.mark.parametrize("cutoff, beam, tiles", [(40.0, 30.0, 1), (84.0, 75.0, 1), (89.0, 80.0, 5), (89.9, 60.0, 5)])
+def test_spot_rsm_carries_its_whole_cone_also_past_84_degrees(tmp_path, render, cutoff, beam, tiles):
+    """A spot at the centre of a sphere (every direction of its cone meets it): its RSM's flux,
+    and its VPLs', is rho x its power into the cone, for a cone too wide for one map too (over 84
+    degrees: the 5 tiles of a hemicube, each face's texels the directions nearest its axis). One
+    170-degree map gave such a cone's rim from 85 degrees out no VPLs: up to ~8.6% of its power
+    (89.9 degrees, uniform) was missing from the bounce light."""
+    rho, inten = 0.5, 4.0
+    path = _spot_in_sphere(tmp_path, rho, inten, cutoff, beam)
     f = render(path, width=32, height=24, rsm_size=128, vpls=256)
     rsm = f.passes["rsm"]
     assert rsm.n_lights == tiles and f.counters["rsm_rendered"] == tiles
@@ -738,3 +744,19 @@ def test_a_wide_spots_rim_on_the_floor_lights_a_wall(tmp_path, render):
         want.append(np.sum(phi / math.pi * d[:, 1] * np.maximum(d[:, 0], 0.0) / r2 ** 2))
     want = np.array(want)
     assert np.allclose(got.mean(), want.mean(), rtol=0.04) and np.allclose(got, want, rtol=0.1), (got, want)
+
+
+@pytest.mark.parametrize("rsm_size", [16, 32, 64])
+def test_a_wide_spots_rsm_flux_is_its_cones_also_in_small_maps(tmp_path, render, rsm_size):
+    """A wide cone's RSM faces are 90-degree maps, the boundaries between the faces' squares of
+    directions on texel edges: the flux of the sphere around the spot is rho x its power to 0.3%
+    also at rsm_size 16 (measured 0.1%, 0.01% at 32). With the 92-degree maps of its shadow the
+    boundaries cut through texels, each counted whole by the face owning its centre: 4.7% too
+    much at 16, 3.8% too little at 32, 0.4% too much at 64 and 128."""
+    rho, inten, cutoff, beam = 0.5, 4.0, 88.0, 60.0
+    path = _spot_in_sphere(tmp_path, rho, inten, cutoff, beam)
+    f = render(path, width=16, height=16, rsm_size=rsm_size, vpls=16)
+    rsm = f.passes["rsm"]
+    assert rsm.n_lights == 5
+    got = rsm.mirror[:5].reshape(-1, 12)[:, 0:3].sum(axis=0)
+    assert np.allclose(got, rho * _cone_power(inten, cutoff, beam), rtol=0.003), (got, rho * _cone_power(inten, cutoff, beam))
