@@ -177,7 +177,10 @@ class Frame:
             ups = [max((s * b for b in axes if abs(b @ a) < 0.5 for s in (1.0, -1.0)), key=lambda u: float(u @ lu))
                    for a, lu in zip(axes, _light_up(np.array(axes)))]
             self._hemicubes[k] = axes, list(spot_light_matrices([sp.position] * len(axes), axes, cutoff, bounds, ups))
-            if len(self._hemicubes) > 4 * MAX_AREA_LIGHTS:  # another K or new bounds: drop the old ones
+            # another K or new bounds: drop the old ones (past what a frame uses, two per spot: a
+            # wide cone's RSM and shadow hemicubes; under that, 509 wide spots made theirs anew
+            # every frame, dropped each time)
+            if len(self._hemicubes) > 4 * MAX_AREA_LIGHTS + 2 * len(self.spots):
                 self._hemicubes = {k: self._hemicubes[k]}
         return self._hemicubes[k]
 

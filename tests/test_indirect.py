@@ -760,3 +760,31 @@ def test_a_wide_spots_rsm_flux_is_its_cones_also_in_small_maps(tmp_path, render,
     assert rsm.n_lights == 5
     got = rsm.mirror[:5].reshape(-1, 12)[:, 0:3].sum(axis=0)
     assert np.allclose(got, rho * _cone_power(inten, cutoff, beam), rtol=0.003), (got, rho * _cone_power(inten, cutoff, beam))
+
+
+def test_many_wide_spots_keep_their_hemicubes_from_frame_to_frame(ctx, monkeypatch):
+    """The hemicubes Frame._hemicube made (~0.3 ms of numpy each) are kept for every spot of a
+    frame, however many: with 520 wide spots (one RSM hemicube each; their shadows too with
+    spot_shadows) the next frame makes none. The cache's bound was 508, all area-light samples':
+    past it each new hemicube dropped the others, and every frame made every one again."""
+    import app.frame as frame_mod
+    from app.frame import Frame
+    from app.scene import SpotLight, load_scene
+    from app.settings import Settings
+
+    scene = load_scene("cornell")
+    scene.spots = [SpotLight(np.array([0.01 * i, 1.0, 0.0]), np.array([0.0, -1.0, 0.0]), np.ones(3), 88.0, 80.0)
+                   for i in range(520)]
+    made = []
+    axes = frame_mod.hemicube_axes
+    monkeypatch.setattr(frame_mod, "hemicube_axes", lambda n: made.append(1) or axes(n))
+    for shadows in (False, True):
+        f = Frame(ctx, scene, Settings(width=16, height=16, spot_shadows=shadows))
+        try:
+            f._lights()
+            assert len(made) == 520 * (1 + shadows)
+            made.clear()
+            f._lights()
+            assert not made
+        finally:
+            f.release()
