@@ -66,7 +66,8 @@ class Frame:
         self.dome_phi = 0.0
         self.vpl_seed_offset = 0
         self._area_key, self._area = None, []  # area-light samples, for settings.area_lights
-        self._hemicubes: dict = {}  # (sample's key, bounds) -> its hemicube's axes and matrices
+        self._hemicubes: dict = {}  # (sample's key, cutoff, bounds) -> its hemicube's axes and matrices
+        self.spots: list = []  # this frame's spots (_lights)
         self._faces = [f for p in scene.points for f in point_light_faces(p)]  # point lights' cube faces
         self.passes: OrderedDict = OrderedDict()
         self.size = None
