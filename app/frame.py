@@ -9,10 +9,10 @@ from collections import OrderedDict
 import moderngl
 import numpy as np
 
-from .camera import View, directional_light_matrices, spot_light_matrices
+from .camera import View, _light_up, directional_light_matrices, spot_light_matrices
 from .errors import say_gl_error
 from .gpu import GpuScene
-from .lights import HEMICUBE_CUTOFF_DEG, area_light_samples, dome_lights, hemicube_axes, hemicube_maps, point_light_faces
+from .lights import HEMICUBE_CUTOFF_DEG, HEMICUBE_RSM_CUTOFF_DEG, area_light_samples, dome_lights, hemicube_axes, hemicube_maps, point_light_faces, wide_cone
 from .passes.composite import CompositePass, TonemapPass
 from .passes.direct import DirectPass
 from .passes.gbuffer import GBufferPass
@@ -66,7 +66,8 @@ class Frame:
         self.dome_phi = 0.0
         self.vpl_seed_offset = 0
         self._area_key, self._area = None, []  # area-light samples, for settings.area_lights
-        self._hemicubes: dict = {}  # (sample's key, bounds) -> its hemicube's axes and matrices
+        self._hemicubes: dict = {}  # (sample's key, cutoff, bounds) -> its hemicube's axes and matrices
+        self.spots: list = []  # this frame's spots (_lights)
         self._faces = [f for p in scene.points for f in point_light_faces(p)]  # point lights' cube faces
         self.passes: OrderedDict = OrderedDict()
         self.size = None
@@ -117,6 +118,22 @@ class Frame:
         self.spot_matrices = list(spot_light_matrices([sp.position for sp in self.spots], [sp.direction for sp in self.spots],
                                                       [sp.cutoff_deg for sp in self.spots], bounds))
         self.spot_keys = [_spot_key(sp) for sp in self.spots]
+        # the RSM tiles: one per directional light and per spot, and a hemicube of 5 for a cone
+        # wider than one map holds (one 170-degree map gave its rim past 85 degrees no VPLs).
+        # Each: (light index, directional lights then spots; its hemicube face or -1; the map's
+        # axis; its cutoff)
+        self.rsm_tiles = [(i, -1, np.asarray(L.direction, np.float64), 0.0) for i, L in enumerate(lights)]
+        self.rsm_keys, self.rsm_matrices = list(self.light_keys), list(self.light_matrices)
+        for j, sp in enumerate(self.spots):
+            if wide_cone(sp):
+                axes, cube = self._hemicube(sp, self.spot_keys[j], bounds, HEMICUBE_RSM_CUTOFF_DEG)
+                self.rsm_tiles += [(len(lights) + j, face, a, HEMICUBE_RSM_CUTOFF_DEG) for face, a in enumerate(axes)]
+                self.rsm_keys += [self.spot_keys[j] + (face,) for face in range(len(axes))]
+                self.rsm_matrices += cube
+            else:
+                self.rsm_tiles.append((len(lights) + j, -1, np.asarray(sp.direction, np.float64), sp.cutoff_deg))
+                self.rsm_keys.append(self.spot_keys[j])
+                self.rsm_matrices.append(self.spot_matrices[j])
         # the shadow-mapped lights: every directional light (the shadow atlas), then the spots
         # that cast shadows (the spot atlas): one perspective map each, five for an area-light
         # sample (a hemicube: its 180 degrees in one map would give texels of over a degree)
@@ -148,14 +165,23 @@ class Frame:
         return [(i, first, end, self.spots[i].radius if s.soft_area_shadows and s.direct else 0.0)
                 for i, first, end in zip(self.shadow_spots, self.spot_shadow_first, ends)]
 
-    def _hemicube(self, sp, key, bounds) -> tuple[list, list]:
-        """An area-light sample's 5 hemicube axes and map matrices (made once per sample and bounds:
-        ~0.3 ms of numpy a sample, every frame otherwise)."""
-        k = (key, tuple(np.concatenate(bounds).round(9)))
+    def _hemicube(self, sp, key, bounds, cutoff=HEMICUBE_CUTOFF_DEG) -> tuple[list, list]:
+        """An area-light sample's (or a wide cone's) 5 hemicube axes and map matrices, maps of
+        spot_map_fov_deg(cutoff) (made once per sample, bounds and cutoff: ~0.3 ms of numpy a
+        sample, every frame otherwise)."""
+        k = (key, cutoff, tuple(np.concatenate(bounds).round(9)))
         if k not in self._hemicubes:
             axes = hemicube_axes(sp.direction)
-            self._hemicubes[k] = axes, list(spot_light_matrices([sp.position] * len(axes), axes, HEMICUBE_CUTOFF_DEG, bounds))
-            if len(self._hemicubes) > 4 * MAX_AREA_LIGHTS:  # another K or new bounds: drop the old ones
+            # each map's edges along the frame (its up the frame axis nearest +Y's, +Z's when
+            # vertical): a face's directions (direct.frag spot_map) are then the square of its 90
+            # degrees in its 92-degree map; rolled, a tilted emitter's corners lay outside it
+            ups = [max((s * b for b in axes if abs(b @ a) < 0.5 for s in (1.0, -1.0)), key=lambda u: float(u @ lu))
+                   for a, lu in zip(axes, _light_up(np.array(axes)))]
+            self._hemicubes[k] = axes, list(spot_light_matrices([sp.position] * len(axes), axes, cutoff, bounds, ups))
+            # another K or new bounds: drop the old ones (past what a frame uses, two per spot: a
+            # wide cone's RSM and shadow hemicubes; under that, 509 wide spots made theirs anew
+            # every frame, dropped each time)
+            if len(self._hemicubes) > 4 * MAX_AREA_LIGHTS + 2 * len(self.spots):
                 self._hemicubes = {k: self._hemicubes[k]}
         return self._hemicubes[k]
 

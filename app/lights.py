@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from .camera import SPOT_MAP_MAX_FOV_DEG, spot_map_fov_deg
 from .images import LUMA_709
 from .scene import DirectionalLight, Sky, envmap_directions, srgb_to_linear
 
@@ -719,7 +720,11 @@ def area_light_samples(meshes, k: int) -> list:
 
 
 HEMICUBE_CUTOFF_DEG = 45.0  # a hemicube face's map: 92 degrees wide (spot_light_matrices), as a point light's faces
-SPOT_MAP_MAX_FOV_DEG = 170.0  # one perspective map is at most this wide (spot_light_matrices: 2 cutoff + 2 degrees)
+# a wide cone's RSM faces: 90-degree maps (spot_map_fov_deg), so that the boundaries between the
+# faces' squares of directions lie on texel edges. In the 92-degree maps of its shadow they cut
+# through texels, each counted whole by the face owning its centre: the RSM's flux of a sphere round
+# an 88-degree spot 4.7% too high at rsm_size 16, 3.8% too low at 32, 0.4% too high at 64 and 128
+HEMICUBE_RSM_CUTOFF_DEG = 44.0
 
 
 def hemicube_maps(spot) -> bool:
@@ -727,7 +732,13 @@ def hemicube_maps(spot) -> bool:
     Lambertian profile reaches 90 degrees), and so does a cone wider than one map holds (cutoff
     over 84 degrees): one 170-degree map left its rim from 85 degrees out unshadowed, lit
     through walls."""
-    return spot.cosine or (not spot.face and 2 * spot.cutoff_deg + 2.0 > SPOT_MAP_MAX_FOV_DEG)
+    return spot.cosine or wide_cone(spot)
+
+
+def wide_cone(spot) -> bool:
+    """Is the spot a cone wider than one perspective map holds (cutoff over 84 degrees: 2 cutoff +
+    2 > SPOT_MAP_MAX_FOV_DEG)? Its shadow and its RSM take a hemicube of 5 maps."""
+    return not spot.cosine and not spot.face and 2 * spot.cutoff_deg + 2.0 > SPOT_MAP_MAX_FOV_DEG
 
 
 def hemicube_axes(normal) -> list[np.ndarray]:

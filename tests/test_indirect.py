@@ -608,3 +608,183 @@ shadows = true
     assert ia.mean() > 0.01
     assert abs(ib.mean() / ia.mean() - 1) < 1e-3, (ia.mean(), ib.mean())
     assert np.abs(b - a).max() < 1e-3 * a.max(), np.abs(b - a).max()
+
+
+def _cone_power(inten: float, cutoff: float, beam: float) -> float:
+    """The power (W) a spot of intensity `inten` sends into its cone: 2 pi x the integral of its
+    profile (spot_falloff: 1 inside the beam, linear in the angle to 0 at the cutoff) sin(theta)."""
+    th = (np.arange(200000) + 0.5) / 200000 * math.radians(cutoff)
+    profile = np.clip((math.radians(cutoff) - th) / math.radians(cutoff - beam), 0.0, 1.0)
+    return inten * 2 * math.pi * float(np.sum(profile * np.sin(th))) * math.radians(cutoff) / 200000
+
+
+def _spot_in_sphere(tmp_path, rho, inten, cutoff, beam):
+    """A tilted spot at the centre of a sphere of radius 3 m and albedo rho: every direction of its
+    cone meets the sphere."""
+    return write_scene(tmp_path, f"""
+    name = "inside"
+    [camera]
+    position = [0.0, 0.0, 1.0]
+    target = [0.0, 0.0, 0.0]
+    [[mesh]]
+    primitive = "sphere"
+    radius = 3.0
+    albedo = [{rho}, {rho}, {rho}]
+    [[spot]]
+    position = [0.0, 0.0, 0.0]
+    direction = [0.2, -1.0, 0.3]
+    intensity = [{inten}, {inten}, {inten}]
+    cutoff_deg = {cutoff}
+    beam_deg = {beam}
+    """)
+
+
+@pytest.mark.parametrize("cutoff, beam, tiles", [(40.0, 30.0, 1), (84.0, 75.0, 1), (89.0, 80.0, 5), (89.9, 60.0, 5)])
+def test_spot_rsm_carries_its_whole_cone_also_past_84_degrees(tmp_path, render, cutoff, beam, tiles):
+    """A spot at the centre of a sphere (every direction of its cone meets it): its RSM's flux,
+    and its VPLs', is rho x its power into the cone, for a cone too wide for one map too (over 84
+    degrees: the 5 tiles of a hemicube, each face's texels the directions nearest its axis). One
+    170-degree map gave such a cone's rim from 85 degrees out no VPLs: up to ~8.6% of its power
+    (89.9 degrees, uniform) was missing from the bounce light."""
+    rho, inten = 0.5, 4.0
+    path = _spot_in_sphere(tmp_path, rho, inten, cutoff, beam)
+    f = render(path, width=32, height=24, rsm_size=128, vpls=256)
+    rsm = f.passes["rsm"]
+    assert rsm.n_lights == tiles and f.counters["rsm_rendered"] == tiles
+    t = rsm.mirror[:tiles].reshape(-1, 12)
+    want = rho * _cone_power(inten, cutoff, beam)
+    assert np.allclose(t[:, 0:3].sum(axis=0), want, rtol=0.02), (t[:, 0:3].sum(axis=0), want)
+    assert np.allclose(f.passes["vpl"].vpls[:, 8:11].sum(axis=0), want, rtol=0.02)
+
+
+def test_a_spot_whose_cutoff_crosses_84_degrees_plans_its_rsm_tiles_again(tmp_path, render):
+    """A spot widened past 84 degrees at runtime (1 RSM tile -> the 5 of a hemicube) and back,
+    under a budget of one tile a frame: every tile renders again at once (the pool's slots
+    changed) and the RSM and the frame are those of a Frame made with that cutoff."""
+    import dataclasses
+
+    path = _spot_over_floor(tmp_path, 0.6, """
+    position = [-1.0, 0.8, 0.5]
+    direction = [0.3, -1.0, 0.2]
+    intensity = [10.0, 10.0, 10.0]
+    cutoff_deg = 60.0
+    beam_deg = 50.0
+    """)
+    f = render(path, frames=2, width=48, height=36, vpls=64, rsm_budget=1)
+    for cutoff, tiles in ((88.0, 5), (60.0, 1)):
+        f.scene.spots[0] = dataclasses.replace(f.scene.spots[0], cutoff_deg=cutoff)
+        f.render()
+        assert f.counters["rsm_rendered"] == tiles and f.passes["rsm"].n_lights == tiles
+        fresh_scene = load_scene(path)
+        fresh_scene.spots[0] = dataclasses.replace(fresh_scene.spots[0], cutoff_deg=cutoff)
+        fresh = render(fresh_scene, width=48, height=36, vpls=64, rsm_budget=1)
+        assert np.array_equal(f.passes["rsm"].mirror[:tiles], fresh.passes["rsm"].mirror[:tiles])
+        assert _same_image(f.hdr(), fresh.hdr())
+
+
+def _low_wide_spot(tmp_path, rho, inten, cutoff, beam, h):
+    """A 16 m floor of albedo rho under a downward spot h m over its centre."""
+    return write_scene(tmp_path, floor_under_camera("rim", rho=rho, size=16.0) + textwrap.dedent(f"""
+    [[spot]]
+    position = [0.0, {h}, 0.0]
+    direction = [0.0, -1.0, 0.0]
+    intensity = [{inten}, {inten}, {inten}]
+    cutoff_deg = {cutoff}
+    beam_deg = {beam}
+    """))
+
+
+def test_a_wide_spots_rim_on_the_floor_has_its_flux_in_the_rsm(tmp_path, render):
+    """A spot 10 cm over a 16 m floor, its cone 89 degrees: the RSM flux of the floor's texels,
+    binned by their angle off the axis, is rho x the power the spot sends into each band of
+    angles (2 pi I x the integral of its profile sin(theta)), the rim from 85 degrees out
+    included (one 170-degree map gave it none: ~6% of the power, 1.1 to 5.7 m from the foot)."""
+    rho, inten, cutoff, beam, h = 0.5, 2.0, 89.0, 88.0, 0.1
+    path = _low_wide_spot(tmp_path, rho, inten, cutoff, beam, h)
+    f = render(path, width=32, height=24, rsm_size=256, vpls=64)
+    t = f.passes["rsm"].mirror[: f.passes["rsm"].n_lights].reshape(-1, 12)
+    t = t[t[:, 0] > 0]
+    d = t[:, 8:11] - [0.0, h, 0.0]
+    theta = np.degrees(np.arccos(-d[:, 1] / np.linalg.norm(d, axis=1)))
+    for lo, hi in ((0.0, 45.0), (45.0, 70.0), (70.0, 85.0), (85.0, 89.0)):
+        th = lo + (np.arange(20000) + 0.5) / 20000 * (hi - lo)
+        profile = np.clip((cutoff - th) / (cutoff - beam), 0.0, 1.0)
+        want = rho * inten * 2 * math.pi * float(np.sum(profile * np.sin(np.radians(th)))) * math.radians(hi - lo) / 20000
+        got = t[(theta >= lo) & (theta < hi), 0].sum()
+        assert got == pytest.approx(want, rel=0.03), (lo, hi, got, want)
+
+
+def test_a_wide_spots_rim_on_the_floor_lights_a_wall(tmp_path, render):
+    """The bounce light that the floor under a low wide spot sends to a wall 3 m from its foot
+    (points 0.3 to 0.8 m up, facing the spot): the VPL sum of the frame's 4096 VPLs at those
+    points is the floor's, in numpy (the floor's flux rho I profile d omega per direction, a
+    Lambertian emitter where the direction meets the floor, cut to the floor and in front of the
+    wall), to 4% on average (measured 1.4%). The rim past 85 degrees (1.1 to 5.7 m out) had no
+    VPLs: the wall 10% darker on average, 15% at its lowest points."""
+    from conftest import vpl_sum
+
+    rho, inten, cutoff, beam, h, wall = 0.5, 2.0, 89.0, 88.0, 0.1, 3.0
+    path = _low_wide_spot(tmp_path, rho, inten, cutoff, beam, h)
+    f = render(path, width=32, height=24, rsm_size=256, vpls=4096)
+    ys, zs = np.meshgrid([0.3, 0.5, 0.8], [-1.0, 0.0, 1.0])
+    x = np.stack([np.full(ys.size, wall), ys.ravel(), zs.ravel()], axis=1)
+    n = np.tile([-1.0, 0.0, 0.0], (len(x), 1))
+    got = vpl_sum(x, n, f.passes["vpl"].vpls, f.settings.vpl_eps, f.settings.vpl_area_clamp)[:, 0]
+    th = (np.arange(3000) + 0.5) / 3000 * math.radians(cutoff)
+    ph = (np.arange(720) + 0.5) / 720 * 2 * math.pi
+    th, ph = np.meshgrid(th, ph)
+    profile = np.clip((cutoff - np.degrees(th)) / (cutoff - beam), 0.0, 1.0)
+    phi = rho * inten * profile * np.sin(th) * (math.radians(cutoff) / 3000) * (2 * math.pi / 720)
+    y = np.stack([h * np.tan(th) * np.cos(ph), np.zeros_like(th), h * np.tan(th) * np.sin(ph)], axis=-1).reshape(-1, 3)
+    phi = np.where((np.abs(y[:, 0]) < 8) & (np.abs(y[:, 2]) < 8) & (y[:, 0] < wall), phi.ravel(), 0.0)
+    want = []
+    for p in x:
+        d = p - y
+        r2 = np.sum(d * d, axis=1)
+        want.append(np.sum(phi / math.pi * d[:, 1] * np.maximum(d[:, 0], 0.0) / r2 ** 2))
+    want = np.array(want)
+    assert np.allclose(got.mean(), want.mean(), rtol=0.04) and np.allclose(got, want, rtol=0.1), (got, want)
+
+
+@pytest.mark.parametrize("rsm_size", [16, 32, 64])
+def test_a_wide_spots_rsm_flux_is_its_cones_also_in_small_maps(tmp_path, render, rsm_size):
+    """A wide cone's RSM faces are 90-degree maps, the boundaries between the faces' squares of
+    directions on texel edges: the flux of the sphere around the spot is rho x its power to 0.3%
+    also at rsm_size 16 (measured 0.1%, 0.01% at 32). With the 92-degree maps of its shadow the
+    boundaries cut through texels, each counted whole by the face owning its centre: 4.7% too
+    much at 16, 3.8% too little at 32, 0.4% too much at 64 and 128."""
+    rho, inten, cutoff, beam = 0.5, 4.0, 88.0, 60.0
+    path = _spot_in_sphere(tmp_path, rho, inten, cutoff, beam)
+    f = render(path, width=16, height=16, rsm_size=rsm_size, vpls=16)
+    rsm = f.passes["rsm"]
+    assert rsm.n_lights == 5
+    got = rsm.mirror[:5].reshape(-1, 12)[:, 0:3].sum(axis=0)
+    assert np.allclose(got, rho * _cone_power(inten, cutoff, beam), rtol=0.003), (got, rho * _cone_power(inten, cutoff, beam))
+
+
+def test_many_wide_spots_keep_their_hemicubes_from_frame_to_frame(ctx, monkeypatch):
+    """The hemicubes Frame._hemicube made (~0.3 ms of numpy each) are kept for every spot of a
+    frame, however many: with 520 wide spots (one RSM hemicube each; their shadows too with
+    spot_shadows) the next frame makes none. The cache's bound was 508, all area-light samples':
+    past it each new hemicube dropped the others, and every frame made every one again."""
+    import app.frame as frame_mod
+    from app.frame import Frame
+    from app.scene import SpotLight, load_scene
+    from app.settings import Settings
+
+    scene = load_scene("cornell")
+    scene.spots = [SpotLight(np.array([0.01 * i, 1.0, 0.0]), np.array([0.0, -1.0, 0.0]), np.ones(3), 88.0, 80.0)
+                   for i in range(520)]
+    made = []
+    axes = frame_mod.hemicube_axes
+    monkeypatch.setattr(frame_mod, "hemicube_axes", lambda n: made.append(1) or axes(n))
+    for shadows in (False, True):
+        f = Frame(ctx, scene, Settings(width=16, height=16, spot_shadows=shadows))
+        try:
+            f._lights()
+            assert len(made) == 520 * (1 + shadows)
+            made.clear()
+            f._lights()
+            assert not made
+        finally:
+            f.release()
