@@ -124,12 +124,24 @@ class Frame:
         # axis; its cutoff)
         self.rsm_tiles = [(i, -1, np.asarray(L.direction, np.float64), 0.0) for i, L in enumerate(lights)]
         self.rsm_keys, self.rsm_matrices = list(self.light_keys), list(self.light_matrices)
+        # a point light's cube faces: 90-degree RSM maps (HEMICUBE_RSM_CUTOFF_DEG), so the boundaries
+        # of the directions each face owns lie on texel edges (their shadows' 92-degree maps cut
+        # through texels: the RSM flux of a sphere round a point light 4.0% high at rsm_size 16,
+        # 3.2% low at 32, 0.35% high at 64 and 128)
+        faces = [j for j, sp in enumerate(self.spots) if sp.face]
+        face_rsm = dict(zip(faces, spot_light_matrices([self.spots[j].position for j in faces],
+                                                       [self.spots[j].direction for j in faces],
+                                                       [HEMICUBE_RSM_CUTOFF_DEG] * len(faces), bounds))) if faces else {}
         for j, sp in enumerate(self.spots):
             if wide_cone(sp):
                 axes, cube = self._hemicube(sp, self.spot_keys[j], bounds, HEMICUBE_RSM_CUTOFF_DEG)
                 self.rsm_tiles += [(len(lights) + j, face, a, HEMICUBE_RSM_CUTOFF_DEG) for face, a in enumerate(axes)]
                 self.rsm_keys += [self.spot_keys[j] + (face,) for face in range(len(axes))]
                 self.rsm_matrices += cube
+            elif j in face_rsm:
+                self.rsm_tiles.append((len(lights) + j, -1, np.asarray(sp.direction, np.float64), HEMICUBE_RSM_CUTOFF_DEG))
+                self.rsm_keys.append(self.spot_keys[j])
+                self.rsm_matrices.append(face_rsm[j])
             else:
                 self.rsm_tiles.append((len(lights) + j, -1, np.asarray(sp.direction, np.float64), sp.cutoff_deg))
                 self.rsm_keys.append(self.spot_keys[j])

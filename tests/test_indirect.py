@@ -618,9 +618,9 @@ def _cone_power(inten: float, cutoff: float, beam: float) -> float:
     return inten * 2 * math.pi * float(np.sum(profile * np.sin(th))) * math.radians(cutoff) / 200000
 
 
-def _spot_in_sphere(tmp_path, rho, inten, cutoff, beam):
-    """A tilted spot at the centre of a sphere of radius 3 m and albedo rho: every direction of its
-    cone meets the sphere."""
+def _in_sphere(tmp_path, rho, light: str):
+    """A scene of `light` (its TOML table) inside a sphere of radius 3 m and albedo rho, the camera
+    inside too."""
     return write_scene(tmp_path, f"""
     name = "inside"
     [camera]
@@ -630,13 +630,19 @@ def _spot_in_sphere(tmp_path, rho, inten, cutoff, beam):
     primitive = "sphere"
     radius = 3.0
     albedo = [{rho}, {rho}, {rho}]
-    [[spot]]
+    {light}
+    """)
+
+
+def _spot_in_sphere(tmp_path, rho, inten, cutoff, beam):
+    """A tilted spot at the centre of a sphere of radius 3 m and albedo rho: every direction of its
+    cone meets the sphere."""
+    return _in_sphere(tmp_path, rho, f"""[[spot]]
     position = [0.0, 0.0, 0.0]
     direction = [0.2, -1.0, 0.3]
     intensity = [{inten}, {inten}, {inten}]
     cutoff_deg = {cutoff}
-    beam_deg = {beam}
-    """)
+    beam_deg = {beam}""")
 
 
 @pytest.mark.parametrize("cutoff, beam, tiles", [(40.0, 30.0, 1), (84.0, 75.0, 1), (89.0, 80.0, 5), (89.9, 60.0, 5)])
@@ -788,3 +794,20 @@ def test_many_wide_spots_keep_their_hemicubes_from_frame_to_frame(ctx, monkeypat
             assert not made
         finally:
             f.release()
+
+
+@pytest.mark.parametrize("rsm_size", [16, 32, 64])
+def test_a_point_lights_rsm_flux_is_its_power_also_in_small_maps(tmp_path, render, rsm_size):
+    """A point light at the centre of a sphere of albedo rho: the flux of its 6 cube faces' RSMs is
+    rho x 4 pi I to 0.3% at every map size. The faces' RSMs are 90-degree maps (the boundaries of
+    the directions each owns on texel edges); in their shadows' 92-degree maps each texel counted
+    whole for the face owning its centre: 4.0% too much at rsm_size 16, 3.2% too little at 32."""
+    rho, inten = 0.5, 4.0
+    path = _in_sphere(tmp_path, rho, f"""[[point]]
+    position = [0.1, -0.2, 0.3]
+    intensity = [{inten}, {inten}, {inten}]""")
+    f = render(path, width=16, height=16, rsm_size=rsm_size, vpls=16)
+    rsm = f.passes["rsm"]
+    assert rsm.n_lights == 6
+    got = rsm.mirror[:6].reshape(-1, 12)[:, 0:3].sum(axis=0)
+    assert np.allclose(got, rho * 4 * np.pi * inten, rtol=0.003), (got, rho * 4 * np.pi * inten)
