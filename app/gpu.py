@@ -132,7 +132,8 @@ class GpuMesh:
 
 
 class GpuScene:
-    """All meshes of a scene on the GPU; `version` changes when the geometry does."""
+    """All meshes of a scene on the GPU; `version` changes when what the light maps see of them
+    does: the geometry, their textures' filtering (the G-buffer pass sets `anisotropy` on them)."""
 
     def __init__(self, ctx: moderngl.Context, scene: Scene):
         self.ctx = ctx

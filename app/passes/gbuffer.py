@@ -67,14 +67,17 @@ class GBufferPass(Pass):
         self.prog.set(view_proj=f.view.view_proj, view=f.view.view, camera_position=tuple(f.view.position))
 
         aniso = float(f.settings.anisotropy)
+        refiltered = False
 
         def per_mesh(prog, m):
-            # the --anisotropy setting on the mesh's own textures (the RSMs sample the same ones);
-            # an unfiltered (glTF NEAREST) mesh keeps 1
+            nonlocal refiltered
+            # the --anisotropy setting on the mesh's own textures (the RSMs and the cut-outs' shadow
+            # maps sample the same ones); an unfiltered (glTF NEAREST) mesh keeps 1
             for tex, own in ((m.texture, m.own_texture), (m.emission_texture, m.own_emission_texture),
                              (m.normal_map, m.own_normal_map)):
                 if own and not m.nearest and tex.anisotropy != aniso:
                     tex.anisotropy = aniso
+                    refiltered = True
             prog.set(albedo=m.albedo)
             if self.cutouts:
                 prog.set(alpha_cutoff=m.alpha_cutoff)
@@ -90,6 +93,8 @@ class GBufferPass(Pass):
             prog.textures(base_color=m.texture)
 
         f.gpu.draw(self.prog, per_mesh)
+        if refiltered:  # the light maps rendered with the old filtering are stale (a live change)
+            f.gpu.version += 1
         if self.glass_fbo is not None:
             self.glass_fbo.depth_mask = False  # clear the filter to 1, keep the opaque depth
             self.glass_fbo.use()

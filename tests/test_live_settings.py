@@ -1,0 +1,380 @@
+"""A setting changed on a live Frame, the way the viewer changes it, gives the frame a fresh Frame
+made with that setting gives (and A -> B -> A gives A again).
+
+Each case renders a Frame a few frames at the base settings A, changes one setting (or the sun)
+through the viewer's own code (`Viewer._apply_pending` -> `Frame.update`, `Viewer._apply_sun` ->
+`Frame.set_sun`, `Viewer.reset_sun`) and renders through `Viewer._render_settings`, then compares
+the radiance and every buffer of the frame's size with a fresh Frame at B rendered FRAMES
+frames. The buffer pool re-renders at most `rsm_budget` stale maps a frame (a never rendered
+slot always renders), so the live frame renders until a frame renders no stale map (the scene
+has 14 lights with an RSM, 15 shadow maps: 4 frames at the budget of 4 when all are stale).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from app.frame import Frame
+from app.scene import DirectionalLight, load_scene
+from app.settings import MAX_AREA_LIGHTS, Settings
+from app.shaders import ShaderLibrary
+from app.viewer import Viewer
+
+SCENE = """
+name = "live"
+[camera]
+position = [2.2, 1.6, 2.6]
+target = [0.0, 0.3, 0.0]
+up = [0.0, 1.0, 0.0]
+fov_y = 50.0
+[[mesh]]
+primitive = "plane"
+size = [4.0, 4.0]
+albedo = [0.7, 0.7, 0.7]
+texture = "checker.png"
+uv_scale = [6.0, 6.0]
+[[mesh]]
+primitive = "box"
+size = [0.5, 0.5, 0.05]
+translate = [0.6, 0.5, 1.3]
+albedo = [0.0, 0.0, 0.0]
+transmittance = [0.9, 0.6, 0.3]
+[[mesh]]
+primitive = "box"
+size = [0.8, 0.8, 0.8]
+translate = [0.0, 0.4, 0.0]
+albedo = [0.8, 0.3, 0.2]
+[[mesh]]
+primitive = "box"
+size = [0.3, 0.05, 0.3]
+translate = [-1.2, 1.2, -0.8]
+albedo = [0.5, 0.5, 0.5]
+emission = [6.0, 6.0, 5.0]
+[[mesh]]
+primitive = "sphere"
+radius = 0.35
+translate = [0.9, 0.35, 0.6]
+albedo = [0.3, 0.6, 0.8]
+[sun]
+direction = [0.4, 1.0, 0.3]
+irradiance = [3.0, 3.0, 3.0]
+[sky]
+radiance = [0.1, 0.12, 0.15]
+dome_lights = 4
+[[spot]]
+position = [1.0, 2.0, -1.0]
+direction = [-0.4, -1.0, 0.4]
+intensity = [4.0, 4.0, 4.0]
+cutoff_deg = 35.0
+[[point]]
+position = [-0.8, 0.9, 1.0]
+intensity = [1.0, 1.0, 1.0]
+"""
+
+# the same scene under an analytic sky, which Frame.set_sun makes again for each sun direction
+MODEL_SKY = SCENE.replace("""[sky]
+radiance = [0.1, 0.12, 0.15]
+""", """[sky]
+model = "preetham"
+intensity = 0.02
+""")
+assert MODEL_SKY != SCENE
+
+# buffers a setting leaves unwritten, by design: the pass that fills them does not run, and the
+# composite takes black, white or nothing in their place (Frame.indirect_texture,
+# Frame.obscurance_texture); a live frame keeps what they held, a fresh one its cleared targets
+OBSCURANCE = {"obscurance_raw", "obscurance_blur_h", "obscurance_final"}
+UNUSED = {
+    "indirect": {"e_indirect", "pixel_mode"} | OBSCURANCE,
+    "ao": OBSCURANCE,
+    "shading": {"pixel_mode"},
+    "ao_blur": {"obscurance_blur_h"},
+}
+
+BASE = Settings(width=96, height=64, shadow_size=256, rsm_size=32, vpls=64, area_lights=2, ao_samples=4)
+FRAMES = 3  # frames rendered at B (and again at A) before comparing: the pool's budget caught up
+
+# (id, settings changes) applied through the panel's path
+SETTINGS_CASES = [
+    ("direct", dict(direct=False)),
+    ("indirect", dict(indirect=False)),
+    ("ao", dict(ao=False)),
+    ("edge_aa", dict(edge_aa=False)),
+    ("light_culling", dict(light_culling=False)),
+    ("spot_shadows", dict(spot_shadows=True)),
+    ("dome_lights_more", dict(dome_lights=8)),
+    ("dome_lights_0", dict(dome_lights=0)),
+    ("area_lights_more", dict(area_lights=4)),
+    ("area_lights_0", dict(area_lights=0)),
+    ("soft_area_shadows", dict(soft_area_shadows=False)),
+    ("soft_dome_shadows", dict(soft_dome_shadows=True)),
+    ("shadow_size", dict(shadow_size=512)),
+    ("shadow_bias", dict(shadow_bias=4.0)),
+    ("vpls", dict(vpls=32)),
+    ("rsm_size_up", dict(rsm_size=64)),
+    ("rsm_size_down", dict(rsm_size=16)),
+    ("rsm_cache", dict(rsm_cache=False)),
+    ("rsm_budget", dict(rsm_budget=1)),
+    ("vpl_seed", dict(vpl_seed=7)),
+    ("vpl_eps", dict(vpl_eps=1.0)),
+    ("vpl_area_clamp", dict(vpl_area_clamp=0.0)),
+    ("gather_points", dict(gather_points=1)),
+    ("shading", dict(shading="pixel")),
+    ("tile_4", dict(tile=4)),
+    ("tile_16", dict(tile=16)),
+    ("block_sky", dict(block_sky=False)),
+    ("depth_threshold", dict(depth_threshold=0.1)),
+    ("normal_threshold", dict(normal_threshold=0.05)),
+    ("edge_threshold", dict(edge_threshold=0.5)),
+    ("block_refine", dict(block_refine=0.0)),
+    ("ao_samples", dict(ao_samples=8)),
+    ("ao_radius", dict(ao_radius=0.2)),
+    ("ao_alpha", dict(ao_alpha=1.0)),
+    ("ao_strength", dict(ao_strength=1.0)),
+    ("ao_blur", dict(ao_blur=False)),
+    ("ao_resolution", dict(ao_resolution="half")),
+    ("exposure", dict(exposure=1.5)),
+    ("tone_map", dict(tone_map="reinhard")),
+    ("anisotropy", dict(anisotropy=1)),
+    ("resize", dict(width=80, height=48)),
+]
+
+# settings that change how a frame is made, not what it shows: the others must change the
+# picture, or their case tests nothing
+SAME_PICTURE = {"light_culling", "rsm_cache", "rsm_budget", "gather_points"}
+
+# (id, sun sliders changed: the panel's azimuth / elevation / W/m^2 / size), in both scenes
+SUN_CASES = [
+    ("sun_azimuth", dict(sun_azimuth=120.0)),
+    ("sun_elevation", dict(sun_elevation=25.0)),
+    ("sun_intensity", dict(sun_intensity=6.0)),
+    ("sun_off", dict(sun_intensity=0.0)),
+    ("sun_size", dict(sun_size=2.0)),
+]
+
+
+def test_every_panel_setting_is_a_case():
+    """Each field of Settings is changed by some case (a new field gets a case, or fails here)."""
+    from dataclasses import fields
+
+    covered = {k for _, changes in SETTINGS_CASES for k in changes}
+    assert {f.name for f in fields(Settings)} == covered
+
+
+@pytest.fixture(scope="module")
+def shaders(ctx):
+    return ShaderLibrary(ctx)
+
+
+def _write_scene(path, text: str):
+    """The scene file `text` at `path`, its floor's 8x8 checker texture beside it."""
+    from PIL import Image
+
+    cells = (np.indices((64, 64)).sum(axis=0) // 8) % 2
+    Image.fromarray(np.where(cells[..., None], 220, 40).astype(np.uint8).repeat(3, axis=2)).save(path.parent / "checker.png")
+    path.write_text(text)
+    return path
+
+
+@pytest.fixture(scope="module")
+def scene_file(tmp_path_factory):
+    return _write_scene(tmp_path_factory.mktemp("live") / "live.toml", SCENE)
+
+
+@pytest.fixture(scope="module")
+def model_sky_file(tmp_path_factory):
+    return _write_scene(tmp_path_factory.mktemp("live") / "live-model.toml", MODEL_SKY)
+
+
+def _bare_viewer(frame) -> Viewer:
+    """A Viewer without a window: the attributes its settings and sun code reads."""
+    v = Viewer.__new__(Viewer)
+    v.frame, v.scene, v.pending, v.message = frame, frame.scene, {}, None
+    v.refine, v.refine_n, v._still_key, v.accum, v._good_settings = 0, 0, None, None, None
+    v._step_timer, v.replay, v.sim_time = None, None, 0.0
+    v._sun_home = frame.scene.sun
+    v._set_sun_controls(frame.scene.sun)
+    return v
+
+
+def _step(v: Viewer, n: int) -> None:
+    for _ in range(n):
+        v._render_settings(v.frame.camera)
+
+
+def _settle(v: Viewer, camera=None) -> None:
+    """FRAMES frames, then more until one renders no shadow map or RSM (the pool caught up with
+    its budget of stale maps; with the pool off every frame renders them all)."""
+    f = v.frame
+    for n in range(FRAMES + 8):
+        v._render_settings(camera or f.camera)
+        caught_up = not f.settings.rsm_cache or not (f.counters.get("shadow_rendered") or f.counters.get("rsm_rendered"))
+        if n + 1 >= FRAMES and caught_up:
+            return
+    raise AssertionError(f"the pool did not catch up in {n + 1} frames: {f.counters}")
+
+
+def _buffers(frame) -> dict:
+    """The radiance and every other texture of the frame's size (the atlases are compared by what they light)."""
+    return {name: frame.read(name) for name, tex in frame.tex.items() if tuple(tex.size) == tuple(frame.size)}
+
+
+def _with_sun(text: str, sun) -> str:
+    """Scene TOML `text` with its [sun] table replaced by `sun`."""
+    start = text.index("[sun]")
+    end = text.index("\n[", start) + 1
+    table = (f"[sun]\ndirection = {[float(x) for x in sun.direction]}\nirradiance = {[float(x) for x in sun.irradiance]}\n"
+        f"angular_diameter_deg = {float(sun.angular_diameter_deg)}\n")
+    return text[:start] + table + text[end:]
+
+
+def _fresh(ctx, shaders, scene_file, settings) -> dict:
+    scene = load_scene(scene_file)
+    f = Frame(ctx, scene, settings, shaders=shaders)
+    try:
+        for _ in range(FRAMES):
+            f.render()
+        return _buffers(f)
+    finally:
+        f.release()
+
+
+def _compare(live: dict, fresh: dict, what: str, unused=frozenset()) -> None:
+    assert set(live) == set(fresh), f"{what}: buffers {sorted(set(live) ^ set(fresh))}"
+    assert "radiance" in fresh and "display" in fresh
+    bad = []
+    for name in sorted(set(fresh) - set(unused)):
+        a, b = live[name].astype(np.float64), fresh[name].astype(np.float64)
+        if a.shape != b.shape or not np.allclose(a, b, rtol=1e-5, atol=1e-6, equal_nan=True):
+            d = np.abs(a - b).max() if a.shape == b.shape else a.shape
+            bad.append(f"{name} ({d})")
+    assert not bad, f"{what}: differ from a fresh Frame: {', '.join(bad)}"
+
+
+@pytest.fixture(scope="module")
+def fresh_a(ctx, shaders, scene_file):
+    return _fresh(ctx, shaders, scene_file, BASE)
+
+
+@pytest.mark.parametrize("case, changes", SETTINGS_CASES, ids=[i for i, _ in SETTINGS_CASES])
+def test_setting_changed_live_equals_fresh(ctx, shaders, scene_file, fresh_a, case, changes):
+    b = BASE.with_(**changes)
+    f = Frame(ctx, load_scene(scene_file), BASE, shaders=shaders)
+    try:
+        v = _bare_viewer(f)
+        _step(v, 2)
+        v.request(**changes)
+        _settle(v)
+        assert f.settings == b
+        fresh_b = _fresh(ctx, shaders, scene_file, b)
+        changed = fresh_b["radiance"].shape != fresh_a["radiance"].shape or any(
+            not np.array_equal(fresh_b[k], fresh_a[k]) for k in ("radiance", "display"))
+        assert changed == (case not in SAME_PICTURE)
+        _compare(_buffers(f), fresh_b, "A -> B", UNUSED.get(case, ()))
+        v.request(**{k: getattr(BASE, k) for k in changes})
+        _settle(v)
+        _compare(_buffers(f), fresh_a, "A -> B -> A")
+    finally:
+        f.release()
+
+
+@pytest.mark.parametrize("model_sky", [False, True], ids=["sky", "model_sky"])
+@pytest.mark.parametrize("sliders", [c for _, c in SUN_CASES], ids=[i for i, _ in SUN_CASES])
+def test_sun_changed_live_equals_fresh(ctx, shaders, scene_file, model_sky_file, fresh_a, sliders, model_sky, tmp_path):
+    path = model_sky_file if model_sky else scene_file
+    home = fresh_a if not model_sky else _fresh(ctx, shaders, path, BASE)
+    f = Frame(ctx, load_scene(path), BASE, shaders=shaders)
+    try:
+        v = _bare_viewer(f)
+        _step(v, 2)
+        for k, val in sliders.items():
+            setattr(v, k, val)
+        v._apply_sun()
+        _settle(v)
+        sun = f.scene.sun
+        assert isinstance(sun, DirectionalLight)
+        # the fresh Frame's scene file has that sun (an analytic sky is made for it as the loader makes it)
+        fresh_file = _write_scene(tmp_path / "fresh.toml", _with_sun(path.read_text(), sun))
+        fresh_b = _fresh(ctx, shaders, fresh_file, BASE)
+        assert not np.array_equal(fresh_b["radiance"], home["radiance"])
+        _compare(_buffers(f), fresh_b, "sun A -> B")
+        v.reset_sun()  # the panel's "reset sun": back to the scene's
+        _settle(v)
+        _compare(_buffers(f), home, "sun A -> B -> reset")
+    finally:
+        f.release()
+
+
+def test_buffer_view_leaves_the_frame_as_it_was(ctx, shaders, scene_file, fresh_a):
+    """The panel's buffer selection: drawing each buffer (its depth comparison turned off for the
+    view, the display scaled with bilinear filtering, a false-colour view) between frames changes
+    nothing the next frames render."""
+    from app.viewer import BufferView
+
+    f = Frame(ctx, load_scene(scene_file), BASE, shaders=shaders)
+    bv = BufferView(ctx, shaders)
+    target_tex = ctx.texture((150, 90), 4)
+    target = ctx.framebuffer([target_tex])
+    try:
+        v = _bare_viewer(f)
+        _step(v, 1)
+        for name in sorted(f.tex):
+            bv.draw(f, name, target, (150, 90), tone_map=1)
+            _step(v, 1)
+        bv.draw(f, "display", target, (150, 90), false_colour={"source": f.tex["radiance"], "scale": 683.0, "range": None})
+        _settle(v)
+        _compare(_buffers(f), fresh_a, "after the buffer view")
+    finally:
+        target.release()
+        target_tex.release()
+        bv.release()
+        f.release()
+
+
+def test_camera_moved_live_equals_fresh(ctx, shaders, scene_file):
+    """A camera the controller moved (fly, orbit, R) is handed to render(): no view-dependent state stays."""
+    import dataclasses
+
+    scene = load_scene(scene_file)
+    moved = dataclasses.replace(scene.camera, position=np.array([-2.0, 2.5, 1.0]), fov_y=40.0)
+    g = Frame(ctx, load_scene(scene_file), BASE, shaders=shaders)
+    try:
+        for _ in range(FRAMES):
+            g.render(camera=moved)
+        fresh = _buffers(g)
+    finally:
+        g.release()
+    f = Frame(ctx, scene, BASE, shaders=shaders)
+    try:
+        v = _bare_viewer(f)
+        _step(v, 2)
+        _settle(v, moved)
+        _compare(_buffers(f), fresh, "camera moved")
+    finally:
+        f.release()
+
+
+def test_refused_setting_taken_back_equals_fresh(ctx, shaders, scene_file, tmp_path):
+    """A change a pass refuses as it renders (more spot shadow maps than the atlas holds) is taken
+    back by the viewer; the frames after it are those of a fresh Frame at the settings kept, though
+    the refused frame got partway (its lights planned, its atlases sized)."""
+    points = "".join(f"[[point]]\nposition = [{-1.5 + 0.04 * i:.3f}, 1.5, -1.5]\nintensity = [0.01, 0.01, 0.01]\n"
+                     for i in range(70))
+    path = _write_scene(tmp_path / "many-points.toml", SCENE + points)
+    a = BASE.with_(spot_shadows=True)
+    f = Frame(ctx, load_scene(path), a, shaders=shaders)
+    try:
+        v = _bare_viewer(f)
+        said = []
+        v._say = lambda text, error=False: said.append((text, error))
+        _step(v, 2)
+        v.request(area_lights=MAX_AREA_LIGHTS)
+        _step(v, 1)
+        assert f.settings == a and said and said[-1][1] and "area_lights not applied" in said[-1][0]
+        _settle(v)
+        _compare(_buffers(f), _fresh(ctx, shaders, path, a), "refused, taken back")
+    finally:
+        f.release()
