@@ -230,6 +230,14 @@ class Frame:
         self._check_gl("during the frame")
         self.frame_index += 1
 
+    @property
+    def stale_maps(self) -> int:
+        """Light maps (shadow maps, RSMs) the last render() used stale: changed, but over the
+        buffer pool's per-frame budget (`rsm_budget`), re-rendered in the next frames. While it is
+        above 0 the frame is not yet that of a fresh Frame with the same lights and settings."""
+        shadow, rsm = self.passes["shadow"], self.passes["rsm"]
+        return shadow.dir.pool.stale + shadow.spot.pool.stale + rsm.pool.stale
+
     def _check_gl(self, when: str) -> None:
         """glGetError, said once a Frame (the viewer renders it on and on) as a GLErrorWarning."""
         self._gl_error_said = say_gl_error(self.ctx, when, self._gl_error_said)

@@ -24,11 +24,13 @@ class SlotPool:
         self.slots: list[Slot] = []
         self.frame = 0
         self.rendered_last: list[int] = []
+        self.stale = 0  # dirty slots the last plan() left for later frames (over the budget)
 
     def plan(self, keys: list, geometry_version: int, budget: int | None, cache: bool = True) -> list[int]:
         """Indices of the slots to render this frame for lights with these keys."""
         if len(keys) != len(self.slots):
             self.slots = [Slot() for _ in keys]
+        self.stale = 0
         if not cache:
             todo = list(range(len(keys)))
         else:
@@ -37,6 +39,7 @@ class SlotPool:
                      if s.frame >= 0 and (s.key != keys[i] or s.geometry != geometry_version)]
             dirty.sort(key=lambda i: self.slots[i].frame)
             if budget is not None:
+                self.stale = max(len(dirty) - budget, 0)
                 dirty = dirty[:budget]
             todo = sorted(empty + dirty)
         return todo

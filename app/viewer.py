@@ -1438,6 +1438,12 @@ class Viewer:
             self.frame.render(camera=cam, time_s=self.sim_time)
         finally:
             set_sample(self.frame, 0, turn_dome=False)
+        if key is not None and self.frame.stale_maps:
+            # the buffer pool is still re-rendering changed light maps (its budget a frame): this
+            # frame is not yet the view's, and the mean starts after it (the samples of a light
+            # or setting just changed stayed in it for good, unlike a fresh view's)
+            self.refine_n = 0
+            return
         self.refine_n += 1
         if self.refine_n > 1:  # (a moving view costs nothing more)
             with self._timed("refine"):

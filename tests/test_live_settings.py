@@ -58,6 +58,10 @@ primitive = "sphere"
 radius = 0.35
 translate = [0.9, 0.35, 0.6]
 albedo = [0.3, 0.6, 0.8]
+[[mesh]]
+file = "cutout.glb"
+rotate_deg = [70.0, 0.0, 0.0]
+translate = [-0.9, 0.7, 0.5]
 [sun]
 direction = [0.4, 1.0, 0.3]
 irradiance = [3.0, 3.0, 3.0]
@@ -170,11 +174,23 @@ def shaders(ctx):
 
 
 def _write_scene(path, text: str):
-    """The scene file `text` at `path`, its floor's 8x8 checker texture beside it."""
+    """The scene file `text` at `path`, beside it its floor's 8x8 checker texture and a 0.8 m
+    cut-out quad (alpha-tested checker holes) with a bumpy normal map."""
     from PIL import Image
+    from trimesh.visual.material import PBRMaterial
+
+    from conftest import quad_glb
 
     cells = (np.indices((64, 64)).sum(axis=0) // 8) % 2
     Image.fromarray(np.where(cells[..., None], 220, 40).astype(np.uint8).repeat(3, axis=2)).save(path.parent / "checker.png")
+    y, x = np.indices((32, 32)) / 32.0 * 2 * math.pi * 3
+    n = np.stack([0.4 * np.sin(x), 0.4 * np.cos(y), np.ones_like(x)], axis=-1)
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    rgba = np.full((32, 32, 4), 180, np.uint8)
+    rgba[..., 3] = np.where(((np.indices((32, 32)) // 8).sum(axis=0) % 2) == 0, 255, 0)
+    mat = PBRMaterial(baseColorTexture=Image.fromarray(rgba, "RGBA"), alphaMode="MASK", alphaCutoff=0.5,
+                      normalTexture=Image.fromarray(np.round((n * 0.5 + 0.5) * 255).astype(np.uint8)))
+    quad_glb(path.parent / "cutout.glb", 0.4, mat, uv_scale=2.0)
     path.write_text(text)
     return path
 
@@ -279,6 +295,15 @@ def test_setting_changed_live_equals_fresh(ctx, shaders, scene_file, fresh_a, ca
         _compare(_buffers(f), fresh_a, "A -> B -> A")
     finally:
         f.release()
+    g = Frame(ctx, load_scene(scene_file), b, shaders=shaders)  # and a Frame made at B, changed to A
+    try:
+        v = _bare_viewer(g)
+        _step(v, 2)
+        v.request(**{k: getattr(BASE, k) for k in changes})
+        _settle(v)
+        _compare(_buffers(g), fresh_a, "B -> A")
+    finally:
+        g.release()
 
 
 @pytest.mark.parametrize("model_sky", [False, True], ids=["sky", "model_sky"])
@@ -309,9 +334,10 @@ def test_sun_changed_live_equals_fresh(ctx, shaders, scene_file, model_sky_file,
 
 
 def test_buffer_view_leaves_the_frame_as_it_was(ctx, shaders, scene_file, fresh_a):
-    """The panel's buffer selection: drawing each buffer (its depth comparison turned off for the
-    view, the display scaled with bilinear filtering, a false-colour view) between frames changes
-    nothing the next frames render."""
+    """The panel's buffer selection and pixel probe: drawing each buffer (its depth comparison
+    turned off for the view, the display scaled with bilinear filtering, a false-colour view) and
+    reading a texel of it between frames changes nothing the next frames render."""
+    from app.probe import Probe
     from app.viewer import BufferView
 
     f = Frame(ctx, load_scene(scene_file), BASE, shaders=shaders)
@@ -321,8 +347,10 @@ def test_buffer_view_leaves_the_frame_as_it_was(ctx, shaders, scene_file, fresh_
     try:
         v = _bare_viewer(f)
         _step(v, 1)
+        probe = Probe(ctx)
         for name in sorted(f.tex):
             bv.draw(f, name, target, (150, 90), tone_map=1)
+            probe.read(f.tex[name], f.tex[name].size[0] // 2, f.tex[name].size[1] // 2)
             _step(v, 1)
         bv.draw(f, "display", target, (150, 90), false_colour={"source": f.tex["radiance"], "scale": 683.0, "range": None})
         _settle(v)
@@ -378,3 +406,35 @@ def test_refused_setting_taken_back_equals_fresh(ctx, shaders, scene_file, tmp_p
         _compare(_buffers(f), _fresh(ctx, shaders, path, a), "refused, taken back")
     finally:
         f.release()
+
+
+def test_refined_still_view_after_a_live_change_equals_fresh(ctx, shaders, model_sky_file, tmp_path):
+    """A still view's refined mean (`--refine`) after the sun moved under an analytic sky (the sun
+    and its 12 dome lights changed: 13 stale maps, 4 re-rendered a frame) is a fresh view's: the
+    frames the pool still re-rendered maps in are not samples of the view (they stayed in the mean)."""
+    s = BASE.with_(dome_lights=12)
+
+    def converged(v, n=6):
+        v.refine = n
+        for _ in range(n + 8):
+            v._render_settings(v.frame.camera)
+            if v.refine_n >= n:
+                return v.accum.mean()
+        raise AssertionError(f"{v.refine_n} of {n} samples")
+
+    f = Frame(ctx, load_scene(model_sky_file), s, shaders=shaders)
+    try:
+        v = _bare_viewer(f)
+        converged(v)
+        v.sun_azimuth = 120.0
+        v._apply_sun()
+        live = converged(v)
+        fresh_file = _write_scene(tmp_path / "fresh.toml", _with_sun(model_sky_file.read_text(), f.scene.sun))
+    finally:
+        f.release()
+    g = Frame(ctx, load_scene(fresh_file), s, shaders=shaders)
+    try:
+        fresh = converged(_bare_viewer(g))
+    finally:
+        g.release()
+    assert np.allclose(live, fresh, rtol=1e-5, atol=1e-6), np.abs(live - fresh).max()

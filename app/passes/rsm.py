@@ -82,6 +82,7 @@ class RsmPass(Pass):
         self.changed = False
         if not s.indirect:
             f.counters["rsm_rendered"] = 0
+            self.pool.stale = 0  # (its maps are not used)
             return
         n = self.n_lights
         if self._ensure(n):
