@@ -99,7 +99,7 @@ UNUSED = {
 }
 
 BASE = Settings(width=96, height=64, shadow_size=256, rsm_size=32, vpls=64, area_lights=2, ao_samples=4)
-FRAMES = 3  # frames rendered at B (and again at A) before comparing: the pool's budget caught up
+FRAMES = 3  # frames a fresh Frame renders; a live one renders at least as many, until the pool caught up (_settle)
 
 # (id, settings changes) applied through the panel's path
 SETTINGS_CASES = [
