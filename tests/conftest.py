@@ -29,6 +29,23 @@ def ctx():
     c.release()
 
 
+@pytest.fixture(autouse=True)
+def no_released_framebuffer_bound(request):
+    """A test of the shared context must not leave a released framebuffer bound (one drawn into,
+    then released as it was, not through app.passes.base.release_gl): moderngl binds it again
+    after making the next framebuffer, GL_INVALID_OPERATION, and the next test's Frame failed
+    with a GLErrorWarning while it was made. Fails the test that left it (and binds framebuffer 0,
+    so the tests after it are not blamed)."""
+    yield
+    if "ctx" not in request.fixturenames:
+        return
+    c = request.getfixturevalue("ctx")
+    bound = c.fbo
+    if bound is not None and type(bound.mglo).__name__ == "InvalidObject":
+        c.detect_framebuffer(0).use()
+        pytest.fail("the test left a released framebuffer bound (release it through release_gl)")
+
+
 @pytest.fixture
 def render(ctx):
     """render(scene_or_path, **settings) -> Frame (rendered once); frames are released after the test."""

@@ -2125,6 +2125,7 @@ def test_buffer_views_of_normals_albedo_and_radiance_are_their_numpy_twins(tmp_p
 
     from app import images
     from app.frame import read_texture
+    from app.passes.base import release_gl
     from app.settings import TONE_MAPS
     from app.viewer import BufferView, view_spec
     from conftest import PLANE_AND_BOX, camera_toml, write_scene
@@ -2163,7 +2164,7 @@ def test_buffer_views_of_normals_albedo_and_radiance_are_their_numpy_twins(tmp_p
             view.draw(f, "rsm_position", fbo2, tex.size)
             got = read_texture(out2)[..., :3].astype(np.int32)
         finally:
-            fbo2.release()
+            release_gl(ctx, fbo2)  # (bound: the view was drawn into it)
             out2.release()
         p = read_texture(tex)
         g = np.clip((p[..., :3] - np.array(lo[:3])) / np.maximum(np.array(hi[:3]) - np.array(lo[:3]), 1e-20), 0, 1)
@@ -2180,5 +2181,6 @@ def test_buffer_views_of_normals_albedo_and_radiance_are_their_numpy_twins(tmp_p
         want = np.repeat(np.repeat(np.arange(48).reshape(6, 8)[::-1], 8, axis=0), 8, axis=1) * 255.0 / 47
         assert np.abs(got - want).max() <= 1
     finally:
-        fbo.release()
+        release_gl(ctx, fbo)
         out.release()
+        view.release()
