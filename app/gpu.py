@@ -132,8 +132,9 @@ class GpuMesh:
 
 
 class GpuScene:
-    """All meshes of a scene on the GPU; `version` changes when what the light maps see of them
-    does: the geometry, their textures' filtering (the G-buffer pass sets `anisotropy` on them)."""
+    """All meshes of a scene on the GPU; `version` changes when the geometry does, `filtering`
+    when their textures' filtering does (the G-buffer pass sets `anisotropy` on them),
+    `cutout_filtering` when that of an alpha-tested mesh's base colour does."""
 
     def __init__(self, ctx: moderngl.Context, scene: Scene):
         self.ctx = ctx
@@ -143,11 +144,25 @@ class GpuScene:
         self.meshes = [GpuMesh(ctx, m, self.white, self.flat) for m in scene.meshes]
         self.bounds = scene.bounds
         self.version = 0
+        self.filtering = 0
+        self.cutout_filtering = 0
         self.has_glass = any(m.transmittance is not None for m in self.meshes)
         self.has_cutouts = any(m.alpha_cutoff > 0 and m.transmittance is None for m in self.meshes)
         self.has_emission = any(any(m.emission) and m.transmittance is None for m in self.meshes)
         self.has_normal_maps = any(m.own_normal_map and m.transmittance is None for m in self.meshes)
         self.has_occlusion = any(m.own_occlusion for m in self.meshes)
+
+    @property
+    def rsm_version(self) -> tuple:
+        """What the RSMs see of the meshes besides the lights: the geometry and every texture's
+        filtering (they sample the base colours and normal maps)."""
+        return self.version, self.filtering
+
+    @property
+    def shadow_version(self) -> tuple:
+        """What the shadow maps see: the geometry and the cut-outs' filtering (their alpha test
+        samples the base colour; the other meshes' depths take no texture)."""
+        return self.version, self.cutout_filtering
 
     def draw(self, program, per_mesh=None, glass: bool = False, cutouts: bool | None = None) -> None:
         """Draw the opaque meshes (glass: the glass ones instead) with `program`; cutouts: only

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 @dataclass
 class Slot:
     key: object = None
-    geometry: int = -1
+    geometry: object = -1  # the version of what it saw of the meshes (GpuScene.rsm_version, shadow_version)
     frame: int = -1  # frame number it was rendered in; -1 never
     payload: object = None  # what the renderer stored with it (e.g. the light matrix used)
 
@@ -26,7 +26,7 @@ class SlotPool:
         self.rendered_last: list[int] = []
         self.stale = 0  # dirty slots the last plan() left for later frames (over the budget)
 
-    def plan(self, keys: list, geometry_version: int, budget: int | None, cache: bool = True) -> list[int]:
+    def plan(self, keys: list, geometry_version, budget: int | None, cache: bool = True) -> list[int]:
         """Indices of the slots to render this frame for lights with these keys."""
         if len(keys) != len(self.slots):
             self.slots = [Slot() for _ in keys]
@@ -48,7 +48,7 @@ class SlotPool:
         """Forget every slot's content (its storage was reallocated)."""
         self.slots = [Slot() for _ in self.slots]
 
-    def mark(self, index: int, key, geometry_version: int, payload=None) -> None:
+    def mark(self, index: int, key, geometry_version, payload=None) -> None:
         s = self.slots[index]
         s.key, s.geometry, s.frame, s.payload = key, geometry_version, self.frame, payload
 

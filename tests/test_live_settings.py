@@ -438,3 +438,31 @@ def test_refined_still_view_after_a_live_change_equals_fresh(ctx, shaders, model
     finally:
         g.release()
     assert np.allclose(live, fresh, rtol=1e-5, atol=1e-6), np.abs(live - fresh).max()
+
+
+def test_anisotropy_changed_live_re_renders_the_rsms_and_only_cut_out_shadow_maps(ctx, shaders, tmp_path):
+    """The texture filtering changed live re-renders every RSM (they sample the base colours);
+    the shadow maps sample a texture only in a cut-out's alpha test: without cut-outs none is
+    re-rendered (they all were: at the default settings this scene's 85 shadow maps took 22
+    frames at 4 a frame before the still view refined, its 28 RSMs 7), and the frame is still a
+    fresh one's."""
+    start = SCENE.index('[[mesh]]\nfile = "cutout.glb"')
+    path = _write_scene(tmp_path / "no-cutout.toml", SCENE[:start] + SCENE[SCENE.index("[sun]"):])
+    f = Frame(ctx, load_scene(path), BASE, shaders=shaders)
+    try:
+        assert not f.gpu.has_cutouts
+        v = _bare_viewer(f)
+        _step(v, 2)
+        n_rsm = len(f.light_keys) + len(f.spot_keys)
+        assert len(f.shadow_keys) + len(f.spot_shadow_keys) > n_rsm > BASE.rsm_budget
+        v.request(anisotropy=1)
+        rendered = []
+        for _ in range(-(-n_rsm // BASE.rsm_budget)):
+            _step(v, 1)
+            rendered.append((f.counters["shadow_rendered"], f.counters["rsm_rendered"]))
+        assert f.stale_maps == 0, (f.stale_maps, rendered)
+        assert all(shadow == 0 for shadow, _ in rendered) and sum(r for _, r in rendered) == n_rsm, rendered
+        _settle(v)
+        _compare(_buffers(f), _fresh(ctx, shaders, path, BASE.with_(anisotropy=1)), "anisotropy, no cut-outs")
+    finally:
+        f.release()

@@ -67,10 +67,10 @@ class GBufferPass(Pass):
         self.prog.set(view_proj=f.view.view_proj, view=f.view.view, camera_position=tuple(f.view.position))
 
         aniso = float(f.settings.anisotropy)
-        refiltered = False
+        refiltered = cutout_refiltered = False
 
         def per_mesh(prog, m):
-            nonlocal refiltered
+            nonlocal refiltered, cutout_refiltered
             # the --anisotropy setting on the mesh's own textures (the RSMs and the cut-outs' shadow
             # maps sample the same ones); an unfiltered (glTF NEAREST) mesh keeps 1
             for tex, own in ((m.texture, m.own_texture), (m.emission_texture, m.own_emission_texture),
@@ -78,6 +78,7 @@ class GBufferPass(Pass):
                 if own and not m.nearest and tex.anisotropy != aniso:
                     tex.anisotropy = aniso
                     refiltered = True
+                    cutout_refiltered |= tex is m.texture and m.alpha_cutoff > 0
             prog.set(albedo=m.albedo)
             if self.cutouts:
                 prog.set(alpha_cutoff=m.alpha_cutoff)
@@ -93,8 +94,10 @@ class GBufferPass(Pass):
             prog.textures(base_color=m.texture)
 
         f.gpu.draw(self.prog, per_mesh)
-        if refiltered:  # the light maps rendered with the old filtering are stale (a live change)
-            f.gpu.version += 1
+        # the light maps rendered with the old filtering are stale (a live change): every RSM,
+        # the shadow maps only where a cut-out's alpha test sampled it
+        f.gpu.filtering += refiltered
+        f.gpu.cutout_filtering += cutout_refiltered
         if self.glass_fbo is not None:
             self.glass_fbo.depth_mask = False  # clear the filter to 1, keep the opaque depth
             self.glass_fbo.use()

@@ -88,7 +88,7 @@ class RsmPass(Pass):
         if self._ensure(n):
             self.pool.invalidate()
         keys = f.light_keys + f.spot_keys
-        todo = self.pool.plan(keys, f.gpu.version, s.rsm_budget, s.rsm_cache)
+        todo = self.pool.plan(keys, f.gpu.rsm_version, s.rsm_budget, s.rsm_cache)
         f.counters["rsm_rendered"] = len(todo)
         self.pool.end_frame(todo)
         if not todo:
@@ -137,7 +137,7 @@ class RsmPass(Pass):
                 draw_glass(f, self.glass_prog, self.glass_fbo,
                            f.light_matrices[i] if i < n_dir else f.spot_matrices[i - n_dir])
                 self.fbo.use()
-            self.pool.mark(i, keys[i], f.gpu.version)
+            self.pool.mark(i, keys[i], f.gpu.rsm_version)
         self.fbo.scissor = None
         if self.glass_fbo is not None:
             self.glass_fbo.scissor = None

@@ -220,11 +220,11 @@ class ShadowPass(Pass):
                                   (self.spot, f.spot_shadow_keys, f.spot_shadow_matrices)):
             atlas.ensure(len(keys), s.shadow_size, f.tex)
             # one budget for both atlases: what the directional maps used is gone for the spots'
-            todo = atlas.pool.plan(keys, f.gpu.version, budget, s.rsm_cache)
+            todo = atlas.pool.plan(keys, f.gpu.shadow_version, budget, s.rsm_cache)
             budget = max(budget - sum(1 for i in todo if atlas.pool.slots[i].frame >= 0), 0)
             f.counters["shadow_rendered"] += len(todo)
             for i in todo:
-                atlas.pool.mark(i, keys[i], f.gpu.version, mats[i])
+                atlas.pool.mark(i, keys[i], f.gpu.shadow_version, mats[i])
             atlas.pool.end_frame(todo)
             if todo:
                 self._render(atlas, todo, mats)
