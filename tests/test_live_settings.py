@@ -466,3 +466,31 @@ def test_anisotropy_changed_live_re_renders_the_rsms_and_only_cut_out_shadow_map
         _compare(_buffers(f), _fresh(ctx, shaders, path, BASE.with_(anisotropy=1)), "anisotropy, no cut-outs")
     finally:
         f.release()
+
+
+def test_anisotropy_over_the_devices_limit_leaves_the_light_maps_cached(ctx, shaders, scene_file, monkeypatch):
+    """A device whose most anisotropy is under the setting (the default 8 where GL allows 4)
+    clamps what a texture takes (moderngl: to ctx.max_anisotropy): the G-buffer pass, which
+    compared the setting with the texture's value, set it again every frame and took each for a
+    change of filtering. Every RSM and cut-out shadow map was stale every frame, 4 re-rendered a
+    frame for good, and a still view never refined."""
+    import moderngl
+
+    most = 4.0
+    prop = moderngl.Texture.anisotropy
+    monkeypatch.setattr(moderngl.Texture, "anisotropy",
+                        property(prop.fget, lambda tex, value: prop.fset(tex, min(value, most))))
+    f = Frame(ctx, load_scene(scene_file), BASE, shaders=shaders)
+    try:
+        v = _bare_viewer(f)
+        v.refine = 4
+        _step(v, 2)
+        assert f.gpu.meshes[0].texture.anisotropy == most
+        rendered = []
+        for _ in range(6):
+            _step(v, 1)
+            rendered.append((f.counters["shadow_rendered"], f.counters["rsm_rendered"], f.stale_maps))
+        assert rendered == [(0, 0, 0)] * 6, rendered
+        assert v.refine_n == 4
+    finally:
+        f.release()

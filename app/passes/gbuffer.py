@@ -72,13 +72,16 @@ class GBufferPass(Pass):
         def per_mesh(prog, m):
             nonlocal refiltered, cutout_refiltered
             # the --anisotropy setting on the mesh's own textures (the RSMs and the cut-outs' shadow
-            # maps sample the same ones); an unfiltered (glTF NEAREST) mesh keeps 1
+            # maps sample the same ones); an unfiltered (glTF NEAREST) mesh keeps 1. A change is
+            # what the texture took: moderngl clamps it to the device's most
             for tex, own in ((m.texture, m.own_texture), (m.emission_texture, m.own_emission_texture),
                              (m.normal_map, m.own_normal_map)):
                 if own and not m.nearest and tex.anisotropy != aniso:
+                    was = tex.anisotropy
                     tex.anisotropy = aniso
-                    refiltered = True
-                    cutout_refiltered |= tex is m.texture and m.alpha_cutoff > 0
+                    if tex.anisotropy != was:
+                        refiltered = True
+                        cutout_refiltered |= tex is m.texture and m.alpha_cutoff > 0
             prog.set(albedo=m.albedo)
             if self.cutouts:
                 prog.set(alpha_cutoff=m.alpha_cutoff)
