@@ -67,14 +67,21 @@ class GBufferPass(Pass):
         self.prog.set(view_proj=f.view.view_proj, view=f.view.view, camera_position=tuple(f.view.position))
 
         aniso = float(f.settings.anisotropy)
+        refiltered = cutout_refiltered = False
 
         def per_mesh(prog, m):
-            # the --anisotropy setting on the mesh's own textures (the RSMs sample the same ones);
-            # an unfiltered (glTF NEAREST) mesh keeps 1
+            nonlocal refiltered, cutout_refiltered
+            # the --anisotropy setting on the mesh's own textures (the RSMs and the cut-outs' shadow
+            # maps sample the same ones); an unfiltered (glTF NEAREST) mesh keeps 1. A change is
+            # what the texture took: moderngl clamps it to the device's most
             for tex, own in ((m.texture, m.own_texture), (m.emission_texture, m.own_emission_texture),
                              (m.normal_map, m.own_normal_map)):
                 if own and not m.nearest and tex.anisotropy != aniso:
+                    was = tex.anisotropy
                     tex.anisotropy = aniso
+                    if tex.anisotropy != was:
+                        refiltered = True
+                        cutout_refiltered |= tex is m.texture and m.alpha_cutoff > 0
             prog.set(albedo=m.albedo)
             if self.cutouts:
                 prog.set(alpha_cutoff=m.alpha_cutoff)
@@ -90,6 +97,10 @@ class GBufferPass(Pass):
             prog.textures(base_color=m.texture)
 
         f.gpu.draw(self.prog, per_mesh)
+        # the light maps rendered with the old filtering are stale (a live change): every RSM,
+        # the shadow maps only where a cut-out's alpha test sampled it
+        f.gpu.filtering += refiltered
+        f.gpu.cutout_filtering += cutout_refiltered
         if self.glass_fbo is not None:
             self.glass_fbo.depth_mask = False  # clear the filter to 1, keep the opaque depth
             self.glass_fbo.use()

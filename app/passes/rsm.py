@@ -87,12 +87,13 @@ class RsmPass(Pass):
         self.changed = False
         if not s.indirect:
             f.counters["rsm_rendered"] = 0
+            self.pool.stale = 0  # (its maps are not used)
             return
         n = self.n_lights
         if self._ensure(n):
             self.pool.invalidate()
         keys = f.rsm_keys
-        todo = self.pool.plan(keys, f.gpu.version, s.rsm_budget, s.rsm_cache)
+        todo = self.pool.plan(keys, f.gpu.rsm_version, s.rsm_budget, s.rsm_cache)
         f.counters["rsm_rendered"] = len(todo)
         self.pool.end_frame(todo)
         if not todo:
@@ -144,7 +145,7 @@ class RsmPass(Pass):
                 self.glass_fbo.viewport = self.glass_fbo.scissor = rect
                 draw_glass(f, self.glass_prog, self.glass_fbo, f.rsm_matrices[i])
                 self.fbo.use()
-            self.pool.mark(i, keys[i], f.gpu.version)
+            self.pool.mark(i, keys[i], f.gpu.rsm_version)
         self.fbo.scissor = None
         if self.glass_fbo is not None:
             self.glass_fbo.scissor = None
