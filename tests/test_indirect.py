@@ -811,3 +811,17 @@ def test_a_point_lights_rsm_flux_is_its_power_also_in_small_maps(tmp_path, rende
     assert rsm.n_lights == 6
     got = rsm.mirror[:6].reshape(-1, 12)[:, 0:3].sum(axis=0)
     assert np.allclose(got, rho * 4 * np.pi * inten, rtol=0.003), (got, rho * 4 * np.pi * inten)
+
+
+def test_the_rsm_atlas_is_at_most_8192_texels_a_side():
+    """The RSM atlas (3 RGBA32F targets and their CPU mirror, ~104 bytes a texel) is at most 8192
+    texels a side, as the shadow atlas is: 1024 tiles of 512 took GL's 16384 (~28 GB with the
+    mirror); now their tiles are 256. Below the cap each tile keeps its size."""
+    from app.passes.rsm import rsm_layout
+
+    assert rsm_layout(100, 512) == (10, 10, 512)
+    assert rsm_layout(4096, 128) == (64, 64, 128)
+    for n, size in ((1024, 512), (300, 512), (5000, 128), (1, 1024)):
+        cols, rows, tile = rsm_layout(n, size)
+        assert cols * rows >= n and max(cols, rows) * tile <= 8192 and tile <= size
+    assert rsm_layout(1024, 512) == (32, 32, 256)

@@ -24,6 +24,18 @@ from .shadow import atlas_layout
 from .vpl import luminance_cdf
 
 
+RSM_ATLAS_MAX = 8192  # texels a side of the RSM atlas, as the shadow atlas's: many tiles get smaller ones
+
+
+def rsm_layout(n: int, rsm_size: int) -> tuple[int, int, int]:
+    """(columns, rows, tile size) of the RSM atlas for n tiles of rsm_size texels, at most
+    RSM_ATLAS_MAX a side: its 3 RGBA32F targets and their CPU mirror are 96 bytes a texel (and the
+    selection's sums 8 more), so 8192 a side is ~7 GB at most; at 16384 (GL's limit, before) it
+    was ~28 GB for 1024 tiles of 512 (150 spots over 84 degrees, 5 tiles each, and 256 dome
+    lights), more than a 24 GB machine has; the default 128 keeps its size up to 4096 tiles."""
+    return atlas_layout(n, rsm_size, RSM_ATLAS_MAX)
+
+
 class RsmPass(Pass):
     name = "rsm"
     inputs = {}
@@ -51,7 +63,7 @@ class RsmPass(Pass):
         self.changed = False  # any tile re-rendered this frame
 
     def _ensure(self, n: int) -> bool:
-        layout = atlas_layout(n, self.frame.settings.rsm_size, 16384)
+        layout = rsm_layout(n, self.frame.settings.rsm_size)
         if layout == self.layout:
             return False
         self._free()
