@@ -324,11 +324,17 @@ def read_pfm(path) -> np.ndarray:
 def write_pfm(path, img: np.ndarray) -> None:
     """Write (H, W, 3) float radiance as a little-endian colour Portable Float Map (PF, scale -1),
     bottom row first as the format stores it; float32 values as they are (read_pfm reads them back
-    to the bit)."""
+    to the bit). (H, W) or (H, W, 1) is written as a grey one (Pf); more than 3 channels, their
+    first 3; 2 channels are refused (ValueError): PFM has no such layout."""
     img = np.asarray(img, np.float32)
-    h, w, _ = img.shape
-    header = f"PF\n{w} {h}\n-1.0\n".encode()
-    Path(path).write_bytes(header + np.ascontiguousarray(img[::-1, :, :3], "<f4").tobytes())
+    if img.ndim == 2:
+        img = img[:, :, None]
+    if img.ndim != 3 or img.shape[2] == 2 or img.shape[2] == 0:
+        raise ValueError(f"a .pfm holds 1 or 3 channels, not an image of shape {img.shape}")
+    h, w, c = img.shape
+    kind, img = ("Pf", img[:, :, :1]) if c == 1 else ("PF", img[:, :, :3])
+    header = f"{kind}\n{w} {h}\n-1.0\n".encode()
+    Path(path).write_bytes(header + np.ascontiguousarray(img[::-1], "<f4").tobytes())
 
 
 WIDE_MODES = ("I", "I;16", "I;16B", "I;16L", "I;16N", "F")  # PIL's modes of 16-bit, 32-bit and float greys

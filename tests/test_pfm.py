@@ -63,6 +63,20 @@ def test_grey_pfm_is_three_equal_channels_as_pillow_reads_it(tmp_path):
     assert np.array_equal(images.read_radiance(tmp_path / "pillow.pfm")[..., 2], grey)
 
 
+def test_one_channel_written_as_a_grey_pfm_that_pillow_reads(tmp_path):
+    """write_pfm of (H, W) or (H, W, 1) writes a grey "Pf" (it wrote a "PF" header over one
+    channel's bytes: a file a third as long as its header says); 2 channels are refused."""
+    grey = _radiance(seed=3)[..., 0]
+    for i, img in enumerate((grey, grey[..., None])):
+        images.write_pfm(tmp_path / f"g{i}.pfm", img)
+        assert (tmp_path / f"g{i}.pfm").read_bytes().startswith(b"Pf\n")
+        with Image.open(tmp_path / f"g{i}.pfm") as im:
+            assert np.array_equal(np.asarray(im), grey)
+        assert np.array_equal(images.read_radiance(tmp_path / f"g{i}.pfm")[..., 1], grey)
+    with pytest.raises(ValueError, match="1 or 3 channels"):
+        images.write_pfm(tmp_path / "two.pfm", np.zeros((2, 2, 2)))
+
+
 def test_pfm_whose_header_lines_end_in_crlf_is_read_right(tmp_path):
     """A header written in Windows text mode ("PF\\r\\n4 2\\r\\n-1\\r\\n", the pixels binary): the
     "\\n" after the scale's "\\r" is no pixel byte (the file is one byte longer than the pixels
