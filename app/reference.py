@@ -38,7 +38,7 @@ import warnings
 import numpy as np
 
 from .errors import UserError
-from .settings import IMAGE_SIZE, MAX_DOME_LIGHTS
+from .settings import IMAGE_SIZE, MAX_DOME_LIGHTS, image_size_problem
 
 VARIANT = "scalar_rgb"  # the LLVM variants abort with the system's LLVM 15
 INSTALL_HINT = "pip install -e '.[reference]'"
@@ -446,9 +446,9 @@ def run(a) -> int:
     from . import images, outputs
     from .scene import load_scene
 
-    lo, hi = IMAGE_SIZE
-    if not (lo <= a.width <= hi and lo <= a.height <= hi):
-        raise UserError(f"--width/--height: {a.width}x{a.height} is outside {lo}..{hi}")
+    why = image_size_problem(a.width, a.height)
+    if why:
+        raise UserError(f"--width/--height: {why}")
     if a.spp < 1:
         raise UserError(f"--spp: {a.spp} must be at least 1")
     if a.dome_lights is not None and not (0 <= a.dome_lights <= MAX_DOME_LIGHTS):

@@ -15,6 +15,14 @@ TILE_SIZES = (4, 8, 16)
 AO_RESOLUTIONS = ("full", "half")
 ANISOTROPY = (1, 2, 4, 8, 16)
 IMAGE_SIZE = (16, 8192)  # pixels a side (width, height): the least and the most
+
+
+def image_size_problem(width: int, height: int) -> str | None:
+    """Why width x height is no image size the renderer takes (IMAGE_SIZE a side, naming the side
+    out of it: "16x12" alone read as if 16 were wrong), or None."""
+    lo, hi = IMAGE_SIZE
+    sides = [f"the {name} {v}" for name, v in (("width", width), ("height", height)) if not lo <= v <= hi]
+    return f"{width}x{height} is outside {lo}..{hi} pixels a side ({' and '.join(sides)})" if sides else None
 MAX_DOME_LIGHTS = 256
 SHADOW_SIZES = (256, 512, 1024, 2048)  # texels a side of a light's shadow map
 RSM_SIZES = (16, 32, 64, 128, 256, 512)  # texels a side of a light's reflective shadow map
@@ -99,9 +107,9 @@ class Settings:
             v = getattr(self, f.name)
             if isinstance(v, float) and not math.isfinite(v):
                 bad(f.name, f"{v} is not a finite number")
-        lo, hi = IMAGE_SIZE
-        if not (lo <= self.width <= hi and lo <= self.height <= hi):
-            bad("width/height", f"{self.width}x{self.height} is outside {lo}..{hi}")
+        why = image_size_problem(self.width, self.height)
+        if why:
+            bad("width/height", why)
         if self.dome_lights is not None and not (0 <= self.dome_lights <= MAX_DOME_LIGHTS):
             bad("dome_lights", f"{self.dome_lights} is outside 0..{MAX_DOME_LIGHTS}")
         if self.shadow_size not in SHADOW_SIZES:

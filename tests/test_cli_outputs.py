@@ -581,3 +581,15 @@ def test_a_broken_pipe_not_on_stdout_is_not_hidden(monkeypatch, capsys):
     monkeypatch.setattr(cli, "_dispatch", dispatch)
     with pytest.raises(BrokenPipeError):
         main(["info", "cornell"])
+
+
+@pytest.mark.parametrize("command", ["capture", "reference"])
+def test_an_image_size_out_of_range_names_the_side(tmp_path, capsys, command):
+    """16x12 was refused as "16x12 is outside 16..8192", as if 16 were wrong too: the refusal
+    names the side (or sides) out of range, in capture (Settings.validate) and reference alike."""
+    out = str(tmp_path / ("o.png" if command == "capture" else "o.exr"))
+    for size, said in (((16, 12), "(the height 12)"), ((9000, 8), "(the width 9000 and the height 8)")):
+        assert main([command, "cornell", "--out", out, "--width", str(size[0]), "--height", str(size[1])]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.endswith(f"{size[0]}x{size[1]} is outside 16..8192 pixels a side {said}") and "\n" not in err, err
+    assert not list(tmp_path.iterdir())
