@@ -7,6 +7,8 @@ texel of a texture drawn letterboxed into the framebuffer (`fit_rect`, as the vi
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 # (texture, label, unit, channels shown) of the frame read at the probed pixel, in this order
@@ -81,6 +83,10 @@ class Probe:
 
 
 def format_values(v, unit: str = "") -> str:
-    """Values as the panel prints them: 4 significant digits, the unit after."""
-    text = "  ".join(f"{float(x):.4g}" for x in v)
+    """Values as the panel prints them: 4 significant digits, the unit after; lengths (unit "m")
+    down to the millimetre where that takes more (a position 2e5 m out was "2e+05")."""
+    def digits(x: float) -> int:
+        return max(4, math.floor(math.log10(abs(x))) + 4) if unit == "m" and math.isfinite(x) and x else 4
+
+    text = "  ".join(f"{float(x):.{digits(float(x))}g}" for x in v)
     return f"{text} {unit}".rstrip()

@@ -49,3 +49,6 @@ def test_probe_reads_one_texel_of_each_kind(ctx):
 def test_values_are_printed_with_their_unit():
     assert format_values([0.123456, 2.0, 1e-5], "W/m^2") == "0.1235  2  1e-05 W/m^2"
     assert format_values([0.5]) == "0.5"
+    # positions keep millimetres (far out it was "2e+05  1.5  -1.235e+05 m"); under 1 m, 4 digits
+    assert format_values([200005.297, 1.5, -123456.789], "m") == "200005.297  1.5  -123456.789 m"
+    assert format_values([0.123456, 12.3456, 0.0], "m") == "0.1235  12.346  0 m"
