@@ -138,14 +138,11 @@ class Frame:
                 self.rsm_tiles += [(len(lights) + j, face, a, HEMICUBE_RSM_CUTOFF_DEG) for face, a in enumerate(axes)]
                 self.rsm_keys += [self.spot_keys[j] + (face,) for face in range(len(axes))]
                 self.rsm_matrices += cube
-            elif j in face_rsm:
-                self.rsm_tiles.append((len(lights) + j, -1, np.asarray(sp.direction, np.float64), HEMICUBE_RSM_CUTOFF_DEG))
-                self.rsm_keys.append(self.spot_keys[j])
-                self.rsm_matrices.append(face_rsm[j])
             else:
-                self.rsm_tiles.append((len(lights) + j, -1, np.asarray(sp.direction, np.float64), sp.cutoff_deg))
+                cutoff = HEMICUBE_RSM_CUTOFF_DEG if sp.face else sp.cutoff_deg
+                self.rsm_tiles.append((len(lights) + j, -1, np.asarray(sp.direction, np.float64), cutoff))
                 self.rsm_keys.append(self.spot_keys[j])
-                self.rsm_matrices.append(self.spot_matrices[j])
+                self.rsm_matrices.append(face_rsm.get(j, self.spot_matrices[j]))
         # the shadow-mapped lights: every directional light (the shadow atlas), then the spots
         # that cast shadows (the spot atlas): one perspective map each, five for an area-light
         # sample (a hemicube: its 180 degrees in one map would give texels of over a degree)

@@ -735,6 +735,13 @@ def hemicube_maps(spot) -> bool:
     return spot.cosine or wide_cone(spot)
 
 
+def spot_kind(spot) -> int:
+    """The spot's profile and maps as the shaders take them (SpotLight.cone.w, rsm.frag spot_kind):
+    0 a cone, 1 cosine (an area light's sample, a hemicube of maps), 2 a point light's cube face,
+    3 a cone too wide for one map (a hemicube of maps)."""
+    return 1 if spot.cosine else (2 if spot.face else (3 if wide_cone(spot) else 0))
+
+
 def wide_cone(spot) -> bool:
     """Is the spot a cone wider than one perspective map holds (cutoff over 84 degrees: 2 cutoff +
     2 > SPOT_MAP_MAX_FOV_DEG)? Its shadow and its RSM take a hemicube of 5 maps."""

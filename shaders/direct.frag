@@ -205,18 +205,12 @@ vec3 spot_shadow(DirLight L, vec3 p, vec3 n, float dist, vec3 l) {
     return texture(spot_atlas, vec3(at, s.z)) * SPOT_GLASS(at);
 }
 
-// The map of spot S that holds direction d (unit, from the spot): its only one, or of an area
-// light's hemicube the face whose axis is nearest d (the axes of app/lights.py hemicube_axes:
-// n, +-t, +-b, the tangent frame made here the same way).
+// The map of spot S that holds direction d (unit, from the spot): its only one, or of a hemicube
+// (an area light's sample, a cone over 84 degrees) the face whose axis is nearest d.
 int spot_map(SpotLight S, vec3 d) {
     int first = int(S.cone.z);
     if (S.cone.w < 0.5 || (S.cone.w > 1.5 && S.cone.w < 2.5)) return first;  // (3: a cone over 84 degrees)
-    vec3 n = S.direction.xyz;
-    vec3 t = normalize(cross(n, abs(n.x) < 0.9 ? vec3(1.0, 0.0, 0.0) : vec3(0.0, 1.0, 0.0)));
-    float dn = dot(d, n), dt = dot(d, t), db = dot(d, cross(n, t));
-    if (dn >= max(abs(dt), abs(db))) return first;
-    if (abs(dt) >= abs(db)) return first + (dt >= 0.0 ? 1 : 2);
-    return first + (db >= 0.0 ? 3 : 4);
+    return first + hemicube_face(S.direction.xyz, d);
 }
 
 // Irradiance (W/m^2) at p with normal n from one spot: I * profile * cos / r^2 (x its shadow, whose

@@ -56,14 +56,7 @@ void main() {
         float c = dot(d, light_dir);
         float profile = spot_kind == 2 ? face_profile(d, light_dir)  // the direct pass's profiles
                       : (spot_kind == 1 ? max(c, 0.0) : spot_falloff(c, spot_cone.x, spot_cone.y));
-        if (spot_kind == 3) {
-            // this face's directions only: its axis the nearest of the hemicube's (the tangent
-            // frame of lights.hemicube_axes and direct.frag spot_map)
-            vec3 t = normalize(cross(light_dir, abs(light_dir.x) < 0.9 ? vec3(1.0, 0.0, 0.0) : vec3(0.0, 1.0, 0.0)));
-            float dt = dot(d, t), db = dot(d, cross(light_dir, t));
-            int face = c >= max(abs(dt), abs(db)) ? 0 : (abs(dt) >= abs(db) ? (dt >= 0.0 ? 1 : 2) : (db >= 0.0 ? 3 : 4));
-            if (face != map_face) profile = 0.0;
-        }
+        if (spot_kind == 3 && hemicube_face(light_dir, d) != map_face) profile = 0.0;  // this face's directions only
         float cm = dot(d, map_axis);  // the texel's solid angle: omega = omega_0 cos^3 off the map's axis
         phi = a * light_power * profile * texel_measure * cm * cm * cm;
         vec3 r = v_position - light_position;

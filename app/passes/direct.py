@@ -13,7 +13,7 @@ import moderngl
 import numpy as np
 
 from ..camera import spot_map_fov_deg
-from ..lights import FACE_CONE_DEG, HEMICUBE_CUTOFF_DEG, hemicube_maps
+from ..lights import FACE_CONE_DEG, HEMICUBE_CUTOFF_DEG, hemicube_maps, spot_kind
 from .base import Pass, raw_depth_sampler, upload
 from .shadow import RANGE_CELL
 
@@ -48,8 +48,7 @@ def pack_spots(spots, shadow_slots=None) -> np.ndarray:
         out[i, 12] = np.cos(np.radians(FACE_CONE_DEG if s.face else s.cutoff_deg))  # the light cull's cone
         out[i, 13] = np.cos(np.radians(s.beam_deg))
         out[i, 14] = -1.0 if shadow_slots is None else shadow_slots[i]
-        # the profile and maps: cone, cosine (hemicube), cube face, or a cone too wide for one map (hemicube)
-        out[i, 15] = 1.0 if s.cosine else (2.0 if s.face else (3.0 if hemicube_maps(s) else 0.0))
+        out[i, 15] = float(spot_kind(s))  # the profile and maps: cone, cosine, cube face, wide cone
     return out
 
 

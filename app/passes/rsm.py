@@ -17,7 +17,7 @@ import moderngl
 import numpy as np
 
 from ..camera import spot_map_fov_deg
-from ..lights import wide_cone
+from ..lights import spot_kind
 from ..pool import SlotPool
 from .base import Pass, draw_glass, release_gl
 from .shadow import atlas_layout
@@ -134,12 +134,11 @@ class RsmPass(Pass):
                 side = 2.0 * math.tan(math.radians(fov) / 2) / tile  # texel size on the plane at distance 1
                 # a wide cone's hemicube face (kind 3): the cone's profile about its axis, over the
                 # directions whose nearest hemicube axis is this map's (each direction in one face)
-                kind = 1 if sp.cosine else (2 if sp.face else (3 if wide_cone(sp) else 0))
                 self.prog.set(light_vp=f.rsm_matrices[i], light_kind=1, light_dir=tuple(sp.direction),
                               light_power=tuple(sp.intensity), light_position=tuple(sp.position),
                               map_axis=tuple(float(v) for v in axis),
                               spot_cone=(math.cos(math.radians(sp.cutoff_deg)), math.cos(math.radians(sp.beam_deg))),
-                              spot_kind=kind, map_face=max(face, 0), texel_measure=side * side)
+                              spot_kind=spot_kind(sp), map_face=max(face, 0), texel_measure=side * side)
 
             def per_mesh(prog, m):
                 prog.set(albedo=m.albedo)

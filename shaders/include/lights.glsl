@@ -34,6 +34,18 @@ float face_profile(vec3 d, vec3 axis) {
     return dot(d, axis) >= max(a.x, max(a.y, a.z)) ? 1.0 : 0.0;
 }
 
+// Which face of the hemicube about axis n holds direction d (unit): 0 the axis, 1 +t, 2 -t, 3 +b,
+// 4 -b, the one whose axis is nearest d (app/lights.py hemicube_axes: the tangent frame made here
+// the same way). The shadow lookup (direct.frag spot_map) and a wide cone's RSM faces (rsm.frag)
+// share it, so every direction is in one face's map and one face's RSM.
+int hemicube_face(vec3 n, vec3 d) {
+    vec3 t = normalize(cross(n, abs(n.x) < 0.9 ? vec3(1.0, 0.0, 0.0) : vec3(0.0, 1.0, 0.0)));
+    float dn = dot(d, n), dt = dot(d, t), db = dot(d, cross(n, t));
+    if (dn >= max(abs(dt), abs(db))) return 0;
+    if (abs(dt) >= abs(db)) return dt >= 0.0 ? 1 : 2;
+    return db >= 0.0 ? 3 : 4;
+}
+
 float spot_profile(SpotLight s, vec3 to_point) {
     vec3 d = normalize(to_point);
     float c = dot(d, s.direction.xyz);
