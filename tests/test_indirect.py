@@ -825,3 +825,16 @@ def test_the_rsm_atlas_is_at_most_8192_texels_a_side():
         cols, rows, tile = rsm_layout(n, size)
         assert cols * rows >= n and max(cols, rows) * tile <= 8192 and tile <= size
     assert rsm_layout(1024, 512) == (32, 32, 256)
+
+
+def test_the_rsm_pass_lays_its_atlas_out_by_the_cap(render, monkeypatch):
+    """The RSM pass takes its atlas from rsm_layout (the cap above): with the cap made 64 texels,
+    cornell's tiles (its sky's dome lights) shrink to fit 64 a side, and their flux stays finite."""
+    import app.passes.rsm as rsm_mod
+
+    monkeypatch.setattr(rsm_mod, "RSM_ATLAS_MAX", 64)
+    f = render("cornell", width=32, height=24, rsm_size=32, vpls=16)
+    rsm = f.passes["rsm"]
+    cols, rows, tile = rsm.layout
+    assert rsm.n_lights > 4 and cols * rows >= rsm.n_lights and max(cols, rows) * tile <= 64 and tile < 32
+    assert np.isfinite(rsm.mirror).all() and rsm.mirror[..., 0:3].sum() > 0
