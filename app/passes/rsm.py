@@ -31,7 +31,7 @@ def rsm_layout(n: int, rsm_size: int) -> tuple[int, int, int]:
     """(columns, rows, tile size) of the RSM atlas for n tiles of rsm_size texels, at most
     RSM_ATLAS_MAX a side: its 3 RGBA32F targets and their CPU mirror are 96 bytes a texel (and the
     selection's sums 8 more), so 8192 a side is ~7 GB at most; at 16384 (GL's limit, before) it
-    was ~28 GB for 1024 tiles of 512 (150 spots over 84 degrees, 5 tiles each, and 256 dome
+    would be ~28 GB (worked out, not run) for 1024 tiles of 512 (150 spots over 84 degrees, 5 tiles each, and 256 dome
     lights), more than a 24 GB machine has; the default 128 keeps its size up to 4096 tiles."""
     return atlas_layout(n, rsm_size, RSM_ATLAS_MAX)
 
