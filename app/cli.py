@@ -65,6 +65,11 @@ _positive_int = _int_at_least(1)  # sizes and counts
 _natural_int = _int_at_least(0)  # seeds, and counts that may be 0
 
 
+def _on_off(v: bool) -> str:
+    """A switch setting as its on|off flag's value."""
+    return "on" if v else "off"
+
+
 def add_render_options(p: argparse.ArgumentParser) -> None:
     """Options every rendering command shares; they fill one Settings."""
     d = Settings()
@@ -78,24 +83,25 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--shadow-size", type=_positive_int, default=d.shadow_size, metavar="N",
                    help=f"texels a side of each light's shadow map: {listed(S.SHADOW_SIZES, ' or ')} (default {d.shadow_size})")
     p.add_argument("--no-direct", action="store_true", help="leave out direct light")
-    p.add_argument("--light-culling", choices=("on", "off"), default="on", help="spot lights through per-tile light lists (off: every pixel loops over every spot)")
+    p.add_argument("--light-culling", choices=("on", "off"), default=_on_off(d.light_culling),
+                   help="spot lights through per-tile light lists (off: every pixel loops over every spot; default %(default)s)")
     p.add_argument("--no-indirect", action="store_true", help="direct light only")
     p.add_argument("--spot-shadows", action="store_true", help="shadow maps for every spot and point light (through the buffer pool)")
     p.add_argument("--area-lights", type=int, default=d.area_lights, metavar="K",
                    help=f"shadowed cosine spots sampled on the emissive surfaces (MTL Ke, glTF emissive), "
                         f"0..{S.MAX_AREA_LIGHTS} (default {d.area_lights})")
-    p.add_argument("--soft-area-shadows", choices=("on", "off"), default="on",
-                   help="area-light samples' shadows soft over the patch each stands for (off: hard, cheaper)")
-    p.add_argument("--soft-dome-shadows", choices=("on", "off"), default="on" if d.soft_dome_shadows else "off",
-                   help="each dome light's shadow soft over the cone of sky its cell stands for (off: one tap, cheaper)")
+    p.add_argument("--soft-area-shadows", choices=("on", "off"), default=_on_off(d.soft_area_shadows),
+                   help="area-light samples' shadows soft over the patch each stands for (off: hard, cheaper; default %(default)s)")
+    p.add_argument("--soft-dome-shadows", choices=("on", "off"), default=_on_off(d.soft_dome_shadows),
+                   help="each dome light's shadow soft over the cone of sky its cell stands for (off: one tap, cheaper; default %(default)s)")
     p.add_argument("--vpls", type=_positive_int, default=d.vpls, metavar="N", help=f"virtual point lights, 1..{S.MAX_VPLS} (default {d.vpls})")
     p.add_argument("--vpl-seed", type=_natural_int, default=d.vpl_seed, metavar="S",
-                   help="seed of the VPL draw (the same seed and scene give the same VPLs)")
+                   help=f"seed of the VPL draw (the same seed and scene give the same VPLs; default {d.vpl_seed})")
     p.add_argument("--rsm-size", type=_positive_int, default=d.rsm_size, metavar="N",
                    help=f"texels a side of each light's reflective shadow map, a power of two in "
                         f"{S.RSM_SIZES[0]}..{S.RSM_SIZES[-1]} (default {d.rsm_size})")
-    p.add_argument("--rsm-cache", choices=("on", "off"), default="on",
-                   help="the buffer pool: a light's maps re-rendered only when it or the geometry changes (off: every frame)")
+    p.add_argument("--rsm-cache", choices=("on", "off"), default=_on_off(d.rsm_cache),
+                   help="the buffer pool: a light's maps re-rendered only when it or the geometry changes (off: every frame; default %(default)s)")
     p.add_argument("--rsm-budget", type=_positive_int, default=d.rsm_budget, metavar="N",
                    help=f"most reflective shadow maps the pool re-renders in a frame (default {d.rsm_budget})")
     p.add_argument("--vpl-eps", type=float, default=d.vpl_eps, metavar="M",
@@ -106,14 +112,14 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
                    help="indirect light once per continuous tile and per pixel on edges (block, the default), or per pixel")
     p.add_argument("--tile", type=_positive_int, default=d.tile, metavar="T",
                    help=f"block shading's tile side in pixels: {listed(S.TILE_SIZES, ' or ')} (default {d.tile})")
-    p.add_argument("--block-sky", choices=("on", "off"), default="on",
-                   help="block mode also shades the sky's dome lights per block (off: per pixel in the direct pass)")
+    p.add_argument("--block-sky", choices=("on", "off"), default=_on_off(d.block_sky),
+                   help="block mode also shades the sky's dome lights per block (off: per pixel in the direct pass; default %(default)s)")
     p.add_argument("--no-edge-aa", action="store_true", help="leave out the edge anti-aliasing of the display image")
     p.add_argument("--no-ao", action="store_true", help="leave out ambient obscurance")
     p.add_argument("--ao-radius", type=float, default=None, metavar="M",
                    help=f"obscurance radius in metres (default: the scene's [ao] radius, else {S.DEFAULT_AO_RADIUS:g})")
     p.add_argument("--ao-resolution", choices=S.AO_RESOLUTIONS, default=d.ao_resolution,
-                   help="obscurance at full resolution, or at half (then upsampled along edges): ~1.9x cheaper, the upsampling included")
+                   help="obscurance at full resolution, or at half (then upsampled along edges): ~1.9x cheaper, the upsampling included (default %(default)s)")
     p.add_argument("--exposure", type=float, default=None, metavar="EV", help=f"EV, -{S.MAX_EV:g}..{S.MAX_EV:g} (default: automatic)")
     p.add_argument("--tone-map", choices=TONE_MAPS, default=d.tone_map,
                    help="aces (Narkowicz's fit, the default), reinhard, linear (clamp) or neutral (Khronos PBR Neutral)")
@@ -256,7 +262,7 @@ def settings_flags(s: Settings) -> tuple[list[str], list[str]]:
         if kind == "value":
             flags += [flag, f"{v:.6g}" if isinstance(v, float) else str(v)]
         elif kind == "onoff":
-            flags += [flag, "on" if v else "off"]
+            flags += [flag, _on_off(v)]
         elif (kind == "off" and not v) or (kind == "on" and v):
             flags.append(flag)
     return flags, unflagged
@@ -301,12 +307,12 @@ def build_parser() -> argparse.ArgumentParser:
                                                   "normal, position, depth, mask, edge_weight, per_pixel")
     c.add_argument("--samples", type=_positive_int, default=1, metavar="N",
                    help="average N frames with sub-pixel offsets, other VPL sets and turned dome lights "
-                        f"(anti-aliasing, less VPL noise and dome banding; N times the time), 1..{S.MAX_SAMPLES}")
+                        f"(anti-aliasing, less VPL noise and dome banding; N times the time), 1..{S.MAX_SAMPLES} (default %(default)s)")
     c.add_argument("--frames", type=_positive_int, default=None, metavar="N",
                    help="a sequence of N frames along a camera path (--camera-path, else the scene's bench path)")
     c.add_argument("--fps", type=float, default=None, help="frames per second of the sequence (default 30)")
     c.add_argument("--camera-path", metavar="F.json", help="a camera path the viewer recorded (P) for the sequence")
-    c.add_argument("--sun-spin", type=float, default=0.0, metavar="DEG_PER_S", help="turn the sun about +Y in the sequence")
+    c.add_argument("--sun-spin", type=float, default=0.0, metavar="DEG_PER_S", help="turn the sun about +Y in the sequence (default 0: still)")
     add_render_options(c)
     add_camera_options(c)
 

@@ -93,7 +93,7 @@ def add_arguments(p) -> None:
     p.add_argument("--no-watch", action="store_true",
                    help="do not reload the scene when its files change (F5 still reloads it)")
     p.add_argument("--render-scale", type=float, default=1.0, metavar="S",
-                   help=f"render at S x the window's size and scale the picture up ({RENDER_SCALE[0]}..1; "
+                   help=f"render at S x the window's size and scale the picture up ({RENDER_SCALE[0]}..1, default 1; "
                         "0.5: 2.6-2.8x the frame rate on llvmpipe, docs/viewer.md)")
 
 

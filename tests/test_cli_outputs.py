@@ -471,6 +471,36 @@ def test_settings_hold_each_bound_where_it_is_stated(field, ok, bad):
         Settings(**{field: bad}).validate()
 
 
+def test_help_states_each_default():
+    """Every option of capture, view and bench that has a default says it in its --help, an on|off
+    switch the Settings' own (the five on|off switches said none, so --soft-dome-shadows, off
+    unlike the other four, read as on; --samples, --vpl-seed, --ao-resolution, --sun-spin and
+    view's --render-scale said none either)."""
+    import argparse
+    import re
+
+    from app.cli import SETTING_FLAGS, build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    switch = {flag: field for field, (flag, kind) in SETTING_FLAGS.items() if kind == "onoff"}
+    silent, wrong = [], []
+    for name in ("capture", "view", "bench"):
+        for a in sub.choices[name]._actions:
+            if not a.option_strings or isinstance(a, (argparse._HelpAction, argparse._StoreTrueAction)):
+                continue
+            if a.default is None:
+                continue
+            text = " ".join(sub.choices[name]._get_formatter()._expand_help(a).split())
+            if "default" not in text:
+                silent.append(f"{name} {a.option_strings[-1]}")
+            flag = a.option_strings[-1]
+            if flag in switch:
+                want = "on" if getattr(Settings(), switch[flag]) else "off"
+                if a.default != want or not re.search(rf"default {want}\b", text):
+                    wrong.append(f"{name} {flag}: {a.default!r}, {text!r}")
+    assert silent == [] and wrong == []
+
+
 def test_help_states_the_limits_the_settings_hold():
     """The help's ranges and choices are the ones Settings.validate() holds the flags to (both
     made from app/settings.py's constants): each flag's stated ends are taken, one past them refused."""
