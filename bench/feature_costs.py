@@ -147,7 +147,7 @@ def dome_accuracy(a) -> None:
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("what", choices=("reload", "probe", "hdri", "soft-sun", "dome"))
     ap.add_argument("scenes", nargs="*")
     ap.add_argument("--repeat", type=int, default=None)

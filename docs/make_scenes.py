@@ -34,7 +34,7 @@ from app.settings import Settings  # noqa: E402
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("scene")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "scenes")
     ap.add_argument("--width", type=int, default=640)

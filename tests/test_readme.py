@@ -355,3 +355,22 @@ def test_scene_file_keys_in_architecture_are_the_loaders():
     """docs/architecture.md's scene file names every key app/scene.py takes and none it refuses
     ([[mesh]] name, the lights' photometric keys and their colour were missing)."""
     assert scene_key_drift((ROOT / "docs" / "architecture.md").read_text()) == []
+
+
+def test_scripts_help_says_a_whole_first_paragraph():
+    """A script's --help opens with its docstring's first paragraph whole (bench/feature_costs.py,
+    bench/refine_cost.py and docs/make_scenes.py took its first line, which stopped mid-sentence:
+    "(the numbers in docs/viewer.md,")."""
+    import ast
+
+    cut = []
+    for script in sorted([*ROOT.glob("bench/*.py"), *ROOT.glob("docs/*.py"), *ROOT.glob("tools/*.py")]):
+        source = script.read_text()
+        if "ArgumentParser(description=__doc__" not in source:
+            continue
+        call = re.search(r"ArgumentParser\(description=(__doc__\.\w+\([^)]*\)\[0\])\)", source).group(1)
+        doc = ast.get_docstring(ast.parse(source), clean=False)
+        said = " ".join(eval(call, {"__doc__": doc}).split())  # the expression the script gives argparse
+        if not said.endswith((".", ":", ")")):
+            cut.append(f"{script.relative_to(ROOT)}: {said[-60:]!r}")
+    assert cut == []

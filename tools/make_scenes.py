@@ -936,7 +936,7 @@ def check() -> bool:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--check", action="store_true", help="verify the files on disk instead of writing them")
     args = ap.parse_args(argv)
     if args.check:
