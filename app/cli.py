@@ -292,10 +292,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     c = sub.add_parser("capture", help="render headless (EGL): a frame to PNG / HDR, or a sequence")
     c.add_argument("scene", help="built-in scene name, scene .toml, or mesh file (glTF/GLB/OBJ/PLY/STL/OFF)")
-    c.add_argument("--out", required=True, help="PNG to write; with --frames N: a pattern (frames/f_%%04d.png), "
+    c.add_argument("--out", required=True, metavar="F.png", help="PNG to write; with --frames N: a pattern (frames/f_%%04d.png), "
                                                  "or a .mp4 or .gif")
-    c.add_argument("--hdr", help="write the linear radiance (W/sr/m^2): F.exr (OpenEXR, float), F.hdr (RGBE), F.pfm (Portable Float Map) or F.npy (float32 H x W x 3)")
-    c.add_argument("--buffers", help="directory for every pass's output as PNG")
+    c.add_argument("--hdr", metavar="F.exr", help="write the linear radiance (W/sr/m^2): F.exr (OpenEXR, float), F.hdr (RGBE), F.pfm (Portable Float Map) or F.npy (float32 H x W x 3)")
+    c.add_argument("--buffers", metavar="DIR", help="directory for every pass's output as PNG")
     c.add_argument("--false-colour", metavar="F.png",
                    help="a false-colour picture (log scale, with its colour bar) of the luminance (cd/m^2) or illuminance (lux)")
     c.add_argument("--false-colour-of", choices=("luminance", "illuminance"), default=None,
@@ -310,7 +310,7 @@ def build_parser() -> argparse.ArgumentParser:
                         f"(anti-aliasing, less VPL noise and dome banding; N times the time), 1..{S.MAX_SAMPLES} (default %(default)s)")
     c.add_argument("--frames", type=_positive_int, default=None, metavar="N",
                    help="a sequence of N frames along a camera path (--camera-path, else the scene's bench path)")
-    c.add_argument("--fps", type=float, default=None, help="frames per second of the sequence (default 30)")
+    c.add_argument("--fps", type=float, default=None, metavar="FPS", help="frames per second of the sequence (default 30)")
     c.add_argument("--camera-path", metavar="F.json", help="a camera path the viewer recorded (P) for the sequence")
     c.add_argument("--sun-spin", type=float, default=0.0, metavar="DEG_PER_S", help="turn the sun about +Y in the sequence (default 0: still)")
     add_render_options(c)

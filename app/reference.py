@@ -426,8 +426,8 @@ def add_arguments(p) -> None:
                      "Every spot and point light casts shadows here (the renderer's only with their `shadows = true` "
                      "or --spot-shadows: a warning says how many do not).")
     p.add_argument("scene", help="built-in scene name, scene .toml, or mesh file")
-    p.add_argument("--out", required=True, help="linear radiance to write: .exr, .hdr, .pfm or .npy (float32 H x W x 3)")
-    p.add_argument("--png", help="also write a tone-mapped PNG (auto exposure + ACES, like capture)")
+    p.add_argument("--out", required=True, metavar="F.exr", help="linear radiance to write: .exr, .hdr, .pfm or .npy (float32 H x W x 3)")
+    p.add_argument("--png", metavar="F.png", help="also write a tone-mapped PNG (auto exposure + ACES, like capture)")
     p.add_argument("--spp", type=int, default=256, metavar="N", help="samples per pixel (default 256)")
     size = "{}..{}".format(*IMAGE_SIZE)
     p.add_argument("--width", type=int, default=320, metavar="W", help=f"image width in pixels, {size} (default %(default)s)")

@@ -501,6 +501,25 @@ def test_help_states_each_default():
     assert silent == [] and wrong == []
 
 
+def test_help_names_what_each_option_takes():
+    """Every option of every command that takes a value shows what it takes (F.png, DIR, N, a
+    choice), as the README writes it, not argparse's upper-cased name (`--buffers BUFFERS`,
+    `--out OUT`, `--hdr HDR`, compare's `--json JSON`, its images `a b`)."""
+    import argparse
+
+    from app.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    bare = []
+    for name, p in sub.choices.items():
+        for a in p._actions:
+            if a.nargs == 0 or a.metavar is not None or a.choices or isinstance(a, argparse._HelpAction):
+                continue
+            if a.option_strings or len(a.dest) == 1:  # (a positional shows its name: `scene`, but `a`?)
+                bare.append(f"{name} {a.option_strings[-1] if a.option_strings else a.dest}")
+    assert bare == []
+
+
 def test_help_states_the_limits_the_settings_hold():
     """The help's ranges and choices are the ones Settings.validate() holds the flags to (both
     made from app/settings.py's constants): each flag's stated ends are taken, one past them refused."""
