@@ -15,6 +15,11 @@ from .images import LUMA_709 as LUMINANCE
 from .images import LUMENS_PER_WATT, to_photometric
 
 
+def counted(n: int, one: str, many: str | None = None) -> str:
+    """"1 mesh", "4 meshes": n and the noun in its number (many: one + "s" unless given)."""
+    return f"{n} {one if n == 1 else (many or one + 's')}"
+
+
 def _photometric(rgb) -> float:
     return float(to_photometric(rgb))
 
@@ -102,7 +107,7 @@ def text(d: dict) -> str:
              f"bounds {_vec(lo, k)} .. {_vec(hi, k)} m, {' x '.join(f'{s:.3g}' for s in d['size_m'])} m",
              f"camera at {_vec(d['camera']['position'], k)} looking at {_vec(d['camera']['target'], k)}, "
              f"fov {d['camera']['fov_y_deg']:.3g} deg",
-             f"{len(d['meshes'])} meshes, {d['triangles']} triangles"]
+             f"{counted(len(d['meshes']), 'mesh', 'meshes')}, {counted(d['triangles'], 'triangle')}"]
     rows = [("mesh", "triangles", "albedo", "texture", "normal map", "glass", "cut-out", "emission")]
     for m in d["meshes"]:
         emission = "-" if m["emission"] is None else _vec(m["emission"]) + (" x texture" if m["emission_texture"] else "") \
@@ -132,16 +137,16 @@ def text(d: dict) -> str:
         else:
             what = f"envmap {'x'.join(map(str, s['envmap']))} x {s['intensity']:g}" \
                 + (" (its sun taken out as the sun)" if s.get("sun_from_envmap") else "")
-        lines.append(f"sky {what}, {s['dome_lights']} dome lights, {'hemisphere' if s['hemisphere'] else 'sphere'}")
+        lines.append(f"sky {what}, {counted(s['dome_lights'], 'dome light')}, {'hemisphere' if s['hemisphere'] else 'sphere'}")
     for kind, items in (("spot", d["spots"]), ("point", d["points"])):
         if items:
             cd = [_photometric(x["intensity_w_sr"]) for x in items]
             span = f"{min(cd):.4g} cd" if max(cd) - min(cd) <= 1e-9 * max(cd) else f"{min(cd):.4g} .. {max(cd):.4g} cd"
-            lines.append(f"{len(items)} {kind} lights ({sum(x['shadows'] for x in items)} with shadow maps), ~{span}")
+            lines.append(f"{counted(len(items), kind + ' light')} ({sum(x['shadows'] for x in items)} with shadow maps), ~{span}")
     emitters = [m for m in d["meshes"] if "emitted_power_w" in m]
     if emitters:
         power = sum(m["emitted_power_w"] for m in emitters)
-        lines.append(f"{len(emitters)} emissive meshes (area lights), {power:.3g} W (~{power * LUMENS_PER_WATT:.4g} lm "
+        lines.append(f"{counted(len(emitters), 'emissive mesh', 'emissive meshes')} (area lights), {power:.3g} W (~{power * LUMENS_PER_WATT:.4g} lm "
                      f"at {LUMENS_PER_WATT:g} lm/W)")
     if not (d["sun"] or d["sky"] or d["spots"] or d["points"] or emitters):
         lines.append("no lights: the frame will be black")

@@ -28,6 +28,7 @@ import numpy as np
 from . import outputs
 from .errors import ShaderError, UserError, say_gl_error
 from .images import LUMA_709, LUMENS_PER_WATT, to_photometric
+from .info import counted as _counted  # (the viewer's lines said '1 meshes', '1 poses')
 from .probe import FRAME_VALUES, Probe, fit_rect, format_values, window_to_texel
 from .settings import IMAGE_SIZE
 from .viewer_input import FLY, ORBIT, CameraController, CameraPath
@@ -492,11 +493,6 @@ class Summary:
         return (f"radiance view {self.scene}: {w}x{h}{scaled}, {_counted(n, 'frame')}, mean {fps:.2f} FPS "
                 f"({1000.0 / fps:.1f} ms/frame over {span}{cpu_text}), {self.renderer}"
                 f"{'' if self.vsync else ', no vsync'}")
-
-
-def _counted(n: int, one: str, many: str | None = None) -> str:
-    """'1 mesh', '2 meshes': a count with its noun (the viewer's lines said '1 meshes', '1 poses')."""
-    return f"{n} {one if n == 1 else (many or one + 's')}"
 
 
 def _file_part(name: str) -> str:

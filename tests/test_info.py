@@ -28,7 +28,7 @@ def test_info_textured_emitter_power(tmp_path, capsys):
 
     scene = _textured_emitter_scene(tmp_path)
     assert main(["info", str(scene), "--json", str(tmp_path / "i.json")]) == 0
-    assert "1 emissive meshes" in capsys.readouterr().out
+    assert "1 emissive mesh (area lights)" in capsys.readouterr().out
     lamp = [m for m in json.loads((tmp_path / "i.json").read_text())["meshes"] if m["emission"]][0]
     assert lamp["emission_texture"] == [64, 64]
     assert lamp["emitted_power_w"] == pytest.approx(math.pi * 1.0 * LE * (0.5 + 0.5 * 0.2502), rel=2e-3)
@@ -153,3 +153,15 @@ translate = [200000.0, 0.0, 200000.0]
     assert "camera at [200005, 1.5, 200020] looking at [200005, 1.5, 200005]" in out, out
     assert main(["info", "cornell"]) == 0  # a scene at the origin as before
     assert "bounds [-0.298, -0.02, -0.3] .. [0.298, 0.569, 0.28] m" in capsys.readouterr().out
+
+
+def test_info_counts_in_the_singular_where_there_is_one(capsys):
+    """A bare mesh file is one mesh: "1 mesh, 26964 triangles" (it printed "1 meshes"; so were
+    "1 spot lights", "1 emissive meshes")."""
+    from app import ROOT
+
+    assert main(["info", str(ROOT / "scenes" / "meshes" / "building_arcade.glb")]) == 0
+    out = capsys.readouterr().out
+    assert "\n1 mesh, " in out and "1 meshes" not in out
+    assert main(["info", "cornell"]) == 0
+    assert "\n4 meshes, 132 triangles" in capsys.readouterr().out

@@ -154,7 +154,7 @@ def test_info_prints_the_lights_photometric_values(tmp_path, capsys):
                         "luminous_intensity = 150.0\n")
     assert main(["info", str(scene)]) == 0
     out = capsys.readouterr().out
-    assert "(~2000 lux at 683 lm/W), 0.53 deg across" in out and "(~300 cd/m^2)" in out and "1 spot lights (0 with shadow maps), ~150 cd" in out
+    assert "(~2000 lux at 683 lm/W), 0.53 deg across" in out and "(~300 cd/m^2)" in out and "1 spot light (0 with shadow maps), ~150 cd" in out
 
 
 TOP_DOWN_PLANE = floor_under_camera("plane", rho=0.5, size=30.0, fov=40.0)
