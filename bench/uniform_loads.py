@@ -80,11 +80,15 @@ def median_ms(ctx, fn, repeat: int) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--width", type=int, default=640)
-    ap.add_argument("--height", type=int, default=360)
+    ap.add_argument("--width", type=int, default=640, help="pixels, rounded down to whole 128-wide workgroups (at least 128)")
+    ap.add_argument("--height", type=int, default=360, help="pixels, rounded down to a multiple of 8 (at least 8)")
     ap.add_argument("--vpls", type=int, default=256)
     ap.add_argument("--repeat", type=int, default=5)
     a = ap.parse_args()
+    least = {"width": 128, "height": 8, "vpls": 1, "repeat": 1}  # (a 0-wide target ended in a GL traceback)
+    bad = [f"--{k} {getattr(a, k)} is under {v}" for k, v in least.items() if getattr(a, k) < v]
+    if bad:
+        ap.error("; ".join(bad))
     W, H, N = a.width - a.width % 128, a.height - a.height % 8, a.vpls  # whole workgroups for K <= 16
     ctx = create_context()
     rng = np.random.default_rng(1)

@@ -1312,3 +1312,16 @@ def test_the_plot_of_a_rounds_report_says_its_times_are_over_all_rounds(round_ru
         title = fig._suptitle.get_text()
         plt.close(fig)
         assert title.endswith("64x48" + words), title
+
+
+def test_uniform_loads_script_refuses_a_width_under_its_workgroup():
+    """bench/uniform_loads.py rounds the width down to whole 128-wide workgroups: --width 64 made a
+    0-wide target and ended in moderngl's 'invalid color attachment' traceback; now one line, exit 2."""
+    import os
+    import subprocess
+    import sys
+
+    run = subprocess.run([sys.executable, str(ROOT / "bench" / "uniform_loads.py"), "--width", "64"],
+                         capture_output=True, text=True, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert run.returncode == 2 and "Traceback" not in run.stderr
+    assert "--width 64 is under 128" in run.stderr.splitlines()[-1]
