@@ -48,8 +48,11 @@ def aov_layers(frame: Frame) -> dict[str, np.ndarray]:
     Units: radiance and emission W/sr/m^2, direct and indirect irradiance W/m^2, position (world)
     and depth (along the view axis, not the distance to the eye) m; normal: world space, unit,
     facing the camera; depth 0 and mask 0 where no surface was drawn (the formula holds where
-    mask is 1: elsewhere the radiance is the background, through any glass)."""
+    mask is 1: elsewhere the radiance is the background, through any glass); per_pixel 1 where
+    a pixel was shaded per pixel (every surface pixel in pixel shading), 0 interpolated, 0.5
+    interpolated with the sky per pixel, -1 no surface."""
     from .frame import read_texture
+    from .passes.block import block_mode
 
     h, w = frame.size[1], frame.size[0]
     pos = frame.read("gbuf_position")
@@ -82,6 +85,8 @@ def aov_layers(frame: Frame) -> dict[str, np.ndarray]:
     for name, tex in (("edge_weight", "edge_weight"), ("per_pixel", "pixel_mode")):
         if tex in frame.tex and frame.tex[tex].size == frame.size:
             layers[name] = frame.read(tex)[..., 0]
+    if not block_mode(frame.settings):  # every pixel shaded per pixel: the block pass left its map unwritten (0s)
+        layers["per_pixel"] = np.where(cover > 0, 1.0, -1.0)
     return {k: np.ascontiguousarray(v, np.float32) for k, v in layers.items()}
 
 

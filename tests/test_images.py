@@ -234,6 +234,24 @@ def test_aovs_are_the_buffers_the_composite_combines(tmp_path):
     assert np.all(ch["depth.Z"][mask] > 0) and np.all(ch["depth.Z"][~mask] == 0)
 
 
+@pytest.mark.parametrize("mode", [["--shading", "pixel"], ["--no-indirect"], []])
+def test_aovs_per_pixel_says_how_each_pixel_was_shaded(mode, tmp_path):
+    """The per_pixel layer: 1 shaded per pixel, 0 interpolated, 0.5 interpolated with the sky per
+    pixel, -1 no surface. In pixel shading (and without indirect light) every surface pixel is
+    shaded per pixel: it read 0, "interpolated", everywhere, the block pass's unwritten map."""
+    out = tmp_path / "aov.exr"
+    assert main(["capture", "cornell", "--out", str(tmp_path / "o.png"), "--aovs", str(out),
+                 "--width", "64", "--height", "48", "--vpls", "16", *mode]) == 0
+    ch = images.read_exr_channels(out)
+    mask, per_pixel = ch["mask.Y"] > 0, ch["per_pixel.Y"]
+    assert 0.5 < mask.mean() and np.all(per_pixel[~mask] == -1)
+    if mode:
+        assert np.all(per_pixel[mask] == 1)
+    else:  # block shading: some pixels interpolated, the edges per pixel (most, at 64x48)
+        assert set(np.unique(per_pixel[mask])) <= {0.0, 0.5, 1.0}
+        assert np.any(per_pixel[mask] == 0) and np.any(per_pixel[mask] == 1)
+
+
 def test_aovs_of_a_plane_at_a_known_distance(tmp_path):
     """A plane 6 m under a camera looking straight down (image right = +x, up = -z): every pixel's
     depth is 6 m (along the view axis: the distance to the eye is up to 6.9 m in the corners),
