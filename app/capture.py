@@ -82,6 +82,8 @@ def aov_layers(frame: Frame) -> dict[str, np.ndarray]:
             layers[name] = frame.read(tex)[..., :3]
         else:
             layers[name] = np.full((h, w, 3), none, np.float32)
+    if not (block_mode(frame.settings) or frame.settings.edge_aa):  # (no pass took the weights: made for the layer)
+        frame.passes["discontinuity"].compute()
     for name, tex in (("edge_weight", "edge_weight"), ("per_pixel", "pixel_mode")):
         if tex in frame.tex and frame.tex[tex].size == frame.size:
             layers[name] = frame.read(tex)[..., 0]

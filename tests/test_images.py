@@ -234,17 +234,19 @@ def test_aovs_are_the_buffers_the_composite_combines(tmp_path):
     assert np.all(ch["depth.Z"][mask] > 0) and np.all(ch["depth.Z"][~mask] == 0)
 
 
-@pytest.mark.parametrize("mode", [["--shading", "pixel"], ["--no-indirect"], []])
+@pytest.mark.parametrize("mode", [["--shading", "pixel"], ["--no-indirect"], ["--shading", "pixel", "--no-edge-aa"], []])
 def test_aovs_per_pixel_says_how_each_pixel_was_shaded(mode, tmp_path):
     """The per_pixel layer: 1 shaded per pixel, 0 interpolated, 0.5 interpolated with the sky per
     pixel, -1 no surface. In pixel shading (and without indirect light) every surface pixel is
-    shaded per pixel: it read 0, "interpolated", everywhere, the block pass's unwritten map."""
+    shaded per pixel: it read 0, "interpolated", everywhere, the block pass's unwritten map. The
+    edge weights are there in every mode (without edge AA in pixel mode they were all 0: not made)."""
     out = tmp_path / "aov.exr"
     assert main(["capture", "cornell", "--out", str(tmp_path / "o.png"), "--aovs", str(out),
                  "--width", "64", "--height", "48", "--vpls", "16", *mode]) == 0
     ch = images.read_exr_channels(out)
     mask, per_pixel = ch["mask.Y"] > 0, ch["per_pixel.Y"]
     assert 0.5 < mask.mean() and np.all(per_pixel[~mask] == -1)
+    assert 0.05 < np.mean(ch["edge_weight.Y"][mask] > 0) < 0.9  # cornell's walls meet, its boxes stand out
     if mode:
         assert np.all(per_pixel[mask] == 1)
     else:  # block shading: some pixels interpolated, the edges per pixel (most, at 64x48)

@@ -80,9 +80,15 @@ class DiscontinuityPass(Pass):
         self.tex = self.output_texture("edge_weight", (width, height), 1, "f4")
 
     def execute(self):
-        f, s = self.frame, self.frame.settings
+        s = self.frame.settings
         if block_mode(s) or not s.edge_aa:
             return
+        self.compute()
+
+    def compute(self):
+        """The weights of the frame's G-buffer into `edge_weight` (execute() leaves them out where
+        neither the edge AA nor block mode takes them; capture --aovs writes them all the same)."""
+        f, s = self.frame, self.frame.settings
         self.prog.set(**edge_thresholds(s))
         self.prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"])
         self.tex.bind_to_image(0, read=False, write=True)
