@@ -13,6 +13,7 @@ include/vpl_gather.glsl does); every K gives the same sum. Medians of --repeat r
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 
 import numpy as np
@@ -27,6 +28,7 @@ uniform sampler2D gp; uniform sampler2D gn; uniform int n_vpl;
 struct Vpl { vec4 position; vec4 normal; vec4 flux; };
 layout(std140, binding = 2) uniform VplBlock { Vpl vpls[%d]; };
 """
+VPL_BYTES = 48  # a Vpl of HEAD: three vec4s
 # part 1: which floats of the record are loaded (the others are constants of the same size)
 LOADS = {
     0: ("vec3(float(i) * 0.01, 1.0, 0.5)", "vec3(0.0, -1.0, 0.0)", "vec3(0.5, 0.2, float(i))", "0.01"),
@@ -82,15 +84,24 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--width", type=int, default=640, help="pixels, rounded down to whole 128-wide workgroups (at least 128)")
     ap.add_argument("--height", type=int, default=360, help="pixels, rounded down to a multiple of 8 (at least 8)")
-    ap.add_argument("--vpls", type=int, default=256)
+    ap.add_argument("--vpls", type=int, default=256, help="VPLs in the uniform block, at most what one holds (1365 in llvmpipe's 64 KiB)")
     ap.add_argument("--repeat", type=int, default=5)
     a = ap.parse_args()
+
+    def refuse(why: str) -> None:  # one line, exit 2 (argparse's error() prints the usage too)
+        print(f"{ap.prog}: error: {why}", file=sys.stderr)
+        raise SystemExit(2)
+
     least = {"width": 128, "height": 8, "vpls": 1, "repeat": 1}  # (a 0-wide target ended in a GL traceback)
     bad = [f"--{k} {getattr(a, k)} is under {v}" for k, v in least.items() if getattr(a, k) < v]
     if bad:
-        ap.error("; ".join(bad))
+        refuse("; ".join(bad))
     W, H, N = a.width - a.width % 128, a.height - a.height % 8, a.vpls  # whole workgroups for K <= 16
     ctx = create_context()
+    most = ctx.info["GL_MAX_UNIFORM_BLOCK_SIZE"] // VPL_BYTES  # (more ended in the linker's traceback)
+    if N > most:
+        refuse(f"--vpls {N} is over {most}, the VPLs a uniform block holds on this driver "
+               f"({ctx.info['GL_MAX_UNIFORM_BLOCK_SIZE']} bytes, {VPL_BYTES} a VPL)")
     rng = np.random.default_rng(1)
     ys, xs = np.mgrid[0:H, 0:W]
     pos = np.stack([xs / W * 4 - 2, np.zeros_like(xs, float), ys / H * 3, np.ones_like(xs, float)], -1).astype("f4")

@@ -1314,14 +1314,20 @@ def test_the_plot_of_a_rounds_report_says_its_times_are_over_all_rounds(round_ru
         assert title.endswith("64x48" + words), title
 
 
-def test_uniform_loads_script_refuses_a_width_under_its_workgroup():
+@pytest.mark.parametrize("args, why", [
+    (["--width", "64"], "--width 64 is under 128"),
+    (["--vpls", "100000"], "--vpls 100000 is over "),
+])
+def test_uniform_loads_script_refuses_what_it_cannot_measure_in_one_line(args, why):
     """bench/uniform_loads.py rounds the width down to whole 128-wide workgroups: --width 64 made a
-    0-wide target and ended in moderngl's 'invalid color attachment' traceback; now one line, exit 2."""
+    0-wide target and ended in moderngl's 'invalid color attachment' traceback; more VPLs than a
+    uniform block holds (65536 bytes, 1365 VPLs on llvmpipe) in the linker's. Now one line (not
+    argparse's usage too), exit 2."""
     import os
     import subprocess
     import sys
 
-    run = subprocess.run([sys.executable, str(ROOT / "bench" / "uniform_loads.py"), "--width", "64"],
+    run = subprocess.run([sys.executable, str(ROOT / "bench" / "uniform_loads.py"), *args],
                          capture_output=True, text=True, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
-    assert run.returncode == 2 and "Traceback" not in run.stderr
-    assert "--width 64 is under 128" in run.stderr.splitlines()[-1]
+    assert run.returncode == 2 and run.stdout == "", run.stdout
+    assert run.stderr.count("\n") == 1 and run.stderr.startswith(f"uniform_loads.py: error: {why}"), run.stderr
