@@ -374,3 +374,16 @@ def test_scripts_help_says_a_whole_first_paragraph():
         if not said.endswith((".", ":", ")")):
             cut.append(f"{script.relative_to(ROOT)}: {said[-60:]!r}")
     assert cut == []
+
+
+def test_targets_run_time_is_the_last_runs():
+    """docs/benchmarks.md and bench/targets.py's docstring give the run time of bench/targets.py's
+    last run, the one docs/targets.md records (the page said 2.5-10 minutes, then '1 min 46 s to
+    1 min 53 s in the runs docs/targets.md recorded', though the run at 9bac021 took 2.5; the
+    script's docstring still said 2.5 minutes)."""
+    last = re.search(r"`[0-9a-f]{7}`, (\d+ min \d+ s)\)", (ROOT / "docs" / "targets.md").read_text()).group(1)
+    said = {}
+    for page in ("docs/benchmarks.md", "bench/targets.py"):
+        m = re.search(r"its last run took (\d+ min \d+ s)", " ".join((ROOT / page).read_text().split()))
+        said[page] = m and m.group(1)
+    assert said == {page: last for page in said}
