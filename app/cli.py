@@ -109,7 +109,7 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--gather-points", type=_positive_int, default=None, metavar="N",
                    help=f"points per gather invocation, 1..{S.MAX_GATHER_POINTS} (default: 8 on llvmpipe, 1 on a GPU)")
     p.add_argument("--shading", choices=S.SHADING_MODES, default=d.shading,
-                   help="indirect light once per continuous tile and per pixel on edges (block, the default), or per pixel")
+                   help="block: indirect light once per continuous tile and per pixel on edges; pixel: per pixel (default %(default)s)")
     p.add_argument("--tile", type=_positive_int, default=d.tile, metavar="T",
                    help=f"block shading's tile side in pixels: {listed(S.TILE_SIZES, ' or ')} (default {d.tile})")
     p.add_argument("--block-sky", choices=("on", "off"), default=_on_off(d.block_sky),
@@ -122,7 +122,7 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
                    help="obscurance at full resolution, or at half (then upsampled along edges): ~1.9x cheaper, the upsampling included (default %(default)s)")
     p.add_argument("--exposure", type=float, default=None, metavar="EV", help=f"EV, -{S.MAX_EV:g}..{S.MAX_EV:g} (default: automatic)")
     p.add_argument("--tone-map", choices=TONE_MAPS, default=d.tone_map,
-                   help="aces (Narkowicz's fit, the default), reinhard, linear (clamp) or neutral (Khronos PBR Neutral)")
+                   help="aces (Narkowicz's fit), reinhard, linear (clamp) or neutral (Khronos PBR Neutral) (default %(default)s)")
     p.add_argument("--anisotropy", type=int, choices=S.ANISOTROPY, default=d.anisotropy, metavar="N",
                    help=f"anisotropic texture filtering, {'|'.join(map(str, S.ANISOTROPY))} "
                         f"(default {d.anisotropy}; 1 takes a textured scene's G-buffer to ~0.4x the time on llvmpipe)")

@@ -501,6 +501,45 @@ def test_help_states_each_default():
     assert silent == [] and wrong == []
 
 
+def test_help_defaults_follow_the_settings(monkeypatch):
+    """--help's defaults are the Settings' own, not words of their own: with every default of
+    Settings changed, each option that fills one says the new default (--shading said "block, the
+    default" and --tone-map "aces (..., the default)" whatever Settings held)."""
+    import argparse
+    import dataclasses
+    import re
+
+    from app import cli
+
+    def capture_parser():
+        sub = next(a for a in cli.build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+        p = sub.choices["capture"]
+        return p, {a.option_strings[-1]: a for a in p._actions if a.option_strings}
+
+    d, (_, before) = Settings(), capture_parser()
+    changed = {}
+    for field, (flag, kind) in cli.SETTING_FLAGS.items():
+        v = getattr(d, field)
+        if kind not in ("value", "onoff") or v is None:
+            continue
+        if isinstance(v, bool):
+            changed[field] = not v
+        elif isinstance(v, str):  # another of its choices
+            changed[field] = next(c for c in before[flag].choices if c != v)
+        else:
+            changed[field] = v * 2 + 1
+    monkeypatch.setattr(cli, "Settings", lambda: dataclasses.replace(d, **changed))
+    capture, actions = capture_parser()
+    stale = []
+    for field, v in changed.items():
+        a = actions[cli.SETTING_FLAGS[field][0]]
+        want = ("on" if v else "off") if isinstance(v, bool) else (f"{v:g}" if isinstance(v, float) else str(v))
+        text = " ".join(capture._get_formatter()._expand_help(a).split())
+        if not re.search(rf"default {re.escape(want)}\b", text):
+            stale.append(f"{a.option_strings[-1]}: {text!r} (Settings: {want})")
+    assert len(changed) > 15 and stale == []
+
+
 def test_help_names_what_each_option_takes():
     """Every option of every command that takes a value shows what it takes (F.png, DIR, N, a
     choice), as the README writes it, not argparse's upper-cased name (`--buffers BUFFERS`,
