@@ -132,7 +132,7 @@ def _capture_actions() -> dict:
 
 def readme_default_drift(readme: str) -> list[str]:
     """The README's 'Useful capture options' against capture's parser: each option there that takes
-    a value (not a switch, nor on|off, nor the camera) says `default X`, and X is the code's
+    a value (not a switch, nor the camera) says `default X` (an on|off one: or `X by default`), and X is the code's
     (the words after 'default' up to ';', ':' or ')'; the defaults that depend on the scene or the
     driver in the words of app/settings.py, app/scene.py and capture's help)."""
     import argparse
@@ -154,10 +154,11 @@ def readme_default_drift(readme: str) -> list[str]:
     for m in re.finditer(r"`(--[a-z-]+)[^`]*`([^`]*)", para):
         flag, after = m.group(1), m.group(2)
         a = actions.get(flag)
-        if a is None or isinstance(a, argparse._StoreTrueAction) or a.choices in (("on", "off"),) \
-                or flag.startswith(("--camera-", "--fov")):
+        if a is None or isinstance(a, argparse._StoreTrueAction) or flag.startswith(("--camera-", "--fov")):
             continue
         stated = re.match(r"\s*\((?:[^();:]*, )?default:? ([^;:)]+)", after)
+        if a.choices in (("on", "off"),) and stated is None:  # a switch may say "off by default" too
+            stated = re.search(r"\b(on|off) by default", after)
         want = by_words.get(flag, f"{a.default:g}" if isinstance(a.default, float) else str(a.default))
         if stated is None:
             out.append(f"{flag}: no default stated (the code's: {want})")
@@ -169,7 +170,7 @@ def readme_default_drift(readme: str) -> list[str]:
 def test_the_readme_states_capture_defaults_as_the_code_has_them():
     """Each value option of the README's 'Useful capture options' states its default, the code's
     (only --rsm-size's was stated; the tile, VPL count, shadow size, tone map, exposure, obscurance
-    radius and the rest were not)."""
+    radius and the rest were not; four of the five on|off switches said none)."""
     assert readme_default_drift((ROOT / "README.md").read_text()) == []
 
 
