@@ -165,7 +165,7 @@ def text(d: dict) -> str:
 def add_arguments(p) -> None:
     p.description = __doc__.split("\n\n")[0]
     p.add_argument("scene", help="built-in scene name, scene .toml, or mesh file (glTF/GLB/OBJ/PLY/STL/OFF)")
-    p.add_argument("--json", metavar="F", help="also write it as JSON")
+    p.add_argument("--json", metavar="F.json", help="also write it as JSON")
 
 
 def run(a) -> int:

@@ -232,6 +232,27 @@ def test_the_readme_table_gives_every_flag_of_reference_compare_and_info():
     assert missing == []
 
 
+def test_the_readme_table_names_what_each_flag_takes_as_the_help_does():
+    """The commands table's rows of a frame's capture, reference, compare and info write what a
+    flag takes as --help shows it (compare's row said `--out flip.png --json F`, reference's
+    `--out ref.exr` and info's `--json F` where compare's and bench's --help say F.json)."""
+    import argparse
+
+    from app.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    readme = (ROOT / "README.md").read_text()
+    differ = []
+    for name in ("capture", "reference", "compare", "info"):
+        row = re.search(rf"^\| `radiance {name} [^|]*", readme, re.M).group(0)  # (capture: its first row, one frame)
+        actions = {a.option_strings[-1]: a for a in sub.choices[name]._actions if a.option_strings}
+        for flag, takes in re.findall(r"(--[a-z-]+) ([A-Za-z][^\s\]`|]*)", row):
+            a = actions.get(flag)
+            if a is not None and isinstance(a.metavar, str) and takes != a.metavar:
+                differ.append(f"{name} {flag}: README {takes}, --help {a.metavar}")
+    assert differ == []
+
+
 def test_documented_commands_take_their_flags():
     """Every `radiance SUB ...` command in the README and docs/ (in backticks or an indented
     block, continued lines included) uses only flags SUB has, and bench's --sweep only its keys."""
