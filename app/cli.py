@@ -346,6 +346,7 @@ def _plugin(module: str):
 
 def _cmd_capture(a) -> int:
     from .capture import capture, capture_sequence, is_sequence_path
+    from .info import counted
 
     s = settings_from_args(a)
     frames = 1 if a.frames is None else a.frames
@@ -365,7 +366,7 @@ def _cmd_capture(a) -> int:
         info = capture_sequence(a.scene, s, a.out, frames, fps, a.hdr, a.camera_path, a.sun_spin,
                                 samples=a.samples, aovs=a.aovs)
         n = info["frames"]
-        print(f"{a.out}: {n} frame{'' if n == 1 else 's'} at {fps:g} FPS, {s.width}x{s.height}, {info['triangles']} triangles, "
+        print(f"{a.out}: {counted(n, 'frame')} at {fps:g} FPS, {s.width}x{s.height}, {counted(info['triangles'], 'triangle')}, "
               f"load {info['load_s']:.2f} s, render {info['render_s']:.2f} s")
         return 0
     if a.fps is not None:  # (it was taken and left unused)
@@ -383,7 +384,7 @@ def _cmd_capture(a) -> int:
     info = capture(a.scene, s, a.out, a.hdr, a.buffers, samples=a.samples, camera=camera, aovs=a.aovs,
                    false_colour=a.false_colour, false_colour_of=a.false_colour_of or "luminance",
                    false_colour_range=fc_range)
-    print(f"{a.out}: {s.width}x{s.height}, {info['triangles']} triangles, "
+    print(f"{a.out}: {s.width}x{s.height}, {counted(info['triangles'], 'triangle')}, "
           f"load {info['load_s']:.2f} s, render {info['render_s']:.2f} s")
     return 0
 

@@ -155,7 +155,7 @@ def text(d: dict) -> str:
     bench = d.get("bench")
     if bench is not None and bench["keyframes"]:
         n = len(bench["keyframes"])
-        lines.append(f"bench path: {n} key frame{'s' if n > 1 else ''}, {bench['seconds']:.3g} s a lap")
+        lines.append(f"bench path: {counted(n, 'key frame')}, {bench['seconds']:.3g} s a lap")
     if d["ignored_gltf_extensions"]:
         lines.append("glTF extensions used but not read (a Lambertian renderer): "
                      + ", ".join(d["ignored_gltf_extensions"]))

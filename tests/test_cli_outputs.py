@@ -681,3 +681,15 @@ def test_an_image_size_out_of_range_names_the_side(tmp_path, capsys, command):
         err = capsys.readouterr().err.strip()
         assert err.endswith(f"{size[0]}x{size[1]} is outside 16..8192 pixels a side {said}") and "\n" not in err, err
     assert not list(tmp_path.iterdir())
+
+
+def test_capture_counts_a_single_triangle_in_the_singular(tmp_path, capsys):
+    """capture's summary line of a one-triangle mesh: "1 triangle" (it printed "1 triangles", as
+    info printed "1 meshes"), a frame's and a sequence's of one frame ("1 frame at 30 FPS")."""
+    mesh = tmp_path / "tri.obj"
+    mesh.write_text("v -1 0 -1\nv 1 0 -1\nv 0 0 1\nf 1 2 3\n")
+    size = ["--width", "32", "--height", "24", "--vpls", "4"]
+    assert main(["capture", str(mesh), "--out", str(tmp_path / "a.png"), *size]) == 0
+    assert main(["capture", str(mesh), "--out", str(tmp_path / "f_%04d.png"), "--frames", "1", *size]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert ", 1 triangle, load " in lines[0] and ": 1 frame at 30 FPS, 32x24, 1 triangle, load " in lines[1], lines
