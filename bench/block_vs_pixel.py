@@ -40,7 +40,7 @@ def gather_times(frames: list[Frame], repeat: int) -> list[float]:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("scene", nargs="?", default="building")
     ap.add_argument("--width", type=int, default=640)
     ap.add_argument("--height", type=int, default=360)

@@ -107,7 +107,7 @@ def measure(ctx, name: str, settings: Settings, image_dir: Path | None = None, r
 
 
 def main():
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("scenes", nargs="+")
     ap.add_argument("--width", type=int, default=320)
     ap.add_argument("--height", type=int, default=180)

@@ -16,7 +16,7 @@ from app.settings import Settings
 
 
 def main():
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("scene", nargs="?", default="building")
     ap.add_argument("--width", type=int, default=640)
     ap.add_argument("--height", type=int, default=360)

@@ -15,7 +15,7 @@ from app.settings import Settings
 
 
 def main():
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("scenes", nargs="+")
     ap.add_argument("--out", default="docs/obscurance")
     ap.add_argument("--width", type=int, default=640)

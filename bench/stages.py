@@ -36,7 +36,7 @@ def _value(text: str):
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("scene", nargs="?", default="building")
     ap.add_argument("--frames", type=int, default=10)
     ap.add_argument("--vpls", type=int, default=256)

@@ -81,7 +81,7 @@ def median_ms(ctx, fn, repeat: int) -> float:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--width", type=int, default=640, help="pixels, rounded down to whole 128-wide workgroups (at least 128)")
     ap.add_argument("--height", type=int, default=360, help="pixels, rounded down to a multiple of 8 (at least 8)")
     ap.add_argument("--vpls", type=int, default=256, help="VPLs in the uniform block, at most what one holds (1365 in llvmpipe's 64 KiB)")

@@ -382,12 +382,15 @@ def test_scene_file_keys_in_architecture_are_the_loaders():
 def test_scripts_help_says_a_whole_first_paragraph():
     """A script's --help opens with its docstring's first paragraph whole (bench/feature_costs.py,
     bench/refine_cost.py and docs/make_scenes.py took its first line, which stopped mid-sentence:
-    "(the numbers in docs/viewer.md,")."""
+    "(the numbers in docs/viewer.md,"; bench/block_vs_pixel.py, fireflies.py, indirect_costs.py,
+    obscurance_images.py, stages.py and uniform_loads.py gave none: their --help was the flags alone)."""
     import ast
 
     cut = []
     for script in sorted([*ROOT.glob("bench/*.py"), *ROOT.glob("docs/*.py"), *ROOT.glob("tools/*.py")]):
         source = script.read_text()
+        if "ArgumentParser(" in source and "ArgumentParser(description=" not in source:
+            cut.append(f"{script.relative_to(ROOT)}: no description")  # (its --help said nothing of what it does)
         if "ArgumentParser(description=__doc__" not in source:
             continue
         call = re.search(r"ArgumentParser\(description=(__doc__\.\w+\([^)]*\)\[0\])\)", source).group(1)
