@@ -82,12 +82,10 @@ def aov_layers(frame: Frame) -> dict[str, np.ndarray]:
             layers[name] = frame.read(tex)[..., :3]
         else:
             layers[name] = np.full((h, w, 3), none, np.float32)
-    if not (block_mode(frame.settings) or frame.settings.edge_aa):  # (no pass took the weights: made for the layer)
-        frame.passes["discontinuity"].compute()
-    for name, tex in (("edge_weight", "edge_weight"), ("per_pixel", "pixel_mode")):
-        if tex in frame.tex and frame.tex[tex].size == frame.size:
-            layers[name] = frame.read(tex)[..., 0]
-    if not block_mode(frame.settings):  # every pixel shaded per pixel: the block pass left its map unwritten (0s)
+    layers["edge_weight"] = frame.passes["discontinuity"].weights()  # (made for the layer where no pass took them)
+    if block_mode(frame.settings):
+        layers["per_pixel"] = frame.read("pixel_mode")[..., 0]
+    else:  # every pixel shaded per pixel: the block pass left its map unwritten (0s)
         layers["per_pixel"] = np.where(cover > 0, 1.0, -1.0)
     return {k: np.ascontiguousarray(v, np.float32) for k, v in layers.items()}
 

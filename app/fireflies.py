@@ -30,5 +30,5 @@ def count(frame, off_edges: bool = False) -> int:
     cover = frame.read("gbuf_position")[..., 3] > 0
     m = firefly_mask(li, cover, VISIBLE * float(li[cover].mean()))
     if off_edges:
-        m &= frame.read("edge_weight")[..., 0] == 0
+        m &= frame.passes["discontinuity"].weights() == 0  # (made where no pass of the frame took them)
     return int(m.sum())

@@ -134,6 +134,24 @@ def test_no_ao_means_factor_one(render):
     assert (on <= off * (1 + 1e-5) + 1e-7).all() and on.mean() < off.mean()
 
 
+@pytest.mark.parametrize("edge_aa", [True, False])
+def test_fireflies_off_edges_are_counted_off_the_frames_edges(render, monkeypatch, edge_aa):
+    """fireflies.count(off_edges=True) leaves out the pixels on geometric edges, the G-buffer's
+    discontinuity weights, in every mode: in pixel shading without edge AA no pass made them and
+    it read the unwritten 0s, every firefly "off edges". (Every surface pixel a firefly here.)"""
+    from app import fireflies
+    from app.passes.block import edge_weights
+
+    f = render("cornell", width=64, height=48, vpls=16, shading="pixel", edge_aa=edge_aa)
+    monkeypatch.setattr(fireflies, "firefly_mask", lambda li, cover, floor=0.0: cover)
+    cover = f.read("gbuf_position")[..., 3] > 0
+    s = f.settings
+    want = edge_weights(f.read("gbuf_position"), f.read("gbuf_normal")[..., :3], s.depth_threshold,
+                        s.normal_threshold, s.edge_threshold) == 0
+    n = fireflies.count(f, off_edges=True)
+    assert 0.3 * cover.sum() < n < 0.9 * cover.sum() and abs(n - int((cover & want).sum())) <= 0.01 * cover.sum()
+
+
 def test_area_clamp_removes_vpl_fireflies(render):
     """Over-brightening next to VPLs: clamping each VPL's 1/r^4 at the radius of the area it
     stands for removes at least 80% of the fireflies (off geometric edges) that the fixed eps

@@ -9,7 +9,8 @@ the full VPL set, with the same loop as the per-pixel reference. Dispatches: cla
 gather, interpolate + list (pixel_list.comp), per-pixel gather (the last two write e_indirect
 directly) and, with block_sky, the dome lights of the pixels the blocks cannot give them to. The
 classification computes the discontinuity weights in the same dispatch (each tile's pixels and
-their neighbours are read once); DiscontinuityPass computes them for edge AA without block mode.
+their neighbours are read once); DiscontinuityPass computes them for edge AA without block mode,
+and after a frame that took none (weights()).
 """
 
 from __future__ import annotations
@@ -68,7 +69,8 @@ class DiscontinuityPass(Pass):
     name = "discontinuity"
     inputs = {"gbuf_position": "world position + view depth", "gbuf_normal": "world normal"}
     outputs = {"edge_weight": "per-pixel discontinuity weight in [0, 1], 0 where continuous (for edge AA "
-                              "without block mode; block mode's tile classification writes it)"}
+                              "without block mode, or weights() after the frame; block mode's tile "
+                              "classification writes it)"}
 
     def __init__(self, frame):
         super().__init__(frame)
@@ -85,9 +87,22 @@ class DiscontinuityPass(Pass):
             return
         self.compute()
 
+    def weights(self) -> np.ndarray:
+        """(H, W) the frame's discontinuity weights, in [0, 1]: made here, after the frame, where
+        none of its passes took them (neither block mode nor edge AA: `edge_weight` was left
+        unwritten), for capture --aovs and the firefly count off edges."""
+        if not self.made():
+            self.compute()
+        return self.frame.read("edge_weight")[..., 0]
+
+    def made(self) -> bool:
+        """Does the frame make the weights: block mode's tile classification, or this pass for edge AA?"""
+        s = self.frame.settings
+        return block_mode(s) or s.edge_aa
+
     def compute(self):
         """The weights of the frame's G-buffer into `edge_weight` (execute() leaves them out where
-        neither the edge AA nor block mode takes them; capture --aovs writes them all the same)."""
+        neither the edge AA nor block mode takes them, and block mode makes them itself)."""
         f, s = self.frame, self.frame.settings
         self.prog.set(**edge_thresholds(s))
         self.prog.textures(gbuf_position=f.tex["gbuf_position"], gbuf_normal=f.tex["gbuf_normal"])
@@ -99,8 +114,7 @@ class DiscontinuityPass(Pass):
     def buffers(self) -> dict:
         from .. import images
 
-        s = self.frame.settings
-        if not (block_mode(s) or s.edge_aa):
+        if not self.made():
             return {}
         return {"edge_weight": images.normalized(self.frame.read("edge_weight")[..., 0], 0.0, 1.0)}
 
