@@ -233,9 +233,10 @@ def test_the_readme_table_gives_every_flag_of_reference_compare_and_info():
 
 
 def test_the_readme_table_names_what_each_flag_takes_as_the_help_does():
-    """The commands table's rows of a frame's capture, reference, compare and info write what a
-    flag takes as --help shows it (compare's row said `--out flip.png --json F`, reference's
-    `--out ref.exr` and info's `--json F` where compare's and bench's --help say F.json)."""
+    """The commands table's rows of a frame's capture, bench, reference, compare and info write what
+    a flag takes as --help shows it (compare's row said `--out flip.png --json F`, reference's
+    `--out ref.exr`, info's `--json F` where compare's and bench's --help say F.json, bench's
+    `--compare A.json B.json` where its --help says OLD.json NEW.json)."""
     import argparse
 
     from app.cli import build_parser
@@ -243,13 +244,16 @@ def test_the_readme_table_names_what_each_flag_takes_as_the_help_does():
     sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
     readme = (ROOT / "README.md").read_text()
     differ = []
-    for name in ("capture", "reference", "compare", "info"):
+    for name in ("capture", "bench", "reference", "compare", "info"):
         row = re.search(rf"^\| `radiance {name} [^|]*", readme, re.M).group(0)  # (capture: its first row, one frame)
         actions = {a.option_strings[-1]: a for a in sub.choices[name]._actions if a.option_strings}
-        for flag, takes in re.findall(r"(--[a-z-]+) ([A-Za-z][^\s\]`|]*)", row):
+        for flag, takes in re.findall(r"(--[a-z-]+)((?: [A-Za-z][^\s\]`|]*)+)", row):
             a = actions.get(flag)
-            if a is not None and isinstance(a.metavar, str) and takes != a.metavar:
-                differ.append(f"{name} {flag}: README {takes}, --help {a.metavar}")
+            if a is None or a.metavar is None:
+                continue
+            want = [a.metavar] if isinstance(a.metavar, str) else list(a.metavar)
+            if takes.split()[:len(want)] != want:
+                differ.append(f"{name} {flag}: README {takes.strip()}, --help {' '.join(want)}")
     assert differ == []
 
 
