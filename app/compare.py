@@ -46,7 +46,8 @@ def table(m: dict, a_name: str, b_name: str) -> str:
             ("mean FLIP", f"{m['flip']:.4f}")]
     if m.get("worst") is not None:
         n, share = m["worst"]
-        rows.insert(5, (f"worst {n} pixels' share of it", f"{100 * share:.1f}%"))
+        whose = "pixel's" if n == 1 else "pixels'"
+        rows.insert(5, (f"worst {n} {whose} share of it", f"{100 * share:.1f}%"))
     w = max(len(k) for k, _ in rows)
     lines = [f"A = {a_name}", f"B = {b_name} (reference)"]
     lines += [f"{k:<{w}}  {v}" for k, v in rows]

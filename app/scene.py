@@ -693,8 +693,8 @@ def _check_some_area(path: Path, meshes: list[Mesh]) -> None:
         if len(t) and np.any(np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1) > 0):
             return
     n = sum(len(m.indices) for m in meshes)
-    raise SceneError(f"{path}: none of its {n} triangles has an area (every vertex at one point or on one line): "
-                     "nothing to draw")
+    none = "its 1 triangle has no area" if n == 1 else f"none of its {n} triangles has an area"
+    raise SceneError(f"{path}: {none} (every vertex at one point or on one line): nothing to draw")
 
 
 def _warn_small_scene(path: Path, size: float, ao_radius: float | None) -> None:

@@ -134,9 +134,11 @@ def test_compare_command_worst(tmp_path, capsys):
                "--json", str(tmp_path / "m.json")])
     assert rc == 0
     share = worst_share(a, b, 1)
-    assert f"worst 1 pixels' share of it  {100 * share:.1f}%" in capsys.readouterr().out
+    assert f"worst 1 pixel's share of it  {100 * share:.1f}%" in capsys.readouterr().out  # (it said "1 pixels'")
     data = json.loads((tmp_path / "m.json").read_text())
     assert data["worst"] == {"pixels": 1, "rel_mse_share": pytest.approx(share)}
+    assert main(["compare", str(tmp_path / "a.npy"), str(tmp_path / "b.npy"), "--worst", "2"]) == 0
+    assert f"worst 2 pixels' share of it  {100 * worst_share(a, b, 2):.1f}%" in capsys.readouterr().out
     assert main(["compare", str(tmp_path / "a.npy"), str(tmp_path / "b.npy"), "--worst", "0"]) == 2
     assert "--worst 0" in capsys.readouterr().err
 

@@ -38,7 +38,7 @@ CASES = {
     "inf_vertex": (GOOD_HEAD + '[[mesh]]\nfile = "bad.obj"\n', {"bad.obj": "v 0 0 0\nv inf 0 0\nv 0 1 0\nf 1 2 3\n"}, ["mesh[0].file", "infinite"]),
     # drawn as an empty image, with a small-scene warning that advised --vpl-eps 0 --ao-radius 0 (refused)
     "all_vertices_at_one_point": (GOOD_HEAD + '[[mesh]]\nfile = "pt.obj"\n', {"pt.obj": "v 1 1 1\nv 1 1 1\nv 1 1 1\nf 1 2 3\n"},
-                                  ["none of its 1 triangles has an area"]),
+                                  ["its 1 triangle has no area (every vertex"]),
     "collinear_triangles": (GOOD_HEAD + '[[mesh]]\nfile = "line.obj"\n', {"line.obj": "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\nf 3 2 1\n"},
                             ["none of its 2 triangles has an area"]),
     "no_faces": (GOOD_HEAD + '[[mesh]]\nfile = "pts.obj"\n', {"pts.obj": "v 0 0 0\nv 1 0 0\nv 0 1 0\n"}, ["mesh[0].file", "no"]),
