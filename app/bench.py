@@ -525,9 +525,11 @@ def check_sun_spin(sun_spin: float, scenes: list[str], command: str = "bench") -
         refuse_sunless(sun_spin, [n for n, has in map(peek_scene, scenes) if has is False], command)
 
 
-def check_run(scenes: list[str], frames: int, warmup: int, dt: float, sun_spin: float, rounds: int) -> None:
+def check_run(scenes: list[str], frames: int, warmup: int, dt: float, sun_spin: float, rounds: int,
+              configs: list = ()) -> None:
     """UserError for what run_bench would refuse before it renders, from the flags and the scene
-    files alone: bench.run asks before it makes a GL context and loads the meshes."""
+    files alone: bench.run asks before it makes a GL context and loads the meshes. configs:
+    sweep_configs' settings, each checked for too many spot shadow maps (direct.check_spot_maps)."""
     if frames < 1:
         raise UserError(f"--frames {frames}: must be at least 1")
     if warmup < 0:
@@ -538,6 +540,11 @@ def check_run(scenes: list[str], frames: int, warmup: int, dt: float, sun_spin: 
         raise UserError(f"--rounds {rounds}: must be at least 1")
     check_scene_list(scenes)
     check_sun_spin(sun_spin, scenes)
+    from .passes.direct import check_spot_maps
+
+    for name in scenes:
+        for _, settings in configs:
+            check_spot_maps(name, settings)
 
 
 def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, list]], frames: int, warmup: int = 3,
@@ -559,8 +566,8 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
     from .context import describe
     from .timing import LABELS, PassTimer
 
-    check_run(scenes, frames, warmup, dt, sun_spin, rounds)
     configs = sweep_configs(base, sweeps)
+    check_run(scenes, frames, warmup, dt, sun_spin, rounds, configs)
     loaded = [load_scene(name) for name in scenes]
     refuse_sunless(sun_spin, [sc.name for sc in loaded if sc.sun is None])
     report = {
@@ -1362,10 +1369,11 @@ def run(a) -> int:
     baseline = bc.load_report(a.baseline, "--baseline") if a.baseline else None
     base = settings_from_args(a)
     sweeps = parse_sweeps(a.sweep)
-    sweep_configs(base, sweeps)  # a value out of range: refused before the GL context starts
+    configs = sweep_configs(base, sweeps)  # a value out of range: refused before the GL context starts
     scenes = a.scenes or list(DEFAULT_SCENES)
-    # and so are bad --frames, --warmup, --dt, --sun-spin, scenes given twice (once after the context)
-    check_run(scenes, a.frames, a.warmup, a.dt, a.sun_spin, a.rounds)
+    # and so are bad --frames, --warmup, --dt, --sun-spin, scenes given twice, too many spot maps
+    # (once after the context)
+    check_run(scenes, a.frames, a.warmup, a.dt, a.sun_spin, a.rounds, configs)
     ctx = create_context()
     try:
         report = run_bench(ctx, scenes, base, sweeps, a.frames, a.warmup, a.dt, a.sun_spin, a.timer,

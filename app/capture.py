@@ -16,6 +16,7 @@ from . import images, outputs
 from .context import create_context
 from .errors import UserError
 from .frame import Frame
+from .passes.direct import check_spot_maps
 from .scene import load_scene
 from .settings import MAX_SAMPLES, Settings
 
@@ -206,6 +207,7 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
     outputs.check_distinct(named, inputs=outputs.scene_inputs(scene_name))
     if buffers:
         outputs.check_dir(buffers, "--buffers")
+    check_spot_maps(scene_name, settings)  # (before the meshes load and the GL context starts)
     t0 = time.perf_counter()
     scene = with_camera(load_scene(scene_name), camera or {})
     t_load = time.perf_counter() - t0
@@ -469,6 +471,7 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
         raise UserError("--aovs: one frame's buffers (not with --samples)")
     kind = check_sequence_outputs(out, hdr, frames, aovs, inputs=outputs.scene_inputs(scene_name))
     check_sun_spin(sun_spin, [scene_name], "capture")  # before the meshes load
+    check_spot_maps(scene_name, settings)
     path = None
     if camera_path is not None:
         from .viewer_input import CameraPath

@@ -441,6 +441,30 @@ def peek_scene(name: str) -> tuple[str | None, bool | None]:
     return scene_name, "sun" in data
 
 
+def peek_lights(name: str) -> tuple[Path, list, list, bool] | None:
+    """(the file, its [[spot]] lights, its [[point]] lights, whether it surely has an area light)
+    as its scene file says them, without loading its meshes (for refusals that need no GL
+    context: app/passes/direct.py check_spot_maps). An area light surely: a primitive [[mesh]]
+    with an emission above 0 and no transmittance (a file's mesh may be glass, whose emission
+    area_light_samples leaves out). A lower bound of the lights: a mesh file may bring more (glTF
+    lights, emissive materials). None where only load_scene can tell (a bare mesh file, a file
+    it refuses, a light it would refuse: it says why)."""
+    path = resolve_scene_path(str(name))
+    if peek_scene(name)[0] is None or path.suffix.lower() != ".toml":
+        return None
+    c = _Checker(path)
+    try:
+        data = tomllib.loads(toml_text(path))
+        spots, points = _spot_lights(c, data), _point_lights(c, data)
+        meshes = data.get("mesh", [])
+        emitter = any(isinstance(e, dict) and "primitive" in e and "file" not in e and "transmittance" not in e
+                      and np.any(c.light(e, "emission", "mesh", {"luminance": 1.0}, required=False) > 0)
+                      for e in (meshes if isinstance(meshes, list) else []) if "emission" in e or "luminance" in e)
+    except (SceneError, tomllib.TOMLDecodeError, UnicodeDecodeError, OSError, TypeError, ValueError):
+        return None
+    return path, spots, points, bool(emitter)
+
+
 def _keys_known(data: dict) -> bool:
     """Whether every table of a scene file is where load_scene takes it, with only keys it takes
     (TOP_KEYS, CAMERA_KEYS, ...): else load_scene refuses the file and names the key."""
@@ -571,25 +595,7 @@ def _load_toml(path: Path) -> Scene:
                               "a black sky)")
             sky = Sky(rad * intensity, None, 1.0, int(k), hemi)
 
-    spots = []
-    for w, e in _entries(c, data, "spot", SPOT_KEYS):
-        d = c.vec(e, "direction", w, required=True, nonzero=True)
-        cutoff = float(c.number(e, "cutoff_deg", w, default=30.0, lo=0.1, hi=89.9))
-        beam = float(c.number(e, "beam_deg", w, default=cutoff * 0.8, lo=0.0))
-        if beam > cutoff:
-            c.fail(f"{w}.beam_deg", f"{beam} is larger than cutoff_deg {cutoff}")
-        spots.append(SpotLight(
-            position=c.vec(e, "position", w, required=True),
-            direction=d / np.linalg.norm(d),
-            intensity=c.light(e, "intensity", w, {"luminous_intensity": 1.0}),
-            cutoff_deg=cutoff, beam_deg=beam,
-            spin_deg_per_s=float(c.number(e, "spin_deg_per_s", w, default=0.0)),
-            shadows=_flag(c, e, "shadows", w),
-        ))
-    points = [PointLight(c.vec(e, "position", w, required=True),
-                         c.light(e, "intensity", w, {"luminous_intensity": 1.0, "luminous_power": 1.0 / (4.0 * math.pi)}),
-                         _flag(c, e, "shadows", w))
-              for w, e in _entries(c, data, "point", POINT_KEYS)]
+    spots, points = _spot_lights(c, data), _point_lights(c, data)
 
     keyframes, seconds = [], 10.0
     if "bench" in data:
@@ -634,6 +640,34 @@ def _looks_somewhere(c: _Checker, position: np.ndarray, target: np.ndarray, wher
     """A camera (or a bench key frame) needs a direction to look in."""
     if np.linalg.norm(target - position) < 1e-9:
         c.fail(f"{where}.target", f"equals {where}.position")
+
+
+def _spot_lights(c: _Checker, data: dict) -> list:
+    """A scene file's [[spot]] tables as SpotLights (SceneError for a bad one)."""
+    spots = []
+    for w, e in _entries(c, data, "spot", SPOT_KEYS):
+        d = c.vec(e, "direction", w, required=True, nonzero=True)
+        cutoff = float(c.number(e, "cutoff_deg", w, default=30.0, lo=0.1, hi=89.9))
+        beam = float(c.number(e, "beam_deg", w, default=cutoff * 0.8, lo=0.0))
+        if beam > cutoff:
+            c.fail(f"{w}.beam_deg", f"{beam} is larger than cutoff_deg {cutoff}")
+        spots.append(SpotLight(
+            position=c.vec(e, "position", w, required=True),
+            direction=d / np.linalg.norm(d),
+            intensity=c.light(e, "intensity", w, {"luminous_intensity": 1.0}),
+            cutoff_deg=cutoff, beam_deg=beam,
+            spin_deg_per_s=float(c.number(e, "spin_deg_per_s", w, default=0.0)),
+            shadows=_flag(c, e, "shadows", w),
+        ))
+    return spots
+
+
+def _point_lights(c: _Checker, data: dict) -> list:
+    """A scene file's [[point]] tables as PointLights (SceneError for a bad one)."""
+    return [PointLight(c.vec(e, "position", w, required=True),
+                       c.light(e, "intensity", w, {"luminous_intensity": 1.0, "luminous_power": 1.0 / (4.0 * math.pi)}),
+                       _flag(c, e, "shadows", w))
+            for w, e in _entries(c, data, "point", POINT_KEYS)]
 
 
 def _entries(c: _Checker, data: dict, key: str, keys: set) -> list[tuple[str, dict]]:

@@ -128,6 +128,9 @@ def run(args) -> int:
     settings = settings_from_args(args)
     camera = camera_overrides(args)
     path = CameraPath.load(args.camera_path) if args.camera_path else None
+    from .passes.direct import check_spot_maps
+
+    check_spot_maps(args.scene, settings)  # (before the window's context and the meshes)
     require_display()
     scene = with_camera(load_scene(args.scene), camera)
     if path is not None and path.scene and path.scene != scene.name:

@@ -217,3 +217,63 @@ shadows = true
     e = f.read("e_direct")[..., 0][floor]
     assert floor.sum() > 1000
     assert e.max() < 1e-4 * I / 1.5 ** 2, e.max()
+
+
+def _many_shadowed_lights(tmp_path):
+    """(a scene file, the spot shadow maps it asks for with --area-lights 127): 100 shadowed spots
+    of one map, 100 over 84 degrees of 5 and an emissive primitive's 127 samples of 5."""
+    spots = "".join(f"[[spot]]\nposition = [{i % 10 * 0.2 - 1.0:.1f}, 1.0, {i // 10 * 0.2 - 1.0:.1f}]\n"
+                    f"direction = [0, -1, 0]\nintensity = [0.01, 0.01, 0.01]\ncutoff_deg = {30 if i < 100 else 86}\n"
+                    "shadows = true\n" for i in range(200))
+    lamp = '[[mesh]]\nprimitive = "plane"\nsize = [0.2, 0.2]\ntranslate = [0, 2, 0]\nemission = [1, 1, 1]\n'
+    return write_scene(tmp_path, FLOOR + lamp + spots, "many.toml"), 100 + 5 * 100 + 5 * 127
+
+
+@pytest.mark.parametrize("command", ["capture", "sequence", "bench", "view"])
+def test_too_many_spot_maps_are_refused_before_the_context_and_the_meshes(tmp_path, capsys, monkeypatch, command):
+    """Where the scene file says how many spot shadow maps its lights need (its spots, point lights
+    and emissive primitives' area-light samples), more than the atlas holds is refused from the
+    file: the refusal came only once the GL context was made and the meshes loaded."""
+    import app.bench
+    import app.capture
+    import app.context
+    import app.scene
+    from app.cli import main
+
+    def fail(*a, **k):
+        pytest.fail("made a GL context or loaded the meshes before refusing")
+
+    for mod, name in ((app.context, "create_context"), (app.capture, "create_context"), (app.capture, "load_scene"),
+                      (app.bench, "load_scene"), (app.scene, "load_scene")):
+        monkeypatch.setattr(mod, name, fail)
+    scene, n = _many_shadowed_lights(tmp_path)
+    out = tmp_path / ("f_%04d.png" if command == "sequence" else "o.png")
+    argv = {"capture": ["capture", str(scene), "--out", str(out)],
+            "sequence": ["capture", str(scene), "--frames", "2", "--out", str(out)],
+            "bench": ["bench", str(scene), "--frames", "1", "--warmup", "0", "--no-progress"],
+            "view": ["view", str(scene), "--frames", "1"]}[command]
+    assert main([*argv, "--width", "32", "--height", "24", "--area-lights", "127"]) == 2
+    err = capsys.readouterr().err
+    assert err == (f"radiance: error: {scene}: {n} spot shadow maps (a point light counts 6, an area-light sample "
+                   "or a spot over 84 degrees 5): at most 1024\n"), err
+    assert not list(tmp_path.glob("*.png"))
+
+
+def test_too_many_spot_maps_only_a_mesh_file_tells_are_refused_once_loaded(tmp_path, capsys):
+    """An emitter that only its mesh file makes one (an MTL's Ke) is counted once loaded (the
+    direct pass's refusal, the same line): 200 shadowed spots and its 127 samples of 5."""
+    from app.cli import main
+
+    (tmp_path / "lamp.obj").write_text("mtllib lamp.mtl\nusemtl lamp\nv -0.1 2 -0.1\nv 0.1 2 -0.1\nv 0.1 2 0.1\n"
+                                       "vn 0 -1 0\nf 1//1 2//1 3//1\n")
+    (tmp_path / "lamp.mtl").write_text("newmtl lamp\nKd 0.5 0.5 0.5\nKe 5 5 5\n")
+    spots = "".join(f"[[spot]]\nposition = [{i % 10 * 0.2 - 1.0:.1f}, 1.0, {i // 10 * 0.2 - 1.0:.1f}]\n"
+                    "direction = [0, -1, 0]\nintensity = [0.01, 0.01, 0.01]\nshadows = true\n" for i in range(400))
+    scene = write_scene(tmp_path, FLOOR + '[[mesh]]\nfile = "lamp.obj"\n' + spots, "late.toml")
+    out = tmp_path / "o.png"
+    assert main(["capture", str(scene), "--out", str(out), "--width", "32", "--height", "24", "--area-lights", "127",
+                 "--no-indirect", "--no-ao"]) == 2
+    err = capsys.readouterr().err
+    assert err == (f"radiance: error: {scene}: {400 + 5 * 127} spot shadow maps (a point light counts 6, an area-light "
+                   "sample or a spot over 84 degrees 5): at most 1024\n"), err
+    assert not out.exists()

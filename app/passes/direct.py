@@ -13,7 +13,8 @@ import moderngl
 import numpy as np
 
 from ..camera import spot_map_fov_deg
-from ..lights import FACE_CONE_DEG, HEMICUBE_CUTOFF_DEG, hemicube_maps, spot_kind
+from ..errors import UserError
+from ..lights import FACE_CONE_DEG, HEMICUBE_CUTOFF_DEG, hemicube_maps, point_light_faces, spot_kind
 from .base import Pass, raw_depth_sampler, upload
 from .shadow import RANGE_CELL
 
@@ -24,6 +25,31 @@ SPOT_TAPS = 12  # the area lights' soft shadows: taps of the blocker search (+ t
 MAX_SPOT_MAPS = 1024  # spot shadow maps: 32 x 32 tiles of 256 texels in an 8192-texel atlas
 UBO_SPOT_MAPS = 448  # spot maps' records in a uniform block (56 KiB) up to this many, else a storage buffer
 SPOT_FLOATS = 4 * 4
+
+
+def too_many_spot_maps(where, n: int) -> UserError:
+    """The refusal of a scene whose shadowed spots need n > MAX_SPOT_MAPS maps; where: its file
+    (or its name)."""
+    return UserError(f"{where}: {n} spot shadow maps (a point light counts 6, an area-light sample or a spot over "
+                     f"84 degrees 5): at most {MAX_SPOT_MAPS}")
+
+
+def check_spot_maps(scene_name: str, settings) -> None:
+    """too_many_spot_maps where the scene file alone says that its lights need too many spot
+    shadow maps with these settings (scene.peek_lights: its spots, point lights and surely
+    emissive primitives): before the GL context and the meshes. A mesh file's lights (glTF
+    lights, emissive materials) are counted once loaded, by the direct pass."""
+    from ..scene import peek_lights
+
+    peeked = peek_lights(scene_name)
+    if peeked is None:
+        return
+    path, spots, points, emitter = peeked
+    lights = spots + [f for p in points for f in point_light_faces(p)]
+    n = sum(5 if hemicube_maps(sp) else 1 for sp in lights if sp.shadows or settings.spot_shadows)
+    n += 5 * settings.area_lights if emitter else 0
+    if n > MAX_SPOT_MAPS:
+        raise too_many_spot_maps(path, n)
 
 
 def pack_dir_lights(rows) -> np.ndarray:
@@ -190,13 +216,9 @@ class DirectPass(Pass):
             upload(self.dir_buf, pack_dir_lights(rows).tobytes())
         # the shadowed spots' maps (the spot atlas), records of their own (binding 4): a spot's
         # record index is its first map (an area-light sample's hemicube: 5 in a row)
-        if len(f.spot_shadow_keys) > MAX_SPOT_MAPS:
-            from ..errors import UserError
-
+        if len(f.spot_shadow_keys) > MAX_SPOT_MAPS:  # (check_spot_maps: before the context, where the file tells)
             sc = f.scene
-            raise UserError(f"{sc.source if sc.source is not None else f'scene {sc.name!r}'}: {len(f.spot_shadow_keys)} "
-                            f"spot shadow maps (a point light counts 6, an area-light sample or a spot over 84 degrees 5): "
-                            f"at most {MAX_SPOT_MAPS}")
+            raise too_many_spot_maps(sc.source if sc.source is not None else f"scene {sc.name!r}", len(f.spot_shadow_keys))
         atlas = shadow.spot
         spot_rows = []
         slots = [-1.0] * len(f.spots)
