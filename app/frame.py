@@ -12,7 +12,7 @@ import numpy as np
 from .camera import View, _light_up, directional_light_matrices, spot_light_matrices
 from .errors import say_gl_error
 from .gpu import GpuScene
-from .lights import HEMICUBE_CUTOFF_DEG, HEMICUBE_RSM_CUTOFF_DEG, area_light_samples, dome_lights, hemicube_axes, hemicube_maps, point_light_faces, wide_cone
+from .lights import HEMICUBE_CUTOFF_DEG, HEMICUBE_RSM_CUTOFF_DEG, area_light_samples, dome_lights, hemicube_axes, hemicube_maps, point_light_faces
 from .passes.composite import CompositePass, TonemapPass
 from .passes.direct import DirectPass
 from .passes.gbuffer import GBufferPass
@@ -119,7 +119,9 @@ class Frame:
                                                       [sp.cutoff_deg for sp in self.spots], bounds))
         self.spot_keys = [_spot_key(sp) for sp in self.spots]
         # the RSM tiles: one per directional light and per spot, and a hemicube of 5 for a cone
-        # wider than one map holds (one 170-degree map gave its rim past 85 degrees no VPLs).
+        # wider than one map holds and for an area light's sample, whose cosine lobe reaches 90
+        # degrees (one 170-degree map gave the rim past 85 degrees no VPLs: 0.62% of a sample's
+        # power, 12% at rsm_size 16).
         # Each: (light index, directional lights then spots; its hemicube face or -1; the map's
         # axis; its cutoff)
         self.rsm_tiles = [(i, -1, np.asarray(L.direction, np.float64), 0.0) for i, L in enumerate(lights)]
@@ -133,7 +135,7 @@ class Frame:
                                                        [self.spots[j].direction for j in faces],
                                                        [HEMICUBE_RSM_CUTOFF_DEG] * len(faces), bounds))) if faces else {}
         for j, sp in enumerate(self.spots):
-            if wide_cone(sp):
+            if hemicube_maps(sp):
                 axes, cube = self._hemicube(sp, self.spot_keys[j], bounds, HEMICUBE_RSM_CUTOFF_DEG)
                 self.rsm_tiles += [(len(lights) + j, face, a, HEMICUBE_RSM_CUTOFF_DEG) for face, a in enumerate(axes)]
                 self.rsm_keys += [self.spot_keys[j] + (face,) for face in range(len(axes))]

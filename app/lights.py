@@ -728,10 +728,10 @@ HEMICUBE_RSM_CUTOFF_DEG = 44.0
 
 
 def hemicube_maps(spot) -> bool:
-    """Does the spot's shadow take a hemicube of 5 maps? An area light's sample does (its
-    Lambertian profile reaches 90 degrees), and so does a cone wider than one map holds (cutoff
-    over 84 degrees): one 170-degree map left its rim from 85 degrees out unshadowed, lit
-    through walls."""
+    """Do the spot's shadow and its RSM take a hemicube of 5 maps? An area light's sample does
+    (its Lambertian profile reaches 90 degrees), and so does a cone wider than one map holds
+    (cutoff over 84 degrees): one 170-degree map left its rim from 85 degrees out unshadowed, lit
+    through walls, and gave it no VPLs."""
     return spot.cosine or wide_cone(spot)
 
 

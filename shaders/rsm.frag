@@ -23,8 +23,8 @@ uniform vec3 light_power;      // directional: irradiance E (W/m^2); spot: inten
 uniform vec3 light_position;   // spot only
 uniform vec2 spot_cone;        // cos(cutoff), cos(beam)
 uniform int spot_kind;         // profile: 0 the cone, 1 cosine (an area light's sample), 2 a point light's cube face,
-                               // 3 the cone on one face of a hemicube (a cone over 84 degrees)
-uniform int map_face;          // kind 3: which face (0 the axis, 1 +t, 2 -t, 3 +b, 4 -b)
+                               // 3 the cone on one face of a hemicube (a cone over 84 degrees); kind 1 a hemicube too
+uniform int map_face;          // a hemicube's face (kinds 1 and 3: 0 the axis, 1 +t, 2 -t, 3 +b, 4 -b); -1 one map
 uniform vec3 map_axis;         // the map's axis (light_dir but on a hemicube's side face): omega_0 cos^3 about it
 uniform float texel_measure;   // directional: texel area a (m^2); spot: solid angle of a central texel (sr)
 layout(location = 0) out vec4 rsm_flux;
@@ -56,7 +56,7 @@ void main() {
         float c = dot(d, light_dir);
         float profile = spot_kind == 2 ? face_profile(d, light_dir)  // the direct pass's profiles
                       : (spot_kind == 1 ? max(c, 0.0) : spot_falloff(c, spot_cone.x, spot_cone.y));
-        if (spot_kind == 3 && hemicube_face(light_dir, d) != map_face) profile = 0.0;  // this face's directions only
+        if (map_face >= 0 && hemicube_face(light_dir, d) != map_face) profile = 0.0;  // this face's directions only
         float cm = dot(d, map_axis);  // the texel's solid angle: omega = omega_0 cos^3 off the map's axis
         phi = a * light_power * profile * texel_measure * cm * cm * cm;
         vec3 r = v_position - light_position;

@@ -6,6 +6,8 @@ and (tests/test_reference.py) Mitsuba's area emitter on the McGuire Cornell box.
 from __future__ import annotations
 
 
+import math
+
 import numpy as np
 import pytest
 
@@ -966,3 +968,35 @@ def test_a_tilted_hemicubes_faces_lie_inside_their_maps(ctx):
                             assert np.all(np.abs(clip[:2] / clip[3]) < 1.0), (normal, a, clip[:2] / clip[3])
     finally:
         f.release()
+
+
+@pytest.mark.parametrize("rsm_size", [16, 128])
+def test_an_area_light_samples_rsm_holds_its_whole_cosine_lobe(tmp_path, render, rsm_size):
+    """A small tilted emitter at the centre of a sphere of albedo rho (every direction of its front
+    meets the sphere): its sample's RSM flux is rho x its power, pi I, to 0.3% (measured 0.2% at
+    rsm_size 16, 0.003% at 128). Its one 170-degree map gave the lobe's rim past 85 degrees no
+    VPLs: 0.62% short at 128, 12% at 16. Now a hemicube of 5 tiles, as a wide cone's."""
+    rho = 0.5
+    body = f"""
+    name = "area-in-sphere"
+    [camera]
+    position = [0.0, 0.0, 1.0]
+    target = [0.0, 0.0, 0.0]
+    [[mesh]]
+    primitive = "sphere"
+    radius = 3.0
+    albedo = [{rho}, {rho}, {rho}]
+    [[mesh]]
+    primitive = "plane"
+    size = [0.05, 0.05]
+    rotate_deg = [150.0, 0.0, 20.0]
+    albedo = [0.0, 0.0, 0.0]
+    emission = [{LE}, {LE}, {LE}]
+    """
+    f = render(write_scene(tmp_path, body), width=16, height=16, rsm_size=rsm_size, vpls=16, area_lights=1)
+    (sp,) = f.spots
+    rsm = f.passes["rsm"]
+    assert sp.cosine and rsm.n_lights == 5
+    got = rsm.mirror[:5].reshape(-1, 12)[:, 0:3].sum(axis=0)
+    want = rho * math.pi * sp.intensity
+    assert np.allclose(got, want, rtol=0.003), got / want

@@ -5,8 +5,9 @@ re-rendered only when its light or the geometry changed, at most `rsm_budget` pe
 first; never-rendered slots always render); with `rsm_cache` off every tile renders every frame.
 After rendering, the changed tiles are copied to a CPU mirror that the VPL selection samples.
 Glass is no VPL: it tints the flux of the surfaces behind it (multiplied into rsm_flux).
-A light has one tile (Frame.rsm_tiles), a spot whose cone is over 84 degrees five: the hemicube of
-its shadow, each face's texels the directions nearest its axis, so the tiles hold its whole cone.
+A light has one tile (Frame.rsm_tiles), a spot whose cone is over 84 degrees and an area light's
+sample (its cosine lobe) five: the hemicube of its shadow, each face's texels the directions
+nearest its axis, so the tiles hold its whole cone or lobe.
 """
 
 from __future__ import annotations
@@ -132,13 +133,14 @@ class RsmPass(Pass):
                 sp = f.spots[light - n_dir]
                 fov = float(spot_map_fov_deg(cutoff))
                 side = 2.0 * math.tan(math.radians(fov) / 2) / tile  # texel size on the plane at distance 1
-                # a wide cone's hemicube face (kind 3): the cone's profile about its axis, over the
-                # directions whose nearest hemicube axis is this map's (each direction in one face)
+                # a hemicube face (a wide cone's, kind 3, or an area-light sample's, kind 1; face >= 0):
+                # the profile about the light's axis, over the directions whose nearest hemicube axis
+                # is this map's (each direction in one face)
                 self.prog.set(light_vp=f.rsm_matrices[i], light_kind=1, light_dir=tuple(sp.direction),
                               light_power=tuple(sp.intensity), light_position=tuple(sp.position),
                               map_axis=tuple(float(v) for v in axis),
                               spot_cone=(math.cos(math.radians(sp.cutoff_deg)), math.cos(math.radians(sp.beam_deg))),
-                              spot_kind=spot_kind(sp), map_face=max(face, 0), texel_measure=side * side)
+                              spot_kind=spot_kind(sp), map_face=face, texel_measure=side * side)
 
             def per_mesh(prog, m):
                 prog.set(albedo=m.albedo)
