@@ -238,6 +238,22 @@ def write_scene(tmp_path: Path, body: str, name: str = "scene.toml") -> Path:
     return p
 
 
+def in_sphere(tmp_path, rho, light: str):
+    """A scene of `light` (its TOML table) inside a sphere of radius 3 m and albedo rho, the camera
+    inside too."""
+    return write_scene(tmp_path, f"""
+    name = "inside"
+    [camera]
+    position = [0.0, 0.0, 1.0]
+    target = [0.0, 0.0, 0.0]
+    [[mesh]]
+    primitive = "sphere"
+    radius = 3.0
+    albedo = [{rho}, {rho}, {rho}]
+    {light}
+    """)
+
+
 def one_mesh_scene(tmp_path: Path, mesh: str, sun=(0.0, 1.0, 0.0), camera: str = "", name: str = "scene.toml") -> Path:
     """A scene file of one primitive (`mesh`: the [[mesh]] table's lines) under a sun of
     irradiance 1 W/m^2 from `sun`, seen from the scene's default camera or `camera` (camera_toml)."""

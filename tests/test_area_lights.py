@@ -13,7 +13,7 @@ import pytest
 
 from app.lights import area_light_samples
 from app.scene import load_scene
-from conftest import DATA, FLOOR, camera_toml, edit_glb_json, write_scene
+from conftest import DATA, FLOOR, camera_toml, edit_glb_json, in_sphere, write_scene
 
 LE = 5.0
 EMITTER_H = 2.0
@@ -977,23 +977,13 @@ def test_an_area_light_samples_rsm_holds_its_whole_cosine_lobe(tmp_path, render,
     rsm_size 16, 0.003% at 128). Its one 170-degree map gave the lobe's rim past 85 degrees no
     VPLs: 0.62% short at 128, 12% at 16. Now a hemicube of 5 tiles, as a wide cone's."""
     rho = 0.5
-    body = f"""
-    name = "area-in-sphere"
-    [camera]
-    position = [0.0, 0.0, 1.0]
-    target = [0.0, 0.0, 0.0]
-    [[mesh]]
-    primitive = "sphere"
-    radius = 3.0
-    albedo = [{rho}, {rho}, {rho}]
-    [[mesh]]
+    lamp = f"""[[mesh]]
     primitive = "plane"
     size = [0.05, 0.05]
     rotate_deg = [150.0, 0.0, 20.0]
     albedo = [0.0, 0.0, 0.0]
-    emission = [{LE}, {LE}, {LE}]
-    """
-    f = render(write_scene(tmp_path, body), width=16, height=16, rsm_size=rsm_size, vpls=16, area_lights=1)
+    emission = [{LE}, {LE}, {LE}]"""
+    f = render(in_sphere(tmp_path, rho, lamp), width=16, height=16, rsm_size=rsm_size, vpls=16, area_lights=1)
     (sp,) = f.spots
     rsm = f.passes["rsm"]
     assert sp.cosine and rsm.n_lights == 5

@@ -15,7 +15,7 @@ from app.camera import View
 from app.passes.vpl import select_vpls, transfer
 from app.scene import DirectionalLight, load_scene
 from app.shaders import ShaderLibrary
-from conftest import floor_under_camera, save_failure, sun_dir, vpl_sum, write_scene
+from conftest import floor_under_camera, in_sphere, save_failure, sun_dir, vpl_sum, write_scene
 
 FIX = Path(__file__).parent / "fixtures" / "shaders"
 
@@ -618,26 +618,10 @@ def _cone_power(inten: float, cutoff: float, beam: float) -> float:
     return inten * 2 * math.pi * float(np.sum(profile * np.sin(th))) * math.radians(cutoff) / 200000
 
 
-def _in_sphere(tmp_path, rho, light: str):
-    """A scene of `light` (its TOML table) inside a sphere of radius 3 m and albedo rho, the camera
-    inside too."""
-    return write_scene(tmp_path, f"""
-    name = "inside"
-    [camera]
-    position = [0.0, 0.0, 1.0]
-    target = [0.0, 0.0, 0.0]
-    [[mesh]]
-    primitive = "sphere"
-    radius = 3.0
-    albedo = [{rho}, {rho}, {rho}]
-    {light}
-    """)
-
-
 def _spot_in_sphere(tmp_path, rho, inten, cutoff, beam):
     """A tilted spot at the centre of a sphere of radius 3 m and albedo rho: every direction of its
     cone meets the sphere."""
-    return _in_sphere(tmp_path, rho, f"""[[spot]]
+    return in_sphere(tmp_path, rho, f"""[[spot]]
     position = [0.0, 0.0, 0.0]
     direction = [0.2, -1.0, 0.3]
     intensity = [{inten}, {inten}, {inten}]
@@ -803,7 +787,7 @@ def test_a_point_lights_rsm_flux_is_its_power_also_in_small_maps(tmp_path, rende
     the directions each owns on texel edges); in their shadows' 92-degree maps each texel counted
     whole for the face owning its centre: 4.0% too much at rsm_size 16, 3.2% too little at 32."""
     rho, inten = 0.5, 4.0
-    path = _in_sphere(tmp_path, rho, f"""[[point]]
+    path = in_sphere(tmp_path, rho, f"""[[point]]
     position = [0.1, -0.2, 0.3]
     intensity = [{inten}, {inten}, {inten}]""")
     f = render(path, width=16, height=16, rsm_size=rsm_size, vpls=16)
