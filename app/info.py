@@ -13,6 +13,7 @@ import numpy as np
 
 from .images import LUMA_709 as LUMINANCE
 from .images import LUMENS_PER_WATT, to_photometric
+from .lights import emitter_triangles
 
 
 def _photometric(rgb) -> float:
@@ -49,14 +50,12 @@ def mesh_row(m) -> dict:
            "emission_texture": None if m.emission_texture is None else list(m.emission_texture.shape[1::-1]),
            "occlusion": None if m.occlusion is None else list(m.occlusion.shape[1::-1]),
            "occlusion_strength": float(m.occlusion_strength)}
-    if m.emission is not None and m.transmittance is None:
-        # power of a Lambertian emitter: pi L A (the texture's mean where there is one)
-        mean = 1.0
-        if m.emission_texture is not None:
-            from .scene import srgb_to_linear
-
-            mean = srgb_to_linear(m.emission_texture[..., :3] / 255.0).reshape(-1, 3).mean(axis=0)
-        row["emitted_power_w"] = float(math.pi * area * (np.asarray(m.emission) * mean) @ LUMINANCE)
+    emitter = emitter_triangles([m])
+    if emitter is not None:
+        # power of a Lambertian emitter: pi L A, a textured one's over the surface its uvs map (the
+        # triangles' radiance as the area-light samples carry it; the whole image's mean was not it)
+        _, n, rad, _ = emitter
+        row["emitted_power_w"] = float(math.pi * np.sum((rad @ LUMINANCE) * np.linalg.norm(n, axis=1) / 2))
     return row
 
 

@@ -153,3 +153,22 @@ translate = [200000.0, 0.0, 200000.0]
     assert "camera at [200005, 1.5, 200020] looking at [200005, 1.5, 200005]" in out, out
     assert main(["info", "cornell"]) == 0  # a scene at the origin as before
     assert "bounds [-0.298, -0.02, -0.3] .. [0.298, 0.569, 0.28] m" in capsys.readouterr().out
+
+
+def test_info_textured_emitter_power_is_over_its_surface(tmp_path, capsys):
+    """The emitter's power is its texture's over the surface its uvs map, as the area-light
+    samples carry it: with uv_scale = [0.5, 1] the 1 m^2 emitter shows only the texture's bright
+    half, pi LE W. It was pi L A x the mean of the whole image (0.63 of that), what the renderer
+    does not emit."""
+    from app.lights import LUMINANCE, area_light_samples
+    from app.scene import load_scene
+    from test_area_lights import LE, _textured_emitter_scene
+
+    scene = _textured_emitter_scene(tmp_path)
+    scene.write_text(scene.read_text() + "uv_scale = [0.5, 1.0]\n")
+    assert main(["info", str(scene), "--json", str(tmp_path / "i.json")]) == 0
+    lamp = [m for m in json.loads((tmp_path / "i.json").read_text())["meshes"] if m["emission"]][0]
+    samples = area_light_samples(load_scene(scene).meshes, 16)
+    emitted = math.pi * sum(float(s.intensity @ LUMINANCE) for s in samples)
+    assert lamp["emitted_power_w"] == pytest.approx(emitted, rel=1e-6)
+    assert lamp["emitted_power_w"] == pytest.approx(math.pi * LE, rel=0.01)
