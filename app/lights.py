@@ -182,10 +182,13 @@ def split_triangles(tri: np.ndarray, s: int) -> np.ndarray:
     return np.einsum("skj,tjc->tskc", w, tri).reshape(-1, 3, tri.shape[2])
 
 
-def texture_lookup(lin: np.ndarray, uv: np.ndarray) -> np.ndarray:
-    """Bilinear, wrapping lookup of a linear image (H, W, 3), top row first, at OpenGL uvs (v up):
-    (n, 3) values (give it an sRGB texture decoded once, as the GPU's sRGB sampler decodes it)."""
+def texture_lookup(lin: np.ndarray, uv: np.ndarray, repeat=(True, True)) -> np.ndarray:
+    """Bilinear lookup of a linear image (H, W, 3), top row first, at OpenGL uvs (v up): (n, 3)
+    values (give it an sRGB texture decoded once, as the GPU's sRGB sampler decodes it). repeat
+    (u, v): wrap along that axis, else clamp to the edge, as the mesh's GPU texture does
+    (Mesh.sampler "repeat": a glTF CLAMP_TO_EDGE, an MTL -clamp on)."""
     h, w = lin.shape[:2]
+    wrap_x, wrap_y = (bool(r) for r in repeat)
     x = np.asarray(uv[:, 0], np.float64) * w - 0.5
     y = (1.0 - np.asarray(uv[:, 1], np.float64)) * h - 0.5
     x0, y0 = np.floor(x), np.floor(y)
@@ -193,7 +196,7 @@ def texture_lookup(lin: np.ndarray, uv: np.ndarray) -> np.ndarray:
     x0, y0 = x0.astype(np.int64), y0.astype(np.int64)
 
     def at(yy, xx):
-        return lin[np.mod(yy, h), np.mod(xx, w)]
+        return lin[np.mod(yy, h) if wrap_y else np.clip(yy, 0, h - 1), np.mod(xx, w) if wrap_x else np.clip(xx, 0, w - 1)]
 
     return (at(y0, x0) * (1 - fx) * (1 - fy) + at(y0, x0 + 1) * fx * (1 - fy)
             + at(y0 + 1, x0) * (1 - fx) * fy + at(y0 + 1, x0 + 1) * fx * fy)
@@ -627,8 +630,9 @@ def emitter_triangles(meshes):
             p, uv, n = split_triangles(p, s), split_triangles(uv, s), np.repeat(n, s * s, axis=0) / (s * s)
             tris[-1], nrm[-1] = p, n
             lin = srgb_to_linear(np.asarray(m.emission_texture, np.float64)[..., :3] / 255.0)  # decoded once
+            repeat = m.sampler["repeat"] if m.sampler else (True, True)  # (the GPU's wrap: gpu._texture)
             L = np.asarray(m.emission, np.float64) * np.mean(
-                [texture_lookup(lin, np.einsum("j,tjc->tc", b, uv)) for b in TRI_POINTS], axis=0)
+                [texture_lookup(lin, np.einsum("j,tjc->tc", b, uv), repeat) for b in TRI_POINTS], axis=0)
         rad.append(L)
         plain.append(np.full(len(p), not textured))
     if not tris:

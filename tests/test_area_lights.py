@@ -889,6 +889,36 @@ def test_textured_emitter_samples_follow_the_texture(tmp_path, render):
     assert np.median(err) < 0.02 and err.max() < 0.08, (np.median(err), err.max())
 
 
+def test_a_clamped_emission_maps_samples_carry_the_clamped_texture(tmp_path, render):
+    """An emission map clamped to its edge (MTL -clamp on; glTF CLAMP_TO_EDGE) over uvs past 1
+    (-s 2: u' = 2u): the quarter of the emitter under the image's bright left half is bright, the
+    rest its dim right edge, as the GPU's clamped texture shows it; the samples carry that,
+    LE (1/4 + 3/4 DIM) for the 1 m^2 emitter, and so does `radiance info`. The samples wrapped
+    the uvs: half of it bright, 1.43 x the power drawn."""
+    import json
+
+    from app.cli import main
+
+    path = _textured_emitter_scene(tmp_path)
+    (tmp_path / "e.mtl").write_text(f"newmtl lamp\nKd 0 0 0\nKe {LE} {LE} {LE}\nmap_Ke -clamp on -s 2 1 1 lamp.png\n")
+    scene = load_scene(path)
+    lamp = scene.meshes[-1]
+    assert lamp.emission_texture is not None and lamp.sampler["repeat"] == (False, False)
+    want = LE * (0.25 + 0.75 * DIM)
+    total = sum(float(s.intensity[0]) for s in area_light_samples(scene.meshes, 64))
+    assert total == pytest.approx(want, rel=0.01), total / want
+    assert main(["info", str(path), "--json", str(tmp_path / "i.json")]) == 0
+    (row,) = [m for m in json.loads((tmp_path / "i.json").read_text())["meshes"] if m["emission"]]
+    assert row["emitted_power_w"] == pytest.approx(math.pi * want, rel=0.01)
+    f = render(scene, indirect=False, ao=False, width=128, height=96)  # what the camera sees of it
+    p = f.read("gbuf_position")
+    on = (p[..., 3] > 0) & (np.abs(p[..., 1] - EMITTER_H) < 1e-3) & (np.abs(p[..., 2]) < 0.45)
+    x = p[..., 0]
+    bright, dim = on & (x > -0.45) & (x < -0.35), on & (x > -0.15) & (x < 0.45)
+    assert bright.sum() > 5 and dim.sum() > 20
+    assert np.allclose(f.hdr()[bright], LE, rtol=0.01) and np.allclose(f.hdr()[dim], DIM * LE, rtol=0.01)
+
+
 def test_gltf_emissive_texture(tmp_path):
     """glTF emissiveTexture x emissiveFactor; a texture without a factor emits nothing (the
     factor's default is 0), with a warning."""
