@@ -448,13 +448,15 @@ def peek_lights(name: str) -> tuple[Path, list, list, bool] | None:
     with an emission above 0 and no transmittance (a file's mesh may be glass, whose emission
     area_light_samples leaves out). A lower bound of the lights: a mesh file may bring more (glTF
     lights, emissive materials). None where only load_scene can tell (a bare mesh file, a file
-    it refuses, a light it would refuse: it says why)."""
+    it refuses, a key it does not take anywhere in it, a light it would refuse: it says why)."""
     path = resolve_scene_path(str(name))
     if peek_scene(name)[0] is None or path.suffix.lower() != ".toml":
         return None
     c = _Checker(path)
     try:
         data = tomllib.loads(toml_text(path))
+        if not _keys_known(data):  # (a key it does not take, anywhere: load_scene names it)
+            return None
         spots, points = _spot_lights(c, data), _point_lights(c, data)
         meshes = data.get("mesh", [])
         emitter = any(isinstance(e, dict) and "primitive" in e and "file" not in e and "transmittance" not in e

@@ -277,3 +277,17 @@ def test_too_many_spot_maps_only_a_mesh_file_tells_are_refused_once_loaded(tmp_p
     assert err == (f"radiance: error: {scene}: {400 + 5 * 127} spot shadow maps (a point light counts 6, an area-light "
                    "sample or a spot over 84 degrees 5): at most 1024\n"), err
     assert not out.exists()
+
+
+def test_too_many_spot_maps_in_a_file_with_a_key_it_does_not_take_names_the_key(tmp_path, capsys):
+    """A scene file load_scene refuses for a key it does not take (a misspelt [camera] fov) is
+    refused in load_scene's words, the key named, however many spot maps its lights ask for:
+    the early count (scene.peek_lights) took such a file, and said "1235 spot shadow maps"."""
+    from app.cli import main
+
+    scene, _ = _many_shadowed_lights(tmp_path)
+    scene.write_text("[camera]\nfov = 50.0\n" + scene.read_text())
+    assert main(["capture", str(scene), "--out", str(tmp_path / "o.png"), "--width", "32", "--height", "24",
+                 "--area-lights", "127"]) == 2
+    err = capsys.readouterr().err
+    assert "camera.fov" in err and "spot shadow maps" not in err, err
