@@ -604,8 +604,8 @@ def emitter_triangles(meshes):
     """The emissive meshes' triangles as area_light_samples samples them: p (T, 3, 3), each
     one's corners turned to start at its lexicographically smallest; n (T, 3), its front normal
     (the side the file's vertex normals point to), 2 x its area long; L (T, 3), its radiance
-    (a textured emitter's triangles split, each with its mean radiance); plain (T,), not a
-    textured emitter's. None where there are no emitters."""
+    (a textured or cut-out emitter's triangles split, each with its mean radiance, nothing
+    where cut out); plain (T,), not such an emitter's. None where there are no emitters."""
     tris, rad, nrm, plain = [], [], [], []
     for m in meshes:
         if m.emission is None or m.transmittance is not None:
@@ -621,7 +621,11 @@ def emitter_triangles(meshes):
         tris.append(p)
         nrm.append(n)
         L = np.broadcast_to(np.asarray(m.emission, np.float64), (len(p), 3))
-        textured = m.emission_texture is not None and m.uvs is not None
+        # a cut-out emitter (Mesh.alpha_cutoff) emits only where the base colour's alpha is at
+        # least its cutoff, where the G-buffer draws it (its holes emitted too: a half-cut
+        # emitter's samples carried 2 x what is seen)
+        cut = bool(m.alpha_cutoff) and m.texture is not None and m.texture.shape[-1] == 4
+        textured = (m.emission_texture is not None or cut) and m.uvs is not None
         if textured:
             # split each triangle into s x s smaller ones (up to ~64k in all), so that the samples
             # follow the texture inside a triangle too; each one's mean radiance from 16 points
@@ -629,10 +633,15 @@ def emitter_triangles(meshes):
             uv = m.uvs.astype(np.float64)[ind]
             p, uv, n = split_triangles(p, s), split_triangles(uv, s), np.repeat(n, s * s, axis=0) / (s * s)
             tris[-1], nrm[-1] = p, n
-            lin = srgb_to_linear(np.asarray(m.emission_texture, np.float64)[..., :3] / 255.0)  # decoded once
             repeat = m.sampler["repeat"] if m.sampler else (True, True)  # (the GPU's wrap: gpu._texture)
+            points = [np.einsum("j,tjc->tc", b, uv) for b in TRI_POINTS]
+            ones = np.ones((len(p), 1))
+            lin = None if m.emission_texture is None else \
+                srgb_to_linear(np.asarray(m.emission_texture, np.float64)[..., :3] / 255.0)  # decoded once
+            alpha = np.asarray(m.texture, np.float64)[..., 3:] / 255.0 if cut else None  # (alpha is linear)
             L = np.asarray(m.emission, np.float64) * np.mean(
-                [texture_lookup(lin, np.einsum("j,tjc->tc", b, uv), repeat) for b in TRI_POINTS], axis=0)
+                [(ones if lin is None else texture_lookup(lin, q, repeat))
+                 * (ones if alpha is None else texture_lookup(alpha, q, repeat) >= m.alpha_cutoff) for q in points], axis=0)
         rad.append(L)
         plain.append(np.full(len(p), not textured))
     if not tris:

@@ -919,6 +919,37 @@ def test_a_clamped_emission_maps_samples_carry_the_clamped_texture(tmp_path, ren
     assert np.allclose(f.hdr()[bright], LE, rtol=0.01) and np.allclose(f.hdr()[dim], DIM * LE, rtol=0.01)
 
 
+def test_a_cut_out_emitter_emits_only_where_it_is_drawn(tmp_path, render):
+    """An emitter cut out where its base colour's alpha is under the cutoff (MTL map_d, glTF
+    alphaMode MASK) is drawn only where the alpha passes (here its left half): its samples carry
+    that half's power, LE x 1/2 m^2, and sit on it, and `radiance info` says so. They carried the
+    whole square's, 2 x what is seen, half of them in the hole."""
+    import json
+
+    from PIL import Image
+
+    from app.cli import main
+
+    path = _textured_emitter_scene(tmp_path)
+    mask = np.full((64, 64), 255, np.uint8)
+    mask[:, 32:] = 0
+    Image.fromarray(mask).save(tmp_path / "mask.png")
+    (tmp_path / "e.mtl").write_text(f"newmtl lamp\nKd 0 0 0\nKe {LE} {LE} {LE}\nmap_d mask.png\n")
+    scene = load_scene(path)
+    lamp = scene.meshes[-1]
+    assert lamp.alpha_cutoff == 0.5 and lamp.emission_texture is None
+    spots = area_light_samples(scene.meshes, 16)
+    assert sum(float(s.intensity[0]) for s in spots) == pytest.approx(LE * 0.5, rel=0.01)
+    assert all(s.position[0] < 0.0 for s in spots), [s.position for s in spots]
+    assert main(["info", str(path), "--json", str(tmp_path / "i.json")]) == 0
+    (row,) = [m for m in json.loads((tmp_path / "i.json").read_text())["meshes"] if m["emission"]]
+    assert row["emitted_power_w"] == pytest.approx(math.pi * LE * 0.5, rel=0.01)
+    f = render(scene, indirect=False, ao=False, width=128, height=96)  # what the camera sees of it
+    p = f.read("gbuf_position")
+    on = (p[..., 3] > 0) & (np.abs(p[..., 1] - EMITTER_H) < 1e-3) & (np.abs(p[..., 2]) < 0.45)
+    assert (on & (p[..., 0] < -0.05)).sum() > 20 and not (on & (p[..., 0] > 0.05)).any()
+
+
 def test_gltf_emissive_texture(tmp_path):
     """glTF emissiveTexture x emissiveFactor; a texture without a factor emits nothing (the
     factor's default is 0), with a warning."""
