@@ -441,14 +441,15 @@ def peek_scene(name: str) -> tuple[str | None, bool | None]:
     return scene_name, "sun" in data
 
 
-def peek_lights(name: str) -> tuple[Path, list, list, bool] | None:
-    """(the file, its [[spot]] lights, its [[point]] lights, whether it surely has an area light)
-    as its scene file says them, without loading its meshes (for refusals that need no GL
-    context: app/passes/direct.py check_spot_maps). An area light surely: a primitive [[mesh]]
-    with an emission above 0 and no transmittance (a file's mesh may be glass, whose emission
-    area_light_samples leaves out). A lower bound of the lights: a mesh file may bring more (glTF
-    lights, emissive materials). None where only load_scene can tell (a bare mesh file, a file
-    it refuses, a key it does not take anywhere in it, a light it would refuse: it says why)."""
+def peek_lights(name: str) -> tuple[Path, list, list, list] | None:
+    """(the file, its [[spot]] lights, its [[point]] lights, its emissive primitives) as its scene
+    file says them, without loading its meshes (for refusals that need no GL context:
+    app/passes/direct.py check_spot_maps). The emissive primitives: (name, table) of each
+    primitive [[mesh]] with an emission above 0 and no transmittance (a file's mesh may be glass,
+    whose emission area_light_samples leaves out); whether they emit, primitives_emit. A lower
+    bound of the lights: a mesh file may bring more (glTF lights, emissive materials). None where
+    only load_scene can tell (a bare mesh file, a file it refuses, a key it does not take
+    anywhere in it, a light it would refuse: it says why)."""
     path = resolve_scene_path(str(name))
     if peek_scene(name)[0] is None or path.suffix.lower() != ".toml":
         return None
@@ -459,12 +460,29 @@ def peek_lights(name: str) -> tuple[Path, list, list, bool] | None:
             return None
         spots, points = _spot_lights(c, data), _point_lights(c, data)
         meshes = data.get("mesh", [])
-        emitter = any(isinstance(e, dict) and "primitive" in e and "file" not in e and "transmittance" not in e
-                      and np.any(c.light(e, "emission", "mesh", {"luminance": 1.0}, required=False) > 0)
-                      for e in (meshes if isinstance(meshes, list) else []) if "emission" in e or "luminance" in e)
+        emitters = [(f"mesh[{i}]", e) for i, e in enumerate(meshes if isinstance(meshes, list) else [])
+                    if isinstance(e, dict) and "primitive" in e and "file" not in e and "transmittance" not in e
+                    and ("emission" in e or "luminance" in e)
+                    and np.any(c.light(e, "emission", "mesh", {"luminance": 1.0}, required=False) > 0)]
     except (SceneError, tomllib.TOMLDecodeError, UnicodeDecodeError, OSError, TypeError, ValueError):
         return None
-    return path, spots, points, bool(emitter)
+    return path, spots, points, emitters
+
+
+def primitives_emit(path: Path, emitters: list) -> bool:
+    """Whether peek_lights' emissive primitives give area-light samples (area_light_samples: their
+    float32 triangles have area and power; a 1e-6 m square 1 km out has none). It makes their
+    meshes (trimesh: ~1 s to import), so only for a refusal that hangs on them. False where
+    load_scene would refuse them: it says why."""
+    from .lights import area_light_samples
+
+    c = _Checker(path)
+    untextured = ("texture", "normal_map", "uv_scale", "bump_depth")  # (a primitive's emission is uniform)
+    try:
+        meshes = [m for w, e in emitters for m in _load_mesh_entry(c, {k: v for k, v in e.items() if k not in untextured}, w)]
+    except (SceneError, TypeError, ValueError):
+        return False
+    return bool(area_light_samples(meshes, 1))
 
 
 def _keys_known(data: dict) -> bool:

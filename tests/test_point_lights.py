@@ -291,3 +291,31 @@ def test_too_many_spot_maps_in_a_file_with_a_key_it_does_not_take_names_the_key(
                  "--area-lights", "127"]) == 2
     err = capsys.readouterr().err
     assert "camera.fov" in err and "spot shadow maps" not in err, err
+
+
+def test_an_emissive_primitive_that_gives_no_samples_is_not_counted_early(tmp_path):
+    """An emissive primitive whose float32 triangles have no area (a 1e-6 m square 1 km out: its
+    corners round together) gives no area-light samples, so the direct pass counts none of its
+    maps: the early count must not either. 1000 shadowed spots are 1000 maps, under 1024; the
+    early count added 5 x 16 for the emitter and refused the scene (1080), which renders. The same
+    scene with a 1 m emitter is refused, as the direct pass would."""
+    from app.errors import UserError
+    from app.lights import area_light_samples
+    from app.passes.direct import check_spot_maps
+    from app.scene import load_scene
+    from app.settings import Settings
+
+    spots = "".join(f"[[spot]]\nposition = [{i % 40 * 0.05 - 1.0:.2f}, 1.0, {i // 40 * 0.05 - 1.0:.2f}]\n"
+                    "direction = [0, -1, 0]\nintensity = [0.01, 0.01, 0.01]\nshadows = true\n" for i in range(1000))
+
+    def lamp(size, x):
+        return (f'[[mesh]]\nprimitive = "plane"\nsize = [{size}, {size}]\ntranslate = [{x}, 2.0, 0.0]\n'
+                'emission = [1.0, 1.0, 1.0]\n')
+
+    tiny = write_scene(tmp_path, FLOOR + lamp(1e-6, 1000.0) + spots, "tiny.toml")
+    assert area_light_samples(load_scene(tiny).meshes, 16) == []
+    check_spot_maps(tiny, Settings(area_lights=16))
+    big = write_scene(tmp_path, FLOOR + lamp(1.0, 0.0) + spots, "big.toml")
+    with pytest.raises(UserError, match="1080 spot shadow maps"):
+        check_spot_maps(big, Settings(area_lights=16))
+    check_spot_maps(big, Settings(area_lights=4))  # 1020

@@ -36,18 +36,22 @@ def too_many_spot_maps(where, n: int) -> UserError:
 
 def check_spot_maps(scene_name: str, settings) -> None:
     """too_many_spot_maps where the scene file alone says that its lights need too many spot
-    shadow maps with these settings (scene.peek_lights: its spots, point lights and surely
-    emissive primitives): before the GL context and the meshes. A mesh file's lights (glTF
-    lights, emissive materials) are counted once loaded, by the direct pass."""
-    from ..scene import peek_lights
+    shadow maps with these settings (scene.peek_lights: its spots, point lights and emissive
+    primitives, counted where they give samples, scene.primitives_emit): before the GL context
+    and the meshes. A mesh file's lights (glTF lights, emissive materials) are counted once
+    loaded, by the direct pass."""
+    from ..scene import peek_lights, primitives_emit
 
     peeked = peek_lights(scene_name)
     if peeked is None:
         return
-    path, spots, points, emitter = peeked
+    path, spots, points, emitters = peeked
     lights = spots + [f for p in points for f in point_light_faces(p)]
     n = sum(5 if hemicube_maps(sp) else 1 for sp in lights if sp.shadows or settings.spot_shadows)
-    n += 5 * settings.area_lights if emitter else 0
+    samples = 5 * settings.area_lights if emitters else 0
+    # (the primitives made only where the count hangs on them: trimesh takes ~1 s to import)
+    if samples and n + samples > MAX_SPOT_MAPS and primitives_emit(path, emitters):
+        n += samples
     if n > MAX_SPOT_MAPS:
         raise too_many_spot_maps(path, n)
 
