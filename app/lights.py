@@ -182,10 +182,13 @@ def split_triangles(tri: np.ndarray, s: int) -> np.ndarray:
     return np.einsum("skj,tjc->tskc", w, tri).reshape(-1, 3, tri.shape[2])
 
 
-def texture_lookup(lin: np.ndarray, uv: np.ndarray) -> np.ndarray:
-    """Bilinear, wrapping lookup of a linear image (H, W, 3), top row first, at OpenGL uvs (v up):
-    (n, 3) values (give it an sRGB texture decoded once, as the GPU's sRGB sampler decodes it)."""
+def texture_lookup(lin: np.ndarray, uv: np.ndarray, repeat=(True, True)) -> np.ndarray:
+    """Bilinear lookup of a linear image (H, W, 3), top row first, at OpenGL uvs (v up): (n, 3)
+    values (give it an sRGB texture decoded once, as the GPU's sRGB sampler decodes it). repeat
+    (u, v): wrap along that axis, else clamp to the edge, as the mesh's GPU texture does
+    (Mesh.sampler "repeat": a glTF CLAMP_TO_EDGE, an MTL -clamp on)."""
     h, w = lin.shape[:2]
+    wrap_x, wrap_y = (bool(r) for r in repeat)
     x = np.asarray(uv[:, 0], np.float64) * w - 0.5
     y = (1.0 - np.asarray(uv[:, 1], np.float64)) * h - 0.5
     x0, y0 = np.floor(x), np.floor(y)
@@ -193,7 +196,7 @@ def texture_lookup(lin: np.ndarray, uv: np.ndarray) -> np.ndarray:
     x0, y0 = x0.astype(np.int64), y0.astype(np.int64)
 
     def at(yy, xx):
-        return lin[np.mod(yy, h), np.mod(xx, w)]
+        return lin[np.mod(yy, h) if wrap_y else np.clip(yy, 0, h - 1), np.mod(xx, w) if wrap_x else np.clip(xx, 0, w - 1)]
 
     return (at(y0, x0) * (1 - fx) * (1 - fy) + at(y0, x0 + 1) * fx * (1 - fy)
             + at(y0 + 1, x0) * (1 - fx) * fy + at(y0 + 1, x0 + 1) * fx * fy)
@@ -601,8 +604,8 @@ def emitter_triangles(meshes):
     """The emissive meshes' triangles as area_light_samples samples them: p (T, 3, 3), each
     one's corners turned to start at its lexicographically smallest; n (T, 3), its front normal
     (the side the file's vertex normals point to), 2 x its area long; L (T, 3), its radiance
-    (a textured emitter's triangles split, each with its mean radiance); plain (T,), not a
-    textured emitter's. None where there are no emitters."""
+    (a textured or cut-out emitter's triangles split, each with its mean radiance, nothing
+    where cut out); plain (T,), not such an emitter's. None where there are no emitters."""
     tris, rad, nrm, plain = [], [], [], []
     for m in meshes:
         if m.emission is None or m.transmittance is not None:
@@ -618,7 +621,11 @@ def emitter_triangles(meshes):
         tris.append(p)
         nrm.append(n)
         L = np.broadcast_to(np.asarray(m.emission, np.float64), (len(p), 3))
-        textured = m.emission_texture is not None and m.uvs is not None
+        # a cut-out emitter (Mesh.alpha_cutoff) emits only where the base colour's alpha is at
+        # least its cutoff, where the G-buffer draws it (its holes emitted too: a half-cut
+        # emitter's samples carried 2 x what is seen)
+        cut = bool(m.alpha_cutoff) and m.texture is not None and m.texture.shape[-1] == 4
+        textured = (m.emission_texture is not None or cut) and m.uvs is not None
         if textured:
             # split each triangle into s x s smaller ones (up to ~64k in all), so that the samples
             # follow the texture inside a triangle too; each one's mean radiance from 16 points
@@ -626,9 +633,15 @@ def emitter_triangles(meshes):
             uv = m.uvs.astype(np.float64)[ind]
             p, uv, n = split_triangles(p, s), split_triangles(uv, s), np.repeat(n, s * s, axis=0) / (s * s)
             tris[-1], nrm[-1] = p, n
-            lin = srgb_to_linear(np.asarray(m.emission_texture, np.float64)[..., :3] / 255.0)  # decoded once
+            repeat = m.sampler["repeat"] if m.sampler else (True, True)  # (the GPU's wrap: gpu._texture)
+            points = [np.einsum("j,tjc->tc", b, uv) for b in TRI_POINTS]
+            ones = np.ones((len(p), 1))
+            lin = None if m.emission_texture is None else \
+                srgb_to_linear(np.asarray(m.emission_texture, np.float64)[..., :3] / 255.0)  # decoded once
+            alpha = np.asarray(m.texture, np.float64)[..., 3:] / 255.0 if cut else None  # (alpha is linear)
             L = np.asarray(m.emission, np.float64) * np.mean(
-                [texture_lookup(lin, np.einsum("j,tjc->tc", b, uv)) for b in TRI_POINTS], axis=0)
+                [(ones if lin is None else texture_lookup(lin, q, repeat))
+                 * (ones if alpha is None else texture_lookup(alpha, q, repeat) >= m.alpha_cutoff) for q in points], axis=0)
         rad.append(L)
         plain.append(np.full(len(p), not textured))
     if not tris:
@@ -728,10 +741,10 @@ HEMICUBE_RSM_CUTOFF_DEG = 44.0
 
 
 def hemicube_maps(spot) -> bool:
-    """Does the spot's shadow take a hemicube of 5 maps? An area light's sample does (its
-    Lambertian profile reaches 90 degrees), and so does a cone wider than one map holds (cutoff
-    over 84 degrees): one 170-degree map left its rim from 85 degrees out unshadowed, lit
-    through walls."""
+    """Do the spot's shadow and its RSM take a hemicube of 5 maps? An area light's sample does
+    (its Lambertian profile reaches 90 degrees), and so does a cone wider than one map holds
+    (cutoff over 84 degrees): one 170-degree map left its rim from 85 degrees out unshadowed, lit
+    through walls, and gave it no VPLs."""
     return spot.cosine or wide_cone(spot)
 
 

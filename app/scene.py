@@ -441,6 +441,50 @@ def peek_scene(name: str) -> tuple[str | None, bool | None]:
     return scene_name, "sun" in data
 
 
+def peek_lights(name: str) -> tuple[Path, list, list, list] | None:
+    """(the file, its [[spot]] lights, its [[point]] lights, its emissive primitives) as its scene
+    file says them, without loading its meshes (for refusals that need no GL context:
+    app/passes/direct.py check_spot_maps). The emissive primitives: (name, table) of each
+    primitive [[mesh]] with an emission above 0 and no transmittance (a file's mesh may be glass,
+    whose emission area_light_samples leaves out); whether they emit, primitives_emit. A lower
+    bound of the lights: a mesh file may bring more (glTF lights, emissive materials). None where
+    only load_scene can tell (a bare mesh file, a file it refuses, a key it does not take
+    anywhere in it, a light it would refuse: it says why)."""
+    path = resolve_scene_path(str(name))
+    if peek_scene(name)[0] is None or path.suffix.lower() != ".toml":
+        return None
+    c = _Checker(path)
+    try:
+        data = tomllib.loads(toml_text(path))
+        if not _keys_known(data):  # (a key it does not take, anywhere: load_scene names it)
+            return None
+        spots, points = _spot_lights(c, data), _point_lights(c, data)
+        meshes = data.get("mesh", [])
+        emitters = [(f"mesh[{i}]", e) for i, e in enumerate(meshes if isinstance(meshes, list) else [])
+                    if isinstance(e, dict) and "primitive" in e and "file" not in e and "transmittance" not in e
+                    and ("emission" in e or "luminance" in e)
+                    and np.any(c.light(e, "emission", "mesh", {"luminance": 1.0}, required=False) > 0)]
+    except (SceneError, tomllib.TOMLDecodeError, UnicodeDecodeError, OSError, TypeError, ValueError):
+        return None
+    return path, spots, points, emitters
+
+
+def primitives_emit(path: Path, emitters: list) -> bool:
+    """Whether peek_lights' emissive primitives give area-light samples (area_light_samples: their
+    float32 triangles have area and power; a 1e-6 m square 1 km out has none). It makes their
+    meshes (trimesh: ~1 s to import), so only for a refusal that hangs on them. False where
+    load_scene would refuse them: it says why."""
+    from .lights import area_light_samples
+
+    c = _Checker(path)
+    untextured = ("texture", "normal_map", "uv_scale", "bump_depth")  # (a primitive's emission is uniform)
+    try:
+        meshes = [m for w, e in emitters for m in _load_mesh_entry(c, {k: v for k, v in e.items() if k not in untextured}, w)]
+    except (SceneError, TypeError, ValueError):
+        return False
+    return bool(area_light_samples(meshes, 1))
+
+
 def _keys_known(data: dict) -> bool:
     """Whether every table of a scene file is where load_scene takes it, with only keys it takes
     (TOP_KEYS, CAMERA_KEYS, ...): else load_scene refuses the file and names the key."""
@@ -571,25 +615,7 @@ def _load_toml(path: Path) -> Scene:
                               "a black sky)")
             sky = Sky(rad * intensity, None, 1.0, int(k), hemi)
 
-    spots = []
-    for w, e in _entries(c, data, "spot", SPOT_KEYS):
-        d = c.vec(e, "direction", w, required=True, nonzero=True)
-        cutoff = float(c.number(e, "cutoff_deg", w, default=30.0, lo=0.1, hi=89.9))
-        beam = float(c.number(e, "beam_deg", w, default=cutoff * 0.8, lo=0.0))
-        if beam > cutoff:
-            c.fail(f"{w}.beam_deg", f"{beam} is larger than cutoff_deg {cutoff}")
-        spots.append(SpotLight(
-            position=c.vec(e, "position", w, required=True),
-            direction=d / np.linalg.norm(d),
-            intensity=c.light(e, "intensity", w, {"luminous_intensity": 1.0}),
-            cutoff_deg=cutoff, beam_deg=beam,
-            spin_deg_per_s=float(c.number(e, "spin_deg_per_s", w, default=0.0)),
-            shadows=_flag(c, e, "shadows", w),
-        ))
-    points = [PointLight(c.vec(e, "position", w, required=True),
-                         c.light(e, "intensity", w, {"luminous_intensity": 1.0, "luminous_power": 1.0 / (4.0 * math.pi)}),
-                         _flag(c, e, "shadows", w))
-              for w, e in _entries(c, data, "point", POINT_KEYS)]
+    spots, points = _spot_lights(c, data), _point_lights(c, data)
 
     keyframes, seconds = [], 10.0
     if "bench" in data:
@@ -634,6 +660,34 @@ def _looks_somewhere(c: _Checker, position: np.ndarray, target: np.ndarray, wher
     """A camera (or a bench key frame) needs a direction to look in."""
     if np.linalg.norm(target - position) < 1e-9:
         c.fail(f"{where}.target", f"equals {where}.position")
+
+
+def _spot_lights(c: _Checker, data: dict) -> list:
+    """A scene file's [[spot]] tables as SpotLights (SceneError for a bad one)."""
+    spots = []
+    for w, e in _entries(c, data, "spot", SPOT_KEYS):
+        d = c.vec(e, "direction", w, required=True, nonzero=True)
+        cutoff = float(c.number(e, "cutoff_deg", w, default=30.0, lo=0.1, hi=89.9))
+        beam = float(c.number(e, "beam_deg", w, default=cutoff * 0.8, lo=0.0))
+        if beam > cutoff:
+            c.fail(f"{w}.beam_deg", f"{beam} is larger than cutoff_deg {cutoff}")
+        spots.append(SpotLight(
+            position=c.vec(e, "position", w, required=True),
+            direction=d / np.linalg.norm(d),
+            intensity=c.light(e, "intensity", w, {"luminous_intensity": 1.0}),
+            cutoff_deg=cutoff, beam_deg=beam,
+            spin_deg_per_s=float(c.number(e, "spin_deg_per_s", w, default=0.0)),
+            shadows=_flag(c, e, "shadows", w),
+        ))
+    return spots
+
+
+def _point_lights(c: _Checker, data: dict) -> list:
+    """A scene file's [[point]] tables as PointLights (SceneError for a bad one)."""
+    return [PointLight(c.vec(e, "position", w, required=True),
+                       c.light(e, "intensity", w, {"luminous_intensity": 1.0, "luminous_power": 1.0 / (4.0 * math.pi)}),
+                       _flag(c, e, "shadows", w))
+            for w, e in _entries(c, data, "point", POINT_KEYS)]
 
 
 def _entries(c: _Checker, data: dict, key: str, keys: set) -> list[tuple[str, dict]]:

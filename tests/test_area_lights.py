@@ -6,12 +6,14 @@ and (tests/test_reference.py) Mitsuba's area emitter on the McGuire Cornell box.
 from __future__ import annotations
 
 
+import math
+
 import numpy as np
 import pytest
 
 from app.lights import area_light_samples
 from app.scene import load_scene
-from conftest import DATA, FLOOR, camera_toml, edit_glb_json, write_scene
+from conftest import DATA, FLOOR, camera_toml, edit_glb_json, in_sphere, write_scene
 
 LE = 5.0
 EMITTER_H = 2.0
@@ -887,6 +889,67 @@ def test_textured_emitter_samples_follow_the_texture(tmp_path, render):
     assert np.median(err) < 0.02 and err.max() < 0.08, (np.median(err), err.max())
 
 
+def test_a_clamped_emission_maps_samples_carry_the_clamped_texture(tmp_path, render):
+    """An emission map clamped to its edge (MTL -clamp on; glTF CLAMP_TO_EDGE) over uvs past 1
+    (-s 2: u' = 2u): the quarter of the emitter under the image's bright left half is bright, the
+    rest its dim right edge, as the GPU's clamped texture shows it; the samples carry that,
+    LE (1/4 + 3/4 DIM) for the 1 m^2 emitter, and so does `radiance info`. The samples wrapped
+    the uvs: half of it bright, 1.43 x the power drawn."""
+    import json
+
+    from app.cli import main
+
+    path = _textured_emitter_scene(tmp_path)
+    (tmp_path / "e.mtl").write_text(f"newmtl lamp\nKd 0 0 0\nKe {LE} {LE} {LE}\nmap_Ke -clamp on -s 2 1 1 lamp.png\n")
+    scene = load_scene(path)
+    lamp = scene.meshes[-1]
+    assert lamp.emission_texture is not None and lamp.sampler["repeat"] == (False, False)
+    want = LE * (0.25 + 0.75 * DIM)
+    total = sum(float(s.intensity[0]) for s in area_light_samples(scene.meshes, 64))
+    assert total == pytest.approx(want, rel=0.01), total / want
+    assert main(["info", str(path), "--json", str(tmp_path / "i.json")]) == 0
+    (row,) = [m for m in json.loads((tmp_path / "i.json").read_text())["meshes"] if m["emission"]]
+    assert row["emitted_power_w"] == pytest.approx(math.pi * want, rel=0.01)
+    f = render(scene, indirect=False, ao=False, width=128, height=96)  # what the camera sees of it
+    p = f.read("gbuf_position")
+    on = (p[..., 3] > 0) & (np.abs(p[..., 1] - EMITTER_H) < 1e-3) & (np.abs(p[..., 2]) < 0.45)
+    x = p[..., 0]
+    bright, dim = on & (x > -0.45) & (x < -0.35), on & (x > -0.15) & (x < 0.45)
+    assert bright.sum() > 5 and dim.sum() > 20
+    assert np.allclose(f.hdr()[bright], LE, rtol=0.01) and np.allclose(f.hdr()[dim], DIM * LE, rtol=0.01)
+
+
+def test_a_cut_out_emitter_emits_only_where_it_is_drawn(tmp_path, render):
+    """An emitter cut out where its base colour's alpha is under the cutoff (MTL map_d, glTF
+    alphaMode MASK) is drawn only where the alpha passes (here its left half): its samples carry
+    that half's power, LE x 1/2 m^2, and sit on it, and `radiance info` says so. They carried the
+    whole square's, 2 x what is seen, half of them in the hole."""
+    import json
+
+    from PIL import Image
+
+    from app.cli import main
+
+    path = _textured_emitter_scene(tmp_path)
+    mask = np.full((64, 64), 255, np.uint8)
+    mask[:, 32:] = 0
+    Image.fromarray(mask).save(tmp_path / "mask.png")
+    (tmp_path / "e.mtl").write_text(f"newmtl lamp\nKd 0 0 0\nKe {LE} {LE} {LE}\nmap_d mask.png\n")
+    scene = load_scene(path)
+    lamp = scene.meshes[-1]
+    assert lamp.alpha_cutoff == 0.5 and lamp.emission_texture is None
+    spots = area_light_samples(scene.meshes, 16)
+    assert sum(float(s.intensity[0]) for s in spots) == pytest.approx(LE * 0.5, rel=0.01)
+    assert all(s.position[0] < 0.0 for s in spots), [s.position for s in spots]
+    assert main(["info", str(path), "--json", str(tmp_path / "i.json")]) == 0
+    (row,) = [m for m in json.loads((tmp_path / "i.json").read_text())["meshes"] if m["emission"]]
+    assert row["emitted_power_w"] == pytest.approx(math.pi * LE * 0.5, rel=0.01)
+    f = render(scene, indirect=False, ao=False, width=128, height=96)  # what the camera sees of it
+    p = f.read("gbuf_position")
+    on = (p[..., 3] > 0) & (np.abs(p[..., 1] - EMITTER_H) < 1e-3) & (np.abs(p[..., 2]) < 0.45)
+    assert (on & (p[..., 0] < -0.05)).sum() > 20 and not (on & (p[..., 0] > 0.05)).any()
+
+
 def test_gltf_emissive_texture(tmp_path):
     """glTF emissiveTexture x emissiveFactor; a texture without a factor emits nothing (the
     factor's default is 0), with a warning."""
@@ -966,3 +1029,25 @@ def test_a_tilted_hemicubes_faces_lie_inside_their_maps(ctx):
                             assert np.all(np.abs(clip[:2] / clip[3]) < 1.0), (normal, a, clip[:2] / clip[3])
     finally:
         f.release()
+
+
+@pytest.mark.parametrize("rsm_size", [16, 128])
+def test_an_area_light_samples_rsm_holds_its_whole_cosine_lobe(tmp_path, render, rsm_size):
+    """A small tilted emitter at the centre of a sphere of albedo rho (every direction of its front
+    meets the sphere): its sample's RSM flux is rho x its power, pi I, to 0.3% (measured 0.2% at
+    rsm_size 16, 0.003% at 128). Its one 170-degree map gave the lobe's rim past 85 degrees no
+    VPLs: 0.62% short at 128, 12% at 16. Now a hemicube of 5 tiles, as a wide cone's."""
+    rho = 0.5
+    lamp = f"""[[mesh]]
+    primitive = "plane"
+    size = [0.05, 0.05]
+    rotate_deg = [150.0, 0.0, 20.0]
+    albedo = [0.0, 0.0, 0.0]
+    emission = [{LE}, {LE}, {LE}]"""
+    f = render(in_sphere(tmp_path, rho, lamp), width=16, height=16, rsm_size=rsm_size, vpls=16, area_lights=1)
+    (sp,) = f.spots
+    rsm = f.passes["rsm"]
+    assert sp.cosine and rsm.n_lights == 5
+    got = rsm.mirror[:5].reshape(-1, 12)[:, 0:3].sum(axis=0)
+    want = rho * math.pi * sp.intensity
+    assert np.allclose(got, want, rtol=0.003), got / want

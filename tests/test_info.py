@@ -165,3 +165,22 @@ def test_info_counts_in_the_singular_where_there_is_one(capsys):
     assert "\n1 mesh, " in out and "1 meshes" not in out
     assert main(["info", "cornell"]) == 0
     assert "\n4 meshes, 132 triangles" in capsys.readouterr().out
+
+
+def test_info_textured_emitter_power_is_over_its_surface(tmp_path, capsys):
+    """The emitter's power is its texture's over the surface its uvs map, as the area-light
+    samples carry it: with uv_scale = [0.5, 1] the 1 m^2 emitter shows only the texture's bright
+    half, pi LE W. It was pi L A x the mean of the whole image (0.63 of that), what the renderer
+    does not emit."""
+    from app.lights import LUMINANCE, area_light_samples
+    from app.scene import load_scene
+    from test_area_lights import LE, _textured_emitter_scene
+
+    scene = _textured_emitter_scene(tmp_path)
+    scene.write_text(scene.read_text() + "uv_scale = [0.5, 1.0]\n")
+    assert main(["info", str(scene), "--json", str(tmp_path / "i.json")]) == 0
+    lamp = [m for m in json.loads((tmp_path / "i.json").read_text())["meshes"] if m["emission"]][0]
+    samples = area_light_samples(load_scene(scene).meshes, 16)
+    emitted = math.pi * sum(float(s.intensity @ LUMINANCE) for s in samples)
+    assert lamp["emitted_power_w"] == pytest.approx(emitted, rel=1e-6)
+    assert lamp["emitted_power_w"] == pytest.approx(math.pi * LE, rel=0.01)
