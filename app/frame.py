@@ -281,6 +281,18 @@ class Frame:
         """The indirect irradiance the composite uses (black when indirect light is off)."""
         return self.tex.get("e_indirect", self.black) if self.settings.indirect else self.black
 
+    def unwritten(self) -> dict[str, str]:
+        """frame.tex names the last render() did not write (a pass its settings turned off: the
+        texels are an earlier frame's), each with why."""
+        out: dict[str, str] = {}
+        for p in self.passes.values():
+            out.update(p.unwritten())
+        return out
+
+    def composite_stand_ins(self) -> dict[str, moderngl.Texture]:
+        """The buffers the composite takes as it takes them: a 1 x 1 black or white stand-in when off."""
+        return {"e_indirect": self.indirect_texture(), "obscurance_final": self.obscurance_texture()}
+
     def obscurance_texture(self) -> moderngl.Texture:
         """The ambient-obscurance factor the composite uses (1 when off)."""
         return self.tex.get("obscurance_final", self.white) if (self.settings.ao and self.settings.indirect) else self.white

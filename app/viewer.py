@@ -42,6 +42,7 @@ DEFAULT_REFINE = 64  # samples a still view averages (--refine)
 REFINE_RANGE = (0, 4096)  # what --refine and the panel's slider take
 STATS_SIZE = (64, 36)  # point samples read back to scale a buffer view (range, exposure)
 ERROR_COLOUR = (1.0, 0.45, 0.4, 1.0)  # the panel's lines that say something failed
+NOTE_COLOUR = (1.0, 0.75, 0.3, 1.0)  # the panel's notes on what a setting leaves out (nothing lit, a pass off)
 
 
 # ------------------------------------------------------------------------------------------
@@ -229,6 +230,7 @@ class BufferView:
         self.stats_tex = ctx.texture(STATS_SIZE, 4, dtype="f4")
         self.stats_fbo = ctx.framebuffer([self.stats_tex])
         self.info = ""  # what the last draw showed, for the panel
+        self.idle: str | None = None  # why the last buffer drawn was not written this frame (its pass off)
         import moderngl
 
         from .images import false_colour_lut
@@ -272,6 +274,19 @@ class BufferView:
         tex = frame.tex[name] if false_colour is None else false_colour["source"]
         spec = view_spec(name, tex)
         self.fc_range = None
+        # a buffer no pass wrote this frame (its pass turned off) holds an earlier frame's texels:
+        # shown as the composite takes it (A = 1, no indirect light) where it takes a stand-in,
+        # else not at all (the window cleared), and the panel says why
+        idle = frame.unwritten().get(name) if tex is frame.tex.get(name) else None
+        src = frame.composite_stand_ins().get(name) if idle else tex
+        if idle and src is None:
+            target.viewport = (0, 0, *fb_size)
+            target.use()
+            target.clear(0.0, 0.0, 0.0, 1.0, viewport=(0, 0, *fb_size))
+            self.info = f"not written this frame: {idle}; its texels are an earlier frame's, not shown"
+            self.idle = idle
+            return
+        self.idle = idle
         if false_colour is not None:
             spec = {**spec, "mode": 7, "range": None}
         prog, vao = self._program(spec["kind"])
@@ -282,7 +297,7 @@ class BufferView:
         try:
             lo, hi, exposure = (0.0,) * 4, (1.0,) * 4, 1.0
             if spec["mode"] in (4, 5) and spec["range"] == "stats":
-                lo, hi = self._range(self._stats(prog, vao, tex, spec), spec)
+                lo, hi = self._range(self._stats(prog, vao, src, spec), spec)
             elif spec["mode"] in (4, 5):
                 lo, hi = (spec["range"][0],) * 4, (spec["range"][1],) * 4
             elif spec["mode"] == 7:
@@ -292,13 +307,13 @@ class BufferView:
                 if false_colour.get("range") is not None:
                     self.fc_range = tuple(float(v) for v in false_colour["range"])
                 else:
-                    raw = self._stats(prog, vao, tex, spec)
+                    raw = self._stats(prog, vao, src, spec)
                     self.fc_range = false_colour_range(scale * (raw[:, :3].astype(np.float64) @ LUMA_709))
             elif spec["mode"] == 3:
                 if name == "radiance" and "tonemap" in frame.passes:
                     exposure = float(getattr(frame.passes["tonemap"], "exposure_scale", 1.0))
                 else:
-                    exposure = self._auto_exposure(self._stats(prog, vao, tex, spec))
+                    exposure = self._auto_exposure(self._stats(prog, vao, src, spec))
             x, y, w, h = fit_rect(tex.size, fb_size)
             if name == "display" and (w, h) != tex.size:
                 filt = tex.filter  # scaled (render scale < 1): bilinear, not blocks
@@ -312,7 +327,7 @@ class BufferView:
             if self.fc_range is not None:
                 prog.set(fc_scale=float(false_colour["scale"]),
                          fc_log_range=(math.log10(self.fc_range[0]), math.log10(self.fc_range[1])))
-            prog.textures(src=tex, lut=self.lut)
+            prog.textures(src=src, lut=self.lut)
             vao.render(vertices=3)
             target.viewport = (0, 0, *fb_size)
             if name == "display" and (w, h) != tex.size:
@@ -326,6 +341,9 @@ class BufferView:
                      3: f"exposure x{exposure:.3g}, tone-mapped", 4: f"channel {'rgba'[c]}: {lo[c]:.4g} .. {hi[c]:.4g}",
                      5: "xyz each over its range", 7: fc}[spec["mode"]]
         self.info = f"{tex.size[0]}x{tex.size[1]} {tex.components}x{tex.dtype}{' depth' if getattr(tex, 'depth', False) else ''}, {self.info}"
+        if idle:
+            value = "A = 1" if name == "obscurance_final" else "0 (black)"
+            self.info = f"not written this frame: {idle}; shown as the composite takes it, {value} ({self.info})"
 
     @staticmethod
     def _range(samples: np.ndarray, spec) -> tuple[tuple, tuple]:
@@ -1124,7 +1142,9 @@ class Viewer:
             v = self.probe.read(tex, x, y)
             rows.append(("display (sRGB)", None if v is None else np.round(v[:3] * 255.0), "/255"))
         elif name not in {n for n, *_ in FRAME_VALUES}:
-            rows.append((name, self.probe.read(tex, x, y), ""))
+            idle = self.frame.unwritten().get(name)  # an earlier frame's texel: not read as current
+            rows.append((name, np.zeros(0), f"not written this frame: {idle}") if idle else
+                        (name, self.probe.read(tex, x, y), ""))
         rows = [r for r in rows if r[1] is not None]
         if tex.size == tuple(self.frame.size):
             mean = self.accum.tex if (self.accum is not None and self.refine_n > 1 and self.accum.tex is not None) else None
@@ -1682,7 +1702,7 @@ class Viewer:
         imgui.text_disabled(self.renderer)
         note = self.unlit_note()
         if note:
-            imgui.text_colored((1.0, 0.75, 0.3, 1.0), note)
+            imgui.text_colored(NOTE_COLOUR, note)
         imgui.pop_text_wrap_pos()
 
     def _camera_section(self) -> None:
@@ -1750,7 +1770,10 @@ class Viewer:
             self._false_colour_legend()
         if self.view != "display" or self.false_colour:
             imgui.push_text_wrap_pos(0.0)
-            imgui.text_disabled(self.bufview.info)
+            if self.bufview.idle:  # its pass is off: said in the note's orange, not greyed out
+                imgui.text_colored(NOTE_COLOUR, self.bufview.info)
+            else:
+                imgui.text_disabled(self.bufview.info)
             imgui.pop_text_wrap_pos()
 
     def _probe_section(self) -> None:

@@ -22,6 +22,7 @@ from app.scene import DirectionalLight, load_scene
 from app.settings import MAX_AREA_LIGHTS, Settings
 from app.shaders import ShaderLibrary
 from app.viewer import Viewer
+from app.probe import fit_rect
 
 SCENE = """
 name = "live"
@@ -357,6 +358,68 @@ def test_buffer_view_leaves_the_frame_as_it_was(ctx, shaders, scene_file, fresh_
         _compare(_buffers(f), fresh_a, "after the buffer view")
     finally:
         target.release()
+        target_tex.release()
+        bv.release()
+        f.release()
+
+
+# (a pass turned off, the buffers it no longer writes, what the view shows: a stand-in value or nothing)
+IDLE_CASES = [
+    ("ao", dict(ao=False), {"obscurance_final": 1.0, "obscurance_raw": 0.0, "obscurance_blur_h": 0.0}),
+    ("ao_blur", dict(ao_blur=False), {"obscurance_blur_h": 0.0}),
+    ("indirect", dict(indirect=False), {"e_indirect": 0.0, "obscurance_final": 1.0, "tile_normal": 0.0,
+                                        "pixel_mode": 0.0, "rsm_flux": 0.0, "edge_weight": None}),
+    ("pixel", dict(shading="pixel"), {"tile_position": 0.0, "tile_normal": 0.0, "block_irradiance": 0.0,
+                                      "pixel_mode": 0.0, "e_indirect": None}),
+    ("pixel_no_edge_aa", dict(shading="pixel", edge_aa=False), {"edge_weight": 0.0}),
+]
+
+
+@pytest.mark.parametrize("case, changes, shown", IDLE_CASES, ids=[c for c, *_ in IDLE_CASES])
+def test_buffer_view_of_a_pass_turned_off_shows_no_old_texels(ctx, shaders, scene_file, case, changes, shown):
+    """A buffer its pass no longer writes (obscurance, block shading, indirect light or edge AA
+    turned off) is not shown with the texels of the frame before as if current: the view shows
+    what the composite takes instead (A = 1, no indirect light: white, black) or nothing, and its
+    line says the pass is off. None: still written (shown as before)."""
+    from app.passes.base import release_gl
+    from app.viewer import BufferView
+
+    f = Frame(ctx, load_scene(scene_file), BASE, shaders=shaders)
+    bv = BufferView(ctx, shaders)
+    size = (150, 90)
+    target_tex = ctx.texture(size, 4)
+    target = ctx.framebuffer([target_tex])
+
+    def view(name):
+        bv.draw(f, name, target, size, tone_map=1)
+        return np.frombuffer(target_tex.read(), np.uint8).reshape(size[1], size[0], 4)[..., :3].astype(int)
+
+    try:
+        v = _bare_viewer(f)
+        _step(v, 2)
+        before = {name: view(name) for name in shown}
+        for name in shown:
+            assert np.ptp(before[name]) > 0, f"{name}: flat before the change, the test shows nothing"
+        v.request(**changes)
+        _step(v, 2)
+        for name, value in shown.items():
+            got = view(name)
+            if value is None:
+                assert name not in f.unwritten() and bv.idle is None, f"{name} is written, and was said not to be"
+                continue
+            x, y, w, h = fit_rect(f.tex[name].size, size)
+            inside = got[size[1] - y - h: size[1] - y, x: x + w]
+            assert np.all(inside == round(255 * value)), f"{name}: shows {np.unique(inside)[:8]}, not {value}"
+            assert not np.array_equal(got, before[name])
+            assert f.unwritten().get(name), f"{name}: not said to be unwritten"
+            assert "not written this frame" in bv.info and bv.idle, bv.info
+        v.request(**{k: getattr(BASE, k) for k in changes})  # back on: shown as before
+        _step(v, 2)
+        for name in shown:
+            view(name)
+            assert bv.idle is None and name not in f.unwritten(), name
+    finally:
+        release_gl(ctx, target)
         target_tex.release()
         bv.release()
         f.release()

@@ -60,6 +60,11 @@ class Pass:
     def execute(self) -> None:
         raise NotImplementedError
 
+    def unwritten(self) -> dict[str, str]:
+        """The frame.tex names this pass published but does not write with the frame's settings
+        (its texels are an earlier frame's), each with why, for the viewer's buffer view."""
+        return {}
+
     def release(self) -> None:
         self.free_sized()
         for o in self._owned:

@@ -79,6 +79,10 @@ class DiscontinuityPass(Pass):
         self.free_sized()
         self.tex = self.output_texture("edge_weight", (width, height), 1, "f4")
 
+    def unwritten(self) -> dict[str, str]:
+        s = self.frame.settings
+        return {} if block_mode(s) or s.edge_aa else {"edge_weight": "edge AA is off and the shading is not by blocks"}
+
     def execute(self):
         f, s = self.frame, self.frame.settings
         if block_mode(s) or not s.edge_aa:
@@ -133,6 +137,15 @@ class BlockShadingPass(Pass):
             return False
         first, end = f.passes["direct"].dome_range()
         return end > first
+
+    def unwritten(self) -> dict[str, str]:
+        s, tex = self.frame.settings, self.frame.tex
+        if not block_mode(s):
+            why = "indirect light is off" if not s.indirect else "shading is per pixel, not by blocks"
+            return {n: why for n in ("tile_position", "tile_normal", "block_irradiance", "block_sky", "pixel_mode") if n in tex}
+        if not self.shades_sky() and "block_sky" in tex:
+            return {"block_sky": "the sky is not shaded per block (block sky or direct light off, or no dome lights)"}
+        return {}
 
     def _pixel_list(self, sky: bool):
         if sky not in self.pixel_lists:

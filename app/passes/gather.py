@@ -31,6 +31,9 @@ class GatherPass(Pass):
             return
         self._gather(self.tex)
 
+    def unwritten(self) -> dict[str, str]:
+        return {} if self.frame.settings.indirect else {"e_indirect": "indirect light is off"}
+
     def render_reference(self) -> np.ndarray:
         """The per-pixel indirect irradiance whatever the mode (for --buffers), (H, W, 3)."""
         from ..frame import read_texture

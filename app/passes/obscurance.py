@@ -59,6 +59,17 @@ class ObscurancePass(Pass):
         s = self.frame.settings
         return s.ao and s.indirect
 
+    def unwritten(self) -> dict[str, str]:
+        s, tex = self.frame.settings, self.frame.tex
+        if not self.enabled():
+            why = "obscurance is off" if s.indirect else "indirect light is off (obscurance darkens it alone)"
+            names = ("obscurance_raw", "obscurance_blur_h", "obscurance_blur", "obscurance_final")
+        elif not s.ao_blur:
+            why, names = "ao blur is off", ("obscurance_blur_h", "obscurance_blur")
+        else:
+            return {}
+        return {n: why for n in names if n in tex}
+
     def execute(self):
         if not self.enabled():
             return

@@ -84,6 +84,11 @@ class RsmPass(Pass):
         self.cdf = np.zeros((cols * rows, tile * tile))
         return True
 
+    def unwritten(self) -> dict[str, str]:
+        if self.frame.settings.indirect:
+            return {}
+        return {name: "indirect light is off" for name in self.outputs if name in self.frame.tex}
+
     def tile_rect(self, i: int):
         cols, rows, tile = self.layout
         return (i % cols) * tile, (i // cols) * tile, tile, tile
