@@ -613,6 +613,7 @@ class Viewer:
         self.ctx = self.frame = self.bufview = None
         self._imgui_ready = self._imgui_glfw = self._imgui_gl = False
         self._ui_rect, self._ui_popup = None, False  # the panel's last window rectangle, popup open
+        self._ui_letting_go: int | None = None  # panel frames since a left press outside it let an active item go
         self._glfw_errors: list[str] = []
         glfw.set_error_callback(self._on_glfw_error)
         if not glfw.init():
@@ -815,9 +816,15 @@ class Viewer:
         if not self._imgui_ready:
             return False
         if what == "keyboard":
-            # imgui's flag is set in new_frame, a frame old: a slider Ctrl+clicked in the last frame
-            # is a text field now (the active item) while the flag still says the keys are free
-            return bool(self.imgui.get_io().want_capture_keyboard or self.imgui.is_any_item_active())
+            # the item active as the last frame's panel ended (a text field, a slider held), not
+            # imgui's want_capture_keyboard: that is set in new_frame, a frame old both ways (a
+            # slider Ctrl+clicked in the last frame is a text field now while it said the keys were
+            # free; a field a click let go in the last frame still had it say they were taken, and
+            # the W pressed next was lost). Nothing else takes keys here: no modal windows, no
+            # keyboard navigation. A left press outside the panel since lets the field go as imgui
+            # reads it, before the keys after it (its input queue trickles them a frame later),
+            # so those keys are the camera's already.
+            return self._ui_letting_go is None and bool(self.imgui.is_any_item_active())
         if self._ui_popup:
             return True
         if self._ui_rect is None or self.window is None:
@@ -861,6 +868,8 @@ class Viewer:
             return
         if self._ui_wants("mouse"):
             return
+        if button == glfw.MOUSE_BUTTON_LEFT and self._imgui_ready and self.imgui.is_any_item_active():
+            self._ui_letting_go = 0  # a text field this click lets go in imgui's next frame or the one after
         if button == glfw.MOUSE_BUTTON_RIGHT and self.controller.mode == FLY:
             self.drag = "look"
         elif button == glfw.MOUSE_BUTTON_LEFT and self.controller.mode == ORBIT:
@@ -1566,6 +1575,10 @@ class Viewer:
             raise
         imgui.render()
         imgui.backends.opengl3_render_draw_data(imgui.get_draw_data())
+        if self._ui_letting_go is not None:  # the field let go (or, in case, two frames on: imgui's again)
+            self._ui_letting_go += 1
+            if not imgui.is_any_item_active() or self._ui_letting_go > 2:
+                self._ui_letting_go = None
 
     @contextmanager
     def _imgui_recovery(self):

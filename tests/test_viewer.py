@@ -1403,6 +1403,17 @@ def test_keys_typed_into_a_slider_just_made_a_text_field_do_not_move_the_camera(
     assert moved == 0.0 and scale == 1.0
 
 
+def test_a_key_pressed_after_a_click_leaves_a_text_field_moves_the_camera(faults):
+    """A left click in the picture ends a text field (a slider Ctrl+clicked); imgui's
+    want_capture_keyboard, set as its frame starts, still said the keys were the panel's in the
+    frame after the one that let the field go, and a W pressed then, or in the click's own
+    poll, was dropped (held down, the camera did not move)."""
+    (field, moved, _, active), (field2, moved2, stale, active2) = _faults_ok(faults[0], "click_out_keys")
+    assert field and field2 and not active and not active2, (field, field2, active, active2)  # (text fields, let go by the click)
+    assert stale  # (imgui's flag was a frame old when the W came: what the fix no longer reads)
+    assert moved == pytest.approx(moved2) and moved > 0.0, (moved, moved2)
+
+
 def test_a_mesh_named_before_it_exists_reloads_the_scene_when_it_appears(faults):
     """Only the files that were there were watched: a scene file saved with a mesh not exported
     yet failed its reload ("not found"), and the mesh appearing did nothing."""
@@ -1841,12 +1852,9 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             g.poll_events()
             time.sleep(0.01)
 
-    def typed_keys():
-        # Ctrl+click makes a slider a text field in the frame of the click: the keys of the next
-        # poll ("e" of "1e-3", the camera's down key) are the field's, not the camera's (imgui's
-        # want_capture_keyboard is set in new_frame, before the click made the field: it still
-        # said the keyboard was free, and the camera went down while the user typed)
-        im, c, io = v.imgui, v.controller, v.imgui.get_io()
+    def ctrl_click_render_scale():
+        """The render scale slider Ctrl+clicked into a text field (in a 420x300 window); whether it is one."""
+        im, io = v.imgui, v.imgui.get_io()
         centres, real = {}, im.slider_float
 
         def spy(label, *a):
@@ -1856,23 +1864,45 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             return out_
 
         im.slider_float = spy
-        sized(420, 300)  # (the render scale slider shown)
         try:
+            sized(420, 300)  # (the render scale slider shown)
             for _ in range(2):
                 v.step(dt=0.0)
-            x, y = centres["render scale"]
-            g.set_cursor_pos(win, x, y)
-            v.on_cursor(win, x, y)
-            io.add_mouse_pos_event(x, y)
-            v.step(dt=0.0)
-            io.add_key_event(im.Key.mod_ctrl, True)
-            io.add_key_event(im.Key.left_ctrl, True)
-            io.add_mouse_button_event(0, True)
-            v.step(dt=0.0)  # the Ctrl+click: a text field from this frame on
-            field = im.is_any_item_active()
-            io.add_mouse_button_event(0, False)
-            io.add_key_event(im.Key.mod_ctrl, False)
-            io.add_key_event(im.Key.left_ctrl, False)
+        finally:
+            im.slider_float = real
+        x, y = centres["render scale"]
+        g.set_cursor_pos(win, x, y)
+        v.on_cursor(win, x, y)
+        io.add_mouse_pos_event(x, y)
+        v.step(dt=0.0)
+        io.add_key_event(im.Key.mod_ctrl, True)
+        io.add_key_event(im.Key.left_ctrl, True)
+        io.add_mouse_button_event(0, True)
+        v.step(dt=0.0)  # the Ctrl+click: a text field from this frame on
+        field = im.is_any_item_active()
+        io.add_mouse_button_event(0, False)
+        io.add_key_event(im.Key.mod_ctrl, False)
+        io.add_key_event(im.Key.left_ctrl, False)
+        return field
+
+    def key_w(dt=0.25):  # W pressed (glfw's callback, and imgui's) for dt, released: how far the camera went
+        im, io, p0 = v.imgui, v.imgui.get_io(), v.controller.position.copy()
+        v.on_key(win, g.KEY_W, 0, g.PRESS, 0)
+        io.add_key_event(im.Key.w, True)
+        v.step(dt=dt)
+        v.on_key(win, g.KEY_W, 0, g.RELEASE, 0)
+        io.add_key_event(im.Key.w, False)
+        v.step(dt=0.0)
+        return float(np.linalg.norm(v.controller.position - p0))
+
+    def typed_keys():
+        # Ctrl+click makes a slider a text field in the frame of the click: the keys of the next
+        # poll ("e" of "1e-3", the camera's down key) are the field's, not the camera's (imgui's
+        # want_capture_keyboard is set in new_frame, before the click made the field: it still
+        # said the keyboard was free, and the camera went down while the user typed)
+        im, c, io = v.imgui, v.controller, v.imgui.get_io()
+        try:
+            field = ctrl_click_render_scale()
             p0 = c.position.copy()
             v.on_key(win, g.KEY_E, 0, g.PRESS, 0)  # the next poll's "e": glfw's callback, and imgui's
             io.add_key_event(im.Key.e, True)
@@ -1888,7 +1918,6 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             v.step(dt=0.0)
             return [field, moved, v.render_scale, im.is_any_item_active()]
         finally:
-            im.slider_float = real
             sized(128, 96)
             g.set_cursor_pos(win, 120, 90)
             v.on_cursor(win, 120.0, 90.0)
@@ -2016,6 +2045,47 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         f.write_text(text)
         os.utime(f, ns=(t * 10**9, t * 10**9))
 
+    def click_out_keys():
+        # a left click in the picture lets a text field go (in imgui's next frame, or the one after:
+        # its input queue trickles the press after the cursor's move); imgui's want_capture_keyboard,
+        # set in new_frame, said the keys were the panel's a frame more, and a W pressed then (or in
+        # the click's own poll) was lost: held down, it did not move the camera
+        im, io = v.imgui, v.imgui.get_io()
+        out_ = []
+        try:
+            for same_poll in (True, False):
+                field = ctrl_click_render_scale()
+                v.step(dt=0.0)
+                g.set_cursor_pos(win, 400, 280)
+                v.on_cursor(win, 400.0, 280.0)
+                io.add_mouse_pos_event(400.0, 280.0)
+                v.on_mouse_button(win, g.MOUSE_BUTTON_LEFT, g.PRESS, 0)
+                io.add_mouse_button_event(0, True)
+                stale = None
+                if same_poll:
+                    moved = key_w()
+                for n in range(4):  # until the field is let go: then imgui's flag is a frame old
+                    if not im.is_any_item_active():
+                        break
+                    v.step(dt=0.0)
+                    if n == 0:
+                        v.on_mouse_button(win, g.MOUSE_BUTTON_LEFT, g.RELEASE, 0)
+                        io.add_mouse_button_event(0, False)
+                if same_poll:
+                    v.on_mouse_button(win, g.MOUSE_BUTTON_LEFT, g.RELEASE, 0)
+                    io.add_mouse_button_event(0, False)
+                    v.step(dt=0.0)
+                else:
+                    stale = bool(io.want_capture_keyboard)
+                    moved = key_w()
+                out_.append([field, moved, stale, im.is_any_item_active()])
+            return out_
+        finally:
+            sized(128, 96)
+            g.set_cursor_pos(win, 120, 90)
+            v.on_cursor(win, 120.0, 90.0)
+            v.step(dt=0.0)
+
     def missing_then_made():
         # a mesh the scene file names before it is there (the file saved before the mesh is
         # exported): the reload fails, and the mesh appearing reloads the scene (only the files
@@ -2095,7 +2165,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         for key, fn in (("gl_error", gl_error), ("same_second", same_second), ("missing_dir", missing_dir), ("write_error", write_error),
                         ("shader", shader), ("shader_and_resize", shader_and_resize), ("reload_variant", reload_variant), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes), ("hidpi", hidpi), ("resize_and_refused", resize_and_refused), ("panel", panel),
                         ("fps", fps), ("close_save", close_save), ("timings", timings), ("panel_error", panel_error),
-                        ("ranges", ranges), ("one_mesh", one_mesh), ("typed_keys", typed_keys),
+                        ("ranges", ranges), ("one_mesh", one_mesh), ("typed_keys", typed_keys), ("click_out_keys", click_out_keys),
                         ("missing_then_made", missing_then_made), ("saved_while_loading", saved_while_loading),
                         ("message_in_sight", message_in_sight), ("long_message", long_message), ("collapsed_resize", collapsed_resize),
                         ("refused_at_render", refused_at_render)):
