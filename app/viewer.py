@@ -1002,8 +1002,8 @@ class Viewer:
         self._say(f"saved {out} ({_counted(len(path), 'pose')}, {path.duration:.1f} s)")
         return out
 
-    def save_recording_at_close(self) -> str | None:
-        """The camera path still being recorded when the viewer closes, saved: into --save-dir,
+    def save_recording_at_close(self, when: str = "at close") -> str | None:
+        """The camera path still being recorded when the viewer closes (or opens another scene), saved: into --save-dir,
         or where that fails (the directory gone, the disk full) into the current directory, else
         the temporary directory, said in one line on stderr that names the file. None when saved
         (or nothing was recording), else the one line that says it was lost and why."""
@@ -1032,7 +1032,7 @@ class Viewer:
             else:
                 self._say(f"saved {out} ({poses})")
             return None
-        return f"camera path of {_counted(len(path), 'pose')} lost at close: " + "; ".join(tried)
+        return f"camera path of {_counted(len(path), 'pose')} lost {when}: " + "; ".join(tried)
 
     def _check_gl(self) -> None:
         """glGetError after the buffer view, the probe and the panel (the frame checks its own
@@ -1296,6 +1296,15 @@ class Viewer:
                 self.watcher.watch(dict.fromkeys([*self.watcher.files, *files]), before)
             self._say(f"{verb} failed, the last good scene stays: {_why(exc)}", error=True)
             return False
+        recorded = None
+        if not keep_view and self.recording is not None:
+            # a path being recorded is the old scene's: saved as it is (named after it, with its
+            # poses alone) before the new scene's poses join it under the old name
+            empty = len(self.recording) == 0
+            lost = self.save_recording_at_close(when=f"as {source.name} opened")
+            self.recording = None  # (a path lost is said so; the new scene's are not added to it)
+            said = "empty, nothing saved" if empty else (lost or self.message)
+            recorded = (f"; the camera path being recorded stopped: {said}", lost is not None)
         old_home_sun = self._sun_home
         user_sun = self.frame.scene.sun
         self._show(frame, scene)
@@ -1331,7 +1340,7 @@ class Viewer:
         self.glfw.set_window_title(self.window, f"radiance - {scene.name}")
         note = f"; {len(caught)} warning(s): {caught[0].message}" if caught else ""
         self._say(f"{verb}ed {source.name}: {_counted(len(scene.meshes), 'mesh', 'meshes')}, {_counted(scene.triangle_count, 'triangle')} "
-                  f"({time.perf_counter() - t0:.2f} s){note}")
+                  f"({time.perf_counter() - t0:.2f} s){note}{recorded[0] if recorded else ''}", error=bool(recorded and recorded[1]))
         return True
 
     # -- one frame ---------------------------------------------------------------------------

@@ -1414,6 +1414,17 @@ def test_a_key_pressed_after_a_click_leaves_a_text_field_moves_the_camera(faults
     assert moved == pytest.approx(moved2) and moved > 0.0, (moved, moved2)
 
 
+def test_a_path_being_recorded_is_saved_when_another_scene_opens(faults):
+    """Another scene opened while P recorded: the new scene's poses joined the old scene's path,
+    which P then saved under the old scene's name. Now the path is saved as the scene changes,
+    with the old scene's poses alone, and the message says so."""
+    opened, recording, msg, files, path, shown = _faults_ok(faults[0], "record_then_open")
+    assert opened and shown == "cornell" and not recording, (opened, shown, recording)
+    assert "the camera path being recorded stopped: saved " in msg and files[-1] in msg, msg
+    n, scene, last_is_old = path
+    assert n == 3 and scene != "cornell" and last_is_old, path
+
+
 def test_a_mesh_named_before_it_exists_reloads_the_scene_when_it_appears(faults):
     """Only the files that were there were watched: a scene file saved with a mesh not exported
     yet failed its reload ("not found"), and the mesh appearing did nothing."""
@@ -2086,6 +2097,29 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             v.on_cursor(win, 120.0, 90.0)
             v.step(dt=0.0)
 
+    def record_then_open():
+        # P, a few frames, then another scene opened (dropped, or the panel's list): the path went
+        # on recording the new scene's poses, and P saved them and the old scene's in one file
+        # named after the old scene
+        from app.scene import resolve_scene_path
+        from app.viewer_input import CameraPath
+
+        try:
+            v.toggle_recording()
+            for _ in range(3):
+                v.step(dt=0.1)
+            poses = [c.position.tolist() for c in [v.controller.camera()]]
+            opened = v.open_scene(resolve_scene_path("cornell"))
+            recording = v.recording is not None
+            files = saved("camera-path-*.json")
+            v.step(dt=0.1)
+            path = CameraPath.load(out / files[-1]) if files else None
+            return [opened, recording, v.message, files, None if path is None else [len(path), path.scene,
+                    path.positions[-1].tolist() == poses[-1]], v.scene.name]
+        finally:
+            v.recording = None
+            v.open_scene(scene_path)
+
     def missing_then_made():
         # a mesh the scene file names before it is there (the file saved before the mesh is
         # exported): the reload fails, and the mesh appearing reloads the scene (only the files
@@ -2168,7 +2202,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
                         ("ranges", ranges), ("one_mesh", one_mesh), ("typed_keys", typed_keys), ("click_out_keys", click_out_keys),
                         ("missing_then_made", missing_then_made), ("saved_while_loading", saved_while_loading),
                         ("message_in_sight", message_in_sight), ("long_message", long_message), ("collapsed_resize", collapsed_resize),
-                        ("refused_at_render", refused_at_render)):
+                        ("refused_at_render", refused_at_render), ("record_then_open", record_then_open)):
             part(key, fn)
     finally:
         v.close()
