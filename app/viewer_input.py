@@ -235,12 +235,16 @@ class CameraPath:
     def load(cls, path) -> "CameraPath":
         """Read a path written by save(); a bad file is a UserError naming the file and the key."""
         p = Path(path)
+        if p.is_dir():  # (it was "not found", beside the directory itself)
+            raise UserError(f"{path}: is a directory, not a camera path file")
         if not p.is_file():
             raise UserError(f"{path}: camera path file not found")
         try:
             data = json.loads(p.read_text())
         except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise UserError(f"{path}: not a JSON camera path ({exc})") from None
+        except OSError as exc:  # (unreadable: a permission, an I/O error)
+            raise UserError(f"{path}: camera path not read: {exc.strerror or exc}") from None
 
         def fail(key, why):
             raise UserError(f"{path}: {key}: {why}")

@@ -182,6 +182,14 @@ def test_camera_path_round_trip_and_interpolation(tmp_path):
 # The panel's sliders against the flags
 
 
+def test_a_camera_path_that_is_a_directory_is_said_to_be_one(tmp_path):
+    """`--camera-path DIR` said 'camera path file not found' of a directory that is there."""
+    with pytest.raises(UserError, match=r": is a directory, not a camera path file$"):
+        CameraPath.load(tmp_path)
+    with pytest.raises(UserError, match=r": camera path file not found$"):
+        CameraPath.load(tmp_path / "missing.json")
+
+
 def _flagged_sliders():
     from app.cli import SETTING_FLAGS
     from app.viewer import _widget_table
