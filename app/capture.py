@@ -79,8 +79,11 @@ def aov_layers(frame: Frame) -> dict[str, np.ndarray]:
             layers[name] = frame.read(tex)[..., :3]
         else:
             layers[name] = np.full((h, w, 3), none, np.float32)
+    # written this frame only: with edge AA off outside block mode, or per-pixel shading, their
+    # texels were an earlier frame's (the viewer's F11 after a toggle) or never written at all
+    unwritten = frame.unwritten()
     for name, tex in (("edge_weight", "edge_weight"), ("per_pixel", "pixel_mode")):
-        if tex in frame.tex and frame.tex[tex].size == frame.size:
+        if tex in frame.tex and frame.tex[tex].size == frame.size and tex not in unwritten:
             layers[name] = frame.read(tex)[..., 0]
     return {k: np.ascontiguousarray(v, np.float32) for k, v in layers.items()}
 

@@ -298,7 +298,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the scale's ends (default: the 1st and 99th percentiles)")
     c.add_argument("--aovs", metavar="F.exr", help="the linear buffers as one multi-layer OpenEXR: radiance, direct and "
                                                   "indirect irradiance, obscurance, occlusion, albedo, emission, glass, "
-                                                  "normal, position, depth, mask, edge_weight, per_pixel")
+                                                  "normal, position, depth, mask, edge_weight (edge AA or block shading), per_pixel (block shading)")
     c.add_argument("--samples", type=_positive_int, default=1, metavar="N",
                    help="average N frames with sub-pixel offsets, other VPL sets and turned dome lights "
                         f"(anti-aliasing, less VPL noise and dome banding; N times the time), 1..{S.MAX_SAMPLES}")

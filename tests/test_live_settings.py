@@ -425,6 +425,37 @@ def test_buffer_view_of_a_pass_turned_off_shows_no_old_texels(ctx, shaders, scen
         f.release()
 
 
+@pytest.mark.parametrize("changes, gone", [(dict(shading="pixel"), {"per_pixel"}),
+                                          (dict(shading="pixel", edge_aa=False), {"per_pixel", "edge_weight"}),
+                                          (dict(indirect=False), {"per_pixel"})], ids=["pixel", "pixel_no_aa", "no_indirect"])
+def test_aov_layers_leave_out_buffers_no_pass_wrote(ctx, shaders, scene_file, changes, gone):
+    """`capture --aovs` and the viewer's F11 wrote the edge_weight and per_pixel layers from their
+    textures whatever the settings: after block shading (or edge AA) was turned off in the viewer
+    they were the last block-mode frame's, and a fresh Frame's were never written."""
+    from app.capture import aov_layers
+
+    f = Frame(ctx, load_scene(scene_file), BASE, shaders=shaders)
+    try:
+        v = _bare_viewer(f)
+        _step(v, 2)
+        before = aov_layers(f)
+        assert gone <= set(before) and all(np.ptp(before[k]) > 0 for k in gone)
+        v.request(**changes)
+        _step(v, 2)
+        live = aov_layers(f)
+    finally:
+        f.release()
+    g = Frame(ctx, load_scene(scene_file), BASE.with_(**changes), shaders=shaders)
+    try:
+        g.render()
+        fresh = aov_layers(g)
+    finally:
+        g.release()
+    for k in gone:
+        assert not (k in live and np.array_equal(live[k], before[k])), f"{k}: the block-mode frame's layer"
+    assert set(live) == set(fresh) == set(before) - gone
+
+
 def test_camera_moved_live_equals_fresh(ctx, shaders, scene_file):
     """A camera the controller moved (fly, orbit, R) is handed to render(): no view-dependent state stays."""
     import dataclasses
