@@ -698,6 +698,7 @@ class Viewer:
         self.replay_fixed: tuple[int, int] | None = None  # (frame index, frames) with --frames
         self.last_pixels: np.ndarray | None = None
         self.cursor = None
+        self.cursor_inside = True  # (glfw reports no positions outside the window: the last one stays)
         self.drag = None  # "look" / "orbit" while a button held outside the panel
         self._key_actions = {
             glfw.KEY_W: "forward", glfw.KEY_S: "back", glfw.KEY_A: "left", glfw.KEY_D: "right",
@@ -709,6 +710,7 @@ class Viewer:
         glfw.set_key_callback(w, self.on_key)
         glfw.set_mouse_button_callback(w, self.on_mouse_button)
         glfw.set_cursor_pos_callback(w, self.on_cursor)
+        glfw.set_cursor_enter_callback(w, self.on_cursor_enter)
         glfw.set_scroll_callback(w, self.on_scroll)
         glfw.set_framebuffer_size_callback(w, self.on_framebuffer_size)
         glfw.set_window_focus_callback(w, self.on_focus)
@@ -885,6 +887,9 @@ class Viewer:
             else:
                 self.controller.orbit(dx, dy)
         self.cursor = (x, y)
+
+    def on_cursor_enter(self, window, entered) -> None:
+        self.cursor_inside = bool(entered)
 
     def on_scroll(self, window, dx, dy) -> None:
         if not self._ui_wants("mouse"):
@@ -1137,7 +1142,9 @@ class Viewer:
         if self.window is None or self.drag is not None:
             return None
         if cursor is None:
-            if self._ui_wants("mouse"):
+            # off the window the last position glfw gave stays: the probe read that pixel on as if
+            # the cursor were there
+            if self._ui_wants("mouse") or not self.cursor_inside:
                 return None
             cursor = self.cursor if self.cursor is not None else self.glfw.get_cursor_pos(self.window)
         name = self.view if self.view in self.frame.tex else "display"

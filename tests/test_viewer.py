@@ -610,6 +610,9 @@ def test_real_x_events_reach_the_handlers(worker):
     assert worker["x_events"]["mode"] == ORBIT
     assert worker["x_events"]["look_turned"] > 0.05  # a 40 px right drag
     assert worker["x_events"]["keyboard_free_after_tab"]
+    # the probe reads under the cursor in the window, nothing with the cursor off it, and again back in
+    inside, outside, back = worker["x_events"]["probed_in_out_in"]
+    assert inside is not None and outside is None and back == inside, (inside, outside, back)
 
 
 def test_unreachable_display_is_a_user_error(tmp_path):
@@ -838,9 +841,22 @@ def _worker(scene_path: str, out_dir: str) -> dict:
                 v.step()
             for _ in range(4):
                 v.step()
+            keyboard_free = not v.imgui.get_io().want_capture_keyboard
+            # the pointer off the window, then back: glfw keeps the last position it gave, and the
+            # probe read that pixel on while the cursor was elsewhere on the screen
+            probed = []
+            wx, wy = g.get_window_pos(win)
+            ww, wh = g.get_window_size(win)
+            for cmd in (["mousemove", "--window", xid, "470", "200"], ["mousemove", str(wx + ww + 40), str(wy + wh + 40)],
+                        ["mousemove", "--window", xid, "470", "200"]):
+                subprocess.run(["xdotool", *cmd], check=True, timeout=10)
+                time.sleep(0.05)
+                for _ in range(2):
+                    v.step()
+                probed.append(None if v.probe_values is None else list(v.probe_values["pixel"]))
             res["x_events"] = {"forward_m": moved, "mode": c.mode, "look_turned": float(np.linalg.norm(c.forward - f1)),
                                # Tab is the camera's: the panel did not take it to focus a widget
-                               "keyboard_free_after_tab": not v.imgui.get_io().want_capture_keyboard}
+                               "keyboard_free_after_tab": keyboard_free, "probed_in_out_in": probed}
 
         # reload: an edit of the scene file is shown once it has settled (two polls); the camera
         # stays; a file that does not load keeps the last good scene; F5 reloads by hand
