@@ -43,6 +43,7 @@ DEFAULT_REFINE = 64  # samples a still view averages (--refine)
 REFINE_RANGE = (0, 4096)  # what --refine and the panel's slider take
 STATS_SIZE = (64, 36)  # point samples read back to scale a buffer view (range, exposure)
 ERROR_COLOUR = (1.0, 0.45, 0.4, 1.0)  # the panel's lines that say something failed
+NOTE_COLOUR = (1.0, 0.75, 0.3, 1.0)  # the panel's notes on what a setting leaves out (nothing lit, a pass off)
 
 
 # ------------------------------------------------------------------------------------------
@@ -230,6 +231,7 @@ class BufferView:
         self.stats_tex = ctx.texture(STATS_SIZE, 4, dtype="f4")
         self.stats_fbo = ctx.framebuffer([self.stats_tex])
         self.info = ""  # what the last draw showed, for the panel
+        self.idle: str | None = None  # why the last buffer drawn was not written this frame (its pass off)
         import moderngl
 
         from .images import false_colour_lut
@@ -273,6 +275,19 @@ class BufferView:
         tex = frame.tex[name] if false_colour is None else false_colour["source"]
         spec = view_spec(name, tex)
         self.fc_range = None
+        # a buffer no pass wrote this frame (its pass turned off) holds an earlier frame's texels:
+        # shown as the composite takes it (A = 1, no indirect light) where it takes a stand-in,
+        # else not at all (the window cleared), and the panel says why
+        idle = frame.unwritten().get(name) if tex is frame.tex.get(name) else None
+        src = frame.composite_stand_ins().get(name) if idle else tex
+        if idle and src is None:
+            target.viewport = (0, 0, *fb_size)
+            target.use()
+            target.clear(0.0, 0.0, 0.0, 1.0, viewport=(0, 0, *fb_size))
+            self.info = f"not written this frame: {idle}; its texels are an earlier frame's, not shown"
+            self.idle = idle
+            return
+        self.idle = idle
         if false_colour is not None:
             spec = {**spec, "mode": 7, "range": None}
         prog, vao = self._program(spec["kind"])
@@ -283,7 +298,7 @@ class BufferView:
         try:
             lo, hi, exposure = (0.0,) * 4, (1.0,) * 4, 1.0
             if spec["mode"] in (4, 5) and spec["range"] == "stats":
-                lo, hi = self._range(self._stats(prog, vao, tex, spec), spec)
+                lo, hi = self._range(self._stats(prog, vao, src, spec), spec)
             elif spec["mode"] in (4, 5):
                 lo, hi = (spec["range"][0],) * 4, (spec["range"][1],) * 4
             elif spec["mode"] == 7:
@@ -293,13 +308,13 @@ class BufferView:
                 if false_colour.get("range") is not None:
                     self.fc_range = tuple(float(v) for v in false_colour["range"])
                 else:
-                    raw = self._stats(prog, vao, tex, spec)
+                    raw = self._stats(prog, vao, src, spec)
                     self.fc_range = false_colour_range(scale * (raw[:, :3].astype(np.float64) @ LUMA_709))
             elif spec["mode"] == 3:
                 if name == "radiance" and "tonemap" in frame.passes:
                     exposure = float(getattr(frame.passes["tonemap"], "exposure_scale", 1.0))
                 else:
-                    exposure = self._auto_exposure(self._stats(prog, vao, tex, spec))
+                    exposure = self._auto_exposure(self._stats(prog, vao, src, spec))
             x, y, w, h = fit_rect(tex.size, fb_size)
             if name == "display" and (w, h) != tex.size:
                 filt = tex.filter  # scaled (render scale < 1): bilinear, not blocks
@@ -313,7 +328,7 @@ class BufferView:
             if self.fc_range is not None:
                 prog.set(fc_scale=float(false_colour["scale"]),
                          fc_log_range=(math.log10(self.fc_range[0]), math.log10(self.fc_range[1])))
-            prog.textures(src=tex, lut=self.lut)
+            prog.textures(src=src, lut=self.lut)
             vao.render(vertices=3)
             target.viewport = (0, 0, *fb_size)
             if name == "display" and (w, h) != tex.size:
@@ -327,6 +342,9 @@ class BufferView:
                      3: f"exposure x{exposure:.3g}, tone-mapped", 4: f"channel {'rgba'[c]}: {lo[c]:.4g} .. {hi[c]:.4g}",
                      5: "xyz each over its range", 7: fc}[spec["mode"]]
         self.info = f"{tex.size[0]}x{tex.size[1]} {tex.components}x{tex.dtype}{' depth' if getattr(tex, 'depth', False) else ''}, {self.info}"
+        if idle:
+            value = "A = 1" if name == "obscurance_final" else "0 (black)"
+            self.info = f"not written this frame: {idle}; shown as the composite takes it, {value} ({self.info})"
 
     @staticmethod
     def _range(samples: np.ndarray, spec) -> tuple[tuple, tuple]:
@@ -591,6 +609,7 @@ class Viewer:
         self.ctx = self.frame = self.bufview = None
         self._imgui_ready = self._imgui_glfw = self._imgui_gl = False
         self._ui_rect, self._ui_popup = None, False  # the panel's last window rectangle, popup open
+        self._ui_letting_go: int | None = None  # panel frames since a left press outside it let an active item go
         self._glfw_errors: list[str] = []
         glfw.set_error_callback(self._on_glfw_error)
         if not glfw.init():
@@ -675,6 +694,7 @@ class Viewer:
         self.replay_fixed: tuple[int, int] | None = None  # (frame index, frames) with --frames
         self.last_pixels: np.ndarray | None = None
         self.cursor = None
+        self.cursor_inside = True  # (glfw reports no positions outside the window: the last one stays)
         self.drag = None  # "look" / "orbit" while a button held outside the panel
         self._key_actions = {
             glfw.KEY_W: "forward", glfw.KEY_S: "back", glfw.KEY_A: "left", glfw.KEY_D: "right",
@@ -686,6 +706,7 @@ class Viewer:
         glfw.set_key_callback(w, self.on_key)
         glfw.set_mouse_button_callback(w, self.on_mouse_button)
         glfw.set_cursor_pos_callback(w, self.on_cursor)
+        glfw.set_cursor_enter_callback(w, self.on_cursor_enter)
         glfw.set_scroll_callback(w, self.on_scroll)
         glfw.set_framebuffer_size_callback(w, self.on_framebuffer_size)
         glfw.set_window_focus_callback(w, self.on_focus)
@@ -793,9 +814,15 @@ class Viewer:
         if not self._imgui_ready:
             return False
         if what == "keyboard":
-            # imgui's flag is set in new_frame, a frame old: a slider Ctrl+clicked in the last frame
-            # is a text field now (the active item) while the flag still says the keys are free
-            return bool(self.imgui.get_io().want_capture_keyboard or self.imgui.is_any_item_active())
+            # the item active as the last frame's panel ended (a text field, a slider held), not
+            # imgui's want_capture_keyboard: that is set in new_frame, a frame old both ways (a
+            # slider Ctrl+clicked in the last frame is a text field now while it said the keys were
+            # free; a field a click let go in the last frame still had it say they were taken, and
+            # the W pressed next was lost). Nothing else takes keys here: no modal windows, no
+            # keyboard navigation. A left press outside the panel since lets the field go as imgui
+            # reads it, before the keys after it (its input queue trickles them a frame later),
+            # so those keys are the camera's already.
+            return self._ui_letting_go is None and bool(self.imgui.is_any_item_active())
         if self._ui_popup:
             return True
         if self._ui_rect is None or self.window is None:
@@ -839,6 +866,8 @@ class Viewer:
             return
         if self._ui_wants("mouse"):
             return
+        if button == glfw.MOUSE_BUTTON_LEFT and self._imgui_ready and self.imgui.is_any_item_active():
+            self._ui_letting_go = 0  # a text field this click lets go in imgui's next frame or the one after
         if button == glfw.MOUSE_BUTTON_RIGHT and self.controller.mode == FLY:
             self.drag = "look"
         elif button == glfw.MOUSE_BUTTON_LEFT and self.controller.mode == ORBIT:
@@ -854,6 +883,9 @@ class Viewer:
             else:
                 self.controller.orbit(dx, dy)
         self.cursor = (x, y)
+
+    def on_cursor_enter(self, window, entered) -> None:
+        self.cursor_inside = bool(entered)
 
     def on_scroll(self, window, dx, dy) -> None:
         if not self._ui_wants("mouse"):
@@ -971,8 +1003,8 @@ class Viewer:
         self._say(f"saved {out} ({_counted(len(path), 'pose')}, {path.duration:.1f} s)")
         return out
 
-    def save_recording_at_close(self) -> str | None:
-        """The camera path still being recorded when the viewer closes, saved: into --save-dir,
+    def save_recording_at_close(self, when: str = "at close") -> str | None:
+        """The camera path still being recorded when the viewer closes (or opens another scene), saved: into --save-dir,
         or where that fails (the directory gone, the disk full) into the current directory, else
         the temporary directory, said in one line on stderr that names the file. None when saved
         (or nothing was recording), else the one line that says it was lost and why."""
@@ -1001,7 +1033,7 @@ class Viewer:
             else:
                 self._say(f"saved {out} ({poses})")
             return None
-        return f"camera path of {_counted(len(path), 'pose')} lost at close: " + "; ".join(tried)
+        return f"camera path of {_counted(len(path), 'pose')} lost {when}: " + "; ".join(tried)
 
     def _check_gl(self) -> None:
         """glGetError after the buffer view, the probe and the panel (the frame checks its own
@@ -1106,7 +1138,9 @@ class Viewer:
         if self.window is None or self.drag is not None:
             return None
         if cursor is None:
-            if self._ui_wants("mouse"):
+            # off the window the last position glfw gave stays: the probe read that pixel on as if
+            # the cursor were there
+            if self._ui_wants("mouse") or not self.cursor_inside:
                 return None
             cursor = self.cursor if self.cursor is not None else self.glfw.get_cursor_pos(self.window)
         name = self.view if self.view in self.frame.tex else "display"
@@ -1120,7 +1154,9 @@ class Viewer:
             v = self.probe.read(tex, x, y)
             rows.append(("display (sRGB)", None if v is None else np.round(v[:3] * 255.0), "/255"))
         elif name not in {n for n, *_ in FRAME_VALUES}:
-            rows.append((name, self.probe.read(tex, x, y), ""))
+            idle = self.frame.unwritten().get(name)  # an earlier frame's texel: not read as current
+            rows.append((name, np.zeros(0), f"not written this frame: {idle}") if idle else
+                        (name, self.probe.read(tex, x, y), ""))
         rows = [r for r in rows if r[1] is not None]
         if tex.size == tuple(self.frame.size):
             mean = self.accum.tex if (self.accum is not None and self.refine_n > 1 and self.accum.tex is not None) else None
@@ -1263,6 +1299,15 @@ class Viewer:
                 self.watcher.watch(dict.fromkeys([*self.watcher.files, *files]), before)
             self._say(f"{verb} failed, the last good scene stays: {_why(exc)}", error=True)
             return False
+        recorded = None
+        if not keep_view and self.recording is not None:
+            # a path being recorded is the old scene's: saved as it is (named after it, with its
+            # poses alone) before the new scene's poses join it under the old name
+            empty = len(self.recording) == 0
+            lost = self.save_recording_at_close(when=f"as {source.name} opened")
+            self.recording = None  # (a path lost is said so; the new scene's are not added to it)
+            said = "empty, nothing saved" if empty else (lost or self.message)
+            recorded = (f"; the camera path being recorded stopped: {said}", lost is not None)
         old_home_sun = self._sun_home
         user_sun = self.frame.scene.sun
         self._show(frame, scene)
@@ -1298,7 +1343,7 @@ class Viewer:
         self.glfw.set_window_title(self.window, f"radiance - {scene.name}")
         note = f"; {len(caught)} warning(s): {caught[0].message}" if caught else ""
         self._say(f"{verb}ed {source.name}: {_counted(len(scene.meshes), 'mesh', 'meshes')}, {_counted(scene.triangle_count, 'triangle')} "
-                  f"({time.perf_counter() - t0:.2f} s){note}")
+                  f"({time.perf_counter() - t0:.2f} s){note}{recorded[0] if recorded else ''}", error=bool(recorded and recorded[1]))
         return True
 
     # -- one frame ---------------------------------------------------------------------------
@@ -1542,6 +1587,10 @@ class Viewer:
             raise
         imgui.render()
         imgui.backends.opengl3_render_draw_data(imgui.get_draw_data())
+        if self._ui_letting_go is not None:  # the field let go (or, in case, two frames on: imgui's again)
+            self._ui_letting_go += 1
+            if not imgui.is_any_item_active() or self._ui_letting_go > 2:
+                self._ui_letting_go = None
 
     @contextmanager
     def _imgui_recovery(self):
@@ -1678,7 +1727,7 @@ class Viewer:
         imgui.text_disabled(self.renderer)
         note = self.unlit_note()
         if note:
-            imgui.text_colored((1.0, 0.75, 0.3, 1.0), note)
+            imgui.text_colored(NOTE_COLOUR, note)
         imgui.pop_text_wrap_pos()
 
     def _camera_section(self) -> None:
@@ -1746,7 +1795,10 @@ class Viewer:
             self._false_colour_legend()
         if self.view != "display" or self.false_colour:
             imgui.push_text_wrap_pos(0.0)
-            imgui.text_disabled(self.bufview.info)
+            if self.bufview.idle:  # its pass is off: said in the note's orange, not greyed out
+                imgui.text_colored(NOTE_COLOUR, self.bufview.info)
+            else:
+                imgui.text_disabled(self.bufview.info)
             imgui.pop_text_wrap_pos()
 
     def _probe_section(self) -> None:
