@@ -865,6 +865,9 @@ class Viewer:
             self.drag = None
             return
         if self._ui_wants("mouse"):
+            # a press on the panel may make a field active again (a click out, then into a field, in
+            # one poll): the keys after it are the panel's until its frame says otherwise
+            self._ui_letting_go = None
             return
         if button == glfw.MOUSE_BUTTON_LEFT and self._imgui_ready and self.imgui.is_any_item_active():
             self._ui_letting_go = 0  # a text field this click lets go in imgui's next frame or the one after

@@ -1438,6 +1438,15 @@ def test_a_key_pressed_after_a_click_leaves_a_text_field_moves_the_camera(faults
     assert moved == pytest.approx(moved2) and moved > 0.0, (moved, moved2)
 
 
+def test_keys_typed_after_a_click_out_and_back_into_a_field_do_not_move_the_camera(faults):
+    """A click in the picture let the keys go to the camera until a panel frame ended with no field
+    active; a Ctrl+click back into a slider in the same poll (a few FPS) did not take them back, and
+    the "e" typed into the field moved the camera down too (0.86 m in 0.6 s)."""
+    field, moved, active = _faults_ok(faults[0], "click_out_then_in_keys")
+    assert field and active, (field, active)  # (a text field, and again after the clicks)
+    assert moved == 0.0, moved
+
+
 def test_a_path_being_recorded_is_saved_when_another_scene_opens(faults):
     """Another scene opened while P recorded: the new scene's poses joined the old scene's path,
     which P then saved under the old scene's name. Now the path is saved as the scene changes,
@@ -2121,6 +2130,44 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             v.on_cursor(win, 120.0, 90.0)
             v.step(dt=0.0)
 
+    def click_out_then_in_keys():
+        # a text field, then in one poll (a few FPS) a click in the picture, a Ctrl+click back into
+        # the slider and an "e" typed into it: the press outside had given the keys to the camera
+        # until a panel frame ended with no field, and the "e" moved the camera down as well
+        im, io = v.imgui, v.imgui.get_io()
+        try:
+            field = ctrl_click_render_scale()
+            v.step(dt=0.0)
+            x, y = v.cursor
+            for at, mods in (((400.0, 280.0), 0), ((x, y), g.MOD_CONTROL)):
+                g.set_cursor_pos(win, *at)
+                v.on_cursor(win, *at)
+                io.add_mouse_pos_event(*at)
+                io.add_key_event(im.Key.mod_ctrl, bool(mods))
+                for action, down in ((g.PRESS, True), (g.RELEASE, False)):
+                    v.on_mouse_button(win, g.MOUSE_BUTTON_LEFT, action, mods)
+                    io.add_mouse_button_event(0, down)
+            io.add_key_event(im.Key.mod_ctrl, False)
+            p0 = v.controller.position.copy()
+            v.on_key(win, g.KEY_E, 0, g.PRESS, 0)
+            io.add_key_event(im.Key.e, True)
+            for _ in range(6):  # (imgui's queue trickles the clicks: the field again by the 4th frame)
+                v.step(dt=0.1)
+            v.on_key(win, g.KEY_E, 0, g.RELEASE, 0)
+            io.add_key_event(im.Key.e, False)
+            v.step(dt=0.0)
+            return [field, float(np.linalg.norm(v.controller.position - p0)), im.is_any_item_active()]
+        finally:
+            for _ in range(3):  # the field let go (Escape: its value as it was)
+                io.add_key_event(im.Key.escape, True)
+                v.step(dt=0.0)
+                io.add_key_event(im.Key.escape, False)
+                v.step(dt=0.0)
+            sized(128, 96)
+            g.set_cursor_pos(win, 120, 90)
+            v.on_cursor(win, 120.0, 90.0)
+            v.step(dt=0.0)
+
     def record_then_open():
         # P, a few frames, then another scene opened (dropped, or the panel's list): the path went
         # on recording the new scene's poses, and P saved them and the old scene's in one file
@@ -2223,7 +2270,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         for key, fn in (("gl_error", gl_error), ("same_second", same_second), ("missing_dir", missing_dir), ("write_error", write_error),
                         ("shader", shader), ("shader_and_resize", shader_and_resize), ("reload_variant", reload_variant), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes), ("hidpi", hidpi), ("resize_and_refused", resize_and_refused), ("panel", panel),
                         ("fps", fps), ("close_save", close_save), ("timings", timings), ("panel_error", panel_error),
-                        ("ranges", ranges), ("one_mesh", one_mesh), ("typed_keys", typed_keys), ("click_out_keys", click_out_keys),
+                        ("ranges", ranges), ("one_mesh", one_mesh), ("typed_keys", typed_keys), ("click_out_keys", click_out_keys), ("click_out_then_in_keys", click_out_then_in_keys),
                         ("missing_then_made", missing_then_made), ("saved_while_loading", saved_while_loading),
                         ("message_in_sight", message_in_sight), ("long_message", long_message), ("collapsed_resize", collapsed_resize),
                         ("refused_at_render", refused_at_render), ("record_then_open", record_then_open)):
