@@ -1310,7 +1310,8 @@ class Viewer:
             lost = self.save_recording_at_close(when=f"as {source.name} opened")
             self.recording = None  # (a path lost is said so; the new scene's are not added to it)
             said = "empty, nothing saved" if empty else (lost or self.message)
-            recorded = (f"; the camera path being recorded stopped: {said}", lost is not None)
+            # (saved elsewhere than --save-dir: said so in red, on stderr already; red in the open's line too)
+            recorded = (f"; the camera path being recorded stopped: {said}", lost is not None, not empty and self.message_is_error)
         old_home_sun = self._sun_home
         user_sun = self.frame.scene.sun
         self._show(frame, scene)
@@ -1347,6 +1348,7 @@ class Viewer:
         note = f"; {len(caught)} warning(s): {caught[0].message}" if caught else ""
         self._say(f"{verb}ed {source.name}: {_counted(len(scene.meshes), 'mesh', 'meshes')}, {_counted(scene.triangle_count, 'triangle')} "
                   f"({time.perf_counter() - t0:.2f} s){note}{recorded[0] if recorded else ''}", error=bool(recorded and recorded[1]))
+        self.message_is_error |= bool(recorded and recorded[2])
         return True
 
     # -- one frame ---------------------------------------------------------------------------

@@ -1451,8 +1451,10 @@ def test_a_path_being_recorded_is_saved_when_another_scene_opens(faults):
     """Another scene opened while P recorded: the new scene's poses joined the old scene's path,
     which P then saved under the old scene's name. Now the path is saved as the scene changes,
     with the old scene's poses alone, and the message says so."""
-    opened, recording, msg, files, path, shown = _faults_ok(faults[0], "record_then_open")
-    assert opened and shown == "cornell" and not recording, (opened, shown, recording)
+    opened, recording, msg, files, path, shown, red, elsewhere, elsewhere_red = _faults_ok(faults[0], "record_then_open")
+    assert opened and shown == "cornell" and not recording and not red, (opened, shown, recording, red)
+    # saved elsewhere than --save-dir (gone): the open's line says so, in red
+    assert "stopped: camera path not saved: " in elsewhere and " instead (" in elsewhere and elsewhere_red, elsewhere
     assert "the camera path being recorded stopped: saved " in msg and files[-1] in msg, msg
     n, scene, last_is_old = path
     assert n == 3 and scene != "cornell" and last_is_old, path
@@ -2185,9 +2187,17 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             files = saved("camera-path-*.json")
             v.step(dt=0.1)
             path = CameraPath.load(out / files[-1]) if files else None
-            return [opened, recording, v.message, files, None if path is None else [len(path), path.scene,
-                    path.positions[-1].tolist() == poses[-1]], v.scene.name]
+            res = [opened, recording, v.message, files, None if path is None else [len(path), path.scene,
+                   path.positions[-1].tolist() == poses[-1]], v.scene.name, v.message_is_error]
+            # --save-dir gone: saved in the current directory instead, said in red (it was in the
+            # open's plain colour, the line that says the directory failed)
+            v.save_dir = out / "gone at open"
+            v.toggle_recording()
+            v.step(dt=0.1)
+            v.open_scene(scene_path)
+            return [*res, v.message, v.message_is_error]
         finally:
+            v.save_dir = out
             v.recording = None
             v.open_scene(scene_path)
 
