@@ -425,6 +425,47 @@ def test_buffer_view_of_a_pass_turned_off_shows_no_old_texels(ctx, shaders, scen
         f.release()
 
 
+# settings that stop a pass writing some of its buffers, alone and with others
+UNWRITTEN_CASES = [dict(indirect=False), dict(shading="pixel"), dict(shading="pixel", edge_aa=False), dict(edge_aa=False),
+                   dict(indirect=False, edge_aa=False), dict(ao=False), dict(ao_blur=False), dict(ao_resolution="half"),
+                   dict(ao_resolution="half", ao_blur=False), dict(block_sky=False), dict(direct=False),
+                   dict(dome_lights=0), dict(direct=False, shading="pixel")]
+
+
+def test_unwritten_lists_exactly_the_buffers_no_pass_wrote(ctx, shaders, scene_file):
+    """Frame.unwritten() against what the passes write: every float buffer filled with NaN
+    after a settings change, then one frame rendered; the buffers still all NaN are the ones it
+    lists, and no other is left partly NaN. A buffer listed wrongly hides real data in the buffer
+    view (and its probe); one left out shows an earlier frame's texels as if current. (The RSM
+    atlas's tiles no light uses and the spot atlas's depth ranges, made for the soft-shadowed
+    maps alone, are partly not written by design: not checked for part.)"""
+    base = BASE.with_(rsm_cache=False, rsm_budget=64)  # (every map every frame: a cached map is no stale one)
+    f = Frame(ctx, load_scene(scene_file), base, shaders=shaders)
+    wrong = []
+    try:
+        for case in UNWRITTEN_CASES:
+            for a, b in ((base, base.with_(**case)), (base.with_(**case), base)):
+                f.update(a)
+                f.render()
+                f.update(b)
+                f.render()
+                filled = {}
+                for name, tex in f.tex.items():
+                    if tex.dtype in ("f4", "f2") and not getattr(tex, "depth", False) and tex.size != (1, 1):
+                        tex.write(np.full(tex.width * tex.height * tex.components, np.nan, np.dtype(tex.dtype)).tobytes())
+                        filled[name] = tex
+                f.render()
+                listed = f.unwritten()
+                for name, tex in filled.items():
+                    nan = float(np.isnan(np.frombuffer(tex.read(), np.dtype(tex.dtype))).mean())
+                    part = 0.0 < nan < 1.0 and not name.startswith("rsm_") and name != "spot_range"
+                    if (nan == 1.0) != (name in listed) or part:
+                        wrong.append((case, "on" if b is base else "off", name, f"{nan:.3f} NaN", listed.get(name)))
+    finally:
+        f.release()
+    assert not wrong, wrong
+
+
 @pytest.mark.parametrize("changes", [dict(shading="pixel"), dict(shading="pixel", edge_aa=False), dict(indirect=False)],
                          ids=["pixel", "pixel_no_aa", "no_indirect"])
 def test_aov_layers_after_a_live_change_are_a_fresh_frames(ctx, shaders, scene_file, changes):
