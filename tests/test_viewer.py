@@ -182,6 +182,14 @@ def test_camera_path_round_trip_and_interpolation(tmp_path):
 # The panel's sliders against the flags
 
 
+def test_a_camera_path_that_is_a_directory_is_said_to_be_one(tmp_path):
+    """`--camera-path DIR` said 'camera path file not found' of a directory that is there."""
+    with pytest.raises(UserError, match=r": is a directory, not a camera path file$"):
+        CameraPath.load(tmp_path)
+    with pytest.raises(UserError, match=r": camera path file not found$"):
+        CameraPath.load(tmp_path / "missing.json")
+
+
 def _flagged_sliders():
     from app.cli import SETTING_FLAGS
     from app.viewer import _widget_table
@@ -602,6 +610,9 @@ def test_real_x_events_reach_the_handlers(worker):
     assert worker["x_events"]["mode"] == ORBIT
     assert worker["x_events"]["look_turned"] > 0.05  # a 40 px right drag
     assert worker["x_events"]["keyboard_free_after_tab"]
+    # the probe reads under the cursor in the window, nothing with the cursor off it, and again back in
+    inside, outside, back = worker["x_events"]["probed_in_out_in"]
+    assert inside is not None and outside is None and back == inside, (inside, outside, back)
 
 
 def test_unreachable_display_is_a_user_error(tmp_path):
@@ -830,9 +841,22 @@ def _worker(scene_path: str, out_dir: str) -> dict:
                 v.step()
             for _ in range(4):
                 v.step()
+            keyboard_free = not v.imgui.get_io().want_capture_keyboard
+            # the pointer off the window, then back: glfw keeps the last position it gave, and the
+            # probe read that pixel on while the cursor was elsewhere on the screen
+            probed = []
+            wx, wy = g.get_window_pos(win)
+            ww, wh = g.get_window_size(win)
+            for cmd in (["mousemove", "--window", xid, "470", "200"], ["mousemove", str(wx + ww + 40), str(wy + wh + 40)],
+                        ["mousemove", "--window", xid, "470", "200"]):
+                subprocess.run(["xdotool", *cmd], check=True, timeout=10)
+                time.sleep(0.05)
+                for _ in range(2):
+                    v.step()
+                probed.append(None if v.probe_values is None else list(v.probe_values["pixel"]))
             res["x_events"] = {"forward_m": moved, "mode": c.mode, "look_turned": float(np.linalg.norm(c.forward - f1)),
                                # Tab is the camera's: the panel did not take it to focus a widget
-                               "keyboard_free_after_tab": not v.imgui.get_io().want_capture_keyboard}
+                               "keyboard_free_after_tab": keyboard_free, "probed_in_out_in": probed}
 
         # reload: an edit of the scene file is shown once it has settled (two polls); the camera
         # stays; a file that does not load keeps the last good scene; F5 reloads by hand
@@ -1403,6 +1427,39 @@ def test_keys_typed_into_a_slider_just_made_a_text_field_do_not_move_the_camera(
     assert moved == 0.0 and scale == 1.0
 
 
+def test_a_key_pressed_after_a_click_leaves_a_text_field_moves_the_camera(faults):
+    """A left click in the picture ends a text field (a slider Ctrl+clicked); imgui's
+    want_capture_keyboard, set as its frame starts, still said the keys were the panel's in the
+    frame after the one that let the field go, and a W pressed then, or in the click's own
+    poll, was dropped (held down, the camera did not move)."""
+    (field, moved, _, active), (field2, moved2, stale, active2) = _faults_ok(faults[0], "click_out_keys")
+    assert field and field2 and not active and not active2, (field, field2, active, active2)  # (text fields, let go by the click)
+    assert stale  # (imgui's flag was a frame old when the W came: what the fix no longer reads)
+    assert moved == pytest.approx(moved2) and moved > 0.0, (moved, moved2)
+
+
+def test_keys_typed_after_a_click_out_and_back_into_a_field_do_not_move_the_camera(faults):
+    """A click in the picture let the keys go to the camera until a panel frame ended with no field
+    active; a Ctrl+click back into a slider in the same poll (a few FPS) did not take them back, and
+    the "e" typed into the field moved the camera down too (0.86 m in 0.6 s)."""
+    field, moved, active = _faults_ok(faults[0], "click_out_then_in_keys")
+    assert field and active, (field, active)  # (a text field, and again after the clicks)
+    assert moved == 0.0, moved
+
+
+def test_a_path_being_recorded_is_saved_when_another_scene_opens(faults):
+    """Another scene opened while P recorded: the new scene's poses joined the old scene's path,
+    which P then saved under the old scene's name. Now the path is saved as the scene changes,
+    with the old scene's poses alone, and the message says so."""
+    opened, recording, msg, files, path, shown, red, elsewhere, elsewhere_red = _faults_ok(faults[0], "record_then_open")
+    assert opened and shown == "cornell" and not recording and not red, (opened, shown, recording, red)
+    # saved elsewhere than --save-dir (gone): the open's line says so, in red
+    assert "stopped: camera path not saved: " in elsewhere and " instead (" in elsewhere and elsewhere_red, elsewhere
+    assert "the camera path being recorded stopped: saved " in msg and files[-1] in msg, msg
+    n, scene, last_is_old = path
+    assert n == 3 and scene != "cornell" and last_is_old, path
+
+
 def test_a_mesh_named_before_it_exists_reloads_the_scene_when_it_appears(faults):
     """Only the files that were there were watched: a scene file saved with a mesh not exported
     yet failed its reload ("not found"), and the mesh appearing did nothing."""
@@ -1841,12 +1898,9 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             g.poll_events()
             time.sleep(0.01)
 
-    def typed_keys():
-        # Ctrl+click makes a slider a text field in the frame of the click: the keys of the next
-        # poll ("e" of "1e-3", the camera's down key) are the field's, not the camera's (imgui's
-        # want_capture_keyboard is set in new_frame, before the click made the field: it still
-        # said the keyboard was free, and the camera went down while the user typed)
-        im, c, io = v.imgui, v.controller, v.imgui.get_io()
+    def ctrl_click_render_scale():
+        """The render scale slider Ctrl+clicked into a text field (in a 420x300 window); whether it is one."""
+        im, io = v.imgui, v.imgui.get_io()
         centres, real = {}, im.slider_float
 
         def spy(label, *a):
@@ -1856,23 +1910,45 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             return out_
 
         im.slider_float = spy
-        sized(420, 300)  # (the render scale slider shown)
         try:
+            sized(420, 300)  # (the render scale slider shown)
             for _ in range(2):
                 v.step(dt=0.0)
-            x, y = centres["render scale"]
-            g.set_cursor_pos(win, x, y)
-            v.on_cursor(win, x, y)
-            io.add_mouse_pos_event(x, y)
-            v.step(dt=0.0)
-            io.add_key_event(im.Key.mod_ctrl, True)
-            io.add_key_event(im.Key.left_ctrl, True)
-            io.add_mouse_button_event(0, True)
-            v.step(dt=0.0)  # the Ctrl+click: a text field from this frame on
-            field = im.is_any_item_active()
-            io.add_mouse_button_event(0, False)
-            io.add_key_event(im.Key.mod_ctrl, False)
-            io.add_key_event(im.Key.left_ctrl, False)
+        finally:
+            im.slider_float = real
+        x, y = centres["render scale"]
+        g.set_cursor_pos(win, x, y)
+        v.on_cursor(win, x, y)
+        io.add_mouse_pos_event(x, y)
+        v.step(dt=0.0)
+        io.add_key_event(im.Key.mod_ctrl, True)
+        io.add_key_event(im.Key.left_ctrl, True)
+        io.add_mouse_button_event(0, True)
+        v.step(dt=0.0)  # the Ctrl+click: a text field from this frame on
+        field = im.is_any_item_active()
+        io.add_mouse_button_event(0, False)
+        io.add_key_event(im.Key.mod_ctrl, False)
+        io.add_key_event(im.Key.left_ctrl, False)
+        return field
+
+    def key_w(dt=0.25):  # W pressed (glfw's callback, and imgui's) for dt, released: how far the camera went
+        im, io, p0 = v.imgui, v.imgui.get_io(), v.controller.position.copy()
+        v.on_key(win, g.KEY_W, 0, g.PRESS, 0)
+        io.add_key_event(im.Key.w, True)
+        v.step(dt=dt)
+        v.on_key(win, g.KEY_W, 0, g.RELEASE, 0)
+        io.add_key_event(im.Key.w, False)
+        v.step(dt=0.0)
+        return float(np.linalg.norm(v.controller.position - p0))
+
+    def typed_keys():
+        # Ctrl+click makes a slider a text field in the frame of the click: the keys of the next
+        # poll ("e" of "1e-3", the camera's down key) are the field's, not the camera's (imgui's
+        # want_capture_keyboard is set in new_frame, before the click made the field: it still
+        # said the keyboard was free, and the camera went down while the user typed)
+        im, c, io = v.imgui, v.controller, v.imgui.get_io()
+        try:
+            field = ctrl_click_render_scale()
             p0 = c.position.copy()
             v.on_key(win, g.KEY_E, 0, g.PRESS, 0)  # the next poll's "e": glfw's callback, and imgui's
             io.add_key_event(im.Key.e, True)
@@ -1888,7 +1964,6 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             v.step(dt=0.0)
             return [field, moved, v.render_scale, im.is_any_item_active()]
         finally:
-            im.slider_float = real
             sized(128, 96)
             g.set_cursor_pos(win, 120, 90)
             v.on_cursor(win, 120.0, 90.0)
@@ -2016,6 +2091,116 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         f.write_text(text)
         os.utime(f, ns=(t * 10**9, t * 10**9))
 
+    def click_out_keys():
+        # a left click in the picture lets a text field go (in imgui's next frame, or the one after:
+        # its input queue trickles the press after the cursor's move); imgui's want_capture_keyboard,
+        # set in new_frame, said the keys were the panel's a frame more, and a W pressed then (or in
+        # the click's own poll) was lost: held down, it did not move the camera
+        im, io = v.imgui, v.imgui.get_io()
+        out_ = []
+        try:
+            for same_poll in (True, False):
+                field = ctrl_click_render_scale()
+                v.step(dt=0.0)
+                g.set_cursor_pos(win, 400, 280)
+                v.on_cursor(win, 400.0, 280.0)
+                io.add_mouse_pos_event(400.0, 280.0)
+                v.on_mouse_button(win, g.MOUSE_BUTTON_LEFT, g.PRESS, 0)
+                io.add_mouse_button_event(0, True)
+                stale = None
+                if same_poll:
+                    moved = key_w()
+                for n in range(4):  # until the field is let go: then imgui's flag is a frame old
+                    if not im.is_any_item_active():
+                        break
+                    v.step(dt=0.0)
+                    if n == 0:
+                        v.on_mouse_button(win, g.MOUSE_BUTTON_LEFT, g.RELEASE, 0)
+                        io.add_mouse_button_event(0, False)
+                if same_poll:
+                    v.on_mouse_button(win, g.MOUSE_BUTTON_LEFT, g.RELEASE, 0)
+                    io.add_mouse_button_event(0, False)
+                    v.step(dt=0.0)
+                else:
+                    stale = bool(io.want_capture_keyboard)
+                    moved = key_w()
+                out_.append([field, moved, stale, im.is_any_item_active()])
+            return out_
+        finally:
+            sized(128, 96)
+            g.set_cursor_pos(win, 120, 90)
+            v.on_cursor(win, 120.0, 90.0)
+            v.step(dt=0.0)
+
+    def click_out_then_in_keys():
+        # a text field, then in one poll (a few FPS) a click in the picture, a Ctrl+click back into
+        # the slider and an "e" typed into it: the press outside had given the keys to the camera
+        # until a panel frame ended with no field, and the "e" moved the camera down as well
+        im, io = v.imgui, v.imgui.get_io()
+        try:
+            field = ctrl_click_render_scale()
+            v.step(dt=0.0)
+            x, y = v.cursor
+            for at, mods in (((400.0, 280.0), 0), ((x, y), g.MOD_CONTROL)):
+                g.set_cursor_pos(win, *at)
+                v.on_cursor(win, *at)
+                io.add_mouse_pos_event(*at)
+                io.add_key_event(im.Key.mod_ctrl, bool(mods))
+                for action, down in ((g.PRESS, True), (g.RELEASE, False)):
+                    v.on_mouse_button(win, g.MOUSE_BUTTON_LEFT, action, mods)
+                    io.add_mouse_button_event(0, down)
+            io.add_key_event(im.Key.mod_ctrl, False)
+            p0 = v.controller.position.copy()
+            v.on_key(win, g.KEY_E, 0, g.PRESS, 0)
+            io.add_key_event(im.Key.e, True)
+            for _ in range(6):  # (imgui's queue trickles the clicks: the field again by the 4th frame)
+                v.step(dt=0.1)
+            v.on_key(win, g.KEY_E, 0, g.RELEASE, 0)
+            io.add_key_event(im.Key.e, False)
+            v.step(dt=0.0)
+            return [field, float(np.linalg.norm(v.controller.position - p0)), im.is_any_item_active()]
+        finally:
+            for _ in range(3):  # the field let go (Escape: its value as it was)
+                io.add_key_event(im.Key.escape, True)
+                v.step(dt=0.0)
+                io.add_key_event(im.Key.escape, False)
+                v.step(dt=0.0)
+            sized(128, 96)
+            g.set_cursor_pos(win, 120, 90)
+            v.on_cursor(win, 120.0, 90.0)
+            v.step(dt=0.0)
+
+    def record_then_open():
+        # P, a few frames, then another scene opened (dropped, or the panel's list): the path went
+        # on recording the new scene's poses, and P saved them and the old scene's in one file
+        # named after the old scene
+        from app.scene import resolve_scene_path
+        from app.viewer_input import CameraPath
+
+        try:
+            v.toggle_recording()
+            for _ in range(3):
+                v.step(dt=0.1)
+            poses = [c.position.tolist() for c in [v.controller.camera()]]
+            opened = v.open_scene(resolve_scene_path("cornell"))
+            recording = v.recording is not None
+            files = saved("camera-path-*.json")
+            v.step(dt=0.1)
+            path = CameraPath.load(out / files[-1]) if files else None
+            res = [opened, recording, v.message, files, None if path is None else [len(path), path.scene,
+                   path.positions[-1].tolist() == poses[-1]], v.scene.name, v.message_is_error]
+            # --save-dir gone: saved in the current directory instead, said in red (it was in the
+            # open's plain colour, the line that says the directory failed)
+            v.save_dir = out / "gone at open"
+            v.toggle_recording()
+            v.step(dt=0.1)
+            v.open_scene(scene_path)
+            return [*res, v.message, v.message_is_error]
+        finally:
+            v.save_dir = out
+            v.recording = None
+            v.open_scene(scene_path)
+
     def missing_then_made():
         # a mesh the scene file names before it is there (the file saved before the mesh is
         # exported): the reload fails, and the mesh appearing reloads the scene (only the files
@@ -2095,10 +2280,10 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         for key, fn in (("gl_error", gl_error), ("same_second", same_second), ("missing_dir", missing_dir), ("write_error", write_error),
                         ("shader", shader), ("shader_and_resize", shader_and_resize), ("reload_variant", reload_variant), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes), ("hidpi", hidpi), ("resize_and_refused", resize_and_refused), ("panel", panel),
                         ("fps", fps), ("close_save", close_save), ("timings", timings), ("panel_error", panel_error),
-                        ("ranges", ranges), ("one_mesh", one_mesh), ("typed_keys", typed_keys),
+                        ("ranges", ranges), ("one_mesh", one_mesh), ("typed_keys", typed_keys), ("click_out_keys", click_out_keys), ("click_out_then_in_keys", click_out_then_in_keys),
                         ("missing_then_made", missing_then_made), ("saved_while_loading", saved_while_loading),
                         ("message_in_sight", message_in_sight), ("long_message", long_message), ("collapsed_resize", collapsed_resize),
-                        ("refused_at_render", refused_at_render)):
+                        ("refused_at_render", refused_at_render), ("record_then_open", record_then_open)):
             part(key, fn)
     finally:
         v.close()
