@@ -82,8 +82,7 @@ class DiscontinuityPass(Pass):
         self.tex = self.output_texture("edge_weight", (width, height), 1, "f4")
 
     def unwritten(self) -> dict[str, str]:
-        s = self.frame.settings
-        return {} if block_mode(s) or s.edge_aa else {"edge_weight": "edge AA is off and the shading is not by blocks"}
+        return {} if self.made() else {"edge_weight": "edge AA is off and the shading is not by blocks"}
 
     def execute(self):
         s = self.frame.settings
