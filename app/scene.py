@@ -1357,6 +1357,24 @@ def _obj_split_concave(data: bytes, positions: np.ndarray) -> bytes:
     return b"\n".join(out)
 
 
+def _obj_tokens(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(start, end, line) of each token of OBJ text a (uint8, each line ended by "\\n") as
+    `line.split(b"#", 1)[0].split()` cuts them (ASCII whitespace between, a comment to the line's
+    end left out), in order, over numpy (a Python pass over a million lines took seconds)."""
+    ends = np.flatnonzero(a == 10)
+    kept = ~_OBJ_SPACE[a]
+    if (a == 35).any():  # (a comment: what follows its "#" on the line is no token)
+        hashes = np.cumsum(a == 35, dtype=np.int32)
+        before = np.concatenate([[0], hashes[ends[:-1]]])  # the "#" before each line
+        kept &= hashes <= before[np.cumsum(a == 10, dtype=np.int32) - (a == 10)]
+    edge = np.flatnonzero(kept[1:] != kept[:-1]) + 1  # (a's last byte, a "\n", is no token's)
+    start, end = (edge[0::2], edge[1::2]) if not kept[0] else (np.concatenate([[0], edge[1::2]]), edge[0::2])
+    return start, end, np.searchsorted(ends, start)
+
+
+_OBJ_SPACE = np.isin(np.arange(256), np.frombuffer(b" \t\n\r\x0b\x0c", np.uint8))  # what bytes.split() splits at
+
+
 def _obj_smoothing_groups(data: bytes) -> bytes:
     """OBJ text (as _obj_checked makes it: indices absolute) of a file without normals (`vn`)
     whose faces are in smoothing groups (`s N`) given the normals its groups say, as `vn`
@@ -1366,7 +1384,9 @@ def _obj_smoothing_groups(data: bytes) -> bytes:
     both sides on the same vertices), smooth within the group whatever the angle and
     hard where it meets another group or a flat face, as Blender and Maya read them (trimesh
     skips `s`: every such file got the 30-degree crease). The text as it is without an `s`, with
-    a `vn`, or with a vertex or face reference that is no number in range (said later)."""
+    a `vn`, or with a vertex or face reference that is no number in range (said later). Over
+    numpy: lines, tokens and references are cut and the face lines rewritten as arrays (a Python
+    pass over the lines took 7.9 s of a 1M-triangle file's load)."""
     import re
 
     text = b"\n" + _obj_joined(data)
@@ -1375,36 +1395,66 @@ def _obj_smoothing_groups(data: bytes) -> bytes:
     positions = _obj_positions(text)
     if positions is None:
         return data
-    lines = _obj_joined(data).splitlines()
-    group, groups, faces = 0, {b"off": 0, b"0": 0}, []  # faces: (line, refs, group), in order
-    for k, raw in enumerate(lines):
-        parts = raw.split(b"#", 1)[0].split()
-        if parts and parts[0] == b"s":
-            name = parts[1].lower() if len(parts) > 1 else b"0"
-            group = groups.setdefault(b"%d" % int(name) if name.isdigit() else name, len(groups) - 1)
-        elif parts and parts[0] == b"f":
-            faces.append((k, parts[1:], group))
-    if not faces:
+    buf = b"\n".join(_obj_joined(data).splitlines()) + b"\n"  # (each line's end one "\n")
+    a = np.frombuffer(buf, np.uint8)
+    t_start, t_end, t_line = _obj_tokens(a)
+    lead = np.concatenate([[True], t_line[1:] != t_line[:-1]])  # a line's first token
+    single = lead & (t_end - t_start == 1)
+    face_lines = t_line[single & (a[t_start] == ord("f"))]
+    if len(face_lines) == 0:
         return data
-    try:
-        corner_v = np.array([int(r.split(b"/", 1)[0]) - 1 for _, refs, _ in faces for r in refs], np.int64)
-    except ValueError:
+    s_tokens = np.flatnonzero(single & (a[t_start] == ord("s")))
+    groups, s_group = {b"off": 0, b"0": 0}, []
+    for k in s_tokens.tolist():  # (a few lines, or one a face at the most)
+        named = k + 1 < len(t_line) and t_line[k + 1] == t_line[k]
+        name = buf[t_start[k + 1]:t_end[k + 1]].lower() if named else b"0"
+        s_group.append(groups.setdefault(b"%d" % int(name) if name.isdigit() else name, len(groups) - 1))
+    after_s = np.searchsorted(t_line[s_tokens], face_lines) - 1  # the last `s` before each face
+    face_g = np.where(after_s >= 0, np.array(s_group + [0], np.int64)[after_s], 0)
+    is_face = np.zeros(int(t_line[-1]) + 2 if len(t_line) else 1, bool)
+    is_face[face_lines] = True
+    refs = np.flatnonzero(is_face[t_line] & ~lead)  # the tokens of the faces' corners, in order
+    r_start, r_end = t_start[refs], t_end[refs]
+    slashes = np.flatnonzero(a == ord("/"))
+    k = np.searchsorted(slashes, r_start)
+    slash1 = np.append(slashes, len(a))[k]
+    v_end = np.minimum(slash1, r_end)  # the vertex field: to the first "/"
+    slash2 = np.append(slashes, [len(a), len(a)])[k + (slash1 < r_end)]
+    vt_end = np.minimum(slash2, r_end)  # the uv field with it: to the second
+    width = v_end - r_start
+    plain = (width > 0) & (width <= 18)
+    corner_v = np.zeros(len(refs), np.int64)
+    for d in range(int(width[plain].max(initial=0))):
+        more = np.flatnonzero(plain & (width > d))
+        byte = a[r_start[more] + d].astype(np.int64) - ord("0")
+        plain[more[(byte < 0) | (byte > 9)]] = False
+        corner_v[more] = corner_v[more] * 10 + byte
+    try:  # (what is no plain digits: a sign, "_", none, or no number, as int() reads it)
+        for j in np.flatnonzero(~plain).tolist():
+            corner_v[j] = int(buf[r_start[j]:v_end[j]])
+    except (ValueError, OverflowError):
         return data
+    corner_v -= 1
     if len(corner_v) == 0 or corner_v.min() < 0 or corner_v.max() >= len(positions):
         return data
-    counts = np.array([len(refs) for _, refs, _ in faces], np.int64)
-    face_of = np.repeat(np.arange(len(faces)), counts)
+    counts = np.bincount(np.searchsorted(face_lines, t_line[refs]), minlength=len(face_lines)).astype(np.int64)
+    face_of = np.repeat(np.arange(len(face_lines)), counts)
     first = np.repeat(np.cumsum(counts) - counts, counts)
     after = first + (np.arange(len(corner_v)) - first + 1) % np.repeat(np.maximum(counts, 1), counts)
-    origin = positions[corner_v[first]]  # (about a corner of the face: far from the origin, fewer digits lost)
-    area = np.zeros((len(faces), 3))  # Newell: half the sum of p_i x p_i+1, the polygon's vector area
-    np.add.at(area, face_of, 0.5 * np.cross(positions[corner_v] - origin, positions[corner_v[after]] - origin))
+    # Newell: half the sum of p_i x p_i+1 (about a corner of the face: far from the origin, fewer
+    # digits lost), the polygon's vector area; np.cross's products, a column at a time (rows of
+    # 3M corners gathered at random took a second)
+    column = positions.T.copy()
+    p = [column[j][corner_v] - column[j][corner_v[first]] for j in range(3)]
+    q = [column[j][corner_v[after]] - column[j][corner_v[first]] for j in range(3)]
+    area = np.stack([np.bincount(face_of, 0.5 * (p[j] * q[k] - p[k] * q[j]), len(face_lines))
+                     for j, k in ((1, 2), (2, 0), (0, 1))], axis=1)
 
     def unit(n: np.ndarray, fallback: np.ndarray) -> np.ndarray:
         length = np.linalg.norm(n, axis=1, keepdims=True)
         return np.where(length > 1e-30, n / np.maximum(length, 1e-300), fallback)
 
-    corner_g = np.array([g for _, _, g in faces], np.int64)[face_of]
+    corner_g = face_g[face_of]
     smooth = corner_g > 0
     key = np.where(smooth, corner_v * len(groups) + corner_g, -1 - face_of)  # flat: one normal a face
     size = np.linalg.norm(area, axis=1)[face_of]
@@ -1414,25 +1464,84 @@ def _obj_smoothing_groups(data: bytes) -> bytes:
         their lengths)."""
         keys, inverse = np.unique(key, return_inverse=True)
         inverse = inverse.reshape(-1)
-        total, length = np.zeros((len(keys), 3)), np.zeros(len(keys))
-        np.add.at(total, inverse, area[face_of])
-        np.add.at(length, inverse, size)
-        return inverse, total, length
+        return inverse, _summed_rows(inverse, area[face_of], len(keys)), np.bincount(inverse, size, len(keys))
 
     inverse, total, length = summed(key)
     cancel = np.linalg.norm(total, axis=1) <= 1e-6 * length  # faces of a group that cancel there (a sheet
     if cancel.any():  # drawn from both sides on the same vertices): each its own normal there, not a residual's
         inverse, total, length = summed(np.where(cancel[inverse], -1 - face_of, key))
     normals = unit(total, np.array([0.0, 0.0, 1.0]))  # (a face of no area draws nothing: any normal)
-    out = list(lines)
-    c = 0
-    for k, refs, _ in faces:
-        fields = [r.split(b"/") for r in refs]
-        out[k] = b"f " + b" ".join(b"%s/%s/%d" % (f[0], f[1] if len(f) > 1 else b"", inverse[c + j] + 1)
-                                   for j, f in enumerate(fields))
-        c += len(refs)
-    out += [b"vn %.9g %.9g %.9g" % tuple(n) for n in normals]
-    return b"\n".join(out)
+    # each face line written "f " + its corners "v/vt/n" (n: the corner's vn), one space between
+    tails = _obj_corner_tails(inverse + 1, slash1 < r_end, counts)
+    return _gathered(a, face_lines, r_start, vt_end, counts, tails) + (
+        b"vn %.9g %.9g %.9g\n" * len(normals) % tuple(normals.ravel().tolist()))[:-1]
+
+
+def _summed_rows(index: np.ndarray, rows: np.ndarray, n: int) -> np.ndarray:
+    """(n, 3): the sum of the rows (M, 3) of each index (M,), added in order as np.add.at adds
+    them (to the bit), a column at a time by np.bincount (np.add.at took a second on 3M rows)."""
+    return np.stack([np.bincount(index, rows[:, j], n) for j in range(3)], axis=1)
+
+
+def _obj_corner_tails(n: np.ndarray, slashed: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(bytes (len(n), W), length of each row) of what follows each face corner's "v" or "v/vt"
+    in the rewritten face lines: "/" (after "v/vt"; "//" after a lone "v"), its normal's index n
+    in decimal, then " " or, after a face's last corner, "\\n"."""
+    digits = np.ones(len(n), np.int64)
+    while (n >= 10 ** digits).any():
+        digits += n >= 10 ** digits
+    lead = np.where(slashed, 1, 2)
+    rows = np.zeros((len(n), 2 + int(digits.max(initial=1)) + 1), np.uint8)
+    rows[:, 0] = rows[:, 1] = ord("/")
+    for d in range(int(digits.max(initial=1))):  # (the units digit last)
+        more = np.flatnonzero(digits > d)
+        rows[more, (lead + digits - 1 - d)[more]] = ord("0") + n[more] // 10 ** d % 10
+    last = np.zeros(len(n), bool)
+    last[np.cumsum(counts)[counts > 0] - 1] = True
+    end = lead + digits
+    rows[np.arange(len(n)), end] = np.where(last, ord("\n"), ord(" "))
+    return rows, end + 1
+
+
+def _gathered(a: np.ndarray, face_lines: np.ndarray, r_start: np.ndarray, r_kept: np.ndarray,
+              counts: np.ndarray, tails: tuple[np.ndarray, np.ndarray]) -> bytes:
+    """The OBJ text a (uint8, each line ended by "\\n") with each of its face lines (face_lines,
+    their corners' tokens r_start..r_kept, counts of them a face) written "f " + the corners'
+    kept bytes, each followed by its tail (_obj_corner_tails): the corners as the rows of one
+    byte matrix read at once, the other lines copied in runs."""
+    tail, tail_len = tails
+    rows = np.maximum(counts, 1)  # (a face line of no corners: one row, "f " and its "\n")
+    row_of = np.repeat(np.arange(len(counts)), rows)
+    first = np.cumsum(rows) - rows
+    corner = np.flatnonzero(np.repeat(counts > 0, rows))  # the rows that are corners, in order
+    kept = r_kept - r_start
+    wide = int(kept.max(initial=0))
+    text = np.zeros((len(row_of), 2 + wide + tail.shape[1]), np.uint8)
+    used = np.zeros(text.shape, bool)
+    text[first, 0], text[first, 1] = ord("f"), ord(" ")
+    used[first, :2] = True
+    for d in range(wide):
+        more = np.flatnonzero(kept > d)
+        text[corner[more], 2 + d] = a[r_start[more] + d]
+        used[corner[more], 2 + d] = True
+    text[corner, 2 + wide:] = tail
+    used[corner, 2 + wide:] = np.arange(tail.shape[1]) < tail_len[:, None]
+    bare = first[counts == 0]
+    text[bare, 2 + wide], used[bare, 2 + wide] = ord("\n"), True
+    faces = text[used].tobytes()
+    at = np.concatenate([[0], np.cumsum(np.bincount(row_of, used.sum(axis=1), len(counts)).astype(np.int64))])
+    ends = np.flatnonzero(a == 10)
+    starts = np.concatenate([[0], ends[:-1] + 1])
+    # runs: of face lines (face_lines[i:j], consecutive) and of the lines between them
+    breaks = np.flatnonzero(np.diff(face_lines) != 1) + 1
+    run_a, run_b = np.concatenate([[0], breaks]), np.concatenate([breaks, [len(face_lines)]])
+    pieces, line = [], 0
+    for i, j in zip(run_a.tolist(), run_b.tolist()):
+        lo = int(face_lines[i])
+        pieces += [a[starts[line]:starts[lo]].tobytes() if lo > line else b"", faces[at[i]:at[j]]]
+        line = int(face_lines[j - 1]) + 1
+    pieces.append(a[starts[line]:].tobytes() if line < len(starts) else b"")
+    return b"".join(pieces)
 
 
 def _obj_positions(text: bytes) -> np.ndarray | None:
