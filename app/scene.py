@@ -1375,6 +1375,20 @@ def _obj_tokens(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 _OBJ_SPACE = np.isin(np.arange(256), np.frombuffer(b" \t\n\r\x0b\x0c", np.uint8))  # what bytes.split() splits at
 
 
+def _obj_numbers(a: np.ndarray, start: np.ndarray, end: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(value, plain) of the fields a[start:end] of OBJ text a (uint8): plain where a field is
+    1 to 18 ASCII digits (its value then the number they write), a digit place at a time."""
+    width = end - start
+    plain = (width > 0) & (width <= 18)
+    value = np.zeros(len(start), np.int64)
+    for d in range(int(width[plain].max(initial=0))):
+        more = np.flatnonzero(plain & (width > d))
+        byte = a[start[more] + d].astype(np.int64) - ord("0")
+        plain[more[(byte < 0) | (byte > 9)]] = False
+        value[more] = value[more] * 10 + byte
+    return value, plain
+
+
 def _obj_smoothing_groups(data: bytes) -> bytes:
     """OBJ text (as _obj_checked makes it: indices absolute) of a file without normals (`vn`)
     whose faces are in smoothing groups (`s N`) given the normals its groups say, as `vn`
@@ -1421,14 +1435,7 @@ def _obj_smoothing_groups(data: bytes) -> bytes:
     v_end = np.minimum(slash1, r_end)  # the vertex field: to the first "/"
     slash2 = np.append(slashes, [len(a), len(a)])[k + (slash1 < r_end)]
     vt_end = np.minimum(slash2, r_end)  # the uv field with it: to the second
-    width = v_end - r_start
-    plain = (width > 0) & (width <= 18)
-    corner_v = np.zeros(len(refs), np.int64)
-    for d in range(int(width[plain].max(initial=0))):
-        more = np.flatnonzero(plain & (width > d))
-        byte = a[r_start[more] + d].astype(np.int64) - ord("0")
-        plain[more[(byte < 0) | (byte > 9)]] = False
-        corner_v[more] = corner_v[more] * 10 + byte
+    corner_v, plain = _obj_numbers(a, r_start, v_end)
     try:  # (what is no plain digits: a sign, "_", none, or no number, as int() reads it)
         for j in np.flatnonzero(~plain).tolist():
             corner_v[j] = int(buf[r_start[j]:v_end[j]])
@@ -1666,8 +1673,8 @@ def _obj_indices_in_range(text: bytes) -> bool:
         given = column if j == 0 else column[np.strings.str_len(column) > 0]  # ("1//3": no texture coordinate)
         if not given.size:
             continue
-        if not np.strings.isdigit(given).all():
-            return False
+        if not np.strings.isdigit(given).all() or (np.strings.str_len(given) > 18).any():
+            return False  # (of more digits than an int64 holds: out of range, not numpy's OverflowError)
         i = given.astype(np.int64)
         if i.min() < 1 or i.max() > text.count(b"\n" + kind + b" "):
             return False
