@@ -1673,7 +1673,8 @@ def _obj_indices_in_range(text: bytes) -> bool:
         given = column if j == 0 else column[np.strings.str_len(column) > 0]  # ("1//3": no texture coordinate)
         if not given.size:
             continue
-        if not np.strings.isdigit(given).all() or (np.strings.str_len(given) > 18).any():
+        long = given[np.strings.str_len(given) > 18]  # (0000000000000000000001 is 1: its zeros no digits of it)
+        if not np.strings.isdigit(given).all() or (np.strings.str_len(np.strings.lstrip(long, b"0")) > 18).any():
             return False  # (of more digits than an int64 holds: out of range, not numpy's OverflowError)
         i = given.astype(np.int64)
         if i.min() < 1 or i.max() > text.count(b"\n" + kind + b" "):

@@ -47,6 +47,7 @@ MORE = {
     "no faces": "v 0 0 0\n",
     "bare f": "v 0 0 0\nf \nf 1 1 1\n",
     "leading zeros": "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 001 02 3\n",
+    "long leading zeros": "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/0000000000000000000001 2/1 0000000000000000003\n",
     "odd bytes": "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 \xb3\nf 1\x0c2 3\n",
 }
 
@@ -64,3 +65,11 @@ def test_an_index_of_twenty_digits_is_named_out_of_range(tmp_path):
     (tmp_path / "huge.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 99999999999999999999\n")
     with pytest.raises(Exception, match="vertex index 99999999999999999999 is beyond the file's 3 vertices"):
         load_scene(tmp_path / "huge.obj")
+
+
+def test_an_index_of_twenty_characters_written_with_leading_zeros_is_read(tmp_path):
+    """0000000000000000003 is index 3 (trimesh reads it so, as the base did): not out of range
+    for its nineteen characters."""
+    (tmp_path / "zeros.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 0000000000000000003\n")
+    assert scene._obj_checked((tmp_path / "zeros.obj").read_bytes())
+    load_scene(tmp_path / "zeros.obj")
