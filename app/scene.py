@@ -1454,7 +1454,7 @@ def _obj_smoothing_groups(data: bytes) -> bytes:
     skips `s`: every such file got the 30-degree crease). The text as it is without an `s`, with
     a `vn`, or with a vertex or face reference that is no number in range (said later). Over
     numpy: lines, tokens and references are cut and the face lines rewritten as arrays (a Python
-    pass over the lines took 7.9 s of a 1M-triangle file's load)."""
+    pass over the lines took ~8 s of a 1M-triangle file's load)."""
     import re
 
     text = b"\n" + _obj_joined(data)

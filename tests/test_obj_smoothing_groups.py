@@ -155,7 +155,7 @@ def _lines_run(data: bytes) -> int:
 
 def test_smoothing_groups_take_no_python_pass_over_the_faces():
     """The text is read as arrays: as many lines of Python run for 2000 faces as for 20 (a pass
-    over the lines, 7.9 s of a 1M-triangle file's load, ran some for each)."""
+    over the lines, ~8 s of a 1M-triangle file's load, ran some for each)."""
     def grid(n: int) -> bytes:
         v = "".join(f"v {i} {j} 0\n" for i in range(n + 1) for j in range(2))
         f = "".join(f"f {2 * i + 1} {2 * i + 3} {2 * i + 4}\nf {2 * i + 1} {2 * i + 4} {2 * i + 2}\n" for i in range(n))
