@@ -377,6 +377,23 @@ MP4_COLOUR = ("-vf", "scale=out_color_matrix=bt709:out_range=tv,"
                      "setparams=color_primaries=bt709:color_trc=iec61966-2-1:colorspace=bt709:range=tv")
 
 
+def write_gif(path, frames: list, delays_ms: list[int]) -> None:
+    """An animated GIF, looping, of the RGB images `frames` with their delays (ms): every frame
+    its own, each with its own 256-colour palette. (Pillow's save(save_all=True) merges a frame
+    equal to the one before into it, adding the delays: a still camera's 4 frames were 1.)"""
+    from PIL import GifImagePlugin, Image
+
+    frames = [f.convert("P", palette=Image.Palette.ADAPTIVE) for f in frames]  # as Pillow's save does
+    with open(path, "wb") as fp:
+        header, _ = GifImagePlugin.getheader(frames[0], info={"loop": 0})
+        for chunk in header:
+            fp.write(chunk)
+        for f, ms in zip(frames, delays_ms):
+            for chunk in GifImagePlugin.getdata(f, duration=ms, include_color_table=True):
+                fp.write(chunk)
+        fp.write(b";")
+
+
 class _VideoWriter:
     """Frames (H, W, 3) uint8 into `tmp` as an MP4 (H.264, yuv420p, BT.709, by imageio-ffmpeg's ffmpeg)
     or an animated GIF (Pillow), by the suffix of `path`. ffmpeg runs as a pipe whose exit
@@ -413,8 +430,7 @@ class _VideoWriter:
 
     def finish(self) -> None:
         if self.frames:
-            self.frames[0].save(self.tmp, format="GIF", save_all=True, append_images=self.frames[1:],
-                                duration=gif_delays_ms(len(self.frames), self.fps), loop=0)
+            write_gif(self.tmp, self.frames, gif_delays_ms(len(self.frames), self.fps))
         if self._ffmpeg is not None:
             self._finish_ffmpeg()
 

@@ -143,6 +143,25 @@ def test_gif_plays_at_its_frame_rate(tmp_path, capsys):
     assert not (tmp_path / "b.gif").exists()
 
 
+@pytest.mark.parametrize("shades", [[0, 0, 90, 90, 90], [40, 40, 40]])
+def test_gif_keeps_equal_frames(tmp_path, shades):
+    """A frame equal to the one before (a still camera, a pause on the path) is a frame of its
+    own with its own delay: Pillow's save merged it into the one before (a still camera's 3
+    frames were one GIF frame of 100 ms, not animated)."""
+    from app.capture import _VideoWriter, gif_delays_ms
+
+    w = _VideoWriter(tmp_path / "a.gif", "a.gif", 30.0)
+    for v in shades:
+        w.add(np.full((6, 8, 3), v, np.uint8))
+    w.finish()
+    with Image.open(tmp_path / "a.gif") as g:
+        assert g.n_frames == len(shades) and g.info["loop"] == 0
+        for k, v in enumerate(shades):
+            g.seek(k)
+            assert g.info["duration"] == gif_delays_ms(len(shades), 30.0)[k]
+            assert (np.asarray(g.convert("RGB")) == v).all(), k
+
+
 def test_recorded_camera_path(tmp_path, ctx):
     from app.viewer_input import CameraPath
 
