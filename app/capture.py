@@ -460,7 +460,10 @@ class _VideoWriter:
             p, self._ffmpeg = self._ffmpeg, None
             p.kill()
             p.wait()
-            p.stdin.close()
+            try:
+                p.stdin.close()
+            except BrokenPipeError:  # (frames still buffered for it: it replaced a Ctrl-C's exit 130 by a traceback)
+                pass
             self._log.close()
             self._log = None
 

@@ -234,6 +234,33 @@ def test_failure_part_way_removes_the_frames(tmp_path, ctx, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("out", ["v.mp4", "v.gif", "f_%d.png"])
+def test_ctrl_c_part_way_exits_130_and_leaves_nothing(tmp_path, ctx, monkeypatch, capsys, out):
+    """Ctrl-C at the third frame: exit 130, nothing printed, none of the frames, the video's
+    temporary file or the HDR/AOV frames left. (Into an MP4, closing the stopped ffmpeg's pipe
+    raised BrokenPipeError over the KeyboardInterrupt: a traceback.)"""
+    import app.capture as capture_mod
+
+    if out.endswith(".mp4"):
+        pytest.importorskip("imageio_ffmpeg")
+    monkeypatch.setattr(capture_mod, "create_context", lambda: ctx)
+    monkeypatch.setattr(ctx, "release", lambda: None)  # the session's context stays
+    calls = {"n": 0}
+    real = Frame.render
+
+    def render(self, *a, **kw):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt
+        return real(self, *a, **kw)
+
+    monkeypatch.setattr(Frame, "render", render)
+    rc = main(["capture", "cornell", "--frames", "4", "--out", str(tmp_path / out), "--hdr", str(tmp_path / "h_%d.exr"),
+               "--aovs", str(tmp_path / "a_%d.exr"), "--width", "32", "--height", "24"])
+    assert (rc, capsys.readouterr().err) == (130, "")
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_sequence_frames_average_samples(tmp_path, ctx, monkeypatch):
     """--frames N --samples S: each frame is the mean of S samples at its camera."""
     import app.capture as capture_mod
