@@ -206,9 +206,9 @@ def test_bad_sequence_options(tmp_path, capsys, monkeypatch, args, needle):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_failure_part_way_removes_the_frames(tmp_path, ctx, monkeypatch):
-    """The third frame fails: the two already written (PNG and HDR) are removed, and a video's
-    temporary file too."""
+def _fail_at_third_frame(ctx, monkeypatch, exc: BaseException) -> dict:
+    """Captures render in the session's context and raise `exc` at the third frame rendered;
+    returns the count of frames rendered (set "n" to 0 to count again)."""
     import app.capture as capture_mod
 
     monkeypatch.setattr(capture_mod, "create_context", lambda: ctx)
@@ -219,10 +219,19 @@ def test_failure_part_way_removes_the_frames(tmp_path, ctx, monkeypatch):
     def render(self, *a, **kw):
         calls["n"] += 1
         if calls["n"] == 3:
-            raise RuntimeError("the third frame fails")
+            raise exc
         return real(self, *a, **kw)
 
     monkeypatch.setattr(Frame, "render", render)
+    return calls
+
+
+def test_failure_part_way_removes_the_frames(tmp_path, ctx, monkeypatch):
+    """The third frame fails: the two already written (PNG and HDR) are removed, and a video's
+    temporary file too."""
+    import app.capture as capture_mod
+
+    calls = _fail_at_third_frame(ctx, monkeypatch, RuntimeError("the third frame fails"))
     s = Settings(width=64, height=48)
     with pytest.raises(RuntimeError):
         capture_mod.capture_sequence("cornell", s, str(tmp_path / "f_%d.png"), 4, hdr=str(tmp_path / "f_%d.npy"),
@@ -239,22 +248,9 @@ def test_ctrl_c_part_way_exits_130_and_leaves_nothing(tmp_path, ctx, monkeypatch
     """Ctrl-C at the third frame: exit 130, nothing printed, none of the frames, the video's
     temporary file or the HDR/AOV frames left. (Into an MP4, closing the stopped ffmpeg's pipe
     raised BrokenPipeError over the KeyboardInterrupt: a traceback.)"""
-    import app.capture as capture_mod
-
     if out.endswith(".mp4"):
         pytest.importorskip("imageio_ffmpeg")
-    monkeypatch.setattr(capture_mod, "create_context", lambda: ctx)
-    monkeypatch.setattr(ctx, "release", lambda: None)  # the session's context stays
-    calls = {"n": 0}
-    real = Frame.render
-
-    def render(self, *a, **kw):
-        calls["n"] += 1
-        if calls["n"] == 3:
-            raise KeyboardInterrupt
-        return real(self, *a, **kw)
-
-    monkeypatch.setattr(Frame, "render", render)
+    _fail_at_third_frame(ctx, monkeypatch, KeyboardInterrupt())
     rc = main(["capture", "cornell", "--frames", "4", "--out", str(tmp_path / out), "--hdr", str(tmp_path / "h_%d.exr"),
                "--aovs", str(tmp_path / "a_%d.exr"), "--width", "32", "--height", "24"])
     assert (rc, capsys.readouterr().err) == (130, "")
