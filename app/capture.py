@@ -377,23 +377,6 @@ MP4_COLOUR = ("-vf", "scale=out_color_matrix=bt709:out_range=tv,"
                      "setparams=color_primaries=bt709:color_trc=iec61966-2-1:colorspace=bt709:range=tv")
 
 
-def write_gif(path, frames: list, delays_ms: list[int]) -> None:
-    """An animated GIF, looping, of the RGB images `frames` with their delays (ms): every frame
-    its own, each with its own 256-colour palette. (Pillow's save(save_all=True) merges a frame
-    equal to the one before into it, adding the delays: a still camera's 4 frames were 1.)"""
-    from PIL import GifImagePlugin, Image
-
-    frames = [f.convert("P", palette=Image.Palette.ADAPTIVE) for f in frames]  # as Pillow's save does
-    with open(path, "wb") as fp:
-        header, _ = GifImagePlugin.getheader(frames[0], info={"loop": 0})
-        for chunk in header:
-            fp.write(chunk)
-        for f, ms in zip(frames, delays_ms):
-            for chunk in GifImagePlugin.getdata(f, duration=ms, include_color_table=True):
-                fp.write(chunk)
-        fp.write(b";")
-
-
 class _VideoWriter:
     """Frames (H, W, 3) uint8 into `tmp` as an MP4 (H.264, yuv420p, BT.709, by imageio-ffmpeg's ffmpeg)
     or an animated GIF (Pillow), by the suffix of `path`. ffmpeg runs as a pipe whose exit
@@ -402,13 +385,12 @@ class _VideoWriter:
 
     def __init__(self, tmp: Path, path: str, fps: float):
         self.tmp, self.gif, self.fps = tmp, Path(path).suffix.lower() == ".gif", fps
-        self.frames, self._ffmpeg, self._log = [], None, None
+        self.frames, self._gif, self._ffmpeg, self._log = 0, None, None, None
 
     def add(self, rgb: np.ndarray) -> None:
+        self.frames += 1
         if self.gif:
-            from PIL import Image
-
-            self.frames.append(Image.fromarray(rgb))
+            self._add_gif(rgb)
             return
         if self._ffmpeg is None:
             import subprocess
@@ -428,9 +410,26 @@ class _VideoWriter:
             self._finish_ffmpeg()
             raise OSError("ffmpeg stopped taking frames") from None
 
+    def _add_gif(self, rgb: np.ndarray) -> None:
+        """Append a frame to the GIF as it comes (kept in memory till the end, 300 frames of
+        640x480 held 490 MB), its own frame with its own 256-colour palette: Pillow's
+        save(save_all=True) merged a frame equal to the one before into it, adding the delays
+        (a still camera's 4 frames were 1)."""
+        from PIL import GifImagePlugin, Image
+
+        im = Image.fromarray(rgb).convert("P", palette=Image.Palette.ADAPTIVE)  # as Pillow's save does
+        if self._gif is None:
+            self._gif = open(self.tmp, "wb")
+            self._gif.writelines(GifImagePlugin.getheader(im, info={"loop": 0})[0])
+        delay = gif_delays_ms(self.frames, self.fps)[-1]
+        self._gif.writelines(GifImagePlugin.getdata(im, duration=delay, include_color_table=True))
+        self._gif.flush()  # (the frame on disk, not in a buffer: what a full disk fails, it fails now)
+
     def finish(self) -> None:
-        if self.frames:
-            write_gif(self.tmp, self.frames, gif_delays_ms(len(self.frames), self.fps))
+        if self._gif is not None:
+            self._gif.write(b";")  # the GIF's trailer
+            self._gif.close()
+            self._gif = None
         if self._ffmpeg is not None:
             self._finish_ffmpeg()
 
@@ -456,6 +455,9 @@ class _VideoWriter:
 
     def close(self) -> None:
         """Stop ffmpeg without a check (a run that failed elsewhere discards the file)."""
+        if self._gif is not None:
+            self._gif.close()
+            self._gif = None
         if self._ffmpeg is not None:
             p, self._ffmpeg = self._ffmpeg, None
             p.kill()

@@ -162,6 +162,22 @@ def test_gif_keeps_equal_frames(tmp_path, shades):
             assert (np.asarray(g.convert("RGB")) == v).all(), k
 
 
+def test_gif_frames_go_to_the_file_as_they_come(tmp_path):
+    """Each frame is written to the GIF when it is added, not held till the end (300 frames of
+    640x480 held 490 MB of images, 62 MB now: a long sequence would not fit)."""
+    from app.capture import _VideoWriter
+
+    w = _VideoWriter(tmp_path / "a.gif", "a.gif", 30.0)
+    sizes = []
+    for v in (0, 120, 240):
+        w.add(np.full((6, 8, 3), v, np.uint8))
+        sizes.append((tmp_path / "a.gif").stat().st_size)
+    w.finish()
+    assert 0 < sizes[0] < sizes[1] < sizes[2] < (tmp_path / "a.gif").stat().st_size, sizes
+    with Image.open(tmp_path / "a.gif") as g:
+        assert g.n_frames == 3
+
+
 def test_recorded_camera_path(tmp_path, ctx):
     from app.viewer_input import CameraPath
 
