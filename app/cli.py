@@ -412,8 +412,37 @@ def _stdout_gone() -> bool:
         return False
 
 
+def _terminated(signum, frame):
+    raise SystemExit(128 + signum)  # (unwinds as Ctrl-C does: a run's temporary files are removed)
+
+
+def _unwind_on_termination():
+    """SIGTERM and SIGHUP (`timeout`, a closed terminal) end the command by an exception, exit
+    128 + the signal's number, where they killed it at once: a capture left every temporary
+    file it had written (180 hidden .h_N.npy.*.npy after 4 s of a sequence). Returns the
+    handlers to put back; none is set off the main thread or over a handler of the program's."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    kept = {}
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        if signal.getsignal(sig) is signal.SIG_DFL:
+            kept[sig] = signal.signal(sig, _terminated)
+    return kept
+
+
 def main(argv: list[str] | None = None) -> int:
     warnings.formatwarning = _format_warning
+    kept = _unwind_on_termination()
+    try:
+        return _main(argv)
+    finally:
+        for sig, handler in kept.items():
+            signal.signal(sig, handler)
+
+
+def _main(argv: list[str] | None) -> int:
     try:
         try:
             args = build_parser().parse_args(argv)

@@ -102,3 +102,24 @@ def test_a_second_ctrl_c_in_held_stops_the_block_at_once():
             except BaseException:  # (trimesh: taken for a missing module)
                 caught.append(1)
     assert caught == [1] and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_sigterm_mid_capture_removes_the_temporary_files(tmp_path):
+    """SIGTERM (`timeout`, a job's end) while a sequence renders: exit 143, and none of the
+    temporary frames it had written beside their targets left (the signal killed the process at
+    once: 145 hidden .h_N.npy.*.npy files stayed)."""
+    import os
+    import time
+
+    p = subprocess.Popen([sys.executable, "-m", "app", "capture", "cornell", "--width", "32", "--height", "24",
+                          "--frames", "3000", "--out", str(tmp_path / "v.gif"), "--hdr", str(tmp_path / "h_%d.npy")],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    try:
+        while not any(n.startswith(".h_") for n in os.listdir(tmp_path)) and p.poll() is None:
+            time.sleep(0.05)  # till the first frame's temporary file is there
+        p.send_signal(signal.SIGTERM)
+        out, err = p.communicate(timeout=120)
+    finally:
+        p.kill()
+    assert (p.returncode, err) == (143, "")
+    assert os.listdir(tmp_path) == []
