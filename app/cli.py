@@ -412,10 +412,6 @@ def _stdout_gone() -> bool:
         return False
 
 
-def _terminated(signum, frame):
-    raise SystemExit(128 + signum)  # (unwinds as Ctrl-C does: a run's temporary files are removed)
-
-
 def _unwind_on_termination():
     """SIGTERM and SIGHUP (`timeout`, a closed terminal) end the command by an exception, exit
     128 + the signal's number, where they killed it at once: a capture left every temporary
@@ -423,12 +419,14 @@ def _unwind_on_termination():
     handlers to put back; none is set off the main thread or over a handler of the program's."""
     import threading
 
+    from .interrupts import terminated
+
     if threading.current_thread() is not threading.main_thread():
         return {}
     kept = {}
     for sig in (signal.SIGTERM, signal.SIGHUP):
         if signal.getsignal(sig) is signal.SIG_DFL:
-            kept[sig] = signal.signal(sig, _terminated)
+            kept[sig] = signal.signal(sig, terminated)
     return kept
 
 

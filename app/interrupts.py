@@ -14,27 +14,39 @@ import signal
 import threading
 
 
+def terminated(signum, frame):
+    """The handler app.cli sets for SIGTERM and SIGHUP: ends the command by an exception (exit
+    128 + the signal's number) that unwinds as Ctrl-C does, so a run's temporary files go."""
+    raise SystemExit(128 + signum)
+
+
 @contextlib.contextmanager
 def held():
     """SIGINT inside the block is held until the block ends, then raised as KeyboardInterrupt
     (an error of the block's own then comes as its context); a second one is raised at once, and
-    the block's end raises it again if the block caught it. Off the main thread, or where the
-    program has a SIGINT handler of its own (not Python's default), the block runs as it is."""
-    if (threading.current_thread() is not threading.main_thread()
-            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler):
+    the block's end raises it again if the block caught it. SIGTERM and SIGHUP are held alike
+    where their handler is `terminated` (their SystemExit, caught by trimesh's `except
+    BaseException`, was taken for a missing module too). Off the main thread, or where the
+    program has a handler of its own (not Python's default for SIGINT, not `terminated`), a
+    signal is left as it is."""
+    if threading.current_thread() is not threading.main_thread():
         yield
         return
+    ours = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: terminated, signal.SIGHUP: terminated}
+    handlers = {sig: h for sig, h in ours.items() if signal.getsignal(sig) is h}
     came = []
 
     def hold(signum, frame):
         came.append(signum)
-        if len(came) > 1:  # a second Ctrl-C: the import hangs (a slow disk), and it is stopped now
-            raise KeyboardInterrupt
+        if len(came) > 1:  # a second signal: the import hangs (a slow disk), and it is stopped now
+            handlers[signum](signum, frame)
 
-    signal.signal(signal.SIGINT, hold)
+    for sig in handlers:
+        signal.signal(sig, hold)
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
+        for sig, h in handlers.items():
+            signal.signal(sig, h)
         if came:
-            raise KeyboardInterrupt
+            handlers[came[-1]](came[-1], None)

@@ -12,30 +12,31 @@ import pytest
 from app import ROOT
 from app.interrupts import held
 
-# A command whose SIGINT comes the moment module TARGET starts to import (signal.raise_signal
-# runs the handler before it returns): where a Ctrl-C typed then lands, on any machine's speed.
+# A command whose SIGNAL (SIGINT, SIGTERM, ...) comes the moment module TARGET starts to import
+# (signal.raise_signal runs the handler before it returns): where a Ctrl-C typed then lands, on
+# any machine's speed.
 CHILD = r"""
 import signal, sys
 from pathlib import Path
 
-target, marker = sys.argv[1], Path(sys.argv[2])
+target, marker, sig = sys.argv[1], Path(sys.argv[2]), getattr(signal, sys.argv[3])
 
 class InterruptAt:
     def find_spec(self, name, path=None, target_=None):
         if name == target and not marker.exists():
             marker.write_text(name)
-            signal.raise_signal(signal.SIGINT)
+            signal.raise_signal(sig)
         return None
 
 sys.meta_path.insert(0, InterruptAt())
 from app.cli import main
-sys.exit(main(sys.argv[3:]))
+sys.exit(main(sys.argv[4:]))
 """
 
 
-def interrupted(tmp_path, target: str, *argv: str) -> subprocess.CompletedProcess:
+def interrupted(tmp_path, target: str, *argv: str, sig: str = "SIGINT") -> subprocess.CompletedProcess:
     marker = tmp_path / "interrupted"
-    r = subprocess.run([sys.executable, "-c", CHILD, target, str(marker), *argv], capture_output=True, text=True,
+    r = subprocess.run([sys.executable, "-c", CHILD, target, str(marker), sig, *argv], capture_output=True, text=True,
                        timeout=300, cwd=ROOT)
     assert marker.exists(), f"{target} was not imported: nothing interrupted ({r.stderr[-2000:]})"
     return r
@@ -46,6 +47,25 @@ def test_ctrl_c_while_trimesh_imports_ends_the_command(tmp_path):
     taken for a missing scipy and `radiance info cornell` went on and printed the scene (exit 0)."""
     r = interrupted(tmp_path, "scipy.spatial", "info", "cornell")
     assert (r.returncode, r.stdout, r.stderr) == (130, "", "")
+
+
+@pytest.mark.parametrize("sig, status", [("SIGTERM", 143), ("SIGHUP", 129)])
+def test_sigterm_while_trimesh_imports_ends_the_command(tmp_path, sig, status):
+    """SIGTERM / SIGHUP end a command by SystemExit (app.cli): trimesh's `except BaseException`
+    took it for a missing scipy as it took a Ctrl-C, and `radiance info cornell` printed the
+    scene (exit 0)."""
+    r = interrupted(tmp_path, "scipy.spatial", "info", "cornell", sig=sig)
+    assert (r.returncode, r.stdout, r.stderr) == (status, "", "")
+
+
+def test_sigterm_while_mitsuba_imports_ends_the_command(tmp_path):
+    """A SIGTERM while drjit's extension starts was a NameError's traceback (exit 1)."""
+    pytest.importorskip("mitsuba")
+    out = tmp_path / "ref.npy"
+    r = interrupted(tmp_path, "drjit.llvm", "reference", "cornell", "--out", str(out), "--spp", "1", "--width", "32",
+                    "--height", "24", "--quiet", sig="SIGTERM")
+    assert (r.returncode, r.stdout, r.stderr) == (143, "", ""), r.stderr[-2000:]
+    assert not out.exists()
 
 
 def test_ctrl_c_while_mitsuba_imports_ends_the_command(tmp_path):
@@ -102,6 +122,31 @@ def test_a_second_ctrl_c_in_held_stops_the_block_at_once():
             except BaseException:  # (trimesh: taken for a missing module)
                 caught.append(1)
     assert caught == [1] and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_held_holds_sigterm_where_it_unwinds():
+    """SIGTERM with app.cli's handler (`terminated`) is held as Ctrl-C is, the second raised at
+    once; with Python's default (a process killed at once) it is left alone."""
+    from app.interrupts import terminated
+
+    old = signal.signal(signal.SIGTERM, terminated)
+    try:
+        ran, caught = [], []
+        with pytest.raises(SystemExit) as e:
+            with held():
+                signal.raise_signal(signal.SIGTERM)
+                ran.append("on")
+                try:
+                    signal.raise_signal(signal.SIGTERM)
+                except BaseException:  # (trimesh: taken for a missing module)
+                    caught.append(1)
+        assert (e.value.code, ran, caught) == (143, ["on"], [1])
+        assert signal.getsignal(signal.SIGTERM) is terminated
+    finally:
+        signal.signal(signal.SIGTERM, old)
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    with held():
+        assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
 
 
 def test_sigterm_mid_capture_removes_the_temporary_files(tmp_path):
