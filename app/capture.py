@@ -377,6 +377,17 @@ MP4_COLOUR = ("-vf", "scale=out_color_matrix=bt709:out_range=tv,"
                      "setparams=color_primaries=bt709:color_trc=iec61966-2-1:colorspace=bt709:range=tv")
 
 
+def _free_index(index: np.ndarray, colours: int) -> int | None:
+    """A palette index that `index` (a GIF frame's, of a palette of `colours`) does not use, for
+    its transparent pixels: past its colours where the colour table's padding (to a power of
+    two) has room, else one of its colours it does not use, else past its colours (the table
+    grows); None where all 256 are used."""
+    if colours < max(2, 1 << (colours - 1).bit_length()):
+        return colours
+    unused = np.flatnonzero(np.bincount(index.ravel(), minlength=colours) == 0)
+    return int(unused[-1]) if unused.size else colours if colours < 256 else None
+
+
 class _VideoWriter:
     """Frames (H, W, 3) uint8 into `tmp` as an MP4 (H.264, yuv420p, BT.709, by imageio-ffmpeg's ffmpeg)
     or an animated GIF (Pillow), by the suffix of `path`. ffmpeg runs as a pipe whose exit
@@ -385,7 +396,7 @@ class _VideoWriter:
 
     def __init__(self, tmp: Path, path: str, fps: float):
         self.tmp, self.gif, self.fps = tmp, Path(path).suffix.lower() == ".gif", fps
-        self.frames, self._gif, self._ffmpeg, self._log = 0, None, None, None
+        self.frames, self._gif, self._shown, self._ffmpeg, self._log = 0, None, None, None, None
 
     def add(self, rgb: np.ndarray) -> None:
         self.frames += 1
@@ -412,18 +423,38 @@ class _VideoWriter:
 
     def _add_gif(self, rgb: np.ndarray) -> None:
         """Append a frame to the GIF as it comes (kept in memory till the end, 300 frames of
-        640x480 held 490 MB), its own frame with its own 256-colour palette: Pillow's
-        save(save_all=True) merged a frame equal to the one before into it, adding the delays
-        (a still camera's 4 frames were 1)."""
+        640x480 held 490 MB), as Pillow's save(save_all=True) wrote it: quantized to its own
+        palette of at most 256 colours, and after the first only the rectangle that differs from
+        the frame before, its unchanged pixels transparent. A frame equal to the one before is a
+        frame all the same (one pixel of it): Pillow merged it into the one before, adding the
+        delays (a still camera's 4 frames were 1)."""
         from PIL import GifImagePlugin, Image
 
         im = Image.fromarray(rgb).convert("P", palette=Image.Palette.ADAPTIVE)  # as Pillow's save does
-        if self._gif is None:
+        # (getheader drops the palette's unused colours, in place, as save's optimize does)
+        header = GifImagePlugin.getheader(im, info={"loop": 0, "optimize": True})[0]
+        palette = im.getpalette()
+        shown = np.frombuffer(bytes(palette), np.uint8).reshape(-1, 3)[np.asarray(im)]
+        params = {"duration": gif_delays_ms(self.frames, self.fps)[-1]}
+        if self._gif is None:  # the first frame's palette is the file's (global) one
             self._gif = open(self.tmp, "wb")
-            self._gif.writelines(GifImagePlugin.getheader(im, info={"loop": 0})[0])
-        delay = gif_delays_ms(self.frames, self.fps)[-1]
-        self._gif.writelines(GifImagePlugin.getdata(im, duration=delay, include_color_table=True))
+            self._gif.writelines(header)
+            self._gif.writelines(GifImagePlugin.getdata(im, **params))
+        else:
+            changed = (shown != self._shown).any(axis=2)
+            rows, cols = np.flatnonzero(changed.any(axis=1)), np.flatnonzero(changed.any(axis=0))
+            y0, y1, x0, x1 = (rows[0], rows[-1] + 1, cols[0], cols[-1] + 1) if rows.size else (0, 1, 0, 1)
+            index, changed = np.asarray(im)[y0:y1, x0:x1].copy(), changed[y0:y1, x0:x1]
+            if not changed.all():  # the pixels shown already: transparent (smaller)
+                free = _free_index(index, len(palette) // 3)
+                if free is not None:
+                    palette += [0, 0, 0] * (free + 1 - len(palette) // 3)  # (the colour table covers it)
+                    index[~changed] = params["transparency"] = free
+            part = Image.fromarray(index, "P")
+            part.putpalette(palette)
+            self._gif.writelines(GifImagePlugin.getdata(part, (int(x0), int(y0)), include_color_table=True, **params))
         self._gif.flush()  # (the frame on disk, not in a buffer: what a full disk fails, it fails now)
+        self._shown = shown
 
     def finish(self) -> None:
         if self._gif is not None:

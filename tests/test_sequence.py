@@ -178,6 +178,39 @@ def test_gif_frames_go_to_the_file_as_they_come(tmp_path):
         assert g.n_frames == 3
 
 
+@pytest.mark.parametrize("count", [1, 3])
+def test_gif_frames_hold_only_what_changed(tmp_path, count):
+    """After the first frame a GIF frame is the rectangle that changed, its pixels shown already
+    transparent, as Pillow's save wrote it: writing whole frames, each with a colour table (the
+    first twice), made a 128x96 capture of 12 frames 84451 bytes, not 77850, and 1 frame 1941,
+    not 1173. The frames read back as they were given."""
+    from app.capture import _VideoWriter, gif_delays_ms
+
+    rng = np.random.default_rng(1)
+    colours = rng.integers(0, 256, (8, 3), dtype=np.uint8)
+    first = colours[rng.integers(0, 8, (24, 32))]
+    frames = [first]
+    for k in range(1, count):  # a 5x4 patch changes, a pixel of it stays as it was
+        f = frames[-1].copy()
+        f[10:14, 3 * k:3 * k + 5] = colours[(k + 1) % 8]
+        f[10, 3 * k] = frames[-1][10, 3 * k]
+        frames.append(f)
+    w = _VideoWriter(tmp_path / "a.gif", "a.gif", 30.0)
+    for f in frames:
+        w.add(f)
+    w.finish()
+    ims = [Image.fromarray(f) for f in frames]
+    ims[0].save(tmp_path / "pillow.gif", save_all=True, append_images=ims[1:], loop=0,
+                duration=gif_delays_ms(count, 30.0))
+    assert (tmp_path / "a.gif").stat().st_size <= (tmp_path / "pillow.gif").stat().st_size
+    with Image.open(tmp_path / "a.gif") as g:
+        assert g.n_frames == count and g.info["loop"] == 0
+        for k, f in enumerate(frames):
+            g.seek(k)
+            assert g.tile[0][1] == ((3 * k, 10, 3 * k + 5, 14) if k else (0, 0, 32, 24)), k  # (before it loads)
+            assert (np.asarray(g.convert("RGB")) == f).all(), k
+
+
 def test_recorded_camera_path(tmp_path, ctx):
     from app.viewer_input import CameraPath
 
