@@ -5,6 +5,8 @@ trimesh wraps its own imports (scipy, networkx, its path and voxel modules, ...)
 missing module and the command went on. Mitsuba's drjit turns one during its extension's start
 into an ImportError and then a NameError (a traceback, exit 1). Held, it ends the command after
 the import as a Ctrl-C anywhere else does (app.cli: exit 130, no traceback).
+SIGTERM and SIGHUP, which app.cli turns into SystemExit (exit 143 / 129: `terminated`), are
+held alike.
 """
 
 from __future__ import annotations

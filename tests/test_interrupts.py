@@ -168,3 +168,30 @@ def test_sigterm_mid_capture_removes_the_temporary_files(tmp_path):
         p.kill()
     assert (p.returncode, err) == (143, "")
     assert os.listdir(tmp_path) == []
+
+
+def test_main_sets_the_termination_handlers_for_its_run_only(monkeypatch, capsys):
+    """main() sets `terminated` for SIGTERM and SIGHUP while it runs and puts the handlers back
+    (tests call it in-process), an error's exit too; one the program set, or SIG_IGN (nohup),
+    it leaves."""
+    import app.cli as cli
+    from app.interrupts import terminated
+
+    seen = []
+    monkeypatch.setattr(cli, "_dispatch", lambda a: seen.append((signal.getsignal(signal.SIGTERM),
+                                                                   signal.getsignal(signal.SIGHUP))) or 0)
+    assert cli.main(["info", "cornell"]) == 0
+    assert cli.main(["--no-such-flag"]) == 2
+    with pytest.raises(SystemExit):
+        cli.main(["--help"])
+    assert signal.getsignal(signal.SIGTERM) is signal.getsignal(signal.SIGHUP) is signal.SIG_DFL
+    own = signal.signal(signal.SIGTERM, lambda *a: None)
+    old_hup = signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    try:
+        mine = signal.getsignal(signal.SIGTERM)
+        assert cli.main(["info", "cornell"]) == 0
+        assert (signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGHUP)) == (mine, signal.SIG_IGN)
+    finally:
+        signal.signal(signal.SIGTERM, own)
+        signal.signal(signal.SIGHUP, old_hup)
+    assert seen == [(terminated, terminated), (mine, signal.SIG_IGN)]
