@@ -211,6 +211,18 @@ def test_gif_frames_hold_only_what_changed(tmp_path, count):
             assert (np.asarray(g.convert("RGB")) == f).all(), k
 
 
+def test_gif_transparent_index_is_one_the_frame_does_not_show():
+    """The index for a frame's unchanged pixels: past its colours where the colour table's
+    padding has room (6 colours: a table of 8), else one of its colours the rectangle does not
+    use (8 of 8; 256), else past them (the table grows), none where all 256 are in it."""
+    from app.capture import _free_index
+
+    some = np.array([[0, 1, 5]], np.uint8)
+    assert [_free_index(some, 6), _free_index(some, 8), _free_index(some, 256)] == [6, 7, 255]
+    assert _free_index(np.arange(8, dtype=np.uint8)[None], 8) == 8
+    assert _free_index(np.arange(256, dtype=np.uint8)[None], 256) is None
+
+
 def test_recorded_camera_path(tmp_path, ctx):
     from app.viewer_input import CameraPath
 
