@@ -12,30 +12,31 @@ import pytest
 from app import ROOT
 from app.interrupts import held
 
-# A command whose SIGINT comes the moment module TARGET starts to import (signal.raise_signal
-# runs the handler before it returns): where a Ctrl-C typed then lands, on any machine's speed.
+# A command whose SIGNAL (SIGINT, SIGTERM, ...) comes the moment module TARGET starts to import
+# (signal.raise_signal runs the handler before it returns): where a Ctrl-C typed then lands, on
+# any machine's speed.
 CHILD = r"""
 import signal, sys
 from pathlib import Path
 
-target, marker = sys.argv[1], Path(sys.argv[2])
+target, marker, sig = sys.argv[1], Path(sys.argv[2]), getattr(signal, sys.argv[3])
 
 class InterruptAt:
     def find_spec(self, name, path=None, target_=None):
         if name == target and not marker.exists():
             marker.write_text(name)
-            signal.raise_signal(signal.SIGINT)
+            signal.raise_signal(sig)
         return None
 
 sys.meta_path.insert(0, InterruptAt())
 from app.cli import main
-sys.exit(main(sys.argv[3:]))
+sys.exit(main(sys.argv[4:]))
 """
 
 
-def interrupted(tmp_path, target: str, *argv: str) -> subprocess.CompletedProcess:
+def interrupted(tmp_path, target: str, *argv: str, sig: str = "SIGINT") -> subprocess.CompletedProcess:
     marker = tmp_path / "interrupted"
-    r = subprocess.run([sys.executable, "-c", CHILD, target, str(marker), *argv], capture_output=True, text=True,
+    r = subprocess.run([sys.executable, "-c", CHILD, target, str(marker), sig, *argv], capture_output=True, text=True,
                        timeout=300, cwd=ROOT)
     assert marker.exists(), f"{target} was not imported: nothing interrupted ({r.stderr[-2000:]})"
     return r
@@ -46,6 +47,25 @@ def test_ctrl_c_while_trimesh_imports_ends_the_command(tmp_path):
     taken for a missing scipy and `radiance info cornell` went on and printed the scene (exit 0)."""
     r = interrupted(tmp_path, "scipy.spatial", "info", "cornell")
     assert (r.returncode, r.stdout, r.stderr) == (130, "", "")
+
+
+@pytest.mark.parametrize("sig, status", [("SIGTERM", 143), ("SIGHUP", 129)])
+def test_sigterm_while_trimesh_imports_ends_the_command(tmp_path, sig, status):
+    """SIGTERM / SIGHUP end a command by SystemExit (app.cli): trimesh's `except BaseException`
+    took it for a missing scipy as it took a Ctrl-C, and `radiance info cornell` printed the
+    scene (exit 0)."""
+    r = interrupted(tmp_path, "scipy.spatial", "info", "cornell", sig=sig)
+    assert (r.returncode, r.stdout, r.stderr) == (status, "", "")
+
+
+def test_sigterm_while_mitsuba_imports_ends_the_command(tmp_path):
+    """A SIGTERM while drjit's extension starts was a NameError's traceback (exit 1)."""
+    pytest.importorskip("mitsuba")
+    out = tmp_path / "ref.npy"
+    r = interrupted(tmp_path, "drjit.llvm", "reference", "cornell", "--out", str(out), "--spp", "1", "--width", "32",
+                    "--height", "24", "--quiet", sig="SIGTERM")
+    assert (r.returncode, r.stdout, r.stderr) == (143, "", ""), r.stderr[-2000:]
+    assert not out.exists()
 
 
 def test_ctrl_c_while_mitsuba_imports_ends_the_command(tmp_path):
@@ -102,3 +122,76 @@ def test_a_second_ctrl_c_in_held_stops_the_block_at_once():
             except BaseException:  # (trimesh: taken for a missing module)
                 caught.append(1)
     assert caught == [1] and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_held_holds_sigterm_where_it_unwinds():
+    """SIGTERM with app.cli's handler (`terminated`) is held as Ctrl-C is, the second raised at
+    once; with Python's default (a process killed at once) it is left alone."""
+    from app.interrupts import terminated
+
+    old = signal.signal(signal.SIGTERM, terminated)
+    try:
+        ran, caught = [], []
+        with pytest.raises(SystemExit) as e:
+            with held():
+                signal.raise_signal(signal.SIGTERM)
+                ran.append("on")
+                try:
+                    signal.raise_signal(signal.SIGTERM)
+                except BaseException:  # (trimesh: taken for a missing module)
+                    caught.append(1)
+        assert (e.value.code, ran, caught) == (143, ["on"], [1])
+        assert signal.getsignal(signal.SIGTERM) is terminated
+    finally:
+        signal.signal(signal.SIGTERM, old)
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    with held():
+        assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+
+
+def test_sigterm_mid_capture_removes_the_temporary_files(tmp_path):
+    """SIGTERM (`timeout`, a job's end) while a sequence renders: exit 143, and none of the
+    temporary frames it had written beside their targets left (the signal killed the process at
+    once: 145 hidden .h_N.npy.*.npy files stayed)."""
+    import os
+    import time
+
+    p = subprocess.Popen([sys.executable, "-m", "app", "capture", "cornell", "--width", "32", "--height", "24",
+                          "--frames", "3000", "--out", str(tmp_path / "v.gif"), "--hdr", str(tmp_path / "h_%d.npy")],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    try:
+        while not any(n.startswith(".h_") for n in os.listdir(tmp_path)) and p.poll() is None:
+            time.sleep(0.05)  # till the first frame's temporary file is there
+        p.send_signal(signal.SIGTERM)
+        out, err = p.communicate(timeout=120)
+    finally:
+        p.kill()
+    assert (p.returncode, err) == (143, "")
+    assert os.listdir(tmp_path) == []
+
+
+def test_main_sets_the_termination_handlers_for_its_run_only(monkeypatch, capsys):
+    """main() sets `terminated` for SIGTERM and SIGHUP while it runs and puts the handlers back
+    (tests call it in-process), an error's exit too; one the program set, or SIG_IGN (nohup),
+    it leaves."""
+    import app.cli as cli
+    from app.interrupts import terminated
+
+    seen = []
+    monkeypatch.setattr(cli, "_dispatch", lambda a: seen.append((signal.getsignal(signal.SIGTERM),
+                                                                   signal.getsignal(signal.SIGHUP))) or 0)
+    assert cli.main(["info", "cornell"]) == 0
+    assert cli.main(["--no-such-flag"]) == 2
+    with pytest.raises(SystemExit):
+        cli.main(["--help"])
+    assert signal.getsignal(signal.SIGTERM) is signal.getsignal(signal.SIGHUP) is signal.SIG_DFL
+    own = signal.signal(signal.SIGTERM, lambda *a: None)
+    old_hup = signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    try:
+        mine = signal.getsignal(signal.SIGTERM)
+        assert cli.main(["info", "cornell"]) == 0
+        assert (signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGHUP)) == (mine, signal.SIG_IGN)
+    finally:
+        signal.signal(signal.SIGTERM, own)
+        signal.signal(signal.SIGHUP, old_hup)
+    assert seen == [(terminated, terminated), (mine, signal.SIG_IGN)]

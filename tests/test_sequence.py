@@ -143,6 +143,86 @@ def test_gif_plays_at_its_frame_rate(tmp_path, capsys):
     assert not (tmp_path / "b.gif").exists()
 
 
+@pytest.mark.parametrize("shades", [[0, 0, 90, 90, 90], [40, 40, 40]])
+def test_gif_keeps_equal_frames(tmp_path, shades):
+    """A frame equal to the one before (a still camera, a pause on the path) is a frame of its
+    own with its own delay: Pillow's save merged it into the one before (a still camera's 3
+    frames were one GIF frame of 100 ms, not animated)."""
+    from app.capture import _VideoWriter, gif_delays_ms
+
+    w = _VideoWriter(tmp_path / "a.gif", "a.gif", 30.0)
+    for v in shades:
+        w.add(np.full((6, 8, 3), v, np.uint8))
+    w.finish()
+    with Image.open(tmp_path / "a.gif") as g:
+        assert g.n_frames == len(shades) and g.info["loop"] == 0
+        for k, v in enumerate(shades):
+            g.seek(k)
+            assert g.info["duration"] == gif_delays_ms(len(shades), 30.0)[k]
+            assert (np.asarray(g.convert("RGB")) == v).all(), k
+
+
+def test_gif_frames_go_to_the_file_as_they_come(tmp_path):
+    """Each frame is written to the GIF when it is added, not held till the end (300 frames of
+    640x480 held 490 MB of images, 62 MB now: a long sequence would not fit)."""
+    from app.capture import _VideoWriter
+
+    w = _VideoWriter(tmp_path / "a.gif", "a.gif", 30.0)
+    sizes = []
+    for v in (0, 120, 240):
+        w.add(np.full((6, 8, 3), v, np.uint8))
+        sizes.append((tmp_path / "a.gif").stat().st_size)
+    w.finish()
+    assert 0 < sizes[0] < sizes[1] < sizes[2] < (tmp_path / "a.gif").stat().st_size, sizes
+    with Image.open(tmp_path / "a.gif") as g:
+        assert g.n_frames == 3
+
+
+@pytest.mark.parametrize("count", [1, 3])
+def test_gif_frames_hold_only_what_changed(tmp_path, count):
+    """After the first frame a GIF frame is the rectangle that changed, its pixels shown already
+    transparent, as Pillow's save wrote it: writing whole frames, each with a colour table (the
+    first twice), made a 128x96 capture of 12 frames 84451 bytes, not 77850, and 1 frame 1941,
+    not 1173. The frames read back as they were given."""
+    from app.capture import _VideoWriter, gif_delays_ms
+
+    rng = np.random.default_rng(1)
+    colours = rng.integers(0, 256, (8, 3), dtype=np.uint8)
+    first = colours[rng.integers(0, 8, (24, 32))]
+    frames = [first]
+    for k in range(1, count):  # a 5x4 patch changes, a pixel of it stays as it was
+        f = frames[-1].copy()
+        f[10:14, 3 * k:3 * k + 5] = colours[(k + 1) % 8]
+        f[10, 3 * k] = frames[-1][10, 3 * k]
+        frames.append(f)
+    w = _VideoWriter(tmp_path / "a.gif", "a.gif", 30.0)
+    for f in frames:
+        w.add(f)
+    w.finish()
+    ims = [Image.fromarray(f) for f in frames]
+    ims[0].save(tmp_path / "pillow.gif", save_all=True, append_images=ims[1:], loop=0,
+                duration=gif_delays_ms(count, 30.0))
+    assert (tmp_path / "a.gif").stat().st_size <= (tmp_path / "pillow.gif").stat().st_size
+    with Image.open(tmp_path / "a.gif") as g:
+        assert g.n_frames == count and g.info["loop"] == 0
+        for k, f in enumerate(frames):
+            g.seek(k)
+            assert g.tile[0][1] == ((3 * k, 10, 3 * k + 5, 14) if k else (0, 0, 32, 24)), k  # (before it loads)
+            assert (np.asarray(g.convert("RGB")) == f).all(), k
+
+
+def test_gif_transparent_index_is_one_the_frame_does_not_show():
+    """The index for a frame's unchanged pixels: past its colours where the colour table's
+    padding has room (6 colours: a table of 8), else one of its colours the rectangle does not
+    use (8 of 8; 256), else past them (the table grows), none where all 256 are in it."""
+    from app.capture import _free_index
+
+    some = np.array([[0, 1, 5]], np.uint8)
+    assert [_free_index(some, 6), _free_index(some, 8), _free_index(some, 256)] == [6, 7, 255]
+    assert _free_index(np.arange(8, dtype=np.uint8)[None], 8) == 8
+    assert _free_index(np.arange(256, dtype=np.uint8)[None], 256) is None
+
+
 def test_recorded_camera_path(tmp_path, ctx):
     from app.viewer_input import CameraPath
 
@@ -187,9 +267,9 @@ def test_bad_sequence_options(tmp_path, capsys, monkeypatch, args, needle):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_failure_part_way_removes_the_frames(tmp_path, ctx, monkeypatch):
-    """The third frame fails: the two already written (PNG and HDR) are removed, and a video's
-    temporary file too."""
+def _fail_at_third_frame(ctx, monkeypatch, exc: BaseException) -> dict:
+    """Captures render in the session's context and raise `exc` at the third frame rendered;
+    returns the count of frames rendered (set "n" to 0 to count again)."""
     import app.capture as capture_mod
 
     monkeypatch.setattr(capture_mod, "create_context", lambda: ctx)
@@ -200,10 +280,19 @@ def test_failure_part_way_removes_the_frames(tmp_path, ctx, monkeypatch):
     def render(self, *a, **kw):
         calls["n"] += 1
         if calls["n"] == 3:
-            raise RuntimeError("the third frame fails")
+            raise exc
         return real(self, *a, **kw)
 
     monkeypatch.setattr(Frame, "render", render)
+    return calls
+
+
+def test_failure_part_way_removes_the_frames(tmp_path, ctx, monkeypatch):
+    """The third frame fails: the two already written (PNG and HDR) are removed, and a video's
+    temporary file too."""
+    import app.capture as capture_mod
+
+    calls = _fail_at_third_frame(ctx, monkeypatch, RuntimeError("the third frame fails"))
     s = Settings(width=64, height=48)
     with pytest.raises(RuntimeError):
         capture_mod.capture_sequence("cornell", s, str(tmp_path / "f_%d.png"), 4, hdr=str(tmp_path / "f_%d.npy"),
@@ -212,6 +301,20 @@ def test_failure_part_way_removes_the_frames(tmp_path, ctx, monkeypatch):
     calls["n"] = 0
     with pytest.raises(RuntimeError):
         capture_mod.capture_sequence("cornell", s, str(tmp_path / "v.gif"), 4, progress=False)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("out", ["v.mp4", "v.gif", "f_%d.png"])
+def test_ctrl_c_part_way_exits_130_and_leaves_nothing(tmp_path, ctx, monkeypatch, capsys, out):
+    """Ctrl-C at the third frame: exit 130, nothing printed, none of the frames, the video's
+    temporary file or the HDR/AOV frames left. (Into an MP4, closing the stopped ffmpeg's pipe
+    raised BrokenPipeError over the KeyboardInterrupt: a traceback.)"""
+    if out.endswith(".mp4"):
+        pytest.importorskip("imageio_ffmpeg")
+    _fail_at_third_frame(ctx, monkeypatch, KeyboardInterrupt())
+    rc = main(["capture", "cornell", "--frames", "4", "--out", str(tmp_path / out), "--hdr", str(tmp_path / "h_%d.exr"),
+               "--aovs", str(tmp_path / "a_%d.exr"), "--width", "32", "--height", "24"])
+    assert (rc, capsys.readouterr().err) == (130, "")
     assert list(tmp_path.iterdir()) == []
 
 
