@@ -261,8 +261,13 @@ def gif_delays_ms(frames: int, fps: float) -> list[int]:
     """Each GIF frame's delay (ms, whole hundredths of a second as the format stores them), the
     rounding carried from frame to frame so that frame k starts at k / fps to the hundredth:
     30 FPS is 30, 40, 30, ... ms (one delay of 30 ms for all would play 33.3 FPS)."""
-    ends = [round(100.0 * (k + 1) / fps) for k in range(frames)]
-    return [10 * (b - a) for a, b in zip([0] + ends[:-1], ends)]
+    return [gif_delay_ms(k, fps) for k in range(frames)]
+
+
+def gif_delay_ms(k: int, fps: float) -> int:
+    """Frame k's delay of gif_delays_ms (ms), worked out alone: a GIF written as it comes asks
+    for each frame's (the whole list again for each frame took ~68 s over 30 000 frames)."""
+    return 10 * (round(100.0 * (k + 1) / fps) - round(100.0 * k / fps))
 
 
 def _in_name(pattern: str) -> bool:
@@ -435,7 +440,7 @@ class _VideoWriter:
         header = GifImagePlugin.getheader(im, info={"loop": 0, "optimize": True})[0]
         palette = im.getpalette()
         shown = np.frombuffer(bytes(palette), np.uint8).reshape(-1, 3)[np.asarray(im)]
-        params = {"duration": gif_delays_ms(self.frames, self.fps)[-1]}
+        params = {"duration": gif_delay_ms(self.frames - 1, self.fps)}
         if self._gif is None:  # the first frame's palette is the file's (global) one
             self._gif = open(self.tmp, "wb")
             self._gif.writelines(header)

@@ -143,6 +143,20 @@ def test_gif_plays_at_its_frame_rate(tmp_path, capsys):
     assert not (tmp_path / "b.gif").exists()
 
 
+@pytest.mark.parametrize("fps", [30.0, 29.97, 24.0, 7.0, 0.5])
+def test_a_gif_frames_delay_alone_is_the_sequences(fps):
+    """gif_delay_ms(k) is frame k's delay of the whole list (the writer asks for each frame's
+    alone: the list made again for every frame grew with the square of the frame count), and the
+    delays add up to the sequence's length to the hundredth."""
+    from app.capture import gif_delay_ms, gif_delays_ms
+
+    n = 1000
+    delays = gif_delays_ms(n, fps)
+    assert [gif_delay_ms(k, fps) for k in range(n)] == delays
+    assert sum(delays) == 10 * round(100.0 * n / fps)
+    assert all(10 * int(100 / fps) <= d <= 10 * (int(100 / fps) + 1) for d in delays)
+
+
 @pytest.mark.parametrize("shades", [[0, 0, 90, 90, 90], [40, 40, 40]])
 def test_gif_keeps_equal_frames(tmp_path, shades):
     """A frame equal to the one before (a still camera, a pause on the path) is a frame of its
