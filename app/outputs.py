@@ -5,6 +5,7 @@ targets and renamed into place together, so that a run that fails leaves nothing
 from __future__ import annotations
 
 import os
+import stat
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
@@ -37,15 +38,29 @@ def _writable_parent(path: Path, name: str) -> None:
         raise UserError(f"{name}: directory {parent} does not exist")
 
 
+def _not_special(path: Path, name: str) -> None:
+    """UserError when `path` (or what its link names) is a device, pipe or socket: a file renamed
+    onto it would replace the node itself (/dev/null, /dev/stdout's pipe) with a regular file."""
+    try:
+        mode = path.stat().st_mode
+    except OSError:
+        return
+    if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
+        raise UserError(f"{name}: not a regular file (a device, pipe or socket; an output is written "
+                        "as a new file renamed onto its path, so give a file name)")
+
+
 def check_file(path, flag: str | None = None, suffixes: tuple[str, ...] | None = None) -> None:
     """UserError before any work unless `path` can be written as a file: not an existing
-    directory, in a writable directory, with one of `suffixes` (lower case, '.png') if given."""
+    directory, device, pipe or socket, in a writable directory, with one of `suffixes` (lower
+    case, '.png') if given."""
     p, name = Path(path), _name(path, flag)
     if suffixes is not None and p.suffix.lower() not in suffixes:
         raise UserError(f"{name}: written as {' or '.join(suffixes)}, not "
                         f"{p.suffix or 'a file without a suffix'}")
     if p.is_dir():
         raise UserError(f"{name}: is a directory (give a file name)")
+    _not_special(p, name)
     _writable_parent(p, name)
 
 
@@ -152,6 +167,7 @@ class Outputs:
         parent = target.parent if str(target.parent) else Path(".")
         if not parent.is_dir():
             raise UserError(f"{name}: directory {parent} does not exist")
+        _not_special(target, name)  # (a path no check_file saw: the viewer's, a buffer's)
         try:
             fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix, dir=parent)
         except OSError as exc:
@@ -203,6 +219,7 @@ class Outputs:
             for tmp, target, name in self._pending:
                 if target.is_dir():  # (os.replace would fail on it after the others had landed)
                     raise UserError(f"{name}: cannot write (Is a directory)")
+                _not_special(target, name)  # (one made while the run rendered)
             for tmp, target, name in self._pending:
                 with self.guard(name):
                     old = _keep(target)

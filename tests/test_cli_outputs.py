@@ -99,6 +99,46 @@ def test_other_commands_refuse_unwritable_outputs(tmp_path, capsys, monkeypatch,
 
 
 @pytest.mark.parametrize("argv, needles", [
+    (["info", "cornell", "--json", "pipe"], ["--json pipe", "not a regular file"]),
+    (["info", "cornell", "--json", "stdout"], ["--json stdout", "not a regular file"]),
+    (["compare", "a.npy", "a.npy", "--json", "pipe"], ["--json pipe", "not a regular file"]),
+    (["reference", "cornell", "--out", "pipe.exr"], ["--out pipe.exr", "not a regular file"]),
+    (_capture("--out", "o.png", "--hdr", "pipe.npy"), ["--hdr pipe.npy", "not a regular file"]),
+    (["bench", "cornell", "--markdown", "pipe", "--no-progress"], ["--markdown pipe", "not a regular file"]),
+])
+def test_an_output_over_a_pipe_or_device_is_refused(tmp_path, capsys, monkeypatch, argv, needles):
+    """An output that is a FIFO, or a link to one (as /dev/stdout is to its pipe): refused before
+    any work, the node left as it was. `info --json /dev/null` (or /dev/stdout, /dev/full) used
+    to rename its temporary file onto the path: run as root, it replaced the device with a
+    regular file."""
+    monkeypatch.chdir(tmp_path)
+    for f in ("pipe", "pipe.exr", "pipe.npy"):
+        os.mkfifo(f)
+    os.symlink("pipe", "stdout")
+    np.save(tmp_path / "a.npy", np.ones((4, 4, 3), np.float32))
+    before = sorted(p.name for p in tmp_path.iterdir())
+    refused(capsys, argv, *needles)
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+    assert all(Path(f).is_fifo() for f in ("pipe", "pipe.exr", "pipe.npy")) and Path("stdout").is_symlink()
+
+
+def test_outputs_refuse_a_pipe_found_at_write_time(tmp_path):
+    """Outputs.temp (the viewer's screenshots, --buffers files: paths no check_file saw) and a
+    FIFO made while the run rendered: refused, the FIFO kept, no temporary file left."""
+    from app.outputs import Outputs
+
+    os.mkfifo(tmp_path / "late.png")
+    with pytest.raises(UserError, match="not a regular file"), Outputs() as outs:
+        outs.temp(tmp_path / "late.png")
+    with pytest.raises(UserError, match="b.png: not a regular file"), Outputs() as outs:
+        outs.temp(tmp_path / "a.png").write_bytes(b"A")
+        outs.temp(tmp_path / "b.png").write_bytes(b"B")
+        os.mkfifo(tmp_path / "b.png")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["b.png", "late.png"]
+    assert (tmp_path / "b.png").is_fifo() and (tmp_path / "late.png").is_fifo()
+
+
+@pytest.mark.parametrize("argv, needles", [
     (_capture("--out", "o.png", "--false-colour", "./o.png"), ["--false-colour ./o.png", "the same file as --out o.png"]),
     (_capture("--out", "o.png", "--hdr", "a.exr", "--aovs", "a.exr"), ["--aovs a.exr", "the same file as --hdr a.exr"]),
     (_capture("--out", "f_%d.png", "--frames", "12", "--hdr", "h_%d.exr", "--aovs", "h_%02d.exr"),
