@@ -1,10 +1,12 @@
 """The files a command writes: checked before any work (an existing directory in a file's place,
 a parent that is not a writable directory), then written as temporary files beside their
-targets and renamed into place together, so that a run that fails leaves nothing half-written."""
+targets and renamed into place together, so that a run that fails leaves nothing half-written.
+A device or pipe (/dev/stdout, /dev/null, a FIFO) is written into instead, before the renames."""
 
 from __future__ import annotations
 
 import os
+import shutil
 import stat
 import tempfile
 from contextlib import contextmanager
@@ -38,29 +40,31 @@ def _writable_parent(path: Path, name: str) -> None:
         raise UserError(f"{name}: directory {parent} does not exist")
 
 
-def _not_special(path: Path, name: str) -> None:
-    """UserError when `path` (or what its link names) is a device, pipe or socket: a file renamed
-    onto it would replace the node itself (/dev/null, /dev/stdout's pipe) with a regular file."""
+def _stream(path: Path) -> bool:
+    """Whether `path` (or what its link names) is a device, pipe or socket (/dev/null,
+    /dev/stdout's pipe, a FIFO): written into, not replaced (a file renamed onto it would
+    replace the node itself, as root /dev/null)."""
     try:
         mode = path.stat().st_mode
     except OSError:
-        return
-    if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
-        raise UserError(f"{name}: not a regular file (a device, pipe or socket; an output is written "
-                        "as a new file renamed onto its path, so give a file name)")
+        return False
+    return not (stat.S_ISREG(mode) or stat.S_ISDIR(mode))
 
 
 def check_file(path, flag: str | None = None, suffixes: tuple[str, ...] | None = None) -> None:
     """UserError before any work unless `path` can be written as a file: not an existing
-    directory, device, pipe or socket, in a writable directory, with one of `suffixes` (lower
-    case, '.png') if given."""
+    directory, in a writable directory (or a device or pipe it may write into: /dev/stdout),
+    with one of `suffixes` (lower case, '.png') if given."""
     p, name = Path(path), _name(path, flag)
     if suffixes is not None and p.suffix.lower() not in suffixes:
         raise UserError(f"{name}: written as {' or '.join(suffixes)}, not "
                         f"{p.suffix or 'a file without a suffix'}")
     if p.is_dir():
         raise UserError(f"{name}: is a directory (give a file name)")
-    _not_special(p, name)
+    if _stream(p):
+        if not os.access(p, os.W_OK):
+            raise UserError(f"{name}: cannot write (Permission denied)")
+        return
     _writable_parent(p, name)
 
 
@@ -150,6 +154,12 @@ def _keep(target: Path) -> tuple[Path, bool] | None:
     return None
 
 
+# The temporary files of the Outputs now open in this process: images.write_png(tmp) and the
+# like write into one of them directly (atomic_path), not through a second temporary file whose
+# failing rename would be reported under that hidden name instead of the output's flag and path.
+_TEMPS: set[Path] = set()
+
+
 class Outputs:
     """The outputs of one run. temp()/writing()/write() give a temporary file beside each target;
     leaving the `with` block without an error renames them all into place, an error removes them
@@ -158,6 +168,7 @@ class Outputs:
 
     def __init__(self):
         self._pending: list[tuple[Path, Path, str]] = []  # (temporary, target, its name for errors)
+        self._streams: list[tuple[Path, Path, str]] = []  # the same, of targets written into (_stream)
         self._made: list[Path] = []
         self._targets: dict[str, str] = {}  # the pending targets' file keys -> their names (_distinct)
 
@@ -167,13 +178,15 @@ class Outputs:
         parent = target.parent if str(target.parent) else Path(".")
         if not parent.is_dir():
             raise UserError(f"{name}: directory {parent} does not exist")
-        _not_special(target, name)  # (a path no check_file saw: the viewer's, a buffer's)
+        stream = _stream(target)  # (its temporary file in the system's: /dev may not be writable)
         try:
-            fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix, dir=parent)
+            fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix,
+                                       dir=None if stream else parent)
         except OSError as exc:
             raise UserError(f"{name}: cannot write ({exc.strerror or exc})") from None
         os.close(fd)
-        self._pending.append((Path(tmp), target, name))
+        (self._streams if stream else self._pending).append((Path(tmp), target, name))
+        _TEMPS.add(Path(tmp))
         _distinct([(target, name)], seen=self._targets)  # what check_distinct could not know before
         return Path(tmp)
 
@@ -219,7 +232,11 @@ class Outputs:
             for tmp, target, name in self._pending:
                 if target.is_dir():  # (os.replace would fail on it after the others had landed)
                     raise UserError(f"{name}: cannot write (Is a directory)")
-                _not_special(target, name)  # (one made while the run rendered)
+                if _stream(target):  # (one made while the run rendered)
+                    raise UserError(f"{name}: cannot write (a device, pipe or socket made meanwhile)")
+            for tmp, target, name in self._streams:  # (before the renames: a failure leaves none)
+                with self.guard(name), open(tmp, "rb") as src, open(target, "wb") as dst:
+                    shutil.copyfileobj(src, dst)
             for tmp, target, name in self._pending:
                 with self.guard(name):
                     old = _keep(target)
@@ -240,12 +257,15 @@ class Outputs:
                         target.unlink(missing_ok=True)
                 except OSError:  # (the earlier file, if kept, stays beside it: named too)
                     left += [target, *([kept.pop(target)[0]] if target in kept else [])]
+            _TEMPS.difference_update(tmp for tmp, _, _ in self._pending[:len(done)])
             self._pending = self._pending[len(done):]
             self._unlink([old for old, _ in kept.values()], left)
             self.discard(left)
             raise
         self._unlink([old for old, _ in kept.values()], [])
+        _TEMPS.difference_update(tmp for tmp, _, _ in self._pending)
         self._pending, self._made = [], []
+        self.discard()  # (the streams' temporary files)
 
     @staticmethod
     def _unlink(paths, left: list) -> None:
@@ -260,7 +280,9 @@ class Outputs:
         removed (a directory made read-only meanwhile keeps them: a warning names them; the
         error that ended the run is the one reported); `left`: more such files to name."""
         left = [] if left is None else left
-        self._unlink([tmp for tmp, _, _ in self._pending], left)
+        self._unlink([tmp for tmp, _, _ in self._pending + self._streams], left)
+        _TEMPS.difference_update(tmp for tmp, _, _ in self._pending + self._streams)
+        self._streams = []
         for d in reversed(self._made):
             try:
                 d.rmdir()
@@ -284,6 +306,10 @@ class Outputs:
 
 @contextmanager
 def atomic_path(path):
-    """Yield a temporary path beside `path`; rename it onto `path` only if the block succeeds."""
+    """Yield a temporary path beside `path`; rename it onto `path` only if the block succeeds.
+    `path` an Outputs' temporary file already: itself (that Outputs renames it into place)."""
+    if Path(path) in _TEMPS:
+        yield Path(path)
+        return
     with Outputs() as outs:
         yield outs.temp(path)

@@ -98,44 +98,46 @@ def test_other_commands_refuse_unwritable_outputs(tmp_path, capsys, monkeypatch,
     assert sorted(p.name for p in tmp_path.iterdir()) == before
 
 
-@pytest.mark.parametrize("argv, needles", [
-    (["info", "cornell", "--json", "pipe"], ["--json pipe", "not a regular file"]),
-    (["info", "cornell", "--json", "stdout"], ["--json stdout", "not a regular file"]),
-    (["compare", "a.npy", "a.npy", "--json", "pipe"], ["--json pipe", "not a regular file"]),
-    (["reference", "cornell", "--out", "pipe.exr"], ["--out pipe.exr", "not a regular file"]),
-    (_capture("--out", "o.png", "--hdr", "pipe.npy"), ["--hdr pipe.npy", "not a regular file"]),
-    (["bench", "cornell", "--markdown", "pipe", "--no-progress"], ["--markdown pipe", "not a regular file"]),
+@pytest.mark.parametrize("argv, out", [
+    (["info", "cornell", "--json", "stdout"], "stdout"),
+    (["compare", "a.npy", "a.npy", "--json", "pipe"], "pipe"),
+    (["capture", "cornell", "--out", "o.png", "--hdr", "pipe.npy", *SIZE], "pipe.npy"),
 ])
-def test_an_output_over_a_pipe_or_device_is_refused(tmp_path, capsys, monkeypatch, argv, needles):
-    """An output that is a FIFO, or a link to one (as /dev/stdout is to its pipe): refused before
-    any work, the node left as it was. `info --json /dev/null` (or /dev/stdout, /dev/full) used
-    to rename its temporary file onto the path: run as root, it replaced the device with a
-    regular file."""
+def test_an_output_into_a_pipe_is_written_into_it(tmp_path, capsys, monkeypatch, session_ctx, argv, out):
+    """An output that is a FIFO, or a link to one (as /dev/stdout is to its pipe), gets the bytes
+    a file would, the node and the link left as they were: `info --json /dev/stdout` (or
+    /dev/null) renamed a temporary file onto the path, as root replacing the device itself with
+    a regular file."""
     monkeypatch.chdir(tmp_path)
-    for f in ("pipe", "pipe.exr", "pipe.npy"):
+    for f in ("pipe", "pipe.npy"):
         os.mkfifo(f)
     os.symlink("pipe", "stdout")
     np.save(tmp_path / "a.npy", np.ones((4, 4, 3), np.float32))
-    before = sorted(p.name for p in tmp_path.iterdir())
-    refused(capsys, argv, *needles)
-    assert sorted(p.name for p in tmp_path.iterdir()) == before
-    assert all(Path(f).is_fifo() for f in ("pipe", "pipe.exr", "pipe.npy")) and Path("stdout").is_symlink()
+    reader = os.open(os.path.realpath(out), os.O_RDONLY | os.O_NONBLOCK)  # (the writer's open needs one)
+    try:
+        assert main(argv) == 0
+        got = os.read(reader, 1 << 16)
+    finally:
+        os.close(reader)
+    assert main([*argv[:argv.index(out)], "file" + Path(out).suffix, *argv[argv.index(out) + 1:]]) == 0
+    assert got == Path("file" + Path(out).suffix).read_bytes() and got
+    assert Path("pipe").is_fifo() and Path("pipe.npy").is_fifo() and Path("stdout").is_symlink()
+    assert not [p for p in os.listdir(".") if p.startswith(".")]
 
 
-def test_outputs_refuse_a_pipe_found_at_write_time(tmp_path):
-    """Outputs.temp (the viewer's screenshots, --buffers files: paths no check_file saw) and a
-    FIFO made while the run rendered: refused, the FIFO kept, no temporary file left."""
+def test_a_failing_write_into_a_pipe_leaves_no_file(tmp_path, monkeypatch):
+    """The stream is written before the files are renamed: its failure (/dev/full) leaves none of
+    them, and no temporary file."""
     from app.outputs import Outputs
 
-    os.mkfifo(tmp_path / "late.png")
-    with pytest.raises(UserError, match="not a regular file"), Outputs() as outs:
-        outs.temp(tmp_path / "late.png")
-    with pytest.raises(UserError, match="b.png: not a regular file"), Outputs() as outs:
+    os.mkfifo(tmp_path / "p")
+    real_open = open
+    monkeypatch.setattr("builtins.open", lambda f, m="r", *a, **k: (_ for _ in ()).throw(
+        OSError(errno.ENOSPC, "No space left on device")) if str(f) == str(tmp_path / "p") else real_open(f, m, *a, **k))
+    with pytest.raises(UserError, match="--json .*p: cannot write \\(No space left on device\\)"), Outputs() as outs:
         outs.temp(tmp_path / "a.png").write_bytes(b"A")
-        outs.temp(tmp_path / "b.png").write_bytes(b"B")
-        os.mkfifo(tmp_path / "b.png")
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["b.png", "late.png"]
-    assert (tmp_path / "b.png").is_fifo() and (tmp_path / "late.png").is_fifo()
+        outs.temp(tmp_path / "p", "--json").write_bytes(b"B")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["p"]
 
 
 @pytest.mark.parametrize("argv, needles", [
@@ -733,3 +735,35 @@ def test_capture_counts_a_single_triangle_in_the_singular(tmp_path, capsys):
     assert main(["capture", str(mesh), "--out", str(tmp_path / "f_%04d.png"), "--frames", "1", *size]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert ", 1 triangle, load " in lines[0] and ": 1 frame at 30 FPS, 32x24, 1 triangle, load " in lines[1], lines
+
+
+@pytest.mark.parametrize("write, name", [
+    (lambda p: images.write_png(p, np.zeros((24, 32, 3), np.uint8)), "o.png"),
+    (lambda p: images.write_radiance(p, np.ones((24, 32, 3), np.float32)), "o.exr"),
+    (lambda p: images.write_npy(p, np.ones((24, 32, 3), np.float32)), "o.npy"),
+])
+def test_a_failing_rename_names_the_output_not_a_temporary_file(tmp_path, monkeypatch, write, name):
+    """images.write_png(tmp) inside Outputs.writing wrote through a second temporary file beside
+    the first: a rename failing there (a full disk) said '/.../.o.png.x1.png.y2.png: cannot write'.
+    Now it writes into the run's temporary file itself; the error names the flag and the output,
+    and nothing is left."""
+    from app.outputs import Outputs
+
+    made = []
+    real_mkstemp = __import__("tempfile").mkstemp
+    monkeypatch.setattr("tempfile.mkstemp", lambda *a, **k: made.append(k) or real_mkstemp(*a, **k))
+    monkeypatch.setattr(os, "replace", lambda *a, **k: (_ for _ in ()).throw(OSError(errno.ENOSPC, "No space left on device")))
+    with pytest.raises(UserError) as e, Outputs() as outs, outs.writing(tmp_path / name, "--out") as tmp:
+        write(tmp)
+    assert str(e.value) == f"--out {tmp_path / name}: cannot write (No space left on device)"
+    assert len(made) == 1 and list(tmp_path.iterdir()) == []
+
+
+def test_a_file_name_that_is_not_utf8_is_printed_as_its_bytes(tmp_path):
+    """A UTF-8 locale's stdout is strict: `capture --out $'\\xff.png'` wrote the file, then its
+    line 'F: 32x24, ...' raised UnicodeEncodeError (a traceback, exit 1)."""
+    out = os.fsdecode(bytes(tmp_path) + b"/\xff.png")
+    r = subprocess.run([sys.executable, "-m", "app", "capture", "cornell", "--out", out, "--width", "32", "--height", "24"],
+                       capture_output=True, cwd=ROOT, timeout=300, env={**os.environ, "PYTHONIOENCODING": "utf-8"})
+    assert r.returncode == 0 and r.stderr == b"", r.stderr[-2000:]
+    assert r.stdout.startswith(bytes(tmp_path) + b"/\xff.png: 32x24") and os.listdir(tmp_path) == ["\udcff.png"]
