@@ -412,8 +412,17 @@ def _stdout_gone() -> bool:
         return False
 
 
+def _print_any_file_name() -> None:
+    """A file name that is not UTF-8 (its bytes decoded as surrogates) printed as its bytes, as in
+    the C locale: a UTF-8 locale's strict stdout raised UnicodeEncodeError after the file was
+    written (`capture --out $'\\xff.png'`: a traceback, exit 1)."""
+    if getattr(sys.stdout, "errors", None) == "strict" and hasattr(sys.stdout, "reconfigure"):
+        sys.stdout.reconfigure(errors="surrogateescape")
+
+
 def main(argv: list[str] | None = None) -> int:
     warnings.formatwarning = _format_warning
+    _print_any_file_name()
     try:
         try:
             args = build_parser().parse_args(argv)
