@@ -51,6 +51,15 @@ def _stream(path: Path) -> bool:
     return not (stat.S_ISREG(mode) or stat.S_ISDIR(mode))
 
 
+@contextmanager
+def _as_user_error(name: str):
+    """An OSError in the block (a name too long, a full disk) as a UserError naming the output."""
+    try:
+        yield
+    except OSError as exc:
+        raise UserError(f"{name}: cannot write ({exc.strerror or exc})") from None
+
+
 def check_file(path, flag: str | None = None, suffixes: tuple[str, ...] | None = None) -> None:
     """UserError before any work unless `path` can be written as a file: not an existing
     directory, in a writable directory (or a device or pipe it may write into: /dev/stdout),
@@ -59,6 +68,11 @@ def check_file(path, flag: str | None = None, suffixes: tuple[str, ...] | None =
     if suffixes is not None and p.suffix.lower() not in suffixes:
         raise UserError(f"{name}: written as {' or '.join(suffixes)}, not "
                         f"{p.suffix or 'a file without a suffix'}")
+    with _as_user_error(name):
+        _check_file(p, name)
+
+
+def _check_file(p: Path, name: str) -> None:
     if p.is_dir():
         raise UserError(f"{name}: is a directory (give a file name)")
     if _stream(p):
@@ -114,6 +128,11 @@ def scene_inputs(*scenes) -> list[tuple[Path, str]]:
 def check_dir(path, flag: str | None = None) -> None:
     """UserError before any work unless `path` is, or can be made as, a writable directory."""
     p, name = Path(path), _name(path, flag)
+    with _as_user_error(name):
+        _check_dir(p, name)
+
+
+def _check_dir(p: Path, name: str) -> None:
     if p.exists() and not p.is_dir():
         raise UserError(f"{name}: is a file, not a directory")
     if p.is_dir():
@@ -131,6 +150,12 @@ def _open_mode(path) -> None:
     os.chmod(path, 0o666 & ~umask)
 
 
+def _short(target: Path) -> str:
+    """The start of `target`'s name for a file beside it: a name near the file system's 255
+    bytes long fits, with the marks around it (a temporary file of the whole name did not)."""
+    return target.name.encode("utf-8", "surrogateescape")[:100].decode("utf-8", "ignore")
+
+
 def _keep(target: Path) -> tuple[Path, bool] | None:
     """Keep the file `target` is now (a file of an earlier run), so that a failed run can put it
     back: a hard link beside it, else (a file system without hard links, or Linux's
@@ -140,7 +165,7 @@ def _keep(target: Path) -> tuple[Path, bool] | None:
     if not os.path.lexists(target) or os.path.isdir(target):
         return None
     for i in range(100):
-        old = target.with_name(f".{target.name}.{os.getpid()}-{i}.old")
+        old = target.with_name(f".{_short(target)}.{os.getpid()}-{i}.old")
         if os.path.lexists(old):
             continue
         try:
@@ -180,7 +205,7 @@ class Outputs:
             raise UserError(f"{name}: directory {parent} does not exist")
         stream = _stream(target)  # (its temporary file in the system's: /dev may not be writable)
         try:
-            fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix,
+            fd, tmp = tempfile.mkstemp(prefix=f".{_short(target)}.", suffix=target.suffix[:16],
                                        dir=None if stream else parent)
         except OSError as exc:
             raise UserError(f"{name}: cannot write ({exc.strerror or exc})") from None
@@ -193,10 +218,8 @@ class Outputs:
     @contextmanager
     def guard(self, target, flag: str | None = None):
         """An OSError in the block becomes a UserError naming `target` and the reason."""
-        try:
+        with _as_user_error(_name(target, flag)):
             yield
-        except OSError as exc:
-            raise UserError(f"{_name(target, flag)}: cannot write ({exc.strerror or exc})") from None
 
     @contextmanager
     def writing(self, target, flag: str | None = None):

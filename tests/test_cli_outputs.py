@@ -767,3 +767,19 @@ def test_a_file_name_that_is_not_utf8_is_printed_as_its_bytes(tmp_path):
                        capture_output=True, cwd=ROOT, timeout=300, env={**os.environ, "PYTHONIOENCODING": "utf-8"})
     assert r.returncode == 0 and r.stderr == b"", r.stderr[-2000:]
     assert r.stdout.startswith(bytes(tmp_path) + b"/\xff.png: 32x24") and os.listdir(tmp_path) == ["\udcff.png"]
+
+
+def test_a_long_file_name_is_written_and_one_too_long_refused(tmp_path, capsys, monkeypatch):
+    """A name of 244 bytes (the limit is 255) was refused after the work, 'cannot write (File
+    name too long)': its temporary file '.NAME.XXXXXXXX.json' was longer; written twice now (the
+    second keeps the first beside it till the end), nothing else left. One of 300 bytes was a
+    traceback (Path.is_dir's OSError): now one line, exit 2."""
+    monkeypatch.chdir(tmp_path)
+    name = "n" * 239 + ".json"
+    for _ in range(2):
+        assert main(["info", "cornell", "--json", name]) == 0
+    assert os.listdir(".") == [name] and Path(name).read_text().startswith("{")
+    capsys.readouterr()
+    refused(capsys, ["info", "cornell", "--json", "n" * 300 + ".json"], "cannot write (File name too long)")
+    refused(capsys, _capture("--out", "o.png", "--buffers", "d" * 300), "--buffers", "File name too long")
+    assert os.listdir(".") == [name]
