@@ -209,7 +209,8 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
         if p is not None:
             check_frame_path(p, flag)
             outputs.check_file(p, flag)
-    outputs.check_distinct(named, inputs=outputs.scene_inputs(scene_name))
+    inputs = outputs.scene_inputs(scene_name)
+    outputs.check_distinct(named, inputs=inputs)
     if buffers:
         outputs.check_dir(buffers, "--buffers")
     check_spot_maps(scene_name, settings)  # (before the meshes load and the GL context starts)
@@ -225,7 +226,7 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
         t_render = time.perf_counter() - t1
         warn_if_unlit(frame)
         rgb = frame.image()
-        with outputs.Outputs() as outs:  # all land together, or none
+        with outputs.Outputs(inputs) as outs:  # all land together, or none
             if buffers:
                 bdir = outs.directory(buffers, "--buffers")
                 for name, img in buffer_images(frame).items():

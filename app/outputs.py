@@ -191,11 +191,14 @@ class Outputs:
     (and the directories directory() made). An OSError while writing becomes one UserError line
     naming the target and the reason."""
 
-    def __init__(self):
+    def __init__(self, inputs=()):
+        """inputs: (path, flag) pairs, as check_distinct's: files no output may be (--buffers DIR
+        holding a scene's texture named like a buffer, found only as the buffers are written)."""
         self._pending: list[tuple[Path, Path, str]] = []  # (temporary, target, its name for errors)
         self._streams: list[tuple[Path, Path, str]] = []  # the same, of targets written into (_stream)
         self._made: list[Path] = []
         self._targets: dict[str, str] = {}  # the pending targets' file keys -> their names (_distinct)
+        _distinct([], [(p, _name(p, flag)) for p, flag in inputs], seen=self._targets)
 
     def temp(self, target, flag: str | None = None) -> Path:
         """A new empty temporary file beside `target` (with its suffix), renamed onto it on commit."""

@@ -199,6 +199,20 @@ def test_an_output_over_a_buffer_file_is_refused(tmp_path, capsys, session_ctx):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_a_buffer_file_over_one_of_the_scenes_files_is_refused(tmp_path, capsys, session_ctx, monkeypatch):
+    """--buffers DIR beside a scene whose texture is DIR/radiance.png: the buffer of that name
+    was written over the texture (exit 0). Refused in one line, nothing written."""
+    monkeypatch.chdir(tmp_path)
+    images.write_png("radiance.png", np.full((4, 4, 3), 200, np.uint8))
+    Path("s.toml").write_text('name = "s"\n[[mesh]]\nprimitive = "plane"\nsize = [2.0, 2.0]\n'
+                              'texture = "radiance.png"\n')
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    with pytest.warns(UserWarning, match="nothing lights"):
+        refused(capsys, ["capture", "s.toml", "--out", "o.png", "--buffers", ".", *SIZE],
+                "--buffers radiance.png", "the same file as the scene's file")
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
 def test_real_process_writing_into_a_directory_has_no_traceback(tmp_path):
     (tmp_path / "o.png").mkdir()
     r = subprocess.run([sys.executable, "-m", "app", "capture", "cornell", "--out", str(tmp_path / "o.png"), *SIZE],
