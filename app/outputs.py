@@ -8,6 +8,7 @@ from __future__ import annotations
 import os
 import shutil
 import stat
+import sys
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
@@ -42,20 +43,52 @@ def _writable_parent(path: Path, name: str) -> None:
 
 def _stream(path: Path) -> bool:
     """Whether `path` (or what its link names) is a device, pipe or socket (/dev/null,
-    /dev/stdout's pipe, a FIFO): written into, not replaced (a file renamed onto it would
-    replace the node itself, as root /dev/null)."""
+    /dev/stdout's pipe, a FIFO), or one of this process's file descriptors whatever it is
+    (/dev/stdout redirected to a file): written into, not replaced (a file renamed onto it would
+    replace the node or the link itself, as root /dev/null or /dev/stdout)."""
     try:
         mode = path.stat().st_mode
     except OSError:
         return False
-    return not (stat.S_ISREG(mode) or stat.S_ISDIR(mode))
+    return not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)) or _own_fd(path) is not None
+
+
+def _own_fd(path: Path) -> int | None:
+    """The number of this process's file descriptor that `path` names through its links
+    (/dev/stdout -> /proc/self/fd/1, /dev/fd/2), else None."""
+    p = Path(path)
+    for _ in range(40):  # (the kernel's limit of links followed)
+        if not p.is_symlink():
+            return None
+        parent = Path(os.path.realpath(p.parent))  # (/proc/self: /proc/PID)
+        if (parent.name == "fd" and p.name.isdigit() and parent.parent.parent == Path("/proc")
+                and parent.parent.name == str(os.getpid())):
+            return int(p.name)
+        p = p.parent / os.readlink(p)
+    return None
+
+
+def _write_into(tmp: Path, target: Path) -> None:
+    """Copy the temporary file `tmp` into the stream `target`; into one of this process's file
+    descriptors through that descriptor, after what Python holds for stdout and stderr (opened
+    anew, a file stdout is redirected to was written from its start, over the lines printed, and
+    a pipe got the bytes before the lines still buffered)."""
+    fd = _own_fd(target)
+    for f in (sys.stdout, sys.stderr):
+        if f is not None:
+            f.flush()
+    with open(tmp, "rb") as src, (open(target, "wb") if fd is None else os.fdopen(os.dup(fd), "wb")) as dst:
+        shutil.copyfileobj(src, dst)
 
 
 @contextmanager
-def _as_user_error(name: str):
-    """An OSError in the block (a name too long, a full disk) as a UserError naming the output."""
+def _as_user_error(name: str, keep=()):
+    """An OSError in the block (a name too long, a full disk) as a UserError naming the output;
+    those of the types `keep` left as they are."""
     try:
         yield
+    except keep:
+        raise
     except OSError as exc:
         raise UserError(f"{name}: cannot write ({exc.strerror or exc})") from None
 
@@ -261,8 +294,9 @@ class Outputs:
                 if _stream(target):  # (one made while the run rendered)
                     raise UserError(f"{name}: cannot write (a device, pipe or socket made meanwhile)")
             for tmp, target, name in self._streams:  # (before the renames: a failure leaves none)
-                with self.guard(name), open(tmp, "rb") as src, open(target, "wb") as dst:
-                    shutil.copyfileobj(src, dst)
+                # (stdout's reader gone: quiet, as when a line is printed: cli.main)
+                with _as_user_error(name, BrokenPipeError if _own_fd(target) == 1 else ()):
+                    _write_into(tmp, target)
             for tmp, target, name in self._pending:
                 with self.guard(name):
                     old = _keep(target)

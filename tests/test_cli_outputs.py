@@ -5,6 +5,7 @@ outputs of one run land together or not at all (nothing half-written left behind
 from __future__ import annotations
 
 import errno
+import json
 import os
 import subprocess
 import sys
@@ -123,6 +124,27 @@ def test_an_output_into_a_pipe_is_written_into_it(tmp_path, capsys, monkeypatch,
     assert got == Path("file" + Path(out).suffix).read_bytes() and got
     assert Path("pipe").is_fifo() and Path("pipe.npy").is_fifo() and Path("stdout").is_symlink()
     assert not [p for p in os.listdir(".") if p.startswith(".")]
+
+
+@pytest.mark.parametrize("to_file", [True, False])
+def test_an_output_into_stdout_follows_what_was_printed(tmp_path, to_file):
+    """`info cornell --json /dev/stdout > f` (a link to /proc/self/fd/1, as /dev/stdout is): the
+    link was replaced by a regular file (as root /dev/stdout itself) and f held no JSON; into a
+    pipe, Python's stdout buffered, the JSON came before the lines printed ahead of it. Now both
+    get the lines, then the JSON, the link left as it was."""
+    os.symlink("/proc/self/fd/1", tmp_path / "so")
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    argv = [sys.executable, "-m", "app", "info", "cornell", "--json", str(tmp_path / "so")]
+    if to_file:
+        with open(tmp_path / "f.txt", "wb") as f:
+            r = subprocess.run(argv, stdout=f, stderr=subprocess.PIPE, cwd=ROOT, env=env, timeout=120)
+        out = (tmp_path / "f.txt").read_text()
+    else:
+        r = subprocess.run(argv, capture_output=True, cwd=ROOT, env=env, timeout=120)
+        out = r.stdout.decode()
+    assert r.returncode == 0 and r.stderr == b"", r.stderr
+    assert out.startswith("scene cornell (") and json.loads(out[out.index("\n{") + 1:])["name"] == "cornell"
+    assert (tmp_path / "so").is_symlink() and os.readlink(tmp_path / "so") == "/proc/self/fd/1"
 
 
 def test_a_failing_write_into_a_pipe_leaves_no_file(tmp_path, monkeypatch):
@@ -702,12 +724,16 @@ def test_a_scene_that_nothing_lights_is_warned_of(tmp_path, capsys, session_ctx)
     assert not [w for w in got if "nothing lights" in str(w.message)]
 
 
+@pytest.mark.parametrize("buffered", [False, True])
 @pytest.mark.parametrize("argv", [["info", "cornell"], ["info", "building", "--json", "/dev/stdout"]])
-def test_a_reader_that_stops_reading_ends_the_command_quietly(argv):
+def test_a_reader_that_stops_reading_ends_the_command_quietly(argv, buffered):
     """`radiance info x | head -1`: the pipe's reader gone before the output is written is the
     status of a process killed by SIGPIPE (141) and not a word on stderr (it was a
-    BrokenPipeError traceback, exit 1)."""
-    p = subprocess.Popen([sys.executable, "-m", "app", *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT)
+    BrokenPipeError traceback, exit 1). Python's stdout buffered (no PYTHONUNBUFFERED), the
+    JSON written into /dev/stdout met the closed pipe first: 'cannot write (Broken pipe)', exit 2."""
+    env = {k: v for k, v in os.environ.items() if not (buffered and k == "PYTHONUNBUFFERED")}
+    p = subprocess.Popen([sys.executable, "-m", "app", *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT,
+                         env=env)
     p.stdout.close()  # the only read end: the child's first write finds no reader
     err = p.stderr.read().decode()
     assert p.wait(timeout=120) == 141, err
