@@ -74,7 +74,7 @@ def _write_into(tmp: Path, target: Path) -> None:
     anew, a file stdout is redirected to was written from its start, over the lines printed, and
     a pipe got the bytes before the lines still buffered)."""
     fd = _own_fd(target)
-    for f in (sys.stdout, sys.stderr):
+    for f in (sys.stdout, sys.stderr) if fd is not None else ():
         if f is not None:
             f.flush()
     with open(tmp, "rb") as src, (open(target, "wb") if fd is None else os.fdopen(os.dup(fd), "wb")) as dst:

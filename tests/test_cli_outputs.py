@@ -740,6 +740,23 @@ def test_a_reader_that_stops_reading_ends_the_command_quietly(argv, buffered):
     assert err == ""
 
 
+def test_stdout_gone_is_not_blamed_on_an_output_into_a_pipe(tmp_path):
+    """`info cornell --json FIFO | head -1`, the head gone and stdout buffered: writing into the
+    FIFO flushed stdout first, and its BrokenPipeError was '--json FIFO: cannot write (Broken
+    pipe)', exit 2. Only stdout's own descriptor is flushed first; the reader gone is the quiet 141."""
+    os.mkfifo(tmp_path / "p.json")
+    reader = os.open(tmp_path / "p.json", os.O_RDONLY | os.O_NONBLOCK)
+    try:
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+        p = subprocess.Popen([sys.executable, "-m", "app", "info", "cornell", "--json", str(tmp_path / "p.json")],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT, env=env)
+        p.stdout.close()
+        err = p.stderr.read().decode()
+        assert p.wait(timeout=120) == 141 and err == "", err
+    finally:
+        os.close(reader)
+
+
 def test_a_broken_pipe_not_on_stdout_is_not_hidden(monkeypatch, capsys):
     """Only a reader gone from stdout is quiet: a BrokenPipeError from another pipe (ffmpeg's, a
     child's) still goes up as the error it is."""
