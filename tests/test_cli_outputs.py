@@ -725,19 +725,22 @@ def test_a_scene_that_nothing_lights_is_warned_of(tmp_path, capsys, session_ctx)
 
 
 @pytest.mark.parametrize("buffered", [False, True])
-@pytest.mark.parametrize("argv", [["info", "cornell"], ["info", "building", "--json", "/dev/stdout"]])
-def test_a_reader_that_stops_reading_ends_the_command_quietly(argv, buffered):
+@pytest.mark.parametrize("argv", [["info", "cornell"], ["info", "building", "--json", "STDOUT"]])
+def test_a_reader_that_stops_reading_ends_the_command_quietly(argv, buffered, tmp_path):
     """`radiance info x | head -1`: the pipe's reader gone before the output is written is the
     status of a process killed by SIGPIPE (141) and not a word on stderr (it was a
     BrokenPipeError traceback, exit 1). Python's stdout buffered (no PYTHONUNBUFFERED), the
-    JSON written into /dev/stdout met the closed pipe first: 'cannot write (Broken pipe)', exit 2."""
+    JSON written into /dev/stdout met the closed pipe first: 'cannot write (Broken pipe)', exit 2.
+    STDOUT: a link as /dev/stdout is (code that renames onto it, as root, replaces only this one)."""
+    os.symlink("/proc/self/fd/1", tmp_path / "stdout")
+    argv = [str(tmp_path / "stdout") if a == "STDOUT" else a for a in argv]
     env = {k: v for k, v in os.environ.items() if not (buffered and k == "PYTHONUNBUFFERED")}
     p = subprocess.Popen([sys.executable, "-m", "app", *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT,
                          env=env)
     p.stdout.close()  # the only read end: the child's first write finds no reader
     err = p.stderr.read().decode()
     assert p.wait(timeout=120) == 141, err
-    assert err == ""
+    assert err == "" and (tmp_path / "stdout").is_symlink()
 
 
 def test_stdout_gone_is_not_blamed_on_an_output_into_a_pipe(tmp_path):
