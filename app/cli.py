@@ -430,8 +430,17 @@ def _unwind_on_termination():
     return kept
 
 
+def _print_any_file_name() -> None:
+    """A file name that is not UTF-8 (its bytes decoded as surrogates) printed as its bytes, as in
+    the C locale: a UTF-8 locale's strict stdout raised UnicodeEncodeError after the file was
+    written (`capture --out $'\\xff.png'`: a traceback, exit 1)."""
+    if getattr(sys.stdout, "errors", None) == "strict" and hasattr(sys.stdout, "reconfigure"):
+        sys.stdout.reconfigure(errors="surrogateescape")
+
+
 def main(argv: list[str] | None = None) -> int:
     warnings.formatwarning = _format_warning
+    _print_any_file_name()
     kept = _unwind_on_termination()
     try:
         return _main(argv)

@@ -1,10 +1,14 @@
 """The files a command writes: checked before any work (an existing directory in a file's place,
 a parent that is not a writable directory), then written as temporary files beside their
-targets and renamed into place together, so that a run that fails leaves nothing half-written."""
+targets and renamed into place together, so that a run that fails leaves nothing half-written.
+A device or pipe (/dev/stdout, /dev/null, a FIFO) is written into instead, before the renames."""
 
 from __future__ import annotations
 
 import os
+import shutil
+import stat
+import sys
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
@@ -37,15 +41,77 @@ def _writable_parent(path: Path, name: str) -> None:
         raise UserError(f"{name}: directory {parent} does not exist")
 
 
+def _stream(path: Path) -> bool:
+    """Whether `path` (or what its link names) is a device, pipe or socket (/dev/null,
+    /dev/stdout's pipe, a FIFO), or one of this process's file descriptors whatever it is
+    (/dev/stdout redirected to a file): written into, not replaced (a file renamed onto it would
+    replace the node or the link itself, as root /dev/null or /dev/stdout)."""
+    try:
+        mode = path.stat().st_mode
+    except OSError:
+        return False
+    return not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)) or _own_fd(path) is not None
+
+
+def _own_fd(path: Path) -> int | None:
+    """The number of this process's file descriptor that `path` names through its links
+    (/dev/stdout -> /proc/self/fd/1, /dev/fd/2), else None."""
+    p = Path(path)
+    for _ in range(40):  # (the kernel's limit of links followed)
+        if not p.is_symlink():
+            return None
+        parent = Path(os.path.realpath(p.parent))  # (/proc/self: /proc/PID)
+        if (parent.name == "fd" and p.name.isdigit() and parent.parent.parent == Path("/proc")
+                and parent.parent.name == str(os.getpid())):
+            return int(p.name)
+        p = p.parent / os.readlink(p)
+    return None
+
+
+def _write_into(tmp: Path, target: Path) -> None:
+    """Copy the temporary file `tmp` into the stream `target`; into one of this process's file
+    descriptors through that descriptor, after what Python holds for stdout and stderr (opened
+    anew, a file stdout is redirected to was written from its start, over the lines printed, and
+    a pipe got the bytes before the lines still buffered)."""
+    fd = _own_fd(target)
+    for f in (sys.stdout, sys.stderr) if fd is not None else ():
+        if f is not None:
+            f.flush()
+    with open(tmp, "rb") as src, (open(target, "wb") if fd is None else os.fdopen(os.dup(fd), "wb")) as dst:
+        shutil.copyfileobj(src, dst)
+
+
+@contextmanager
+def _as_user_error(name: str, keep=()):
+    """An OSError in the block (a name too long, a full disk) as a UserError naming the output;
+    those of the types `keep` left as they are."""
+    try:
+        yield
+    except keep:
+        raise
+    except OSError as exc:
+        raise UserError(f"{name}: cannot write ({exc.strerror or exc})") from None
+
+
 def check_file(path, flag: str | None = None, suffixes: tuple[str, ...] | None = None) -> None:
     """UserError before any work unless `path` can be written as a file: not an existing
-    directory, in a writable directory, with one of `suffixes` (lower case, '.png') if given."""
+    directory, in a writable directory (or a device or pipe it may write into: /dev/stdout),
+    with one of `suffixes` (lower case, '.png') if given."""
     p, name = Path(path), _name(path, flag)
     if suffixes is not None and p.suffix.lower() not in suffixes:
         raise UserError(f"{name}: written as {' or '.join(suffixes)}, not "
                         f"{p.suffix or 'a file without a suffix'}")
+    with _as_user_error(name):
+        _check_file(p, name)
+
+
+def _check_file(p: Path, name: str) -> None:
     if p.is_dir():
         raise UserError(f"{name}: is a directory (give a file name)")
+    if _stream(p):
+        if not os.access(p, os.W_OK):
+            raise UserError(f"{name}: cannot write (Permission denied)")
+        return
     _writable_parent(p, name)
 
 
@@ -95,6 +161,11 @@ def scene_inputs(*scenes) -> list[tuple[Path, str]]:
 def check_dir(path, flag: str | None = None) -> None:
     """UserError before any work unless `path` is, or can be made as, a writable directory."""
     p, name = Path(path), _name(path, flag)
+    with _as_user_error(name):
+        _check_dir(p, name)
+
+
+def _check_dir(p: Path, name: str) -> None:
     if p.exists() and not p.is_dir():
         raise UserError(f"{name}: is a file, not a directory")
     if p.is_dir():
@@ -112,6 +183,12 @@ def _open_mode(path) -> None:
     os.chmod(path, 0o666 & ~umask)
 
 
+def _short(target: Path) -> str:
+    """The start of `target`'s name for a file beside it: a name near the file system's 255
+    bytes long fits, with the marks around it (a temporary file of the whole name did not)."""
+    return target.name.encode("utf-8", "surrogateescape")[:100].decode("utf-8", "ignore")
+
+
 def _keep(target: Path) -> tuple[Path, bool] | None:
     """Keep the file `target` is now (a file of an earlier run), so that a failed run can put it
     back: a hard link beside it, else (a file system without hard links, or Linux's
@@ -121,7 +198,7 @@ def _keep(target: Path) -> tuple[Path, bool] | None:
     if not os.path.lexists(target) or os.path.isdir(target):
         return None
     for i in range(100):
-        old = target.with_name(f".{target.name}.{os.getpid()}-{i}.old")
+        old = target.with_name(f".{_short(target)}.{os.getpid()}-{i}.old")
         if os.path.lexists(old):
             continue
         try:
@@ -135,16 +212,26 @@ def _keep(target: Path) -> tuple[Path, bool] | None:
     return None
 
 
+# The temporary files of the Outputs now open in this process: images.write_png(tmp) and the
+# like write into one of them directly (atomic_path), not through a second temporary file whose
+# failing rename would be reported under that hidden name instead of the output's flag and path.
+_TEMPS: set[Path] = set()
+
+
 class Outputs:
     """The outputs of one run. temp()/writing()/write() give a temporary file beside each target;
     leaving the `with` block without an error renames them all into place, an error removes them
     (and the directories directory() made). An OSError while writing becomes one UserError line
     naming the target and the reason."""
 
-    def __init__(self):
+    def __init__(self, inputs=()):
+        """inputs: (path, flag) pairs, as check_distinct's: files no output may be (--buffers DIR
+        holding a scene's texture named like a buffer, found only as the buffers are written)."""
         self._pending: list[tuple[Path, Path, str]] = []  # (temporary, target, its name for errors)
+        self._streams: list[tuple[Path, Path, str]] = []  # the same, of targets written into (_stream)
         self._made: list[Path] = []
         self._targets: dict[str, str] = {}  # the pending targets' file keys -> their names (_distinct)
+        _distinct([], [(p, _name(p, flag)) for p, flag in inputs], seen=self._targets)
 
     def temp(self, target, flag: str | None = None) -> Path:
         """A new empty temporary file beside `target` (with its suffix), renamed onto it on commit."""
@@ -152,22 +239,23 @@ class Outputs:
         parent = target.parent if str(target.parent) else Path(".")
         if not parent.is_dir():
             raise UserError(f"{name}: directory {parent} does not exist")
+        stream = _stream(target)  # (its temporary file in the system's: /dev may not be writable)
         try:
-            fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix, dir=parent)
+            fd, tmp = tempfile.mkstemp(prefix=f".{_short(target)}.", suffix=target.suffix[:16],
+                                       dir=None if stream else parent)
         except OSError as exc:
             raise UserError(f"{name}: cannot write ({exc.strerror or exc})") from None
         os.close(fd)
-        self._pending.append((Path(tmp), target, name))
+        (self._streams if stream else self._pending).append((Path(tmp), target, name))
+        _TEMPS.add(Path(tmp))
         _distinct([(target, name)], seen=self._targets)  # what check_distinct could not know before
         return Path(tmp)
 
     @contextmanager
     def guard(self, target, flag: str | None = None):
         """An OSError in the block becomes a UserError naming `target` and the reason."""
-        try:
+        with _as_user_error(_name(target, flag)):
             yield
-        except OSError as exc:
-            raise UserError(f"{_name(target, flag)}: cannot write ({exc.strerror or exc})") from None
 
     @contextmanager
     def writing(self, target, flag: str | None = None):
@@ -203,6 +291,12 @@ class Outputs:
             for tmp, target, name in self._pending:
                 if target.is_dir():  # (os.replace would fail on it after the others had landed)
                     raise UserError(f"{name}: cannot write (Is a directory)")
+                if _stream(target):  # (one made while the run rendered)
+                    raise UserError(f"{name}: cannot write (a device, pipe or socket made meanwhile)")
+            for tmp, target, name in self._streams:  # (before the renames: a failure leaves none)
+                # (stdout's reader gone: quiet, as when a line is printed: cli.main)
+                with _as_user_error(name, BrokenPipeError if _own_fd(target) == 1 else ()):
+                    _write_into(tmp, target)
             for tmp, target, name in self._pending:
                 with self.guard(name):
                     old = _keep(target)
@@ -223,12 +317,15 @@ class Outputs:
                         target.unlink(missing_ok=True)
                 except OSError:  # (the earlier file, if kept, stays beside it: named too)
                     left += [target, *([kept.pop(target)[0]] if target in kept else [])]
+            _TEMPS.difference_update(tmp for tmp, _, _ in self._pending[:len(done)])
             self._pending = self._pending[len(done):]
             self._unlink([old for old, _ in kept.values()], left)
             self.discard(left)
             raise
         self._unlink([old for old, _ in kept.values()], [])
+        _TEMPS.difference_update(tmp for tmp, _, _ in self._pending)
         self._pending, self._made = [], []
+        self.discard()  # (the streams' temporary files)
 
     @staticmethod
     def _unlink(paths, left: list) -> None:
@@ -243,7 +340,9 @@ class Outputs:
         removed (a directory made read-only meanwhile keeps them: a warning names them; the
         error that ended the run is the one reported); `left`: more such files to name."""
         left = [] if left is None else left
-        self._unlink([tmp for tmp, _, _ in self._pending], left)
+        self._unlink([tmp for tmp, _, _ in self._pending + self._streams], left)
+        _TEMPS.difference_update(tmp for tmp, _, _ in self._pending + self._streams)
+        self._streams = []
         for d in reversed(self._made):
             try:
                 d.rmdir()
@@ -267,6 +366,10 @@ class Outputs:
 
 @contextmanager
 def atomic_path(path):
-    """Yield a temporary path beside `path`; rename it onto `path` only if the block succeeds."""
+    """Yield a temporary path beside `path`; rename it onto `path` only if the block succeeds.
+    `path` an Outputs' temporary file already: itself (that Outputs renames it into place)."""
+    if Path(path) in _TEMPS:
+        yield Path(path)
+        return
     with Outputs() as outs:
         yield outs.temp(path)

@@ -5,6 +5,7 @@ outputs of one run land together or not at all (nothing half-written left behind
 from __future__ import annotations
 
 import errno
+import json
 import os
 import subprocess
 import sys
@@ -98,6 +99,69 @@ def test_other_commands_refuse_unwritable_outputs(tmp_path, capsys, monkeypatch,
     assert sorted(p.name for p in tmp_path.iterdir()) == before
 
 
+@pytest.mark.parametrize("argv, out", [
+    (["info", "cornell", "--json", "stdout"], "stdout"),
+    (["compare", "a.npy", "a.npy", "--json", "pipe"], "pipe"),
+    (["capture", "cornell", "--out", "o.png", "--hdr", "pipe.npy", *SIZE], "pipe.npy"),
+])
+def test_an_output_into_a_pipe_is_written_into_it(tmp_path, capsys, monkeypatch, session_ctx, argv, out):
+    """An output that is a FIFO, or a link to one (as /dev/stdout is to its pipe), gets the bytes
+    a file would, the node and the link left as they were: `info --json /dev/stdout` (or
+    /dev/null) renamed a temporary file onto the path, as root replacing the device itself with
+    a regular file."""
+    monkeypatch.chdir(tmp_path)
+    for f in ("pipe", "pipe.npy"):
+        os.mkfifo(f)
+    os.symlink("pipe", "stdout")
+    np.save(tmp_path / "a.npy", np.ones((4, 4, 3), np.float32))
+    reader = os.open(os.path.realpath(out), os.O_RDONLY | os.O_NONBLOCK)  # (the writer's open needs one)
+    try:
+        assert main(argv) == 0
+        got = os.read(reader, 1 << 16)
+    finally:
+        os.close(reader)
+    assert main([*argv[:argv.index(out)], "file" + Path(out).suffix, *argv[argv.index(out) + 1:]]) == 0
+    assert got == Path("file" + Path(out).suffix).read_bytes() and got
+    assert Path("pipe").is_fifo() and Path("pipe.npy").is_fifo() and Path("stdout").is_symlink()
+    assert not [p for p in os.listdir(".") if p.startswith(".")]
+
+
+@pytest.mark.parametrize("to_file", [True, False])
+def test_an_output_into_stdout_follows_what_was_printed(tmp_path, to_file):
+    """`info cornell --json /dev/stdout > f` (a link to /proc/self/fd/1, as /dev/stdout is): the
+    link was replaced by a regular file (as root /dev/stdout itself) and f held no JSON; into a
+    pipe, Python's stdout buffered, the JSON came before the lines printed ahead of it. Now both
+    get the lines, then the JSON, the link left as it was."""
+    os.symlink("/proc/self/fd/1", tmp_path / "so")
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    argv = [sys.executable, "-m", "app", "info", "cornell", "--json", str(tmp_path / "so")]
+    if to_file:
+        with open(tmp_path / "f.txt", "wb") as f:
+            r = subprocess.run(argv, stdout=f, stderr=subprocess.PIPE, cwd=ROOT, env=env, timeout=120)
+        out = (tmp_path / "f.txt").read_text()
+    else:
+        r = subprocess.run(argv, capture_output=True, cwd=ROOT, env=env, timeout=120)
+        out = r.stdout.decode()
+    assert r.returncode == 0 and r.stderr == b"", r.stderr
+    assert out.startswith("scene cornell (") and json.loads(out[out.index("\n{") + 1:])["name"] == "cornell"
+    assert (tmp_path / "so").is_symlink() and os.readlink(tmp_path / "so") == "/proc/self/fd/1"
+
+
+def test_a_failing_write_into_a_pipe_leaves_no_file(tmp_path, monkeypatch):
+    """The stream is written before the files are renamed: its failure (/dev/full) leaves none of
+    them, and no temporary file."""
+    from app.outputs import Outputs
+
+    os.mkfifo(tmp_path / "p")
+    real_open = open
+    monkeypatch.setattr("builtins.open", lambda f, m="r", *a, **k: (_ for _ in ()).throw(
+        OSError(errno.ENOSPC, "No space left on device")) if str(f) == str(tmp_path / "p") else real_open(f, m, *a, **k))
+    with pytest.raises(UserError, match="--json .*p: cannot write \\(No space left on device\\)"), Outputs() as outs:
+        outs.temp(tmp_path / "a.png").write_bytes(b"A")
+        outs.temp(tmp_path / "p", "--json").write_bytes(b"B")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["p"]
+
+
 @pytest.mark.parametrize("argv, needles", [
     (_capture("--out", "o.png", "--false-colour", "./o.png"), ["--false-colour ./o.png", "the same file as --out o.png"]),
     (_capture("--out", "o.png", "--hdr", "a.exr", "--aovs", "a.exr"), ["--aovs a.exr", "the same file as --hdr a.exr"]),
@@ -155,6 +219,20 @@ def test_an_output_over_a_buffer_file_is_refused(tmp_path, capsys, session_ctx):
     refused(capsys, _capture("--out", str(tmp_path / "radiance.png"), "--buffers", str(tmp_path)),
             "--out", "the same file as --buffers")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_buffer_file_over_one_of_the_scenes_files_is_refused(tmp_path, capsys, session_ctx, monkeypatch):
+    """--buffers DIR beside a scene whose texture is DIR/radiance.png: the buffer of that name
+    was written over the texture (exit 0). Refused in one line, nothing written."""
+    monkeypatch.chdir(tmp_path)
+    images.write_png("radiance.png", np.full((4, 4, 3), 200, np.uint8))
+    Path("s.toml").write_text('name = "s"\n[[mesh]]\nprimitive = "plane"\nsize = [2.0, 2.0]\n'
+                              'texture = "radiance.png"\n')
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    with pytest.warns(UserWarning, match="nothing lights"):
+        refused(capsys, ["capture", "s.toml", "--out", "o.png", "--buffers", ".", *SIZE],
+                "--buffers radiance.png", "the same file as the scene's file")
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
 
 
 def test_real_process_writing_into_a_directory_has_no_traceback(tmp_path):
@@ -646,16 +724,40 @@ def test_a_scene_that_nothing_lights_is_warned_of(tmp_path, capsys, session_ctx)
     assert not [w for w in got if "nothing lights" in str(w.message)]
 
 
-@pytest.mark.parametrize("argv", [["info", "cornell"], ["info", "building", "--json", "/dev/stdout"]])
-def test_a_reader_that_stops_reading_ends_the_command_quietly(argv):
+@pytest.mark.parametrize("buffered", [False, True])
+@pytest.mark.parametrize("argv", [["info", "cornell"], ["info", "building", "--json", "STDOUT"]])
+def test_a_reader_that_stops_reading_ends_the_command_quietly(argv, buffered, tmp_path):
     """`radiance info x | head -1`: the pipe's reader gone before the output is written is the
     status of a process killed by SIGPIPE (141) and not a word on stderr (it was a
-    BrokenPipeError traceback, exit 1)."""
-    p = subprocess.Popen([sys.executable, "-m", "app", *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT)
+    BrokenPipeError traceback, exit 1). Python's stdout buffered (no PYTHONUNBUFFERED), the
+    JSON written into /dev/stdout met the closed pipe first: 'cannot write (Broken pipe)', exit 2.
+    STDOUT: a link as /dev/stdout is (code that renames onto it, as root, replaces only this one)."""
+    os.symlink("/proc/self/fd/1", tmp_path / "stdout")
+    argv = [str(tmp_path / "stdout") if a == "STDOUT" else a for a in argv]
+    env = {k: v for k, v in os.environ.items() if not (buffered and k == "PYTHONUNBUFFERED")}
+    p = subprocess.Popen([sys.executable, "-m", "app", *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT,
+                         env=env)
     p.stdout.close()  # the only read end: the child's first write finds no reader
     err = p.stderr.read().decode()
     assert p.wait(timeout=120) == 141, err
-    assert err == ""
+    assert err == "" and (tmp_path / "stdout").is_symlink()
+
+
+def test_stdout_gone_is_not_blamed_on_an_output_into_a_pipe(tmp_path):
+    """`info cornell --json FIFO | head -1`, the head gone and stdout buffered: writing into the
+    FIFO flushed stdout first, and its BrokenPipeError was '--json FIFO: cannot write (Broken
+    pipe)', exit 2. Only stdout's own descriptor is flushed first; the reader gone is the quiet 141."""
+    os.mkfifo(tmp_path / "p.json")
+    reader = os.open(tmp_path / "p.json", os.O_RDONLY | os.O_NONBLOCK)
+    try:
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+        p = subprocess.Popen([sys.executable, "-m", "app", "info", "cornell", "--json", str(tmp_path / "p.json")],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT, env=env)
+        p.stdout.close()
+        err = p.stderr.read().decode()
+        assert p.wait(timeout=120) == 141 and err == "", err
+    finally:
+        os.close(reader)
 
 
 def test_a_broken_pipe_not_on_stdout_is_not_hidden(monkeypatch, capsys):
@@ -693,3 +795,51 @@ def test_capture_counts_a_single_triangle_in_the_singular(tmp_path, capsys):
     assert main(["capture", str(mesh), "--out", str(tmp_path / "f_%04d.png"), "--frames", "1", *size]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert ", 1 triangle, load " in lines[0] and ": 1 frame at 30 FPS, 32x24, 1 triangle, load " in lines[1], lines
+
+
+@pytest.mark.parametrize("write, name", [
+    (lambda p: images.write_png(p, np.zeros((24, 32, 3), np.uint8)), "o.png"),
+    (lambda p: images.write_radiance(p, np.ones((24, 32, 3), np.float32)), "o.exr"),
+    (lambda p: images.write_npy(p, np.ones((24, 32, 3), np.float32)), "o.npy"),
+])
+def test_a_failing_rename_names_the_output_not_a_temporary_file(tmp_path, monkeypatch, write, name):
+    """images.write_png(tmp) inside Outputs.writing wrote through a second temporary file beside
+    the first: a rename failing there (a full disk) said '/.../.o.png.x1.png.y2.png: cannot write'.
+    Now it writes into the run's temporary file itself; the error names the flag and the output,
+    and nothing is left."""
+    from app.outputs import Outputs
+
+    made = []
+    real_mkstemp = __import__("tempfile").mkstemp
+    monkeypatch.setattr("tempfile.mkstemp", lambda *a, **k: made.append(k) or real_mkstemp(*a, **k))
+    monkeypatch.setattr(os, "replace", lambda *a, **k: (_ for _ in ()).throw(OSError(errno.ENOSPC, "No space left on device")))
+    with pytest.raises(UserError) as e, Outputs() as outs, outs.writing(tmp_path / name, "--out") as tmp:
+        write(tmp)
+    assert str(e.value) == f"--out {tmp_path / name}: cannot write (No space left on device)"
+    assert len(made) == 1 and list(tmp_path.iterdir()) == []
+
+
+def test_a_file_name_that_is_not_utf8_is_printed_as_its_bytes(tmp_path):
+    """A UTF-8 locale's stdout is strict: `capture --out $'\\xff.png'` wrote the file, then its
+    line 'F: 32x24, ...' raised UnicodeEncodeError (a traceback, exit 1)."""
+    out = os.fsdecode(bytes(tmp_path) + b"/\xff.png")
+    r = subprocess.run([sys.executable, "-m", "app", "capture", "cornell", "--out", out, "--width", "32", "--height", "24"],
+                       capture_output=True, cwd=ROOT, timeout=300, env={**os.environ, "PYTHONIOENCODING": "utf-8"})
+    assert r.returncode == 0 and r.stderr == b"", r.stderr[-2000:]
+    assert r.stdout.startswith(bytes(tmp_path) + b"/\xff.png: 32x24") and os.listdir(tmp_path) == ["\udcff.png"]
+
+
+def test_a_long_file_name_is_written_and_one_too_long_refused(tmp_path, capsys, monkeypatch):
+    """A name of 244 bytes (the limit is 255) was refused after the work, 'cannot write (File
+    name too long)': its temporary file '.NAME.XXXXXXXX.json' was longer; written twice now (the
+    second keeps the first beside it till the end), nothing else left. One of 300 bytes was a
+    traceback (Path.is_dir's OSError): now one line, exit 2."""
+    monkeypatch.chdir(tmp_path)
+    name = "n" * 239 + ".json"
+    for _ in range(2):
+        assert main(["info", "cornell", "--json", name]) == 0
+    assert os.listdir(".") == [name] and Path(name).read_text().startswith("{")
+    capsys.readouterr()
+    refused(capsys, ["info", "cornell", "--json", "n" * 300 + ".json"], "cannot write (File name too long)")
+    refused(capsys, _capture("--out", "o.png", "--buffers", "d" * 300), "--buffers", "File name too long")
+    assert os.listdir(".") == [name]
