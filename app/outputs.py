@@ -131,11 +131,15 @@ def _distinct(named, inputs=(), seen=None) -> None:
     """check_distinct's check, of (path, its name for errors) pairs; `seen` (file key -> name,
     added to): the paths already checked, which `named` must not repeat either."""
     seen = {} if seen is None else seen
+    read = set()
     for p, name in inputs:
-        seen.setdefault(_same_file(p), name)
+        key = _same_file(p)
+        seen.setdefault(key, name)
+        read.add(key)
     for p, name in named:
         key = _same_file(p)
-        if key in seen:
+        if key in seen and (key in read or not _stream(Path(p))):  # (two outputs into /dev/null
+            # or one pipe follow each other there: neither overwrites the other)
             raise UserError(f"{name}: the same file as {seen[key]} (one would overwrite the other)")
         seen[key] = name
 

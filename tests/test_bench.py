@@ -7,6 +7,7 @@ import copy
 import itertools
 import json
 import math
+import os
 
 import numpy as np
 import pytest
@@ -346,6 +347,21 @@ def test_bench_refuses_two_outputs_in_one_file_before_it_runs(tmp_path, capsys, 
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and words in err[0], err
     assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() != 0, reason="mknod of a character device needs root")
+def test_bench_takes_two_outputs_into_one_device(tmp_path, capsys):
+    """--json and --markdown both into a null device (as /dev/null) follow each other there, and
+    neither overwrites the other: it was refused as 'the same file'. Two into one regular file
+    are still refused (above); the device stays a device."""
+    import stat
+
+    null = tmp_path / "null"
+    os.mknod(null, stat.S_IFCHR | 0o666, os.makedev(1, 3))
+    argv = ["bench", "cornell", "--no-progress", "--frames", "1", "--warmup", "0", "--width", "32", "--height", "24"]
+    assert main([*argv, "--json", str(null), "--markdown", str(null)]) == 0, capsys.readouterr().err
+    assert stat.S_ISCHR(null.stat().st_mode)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["null"]
 
 
 def test_bench_refuses_a_scene_given_twice(tmp_path, capsys, monkeypatch):
