@@ -1795,7 +1795,8 @@ class Viewer:
         imgui = self.imgui
         items = ["display"] + sorted(k for k in self.frame.tex if k != "display")
         idx = items.index(self.view) if self.view in items else 0
-        changed, idx = imgui.combo("buffer", idx, items)
+        off = self.frame.unwritten()  # (marked in the list: a buffer its pass does not write now)
+        changed, idx = imgui.combo("buffer", idx, [f"{k} (not written)" if k in off else k for k in items])
         if changed:
             self.view = items[idx]
         _, self.false_colour = imgui.checkbox("false colour (luminance, log scale)", self.false_colour)

@@ -508,6 +508,14 @@ def test_panel_scene_section_says_what_was_loaded(worker):
     assert worker["builtin_opened"] in ("cornell", None)  # (None: no built-in scenes in this checkout)
 
 
+def test_buffer_list_marks_the_buffers_no_pass_writes(worker):
+    """With obscurance off its buffers are marked in the list (the line under it said so only
+    once one was picked); the others are listed as they are."""
+    items = worker["buffer_list_ao_off"]
+    assert "obscurance_final (not written)" in items, items
+    assert "display" in items and "gbuf_normal" in items, items
+
+
 def test_still_view_is_refined(worker):
     assert worker["refine_n"] == 4  # stops at --refine samples
     assert worker["refine_rendered_when_done"] == 0  # and then renders nothing
@@ -1088,6 +1096,19 @@ def _worker(scene_path: str, out_dir: str) -> dict:
         finally:
             v.imgui.collapsing_header, v.imgui.combo = real_header, real_combo
         res["builtin_opened"] = v.scene.name if pick is not None else None
+
+        # the buffer list marks the buffers no pass writes with the settings of now
+        listed = []
+        v.imgui.combo = lambda label, cur, items, *a: (listed.append(list(items)) if label == "buffer" else None) or real_combo(label, cur, items, *a)
+        try:
+            v.request(ao=False)
+            v.step()
+            v.step()
+        finally:
+            v.imgui.combo = real_combo
+            v.request(ao=True)
+            v.step()
+        res["buffer_list_ao_off"] = listed[-1] if listed else []
 
         # Esc: the window closes
         v.on_key(win, g.KEY_ESCAPE, 0, g.PRESS, 0)
