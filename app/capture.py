@@ -258,16 +258,12 @@ VIDEO_SUFFIXES = (".mp4", ".gif")
 GIF_MAX_FPS = 50.0  # 2 hundredths of a second a frame: browsers play 0 or 1 as 10
 
 
-def gif_delays_ms(frames: int, fps: float) -> list[int]:
-    """Each GIF frame's delay (ms, whole hundredths of a second as the format stores them), the
-    rounding carried from frame to frame so that frame k starts at k / fps to the hundredth:
-    30 FPS is 30, 40, 30, ... ms (one delay of 30 ms for all would play 33.3 FPS)."""
-    return [gif_delay_ms(k, fps) for k in range(frames)]
-
-
 def gif_delay_ms(k: int, fps: float) -> int:
-    """Frame k's delay of gif_delays_ms (ms), worked out alone: a GIF written as it comes asks
-    for each frame's (the whole list again for each frame took ~68 s over 30 000 frames)."""
+    """GIF frame k's delay (ms, whole hundredths of a second as the format stores them), the
+    rounding carried from frame to frame so that frame k starts at k / fps to the hundredth:
+    30 FPS is 30, 40, 30, ... ms (one delay of 30 ms for all would play 33.3 FPS). Worked out
+    alone: a GIF written as it comes asks for each frame's (the whole list made again for each
+    frame grew with the square of the count)."""
     return 10 * (round(100.0 * (k + 1) / fps) - round(100.0 * k / fps))
 
 

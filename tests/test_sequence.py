@@ -144,15 +144,13 @@ def test_gif_plays_at_its_frame_rate(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("fps", [30.0, 29.97, 24.0, 7.0, 0.5])
-def test_a_gif_frames_delay_alone_is_the_sequences(fps):
-    """gif_delay_ms(k) is frame k's delay of the whole list (the writer asks for each frame's
-    alone: the list made again for every frame grew with the square of the frame count), and the
-    delays add up to the sequence's length to the hundredth."""
-    from app.capture import gif_delay_ms, gif_delays_ms
+def test_gif_delays_add_up_to_the_sequences_length(fps):
+    """gif_delay_ms(k), each frame's alone: the delays add up to the sequence's length to the
+    hundredth and each is the frame's period rounded down or up to a hundredth."""
+    from app.capture import gif_delay_ms
 
     n = 1000
-    delays = gif_delays_ms(n, fps)
-    assert [gif_delay_ms(k, fps) for k in range(n)] == delays
+    delays = [gif_delay_ms(k, fps) for k in range(n)]
     assert sum(delays) == 10 * round(100.0 * n / fps)
     assert all(10 * int(100 / fps) <= d <= 10 * (int(100 / fps) + 1) for d in delays)
 
@@ -162,7 +160,7 @@ def test_gif_keeps_equal_frames(tmp_path, shades):
     """A frame equal to the one before (a still camera, a pause on the path) is a frame of its
     own with its own delay: Pillow's save merged it into the one before (a still camera's 3
     frames were one GIF frame of 100 ms, not animated)."""
-    from app.capture import _VideoWriter, gif_delays_ms
+    from app.capture import _VideoWriter, gif_delay_ms
 
     w = _VideoWriter(tmp_path / "a.gif", "a.gif", 30.0)
     for v in shades:
@@ -172,7 +170,7 @@ def test_gif_keeps_equal_frames(tmp_path, shades):
         assert g.n_frames == len(shades) and g.info["loop"] == 0
         for k, v in enumerate(shades):
             g.seek(k)
-            assert g.info["duration"] == gif_delays_ms(len(shades), 30.0)[k]
+            assert g.info["duration"] == gif_delay_ms(k, 30.0)
             assert (np.asarray(g.convert("RGB")) == v).all(), k
 
 
@@ -198,7 +196,7 @@ def test_gif_frames_hold_only_what_changed(tmp_path, count):
     transparent, as Pillow's save wrote it: writing whole frames, each with a colour table (the
     first twice), made a 128x96 capture of 12 frames 84451 bytes, not 77850, and 1 frame 1941,
     not 1173. The frames read back as they were given."""
-    from app.capture import _VideoWriter, gif_delays_ms
+    from app.capture import _VideoWriter, gif_delay_ms
 
     rng = np.random.default_rng(1)
     colours = rng.integers(0, 256, (8, 3), dtype=np.uint8)
@@ -215,7 +213,7 @@ def test_gif_frames_hold_only_what_changed(tmp_path, count):
     w.finish()
     ims = [Image.fromarray(f) for f in frames]
     ims[0].save(tmp_path / "pillow.gif", save_all=True, append_images=ims[1:], loop=0,
-                duration=gif_delays_ms(count, 30.0))
+                duration=[gif_delay_ms(k, 30.0) for k in range(count)])
     assert (tmp_path / "a.gif").stat().st_size <= (tmp_path / "pillow.gif").stat().st_size
     with Image.open(tmp_path / "a.gif") as g:
         assert g.n_frames == count and g.info["loop"] == 0
