@@ -136,7 +136,7 @@ def add_camera_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--camera-position", metavar="X,Y,Z", help="where the camera is (m, world space)")
     g.add_argument("--camera-target", metavar="X,Y,Z", help="the point it looks at")
     g.add_argument("--camera-up", metavar="X,Y,Z", help="its up direction (default: the scene's)")
-    g.add_argument("--fov", type=float, default=None, metavar="DEG", help="vertical field of view in degrees, {:g}..{:g}".format(*FOV_DEG))
+    g.add_argument("--fov", type=float, default=None, metavar="DEG", help="vertical field of view in degrees, {:g}..{:g} (default: the scene's)".format(*FOV_DEG))
 
 
 def _triple(text: str, flag: str):

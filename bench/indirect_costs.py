@@ -17,10 +17,10 @@ from app.settings import Settings
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("scene", nargs="?", default="building")
-    ap.add_argument("--width", type=int, default=640)
-    ap.add_argument("--height", type=int, default=360)
-    ap.add_argument("--frames", type=int, default=5)
+    ap.add_argument("scene", nargs="?", default="building", help="built-in scene or scene file (default %(default)s)")
+    ap.add_argument("--width", type=int, default=640, metavar="PX", help="frame width (default %(default)s)")
+    ap.add_argument("--height", type=int, default=360, metavar="PX", help="frame height (default %(default)s)")
+    ap.add_argument("--frames", type=int, default=5, metavar="N", help="timed frames of each case (default %(default)s)")
     a = ap.parse_args()
     ctx = create_context()
     scene = load_scene(a.scene)

@@ -32,8 +32,8 @@ def grid_obj(n: int, concave: bool) -> bytes:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--n", type=int, default=400, help="quads along each side of the grid")
-    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--n", type=int, default=400, metavar="N", help="quads along each side of the grid (default %(default)s)")
+    ap.add_argument("--repeat", type=int, default=5, metavar="N", help="runs of each, the median printed (default %(default)s)")
     args = ap.parse_args()
     from app.scene import _obj_checked
 

@@ -16,11 +16,11 @@ from app.settings import Settings
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("scenes", nargs="+")
-    ap.add_argument("--out", default="docs/obscurance")
-    ap.add_argument("--width", type=int, default=640)
-    ap.add_argument("--height", type=int, default=360)
-    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("scenes", nargs="+", metavar="SCENE", help="built-in scenes or scene files")
+    ap.add_argument("--out", default="docs/obscurance", metavar="DIR", help="directory for the images (default %(default)s)")
+    ap.add_argument("--width", type=int, default=640, metavar="PX", help="frame width (default %(default)s)")
+    ap.add_argument("--height", type=int, default=360, metavar="PX", help="frame height (default %(default)s)")
+    ap.add_argument("--repeat", type=int, default=5, metavar="N", help="timed frames, the mean printed (default %(default)s)")
     a = ap.parse_args()
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)

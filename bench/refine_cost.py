@@ -27,10 +27,10 @@ from app.settings import Settings  # noqa: E402
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("scene", nargs="?", default="cornell")
-    ap.add_argument("--width", type=int, default=1280)
-    ap.add_argument("--height", type=int, default=720)
-    ap.add_argument("--repeat", type=int, default=4)
+    ap.add_argument("scene", nargs="?", default="cornell", help="built-in scene or scene file (default %(default)s)")
+    ap.add_argument("--width", type=int, default=1280, metavar="PX", help="frame width (default %(default)s)")
+    ap.add_argument("--height", type=int, default=720, metavar="PX", help="frame height (default %(default)s)")
+    ap.add_argument("--repeat", type=int, default=4, metavar="N", help="timed runs of each, the median printed (default %(default)s)")
     a = ap.parse_args()
     ctx = create_context()
     f = Frame(ctx, load_scene(a.scene), Settings(width=a.width, height=a.height))

@@ -37,10 +37,10 @@ def _value(text: str):
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("scene", nargs="?", default="building")
-    ap.add_argument("--frames", type=int, default=10)
-    ap.add_argument("--vpls", type=int, default=256)
-    ap.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="a Settings field")
+    ap.add_argument("scene", nargs="?", default="building", help="built-in scene or scene file (default %(default)s)")
+    ap.add_argument("--frames", type=int, default=10, metavar="N", help="timed frames, the median printed (default %(default)s)")
+    ap.add_argument("--vpls", type=int, default=256, metavar="N", help="virtual point lights (default %(default)s)")
+    ap.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="a Settings field, again for each (default: none)")
     a = ap.parse_args()
     fields = dict(item.split("=", 1) for item in a.set)
     settings = Settings(vpls=a.vpls, **{k: _value(v) for k, v in fields.items()})

@@ -131,11 +131,11 @@ def markdown(rows: list[dict], head: str) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--out", type=Path, required=True, help="directory for the reports and targets.md")
-    ap.add_argument("--frames", type=int, default=20, help="measured frames per bench run")
-    ap.add_argument("--width", type=int, default=640)
-    ap.add_argument("--height", type=int, default=360)
-    ap.add_argument("--timer", default="auto", choices=("auto", "gl_query", "cpu_fence"))
+    ap.add_argument("--out", type=Path, required=True, metavar="DIR", help="directory for the reports and targets.md")
+    ap.add_argument("--frames", type=int, default=20, metavar="N", help="measured frames per bench run (default %(default)s)")
+    ap.add_argument("--width", type=int, default=640, metavar="PX", help="frame width (default %(default)s; the targets are stated at 640x360)")
+    ap.add_argument("--height", type=int, default=360, metavar="PX", help="frame height (default %(default)s)")
+    ap.add_argument("--timer", default="auto", choices=("auto", "gl_query", "cpu_fence"), help="how passes are timed, as radiance bench --timer (default %(default)s)")
     a = ap.parse_args()
     if a.frames < 1 or a.width < 16 or a.height < 16:
         ap.error("--frames must be >= 1, --width and --height >= 16")

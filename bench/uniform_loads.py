@@ -82,10 +82,10 @@ def median_ms(ctx, fn, repeat: int) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--width", type=int, default=640, help="pixels, rounded down to whole 128-wide workgroups (at least 128)")
-    ap.add_argument("--height", type=int, default=360, help="pixels, rounded down to a multiple of 8 (at least 8)")
-    ap.add_argument("--vpls", type=int, default=256, help="VPLs in the uniform block, at most what one holds (1365 in llvmpipe's 64 KiB)")
-    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--width", type=int, default=640, metavar="PX", help="pixels, rounded down to whole 128-wide workgroups (at least 128; default %(default)s)")
+    ap.add_argument("--height", type=int, default=360, metavar="PX", help="pixels, rounded down to a multiple of 8 (at least 8; default %(default)s)")
+    ap.add_argument("--vpls", type=int, default=256, metavar="N", help="VPLs in the uniform block, at most what one holds (1365 in llvmpipe's 64 KiB; default %(default)s)")
+    ap.add_argument("--repeat", type=int, default=5, metavar="N", help="runs of each, the median printed (default %(default)s)")
     a = ap.parse_args()
 
     def refuse(why: str) -> None:  # one line, exit 2 (argparse's error() prints the usage too)

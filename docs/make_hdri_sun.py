@@ -30,7 +30,7 @@ def main() -> int:
     import argparse
 
     ap = argparse.ArgumentParser(description="Write the Preetham sky + 3-degree sun disc of docs/scenes/hdri_sun.toml.")
-    ap.add_argument("out", nargs="?", type=Path, default=ROOT / "docs" / "scenes" / "hdri_sun.hdr", help="the .hdr to write")
+    ap.add_argument("out", nargs="?", type=Path, default=ROOT / "docs" / "scenes" / "hdri_sun.hdr", help="the .hdr to write (default docs/scenes/hdri_sun.hdr)")
     out = ap.parse_args().out
     e, a = math.radians(SUN_ELEVATION), math.radians(SUN_AZIMUTH)
     d = np.array([math.cos(e) * math.cos(a), math.sin(e), math.cos(e) * math.sin(a)])

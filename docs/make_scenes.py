@@ -35,13 +35,13 @@ from app.settings import Settings  # noqa: E402
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("scene")
-    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "scenes")
-    ap.add_argument("--width", type=int, default=640)
-    ap.add_argument("--height", type=int, default=360)
+    ap.add_argument("scene", help="built-in scene or scene file")
+    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "scenes", metavar="DIR", help="directory for the pictures (default docs/scenes)")
+    ap.add_argument("--width", type=int, default=640, metavar="PX", help="frame width (default %(default)s)")
+    ap.add_argument("--height", type=int, default=360, metavar="PX", help="frame height (default %(default)s)")
     ap.add_argument("--reference", type=int, metavar="SPP", help="also render Mitsuba's reference with SPP samples")
     ap.add_argument("--camera", metavar="X,Y,Z:TX,TY,TZ", help="look from X,Y,Z at TX,TY,TZ instead")
-    ap.add_argument("--suffix", default="", help="added to every file's stem")
+    ap.add_argument("--suffix", default="", metavar="TEXT", help="added to every file's stem (default: none)")
     ap.add_argument("--bump-depth", type=float, metavar="M", help="also draw the height maps displaced M m at height 1")
     a = ap.parse_args()
     a.out.mkdir(parents=True, exist_ok=True)

@@ -146,9 +146,9 @@ def fmt_ratio(r) -> str:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--spp", type=int, default=1024, help="reference samples per pixel (at least 256)")
-    p.add_argument("--scenes", nargs="*", default=None, help="built-in scenes (default: all)")
-    p.add_argument("--cache", type=Path, default=None, help="directory to keep the references in")
+    p.add_argument("--spp", type=int, default=1024, metavar="SPP", help="reference samples per pixel (at least 256; default %(default)s)")
+    p.add_argument("--scenes", nargs="*", default=None, metavar="SCENE", help="built-in scenes (default: all)")
+    p.add_argument("--cache", type=Path, default=None, metavar="DIR", help="directory to keep the references in (default: none, rendered again)")
     p.add_argument("--references-only", action="store_true", help="render the references into --cache and stop")
     a = p.parse_args(argv)
     if a.references_only and a.cache is None:

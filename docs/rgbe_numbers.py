@@ -35,9 +35,9 @@ def level_bottoms(path: Path) -> np.ndarray:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("scene", nargs="?", default="cornell")
-    ap.add_argument("--width", type=int, default=96)
-    ap.add_argument("--height", type=int, default=64)
+    ap.add_argument("scene", nargs="?", default="cornell", help="built-in scene or scene file (default %(default)s)")
+    ap.add_argument("--width", type=int, default=96, metavar="PX", help="frame width (default %(default)s)")
+    ap.add_argument("--height", type=int, default=64, metavar="PX", help="frame height (default %(default)s)")
     a = ap.parse_args()
 
     from app.capture import capture

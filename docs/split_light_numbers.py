@@ -238,11 +238,11 @@ def timing(before: str, runs: int) -> None:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("what", choices=("overhang", "strips", "midpoint", "orders", "textured", "timing"))
-    ap.add_argument("--reference", type=Path, help="(strips, midpoint, orders) the plain file's 256-spp direct-light "
+    ap.add_argument("what", choices=("overhang", "strips", "midpoint", "orders", "textured", "timing"), help="which numbers to print (above)")
+    ap.add_argument("--reference", type=Path, metavar="F.exr", help="(strips, midpoint, orders) the plain file's 256-spp direct-light "
                     "reference")
-    ap.add_argument("--before", default="1fbe566", help="(timing) the commit to time against (default 1fbe566)")
-    ap.add_argument("--runs", type=int, default=3, help="(timing) runs of each (default 3)")
+    ap.add_argument("--before", default="1fbe566", metavar="COMMIT", help="(timing) the commit to time against (default 1fbe566)")
+    ap.add_argument("--runs", type=int, default=3, metavar="N", help="(timing) runs of each (default 3)")
     a = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         if a.what == "overhang":

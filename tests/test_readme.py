@@ -416,3 +416,61 @@ def test_targets_run_time_is_the_last_runs():
         m = re.search(r"its last run took (\d+ min \d+ s)", " ".join((ROOT / page).read_text().split()))
         said[page] = m and m.group(1)
     assert said == {page: last for page in said}
+
+
+def _script_parsers():
+    """(script, its argparse parser) for every script under bench/, docs/ and tools/: each run as
+    __main__ until it asks its parser for the arguments."""
+    import argparse
+    import runpy
+    import sys
+
+    class Parsed(Exception):
+        pass
+
+    def grab(self, *args, **kwargs):
+        raise Parsed(self)
+
+    out = []
+    scripts = sorted([*ROOT.glob("bench/*.py"), *ROOT.glob("docs/*.py"), *ROOT.glob("tools/*.py")])
+    real_parse, real_argv, real_path = argparse.ArgumentParser.parse_args, sys.argv, list(sys.path)
+    argparse.ArgumentParser.parse_args = grab
+    try:
+        for script in scripts:
+            if "ArgumentParser(" not in script.read_text():
+                continue
+            sys.argv = [str(script)]
+            try:
+                runpy.run_path(str(script), run_name="__main__")
+            except Parsed as got:
+                out.append((script.relative_to(ROOT), got.args[0]))
+    finally:
+        argparse.ArgumentParser.parse_args, sys.argv, sys.path[:] = real_parse, real_argv, real_path
+    return out
+
+
+def test_scripts_help_describes_every_option():
+    """Every option of a script's --help says what it takes (a placeholder such as N, PX, DIR,
+    not argparse's WIDTH / REPEAT / IMAGES) and what it does, and an option with a default says
+    the default (bench/block_vs_pixel.py --help gave `--width WIDTH`, `--json JSON`, nothing
+    more; bench/fireflies.py's `--shading SHADING` named neither its choices nor its default)."""
+    import argparse
+
+    parsers = _script_parsers()
+    assert len(parsers) >= 15, [str(s) for s, _ in parsers]
+    lacking = []
+    for script, parser in parsers:
+        for action in parser._actions:
+            if isinstance(action, argparse._HelpAction):
+                continue
+            flag = action.option_strings[0] if action.option_strings else action.dest
+            text = (action.help or "") % {"default": action.default}
+            if not text.strip():
+                lacking.append(f"{script} {flag}: no help")
+            takes = action.nargs != 0
+            if action.option_strings and takes and action.metavar is None and action.choices is None:
+                lacking.append(f"{script} {flag}: no placeholder")
+            given = action.default not in (None, False, [], "", argparse.SUPPRESS)
+            if takes and given and not action.required and "default" not in text:
+                lacking.append(f"{script} {flag}: default {action.default!r} not said")
+    assert lacking == []
