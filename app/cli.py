@@ -103,7 +103,7 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rsm-cache", choices=("on", "off"), default=_on_off(d.rsm_cache),
                    help="the buffer pool: a light's maps re-rendered only when it or the geometry changes (off: every frame; default %(default)s)")
     p.add_argument("--rsm-budget", type=_positive_int, default=d.rsm_budget, metavar="N",
-                   help=f"most reflective shadow maps the pool re-renders in a frame (default {d.rsm_budget})")
+                   help=f"most lights whose maps (RSMs, shadow maps) the pool re-renders in a frame, a light's together (default {d.rsm_budget})")
     p.add_argument("--vpl-eps", type=float, default=d.vpl_eps, metavar="M",
                    help=f"minimum VPL distance in the transfer, metres (default {d.vpl_eps:g})")
     p.add_argument("--gather-points", type=_positive_int, default=None, metavar="N",

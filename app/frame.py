@@ -118,14 +118,18 @@ class Frame:
         self.spot_matrices = list(spot_light_matrices([sp.position for sp in self.spots], [sp.direction for sp in self.spots],
                                                       [sp.cutoff_deg for sp in self.spots], bounds))
         self.spot_keys = [_spot_key(sp) for sp in self.spots]
-        # the RSM tiles: one per directional light and per spot, and a hemicube of 5 for a cone
-        # wider than one map holds and for an area light's sample, whose cosine lobe reaches 90
-        # degrees (one 170-degree map gave the rim past 85 degrees no VPLs: 0.62% of a sample's
-        # power, 12% at rsm_size 16).
-        # Each: (light index, directional lights then spots; its hemicube face or -1; the map's
-        # axis; its cutoff)
-        self.rsm_tiles = [(i, -1, np.asarray(L.direction, np.float64), 0.0) for i, L in enumerate(lights)]
-        self.rsm_keys, self.rsm_matrices = list(self.light_keys), list(self.light_matrices)
+        # the RSM tiles: one per directional light and per spot, and a hemicube for a cone wider
+        # than one map holds and for an area light's sample, whose cosine lobe reaches 90 degrees
+        # (one 170-degree map gave the rim past 85 degrees no VPLs: 0.62% of a sample's power, 12%
+        # at rsm_size 16). A hemicube takes 3 tiles: its top face, then its side faces' upper halves
+        # (their lower halves look behind the emitter, where neither a lobe nor a cone under 90
+        # degrees sends light) two to a tile; 5 whole faces were 5 tiles, 40% of them black.
+        # Each: (light index, directional lights then spots; its cutoff; its parts, each (the
+        # hemicube face or -1, the map's axis, its matrix, None for the whole tile or 0 / 1 for its
+        # lower / upper half)); rsm_lights: each tile's light, the pool's budget counts them
+        self.rsm_tiles = [(i, 0.0, [(-1, np.asarray(L.direction, np.float64), m, None)])
+                          for i, (L, m) in enumerate(zip(lights, self.light_matrices))]
+        self.rsm_keys = list(self.light_keys)
         # a point light's cube faces: 90-degree RSM maps (HEMICUBE_RSM_CUTOFF_DEG), so the boundaries
         # of the directions each face owns lie on texel edges (their shadows' 92-degree maps cut
         # through texels: the RSM flux of a sphere round a point light 4.0% high at rsm_size 16,
@@ -135,16 +139,20 @@ class Frame:
                                                        [self.spots[j].direction for j in faces],
                                                        [HEMICUBE_RSM_CUTOFF_DEG] * len(faces), bounds))) if faces else {}
         for j, sp in enumerate(self.spots):
+            light = len(lights) + j
             if hemicube_maps(sp):
-                axes, cube = self._hemicube(sp, self.spot_keys[j], bounds, HEMICUBE_RSM_CUTOFF_DEG)
-                self.rsm_tiles += [(len(lights) + j, face, a, HEMICUBE_RSM_CUTOFF_DEG) for face, a in enumerate(axes)]
-                self.rsm_keys += [self.spot_keys[j] + (face,) for face in range(len(axes))]
-                self.rsm_matrices += cube
+                axes, cube = self._hemicube(sp, self.spot_keys[j], bounds, HEMICUBE_RSM_CUTOFF_DEG, sides_up_normal=True)
+                parts = [[(0, axes[0], cube[0], None)]]
+                parts += [[(face, axes[face], upper_half(cube[face]), half) for half, face in enumerate(pair)]
+                          for pair in ((1, 2), (3, 4))]
+                self.rsm_tiles += [(light, HEMICUBE_RSM_CUTOFF_DEG, p) for p in parts]
+                self.rsm_keys += [self.spot_keys[j] + (t,) for t in range(len(parts))]
             else:
                 cutoff = HEMICUBE_RSM_CUTOFF_DEG if sp.face else sp.cutoff_deg
-                self.rsm_tiles.append((len(lights) + j, -1, np.asarray(sp.direction, np.float64), cutoff))
+                self.rsm_tiles.append((light, cutoff, [(-1, np.asarray(sp.direction, np.float64),
+                                                        face_rsm.get(j, self.spot_matrices[j]), None)]))
                 self.rsm_keys.append(self.spot_keys[j])
-                self.rsm_matrices.append(face_rsm.get(j, self.spot_matrices[j]))
+        self.rsm_lights = [t[0] for t in self.rsm_tiles]
         # the shadow-mapped lights: every directional light (the shadow atlas), then the spots
         # that cast shadows (the spot atlas): one perspective map each, five for an area-light
         # sample (a hemicube: its 180 degrees in one map would give texels of over a degree)
@@ -166,6 +174,9 @@ class Frame:
                 mats.append(self.spot_matrices[i])
                 self.spot_shadow_axes.append(np.asarray(sp.direction, np.float64))
         self.spot_shadow_keys, self.spot_shadow_matrices = keys, mats
+        ends = self.spot_shadow_first[1:] + [len(keys)]
+        self.spot_shadow_lights = [i for i, first, end in zip(self.shadow_spots, self.spot_shadow_first, ends)
+                                   for _ in range(first, end)]  # each map's spot (the pool's budget counts them)
 
     def spot_shadow_maps(self) -> list[tuple[int, int, int, float]]:
         """(spot index, first map, end map, soft radius) of each shadowed spot: its maps in the spot
@@ -176,11 +187,12 @@ class Frame:
         return [(i, first, end, self.spots[i].radius if s.soft_area_shadows and s.direct else 0.0)
                 for i, first, end in zip(self.shadow_spots, self.spot_shadow_first, ends)]
 
-    def _hemicube(self, sp, key, bounds, cutoff=HEMICUBE_CUTOFF_DEG) -> tuple[list, list]:
+    def _hemicube(self, sp, key, bounds, cutoff=HEMICUBE_CUTOFF_DEG, sides_up_normal=False) -> tuple[list, list]:
         """An area-light sample's (or a wide cone's) 5 hemicube axes and map matrices, maps of
         spot_map_fov_deg(cutoff) (made once per sample, bounds and cutoff: ~0.3 ms of numpy a
-        sample, every frame otherwise)."""
-        k = (key, cutoff, tuple(np.concatenate(bounds).round(9)))
+        sample, every frame otherwise). sides_up_normal: the side faces' maps have the emitter's
+        normal as their up (their upper halves the directions in front of it; the RSM's)."""
+        k = (key, cutoff, tuple(np.concatenate(bounds).round(9)), sides_up_normal)
         if k not in self._hemicubes:
             axes = hemicube_axes(sp.direction)
             # each map's edges along the frame (its up the frame axis nearest +Y's, +Z's when
@@ -188,6 +200,8 @@ class Frame:
             # degrees in its 92-degree map; rolled, a tilted emitter's corners lay outside it
             ups = [max((s * b for b in axes if abs(b @ a) < 0.5 for s in (1.0, -1.0)), key=lambda u: float(u @ lu))
                    for a, lu in zip(axes, _light_up(np.array(axes)))]
+            if sides_up_normal:
+                ups[1:] = [axes[0]] * 4
             self._hemicubes[k] = axes, list(spot_light_matrices([sp.position] * len(axes), axes, cutoff, bounds, ups))
             # another K or new bounds: drop the old ones (past what a frame uses, two per spot: a
             # wide cone's RSM and shadow hemicubes; under that, 509 wide spots made theirs anew
@@ -320,6 +334,14 @@ class Frame:
         self.gpu.release()
         self.black.release()
         self.white.release()
+
+
+def upper_half(m: np.ndarray) -> np.ndarray:
+    """A view-projection whose clip space holds only the upper half of m's (NDC y from 0 to 1 of
+    m's, stretched over -1..1): its map is half as tall, its texels the same directions."""
+    half = np.eye(4)
+    half[1, 1], half[1, 3] = 2.0, -1.0  # y' = 2 y - w
+    return half @ np.asarray(m, np.float64)
 
 
 def read_texture(tex: moderngl.Texture, components: int | None = None) -> np.ndarray:

@@ -741,7 +741,8 @@ HEMICUBE_RSM_CUTOFF_DEG = 44.0
 
 
 def hemicube_maps(spot) -> bool:
-    """Do the spot's shadow and its RSM take a hemicube of 5 maps? An area light's sample does
+    """Do the spot's shadow and its RSM take a hemicube (5 shadow maps; 3 RSM tiles, the side
+    faces' upper halves two to a tile, Frame.rsm_tiles)? An area light's sample does
     (its Lambertian profile reaches 90 degrees), and so does a cone wider than one map holds
     (cutoff over 84 degrees): one 170-degree map left its rim from 85 degrees out unshadowed, lit
     through walls, and gave it no VPLs."""
@@ -757,7 +758,7 @@ def spot_kind(spot) -> int:
 
 def wide_cone(spot) -> bool:
     """Is the spot a cone wider than one perspective map holds (cutoff over 84 degrees: 2 cutoff +
-    2 > SPOT_MAP_MAX_FOV_DEG)? Its shadow and its RSM take a hemicube of 5 maps."""
+    2 > SPOT_MAP_MAX_FOV_DEG)? Its shadow and its RSM take a hemicube (hemicube_maps)."""
     return not spot.cosine and not spot.face and 2 * spot.cutoff_deg + 2.0 > SPOT_MAP_MAX_FOV_DEG
 
 

@@ -3,7 +3,9 @@
 A slot holds the key of the light state it was last rendered with. A slot is dirty when its
 light's key or the geometry version changed. Slots never rendered are always rendered (a frame
 must not sample an empty map); of the other dirty slots at most `budget` are re-rendered per
-frame, oldest first, and the rest keep last frame's maps. With caching off every slot renders.
+frame, oldest first, and the rest keep last frame's maps. The budget counts lights: where slots
+are grouped (an area-light sample's 3 RSM tiles, its 5 shadow maps) a light's dirty slots render
+together, so no light is drawn from maps of two of its states. With caching off every slot renders.
 """
 
 from __future__ import annotations
@@ -25,12 +27,16 @@ class SlotPool:
         self.frame = 0
         self.rendered_last: list[int] = []
         self.stale = 0  # dirty slots the last plan() left for later frames (over the budget)
+        self.spent = 0  # lights the last plan() took of the budget (groups of its dirty slots)
 
-    def plan(self, keys: list, geometry_version, budget: int | None, cache: bool = True) -> list[int]:
-        """Indices of the slots to render this frame for lights with these keys."""
+    def plan(self, keys: list, geometry_version, budget: int | None, cache: bool = True, groups: list | None = None) -> list[int]:
+        """Indices of the slots to render this frame for lights with these keys. groups: each
+        slot's light (slots of one light share a value; default: a light a slot); the budget
+        counts lights, and a light's dirty slots render in one frame."""
         if len(keys) != len(self.slots):
             self.slots = [Slot() for _ in keys]
-        self.stale = 0
+        self.stale = self.spent = 0
+        groups = range(len(keys)) if groups is None else groups
         if not cache:
             todo = list(range(len(keys)))
         else:
@@ -38,9 +44,13 @@ class SlotPool:
             dirty = [i for i, s in enumerate(self.slots)
                      if s.frame >= 0 and (s.key != keys[i] or s.geometry != geometry_version)]
             dirty.sort(key=lambda i: self.slots[i].frame)
+            lights = list(dict.fromkeys(groups[i] for i in dirty))  # oldest first
             if budget is not None:
-                self.stale = max(len(dirty) - budget, 0)
-                dirty = dirty[:budget]
+                taken = set(lights[:budget])
+                chosen = [i for i in dirty if groups[i] in taken]
+                self.stale = len(dirty) - len(chosen)
+                dirty = chosen
+            self.spent = len({groups[i] for i in dirty})
             todo = sorted(empty + dirty)
         return todo
 

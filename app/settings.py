@@ -63,7 +63,7 @@ class Settings:
     vpl_seed: int = 0
     rsm_size: int = 128  # texels per side of each light's reflective shadow map
     rsm_cache: bool = True  # buffer pool on; False re-renders every RSM every frame
-    rsm_budget: int = 4  # most RSMs re-rendered per frame with the pool on
+    rsm_budget: int = 4  # most lights whose maps are re-rendered per frame with the pool on (a light's maps together)
     vpl_eps: float = 0.05  # metres: minimum distance in the 1/r^4 transfer
     vpl_area_clamp: float = 1.0  # x each VPL's own radius (of the area it stands for) as its clamp; 0: eps only
     gather_points: int | None = None  # points per gather invocation; None: 8 on llvmpipe, 1 on a GPU (Frame.gather_points)

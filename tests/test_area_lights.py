@@ -1036,7 +1036,8 @@ def test_an_area_light_samples_rsm_holds_its_whole_cosine_lobe(tmp_path, render,
     """A small tilted emitter at the centre of a sphere of albedo rho (every direction of its front
     meets the sphere): its sample's RSM flux is rho x its power, pi I, to 0.3% (measured 0.2% at
     rsm_size 16, 0.003% at 128). Its one 170-degree map gave the lobe's rim past 85 degrees no
-    VPLs: 0.62% short at 128, 12% at 16. Now a hemicube of 5 tiles, as a wide cone's."""
+    VPLs: 0.62% short at 128, 12% at 16. Now a hemicube, as a wide cone's: 3 tiles, its top face and
+    its side faces' upper halves."""
     rho = 0.5
     lamp = f"""[[mesh]]
     primitive = "plane"
@@ -1047,7 +1048,52 @@ def test_an_area_light_samples_rsm_holds_its_whole_cosine_lobe(tmp_path, render,
     f = render(in_sphere(tmp_path, rho, lamp), width=16, height=16, rsm_size=rsm_size, vpls=16, area_lights=1)
     (sp,) = f.spots
     rsm = f.passes["rsm"]
-    assert sp.cosine and rsm.n_lights == 5
-    got = rsm.mirror[:5].reshape(-1, 12)[:, 0:3].sum(axis=0)
+    assert sp.cosine and rsm.n_lights == 3
+    got = rsm.mirror[:3].reshape(-1, 12)[:, 0:3].sum(axis=0)
     want = rho * math.pi * sp.intensity
     assert np.allclose(got, want, rtol=0.003), got / want
+
+
+def test_an_area_light_samples_rsm_tiles_hold_only_the_directions_it_lights(tmp_path, render):
+    """A sample's RSM hemicube is 3 tiles: its top face and its 4 side faces' upper halves, two to
+    a tile. Inside a sphere every texel of them is a surface in front of the emitter that it
+    lights (flux > 0). The 5 whole faces were 5 tiles, the side faces' lower halves (40% of the
+    texels) behind the emitter, black, yet stored, mirrored and summed: 132 MiB of atlas at
+    K = 16 where 80 now do."""
+    lamp = """[[mesh]]
+    primitive = "plane"
+    size = [0.05, 0.05]
+    rotate_deg = [150.0, 0.0, 20.0]
+    albedo = [0.0, 0.0, 0.0]
+    emission = [5.0, 5.0, 5.0]"""
+    f = render(in_sphere(tmp_path, 0.5, lamp), width=16, height=16, rsm_size=32, vpls=16, area_lights=1)
+    (sp,) = f.spots
+    rsm = f.passes["rsm"]
+    assert rsm.n_lights == 3
+    t = rsm.mirror[:3].reshape(-1, 12)
+    assert np.all(t[:, 3] > 0)  # every texel covered
+    assert np.all(t[:, 0:3] > 0), np.mean(np.all(t[:, 0:3] > 0, axis=1))  # and lit
+    ahead = (t[:, 8:11] - sp.position) @ sp.direction
+    assert np.all(ahead > 0.0), ahead.min()
+
+
+def test_the_pools_budget_counts_an_area_light_samples_maps_as_one_light(tmp_path, render):
+    """A change that makes every light map stale (here the geometry's version) is caught up by
+    rsm_budget lights a frame, each sample's 3 RSM tiles and 5 shadow maps in one frame: K = 4
+    samples at budget 1 take 4 frames, and no frame draws a sample's VPLs from tiles of two of
+    its states. The budget counted tiles: 12 frames for the RSMs, 20 for the shadows, a sample
+    half old and half new in most of them."""
+    f = render(_scene(tmp_path), width=32, height=24, rsm_size=16, shadow_size=256, vpls=16, area_lights=4, rsm_budget=1)
+    rsm, spot = f.passes["rsm"].pool, f.passes["shadow"].spot.pool
+    assert f.rsm_lights.count(f.rsm_lights[-1]) == 3 and len(set(f.spot_shadow_lights)) == 4
+    f.gpu.version += 1
+    rendered = []
+    for _ in range(4):
+        f.render()
+        rendered.append((f.counters["rsm_rendered"], f.counters["shadow_rendered"]))
+        for pool, lights in ((rsm, f.rsm_lights), (spot, f.spot_shadow_lights)):
+            for light in set(lights):
+                assert len({pool.slots[i].geometry for i, g in enumerate(lights) if g == light}) == 1
+    assert rendered == [(3, 5)] * 4 and f.stale_maps == 0, rendered
+    f.render()
+    assert (f.counters["rsm_rendered"], f.counters["shadow_rendered"]) == (0, 0)

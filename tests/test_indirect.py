@@ -629,11 +629,12 @@ def _spot_in_sphere(tmp_path, rho, inten, cutoff, beam):
     beam_deg = {beam}""")
 
 
-@pytest.mark.parametrize("cutoff, beam, tiles", [(40.0, 30.0, 1), (84.0, 75.0, 1), (89.0, 80.0, 5), (89.9, 60.0, 5)])
+@pytest.mark.parametrize("cutoff, beam, tiles", [(40.0, 30.0, 1), (84.0, 75.0, 1), (89.0, 80.0, 3), (89.9, 60.0, 3)])
 def test_spot_rsm_carries_its_whole_cone_also_past_84_degrees(tmp_path, render, cutoff, beam, tiles):
     """A spot at the centre of a sphere (every direction of its cone meets it): its RSM's flux,
     and its VPLs', is rho x its power into the cone, for a cone too wide for one map too (over 84
-    degrees: the 5 tiles of a hemicube, each face's texels the directions nearest its axis). One
+    degrees: the 3 tiles of a hemicube, its top face and its side faces' upper halves, each face's
+    texels the directions nearest its axis). One
     170-degree map gave such a cone's rim from 85 degrees out no VPLs: up to ~8.6% of its power
     (89.9 degrees, uniform) was missing from the bounce light."""
     rho, inten = 0.5, 4.0
@@ -661,7 +662,7 @@ def test_a_spot_whose_cutoff_crosses_84_degrees_plans_its_rsm_tiles_again(tmp_pa
     beam_deg = 50.0
     """)
     f = render(path, frames=2, width=48, height=36, vpls=64, rsm_budget=1)
-    for cutoff, tiles in ((88.0, 5), (60.0, 1)):
+    for cutoff, tiles in ((88.0, 3), (60.0, 1)):
         f.scene.spots[0] = dataclasses.replace(f.scene.spots[0], cutoff_deg=cutoff)
         f.render()
         assert f.counters["rsm_rendered"] == tiles and f.passes["rsm"].n_lights == tiles
@@ -747,8 +748,8 @@ def test_a_wide_spots_rsm_flux_is_its_cones_also_in_small_maps(tmp_path, render,
     path = _spot_in_sphere(tmp_path, rho, inten, cutoff, beam)
     f = render(path, width=16, height=16, rsm_size=rsm_size, vpls=16)
     rsm = f.passes["rsm"]
-    assert rsm.n_lights == 5
-    got = rsm.mirror[:5].reshape(-1, 12)[:, 0:3].sum(axis=0)
+    assert rsm.n_lights == 3
+    got = rsm.mirror[:3].reshape(-1, 12)[:, 0:3].sum(axis=0)
     assert np.allclose(got, rho * _cone_power(inten, cutoff, beam), rtol=0.003), (got, rho * _cone_power(inten, cutoff, beam))
 
 

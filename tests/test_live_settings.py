@@ -579,8 +579,10 @@ def test_anisotropy_changed_live_re_renders_the_rsms_and_only_cut_out_shadow_map
     """The texture filtering changed live re-renders every RSM (they sample the base colours);
     the shadow maps sample a texture only in a cut-out's alpha test: without cut-outs none is
     re-rendered (they all were: at the default settings this scene's 85 shadow maps took 22
-    frames at 4 a frame before the still view refined, its 92 RSM tiles 23: an area-light sample's
-    RSM is a hemicube of 5), and the frame is still a fresh one's."""
+    frames at 4 a frame before the still view refined), and the frame is still a fresh one's.
+    The budget counts lights, an area-light sample's 3 RSM tiles (its hemicube) one: at the
+    default settings this scene's 28 lights (60 tiles) take 7 frames at 4 a frame; counting
+    tiles, its 92 of 5 a sample took 23."""
     start = SCENE.index('[[mesh]]\nfile = "cutout.glb"')
     path = _write_scene(tmp_path / "no-cutout.toml", SCENE[:start] + SCENE[SCENE.index("[sun]"):])
     f = Frame(ctx, load_scene(path), BASE, shaders=shaders)
@@ -588,11 +590,12 @@ def test_anisotropy_changed_live_re_renders_the_rsms_and_only_cut_out_shadow_map
         assert not f.gpu.has_cutouts
         v = _bare_viewer(f)
         _step(v, 2)
-        n_rsm = len(f.rsm_keys)  # (its area-light samples' RSMs: a hemicube of 5 tiles each)
-        assert n_rsm > BASE.rsm_budget
+        n_rsm = len(f.rsm_keys)  # (its area-light samples' RSMs: a hemicube of 3 tiles each)
+        n_lights = len(set(f.rsm_lights))
+        assert n_lights > BASE.rsm_budget and n_rsm > n_lights
         v.request(anisotropy=1)
         rendered = []
-        for _ in range(-(-n_rsm // BASE.rsm_budget)):
+        for _ in range(-(-n_lights // BASE.rsm_budget)):
             _step(v, 1)
             rendered.append((f.counters["shadow_rendered"], f.counters["rsm_rendered"]))
         assert f.stale_maps == 0, (f.stale_maps, rendered)

@@ -6,8 +6,9 @@ first; never-rendered slots always render); with `rsm_cache` off every tile rend
 After rendering, the changed tiles are copied to a CPU mirror that the VPL selection samples.
 Glass is no VPL: it tints the flux of the surfaces behind it (multiplied into rsm_flux).
 A light has one tile (Frame.rsm_tiles), a spot whose cone is over 84 degrees and an area light's
-sample (its cosine lobe) five: the hemicube of its shadow, each face's texels the directions
-nearest its axis, so the tiles hold its whole cone or lobe.
+sample (its cosine lobe) three: a hemicube about its shadow's axes, each face's texels the
+directions nearest its axis, so the tiles hold its whole cone or lobe: the top face, then the
+side faces' upper halves (the directions in front of the light) two to a tile.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ def rsm_layout(n: int, rsm_size: int) -> tuple[int, int, int]:
     """(columns, rows, tile size) of the RSM atlas for n tiles of rsm_size texels, at most
     RSM_ATLAS_MAX a side: its 3 RGBA32F targets and their CPU mirror are 96 bytes a texel (and the
     selection's sums 8 more), so 8192 a side is ~7 GB at most; at 16384 (GL's limit, before) it
-    would be ~28 GB (worked out, not run) for 1024 tiles of 512 (150 spots over 84 degrees, 5 tiles each, and 256 dome
+    would be ~28 GB (worked out, not run) for 1024 tiles of 512 (256 spots over 84 degrees, 3 tiles each, and 256 dome
     lights), more than a 24 GB machine has; the default 128 keeps its size up to 4096 tiles."""
     return atlas_layout(n, rsm_size, RSM_ATLAS_MAX)
 
@@ -96,7 +97,8 @@ class RsmPass(Pass):
 
     @property
     def n_lights(self) -> int:
-        """The RSM tiles in use (Frame.rsm_tiles): one per light, five for a cone over 84 degrees."""
+        """The RSM tiles in use (Frame.rsm_tiles): one per light, three for a hemicube (a cone over
+        84 degrees, an area light's sample)."""
         return len(self.frame.rsm_tiles)
 
     def execute(self):
@@ -111,7 +113,7 @@ class RsmPass(Pass):
         if self._ensure(n):
             self.pool.invalidate()
         keys = f.rsm_keys
-        todo = self.pool.plan(keys, f.gpu.rsm_version, s.rsm_budget, s.rsm_cache)
+        todo = self.pool.plan(keys, f.gpu.rsm_version, s.rsm_budget, s.rsm_cache, f.rsm_lights)
         f.counters["rsm_rendered"] = len(todo)
         self.pool.end_frame(todo)
         if not todo:
@@ -121,48 +123,17 @@ class RsmPass(Pass):
         self.fbo.use()
         self.ctx.enable(moderngl.DEPTH_TEST)
         self.ctx.disable(moderngl.CULL_FACE)
-        n_dir = len(f.dir_lights)
         for i in todo:
             rect = self.tile_rect(i)
             self.fbo.viewport = rect
             self.fbo.scissor = rect
             self.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-            light, face, axis, cutoff = f.rsm_tiles[i]
-            if light < n_dir:
-                L = f.dir_lights[light]
-                texel = f.light_footprints[light] / tile
-                self.prog.set(light_vp=f.rsm_matrices[i], light_kind=0, light_dir=tuple(L.direction),
-                              light_power=tuple(L.irradiance), light_position=(0.0, 0.0, 0.0), map_axis=tuple(L.direction),
-                              spot_cone=(0.0, 1.0), spot_kind=0, texel_measure=texel * texel)
-            else:
-                sp = f.spots[light - n_dir]
-                fov = float(spot_map_fov_deg(cutoff))
-                side = 2.0 * math.tan(math.radians(fov) / 2) / tile  # texel size on the plane at distance 1
-                # a hemicube face (a wide cone's, kind 3, or an area-light sample's, kind 1; face >= 0):
-                # the profile about the light's axis, over the directions whose nearest hemicube axis
-                # is this map's (each direction in one face)
-                self.prog.set(light_vp=f.rsm_matrices[i], light_kind=1, light_dir=tuple(sp.direction),
-                              light_power=tuple(sp.intensity), light_position=tuple(sp.position),
-                              map_axis=tuple(float(v) for v in axis),
-                              spot_cone=(math.cos(math.radians(sp.cutoff_deg)), math.cos(math.radians(sp.beam_deg))),
-                              spot_kind=spot_kind(sp), map_face=face, texel_measure=side * side)
-
-            def per_mesh(prog, m):
-                prog.set(albedo=m.albedo)
-                if self.cutouts:
-                    prog.set(alpha_cutoff=m.alpha_cutoff)
-                if self.normal_maps:
-                    prog.set(normal_scale=m.normal_scale)
-                    prog.textures(base_color=m.texture, normal_map=m.normal_map)
-                else:
-                    prog.textures(base_color=m.texture)
-
-            f.gpu.draw(self.prog, per_mesh)
-            if self.glass_fbo is not None:
-                self.glass_fbo.use()
-                self.glass_fbo.viewport = self.glass_fbo.scissor = rect
-                draw_glass(f, self.glass_prog, self.glass_fbo, f.rsm_matrices[i])
-                self.fbo.use()
+            light, cutoff, parts = f.rsm_tiles[i]
+            for face, axis, matrix, half in parts:
+                x, y, w, h = rect
+                if half is not None:  # a hemicube side face's upper half: half the tile's rows
+                    y, h = (y, h // 2) if half == 0 else (y + h // 2, h - h // 2)
+                self._draw_part(light, face, axis, matrix, cutoff, (x, y, w, h), half is not None)
             self.pool.mark(i, keys[i], f.gpu.rsm_version)
         self.fbo.scissor = None
         if self.glass_fbo is not None:
@@ -174,6 +145,50 @@ class RsmPass(Pass):
                 raw = self.fbo.read(viewport=rect, components=4, attachment=a, dtype="f4")
                 self.mirror[i, :, :, 4 * a:4 * a + 4] = np.frombuffer(raw, np.float32).reshape(tile, tile, 4)
             self.cdf[i] = luminance_cdf(self.mirror[i].reshape(-1, 12))
+
+    def _draw_part(self, light: int, face: int, axis, matrix, cutoff: float, rect, half: bool) -> None:
+        """Draw one map of a light into rect of the atlas: a whole tile, or (half) the upper half of
+        a hemicube's side face in half a tile (matrix Frame.upper_half's)."""
+        f = self.frame
+        n_dir = len(f.dir_lights)
+        x, y, w, h = rect
+        self.fbo.viewport = self.fbo.scissor = rect
+        if light < n_dir:
+            L = f.dir_lights[light]
+            texel = f.light_footprints[light] / w
+            self.prog.set(light_vp=matrix, light_kind=0, light_dir=tuple(L.direction),
+                          light_power=tuple(L.irradiance), light_position=(0.0, 0.0, 0.0), map_axis=tuple(L.direction),
+                          spot_cone=(0.0, 1.0), spot_kind=0, texel_measure=texel * texel)
+        else:
+            sp = f.spots[light - n_dir]
+            extent = 2.0 * math.tan(math.radians(float(spot_map_fov_deg(cutoff))) / 2)  # the map's width at distance 1
+            # a texel's width and height on the plane at distance 1 (a half map spans half the height)
+            measure = (extent / w) * (extent / (2 if half else 1) / h)
+            # a hemicube face (a wide cone's, kind 3, or an area-light sample's, kind 1; face >= 0):
+            # the profile about the light's axis, over the directions whose nearest hemicube axis
+            # is this map's (each direction in one face)
+            self.prog.set(light_vp=matrix, light_kind=1, light_dir=tuple(sp.direction),
+                          light_power=tuple(sp.intensity), light_position=tuple(sp.position),
+                          map_axis=tuple(float(v) for v in axis),
+                          spot_cone=(math.cos(math.radians(sp.cutoff_deg)), math.cos(math.radians(sp.beam_deg))),
+                          spot_kind=spot_kind(sp), map_face=face, texel_measure=measure)
+
+        def per_mesh(prog, m):
+            prog.set(albedo=m.albedo)
+            if self.cutouts:
+                prog.set(alpha_cutoff=m.alpha_cutoff)
+            if self.normal_maps:
+                prog.set(normal_scale=m.normal_scale)
+                prog.textures(base_color=m.texture, normal_map=m.normal_map)
+            else:
+                prog.textures(base_color=m.texture)
+
+        f.gpu.draw(self.prog, per_mesh)
+        if self.glass_fbo is not None:
+            self.glass_fbo.use()
+            self.glass_fbo.viewport = self.glass_fbo.scissor = rect
+            draw_glass(f, self.glass_prog, self.glass_fbo, matrix)
+            self.fbo.use()
 
     def buffers(self) -> dict:
         """RSM flux and normal atlases as pictures for --buffers."""

@@ -216,12 +216,13 @@ class ShadowPass(Pass):
         f.counters["shadow_rendered"] = 0
         budget = s.rsm_budget
         spot_rendered = []
-        for atlas, keys, mats in ((self.dir, f.shadow_keys, f.shadow_matrices),
-                                  (self.spot, f.spot_shadow_keys, f.spot_shadow_matrices)):
+        for atlas, keys, mats, groups in ((self.dir, f.shadow_keys, f.shadow_matrices, None),
+                                          (self.spot, f.spot_shadow_keys, f.spot_shadow_matrices, f.spot_shadow_lights)):
             atlas.ensure(len(keys), s.shadow_size, f.tex)
-            # one budget for both atlases: what the directional maps used is gone for the spots'
-            todo = atlas.pool.plan(keys, f.gpu.shadow_version, budget, s.rsm_cache)
-            budget = max(budget - sum(1 for i in todo if atlas.pool.slots[i].frame >= 0), 0)
+            # one budget of lights for both atlases: what the directional maps used is gone for the
+            # spots'; a spot's maps (an area-light sample's 5) render in one frame
+            todo = atlas.pool.plan(keys, f.gpu.shadow_version, budget, s.rsm_cache, groups)
+            budget = max(budget - atlas.pool.spent, 0)
             f.counters["shadow_rendered"] += len(todo)
             for i in todo:
                 atlas.pool.mark(i, keys[i], f.gpu.shadow_version, mats[i])
