@@ -766,8 +766,13 @@ def hemicube_axes(normal) -> list[np.ndarray]:
     """The 5 axes of the hemicube about a unit normal: the normal, then +-t and +-b (a tangent
     frame). A direction in front of the emitter lies in the face whose axis is nearest it."""
     n = np.asarray(normal, np.float64)
+    # the helper axis chosen as the shaders' hemicube_face chooses it, on the direction they get
+    # (float32, as given): in float64, an x of 0.9 - 1e-9 took +X where the shaders take +Y (it
+    # rounds to 0.9f), another tangent frame: a wide cone's RSM faces kept 34-56% of its flux (its
+    # shadow's lookup, direct.frag spot_map, picks a map by the same hemicube_face)
+    x = abs(np.float32(n[0]))
     n = n / np.linalg.norm(n)
-    a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    a = np.array([1.0, 0.0, 0.0]) if x < np.float32(0.9) else np.array([0.0, 1.0, 0.0])
     t = np.cross(n, a)
     t /= np.linalg.norm(t)
     b = np.cross(n, t)

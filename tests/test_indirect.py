@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from app.camera import View
+from app.lights import wide_cone
 from app.passes.vpl import select_vpls, transfer
 from app.scene import DirectionalLight, load_scene
 from app.shaders import ShaderLibrary
@@ -751,6 +752,30 @@ def test_a_wide_spots_rsm_flux_is_its_cones_also_in_small_maps(tmp_path, render,
     assert rsm.n_lights == 3
     got = rsm.mirror[:3].reshape(-1, 12)[:, 0:3].sum(axis=0)
     assert np.allclose(got, rho * _cone_power(inten, cutoff, beam), rtol=0.003), (got, rho * _cone_power(inten, cutoff, beam))
+
+
+@pytest.mark.parametrize("x", [0.9 - 1e-9, -(0.9 - 1e-9)])
+def test_a_wide_spots_hemicube_frame_is_the_shaders_where_its_x_rounds_to_0_9(tmp_path, render, x):
+    """The hemicube's tangent frame takes +X as its helper axis where the axis's |x| < 0.9, +Y
+    else, in Python (lights.hemicube_axes: the faces' maps) and in the shaders (hemicube_face: which
+    face a direction is in, for the RSM's faces and the shadow lookup). An x of 0.9 - 1e-9 is under
+    0.9 in float64 but 0.9f on the GPU: two frames, and the RSM faces kept 33.8% (x > 0) and 56.1%
+    (x < 0) of the cone's flux (the shadow lookup, direct.frag spot_map, picks its map by the same
+    hemicube_face). Decided on the float32 direction in both, the flux is rho x its power to 0.3%."""
+    rho, inten, cutoff, beam = 0.5, 4.0, 89.0, 80.0
+    path = in_sphere(tmp_path, rho, f"""[[spot]]
+    position = [0.0, 0.0, 0.0]
+    direction = [{x!r}, {0.6 * math.sqrt(1.0 - x * x)!r}, {0.8 * math.sqrt(1.0 - x * x)!r}]
+    intensity = [{inten}, {inten}, {inten}]
+    cutoff_deg = {cutoff}
+    beam_deg = {beam}""")
+    f = render(path, width=16, height=16, rsm_size=32, vpls=16)
+    rsm = f.passes["rsm"]
+    (sp,) = f.spots
+    assert wide_cone(sp) and abs(sp.direction[0]) < 0.9 and abs(np.float32(sp.direction[0])) == np.float32(0.9)
+    got = rsm.mirror[:rsm.n_lights].reshape(-1, 12)[:, 0:3].sum(axis=0)
+    want = rho * _cone_power(inten, cutoff, beam)
+    assert np.allclose(got, want, rtol=0.003), got / want
 
 
 def test_many_wide_spots_keep_their_hemicubes_from_frame_to_frame(ctx, monkeypatch):
