@@ -1097,3 +1097,36 @@ def test_the_pools_budget_counts_an_area_light_samples_maps_as_one_light(tmp_pat
     assert rendered == [(3, 5)] * 4 and f.stale_maps == 0, rendered
     f.render()
     assert (f.counters["rsm_rendered"], f.counters["shadow_rendered"]) == (0, 0)
+
+
+def test_the_shadow_pools_budget_goes_to_the_oldest_lights_across_both_atlases(tmp_path, render):
+    """One budget of lights for the directional and the spot shadow atlases, oldest first across
+    both: with the directional lights' maps stale every frame (here the geometry's version each
+    frame; a sky's dome lights under a moving sun alike) they took the budget first, every frame,
+    and the area-light samples' shadow maps were never re-rendered (while their RSMs, one pool
+    for all lights, were). Now the sun and the 2 samples take turns at budget 1, each light's
+    shadow maps in the frame of its RSM."""
+    path = write_scene(tmp_path, f"""name = "sun and emitter"
+[camera]
+position = [0.0, 0.6, 5.0]
+target = [0.0, 0.3, 0.0]
+{FLOOR}
+{EMITTER}
+[sun]
+direction = [0.3, 1.0, 0.2]
+irradiance = [1.0, 1.0, 1.0]
+""")
+    f = render(path, width=32, height=24, rsm_size=16, shadow_size=256, vpls=16, area_lights=2, rsm_budget=1)
+    assert len(f.dir_lights) == 1 and len(f.shadow_spots) == 2
+    shadow, rsm = f.passes["shadow"], f.passes["rsm"]
+    n_dir = len(f.dir_lights)
+    turns = []
+    for _ in range(6):
+        f.gpu.version += 1
+        f.render()
+        dirs = {i for i in shadow.dir.pool.rendered_last}
+        spots = {f.spot_shadow_lights[i] for i in shadow.spot.pool.rendered_last}
+        lit = {f.rsm_lights[i] for i in rsm.pool.rendered_last}
+        turns.append((dirs, spots))
+        assert lit == dirs | {n_dir + j for j in spots}, (lit, dirs, spots)
+    assert turns == [({0}, set()), (set(), {0}), (set(), {1})] * 2, turns

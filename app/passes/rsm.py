@@ -1,8 +1,9 @@
 """Reflective shadow maps (flux, normal, position) of every light, kept in the buffer pool.
 
 Slots are tiles of one atlas per attribute (moderngl has no depth texture arrays). A tile is
-re-rendered only when its light or the geometry changed, at most `rsm_budget` per frame (oldest
-first; never-rendered slots always render); with `rsm_cache` off every tile renders every frame.
+re-rendered only when its light or the geometry changed, the tiles of at most `rsm_budget` lights
+per frame, a light's together (oldest first; never-rendered slots always render); with `rsm_cache`
+off every tile renders every frame.
 After rendering, the changed tiles are copied to a CPU mirror that the VPL selection samples.
 Glass is no VPL: it tints the flux of the surfaces behind it (multiplied into rsm_flux).
 A light has one tile (Frame.rsm_tiles), a spot whose cone is over 84 degrees and an area light's

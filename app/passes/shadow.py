@@ -19,7 +19,7 @@ import math
 import moderngl
 import numpy as np
 
-from ..pool import SlotPool
+from ..pool import SlotPool, shared_budgets
 from .base import Pass, draw_glass, raw_depth_sampler, release_gl
 
 
@@ -214,15 +214,17 @@ class ShadowPass(Pass):
         f = self.frame
         s = f.settings
         f.counters["shadow_rendered"] = 0
-        budget = s.rsm_budget
         spot_rendered = []
-        for atlas, keys, mats, groups in ((self.dir, f.shadow_keys, f.shadow_matrices, None),
-                                          (self.spot, f.spot_shadow_keys, f.spot_shadow_matrices, f.spot_shadow_lights)):
+        atlases = ((self.dir, f.shadow_keys, f.shadow_matrices, None),
+                   (self.spot, f.spot_shadow_keys, f.spot_shadow_matrices, f.spot_shadow_lights))
+        for atlas, keys, _, _ in atlases:
             atlas.ensure(len(keys), s.shadow_size, f.tex)
-            # one budget of lights for both atlases: what the directional maps used is gone for the
-            # spots'; a spot's maps (an area-light sample's 5) render in one frame
+        # one budget of lights for both atlases, the oldest first across them (pool.shared_budgets);
+        # a spot's maps (an area-light sample's 5) render in one frame
+        shares = shared_budgets([atlas.pool.dirty_ages(keys, f.gpu.shadow_version, groups)
+                                 for atlas, keys, _, groups in atlases], s.rsm_budget, s.rsm_cache)
+        for (atlas, keys, mats, groups), budget in zip(atlases, shares):
             todo = atlas.pool.plan(keys, f.gpu.shadow_version, budget, s.rsm_cache, groups)
-            budget = max(budget - atlas.pool.spent, 0)
             f.counters["shadow_rendered"] += len(todo)
             for i in todo:
                 atlas.pool.mark(i, keys[i], f.gpu.shadow_version, mats[i])
