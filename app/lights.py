@@ -741,7 +741,8 @@ HEMICUBE_RSM_CUTOFF_DEG = 44.0
 
 
 def hemicube_maps(spot) -> bool:
-    """Do the spot's shadow and its RSM take a hemicube of 5 maps? An area light's sample does
+    """Do the spot's shadow and its RSM take a hemicube (5 shadow maps; 3 RSM tiles, the side
+    faces' upper halves two to a tile, Frame.rsm_tiles)? An area light's sample does
     (its Lambertian profile reaches 90 degrees), and so does a cone wider than one map holds
     (cutoff over 84 degrees): one 170-degree map left its rim from 85 degrees out unshadowed, lit
     through walls, and gave it no VPLs."""
@@ -757,7 +758,7 @@ def spot_kind(spot) -> int:
 
 def wide_cone(spot) -> bool:
     """Is the spot a cone wider than one perspective map holds (cutoff over 84 degrees: 2 cutoff +
-    2 > SPOT_MAP_MAX_FOV_DEG)? Its shadow and its RSM take a hemicube of 5 maps."""
+    2 > SPOT_MAP_MAX_FOV_DEG)? Its shadow and its RSM take a hemicube (hemicube_maps)."""
     return not spot.cosine and not spot.face and 2 * spot.cutoff_deg + 2.0 > SPOT_MAP_MAX_FOV_DEG
 
 
@@ -765,8 +766,13 @@ def hemicube_axes(normal) -> list[np.ndarray]:
     """The 5 axes of the hemicube about a unit normal: the normal, then +-t and +-b (a tangent
     frame). A direction in front of the emitter lies in the face whose axis is nearest it."""
     n = np.asarray(normal, np.float64)
+    # the helper axis chosen as the shaders' hemicube_face chooses it, on the direction they get
+    # (float32, as given): in float64, an x of 0.9 - 1e-9 took +X where the shaders take +Y (it
+    # rounds to 0.9f), another tangent frame: a wide cone's RSM faces kept 34-56% of its flux (its
+    # shadow's lookup, direct.frag spot_map, picks a map by the same hemicube_face)
+    x = abs(np.float32(n[0]))
     n = n / np.linalg.norm(n)
-    a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    a = np.array([1.0, 0.0, 0.0]) if x < np.float32(0.9) else np.array([0.0, 1.0, 0.0])
     t = np.cross(n, a)
     t /= np.linalg.norm(t)
     b = np.cross(n, t)

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from app.camera import View
+from app.lights import wide_cone
 from app.passes.vpl import select_vpls, transfer
 from app.scene import DirectionalLight, load_scene
 from app.shaders import ShaderLibrary
@@ -629,11 +630,12 @@ def _spot_in_sphere(tmp_path, rho, inten, cutoff, beam):
     beam_deg = {beam}""")
 
 
-@pytest.mark.parametrize("cutoff, beam, tiles", [(40.0, 30.0, 1), (84.0, 75.0, 1), (89.0, 80.0, 5), (89.9, 60.0, 5)])
+@pytest.mark.parametrize("cutoff, beam, tiles", [(40.0, 30.0, 1), (84.0, 75.0, 1), (89.0, 80.0, 3), (89.9, 60.0, 3)])
 def test_spot_rsm_carries_its_whole_cone_also_past_84_degrees(tmp_path, render, cutoff, beam, tiles):
     """A spot at the centre of a sphere (every direction of its cone meets it): its RSM's flux,
     and its VPLs', is rho x its power into the cone, for a cone too wide for one map too (over 84
-    degrees: the 5 tiles of a hemicube, each face's texels the directions nearest its axis). One
+    degrees: the 3 tiles of a hemicube, its top face and its side faces' upper halves, each face's
+    texels the directions nearest its axis). One
     170-degree map gave such a cone's rim from 85 degrees out no VPLs: up to ~8.6% of its power
     (89.9 degrees, uniform) was missing from the bounce light."""
     rho, inten = 0.5, 4.0
@@ -661,7 +663,7 @@ def test_a_spot_whose_cutoff_crosses_84_degrees_plans_its_rsm_tiles_again(tmp_pa
     beam_deg = 50.0
     """)
     f = render(path, frames=2, width=48, height=36, vpls=64, rsm_budget=1)
-    for cutoff, tiles in ((88.0, 5), (60.0, 1)):
+    for cutoff, tiles in ((88.0, 3), (60.0, 1)):
         f.scene.spots[0] = dataclasses.replace(f.scene.spots[0], cutoff_deg=cutoff)
         f.render()
         assert f.counters["rsm_rendered"] == tiles and f.passes["rsm"].n_lights == tiles
@@ -747,9 +749,33 @@ def test_a_wide_spots_rsm_flux_is_its_cones_also_in_small_maps(tmp_path, render,
     path = _spot_in_sphere(tmp_path, rho, inten, cutoff, beam)
     f = render(path, width=16, height=16, rsm_size=rsm_size, vpls=16)
     rsm = f.passes["rsm"]
-    assert rsm.n_lights == 5
-    got = rsm.mirror[:5].reshape(-1, 12)[:, 0:3].sum(axis=0)
+    assert rsm.n_lights == 3
+    got = rsm.mirror[:3].reshape(-1, 12)[:, 0:3].sum(axis=0)
     assert np.allclose(got, rho * _cone_power(inten, cutoff, beam), rtol=0.003), (got, rho * _cone_power(inten, cutoff, beam))
+
+
+@pytest.mark.parametrize("x", [0.9 - 1e-9, -(0.9 - 1e-9)])
+def test_a_wide_spots_hemicube_frame_is_the_shaders_where_its_x_rounds_to_0_9(tmp_path, render, x):
+    """The hemicube's tangent frame takes +X as its helper axis where the axis's |x| < 0.9, +Y
+    else, in Python (lights.hemicube_axes: the faces' maps) and in the shaders (hemicube_face: which
+    face a direction is in, for the RSM's faces and the shadow lookup). An x of 0.9 - 1e-9 is under
+    0.9 in float64 but 0.9f on the GPU: two frames, and the RSM faces kept 33.8% (x > 0) and 56.1%
+    (x < 0) of the cone's flux (the shadow lookup, direct.frag spot_map, picks its map by the same
+    hemicube_face). Decided on the float32 direction in both, the flux is rho x its power to 0.3%."""
+    rho, inten, cutoff, beam = 0.5, 4.0, 89.0, 80.0
+    path = in_sphere(tmp_path, rho, f"""[[spot]]
+    position = [0.0, 0.0, 0.0]
+    direction = [{x!r}, {0.6 * math.sqrt(1.0 - x * x)!r}, {0.8 * math.sqrt(1.0 - x * x)!r}]
+    intensity = [{inten}, {inten}, {inten}]
+    cutoff_deg = {cutoff}
+    beam_deg = {beam}""")
+    f = render(path, width=16, height=16, rsm_size=32, vpls=16)
+    rsm = f.passes["rsm"]
+    (sp,) = f.spots
+    assert wide_cone(sp) and abs(sp.direction[0]) < 0.9 and abs(np.float32(sp.direction[0])) == np.float32(0.9)
+    got = rsm.mirror[:rsm.n_lights].reshape(-1, 12)[:, 0:3].sum(axis=0)
+    want = rho * _cone_power(inten, cutoff, beam)
+    assert np.allclose(got, want, rtol=0.003), got / want
 
 
 def test_many_wide_spots_keep_their_hemicubes_from_frame_to_frame(ctx, monkeypatch):
