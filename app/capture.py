@@ -43,6 +43,33 @@ def buffer_images(frame: Frame) -> dict[str, np.ndarray]:
     return out
 
 
+# Every file stem buffer_images may write into --buffers DIR (a scene without glass, emitters or
+# spots' shadow maps, or a run without indirect light or block shading, writes fewer): known
+# before the scene loads, so that a clash of one of them with another output or a scene's file is
+# refused before the work, not after the frame rendered (Outputs' own check stays behind it).
+BUFFER_NAMES = ("gbuffer_normal", "gbuffer_albedo", "gbuffer_depth", "gbuffer_emission", "view_glass",
+                "shadow_atlas", "shadow_glass", "spot_atlas", "spot_glass", "direct_irradiance",
+                "rsm_flux", "rsm_normal", "vpls", "light_tiles", "edge_weight", "tile_map",
+                "indirect_block", "indirect_pixel", "indirect_irradiance", "obscurance_raw",
+                "obscurance_blurred", "radiance")
+
+
+def check_buffers(buffers: str, named) -> list[tuple[Path, str]]:
+    """UserError before any work unless --buffers DIR can hold its files (BUFFER_NAMES as PNGs:
+    none an existing directory, each writable) and no output of `named` ((path, flag) pairs) is
+    DIR or one of the directories above it. Returns the files as check_distinct's pairs."""
+    outputs.check_dir(buffers, "--buffers")
+    files = [(Path(buffers) / f"{n}.png", "--buffers") for n in BUFFER_NAMES]
+    if Path(buffers).is_dir():
+        for f, flag in files:
+            outputs.check_file(f, flag)
+    where = Path(os.path.realpath(buffers))
+    for p, flag in named:
+        if p is not None and Path(os.path.realpath(p)) in (where, *where.parents):
+            raise UserError(f"{flag} {p}: a file where --buffers {buffers} needs a directory")
+    return files
+
+
 def aov_layers(frame: Frame) -> dict[str, np.ndarray]:
     """The frame's linear buffers as EXR layers (`capture --aovs F.exr`), what the composite
     combines: radiance = (albedo / pi (direct + obscurance occlusion indirect) + emission) glass.
@@ -210,9 +237,8 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
             check_frame_path(p, flag)
             outputs.check_file(p, flag)
     inputs = outputs.scene_inputs(scene_name)
-    outputs.check_distinct(named, inputs=inputs)
-    if buffers:
-        outputs.check_dir(buffers, "--buffers")
+    # (the buffers first: an output over one of them is named as the one that would overwrite it)
+    outputs.check_distinct([*(check_buffers(buffers, named) if buffers else ()), *named], inputs=inputs)
     check_spot_maps(scene_name, settings)  # (before the meshes load and the GL context starts)
     t0 = time.perf_counter()
     scene = with_camera(load_scene(scene_name), camera or {})

@@ -22,6 +22,13 @@ def terminated(signum, frame):
     raise SystemExit(128 + signum)
 
 
+def _ours() -> dict:
+    """The signals whose handler is the one app.cli ends a command by (Python's default for
+    SIGINT, `terminated`), with that handler."""
+    ours = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: terminated, signal.SIGHUP: terminated}
+    return {sig: h for sig, h in ours.items() if signal.getsignal(sig) is h}
+
+
 @contextlib.contextmanager
 def held():
     """SIGINT inside the block is held until the block ends, then raised as KeyboardInterrupt
@@ -34,8 +41,7 @@ def held():
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    ours = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: terminated, signal.SIGHUP: terminated}
-    handlers = {sig: h for sig, h in ours.items() if signal.getsignal(sig) is h}
+    handlers = _ours()
     came = []
 
     def hold(signum, frame):
@@ -52,3 +58,27 @@ def held():
             signal.signal(sig, h)
         if came:
             handlers[came[-1]](came[-1], None)
+
+
+@contextlib.contextmanager
+def deferred(raise_after: bool):
+    """SIGINT, SIGTERM and SIGHUP inside the block (a run's clean-up: its temporary files removed)
+    wait till it ends: a second Ctrl-C or SIGTERM while the first one's clean-up ran stopped it
+    part way, and the files it had not reached stayed. raise_after: the first that came is then
+    raised (as `held` does); else it is dropped (the clean-up of a command that ends already, by
+    a signal or an error: that one is reported). Off the main thread, or where the program has a
+    handler of its own, a signal is left as it is."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    handlers = _ours()
+    came = []
+    for sig in handlers:
+        signal.signal(sig, lambda signum, frame: came.append(signum))
+    try:
+        yield
+    finally:
+        for sig, h in handlers.items():
+            signal.signal(sig, h)
+    if came and raise_after:
+        handlers[came[0]](came[0], None)

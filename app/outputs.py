@@ -13,6 +13,7 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
+from . import interrupts
 from .errors import UserError
 
 
@@ -20,21 +21,24 @@ def _name(path, flag: str | None) -> str:
     return f"{flag} {path}" if flag else str(path)
 
 
-def _probe(parent: Path, name: str) -> None:
+def _probe(parent: Path, name: str, target: Path | None = None) -> None:
     """UserError unless a file can be created in the directory `parent` (tried: permissions,
-    read-only file systems and /proc all say no only when one is made)."""
+    read-only file systems and /proc all say no only when one is made); with `target`, one named
+    as its temporary file will be (Outputs.temp), so that a name too long for it fails here."""
+    marks = dict(prefix=f".{_short(target)}.", suffix=target.suffix[:16]) if target is not None else \
+        dict(prefix=".radiance-probe.")
     try:
-        fd, tmp = tempfile.mkstemp(prefix=".radiance-probe.", dir=parent)
+        fd, tmp = tempfile.mkstemp(dir=parent, **marks)
     except OSError as exc:
         raise UserError(f"{name}: cannot write in {parent} ({exc.strerror or exc})") from None
     os.close(fd)
     os.unlink(tmp)
 
 
-def _writable_parent(path: Path, name: str) -> None:
+def _writable_parent(path: Path, name: str, target: Path | None = None) -> None:
     parent = path.parent
     if parent.is_dir():
-        _probe(parent, name)
+        _probe(parent, name, target)
     elif parent.exists():
         raise UserError(f"{name}: {parent} is not a directory")
     else:
@@ -112,11 +116,34 @@ def _check_file(p: Path, name: str) -> None:
         if not os.access(p, os.W_OK):
             raise UserError(f"{name}: cannot write (Permission denied)")
         return
-    _writable_parent(p, name)
+    real = _through_links(p, name)
+    _writable_parent(real, name, real)
+
+
+def _through_links(path: Path, name: str) -> Path:
+    """The file that `path` names through its symbolic links, `path` itself where it is none: the
+    new content goes there, the link stays a link (as a shell's `>` and most tools do; renamed
+    onto the link's own name, the file replaced the link). A dangling link names the file it
+    would be, made in that directory (GNU cp refuses it; `>` and open() make it); UserError
+    where that directory does not exist, or for a loop of links."""
+    if not os.path.islink(path):
+        return path
+    try:
+        os.stat(path)
+    except FileNotFoundError:
+        real = Path(os.path.realpath(path))
+        if not real.parent.is_dir():
+            raise UserError(f"{name}: a symbolic link to {os.readlink(path)}, whose directory "
+                            f"{real.parent} does not exist") from None
+        return real
+    except OSError as exc:  # (ELOOP: a loop of links)
+        raise UserError(f"{name}: cannot write ({exc.strerror or exc})") from None
+    return Path(os.path.realpath(path))
 
 
 def _same_file(path) -> str:
-    return os.path.normcase(str(Path(path).resolve()))
+    # (realpath: Path.resolve raised RuntimeError, a traceback, on a loop of links)
+    return os.path.normcase(os.path.realpath(path))
 
 
 def check_distinct(named, inputs=()) -> None:
@@ -180,8 +207,17 @@ def _check_dir(p: Path, name: str) -> None:
     _writable_parent(p, name)
 
 
-def _open_mode(path) -> None:
-    """The mode a plain open() would give (mkstemp makes files 0600), the umask applied."""
+def _open_mode(path, target: Path) -> None:
+    """The mode of the file `target` is now (as writing into it, or cp, keeps it: a file made
+    0600 or group-writable on purpose became 0644), else the one a plain open() would give
+    (mkstemp makes files 0600), the umask applied."""
+    try:
+        st = os.stat(target)
+    except OSError:
+        st = None
+    if st is not None and stat.S_ISREG(st.st_mode):
+        os.chmod(path, stat.S_IMODE(st.st_mode))
+        return
     umask = os.umask(0)
     os.umask(umask)
     os.chmod(path, 0o666 & ~umask)
@@ -240,10 +276,12 @@ class Outputs:
     def temp(self, target, flag: str | None = None) -> Path:
         """A new empty temporary file beside `target` (with its suffix), renamed onto it on commit."""
         target, name = Path(target), _name(target, flag)
+        stream = _stream(target)  # (its temporary file in the system's: /dev may not be writable)
+        if not stream:
+            target = _through_links(target, name)  # (renamed onto the file a link names, not the link)
         parent = target.parent if str(target.parent) else Path(".")
         if not parent.is_dir():
             raise UserError(f"{name}: directory {parent} does not exist")
-        stream = _stream(target)  # (its temporary file in the system's: /dev may not be writable)
         try:
             fd, tmp = tempfile.mkstemp(prefix=f".{_short(target)}.", suffix=target.suffix[:16],
                                        dir=None if stream else parent)
@@ -306,30 +344,37 @@ class Outputs:
                     old = _keep(target)
                     if old is not None:
                         kept[target] = old
-                    _open_mode(tmp)
+                    _open_mode(tmp, target)
                     os.replace(tmp, target)
                 done.append(target)
         except BaseException:
-            left = []
-            moved = [t for t, (_, m) in kept.items() if m and t not in done]  # the one that failed
-            for target in [*reversed(done), *moved]:
-                try:
-                    if target in kept:
-                        os.replace(kept[target][0], target)
-                        del kept[target]
-                    else:
-                        target.unlink(missing_ok=True)
-                except OSError:  # (the earlier file, if kept, stays beside it: named too)
-                    left += [target, *([kept.pop(target)[0]] if target in kept else [])]
-            _TEMPS.difference_update(tmp for tmp, _, _ in self._pending[:len(done)])
-            self._pending = self._pending[len(done):]
-            self._unlink([old for old, _ in kept.values()], left)
-            self.discard(left)
+            with interrupts.deferred(raise_after=False):  # (a second signal does not stop the roll-back)
+                self._roll_back(done, kept)
             raise
-        self._unlink([old for old, _ in kept.values()], [])
-        _TEMPS.difference_update(tmp for tmp, _, _ in self._pending)
-        self._pending, self._made = [], []
-        self.discard()  # (the streams' temporary files)
+        with interrupts.deferred(raise_after=True):  # (landed: the earlier files kept beside them go first)
+            self._unlink([old for old, _ in kept.values()], [])
+            _TEMPS.difference_update(tmp for tmp, _, _ in self._pending)
+            self._pending, self._made = [], []
+            self.discard()  # (the streams' temporary files)
+
+    def _roll_back(self, done: list[Path], kept: dict) -> None:
+        """commit's undoing: `done` (the targets renamed) removed or given back their earlier files
+        (`kept`), the remaining temporaries removed."""
+        left = []
+        moved = [t for t, (_, m) in kept.items() if m and t not in done]  # the one that failed
+        for target in [*reversed(done), *moved]:
+            try:
+                if target in kept:
+                    os.replace(kept[target][0], target)
+                    del kept[target]
+                else:
+                    target.unlink(missing_ok=True)
+            except OSError:  # (the earlier file, if kept, stays beside it: named too)
+                left += [target, *([kept.pop(target)[0]] if target in kept else [])]
+        _TEMPS.difference_update(tmp for tmp, _, _ in self._pending[:len(done)])
+        self._pending = self._pending[len(done):]
+        self._unlink([old for old, _ in kept.values()], left)
+        self.discard(left)
 
     @staticmethod
     def _unlink(paths, left: list) -> None:
@@ -344,15 +389,18 @@ class Outputs:
         removed (a directory made read-only meanwhile keeps them: a warning names them; the
         error that ended the run is the one reported); `left`: more such files to name."""
         left = [] if left is None else left
-        self._unlink([tmp for tmp, _, _ in self._pending + self._streams], left)
-        _TEMPS.difference_update(tmp for tmp, _, _ in self._pending + self._streams)
-        self._streams = []
-        for d in reversed(self._made):
-            try:
-                d.rmdir()
-            except OSError:
-                pass
-        self._pending, self._made = [], []
+        # (run as a command ends, by a signal or an error, a second signal waits till the files
+        # are gone; after a commit, for the streams' temporaries, it comes after them)
+        with interrupts.deferred(raise_after=sys.exc_info()[0] is None):
+            self._unlink([tmp for tmp, _, _ in self._pending + self._streams], left)
+            _TEMPS.difference_update(tmp for tmp, _, _ in self._pending + self._streams)
+            self._streams = []
+            for d in reversed(self._made):
+                try:
+                    d.rmdir()
+                except OSError:
+                    pass
+            self._pending, self._made = [], []
         if left:
             import warnings
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 import errno
 import json
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -213,26 +214,109 @@ def test_an_output_over_one_of_the_scenes_files_is_refused(tmp_path, capsys, mon
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
 
 
-def test_an_output_over_a_buffer_file_is_refused(tmp_path, capsys, session_ctx):
+@pytest.fixture
+def no_work(monkeypatch):
+    """A capture that loads its scene or starts its GL context fails the test: what it refuses,
+    it refuses before the work."""
+    import app.capture
+
+    def work(*a, **kw):
+        raise AssertionError("the scene loaded or the GL context started before the refusal")
+
+    for name in ("load_scene", "create_context"):
+        monkeypatch.setattr(app.capture, name, work)
+
+
+def test_an_output_over_a_buffer_file_is_refused(tmp_path, capsys, no_work):
     """--out DIR/radiance.png beside --buffers DIR, which writes its own radiance.png: refused in
-    one line, nothing written."""
+    one line, nothing written, before the scene loads (it was found as the buffers were written,
+    after the render)."""
     refused(capsys, _capture("--out", str(tmp_path / "radiance.png"), "--buffers", str(tmp_path)),
             "--out", "the same file as --buffers")
     assert list(tmp_path.iterdir()) == []
 
 
-def test_a_buffer_file_over_one_of_the_scenes_files_is_refused(tmp_path, capsys, session_ctx, monkeypatch):
+def test_a_buffer_file_over_one_of_the_scenes_files_is_refused(tmp_path, capsys, no_work, monkeypatch):
     """--buffers DIR beside a scene whose texture is DIR/radiance.png: the buffer of that name
-    was written over the texture (exit 0). Refused in one line, nothing written."""
+    was written over the texture (exit 0); then refused after the render. Refused in one line
+    before the scene loads, nothing written."""
     monkeypatch.chdir(tmp_path)
     images.write_png("radiance.png", np.full((4, 4, 3), 200, np.uint8))
     Path("s.toml").write_text('name = "s"\n[[mesh]]\nprimitive = "plane"\nsize = [2.0, 2.0]\n'
                               'texture = "radiance.png"\n')
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
-    with pytest.warns(UserWarning, match="nothing lights"):
-        refused(capsys, ["capture", "s.toml", "--out", "o.png", "--buffers", ".", *SIZE],
-                "--buffers radiance.png", "the same file as the scene's file")
+    refused(capsys, ["capture", "s.toml", "--out", "o.png", "--buffers", ".", *SIZE],
+            "--buffers radiance.png", "the same file as the scene's file")
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+def _long_dir(tmp_path) -> str:
+    """A directory under tmp_path, relative, whose absolute path (what mkstemp opens) is 4060
+    bytes: room for its buffers' names and for check_dir's probe file in it (4085, under Linux's
+    4096), not for the longer buffers' temporary files (.gbuffer_emission.png.XXXXXXXX.png: 4096)."""
+    n = 4060 - len(os.fsencode(tmp_path)) - 1
+    parts = [("d" * 200)] * (n // 201)
+    return "/".join(parts + ["e" * (n - 201 * len(parts))])
+
+
+@pytest.mark.parametrize("args, needles", [
+    (["--out", "o.png", "--false-colour", "b/edge_weight.png", "--buffers", "b"],
+     ["--false-colour b/edge_weight.png", "the same file as --buffers b/edge_weight.png"]),
+    (["--out", "o.png", "--buffers", "D"], ["--buffers D/radiance.png", "is a directory"]),
+    (["--out", "o.png", "--buffers", "L"], ["--buffers L/vpls.png", "is a directory"]),
+    (["--out", "o.png", "--hdr", "new.exr", "--buffers", "new.exr/sub"],
+     ["--hdr new.exr", "a file where --buffers new.exr/sub needs a directory"]),
+    (["--out", "o.png", "--buffers", "LONG"], ["--buffers", ".png: cannot write in", "File name too long"]),
+])
+def test_buffer_clashes_are_refused_before_the_work(tmp_path, capsys, monkeypatch, no_work, args, needles):
+    """What --buffers DIR would fail on (one of its files over another output, or an existing
+    directory in a buffer's place, here D/radiance.png and a link L/vpls.png to one; an output
+    where DIR needs a directory; a DIR whose path leaves no room for a buffer's temporary file
+    beside it, where the check's own probe file fitted) was found only as the buffers were written, after the scene
+    loaded and rendered: now before either, one line, exit 2, nothing written."""
+    monkeypatch.chdir(tmp_path)
+    long = _long_dir(tmp_path)
+    os.makedirs(long)
+    args = [long if a == "LONG" else a for a in args]
+    (tmp_path / "D" / "radiance.png").mkdir(parents=True)
+    (tmp_path / "L").mkdir()
+    (tmp_path / "b").mkdir()
+    (tmp_path / "L" / "vpls.png").symlink_to(tmp_path / "D" / "radiance.png")
+    def tree():  # (relative: LONG's absolute path is over the limit)
+        return sorted(os.path.join(d, n) for d, dirs, files in os.walk(".") for n in dirs + files)
+
+    before = tree()
+    try:
+        refused(capsys, _capture(*args), *needles)
+        assert tree() == before
+    finally:
+        shutil.rmtree(long.split("/")[0])  # (by file descriptors, as pytest's clean-up does not)
+
+
+def test_buffer_names_cover_what_the_passes_write(ctx, tmp_path):
+    """BUFFER_NAMES, which the early clash check takes for --buffers DIR's files, holds every
+    buffer a frame writes: glass, emitters and spots' shadow maps, block and pixel shading."""
+    from app.capture import BUFFER_NAMES, buffer_images
+    from app.frame import Frame
+    from app.scene import load_scene
+
+    scene = tmp_path / "s.toml"
+    scene.write_text('name = "s"\n[camera]\nposition = [0, 1.5, 3]\ntarget = [0, 0, 0]\n'
+                     '[[mesh]]\nprimitive = "plane"\nsize = [4, 4]\n'
+                     '[[mesh]]\nprimitive = "box"\nsize = [0.5, 0.5, 0.5]\ntransmittance = [0.2, 0.5, 0.9]\n'
+                     'translate = [0, 0.5, 0]\n[[mesh]]\nprimitive = "sphere"\nradius = 0.2\n'
+                     'emission = [5, 5, 5]\ntranslate = [1, 0.3, 0]\n'
+                     '[sun]\ndirection = [0.3, 1, 0.2]\nirradiance = [3, 3, 3]\n[sky]\nradiance = [0.1, 0.1, 0.1]\n'
+                     '[[spot]]\nposition = [0, 2, 0]\ndirection = [0, -1, 0]\nintensity = [5, 5, 5]\nshadows = true\n')
+    seen = set()
+    for shading in ("block", "pixel"):
+        frame = Frame(ctx, load_scene(str(scene)), Settings(width=64, height=48, shading=shading, area_lights=4))
+        try:
+            frame.render()
+            seen |= set(buffer_images(frame))
+        finally:
+            frame.release()
+    assert seen <= set(BUFFER_NAMES), seen - set(BUFFER_NAMES)
 
 
 def test_real_process_writing_into_a_directory_has_no_traceback(tmp_path):
@@ -843,3 +927,60 @@ def test_a_long_file_name_is_written_and_one_too_long_refused(tmp_path, capsys, 
     refused(capsys, ["info", "cornell", "--json", "n" * 300 + ".json"], "cannot write (File name too long)")
     refused(capsys, _capture("--out", "o.png", "--buffers", "d" * 300), "--buffers", "File name too long")
     assert os.listdir(".") == [name]
+
+
+def test_an_output_through_a_symbolic_link_writes_the_file_it_names(tmp_path, capsys, session_ctx, monkeypatch):
+    """--out link.png, a link to real/target.png: the temporary file was renamed onto the link's
+    own name, the link replaced by a regular file and real/target.png left as it was. Now the
+    target gets the picture (its temporary file beside it) and the link stays; a run that fails
+    leaves the target's earlier content and the link as they were."""
+    from PIL import Image
+
+    monkeypatch.chdir(tmp_path)
+    Path("real").mkdir()
+    Path("real/target.png").write_bytes(b"an earlier run's picture")
+    os.symlink("real/target.png", "link.png")
+    os.symlink("real/new.npy", "dangling.npy")  # (its directory there: made, as `>` and open() do)
+    assert main(_capture("--out", "link.png", "--hdr", "dangling.npy")) == 0
+    assert os.readlink("link.png") == "real/target.png" and os.readlink("dangling.npy") == "real/new.npy"
+    assert np.asarray(Image.open("real/target.png")).shape == (48, 64, 3)
+    assert np.load("real/new.npy").shape == (48, 64, 3)
+    assert sorted(os.listdir("real")) == ["new.npy", "target.png"]
+    assert sorted(os.listdir(".")) == ["dangling.npy", "link.png", "real"]
+    before = {p: Path(p).read_bytes() for p in ("real/target.png", "real/new.npy")}
+    _fail_writes_to(monkeypatch, "target.png")
+    refused(capsys, _capture("--out", "link.png", "--hdr", "dangling.npy"), "--out link.png", "No space left")
+    assert os.readlink("link.png") == "real/target.png" and os.readlink("dangling.npy") == "real/new.npy"
+    assert {p: Path(p).read_bytes() for p in before} == before
+    assert sorted(os.listdir("real")) == ["new.npy", "target.png"]
+
+
+@pytest.mark.parametrize("link, needles", [
+    ("nowhere/x.png", ["--out o.png", "a symbolic link to nowhere/x.png", "does not exist"]),
+    ("o.png", ["--out o.png", "cannot write (Too many levels of symbolic links)"]),
+])
+def test_a_link_that_cannot_be_written_through_is_refused_up_front(tmp_path, capsys, monkeypatch, no_work, link, needles):
+    """A dangling link into a directory that does not exist, or a loop of links: one line, exit
+    2, before the work (they were replaced by a regular file, exit 0); the link left as it was."""
+    monkeypatch.chdir(tmp_path)
+    os.symlink(link, "o.png")
+    refused(capsys, _capture("--out", "o.png"), *needles)
+    assert os.listdir(".") == ["o.png"] and os.readlink("o.png") == link
+
+
+def test_an_output_over_a_file_keeps_its_mode(tmp_path, capsys, monkeypatch):
+    """Written again, a file keeps the permissions it has (as cp, or writing into it, does): a
+    report made 0600 (private) or 0664 (the group's) became 0644, the umask's default."""
+    monkeypatch.chdir(tmp_path)
+    for mode in (0o600, 0o664):
+        Path("r.json").write_text("{}")
+        os.chmod("r.json", mode)
+        assert main(["info", "cornell", "--json", "r.json"]) == 0
+        assert Path("r.json").read_text().startswith("{\n") and (os.stat("r.json").st_mode & 0o777) == mode
+    os.unlink("r.json")
+    old = os.umask(0o027)
+    try:
+        assert main(["info", "cornell", "--json", "r.json"]) == 0
+    finally:
+        os.umask(old)
+    assert os.stat("r.json").st_mode & 0o777 == 0o640  # a new file: as open() makes it

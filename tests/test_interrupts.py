@@ -195,3 +195,73 @@ def test_main_sets_the_termination_handlers_for_its_run_only(monkeypatch, capsys
         signal.signal(signal.SIGTERM, own)
         signal.signal(signal.SIGHUP, old_hup)
     assert seen == [(terminated, terminated), (mine, signal.SIG_IGN)]
+
+
+# A sequence whose first signal (FIRST) comes as its third frame's radiance is written, and a
+# second (SECOND) as the clean-up that the first started removes its first temporary file: where
+# a second Ctrl-C typed (or a second `kill`) lands while the files go, on any machine's speed.
+TWICE = r"""
+import signal, sys
+from pathlib import Path
+
+from app import images
+
+first, second = getattr(signal, sys.argv[1]), getattr(signal, sys.argv[2])
+real_write, real_unlink, state = images.write_radiance, Path.unlink, {"frames": 0, "sent": 0}
+
+def write_radiance(path, img):
+    real_write(path, img)
+    state["frames"] += 1
+    if state["frames"] == 3:
+        state["sent"] = 1
+        signal.raise_signal(first)
+
+def unlink(self, *a, **kw):
+    if state["sent"] == 1:
+        state["sent"] = 2
+        signal.raise_signal(second)
+    return real_unlink(self, *a, **kw)
+
+images.write_radiance, Path.unlink = write_radiance, unlink
+from app.cli import main
+sys.exit(main(sys.argv[3:]))
+"""
+
+
+@pytest.mark.parametrize("first, second, status", [("SIGTERM", "SIGINT", 143), ("SIGINT", "SIGINT", 130),
+                                                   ("SIGINT", "SIGTERM", 130)])
+def test_a_second_signal_during_the_clean_up_leaves_no_file(tmp_path, first, second, status):
+    """A second signal while the first one's clean-up removed the run's temporary files stopped
+    the clean-up there: the frames it had not reached stayed, hidden (.f_0.png.*.png, ...), and
+    the exit status was the second's. Now it waits for the clean-up (Outputs.discard,
+    interrupts.deferred) and is dropped: the first one's status, nothing printed, nothing left."""
+    r = subprocess.run([sys.executable, "-c", TWICE, first, second, "capture", "cornell", "--width", "32",
+                        "--height", "24", "--frames", "6", "--out", str(tmp_path / "f_%d.png"),
+                        "--hdr", str(tmp_path / "h_%d.npy")], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert (r.returncode, r.stdout, r.stderr) == (status, "", ""), r.stderr[-2000:]
+    assert sorted(tmp_path.iterdir()) == []
+
+
+def test_deferred_holds_signals_till_the_block_ends():
+    """interrupts.deferred: a Ctrl-C in the block waits for its end, then is raised (raise_after)
+    or dropped; the handlers are put back; a handler of the program's own is left to work."""
+    from app.interrupts import deferred
+
+    ran = []
+    with pytest.raises(KeyboardInterrupt):
+        with deferred(raise_after=True):
+            signal.raise_signal(signal.SIGINT)
+            signal.raise_signal(signal.SIGINT)
+            ran.append("on")
+    with deferred(raise_after=False):
+        signal.raise_signal(signal.SIGINT)
+        ran.append("dropped")
+    assert ran == ["on", "dropped"] and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    seen = []
+    old = signal.signal(signal.SIGINT, lambda *a: seen.append(1))
+    try:
+        with deferred(raise_after=True):
+            signal.raise_signal(signal.SIGINT)
+        assert seen == [1]
+    finally:
+        signal.signal(signal.SIGINT, old)
