@@ -554,7 +554,8 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
                         f"{settings.width}x{settings.height} (ffmpeg would stretch every frame; or give a .gif or PNG frames)")
     if aovs is not None and samples > 1:
         raise UserError("--aovs: one frame's buffers (not with --samples)")
-    kind = check_sequence_outputs(out, hdr, frames, aovs, inputs=outputs.scene_inputs(scene_name))
+    inputs = outputs.scene_inputs(scene_name)
+    kind = check_sequence_outputs(out, hdr, frames, aovs, inputs=inputs)
     check_sun_spin(sun_spin, [scene_name], "capture")  # before the meshes load
     check_spot_maps(scene_name, settings)
     path = None
@@ -574,7 +575,7 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
     try:
         with contextlib.ExitStack() as stack:
             # every file is written beside its target and all are renamed into place at the end
-            outs = stack.enter_context(outputs.Outputs())
+            outs = stack.enter_context(outputs.Outputs(inputs))  # (inputs: check_sequence_outputs' check again)
             video = None
             if kind == "video":
                 video = _VideoWriter(outs.temp(out, "--out"), out, fps)

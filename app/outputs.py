@@ -202,7 +202,11 @@ def _check_dir(p: Path, name: str) -> None:
     if p.is_dir():
         _probe(p, name)
         return
-    while not p.parent.exists() and p.parent != p:
+    while True:
+        if os.path.islink(p):  # (not there: mkdir could not make it, 'File exists' after the work)
+            raise UserError(f"{name}: {p} is a symbolic link to {os.readlink(p)}, which does not exist")
+        if p.parent.exists() or p.parent == p:
+            break
         p = p.parent
     _writable_parent(p, name)
 

@@ -266,12 +266,14 @@ def _long_dir(tmp_path) -> str:
     (["--out", "o.png", "--buffers", "L"], ["--buffers L/vpls.png", "is a directory"]),
     (["--out", "o.png", "--hdr", "new.exr", "--buffers", "new.exr/sub"],
      ["--hdr new.exr", "a file where --buffers new.exr/sub needs a directory"]),
+    (["--out", "o.png", "--buffers", "gone/sub"], ["--buffers gone/sub", "gone is a symbolic link to nowhere, which does not exist"]),
     (["--out", "o.png", "--buffers", "LONG"], ["--buffers", ".png: cannot write in", "File name too long"]),
 ])
 def test_buffer_clashes_are_refused_before_the_work(tmp_path, capsys, monkeypatch, no_work, args, needles):
     """What --buffers DIR would fail on (one of its files over another output, or an existing
     directory in a buffer's place, here D/radiance.png and a link L/vpls.png to one; an output
-    where DIR needs a directory; a DIR whose path leaves no room for a buffer's temporary file
+    where DIR needs a directory; a DIR under a dangling link, which mkdir could not make: 'File
+    exists'; a DIR whose path leaves no room for a buffer's temporary file
     beside it, where the check's own probe file fitted) was found only as the buffers were written, after the scene
     loaded and rendered: now before either, one line, exit 2, nothing written."""
     monkeypatch.chdir(tmp_path)
@@ -281,6 +283,7 @@ def test_buffer_clashes_are_refused_before_the_work(tmp_path, capsys, monkeypatc
     (tmp_path / "D" / "radiance.png").mkdir(parents=True)
     (tmp_path / "L").mkdir()
     (tmp_path / "b").mkdir()
+    os.symlink("nowhere", "gone")
     (tmp_path / "L" / "vpls.png").symlink_to(tmp_path / "D" / "radiance.png")
     def tree():  # (relative: LONG's absolute path is over the limit)
         return sorted(os.path.join(d, n) for d, dirs, files in os.walk(".") for n in dirs + files)
