@@ -1,7 +1,10 @@
 """The files a command writes: checked before any work (an existing directory in a file's place,
 a parent that is not a writable directory), then written as temporary files beside their
 targets and renamed into place together, so that a run that fails leaves nothing half-written.
-A device or pipe (/dev/stdout, /dev/null, a FIFO) is written into instead, before the renames."""
+A device or pipe (/dev/stdout, /dev/null, a FIFO) is written into instead, before the renames; a
+symbolic link to a file has that file written (beside it, renamed onto it), the link kept; a file
+written again keeps its permissions. The clean-up of a run that fails is not cut short by a
+second Ctrl-C or SIGTERM (interrupts.deferred)."""
 
 from __future__ import annotations
 
@@ -391,7 +394,9 @@ class Outputs:
     def discard(self, left: list | None = None) -> None:
         """Remove the temporary files and the directories this run made, as far as they can be
         removed (a directory made read-only meanwhile keeps them: a warning names them; the
-        error that ended the run is the one reported); `left`: more such files to name."""
+        error that ended the run is the one reported); `left`: more such files to name. A signal
+        while they go waits till they are gone: dropped where an exception ends the run already,
+        else raised then."""
         left = [] if left is None else left
         # (run as a command ends, by a signal or an error, a second signal waits till the files
         # are gone; after a commit, for the streams' temporaries, it comes after them)
