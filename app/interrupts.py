@@ -29,6 +29,18 @@ def _ours() -> dict:
     return {sig: h for sig, h in ours.items() if signal.getsignal(sig) is h}
 
 
+def _set(handlers: dict) -> None:
+    """Set each signal's handler (signal -> handler) with those signals blocked till all are set:
+    one that came between two (a SIGTERM after SIGINT's was set) ended the block's set-up or
+    put-back there, and left a handler of the block's in place for good (Ctrl-C did nothing)."""
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, handlers)
+    try:
+        for sig, h in handlers.items():
+            signal.signal(sig, h)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)  # (one that came runs now, set)
+
+
 @contextlib.contextmanager
 def held():
     """SIGINT inside the block is held until the block ends, then raised as KeyboardInterrupt
@@ -49,15 +61,21 @@ def held():
         if len(came) > 1:  # a second signal: the import hangs (a slow disk), and it is stopped now
             handlers[signum](signum, frame)
 
-    for sig in handlers:
-        signal.signal(sig, hold)
+    _set(dict.fromkeys(handlers, hold))
     try:
         yield
     finally:
-        for sig, h in handlers.items():
-            signal.signal(sig, h)
+        _set(handlers)
         if came:
             handlers[came[-1]](came[-1], None)
+
+
+def ends(exc: BaseException | None) -> bool:
+    """Whether `exc` ends the command already as a signal does (Ctrl-C's KeyboardInterrupt,
+    `terminated`'s SystemExit, an exit): a signal during its clean-up adds nothing to it. Any
+    other error may be caught and the program go on (the viewer, after a file it could not
+    save): a Ctrl-C dropped there was lost."""
+    return isinstance(exc, (KeyboardInterrupt, SystemExit))
 
 
 @contextlib.contextmanager
@@ -65,20 +83,18 @@ def deferred(raise_after: bool):
     """SIGINT, SIGTERM and SIGHUP inside the block (a run's clean-up: its temporary files removed)
     wait till it ends: a second Ctrl-C or SIGTERM while the first one's clean-up ran stopped it
     part way, and the files it had not reached stayed. raise_after: the first that came is then
-    raised (as `held` does); else it is dropped (the clean-up of a command that ends already, by
-    a signal or an error: that one is reported). Off the main thread, or where the program has a
+    raised (as `held` does); else it is dropped (the clean-up of a command that a signal ends
+    already, `ends`: that one's status stands). Off the main thread, or where the program has a
     handler of its own, a signal is left as it is."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     handlers = _ours()
     came = []
-    for sig in handlers:
-        signal.signal(sig, lambda signum, frame: came.append(signum))
+    _set(dict.fromkeys(handlers, lambda signum, frame: came.append(signum)))
     try:
         yield
     finally:
-        for sig, h in handlers.items():
-            signal.signal(sig, h)
+        _set(handlers)
     if came and raise_after:
         handlers[came[0]](came[0], None)

@@ -3,8 +3,9 @@ a parent that is not a writable directory), then written as temporary files besi
 targets and renamed into place together, so that a run that fails leaves nothing half-written.
 A device or pipe (/dev/stdout, /dev/null, a FIFO) is written into instead, before the renames; a
 symbolic link to a file has that file written (beside it, renamed onto it), the link kept; a file
-written again keeps its permissions. The clean-up of a run that fails is not cut short by a
-second Ctrl-C or SIGTERM (interrupts.deferred)."""
+written again keeps its permissions (and its owner and group, where this process may give
+them). The clean-up of a run that fails is not cut short by a second Ctrl-C or SIGTERM, nor by a
+first one after an error: that one comes after the clean-up (interrupts.deferred)."""
 
 from __future__ import annotations
 
@@ -216,18 +217,27 @@ def _check_dir(p: Path, name: str) -> None:
 
 def _open_mode(path, target: Path) -> None:
     """The mode of the file `target` is now (as writing into it, or cp, keeps it: a file made
-    0600 or group-writable on purpose became 0644), else the one a plain open() would give
-    (mkstemp makes files 0600), the umask applied."""
+    0600 or group-writable on purpose became 0644), and its owner and group where this process
+    may give them (root: a user's 0600 file became root's, unreadable to that user); else the
+    mode a plain open() would give (mkstemp makes files 0600), the umask applied. A group that
+    cannot be kept gets no more than a new file's group bits (they would be another group's)."""
+    umask = os.umask(0)
+    os.umask(umask)
     try:
         st = os.stat(target)
     except OSError:
         st = None
-    if st is not None and stat.S_ISREG(st.st_mode):
-        os.chmod(path, stat.S_IMODE(st.st_mode))
+    if st is None or not stat.S_ISREG(st.st_mode):
+        os.chmod(path, 0o666 & ~umask)
         return
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(path, 0o666 & ~umask)
+    mode = stat.S_IMODE(st.st_mode)
+    try:  # (before the chmod: a chown clears the set-user-ID and set-group-ID bits)
+        os.chown(path, st.st_uid if os.geteuid() == 0 else -1, st.st_gid)
+    except PermissionError:  # (a group this user is not in, a file system without owners)
+        pass
+    if os.stat(path).st_gid != st.st_gid:
+        mode &= ~0o070 | (0o666 & ~umask)
+    os.chmod(path, mode)
 
 
 def _short(target: Path) -> str:
@@ -354,8 +364,8 @@ class Outputs:
                     _open_mode(tmp, target)
                     os.replace(tmp, target)
                 done.append(target)
-        except BaseException:
-            with interrupts.deferred(raise_after=False):  # (a second signal does not stop the roll-back)
+        except BaseException as exc:
+            with interrupts.deferred(raise_after=not interrupts.ends(exc)):  # (nor does a signal stop the roll-back)
                 self._roll_back(done, kept)
             raise
         with interrupts.deferred(raise_after=True):  # (landed: the earlier files kept beside them go first)
@@ -395,12 +405,11 @@ class Outputs:
         """Remove the temporary files and the directories this run made, as far as they can be
         removed (a directory made read-only meanwhile keeps them: a warning names them; the
         error that ended the run is the one reported); `left`: more such files to name. A signal
-        while they go waits till they are gone: dropped where an exception ends the run already,
-        else raised then."""
+        while they go waits till they are gone: dropped where a signal ends the run already
+        (interrupts.ends), else raised then, over an error that failed the run (which a caller
+        may catch and go on after: the viewer's write_file, where the Ctrl-C was lost)."""
         left = [] if left is None else left
-        # (run as a command ends, by a signal or an error, a second signal waits till the files
-        # are gone; after a commit, for the streams' temporaries, it comes after them)
-        with interrupts.deferred(raise_after=sys.exc_info()[0] is None):
+        with interrupts.deferred(raise_after=not interrupts.ends(sys.exc_info()[1])):
             self._unlink([tmp for tmp, _, _ in self._pending + self._streams], left)
             _TEMPS.difference_update(tmp for tmp, _, _ in self._pending + self._streams)
             self._streams = []

@@ -987,3 +987,44 @@ def test_an_output_over_a_file_keeps_its_mode(tmp_path, capsys, monkeypatch):
     finally:
         os.umask(old)
     assert os.stat("r.json").st_mode & 0o777 == 0o640  # a new file: as open() makes it
+
+
+@pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() != 0, reason="gives a file to another user: root only")
+def test_root_writing_a_users_file_keeps_its_owner(tmp_path, capsys, monkeypatch):
+    """Root writing over another user's file (through a link too): the file became root's with
+    its mode kept, so a 0600 file was no longer readable to the user it belonged to. Now it keeps
+    its owner and group as well."""
+    monkeypatch.chdir(tmp_path)
+    Path("r.json").write_text("{}")
+    os.chown("r.json", 12345, 23456)
+    os.chmod("r.json", 0o600)
+    os.symlink("r.json", "l.json")
+    for name in ("r.json", "l.json"):
+        assert main(["info", "cornell", "--json", name]) == 0
+        st = os.stat("r.json")
+        assert (st.st_uid, st.st_gid, st.st_mode & 0o7777) == (12345, 23456, 0o600)
+        assert Path("r.json").read_text().startswith("{\n")
+
+
+@pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() != 0, reason="gives a file to another group: root only")
+def test_a_group_that_cannot_be_kept_gets_no_group_access(tmp_path, capsys, monkeypatch):
+    """A file of a group the writer is not in (chown refuses it, as for a user outside that group):
+    the new file is the writer's group's, and the kept group bits gave that group read and write
+    (0660 stayed 0660, for another group). Now those bits are no more than a new file's: 0640
+    with the umask 022."""
+    monkeypatch.chdir(tmp_path)
+    Path("r.json").write_text("{}")
+    os.chown("r.json", -1, 23456)
+    os.chmod("r.json", 0o660)
+
+    def refuse(*a, **kw):
+        raise PermissionError(errno.EPERM, "Operation not permitted")
+
+    monkeypatch.setattr(os, "chown", refuse)
+    old = os.umask(0o022)
+    try:
+        assert main(["info", "cornell", "--json", "r.json"]) == 0
+    finally:
+        os.umask(old)
+    st = os.stat("r.json")
+    assert st.st_gid != 23456 and st.st_mode & 0o777 == 0o640

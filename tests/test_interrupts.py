@@ -265,3 +265,65 @@ def test_deferred_holds_signals_till_the_block_ends():
         assert seen == [1]
     finally:
         signal.signal(signal.SIGINT, old)
+
+
+def test_a_ctrl_c_while_a_failed_writes_files_go_is_not_lost(tmp_path, monkeypatch):
+    """A write that fails (a UserError the viewer's write_file catches, shows, and goes on after)
+    and a Ctrl-C while its temporary file is removed: the Ctrl-C was dropped, as if the error
+    ended the command (the viewer went on, the Ctrl-C lost). Now it comes after the clean-up, a
+    KeyboardInterrupt over the error, and nothing is left."""
+    from pathlib import Path
+
+    from app import outputs
+    from app.errors import UserError
+
+    real_unlink, sent = Path.unlink, []
+
+    def unlink(self, *a, **kw):
+        if not sent:
+            sent.append(self)
+            signal.raise_signal(signal.SIGINT)
+        return real_unlink(self, *a, **kw)
+
+    with pytest.raises(KeyboardInterrupt):
+        try:
+            with outputs.Outputs() as outs, outs.writing(tmp_path / "x.json") as tmp:
+                Path(tmp).write_text("{}")
+                monkeypatch.setattr(Path, "unlink", unlink)
+                raise UserError("x.json: cannot write (No space left on device)")
+        except UserError:
+            pass  # (what the viewer does with it: a line in its panel)
+    assert sent and list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("block", ["held", "deferred"])
+def test_a_signal_while_a_block_sets_its_handlers_leaves_none_of_them(monkeypatch, block):
+    """A SIGTERM that comes after held's or deferred's handler for SIGINT is set and before its
+    own is: its SystemExit left the block's SIGINT handler in place for good (every Ctrl-C after
+    it did nothing). Now the handlers are set with the signals blocked: the SIGTERM comes to the
+    block, which raises it at its end, and SIGINT has Python's handler again."""
+    from app import interrupts
+    from app.interrupts import terminated
+
+    real, fired = signal.signal, []
+
+    def setting(sig, handler):
+        old = real(sig, handler)
+        if sig == signal.SIGINT and handler is not signal.default_int_handler and not fired:
+            fired.append(sig)
+            signal.raise_signal(signal.SIGTERM)
+        return old
+
+    old_term = real(signal.SIGTERM, terminated)
+    try:
+        monkeypatch.setattr(signal, "signal", setting)
+        with pytest.raises(SystemExit) as exc:
+            with getattr(interrupts, block)(*(() if block == "held" else (True,))):
+                pass
+        monkeypatch.undo()
+        assert fired and exc.value.code == 143
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        assert signal.getsignal(signal.SIGTERM) is terminated
+    finally:
+        real(signal.SIGINT, signal.default_int_handler)
+        real(signal.SIGTERM, old_term)
