@@ -356,14 +356,18 @@ class Outputs:
                 # (stdout's reader gone: quiet, as when a line is printed: cli.main)
                 with _as_user_error(name, BrokenPipeError if _own_fd(target) == 1 else ()):
                     _write_into(tmp, target)
-            for tmp, target, name in self._pending:
-                with self.guard(name):
-                    old = _keep(target)
-                    if old is not None:
-                        kept[target] = old
-                    _open_mode(tmp, target)
-                    os.replace(tmp, target)
-                done.append(target)
+            # (a signal waits for the renames' end, then rolls them all back: one that came during
+            # a rename, run as it returned, left that file out of `done` and in place, or an
+            # earlier file _keep had moved aside out of `kept`, and so out of the roll-back)
+            with interrupts.deferred(raise_after=True):
+                for tmp, target, name in self._pending:
+                    with self.guard(name):
+                        old = _keep(target)
+                        if old is not None:
+                            kept[target] = old
+                        _open_mode(tmp, target)
+                        os.replace(tmp, target)
+                    done.append(target)
         except BaseException as exc:
             with interrupts.deferred(raise_after=not interrupts.ends(exc)):  # (nor does a signal stop the roll-back)
                 self._roll_back(done, kept)

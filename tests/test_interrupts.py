@@ -327,3 +327,36 @@ def test_a_signal_while_a_block_sets_its_handlers_leaves_none_of_them(monkeypatc
     finally:
         real(signal.SIGINT, signal.default_int_handler)
         real(signal.SIGTERM, old_term)
+
+
+@pytest.mark.parametrize("first", ["e.png", "m.json"])
+def test_a_ctrl_c_during_a_rename_rolls_the_whole_set_back(tmp_path, monkeypatch, capsys, first):
+    """A Ctrl-C that comes while commit renames a file onto its target runs as that rename
+    returns, before the target was counted as landed: the roll-back left that file in place, the
+    other output not written (exit 130, half a set), or an earlier file moved aside gone. Now the
+    signal waits for the renames, then all of them are rolled back: the earlier file as it was,
+    nothing new, nothing hidden left."""
+    import os
+    from pathlib import Path
+
+    import numpy as np
+
+    from app import images
+    from app.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    images.write_png("A.png", np.full((8, 8, 3), 100, np.uint8))
+    images.write_png("B.png", np.full((8, 8, 3), 110, np.uint8))
+    Path("m.json").write_text("an earlier run's")
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    real, sent = os.replace, []
+
+    def replace(src, dst, *a, **kw):
+        real(src, dst, *a, **kw)
+        if not sent and Path(dst).name == first:
+            sent.append(dst)
+            signal.raise_signal(signal.SIGINT)  # (its handler runs here, as after the system call)
+
+    monkeypatch.setattr(os, "replace", replace)
+    assert main(["compare", "A.png", "B.png", "--out", "e.png", "--json", "m.json"]) == 130
+    assert sent and {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
