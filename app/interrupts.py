@@ -83,7 +83,7 @@ def deferred(raise_after: bool):
     """SIGINT, SIGTERM and SIGHUP inside the block (a run's clean-up: its temporary files removed)
     wait till it ends: a second Ctrl-C or SIGTERM while the first one's clean-up ran stopped it
     part way, and the files it had not reached stayed. raise_after: the first that came is then
-    raised (as `held` does); else it is dropped (the clean-up of a command that a signal ends
+    raised (as `held` does), an error of the block's as its context; else it is dropped (the clean-up of a command that a signal ends
     already, `ends`: that one's status stands). Off the main thread, or where the program has a
     handler of its own, a signal is left as it is."""
     if threading.current_thread() is not threading.main_thread():
@@ -96,5 +96,5 @@ def deferred(raise_after: bool):
         yield
     finally:
         _set(handlers)
-    if came and raise_after:
-        handlers[came[0]](came[0], None)
+        if came and raise_after:  # (over an error of the block's too: it may be caught, the signal not)
+            handlers[came[0]](came[0], None)

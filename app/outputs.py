@@ -31,12 +31,13 @@ def _probe(parent: Path, name: str, target: Path | None = None) -> None:
     as its temporary file will be (Outputs.temp), so that a name too long for it fails here."""
     marks = dict(prefix=f".{_short(target)}.", suffix=target.suffix[:16]) if target is not None else \
         dict(prefix=".radiance-probe.")
-    try:
-        fd, tmp = tempfile.mkstemp(dir=parent, **marks)
-    except OSError as exc:
-        raise UserError(f"{name}: cannot write in {parent} ({exc.strerror or exc})") from None
-    os.close(fd)
-    os.unlink(tmp)
+    with interrupts.deferred(raise_after=True):  # (a signal as mkstemp returned left the file)
+        try:
+            fd, tmp = tempfile.mkstemp(dir=parent, **marks)
+        except OSError as exc:
+            raise UserError(f"{name}: cannot write in {parent} ({exc.strerror or exc})") from None
+        os.close(fd)
+        os.unlink(tmp)
 
 
 def _writable_parent(path: Path, name: str, target: Path | None = None) -> None:
@@ -221,14 +222,12 @@ def _open_mode(path, target: Path) -> None:
     may give them (root: a user's 0600 file became root's, unreadable to that user); else the
     mode a plain open() would give (mkstemp makes files 0600), the umask applied. A group that
     cannot be kept gets no more than a new file's group bits (they would be another group's)."""
-    umask = os.umask(0)
-    os.umask(umask)
     try:
         st = os.stat(target)
     except OSError:
         st = None
     if st is None or not stat.S_ISREG(st.st_mode):
-        os.chmod(path, 0o666 & ~umask)
+        os.chmod(path, _new_mode())
         return
     mode = stat.S_IMODE(st.st_mode)
     try:  # (before the chmod: a chown clears the set-user-ID and set-group-ID bits)
@@ -236,8 +235,15 @@ def _open_mode(path, target: Path) -> None:
     except PermissionError:  # (a group this user is not in, a file system without owners)
         pass
     if os.stat(path).st_gid != st.st_gid:
-        mode &= ~0o070 | (0o666 & ~umask)
+        mode &= ~0o070 | _new_mode()
     os.chmod(path, mode)
+
+
+def _new_mode() -> int:
+    """The mode open() gives a new file: 0666, the umask applied."""
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
 
 
 def _short(target: Path) -> str:
@@ -299,14 +305,16 @@ class Outputs:
         parent = target.parent if str(target.parent) else Path(".")
         if not parent.is_dir():
             raise UserError(f"{name}: directory {parent} does not exist")
-        try:
-            fd, tmp = tempfile.mkstemp(prefix=f".{_short(target)}.", suffix=target.suffix[:16],
-                                       dir=None if stream else parent)
-        except OSError as exc:
-            raise UserError(f"{name}: cannot write ({exc.strerror or exc})") from None
-        os.close(fd)
-        (self._streams if stream else self._pending).append((Path(tmp), target, name))
-        _TEMPS.add(Path(tmp))
+        # (a signal as mkstemp returned, before the file was counted, left it: discard knew none)
+        with interrupts.deferred(raise_after=True):
+            try:
+                fd, tmp = tempfile.mkstemp(prefix=f".{_short(target)}.", suffix=target.suffix[:16],
+                                           dir=None if stream else parent)
+            except OSError as exc:
+                raise UserError(f"{name}: cannot write ({exc.strerror or exc})") from None
+            os.close(fd)
+            (self._streams if stream else self._pending).append((Path(tmp), target, name))
+            _TEMPS.add(Path(tmp))
         _distinct([(target, name)], seen=self._targets)  # what check_distinct could not know before
         return Path(tmp)
 
@@ -332,7 +340,7 @@ class Outputs:
         """`path` as a directory, made (with missing parents) if need be; removed again on failure."""
         path = Path(path)
         missing = [p for p in [path, *path.parents] if not p.exists()]
-        with self.guard(path, flag):
+        with self.guard(path, flag), interrupts.deferred(raise_after=True):  # (as temp's files)
             for p in reversed(missing):
                 p.mkdir()
                 self._made.append(p)

@@ -360,3 +360,57 @@ def test_a_ctrl_c_during_a_rename_rolls_the_whole_set_back(tmp_path, monkeypatch
     monkeypatch.setattr(os, "replace", replace)
     assert main(["compare", "A.png", "B.png", "--out", "e.png", "--json", "m.json"]) == 130
     assert sent and {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+@pytest.mark.parametrize("n", range(4))
+def test_a_ctrl_c_as_a_temporary_file_is_made_leaves_none(tmp_path, monkeypatch, n):
+    """A Ctrl-C that comes while mkstemp makes a file (the check's probe, an output's temporary
+    file) runs as it returns, before the file was counted or removed: it stayed, hidden
+    (.e.png.XXXXXXXX.png). Now it comes once the file is counted (or gone): exit 130, nothing left.
+    n: which of the run's mkstemp calls (two probes, two temporary files)."""
+    import tempfile
+    from pathlib import Path
+
+    import numpy as np
+
+    from app import images
+    from app.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    images.write_png("A.png", np.full((8, 8, 3), 100, np.uint8))
+    images.write_png("B.png", np.full((8, 8, 3), 110, np.uint8))
+    before = sorted(tmp_path.iterdir())
+    real, calls = tempfile.mkstemp, []
+
+    def mkstemp(*a, **kw):
+        made = real(*a, **kw)
+        calls.append(made[1])
+        if len(calls) == n + 1:
+            signal.raise_signal(signal.SIGINT)
+        return made
+
+    monkeypatch.setattr(tempfile, "mkstemp", mkstemp)
+    assert main(["compare", "A.png", "B.png", "--out", "e.png", "--json", "m.json"]) == 130
+    assert len(calls) == n + 1 and sorted(tmp_path.iterdir()) == before
+
+
+def test_a_ctrl_c_as_a_directory_is_made_leaves_none(tmp_path, monkeypatch):
+    """Outputs.directory (capture --buffers DIR's): a Ctrl-C as mkdir returned, before the
+    directory was counted, left it after the run. Now it is removed with the rest."""
+    from pathlib import Path
+
+    from app import outputs
+
+    real, sent = Path.mkdir, []
+
+    def mkdir(self, *a, **kw):
+        real(self, *a, **kw)
+        if not sent:
+            sent.append(self)
+            signal.raise_signal(signal.SIGINT)
+
+    monkeypatch.setattr(Path, "mkdir", mkdir)
+    with pytest.raises(KeyboardInterrupt):
+        with outputs.Outputs() as outs:
+            outs.directory(tmp_path / "a" / "b", "--buffers")
+    assert sent and list(tmp_path.iterdir()) == []
