@@ -30,15 +30,18 @@ def _ours() -> dict:
 
 
 def _set(handlers: dict) -> None:
-    """Set each signal's handler (signal -> handler) with those signals blocked till all are set:
-    one that came between two (a SIGTERM after SIGINT's was set) ended the block's set-up or
-    put-back there, and left a handler of the block's in place for good (Ctrl-C did nothing)."""
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, handlers)
+    """Set each signal's handler (signal -> handler), all of them even where a signal's handler
+    raises part way (a Ctrl-C just after SIGINT's was put back): one set by one, an exception
+    between two left a handler of the block's in place for good (Ctrl-C or SIGTERM did nothing).
+    (Not a signal mask: another thread's, a tqdm monitor's, would take the signal all the same.)"""
+    todo = list(handlers.items())
     try:
-        for sig, h in handlers.items():
-            signal.signal(sig, h)
+        while todo:
+            signal.signal(*todo[0])
+            todo.pop(0)
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)  # (one that came runs now, set)
+        for sig, h in todo:  # (only a second signal stops these)
+            signal.signal(sig, h)
 
 
 @contextlib.contextmanager
@@ -61,8 +64,8 @@ def held():
         if len(came) > 1:  # a second signal: the import hangs (a slow disk), and it is stopped now
             handlers[signum](signum, frame)
 
-    _set(dict.fromkeys(handlers, hold))
     try:
+        _set(dict.fromkeys(handlers, hold))  # (in the try: a signal as they are set puts all back)
         yield
     finally:
         _set(handlers)
@@ -91,8 +94,8 @@ def deferred(raise_after: bool):
         return
     handlers = _ours()
     came = []
-    _set(dict.fromkeys(handlers, lambda signum, frame: came.append(signum)))
     try:
+        _set(dict.fromkeys(handlers, lambda signum, frame: came.append(signum)))  # (as held's)
         yield
     finally:
         _set(handlers)

@@ -297,31 +297,33 @@ def test_a_ctrl_c_while_a_failed_writes_files_go_is_not_lost(tmp_path, monkeypat
 
 
 @pytest.mark.parametrize("block", ["held", "deferred"])
-def test_a_signal_while_a_block_sets_its_handlers_leaves_none_of_them(monkeypatch, block):
-    """A SIGTERM that comes after held's or deferred's handler for SIGINT is set and before its
-    own is: its SystemExit left the block's SIGINT handler in place for good (every Ctrl-C after
-    it did nothing). Now the handlers are set with the signals blocked: the SIGTERM comes to the
-    block, which raises it at its end, and SIGINT has Python's handler again."""
+@pytest.mark.parametrize("when, sig, raised", [("set", "SIGTERM", SystemExit), ("put back", "SIGINT", KeyboardInterrupt)])
+def test_a_signal_while_a_block_sets_its_handlers_leaves_none_of_them(monkeypatch, block, when, sig, raised):
+    """A SIGTERM that came after held's or deferred's handler for SIGINT was set and before its
+    own was, or a Ctrl-C just after SIGINT's handler was put back and before SIGTERM's was: its
+    exception ended the setting there and left a handler of the block's in place for good (every
+    Ctrl-C, or SIGTERM, after it did nothing). Now all are set all the same: the signal ends the
+    block, and SIGINT and SIGTERM have their handlers again."""
     from app import interrupts
     from app.interrupts import terminated
 
     real, fired = signal.signal, []
 
-    def setting(sig, handler):
-        old = real(sig, handler)
-        if sig == signal.SIGINT and handler is not signal.default_int_handler and not fired:
-            fired.append(sig)
-            signal.raise_signal(signal.SIGTERM)
+    def setting(s, handler):
+        old = real(s, handler)
+        if s == signal.SIGINT and (handler is signal.default_int_handler) == (when == "put back") and not fired:
+            fired.append(s)
+            signal.raise_signal(getattr(signal, sig))  # (its handler runs here)
         return old
 
     old_term = real(signal.SIGTERM, terminated)
     try:
         monkeypatch.setattr(signal, "signal", setting)
-        with pytest.raises(SystemExit) as exc:
+        with pytest.raises(raised):
             with getattr(interrupts, block)(*(() if block == "held" else (True,))):
                 pass
         monkeypatch.undo()
-        assert fired and exc.value.code == 143
+        assert fired
         assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
         assert signal.getsignal(signal.SIGTERM) is terminated
     finally:
