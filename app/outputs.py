@@ -5,7 +5,8 @@ A device or pipe (/dev/stdout, /dev/null, a FIFO) is written into instead, befor
 symbolic link to a file has that file written (beside it, renamed onto it), the link kept; a file
 written again keeps its permissions (and its owner and group, where this process may give
 them). The clean-up of a run that fails is not cut short by a second Ctrl-C or SIGTERM, nor by a
-first one after an error: that one comes after the clean-up (interrupts.deferred)."""
+first one after an error: that one comes after the clean-up; one during the renames takes them
+all back, one as a file is made comes once it is counted (interrupts.deferred)."""
 
 from __future__ import annotations
 
