@@ -139,8 +139,10 @@ def _through_links(path: Path, name: str) -> Path:
     except FileNotFoundError:
         real = Path(os.path.realpath(path))
         if not real.parent.is_dir():
-            raise UserError(f"{name}: a symbolic link to {os.readlink(path)}, whose directory "
-                            f"{real.parent} does not exist") from None
+            to = os.readlink(path)
+            if os.path.islink(path.parent / to):  # (a chain: the directory is the last one's, not to's)
+                to = f"{to}, a link to {real}"
+            raise UserError(f"{name}: a symbolic link to {to}, whose directory {real.parent} does not exist") from None
         return real
     except OSError as exc:  # (ELOOP: a loop of links)
         raise UserError(f"{name}: cannot write ({exc.strerror or exc})") from None

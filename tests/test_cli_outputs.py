@@ -961,14 +961,21 @@ def test_an_output_through_a_symbolic_link_writes_the_file_it_names(tmp_path, ca
 @pytest.mark.parametrize("link, needles", [
     ("nowhere/x.png", ["--out o.png", "a symbolic link to nowhere/x.png", "does not exist"]),
     ("o.png", ["--out o.png", "cannot write (Too many levels of symbolic links)"]),
+    ("sub/l.png", ["--out o.png", "a symbolic link to sub/l.png, a link to ", "nowhere/x.png, whose directory"]),
 ])
 def test_a_link_that_cannot_be_written_through_is_refused_up_front(tmp_path, capsys, monkeypatch, no_work, link, needles):
     """A dangling link into a directory that does not exist, or a loop of links: one line, exit
-    2, before the work (they were replaced by a regular file, exit 0); the link left as it was."""
+    2, before the work (they were replaced by a regular file, exit 0); the link left as it was.
+    Through a chain, the line names the file the last link names (it named the first's target,
+    whose directory exists, with the missing directory of another)."""
     monkeypatch.chdir(tmp_path)
     os.symlink(link, "o.png")
+    if link.startswith("sub/"):  # (a chain, the link's own target a link that dangles elsewhere)
+        os.mkdir("sub")
+        os.symlink("../nowhere/x.png", "sub/l.png")
+    before = sorted(os.walk("."))
     refused(capsys, _capture("--out", "o.png"), *needles)
-    assert os.listdir(".") == ["o.png"] and os.readlink("o.png") == link
+    assert sorted(os.walk(".")) == before and os.readlink("o.png") == link
 
 
 def test_an_output_over_a_file_keeps_its_mode(tmp_path, capsys, monkeypatch):
