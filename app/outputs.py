@@ -373,10 +373,10 @@ class Outputs:
             with interrupts.deferred(raise_after=True):
                 for tmp, target, name in self._pending:
                     with self.guard(name):
+                        _open_mode(tmp, target)  # (before _keep, which may move the target aside)
                         old = _keep(target)
                         if old is not None:
                             kept[target] = old
-                        _open_mode(tmp, target)
                         os.replace(tmp, target)
                     done.append(target)
         except BaseException as exc:

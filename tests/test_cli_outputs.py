@@ -980,13 +980,24 @@ def test_a_link_that_cannot_be_written_through_is_refused_up_front(tmp_path, cap
 
 def test_an_output_over_a_file_keeps_its_mode(tmp_path, capsys, monkeypatch):
     """Written again, a file keeps the permissions it has (as cp, or writing into it, does): a
-    report made 0600 (private) or 0664 (the group's) became 0644, the umask's default."""
+    report made 0600 (private) or 0664 (the group's) became 0644, the umask's default; where the
+    earlier file is moved aside rather than hard-linked (no hard links there, or Linux's
+    protected_hardlinks), it still did, the mode read after the move."""
     monkeypatch.chdir(tmp_path)
     for mode in (0o600, 0o664):
         Path("r.json").write_text("{}")
         os.chmod("r.json", mode)
         assert main(["info", "cornell", "--json", "r.json"]) == 0
         assert Path("r.json").read_text().startswith("{\n") and (os.stat("r.json").st_mode & 0o777) == mode
+    real_link = os.link
+
+    def no_link(*a, **kw):  # (a file system without hard links: _keep moves the earlier file aside)
+        raise OSError(errno.EPERM, "Operation not permitted")
+
+    monkeypatch.setattr(os, "link", no_link)
+    assert main(["info", "cornell", "--json", "r.json"]) == 0
+    assert (os.stat("r.json").st_mode & 0o777) == 0o664 and sorted(os.listdir(".")) == ["r.json"]
+    monkeypatch.setattr(os, "link", real_link)
     os.unlink("r.json")
     old = os.umask(0o027)
     try:
