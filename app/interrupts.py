@@ -86,9 +86,9 @@ def deferred(raise_after: bool):
     """SIGINT, SIGTERM and SIGHUP inside the block (a run's clean-up: its temporary files removed)
     wait till it ends: a second Ctrl-C or SIGTERM while the first one's clean-up ran stopped it
     part way, and the files it had not reached stayed. raise_after: the first that came is then
-    raised (as `held` does), an error of the block's as its context; else it is dropped (the clean-up of a command that a signal ends
-    already, `ends`: that one's status stands). Off the main thread, or where the program has a
-    handler of its own, a signal is left as it is."""
+    raised (as `held` does), an error of the block's as its context; else it is dropped (the
+    clean-up of a command that a signal ends already, `ends`: that one's status stands). Off the
+    main thread, or where the program has a handler of its own, a signal is left as it is."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
