@@ -1,7 +1,12 @@
 """The files a command writes: checked before any work (an existing directory in a file's place,
 a parent that is not a writable directory), then written as temporary files beside their
 targets and renamed into place together, so that a run that fails leaves nothing half-written.
-A device or pipe (/dev/stdout, /dev/null, a FIFO) is written into instead, before the renames."""
+A device or pipe (/dev/stdout, /dev/null, a FIFO) is written into instead, before the renames; a
+symbolic link to a file has that file written (beside it, renamed onto it), the link kept; a file
+written again keeps its permissions (and its owner and group, where this process may give
+them). The clean-up of a run that fails is not cut short by a second Ctrl-C or SIGTERM, nor by a
+first one after an error: that one comes after the clean-up; one during the renames takes them
+all back, one as a file is made comes once it is counted (interrupts.deferred)."""
 
 from __future__ import annotations
 
@@ -13,6 +18,7 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
+from . import interrupts
 from .errors import UserError
 
 
@@ -20,21 +26,25 @@ def _name(path, flag: str | None) -> str:
     return f"{flag} {path}" if flag else str(path)
 
 
-def _probe(parent: Path, name: str) -> None:
+def _probe(parent: Path, name: str, target: Path | None = None) -> None:
     """UserError unless a file can be created in the directory `parent` (tried: permissions,
-    read-only file systems and /proc all say no only when one is made)."""
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=".radiance-probe.", dir=parent)
-    except OSError as exc:
-        raise UserError(f"{name}: cannot write in {parent} ({exc.strerror or exc})") from None
-    os.close(fd)
-    os.unlink(tmp)
+    read-only file systems and /proc all say no only when one is made); with `target`, one named
+    as its temporary file will be (Outputs.temp), so that a name too long for it fails here."""
+    marks = dict(prefix=f".{_short(target)}.", suffix=target.suffix[:16]) if target is not None else \
+        dict(prefix=".radiance-probe.")
+    with interrupts.deferred(raise_after=True):  # (a signal as mkstemp returned left the file)
+        try:
+            fd, tmp = tempfile.mkstemp(dir=parent, **marks)
+        except OSError as exc:
+            raise UserError(f"{name}: cannot write in {parent} ({exc.strerror or exc})") from None
+        os.close(fd)
+        os.unlink(tmp)
 
 
-def _writable_parent(path: Path, name: str) -> None:
+def _writable_parent(path: Path, name: str, target: Path | None = None) -> None:
     parent = path.parent
     if parent.is_dir():
-        _probe(parent, name)
+        _probe(parent, name, target)
     elif parent.exists():
         raise UserError(f"{name}: {parent} is not a directory")
     else:
@@ -112,11 +122,36 @@ def _check_file(p: Path, name: str) -> None:
         if not os.access(p, os.W_OK):
             raise UserError(f"{name}: cannot write (Permission denied)")
         return
-    _writable_parent(p, name)
+    real = _through_links(p, name)
+    _writable_parent(real, name, real)
+
+
+def _through_links(path: Path, name: str) -> Path:
+    """The file that `path` names through its symbolic links, `path` itself where it is none: the
+    new content goes there, the link stays a link (as a shell's `>` and most tools do; renamed
+    onto the link's own name, the file replaced the link). A dangling link names the file it
+    would be, made in that directory (GNU cp refuses it; `>` and open() make it); UserError
+    where that directory does not exist, or for a loop of links."""
+    if not os.path.islink(path):
+        return path
+    try:
+        os.stat(path)
+    except FileNotFoundError:
+        real = Path(os.path.realpath(path))
+        if not real.parent.is_dir():
+            to = os.readlink(path)
+            if os.path.islink(path.parent / to):  # (a chain: the directory is the last one's, not to's)
+                to = f"{to}, a link to {real}"
+            raise UserError(f"{name}: a symbolic link to {to}, whose directory {real.parent} does not exist") from None
+        return real
+    except OSError as exc:  # (ELOOP: a loop of links)
+        raise UserError(f"{name}: cannot write ({exc.strerror or exc})") from None
+    return Path(os.path.realpath(path))
 
 
 def _same_file(path) -> str:
-    return os.path.normcase(str(Path(path).resolve()))
+    # (realpath: Path.resolve raised RuntimeError, a traceback, on a loop of links)
+    return os.path.normcase(os.path.realpath(path))
 
 
 def check_distinct(named, inputs=()) -> None:
@@ -175,16 +210,43 @@ def _check_dir(p: Path, name: str) -> None:
     if p.is_dir():
         _probe(p, name)
         return
-    while not p.parent.exists() and p.parent != p:
+    while True:
+        if os.path.islink(p):  # (not there: mkdir could not make it, 'File exists' after the work)
+            raise UserError(f"{name}: {p} is a symbolic link to {os.readlink(p)}, which does not exist")
+        if p.parent.exists() or p.parent == p:
+            break
         p = p.parent
     _writable_parent(p, name)
 
 
-def _open_mode(path) -> None:
-    """The mode a plain open() would give (mkstemp makes files 0600), the umask applied."""
+def _open_mode(path, target: Path) -> None:
+    """The mode of the file `target` is now (as writing into it, or cp, keeps it: a file made
+    0600 or group-writable on purpose became 0644), and its owner and group where this process
+    may give them (root: a user's 0600 file became root's, unreadable to that user); else the
+    mode a plain open() would give (mkstemp makes files 0600), the umask applied. A group that
+    cannot be kept gets no more than a new file's group bits (they would be another group's)."""
+    try:
+        st = os.stat(target)
+    except OSError:
+        st = None
+    if st is None or not stat.S_ISREG(st.st_mode):
+        os.chmod(path, _new_mode())
+        return
+    mode = stat.S_IMODE(st.st_mode)
+    try:  # (before the chmod: a chown clears the set-user-ID and set-group-ID bits)
+        os.chown(path, st.st_uid if os.geteuid() == 0 else -1, st.st_gid)
+    except PermissionError:  # (a group this user is not in, a file system without owners)
+        pass
+    if os.stat(path).st_gid != st.st_gid:
+        mode &= ~0o070 | _new_mode()
+    os.chmod(path, mode)
+
+
+def _new_mode() -> int:
+    """The mode open() gives a new file: 0666, the umask applied."""
     umask = os.umask(0)
     os.umask(umask)
-    os.chmod(path, 0o666 & ~umask)
+    return 0o666 & ~umask
 
 
 def _short(target: Path) -> str:
@@ -240,18 +302,22 @@ class Outputs:
     def temp(self, target, flag: str | None = None) -> Path:
         """A new empty temporary file beside `target` (with its suffix), renamed onto it on commit."""
         target, name = Path(target), _name(target, flag)
+        stream = _stream(target)  # (its temporary file in the system's: /dev may not be writable)
+        if not stream:
+            target = _through_links(target, name)  # (renamed onto the file a link names, not the link)
         parent = target.parent if str(target.parent) else Path(".")
         if not parent.is_dir():
             raise UserError(f"{name}: directory {parent} does not exist")
-        stream = _stream(target)  # (its temporary file in the system's: /dev may not be writable)
-        try:
-            fd, tmp = tempfile.mkstemp(prefix=f".{_short(target)}.", suffix=target.suffix[:16],
-                                       dir=None if stream else parent)
-        except OSError as exc:
-            raise UserError(f"{name}: cannot write ({exc.strerror or exc})") from None
-        os.close(fd)
-        (self._streams if stream else self._pending).append((Path(tmp), target, name))
-        _TEMPS.add(Path(tmp))
+        # (a signal as mkstemp returned, before the file was counted, left it: discard knew none)
+        with interrupts.deferred(raise_after=True):
+            try:
+                fd, tmp = tempfile.mkstemp(prefix=f".{_short(target)}.", suffix=target.suffix[:16],
+                                           dir=None if stream else parent)
+            except OSError as exc:
+                raise UserError(f"{name}: cannot write ({exc.strerror or exc})") from None
+            os.close(fd)
+            (self._streams if stream else self._pending).append((Path(tmp), target, name))
+            _TEMPS.add(Path(tmp))
         _distinct([(target, name)], seen=self._targets)  # what check_distinct could not know before
         return Path(tmp)
 
@@ -277,7 +343,7 @@ class Outputs:
         """`path` as a directory, made (with missing parents) if need be; removed again on failure."""
         path = Path(path)
         missing = [p for p in [path, *path.parents] if not p.exists()]
-        with self.guard(path, flag):
+        with self.guard(path, flag), interrupts.deferred(raise_after=True):  # (as temp's files)
             for p in reversed(missing):
                 p.mkdir()
                 self._made.append(p)
@@ -301,35 +367,46 @@ class Outputs:
                 # (stdout's reader gone: quiet, as when a line is printed: cli.main)
                 with _as_user_error(name, BrokenPipeError if _own_fd(target) == 1 else ()):
                     _write_into(tmp, target)
-            for tmp, target, name in self._pending:
-                with self.guard(name):
-                    old = _keep(target)
-                    if old is not None:
-                        kept[target] = old
-                    _open_mode(tmp)
-                    os.replace(tmp, target)
-                done.append(target)
-        except BaseException:
-            left = []
-            moved = [t for t, (_, m) in kept.items() if m and t not in done]  # the one that failed
-            for target in [*reversed(done), *moved]:
-                try:
-                    if target in kept:
-                        os.replace(kept[target][0], target)
-                        del kept[target]
-                    else:
-                        target.unlink(missing_ok=True)
-                except OSError:  # (the earlier file, if kept, stays beside it: named too)
-                    left += [target, *([kept.pop(target)[0]] if target in kept else [])]
-            _TEMPS.difference_update(tmp for tmp, _, _ in self._pending[:len(done)])
-            self._pending = self._pending[len(done):]
-            self._unlink([old for old, _ in kept.values()], left)
-            self.discard(left)
+            # (a signal waits for the renames' end, then rolls them all back: one that came during
+            # a rename, run as it returned, left that file out of `done` and in place, or an
+            # earlier file _keep had moved aside out of `kept`, and so out of the roll-back)
+            with interrupts.deferred(raise_after=True):
+                for tmp, target, name in self._pending:
+                    with self.guard(name):
+                        _open_mode(tmp, target)  # (before _keep, which may move the target aside)
+                        old = _keep(target)
+                        if old is not None:
+                            kept[target] = old
+                        os.replace(tmp, target)
+                    done.append(target)
+        except BaseException as exc:
+            with interrupts.deferred(raise_after=not interrupts.ends(exc)):  # (nor does a signal stop the roll-back)
+                self._roll_back(done, kept)
             raise
-        self._unlink([old for old, _ in kept.values()], [])
-        _TEMPS.difference_update(tmp for tmp, _, _ in self._pending)
-        self._pending, self._made = [], []
-        self.discard()  # (the streams' temporary files)
+        with interrupts.deferred(raise_after=True):  # (landed: the earlier files kept beside them go first)
+            self._unlink([old for old, _ in kept.values()], [])
+            _TEMPS.difference_update(tmp for tmp, _, _ in self._pending)
+            self._pending, self._made = [], []
+            self.discard()  # (the streams' temporary files)
+
+    def _roll_back(self, done: list[Path], kept: dict) -> None:
+        """commit's undoing: `done` (the targets renamed) removed or given back their earlier files
+        (`kept`), the remaining temporaries removed."""
+        left = []
+        moved = [t for t, (_, m) in kept.items() if m and t not in done]  # the one that failed
+        for target in [*reversed(done), *moved]:
+            try:
+                if target in kept:
+                    os.replace(kept[target][0], target)
+                    del kept[target]
+                else:
+                    target.unlink(missing_ok=True)
+            except OSError:  # (the earlier file, if kept, stays beside it: named too)
+                left += [target, *([kept.pop(target)[0]] if target in kept else [])]
+        _TEMPS.difference_update(tmp for tmp, _, _ in self._pending[:len(done)])
+        self._pending = self._pending[len(done):]
+        self._unlink([old for old, _ in kept.values()], left)
+        self.discard(left)
 
     @staticmethod
     def _unlink(paths, left: list) -> None:
@@ -342,17 +419,21 @@ class Outputs:
     def discard(self, left: list | None = None) -> None:
         """Remove the temporary files and the directories this run made, as far as they can be
         removed (a directory made read-only meanwhile keeps them: a warning names them; the
-        error that ended the run is the one reported); `left`: more such files to name."""
+        error that ended the run is the one reported); `left`: more such files to name. A signal
+        while they go waits till they are gone: dropped where a signal ends the run already
+        (interrupts.ends), else raised then, over an error that failed the run (which a caller
+        may catch and go on after: the viewer's write_file, where the Ctrl-C was lost)."""
         left = [] if left is None else left
-        self._unlink([tmp for tmp, _, _ in self._pending + self._streams], left)
-        _TEMPS.difference_update(tmp for tmp, _, _ in self._pending + self._streams)
-        self._streams = []
-        for d in reversed(self._made):
-            try:
-                d.rmdir()
-            except OSError:
-                pass
-        self._pending, self._made = [], []
+        with interrupts.deferred(raise_after=not interrupts.ends(sys.exc_info()[1])):
+            self._unlink([tmp for tmp, _, _ in self._pending + self._streams], left)
+            _TEMPS.difference_update(tmp for tmp, _, _ in self._pending + self._streams)
+            self._streams = []
+            for d in reversed(self._made):
+                try:
+                    d.rmdir()
+                except OSError:
+                    pass
+            self._pending, self._made = [], []
         if left:
             import warnings
 
