@@ -234,6 +234,31 @@ def test_aovs_are_the_buffers_the_composite_combines(tmp_path):
     assert np.all(ch["depth.Z"][mask] > 0) and np.all(ch["depth.Z"][~mask] == 0)
 
 
+@pytest.mark.parametrize("sky", [True, False])
+@pytest.mark.parametrize("indirect, ao", [(True, True), (True, False), (False, False)])
+def test_composite_of_what_the_frame_has(indirect, ao, sky, tmp_path, render):
+    """The composite leaves out what the frame lacks (composite.frag's defines: no indirect light,
+    no obscurance, no sky) and gives the formula all the same on every pixel: radiance =
+    (albedo / pi (direct + A occlusion indirect) + emission) glass, the sky's radiance x glass
+    where no surface (black without a sky)."""
+    body = AOV_SCENE if sky else AOV_SCENE[:AOV_SCENE.index("[sky]")]
+    f = render(write_scene(tmp_path, body), width=64, height=48, vpls=64, rsm_size=64, shadow_size=512,
+               indirect=indirect, ao=ao)
+    rd = lambda name: f.read(name).astype(np.float64)  # noqa: E731
+    alb, e = rd("gbuf_albedo"), rd("e_direct")[..., :3]
+    if indirect:
+        a = rd("obscurance_final")[..., :1] if ao else 1.0
+        e = e + a * alb[..., 3:4] * rd("e_indirect")[..., :3]
+    mask = rd("gbuf_position")[..., 3] > 0
+    sky_rad = np.array([0.05, 0.06, 0.08]) if sky else np.zeros(3)
+    want = np.where(mask[..., None], alb[..., :3] / math.pi * e + rd("gbuf_emission")[..., :3], sky_rad)
+    glass = rd("view_glass")[..., :3]
+    want = want * glass
+    got = f.hdr()
+    assert 0.5 < mask.mean() < 1.0 and np.any(glass[mask] < 0.9) and np.any(rd("gbuf_emission")[mask] > 0.5)
+    assert np.allclose(got, want, rtol=1e-5, atol=1e-7), np.abs(got - want).max()
+
+
 @pytest.mark.parametrize("mode", [["--shading", "pixel"], ["--no-indirect"], ["--shading", "pixel", "--no-edge-aa"], []])
 def test_aovs_per_pixel_says_how_each_pixel_was_shaded(mode, tmp_path):
     """The per_pixel layer: 1 shaded per pixel, 0 interpolated, 0.5 interpolated with the sky per
