@@ -14,7 +14,9 @@ uniform sampler2D gbuf_view_depth;  // linear view depth (m), 0 off the geometry
 uniform sampler2D gbuf_normal;
 uniform int samples;
 uniform float radius;        // R, metres
+#ifndef ALPHA_2
 uniform float alpha;
+#endif
 uniform float strength;
 uniform float proj_scale;    // pixels per metre at view depth 1 (full resolution)
 uniform int step;            // 1: full resolution; 2: this target has every second pixel and row
@@ -56,7 +58,13 @@ void main() {
         if (zq <= 0.0) continue;
         vec3 d = (view_point(q, zq) - P) * inv_r;
         float d2 = dot(d, d);
-        float fall = alpha == 2.0 ? d2 : pow(d2, 0.5 * alpha);  // |d|^alpha
+#ifdef ALPHA_2
+        // alpha = 2 (the default) a define: llvmpipe evaluated the pow of a select on the uniform
+        // for every sample (~17% of the pass); precise keeps the sum unfused, as it was then
+        precise float fall = d2;  // |d|^alpha
+#else
+        float fall = pow(d2, 0.5 * alpha);
+#endif
         o += max(dot(d, nv), 0.0) / (1.0 + fall);
     }
     o /= float(samples);

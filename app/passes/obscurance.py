@@ -27,15 +27,24 @@ class ObscurancePass(Pass):
     def __init__(self, frame):
         super().__init__(frame)
         sh = frame.shaders
-        self.ao = self.own(sh.program(vertex_shader="fullscreen.vert", fragment_shader="ambient_obscurance.frag"))
+        # alpha = 2 (the default) is its own program (ambient_obscurance.frag's ALPHA_2); the other
+        # is made when first used
+        self.ao_programs: dict[bool, tuple] = {}
         d = {"RADIUS": BLUR_RADIUS, "RUN": BLUR_RUN}
         self.blur_h = self.own(sh.compute("bilateral_blur.comp", {**d, "HORIZONTAL": None}))
         self.blur_v = {rgba: self.own(sh.compute("bilateral_blur.comp", {**d, "OUT_RGBA": None} if rgba else d))
                        for rgba in (False, True)}
-        self.vao_ao = self.own(self.ctx.vertex_array(self.ao.glo, []))
         self.up = self.own(sh.program(vertex_shader="fullscreen.vert", fragment_shader="ao_upsample.frag"))
         self.vao_up = self.own(self.ctx.vertex_array(self.up.glo, []))
         self.step = 1
+
+    def _ao_program(self, alpha: float):
+        key = alpha == 2.0
+        if key not in self.ao_programs:
+            prog = self.own(self.frame.shaders.program(defines={"ALPHA_2": None} if key else {},
+                                                       vertex_shader="fullscreen.vert", fragment_shader="ambient_obscurance.frag"))
+            self.ao_programs[key] = (prog, self.own(self.ctx.vertex_array(prog.glo, [])))
+        return self.ao_programs[key]
 
     def _step(self) -> int:
         return 2 if self.frame.settings.ao_resolution == "half" else 1
@@ -83,10 +92,13 @@ class ObscurancePass(Pass):
         h = f.size[1]
         proj_scale = h / (2.0 * math.tan(math.radians(f.view.fov_y) / 2.0))
         self.fb_raw.use()
-        self.ao.set(samples=s.ao_samples, radius=f.ao_radius, alpha=s.ao_alpha, strength=s.ao_strength,
-                    proj_scale=proj_scale, step=self.step, **self.reconstruction())
-        self.ao.textures(gbuf_view_depth=depth, gbuf_normal=nrm)
-        self.vao_ao.render(vertices=3)
+        ao, vao = self._ao_program(s.ao_alpha)
+        ao.set(samples=s.ao_samples, radius=f.ao_radius, strength=s.ao_strength,
+               proj_scale=proj_scale, step=self.step, **self.reconstruction())
+        if s.ao_alpha != 2.0:
+            ao.set(alpha=s.ao_alpha)
+        ao.textures(gbuf_view_depth=depth, gbuf_normal=nrm)
+        vao.render(vertices=3)
         half = self.step > 1
         if s.ao_blur:
             self.blur(self.raw, self.tmp, self.blurred if half else self.final, rgba=half)
