@@ -292,7 +292,8 @@ class Frame:
         return out
 
     def composite_stand_ins(self) -> dict[str, moderngl.Texture]:
-        """The buffers the composite takes as it takes them: a 1 x 1 black or white stand-in when off."""
+        """The buffers as the composite takes them: a 1 x 1 black or white stand-in for one that is
+        off (the composite's program leaves that term out, the same radiance)."""
         return {"e_indirect": self.indirect_texture(), "obscurance_final": self.obscurance_texture()}
 
     def obscurance_texture(self) -> moderngl.Texture:

@@ -1,10 +1,13 @@
 """The shader library: includes, stage defines, errors that name the original file and line."""
 
+import itertools
 from pathlib import Path
 
 import pytest
 
 from app.errors import ShaderError
+from app.passes.composite import composite_defines
+from app.passes.obscurance import obscurance_defines
 from app.passes.shadow import RANGE_CELL
 from app.shaders import ShaderLibrary
 
@@ -63,6 +66,14 @@ def test_all_product_shaders_compile(ctx):
         lib.program(defines.get(name), vertex_shader=own_vertex.get(name, "fullscreen.vert"), fragment_shader=name).release()
     for comp in sorted(p.name for p in root.glob("*.comp")):
         lib.compute(comp, {"TILE": 8}).release()  # TILE: tile_classify's tile, discontinuity's region
+    # the programs made per set of inputs: each #ifdef branch compiles only in its variant (the
+    # plain compile above is the composite of a frame with no sky, no indirect light, no glass)
+    for key in itertools.product((0, 1, 2), *[(False, True)] * 4):
+        if key[2] and not key[1]:  # (obscurance without indirect light: not a frame's set)
+            continue
+        lib.program(composite_defines(*key), vertex_shader="fullscreen.vert", fragment_shader="composite.frag").release()
+    for alpha in (2.0, 1.0):
+        lib.program(obscurance_defines(alpha), vertex_shader="fullscreen.vert", fragment_shader="ambient_obscurance.frag").release()
 
 
 def test_a_frame_that_fails_to_build_frees_what_it_made(ctx, monkeypatch):

@@ -13,6 +13,14 @@ from .base import Pass
 
 
 
+def composite_defines(mode: int, indirect: bool, ao: bool, emission: bool, glass: bool) -> dict:
+    """composite.frag's defines for a frame with these inputs: sky mode 0 (none), 1 (uniform) or 2
+    (envmap), then whether it has indirect light, obscurance (read with indirect light alone),
+    emitters and glass."""
+    return {"SKY_MODE": mode, **{name: None for name, on in (
+        ("INDIRECT", indirect), ("AO", ao), ("EMISSION", emission), ("GLASS", glass)) if on}}
+
+
 class CompositePass(Pass):
     name = "composite"
     inputs = {
@@ -56,10 +64,7 @@ class CompositePass(Pass):
 
     def _program(self, key: tuple):
         if key not in self.programs:
-            mode, indirect, ao, emission, glass = key
-            defines = {"SKY_MODE": mode, **{name: None for name, on in (
-                ("INDIRECT", indirect), ("AO", ao), ("EMISSION", emission), ("GLASS", glass)) if on}}
-            prog = self.own(self.frame.shaders.program(defines=defines, vertex_shader="fullscreen.vert",
+            prog = self.own(self.frame.shaders.program(defines=composite_defines(*key), vertex_shader="fullscreen.vert",
                                                        fragment_shader="composite.frag"))
             self.programs[key] = (prog, self.own(self.ctx.vertex_array(prog.glo, [])))
         return self.programs[key]

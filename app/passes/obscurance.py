@@ -17,6 +17,11 @@ BLUR_DEPTH_SIGMA = 0.02
 BLUR_RUN = 8  # pixels per invocation of bilateral_blur.comp, along the blur direction
 
 
+def obscurance_defines(alpha: float) -> dict:
+    """ambient_obscurance.frag's defines for the falloff exponent alpha (2, the default: ALPHA_2)."""
+    return {"ALPHA_2": None} if alpha == 2.0 else {}
+
+
 class ObscurancePass(Pass):
     name = "obscurance"
     inputs = {"gbuf_view_depth": "linear view depth (the samples' points are rebuilt from it and the pixel)",
@@ -41,7 +46,7 @@ class ObscurancePass(Pass):
     def _ao_program(self, alpha: float):
         key = alpha == 2.0
         if key not in self.ao_programs:
-            prog = self.own(self.frame.shaders.program(defines={"ALPHA_2": None} if key else {},
+            prog = self.own(self.frame.shaders.program(defines=obscurance_defines(alpha),
                                                        vertex_shader="fullscreen.vert", fragment_shader="ambient_obscurance.frag"))
             self.ao_programs[key] = (prog, self.own(self.ctx.vertex_array(prog.glo, [])))
         return self.ao_programs[key]
