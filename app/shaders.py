@@ -123,18 +123,26 @@ class ShaderLibrary:
         try:
             prog = self.ctx.program(**{k: s.text for k, s in sources.items()})
         except moderngl.Error as exc:
-            raise ShaderError(_explain_any(str(exc), sources)) from None
+            raise ShaderError(_explain_any(str(exc), sources) + _variant(defines)) from None
         self.compiled += 1
-        return Program(prog, "+".join(stages.values()))
+        return Program(prog, "+".join(stages.values()) + _variant(defines))
 
     def compute(self, name: str, defines: dict | None = None) -> "Program":
         src = self.source(name, {"COMPUTE_SHADER": None, **(defines or {})})
         try:
             prog = self.ctx.compute_shader(src.text)
         except moderngl.Error as exc:
-            raise ShaderError(_explain_any(str(exc), {"compute_shader": src})) from None
+            raise ShaderError(_explain_any(str(exc), {"compute_shader": src}) + _variant(defines)) from None
         self.compiled += 1
-        return Program(prog, name)
+        return Program(prog, name + _variant(defines))
+
+
+def _variant(defines: dict | None) -> str:
+    """' (with GLASS, SKY_MODE=1)': which of a shader's variants an error is of (a pass may compile
+    one file with several sets of defines); '' without defines."""
+    if not defines:
+        return ""
+    return " (with " + ", ".join(k if v is None else f"{k}={v}" for k, v in defines.items()) + ")"
 
 
 def _explain_any(log: str, sources: dict[str, Source]) -> str:

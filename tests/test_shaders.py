@@ -127,3 +127,19 @@ def test_raw_depth_samplers_are_made_in_one_place(tmp_path, render, monkeypatch)
         # (moderngl reads a sampler without a comparison back as "?")
         assert s.filter == (moderngl.NEAREST, moderngl.NEAREST) and s.compare_func in ("", "?")
         assert not s.repeat_x and not s.repeat_y
+
+
+def test_an_error_names_the_variant_of_the_defines(lib):
+    """A file compiled with several sets of defines (the composite's INDIRECT, AO, GLASS, SKY_MODE,
+    the obscurance's ALPHA_2) names the set that failed: the message named the file and line alone,
+    though the line may compile in every other variant."""
+    with pytest.raises(ShaderError) as e:
+        lib.program(vertex_shader="../../../shaders/fullscreen.vert", fragment_shader="broken.frag",
+                    defines={"GLASS": None, "SKY_MODE": 1})
+    msg = str(e.value)
+    assert msg.startswith("shaders/broken.frag:6: "), msg
+    assert msg.endswith(" (with GLASS, SKY_MODE=1)") and "\n" not in msg, msg
+    prog = lib.program(vertex_shader="../../../shaders/fullscreen.vert", fragment_shader="uses_define.frag",
+                       defines={"VALUE": "1.0"})
+    with pytest.raises(ShaderError, match=r"uses_define.frag \(with VALUE=1.0\): uniform 'gian'"):
+        prog.set(gian=2.0)
