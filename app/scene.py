@@ -1329,24 +1329,30 @@ def _obj_checked(data: bytes) -> bytes:
     the file's total vertex count instead of the count so far (the OBJ specification; the
     McGuire archive's Cornell box has both) and fails on a comment after a vertex or a face
     (`f 1 2 3 # quad half`), skips indented statements (`  v 1 0 0`) and reads a file with
-    classic Mac OS line ends (CR alone) as one line, which tinyobjloader and Blender read. Relative indices are made absolute, tabs spaces, such comments and
+    classic Mac OS line ends (CR alone, in all or some of its lines) as one line, and a statement
+    led by a form feed or vertical tab as none, which tinyobjloader and Blender read. Relative
+    indices are made absolute, tabs (and form feeds and vertical tabs) spaces, such comments and
     indents dropped (and a usemtl name's runs of spaces made one, as trimesh reads
     newmtl names).
     """
     import re
 
     data = data.removeprefix(UTF8_BOM)  # (trimesh reads it as part of the first statement)
-    cr_only = b"\r" in data and b"\n" not in data  # classic Mac OS line ends: trimesh sees one line
-    if cr_only:
-        data = data.replace(b"\r", b"\n")
+    # classic Mac OS line ends (CR alone), in all the file or in some lines of it: trimesh ends a
+    # line at "\n" only, the rewrite below (bytes.splitlines) at each of them
+    cr_alone = re.search(rb"\r(?!\n)", data) is not None
+    if cr_alone:
+        data = data.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
     # as trimesh reads it: a statement after each "\n", a line that ends in a backslash joined to the next
     text = b"\n" + _obj_joined(data.replace(b"\r\n", b"\n"))
-    short = re.search(rb"\n[ \t]*v(?:[ \t]+[^ \t\r\n#]+){0,2}[ \t]*(?=[\r\n#]|$)", text)
+    short = re.search(rb"\n[ \t\v\f]*v(?:[ \t\v\f]+[^ \t\v\f\r\n#]+){0,2}[ \t\v\f]*(?=[\r\n#]|$)", text)
     if short:  # trimesh makes every vertex of the file 2-D (positions of shape (N, 2)) and fails later
         number = text[:short.start() + 1].count(b"\n")
         raise ValueError(f"line {number}: {short.group().strip().decode('latin-1')[:60]!r}: a vertex needs x, y and z")
     fixed = None
-    if (cr_only or b"\t" in data or b"\n " in text or re.search(rb"\n[flp] [^\n]*[ /]-", text)
+    # (tabs, vertical tabs and form feeds are whitespace to bytes.split, as to tinyobjloader and
+    # Blender; to trimesh they are part of a word: `\ff 1 2 9` was no face, its index unchecked)
+    if (cr_alone or re.search(rb"[\t\v\f]", data) or b"\n " in text or re.search(rb"\n[flp] [^\n]*[ /]-", text)
             or re.search(rb"\n(?:v[tn]?|[flp])[ \t][^\n#]*#", text)
             or re.search(rb"\nusemtl [^\n]*\S  +\S", text)):  # (a material name of two spaces in a row: one)
         counts = [0, 0, 0]
@@ -1741,13 +1747,15 @@ def _obj_index_error(data: bytes) -> str | None:
     not a number, index 0 (OBJ counts from 1), a relative (negative) index before the first
     element, a positive one beyond the file's last; None if there is none."""
     counts, total = [0, 0, 0], [0, 0, 0]
-    lines = data.splitlines()
-    for raw in lines:
+    lines = list(_obj_statements(data))
+    for _, raw in lines:
         parts = raw.split()
         if parts and parts[0] in OBJ_ELEMENTS:
             total[OBJ_ELEMENTS[parts[0]]] += 1
-    for number, raw in enumerate(lines, 1):
+    for number, raw in lines:
         parts = raw.split()
+        if parts and parts[0] in (*OBJ_ELEMENTS, b"f", b"l", b"p"):
+            parts = raw.split(b"#", 1)[0].split()  # (a comment after the data: no reference, as in _obj_checked)
         if parts and parts[0] in OBJ_ELEMENTS:
             counts[OBJ_ELEMENTS[parts[0]]] += 1
         if not parts or parts[0] not in (b"f", b"l", b"p"):
@@ -1769,6 +1777,24 @@ def _obj_index_error(data: bytes) -> str | None:
                 if i > total[j]:
                     return f"line {number}: {shown}: {name} index {i} is beyond the file's {total[j]} {plural}"
     return None
+
+
+def _obj_statements(data: bytes):
+    """(line number, statement) of OBJ text as _obj_checked reads it (bytes.splitlines), a
+    statement continued on the next line (`\\` at its end, _obj_joined) joined to it and
+    numbered by its first line."""
+    number, held = 0, None
+    for number, raw in enumerate(data.splitlines(keepends=True), 1):
+        body = raw.rstrip(b"\r\n")
+        ends = raw[len(body):]
+        start, text = held if held is not None else (number, b"")
+        if body.endswith(b"\\") and ends in (b"\n", b"\r\n"):
+            held = (start, text + body[:-1])
+            continue
+        held = None
+        yield start, text + body
+    if held is not None:
+        yield held
 
 
 def _obj_number_error(data: bytes) -> str | None:

@@ -73,3 +73,46 @@ def test_an_index_of_twenty_characters_written_with_leading_zeros_is_read(tmp_pa
     (tmp_path / "zeros.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 0000000000000000003\n")
     assert scene._obj_checked((tmp_path / "zeros.obj").read_bytes())
     load_scene(tmp_path / "zeros.obj")
+
+
+TRI = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"
+WHITESPACE_CASES = {  # what the file ends with: (its out-of-range face's line, as the message shows it)
+    # a face led by a form feed or vertical tab (whitespace to bytes.split, tinyobjloader and
+    # Blender): trimesh took it for no face and the range check passed it over in silence
+    "form feed first": (b"\x0cf 1 2 9\n", "line 5: 'f 1 2 9'"),
+    "vertical tab first": (b"\x0bf 1 2 9\n", "line 5: 'f 1 2 9'"),
+    # a comment after a face before the bad one: the message named the comment's "#"
+    "comment before": (b"f 1 2 3 # half\nf 1 2 9\n", "line 6: 'f 1 2 9'"),
+    # a face continued on the next line (OBJ's backslash): the message named the backslash
+    "continued": (b"f 1 2 \\\n 9\n", "line 5: 'f 1 2  9'"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(WHITESPACE_CASES))
+def test_out_of_range_faces_are_named_whatever_the_whitespace(tmp_path, capsys, case):
+    """An out-of-range index after whitespace of every kind bytes.split knows, a lone CR, a
+    comment or a continued line: the one line (exit 2) naming its line, as anywhere else."""
+    from app.cli import main
+
+    tail, where = WHITESPACE_CASES[case]
+    (tmp_path / "w.obj").write_bytes(TRI + tail)
+    assert main(["info", str(tmp_path / "w.obj")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"{where}: vertex index 9 is beyond the file's 3 vertices" in err[0], err
+
+
+@pytest.mark.parametrize("lead", [b"\x0c", b"\x0b"])
+def test_statements_led_by_a_form_feed_or_vertical_tab_are_read(tmp_path, lead):
+    """A vertex and a face led by a form feed or vertical tab are read, as after spaces (trimesh
+    dropped both: a file of too few vertices, a face missing)."""
+    (tmp_path / "w.obj").write_bytes(b"v 0 0 0\n" + lead + b"v 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\n" + lead + b"f 2 4 3\n")
+    mesh = load_scene(tmp_path / "w.obj").meshes[0]
+    assert len(mesh.indices) == 2 and len(np.unique(mesh.positions, axis=0)) == 4
+
+
+def test_a_carriage_return_alone_among_newlines_ends_a_line(tmp_path):
+    """A CR alone between lines of a "\\n" file (an editor's paste) ends a line, as it does in
+    a file of CRs alone: trimesh read the two faces as one line, and the loader failed ("a face
+    index is out of range") on a file without one."""
+    (tmp_path / "m.obj").write_bytes(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\rf 2 4 3\n")
+    assert len(load_scene(tmp_path / "m.obj").meshes[0].indices) == 2
