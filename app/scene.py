@@ -1858,13 +1858,14 @@ def _mtl_lines(data: bytes) -> list[str]:
 def _mtl_statements(path: Path, libs: list[str]):
     """The material and map statements of an OBJ's material libraries (those found) as
     (library, material, keyword, {option: values}, file name); a newmtl as (library, material,
-    None, {}, ""); a diffuse colour as (library, material, "Kd", {}, its values as written)."""
+    None, {}, ""); a colour the loader reads (MTL_COLOURS: Kd, Ke, Tf) as (library, material, "Kd",
+    {"line": its line number}, its values as written)."""
     for lib in libs:
         file = path.parent / lib.replace("\\", "/")
         if not file.is_file():
             continue
         current = None
-        for line in _mtl_lines(file.read_bytes()):
+        for number, line in enumerate(_mtl_lines(file.read_bytes()), 1):
             parts = line.split()
             if len(parts) < 2:
                 continue
@@ -1873,8 +1874,8 @@ def _mtl_statements(path: Path, libs: list[str]):
                 yield lib, current, None, {}, ""
             elif _is_mtl_map(parts[0]):
                 yield (lib, current, parts[0]) + _mtl_map(parts[1:])
-            elif parts[0].lower() == "kd" and current is not None:  # (as trimesh: any case, in a material)
-                yield lib, current, "Kd", {}, " ".join(parts[1:])
+            elif parts[0].lower() in MTL_COLOURS and current is not None:  # (as trimesh: any case, in a material)
+                yield lib, current, MTL_COLOURS[parts[0].lower()], {"line": number}, " ".join(parts[1:])
 
 
 def _warn_missing_materials(path: Path, libs: list[str], used: set[str], statements: list) -> None:
@@ -1893,19 +1894,27 @@ def _warn_missing_materials(path: Path, libs: list[str], used: set[str], stateme
         if keyword is None:
             defined.add(current)
             continue
-        if keyword == "Kd":  # trimesh keeps it as 8 bits (clipped; NaN as whatever the cast gives)
+        if keyword in MTL_COLOURS.values():  # Kd: trimesh keeps it as 8 bits (clipped; NaN as whatever the cast gives)
             values = ref.split()
             if values and values[0].lower() in ("spectral", "xyz"):  # MTL's other forms: trimesh skips them
-                warnings.warn(f"{lib}: material {current!r}: Kd {values[0]} (a spectral or CIE XYZ colour) is not "
-                              "read: the albedo is as if the line were not there", stacklevel=3)
+                what = {"Kd": "the albedo", "Ke": "the emission", "Tf": "the transmission filter"}[keyword]
+                warnings.warn(f"{lib}: material {current!r}: {keyword} {values[0]} (a spectral or CIE XYZ colour) is "
+                              f"not read: {what} is as if the line were not there", stacklevel=3)
                 continue
             try:
                 kd = [float(x) for x in values]
             except ValueError:
                 kd = None
-            if kd is None or not kd or not all(math.isfinite(x) for x in kd):  # as a NaN emission (Ke) is
-                raise SceneError(f"{path}: {lib}: material {current!r}: Kd {ref!r} is not a colour of finite numbers")
-            elif not all(0.0 <= x <= 1.0 for x in kd):
+            where = f"{path}: {lib}: line {opts['line']}: material {current!r}: {keyword} {ref!r}"
+            if kd is None or not kd or keyword != "Ke" and not all(math.isfinite(x) for x in kd):
+                # (a NaN or beyond-float32 emission, Ke, is named by _emission)
+                raise SceneError(f"{where} is not a colour of finite numbers")
+            if len(kd) not in (1, 3):  # ("Kd 0.5 0.25" was read as 0.5 0.25 0.5, "Ke 4 4" as no emission)
+                raise SceneError(f"{where} is {len(kd)} values: MTL's {keyword} is r g b, or r alone (g and b "
+                                 "then r)")
+            if keyword != "Kd":
+                continue
+            if not all(0.0 <= x <= 1.0 for x in kd):
                 warnings.warn(f"{lib}: material {current!r}: Kd {ref} is outside 0..1 (a diffuse albedo reflects at "
                               "most what it receives): clamped to it", stacklevel=3)
             continue
@@ -2131,6 +2140,7 @@ def _mirror_tiled(img: np.ndarray | None, mirrored: tuple[bool, bool]) -> np.nda
     return np.ascontiguousarray(img)
 
 
+MTL_COLOURS = {"kd": "Kd", "ke": "Ke", "tf": "Tf"}  # the MTL colours the loader reads (Ka and Ks are not drawn)
 GLASS_ILLUM = {4, 6, 7, 9}  # MTL illumination models with transparency (glass, refraction)
 
 
@@ -2169,7 +2179,7 @@ def _mtl_texture_options(path: Path, statements: list) -> dict[str, dict]:
             if kd and all(math.isfinite(x) for x in kd):  # (the rest warned of: _warn_missing_materials)
                 out.setdefault(material, {})["kd"] = (kd + kd[:1] * 2)[:3]  # ("Kd r": g and b are r)
             continue
-        if material is None or keyword is None:
+        if material is None or keyword is None or keyword in MTL_COLOURS.values():
             continue
         if keyword.lower() == "map_kd" and _mtl_mm(opts) is not None:  # (trimesh reads the image, not its options)
             out.setdefault(material, {})["colour_options"] = opts

@@ -315,6 +315,15 @@ FAILS = {  # case: (make(tmp_path) -> the file, what the one line says)
     # trimesh keeps Kd as 8 bits: a NaN became 0 without a word
     "mtl_kd_nan": (lambda t: _obj(t, mtl="Kd 0.5 nan 0.5"), "material 'a': Kd '0.5 nan 0.5' is not a colour of finite numbers"),
     "mtl_kd_words": (lambda t: _obj(t, mtl="Kd 1 x 1"), "material 'a': Kd '1 x 1' is not a colour of finite numbers"),
+    # MTL's colours are "r g b" or "r" alone: two values were read as r g r (Kd, a wrong colour
+    # without a word), r g 1 (Tf) or no emission (Ke); Ke and Tf of words as none and as white
+    "mtl_kd_two_values": (lambda t: _obj(t, mtl="Kd 0.5 0.25"),
+                          "q.mtl: line 3: material 'a': Kd '0.5 0.25' is 2 values: MTL's Kd is r g b, or r alone"),
+    "mtl_kd_four_values": (lambda t: _obj(t, mtl="Kd 0.5 0.25 0.1 1"), "line 3: material 'a': Kd '0.5 0.25 0.1 1' is 4 values"),
+    "mtl_ke_two_values": (lambda t: _obj(t, mtl="Ke 4 4"), "line 3: material 'a': Ke '4 4' is 2 values: MTL's Ke is r g b"),
+    "mtl_tf_two_values": (lambda t: _obj(t, mtl="tf 0.5 0.5"), "line 3: material 'a': Tf '0.5 0.5' is 2 values"),
+    "mtl_ke_words": (lambda t: _obj(t, mtl="Ke warm"), "line 3: material 'a': Ke 'warm' is not a colour of finite numbers"),
+    "mtl_tf_words": (lambda t: _obj(t, mtl="Tf a b c"), "line 3: material 'a': Tf 'a b c' is not a colour of finite numbers"),
     "mtl_kd_nan_lower_case": (lambda t: _obj(t, mtl="kd 0.5 nan 0.5"),  # (trimesh reads 'kd' as 'Kd')
                               "material 'a': Kd '0.5 nan 0.5' is not a colour of finite numbers"),
     "gltf_emissive_strength_beyond_float32": (
@@ -394,6 +403,8 @@ CARRIES_ON = {  # case: (make(tmp_path) -> the file, what the one warning says, 
     "map_kd_missing": (lambda t: _obj(t, mtl="map_Kd gone.png"), "map_Kd 'gone.png' not found; untextured", {"texture": None}),
     "kd_spectral": (lambda t: _obj(t, mtl="Kd spectral red.rfl"), "material 'a': Kd spectral (a spectral or CIE XYZ "
                     "colour) is not read: the albedo is as if the line were not there", {}),
+    "tf_spectral": (lambda t: _obj(t, mtl="Tf spectral glass.rfl"), "material 'a': Tf spectral (a spectral or CIE XYZ "
+                    "colour) is not read: the transmission filter is as if the line were not there", {}),
     "kd_xyz": (lambda t: _obj(t, mtl="Kd xyz 0.3 0.3 0.3"), "Kd xyz (a spectral or CIE XYZ colour) is not read", {}),
     "kd_over_one": (lambda t: _obj(t, mtl="Kd 2.0 -0.5 0.3"), "material 'a': Kd 2.0 -0.5 0.3 is outside 0..1 (a diffuse "
                     "albedo reflects at most what it receives): clamped to it", {"albedo": [1.0, 0.0, 0.3]}),
