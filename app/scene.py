@@ -1355,23 +1355,7 @@ def _obj_checked(data: bytes) -> bytes:
     if (cr_alone or re.search(rb"[\t\v\f]", data) or b"\n " in text or re.search(rb"\n[flp] [^\n]*[ /]-", text)
             or re.search(rb"\n(?:v[tn]?|[flp])[ \t][^\n#]*#", text)
             or re.search(rb"\nusemtl [^\n]*\S  +\S", text)):  # (a material name of two spaces in a row: one)
-        counts = [0, 0, 0]
-        out = []
-        for raw in _obj_joined(data).splitlines():
-            parts = raw.split()
-            if parts and (parts[0] in OBJ_ELEMENTS or parts[0] in (b"f", b"l", b"p")):
-                parts = raw.split(b"#", 1)[0].split()  # (no number or index holds a "#")
-            if parts and parts[0] in OBJ_ELEMENTS:
-                counts[OBJ_ELEMENTS[parts[0]]] += 1
-            elif parts and parts[0] in (b"f", b"l", b"p"):
-                for k, ref in enumerate(parts[1:], 1):
-                    fields = ref.split(b"/")
-                    for j, index in enumerate(fields[:3]):
-                        if index.startswith(b"-") and index[1:].isdigit():
-                            fields[j] = b"%d" % (counts[j] + 1 + int(index))
-                    parts[k] = b"/".join(fields)
-            out.append(b" ".join(parts))
-        fixed = b"\n".join(out)
+        fixed = _obj_rewritten(data)
         text = b"\n" + _obj_joined(fixed)
     if not _obj_indices_in_range(text):
         raise ValueError(_obj_index_error(data) or "a face index is out of range")
@@ -1380,6 +1364,126 @@ def _obj_checked(data: bytes) -> bytes:
     if positions is not None and _obj_has_concave_polygon(text, positions):
         out = _obj_split_concave(out, positions)
     return out
+
+
+def _obj_rewritten(data: bytes) -> bytes:
+    """OBJ text (`data`, no CR alone in it) as _obj_checked gives it trimesh: its lines
+    (continued ones joined, _obj_joined; bytes.splitlines) each as its words (bytes.split) joined
+    by one space; of a `v`, `vt`, `vn`, `f`, `l` or `p` statement, a comment after its data left
+    out; a relative (negative) index of the first three fields of a face, line or point reference
+    made absolute by the count of its kind so far. The whitespace and comments by bytes
+    operations over the whole text, the indices over numpy (a Python pass over the lines was
+    ~10 s of a 1M-triangle file's ~24 s load)."""
+    import re
+
+    text = b"\n" + _obj_joined(data).replace(b"\r\n", b"\n")  # (each CR is one of a CR LF: splitlines' line ends)
+    text = text.translate(_OBJ_SPACES_AS_ONE)  # (tab, vertical tab, form feed: bytes.split's whitespace)
+    while b"  " in text:
+        text = text.replace(b"  ", b" ")
+    text = text.replace(b"\n ", b"\n")
+    if b"#" in text:  # a comment after a statement's data (no number or index holds a "#"): out
+        a = np.frombuffer(text, np.uint8)
+        hashes, ends = np.flatnonzero(a == 35), np.flatnonzero(a == 10)  # (text starts with a "\n")
+        line = np.searchsorted(ends, hashes) - 1  # (the "\n" before each "#")
+        first = np.concatenate([[True], line[1:] != line[:-1]])
+        hashes, line = hashes[first], line[first]
+        b0, b1, b2 = (a[np.minimum(ends[line] + k, len(a) - 1)] for k in (1, 2, 3))
+        element = (np.isin(b0, np.frombuffer(b"vflp", np.uint8)) & (b1 == 32)
+                   | (b0 == ord("v")) & np.isin(b1, np.frombuffer(b"tn", np.uint8)) & (b2 == 32))
+        cut = np.zeros(len(a) + 1, np.int8)
+        cut[hashes[element]] += 1
+        cut[np.append(ends, len(a))[line[element] + 1]] -= 1
+        text = a[np.cumsum(cut[:-1], dtype=np.int8) == 0].tobytes()
+    text = text.replace(b" \n", b"\n")
+    text = (text[:-1] if text.endswith(b" ") else text)[1:]
+    text = text[:-1] if text.endswith(b"\n") else text
+    if not re.search(rb"(?:^|\n)[flp](?: [^\n]*)?[ /]-", text):
+        return text
+    pieces, before, at = [], np.zeros(3, np.int64), 0
+    while at <= len(text):  # (in pieces of whole lines: numpy over arrays the cache holds, 2x faster on 60 MB)
+        end = text.find(b"\n", min(at + _OBJ_PIECE, len(text)))
+        end = len(text) if end < 0 else end
+        piece, before = _obj_absolute(text[at:end], before)
+        pieces.append(piece)
+        at = end + 1
+    return b"\n".join(pieces)
+
+
+def _obj_absolute(text: bytes, before: np.ndarray) -> tuple[bytes, np.ndarray]:
+    """(OBJ text as _obj_rewritten makes it, its relative indices made absolute (`before`: the
+    count of vertices, texture coordinates and normals before it), those counts after it)."""
+    a = np.frombuffer(text + b"\n", np.uint8)
+    ends = np.flatnonzero(a == 10)  # (each line's "\n", the last one's too)
+    starts = np.concatenate([[0], ends[:-1] + 1])
+    first, second = a[starts], a[np.minimum(starts + 1, len(a) - 1)]
+    third = a[np.minimum(starts + 2, len(a) - 1)]
+    one, two = second == 32, (third == 32) | (third == 10)
+    kinds = ((first == ord("v")) & (one | (second == 10)), (first == ord("v")) & (second == ord("t")) & two,
+             (first == ord("v")) & (second == ord("n")) & two)
+    counts = np.stack([np.cumsum(k) - k for k in kinds]) + before[:, None]
+    after_all = before + [int(k.sum()) for k in kinds]
+    # a "-" that starts one of the first three fields of a reference of a face, line or point
+    minus = np.flatnonzero(a == 45)
+    line = np.searchsorted(ends, minus)
+    face = np.isin(first[line], np.frombuffer(b"flp", np.uint8)) & one[line]
+    minus, line = minus[face], line[face]
+    minus_before = a[minus - 1]
+    keep = (minus_before == 32) | (minus_before == ord("/"))
+    minus, line = minus[keep], line[keep]
+    delimiters = np.flatnonzero((a == 32) | (a == 10))
+    after = np.searchsorted(delimiters, minus)
+    word_start, word_end = delimiters[after - 1] + 1, delimiters[after]
+    slashes = np.flatnonzero(a == ord("/"))
+    next_slash = np.searchsorted(slashes, minus)
+    field = next_slash - np.searchsorted(slashes, word_start)
+    field_end = np.minimum(np.append(slashes, len(a))[next_slash], word_end)
+    value, plain = _obj_numbers(a, minus + 1, field_end)
+    wide = np.flatnonzero(~plain & (field_end - minus > 19) & (field < 3))  # (of more digits than an int64 holds)
+    wide = wide[[a[m + 1:e].tobytes().isdigit() for m, e in zip(minus[wide], field_end[wide])]]
+    plain &= field < 3
+    if len(wide):  # (their absolute indices as Python writes them)
+        big = np.array([b"%d" % (int(counts[field[k], line[k]]) + 1 - int(a[minus[k] + 1:field_end[k]].tobytes()))
+                        for k in wide])
+    both = np.flatnonzero(plain) if not len(wide) else np.union1d(np.flatnonzero(plain), wide)
+    m, e = minus[both], field_end[both]
+    absolute = counts[field[both], line[both]] + 1 - value[both]
+    absolute[np.isin(both, wide)] = 0
+    negative = absolute < 0
+    magnitude = np.abs(absolute)
+    width = len(str(int(magnitude.max(initial=0)))) + 1
+    written = np.zeros((len(both), width), np.uint8)  # each absolute index's bytes, right-aligned
+    digits = np.ones(len(both), np.int64)
+    for d in range(1, width):
+        written[:, width - d] = ord("0") + magnitude % 10
+        magnitude //= 10
+        digits += magnitude > 0
+    sizes = digits + negative
+    written[np.flatnonzero(negative), width - sizes[negative]] = ord("-")
+    if len(wide):  # (their absolute indices as Python writes them)
+        at = np.searchsorted(both, wide)
+        sizes[at] = np.strings.str_len(big)
+        extra = max(0, int(sizes.max()) - width)
+        written, width = np.concatenate([np.zeros((len(both), extra), np.uint8), written], axis=1), width + extra
+        for k, b in zip(at, big.tolist()):
+            written[k, width - len(b):] = np.frombuffer(b, np.uint8)
+    removed = np.zeros(len(a) + 1, np.int8)  # the relative indices' bytes: out
+    removed[m] += 1
+    removed[e] -= 1
+    kept = a[:-1][np.cumsum(removed[:-2], dtype=np.int8) == 0]
+    # each one's place in the output: after the bytes kept before it and the ones written before it
+    where = m - np.concatenate([[0], np.cumsum(e - m)[:-1]]) + np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    out = np.empty(len(kept) + int(sizes.sum()), np.uint8)
+    inserted = np.zeros(len(out) + 1, np.int8)
+    inserted[where] += 1
+    inserted[where + sizes] -= 1
+    inserted = np.cumsum(inserted[:-1], dtype=np.int8) > 0
+    out[~inserted] = kept
+    out[inserted] = written[np.arange(width)[None, :] >= width - sizes[:, None]]
+    return out.tobytes(), after_all
+
+
+_OBJ_PIECE = 1 << 21  # (bytes of text _obj_absolute takes at a time)
+_OBJ_SPACES_AS_ONE = bytes.maketrans(b"\t\x0b\x0c", b"   ")
 
 
 def _obj_joined(data: bytes) -> bytes:

@@ -116,3 +116,50 @@ def test_a_carriage_return_alone_among_newlines_ends_a_line(tmp_path):
     index is out of range") on a file without one."""
     (tmp_path / "m.obj").write_bytes(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\rf 2 4 3\n")
     assert len(load_scene(tmp_path / "m.obj").meshes[0].indices) == 2
+
+
+def _rewritten_line_by_line(data: bytes) -> bytes:
+    """_obj_checked's rewrite as it was (a Python pass over the lines), kept to the letter."""
+    counts = [0, 0, 0]
+    out = []
+    for raw in scene._obj_joined(data).splitlines():
+        parts = raw.split()
+        if parts and (parts[0] in scene.OBJ_ELEMENTS or parts[0] in (b"f", b"l", b"p")):
+            parts = raw.split(b"#", 1)[0].split()
+        if parts and parts[0] in scene.OBJ_ELEMENTS:
+            counts[scene.OBJ_ELEMENTS[parts[0]]] += 1
+        elif parts and parts[0] in (b"f", b"l", b"p"):
+            for k, ref in enumerate(parts[1:], 1):
+                fields = ref.split(b"/")
+                for j, index in enumerate(fields[:3]):
+                    if index.startswith(b"-") and index[1:].isdigit():
+                        fields[j] = b"%d" % (counts[j] + 1 + int(index))
+                parts[k] = b"/".join(fields)
+        out.append(b" ".join(parts))
+    return b"\n".join(out)
+
+
+@pytest.mark.parametrize("piece", [1 << 21, 7])
+def test_the_rewrite_writes_what_the_line_pass_wrote(monkeypatch, piece):
+    """_obj_rewritten (numpy and bytes operations; ~10 s of a 1M-triangle file's load was the
+    line pass) gives the bytes the line pass gave, on random words, whitespace, comments,
+    continuations and relative indices (ones of more digits than an int64 holds too), taken
+    whole and in pieces of a few bytes."""
+    import re
+
+    monkeypatch.setattr(scene, "_OBJ_PIECE", piece)
+    rng = np.random.default_rng(piece)
+    words = [b"v", b"vt", b"vn", b"f", b"l", b"p", b"s", b"usemtl", b"#", b"o", b"1", b"-1", b"-2", b"-12", b"3", b"/",
+             b"//", b"-", b"--3", b"#c", b"-9999999999999999999999", b"0.5", b"-0.5", b"x", b"\\", b"-0", b"-007"]
+    gaps = [b" ", b"  ", b"\t", b"\x0b", b"\x0c", b"\n", b"\r\n", b"\\\n", b"\\\r\n", b""]
+    lines = [b"v 1 2 3\n", b"vt 0 0\n", b"vn 0 0 1\n", b"f -1/-1/-1 -2//-1 -3/-1\n", b"f -3 -2 -1 # c -1\n", b"\n",
+             b"  f\t-1 -2 -3\n", b"v\n", b"#x\n"]
+    for _ in range(1500):
+        data = b"".join(words[rng.integers(len(words))] + (gaps[rng.integers(len(gaps))] if rng.random() < 0.6 else b"")
+                        for _ in range(rng.integers(0, 40)))
+        data += b"".join(lines[rng.integers(len(lines))] for _ in range(rng.integers(0, 12)))
+        if rng.random() < 0.5:
+            data = data.rstrip(b"\n")
+        if re.search(rb"\r(?!\n)", data):  # (as _obj_checked gives it: no CR alone)
+            data = data.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
+        assert scene._obj_rewritten(data) == _rewritten_line_by_line(data), data
