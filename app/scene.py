@@ -6,11 +6,13 @@ the light; sun `irradiance` in W/m^2, sky `radiance` in W/sr/m^2, spot `intensit
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import io
 import json
 import math
 import os
+import threading
 import tomllib
 import warnings
 from dataclasses import dataclass, field
@@ -1087,13 +1089,15 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
             fixed = _obj_checked(obj) if obj is not None else None
         except ValueError as exc:
             c.fail(key, f"{path.name}: {exc}")
+        parsed = []
         try:
             if prepared is not None:  # the file's JSON with what trimesh reads wrongly put right (see there)
                 loaded = trimesh.load(io.BytesIO(prepared), file_type=path.suffix.lower()[1:], process=False,
                                       resolver=trimesh.resolvers.FilePathResolver(str(path)))
             elif path.suffix.lower() == ".obj":
-                loaded = trimesh.load(io.BytesIO(as_utf8(_obj_smoothing_groups(fixed))),
-                                      file_type="obj", process=False, resolver=_obj_resolver(path, libs))
+                with _obj_faces_parsed(_obj_coloured(fixed)) as parsed:  # (the v lines of each part: colours)
+                    loaded = trimesh.load(io.BytesIO(as_utf8(_obj_smoothing_groups(fixed))),
+                                          file_type="obj", process=False, resolver=_obj_resolver(path, libs))
             else:
                 loaded = trimesh.load(str(path), process=False)
         except Exception as exc:  # trimesh raises many types for a broken file; the message says why
@@ -1178,6 +1182,8 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
     mtl_ext = _mtl_texture_options(path, statements)
     obj_colours = _obj_vertex_colours(fixed) if fixed is not None and any(
         getattr(tm.visual, "kind", None) != "vertex" for tm in parts) else None
+    if obj_colours is not None:
+        obj_colours = (*obj_colours, {"faces": parsed})
     meshes = []
     for i, tm in enumerate(parts):
         if len(tm.faces) == 0:
@@ -2057,12 +2063,9 @@ def _obj_vertex_colours(fixed: bytes) -> tuple[np.ndarray, np.ndarray] | None:
     statements, parsed as trimesh parses them (the same positions to the bit), or None when its
     vertices have no colours. trimesh keeps the colours only on a mesh with neither uvs (vt) nor
     a material: beside either its visual is a texture one, and they were dropped."""
-    import re
-
     trimesh = _trimesh()
 
-    first = re.search(rb"(?:^|\n)[ \t]*v[ \t]([^\n]*)", fixed)
-    if first is None or len(first.group(1).split()) < 6:  # (trimesh reads colours only so)
+    if not _obj_coloured(fixed):
         return None
     text = as_utf8(fixed).decode("utf-8", "replace").strip().replace("\r\n", "\n")
     text = f"\n{text}\n".replace("\\\n", "")  # (as trimesh's load_obj makes it)
@@ -2073,17 +2076,70 @@ def _obj_vertex_colours(fixed: bytes) -> tuple[np.ndarray, np.ndarray] | None:
     return None if v is None or vc is None else (np.asarray(v, np.float64), trimesh.visual.color.to_rgba(vc))
 
 
-def _colours_by_position(v: np.ndarray, obj_colours: tuple[np.ndarray, np.ndarray]) -> np.ndarray | None:
-    """The 8-bit colours (len(v), 4) of the OBJ vertices at the positions v (trimesh's copies of
-    them, split by uv and normal); None when a position is none of the OBJ's. Vertices at one
-    position take the last one's colour."""
-    pos, rgba = obj_colours
+def _obj_coloured(fixed: bytes) -> bool:
+    """Whether an OBJ's (as _obj_checked makes it) first `v` line has colours (`v x y z r g b`:
+    trimesh reads them only so)."""
+    import re
+
+    first = re.search(rb"(?:^|\n)[ \t]*v[ \t]([^\n]*)", fixed)
+    return first is not None and len(first.group(1).split()) >= 6
+
+
+def _colours_by_position(v: np.ndarray, f: np.ndarray, obj_colours: tuple) -> np.ndarray | None:
+    """The 8-bit colours (len(v), 4) of the OBJ vertices trimesh's part (vertices v, faces f) was
+    made of: each corner the colour of the `v` line its face names (the faces as trimesh parsed
+    them, recorded by _obj_faces_parsed, whose corners are the part's, bit for bit; vertices at
+    one position took the last one's before), else by position (vertices at one position the last
+    one's); None when a position is none of the OBJ's."""
+    pos, rgba, parsed = obj_colours
+    start = parsed.get("next", 0)  # (the parts come in the order trimesh parsed them: the next one first)
+    for k in [*range(start, len(parsed["faces"])), *range(start)]:
+        faces = parsed["faces"][k]
+        if faces.shape != f.shape or not faces.size or faces.min() < 0 or faces.max() >= len(pos):
+            continue
+        index = np.full(len(v), -1, np.int64)  # (the OBJ v index of each of the part's vertices)
+        index[f.reshape(-1)] = faces.reshape(-1)
+        if (index >= 0).all() and np.array_equal(index[f], faces) and np.array_equal(pos[index], v):
+            parsed["next"] = k + 1
+            return rgba[index]
     _, inverse = np.unique(np.concatenate([pos, v]), axis=0, return_inverse=True)
     inverse = inverse.reshape(-1)
     of = np.full(inverse.max() + 1, -1, np.int64)
     of[inverse[:len(pos)]] = np.arange(len(pos))
     k = of[inverse[len(pos):]]
     return None if (k < 0).any() else rgba[k]
+
+
+_OBJ_FACES = threading.local()  # (the list _obj_faces_parsed's current block records into, per thread)
+
+
+@contextlib.contextmanager
+def _obj_faces_parsed(record: bool = True):
+    """A list of the faces (OBJ v indices from 0, as an array per part) trimesh's OBJ loader
+    parses within the block (its _parse_faces_vectorized and _parse_faces_fallback): trimesh keeps
+    no index of the `v` line a vertex came from, and _colours_by_position needs it. (Wrappers
+    installed once, recording only inside the block, on this thread; a trimesh without those
+    functions: nothing recorded, the colours by position.)"""
+    obj = _trimesh().exchange.obj
+    for name in ("_parse_faces_vectorized", "_parse_faces_fallback"):
+        original = getattr(obj, name, None)
+        if original is None or getattr(original, "_records_faces", False):
+            continue
+
+        def parse(*args, _original=original, **kwargs):
+            out = _original(*args, **kwargs)
+            into = getattr(_OBJ_FACES, "into", None)
+            if into is not None and isinstance(out, (tuple, list)) and out and out[0] is not None:
+                into.append(np.asarray(out[0]))
+            return out
+
+        parse._records_faces = True
+        setattr(obj, name, parse)
+    held, _OBJ_FACES.into = getattr(_OBJ_FACES, "into", None), [] if record else None
+    try:
+        yield _OBJ_FACES.into if record else []
+    finally:
+        _OBJ_FACES.into = held
 
 
 def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int, gltf_ext: dict | None = None,
@@ -2129,7 +2185,7 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     albedo, texture, colors = _material(visual, linear_colours=path.suffix.lower() in (".glb", ".gltf"),
                                         gltf_ext=gltf_ext)
     mat = getattr(visual, "material", None)
-    rgba = _colours_by_position(v, obj_colours) if obj_colours is not None and colors is None else None
+    rgba = _colours_by_position(v, f, obj_colours) if obj_colours is not None and colors is None else None
     if rgba is not None:  # an OBJ's vertex colours beside vt or a material (trimesh dropped them): sRGB, as without
         colors = srgb_to_linear(rgba[:, :3] / 255.0).astype(np.float32)
     if mat is not None and (not hasattr(mat, "alphaMode") and not hasattr(mat, "_name")

@@ -1016,3 +1016,76 @@ def test_obj_vertex_colours_beside_uvs_or_a_material(tmp_path, extra):
         assert np.allclose(col, want.colors[k])
     if extra != "material":
         assert len(m.positions) == 5  # (vertex 1 twice)
+
+
+@pytest.mark.parametrize("extra", ["vt", "material", "both", "vt, two objects"])
+def test_obj_vertex_colours_of_v_lines_at_one_position_are_each_their_own(tmp_path, extra):
+    """Two `v` lines at one position of different colours (an exporter's split at a colour seam),
+    beside vt or a material: each corner has the colour of the `v` line its face names, as without
+    vt (all corners took the last line's colour: the red triangle's corner at the origin was blue)."""
+    head = "v 0 0 0 1 0 0\nv 1 0 0 1 0 0\nv 0 1 0 1 0 0\nv 0 0 0 0 0 1\nv 0 -1 0 0 0 1\nv 1 0 0 0 0 1\nvn 0 0 1\n"
+    faces = ["f 1//1 2//1 3//1\n", "f 4//1 5//1 6//1\n"]
+    if "vt" in extra or extra == "both":
+        head += "vt 0 0\nvt 1 0\n"
+        faces = ["f 1/1/1 2/2/1 3/1/1\n", "f 4/1/1 5/2/1 6/1/1\n"]
+    if extra in ("material", "both"):
+        (tmp_path / "m.mtl").write_text("newmtl half\nKd 0.5 0.5 0.5\n")
+        head, faces[0] = "mtllib m.mtl\n" + head, "usemtl half\n" + faces[0]
+    if "two objects" in extra:
+        faces = ["o a\n" + faces[0], "o b\n" + faces[1]]
+    (tmp_path / "m.obj").write_text(head + "".join(faces))
+    meshes = _quiet_load(tmp_path / "m.obj").meshes
+    seen = 0
+    for m in meshes:
+        assert m.colors is not None and len(m.colors) == len(m.positions)
+        for tri in np.asarray(m.indices).reshape(-1, 3):
+            p = m.positions[tri]
+            if np.any(np.all(np.isclose(p, (0, 1, 0)), axis=1)):
+                want, seen = (1, 0, 0), seen + 1  # (the red triangle)
+            else:
+                assert np.any(np.all(np.isclose(p, (0, -1, 0)), axis=1))
+                want, seen = (0, 0, 1), seen + 1
+            assert np.allclose(m.colors[tri], want), (extra, p, m.colors[tri])
+    assert seen == 2
+
+
+@pytest.mark.parametrize("form", ["v/vt", "v//vn", "v/vt/vn", "v (a material)", "quads and triangles"])
+def test_obj_vertex_colours_per_corner_match_a_reference(tmp_path, form):
+    """A grid of cells, each written with `v` lines of its own (a colour of its own per corner, on
+    positions the neighbouring cells share), faces in two materials, relative indices: each
+    drawn corner has the colour of the `v` line its face names (numpy reference over the faces as
+    written), whichever reference form the faces use."""
+    from app.scene import srgb_to_linear
+
+    rng = np.random.default_rng(7)
+    (tmp_path / "m.mtl").write_text("newmtl a\nKd 0.5 0.5 0.5\nnewmtl b\nKd 0.25 0.25 0.25\n")
+    lines, want = ["mtllib m.mtl", "vn 0 0 1", "vt 0 0", "vt 1 0", "vt 1 1"], {}
+    for cell in range(24):
+        x, y = cell % 6, cell // 6
+        corners = [(x, y), (x + 1, y), (x + 1, y + 1), (x, y + 1)]
+        colours = rng.integers(0, 256, (4, 3))
+        lines.append(f"usemtl {'ab'[cell % 2]}")
+        for (px, py), c in zip(corners, colours):
+            lines.append(f"v {px} {py} 0 " + " ".join(f"{k / 255:.6f}" for k in c))
+        if form == "quads and triangles" and cell % 3:
+            lines.append("f -4 -3 -2 -1")
+            tris = [(0, 1, 2), (0, 2, 3)]
+        else:
+            ref = {"v/vt": "{}/{}", "v//vn": "{}//1", "v/vt/vn": "{}/{}/1"}.get(form, "{}")
+            lines.append("f " + " ".join(ref.format(k - 4, (k % 3) + 1) for k in range(4)[:3]))
+            lines.append("f " + " ".join(ref.format(k - 4, (k % 3) + 1) for k in (0, 2, 3)))
+            tris = [(0, 1, 2), (0, 2, 3)]
+        for t in tris:  # (each triangle by its centre: the corners' colours, by position)
+            centre = tuple(int(k) for k in np.sum([corners[k] for k in t], axis=0))  # (3 x the centre)
+            want[centre] = {corners[k]: srgb_to_linear(colours[k] / 255.0) for k in t}
+    (tmp_path / "m.obj").write_text("\n".join(lines) + "\n")
+    seen = 0
+    for m in _quiet_load(tmp_path / "m.obj").meshes:
+        assert m.colors is not None and len(m.colors) == len(m.positions)
+        for tri in np.asarray(m.indices).reshape(-1, 3):
+            p = m.positions[tri]
+            corners = want[tuple(int(k) for k in p[:, :2].sum(axis=0).round())]
+            for q, col in zip(p, m.colors[tri]):
+                assert np.allclose(col, corners[(round(float(q[0])), round(float(q[1])))], atol=2e-3), (form, p)
+            seen += 1
+    assert seen == len(want) == 48
