@@ -1358,7 +1358,9 @@ def _obj_checked(data: bytes) -> bytes:
     fixed = None
     # (tabs, vertical tabs and form feeds are whitespace to bytes.split, as to tinyobjloader and
     # Blender; to trimesh they are part of a word: `\ff 1 2 9` was no face, its index unchecked)
-    if (cr_alone or re.search(rb"[\t\v\f]", data) or b"\n " in text or re.search(rb"\n[flp] [^\n]*[ /]-", text)
+    # (a relative index: after a reference's space or slash, the first one's too: `p -1` and
+    # `f -1 2 3` were left to trimesh and failed, "a face index is out of range")
+    if (cr_alone or re.search(rb"[\t\v\f]", data) or b"\n " in text or re.search(rb"\n[flp](?: [^\n]*)?[ /]-", text)
             or re.search(rb"\n(?:v[tn]?|[flp])[ \t][^\n#]*#", text)
             or re.search(rb"\nusemtl [^\n]*\S  +\S", text)):  # (a material name of two spaces in a row: one)
         fixed = _obj_rewritten(data)

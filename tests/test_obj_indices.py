@@ -163,3 +163,16 @@ def test_the_rewrite_writes_what_the_line_pass_wrote(monkeypatch, piece):
         if re.search(rb"\r(?!\n)", data):  # (as _obj_checked gives it: no CR alone)
             data = data.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
         assert scene._obj_rewritten(data) == _rewritten_line_by_line(data), data
+
+
+@pytest.mark.parametrize("tail, corners", [(b"f -1 2 3\n", [3, 1, 2]), (b"f -1/-1 2/1 3/1\n", [3, 1, 2]),
+                                           (b"f -1//-1 2//1 3//1\n", [3, 1, 2]), (b"p -1\nf 1 2 3\n", [0, 1, 2]),
+                                           (b"l -1 2\nf 1 2 3\n", [0, 1, 2])])
+def test_a_relative_index_only_in_a_statements_first_reference_is_made_absolute(tail, corners):
+    """A face, line or point whose only relative (negative) index is its first reference's
+    vertex (`p -1`, `f -1 2 3`): made absolute as any other (the rewrite was not done, and the
+    file failed with "a face index is out of range", naming no line, though every index is in it)."""
+    data = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvt 0 0\nvn 0 0 1\n" + tail
+    fixed = scene._obj_checked(data)
+    face = [line for line in fixed.split(b"\n") if line.startswith(b"f ")][0]
+    assert [int(ref.split(b"/")[0]) - 1 for ref in face.split()[1:]] == corners
