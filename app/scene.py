@@ -1343,6 +1343,11 @@ def _obj_checked(data: bytes) -> bytes:
     """
     import re
 
+    head = data[:64]
+    if head[:2] in (b"\xff\xfe", b"\xfe\xff") or len(head) >= 4 and (
+            head[1::2].count(0) == len(head[1::2]) or head[0::2].count(0) == len(head[0::2])):
+        # (Notepad's "Unicode": trimesh read no statement of it, "has no triangles (no faces)")
+        raise ValueError("the file is UTF-16 text: OBJ is read as UTF-8 (or Latin-1); save it as UTF-8")
     data = data.removeprefix(UTF8_BOM)  # (trimesh reads it as part of the first statement)
     # classic Mac OS line ends (CR alone), in all the file or in some lines of it: trimesh ends a
     # line at "\n" only, the rewrite below (bytes.splitlines) at each of them

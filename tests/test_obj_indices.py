@@ -176,3 +176,16 @@ def test_a_relative_index_only_in_a_statements_first_reference_is_made_absolute(
     fixed = scene._obj_checked(data)
     face = [line for line in fixed.split(b"\n") if line.startswith(b"f ")][0]
     assert [int(ref.split(b"/")[0]) - 1 for ref in face.split()[1:]] == corners
+
+
+@pytest.mark.parametrize("encoding, bom", [("utf-16-le", True), ("utf-16-be", True), ("utf-16-le", False)])
+def test_a_utf16_obj_is_one_error_line_naming_its_encoding(tmp_path, capsys, encoding, bom):
+    """An OBJ saved as UTF-16 (Notepad's "Unicode"): one line naming the encoding, exit 2 (it was
+    "has no triangles (no faces)": trimesh read no statement of it)."""
+    from app.cli import main
+
+    text = ("\ufeff" if bom else "") + TRI.decode()
+    (tmp_path / "u.obj").write_bytes(text.encode(encoding))
+    assert main(["info", str(tmp_path / "u.obj")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "u.obj: the file is UTF-16 text" in err[0] and "UTF-8" in err[0], err
