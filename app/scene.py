@@ -1969,7 +1969,23 @@ def _mtl_lines(data: bytes) -> list[str]:
     an emission `Ke 17 12 4 # lamp` as none)."""
     import re
 
-    return [re.sub(r"(^|[ \t])#.*", "", line) for line in as_utf8(data).decode("utf-8").splitlines()]
+    return [re.sub(_MTL_COMMENT, "", line) for line in as_utf8(data).decode("utf-8").splitlines()]
+
+
+_MTL_COMMENT = r"(^|[ \t])#.*"  # (a "#" at a line's start or after a space, to its end)
+
+
+def _mtl_numbered_lines(data: bytes):
+    """(line number, line) of an MTL's lines as _mtl_lines gives them, each numbered by the line
+    an editor shows it on (lines end at "\n", "\r\n" or "\r"; str.splitlines, which trimesh and
+    _mtl_lines read statements with, also ends one at a form feed, NEL or line separator, and a
+    comment holding one shifted every later line's number)."""
+    import re
+
+    text = as_utf8(data).decode("utf-8")
+    for number, physical in enumerate(re.split(r"\r\n|\r|\n", text), 1):
+        for line in physical.splitlines():  # (as _mtl_lines)
+            yield number, re.sub(_MTL_COMMENT, "", line)
 
 
 def _mtl_statements(path: Path, libs: list[str]):
@@ -1982,7 +1998,7 @@ def _mtl_statements(path: Path, libs: list[str]):
         if not file.is_file():
             continue
         current = None
-        for number, line in enumerate(_mtl_lines(file.read_bytes()), 1):
+        for number, line in _mtl_numbered_lines(file.read_bytes()):
             parts = line.split()
             if len(parts) < 2:
                 continue

@@ -319,6 +319,11 @@ FAILS = {  # case: (make(tmp_path) -> the file, what the one line says)
     # without a word), r g 1 (Tf) or no emission (Ke); Ke and Tf of words as none and as white
     "mtl_kd_two_values": (lambda t: _obj(t, mtl="Kd 0.5 0.25"),
                           "q.mtl: line 3: material 'a': Kd '0.5 0.25' is 2 values: MTL's Kd is r g b, or r alone"),
+    # the line as an editor counts it: a line separator, form feed or NEL (Latin-1's 0x85, "..." in
+    # Windows-1252) in a comment ended a line to str.splitlines, and the message named a later one
+    "mtl_two_values_after_a_line_separator": (lambda t: _obj(t, mtl="# a\u2028b\nKe 4 4"), "q.mtl: line 4: material 'a': Ke '4 4'"),
+    "mtl_two_values_after_a_form_feed": (lambda t: _obj(t, mtl="# a\x0cb\x1cc\nKd 0.5 0.25"), "q.mtl: line 4: material 'a': Kd"),
+    "mtl_two_values_after_a_nel": (lambda t: _obj(t, mtl="# caf\x85\nTf 1 1", encoding="latin-1"), "q.mtl: line 4: material 'a': Tf"),
     "mtl_kd_four_values": (lambda t: _obj(t, mtl="Kd 0.5 0.25 0.1 1"), "line 3: material 'a': Kd '0.5 0.25 0.1 1' is 4 values"),
     "mtl_ke_two_values": (lambda t: _obj(t, mtl="Ke 4 4"), "line 3: material 'a': Ke '4 4' is 2 values: MTL's Ke is r g b"),
     "mtl_tf_two_values": (lambda t: _obj(t, mtl="tf 0.5 0.5"), "line 3: material 'a': Tf '0.5 0.5' is 2 values"),
