@@ -1356,9 +1356,12 @@ def _obj_checked(data: bytes) -> bytes:
         data = data.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
     # as trimesh reads it: a statement after each "\n", a line that ends in a backslash joined to the next
     text = b"\n" + _obj_joined(data.replace(b"\r\n", b"\n"))
-    short = re.search(rb"\n[ \t\v\f]*v(?:[ \t\v\f]+[^ \t\v\f\r\n#]+){0,2}[ \t\v\f]*(?=[\r\n#]|$)", text)
+    two = rb"\n[ \t\v\f]*v(?:[ \t\v\f]+[^ \t\v\f\r\n#]+){0,2}[ \t\v\f]*(?=[\r\n#]|$)"
+    short = re.search(two, text)
     if short:  # trimesh makes every vertex of the file 2-D (positions of shape (N, 2)) and fails later
-        number = text[:short.start() + 1].count(b"\n")
+        # (its line as an editor shows it: the text's lines are the continued ones joined)
+        number = next((n for n, statement in _obj_statements(data) if re.match(two, b"\n" + statement)),
+                      text[:short.start() + 1].count(b"\n"))
         raise ValueError(f"line {number}: {short.group().strip().decode('latin-1')[:60]!r}: a vertex needs x, y and z")
     fixed = None
     # (tabs, vertical tabs and form feeds are whitespace to bytes.split, as to tinyobjloader and

@@ -189,3 +189,13 @@ def test_a_utf16_obj_is_one_error_line_naming_its_encoding(tmp_path, capsys, enc
     assert main(["info", str(tmp_path / "u.obj")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "u.obj: the file is UTF-16 text" in err[0] and "UTF-8" in err[0], err
+
+
+@pytest.mark.parametrize("end", [b"\n", b"\r\n"])
+def test_a_short_vertex_after_a_continued_line_is_named_by_its_own_line(end):
+    """A `v` of two coordinates after a statement continued on the next line (OBJ's backslash):
+    the message names the vertex's line as an editor shows it (it named the line before: the
+    joined lines were counted as one)."""
+    data = end.join([b"v 0 0 0", b"f 1 \\", b"1 1", b"v 1 2", b""])
+    with pytest.raises(ValueError, match=r"^line 4: 'v 1 2': a vertex needs x, y and z$"):
+        scene._obj_checked(data)
