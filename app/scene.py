@@ -6,11 +6,13 @@ the light; sun `irradiance` in W/m^2, sky `radiance` in W/sr/m^2, spot `intensit
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import io
 import json
 import math
 import os
+import threading
 import tomllib
 import warnings
 from dataclasses import dataclass, field
@@ -1087,13 +1089,15 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
             fixed = _obj_checked(obj) if obj is not None else None
         except ValueError as exc:
             c.fail(key, f"{path.name}: {exc}")
+        parsed = []
         try:
             if prepared is not None:  # the file's JSON with what trimesh reads wrongly put right (see there)
                 loaded = trimesh.load(io.BytesIO(prepared), file_type=path.suffix.lower()[1:], process=False,
                                       resolver=trimesh.resolvers.FilePathResolver(str(path)))
             elif path.suffix.lower() == ".obj":
-                loaded = trimesh.load(io.BytesIO(as_utf8(_obj_smoothing_groups(fixed))),
-                                      file_type="obj", process=False, resolver=_obj_resolver(path, libs))
+                with _obj_faces_parsed(_obj_coloured(fixed)) as parsed:  # (the v lines of each part: colours)
+                    loaded = trimesh.load(io.BytesIO(as_utf8(_obj_smoothing_groups(fixed))),
+                                          file_type="obj", process=False, resolver=_obj_resolver(path, libs))
             else:
                 loaded = trimesh.load(str(path), process=False)
         except Exception as exc:  # trimesh raises many types for a broken file; the message says why
@@ -1178,6 +1182,8 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
     mtl_ext = _mtl_texture_options(path, statements)
     obj_colours = _obj_vertex_colours(fixed) if fixed is not None and any(
         getattr(tm.visual, "kind", None) != "vertex" for tm in parts) else None
+    if obj_colours is not None:
+        obj_colours = (*obj_colours, {"faces": parsed})
     meshes = []
     for i, tm in enumerate(parts):
         if len(tm.faces) == 0:
@@ -1329,43 +1335,43 @@ def _obj_checked(data: bytes) -> bytes:
     the file's total vertex count instead of the count so far (the OBJ specification; the
     McGuire archive's Cornell box has both) and fails on a comment after a vertex or a face
     (`f 1 2 3 # quad half`), skips indented statements (`  v 1 0 0`) and reads a file with
-    classic Mac OS line ends (CR alone) as one line, which tinyobjloader and Blender read. Relative indices are made absolute, tabs spaces, such comments and
+    classic Mac OS line ends (CR alone, in all or some of its lines) as one line, and a statement
+    led by a form feed or vertical tab as none, which tinyobjloader and Blender read. Relative
+    indices are made absolute, tabs (and form feeds and vertical tabs) spaces, such comments and
     indents dropped (and a usemtl name's runs of spaces made one, as trimesh reads
     newmtl names).
     """
     import re
 
+    head = data[:64]
+    if head[:2] in (b"\xff\xfe", b"\xfe\xff") or len(head) >= 4 and (
+            head[1::2].count(0) == len(head[1::2]) or head[0::2].count(0) == len(head[0::2])):
+        # (Notepad's "Unicode": trimesh read no statement of it, "has no triangles (no faces)")
+        raise ValueError("the file is UTF-16 text: OBJ is read as UTF-8 (or Latin-1); save it as UTF-8")
     data = data.removeprefix(UTF8_BOM)  # (trimesh reads it as part of the first statement)
-    cr_only = b"\r" in data and b"\n" not in data  # classic Mac OS line ends: trimesh sees one line
-    if cr_only:
-        data = data.replace(b"\r", b"\n")
+    # classic Mac OS line ends (CR alone), in all the file or in some lines of it: trimesh ends a
+    # line at "\n" only, the rewrite below (bytes.splitlines) at each of them
+    cr_alone = re.search(rb"\r(?!\n)", data) is not None
+    if cr_alone:
+        data = data.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
     # as trimesh reads it: a statement after each "\n", a line that ends in a backslash joined to the next
     text = b"\n" + _obj_joined(data.replace(b"\r\n", b"\n"))
-    short = re.search(rb"\n[ \t]*v(?:[ \t]+[^ \t\r\n#]+){0,2}[ \t]*(?=[\r\n#]|$)", text)
+    two = rb"\n[ \t\v\f]*v(?:[ \t\v\f]+[^ \t\v\f\r\n#]+){0,2}[ \t\v\f]*(?=[\r\n#]|$)"
+    short = re.search(two, text)
     if short:  # trimesh makes every vertex of the file 2-D (positions of shape (N, 2)) and fails later
-        number = text[:short.start() + 1].count(b"\n")
+        # (its line as an editor shows it: the text's lines are the continued ones joined)
+        number = next((n for n, statement in _obj_statements(data) if re.match(two, b"\n" + statement)),
+                      text[:short.start() + 1].count(b"\n"))
         raise ValueError(f"line {number}: {short.group().strip().decode('latin-1')[:60]!r}: a vertex needs x, y and z")
     fixed = None
-    if (cr_only or b"\t" in data or b"\n " in text or re.search(rb"\n[flp] [^\n]*[ /]-", text)
+    # (tabs, vertical tabs and form feeds are whitespace to bytes.split, as to tinyobjloader and
+    # Blender; to trimesh they are part of a word: `\ff 1 2 9` was no face, its index unchecked)
+    # (a relative index: after a reference's space or slash, the first one's too: `p -1` and
+    # `f -1 2 3` were left to trimesh and failed, "a face index is out of range")
+    if (cr_alone or re.search(rb"[\t\v\f]", data) or b"\n " in text or re.search(rb"\n[flp](?: [^\n]*)?[ /]-", text)
             or re.search(rb"\n(?:v[tn]?|[flp])[ \t][^\n#]*#", text)
             or re.search(rb"\nusemtl [^\n]*\S  +\S", text)):  # (a material name of two spaces in a row: one)
-        counts = [0, 0, 0]
-        out = []
-        for raw in _obj_joined(data).splitlines():
-            parts = raw.split()
-            if parts and (parts[0] in OBJ_ELEMENTS or parts[0] in (b"f", b"l", b"p")):
-                parts = raw.split(b"#", 1)[0].split()  # (no number or index holds a "#")
-            if parts and parts[0] in OBJ_ELEMENTS:
-                counts[OBJ_ELEMENTS[parts[0]]] += 1
-            elif parts and parts[0] in (b"f", b"l", b"p"):
-                for k, ref in enumerate(parts[1:], 1):
-                    fields = ref.split(b"/")
-                    for j, index in enumerate(fields[:3]):
-                        if index.startswith(b"-") and index[1:].isdigit():
-                            fields[j] = b"%d" % (counts[j] + 1 + int(index))
-                    parts[k] = b"/".join(fields)
-            out.append(b" ".join(parts))
-        fixed = b"\n".join(out)
+        fixed = _obj_rewritten(data)
         text = b"\n" + _obj_joined(fixed)
     if not _obj_indices_in_range(text):
         raise ValueError(_obj_index_error(data) or "a face index is out of range")
@@ -1374,6 +1380,126 @@ def _obj_checked(data: bytes) -> bytes:
     if positions is not None and _obj_has_concave_polygon(text, positions):
         out = _obj_split_concave(out, positions)
     return out
+
+
+def _obj_rewritten(data: bytes) -> bytes:
+    """OBJ text (`data`, no CR alone in it) as _obj_checked gives it trimesh: its lines
+    (continued ones joined, _obj_joined; bytes.splitlines) each as its words (bytes.split) joined
+    by one space; of a `v`, `vt`, `vn`, `f`, `l` or `p` statement, a comment after its data left
+    out; a relative (negative) index of the first three fields of a face, line or point reference
+    made absolute by the count of its kind so far. The whitespace and comments by bytes
+    operations over the whole text, the indices over numpy (a Python pass over the lines was
+    ~10 s of a 1M-triangle file's ~24 s load)."""
+    import re
+
+    text = b"\n" + _obj_joined(data).replace(b"\r\n", b"\n")  # (each CR is one of a CR LF: splitlines' line ends)
+    text = text.translate(_OBJ_SPACES_AS_ONE)  # (tab, vertical tab, form feed: bytes.split's whitespace)
+    while b"  " in text:
+        text = text.replace(b"  ", b" ")
+    text = text.replace(b"\n ", b"\n")
+    if b"#" in text:  # a comment after a statement's data (no number or index holds a "#"): out
+        a = np.frombuffer(text, np.uint8)
+        hashes, ends = np.flatnonzero(a == 35), np.flatnonzero(a == 10)  # (text starts with a "\n")
+        line = np.searchsorted(ends, hashes) - 1  # (the "\n" before each "#")
+        first = np.concatenate([[True], line[1:] != line[:-1]])
+        hashes, line = hashes[first], line[first]
+        b0, b1, b2 = (a[np.minimum(ends[line] + k, len(a) - 1)] for k in (1, 2, 3))
+        element = (np.isin(b0, np.frombuffer(b"vflp", np.uint8)) & (b1 == 32)
+                   | (b0 == ord("v")) & np.isin(b1, np.frombuffer(b"tn", np.uint8)) & (b2 == 32))
+        cut = np.zeros(len(a) + 1, np.int8)
+        cut[hashes[element]] += 1
+        cut[np.append(ends, len(a))[line[element] + 1]] -= 1
+        text = a[np.cumsum(cut[:-1], dtype=np.int8) == 0].tobytes()
+    text = text.replace(b" \n", b"\n")
+    text = (text[:-1] if text.endswith(b" ") else text)[1:]
+    text = text[:-1] if text.endswith(b"\n") else text
+    if not re.search(rb"(?:^|\n)[flp](?: [^\n]*)?[ /]-", text):
+        return text
+    pieces, before, at = [], np.zeros(3, np.int64), 0
+    while at <= len(text):  # (in pieces of whole lines: numpy over arrays the cache holds, 2x faster on 60 MB)
+        end = text.find(b"\n", min(at + _OBJ_PIECE, len(text)))
+        end = len(text) if end < 0 else end
+        piece, before = _obj_absolute(text[at:end], before)
+        pieces.append(piece)
+        at = end + 1
+    return b"\n".join(pieces)
+
+
+def _obj_absolute(text: bytes, before: np.ndarray) -> tuple[bytes, np.ndarray]:
+    """(OBJ text as _obj_rewritten makes it, its relative indices made absolute (`before`: the
+    count of vertices, texture coordinates and normals before it), those counts after it)."""
+    a = np.frombuffer(text + b"\n", np.uint8)
+    ends = np.flatnonzero(a == 10)  # (each line's "\n", the last one's too)
+    starts = np.concatenate([[0], ends[:-1] + 1])
+    first, second = a[starts], a[np.minimum(starts + 1, len(a) - 1)]
+    third = a[np.minimum(starts + 2, len(a) - 1)]
+    one, two = second == 32, (third == 32) | (third == 10)
+    kinds = ((first == ord("v")) & (one | (second == 10)), (first == ord("v")) & (second == ord("t")) & two,
+             (first == ord("v")) & (second == ord("n")) & two)
+    counts = np.stack([np.cumsum(k) - k for k in kinds]) + before[:, None]
+    after_all = before + [int(k.sum()) for k in kinds]
+    # a "-" that starts one of the first three fields of a reference of a face, line or point
+    minus = np.flatnonzero(a == 45)
+    line = np.searchsorted(ends, minus)
+    face = np.isin(first[line], np.frombuffer(b"flp", np.uint8)) & one[line]
+    minus, line = minus[face], line[face]
+    minus_before = a[minus - 1]
+    keep = (minus_before == 32) | (minus_before == ord("/"))
+    minus, line = minus[keep], line[keep]
+    delimiters = np.flatnonzero((a == 32) | (a == 10))
+    after = np.searchsorted(delimiters, minus)
+    word_start, word_end = delimiters[after - 1] + 1, delimiters[after]
+    slashes = np.flatnonzero(a == ord("/"))
+    next_slash = np.searchsorted(slashes, minus)
+    field = next_slash - np.searchsorted(slashes, word_start)
+    field_end = np.minimum(np.append(slashes, len(a))[next_slash], word_end)
+    value, plain = _obj_numbers(a, minus + 1, field_end)
+    wide = np.flatnonzero(~plain & (field_end - minus > 19) & (field < 3))  # (of more digits than an int64 holds)
+    wide = wide[[a[m + 1:e].tobytes().isdigit() for m, e in zip(minus[wide], field_end[wide])]]
+    plain &= field < 3
+    if len(wide):  # (their absolute indices as Python writes them)
+        big = np.array([b"%d" % (int(counts[field[k], line[k]]) + 1 - int(a[minus[k] + 1:field_end[k]].tobytes()))
+                        for k in wide])
+    both = np.flatnonzero(plain) if not len(wide) else np.union1d(np.flatnonzero(plain), wide)
+    m, e = minus[both], field_end[both]
+    absolute = counts[field[both], line[both]] + 1 - value[both]
+    absolute[np.isin(both, wide)] = 0
+    negative = absolute < 0
+    magnitude = np.abs(absolute)
+    width = len(str(int(magnitude.max(initial=0)))) + 1
+    written = np.zeros((len(both), width), np.uint8)  # each absolute index's bytes, right-aligned
+    digits = np.ones(len(both), np.int64)
+    for d in range(1, width):
+        written[:, width - d] = ord("0") + magnitude % 10
+        magnitude //= 10
+        digits += magnitude > 0
+    sizes = digits + negative
+    written[np.flatnonzero(negative), width - sizes[negative]] = ord("-")
+    if len(wide):  # (their absolute indices as Python writes them)
+        at = np.searchsorted(both, wide)
+        sizes[at] = np.strings.str_len(big)
+        extra = max(0, int(sizes.max()) - width)
+        written, width = np.concatenate([np.zeros((len(both), extra), np.uint8), written], axis=1), width + extra
+        for k, b in zip(at, big.tolist()):
+            written[k, width - len(b):] = np.frombuffer(b, np.uint8)
+    removed = np.zeros(len(a) + 1, np.int8)  # the relative indices' bytes: out
+    removed[m] += 1
+    removed[e] -= 1
+    kept = a[:-1][np.cumsum(removed[:-2], dtype=np.int8) == 0]
+    # each one's place in the output: after the bytes kept before it and the ones written before it
+    where = m - np.concatenate([[0], np.cumsum(e - m)[:-1]]) + np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    out = np.empty(len(kept) + int(sizes.sum()), np.uint8)
+    inserted = np.zeros(len(out) + 1, np.int8)
+    inserted[where] += 1
+    inserted[where + sizes] -= 1
+    inserted = np.cumsum(inserted[:-1], dtype=np.int8) > 0
+    out[~inserted] = kept
+    out[inserted] = written[np.arange(width)[None, :] >= width - sizes[:, None]]
+    return out.tobytes(), after_all
+
+
+_OBJ_PIECE = 1 << 21  # (bytes of text _obj_absolute takes at a time)
+_OBJ_SPACES_AS_ONE = bytes.maketrans(b"\t\x0b\x0c", b"   ")
 
 
 def _obj_joined(data: bytes) -> bytes:
@@ -1741,13 +1867,15 @@ def _obj_index_error(data: bytes) -> str | None:
     not a number, index 0 (OBJ counts from 1), a relative (negative) index before the first
     element, a positive one beyond the file's last; None if there is none."""
     counts, total = [0, 0, 0], [0, 0, 0]
-    lines = data.splitlines()
-    for raw in lines:
+    lines = list(_obj_statements(data))
+    for _, raw in lines:
         parts = raw.split()
         if parts and parts[0] in OBJ_ELEMENTS:
             total[OBJ_ELEMENTS[parts[0]]] += 1
-    for number, raw in enumerate(lines, 1):
+    for number, raw in lines:
         parts = raw.split()
+        if parts and parts[0] in (*OBJ_ELEMENTS, b"f", b"l", b"p"):
+            parts = raw.split(b"#", 1)[0].split()  # (a comment after the data: no reference, as in _obj_checked)
         if parts and parts[0] in OBJ_ELEMENTS:
             counts[OBJ_ELEMENTS[parts[0]]] += 1
         if not parts or parts[0] not in (b"f", b"l", b"p"):
@@ -1769,6 +1897,24 @@ def _obj_index_error(data: bytes) -> str | None:
                 if i > total[j]:
                     return f"line {number}: {shown}: {name} index {i} is beyond the file's {total[j]} {plural}"
     return None
+
+
+def _obj_statements(data: bytes):
+    """(line number, statement) of OBJ text as _obj_checked reads it (bytes.splitlines), a
+    statement continued on the next line (`\\` at its end, _obj_joined) joined to it and
+    numbered by its first line."""
+    number, held = 0, None
+    for number, raw in enumerate(data.splitlines(keepends=True), 1):
+        body = raw.rstrip(b"\r\n")
+        ends = raw[len(body):]
+        start, text = held if held is not None else (number, b"")
+        if body.endswith(b"\\") and ends in (b"\n", b"\r\n"):
+            held = (start, text + body[:-1])
+            continue
+        held = None
+        yield start, text + body
+    if held is not None:
+        yield held
 
 
 def _obj_number_error(data: bytes) -> str | None:
@@ -1826,19 +1972,36 @@ def _mtl_lines(data: bytes) -> list[str]:
     an emission `Ke 17 12 4 # lamp` as none)."""
     import re
 
-    return [re.sub(r"(^|[ \t])#.*", "", line) for line in as_utf8(data).decode("utf-8").splitlines()]
+    return [re.sub(_MTL_COMMENT, "", line) for line in as_utf8(data).decode("utf-8").splitlines()]
+
+
+_MTL_COMMENT = r"(^|[ \t])#.*"  # (a "#" at a line's start or after a space, to its end)
+
+
+def _mtl_numbered_lines(data: bytes):
+    """(line number, line) of an MTL's lines as _mtl_lines gives them, each numbered by the line
+    an editor shows it on (lines end at "\n", "\r\n" or "\r"; str.splitlines, which trimesh and
+    _mtl_lines read statements with, also ends one at a form feed, NEL or line separator, and a
+    comment holding one shifted every later line's number)."""
+    import re
+
+    text = as_utf8(data).decode("utf-8")
+    for number, physical in enumerate(re.split(r"\r\n|\r|\n", text), 1):
+        for line in physical.splitlines():  # (as _mtl_lines)
+            yield number, re.sub(_MTL_COMMENT, "", line)
 
 
 def _mtl_statements(path: Path, libs: list[str]):
     """The material and map statements of an OBJ's material libraries (those found) as
     (library, material, keyword, {option: values}, file name); a newmtl as (library, material,
-    None, {}, ""); a diffuse colour as (library, material, "Kd", {}, its values as written)."""
+    None, {}, ""); a colour the loader reads (MTL_COLOURS: Kd, Ke, Tf) as (library, material, "Kd",
+    {"line": its line number}, its values as written)."""
     for lib in libs:
         file = path.parent / lib.replace("\\", "/")
         if not file.is_file():
             continue
         current = None
-        for line in _mtl_lines(file.read_bytes()):
+        for number, line in _mtl_numbered_lines(file.read_bytes()):
             parts = line.split()
             if len(parts) < 2:
                 continue
@@ -1847,8 +2010,8 @@ def _mtl_statements(path: Path, libs: list[str]):
                 yield lib, current, None, {}, ""
             elif _is_mtl_map(parts[0]):
                 yield (lib, current, parts[0]) + _mtl_map(parts[1:])
-            elif parts[0].lower() == "kd" and current is not None:  # (as trimesh: any case, in a material)
-                yield lib, current, "Kd", {}, " ".join(parts[1:])
+            elif parts[0].lower() in MTL_COLOURS and current is not None:  # (as trimesh: any case, in a material)
+                yield lib, current, MTL_COLOURS[parts[0].lower()], {"line": number}, " ".join(parts[1:])
 
 
 def _warn_missing_materials(path: Path, libs: list[str], used: set[str], statements: list) -> None:
@@ -1867,19 +2030,27 @@ def _warn_missing_materials(path: Path, libs: list[str], used: set[str], stateme
         if keyword is None:
             defined.add(current)
             continue
-        if keyword == "Kd":  # trimesh keeps it as 8 bits (clipped; NaN as whatever the cast gives)
+        if keyword in MTL_COLOURS.values():  # Kd: trimesh keeps it as 8 bits (clipped; NaN as whatever the cast gives)
             values = ref.split()
             if values and values[0].lower() in ("spectral", "xyz"):  # MTL's other forms: trimesh skips them
-                warnings.warn(f"{lib}: material {current!r}: Kd {values[0]} (a spectral or CIE XYZ colour) is not "
-                              "read: the albedo is as if the line were not there", stacklevel=3)
+                what = {"Kd": "the albedo", "Ke": "the emission", "Tf": "the transmission filter"}[keyword]
+                warnings.warn(f"{lib}: material {current!r}: {keyword} {values[0]} (a spectral or CIE XYZ colour) is "
+                              f"not read: {what} is as if the line were not there", stacklevel=3)
                 continue
             try:
                 kd = [float(x) for x in values]
             except ValueError:
                 kd = None
-            if kd is None or not kd or not all(math.isfinite(x) for x in kd):  # as a NaN emission (Ke) is
-                raise SceneError(f"{path}: {lib}: material {current!r}: Kd {ref!r} is not a colour of finite numbers")
-            elif not all(0.0 <= x <= 1.0 for x in kd):
+            where = f"{path}: {lib}: line {opts['line']}: material {current!r}: {keyword} {ref!r}"
+            if kd is None or not kd or keyword != "Ke" and not all(math.isfinite(x) for x in kd):
+                # (a NaN or beyond-float32 emission, Ke, is named by _emission)
+                raise SceneError(f"{where} is not a colour of finite numbers")
+            if len(kd) not in (1, 3):  # ("Kd 0.5 0.25" was read as 0.5 0.25 0.5, "Ke 4 4" as no emission)
+                raise SceneError(f"{where} is {len(kd)} values: MTL's {keyword} is r g b, or r alone (g and b "
+                                 "then r)")
+            if keyword != "Kd":
+                continue
+            if not all(0.0 <= x <= 1.0 for x in kd):
                 warnings.warn(f"{lib}: material {current!r}: Kd {ref} is outside 0..1 (a diffuse albedo reflects at "
                               "most what it receives): clamped to it", stacklevel=3)
             continue
@@ -1918,12 +2089,9 @@ def _obj_vertex_colours(fixed: bytes) -> tuple[np.ndarray, np.ndarray] | None:
     statements, parsed as trimesh parses them (the same positions to the bit), or None when its
     vertices have no colours. trimesh keeps the colours only on a mesh with neither uvs (vt) nor
     a material: beside either its visual is a texture one, and they were dropped."""
-    import re
-
     trimesh = _trimesh()
 
-    first = re.search(rb"(?:^|\n)[ \t]*v[ \t]([^\n]*)", fixed)
-    if first is None or len(first.group(1).split()) < 6:  # (trimesh reads colours only so)
+    if not _obj_coloured(fixed):
         return None
     text = as_utf8(fixed).decode("utf-8", "replace").strip().replace("\r\n", "\n")
     text = f"\n{text}\n".replace("\\\n", "")  # (as trimesh's load_obj makes it)
@@ -1934,17 +2102,70 @@ def _obj_vertex_colours(fixed: bytes) -> tuple[np.ndarray, np.ndarray] | None:
     return None if v is None or vc is None else (np.asarray(v, np.float64), trimesh.visual.color.to_rgba(vc))
 
 
-def _colours_by_position(v: np.ndarray, obj_colours: tuple[np.ndarray, np.ndarray]) -> np.ndarray | None:
-    """The 8-bit colours (len(v), 4) of the OBJ vertices at the positions v (trimesh's copies of
-    them, split by uv and normal); None when a position is none of the OBJ's. Vertices at one
-    position take the last one's colour."""
-    pos, rgba = obj_colours
+def _obj_coloured(fixed: bytes) -> bool:
+    """Whether an OBJ's (as _obj_checked makes it) first `v` line has colours (`v x y z r g b`:
+    trimesh reads them only so)."""
+    import re
+
+    first = re.search(rb"(?:^|\n)[ \t]*v[ \t]([^\n]*)", fixed)
+    return first is not None and len(first.group(1).split()) >= 6
+
+
+def _colours_by_position(v: np.ndarray, f: np.ndarray, obj_colours: tuple) -> np.ndarray | None:
+    """The 8-bit colours (len(v), 4) of the OBJ vertices trimesh's part (vertices v, faces f) was
+    made of: each corner the colour of the `v` line its face names (the faces as trimesh parsed
+    them, recorded by _obj_faces_parsed, whose corners are the part's, bit for bit; vertices at
+    one position took the last one's before), else by position (vertices at one position the last
+    one's); None when a position is none of the OBJ's."""
+    pos, rgba, parsed = obj_colours
+    start = parsed.get("next", 0)  # (the parts come in the order trimesh parsed them: the next one first)
+    for k in [*range(start, len(parsed["faces"])), *range(start)]:
+        faces = parsed["faces"][k]
+        if faces.shape != f.shape or not faces.size or faces.min() < 0 or faces.max() >= len(pos):
+            continue
+        index = np.full(len(v), -1, np.int64)  # (the OBJ v index of each of the part's vertices)
+        index[f.reshape(-1)] = faces.reshape(-1)
+        if (index >= 0).all() and np.array_equal(index[f], faces) and np.array_equal(pos[index], v):
+            parsed["next"] = k + 1
+            return rgba[index]
     _, inverse = np.unique(np.concatenate([pos, v]), axis=0, return_inverse=True)
     inverse = inverse.reshape(-1)
     of = np.full(inverse.max() + 1, -1, np.int64)
     of[inverse[:len(pos)]] = np.arange(len(pos))
     k = of[inverse[len(pos):]]
     return None if (k < 0).any() else rgba[k]
+
+
+_OBJ_FACES = threading.local()  # (the list _obj_faces_parsed's current block records into, per thread)
+
+
+@contextlib.contextmanager
+def _obj_faces_parsed(record: bool = True):
+    """A list of the faces (OBJ v indices from 0, as an array per part) trimesh's OBJ loader
+    parses within the block (its _parse_faces_vectorized and _parse_faces_fallback): trimesh keeps
+    no index of the `v` line a vertex came from, and _colours_by_position needs it. (Wrappers
+    installed once, recording only inside the block, on this thread; a trimesh without those
+    functions: nothing recorded, the colours by position.)"""
+    obj = _trimesh().exchange.obj
+    for name in ("_parse_faces_vectorized", "_parse_faces_fallback"):
+        original = getattr(obj, name, None)
+        if original is None or getattr(original, "_records_faces", False):
+            continue
+
+        def parse(*args, _original=original, **kwargs):
+            out = _original(*args, **kwargs)
+            into = getattr(_OBJ_FACES, "into", None)
+            if into is not None and isinstance(out, (tuple, list)) and out and out[0] is not None:
+                into.append(np.asarray(out[0]))
+            return out
+
+        parse._records_faces = True
+        setattr(obj, name, parse)
+    held, _OBJ_FACES.into = getattr(_OBJ_FACES, "into", None), [] if record else None
+    try:
+        yield _OBJ_FACES.into if record else []
+    finally:
+        _OBJ_FACES.into = held
 
 
 def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int, gltf_ext: dict | None = None,
@@ -1990,7 +2211,7 @@ def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int,
     albedo, texture, colors = _material(visual, linear_colours=path.suffix.lower() in (".glb", ".gltf"),
                                         gltf_ext=gltf_ext)
     mat = getattr(visual, "material", None)
-    rgba = _colours_by_position(v, obj_colours) if obj_colours is not None and colors is None else None
+    rgba = _colours_by_position(v, f, obj_colours) if obj_colours is not None and colors is None else None
     if rgba is not None:  # an OBJ's vertex colours beside vt or a material (trimesh dropped them): sRGB, as without
         colors = srgb_to_linear(rgba[:, :3] / 255.0).astype(np.float32)
     if mat is not None and (not hasattr(mat, "alphaMode") and not hasattr(mat, "_name")
@@ -2105,6 +2326,7 @@ def _mirror_tiled(img: np.ndarray | None, mirrored: tuple[bool, bool]) -> np.nda
     return np.ascontiguousarray(img)
 
 
+MTL_COLOURS = {"kd": "Kd", "ke": "Ke", "tf": "Tf"}  # the MTL colours the loader reads (Ka and Ks are not drawn)
 GLASS_ILLUM = {4, 6, 7, 9}  # MTL illumination models with transparency (glass, refraction)
 
 
@@ -2143,7 +2365,7 @@ def _mtl_texture_options(path: Path, statements: list) -> dict[str, dict]:
             if kd and all(math.isfinite(x) for x in kd):  # (the rest warned of: _warn_missing_materials)
                 out.setdefault(material, {})["kd"] = (kd + kd[:1] * 2)[:3]  # ("Kd r": g and b are r)
             continue
-        if material is None or keyword is None:
+        if material is None or keyword is None or keyword in MTL_COLOURS.values():
             continue
         if keyword.lower() == "map_kd" and _mtl_mm(opts) is not None:  # (trimesh reads the image, not its options)
             out.setdefault(material, {})["colour_options"] = opts
