@@ -1343,10 +1343,7 @@ def _obj_checked(data: bytes) -> bytes:
     """
     import re
 
-    head = data[:64]
-    if head[:2] in (b"\xff\xfe", b"\xfe\xff") or len(head) >= 4 and (
-            head[1::2].count(0) == len(head[1::2]) or head[0::2].count(0) == len(head[0::2])):
-        # (Notepad's "Unicode": trimesh read no statement of it, "has no triangles (no faces)")
+    if _utf16(data):  # (Notepad's "Unicode": trimesh read no statement of it, "has no triangles (no faces)")
         raise ValueError("the file is UTF-16 text: OBJ is read as UTF-8 (or Latin-1); save it as UTF-8")
     data = data.removeprefix(UTF8_BOM)  # (trimesh reads it as part of the first statement)
     # classic Mac OS line ends (CR alone), in all the file or in some lines of it: trimesh ends a
@@ -1966,6 +1963,13 @@ def _mtl_libraries(path: Path, data: bytes) -> tuple[list[str], set[str]]:
     return libs, used
 
 
+def _utf16(data: bytes) -> bool:
+    """Whether a text file is UTF-16 (a byte order mark, or every other byte of its start NUL)."""
+    head = data[:64]
+    return head[:2] in (b"\xff\xfe", b"\xfe\xff") or len(head) >= 4 and (
+        head[1::2].count(0) == len(head[1::2]) or head[0::2].count(0) == len(head[0::2]))
+
+
 def _mtl_lines(data: bytes) -> list[str]:
     """An MTL's lines (as UTF-8, as_utf8) without their comments: from a "#" at a line's start or
     after a space to its end (`Kd 0.8 0.8 0.8  # grey`; trimesh read that Kd as no colour, and
@@ -2001,7 +2005,11 @@ def _mtl_statements(path: Path, libs: list[str]):
         if not file.is_file():
             continue
         current = None
-        for number, line in _mtl_numbered_lines(file.read_bytes()):
+        data = file.read_bytes()
+        if _utf16(data):  # (trimesh read no material of it: every usemtl was "not defined", the albedo default)
+            raise SceneError(f"{path}: {lib}: the file is UTF-16 text: MTL is read as UTF-8 (or Latin-1); "
+                             "save it as UTF-8")
+        for number, line in _mtl_numbered_lines(data):
             parts = line.split()
             if len(parts) < 2:
                 continue

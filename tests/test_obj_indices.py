@@ -199,3 +199,17 @@ def test_a_short_vertex_after_a_continued_line_is_named_by_its_own_line(end):
     data = end.join([b"v 0 0 0", b"f 1 \\", b"1 1", b"v 1 2", b""])
     with pytest.raises(ValueError, match=r"^line 4: 'v 1 2': a vertex needs x, y and z$"):
         scene._obj_checked(data)
+
+
+@pytest.mark.parametrize("encoding, bom", [("utf-16-le", True), ("utf-16-be", False)])
+def test_a_utf16_mtl_is_one_error_line_naming_its_encoding(tmp_path, capsys, encoding, bom):
+    """An OBJ's material library saved as UTF-16: one line naming the library and its encoding,
+    exit 2 (trimesh read no material of it: a warning that 'red' is not defined, the default
+    albedo drawn)."""
+    from app.cli import main
+
+    (tmp_path / "u.obj").write_bytes(b"mtllib u.mtl\nusemtl red\n" + TRI)
+    (tmp_path / "u.mtl").write_bytes((("\ufeff" if bom else "") + "newmtl red\nKd 1 0 0\n").encode(encoding))
+    assert main(["info", str(tmp_path / "u.obj")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "u.mtl: the file is UTF-16 text" in err[0] and "UTF-8" in err[0], err
