@@ -19,6 +19,8 @@ import tomllib
 from pathlib import Path
 from urllib.parse import unquote
 
+from .errors import SceneError
+
 
 def scene_files(path, missing: bool = False) -> list[Path]:
     """The scene file and every file it draws from that exists now, without duplicates; with
@@ -83,10 +85,13 @@ def mesh_files(path: Path) -> list[Path]:
 
             libs, _ = _mtl_libraries(path, path.read_bytes())
             out = [path.parent / lib.replace("\\", "/") for lib in libs]
-            for lib, _, keyword, _, ref in _mtl_statements(path, libs):
-                if keyword is not None and keyword not in MTL_COLOURS.values() and ref:  # (maps: their files)
-                    found = _mtl_file(path, lib, ref)
-                    out.append(found if found is not None else (path.parent / lib.replace("\\", "/")).parent / ref)
+            try:
+                for lib, _, keyword, _, ref in _mtl_statements(path, libs):
+                    if keyword is not None and keyword not in MTL_COLOURS.values() and ref:  # (maps: their files)
+                        found = _mtl_file(path, lib, ref)
+                        out.append(found if found is not None else (path.parent / lib.replace("\\", "/")).parent / ref)
+            except SceneError:  # (a library it cannot read, UTF-16: the libraries still watched, for the fix)
+                pass
             return out
     except (OSError, UnicodeDecodeError, ValueError, AttributeError):
         return []

@@ -193,3 +193,13 @@ def test_a_gltfs_images_are_listed_whatever_the_locale(tmp_path):
     got = subprocess.run([sys.executable, "-c", code, str(tmp_path / "m.gltf")], env=env, capture_output=True, text=True,
                          check=True).stdout.strip()
     assert got == "['b.bin', 'm.gltf', 't.png']", got
+
+
+def test_an_obj_whose_library_is_utf16_still_watches_its_libraries(tmp_path):
+    """A material library saved as UTF-16 is an error of the loader (one line); the watcher still
+    lists the OBJ's libraries, so that saving the library again as UTF-8 reloads the scene (the
+    loader's error escaped the watcher's listing)."""
+    (tmp_path / "a.mtl").write_bytes("newmtl a\nKd 1 0 0\nmap_Kd wood.png\n".encode("utf-16"))
+    (tmp_path / "b.mtl").write_text("newmtl b\nKd 0 1 0\n")
+    (tmp_path / "m.obj").write_text("mtllib b.mtl a.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\n")
+    assert _names(scene_files(tmp_path / "m.obj"), tmp_path) == {"m.obj", "a.mtl", "b.mtl"}
