@@ -1208,7 +1208,8 @@ class Viewer:
 
     def open_scene(self, path) -> bool:
         """Show another scene (a file dropped on the window): its camera, its sun; the settings
-        stay. A file that does not load leaves the shown scene as it was and says why."""
+        stay. A camera path being replayed stops (its poses are the old scene's), and one being
+        recorded is saved. A file that does not load leaves the shown scene as it was and says why."""
         return self._swap_scene(Path(path), keep_view=False)
 
     def on_drop(self, window, paths) -> None:
@@ -1315,6 +1316,15 @@ class Viewer:
             said = "empty, nothing saved" if empty else (lost or self.message)
             # (saved elsewhere than --save-dir: said so in red, on stderr already; red in the open's line too)
             recorded = (f"; the camera path being recorded stopped: {said}", lost is not None, not empty and self.message_is_error)
+        replayed = ""
+        if not keep_view and self.replay is not None:
+            # a path replayed is the old scene's poses: it drove the new scene's camera (and a
+            # real-time replay's end closed the window on it); the new scene gets its own camera
+            # (a reload keeps the replay: the same scene file, the path still fits it)
+            was = self.replay
+            self.replay, self.replay_fixed = None, None
+            replayed = (f"; the camera path replay stopped ({was.duration:.1f} s"
+                        f"{f', recorded in {was.scene}' if was.scene else ''})")
         old_home_sun = self._sun_home
         user_sun = self.frame.scene.sun
         self._show(frame, scene)
@@ -1350,7 +1360,7 @@ class Viewer:
         self.glfw.set_window_title(self.window, f"radiance - {scene.name}")
         note = f"; {len(caught)} warning(s): {caught[0].message}" if caught else ""
         self._say(f"{verb}ed {source.name}: {_counted(len(scene.meshes), 'mesh', 'meshes')}, {_counted(scene.triangle_count, 'triangle')} "
-                  f"({time.perf_counter() - t0:.2f} s){note}{recorded[0] if recorded else ''}", error=bool(recorded and recorded[1]))
+                  f"({time.perf_counter() - t0:.2f} s){note}{replayed}{recorded[0] if recorded else ''}", error=bool(recorded and recorded[1]))
         self.message_is_error |= bool(recorded and recorded[2])
         return True
 
@@ -1523,14 +1533,16 @@ class Viewer:
         self.replay = path
         drawn = 0
         while frames is None or drawn < frames:
-            if path is not None and frames is not None:
+            # (self.replay, not path: another scene opened stops the replay, and the run goes on
+            # without it, the window open until closed or --frames)
+            if self.replay is not None and frames is not None:
                 self.replay_fixed = (drawn, frames)
             # every frame: the window may close before the last one
             if self.step(capture=screenshot is not None):
                 drawn += 1
             elif self.glfw.window_should_close(self.window):
                 break
-            if path is not None and frames is None and self.replay_clock > path.duration:
+            if self.replay is not None and frames is None and self.replay_clock > self.replay.duration:
                 break
         lost = self.save_recording_at_close()
         if screenshot is not None:

@@ -1481,6 +1481,26 @@ def test_a_path_being_recorded_is_saved_when_another_scene_opens(faults):
     assert n == 3 and scene != "cornell" and last_is_old, path
 
 
+def test_a_path_being_replayed_stops_when_another_scene_opens(faults):
+    """A camera path replayed when another scene opened went on driving the new scene's camera
+    with the old scene's poses, and a real-time replay's end closed the window on the new scene.
+    Now the replay stops as the scene opens (the open's line says so), the new scene's camera is
+    the user's, and the run goes on until it is closed (or --frames)."""
+    fixed, realtime, steps = _faults_ok(faults[0], "replay_then_open")
+    opened = [c for c in fixed if c[0] == "opened"]
+    assert len(opened) == 1, fixed
+    _, home, msg, stopped = opened[0]
+    assert stopped and "the camera path replay stopped (0.3 s, recorded in scene)" in msg, msg
+    after = [c for c in fixed[fixed.index(opened[0]) + 1:]]
+    assert [c[0] for c in after] == ["cornell"] * 3, fixed
+    for _, pos in after:  # the scene's own camera, not the path's poses (x 5..6 m, y 5 m)
+        np.testing.assert_allclose(pos, home, atol=1e-9)
+    before = [c for c in fixed[:fixed.index(opened[0])]]
+    assert before and all(c[1][1] == pytest.approx(5.0) for c in before), before  # the path drove it before
+    # real time: the old path's 0.3 s end (the 3rd frame) no longer closes the window
+    assert steps == 6 and [c[0] for c in realtime[-4:]] == ["cornell"] * 4, (steps, realtime)
+
+
 def test_a_mesh_named_before_it_exists_reloads_the_scene_when_it_appears(faults):
     """Only the files that were there were watched: a scene file saved with a mesh not exported
     yet failed its reload ("not found"), and the mesh appearing did nothing."""
@@ -2222,6 +2242,46 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             v.recording = None
             v.open_scene(scene_path)
 
+    def replay_then_open():
+        # a path replayed (--camera-path) when another scene opens: the old scene's poses went on
+        # driving the new scene's camera, and a real-time replay's end closed the window on it
+        from app.scene import resolve_scene_path
+        from app.viewer_input import CameraPath
+
+        path = CameraPath(scene="scene")
+        for t, x in ((0.0, 5.0), (0.3, 6.0)):  # (far from cornell's camera, 3.4 m in front of its box)
+            path.add(t, Camera(np.array([x, 5.0, 5.0]), np.zeros(3), np.array([0.0, 1.0, 0.0]), 50.0))
+        step, cams, calls = v.step, [], [0]
+
+        def stepping(opened_at, close_at):
+            def one(dt=None, capture=False):
+                calls[0] += 1
+                if calls[0] == opened_at:
+                    assert v.open_scene(resolve_scene_path("cornell")), v.message
+                    cams.append(("opened", v.controller.camera().position.tolist(), v.message, v.replay is None))
+                if calls[0] == close_at:
+                    g.set_window_should_close(win, True)
+                drew = step(dt=0.1, capture=capture)
+                cams.append((v.scene.name, v.controller.camera().position.tolist()))
+                return drew
+            return one
+
+        try:
+            v.step = stepping(3, None)
+            v.run(frames=5, path=path)  # --frames 5: the path sampled at 5 times; cornell opens before the 3rd
+            fixed = list(cams)
+            cams.clear()
+            calls[0] = 0
+            v.open_scene(scene_path)
+            v.step = stepping(2, 6)  # real time: 0.1 s a frame, the path 0.3 s long; the window closed at the 6th
+            v.run(frames=None, path=path)
+            return [fixed, list(cams), calls[0]]
+        finally:
+            del v.step
+            g.set_window_should_close(win, False)
+            v.replay, v.replay_fixed = None, None
+            v.open_scene(scene_path)
+
     def missing_then_made():
         # a mesh the scene file names before it is there (the file saved before the mesh is
         # exported): the reload fails, and the mesh appearing reloads the scene (only the files
@@ -2304,7 +2364,8 @@ def _faults(scene_path: str, out_dir: str) -> dict:
                         ("ranges", ranges), ("one_mesh", one_mesh), ("typed_keys", typed_keys), ("click_out_keys", click_out_keys), ("click_out_then_in_keys", click_out_then_in_keys),
                         ("missing_then_made", missing_then_made), ("saved_while_loading", saved_while_loading),
                         ("message_in_sight", message_in_sight), ("long_message", long_message), ("collapsed_resize", collapsed_resize),
-                        ("refused_at_render", refused_at_render), ("record_then_open", record_then_open)):
+                        ("refused_at_render", refused_at_render), ("record_then_open", record_then_open),
+                        ("replay_then_open", replay_then_open)):
             part(key, fn)
     finally:
         v.close()
