@@ -654,7 +654,8 @@ def summary_line(rec: dict) -> str:
     return (f"{rec['scene']:<10} {rec['label']:<34} {rec['resolution'][0]}x{rec['resolution'][1]}  "
             f"mean {st['mean']:8.1f} ms  median {st['median']:8.1f}  p95 {percentile_text(rec, 'p95', 8)} "
             f"p99 {percentile_text(rec, 'p99', 8)} "
-            f"FPS {st['fps']:6.2f}  RSMs/frame {_per_frame(rec, 'rsm_rendered'):>5}  "
+            f"FPS {st['fps']:6.2f}  RSM lights/frame {_per_frame(rec, 'rsm_lights_rendered'):>5}  "
+            f"RSM tiles/frame {_per_frame(rec, 'rsm_rendered'):>5}  "
             f"shadow maps/frame {_per_frame(rec, 'shadow_rendered'):>6}  "
             f"process CPU median {rec['process_cpu_stats']['median']:8.1f} ms")
 
@@ -824,6 +825,12 @@ def validate_report(d, all_settings: bool = True) -> list[str]:
             bad.append(f"{w}.counters: rsm_rendered missing")
         elif isinstance(run.get("counters"), dict) and run.get("rsm_rendered") != run["counters"]["rsm_rendered"]:
             bad.append(f"{w}.rsm_rendered: not counters.rsm_rendered")
+        # lights re-rendered beside their tiles and maps (absent from reports before they were counted)
+        for lights, tiles in (("rsm_lights_rendered", "rsm_rendered"), ("shadow_lights_rendered", "shadow_rendered")):
+            cs = run.get("counters")
+            if isinstance(cs, dict) and isinstance(cs.get(lights), list) and isinstance(cs.get(tiles), list) \
+                    and any(_num(a) and _num(b) and a > b for a, b in zip(cs[lights], cs[tiles])):
+                bad.append(f"{w}.counters.{lights}: more lights than {tiles} in a frame")
         methods = run.get("timer_method")
         if not isinstance(methods, list) or len(methods) != (n or 0) or \
                 not all(x in ("gl_query", "cpu_fence", "cpu_unfenced") for x in methods):
@@ -1069,7 +1076,7 @@ def markdown_report(report: dict) -> str:
                 + (" Per-frame / pool: the median round's ratio, then every round's (not the ratio of the "
                    "two means beside it, which are over all rounds)." if rounds > 1 else ""), "",
                 "| Test model | VPLs | shading |" + col + " Global lighting (ms), per-frame SM "
-                "| Global lighting (ms), buffer pool | per-frame / pool | RSMs per frame, SM / pool "
+                "| Global lighting (ms), buffer pool | per-frame / pool | RSM lights per frame, SM / pool "
                 "| paper: SM / pool (ms) |",
                 "| --- | ---: | --- |" + sep + " ---: | ---: | ---: | --- | --- |"]
         for off, on in pairs:
@@ -1081,12 +1088,12 @@ def markdown_report(report: dict) -> str:
                 med, each = round_ratios(off, on, lambda r: pass_mean(r, GLOBAL_PASSES))
                 ratio = _ratio_rounds(_ratio(med, 1.0), each, lambda x: _ratio(x, 1.0))
             out.append(f"{row_head(off)} {a:.2f} | {b:.2f} | {ratio} "
-                       f"| {_per_frame(off, 'rsm_rendered')} / {_per_frame(on, 'rsm_rendered')} | {paper} |")
+                       f"| {_per_frame(off, 'rsm_lights_rendered')} / {_per_frame(on, 'rsm_lights_rendered')} | {paper} |")
         out.append("")
     out += ["**Frame time** (ms over the measured frames; FPS = 1000 / mean).", "",
-            "| scene | run | resolution | frames | mean | median | p95 | p99 | FPS | RSMs/frame | shadow maps/frame "
-            "| process CPU ms, median |" + head,
-            "| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |" + rule]
+            "| scene | run | resolution | frames | mean | median | p95 | p99 | FPS | RSM lights/frame | RSM tiles/frame "
+            "| shadow maps/frame | process CPU ms, median |" + head,
+            "| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |" + rule]
     for r in report["runs"]:
         st = r["stats"]
         ro = r.get("rounds")
@@ -1097,7 +1104,7 @@ def markdown_report(report: dict) -> str:
                    f"| {st['mean']:.1f} | {st['median']:.1f} | {percentile_text(r, 'p95', mark=MD_MARK)} "
                    f"| {percentile_text(r, 'p99', mark=MD_MARK)} "
                    f"| {st['fps']:.2f} "
-                   f"| {_per_frame(r, 'rsm_rendered')} | {_per_frame(r, 'shadow_rendered')} "
+                   f"| {_per_frame(r, 'rsm_lights_rendered')} | {_per_frame(r, 'rsm_rendered')} | {_per_frame(r, 'shadow_rendered')} "
                    f"| {r['process_cpu_stats']['median']:.1f} |" + more)
     shading = shading_pairs(report)
     if shading:

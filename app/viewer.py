@@ -516,6 +516,18 @@ class Summary:
                 f"{'' if self.vsync else ', no vsync'}")
 
 
+def rerendered_text(counters: dict, settings) -> str:
+    """The panel's line of the light maps re-rendered this frame: lights, which `--rsm-budget`
+    counts, and their RSM tiles (an area-light sample's hemicube is 3) and shadow maps (a point
+    light's 6, an area-light sample's 5). It said "RSMs rendered" of the tiles, 3 an area-light
+    sample, past the budget of lights it is held to."""
+    rsm_l, rsm_t = counters.get("rsm_lights_rendered", 0), counters.get("rsm_rendered", 0)
+    sm_l, sm_t = counters.get("shadow_lights_rendered", 0), counters.get("shadow_rendered", 0)
+    budget = f"budget {_counted(settings.rsm_budget, 'light')}" if settings.rsm_cache else "pool off: every light"
+    return (f"re-rendered: RSMs of {_counted(rsm_l, 'light')} ({_counted(rsm_t, 'tile')}), shadow maps of "
+            f"{_counted(sm_l, 'light')} ({_counted(sm_t, 'map')}); {budget}")
+
+
 def _file_part(name: str) -> str:
     """A scene's name as part of a file name: characters other than letters, digits, '.', '-'
     and '_' (a path separator in a glTF scene's name, ...) become '_'."""
@@ -1723,7 +1735,8 @@ class Viewer:
             imgui.plot_lines("##frame_time", ft, overlay_text=f"frame time (ms), max {ft.max():.0f}",
                              scale_min=0.0, scale_max=float(ft.max()) * 1.1, graph_size=(-1, 50))
         fw, fh = self.settings.width, self.settings.height
-        imgui.text(f"{fw}x{fh}   RSMs rendered this frame: {self.frame.counters.get('rsm_rendered', 0)}")
+        imgui.text(f"{fw}x{fh}")
+        imgui.text_disabled(rerendered_text(self.frame.counters, self.settings))
         changed, scale = imgui.slider_float("render scale", self.render_scale, RENDER_SCALE[0], RENDER_SCALE[1], "%.2f")
         imgui.set_item_tooltip(f"--render-scale S, {RENDER_SCALE[0]:g}..{RENDER_SCALE[1]:g}{TYPE_HINT}")
         if changed:

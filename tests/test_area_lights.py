@@ -1099,6 +1099,28 @@ def test_the_pools_budget_counts_an_area_light_samples_maps_as_one_light(tmp_pat
     assert (f.counters["rsm_rendered"], f.counters["shadow_rendered"]) == (0, 0)
 
 
+def test_the_lights_re_rendered_are_counted_as_the_budget_counts_them(tmp_path, render):
+    """The counters the bench's "RSMs/frame" and the viewer's panel showed were tiles and maps:
+    3 and 5 a frame for one area-light sample at --rsm-budget 1, past the budget of lights. Now the
+    lights re-rendered are counted beside them (rsm_lights_rendered, shadow_lights_rendered),
+    at most the budget, a sample's tiles and maps one light."""
+    f = render(_scene(tmp_path), width=32, height=24, rsm_size=16, shadow_size=256, vpls=16, area_lights=4, rsm_budget=1)
+    first = dict(f.counters)  # the first frame fills every slot: all 4 samples (plus the scene's other lights)
+    n_rsm, n_shadow = len(set(f.rsm_lights)), len(set(f.spot_shadow_lights)) + len(f.shadow_keys)
+    assert (first["rsm_lights_rendered"], first["rsm_rendered"]) == (n_rsm, len(f.rsm_lights)), first
+    assert (first["shadow_lights_rendered"], first["shadow_rendered"]) == (n_shadow, len(f.spot_shadow_lights) + len(f.shadow_keys))
+    f.gpu.version += 1
+    counted = []
+    for _ in range(5):
+        f.render()
+        c = f.counters
+        counted.append((c["rsm_lights_rendered"], c["rsm_rendered"], c["shadow_lights_rendered"], c["shadow_rendered"]))
+    assert counted[:4] == [(1, 3, 1, 5)] * 4 and counted[4] == (0, 0, 0, 0), counted
+    f.update(f.settings.with_(indirect=False))
+    f.render()
+    assert (f.counters["rsm_lights_rendered"], f.counters["rsm_rendered"]) == (0, 0)
+
+
 def test_the_shadow_pools_budget_goes_to_the_oldest_lights_across_both_atlases(tmp_path, render):
     """One budget of lights for the directional and the spot shadow atlases, oldest first across
     both: with the directional lights' maps stale every frame (here the geometry's version each

@@ -274,7 +274,8 @@ def test_bench_cornell_json_follows_the_schema(tmp_path, capsys):
     assert main(argv) == 0
     printed = capsys.readouterr().out
     assert "timer:" in printed and ("GL timer queries" in printed or "fenced CPU clock" in printed)
-    assert "RSMs/frame  0.00  shadow maps/frame   0.00" in printed  # the pool with the lights still
+    # the pool with the lights still: no light, no tile, no map
+    assert "RSM lights/frame  0.00  RSM tiles/frame  0.00  shadow maps/frame   0.00" in printed
     # p95 and p99 of 3 frames lie between the two slowest: marked, with the note once
     assert "* p99 " in printed and "* FPS " in printed
     assert printed.count(bench.TAIL_NOTE) == 1 and bench.TAIL_NOTE.startswith("* p95 of 20 frames or fewer")
@@ -1000,6 +1001,37 @@ def test_baseline_runs_and_compares_and_warns_across_machines(small_report, tmp_
     assert set(pair["passes"]) >= {"gbuffer", "direct"}
 
 
+def test_lights_re_rendered_are_counted_beside_tiles_and_an_older_report_still_reads(small_report, tmp_path, capsys):
+    """"RSMs/frame" was the RSM tiles re-rendered, 3 an area-light sample, against a budget of
+    lights. A report now has the lights (counters.rsm_lights_rendered, shadow_lights_rendered)
+    beside the tiles and maps, the Markdown a column for each; a report from before they were
+    counted still validates, compares, and leaves the lights' cells blank."""
+    good = json.loads(small_report.read_text())
+    for r in good["runs"]:
+        c = r["counters"]
+        assert len(c["rsm_lights_rendered"]) == len(c["rsm_rendered"]) == r["frames"]
+        assert all(0 <= a <= b for a, b in zip(c["rsm_lights_rendered"], c["rsm_rendered"]))
+        assert all(0 <= a <= b for a, b in zip(c["shadow_lights_rendered"], c["shadow_rendered"]))
+    md = bench.markdown_report(good)
+    head = next(ln for ln in md.splitlines() if ln.startswith("| scene | run | resolution |"))
+    cols = head.strip("| ").split(" | ")
+    i, j = cols.index("RSM lights/frame"), cols.index("RSM tiles/frame")
+    row = next(ln for ln in md.splitlines() if ln.startswith(f"| {good['runs'][0]['scene']} | {good['runs'][0]['label']} |"))
+    cells = row.strip("| ").split(" | ")
+    c = good["runs"][0]["counters"]
+    assert cells[i] == f"{np.mean(c['rsm_lights_rendered']):.2f}" and cells[j] == f"{np.mean(c['rsm_rendered']):.2f}", cells
+    older = copy.deepcopy(good)
+    for r in older["runs"]:
+        del r["counters"]["rsm_lights_rendered"], r["counters"]["shadow_lights_rendered"]
+    assert bench.validate_report(older) == []
+    row = next(ln for ln in bench.markdown_report(older).splitlines() if ln.startswith(row.split(" | ")[0] + " | " + row.split(" | ")[1]))
+    cells = row.strip("| ").split(" | ")
+    assert cells[i] == "" and cells[j] == f"{np.mean(c['rsm_rendered']):.2f}", cells
+    (tmp_path / "older.json").write_text(json.dumps(older))
+    assert main(["bench", "--compare", str(tmp_path / "older.json"), str(small_report)]) == 0
+    assert "frame median" in capsys.readouterr().out
+
+
 def test_the_schema_check_holds_a_report_to_its_own_numbers(small_report, tmp_path, capsys):
     """validate_report checked that statistics were numbers, not that they were their frames'; a
     pass timed in pass_ms but not pass_call_ms passed it and --compare of that file ended in a
@@ -1024,6 +1056,9 @@ def test_the_schema_check_holds_a_report_to_its_own_numbers(small_report, tmp_pa
         "time_s[0]: ": lambda d: set_(run(d), "time_s", [t - run(d)["dt"] for t in run(d)["time_s"]]),
         "time_s: expected 6": lambda d: run(d)["time_s"].pop(),
         "rsm_rendered: not counters.rsm_rendered": lambda d: set_(run(d), "rsm_rendered", [5] * 6),
+        "counters.rsm_lights_rendered: more lights than rsm_rendered": lambda d: set_(run(d)["counters"], "rsm_lights_rendered", [9] * 6),
+        "counters.shadow_lights_rendered: more lights than shadow_rendered":
+            lambda d: set_(run(d)["counters"], "shadow_lights_rendered", [run(d)["counters"]["shadow_rendered"][0] + 1] * 6),
         "resolution: expected [width, height], got [True, 96]": lambda d: set_(run(d), "resolution", [True, 96]),
         "resolution: [160, 96] is not its settings'": lambda d: set_(run(d), "resolution", [160, 96]),
         "label: 'vpls=64' is not its sweep's 'default'": lambda d: set_(run(d), "label", "vpls=64"),

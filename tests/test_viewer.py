@@ -182,6 +182,19 @@ def test_camera_path_round_trip_and_interpolation(tmp_path):
 # The panel's sliders against the flags
 
 
+def test_the_panels_re_rendered_line_counts_lights_against_the_budget():
+    """The panel said "RSMs rendered this frame: 3" of one area-light sample at --rsm-budget 1
+    (its hemicube's 3 tiles), which read as the budget broken. Now it says lights, with the
+    tiles and maps beside them, and the budget the lights are held to."""
+    from app.settings import Settings
+    from app.viewer import rerendered_text
+
+    counters = {"rsm_rendered": 3, "rsm_lights_rendered": 1, "shadow_rendered": 5, "shadow_lights_rendered": 1}
+    assert rerendered_text(counters, Settings(rsm_budget=1)) == \
+        "re-rendered: RSMs of 1 light (3 tiles), shadow maps of 1 light (5 maps); budget 1 light"
+    assert rerendered_text({}, Settings(rsm_cache=False)).endswith("; pool off: every light")
+
+
 def test_a_camera_path_that_is_a_directory_is_said_to_be_one(tmp_path):
     """`--camera-path DIR` said 'camera path file not found' of a directory that is there."""
     with pytest.raises(UserError, match=r": is a directory, not a camera path file$"):

@@ -107,7 +107,7 @@ class RsmPass(Pass):
         s = f.settings
         self.changed = False
         if not s.indirect:
-            f.counters["rsm_rendered"] = 0
+            f.counters["rsm_rendered"] = f.counters["rsm_lights_rendered"] = 0
             self.pool.stale = 0  # (its maps are not used)
             return
         n = self.n_lights
@@ -115,7 +115,9 @@ class RsmPass(Pass):
             self.pool.invalidate()
         keys = f.rsm_keys
         todo = self.pool.plan(keys, f.gpu.rsm_version, s.rsm_budget, s.rsm_cache, f.rsm_lights)
+        # tiles (an area-light sample's hemicube is 3) and lights, which the budget counts
         f.counters["rsm_rendered"] = len(todo)
+        f.counters["rsm_lights_rendered"] = len({f.rsm_lights[i] for i in todo})
         self.pool.end_frame(todo)
         if not todo:
             return

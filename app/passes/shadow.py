@@ -213,7 +213,8 @@ class ShadowPass(Pass):
     def execute(self):
         f = self.frame
         s = f.settings
-        f.counters["shadow_rendered"] = 0
+        # maps (a point light's 6, an area-light sample's 5) and lights, which the budget counts
+        f.counters["shadow_rendered"] = f.counters["shadow_lights_rendered"] = 0
         spot_rendered = []
         atlases = ((self.dir, f.shadow_keys, f.shadow_matrices, None),
                    (self.spot, f.spot_shadow_keys, f.spot_shadow_matrices, f.spot_shadow_lights))
@@ -226,6 +227,7 @@ class ShadowPass(Pass):
         for (atlas, keys, mats, groups), budget in zip(atlases, shares):
             todo = atlas.pool.plan(keys, f.gpu.shadow_version, budget, s.rsm_cache, groups)
             f.counters["shadow_rendered"] += len(todo)
+            f.counters["shadow_lights_rendered"] += len(todo if groups is None else {groups[i] for i in todo})
             for i in todo:
                 atlas.pool.mark(i, keys[i], f.gpu.shadow_version, mats[i])
             atlas.pool.end_frame(todo)
