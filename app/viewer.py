@@ -1353,6 +1353,9 @@ class Viewer:
             c.home, c.world_up = scene.camera, np.asarray(scene.camera.up, np.float64) / max(
                 float(np.linalg.norm(scene.camera.up)), 1e-12)
             c.pivot, c.scene_radius = pivot, max(radius, 1e-3)
+            # R's speed is the new bounds' (it stayed the old scene's: a file whose meshes grew
+            # 100x flew at the old pace after R); the speed flown now stays the user's
+            c.base_speed = 0.5 * c.scene_radius
             if _same_light(scene.sun, old_home_sun):  # the file's sun is as it was: keep the user's
                 if user_sun is not scene.sun:
                     frame.set_sun(user_sun)

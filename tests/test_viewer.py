@@ -1514,6 +1514,16 @@ def test_a_path_being_replayed_stops_when_another_scene_opens(faults):
     assert steps == 6 and [c[0] for c in realtime[-4:]] == ["cornell"] * 4, (steps, realtime)
 
 
+def test_r_after_a_reload_that_changed_the_bounds_flies_at_the_new_bounds_speed(faults):
+    """A reload kept the controller's base speed (half the bounding radius per second) of the
+    old bounds: a scene file whose floor grew 10x, reloaded, then R, flew at the old pace. The
+    speed flown at the reload stays the user's; R now takes the new bounds' speed."""
+    (speed, base, radius), kept, after_r, new_radius = _faults_ok(faults[0], "reload_rescaled")
+    assert new_radius > 5 * radius, (radius, new_radius)
+    assert kept == pytest.approx(speed)  # the reload keeps what the user flies at
+    assert base == pytest.approx(0.5 * radius) and after_r == pytest.approx(0.5 * new_radius), (base, after_r, new_radius)
+
+
 def test_a_mesh_named_before_it_exists_reloads_the_scene_when_it_appears(faults):
     """Only the files that were there were watched: a scene file saved with a mesh not exported
     yet failed its reload ("not found"), and the mesh appearing did nothing."""
@@ -2255,6 +2265,23 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             v.recording = None
             v.open_scene(scene_path)
 
+    def reload_rescaled():
+        # the scene file saved with its meshes 10x larger, then F5: R went to the file's new camera
+        # but at the old bounds' speed (half the old radius per second), the pose and speed kept
+        text = Path(scene_path).read_text()
+        c = v.controller
+        before = [c.speed, c.base_speed, c.scene_radius]
+        try:
+            edited(text.replace("size = [4.0, 4.0]", "size = [40.0, 40.0]"), 2_000_000_200)
+            assert v.reload(), v.message
+            kept = v.controller.speed
+            v.controller.reset()
+            return [before, kept, v.controller.speed, v.controller.scene_radius]
+        finally:
+            edited(text, 2_000_000_210)
+            v.reload()
+            v.controller.reset()
+
     def replay_then_open():
         # a path replayed (--camera-path) when another scene opens: the old scene's poses went on
         # driving the new scene's camera, and a real-time replay's end closed the window on it
@@ -2378,7 +2405,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
                         ("missing_then_made", missing_then_made), ("saved_while_loading", saved_while_loading),
                         ("message_in_sight", message_in_sight), ("long_message", long_message), ("collapsed_resize", collapsed_resize),
                         ("refused_at_render", refused_at_render), ("record_then_open", record_then_open),
-                        ("replay_then_open", replay_then_open)):
+                        ("replay_then_open", replay_then_open), ("reload_rescaled", reload_rescaled)):
             part(key, fn)
     finally:
         v.close()
