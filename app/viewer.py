@@ -491,14 +491,24 @@ class Summary:
     """What a viewer run did: frames drawn and their wall-clock times (s), for the exit line."""
 
     def __init__(self, scene: str, size, times: list[float], renderer: str, vsync: bool,
-                 cpu_times: list[float] | None = None, frame_size=None):
+                 cpu_times: list[float] | None = None, frame_size=None, since: int = 0):
+        """since: the index of the first frame of `scene` (0, or where another scene opened during
+        the run); the mean is over its frames alone."""
         self.scene, self.size, self.times, self.renderer, self.vsync = scene, size, times, renderer, vsync
         self.frame_size = tuple(frame_size) if frame_size is not None else tuple(size)
         self.cpu_times = cpu_times or []  # process CPU seconds per frame (all threads: llvmpipe's too)
+        self.since = int(since)
+
+    @staticmethod
+    def _measured(times: list[float], since: int) -> list[float]:
+        """The scene's frames after its first, which compiles and fills the pool (loads it too,
+        where it was opened in that frame); its first alone if it has no other."""
+        t = times[since:]
+        return t[1:] if len(t) > 1 else t
 
     @property
     def mean_fps(self) -> float | None:
-        t = self.times[1:] if len(self.times) > 1 else self.times  # the first frame compiles and fills the pool
+        t = self._measured(self.times, self.since)
         return len(t) / sum(t) if t and sum(t) > 0 else None
 
     def line(self) -> str:
@@ -506,12 +516,18 @@ class Summary:
         w, h = self.size
         if not n:
             return f"radiance view {self.scene}: no frames drawn"
-        fps = self.mean_fps or float("inf")
-        span = f"frames 2-{n}" if n > 1 else "frame 1"
-        cpu = self.cpu_times[1:] if len(self.cpu_times) > 1 else self.cpu_times
-        cpu_text = f", process CPU {1000.0 * sum(cpu) / len(cpu):.0f} ms/frame" if cpu else ""
         scaled = f" (rendered at {self.frame_size[0]}x{self.frame_size[1]})" if self.frame_size != tuple(self.size) else ""
-        return (f"radiance view {self.scene}: {w}x{h}{scaled}, {_counted(n, 'frame')}, mean {fps:.2f} FPS "
+        frames = _counted(n, "frame")
+        if self.since:  # (the frames of the scenes before it, their loads and compiles, were in its mean)
+            frames += f" ({n - self.since} of {self.scene}, opened after frame {self.since})"
+            if self.since >= n:
+                return f"radiance view {self.scene}: {w}x{h}{scaled}, {frames}, {self.renderer}"
+        fps = self.mean_fps or float("inf")
+        first = self.since + 1  # (1-based)
+        span = f"frames {first + 1}-{n}" if n > first else f"frame {first}"
+        cpu = self._measured(self.cpu_times, self.since)
+        cpu_text = f", process CPU {1000.0 * sum(cpu) / len(cpu):.0f} ms/frame" if cpu else ""
+        return (f"radiance view {self.scene}: {w}x{h}{scaled}, {frames}, mean {fps:.2f} FPS "
                 f"({1000.0 / fps:.1f} ms/frame over {span}{cpu_text}), {self.renderer}"
                 f"{'' if self.vsync else ', no vsync'}")
 
@@ -699,6 +715,7 @@ class Viewer:
         self._drawn_frame = None  # the Frame the last step drew
         self.times: list[float] = []
         self.cpu_times: list[float] = []
+        self._scene_since = 0  # the index of the shown scene's first frame (another opened: the exit line's mean is its)
         self.sim_time = 0.0
         self._last_start = None
         self.want_screenshot: Path | None = None  # F12's file, written after the next frame
@@ -1373,6 +1390,8 @@ class Viewer:
             if scene.sun is None:
                 self.sun_intensity = 0.0
         self.glfw.set_window_title(self.window, f"radiance - {scene.name}")
+        if not keep_view:  # (the exit line's mean is over the frames of the scene shown at close)
+            self._scene_since = len(self.times)
         note = f"; {len(caught)} warning(s): {caught[0].message}" if caught else ""
         self._say(f"{verb}ed {source.name}: {_counted(len(scene.meshes), 'mesh', 'meshes')}, {_counted(scene.triangle_count, 'triangle')} "
                   f"({time.perf_counter() - t0:.2f} s){note}{replayed}{recorded[0] if recorded else ''}", error=bool(recorded and recorded[1]))
@@ -1572,7 +1591,7 @@ class Viewer:
     def summary(self) -> Summary:
         """What this viewer has drawn so far, for the exit line."""
         return Summary(self.scene.name, self.fb_size, self.times, self.renderer, self.vsync, self.cpu_times,
-                       self.frame.size)
+                       self.frame.size, since=self._scene_since)
 
     # -- the panel ---------------------------------------------------------------------------
     def _draw_panel(self) -> None:

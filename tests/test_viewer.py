@@ -285,6 +285,23 @@ def test_the_exit_line_of_one_frame_says_one_frame():
     assert ", 3 frames, " in Summary("cornell", (128, 96), [0.5, 0.1, 0.1], "a renderer", True).line()
 
 
+def test_the_exit_line_after_another_scene_opened_is_that_scenes_frames():
+    """A scene opened during the run (dropped, the panel's list): the exit line named the last
+    scene and gave the mean over every frame since the first, the earlier scene's frames and the
+    open's frame (the load, the first render: seconds for `building`) in it. Now the mean is over
+    the last scene's frames after its first, and the line says how many were its."""
+    from app.viewer import Summary
+
+    times = [0.5, 0.1, 0.1, 3.0, 0.2, 0.2]  # cornell's 3 frames, then building opened in the 4th
+    line = Summary("building", (128, 96), times, "a renderer", True, [0.5, 0.2, 0.2, 4.0, 0.4, 0.4], since=3).line()
+    assert line == ("radiance view building: 128x96, 6 frames (3 of building, opened after frame 3), mean 5.00 FPS "
+                    "(200.0 ms/frame over frames 5-6, process CPU 400 ms/frame), a renderer"), line
+    one = Summary("building", (128, 96), times[:4], "a renderer", True, since=3).line()
+    assert "4 frames (1 of building, opened after frame 3), mean 0.33 FPS (3000.0 ms/frame over frame 4)" in one, one
+    none = Summary("building", (128, 96), times[:3], "a renderer", True, since=3).line()
+    assert none == "radiance view building: 128x96, 3 frames (0 of building, opened after frame 3), a renderer", none
+
+
 def test_a_run_that_fails_at_close_prints_its_summary_then_the_error(monkeypatch):
     """A run that ends in exit 2 at close (the camera path still recording could be written
     nowhere) prints the exit line of what it drew first, then the one line that says why."""
@@ -1499,7 +1516,9 @@ def test_a_path_being_replayed_stops_when_another_scene_opens(faults):
     with the old scene's poses, and a real-time replay's end closed the window on the new scene.
     Now the replay stops as the scene opens (the open's line says so), the new scene's camera is
     the user's, and the run goes on until it is closed (or --frames)."""
-    fixed, realtime, steps = _faults_ok(faults[0], "replay_then_open")
+    fixed, realtime, steps, (since, line) = _faults_ok(faults[0], "replay_then_open")
+    # the exit line's mean is cornell's frames since it opened (in the 3rd step: index 2)
+    assert since == 2 and " (3 of cornell, opened after frame " in line, (since, line)
     opened = [c for c in fixed if c[0] == "opened"]
     assert len(opened) == 1, fixed
     _, home, msg, stopped = opened[0]
@@ -2308,14 +2327,16 @@ def _faults(scene_path: str, out_dir: str) -> dict:
 
         try:
             v.step = stepping(3, None)
+            n0 = len(v.times)
             v.run(frames=5, path=path)  # --frames 5: the path sampled at 5 times; cornell opens before the 3rd
             fixed = list(cams)
+            summary = [v.summary().since - n0, v.summary().line()]
             cams.clear()
             calls[0] = 0
             v.open_scene(scene_path)
             v.step = stepping(2, 6)  # real time: 0.1 s a frame, the path 0.3 s long; the window closed at the 6th
             v.run(frames=None, path=path)
-            return [fixed, list(cams), calls[0]]
+            return [fixed, list(cams), calls[0], summary]
         finally:
             del v.step
             g.set_window_should_close(win, False)
