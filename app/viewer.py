@@ -532,6 +532,11 @@ class Summary:
                 f"{'' if self.vsync else ', no vsync'}")
 
 
+# settings whose None is the scene file's value ([ao] radius, [sky] dome_lights): a panel change is
+# that scene's, and another scene opened takes its own (the command line's, where it gave one)
+SCENE_SETTINGS = ("ao_radius", "dome_lights")
+
+
 def rerendered_text(counters: dict, settings) -> str:
     """The panel's line of the light maps re-rendered this frame: lights, which `--rsm-budget`
     counts, and their RSM tiles (an area-light sample's hemicube is 3) and shadow maps (a point
@@ -542,6 +547,16 @@ def rerendered_text(counters: dict, settings) -> str:
     budget = f"budget {_counted(settings.rsm_budget, 'light')}" if settings.rsm_cache else "pool off: every light"
     return (f"re-rendered: RSMs of {_counted(rsm_l, 'light')} ({_counted(rsm_t, 'tile')}), shadow maps of "
             f"{_counted(sm_l, 'light')} ({_counted(sm_t, 'map')}); {budget}")
+
+
+def _scene_value(name: str, value, frame) -> str:
+    """A SCENE_SETTINGS value as a frame uses it (None: the scene's, said so)."""
+    if value is not None:
+        return f"{value:g}" if isinstance(value, float) else str(value)
+    if name == "ao_radius":
+        return f"{frame.ao_radius:g} m"
+    sky = frame.scene.sky
+    return f"{sky.dome_lights if sky is not None else 0}"
 
 
 def _file_part(name: str) -> str:
@@ -634,6 +649,9 @@ class Viewer:
 
         self.imgui, self.glfw = imgui, glfw
         self.scene = scene
+        # the scene-scaled settings as the command line gave them (None: the scene file's): another
+        # scene opened goes back to them (a radius tuned in the panel was one scene's length)
+        self._scene_settings = {name: getattr(settings, name) for name in SCENE_SETTINGS}
         self.save_dir = Path(save_dir)
         self.vsync = vsync
         self.window = None
@@ -1237,7 +1255,7 @@ class Viewer:
 
     def open_scene(self, path) -> bool:
         """Show another scene (a file dropped on the window): its camera, its sun; the settings
-        stay. A camera path being replayed stops (its poses are the old scene's), and one being
+        stay but SCENE_SETTINGS, which go back to the command line's. A camera path being replayed stops (its poses are the old scene's), and one being
         recorded is saved. A file that does not load leaves the shown scene as it was and says why."""
         return self._swap_scene(Path(path), keep_view=False)
 
@@ -1324,11 +1342,12 @@ class Viewer:
         # (a second save, an exporter's next file) reloads it once more (it was taken as loaded)
         files = scene_files(source, missing=True)
         before = stamps(files)
+        settings = self.settings if keep_view else self.settings.with_(**self._scene_settings)
         try:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
                 scene = load_scene(source)
-                frame = self._first_render(Frame(self.ctx, scene, self.settings, shaders=self.frame.shaders))
+                frame = self._first_render(Frame(self.ctx, scene, settings, shaders=self.frame.shaders))
         except Exception as exc:  # (a viewer that a bad edit closes would lose the user's view)
             if keep_view and self.watcher is not None:  # keep watching the last good scene's files, and the file's
                 # (those it names that are not there too: a mesh named before it is exported reloads when it appears)
@@ -1354,9 +1373,14 @@ class Viewer:
             self.replay, self.replay_fixed = None, None
             replayed = (f"; the camera path replay stopped ({was.duration:.1f} s"
                         f"{f', recorded in {was.scene}' if was.scene else ''})")
+        back = [f"{n.replace('_', ' ')} {getattr(self.settings, n)} -> {_scene_value(n, getattr(settings, n), frame)}"
+                for n in SCENE_SETTINGS if getattr(settings, n) != getattr(self.settings, n)]
+        reset = f"; the scene's own {', '.join(back)} (the panel's were the last scene's)" if back else ""
         old_home_sun = self._sun_home
         user_sun = self.frame.scene.sun
         self._show(frame, scene)
+        if not keep_view:
+            self._good_settings = settings  # (its first render drew with them)
         self._dropped_sky = None  # (the file's sky)
         if self.watcher is None:
             self.watcher = FileWatcher(files)
@@ -1394,7 +1418,7 @@ class Viewer:
             self._scene_since = len(self.times)
         note = f"; {len(caught)} warning(s): {caught[0].message}" if caught else ""
         self._say(f"{verb}ed {source.name}: {_counted(len(scene.meshes), 'mesh', 'meshes')}, {_counted(scene.triangle_count, 'triangle')} "
-                  f"({time.perf_counter() - t0:.2f} s){note}{replayed}{recorded[0] if recorded else ''}", error=bool(recorded and recorded[1]))
+                  f"({time.perf_counter() - t0:.2f} s){note}{reset}{replayed}{recorded[0] if recorded else ''}", error=bool(recorded and recorded[1]))
         self.message_is_error |= bool(recorded and recorded[2])
         return True
 

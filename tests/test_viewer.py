@@ -1533,6 +1533,18 @@ def test_a_path_being_replayed_stops_when_another_scene_opens(faults):
     assert steps == 6 and [c[0] for c in realtime[-4:]] == ["cornell"] * 4, (steps, realtime)
 
 
+def test_another_scene_opened_takes_its_own_obscurance_radius_and_dome_lights(faults):
+    """An [ao] radius or dome-light count set in the panel was kept for the next scene opened:
+    cornell (its [ao] radius 0.15 m for a 0.55 m box, [sky] dome_lights 16) opened after 0.8 m
+    and 4 dome lights were set for another scene got those. Now an open goes back to the command
+    line's (here none given: the file's), and says so; a reload of the same scene keeps them."""
+    asked, reloaded, (radius, dome, used, n_dir), msg = _faults_ok(faults[0], "scene_settings_on_open")
+    assert asked == [0.9, 4] and reloaded == [0.8, 4], (asked, reloaded)
+    assert radius is None and dome is None and used == pytest.approx(0.15), (radius, dome, used)
+    assert n_dir == 16 + 1, n_dir  # cornell's 16 dome lights and its sun
+    assert "the scene's own ao radius 0.8 -> 0.15 m, dome lights 4 -> 16" in msg, msg
+
+
 def test_r_after_a_reload_that_changed_the_bounds_flies_at_the_new_bounds_speed(faults):
     """A reload kept the controller's base speed (half the bounding radius per second) of the
     old bounds: a scene file whose floor grew 10x, reloaded, then R, flew at the old pace. The
@@ -2284,6 +2296,26 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             v.recording = None
             v.open_scene(scene_path)
 
+    def scene_settings_on_open():
+        # the obscurance radius and dome lights set in the panel for one scene: they were kept
+        # for the next scene opened, whose file gives its own ([ao] radius, [sky] dome_lights)
+        from app.scene import resolve_scene_path
+
+        try:
+            v.request(ao_radius=0.9, dome_lights=4)
+            v.step(dt=0.0)
+            asked = [v.settings.ao_radius, v.settings.dome_lights]
+            v.request(ao_radius=0.8)
+            v.step(dt=0.0)
+            assert v.reload(), v.message  # a reload keeps them: the same scene
+            reloaded = [v.settings.ao_radius, v.settings.dome_lights]
+            assert v.open_scene(resolve_scene_path("cornell")), v.message
+            v.step(dt=0.0)
+            return [asked, reloaded, [v.settings.ao_radius, v.settings.dome_lights, v.frame.ao_radius,
+                                      len(v.frame.dir_lights)], v.message]
+        finally:
+            v.open_scene(scene_path)
+
     def reload_rescaled():
         # the scene file saved with its meshes 10x larger, then F5: R went to the file's new camera
         # but at the old bounds' speed (half the old radius per second), the pose and speed kept
@@ -2426,7 +2458,8 @@ def _faults(scene_path: str, out_dir: str) -> dict:
                         ("missing_then_made", missing_then_made), ("saved_while_loading", saved_while_loading),
                         ("message_in_sight", message_in_sight), ("long_message", long_message), ("collapsed_resize", collapsed_resize),
                         ("refused_at_render", refused_at_render), ("record_then_open", record_then_open),
-                        ("replay_then_open", replay_then_open), ("reload_rescaled", reload_rescaled)):
+                        ("replay_then_open", replay_then_open), ("reload_rescaled", reload_rescaled),
+                        ("scene_settings_on_open", scene_settings_on_open)):
             part(key, fn)
     finally:
         v.close()
