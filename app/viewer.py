@@ -1381,6 +1381,10 @@ class Viewer:
         self._show(frame, scene)
         if not keep_view:
             self._good_settings = settings  # (its first render drew with them)
+        view = ""
+        if self.view not in frame.tex:  # (a buffer this scene has none of: gbuf_emission without emitters)
+            view = f"; it has no {self.view}: the window shows display"
+            self.view = "display"
         self._dropped_sky = None  # (the file's sky)
         if self.watcher is None:
             self.watcher = FileWatcher(files)
@@ -1418,7 +1422,7 @@ class Viewer:
             self._scene_since = len(self.times)
         note = f"; {len(caught)} warning(s): {caught[0].message}" if caught else ""
         self._say(f"{verb}ed {source.name}: {_counted(len(scene.meshes), 'mesh', 'meshes')}, {_counted(scene.triangle_count, 'triangle')} "
-                  f"({time.perf_counter() - t0:.2f} s){note}{reset}{replayed}{recorded[0] if recorded else ''}", error=bool(recorded and recorded[1]))
+                  f"({time.perf_counter() - t0:.2f} s){note}{reset}{view}{replayed}{recorded[0] if recorded else ''}", error=bool(recorded and recorded[1]))
         self.message_is_error |= bool(recorded and recorded[2])
         return True
 

@@ -1545,6 +1545,15 @@ def test_another_scene_opened_takes_its_own_obscurance_radius_and_dome_lights(fa
     assert "the scene's own ao radius 0.8 -> 0.15 m, dome lights 4 -> 16" in msg, msg
 
 
+def test_a_buffer_view_the_opened_scene_has_not_got_says_it_shows_display(faults):
+    """The buffer view on a buffer the next scene opened has not got (gbuf_emission, its
+    emitters gone): the window went back to display, and the panel's selector too, with nothing
+    said. Now the open's line says which buffer it has not got."""
+    shown, view, msg = _faults_ok(faults[0], "view_without_its_buffer")
+    assert shown == ["gbuf_emission", True] and view == "display", (shown, view)
+    assert msg.startswith("opened scene.toml") and "; it has no gbuf_emission: the window shows display" in msg, msg
+
+
 def test_r_after_a_reload_that_changed_the_bounds_flies_at_the_new_bounds_speed(faults):
     """A reload kept the controller's base speed (half the bounding radius per second) of the
     old bounds: a scene file whose floor grew 10x, reloaded, then R, flew at the old pace. The
@@ -2316,6 +2325,24 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         finally:
             v.open_scene(scene_path)
 
+    def view_without_its_buffer():
+        # the buffer view on gbuf_emission (a scene with an emitter), then a scene without one
+        # opened: the window went back to display with nothing said
+        lit = out / "emitter.toml"
+        lit.write_text(Path(scene_path).read_text().replace('name = "viewer_test"', 'name = "emitter"')
+                       + '[[mesh]]\nprimitive = "box"\nsize = [0.2, 0.2, 0.2]\ntranslate = [0.8, 0.1, 0.0]\nemission = [5.0, 5.0, 5.0]\n')
+        try:
+            assert v.open_scene(lit), v.message
+            v.view = "gbuf_emission"
+            v.step(dt=0.0)
+            shown = [v.view, "gbuf_emission" in v.frame.tex]
+            assert v.open_scene(scene_path), v.message
+            v.step(dt=0.0)
+            return [shown, v.view, v.message]
+        finally:
+            v.view = "display"
+            v.open_scene(scene_path)
+
     def reload_rescaled():
         # the scene file saved with its meshes 10x larger, then F5: R went to the file's new camera
         # but at the old bounds' speed (half the old radius per second), the pose and speed kept
@@ -2459,7 +2486,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
                         ("message_in_sight", message_in_sight), ("long_message", long_message), ("collapsed_resize", collapsed_resize),
                         ("refused_at_render", refused_at_render), ("record_then_open", record_then_open),
                         ("replay_then_open", replay_then_open), ("reload_rescaled", reload_rescaled),
-                        ("scene_settings_on_open", scene_settings_on_open)):
+                        ("scene_settings_on_open", scene_settings_on_open), ("view_without_its_buffer", view_without_its_buffer)):
             part(key, fn)
     finally:
         v.close()
