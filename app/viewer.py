@@ -550,13 +550,14 @@ def rerendered_text(counters: dict, settings) -> str:
 
 
 def _scene_value(name: str, value, frame) -> str:
-    """A SCENE_SETTINGS value as a frame uses it (None: the scene's, said so)."""
+    """A SCENE_SETTINGS value as a frame uses it, and whose it is: the command line's or (None)
+    the scene's."""
     if value is not None:
-        return f"{value:g}" if isinstance(value, float) else str(value)
+        return f"{value:g} (the command line's)"
     if name == "ao_radius":
-        return f"{frame.ao_radius:g} m"
+        return f"{frame.ao_radius:g} m (the scene's)"
     sky = frame.scene.sky
-    return f"{sky.dome_lights if sky is not None else 0}"
+    return f"{sky.dome_lights if sky is not None else 0} (the scene's)"
 
 
 def _file_part(name: str) -> str:
@@ -1255,8 +1256,9 @@ class Viewer:
 
     def open_scene(self, path) -> bool:
         """Show another scene (a file dropped on the window): its camera, its sun; the settings
-        stay but SCENE_SETTINGS, which go back to the command line's. A camera path being replayed stops (its poses are the old scene's), and one being
-        recorded is saved. A file that does not load leaves the shown scene as it was and says why."""
+        stay but SCENE_SETTINGS, which go back to the command line's. A camera path being
+        replayed stops (its poses are the old scene's), and one being recorded is saved. A file
+        that does not load leaves the shown scene as it was and says why."""
         return self._swap_scene(Path(path), keep_view=False)
 
     def on_drop(self, window, paths) -> None:
@@ -1375,7 +1377,7 @@ class Viewer:
                         f"{f', recorded in {was.scene}' if was.scene else ''})")
         back = [f"{n.replace('_', ' ')} {getattr(self.settings, n)} -> {_scene_value(n, getattr(settings, n), frame)}"
                 for n in SCENE_SETTINGS if getattr(settings, n) != getattr(self.settings, n)]
-        reset = f"; the scene's own {', '.join(back)} (the panel's were the last scene's)" if back else ""
+        reset = f"; {', '.join(back)}: the panel's were the last scene's" if back else ""
         old_home_sun = self._sun_home
         user_sun = self.frame.scene.sun
         self._show(frame, scene)

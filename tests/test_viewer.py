@@ -1542,7 +1542,7 @@ def test_another_scene_opened_takes_its_own_obscurance_radius_and_dome_lights(fa
     assert asked == [0.9, 4] and reloaded == [0.8, 4], (asked, reloaded)
     assert radius is None and dome is None and used == pytest.approx(0.15), (radius, dome, used)
     assert n_dir == 16 + 1, n_dir  # cornell's 16 dome lights and its sun
-    assert "the scene's own ao radius 0.8 -> 0.15 m, dome lights 4 -> 16" in msg, msg
+    assert "; ao radius 0.8 -> 0.15 m (the scene's), dome lights 4 -> 16 (the scene's): the panel's were" in msg, msg
 
 
 def test_a_buffer_view_the_opened_scene_has_not_got_says_it_shows_display(faults):
