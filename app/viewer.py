@@ -491,14 +491,24 @@ class Summary:
     """What a viewer run did: frames drawn and their wall-clock times (s), for the exit line."""
 
     def __init__(self, scene: str, size, times: list[float], renderer: str, vsync: bool,
-                 cpu_times: list[float] | None = None, frame_size=None):
+                 cpu_times: list[float] | None = None, frame_size=None, since: int = 0):
+        """since: the index of the first frame of `scene` (0, or where another scene opened during
+        the run); the mean is over its frames alone."""
         self.scene, self.size, self.times, self.renderer, self.vsync = scene, size, times, renderer, vsync
         self.frame_size = tuple(frame_size) if frame_size is not None else tuple(size)
         self.cpu_times = cpu_times or []  # process CPU seconds per frame (all threads: llvmpipe's too)
+        self.since = int(since)
+
+    @staticmethod
+    def _measured(times: list[float], since: int) -> list[float]:
+        """The scene's frames after its first, which compiles and fills the pool (loads it too,
+        where it was opened in that frame); its first alone if it has no other."""
+        t = times[since:]
+        return t[1:] if len(t) > 1 else t
 
     @property
     def mean_fps(self) -> float | None:
-        t = self.times[1:] if len(self.times) > 1 else self.times  # the first frame compiles and fills the pool
+        t = self._measured(self.times, self.since)
         return len(t) / sum(t) if t and sum(t) > 0 else None
 
     def line(self) -> str:
@@ -506,14 +516,48 @@ class Summary:
         w, h = self.size
         if not n:
             return f"radiance view {self.scene}: no frames drawn"
-        fps = self.mean_fps or float("inf")
-        span = f"frames 2-{n}" if n > 1 else "frame 1"
-        cpu = self.cpu_times[1:] if len(self.cpu_times) > 1 else self.cpu_times
-        cpu_text = f", process CPU {1000.0 * sum(cpu) / len(cpu):.0f} ms/frame" if cpu else ""
         scaled = f" (rendered at {self.frame_size[0]}x{self.frame_size[1]})" if self.frame_size != tuple(self.size) else ""
-        return (f"radiance view {self.scene}: {w}x{h}{scaled}, {_counted(n, 'frame')}, mean {fps:.2f} FPS "
+        frames = _counted(n, "frame")
+        if self.since:  # (the frames of the scenes before it, their loads and compiles, were in its mean)
+            frames += f" ({n - self.since} of {self.scene}, opened after frame {self.since})"
+            if self.since >= n:
+                return f"radiance view {self.scene}: {w}x{h}{scaled}, {frames}, {self.renderer}"
+        fps = self.mean_fps or float("inf")
+        first = self.since + 1  # (1-based)
+        span = f"frames {first + 1}-{n}" if n > first else f"frame {first}"
+        cpu = self._measured(self.cpu_times, self.since)
+        cpu_text = f", process CPU {1000.0 * sum(cpu) / len(cpu):.0f} ms/frame" if cpu else ""
+        return (f"radiance view {self.scene}: {w}x{h}{scaled}, {frames}, mean {fps:.2f} FPS "
                 f"({1000.0 / fps:.1f} ms/frame over {span}{cpu_text}), {self.renderer}"
                 f"{'' if self.vsync else ', no vsync'}")
+
+
+# settings whose None is the scene file's value ([ao] radius, [sky] dome_lights): a panel change is
+# that scene's, and another scene opened takes its own (the command line's, where it gave one)
+SCENE_SETTINGS = ("ao_radius", "dome_lights")
+
+
+def rerendered_text(counters: dict, settings) -> str:
+    """The panel's line of the light maps re-rendered this frame: lights, which `--rsm-budget`
+    counts, and their RSM tiles (an area-light sample's hemicube is 3) and shadow maps (a point
+    light's 6, an area-light sample's 5). It said "RSMs rendered" of the tiles, 3 an area-light
+    sample, past the budget of lights it is held to."""
+    rsm_l, rsm_t = counters.get("rsm_lights_rendered", 0), counters.get("rsm_rendered", 0)
+    sm_l, sm_t = counters.get("shadow_lights_rendered", 0), counters.get("shadow_rendered", 0)
+    budget = f"budget {_counted(settings.rsm_budget, 'light')}" if settings.rsm_cache else "pool off: every light"
+    return (f"re-rendered: RSMs of {_counted(rsm_l, 'light')} ({_counted(rsm_t, 'tile')}), shadow maps of "
+            f"{_counted(sm_l, 'light')} ({_counted(sm_t, 'map')}); {budget}")
+
+
+def _scene_value(name: str, value, frame) -> str:
+    """A SCENE_SETTINGS value as a frame uses it, and whose it is: the command line's or (None)
+    the scene's."""
+    if value is not None:
+        return f"{value:g} (the command line's)"
+    if name == "ao_radius":
+        return f"{frame.ao_radius:g} m (the scene's)"
+    sky = frame.scene.sky
+    return f"{sky.dome_lights if sky is not None else 0} (the scene's)"
 
 
 def _file_part(name: str) -> str:
@@ -606,6 +650,9 @@ class Viewer:
 
         self.imgui, self.glfw = imgui, glfw
         self.scene = scene
+        # the scene-scaled settings as the command line gave them (None: the scene file's): another
+        # scene opened goes back to them (a radius tuned in the panel was one scene's length)
+        self._scene_settings = {name: getattr(settings, name) for name in SCENE_SETTINGS}
         self.save_dir = Path(save_dir)
         self.vsync = vsync
         self.window = None
@@ -687,6 +734,7 @@ class Viewer:
         self._drawn_frame = None  # the Frame the last step drew
         self.times: list[float] = []
         self.cpu_times: list[float] = []
+        self._scene_since = 0  # the index of the shown scene's first frame (another opened: the exit line's mean is its)
         self.sim_time = 0.0
         self._last_start = None
         self.want_screenshot: Path | None = None  # F12's file, written after the next frame
@@ -1208,7 +1256,9 @@ class Viewer:
 
     def open_scene(self, path) -> bool:
         """Show another scene (a file dropped on the window): its camera, its sun; the settings
-        stay. A file that does not load leaves the shown scene as it was and says why."""
+        stay but SCENE_SETTINGS, which go back to the command line's. A camera path being
+        replayed stops (its poses are the old scene's), and one being recorded is saved. A file
+        that does not load leaves the shown scene as it was and says why."""
         return self._swap_scene(Path(path), keep_view=False)
 
     def on_drop(self, window, paths) -> None:
@@ -1294,11 +1344,12 @@ class Viewer:
         # (a second save, an exporter's next file) reloads it once more (it was taken as loaded)
         files = scene_files(source, missing=True)
         before = stamps(files)
+        settings = self.settings if keep_view else self.settings.with_(**self._scene_settings)
         try:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
                 scene = load_scene(source)
-                frame = self._first_render(Frame(self.ctx, scene, self.settings, shaders=self.frame.shaders))
+                frame = self._first_render(Frame(self.ctx, scene, settings, shaders=self.frame.shaders))
         except Exception as exc:  # (a viewer that a bad edit closes would lose the user's view)
             if keep_view and self.watcher is not None:  # keep watching the last good scene's files, and the file's
                 # (those it names that are not there too: a mesh named before it is exported reloads when it appears)
@@ -1315,9 +1366,27 @@ class Viewer:
             said = "empty, nothing saved" if empty else (lost or self.message)
             # (saved elsewhere than --save-dir: said so in red, on stderr already; red in the open's line too)
             recorded = (f"; the camera path being recorded stopped: {said}", lost is not None, not empty and self.message_is_error)
+        replayed = ""
+        if not keep_view and self.replay is not None:
+            # a path replayed is the old scene's poses: it drove the new scene's camera (and a
+            # real-time replay's end closed the window on it); the new scene gets its own camera
+            # (a reload keeps the replay: the same scene file, the path still fits it)
+            was = self.replay
+            self.replay, self.replay_fixed = None, None
+            replayed = (f"; the camera path replay stopped ({was.duration:.1f} s"
+                        f"{f', recorded in {was.scene}' if was.scene else ''})")
+        back = [f"{n.replace('_', ' ')} {getattr(self.settings, n)} -> {_scene_value(n, getattr(settings, n), frame)}"
+                for n in SCENE_SETTINGS if getattr(settings, n) != getattr(self.settings, n)]
+        reset = f"; {', '.join(back)}: the panel's were the last scene's" if back else ""
         old_home_sun = self._sun_home
         user_sun = self.frame.scene.sun
         self._show(frame, scene)
+        if not keep_view:
+            self._good_settings = settings  # (its first render drew with them)
+        view = ""
+        if self.view not in frame.tex:  # (a buffer this scene has none of: gbuf_emission without emitters)
+            view = f"; it has no {self.view}: the window shows display"
+            self.view = "display"
         self._dropped_sky = None  # (the file's sky)
         if self.watcher is None:
             self.watcher = FileWatcher(files)
@@ -1331,6 +1400,9 @@ class Viewer:
             c.home, c.world_up = scene.camera, np.asarray(scene.camera.up, np.float64) / max(
                 float(np.linalg.norm(scene.camera.up)), 1e-12)
             c.pivot, c.scene_radius = pivot, max(radius, 1e-3)
+            # R's speed is the new bounds' (it stayed the old scene's: a file whose meshes grew
+            # 100x flew at the old pace after R); the speed flown now stays the user's
+            c.base_speed = 0.5 * c.scene_radius
             if _same_light(scene.sun, old_home_sun):  # the file's sun is as it was: keep the user's
                 if user_sun is not scene.sun:
                     frame.set_sun(user_sun)
@@ -1348,9 +1420,11 @@ class Viewer:
             if scene.sun is None:
                 self.sun_intensity = 0.0
         self.glfw.set_window_title(self.window, f"radiance - {scene.name}")
+        if not keep_view:  # (the exit line's mean is over the frames of the scene shown at close)
+            self._scene_since = len(self.times)
         note = f"; {len(caught)} warning(s): {caught[0].message}" if caught else ""
         self._say(f"{verb}ed {source.name}: {_counted(len(scene.meshes), 'mesh', 'meshes')}, {_counted(scene.triangle_count, 'triangle')} "
-                  f"({time.perf_counter() - t0:.2f} s){note}{recorded[0] if recorded else ''}", error=bool(recorded and recorded[1]))
+                  f"({time.perf_counter() - t0:.2f} s){note}{reset}{view}{replayed}{recorded[0] if recorded else ''}", error=bool(recorded and recorded[1]))
         self.message_is_error |= bool(recorded and recorded[2])
         return True
 
@@ -1523,14 +1597,16 @@ class Viewer:
         self.replay = path
         drawn = 0
         while frames is None or drawn < frames:
-            if path is not None and frames is not None:
+            # (self.replay, not path: another scene opened stops the replay, and the run goes on
+            # without it, the window open until closed or --frames)
+            if self.replay is not None and frames is not None:
                 self.replay_fixed = (drawn, frames)
             # every frame: the window may close before the last one
             if self.step(capture=screenshot is not None):
                 drawn += 1
             elif self.glfw.window_should_close(self.window):
                 break
-            if path is not None and frames is None and self.replay_clock > path.duration:
+            if self.replay is not None and frames is None and self.replay_clock > self.replay.duration:
                 break
         lost = self.save_recording_at_close()
         if screenshot is not None:
@@ -1545,7 +1621,7 @@ class Viewer:
     def summary(self) -> Summary:
         """What this viewer has drawn so far, for the exit line."""
         return Summary(self.scene.name, self.fb_size, self.times, self.renderer, self.vsync, self.cpu_times,
-                       self.frame.size)
+                       self.frame.size, since=self._scene_since)
 
     # -- the panel ---------------------------------------------------------------------------
     def _draw_panel(self) -> None:
@@ -1711,7 +1787,8 @@ class Viewer:
             imgui.plot_lines("##frame_time", ft, overlay_text=f"frame time (ms), max {ft.max():.0f}",
                              scale_min=0.0, scale_max=float(ft.max()) * 1.1, graph_size=(-1, 50))
         fw, fh = self.settings.width, self.settings.height
-        imgui.text(f"{fw}x{fh}   RSMs rendered this frame: {self.frame.counters.get('rsm_rendered', 0)}")
+        imgui.text(f"{fw}x{fh}")
+        imgui.text_disabled(rerendered_text(self.frame.counters, self.settings))
         changed, scale = imgui.slider_float("render scale", self.render_scale, RENDER_SCALE[0], RENDER_SCALE[1], "%.2f")
         imgui.set_item_tooltip(f"--render-scale S, {RENDER_SCALE[0]:g}..{RENDER_SCALE[1]:g}{TYPE_HINT}")
         if changed:

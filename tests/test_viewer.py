@@ -182,6 +182,19 @@ def test_camera_path_round_trip_and_interpolation(tmp_path):
 # The panel's sliders against the flags
 
 
+def test_the_panels_re_rendered_line_counts_lights_against_the_budget():
+    """The panel said "RSMs rendered this frame: 3" of one area-light sample at --rsm-budget 1
+    (its hemicube's 3 tiles), which read as the budget broken. Now it says lights, with the
+    tiles and maps beside them, and the budget the lights are held to."""
+    from app.settings import Settings
+    from app.viewer import rerendered_text
+
+    counters = {"rsm_rendered": 3, "rsm_lights_rendered": 1, "shadow_rendered": 5, "shadow_lights_rendered": 1}
+    assert rerendered_text(counters, Settings(rsm_budget=1)) == \
+        "re-rendered: RSMs of 1 light (3 tiles), shadow maps of 1 light (5 maps); budget 1 light"
+    assert rerendered_text({}, Settings(rsm_cache=False)).endswith("; pool off: every light")
+
+
 def test_a_camera_path_that_is_a_directory_is_said_to_be_one(tmp_path):
     """`--camera-path DIR` said 'camera path file not found' of a directory that is there."""
     with pytest.raises(UserError, match=r": is a directory, not a camera path file$"):
@@ -270,6 +283,23 @@ def test_the_exit_line_of_one_frame_says_one_frame():
     one = Summary("cornell", (128, 96), [0.5], "a renderer", True).line()
     assert ", 1 frame, mean 2.00 FPS (500.0 ms/frame over frame 1)" in one, one
     assert ", 3 frames, " in Summary("cornell", (128, 96), [0.5, 0.1, 0.1], "a renderer", True).line()
+
+
+def test_the_exit_line_after_another_scene_opened_is_that_scenes_frames():
+    """A scene opened during the run (dropped, the panel's list): the exit line named the last
+    scene and gave the mean over every frame since the first, the earlier scene's frames and the
+    open's frame (the load, the first render: seconds for `building`) in it. Now the mean is over
+    the last scene's frames after its first, and the line says how many were its."""
+    from app.viewer import Summary
+
+    times = [0.5, 0.1, 0.1, 3.0, 0.2, 0.2]  # cornell's 3 frames, then building opened in the 4th
+    line = Summary("building", (128, 96), times, "a renderer", True, [0.5, 0.2, 0.2, 4.0, 0.4, 0.4], since=3).line()
+    assert line == ("radiance view building: 128x96, 6 frames (3 of building, opened after frame 3), mean 5.00 FPS "
+                    "(200.0 ms/frame over frames 5-6, process CPU 400 ms/frame), a renderer"), line
+    one = Summary("building", (128, 96), times[:4], "a renderer", True, since=3).line()
+    assert "4 frames (1 of building, opened after frame 3), mean 0.33 FPS (3000.0 ms/frame over frame 4)" in one, one
+    none = Summary("building", (128, 96), times[:3], "a renderer", True, since=3).line()
+    assert none == "radiance view building: 128x96, 3 frames (0 of building, opened after frame 3), a renderer", none
 
 
 def test_a_run_that_fails_at_close_prints_its_summary_then_the_error(monkeypatch):
@@ -1481,6 +1511,59 @@ def test_a_path_being_recorded_is_saved_when_another_scene_opens(faults):
     assert n == 3 and scene != "cornell" and last_is_old, path
 
 
+def test_a_path_being_replayed_stops_when_another_scene_opens(faults):
+    """A camera path replayed when another scene opened went on driving the new scene's camera
+    with the old scene's poses, and a real-time replay's end closed the window on the new scene.
+    Now the replay stops as the scene opens (the open's line says so), the new scene's camera is
+    the user's, and the run goes on until it is closed (or --frames)."""
+    fixed, realtime, steps, (since, line) = _faults_ok(faults[0], "replay_then_open")
+    # the exit line's mean is cornell's frames since it opened (in the 3rd step: index 2)
+    assert since == 2 and " (3 of cornell, opened after frame " in line, (since, line)
+    opened = [c for c in fixed if c[0] == "opened"]
+    assert len(opened) == 1, fixed
+    _, home, msg, stopped = opened[0]
+    assert stopped and "the camera path replay stopped (0.3 s, recorded in scene)" in msg, msg
+    after = [c for c in fixed[fixed.index(opened[0]) + 1:]]
+    assert [c[0] for c in after] == ["cornell"] * 3, fixed
+    for _, pos in after:  # the scene's own camera, not the path's poses (x 5..6 m, y 5 m)
+        np.testing.assert_allclose(pos, home, atol=1e-9)
+    before = [c for c in fixed[:fixed.index(opened[0])]]
+    assert before and all(c[1][1] == pytest.approx(5.0) for c in before), before  # the path drove it before
+    # real time: the old path's 0.3 s end (the 3rd frame) no longer closes the window
+    assert steps == 6 and [c[0] for c in realtime[-4:]] == ["cornell"] * 4, (steps, realtime)
+
+
+def test_another_scene_opened_takes_its_own_obscurance_radius_and_dome_lights(faults):
+    """An [ao] radius or dome-light count set in the panel was kept for the next scene opened:
+    cornell (its [ao] radius 0.15 m for a 0.55 m box, [sky] dome_lights 16) opened after 0.8 m
+    and 4 dome lights were set for another scene got those. Now an open goes back to the command
+    line's (here none given: the file's), and says so; a reload of the same scene keeps them."""
+    asked, reloaded, (radius, dome, used, n_dir), msg = _faults_ok(faults[0], "scene_settings_on_open")
+    assert asked == [0.9, 4] and reloaded == [0.8, 4], (asked, reloaded)
+    assert radius is None and dome is None and used == pytest.approx(0.15), (radius, dome, used)
+    assert n_dir == 16 + 1, n_dir  # cornell's 16 dome lights and its sun
+    assert "; ao radius 0.8 -> 0.15 m (the scene's), dome lights 4 -> 16 (the scene's): the panel's were" in msg, msg
+
+
+def test_a_buffer_view_the_opened_scene_has_not_got_says_it_shows_display(faults):
+    """The buffer view on a buffer the next scene opened has not got (gbuf_emission, its
+    emitters gone): the window went back to display, and the panel's selector too, with nothing
+    said. Now the open's line says which buffer it has not got."""
+    shown, view, msg = _faults_ok(faults[0], "view_without_its_buffer")
+    assert shown == ["gbuf_emission", True] and view == "display", (shown, view)
+    assert msg.startswith("opened scene.toml") and "; it has no gbuf_emission: the window shows display" in msg, msg
+
+
+def test_r_after_a_reload_that_changed_the_bounds_flies_at_the_new_bounds_speed(faults):
+    """A reload kept the controller's base speed (half the bounding radius per second) of the
+    old bounds: a scene file whose floor grew 10x, reloaded, then R, flew at the old pace. The
+    speed flown at the reload stays the user's; R now takes the new bounds' speed."""
+    (speed, base, radius), kept, after_r, new_radius = _faults_ok(faults[0], "reload_rescaled")
+    assert new_radius > 5 * radius, (radius, new_radius)
+    assert kept == pytest.approx(speed)  # the reload keeps what the user flies at
+    assert base == pytest.approx(0.5 * radius) and after_r == pytest.approx(0.5 * new_radius), (base, after_r, new_radius)
+
+
 def test_a_mesh_named_before_it_exists_reloads_the_scene_when_it_appears(faults):
     """Only the files that were there were watched: a scene file saved with a mesh not exported
     yet failed its reload ("not found"), and the mesh appearing did nothing."""
@@ -2222,6 +2305,103 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             v.recording = None
             v.open_scene(scene_path)
 
+    def scene_settings_on_open():
+        # the obscurance radius and dome lights set in the panel for one scene: they were kept
+        # for the next scene opened, whose file gives its own ([ao] radius, [sky] dome_lights)
+        from app.scene import resolve_scene_path
+
+        try:
+            v.request(ao_radius=0.9, dome_lights=4)
+            v.step(dt=0.0)
+            asked = [v.settings.ao_radius, v.settings.dome_lights]
+            v.request(ao_radius=0.8)
+            v.step(dt=0.0)
+            assert v.reload(), v.message  # a reload keeps them: the same scene
+            reloaded = [v.settings.ao_radius, v.settings.dome_lights]
+            assert v.open_scene(resolve_scene_path("cornell")), v.message
+            v.step(dt=0.0)
+            return [asked, reloaded, [v.settings.ao_radius, v.settings.dome_lights, v.frame.ao_radius,
+                                      len(v.frame.dir_lights)], v.message]
+        finally:
+            v.open_scene(scene_path)
+
+    def view_without_its_buffer():
+        # the buffer view on gbuf_emission (a scene with an emitter), then a scene without one
+        # opened: the window went back to display with nothing said
+        lit = out / "emitter.toml"
+        lit.write_text(Path(scene_path).read_text().replace('name = "viewer_test"', 'name = "emitter"')
+                       + '[[mesh]]\nprimitive = "box"\nsize = [0.2, 0.2, 0.2]\ntranslate = [0.8, 0.1, 0.0]\nemission = [5.0, 5.0, 5.0]\n')
+        try:
+            assert v.open_scene(lit), v.message
+            v.view = "gbuf_emission"
+            v.step(dt=0.0)
+            shown = [v.view, "gbuf_emission" in v.frame.tex]
+            assert v.open_scene(scene_path), v.message
+            v.step(dt=0.0)
+            return [shown, v.view, v.message]
+        finally:
+            v.view = "display"
+            v.open_scene(scene_path)
+
+    def reload_rescaled():
+        # the scene file saved with its meshes 10x larger, then F5: R went to the file's new camera
+        # but at the old bounds' speed (half the old radius per second), the pose and speed kept
+        text = Path(scene_path).read_text()
+        c = v.controller
+        before = [c.speed, c.base_speed, c.scene_radius]
+        try:
+            edited(text.replace("size = [4.0, 4.0]", "size = [40.0, 40.0]"), 2_000_000_200)
+            assert v.reload(), v.message
+            kept = v.controller.speed
+            v.controller.reset()
+            return [before, kept, v.controller.speed, v.controller.scene_radius]
+        finally:
+            edited(text, 2_000_000_210)
+            v.reload()
+            v.controller.reset()
+
+    def replay_then_open():
+        # a path replayed (--camera-path) when another scene opens: the old scene's poses went on
+        # driving the new scene's camera, and a real-time replay's end closed the window on it
+        from app.scene import resolve_scene_path
+        from app.viewer_input import CameraPath
+
+        path = CameraPath(scene="scene")
+        for t, x in ((0.0, 5.0), (0.3, 6.0)):  # (far from cornell's camera, 3.4 m in front of its box)
+            path.add(t, Camera(np.array([x, 5.0, 5.0]), np.zeros(3), np.array([0.0, 1.0, 0.0]), 50.0))
+        step, cams, calls = v.step, [], [0]
+
+        def stepping(opened_at, close_at):
+            def one(dt=None, capture=False):
+                calls[0] += 1
+                if calls[0] == opened_at:
+                    assert v.open_scene(resolve_scene_path("cornell")), v.message
+                    cams.append(("opened", v.controller.camera().position.tolist(), v.message, v.replay is None))
+                if calls[0] == close_at:
+                    g.set_window_should_close(win, True)
+                drew = step(dt=0.1, capture=capture)
+                cams.append((v.scene.name, v.controller.camera().position.tolist()))
+                return drew
+            return one
+
+        try:
+            v.step = stepping(3, None)
+            n0 = len(v.times)
+            v.run(frames=5, path=path)  # --frames 5: the path sampled at 5 times; cornell opens before the 3rd
+            fixed = list(cams)
+            summary = [v.summary().since - n0, v.summary().line()]
+            cams.clear()
+            calls[0] = 0
+            v.open_scene(scene_path)
+            v.step = stepping(2, 6)  # real time: 0.1 s a frame, the path 0.3 s long; the window closed at the 6th
+            v.run(frames=None, path=path)
+            return [fixed, list(cams), calls[0], summary]
+        finally:
+            del v.step
+            g.set_window_should_close(win, False)
+            v.replay, v.replay_fixed = None, None
+            v.open_scene(scene_path)
+
     def missing_then_made():
         # a mesh the scene file names before it is there (the file saved before the mesh is
         # exported): the reload fails, and the mesh appearing reloads the scene (only the files
@@ -2304,7 +2484,9 @@ def _faults(scene_path: str, out_dir: str) -> dict:
                         ("ranges", ranges), ("one_mesh", one_mesh), ("typed_keys", typed_keys), ("click_out_keys", click_out_keys), ("click_out_then_in_keys", click_out_then_in_keys),
                         ("missing_then_made", missing_then_made), ("saved_while_loading", saved_while_loading),
                         ("message_in_sight", message_in_sight), ("long_message", long_message), ("collapsed_resize", collapsed_resize),
-                        ("refused_at_render", refused_at_render), ("record_then_open", record_then_open)):
+                        ("refused_at_render", refused_at_render), ("record_then_open", record_then_open),
+                        ("replay_then_open", replay_then_open), ("reload_rescaled", reload_rescaled),
+                        ("scene_settings_on_open", scene_settings_on_open), ("view_without_its_buffer", view_without_its_buffer)):
             part(key, fn)
     finally:
         v.close()
