@@ -413,7 +413,7 @@ def test_targets_run_time_is_the_last_runs():
     last = re.search(r"`[0-9a-f]{7}`, (\d+ min \d+ s)\)", (ROOT / "docs" / "targets.md").read_text()).group(1)
     said = {}
     for page in ("docs/benchmarks.md", "bench/targets.py"):
-        m = re.search(r"its last run took (\d+ min \d+ s)", " ".join((ROOT / page).read_text().split()))
+        m = re.search(r"its last (?:calm )?run took (\d+ min \d+ s)", " ".join((ROOT / page).read_text().split()))
         said[page] = m and m.group(1)
     assert said == {page: last for page in said}
 
