@@ -491,24 +491,35 @@ class Summary:
     """What a viewer run did: frames drawn and their wall-clock times (s), for the exit line."""
 
     def __init__(self, scene: str, size, times: list[float], renderer: str, vsync: bool,
-                 cpu_times: list[float] | None = None, frame_size=None, since: int = 0):
+                 cpu_times: list[float] | None = None, frame_size=None, since: int = 0, compiled=()):
         """since: the index of the first frame of `scene` (0, or where another scene opened during
-        the run); the mean is over its frames alone."""
+        the run); the mean is over its frames alone. compiled: the indices of the frames that
+        compiled shaders (a reload's: the load and its first render; a new shader variant's),
+        left out of the mean as the scene's first is (and as the panel's FPS leaves them out)."""
         self.scene, self.size, self.times, self.renderer, self.vsync = scene, size, times, renderer, vsync
         self.frame_size = tuple(frame_size) if frame_size is not None else tuple(size)
         self.cpu_times = cpu_times or []  # process CPU seconds per frame (all threads: llvmpipe's too)
         self.since = int(since)
+        self.compiled = {int(i) for i in compiled}
 
-    @staticmethod
-    def _measured(times: list[float], since: int) -> list[float]:
+    def _left_out(self, n: int) -> set[int]:
+        """The indices of the frames after the scene's first that compiled shaders, of n."""
+        return {i for i in self.compiled if self.since < i < n}
+
+    def _measured(self, times: list[float]) -> list[float]:
         """The scene's frames after its first, which compiles and fills the pool (loads it too,
-        where it was opened in that frame); its first alone if it has no other."""
-        t = times[since:]
-        return t[1:] if len(t) > 1 else t
+        where it was opened in that frame), less those that compiled shaders (a reload's frame
+        took the load, seconds for `building`); its first alone if it has no other."""
+        t = times[self.since:]
+        if len(t) <= 1:
+            return t
+        out = self._left_out(len(times))
+        kept = [x for i, x in enumerate(times[self.since + 1:], self.since + 1) if i not in out]
+        return kept or t[1:]
 
     @property
     def mean_fps(self) -> float | None:
-        t = self._measured(self.times, self.since)
+        t = self._measured(self.times)
         return len(t) / sum(t) if t and sum(t) > 0 else None
 
     def line(self) -> str:
@@ -524,8 +535,11 @@ class Summary:
                 return f"radiance view {self.scene}: {w}x{h}{scaled}, {frames}, {self.renderer}"
         fps = self.mean_fps or float("inf")
         first = self.since + 1  # (1-based)
-        span = f"frames {first + 1}-{n}" if n > first else f"frame {first}"
-        cpu = self._measured(self.cpu_times, self.since)
+        span = f"frames {first + 1}-{n}" if n > first + 1 else f"frame {n}"  # (2 frames: "frames 2-2")
+        out = len(self._left_out(n))
+        if out and len(self._measured(self.times)) == n - first - out:  # (all compiled: over them all)
+            span += f" less {out} that compiled shaders"
+        cpu = self._measured(self.cpu_times)
         cpu_text = f", process CPU {1000.0 * sum(cpu) / len(cpu):.0f} ms/frame" if cpu else ""
         return (f"radiance view {self.scene}: {w}x{h}{scaled}, {frames}, mean {fps:.2f} FPS "
                 f"({1000.0 / fps:.1f} ms/frame over {span}{cpu_text}), {self.renderer}"
@@ -734,6 +748,7 @@ class Viewer:
         self._drawn_frame = None  # the Frame the last step drew
         self.times: list[float] = []
         self.cpu_times: list[float] = []
+        self.compiled_at: list[int] = []  # indices in times of the frames that compiled shaders
         self._scene_since = 0  # the index of the shown scene's first frame (another opened: the exit line's mean is its)
         self.sim_time = 0.0
         self._last_start = None
@@ -1491,6 +1506,8 @@ class Viewer:
         fresh = self.frame is not self._drawn_frame  # a new Frame: its first frame JIT-compiles on llvmpipe
         self._drawn_frame = self.frame
         self.compile_frames.append(fresh or (self.frame is not None and self.frame.shaders.compiled != compiled))
+        if self.compile_frames[-1]:  # (the exit line's mean leaves it out too: a reload's frame took its load)
+            self.compiled_at.append(len(self.times))
         self.times.append(took)
         self.cpu_times.append(time.process_time() - cpu_start)
         return True
@@ -1621,7 +1638,7 @@ class Viewer:
     def summary(self) -> Summary:
         """What this viewer has drawn so far, for the exit line."""
         return Summary(self.scene.name, self.fb_size, self.times, self.renderer, self.vsync, self.cpu_times,
-                       self.frame.size, since=self._scene_since)
+                       self.frame.size, since=self._scene_since, compiled=self.compiled_at)
 
     # -- the panel ---------------------------------------------------------------------------
     def _draw_panel(self) -> None:

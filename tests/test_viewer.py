@@ -302,6 +302,24 @@ def test_the_exit_line_after_another_scene_opened_is_that_scenes_frames():
     assert none == "radiance view building: 128x96, 3 frames (0 of building, opened after frame 3), a renderer", none
 
 
+def test_the_exit_line_leaves_out_the_frames_that_compiled_shaders():
+    """A reload (F5, a watched file saved) loads the scene and renders it once in that frame's
+    step: its 3 s were in the exit line's mean (frames 2..N), under the 0.1 s frames the run
+    drew. Now the frames that compiled shaders are left out of the mean and counted in the line,
+    as the first is; all of them compiled: the mean is over them all."""
+    from app.viewer import Summary
+
+    times = [0.5, 0.1, 3.0, 0.1, 0.1]  # the scene reloaded in the 3rd frame
+    line = Summary("cornell", (128, 96), times, "a renderer", True, [0.5, 0.2, 4.0, 0.2, 0.2], compiled=[0, 2]).line()
+    assert line == ("radiance view cornell: 128x96, 5 frames, mean 10.00 FPS (100.0 ms/frame over frames 2-5 "
+                    "less 1 that compiled shaders, process CPU 200 ms/frame), a renderer"), line
+    # after another scene opened: its own frames' compiles alone (the earlier scene's do not count)
+    opened = Summary("b", (128, 96), [0.5, 0.1, 0.1, 3.0, 0.2, 2.0, 0.2], "a renderer", True, since=3, compiled=[1, 5])
+    assert "over frames 5-7 less 1 that compiled shaders" in opened.line() and opened.mean_fps == pytest.approx(5.0)
+    every = Summary("cornell", (128, 96), [0.5, 0.4], "a renderer", True, compiled=[0, 1])
+    assert every.mean_fps == pytest.approx(2.5) and "(400.0 ms/frame over frame 2)" in every.line(), every.line()
+
+
 def test_a_run_that_fails_at_close_prints_its_summary_then_the_error(monkeypatch):
     """A run that ends in exit 2 at close (the camera path still recording could be written
     nowhere) prints the exit line of what it drew first, then the one line that says why."""
@@ -1564,6 +1582,17 @@ def test_r_after_a_reload_that_changed_the_bounds_flies_at_the_new_bounds_speed(
     assert base == pytest.approx(0.5 * radius) and after_r == pytest.approx(0.5 * new_radius), (base, after_r, new_radius)
 
 
+def test_the_exit_line_leaves_out_a_reloads_frame(faults):
+    """A scene file saved while the viewer runs reloads in that frame's step (the load and its
+    first render: seconds for `building`), and the exit line's mean took that frame in (the
+    panel's FPS leaves it out). Now the viewer hands the frames that compiled shaders to the
+    exit line, which leaves them out and says how many."""
+    msg, at, line = _faults_ok(faults[0], "reload_in_the_exit_line")
+    assert msg.startswith("reloaded scene.toml"), msg
+    assert len(at) == 1 and 0 <= at[0] < 4, at
+    assert " less 1 that compiled shaders" in line or " less 2 that compiled shaders" in line, line
+
+
 def test_a_mesh_named_before_it_exists_reloads_the_scene_when_it_appears(faults):
     """Only the files that were there were watched: a scene file saved with a mesh not exported
     yet failed its reload ("not found"), and the mesh appearing did nothing."""
@@ -2451,6 +2480,23 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             v.reload()
             v.watcher.interval = interval
 
+    def reload_in_the_exit_line():
+        # the scene file saved while the viewer runs: the reload (the load, its first render) is
+        # in that step's time, and the exit line's mean took it in
+        text, interval = Path(scene_path).read_text(), v.watcher.interval
+        v.watcher.interval = 0.0
+        try:
+            for _ in range(2):
+                v.step(dt=0.0)
+            n0 = len(v.times)
+            edited(text, 2_000_000_300)
+            for _ in range(4):  # seen, settled, reloaded in one of them
+                v.step(dt=0.0)
+            at = [i - n0 for i in v.summary().compiled if i >= n0]
+            return [v.message, at, v.summary().line()]
+        finally:
+            v.watcher.interval = interval
+
     def gl_error():  # a GL error while the panel is drawn (after the frame's own check)
         import warnings
 
@@ -2486,7 +2532,8 @@ def _faults(scene_path: str, out_dir: str) -> dict:
                         ("message_in_sight", message_in_sight), ("long_message", long_message), ("collapsed_resize", collapsed_resize),
                         ("refused_at_render", refused_at_render), ("record_then_open", record_then_open),
                         ("replay_then_open", replay_then_open), ("reload_rescaled", reload_rescaled),
-                        ("scene_settings_on_open", scene_settings_on_open), ("view_without_its_buffer", view_without_its_buffer)):
+                        ("scene_settings_on_open", scene_settings_on_open), ("view_without_its_buffer", view_without_its_buffer),
+                        ("reload_in_the_exit_line", reload_in_the_exit_line)):
             part(key, fn)
     finally:
         v.close()
