@@ -829,8 +829,11 @@ def validate_report(d, all_settings: bool = True) -> list[str]:
         for lights, tiles in (("rsm_lights_rendered", "rsm_rendered"), ("shadow_lights_rendered", "shadow_rendered")):
             cs = run.get("counters")
             if isinstance(cs, dict) and isinstance(cs.get(lights), list) and isinstance(cs.get(tiles), list) \
-                    and any(_num(a) and _num(b) and a > b for a, b in zip(cs[lights], cs[tiles])):
-                bad.append(f"{w}.counters.{lights}: more lights than {tiles} in a frame")
+                    and all(_num(a) and _num(b) for a, b in zip(cs[lights], cs[tiles])):
+                if any(a > b for a, b in zip(cs[lights], cs[tiles])):
+                    bad.append(f"{w}.counters.{lights}: more lights than {tiles} in a frame")
+                elif any(a == 0 < b for a, b in zip(cs[lights], cs[tiles])):  # (a tile or map is a light's)
+                    bad.append(f"{w}.counters.{lights}: no light in a frame whose {tiles} is not 0")
         methods = run.get("timer_method")
         if not isinstance(methods, list) or len(methods) != (n or 0) or \
                 not all(x in ("gl_query", "cpu_fence", "cpu_unfenced") for x in methods):

@@ -1059,6 +1059,10 @@ def test_the_schema_check_holds_a_report_to_its_own_numbers(small_report, tmp_pa
         "counters.rsm_lights_rendered: more lights than rsm_rendered": lambda d: set_(run(d)["counters"], "rsm_lights_rendered", [9] * 6),
         "counters.shadow_lights_rendered: more lights than shadow_rendered":
             lambda d: set_(run(d)["counters"], "shadow_lights_rendered", [run(d)["counters"]["shadow_rendered"][0] + 1] * 6),
+        # (tiles or maps re-rendered with no light: the lights' counter lost, 0 where it counts)
+        "counters.rsm_lights_rendered: no light in a frame whose rsm_rendered is not 0":
+            lambda d: (set_(run(d)["counters"], "rsm_rendered", [3] * 6), set_(run(d), "rsm_rendered", [3] * 6),
+                       set_(run(d)["counters"], "rsm_lights_rendered", [1, 0, 1, 1, 1, 1])),
         "resolution: expected [width, height], got [True, 96]": lambda d: set_(run(d), "resolution", [True, 96]),
         "resolution: [160, 96] is not its settings'": lambda d: set_(run(d), "resolution", [160, 96]),
         "label: 'vpls=64' is not its sweep's 'default'": lambda d: set_(run(d), "label", "vpls=64"),
