@@ -563,15 +563,31 @@ def rerendered_text(counters: dict, settings) -> str:
             f"{_counted(sm_l, 'light')} ({_counted(sm_t, 'map')}); {budget}")
 
 
-def _scene_value(name: str, value, frame) -> str:
-    """A SCENE_SETTINGS value as a frame uses it, and whose it is: the command line's or (None)
-    the scene's."""
-    if value is not None:
-        return f"{value:g} (the command line's)"
-    if name == "ao_radius":
-        return f"{frame.ao_radius:g} m (the scene's)"
+def _scene_values(frame) -> dict:
+    """The SCENE_SETTINGS values a frame uses where its settings leave them to the scene (None)."""
     sky = frame.scene.sky
-    return f"{sky.dome_lights if sky is not None else 0} (the scene's)"
+    return {"ao_radius": frame.ao_radius, "dome_lights": sky.dome_lights if sky is not None else 0}
+
+
+def _scene_setting_text(name: str, value) -> str:
+    """A SCENE_SETTINGS value as the open's line gives it: 4 digits (a panel slider's float32
+    0.8 is 0.800000011920929) and the radius in m."""
+    return f"{value:.4g} m" if name == "ao_radius" else f"{value}"
+
+
+def scene_settings_text(old, new, scene_values: dict) -> str:
+    """The open's words on the SCENE_SETTINGS that another scene opened changed, from settings
+    `old` (the panel's) to `new` (the command line's, None the scene's: scene_values), or ''."""
+    back = []
+    for n in SCENE_SETTINGS:
+        was, now = getattr(old, n), getattr(new, n)
+        if was == now:
+            continue
+        was_text = "the last scene's" if was is None else _scene_setting_text(n, was)
+        now_text = (f"{_scene_setting_text(n, now)} (the command line's)" if now is not None
+                    else f"{_scene_setting_text(n, scene_values[n])} (the scene's)")
+        back.append(f"{n.replace('_', ' ')} {was_text} -> {now_text}")
+    return f"; {', '.join(back)}: the panel's were the last scene's" if back else ""
 
 
 def _file_part(name: str) -> str:
@@ -1390,9 +1406,7 @@ class Viewer:
             self.replay, self.replay_fixed = None, None
             replayed = (f"; the camera path replay stopped ({was.duration:.1f} s"
                         f"{f', recorded in {was.scene}' if was.scene else ''})")
-        back = [f"{n.replace('_', ' ')} {getattr(self.settings, n)} -> {_scene_value(n, getattr(settings, n), frame)}"
-                for n in SCENE_SETTINGS if getattr(settings, n) != getattr(self.settings, n)]
-        reset = f"; {', '.join(back)}: the panel's were the last scene's" if back else ""
+        reset = scene_settings_text(self.settings, settings, _scene_values(frame))
         old_home_sun = self._sun_home
         user_sun = self.frame.scene.sun
         self._show(frame, scene)

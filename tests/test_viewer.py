@@ -1557,10 +1557,27 @@ def test_another_scene_opened_takes_its_own_obscurance_radius_and_dome_lights(fa
     and 4 dome lights were set for another scene got those. Now an open goes back to the command
     line's (here none given: the file's), and says so; a reload of the same scene keeps them."""
     asked, reloaded, (radius, dome, used, n_dir), msg = _faults_ok(faults[0], "scene_settings_on_open")
-    assert asked == [0.9, 4] and reloaded == [0.8, 4], (asked, reloaded)
+    assert asked == [0.9, 4] and reloaded == [pytest.approx(0.8), 4], (asked, reloaded)
     assert radius is None and dome is None and used == pytest.approx(0.15), (radius, dome, used)
     assert n_dir == 16 + 1, n_dir  # cornell's 16 dome lights and its sun
-    assert "; ao radius 0.8 -> 0.15 m (the scene's), dome lights 4 -> 16 (the scene's): the panel's were" in msg, msg
+    # (the panel's float32 radius in 4 digits and metres: it read 'ao radius 0.800000011920929 -> 0.15 m')
+    assert "; ao radius 0.8 m -> 0.15 m (the scene's), dome lights 4 -> 16 (the scene's): the panel's were" in msg, msg
+
+
+def test_the_opens_line_gives_the_scene_settings_in_4_digits_and_metres():
+    """The open's line gave a radius set in the panel as its float32 (0.800000011920929) and the
+    command line's without its unit ('0.9 -> 0.5 (the command line's)') beside the scene's
+    '0.15 m'."""
+    from app.settings import Settings
+    from app.viewer import scene_settings_text
+
+    panel = Settings(ao_radius=float(np.float32(0.8)), dome_lights=4)
+    scene = {"ao_radius": 0.15, "dome_lights": 16}
+    assert scene_settings_text(panel, Settings(), scene) == (
+        "; ao radius 0.8 m -> 0.15 m (the scene's), dome lights 4 -> 16 (the scene's): the panel's were the last scene's")
+    assert scene_settings_text(panel, Settings(ao_radius=0.5, dome_lights=4), scene) == (
+        "; ao radius 0.8 m -> 0.5 m (the command line's): the panel's were the last scene's")
+    assert scene_settings_text(panel, panel, scene) == ""
 
 
 def test_a_buffer_view_the_opened_scene_has_not_got_says_it_shows_display(faults):
@@ -2343,7 +2360,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             v.request(ao_radius=0.9, dome_lights=4)
             v.step(dt=0.0)
             asked = [v.settings.ao_radius, v.settings.dome_lights]
-            v.request(ao_radius=0.8)
+            v.request(ao_radius=float(np.float32(0.8)))  # (as the panel's slider gives it: 0.800000011920929)
             v.step(dt=0.0)
             assert v.reload(), v.message  # a reload keeps them: the same scene
             reloaded = [v.settings.ao_radius, v.settings.dome_lights]
