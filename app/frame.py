@@ -152,7 +152,13 @@ class Frame:
                 self.rsm_tiles.append((light, cutoff, [(-1, np.asarray(sp.direction, np.float64),
                                                         face_rsm.get(j, self.spot_matrices[j]), None)]))
                 self.rsm_keys.append(self.spot_keys[j])
-        self.rsm_lights = [t[0] for t in self.rsm_tiles]
+        # each spot's light for the budgets: a point light's 6 faces are one light (its first
+        # face's index), so that they re-render in one frame, as an area sample's tiles do
+        n_spots = len(sc.spots)  # (self.spots: the scene's spots, the point lights' faces, the area samples)
+        self.spot_owner = [n_spots + (j - n_spots) // 6 * 6 if n_spots <= j < n_spots + len(self._faces) else j
+                           for j in range(len(self.spots))]
+        self.rsm_lights = [t[0] if t[0] < len(lights) else len(lights) + self.spot_owner[t[0] - len(lights)]
+                           for t in self.rsm_tiles]
         # the shadow-mapped lights: every directional light (the shadow atlas), then the spots
         # that cast shadows (the spot atlas): one perspective map each, five for an area-light
         # sample (a hemicube: its 180 degrees in one map would give texels of over a degree)
@@ -175,8 +181,8 @@ class Frame:
                 self.spot_shadow_axes.append(np.asarray(sp.direction, np.float64))
         self.spot_shadow_keys, self.spot_shadow_matrices = keys, mats
         ends = self.spot_shadow_first[1:] + [len(keys)]
-        self.spot_shadow_lights = [i for i, first, end in zip(self.shadow_spots, self.spot_shadow_first, ends)
-                                   for _ in range(first, end)]  # each map's spot (the pool's budget counts them)
+        self.spot_shadow_lights = [self.spot_owner[i] for i, first, end in zip(self.shadow_spots, self.spot_shadow_first, ends)
+                                   for _ in range(first, end)]  # each map's light (the pool's budget counts them)
 
     def spot_shadow_maps(self) -> list[tuple[int, int, int, float]]:
         """(spot index, first map, end map, soft radius) of each shadowed spot: its maps in the spot

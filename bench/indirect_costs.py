@@ -37,19 +37,21 @@ def main():
         print(f"| {n} | {statistics.median(ts) * 1e3:.1f} |")
         f.release()
     cam = scene.camera
-    print("\n| RSM cache | RSM + VPL ms per frame (median) | RSMs rendered per frame |")
-    print("| --- | --- | --- |")
+    print("\n| RSM cache | RSM + VPL ms per frame (median) | RSM lights per frame | RSM tiles per frame |")
+    print("| --- | --- | --- | --- |")
     for cache in (False, True):
         f = Frame(ctx, scene, base.with_(vpls=256, rsm_cache=cache))
         f.timing = True
         f.render()
-        ts, counts = [], []
+        ts, lights, counts = [], [], []
         for i in range(a.frames):
             pos = cam.position + np.array([0.3 * (i + 1), 0.0, 0.0])
             f.render(camera=Camera(pos, cam.target, cam.up, cam.fov_y))
             ts.append(f.timings["rsm"] + f.timings["vpl"] + f.timings["shadow"])
+            lights.append(f.counters["rsm_lights_rendered"])
             counts.append(f.counters["rsm_rendered"])
-        print(f"| {'on' if cache else 'off'} | {statistics.median(ts) * 1e3:.2f} | {statistics.mean(counts):.0f} |")
+        print(f"| {'on' if cache else 'off'} | {statistics.median(ts) * 1e3:.2f} | {statistics.mean(lights):.0f} "
+              f"| {statistics.mean(counts):.0f} |")
         f.release()
 
 

@@ -319,3 +319,28 @@ def test_an_emissive_primitive_that_gives_no_samples_is_not_counted_early(tmp_pa
     with pytest.raises(UserError, match="1080 spot shadow maps"):
         check_spot_maps(big, Settings(area_lights=16))
     check_spot_maps(big, Settings(area_lights=4))  # 1020
+
+
+def test_a_point_lights_six_faces_are_one_light_of_the_budget(tmp_path, render):
+    """A point light's 6 cube faces re-render in one frame, one light of --rsm-budget, as an area
+    sample's tiles do: at budget 1 a change that makes every map stale is caught up a light a
+    frame, never a light with faces of two states (the budget counted each face a light: a point
+    light took 6 frames, its VPLs from faces old and new in 5 of them)."""
+    path = _scene(tmp_path, shadows=True)
+    path.write_text(path.read_text() + "[[point]]\nposition = [-1.0, 1.2, 0.5]\nintensity = [0.5, 0.5, 0.5]\n"
+                    "shadows = true\n")
+    f = render(path, width=32, height=24, rsm_size=16, shadow_size=256, vpls=16, rsm_budget=1)
+    n_dir = len(f.dir_lights)
+    assert len(f.spots) == 12 and len(set(f.rsm_lights)) == n_dir + 2 and len(set(f.spot_shadow_lights)) == 2
+    rsm, spot = f.passes["rsm"].pool, f.passes["shadow"].spot.pool
+    f.gpu.version += 1
+    counted = []
+    for _ in range(n_dir + 3):
+        f.render()
+        c = f.counters
+        counted.append((c["rsm_lights_rendered"], c["rsm_rendered"], c["shadow_lights_rendered"], c["shadow_rendered"]))
+        for pool, lights in ((rsm, f.rsm_lights), (spot, f.spot_shadow_lights)):
+            for light in set(lights):
+                assert len({pool.slots[i].geometry for i, g in enumerate(lights) if g == light}) == 1, counted
+    assert counted[:n_dir] == [(1, 1, 1, 1)] * n_dir, counted  # the sky's directional lights first (the oldest)
+    assert counted[n_dir:] == [(1, 6, 1, 6), (1, 6, 1, 6), (0, 0, 0, 0)], counted
