@@ -1107,7 +1107,10 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
                 where = f"its vertices have no {exc.args[0]!r} property (a PLY's vertex element needs x, y and z)"
             c.fail(key, f"{path.name}: {where}" if where else
                    f"{path.name}: cannot be read as a mesh ({type(exc).__name__}: {exc})")
-    statements = list(_mtl_statements(path, libs)) if obj is not None else []  # (each library read once)
+    try:
+        statements = list(_mtl_statements(path, libs)) if obj is not None else []  # (each library read once)
+    except ValueError as exc:  # (as the OBJ's own errors: the scene file's mesh entry named, not the OBJ's full path)
+        c.fail(key, f"{path.name}: {exc}")
     _warn_missing_materials(path, libs, usemtl, statements)
     _drop_unreadable_images(loaded, path, warned)
     if path.suffix.lower() == ".ply" and isinstance(loaded, trimesh.Trimesh):
@@ -1999,7 +2002,8 @@ def _mtl_statements(path: Path, libs: list[str]):
     """The material and map statements of an OBJ's material libraries (those found) as
     (library, material, keyword, {option: values}, file name); a newmtl as (library, material,
     None, {}, ""); a colour the loader reads (MTL_COLOURS: Kd, Ke, Tf) as (library, material, "Kd",
-    {"line": its line number}, its values as written)."""
+    {"line": its line number}, its values as written). ValueError for a library saved as UTF-16
+    (naming the library; the loader puts the scene's mesh entry and the OBJ before it)."""
     for lib in libs:
         file = path.parent / lib.replace("\\", "/")
         if not file.is_file():
@@ -2007,8 +2011,7 @@ def _mtl_statements(path: Path, libs: list[str]):
         current = None
         data = file.read_bytes()
         if _utf16(data):  # (trimesh read no material of it: every usemtl was "not defined", the albedo default)
-            raise SceneError(f"{path}: {lib}: the file is UTF-16 text: MTL is read as UTF-8 (or Latin-1); "
-                             "save it as UTF-8")
+            raise ValueError(f"{lib}: the file is UTF-16 text: MTL is read as UTF-8 (or Latin-1); save it as UTF-8")
         for number, line in _mtl_numbered_lines(data):
             parts = line.split()
             if len(parts) < 2:

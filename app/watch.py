@@ -19,8 +19,6 @@ import tomllib
 from pathlib import Path
 from urllib.parse import unquote
 
-from .errors import SceneError
-
 
 def scene_files(path, missing: bool = False) -> list[Path]:
     """The scene file and every file it draws from that exists now, without duplicates; with
@@ -90,7 +88,7 @@ def mesh_files(path: Path) -> list[Path]:
                     if keyword is not None and keyword not in MTL_COLOURS.values() and ref:  # (maps: their files)
                         found = _mtl_file(path, lib, ref)
                         out.append(found if found is not None else (path.parent / lib.replace("\\", "/")).parent / ref)
-            except SceneError:  # (a library it cannot read, UTF-16: the libraries still watched, for the fix)
+            except ValueError:  # (a library it cannot read, UTF-16: the libraries still watched, for the fix)
                 pass
             return out
     except (OSError, UnicodeDecodeError, ValueError, AttributeError):

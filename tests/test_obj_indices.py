@@ -213,3 +213,19 @@ def test_a_utf16_mtl_is_one_error_line_naming_its_encoding(tmp_path, capsys, enc
     assert main(["info", str(tmp_path / "u.obj")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "u.mtl: the file is UTF-16 text" in err[0] and "UTF-8" in err[0], err
+
+
+def test_a_utf16_mtl_of_a_scene_files_mesh_names_the_scene_files_entry(tmp_path, capsys):
+    """A UTF-16 material library of a [[mesh]] file is named after the scene file and its mesh
+    entry, as a UTF-16 OBJ is: it was named after the OBJ's full path alone ('/.../u.obj: u.mtl:
+    ...'), the scene file and its entry left out."""
+    from app.cli import main
+
+    (tmp_path / "u.obj").write_bytes(b"mtllib u.mtl\nusemtl red\n" + TRI)
+    (tmp_path / "u.mtl").write_bytes("\ufeffnewmtl red\nKd 1 0 0\n".encode("utf-16-le"))
+    (tmp_path / "s.toml").write_text('name = "s"\n[camera]\nposition = [0.0, 1.0, 3.0]\ntarget = [0.0, 0.0, 0.0]\n'
+                                     '[[mesh]]\nfile = "u.obj"\n')
+    assert main(["info", str(tmp_path / "s.toml")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].endswith(f"{tmp_path / 's.toml'}: mesh[0].file: u.obj: u.mtl: the file is UTF-16 "
+                                             "text: MTL is read as UTF-8 (or Latin-1); save it as UTF-8"), err
