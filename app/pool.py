@@ -5,7 +5,7 @@ light's key or the geometry version changed. Slots never rendered are always ren
 must not sample an empty map); of the other dirty slots those of at most `budget` lights are
 re-rendered per frame, oldest first, and the rest keep last frame's maps (one budget over
 several pools: shared_budgets). The budget counts lights: where slots
-are grouped (an area-light sample's 3 RSM tiles, its 5 shadow maps) a light's dirty slots render
+are grouped (an area-light sample's 3 RSM tiles, its 5 shadow maps; a point light's 6 cube faces) a light's dirty slots render
 together, so no light is drawn from maps of two of its states. With caching off every slot renders.
 """
 

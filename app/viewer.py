@@ -553,7 +553,7 @@ SCENE_SETTINGS = ("ao_radius", "dome_lights")
 
 def rerendered_text(counters: dict, settings) -> str:
     """The panel's line of the light maps re-rendered this frame: lights, which `--rsm-budget`
-    counts, and their RSM tiles (an area-light sample's hemicube is 3) and shadow maps (a point
+    counts, and their RSM tiles (an area-light sample's hemicube is 3, a point light's faces 6) and shadow maps (a point
     light's 6, an area-light sample's 5). It said "RSMs rendered" of the tiles, 3 an area-light
     sample, past the budget of lights it is held to."""
     rsm_l, rsm_t = counters.get("rsm_lights_rendered", 0), counters.get("rsm_rendered", 0)

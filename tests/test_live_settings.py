@@ -7,7 +7,8 @@ through the viewer's own code (`Viewer._apply_pending` -> `Frame.update`, `Viewe
 the radiance and every buffer of the frame's size with a fresh Frame at B rendered FRAMES
 frames. The buffer pool re-renders at most `rsm_budget` stale maps a frame (a never rendered
 slot always renders), so the live frame renders until a frame renders no stale map (the scene
-has 14 lights with an RSM, 15 shadow maps: 4 frames at the budget of 4 when all are stale).
+has 9 lights with an RSM (its point light's 6 cube faces one), 15 shadow maps of 7 lights: 3
+frames at the budget of 4 when all are stale).
 """
 
 from __future__ import annotations
@@ -581,8 +582,9 @@ def test_anisotropy_changed_live_re_renders_the_rsms_and_only_cut_out_shadow_map
     re-rendered (they all were: at the default settings this scene's 85 shadow maps took 22
     frames at 4 a frame before the still view refined), and the frame is still a fresh one's.
     The budget counts lights, an area-light sample's 3 RSM tiles (its hemicube) one: at the
-    default settings this scene's 28 lights (60 tiles) take 7 frames at 4 a frame; counting
-    tiles, its 92 of 5 a sample took 23."""
+    default settings this scene's 23 lights (60 tiles; its point light's 6 faces one light, 28
+    lights when each face was one) take 6 frames at 4 a frame; counting tiles, its 92 of 5 a
+    sample took 23."""
     start = SCENE.index('[[mesh]]\nfile = "cutout.glb"')
     path = _write_scene(tmp_path / "no-cutout.toml", SCENE[:start] + SCENE[SCENE.index("[sun]"):])
     f = Frame(ctx, load_scene(path), BASE, shaders=shaders)

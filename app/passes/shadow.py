@@ -221,7 +221,7 @@ class ShadowPass(Pass):
         for atlas, keys, _, _ in atlases:
             atlas.ensure(len(keys), s.shadow_size, f.tex)
         # one budget of lights for both atlases, the oldest first across them (pool.shared_budgets);
-        # a spot's maps (an area-light sample's 5) render in one frame
+        # a light's maps (an area-light sample's 5, a point light's 6 faces) render in one frame
         shares = shared_budgets([atlas.pool.dirty_ages(keys, f.gpu.shadow_version, groups)
                                  for atlas, keys, _, groups in atlases], s.rsm_budget, s.rsm_cache)
         for (atlas, keys, mats, groups), budget in zip(atlases, shares):
