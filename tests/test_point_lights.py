@@ -344,3 +344,54 @@ def test_a_point_lights_six_faces_are_one_light_of_the_budget(tmp_path, render):
                 assert len({pool.slots[i].geometry for i, g in enumerate(lights) if g == light}) == 1, counted
     assert counted[:n_dir] == [(1, 1, 1, 1)] * n_dir, counted  # the sky's directional lights first (the oldest)
     assert counted[n_dir:] == [(1, 6, 1, 6), (1, 6, 1, 6), (0, 0, 0, 0)], counted
+
+
+def test_each_point_lights_faces_are_one_light_among_spots_and_area_samples(tmp_path, render):
+    """Frame.spot_owner takes the point lights' faces for the 6 spots after the scene's own: with
+    spots before them (one spinning, one wide: a hemicube), point lights with and without shadows
+    and area-light samples after them, each point light's 6 faces (and no other spot) are one
+    light of the RSM and shadow budgets, and at budget 1 no light is drawn from maps of two states."""
+    path = write_scene(tmp_path, f"""name = "mixed"
+[camera]
+position = [0.0, 4.0, 6.0]
+target = [0.0, 0.5, 0.0]
+{FLOOR}
+[[mesh]]
+primitive = "plane"
+size = [1.0, 1.0]
+rotate_deg = [180.0, 0.0, 0.0]
+translate = [0.0, 2.5, 0.0]
+albedo = [0.0, 0.0, 0.0]
+emission = [5.0, 5.0, 5.0]
+[[spot]]
+position = [1.0, 2.0, 0.0]
+direction = [0.0, -1.0, 0.2]
+intensity = [3.0, 3.0, 3.0]
+spin_deg_per_s = 40.0
+shadows = true
+[[spot]]
+position = [-1.0, 2.0, 0.0]
+direction = [0.0, -1.0, 0.0]
+intensity = [3.0, 3.0, 3.0]
+cutoff_deg = 88.0
+""" + "".join(f"[[point]]\nposition = [{x}, 1.2, 0.5]\nintensity = [0.5, 0.5, 0.5]\nshadows = {s}\n"
+              for x, s in ((-1.0, "false"), (1.0, "true"), (0.0, "true"))))
+    f = render(path, width=32, height=24, rsm_size=16, shadow_size=256, vpls=16, rsm_budget=1, area_lights=2)
+    sc, n_dir = f.scene, len(f.dir_lights)
+    assert [sp.face for sp in f.spots] == [False] * 2 + [True] * 18 + [False] * 2
+    for k, p in enumerate(sc.points):
+        faces = range(2 + 6 * k, 8 + 6 * k)
+        assert all(np.allclose(f.spots[j].position, p.position) for j in faces)
+        assert {f.spot_owner[j] for j in faces} == {faces[0]}
+    assert [f.spot_owner[j] for j in (0, 1, 20, 21)] == [0, 1, 20, 21]
+    assert len(set(f.rsm_lights)) == n_dir + 7 and len(f.rsm_lights) == n_dir + 1 + 3 + 18 + 6
+    assert sorted(set(f.spot_shadow_lights)) == [0, 8, 14, 20, 21]
+    rsm, spot = f.passes["rsm"].pool, f.passes["shadow"].spot.pool
+    f.gpu.version += 1
+    for k in range(10):
+        f.render(time_s=0.1 * (k + 1))
+        c = f.counters
+        assert c["rsm_lights_rendered"] == 1 and c["shadow_lights_rendered"] == 1, c
+        for pool, lights in ((rsm, f.rsm_lights), (spot, f.spot_shadow_lights)):
+            for light in set(lights):
+                assert len({pool.slots[i].geometry for i, g in enumerate(lights) if g == light}) == 1, (k, light)
