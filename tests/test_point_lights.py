@@ -13,6 +13,7 @@ import pytest
 from app.lights import point_light_faces
 from app.scene import PointLight
 from conftest import FLOOR, edit_glb_json, write_scene
+from test_area_lights import EMITTER
 
 I = 4.0
 LIGHT = np.array([0.3, 1.5, -0.2])
@@ -356,13 +357,7 @@ def test_each_point_lights_faces_are_one_light_among_spots_and_area_samples(tmp_
 position = [0.0, 4.0, 6.0]
 target = [0.0, 0.5, 0.0]
 {FLOOR}
-[[mesh]]
-primitive = "plane"
-size = [1.0, 1.0]
-rotate_deg = [180.0, 0.0, 0.0]
-translate = [0.0, 2.5, 0.0]
-albedo = [0.0, 0.0, 0.0]
-emission = [5.0, 5.0, 5.0]
+{EMITTER}
 [[spot]]
 position = [1.0, 2.0, 0.0]
 direction = [0.0, -1.0, 0.2]
