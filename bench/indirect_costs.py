@@ -1,5 +1,5 @@
-"""Gather time per VPL count (pixel shading) and RSM + VPL generation per frame, pool vs no pool,
-for a camera that moves while the lights stand still.
+"""Gather time per VPL count (pixel shading) and shadow-map + RSM + VPL generation per frame, pool vs
+no pool, for a camera that moves while the lights stand still.
 
     python3 bench/indirect_costs.py building --width 640 --height 360
 """
@@ -37,7 +37,7 @@ def main():
         print(f"| {n} | {statistics.median(ts) * 1e3:.1f} |")
         f.release()
     cam = scene.camera
-    print("\n| RSM cache | RSM + VPL ms per frame (median) | RSM lights per frame | RSM tiles per frame |")
+    print("\n| RSM cache | shadow + RSM + VPL ms per frame (median) | RSM lights per frame | RSM tiles per frame |")
     print("| --- | --- | --- | --- |")
     for cache in (False, True):
         f = Frame(ctx, scene, base.with_(vpls=256, rsm_cache=cache))
