@@ -1346,8 +1346,9 @@ def _obj_checked(data: bytes) -> bytes:
     """
     import re
 
-    if _utf16(data):  # (Notepad's "Unicode": trimesh read no statement of it, "has no triangles (no faces)")
-        raise ValueError("the file is UTF-16 text: OBJ is read as UTF-8 (or Latin-1); save it as UTF-8")
+    wide = _wide_encoding(data)
+    if wide:  # (Notepad's "Unicode": trimesh read no statement of it, "has no triangles (no faces)")
+        raise ValueError(f"the file is {wide} text: OBJ is read as UTF-8 (or Latin-1); save it as UTF-8")
     data = data.removeprefix(UTF8_BOM)  # (trimesh reads it as part of the first statement)
     # classic Mac OS line ends (CR alone), in all the file or in some lines of it: trimesh ends a
     # line at "\n" only, the rewrite below (bytes.splitlines) at each of them
@@ -1966,11 +1967,19 @@ def _mtl_libraries(path: Path, data: bytes) -> tuple[list[str], set[str]]:
     return libs, used
 
 
-def _utf16(data: bytes) -> bool:
-    """Whether a text file is UTF-16 (a byte order mark, or every other byte of its start NUL)."""
+def _wide_encoding(data: bytes) -> str | None:
+    """"UTF-32" or "UTF-16" where a text file is so encoded (a byte order mark, or the NUL bytes of
+    ASCII text in it: three of every four bytes of its start, or every other), else None."""
     head = data[:64]
-    return head[:2] in (b"\xff\xfe", b"\xfe\xff") or len(head) >= 4 and (
-        head[1::2].count(0) == len(head[1::2]) or head[0::2].count(0) == len(head[0::2]))
+
+    def nul(*lanes, step):
+        return len(head) >= 2 * step and all(head[k::step].count(0) == len(head[k::step]) for k in lanes)
+
+    if head[:4] in (b"\xff\xfe\x00\x00", b"\x00\x00\xfe\xff") or nul(1, 2, 3, step=4) or nul(0, 1, 2, step=4):
+        return "UTF-32"
+    if head[:2] in (b"\xff\xfe", b"\xfe\xff") or nul(1, step=2) or nul(0, step=2):
+        return "UTF-16"
+    return None
 
 
 def _mtl_lines(data: bytes) -> list[str]:
@@ -2010,8 +2019,9 @@ def _mtl_statements(path: Path, libs: list[str]):
             continue
         current = None
         data = file.read_bytes()
-        if _utf16(data):  # (trimesh read no material of it: every usemtl was "not defined", the albedo default)
-            raise ValueError(f"{lib}: the file is UTF-16 text: MTL is read as UTF-8 (or Latin-1); save it as UTF-8")
+        wide = _wide_encoding(data)
+        if wide:  # (trimesh read no material of it: every usemtl was "not defined", the albedo default)
+            raise ValueError(f"{lib}: the file is {wide} text: MTL is read as UTF-8 (or Latin-1); save it as UTF-8")
         for number, line in _mtl_numbered_lines(data):
             parts = line.split()
             if len(parts) < 2:

@@ -178,17 +178,20 @@ def test_a_relative_index_only_in_a_statements_first_reference_is_made_absolute(
     assert [int(ref.split(b"/")[0]) - 1 for ref in face.split()[1:]] == corners
 
 
-@pytest.mark.parametrize("encoding, bom", [("utf-16-le", True), ("utf-16-be", True), ("utf-16-le", False)])
+@pytest.mark.parametrize("encoding, bom", [("utf-16-le", True), ("utf-16-be", True), ("utf-16-le", False),
+                                           ("utf-32-le", True), ("utf-32-be", False)])
 def test_a_utf16_obj_is_one_error_line_naming_its_encoding(tmp_path, capsys, encoding, bom):
-    """An OBJ saved as UTF-16 (Notepad's "Unicode"): one line naming the encoding, exit 2 (it was
-    "has no triangles (no faces)": trimesh read no statement of it)."""
+    """An OBJ saved as UTF-16 (Notepad's "Unicode") or UTF-32: one line naming the encoding, exit 2
+    (it was "has no triangles (no faces)": trimesh read no statement of it; UTF-32 was named
+    UTF-16)."""
     from app.cli import main
 
     text = ("\ufeff" if bom else "") + TRI.decode()
     (tmp_path / "u.obj").write_bytes(text.encode(encoding))
     assert main(["info", str(tmp_path / "u.obj")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "u.obj: the file is UTF-16 text" in err[0] and "UTF-8" in err[0], err
+    wide = encoding[:6].upper()
+    assert len(err) == 1 and f"u.obj: the file is {wide} text" in err[0] and "UTF-8" in err[0], err
 
 
 @pytest.mark.parametrize("end", [b"\n", b"\r\n"])
@@ -201,7 +204,7 @@ def test_a_short_vertex_after_a_continued_line_is_named_by_its_own_line(end):
         scene._obj_checked(data)
 
 
-@pytest.mark.parametrize("encoding, bom", [("utf-16-le", True), ("utf-16-be", False)])
+@pytest.mark.parametrize("encoding, bom", [("utf-16-le", True), ("utf-16-be", False), ("utf-32-le", False)])
 def test_a_utf16_mtl_is_one_error_line_naming_its_encoding(tmp_path, capsys, encoding, bom):
     """An OBJ's material library saved as UTF-16: one line naming the library and its encoding,
     exit 2 (trimesh read no material of it: a warning that 'red' is not defined, the default
@@ -212,7 +215,7 @@ def test_a_utf16_mtl_is_one_error_line_naming_its_encoding(tmp_path, capsys, enc
     (tmp_path / "u.mtl").write_bytes((("\ufeff" if bom else "") + "newmtl red\nKd 1 0 0\n").encode(encoding))
     assert main(["info", str(tmp_path / "u.obj")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "u.mtl: the file is UTF-16 text" in err[0] and "UTF-8" in err[0], err
+    assert len(err) == 1 and f"u.mtl: the file is {encoding[:6].upper()} text" in err[0] and "UTF-8" in err[0], err
 
 
 def test_a_utf16_mtl_of_a_scene_files_mesh_names_the_scene_files_entry(tmp_path, capsys):
