@@ -6,9 +6,10 @@ from pathlib import Path
 import pytest
 
 from app.errors import ShaderError
-from app.passes.composite import composite_defines
+from app.passes.composite import composite_defines, tonemap_defines
 from app.passes.obscurance import obscurance_defines
 from app.passes.shadow import RANGE_CELL
+from app.settings import TONE_MAPS
 from app.shaders import ShaderLibrary
 
 FIX = Path(__file__).parent / "fixtures" / "shaders"
@@ -74,6 +75,8 @@ def test_all_product_shaders_compile(ctx):
         lib.program(composite_defines(*key), vertex_shader="fullscreen.vert", fragment_shader="composite.frag").release()
     for alpha in (2.0, 1.0):
         lib.program(obscurance_defines(alpha), vertex_shader="fullscreen.vert", fragment_shader="ambient_obscurance.frag").release()
+    for tone_map, aa in itertools.product(TONE_MAPS, (False, True)):
+        lib.program(tonemap_defines(tone_map, aa), vertex_shader="fullscreen.vert", fragment_shader="tonemap.frag").release()
 
 
 def test_a_frame_that_fails_to_build_frees_what_it_made(ctx, monkeypatch):

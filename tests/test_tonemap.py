@@ -23,6 +23,25 @@ def test_display_is_the_numpy_tone_map_of_the_radiance(tmp_path, render, tone_ma
     assert lin.max() > 1.0  # some pixels are compressed, so the maps differ there
 
 
+def test_a_frame_without_edge_aa_draws_the_display_without_the_neighbours(tmp_path, render):
+    """Edge AA off compiles the neighbours' fetches and tone maps out of the display program (a
+    uniform switch left them running for every pixel on llvmpipe); on again, the frame draws the
+    program that reads the discontinuity weights."""
+    import dataclasses
+
+    scene = write_scene(tmp_path, 'name = "aa"\n[camera]\nposition = [0.0, 1.2, 3.0]\ntarget = [0.0, 0.4, 0.0]\n' + PLANE_AND_BOX)
+    f = render(scene, width=64, height=48, edge_aa=False, vpls=32)
+    tonemap = f.passes["tonemap"]
+    (off,) = tonemap.programs.values()
+    assert "edge_weight" not in list(off[0].glo)
+    plain = f.image()
+    f.settings = dataclasses.replace(f.settings, edge_aa=True)
+    f.render()
+    on = [prog for prog, _ in tonemap.programs.values() if prog is not off[0]]
+    assert len(on) == 1 and "edge_weight" in list(on[0].glo)
+    assert not np.array_equal(f.image(), plain)  # the box's edges are blended
+
+
 def test_pbr_neutral_values():
     n = images.pbr_neutral
     np.testing.assert_allclose(n(np.array([0.5, 0.5, 0.5])), [0.46] * 3)  # linear below 0.76, minus the 0.04 offset

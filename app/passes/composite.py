@@ -21,6 +21,12 @@ def composite_defines(mode: int, indirect: bool, ao: bool, emission: bool, glass
         ("INDIRECT", indirect), ("AO", ao), ("EMISSION", emission), ("GLASS", glass)) if on}}
 
 
+def tonemap_defines(tone_map: str, edge_aa: bool) -> dict:
+    """tonemap.frag's defines: the tone map (an index into TONE_MAPS) and whether the frame blends
+    edges (EDGE_AA; without it the neighbours' fetches and tone maps are compiled out)."""
+    return {"TONE_MAP": TONE_MAPS.index(tone_map), **({"EDGE_AA": None} if edge_aa else {})}
+
+
 class CompositePass(Pass):
     name = "composite"
     inputs = {
@@ -114,18 +120,20 @@ class TonemapPass(Pass):
 
     def __init__(self, frame):
         super().__init__(frame)
-        # one program per tone map, the map a compile-time constant (a uniform choice cost ~0.7 ms
-        # a frame at 640x360 on llvmpipe, which runs every branch); made when first used
-        self.programs: dict[str, tuple] = {}
+        # one program per tone map and edge AA on or off, both compile-time (a uniform choice of
+        # map cost ~0.7 ms a frame at 640x360 on llvmpipe, which runs every branch; so did the
+        # neighbours' code with edge AA off); made when first used
+        self.programs: dict[tuple, tuple] = {}
         self.fbo = None
         self.exposure_scale = 1.0
 
-    def _program(self, tone_map: str):
-        if tone_map not in self.programs:
-            prog = self.own(self.frame.shaders.program(defines={"TONE_MAP": TONE_MAPS.index(tone_map)},
+    def _program(self, tone_map: str, edge_aa: bool):
+        key = (tone_map, edge_aa)
+        if key not in self.programs:
+            prog = self.own(self.frame.shaders.program(defines=tonemap_defines(*key),
                                                        vertex_shader="fullscreen.vert", fragment_shader="tonemap.frag"))
-            self.programs[tone_map] = (prog, self.own(self.ctx.vertex_array(prog.glo, [])))
-        return self.programs[tone_map]
+            self.programs[key] = (prog, self.own(self.ctx.vertex_array(prog.glo, [])))
+        return self.programs[key]
 
     def resize(self, width, height):
         self.free_sized()
@@ -145,9 +153,10 @@ class TonemapPass(Pass):
         self.exposure_scale = self.auto_exposure() if s.exposure is None else 2.0 ** s.exposure
         self.fbo.use()
         aa = bool(s.edge_aa and "edge_weight" in self.frame.tex)
-        prog, vao = self._program(s.tone_map)
-        prog.set(exposure_scale=float(self.exposure_scale), edge_aa=aa)
-        prog.textures(radiance=self.frame.tex["radiance"],
-                      edge_weight=self.frame.tex["edge_weight"] if aa else self.frame.black)
+        prog, vao = self._program(s.tone_map, aa)
+        prog.set(exposure_scale=float(self.exposure_scale))
+        prog.textures(radiance=self.frame.tex["radiance"])
+        if aa:
+            prog.textures(edge_weight=self.frame.tex["edge_weight"])
         vao.render(vertices=3)
 
