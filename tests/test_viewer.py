@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import operator
 import os
 import shutil
 import subprocess
@@ -472,6 +473,11 @@ def test_edited_scene_file_is_reloaded_in_place(worker):
     before, after = worker["reload_rgb_before"], worker["reload_rgb_after"]
     assert before[0] > before[2] + 20 and after[2] > after[0] + 20  # the box went from red to blue
     census_before, census_after = worker["reload_census"]
+    # the display's programs are made on first use, one per tone map and edge AA on or off: the
+    # old frame also drew the accumulation's (edge AA off), each a program, a vertex array, 2 shaders
+    extra = operator.sub(*worker["reload_display_programs"])
+    for kind, n in (("program", 1), ("vertexarray", 1), ("shader", 2)):
+        census_before[kind] -= extra * n
     assert census_after == census_before  # the old frame's GL objects were released
 
 
@@ -940,6 +946,7 @@ def _worker(scene_path: str, out_dir: str) -> dict:
         res["reload_rgb_before"] = box_rgb()
         gc.collect()
         census = live_gl_objects()
+        display_programs = len(v.frame.passes["tonemap"].programs)  # made on first use
         edit(text.replace("albedo = [0.8, 0.3, 0.2]", "albedo = [0.2, 0.3, 0.8]"), 2_000_000_000)
         v.step(dt=0.0)
         res["reload_after_one_poll"] = v.frame.scene.meshes[1].albedo.tolist()
@@ -951,6 +958,7 @@ def _worker(scene_path: str, out_dir: str) -> dict:
         res["reload_rgb_after"] = box_rgb()
         gc.collect()
         res["reload_census"] = [census, live_gl_objects()]
+        res["reload_display_programs"] = [display_programs, len(v.frame.passes["tonemap"].programs)]
         edit(text.replace("[sun]", "[sun"), 2_000_000_010)
         for _ in range(3):
             drew = v.step(dt=0.0)
