@@ -12,7 +12,8 @@ import numpy as np
 from .camera import View, _light_up, directional_light_matrices, spot_light_matrices
 from .errors import say_gl_error
 from .gpu import GpuScene
-from .lights import HEMICUBE_CUTOFF_DEG, HEMICUBE_RSM_CUTOFF_DEG, area_light_samples, dome_lights, hemicube_axes, hemicube_maps, point_light_faces
+from .lights import (CUBE_AXES, HEMICUBE_CUTOFF_DEG, HEMICUBE_RSM_CUTOFF_DEG, area_light_samples, dome_lights,
+                     hemicube_axes, hemicube_maps, point_light_faces)
 from .passes.composite import CompositePass, TonemapPass
 from .passes.direct import DirectPass
 from .passes.gbuffer import GBufferPass
@@ -155,7 +156,8 @@ class Frame:
         # each spot's light for the budgets: a point light's 6 faces are one light (its first
         # face's index), so that they re-render in one frame, as an area sample's tiles do
         n_spots = len(sc.spots)  # (self.spots: the scene's spots, the point lights' faces, the area samples)
-        self.spot_owner = [n_spots + (j - n_spots) // 6 * 6 if n_spots <= j < n_spots + len(self._faces) else j
+        per = len(CUBE_AXES)  # (point_light_faces: a face per cube axis)
+        self.spot_owner = [n_spots + (j - n_spots) // per * per if n_spots <= j < n_spots + len(self._faces) else j
                            for j in range(len(self.spots))]
         self.rsm_lights = [t[0] if t[0] < len(lights) else len(lights) + self.spot_owner[t[0] - len(lights)]
                            for t in self.rsm_tiles]
@@ -180,8 +182,7 @@ class Frame:
                 mats.append(self.spot_matrices[i])
                 self.spot_shadow_axes.append(np.asarray(sp.direction, np.float64))
         self.spot_shadow_keys, self.spot_shadow_matrices = keys, mats
-        ends = self.spot_shadow_first[1:] + [len(keys)]
-        self.spot_shadow_lights = [self.spot_owner[i] for i, first, end in zip(self.shadow_spots, self.spot_shadow_first, ends)
+        self.spot_shadow_lights = [self.spot_owner[i] for i, first, end, _ in self.spot_shadow_maps()
                                    for _ in range(first, end)]  # each map's light (the pool's budget counts them)
 
     def spot_shadow_maps(self) -> list[tuple[int, int, int, float]]:
