@@ -834,6 +834,11 @@ def validate_report(d, all_settings: bool = True) -> list[str]:
                     bad.append(f"{w}.counters.{lights}: more lights than {tiles} in a frame")
                 elif any(a == 0 < b for a, b in zip(cs[lights], cs[tiles])):  # (a tile or map is a light's)
                     bad.append(f"{w}.counters.{lights}: no light in a frame whose {tiles} is not 0")
+            # (the lights with any map re-rendered, one plan for both kinds: absent from older reports)
+            if isinstance(cs, dict) and isinstance(cs.get("lights_rendered"), list) and isinstance(cs.get(lights), list) \
+                    and all(_num(a) and _num(b) for a, b in zip(cs["lights_rendered"], cs[lights])) \
+                    and any(a < b for a, b in zip(cs["lights_rendered"], cs[lights])):
+                bad.append(f"{w}.counters.lights_rendered: fewer lights than {lights} in a frame")
         methods = run.get("timer_method")
         if not isinstance(methods, list) or len(methods) != (n or 0) or \
                 not all(x in ("gl_query", "cpu_fence", "cpu_unfenced") for x in methods):

@@ -24,6 +24,7 @@ from .passes.obscurance import ObscurancePass
 from .passes.rsm import RsmPass
 from .passes.shadow import ShadowPass
 from .passes.vpl import VplPass
+from .pool import LightPlan
 from .scene import Scene
 from .settings import DEFAULT_AO_RADIUS, MAX_AREA_LIGHTS, Settings
 from .shaders import ShaderLibrary
@@ -71,6 +72,7 @@ class Frame:
         self.spots: list = []  # this frame's spots (_lights)
         self._faces = [f for p in scene.points for f in point_light_faces(p)]  # point lights' cube faces
         self.passes: OrderedDict = OrderedDict()
+        self._plan = None  # this frame's LightPlan (light_plan)
         self.size = None
         try:
             self._build_passes()
@@ -182,8 +184,11 @@ class Frame:
                 mats.append(self.spot_matrices[i])
                 self.spot_shadow_axes.append(np.asarray(sp.direction, np.float64))
         self.spot_shadow_keys, self.spot_shadow_matrices = keys, mats
-        self.spot_shadow_lights = [self.spot_owner[i] for i, first, end, _ in self.spot_shadow_maps()
-                                   for _ in range(first, end)]  # each map's light (the pool's budget counts them)
+        # each map's light, numbered as rsm_lights (the directional lights, then the spots'
+        # owners after them): the frame's LightPlan counts them, one light for all its maps
+        self.shadow_lights = list(range(len(lights)))
+        self.spot_shadow_lights = [len(lights) + self.spot_owner[i] for i, first, end, _ in self.spot_shadow_maps()
+                                   for _ in range(first, end)]
 
     def spot_shadow_maps(self) -> list[tuple[int, int, int, float]]:
         """(spot index, first map, end map, soft radius) of each shadowed spot: its maps in the spot
@@ -278,6 +283,7 @@ class Frame:
         self._lights()
         self.timings = {}
         self.counters = {}
+        self._plan = None  # (light_plan: made by the first pass that asks)
         self.ctx.error  # (clears what came before the frame)
         for name, p in self.passes.items():
             t0 = time.perf_counter()
@@ -287,6 +293,19 @@ class Frame:
                 self.timings[name] = time.perf_counter() - t0
         self._check_gl("during the frame")
         self.frame_index += 1
+
+    def light_plan(self) -> LightPlan:
+        """This frame's one plan of the lights whose maps re-render (app/pool.py), for the RSM
+        atlas and both shadow atlases together: made when a pass first asks, from every pass's
+        pools (`pool_uses`, which also makes their storage), so that which of them runs first
+        does not change it. Counts the lights re-rendered (any map) and those left stale."""
+        if self._plan is None:
+            uses = [u for p in self.passes.values() if hasattr(p, "pool_uses") for u in p.pool_uses()]
+            s = self.settings
+            self._plan = LightPlan(uses, s.rsm_budget, s.rsm_cache, self.frame_index)
+            self.counters["lights_rendered"] = len(self._plan.rendered)
+            self.counters["stale_lights"] = self._plan.stale_lights
+        return self._plan
 
     @property
     def stale_maps(self) -> int:

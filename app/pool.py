@@ -1,12 +1,18 @@
 """The buffer pool's bookkeeping: which light slots are re-rendered this frame (paper, Tables 1-2).
 
 A slot holds the key of the light state it was last rendered with. A slot is dirty when its
-light's key or the geometry version changed. Slots never rendered are always rendered (a frame
-must not sample an empty map); of the other dirty slots those of at most `budget` lights are
-re-rendered per frame, oldest first, and the rest keep last frame's maps (one budget over
-several pools: shared_budgets). The budget counts lights: where slots
-are grouped (an area-light sample's 3 RSM tiles, its 5 shadow maps; a point light's 6 cube faces) a light's dirty slots render
-together, so no light is drawn from maps of two of its states. With caching off every slot renders.
+light's key or the geometry version changed. The RSM atlas and the two shadow atlases each keep
+a SlotPool, and one LightPlan a frame decides for all of them at once, by light: every slot names
+its light, numbered alike in every pool (Frame.rsm_lights, shadow_lights, spot_shadow_lights), and
+of the lights with dirty slots in any pool at most `budget` are re-rendered per frame, oldest
+first across all pools (a light's age: the frame its oldest dirty slot was rendered in, one
+clock for every pool, Frame.frame_index). A light chosen re-renders its dirty slots in every
+pool in that frame (an area-light sample's 3 RSM tiles and 5 shadow maps, a point light's 6 cube
+faces of each kind, a sun's RSM and shadow map), so no light is lit by a shadow map of one of its
+states and sends VPLs from an RSM of another; a light with maps of one kind only (a spot without
+shadows) costs the budget the same one light. Slots never rendered always render and cost no
+budget (a frame must not sample an empty map), and so do the dirty slots of their light in the
+other pools. With caching off every slot renders.
 """
 
 from __future__ import annotations
@@ -18,77 +24,85 @@ from dataclasses import dataclass
 class Slot:
     key: object = None
     geometry: object = -1  # the version of what it saw of the meshes (GpuScene.rsm_version, shadow_version)
-    frame: int = -1  # frame number it was rendered in; -1 never
+    frame: int = -1  # frame number it was rendered in (LightPlan.frame); -1 never
     payload: object = None  # what the renderer stored with it (e.g. the light matrix used)
 
 
 class SlotPool:
     def __init__(self) -> None:
         self.slots: list[Slot] = []
-        self.frame = 0
         self.rendered_last: list[int] = []
-        self.stale = 0  # dirty slots the last plan() left for later frames (over the budget)
+        self.stale = 0  # dirty slots the last plan left for later frames (over the budget)
 
-    def plan(self, keys: list, geometry_version, budget: int | None, cache: bool = True, groups: list | None = None) -> list[int]:
-        """Indices of the slots to render this frame for lights with these keys. groups: each
-        slot's light (slots of one light share a value; default: a light a slot); the budget
-        counts lights, and a light's dirty slots render in one frame."""
-        if len(keys) != len(self.slots):
-            self.slots = [Slot() for _ in keys]
-        self.stale = 0
-        groups = range(len(keys)) if groups is None else groups
-        if not cache:
-            todo = list(range(len(keys)))
-        else:
-            empty = [i for i, s in enumerate(self.slots) if s.frame < 0]
-            dirty = self._dirty(keys, geometry_version)
-            lights = list(dict.fromkeys(groups[i] for i in dirty))  # oldest first
-            if budget is not None:
-                taken = set(lights[:budget])
-                chosen = [i for i in dirty if groups[i] in taken]
-                self.stale = len(dirty) - len(chosen)
-                dirty = chosen
-            todo = sorted(empty + dirty)
-        return todo
+    def fit(self, n: int) -> None:
+        """n slots: made anew (never rendered) when the count changed."""
+        if n != len(self.slots):
+            self.slots = [Slot() for _ in range(n)]
 
-    def _dirty(self, keys: list, geometry_version) -> list[int]:
-        """The rendered slots whose light or geometry changed, oldest first (by the frame each was
-        rendered in; ties in slot order)."""
-        dirty = [i for i, s in enumerate(self.slots)
-                 if s.frame >= 0 and (s.key != keys[i] or s.geometry != geometry_version)]
-        return sorted(dirty, key=lambda i: self.slots[i].frame)
-
-    def dirty_ages(self, keys: list, geometry_version, groups: list | None = None) -> list[int]:
-        """The frame each light with dirty slots was last rendered in (its oldest slot's), oldest
-        first, in the order plan() takes them: for one budget shared by several pools (shared_budgets)."""
-        if len(keys) != len(self.slots):
-            return []  # plan() makes the slots anew: all render, none costs the budget
-        groups = range(len(keys)) if groups is None else groups
-        ages: dict = {}
-        for i in self._dirty(keys, geometry_version):
-            ages.setdefault(groups[i], self.slots[i].frame)
-        return list(ages.values())
+    def dirty(self, keys: list, geometry_version) -> list[int]:
+        """The rendered slots whose light or geometry changed."""
+        return [i for i, s in enumerate(self.slots)
+                if s.frame >= 0 and (s.key != keys[i] or s.geometry != geometry_version)]
 
     def invalidate(self) -> None:
         """Forget every slot's content (its storage was reallocated)."""
         self.slots = [Slot() for _ in self.slots]
 
-    def mark(self, index: int, key, geometry_version, payload=None) -> None:
+    def forget_changed(self, keys: list, geometry_version) -> None:
+        """Forget the slots whose light or geometry changed, for a pool out of use this frame (the
+        RSMs with indirect light off): when it is back they render as never rendered, and their
+        lights' other maps with them, so that its maps and the others' are of one light state."""
+        self.fit(len(keys))
+        for i in self.dirty(keys, geometry_version):
+            self.slots[i] = Slot()
+        self.stale = 0
+
+    def mark(self, index: int, key, geometry_version, frame: int, payload=None) -> None:
         s = self.slots[index]
-        s.key, s.geometry, s.frame, s.payload = key, geometry_version, self.frame, payload
+        s.key, s.geometry, s.frame, s.payload = key, geometry_version, frame, payload
 
     def end_frame(self, rendered: list[int]) -> None:
         self.rendered_last = list(rendered)
-        self.frame += 1
 
 
-def shared_budgets(ages: list[list[int]], budget: int | None, cache: bool = True) -> list[int | None]:
-    """One budget of lights for several pools (the shadow pass's directional and spot atlases):
-    each pool's share, the oldest lights first across them all (ties to the earlier pool), from
-    each pool's SlotPool.dirty_ages. Spent pool by pool, the directional atlas first, a sky's dome
-    lights that changed every frame (a moving sun) took the whole budget every frame and the spots'
-    shadow maps were never re-rendered."""
-    if budget is None or not cache:
-        return [budget] * len(ages)
-    order = sorted((age, p) for p, a in enumerate(ages) for age in a)[:budget]
-    return [sum(1 for _, q in order if q == p) for p in range(len(ages))]
+@dataclass
+class PoolUse:
+    """A pool's part in a frame's LightPlan: its slots' keys this frame, the geometry version
+    they see, and each slot's light (the same number for a light in every pool)."""
+    pool: SlotPool
+    keys: list
+    geometry: object
+    lights: list
+
+
+class LightPlan:
+    """One frame's choice of the lights whose maps re-render, for every pool at once (module
+    docstring). todo(pool): the slots of that pool to render this frame."""
+
+    def __init__(self, uses: list[PoolUse], budget: int | None, cache: bool = True, frame: int = 0):
+        self.frame = frame
+        fresh, ages, dirty = set(), {}, []
+        for u in uses:
+            u.pool.fit(len(u.keys))
+            fresh |= {u.lights[i] for i, s in enumerate(u.pool.slots) if s.frame < 0}
+            d = u.pool.dirty(u.keys, u.geometry) if cache else range(len(u.keys))
+            dirty.append(set(d))
+            for i in d:
+                light, age = u.lights[i], u.pool.slots[i].frame
+                ages[light] = min(age, ages.get(light, age))
+        # oldest first; ties in light order (the directional lights, then the spots)
+        waiting = sorted((age, light) for light, age in ages.items() if light not in fresh)
+        taken = waiting if budget is None or not cache else waiting[:budget]
+        self.chosen = fresh | {light for _, light in taken}  # the lights whose dirty slots render
+        self.stale_lights = len(waiting) - len(taken)  # lights left stale, for later frames
+        self._todo: dict[int, list[int]] = {}
+        self.rendered: set = set()  # the lights with a slot rendered this frame, in any pool
+        for u, d in zip(uses, dirty):
+            todo = [i for i, s in enumerate(u.pool.slots) if s.frame < 0 or (i in d and u.lights[i] in self.chosen)]
+            u.pool.stale = len(d) - sum(1 for i in todo if i in d)
+            self._todo[id(u.pool)] = todo
+            self.rendered |= {u.lights[i] for i in todo}
+
+    def todo(self, pool: SlotPool) -> list[int]:
+        """The slots of `pool` (one of the plan's) to render this frame, in slot order."""
+        return self._todo[id(pool)]

@@ -553,14 +553,18 @@ SCENE_SETTINGS = ("ao_radius", "dome_lights")
 
 def rerendered_text(counters: dict, settings) -> str:
     """The panel's line of the light maps re-rendered this frame: lights, which `--rsm-budget`
-    counts, and their RSM tiles (an area-light sample's hemicube is 3, a point light's faces 6) and shadow maps (a point
-    light's 6, an area-light sample's 5). It said "RSMs rendered" of the tiles, 3 an area-light
-    sample, past the budget of lights it is held to."""
+    counts (one plan a frame for the RSMs and shadow maps: a light's render in one frame), then
+    those whose RSM tiles (an area-light sample's hemicube is 3, a point light's faces 6) and
+    shadow maps (a point light's 6, an area-light sample's 5) were, and the lights the budget left
+    stale. It said "RSMs rendered" of the tiles, 3 an area-light sample, past the budget of
+    lights it is held to."""
     rsm_l, rsm_t = counters.get("rsm_lights_rendered", 0), counters.get("rsm_rendered", 0)
     sm_l, sm_t = counters.get("shadow_lights_rendered", 0), counters.get("shadow_rendered", 0)
+    lights, stale = counters.get("lights_rendered", max(rsm_l, sm_l)), counters.get("stale_lights", 0)
     budget = f"budget {_counted(settings.rsm_budget, 'light')}" if settings.rsm_cache else "pool off: every light"
-    return (f"re-rendered: RSMs of {_counted(rsm_l, 'light')} ({_counted(rsm_t, 'tile')}), shadow maps of "
-            f"{_counted(sm_l, 'light')} ({_counted(sm_t, 'map')}); {budget}")
+    waiting = f", {_counted(stale, 'light')} left stale" if stale else ""
+    return (f"re-rendered: {_counted(lights, 'light')} (RSMs of {rsm_l}: {_counted(rsm_t, 'tile')}; shadow maps of "
+            f"{sm_l}: {_counted(sm_t, 'map')}); {budget}{waiting}")
 
 
 def _scene_values(frame) -> dict:

@@ -317,3 +317,24 @@ def premultiplied_grey_tiff(path, grey: int, alpha: int) -> None:
     Path(path).write_bytes(data.replace(entry + b"\x02\x00", entry + b"\x01\x00"))
     with Image.open(path) as im:
         assert im.mode == "La"
+
+
+def map_frames(f) -> dict:
+    """Each light's maps in the buffer pools after f's last render: {light: {"rsm" / "shadow":
+    the set of frames its slots there were last rendered in}} (app/pool.py: every pool numbers a
+    light alike, Frame.rsm_lights, shadow_lights, spot_shadow_lights)."""
+    shadow, rsm = f.passes["shadow"], f.passes["rsm"]
+    out: dict = {}
+    for kind, pool, lights in (("shadow", shadow.dir.pool, f.shadow_lights), ("shadow", shadow.spot.pool, f.spot_shadow_lights),
+                               ("rsm", rsm.pool, f.rsm_lights)):
+        for slot, light in zip(pool.slots, lights):
+            out.setdefault(light, {}).setdefault(kind, set()).add(slot.frame)
+    return out
+
+
+def assert_one_state_a_light(f, when=None) -> None:
+    """No light's maps are of two of its states: all its slots, RSM tiles and shadow maps alike,
+    were last rendered in one frame (for changes that make all of a light's maps stale: its own,
+    the geometry's version)."""
+    for light, kinds in map_frames(f).items():
+        assert len(set().union(*kinds.values())) == 1, (when, light, kinds)

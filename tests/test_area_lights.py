@@ -13,7 +13,7 @@ import pytest
 
 from app.lights import area_light_samples
 from app.scene import load_scene
-from conftest import DATA, FLOOR, camera_toml, edit_glb_json, in_sphere, write_scene
+from conftest import DATA, FLOOR, assert_one_state_a_light, camera_toml, edit_glb_json, in_sphere, map_frames, write_scene
 
 LE = 5.0
 EMITTER_H = 2.0
@@ -1084,16 +1084,13 @@ def test_the_pools_budget_counts_an_area_light_samples_maps_as_one_light(tmp_pat
     its states. The budget counted tiles: 12 frames for the RSMs, 20 for the shadows, a sample
     half old and half new in most of them."""
     f = render(_scene(tmp_path), width=32, height=24, rsm_size=16, shadow_size=256, vpls=16, area_lights=4, rsm_budget=1)
-    rsm, spot = f.passes["rsm"].pool, f.passes["shadow"].spot.pool
     assert f.rsm_lights.count(f.rsm_lights[-1]) == 3 and len(set(f.spot_shadow_lights)) == 4
     f.gpu.version += 1
     rendered = []
     for _ in range(4):
         f.render()
         rendered.append((f.counters["rsm_rendered"], f.counters["shadow_rendered"]))
-        for pool, lights in ((rsm, f.rsm_lights), (spot, f.spot_shadow_lights)):
-            for light in set(lights):
-                assert len({pool.slots[i].geometry for i, g in enumerate(lights) if g == light}) == 1
+        assert_one_state_a_light(f)
     assert rendered == [(3, 5)] * 4 and f.stale_maps == 0, rendered
     f.render()
     assert (f.counters["rsm_rendered"], f.counters["shadow_rendered"]) == (0, 0)
@@ -1121,14 +1118,19 @@ def test_the_lights_re_rendered_are_counted_as_the_budget_counts_them(tmp_path, 
     assert (f.counters["rsm_lights_rendered"], f.counters["rsm_rendered"]) == (0, 0)
 
 
-def test_the_shadow_pools_budget_goes_to_the_oldest_lights_across_both_atlases(tmp_path, render):
-    """One budget of lights for the directional and the spot shadow atlases, oldest first across
-    both: with the directional lights' maps stale every frame (here the geometry's version each
-    frame; a sky's dome lights under a moving sun alike) they took the budget first, every frame,
-    and the area-light samples' shadow maps were never re-rendered (while their RSMs, one pool
-    for all lights, were). Now the sun and the 2 samples take turns at budget 1, each light's
-    shadow maps in the frame of its RSM."""
-    path = write_scene(tmp_path, f"""name = "sun and emitter"
+def _sun_and_emitter(tmp_path, spots: bool = False):
+    """A sun and an emitter (its area-light samples: RSM hemicubes of 3 tiles and shadow
+    hemicubes of 5 maps, in pools apart); spots: and 2 spinning spots with shadows and a still
+    spot without."""
+    body = "".join(f"""[[spot]]
+position = [{x}, 2.0, 0.0]
+direction = [0.3, -1.0, 0.0]
+intensity = [3.0, 3.0, 3.0]
+cutoff_deg = 40.0
+spin_deg_per_s = {spin}
+shadows = {shadows}
+""" for x, spin, shadows in ((1.5, 90.0, "true"), (-1.5, -60.0, "true"), (0.0, 0.0, "false")) if spots)
+    return write_scene(tmp_path, f"""name = "sun and emitter"
 [camera]
 position = [0.0, 0.6, 5.0]
 target = [0.0, 0.3, 0.0]
@@ -1137,8 +1139,17 @@ target = [0.0, 0.3, 0.0]
 [sun]
 direction = [0.3, 1.0, 0.2]
 irradiance = [1.0, 1.0, 1.0]
-""")
-    f = render(path, width=32, height=24, rsm_size=16, shadow_size=256, vpls=16, area_lights=2, rsm_budget=1)
+{body}""")
+
+
+def test_the_shadow_pools_budget_goes_to_the_oldest_lights_across_both_atlases(tmp_path, render):
+    """One budget of lights for the directional and the spot shadow atlases, oldest first across
+    both: with the directional lights' maps stale every frame (here the geometry's version each
+    frame; a sky's dome lights under a moving sun alike) they took the budget first, every frame,
+    and the area-light samples' shadow maps were never re-rendered (while their RSMs, one pool
+    for all lights, were). Now the sun and the 2 samples take turns at budget 1, each light's
+    shadow maps in the frame of its RSM."""
+    f = render(_sun_and_emitter(tmp_path), width=32, height=24, rsm_size=16, shadow_size=256, vpls=16, area_lights=2, rsm_budget=1)
     assert len(f.dir_lights) == 1 and len(f.shadow_spots) == 2
     shadow, rsm = f.passes["shadow"], f.passes["rsm"]
     n_dir = len(f.dir_lights)
@@ -1146,9 +1157,93 @@ irradiance = [1.0, 1.0, 1.0]
     for _ in range(6):
         f.gpu.version += 1
         f.render()
-        dirs = {i for i in shadow.dir.pool.rendered_last}
+        dirs = {f.shadow_lights[i] for i in shadow.dir.pool.rendered_last}
         spots = {f.spot_shadow_lights[i] for i in shadow.spot.pool.rendered_last}
         lit = {f.rsm_lights[i] for i in rsm.pool.rendered_last}
         turns.append((dirs, spots))
-        assert lit == dirs | {n_dir + j for j in spots}, (lit, dirs, spots)
-    assert turns == [({0}, set()), (set(), {0}), (set(), {1})] * 2, turns
+        assert lit == dirs | spots, (lit, dirs, spots)  # (every pool numbers a light alike)
+    assert turns == [({0}, set()), (set(), {n_dir}), (set(), {n_dir + 1})] * 2, turns
+
+
+def _turn_sun(f, k: int) -> None:
+    from app.scene import DirectionalLight
+
+    a = 0.3 * k
+    f.set_sun(DirectionalLight(np.array([0.5 * math.cos(a), 1.0, 0.5 * math.sin(a)]), f.scene.sun.irradiance))
+
+
+@pytest.mark.parametrize("first", ["shadow", "rsm"])
+def test_a_lights_rsm_and_shadow_maps_re_render_in_one_frame(tmp_path, render, first):
+    """One plan a frame of the lights whose maps re-render, for the RSM and both shadow atlases
+    (app/pool.py LightPlan): with a moving sun, 2 spinning spots with shadows (their maps stale
+    every frame), a spot without shadows and 2 area-light samples, after a change of the
+    geometry's version, at budget 2 every light's RSM tiles and shadow maps were last rendered in
+    one frame, every frame, whichever of the two passes runs first. Planned apart, the RSM pool
+    went round 6 lights and the shadow pools round 5 (the spot without shadows has none): lights
+    were lit by shadow maps of one state and sent VPLs from RSMs of another, for good."""
+    f = render(_sun_and_emitter(tmp_path, spots=True), width=32, height=24, rsm_size=16, shadow_size=256, vpls=16,
+               area_lights=2, rsm_budget=2)
+    if first == "rsm":
+        f.passes.move_to_end("rsm", last=False)  # (it has no inputs: it may run before the G-buffer)
+    n = len(set(f.rsm_lights))
+    assert n == 6 and len(set(f.shadow_lights + f.spot_shadow_lights)) == 5
+    f.gpu.version += 1
+    for k in range(1, 13):
+        _turn_sun(f, k)
+        f.render(time_s=0.1 * k)
+        assert f.counters["lights_rendered"] == 2, f.counters
+        assert_one_state_a_light(f, k)
+    # caught up, the 3 lights that change every frame take turns: none's maps over a frame old
+    assert f.counters["stale_lights"] == 1, f.counters
+    frames = map_frames(f)
+    ages = [f.frame_index - 1 - min(set().union(*frames[light].values())) for light in (0, 1, 2)]
+    assert max(ages) < 2, ages
+
+
+def test_a_change_of_every_light_is_caught_up_in_lights_over_budget_frames(tmp_path, render):
+    """Every light changed at once (the sun, the spots' spin, the geometry's version) at budget 2:
+    the 6 lights' maps are caught up in ceil(6 / 2) = 3 frames, 2 lights a frame with their RSMs
+    and shadow maps, and the picture then is that of every map rendered (the pool off)."""
+    path = _sun_and_emitter(tmp_path, spots=True)
+    kw = dict(width=48, height=36, rsm_size=16, shadow_size=256, vpls=32, area_lights=2)
+    f = render(path, rsm_budget=2, **kw)
+    n = len(set(f.rsm_lights))
+    _turn_sun(f, 1)
+    f.gpu.version += 1
+    counted = []
+    while True:
+        f.render(time_s=0.5)
+        c = f.counters
+        counted.append((c["lights_rendered"], c["rsm_lights_rendered"], c["shadow_lights_rendered"]))
+        if not f.stale_maps:
+            break
+        assert len(counted) < 10, counted
+    assert len(counted) == -(-n // 2) and all(c[0] == c[1] == 2 for c in counted), counted
+    assert sum(c[2] for c in counted) == 5, counted  # the spot without shadows has none to render
+    off = render(path, frames=0, rsm_cache=False, **kw)
+    _turn_sun(off, 1)
+    off.render(time_s=0.5)
+    a, b = f.hdr(), off.hdr()
+    assert b.max() > 0 and (np.array_equal(a, b) or np.abs(a - b).max() <= 1e-5 * float(b.max())), np.abs(a - b).max()
+
+
+def test_indirect_light_back_on_renders_the_rsms_that_changed_with_their_shadow_maps(tmp_path, render):
+    """With indirect light off the RSMs take no part in the plan, and the spots spin on: their
+    shadow maps re-render under the budget, their RSMs not. Turned back on, the RSMs whose light
+    changed meanwhile render at once as never-rendered ones (SlotPool.forget_changed), and with
+    them their lights' stale shadow maps: no light is drawn from an RSM of one state and a shadow
+    map of another; the lights that did not change keep their RSMs."""
+    f = render(_sun_and_emitter(tmp_path, spots=True), width=32, height=24, rsm_size=16, shadow_size=256, vpls=16,
+               area_lights=2, rsm_budget=1)
+    f.update(f.settings.with_(indirect=False))
+    for k in range(1, 4):
+        f.render(time_s=0.1 * k)
+        assert f.counters["lights_rendered"] == 1 and f.stale_maps > 0, f.counters
+    f.update(f.settings.with_(indirect=True))
+    f.render(time_s=0.3)
+    # every map of every light is of this frame's state: both spinning spots' RSMs, and the shadow
+    # map of the one (light 2) whose turn under the budget was a frame back; without forgetting,
+    # the RSMs waited their turn, one a frame, with the shadow maps a state ahead of them
+    assert f.stale_maps == 0
+    c = f.counters
+    assert (c["lights_rendered"], c["rsm_lights_rendered"], c["shadow_lights_rendered"]) == (2, 2, 1), c

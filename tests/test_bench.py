@@ -1012,6 +1012,8 @@ def test_lights_re_rendered_are_counted_beside_tiles_and_an_older_report_still_r
         assert len(c["rsm_lights_rendered"]) == len(c["rsm_rendered"]) == r["frames"]
         assert all(0 <= a <= b for a, b in zip(c["rsm_lights_rendered"], c["rsm_rendered"]))
         assert all(0 <= a <= b for a, b in zip(c["shadow_lights_rendered"], c["shadow_rendered"]))
+        # and the lights with any map (one plan for both kinds: a light's RSM and shadow maps together)
+        assert all(max(a, b) <= n for a, b, n in zip(c["rsm_lights_rendered"], c["shadow_lights_rendered"], c["lights_rendered"]))
     md = bench.markdown_report(good)
     head = next(ln for ln in md.splitlines() if ln.startswith("| scene | run | resolution |"))
     cols = head.strip("| ").split(" | ")
@@ -1059,6 +1061,9 @@ def test_the_schema_check_holds_a_report_to_its_own_numbers(small_report, tmp_pa
         "counters.rsm_lights_rendered: more lights than rsm_rendered": lambda d: set_(run(d)["counters"], "rsm_lights_rendered", [9] * 6),
         "counters.shadow_lights_rendered: more lights than shadow_rendered":
             lambda d: set_(run(d)["counters"], "shadow_lights_rendered", [run(d)["counters"]["shadow_rendered"][0] + 1] * 6),
+        # (the lights with any map re-rendered: at least those with RSMs, those with shadow maps)
+        "counters.lights_rendered: fewer lights than rsm_lights_rendered in a frame":
+            lambda d: set_(run(d)["counters"], "lights_rendered", [-1] * 6),
         # (tiles or maps re-rendered with no light: the lights' counter lost, 0 where it counts)
         "counters.rsm_lights_rendered: no light in a frame whose rsm_rendered is not 0":
             lambda d: (set_(run(d)["counters"], "rsm_rendered", [3] * 6), set_(run(d), "rsm_rendered", [3] * 6),

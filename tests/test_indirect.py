@@ -299,20 +299,89 @@ def test_pool_renders_only_what_changed(tmp_path, render):
     assert sun_vec is not None
 
 
+def _plan_and_render(uses, budget, t, cache=True):
+    """One frame of app/pool.py's LightPlan over these PoolUses: each pool's slots to render,
+    marked rendered in frame t as a pass marks them."""
+    from app.pool import LightPlan
+
+    plan = LightPlan(uses, budget, cache, t)
+    todo = [plan.todo(u.pool) for u in uses]
+    for u, slots in zip(uses, todo):
+        for i in slots:
+            u.pool.mark(i, u.keys[i], u.geometry, t)
+        u.pool.end_frame(slots)
+    return plan, todo
+
+
 def test_pool_budget_goes_round_the_dirty_slots_oldest_first():
     """Lights that change every frame (spinning spots) under a budget of 3 of 10 slots: the oldest
     are re-rendered first, so every slot's map is at most ceil(10 / 3) frames old."""
-    from app.pool import SlotPool
+    from app.pool import PoolUse, SlotPool
 
     pool, n, budget = SlotPool(), 10, 3
     for t in range(13):
         keys = [(i, t) for i in range(n)]
-        todo = pool.plan(keys, 0, budget)
+        _, (todo,) = _plan_and_render([PoolUse(pool, keys, 0, list(range(n)))], budget, t)
         assert todo == list(range(n)) if t == 0 else len(todo) == budget  # never rendered: all at once
-        for i in todo:
-            pool.mark(i, keys[i], 0)
-        pool.end_frame(todo)
         assert max(t - s.frame for s in pool.slots) < math.ceil(n / budget), [s.frame for s in pool.slots]
+
+
+def test_one_light_plan_for_the_rsm_and_shadow_pools():
+    """The RSM pool holds 5 lights (light 1 a spot without shadows; light 3 a hemicube of 3
+    tiles), the shadow pools 4 (light 3: 5 maps; light 4 only a shadow map, as none of the
+    scene's); every light changes every frame under a budget of 2: each frame 2 lights, oldest
+    first across the pools, render all their slots in every pool; a light with maps of one kind
+    costs the budget one light as the others; every map is at most ceil(lights / budget) frames
+    old. Planned apart, the RSM pool went round its 5 lights and the shadow pools round theirs:
+    lights were drawn from an RSM and shadow maps of two frames."""
+    from app.pool import PoolUse, SlotPool
+
+    rsm_lights, dir_lights, spot_lights = [0, 1, 2, 3, 3, 3], [0], [2, 3, 3, 3, 3, 3, 4]
+    pools = [SlotPool() for _ in range(3)]
+    n, budget = 5, 2
+    for t in range(12):
+        uses = [PoolUse(p, [(g, t) for g in lights], 0, lights)
+                for p, lights in zip(pools, (rsm_lights, dir_lights, spot_lights))]
+        plan, todo = _plan_and_render(uses, budget, t)
+        if t == 0:  # never rendered: every slot, no budget spent
+            assert todo == [list(range(len(u.keys))) for u in uses] and plan.rendered == set(range(n))
+            continue
+        assert len(plan.chosen) == budget and plan.rendered == plan.chosen and plan.stale_lights == n - budget
+        for u, slots in zip(uses, todo):
+            assert slots == [i for i, g in enumerate(u.lights) if g in plan.chosen], (t, slots)
+        frames = {}
+        for u in uses:
+            for s, g in zip(u.pool.slots, u.lights):
+                frames.setdefault(g, set()).add(s.frame)
+        assert all(len(v) == 1 for v in frames.values()), (t, frames)
+        assert max(t - min(v) for v in frames.values()) < math.ceil(n / budget), (t, frames)
+
+
+def test_the_light_plan_takes_the_oldest_slot_of_any_pool():
+    """A light's age is its oldest dirty slot's frame in any pool, one clock for all: with light
+    1's shadow map rendered in frame 2 and its RSM in frame 9 (as two pools planned apart left
+    them), light 0's both in frame 5, budget 1 takes light 1, both its maps. A light with a never
+    rendered slot renders it and its other dirty slots without the budget; caching off renders
+    every slot."""
+    from app.pool import PoolUse, SlotPool
+
+    rsm, shadow = SlotPool(), SlotPool()
+    for pool, frames in ((rsm, (5, 9)), (shadow, (5, 2))):
+        pool.fit(2)
+        for i, t in enumerate(frames):
+            pool.mark(i, ("old", i), 0, t)
+    uses = [PoolUse(p, [("new", 0), ("new", 1)], 0, [0, 1]) for p in (rsm, shadow)]
+    plan, todo = _plan_and_render(uses, 1, 10)
+    assert plan.chosen == {1} and todo == [[1], [1]] and rsm.stale == shadow.stale == 1
+    assert plan.stale_lights == 1
+    # light 0 changes again and its shadow map is gone (a new atlas): it renders both, light 1 the budget
+    uses = [PoolUse(rsm, [("newer", 0), ("newer", 1)], 0, [0, 1]), PoolUse(SlotPool(), [("newer", 0)], 0, [0])]
+    plan, todo = _plan_and_render(uses, 1, 11)
+    assert plan.chosen == {0, 1} and todo == [[0, 1], [0]] and plan.stale_lights == 0
+    # caching off: every slot of every pool, whatever the budget
+    uses = [PoolUse(rsm, [("newer", 0), ("newer", 1)], 0, [0, 1])]
+    plan, todo = _plan_and_render(uses, 1, 12, cache=False)
+    assert todo == [[0, 1]] and rsm.stale == 0
 
 
 def test_cache_off_renders_everything_every_frame(render):

@@ -12,7 +12,7 @@ import pytest
 
 from app.lights import point_light_faces
 from app.scene import PointLight
-from conftest import FLOOR, edit_glb_json, write_scene
+from conftest import FLOOR, assert_one_state_a_light, edit_glb_json, write_scene
 from test_area_lights import EMITTER
 
 I = 4.0
@@ -333,16 +333,13 @@ def test_a_point_lights_six_faces_are_one_light_of_the_budget(tmp_path, render):
     f = render(path, width=32, height=24, rsm_size=16, shadow_size=256, vpls=16, rsm_budget=1)
     n_dir = len(f.dir_lights)
     assert len(f.spots) == 12 and len(set(f.rsm_lights)) == n_dir + 2 and len(set(f.spot_shadow_lights)) == 2
-    rsm, spot = f.passes["rsm"].pool, f.passes["shadow"].spot.pool
     f.gpu.version += 1
     counted = []
     for _ in range(n_dir + 3):
         f.render()
         c = f.counters
         counted.append((c["rsm_lights_rendered"], c["rsm_rendered"], c["shadow_lights_rendered"], c["shadow_rendered"]))
-        for pool, lights in ((rsm, f.rsm_lights), (spot, f.spot_shadow_lights)):
-            for light in set(lights):
-                assert len({pool.slots[i].geometry for i, g in enumerate(lights) if g == light}) == 1, counted
+        assert_one_state_a_light(f, counted)
     assert counted[:n_dir] == [(1, 1, 1, 1)] * n_dir, counted  # the sky's directional lights first (the oldest)
     assert counted[n_dir:] == [(1, 6, 1, 6), (1, 6, 1, 6), (0, 0, 0, 0)], counted
 
@@ -380,13 +377,11 @@ cutoff_deg = 88.0
         assert {f.spot_owner[j] for j in faces} == {faces[0]}
     assert [f.spot_owner[j] for j in (0, 1, 20, 21)] == [0, 1, 20, 21]
     assert len(set(f.rsm_lights)) == n_dir + 7 and len(f.rsm_lights) == n_dir + 1 + 3 + 18 + 6
-    assert sorted(set(f.spot_shadow_lights)) == [0, 8, 14, 20, 21]
-    rsm, spot = f.passes["rsm"].pool, f.passes["shadow"].spot.pool
+    assert sorted(set(f.spot_shadow_lights)) == [n_dir + j for j in (0, 8, 14, 20, 21)]  # (numbered as rsm_lights)
     f.gpu.version += 1
     for k in range(10):
         f.render(time_s=0.1 * (k + 1))
         c = f.counters
-        assert c["rsm_lights_rendered"] == 1 and c["shadow_lights_rendered"] == 1, c
-        for pool, lights in ((rsm, f.rsm_lights), (spot, f.spot_shadow_lights)):
-            for light in set(lights):
-                assert len({pool.slots[i].geometry for i, g in enumerate(lights) if g == light}) == 1, (k, light)
+        # one light a frame, its RSM and (where it has them) its shadow maps together
+        assert c["lights_rendered"] == 1 and c["rsm_lights_rendered"] == 1 and c["shadow_lights_rendered"] <= 1, c
+        assert_one_state_a_light(f, k)

@@ -190,9 +190,15 @@ def test_the_panels_re_rendered_line_counts_lights_against_the_budget():
     from app.settings import Settings
     from app.viewer import rerendered_text
 
-    counters = {"rsm_rendered": 3, "rsm_lights_rendered": 1, "shadow_rendered": 5, "shadow_lights_rendered": 1}
+    counters = {"rsm_rendered": 3, "rsm_lights_rendered": 1, "shadow_rendered": 5, "shadow_lights_rendered": 1,
+                "lights_rendered": 1}
     assert rerendered_text(counters, Settings(rsm_budget=1)) == \
-        "re-rendered: RSMs of 1 light (3 tiles), shadow maps of 1 light (5 maps); budget 1 light"
+        "re-rendered: 1 light (RSMs of 1: 3 tiles; shadow maps of 1: 5 maps); budget 1 light"
+    # one plan for both kinds: a spot without shadows among the lights the budget took, 3 left
+    counters = {"rsm_rendered": 2, "rsm_lights_rendered": 2, "shadow_rendered": 1, "shadow_lights_rendered": 1,
+                "lights_rendered": 2, "stale_lights": 3}
+    assert rerendered_text(counters, Settings(rsm_budget=2)) == \
+        "re-rendered: 2 lights (RSMs of 2: 2 tiles; shadow maps of 1: 1 map); budget 2 lights, 3 lights left stale"
     assert rerendered_text({}, Settings(rsm_cache=False)).endswith("; pool off: every light")
 
 

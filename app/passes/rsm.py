@@ -3,7 +3,9 @@
 Slots are tiles of one atlas per attribute (moderngl has no depth texture arrays). A tile is
 re-rendered only when its light or the geometry changed, the tiles of at most `rsm_budget` lights
 per frame, a light's together (oldest first; never-rendered slots always render); with `rsm_cache`
-off every tile renders every frame.
+off every tile renders every frame. Which lights is the frame's one plan for this atlas and the
+shadow atlases (app/pool.py LightPlan, Frame.light_plan): a light's RSM renders in the frame its
+shadow maps do.
 After rendering, the changed tiles are copied to a CPU mirror that the VPL selection samples.
 Glass is no VPL: it tints the flux of the surfaces behind it (multiplied into rsm_flux).
 A light has one tile (Frame.rsm_tiles), a spot whose cone is over 84 degrees and an area light's
@@ -21,7 +23,7 @@ import numpy as np
 
 from ..camera import spot_map_fov_deg
 from ..lights import spot_kind
-from ..pool import SlotPool
+from ..pool import PoolUse, SlotPool
 from .base import Pass, draw_glass, release_gl
 from .shadow import atlas_layout
 from .vpl import luminance_cdf
@@ -102,19 +104,28 @@ class RsmPass(Pass):
         84 degrees, an area light's sample)."""
         return len(self.frame.rsm_tiles)
 
+    def pool_uses(self) -> list[PoolUse]:
+        """The RSM atlas's part in the frame's LightPlan (its storage made for this frame's
+        tiles); none with indirect light off, whose changed tiles are forgotten (pool.py
+        forget_changed: rendered again, with their lights' shadow maps, when it is back on)."""
+        f = self.frame
+        if not f.settings.indirect:
+            self.pool.forget_changed(f.rsm_keys, f.gpu.rsm_version)
+            return []
+        if self._ensure(self.n_lights):
+            self.pool.invalidate()
+        return [PoolUse(self.pool, f.rsm_keys, f.gpu.rsm_version, f.rsm_lights)]
+
     def execute(self):
         f = self.frame
         s = f.settings
         self.changed = False
+        plan = f.light_plan()  # (the frame's one plan for the RSM and shadow atlases: app/pool.py)
         if not s.indirect:
             f.counters["rsm_rendered"] = f.counters["rsm_lights_rendered"] = 0
-            self.pool.stale = 0  # (its maps are not used)
             return
-        n = self.n_lights
-        if self._ensure(n):
-            self.pool.invalidate()
         keys = f.rsm_keys
-        todo = self.pool.plan(keys, f.gpu.rsm_version, s.rsm_budget, s.rsm_cache, f.rsm_lights)
+        todo = plan.todo(self.pool)
         # tiles (an area-light sample's hemicube is 3) and lights, which the budget counts
         f.counters["rsm_rendered"] = len(todo)
         f.counters["rsm_lights_rendered"] = len({f.rsm_lights[i] for i in todo})
@@ -137,7 +148,7 @@ class RsmPass(Pass):
                 if half is not None:  # a hemicube side face's upper half: half the tile's rows
                     y, h = (y, h // 2) if half == 0 else (y + h // 2, h - h // 2)
                 self._draw_part(light, face, axis, matrix, cutoff, (x, y, w, h), half is not None)
-            self.pool.mark(i, keys[i], f.gpu.rsm_version)
+            self.pool.mark(i, keys[i], f.gpu.rsm_version, plan.frame)
         self.fbo.scissor = None
         if self.glass_fbo is not None:
             self.glass_fbo.scissor = None

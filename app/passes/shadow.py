@@ -5,7 +5,8 @@ shrink the sun's tiles.
 
 moderngl has no depth texture arrays, so the pool's slots are tiles of a depth atlas; the
 direct pass samples it with hardware PCF (sampler2DShadow). A tile is re-rendered only when
-its light or the geometry changed (app/pool.py decides which, under the per-frame budget).
+its light or the geometry changed (app/pool.py decides which, under the per-frame budget, in
+one plan with the RSM atlas's: a light's shadow maps render in the frame its RSM does).
 When the scene has glass, a colour atlas beside each (`shadow_glass`, `spot_glass`) holds per
 texel the product of the glass filters between the light and the nearest opaque surface;
 lookups multiply by it. For the area lights' soft shadows the spot atlas has depth ranges beside
@@ -19,7 +20,7 @@ import math
 import moderngl
 import numpy as np
 
-from ..pool import SlotPool, shared_budgets
+from ..pool import PoolUse, SlotPool
 from .base import Pass, draw_glass, raw_depth_sampler, release_gl
 
 
@@ -210,31 +211,40 @@ class ShadowPass(Pass):
         self.spot = Atlas(self.ctx, "spot_atlas", "spot_glass", has_glass)
         self.ranges = None  # DepthRanges, made when a spot's shadow is soft
 
+    def _atlases(self) -> tuple:
+        """Each atlas with its maps' keys, matrices and lights (Frame.shadow_lights, spot_shadow_lights)."""
+        f = self.frame
+        return ((self.dir, f.shadow_keys, f.shadow_matrices, f.shadow_lights),
+                (self.spot, f.spot_shadow_keys, f.spot_shadow_matrices, f.spot_shadow_lights))
+
+    def pool_uses(self) -> list[PoolUse]:
+        """Both atlases' parts in the frame's LightPlan (their storage made for this frame's maps)."""
+        f = self.frame
+        for atlas, keys, _, _ in self._atlases():
+            atlas.ensure(len(keys), f.settings.shadow_size, f.tex)
+        return [PoolUse(atlas.pool, keys, f.gpu.shadow_version, lights) for atlas, keys, _, lights in self._atlases()]
+
     def execute(self):
         f = self.frame
-        s = f.settings
-        # maps (a point light's 6, an area-light sample's 5) and lights, which the budget counts
+        # maps (a point light's 6, an area-light sample's 5) and lights, which the budget counts;
+        # which lights render is the frame's one plan for these atlases and the RSM's (app/pool.py
+        # LightPlan), so a light's shadow maps render in the frame its RSM does
+        plan = f.light_plan()
         f.counters["shadow_rendered"] = f.counters["shadow_lights_rendered"] = 0
         spot_rendered = []
-        atlases = ((self.dir, f.shadow_keys, f.shadow_matrices, None),
-                   (self.spot, f.spot_shadow_keys, f.spot_shadow_matrices, f.spot_shadow_lights))
-        for atlas, keys, _, _ in atlases:
-            atlas.ensure(len(keys), s.shadow_size, f.tex)
-        # one budget of lights for both atlases, the oldest first across them (pool.shared_budgets);
-        # a light's maps (an area-light sample's 5, a point light's 6 faces) render in one frame
-        shares = shared_budgets([atlas.pool.dirty_ages(keys, f.gpu.shadow_version, groups)
-                                 for atlas, keys, _, groups in atlases], s.rsm_budget, s.rsm_cache)
-        for (atlas, keys, mats, groups), budget in zip(atlases, shares):
-            todo = atlas.pool.plan(keys, f.gpu.shadow_version, budget, s.rsm_cache, groups)
+        lit = set()
+        for atlas, keys, mats, lights in self._atlases():
+            todo = plan.todo(atlas.pool)
             f.counters["shadow_rendered"] += len(todo)
-            f.counters["shadow_lights_rendered"] += len(todo if groups is None else {groups[i] for i in todo})
+            lit |= {lights[i] for i in todo}
             for i in todo:
-                atlas.pool.mark(i, keys[i], f.gpu.shadow_version, mats[i])
+                atlas.pool.mark(i, keys[i], f.gpu.shadow_version, plan.frame, mats[i])
             atlas.pool.end_frame(todo)
             if todo:
                 self._render(atlas, todo, mats)
             if atlas is self.spot:
                 spot_rendered = todo
+        f.counters["shadow_lights_rendered"] = len(lit)
         self._spot_ranges(spot_rendered)
 
     def _spot_ranges(self, rendered: list[int]) -> None:
