@@ -319,22 +319,26 @@ def premultiplied_grey_tiff(path, grey: int, alpha: int) -> None:
         assert im.mode == "La"
 
 
-def map_frames(f) -> dict:
-    """Each light's maps in the buffer pools after f's last render: {light: {"rsm" / "shadow":
-    the set of frames its slots there were last rendered in}} (app/pool.py: every pool numbers a
-    light alike, Frame.rsm_lights, shadow_lights, spot_shadow_lights)."""
+def pool_slots(f) -> dict:
+    """Each light's slots in the buffer pools after f's last render: {light: {"rsm" / "shadow":
+    [its Slots there]}} (app/pool.py: every pool numbers a light alike, Frame.rsm_lights,
+    shadow_lights, spot_shadow_lights)."""
     shadow, rsm = f.passes["shadow"], f.passes["rsm"]
     out: dict = {}
     for kind, pool, lights in (("shadow", shadow.dir.pool, f.shadow_lights), ("shadow", shadow.spot.pool, f.spot_shadow_lights),
                                ("rsm", rsm.pool, f.rsm_lights)):
         for slot, light in zip(pool.slots, lights):
-            out.setdefault(light, {}).setdefault(kind, set()).add(slot.frame)
+            out.setdefault(light, {}).setdefault(kind, []).append(slot)
     return out
 
 
 def assert_one_state_a_light(f, when=None) -> None:
-    """No light's maps are of two of its states: all its slots, RSM tiles and shadow maps alike,
-    were last rendered in one frame (for changes that make all of a light's maps stale: its own,
-    the geometry's version)."""
-    for light, kinds in map_frames(f).items():
-        assert len(set().union(*kinds.values())) == 1, (when, light, kinds)
+    """No light's maps are of two of its states: its slots, RSM tiles and shadow maps alike, saw
+    one geometry version, and its RSM tiles were rendered for the light states its shadow maps
+    were (a slot's key less a hemicube tile's or face's index: the light's key)."""
+    n_dir = len(f.dir_lights)
+    for light, kinds in pool_slots(f).items():
+        n = len((f.light_keys if light < n_dir else f.spot_keys)[0])
+        states = {kind: {(s.key[:n], s.geometry[0]) for s in slots} for kind, slots in kinds.items()}
+        assert len({g for st in states.values() for _, g in st}) == 1, (when, light, states)
+        assert len(set(map(frozenset, states.values()))) == 1, (when, light, states)

@@ -13,7 +13,7 @@ import pytest
 
 from app.lights import area_light_samples
 from app.scene import load_scene
-from conftest import DATA, FLOOR, assert_one_state_a_light, camera_toml, edit_glb_json, in_sphere, map_frames, write_scene
+from conftest import DATA, FLOOR, assert_one_state_a_light, camera_toml, edit_glb_json, in_sphere, pool_slots, write_scene
 
 LE = 5.0
 EMITTER_H = 2.0
@@ -1120,8 +1120,7 @@ def test_the_lights_re_rendered_are_counted_as_the_budget_counts_them(tmp_path, 
 
 def _sun_and_emitter(tmp_path, spots: bool = False):
     """A sun and an emitter (its area-light samples: RSM hemicubes of 3 tiles and shadow
-    hemicubes of 5 maps, in pools apart); spots: and 2 spinning spots with shadows and a still
-    spot without."""
+    hemicubes of 5 maps, in pools apart); spots: and 3 spinning spots, 2 with shadows."""
     body = "".join(f"""[[spot]]
 position = [{x}, 2.0, 0.0]
 direction = [0.3, -1.0, 0.0]
@@ -1129,7 +1128,7 @@ intensity = [3.0, 3.0, 3.0]
 cutoff_deg = 40.0
 spin_deg_per_s = {spin}
 shadows = {shadows}
-""" for x, spin, shadows in ((1.5, 90.0, "true"), (-1.5, -60.0, "true"), (0.0, 0.0, "false")) if spots)
+""" for x, spin, shadows in ((1.5, 90.0, "true"), (-1.5, -60.0, "true"), (0.0, 45.0, "false")) if spots)
     return write_scene(tmp_path, f"""name = "sun and emitter"
 [camera]
 position = [0.0, 0.6, 5.0]
@@ -1175,12 +1174,13 @@ def _turn_sun(f, k: int) -> None:
 @pytest.mark.parametrize("first", ["shadow", "rsm"])
 def test_a_lights_rsm_and_shadow_maps_re_render_in_one_frame(tmp_path, render, first):
     """One plan a frame of the lights whose maps re-render, for the RSM and both shadow atlases
-    (app/pool.py LightPlan): with a moving sun, 2 spinning spots with shadows (their maps stale
-    every frame), a spot without shadows and 2 area-light samples, after a change of the
-    geometry's version, at budget 2 every light's RSM tiles and shadow maps were last rendered in
-    one frame, every frame, whichever of the two passes runs first. Planned apart, the RSM pool
-    went round 6 lights and the shadow pools round 5 (the spot without shadows has none): lights
-    were lit by shadow maps of one state and sent VPLs from RSMs of another, for good."""
+    (app/pool.py LightPlan): with a moving sun, 3 spinning spots, 2 with shadows (their maps
+    stale every frame), and 2 area-light samples, after a change of the geometry's version, at
+    budget 2 every light's RSM tiles are of the light state its shadow maps are, every frame,
+    whichever of the two passes runs first, and the lights that change every frame have theirs
+    rendered in one frame. Planned apart, the RSM pool went round the 4 lights changing every
+    frame and the shadow pools round 3 (the third spot has no shadow map): lights were lit by
+    shadow maps of one state and sent VPLs from RSMs of another, for good."""
     f = render(_sun_and_emitter(tmp_path, spots=True), width=32, height=24, rsm_size=16, shadow_size=256, vpls=16,
                area_lights=2, rsm_budget=2)
     if first == "rsm":
@@ -1193,10 +1193,12 @@ def test_a_lights_rsm_and_shadow_maps_re_render_in_one_frame(tmp_path, render, f
         f.render(time_s=0.1 * k)
         assert f.counters["lights_rendered"] == 2, f.counters
         assert_one_state_a_light(f, k)
-    # caught up, the 3 lights that change every frame take turns: none's maps over a frame old
-    assert f.counters["stale_lights"] == 1, f.counters
-    frames = map_frames(f)
-    ages = [f.frame_index - 1 - min(set().union(*frames[light].values())) for light in (0, 1, 2)]
+        slots = pool_slots(f)
+        frames = {light: {kind: {s.frame for s in v} for kind, v in slots[light].items()} for light in range(4)}
+        assert all(len(set().union(*v.values())) == 1 for v in frames.values()), (k, frames)
+    # caught up, the 4 lights that change every frame take turns, 2 a frame: none's maps over a frame old
+    assert f.counters["stale_lights"] == 2, f.counters
+    ages = [f.frame_index - 1 - min(set().union(*v.values())) for v in frames.values()]
     assert max(ages) < 2, ages
 
 
@@ -1241,9 +1243,10 @@ def test_indirect_light_back_on_renders_the_rsms_that_changed_with_their_shadow_
         assert f.counters["lights_rendered"] == 1 and f.stale_maps > 0, f.counters
     f.update(f.settings.with_(indirect=True))
     f.render(time_s=0.3)
-    # every map of every light is of this frame's state: both spinning spots' RSMs, and the shadow
-    # map of the one (light 2) whose turn under the budget was a frame back; without forgetting,
-    # the RSMs waited their turn, one a frame, with the shadow maps a state ahead of them
+    # every map of every light is of this frame's state: the 3 spinning spots' RSMs, and the
+    # shadow map of the one (light 2) whose turn under the budget was a frame back; without
+    # forgetting, the RSMs waited their turn, one a frame, the shadow maps a state ahead of them
     assert f.stale_maps == 0
+    assert_one_state_a_light(f)
     c = f.counters
-    assert (c["lights_rendered"], c["rsm_lights_rendered"], c["shadow_lights_rendered"]) == (2, 2, 1), c
+    assert (c["lights_rendered"], c["rsm_lights_rendered"], c["shadow_lights_rendered"]) == (3, 3, 1), c
