@@ -1277,8 +1277,8 @@ class Viewer:
     # -- reload ------------------------------------------------------------------------------
     def reload(self) -> bool:
         """Load the scene from its file again (F5, or its files changed) and render it from the
-        next frame on, keeping the camera's pose, the settings and, unless the file's sun changed,
-        the sun controls. A file that does not load leaves the shown scene as it was and says why
+        next frame on, keeping the camera's pose (the field of view is the file's), the settings,
+        a fixed false-colour range and, unless the file's sun changed, the sun controls. A file that does not load leaves the shown scene as it was and says why
         in the panel (red) and on stdout. True when the new scene is shown."""
         if self.scene.source is None:
             self._say("this scene has no file to reload", error=True)
@@ -1287,9 +1287,11 @@ class Viewer:
 
     def open_scene(self, path) -> bool:
         """Show another scene (a file dropped on the window): its camera, its sun; the settings
-        stay but SCENE_SETTINGS, which go back to the command line's. A camera path being
-        replayed stops (its poses are the old scene's), and one being recorded is saved. A file
-        that does not load leaves the shown scene as it was and says why."""
+        stay but SCENE_SETTINGS, which go back to the command line's (one asked for in the old
+        scene's panel and not applied yet is dropped). A camera path being replayed stops (its
+        poses are the old scene's), and one being recorded is saved. The panel's FPS and plot
+        start over, a fixed false-colour range goes back to the automatic one, the animation
+        clock to 0. A file that does not load leaves the shown scene as it was and says why."""
         return self._swap_scene(Path(path), keep_view=False)
 
     def on_drop(self, window, paths) -> None:
@@ -1407,6 +1409,22 @@ class Viewer:
             replayed = (f"; the camera path replay stopped ({was.duration:.1f} s"
                         f"{f', recorded in {was.scene}' if was.scene else ''})")
         reset = scene_settings_text(self.settings, settings, _scene_values(frame))
+        fixed = ""
+        if not keep_view:
+            # the old scene's: its frame times (the FPS and its plot start over; the open's frame,
+            # which loaded the scene, is left out of them as a frame that compiled shaders), the
+            # false-colour range fixed for its luminances (the new scene's were shown saturated or
+            # black on it; a reload keeps it: the same scene, an edit compared on one scale), a
+            # SCENE_SETTINGS change asked for in its panel and not yet applied, its animation clock
+            self.frame_times.clear()
+            self.compile_frames.clear()
+            if self.fc_fixed is not None:
+                fixed = (f"; the false-colour range fixed at {self.fc_fixed[0]:.3g} .. {self.fc_fixed[1]:.3g} "
+                         "was the last scene's: automatic again")
+                self.fc_fixed = None
+            for name in SCENE_SETTINGS:
+                self.pending.pop(name, None)
+            self.sim_time = 0.0
         old_home_sun = self._sun_home
         user_sun = self.frame.scene.sun
         self._show(frame, scene)
@@ -1429,6 +1447,9 @@ class Viewer:
             c.home, c.world_up = scene.camera, np.asarray(scene.camera.up, np.float64) / max(
                 float(np.linalg.norm(scene.camera.up)), 1e-12)
             c.pivot, c.scene_radius = pivot, max(radius, 1e-3)
+            # the field of view is the file's: no control changes it (it stayed the old file's
+            # until R, a [camera] fov_y edited and saved not shown)
+            c.fov_y = float(scene.camera.fov_y)
             # R's speed is the new bounds' (it stayed the old scene's: a file whose meshes grew
             # 100x flew at the old pace after R); the speed flown now stays the user's
             c.base_speed = 0.5 * c.scene_radius
@@ -1453,7 +1474,7 @@ class Viewer:
             self._scene_since = len(self.times)
         note = f"; {len(caught)} warning(s): {caught[0].message}" if caught else ""
         self._say(f"{verb}ed {source.name}: {_counted(len(scene.meshes), 'mesh', 'meshes')}, {_counted(scene.triangle_count, 'triangle')} "
-                  f"({time.perf_counter() - t0:.2f} s){note}{reset}{view}{replayed}{recorded[0] if recorded else ''}", error=bool(recorded and recorded[1]))
+                  f"({time.perf_counter() - t0:.2f} s){note}{reset}{fixed}{view}{replayed}{recorded[0] if recorded else ''}", error=bool(recorded and recorded[1]))
         self.message_is_error |= bool(recorded and recorded[2])
         return True
 
@@ -1786,13 +1807,20 @@ class Viewer:
                 rows += t["passes"].items()
         return rows
 
-    def panel_fps(self) -> tuple[float, float]:
-        """The panel's FPS and mean frame time (ms) over the last 30 frames drawn, leaving out
-        those that compiled shaders (a new scene's first frame, a new shader variant)."""
+    def plot_times(self) -> np.ndarray:
+        """The frame times (ms) the panel's plot draws: of the last PLOT_FRAMES frames drawn of
+        the scene shown (another scene opened starts them over: the plot mixed both scenes'),
+        those that did not compile shaders (a scene's first frame, which loaded it when it opened
+        in that frame; a reload's; a new shader variant's: seconds that flattened the rest)."""
         ft = np.asarray(self.frame_times, np.float64) * 1000.0
         if len(self.compile_frames) == len(ft):
             ft = ft[~np.asarray(self.compile_frames, bool)]
-        recent = ft[-30:]
+        return ft
+
+    def panel_fps(self) -> tuple[float, float]:
+        """The panel's FPS and mean frame time (ms) over the last 30 frames of the plot
+        (plot_times: the scene shown, less the frames that compiled shaders)."""
+        recent = self.plot_times()[-30:]
         ms = float(recent.mean()) if recent.size else 0.0
         return (1000.0 / ms if ms > 0 else 0.0), ms
 
@@ -1811,7 +1839,7 @@ class Viewer:
     def _performance_section(self) -> None:
         """FPS, the frame-time plot, the render scale and refinement, the renderer."""
         imgui = self.imgui
-        ft = np.asarray(self.frame_times, np.float32) * 1000.0
+        ft = self.plot_times().astype(np.float32)
         fps, ms = self.panel_fps()
         imgui.text(f"{fps:.1f} FPS   {ms:.1f} ms/frame")
         if ft.size:

@@ -1588,6 +1588,47 @@ def test_the_opens_line_gives_the_scene_settings_in_4_digits_and_metres():
     assert scene_settings_text(panel, panel, scene) == ""
 
 
+def test_the_panels_plot_and_fps_start_over_when_another_scene_opens(faults):
+    """The panel's frame-time plot (and its FPS) kept the old scene's frames after another scene
+    opened, the two scenes mixed for 240 frames, and the open's frame (the load and the first
+    render, seconds for `building`) in the plot as its tallest bar. Now they start over with the
+    scene opened, leaving out the open's frame, as the exit line's mean does."""
+    opened, before, plotted, kept, (fps, ms), compiled = _faults_ok(faults[0], "plot_on_open")
+    assert opened == "cornell" and before >= 3, (opened, before)
+    assert plotted == pytest.approx(kept[:2], rel=1e-6), (plotted, kept)  # cornell's 2 frames after the open's
+    # (the FPS after the last frame: cornell's 3 frames after the open's, which compiled)
+    assert compiled == [True, False, False, False] and ms == pytest.approx(sum(kept) / 3), (compiled, ms, kept)
+    assert fps == pytest.approx(1000.0 / ms)
+
+
+def test_a_false_colour_range_fixed_for_one_scene_is_not_the_next_ones(faults):
+    """A false-colour range fixed by hand ("fix the range") was kept when another scene opened:
+    its luminances shown saturated or black on the last scene's scale. Now the open goes back to
+    the automatic range, and its line says so; a reload keeps a fixed range (the same scene, an
+    edit compared on one scale), and the automatic range follows the reloaded content."""
+    auto, brighter, (kept, kept_shown), fixed, shown, msg = _faults_ok(faults[0], "false_colour_range_on_open")
+    assert brighter[1] > 30 * auto[1], (auto, brighter)  # the sun 100x brighter
+    assert kept == pytest.approx([2e4, 3e5]) and kept_shown == pytest.approx([2e4, 3e5]), (kept, kept_shown)
+    assert fixed is None and shown[1] < 2e4 and 0 < shown[0] < shown[1], (fixed, shown)
+    assert "; the false-colour range fixed at 2e+04 .. 3e+05 was the last scene's: automatic again" in msg, msg
+
+
+def test_another_scene_opened_drops_the_last_scenes_pending_values_and_clock(faults):
+    """An [ao] radius asked for in the last scene's panel and not yet applied (a slider moved in
+    the frame before a file was dropped) was applied to the scene opened, and its spots'
+    animation started at the last scene's time. A window size asked for is still applied."""
+    clock, radius, used, time_s, size = _faults_ok(faults[0], "pending_and_clock_on_open")
+    assert clock >= 2.0 and radius is None and used == pytest.approx(0.15), (clock, radius, used)
+    assert time_s == pytest.approx(0.5) and size == [128, 96], (time_s, size)
+
+
+def test_a_reload_shows_the_files_new_field_of_view(faults):
+    """The scene file's [camera] fov_y edited and saved: the reload kept the old file's field of
+    view until R (no control changes it); the pose flown stays."""
+    fov, pose_kept = _faults_ok(faults[0], "reload_fov")
+    assert fov == pytest.approx(30.0) and pose_kept, (fov, pose_kept)
+
+
 def test_a_buffer_view_the_opened_scene_has_not_got_says_it_shows_display(faults):
     """The buffer view on a buffer the next scene opened has not got (gbuf_emission, its
     emitters gone): the window went back to display, and the panel's selector too, with nothing
@@ -2379,6 +2420,98 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         finally:
             v.open_scene(scene_path)
 
+    def plot_on_open():
+        # another scene opened (dropped on the window, in a frame's events): the panel's
+        # frame-time plot and FPS went on with the old scene's frames, and the open's frame (the
+        # load, the first render) in the plot
+        from app.scene import resolve_scene_path
+
+        plotted, real_plot, real_poll = [], v.imgui.plot_lines, g.poll_events
+
+        def dropped():  # (the drop callback, as glfw calls it while it polls)
+            g.poll_events = real_poll
+            real_poll()
+            v.on_drop(win, [str(resolve_scene_path("cornell"))])
+
+        v.imgui.plot_lines = lambda label, values, *a, **k: (plotted.append(np.asarray(values).tolist()),
+                                                              real_plot(label, values, *a, **k))[1]
+        try:
+            for _ in range(3):
+                v.step(dt=0.0)
+            before = len(plotted[-1])
+            g.poll_events = dropped
+            v.step(dt=0.0)  # cornell opens in this frame's events
+            opened = v.scene.name
+            for _ in range(3):
+                v.step(dt=0.0)
+            # the last panel drew the frames before its own: the open's, then two of cornell's
+            return [opened, before, plotted[-1], [t * 1000.0 for t in v.times[-3:]], list(v.panel_fps()),
+                    list(v.compile_frames)]
+        finally:
+            g.poll_events, v.imgui.plot_lines = real_poll, real_plot
+            v.open_scene(scene_path)
+
+    def false_colour_range_on_open():
+        # a false-colour range fixed by hand for one scene was kept for the next one opened: its
+        # luminances shown saturated or black on the old scene's scale
+        from app.scene import resolve_scene_path
+
+        text = Path(scene_path).read_text()
+        v.false_colour, v.view = True, "display"
+        try:
+            v.step(dt=0.0)
+            auto = list(v.bufview.fc_range)
+            edited(text.replace("irradiance = [3.0, 3.0, 3.0]", "irradiance = [300.0, 300.0, 300.0]"), 2_000_000_500)
+            assert v.reload(), v.message
+            v.step(dt=0.0)
+            brighter = list(v.bufview.fc_range)  # (automatic: the reloaded content's own)
+            v.fc_fixed = (2e4, 3e5)  # by hand
+            edited(text, 2_000_000_510)
+            assert v.reload(), v.message
+            v.step(dt=0.0)
+            kept = [v.fc_fixed, list(v.bufview.fc_range)]  # a reload keeps it: the same scene
+            assert v.open_scene(resolve_scene_path("cornell")), v.message
+            msg = v.message
+            v.step(dt=0.0)
+            return [auto, brighter, kept, v.fc_fixed, list(v.bufview.fc_range), msg]
+        finally:
+            v.false_colour, v.fc_fixed = False, None
+            edited(text, 2_000_000_520)
+            v.open_scene(scene_path)
+
+    def pending_and_clock_on_open():
+        # a SCENE_SETTINGS value asked for in the last scene's panel and not applied yet (a slider
+        # moved in the frame before a file was dropped) was applied to the scene opened after it,
+        # and the spots' animation clock went on from the last scene's time
+        from app.scene import resolve_scene_path
+
+        try:
+            v.step(dt=2.0)
+            clock = v.frame.time
+            v.request(ao_radius=0.9, width=128, height=96)
+            assert v.open_scene(resolve_scene_path("cornell")), v.message
+            v.step(dt=0.5)
+            return [clock, v.settings.ao_radius, v.frame.ao_radius, v.frame.time, list(v.frame.size)]
+        finally:
+            v.open_scene(scene_path)
+
+    def reload_fov():
+        # the scene file's [camera] fov_y edited and saved: the reload kept the old file's field of
+        # view (no control changes it) until R
+        text = Path(scene_path).read_text()
+        try:
+            v.controller.reset()
+            v.controller.position = v.controller.position + [0.3, 0.0, 0.0]  # (flown: the pose is the user's)
+            pose = v.controller.position.tolist()
+            edited(text.replace("fov_y = 45.0", "fov_y = 30.0"), 2_000_000_600)
+            assert v.reload(), v.message
+            v.step(dt=0.0)
+            return [v.controller.camera().fov_y, v.controller.position.tolist() == pose]
+        finally:
+            edited(text, 2_000_000_610)
+            v.reload()
+            v.controller.reset()
+
     def view_without_its_buffer():
         # the buffer view on gbuf_emission (a scene with an emitter), then a scene without one
         # opened: the window went back to display with nothing said
@@ -2558,7 +2691,9 @@ def _faults(scene_path: str, out_dir: str) -> dict:
                         ("refused_at_render", refused_at_render), ("record_then_open", record_then_open),
                         ("replay_then_open", replay_then_open), ("reload_rescaled", reload_rescaled),
                         ("scene_settings_on_open", scene_settings_on_open), ("view_without_its_buffer", view_without_its_buffer),
-                        ("reload_in_the_exit_line", reload_in_the_exit_line)):
+                        ("reload_in_the_exit_line", reload_in_the_exit_line), ("plot_on_open", plot_on_open),
+                        ("false_colour_range_on_open", false_colour_range_on_open),
+                        ("pending_and_clock_on_open", pending_and_clock_on_open), ("reload_fov", reload_fov)):
             part(key, fn)
     finally:
         v.close()
