@@ -2010,9 +2010,10 @@ def _mtl_numbered_lines(data: bytes):
 def _mtl_statements(path: Path, libs: list[str]):
     """The material and map statements of an OBJ's material libraries (those found) as
     (library, material, keyword, {option: values}, file name); a newmtl as (library, material,
-    None, {}, ""); a colour the loader reads (MTL_COLOURS: Kd, Ke, Tf) as (library, material, "Kd",
-    {"line": its line number}, its values as written). ValueError for a library saved as UTF-16
-    (naming the library; the loader puts the scene's mesh entry and the OBJ before it)."""
+    None, {}, ""); a value the loader reads (MTL_VALUES: the colours Kd, Ke, Tf, the numbers d,
+    Tr, illum) as (library, material, "Kd", {"line": its line number}, its values as written).
+    ValueError for a library saved as UTF-16 (naming the library; the loader puts the scene's
+    mesh entry and the OBJ before it)."""
     for lib in libs:
         file = path.parent / lib.replace("\\", "/")
         if not file.is_file():
@@ -2031,8 +2032,8 @@ def _mtl_statements(path: Path, libs: list[str]):
                 yield lib, current, None, {}, ""
             elif _is_mtl_map(parts[0]):
                 yield (lib, current, parts[0]) + _mtl_map(parts[1:])
-            elif parts[0].lower() in MTL_COLOURS and current is not None:  # (as trimesh: any case, in a material)
-                yield lib, current, MTL_COLOURS[parts[0].lower()], {"line": number}, " ".join(parts[1:])
+            elif parts[0].lower() in MTL_VALUES and current is not None:  # (as trimesh: any case, in a material)
+                yield lib, current, MTL_VALUES[parts[0].lower()], {"line": number}, " ".join(parts[1:])
 
 
 def _warn_missing_materials(path: Path, libs: list[str], used: set[str], statements: list) -> None:
@@ -2063,17 +2064,24 @@ def _warn_missing_materials(path: Path, libs: list[str], used: set[str], stateme
             except ValueError:
                 kd = None
             where = f"{path}: {lib}: line {opts['line']}: material {current!r}: {keyword} {ref!r}"
-            if kd is None or not kd or keyword != "Ke" and not all(math.isfinite(x) for x in kd):
-                # (a NaN or beyond-float32 emission, Ke, is named by _emission)
+            # (in every material of the libraries, used or not, as every malformed value: a `Ke nan`
+            # was an error only in a material a face used, `Ke 4 4` in any)
+            if kd is None or not kd or not all(math.isfinite(x) for x in kd):
                 raise SceneError(f"{where} is not a colour of finite numbers")
             if len(kd) not in (1, 3):  # ("Kd 0.5 0.25" was read as 0.5 0.25 0.5, "Ke 4 4" as no emission)
                 raise SceneError(f"{where} is {len(kd)} values: MTL's {keyword} is r g b, or r alone (g and b "
                                  "then r)")
+            if keyword == "Ke" and not all(abs(x) <= FLOAT32_MAX for x in kd):  # (`Ke 1e39 1 1` made inf pixels)
+                raise SceneError(f"{where} is beyond float32's range (+-{FLOAT32_MAX:.3g}), which the GPU computes in")
             if keyword != "Kd":
                 continue
             if not all(0.0 <= x <= 1.0 for x in kd):
                 warnings.warn(f"{lib}: material {current!r}: Kd {ref} is outside 0..1 (a diffuse albedo reflects at "
                               "most what it receives): clamped to it", stacklevel=3)
+            continue
+        if keyword in MTL_NUMBERS.values():
+            _check_mtl_number(keyword, ref.split(), f"{path}: {lib}: line {opts['line']}: material {current!r}: "
+                                                    f"{keyword} {ref!r}", f"{lib}: material {current!r}")
             continue
         if keyword.lower() in MTL_MAPS_NOT_DRAWN:  # (they change what a renderer draws; map_Ks and the like do not here)
             unseen.setdefault(lib, {}).setdefault(keyword, []).append(current)
@@ -2103,6 +2111,30 @@ def _warn_missing_materials(path: Path, libs: list[str], used: set[str], stateme
         shown = ", ".join(repr(u) for u in undefined[:5]) + (" ..." if len(undefined) > 5 else "")
         warnings.warn(f"{path.name}: usemtl {shown} not defined in {', '.join(libs)}; using the default albedo",
                       stacklevel=3)
+
+
+def _check_mtl_number(keyword: str, values: list[str], where: str, material: str) -> None:
+    """An MTL `d`, `Tr` (one number, the opacity or 1 - it: `d -halo F` too, F throughout, with a
+    warning) or `illum` (one integer, the illumination model): a SceneError naming `where` when it
+    is not (`d nan` made NaN pixels; `d abc`, `illum abc` an opaque surface and `illum 4.5` glass
+    without a word; `illum nan` ended in a traceback); a warning for an opacity outside 0..1."""
+    if keyword == "d" and values and values[0].lower() == "-halo":
+        values = values[1:]
+        if len(values) == 1:
+            warnings.warn(f"{material}: d -halo (an opacity that depends on the view angle) is not applied: "
+                          f"the opacity is {values[0]} throughout", stacklevel=4)
+    try:
+        x = [float(v) for v in values]
+    except ValueError:
+        x = None
+    what = "an integer (the illumination model)" if keyword == "illum" else \
+        "one number (the opacity, 0..1)" if keyword == "d" else "one number (1 - the opacity, 0..1)"
+    if x is not None and len(x) > 1:
+        raise SceneError(f"{where} is {len(x)} values: MTL's {keyword} is {what}")
+    if x is None or not x or not math.isfinite(x[0]) or keyword == "illum" and x[0] != int(x[0]):
+        raise SceneError(f"{where} is not {what}")
+    if keyword != "illum" and not 0.0 <= x[0] <= 1.0:
+        warnings.warn(f"{material}: {keyword} {values[0]} is outside 0..1: clamped to it", stacklevel=4)
 
 
 def _obj_vertex_colours(fixed: bytes) -> tuple[np.ndarray, np.ndarray] | None:
@@ -2348,6 +2380,13 @@ def _mirror_tiled(img: np.ndarray | None, mirrored: tuple[bool, bool]) -> np.nda
 
 
 MTL_COLOURS = {"kd": "Kd", "ke": "Ke", "tf": "Tf"}  # the MTL colours the loader reads (Ka and Ks are not drawn)
+MTL_NUMBERS = {"d": "d", "tr": "Tr", "illum": "illum"}  # its numbers: the opacity, 1 - it, the model (glass or not)
+MTL_VALUES = {**MTL_COLOURS, **MTL_NUMBERS}  # the statements of values the loader reads (not maps)
+# statements not given to trimesh: Ka, Ks and Ns are not drawn, and trimesh's material of one it
+# makes no colour or number of (`Ks 1 2 3 4 5`, `Ns 1 2`) failed, which dropped every material
+# of the library (the albedos default, no emission, no glass) without a word; the others are
+# its material's parameter names, not MTL's (`image foo` ended in a traceback)
+MTL_NOT_FOR_TRIMESH = {"ka", "ks", "ns", "image", "diffuse", "ambient", "specular", "glossiness", "name"}
 GLASS_ILLUM = {4, 6, 7, 9}  # MTL illumination models with transparency (glass, refraction)
 
 
@@ -2386,7 +2425,7 @@ def _mtl_texture_options(path: Path, statements: list) -> dict[str, dict]:
             if kd and all(math.isfinite(x) for x in kd):  # (the rest warned of: _warn_missing_materials)
                 out.setdefault(material, {})["kd"] = (kd + kd[:1] * 2)[:3]  # ("Kd r": g and b are r)
             continue
-        if material is None or keyword is None or keyword in MTL_COLOURS.values():
+        if material is None or keyword is None or keyword in MTL_VALUES.values():
             continue
         if keyword.lower() == "map_kd" and _mtl_mm(opts) is not None:  # (trimesh reads the image, not its options)
             out.setdefault(material, {})["colour_options"] = opts
@@ -2539,8 +2578,8 @@ def _is_mtl_map(keyword: str) -> bool:
 def _mtl_plain_map_kd(data: bytes, path: Path, lib: str) -> bytes:
     """MTL text (as UTF-8, without comments: _mtl_lines) with each map_Kd statement as trimesh
     5.2 reads it: the file name alone (it takes the whole rest of the line as the name, options
-    and backslashes included); a colour of one value (Kd, Ka, Ks) as its three. Every map's
-    image found (_mtl_file) is named by its path from the OBJ's folder: trimesh looks for it beside the OBJ
+    and backslashes included); a Kd of one value as its three; no MTL_NOT_FOR_TRIMESH statements
+    (Ka, Ks, Ns). Every map's image found (_mtl_file) is named by its path from the OBJ's folder: trimesh looks for it beside the OBJ
     only, and not at all in a folder above it (`../textures/wood.png`: an untextured surface
     without a word); the loader's other maps (map_Ke, map_d, bump, norm) are read from these
     names too."""
@@ -2555,7 +2594,9 @@ def _mtl_plain_map_kd(data: bytes, path: Path, lib: str) -> bytes:
                 lines[k] = f"map_Kd {name}"
             elif found is not None:
                 lines[k] = " ".join(words[:len(words) - len(ref.split())] + [name])
-        elif words and words[0].lower() in ("kd", "ka", "ks") and len(words) in (2, 3) and _floats(words[1:]):
+        elif words and words[0].lower() in MTL_NOT_FOR_TRIMESH:
+            lines[k] = ""
+        elif words and words[0].lower() == "kd" and len(words) in (2, 3) and _floats(words[1:]):
             # "Kd r" (g and b are r): trimesh's material of one or two values fails, and so is dropped
             lines[k] = " ".join(words[:1] + (words[1:] + words[1:2] * 2)[:3])
     return "\n".join(lines).encode("utf-8")
@@ -2622,7 +2663,8 @@ def _transmittance(mat, path: Path, gltf_ext: dict | None = None) -> np.ndarray 
     illum = _floats(kw.get("illum", []))
     if illum and int(illum[0]) in GLASS_ILLUM:
         return tf
-    d = _floats(kw.get("d", []))
+    d = kw.get("d", [])
+    d = _floats(d[1:] if isinstance(d, list) and d and str(d[0]).lower() == "-halo" else d)  # (its factor: warned of)
     tr = _floats(kw.get("tr", []))
     dissolve = d[0] if d else (1.0 - tr[0] if tr else 1.0)
     return _dissolve(dissolve, tf, name, path, "d")
@@ -2686,8 +2728,9 @@ def _emission(mat, gltf_ext: dict | None = None, path: Path | None = None, c: _C
               key: str = "mesh") -> np.ndarray | None:
     """Emitted radiance (W/sr/m^2) of a material: MTL Ke (1 when only a map_Ke is given), glTF
     emissiveFactor (x its KHR_materials_emissive_strength, by material name); None if black.
-    With a checker `c`, one that is not finite or beyond float32 (an MTL `Ke 1e39 1 1` made inf
-    pixels, `Ke nan 1 1` went dark without a word) is its error, as a scene file's emission is."""
+    With a checker `c`, one that is not finite or beyond float32 (glTF's; an MTL `Ke 1e39 1 1`,
+    which made inf pixels, and `Ke nan 1 1`, dark without a word, are refused with their library's
+    line by _warn_missing_materials first) is its error, as a scene file's emission is."""
     if mat is None:
         return None
     if hasattr(mat, "emissiveFactor"):

@@ -79,13 +79,13 @@ def mesh_files(path: Path) -> list[Path]:
         if suffix == ".obj":
             # the loader's own reading of the libraries and their maps (a reading of its own here
             # watched "a.mtl b.mtl" as one file, `mats\room.mtl` and a map beside the OBJ not at all)
-            from .scene import MTL_COLOURS, _mtl_file, _mtl_libraries, _mtl_statements
+            from .scene import MTL_VALUES, _mtl_file, _mtl_libraries, _mtl_statements
 
             libs, _ = _mtl_libraries(path, path.read_bytes())
             out = [path.parent / lib.replace("\\", "/") for lib in libs]
             try:
                 for lib, _, keyword, _, ref in _mtl_statements(path, libs):
-                    if keyword is not None and keyword not in MTL_COLOURS.values() and ref:  # (maps: their files)
+                    if keyword is not None and keyword not in MTL_VALUES.values() and ref:  # (maps: their files)
                         found = _mtl_file(path, lib, ref)
                         out.append(found if found is not None else (path.parent / lib.replace("\\", "/")).parent / ref)
             except ValueError:  # (a library it cannot read, UTF-16: the libraries still watched, for the fix)

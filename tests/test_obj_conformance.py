@@ -78,6 +78,13 @@ def _png(path, rgb=(200, 100, 50)):
     ("map_Kd {png}", [1.0, 1.0, 1.0], True),  # no Kd under a map: the map is the colour (was 0.4 x)
     ("Kd 0.5 0.5 0.5\nKs 0.5\nmap_Kd {png}", [0.5, 0.5, 0.5], True),  # (Ks of one value dropped it all)
     ("KD 0.5 0.25 0.125  # a comment\nillum 2 # another", [0.5, 0.25, 0.125], False),  # (a SceneError before)
+    # Ka, Ks and Ns are not drawn: one trimesh made no colour or number of failed its material,
+    # which dropped every material of the library (the default albedo 0.8, no emission, no glass)
+    ("Kd 0.5 0.25 0.125\nKs 1 2 3 4 5", [0.5, 0.25, 0.125], False),
+    ("Kd 0.5 0.25 0.125\nKa 1 2 3 4 5\nmap_Kd {png}", [0.5, 0.25, 0.125], True),
+    ("Kd 0.5 0.25 0.125\nNs 1 2", [0.5, 0.25, 0.125], False),
+    ("Kd 0.5 0.25 0.125\nKa x\nKs nan nan nan\nNs abc\nNi abc", [0.5, 0.25, 0.125], False),  # (unused: no error)
+    ("Kd 0.5 0.25 0.125\nimage foo", [0.5, 0.25, 0.125], False),  # (not MTL: trimesh's parameter, a traceback)
 ])
 def test_mtl_diffuse_colour_as_written(tmp_path, mtl, albedo, textured):
     (tmp_path / "m.mtl").write_text("NEWMTL t\n" + mtl.format(png=_png(tmp_path / "a.png")) + "\n")

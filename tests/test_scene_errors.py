@@ -310,8 +310,27 @@ FAILS = {  # case: (make(tmp_path) -> the file, what the one line says)
                                             .update(type="VEC2")),
                            "POSITION: accessor 0 is \"VEC2\", glTF's POSITION is VEC3"),
     # an emission float32 cannot hold made inf pixels (exit 0); a NaN one went dark without a word
-    "mtl_ke_beyond_float32": (lambda t: _obj(t, mtl="Ke 1e39 1 1"), "material 'a': emission [1e+39, 1, 1] is not finite"),
-    "mtl_ke_nan": (lambda t: _obj(t, mtl="Ke nan 1 1"), "material 'a': emission [nan, 1, 1] is not finite"),
+    # (named by its library and line now, as every malformed MTL value, in any material)
+    "mtl_ke_beyond_float32": (lambda t: _obj(t, mtl="Ke 1e39 1 1"),
+                              "q.mtl: line 3: material 'a': Ke '1e39 1 1' is beyond float32's range (+-3.4e+38)"),
+    "mtl_ke_nan": (lambda t: _obj(t, mtl="Ke nan 1 1"), "q.mtl: line 3: material 'a': Ke 'nan 1 1' is not a colour of finite numbers"),
+    # ... in a material no face uses too, as `Ke 4 4` was (`Ke nan` was an error only in a used one)
+    "mtl_ke_nan_unused": (lambda t: _obj(t, mtl="newmtl b\nKe nan 1 1"), "line 4: material 'b': Ke 'nan 1 1' is not a colour"),
+    # the numbers the loader reads (glass or not, how opaque): `d nan` made NaN pixels, `d abc`, `Tr
+    # abc` and `illum abc` an opaque surface, `illum 4.5` glass (as 4) without a word, `d 0.3 0.2` the
+    # first; `illum nan` and `illum inf` ended in a traceback (ValueError, OverflowError)
+    "mtl_d_nan": (lambda t: _obj(t, mtl="d nan"), "line 3: material 'a': d 'nan' is not one number (the opacity, 0..1)"),
+    "mtl_d_words": (lambda t: _obj(t, mtl="d abc"), "line 3: material 'a': d 'abc' is not one number"),
+    "mtl_d_two_values": (lambda t: _obj(t, mtl="d 0.3 0.2"), "line 3: material 'a': d '0.3 0.2' is 2 values: MTL's d is one number"),
+    "mtl_d_halo_alone": (lambda t: _obj(t, mtl="d -halo"), "line 3: material 'a': d '-halo' is not one number"),
+    "mtl_d_words_unused": (lambda t: _obj(t, mtl="newmtl b\nd x"), "line 4: material 'b': d 'x' is not one number"),
+    "mtl_tr_nan": (lambda t: _obj(t, mtl="Tr nan"), "line 3: material 'a': Tr 'nan' is not one number (1 - the opacity, 0..1)"),
+    "mtl_tr_words": (lambda t: _obj(t, mtl="tr clear"), "line 3: material 'a': Tr 'clear' is not one number"),
+    "mtl_illum_nan": (lambda t: _obj(t, mtl="illum nan"), "line 3: material 'a': illum 'nan' is not an integer (the illumination model)"),
+    "mtl_illum_inf": (lambda t: _obj(t, mtl="illum inf"), "line 3: material 'a': illum 'inf' is not an integer"),
+    "mtl_illum_words": (lambda t: _obj(t, mtl="illum glass"), "line 3: material 'a': illum 'glass' is not an integer"),
+    "mtl_illum_fraction": (lambda t: _obj(t, mtl="illum 4.5"), "line 3: material 'a': illum '4.5' is not an integer"),
+    "mtl_illum_two_values": (lambda t: _obj(t, mtl="illum 4 2"), "line 3: material 'a': illum '4 2' is 2 values: MTL's illum is an integer"),
     # trimesh keeps Kd as 8 bits: a NaN became 0 without a word
     "mtl_kd_nan": (lambda t: _obj(t, mtl="Kd 0.5 nan 0.5"), "material 'a': Kd '0.5 nan 0.5' is not a colour of finite numbers"),
     "mtl_kd_words": (lambda t: _obj(t, mtl="Kd 1 x 1"), "material 'a': Kd '1 x 1' is not a colour of finite numbers"),
@@ -411,6 +430,12 @@ CARRIES_ON = {  # case: (make(tmp_path) -> the file, what the one warning says, 
     "tf_spectral": (lambda t: _obj(t, mtl="Tf spectral glass.rfl"), "material 'a': Tf spectral (a spectral or CIE XYZ "
                     "colour) is not read: the transmission filter is as if the line were not there", {}),
     "kd_xyz": (lambda t: _obj(t, mtl="Kd xyz 0.3 0.3 0.3"), "Kd xyz (a spectral or CIE XYZ colour) is not read", {}),
+    # `d -halo F` (the MTL specification's opacity that depends on the view angle) was read as opaque
+    "d_halo": (lambda t: _obj(t, mtl="d -halo 0.3"), "material 'a': d -halo (an opacity that depends on the view angle) "
+               "is not applied: the opacity is 0.3 throughout", {"transmittance": [0.7, 0.7, 0.7]}),
+    "d_over_one": (lambda t: _obj(t, mtl="d 1.5"), "material 'a': d 1.5 is outside 0..1: clamped to it", {"transmittance": None}),
+    "tr_below_zero": (lambda t: _obj(t, mtl="Tr -0.2"), "material 'a': Tr -0.2 is outside 0..1: clamped to it",
+                      {"transmittance": None}),
     "kd_over_one": (lambda t: _obj(t, mtl="Kd 2.0 -0.5 0.3"), "material 'a': Kd 2.0 -0.5 0.3 is outside 0..1 (a diffuse "
                     "albedo reflects at most what it receives): clamped to it", {"albedo": [1.0, 0.0, 0.3]}),
     "map_kd_garbage": (lambda t: _image(t / "c.png", broken="garbage") and _obj(t, mtl="map_Kd c.png"),
