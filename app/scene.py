@@ -2073,11 +2073,14 @@ def _warn_missing_materials(path: Path, libs: list[str], used: set[str], stateme
                                  "then r)")
             if keyword == "Ke" and not all(abs(x) <= FLOAT32_MAX for x in kd):  # (`Ke 1e39 1 1` made inf pixels)
                 raise SceneError(f"{where} is beyond float32's range (+-{FLOAT32_MAX:.3g}), which the GPU computes in")
-            if keyword != "Kd":
-                continue
-            if not all(0.0 <= x <= 1.0 for x in kd):
-                warnings.warn(f"{lib}: material {current!r}: Kd {ref} is outside 0..1 (a diffuse albedo reflects at "
-                              "most what it receives): clamped to it", stacklevel=3)
+            # (a value the renderer changes says so, as it is clamped: a Tf or Ke was clamped in silence)
+            if keyword == "Ke" and any(x < 0.0 for x in kd):
+                warnings.warn(f"{lib}: material {current!r}: Ke {ref} is below 0 (no surface emits less than "
+                              "nothing): 0 there", stacklevel=3)
+            elif keyword != "Ke" and not all(0.0 <= x <= 1.0 for x in kd):
+                why = "a diffuse albedo reflects" if keyword == "Kd" else "a filter passes"
+                warnings.warn(f"{lib}: material {current!r}: {keyword} {ref} is outside 0..1 ({why} at most what it "
+                              "receives): clamped to it", stacklevel=3)
             continue
         if keyword in MTL_NUMBERS.values():
             _check_mtl_number(keyword, ref.split(), f"{path}: {lib}: line {opts['line']}: material {current!r}: "

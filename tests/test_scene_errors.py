@@ -436,6 +436,11 @@ CARRIES_ON = {  # case: (make(tmp_path) -> the file, what the one warning says, 
     "d_over_one": (lambda t: _obj(t, mtl="d 1.5"), "material 'a': d 1.5 is outside 0..1: clamped to it", {"transmittance": None}),
     "tr_below_zero": (lambda t: _obj(t, mtl="Tr -0.2"), "material 'a': Tr -0.2 is outside 0..1: clamped to it",
                       {"transmittance": None}),
+    # a Tf or Ke the renderer clamps (a filter over 1, an emission under 0) was clamped in silence
+    "tf_over_one": (lambda t: _obj(t, mtl="Tf 2 0.5 -1\nillum 4"), "material 'a': Tf 2 0.5 -1 is outside 0..1 (a filter "
+                    "passes at most what it receives): clamped to it", {"transmittance": [1.0, 0.5, 0.0]}),
+    "ke_below_zero": (lambda t: _obj(t, mtl="Ke -1 2 2"), "material 'a': Ke -1 2 2 is below 0 (no surface emits less "
+                      "than nothing): 0 there", {"emission": [0.0, 2.0, 2.0]}),
     "kd_over_one": (lambda t: _obj(t, mtl="Kd 2.0 -0.5 0.3"), "material 'a': Kd 2.0 -0.5 0.3 is outside 0..1 (a diffuse "
                     "albedo reflects at most what it receives): clamped to it", {"albedo": [1.0, 0.0, 0.3]}),
     "map_kd_garbage": (lambda t: _image(t / "c.png", broken="garbage") and _obj(t, mtl="map_Kd c.png"),
