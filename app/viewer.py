@@ -546,9 +546,11 @@ class Summary:
                 f"{'' if self.vsync else ', no vsync'}")
 
 
-# settings whose None is the scene file's value ([ao] radius, [sky] dome_lights): a panel change is
-# that scene's, and another scene opened takes its own (the command line's, where it gave one)
-SCENE_SETTINGS = ("ao_radius", "dome_lights")
+# settings that are one scene's: those whose None is the scene file's value ([ao] radius, [sky]
+# dome_lights), and the exposure (None: automatic), an EV set for one scene's brightness (the next
+# scene opened was shown white or black on it): a panel change is that scene's, and another scene
+# opened takes its own (the command line's, where it gave one)
+SCENE_SETTINGS = ("ao_radius", "dome_lights", "exposure")
 
 
 def rerendered_text(counters: dict, settings) -> str:
@@ -564,14 +566,17 @@ def rerendered_text(counters: dict, settings) -> str:
 
 
 def _scene_values(frame) -> dict:
-    """The SCENE_SETTINGS values a frame uses where its settings leave them to the scene (None)."""
+    """The SCENE_SETTINGS values a frame uses where its settings leave them to the scene (None;
+    the exposure's None is automatic, not the scene's)."""
     sky = frame.scene.sky
     return {"ao_radius": frame.ao_radius, "dome_lights": sky.dome_lights if sky is not None else 0}
 
 
 def _scene_setting_text(name: str, value) -> str:
     """A SCENE_SETTINGS value as the open's line gives it: 4 digits (a panel slider's float32
-    0.8 is 0.800000011920929) and the radius in m."""
+    0.8 is 0.800000011920929), the radius in m, the exposure in EV (None: automatic)."""
+    if name == "exposure":
+        return "automatic" if value is None else f"{value:.3g} EV"
     return f"{value:.4g} m" if name == "ao_radius" else f"{value}"
 
 
@@ -583,9 +588,11 @@ def scene_settings_text(old, new, scene_values: dict) -> str:
         was, now = getattr(old, n), getattr(new, n)
         if was == now:
             continue
-        was_text = "the last scene's" if was is None else _scene_setting_text(n, was)
+        scenes = n in scene_values  # (its None is the scene's value)
+        was_text = "the last scene's" if was is None and scenes else _scene_setting_text(n, was)
         now_text = (f"{_scene_setting_text(n, now)} (the command line's)" if now is not None
-                    else f"{_scene_setting_text(n, scene_values[n])} (the scene's)")
+                    else f"{_scene_setting_text(n, scene_values[n])} (the scene's)" if scenes
+                    else _scene_setting_text(n, now))
         back.append(f"{n.replace('_', ' ')} {was_text} -> {now_text}")
     return f"; {', '.join(back)}: the panel's were the last scene's" if back else ""
 

@@ -1562,14 +1562,18 @@ def test_a_path_being_replayed_stops_when_another_scene_opens(faults):
 def test_another_scene_opened_takes_its_own_obscurance_radius_and_dome_lights(faults):
     """An [ao] radius or dome-light count set in the panel was kept for the next scene opened:
     cornell (its [ao] radius 0.15 m for a 0.55 m box, [sky] dome_lights 16) opened after 0.8 m
-    and 4 dome lights were set for another scene got those. Now an open goes back to the command
-    line's (here none given: the file's), and says so; a reload of the same scene keeps them."""
-    asked, reloaded, (radius, dome, used, n_dir), msg = _faults_ok(faults[0], "scene_settings_on_open")
-    assert asked == [0.9, 4] and reloaded == [pytest.approx(0.8), 4], (asked, reloaded)
+    and 4 dome lights were set for another scene got those, and an exposure of 3 EV. Now an open
+    goes back to the command line's (here none given: the file's, automatic), and says so; a
+    reload of the same scene keeps them."""
+    asked, reloaded, (radius, dome, used, n_dir, exposure), msg = _faults_ok(faults[0], "scene_settings_on_open")
+    assert asked == [0.9, 4, 3.0] and reloaded == [pytest.approx(0.8), 4, 3.0], (asked, reloaded)
     assert radius is None and dome is None and used == pytest.approx(0.15), (radius, dome, used)
     assert n_dir == 16 + 1, n_dir  # cornell's 16 dome lights and its sun
+    # the exposure set for the last scene's brightness too (cornell was shown at its EV): automatic again
+    assert exposure is None, exposure
     # (the panel's float32 radius in 4 digits and metres: it read 'ao radius 0.800000011920929 -> 0.15 m')
-    assert "; ao radius 0.8 m -> 0.15 m (the scene's), dome lights 4 -> 16 (the scene's): the panel's were" in msg, msg
+    assert ("; ao radius 0.8 m -> 0.15 m (the scene's), dome lights 4 -> 16 (the scene's), exposure 3 EV -> automatic: "
+            "the panel's were") in msg, msg
 
 
 def test_the_opens_line_gives_the_scene_settings_in_4_digits_and_metres():
@@ -1586,6 +1590,11 @@ def test_the_opens_line_gives_the_scene_settings_in_4_digits_and_metres():
     assert scene_settings_text(panel, Settings(ao_radius=0.5, dome_lights=4), scene) == (
         "; ao radius 0.8 m -> 0.5 m (the command line's): the panel's were the last scene's")
     assert scene_settings_text(panel, panel, scene) == ""
+    # the exposure: an EV set in the panel for one scene's brightness, back to automatic or the command line's
+    assert scene_settings_text(Settings(exposure=float(np.float32(3.1))), Settings(), scene) == (
+        "; exposure 3.1 EV -> automatic: the panel's were the last scene's")
+    assert scene_settings_text(Settings(), Settings(exposure=-1.5), scene) == (
+        "; exposure automatic -> -1.5 EV (the command line's): the panel's were the last scene's")
 
 
 def test_the_panels_plot_and_fps_start_over_when_another_scene_opens(faults):
@@ -2406,17 +2415,17 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         from app.scene import resolve_scene_path
 
         try:
-            v.request(ao_radius=0.9, dome_lights=4)
+            v.request(ao_radius=0.9, dome_lights=4, exposure=3.0)
             v.step(dt=0.0)
-            asked = [v.settings.ao_radius, v.settings.dome_lights]
+            asked = [v.settings.ao_radius, v.settings.dome_lights, v.settings.exposure]
             v.request(ao_radius=float(np.float32(0.8)))  # (as the panel's slider gives it: 0.800000011920929)
             v.step(dt=0.0)
             assert v.reload(), v.message  # a reload keeps them: the same scene
-            reloaded = [v.settings.ao_radius, v.settings.dome_lights]
+            reloaded = [v.settings.ao_radius, v.settings.dome_lights, v.settings.exposure]
             assert v.open_scene(resolve_scene_path("cornell")), v.message
             v.step(dt=0.0)
             return [asked, reloaded, [v.settings.ao_radius, v.settings.dome_lights, v.frame.ao_radius,
-                                      len(v.frame.dir_lights)], v.message]
+                                      len(v.frame.dir_lights), v.settings.exposure], v.message]
         finally:
             v.open_scene(scene_path)
 
