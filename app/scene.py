@@ -2388,8 +2388,9 @@ MTL_VALUES = {**MTL_COLOURS, **MTL_NUMBERS}  # the statements of values the load
 # statements not given to trimesh: Ka, Ks and Ns are not drawn, and trimesh's material of one it
 # makes no colour or number of (`Ks 1 2 3 4 5`, `Ns 1 2`) failed, which dropped every material
 # of the library (the albedos default, no emission, no glass) without a word; the others are
-# its material's parameter names, not MTL's (`image foo` ended in a traceback)
-MTL_NOT_FOR_TRIMESH = {"ka", "ks", "ns", "image", "diffuse", "ambient", "specular", "glossiness", "name"}
+# its material's parameter names, not MTL's (`image foo` ended in a traceback; `self 1`, its
+# constructor's own first parameter, dropped every material of the library in silence)
+MTL_NOT_FOR_TRIMESH = {"ka", "ks", "ns", "image", "diffuse", "ambient", "specular", "glossiness", "name", "self"}
 GLASS_ILLUM = {4, 6, 7, 9}  # MTL illumination models with transparency (glass, refraction)
 
 

@@ -86,6 +86,7 @@ def _png(path, rgb=(200, 100, 50)):
     ("Kd 0.5 0.25 0.125\nKa x\nKs nan nan nan\nNs abc\nNi abc", [0.5, 0.25, 0.125], False),  # (unused: no error)
     ("Kd 0.5 0.25 0.125\nimage foo", [0.5, 0.25, 0.125], False),  # (not MTL: trimesh's parameter, a traceback)
     ("Kd 0.5 0.25 0.125\nname other", [0.5, 0.25, 0.125], False),  # (its material's name: the library dropped)
+    ("Kd 0.5 0.25 0.125\nself 1", [0.5, 0.25, 0.125], False),  # (its constructor's `self`: the library dropped)
 ])
 def test_mtl_diffuse_colour_as_written(tmp_path, mtl, albedo, textured):
     (tmp_path / "m.mtl").write_text("NEWMTL t\n" + mtl.format(png=_png(tmp_path / "a.png")) + "\n")
