@@ -138,7 +138,7 @@ def run(args) -> int:
     if path is not None and path.scene and path.scene != scene.name:
         warnings.warn(f"{args.camera_path}: recorded in scene {path.scene!r}, replayed in {scene.name!r}")
     viewer = Viewer(scene, settings, vsync=not args.no_vsync, save_dir=args.save_dir, render_scale=args.render_scale,
-                    refine=args.refine, watch=not args.no_watch)
+                    refine=args.refine, watch=not args.no_watch, camera=camera)
     try:
         try:
             summary = viewer.run(frames=args.frames, screenshot=args.screenshot, path=path)
@@ -669,7 +669,10 @@ class Viewer:
     """
 
     def __init__(self, scene, settings, *, title: str | None = None, vsync: bool = True, save_dir=".",
-                 visible: bool = True, render_scale: float = 1.0, refine: int = 0, watch: bool = True):
+                 visible: bool = True, render_scale: float = 1.0, refine: int = 0, watch: bool = True,
+                 camera: dict | None = None):
+        """`camera`: the command line's camera flags (cli.camera_overrides), which `scene` has
+        already: a reload of it applies them again (another scene opened is without them)."""
         require_display()
         self._gl_error_said = False  # (_check_gl: said once a window)
         # the scene's files are watched and a settled change reloads it (app/watch.py)
@@ -690,6 +693,9 @@ class Viewer:
         # the scene-scaled settings as the command line gave them (None: the scene file's): another
         # scene opened goes back to them (a radius tuned in the panel was one scene's length)
         self._scene_settings = {name: getattr(settings, name) for name in SCENE_SETTINGS}
+        # the command line's --camera-* and --fov, over the scene file's camera at each reload of
+        # it (a reload showed the file's fov_y in place of a --fov, and R went to the file's view)
+        self._camera_flags = dict(camera or {})
         self.save_dir = Path(save_dir)
         self.vsync = vsync
         self.window = None
@@ -1284,7 +1290,8 @@ class Viewer:
     # -- reload ------------------------------------------------------------------------------
     def reload(self) -> bool:
         """Load the scene from its file again (F5, or its files changed) and render it from the
-        next frame on, keeping the camera's pose (the field of view is the file's), the settings,
+        next frame on, keeping the camera's pose (the field of view is the file's, or --fov's; R
+        goes to the file's camera under the command line's --camera-* and --fov), the settings,
         a fixed false-colour range and, unless the file's sun changed, the sun controls. A file that does not load leaves the shown scene as it was and says why
         in the panel (red) and on stdout. True when the new scene is shown."""
         if self.scene.source is None:
@@ -1374,6 +1381,7 @@ class Viewer:
         self._scene_text, self._still_key, self.refine_n = None, None, 0
 
     def _swap_scene(self, source: Path, keep_view: bool) -> bool:
+        from .cli import with_camera
         from .frame import Frame
         from .scene import load_scene
         from .watch import FileWatcher, scene_files, stamps
@@ -1388,7 +1396,7 @@ class Viewer:
         try:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
-                scene = load_scene(source)
+                scene = with_camera(load_scene(source), self._camera_flags if keep_view else {})
                 frame = self._first_render(Frame(self.ctx, scene, settings, shaders=self.frame.shaders))
         except Exception as exc:  # (a viewer that a bad edit closes would lose the user's view)
             if keep_view and self.watcher is not None:  # keep watching the last good scene's files, and the file's
@@ -1437,6 +1445,7 @@ class Viewer:
         self._show(frame, scene)
         if not keep_view:
             self._good_settings = settings  # (its first render drew with them)
+            self._camera_flags = {}  # (the command line's view was the first scene's)
         view = ""
         if self.view not in frame.tex:  # (a buffer this scene has none of: gbuf_emission without emitters)
             view = f"; it has no {self.view}: the window shows display"
@@ -1454,8 +1463,9 @@ class Viewer:
             c.home, c.world_up = scene.camera, np.asarray(scene.camera.up, np.float64) / max(
                 float(np.linalg.norm(scene.camera.up)), 1e-12)
             c.pivot, c.scene_radius = pivot, max(radius, 1e-3)
-            # the field of view is the file's: no control changes it (it stayed the old file's
-            # until R, a [camera] fov_y edited and saved not shown)
+            # the field of view is the file's (the command line's --fov where it gave one): no
+            # control changes it (it stayed the old file's until R, a [camera] fov_y edited and
+            # saved not shown)
             c.fov_y = float(scene.camera.fov_y)
             # R's speed is the new bounds' (it stayed the old scene's: a file whose meshes grew
             # 100x flew at the old pace after R); the speed flown now stays the user's

@@ -1638,6 +1638,16 @@ def test_a_reload_shows_the_files_new_field_of_view(faults):
     assert fov == pytest.approx(30.0) and pose_kept, (fov, pose_kept)
 
 
+def test_a_reload_keeps_the_command_lines_camera_over_the_files(faults):
+    """`radiance view SCENE --fov 60 --camera-position ...`, the file saved again: the reload
+    showed the file's fov_y (45) in place of --fov's, and R after it went to the file's view, not
+    the command line's as at the start. Another scene opened, and reloaded, has its own camera."""
+    fov, (home_fov, home_position), other_fov, others_file_fov = _faults_ok(faults[0], "reload_camera_flags")
+    assert fov == pytest.approx(60.0), fov
+    assert home_fov == pytest.approx(60.0) and home_position == pytest.approx([0.5, 1.5, 3.5]), (home_fov, home_position)
+    assert other_fov == pytest.approx(others_file_fov) and others_file_fov != pytest.approx(60.0), (other_fov, others_file_fov)
+
+
 def test_a_buffer_view_the_opened_scene_has_not_got_says_it_shows_display(faults):
     """The buffer view on a buffer the next scene opened has not got (gbuf_emission, its
     emitters gone): the window went back to display, and the panel's selector too, with nothing
@@ -2521,6 +2531,34 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             v.reload()
             v.controller.reset()
 
+    def reload_camera_flags():
+        # `radiance view SCENE --fov 60 --camera-position ...` and the file saved again (an edit
+        # that is not its camera): the reload showed the file's fov_y, 45, in place of --fov's
+        # 60, and R after a reload went to the file's view; another scene opened has its own
+        # camera, and a reload of it too
+        from app.cli import with_camera
+        from app.scene import resolve_scene_path
+
+        text = Path(scene_path).read_text()
+        flags = {"fov_y": 60.0, "position": np.array([0.5, 1.5, 3.5])}
+        try:
+            v._camera_flags = dict(flags)  # (as run() starts it: the scene under the command line's camera)
+            v.controller.home = with_camera(v.scene, flags).camera
+            v.controller.reset()
+            edited(text + "\n# saved again\n", 2_000_000_700)
+            assert v.reload(), v.message
+            v.step(dt=0.0)
+            fov = v.controller.camera().fov_y
+            v.controller.reset()  # R
+            home = [v.controller.camera().fov_y, v.controller.position.tolist()]
+            assert v.open_scene(resolve_scene_path("cornell")), v.message
+            assert v.reload(), v.message
+            return [fov, home, v.controller.camera().fov_y, float(v.scene.camera.fov_y)]
+        finally:
+            v._camera_flags = {}
+            edited(text, 2_000_000_710)
+            v.open_scene(scene_path)
+
     def view_without_its_buffer():
         # the buffer view on gbuf_emission (a scene with an emitter), then a scene without one
         # opened: the window went back to display with nothing said
@@ -2702,7 +2740,8 @@ def _faults(scene_path: str, out_dir: str) -> dict:
                         ("scene_settings_on_open", scene_settings_on_open), ("view_without_its_buffer", view_without_its_buffer),
                         ("reload_in_the_exit_line", reload_in_the_exit_line), ("plot_on_open", plot_on_open),
                         ("false_colour_range_on_open", false_colour_range_on_open),
-                        ("pending_and_clock_on_open", pending_and_clock_on_open), ("reload_fov", reload_fov)):
+                        ("pending_and_clock_on_open", pending_and_clock_on_open), ("reload_fov", reload_fov),
+                        ("reload_camera_flags", reload_camera_flags)):
             part(key, fn)
     finally:
         v.close()
