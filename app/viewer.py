@@ -1446,6 +1446,9 @@ class Viewer:
         if not keep_view:
             self._good_settings = settings  # (its first render drew with them)
             self._camera_flags = {}  # (the command line's view was the first scene's)
+            if self.want_screenshot is not None:  # (F12 before the drop in this frame's events)
+                # the frame it is taken after is the new scene's: so is its name (it was the old one's)
+                self.want_screenshot = self._free_path(self.want_screenshot.parent, "radiance", ".png")
         view = ""
         if self.view not in frame.tex:  # (a buffer this scene has none of: gbuf_emission without emitters)
             view = f"; it has no {self.view}: the window shows display"

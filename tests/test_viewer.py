@@ -1638,6 +1638,14 @@ def test_a_reload_shows_the_files_new_field_of_view(faults):
     assert fov == pytest.approx(30.0) and pose_kept, (fov, pose_kept)
 
 
+def test_a_screenshot_asked_for_in_the_frame_of_a_drop_is_named_after_the_scene_it_shows(faults):
+    """F12, then a file dropped, in one frame's events: the screenshot is taken after that frame,
+    the opened scene's, and was named after the scene before it."""
+    old, shown, new_files = _faults_ok(faults[0], "f12_then_drop")
+    assert shown == "cornell" and old != "cornell", (old, shown)
+    assert not new_files[old] and len(new_files["cornell"]) == 1, new_files
+
+
 def test_a_reload_keeps_the_command_lines_camera_over_the_files(faults):
     """`radiance view SCENE --fov 60 --camera-position ...`, the file saved again: the reload
     showed the file's fov_y (45) in place of --fov's, and R after it went to the file's view, not
@@ -2531,6 +2539,30 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             v.reload()
             v.controller.reset()
 
+    def f12_then_drop():
+        # F12 and a file dropped in one frame's events, F12 first: the screenshot, taken after the
+        # frame drawn (the new scene's), was named after the old scene
+        from app.scene import resolve_scene_path
+
+        real_poll = g.poll_events
+
+        def pressed_then_dropped():
+            g.poll_events = real_poll
+            real_poll()
+            v.on_key(win, g.KEY_F12, 0, g.PRESS, 0)
+            v.on_drop(win, [str(resolve_scene_path("cornell"))])
+
+        old = v.scene.name
+        before = {n: saved(f"radiance-{n}-*.png") for n in (old, "cornell")}
+        try:
+            g.poll_events = pressed_then_dropped
+            v.step(dt=0.0)
+            return [old, v.scene.name, {n: sorted(set(saved(f"radiance-{n}-*.png")) - set(before[n]))
+                                        for n in (old, "cornell")}]
+        finally:
+            g.poll_events = real_poll
+            v.open_scene(scene_path)
+
     def reload_camera_flags():
         # `radiance view SCENE --fov 60 --camera-position ...` and the file saved again (an edit
         # that is not its camera): the reload showed the file's fov_y, 45, in place of --fov's
@@ -2741,7 +2773,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
                         ("reload_in_the_exit_line", reload_in_the_exit_line), ("plot_on_open", plot_on_open),
                         ("false_colour_range_on_open", false_colour_range_on_open),
                         ("pending_and_clock_on_open", pending_and_clock_on_open), ("reload_fov", reload_fov),
-                        ("reload_camera_flags", reload_camera_flags)):
+                        ("reload_camera_flags", reload_camera_flags), ("f12_then_drop", f12_then_drop)):
             part(key, fn)
     finally:
         v.close()
