@@ -773,8 +773,9 @@ class Viewer:
         self.message, self.message_is_error = "", False
         self._failed_sections: dict[str, tuple] = {}  # panel section -> (_panel_state(), frame, line) when it raised
         self.frame_times: deque[float] = deque(maxlen=PLOT_FRAMES)
-        self.compile_frames: deque[bool] = deque(maxlen=PLOT_FRAMES)  # beside frame_times: it compiled shaders
+        self.compile_frames: deque[bool] = deque(maxlen=PLOT_FRAMES)  # beside frame_times: it compiled shaders (or loaded a file)
         self._drawn_frame = None  # the Frame the last step drew
+        self._loads = 0  # scene and sky files loaded, or tried (a frame in which one was: left out of the plot)
         self.times: list[float] = []
         self.cpu_times: list[float] = []
         self.compiled_at: list[int] = []  # indices in times of the frames that compiled shaders
@@ -1334,6 +1335,7 @@ class Viewer:
         from .scene import Sky, read_envmap
 
         path = Path(path)
+        self._loads += 1
         try:
             try:  # (as the scene loader reads a [sky] envmap: a map it refuses is not shown here either)
                 env = read_envmap(path)
@@ -1387,6 +1389,7 @@ class Viewer:
         from .watch import FileWatcher, scene_files, stamps
 
         verb = "reload" if keep_view else "open"
+        self._loads += 1
         t0 = time.perf_counter()
         # the files and their stamps before they are read: one saved again while the scene loads
         # (a second save, an exporter's next file) reloads it once more (it was taken as loaded)
@@ -1506,6 +1509,7 @@ class Viewer:
         glfw = self.glfw
         start, cpu_start = time.perf_counter(), time.process_time()
         compiled = self.frame.shaders.compiled if self.frame is not None else 0
+        loads = self._loads
         timer = self._step_timer = StepTimer(self.ctx, self.time_passes)
         with timer.part("events"):
             glfw.poll_events()
@@ -1560,8 +1564,11 @@ class Viewer:
         # the panel's FPS leaves out frames that compiled shaders (the first of a scene, a new variant)
         fresh = self.frame is not self._drawn_frame  # a new Frame: its first frame JIT-compiles on llvmpipe
         self._drawn_frame = self.frame
-        self.compile_frames.append(fresh or (self.frame is not None and self.frame.shaders.compiled != compiled))
-        if self.compile_frames[-1]:  # (the exit line's mean leaves it out too: a reload's frame took its load)
+        compiling = fresh or (self.frame is not None and self.frame.shaders.compiled != compiled)
+        # ... and those that loaded a file which then failed to open (its load's seconds in the
+        # plot, as a reload's were; the scene shown is the last one, its frames kept)
+        self.compile_frames.append(compiling or self._loads != loads)
+        if compiling:  # (the exit line's mean leaves it out too: a reload's frame took its load)
             self.compiled_at.append(len(self.times))
         self.times.append(took)
         self.cpu_times.append(time.process_time() - cpu_start)
@@ -1831,7 +1838,8 @@ class Viewer:
         """The frame times (ms) the panel's plot draws: of the last PLOT_FRAMES frames drawn of
         the scene shown (another scene opened starts them over: the plot mixed both scenes'),
         those that did not compile shaders (a scene's first frame, which loaded it when it opened
-        in that frame; a reload's; a new shader variant's: seconds that flattened the rest)."""
+        in that frame; a reload's; a new shader variant's: seconds that flattened the rest) nor
+        load a file that did not open (a dropped file or a reload that failed)."""
         ft = np.asarray(self.frame_times, np.float64) * 1000.0
         if len(self.compile_frames) == len(ft):
             ft = ft[~np.asarray(self.compile_frames, bool)]

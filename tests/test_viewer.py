@@ -1638,6 +1638,16 @@ def test_a_reload_shows_the_files_new_field_of_view(faults):
     assert fov == pytest.approx(30.0) and pose_kept, (fov, pose_kept)
 
 
+def test_a_file_that_does_not_open_leaves_the_scene_its_state_and_its_plot(faults):
+    """A dropped file that does not load: the scene stays with its state (a fixed false-colour
+    range, a value asked for in its panel, its animation clock, its plot), and the frame that
+    tried to load it, its time the load's, is left out of the plot and the FPS (it was in them)."""
+    name, shown, (msg, red), flags, plotted, fixed, radius, clock = _faults_ok(faults[0], "failed_drop")
+    assert shown == name and msg.startswith("open failed, the last good scene stays: ") and red, (name, shown, msg)
+    assert list(fixed) == [1.0, 100.0] and radius == pytest.approx(0.3) and clock == pytest.approx(0.5), (fixed, radius, clock)
+    assert flags == [True, False] and plotted == 1, (flags, plotted)  # (the next frame alone added to the plot)
+
+
 def test_a_screenshot_asked_for_in_the_frame_of_a_drop_is_named_after_the_scene_it_shows(faults):
     """F12, then a file dropped, in one frame's events: the screenshot is taken after that frame,
     the opened scene's, and was named after the scene before it."""
@@ -2539,6 +2549,37 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             v.reload()
             v.controller.reset()
 
+    def failed_drop():
+        # a file that does not open dropped on the window: the scene and its state stay (its
+        # plot, a fixed false-colour range, a value asked for in its panel, its clock), and the
+        # frame that tried to load it (seconds for a large mesh broken at its end) was in the
+        # plot and the FPS as one of the scene's
+        real_poll = g.poll_events
+        broken = out / "broken.toml"
+        broken.write_text("[camera\n")
+
+        def dropped():
+            g.poll_events = real_poll
+            real_poll()
+            v.on_drop(win, [str(broken)])
+
+        try:
+            for _ in range(3):
+                v.step(dt=0.25)
+            name, clock, plotted = v.scene.name, v.sim_time, len(v.plot_times())
+            v.fc_fixed = (1.0, 100.0)
+            v.request(ao_radius=0.3)  # (in the panel of the frame before the drop)
+            g.poll_events = dropped
+            v.step(dt=0.25)
+            said = [v.message, v.message_is_error]
+            v.step(dt=0.25)
+            return [name, v.scene.name, said, list(v.compile_frames)[-2:], len(v.plot_times()) - plotted,
+                    v.fc_fixed, v.settings.ao_radius, v.sim_time - clock]
+        finally:
+            g.poll_events = real_poll
+            v.fc_fixed = None
+            v.open_scene(scene_path)
+
     def f12_then_drop():
         # F12 and a file dropped in one frame's events, F12 first: the screenshot, taken after the
         # frame drawn (the new scene's), was named after the old scene
@@ -2773,7 +2814,8 @@ def _faults(scene_path: str, out_dir: str) -> dict:
                         ("reload_in_the_exit_line", reload_in_the_exit_line), ("plot_on_open", plot_on_open),
                         ("false_colour_range_on_open", false_colour_range_on_open),
                         ("pending_and_clock_on_open", pending_and_clock_on_open), ("reload_fov", reload_fov),
-                        ("reload_camera_flags", reload_camera_flags), ("f12_then_drop", f12_then_drop)):
+                        ("reload_camera_flags", reload_camera_flags), ("f12_then_drop", f12_then_drop),
+                        ("failed_drop", failed_drop)):
             part(key, fn)
     finally:
         v.close()
