@@ -1549,7 +1549,10 @@ class Viewer:
             with timer.part("screenshot"):
                 if self.want_screenshot is not None:
                     path, self.want_screenshot = self.want_screenshot, None
+                    said = (self.message, self.message_is_error)
                     self._save_screenshot(path)
+                    if self._loads != loads and said[0]:  # (a file opened in this frame's events: its line stays, the save after it)
+                        self.message, self.message_is_error = f"{said[0]}; {self.message}", said[1] or self.message_is_error
                 if capture:
                     self.last_pixels = self.read_screen()
         with timer.part("swap"):

@@ -1651,9 +1651,11 @@ def test_a_file_that_does_not_open_leaves_the_scene_its_state_and_its_plot(fault
 def test_a_screenshot_asked_for_in_the_frame_of_a_drop_is_named_after_the_scene_it_shows(faults):
     """F12, then a file dropped, in one frame's events: the screenshot is taken after that frame,
     the opened scene's, and was named after the scene before it."""
-    old, shown, new_files = _faults_ok(faults[0], "f12_then_drop")
+    old, shown, new_files, msg = _faults_ok(faults[0], "f12_then_drop")
     assert shown == "cornell" and old != "cornell", (old, shown)
     assert not new_files[old] and len(new_files["cornell"]) == 1, new_files
+    # the open's line (its warnings, the settings it reset) stays, the save after it (it was replaced)
+    assert msg.startswith("opened cornell") and "; saved " in msg and msg.endswith(new_files["cornell"][0]), msg
 
 
 def test_a_reload_keeps_the_command_lines_camera_over_the_files(faults):
@@ -2599,7 +2601,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             g.poll_events = pressed_then_dropped
             v.step(dt=0.0)
             return [old, v.scene.name, {n: sorted(set(saved(f"radiance-{n}-*.png")) - set(before[n]))
-                                        for n in (old, "cornell")}]
+                                        for n in (old, "cornell")}, v.message]
         finally:
             g.poll_events = real_poll
             v.open_scene(scene_path)
