@@ -1320,8 +1320,12 @@ class Viewer:
             # (it was "unknown scene type": as if images were not understood)
             if Path(paths[0]).suffix.lower() in HDR_SUFFIXES + LDR_IMAGE_SUFFIXES:
                 self.use_sky(paths[0])
-            else:
-                self.open_scene(paths[0])
+            elif self.open_scene(paths[0]) and self.want_screenshot is not None:
+                # F12 before the drop in this frame's events (glfw calls both while it polls, before
+                # the frame is drawn): the frame it is taken after is the new scene's, and so is its
+                # name (it was the old one's; a scene opened in the panel's list opens after the
+                # frame is drawn, the old scene's)
+                self.want_screenshot = self._free_path(self.want_screenshot.parent, "radiance", ".png")
 
     def use_sky(self, path) -> bool:
         """Light the scene with an environment map (an HDR file dropped on the window): its
@@ -1449,9 +1453,6 @@ class Viewer:
         if not keep_view:
             self._good_settings = settings  # (its first render drew with them)
             self._camera_flags = {}  # (the command line's view was the first scene's)
-            if self.want_screenshot is not None:  # (F12 before the drop in this frame's events)
-                # the frame it is taken after is the new scene's: so is its name (it was the old one's)
-                self.want_screenshot = self._free_path(self.want_screenshot.parent, "radiance", ".png")
         view = ""
         if self.view not in frame.tex:  # (a buffer this scene has none of: gbuf_emission without emitters)
             view = f"; it has no {self.view}: the window shows display"
