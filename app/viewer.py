@@ -138,7 +138,7 @@ def run(args) -> int:
     if path is not None and path.scene and path.scene != scene.name:
         warnings.warn(f"{args.camera_path}: recorded in scene {path.scene!r}, replayed in {scene.name!r}")
     viewer = Viewer(scene, settings, vsync=not args.no_vsync, save_dir=args.save_dir, render_scale=args.render_scale,
-                    refine=args.refine, watch=not args.no_watch)
+                    refine=args.refine, watch=not args.no_watch, camera=camera)
     try:
         try:
             summary = viewer.run(frames=args.frames, screenshot=args.screenshot, path=path)
@@ -546,9 +546,11 @@ class Summary:
                 f"{'' if self.vsync else ', no vsync'}")
 
 
-# settings whose None is the scene file's value ([ao] radius, [sky] dome_lights): a panel change is
-# that scene's, and another scene opened takes its own (the command line's, where it gave one)
-SCENE_SETTINGS = ("ao_radius", "dome_lights")
+# settings that are one scene's: those whose None is the scene file's value ([ao] radius, [sky]
+# dome_lights), and the exposure (None: automatic), an EV set for one scene's brightness (the next
+# scene opened was shown white or black on it): a panel change is that scene's, and another scene
+# opened takes its own (the command line's, where it gave one)
+SCENE_SETTINGS = ("ao_radius", "dome_lights", "exposure")
 
 
 def rerendered_text(counters: dict, settings) -> str:
@@ -568,14 +570,17 @@ def rerendered_text(counters: dict, settings) -> str:
 
 
 def _scene_values(frame) -> dict:
-    """The SCENE_SETTINGS values a frame uses where its settings leave them to the scene (None)."""
+    """The SCENE_SETTINGS values a frame uses where its settings leave them to the scene (None;
+    the exposure's None is automatic, not the scene's)."""
     sky = frame.scene.sky
     return {"ao_radius": frame.ao_radius, "dome_lights": sky.dome_lights if sky is not None else 0}
 
 
 def _scene_setting_text(name: str, value) -> str:
     """A SCENE_SETTINGS value as the open's line gives it: 4 digits (a panel slider's float32
-    0.8 is 0.800000011920929) and the radius in m."""
+    0.8 is 0.800000011920929), the radius in m, the exposure in EV (None: automatic)."""
+    if name == "exposure":
+        return "automatic" if value is None else f"{value:.3g} EV"
     return f"{value:.4g} m" if name == "ao_radius" else f"{value}"
 
 
@@ -587,9 +592,11 @@ def scene_settings_text(old, new, scene_values: dict) -> str:
         was, now = getattr(old, n), getattr(new, n)
         if was == now:
             continue
-        was_text = "the last scene's" if was is None else _scene_setting_text(n, was)
+        scenes = n in scene_values  # (its None is the scene's value)
+        was_text = "the last scene's" if was is None and scenes else _scene_setting_text(n, was)
         now_text = (f"{_scene_setting_text(n, now)} (the command line's)" if now is not None
-                    else f"{_scene_setting_text(n, scene_values[n])} (the scene's)")
+                    else f"{_scene_setting_text(n, scene_values[n])} (the scene's)" if scenes
+                    else _scene_setting_text(n, now))
         back.append(f"{n.replace('_', ' ')} {was_text} -> {now_text}")
     return f"; {', '.join(back)}: the panel's were the last scene's" if back else ""
 
@@ -666,7 +673,10 @@ class Viewer:
     """
 
     def __init__(self, scene, settings, *, title: str | None = None, vsync: bool = True, save_dir=".",
-                 visible: bool = True, render_scale: float = 1.0, refine: int = 0, watch: bool = True):
+                 visible: bool = True, render_scale: float = 1.0, refine: int = 0, watch: bool = True,
+                 camera: dict | None = None):
+        """`camera`: the command line's camera flags (cli.camera_overrides), which `scene` has
+        already: a reload of it applies them again (another scene opened is without them)."""
         require_display()
         self._gl_error_said = False  # (_check_gl: said once a window)
         # the scene's files are watched and a settled change reloads it (app/watch.py)
@@ -687,6 +697,9 @@ class Viewer:
         # the scene-scaled settings as the command line gave them (None: the scene file's): another
         # scene opened goes back to them (a radius tuned in the panel was one scene's length)
         self._scene_settings = {name: getattr(settings, name) for name in SCENE_SETTINGS}
+        # the command line's --camera-* and --fov, over the scene file's camera at each reload of
+        # it (a reload showed the file's fov_y in place of a --fov, and R went to the file's view)
+        self._camera_flags = dict(camera or {})
         self.save_dir = Path(save_dir)
         self.vsync = vsync
         self.window = None
@@ -764,8 +777,9 @@ class Viewer:
         self.message, self.message_is_error = "", False
         self._failed_sections: dict[str, tuple] = {}  # panel section -> (_panel_state(), frame, line) when it raised
         self.frame_times: deque[float] = deque(maxlen=PLOT_FRAMES)
-        self.compile_frames: deque[bool] = deque(maxlen=PLOT_FRAMES)  # beside frame_times: it compiled shaders
+        self.compile_frames: deque[bool] = deque(maxlen=PLOT_FRAMES)  # beside frame_times: it compiled shaders (or loaded a file)
         self._drawn_frame = None  # the Frame the last step drew
+        self._loads = 0  # scene and sky files loaded, or tried (a frame in which one was: left out of the plot)
         self.times: list[float] = []
         self.cpu_times: list[float] = []
         self.compiled_at: list[int] = []  # indices in times of the frames that compiled shaders
@@ -1281,8 +1295,9 @@ class Viewer:
     # -- reload ------------------------------------------------------------------------------
     def reload(self) -> bool:
         """Load the scene from its file again (F5, or its files changed) and render it from the
-        next frame on, keeping the camera's pose, the settings and, unless the file's sun changed,
-        the sun controls. A file that does not load leaves the shown scene as it was and says why
+        next frame on, keeping the camera's pose (the field of view is the file's, or --fov's; R
+        goes to the file's camera under the command line's --camera-* and --fov), the settings,
+        a fixed false-colour range and, unless the file's sun changed, the sun controls. A file that does not load leaves the shown scene as it was and says why
         in the panel (red) and on stdout. True when the new scene is shown."""
         if self.scene.source is None:
             self._say("this scene has no file to reload", error=True)
@@ -1291,9 +1306,11 @@ class Viewer:
 
     def open_scene(self, path) -> bool:
         """Show another scene (a file dropped on the window): its camera, its sun; the settings
-        stay but SCENE_SETTINGS, which go back to the command line's. A camera path being
-        replayed stops (its poses are the old scene's), and one being recorded is saved. A file
-        that does not load leaves the shown scene as it was and says why."""
+        stay but SCENE_SETTINGS, which go back to the command line's (one asked for in the old
+        scene's panel and not applied yet is dropped). A camera path being replayed stops (its
+        poses are the old scene's), and one being recorded is saved. The panel's FPS and plot
+        start over, a fixed false-colour range goes back to the automatic one, the animation
+        clock to 0. A file that does not load leaves the shown scene as it was and says why."""
         return self._swap_scene(Path(path), keep_view=False)
 
     def on_drop(self, window, paths) -> None:
@@ -1307,8 +1324,12 @@ class Viewer:
             # (it was "unknown scene type": as if images were not understood)
             if Path(paths[0]).suffix.lower() in HDR_SUFFIXES + LDR_IMAGE_SUFFIXES:
                 self.use_sky(paths[0])
-            else:
-                self.open_scene(paths[0])
+            elif self.open_scene(paths[0]) and self.want_screenshot is not None:
+                # F12 before the drop in this frame's events (glfw calls both while it polls, before
+                # the frame is drawn): the frame it is taken after is the new scene's, and so is its
+                # name (it was the old one's; a scene opened in the panel's list opens after the
+                # frame is drawn, the old scene's)
+                self.want_screenshot = self._free_path(self.want_screenshot.parent, "radiance", ".png")
 
     def use_sky(self, path) -> bool:
         """Light the scene with an environment map (an HDR file dropped on the window): its
@@ -1322,6 +1343,7 @@ class Viewer:
         from .scene import Sky, read_envmap
 
         path = Path(path)
+        self._loads += 1
         try:
             try:  # (as the scene loader reads a [sky] envmap: a map it refuses is not shown here either)
                 env = read_envmap(path)
@@ -1369,11 +1391,13 @@ class Viewer:
         self._scene_text, self._still_key, self.refine_n = None, None, 0
 
     def _swap_scene(self, source: Path, keep_view: bool) -> bool:
+        from .cli import with_camera
         from .frame import Frame
         from .scene import load_scene
         from .watch import FileWatcher, scene_files, stamps
 
         verb = "reload" if keep_view else "open"
+        self._loads += 1
         t0 = time.perf_counter()
         # the files and their stamps before they are read: one saved again while the scene loads
         # (a second save, an exporter's next file) reloads it once more (it was taken as loaded)
@@ -1383,7 +1407,7 @@ class Viewer:
         try:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
-                scene = load_scene(source)
+                scene = with_camera(load_scene(source), self._camera_flags if keep_view else {})
                 frame = self._first_render(Frame(self.ctx, scene, settings, shaders=self.frame.shaders))
         except Exception as exc:  # (a viewer that a bad edit closes would lose the user's view)
             if keep_view and self.watcher is not None:  # keep watching the last good scene's files, and the file's
@@ -1411,11 +1435,28 @@ class Viewer:
             replayed = (f"; the camera path replay stopped ({was.duration:.1f} s"
                         f"{f', recorded in {was.scene}' if was.scene else ''})")
         reset = scene_settings_text(self.settings, settings, _scene_values(frame))
+        fixed = ""
+        if not keep_view:
+            # the old scene's: its frame times (the FPS and its plot start over; the open's frame,
+            # which loaded the scene, is left out of them as a frame that compiled shaders), the
+            # false-colour range fixed for its luminances (the new scene's were shown saturated or
+            # black on it; a reload keeps it: the same scene, an edit compared on one scale), a
+            # SCENE_SETTINGS change asked for in its panel and not yet applied, its animation clock
+            self.frame_times.clear()
+            self.compile_frames.clear()
+            if self.fc_fixed is not None:
+                fixed = (f"; the false-colour range fixed at {self.fc_fixed[0]:.3g} .. {self.fc_fixed[1]:.3g} "
+                         "was the last scene's: automatic again")
+                self.fc_fixed = None
+            for name in SCENE_SETTINGS:
+                self.pending.pop(name, None)
+            self.sim_time = 0.0
         old_home_sun = self._sun_home
         user_sun = self.frame.scene.sun
         self._show(frame, scene)
         if not keep_view:
             self._good_settings = settings  # (its first render drew with them)
+            self._camera_flags = {}  # (the command line's view was the first scene's)
         view = ""
         if self.view not in frame.tex:  # (a buffer this scene has none of: gbuf_emission without emitters)
             view = f"; it has no {self.view}: the window shows display"
@@ -1433,6 +1474,10 @@ class Viewer:
             c.home, c.world_up = scene.camera, np.asarray(scene.camera.up, np.float64) / max(
                 float(np.linalg.norm(scene.camera.up)), 1e-12)
             c.pivot, c.scene_radius = pivot, max(radius, 1e-3)
+            # the field of view is the file's (the command line's --fov where it gave one): no
+            # control changes it (it stayed the old file's until R, a [camera] fov_y edited and
+            # saved not shown)
+            c.fov_y = float(scene.camera.fov_y)
             # R's speed is the new bounds' (it stayed the old scene's: a file whose meshes grew
             # 100x flew at the old pace after R); the speed flown now stays the user's
             c.base_speed = 0.5 * c.scene_radius
@@ -1457,7 +1502,7 @@ class Viewer:
             self._scene_since = len(self.times)
         note = f"; {len(caught)} warning(s): {caught[0].message}" if caught else ""
         self._say(f"{verb}ed {source.name}: {_counted(len(scene.meshes), 'mesh', 'meshes')}, {_counted(scene.triangle_count, 'triangle')} "
-                  f"({time.perf_counter() - t0:.2f} s){note}{reset}{view}{replayed}{recorded[0] if recorded else ''}", error=bool(recorded and recorded[1]))
+                  f"({time.perf_counter() - t0:.2f} s){note}{reset}{fixed}{view}{replayed}{recorded[0] if recorded else ''}", error=bool(recorded and recorded[1]))
         self.message_is_error |= bool(recorded and recorded[2])
         return True
 
@@ -1469,6 +1514,7 @@ class Viewer:
         glfw = self.glfw
         start, cpu_start = time.perf_counter(), time.process_time()
         compiled = self.frame.shaders.compiled if self.frame is not None else 0
+        loads = self._loads
         timer = self._step_timer = StepTimer(self.ctx, self.time_passes)
         with timer.part("events"):
             glfw.poll_events()
@@ -1508,7 +1554,10 @@ class Viewer:
             with timer.part("screenshot"):
                 if self.want_screenshot is not None:
                     path, self.want_screenshot = self.want_screenshot, None
+                    said = (self.message, self.message_is_error)
                     self._save_screenshot(path)
+                    if self._loads != loads and said[0]:  # (a file opened in this frame's events: its line stays, the save after it)
+                        self.message, self.message_is_error = f"{said[0]}; {self.message}", said[1] or self.message_is_error
                 if capture:
                     self.last_pixels = self.read_screen()
         with timer.part("swap"):
@@ -1523,8 +1572,11 @@ class Viewer:
         # the panel's FPS leaves out frames that compiled shaders (the first of a scene, a new variant)
         fresh = self.frame is not self._drawn_frame  # a new Frame: its first frame JIT-compiles on llvmpipe
         self._drawn_frame = self.frame
-        self.compile_frames.append(fresh or (self.frame is not None and self.frame.shaders.compiled != compiled))
-        if self.compile_frames[-1]:  # (the exit line's mean leaves it out too: a reload's frame took its load)
+        compiling = fresh or (self.frame is not None and self.frame.shaders.compiled != compiled)
+        # ... and those that loaded a file which then failed to open (its load's seconds in the
+        # plot, as a reload's were; the scene shown is the last one, its frames kept)
+        self.compile_frames.append(compiling or self._loads != loads)
+        if compiling:  # (the exit line's mean leaves it out too: a reload's frame took its load)
             self.compiled_at.append(len(self.times))
         self.times.append(took)
         self.cpu_times.append(time.process_time() - cpu_start)
@@ -1790,13 +1842,21 @@ class Viewer:
                 rows += t["passes"].items()
         return rows
 
-    def panel_fps(self) -> tuple[float, float]:
-        """The panel's FPS and mean frame time (ms) over the last 30 frames drawn, leaving out
-        those that compiled shaders (a new scene's first frame, a new shader variant)."""
+    def plot_times(self) -> np.ndarray:
+        """The frame times (ms) the panel's plot draws: of the last PLOT_FRAMES frames drawn of
+        the scene shown (another scene opened starts them over: the plot mixed both scenes'),
+        those that did not compile shaders (a scene's first frame, which loaded it when it opened
+        in that frame; a reload's; a new shader variant's: seconds that flattened the rest) nor
+        load a file that did not open (a dropped file or a reload that failed)."""
         ft = np.asarray(self.frame_times, np.float64) * 1000.0
         if len(self.compile_frames) == len(ft):
             ft = ft[~np.asarray(self.compile_frames, bool)]
-        recent = ft[-30:]
+        return ft
+
+    def panel_fps(self) -> tuple[float, float]:
+        """The panel's FPS and mean frame time (ms) over the last 30 frames of the plot
+        (plot_times: the scene shown, less the frames that compiled shaders)."""
+        recent = self.plot_times()[-30:]
         ms = float(recent.mean()) if recent.size else 0.0
         return (1000.0 / ms if ms > 0 else 0.0), ms
 
@@ -1815,7 +1875,7 @@ class Viewer:
     def _performance_section(self) -> None:
         """FPS, the frame-time plot, the render scale and refinement, the renderer."""
         imgui = self.imgui
-        ft = np.asarray(self.frame_times, np.float32) * 1000.0
+        ft = self.plot_times().astype(np.float32)
         fps, ms = self.panel_fps()
         imgui.text(f"{fps:.1f} FPS   {ms:.1f} ms/frame")
         if ft.size:

@@ -1568,14 +1568,18 @@ def test_a_path_being_replayed_stops_when_another_scene_opens(faults):
 def test_another_scene_opened_takes_its_own_obscurance_radius_and_dome_lights(faults):
     """An [ao] radius or dome-light count set in the panel was kept for the next scene opened:
     cornell (its [ao] radius 0.15 m for a 0.55 m box, [sky] dome_lights 16) opened after 0.8 m
-    and 4 dome lights were set for another scene got those. Now an open goes back to the command
-    line's (here none given: the file's), and says so; a reload of the same scene keeps them."""
-    asked, reloaded, (radius, dome, used, n_dir), msg = _faults_ok(faults[0], "scene_settings_on_open")
-    assert asked == [0.9, 4] and reloaded == [pytest.approx(0.8), 4], (asked, reloaded)
+    and 4 dome lights were set for another scene got those, and an exposure of 3 EV. Now an open
+    goes back to the command line's (here none given: the file's, automatic), and says so; a
+    reload of the same scene keeps them."""
+    asked, reloaded, (radius, dome, used, n_dir, exposure), msg = _faults_ok(faults[0], "scene_settings_on_open")
+    assert asked == [0.9, 4, 3.0] and reloaded == [pytest.approx(0.8), 4, 3.0], (asked, reloaded)
     assert radius is None and dome is None and used == pytest.approx(0.15), (radius, dome, used)
     assert n_dir == 16 + 1, n_dir  # cornell's 16 dome lights and its sun
+    # the exposure set for the last scene's brightness too (cornell was shown at its EV): automatic again
+    assert exposure is None, exposure
     # (the panel's float32 radius in 4 digits and metres: it read 'ao radius 0.800000011920929 -> 0.15 m')
-    assert "; ao radius 0.8 m -> 0.15 m (the scene's), dome lights 4 -> 16 (the scene's): the panel's were" in msg, msg
+    assert ("; ao radius 0.8 m -> 0.15 m (the scene's), dome lights 4 -> 16 (the scene's), exposure 3 EV -> automatic: "
+            "the panel's were") in msg, msg
 
 
 def test_the_opens_line_gives_the_scene_settings_in_4_digits_and_metres():
@@ -1592,6 +1596,82 @@ def test_the_opens_line_gives_the_scene_settings_in_4_digits_and_metres():
     assert scene_settings_text(panel, Settings(ao_radius=0.5, dome_lights=4), scene) == (
         "; ao radius 0.8 m -> 0.5 m (the command line's): the panel's were the last scene's")
     assert scene_settings_text(panel, panel, scene) == ""
+    # the exposure: an EV set in the panel for one scene's brightness, back to automatic or the command line's
+    assert scene_settings_text(Settings(exposure=float(np.float32(3.1))), Settings(), scene) == (
+        "; exposure 3.1 EV -> automatic: the panel's were the last scene's")
+    assert scene_settings_text(Settings(), Settings(exposure=-1.5), scene) == (
+        "; exposure automatic -> -1.5 EV (the command line's): the panel's were the last scene's")
+
+
+def test_the_panels_plot_and_fps_start_over_when_another_scene_opens(faults):
+    """The panel's frame-time plot (and its FPS) kept the old scene's frames after another scene
+    opened, the two scenes mixed for 240 frames, and the open's frame (the load and the first
+    render, seconds for `building`) in the plot as its tallest bar. Now they start over with the
+    scene opened, leaving out the open's frame, as the exit line's mean does."""
+    opened, before, plotted, kept, (fps, ms), compiled = _faults_ok(faults[0], "plot_on_open")
+    assert opened == "cornell" and before >= 3, (opened, before)
+    assert plotted == pytest.approx(kept[:2], rel=1e-6), (plotted, kept)  # cornell's 2 frames after the open's
+    # (the FPS after the last frame: cornell's 3 frames after the open's, which compiled)
+    assert compiled == [True, False, False, False] and ms == pytest.approx(sum(kept) / 3), (compiled, ms, kept)
+    assert fps == pytest.approx(1000.0 / ms)
+
+
+def test_a_false_colour_range_fixed_for_one_scene_is_not_the_next_ones(faults):
+    """A false-colour range fixed by hand ("fix the range") was kept when another scene opened:
+    its luminances shown saturated or black on the last scene's scale. Now the open goes back to
+    the automatic range, and its line says so; a reload keeps a fixed range (the same scene, an
+    edit compared on one scale), and the automatic range follows the reloaded content."""
+    auto, brighter, (kept, kept_shown), fixed, shown, msg = _faults_ok(faults[0], "false_colour_range_on_open")
+    assert brighter[1] > 30 * auto[1], (auto, brighter)  # the sun 100x brighter
+    assert kept == pytest.approx([2e4, 3e5]) and kept_shown == pytest.approx([2e4, 3e5]), (kept, kept_shown)
+    assert fixed is None and shown[1] < 2e4 and 0 < shown[0] < shown[1], (fixed, shown)
+    assert "; the false-colour range fixed at 2e+04 .. 3e+05 was the last scene's: automatic again" in msg, msg
+
+
+def test_another_scene_opened_drops_the_last_scenes_pending_values_and_clock(faults):
+    """An [ao] radius asked for in the last scene's panel and not yet applied (a slider moved in
+    the frame before a file was dropped) was applied to the scene opened, and its spots'
+    animation started at the last scene's time. A window size asked for is still applied."""
+    clock, radius, used, time_s, size = _faults_ok(faults[0], "pending_and_clock_on_open")
+    assert clock >= 2.0 and radius is None and used == pytest.approx(0.15), (clock, radius, used)
+    assert time_s == pytest.approx(0.5) and size == [128, 96], (time_s, size)
+
+
+def test_a_reload_shows_the_files_new_field_of_view(faults):
+    """The scene file's [camera] fov_y edited and saved: the reload kept the old file's field of
+    view until R (no control changes it); the pose flown stays."""
+    fov, pose_kept = _faults_ok(faults[0], "reload_fov")
+    assert fov == pytest.approx(30.0) and pose_kept, (fov, pose_kept)
+
+
+def test_a_file_that_does_not_open_leaves_the_scene_its_state_and_its_plot(faults):
+    """A dropped file that does not load: the scene stays with its state (a fixed false-colour
+    range, a value asked for in its panel, its animation clock, its plot), and the frame that
+    tried to load it, its time the load's, is left out of the plot and the FPS (it was in them)."""
+    name, shown, (msg, red), flags, plotted, fixed, radius, clock = _faults_ok(faults[0], "failed_drop")
+    assert shown == name and msg.startswith("open failed, the last good scene stays: ") and red, (name, shown, msg)
+    assert list(fixed) == [1.0, 100.0] and radius == pytest.approx(0.3) and clock == pytest.approx(0.5), (fixed, radius, clock)
+    assert flags == [True, False] and plotted == 1, (flags, plotted)  # (the next frame alone added to the plot)
+
+
+def test_a_screenshot_asked_for_in_the_frame_of_a_drop_is_named_after_the_scene_it_shows(faults):
+    """F12, then a file dropped, in one frame's events: the screenshot is taken after that frame,
+    the opened scene's, and was named after the scene before it."""
+    old, shown, new_files, msg = _faults_ok(faults[0], "f12_then_drop")
+    assert shown == "cornell" and old != "cornell", (old, shown)
+    assert not new_files[old] and len(new_files["cornell"]) == 1, new_files
+    # the open's line (its warnings, the settings it reset) stays, the save after it (it was replaced)
+    assert msg.startswith("opened cornell") and "; saved " in msg and msg.endswith(new_files["cornell"][0]), msg
+
+
+def test_a_reload_keeps_the_command_lines_camera_over_the_files(faults):
+    """`radiance view SCENE --fov 60 --camera-position ...`, the file saved again: the reload
+    showed the file's fov_y (45) in place of --fov's, and R after it went to the file's view, not
+    the command line's as at the start. Another scene opened, and reloaded, has its own camera."""
+    fov, (home_fov, home_position), other_fov, others_file_fov = _faults_ok(faults[0], "reload_camera_flags")
+    assert fov == pytest.approx(60.0), fov
+    assert home_fov == pytest.approx(60.0) and home_position == pytest.approx([0.5, 1.5, 3.5]), (home_fov, home_position)
+    assert other_fov == pytest.approx(others_file_fov) and others_file_fov != pytest.approx(60.0), (other_fov, others_file_fov)
 
 
 def test_a_buffer_view_the_opened_scene_has_not_got_says_it_shows_display(faults):
@@ -2371,18 +2451,193 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         from app.scene import resolve_scene_path
 
         try:
-            v.request(ao_radius=0.9, dome_lights=4)
+            v.request(ao_radius=0.9, dome_lights=4, exposure=3.0)
             v.step(dt=0.0)
-            asked = [v.settings.ao_radius, v.settings.dome_lights]
+            asked = [v.settings.ao_radius, v.settings.dome_lights, v.settings.exposure]
             v.request(ao_radius=float(np.float32(0.8)))  # (as the panel's slider gives it: 0.800000011920929)
             v.step(dt=0.0)
             assert v.reload(), v.message  # a reload keeps them: the same scene
-            reloaded = [v.settings.ao_radius, v.settings.dome_lights]
+            reloaded = [v.settings.ao_radius, v.settings.dome_lights, v.settings.exposure]
             assert v.open_scene(resolve_scene_path("cornell")), v.message
             v.step(dt=0.0)
             return [asked, reloaded, [v.settings.ao_radius, v.settings.dome_lights, v.frame.ao_radius,
-                                      len(v.frame.dir_lights)], v.message]
+                                      len(v.frame.dir_lights), v.settings.exposure], v.message]
         finally:
+            v.open_scene(scene_path)
+
+    def plot_on_open():
+        # another scene opened (dropped on the window, in a frame's events): the panel's
+        # frame-time plot and FPS went on with the old scene's frames, and the open's frame (the
+        # load, the first render) in the plot
+        from app.scene import resolve_scene_path
+
+        plotted, real_plot, real_poll = [], v.imgui.plot_lines, g.poll_events
+
+        def dropped():  # (the drop callback, as glfw calls it while it polls)
+            g.poll_events = real_poll
+            real_poll()
+            v.on_drop(win, [str(resolve_scene_path("cornell"))])
+
+        v.imgui.plot_lines = lambda label, values, *a, **k: (plotted.append(np.asarray(values).tolist()),
+                                                              real_plot(label, values, *a, **k))[1]
+        try:
+            for _ in range(3):
+                v.step(dt=0.0)
+            before = len(plotted[-1])
+            g.poll_events = dropped
+            v.step(dt=0.0)  # cornell opens in this frame's events
+            opened = v.scene.name
+            for _ in range(3):
+                v.step(dt=0.0)
+            # the last panel drew the frames before its own: the open's, then two of cornell's
+            return [opened, before, plotted[-1], [t * 1000.0 for t in v.times[-3:]], list(v.panel_fps()),
+                    list(v.compile_frames)]
+        finally:
+            g.poll_events, v.imgui.plot_lines = real_poll, real_plot
+            v.open_scene(scene_path)
+
+    def false_colour_range_on_open():
+        # a false-colour range fixed by hand for one scene was kept for the next one opened: its
+        # luminances shown saturated or black on the old scene's scale
+        from app.scene import resolve_scene_path
+
+        text = Path(scene_path).read_text()
+        v.false_colour, v.view = True, "display"
+        try:
+            v.step(dt=0.0)
+            auto = list(v.bufview.fc_range)
+            edited(text.replace("irradiance = [3.0, 3.0, 3.0]", "irradiance = [300.0, 300.0, 300.0]"), 2_000_000_500)
+            assert v.reload(), v.message
+            v.step(dt=0.0)
+            brighter = list(v.bufview.fc_range)  # (automatic: the reloaded content's own)
+            v.fc_fixed = (2e4, 3e5)  # by hand
+            edited(text, 2_000_000_510)
+            assert v.reload(), v.message
+            v.step(dt=0.0)
+            kept = [v.fc_fixed, list(v.bufview.fc_range)]  # a reload keeps it: the same scene
+            assert v.open_scene(resolve_scene_path("cornell")), v.message
+            msg = v.message
+            v.step(dt=0.0)
+            return [auto, brighter, kept, v.fc_fixed, list(v.bufview.fc_range), msg]
+        finally:
+            v.false_colour, v.fc_fixed = False, None
+            edited(text, 2_000_000_520)
+            v.open_scene(scene_path)
+
+    def pending_and_clock_on_open():
+        # a SCENE_SETTINGS value asked for in the last scene's panel and not applied yet (a slider
+        # moved in the frame before a file was dropped) was applied to the scene opened after it,
+        # and the spots' animation clock went on from the last scene's time
+        from app.scene import resolve_scene_path
+
+        try:
+            v.step(dt=2.0)
+            clock = v.frame.time
+            v.request(ao_radius=0.9, width=128, height=96)
+            assert v.open_scene(resolve_scene_path("cornell")), v.message
+            v.step(dt=0.5)
+            return [clock, v.settings.ao_radius, v.frame.ao_radius, v.frame.time, list(v.frame.size)]
+        finally:
+            v.open_scene(scene_path)
+
+    def reload_fov():
+        # the scene file's [camera] fov_y edited and saved: the reload kept the old file's field of
+        # view (no control changes it) until R
+        text = Path(scene_path).read_text()
+        try:
+            v.controller.reset()
+            v.controller.position = v.controller.position + [0.3, 0.0, 0.0]  # (flown: the pose is the user's)
+            pose = v.controller.position.tolist()
+            edited(text.replace("fov_y = 45.0", "fov_y = 30.0"), 2_000_000_600)
+            assert v.reload(), v.message
+            v.step(dt=0.0)
+            return [v.controller.camera().fov_y, v.controller.position.tolist() == pose]
+        finally:
+            edited(text, 2_000_000_610)
+            v.reload()
+            v.controller.reset()
+
+    def failed_drop():
+        # a file that does not open dropped on the window: the scene and its state stay (its
+        # plot, a fixed false-colour range, a value asked for in its panel, its clock), and the
+        # frame that tried to load it (seconds for a large mesh broken at its end) was in the
+        # plot and the FPS as one of the scene's
+        real_poll = g.poll_events
+        broken = out / "broken.toml"
+        broken.write_text("[camera\n")
+
+        def dropped():
+            g.poll_events = real_poll
+            real_poll()
+            v.on_drop(win, [str(broken)])
+
+        try:
+            for _ in range(3):
+                v.step(dt=0.25)
+            name, clock, plotted = v.scene.name, v.sim_time, len(v.plot_times())
+            v.fc_fixed = (1.0, 100.0)
+            v.request(ao_radius=0.3)  # (in the panel of the frame before the drop)
+            g.poll_events = dropped
+            v.step(dt=0.25)
+            said = [v.message, v.message_is_error]
+            v.step(dt=0.25)
+            return [name, v.scene.name, said, list(v.compile_frames)[-2:], len(v.plot_times()) - plotted,
+                    v.fc_fixed, v.settings.ao_radius, v.sim_time - clock]
+        finally:
+            g.poll_events = real_poll
+            v.fc_fixed = None
+            v.open_scene(scene_path)
+
+    def f12_then_drop():
+        # F12 and a file dropped in one frame's events, F12 first: the screenshot, taken after the
+        # frame drawn (the new scene's), was named after the old scene
+        from app.scene import resolve_scene_path
+
+        real_poll = g.poll_events
+
+        def pressed_then_dropped():
+            g.poll_events = real_poll
+            real_poll()
+            v.on_key(win, g.KEY_F12, 0, g.PRESS, 0)
+            v.on_drop(win, [str(resolve_scene_path("cornell"))])
+
+        old = v.scene.name
+        before = {n: saved(f"radiance-{n}-*.png") for n in (old, "cornell")}
+        try:
+            g.poll_events = pressed_then_dropped
+            v.step(dt=0.0)
+            return [old, v.scene.name, {n: sorted(set(saved(f"radiance-{n}-*.png")) - set(before[n]))
+                                        for n in (old, "cornell")}, v.message]
+        finally:
+            g.poll_events = real_poll
+            v.open_scene(scene_path)
+
+    def reload_camera_flags():
+        # `radiance view SCENE --fov 60 --camera-position ...` and the file saved again (an edit
+        # that is not its camera): the reload showed the file's fov_y, 45, in place of --fov's
+        # 60, and R after a reload went to the file's view; another scene opened has its own
+        # camera, and a reload of it too
+        from app.cli import with_camera
+        from app.scene import resolve_scene_path
+
+        text = Path(scene_path).read_text()
+        flags = {"fov_y": 60.0, "position": np.array([0.5, 1.5, 3.5])}
+        try:
+            v._camera_flags = dict(flags)  # (as run() starts it: the scene under the command line's camera)
+            v.controller.home = with_camera(v.scene, flags).camera
+            v.controller.reset()
+            edited(text + "\n# saved again\n", 2_000_000_700)
+            assert v.reload(), v.message
+            v.step(dt=0.0)
+            fov = v.controller.camera().fov_y
+            v.controller.reset()  # R
+            home = [v.controller.camera().fov_y, v.controller.position.tolist()]
+            assert v.open_scene(resolve_scene_path("cornell")), v.message
+            assert v.reload(), v.message
+            return [fov, home, v.controller.camera().fov_y, float(v.scene.camera.fov_y)]
+        finally:
+            v._camera_flags = {}
+            edited(text, 2_000_000_710)
             v.open_scene(scene_path)
 
     def view_without_its_buffer():
@@ -2564,7 +2819,11 @@ def _faults(scene_path: str, out_dir: str) -> dict:
                         ("refused_at_render", refused_at_render), ("record_then_open", record_then_open),
                         ("replay_then_open", replay_then_open), ("reload_rescaled", reload_rescaled),
                         ("scene_settings_on_open", scene_settings_on_open), ("view_without_its_buffer", view_without_its_buffer),
-                        ("reload_in_the_exit_line", reload_in_the_exit_line)):
+                        ("reload_in_the_exit_line", reload_in_the_exit_line), ("plot_on_open", plot_on_open),
+                        ("false_colour_range_on_open", false_colour_range_on_open),
+                        ("pending_and_clock_on_open", pending_and_clock_on_open), ("reload_fov", reload_fov),
+                        ("reload_camera_flags", reload_camera_flags), ("f12_then_drop", f12_then_drop),
+                        ("failed_drop", failed_drop)):
             part(key, fn)
     finally:
         v.close()
