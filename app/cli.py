@@ -398,6 +398,21 @@ def _dispatch(a) -> int:
     return mod.run(a)
 
 
+OUTPUT_FLAGS = ("json", "markdown", "plot", "out", "hdr", "aovs", "false_colour", "png", "screenshot")
+
+
+def _report_to_stderr(a):
+    """The lines a command prints sent to stderr where one of its outputs is stdout itself
+    (`info x --json /dev/stdout | jq .`): stdout then holds that file alone, as a file would."""
+    import contextlib
+
+    from .outputs import names_stdout
+
+    if any(isinstance(getattr(a, f, None), str) and names_stdout(getattr(a, f)) for f in OUTPUT_FLAGS):
+        return contextlib.redirect_stdout(sys.stderr)
+    return contextlib.nullcontext()
+
+
 def _format_warning(message, category, filename, lineno, line=None):
     return f"warning: {message}\n"
 
@@ -457,7 +472,8 @@ def _main(argv: list[str] | None) -> int:
             sys.stdout.flush()
             raise
         args.argv = list(sys.argv[1:] if argv is None else argv)  # what was asked (bench records it)
-        code = _dispatch(args)
+        with _report_to_stderr(args):
+            code = _dispatch(args)
         sys.stdout.flush()  # here, so that a reader gone is seen below, not at the interpreter's exit
         return code
     except UserError as exc:

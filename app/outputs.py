@@ -78,6 +78,18 @@ def _own_fd(path: Path) -> int | None:
     return None
 
 
+def names_stdout(path) -> bool:
+    """Whether the output `path` is this process's standard output: a link to its descriptor 1
+    (/dev/stdout, /dev/fd/1, /proc/self/fd/1), or the very pipe, device or file that it is."""
+    p = Path(path)
+    if _own_fd(p) == 1:
+        return True
+    try:
+        return os.path.samestat(p.stat(), os.fstat(1))
+    except (OSError, ValueError):
+        return False
+
+
 def _write_into(tmp: Path, target: Path) -> None:
     """Copy the temporary file `tmp` into the stream `target`; into one of this process's file
     descriptors through that descriptor, after what Python holds for stdout and stderr (opened

@@ -128,14 +128,18 @@ def test_an_output_into_a_pipe_is_written_into_it(tmp_path, capsys, monkeypatch,
 
 
 @pytest.mark.parametrize("to_file", [True, False])
-def test_an_output_into_stdout_follows_what_was_printed(tmp_path, to_file):
-    """`info cornell --json /dev/stdout > f` (a link to /proc/self/fd/1, as /dev/stdout is): the
-    link was replaced by a regular file (as root /dev/stdout itself) and f held no JSON; into a
-    pipe, Python's stdout buffered, the JSON came before the lines printed ahead of it. Now both
-    get the lines, then the JSON, the link left as it was."""
+@pytest.mark.parametrize("command", [["info", "cornell", "--json"], ["compare", "a.npy", "a.npy", "--json"]])
+def test_an_output_into_stdout_is_all_that_stdout_holds(tmp_path, to_file, command):
+    """`info cornell --json /dev/stdout | jq .` (a link to /proc/self/fd/1, as /dev/stdout is):
+    the link was once replaced by a regular file (as root /dev/stdout itself); then stdout got
+    the lines the command prints, then the JSON, which no JSON reader takes. Now the lines go to
+    stderr and stdout (a pipe, or the file it is redirected to) holds the JSON alone, the link
+    left as it was."""
     os.symlink("/proc/self/fd/1", tmp_path / "so")
+    np.save(tmp_path / "a.npy", np.ones((4, 4, 3), np.float32))
     env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
-    argv = [sys.executable, "-m", "app", "info", "cornell", "--json", str(tmp_path / "so")]
+    argv = [sys.executable, "-m", "app", *command, str(tmp_path / "so")]
+    argv = [str(tmp_path / a) if a == "a.npy" else a for a in argv]
     if to_file:
         with open(tmp_path / "f.txt", "wb") as f:
             r = subprocess.run(argv, stdout=f, stderr=subprocess.PIPE, cwd=ROOT, env=env, timeout=120)
@@ -143,9 +147,24 @@ def test_an_output_into_stdout_follows_what_was_printed(tmp_path, to_file):
     else:
         r = subprocess.run(argv, capture_output=True, cwd=ROOT, env=env, timeout=120)
         out = r.stdout.decode()
-    assert r.returncode == 0 and r.stderr == b"", r.stderr
-    assert out.startswith("scene cornell (") and json.loads(out[out.index("\n{") + 1:])["name"] == "cornell"
+    assert r.returncode == 0, r.stderr
+    d = json.loads(out)
+    if command[0] == "info":
+        assert d["name"] == "cornell" and r.stderr.decode().startswith("scene cornell (")
+    else:
+        assert d["flip"] == 0.0 and "mean FLIP" in r.stderr.decode()
     assert (tmp_path / "so").is_symlink() and os.readlink(tmp_path / "so") == "/proc/self/fd/1"
+
+
+def test_the_lines_stay_on_stdout_beside_an_output_that_is_not_stdout(tmp_path, capfd):
+    """Only an output that is stdout sends the printed lines to stderr: beside a file (or another
+    stream) they stay on stdout."""
+    from app.outputs import names_stdout
+
+    assert main(["info", "cornell", "--json", str(tmp_path / "i.json")]) == 0
+    got = capfd.readouterr()
+    assert got.out.startswith("scene cornell (") and not got.err
+    assert not names_stdout(tmp_path / "i.json") and not names_stdout(tmp_path / "missing.json")
 
 
 def test_a_failing_write_into_a_pipe_leaves_no_file(tmp_path, monkeypatch):
@@ -827,7 +846,9 @@ def test_a_reader_that_stops_reading_ends_the_command_quietly(argv, buffered, tm
     p.stdout.close()  # the only read end: the child's first write finds no reader
     err = p.stderr.read().decode()
     assert p.wait(timeout=120) == 141, err
-    assert err == "" and (tmp_path / "stdout").is_symlink()
+    # (with --json into stdout the printed lines go to stderr: they are there, and nothing else)
+    assert (err.startswith("scene building (") and "error" not in err if "--json" in argv else err == "")
+    assert (tmp_path / "stdout").is_symlink()
 
 
 def test_stdout_gone_is_not_blamed_on_an_output_into_a_pipe(tmp_path):
