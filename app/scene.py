@@ -1089,13 +1089,13 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
             fixed = _obj_checked(obj) if obj is not None else None
         except ValueError as exc:
             c.fail(key, f"{path.name}: {exc}")
-        parsed = []
+        parsed, part_materials = [], []
         try:
             if prepared is not None:  # the file's JSON with what trimesh reads wrongly put right (see there)
                 loaded = trimesh.load(io.BytesIO(prepared), file_type=path.suffix.lower()[1:], process=False,
                                       resolver=trimesh.resolvers.FilePathResolver(str(path)))
             elif path.suffix.lower() == ".obj":
-                with _obj_faces_parsed(_obj_coloured(fixed)) as parsed:  # (the v lines of each part: colours)
+                with _obj_faces_parsed(_obj_coloured(fixed)) as parsed, _obj_part_materials() as part_materials:
                     loaded = trimesh.load(io.BytesIO(as_utf8(_obj_smoothing_groups(fixed))),
                                           file_type="obj", process=False, resolver=_obj_resolver(path, libs))
             else:
@@ -1137,6 +1137,7 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
         # Scene.dump() copies without the cache and so drops the file's normals: apply the node
         # transforms ourselves, normals included
         parts = []
+        part_names = _obj_part_names(loaded, part_materials) if path.suffix.lower() == ".obj" else {}
         for node in loaded.graph.nodes_geometry:
             xf, geom_name = loaded.graph[node]
             src = loaded.geometry[geom_name]
@@ -1156,7 +1157,7 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
                 if had:
                     n = normals @ np.linalg.inv(xf[:3, :3])
                     g._cache["vertex_normals"] = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-20)
-            g.metadata.setdefault("name", geom_name)
+            g.metadata.setdefault("name", part_names.get(geom_name, geom_name))
             parts.append(g)
     elif isinstance(loaded, trimesh.Trimesh):
         parts = [loaded]
@@ -2158,6 +2159,71 @@ def _colours_by_position(v: np.ndarray, f: np.ndarray, obj_colours: tuple) -> np
 
 
 _OBJ_FACES = threading.local()  # (the list _obj_faces_parsed's current block records into, per thread)
+_OBJ_CHUNKS = threading.local()  # (the usemtl names _obj_part_materials' current block records, per thread)
+
+
+def _wrap_obj_functions(names: tuple, local, record) -> None:
+    """Wrap trimesh's OBJ functions `names` (once: a mark on the wrapper) so that each call inside
+    a recording block gives its output to `record(into, out)`, `into` the block's list on this
+    thread (`local.into`; None outside a block). A function trimesh lacks is left out."""
+    obj = _trimesh().exchange.obj
+    mark = "_records_" + str(id(local))
+    for name in names:
+        original = getattr(obj, name, None)
+        if original is None or getattr(original, mark, False):
+            continue
+
+        def wrapped(*args, _original=original, **kwargs):
+            out = _original(*args, **kwargs)
+            into = getattr(local, "into", None)
+            if into is not None:
+                record(into, out)
+            return out
+
+        setattr(wrapped, mark, True)
+        setattr(obj, name, wrapped)
+
+
+def _record_chunks(into: list, out) -> None:
+    if isinstance(out, list):
+        into[:] = [t[0] if isinstance(t, (tuple, list)) and t else None for t in reversed(out)]
+
+
+def _record_faces(into: list, out) -> None:
+    if isinstance(out, (tuple, list)) and out and out[0] is not None:
+        into.append(np.asarray(out[0]))
+
+
+@contextlib.contextmanager
+def _obj_part_materials():
+    """A list that, after the block, holds the usemtl name (or None) of each part trimesh's OBJ
+    loader made within it, in the order of its geometry: the (material, object, group, chunk)
+    tuples its _preprocess_faces and _group_by return, which it pops from the end, a part each.
+    trimesh names the parts by material only where the file's libraries give it two or more
+    materials; else by an object's name, and an OBJ whose MTL is missing had its red wall, green
+    wall and light called 'floor', 'floor_1', 'floor_2' (Embree's Cornell box). (Wrappers
+    installed once, recording only inside the block; a trimesh without those functions: nothing
+    recorded, trimesh's names kept.)"""
+    _wrap_obj_functions(("_preprocess_faces", "_group_by"), _OBJ_CHUNKS, _record_chunks)
+    held, _OBJ_CHUNKS.into = getattr(_OBJ_CHUNKS, "into", None), []
+    try:
+        yield _OBJ_CHUNKS.into
+    finally:
+        _OBJ_CHUNKS.into = held
+
+
+def _obj_part_names(loaded, materials: list) -> dict:
+    """{trimesh's name of a part: its usemtl name} for an OBJ of several parts (one per usemtl
+    name) where trimesh did not name them so (see _obj_part_materials); the faces before any
+    usemtl keep trimesh's name; {} where the parts and the recorded names do not pair up one to
+    one, or two parts would share a name."""
+    names = list(getattr(loaded, "geometry", {}).keys())
+    if len(names) < 2 or len(materials) != len(names):
+        return {}
+    given = {n: str(m) for n, m in zip(names, materials) if m is not None and str(m) and n != m}
+    if len({given.get(n, n) for n in names}) != len(names):  # (a name twice: trimesh's kept)
+        return {}
+    return given
 
 
 @contextlib.contextmanager
@@ -2167,21 +2233,7 @@ def _obj_faces_parsed(record: bool = True):
     no index of the `v` line a vertex came from, and _colours_by_position needs it. (Wrappers
     installed once, recording only inside the block, on this thread; a trimesh without those
     functions: nothing recorded, the colours by position.)"""
-    obj = _trimesh().exchange.obj
-    for name in ("_parse_faces_vectorized", "_parse_faces_fallback"):
-        original = getattr(obj, name, None)
-        if original is None or getattr(original, "_records_faces", False):
-            continue
-
-        def parse(*args, _original=original, **kwargs):
-            out = _original(*args, **kwargs)
-            into = getattr(_OBJ_FACES, "into", None)
-            if into is not None and isinstance(out, (tuple, list)) and out and out[0] is not None:
-                into.append(np.asarray(out[0]))
-            return out
-
-        parse._records_faces = True
-        setattr(obj, name, parse)
+    _wrap_obj_functions(("_parse_faces_vectorized", "_parse_faces_fallback"), _OBJ_FACES, _record_faces)
     held, _OBJ_FACES.into = getattr(_OBJ_FACES, "into", None), [] if record else None
     try:
         yield _OBJ_FACES.into if record else []

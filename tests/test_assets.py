@@ -48,6 +48,25 @@ def test_cornell_embree_missing_mtl_warns_and_renders(render):
     assert cover.mean() > 0.2 and np.all(np.isfinite(hdr)) and hdr[cover].mean() > 0
 
 
+def test_an_obj_without_its_mtl_names_its_parts_by_their_usemtl_names(tmp_path):
+    """The Embree box's MTL is missing, so trimesh, which names parts by material only where the
+    libraries give it two or more, called its red wall 'floor', the green wall 'floor_1', the
+    light 'floor_2' and everything white 'floor_3' (`radiance info`, the messages). Each part is
+    named by its usemtl name now; faces before any usemtl keep trimesh's name."""
+    scene, _ = load_with_warnings(DATA / "cornell-embree" / "cornell_box.obj")
+    parts = {m.name: m for m in scene.meshes}
+    assert sorted(parts) == ["green", "light", "red", "white"]
+    assert parts["red"].positions[:, 0].min() >= 549.0 and np.allclose(parts["green"].positions[:, 0], 0.0)
+    assert np.allclose(parts["light"].positions[:, 1], 548.0) and len(parts["white"].positions) == 60
+    named = load_scene(DATA / "cornell-original" / "CornellBox-Original.obj")  # (its MTL there: as before)
+    assert [m.name for m in named.meshes] == ["light", "tallBox", "shortBox", "leftWall", "rightWall", "ceiling",
+                                              "floor"]
+    (tmp_path / "t.obj").write_text("mtllib missing.mtl\no first\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n"
+                                    "f 1 2 3\nusemtl a\nf 1 2 4\nusemtl b\nf 1 3 4\n")
+    names = [m.name for m in load_with_warnings(tmp_path / "t.obj")[0].meshes]
+    assert sorted(names)[:2] == ["a", "b"] and len(set(names)) == 3
+
+
 def _checker_plane(path, n=256, check=16, repeat=4.0):
     """A 20 x 20 m plane (normal +Y) as GLB whose texture is a fine black/white checker, repeated."""
     from PIL import Image
