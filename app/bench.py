@@ -34,6 +34,7 @@ import json
 import math
 import os
 import platform
+import shlex
 import sys
 from pathlib import Path
 
@@ -1036,7 +1037,9 @@ def markdown_report(report: dict) -> str:
         "",
     ]
     if report.get("command") and report["command"][0] == "radiance":  # (older reports: python -m app's __main__.py)
-        out += ["Command: `" + " ".join(report["command"]) + "`", ""]
+        # (shell-quoted, so that it runs again as it stands: a path with a space was two words)
+        cmd = shlex.join(report["command"])
+        out += [f"Command: `` {cmd} ``" if "`" in cmd else f"Command: `{cmd}`", ""]
     rounds = round_count(report)
     if rounds > 1:
         out += [f"**Rounds.** {rounds} rounds: per scene, every run's configuration ran once per round, in "

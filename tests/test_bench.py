@@ -268,6 +268,22 @@ def test_a_report_times_every_run_one_way(case, monkeypatch):
 
 # -- the command and its JSON ----------------------------------------------------------------------
 
+def test_the_markdown_command_runs_again_as_it_stands(tmp_path):
+    """The Markdown's `Command:` line joined the arguments with spaces: a scene or output path with
+    a space in it (`radiance bench "my scenes/box.obj"`) read back as two words. It is
+    shell-quoted now: split as a shell would, it is the command that ran."""
+    import shlex
+
+    d = tmp_path / "my scenes"
+    d.mkdir()
+    argv = ["bench", "cornell", "--frames", "1", "--warmup", "0", "--width", "32", "--height", "24",
+            "--json", str(d / "b.json"), "--markdown", str(d / "it's.md"), "--no-progress"]
+    assert main(argv) == 0
+    line = next(x for x in (d / "it's.md").read_text().splitlines() if x.startswith("Command: "))
+    assert line.startswith("Command: `") and line.endswith("`")
+    assert shlex.split(line[len("Command: `"):-1]) == ["radiance", *argv]
+
+
 def test_bench_cornell_json_follows_the_schema(tmp_path, capsys):
     out = tmp_path / "b.json"
     argv = ["bench", "cornell", "--frames", "3", "--json", str(out), "--no-progress"]
