@@ -82,10 +82,8 @@ def names_stdout(path) -> bool:
     """Whether the output `path` is this process's standard output: a link to its descriptor 1
     (/dev/stdout, /dev/fd/1, /proc/self/fd/1), or the very pipe, device or file that it is."""
     p = Path(path)
-    if _own_fd(p) == 1:
-        return True
-    try:
-        return os.path.samestat(p.stat(), os.fstat(1))
+    try:  # (a name too long, a NUL in it: not stdout; the output's own check says what is wrong)
+        return _own_fd(p) == 1 or os.path.samestat(p.stat(), os.fstat(1))
     except (OSError, ValueError):
         return False
 
