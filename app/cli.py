@@ -453,6 +453,13 @@ def _print_any_file_name() -> None:
         sys.stdout.reconfigure(errors="surrogateescape")
 
 
+def _flush_stdout() -> None:
+    """sys.stdout flushed where there is one: a command run with stdout closed (`>&-`) has None,
+    and its flush was an AttributeError traceback, exit 1, after the outputs were written."""
+    if sys.stdout is not None:
+        sys.stdout.flush()
+
+
 def main(argv: list[str] | None = None) -> int:
     warnings.formatwarning = _format_warning
     _print_any_file_name()
@@ -469,12 +476,12 @@ def _main(argv: list[str] | None) -> int:
         try:
             args = build_parser().parse_args(argv)
         except SystemExit:  # --help, or argparse's usage error
-            sys.stdout.flush()
+            _flush_stdout()
             raise
         args.argv = list(sys.argv[1:] if argv is None else argv)  # what was asked (bench records it)
         with _report_to_stderr(args):
             code = _dispatch(args)
-        sys.stdout.flush()  # here, so that a reader gone is seen below, not at the interpreter's exit
+        _flush_stdout()  # here, so that a reader gone is seen below, not at the interpreter's exit
         return code
     except UserError as exc:
         print(f"radiance: error: {exc}", file=sys.stderr)

@@ -80,11 +80,24 @@ def _own_fd(path: Path) -> int | None:
 
 def names_stdout(path) -> bool:
     """Whether the output `path` is this process's standard output: a link to its descriptor 1
-    (/dev/stdout, /dev/fd/1, /proc/self/fd/1), or the very pipe, device or file that it is."""
+    (/dev/stdout, /dev/fd/1, /proc/self/fd/1), or the very pipe, device or file that it is.
+    Not where stdout is the null device (`> /dev/null`: nothing reads it, and the lines that
+    would go to stderr instead were news there, `--json /dev/null > /dev/null` no longer quiet)."""
     p = Path(path)
     try:  # (a name too long, a NUL in it: not stdout; the output's own check says what is wrong)
+        if _null_device(1):
+            return False
         return _own_fd(p) == 1 or os.path.samestat(p.stat(), os.fstat(1))
     except (OSError, ValueError):
+        return False
+
+
+def _null_device(fd: int) -> bool:
+    """Whether the descriptor `fd` is open on the null device (/dev/null: its device number)."""
+    try:
+        st = os.fstat(fd)
+        return stat.S_ISCHR(st.st_mode) and st.st_rdev == os.stat(os.devnull).st_rdev
+    except OSError:
         return False
 
 

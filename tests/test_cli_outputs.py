@@ -156,6 +156,28 @@ def test_an_output_into_stdout_is_all_that_stdout_holds(tmp_path, to_file, comma
     assert (tmp_path / "so").is_symlink() and os.readlink(tmp_path / "so") == "/proc/self/fd/1"
 
 
+@pytest.mark.parametrize("output", ["/dev/null", "LINK"])
+def test_stdout_into_dev_null_keeps_the_lines_there(tmp_path, output):
+    """`info cornell --json /dev/null > /dev/null` (or --json /dev/stdout, stdout /dev/null): the
+    output was taken for stdout itself (the same device), and the lines the command prints went
+    to stderr, where a quiet run had nothing. Nothing reads /dev/null: they go there, as before."""
+    os.symlink("/proc/self/fd/1", tmp_path / "so")
+    argv = [sys.executable, "-m", "app", "info", "cornell", "--json", str(tmp_path / "so") if output == "LINK" else output]
+    r = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=ROOT, timeout=120)
+    assert r.returncode == 0 and r.stderr == b"", r.stderr
+
+
+def test_a_command_with_stdout_closed_writes_its_outputs_and_exits_0(tmp_path):
+    """`radiance info cornell --json i.json >&-`: with stdout closed Python's sys.stdout is None,
+    and the flush after the command was an AttributeError traceback, exit 1, the JSON written.
+    The lines have nowhere to go; the command ends as it would with them read."""
+    out = tmp_path / "i.json"
+    r = subprocess.run(["sh", "-c", 'exec "$@" >&-', "sh", sys.executable, "-m", "app", "info", "cornell",
+                        "--json", str(out)], stderr=subprocess.PIPE, cwd=ROOT, timeout=120)
+    assert r.returncode == 0 and r.stderr == b"", r.stderr
+    assert json.loads(out.read_text())["name"] == "cornell"
+
+
 def test_the_lines_stay_on_stdout_beside_an_output_that_is_not_stdout(tmp_path, capfd):
     """Only an output that is stdout sends the printed lines to stderr: beside a file (or another
     stream) they stay on stdout."""
