@@ -1027,6 +1027,17 @@ def _times(x: float) -> str:
     return f"{x:.2f}x" if math.isfinite(x) else "inf"
 
 
+def code_span(text: str) -> str:
+    """`text` as a Markdown code span: fenced by a run of backticks longer than any in it, with a
+    space inside each fence where it holds one (CommonMark strips them), so that it reads back
+    as it is (a fence of two closed at a path's own two backticks)."""
+    import re
+
+    longest = max((len(r) for r in re.findall("`+", text)), default=0)
+    fence, pad = "`" * (longest + 1), " " if longest else ""
+    return f"{fence}{pad}{text}{pad}{fence}"
+
+
 def markdown_report(report: dict) -> str:
     """The runs as Markdown: the paper's Tables 1 and 2 (where the sweep has rsm-cache on and off),
     every run's frame statistics and its per-pass means."""
@@ -1038,8 +1049,7 @@ def markdown_report(report: dict) -> str:
     ]
     if report.get("command") and report["command"][0] == "radiance":  # (older reports: python -m app's __main__.py)
         # (shell-quoted, so that it runs again as it stands: a path with a space was two words)
-        cmd = shlex.join(report["command"])
-        out += [f"Command: `` {cmd} ``" if "`" in cmd else f"Command: `{cmd}`", ""]
+        out += ["Command: " + code_span(shlex.join(report["command"])), ""]
     rounds = round_count(report)
     if rounds > 1:
         out += [f"**Rounds.** {rounds} rounds: per scene, every run's configuration ran once per round, in "

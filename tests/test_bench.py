@@ -281,7 +281,28 @@ def test_the_markdown_command_runs_again_as_it_stands(tmp_path):
     assert main(argv) == 0
     line = next(x for x in (d / "it's.md").read_text().splitlines() if x.startswith("Command: "))
     assert line.startswith("Command: `") and line.endswith("`")
-    assert shlex.split(line[len("Command: `"):-1]) == ["radiance", *argv]
+    assert shlex.split(_code_span_text(line[len("Command: "):])) == ["radiance", *argv]
+    # a backtick in an argument, and two in a row (the fence of two closed at the path's own two)
+    report = json.loads((d / "b.json").read_text())
+    for name in ("a`b.md", "a``b.md", "`a.md"):
+        command = ["radiance", *argv[:-2], str(d / name), "--no-progress"]
+        line = next(x for x in bench.markdown_report({**report, "command": command}).splitlines()
+                    if x.startswith("Command: "))
+        assert shlex.split(_code_span_text(line[len("Command: "):])) == command, line
+
+
+def _code_span_text(span: str) -> str:
+    """What a Markdown reader shows of the code span `span` (CommonMark: the opening run of
+    backticks closes at the next run of the same length; one space inside each end stripped
+    where both are there); AssertionError where `span` is not one code span."""
+    import re
+
+    n = len(span) - len(span.lstrip("`"))
+    assert n, span
+    closing = next(m for m in re.finditer("`+", span[n:]) if len(m.group()) == n)
+    assert n + closing.end() == len(span), f"the code span ends early: {span}"
+    inner = span[n:n + closing.start()]
+    return inner[1:-1] if len(inner) > 2 and inner[0] == inner[-1] == " " and inner.strip() else inner
 
 
 def test_bench_cornell_json_follows_the_schema(tmp_path, capsys):
