@@ -70,14 +70,16 @@ def _on_off(v: bool) -> str:
     return "on" if v else "off"
 
 
-def add_render_options(p: argparse.ArgumentParser) -> None:
-    """Options every rendering command shares; they fill one Settings."""
+def add_render_options(p: argparse.ArgumentParser, window: bool = False) -> None:
+    """Options every rendering command shares; they fill one Settings. window: --width/--height
+    are the size of a window (the viewer's; its frame follows it), not of an image."""
     d = Settings()
     size = "{}..{}".format(*S.IMAGE_SIZE)  # (the limits are settings.py's, as validate() holds them)
+    what = "window" if window else "image"
     p.add_argument("--width", type=_positive_int, default=d.width, metavar="W",
-                   help=f"image width in pixels (view: the window's), {size} (default %(default)s)")
+                   help=f"{what} width in pixels, {size} (default %(default)s)")
     p.add_argument("--height", type=_positive_int, default=d.height, metavar="H",
-                   help=f"image height in pixels (view: the window's), {size} (default %(default)s)")
+                   help=f"{what} height in pixels, {size} (default %(default)s)")
     p.add_argument("--dome-lights", type=_natural_int, default=None, metavar="K",
                    help=f"K directional lights for the sky, 0..{S.MAX_DOME_LIGHTS} (default: the scene's)")
     p.add_argument("--shadow-size", type=_positive_int, default=d.shadow_size, metavar="N",

@@ -78,7 +78,7 @@ def add_arguments(p) -> None:
     p.formatter_class = argparse.RawDescriptionHelpFormatter  # the controls' lines as written
     p.add_argument("scene", nargs="?", default="cornell",
                    help="built-in scene name, scene .toml, or mesh file (default: cornell)")
-    add_render_options(p)
+    add_render_options(p, window=True)
     add_camera_options(p)
     # the window size unless --width/--height say otherwise (the frame follows the window)
     p.set_defaults(width=DEFAULT_WINDOW[0], height=DEFAULT_WINDOW[1])

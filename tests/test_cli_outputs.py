@@ -746,6 +746,22 @@ def test_help_defaults_follow_the_settings(monkeypatch):
     assert len(changed) > 15 and stale == []
 
 
+def test_help_says_whose_size_width_and_height_are():
+    """--width/--height said "image width in pixels (view: the window's)" under capture and bench
+    too, where no window is. Each command says its own: the image's, the viewer's window's."""
+    import argparse
+
+    from app.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    for name, what in (("capture", "image"), ("bench", "image"), ("view", "window")):
+        p = sub.choices[name]
+        for a in p._actions:
+            if a.dest in ("width", "height"):
+                text = " ".join(p._get_formatter()._expand_help(a).split())
+                assert text.startswith(f"{what} {a.dest} in pixels, ") and "view:" not in text, (name, text)
+
+
 def test_help_names_what_each_option_takes():
     """Every option of every command that takes a value shows what it takes (F.png, DIR, N, a
     choice), as the README writes it, not argparse's upper-cased name (`--buffers BUFFERS`,
