@@ -1819,7 +1819,9 @@ class Viewer:
                              scale_min=0.0, scale_max=float(ft.max()) * 1.1, graph_size=(-1, 50))
         fw, fh = self.settings.width, self.settings.height
         imgui.text(f"{fw}x{fh}")
+        imgui.push_text_wrap_pos(0.0)  # (~90 characters: past the panel's edge at 1280x720, cut off there)
         imgui.text_disabled(rerendered_text(self.frame.counters, self.settings))
+        imgui.pop_text_wrap_pos()
         changed, scale = imgui.slider_float("render scale", self.render_scale, RENDER_SCALE[0], RENDER_SCALE[1], "%.2f")
         imgui.set_item_tooltip(f"--render-scale S, {RENDER_SCALE[0]:g}..{RENDER_SCALE[1]:g}{TYPE_HINT}")
         if changed:

@@ -1473,6 +1473,16 @@ def test_the_last_message_is_in_sight_under_the_sections(faults):
     assert px <= x0 and x1 <= px + pw and py < y0 and y1 <= py + ph, ((x0, y0, x1, y1), (px, py, pw, ph))
 
 
+def test_the_panels_re_rendered_line_is_wrapped_inside_the_panel(faults):
+    """The panel's line of the light maps re-rendered ("re-rendered: RSMs of 0 lights (0 tiles),
+    shadow maps of ...; budget 4 lights") ran past the panel's right edge at 1280x720, cut off
+    there (its budget out of sight). It wraps at the panel's edge now."""
+    got = _faults_ok(faults[0], "rerendered_line")
+    assert got is not None  # (the line was drawn: the section is open)
+    end, right, text = got
+    assert end <= right, (end, right, text)
+
+
 def test_a_long_message_in_a_small_window_scrolls_under_the_sections(faults):
     """A long message (a loader's line with a long path) took the height it needed under the
     sections: below 1280x720 the sections were squeezed to 4 px (no control left to reach) and
@@ -2187,6 +2197,29 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             sized(128, 96)
             v.step(dt=0.0)
 
+    def rerendered_line():
+        # the panel's "re-rendered: ..." line at 1280x720 (a panel 380 px wide): where it ends, and
+        # the right edge of the window it is drawn in
+        im, seen, real = v.imgui, [], v.imgui.text_disabled
+
+        def spy(text, *a):
+            out_ = real(text, *a)
+            if text.startswith("re-rendered: "):
+                hi, pos, size = im.get_item_rect_max(), im.get_window_pos(), im.get_window_size()
+                seen.append([hi.x, pos.x + size.x, text])
+            return out_
+
+        sized(1280, 720)
+        try:
+            im.text_disabled = spy
+            for _ in range(2):
+                v.step(dt=0.0)
+            return seen[-1] if seen else None
+        finally:
+            im.text_disabled = real
+            sized(128, 96)
+            v.step(dt=0.0)
+
     def long_message():
         # a long message (a loader's line with a long path) in a small window: the sections keep
         # the most of the panel, and the message scrolls in its own child to its last line (it
@@ -2554,7 +2587,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
                         ("fps", fps), ("close_save", close_save), ("timings", timings), ("panel_error", panel_error),
                         ("ranges", ranges), ("one_mesh", one_mesh), ("typed_keys", typed_keys), ("click_out_keys", click_out_keys), ("click_out_then_in_keys", click_out_then_in_keys),
                         ("missing_then_made", missing_then_made), ("saved_while_loading", saved_while_loading),
-                        ("message_in_sight", message_in_sight), ("long_message", long_message), ("collapsed_resize", collapsed_resize),
+                        ("message_in_sight", message_in_sight), ("rerendered_line", rerendered_line), ("long_message", long_message), ("collapsed_resize", collapsed_resize),
                         ("refused_at_render", refused_at_render), ("record_then_open", record_then_open),
                         ("replay_then_open", replay_then_open), ("reload_rescaled", reload_rescaled),
                         ("scene_settings_on_open", scene_settings_on_open), ("view_without_its_buffer", view_without_its_buffer),
