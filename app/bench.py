@@ -273,6 +273,18 @@ TAIL_NOTE = (f"{TAIL_MARK} p95 of 20 frames or fewer, p99 of 100 or fewer: numpy
              "slowest frames, not a tail percentile (--frames 21 or 101 and more for one)")
 
 
+def warmup_note(warmup: int, need: int) -> str:
+    """The line said where --warmup is below the frames a run's Frame settles in (`need`,
+    Frame.settling_frames): the measured frames then hold its one-off work (a spike of 3x the
+    steady frame at frame 2 of an area-lit run at --warmup 1, and no word of why)."""
+    one_off = ["a run's first frame renders its light maps (and on llvmpipe compiles each program at its first "
+               "draw)"] if warmup < 1 else []
+    if need > 1:
+        second = "its second frame" if one_off else "a run's second frame"
+        one_off.append(f"{second} makes the depth ranges of the soft area shadows' maps (made the frame after them)")
+    return f"note: --warmup {warmup} measures one-off work: {'; '.join(one_off)} (--warmup {need} or more leaves it out)"
+
+
 def percentile_text(run: dict, key: str, width: int = 0, mark: str = TAIL_MARK) -> str:
     """A run's p95 or p99 frame time (ms) for a table, marked when too few frames make it (width:
     the number's, then the mark or a space)."""
@@ -423,8 +435,10 @@ def round_ratios(a: dict, b: dict, value) -> tuple[float, list[float]]:
 # -- running ---------------------------------------------------------------------------------
 
 def run_one(ctx, timer, scene: Scene, settings: Settings, frames: int, warmup: int = 3, dt: float = 1 / 30,
-            sun_spin: float = 0.0, progress=None, label: str = "default", sweep: dict | None = None) -> dict:
-    """Render warmup + frames frames of `scene` and return one run's record (see validate_report)."""
+            sun_spin: float = 0.0, progress=None, label: str = "default", sweep: dict | None = None,
+            settling: list | None = None) -> dict:
+    """Render warmup + frames frames of `scene` and return one run's record (see validate_report);
+    `settling` (a list): the Frame's settling_frames appended where the warm-up is shorter."""
     from .frame import Frame
 
     scene = dataclasses.replace(scene)  # --sun-spin assigns scene.sun: keep the caller's scene as loaded
@@ -472,6 +486,8 @@ def run_one(ctx, timer, scene: Scene, settings: Settings, frames: int, warmup: i
                 rec["rss_mb"]["per_frame"].append(rss_mb())
             if progress is not None:
                 progress.update(1)
+        if settling is not None and warmup < frame.settling_frames:
+            settling.append(frame.settling_frames)
     finally:
         frame.release()
     rec["rss_mb"]["end"] = rss_mb()
@@ -588,12 +604,13 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
     bar = tqdm(total=len(order) * (warmup + frames), file=sys.stderr, unit="frame", dynamic_ncols=True,
                disable=not progress)
     ran: list[dict] = []  # what ran, in order (re-measured runs too): the report's rounds.order
+    settling: list[int] = []  # the settling frames of runs whose warm-up was shorter (warmup_note)
 
     def measure(key) -> dict:
         (scene, chosen, s), r = jobs[key[0]], key[1]
         label = sweep_label(chosen)
         bar.set_description(f"{scene.name} {label}" + (f" (round {r + 1}/{rounds})" if rounds > 1 else ""))
-        rec = run_one(ctx, timer, scene, s, frames, warmup, dt, sun_spin, bar, label, chosen)
+        rec = run_one(ctx, timer, scene, s, frames, warmup, dt, sun_spin, bar, label, chosen, settling)
         ran.append({"scene": scene.name, "label": label, "round": r + 1})
         if log is not None:
             bar.write((f"round {r + 1}/{rounds} " if rounds > 1 else "") + summary_line(rec), file=sys.stdout)
@@ -628,6 +645,8 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
                 log(rounds_line(rec))
     if log is not None and few_frames(runs):
         log(TAIL_NOTE)
+    if log is not None and settling:
+        log(warmup_note(warmup, max(settling)))
     report["rss_mb"]["end"] = rss_mb()
     used = sorted({m for r in runs for m in r["timer_method"]})
     method = timer.method  # every run's: one timer for the report (auto: use_fences)

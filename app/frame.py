@@ -289,6 +289,15 @@ class Frame:
         self.frame_index += 1
 
     @property
+    def settling_frames(self) -> int:
+        """Frames a fresh Frame renders that do one-off work (its lights and geometry still): the
+        first (every light map; on llvmpipe each program's first draw compiles it), and where a
+        spot's shadow is soft also the second, which makes the depth ranges of the maps the
+        first rendered (passes.shadow.DepthRanges: made the frame after their maps, so that a
+        frame rendered once does not pay for them). Known after the first render()."""
+        return 2 if self.passes["shadow"].ranges is not None else 1
+
+    @property
     def stale_maps(self) -> int:
         """Light maps (shadow maps, RSMs) the last render() used stale: changed, but over the
         buffer pool's per-frame budget (`rsm_budget`), re-rendered in the next frames. While it is

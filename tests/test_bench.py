@@ -87,6 +87,8 @@ class FakePass:
 
 
 class FakeFrame:
+    settling_frames = 1  # (app.frame.Frame's: the frames of one-off work, bench's warm-up note)
+
     def __init__(self):
         self.passes = {"gbuffer": FakePass(), "direct": FakePass(), "tonemap": FakePass()}
 
@@ -303,6 +305,25 @@ def _code_span_text(span: str) -> str:
     assert n + closing.end() == len(span), f"the code span ends early: {span}"
     inner = span[n:n + closing.start()]
     return inner[1:-1] if len(inner) > 2 and inner[0] == inner[-1] == " " and inner.strip() else inner
+
+
+@pytest.mark.parametrize("scene, warmup, need", [("MCGUIRE", 1, 2), ("MCGUIRE", 0, 2), ("MCGUIRE", 2, None),
+                                                 ("cornell", 0, 1), ("cornell", 1, None)])
+def test_a_warmup_too_short_for_a_runs_one_off_frames_is_said(scene, warmup, need, capsys):
+    """`bench --warmup 1` of an area-lit scene measured a second frame ~3x the others (320x180 on
+    llvmpipe: 345 ms, then 107) without a word: the soft area shadows' depth ranges are made the
+    frame after their maps (a frame rendered once does not pay for them). A warm-up shorter than
+    a run's one-off frames (Frame.settling_frames: the first, and that one) is said in a line."""
+    if scene == "MCGUIRE":
+        scene = str(ROOT / "tests" / "data" / "cornell-original" / "CornellBox-Original.obj")
+    assert main(["bench", scene, "--frames", "1", "--warmup", str(warmup), "--width", "32", "--height", "24",
+                 "--no-progress"]) == 0
+    notes = [x for x in capsys.readouterr().out.splitlines() if x.startswith("note: ")]
+    assert notes == ([] if need is None else [bench.warmup_note(warmup, need)])
+    if need is not None:
+        assert f"--warmup {need} or more leaves it out" in notes[0]
+        assert ("depth ranges of the soft area shadows" in notes[0]) == (need == 2)
+        assert ("first frame renders" in notes[0]) == (warmup == 0)
 
 
 def test_bench_cornell_json_follows_the_schema(tmp_path, capsys):
