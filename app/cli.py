@@ -419,11 +419,12 @@ def _format_warning(message, category, filename, lineno, line=None):
     return f"warning: {message}\n"
 
 
-def _stdout_gone() -> bool:
-    """Whether standard output is a pipe whose reader has gone (`radiance info x | head -1`)."""
+def _reader_gone(stream) -> bool:
+    """Whether `stream` (sys.stdout, sys.stderr) is a pipe whose reader has gone (`radiance info x
+    | head -1`)."""
     try:
         poll = select.poll()
-        poll.register(sys.stdout.fileno(), select.POLLOUT)
+        poll.register(stream.fileno(), select.POLLOUT)
         return any(events & select.POLLERR for _, events in poll.poll(0))
     except (AttributeError, OSError, ValueError):
         return False
@@ -491,11 +492,14 @@ def _main(argv: list[str] | None) -> int:
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:
-        if not _stdout_gone():
+        # (stderr too: with an output into stdout the printed lines go there, _report_to_stderr)
+        gone = [f for f in (sys.stdout, sys.stderr) if _reader_gone(f)]
+        if not gone:
             raise
         # the reader stopped reading, as `head` does: stop quietly with the status of a process
         # killed by SIGPIPE (Python ignores the signal), the rest of the output to /dev/null
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        for f in gone:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), f.fileno())
         return 128 + signal.SIGPIPE
 
 

@@ -889,6 +889,18 @@ def test_a_reader_that_stops_reading_ends_the_command_quietly(argv, buffered, tm
     assert (tmp_path / "stdout").is_symlink()
 
 
+def test_stderr_gone_under_an_output_into_stdout_ends_the_command_quietly(tmp_path):
+    """`info building --json /dev/stdout > f 2> >(head -c 1)`: the printed lines go to stderr
+    beside an output into stdout, and its reader gone was a BrokenPipeError traceback (into the
+    closed pipe), exit 1. It is the quiet status of a process killed by SIGPIPE, as for stdout."""
+    os.symlink("/proc/self/fd/1", tmp_path / "so")
+    with open(tmp_path / "f.json", "wb") as f:
+        p = subprocess.Popen([sys.executable, "-m", "app", "info", "building", "--json", str(tmp_path / "so")],
+                             stdout=f, stderr=subprocess.PIPE, cwd=ROOT)
+        p.stderr.close()  # the only read end: the child's first line finds no reader
+        assert p.wait(timeout=120) == 141
+
+
 def test_stdout_gone_is_not_blamed_on_an_output_into_a_pipe(tmp_path):
     """`info cornell --json FIFO | head -1`, the head gone and stdout buffered: writing into the
     FIFO flushed stdout first, and its BrokenPipeError was '--json FIFO: cannot write (Broken
