@@ -146,6 +146,10 @@ def _check_file(p: Path, name: str) -> None:
             raise UserError(f"{name}: cannot write (Permission denied)")
         return
     real = _through_links(p, name)
+    # (/dev/stdout, /dev/fd/N, /proc/self/fd/N of a descriptor that is open are a _stream)
+    if real.name.isdigit() and Path(os.path.realpath(real.parent)) == Path(f"/proc/{os.getpid()}/fd"):
+        what = {"0": " (stdin)", "1": " (stdout)", "2": " (stderr)"}.get(real.name, "")
+        raise UserError(f"{name}: names file descriptor {real.name}{what}, which is not open")
     _writable_parent(real, name, real)
 
 

@@ -178,6 +178,24 @@ def test_a_command_with_stdout_closed_writes_its_outputs_and_exits_0(tmp_path):
     assert json.loads(out.read_text())["name"] == "cornell"
 
 
+@pytest.mark.parametrize("path", ["/dev/fd/1000", "/proc/self/fd/1000"])
+def test_an_output_into_a_descriptor_that_is_not_open_says_so(path, capsys):
+    """`--json /dev/fd/N` of a descriptor not open said "cannot write in /dev/fd (No such file or
+    directory)": a temporary file tried in /proc's directory of descriptors. It names the
+    descriptor, not open."""
+    refused(capsys, ["info", "cornell", "--json", path], f"--json {path}: names file descriptor 1000, which is not open")
+
+
+def test_an_output_into_stdout_closed_says_so(tmp_path):
+    """`info cornell --json /dev/stdout >&-` said "cannot write in /proc/PID/fd (No such file or
+    directory)"; it says that stdout is not open."""
+    r = subprocess.run(["sh", "-c", 'exec "$@" >&-', "sh", sys.executable, "-m", "app", "info", "cornell",
+                        "--json", "/dev/stdout"], stderr=subprocess.PIPE, cwd=ROOT, timeout=120)
+    assert r.returncode == 2
+    assert r.stderr.decode() == ("radiance: error: --json /dev/stdout: names file descriptor 1 (stdout), "
+                                 "which is not open\n")
+
+
 def test_the_lines_stay_on_stdout_beside_an_output_that_is_not_stdout(tmp_path, capfd):
     """Only an output that is stdout sends the printed lines to stderr: beside a file (or another
     stream) they stay on stdout."""
