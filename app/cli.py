@@ -70,14 +70,16 @@ def _on_off(v: bool) -> str:
     return "on" if v else "off"
 
 
-def add_render_options(p: argparse.ArgumentParser) -> None:
-    """Options every rendering command shares; they fill one Settings."""
+def add_render_options(p: argparse.ArgumentParser, window: bool = False) -> None:
+    """Options every rendering command shares; they fill one Settings. window: --width/--height
+    are the size of a window (the viewer's; its frame follows it), not of an image."""
     d = Settings()
     size = "{}..{}".format(*S.IMAGE_SIZE)  # (the limits are settings.py's, as validate() holds them)
+    what = "window" if window else "image"
     p.add_argument("--width", type=_positive_int, default=d.width, metavar="W",
-                   help=f"image width in pixels (view: the window's), {size} (default %(default)s)")
+                   help=f"{what} width in pixels, {size} (default %(default)s)")
     p.add_argument("--height", type=_positive_int, default=d.height, metavar="H",
-                   help=f"image height in pixels (view: the window's), {size} (default %(default)s)")
+                   help=f"{what} height in pixels, {size} (default %(default)s)")
     p.add_argument("--dome-lights", type=_natural_int, default=None, metavar="K",
                    help=f"K directional lights for the sky, 0..{S.MAX_DOME_LIGHTS} (default: the scene's)")
     p.add_argument("--shadow-size", type=_positive_int, default=d.shadow_size, metavar="N",
@@ -398,15 +400,31 @@ def _dispatch(a) -> int:
     return mod.run(a)
 
 
+OUTPUT_FLAGS = ("json", "markdown", "plot", "out", "hdr", "aovs", "false_colour", "png", "screenshot")
+
+
+def _report_to_stderr(a):
+    """The lines a command prints sent to stderr where one of its outputs is stdout itself
+    (`info x --json /dev/stdout | jq .`): stdout then holds that file alone, as a file would."""
+    import contextlib
+
+    from .outputs import names_stdout
+
+    if any(isinstance(getattr(a, f, None), str) and names_stdout(getattr(a, f)) for f in OUTPUT_FLAGS):
+        return contextlib.redirect_stdout(sys.stderr)
+    return contextlib.nullcontext()
+
+
 def _format_warning(message, category, filename, lineno, line=None):
     return f"warning: {message}\n"
 
 
-def _stdout_gone() -> bool:
-    """Whether standard output is a pipe whose reader has gone (`radiance info x | head -1`)."""
+def _reader_gone(stream) -> bool:
+    """Whether `stream` (sys.stdout, sys.stderr) is a pipe whose reader has gone (`radiance info x
+    | head -1`)."""
     try:
         poll = select.poll()
-        poll.register(sys.stdout.fileno(), select.POLLOUT)
+        poll.register(stream.fileno(), select.POLLOUT)
         return any(events & select.POLLERR for _, events in poll.poll(0))
     except (AttributeError, OSError, ValueError):
         return False
@@ -438,6 +456,13 @@ def _print_any_file_name() -> None:
         sys.stdout.reconfigure(errors="surrogateescape")
 
 
+def _flush_stdout() -> None:
+    """sys.stdout flushed where there is one: a command run with stdout closed (`>&-`) has None,
+    and its flush was an AttributeError traceback, exit 1, after the outputs were written."""
+    if sys.stdout is not None:
+        sys.stdout.flush()
+
+
 def main(argv: list[str] | None = None) -> int:
     warnings.formatwarning = _format_warning
     _print_any_file_name()
@@ -454,11 +479,12 @@ def _main(argv: list[str] | None) -> int:
         try:
             args = build_parser().parse_args(argv)
         except SystemExit:  # --help, or argparse's usage error
-            sys.stdout.flush()
+            _flush_stdout()
             raise
         args.argv = list(sys.argv[1:] if argv is None else argv)  # what was asked (bench records it)
-        code = _dispatch(args)
-        sys.stdout.flush()  # here, so that a reader gone is seen below, not at the interpreter's exit
+        with _report_to_stderr(args):
+            code = _dispatch(args)
+        _flush_stdout()  # here, so that a reader gone is seen below, not at the interpreter's exit
         return code
     except UserError as exc:
         print(f"radiance: error: {exc}", file=sys.stderr)
@@ -466,11 +492,14 @@ def _main(argv: list[str] | None) -> int:
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:
-        if not _stdout_gone():
+        # (stderr too: with an output into stdout the printed lines go there, _report_to_stderr)
+        gone = [f for f in (sys.stdout, sys.stderr) if _reader_gone(f)]
+        if not gone:
             raise
         # the reader stopped reading, as `head` does: stop quietly with the status of a process
         # killed by SIGPIPE (Python ignores the signal), the rest of the output to /dev/null
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        for f in gone:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), f.fileno())
         return 128 + signal.SIGPIPE
 
 

@@ -87,6 +87,8 @@ class FakePass:
 
 
 class FakeFrame:
+    settling_frames = 1  # (app.frame.Frame's: the frames of one-off work, bench's warm-up note)
+
     def __init__(self):
         self.passes = {"gbuffer": FakePass(), "direct": FakePass(), "tonemap": FakePass()}
 
@@ -267,6 +269,62 @@ def test_a_report_times_every_run_one_way(case, monkeypatch):
 
 
 # -- the command and its JSON ----------------------------------------------------------------------
+
+def test_the_markdown_command_runs_again_as_it_stands(tmp_path):
+    """The Markdown's `Command:` line joined the arguments with spaces: a scene or output path with
+    a space in it (`radiance bench "my scenes/box.obj"`) read back as two words. It is
+    shell-quoted now: split as a shell would, it is the command that ran."""
+    import shlex
+
+    d = tmp_path / "my scenes"
+    d.mkdir()
+    argv = ["bench", "cornell", "--frames", "1", "--warmup", "0", "--width", "32", "--height", "24",
+            "--json", str(d / "b.json"), "--markdown", str(d / "it's.md"), "--no-progress"]
+    assert main(argv) == 0
+    line = next(x for x in (d / "it's.md").read_text().splitlines() if x.startswith("Command: "))
+    assert line.startswith("Command: `") and line.endswith("`")
+    assert shlex.split(_code_span_text(line[len("Command: "):])) == ["radiance", *argv]
+    # a backtick in an argument, and two in a row (the fence of two closed at the path's own two)
+    report = json.loads((d / "b.json").read_text())
+    for name in ("a`b.md", "a``b.md", "`a.md"):
+        command = ["radiance", *argv[:-2], str(d / name), "--no-progress"]
+        line = next(x for x in bench.markdown_report({**report, "command": command}).splitlines()
+                    if x.startswith("Command: "))
+        assert shlex.split(_code_span_text(line[len("Command: "):])) == command, line
+
+
+def _code_span_text(span: str) -> str:
+    """What a Markdown reader shows of the code span `span` (CommonMark: the opening run of
+    backticks closes at the next run of the same length; one space inside each end stripped
+    where both are there); AssertionError where `span` is not one code span."""
+    import re
+
+    n = len(span) - len(span.lstrip("`"))
+    assert n, span
+    closing = next(m for m in re.finditer("`+", span[n:]) if len(m.group()) == n)
+    assert n + closing.end() == len(span), f"the code span ends early: {span}"
+    inner = span[n:n + closing.start()]
+    return inner[1:-1] if len(inner) > 2 and inner[0] == inner[-1] == " " and inner.strip() else inner
+
+
+@pytest.mark.parametrize("scene, warmup, need", [("MCGUIRE", 1, 2), ("MCGUIRE", 0, 2), ("MCGUIRE", 2, None),
+                                                 ("cornell", 0, 1), ("cornell", 1, None)])
+def test_a_warmup_too_short_for_a_runs_one_off_frames_is_said(scene, warmup, need, capsys):
+    """`bench --warmup 1` of an area-lit scene measured a second frame ~3x the others (320x180 on
+    llvmpipe: 345 ms, then 107) without a word: the soft area shadows' depth ranges are made the
+    frame after their maps (a frame rendered once does not pay for them). A warm-up shorter than
+    a run's one-off frames (Frame.settling_frames: the first, and that one) is said in a line."""
+    if scene == "MCGUIRE":
+        scene = str(ROOT / "tests" / "data" / "cornell-original" / "CornellBox-Original.obj")
+    assert main(["bench", scene, "--frames", "1", "--warmup", str(warmup), "--width", "32", "--height", "24",
+                 "--no-progress"]) == 0
+    notes = [x for x in capsys.readouterr().out.splitlines() if x.startswith("note: ")]
+    assert notes == ([] if need is None else [bench.warmup_note(warmup, need)])
+    if need is not None:
+        assert f"--warmup {need} or more leaves it out" in notes[0]
+        assert ("depth ranges of the soft area shadows" in notes[0]) == (need == 2)
+        assert ("first frame renders" in notes[0]) == (warmup == 0)
+
 
 def test_bench_cornell_json_follows_the_schema(tmp_path, capsys):
     out = tmp_path / "b.json"

@@ -128,14 +128,18 @@ def test_an_output_into_a_pipe_is_written_into_it(tmp_path, capsys, monkeypatch,
 
 
 @pytest.mark.parametrize("to_file", [True, False])
-def test_an_output_into_stdout_follows_what_was_printed(tmp_path, to_file):
-    """`info cornell --json /dev/stdout > f` (a link to /proc/self/fd/1, as /dev/stdout is): the
-    link was replaced by a regular file (as root /dev/stdout itself) and f held no JSON; into a
-    pipe, Python's stdout buffered, the JSON came before the lines printed ahead of it. Now both
-    get the lines, then the JSON, the link left as it was."""
+@pytest.mark.parametrize("command", [["info", "cornell", "--json"], ["compare", "a.npy", "a.npy", "--json"]])
+def test_an_output_into_stdout_is_all_that_stdout_holds(tmp_path, to_file, command):
+    """`info cornell --json /dev/stdout | jq .` (a link to /proc/self/fd/1, as /dev/stdout is):
+    the link was once replaced by a regular file (as root /dev/stdout itself); then stdout got
+    the lines the command prints, then the JSON, which no JSON reader takes. Now the lines go to
+    stderr and stdout (a pipe, or the file it is redirected to) holds the JSON alone, the link
+    left as it was."""
     os.symlink("/proc/self/fd/1", tmp_path / "so")
+    np.save(tmp_path / "a.npy", np.ones((4, 4, 3), np.float32))
     env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
-    argv = [sys.executable, "-m", "app", "info", "cornell", "--json", str(tmp_path / "so")]
+    argv = [sys.executable, "-m", "app", *command, str(tmp_path / "so")]
+    argv = [str(tmp_path / a) if a == "a.npy" else a for a in argv]
     if to_file:
         with open(tmp_path / "f.txt", "wb") as f:
             r = subprocess.run(argv, stdout=f, stderr=subprocess.PIPE, cwd=ROOT, env=env, timeout=120)
@@ -143,9 +147,64 @@ def test_an_output_into_stdout_follows_what_was_printed(tmp_path, to_file):
     else:
         r = subprocess.run(argv, capture_output=True, cwd=ROOT, env=env, timeout=120)
         out = r.stdout.decode()
-    assert r.returncode == 0 and r.stderr == b"", r.stderr
-    assert out.startswith("scene cornell (") and json.loads(out[out.index("\n{") + 1:])["name"] == "cornell"
+    assert r.returncode == 0, r.stderr
+    d = json.loads(out)
+    if command[0] == "info":
+        assert d["name"] == "cornell" and r.stderr.decode().startswith("scene cornell (")
+    else:
+        assert d["flip"] == 0.0 and "mean FLIP" in r.stderr.decode()
     assert (tmp_path / "so").is_symlink() and os.readlink(tmp_path / "so") == "/proc/self/fd/1"
+
+
+@pytest.mark.parametrize("output", ["/dev/null", "LINK"])
+def test_stdout_into_dev_null_keeps_the_lines_there(tmp_path, output):
+    """`info cornell --json /dev/null > /dev/null` (or --json /dev/stdout, stdout /dev/null): the
+    output was taken for stdout itself (the same device), and the lines the command prints went
+    to stderr, where a quiet run had nothing. Nothing reads /dev/null: they go there, as before."""
+    os.symlink("/proc/self/fd/1", tmp_path / "so")
+    argv = [sys.executable, "-m", "app", "info", "cornell", "--json", str(tmp_path / "so") if output == "LINK" else output]
+    r = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=ROOT, timeout=120)
+    assert r.returncode == 0 and r.stderr == b"", r.stderr
+
+
+def test_a_command_with_stdout_closed_writes_its_outputs_and_exits_0(tmp_path):
+    """`radiance info cornell --json i.json >&-`: with stdout closed Python's sys.stdout is None,
+    and the flush after the command was an AttributeError traceback, exit 1, the JSON written.
+    The lines have nowhere to go; the command ends as it would with them read."""
+    out = tmp_path / "i.json"
+    r = subprocess.run(["sh", "-c", 'exec "$@" >&-', "sh", sys.executable, "-m", "app", "info", "cornell",
+                        "--json", str(out)], stderr=subprocess.PIPE, cwd=ROOT, timeout=120)
+    assert r.returncode == 0 and r.stderr == b"", r.stderr
+    assert json.loads(out.read_text())["name"] == "cornell"
+
+
+@pytest.mark.parametrize("path", ["/dev/fd/1000", "/proc/self/fd/1000"])
+def test_an_output_into_a_descriptor_that_is_not_open_says_so(path, capsys):
+    """`--json /dev/fd/N` of a descriptor not open said "cannot write in /dev/fd (No such file or
+    directory)": a temporary file tried in /proc's directory of descriptors. It names the
+    descriptor, not open."""
+    refused(capsys, ["info", "cornell", "--json", path], f"--json {path}: names file descriptor 1000, which is not open")
+
+
+def test_an_output_into_stdout_closed_says_so(tmp_path):
+    """`info cornell --json /dev/stdout >&-` said "cannot write in /proc/PID/fd (No such file or
+    directory)"; it says that stdout is not open."""
+    r = subprocess.run(["sh", "-c", 'exec "$@" >&-', "sh", sys.executable, "-m", "app", "info", "cornell",
+                        "--json", "/dev/stdout"], stderr=subprocess.PIPE, cwd=ROOT, timeout=120)
+    assert r.returncode == 2
+    assert r.stderr.decode() == ("radiance: error: --json /dev/stdout: names file descriptor 1 (stdout), "
+                                 "which is not open\n")
+
+
+def test_the_lines_stay_on_stdout_beside_an_output_that_is_not_stdout(tmp_path, capfd):
+    """Only an output that is stdout sends the printed lines to stderr: beside a file (or another
+    stream) they stay on stdout."""
+    from app.outputs import names_stdout
+
+    assert main(["info", "cornell", "--json", str(tmp_path / "i.json")]) == 0
+    got = capfd.readouterr()
+    assert got.out.startswith("scene cornell (") and not got.err
+    assert not names_stdout(tmp_path / "i.json") and not names_stdout(tmp_path / "missing.json")
 
 
 def test_a_failing_write_into_a_pipe_leaves_no_file(tmp_path, monkeypatch):
@@ -705,6 +764,22 @@ def test_help_defaults_follow_the_settings(monkeypatch):
     assert len(changed) > 15 and stale == []
 
 
+def test_help_says_whose_size_width_and_height_are():
+    """--width/--height said "image width in pixels (view: the window's)" under capture and bench
+    too, where no window is. Each command says its own: the image's, the viewer's window's."""
+    import argparse
+
+    from app.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    for name, what in (("capture", "image"), ("bench", "image"), ("view", "window")):
+        p = sub.choices[name]
+        for a in p._actions:
+            if a.dest in ("width", "height"):
+                text = " ".join(p._get_formatter()._expand_help(a).split())
+                assert text.startswith(f"{what} {a.dest} in pixels, ") and "view:" not in text, (name, text)
+
+
 def test_help_names_what_each_option_takes():
     """Every option of every command that takes a value shows what it takes (F.png, DIR, N, a
     choice), as the README writes it, not argparse's upper-cased name (`--buffers BUFFERS`,
@@ -827,7 +902,21 @@ def test_a_reader_that_stops_reading_ends_the_command_quietly(argv, buffered, tm
     p.stdout.close()  # the only read end: the child's first write finds no reader
     err = p.stderr.read().decode()
     assert p.wait(timeout=120) == 141, err
-    assert err == "" and (tmp_path / "stdout").is_symlink()
+    # (with --json into stdout the printed lines go to stderr: they are there, and nothing else)
+    assert (err.startswith("scene building (") and "error" not in err if "--json" in argv else err == "")
+    assert (tmp_path / "stdout").is_symlink()
+
+
+def test_stderr_gone_under_an_output_into_stdout_ends_the_command_quietly(tmp_path):
+    """`info building --json /dev/stdout > f 2> >(head -c 1)`: the printed lines go to stderr
+    beside an output into stdout, and its reader gone was a BrokenPipeError traceback (into the
+    closed pipe), exit 1. It is the quiet status of a process killed by SIGPIPE, as for stdout."""
+    os.symlink("/proc/self/fd/1", tmp_path / "so")
+    with open(tmp_path / "f.json", "wb") as f:
+        p = subprocess.Popen([sys.executable, "-m", "app", "info", "building", "--json", str(tmp_path / "so")],
+                             stdout=f, stderr=subprocess.PIPE, cwd=ROOT)
+        p.stderr.close()  # the only read end: the child's first line finds no reader
+        assert p.wait(timeout=120) == 141
 
 
 def test_stdout_gone_is_not_blamed_on_an_output_into_a_pipe(tmp_path):
