@@ -280,6 +280,74 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
     return {"load_s": t_load, "render_s": t_render, "triangles": scene.triangle_count}
 
 
+# --auto-exposure: how a sequence's automatic exposure (no --exposure) goes from frame to frame.
+AUTO_EXPOSURE_MODES = {
+    "frame": "each frame's own (its log-average luminance to 0.18): the brightness follows the light",
+    "hold": "the first frame's, held for the whole sequence (pass it as --exposure to another run)",
+    "adapt": "eye adaptation: the EV moves toward each frame's own by 1 - exp(-dt / --adaptation S) a frame",
+}
+DEFAULT_ADAPTATION_S = 1.0  # --adaptation: the time constant of `adapt` (63% of a step in 1 s)
+
+
+def check_auto_exposure(mode: str, adaptation_s: float, settings: Settings) -> None:
+    """UserError unless --auto-exposure is one of AUTO_EXPOSURE_MODES, --adaptation S is a finite
+    time constant > 0, and a mode other than `frame` comes without --exposure (nothing automatic)."""
+    if mode not in AUTO_EXPOSURE_MODES:
+        raise UserError(f"--auto-exposure {mode}: one of {', '.join(AUTO_EXPOSURE_MODES)}")
+    if not (0.0 < adaptation_s < math.inf):
+        raise UserError(f"--adaptation {adaptation_s:g}: the time constant in seconds, > 0 and finite")
+    if mode != "frame" and settings.exposure is not None:
+        raise UserError(f"--auto-exposure {mode}: how the automatic exposure goes; --exposure {settings.exposure:g} fixes it")
+
+
+class SequenceExposure:
+    """The EV each frame of a sequence is shown at under an --auto-exposure mode: next(measured)
+    takes the frame's own automatic EV (log2 of the tonemap pass's scale) and returns the EV to
+    show it at. `adapt` moves in EV (log luminance, as the eye and game engines adapt): the
+    first frame is its own; then ev += (measured - ev) (1 - exp(-dt / tau)), so a step of the
+    light is 63% made up after tau seconds, whatever the frame rate."""
+
+    def __init__(self, mode: str, fps: float, adaptation_s: float = DEFAULT_ADAPTATION_S):
+        self.mode, self.rate = mode, 1.0 - math.exp(-1.0 / (fps * adaptation_s))
+        self.ev: float | None = None
+        self.used: list[float] = []
+
+    def next(self, measured: float) -> float:
+        if self.ev is None or self.mode == "frame":
+            self.ev = measured
+        elif self.mode == "adapt":
+            self.ev += (measured - self.ev) * self.rate
+        self.used.append(self.ev)
+        return self.ev
+
+
+def show_at(frame: Frame, ev: float, samples: int) -> None:
+    """Tone-map the frame's radiance (a mean of samples) again into its display at `ev`, edge AA
+    as render() (one sample) or render_samples (a mean: without) applied it."""
+    import dataclasses
+
+    base = frame.settings
+    try:
+        frame.settings = dataclasses.replace(base, exposure=ev, edge_aa=base.edge_aa and samples <= 1)
+        frame.passes["tonemap"].execute()
+    finally:
+        frame.settings = base
+
+
+def exposure_summary(evs: list[float]) -> str:
+    """The summary line's words for the EVs a sequence was shown at: one value, or first .. last
+    (and the range where it went beyond them)."""
+    if not evs:
+        return "exposure -"
+    lo, hi, first, last = min(evs), max(evs), evs[0], evs[-1]
+    if hi - lo < 0.005:
+        return f"exposure {first:+.2f} EV"
+    text = f"exposure {first:+.2f} .. {last:+.2f} EV"
+    if lo < min(first, last) - 0.005 or hi > max(first, last) + 0.005:
+        text += f" (range {lo:+.2f} .. {hi:+.2f})"
+    return text
+
+
 VIDEO_SUFFIXES = (".mp4", ".gif")
 GIF_MAX_FPS = 50.0  # 2 hundredths of a second a frame: browsers play 0 or 1 as 10
 
@@ -531,19 +599,24 @@ class _VideoWriter:
 
 def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int, fps: float = 30.0,
                      hdr: str | None = None, camera_path: str | None = None, sun_spin: float = 0.0,
-                     progress: bool = True, samples: int = 1, aovs: str | None = None) -> dict:
+                     progress: bool = True, samples: int = 1, aovs: str | None = None,
+                     auto_exposure: str = "frame", adaptation_s: float = DEFAULT_ADAPTATION_S) -> dict:
     """Render `frames` frames at 1/fps apart along a camera path: --camera-path's (a file the
     viewer records with P), else the scene's bench path (its [bench] key frames, else an orbit);
     spots spin at their rate and the sun turns by sun_spin degrees per second. Writes numbered
     PNGs (and HDR files, and multi-layer EXRs of the buffers: a dataset of G-buffers and
     radiance) or one video, each beside its target first and all renamed into place at the end:
-    on failure none is left (and files of an earlier run stay as they were)."""
+    on failure none is left (and files of an earlier run stay as they were). auto_exposure: how
+    the automatic exposure goes from frame to frame (AUTO_EXPOSURE_MODES; adaptation_s: the time
+    constant of `adapt`); the HDR outputs are the radiance before exposure whatever it is. The
+    result's "exposure_ev" is the EV each frame was shown at."""
     import contextlib
     import dataclasses
 
     from .bench import camera_at, check_sun_spin, refuse_sunless, spun_sun
     settings.validate()
     check_samples(samples)
+    check_auto_exposure(auto_exposure, adaptation_s, settings)
     if frames < 1 or not (0.1 <= fps <= 240.0):
         raise UserError(f"--frames {frames} / --fps {fps}: need at least 1 frame and 0.1..240 frames per second")
     if Path(out).suffix.lower() == ".gif" and fps > GIF_MAX_FPS:
@@ -588,6 +661,7 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
                                                disable=None))  # None: no bar when stderr is not a terminal (a log)
             frame = Frame(ctx, scene, settings)
             stack.callback(frame.release)
+            exposure = SequenceExposure(auto_exposure, fps, adaptation_s)
             t1 = time.perf_counter()
             for k in range(frames):
                 t = k / fps
@@ -596,6 +670,10 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
                 rad = render_samples(frame, samples, path.at(t) if path is not None else camera_at(scene, t), t)
                 if k == 0:
                     warn_if_unlit(frame)
+                measured = math.log2(max(float(frame.passes["tonemap"].exposure_scale), 1e-30))
+                ev = exposure.next(measured)
+                if ev != measured:  # (held or adapting: shown again at the sequence's EV)
+                    show_at(frame, ev, samples)
                 rgb = frame.image()
                 if video is not None:
                     with outs.guard(out, "--out"):
@@ -618,4 +696,5 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
                     video.finish()
     finally:
         ctx.release()
-    return {"load_s": t_load, "render_s": t_render, "triangles": scene.triangle_count, "frames": frames}
+    return {"load_s": t_load, "render_s": t_render, "triangles": scene.triangle_count, "frames": frames,
+            "exposure_ev": exposure.used}

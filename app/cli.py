@@ -315,6 +315,11 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--fps", type=float, default=None, metavar="FPS", help="frames per second of the sequence (default 30)")
     c.add_argument("--camera-path", metavar="F.json", help="a camera path the viewer recorded (P) for the sequence")
     c.add_argument("--sun-spin", type=float, default=0.0, metavar="DEG_PER_S", help="turn the sun about +Y in the sequence (default 0: still)")
+    c.add_argument("--auto-exposure", default=None, metavar="MODE",
+                   help="a sequence's automatic exposure: frame (the default: each frame's own), hold (the first "
+                        "frame's for all) or adapt (eye adaptation toward each frame's, time constant --adaptation)")
+    c.add_argument("--adaptation", type=float, default=None, metavar="S",
+                   help="the time constant of --auto-exposure adapt in seconds (default 1)")
     add_render_options(c)
     add_camera_options(c)
 
@@ -347,7 +352,7 @@ def _plugin(module: str):
 
 
 def _cmd_capture(a) -> int:
-    from .capture import capture, capture_sequence, is_sequence_path
+    from .capture import DEFAULT_ADAPTATION_S, capture, capture_sequence, exposure_summary, is_sequence_path
     from .info import counted
 
     s = settings_from_args(a)
@@ -365,14 +370,20 @@ def _cmd_capture(a) -> int:
             if value is not None:
                 raise UserError(f"{flag}: one frame's buffers only (not with --frames, --camera-path, --sun-spin)")
         fps = 30.0 if a.fps is None else a.fps
+        mode = a.auto_exposure or "frame"
+        if a.adaptation is not None and mode != "adapt":
+            raise UserError(f"--adaptation {a.adaptation:g}: the time constant of --auto-exposure adapt (give that too)")
         info = capture_sequence(a.scene, s, a.out, frames, fps, a.hdr, a.camera_path, a.sun_spin,
-                                samples=a.samples, aovs=a.aovs)
+                                samples=a.samples, aovs=a.aovs, auto_exposure=mode,
+                                adaptation_s=DEFAULT_ADAPTATION_S if a.adaptation is None else a.adaptation)
         n = info["frames"]
         print(f"{a.out}: {counted(n, 'frame')} at {fps:g} FPS, {s.width}x{s.height}, {counted(info['triangles'], 'triangle')}, "
-              f"load {info['load_s']:.2f} s, render {info['render_s']:.2f} s")
+              f"load {info['load_s']:.2f} s, render {info['render_s']:.2f} s, {exposure_summary(info['exposure_ev'])}")
         return 0
-    if a.fps is not None:  # (it was taken and left unused)
-        raise UserError("--fps: the frame rate of a sequence (give --frames N, --camera-path or --sun-spin)")
+    for value, flag in ((a.fps, "--fps"), (a.auto_exposure, "--auto-exposure"), (a.adaptation, "--adaptation")):
+        if value is not None:  # (it was taken and left unused)
+            raise UserError(f"{flag}: {'the frame rate' if flag == '--fps' else 'the exposure over the frames'} "
+                            "of a sequence (give --frames N, --camera-path or --sun-spin)")
     if a.false_colour_of is not None and a.false_colour is None:
         raise UserError(f"--false-colour-of {a.false_colour_of}: what --false-colour F.png pictures (give that too)")
     fc_range = None

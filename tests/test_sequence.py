@@ -270,6 +270,12 @@ def test_recorded_camera_path(tmp_path, ctx):
     (["--frames", "3", "--out", "x.gif", "--fps", "0"], "--fps"),
     (["--frames", "2", "--out", "x_%d.png", "--camera-path", "nope.json"], "not found"),
     (["--frames", "2", "--out", "no/dir/x_%d.png"], "does not exist"),
+    (["--frames", "2", "--out", "x.gif", "--auto-exposure", "sequence"], "--auto-exposure sequence: one of frame, hold, adapt"),
+    (["--frames", "2", "--out", "x.gif", "--auto-exposure", "adapt", "--adaptation", "0"], "--adaptation 0:"),
+    (["--frames", "2", "--out", "x.gif", "--auto-exposure", "adapt", "--adaptation", "nan"], "--adaptation nan:"),
+    (["--frames", "2", "--out", "x.gif", "--adaptation", "1"], "--adaptation 1: the time constant of --auto-exposure adapt"),
+    (["--frames", "2", "--out", "x.gif", "--auto-exposure", "hold", "--exposure", "1"], "--exposure 1 fixes it"),
+    (["--out", "x.png", "--auto-exposure", "hold"], "--auto-exposure: the exposure over the frames of a sequence"),
 ])
 def test_bad_sequence_options(tmp_path, capsys, monkeypatch, args, needle):
     monkeypatch.chdir(tmp_path)

@@ -1,0 +1,115 @@
+"""`capture --frames N --auto-exposure frame|hold|adapt`: how a sequence's automatic exposure goes
+from frame to frame (cornell with the sun turning away from its opening: about 5 EV over 5 frames
+at 64x48), the HDR frames linear radiance whatever the mode (bad values: test_sequence.py's
+test_bad_sequence_options)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from app import images
+from app.bench import camera_at, spun_sun
+from app.cli import main
+from app.frame import Frame
+from app.scene import load_scene
+from app.settings import Settings
+
+SPIN, FPS, N = 60.0, 2.0, 5  # degrees a second, frames a second, frames
+SIZE = ["--width", "64", "--height", "48"]
+
+
+def _sequence(tmp_path, ctx, monkeypatch, name, **kw) -> dict:
+    import app.capture as capture_mod
+
+    monkeypatch.setattr(capture_mod, "create_context", lambda: ctx)
+    monkeypatch.setattr(ctx, "release", lambda: None)  # the session's context stays
+    (tmp_path / name).mkdir()
+    s = Settings(width=64, height=48, edge_aa=False)  # (numpy's tone map below has no edge AA)
+    return capture_mod.capture_sequence("cornell", s, str(tmp_path / name / "f_%d.png"), N, fps=FPS,
+                                        hdr=str(tmp_path / name / "f_%d.npy"), sun_spin=SPIN, progress=False, **kw)
+
+
+def _own_evs(ctx) -> list[float]:
+    """Each frame's own automatic EV, rendered alone at its time."""
+    scene = load_scene("cornell")
+    base, f = scene.sun, Frame(ctx, scene, Settings(width=64, height=48, edge_aa=False))
+    try:
+        evs = []
+        for k in range(N):
+            f.scene.sun = spun_sun(base, SPIN, k / FPS)
+            f.render(camera=camera_at(scene, k / FPS), time_s=k / FPS)
+            evs.append(math.log2(f.passes["tonemap"].exposure_scale))
+        return evs
+    finally:
+        f.release()
+
+
+def _shown_at(tmp_path, name, evs) -> None:
+    """Every PNG is its HDR frame tone-mapped (ACES, sRGB) at the EV the run said."""
+    for k, ev in enumerate(evs):
+        hdr = np.load(tmp_path / name / f"f_{k}.npy")
+        png = np.asarray(Image.open(tmp_path / name / f"f_{k}.png"), np.int16)
+        want = images.display(hdr, 2.0 ** ev).astype(np.int16)
+        assert np.abs(png - want).max() <= 2, (name, k)
+
+
+def test_hold_shows_every_frame_at_the_first_frames_exposure(tmp_path, ctx, monkeypatch):
+    own = _own_evs(ctx)
+    assert max(own) - min(own) > 3.0, own  # the light changes strongly
+    per_frame = _sequence(tmp_path, ctx, monkeypatch, "frame")  # the default: each frame's own (as before)
+    np.testing.assert_allclose(per_frame["exposure_ev"], own, atol=1e-4)
+    _shown_at(tmp_path, "frame", own)
+    held = _sequence(tmp_path, ctx, monkeypatch, "hold", auto_exposure="hold")
+    assert held["exposure_ev"] == [per_frame["exposure_ev"][0]] * N
+    _shown_at(tmp_path, "hold", held["exposure_ev"])
+    for k in range(N):  # the HDR frames: the radiance before exposure, the same in both
+        np.testing.assert_array_equal(np.load(tmp_path / "hold" / f"f_{k}.npy"), np.load(tmp_path / "frame" / f"f_{k}.npy"))
+
+
+def test_adapt_moves_toward_each_frames_own_by_the_time_constant(tmp_path, ctx, monkeypatch):
+    own, tau = _own_evs(ctx), 0.8
+    evs = _sequence(tmp_path, ctx, monkeypatch, "adapt", auto_exposure="adapt", adaptation_s=tau)["exposure_ev"]
+    rate = 1.0 - math.exp(-1.0 / (FPS * tau))
+    assert evs[0] == pytest.approx(own[0], abs=1e-4)
+    for k in range(1, N):
+        assert evs[k] == pytest.approx(evs[k - 1] + (own[k] - evs[k - 1]) * rate, abs=1e-4), k
+        assert min(evs[k - 1], own[k]) - 1e-6 <= evs[k] <= max(evs[k - 1], own[k]) + 1e-6, k  # between, no overshoot
+    _shown_at(tmp_path, "adapt", evs)
+
+
+def test_adaptation_to_a_step_converges_monotonically_with_its_time_constant():
+    from app.capture import SequenceExposure
+
+    fps, tau = 30.0, 0.5
+    a = SequenceExposure("adapt", fps, tau)
+    evs = [a.next(0.0)] + [a.next(4.0) for _ in range(int(3 * fps))]
+    steps = np.diff(evs)
+    assert (steps > 0).all() and (np.diff(steps) < 0).all() and max(evs) < 4.0  # up, slowing, never past
+    t = np.arange(len(evs) - 1) / fps  # frame k + 1 is k / fps after the step's first frame
+    np.testing.assert_allclose(evs[1:], 4.0 * (1.0 - np.exp(-(t + 1 / fps) / tau)), rtol=1e-9)
+    assert evs[int(tau * fps)] == pytest.approx(4.0 * (1 - math.exp(-1)), rel=1e-9)  # 63% after tau
+    h, f = SequenceExposure("hold", fps), SequenceExposure("frame", fps)
+    assert [h.next(x) for x in (1.0, 3.0, -2.0)] == [1.0] * 3
+    assert [f.next(x) for x in (1.0, 3.0, -2.0)] == [1.0, 3.0, -2.0]
+
+
+def test_summary_line_says_the_evs(tmp_path, capsys):
+    from app.capture import exposure_summary
+
+    assert exposure_summary([1.0, 1.0]) == "exposure +1.00 EV"
+    assert exposure_summary([0.0, 2.0, 1.5]) == "exposure +0.00 .. +1.50 EV (range +0.00 .. +2.00)"
+    out = tmp_path / "v.gif"
+    assert main(["capture", "cornell", "--frames", "3", "--fps", "2", "--sun-spin", "60", "--out", str(out),
+                 "--auto-exposure", "hold", *SIZE]) == 0
+    line = capsys.readouterr().out.strip()
+    ev = float(line.rsplit("exposure ", 1)[1].split()[0])
+    assert line.endswith(f"exposure {ev:+.2f} EV"), line
+    # passed back as --exposure: the run says that EV, for every frame
+    assert main(["capture", "cornell", "--frames", "3", "--fps", "2", "--sun-spin", "60", "--out", str(tmp_path / "w.gif"),
+                 "--exposure", f"{ev:.2f}", *SIZE]) == 0
+    assert capsys.readouterr().out.strip().endswith(f"exposure {ev:+.2f} EV")
+
