@@ -334,14 +334,27 @@ def show_at(frame: Frame, ev: float, samples: int) -> None:
         frame.settings = base
 
 
+def exact_ev(ev: float) -> str:
+    """`ev` in the fewest decimals (at least 2) that --exposure turns into the same exposure scale
+    the tonemap pass shows with (2^EV as its float32 uniform): the same PNG. Two decimals alone
+    were up to 0.005 EV off, 0.35% of the scale: 15% of cornell's pixels one level apart."""
+    scale = np.float32(2.0 ** ev)
+    for decimals in range(2, 18):
+        text = f"{ev:+.{decimals}f}"
+        if np.float32(2.0 ** float(text)) == scale:
+            return text
+    return f"{ev:+.17g}"
+
+
 def exposure_summary(evs: list[float]) -> str:
-    """The summary line's words for the EVs a sequence was shown at: one value, or first .. last
-    (and the range where it went beyond them)."""
+    """The summary line's words for the EVs a sequence was shown at: one value (exact_ev: passed
+    as --exposure it gives the same frames), or first .. last to 2 decimals (and the range where
+    it went beyond them)."""
     if not evs:
         return "exposure -"
     lo, hi, first, last = min(evs), max(evs), evs[0], evs[-1]
-    if hi - lo < 0.005:
-        return f"exposure {first:+.2f} EV"
+    if hi == lo:
+        return f"exposure {exact_ev(first)} EV"
     text = f"exposure {first:+.2f} .. {last:+.2f} EV"
     if lo < min(first, last) - 0.005 or hi > max(first, last) + 0.005:
         text += f" (range {lo:+.2f} .. {hi:+.2f})"

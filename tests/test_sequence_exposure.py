@@ -97,19 +97,31 @@ def test_adaptation_to_a_step_converges_monotonically_with_its_time_constant():
     assert [f.next(x) for x in (1.0, 3.0, -2.0)] == [1.0, 3.0, -2.0]
 
 
-def test_summary_line_says_the_evs(tmp_path, capsys):
+def test_summary_line_says_the_evs():
     from app.capture import exposure_summary
 
     assert exposure_summary([1.0, 1.0]) == "exposure +1.00 EV"
     assert exposure_summary([0.0, 2.0, 1.5]) == "exposure +0.00 .. +1.50 EV (range +0.00 .. +2.00)"
-    out = tmp_path / "v.gif"
-    assert main(["capture", "cornell", "--frames", "3", "--fps", "2", "--sun-spin", "60", "--out", str(out),
-                 "--auto-exposure", "hold", *SIZE]) == 0
-    line = capsys.readouterr().out.strip()
-    ev = float(line.rsplit("exposure ", 1)[1].split()[0])
-    assert line.endswith(f"exposure {ev:+.2f} EV"), line
-    # passed back as --exposure: the run says that EV, for every frame
-    assert main(["capture", "cornell", "--frames", "3", "--fps", "2", "--sun-spin", "60", "--out", str(tmp_path / "w.gif"),
-                 "--exposure", f"{ev:.2f}", *SIZE]) == 0
-    assert capsys.readouterr().out.strip().endswith(f"exposure {ev:+.2f} EV")
+    assert exposure_summary([0.5, 0.501]) == "exposure +0.50 .. +0.50 EV"  # not one EV: the frames differ
+    assert exposure_summary([0.4624601097918759] * 2) == "exposure +0.4624601 EV"  # (the decimals its float32 scale needs)
 
+
+@pytest.mark.parametrize("samples", [1, 2])
+def test_the_printed_ev_passed_back_as_exposure_gives_the_same_frames(tmp_path, capsys, samples):
+    """The held EV the summary line prints, given to another run as --exposure, makes the same
+    PNGs to the byte (edge AA on with one sample, the mean's display without it with two): the
+    re-tone-mapped frames are what the normal path shows at that EV, and the printed value has
+    the decimals it takes (2 were up to 0.005 EV off: ~15% of the pixels one level apart)."""
+    run = ["capture", "cornell", "--frames", "3", "--fps", "2", "--sun-spin", "60", *SIZE, "--samples", str(samples)]
+    (tmp_path / "hold").mkdir()
+    (tmp_path / "fixed").mkdir()
+    assert main([*run, "--out", str(tmp_path / "hold" / "f_%d.png"), "--auto-exposure", "hold"]) == 0
+    line = capsys.readouterr().out.strip()
+    assert line.endswith(" EV") and " .. " not in line, line
+    ev = line.rsplit("exposure ", 1)[1].split()[0]
+    assert main([*run, "--out", str(tmp_path / "fixed" / "f_%d.png"), "--exposure", ev]) == 0
+    assert capsys.readouterr().out.strip().endswith(f"exposure {ev} EV")
+    for k in range(3):
+        held = np.asarray(Image.open(tmp_path / "hold" / f"f_{k}.png"))
+        fixed = np.asarray(Image.open(tmp_path / "fixed" / f"f_{k}.png"))
+        assert (held != fixed).any(axis=2).sum() == 0, (k, ev)
