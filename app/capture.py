@@ -305,20 +305,27 @@ class SequenceExposure:
     takes the frame's own automatic EV (log2 of the tonemap pass's scale) and returns the EV to
     show it at. `adapt` moves in EV (log luminance, as the eye and game engines adapt): the
     first frame is its own; then ev += (measured - ev) (1 - exp(-dt / tau)), so a step of the
-    light is 63% made up after tau seconds, whatever the frame rate."""
+    light is 63% made up after tau seconds, whatever the frame rate. A black frame (metered
+    False: nothing lit to average, its EV 0 a stand-in) neither sets nor moves the EV: `hold`
+    takes the first frame with light (the black ones before it, black at any EV, are said to be
+    at that one), `adapt` keeps its EV through it. `used`: the EV of each frame so far."""
 
     def __init__(self, mode: str, fps: float, adaptation_s: float = DEFAULT_ADAPTATION_S):
         self.mode, self.rate = mode, 1.0 - math.exp(-1.0 / (fps * adaptation_s))
         self.ev: float | None = None
         self.used: list[float] = []
 
-    def next(self, measured: float) -> float:
-        if self.ev is None or self.mode == "frame":
+    def next(self, measured: float, metered: bool = True) -> float:
+        if self.mode == "frame":
             self.ev = measured
-        elif self.mode == "adapt":
+        elif metered and self.ev is None:
+            self.ev = measured
+            self.used = [measured] * len(self.used)
+        elif metered and self.mode == "adapt":
             self.ev += (measured - self.ev) * self.rate
-        self.used.append(self.ev)
-        return self.ev
+        shown = measured if self.ev is None else self.ev
+        self.used.append(shown)
+        return shown
 
 
 def show_at(frame: Frame, ev: float, samples: int) -> None:
@@ -683,8 +690,9 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
                 rad = render_samples(frame, samples, path.at(t) if path is not None else camera_at(scene, t), t)
                 if k == 0:
                     warn_if_unlit(frame)
-                measured = math.log2(max(float(frame.passes["tonemap"].exposure_scale), 1e-30))
-                ev = exposure.next(measured)
+                tonemap = frame.passes["tonemap"]
+                measured = math.log2(max(float(tonemap.exposure_scale), 1e-30))
+                ev = exposure.next(measured, tonemap.metered)
                 if ev != measured:  # (held or adapting: shown again at the sequence's EV)
                     show_at(frame, ev, samples)
                 rgb = frame.image()

@@ -20,6 +20,7 @@ from app.settings import Settings
 
 SPIN, FPS, N = 60.0, 2.0, 5  # degrees a second, frames a second, frames
 SIZE = ["--width", "64", "--height", "48"]
+AUTO_MODES = ("frame", "hold", "adapt")
 
 
 def _sequence(tmp_path, ctx, monkeypatch, name, **kw) -> dict:
@@ -95,6 +96,11 @@ def test_adaptation_to_a_step_converges_monotonically_with_its_time_constant():
     h, f = SequenceExposure("hold", fps), SequenceExposure("frame", fps)
     assert [h.next(x) for x in (1.0, 3.0, -2.0)] == [1.0] * 3
     assert [f.next(x) for x in (1.0, 3.0, -2.0)] == [1.0, 3.0, -2.0]
+    # a black frame (not metered, its EV 0 a stand-in): no measurement
+    h, a = SequenceExposure("hold", fps), SequenceExposure("adapt", fps, tau)
+    assert [h.next(0.0, False), h.next(2.0), h.next(0.0, False), h.next(3.0)] == [0.0, 2.0, 2.0, 2.0]
+    assert h.used == [2.0] * 4  # (the black first frame: black at any EV)
+    assert [a.next(2.0), a.next(0.0, False)] == [2.0, 2.0]
 
 
 def test_summary_line_says_the_evs():
@@ -125,3 +131,41 @@ def test_the_printed_ev_passed_back_as_exposure_gives_the_same_frames(tmp_path, 
         held = np.asarray(Image.open(tmp_path / "hold" / f"f_{k}.png"))
         fixed = np.asarray(Image.open(tmp_path / "fixed" / f"f_{k}.png"))
         assert (held != fixed).any(axis=2).sum() == 0, (k, ev)
+
+
+def test_a_black_frame_neither_sets_nor_moves_the_held_or_adapting_exposure(tmp_path, ctx, monkeypatch):
+    """A frame with nothing lit to measure (the camera looks up into a scene without a sky) has
+    the stand-in scale 1 (EV 0) for its own: `hold` takes the first frame with light instead (a
+    black first frame held EV 0, the lit ones shown 0.8 EV too bright), `adapt` keeps its EV
+    through black frames (it went toward 0 and came back)."""
+    import json
+
+    import app.capture as capture_mod
+    from conftest import TOP_DOWN
+
+    monkeypatch.setattr(capture_mod, "create_context", lambda: ctx)
+    monkeypatch.setattr(ctx, "release", lambda: None)  # the session's context stays
+    (tmp_path / "top.toml").write_text(TOP_DOWN)
+    down, up = {"position": [0.0, 6.0, 0.001], "target": [0.0, 0.0, 0.0]}, {"position": [0.0, 6.0, 0.001], "target": [0.0, 12.0, 0.0]}
+    paths = {"black_first": [(0.0, up), (0.49, up), (0.5, down), (2.0, down)],
+             "black_between": [(0.0, down), (0.49, down), (0.5, up), (0.99, up), (1.0, down), (2.0, down)]}
+    s = Settings(width=64, height=48)
+    runs = {}
+    for name, keys in paths.items():
+        (tmp_path / f"{name}.json").write_text(json.dumps({"scene": "top", "fov_y": 40.0, "up": [0.0, 0.0, -1.0],
+                                                           "samples": [{"t": t, **pose} for t, pose in keys]}))
+        for mode in AUTO_MODES:
+            (tmp_path / name / mode).mkdir(parents=True)
+            runs[name, mode] = capture_mod.capture_sequence(
+                str(tmp_path / "top.toml"), s, str(tmp_path / name / mode / "f_%d.png"), 6, fps=4.0,
+                camera_path=str(tmp_path / f"{name}.json"), progress=False, auto_exposure=mode)["exposure_ev"]
+    own = runs["black_first", "frame"]
+    assert own[:2] == [0.0, 0.0] and own[2] < -0.5, own  # black: the stand-in; lit: its own (all the same view)
+    assert runs["black_between", "frame"][2:4] == [0.0, 0.0]
+    for name in paths:
+        for mode in ("hold", "adapt"):
+            assert runs[name, mode] == [own[2]] * 6, (name, mode, runs[name, mode])
+            for k in range(6):  # (the black frames black, the lit ones as their own)
+                a = np.asarray(Image.open(tmp_path / name / mode / f"f_{k}.png"))
+                b = np.asarray(Image.open(tmp_path / name / "frame" / f"f_{k}.png"))
+                assert np.array_equal(a, b), (name, mode, k)

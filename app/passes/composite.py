@@ -103,14 +103,20 @@ class CompositePass(Pass):
         vao.render(vertices=3)
 
 
-def auto_exposure_scale(rad: moderngl.Texture) -> float:
+def metered_luminance(rad: moderngl.Texture) -> np.ndarray:
+    """The luminances the automatic exposure averages: a small mip level's, those > 0 (as
+    images.display: empty (black) background would drag it down). Empty for a black frame."""
     rad.build_mipmaps()
     level = max(0, math.ceil(math.log2(max(rad.size) / 128)))
     w, h = max(rad.size[0] >> level, 1), max(rad.size[1] >> level, 1)
     px = np.frombuffer(rad.read(level=level), np.float32).reshape(h, w, 4)
     rad.filter = (moderngl.NEAREST, moderngl.NEAREST)
     lum = px[..., :3] @ np.array([0.2126, 0.7152, 0.0722], np.float32)
-    return exposure_from_luminance(lum[lum > 0])  # as images.display: empty (black) background would drag it down
+    return lum[lum > 0]
+
+
+def auto_exposure_scale(rad: moderngl.Texture) -> float:
+    return exposure_from_luminance(metered_luminance(rad))
 
 
 class TonemapPass(Pass):
@@ -126,6 +132,9 @@ class TonemapPass(Pass):
         self.programs: dict[tuple, tuple] = {}
         self.fbo = None
         self.exposure_scale = 1.0
+        # whether the last execute() measured an automatic exposure from light: False for a fixed
+        # exposure, and for a black frame (nothing > 0 to average: its scale 1 is a stand-in)
+        self.metered = False
 
     def _program(self, tone_map: str, edge_aa: bool):
         key = (tone_map, edge_aa)
@@ -146,10 +155,13 @@ class TonemapPass(Pass):
         the mean first: one bounce leaves some surfaces (a floor lit only by VPLs on the same
         plane) at nearly 0, and their logarithms would otherwise set the exposure by themselves.
         """
-        return auto_exposure_scale(self.frame.tex["radiance"])
+        lum = metered_luminance(self.frame.tex["radiance"])
+        self.metered = bool(np.isfinite(lum).any())
+        return exposure_from_luminance(lum)
 
     def execute(self):
         s = self.frame.settings
+        self.metered = False
         self.exposure_scale = self.auto_exposure() if s.exposure is None else 2.0 ** s.exposure
         self.fbo.use()
         aa = bool(s.edge_aa and "edge_weight" in self.frame.tex)
