@@ -283,7 +283,7 @@ def capture(scene_name: str, settings: Settings, out: str | None, hdr: str | Non
 # --auto-exposure: how a sequence's automatic exposure (no --exposure) goes from frame to frame.
 AUTO_EXPOSURE_MODES = {
     "frame": "each frame's own (its log-average luminance to 0.18): the brightness follows the light",
-    "hold": "the first frame's, held for the whole sequence (pass it as --exposure to another run)",
+    "hold": "the first frame's (with light), held for the whole sequence (pass it as --exposure to another run)",
     "adapt": "eye adaptation: the EV moves toward each frame's own by 1 - exp(-dt / --adaptation S) a frame",
 }
 DEFAULT_ADAPTATION_S = 1.0  # --adaptation: the time constant of `adapt` (63% of a step in 1 s)

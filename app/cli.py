@@ -317,7 +317,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--sun-spin", type=float, default=0.0, metavar="DEG_PER_S", help="turn the sun about +Y in the sequence (default 0: still)")
     c.add_argument("--auto-exposure", default=None, metavar="MODE",
                    help="a sequence's automatic exposure: frame (the default: each frame's own), hold (the first "
-                        "frame's for all) or adapt (eye adaptation toward each frame's, time constant --adaptation)")
+                        "lit frame's for all) or adapt (eye adaptation toward each frame's, time constant --adaptation)")
     c.add_argument("--adaptation", type=float, default=None, metavar="S",
                    help="the time constant of --auto-exposure adapt in seconds (default 1)")
     add_render_options(c)
