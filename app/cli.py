@@ -12,6 +12,7 @@ import sys
 import warnings
 
 from .errors import UserError
+from .outputs import StreamError, say_error
 from . import settings as S
 from .settings import TONE_MAPS, Settings, listed
 
@@ -464,11 +465,14 @@ def _flush_stdout() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from .outputs import guard_streams
+
     warnings.formatwarning = _format_warning
     _print_any_file_name()
     kept = _unwind_on_termination()
     try:
-        return _main(argv)
+        with guard_streams():
+            return _main(argv)
     finally:
         for sig, handler in kept.items():
             signal.signal(sig, handler)
@@ -487,8 +491,9 @@ def _main(argv: list[str] | None) -> int:
         _flush_stdout()  # here, so that a reader gone is seen below, not at the interpreter's exit
         return code
     except UserError as exc:
-        print(f"radiance: error: {exc}", file=sys.stderr)
-        return 2
+        return say_error(f"radiance: error: {exc}")
+    except StreamError as exc:  # stdout or stderr full, or failing (EIO): said where stderr can say it
+        return say_error(f"radiance: {exc}")
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:

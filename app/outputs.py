@@ -485,3 +485,86 @@ def atomic_path(path):
         return
     with Outputs() as outs:
         yield outs.temp(path)
+
+
+class StreamError(Exception):
+    """stdout failed to take what the command printed (a full disk, /dev/full, EIO): not an
+    OSError, so that no output's guard names it as that output's failure."""
+
+    def __init__(self, name: str, exc: OSError, stream):
+        super().__init__(f"cannot write to {name}: {exc.strerror or exc}")
+        self.stream = stream
+
+
+class _Guarded:
+    """sys.stdout or sys.stderr, whose failing writes (not a reader gone: BrokenPipeError stays,
+    cli.main's quiet 141) are a StreamError for stdout, and dropped for stderr: a warning, a
+    progress bar or an error line that cannot be shown does not change how the command ends (as
+    coreutils do); the exit status still says it."""
+
+    def __init__(self, stream, name: str):
+        self._stream, self._name = stream, name
+
+    def _call(self, method, *args):
+        try:
+            return getattr(self._stream, method)(*args)
+        except BrokenPipeError:
+            raise
+        except OSError as exc:
+            if self._name == "stdout":
+                raise StreamError(self._name, exc, self._stream) from None
+            _silence(self._stream)
+            return len(args[0]) if args and method == "write" else None
+
+    def write(self, text):
+        return self._call("write", text)
+
+    def writelines(self, lines):
+        for line in lines:
+            self.write(line)
+
+    def flush(self):
+        return self._call("flush")
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
+def _silence(stream) -> None:
+    """The stream's descriptor pointed at the null device, so that what it still buffers (flushed
+    as the interpreter exits: 'Exception ignored', exit 120) goes nowhere."""
+    try:
+        fd = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(fd, stream.fileno())
+        os.close(fd)
+    except (AttributeError, OSError, ValueError):  # (no descriptor: pytest's capture, a StringIO)
+        pass
+
+
+@contextmanager
+def guard_streams():
+    """sys.stdout and sys.stderr as _Guarded in the block (cli.main, tools.outputs.script)."""
+    kept = sys.stdout, sys.stderr
+    if sys.stdout is not None and not isinstance(sys.stdout, _Guarded):
+        sys.stdout = _Guarded(sys.stdout, "stdout")
+    if sys.stderr is not None and not isinstance(sys.stderr, _Guarded):
+        sys.stderr = _Guarded(sys.stderr, "stderr")
+    try:
+        yield
+    finally:
+        sys.stdout, sys.stderr = kept
+
+
+def say_error(line: str, code: int = 2) -> int:
+    """Print the error line on stderr (where it can be: a failing stderr drops it) and return
+    `code`; after a StreamError its stream is silenced (_silence) first."""
+    exc = sys.exc_info()[1]
+    if isinstance(exc, StreamError):
+        _silence(exc.stream)
+    if sys.stderr is not None:
+        print(line, file=sys.stderr)
+        try:
+            sys.stderr.flush()
+        except OSError:
+            pass
+    return code

@@ -1135,3 +1135,52 @@ def test_a_group_that_cannot_be_kept_gets_no_group_access(tmp_path, capsys, monk
         os.umask(old)
     st = os.stat("r.json")
     assert st.st_gid != 23456 and st.st_mode & 0o777 == 0o640
+
+
+def _run_into(argv, stdout, stderr, cwd=ROOT):
+    p = subprocess.run([sys.executable, "-m", "app", *argv], stdout=stdout, stderr=stderr, cwd=cwd, timeout=300)
+    return p.returncode, (p.stderr.decode() if isinstance(p.stderr, bytes) else None)
+
+
+@pytest.mark.parametrize("argv", [
+    ["info", "cornell"],
+    ["compare", "A.npy", "A.npy"],
+    ["capture", "cornell", "--out", "OUT", *SIZE, "--no-indirect"],
+    ["bench", "cornell", "--frames", "1", "--warmup", "0", "--width", "32", "--height", "24", "--no-progress"],
+])
+def test_a_stdout_that_cannot_be_written_is_one_line_and_exit_2(argv, tmp_path):
+    """`radiance info cornell > /dev/full` (a full disk, EIO) was an OSError traceback, exit 1:
+    it is one line naming stdout and the cause, exit 2; a capture's image, renamed into place
+    before the line that says so was printed, is whole."""
+    np.save(tmp_path / "a.npy", np.ones((8, 8, 3), np.float32))
+    argv = [str(tmp_path / "a.npy") if a == "A.npy" else str(tmp_path / "o.png") if a == "OUT" else a for a in argv]
+    with open(os.devnull.replace("null", "full"), "wb") as full:
+        rc, err = _run_into(argv, full, subprocess.PIPE)
+    lines = [e for e in err.splitlines() if e.strip() and not e.startswith("warning:")]
+    assert rc == 2 and lines == ["radiance: cannot write to stdout: No space left on device"], (rc, err)
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+    if "capture" in argv:
+        from PIL import Image
+
+        assert Image.open(tmp_path / "o.png").size == (64, 48)
+
+
+@pytest.mark.parametrize("argv, code", [
+    (["info", "no-such-scene"], 2),
+    (["info", "cornell", "--json", "STDOUT"], 0),
+    (["bench", "cornell", "--frames", "2", "--warmup", "0", "--width", "32", "--height", "24"], 0),
+])
+def test_a_stderr_that_cannot_be_written_is_left_out(argv, code, tmp_path):
+    """`2>/dev/full`: the error line, a warning, bench's progress bar or the report lines beside an
+    output into stdout that stderr cannot take are left out (an OSError traceback into the full
+    stderr, exit 1, before): the command ends as it would have, its status says how."""
+    os.symlink("/proc/self/fd/1", tmp_path / "so")
+    argv = [str(tmp_path / "so") if a == "STDOUT" else a for a in argv]
+    with open(os.devnull.replace("null", "full"), "wb") as full, open(tmp_path / "out", "wb") as out:
+        rc, _ = _run_into(argv, out, full)
+    assert rc == code
+    text = (tmp_path / "out").read_text()
+    if "--json" in argv:
+        assert json.loads(text)["meshes"]
+    elif "bench" in argv:
+        assert text.startswith("cornell ")
