@@ -366,6 +366,10 @@ class Outputs:
         with self.writing(target, flag) as tmp:
             write(tmp)
 
+    def write_text(self, target, text: str, flag: str | None = None) -> None:
+        """`text` is what goes to `target`."""
+        self.write(target, lambda tmp: Path(tmp).write_text(text), flag)
+
     def directory(self, path, flag: str | None = None) -> Path:
         """`path` as a directory, made (with missing parents) if need be; removed again on failure."""
         path = Path(path)
@@ -568,3 +572,40 @@ def say_error(line: str, code: int = 2) -> int:
         except OSError:
             pass
     return code
+
+
+def run_script(run, a, files=(), dirs=()) -> int:
+    """A dev script's (bench/, docs/, tools/) main as the CLI's: the outputs named by the argparse
+    attributes `files` (--json F) and `dirs` (--images DIR) checked before any work (check_file,
+    check_dir), the printed lines sent to stderr where an output is stdout (`--json /dev/stdout`:
+    stdout holds the file alone), run(a, outs) writing through one Outputs (outs.write,
+    outs.write_text, outs.directory: nothing half-written), and a bad output, a failed write or a
+    stdout that cannot be written one line with exit status 2. Returns the exit status."""
+    import contextlib
+
+    prog = Path(sys.argv[0]).name
+    flag = {f: "--" + f.replace("_", "-") for f in (*files, *dirs)}
+    try:
+        with guard_streams():
+            try:
+                given = [(getattr(a, f, None), flag[f]) for f in (*files, *dirs)]
+                for f in files:
+                    if getattr(a, f, None) is not None:
+                        check_file(getattr(a, f), flag[f])
+                for f in dirs:
+                    if getattr(a, f, None) is not None:
+                        check_dir(getattr(a, f), flag[f])
+                check_distinct([(p, name) for p, name in given if p is not None])
+                into_stdout = any(p is not None and names_stdout(p) for p, _ in given)
+                with contextlib.redirect_stdout(sys.stderr) if into_stdout else contextlib.nullcontext():
+                    with Outputs() as outs:
+                        code = run(a, outs)
+                if sys.stdout is not None:
+                    sys.stdout.flush()
+                return code or 0
+            except UserError as exc:
+                return say_error(f"{prog}: error: {exc}")
+            except StreamError as exc:
+                return say_error(f"{prog}: {exc}")
+    except KeyboardInterrupt:
+        return 130

@@ -13,11 +13,12 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-from pathlib import Path
+import sys
 
 import numpy as np
 
 from app import images
+from app.outputs import run_script
 from app.context import create_context, describe
 from app.frame import Frame
 from app.scene import load_scene
@@ -39,7 +40,7 @@ def gather_times(frames: list[Frame], repeat: int) -> list[float]:
     return [statistics.median(ts) for ts in times]
 
 
-def main() -> None:
+def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("scene", nargs="?", default="building", help="built-in scene or scene file (default %(default)s)")
     ap.add_argument("--width", type=int, default=640, metavar="PX", help="frame width (default %(default)s)")
@@ -50,7 +51,10 @@ def main() -> None:
     ap.add_argument("--refine", type=float, default=Settings().block_refine, metavar="X", help="block_refine (0: off; default %(default)s)")
     ap.add_argument("--images", metavar="DIR", help="directory for block / pixel / difference images")
     ap.add_argument("--json", metavar="F.json", help="also write the table as JSON")
-    a = ap.parse_args()
+    return run_script(run, ap.parse_args(), files=("json",), dirs=("images",))
+
+
+def run(a, outs) -> None:
     ctx = create_context()
     scene = load_scene(a.scene)
     # block_sky off: the indirect gather alone (with it the block pass also shades the dome lights)
@@ -74,14 +78,12 @@ def main() -> None:
         rows.append({"tile": tile, "pixel_ms": t_pixel * 1e3, "block_ms": t_block * 1e3, "speedup": t_pixel / t_block,
                      "per_pixel_fraction": frac, "edge_pixel_fraction": edge_frac, "relative_rmse": rmse, "edge_max_rel_err": edge_err})
         if a.images and tile == 8:
-            out = Path(a.images)
-            out.mkdir(parents=True, exist_ok=True)
-            images.write_png(out / f"{a.scene}_block_t8.png", bf.image())
-            images.write_png(out / f"{a.scene}_pixel.png", ref_img)
+            out = outs.directory(a.images, "--images")
             diff = np.abs(img - ref).mean(axis=2) / max(float(ref[cover].mean()), 1e-9)
-            images.write_png(out / f"{a.scene}_indirect_difference_x10.png", images.normalized(np.clip(diff * 10, 0, 1), 0, 1))
-            images.write_png(out / f"{a.scene}_indirect_block_t8.png", images.display(img))
-            images.write_png(out / f"{a.scene}_indirect_pixel.png", images.display(ref))
+            for name, picture in (("block_t8", bf.image()), ("pixel", ref_img),
+                                  ("indirect_difference_x10", images.normalized(np.clip(diff * 10, 0, 1), 0, 1)),
+                                  ("indirect_block_t8", images.display(img)), ("indirect_pixel", images.display(ref))):
+                outs.write(out / f"{a.scene}_{name}.png", lambda tmp, picture=picture: images.write_png(tmp, picture), "--images")
         bf.release()
     pf.release()
     info = describe(ctx)
@@ -92,8 +94,8 @@ def main() -> None:
         print(f"| {r['tile']} | {r['pixel_ms']:.1f} | {r['block_ms']:.1f} | {r['speedup']:.1f}x | "
               f"{r['per_pixel_fraction']:.3f} | {r['edge_pixel_fraction']:.3f} | {r['relative_rmse']:.4f} | {r['edge_max_rel_err']:.1e} |")
     if a.json:
-        Path(a.json).write_text(json.dumps({"gl": info, "rows": rows}, indent=1))
+        outs.write_text(a.json, json.dumps({"gl": info, "rows": rows}, indent=1), "--json")
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -18,6 +18,7 @@ reference's there (obscurance off and on).
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +26,7 @@ import numpy as np
 from app import images
 from app.context import create_context
 from app.frame import Frame
+from app.outputs import run_script
 from app.scene import load_scene
 from app.settings import Settings
 
@@ -68,7 +70,8 @@ def reference_indirect(scene, name: str, width: int, height: int, spp: int, cach
 
 
 def measure(ctx, name: str, settings: Settings, image_dir: Path | None = None, reference_spp: int = 0,
-            cache: Path | None = None) -> dict:
+            cache: Path | None = None, outs=None) -> dict:
+    """outs: the run's Outputs (app.outputs) that write the images into image_dir."""
     scene = load_scene(name)
     res = {}
     lis = {}
@@ -80,9 +83,10 @@ def measure(ctx, name: str, settings: Settings, image_dir: Path | None = None, r
         mean = float(li[cover].mean())
         smooth = f.read("edge_weight")[..., 0] == 0
         if image_dir is not None:
-            image_dir.mkdir(parents=True, exist_ok=True)
-            hit = firefly_mask(li, cover, VISIBLE * mean)
-            images.write_png(image_dir / f"{name}_fireflies_{'ao' if ao else 'no_ao'}.png", firefly_image(f, hit))
+            outs.directory(image_dir, "--images")
+            picture = firefly_image(f, firefly_mask(li, cover, VISIBLE * mean))
+            outs.write(image_dir / f"{name}_fireflies_{'ao' if ao else 'no_ao'}.png",
+                       lambda tmp: images.write_png(tmp, picture), "--images")
         res[ao] = {"visible": fireflies(li, cover, VISIBLE * mean), "any": fireflies(li, cover, 0.0), "mean": mean,
                    "off_edges": fireflies(li, cover, VISIBLE * mean, smooth)}
         lis[ao] = li
@@ -120,7 +124,10 @@ def main():
     ap.add_argument("--reference", type=int, default=0, metavar="SPP",
                     help="also count the fireflies of a Mitsuba one-bounce reference of SPP samples (two halves; default 0: none)")
     ap.add_argument("--cache", type=Path, metavar="DIR", help="directory to keep the reference renders in")
-    a = ap.parse_args()
+    return run_script(run, ap.parse_args(), files=("json",), dirs=("images",))
+
+
+def run(a, outs) -> None:
     ctx = create_context()
     base = Settings(width=a.width, height=a.height, vpls=a.vpls, shading=a.shading, vpl_area_clamp=a.area_clamp,
                     ao_radius=a.ao_radius)
@@ -129,7 +136,7 @@ def main():
     print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     report = {"resolution": [a.width, a.height], "vpls": a.vpls, "shading": a.shading, "scenes": {}}
     for name in a.scenes:
-        r = measure(ctx, name, base, a.images, a.reference, a.cache)
+        r = measure(ctx, name, base, a.images, a.reference, a.cache, outs)
         report["scenes"][name] = {"no_ao": r[False], "ao": r[True], "eps_only_mean": r["eps_only_mean"]}
         if "reference" in r:
             report["scenes"][name]["reference"] = r["reference"]
@@ -147,8 +154,8 @@ def main():
             at = f"{q['at_fireflies_no_ao']:.2f} / {q['at_fireflies_ao']:.2f}" if n0 else "n/a"
             print(f"| {name} | {q['fireflies']} | {q['shared']} of {n0} | {q['mean_ratio']:.3f} | {at} |")
     if a.json:
-        a.json.write_text(json.dumps(report, indent=1))
+        outs.write_text(a.json, json.dumps(report, indent=1), "--json")
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -36,6 +36,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from app.bench import GLOBAL_PASSES, cache_pairs, median_round, pass_mean, round_reports  # noqa: E402
+from app.outputs import run_script  # noqa: E402
 
 
 SHADING_ROUNDS = 3  # the pixel / block frame sweep's --rounds (its ratio: the median round's)
@@ -139,8 +140,11 @@ def main() -> None:
     a = ap.parse_args()
     if a.frames < 1 or a.width < 16 or a.height < 16:
         ap.error("--frames must be >= 1, --width and --height >= 16")
-    a.out.mkdir(parents=True, exist_ok=True)
-    out = a.out.resolve()
+    return run_script(run, a, dirs=("out",))
+
+
+def run(a, outs) -> None:
+    out = outs.directory(a.out, "--out").resolve()
     size = ["--width", str(a.width), "--height", str(a.height)]
     bench = ["-m", "app", "bench", "--frames", str(a.frames), "--warmup", "3", "--timer", a.timer, "--no-progress", *size]
     with open(out / "log.txt", "w") as log:
@@ -163,10 +167,10 @@ def main() -> None:
             f"--timer {a.timer}` on {m['cpu_model']} ({m['cores']} cores), GL: {gl['renderer']}, {gl['version']}; "
             f"timer: {reports['tables']['timer']['label']}. Fireflies at {ff['resolution'][0]}x{ff['resolution'][1]}, "
             f"{ff['vpls']} VPLs, {ff['shading']} shading.")
-    (out / "targets.md").write_text(markdown(rows, head))
-    (out / "targets.json").write_text(json.dumps({"gl": gl, "machine": m, "rows": rows}, indent=1))
+    outs.write_text(out / "targets.md", markdown(rows, head), "--out")
+    outs.write_text(out / "targets.json", json.dumps({"gl": gl, "machine": m, "rows": rows}, indent=1), "--out")
     print(markdown(rows, head))
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

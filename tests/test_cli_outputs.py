@@ -1184,3 +1184,50 @@ def test_a_stderr_that_cannot_be_written_is_left_out(argv, code, tmp_path):
         assert json.loads(text)["meshes"]
     elif "bench" in argv:
         assert text.startswith("cornell ")
+
+
+def _script(argv, **kw):
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, (str(ROOT), os.environ.get("PYTHONPATH")))))
+    return subprocess.run([sys.executable, *argv], cwd=ROOT, env=env, timeout=300, **kw)
+
+
+def test_a_dev_script_writes_its_outputs_as_the_cli_does(tmp_path):
+    """bench/, docs/ and tools/ scripts wrote with Path.write_text: `--json /dev/stdout` mixed the
+    table and the JSON, a --json in a missing directory was a traceback after the work, a full
+    stdout a traceback. Through outputs.run_script: stdout holds the JSON alone (the table on
+    stderr), a bad output is one line before any work, exit 2, as is a stdout that fails."""
+    small = ["bench/block_vs_pixel.py", "cornell", "--width", "32", "--height", "24", "--vpls", "4", "--repeat", "1"]
+    p = _script([*small, "--json", "/dev/stdout", "--images", str(tmp_path / "im")], capture_output=True)
+    assert p.returncode == 0, p.stderr
+    assert [r["tile"] for r in json.loads(p.stdout)["rows"]] == [4, 8, 16]
+    assert "| tile |" in p.stderr.decode() and len(list((tmp_path / "im").glob("*.png"))) == 5
+    p = _script([*small, "--json", str(tmp_path / "no" / "b.json")], capture_output=True)
+    assert p.returncode == 2 and p.stderr.decode().splitlines() == [
+        f"block_vs_pixel.py: error: --json {tmp_path / 'no' / 'b.json'}: directory {tmp_path / 'no'} does not exist"]
+    with open(os.devnull.replace("null", "full"), "wb") as full:
+        p = _script([*small, "--json", str(tmp_path / "b.json")], stdout=full, stderr=subprocess.PIPE)
+    assert p.returncode == 2 and p.stderr.decode().splitlines() == [
+        "block_vs_pixel.py: cannot write to stdout: No space left on device"]
+    assert not (tmp_path / "b.json").exists() and not list(tmp_path.glob(".*"))
+
+
+def test_run_script_checks_the_outputs_before_the_work(tmp_path, capsys):
+    """run_script's outputs are checked before run() is called, and what run() wrote goes (nothing
+    half-written) when it fails."""
+    import argparse
+
+    from app.outputs import run_script
+
+    calls = []
+
+    def run(a, outs):
+        calls.append(a)
+        outs.write_text(a.json, "{}", "--json")
+        raise UserError("failed after writing")
+
+    assert run_script(run, argparse.Namespace(json=str(tmp_path / "d")), files=("json",), dirs=()) == 2
+    assert calls and not (tmp_path / "d").exists() and list(tmp_path.iterdir()) == []
+    (tmp_path / "d").mkdir()
+    calls.clear()
+    assert run_script(run, argparse.Namespace(json=str(tmp_path / "d")), files=("json",)) == 2
+    assert not calls and "--json" in capsys.readouterr().err
