@@ -497,15 +497,20 @@ def _main(argv: list[str] | None) -> int:
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:
-        # (stderr too: with an output into stdout the printed lines go there, _report_to_stderr)
-        gone = [f for f in (sys.stdout, sys.stderr) if _reader_gone(f)]
-        if not gone:
-            raise
-        # the reader stopped reading, as `head` does: stop quietly with the status of a process
-        # killed by SIGPIPE (Python ignores the signal), the rest of the output to /dev/null
-        for f in gone:
-            os.dup2(os.open(os.devnull, os.O_WRONLY), f.fileno())
-        return 128 + signal.SIGPIPE
+        return reader_gone_status()
+
+
+def reader_gone_status() -> int:
+    """In an `except BrokenPipeError`: where the reader of stdout or stderr went away, as `head`
+    does, stop quietly with the status of a process killed by SIGPIPE (Python ignores the
+    signal), the rest of the output to /dev/null; else the error goes up as it is."""
+    # (stderr too: with an output into stdout the printed lines go there, _report_to_stderr)
+    gone = [f for f in (sys.stdout, sys.stderr) if _reader_gone(f)]
+    if not gone:
+        raise
+    for f in gone:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), f.fileno())
+    return 128 + signal.SIGPIPE
 
 
 if __name__ == "__main__":

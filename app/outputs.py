@@ -309,6 +309,7 @@ def _keep(target: Path) -> tuple[Path, bool] | None:
 # like write into one of them directly (atomic_path), not through a second temporary file whose
 # failing rename would be reported under that hidden name instead of the output's flag and path.
 _TEMPS: set[Path] = set()
+_AMBIENT: list = []  # the Outputs of run_script's run: images.write_png and the like write through it
 
 
 class Outputs:
@@ -483,9 +484,14 @@ class Outputs:
 @contextmanager
 def atomic_path(path):
     """Yield a temporary path beside `path`; rename it onto `path` only if the block succeeds.
-    `path` an Outputs' temporary file already: itself (that Outputs renames it into place)."""
+    `path` an Outputs' temporary file already: itself (that Outputs renames it into place); in
+    run_script, a temporary file of the script's Outputs."""
     if Path(path) in _TEMPS:
         yield Path(path)
+        return
+    if _AMBIENT:  # (in run_script: the script's Outputs, renamed into place with its other files)
+        with _AMBIENT[-1].writing(path) as tmp:
+            yield tmp
         return
     with Outputs() as outs:
         yield outs.temp(path)
@@ -574,17 +580,19 @@ def say_error(line: str, code: int = 2) -> int:
     return code
 
 
-def run_script(run, a, files=(), dirs=()) -> int:
+def run_script(run, a, files=(), dirs=(), positional=None) -> int:
     """A dev script's (bench/, docs/, tools/) main as the CLI's: the outputs named by the argparse
     attributes `files` (--json F) and `dirs` (--images DIR) checked before any work (check_file,
     check_dir), the printed lines sent to stderr where an output is stdout (`--json /dev/stdout`:
-    stdout holds the file alone), run(a, outs) writing through one Outputs (outs.write,
-    outs.write_text, outs.directory: nothing half-written), and a bad output, a failed write or a
+    stdout holds the file alone), run(a, outs) writing through one Outputs (outs.write_text,
+    outs.directory, and images.write_png and the other writers of app.images through atomic_path:
+    all renamed into place together at the end, nothing half-written), and a bad output, a failed write or a
     stdout that cannot be written one line with exit status 2. Returns the exit status."""
     import contextlib
 
     prog = Path(sys.argv[0]).name
     flag = {f: "--" + f.replace("_", "-") for f in (*files, *dirs)}
+    flag.update(positional or {})
     try:
         with guard_streams():
             try:
@@ -599,7 +607,11 @@ def run_script(run, a, files=(), dirs=()) -> int:
                 into_stdout = any(p is not None and names_stdout(p) for p, _ in given)
                 with contextlib.redirect_stdout(sys.stderr) if into_stdout else contextlib.nullcontext():
                     with Outputs() as outs:
-                        code = run(a, outs)
+                        _AMBIENT.append(outs)
+                        try:
+                            code = run(a, outs)
+                        finally:
+                            _AMBIENT.remove(outs)
                 if sys.stdout is not None:
                     sys.stdout.flush()
                 return code or 0
@@ -607,5 +619,15 @@ def run_script(run, a, files=(), dirs=()) -> int:
                 return say_error(f"{prog}: error: {exc}")
             except StreamError as exc:
                 return say_error(f"{prog}: {exc}")
+    except BrokenPipeError:  # (stdout's reader gone, `| head`: quiet, exit 141, as the CLI)
+        from .cli import reader_gone_status
+
+        return reader_gone_status()
     except KeyboardInterrupt:
         return 130
+
+
+def run_main(main) -> int:
+    """A dev script's main() that writes no file, only prints (its tables), run as run_script
+    runs one: a stdout that cannot be written is one line, exit 2, not a traceback."""
+    return run_script(lambda a, outs: main(), None)

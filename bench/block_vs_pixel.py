@@ -79,11 +79,12 @@ def run(a, outs) -> None:
                      "per_pixel_fraction": frac, "edge_pixel_fraction": edge_frac, "relative_rmse": rmse, "edge_max_rel_err": edge_err})
         if a.images and tile == 8:
             out = outs.directory(a.images, "--images")
+            images.write_png(out / f"{a.scene}_block_t8.png", bf.image())
+            images.write_png(out / f"{a.scene}_pixel.png", ref_img)
             diff = np.abs(img - ref).mean(axis=2) / max(float(ref[cover].mean()), 1e-9)
-            for name, picture in (("block_t8", bf.image()), ("pixel", ref_img),
-                                  ("indirect_difference_x10", images.normalized(np.clip(diff * 10, 0, 1), 0, 1)),
-                                  ("indirect_block_t8", images.display(img)), ("indirect_pixel", images.display(ref))):
-                outs.write(out / f"{a.scene}_{name}.png", lambda tmp, picture=picture: images.write_png(tmp, picture), "--images")
+            images.write_png(out / f"{a.scene}_indirect_difference_x10.png", images.normalized(np.clip(diff * 10, 0, 1), 0, 1))
+            images.write_png(out / f"{a.scene}_indirect_block_t8.png", images.display(img))
+            images.write_png(out / f"{a.scene}_indirect_pixel.png", images.display(ref))
         bf.release()
     pf.release()
     info = describe(ctx)

@@ -84,9 +84,8 @@ def measure(ctx, name: str, settings: Settings, image_dir: Path | None = None, r
         smooth = f.read("edge_weight")[..., 0] == 0
         if image_dir is not None:
             outs.directory(image_dir, "--images")
-            picture = firefly_image(f, firefly_mask(li, cover, VISIBLE * mean))
-            outs.write(image_dir / f"{name}_fireflies_{'ao' if ao else 'no_ao'}.png",
-                       lambda tmp: images.write_png(tmp, picture), "--images")
+            hit = firefly_mask(li, cover, VISIBLE * mean)
+            images.write_png(image_dir / f"{name}_fireflies_{'ao' if ao else 'no_ao'}.png", firefly_image(f, hit))
         res[ao] = {"visible": fireflies(li, cover, VISIBLE * mean), "any": fireflies(li, cover, 0.0), "mean": mean,
                    "off_edges": fireflies(li, cover, VISIBLE * mean, smooth)}
         lis[ao] = li

@@ -56,4 +56,6 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    from app.outputs import run_main
+
+    raise SystemExit(run_main(main))

@@ -49,4 +49,6 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from app.outputs import run_main
+
+    raise SystemExit(run_main(main))

@@ -5,11 +5,12 @@
 
 import argparse
 import statistics
-from pathlib import Path
+import sys
 
 from app import images
 from app.context import create_context
 from app.frame import Frame
+from app.outputs import run_script
 from app.scene import load_scene
 from app.settings import Settings
 
@@ -21,9 +22,11 @@ def main():
     ap.add_argument("--width", type=int, default=640, metavar="PX", help="frame width (default %(default)s)")
     ap.add_argument("--height", type=int, default=360, metavar="PX", help="frame height (default %(default)s)")
     ap.add_argument("--repeat", type=int, default=5, metavar="N", help="timed frames, the mean printed (default %(default)s)")
-    a = ap.parse_args()
-    out = Path(a.out)
-    out.mkdir(parents=True, exist_ok=True)
+    return run_script(run, ap.parse_args(), dirs=("out",))
+
+
+def run(a, outs) -> None:
+    out = outs.directory(a.out, "--out")
     ctx = create_context()
     print("| scene | obscurance + blur ms (median of %d) |" % a.repeat)
     print("| --- | --- |")
@@ -44,4 +47,4 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -149,4 +149,6 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from app.outputs import run_main
+
+    sys.exit(run_main(main))

@@ -17,6 +17,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from app.images import write_radiance  # noqa: E402
+from app.outputs import run_script  # noqa: E402
 from app.scene import envmap_directions  # noqa: E402
 from app.sky_model import preetham_envmap  # noqa: E402
 
@@ -31,7 +32,11 @@ def main() -> int:
 
     ap = argparse.ArgumentParser(description="Write the Preetham sky + 3-degree sun disc of docs/scenes/hdri_sun.toml.")
     ap.add_argument("out", nargs="?", type=Path, default=ROOT / "docs" / "scenes" / "hdri_sun.hdr", help="the .hdr to write (default docs/scenes/hdri_sun.hdr)")
-    out = ap.parse_args().out
+    return run_script(run, ap.parse_args(), files=("out",), positional={"out": None})
+
+
+def run(args, outs) -> None:
+    out = args.out
     e, a = math.radians(SUN_ELEVATION), math.radians(SUN_AZIMUTH)
     d = np.array([math.cos(e) * math.cos(a), math.sin(e), math.cos(e) * math.sin(a)])
     env = preetham_envmap(d, 3.0, ROWS).astype(np.float64)
@@ -41,7 +46,6 @@ def main() -> int:
     env[pix[..., 1] <= 0] = 0.0
     write_radiance(out, env.astype(np.float32))
     print(f"wrote {out}: sun at {d.round(4).tolist()}, {int(disc.sum())} pixels")
-    return 0
 
 
 if __name__ == "__main__":

@@ -30,6 +30,7 @@ from app import images  # noqa: E402
 from app.context import create_context  # noqa: E402
 from app.frame import Frame  # noqa: E402
 from app.scene import Camera, load_scene, use_height_maps  # noqa: E402
+from app.outputs import run_script  # noqa: E402
 from app.settings import Settings  # noqa: E402
 
 
@@ -43,8 +44,11 @@ def main() -> int:
     ap.add_argument("--camera", metavar="X,Y,Z:TX,TY,TZ", help="look from X,Y,Z at TX,TY,TZ instead")
     ap.add_argument("--suffix", default="", metavar="TEXT", help="added to every file's stem (default: none)")
     ap.add_argument("--bump-depth", type=float, metavar="M", help="also draw the height maps displaced M m at height 1")
-    a = ap.parse_args()
-    a.out.mkdir(parents=True, exist_ok=True)
+    return run_script(run, ap.parse_args(), dirs=("out",))
+
+
+def run(a, outs) -> None:
+    outs.directory(a.out, "--out")
     ctx = create_context()
     scene = load_scene(a.scene)
     if a.camera:
@@ -86,7 +90,6 @@ def main() -> int:
         ref = render_reference(scene, a.width, a.height, a.reference)
         images.write_png(a.out / f"{scene.name}_reference.png", images.display(ref))
         print(f"wrote {a.out / scene.name}_reference.png; renderer vs reference: {describe(compare(ours, ref))}")
-    return 0
 
 
 if __name__ == "__main__":

@@ -20,6 +20,9 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from app.outputs import run_script  # noqa: E402
 BOX = ROOT / "tests" / "data" / "cornell-original" / "CornellBox-Original.obj"
 # the light's outline: x0..x1 by z0..z1 at height y, its corners listed (x0, z1), (x0, z0),
 # (x1, z0), (x1, z1) in the file (that winding faces down)
@@ -76,7 +79,10 @@ def main() -> int:
     how.add_argument("--poked", type=int, metavar="N", help="N x N quads, each 4 triangles about its centre")
     how.add_argument("--delaunay", type=int, metavar="N", help="a Delaunay triangulation of N random points")
     ap.add_argument("--shuffle", type=int, metavar="SEED", help="list the faces as triangles, shuffled, corners turned")
-    a = ap.parse_args()
+    return run_script(run, ap.parse_args(), files=("out",), positional={"out": None})
+
+
+def run(a, outs) -> None:
     pts, faces = grid(a.grid) if a.grid else poked(a.poked) if a.poked else delaunay(a.delaunay)
     if a.shuffle is not None:
         rng = random.Random(a.shuffle)
@@ -88,12 +94,11 @@ def main() -> int:
     end = next(i for i, line in enumerate(lines) if i > start and line.startswith("f "))
     body = ["## Object light"] + [f"v {float(x)!r} {Y!r} {float(z)!r}" for x, z in pts]
     body += ["", "g light", "usemtl light"] + ["f " + " ".join(str(v - len(pts)) for v in f) for f in faces]
-    a.out.write_text("\n".join(lines[:start] + body + lines[end + 1:]) + "\n")
+    outs.write_text(a.out, "\n".join(lines[:start] + body + lines[end + 1:]) + "\n")
     mtl = a.out.resolve().parent / BOX.with_suffix(".mtl").name
     if mtl != BOX.with_suffix(".mtl"):
-        shutil.copy(BOX.with_suffix(".mtl"), mtl)
+        outs.write(mtl, lambda tmp: shutil.copy(BOX.with_suffix(".mtl"), tmp))
     print(f"{a.out}: the light as {len(faces)} faces")
-    return 0
 
 
 if __name__ == "__main__":

@@ -308,4 +308,6 @@ def notes_of(doc: Path) -> list[str]:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from app.outputs import run_main
+
+    sys.exit(run_main(main))

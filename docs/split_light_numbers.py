@@ -259,4 +259,6 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from app.outputs import run_main
+
+    sys.exit(run_main(main))

@@ -5,6 +5,7 @@ outputs of one run land together or not at all (nothing half-written left behind
 from __future__ import annotations
 
 import errno
+import importlib.util
 import json
 import os
 import shutil
@@ -1147,13 +1148,16 @@ def _run_into(argv, stdout, stderr, cwd=ROOT):
     ["compare", "A.npy", "A.npy"],
     ["capture", "cornell", "--out", "OUT", *SIZE, "--no-indirect"],
     ["bench", "cornell", "--frames", "1", "--warmup", "0", "--width", "32", "--height", "24", "--no-progress"],
+    pytest.param(["reference", "cornell", "--out", "R.npy", "--width", "32", "--height", "24", "--spp", "1"],
+                 marks=pytest.mark.skipif(importlib.util.find_spec("mitsuba") is None, reason="no Mitsuba 3")),
 ])
 def test_a_stdout_that_cannot_be_written_is_one_line_and_exit_2(argv, tmp_path):
     """`radiance info cornell > /dev/full` (a full disk, EIO) was an OSError traceback, exit 1:
     it is one line naming stdout and the cause, exit 2; a capture's image, renamed into place
     before the line that says so was printed, is whole."""
     np.save(tmp_path / "a.npy", np.ones((8, 8, 3), np.float32))
-    argv = [str(tmp_path / "a.npy") if a == "A.npy" else str(tmp_path / "o.png") if a == "OUT" else a for a in argv]
+    named = {"A.npy": tmp_path / "a.npy", "OUT": tmp_path / "o.png", "R.npy": tmp_path / "r.npy"}
+    argv = [str(named.get(a, a)) for a in argv]
     with open(os.devnull.replace("null", "full"), "wb") as full:
         rc, err = _run_into(argv, full, subprocess.PIPE)
     lines = [e for e in err.splitlines() if e.strip() and not e.startswith("warning:")]
@@ -1163,6 +1167,8 @@ def test_a_stdout_that_cannot_be_written_is_one_line_and_exit_2(argv, tmp_path):
         from PIL import Image
 
         assert Image.open(tmp_path / "o.png").size == (64, 48)
+    if "reference" in argv:
+        assert np.load(tmp_path / "r.npy").shape == (24, 32, 3)
 
 
 @pytest.mark.parametrize("argv, code", [
@@ -1231,3 +1237,33 @@ def test_run_script_checks_the_outputs_before_the_work(tmp_path, capsys):
     calls.clear()
     assert run_script(run, argparse.Namespace(json=str(tmp_path / "d")), files=("json",)) == 2
     assert not calls and "--json" in capsys.readouterr().err
+
+
+def test_a_dev_scripts_images_land_with_its_other_outputs(tmp_path, capsys):
+    """images.write_png inside run_script's run writes through the run's Outputs: a run that fails
+    after an image leaves none (each image was renamed into place as it was written)."""
+    import argparse
+
+    from app.outputs import run_script
+
+    def run(a, outs):
+        d = outs.directory(a.images, "--images")
+        images.write_png(d / "one.png", np.zeros((4, 4, 3), np.uint8))
+        assert not (d / "one.png").exists()  # (not yet: at the end, with the rest)
+        if a.fail:
+            raise UserError("the table failed")
+
+    for fail in (True, False):
+        assert run_script(run, argparse.Namespace(images=str(tmp_path / "im"), fail=fail), dirs=("images",)) == 2 * fail
+        assert (tmp_path / "im" / "one.png").exists() != fail
+        assert sorted(p.name for p in tmp_path.rglob(".*")) == []
+    assert "error: the table failed" in capsys.readouterr().err
+
+
+def test_a_dev_script_that_only_prints_ends_cleanly_on_a_full_stdout():
+    """bench/obj_check.py and the other print-only scripts: `> /dev/full` was an OSError
+    traceback; through outputs.run_main it is one line, exit 2."""
+    with open(os.devnull.replace("null", "full"), "wb") as full:
+        p = _script(["bench/obj_check.py", "--n", "4", "--repeat", "1"], stdout=full, stderr=subprocess.PIPE)
+    assert p.returncode == 2 and p.stderr.decode().splitlines() == [
+        "obj_check.py: cannot write to stdout: No space left on device"]
