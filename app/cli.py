@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import re
@@ -431,22 +432,27 @@ def _reader_gone(stream) -> bool:
         return False
 
 
-def _unwind_on_termination():
-    """SIGTERM and SIGHUP (`timeout`, a closed terminal) end the command by an exception, exit
-    128 + the signal's number, where they killed it at once: a capture left every temporary
-    file it had written (180 hidden .h_N.npy.*.npy after 4 s of a sequence). Returns the
-    handlers to put back; none is set off the main thread or over a handler of the program's."""
+@contextlib.contextmanager
+def unwind_on_termination():
+    """SIGTERM and SIGHUP (`timeout`, a closed terminal) end the command in the block by an
+    exception, exit 128 + the signal's number, where they killed it at once: a capture left every
+    temporary file it had written (180 hidden .h_N.npy.*.npy after 4 s of a sequence). The
+    handlers are put back after it; none is set off the main thread or over a handler of the
+    program's. (cli.main, outputs.run_script.)"""
     import threading
 
     from .interrupts import terminated
 
-    if threading.current_thread() is not threading.main_thread():
-        return {}
     kept = {}
-    for sig in (signal.SIGTERM, signal.SIGHUP):
-        if signal.getsignal(sig) is signal.SIG_DFL:
-            kept[sig] = signal.signal(sig, terminated)
-    return kept
+    try:
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGTERM, signal.SIGHUP):
+                if signal.getsignal(sig) is signal.SIG_DFL:
+                    kept[sig] = signal.signal(sig, terminated)
+        yield
+    finally:
+        for sig, handler in kept.items():
+            signal.signal(sig, handler)
 
 
 def _print_any_file_name() -> None:
@@ -469,13 +475,8 @@ def main(argv: list[str] | None = None) -> int:
 
     warnings.formatwarning = _format_warning
     _print_any_file_name()
-    kept = _unwind_on_termination()
-    try:
-        with guard_streams():
-            return _main(argv)
-    finally:
-        for sig, handler in kept.items():
-            signal.signal(sig, handler)
+    with unwind_on_termination(), guard_streams():
+        return _main(argv)
 
 
 def _main(argv: list[str] | None) -> int:

@@ -553,7 +553,7 @@ def _silence(stream) -> None:
 
 @contextmanager
 def guard_streams():
-    """sys.stdout and sys.stderr as _Guarded in the block (cli.main, tools.outputs.script)."""
+    """sys.stdout and sys.stderr as _Guarded in the block (cli.main, run_script)."""
     kept = sys.stdout, sys.stderr
     if sys.stdout is not None and not isinstance(sys.stdout, _Guarded):
         sys.stdout = _Guarded(sys.stdout, "stdout")
@@ -590,11 +590,15 @@ def run_script(run, a, files=(), dirs=(), positional=None) -> int:
     stdout that cannot be written one line with exit status 2. Returns the exit status."""
     import contextlib
 
+    from .cli import unwind_on_termination
+
     prog = Path(sys.argv[0]).name
     flag = {f: "--" + f.replace("_", "-") for f in (*files, *dirs)}
     flag.update(positional or {})
     try:
-        with guard_streams():
+        # (SIGTERM, SIGHUP as the CLI's: the run's temporary files removed; they killed it at once,
+        # its hidden .NAME.*.png left beside the outputs)
+        with unwind_on_termination(), guard_streams():
             try:
                 given = [(getattr(a, f, None), flag[f]) for f in (*files, *dirs)]
                 for f in files:

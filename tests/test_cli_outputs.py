@@ -9,6 +9,7 @@ import importlib.util
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -1267,3 +1268,34 @@ def test_a_dev_script_that_only_prints_ends_cleanly_on_a_full_stdout():
         p = _script(["bench/obj_check.py", "--n", "4", "--repeat", "1"], stdout=full, stderr=subprocess.PIPE)
     assert p.returncode == 2 and p.stderr.decode().splitlines() == [
         "obj_check.py: cannot write to stdout: No space left on device"]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+def test_a_dev_script_ended_by_sigterm_leaves_no_temporaries(sig, tmp_path):
+    """run_script's outputs are temporary files till the end: SIGTERM (`timeout`) or SIGHUP killed
+    the script at once, its hidden .NAME.*.png left in --images. As the CLI's, they end it by an
+    exception (exit 128 + the signal), the temporaries and the directory made removed."""
+    script = tmp_path / "slow.py"
+    script.write_text(
+        "import argparse, sys, time\n"
+        "import numpy as np\n"
+        "from app import images\n"
+        "from app.outputs import run_script\n"
+        "def run(a, outs):\n"
+        "    d = outs.directory(a.images, '--images')\n"
+        "    images.write_png(d / 'one.png', np.zeros((4, 4, 3), np.uint8))\n"
+        "    print('ready', flush=True)\n"
+        "    time.sleep(60)\n"
+        "sys.exit(run_script(run, argparse.Namespace(images=sys.argv[1]), dirs=('images',)))\n")
+    p = subprocess.Popen([sys.executable, str(script), str(tmp_path / "im")], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, cwd=ROOT,
+                         env=dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, (str(ROOT), os.environ.get("PYTHONPATH"))))))
+    try:
+        assert p.stdout.readline() == b"ready\n", p.stderr.read()
+        p.send_signal(sig)
+        p.wait(timeout=60)
+    finally:
+        p.kill()
+        p.wait()
+    assert p.returncode == 128 + sig
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["slow.py"]
