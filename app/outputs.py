@@ -349,6 +349,12 @@ class Outputs:
         _distinct([(target, name)], seen=self._targets)  # what check_distinct could not know before
         return Path(tmp)
 
+    def pending(self, target) -> Path | None:
+        """The temporary file of `target` where this run wrote it already (a file, not a stream:
+        those take each write in turn), else None."""
+        key = _same_file(target)
+        return next((tmp for tmp, t, _ in self._pending if _same_file(t) == key), None)
+
     @contextmanager
     def guard(self, target, flag: str | None = None):
         """An OSError in the block becomes a UserError naming `target` and the reason."""
@@ -490,7 +496,13 @@ def atomic_path(path):
         yield Path(path)
         return
     if _AMBIENT:  # (in run_script: the script's Outputs, renamed into place with its other files)
-        with _AMBIENT[-1].writing(path) as tmp:
+        outs = _AMBIENT[-1]
+        again = outs.pending(path)
+        if again is not None:  # (written again: the last one lands, as a file written twice; a scene
+            with outs.guard(path):  # named twice failed the run after the work, "X: the same file as X")
+                yield again
+            return
+        with outs.writing(path) as tmp:
             yield tmp
         return
     with Outputs() as outs:

@@ -1299,3 +1299,23 @@ def test_a_dev_script_ended_by_sigterm_leaves_no_temporaries(sig, tmp_path):
         p.wait()
     assert p.returncode == 128 + sig
     assert sorted(p.name for p in tmp_path.iterdir()) == ["slow.py"]
+
+
+def test_a_dev_script_that_writes_an_image_again_keeps_the_last(tmp_path, capsys):
+    """An image a run_script run writes twice (`obscurance_images.py cornell cornell`, two scene
+    files of one name) was "X: the same file as X", exit 2, after all the work, nothing written
+    (as plain files, before run_script, the second replaced the first): the last one lands."""
+    import argparse
+
+    from PIL import Image
+
+    from app.outputs import run_script
+
+    def run(a, outs):
+        d = outs.directory(a.images, "--images")
+        for side in (4, 8):
+            images.write_png(d / "one.png", np.zeros((side, side, 3), np.uint8))
+
+    assert run_script(run, argparse.Namespace(images=str(tmp_path / "im")), dirs=("images",)) == 0, capsys.readouterr().err
+    assert Image.open(tmp_path / "im" / "one.png").size == (8, 8)
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["im", "one.png"]
