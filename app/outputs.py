@@ -575,6 +575,15 @@ def guard_streams():
         yield
     finally:
         sys.stdout, sys.stderr = kept
+        # (what a run that failed, or was interrupted, had printed: written now, or silenced where
+        # the stream cannot take it; the interpreter's final flush failed on it, "Exception ignored
+        # ... OSError", exit 120 over the error line's 2 or Ctrl-C's 130)
+        for f in kept:
+            try:
+                if f is not None:
+                    f.flush()
+            except (OSError, ValueError):
+                _silence(f)
 
 
 def say_error(line: str, code: int = 2) -> int:
@@ -628,6 +637,10 @@ def run_script(run, a, files=(), dirs=(), positional=None) -> int:
                             code = run(a, outs)
                         finally:
                             _AMBIENT.remove(outs)
+                        # (before the renames: a stdout that cannot take the table fails the run with
+                        # nothing written, buffered or not; the interpreter's buffer met it after them)
+                        if sys.stdout is not None:
+                            sys.stdout.flush()
                 if sys.stdout is not None:
                     sys.stdout.flush()
                 return code or 0

@@ -1139,8 +1139,17 @@ def test_a_group_that_cannot_be_kept_gets_no_group_access(tmp_path, capsys, monk
     assert st.st_gid != 23456 and st.st_mode & 0o777 == 0o640
 
 
+def _buffered_env(**more) -> dict:
+    """os.environ without PYTHONUNBUFFERED: stdout buffered, as a user's is, so that what a run
+    printed meets a full stdout at a flush (the run's, or the interpreter's at its exit), not at
+    the print."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    return dict(env, **more)
+
+
 def _run_into(argv, stdout, stderr, cwd=ROOT):
-    p = subprocess.run([sys.executable, "-m", "app", *argv], stdout=stdout, stderr=stderr, cwd=cwd, timeout=300)
+    p = subprocess.run([sys.executable, "-m", "app", *argv], stdout=stdout, stderr=stderr, cwd=cwd, timeout=300,
+                       env=_buffered_env())
     return p.returncode, (p.stderr.decode() if isinstance(p.stderr, bytes) else None)
 
 
@@ -1193,9 +1202,13 @@ def test_a_stderr_that_cannot_be_written_is_left_out(argv, code, tmp_path):
         assert text.startswith("cornell ")
 
 
+def _script_env() -> dict:
+    """A dev script's environment: this checkout's package first (`python3 bench/x.py`), buffered."""
+    return _buffered_env(PYTHONPATH=os.pathsep.join(filter(None, (str(ROOT), os.environ.get("PYTHONPATH")))))
+
+
 def _script(argv, **kw):
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, (str(ROOT), os.environ.get("PYTHONPATH")))))
-    return subprocess.run([sys.executable, *argv], cwd=ROOT, env=env, timeout=300, **kw)
+    return subprocess.run([sys.executable, *argv], cwd=ROOT, env=_script_env(), timeout=300, **kw)
 
 
 def test_a_dev_script_writes_its_outputs_as_the_cli_does(tmp_path):
@@ -1288,8 +1301,7 @@ def test_a_dev_script_ended_by_sigterm_leaves_no_temporaries(sig, tmp_path):
         "    time.sleep(60)\n"
         "sys.exit(run_script(run, argparse.Namespace(images=sys.argv[1]), dirs=('images',)))\n")
     p = subprocess.Popen([sys.executable, str(script), str(tmp_path / "im")], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, cwd=ROOT,
-                         env=dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, (str(ROOT), os.environ.get("PYTHONPATH"))))))
+                         stderr=subprocess.PIPE, cwd=ROOT, env=_script_env())
     try:
         assert p.stdout.readline() == b"ready\n", p.stderr.read()
         p.send_signal(sig)
@@ -1319,3 +1331,25 @@ def test_a_dev_script_that_writes_an_image_again_keeps_the_last(tmp_path, capsys
     assert run_script(run, argparse.Namespace(images=str(tmp_path / "im")), dirs=("images",)) == 0, capsys.readouterr().err
     assert Image.open(tmp_path / "im" / "one.png").size == (8, 8)
     assert sorted(p.name for p in tmp_path.rglob("*")) == ["im", "one.png"]
+
+
+@pytest.mark.parametrize("ending, code, line", [
+    ("raise UserError('the json could not be written')", 2, "failing.py: error: the json could not be written"),
+    ("raise KeyboardInterrupt", 130, None),
+])
+def test_a_run_that_fails_after_printing_into_a_full_stdout_keeps_its_status(ending, code, line, tmp_path):
+    """A dev script that printed its table (buffered) and then failed, or was interrupted, with
+    stdout full: the interpreter's final flush failed, "Exception ignored ... OSError", exit 120
+    over the error line's 2 (Ctrl-C's 130). What it printed is silenced, its status stands."""
+    script = tmp_path / "failing.py"
+    script.write_text(
+        "import argparse, sys\n"
+        "from app.errors import UserError\n"
+        "from app.outputs import run_script\n"
+        "def run(a, outs):\n"
+        "    print('| table |')\n"
+        f"    {ending}\n"
+        "sys.exit(run_script(run, argparse.Namespace()))\n")
+    with open(os.devnull.replace("null", "full"), "wb") as full:
+        p = _script([str(script)], stdout=full, stderr=subprocess.PIPE)
+    assert p.returncode == code and p.stderr.decode().splitlines() == ([line] if line else []), p.stderr
