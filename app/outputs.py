@@ -602,7 +602,7 @@ def say_error(line: str, code: int = 2) -> int:
 
 
 def run_script(run, a, files=(), dirs=(), positional=None) -> int:
-    """A dev script's (bench/, docs/, tools/) main as the CLI's: the outputs named by the argparse
+    """A dev script's (bench/, docs/) main as the CLI's: the outputs named by the argparse
     attributes `files` (--json F) and `dirs` (--images DIR) checked before any work (check_file,
     check_dir), the printed lines sent to stderr where an output is stdout (`--json /dev/stdout`:
     stdout holds the file alone), run(a, outs) writing through one Outputs (outs.write_text,
