@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import re
@@ -12,6 +13,7 @@ import sys
 import warnings
 
 from .errors import UserError
+from .outputs import StreamError, say_error
 from . import settings as S
 from .settings import TONE_MAPS, Settings, listed
 
@@ -441,22 +443,27 @@ def _reader_gone(stream) -> bool:
         return False
 
 
-def _unwind_on_termination():
-    """SIGTERM and SIGHUP (`timeout`, a closed terminal) end the command by an exception, exit
-    128 + the signal's number, where they killed it at once: a capture left every temporary
-    file it had written (180 hidden .h_N.npy.*.npy after 4 s of a sequence). Returns the
-    handlers to put back; none is set off the main thread or over a handler of the program's."""
+@contextlib.contextmanager
+def unwind_on_termination():
+    """SIGTERM and SIGHUP (`timeout`, a closed terminal) end the command in the block by an
+    exception, exit 128 + the signal's number, where they killed it at once: a capture left every
+    temporary file it had written (180 hidden .h_N.npy.*.npy after 4 s of a sequence). The
+    handlers are put back after it; none is set off the main thread or over a handler of the
+    program's. (cli.main, outputs.run_script.)"""
     import threading
 
     from .interrupts import terminated
 
-    if threading.current_thread() is not threading.main_thread():
-        return {}
     kept = {}
-    for sig in (signal.SIGTERM, signal.SIGHUP):
-        if signal.getsignal(sig) is signal.SIG_DFL:
-            kept[sig] = signal.signal(sig, terminated)
-    return kept
+    try:
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGTERM, signal.SIGHUP):
+                if signal.getsignal(sig) is signal.SIG_DFL:
+                    kept[sig] = signal.signal(sig, terminated)
+        yield
+    finally:
+        for sig, handler in kept.items():
+            signal.signal(sig, handler)
 
 
 def _print_any_file_name() -> None:
@@ -475,14 +482,12 @@ def _flush_stdout() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from .outputs import guard_streams
+
     warnings.formatwarning = _format_warning
     _print_any_file_name()
-    kept = _unwind_on_termination()
-    try:
+    with unwind_on_termination(), guard_streams():
         return _main(argv)
-    finally:
-        for sig, handler in kept.items():
-            signal.signal(sig, handler)
 
 
 def _main(argv: list[str] | None) -> int:
@@ -498,20 +503,26 @@ def _main(argv: list[str] | None) -> int:
         _flush_stdout()  # here, so that a reader gone is seen below, not at the interpreter's exit
         return code
     except UserError as exc:
-        print(f"radiance: error: {exc}", file=sys.stderr)
-        return 2
+        return say_error(f"radiance: error: {exc}")
+    except StreamError as exc:  # stdout or stderr full, or failing (EIO): said where stderr can say it
+        return say_error(f"radiance: {exc}")
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:
-        # (stderr too: with an output into stdout the printed lines go there, _report_to_stderr)
-        gone = [f for f in (sys.stdout, sys.stderr) if _reader_gone(f)]
-        if not gone:
-            raise
-        # the reader stopped reading, as `head` does: stop quietly with the status of a process
-        # killed by SIGPIPE (Python ignores the signal), the rest of the output to /dev/null
-        for f in gone:
-            os.dup2(os.open(os.devnull, os.O_WRONLY), f.fileno())
-        return 128 + signal.SIGPIPE
+        return reader_gone_status()
+
+
+def reader_gone_status() -> int:
+    """In an `except BrokenPipeError`: where the reader of stdout or stderr went away, as `head`
+    does, stop quietly with the status of a process killed by SIGPIPE (Python ignores the
+    signal), the rest of the output to /dev/null; else the error goes up as it is."""
+    # (stderr too: with an output into stdout the printed lines go there, _report_to_stderr)
+    gone = [f for f in (sys.stdout, sys.stderr) if _reader_gone(f)]
+    if not gone:
+        raise
+    for f in gone:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), f.fileno())
+    return 128 + signal.SIGPIPE
 
 
 if __name__ == "__main__":

@@ -309,6 +309,7 @@ def _keep(target: Path) -> tuple[Path, bool] | None:
 # like write into one of them directly (atomic_path), not through a second temporary file whose
 # failing rename would be reported under that hidden name instead of the output's flag and path.
 _TEMPS: set[Path] = set()
+_AMBIENT: list = []  # the Outputs of run_script's run: images.write_png and the like write through it
 
 
 class Outputs:
@@ -348,6 +349,12 @@ class Outputs:
         _distinct([(target, name)], seen=self._targets)  # what check_distinct could not know before
         return Path(tmp)
 
+    def pending(self, target) -> Path | None:
+        """The temporary file of `target` where this run wrote it already (a file, not a stream:
+        those take each write in turn), else None."""
+        key = _same_file(target)
+        return next((tmp for tmp, t, _ in self._pending if _same_file(t) == key), None)
+
     @contextmanager
     def guard(self, target, flag: str | None = None):
         """An OSError in the block becomes a UserError naming `target` and the reason."""
@@ -365,6 +372,10 @@ class Outputs:
         """write(temporary path) writes what goes to `target`."""
         with self.writing(target, flag) as tmp:
             write(tmp)
+
+    def write_text(self, target, text: str, flag: str | None = None) -> None:
+        """`text` is what goes to `target`."""
+        self.write(target, lambda tmp: Path(tmp).write_text(text), flag)
 
     def directory(self, path, flag: str | None = None) -> Path:
         """`path` as a directory, made (with missing parents) if need be; removed again on failure."""
@@ -479,9 +490,173 @@ class Outputs:
 @contextmanager
 def atomic_path(path):
     """Yield a temporary path beside `path`; rename it onto `path` only if the block succeeds.
-    `path` an Outputs' temporary file already: itself (that Outputs renames it into place)."""
+    `path` an Outputs' temporary file already: itself (that Outputs renames it into place); in
+    run_script, a temporary file of the script's Outputs."""
     if Path(path) in _TEMPS:
         yield Path(path)
         return
+    if _AMBIENT:  # (in run_script: the script's Outputs, renamed into place with its other files)
+        outs = _AMBIENT[-1]
+        again = outs.pending(path)
+        if again is not None:  # (written again: the last one lands, as a file written twice; a scene
+            with outs.guard(path):  # named twice failed the run after the work, "X: the same file as X")
+                yield again
+            return
+        with outs.writing(path) as tmp:
+            yield tmp
+        return
     with Outputs() as outs:
         yield outs.temp(path)
+
+
+class StreamError(Exception):
+    """stdout failed to take what the command printed (a full disk, /dev/full, EIO): not an
+    OSError, so that no output's guard names it as that output's failure."""
+
+    def __init__(self, name: str, exc: OSError, stream):
+        super().__init__(f"cannot write to {name}: {exc.strerror or exc}")
+        self.stream = stream
+
+
+class _Guarded:
+    """sys.stdout or sys.stderr, whose failing writes (not a reader gone: BrokenPipeError stays,
+    cli.main's quiet 141) are a StreamError for stdout, and dropped for stderr: a warning, a
+    progress bar or an error line that cannot be shown does not change how the command ends (as
+    coreutils do); the exit status still says it."""
+
+    def __init__(self, stream, name: str):
+        self._stream, self._name = stream, name
+
+    def _call(self, method, *args):
+        try:
+            return getattr(self._stream, method)(*args)
+        except BrokenPipeError:
+            raise
+        except OSError as exc:
+            if self._name == "stdout":
+                raise StreamError(self._name, exc, self._stream) from None
+            _silence(self._stream)
+            return len(args[0]) if args and method == "write" else None
+
+    def write(self, text):
+        return self._call("write", text)
+
+    def writelines(self, lines):
+        for line in lines:
+            self.write(line)
+
+    def flush(self):
+        return self._call("flush")
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
+def _silence(stream) -> None:
+    """The stream's descriptor pointed at the null device, so that what it still buffers (flushed
+    as the interpreter exits: 'Exception ignored', exit 120) goes nowhere."""
+    try:
+        fd = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(fd, stream.fileno())
+        os.close(fd)
+    except (AttributeError, OSError, ValueError):  # (no descriptor: pytest's capture, a StringIO)
+        pass
+
+
+@contextmanager
+def guard_streams():
+    """sys.stdout and sys.stderr as _Guarded in the block (cli.main, run_script)."""
+    kept = sys.stdout, sys.stderr
+    if sys.stdout is not None and not isinstance(sys.stdout, _Guarded):
+        sys.stdout = _Guarded(sys.stdout, "stdout")
+    if sys.stderr is not None and not isinstance(sys.stderr, _Guarded):
+        sys.stderr = _Guarded(sys.stderr, "stderr")
+    try:
+        yield
+    finally:
+        sys.stdout, sys.stderr = kept
+        # (what a run that failed, or was interrupted, had printed: written now, or silenced where
+        # the stream cannot take it; the interpreter's final flush failed on it, "Exception ignored
+        # ... OSError", exit 120 over the error line's 2 or Ctrl-C's 130)
+        for f in kept:
+            try:
+                if f is not None:
+                    f.flush()
+            except (OSError, ValueError):
+                _silence(f)
+
+
+def say_error(line: str, code: int = 2) -> int:
+    """Print the error line on stderr (where it can be: a failing stderr drops it) and return
+    `code`; after a StreamError its stream is silenced (_silence) first."""
+    exc = sys.exc_info()[1]
+    if isinstance(exc, StreamError):
+        _silence(exc.stream)
+    if sys.stderr is not None:
+        print(line, file=sys.stderr)
+        try:
+            sys.stderr.flush()
+        except OSError:
+            pass
+    return code
+
+
+def run_script(run, a, files=(), dirs=(), positional=None) -> int:
+    """A dev script's (bench/, docs/) main as the CLI's: the outputs named by the argparse
+    attributes `files` (--json F) and `dirs` (--images DIR) checked before any work (check_file,
+    check_dir), the printed lines sent to stderr where an output is stdout (`--json /dev/stdout`:
+    stdout holds the file alone), run(a, outs) writing through one Outputs (outs.write_text,
+    outs.directory, and images.write_png and the other writers of app.images through atomic_path:
+    all renamed into place together at the end, nothing half-written), and a bad output, a failed write or a
+    stdout that cannot be written one line with exit status 2. Returns the exit status."""
+    import contextlib
+
+    from .cli import unwind_on_termination
+
+    prog = Path(sys.argv[0]).name
+    flag = {f: "--" + f.replace("_", "-") for f in (*files, *dirs)}
+    flag.update(positional or {})
+    try:
+        # (SIGTERM, SIGHUP as the CLI's: the run's temporary files removed; they killed it at once,
+        # its hidden .NAME.*.png left beside the outputs)
+        with unwind_on_termination(), guard_streams():
+            try:
+                given = [(getattr(a, f, None), flag[f]) for f in (*files, *dirs)]
+                for f in files:
+                    if getattr(a, f, None) is not None:
+                        check_file(getattr(a, f), flag[f])
+                for f in dirs:
+                    if getattr(a, f, None) is not None:
+                        check_dir(getattr(a, f), flag[f])
+                check_distinct([(p, name) for p, name in given if p is not None])
+                into_stdout = any(p is not None and names_stdout(p) for p, _ in given)
+                with contextlib.redirect_stdout(sys.stderr) if into_stdout else contextlib.nullcontext():
+                    with Outputs() as outs:
+                        _AMBIENT.append(outs)
+                        try:
+                            code = run(a, outs)
+                        finally:
+                            _AMBIENT.remove(outs)
+                        # (before the renames: a stdout that cannot take the table fails the run with
+                        # nothing written, buffered or not; the interpreter's buffer met it after them)
+                        if sys.stdout is not None:
+                            sys.stdout.flush()
+                if sys.stdout is not None:
+                    sys.stdout.flush()
+                return code or 0
+            except UserError as exc:
+                return say_error(f"{prog}: error: {exc}")
+            except StreamError as exc:
+                return say_error(f"{prog}: {exc}")
+    except BrokenPipeError:  # (stdout's reader gone, `| head`: quiet, exit 141, as the CLI)
+        from .cli import reader_gone_status
+
+        return reader_gone_status()
+    except KeyboardInterrupt:
+        return 130
+
+
+def run_main(main) -> int:
+    """A dev script's main() that writes no file, only prints (its tables), run as run_script
+    runs one: a stdout that cannot be written is one line, exit 2, not a traceback."""
+    return run_script(lambda a, outs: main(), None)

@@ -5,9 +5,11 @@ outputs of one run land together or not at all (nothing half-written left behind
 from __future__ import annotations
 
 import errno
+import importlib.util
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -1135,3 +1137,219 @@ def test_a_group_that_cannot_be_kept_gets_no_group_access(tmp_path, capsys, monk
         os.umask(old)
     st = os.stat("r.json")
     assert st.st_gid != 23456 and st.st_mode & 0o777 == 0o640
+
+
+def _buffered_env(**more) -> dict:
+    """os.environ without PYTHONUNBUFFERED: stdout buffered, as a user's is, so that what a run
+    printed meets a full stdout at a flush (the run's, or the interpreter's at its exit), not at
+    the print."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    return dict(env, **more)
+
+
+def _run_into(argv, stdout, stderr, cwd=ROOT):
+    p = subprocess.run([sys.executable, "-m", "app", *argv], stdout=stdout, stderr=stderr, cwd=cwd, timeout=300,
+                       env=_buffered_env())
+    return p.returncode, (p.stderr.decode() if isinstance(p.stderr, bytes) else None)
+
+
+@pytest.mark.parametrize("argv", [
+    ["info", "cornell"],
+    ["compare", "A.npy", "A.npy"],
+    ["capture", "cornell", "--out", "OUT", *SIZE, "--no-indirect"],
+    ["bench", "cornell", "--frames", "1", "--warmup", "0", "--width", "32", "--height", "24", "--no-progress"],
+    pytest.param(["reference", "cornell", "--out", "R.npy", "--width", "32", "--height", "24", "--spp", "1"],
+                 marks=pytest.mark.skipif(importlib.util.find_spec("mitsuba") is None, reason="no Mitsuba 3")),
+])
+def test_a_stdout_that_cannot_be_written_is_one_line_and_exit_2(argv, tmp_path):
+    """`radiance info cornell > /dev/full` (a full disk, EIO) was an OSError traceback, exit 1:
+    it is one line naming stdout and the cause, exit 2; a capture's image, renamed into place
+    before the line that says so was printed, is whole."""
+    np.save(tmp_path / "a.npy", np.ones((8, 8, 3), np.float32))
+    named = {"A.npy": tmp_path / "a.npy", "OUT": tmp_path / "o.png", "R.npy": tmp_path / "r.npy"}
+    argv = [str(named.get(a, a)) for a in argv]
+    with open(os.devnull.replace("null", "full"), "wb") as full:
+        rc, err = _run_into(argv, full, subprocess.PIPE)
+    lines = [e for e in err.splitlines() if e.strip() and not e.startswith("warning:")]
+    assert rc == 2 and lines == ["radiance: cannot write to stdout: No space left on device"], (rc, err)
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+    if "capture" in argv:
+        from PIL import Image
+
+        assert Image.open(tmp_path / "o.png").size == (64, 48)
+    if "reference" in argv:
+        assert np.load(tmp_path / "r.npy").shape == (24, 32, 3)
+
+
+@pytest.mark.parametrize("argv, code", [
+    (["info", "no-such-scene"], 2),
+    (["info", "cornell", "--json", "STDOUT"], 0),
+    (["bench", "cornell", "--frames", "2", "--warmup", "0", "--width", "32", "--height", "24"], 0),
+])
+def test_a_stderr_that_cannot_be_written_is_left_out(argv, code, tmp_path):
+    """`2>/dev/full`: the error line, a warning, bench's progress bar or the report lines beside an
+    output into stdout that stderr cannot take are left out (an OSError traceback into the full
+    stderr, exit 1, before): the command ends as it would have, its status says how."""
+    os.symlink("/proc/self/fd/1", tmp_path / "so")
+    argv = [str(tmp_path / "so") if a == "STDOUT" else a for a in argv]
+    with open(os.devnull.replace("null", "full"), "wb") as full, open(tmp_path / "out", "wb") as out:
+        rc, _ = _run_into(argv, out, full)
+    assert rc == code
+    text = (tmp_path / "out").read_text()
+    if "--json" in argv:
+        assert json.loads(text)["meshes"]
+    elif "bench" in argv:
+        assert text.startswith("cornell ")
+
+
+def _script_env() -> dict:
+    """A dev script's environment: this checkout's package first (`python3 bench/x.py`), buffered."""
+    return _buffered_env(PYTHONPATH=os.pathsep.join(filter(None, (str(ROOT), os.environ.get("PYTHONPATH")))))
+
+
+def _script(argv, **kw):
+    return subprocess.run([sys.executable, *argv], cwd=ROOT, env=_script_env(), timeout=300, **kw)
+
+
+def test_a_dev_script_writes_its_outputs_as_the_cli_does(tmp_path):
+    """bench/, docs/ and tools/ scripts wrote with Path.write_text: `--json /dev/stdout` mixed the
+    table and the JSON, a --json in a missing directory was a traceback after the work, a full
+    stdout a traceback. Through outputs.run_script: stdout holds the JSON alone (the table on
+    stderr), a bad output is one line before any work, exit 2, as is a stdout that fails."""
+    small = ["bench/block_vs_pixel.py", "cornell", "--width", "32", "--height", "24", "--vpls", "4", "--repeat", "1"]
+    p = _script([*small, "--json", "/dev/stdout", "--images", str(tmp_path / "im")], capture_output=True)
+    assert p.returncode == 0, p.stderr
+    assert [r["tile"] for r in json.loads(p.stdout)["rows"]] == [4, 8, 16]
+    assert "| tile |" in p.stderr.decode() and len(list((tmp_path / "im").glob("*.png"))) == 5
+    p = _script([*small, "--json", str(tmp_path / "no" / "b.json")], capture_output=True)
+    assert p.returncode == 2 and p.stderr.decode().splitlines() == [
+        f"block_vs_pixel.py: error: --json {tmp_path / 'no' / 'b.json'}: directory {tmp_path / 'no'} does not exist"]
+    with open(os.devnull.replace("null", "full"), "wb") as full:
+        p = _script([*small, "--json", str(tmp_path / "b.json")], stdout=full, stderr=subprocess.PIPE)
+    assert p.returncode == 2 and p.stderr.decode().splitlines() == [
+        "block_vs_pixel.py: cannot write to stdout: No space left on device"]
+    assert not (tmp_path / "b.json").exists() and not list(tmp_path.glob(".*"))
+
+
+def test_run_script_checks_the_outputs_before_the_work(tmp_path, capsys):
+    """run_script's outputs are checked before run() is called, and what run() wrote goes (nothing
+    half-written) when it fails."""
+    import argparse
+
+    from app.outputs import run_script
+
+    calls = []
+
+    def run(a, outs):
+        calls.append(a)
+        outs.write_text(a.json, "{}", "--json")
+        raise UserError("failed after writing")
+
+    assert run_script(run, argparse.Namespace(json=str(tmp_path / "d")), files=("json",), dirs=()) == 2
+    assert calls and not (tmp_path / "d").exists() and list(tmp_path.iterdir()) == []
+    (tmp_path / "d").mkdir()
+    calls.clear()
+    assert run_script(run, argparse.Namespace(json=str(tmp_path / "d")), files=("json",)) == 2
+    assert not calls and "--json" in capsys.readouterr().err
+
+
+def test_a_dev_scripts_images_land_with_its_other_outputs(tmp_path, capsys):
+    """images.write_png inside run_script's run writes through the run's Outputs: a run that fails
+    after an image leaves none (each image was renamed into place as it was written)."""
+    import argparse
+
+    from app.outputs import run_script
+
+    def run(a, outs):
+        d = outs.directory(a.images, "--images")
+        images.write_png(d / "one.png", np.zeros((4, 4, 3), np.uint8))
+        assert not (d / "one.png").exists()  # (not yet: at the end, with the rest)
+        if a.fail:
+            raise UserError("the table failed")
+
+    for fail in (True, False):
+        assert run_script(run, argparse.Namespace(images=str(tmp_path / "im"), fail=fail), dirs=("images",)) == 2 * fail
+        assert (tmp_path / "im" / "one.png").exists() != fail
+        assert sorted(p.name for p in tmp_path.rglob(".*")) == []
+    assert "error: the table failed" in capsys.readouterr().err
+
+
+def test_a_dev_script_that_only_prints_ends_cleanly_on_a_full_stdout():
+    """bench/obj_check.py and the other print-only scripts: `> /dev/full` was an OSError
+    traceback; through outputs.run_main it is one line, exit 2."""
+    with open(os.devnull.replace("null", "full"), "wb") as full:
+        p = _script(["bench/obj_check.py", "--n", "4", "--repeat", "1"], stdout=full, stderr=subprocess.PIPE)
+    assert p.returncode == 2 and p.stderr.decode().splitlines() == [
+        "obj_check.py: cannot write to stdout: No space left on device"]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+def test_a_dev_script_ended_by_sigterm_leaves_no_temporaries(sig, tmp_path):
+    """run_script's outputs are temporary files till the end: SIGTERM (`timeout`) or SIGHUP killed
+    the script at once, its hidden .NAME.*.png left in --images. As the CLI's, they end it by an
+    exception (exit 128 + the signal), the temporaries and the directory made removed."""
+    script = tmp_path / "slow.py"
+    script.write_text(
+        "import argparse, sys, time\n"
+        "import numpy as np\n"
+        "from app import images\n"
+        "from app.outputs import run_script\n"
+        "def run(a, outs):\n"
+        "    d = outs.directory(a.images, '--images')\n"
+        "    images.write_png(d / 'one.png', np.zeros((4, 4, 3), np.uint8))\n"
+        "    print('ready', flush=True)\n"
+        "    time.sleep(60)\n"
+        "sys.exit(run_script(run, argparse.Namespace(images=sys.argv[1]), dirs=('images',)))\n")
+    p = subprocess.Popen([sys.executable, str(script), str(tmp_path / "im")], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, cwd=ROOT, env=_script_env())
+    try:
+        assert p.stdout.readline() == b"ready\n", p.stderr.read()
+        p.send_signal(sig)
+        p.wait(timeout=60)
+    finally:
+        p.kill()
+        p.wait()
+    assert p.returncode == 128 + sig
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["slow.py"]
+
+
+def test_a_dev_script_that_writes_an_image_again_keeps_the_last(tmp_path, capsys):
+    """An image a run_script run writes twice (`obscurance_images.py cornell cornell`, two scene
+    files of one name) was "X: the same file as X", exit 2, after all the work, nothing written
+    (as plain files, before run_script, the second replaced the first): the last one lands."""
+    import argparse
+
+    from PIL import Image
+
+    from app.outputs import run_script
+
+    def run(a, outs):
+        d = outs.directory(a.images, "--images")
+        for side in (4, 8):
+            images.write_png(d / "one.png", np.zeros((side, side, 3), np.uint8))
+
+    assert run_script(run, argparse.Namespace(images=str(tmp_path / "im")), dirs=("images",)) == 0, capsys.readouterr().err
+    assert Image.open(tmp_path / "im" / "one.png").size == (8, 8)
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["im", "one.png"]
+
+
+@pytest.mark.parametrize("ending, code, line", [
+    ("raise UserError('the json could not be written')", 2, "failing.py: error: the json could not be written"),
+    ("raise KeyboardInterrupt", 130, None),
+])
+def test_a_run_that_fails_after_printing_into_a_full_stdout_keeps_its_status(ending, code, line, tmp_path):
+    """A dev script that printed its table (buffered) and then failed, or was interrupted, with
+    stdout full: the interpreter's final flush failed, "Exception ignored ... OSError", exit 120
+    over the error line's 2 (Ctrl-C's 130). What it printed is silenced, its status stands."""
+    script = tmp_path / "failing.py"
+    script.write_text(
+        "import argparse, sys\n"
+        "from app.errors import UserError\n"
+        "from app.outputs import run_script\n"
+        "def run(a, outs):\n"
+        "    print('| table |')\n"
+        f"    {ending}\n"
+        "sys.exit(run_script(run, argparse.Namespace()))\n")
+    with open(os.devnull.replace("null", "full"), "wb") as full:
+        p = _script([str(script)], stdout=full, stderr=subprocess.PIPE)
+    assert p.returncode == code and p.stderr.decode().splitlines() == ([line] if line else []), p.stderr
