@@ -126,6 +126,12 @@ def main():
     return run_script(run, ap.parse_args(), files=("json",), dirs=("images",))
 
 
+def _change(value: float, against: float) -> str:
+    """value against `against` as a signed percentage; n/a where nothing was lit to compare with
+    (a frame of no indirect light: few VPLs, none seen)."""
+    return f"{value / against - 1:+.1%}" if against > 0 else "n/a"
+
+
 def run(a, outs) -> None:
     ctx = create_context()
     base = Settings(width=a.width, height=a.height, vpls=a.vpls, shading=a.shading, vpl_area_clamp=a.area_clamp,
@@ -141,9 +147,9 @@ def run(a, outs) -> None:
             report["scenes"][name]["reference"] = r["reference"]
         n0, n1 = r[False]["visible"], r[True]["visible"]
         drop = f"{1 - n1 / n0:.0%}" if n0 else "n/a"
-        print(f"| {name} | {n0} | {n1} | {drop} | {r[True]['mean'] / r[False]['mean'] - 1:+.1%} | "
+        print(f"| {name} | {n0} | {n1} | {drop} | {_change(r[True]['mean'], r[False]['mean'])} | "
               f"{r[False]['off_edges']} / {r[True]['off_edges']} | {r[False]['any']} / {r[True]['any']} | "
-              f"{r[False]['mean'] / r['eps_only_mean'] - 1:+.1%} |")
+              f"{_change(r[False]['mean'], r['eps_only_mean'])} |")
     if a.reference:
         print(f"\nAgainst Mitsuba (one-bounce indirect radiance, {a.reference} spp in two halves; a reference firefly is one in both halves):")
         print("| scene | reference's fireflies | ours (no AO) among them | mean indirect, ours / reference (no AO) | at our fireflies, ours / reference: no AO / AO |")

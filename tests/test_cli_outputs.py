@@ -1231,6 +1231,16 @@ def test_a_dev_script_writes_its_outputs_as_the_cli_does(tmp_path):
     assert not (tmp_path / "b.json").exists() and not list(tmp_path.glob(".*"))
 
 
+def test_the_firefly_script_on_a_frame_without_indirect_light_says_n_a():
+    """bench/fireflies.py's table divided by the frame's mean indirect radiance: a frame with none
+    (cave at 64x48 with 8 VPLs, none of them seen) ended in a ZeroDivisionError traceback."""
+    p = _script(["bench/fireflies.py", "cave", "--width", "64", "--height", "48", "--vpls", "8", "--json", "/dev/stdout"],
+                capture_output=True)
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout)["scenes"]["cave"]["no_ao"]["mean"] == 0.0
+    assert "| cave | 0 | 0 | n/a | n/a | 0 / 0 | 0 / 0 | n/a |" in p.stderr.decode().splitlines()
+
+
 def test_run_script_checks_the_outputs_before_the_work(tmp_path, capsys):
     """run_script's outputs are checked before run() is called, and what run() wrote goes (nothing
     half-written) when it fails."""
