@@ -847,16 +847,18 @@ def _load_mesh_entry(c: _Checker, e, where: str) -> list[Mesh]:
         if key in e and kind not in kinds:  # (it was left out in silence)
             c.fail(f"{where}.{key}", f"only with primitive = {' or '.join(repr(k) for k in kinds)} "
                                      f"({'a file' if 'file' in e else repr(kind)} has no {key}; scale resizes a mesh)")
+    label = c.string(e, "name", where) or None
     if "file" in e:
         meshes = _load_mesh_file(c, c.file(e, "file", where), f"{where}.file", albedo,
                                  keep_uvs=any(k in e for k in ("texture", "normal_map", "uv_scale")),
-                                 textured="texture" in e)
+                                 textured="texture" in e, label=label)
     else:
         # a primitive has no material: under a texture its albedo is white (the image is the
         # colour, as under an MTL map_Kd without Kd), else the default albedo
         plain = albedo if albedo is not None else (1.0, 1.0, 1.0) if "texture" in e else None
         meshes = [_primitive(c, e, where, plain)]
-    label = c.string(e, "name", where)
+        if label:
+            meshes = [dataclasses.replace(meshes[0], name=label)]
     if "texture" in e or "uv_scale" in e or "normal_map" in e:
         meshes = _entry_texture(c, e, where, meshes)
     glass = c.vec(e, "transmittance", where, lo=0.0, hi=1.0)
@@ -873,7 +875,7 @@ def _load_mesh_entry(c: _Checker, e, where: str) -> list[Mesh]:
     for m in meshes:
         _check_float32(c, where, m.positions.astype(np.float64) @ xf[:3, :3].T + xf[:3, 3],
                        m.name, " after translate, rotate_deg and scale")
-    meshes = [_apply_transform(m, xf, label) for m in meshes]
+    meshes = [_apply_transform(m, xf) for m in meshes]
     return use_height_maps(meshes, depth, Path(e["file"]) if "file" in e else None)
 
 
@@ -942,7 +944,7 @@ def _check_float32(c: _Checker, key: str, p: np.ndarray, name: str, after: str =
         c.fail(key, f"{name}: {bad} vertices are beyond float32's range (+-{FLOAT32_MAX:.3g}){after}")
 
 
-def _apply_transform(m: Mesh, xf: np.ndarray, label: str | None) -> Mesh:
+def _apply_transform(m: Mesh, xf: np.ndarray) -> Mesh:
     p = m.positions.astype(np.float64) @ xf[:3, :3].T + xf[:3, 3]
     nxf = np.linalg.inv(xf[:3, :3]).T
     n = m.normals.astype(np.float64) @ nxf.T
@@ -951,8 +953,8 @@ def _apply_transform(m: Mesh, xf: np.ndarray, label: str | None) -> Mesh:
     if np.linalg.det(xf[:3, :3]) < 0:  # a mirror flips the winding
         idx = idx[:, ::-1].copy()
     t = None if m.tangents is None else maps.tangent_frames(p, n, m.uvs, idx)  # the uvs' directions, transformed
-    return dataclasses.replace(m, name=label or m.name, positions=p.astype(np.float32), normals=n.astype(np.float32),
-                               indices=idx, tangents=t)
+    return dataclasses.replace(m, positions=p.astype(np.float32), normals=n.astype(np.float32), indices=idx,
+                               tangents=t)
 
 
 def _primitive(c: _Checker, e: dict, where: str, albedo) -> Mesh:
@@ -1049,13 +1051,14 @@ def _flat(tm):
 
 
 def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: dict | None = None,
-                    keep_uvs: bool = False, textured: bool = False) -> list[Mesh]:
+                    keep_uvs: bool = False, textured: bool = False, label: str | None = None) -> list[Mesh]:
     """The meshes of a mesh file. bare: a dict for a bare mesh file (the whole scene), which gets
     the file's own "camera" (if any) and its glTF JSON "gltf" (for its lights); in a scene
     file's [[mesh]] (bare None) the file's glTF lights are left out, with a warning. keep_uvs:
     the file's texture coordinates are kept where no map of its own is drawn (for the [[mesh]]'s
     texture, normal_map or uv_scale). textured: the [[mesh]] gives a texture, which is the
-    colour of the meshes without a material (white albedo, as on a primitive)."""
+    colour of the meshes without a material (white albedo, as on a primitive). label: the
+    [[mesh]]'s name, which names its meshes (mesh_names)."""
     trimesh = _trimesh()
 
     if path.suffix.lower() not in MESH_SUFFIXES:
@@ -1188,12 +1191,11 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
         getattr(tm.visual, "kind", None) != "vertex" for tm in parts) else None
     if obj_colours is not None:
         obj_colours = (*obj_colours, {"faces": parsed})
-    meshes = []
-    for i, tm in enumerate(parts):
-        if len(tm.faces) == 0:
-            continue
-        meshes.append(_convert(c, tm, path, key, albedo_override, i, gltf_ext, mtl_ext, keep_uvs, textured,
-                               gltf.made_material_name(doc, gltf.NO_MATERIAL), obj_colours))
+    kept = [(i, tm) for i, tm in enumerate(parts) if len(tm.faces)]
+    names = mesh_names([str(tm.metadata.get("name", "")) or f"{path.stem}[{i}]" for i, tm in kept], label)
+    meshes = [_convert(c, tm, path, key, albedo_override, name, gltf_ext, mtl_ext, keep_uvs, textured,
+                       gltf.made_material_name(doc, gltf.NO_MATERIAL), obj_colours, several=len(kept) > 1)
+              for (_, tm), name in zip(kept, names)]
     if not meshes and gltf.unplaced_meshes(doc):
         n = len(gltf._list(doc, "meshes"))
         c.fail(key, f"{path.name}: has {n} mesh{'es' if n > 1 else ''} but no node of its scene places one (glTF "
@@ -2276,16 +2278,39 @@ def _obj_faces_parsed(record: bool = True):
         _OBJ_FACES.into = held
 
 
-def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int, gltf_ext: dict | None = None,
+def mesh_names(own: list[str], label: str | None = None) -> list[str]:
+    """The names of a mesh file's parts (`own`: each part's name in the file, in order), one
+    each, none twice: a name the file gives two parts (a glTF mesh two nodes place, two meshes
+    of one name) is the first's, the others' it with the first free `_N` after it (as trimesh
+    makes names unique); with the [[mesh]]'s `label`, `label/part` (`box/red`), or the label
+    alone for a file of one part."""
+    if label and len(own) == 1:
+        return [label]
+    taken, seen, out = set(own), set(), []
+    for name in own:
+        if name in seen:
+            k = 1
+            while f"{name}_{k}" in taken:
+                k += 1
+            name = f"{name}_{k}"
+            taken.add(name)
+        seen.add(name)
+        out.append(f"{label}/{name}" if label else name)
+    return out
+
+
+def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, name: str, gltf_ext: dict | None = None,
              mtl_ext: dict | None = None, keep_uvs: bool = False, textured: bool = False,
-             no_material: str | None = None, obj_colours: tuple | None = None) -> Mesh:
+             no_material: str | None = None, obj_colours: tuple | None = None, several: bool = False) -> Mesh:
+    """The Mesh `name` (mesh_names) of the trimesh part `tm` of the file `path`; `several`: the
+    file has other parts, and its errors name this one."""
     v = np.asarray(tm.vertices, np.float64)
     f = np.asarray(tm.faces, np.int64)
-    name = str(tm.metadata.get("name", "")) or f"{path.stem}[{index}]"
+    which = f"{path.name}: {name}" if several else path.name
     if not np.all(np.isfinite(v)):
         bad = int(np.count_nonzero(~np.all(np.isfinite(v), axis=1)))
-        c.fail(key, f"{path.name}: {bad} vertices are NaN or infinite")
-    _check_float32(c, key, v, path.name)
+        c.fail(key, f"{which}: {bad} vertices are NaN or infinite")
+    _check_float32(c, key, v, which)
     if f.min() < 0 or f.max() >= len(v):
         c.fail(key, f"{path.name}: {name}: a face refers to vertex {f.min() if f.min() < 0 else f.max()} of its {len(v)} "
                     "(counting from 0)")

@@ -1,0 +1,106 @@
+"""The names of a mesh file's parts: a named [[mesh]] entry's parts are `name/part`, each name
+once, in `radiance info`, the loader's messages and the reference's meshes."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import Gltf, load_with_warnings, write_scene
+
+from app.cli import main
+from app.errors import SceneError, UserError
+from app.scene import load_scene
+
+DATA = Path(__file__).parent / "data"
+EMBREE = DATA / "cornell-embree" / "cornell_box.obj"
+TRI = [[0, 0, 0], [1, 0, 0], [0, 1, 0]]
+TWO_PARTS = ("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nv 1 1 1\nvt 0 0\nvt 1 0\nvt 0 1\nvt 1 1\n"
+             "usemtl a\nf 1 2 3\nusemtl b\nf 1 4 5\n")
+
+
+def _box_scene(tmp_path, body: str = "") -> Path:
+    """A scene whose [[mesh]] `box` is Embree's Cornell box (four parts: red, green, light,
+    white), with a single-part OBJ `one` and a primitive `ball` beside it."""
+    shutil.copy(EMBREE, tmp_path / "cornell_box.obj")
+    (tmp_path / "one.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    return write_scene(tmp_path, '[[mesh]]\nfile = "cornell_box.obj"\nname = "box"\n' + body
+                       + '[[mesh]]\nfile = "one.obj"\nname = "one"\n[[mesh]]\nprimitive = "sphere"\nname = "ball"\n'
+                       + '[sun]\ndirection = [0, 1, 0]\nirradiance = [1, 1, 1]\n')
+
+
+def test_a_named_entry_names_each_part_of_its_file_in_info(tmp_path, capsys):
+    """`name = "box"` on a file of four parts listed four rows called `box`: they are box/red,
+    box/green, box/light and box/white now (each the part it names); a file of one part and a
+    primitive keep the entry's name alone."""
+    scene = _box_scene(tmp_path)
+    assert main(["info", str(scene), "--json", str(tmp_path / "i.json")]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    table = lines[next(i for i, x in enumerate(lines) if x.split()[:2] == ["mesh", "triangles"]) + 1:]
+    rows = [x.split()[0] for x in table if x.startswith("  ")]
+    assert sorted(rows) == ["ball", "box/green", "box/light", "box/red", "box/white", "one"], lines
+    d = json.loads((tmp_path / "i.json").read_text())
+    assert [m["name"] for m in d["meshes"]] == rows
+    parts = {m.name: m for m in load_with_warnings(scene)[0].meshes}
+    assert parts["box/red"].positions[:, 0].min() >= 549.0 and np.allclose(parts["box/green"].positions[:, 0], 0.0)
+    assert np.allclose(parts["box/light"].positions[:, 1], 548.0) and len(parts["box/white"].positions) == 60
+
+
+def test_a_gltfs_parts_are_named_once_each_with_the_entrys_name_before(tmp_path):
+    """A glTF's meshes, primitives and instances: two meshes called Cube, one placed twice, and
+    a mesh of two primitives. Each part's own name once (the instance's was Cube twice), the
+    entry's name before it."""
+    g = Gltf()
+    a, b = g.mesh(TRI, name="Cube"), g.mesh(np.add(TRI, [2, 0, 0]), name="Cube")
+    two = g.mesh(np.add(TRI, [4, 0, 0]), name="two")
+    g.doc["meshes"][two]["primitives"].append(
+        {"attributes": {"POSITION": g.accessor(np.add(TRI, [6, 0, 0]).astype(np.float32))}})
+    for mesh, at in ((a, [0, 0, 0]), (b, [0, 0, 0]), (two, [0, 0, 0]), (a, [0, 3, 0])):
+        g.node(mesh=mesh, translation=at)
+    g.save(tmp_path / "parts.gltf")
+    bare = [m.name for m in load_with_warnings(tmp_path / "parts.gltf")[0].meshes]
+    assert sorted(bare) == ["Cube", "Cube_1", "Cube_2", "two", "two_1"], bare
+    scene = write_scene(tmp_path, '[[mesh]]\nfile = "parts.gltf"\nname = "box"\n')
+    named = load_with_warnings(scene)[0].meshes
+    assert [m.name for m in named] == [f"box/{n}" for n in bare]
+    by_x = {m.name: round(float(m.positions[:, 0].min())) for m in named}
+    assert by_x["box/two"] == 4 and by_x["box/two_1"] == 6
+
+
+def test_messages_name_the_part_of_a_named_entry(tmp_path):
+    """The errors and warnings about one part of a named entry's file name it as box/PART: a NaN
+    vertex (which named no part), the entry's texture on a file without uvs, the glass the
+    reference refuses."""
+    (tmp_path / "t.obj").write_text(TWO_PARTS.replace("v 1 1 1", "v nan 1 1"))
+    scene = write_scene(tmp_path, '[[mesh]]\nfile = "t.obj"\nname = "box"\n')
+    with pytest.raises(SceneError, match=r"mesh\[0\]\.file: t\.obj: box/b: 1 vertices are NaN or infinite$"):
+        load_scene(scene)
+    from PIL import Image
+
+    Image.new("RGB", (2, 2), (200, 100, 50)).save(tmp_path / "one.png")
+    with pytest.raises(SceneError, match=r"mesh\[0\]\.texture: box/red: has no texture coordinates"):
+        load_scene(_box_scene(tmp_path, 'texture = "one.png"\n'))
+    from app.reference import render_reference
+
+    glass = load_with_warnings(_box_scene(tmp_path, "transmittance = [0.5, 0.5, 0.5]\n"))[0]
+    with pytest.raises(UserError, match=r"mesh 'box/red' is glass .*\(4 such meshes\)"):
+        render_reference(glass, 8, 6, 1, progress=False)
+
+
+def test_the_references_meshes_are_named_by_part(tmp_path):
+    """The Mitsuba scene's meshes (its ids mesh_0000 ...) carry the parts' names, as Mitsuba's
+    own messages print them, one each (four `box` before)."""
+    import re
+
+    pytest.importorskip("mitsuba")
+    from app.reference import require_mitsuba, scene_dict
+
+    mi = require_mitsuba()
+    scene = load_with_warnings(_box_scene(tmp_path))[0]
+    d = scene_dict(scene, 8, 6)
+    ids = sorted(re.search(r'name = "([^"]*)"', str(v)).group(1) for k, v in d.items() if k.startswith("mesh_"))
+    assert ids == ["ball", "box/green", "box/light", "box/red", "box/white", "one"]
+    assert mi.load_dict(d) is not None
