@@ -1092,7 +1092,7 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
             fixed = _obj_checked(obj) if obj is not None else None
         except ValueError as exc:
             c.fail(key, f"{path.name}: {exc}")
-        parsed, part_materials = [], []
+        parsed, part_materials = [], {}
         try:
             if prepared is not None:  # the file's JSON with what trimesh reads wrongly put right (see there)
                 loaded = trimesh.load(io.BytesIO(prepared), file_type=path.suffix.lower()[1:], process=False,
@@ -1141,6 +1141,7 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
         # transforms ourselves, normals included
         parts = []
         part_names = _obj_part_names(loaded, part_materials) if path.suffix.lower() == ".obj" else {}
+        part_materials.clear()  # (its vertices: the whole file's, not held while the parts are converted)
         for node in loaded.graph.nodes_geometry:
             xf, geom_name = loaded.graph[node]
             src = loaded.geometry[geom_name]
@@ -2221,9 +2222,15 @@ def _wrap_obj_functions(names: tuple, local, record) -> None:
         setattr(obj, name, wrapped)
 
 
-def _record_chunks(into: list, out) -> None:
+def _record_chunks(into: dict, out) -> None:
     if isinstance(out, list):
-        into[:] = [t[0] if isinstance(t, (tuple, list)) and t else None for t in reversed(out)]
+        into["parts"] = [(t[0], t[-1]) if isinstance(t, (tuple, list)) and len(t) > 1 and isinstance(t[-1], str)
+                         else (None, None) for t in out]
+
+
+def _record_vertices(into: dict, out) -> None:
+    if isinstance(out, (tuple, list)) and out and out[0] is not None:
+        into["vertices"] = np.asarray(out[0], np.float64)
 
 
 def _record_faces(into: list, out) -> None:
@@ -2233,32 +2240,69 @@ def _record_faces(into: list, out) -> None:
 
 @contextlib.contextmanager
 def _obj_part_materials():
-    """A list that, after the block, holds the usemtl name (or None) of each part trimesh's OBJ
-    loader made within it, in the order of its geometry: the (material, object, group, chunk)
-    tuples its _preprocess_faces and _group_by return, which it pops from the end, a part each.
+    """A dict that, after the block, holds what trimesh's OBJ loader read within it to make its
+    parts of: "parts", the (usemtl name or None, face text) of each, from the (material,
+    object, group, chunk) tuples its _preprocess_faces and _group_by return, and "vertices",
+    the positions its _parse_vertices read (_obj_part_names pairs them with the parts).
     trimesh names the parts by material only where the file's libraries give it two or more
     materials; else by an object's name, and an OBJ whose MTL is missing had its red wall, green
     wall and light called 'floor', 'floor_1', 'floor_2' (Embree's Cornell box). (Wrappers
     installed once, recording only inside the block; a trimesh without those functions: nothing
     recorded, trimesh's names kept.)"""
     _wrap_obj_functions(("_preprocess_faces", "_group_by"), _OBJ_CHUNKS, _record_chunks)
-    held, _OBJ_CHUNKS.into = getattr(_OBJ_CHUNKS, "into", None), []
+    _wrap_obj_functions(("_parse_vertices",), _OBJ_CHUNKS, _record_vertices)
+    held, _OBJ_CHUNKS.into = getattr(_OBJ_CHUNKS, "into", None), {}
     try:
         yield _OBJ_CHUNKS.into
     finally:
         _OBJ_CHUNKS.into = held
 
 
-def _obj_part_names(loaded, materials: list) -> dict:
+def _first_triangle(chunk: str, v: np.ndarray) -> bytes | None:
+    """The positions (float64 bytes) of the first three corners of the first face of an OBJ's
+    face text, its indices read as trimesh reads them; None where there is none or one is out
+    of range."""
+    import re
+
+    found = re.search(r"(?m)^f[ \t]+(\S+)[ \t]+(\S+)[ \t]+(\S+)", chunk)
+    if found is None:
+        return None
+    try:
+        k = [int(ref.split("/")[0]) for ref in found.groups()]
+    except ValueError:
+        return None
+    k = [i - 1 if i > 0 else len(v) + i if i < 0 else -1 for i in k]
+    return v[k].tobytes() if all(0 <= i < len(v) for i in k) else None
+
+
+def _obj_part_names(loaded, recorded: dict) -> dict:
     """{trimesh's name of a part: its usemtl name} for an OBJ of several parts (one per usemtl
-    name) where trimesh did not name them so (see _obj_part_materials); the faces before any
-    usemtl keep trimesh's name; {} where the parts and the recorded names do not pair up one to
-    one, or two parts would share a name."""
-    names = list(getattr(loaded, "geometry", {}).keys())
-    if len(names) < 2 or len(materials) != len(names):
+    name) where trimesh did not name them so (`recorded`: _obj_part_materials'); the faces
+    before any usemtl keep trimesh's name. Each part is paired with the face text whose first
+    face is its first triangle (trimesh's first triangle of a face is its first three corners),
+    not by trimesh's order of its parts; {} (trimesh's names) where a part has no such text,
+    or two (as two parts or texts with the same first triangle), or two parts would share a
+    name."""
+    geometry = getattr(loaded, "geometry", {})
+    parts, v = recorded.get("parts") or [], recorded.get("vertices")
+    if len(geometry) < 2 or len(parts) != len(geometry) or v is None or v.ndim != 2 or v.shape[1] != 3:
         return {}
-    given = {n: str(m) for n, m in zip(names, materials) if m is not None and str(m) and n != m}
-    if len({given.get(n, n) for n in names}) != len(names):  # (a name twice: trimesh's kept)
+    by_face: dict = {}
+    for material, chunk in parts:
+        by_face.setdefault(None if chunk is None else _first_triangle(chunk, v), []).append(material)
+    if None in by_face or any(len(ms) > 1 for ms in by_face.values()):  # (a text without, or two alike)
+        return {}
+    given, used = {}, set()
+    for name, tm in geometry.items():
+        f = getattr(tm, "faces", None)
+        key = np.asarray(tm.vertices, np.float64)[f[0]].tobytes() if f is not None and len(f) else None
+        if key not in by_face or key in used:  # (no text begins with its first triangle, or another part's)
+            return {}
+        used.add(key)
+        m = by_face[key][0]
+        if m is not None and str(m) and name != str(m):
+            given[name] = str(m)
+    if len({given.get(n, n) for n in geometry}) != len(geometry):  # (a name twice: trimesh's kept)
         return {}
     return given
 

@@ -1,5 +1,6 @@
 """The names of a mesh file's parts: a named [[mesh]] entry's parts are `name/part`, each name
-once, in `radiance info`, the loader's messages and the reference's meshes."""
+once, in `radiance info`, the loader's messages and the reference's meshes; and an OBJ's parts
+paired with their usemtl names by their faces, not by trimesh's order of them."""
 
 from __future__ import annotations
 
@@ -104,3 +105,48 @@ def test_the_references_meshes_are_named_by_part(tmp_path):
     ids = sorted(re.search(r'name = "([^"]*)"', str(v)).group(1) for k, v in d.items() if k.startswith("mesh_"))
     assert ids == ["ball", "box/green", "box/light", "box/red", "box/white", "one"]
     assert mi.load_dict(d) is not None
+
+
+def _reordered_obj_loader(monkeypatch, order):
+    """trimesh's OBJ loader with its parts in another order (`order`: the list of its parts'
+    names made into another one), as another trimesh might give them."""
+    import trimesh
+
+    loaders = trimesh.exchange.load.mesh_loaders
+    original = loaders["obj"]
+
+    def load(*args, **kwargs):
+        out = original(*args, **kwargs)
+        if isinstance(out, dict) and isinstance(out.get("geometry"), dict):
+            geometry = out["geometry"]
+            out["geometry"] = {k: geometry[k] for k in order(list(geometry))}
+            out["graph"] = [{"geometry": k, "frame_to": k} for k in out["geometry"]]
+        return out
+
+    monkeypatch.setitem(loaders, "obj", load)
+
+
+@pytest.mark.parametrize("order", [lambda n: n[::-1], lambda n: n[1:] + n[:1]], ids=["reversed", "rotated"])
+def test_an_obj_without_its_mtl_pairs_parts_and_usemtl_names_by_their_faces(monkeypatch, order):
+    """The usemtl names were paired with trimesh's parts by trimesh's order of its chunks: a
+    trimesh that gave them in another order would have called the red wall 'green'. Each part is
+    paired by its first triangle now, whatever the order."""
+    _reordered_obj_loader(monkeypatch, order)
+    scene, _ = load_with_warnings(EMBREE)
+    parts = {m.name: m for m in scene.meshes}
+    assert sorted(parts) == ["green", "light", "red", "white"]
+    assert parts["red"].positions[:, 0].min() >= 549.0 and np.allclose(parts["green"].positions[:, 0], 0.0)
+    assert np.allclose(parts["light"].positions[:, 1], 548.0) and len(parts["white"].positions) == 60
+
+
+def test_an_obj_whose_parts_cannot_be_told_apart_keeps_trimeshs_names(tmp_path, monkeypatch):
+    """Two usemtl sections that begin with the same triangle (a sheet in two materials): no
+    pairing is certain, so the parts keep trimesh's names (none is called by a usemtl name that
+    may be another's), in trimesh's order or another."""
+    (tmp_path / "t.obj").write_text("mtllib missing.mtl\no sheet\n" + TWO_PARTS.replace("f 1 4 5", "f 1 2 3\nf 1 4 5"))
+    names = [m.name for m in load_with_warnings(tmp_path / "t.obj")[0].meshes]
+    assert len(names) == 2 and not {"a", "b"} & set(names), names
+    _reordered_obj_loader(monkeypatch, lambda n: n[::-1])
+    assert sorted(m.name for m in load_with_warnings(tmp_path / "t.obj")[0].meshes) == sorted(names)
+    (tmp_path / "u.obj").write_text("mtllib missing.mtl\no sheet\n" + TWO_PARTS)  # (told apart: named)
+    assert sorted(m.name for m in load_with_warnings(tmp_path / "u.obj")[0].meshes) == ["a", "b"]
