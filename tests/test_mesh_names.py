@@ -38,7 +38,8 @@ def test_a_named_entry_names_each_part_of_its_file_in_info(tmp_path, capsys):
     box/green, box/light and box/white now (each the part it names); a file of one part and a
     primitive keep the entry's name alone."""
     scene = _box_scene(tmp_path)
-    assert main(["info", str(scene), "--json", str(tmp_path / "i.json")]) == 0
+    with pytest.warns(UserWarning, match="material library 'cornell_box.mtl' not found"):
+        assert main(["info", str(scene), "--json", str(tmp_path / "i.json")]) == 0
     lines = capsys.readouterr().out.splitlines()
     table = lines[next(i for i, x in enumerate(lines) if x.split()[:2] == ["mesh", "triangles"]) + 1:]
     rows = [x.split()[0] for x in table if x.startswith("  ")]
@@ -82,7 +83,8 @@ def test_messages_name_the_part_of_a_named_entry(tmp_path):
     from PIL import Image
 
     Image.new("RGB", (2, 2), (200, 100, 50)).save(tmp_path / "one.png")
-    with pytest.raises(SceneError, match=r"mesh\[0\]\.texture: box/red: has no texture coordinates"):
+    with pytest.raises(SceneError, match=r"mesh\[0\]\.texture: box/red: has no texture coordinates"), \
+            pytest.warns(UserWarning, match="material library 'cornell_box.mtl' not found"):
         load_scene(_box_scene(tmp_path, 'texture = "one.png"\n'))
     from app.reference import render_reference
 
