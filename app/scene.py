@@ -6,6 +6,7 @@ the light; sun `irradiance` in W/m^2, sky `radiance` in W/sr/m^2, spot `intensit
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import dataclasses
 import io
@@ -2258,21 +2259,32 @@ def _obj_part_materials():
         _OBJ_CHUNKS.into = held
 
 
-def _first_triangle(chunk: str, v: np.ndarray) -> bytes | None:
-    """The positions (float64 bytes) of the first three corners of the first face of an OBJ's
-    face text, its indices read as trimesh reads them; None where there is none or one is out
-    of range."""
+def _face_refs(chunk: str, first: bool) -> list[int] | None:
+    """The position indices (0-based, as trimesh reads them: a negative one from the end) of the
+    faces of an OBJ's face text, or (`first`) the first three corners of its first face; None
+    where there is none or one is no number."""
     import re
 
-    found = re.search(r"(?m)^f[ \t]+(\S+)[ \t]+(\S+)[ \t]+(\S+)", chunk)
-    if found is None:
-        return None
+    lines = re.finditer(r"(?m)^f[ \t]+(\S+[ \t]+\S+[ \t]+\S+.*)$", chunk)
+    refs = []
+    for found in lines:
+        refs += found.group(1).split()[:3] if first else found.group(1).split()
+        if first:
+            break
     try:
-        k = [int(ref.split("/")[0]) for ref in found.groups()]
+        k = [int(ref.split("/")[0]) for ref in refs]
     except ValueError:
         return None
-    k = [i - 1 if i > 0 else len(v) + i if i < 0 else -1 for i in k]
-    return v[k].tobytes() if all(0 <= i < len(v) for i in k) else None
+    return [i - 1 if i > 0 else i if i < 0 else None for i in k] if k else None
+
+
+def _corners_key(k: list[int] | None, v: np.ndarray, whole: bool) -> bytes | None:
+    """The positions (float64 bytes) of the corners `k` (_face_refs) in `v`, in their order, or
+    (`whole`) the distinct ones sorted; None where one is out of range."""
+    if k is None or not all(i is not None and -len(v) <= i < len(v) for i in k):
+        return None
+    p = v[np.asarray(k, np.int64)]
+    return np.unique(p, axis=0).tobytes() if whole else p.tobytes()
 
 
 def _obj_part_names(loaded, recorded: dict) -> dict:
@@ -2280,22 +2292,30 @@ def _obj_part_names(loaded, recorded: dict) -> dict:
     name) where trimesh did not name them so (`recorded`: _obj_part_materials'); the faces
     before any usemtl keep trimesh's name. Each part is paired with the face text whose first
     face is its first triangle (trimesh's first triangle of a face is its first three corners),
-    not by trimesh's order of its parts; {} (trimesh's names) where a part has no such text,
-    or two (as two parts or texts with the same first triangle), or two parts would share a
-    name."""
+    not by trimesh's order of its parts; two texts that begin with the same triangle (a sheet
+    in two materials, then other faces) by the positions their faces use, all of them. {}
+    (trimesh's names) where a part has no such text, or two (as two parts or texts alike so),
+    or two parts would share a name."""
     geometry = getattr(loaded, "geometry", {})
     parts, v = recorded.get("parts") or [], recorded.get("vertices")
     if len(geometry) < 2 or len(parts) != len(geometry) or v is None or v.ndim != 2 or v.shape[1] != 3:
         return {}
-    by_face: dict = {}
-    for material, chunk in parts:
-        by_face.setdefault(None if chunk is None else _first_triangle(chunk, v), []).append(material)
-    if None in by_face or any(len(ms) > 1 for ms in by_face.values()):  # (a text without, or two alike)
-        return {}
+    texts = [(m, chunk, None if chunk is None else _corners_key(_face_refs(chunk, True), v, False))
+             for m, chunk in parts]
+    shared = {key for key, n in collections.Counter(key for _, _, key in texts).items() if n > 1}
+
+    by_face: dict = {}  # (a first triangle two texts share: with the positions of all their faces)
+    for m, chunk, key in texts:
+        by_face.setdefault((key, _corners_key(_face_refs(chunk, False), v, True) if key in shared else None),
+                           []).append(m)
+    if any(k[0] is None or k[0] in shared and k[1] is None or len(ms) > 1 for k, ms in by_face.items()):
+        return {}  # (a text without a face, or two alike)
     given, used = {}, set()
     for name, tm in geometry.items():
         f = getattr(tm, "faces", None)
-        key = np.asarray(tm.vertices, np.float64)[f[0]].tobytes() if f is not None and len(f) else None
+        pv = np.asarray(tm.vertices, np.float64)
+        first = pv[f[0]].tobytes() if f is not None and len(f) else None
+        key = (first, np.unique(pv[np.asarray(f).ravel()], axis=0).tobytes() if first in shared else None)
         if key not in by_face or key in used:  # (no text begins with its first triangle, or another part's)
             return {}
         used.add(key)

@@ -141,11 +141,24 @@ def test_an_obj_without_its_mtl_pairs_parts_and_usemtl_names_by_their_faces(monk
     assert np.allclose(parts["light"].positions[:, 1], 548.0) and len(parts["white"].positions) == 60
 
 
+@pytest.mark.parametrize("order", [lambda n: n, lambda n: n[::-1]], ids=["trimesh's", "reversed"])
+def test_obj_parts_that_begin_alike_are_told_apart_by_their_other_faces(tmp_path, monkeypatch, order):
+    """Two usemtl sections that begin with the same triangle (a sheet in two materials) and go
+    on to other faces kept trimesh's names ('t.obj', 't.obj_1'): they are told apart by the
+    positions all their faces use, and each is named by its usemtl name, in any order."""
+    _reordered_obj_loader(monkeypatch, order)
+    (tmp_path / "t.obj").write_text("mtllib missing.mtl\no sheet\n" + TWO_PARTS.replace("f 1 4 5", "f 1 2 3\nf 1 4 5"))
+    parts = {m.name: m for m in load_with_warnings(tmp_path / "t.obj")[0].meshes}
+    assert sorted(parts) == ["a", "b"]
+    assert len(parts["a"].indices) == 1 and len(parts["b"].indices) == 2
+    assert np.allclose(parts["b"].positions.max(axis=0), 1.0) and np.allclose(parts["a"].positions[:, 2], 0.0)
+
+
 def test_an_obj_whose_parts_cannot_be_told_apart_keeps_trimeshs_names(tmp_path, monkeypatch):
-    """Two usemtl sections that begin with the same triangle (a sheet in two materials): no
+    """Two usemtl sections that begin with the same triangle and use the same positions: no
     pairing is certain, so the parts keep trimesh's names (none is called by a usemtl name that
     may be another's), in trimesh's order or another."""
-    (tmp_path / "t.obj").write_text("mtllib missing.mtl\no sheet\n" + TWO_PARTS.replace("f 1 4 5", "f 1 2 3\nf 1 4 5"))
+    (tmp_path / "t.obj").write_text("mtllib missing.mtl\no sheet\n" + TWO_PARTS.replace("f 1 4 5", "f 1 2 3\nf 3 1 2"))
     names = [m.name for m in load_with_warnings(tmp_path / "t.obj")[0].meshes]
     assert len(names) == 2 and not {"a", "b"} & set(names), names
     _reordered_obj_loader(monkeypatch, lambda n: n[::-1])
