@@ -2259,32 +2259,31 @@ def _obj_part_materials():
         _OBJ_CHUNKS.into = held
 
 
-def _face_refs(chunk: str, first: bool) -> list[int] | None:
-    """The position indices (0-based, as trimesh reads them: a negative one from the end) of the
-    faces of an OBJ's face text, or (`first`) the first three corners of its first face; None
-    where there is none or one is no number."""
+def _face_refs(chunk: str, first: bool) -> np.ndarray | None:
+    """The position indices (from 0, as trimesh reads them: a negative one from the end) of the
+    corners of the faces (of three corners or more) of an OBJ's face text, or (`first`) the
+    first three corners of its first face; None where there is none or one is no number or 0."""
     import re
 
-    lines = re.finditer(r"(?m)^f[ \t]+(\S+[ \t]+\S+[ \t]+\S+.*)$", chunk)
-    refs = []
-    for found in lines:
-        refs += found.group(1).split()[:3] if first else found.group(1).split()
-        if first:
-            break
+    face = r"(?m)^f[ \t]+(\S+[ \t]+\S+[ \t]+\S+)" + ("" if first else ".*$")
+    if first:
+        found = re.search(face, chunk)
+        text = found.group(1) if found else ""
+    else:
+        text = " ".join(m.group(0)[1:] for m in re.finditer(face, chunk))
     try:
-        k = [int(ref.split("/")[0]) for ref in refs]
-    except ValueError:
+        k = np.array(re.sub(r"/\S*", "", text).split(), np.int64)
+    except (ValueError, OverflowError):
         return None
-    return [i - 1 if i > 0 else i if i < 0 else None for i in k] if k else None
+    return np.where(k > 0, k - 1, k) if k.size and not (k == 0).any() else None
 
 
-def _corners_key(k: list[int] | None, v: np.ndarray, whole: bool) -> bytes | None:
+def _corners_key(k: np.ndarray | None, v: np.ndarray, whole: bool) -> bytes | None:
     """The positions (float64 bytes) of the corners `k` (_face_refs) in `v`, in their order, or
     (`whole`) the distinct ones sorted; None where one is out of range."""
-    if k is None or not all(i is not None and -len(v) <= i < len(v) for i in k):
+    if k is None or k.min() < -len(v) or k.max() >= len(v):
         return None
-    p = v[np.asarray(k, np.int64)]
-    return np.unique(p, axis=0).tobytes() if whole else p.tobytes()
+    return np.unique(v[np.unique(np.where(k < 0, k + len(v), k))], axis=0).tobytes() if whole else v[k].tobytes()
 
 
 def _obj_part_names(loaded, recorded: dict) -> dict:
@@ -2315,7 +2314,7 @@ def _obj_part_names(loaded, recorded: dict) -> dict:
         f = getattr(tm, "faces", None)
         pv = np.asarray(tm.vertices, np.float64)
         first = pv[f[0]].tobytes() if f is not None and len(f) else None
-        key = (first, np.unique(pv[np.asarray(f).ravel()], axis=0).tobytes() if first in shared else None)
+        key = (first, np.unique(pv[np.unique(f)], axis=0).tobytes() if first in shared else None)
         if key not in by_face or key in used:  # (no text begins with its first triangle, or another part's)
             return {}
         used.add(key)
