@@ -6,6 +6,7 @@ the light; sun `irradiance` in W/m^2, sky `radiance` in W/sr/m^2, spot `intensit
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import dataclasses
 import io
@@ -847,16 +848,18 @@ def _load_mesh_entry(c: _Checker, e, where: str) -> list[Mesh]:
         if key in e and kind not in kinds:  # (it was left out in silence)
             c.fail(f"{where}.{key}", f"only with primitive = {' or '.join(repr(k) for k in kinds)} "
                                      f"({'a file' if 'file' in e else repr(kind)} has no {key}; scale resizes a mesh)")
+    label = c.string(e, "name", where) or None
     if "file" in e:
         meshes = _load_mesh_file(c, c.file(e, "file", where), f"{where}.file", albedo,
                                  keep_uvs=any(k in e for k in ("texture", "normal_map", "uv_scale")),
-                                 textured="texture" in e)
+                                 textured="texture" in e, label=label)
     else:
         # a primitive has no material: under a texture its albedo is white (the image is the
         # colour, as under an MTL map_Kd without Kd), else the default albedo
         plain = albedo if albedo is not None else (1.0, 1.0, 1.0) if "texture" in e else None
         meshes = [_primitive(c, e, where, plain)]
-    label = c.string(e, "name", where)
+        if label:
+            meshes = [dataclasses.replace(meshes[0], name=label)]
     if "texture" in e or "uv_scale" in e or "normal_map" in e:
         meshes = _entry_texture(c, e, where, meshes)
     glass = c.vec(e, "transmittance", where, lo=0.0, hi=1.0)
@@ -873,7 +876,7 @@ def _load_mesh_entry(c: _Checker, e, where: str) -> list[Mesh]:
     for m in meshes:
         _check_float32(c, where, m.positions.astype(np.float64) @ xf[:3, :3].T + xf[:3, 3],
                        m.name, " after translate, rotate_deg and scale")
-    meshes = [_apply_transform(m, xf, label) for m in meshes]
+    meshes = [_apply_transform(m, xf) for m in meshes]
     return use_height_maps(meshes, depth, Path(e["file"]) if "file" in e else None)
 
 
@@ -942,7 +945,7 @@ def _check_float32(c: _Checker, key: str, p: np.ndarray, name: str, after: str =
         c.fail(key, f"{name}: {bad} vertices are beyond float32's range (+-{FLOAT32_MAX:.3g}){after}")
 
 
-def _apply_transform(m: Mesh, xf: np.ndarray, label: str | None) -> Mesh:
+def _apply_transform(m: Mesh, xf: np.ndarray) -> Mesh:
     p = m.positions.astype(np.float64) @ xf[:3, :3].T + xf[:3, 3]
     nxf = np.linalg.inv(xf[:3, :3]).T
     n = m.normals.astype(np.float64) @ nxf.T
@@ -951,8 +954,8 @@ def _apply_transform(m: Mesh, xf: np.ndarray, label: str | None) -> Mesh:
     if np.linalg.det(xf[:3, :3]) < 0:  # a mirror flips the winding
         idx = idx[:, ::-1].copy()
     t = None if m.tangents is None else maps.tangent_frames(p, n, m.uvs, idx)  # the uvs' directions, transformed
-    return dataclasses.replace(m, name=label or m.name, positions=p.astype(np.float32), normals=n.astype(np.float32),
-                               indices=idx, tangents=t)
+    return dataclasses.replace(m, positions=p.astype(np.float32), normals=n.astype(np.float32), indices=idx,
+                               tangents=t)
 
 
 def _primitive(c: _Checker, e: dict, where: str, albedo) -> Mesh:
@@ -1049,13 +1052,14 @@ def _flat(tm):
 
 
 def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: dict | None = None,
-                    keep_uvs: bool = False, textured: bool = False) -> list[Mesh]:
+                    keep_uvs: bool = False, textured: bool = False, label: str | None = None) -> list[Mesh]:
     """The meshes of a mesh file. bare: a dict for a bare mesh file (the whole scene), which gets
     the file's own "camera" (if any) and its glTF JSON "gltf" (for its lights); in a scene
     file's [[mesh]] (bare None) the file's glTF lights are left out, with a warning. keep_uvs:
     the file's texture coordinates are kept where no map of its own is drawn (for the [[mesh]]'s
     texture, normal_map or uv_scale). textured: the [[mesh]] gives a texture, which is the
-    colour of the meshes without a material (white albedo, as on a primitive)."""
+    colour of the meshes without a material (white albedo, as on a primitive). label: the
+    [[mesh]]'s name, which names its meshes (mesh_names)."""
     trimesh = _trimesh()
 
     if path.suffix.lower() not in MESH_SUFFIXES:
@@ -1089,7 +1093,7 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
             fixed = _obj_checked(obj) if obj is not None else None
         except ValueError as exc:
             c.fail(key, f"{path.name}: {exc}")
-        parsed, part_materials = [], []
+        parsed, part_materials = [], {}
         try:
             if prepared is not None:  # the file's JSON with what trimesh reads wrongly put right (see there)
                 loaded = trimesh.load(io.BytesIO(prepared), file_type=path.suffix.lower()[1:], process=False,
@@ -1138,6 +1142,7 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
         # transforms ourselves, normals included
         parts = []
         part_names = _obj_part_names(loaded, part_materials) if path.suffix.lower() == ".obj" else {}
+        part_materials.clear()  # (its vertices: the whole file's, not held while the parts are converted)
         for node in loaded.graph.nodes_geometry:
             xf, geom_name = loaded.graph[node]
             src = loaded.geometry[geom_name]
@@ -1188,12 +1193,11 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
         getattr(tm.visual, "kind", None) != "vertex" for tm in parts) else None
     if obj_colours is not None:
         obj_colours = (*obj_colours, {"faces": parsed})
-    meshes = []
-    for i, tm in enumerate(parts):
-        if len(tm.faces) == 0:
-            continue
-        meshes.append(_convert(c, tm, path, key, albedo_override, i, gltf_ext, mtl_ext, keep_uvs, textured,
-                               gltf.made_material_name(doc, gltf.NO_MATERIAL), obj_colours))
+    kept = [(i, tm) for i, tm in enumerate(parts) if len(tm.faces)]
+    names = mesh_names([str(tm.metadata.get("name", "")) or f"{path.stem}[{i}]" for i, tm in kept], label)
+    meshes = [_convert(c, tm, path, key, albedo_override, name, gltf_ext, mtl_ext, keep_uvs, textured,
+                       gltf.made_material_name(doc, gltf.NO_MATERIAL), obj_colours, several=len(kept) > 1)
+              for (_, tm), name in zip(kept, names)]
     if not meshes and gltf.unplaced_meshes(doc):
         n = len(gltf._list(doc, "meshes"))
         c.fail(key, f"{path.name}: has {n} mesh{'es' if n > 1 else ''} but no node of its scene places one (glTF "
@@ -2219,9 +2223,15 @@ def _wrap_obj_functions(names: tuple, local, record) -> None:
         setattr(obj, name, wrapped)
 
 
-def _record_chunks(into: list, out) -> None:
+def _record_chunks(into: dict, out) -> None:
     if isinstance(out, list):
-        into[:] = [t[0] if isinstance(t, (tuple, list)) and t else None for t in reversed(out)]
+        into["parts"] = [(t[0], t[-1]) if isinstance(t, (tuple, list)) and len(t) > 1 and isinstance(t[-1], str)
+                         else (None, None) for t in out]
+
+
+def _record_vertices(into: dict, out) -> None:
+    if isinstance(out, (tuple, list)) and out and out[0] is not None:
+        into["vertices"] = np.asarray(out[0], np.float64)
 
 
 def _record_faces(into: list, out) -> None:
@@ -2231,32 +2241,87 @@ def _record_faces(into: list, out) -> None:
 
 @contextlib.contextmanager
 def _obj_part_materials():
-    """A list that, after the block, holds the usemtl name (or None) of each part trimesh's OBJ
-    loader made within it, in the order of its geometry: the (material, object, group, chunk)
-    tuples its _preprocess_faces and _group_by return, which it pops from the end, a part each.
+    """A dict that, after the block, holds what trimesh's OBJ loader read within it to make its
+    parts of: "parts", the (usemtl name or None, face text) of each, from the (material,
+    object, group, chunk) tuples its _preprocess_faces and _group_by return, and "vertices",
+    the positions its _parse_vertices read (_obj_part_names pairs them with the parts).
     trimesh names the parts by material only where the file's libraries give it two or more
     materials; else by an object's name, and an OBJ whose MTL is missing had its red wall, green
     wall and light called 'floor', 'floor_1', 'floor_2' (Embree's Cornell box). (Wrappers
     installed once, recording only inside the block; a trimesh without those functions: nothing
     recorded, trimesh's names kept.)"""
     _wrap_obj_functions(("_preprocess_faces", "_group_by"), _OBJ_CHUNKS, _record_chunks)
-    held, _OBJ_CHUNKS.into = getattr(_OBJ_CHUNKS, "into", None), []
+    _wrap_obj_functions(("_parse_vertices",), _OBJ_CHUNKS, _record_vertices)
+    held, _OBJ_CHUNKS.into = getattr(_OBJ_CHUNKS, "into", None), {}
     try:
         yield _OBJ_CHUNKS.into
     finally:
         _OBJ_CHUNKS.into = held
 
 
-def _obj_part_names(loaded, materials: list) -> dict:
+def _face_refs(chunk: str, first: bool) -> np.ndarray | None:
+    """The position indices (from 0, as trimesh reads them: a negative one from the end) of the
+    corners of the faces (of three corners or more) of an OBJ's face text, or (`first`) the
+    first three corners of its first face; None where there is none or one is no number or 0."""
+    import re
+
+    face = r"(?m)^f[ \t]+(\S+[ \t]+\S+[ \t]+\S+)" + ("" if first else ".*$")
+    if first:
+        found = re.search(face, chunk)
+        text = found.group(1) if found else ""
+    else:
+        text = " ".join(m.group(0)[1:] for m in re.finditer(face, chunk))
+    try:
+        k = np.array(re.sub(r"/\S*", "", text).split(), np.int64)
+    except (ValueError, OverflowError):
+        return None
+    return np.where(k > 0, k - 1, k) if k.size and not (k == 0).any() else None
+
+
+def _corners_key(k: np.ndarray | None, v: np.ndarray, whole: bool) -> bytes | None:
+    """The positions (float64 bytes) of the corners `k` (_face_refs) in `v`, in their order, or
+    (`whole`) the distinct ones sorted; None where one is out of range."""
+    if k is None or k.min() < -len(v) or k.max() >= len(v):
+        return None
+    return np.unique(v[np.unique(np.where(k < 0, k + len(v), k))], axis=0).tobytes() if whole else v[k].tobytes()
+
+
+def _obj_part_names(loaded, recorded: dict) -> dict:
     """{trimesh's name of a part: its usemtl name} for an OBJ of several parts (one per usemtl
-    name) where trimesh did not name them so (see _obj_part_materials); the faces before any
-    usemtl keep trimesh's name; {} where the parts and the recorded names do not pair up one to
-    one, or two parts would share a name."""
-    names = list(getattr(loaded, "geometry", {}).keys())
-    if len(names) < 2 or len(materials) != len(names):
+    name) where trimesh did not name them so (`recorded`: _obj_part_materials'); the faces
+    before any usemtl keep trimesh's name. Each part is paired with the face text whose first
+    face is its first triangle (trimesh's first triangle of a face is its first three corners),
+    not by trimesh's order of its parts; two texts that begin with the same triangle (a sheet
+    in two materials, then other faces) by the positions their faces use, all of them. {}
+    (trimesh's names) where a part has no such text, or two (as two parts or texts alike so),
+    or two parts would share a name."""
+    geometry = getattr(loaded, "geometry", {})
+    parts, v = recorded.get("parts") or [], recorded.get("vertices")
+    if len(geometry) < 2 or len(parts) != len(geometry) or v is None or v.ndim != 2 or v.shape[1] != 3:
         return {}
-    given = {n: str(m) for n, m in zip(names, materials) if m is not None and str(m) and n != m}
-    if len({given.get(n, n) for n in names}) != len(names):  # (a name twice: trimesh's kept)
+    texts = [(m, chunk, None if chunk is None else _corners_key(_face_refs(chunk, True), v, False))
+             for m, chunk in parts]
+    shared = {key for key, n in collections.Counter(key for _, _, key in texts).items() if n > 1}
+
+    by_face: dict = {}  # (a first triangle two texts share: with the positions of all their faces)
+    for m, chunk, key in texts:
+        by_face.setdefault((key, _corners_key(_face_refs(chunk, False), v, True) if key in shared else None),
+                           []).append(m)
+    if any(k[0] is None or k[0] in shared and k[1] is None or len(ms) > 1 for k, ms in by_face.items()):
+        return {}  # (a text without a face, or two alike)
+    given, used = {}, set()
+    for name, tm in geometry.items():
+        f = getattr(tm, "faces", None)
+        pv = np.asarray(tm.vertices, np.float64)
+        first = pv[f[0]].tobytes() if f is not None and len(f) else None
+        key = (first, np.unique(pv[np.unique(f)], axis=0).tobytes() if first in shared else None)
+        if key not in by_face or key in used:  # (no text begins with its first triangle, or another part's)
+            return {}
+        used.add(key)
+        m = by_face[key][0]
+        if m is not None and str(m) and name != str(m):
+            given[name] = str(m)
+    if len({given.get(n, n) for n in geometry}) != len(geometry):  # (a name twice: trimesh's kept)
         return {}
     return given
 
@@ -2276,16 +2341,39 @@ def _obj_faces_parsed(record: bool = True):
         _OBJ_FACES.into = held
 
 
-def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, index: int, gltf_ext: dict | None = None,
+def mesh_names(own: list[str], label: str | None = None) -> list[str]:
+    """The names of a mesh file's parts (`own`: each part's name in the file, in order), one
+    each, none twice: a name the file gives two parts (a glTF mesh two nodes place, two meshes
+    of one name) is the first's, the others' it with the first free `_N` after it (as trimesh
+    makes names unique); with the [[mesh]]'s `label`, `label/part` (`box/red`), or the label
+    alone for a file of one part."""
+    if label and len(own) == 1:
+        return [label]
+    taken, seen, out = set(own), set(), []
+    for name in own:
+        if name in seen:
+            k = 1
+            while f"{name}_{k}" in taken:
+                k += 1
+            name = f"{name}_{k}"
+            taken.add(name)
+        seen.add(name)
+        out.append(f"{label}/{name}" if label else name)
+    return out
+
+
+def _convert(c: _Checker, tm, path: Path, key: str, albedo_override, name: str, gltf_ext: dict | None = None,
              mtl_ext: dict | None = None, keep_uvs: bool = False, textured: bool = False,
-             no_material: str | None = None, obj_colours: tuple | None = None) -> Mesh:
+             no_material: str | None = None, obj_colours: tuple | None = None, several: bool = False) -> Mesh:
+    """The Mesh `name` (mesh_names) of the trimesh part `tm` of the file `path`; `several`: the
+    file has other parts, and its errors name this one."""
     v = np.asarray(tm.vertices, np.float64)
     f = np.asarray(tm.faces, np.int64)
-    name = str(tm.metadata.get("name", "")) or f"{path.stem}[{index}]"
+    which = f"{path.name}: {name}" if several else path.name
     if not np.all(np.isfinite(v)):
         bad = int(np.count_nonzero(~np.all(np.isfinite(v), axis=1)))
-        c.fail(key, f"{path.name}: {bad} vertices are NaN or infinite")
-    _check_float32(c, key, v, path.name)
+        c.fail(key, f"{which}: {bad} vertices are NaN or infinite")
+    _check_float32(c, key, v, which)
     if f.min() < 0 or f.max() >= len(v):
         c.fail(key, f"{path.name}: {name}: a face refers to vertex {f.min() if f.min() < 0 else f.max()} of its {len(v)} "
                     "(counting from 0)")
