@@ -491,20 +491,24 @@ class Summary:
     """What a viewer run did: frames drawn and their wall-clock times (s), for the exit line."""
 
     def __init__(self, scene: str, size, times: list[float], renderer: str, vsync: bool,
-                 cpu_times: list[float] | None = None, frame_size=None, since: int = 0, compiled=()):
+                 cpu_times: list[float] | None = None, frame_size=None, since: int = 0, compiled=(), loaded=()):
         """since: the index of the first frame of `scene` (0, or where another scene opened during
         the run); the mean is over its frames alone. compiled: the indices of the frames that
         compiled shaders (a reload's: the load and its first render; a new shader variant's),
-        left out of the mean as the scene's first is (and as the panel's FPS leaves them out)."""
+        left out of the mean as the scene's first is (and as the panel's FPS leaves them out);
+        loaded: those that loaded a file and compiled nothing (a dropped file or a reload that
+        failed: the load's seconds), left out too, as the panel's FPS leaves them out."""
         self.scene, self.size, self.times, self.renderer, self.vsync = scene, size, times, renderer, vsync
         self.frame_size = tuple(frame_size) if frame_size is not None else tuple(size)
         self.cpu_times = cpu_times or []  # process CPU seconds per frame (all threads: llvmpipe's too)
         self.since = int(since)
         self.compiled = {int(i) for i in compiled}
+        self.loaded = {int(i) for i in loaded} - self.compiled
 
     def _left_out(self, n: int) -> set[int]:
-        """The indices of the frames after the scene's first that compiled shaders, of n."""
-        return {i for i in self.compiled if self.since < i < n}
+        """The indices of the frames after the scene's first that compiled shaders or loaded a
+        file, of n."""
+        return {i for i in self.compiled | self.loaded if self.since < i < n}
 
     def _measured(self, times: list[float]) -> list[float]:
         """The scene's frames after its first, which compiles and fills the pool (loads it too,
@@ -536,9 +540,11 @@ class Summary:
         fps = self.mean_fps or float("inf")
         first = self.since + 1  # (1-based)
         span = f"frames {first + 1}-{n}" if n > first + 1 else f"frame {n}"  # (2 frames: "frames 2-2")
-        out = len(self._left_out(n))
-        if out and len(self._measured(self.times)) == n - first - out:  # (all compiled: over them all)
-            span += f" less {out} that compiled shaders"
+        out = self._left_out(n)
+        if out and len(self._measured(self.times)) == n - first - len(out):  # (all left out: over them all)
+            said = [f"{len(out & k)} that {what}" for k, what in ((self.compiled, "compiled shaders"),
+                                                                  (self.loaded, "loaded a file that did not open")) if out & k]
+            span += " less " + " and ".join(said)
         cpu = self._measured(self.cpu_times)
         cpu_text = f", process CPU {1000.0 * sum(cpu) / len(cpu):.0f} ms/frame" if cpu else ""
         return (f"radiance view {self.scene}: {w}x{h}{scaled}, {frames}, mean {fps:.2f} FPS "
@@ -783,6 +789,7 @@ class Viewer:
         self.times: list[float] = []
         self.cpu_times: list[float] = []
         self.compiled_at: list[int] = []  # indices in times of the frames that compiled shaders
+        self.loaded_at: list[int] = []  # ... and of those that loaded a file which did not open
         self._scene_since = 0  # the index of the shown scene's first frame (another opened: the exit line's mean is its)
         self.sim_time = 0.0
         self._last_start = None
@@ -1578,6 +1585,8 @@ class Viewer:
         self.compile_frames.append(compiling or self._loads != loads)
         if compiling:  # (the exit line's mean leaves it out too: a reload's frame took its load)
             self.compiled_at.append(len(self.times))
+        elif self._loads != loads:  # (and a failed load's frame)
+            self.loaded_at.append(len(self.times))
         self.times.append(took)
         self.cpu_times.append(time.process_time() - cpu_start)
         return True
@@ -1708,7 +1717,8 @@ class Viewer:
     def summary(self) -> Summary:
         """What this viewer has drawn so far, for the exit line."""
         return Summary(self.scene.name, self.fb_size, self.times, self.renderer, self.vsync, self.cpu_times,
-                       self.frame.size, since=self._scene_since, compiled=self.compiled_at)
+                       self.frame.size, since=self._scene_since, compiled=self.compiled_at,
+                       loaded=self.loaded_at)
 
     # -- the panel ---------------------------------------------------------------------------
     def _draw_panel(self) -> None:

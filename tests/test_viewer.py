@@ -325,6 +325,14 @@ def test_the_exit_line_leaves_out_the_frames_that_compiled_shaders():
     assert "over frames 5-7 less 1 that compiled shaders" in opened.line() and opened.mean_fps == pytest.approx(5.0)
     every = Summary("cornell", (128, 96), [0.5, 0.4], "a renderer", True, compiled=[0, 1])
     assert every.mean_fps == pytest.approx(2.5) and "(400.0 ms/frame over frame 2)" in every.line(), every.line()
+    # a frame that loaded a file which did not open (a failed drop: its load's seconds) is left
+    # out as the panel's FPS leaves it out (it was in the mean)
+    failed = Summary("cornell", (128, 96), times, "a renderer", True, compiled=[0], loaded=[2])
+    assert failed.mean_fps == pytest.approx(10.0), failed.line()
+    assert "over frames 2-5 less 1 that loaded a file that did not open)" in failed.line(), failed.line()
+    both = Summary("cornell", (128, 96), [0.5, 0.1, 3.0, 0.1, 2.0, 0.1], "a renderer", True, compiled=[0, 2], loaded=[4])
+    assert both.mean_fps == pytest.approx(10.0), both.line()
+    assert "less 1 that compiled shaders and 1 that loaded a file that did not open" in both.line(), both.line()
 
 
 def test_a_run_that_fails_at_close_prints_its_summary_then_the_error(monkeypatch):
@@ -1658,10 +1666,12 @@ def test_a_file_that_does_not_open_leaves_the_scene_its_state_and_its_plot(fault
     """A dropped file that does not load: the scene stays with its state (a fixed false-colour
     range, a value asked for in its panel, its animation clock, its plot), and the frame that
     tried to load it, its time the load's, is left out of the plot and the FPS (it was in them)."""
-    name, shown, (msg, red), flags, plotted, fixed, radius, clock = _faults_ok(faults[0], "failed_drop")
+    name, shown, (msg, red), flags, plotted, fixed, radius, clock, (loaded, n) = _faults_ok(faults[0], "failed_drop")
     assert shown == name and msg.startswith("open failed, the last good scene stays: ") and red, (name, shown, msg)
     assert list(fixed) == [1.0, 100.0] and radius == pytest.approx(0.3) and clock == pytest.approx(0.5), (fixed, radius, clock)
     assert flags == [True, False] and plotted == 1, (flags, plotted)  # (the next frame alone added to the plot)
+    # (and out of the exit line's mean: it was in it; the child's earlier parts failed loads too)
+    assert n - 2 in loaded and n - 1 not in loaded, (loaded, n)
 
 
 def test_a_screenshot_asked_for_in_the_frame_of_a_drop_is_named_after_the_scene_it_shows(faults):
@@ -2614,8 +2624,10 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             v.step(dt=0.25)
             said = [v.message, v.message_is_error]
             v.step(dt=0.25)
+            summary = v.summary()
             return [name, v.scene.name, said, list(v.compile_frames)[-2:], len(v.plot_times()) - plotted,
-                    v.fc_fixed, v.settings.ao_radius, v.sim_time - clock]
+                    v.fc_fixed, v.settings.ao_radius, v.sim_time - clock,
+                    [sorted(summary.loaded), len(summary.times)]]
         finally:
             g.poll_events = real_poll
             v.fc_fixed = None
