@@ -759,6 +759,7 @@ class Viewer:
         self.bufview = BufferView(self.ctx, self.frame.shaders)
         self.probe, self.probe_on, self.probe_values = Probe(self.ctx), True, None  # values under the cursor
         self.false_colour, self.fc_fixed = False, None  # the buffer view's false colour; its fixed (lo, hi)
+        self.fc_unit = None  # the unit the range was fixed in (a buffer of another unit: automatic again)
         if self.scene.source is not None:
             from .watch import FileWatcher, scene_files
 
@@ -1227,6 +1228,12 @@ class Viewer:
             if view_spec(name, tex)["mode"] != 3:
                 return None
             unit = "lux" if name.startswith("e_") or "irradiance" in name else "cd/m^2" if "radiance" in name else "683 Y"
+        if self.fc_fixed is not None and self.fc_unit not in (None, unit):
+            # a range fixed in cd/m^2 over a buffer in lux (or the reverse) was shown on numbers of
+            # another quantity; buffers of one unit (e_direct, e_indirect) keep it, to compare them
+            self._say(f"the false-colour range fixed at {self.fc_fixed[0]:.3g} .. {self.fc_fixed[1]:.3g} "
+                      f"{self.fc_unit} is not one of {name} ({unit}): automatic again")
+            self.fc_fixed = self.fc_unit = None
         return {"source": tex, "scale": LUMENS_PER_WATT, "range": self.fc_fixed, "unit": unit}
 
     def unlit_note(self) -> str | None:
@@ -1454,7 +1461,7 @@ class Viewer:
             if self.fc_fixed is not None:
                 fixed = (f"; the false-colour range fixed at {self.fc_fixed[0]:.3g} .. {self.fc_fixed[1]:.3g} "
                          "was the last scene's: automatic again")
-                self.fc_fixed = None
+                self.fc_fixed = self.fc_unit = None
             for name in SCENE_SETTINGS:
                 self.pending.pop(name, None)
             self.sim_time = 0.0
@@ -2147,6 +2154,7 @@ class Viewer:
         changed, fixed = imgui.checkbox("fix the range", fixed)
         if changed:
             self.fc_fixed = (lo, hi) if fixed else None
+            self.fc_unit = fc["unit"] if fixed else None
         if self.fc_fixed is not None:
             a, b = (math.log10(v) for v in self.fc_fixed)
             ch1, a = imgui.slider_float("log10 low", a, -4.0, 8.0, "%.2f")

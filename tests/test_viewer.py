@@ -1646,6 +1646,16 @@ def test_a_false_colour_range_fixed_for_one_scene_is_not_the_next_ones(faults):
     assert "; the false-colour range fixed at 2e+04 .. 3e+05 was the last scene's: automatic again" in msg, msg
 
 
+def test_a_false_colour_range_fixed_in_one_unit_is_not_kept_over_a_buffer_of_another(faults):
+    """A range fixed by hand on an irradiance buffer (lux) was kept over the display's luminance
+    (cd/m^2): numbers of another quantity shown on its scale. Now a buffer of another unit goes
+    back to the automatic range and says so; one of the same unit keeps it."""
+    (same, same_shown), fixed, unit, shown, msg = _faults_ok(faults[0], "false_colour_range_of_another_unit")
+    assert same == pytest.approx([10.0, 1000.0]) and same_shown == pytest.approx([10.0, 1000.0]), (same, same_shown)
+    assert fixed is None and unit is None and shown != pytest.approx([10.0, 1000.0]) and 0 < shown[0] < shown[1], (fixed, shown)
+    assert msg == "the false-colour range fixed at 10 .. 1e+03 lux is not one of display (cd/m^2): automatic again", msg
+
+
 def test_another_scene_opened_drops_the_last_scenes_pending_values_and_clock(faults):
     """An [ao] radius asked for in the last scene's panel and not yet applied (a slider moved in
     the frame before a file was dropped) was applied to the scene opened, and its spots'
@@ -2567,6 +2577,22 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             edited(text, 2_000_000_520)
             v.open_scene(scene_path)
 
+    def false_colour_range_of_another_unit():
+        # a range fixed on the display's luminance (cd/m^2) was kept over an irradiance buffer (lux):
+        # numbers of another quantity on its scale; buffers of one unit keep it (to compare them)
+        v.false_colour, v.view = True, "e_direct"
+        try:
+            v.fc_fixed, v.fc_unit = (10.0, 1000.0), "lux"  # ("fix the range" ticked on e_direct)
+            v.step(dt=0.0)
+            v.view = "e_indirect"
+            v.step(dt=0.0)
+            same = [v.fc_fixed, list(v.bufview.fc_range)]
+            v.view = "display"
+            v.step(dt=0.0)
+            return [same, v.fc_fixed, v.fc_unit, list(v.bufview.fc_range), v.message]
+        finally:
+            v.false_colour, v.fc_fixed, v.fc_unit, v.view = False, None, None, "display"
+
     def pending_and_clock_on_open():
         # a SCENE_SETTINGS value asked for in the last scene's panel and not applied yet (a slider
         # moved in the frame before a file was dropped) was applied to the scene opened after it,
@@ -2868,7 +2894,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
                         ("false_colour_range_on_open", false_colour_range_on_open),
                         ("pending_and_clock_on_open", pending_and_clock_on_open), ("reload_fov", reload_fov),
                         ("reload_camera_flags", reload_camera_flags), ("f12_then_drop", f12_then_drop),
-                        ("failed_drop", failed_drop)):
+                        ("failed_drop", failed_drop), ("false_colour_range_of_another_unit", false_colour_range_of_another_unit)):
             part(key, fn)
     finally:
         v.close()
