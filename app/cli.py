@@ -491,7 +491,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(argv: list[str] | None) -> int:
-    try:
+    def body() -> int:
         try:
             args = build_parser().parse_args(argv)
         except SystemExit:  # --help, or argparse's usage error
@@ -500,12 +500,22 @@ def _main(argv: list[str] | None) -> int:
         args.argv = list(sys.argv[1:] if argv is None else argv)  # what was asked (bench records it)
         with _report_to_stderr(args):
             code = _dispatch(args)
-        _flush_stdout()  # here, so that a reader gone is seen below, not at the interpreter's exit
+        _flush_stdout()  # here, so that a reader gone is seen in exit_status, not at the interpreter's exit
         return code
+
+    return exit_status("radiance", body)
+
+
+def exit_status(prog: str, body) -> int:
+    """body()'s exit status, and the command's failures as the CLI ends them (the dev scripts'
+    outputs.run_script too): a UserError one line `PROG: error: ...`, exit 2; a stdout or stderr
+    full or failing (EIO) said where stderr can say it, exit 2; Ctrl-C 130; a reader gone 141."""
+    try:
+        return body()
     except UserError as exc:
-        return say_error(f"radiance: error: {exc}")
-    except StreamError as exc:  # stdout or stderr full, or failing (EIO): said where stderr can say it
-        return say_error(f"radiance: {exc}")
+        return say_error(f"{prog}: error: {exc}")
+    except StreamError as exc:
+        return say_error(f"{prog}: {exc}")
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:

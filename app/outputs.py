@@ -611,49 +611,41 @@ def run_script(run, a, files=(), dirs=(), positional=None) -> int:
     stdout that cannot be written one line with exit status 2. Returns the exit status."""
     import contextlib
 
-    from .cli import unwind_on_termination
+    from .cli import exit_status, unwind_on_termination
 
     prog = Path(sys.argv[0]).name
     flag = {f: "--" + f.replace("_", "-") for f in (*files, *dirs)}
     flag.update(positional or {})
-    try:
-        # (SIGTERM, SIGHUP as the CLI's: the run's temporary files removed; they killed it at once,
-        # its hidden .NAME.*.png left beside the outputs)
-        with unwind_on_termination(), guard_streams():
-            try:
-                given = [(getattr(a, f, None), flag[f]) for f in (*files, *dirs)]
-                for f in files:
-                    if getattr(a, f, None) is not None:
-                        check_file(getattr(a, f), flag[f])
-                for f in dirs:
-                    if getattr(a, f, None) is not None:
-                        check_dir(getattr(a, f), flag[f])
-                check_distinct([(p, name) for p, name in given if p is not None])
-                into_stdout = any(p is not None and names_stdout(p) for p, _ in given)
-                with contextlib.redirect_stdout(sys.stderr) if into_stdout else contextlib.nullcontext():
-                    with Outputs() as outs:
-                        _AMBIENT.append(outs)
-                        try:
-                            code = run(a, outs)
-                        finally:
-                            _AMBIENT.remove(outs)
-                        # (before the renames: a stdout that cannot take the table fails the run with
-                        # nothing written, buffered or not; the interpreter's buffer met it after them)
-                        if sys.stdout is not None:
-                            sys.stdout.flush()
+
+    def body() -> int:
+        given = [(getattr(a, f, None), flag[f]) for f in (*files, *dirs)]
+        for f in files:
+            if getattr(a, f, None) is not None:
+                check_file(getattr(a, f), flag[f])
+        for f in dirs:
+            if getattr(a, f, None) is not None:
+                check_dir(getattr(a, f), flag[f])
+        check_distinct([(p, name) for p, name in given if p is not None])
+        into_stdout = any(p is not None and names_stdout(p) for p, _ in given)
+        with contextlib.redirect_stdout(sys.stderr) if into_stdout else contextlib.nullcontext():
+            with Outputs() as outs:
+                _AMBIENT.append(outs)
+                try:
+                    code = run(a, outs)
+                finally:
+                    _AMBIENT.remove(outs)
+                # (before the renames: a stdout that cannot take the table fails the run with
+                # nothing written, buffered or not; the interpreter's buffer met it after them)
                 if sys.stdout is not None:
                     sys.stdout.flush()
-                return code or 0
-            except UserError as exc:
-                return say_error(f"{prog}: error: {exc}")
-            except StreamError as exc:
-                return say_error(f"{prog}: {exc}")
-    except BrokenPipeError:  # (stdout's reader gone, `| head`: quiet, exit 141, as the CLI)
-        from .cli import reader_gone_status
+        if sys.stdout is not None:
+            sys.stdout.flush()
+        return code or 0
 
-        return reader_gone_status()
-    except KeyboardInterrupt:
-        return 130
+    # (SIGTERM, SIGHUP as the CLI's: the run's temporary files removed; they killed it at once,
+    # its hidden .NAME.*.png left beside the outputs)
+    with unwind_on_termination(), guard_streams():
+        return exit_status(prog, body)
 
 
 def run_main(main) -> int:
