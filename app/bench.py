@@ -41,7 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import UserError
-from .scene import Camera, DirectionalLight, Scene, load_scene
+from .scene import Camera, DirectionalLight, Scene, load_scene, printable
 from .settings import Settings
 
 SCHEMA = "radiance-bench/1"
@@ -1067,6 +1067,13 @@ def code_span(text: str) -> str:
     return f"{fence}{pad}{text}{pad}{fence}"
 
 
+def md_cell(text) -> str:
+    """`text` (a scene's name, a run's label: user text) as one cell of a Markdown table: on one line
+    (its control characters escaped, scene.printable), its backslashes and `|` backslash-escaped
+    (GFM ends a cell at an unescaped `|`, so that `a|b.toml` broke the row into one cell more)."""
+    return printable(str(text)).replace("\\", "\\\\").replace("|", "\\|")
+
+
 def shell_join(argv: list[str]) -> str:
     """`argv` as one line of a POSIX shell that runs it again: shlex.join, but a word with a
     control character (a newline or a tab in a path, scene.control_characters) ANSI-C quoted
@@ -1114,8 +1121,8 @@ def markdown_report(report: dict) -> str:
         col, sep = (" run |", " --- |") if extra else ("", "")
 
         def row_head(off):
-            return (f"| {off['scene']} | {off['settings']['vpls']} | {off['settings']['shading']} |"
-                    + (f" {other[id(off)]} |" if col else ""))
+            return (f"| {md_cell(off['scene'])} | {off['settings']['vpls']} | {off['settings']['shading']} |"
+                    + (f" {md_cell(other[id(off)])} |" if col else ""))
 
         out += [f"Runs at {_resolutions(report)}, the camera moving along the scene's bench path (an orbit where it has none)"
                 + "".join(f", the sun turning {v:g} degrees per simulated second (--sun-spin)"
@@ -1162,7 +1169,7 @@ def markdown_report(report: dict) -> str:
         frames = f"{round_count(r)} x {r['frames']}" if ro else f"{r['frames']}"
         more = (f" {' / '.join(f'{m:.1f}' for m in ro['medians'])} | {ro['spread']:.0%} |" if ro
                 else " | |" if head else "")
-        out.append(f"| {r['scene']} | {r['label']} | {r['resolution'][0]}x{r['resolution'][1]} | {frames} "
+        out.append(f"| {md_cell(r['scene'])} | {md_cell(r['label'])} | {r['resolution'][0]}x{r['resolution'][1]} | {frames} "
                    f"| {st['mean']:.1f} | {st['median']:.1f} | {percentile_text(r, 'p95', mark=MD_MARK)} "
                    f"| {percentile_text(r, 'p99', mark=MD_MARK)} "
                    f"| {st['fps']:.2f} "
@@ -1180,7 +1187,7 @@ def markdown_report(report: dict) -> str:
             for value in (_median_frame, _median_cpu):
                 med, each = round_ratios(px, bl, value)
                 cells.append(_ratio_rounds(_times(med), each, _times) if len(each) > 1 else f"{_times(med)} (one run)")
-            out.append(f"| {px['scene']} | {px['label']} | {bl['label']} | {cells[0]} | {cells[1]} |")
+            out.append(f"| {md_cell(px['scene'])} | {md_cell(px['label'])} | {md_cell(bl['label'])} | {cells[0]} | {cells[1]} |")
     if few_frames(report["runs"]):
         out += ["", MD_MARK + TAIL_NOTE[len(TAIL_MARK):]]
     names = pass_names(report["runs"])
@@ -1189,11 +1196,11 @@ def markdown_report(report: dict) -> str:
         """One row a run, one column a pass (blank where the run has no such pass); `extra`: more
         (header, value of a run) columns after the passes."""
         extra = extra or []
-        rows = ["", caption, "", "| scene | run | " + " | ".join([*names, *(h for h, _ in extra)]) + " |",
+        rows = ["", caption, "", "| scene | run | " + " | ".join([*map(md_cell, names), *(h for h, _ in extra)]) + " |",
                 "| --- | --- | " + " | ".join("---:" for _ in [*names, *extra]) + " |"]
         for r in report["runs"]:
             cells = [cell(r, n) if n in r["pass_ms"] else "" for n in names] + [f(r) for _, f in extra]
-            rows.append(f"| {r['scene']} | {r['label']} | " + " | ".join(cells) + " |")
+            rows.append(f"| {md_cell(r['scene'])} | {md_cell(r['label'])} | " + " | ".join(cells) + " |")
         return rows
 
     def passes_sum(r):

@@ -268,6 +268,8 @@ def untested_note(cmp: dict) -> str | None:
 
 def compare_markdown(cmp: dict, old_name: str = "baseline", new_name: str = "this run") -> str:
     """The comparison as Markdown: one table of frame medians, then each run's passes."""
+    from .bench import md_cell
+
     out = [f"## Against {old_name}", "",
            f"Times in ms, {old_name} -> {new_name}: each side's run median (with rounds, the geometric mean "
            f"of its rounds' medians). A change is called where it is at least {100 * cmp['threshold']:.0f}% and "
@@ -283,7 +285,7 @@ def compare_markdown(cmp: dict, old_name: str = "baseline", new_name: str = "thi
             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for pr in cmp["pairs"]:
         f, c = pr["frame"], pr["frame_cpu"]
-        out.append(f"| {pr['scene']} | {_pair_label(pr)} | {pr['resolution'][0]}x{pr['resolution'][1]} | "
+        out.append(f"| {md_cell(pr['scene'])} | {md_cell(_pair_label(pr))} | {pr['resolution'][0]}x{pr['resolution'][1]} | "
                    f"{_runs_text(pr)} | {f['old_median']:.1f} -> {f['new_median']:.1f} | {_fmt_change(f)} | "
                    f"{c['old_median']:.1f} -> {c['new_median']:.1f} | {_fmt_change(c)} |")
     for pr in cmp["pairs"]:
@@ -292,7 +294,7 @@ def compare_markdown(cmp: dict, old_name: str = "baseline", new_name: str = "thi
             out += ["Settings (and run parameters) that differ: " + ", ".join(f"`{k}` {a!r} -> {b!r}" for k, (a, b) in pr["settings_differ"].items()), ""]
         out += ["| pass | ms | change |", "| --- | --- | --- |"]
         for name, c in pr["passes"].items():
-            out.append(f"| {name} | {c['old_median']:.2f} -> {c['new_median']:.2f} | {_fmt_change(c)} |")
+            out.append(f"| {md_cell(name)} | {c['old_median']:.2f} -> {c['new_median']:.2f} | {_fmt_change(c)} |")
     if cmp["only_new"]:
         out += ["", f"Only in {new_name}: " + ", ".join(cmp["only_new"]) + "."]
     if cmp["only_old"]:

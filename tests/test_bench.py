@@ -1477,3 +1477,37 @@ def test_uniform_loads_script_refuses_what_it_cannot_measure_in_one_line(args, w
                          capture_output=True, text=True, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert run.returncode == 2 and run.stdout == "", run.stdout
     assert run.stderr.count("\n") == 1 and run.stderr.startswith(f"uniform_loads.py: error: {why}"), run.stderr
+
+
+def _table_cells(md: str) -> list[list[int]]:
+    """Each Markdown table of `md` as the number of cells of each of its rows (GFM: a cell ends at
+    a `|` not escaped by a backslash)."""
+    import re
+
+    tables, rows = [], []
+    for line in [*md.splitlines(), ""]:
+        if line.startswith("|"):
+            rows.append(len(re.findall(r"(?<!\\)\|", line.replace("\\\\", ""))) - 1)
+        elif rows:
+            tables, rows = [*tables, rows], []
+    return tables
+
+
+@pytest.mark.parametrize("name", ["tables.json", "sibenik.json"])
+def test_markdown_cells_escape_a_pipe_in_a_scene_name_and_a_label(name):
+    """A scene file named `a|b.toml` (and a label, a pass of that text): each row of every table
+    keeps its header's cells, the name read back as it is; a newline is escaped onto the line."""
+    from app import bench_compare as bc
+
+    report = json.loads((ROOT / "docs" / "bench" / name).read_text())
+    for run in report["runs"]:
+        run["scene"] = "a|b\\|c\nd"
+    md = bench.markdown_report(report)
+    cmp = bc.compare_reports(report, report)
+    for pr in cmp["pairs"]:
+        pr["label"] += " x|y"
+    for text in (md, bc.compare_markdown(cmp)):
+        tables = _table_cells(text)
+        assert tables and all(len(set(t)) == 1 for t in tables), tables
+        assert "| a\\|b\\\\\\|c\\\\nd |" in text
+    assert bench.md_cell("a|b") == "a\\|b" and bench.md_cell("plain") == "plain"
