@@ -407,6 +407,14 @@ def frame_path(pattern: str, k: int, flag: str | None = None) -> str:
     return _numbered(pattern, k, flag) if _in_name(pattern) else pattern
 
 
+def frame_paths(pattern: str, frames: int):
+    """The files a sequence of `frames` frames writes for an output `pattern`, frame by frame (the
+    name itself where it holds no valid frame number: check_sequence_outputs says what is wrong)."""
+    if not _is_pattern(pattern):
+        return iter((pattern,))
+    return (_numbered(pattern, k) for k in range(frames))
+
+
 def _is_pattern(p: str) -> bool:
     try:
         return _in_name(p) and _numbered(p, 0) != _numbered(p, 1)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import itertools
 import math
 import os
 import re
@@ -417,10 +418,16 @@ OUTPUT_FLAGS = ("json", "markdown", "plot", "out", "hdr", "aovs", "false_colour"
 
 
 def _report_to_stderr(a):
-    """outputs.report_to_stderr of the command's outputs (OUTPUT_FLAGS that name a file)."""
+    """outputs.report_to_stderr of the command's outputs (OUTPUT_FLAGS that name a file), a
+    capture sequence's frame-number pattern each file it writes (`--out f_%04d.png > f_0000.png`)."""
+    from .capture import frame_paths
     from .outputs import report_to_stderr
 
-    return report_to_stderr([getattr(a, f) for f in OUTPUT_FLAGS if isinstance(getattr(a, f, None), str)])
+    named = [getattr(a, f) for f in OUTPUT_FLAGS if isinstance(getattr(a, f, None), str)]
+    if a.command == "capture":
+        frames = max(a.frames or 1, 1)
+        return report_to_stderr(itertools.chain.from_iterable(frame_paths(p, frames) for p in named))
+    return report_to_stderr(named)
 
 
 def _format_warning(message, category, filename, lineno, line=None):

@@ -487,3 +487,27 @@ def test_sun_spin_on_a_mesh_file_without_a_sun_is_refused_once_loaded(tmp_path, 
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["radiance: error: --sun-spin 30: glow has no sun to turn; capture it without --sun-spin"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["glow.glb"]
+
+
+@pytest.mark.parametrize("frame", [0, 1])
+def test_a_frame_that_is_the_file_stdout_is_redirected_to_gets_the_lines_on_stderr(tmp_path, frame):
+    """`capture --frames 2 --out f_%04d.png > f_0001.png`: a frame's file is stdout's (as with
+    `--out x.png > x.png`, outputs.names_stdout), so the summary line goes to stderr; it was
+    printed into the file the frame's rename then replaced, lost, since the pattern's name was
+    looked at, not the files it expands to."""
+    target = tmp_path / f"f_{frame:04d}.png"
+    with open(target, "wb") as f:
+        r = subprocess.run([sys.executable, "-m", "app", "capture", "cornell", "--frames", "2", *SIZE,
+                            "--out", str(tmp_path / "f_%04d.png")], stdout=f, stderr=subprocess.PIPE,
+                           cwd=ROOT, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "2 frames at 30 FPS" in r.stderr.decode(), r.stderr
+    with Image.open(target) as im:
+        assert im.size == (64, 48)
+
+
+def test_frame_paths_expand_a_pattern_and_keep_a_plain_name():
+    from app.capture import frame_paths
+
+    assert list(frame_paths("d/f_%02d.png", 3)) == ["d/f_00.png", "d/f_01.png", "d/f_02.png"]
+    assert list(frame_paths("out.mp4", 3)) == ["out.mp4"] and list(frame_paths("f_%s.png", 3)) == ["f_%s.png"]
