@@ -365,7 +365,7 @@ class BufferView:
     @staticmethod
     def _auto_exposure(samples: np.ndarray) -> float:
         """Scale that maps the log-average luminance of the lit samples to middle grey (0.18)."""
-        lum = samples[:, :3] @ np.array([0.2126, 0.7152, 0.0722], np.float32)
+        lum = samples[:, :3] @ LUMA_709.astype(np.float32)
         lum = lum[np.isfinite(lum) & (lum > 0)]
         if lum.size == 0:
             return 1.0

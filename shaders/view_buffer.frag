@@ -24,6 +24,7 @@ uniform float fc_scale;       // mode 7: luminance unit (683: W -> lm)
 uniform vec2 fc_log_range;    // mode 7: log10 of the values shown as the table's first and last entries
 out vec4 color;
 
+#include "include/common.glsl"
 #include "include/tonemap.glsl"
 
 vec4 fetch() {
@@ -51,7 +52,7 @@ void main() {
         vec3 m = tone_mapped(x, tone_map);
         c = srgb_encode(m);
     } else if (mode == 7) {
-        float y = fc_scale * dot(v.rgb, vec3(0.2126, 0.7152, 0.0722));
+        float y = fc_scale * luminance(v.rgb);
         if (!(y > 0.0)) { color = vec4(0.0, 0.0, 0.0, 1.0); return; }
         float t = (log(y) / log(10.0) - fc_log_range.x) / max(fc_log_range.y - fc_log_range.x, 1e-12);
         ivec2 n = textureSize(lut, 0);

@@ -138,7 +138,9 @@ def test_vpl_draw_by_tiles_is_the_draw_over_all_texels():
     and then a texel in it must pick what one search of the whole running sum picks: the
     stratified draw of the luminance CDF over every texel, written out here in numpy. Tiles
     without light (and a light's last texels dark) are never drawn."""
-    from app.passes.vpl import LUMA, luminance_cdf
+    from app.images import LUMA_709 as LUMA
+    from app.passes.vpl import luminance_cdf
+
     rng = np.random.default_rng(11)
     lights, m = 9, 400
     texels = np.zeros((lights, m, 12), np.float32)

@@ -146,3 +146,21 @@ def test_an_error_names_the_variant_of_the_defines(lib):
                        defines={"VALUE": "1.0"})
     with pytest.raises(ShaderError, match=r"uses_define.frag \(with VALUE=1.0\): uniform 'gian'"):
         prog.set(gian=2.0)
+
+
+def test_one_definition_of_the_rec709_luminance():
+    """images.LUMA_709 is the luminance of linear RGB in Python, include/common.glsl's luminance()
+    in GLSL (the two the same coefficients); no file under app/ or shaders/ writes them out again
+    (composite's exposure metering, the viewer's, the VPL draw and the false colour view did)."""
+    import re
+
+    from app import ROOT
+    from app.images import LUMA_709
+
+    glsl = (ROOT / "shaders" / "include" / "common.glsl").read_text()
+    m = re.search(r"float luminance\(vec3 c\) \{ return dot\(c, vec3\(([^)]*)\)\); \}", glsl)
+    assert m, "common.glsl: luminance() not found"
+    assert [float(x) for x in m.group(1).split(",")] == LUMA_709.tolist()
+    copies = [str(p.relative_to(ROOT)) for d in ("app", "shaders") for p in sorted((ROOT / d).rglob("*"))
+              if p.is_file() and p.suffix in (".py", ".glsl", ".frag", ".vert", ".comp") and "0.7152" in p.read_text()]
+    assert copies == ["app/images.py", "shaders/include/common.glsl"], copies

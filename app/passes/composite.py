@@ -7,7 +7,7 @@ import math
 import moderngl
 import numpy as np
 
-from ..images import exposure_from_luminance
+from ..images import LUMA_709, exposure_from_luminance
 from ..settings import TONE_MAPS
 from .base import Pass
 
@@ -111,7 +111,7 @@ def metered_luminance(rad: moderngl.Texture) -> np.ndarray:
     w, h = max(rad.size[0] >> level, 1), max(rad.size[1] >> level, 1)
     px = np.frombuffer(rad.read(level=level), np.float32).reshape(h, w, 4)
     rad.filter = (moderngl.NEAREST, moderngl.NEAREST)
-    lum = px[..., :3] @ np.array([0.2126, 0.7152, 0.0722], np.float32)
+    lum = px[..., :3] @ LUMA_709.astype(np.float32)
     return lum[lum > 0]
 
 

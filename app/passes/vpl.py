@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..images import LUMA_709
 from .base import Pass, upload
 
-LUMA = np.array([0.2126, 0.7152, 0.0722])
 VPL_FLOATS = 12
 # Up to this many VPLs go to the gather shaders as a uniform block (48 KiB, under the 64 KiB GL
 # minimum limit), which llvmpipe reads faster than a storage buffer; more use an SSBO.
@@ -33,7 +33,7 @@ def luminance_cdf(texels: np.ndarray) -> np.ndarray:
     axis: texels (..., m, 12) -> (..., m) float64. The RSM pass keeps one row per light's tile,
     made when the tile is re-rendered, so that drawing VPLs does not go over every texel again."""
     flux = texels[..., 0:3].astype(np.float64)
-    lum = np.where(texels[..., 3] > 0, np.maximum(flux @ LUMA, 0.0), 0.0)
+    lum = np.where(texels[..., 3] > 0, np.maximum(flux @ LUMA_709, 0.0), 0.0)
     return np.cumsum(lum, axis=-1)
 
 
@@ -70,7 +70,7 @@ def select_vpls(texels: np.ndarray, n: int, seed: int, cdf: np.ndarray | None = 
         last = np.searchsorted(c, c[-1], side="left")
         idx[lo:hi] = tiles[lo] * m + np.minimum(np.searchsorted(c, rest[lo:hi], side="right"), last)
     flux = texels[idx, 0:3].astype(np.float64)
-    q = np.maximum(flux @ LUMA, 0.0) / total  # (a drawn texel is covered and has light)
+    q = np.maximum(flux @ LUMA_709, 0.0) / total  # (a drawn texel is covered and has light)
     out[:, 0:3] = texels[idx, 8:11]
     # the surface area the VPL stands for: its texel's area times the texels it represents
     # (1 / (N q)); position.w carries the radius of a disc of that area, the VPL's clamp scale
