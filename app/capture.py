@@ -289,11 +289,17 @@ AUTO_EXPOSURE_MODES = {
 DEFAULT_ADAPTATION_S = 1.0  # --adaptation: the time constant of `adapt` (63% of a step in 1 s)
 
 
-def check_auto_exposure(mode: str, adaptation_s: float, settings: Settings) -> None:
-    """UserError unless --auto-exposure is one of AUTO_EXPOSURE_MODES, --adaptation S is a finite
-    time constant > 0, and a mode other than `frame` comes without --exposure (nothing automatic)."""
+def check_auto_exposure(mode: str, adaptation_s: float | None, settings: Settings) -> None:
+    """UserError unless --auto-exposure is one of AUTO_EXPOSURE_MODES, --adaptation S (None: not
+    given, DEFAULT_ADAPTATION_S) comes with `adapt` alone and is a finite time constant > 0, and a
+    mode other than `frame` comes without --exposure (nothing automatic). The CLI and
+    capture_sequence called from Python refuse alike."""
     if mode not in AUTO_EXPOSURE_MODES:
         raise UserError(f"--auto-exposure {mode}: one of {', '.join(AUTO_EXPOSURE_MODES)}")
+    if adaptation_s is None:
+        adaptation_s = DEFAULT_ADAPTATION_S
+    elif mode != "adapt":
+        raise UserError(f"--adaptation {adaptation_s:g}: the time constant of --auto-exposure adapt (give that too)")
     if not (0.0 < adaptation_s < math.inf):
         raise UserError(f"--adaptation {adaptation_s:g}: the time constant in seconds, > 0 and finite")
     if mode != "frame" and settings.exposure is not None:
@@ -628,7 +634,7 @@ class _VideoWriter:
 def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int, fps: float = 30.0,
                      hdr: str | None = None, camera_path: str | None = None, sun_spin: float = 0.0,
                      progress: bool = True, samples: int = 1, aovs: str | None = None,
-                     auto_exposure: str = "frame", adaptation_s: float = DEFAULT_ADAPTATION_S) -> dict:
+                     auto_exposure: str = "frame", adaptation_s: float | None = None) -> dict:
     """Render `frames` frames at 1/fps apart along a camera path: --camera-path's (a file the
     viewer records with P), else the scene's bench path (its [bench] key frames, else an orbit);
     spots spin at their rate and the sun turns by sun_spin degrees per second. Writes numbered
@@ -636,8 +642,9 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
     radiance) or one video, each beside its target first and all renamed into place at the end:
     on failure none is left (and files of an earlier run stay as they were). auto_exposure: how
     the automatic exposure goes from frame to frame (AUTO_EXPOSURE_MODES; adaptation_s: the time
-    constant of `adapt`); the HDR outputs are the radiance before exposure whatever it is. The
-    result's "exposure_ev" is the EV each frame was shown at."""
+    constant of `adapt`, None for DEFAULT_ADAPTATION_S, refused with another mode as the CLI
+    refuses it: check_auto_exposure); the HDR outputs are the radiance before exposure whatever
+    it is. The result's "exposure_ev" is the EV each frame was shown at."""
     import contextlib
     import dataclasses
 
@@ -689,7 +696,7 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
                                                disable=None))  # None: no bar when stderr is not a terminal (a log)
             frame = Frame(ctx, scene, settings)
             stack.callback(frame.release)
-            exposure = SequenceExposure(auto_exposure, fps, adaptation_s)
+            exposure = SequenceExposure(auto_exposure, fps, DEFAULT_ADAPTATION_S if adaptation_s is None else adaptation_s)
             t1 = time.perf_counter()
             for k in range(frames):
                 t = k / fps

@@ -355,7 +355,7 @@ def _plugin(module: str):
 
 
 def _cmd_capture(a) -> int:
-    from .capture import DEFAULT_ADAPTATION_S, capture, capture_sequence, exposure_summary, is_sequence_path
+    from .capture import capture, capture_sequence, exposure_summary, is_sequence_path
     from .info import counted
 
     s = settings_from_args(a)
@@ -374,11 +374,9 @@ def _cmd_capture(a) -> int:
                 raise UserError(f"{flag}: one frame's buffers only (not with --frames, --camera-path, --sun-spin)")
         fps = 30.0 if a.fps is None else a.fps
         mode = a.auto_exposure or "frame"
-        if a.adaptation is not None and mode != "adapt":
-            raise UserError(f"--adaptation {a.adaptation:g}: the time constant of --auto-exposure adapt (give that too)")
         info = capture_sequence(a.scene, s, a.out, frames, fps, a.hdr, a.camera_path, a.sun_spin,
                                 samples=a.samples, aovs=a.aovs, auto_exposure=mode,
-                                adaptation_s=DEFAULT_ADAPTATION_S if a.adaptation is None else a.adaptation)
+                                adaptation_s=a.adaptation)
         n = info["frames"]
         print(f"{a.out}: {counted(n, 'frame')} at {fps:g} FPS, {s.width}x{s.height}, {counted(info['triangles'], 'triangle')}, "
               f"load {info['load_s']:.2f} s, render {info['render_s']:.2f} s, {exposure_summary(info['exposure_ev'])}")

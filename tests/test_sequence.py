@@ -15,6 +15,7 @@ from PIL import Image
 from app import ROOT, images
 from app.bench import camera_at
 from app.cli import main
+from app.errors import UserError
 from app.frame import Frame
 from app.scene import load_scene
 from app.settings import Settings
@@ -511,3 +512,24 @@ def test_frame_paths_expand_a_pattern_and_keep_a_plain_name():
 
     assert list(frame_paths("d/f_%02d.png", 3)) == ["d/f_00.png", "d/f_01.png", "d/f_02.png"]
     assert list(frame_paths("out.mp4", 3)) == ["out.mp4"] and list(frame_paths("f_%s.png", 3)) == ["f_%s.png"]
+
+
+@pytest.mark.parametrize("mode, tau, needle", [
+    ("frame", 2.0, "--adaptation 2: the time constant of --auto-exposure adapt (give that too)"),
+    ("hold", 0.5, "--adaptation 0.5: the time constant of --auto-exposure adapt (give that too)"),
+    ("adapt", -1.0, "--adaptation -1: the time constant in seconds, > 0 and finite"),
+])
+def test_capture_sequence_refuses_an_adaptation_as_the_cli_does(tmp_path, capsys, mode, tau, needle):
+    """--adaptation without `adapt` was refused by the CLI alone: capture_sequence, called from
+    Python, took adaptation_s=2 with auto_exposure="frame" and left it unused without a word.
+    Both refuse it now with one line, before anything is rendered or written."""
+    from app.capture import capture_sequence
+
+    out = str(tmp_path / "x_%d.png")
+    with pytest.raises(UserError) as e:
+        capture_sequence("cornell", Settings(width=64, height=48), out, 2, auto_exposure=mode, adaptation_s=tau)
+    assert str(e.value) == needle
+    assert main(["capture", "cornell", "--frames", "2", "--out", out, "--auto-exposure", mode,
+                 "--adaptation", f"{tau:g}", *SIZE]) == 2
+    assert capsys.readouterr().err == f"radiance: error: {needle}\n"
+    assert list(tmp_path.iterdir()) == []
