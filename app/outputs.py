@@ -4,9 +4,10 @@ targets and renamed into place together, so that a run that fails leaves nothing
 A device or pipe (/dev/stdout, /dev/null, a FIFO) is written into instead, before the renames; a
 symbolic link to a file has that file written (beside it, renamed onto it), the link kept; a file
 written again keeps its permissions (and its owner and group, where this process may give
-them). The clean-up of a run that fails is not cut short by a second Ctrl-C or SIGTERM, nor by a
-first one after an error: that one comes after the clean-up; one during the renames takes them
-all back, one as a file is made comes once it is counted (interrupts.deferred)."""
+them); a read-only one (no write bit: refuse_read_only) is refused and kept. The clean-up of a
+run that fails is not cut short by a second Ctrl-C or SIGTERM, nor by a first one after an
+error: that one comes after the clean-up; one during the renames takes them all back, one as a
+file is made comes once it is counted (interrupts.deferred)."""
 
 from __future__ import annotations
 
@@ -151,6 +152,24 @@ def _check_file(p: Path, name: str) -> None:
         what = {"0": " (stdin)", "1": " (stdout)", "2": " (stderr)"}.get(real.name, "")
         raise UserError(f"{name}: names file descriptor {real.name}{what}, which is not open")
     _writable_parent(real, name, real)
+    refuse_read_only(real, name)  # (after: a directory that cannot be written in says so first)
+
+
+def refuse_read_only(p: Path, name: str) -> None:
+    """UserError where the existing file or directory `p` is protected: no write bit in its mode
+    (`chmod a-w`, 0444; root, whom the bits do not stop, and a rename, which replaces a file
+    whatever its mode, wrote over it), or one this process may not write. Kept as it is, as cp
+    refuses it; nothing is said of a path that does not exist."""
+    try:
+        st = os.stat(p)
+    except OSError:
+        return
+    if not st.st_mode & 0o222:
+        what = "directory" if stat.S_ISDIR(st.st_mode) else "file"
+        raise UserError(f"{name}: the {what}{'' if name.endswith(str(p)) else f' {p}'} is read-only "
+                        f"(mode {stat.S_IMODE(st.st_mode):04o}), left as it is (chmod u+w it to write it again)")
+    if not os.access(p, os.W_OK):
+        raise UserError(f"{name}: cannot write (Permission denied)")
 
 
 def _through_links(path: Path, name: str) -> Path:
@@ -236,6 +255,7 @@ def _check_dir(p: Path, name: str) -> None:
         raise UserError(f"{name}: is a file, not a directory")
     if p.is_dir():
         _probe(p, name)
+        refuse_read_only(p, name)
         return
     while True:
         if os.path.islink(p):  # (not there: mkdir could not make it, 'File exists' after the work)
@@ -333,6 +353,7 @@ class Outputs:
         stream = _stream(target)  # (its temporary file in the system's: /dev may not be writable)
         if not stream:
             target = _through_links(target, name)  # (renamed onto the file a link names, not the link)
+            refuse_read_only(target, name)  # (a file in --buffers DIR, known only now)
         parent = target.parent if str(target.parent) else Path(".")
         if not parent.is_dir():
             raise UserError(f"{name}: directory {parent} does not exist")
@@ -401,6 +422,7 @@ class Outputs:
                     raise UserError(f"{name}: cannot write (Is a directory)")
                 if _stream(target):  # (one made while the run rendered)
                     raise UserError(f"{name}: cannot write (a device, pipe or socket made meanwhile)")
+                refuse_read_only(target, name)  # (made read-only meanwhile)
             for tmp, target, name in self._streams:  # (before the renames: a failure leaves none)
                 # (stdout's reader gone: quiet, as when a line is printed: cli.main)
                 with _as_user_error(name, BrokenPipeError if _own_fd(target) == 1 else ()):

@@ -1377,3 +1377,55 @@ def test_a_run_that_fails_after_printing_into_a_full_stdout_keeps_its_status(end
     with open(os.devnull.replace("null", "full"), "wb") as full:
         p = _script([str(script)], stdout=full, stderr=subprocess.PIPE)
     assert p.returncode == code and p.stderr.decode().splitlines() == ([line] if line else []), p.stderr
+
+
+# -- read-only outputs: kept, refused in one line ------------------------------------------------
+
+def test_a_read_only_output_file_is_refused_and_kept(tmp_path, capsys, monkeypatch):
+    """`chmod a-w r.json`, then `info cornell --json r.json`: the file was replaced (a rename
+    over it, which its mode does not stop; nor do the bits stop root): a protected file lost.
+    Now one line names it read-only, exit 2, the file as it was; through a link too."""
+    monkeypatch.chdir(tmp_path)
+    Path("r.json").write_text("kept")
+    os.chmod("r.json", 0o444)
+    os.symlink("r.json", "l.json")
+    refused(capsys, ["info", "cornell", "--json", "r.json"],
+            "--json r.json: the file is read-only (mode 0444), left as it is")
+    refused(capsys, ["info", "cornell", "--json", "l.json"], "--json l.json: the file", "r.json is read-only")
+    Path("r.npy").write_text("kept")
+    os.chmod("r.npy", 0o444)
+    refused(capsys, _capture("--out", "r.png", "--hdr", "r.npy"), "--hdr r.npy", "read-only")
+    assert sorted(os.listdir(".")) == ["l.json", "r.json", "r.npy"]
+    for name in ("r.json", "r.npy"):
+        assert Path(name).read_text() == "kept" and os.stat(name).st_mode & 0o777 == 0o444
+
+
+def test_a_read_only_buffers_directory_or_a_file_in_it_is_refused(tmp_path, capsys, monkeypatch):
+    """--buffers DIR: a directory with no write bit (0555) is protected as a file is (root could
+    write in it), refused before rendering; a read-only file of a buffer's name in a writable
+    DIR is refused as it comes to be written, nothing of the run left (its --out neither)."""
+    monkeypatch.chdir(tmp_path)
+    Path("b").mkdir()
+    os.chmod("b", 0o555)
+    refused(capsys, _capture("--out", "o.png", "--buffers", "b"),
+            "--buffers b: the directory is read-only (mode 0555)")
+    os.chmod("b", 0o755)
+    Path("b/radiance.png").write_text("kept")
+    os.chmod("b/radiance.png", 0o444)
+    refused(capsys, _capture("--out", "o.png", "--buffers", "b"), "radiance.png", "read-only (mode 0444)")
+    assert sorted(os.listdir(".")) == ["b"] and os.listdir("b") == ["radiance.png"]
+    assert Path("b/radiance.png").read_text() == "kept"
+
+
+def test_a_file_made_read_only_while_the_run_wrote_is_kept(tmp_path):
+    """Made read-only after its temporary file was written: the commit refuses it before any
+    rename, the other outputs of the run not written either."""
+    from app.outputs import Outputs
+
+    (tmp_path / "a.txt").write_text("kept")
+    with pytest.raises(UserError, match="read-only"):
+        with Outputs() as outs:
+            outs.write_text(tmp_path / "b.txt", "new", "--b")
+            outs.write_text(tmp_path / "a.txt", "new", "--a")
+            os.chmod(tmp_path / "a.txt", 0o400)
+    assert sorted(os.listdir(tmp_path)) == ["a.txt"] and (tmp_path / "a.txt").read_text() == "kept"
