@@ -2062,9 +2062,10 @@ def _mtl_libraries(path: Path, data: bytes) -> tuple[list[str], set[str]]:
     """An OBJ's (`data`: the bytes of the file `path`) material libraries and the material names
     its usemtl statements use. A mtllib line's rest is one file name when that file is there
     (names with spaces), else the names it lists (`mtllib a.mtl b.mtl`, as the OBJ
-    specification allows); every mtllib line counts."""
+    specification allows); every mtllib line counts, a statement continued on the next line
+    (`\\` at its end) joined to it, as trimesh and the geometry's checks read it (_obj_joined)."""
     libs, used = [], set()
-    lines = as_utf8(data).decode("utf-8").splitlines()
+    lines = _obj_joined(as_utf8(data)).decode("utf-8").splitlines()
     for line in (x.strip() for x in lines if "mtllib" in x or "usemtl" in x):
         if line.startswith("mtllib") or line.startswith("usemtl"):
             parts = line.split(None, 1)

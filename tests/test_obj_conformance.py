@@ -124,6 +124,21 @@ def test_mtl_lines_continued_with_a_backslash_read_as_one(tmp_path, newline):
 
 
 @pytest.mark.parametrize("newline", ["\n", "\r\n"])
+def test_obj_mtllib_and_usemtl_continued_with_a_backslash_read_as_one(tmp_path, newline):
+    """`mtllib \\` and `usemtl \\` each go on on the next line, as the OBJ's geometry does (and
+    trimesh joins them): the loader's own reading of the libraries and material names took the
+    backslash for the name, a library "\\" not found (a warning) and every part the default albedo."""
+    (tmp_path / "m.mtl").write_text("newmtl red\nKd 0.8 0.1 0.1\nnewmtl blue\nKd 0.1 0.1 0.8\n")
+    obj = ["mtllib \\", "  m.mtl", "v 0 0 0", "v 1 0 0", "v 0 1 0", "v 1 1 0",
+           "usemtl \\", "  red", "f 1 2 3", "usemtl blue", "f 2 4 3", ""]
+    (tmp_path / "q.obj").write_bytes(newline.join(obj).encode())
+    scene, messages = load_with_warnings(tmp_path / "q.obj")
+    albedo = {m.name: m.albedo.tolist() for m in scene.meshes}
+    assert messages == [] and np.allclose(albedo["red"], [0.8, 0.1, 0.1]), (messages, albedo)
+    assert np.allclose(albedo["blue"], [0.1, 0.1, 0.8])
+
+
+@pytest.mark.parametrize("newline", ["\n", "\r\n"])
 def test_a_backslash_in_an_mtl_comment_continues_nothing(tmp_path, newline):
     """A comment that ends in a backslash (an exporter's `# from C:\\models\\`, a `# red \\` after a
     Kd) is the comment's: it took the next line into the comment, the newmtl under it (its
