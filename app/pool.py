@@ -31,7 +31,6 @@ class Slot:
 class SlotPool:
     def __init__(self) -> None:
         self.slots: list[Slot] = []
-        self.rendered_last: list[int] = []
         self.stale = 0  # dirty slots the last plan left for later frames (over the budget)
 
     def fit(self, n: int) -> None:
@@ -60,9 +59,6 @@ class SlotPool:
     def mark(self, index: int, key, geometry_version, frame: int, payload=None) -> None:
         s = self.slots[index]
         s.key, s.geometry, s.frame, s.payload = key, geometry_version, frame, payload
-
-    def end_frame(self, rendered: list[int]) -> None:
-        self.rendered_last = list(rendered)
 
 
 @dataclass

@@ -1156,9 +1156,10 @@ def test_the_shadow_pools_budget_goes_to_the_oldest_lights_across_both_atlases(t
     for _ in range(6):
         f.gpu.version += 1
         f.render()
-        dirs = {f.shadow_lights[i] for i in shadow.dir.pool.rendered_last}
-        spots = {f.spot_shadow_lights[i] for i in shadow.spot.pool.rendered_last}
-        lit = {f.rsm_lights[i] for i in rsm.pool.rendered_last}
+        plan = f.light_plan()  # (the frame's plan, which the passes rendered by)
+        dirs = {f.shadow_lights[i] for i in plan.todo(shadow.dir.pool)}
+        spots = {f.spot_shadow_lights[i] for i in plan.todo(shadow.spot.pool)}
+        lit = {f.rsm_lights[i] for i in plan.todo(rsm.pool)}
         turns.append((dirs, spots))
         assert lit == dirs | spots, (lit, dirs, spots)  # (every pool numbers a light alike)
     assert turns == [({0}, set()), (set(), {n_dir}), (set(), {n_dir + 1})] * 2, turns

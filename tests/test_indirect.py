@@ -311,7 +311,6 @@ def _plan_and_render(uses, budget, t, cache=True):
     for u, slots in zip(uses, todo):
         for i in slots:
             u.pool.mark(i, u.keys[i], u.geometry, t)
-        u.pool.end_frame(slots)
     return plan, todo
 
 
@@ -326,6 +325,17 @@ def test_pool_budget_goes_round_the_dirty_slots_oldest_first():
         _, (todo,) = _plan_and_render([PoolUse(pool, keys, 0, list(range(n)))], budget, t)
         assert todo == list(range(n)) if t == 0 else len(todo) == budget  # never rendered: all at once
         assert max(t - s.frame for s in pool.slots) < math.ceil(n / budget), [s.frame for s in pool.slots]
+
+
+def test_a_pool_keeps_no_record_that_only_tests_read():
+    """SlotPool.rendered_last (each frame's slots rendered, set by end_frame) was read by tests
+    alone: which slots of a pool render is the frame's LightPlan.todo, what the passes render by
+    (and the counters bench reports count), so the tests read that, and the pool keeps only its
+    slots and their stale count."""
+    from app.pool import SlotPool
+
+    pool = SlotPool()
+    assert vars(pool).keys() == {"slots", "stale"} and not hasattr(pool, "end_frame")
 
 
 def test_one_light_plan_for_the_rsm_and_shadow_pools():

@@ -131,7 +131,6 @@ class RsmPass(Pass):
         # tiles (an area-light sample's hemicube is 3) and lights, which the budget counts
         f.counters["rsm_rendered"] = len(todo)
         f.counters["rsm_lights_rendered"] = len({f.rsm_lights[i] for i in todo})
-        self.pool.end_frame(todo)
         if not todo:
             return
         self.changed = True

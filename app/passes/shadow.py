@@ -244,7 +244,6 @@ class ShadowPass(Pass):
             lit |= {lights[i] for i in todo}
             for i in todo:
                 atlas.pool.mark(i, keys[i], f.gpu.shadow_version, plan.frame, mats[i])
-            atlas.pool.end_frame(todo)
             if todo:
                 self._render(atlas, todo, mats)
             if atlas is self.spot:
