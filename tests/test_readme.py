@@ -474,3 +474,18 @@ def test_scripts_help_describes_every_option():
             if takes and given and not action.required and "default" not in text:
                 lacking.append(f"{script} {flag}: default {action.default!r} not said")
     assert lacking == []
+
+
+def test_the_light_plans_costs_name_the_command_that_measured_them():
+    """docs/architecture.md's planning cost (108 lights' 216 slots, 256 dome lights and 300 spots,
+    and planned apart) and docs/targets.md's bookkeeping of the plan in the shadow pass stated
+    numbers without a command; bench/light_plan.py measures them, named beside them, and runs."""
+    arch = " ".join((ROOT / "docs" / "architecture.md").read_text().split())
+    targets = " ".join((ROOT / "docs" / "targets.md").read_text().split())
+    assert re.search(r"`python3 bench/light_plan\.py` \([^)]*\) gave [\d.]+ ms of CPU a frame for those 108 lights", arch)
+    assert "PYTHONPATH=old python3 bench/light_plan.py`), " in arch
+    assert re.search(r"bookkeeping is timed there \([\d.]+ ms a frame [^)]*`python3 bench/light_plan\.py --scene building`\)",
+                     targets)
+    r = subprocess.run([sys.executable, "bench/light_plan.py", "--frames", "3", "--rounds", "1"], cwd=ROOT,
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and r.stdout.count("\n") == 4 and "| 108 spots, 216 slots | " in r.stdout, r
