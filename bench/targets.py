@@ -35,7 +35,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from app.bench import GLOBAL_PASSES, cache_pairs, median_round, pass_mean, round_reports  # noqa: E402
+from app.bench import GLOBAL_PASSES, cache_pairs, md_cell, median_round, pass_mean, round_reports  # noqa: E402
 from app.outputs import run_script  # noqa: E402
 
 
@@ -125,7 +125,7 @@ def markdown(rows: list[dict], head: str) -> str:
     out = [head, "", "| issue | claim | measured | target | met |", "| ---: | --- | --- | --- | --- |"]
     for r in rows:
         met = "yes" if r["met"] else "**no**"
-        out.append(f"| {r['issue']} | {r['claim']} | {r['measured']} | {r['target']} | "
+        out.append(f"| {r['issue']} | {md_cell(r['claim'])} | {md_cell(r['measured'])} | {r['target']} | "
                    f"{met if r['target'] != 'report' else ''} |")
     return "\n".join(out) + "\n"
 

@@ -30,6 +30,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from app import images  # noqa: E402
+from app.bench import md_cell  # noqa: E402
 from app.metrics import compare, error_image, shared_exposure  # noqa: E402
 from app.scene import builtin_scenes, load_scene  # noqa: E402
 from app.settings import Settings  # noqa: E402
@@ -268,7 +269,7 @@ def write_doc(meta: dict) -> None:
         for key, _, _, _ in MODES:
             row = r["modes"][key]
             cells.append(f"{np.mean(row['ratio']):.3f} ({row['flip']:.3f})")
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        lines.append(f"| {md_cell(name)} | " + " | ".join(cells) + " |")
     lines += ["", "Ratio averaged over R, G, B; renderer at 320x240 as captured.", ""]
     for name, r in scenes.items():
         t = r["reference_seconds"]

@@ -105,3 +105,16 @@ def test_a_rounds_report_gives_the_rounds_commands_numbers():
     assert by_rounds == by_commands
     frame = {r["claim"]: r for r in by_rounds}["building: frame, pixel / block shading (median)"]
     assert frame["measured"] == "3.00x (300.0 / 100.0 ms; rounds: 3.00x, 1.50x, 3.75x)"
+
+
+def test_a_scene_name_with_a_pipe_stays_in_its_cell():
+    """A report's scene named `a|b` (its file `a|b.toml`) is in the claims: escaped, each row of
+    the table keeps the header's five cells."""
+    import re
+
+    reports = _reports()
+    for run in reports["tables"]["runs"]:
+        run["scene"] = "a|b"
+    text = targets.markdown(targets.summarise(**reports), "head")
+    rows = [ln for ln in text.splitlines() if ln.startswith("|")]
+    assert {len(re.findall(r"(?<!\\)\|", ln)) for ln in rows} == {6} and "a\\|b, 256 VPLs" in text
