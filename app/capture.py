@@ -413,12 +413,26 @@ def frame_path(pattern: str, k: int, flag: str | None = None) -> str:
     return _numbered(pattern, k, flag) if _in_name(pattern) else pattern
 
 
-def frame_paths(pattern: str, frames: int):
-    """The files a sequence of `frames` frames writes for an output `pattern`, frame by frame (the
-    name itself where it holds no valid frame number: check_sequence_outputs says what is wrong)."""
+def existing_frames(pattern: str, frames: int) -> list[str]:
+    """The files of a sequence of `frames` frames for an output `pattern` that are there now (a
+    link too), found among the names in the pattern's directory, not by naming every frame (a
+    million frames' names were each looked at before a bad --fps was said); the name itself
+    where it holds no valid frame number (check_sequence_outputs says what is wrong)."""
     if not _is_pattern(pattern):
-        return iter((pattern,))
-    return (_numbered(pattern, k) for k in range(frames))
+        return [pattern]
+    head, name = os.path.split(pattern)
+    number = re.compile("".join("%" if t == "%%" else r"(\d+)" if t.startswith("%") else re.escape(t)
+                                for t in re.split(f"(%%|{_FRAME_NUMBER.pattern})", name)))
+    try:
+        names = sorted(os.listdir(head or "."))
+    except OSError:  # (no such directory yet: no frame there)
+        return []
+    found = []
+    for n in names:
+        m = number.fullmatch(n)  # (and frame k's name exactly: f_7.png is no frame of f_%02d.png)
+        if m and int(m[1]) < frames and _numbered(pattern, int(m[1])) == os.path.join(head, n):
+            found.append(os.path.join(head, n))
+    return found
 
 
 def _is_pattern(p: str) -> bool:

@@ -417,14 +417,16 @@ OUTPUT_FLAGS = ("json", "markdown", "plot", "out", "hdr", "aovs", "false_colour"
 
 def _report_to_stderr(a):
     """outputs.report_to_stderr of the command's outputs (OUTPUT_FLAGS that name a file), a
-    capture sequence's frame-number pattern each file it writes (`--out f_%04d.png > f_0000.png`)."""
-    from .capture import frame_paths
+    capture sequence's frame-number pattern each file of its frames there now, which stdout's
+    may be (`--out f_%04d.png > f_0000.png`: the shell made it)."""
     from .outputs import report_to_stderr
 
     named = [getattr(a, f) for f in OUTPUT_FLAGS if isinstance(getattr(a, f, None), str)]
     if a.command == "capture":
+        from .capture import existing_frames
+
         frames = max(a.frames or 1, 1)
-        return report_to_stderr(itertools.chain.from_iterable(frame_paths(p, frames) for p in named))
+        return report_to_stderr(itertools.chain.from_iterable(existing_frames(p, frames) for p in named))
     return report_to_stderr(named)
 
 

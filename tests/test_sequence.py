@@ -507,11 +507,43 @@ def test_a_frame_that_is_the_file_stdout_is_redirected_to_gets_the_lines_on_stde
         assert im.size == (64, 48)
 
 
-def test_frame_paths_expand_a_pattern_and_keep_a_plain_name():
-    from app.capture import frame_paths
+def test_existing_frames_are_the_patterns_frames_in_its_directory(tmp_path):
+    """The files of the frames 0..frames-1 of a pattern that are there (a link too); not a name of
+    another padding, a frame past the last, another pattern's file; a plain name is itself."""
+    from app.capture import existing_frames
 
-    assert list(frame_paths("d/f_%02d.png", 3)) == ["d/f_00.png", "d/f_01.png", "d/f_02.png"]
-    assert list(frame_paths("out.mp4", 3)) == ["out.mp4"] and list(frame_paths("f_%s.png", 3)) == ["f_%s.png"]
+    d = tmp_path / "d"
+    d.mkdir()
+    for n in ("f_00.png", "f_02.png", "f_3.png", "f_03.png", "f_100.png", "g_01.png", "f_01.png.tmp"):
+        (d / n).write_bytes(b"")
+    (d / "f_01.png").symlink_to(d / "nowhere.png")
+    assert existing_frames(str(d / "f_%02d.png"), 3) == [str(d / n) for n in ("f_00.png", "f_01.png", "f_02.png")]
+    assert existing_frames(str(d / "f_%02d.png"), 101) == [str(d / n) for n in ("f_00.png", "f_01.png", "f_02.png",
+                                                                                   "f_03.png", "f_100.png")]
+    assert existing_frames(str(d / "f_%d.png"), 4) == [str(d / "f_3.png")]
+    assert existing_frames(str(tmp_path / "none" / "f_%02d.png"), 3) == []
+    assert existing_frames("out.mp4", 3) == ["out.mp4"] and existing_frames("f_%s.png", 3) == ["f_%s.png"]
+
+
+def test_a_long_sequence_is_refused_without_looking_at_each_frames_name(tmp_path, capsys, monkeypatch):
+    """`--frames 100000000 --fps 1000`: refused at once; the check of whether a frame's file is
+    stdout's named each of the 10^8 frames first (tens of microseconds each: minutes before the
+    line), now it looks at the files of the pattern that are there (f_0003.png here) alone."""
+    from app import outputs
+
+    looked, real = [], outputs.names_stdout
+
+    def names_stdout(p):
+        looked.append(str(p))
+        assert len(looked) < 100, "each frame's name looked at"
+        return real(p)
+
+    monkeypatch.setattr(outputs, "names_stdout", names_stdout)
+    (tmp_path / "f_0003.png").write_bytes(b"")
+    assert main(["capture", "cornell", "--frames", "100000000", "--fps", "1000",
+                 "--out", str(tmp_path / "f_%04d.png"), *SIZE]) == 2
+    assert capsys.readouterr().err.startswith("radiance: error: --frames 100000000 / --fps 1000.0: need")
+    assert looked == [str(tmp_path / "f_0003.png")]
 
 
 @pytest.mark.parametrize("mode, tau, needle", [
