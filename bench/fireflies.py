@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from app import images
+from app.bench import md_cell
 from app.context import create_context
 from app.frame import Frame
 from app.outputs import run_script
@@ -147,7 +148,7 @@ def run(a, outs) -> None:
             report["scenes"][name]["reference"] = r["reference"]
         n0, n1 = r[False]["visible"], r[True]["visible"]
         drop = f"{1 - n1 / n0:.0%}" if n0 else "n/a"
-        print(f"| {name} | {n0} | {n1} | {drop} | {_change(r[True]['mean'], r[False]['mean'])} | "
+        print(f"| {md_cell(name)} | {n0} | {n1} | {drop} | {_change(r[True]['mean'], r[False]['mean'])} | "
               f"{r[False]['off_edges']} / {r[True]['off_edges']} | {r[False]['any']} / {r[True]['any']} | "
               f"{_change(r[False]['mean'], r['eps_only_mean'])} |")
     if a.reference:
@@ -157,7 +158,7 @@ def run(a, outs) -> None:
         for name, r in report["scenes"].items():
             q, n0 = r["reference"], r["no_ao"]["visible"]
             at = f"{q['at_fireflies_no_ao']:.2f} / {q['at_fireflies_ao']:.2f}" if n0 else "n/a"
-            print(f"| {name} | {q['fireflies']} | {q['shared']} of {n0} | {q['mean_ratio']:.3f} | {at} |")
+            print(f"| {md_cell(name)} | {q['fireflies']} | {q['shared']} of {n0} | {q['mean_ratio']:.3f} | {at} |")
     if a.json:
         outs.write_text(a.json, json.dumps(report, indent=1), "--json")
 

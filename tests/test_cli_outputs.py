@@ -1255,6 +1255,20 @@ def test_the_firefly_script_on_a_frame_without_indirect_light_says_n_a():
     assert "| cave | 0 | 0 | n/a | n/a | 0 / 0 | 0 / 0 | n/a |" in p.stderr.decode().splitlines()
 
 
+def test_the_firefly_scripts_table_keeps_a_scene_file_named_with_a_pipe_in_its_cell(tmp_path):
+    """bench/fireflies.py's row of a scene file `a|b.toml` (the name as given) had one cell more
+    than its header (GFM ends a cell at an unescaped `|`); escaped as bench --markdown's (md_cell)."""
+    import re
+
+    scene = tmp_path / "a|b.toml"
+    scene.write_text((ROOT / "scenes" / "cave.toml").read_text().replace('file = "meshes/', f'file = "{ROOT}/scenes/meshes/'))
+    p = _script(["bench/fireflies.py", str(scene), "--width", "64", "--height", "48", "--vpls", "8"], capture_output=True)
+    assert p.returncode == 0, p.stderr
+    rows = [ln for ln in p.stdout.decode().splitlines() if ln.startswith("|")]
+    assert len(rows) == 3 and {len(re.findall(r"(?<!\\)\|", ln.replace("\\\\", ""))) for ln in rows} == {9}, rows
+    assert rows[2].startswith(f"| {str(scene).replace('|', chr(92) + '|')} | "), rows
+
+
 def test_run_script_checks_the_outputs_before_the_work(tmp_path, capsys):
     """run_script's outputs are checked before run() is called, and what run() wrote goes (nothing
     half-written) when it fails."""
