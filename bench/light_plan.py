@@ -17,9 +17,11 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import time
 
 from app import pool as P
+from app.errors import UserError
 
 # (name, [each pool's light per slot]): the RSM atlas first, then the directional and spot shadow atlases
 CASES = [
@@ -89,6 +91,9 @@ def main() -> None:
                     help="lights re-rendered a frame, --rsm-budget (default %(default)s)")
     ap.add_argument("--scene", metavar="NAME", help="also time the plan of this scene's frame (default: none)")
     a = ap.parse_args()
+    few = [f"--{k} {getattr(a, k)}" for k in ("frames", "rounds", "budget") if getattr(a, k) < 1]
+    if few:  # (--frames 0 ended in a traceback, no median of nothing; --rounds 0 in a table of blanks)
+        raise UserError(f"{', '.join(few)}: at least 1")
     got = {name: [] for name, _ in CASES}
     if a.scene:
         from app.context import create_context
@@ -107,4 +112,6 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from app.outputs import run_main
+
+    sys.exit(run_main(main))  # (a UserError, --scene's too, one line and exit 2, as the CLI's)

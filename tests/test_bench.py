@@ -1511,3 +1511,19 @@ def test_markdown_cells_escape_a_pipe_in_a_scene_name_and_a_label(name):
         assert tables and all(len(set(t)) == 1 for t in tables), tables
         assert "| a\\|b\\\\\\|c\\\\nd |" in text
     assert bench.md_cell("a|b") == "a\\|b" and bench.md_cell("plain") == "plain"
+
+
+@pytest.mark.parametrize("args, why", [
+    (["--frames", "0"], "--frames 0: at least 1"),
+    (["--rounds", "0", "--budget", "-1"], "--rounds 0, --budget -1: at least 1"),
+    (["--frames", "1", "--rounds", "1", "--scene", "nosuch"], "nosuch: no such scene file or built-in scene"),
+])
+def test_light_plan_script_refuses_what_it_cannot_measure_in_one_line(args, why):
+    """bench/light_plan.py --frames 0 ended in a StatisticsError traceback, --rounds 0 printed a
+    table of empty cells with exit 0, an unknown --scene a SceneError traceback: one line, exit 2."""
+    import subprocess
+
+    run = subprocess.run([sys.executable, "bench/light_plan.py", *args], capture_output=True, text=True, cwd=ROOT,
+                         env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=120)
+    assert run.returncode == 2 and run.stdout == "", run.stdout
+    assert run.stderr.count("\n") == 1 and run.stderr.startswith(f"light_plan.py: error: {why}"), run.stderr
