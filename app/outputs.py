@@ -353,7 +353,7 @@ class Outputs:
         stream = _stream(target)  # (its temporary file in the system's: /dev may not be writable)
         if not stream:
             target = _through_links(target, name)  # (renamed onto the file a link names, not the link)
-            refuse_read_only(target, name)  # (a file in --buffers DIR, known only now)
+            refuse_read_only(target, name)  # (made read-only since check_file, or never checked)
         parent = target.parent if str(target.parent) else Path(".")
         if not parent.is_dir():
             raise UserError(f"{name}: directory {parent} does not exist")

@@ -1416,8 +1416,15 @@ def test_a_read_only_output_file_is_refused_and_kept(tmp_path, capsys, monkeypat
 
 def test_a_read_only_buffers_directory_or_a_file_in_it_is_refused(tmp_path, capsys, monkeypatch):
     """--buffers DIR: a directory with no write bit (0555) is protected as a file is (root could
-    write in it), refused before rendering; a read-only file of a buffer's name in a writable
-    DIR is refused as it comes to be written, nothing of the run left (its --out neither)."""
+    write in it); a read-only file of a buffer's name in a writable DIR likewise (a name of
+    capture.BUFFER_NAMES, checked with the other outputs): both refused before rendering,
+    nothing of the run left (its --out neither)."""
+    from app.frame import Frame
+
+    def render(self, *args, **kwargs):
+        raise AssertionError("rendered before the outputs were refused")
+
+    monkeypatch.setattr(Frame, "render", render)
     monkeypatch.chdir(tmp_path)
     Path("b").mkdir()
     os.chmod("b", 0o555)
