@@ -150,17 +150,21 @@ def test_an_error_names_the_variant_of_the_defines(lib):
 
 def test_one_definition_of_the_rec709_luminance():
     """images.LUMA_709 is the luminance of linear RGB in Python, include/common.glsl's luminance()
-    in GLSL (the two the same coefficients); no file under app/ or shaders/ writes them out again
-    (composite's exposure metering, the viewer's, the VPL draw and the false colour view did)."""
+    in GLSL (the two the same coefficients); no source file of the renderer, its shaders or its
+    scripts (app/, shaders/, bench/, tools/, docs/) writes one of them out again, in any spelling
+    of the number (`.7152` is GLSL's and Python's too; composite's exposure metering, the
+    viewer's, the VPL draw and the false colour view did). Tests may: they check the two."""
     import re
 
     from app import ROOT
     from app.images import LUMA_709
 
     glsl = (ROOT / "shaders" / "include" / "common.glsl").read_text()
-    m = re.search(r"float luminance\(vec3 c\) \{ return dot\(c, vec3\(([^)]*)\)\); \}", glsl)
+    m = re.search(r"float\s+luminance\s*\(\s*vec3\s+(\w+)\s*\)\s*\{\s*return\s+dot\s*\(\s*\1\s*,\s*vec3\s*\(([^)]*)\)\s*\)\s*;\s*\}",
+                  glsl)
     assert m, "common.glsl: luminance() not found"
-    assert [float(x) for x in m.group(1).split(",")] == LUMA_709.tolist()
-    copies = [str(p.relative_to(ROOT)) for d in ("app", "shaders") for p in sorted((ROOT / d).rglob("*"))
-              if p.is_file() and p.suffix in (".py", ".glsl", ".frag", ".vert", ".comp") and "0.7152" in p.read_text()]
+    assert [float(x) for x in m.group(2).split(",")] == LUMA_709.tolist()
+    coefficient = re.compile(r"(?<![\w.])0*\.(?:2126|7152|0722)0*(?![\d.])")  # (GLSL: 0.7152f too)
+    copies = [str(p.relative_to(ROOT)) for d in ("app", "shaders", "bench", "tools", "docs") for p in sorted((ROOT / d).rglob("*"))
+              if p.is_file() and p.suffix in (".py", ".glsl", ".frag", ".vert", ".comp") and coefficient.search(p.read_text())]
     assert copies == ["app/images.py", "shaders/include/common.glsl"], copies
