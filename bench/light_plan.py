@@ -112,6 +112,9 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    from app.outputs import run_main
-
-    sys.exit(run_main(main))  # (a UserError, --scene's too, one line and exit 2, as the CLI's)
+    try:
+        from app.outputs import run_main
+    except ImportError:  # (an older tree's app, PYTHONPATH=old, as the docs time planning apart)
+        main()
+    else:
+        sys.exit(run_main(main))  # (a UserError, --scene's too, one line and exit 2, as the CLI's)

@@ -1527,3 +1527,23 @@ def test_light_plan_script_refuses_what_it_cannot_measure_in_one_line(args, why)
                          env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=120)
     assert run.returncode == 2 and run.stdout == "", run.stdout
     assert run.stderr.count("\n") == 1 and run.stderr.startswith(f"light_plan.py: error: {why}"), run.stderr
+
+
+def test_light_plan_script_times_the_older_tree_the_docs_name(tmp_path):
+    """docs/architecture.md runs bench/light_plan.py on `d220807`'s tree (PYTHONPATH=old: each
+    pool planned apart, SlotPool.plan, no LightPlan nor outputs.run_main there): it runs and
+    prints its table. Skipped in a copy without that commit (a tarball)."""
+    import subprocess
+    import tarfile
+
+    git = subprocess.run(["git", "archive", "d220807", "app"], cwd=ROOT, capture_output=True)
+    if git.returncode != 0:
+        pytest.skip("no d220807 in this checkout's history")
+    old = tmp_path / "old"
+    old.mkdir()
+    (tmp_path / "app.tar").write_bytes(git.stdout)
+    with tarfile.open(tmp_path / "app.tar") as t:
+        t.extractall(old, filter="data")
+    run = subprocess.run([sys.executable, "bench/light_plan.py", "--frames", "3", "--rounds", "1"], cwd=ROOT,
+                         env={**os.environ, "PYTHONPATH": str(old)}, capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0 and run.stdout.count("\n") == 4 and "| 108 spots, 216 slots | " in run.stdout, run
