@@ -330,12 +330,12 @@ def test_pool_budget_goes_round_the_dirty_slots_oldest_first():
 def test_a_pool_keeps_no_record_that_only_tests_read():
     """SlotPool.rendered_last (each frame's slots rendered, set by end_frame) was read by tests
     alone: which slots of a pool render is the frame's LightPlan.todo, what the passes render by
-    (and the counters bench reports count), so the tests read that, and the pool keeps only its
-    slots and their stale count."""
+    (and the counters bench reports count), so the tests read that, and the pool keeps no such
+    record (the names alone asked after: a pool may come to hold other state)."""
     from app.pool import SlotPool
 
     pool = SlotPool()
-    assert vars(pool).keys() == {"slots", "stale"} and not hasattr(pool, "end_frame")
+    assert not hasattr(pool, "rendered_last") and not hasattr(pool, "end_frame")
 
 
 def test_one_light_plan_for_the_rsm_and_shadow_pools():
