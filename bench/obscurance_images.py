@@ -8,6 +8,7 @@ import statistics
 import sys
 
 from app import images
+from app.bench import md_cell
 from app.context import create_context
 from app.frame import Frame
 from app.outputs import run_script
@@ -42,7 +43,7 @@ def run(a, outs) -> None:
             images.write_png(out / f"{name}_{'ao' if ao else 'no_ao'}.png", f.image())
             if ao:
                 images.write_png(out / f"{name}_obscurance.png", images.normalized(f.read("obscurance_final")[..., 0], 0, 1))
-                print(f"| {name} | {statistics.median(times) * 1e3:.1f} |")
+                print(f"| {md_cell(name)} | {statistics.median(times) * 1e3:.1f} |")
             f.release()
 
 

@@ -1255,18 +1255,38 @@ def test_the_firefly_script_on_a_frame_without_indirect_light_says_n_a():
     assert "| cave | 0 | 0 | n/a | n/a | 0 / 0 | 0 / 0 | n/a |" in p.stderr.decode().splitlines()
 
 
+def _scene_named_with_a_pipe(tmp_path) -> Path:
+    """cave as a scene file `a|b.toml` (its meshes named by their full paths)."""
+    scene = tmp_path / "a|b.toml"
+    scene.write_text((ROOT / "scenes" / "cave.toml").read_text().replace('file = "meshes/', f'file = "{ROOT}/scenes/meshes/'))
+    return scene
+
+
+def _one_row_of(p, scene: Path, cells: int) -> None:
+    """The dev script's run `p` printed one Markdown table, header, rule and the row of `scene`,
+    each row `cells` cells (GFM: a cell ends at a `|` not escaped), the name escaped (md_cell)."""
+    import re
+
+    assert p.returncode == 0, p.stderr
+    rows = [ln for ln in p.stdout.decode().splitlines() if ln.startswith("|")]
+    assert len(rows) == 3 and {len(re.findall(r"(?<!\\)\|", ln.replace("\\\\", ""))) - 1 for ln in rows} == {cells}, rows
+    assert rows[2].startswith(f"| {str(scene).replace('|', chr(92) + '|')} | "), rows
+
+
 def test_the_firefly_scripts_table_keeps_a_scene_file_named_with_a_pipe_in_its_cell(tmp_path):
     """bench/fireflies.py's row of a scene file `a|b.toml` (the name as given) had one cell more
     than its header (GFM ends a cell at an unescaped `|`); escaped as bench --markdown's (md_cell)."""
-    import re
-
-    scene = tmp_path / "a|b.toml"
-    scene.write_text((ROOT / "scenes" / "cave.toml").read_text().replace('file = "meshes/', f'file = "{ROOT}/scenes/meshes/'))
+    scene = _scene_named_with_a_pipe(tmp_path)
     p = _script(["bench/fireflies.py", str(scene), "--width", "64", "--height", "48", "--vpls", "8"], capture_output=True)
-    assert p.returncode == 0, p.stderr
-    rows = [ln for ln in p.stdout.decode().splitlines() if ln.startswith("|")]
-    assert len(rows) == 3 and {len(re.findall(r"(?<!\\)\|", ln.replace("\\\\", ""))) for ln in rows} == {9}, rows
-    assert rows[2].startswith(f"| {str(scene).replace('|', chr(92) + '|')} | "), rows
+    _one_row_of(p, scene, 8)
+
+
+def test_the_obscurance_scripts_table_keeps_a_scene_file_named_with_a_pipe_in_its_cell(tmp_path):
+    """bench/obscurance_images.py's row of a scene file `a|b.toml`: as fireflies.py's, escaped."""
+    scene = _scene_named_with_a_pipe(tmp_path)
+    p = _script(["bench/obscurance_images.py", str(scene), "--out", str(tmp_path / "out"), "--width", "64",
+                 "--height", "48", "--repeat", "1"], capture_output=True)
+    _one_row_of(p, scene, 2)
 
 
 def test_run_script_checks_the_outputs_before_the_work(tmp_path, capsys):
