@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import io
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -171,22 +172,111 @@ def read_exr(path) -> np.ndarray:
 
 
 MAX_RGBE_SIDE = 32768  # pixels per side a .hdr file may have (a header claiming more is refused)
+# pixels a .hdr file may have in all (a header claiming more is refused before any is read): 2^28,
+# a 16384 x 16384 map or a 2:1 one of 23170 x 11585, 1 GB of decoded bytes and 3 GB of float32
+# radiance; a file of a few hundred bytes claims 32768 x 32768 in old-style run-length repeats
+MAX_RGBE_PIXELS = 1 << 28
 # Radiance's RGB: its primaries (Rec.709's, but green at x 0.290) and an equal-energy white
 # (X = Y = Z is R = G = B), as its color.h has them; an XYZE file is read through the inverse
 # of their RGB -> XYZ matrix, as ra_xyze makes it an RGBE file (whose numbers are read as they are)
 RADIANCE_PRIMARIES = ((0.640, 0.330), (0.290, 0.600), (0.150, 0.060))
 RADIANCE_WHITE = (1.0 / 3.0, 1.0 / 3.0)
+# PRIMARIES= lines (rx ry gx gy bx by wx wy) whose pixels are read as they are, to within
+# RGBE_PRIMARIES_TOLERANCE a coordinate: Radiance's own (what a file without the line has) and
+# Rec.709's with D65 white (sRGB's), the renderer's working space
+WORKING_PRIMARIES = (sum(RADIANCE_PRIMARIES, ()) + RADIANCE_WHITE,
+                     (0.640, 0.330, 0.300, 0.600, 0.150, 0.060, 0.3127, 0.3290))
+RGBE_PRIMARIES_TOLERANCE = 1e-3
+# Radiance's von Kries white balance (its spec_rgb.c vkmat, "Sharp primary matrix"): XYZ -> the
+# cone-like space whose channels are scaled from one white to another
+SHARP_MATRIX = np.array([[1.2694, -0.0988, -0.1706], [-0.8364, 1.8006, 0.0357], [0.0297, -0.0315, 1.0018]])
+
+
+def _white_xyz(white) -> np.ndarray:
+    """A white's chromaticity (x, y) as CIE XYZ at Y = 1."""
+    wx, wy = white
+    return np.array([wx / wy, 1.0, (1.0 - wx - wy) / wy])
+
+
+def _chromaticities(primaries, white) -> tuple[np.ndarray, np.ndarray]:
+    """The columns (x, y, 1 - x - y) of the primaries' chromaticities (x, y), and _white_xyz."""
+    return np.array([[x, y, 1.0 - x - y] for x, y in primaries]).T, _white_xyz(white)
 
 
 def rgb_to_xyz_matrix(primaries, white) -> np.ndarray:
     """The 3 x 3 matrix taking linear RGB with these primaries' and white's chromaticities (x, y)
-    to CIE XYZ, white at R = G = B = 1 to Y = 1."""
-    xyz = np.array([[x / y, 1.0, (1.0 - x - y) / y] for x, y in primaries]).T  # each primary at Y = 1
-    wx, wy = white
-    return xyz * np.linalg.solve(xyz, [wx / wy, 1.0, (1.0 - wx - wy) / wy])
+    to CIE XYZ, white at R = G = B = 1 to Y = 1 (a primary may have y = 0: XYZ's own do)."""
+    xyz, w = _chromaticities(primaries, white)
+    return xyz * np.linalg.solve(xyz, w)
 
 
 XYZ_TO_RADIANCE_RGB = np.linalg.inv(rgb_to_xyz_matrix(RADIANCE_PRIMARIES, RADIANCE_WHITE))
+
+
+def white_balance_matrix(white) -> np.ndarray:
+    """The 3 x 3 von Kries transform of CIE XYZ from the white (x, y) to the equal-energy one,
+    in SHARP_MATRIX's space, as Radiance's compxyzWBmat makes it (that white's XYZ to X = Y = Z)."""
+    cone = SHARP_MATRIX @ _white_xyz(white)
+    return np.linalg.solve(SHARP_MATRIX, (SHARP_MATRIX.sum(axis=1) / cone)[:, None] * SHARP_MATRIX)
+
+
+def rgbe_primaries(lines: list[bytes]) -> tuple[float, ...] | None:
+    """The 8 chromaticities (rx ry gx gy bx by wx wy) of a Radiance RGBE file's last PRIMARIES=
+    line (the one its readers keep); None without one, for one of eight zeros (Photoshop's, Poly
+    Haven's and ImageMagick's files say so: unknown, read as Radiance's own) and for one within
+    RGBE_PRIMARIES_TOLERANCE of WORKING_PRIMARIES. Raises ValueError for one that is not 8
+    numbers, a white's y of 0, primaries on one line or a white outside their triangle."""
+    found = None
+    for line in lines:
+        if line.startswith(b"PRIMARIES="):
+            found = line
+    if found is None:
+        return None
+    bad = f"malformed header line {found.decode(errors='replace')!r}"
+    try:
+        v = tuple(float(x) for x in found[10:].split())
+    except ValueError:
+        v = ()
+    if len(v) != 8 or not all(map(math.isfinite, v)):
+        raise ValueError(f"{bad} (expected 8 numbers: rx ry gx gy bx by wx wy)")
+    if not any(v) or any(max(abs(a - b) for a, b in zip(v, w)) <= RGBE_PRIMARIES_TOLERANCE for w in WORKING_PRIMARIES):
+        return None
+    if abs(v[7]) < 1e-4:
+        raise ValueError(f"{bad} (its white's y is 0)")
+    xyz, w = _chromaticities(zip(v[0:6:2], v[1:6:2]), v[6:])
+    if abs(np.linalg.det(xyz)) < 1e-4:
+        raise ValueError(f"{bad} (its primaries lie on one line: no colours between them)")
+    if (np.linalg.solve(xyz, w) <= 0).any():
+        raise ValueError(f"{bad} (its white lies outside its primaries' triangle)")
+    return v
+
+
+def rgbe_format(lines: list[bytes]) -> str:
+    """The pixel format a Radiance RGBE file's header lines name: its last FORMAT= line's value
+    (up to white space, as Radiance's formatval reads it), 32-bit_rle_rgbe without one. Raises
+    ValueError for any other than 32-bit_rle_rgbe and 32-bit_rle_xyze."""
+    fmt = "32-bit_rle_rgbe"
+    for line in lines:
+        if line.startswith(b"FORMAT="):
+            fmt = (line[7:].split() or [b""])[0].decode(errors="replace")
+    if fmt not in ("32-bit_rle_rgbe", "32-bit_rle_xyze"):
+        raise ValueError(f"unsupported FORMAT={fmt} (a .hdr holds 32-bit_rle_rgbe or 32-bit_rle_xyze pixels)")
+    return fmt
+
+
+def rgbe_matrix(lines: list[bytes]) -> np.ndarray | None:
+    """The 3 x 3 matrix taking a Radiance RGBE file's pixels to the renderer's RGB, as Radiance's
+    `ra_xyze -r` makes them its RGB (read as the renderer's, as a file without PRIMARIES= is):
+    XYZ_TO_RADIANCE_RGB for XYZE pixels (their white, X = Y = Z, is Radiance's: none balanced);
+    for RGB pixels of other primaries (rgbe_primaries), theirs to XYZ, white balanced to the
+    equal-energy white (white_balance_matrix, as its comprgb2rgbWBmat), then Radiance's RGB.
+    None: the pixels are read as they are. Raises ValueError (rgbe_format, rgbe_primaries)."""
+    if rgbe_format(lines) == "32-bit_rle_xyze":
+        return XYZ_TO_RADIANCE_RGB  # (a PRIMARIES= line says nothing of XYZ pixels: ra_xyze ignores it)
+    v = rgbe_primaries(lines)
+    if v is None:
+        return None
+    return XYZ_TO_RADIANCE_RGB @ white_balance_matrix(v[6:]) @ rgb_to_xyz_matrix(zip(v[0:6:2], v[1:6:2]), v[6:])
 
 
 RGBE_BLOCK_PIXELS = 1 << 18  # pixels read_rgbe converts at a time (some 10 MB of float64 temporaries)
@@ -198,9 +288,9 @@ def read_rgbe(path) -> np.ndarray:
     Written by hand: the registries' image libraries (Pillow, imageio without FreeImage) do not
     read RGBE, and the format is small: flat, old-style or new-style run-length scanlines, in any
     of the 8 orientations of the resolution line, FORMAT=32-bit_rle_rgbe or 32-bit_rle_xyze
-    (CIE XYZ, made Radiance's RGB with XYZ_TO_RADIANCE_RGB, as its ra_xyze does).
+    (CIE XYZ), RGB of other PRIMARIES=, each made the renderer's RGB by rgbe_matrix.
     """
-    out, header = _rgbe_pixels(Path(path).read_bytes())
+    out, header, matrix = _rgbe_pixels(Path(path).read_bytes())
     applied = rgbe_header_scale(header)
     # a mantissa m stands for [m, m + 1) x 2^(e - 136): writers truncate (Radiance's, Blender's,
     # write_rgbe), so the centre m + 0.5 is read, as Radiance and Blender read it (m alone is
@@ -209,7 +299,6 @@ def read_rgbe(path) -> np.ndarray:
     # converted a block of rows at a time into the float32 result: the float64 arithmetic (a
     # header factor divided out in float64, then rounded once) on the whole map took some 40
     # bytes a pixel of temporaries besides the result's 12 (a 16384 x 8192 map: 5 GB more)
-    xyze = b"FORMAT=32-bit_rle_xyze" in header
     rad = np.empty(out.shape[:2] + (3,), np.float32)
     rows = max(1, RGBE_BLOCK_PIXELS // max(1, out.shape[1]))
     top = 0.0
@@ -218,10 +307,10 @@ def read_rgbe(path) -> np.ndarray:
         e = block[..., 3].astype(np.int32)
         scale = np.where(e > 0, np.ldexp(1.0, e - 136), 0.0)
         part = (block[..., :3].astype(np.float64) + 0.5) * scale[..., None] / applied
-        if xyze:
-            # CIE XYZ -> Radiance's RGB, read as the renderer's as an RGBE file's numbers are; colours
-            # outside its gamut come out with a negative channel, clipped to 0 (radiance is 0 or more)
-            part = np.maximum(part @ XYZ_TO_RADIANCE_RGB.T, 0.0)
+        if matrix is not None:
+            # XYZ or other primaries -> Radiance's RGB, read as the renderer's as an RGBE file's numbers are;
+            # colours outside its gamut come out with a negative channel, clipped to 0 (radiance is 0 or more)
+            part = np.maximum(part @ matrix.T, 0.0)
         top = max(top, float(part.max())) if part.size else top
         if top <= FLOAT32_MAX:  # (beyond it: refused below, not cast to inf)
             rad[y:y + rows] = part
@@ -232,9 +321,13 @@ def read_rgbe(path) -> np.ndarray:
     return rad
 
 
+RGBE_RESOLUTION = re.compile(rb"[-+][XY]\s+\d+\s+[-+][XY]\s+\d+")
+
+
 def _rgbe_header(data: bytes) -> tuple[list[bytes], int]:
     """The header lines of a Radiance RGBE file's bytes (stripped, up to the blank line) and the
-    offset of the resolution line after them. Raises ValueError."""
+    offset of the resolution line after them; a header without the blank line (some writers
+    leave it out) ends at a line that is a resolution line. Raises ValueError."""
     if not (data.startswith(b"#?RADIANCE") or data.startswith(b"#?RGBE")):
         raise ValueError("not a Radiance .hdr file (no #?RADIANCE header)")
     lines, pos = [], 0
@@ -243,6 +336,8 @@ def _rgbe_header(data: bytes) -> tuple[list[bytes], int]:
         if end < 0:
             raise ValueError("truncated header")
         line = data[pos:end].strip()
+        if lines and RGBE_RESOLUTION.fullmatch(line):
+            return lines, pos
         pos = end + 1
         if not line:
             return lines, pos
@@ -277,72 +372,111 @@ def read_rgbe_pixels(path) -> np.ndarray:
     return _rgbe_pixels(Path(path).read_bytes())[0]
 
 
-def _rgbe_pixels(data: bytes) -> tuple[np.ndarray, list[bytes]]:
-    """read_rgbe_pixels of a file's bytes, and its header lines."""
+def _rgbe_pixels(data: bytes) -> tuple[np.ndarray, list[bytes], np.ndarray | None]:
+    """read_rgbe_pixels of a file's bytes, its header lines and its rgbe_matrix (the header
+    refused before the pixels are read)."""
     lines, pos = _rgbe_header(data)
-    fmt = None
-    for line in lines:
-        if line.startswith(b"FORMAT="):
-            fmt = line[7:].decode(errors="replace")
-    if fmt not in (None, "32-bit_rle_rgbe", "32-bit_rle_xyze"):
-        raise ValueError(f"unsupported format {fmt}")
+    matrix = rgbe_matrix(lines)
     end = data.find(b"\n", pos)
     if end < 0:
         raise ValueError("no resolution line after the header")
     (major, ns), (minor, sl) = _rgbe_resolution(data[pos:end])
     pos = end + 1
     buf = np.frombuffer(data, np.uint8, offset=pos)
-    # the fewest bytes a scanline can take, checked before the (ns, sl, 4) allocation: new-style
-    # run-length (8 <= sl < 32768) 4 + 4 channels x 2 bytes a run of up to 127; old-style one
-    # pixel and a repeat pixel per base-256 digit of the rest (flat is 4 bytes a pixel)
-    least = 4 * (1 + ((sl - 1).bit_length() + 7) // 8)
-    if 8 <= sl < 32768:
-        least = min(least, 4 + 8 * -(-sl // 127))
-    if len(buf) < ns * least:
-        raise ValueError(f"truncated pixel data ({len(buf)} bytes for {sl}x{ns} pixels)")
+    codes = memoryview(data)[pos:]  # (its bytes as ints: a memoryview indexes faster than numpy)
+    _check_rgbe_length(codes, buf, ns, sl)
     out = np.empty((ns, sl, 4), np.uint8)
     i = 0
     for y in range(ns):
-        if 8 <= sl < 32768 and i + 4 <= len(buf) and buf[i] == 2 and buf[i + 1] == 2 and (buf[i + 2] << 8 | buf[i + 3]) == sl:
-            i += 4
-            for ch in range(4):
-                x = 0
-                while x < sl:
-                    if i >= len(buf):
-                        raise ValueError("truncated pixel data")
-                    n = int(buf[i])
-                    i += 1
-                    if n > 128:
-                        n -= 128
-                        out[y, x:x + n, ch] = buf[i]
-                        i += 1
-                    else:
-                        out[y, x:x + n, ch] = buf[i:i + n]
-                        i += n
-                    x += n
+        if _new_rle_at(codes, i, sl):
+            i = _new_rle_scanline(codes, i + 4, out[y], y)
         else:
             i = _old_rle_scanline(buf, i, out[y], y)
     # scanlines as stored -> the image, top row first, left column first
     out = out[::-1] if major in (b"+Y", b"-X") else out
     out = out[:, ::-1] if minor in (b"-X", b"+Y") else out
-    return np.ascontiguousarray(out if major.endswith(b"Y") else out.transpose(1, 0, 2)), lines
+    return np.ascontiguousarray(out if major.endswith(b"Y") else out.transpose(1, 0, 2)), lines, matrix
+
+
+def _new_rle_at(codes: memoryview, i: int, sl: int) -> bool:
+    """Whether a new-style run-length scanline of sl pixels starts at codes[i]: (2, 2, sl's high
+    byte, its low byte), for 8 <= sl < 32768 (any other width is stored flat or old-style)."""
+    return 8 <= sl < 32768 and i + 4 <= len(codes) and codes[i] == 2 and codes[i + 1] == 2 and \
+        (codes[i + 2] << 8 | codes[i + 3]) == sl
+
+
+def _check_rgbe_length(codes: memoryview, buf: np.ndarray, ns: int, sl: int) -> None:
+    """ValueError naming the claimed size when the pixel bytes cannot hold ns scanlines of sl
+    pixels (checked before the (ns, sl, 4) allocation): new-style run-length (its first scanline
+    is: a file's scanlines are all one kind, by its width, as Radiance's fwritecolrs writes
+    them) takes at least 4 bytes + 4 channels x 2 a run of up to 127 a scanline; flat (no
+    old-style repeat pixel, (1, 1, 1, n), anywhere) 4 a pixel; old-style one pixel and a
+    repeat pixel per base-256 digit of the rest a scanline (its repeats may hold millions)."""
+    if _new_rle_at(codes, 0, sl):
+        kind, need = "new-style run-length", ns * (4 + 8 * -(-sl // 127))
+    elif len(buf) >= 4 * ns * sl or _has_old_rle_repeat(buf):
+        kind, need = "old-style run-length", ns * 4 * (1 + ((sl - 1).bit_length() + 7) // 8)
+    else:
+        kind, need = "flat", 4 * ns * sl
+    if len(buf) < need:
+        raise ValueError(f"truncated pixel data ({len(buf)} bytes for {sl}x{ns} pixels, {kind}: at least "
+                         f"{need} needed)")
+
+
+def _has_old_rle_repeat(buf: np.ndarray) -> bool:
+    """Whether the pixel bytes hold an old-style repeat pixel (1, 1, 1, n) at a pixel's place."""
+    px = buf[:len(buf) // 4 * 4].view("<u4")  # (a pixel's bytes 1, 1, 1 are its low 24 bits 0x010101)
+    return bool(np.any((px & 0xFFFFFF) == 0x010101))
+
+
+def _new_rle_scanline(codes: memoryview, i: int, row: np.ndarray, y: int) -> int:
+    """Read one new-style run-length scanline's 4 channels, one after the other, from codes[i:] (its
+    4-byte start read) into row (n, 4); the offset after it. In each a count n over 128 is a run
+    of n - 128 of the byte after it, any other a run of n bytes as they are. Raises ValueError
+    for a run past the scanline's end and truncated data."""
+    w, size = len(row), len(codes)
+    for ch in range(4):
+        got, x = bytearray(), 0  # (bytes appended, then copied into the row at once: faster than numpy slices)
+        while x < w and i < size:
+            n = codes[i]
+            if n > 128:
+                n -= 128
+                got += RUN_BYTES[codes[i + 1] if i + 1 < size else 0] * n
+                i += 2
+            else:
+                got += codes[i + 1:i + 1 + n]
+                i += n + 1
+            x += n
+        if i > size or x < w:
+            raise ValueError(f"truncated pixel data (scanline {y} of {w} pixels)")
+        if x > w:
+            raise ValueError(f"new-style run-length: a run of {n} runs past the end of scanline {y} "
+                             f"({w - x + n} pixels left)")
+        row[:, ch] = np.frombuffer(got, np.uint8)
+    return i
+
+
+RUN_BYTES = [bytes([v]) for v in range(256)]  # a new-style run's byte, repeated by its count
 
 
 def _rgbe_resolution(line: bytes) -> tuple[tuple[bytes, int], tuple[bytes, int]]:
     """A Radiance resolution line's two axes, the major (one scanline per step) first: ((b"-Y",
     number of scanlines), (b"+X", pixels a scanline)); any of -Y/+Y with -X/+X, in either order
     (+Y: the bottom scanline first, -X: each right to left, X first: scanlines are columns).
-    Raises ValueError."""
+    Raises ValueError, for a side beyond MAX_RGBE_SIDE and pixels beyond MAX_RGBE_PIXELS too."""
     res = line.split()
     axes = res[0::2]
     if (len(res) != 4 or not all(a in (b"-Y", b"+Y", b"-X", b"+X") for a in axes) or axes[0][1:] == axes[1][1:]
-            or not (res[1].isdigit() and res[3].isdigit())):
-        raise ValueError(f"malformed resolution line {line.decode(errors='replace')!r} (expected -Y H +X W, or "
+            or not (res[1].isdigit() and res[3].isdigit() and len(res[1]) + len(res[3]) < 40)):
+        raise ValueError(f"malformed resolution line {line.decode(errors='replace')[:80]!r} (expected -Y H +X W, or "
                          "another order or direction of the Y and X axes)")
     ns, sl = int(res[1]), int(res[3])
     h, w = (ns, sl) if axes[0].endswith(b"Y") else (sl, ns)
     if not (1 <= h <= MAX_RGBE_SIDE and 1 <= w <= MAX_RGBE_SIDE):
         raise ValueError(f"resolution {w}x{h} is outside 1..{MAX_RGBE_SIDE} per side")
+    if w * h > MAX_RGBE_PIXELS:
+        raise ValueError(f"resolution {w}x{h} is {w * h} pixels, more than the {MAX_RGBE_PIXELS} (2^28) a .hdr may "
+                         "have")
     return (axes[0], ns), (axes[1], sl)
 
 
