@@ -879,7 +879,8 @@ def test_compare_refuses_an_empty_image(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("res, needle", [(b"-Y 200000 +X 400000", "outside 1..32768"),
-                                         (b"-Y 20000 +X 20000", "truncated"), (b"-Y 0 +X 4", "outside")])
+                                         (b"-Y 20000 +X 20000", "more than the 268435456"),
+                                         (b"-Y 10000 +X 10000", "truncated"), (b"-Y 0 +X 4", "outside")])
 def test_rgbe_header_is_checked_before_allocating(tmp_path, capsys, res, needle):
     p = tmp_path / "big.hdr"
     p.write_bytes(b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n" + res + b"\n\x02\x02")
