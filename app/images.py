@@ -220,16 +220,19 @@ def white_balance_matrix(white) -> np.ndarray:
     return np.linalg.solve(SHARP_MATRIX, (SHARP_MATRIX.sum(axis=1) / cone)[:, None] * SHARP_MATRIX)
 
 
+def _last_header_line(lines: list[bytes], key: bytes) -> bytes | None:
+    """The last of a Radiance header's lines that starts with key (b"FORMAT="), as its readers
+    keep the last; None without one."""
+    return next((line for line in reversed(lines) if line.startswith(key)), None)
+
+
 def rgbe_primaries(lines: list[bytes]) -> tuple[float, ...] | None:
     """The 8 chromaticities (rx ry gx gy bx by wx wy) of a Radiance RGBE file's last PRIMARIES=
     line (the one its readers keep); None without one, for one of eight zeros (Photoshop's, Poly
     Haven's and ImageMagick's files say so: unknown, read as Radiance's own) and for one within
     RGBE_PRIMARIES_TOLERANCE of WORKING_PRIMARIES. Raises ValueError for one that is not 8
     numbers, a white's y of 0, primaries on one line or a white outside their triangle."""
-    found = None
-    for line in lines:
-        if line.startswith(b"PRIMARIES="):
-            found = line
+    found = _last_header_line(lines, b"PRIMARIES=")
     if found is None:
         return None
     bad = f"malformed header line {found.decode(errors='replace')!r}"
@@ -255,10 +258,8 @@ def rgbe_format(lines: list[bytes]) -> str:
     """The pixel format a Radiance RGBE file's header lines name: its last FORMAT= line's value
     (up to white space, as Radiance's formatval reads it), 32-bit_rle_rgbe without one. Raises
     ValueError for any other than 32-bit_rle_rgbe and 32-bit_rle_xyze."""
-    fmt = "32-bit_rle_rgbe"
-    for line in lines:
-        if line.startswith(b"FORMAT="):
-            fmt = (line[7:].split() or [b""])[0].decode(errors="replace")
+    line = _last_header_line(lines, b"FORMAT=")
+    fmt = "32-bit_rle_rgbe" if line is None else (line[7:].split() or [b""])[0].decode(errors="replace")
     if fmt not in ("32-bit_rle_rgbe", "32-bit_rle_xyze"):
         raise ValueError(f"unsupported FORMAT={fmt} (a .hdr holds 32-bit_rle_rgbe or 32-bit_rle_xyze pixels)")
     return fmt
