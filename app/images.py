@@ -215,7 +215,8 @@ XYZ_TO_RADIANCE_RGB = np.linalg.inv(rgb_to_xyz_matrix(RADIANCE_PRIMARIES, RADIAN
 
 def white_balance_matrix(white) -> np.ndarray:
     """The 3 x 3 von Kries transform of CIE XYZ from the white (x, y) to the equal-energy one,
-    in SHARP_MATRIX's space, as Radiance's compxyzWBmat makes it (that white's XYZ to X = Y = Z)."""
+    in SHARP_MATRIX's space, as Radiance's compxyzWBmat makes it (that white's XYZ to X = Y = Z;
+    back through the matrix's exact inverse, where Radiance has one to 4 digits, ivkmat)."""
     cone = SHARP_MATRIX @ _white_xyz(white)
     return np.linalg.solve(SHARP_MATRIX, (SHARP_MATRIX.sum(axis=1) / cone)[:, None] * SHARP_MATRIX)
 
