@@ -211,6 +211,10 @@ def rgb_to_xyz_matrix(primaries, white) -> np.ndarray:
 
 
 XYZ_TO_RADIANCE_RGB = np.linalg.inv(rgb_to_xyz_matrix(RADIANCE_PRIMARIES, RADIANCE_WHITE))
+# Radiance's WHTEFFICACY (color.h), lm/W: its XYZE pixels over their EXPOSURE= are photometric
+# (Y in cd/m^2), these lumens a watt its radiometric RGB's (ra_xyze writes EXPOSURE=1/179 beside
+# the radiometric XYZ of an RGBE file, ra_xyze -r EXPOSURE=179 with the RGB of an XYZE one)
+WHITE_EFFICACY = 179.0
 
 
 def white_balance_matrix(white) -> np.ndarray:
@@ -269,12 +273,13 @@ def rgbe_format(lines: list[bytes]) -> str:
 def rgbe_matrix(lines: list[bytes]) -> np.ndarray | None:
     """The 3 x 3 matrix taking a Radiance RGBE file's pixels to the renderer's RGB, as Radiance's
     `ra_xyze -r` makes them its RGB (read as the renderer's, as a file without PRIMARIES= is):
-    XYZ_TO_RADIANCE_RGB for XYZE pixels (their white, X = Y = Z, is Radiance's: none balanced);
+    XYZ_TO_RADIANCE_RGB for XYZE pixels (their white, X = Y = Z, is Radiance's: none balanced),
+    over WHITE_EFFICACY (they are photometric once their header's factor is divided out);
     for RGB pixels of other primaries (rgbe_primaries), theirs to XYZ, white balanced to the
     equal-energy white (white_balance_matrix, as its comprgb2rgbWBmat), then Radiance's RGB.
     None: the pixels are read as they are. Raises ValueError (rgbe_format, rgbe_primaries)."""
     if rgbe_format(lines) == "32-bit_rle_xyze":
-        return XYZ_TO_RADIANCE_RGB  # (a PRIMARIES= line says nothing of XYZ pixels: ra_xyze ignores it)
+        return XYZ_TO_RADIANCE_RGB / WHITE_EFFICACY  # (a PRIMARIES= line says nothing of XYZ pixels: ra_xyze ignores it)
     v = rgbe_primaries(lines)
     if v is None:
         return None

@@ -277,25 +277,37 @@ def test_old_style_run_length_reads_as_flat(tmp_path):
     np.testing.assert_array_equal(short, want[2:])
 
 
+XYZE = HEADER.replace(b"rgbe", b"xyze")
+RA_XYZE_EXPOSURE = b"EXPOSURE=0.005586592\n"  # 1/179, as ra_xyze writes it into an RGBE file's XYZE twin
+
+
 def test_xyze_reads_as_radiances_rgb(tmp_path):
-    """FORMAT=32-bit_rle_xyze: the pixels are CIE XYZ, read as the RGB Radiance's ra_xyze makes
-    of them (the inverse of its color.c RGB -> XYZ matrix, below to 4 digits): an RGB made XYZ by
-    that matrix reads back; X = Y = Z, its equal-energy white, is grey (the sRGB matrix, D65,
-    made it (1.20, 0.95, 0.91))."""
+    """FORMAT=32-bit_rle_xyze: the pixels are CIE XYZ, photometric once their EXPOSURE= is divided
+    out (Radiance's convention: Y in cd/m^2, WHTEFFICACY 179 lm/W), read as the RGB Radiance's
+    ra_xyze -r makes of them: over EXPOSURE= and 179, by the inverse of its color.c RGB -> XYZ
+    matrix (below to 4 digits). An RGBE file and its ra_xyze twin (its RGB's XYZ, EXPOSURE=1/179)
+    read the same (a Radiance-made XYZE file read 179 times too bright); one without EXPOSURE= is
+    cd/m^2: 1/179 of the same numbers as RGB; X = Y = Z, its equal-energy white, is grey."""
     rgb_to_xyz = np.array([[0.5141, 0.3239, 0.1620], [0.2651, 0.6701, 0.0648], [0.0241, 0.1229, 0.8530]])
     np.testing.assert_allclose(np.linalg.inv(images.XYZ_TO_RADIANCE_RGB), rgb_to_xyz, atol=6e-5)
     px = _pixels()
     xyz = _read(tmp_path, HEADER + b"-Y 5 +X 7\n" + px.tobytes(), "flat.hdr")  # the same numbers, as XYZ
-    got = _read(tmp_path, HEADER.replace(b"rgbe", b"xyze") + b"-Y 5 +X 7\n" + px.tobytes())
-    np.testing.assert_allclose(got, np.maximum(xyz @ images.XYZ_TO_RADIANCE_RGB.T, 0.0), rtol=1e-6, atol=1e-30)
-    colours = np.array([[[1.0, 1.0, 1.0], [0.2, 0.5, 0.9], [3.0, 1.0, 0.5]]], np.float32)
-    stored = _rgbe_bytes((colours @ rgb_to_xyz.T).astype(np.float32))
-    back = _read(tmp_path, HEADER.replace(b"rgbe", b"xyze") + b"-Y 1 +X 3\n" + stored.tobytes(), "w.hdr")
-    np.testing.assert_allclose(back, colours, rtol=0.02, atol=0.01)  # (8-bit mantissas x the matrix)
+    got = _read(tmp_path, XYZE + b"-Y 5 +X 7\n" + px.tobytes())
+    want = np.maximum(xyz @ images.XYZ_TO_RADIANCE_RGB.T, 0.0) / 179.0
+    np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-30)
+    rgb = (10.0 ** np.random.default_rng(3).uniform(-2, 2, (4, 6, 1))
+           * np.random.default_rng(4).uniform(0.3, 1.0, (4, 6, 3))).astype(np.float32)
+    rgbe = _rgbe_bytes(rgb)
+    read = _read(tmp_path, HEADER + b"-Y 4 +X 6\n" + rgbe.tobytes(), "rgb.hdr")
+    twin = _rgbe_bytes((read.astype(np.float64) @ rgb_to_xyz.T).astype(np.float32))  # ra_xyze: pixels XYZ unchanged
+    back = _read(tmp_path, XYZE.replace(b"\n\n", b"\n" + RA_XYZE_EXPOSURE + b"\n") + b"-Y 4 +X 6\n" + twin.tobytes(),
+                 "twin.hdr")
+    top = read.max(axis=2, keepdims=True)  # (8-bit mantissas of the XYZ, through the matrix)
+    assert (np.abs(back - read) <= 0.02 * top).all(), np.abs(back - read).max()
     grey = _rgbe_bytes(np.array([[[2.0, 2.0, 2.0]]], np.float32))
-    g = _read(tmp_path, HEADER.replace(b"rgbe", b"xyze") + b"-Y 1 +X 1\n" + grey.tobytes(), "g.hdr")[0, 0]
+    g = _read(tmp_path, XYZE + b"-Y 1 +X 1\n" + grey.tobytes(), "g.hdr")[0, 0]
     np.testing.assert_allclose(g, g[1], rtol=1e-5)  # (grey, as the RGBE file of it: 2.0078, the mantissa's middle)
-    np.testing.assert_allclose(g, 2.0, rtol=0.01)
+    np.testing.assert_allclose(g, 2.0 / 179.0, rtol=0.01)
 
 
 def test_old_style_run_length_is_looked_at_once_a_scanline(tmp_path, monkeypatch):

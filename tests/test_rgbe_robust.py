@@ -241,12 +241,14 @@ def test_rec2020_green_is_more_saturated_than_the_working_green(tmp_path):
 
 def test_xyz_primaries_read_as_an_xyze_file(tmp_path):
     """PRIMARIES=1 0 0 1 0 0 1/3 1/3 (RGB that are CIE XYZ: two primaries of y = 0) is the XYZE
-    file of the same bytes; a PRIMARIES= line in an XYZE file is nothing (ra_xyze ignores it)."""
+    file of the same bytes with ra_xyze's EXPOSURE=1/179 (XYZE pixels are photometric over it);
+    a PRIMARIES= line in an XYZE file is nothing (ra_xyze ignores it)."""
     px = _pixels(4, 9)
-    xyze = _flat(tmp_path, px, _with(b"GAMMA=1", b"32-bit_rle_xyze"))
+    xyze = _flat(tmp_path, px, _with(b"EXPOSURE=0.005586592", b"32-bit_rle_xyze"))
     got = _flat(tmp_path, px, _with(b"PRIMARIES=1 0 0 1 0 0 0.333333 0.333333"))
     np.testing.assert_allclose(got, xyze, rtol=2e-5, atol=1e-30)
-    ignored = _flat(tmp_path, px, _with(b"PRIMARIES=" + " ".join(map(str, REC2020)).encode(), b"32-bit_rle_xyze"))
+    ignored = _flat(tmp_path, px, _with(b"EXPOSURE=0.005586592\nPRIMARIES=" + " ".join(map(str, REC2020)).encode(),
+                                        b"32-bit_rle_xyze"))
     assert ignored.tobytes() == xyze.tobytes()
 
 
