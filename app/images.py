@@ -391,7 +391,7 @@ def _rgbe_pixels(data: bytes) -> tuple[np.ndarray, list[bytes], np.ndarray | Non
     pos = end + 1
     buf = np.frombuffer(data, np.uint8, offset=pos)
     codes = memoryview(data)[pos:]  # (its bytes as ints: a memoryview indexes faster than numpy)
-    _check_rgbe_length(codes, buf, ns, sl)
+    _check_rgbe_length(data, pos, ns, sl)
     out = np.empty((ns, sl, 4), np.uint8)
     i = 0
     for y in range(ns):
@@ -412,28 +412,26 @@ def _new_rle_at(codes: memoryview, i: int, sl: int) -> bool:
         (codes[i + 2] << 8 | codes[i + 3]) == sl
 
 
-def _check_rgbe_length(codes: memoryview, buf: np.ndarray, ns: int, sl: int) -> None:
-    """ValueError naming the claimed size when the pixel bytes cannot hold ns scanlines of sl
-    pixels (checked before the (ns, sl, 4) allocation): new-style run-length (its first scanline
-    is: a file's scanlines are all one kind, by its width, as Radiance's fwritecolrs writes
-    them) takes at least 4 bytes + 4 channels x 2 a run of up to 127 a scanline; flat (no
-    old-style repeat pixel, (1, 1, 1, n), anywhere) 4 a pixel; old-style one pixel and a
-    repeat pixel per base-256 digit of the rest a scanline (its repeats may hold millions)."""
-    if _new_rle_at(codes, 0, sl):
-        kind, need = "new-style run-length", ns * (4 + 8 * -(-sl // 127))
-    elif len(buf) >= 4 * ns * sl or _has_old_rle_repeat(buf):
-        kind, need = "old-style run-length", ns * 4 * (1 + ((sl - 1).bit_length() + 7) // 8)
-    else:
-        kind, need = "flat", 4 * ns * sl
-    if len(buf) < need:
-        raise ValueError(f"truncated pixel data ({len(buf)} bytes for {sl}x{ns} pixels, {kind}: at least "
-                         f"{need} needed)")
-
-
-def _has_old_rle_repeat(buf: np.ndarray) -> bool:
-    """Whether the pixel bytes hold an old-style repeat pixel (1, 1, 1, n) at a pixel's place."""
-    px = buf[:len(buf) // 4 * 4].view("<u4")  # (a pixel's bytes 1, 1, 1 are its low 24 bits 0x010101)
-    return bool(np.any((px & 0xFFFFFF) == 0x010101))
+def _check_rgbe_length(data: bytes, pos: int, ns: int, sl: int) -> None:
+    """ValueError naming the claimed size when the pixel bytes (data[pos:]) cannot hold ns
+    scanlines of sl pixels (checked before the (ns, sl, 4) allocation). Each scanline takes at
+    least the fewest bytes of the kinds the data may hold (a reader takes each scanline's kind
+    by its first bytes, so a file may mix them): flat 4 a pixel; new-style run-length, where its
+    start (2, 2, sl's high byte, its low byte) is in the data, 4 bytes + 4 channels x 2 a run of
+    up to 127; old-style, where a repeat's (1, 1, 1) is, one pixel and a repeat pixel per base-256
+    digit of the rest (its repeats may hold millions)."""
+    size = len(data) - pos
+    if size >= 4 * ns * sl:
+        return
+    least = {"flat": 4 * sl}
+    if 8 <= sl < 32768 and data.find(bytes([2, 2, sl >> 8, sl & 255]), pos) >= 0:
+        least["new-style run-length"] = 4 + 8 * -(-sl // 127)
+    if data.find(b"\x01\x01\x01", pos) >= 0:
+        least["old-style run-length"] = 4 * (1 + ((sl - 1).bit_length() + 7) // 8)
+    kind = min(least, key=least.get)
+    if size < ns * least[kind]:
+        raise ValueError(f"truncated pixel data ({size} bytes for {sl}x{ns} pixels, {kind}: at least "
+                         f"{ns * least[kind]} needed)")
 
 
 def _new_rle_scanline(codes: memoryview, i: int, row: np.ndarray, y: int) -> int:
