@@ -183,9 +183,9 @@ RADIANCE_PRIMARIES = ((0.640, 0.330), (0.290, 0.600), (0.150, 0.060))
 RADIANCE_WHITE = (1.0 / 3.0, 1.0 / 3.0)
 # PRIMARIES= lines (rx ry gx gy bx by wx wy) whose pixels are read as they are, to within
 # RGBE_PRIMARIES_TOLERANCE a coordinate: Radiance's own (what a file without the line has) and
-# Rec.709's with D65 white (sRGB's), the renderer's working space
-WORKING_PRIMARIES = (sum(RADIANCE_PRIMARIES, ()) + RADIANCE_WHITE,
-                     (0.640, 0.330, 0.300, 0.600, 0.150, 0.060, 0.3127, 0.3290))
+# Rec.709's with D65 white (sRGB's), the renderer's working space (WORKING_RGB)
+WORKING_RGB = (0.640, 0.330, 0.300, 0.600, 0.150, 0.060, 0.3127, 0.3290)
+WORKING_PRIMARIES = (sum(RADIANCE_PRIMARIES, ()) + RADIANCE_WHITE, WORKING_RGB)
 RGBE_PRIMARIES_TOLERANCE = 1e-3
 # Radiance's von Kries white balance (its spec_rgb.c vkmat, "Sharp primary matrix"): XYZ -> the
 # cone-like space whose channels are scaled from one white to another
@@ -211,18 +211,19 @@ def rgb_to_xyz_matrix(primaries, white) -> np.ndarray:
 
 
 XYZ_TO_RADIANCE_RGB = np.linalg.inv(rgb_to_xyz_matrix(RADIANCE_PRIMARIES, RADIANCE_WHITE))
+XYZ_TO_WORKING_RGB = np.linalg.inv(rgb_to_xyz_matrix(zip(WORKING_RGB[0:6:2], WORKING_RGB[1:6:2]), WORKING_RGB[6:]))
 # Radiance's WHTEFFICACY (color.h), lm/W: its XYZE pixels over their EXPOSURE= are photometric
 # (Y in cd/m^2), these lumens a watt its radiometric RGB's (ra_xyze writes EXPOSURE=1/179 beside
 # the radiometric XYZ of an RGBE file, ra_xyze -r EXPOSURE=179 with the RGB of an XYZE one)
 WHITE_EFFICACY = 179.0
 
 
-def white_balance_matrix(white) -> np.ndarray:
-    """The 3 x 3 von Kries transform of CIE XYZ from the white (x, y) to the equal-energy one,
-    in SHARP_MATRIX's space, as Radiance's compxyzWBmat makes it (that white's XYZ to X = Y = Z;
-    back through the matrix's exact inverse, where Radiance has one to 4 digits, ivkmat)."""
+def white_balance_matrix(white, to) -> np.ndarray:
+    """The 3 x 3 von Kries transform of CIE XYZ from the white (x, y) to the white `to`, in
+    SHARP_MATRIX's space, as Radiance's compxyzWBmat makes it (the one white's XYZ at Y = 1 to
+    the other's; back through the matrix's exact inverse, where Radiance has one to 4 digits, ivkmat)."""
     cone = SHARP_MATRIX @ _white_xyz(white)
-    return np.linalg.solve(SHARP_MATRIX, (SHARP_MATRIX.sum(axis=1) / cone)[:, None] * SHARP_MATRIX)
+    return np.linalg.solve(SHARP_MATRIX, ((SHARP_MATRIX @ _white_xyz(to)) / cone)[:, None] * SHARP_MATRIX)
 
 
 def _last_header_line(lines: list[bytes], key: bytes) -> bytes | None:
@@ -271,19 +272,23 @@ def rgbe_format(lines: list[bytes]) -> str:
 
 
 def rgbe_matrix(lines: list[bytes]) -> np.ndarray | None:
-    """The 3 x 3 matrix taking a Radiance RGBE file's pixels to the renderer's RGB, as Radiance's
-    `ra_xyze -r` makes them its RGB (read as the renderer's, as a file without PRIMARIES= is):
-    XYZ_TO_RADIANCE_RGB for XYZE pixels (their white, X = Y = Z, is Radiance's: none balanced),
-    over WHITE_EFFICACY (they are photometric once their header's factor is divided out);
-    for RGB pixels of other primaries (rgbe_primaries), theirs to XYZ, white balanced to the
-    equal-energy white (white_balance_matrix, as its comprgb2rgbWBmat), then Radiance's RGB.
-    None: the pixels are read as they are. Raises ValueError (rgbe_format, rgbe_primaries)."""
+    """The 3 x 3 matrix taking a Radiance RGBE file's pixels to the renderer's RGB. XYZE pixels as
+    Radiance's `ra_xyze -r` makes them its RGB (read as the renderer's, as a file without
+    PRIMARIES= is, so that an RGBE file and its XYZE twin read the same): XYZ_TO_RADIANCE_RGB
+    (their white, X = Y = Z, is Radiance's: none balanced) over WHITE_EFFICACY (they are
+    photometric once their header's factor is divided out). RGB pixels of other primaries
+    (rgbe_primaries) as `ra_xyze -r -p` with WORKING_RGB makes them (its comprgb2rgbWBmat): theirs
+    to XYZ, white balanced from their white to D65 (white_balance_matrix), then WORKING_RGB, so
+    that a Rec.2020 file reads as its sRGB twin (made Radiance's RGB instead, read as the working
+    RGB, its red was 14% low). None: the pixels are read as they are. Raises ValueError
+    (rgbe_format, rgbe_primaries)."""
     if rgbe_format(lines) == "32-bit_rle_xyze":
-        return XYZ_TO_RADIANCE_RGB / WHITE_EFFICACY  # (a PRIMARIES= line says nothing of XYZ pixels: ra_xyze ignores it)
+        return XYZ_TO_RADIANCE_RGB / WHITE_EFFICACY  # (a PRIMARIES= line says nothing of XYZ: ra_xyze ignores it)
     v = rgbe_primaries(lines)
     if v is None:
         return None
-    return XYZ_TO_RADIANCE_RGB @ white_balance_matrix(v[6:]) @ rgb_to_xyz_matrix(zip(v[0:6:2], v[1:6:2]), v[6:])
+    balance = white_balance_matrix(v[6:], WORKING_RGB[6:])
+    return XYZ_TO_WORKING_RGB @ balance @ rgb_to_xyz_matrix(zip(v[0:6:2], v[1:6:2]), v[6:])
 
 
 RGBE_BLOCK_PIXELS = 1 << 18  # pixels read_rgbe converts at a time (some 10 MB of float64 temporaries)
@@ -315,8 +320,8 @@ def read_rgbe(path) -> np.ndarray:
         scale = np.where(e > 0, np.ldexp(1.0, e - 136), 0.0)
         part = (block[..., :3].astype(np.float64) + 0.5) * scale[..., None] / applied
         if matrix is not None:
-            # XYZ or other primaries -> Radiance's RGB, read as the renderer's as an RGBE file's numbers are;
-            # colours outside its gamut come out with a negative channel, clipped to 0 (radiance is 0 or more)
+            # XYZ -> Radiance's RGB (read as the renderer's, as an RGBE file's numbers are), other primaries -> the
+            # working RGB; colours outside its gamut come out with a negative channel, clipped to 0 (radiance >= 0)
             part = np.maximum(part @ matrix.T, 0.0)
         top = max(top, float(part.max())) if part.size else top
         if top <= FLOAT32_MAX:  # (beyond it: refused below, not cast to inf)

@@ -18,16 +18,21 @@ BASE = TOP_DOWN.split("[sun]")[0]  # the plane and camera, lit by the sky alone
 HEADER = b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n"
 
 
+def _rgbe(img: np.ndarray) -> np.ndarray:
+    """(h, w, 4) RGBE pixels of (h, w, 3) radiance (mantissas truncated, as writers do)."""
+    m = img.max(axis=2)
+    mant, exp = np.frexp(m)
+    out = np.zeros(img.shape[:2] + (4,), np.uint8)
+    out[..., :3] = np.clip(img * (mant * 256.0 / np.maximum(m, 1e-300))[..., None], 0, 255).astype(np.uint8)
+    out[..., 3] = np.where(m > 0, exp + 128, 0)
+    return out
+
+
 def _pixels(h=5, w=7, seed=7) -> np.ndarray:
     """(h, w, 4) RGBE pixels of a random image (a flat run in row 0), top row first."""
     img = (10.0 ** np.random.default_rng(seed).uniform(-2, 2, (h, w, 3))).astype(np.float32)
     img[0, : w // 2] = img[0, 0]
-    m = img.max(axis=2)
-    mant, exp = np.frexp(m)
-    out = np.zeros((h, w, 4), np.uint8)
-    out[..., :3] = np.clip(img * (mant * 256.0 / m)[..., None], 0, 255).astype(np.uint8)
-    out[..., 3] = exp + 128
-    return out
+    return _rgbe(img)
 
 
 def _new_rle(px: np.ndarray) -> bytes:
@@ -188,11 +193,18 @@ def _to_xyz(p) -> np.ndarray:
     return cols * np.linalg.solve(cols, _xyz(p[6], p[7]))
 
 
+SRGB = (0.64, 0.33, 0.30, 0.60, 0.15, 0.06, 0.3127, 0.3290)  # the working RGB: Rec.709, D65
+
+
+def _balance(white) -> np.ndarray:
+    """XYZ von Kries in Radiance's Sharp space from white (x, y) to D65."""
+    return np.linalg.inv(SHARP) @ np.diag((SHARP @ _xyz(*SRGB[6:])) / (SHARP @ _xyz(*white))) @ SHARP
+
+
 def _reference(p) -> np.ndarray:
-    """The file's RGB -> Radiance's RGB as `ra_xyze -r` (comprgb2rgbWBmat): to XYZ, von Kries in
-    Radiance's Sharp space from the file's white to the equal-energy one, Radiance's RGB."""
-    balance = np.linalg.inv(SHARP) @ np.diag((SHARP @ np.ones(3)) / (SHARP @ _xyz(p[6], p[7]))) @ SHARP
-    return np.linalg.inv(_to_xyz((0.640, 0.330, 0.290, 0.600, 0.150, 0.060, 1 / 3, 1 / 3))) @ balance @ _to_xyz(p)
+    """The file's RGB -> the working RGB as `ra_xyze -r -p` with it (comprgb2rgbWBmat): to XYZ,
+    von Kries in Radiance's Sharp space from the file's white to D65, Rec.709's RGB."""
+    return np.linalg.inv(_to_xyz(SRGB)) @ _balance(p[6:]) @ _to_xyz(p)
 
 
 def _with(line: bytes, fmt: bytes = b"32-bit_rle_rgbe") -> bytes:
@@ -231,6 +243,38 @@ def test_other_primaries_are_made_the_renderers_rgb(tmp_path, prims):
     np.testing.assert_allclose(g, 2.0078125, rtol=0.01)  # (a white balance keeps its luminance within ~1%)
 
 
+# published matrices from linear RGB of these primaries to linear Rec.709 (D65): ITU-R BT.2087's
+# Rec.2020 one (the same white: no adaptation), ACES's AP1 and AP0 ones (the Academy's white,
+# adapted by Bradford's transform, where Radiance's is von Kries in its Sharp space: some 0.01 apart)
+PUBLISHED = [
+    (REC2020, [[1.6605, -0.5876, -0.0728], [-0.1246, 1.1329, -0.0083], [-0.0182, -0.1006, 1.1187]], 1e-4),
+    ((0.713, 0.293, 0.165, 0.830, 0.128, 0.044, 0.32168, 0.33767),
+     [[1.70505, -0.62179, -0.08326], [-0.13026, 1.14080, -0.01055], [-0.02400, -0.12897, 1.15297]], 0.015),
+    ((0.7347, 0.2653, 0.0, 1.0, 0.0001, -0.0770, 0.32168, 0.33767),
+     [[2.52169, -1.13413, -0.38756], [-0.27648, 1.37272, -0.09624], [-0.01538, -0.15298, 1.16835]], 0.015),
+]
+
+
+@pytest.mark.parametrize("prims, matrix, tol", PUBLISHED, ids=["rec2020-bt2087", "aces-ap1", "aces-ap0"])
+def test_other_primaries_read_as_the_published_conversion_to_rec709(prims, matrix, tol):
+    """(Made Radiance's RGB, green at x 0.290 and an equal-energy white, then read as Rec.709 D65,
+    a Rec.2020 file's matrix was [[1.436, -0.389, -0.047], ...]: red 14% low.)"""
+    got = images.rgbe_matrix([b"PRIMARIES=" + " ".join(f"{v:g}" for v in prims).encode()])
+    np.testing.assert_allclose(got, matrix, atol=tol)
+
+
+def test_a_rec2020_file_reads_as_its_srgb_twin(tmp_path):
+    """The same colours in a Rec.2020 file and in a Rec.709 (D65) one, each tagged PRIMARIES=, read
+    the same to within RGBE's 8-bit mantissas (the Rec.709 file's pixels as they are)."""
+    rgb = 10.0 ** np.random.default_rng(2).uniform(-1, 1, (4, 9, 1)) * np.random.default_rng(3).uniform(0, 1, (4, 9, 3))
+    srgb_file = _with(b"PRIMARIES=" + " ".join(map(str, SRGB)).encode())
+    srgb = _flat(tmp_path, _rgbe(rgb), srgb_file)
+    assert srgb.tobytes() == _flat(tmp_path, _rgbe(rgb)).tobytes()
+    twin = _rgbe(srgb @ np.linalg.inv(PUBLISHED[0][1]).T)  # (in Rec.2020's gamut: no channel negative)
+    got = _flat(tmp_path, twin, _with(b"PRIMARIES=" + " ".join(map(str, REC2020)).encode()))
+    assert (np.abs(got - srgb) <= 0.02 * srgb.max(axis=2, keepdims=True)).all(), np.abs(got - srgb).max()
+
+
 def test_rec2020_green_is_more_saturated_than_the_working_green(tmp_path):
     """A Rec.2020 green (0, 1, 0) lies outside Rec.709's gamut: its red and blue come out negative,
     clipped to 0, its green above 1 (read as sRGB it was (0, 1, 0): too dull)."""
@@ -239,14 +283,15 @@ def test_rec2020_green_is_more_saturated_than_the_working_green(tmp_path):
     assert got[0] == 0.0 and got[2] == 0.0 and got[1] > 1.1, got
 
 
-def test_xyz_primaries_read_as_an_xyze_file(tmp_path):
-    """PRIMARIES=1 0 0 1 0 0 1/3 1/3 (RGB that are CIE XYZ: two primaries of y = 0) is the XYZE
-    file of the same bytes with ra_xyze's EXPOSURE=1/179 (XYZE pixels are photometric over it);
-    a PRIMARIES= line in an XYZE file is nothing (ra_xyze ignores it)."""
+def test_xyz_primaries_and_primaries_in_an_xyze_file(tmp_path):
+    """PRIMARIES=1 0 0 1 0 0 1/3 1/3 (RGB that are CIE XYZ: two primaries of y = 0) is made the
+    working RGB as other primaries are (white balanced from X = Y = Z to D65); a PRIMARIES= line
+    in an XYZE file is nothing (ra_xyze ignores it)."""
     px = _pixels(4, 9)
-    xyze = _flat(tmp_path, px, _with(b"EXPOSURE=0.005586592", b"32-bit_rle_xyze"))
     got = _flat(tmp_path, px, _with(b"PRIMARIES=1 0 0 1 0 0 0.333333 0.333333"))
-    np.testing.assert_allclose(got, xyze, rtol=2e-5, atol=1e-30)
+    want = np.maximum(_flat(tmp_path, px) @ (np.linalg.inv(_to_xyz(SRGB)) @ _balance((1 / 3, 1 / 3))).T, 0.0)
+    np.testing.assert_allclose(got, want, rtol=2e-5, atol=1e-30)
+    xyze = _flat(tmp_path, px, _with(b"EXPOSURE=0.005586592", b"32-bit_rle_xyze"))
     ignored = _flat(tmp_path, px, _with(b"EXPOSURE=0.005586592\nPRIMARIES=" + " ".join(map(str, REC2020)).encode(),
                                         b"32-bit_rle_xyze"))
     assert ignored.tobytes() == xyze.tobytes()
