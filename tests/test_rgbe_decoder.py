@@ -78,7 +78,7 @@ def _random_pixels(rng, ns: int, sl: int) -> np.ndarray:
 
 def _new_style(rng, row: np.ndarray) -> bytes:
     """One scanline in new-style run-length, its channels cut at random into runs (128 + n, b) of
-    1 to 127 equal bytes (longer ones split) and literals (n, n bytes) of 0 to 128."""
+    1 to 127 equal bytes (longer ones split at 127) and literals (n, n bytes) of 0 to 128."""
     sl = len(row)
     out = bytearray([2, 2, sl >> 8, sl & 255])
     for ch in range(4):
@@ -87,7 +87,7 @@ def _new_style(rng, row: np.ndarray) -> bytes:
             n = 1
             while x + n < sl and c[x + n] == c[x]:
                 n += 1
-            if n >= 2 and rng.random() < 0.8:
+            if rng.random() < (0.8 if n >= 2 else 0.1):  # (a run of 1, 129 then its byte, is legal too)
                 k = min(n, 127)
                 out += bytes([128 + k, c[x]])
                 x += k
@@ -159,3 +159,17 @@ def test_a_file_whose_scanlines_change_kind_reads(tmp_path, first, rest):
     data = _encode(rng, px[:1], first) + _encode(rng, px[1:], rest)
     assert len(data) < 40 * (4 + 8 * 8) if rest == "o" else len(data) < px.size
     _check(tmp_path, px, data)
+
+
+def test_the_edge_codes_decode_as_the_reference(tmp_path):
+    """Each channel of a 300-pixel scanline: a literal of 0, a run of 127 (255), a literal of 128
+    (128), a run of 1 (129), a run of 44 (172): 300 pixels."""
+    rng = np.random.default_rng(9)
+    row = np.zeros((300, 4), np.uint8)
+    data = bytearray([2, 2, 300 >> 8, 300 & 255])
+    for ch in range(4):
+        lit = rng.integers(0, 256, 128).astype(np.uint8)
+        a, b, c = rng.integers(0, 256, 3).tolist()
+        row[:, ch] = np.concatenate([[a] * 127, lit, [b], [c] * 44])
+        data += bytes([0, 255, a, 128]) + lit.tobytes() + bytes([129, b, 172, c])
+    _check(tmp_path, row[None], bytes(data))
