@@ -46,7 +46,8 @@ def show(frame, radiance: moderngl.Texture, exposure_scale: float | None = None)
         frame.tex["radiance"] = radiance
         ev = base.exposure if exposure_scale is None else math.log2(max(exposure_scale, 1e-30))
         frame.settings = dataclasses.replace(base, edge_aa=False, exposure=ev)
-        frame.passes["tonemap"].execute()
+        with frame.using_shaders():
+            frame.passes["tonemap"].execute()
     finally:
         frame.tex["radiance"], frame.settings = own, base
 
@@ -56,7 +57,8 @@ class Accumulator:
 
     def __init__(self, frame):
         self.ctx = frame.ctx
-        self.prog = frame.shaders.compute("accumulate.comp")
+        with frame.using_shaders():  # (the frame's program: the viewer releases its mean before the frame)
+            self.prog = frame.shaders.compute("accumulate.comp")
         self.tex = None
         self.count = 0
 

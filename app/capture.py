@@ -336,7 +336,8 @@ def show_at(frame: Frame, ev: float, samples: int) -> None:
     base = frame.settings
     try:
         frame.settings = dataclasses.replace(base, exposure=ev, edge_aa=base.edge_aa and samples <= 1)
-        frame.passes["tonemap"].execute()
+        with frame.using_shaders():
+            frame.passes["tonemap"].execute()
     finally:
         frame.settings = base
 

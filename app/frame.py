@@ -53,6 +53,7 @@ class Frame:
         # a library given is shared (the viewer's, across its reloads) and its owner's; one made here is this Frame's
         self._own_shaders = shaders is None
         self.shaders = shaders or ShaderLibrary(ctx)
+        self._shader_user = object()  # (the programs its passes ask for are this Frame's: ShaderLibrary.using)
         self.gpu = self.black = self.white = None  # (made below, where a failure releases what was made)
         self.tex: dict[str, moderngl.Texture] = {}
         self.time = 0.0
@@ -80,7 +81,8 @@ class Frame:
             self.gpu = GpuScene(ctx, scene)
             self.black = ctx.texture((1, 1), 4, np.zeros(4, np.float32).tobytes(), dtype="f4")
             self.white = ctx.texture((1, 1), 4, np.ones(4, np.float32).tobytes(), dtype="f4")
-            self._build_passes()
+            with self.using_shaders():
+                self._build_passes()
             self.resize(settings.width, settings.height)
         except BaseException:  # a shader that does not compile, out of memory: free what was made
             self.release()
@@ -100,10 +102,16 @@ class Frame:
         if self.size is not None:  # (what came before, not this Frame's; a first one checks its making too)
             self.ctx.error
         self.size = (width, height)
-        for p in self.passes.values():
-            p.resize(width, height)
+        with self.using_shaders():
+            for p in self.passes.values():
+                p.resize(width, height)
         # (a framebuffer or texture GL refused here was cleared unsaid by the next render's start)
         self._check_gl("while the frame was made or resized")
+
+    def using_shaders(self):
+        """The programs asked for inside (its passes', a pass run from outside render()) are this
+        Frame's: its library keeps them while the Frame is not released (ShaderLibrary.using)."""
+        return self.shaders.using(self._shader_user)
 
     def update(self, settings: Settings) -> None:
         """New settings take effect on the next render()."""
@@ -291,12 +299,13 @@ class Frame:
         self.counters = {}
         self._plan = None  # (light_plan: made by the first pass that asks)
         self.ctx.error  # (clears what came before the frame)
-        for name, p in self.passes.items():
-            t0 = time.perf_counter()
-            p.execute()
-            if self.timing:
-                self.ctx.finish()
-                self.timings[name] = time.perf_counter() - t0
+        with self.using_shaders():
+            for name, p in self.passes.items():
+                t0 = time.perf_counter()
+                p.execute()
+                if self.timing:
+                    self.ctx.finish()
+                    self.timings[name] = time.perf_counter() - t0
         self._check_gl("during the frame")
         self.frame_index += 1
 
@@ -381,6 +390,8 @@ class Frame:
                 o.release()
         if self._own_shaders:
             self.shaders.release()
+        else:  # (a shared library's programs superseded by a shader edit, no other Frame's, go with it)
+            self.shaders.let_go(self._shader_user)
 
 
 def upper_half(m: np.ndarray) -> np.ndarray:

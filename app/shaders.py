@@ -8,6 +8,7 @@ source numbers were tried first: Mesa reports source 0 for errors inside include
 from __future__ import annotations
 
 import re
+from contextlib import contextmanager
 from pathlib import Path
 
 import moderngl
@@ -70,13 +71,23 @@ class ShaderLibrary:
     release() does, with the library (a Frame made without one makes its own and releases it;
     the viewer keeps one for all the Frames it shows). (Each Frame compiled its programs again,
     18 in a built-in scene at the default settings (`compiled` after its first render): a viewer
-    reload grew the process in the driver, and took the compile time again.)"""
+    reload grew the process in the driver, and took the compile time again.)
+
+    A program a Frame asked for (inside using(), as a Frame's passes do) whose source text was
+    superseded since (its files edited: the same files and defines read to another text) is
+    released once every Frame that asked for it is released (let_go): a long session of shader
+    edits and reloads kept every text ever compiled, without bound. One asked for outside any
+    Frame's (a script's, the viewer's buffer view) is kept until release()."""
 
     def __init__(self, ctx: moderngl.Context, root: Path = SHADER_DIR):
         self.ctx = ctx
         self.root = Path(root)
         self.compiled = 0  # programs compiled so far (the viewer leaves frames that compiled out of its FPS)
         self._programs: dict[tuple, Program] = {}  # (stage, source text) pairs -> its program
+        self._latest: dict[tuple, tuple] = {}  # a request (its files and defines) -> the key of its text as read last
+        self._users: dict[tuple, set] = {}  # key -> the users (Frames) that asked for it and are not let go
+        self._kept: set[tuple] = set()  # keys asked for outside any user's using(): kept until release()
+        self._user = None  # the user asking now (using())
 
     def _label(self, path: Path) -> str:
         try:
@@ -138,7 +149,8 @@ class ShaderLibrary:
                 raise ShaderError(_explain_any(str(exc), sources) + _variant(defines)) from None
             return Program(prog, "+".join(stages.values()) + _variant(defines))
 
-        return self._cached(tuple((stage, s.text) for stage, s in sources.items()), make)
+        request = (tuple(stages.items()), _defines_key(defines))
+        return self._cached(tuple((stage, s.text) for stage, s in sources.items()), make, request)
 
     def compute(self, name: str, defines: dict | None = None) -> "Program":
         """A compute program (cached as program() caches)."""
@@ -151,21 +163,67 @@ class ShaderLibrary:
                 raise ShaderError(_explain_any(str(exc), {"compute_shader": src}) + _variant(defines)) from None
             return Program(prog, name + _variant(defines))
 
-        return self._cached((("compute_shader", src.text),), make)
+        return self._cached((("compute_shader", src.text),), make, ((("compute_shader", name),), _defines_key(defines)))
 
-    def _cached(self, key: tuple, make) -> "Program":
-        """The program of these sources, compiled by make() when there is none (or it was released)."""
+    def _cached(self, key: tuple, make, request: tuple) -> "Program":
+        """The program of these sources, compiled by make() when there is none (or it was released),
+        and the user's (using()); `request`'s text read last: one it read before is superseded."""
         prog = self._programs.get(key)
         if prog is None or prog.released:
             prog = self._programs[key] = make()
             self.compiled += 1
+        if self._user is None:
+            self._kept.add(key)
+        else:
+            self._users.setdefault(key, set()).add(self._user)
+        old, self._latest[request] = self._latest.get(request), key
+        if old not in (None, key):
+            self._sweep()
         return prog
+
+    @contextmanager
+    def using(self, user):
+        """The programs asked for inside are `user`'s (a Frame's token): see the class."""
+        outer, self._user = self._user, user
+        try:
+            yield self
+        finally:
+            self._user = outer
+
+    def let_go(self, user) -> None:
+        """`user` (a Frame being released) holds none of its programs now: those superseded that
+        no other user asked for are released."""
+        for users in self._users.values():
+            users.discard(user)
+        self._sweep()
+
+    def _sweep(self) -> None:
+        """Release the programs whose text was superseded and that no user holds, none kept."""
+        current = set(self._latest.values())
+        for key in [k for k, users in self._users.items() if not users and k not in current and k not in self._kept]:
+            del self._users[key]
+            prog = self._programs.pop(key, None)
+            if prog is not None:
+                prog.release()
+
+    @property
+    def alive(self) -> int:
+        """How many programs the library holds now (compiled and not released)."""
+        return sum(not p.released for p in self._programs.values())
 
     def release(self) -> None:
         """Release every program compiled (the Frames that used them released first)."""
         for prog in self._programs.values():
             prog.release()
         self._programs.clear()
+        self._latest.clear()
+        self._users.clear()
+        self._kept.clear()
+
+
+def _defines_key(defines: dict | None) -> tuple:
+    """Defines as a key of a request (ShaderLibrary._latest), their order kept (the text's)."""
+    return tuple((k, repr(v)) for k, v in (defines or {}).items())
 
 
 def _variant(defines: dict | None) -> str:

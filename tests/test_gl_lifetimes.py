@@ -400,3 +400,97 @@ def test_a_frame_whose_shader_fails_says_so_and_releases_what_it_made(ctx, censu
         lib.release()
     # (all but the viewer's accumulate.comp and view_buffer.frag, and the other shading's gather)
     assert len(failed) >= 19 and {"gbuffer.frag", "shadow.frag", "rsm.frag", "composite.frag", "tonemap.frag"} <= set(failed)
+
+
+def _edit(root, name: str, k: int) -> None:
+    """Shader file `name` under root edited as a user saves it: a comment added (another text, the same program)."""
+    path = root / name
+    path.write_text(path.read_text() + f"// edit {k}\n")
+
+
+# files edited in turn: an include most programs read, a vertex shader, one compute shader, one fragment shader
+EDITED = ["include/common.glsl", "fullscreen.vert", "discontinuity.comp", "tonemap.frag"]
+
+
+def test_shader_edits_and_reloads_keep_a_bounded_number_of_programs(ctx, census, tmp_path):
+    """The viewer's live shader editing (a shader saved, then F5 or a watched scene file saved:
+    the reload's Frame, first rendered, then the old one released, as Viewer._swap_scene does):
+    the programs the old Frame alone used are released with it. The library kept every text it
+    ever compiled until the window closed, the GL objects growing with each edit; the picture
+    stays bit for bit the same."""
+    root = tmp_path / "shaders"
+    shutil.copytree(SHADER_DIR, root)
+    lib = ShaderLibrary(ctx, root)
+    scene = load_scene(_write_scene(tmp_path / "live.toml", SCENE))
+    settings = SETTINGS.with_(rsm_cache=False)
+    f = Frame(ctx, scene, settings, shaders=lib)
+    try:
+        f.render()
+        first = f.read("display").copy()
+        programs = sum(census()[1][k] for k in PROGRAMS)
+        compiled, alive = [], []
+        for k in range(2 * len(EDITED)):
+            _edit(root, EDITED[k % len(EDITED)], k)
+            before = lib.compiled
+            g = Frame(ctx, scene, settings, shaders=lib)
+            g.render()
+            f.release()
+            f = g
+            assert np.array_equal(f.read("display"), first), f"edit {k}: the picture changed"
+            compiled.append(lib.compiled - before)
+            alive.append(sum(census()[1][k] for k in PROGRAMS))
+        assert all(n > 0 for n in compiled), compiled  # (each edit compiled the programs that read the file)
+        assert alive == [programs] * len(alive), f"programs alive after each edit (before: {programs}): {alive}"
+        assert lib.alive == programs
+    finally:
+        f.release()
+        lib.release()
+    assert census()[1] == {}
+
+
+def test_a_live_frame_keeps_the_programs_an_edit_superseded(ctx, census, tmp_path):
+    """Two Frames sharing a library, one made before a shader edit and one after: the old one
+    renders on with its programs, bit for bit, while the new one lives and after it is released;
+    its superseded programs go when it is released, not before. A program asked for outside any
+    Frame (a script's, the viewer's buffer view) is kept until the library is released."""
+    root = tmp_path / "shaders"
+    shutil.copytree(SHADER_DIR, root)
+    lib = ShaderLibrary(ctx, root)
+    scene = load_scene(_write_scene(tmp_path / "live.toml", SCENE))
+    settings = SETTINGS.with_(rsm_cache=False)
+
+    def alive() -> int:
+        return sum(census()[1][k] for k in PROGRAMS)
+
+    kept = lib.program(vertex_shader="fullscreen.vert", fragment_shader="tonemap.frag")
+    old = Frame(ctx, scene, settings, shaders=lib)
+    try:
+        old.render()
+        want = old.read("display").copy()
+        alone = alive()
+        _edit(root, "include/common.glsl", 0)
+        _edit(root, "tonemap.frag", 0)
+        new = Frame(ctx, scene, settings, shaders=lib)
+        new.render()
+        both = alive()
+        assert both > alone
+        for f in (old, new, old):
+            f.render()
+            assert np.array_equal(f.read("display"), want)
+        new.release()
+        assert alive() == both  # (the new texts are current: kept for the next Frame)
+        old.render()
+        assert np.array_equal(old.read("display"), want)
+        old.release()
+        left = alive()
+        fresh = ShaderLibrary(ctx, root)  # what one Frame of the edited files compiles
+        g = Frame(ctx, scene, settings, shaders=fresh)
+        g.render()
+        g.release()
+        edited = alive() - left
+        fresh.release()
+        assert left == edited + 1 and lib.alive == left, (left, edited)  # and the one asked for outside any Frame
+        assert not kept.released
+    finally:
+        lib.release()
+    assert kept.released and census()[1] == {}
