@@ -14,6 +14,7 @@ import json
 import math
 import os
 import sys
+import threading
 import time
 import warnings
 from array import array
@@ -42,6 +43,11 @@ MAX_DT = 1.0  # seconds: a longer stall (window drag, breakpoint) moves the came
 PLOT_FRAMES = 240  # frame times kept for the rolling plot
 RENDER_SCALE = (0.25, 1.0)  # the frame's size over the window's (the viewer's --render-scale)
 DEFAULT_REFINE = 64  # samples a still view averages (--refine)
+# seconds each frame leaves a map dropped on the window to load on its thread (SkyLoad), and
+# the most frames a second then: frames drawn at full pace took the GIL and the cores from it
+# (docs/viewer.md, `bench/sky_load.py`)
+SKY_LOAD_PAUSE = 0.02
+SKY_LOAD_FPS = 15
 REFINE_RANGE = (0, 4096)  # what --refine and the panel's slider take
 STATS_SIZE = (64, 36)  # point samples read back to scale a buffer view (range, exposure)
 ERROR_COLOUR = (1.0, 0.45, 0.4, 1.0)  # the panel's lines that say something failed
@@ -619,6 +625,49 @@ def _why(exc: BaseException) -> str:
     return str(exc) if isinstance(exc, UserError) else f"{type(exc).__name__}: {exc}"
 
 
+def read_sky(path: Path) -> tuple:
+    """What a map dropped on the window gives the sky, read as the scene loader reads a [sky]
+    envmap (a map it refuses is refused here too, in its words): (the image's shape, the
+    equirectangular map, its projection (a square map of 3 or more channels is an angular light
+    probe, made equirectangular), its distinct sun or None, the map without it). numpy alone, no
+    GL: SkyLoad runs it off the window's thread."""
+    from .images import read_radiance
+    from .lights import extract_sun
+    from .scene import envmap_from_image, looks_angular
+
+    try:
+        image = read_radiance(path)
+        projection = "angular" if looks_angular(image) else "latlong"  # (square: a light probe's layout)
+        env = envmap_from_image(image, projection)
+    except (OSError, ValueError) as exc:
+        raise UserError(f"{path.name}: {exc}") from None
+    sun, rest = extract_sun(env, True)
+    return image.shape, env, projection, sun, rest
+
+
+class SkyLoad:
+    """read_sky(path) on a thread of its own, the window drawing on meanwhile (a 1000x1000 light
+    probe takes seconds to make equirectangular; the window froze, undrawn, its panel silent);
+    `done` once it has its `result` or its `error`. A daemon thread: a window closed while it reads
+    does not wait for it, and what it reads then is dropped."""
+
+    def __init__(self, path, start: bool = True):
+        self.path = Path(path)
+        self.result, self.error = None, None
+        self.done = threading.Event()
+        self.paced = None  # (when the window's last frame let it work: Viewer._pace_for_load)
+        if start:
+            threading.Thread(target=self.run, name=f"radiance sky load {self.path.name}", daemon=True).start()
+
+    def run(self) -> None:
+        try:
+            self.result = read_sky(self.path)
+        except Exception as exc:  # (said by the window's thread, Viewer._show_sky)
+            self.error = exc
+        finally:
+            self.done.set()
+
+
 def _where(exc: BaseException) -> str:
     """Where an exception was raised: file:line of the innermost Python frame of its traceback."""
     import traceback
@@ -694,6 +743,7 @@ class Viewer:
         self.refine, self.refine_n, self._still_key, self.accum = int(refine), 0, None, None
         self._scene_text = None  # the panel's "Scene" section (app/info.py), made when first opened
         self._dropped_sky = None  # (the HDR file dropped on the window, whether its sun became the scene's, its projection)
+        self.sky_load: SkyLoad | None = None  # a map dropped and being read, shown by the step after it is (load_sky)
         self._message_scrolled = None  # (the message its child was last scrolled to the top for)
         from imgui_bundle import imgui  # before glfw: pyglfw then loads imgui-bundle's libglfw
 
@@ -1334,7 +1384,8 @@ class Viewer:
         return self._swap_scene(Path(path), keep_view=False)
 
     def on_drop(self, window, paths) -> None:
-        """A scene or mesh file opens; an HDR image (.hdr, .exr, .pfm, .npy) becomes the sky."""
+        """A scene or mesh file opens; an HDR image (.hdr, .exr, .pfm, .npy) becomes the sky, read
+        off the window's thread (load_sky)."""
         from .images import HDR_SUFFIXES, LDR_IMAGE_SUFFIXES
 
         if paths:
@@ -1343,37 +1394,70 @@ class Viewer:
             # a PNG or JPEG is refused as the scene loader refuses it as a [sky] envmap, in its words
             # (it was "unknown scene type": as if images were not understood)
             if Path(paths[0]).suffix.lower() in HDR_SUFFIXES + LDR_IMAGE_SUFFIXES:
-                self.use_sky(paths[0])
-            elif self.open_scene(paths[0]) and self.want_screenshot is not None:
+                self.load_sky(paths[0])
+                return
+            stale, self.sky_load = self.sky_load, None  # (the last drop wins: a map still loading was for the last scene)
+            if self.open_scene(paths[0]) and self.want_screenshot is not None:
                 # F12 before the drop in this frame's events (glfw calls both while it polls, before
                 # the frame is drawn): the frame it is taken after is the new scene's, and so is its
                 # name (it was the old one's; a scene opened in the panel's list opens after the
                 # frame is drawn, the old scene's)
                 self.want_screenshot = self._free_path(self.want_screenshot.parent, "radiance", ".png")
+            if stale is not None:
+                self._say(f"{self.message}; the sky {stale.path.name} still loading was dropped", error=self.message_is_error)
+
+    def load_sky(self, path) -> SkyLoad:
+        """A map dropped on the window: read and made the sky's map off the window's thread
+        (SkyLoad), the window drawing on and its line saying `loading NAME ...`; the step after it
+        is read shows it as use_sky does (Frame and upload here, on the window's thread), or says
+        why not. A map dropped while another still loads takes its place (the other's result is
+        dropped), and so does a scene dropped."""
+        stale, self.sky_load = self.sky_load, SkyLoad(path)
+        self._say(f"loading {self.sky_load.path.name} ..."
+                  + (f" (in place of {stale.path.name}, still loading)" if stale is not None else ""))
+        return self.sky_load
+
+    def _pace_for_load(self) -> None:
+        """A frame while a map loads: SKY_LOAD_PAUSE s at least left to its thread, and frames at
+        most SKY_LOAD_FPS a second (drawn at full pace they took the GIL and the cores from it)."""
+        now = time.perf_counter()
+        woke = self.sky_load.paced
+        time.sleep(max(SKY_LOAD_PAUSE, woke + 1.0 / SKY_LOAD_FPS - now if woke is not None else 0.0))
+        self.sky_load.paced = time.perf_counter()
+
+    def _sky_loaded(self) -> bool:
+        """Show the map load_sky read, once it is read (step); True when one was (shown or refused)."""
+        load = self.sky_load
+        if load is None or not load.done.is_set():
+            return False
+        self.sky_load = None
+        self._show_sky(load)
+        return True
 
     def use_sky(self, path) -> bool:
         """Light the scene with an environment map (an HDR file dropped on the window): its
         distinct sun, if it has one, becomes the scene's sun (app/lights.extract_sun) in place of
         the scene's; the dome keeps its K. Not written to the scene's file: a reload goes back to
-        the file's sky. A file that is no map leaves the sky as it was and says why."""
+        the file's sky. A file that is no map leaves the sky as it was and says why. Read here and
+        now (a drop reads it off the window's thread: load_sky)."""
+        load = SkyLoad(path, start=False)
+        load.run()
+        return self._show_sky(load)
+
+    def _show_sky(self, load: SkyLoad) -> bool:
+        """The sky of a map read (SkyLoad), shown from the next frame on (use_sky), or why not."""
         import dataclasses
 
         from .frame import Frame
-        from .lights import extract_sun
-        from .images import read_radiance
-        from .scene import Sky, envmap_from_image, looks_angular
+        from .scene import Sky
 
-        path = Path(path)
+        path = load.path
         self._loads += 1
         try:
-            try:  # (as the scene loader reads a [sky] envmap: a map it refuses is not shown here either)
-                image = read_radiance(path)
-                projection = "angular" if looks_angular(image) else "latlong"  # (square: a light probe's layout)
-                env = envmap_from_image(image, projection)
-            except (OSError, ValueError) as exc:
-                raise UserError(f"{path.name}: {exc}") from None
+            if load.error is not None:
+                raise load.error
+            shape, env, projection, sun, rest = load.result
             old = self.scene.sky
-            sun, rest = extract_sun(env, True)
             sky = Sky(None, rest if sun is not None else env, 1.0, old.dome_lights if old is not None else 32, True,
                       source_envmap=env if sun is not None else None, projection=projection)
             scene = dataclasses.replace(self.scene, sky=sky, sun=sun if sun is not None else self.scene.sun)
@@ -1390,7 +1474,7 @@ class Viewer:
                                        f"{float(to_photometric(sun.irradiance)):.3g} lux) is the sun")
         size = f"{env.shape[1]}x{env.shape[0]}"
         if projection == "angular":
-            size = f"{image.shape[1]}x{image.shape[0]} angular light probe, made {size} equirectangular"
+            size = f"{shape[1]}x{shape[0]} angular light probe, made {size} equirectangular"
         self._say(f"sky: {path.name} ({size}){note}")
         return True
 
@@ -1543,6 +1627,8 @@ class Viewer:
         loads = self._loads
         timer = self._step_timer = StepTimer(self.ctx, self.time_passes)
         with timer.part("events"):
+            if self.sky_load is not None and not self.sky_load.done.is_set():
+                self._pace_for_load()
             glfw.poll_events()
         if dt is None:
             dt = 0.0 if self._last_start is None else min(start - self._last_start, MAX_DT)
@@ -1553,6 +1639,9 @@ class Viewer:
             self.controller.release_all()
             glfw.wait_events_timeout(0.05)
             return False
+        if self.sky_load is not None and self.sky_load.done.is_set():  # (a dropped map read meanwhile)
+            with timer.part("reload"):
+                self._sky_loaded()
         if self.watch and self.watcher is not None and self.watcher.changed():
             with timer.part("reload"):
                 self.reload()
@@ -2271,8 +2360,10 @@ class Viewer:
 
     # -- teardown ----------------------------------------------------------------------------
     def close(self) -> None:
-        """Release everything in reverse order of creation; safe after a failed start."""
+        """Release everything in reverse order of creation; safe after a failed start. A map still
+        loading is dropped, its thread not waited for (SkyLoad)."""
         glfw = self.glfw
+        self.sky_load = None
         if self._imgui_gl:
             self.imgui.backends.opengl3_shutdown()
             self._imgui_gl = False

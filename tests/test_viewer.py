@@ -770,6 +770,22 @@ def test_p_records_a_path_and_camera_path_replays_it(worker):
 # The child process
 
 
+def _until_sky_loaded(v, frames: int = 3000) -> int:
+    """Frames drawn until the map dropped on the window is read and shown or refused (it is read
+    off the window's thread: app/viewer.SkyLoad); how many."""
+    for n in range(frames):
+        if getattr(v, "sky_load", None) is None:
+            return n
+        v.step(dt=0.0)
+    raise AssertionError(f"the map dropped was not loaded in {frames} frames")
+
+
+def _drop_map(v, win, path) -> None:
+    """A map dropped on the window, then the frames until it is shown or refused."""
+    v.on_drop(win, [str(path)])
+    _until_sky_loaded(v)
+
+
 def _worker(scene_path: str, out_dir: str) -> dict:
     import gc
 
@@ -1136,7 +1152,7 @@ def _worker(scene_path: str, out_dir: str) -> dict:
 
         photo = scene_file.parent / "sky.jpg"
         Image.fromarray(np.full((4, 8, 3), 200, np.uint8)).save(photo)
-        v.on_drop(win, [str(photo)])
+        _drop_map(v, win, photo)
         res["drop_ldr_sky"] = [v.scene.name, v.message_is_error, v.message, v.scene.sky.envmap is None]
         v.on_drop(win, [str(other)])
         v.step(dt=0.0)
@@ -1150,7 +1166,7 @@ def _worker(scene_path: str, out_dir: str) -> dict:
         res["drop_then_watched"] = v.frame.scene.meshes[1].albedo.tolist()
         # an HDR image dropped on the window becomes the sky, its sun the scene's sun
         hdri = ROOT / "docs" / "scenes" / "hdri_sun.hdr"
-        v.on_drop(win, [str(hdri)])
+        _drop_map(v, win, hdri)
         v.step(dt=0.0)
         res["drop_sky"] = [v.message, v.scene.sky.envmap.shape[:2], v.scene.sun.angular_diameter_deg,
                            v.scene.sky.source_envmap is not None]
@@ -1193,14 +1209,14 @@ def _worker(scene_path: str, out_dir: str) -> dict:
             v.step(dt=0.0)
         bad = scene_file.parent / "bad.npy"
         np.save(bad, np.zeros((4, 4), np.float32))
-        v.on_drop(win, [str(bad)])
+        _drop_map(v, win, bad)
         res["drop_bad_sky"] = [v.message_is_error, v.message, v.scene.sky.envmap.shape[:2]]
         res["drop_refused_skies"] = []
         for name, env in (("wide.npy", np.ones((4, 6, 3), np.float32)),
                           ("negative.npy", np.full((2, 4, 3), -0.5, np.float32)),
                           ("grey.npy", np.ones((4, 4, 1), np.float32))):
             np.save(scene_file.parent / name, env)
-            v.on_drop(win, [str(scene_file.parent / name)])
+            _drop_map(v, win, scene_file.parent / name)
             res["drop_refused_skies"].append([v.message_is_error, v.message, v.scene.sky.envmap.shape[:2]])
         # a square map is an angular light probe (a 2:1 one equirectangular, as above): the panel's
         # Scene text says so as `radiance info` does, and C's [sky] table names the projection
@@ -1208,7 +1224,7 @@ def _worker(scene_path: str, out_dir: str) -> dict:
 
         probe = scene_file.parent / "probe.npy"
         np.save(probe, np.full((8, 8, 3), 0.5, np.float32))
-        v.on_drop(win, [str(probe)])
+        _drop_map(v, win, probe)
         said = [v.message_is_error, v.message]
         printed = io.StringIO()
         with contextlib.redirect_stdout(printed):
@@ -1226,7 +1242,7 @@ def _worker(scene_path: str, out_dir: str) -> dict:
         res["drop_probe"] = [*said, v.scene.sky.envmap.shape[:2], v.scene.sky.projection,
                              text(describe(v.scene)), printed.getvalue(), read_back]
         np.save(scene_file.parent / "wide2.npy", np.full((8, 16, 3), 0.5, np.float32))  # 2:1 after it: latlong again
-        v.on_drop(win, [str(scene_file.parent / "wide2.npy")])
+        _drop_map(v, win, scene_file.parent / "wide2.npy")
         said, printed = v.message, io.StringIO()
         with contextlib.redirect_stdout(printed):
             v.copy_camera()
@@ -2993,13 +3009,151 @@ def _faults(scene_path: str, out_dir: str) -> dict:
     return res
 
 
-if __name__ == "__main__" and len(sys.argv) == 4 and sys.argv[1] in ("worker", "faults"):
+# ------------------------------------------------------------------------------------------
+# A map dropped on the window is read off its thread (a third child, at 128x96)
+
+
+@pytest.fixture(scope="session")
+def sky_load(xdisplay, tmp_path_factory):
+    """The map-loading scenario in a child process: its measurements. The child exits (0) with a
+    map still loading when its window closed: a close that waited on the load would hang it."""
+    return _child("sky_load", xdisplay, tmp_path_factory.mktemp("viewer_sky_load"))[0]
+
+
+def test_the_window_draws_on_while_a_dropped_map_loads(sky_load):
+    """A light probe dropped on the window is made equirectangular off its thread (5-6 s for a
+    1000x1000 one: the window froze, undrawn, its panel silent): here the conversion waits until
+    five frames were drawn, each rendered, the line saying what loads; then the sky is the one
+    use_sky reads in place, bit for bit, its line and picture too."""
+    r = sky_load["during"]
+    assert r["said"] == ["loading probe.npy ...", False], r["said"]
+    assert r["drawn"] == [True] * 5 and r["rendered"] == 5 and r["pending"] and r["sky_unchanged"], r
+    r = sky_load["shown"]
+    assert r["message"] == "sky: probe.npy (32x32 angular light probe, made 64x32 equirectangular)", r["message"]
+    assert r["same_as_in_place"] == [True, True, True, True], r
+
+
+def test_a_map_dropped_while_another_loads_takes_its_place(sky_load):
+    """The second map dropped is shown; the first, read after it, is dropped (it was shown over
+    the second, the user's last drop); a scene dropped while a map loads drops the map too."""
+    r = sky_load["superseded"]
+    assert r["said"] == "loading wide.npy ... (in place of probe.npy, still loading)", r["said"]
+    assert r["shown"] == "sky: wide.npy (64x32)" and r["first_read"] and r["kept_second"], r
+    assert r["message_after"] == "sky: wide.npy (64x32)", r
+    r = sky_load["scene_dropped"]
+    assert r["opened"].startswith("opened scene.toml: ") and r["opened"].endswith("; the sky probe.npy still loading was dropped")
+    assert r["sky_is_files"] and r["nothing_pending"], r
+
+
+def test_a_dropped_map_that_does_not_load_says_why(sky_load):
+    """A map refused, or not there, is said in the one line as before, once read, the sky kept."""
+    for key, want in (("bad", "sky not changed: bad.npy: expected an equirectangular image"),
+                      ("gone", "sky not changed: gone.hdr: ")):
+        is_error, msg, kept = sky_load[key]
+        assert is_error and msg.startswith(want) and kept, (key, msg)
+
+
+def test_a_window_closed_while_a_map_loads_closes(sky_load):
+    assert sky_load["closed"] == [True, True], sky_load["closed"]
+
+
+def _sky_load(scene_path: str, out_dir: str) -> dict:
+    import threading
+
+    from app import scene as scene_module
+    from app.scene import load_scene
+    from app.settings import Settings
+    from app.viewer import Viewer
+
+    out = Path(out_dir)
+    res: dict = {}
+    gate = threading.Event()  # a 32x32 light probe's conversion waits for it (a big map's seconds, here on demand)
+    real = scene_module.angular_to_latlong
+
+    def slow(probe, *args, **kw):
+        if probe.shape[0] == 32:
+            gate.wait(30)  # (bounded: a viewer that converts on its own thread goes on after 30 s, and fails the test)
+        return real(probe, *args, **kw)
+
+    scene_module.angular_to_latlong = slow
+    rng = np.random.default_rng(7)
+    probe, wide = out / "probe.npy", out / "wide.npy"
+    np.save(probe, (rng.random((32, 32, 3)) + 0.05).astype(np.float32))
+    np.save(wide, (rng.random((32, 64, 3)) + 0.05).astype(np.float32))
+    np.save(out / "bad.npy", np.zeros((4, 6, 3), np.float32))
+    v = Viewer(load_scene(scene_path), Settings(width=128, height=96, vpls=16, rsm_size=16, shadow_size=256),
+               save_dir=out, vsync=False)
+    g, win = v.glfw, v.window
+    pending = None
+    try:
+        v.step(dt=0.0)
+        sky = v.scene.sky
+        index = v.frame.frame_index
+        v.on_drop(win, [str(probe)])
+        said = [v.message, v.message_is_error]
+        drawn = [v.step(dt=0.0) for _ in range(5)]
+        res["during"] = {"said": said, "drawn": drawn, "rendered": v.frame.frame_index - index,
+                         "pending": getattr(v, "sky_load", None) is not None, "sky_unchanged": v.scene.sky is sky}
+        gate.set()
+        _until_sky_loaded(v)
+        v.step(dt=0.0)
+        sun = lambda: None if v.scene.sun is None else [v.scene.sun.direction.tolist(), v.scene.sun.irradiance.tolist()]  # noqa: E731
+        shown = [v.message, v.scene.sky.envmap.copy(), sun(), v.frame.image()]
+        v.use_sky(probe)  # the same map read in place, as a drop read it before
+        v.step(dt=0.0)
+        res["shown"] = {"message": shown[0], "same_as_in_place": [
+            shown[0] == v.message, bool(np.array_equal(shown[1], v.scene.sky.envmap)), shown[2] == sun(),
+            bool(np.array_equal(shown[3], v.frame.image()))]}
+
+        # a second map dropped while the first loads; then a scene dropped while a map loads
+        gate.clear()
+        v.on_drop(win, [str(probe)])
+        first = getattr(v, "sky_load", None)
+        v.step(dt=0.0)
+        v.on_drop(win, [str(wide)])
+        said = v.message
+        _until_sky_loaded(v)
+        second = [v.message, v.scene.sky.envmap.copy()]
+        gate.set()
+        read = first is not None and first.done.wait(30)
+        for _ in range(3):
+            v.step(dt=0.0)
+        res["superseded"] = {"said": said, "shown": second[0], "first_read": bool(read),
+                             "kept_second": bool(np.array_equal(v.scene.sky.envmap, second[1])), "message_after": v.message}
+        gate.clear()
+        v.on_drop(win, [str(probe)])
+        v.step(dt=0.0)
+        v.on_drop(win, [str(scene_path)])
+        opened = v.message
+        gate.set()
+        for _ in range(3):
+            v.step(dt=0.0)
+        res["scene_dropped"] = {"opened": opened, "sky_is_files": v.scene.sky is None or v.scene.sky.envmap is None,
+                                "nothing_pending": getattr(v, "sky_load", None) is None}
+
+        for key, name in (("bad", "bad.npy"), ("gone", "gone.hdr")):
+            sky = v.scene.sky
+            _drop_map(v, win, out / name)
+            res[key] = [v.message_is_error, v.message, v.scene.sky is sky]
+
+        # the window closed while a map loads: close() does not wait for it, the process exits
+        gate.clear()
+        v.on_drop(win, [str(probe)])
+        v.step(dt=0.0)
+        pending = getattr(v, "sky_load", None)
+    finally:
+        v.close()
+    res["closed"] = [pending is not None and not pending.done.is_set(), getattr(v, "sky_load", None) is None]
+    return res
+
+
+if __name__ == "__main__" and len(sys.argv) == 4 and sys.argv[1] in ("worker", "faults", "sky_load"):
     import warnings
 
     from app.errors import GLErrorWarning
 
     warnings.simplefilter("error", GLErrorWarning)  # (as pyproject's filterwarnings does for the tests)
-    print(json.dumps({"worker": _worker, "faults": _faults}[sys.argv[1]](sys.argv[2], sys.argv[3])))
+    print(json.dumps({"worker": _worker, "faults": _faults, "sky_load": _sky_load}[sys.argv[1]](sys.argv[2], sys.argv[3])))
 
 
 def test_buffer_views_of_normals_albedo_and_radiance_are_their_numpy_twins(tmp_path, render, ctx):
