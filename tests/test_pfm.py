@@ -168,15 +168,16 @@ def test_compare_reads_pfm_and_refuses_pfm_against_png(tmp_path, capsys):
 
 
 def test_pfm_dropped_on_the_viewer_becomes_the_sky():
-    """The viewer takes a dropped .pfm for a sky (use_sky, scene.read_envmap), as a .hdr or .exr,
-    not for a scene to open ("unknown scene type")."""
+    """The viewer takes a dropped .pfm for a sky (load_sky, read as scene.read_envmap reads it),
+    as a .hdr or .exr, not for a scene to open ("unknown scene type")."""
     from app.viewer import Viewer
 
     class Stub:
         def __init__(self):
             self.calls = []
+            self.sky_load = None
 
-        def use_sky(self, path):
+        def load_sky(self, path):
             self.calls.append(("sky", path))
 
         def open_scene(self, path):
