@@ -32,10 +32,10 @@ from conftest import PLANE_AND_BOX  # noqa: E402
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--size", type=int, default=1000)
-    ap.add_argument("--width", type=int, default=480)
-    ap.add_argument("--height", type=int, default=270)
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--size", type=int, default=1000, metavar="PX", help="the light probe's side (default: %(default)s)")
+    ap.add_argument("--width", type=int, default=480, metavar="PX", help="the window's width (default: %(default)s)")
+    ap.add_argument("--height", type=int, default=270, metavar="PX", help="the window's height (default: %(default)s)")
     a = ap.parse_args()
     d = Path(tempfile.mkdtemp(prefix="sky-load-"))
     scene = d / "scene.toml"
