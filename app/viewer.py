@@ -1209,9 +1209,22 @@ class Viewer:
                                            self._gl_error_said)
 
     def read_screen(self) -> np.ndarray:
-        """The window's back buffer as (H, W, 3) uint8, top row first."""
+        """The window's back buffer as (H, W, 3) uint8, top row first. Copied into a framebuffer
+        of its own and read there: moderngl's read of the window's framebuffer asks for its
+        GL_COLOR_ATTACHMENT0, which the window's has not got (GL_INVALID_OPERATION, read right
+        all the same; the next render cleared it unsaid, but after a still view's last sample no
+        render comes, and the next frame said it while its buffer view or panel was drawn)."""
+        from .passes.base import release_gl
+
         w, h = self.fb_size
-        data = self.ctx.screen.read(viewport=(0, 0, w, h), components=3, alignment=1)
+        rb = self.ctx.renderbuffer((w, h), 4)
+        fbo = self.ctx.framebuffer([rb])
+        try:
+            self.ctx.copy_framebuffer(fbo, self.ctx.screen)
+            data = fbo.read(components=3, alignment=1)
+        finally:
+            release_gl(self.ctx, fbo)
+            rb.release()
         return np.frombuffer(data, np.uint8).reshape(h, w, 3)[::-1].copy()
 
     def _camera(self, dt: float):

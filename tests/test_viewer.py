@@ -3147,13 +3147,88 @@ def _sky_load(scene_path: str, out_dir: str) -> dict:
     return res
 
 
-if __name__ == "__main__" and len(sys.argv) == 4 and sys.argv[1] in ("worker", "faults", "sky_load"):
+# ------------------------------------------------------------------------------------------
+# Read-backs, reloads and threads (a fourth child, at 128x96, each part its own Viewer)
+
+
+@pytest.fixture(scope="session")
+def review(xdisplay, tmp_path_factory):
+    """The read-back, reload and thread scenarios in a child process: their measurements."""
+    return _child("review", xdisplay, tmp_path_factory.mktemp("viewer_review"))[0]
+
+
+def _review_ok(res: dict, key: str):
+    assert f"{key}_raised" not in res, res[f"{key}_raised"]
+    return res[key]
+
+
+def test_a_capture_of_a_refined_view_leaves_no_gl_error(review):
+    """--refine 64: the frames after a read-back of the window (F12, the scripted capture) of a
+    fully refined still view, which renders nothing, drew without a GL error (moderngl's read of
+    the window asked for a GL_COLOR_ATTACHMENT0 it has not got: GL_INVALID_OPERATION, said as if
+    the buffer view or panel had drawn wrong); the pixels read are the window's."""
+    r = _review_ok(review, "refined_capture")
+    assert r["refined"] == 64 and r["errors"] == ["GL_NO_ERROR"] * 4, r
+    assert r["same_pixels"] and r["not_black"], r
+
+
+def _review_viewer(scene_path: str, out_dir: str, **kw):
+    from app.scene import load_scene
+    from app.settings import Settings
+    from app.viewer import Viewer
+
+    settings = Settings(width=128, height=96, vpls=32, rsm_size=32, shadow_size=256)
+    v = Viewer(load_scene(scene_path), settings, save_dir=out_dir, vsync=False, **kw)
+    v.glfw.set_cursor_pos(v.window, 120, 90)  # (off the panel)
+    return v
+
+
+def _review(scene_path: str, out_dir: str) -> dict:
+    import traceback
+
+    from app.viewer import panel_rect
+
+    res: dict = {}
+
+    def part(key, fn):  # a part that raises is reported to its test, and the others still run
+        try:
+            res[key] = fn()
+        except BaseException:
+            res[key], res[f"{key}_raised"] = None, traceback.format_exc()[-2000:]
+
+    def refined_capture():
+        v = _review_viewer(scene_path, out_dir, refine=64)
+        try:
+            while v.refine_n < 64:
+                v.step(dt=0.0)
+            v.step(dt=0.0)  # (converged: nothing rendered)
+            errors = []
+            v.step(dt=0.0, capture=True)
+            shot = v.last_pixels.copy()
+            errors.append(str(v.ctx.error))
+            for _ in range(3):  # (the frames after it render nothing either: what the read-back left is said there)
+                v.step(dt=0.0, capture=True)
+                errors.append(str(v.ctx.error))
+            px, py, pw, ph = panel_rect(*v.fb_size)
+            outside = np.ones(shot.shape[:2], bool)
+            outside[max(py - 2, 0):py + ph + 2, max(px - 2, 0):px + pw + 2] = False  # (the panel's FPS changes)
+            return {"refined": v.refine_n, "errors": errors, "not_black": bool(shot[outside].max() > 0),
+                    "same_pixels": bool(np.array_equal(shot[outside], v.last_pixels[outside]))}
+        finally:
+            v.close()
+
+    for key, fn in (("refined_capture", refined_capture),):
+        part(key, fn)
+    return res
+
+
+if __name__ == "__main__" and len(sys.argv) == 4 and sys.argv[1] in ("worker", "faults", "sky_load", "review"):
     import warnings
 
     from app.errors import GLErrorWarning
 
     warnings.simplefilter("error", GLErrorWarning)  # (as pyproject's filterwarnings does for the tests)
-    print(json.dumps({"worker": _worker, "faults": _faults, "sky_load": _sky_load}[sys.argv[1]](sys.argv[2], sys.argv[3])))
+    print(json.dumps({"worker": _worker, "faults": _faults, "sky_load": _sky_load, "review": _review}[sys.argv[1]](sys.argv[2], sys.argv[3])))
 
 
 def test_buffer_views_of_normals_albedo_and_radiance_are_their_numpy_twins(tmp_path, render, ctx):
