@@ -76,8 +76,9 @@ class ShaderLibrary:
     A program a Frame asked for (inside using(), as a Frame's passes do) whose source text was
     superseded since (its files edited: the same files and defines read to another text) is
     released once every Frame that asked for it is released (let_go): a long session of shader
-    edits and reloads kept every text ever compiled, without bound. One asked for outside any
-    Frame's (a script's, the viewer's buffer view) is kept until release()."""
+    edits and reloads kept every text ever compiled, without bound (the viewer's buffer view is a
+    user too, let go at each reload). One asked for outside any user's (a script's) is kept
+    until release()."""
 
     def __init__(self, ctx: moderngl.Context, root: Path = SHADER_DIR):
         self.ctx = ctx
@@ -183,7 +184,7 @@ class ShaderLibrary:
 
     @contextmanager
     def using(self, user):
-        """The programs asked for inside are `user`'s (a Frame's token): see the class."""
+        """The programs asked for inside are `user`'s (a Frame's token, the buffer view's): see the class."""
         outer, self._user = self._user, user
         try:
             yield self

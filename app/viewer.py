@@ -239,6 +239,7 @@ class BufferView:
         self.ctx = ctx
         self.shaders = shaders
         self.programs: dict[str, tuple] = {}  # sampler kind -> (Program, vao)
+        self._user = object()  # (its programs' user in the library, as a Frame is: ShaderLibrary.using)
         self.stats_tex = ctx.texture(STATS_SIZE, 4, dtype="f4")
         self.stats_fbo = ctx.framebuffer([self.stats_tex])
         self.info = ""  # what the last draw showed, for the panel
@@ -257,10 +258,24 @@ class BufferView:
     def _program(self, kind: str):
         if kind not in self.programs:
             defines = {"u": {"SRC_UINT": None}, "i": {"SRC_INT": None}}.get(kind, {})
-            prog = self.shaders.program(defines=defines, vertex_shader="fullscreen.vert",
-                                        fragment_shader="view_buffer.frag")
+            with self.shaders.using(self._user):
+                prog = self.shaders.program(defines=defines, vertex_shader="fullscreen.vert",
+                                            fragment_shader="view_buffer.frag")
             self.programs[kind] = (prog, self.ctx.vertex_array(prog.glo, []))
         return self.programs[kind]
+
+    def reload(self) -> None:
+        """Its programs asked for again at the next draw, from view_buffer.frag as it reads then
+        (the viewer's reload, as its new Frame asks for the other shaders: an edit of the file was
+        never shown, the programs kept for the window's lifetime); those of a text edited since
+        go from the library once superseded (ShaderLibrary.let_go)."""
+        self._drop_programs()
+        self.shaders.let_go(self._user)
+
+    def _drop_programs(self) -> None:
+        for _, vao in self.programs.values():  # (the programs are the ShaderLibrary's)
+            vao.release()
+        self.programs.clear()
 
     def _stats(self, prog, vao, tex, spec) -> np.ndarray:
         """(N, 4) point samples of tex's raw values on a STATS_SIZE grid."""
@@ -378,9 +393,7 @@ class BufferView:
         return float(0.18 / math.exp(float(np.mean(np.log(lum)))))
 
     def release(self) -> None:
-        for _, vao in self.programs.values():  # (the programs are the ShaderLibrary's)
-            vao.release()
-        self.programs.clear()
+        self.reload()
         self.stats_fbo.release()
         self.stats_tex.release()
         self.lut.release()
@@ -1511,6 +1524,7 @@ class Viewer:
             self.accum = None
         self.frame.release()
         self.frame, self.scene = frame, scene
+        self.bufview.reload()  # (view_buffer.frag as it reads now, as the new frame's shaders)
         self._scene_text, self._still_key, self.refine_n = None, None, 0
 
     def _swap_scene(self, source: Path, keep_view: bool) -> bool:

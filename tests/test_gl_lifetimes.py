@@ -452,7 +452,7 @@ def test_a_live_frame_keeps_the_programs_an_edit_superseded(ctx, census, tmp_pat
     """Two Frames sharing a library, one made before a shader edit and one after: the old one
     renders on with its programs, bit for bit, while the new one lives and after it is released;
     its superseded programs go when it is released, not before. A program asked for outside any
-    Frame (a script's, the viewer's buffer view) is kept until the library is released."""
+    Frame (a script's) is kept until the library is released."""
     root = tmp_path / "shaders"
     shutil.copytree(SHADER_DIR, root)
     lib = ShaderLibrary(ctx, root)
@@ -494,3 +494,49 @@ def test_a_live_frame_keeps_the_programs_an_edit_superseded(ctx, census, tmp_pat
     finally:
         lib.release()
     assert kept.released and census()[1] == {}
+
+
+def test_the_buffer_view_shows_an_edited_view_buffer_frag_after_a_reload(ctx, census, tmp_path):
+    """The viewer's buffer view asks for its programs again at a reload (BufferView.reload, as the
+    reload's Frame asks for the other shaders): an edit of view_buffer.frag is shown after it (the
+    programs were kept for the window's lifetime: never shown), and the programs of the texts
+    edited away go (alive stays bounded over edits and reloads)."""
+    from app.frame import read_texture
+    from app.passes.base import release_gl
+    from app.viewer import BufferView
+
+    root = tmp_path / "shaders"
+    shutil.copytree(SHADER_DIR, root)
+    lib = ShaderLibrary(ctx, root)
+    scene = load_scene(_write_scene(tmp_path / "live.toml", SCENE))
+    f = Frame(ctx, scene, SETTINGS, shaders=lib)
+    view = BufferView(ctx, lib)
+    out = ctx.texture(f.size, 4)
+    fbo = ctx.framebuffer([out])
+    frag = root / "view_buffer.frag"
+    try:
+        f.render()
+
+        def shown():
+            view.draw(f, "display", fbo, f.size)
+            return read_texture(out)[..., :3].astype(np.int32)
+
+        plain = shown()
+        assert plain.max() > 0
+        frag.write_text(frag.read_text().replace("color = vec4(c, 1.0);", "color = vec4(1.0 - c, 1.0);"))
+        assert np.array_equal(shown(), plain)  # (no reload yet: the programs it has)
+        view.reload()
+        assert np.abs(shown() - (255 - plain)).max() <= 1, "the edit was not shown after the reload"
+        alive = lib.alive
+        for k in range(4):
+            _edit(root, "view_buffer.frag", k)
+            view.reload()
+            assert np.abs(shown() - (255 - plain)).max() <= 1
+            assert lib.alive == alive, f"edit {k}: {lib.alive} programs alive, {alive} before"
+    finally:
+        release_gl(ctx, fbo)
+        out.release()
+        view.release()
+        f.release()
+        lib.release()
+    assert census()[1] == {}

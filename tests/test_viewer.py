@@ -3172,6 +3172,15 @@ def test_a_capture_of_a_refined_view_leaves_no_gl_error(review):
     assert r["same_pixels"] and r["not_black"], r
 
 
+def test_a_reload_shows_an_edited_view_buffer_frag(review):
+    """shaders/view_buffer.frag edited, then a reload (F5, a watched file saved): the window shows
+    the edit, as it shows an edit of the other shaders (the buffer view kept its programs for the
+    window's lifetime); further edits and reloads keep the programs alive as many."""
+    r = _review_ok(review, "view_buffer_reload")
+    assert r["reloaded"] and r["lit"] > 0 and r["inverted"] <= 1, r
+    assert r["alive"][1] == r["alive"][0], r
+
+
 def _review_viewer(scene_path: str, out_dir: str, **kw):
     from app.scene import load_scene
     from app.settings import Settings
@@ -3217,7 +3226,41 @@ def _review(scene_path: str, out_dir: str) -> dict:
         finally:
             v.close()
 
-    for key, fn in (("refined_capture", refined_capture),):
+    def outside_panel(v, pixels):
+        px, py, pw, ph = panel_rect(*v.fb_size)
+        outside = np.ones(pixels.shape[:2], bool)
+        outside[max(py - 2, 0):py + ph + 2, max(px - 2, 0):px + pw + 2] = False
+        return pixels[outside].astype(np.int32)
+
+    def view_buffer_reload():
+        import shutil as sh
+
+        from app import SHADER_DIR
+
+        v = _review_viewer(scene_path, out_dir, refine=0)
+        try:
+            root = Path(out_dir) / "shaders"
+            sh.copytree(SHADER_DIR, root)
+            v.shaders.root = root  # (the viewer's library reads the copy from now on)
+            v.step(dt=0.0)
+            v.step(dt=0.0, capture=True)
+            before = outside_panel(v, v.last_pixels)
+            frag = root / "view_buffer.frag"
+            frag.write_text(frag.read_text().replace("color = vec4(c, 1.0);", "color = vec4(1.0 - c, 1.0);"))
+            alive = getattr(v.shaders, "alive", None)  # (the programs alive: ShaderLibrary.alive)
+            reloaded = v.reload()
+            v.step(dt=0.0, capture=True)
+            after = outside_panel(v, v.last_pixels)
+            for k in range(3):  # (more edits and reloads: the programs alive stay as many)
+                frag.write_text(frag.read_text() + f"// edit {k}\n")
+                v.reload()
+                v.step(dt=0.0)
+            return {"reloaded": reloaded, "inverted": int(np.abs(after - (255 - before)).max()),
+                    "lit": int(before.max()), "alive": [alive, getattr(v.shaders, "alive", None)]}
+        finally:
+            v.close()
+
+    for key, fn in (("refined_capture", refined_capture), ("view_buffer_reload", view_buffer_reload)):
         part(key, fn)
     return res
 
