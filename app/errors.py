@@ -1,6 +1,8 @@
 """Errors a user can cause and fix: the CLI prints them as one line and exits with status 2."""
 
+import threading
 import warnings
+from contextlib import contextmanager
 
 
 
@@ -35,3 +37,25 @@ def say_gl_error(ctx, when: str, said: bool) -> bool:
                       stacklevel=4)
         return True
     return said
+
+
+@contextmanager
+def thread_warnings():
+    """warnings.catch_warnings(record=True), every warning recorded ("always"), for the calling
+    thread's alone: the list of those it raised inside. The warnings machinery is the process's:
+    one raised meanwhile on another thread (a map dropped on the viewer, read on its own:
+    app/viewer.SkyLoad) was recorded as the block's (a reload's line said the map's warning as
+    the scene's), or lost; it goes on to where it went outside the block (stderr)."""
+    owner, caught = threading.get_ident(), []
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")
+        outer = warnings.showwarning
+
+        def show(message, category, filename, lineno, file=None, line=None):
+            if threading.get_ident() == owner:
+                caught.append(warnings.WarningMessage(message, category, filename, lineno, file, line))
+            else:
+                outer(message, category, filename, lineno, file, line)
+
+        warnings.showwarning = show
+        yield caught

@@ -24,7 +24,7 @@ import numpy as np
 from . import SCENE_DIR
 from . import gltf, maps
 from .camera import FOV_DEG, up_along_view
-from .errors import SceneError
+from .errors import SceneError, thread_warnings
 from .images import FLOAT32_MAX, LUMA_709, LUMENS_PER_WATT, key_alpha, read_radiance, straight_alpha, wide_grey
 
 MESH_SUFFIXES = (".glb", ".gltf", ".obj", ".ply", ".stl", ".off")
@@ -1192,8 +1192,7 @@ def _load_mesh_file(c: _Checker, path: Path, key: str, albedo_override, bare: di
     del buffers  # (its buffers, a GLB's whole binary chunk when an image is in it: not held while trimesh reads the file)
     obj = path.read_bytes() if path.suffix.lower() == ".obj" else None  # (read once: libraries, checks, trimesh)
     libs, usemtl = _mtl_libraries(path, obj) if obj is not None else ([], set())
-    with warnings.catch_warnings(record=True):  # (trimesh's own warnings: what matters is said below)
-        warnings.simplefilter("always")
+    with thread_warnings():  # (trimesh's own warnings: what matters is said below; not another thread's)
         try:
             fixed = _obj_checked(obj) if obj is not None else None
         except ValueError as exc:

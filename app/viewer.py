@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from . import outputs
-from .errors import ShaderError, UserError, say_gl_error
+from .errors import ShaderError, UserError, say_gl_error, thread_warnings
 from .images import LUMA_709, LUMENS_PER_WATT, to_photometric
 from .info import counted as _counted  # (the viewer's lines said '1 meshes', '1 poses')
 from .probe import FRAME_VALUES, Probe, fit_rect, format_values, window_to_texel
@@ -1542,8 +1542,7 @@ class Viewer:
         before = stamps(files)
         settings = self.settings if keep_view else self.settings.with_(**self._scene_settings)
         try:
-            with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always")
+            with thread_warnings() as caught:  # (not a map's read meanwhile on its thread: SkyLoad)
                 scene = with_camera(load_scene(source), self._camera_flags if keep_view else {})
                 frame = self._first_render(Frame(self.ctx, scene, settings, shaders=self.shaders))
         except Exception as exc:  # (a viewer that a bad edit closes would lose the user's view)

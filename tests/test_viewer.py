@@ -3154,7 +3154,8 @@ def _sky_load(scene_path: str, out_dir: str) -> dict:
 @pytest.fixture(scope="session")
 def review(xdisplay, tmp_path_factory):
     """The read-back, reload and thread scenarios in a child process: their measurements."""
-    return _child("review", xdisplay, tmp_path_factory.mktemp("viewer_review"))[0]
+    res, err = _child("review", xdisplay, tmp_path_factory.mktemp("viewer_review"))
+    return {**res, "stderr": err}
 
 
 def _review_ok(res: dict, key: str):
@@ -3179,6 +3180,42 @@ def test_a_reload_shows_an_edited_view_buffer_frag(review):
     r = _review_ok(review, "view_buffer_reload")
     assert r["reloaded"] and r["lit"] > 0 and r["inverted"] <= 1, r
     assert r["alive"][1] == r["alive"][0], r
+
+
+def test_a_maps_warning_on_its_thread_is_not_said_as_a_reloads(review):
+    """A warning the dropped map's reader raises on its thread (SkyLoad) while the window's thread
+    reloads the scene is not counted in the reload's line as the scene's (warnings.catch_warnings
+    is the process's: it was, and the scene's own warning was said as one of two); it goes to
+    stderr, as a map read in place sent its warnings; the scene's own is said."""
+    r = _review_ok(review, "warning_while_reloading")
+    assert r["reloaded"] and r["warned"], r
+    assert "1 warning(s): scene.toml: the scene loader's warning" in r["said"], r["said"]
+    assert "map reader" not in r["said"], r["said"]
+    assert r["sky"].startswith("sky: warned.npy"), r["sky"]
+    assert "warned.npy: the map reader's warning" in review["stderr"]
+
+
+def test_thread_warnings_records_the_calling_threads_alone():
+    """app.errors.thread_warnings: the block's thread's warnings in its list; another thread's
+    go on to where they went outside the block."""
+    import threading
+    import warnings
+
+    from app.errors import thread_warnings
+
+    def other():
+        warnings.warn("from the other thread")
+
+    with warnings.catch_warnings(record=True) as outside:
+        warnings.simplefilter("always")
+        with thread_warnings() as caught:
+            warnings.warn("from this thread")
+            t = threading.Thread(target=other)
+            t.start()
+            t.join()
+            warnings.warn("from this thread")  # ("always": both)
+    assert [str(w.message) for w in caught] == ["from this thread"] * 2
+    assert [str(w.message) for w in outside] == ["from the other thread"]
 
 
 def _review_viewer(scene_path: str, out_dir: str, **kw):
@@ -3260,7 +3297,47 @@ def _review(scene_path: str, out_dir: str) -> dict:
         finally:
             v.close()
 
-    for key, fn in (("refined_capture", refined_capture), ("view_buffer_reload", view_buffer_reload)):
+    def warning_while_reloading():
+        import threading
+        import warnings
+
+        import app.scene
+        import app.viewer
+
+        probe = Path(out_dir) / "warned.npy"
+        np.save(probe, np.full((32, 64, 3), 0.5, np.float32))
+        go, warned = threading.Event(), threading.Event()
+        read_sky, load_scene = app.viewer.read_sky, app.scene.load_scene
+
+        def read(path):  # (the map's read warns while the window's thread loads a scene)
+            go.wait(30)
+            warnings.warn("warned.npy: the map reader's warning", RuntimeWarning)
+            warned.set()
+            return read_sky(path)
+
+        def load(path):
+            warnings.warn("scene.toml: the scene loader's warning")
+            go.set()
+            warned.wait(30)
+            return load_scene(path)
+
+        v = _review_viewer(scene_path, out_dir, refine=0)
+        try:
+            v.step(dt=0.0)
+            app.viewer.read_sky, app.scene.load_scene = read, load
+            try:
+                v.on_drop(v.window, [str(probe)])
+                reloaded = v.reload()
+                said = v.message
+                _until_sky_loaded(v)
+            finally:
+                app.viewer.read_sky, app.scene.load_scene = read_sky, load_scene
+            return {"reloaded": reloaded, "warned": warned.is_set(), "said": said, "sky": v.message}
+        finally:
+            v.close()
+
+    for key, fn in (("refined_capture", refined_capture), ("view_buffer_reload", view_buffer_reload),
+                    ("warning_while_reloading", warning_while_reloading)):
         part(key, fn)
     return res
 
