@@ -511,24 +511,28 @@ class Summary:
     """What a viewer run did: frames drawn and their wall-clock times (s), for the exit line."""
 
     def __init__(self, scene: str, size, times: Sequence[float], renderer: str, vsync: bool,
-                 cpu_times: Sequence[float] | None = None, frame_size=None, since: int = 0, compiled=(), loaded=()):
+                 cpu_times: Sequence[float] | None = None, frame_size=None, since: int = 0, compiled=(), loaded=(),
+                 paced=()):
         """since: the index of the first frame of `scene` (0, or where another scene opened during
         the run); the mean is over its frames alone. compiled: the indices of the frames that
         compiled shaders (a reload's: the load and its first render; a new shader variant's),
         left out of the mean as the scene's first is (and as the panel's FPS leaves them out);
         loaded: those that loaded a file and compiled nothing (a dropped file or a reload that
-        failed: the load's seconds), left out too, as the panel's FPS leaves them out."""
+        failed: the load's seconds), left out too, as the panel's FPS leaves them out; paced: those
+        drawn while a dropped map loaded, paced for its thread (Viewer._pace_for_load), left out
+        too (their FPS was the pace's, not the renderer's)."""
         self.scene, self.size, self.times, self.renderer, self.vsync = scene, size, times, renderer, vsync
         self.frame_size = tuple(frame_size) if frame_size is not None else tuple(size)
         self.cpu_times = cpu_times or []  # process CPU seconds per frame (all threads: llvmpipe's too)
         self.since = int(since)
         self.compiled = {int(i) for i in compiled}
         self.loaded = {int(i) for i in loaded} - self.compiled
+        self.paced = {int(i) for i in paced} - self.compiled - self.loaded
 
     def _left_out(self, n: int) -> set[int]:
-        """The indices of the frames after the scene's first that compiled shaders or loaded a
-        file, of n."""
-        return {i for i in self.compiled | self.loaded if self.since < i < n}
+        """The indices of the frames after the scene's first that compiled shaders, loaded a
+        file or were paced while a map loaded, of n."""
+        return {i for i in self.compiled | self.loaded | self.paced if self.since < i < n}
 
     def _measured(self, times: Sequence[float]) -> Sequence[float]:
         """The scene's frames after its first, which compiles and fills the pool (loads it too,
@@ -563,7 +567,8 @@ class Summary:
         out = self._left_out(n)
         if out and len(self._measured(self.times)) == n - first - len(out):  # (all left out: over them all)
             said = [f"{len(out & k)} that {what}" for k, what in ((self.compiled, "compiled shaders"),
-                                                                  (self.loaded, "loaded a file that did not open")) if out & k]
+                                                                  (self.loaded, "loaded a file that did not open"),
+                                                                  (self.paced, "were paced while a map loaded")) if out & k]
             span += " less " + " and ".join(said)
         cpu = self._measured(self.cpu_times)
         cpu_text = f", process CPU {1000.0 * sum(cpu) / len(cpu):.0f} ms/frame" if cpu else ""
@@ -1652,8 +1657,10 @@ class Viewer:
         compiled = self.frame.shaders.compiled if self.frame is not None else 0
         loads = self._loads
         timer = self._step_timer = StepTimer(self.ctx, self.time_passes)
+        # a frame paced for a map's load (its sleep in the events row) is left out of the FPS
+        paced = self.sky_load is not None and not self.sky_load.done.is_set()
         with timer.part("events"):
-            if self.sky_load is not None and not self.sky_load.done.is_set():
+            if paced:
                 self._pace_for_load()
             glfw.poll_events()
         if dt is None:
@@ -1717,8 +1724,8 @@ class Viewer:
         # ... and those that loaded a file which then failed to open (its load's seconds in the
         # plot, as a reload's were; the scene shown is the last one, its frames kept)
         loaded = self._loads != loads
-        self.compile_frames.append(compiling or loaded)
-        self._record(took, time.process_time() - cpu_start, compiling, loaded)
+        self.compile_frames.append(compiling or loaded or paced)
+        self._record(took, time.process_time() - cpu_start, compiling, loaded, paced)
         return True
 
     def _start_record(self) -> None:
@@ -1728,13 +1735,16 @@ class Viewer:
         self.times, self.cpu_times = array("d"), array("d")
         self.compiled_at: list[int] = []  # indices in times of the frames that compiled shaders
         self.loaded_at: list[int] = []  # ... and of those that loaded a file which did not open
+        self.paced_at: list[int] = []  # ... and of those paced while a dropped map loaded (_pace_for_load)
 
-    def _record(self, took: float, cpu: float, compiling: bool, loaded: bool) -> None:
+    def _record(self, took: float, cpu: float, compiling: bool, loaded: bool, paced: bool = False) -> None:
         """A frame drawn in `took` s (`cpu` s of process CPU) into the record."""
         if compiling:  # (the exit line's mean leaves it out too: a reload's frame took its load)
             self.compiled_at.append(len(self.times))
         elif loaded:  # (and a failed load's frame)
             self.loaded_at.append(len(self.times))
+        elif paced:  # (and a frame paced for a map's load: its FPS is the pace's)
+            self.paced_at.append(len(self.times))
         self.times.append(took)
         self.cpu_times.append(cpu)
 
@@ -1865,7 +1875,7 @@ class Viewer:
         """What this viewer has drawn so far, for the exit line."""
         return Summary(self.scene.name, self.fb_size, self.times, self.renderer, self.vsync, self.cpu_times,
                        self.frame.size, since=self._scene_since, compiled=self.compiled_at,
-                       loaded=self.loaded_at)
+                       loaded=self.loaded_at, paced=self.paced_at)
 
     # -- the panel ---------------------------------------------------------------------------
     def _draw_panel(self) -> None:
@@ -2004,7 +2014,8 @@ class Viewer:
         the scene shown (another scene opened starts them over: the plot mixed both scenes'),
         those that did not compile shaders (a scene's first frame, which loaded it when it opened
         in that frame; a reload's; a new shader variant's: seconds that flattened the rest) nor
-        load a file that did not open (a dropped file or a reload that failed)."""
+        load a file that did not open (a dropped file or a reload that failed), nor were paced
+        while a dropped map loaded (Viewer._pace_for_load: the pace's FPS, not the renderer's)."""
         ft = np.asarray(self.frame_times, np.float64) * 1000.0
         if len(self.compile_frames) == len(ft):
             ft = ft[~np.asarray(self.compile_frames, bool)]

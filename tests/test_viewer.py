@@ -378,6 +378,17 @@ def test_the_exit_line_leaves_out_the_frames_that_compiled_shaders():
     assert "less 1 that compiled shaders and 1 that loaded a file that did not open" in both.line(), both.line()
 
 
+def test_the_exit_line_leaves_out_the_frames_paced_while_a_map_loaded():
+    """The frames drawn while a dropped map loads are paced for its thread (at most 15 a second,
+    20 ms of sleep each: Viewer._pace_for_load): their FPS is the pace's, and it was in the exit
+    line's mean as the renderer's; now they are left out and counted, as compiles are."""
+    from app.viewer import Summary
+
+    times = [0.5, 0.1, 0.07, 0.07, 0.07, 0.1, 0.1]  # a map loading over frames 3-5
+    line = Summary("cornell", (128, 96), times, "a renderer", True, compiled=[0], paced=[2, 3, 4]).line()
+    assert "mean 10.00 FPS (100.0 ms/frame over frames 2-7 less 3 that were paced while a map loaded" in line, line
+
+
 def test_a_run_that_fails_at_close_prints_its_summary_then_the_error(monkeypatch):
     """A run that ends in exit 2 at close (the camera path still recording could be written
     nowhere) prints the exit line of what it drew first, then the one line that says why."""
@@ -3218,6 +3229,15 @@ def test_thread_warnings_records_the_calling_threads_alone():
     assert [str(w.message) for w in outside] == ["from the other thread"]
 
 
+def test_frames_paced_while_a_map_loads_are_left_out_of_the_fps(review):
+    """The panel's FPS and plot, and the exit line's mean, leave out the frames drawn while a
+    dropped map loads (paced for its thread: the FPS said was the pace's, 15 or less)."""
+    r = _review_ok(review, "paced_frames")
+    n = r["drawn"]
+    assert r["paced"] == [0, [n, n + 1, n + 2, n + 3]], r
+    assert r["sky"].startswith("sky: paced.npy"), r
+
+
 def _review_viewer(scene_path: str, out_dir: str, **kw):
     from app.scene import load_scene
     from app.settings import Settings
@@ -3336,7 +3356,40 @@ def _review(scene_path: str, out_dir: str) -> dict:
         finally:
             v.close()
 
+    def paced_frames():
+        import threading
+
+        import app.viewer
+
+        probe = Path(out_dir) / "paced.npy"
+        np.save(probe, np.full((32, 64, 3), 0.5, np.float32))
+        gate, read_sky = threading.Event(), app.viewer.read_sky
+
+        def read(path):
+            gate.wait(30)
+            return read_sky(path)
+
+        v = _review_viewer(scene_path, out_dir, refine=0)
+        try:
+            for _ in range(3):
+                v.step(dt=0.0)
+            plotted, drawn = len(v.plot_times()), len(v.times)
+            app.viewer.read_sky = read
+            try:
+                v.on_drop(v.window, [str(probe)])
+                for _ in range(4):
+                    v.step(dt=0.0)
+            finally:
+                app.viewer.read_sky = read_sky
+                gate.set()
+            paced = [len(v.plot_times()) - plotted, sorted(getattr(v.summary(), "paced", ()))]
+            _until_sky_loaded(v)
+            return {"paced": paced, "drawn": drawn, "sky": v.message}
+        finally:
+            v.close()
+
     for key, fn in (("refined_capture", refined_capture), ("view_buffer_reload", view_buffer_reload),
+                    ("paced_frames", paced_frames),
                     ("warning_while_reloading", warning_while_reloading)):
         part(key, fn)
     return res
