@@ -1411,8 +1411,14 @@ class Viewer:
         scene's panel and not applied yet is dropped). A camera path being replayed stops (its
         poses are the old scene's), and one being recorded is saved. The panel's FPS and plot
         start over, a fixed false-colour range goes back to the automatic one, the animation
-        clock to 0. A file that does not load leaves the shown scene as it was and says why."""
-        return self._swap_scene(Path(path), keep_view=False)
+        clock to 0. A file that does not load leaves the shown scene as it was and says why. A map
+        dropped and still loading is dropped (it was for the last scene; a built-in scene opened in
+        the panel got it as its sky after it opened)."""
+        stale, self.sky_load = self.sky_load, None
+        opened = self._swap_scene(Path(path), keep_view=False)
+        if stale is not None:
+            self._say(f"{self.message}; the sky {stale.path.name} still loading was dropped", error=self.message_is_error)
+        return opened
 
     def on_drop(self, window, paths) -> None:
         """A scene or mesh file opens; an HDR image (.hdr, .exr, .pfm, .npy) becomes the sky, read
@@ -1427,15 +1433,12 @@ class Viewer:
             if Path(paths[0]).suffix.lower() in HDR_SUFFIXES + LDR_IMAGE_SUFFIXES:
                 self.load_sky(paths[0])
                 return
-            stale, self.sky_load = self.sky_load, None  # (the last drop wins: a map still loading was for the last scene)
-            if self.open_scene(paths[0]) and self.want_screenshot is not None:
+            if self.open_scene(paths[0]) and self.want_screenshot is not None:  # (a map still loading dropped)
                 # F12 before the drop in this frame's events (glfw calls both while it polls, before
                 # the frame is drawn): the frame it is taken after is the new scene's, and so is its
                 # name (it was the old one's; a scene opened in the panel's list opens after the
                 # frame is drawn, the old scene's)
                 self.want_screenshot = self._free_path(self.want_screenshot.parent, "radiance", ".png")
-            if stale is not None:
-                self._say(f"{self.message}; the sky {stale.path.name} still loading was dropped", error=self.message_is_error)
 
     def load_sky(self, path) -> SkyLoad:
         """A map dropped on the window: read and made the sky's map off the window's thread

@@ -3238,6 +3238,14 @@ def test_frames_paced_while_a_map_loads_are_left_out_of_the_fps(review):
     assert r["sky"].startswith("sky: paced.npy"), r
 
 
+def test_a_scene_opened_in_the_panel_while_a_map_loads_drops_the_map(review):
+    """A built-in scene opened from the panel's list while a dropped map loads drops the map, as a
+    scene dropped does (the map, read after, became the new scene's sky)."""
+    r = _review_ok(review, "opened_in_the_panel")
+    assert r["opened"] and r["said"].endswith("; the sky opened.npy still loading was dropped"), r
+    assert not r["pending"] and r["files_sky"] and not r["message"].startswith("sky:"), r
+
+
 def _review_viewer(scene_path: str, out_dir: str, **kw):
     from app.scene import load_scene
     from app.settings import Settings
@@ -3388,7 +3396,40 @@ def _review(scene_path: str, out_dir: str) -> dict:
         finally:
             v.close()
 
+    def opened_in_the_panel():
+        import threading
+
+        import app.viewer
+
+        probe = Path(out_dir) / "opened.npy"
+        np.save(probe, np.full((32, 64, 3), 0.5, np.float32))
+        gate, read_sky = threading.Event(), app.viewer.read_sky
+
+        def read(path):
+            gate.wait(30)
+            return read_sky(path)
+
+        v = _review_viewer(scene_path, out_dir, refine=0)
+        try:
+            v.step(dt=0.0)
+            app.viewer.read_sky = read
+            try:
+                v.on_drop(v.window, [str(probe)])
+                v.step(dt=0.0)
+                opened = v.open_scene(scene_path)  # (as the panel's list of built-in scenes opens one)
+                said, pending = v.message, getattr(v, "sky_load", None) is not None
+            finally:
+                app.viewer.read_sky = read_sky
+                gate.set()
+            for _ in range(5):
+                v.step(dt=0.0)
+            return {"opened": opened, "said": said, "pending": pending, "files_sky": v._dropped_sky is None,
+                    "message": v.message}
+        finally:
+            v.close()
+
     for key, fn in (("refined_capture", refined_capture), ("view_buffer_reload", view_buffer_reload),
+                    ("opened_in_the_panel", opened_in_the_panel),
                     ("paced_frames", paced_frames),
                     ("warning_while_reloading", warning_while_reloading)):
         part(key, fn)
