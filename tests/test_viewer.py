@@ -8,6 +8,7 @@ prints what it measured as JSON; the tests below assert on that.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import operator
@@ -3246,6 +3247,30 @@ def test_a_scene_opened_in_the_panel_while_a_map_loads_drops_the_map(review):
     assert not r["pending"] and r["files_sky"] and not r["message"].startswith("sky:"), r
 
 
+@contextlib.contextmanager
+def _held_map_read(out_dir: str, name: str):
+    """A map file `name` (64x32) whose read on its load's thread (app.viewer.read_sky) waits until
+    the block ends; its path."""
+    import threading
+
+    import app.viewer
+
+    probe = Path(out_dir) / name
+    np.save(probe, np.full((32, 64, 3), 0.5, np.float32))
+    gate, read_sky = threading.Event(), app.viewer.read_sky
+
+    def read(path):
+        gate.wait(30)
+        return read_sky(path)
+
+    app.viewer.read_sky = read
+    try:
+        yield probe
+    finally:
+        app.viewer.read_sky = read_sky
+        gate.set()
+
+
 def _review_viewer(scene_path: str, out_dir: str, **kw):
     from app.scene import load_scene
     from app.settings import Settings
@@ -3365,31 +3390,15 @@ def _review(scene_path: str, out_dir: str) -> dict:
             v.close()
 
     def paced_frames():
-        import threading
-
-        import app.viewer
-
-        probe = Path(out_dir) / "paced.npy"
-        np.save(probe, np.full((32, 64, 3), 0.5, np.float32))
-        gate, read_sky = threading.Event(), app.viewer.read_sky
-
-        def read(path):
-            gate.wait(30)
-            return read_sky(path)
-
         v = _review_viewer(scene_path, out_dir, refine=0)
         try:
             for _ in range(3):
                 v.step(dt=0.0)
             plotted, drawn = len(v.plot_times()), len(v.times)
-            app.viewer.read_sky = read
-            try:
+            with _held_map_read(out_dir, "paced.npy") as probe:
                 v.on_drop(v.window, [str(probe)])
                 for _ in range(4):
                     v.step(dt=0.0)
-            finally:
-                app.viewer.read_sky = read_sky
-                gate.set()
             paced = [len(v.plot_times()) - plotted, sorted(getattr(v.summary(), "paced", ()))]
             _until_sky_loaded(v)
             return {"paced": paced, "drawn": drawn, "sky": v.message}
@@ -3397,30 +3406,14 @@ def _review(scene_path: str, out_dir: str) -> dict:
             v.close()
 
     def opened_in_the_panel():
-        import threading
-
-        import app.viewer
-
-        probe = Path(out_dir) / "opened.npy"
-        np.save(probe, np.full((32, 64, 3), 0.5, np.float32))
-        gate, read_sky = threading.Event(), app.viewer.read_sky
-
-        def read(path):
-            gate.wait(30)
-            return read_sky(path)
-
         v = _review_viewer(scene_path, out_dir, refine=0)
         try:
             v.step(dt=0.0)
-            app.viewer.read_sky = read
-            try:
+            with _held_map_read(out_dir, "opened.npy") as probe:
                 v.on_drop(v.window, [str(probe)])
                 v.step(dt=0.0)
                 opened = v.open_scene(scene_path)  # (as the panel's list of built-in scenes opens one)
                 said, pending = v.message, getattr(v, "sky_load", None) is not None
-            finally:
-                app.viewer.read_sky = read_sky
-                gate.set()
             for _ in range(5):
                 v.step(dt=0.0)
             return {"opened": opened, "said": said, "pending": pending, "files_sky": v._dropped_sky is None,
