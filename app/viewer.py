@@ -640,7 +640,9 @@ def _file_part(name: str) -> str:
 
 def _why(exc: BaseException) -> str:
     """A failure in one line: a UserError's own words, else the exception's type and text."""
-    return str(exc) if isinstance(exc, UserError) else f"{type(exc).__name__}: {exc}"
+    if isinstance(exc, UserError):
+        return str(exc)
+    return f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__  # (KeyboardInterrupt: no text)
 
 
 def read_sky(path: Path) -> tuple:
@@ -682,6 +684,9 @@ class SkyLoad:
             self.result = read_sky(self.path)
         except Exception as exc:  # (said by the window's thread, Viewer._show_sky)
             self.error = exc
+        except BaseException as exc:  # (raised on this thread, not the user's Ctrl-C: said as a failed read; it
+            # ended the thread with a traceback, and the window said "cannot unpack non-iterable NoneType")
+            self.error = UserError(f"{self.path.name}: its read stopped: {_why(exc)}")
         finally:
             self.done.set()
 

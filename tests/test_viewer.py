@@ -3247,6 +3247,18 @@ def test_a_scene_opened_in_the_panel_while_a_map_loads_drops_the_map(review):
     assert not r["pending"] and r["files_sky"] and not r["message"].startswith("sky:"), r
 
 
+def test_a_map_read_that_raises_on_its_thread_is_said_in_one_line(review):
+    """The map's read on its thread raising MemoryError, or a KeyboardInterrupt or SystemExit of
+    its own (a Ctrl-C is the window's thread's): said in one line, the sky kept, the window on
+    (the latter two ended the thread with a traceback on stderr, and the window said `TypeError:
+    cannot unpack non-iterable NoneType object`)."""
+    r = _review_ok(review, "read_raised")
+    assert r["MemoryError"] == ["sky not changed: MemoryError: no room", True, True], r
+    assert r["KeyboardInterrupt"] == ["sky not changed: raised.npy: its read stopped: KeyboardInterrupt", True, True], r
+    assert r["SystemExit"] == ["sky not changed: raised.npy: its read stopped: SystemExit: 3", True, True], r
+    assert "Exception in thread" not in review["stderr"]
+
+
 @contextlib.contextmanager
 def _held_map_read(out_dir: str, name: str):
     """A map file `name` (64x32) whose read on its load's thread (app.viewer.read_sky) waits until
@@ -3421,7 +3433,32 @@ def _review(scene_path: str, out_dir: str) -> dict:
         finally:
             v.close()
 
+    def read_raised():
+        import app.viewer
+
+        probe = Path(out_dir) / "raised.npy"
+        np.save(probe, np.full((32, 64, 3), 0.5, np.float32))
+        read_sky, said = app.viewer.read_sky, {}
+        v = _review_viewer(scene_path, out_dir, refine=0)
+        try:
+            v.step(dt=0.0)
+            for exc in (MemoryError("no room"), KeyboardInterrupt(), SystemExit(3)):
+                def read(path, exc=exc):
+                    raise exc
+
+                app.viewer.read_sky = read
+                try:
+                    v.on_drop(v.window, [str(probe)])
+                    _until_sky_loaded(v)
+                finally:
+                    app.viewer.read_sky = read_sky
+                said[type(exc).__name__] = [v.message, v.message_is_error, v._dropped_sky is None]
+            return said
+        finally:
+            v.close()
+
     for key, fn in (("refined_capture", refined_capture), ("view_buffer_reload", view_buffer_reload),
+                    ("read_raised", read_raised),
                     ("opened_in_the_panel", opened_in_the_panel),
                     ("paced_frames", paced_frames),
                     ("warning_while_reloading", warning_while_reloading)):
