@@ -3181,7 +3181,7 @@ def test_a_capture_of_a_refined_view_leaves_no_gl_error(review):
     the window asked for a GL_COLOR_ATTACHMENT0 it has not got: GL_INVALID_OPERATION, said as if
     the buffer view or panel had drawn wrong); the pixels read are the window's."""
     r = _review_ok(review, "refined_capture")
-    assert r["refined"] == 64 and r["errors"] == ["GL_NO_ERROR"] * 4, r
+    assert r["refined"] == 64 and r["errors"] == ["GL_NO_ERROR"] * 4 and r["shots"] == 3, r
     assert r["same_pixels"] and r["not_black"], r
 
 
@@ -3318,12 +3318,14 @@ def _review(scene_path: str, out_dir: str) -> dict:
             shot = v.last_pixels.copy()
             errors.append(str(v.ctx.error))
             for _ in range(3):  # (the frames after it render nothing either: what the read-back left is said there)
+                v.on_key(v.window, v.glfw.KEY_F12, 0, v.glfw.PRESS, 0)  # (and an F12's screenshot)
                 v.step(dt=0.0, capture=True)
                 errors.append(str(v.ctx.error))
+            shots = len(list(Path(out_dir).glob("radiance-*.png")))
             px, py, pw, ph = panel_rect(*v.fb_size)
             outside = np.ones(shot.shape[:2], bool)
             outside[max(py - 2, 0):py + ph + 2, max(px - 2, 0):px + pw + 2] = False  # (the panel's FPS changes)
-            return {"refined": v.refine_n, "errors": errors, "not_black": bool(shot[outside].max() > 0),
+            return {"refined": v.refine_n, "errors": errors, "not_black": bool(shot[outside].max() > 0), "shots": shots,
                     "same_pixels": bool(np.array_equal(shot[outside], v.last_pixels[outside]))}
         finally:
             v.close()
