@@ -14,6 +14,7 @@ import json
 import math
 import os
 import sys
+import threading
 import time
 import warnings
 from array import array
@@ -28,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from . import outputs
-from .errors import ShaderError, UserError, say_gl_error
+from .errors import ShaderError, UserError, say_gl_error, thread_warnings
 from .images import LUMA_709, LUMENS_PER_WATT, to_photometric
 from .info import counted as _counted  # (the viewer's lines said '1 meshes', '1 poses')
 from .probe import FRAME_VALUES, Probe, fit_rect, format_values, window_to_texel
@@ -42,6 +43,11 @@ MAX_DT = 1.0  # seconds: a longer stall (window drag, breakpoint) moves the came
 PLOT_FRAMES = 240  # frame times kept for the rolling plot
 RENDER_SCALE = (0.25, 1.0)  # the frame's size over the window's (the viewer's --render-scale)
 DEFAULT_REFINE = 64  # samples a still view averages (--refine)
+# seconds each frame leaves a map dropped on the window to load on its thread (SkyLoad), and
+# the most frames a second then: frames drawn at full pace took the GIL and the cores from it
+# (docs/viewer.md, `bench/sky_load.py`)
+SKY_LOAD_PAUSE = 0.02
+SKY_LOAD_FPS = 15
 REFINE_RANGE = (0, 4096)  # what --refine and the panel's slider take
 STATS_SIZE = (64, 36)  # point samples read back to scale a buffer view (range, exposure)
 ERROR_COLOUR = (1.0, 0.45, 0.4, 1.0)  # the panel's lines that say something failed
@@ -233,6 +239,7 @@ class BufferView:
         self.ctx = ctx
         self.shaders = shaders
         self.programs: dict[str, tuple] = {}  # sampler kind -> (Program, vao)
+        self._user = object()  # (its programs' user in the library, as a Frame is: ShaderLibrary.using)
         self.stats_tex = ctx.texture(STATS_SIZE, 4, dtype="f4")
         self.stats_fbo = ctx.framebuffer([self.stats_tex])
         self.info = ""  # what the last draw showed, for the panel
@@ -251,10 +258,24 @@ class BufferView:
     def _program(self, kind: str):
         if kind not in self.programs:
             defines = {"u": {"SRC_UINT": None}, "i": {"SRC_INT": None}}.get(kind, {})
-            prog = self.shaders.program(defines=defines, vertex_shader="fullscreen.vert",
-                                        fragment_shader="view_buffer.frag")
+            with self.shaders.using(self._user):
+                prog = self.shaders.program(defines=defines, vertex_shader="fullscreen.vert",
+                                            fragment_shader="view_buffer.frag")
             self.programs[kind] = (prog, self.ctx.vertex_array(prog.glo, []))
         return self.programs[kind]
+
+    def reload(self) -> None:
+        """Its programs asked for again at the next draw, from view_buffer.frag as it reads then
+        (the viewer's reload, as its new Frame asks for the other shaders: an edit of the file was
+        never shown, the programs kept for the window's lifetime); those of a text edited since
+        go from the library once superseded (ShaderLibrary.let_go)."""
+        self._drop_programs()
+        self.shaders.let_go(self._user)
+
+    def _drop_programs(self) -> None:
+        for _, vao in self.programs.values():  # (the programs are the ShaderLibrary's)
+            vao.release()
+        self.programs.clear()
 
     def _stats(self, prog, vao, tex, spec) -> np.ndarray:
         """(N, 4) point samples of tex's raw values on a STATS_SIZE grid."""
@@ -372,9 +393,7 @@ class BufferView:
         return float(0.18 / math.exp(float(np.mean(np.log(lum)))))
 
     def release(self) -> None:
-        for _, vao in self.programs.values():  # (the programs are the ShaderLibrary's)
-            vao.release()
-        self.programs.clear()
+        self.reload()
         self.stats_fbo.release()
         self.stats_tex.release()
         self.lut.release()
@@ -492,24 +511,28 @@ class Summary:
     """What a viewer run did: frames drawn and their wall-clock times (s), for the exit line."""
 
     def __init__(self, scene: str, size, times: Sequence[float], renderer: str, vsync: bool,
-                 cpu_times: Sequence[float] | None = None, frame_size=None, since: int = 0, compiled=(), loaded=()):
+                 cpu_times: Sequence[float] | None = None, frame_size=None, since: int = 0, compiled=(), loaded=(),
+                 paced=()):
         """since: the index of the first frame of `scene` (0, or where another scene opened during
         the run); the mean is over its frames alone. compiled: the indices of the frames that
         compiled shaders (a reload's: the load and its first render; a new shader variant's),
         left out of the mean as the scene's first is (and as the panel's FPS leaves them out);
         loaded: those that loaded a file and compiled nothing (a dropped file or a reload that
-        failed: the load's seconds), left out too, as the panel's FPS leaves them out."""
+        failed: the load's seconds), left out too, as the panel's FPS leaves them out; paced: those
+        drawn while a dropped map loaded, paced for its thread (Viewer._pace_for_load), left out
+        too (their FPS was the pace's, not the renderer's)."""
         self.scene, self.size, self.times, self.renderer, self.vsync = scene, size, times, renderer, vsync
         self.frame_size = tuple(frame_size) if frame_size is not None else tuple(size)
         self.cpu_times = cpu_times or []  # process CPU seconds per frame (all threads: llvmpipe's too)
         self.since = int(since)
         self.compiled = {int(i) for i in compiled}
         self.loaded = {int(i) for i in loaded} - self.compiled
+        self.paced = {int(i) for i in paced} - self.compiled - self.loaded
 
     def _left_out(self, n: int) -> set[int]:
-        """The indices of the frames after the scene's first that compiled shaders or loaded a
-        file, of n."""
-        return {i for i in self.compiled | self.loaded if self.since < i < n}
+        """The indices of the frames after the scene's first that compiled shaders, loaded a
+        file or were paced while a map loaded, of n."""
+        return {i for i in self.compiled | self.loaded | self.paced if self.since < i < n}
 
     def _measured(self, times: Sequence[float]) -> Sequence[float]:
         """The scene's frames after its first, which compiles and fills the pool (loads it too,
@@ -544,7 +567,8 @@ class Summary:
         out = self._left_out(n)
         if out and len(self._measured(self.times)) == n - first - len(out):  # (all left out: over them all)
             said = [f"{len(out & k)} that {what}" for k, what in ((self.compiled, "compiled shaders"),
-                                                                  (self.loaded, "loaded a file that did not open")) if out & k]
+                                                                  (self.loaded, "loaded a file that did not open"),
+                                                                  (self.paced, "were paced while a map loaded")) if out & k]
             span += " less " + " and ".join(said)
         cpu = self._measured(self.cpu_times)
         cpu_text = f", process CPU {1000.0 * sum(cpu) / len(cpu):.0f} ms/frame" if cpu else ""
@@ -616,7 +640,55 @@ def _file_part(name: str) -> str:
 
 def _why(exc: BaseException) -> str:
     """A failure in one line: a UserError's own words, else the exception's type and text."""
-    return str(exc) if isinstance(exc, UserError) else f"{type(exc).__name__}: {exc}"
+    if isinstance(exc, UserError):
+        return str(exc)
+    return f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__  # (KeyboardInterrupt: no text)
+
+
+def read_sky(path: Path) -> tuple:
+    """What a map dropped on the window gives the sky, read as the scene loader reads a [sky]
+    envmap (a map it refuses is refused here too, in its words): (the image's shape, the
+    equirectangular map, its projection (a square map of 3 or more channels is an angular light
+    probe, made equirectangular), its distinct sun or None, the map without it). numpy alone, no
+    GL: SkyLoad runs it off the window's thread."""
+    from .images import read_radiance
+    from .lights import extract_sun
+    from .scene import envmap_from_image, looks_angular
+
+    try:
+        image = read_radiance(path)
+        projection = "angular" if looks_angular(image) else "latlong"  # (square: a light probe's layout)
+        env = envmap_from_image(image, projection)
+    except (OSError, ValueError) as exc:
+        raise UserError(f"{path.name}: {exc}") from None
+    sun, rest = extract_sun(env, True)
+    return image.shape, env, projection, sun, rest
+
+
+class SkyLoad:
+    """read_sky(path) on a thread of its own, the window drawing on meanwhile (a 1000x1000 light
+    probe takes seconds to make equirectangular; the window froze, undrawn, its panel silent);
+    `done` once it has its `result` or its `error`. A daemon thread: a window closed while it reads
+    does not wait for it, and what it reads then is dropped."""
+
+    def __init__(self, path, start: bool = True):
+        self.path = Path(path)
+        self.result, self.error = None, None
+        self.done = threading.Event()
+        self.paced = None  # (when the window's last frame let it work: Viewer._pace_for_load)
+        if start:
+            threading.Thread(target=self.run, name=f"radiance sky load {self.path.name}", daemon=True).start()
+
+    def run(self) -> None:
+        try:
+            self.result = read_sky(self.path)
+        except Exception as exc:  # (said by the window's thread, Viewer._show_sky)
+            self.error = exc
+        except BaseException as exc:  # (raised on this thread, not the user's Ctrl-C: said as a failed read; it
+            # ended the thread with a traceback, and the window said "cannot unpack non-iterable NoneType")
+            self.error = UserError(f"{self.path.name}: its read stopped: {_why(exc)}")
+        finally:
+            self.done.set()
 
 
 def _where(exc: BaseException) -> str:
@@ -694,6 +766,7 @@ class Viewer:
         self.refine, self.refine_n, self._still_key, self.accum = int(refine), 0, None, None
         self._scene_text = None  # the panel's "Scene" section (app/info.py), made when first opened
         self._dropped_sky = None  # (the HDR file dropped on the window, whether its sun became the scene's, its projection)
+        self.sky_load: SkyLoad | None = None  # a map dropped and being read, shown by the step after it is (load_sky)
         self._message_scrolled = None  # (the message its child was last scrolled to the top for)
         from imgui_bundle import imgui  # before glfw: pyglfw then loads imgui-bundle's libglfw
 
@@ -1159,9 +1232,22 @@ class Viewer:
                                            self._gl_error_said)
 
     def read_screen(self) -> np.ndarray:
-        """The window's back buffer as (H, W, 3) uint8, top row first."""
+        """The window's back buffer as (H, W, 3) uint8, top row first. Copied into a framebuffer
+        of its own and read there: moderngl's read of the window's framebuffer asks for its
+        GL_COLOR_ATTACHMENT0, which the window's has not got (GL_INVALID_OPERATION, read right
+        all the same; the next render cleared it unsaid, but after a still view's last sample no
+        render comes, and the next frame said it while its buffer view or panel was drawn)."""
+        from .passes.base import release_gl
+
         w, h = self.fb_size
-        data = self.ctx.screen.read(viewport=(0, 0, w, h), components=3, alignment=1)
+        rb = self.ctx.renderbuffer((w, h), 4)
+        fbo = self.ctx.framebuffer([rb])
+        try:
+            self.ctx.copy_framebuffer(fbo, self.ctx.screen)
+            data = fbo.read(components=3, alignment=1)
+        finally:
+            release_gl(self.ctx, fbo)
+            rb.release()
         return np.frombuffer(data, np.uint8).reshape(h, w, 3)[::-1].copy()
 
     def _camera(self, dt: float):
@@ -1330,11 +1416,18 @@ class Viewer:
         scene's panel and not applied yet is dropped). A camera path being replayed stops (its
         poses are the old scene's), and one being recorded is saved. The panel's FPS and plot
         start over, a fixed false-colour range goes back to the automatic one, the animation
-        clock to 0. A file that does not load leaves the shown scene as it was and says why."""
-        return self._swap_scene(Path(path), keep_view=False)
+        clock to 0. A file that does not load leaves the shown scene as it was and says why. A map
+        dropped and still loading is dropped (it was for the last scene; a built-in scene opened in
+        the panel got it as its sky after it opened)."""
+        stale, self.sky_load = self.sky_load, None
+        opened = self._swap_scene(Path(path), keep_view=False)
+        if stale is not None:
+            self._say(f"{self.message}; the sky {stale.path.name} still loading was dropped", error=self.message_is_error)
+        return opened
 
     def on_drop(self, window, paths) -> None:
-        """A scene or mesh file opens; an HDR image (.hdr, .exr, .pfm, .npy) becomes the sky."""
+        """A scene or mesh file opens; an HDR image (.hdr, .exr, .pfm, .npy) becomes the sky, read
+        off the window's thread (load_sky)."""
         from .images import HDR_SUFFIXES, LDR_IMAGE_SUFFIXES
 
         if paths:
@@ -1343,37 +1436,67 @@ class Viewer:
             # a PNG or JPEG is refused as the scene loader refuses it as a [sky] envmap, in its words
             # (it was "unknown scene type": as if images were not understood)
             if Path(paths[0]).suffix.lower() in HDR_SUFFIXES + LDR_IMAGE_SUFFIXES:
-                self.use_sky(paths[0])
-            elif self.open_scene(paths[0]) and self.want_screenshot is not None:
+                self.load_sky(paths[0])
+                return
+            if self.open_scene(paths[0]) and self.want_screenshot is not None:  # (a map still loading dropped)
                 # F12 before the drop in this frame's events (glfw calls both while it polls, before
                 # the frame is drawn): the frame it is taken after is the new scene's, and so is its
                 # name (it was the old one's; a scene opened in the panel's list opens after the
                 # frame is drawn, the old scene's)
                 self.want_screenshot = self._free_path(self.want_screenshot.parent, "radiance", ".png")
 
+    def load_sky(self, path) -> SkyLoad:
+        """A map dropped on the window: read and made the sky's map off the window's thread
+        (SkyLoad), the window drawing on and its line saying `loading NAME ...`; the step after it
+        is read shows it as use_sky does (Frame and upload here, on the window's thread), or says
+        why not. A map dropped while another still loads takes its place (the other's result is
+        dropped), and so does a scene dropped."""
+        stale, self.sky_load = self.sky_load, SkyLoad(path)
+        self._say(f"loading {self.sky_load.path.name} ..."
+                  + (f" (in place of {stale.path.name}, still loading)" if stale is not None else ""))
+        return self.sky_load
+
+    def _pace_for_load(self) -> None:
+        """A frame while a map loads: SKY_LOAD_PAUSE s at least left to its thread, and frames at
+        most SKY_LOAD_FPS a second (drawn at full pace they took the GIL and the cores from it)."""
+        now = time.perf_counter()
+        woke = self.sky_load.paced
+        time.sleep(max(SKY_LOAD_PAUSE, woke + 1.0 / SKY_LOAD_FPS - now if woke is not None else 0.0))
+        self.sky_load.paced = time.perf_counter()
+
+    def _sky_loaded(self) -> bool:
+        """Show the map load_sky read, once it is read (step); True when one was (shown or refused)."""
+        load = self.sky_load
+        if load is None or not load.done.is_set():
+            return False
+        self.sky_load = None
+        self._show_sky(load)
+        return True
+
     def use_sky(self, path) -> bool:
         """Light the scene with an environment map (an HDR file dropped on the window): its
         distinct sun, if it has one, becomes the scene's sun (app/lights.extract_sun) in place of
         the scene's; the dome keeps its K. Not written to the scene's file: a reload goes back to
-        the file's sky. A file that is no map leaves the sky as it was and says why."""
+        the file's sky. A file that is no map leaves the sky as it was and says why. Read here and
+        now (a drop reads it off the window's thread: load_sky)."""
+        load = SkyLoad(path, start=False)
+        load.run()
+        return self._show_sky(load)
+
+    def _show_sky(self, load: SkyLoad) -> bool:
+        """The sky of a map read (SkyLoad), shown from the next frame on (use_sky), or why not."""
         import dataclasses
 
         from .frame import Frame
-        from .lights import extract_sun
-        from .images import read_radiance
-        from .scene import Sky, envmap_from_image, looks_angular
+        from .scene import Sky
 
-        path = Path(path)
+        path = load.path
         self._loads += 1
         try:
-            try:  # (as the scene loader reads a [sky] envmap: a map it refuses is not shown here either)
-                image = read_radiance(path)
-                projection = "angular" if looks_angular(image) else "latlong"  # (square: a light probe's layout)
-                env = envmap_from_image(image, projection)
-            except (OSError, ValueError) as exc:
-                raise UserError(f"{path.name}: {exc}") from None
+            if load.error is not None:
+                raise load.error
+            shape, env, projection, sun, rest = load.result
             old = self.scene.sky
-            sun, rest = extract_sun(env, True)
             sky = Sky(None, rest if sun is not None else env, 1.0, old.dome_lights if old is not None else 32, True,
                       source_envmap=env if sun is not None else None, projection=projection)
             scene = dataclasses.replace(self.scene, sky=sky, sun=sun if sun is not None else self.scene.sun)
@@ -1390,7 +1513,7 @@ class Viewer:
                                        f"{float(to_photometric(sun.irradiance)):.3g} lux) is the sun")
         size = f"{env.shape[1]}x{env.shape[0]}"
         if projection == "angular":
-            size = f"{image.shape[1]}x{image.shape[0]} angular light probe, made {size} equirectangular"
+            size = f"{shape[1]}x{shape[0]} angular light probe, made {size} equirectangular"
         self._say(f"sky: {path.name} ({size}){note}")
         return True
 
@@ -1414,6 +1537,7 @@ class Viewer:
             self.accum = None
         self.frame.release()
         self.frame, self.scene = frame, scene
+        self.bufview.reload()  # (view_buffer.frag as it reads now, as the new frame's shaders)
         self._scene_text, self._still_key, self.refine_n = None, None, 0
 
     def _swap_scene(self, source: Path, keep_view: bool) -> bool:
@@ -1431,8 +1555,7 @@ class Viewer:
         before = stamps(files)
         settings = self.settings if keep_view else self.settings.with_(**self._scene_settings)
         try:
-            with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always")
+            with thread_warnings() as caught:  # (not a map's read meanwhile on its thread: SkyLoad)
                 scene = with_camera(load_scene(source), self._camera_flags if keep_view else {})
                 frame = self._first_render(Frame(self.ctx, scene, settings, shaders=self.shaders))
         except Exception as exc:  # (a viewer that a bad edit closes would lose the user's view)
@@ -1542,7 +1665,11 @@ class Viewer:
         compiled = self.frame.shaders.compiled if self.frame is not None else 0
         loads = self._loads
         timer = self._step_timer = StepTimer(self.ctx, self.time_passes)
+        # a frame paced for a map's load (its sleep in the events row) is left out of the FPS
+        paced = self.sky_load is not None and not self.sky_load.done.is_set()
         with timer.part("events"):
+            if paced:
+                self._pace_for_load()
             glfw.poll_events()
         if dt is None:
             dt = 0.0 if self._last_start is None else min(start - self._last_start, MAX_DT)
@@ -1553,6 +1680,9 @@ class Viewer:
             self.controller.release_all()
             glfw.wait_events_timeout(0.05)
             return False
+        if self.sky_load is not None and self.sky_load.done.is_set():  # (a dropped map read meanwhile)
+            with timer.part("reload"):
+                self._sky_loaded()
         if self.watch and self.watcher is not None and self.watcher.changed():
             with timer.part("reload"):
                 self.reload()
@@ -1602,8 +1732,8 @@ class Viewer:
         # ... and those that loaded a file which then failed to open (its load's seconds in the
         # plot, as a reload's were; the scene shown is the last one, its frames kept)
         loaded = self._loads != loads
-        self.compile_frames.append(compiling or loaded)
-        self._record(took, time.process_time() - cpu_start, compiling, loaded)
+        self.compile_frames.append(compiling or loaded or paced)
+        self._record(took, time.process_time() - cpu_start, compiling, loaded, paced)
         return True
 
     def _start_record(self) -> None:
@@ -1613,13 +1743,16 @@ class Viewer:
         self.times, self.cpu_times = array("d"), array("d")
         self.compiled_at: list[int] = []  # indices in times of the frames that compiled shaders
         self.loaded_at: list[int] = []  # ... and of those that loaded a file which did not open
+        self.paced_at: list[int] = []  # ... and of those paced while a dropped map loaded (_pace_for_load)
 
-    def _record(self, took: float, cpu: float, compiling: bool, loaded: bool) -> None:
+    def _record(self, took: float, cpu: float, compiling: bool, loaded: bool, paced: bool = False) -> None:
         """A frame drawn in `took` s (`cpu` s of process CPU) into the record."""
         if compiling:  # (the exit line's mean leaves it out too: a reload's frame took its load)
             self.compiled_at.append(len(self.times))
         elif loaded:  # (and a failed load's frame)
             self.loaded_at.append(len(self.times))
+        elif paced:  # (and a frame paced for a map's load: its FPS is the pace's)
+            self.paced_at.append(len(self.times))
         self.times.append(took)
         self.cpu_times.append(cpu)
 
@@ -1750,7 +1883,7 @@ class Viewer:
         """What this viewer has drawn so far, for the exit line."""
         return Summary(self.scene.name, self.fb_size, self.times, self.renderer, self.vsync, self.cpu_times,
                        self.frame.size, since=self._scene_since, compiled=self.compiled_at,
-                       loaded=self.loaded_at)
+                       loaded=self.loaded_at, paced=self.paced_at)
 
     # -- the panel ---------------------------------------------------------------------------
     def _draw_panel(self) -> None:
@@ -1889,7 +2022,8 @@ class Viewer:
         the scene shown (another scene opened starts them over: the plot mixed both scenes'),
         those that did not compile shaders (a scene's first frame, which loaded it when it opened
         in that frame; a reload's; a new shader variant's: seconds that flattened the rest) nor
-        load a file that did not open (a dropped file or a reload that failed)."""
+        load a file that did not open (a dropped file or a reload that failed), nor were paced
+        while a dropped map loaded (Viewer._pace_for_load: the pace's FPS, not the renderer's)."""
         ft = np.asarray(self.frame_times, np.float64) * 1000.0
         if len(self.compile_frames) == len(ft):
             ft = ft[~np.asarray(self.compile_frames, bool)]
@@ -2271,8 +2405,10 @@ class Viewer:
 
     # -- teardown ----------------------------------------------------------------------------
     def close(self) -> None:
-        """Release everything in reverse order of creation; safe after a failed start."""
+        """Release everything in reverse order of creation; safe after a failed start. A map still
+        loading is dropped, its thread not waited for (SkyLoad)."""
         glfw = self.glfw
+        self.sky_load = None
         if self._imgui_gl:
             self.imgui.backends.opengl3_shutdown()
             self._imgui_gl = False

@@ -8,6 +8,7 @@ prints what it measured as JSON; the tests below assert on that.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import operator
@@ -376,6 +377,17 @@ def test_the_exit_line_leaves_out_the_frames_that_compiled_shaders():
     both = Summary("cornell", (128, 96), [0.5, 0.1, 3.0, 0.1, 2.0, 0.1], "a renderer", True, compiled=[0, 2], loaded=[4])
     assert both.mean_fps == pytest.approx(10.0), both.line()
     assert "less 1 that compiled shaders and 1 that loaded a file that did not open" in both.line(), both.line()
+
+
+def test_the_exit_line_leaves_out_the_frames_paced_while_a_map_loaded():
+    """The frames drawn while a dropped map loads are paced for its thread (at most 15 a second,
+    20 ms of sleep each: Viewer._pace_for_load): their FPS is the pace's, and it was in the exit
+    line's mean as the renderer's; now they are left out and counted, as compiles are."""
+    from app.viewer import Summary
+
+    times = [0.5, 0.1, 0.07, 0.07, 0.07, 0.1, 0.1]  # a map loading over frames 3-5
+    line = Summary("cornell", (128, 96), times, "a renderer", True, compiled=[0], paced=[2, 3, 4]).line()
+    assert "mean 10.00 FPS (100.0 ms/frame over frames 2-7 less 3 that were paced while a map loaded" in line, line
 
 
 def test_a_run_that_fails_at_close_prints_its_summary_then_the_error(monkeypatch):
@@ -770,6 +782,22 @@ def test_p_records_a_path_and_camera_path_replays_it(worker):
 # The child process
 
 
+def _until_sky_loaded(v, frames: int = 3000) -> int:
+    """Frames drawn until the map dropped on the window is read and shown or refused (it is read
+    off the window's thread: app/viewer.SkyLoad); how many."""
+    for n in range(frames):
+        if getattr(v, "sky_load", None) is None:
+            return n
+        v.step(dt=0.0)
+    raise AssertionError(f"the map dropped was not loaded in {frames} frames")
+
+
+def _drop_map(v, win, path) -> None:
+    """A map dropped on the window, then the frames until it is shown or refused."""
+    v.on_drop(win, [str(path)])
+    _until_sky_loaded(v)
+
+
 def _worker(scene_path: str, out_dir: str) -> dict:
     import gc
 
@@ -1136,7 +1164,7 @@ def _worker(scene_path: str, out_dir: str) -> dict:
 
         photo = scene_file.parent / "sky.jpg"
         Image.fromarray(np.full((4, 8, 3), 200, np.uint8)).save(photo)
-        v.on_drop(win, [str(photo)])
+        _drop_map(v, win, photo)
         res["drop_ldr_sky"] = [v.scene.name, v.message_is_error, v.message, v.scene.sky.envmap is None]
         v.on_drop(win, [str(other)])
         v.step(dt=0.0)
@@ -1150,7 +1178,7 @@ def _worker(scene_path: str, out_dir: str) -> dict:
         res["drop_then_watched"] = v.frame.scene.meshes[1].albedo.tolist()
         # an HDR image dropped on the window becomes the sky, its sun the scene's sun
         hdri = ROOT / "docs" / "scenes" / "hdri_sun.hdr"
-        v.on_drop(win, [str(hdri)])
+        _drop_map(v, win, hdri)
         v.step(dt=0.0)
         res["drop_sky"] = [v.message, v.scene.sky.envmap.shape[:2], v.scene.sun.angular_diameter_deg,
                            v.scene.sky.source_envmap is not None]
@@ -1193,14 +1221,14 @@ def _worker(scene_path: str, out_dir: str) -> dict:
             v.step(dt=0.0)
         bad = scene_file.parent / "bad.npy"
         np.save(bad, np.zeros((4, 4), np.float32))
-        v.on_drop(win, [str(bad)])
+        _drop_map(v, win, bad)
         res["drop_bad_sky"] = [v.message_is_error, v.message, v.scene.sky.envmap.shape[:2]]
         res["drop_refused_skies"] = []
         for name, env in (("wide.npy", np.ones((4, 6, 3), np.float32)),
                           ("negative.npy", np.full((2, 4, 3), -0.5, np.float32)),
                           ("grey.npy", np.ones((4, 4, 1), np.float32))):
             np.save(scene_file.parent / name, env)
-            v.on_drop(win, [str(scene_file.parent / name)])
+            _drop_map(v, win, scene_file.parent / name)
             res["drop_refused_skies"].append([v.message_is_error, v.message, v.scene.sky.envmap.shape[:2]])
         # a square map is an angular light probe (a 2:1 one equirectangular, as above): the panel's
         # Scene text says so as `radiance info` does, and C's [sky] table names the projection
@@ -1208,7 +1236,7 @@ def _worker(scene_path: str, out_dir: str) -> dict:
 
         probe = scene_file.parent / "probe.npy"
         np.save(probe, np.full((8, 8, 3), 0.5, np.float32))
-        v.on_drop(win, [str(probe)])
+        _drop_map(v, win, probe)
         said = [v.message_is_error, v.message]
         printed = io.StringIO()
         with contextlib.redirect_stdout(printed):
@@ -1226,7 +1254,7 @@ def _worker(scene_path: str, out_dir: str) -> dict:
         res["drop_probe"] = [*said, v.scene.sky.envmap.shape[:2], v.scene.sky.projection,
                              text(describe(v.scene)), printed.getvalue(), read_back]
         np.save(scene_file.parent / "wide2.npy", np.full((8, 16, 3), 0.5, np.float32))  # 2:1 after it: latlong again
-        v.on_drop(win, [str(scene_file.parent / "wide2.npy")])
+        _drop_map(v, win, scene_file.parent / "wide2.npy")
         said, printed = v.message, io.StringIO()
         with contextlib.redirect_stdout(printed):
             v.copy_camera()
@@ -2993,13 +3021,460 @@ def _faults(scene_path: str, out_dir: str) -> dict:
     return res
 
 
-if __name__ == "__main__" and len(sys.argv) == 4 and sys.argv[1] in ("worker", "faults"):
+# ------------------------------------------------------------------------------------------
+# A map dropped on the window is read off its thread (a third child, at 128x96)
+
+
+@pytest.fixture(scope="session")
+def sky_load(xdisplay, tmp_path_factory):
+    """The map-loading scenario in a child process: its measurements. The child exits (0) with a
+    map still loading when its window closed: a close that waited on the load would hang it."""
+    return _child("sky_load", xdisplay, tmp_path_factory.mktemp("viewer_sky_load"))[0]
+
+
+def test_the_window_draws_on_while_a_dropped_map_loads(sky_load):
+    """A light probe dropped on the window is made equirectangular off its thread (5-6 s for a
+    1000x1000 one: the window froze, undrawn, its panel silent): here the conversion waits until
+    five frames were drawn, each rendered, the line saying what loads; then the sky is the one
+    use_sky reads in place, bit for bit, its line and picture too."""
+    r = sky_load["during"]
+    assert r["said"] == ["loading probe.npy ...", False], r["said"]
+    assert r["drawn"] == [True] * 5 and r["rendered"] == 5 and r["pending"] and r["sky_unchanged"], r
+    r = sky_load["shown"]
+    assert r["message"] == "sky: probe.npy (32x32 angular light probe, made 64x32 equirectangular)", r["message"]
+    assert r["same_as_in_place"] == [True, True, True, True], r
+
+
+def test_a_map_dropped_while_another_loads_takes_its_place(sky_load):
+    """The second map dropped is shown; the first, read after it, is dropped (it was shown over
+    the second, the user's last drop); a scene dropped while a map loads drops the map too."""
+    r = sky_load["superseded"]
+    assert r["said"] == "loading wide.npy ... (in place of probe.npy, still loading)", r["said"]
+    assert r["shown"] == "sky: wide.npy (64x32)" and r["first_read"] and r["kept_second"], r
+    assert r["message_after"] == "sky: wide.npy (64x32)", r
+    r = sky_load["scene_dropped"]
+    assert r["opened"].startswith("opened scene.toml: ") and r["opened"].endswith("; the sky probe.npy still loading was dropped")
+    assert r["sky_is_files"] and r["nothing_pending"], r
+
+
+def test_a_dropped_map_that_does_not_load_says_why(sky_load):
+    """A map refused, or not there, is said in the one line as before, once read, the sky kept."""
+    for key, want in (("bad", "sky not changed: bad.npy: expected an equirectangular image"),
+                      ("gone", "sky not changed: gone.hdr: ")):
+        is_error, msg, kept = sky_load[key]
+        assert is_error and msg.startswith(want) and kept, (key, msg)
+
+
+def test_a_window_closed_while_a_map_loads_closes(sky_load):
+    assert sky_load["closed"] == [True, True], sky_load["closed"]
+
+
+def _sky_load(scene_path: str, out_dir: str) -> dict:
+    import threading
+
+    from app import scene as scene_module
+    from app.scene import load_scene
+    from app.settings import Settings
+    from app.viewer import Viewer
+
+    out = Path(out_dir)
+    res: dict = {}
+    gate = threading.Event()  # a 32x32 light probe's conversion waits for it (a big map's seconds, here on demand)
+    real = scene_module.angular_to_latlong
+
+    def slow(probe, *args, **kw):
+        if probe.shape[0] == 32:
+            gate.wait(30)  # (bounded: a viewer that converts on its own thread goes on after 30 s, and fails the test)
+        return real(probe, *args, **kw)
+
+    scene_module.angular_to_latlong = slow
+    rng = np.random.default_rng(7)
+    probe, wide = out / "probe.npy", out / "wide.npy"
+    np.save(probe, (rng.random((32, 32, 3)) + 0.05).astype(np.float32))
+    np.save(wide, (rng.random((32, 64, 3)) + 0.05).astype(np.float32))
+    np.save(out / "bad.npy", np.zeros((4, 6, 3), np.float32))
+    v = Viewer(load_scene(scene_path), Settings(width=128, height=96, vpls=16, rsm_size=16, shadow_size=256),
+               save_dir=out, vsync=False)
+    g, win = v.glfw, v.window
+    pending = None
+    try:
+        v.step(dt=0.0)
+        sky = v.scene.sky
+        index = v.frame.frame_index
+        v.on_drop(win, [str(probe)])
+        said = [v.message, v.message_is_error]
+        drawn = [v.step(dt=0.0) for _ in range(5)]
+        res["during"] = {"said": said, "drawn": drawn, "rendered": v.frame.frame_index - index,
+                         "pending": getattr(v, "sky_load", None) is not None, "sky_unchanged": v.scene.sky is sky}
+        gate.set()
+        _until_sky_loaded(v)
+        v.step(dt=0.0)
+        sun = lambda: None if v.scene.sun is None else [v.scene.sun.direction.tolist(), v.scene.sun.irradiance.tolist()]  # noqa: E731
+        shown = [v.message, v.scene.sky.envmap.copy(), sun(), v.frame.image()]
+        v.use_sky(probe)  # the same map read in place, as a drop read it before
+        v.step(dt=0.0)
+        res["shown"] = {"message": shown[0], "same_as_in_place": [
+            shown[0] == v.message, bool(np.array_equal(shown[1], v.scene.sky.envmap)), shown[2] == sun(),
+            bool(np.array_equal(shown[3], v.frame.image()))]}
+
+        # a second map dropped while the first loads; then a scene dropped while a map loads
+        gate.clear()
+        v.on_drop(win, [str(probe)])
+        first = getattr(v, "sky_load", None)
+        v.step(dt=0.0)
+        v.on_drop(win, [str(wide)])
+        said = v.message
+        _until_sky_loaded(v)
+        second = [v.message, v.scene.sky.envmap.copy()]
+        gate.set()
+        read = first is not None and first.done.wait(30)
+        for _ in range(3):
+            v.step(dt=0.0)
+        res["superseded"] = {"said": said, "shown": second[0], "first_read": bool(read),
+                             "kept_second": bool(np.array_equal(v.scene.sky.envmap, second[1])), "message_after": v.message}
+        gate.clear()
+        v.on_drop(win, [str(probe)])
+        v.step(dt=0.0)
+        v.on_drop(win, [str(scene_path)])
+        opened = v.message
+        gate.set()
+        for _ in range(3):
+            v.step(dt=0.0)
+        res["scene_dropped"] = {"opened": opened, "sky_is_files": v.scene.sky is None or v.scene.sky.envmap is None,
+                                "nothing_pending": getattr(v, "sky_load", None) is None}
+
+        for key, name in (("bad", "bad.npy"), ("gone", "gone.hdr")):
+            sky = v.scene.sky
+            _drop_map(v, win, out / name)
+            res[key] = [v.message_is_error, v.message, v.scene.sky is sky]
+
+        # the window closed while a map loads: close() does not wait for it, the process exits
+        gate.clear()
+        v.on_drop(win, [str(probe)])
+        v.step(dt=0.0)
+        pending = getattr(v, "sky_load", None)
+    finally:
+        v.close()
+    res["closed"] = [pending is not None and not pending.done.is_set(), getattr(v, "sky_load", None) is None]
+    return res
+
+
+# ------------------------------------------------------------------------------------------
+# Read-backs, reloads and threads (a fourth child, at 128x96, each part its own Viewer)
+
+
+@pytest.fixture(scope="session")
+def review(xdisplay, tmp_path_factory):
+    """The read-back, reload and thread scenarios in a child process: their measurements."""
+    res, err = _child("review", xdisplay, tmp_path_factory.mktemp("viewer_review"))
+    return {**res, "stderr": err}
+
+
+def _review_ok(res: dict, key: str):
+    assert f"{key}_raised" not in res, res[f"{key}_raised"]
+    return res[key]
+
+
+def test_a_capture_of_a_refined_view_leaves_no_gl_error(review):
+    """--refine 64: the frames after a read-back of the window (F12, the scripted capture) of a
+    fully refined still view, which renders nothing, drew without a GL error (moderngl's read of
+    the window asked for a GL_COLOR_ATTACHMENT0 it has not got: GL_INVALID_OPERATION, said as if
+    the buffer view or panel had drawn wrong); the pixels read are the window's."""
+    r = _review_ok(review, "refined_capture")
+    assert r["refined"] == 64 and r["errors"] == ["GL_NO_ERROR"] * 4 and r["shots"] == 3, r
+    assert r["same_pixels"] and r["not_black"], r
+
+
+def test_a_reload_shows_an_edited_view_buffer_frag(review):
+    """shaders/view_buffer.frag edited, then a reload (F5, a watched file saved): the window shows
+    the edit, as it shows an edit of the other shaders (the buffer view kept its programs for the
+    window's lifetime); further edits and reloads keep the programs alive as many."""
+    r = _review_ok(review, "view_buffer_reload")
+    assert r["reloaded"] and r["lit"] > 0 and r["inverted"] <= 1, r
+    assert r["alive"][1] == r["alive"][0], r
+
+
+def test_a_maps_warning_on_its_thread_is_not_said_as_a_reloads(review):
+    """A warning the dropped map's reader raises on its thread (SkyLoad) while the window's thread
+    reloads the scene is not counted in the reload's line as the scene's (warnings.catch_warnings
+    is the process's: it was, and the scene's own warning was said as one of two); it goes to
+    stderr, as a map read in place sent its warnings; the scene's own is said."""
+    r = _review_ok(review, "warning_while_reloading")
+    assert r["reloaded"] and r["warned"], r
+    assert "1 warning(s): scene.toml: the scene loader's warning" in r["said"], r["said"]
+    assert "map reader" not in r["said"], r["said"]
+    assert r["sky"].startswith("sky: warned.npy"), r["sky"]
+    assert "warned.npy: the map reader's warning" in review["stderr"]
+
+
+def test_thread_warnings_records_the_calling_threads_alone():
+    """app.errors.thread_warnings: the block's thread's warnings in its list; another thread's
+    go on to where they went outside the block."""
+    import threading
+    import warnings
+
+    from app.errors import thread_warnings
+
+    def other():
+        warnings.warn("from the other thread")
+
+    with warnings.catch_warnings(record=True) as outside:
+        warnings.simplefilter("always")
+        with thread_warnings() as caught:
+            warnings.warn("from this thread")
+            t = threading.Thread(target=other)
+            t.start()
+            t.join()
+            warnings.warn("from this thread")  # ("always": both)
+    assert [str(w.message) for w in caught] == ["from this thread"] * 2
+    assert [str(w.message) for w in outside] == ["from the other thread"]
+
+
+def test_frames_paced_while_a_map_loads_are_left_out_of_the_fps(review):
+    """The panel's FPS and plot, and the exit line's mean, leave out the frames drawn while a
+    dropped map loads (paced for its thread: the FPS said was the pace's, 15 or less)."""
+    r = _review_ok(review, "paced_frames")
+    n = r["drawn"]
+    assert r["paced"] == [0, [n, n + 1, n + 2, n + 3]], r
+    assert r["sky"].startswith("sky: paced.npy"), r
+
+
+def test_a_scene_opened_in_the_panel_while_a_map_loads_drops_the_map(review):
+    """A built-in scene opened from the panel's list while a dropped map loads drops the map, as a
+    scene dropped does (the map, read after, became the new scene's sky)."""
+    r = _review_ok(review, "opened_in_the_panel")
+    assert r["opened"] and r["said"].endswith("; the sky opened.npy still loading was dropped"), r
+    assert not r["pending"] and r["files_sky"] and not r["message"].startswith("sky:"), r
+
+
+def test_a_map_read_that_raises_on_its_thread_is_said_in_one_line(review):
+    """The map's read on its thread raising MemoryError, or a KeyboardInterrupt or SystemExit of
+    its own (a Ctrl-C is the window's thread's): said in one line, the sky kept, the window on
+    (the latter two ended the thread with a traceback on stderr, and the window said `TypeError:
+    cannot unpack non-iterable NoneType object`)."""
+    r = _review_ok(review, "read_raised")
+    assert r["MemoryError"] == ["sky not changed: MemoryError: no room", True, True], r
+    assert r["KeyboardInterrupt"] == ["sky not changed: raised.npy: its read stopped: KeyboardInterrupt", True, True], r
+    assert r["SystemExit"] == ["sky not changed: raised.npy: its read stopped: SystemExit: 3", True, True], r
+    assert "Exception in thread" not in review["stderr"]
+
+
+@contextlib.contextmanager
+def _held_map_read(out_dir: str, name: str):
+    """A map file `name` (64x32) whose read on its load's thread (app.viewer.read_sky) waits until
+    the block ends; its path."""
+    import threading
+
+    import app.viewer
+
+    probe = Path(out_dir) / name
+    np.save(probe, np.full((32, 64, 3), 0.5, np.float32))
+    gate, read_sky = threading.Event(), app.viewer.read_sky
+
+    def read(path):
+        gate.wait(30)
+        return read_sky(path)
+
+    app.viewer.read_sky = read
+    try:
+        yield probe
+    finally:
+        app.viewer.read_sky = read_sky
+        gate.set()
+
+
+def _review_viewer(scene_path: str, out_dir: str, **kw):
+    from app.scene import load_scene
+    from app.settings import Settings
+    from app.viewer import Viewer
+
+    settings = Settings(width=128, height=96, vpls=32, rsm_size=32, shadow_size=256)
+    v = Viewer(load_scene(scene_path), settings, save_dir=out_dir, vsync=False, **kw)
+    v.glfw.set_cursor_pos(v.window, 120, 90)  # (off the panel)
+    return v
+
+
+def _review(scene_path: str, out_dir: str) -> dict:
+    import traceback
+
+    from app.viewer import panel_rect
+
+    res: dict = {}
+
+    def part(key, fn):  # a part that raises is reported to its test, and the others still run
+        try:
+            res[key] = fn()
+        except BaseException:
+            res[key], res[f"{key}_raised"] = None, traceback.format_exc()[-2000:]
+
+    def refined_capture():
+        v = _review_viewer(scene_path, out_dir, refine=64)
+        try:
+            while v.refine_n < 64:
+                v.step(dt=0.0)
+            v.step(dt=0.0)  # (converged: nothing rendered)
+            errors = []
+            v.step(dt=0.0, capture=True)
+            shot = v.last_pixels.copy()
+            errors.append(str(v.ctx.error))
+            for _ in range(3):  # (the frames after it render nothing either: what the read-back left is said there)
+                v.on_key(v.window, v.glfw.KEY_F12, 0, v.glfw.PRESS, 0)  # (and an F12's screenshot)
+                v.step(dt=0.0, capture=True)
+                errors.append(str(v.ctx.error))
+            shots = len(list(Path(out_dir).glob("radiance-*.png")))
+            px, py, pw, ph = panel_rect(*v.fb_size)
+            outside = np.ones(shot.shape[:2], bool)
+            outside[max(py - 2, 0):py + ph + 2, max(px - 2, 0):px + pw + 2] = False  # (the panel's FPS changes)
+            return {"refined": v.refine_n, "errors": errors, "not_black": bool(shot[outside].max() > 0), "shots": shots,
+                    "same_pixels": bool(np.array_equal(shot[outside], v.last_pixels[outside]))}
+        finally:
+            v.close()
+
+    def outside_panel(v, pixels):
+        px, py, pw, ph = panel_rect(*v.fb_size)
+        outside = np.ones(pixels.shape[:2], bool)
+        outside[max(py - 2, 0):py + ph + 2, max(px - 2, 0):px + pw + 2] = False
+        return pixels[outside].astype(np.int32)
+
+    def view_buffer_reload():
+        import shutil as sh
+
+        from app import SHADER_DIR
+
+        v = _review_viewer(scene_path, out_dir, refine=0)
+        try:
+            root = Path(out_dir) / "shaders"
+            sh.copytree(SHADER_DIR, root)
+            v.shaders.root = root  # (the viewer's library reads the copy from now on)
+            v.step(dt=0.0)
+            v.step(dt=0.0, capture=True)
+            before = outside_panel(v, v.last_pixels)
+            frag = root / "view_buffer.frag"
+            frag.write_text(frag.read_text().replace("color = vec4(c, 1.0);", "color = vec4(1.0 - c, 1.0);"))
+            alive = getattr(v.shaders, "alive", None)  # (the programs alive: ShaderLibrary.alive)
+            reloaded = v.reload()
+            v.step(dt=0.0, capture=True)
+            after = outside_panel(v, v.last_pixels)
+            for k in range(3):  # (more edits and reloads: the programs alive stay as many)
+                frag.write_text(frag.read_text() + f"// edit {k}\n")
+                v.reload()
+                v.step(dt=0.0)
+            return {"reloaded": reloaded, "inverted": int(np.abs(after - (255 - before)).max()),
+                    "lit": int(before.max()), "alive": [alive, getattr(v.shaders, "alive", None)]}
+        finally:
+            v.close()
+
+    def warning_while_reloading():
+        import threading
+        import warnings
+
+        import app.scene
+        import app.viewer
+
+        probe = Path(out_dir) / "warned.npy"
+        np.save(probe, np.full((32, 64, 3), 0.5, np.float32))
+        go, warned = threading.Event(), threading.Event()
+        read_sky, load_scene = app.viewer.read_sky, app.scene.load_scene
+
+        def read(path):  # (the map's read warns while the window's thread loads a scene)
+            go.wait(30)
+            warnings.warn("warned.npy: the map reader's warning", RuntimeWarning)
+            warned.set()
+            return read_sky(path)
+
+        def load(path):
+            warnings.warn("scene.toml: the scene loader's warning")
+            go.set()
+            warned.wait(30)
+            return load_scene(path)
+
+        v = _review_viewer(scene_path, out_dir, refine=0)
+        try:
+            v.step(dt=0.0)
+            app.viewer.read_sky, app.scene.load_scene = read, load
+            try:
+                v.on_drop(v.window, [str(probe)])
+                reloaded = v.reload()
+                said = v.message
+                _until_sky_loaded(v)
+            finally:
+                app.viewer.read_sky, app.scene.load_scene = read_sky, load_scene
+            return {"reloaded": reloaded, "warned": warned.is_set(), "said": said, "sky": v.message}
+        finally:
+            v.close()
+
+    def paced_frames():
+        v = _review_viewer(scene_path, out_dir, refine=0)
+        try:
+            for _ in range(3):
+                v.step(dt=0.0)
+            plotted, drawn = len(v.plot_times()), len(v.times)
+            with _held_map_read(out_dir, "paced.npy") as probe:
+                v.on_drop(v.window, [str(probe)])
+                for _ in range(4):
+                    v.step(dt=0.0)
+            paced = [len(v.plot_times()) - plotted, sorted(getattr(v.summary(), "paced", ()))]
+            _until_sky_loaded(v)
+            return {"paced": paced, "drawn": drawn, "sky": v.message}
+        finally:
+            v.close()
+
+    def opened_in_the_panel():
+        v = _review_viewer(scene_path, out_dir, refine=0)
+        try:
+            v.step(dt=0.0)
+            with _held_map_read(out_dir, "opened.npy") as probe:
+                v.on_drop(v.window, [str(probe)])
+                v.step(dt=0.0)
+                opened = v.open_scene(scene_path)  # (as the panel's list of built-in scenes opens one)
+                said, pending = v.message, getattr(v, "sky_load", None) is not None
+            for _ in range(5):
+                v.step(dt=0.0)
+            return {"opened": opened, "said": said, "pending": pending, "files_sky": v._dropped_sky is None,
+                    "message": v.message}
+        finally:
+            v.close()
+
+    def read_raised():
+        import app.viewer
+
+        probe = Path(out_dir) / "raised.npy"
+        np.save(probe, np.full((32, 64, 3), 0.5, np.float32))
+        read_sky, said = app.viewer.read_sky, {}
+        v = _review_viewer(scene_path, out_dir, refine=0)
+        try:
+            v.step(dt=0.0)
+            for exc in (MemoryError("no room"), KeyboardInterrupt(), SystemExit(3)):
+                def read(path, exc=exc):
+                    raise exc
+
+                app.viewer.read_sky = read
+                try:
+                    v.on_drop(v.window, [str(probe)])
+                    _until_sky_loaded(v)
+                finally:
+                    app.viewer.read_sky = read_sky
+                said[type(exc).__name__] = [v.message, v.message_is_error, v._dropped_sky is None]
+            return said
+        finally:
+            v.close()
+
+    for key, fn in (("refined_capture", refined_capture), ("view_buffer_reload", view_buffer_reload),
+                    ("read_raised", read_raised),
+                    ("opened_in_the_panel", opened_in_the_panel),
+                    ("paced_frames", paced_frames),
+                    ("warning_while_reloading", warning_while_reloading)):
+        part(key, fn)
+    return res
+
+
+if __name__ == "__main__" and len(sys.argv) == 4 and sys.argv[1] in ("worker", "faults", "sky_load", "review"):
     import warnings
 
     from app.errors import GLErrorWarning
 
     warnings.simplefilter("error", GLErrorWarning)  # (as pyproject's filterwarnings does for the tests)
-    print(json.dumps({"worker": _worker, "faults": _faults}[sys.argv[1]](sys.argv[2], sys.argv[3])))
+    print(json.dumps({"worker": _worker, "faults": _faults, "sky_load": _sky_load, "review": _review}[sys.argv[1]](sys.argv[2], sys.argv[3])))
 
 
 def test_buffer_views_of_normals_albedo_and_radiance_are_their_numpy_twins(tmp_path, render, ctx):
