@@ -784,6 +784,7 @@ class Viewer:
         self.vsync = vsync
         self.window = None
         self.ctx = self.frame = self.bufview = self.shaders = None
+        self._screen_copy = None  # (renderbuffer, framebuffer) read_screen copies the window into
         self._imgui_ready = self._imgui_glfw = self._imgui_gl = False
         self._ui_rect, self._ui_popup = None, False  # the panel's last window rectangle, popup open
         self._ui_letting_go: int | None = None  # panel frames since a left press outside it let an active item go
@@ -1237,18 +1238,34 @@ class Viewer:
         GL_COLOR_ATTACHMENT0, which the window's has not got (GL_INVALID_OPERATION, read right
         all the same; the next render cleared it unsaid, but after a still view's last sample no
         render comes, and the next frame said it while its buffer view or panel was drawn)."""
+        w, h = self.fb_size
+        fbo = self._screen_copy_fbo()
+        self.ctx.copy_framebuffer(fbo, self.ctx.screen)
+        data = fbo.read(components=3, alignment=1)
+        return np.frombuffer(data, np.uint8).reshape(h, w, 3)[::-1].copy()
+
+    def _screen_copy_fbo(self):
+        """The framebuffer read_screen copies the window into, of its size: kept from one read to
+        the next (a --screenshot run reads every frame; one was made and released each read),
+        made again when the window's size changed, released with the viewer (close)."""
+        if self._screen_copy is not None and tuple(self._screen_copy[1].size) != tuple(self.fb_size):
+            self._release_screen_copy()
+        if self._screen_copy is None:
+            from .passes.base import released_on_error
+
+            with released_on_error(self.ctx) as made:
+                rb = made(self.ctx.renderbuffer(tuple(self.fb_size), 4))
+                self._screen_copy = (rb, made(self.ctx.framebuffer([rb])))
+        return self._screen_copy[1]
+
+    def _release_screen_copy(self) -> None:
         from .passes.base import release_gl
 
-        w, h = self.fb_size
-        rb = self.ctx.renderbuffer((w, h), 4)
-        fbo = self.ctx.framebuffer([rb])
-        try:
-            self.ctx.copy_framebuffer(fbo, self.ctx.screen)
-            data = fbo.read(components=3, alignment=1)
-        finally:
+        if self._screen_copy is not None:
+            rb, fbo = self._screen_copy
+            self._screen_copy = None
             release_gl(self.ctx, fbo)
             rb.release()
-        return np.frombuffer(data, np.uint8).reshape(h, w, 3)[::-1].copy()
 
     def _camera(self, dt: float):
         if self.replay is not None:
@@ -2421,6 +2438,8 @@ class Viewer:
         if self.bufview is not None:
             self.bufview.release()
             self.bufview = None
+        if self.ctx is not None:
+            self._release_screen_copy()
         if self.accum is not None:
             self.accum.release()
             self.accum = None

@@ -540,3 +540,37 @@ def test_the_buffer_view_shows_an_edited_view_buffer_frag_after_a_reload(ctx, ce
         f.release()
         lib.release()
     assert census()[1] == {}
+
+
+def test_the_viewers_screen_reads_keep_one_framebuffer(ctx, census, monkeypatch):
+    """Viewer.read_screen copies the window into a framebuffer of its own: one kept from read to
+    read (a --screenshot run reads every frame; each read made a renderbuffer and a framebuffer
+    and released them), made again at another window size, released with the viewer."""
+    from app.passes.base import release_gl
+    from app.viewer import Viewer
+
+    windows = {}
+    for size, colour in (((32, 24), (1.0, 0.0, 0.0)), ((20, 12), (0.0, 0.0, 1.0))):
+        fbo = windows[size] = ctx.simple_framebuffer(size)
+        fbo.clear(*colour, 1.0)
+    shown = {}
+    monkeypatch.setattr(moderngl.Context, "screen", property(lambda self: shown["fbo"]))  # (the window's)
+    v = Viewer.__new__(Viewer)
+    v.ctx, v._screen_copy = ctx, None
+    made, alive = census()
+    try:
+        for k, (size, colour) in enumerate((((32, 24), [255, 0, 0]), ((20, 12), [0, 0, 255]))):
+            v.fb_size, shown["fbo"] = size, windows[size]
+            for _ in range(20):
+                image = v.read_screen()
+                assert image.shape == (size[1], size[0], 3) and (image == colour).all()
+            assert census()[0] - made == {"Renderbuffer": k + 1, "Framebuffer": k + 1}  # (one each a size)
+            assert census()[1] - alive == {"Renderbuffer": 1, "Framebuffer": 1}
+        v._release_screen_copy()
+        assert census()[1] == alive
+    finally:
+        for fbo in windows.values():
+            attached = fbo.color_attachments
+            release_gl(ctx, fbo)
+            for a in attached:
+                a.release()
