@@ -269,13 +269,15 @@ class BufferView:
         (the viewer's reload, as its new Frame asks for the other shaders: an edit of the file was
         never shown, the programs kept for the window's lifetime); those of a text edited since
         go from the library once superseded (ShaderLibrary.let_go)."""
-        self._drop_programs()
-        self.shaders.let_go(self._user)
+        self._let_programs_go()
 
-    def _drop_programs(self) -> None:
-        for _, vao in self.programs.values():  # (the programs are the ShaderLibrary's)
+    def _let_programs_go(self) -> None:
+        """Its vertex arrays released, its programs let go in the library (they are the
+        ShaderLibrary's: it releases those superseded that no Frame uses)."""
+        for _, vao in self.programs.values():
             vao.release()
         self.programs.clear()
+        self.shaders.let_go(self._user)
 
     def _stats(self, prog, vao, tex, spec) -> np.ndarray:
         """(N, 4) point samples of tex's raw values on a STATS_SIZE grid."""
@@ -393,7 +395,7 @@ class BufferView:
         return float(0.18 / math.exp(float(np.mean(np.log(lum)))))
 
     def release(self) -> None:
-        self.reload()
+        self._let_programs_go()
         self.stats_fbo.release()
         self.stats_tex.release()
         self.lut.release()
@@ -675,7 +677,7 @@ class SkyLoad:
         self.path = Path(path)
         self.result, self.error = None, None
         self.done = threading.Event()
-        self.paced = None  # (when the window's last frame let it work: Viewer._pace_for_load)
+        self.resumed = None  # (when the window last went on drawing after leaving it time: Viewer._pace_for_load)
         if start:
             threading.Thread(target=self.run, name=f"radiance sky load {self.path.name}", daemon=True).start()
 
@@ -1476,19 +1478,17 @@ class Viewer:
     def _pace_for_load(self) -> None:
         """A frame while a map loads: SKY_LOAD_PAUSE s at least left to its thread, and frames at
         most SKY_LOAD_FPS a second (drawn at full pace they took the GIL and the cores from it)."""
-        now = time.perf_counter()
-        woke = self.sky_load.paced
-        time.sleep(max(SKY_LOAD_PAUSE, woke + 1.0 / SKY_LOAD_FPS - now if woke is not None else 0.0))
-        self.sky_load.paced = time.perf_counter()
+        resumed = self.sky_load.resumed
+        pause = SKY_LOAD_PAUSE
+        if resumed is not None:  # (and until 1 / SKY_LOAD_FPS s after the last frame went on)
+            pause = max(pause, resumed + 1.0 / SKY_LOAD_FPS - time.perf_counter())
+        time.sleep(pause)
+        self.sky_load.resumed = time.perf_counter()
 
-    def _sky_loaded(self) -> bool:
-        """Show the map load_sky read, once it is read (step); True when one was (shown or refused)."""
-        load = self.sky_load
-        if load is None or not load.done.is_set():
-            return False
-        self.sky_load = None
+    def _sky_loaded(self) -> None:
+        """Show the map load_sky read (step, once it is read), or say why not."""
+        load, self.sky_load = self.sky_load, None
         self._show_sky(load)
-        return True
 
     def use_sky(self, path) -> bool:
         """Light the scene with an environment map (an HDR file dropped on the window): its
