@@ -192,8 +192,8 @@ class ShaderLibrary:
             self._user = outer
 
     def let_go(self, user) -> None:
-        """`user` (a Frame being released) holds none of its programs now: those superseded that
-        no other user asked for are released."""
+        """`user` (a Frame being released, the buffer view at a reload) holds none of its programs
+        now: those superseded that no other user asked for are released."""
         for users in self._users.values():
             users.discard(user)
         self._sweep()
