@@ -865,7 +865,9 @@ class Viewer:
         self.message, self.message_is_error = "", False
         self._failed_sections: dict[str, tuple] = {}  # panel section -> (_panel_state(), frame, line) when it raised
         self.frame_times: deque[float] = deque(maxlen=PLOT_FRAMES)
-        self.compile_frames: deque[bool] = deque(maxlen=PLOT_FRAMES)  # beside frame_times: it compiled shaders (or loaded a file)
+        # beside frame_times: whether it is left out of the FPS and plot (it compiled shaders, loaded
+        # a file or was paced while a map loaded)
+        self.compile_frames: deque[bool] = deque(maxlen=PLOT_FRAMES)
         self._drawn_frame = None  # the Frame the last step drew
         self._loads = 0  # scene and sky files loaded, or tried (a frame in which one was: left out of the plot)
         self._start_record()
