@@ -3191,7 +3191,7 @@ def test_a_reload_shows_an_edited_view_buffer_frag(review):
     window's lifetime); further edits and reloads keep the programs alive as many."""
     r = _review_ok(review, "view_buffer_reload")
     assert r["reloaded"] and r["lit"] > 0 and r["inverted"] <= 1, r
-    assert r["alive"][1] == r["alive"][0], r
+    assert r["alive"][0] > 0 and r["alive"][1] == r["alive"][0], r  # (None for both: no count read)
 
 
 def test_a_maps_warning_on_its_thread_is_not_said_as_a_reloads(review):
