@@ -1493,11 +1493,11 @@ class Viewer:
         self._show_sky(load)
 
     def use_sky(self, path) -> bool:
-        """Light the scene with an environment map (an HDR file dropped on the window): its
-        distinct sun, if it has one, becomes the scene's sun (app/lights.extract_sun) in place of
-        the scene's; the dome keeps its K. Not written to the scene's file: a reload goes back to
-        the file's sky. A file that is no map leaves the sky as it was and says why. Read here and
-        now (a drop reads it off the window's thread: load_sky)."""
+        """Light the scene with an environment map, read here and now (an HDR file dropped on the
+        window is read off its thread, load_sky, and then shown as here): its distinct sun, if it
+        has one, becomes the scene's sun (app/lights.extract_sun) in place of the scene's; the
+        dome keeps its K. Not written to the scene's file: a reload goes back to the file's sky.
+        A file that is no map leaves the sky as it was and says why."""
         load = SkyLoad(path, start=False)
         load.run()
         return self._show_sky(load)
