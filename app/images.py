@@ -181,11 +181,12 @@ MAX_RGBE_PIXELS = 1 << 28
 # of their RGB -> XYZ matrix, as ra_xyze makes it an RGBE file (whose numbers are read as they are)
 RADIANCE_PRIMARIES = ((0.640, 0.330), (0.290, 0.600), (0.150, 0.060))
 RADIANCE_WHITE = (1.0 / 3.0, 1.0 / 3.0)
-# PRIMARIES= lines (rx ry gx gy bx by wx wy) whose pixels are read as they are, to within
-# RGBE_PRIMARIES_TOLERANCE a coordinate: Radiance's own (what a file without the line has) and
-# Rec.709's with D65 white (sRGB's), the renderer's working space (WORKING_RGB)
+# the renderer's working RGB as a PRIMARIES= line has it (rx ry gx gy bx by wx wy): Rec.709's
+# primaries with D65 white (sRGB's)
 WORKING_RGB = (0.640, 0.330, 0.300, 0.600, 0.150, 0.060, 0.3127, 0.3290)
-WORKING_PRIMARIES = (sum(RADIANCE_PRIMARIES, ()) + RADIANCE_WHITE, WORKING_RGB)
+# PRIMARIES= lines whose pixels are read as they are, to within RGBE_PRIMARIES_TOLERANCE a
+# coordinate: Radiance's own (what a file without the line has) and the working RGB
+UNCONVERTED_PRIMARIES = (sum(RADIANCE_PRIMARIES, ()) + RADIANCE_WHITE, WORKING_RGB)
 RGBE_PRIMARIES_TOLERANCE = 1e-3
 # Radiance's von Kries white balance (its spec_rgb.c vkmat, "Sharp primary matrix"): XYZ -> the
 # cone-like space whose channels are scaled from one white to another
@@ -210,8 +211,14 @@ def rgb_to_xyz_matrix(primaries, white) -> np.ndarray:
     return xyz * np.linalg.solve(xyz, w)
 
 
+def _primaries_and_white(v) -> tuple[list[tuple[float, float]], tuple[float, float]]:
+    """A PRIMARIES= line's 8 numbers (rx ry gx gy bx by wx wy) as rgb_to_xyz_matrix takes them:
+    the three primaries' (x, y), and the white's."""
+    return list(zip(v[0:6:2], v[1:6:2])), tuple(v[6:8])
+
+
 XYZ_TO_RADIANCE_RGB = np.linalg.inv(rgb_to_xyz_matrix(RADIANCE_PRIMARIES, RADIANCE_WHITE))
-XYZ_TO_WORKING_RGB = np.linalg.inv(rgb_to_xyz_matrix(zip(WORKING_RGB[0:6:2], WORKING_RGB[1:6:2]), WORKING_RGB[6:]))
+XYZ_TO_WORKING_RGB = np.linalg.inv(rgb_to_xyz_matrix(*_primaries_and_white(WORKING_RGB)))
 # Radiance's WHTEFFICACY (color.h), lm/W: its XYZE pixels over their EXPOSURE= are photometric
 # (Y in cd/m^2), these lumens a watt its radiometric RGB's (ra_xyze writes EXPOSURE=1/179 beside
 # the radiometric XYZ of an RGBE file, ra_xyze -r EXPOSURE=179 with the RGB of an XYZE one)
@@ -236,23 +243,24 @@ def rgbe_primaries(lines: list[bytes]) -> tuple[float, ...] | None:
     """The 8 chromaticities (rx ry gx gy bx by wx wy) of a Radiance RGBE file's last PRIMARIES=
     line (the one its readers keep); None without one, for one of eight zeros (Photoshop's, Poly
     Haven's and ImageMagick's files say so: unknown, read as Radiance's own) and for one within
-    RGBE_PRIMARIES_TOLERANCE of WORKING_PRIMARIES. Raises ValueError for one that is not 8
+    RGBE_PRIMARIES_TOLERANCE of UNCONVERTED_PRIMARIES. Raises ValueError for one that is not 8
     numbers, a white's y of 0, primaries on one line or a white outside their triangle."""
-    found = _last_header_line(lines, b"PRIMARIES=")
+    key = b"PRIMARIES="
+    found = _last_header_line(lines, key)
     if found is None:
         return None
     bad = f"malformed header line {found.decode(errors='replace')!r}"
     try:
-        v = tuple(float(x) for x in found[10:].split())
+        v = tuple(float(x) for x in found[len(key):].split())
     except ValueError:
         v = ()
     if len(v) != 8 or not all(map(math.isfinite, v)):
         raise ValueError(f"{bad} (expected 8 numbers: rx ry gx gy bx by wx wy)")
-    if not any(v) or any(max(abs(a - b) for a, b in zip(v, w)) <= RGBE_PRIMARIES_TOLERANCE for w in WORKING_PRIMARIES):
+    if not any(v) or any(max(abs(a - b) for a, b in zip(v, w)) <= RGBE_PRIMARIES_TOLERANCE for w in UNCONVERTED_PRIMARIES):
         return None
     if abs(v[7]) < 1e-4:
         raise ValueError(f"{bad} (its white's y is 0)")
-    xyz, w = _chromaticities(zip(v[0:6:2], v[1:6:2]), v[6:])
+    xyz, w = _chromaticities(*_primaries_and_white(v))
     if abs(np.linalg.det(xyz)) < 1e-4:
         raise ValueError(f"{bad} (its primaries lie on one line: no colours between them)")
     if (np.linalg.solve(xyz, w) <= 0).any():
@@ -264,8 +272,9 @@ def rgbe_format(lines: list[bytes]) -> str:
     """The pixel format a Radiance RGBE file's header lines name: its last FORMAT= line's value
     (up to white space, as Radiance's formatval reads it), 32-bit_rle_rgbe without one. Raises
     ValueError for any other than 32-bit_rle_rgbe and 32-bit_rle_xyze."""
-    line = _last_header_line(lines, b"FORMAT=")
-    fmt = "32-bit_rle_rgbe" if line is None else (line[7:].split() or [b""])[0].decode(errors="replace")
+    key = b"FORMAT="
+    line = _last_header_line(lines, key)
+    fmt = "32-bit_rle_rgbe" if line is None else (line[len(key):].split() or [b""])[0].decode(errors="replace")
     if fmt not in ("32-bit_rle_rgbe", "32-bit_rle_xyze"):
         raise ValueError(f"unsupported FORMAT={fmt} (a .hdr holds 32-bit_rle_rgbe or 32-bit_rle_xyze pixels)")
     return fmt
@@ -287,8 +296,9 @@ def rgbe_matrix(lines: list[bytes]) -> np.ndarray | None:
     v = rgbe_primaries(lines)
     if v is None:
         return None
-    balance = white_balance_matrix(v[6:], WORKING_RGB[6:])
-    return XYZ_TO_WORKING_RGB @ balance @ rgb_to_xyz_matrix(zip(v[0:6:2], v[1:6:2]), v[6:])
+    primaries, white = _primaries_and_white(v)
+    balance = white_balance_matrix(white, _primaries_and_white(WORKING_RGB)[1])
+    return XYZ_TO_WORKING_RGB @ balance @ rgb_to_xyz_matrix(primaries, white)
 
 
 RGBE_BLOCK_PIXELS = 1 << 18  # pixels read_rgbe converts at a time (some 10 MB of float64 temporaries)
