@@ -174,7 +174,8 @@ def read_exr(path) -> np.ndarray:
 MAX_RGBE_SIDE = 32768  # pixels per side a .hdr file may have (a header claiming more is refused)
 # pixels a .hdr file may have in all (a header claiming more is refused before any is read): 2^28,
 # a 16384 x 16384 map or a 2:1 one of 23170 x 11585, 1 GB of decoded bytes and 3 GB of float32
-# radiance; a file of a few hundred bytes claims 32768 x 32768 in old-style run-length repeats
+# radiance; old-style run-length repeats fill 32768 x 32768 from 384 KiB (a pixel and two repeats
+# a scanline: 12 bytes x 32768)
 MAX_RGBE_PIXELS = 1 << 28
 # Radiance's RGB: its primaries (Rec.709's, but green at x 0.290) and an equal-energy white
 # (X = Y = Z is R = G = B), as its color.h has them; an XYZE file is read through the inverse
@@ -449,6 +450,9 @@ def _check_rgbe_length(data: bytes, pos: int, ns: int, sl: int) -> None:
                          f"{ns * least[kind]} needed)")
 
 
+RUN_BYTES = [bytes([v]) for v in range(256)]  # a new-style run's byte, repeated by its count
+
+
 def _new_rle_scanline(codes: memoryview, i: int, row: np.ndarray, y: int) -> int:
     """Read one new-style run-length scanline's 4 channels, one after the other, from codes[i:] (its
     4-byte start read) into row (n, 4); the offset after it. In each a count n over 128 is a run
@@ -461,7 +465,7 @@ def _new_rle_scanline(codes: memoryview, i: int, row: np.ndarray, y: int) -> int
             n = codes[i]
             if n > 128:
                 n -= 128
-                got += RUN_BYTES[codes[i + 1] if i + 1 < size else 0] * n
+                got += RUN_BYTES[codes[i + 1] if i + 1 < size else 0] * n  # (its byte cut off: refused below)
                 i += 2
             else:
                 got += codes[i + 1:i + 1 + n]
@@ -476,9 +480,6 @@ def _new_rle_scanline(codes: memoryview, i: int, row: np.ndarray, y: int) -> int
     return i
 
 
-RUN_BYTES = [bytes([v]) for v in range(256)]  # a new-style run's byte, repeated by its count
-
-
 def _rgbe_resolution(line: bytes) -> tuple[tuple[bytes, int], tuple[bytes, int]]:
     """A Radiance resolution line's two axes, the major (one scanline per step) first: ((b"-Y",
     number of scanlines), (b"+X", pixels a scanline)); any of -Y/+Y with -X/+X, in either order
@@ -486,6 +487,8 @@ def _rgbe_resolution(line: bytes) -> tuple[tuple[bytes, int], tuple[bytes, int]]
     Raises ValueError, for a side beyond MAX_RGBE_SIDE and pixels beyond MAX_RGBE_PIXELS too."""
     res = line.split()
     axes = res[0::2]
+    # (numbers of 40 digits or more are malformed, not read: no int() of thousands of digits, whose
+    # own ValueError Python raises past 4300, and no such number in the message below)
     if (len(res) != 4 or not all(a in (b"-Y", b"+Y", b"-X", b"+X") for a in axes) or axes[0][1:] == axes[1][1:]
             or not (res[1].isdigit() and res[3].isdigit() and len(res[1]) + len(res[3]) < 40)):
         raise ValueError(f"malformed resolution line {line.decode(errors='replace')[:80]!r} (expected -Y H +X W, or "
