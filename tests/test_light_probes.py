@@ -201,6 +201,7 @@ def _pixels(h=5, w=7) -> np.ndarray:
 
 
 def _rgbe_bytes(img: np.ndarray) -> np.ndarray:
+    """(h, w, 4) RGBE pixels of (h, w, 3) radiance (mantissas truncated, as writers do)."""
     m = img.max(axis=2)
     mant, exp = np.frexp(m)
     scale = np.where(m > 0, mant * 256.0 / np.maximum(m, 1e-30), 0.0)

@@ -12,33 +12,21 @@ import pytest
 
 from app import images
 from app.cli import main
-from conftest import TOP_DOWN, write_scene
-
-BASE = TOP_DOWN.split("[sun]")[0]  # the plane and camera, lit by the sky alone
-HEADER = b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n"
-
-
-def _rgbe(img: np.ndarray) -> np.ndarray:
-    """(h, w, 4) RGBE pixels of (h, w, 3) radiance (mantissas truncated, as writers do)."""
-    m = img.max(axis=2)
-    mant, exp = np.frexp(m)
-    out = np.zeros(img.shape[:2] + (4,), np.uint8)
-    out[..., :3] = np.clip(img * (mant * 256.0 / np.maximum(m, 1e-300))[..., None], 0, 255).astype(np.uint8)
-    out[..., 3] = np.where(m > 0, exp + 128, 0)
-    return out
+from conftest import write_scene
+from test_light_probes import BASE, HEADER, _read, _rgbe_bytes
 
 
 def _pixels(h=5, w=7, seed=7) -> np.ndarray:
     """(h, w, 4) RGBE pixels of a random image (a flat run in row 0), top row first."""
     img = (10.0 ** np.random.default_rng(seed).uniform(-2, 2, (h, w, 3))).astype(np.float32)
     img[0, : w // 2] = img[0, 0]
-    return _rgbe(img)
+    return _rgbe_bytes(img)
 
 
 def _new_rle(px: np.ndarray) -> bytes:
-    """px's scanlines in new-style run-length, as Radiance's fwritecolrs writes them: (2, 2, width
-    high byte, low byte), then each channel in runs (128 + n, byte) of 3 to 127 equal bytes and
-    literals (n, n bytes) of up to 128."""
+    """px's scanlines in new-style run-length, as Radiance's fwritecolrs writes them but for the
+    shortest run: (2, 2, width high byte, low byte), then each channel in runs (128 + n, byte) of
+    3 to 127 equal bytes (its MINRUN is 4) and literals (n, n bytes) of up to 128."""
     out = bytearray()
     w = px.shape[1]
     for row in px:
@@ -67,10 +55,6 @@ def _new_rle(px: np.ndarray) -> bytes:
 def _write(tmp_path, data: bytes, name="x.hdr"):
     (tmp_path / name).write_bytes(data)
     return tmp_path / name
-
-
-def _read(tmp_path, data: bytes, name="x.hdr") -> np.ndarray:
-    return images.read_rgbe(_write(tmp_path, data, name))
 
 
 def _flat(tmp_path, px: np.ndarray, header: bytes = HEADER) -> np.ndarray:
@@ -159,7 +143,7 @@ def _peak(fn) -> int:
 ], ids=["beyond-a-side", "old-style-beyond-the-pixels", "beyond-the-pixels", "new-style-short", "flat-short"])
 def test_a_claimed_resolution_the_file_cannot_hold_is_refused_before_allocating(tmp_path, capsys, res, body, words):
     """Refused with the claimed size, its memory some 10 times the file's (not the 256 MB to
-    64 GB the claimed pixels would take)."""
+    40 GB the claimed pixels' decoded bytes would take, 4 a pixel)."""
     data = HEADER + res + b"\n" + body
     path = _write(tmp_path, data, "bad.hdr")
     peak = _peak(lambda: images.read_rgbe(path))
@@ -240,7 +224,7 @@ def test_other_primaries_are_made_the_renderers_rgb(tmp_path, prims):
     grey = np.array([[[128, 128, 128, 130]]], np.uint8)
     g = _flat(tmp_path, grey, _with(line))[0, 0]
     np.testing.assert_allclose(g, g[1], rtol=1e-6)
-    np.testing.assert_allclose(g, 2.0078125, rtol=0.01)  # (a white balance keeps its luminance within ~1%)
+    np.testing.assert_allclose(g, 2.0078125, rtol=0.01)  # (the file's white goes to D65's at its Y: kept)
 
 
 # published matrices from linear RGB of these primaries to linear Rec.709 (D65): ITU-R BT.2087's
@@ -268,9 +252,9 @@ def test_a_rec2020_file_reads_as_its_srgb_twin(tmp_path):
     the same to within RGBE's 8-bit mantissas (the Rec.709 file's pixels as they are)."""
     rgb = 10.0 ** np.random.default_rng(2).uniform(-1, 1, (4, 9, 1)) * np.random.default_rng(3).uniform(0, 1, (4, 9, 3))
     srgb_file = _with(b"PRIMARIES=" + " ".join(map(str, SRGB)).encode())
-    srgb = _flat(tmp_path, _rgbe(rgb), srgb_file)
-    assert srgb.tobytes() == _flat(tmp_path, _rgbe(rgb)).tobytes()
-    twin = _rgbe(srgb @ np.linalg.inv(PUBLISHED[0][1]).T)  # (in Rec.2020's gamut: no channel negative)
+    srgb = _flat(tmp_path, _rgbe_bytes(rgb), srgb_file)
+    assert srgb.tobytes() == _flat(tmp_path, _rgbe_bytes(rgb)).tobytes()
+    twin = _rgbe_bytes(srgb @ np.linalg.inv(PUBLISHED[0][1]).T)  # (in Rec.2020's gamut: no channel negative)
     got = _flat(tmp_path, twin, _with(b"PRIMARIES=" + " ".join(map(str, REC2020)).encode()))
     assert (np.abs(got - srgb) <= 0.02 * srgb.max(axis=2, keepdims=True)).all(), np.abs(got - srgb).max()
 
