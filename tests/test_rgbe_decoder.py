@@ -59,7 +59,7 @@ def reference_decode(data: bytes, ns: int, sl: int) -> np.ndarray:
 
 
 def _random_pixels(rng, ns: int, sl: int) -> np.ndarray:
-    """(ns, sl, 4) RGBE pixels with runs of many lengths: each scanline pieces of 1 to 400 equal
+    """(ns, sl, 4) RGBE pixels with runs of many lengths: each scanline pieces of 1 to 300 equal
     pixels (a run of a channel alone too), zero pixels, none of (1, 1, 1, n) (a repeat)."""
     px = np.zeros((ns, sl, 4), np.uint8)
     for y in range(ns):
