@@ -201,7 +201,8 @@ def _white_xyz(white) -> np.ndarray:
 
 
 def _chromaticities(primaries, white) -> tuple[np.ndarray, np.ndarray]:
-    """The columns (x, y, 1 - x - y) of the primaries' chromaticities (x, y), and _white_xyz."""
+    """The 3 x 3 matrix whose columns are the primaries' (x, y, 1 - x - y), of their chromaticities
+    (x, y), and the white's CIE XYZ at Y = 1 (_white_xyz)."""
     return np.array([[x, y, 1.0 - x - y] for x, y in primaries]).T, _white_xyz(white)
 
 
@@ -405,9 +406,9 @@ def _rgbe_pixels(data: bytes) -> tuple[np.ndarray, list[bytes], np.ndarray | Non
         raise ValueError("no resolution line after the header")
     (major, ns), (minor, sl) = _rgbe_resolution(data[pos:end])
     pos = end + 1
+    _check_rgbe_length(data, pos, ns, sl)
     buf = np.frombuffer(data, np.uint8, offset=pos)
     codes = memoryview(data)[pos:]  # (its bytes as ints: a memoryview indexes faster than numpy)
-    _check_rgbe_length(data, pos, ns, sl)
     out = np.empty((ns, sl, 4), np.uint8)
     i = 0
     for y in range(ns):
