@@ -436,7 +436,7 @@ def _check_rgbe_length(data: bytes, pos: int, ns: int, sl: int) -> None:
     by its first bytes, so a file may mix them): flat 4 a pixel; new-style run-length, where its
     start (2, 2, sl's high byte, its low byte) is in the data, 4 bytes + 4 channels x 2 a run of
     up to 127; old-style, where a repeat's (1, 1, 1) is, one pixel and a repeat pixel per base-256
-    digit of the rest (its repeats may hold millions)."""
+    digit of the rest (12 bytes fill any scanline, of MAX_RGBE_SIDE pixels at most)."""
     size = len(data) - pos
     if size >= 4 * ns * sl:
         return
