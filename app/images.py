@@ -174,18 +174,20 @@ def read_exr(path) -> np.ndarray:
 MAX_RGBE_SIDE = 32768  # pixels per side a .hdr file may have (a header claiming more is refused)
 # pixels a .hdr file may have in all (a header claiming more is refused before any is read): 2^28,
 # a 16384 x 16384 map or a 2:1 one of 23170 x 11585, 1 GB of decoded bytes and 3 GB of float32
-# radiance; a file of a few hundred bytes claims 32768 x 32768 in old-style run-length repeats
+# radiance; old-style run-length repeats fill 32768 x 32768 from 384 KiB (a pixel and two repeats
+# a scanline: 12 bytes x 32768)
 MAX_RGBE_PIXELS = 1 << 28
 # Radiance's RGB: its primaries (Rec.709's, but green at x 0.290) and an equal-energy white
 # (X = Y = Z is R = G = B), as its color.h has them; an XYZE file is read through the inverse
 # of their RGB -> XYZ matrix, as ra_xyze makes it an RGBE file (whose numbers are read as they are)
 RADIANCE_PRIMARIES = ((0.640, 0.330), (0.290, 0.600), (0.150, 0.060))
 RADIANCE_WHITE = (1.0 / 3.0, 1.0 / 3.0)
-# PRIMARIES= lines (rx ry gx gy bx by wx wy) whose pixels are read as they are, to within
-# RGBE_PRIMARIES_TOLERANCE a coordinate: Radiance's own (what a file without the line has) and
-# Rec.709's with D65 white (sRGB's), the renderer's working space (WORKING_RGB)
+# the renderer's working RGB as a PRIMARIES= line has it (rx ry gx gy bx by wx wy): Rec.709's
+# primaries with D65 white (sRGB's)
 WORKING_RGB = (0.640, 0.330, 0.300, 0.600, 0.150, 0.060, 0.3127, 0.3290)
-WORKING_PRIMARIES = (sum(RADIANCE_PRIMARIES, ()) + RADIANCE_WHITE, WORKING_RGB)
+# PRIMARIES= lines whose pixels are read as they are, to within RGBE_PRIMARIES_TOLERANCE a
+# coordinate: Radiance's own (what a file without the line has) and the working RGB
+UNCONVERTED_PRIMARIES = (sum(RADIANCE_PRIMARIES, ()) + RADIANCE_WHITE, WORKING_RGB)
 RGBE_PRIMARIES_TOLERANCE = 1e-3
 # Radiance's von Kries white balance (its spec_rgb.c vkmat, "Sharp primary matrix"): XYZ -> the
 # cone-like space whose channels are scaled from one white to another
@@ -199,7 +201,8 @@ def _white_xyz(white) -> np.ndarray:
 
 
 def _chromaticities(primaries, white) -> tuple[np.ndarray, np.ndarray]:
-    """The columns (x, y, 1 - x - y) of the primaries' chromaticities (x, y), and _white_xyz."""
+    """The 3 x 3 matrix whose columns are the primaries' (x, y, 1 - x - y), of their chromaticities
+    (x, y), and the white's CIE XYZ at Y = 1 (_white_xyz)."""
     return np.array([[x, y, 1.0 - x - y] for x, y in primaries]).T, _white_xyz(white)
 
 
@@ -210,8 +213,14 @@ def rgb_to_xyz_matrix(primaries, white) -> np.ndarray:
     return xyz * np.linalg.solve(xyz, w)
 
 
+def _primaries_and_white(v) -> tuple[list[tuple[float, float]], tuple[float, float]]:
+    """A PRIMARIES= line's 8 numbers (rx ry gx gy bx by wx wy) as rgb_to_xyz_matrix takes them:
+    the three primaries' (x, y), and the white's."""
+    return list(zip(v[0:6:2], v[1:6:2])), tuple(v[6:8])
+
+
 XYZ_TO_RADIANCE_RGB = np.linalg.inv(rgb_to_xyz_matrix(RADIANCE_PRIMARIES, RADIANCE_WHITE))
-XYZ_TO_WORKING_RGB = np.linalg.inv(rgb_to_xyz_matrix(zip(WORKING_RGB[0:6:2], WORKING_RGB[1:6:2]), WORKING_RGB[6:]))
+XYZ_TO_WORKING_RGB = np.linalg.inv(rgb_to_xyz_matrix(*_primaries_and_white(WORKING_RGB)))
 # Radiance's WHTEFFICACY (color.h), lm/W: its XYZE pixels over their EXPOSURE= are photometric
 # (Y in cd/m^2), these lumens a watt its radiometric RGB's (ra_xyze writes EXPOSURE=1/179 beside
 # the radiometric XYZ of an RGBE file, ra_xyze -r EXPOSURE=179 with the RGB of an XYZE one)
@@ -236,23 +245,24 @@ def rgbe_primaries(lines: list[bytes]) -> tuple[float, ...] | None:
     """The 8 chromaticities (rx ry gx gy bx by wx wy) of a Radiance RGBE file's last PRIMARIES=
     line (the one its readers keep); None without one, for one of eight zeros (Photoshop's, Poly
     Haven's and ImageMagick's files say so: unknown, read as Radiance's own) and for one within
-    RGBE_PRIMARIES_TOLERANCE of WORKING_PRIMARIES. Raises ValueError for one that is not 8
+    RGBE_PRIMARIES_TOLERANCE of UNCONVERTED_PRIMARIES. Raises ValueError for one that is not 8
     numbers, a white's y of 0, primaries on one line or a white outside their triangle."""
-    found = _last_header_line(lines, b"PRIMARIES=")
+    key = b"PRIMARIES="
+    found = _last_header_line(lines, key)
     if found is None:
         return None
     bad = f"malformed header line {found.decode(errors='replace')!r}"
     try:
-        v = tuple(float(x) for x in found[10:].split())
+        v = tuple(float(x) for x in found[len(key):].split())
     except ValueError:
         v = ()
     if len(v) != 8 or not all(map(math.isfinite, v)):
         raise ValueError(f"{bad} (expected 8 numbers: rx ry gx gy bx by wx wy)")
-    if not any(v) or any(max(abs(a - b) for a, b in zip(v, w)) <= RGBE_PRIMARIES_TOLERANCE for w in WORKING_PRIMARIES):
+    if not any(v) or any(max(abs(a - b) for a, b in zip(v, w)) <= RGBE_PRIMARIES_TOLERANCE for w in UNCONVERTED_PRIMARIES):
         return None
     if abs(v[7]) < 1e-4:
         raise ValueError(f"{bad} (its white's y is 0)")
-    xyz, w = _chromaticities(zip(v[0:6:2], v[1:6:2]), v[6:])
+    xyz, w = _chromaticities(*_primaries_and_white(v))
     if abs(np.linalg.det(xyz)) < 1e-4:
         raise ValueError(f"{bad} (its primaries lie on one line: no colours between them)")
     if (np.linalg.solve(xyz, w) <= 0).any():
@@ -264,8 +274,9 @@ def rgbe_format(lines: list[bytes]) -> str:
     """The pixel format a Radiance RGBE file's header lines name: its last FORMAT= line's value
     (up to white space, as Radiance's formatval reads it), 32-bit_rle_rgbe without one. Raises
     ValueError for any other than 32-bit_rle_rgbe and 32-bit_rle_xyze."""
-    line = _last_header_line(lines, b"FORMAT=")
-    fmt = "32-bit_rle_rgbe" if line is None else (line[7:].split() or [b""])[0].decode(errors="replace")
+    key = b"FORMAT="
+    line = _last_header_line(lines, key)
+    fmt = "32-bit_rle_rgbe" if line is None else (line[len(key):].split() or [b""])[0].decode(errors="replace")
     if fmt not in ("32-bit_rle_rgbe", "32-bit_rle_xyze"):
         raise ValueError(f"unsupported FORMAT={fmt} (a .hdr holds 32-bit_rle_rgbe or 32-bit_rle_xyze pixels)")
     return fmt
@@ -287,8 +298,9 @@ def rgbe_matrix(lines: list[bytes]) -> np.ndarray | None:
     v = rgbe_primaries(lines)
     if v is None:
         return None
-    balance = white_balance_matrix(v[6:], WORKING_RGB[6:])
-    return XYZ_TO_WORKING_RGB @ balance @ rgb_to_xyz_matrix(zip(v[0:6:2], v[1:6:2]), v[6:])
+    primaries, white = _primaries_and_white(v)
+    balance = white_balance_matrix(white, _primaries_and_white(WORKING_RGB)[1])
+    return XYZ_TO_WORKING_RGB @ balance @ rgb_to_xyz_matrix(primaries, white)
 
 
 RGBE_BLOCK_PIXELS = 1 << 18  # pixels read_rgbe converts at a time (some 10 MB of float64 temporaries)
@@ -394,9 +406,9 @@ def _rgbe_pixels(data: bytes) -> tuple[np.ndarray, list[bytes], np.ndarray | Non
         raise ValueError("no resolution line after the header")
     (major, ns), (minor, sl) = _rgbe_resolution(data[pos:end])
     pos = end + 1
+    _check_rgbe_length(data, pos, ns, sl)
     buf = np.frombuffer(data, np.uint8, offset=pos)
     codes = memoryview(data)[pos:]  # (its bytes as ints: a memoryview indexes faster than numpy)
-    _check_rgbe_length(data, pos, ns, sl)
     out = np.empty((ns, sl, 4), np.uint8)
     i = 0
     for y in range(ns):
@@ -424,7 +436,7 @@ def _check_rgbe_length(data: bytes, pos: int, ns: int, sl: int) -> None:
     by its first bytes, so a file may mix them): flat 4 a pixel; new-style run-length, where its
     start (2, 2, sl's high byte, its low byte) is in the data, 4 bytes + 4 channels x 2 a run of
     up to 127; old-style, where a repeat's (1, 1, 1) is, one pixel and a repeat pixel per base-256
-    digit of the rest (its repeats may hold millions)."""
+    digit of the rest (12 bytes fill any scanline, of MAX_RGBE_SIDE pixels at most)."""
     size = len(data) - pos
     if size >= 4 * ns * sl:
         return
@@ -439,6 +451,9 @@ def _check_rgbe_length(data: bytes, pos: int, ns: int, sl: int) -> None:
                          f"{ns * least[kind]} needed)")
 
 
+RUN_BYTES = [bytes([v]) for v in range(256)]  # a new-style run's byte, repeated by its count
+
+
 def _new_rle_scanline(codes: memoryview, i: int, row: np.ndarray, y: int) -> int:
     """Read one new-style run-length scanline's 4 channels, one after the other, from codes[i:] (its
     4-byte start read) into row (n, 4); the offset after it. In each a count n over 128 is a run
@@ -451,7 +466,7 @@ def _new_rle_scanline(codes: memoryview, i: int, row: np.ndarray, y: int) -> int
             n = codes[i]
             if n > 128:
                 n -= 128
-                got += RUN_BYTES[codes[i + 1] if i + 1 < size else 0] * n
+                got += RUN_BYTES[codes[i + 1] if i + 1 < size else 0] * n  # (its byte cut off: refused below)
                 i += 2
             else:
                 got += codes[i + 1:i + 1 + n]
@@ -466,9 +481,6 @@ def _new_rle_scanline(codes: memoryview, i: int, row: np.ndarray, y: int) -> int
     return i
 
 
-RUN_BYTES = [bytes([v]) for v in range(256)]  # a new-style run's byte, repeated by its count
-
-
 def _rgbe_resolution(line: bytes) -> tuple[tuple[bytes, int], tuple[bytes, int]]:
     """A Radiance resolution line's two axes, the major (one scanline per step) first: ((b"-Y",
     number of scanlines), (b"+X", pixels a scanline)); any of -Y/+Y with -X/+X, in either order
@@ -476,6 +488,8 @@ def _rgbe_resolution(line: bytes) -> tuple[tuple[bytes, int], tuple[bytes, int]]
     Raises ValueError, for a side beyond MAX_RGBE_SIDE and pixels beyond MAX_RGBE_PIXELS too."""
     res = line.split()
     axes = res[0::2]
+    # (numbers of 40 digits or more are malformed, not read: no int() of thousands of digits, whose
+    # own ValueError Python raises past 4300, and no such number in the message below)
     if (len(res) != 4 or not all(a in (b"-Y", b"+Y", b"-X", b"+X") for a in axes) or axes[0][1:] == axes[1][1:]
             or not (res[1].isdigit() and res[3].isdigit() and len(res[1]) + len(res[3]) < 40)):
         raise ValueError(f"malformed resolution line {line.decode(errors='replace')[:80]!r} (expected -Y H +X W, or "
