@@ -350,7 +350,7 @@ def test_an_rgbe_file_is_made_float32_without_a_float64_copy_of_the_map(tmp_path
     a header factor and XYZ pixels too."""
     import tracemalloc
 
-    monkeypatch.setattr(images, "RGBE_BLOCK_PIXELS", 4096, raising=False)  # blocks of 8 rows here
+    monkeypatch.setattr(images, "RGBE_BLOCK_PIXELS", 4096)  # blocks of 8 rows here
     img = (10.0 ** np.random.default_rng(5).uniform(-3, 3, (256, 512, 3))).astype(np.float32)
     images.write_rgbe(tmp_path / "big.hdr", img)
     tracemalloc.start()
