@@ -412,7 +412,7 @@ def _rgbe_pixels(data: bytes) -> tuple[np.ndarray, list[bytes], np.ndarray | Non
     out = np.empty((ns, sl, 4), np.uint8)
     i = 0
     for y in range(ns):
-        if _new_rle_at(codes, i, sl):
+        if _new_rle_at(codes, i, sl, y):
             i = _new_rle_scanline(codes, i + 4, out[y], y)
         else:
             i = _old_rle_scanline(buf, i, out[y], y)
@@ -422,11 +422,18 @@ def _rgbe_pixels(data: bytes) -> tuple[np.ndarray, list[bytes], np.ndarray | Non
     return np.ascontiguousarray(out if major.endswith(b"Y") else out.transpose(1, 0, 2)), lines, matrix
 
 
-def _new_rle_at(codes: memoryview, i: int, sl: int) -> bool:
+def _new_rle_at(codes: memoryview, i: int, sl: int, y: int) -> bool:
     """Whether a new-style run-length scanline of sl pixels starts at codes[i]: (2, 2, sl's high
-    byte, its low byte), for 8 <= sl < 32768 (any other width is stored flat or old-style)."""
-    return 8 <= sl < 32768 and i + 4 <= len(codes) and codes[i] == 2 and codes[i + 1] == 2 and \
-        (codes[i + 2] << 8 | codes[i + 3]) == sl
+    byte, its low byte), for 8 <= sl < 32768 (any other width is stored flat or old-style). A
+    start (2, 2, h < 128, l) whose length is not sl is refused (ValueError), as Radiance's
+    freadcolrs refuses it ("length mismatch"): a corrupt scanline, not pixels to read."""
+    if not (8 <= sl < 32768 and i + 4 <= len(codes) and codes[i] == 2 and codes[i + 1] == 2
+            and codes[i + 2] < 128):
+        return False
+    if (codes[i + 2] << 8 | codes[i + 3]) != sl:
+        raise ValueError(f"new-style run-length: scanline {y} says it has {codes[i + 2] << 8 | codes[i + 3]} "
+                         f"pixels, not the resolution line's {sl}")
+    return True
 
 
 def _check_rgbe_length(data: bytes, pos: int, ns: int, sl: int) -> None:

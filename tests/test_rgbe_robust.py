@@ -114,6 +114,27 @@ def test_a_new_style_run_past_the_scanline_is_refused(tmp_path, capsys, body, wo
     _refused_in_one_line(tmp_path, capsys, HEADER + b"-Y 1 +X 10\n" + body + bytes(100), words)
 
 
+def test_a_new_style_start_of_another_length_is_refused(tmp_path, capsys):
+    """A scanline starting (2, 2, h < 128, l) of a length other than the width is corrupt, refused
+    as Radiance's freadcolrs refuses it ("length mismatch"); it was read as old-style pixels, the
+    rest of the file then garbled. The second scanline's start says 11 pixels of a 10-wide map."""
+    px = _pixels(2, 10)
+    data = bytearray(_new_rle(px))
+    second = data.index(bytes([2, 2, 0, 10]), 4)
+    data[second + 3] = 11
+    _refused_in_one_line(tmp_path, capsys, HEADER + b"-Y 2 +X 10\n" + bytes(data),
+                         "scanline 1 says it has 11 pixels, not the resolution line's 10")
+
+
+def test_a_flat_first_pixel_of_2_2_128_is_a_pixel(tmp_path):
+    """(2, 2, h >= 128, e) starts no new-style scanline (Radiance's test: the blue byte under 128):
+    a flat map whose first pixel is such is read as its pixels."""
+    px = _pixels(2, 10)
+    px[:, 0] = (2, 2, 200, 130)
+    np.testing.assert_array_equal(images.read_rgbe_pixels(_write(tmp_path, HEADER + b"-Y 2 +X 10\n" + px.tobytes())),
+                                  px)
+
+
 # ---- resolutions beyond the file or beyond a map
 
 def _peak(fn) -> int:
