@@ -542,7 +542,7 @@ def check_sun_spin(sun_spin: float, scenes: list[str], command: str = "bench") -
     from .scene import peek_scene
 
     if not math.isfinite(sun_spin):
-        raise UserError(f"--sun-spin {sun_spin}: not a finite number of degrees per second")
+        raise UserError(f"--sun-spin {sun_spin:g}: not a finite number of degrees per second")
     if sun_spin:
         refuse_sunless(sun_spin, [n for n, has in map(peek_scene, scenes) if has is False], command)
 
@@ -557,7 +557,7 @@ def check_run(scenes: list[str], frames: int, warmup: int, dt: float, sun_spin: 
     if warmup < 0:
         raise UserError(f"--warmup {warmup}: must be at least 0")
     if not (0 < dt < math.inf):
-        raise UserError(f"--dt {dt}: must be > 0 and finite")
+        raise UserError(f"--dt {dt:g}: must be > 0 and finite")
     if isinstance(rounds, bool) or not isinstance(rounds, int) or rounds < 1:
         raise UserError(f"--rounds {rounds}: must be at least 1")
     check_scene_list(scenes)

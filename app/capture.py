@@ -667,7 +667,7 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
     check_samples(samples)
     check_auto_exposure(auto_exposure, adaptation_s, settings)
     if frames < 1 or not (0.1 <= fps <= 240.0):
-        raise UserError(f"--frames {frames} / --fps {fps}: need at least 1 frame and 0.1..240 frames per second")
+        raise UserError(f"--frames {frames} / --fps {fps:g}: need at least 1 frame and 0.1..240 frames per second")
     if Path(out).suffix.lower() == ".gif" and fps > GIF_MAX_FPS:
         raise UserError(f"--fps {fps:g}: a GIF's frame delays are whole hundredths of a second and players slow "
                         f"those under 0.02 s to 0.1 s: at most {GIF_MAX_FPS:g} for a .gif (or give a .mp4 or PNG frames)")

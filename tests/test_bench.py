@@ -407,7 +407,7 @@ def test_bench_cornell_json_follows_the_schema(tmp_path, capsys):
     (["--sweep", "rsm-size=32,33"], "--sweep rsm-size=33: setting rsm_size"),
     (["--frames", "0"], "--frames 0: must be at least 1"),
     (["--warmup", "-1"], "--warmup -1: must be at least 0"),
-    (["--dt", "0"], "--dt 0.0: must be > 0 and finite"),
+    (["--dt", "0"], "--dt 0: must be > 0 and finite"),  # (as typed: not 0.0)
     (["--sun-spin", "nan"], "--sun-spin nan: not a finite number"),
     (["--rounds", "0"], "--rounds 0: must be at least 1"),
     (["--json", "/nonexistent/dir/b.json"], "does not exist"),

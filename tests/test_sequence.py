@@ -526,8 +526,8 @@ def test_existing_frames_are_the_patterns_frames_in_its_directory(tmp_path):
 
 
 def test_a_long_sequence_is_refused_without_looking_at_each_frames_name(tmp_path, capsys, monkeypatch):
-    """`--frames 100000000 --fps 1000`: refused at once; the check of whether a frame's file is
-    stdout's named each of the 10^8 frames first (tens of microseconds each: minutes before the
+    """`--frames 100000000 --fps 1000`: refused at once, the --fps as typed (not 1000.0); the check
+    of whether a frame's file is stdout's named each of the 10^8 frames first (tens of microseconds each: minutes before the
     line), now it looks at the files of the pattern that are there (f_0003.png here) alone."""
     from app import outputs
 
@@ -542,7 +542,7 @@ def test_a_long_sequence_is_refused_without_looking_at_each_frames_name(tmp_path
     (tmp_path / "f_0003.png").write_bytes(b"")
     assert main(["capture", "cornell", "--frames", "100000000", "--fps", "1000",
                  "--out", str(tmp_path / "f_%04d.png"), *SIZE]) == 2
-    assert capsys.readouterr().err.startswith("radiance: error: --frames 100000000 / --fps 1000.0: need")
+    assert capsys.readouterr().err.startswith("radiance: error: --frames 100000000 / --fps 1000: need")
     assert looked == [str(tmp_path / "f_0003.png")]
 
 
