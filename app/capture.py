@@ -289,11 +289,11 @@ AUTO_EXPOSURE_MODES = {
 DEFAULT_ADAPTATION_S = 1.0  # --adaptation: the time constant of `adapt` (63% of a step in 1 s)
 
 
-def check_auto_exposure(mode: str, adaptation_s: float | None, settings: Settings) -> None:
+def check_auto_exposure(mode: str, adaptation_s: float | None, settings: Settings) -> float:
     """UserError unless --auto-exposure is one of AUTO_EXPOSURE_MODES, --adaptation S (None: not
     given, DEFAULT_ADAPTATION_S) comes with `adapt` alone and is a finite time constant > 0, and a
     mode other than `frame` comes without --exposure (nothing automatic). The CLI and
-    capture_sequence called from Python refuse alike."""
+    capture_sequence called from Python refuse alike. Returns the time constant (S, or the default)."""
     if mode not in AUTO_EXPOSURE_MODES:
         raise UserError(f"--auto-exposure {mode}: one of {', '.join(AUTO_EXPOSURE_MODES)}")
     if adaptation_s is None:
@@ -304,6 +304,7 @@ def check_auto_exposure(mode: str, adaptation_s: float | None, settings: Setting
         raise UserError(f"--adaptation {adaptation_s:g}: the time constant in seconds, > 0 and finite")
     if mode != "frame" and settings.exposure is not None:
         raise UserError(f"--auto-exposure {mode}: how the automatic exposure goes; --exposure {settings.exposure:g} fixes it")
+    return adaptation_s
 
 
 class SequenceExposure:
@@ -665,7 +666,7 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
     from .bench import camera_at, check_sun_spin, refuse_sunless, spun_sun
     settings.validate()
     check_samples(samples)
-    check_auto_exposure(auto_exposure, adaptation_s, settings)
+    adaptation_s = check_auto_exposure(auto_exposure, adaptation_s, settings)
     if frames < 1 or not (0.1 <= fps <= 240.0):
         raise UserError(f"--frames {frames} / --fps {fps:g}: need at least 1 frame and 0.1..240 frames per second")
     if Path(out).suffix.lower() == ".gif" and fps > GIF_MAX_FPS:
@@ -710,7 +711,7 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
                                                disable=None))  # None: no bar when stderr is not a terminal (a log)
             frame = Frame(ctx, scene, settings)
             stack.callback(frame.release)
-            exposure = SequenceExposure(auto_exposure, fps, DEFAULT_ADAPTATION_S if adaptation_s is None else adaptation_s)
+            exposure = SequenceExposure(auto_exposure, fps, adaptation_s)
             t1 = time.perf_counter()
             for k in range(frames):
                 t = k / fps
