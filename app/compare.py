@@ -25,14 +25,15 @@ def load_pair(a_path: str, b_path: str) -> tuple[np.ndarray, np.ndarray, bool]:
         lin, disp = (a_path, b_path) if hdr_a else (b_path, a_path)
         raise UserError(f"{lin} is linear radiance and {disp} a display image (sRGB-encoded values); compare like with "
                         f"like: two HDR files (capture --hdr, reference --out) or two display images")
-    for i, (p, img) in enumerate(((a_path, a), (b_path, b))):
+    for p, img in ((a_path, a), (b_path, b)):
         if img.ndim != 3 or img.shape[2] != 3:
             raise UserError(f"{p}: expected a grey (H, W) or an RGB (H, W, 3) image, got shape {img.shape}")
         if img.size == 0:
             raise UserError(f"{p}: an empty image ({img.shape[1]}x{img.shape[0]} pixels)")
-        if i == 1 and img.shape != a.shape:  # (named here: metrics.compare's check names neither)
-            raise UserError(f"{a_path} is {a.shape[1]}x{a.shape[0]} pixels and {b_path} {img.shape[1]}x{img.shape[0]}: "
-                            f"compare images of one size")
+    if b.shape != a.shape:  # (once, before A's pixels are counted; named here: metrics.compare's check names neither)
+        raise UserError(f"{a_path} is {a.shape[1]}x{a.shape[0]} pixels and {b_path} {b.shape[1]}x{b.shape[0]}: "
+                        f"compare images of one size")
+    for p, img in ((a_path, a), (b_path, b)):
         bad = int(np.count_nonzero(~np.isfinite(img).all(axis=2)))
         if bad:
             raise UserError(f"{p}: {bad} of its {img.shape[0] * img.shape[1]} pixels are NaN or infinite")

@@ -169,6 +169,26 @@ def test_compare_names_the_image_with_nan(tmp_path, capsys, order):
     assert len(err) == 1 and f"{tmp_path / 'bad.exr'}: 2 of its 3072 pixels are NaN or infinite" in err[0], err
 
 
+@pytest.mark.parametrize("flaw", ["nan", "negative"])
+def test_images_of_two_sizes_are_refused_before_their_pixels_are_looked_at(tmp_path, capsys, flaw):
+    """The size check was in the loop over the two images, after A's pixels were counted: a
+    smaller A with a NaN was refused for its NaN, one with negative values warned of them first;
+    now the sizes are compared once, before either image's values, with the same line."""
+    a = _image(h=24, w=32)
+    a[1, 2] = np.nan if flaw == "nan" else -1.0
+    images.write_npy(tmp_path / "a.npy", a)
+    images.write_npy(tmp_path / "b.npy", _image())
+    import warnings
+
+    with warnings.catch_warnings(record=True) as warned:
+        warnings.simplefilter("always")
+        assert main(["compare", str(tmp_path / "a.npy"), str(tmp_path / "b.npy")]) == 2
+    assert not [str(w.message) for w in warned]
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"radiance: error: {tmp_path / 'a.npy'} is 32x24 pixels and {tmp_path / 'b.npy'} 64x48: "
+                   "compare images of one size"], err
+
+
 def test_written_files_get_the_umask_mode_and_no_temporary_stays(tmp_path):
     """Outputs are written to a temporary file and renamed; they get the mode open() would give."""
     import os
