@@ -664,25 +664,35 @@ def exposure_from_luminance(lum: np.ndarray) -> float:
 
 
 def _displayed(hdr: np.ndarray) -> np.ndarray:
-    """The radiance `display` shows, float64 (H, W, 3): NaN and +inf as 0, negative values as 0."""
+    """The radiance `display` shows, float64 (H, W, 3): NaN and +inf as 0, negative values as 0.
+    One copy of `hdr` (its own: `hdr` is left as it is), cleaned in place."""
     # (ACES of -1 is 1.25: a negative pixel came out white; Reinhard's divides by 0 at -1)
-    return np.maximum(np.nan_to_num(np.asarray(hdr, np.float64)[..., :3], nan=0.0, posinf=0.0), 0.0)
+    x = np.array(np.asarray(hdr)[..., :3], np.float64)
+    np.nan_to_num(x, copy=False, nan=0.0, posinf=0.0)
+    return np.maximum(x, 0.0, out=x)
+
+
+def _exposure_of(shown: np.ndarray) -> float:
+    """auto_exposure of radiance `_displayed` made already."""
+    lum = shown @ LUMA_709
+    return exposure_from_luminance(lum[lum > 0])  # empty pixels would drag it down
 
 
 def auto_exposure(hdr: np.ndarray) -> float:
     """The linear scale `display` exposes radiance by when given none: the log-average luminance
     of the pixels it shows lit (negative values as 0) to KEY_VALUE (exposure_from_luminance)."""
-    lum = _displayed(hdr) @ LUMA_709
-    return exposure_from_luminance(lum[lum > 0])  # empty pixels would drag it down
+    return _exposure_of(_displayed(hdr))
 
 
 def display(hdr: np.ndarray, exposure_scale: float | None = None, tone_map: str = "aces") -> np.ndarray:
     """Linear radiance -> 8-bit sRGB through a tone map (TONE_MAP_FUNCTIONS; ACES by default),
-    auto exposure (log-average to 0.18) by default; negative values (a denoiser's ringing) as 0."""
-    hdr = _displayed(hdr)
+    auto exposure (log-average to 0.18) by default; negative values (a denoiser's ringing) as 0.
+    The radiance is copied once (_displayed) and exposed in that copy."""
+    shown = _displayed(hdr)
     if exposure_scale is None:
-        exposure_scale = auto_exposure(hdr)
-    return (srgb_encode(TONE_MAP_FUNCTIONS[tone_map](hdr * exposure_scale)) * 255 + 0.5).astype(np.uint8)
+        exposure_scale = _exposure_of(shown)
+    shown *= exposure_scale
+    return (srgb_encode(TONE_MAP_FUNCTIONS[tone_map](shown)) * 255 + 0.5).astype(np.uint8)
 
 
 FALSE_COLOUR_MAP = "turbo"  # matplotlib's; the viewer's false-colour view uses the same table

@@ -76,3 +76,45 @@ def test_auto_exposure_leaves_the_empty_background_out(tmp_path, render):
     lum = f.hdr().astype(np.float64) @ LUMA_709
     assert 0.1 < (lum > 0).mean() < 0.7
     assert f.passes["tonemap"].exposure_scale == pytest.approx(exposure_from_luminance(lum[lum > 0]), rel=1e-4)
+
+
+def _display_as_it_was(hdr, exposure_scale=None, tone_map="aces"):
+    """images.display as it was written before it copied the radiance once (two copies in
+    _displayed, and both made again for the automatic exposure): the results to match bit for bit."""
+    def shown(x):
+        return np.maximum(np.nan_to_num(np.asarray(x, np.float64)[..., :3], nan=0.0, posinf=0.0), 0.0)
+
+    x = shown(hdr)
+    if exposure_scale is None:
+        lum = shown(x) @ images.LUMA_709
+        exposure_scale = images.exposure_from_luminance(lum[lum > 0])
+    return (images.srgb_encode(images.TONE_MAP_FUNCTIONS[tone_map](x * exposure_scale)) * 255 + 0.5).astype(np.uint8)
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("tone_map", sorted(images.TONE_MAP_FUNCTIONS))
+@pytest.mark.parametrize("exposure", [None, 0.7, np.float32(2.5)])
+def test_display_copies_the_radiance_once_with_the_same_pixels(tone_map, exposure, dtype, monkeypatch):
+    """images.display cleaned the radiance (NaN, +inf, -inf and negative values as 0) into one
+    copy and then another, and the automatic exposure cleaned that again: now one copy, cleaned
+    and exposed in place; the pixels are the same bit for bit, the caller's array untouched."""
+    import tracemalloc
+
+    rng = np.random.default_rng(5)
+    hdr = rng.normal(0.5, 2.0, (24, 40, 4)).astype(dtype)  # (a fourth channel: left out)
+    hdr[1, 2, 0], hdr[3, 4, 1], hdr[5, 6, 2], hdr[7, 8] = np.nan, np.inf, -np.inf, -0.0
+    before = hdr.copy()
+    want = _display_as_it_was(hdr, exposure, tone_map)
+    made, real = [], images._displayed
+    monkeypatch.setattr(images, "_displayed", lambda x: made.append(1) or real(x))
+    got = images.display(hdr, exposure, tone_map)
+    assert got.dtype == np.uint8 and np.array_equal(got, want)
+    assert len(made) == 1, "the radiance cleaned again for its exposure"
+    assert np.array_equal(hdr, before, equal_nan=True)
+    lum = np.maximum(np.nan_to_num(hdr[..., :3].astype(np.float64), nan=0.0, posinf=0.0), 0.0) @ images.LUMA_709
+    assert images.auto_exposure(hdr) == images.exposure_from_luminance(lum[lum > 0])
+    tracemalloc.start()
+    real(hdr)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 1.9 * hdr[..., :3].size * 8, "more than one float64 copy of the radiance at once"
