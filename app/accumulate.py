@@ -36,16 +36,20 @@ def set_sample(frame, i: int, turn_dome: bool = True) -> None:
     frame.dome_phi = 2.0 * math.pi * ((i * GOLDEN) % 1.0) if turn_dome else 0.0
 
 
-def show(frame, radiance: moderngl.Texture, exposure_scale: float | None = None) -> None:
-    """Tone-map `radiance` (a mean) into the frame's display as its settings say, without edge
-    AA (the sub-pixel offsets anti-alias); exposure_scale: use that instead of the settings' (or
-    the automatic) exposure (the viewer passes the last sample's: the mean's is about the same,
-    and measuring it again costs a mipmap chain of the mean every frame on llvmpipe)."""
+def show(frame, radiance: moderngl.Texture | None = None, exposure_scale: float | None = None,
+         ev: float | None = None, edge_aa: bool = False) -> None:
+    """Tone-map `radiance` (a mean; None: the frame's own radiance) into the frame's display as its
+    settings say, without edge AA (the sub-pixel offsets anti-alias) unless `edge_aa` (one
+    sample's radiance, as render() shows it); exposure_scale: use that instead of the settings'
+    (or the automatic) exposure (the viewer passes the last sample's: the mean's is about the
+    same, and measuring it again costs a mipmap chain of the mean every frame on llvmpipe); ev:
+    show at that EV (a sequence's held or adapting exposure) instead of either."""
     base, own = frame.settings, frame.tex["radiance"]
-    try:
-        frame.tex["radiance"] = radiance
+    if ev is None:
         ev = base.exposure if exposure_scale is None else math.log2(max(exposure_scale, 1e-30))
-        frame.settings = dataclasses.replace(base, edge_aa=False, exposure=ev)
+    try:
+        frame.tex["radiance"] = own if radiance is None else radiance
+        frame.settings = dataclasses.replace(base, edge_aa=edge_aa, exposure=ev)
         frame.passes["tonemap"].execute()
     finally:
         frame.tex["radiance"], frame.settings = own, base

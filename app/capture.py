@@ -335,19 +335,6 @@ class SequenceExposure:
         return shown
 
 
-def show_at(frame: Frame, ev: float, samples: int) -> None:
-    """Tone-map the frame's radiance (a mean of samples) again into its display at `ev`, edge AA
-    as render() (one sample) or render_samples (a mean: without) applied it."""
-    import dataclasses
-
-    base = frame.settings
-    try:
-        frame.settings = dataclasses.replace(base, exposure=ev, edge_aa=base.edge_aa and samples <= 1)
-        frame.passes["tonemap"].execute()
-    finally:
-        frame.settings = base
-
-
 def exact_ev(ev: float) -> str:
     """`ev` in the fewest decimals (at least 2) that --exposure turns into the same exposure scale
     the tonemap pass shows with (2^EV as its float32 uniform): the same PNG. Two decimals alone
@@ -663,6 +650,7 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
     import contextlib
     import dataclasses
 
+    from . import accumulate
     from .bench import camera_at, check_sun_spin, refuse_sunless, spun_sun
     settings.validate()
     check_samples(samples)
@@ -723,8 +711,9 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
                 tonemap = frame.passes["tonemap"]
                 measured = math.log2(max(float(tonemap.exposure_scale), 1e-30))
                 ev = exposure.next(measured, tonemap.metered)
-                if ev != measured:  # (held or adapting: shown again at the sequence's EV)
-                    show_at(frame, ev, samples)
+                if ev != measured:  # (held or adapting: shown again at the sequence's EV, edge AA
+                    # as render() (one sample) or render_samples (a mean: without) applied it)
+                    accumulate.show(frame, ev=ev, edge_aa=frame.settings.edge_aa and samples <= 1)
                 rgb = frame.image()
                 if video is not None:
                     with outs.guard(out, "--out"):

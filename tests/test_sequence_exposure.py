@@ -169,3 +169,40 @@ def test_a_black_frame_neither_sets_nor_moves_the_held_or_adapting_exposure(tmp_
                 a = np.asarray(Image.open(tmp_path / name / mode / f"f_{k}.png"))
                 b = np.asarray(Image.open(tmp_path / name / "frame" / f"f_{k}.png"))
                 assert np.array_equal(a, b), (name, mode, k)
+
+
+def _show_at_as_it_was(frame, ev: float, samples: int) -> None:
+    """capture.show_at as it was, a near-copy of accumulate.show: the display to match bit for bit."""
+    import dataclasses
+
+    base = frame.settings
+    try:
+        frame.settings = dataclasses.replace(base, exposure=ev, edge_aa=base.edge_aa and samples <= 1)
+        frame.passes["tonemap"].execute()
+    finally:
+        frame.settings = base
+
+
+@pytest.mark.parametrize("edge_aa", [True, False])
+def test_a_sequences_exposure_is_shown_by_accumulate_show_as_show_at_showed_it(render, edge_aa, tmp_path, ctx,
+                                                                              monkeypatch):
+    """capture.show_at (a sequence's frame shown again at its held or adapting EV) was a near-copy
+    of accumulate.show: one function now, accumulate.show(ev=, edge_aa=), whose display is show_at's
+    bit for bit (edge AA as render() applied it for one sample, without for a mean); the frame's
+    radiance and settings as they were."""
+    from app import accumulate, capture
+
+    f = render("cornell", width=64, height=48, edge_aa=edge_aa)
+    own, settings = f.tex["radiance"], f.settings
+    for ev, samples in ((-1.25, 1), (0.5, 4)):
+        _show_at_as_it_was(f, ev, samples)
+        want = f.image()
+        f.render()
+        accumulate.show(f, ev=ev, edge_aa=f.settings.edge_aa and samples <= 1)
+        np.testing.assert_array_equal(f.image(), want)
+        assert f.tex["radiance"] is own and f.settings == settings
+    assert not hasattr(capture, "show_at")
+    shown, real = [], accumulate.show
+    monkeypatch.setattr(accumulate, "show", lambda *a, **k: shown.append(k) or real(*a, **k))
+    _sequence(tmp_path, ctx, monkeypatch, "hold", auto_exposure="hold")
+    assert len(shown) == N - 1 and {k["edge_aa"] for k in shown} == {False}  # (_sequence: edge_aa off)
