@@ -1067,6 +1067,31 @@ def code_span(text: str) -> str:
     return f"{fence}{pad}{text}{pad}{fence}"
 
 
+def safe_stem(text: str) -> str:
+    """`text` (a scene's name: user text) as a file-name stem inside a directory: characters other
+    than ASCII letters, digits, `.`, `_` and `-` as `_` (no `/`), no leading dot (`..`: `scene`)."""
+    import re
+
+    return re.sub(r"[^A-Za-z0-9._-]", "_", text).lstrip(".") or "scene"
+
+
+def file_stems(scenes) -> dict[str, str]:
+    """Each scene argument's stem for the files a script names after it: a built-in name as it
+    is, a scene or mesh file's stem (safe_stem): `../x.toml` or `/abs/x.toml` as given named
+    files outside the script's directory. Two arguments of one stem (`a/x.toml`, `b/x.toml`)
+    are told apart (`x`, `x-2`), or the second overwrote the first; the same one twice: one stem."""
+    stems: dict[str, str] = {}
+    for s in scenes:
+        if s not in stems:
+            base = safe_stem(Path(s).stem)
+            stem, n = base, 1
+            while stem in stems.values():
+                n += 1
+                stem = f"{base}-{n}"
+            stems[s] = stem
+    return stems
+
+
 def md_cell(text) -> str:
     """`text` (a scene's name, a run's label: user text) as one cell of a Markdown table: on one line
     (its control characters escaped, scene.printable), its backslashes and `|` backslash-escaped

@@ -18,6 +18,7 @@ import sys
 import numpy as np
 
 from app import images
+from app.bench import file_stems
 from app.outputs import run_script
 from app.context import create_context, describe
 from app.frame import Frame
@@ -78,13 +79,13 @@ def run(a, outs) -> None:
         rows.append({"tile": tile, "pixel_ms": t_pixel * 1e3, "block_ms": t_block * 1e3, "speedup": t_pixel / t_block,
                      "per_pixel_fraction": frac, "edge_pixel_fraction": edge_frac, "relative_rmse": rmse, "edge_max_rel_err": edge_err})
         if a.images and tile == 8:
-            out = outs.directory(a.images, "--images")
-            images.write_png(out / f"{a.scene}_block_t8.png", bf.image())
-            images.write_png(out / f"{a.scene}_pixel.png", ref_img)
+            out, stem = outs.directory(a.images, "--images"), file_stems([a.scene])[a.scene]
+            images.write_png(out / f"{stem}_block_t8.png", bf.image())
+            images.write_png(out / f"{stem}_pixel.png", ref_img)
             diff = np.abs(img - ref).mean(axis=2) / max(float(ref[cover].mean()), 1e-9)
-            images.write_png(out / f"{a.scene}_indirect_difference_x10.png", images.normalized(np.clip(diff * 10, 0, 1), 0, 1))
-            images.write_png(out / f"{a.scene}_indirect_block_t8.png", images.display(img))
-            images.write_png(out / f"{a.scene}_indirect_pixel.png", images.display(ref))
+            images.write_png(out / f"{stem}_indirect_difference_x10.png", images.normalized(np.clip(diff * 10, 0, 1), 0, 1))
+            images.write_png(out / f"{stem}_indirect_block_t8.png", images.display(img))
+            images.write_png(out / f"{stem}_indirect_pixel.png", images.display(ref))
         bf.release()
     pf.release()
     info = describe(ctx)

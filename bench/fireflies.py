@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from app import images
-from app.bench import md_cell
+from app.bench import file_stems, md_cell
 from app.context import create_context
 from app.frame import Frame
 from app.outputs import run_script
@@ -49,15 +49,16 @@ def firefly_image(frame, hit: np.ndarray) -> np.ndarray:
     return np.repeat(np.repeat(img.astype(np.uint8), 2, axis=0), 2, axis=1)  # 2x, nearest: the pixels show
 
 
-def reference_indirect(scene, name: str, width: int, height: int, spp: int, cache: Path | None):
-    """Two independent halves (seeds 0 and 1) of the path-traced one-bounce indirect radiance, mean of RGB."""
+def reference_indirect(scene, stem: str, width: int, height: int, spp: int, cache: Path | None):
+    """Two independent halves (seeds 0 and 1) of the path-traced one-bounce indirect radiance, mean of RGB;
+    kept in `cache` under the scene's file stem (bench.file_stems)."""
     from app.reference import render_reference
 
     halves = []
     for seed in (0, 1):
         parts = []
         for direct_only in (False, True):
-            f = cache / f"{name}_{width}x{height}_{spp}spp_seed{seed}_depth{2 if direct_only else 3}.npy" if cache else None
+            f = cache / f"{stem}_{width}x{height}_{spp}spp_seed{seed}_depth{2 if direct_only else 3}.npy" if cache else None
             if f is not None and f.is_file():
                 img = np.load(f)
             else:
@@ -71,8 +72,10 @@ def reference_indirect(scene, name: str, width: int, height: int, spp: int, cach
 
 
 def measure(ctx, name: str, settings: Settings, image_dir: Path | None = None, reference_spp: int = 0,
-            cache: Path | None = None, outs=None) -> dict:
-    """outs: the run's Outputs (app.outputs) that write the images into image_dir."""
+            cache: Path | None = None, outs=None, stem: str | None = None) -> dict:
+    """outs: the run's Outputs (app.outputs) that write the images into image_dir, named by `stem`
+    (the scene's file stem, bench.file_stems; default: that of `name` alone)."""
+    stem = file_stems([name])[name] if stem is None else stem
     scene = load_scene(name)
     res = {}
     lis = {}
@@ -86,13 +89,13 @@ def measure(ctx, name: str, settings: Settings, image_dir: Path | None = None, r
         if image_dir is not None:
             outs.directory(image_dir, "--images")
             hit = firefly_mask(li, cover, VISIBLE * mean)
-            images.write_png(image_dir / f"{name}_fireflies_{'ao' if ao else 'no_ao'}.png", firefly_image(f, hit))
+            images.write_png(image_dir / f"{stem}_fireflies_{'ao' if ao else 'no_ao'}.png", firefly_image(f, hit))
         res[ao] = {"visible": fireflies(li, cover, VISIBLE * mean), "any": fireflies(li, cover, 0.0), "mean": mean,
                    "off_edges": fireflies(li, cover, VISIBLE * mean, smooth)}
         lis[ao] = li
         f.release()
     if reference_spp:
-        a, b = reference_indirect(scene, name, settings.width, settings.height, reference_spp, cache)
+        a, b = reference_indirect(scene, stem, settings.width, settings.height, reference_spp, cache)
         ref = (a + b) / 2
         in_ref = (firefly_mask(a, cover, VISIBLE * float(a[cover].mean()))
                   & firefly_mask(b, cover, VISIBLE * float(b[cover].mean())))
@@ -119,7 +122,7 @@ def main():
     ap.add_argument("--area-clamp", type=float, default=Settings().vpl_area_clamp, metavar="X", help="vpl_area_clamp, the same with and without the obscurance (default %(default)s)")
     ap.add_argument("--shading", default="pixel", choices=("pixel", "block"), help="indirect shading (default %(default)s)")
     ap.add_argument("--ao-radius", type=float, metavar="M", help="obscurance radius (m); default: the scene's")
-    ap.add_argument("--images", type=Path, metavar="DIR", help="directory for <scene>_fireflies_{no_ao,ao}.png (fireflies marked)")
+    ap.add_argument("--images", type=Path, metavar="DIR", help="directory for <stem>_fireflies_{no_ao,ao}.png (fireflies marked; a scene file's stem)")
     ap.add_argument("--json", type=Path, metavar="F.json", help="the counts and means as JSON (bench/targets.py reads it)")
     ap.add_argument("--reference", type=int, default=0, metavar="SPP",
                     help="also count the fireflies of a Mitsuba one-bounce reference of SPP samples (two halves; default 0: none)")
@@ -141,8 +144,9 @@ def run(a, outs) -> None:
     print("| scene | fireflies, no AO | fireflies, AO | drop | mean indirect change | off geometric edges: no AO / AO | any brightness: no AO / AO | mean vs eps-only clamp (no AO) |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     report = {"resolution": [a.width, a.height], "vpls": a.vpls, "shading": a.shading, "scenes": {}}
+    stems = file_stems(a.scenes)
     for name in a.scenes:
-        r = measure(ctx, name, base, a.images, a.reference, a.cache, outs)
+        r = measure(ctx, name, base, a.images, a.reference, a.cache, outs, stems[name])
         report["scenes"][name] = {"no_ao": r[False], "ao": r[True], "eps_only_mean": r["eps_only_mean"]}
         if "reference" in r:
             report["scenes"][name]["reference"] = r["reference"]

@@ -29,6 +29,7 @@ sys.path.insert(0, str(ROOT))
 from app import images  # noqa: E402
 from app.context import create_context  # noqa: E402
 from app.frame import Frame  # noqa: E402
+from app.bench import safe_stem  # noqa: E402
 from app.scene import Camera, load_scene, use_height_maps  # noqa: E402
 from app.outputs import run_script  # noqa: E402
 from app.settings import Settings  # noqa: E402
@@ -55,6 +56,7 @@ def run(a, outs) -> None:
         pos, target = (np.array([float(x) for x in part.split(",")]) for part in a.camera.split(":"))
         scene.camera = Camera(pos, target, np.array([0.0, 1.0, 0.0]), scene.camera.fov_y)
     scene.name += a.suffix
+    name = safe_stem(scene.name)  # (the files' stem: a scene's name is its file's text, `a/b` too)
     settings = Settings(width=a.width, height=a.height)
     # a Kd-only loader: glass becomes an opaque surface with the material's Kd (black for Sibenik's)
     opaque = dataclasses.replace(scene, meshes=[
@@ -62,7 +64,7 @@ def run(a, outs) -> None:
         for m in scene.meshes])
     has_glass = any(m.transmittance is not None for m in scene.meshes) and not a.camera  # (close-ups: the frame only)
     ours = None
-    for sc, stem in ((scene, scene.name), (opaque, f"{scene.name}_opaque_glass"))[:2 if has_glass else 1]:
+    for sc, stem in ((scene, name), (opaque, f"{name}_opaque_glass"))[:2 if has_glass else 1]:
         f = Frame(ctx, sc, settings)
         f.render()
         images.write_png(a.out / f"{stem}.png", f.image())
@@ -80,16 +82,16 @@ def run(a, outs) -> None:
         bumped = dataclasses.replace(scene, meshes=use_height_maps(scene.meshes, a.bump_depth, None))
         f = Frame(ctx, bumped, settings)
         f.render()
-        images.write_png(a.out / f"{scene.name}_bump.png", f.image())
+        images.write_png(a.out / f"{name}_bump.png", f.image())
         f.release()
-        print(f"wrote {a.out / scene.name}_bump.png")
+        print(f"wrote {a.out / name}_bump.png")
     if a.reference:
         from app.metrics import compare, describe
         from app.reference import render_reference
 
         ref = render_reference(scene, a.width, a.height, a.reference)
-        images.write_png(a.out / f"{scene.name}_reference.png", images.display(ref))
-        print(f"wrote {a.out / scene.name}_reference.png; renderer vs reference: {describe(compare(ours, ref))}")
+        images.write_png(a.out / f"{name}_reference.png", images.display(ref))
+        print(f"wrote {a.out / name}_reference.png; renderer vs reference: {describe(compare(ours, ref))}")
 
 
 if __name__ == "__main__":

@@ -30,7 +30,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from app import images  # noqa: E402
-from app.bench import md_cell  # noqa: E402
+from app.bench import file_stems, md_cell  # noqa: E402
 from app.metrics import compare, error_image, shared_exposure  # noqa: E402
 from app.scene import builtin_scenes, load_scene  # noqa: E402
 from app.settings import Settings  # noqa: E402
@@ -70,9 +70,10 @@ def reference(scene, name: str, spp: int, direct_only: bool, cache: Path | None)
 
 def cache_file(cache: Path, scene, name: str, spp: int, direct_only: bool) -> Path:
     """Where --cache keeps a reference's two halves (.npz; with --references-only their mean
-    beside it as .npy, for `radiance compare`)."""
+    beside it as .npy, for `radiance compare`), named by the scene's file stem (bench.file_stems:
+    a scene given as a path stays in `cache`) and its digest."""
     depth = 2 if direct_only else 3
-    return cache / f"{name}_{scene_digest(scene)}_{W}x{H}_{spp}spp_depth{depth}.npz"
+    return cache / f"{file_stems([name])[name]}_{scene_digest(scene)}_{W}x{H}_{spp}spp_depth{depth}.npz"
 
 
 def scene_digest(scene) -> str:
@@ -175,6 +176,7 @@ def main(argv=None) -> int:
     ctx = create_context()
     results = {}
     passes = []
+    stems = file_stems(scenes)
     for name in scenes:
         scene = load_scene(name)
         ref_direct, halves_direct, t_direct = reference(scene, name, a.spp, True, a.cache)
@@ -205,9 +207,9 @@ def main(argv=None) -> int:
         tiles = [label(images.display(ref_full, e), "reference (max depth 3)"),
                  label(images.display(ref_direct, e), "reference, direct (max depth 2)")]
         tiles += [label(images.display(img, e), f"renderer: {text}") for _, text, img in pictures]
-        images.write_png(OUT_DIR / f"{name}.png", grid(tiles, 2))
-        images.write_png(OUT_DIR / f"{name}_flip.png", grid(flips, 2))
-        results[name] = {"modes": rows, "reference_seconds": {"depth2": t_direct, "depth3": t_full},
+        images.write_png(OUT_DIR / f"{stems[name]}.png", grid(tiles, 2))
+        images.write_png(OUT_DIR / f"{stems[name]}_flip.png", grid(flips, 2))
+        results[name] = {"stem": stems[name], "modes": rows, "reference_seconds": {"depth2": t_direct, "depth3": t_full},
                          "triangles": scene.triangle_count, "spots": len(scene.spots)}
     ctx.release()
     meta = {"date": datetime.date.today().isoformat(), "git": state, "spp": a.spp, "size": [W, H],
@@ -272,14 +274,14 @@ def write_doc(meta: dict) -> None:
         lines.append(f"| {md_cell(name)} | " + " | ".join(cells) + " |")
     lines += ["", "Ratio averaged over R, G, B; renderer at 320x240 as captured.", ""]
     for name, r in scenes.items():
-        t = r["reference_seconds"]
+        t, stem = r["reference_seconds"], r.get("stem", name)  # (the pictures' names: file_stems)
         ts = ", ".join(f"{k}: {v:.0f} s" for k, v in t.items() if v == v)
         lines += [
             f"## {name}",
             "",
             f"{r['triangles']} triangles, {r['spots']} spot lights" + (f"; reference render times {ts} (2 cores)" if ts else "") + ".",
             "",
-            f"![{name}: references and the renderer's modes](validation/{name}.png)",
+            f"![{name}: references and the renderer's modes](validation/{stem}.png)",
             "",
             "| mode | ratio R/G/B | relMSE | FLIP | ratio 4x4 SS | FLIP 4x4 SS | reference noise FLIP |",
             "| --- | --- | --- | --- | --- | --- | --- |",
@@ -289,7 +291,7 @@ def write_doc(meta: dict) -> None:
             lines.append(f"| {text} (vs depth {row['reference_depth']}) | {fmt_ratio(row['ratio'])} | "
                          f"{row['rel_mse']:.4f} | {row['flip']:.3f} | {fmt_ratio(row['ratio_ss'])} | {row['flip_ss']:.3f} | "
                          f"{row['reference_noise_flip']:.3f} |")
-        lines += ["", f"FLIP error maps: ![{name} FLIP maps](validation/{name}_flip.png)", ""]
+        lines += ["", f"FLIP error maps: ![{name} FLIP maps](validation/{stem}_flip.png)", ""]
     lines += notes_of(DOC)
     with images.atomic_path(DOC) as tmp:
         tmp.write_text("\n".join(lines) + "\n")

@@ -1289,6 +1289,53 @@ def test_the_obscurance_scripts_table_keeps_a_scene_file_named_with_a_pipe_in_it
     _one_row_of(p, scene, 2)
 
 
+def test_file_stems_are_safe_and_distinct():
+    """A scene argument's stem for the files a dev script names after it (bench.file_stems)."""
+    from app.bench import file_stems
+
+    assert file_stems(["cave", "scenes/x.toml", "../foo/x.toml", "/abs/a|b.toml", "cave", "x-2.obj", "..", ".h.toml"]) == {
+        "cave": "cave", "scenes/x.toml": "x", "../foo/x.toml": "x-2", "/abs/a|b.toml": "a_b", "x-2.obj": "x-2-2",
+        "..": "scene", ".h.toml": "h"}
+
+
+def test_the_validation_pages_cache_of_a_scene_file_is_in_the_cache(tmp_path):
+    """docs/make_validation.py named a reference's cache file after the scene argument: an
+    absolute path dropped --cache from the join (the .npz beside the scene file)."""
+    import importlib.util
+
+    from app.scene import load_scene
+
+    spec = importlib.util.spec_from_file_location("make_validation", ROOT / "docs" / "make_validation.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    scene = str(ROOT / "scenes" / "cornell.toml")
+    f = mod.cache_file(tmp_path, load_scene(scene), scene, 256, True)
+    assert f.parent == tmp_path and f.name.startswith("cornell_")
+
+
+@pytest.mark.parametrize("script, flag, names", [
+    ("bench/obscurance_images.py", "--out", ("{}_ao.png", "{}_no_ao.png", "{}_obscurance.png")),
+    ("bench/fireflies.py", "--images", ("{}_fireflies_ao.png", "{}_fireflies_no_ao.png")),
+])
+def test_a_dev_scripts_images_of_scene_files_are_named_by_their_stems_in_its_directory(tmp_path, script, flag, names):
+    """The images were named after the scene argument as given: `../a/x.toml` wrote beside the
+    scene (outside the directory), an absolute path too (the directory dropped by the join), and
+    two scene files of one stem would be one image; now each scene file's stem (bench.file_stems),
+    x and x-2, in the directory alone."""
+    text = (ROOT / "scenes" / "cave.toml").read_text().replace('file = "meshes/', f'file = "{ROOT}/scenes/meshes/')
+    for d in ("a", "b"):
+        (tmp_path / d).mkdir()
+        (tmp_path / d / "x.toml").write_text(text)
+    out = tmp_path / "out"
+    rel = os.path.relpath(tmp_path / "a" / "x.toml", ROOT)  # (the scripts run in the checkout)
+    argv = [script, rel, str(tmp_path / "b" / "x.toml"), flag, str(out), "--width", "32", "--height", "24"]
+    p = _script([*argv, *(["--repeat", "1"] if "obscurance" in script else ["--vpls", "4"])], capture_output=True)
+    assert p.returncode == 0, p.stderr
+    assert sorted(f.name for f in out.iterdir()) == sorted(n.format(s) for s in ("x", "x-2") for n in names)
+    assert sorted(str(f.relative_to(tmp_path)) for f in tmp_path.rglob("*") if f.is_file() and f.parent != out) == [
+        "a/x.toml", "b/x.toml"]
+
+
 def test_run_script_checks_the_outputs_before_the_work(tmp_path, capsys):
     """run_script's outputs are checked before run() is called, and what run() wrote goes (nothing
     half-written) when it fails."""
