@@ -408,19 +408,103 @@ def existing_frames(pattern: str, frames: int) -> list[str]:
     where it holds no valid frame number (check_sequence_outputs says what is wrong)."""
     if not _is_pattern(pattern):
         return [pattern]
-    head, name = os.path.split(pattern)
-    number = re.compile("".join("%" if t == "%%" else r"(\d+)" if t.startswith("%") else re.escape(t)
-                                for t in re.split(f"(%%|{_FRAME_NUMBER.pattern})", name)))
+    parts = _parts(pattern)
     try:
-        names = sorted(os.listdir(head or "."))
+        names = sorted(os.listdir(parts[0] or "."))
     except OSError:  # (no such directory yet: no frame there)
         return []
-    found = []
-    for n in names:
-        m = number.fullmatch(n)  # (and frame k's name exactly: f_7.png is no frame of f_%02d.png)
-        if m and int(m[1]) < frames and _numbered(pattern, int(m[1])) == os.path.join(head, n):
-            found.append(os.path.join(head, n))
-    return found
+    return [os.path.join(parts[0], n) for n in names if _frame_of(parts, n, frames) is not None]
+
+
+def _parts(pattern: str) -> tuple[str, str, int, str]:
+    """A frame-number pattern's directory, and its file name's text before the number, the
+    number's width (%0Nd: N, %d: 0) and the text after it ('%%' as a '%')."""
+    head, name = os.path.split(pattern)
+    pieces = re.split(f"(%%|{_FRAME_NUMBER.pattern})", name)
+    at = next(i for i, t in enumerate(pieces) if t.startswith("%") and t != "%%")
+    text = "".join(pieces[:at]).replace("%%", "%"), "".join(pieces[at + 1:]).replace("%%", "%")
+    return head, text[0], int(pieces[at][1:-1] or 0), text[1]
+
+
+def _frame_of(parts: tuple, name: str, frames: int) -> int | None:
+    """The frame (under `frames`) whose file name (not its directory) `name` is, of a pattern's
+    _parts; None where it is none (f_7.png is no frame of f_%02d.png, f_007.png neither)."""
+    _, pre, width, post = parts
+    digits = name[len(pre):len(name) - len(post)]
+    if len(name) <= len(pre) + len(post) or not (name.startswith(pre) and name.endswith(post)):
+        return None
+    if not (digits.isascii() and digits.isdigit()) or int(digits) >= frames:
+        return None
+    return int(digits) if str(int(digits)).zfill(width) == digits else None
+
+
+def _first_shared_frame(p: tuple, q: tuple, frames: int) -> tuple[int, int] | None:
+    """(k, j): the first frame j of pattern q whose file name is pattern p's frame k's (_parts of
+    two patterns in one directory; f_%04d.exr and f_%d.exr meet at 1000), None where none is.
+    Worked out for each length the names can have (a few) instead of naming every frame: each
+    character is one pattern's text, which the other's must match (a digit where it has its
+    number), or a digit of both numbers, taken at its least (0; 1 where a number longer than its
+    width starts), which makes both numbers the least they can be."""
+    top, shared = len(str(frames - 1)), []
+    for lp in range(max(p[2], 1), max(p[2], top) + 1):
+        lq = len(p[1]) + lp + len(p[3]) - len(q[1]) - len(q[3])
+        if not max(q[2], 1) <= lq <= max(q[2], top):
+            continue
+        chars = []
+        for i, (a, b) in enumerate(zip([*p[1], *[None] * lp, *p[3]], [*q[1], *[None] * lq, *q[3]])):
+            if a is None and b is None:
+                starts = (i == len(p[1]) and lp > max(p[2], 1)) or (i == len(q[1]) and lq > max(q[2], 1))
+                chars.append("1" if starts else "0")
+            elif a is None or b is None or a == b:
+                chars.append(b if a is None else a)  # (_frame_of refuses a text that is not a digit)
+            else:
+                break
+        else:
+            k, j = _frame_of(p, "".join(chars), frames), _frame_of(q, "".join(chars), frames)
+            if k is not None and j is not None:
+                shared.append((j, k))
+    return min(shared)[::-1] if shared else None
+
+
+def _check_frame_files(named, frames: int, single, inputs) -> None:
+    """outputs.check_file of the frames' files of `named` ((pattern, flag) pairs; a plain name of
+    one frame too) and check_distinct of them, of `single` ((path, flag): a video) and `inputs`,
+    as if every frame's name were checked (0.1 ms a name: 38 s for 200 000 frames of two
+    patterns) but by the files there now: a pattern's first and last frames (its directory, its
+    longest name) and the frames whose files are there (a directory, a read-only file, a link to
+    another output's or the scene's file); two patterns in one directory share no name
+    (_first_shared_frame)."""
+    points, patterns = [((-1, 0), p, flag) for p, flag in single], []
+    for i, (p, flag) in enumerate(named):
+        if not _is_pattern(p):
+            outputs.check_file(p, flag)
+            points.append(((i, 0), p, flag))
+            continue
+        parts = _parts(p)
+        for k in sorted({0, frames - 1}):
+            outputs.check_file(frame_path(p, k), flag)
+        for f in existing_frames(p, frames):
+            outputs.check_file(f, flag)
+            points.append(((i, _frame_of(parts, os.path.basename(f), frames)), f, flag))
+        patterns.append((i, p, flag, parts, outputs._same_file(parts[0] or ".")))
+    points.sort(key=lambda e: e[0])
+    outputs.check_distinct([(p, flag) for _, p, flag in points], inputs=inputs)
+
+    def clash(first, second):
+        (_, a, fa), (_, b, fb) = sorted((first, second), key=lambda e: e[0])
+        raise UserError(f"{fb} {b}: the same file as {fa} {a} (one would overwrite the other)")
+
+    for order, p, flag in points:  # (a file there, a link to a frame of another pattern)
+        where, name = os.path.split(outputs._same_file(p))
+        for i, q, qflag, parts, folder in patterns:
+            j = _frame_of(parts, name, frames) if where == folder else None
+            if j is not None and (i, j) != order and not outputs._stream(Path(p)):
+                clash((order, p, flag), ((i, j), frame_path(q, j), qflag))
+    for n, (i, p, flag, parts, folder) in enumerate(patterns):
+        for _, q, qflag, qparts, qfolder in patterns[n + 1:]:
+            shared = _first_shared_frame(parts, qparts, frames) if folder == qfolder else None
+            if shared is not None:
+                clash(((0, 0), frame_path(p, shared[0]), flag), ((1, 0), frame_path(q, shared[1]), qflag))
 
 
 def _is_pattern(p: str) -> bool:
@@ -484,12 +568,9 @@ def check_sequence_outputs(out: str, hdr: str | None, frames: int, aovs: str | N
         frame_path(out, 0, "--out")  # one frame into a name with a '%': a pattern all the same
     if kind == "video":
         outputs.check_file(out, "--out")
-    every = [(out, "--out")] if kind == "video" else []
-    for p, flag in ((None if kind == "video" else out, "--out"), (hdr, "--hdr"), (aovs, "--aovs")):
-        for k in range(frames if p is not None else 0):  # every frame's file: none is a directory
-            outputs.check_file(frame_path(p, k), flag)
-            every.append((frame_path(p, k), flag))
-    outputs.check_distinct(every, inputs=inputs)
+    named = ((None if kind == "video" else out, "--out"), (hdr, "--hdr"), (aovs, "--aovs"))
+    _check_frame_files([(p, flag) for p, flag in named if p is not None], frames,
+                       [(out, "--out")] if kind == "video" else [], inputs)
     if kind == "video" and Path(out).suffix.lower() == ".mp4":
         try:
             import imageio_ffmpeg  # noqa: F401

@@ -565,3 +565,74 @@ def test_capture_sequence_refuses_an_adaptation_as_the_cli_does(tmp_path, capsys
                  "--adaptation", f"{tau:g}", *SIZE]) == 2
     assert capsys.readouterr().err == f"radiance: error: {needle}\n"
     assert list(tmp_path.iterdir()) == []
+
+
+def _shared_by_naming_every_frame(p, q, frames):
+    """_first_shared_frame's answer found by naming every frame of both patterns."""
+    from app.capture import frame_path
+
+    first = {frame_path(p, k): k for k in range(frames)}
+    return next(((first[n], j) for j in range(frames) if (n := frame_path(q, j)) in first), None)
+
+
+@pytest.mark.parametrize("p, q", [
+    ("f_%04d.exr", "f_%d.exr"), ("f_%d.exr", "f_%04d.exr"), ("h_%d.exr", "h_%02d.exr"), ("f_%02d.exr", "f_%03d.exr"),
+    ("f_%d.exr", "f_1%d.exr"), ("f_1%d.exr", "f_%d.exr"), ("f_%d0.exr", "f_%d.exr"), ("f%d_0.exr", "f1%d_0.exr"),
+    ("f_%d.exr", "f_%d%%.exr"), ("%d1.exr", "1%d.exr"), ("f_%03d.exr", "f_0%02d.exr"), ("%%%d.exr", "%%1%d.exr"),
+    ("f_%02d.exr", "f_1%d.exr"), ("a_%d.exr", "b_%d.exr"), ("f_%d.exr", "f_-%d.exr"), ("f_%010d.exr", "f_%d.exr"),
+])
+@pytest.mark.parametrize("frames", [1, 2, 11, 100, 101, 1000, 1001, 1234])
+def test_two_patterns_share_a_frame_file_by_arithmetic_as_by_naming_every_frame(p, q, frames):
+    """Which frame of one pattern is first named as a frame of another (f_%04d.exr and f_%d.exr
+    meet at frame 1000), worked out from the names' lengths, is what naming every frame finds."""
+    from app.capture import _first_shared_frame, _parts
+
+    assert _first_shared_frame(_parts(p), _parts(q), frames) == _shared_by_naming_every_frame(p, q, frames)
+
+
+def test_a_long_sequences_outputs_are_checked_by_the_files_there(tmp_path, monkeypatch):
+    """check_sequence_outputs checked every frame's file (~0.1 ms each: 38 s for 200 000 frames
+    of two patterns, before the first frame): now the first and last frames' and those of the
+    files there (counted: outputs.check_file), with every refusal it made: a frame's file that
+    is a directory or read-only, a link from a frame to another output's frame or to the
+    scene's file, two patterns that name one file (f_%04d.exr and f_%d.exr at frame 1000)."""
+    import os
+    import re
+
+    from app import outputs
+    from app.capture import check_sequence_outputs
+    from app.errors import UserError
+
+    checked, real = [], outputs.check_file
+    monkeypatch.setattr(outputs, "check_file", lambda p, *a, **k: checked.append(str(p)) or real(p, *a, **k))
+    d, n = tmp_path, 200_000
+    out, hdr = str(d / "f_%06d.png"), str(d / "h_%06d.exr")
+
+    def refused(needle, *more, **kw):
+        checked.clear()
+        with pytest.raises(UserError, match=needle):
+            check_sequence_outputs(out, hdr, n, *more, **kw)
+        assert len(checked) <= 8, checked
+
+    (d / "f_000007.png").write_bytes(b"an earlier run's")
+    assert check_sequence_outputs(out, hdr, n, str(d / "a_%d.exr")) == "files"
+    assert len(checked) <= 8, checked  # (2 a pattern, 1 a file there)
+    (d / "h_150000.exr").mkdir()
+    refused(re.escape(f"--hdr {d / 'h_150000.exr'}: is a directory"))
+    (d / "h_150000.exr").rmdir()
+    (d / "h_150000.exr").write_bytes(b"")
+    (d / "h_150000.exr").chmod(0o444)
+    refused(re.escape(f"--hdr {d / 'h_150000.exr'}: the file is read-only"))
+    (d / "h_150000.exr").unlink()
+    os.symlink(d / "a_12.exr", d / "h_000003.exr")  # (a_12.exr not there yet: --aovs' frame 12)
+    refused(re.escape(f"--aovs {d / 'a_12.exr'}: the same file as --hdr {d / 'h_000003.exr'}"), str(d / "a_%d.exr"))
+    (d / "h_000003.exr").unlink()
+    scene = d / "scene.toml"
+    scene.write_text("")
+    os.symlink(scene, d / "h_199999.exr")
+    refused(re.escape(f"--hdr {d / 'h_199999.exr'}: the same file as the scene's file"),
+            inputs=[(scene, "the scene's file")])
+    (d / "h_199999.exr").unlink()
+    hdr = str(d / "f_%04d.exr")
+    refused(re.escape(f"--aovs {d / 'f_1000.exr'}: the same file as --hdr {d / 'f_1000.exr'}"), str(d / "f_%d.exr"))
+    assert check_sequence_outputs(out, hdr, 1000, str(d / "f_%d.exr")) == "files"  # (frames 0..999: none shared)
