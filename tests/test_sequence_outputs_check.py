@@ -1,0 +1,92 @@
+"""check_sequence_outputs' check of the frames' files (by the files there and arithmetic) refuses
+what naming and checking every frame's file refuses, and nothing more: compared with such a
+check, written here, over many patterns, directories and files already there."""
+
+from __future__ import annotations
+
+import itertools
+import os
+
+import pytest
+
+from app import capture, outputs
+from app.errors import UserError
+
+NAMES = ["f_%d.exr", "f_%02d.exr", "f_%04d.exr", "f_%01d.exr", "f_1%d.exr", "f_%d0.exr", "f_%%%d.exr",
+         "f_%%1%d.exr", "g_%d.exr", "f_%1d.exr", "f_1.exr"]
+FRAMES = [1, 2, 3, 11, 12, 101]
+
+
+def _by_every_frame(named, frames, single, inputs):
+    """The check as it was: every frame's file of every pattern checked and told apart."""
+    every = list(single)
+    for p, flag in named:
+        for k in range(frames):
+            outputs.check_file(capture.frame_path(p, k), flag)
+            every.append((capture.frame_path(p, k), flag))
+    outputs.check_distinct(every, inputs=inputs)
+
+
+def _outcome(out, hdr, frames, aovs, inputs):
+    try:
+        return capture.check_sequence_outputs(out, hdr, frames, aovs, inputs=inputs)
+    except UserError as exc:
+        return f"refused: {exc}"
+
+
+def _setups(d, scene):
+    """Files there before the check (each a function making them in the directory d)."""
+    def ro(name):
+        (d / name).write_bytes(b"")
+        (d / name).chmod(0o444)
+
+    return {
+        "nothing": lambda: None,
+        "a directory": lambda: (d / "f_1.exr").mkdir(),
+        "a padded directory": lambda: (d / "f_0010.exr").mkdir(),
+        "read-only": lambda: ro("f_01.exr"),
+        "read-only with a %": lambda: ro("f_%1.exr"),
+        "a link to g's frame": lambda: os.symlink("g_3.exr", d / "f_10.exr"),
+        "a link to f's frame": lambda: os.symlink("f_1.exr", d / "f_2.exr"),
+        "a link to the scene": lambda: os.symlink(scene, d / "f_2.exr"),
+        "a link from --out": lambda: os.symlink("f_1.exr", d / "o_1.png"),
+        "a link up and back": lambda: os.symlink(f"../{d.name}/f_01.exr", d / "g_0.exr"),
+        "dangling, no directory": lambda: os.symlink("nowhere/x.exr", d / "f_0.exr"),
+        "a loop": lambda: os.symlink("f_1.exr", d / "f_1.exr"),
+        "an input": lambda: (d / "g_5.exr").write_bytes(b""),
+        "a link into sub": lambda: os.symlink("sub/g_3.exr", d / "f_10.exr"),
+        "a fifo and a link to it": lambda: (os.mkfifo(d / "g_3.exr"), os.symlink("g_3.exr", d / "f_7.exr")),
+        "the video a link to a frame": lambda: os.symlink("f_1.exr", d / "v.gif"),
+    }
+
+
+@pytest.mark.parametrize("setup", ["nothing", "a directory", "a padded directory", "read-only", "read-only with a %",
+                                   "a link to g's frame", "a link to f's frame", "a link to the scene",
+                                   "a link from --out", "a link up and back", "dangling, no directory", "a loop",
+                                   "an input", "a link into sub", "a fifo and a link to it",
+                                   "the video a link to a frame"])
+def test_the_frames_check_refuses_what_checking_every_frame_refuses(tmp_path, monkeypatch, setup):
+    d = tmp_path / "d"
+    (d / "sub").mkdir(parents=True)
+    os.symlink("d", tmp_path / "link")
+    scene = tmp_path / "scene.toml"
+    scene.write_text("")
+    _setups(d, scene)[setup]()
+    inputs = [(f, name) for f, name in ((scene, "the scene"), (d / "g_5.exr", "a texture")) if f.exists()]  # (as
+    # outputs.scene_inputs: the files there)
+    dirs = [f"{d}/", f"{tmp_path}/link/", f"{d}/sub/../", f"{d}/sub/"]
+    fast = capture._check_frame_files
+    differ = []
+    for hdr, aovs, (dh, da), frames in itertools.product(NAMES, NAMES, [(0, 0), (0, 1), (2, 0), (0, 3), (3, 3)], FRAMES):
+        if frames > 3 and (hdr, aovs) not in {(hdr, hdr), ("f_%d.exr", "f_%04d.exr"), ("f_1%d.exr", "f_%d.exr")}:
+            continue  # (the many-frame cases for a few pairs: naming every frame is slow)
+        out = f"{d}/v.gif" if (dh, da) == (0, 3) else f"{d}/o_%d.png"
+        args = out, dirs[dh] + hdr, frames, dirs[da] + aovs, inputs
+        monkeypatch.setattr(capture, "_check_frame_files", fast)
+        new = _outcome(*args)
+        monkeypatch.setattr(capture, "_check_frame_files", _by_every_frame)
+        old = _outcome(*args)
+        if new.startswith("refused") != old.startswith("refused"):
+            differ.append((args[1], args[3], frames, new, old))
+    assert differ == []
+
