@@ -408,11 +408,26 @@ def existing_frames(pattern: str, frames: int) -> list[str]:
     where it holds no valid frame number (check_sequence_outputs says what is wrong)."""
     if not _is_pattern(pattern):
         return [pattern]
-    parts = _parts(pattern)
+    return _frames_among(_parts(pattern), _listed(_parts(pattern)[0]) or [], frames)
+
+
+def _listed(folder: str, most: int | None = None) -> list[str] | None:
+    """The names in the directory `folder` ('' the current one), sorted; None where it cannot be
+    read (no such directory yet) or holds more than `most` names (read no further)."""
+    names = []
     try:
-        names = sorted(os.listdir(parts[0] or "."))
-    except OSError:  # (no such directory yet: no frame there)
-        return []
+        with os.scandir(folder or ".") as entries:
+            for e in entries:
+                if most is not None and len(names) == most:
+                    return None
+                names.append(e.name)
+    except OSError:
+        return None
+    return sorted(names)
+
+
+def _frames_among(parts: tuple, names: list[str], frames: int) -> list[str]:
+    """The paths of those of `names` (in the directory of a pattern's _parts) that are its frames."""
     return [os.path.join(parts[0], n) for n in names if _frame_of(parts, n, frames) is not None]
 
 
@@ -466,6 +481,24 @@ def _first_shared_frame(p: tuple, q: tuple, frames: int) -> tuple[int, int] | No
     return min(shared)[::-1] if shared else None
 
 
+# names of a directory read for each frame before its frames' files are checked by naming them
+# instead (a frame's file checked, a file made and removed in its directory, costs more than
+# reading tens of names)
+LISTED_A_FRAME = 32
+
+
+def _check_every_frame(named, frames: int, single, inputs) -> None:
+    """_check_frame_files' check by naming and checking every frame's file: for a few frames in a
+    directory of many names (a frame or two beside a long run's: faster than reading them), or
+    one that cannot be read (its files unseen)."""
+    every = list(single)
+    for p, flag in named:
+        for k in range(frames):
+            outputs.check_file(frame_path(p, k), flag)
+            every.append((frame_path(p, k), flag))
+    outputs.check_distinct(every, inputs=inputs)
+
+
 def _check_frame_files(named, frames: int, single, inputs) -> None:
     """outputs.check_file of the frames' files of `named` ((pattern, flag) pairs; a plain name of
     one frame too) and check_distinct of them, of `single` ((path, flag): a video) and `inputs`,
@@ -474,6 +507,15 @@ def _check_frame_files(named, frames: int, single, inputs) -> None:
     longest name) and the frames whose files are there (a directory, a read-only file, a link to
     another output's or the scene's file); two patterns in one directory share no name
     (_first_shared_frame)."""
+    if frames <= 2:  # (its first and last frames are all)
+        return _check_every_frame(named, frames, single, inputs)
+    listed = {}
+    for p, _ in named:
+        folder = _parts(p)[0] if _is_pattern(p) else None
+        if folder is not None and folder not in listed:
+            listed[folder] = _listed(folder, LISTED_A_FRAME * frames)
+    if None in listed.values():  # (a directory of many names for few frames, one not read)
+        return _check_every_frame(named, frames, single, inputs)
     points, patterns = [((-1, 0), p, flag) for p, flag in single], []
     for i, (p, flag) in enumerate(named):
         if not _is_pattern(p):
@@ -483,7 +525,7 @@ def _check_frame_files(named, frames: int, single, inputs) -> None:
         parts = _parts(p)
         for k in sorted({0, frames - 1}):
             outputs.check_file(frame_path(p, k), flag)
-        for f in existing_frames(p, frames):
+        for f in _frames_among(parts, listed[parts[0]], frames):
             outputs.check_file(f, flag)
             points.append(((i, _frame_of(parts, os.path.basename(f), frames)), f, flag))
         patterns.append((i, p, flag, parts, outputs._same_file(parts[0] or ".")))

@@ -90,3 +90,61 @@ def test_the_frames_check_refuses_what_checking_every_frame_refuses(tmp_path, mo
             differ.append((args[1], args[3], frames, new, old))
     assert differ == []
 
+
+def _counting_listings(monkeypatch):
+    """The names read from directories (os.listdir and os.scandir) while the test runs, counted."""
+    read, listdir, scandir = [0], os.listdir, os.scandir
+
+    def counted(entries):
+        for e in entries:
+            read[0] += 1
+            yield e
+
+    class Scan:
+        def __init__(self, path="."):
+            self.it = scandir(path)
+
+        def __enter__(self):
+            return counted(self.it)
+
+        def __exit__(self, *exc):
+            self.it.close()
+
+        def __iter__(self):
+            return counted(self.it)
+
+    monkeypatch.setattr(os, "listdir", lambda path=".": (names := listdir(path)) and read.__setitem__(0, read[0] + len(names))
+                        or names)
+    monkeypatch.setattr(os, "scandir", Scan)
+    return read
+
+
+@pytest.mark.parametrize("frames", [1, 3, 20])
+def test_a_few_frames_beside_many_files_are_checked_without_reading_them_all(tmp_path, monkeypatch, frames):
+    """A short sequence into a directory of a long run's frames (a rerun of its first frames)
+    read every name there (a million frames' names before one frame was rendered, where the
+    check by every frame's name was under a millisecond): its frames are named instead."""
+    for k in range(2000):
+        (tmp_path / f"f_{k:04d}.png").write_bytes(b"")
+    read = _counting_listings(monkeypatch)
+    out = str(tmp_path / "f_%04d.png")
+    assert capture.check_sequence_outputs(out, str(tmp_path / "f_%04d.exr"), frames) == "files"
+    assert read[0] <= capture.LISTED_A_FRAME * frames + 1
+    (tmp_path / f"f_{frames - 1:04d}.png").chmod(0o444)
+    with pytest.raises(UserError, match="read-only"):
+        capture.check_sequence_outputs(out, None, frames)
+
+
+def test_the_frames_in_a_directory_that_cannot_be_listed_are_checked_by_name(tmp_path, monkeypatch):
+    """A directory that cannot be read (mode -wx, not root: its files can be written, not
+    listed) showed no frame there: a read-only frame's file or a directory of a frame's name was
+    not refused (the render stopped at that frame); its frames are named instead."""
+    (tmp_path / "f_0005.png").mkdir()
+
+    def refused(path="."):
+        raise PermissionError(13, "Permission denied", str(path))
+
+    monkeypatch.setattr(os, "listdir", refused)
+    monkeypatch.setattr(os, "scandir", refused)
+    with pytest.raises(UserError, match="is a directory"):
+        capture.check_sequence_outputs(str(tmp_path / "f_%04d.png"), None, 10)
