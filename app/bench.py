@@ -1079,13 +1079,15 @@ def file_stems(scenes) -> dict[str, str]:
     """Each scene argument's stem for the files a script names after it: a built-in name as it
     is, a scene or mesh file's stem (safe_stem): `../x.toml` or `/abs/x.toml` as given named
     files outside the script's directory. Two arguments of one stem (`a/x.toml`, `b/x.toml`)
-    are told apart (`x`, `x-2`), or the second overwrote the first; the same one twice: one stem."""
+    are told apart (`x`, `x-2`), or the second overwrote the first; stems that differ in case
+    alone too (`X`, `x-2`: one file where names' case is not told apart, macOS, Windows); the
+    same one twice: one stem."""
     stems: dict[str, str] = {}
     for s in scenes:
         if s not in stems:
             base = safe_stem(Path(s).stem)
-            stem, n = base, 1
-            while stem in stems.values():
+            stem, n, taken = base, 1, {v.casefold() for v in stems.values()}
+            while stem.casefold() in taken:
                 n += 1
                 stem = f"{base}-{n}"
             stems[s] = stem

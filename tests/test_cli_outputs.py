@@ -1298,6 +1298,17 @@ def test_file_stems_are_safe_and_distinct():
         "..": "scene", ".h.toml": "h"}
 
 
+def test_file_stems_differ_in_more_than_case():
+    """`a/X.toml` and `b/x.toml` were `X` and `x`: one image where the file system does not tell
+    names' case apart (macOS, Windows); a stem with -2 of its own stays apart from the second x."""
+    from app.bench import file_stems
+
+    assert file_stems(["a/X.toml", "b/x.toml", "cave", "d/CAVE.obj"]) == {
+        "a/X.toml": "X", "b/x.toml": "x-2", "cave": "cave", "d/CAVE.obj": "CAVE-2"}
+    assert file_stems(["a/x.toml", "X-2.toml", "b/x.toml"]) == {"a/x.toml": "x", "X-2.toml": "X-2", "b/x.toml": "x-3"}
+    assert file_stems(["a/x.toml", "b/x.toml", "x-2.toml"]) == {"a/x.toml": "x", "b/x.toml": "x-2", "x-2.toml": "x-2-2"}
+
+
 def test_the_validation_pages_cache_of_a_scene_file_is_in_the_cache(tmp_path):
     """docs/make_validation.py named a reference's cache file after the scene argument: an
     absolute path dropped --cache from the join (the .npz beside the scene file)."""
