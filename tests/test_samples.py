@@ -123,3 +123,44 @@ def test_mean_of_samples_of_a_uniformly_lit_plane_is_its_radiance(tmp_path, rend
     want = 0.5 / math.pi * 2.0 * sun[1] / np.linalg.norm(sun)
     mean = render_samples(f, 5)
     assert np.allclose(mean, want, rtol=2e-3), (mean.min(), mean.max(), want)
+
+
+def _show_as_it_was(frame, radiance, exposure_scale=None) -> None:
+    """accumulate.show as it was before it took ev= and edge_aa=: the viewer's display to match."""
+    import dataclasses
+
+    base, own = frame.settings, frame.tex["radiance"]
+    try:
+        frame.tex["radiance"] = radiance
+        ev = base.exposure if exposure_scale is None else math.log2(max(exposure_scale, 1e-30))
+        frame.settings = dataclasses.replace(base, edge_aa=False, exposure=ev)
+        frame.passes["tonemap"].execute()
+    finally:
+        frame.tex["radiance"], frame.settings = own, base
+
+
+@pytest.mark.parametrize("edge_aa", [True, False])
+def test_accumulate_show_as_the_viewer_calls_it_shows_what_it_showed(render, edge_aa):
+    """accumulate.show(frame, mean, exposure_scale), as the viewer and render_samples call it,
+    shows the mean as it did before ev= and edge_aa= were added (bit for bit; no edge AA whatever
+    the settings say), and leaves the frame's radiance and settings as they were."""
+    from app.accumulate import Accumulator, set_sample, show
+
+    f = render("cornell", frames=0, width=64, height=48, edge_aa=edge_aa)
+    acc = Accumulator(f)
+    own, settings = f.tex["radiance"], f.settings
+    try:
+        for i in range(2):
+            set_sample(f, i)
+            f.render()
+            acc.add(f)
+        for args in ((acc.tex, f.passes["tonemap"].exposure_scale), (acc.tex,), (acc.tex, 0.25)):
+            _show_as_it_was(f, *args)
+            want = f.image()
+            f.render()
+            show(f, *args)
+            np.testing.assert_array_equal(f.image(), want)
+            assert f.tex["radiance"] is own and f.settings == settings
+    finally:
+        set_sample(f, 0)
+        acc.release()
