@@ -528,7 +528,7 @@ def _check_frame_files(named, frames: int, single, inputs) -> None:
         for f in _frames_among(parts, listed[parts[0]], frames):
             outputs.check_file(f, flag)
             points.append(((i, _frame_of(parts, os.path.basename(f), frames)), f, flag))
-        patterns.append((i, p, flag, parts, outputs._same_file(parts[0] or ".")))
+        patterns.append((i, p, flag, parts, outputs.same_file(parts[0] or ".")))
     points.sort(key=lambda e: e[0])
     outputs.check_distinct([(p, flag) for _, p, flag in points], inputs=inputs)
 
@@ -537,10 +537,10 @@ def _check_frame_files(named, frames: int, single, inputs) -> None:
         raise UserError(f"{fb} {b}: the same file as {fa} {a} (one would overwrite the other)")
 
     for order, p, flag in points:  # (a file there, a link to a frame of another pattern)
-        where, name = os.path.split(outputs._same_file(p))
+        where, name = os.path.split(outputs.same_file(p))
         for i, q, qflag, parts, folder in patterns:
             j = _frame_of(parts, name, frames) if where == folder else None
-            if j is not None and (i, j) != order and not outputs._stream(Path(p)):
+            if j is not None and (i, j) != order and not outputs.is_stream(Path(p)):
                 clash((order, p, flag), ((i, j), frame_path(q, j), qflag))
     for n, (i, p, flag, parts, folder) in enumerate(patterns):
         for _, q, qflag, qparts, qfolder in patterns[n + 1:]:

@@ -52,7 +52,7 @@ def _writable_parent(path: Path, name: str, target: Path | None = None) -> None:
         raise UserError(f"{name}: directory {parent} does not exist")
 
 
-def _stream(path: Path) -> bool:
+def is_stream(path: Path) -> bool:
     """Whether `path` (or what its link names) is a device, pipe or socket (/dev/null,
     /dev/stdout's pipe, a FIFO), or one of this process's file descriptors whatever it is
     (/dev/stdout redirected to a file): written into, not replaced (a file renamed onto it would
@@ -142,12 +142,12 @@ def check_file(path, flag: str | None = None, suffixes: tuple[str, ...] | None =
 def _check_file(p: Path, name: str) -> None:
     if p.is_dir():
         raise UserError(f"{name}: is a directory (give a file name)")
-    if _stream(p):
+    if is_stream(p):
         if not os.access(p, os.W_OK):
             raise UserError(f"{name}: cannot write (Permission denied)")
         return
     real = _through_links(p, name)
-    # (/dev/stdout, /dev/fd/N, /proc/self/fd/N of a descriptor that is open are a _stream)
+    # (/dev/stdout, /dev/fd/N, /proc/self/fd/N of a descriptor that is open: is_stream)
     if real.name.isdigit() and Path(os.path.realpath(real.parent)) == Path(f"/proc/{os.getpid()}/fd"):
         what = {"0": " (stdin)", "1": " (stdout)", "2": " (stderr)"}.get(real.name, "")
         raise UserError(f"{name}: names file descriptor {real.name}{what}, which is not open")
@@ -195,7 +195,8 @@ def _through_links(path: Path, name: str) -> Path:
     return Path(os.path.realpath(path))
 
 
-def _same_file(path) -> str:
+def same_file(path) -> str:
+    """The key that two names of one file share (through links, `..` and linked directories)."""
     # (realpath: Path.resolve raised RuntimeError, a traceback, on a loop of links)
     return os.path.normcase(os.path.realpath(path))
 
@@ -214,12 +215,12 @@ def _distinct(named, inputs=(), seen=None) -> None:
     seen = {} if seen is None else seen
     read = set()
     for p, name in inputs:
-        key = _same_file(p)
+        key = same_file(p)
         seen.setdefault(key, name)
         read.add(key)
     for p, name in named:
-        key = _same_file(p)
-        if key in seen and (key in read or not _stream(Path(p))):  # (two outputs into /dev/null
+        key = same_file(p)
+        if key in seen and (key in read or not is_stream(Path(p))):  # (two outputs into /dev/null
             # or one pipe follow each other there: neither overwrites the other)
             raise UserError(f"{name}: the same file as {seen[key]} (one would overwrite the other)")
         seen[key] = name
@@ -342,7 +343,7 @@ class Outputs:
         """inputs: (path, flag) pairs, as check_distinct's: files no output may be (--buffers DIR
         holding a scene's texture named like a buffer, found only as the buffers are written)."""
         self._pending: list[tuple[Path, Path, str]] = []  # (temporary, target, its name for errors)
-        self._streams: list[tuple[Path, Path, str]] = []  # the same, of targets written into (_stream)
+        self._streams: list[tuple[Path, Path, str]] = []  # the same, of targets written into (is_stream)
         self._made: list[Path] = []
         self._targets: dict[str, str] = {}  # the pending targets' file keys -> their names (_distinct)
         _distinct([], [(p, _name(p, flag)) for p, flag in inputs], seen=self._targets)
@@ -350,7 +351,7 @@ class Outputs:
     def temp(self, target, flag: str | None = None) -> Path:
         """A new empty temporary file beside `target` (with its suffix), renamed onto it on commit."""
         target, name = Path(target), _name(target, flag)
-        stream = _stream(target)  # (its temporary file in the system's: /dev may not be writable)
+        stream = is_stream(target)  # (its temporary file in the system's: /dev may not be writable)
         if not stream:
             target = _through_links(target, name)  # (renamed onto the file a link names, not the link)
             refuse_read_only(target, name)  # (made read-only since check_file, or never checked)
@@ -373,8 +374,8 @@ class Outputs:
     def pending(self, target) -> Path | None:
         """The temporary file of `target` where this run wrote it already (a file, not a stream:
         those take each write in turn), else None."""
-        key = _same_file(target)
-        return next((tmp for tmp, t, _ in self._pending if _same_file(t) == key), None)
+        key = same_file(target)
+        return next((tmp for tmp, t, _ in self._pending if same_file(t) == key), None)
 
     @contextmanager
     def guard(self, target, flag: str | None = None):
@@ -420,7 +421,7 @@ class Outputs:
             for tmp, target, name in self._pending:
                 if target.is_dir():  # (os.replace would fail on it after the others had landed)
                     raise UserError(f"{name}: cannot write (Is a directory)")
-                if _stream(target):  # (one made while the run rendered)
+                if is_stream(target):  # (one made while the run rendered)
                     raise UserError(f"{name}: cannot write (a device, pipe or socket made meanwhile)")
                 refuse_read_only(target, name)  # (made read-only meanwhile)
             for tmp, target, name in self._streams:  # (before the renames: a failure leaves none)
