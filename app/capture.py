@@ -14,7 +14,7 @@ import numpy as np
 
 from . import images, outputs
 from .context import create_context, release_context
-from .errors import UserError
+from .errors import UserError, typed
 from .frame import Frame
 from .passes.direct import check_spot_maps
 from .scene import load_scene
@@ -779,9 +779,9 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
     check_samples(samples)
     adaptation_s = check_auto_exposure(auto_exposure, adaptation_s, settings)
     if frames < 1 or not (0.1 <= fps <= 240.0):
-        raise UserError(f"--frames {frames} / --fps {fps:g}: need at least 1 frame and 0.1..240 frames per second")
+        raise UserError(f"--frames {frames} / --fps {typed(fps)}: need at least 1 frame and 0.1..240 frames per second")
     if Path(out).suffix.lower() == ".gif" and fps > GIF_MAX_FPS:
-        raise UserError(f"--fps {fps:g}: a GIF's frame delays are whole hundredths of a second and players slow "
+        raise UserError(f"--fps {typed(fps)}: a GIF's frame delays are whole hundredths of a second and players slow "
                         f"those under 0.02 s to 0.1 s: at most {GIF_MAX_FPS:g} for a .gif (or give a .mp4 or PNG frames)")
     if Path(out).suffix.lower() == ".mp4" and (settings.width % 2 or settings.height % 2):
         raise UserError(f"--out {out}: an MP4 (H.264, yuv420p) needs an even width and height, not "

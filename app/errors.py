@@ -35,3 +35,11 @@ def say_gl_error(ctx, when: str, said: bool) -> bool:
                       stacklevel=4)
         return True
     return said
+
+
+def typed(x: float) -> str:
+    """A number as an error line echoes it: without a '.0' where whole (--fps 1000), else in as
+    many digits as tell it from its neighbours (--fps 240.0000001 refused as over 240 said
+    `--fps 240` in 6 significant digits, {:g})."""
+    short = f"{x:g}"
+    return short if float(short) == x else repr(float(x))

@@ -636,3 +636,17 @@ def test_a_long_sequences_outputs_are_checked_by_the_files_there(tmp_path, monke
     hdr = str(d / "f_%04d.exr")
     refused(re.escape(f"--aovs {d / 'f_1000.exr'}: the same file as --hdr {d / 'f_1000.exr'}"), str(d / "f_%d.exr"))
     assert check_sequence_outputs(out, hdr, 1000, str(d / "f_%d.exr")) == "files"  # (frames 0..999: none shared)
+
+
+@pytest.mark.parametrize("fps, out, needle", [
+    ("240.0000001", "f_%02d.png", "--frames 3 / --fps 240.0000001: need at least 1 frame and 0.1..240"),
+    ("0.0999999", "f_%02d.png", "--frames 3 / --fps 0.0999999: need"),
+    ("1000", "f_%02d.png", "--frames 3 / --fps 1000: need"),
+    ("50.0000001", "a.gif", "--fps 50.0000001: a GIF's frame delays"),
+])
+def test_an_fps_out_of_range_is_echoed_in_the_digits_that_tell_it_from_the_limit(tmp_path, capsys, fps, out, needle):
+    """--fps just over a limit was echoed in 6 significant digits ({:g}): `--fps 240` refused as
+    over 240; now whole numbers without '.0' and others in the digits that read back as it."""
+    assert main(["capture", "cornell", "--frames", "3", "--fps", fps, "--out", str(tmp_path / out), *SIZE]) == 2
+    assert capsys.readouterr().err.startswith(f"radiance: error: {needle}")
+    assert list(tmp_path.iterdir()) == []
