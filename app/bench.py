@@ -542,7 +542,7 @@ def check_sun_spin(sun_spin: float, scenes: list[str], command: str = "bench") -
     from .scene import peek_scene
 
     if not math.isfinite(sun_spin):
-        raise UserError(f"--sun-spin {sun_spin}: not a finite number of degrees per second")
+        raise UserError(f"--sun-spin {sun_spin:g}: not a finite number of degrees per second")
     if sun_spin:
         refuse_sunless(sun_spin, [n for n, has in map(peek_scene, scenes) if has is False], command)
 
@@ -557,7 +557,7 @@ def check_run(scenes: list[str], frames: int, warmup: int, dt: float, sun_spin: 
     if warmup < 0:
         raise UserError(f"--warmup {warmup}: must be at least 0")
     if not (0 < dt < math.inf):
-        raise UserError(f"--dt {dt}: must be > 0 and finite")
+        raise UserError(f"--dt {dt:g}: must be > 0 and finite")
     if isinstance(rounds, bool) or not isinstance(rounds, int) or rounds < 1:
         raise UserError(f"--rounds {rounds}: must be at least 1")
     check_scene_list(scenes)
@@ -1065,6 +1065,33 @@ def code_span(text: str) -> str:
     longest = max((len(r) for r in re.findall("`+", text)), default=0)
     fence, pad = "`" * (longest + 1), " " if longest else ""
     return f"{fence}{pad}{text}{pad}{fence}"
+
+
+def safe_stem(text: str) -> str:
+    """`text` (a scene's name: user text) as a file-name stem inside a directory: characters other
+    than ASCII letters, digits, `.`, `_` and `-` as `_` (no `/`), no leading dot (`..`: `scene`)."""
+    import re
+
+    return re.sub(r"[^A-Za-z0-9._-]", "_", text).lstrip(".") or "scene"
+
+
+def file_stems(scenes) -> dict[str, str]:
+    """Each scene argument's stem for the files a script names after it: a built-in name as it
+    is, a scene or mesh file's stem (safe_stem): `../x.toml` or `/abs/x.toml` as given named
+    files outside the script's directory. Two arguments of one stem (`a/x.toml`, `b/x.toml`)
+    are told apart (`x`, `x-2`), or the second overwrote the first; stems that differ in case
+    alone too (`X`, `x-2`: one file where names' case is not told apart, macOS, Windows); the
+    same one twice: one stem."""
+    stems: dict[str, str] = {}
+    for s in scenes:
+        if s not in stems:
+            base = safe_stem(Path(s).stem)
+            stem, n, taken = base, 1, {v.casefold() for v in stems.values()}
+            while stem.casefold() in taken:
+                n += 1
+                stem = f"{base}-{n}"
+            stems[s] = stem
+    return stems
 
 
 def md_cell(text) -> str:

@@ -14,7 +14,7 @@ import numpy as np
 
 from . import images, outputs
 from .context import create_context, release_context
-from .errors import UserError
+from .errors import UserError, typed
 from .frame import Frame
 from .passes.direct import check_spot_maps
 from .scene import load_scene
@@ -289,11 +289,11 @@ AUTO_EXPOSURE_MODES = {
 DEFAULT_ADAPTATION_S = 1.0  # --adaptation: the time constant of `adapt` (63% of a step in 1 s)
 
 
-def check_auto_exposure(mode: str, adaptation_s: float | None, settings: Settings) -> None:
+def check_auto_exposure(mode: str, adaptation_s: float | None, settings: Settings) -> float:
     """UserError unless --auto-exposure is one of AUTO_EXPOSURE_MODES, --adaptation S (None: not
     given, DEFAULT_ADAPTATION_S) comes with `adapt` alone and is a finite time constant > 0, and a
     mode other than `frame` comes without --exposure (nothing automatic). The CLI and
-    capture_sequence called from Python refuse alike."""
+    capture_sequence called from Python refuse alike. Returns the time constant (S, or the default)."""
     if mode not in AUTO_EXPOSURE_MODES:
         raise UserError(f"--auto-exposure {mode}: one of {', '.join(AUTO_EXPOSURE_MODES)}")
     if adaptation_s is None:
@@ -304,6 +304,7 @@ def check_auto_exposure(mode: str, adaptation_s: float | None, settings: Setting
         raise UserError(f"--adaptation {adaptation_s:g}: the time constant in seconds, > 0 and finite")
     if mode != "frame" and settings.exposure is not None:
         raise UserError(f"--auto-exposure {mode}: how the automatic exposure goes; --exposure {settings.exposure:g} fixes it")
+    return adaptation_s
 
 
 class SequenceExposure:
@@ -332,20 +333,6 @@ class SequenceExposure:
         shown = measured if self.ev is None else self.ev
         self.used.append(shown)
         return shown
-
-
-def show_at(frame: Frame, ev: float, samples: int) -> None:
-    """Tone-map the frame's radiance (a mean of samples) again into its display at `ev`, edge AA
-    as render() (one sample) or render_samples (a mean: without) applied it."""
-    import dataclasses
-
-    base = frame.settings
-    try:
-        frame.settings = dataclasses.replace(base, exposure=ev, edge_aa=base.edge_aa and samples <= 1)
-        with frame.using_shaders():
-            frame.passes["tonemap"].execute()
-    finally:
-        frame.settings = base
 
 
 def exact_ev(ev: float) -> str:
@@ -421,19 +408,145 @@ def existing_frames(pattern: str, frames: int) -> list[str]:
     where it holds no valid frame number (check_sequence_outputs says what is wrong)."""
     if not _is_pattern(pattern):
         return [pattern]
-    head, name = os.path.split(pattern)
-    number = re.compile("".join("%" if t == "%%" else r"(\d+)" if t.startswith("%") else re.escape(t)
-                                for t in re.split(f"(%%|{_FRAME_NUMBER.pattern})", name)))
+    return _frames_among(_parts(pattern), _listed(_parts(pattern)[0]) or [], frames)
+
+
+def _listed(folder: str, most: int | None = None) -> list[str] | None:
+    """The names in the directory `folder` ('' the current one), sorted; None where it cannot be
+    read (no such directory yet) or holds more than `most` names (read no further)."""
+    names = []
     try:
-        names = sorted(os.listdir(head or "."))
-    except OSError:  # (no such directory yet: no frame there)
-        return []
-    found = []
-    for n in names:
-        m = number.fullmatch(n)  # (and frame k's name exactly: f_7.png is no frame of f_%02d.png)
-        if m and int(m[1]) < frames and _numbered(pattern, int(m[1])) == os.path.join(head, n):
-            found.append(os.path.join(head, n))
-    return found
+        with os.scandir(folder or ".") as entries:
+            for e in entries:
+                if most is not None and len(names) == most:
+                    return None
+                names.append(e.name)
+    except OSError:
+        return None
+    return sorted(names)
+
+
+def _frames_among(parts: tuple, names: list[str], frames: int) -> list[str]:
+    """The paths of those of `names` (in the directory of a pattern's _parts) that are its frames."""
+    return [os.path.join(parts[0], n) for n in names if _frame_of(parts, n, frames) is not None]
+
+
+def _parts(pattern: str) -> tuple[str, str, int, str]:
+    """A frame-number pattern's directory, and its file name's text before the number, the
+    number's width (%0Nd: N, %d: 0) and the text after it ('%%' as a '%')."""
+    head, name = os.path.split(pattern)
+    pieces = re.split(f"(%%|{_FRAME_NUMBER.pattern})", name)
+    at = next(i for i, t in enumerate(pieces) if t.startswith("%") and t != "%%")
+    text = "".join(pieces[:at]).replace("%%", "%"), "".join(pieces[at + 1:]).replace("%%", "%")
+    return head, text[0], int(pieces[at][1:-1] or 0), text[1]
+
+
+def _frame_of(parts: tuple, name: str, frames: int) -> int | None:
+    """The frame (under `frames`) whose file name (not its directory) `name` is, of a pattern's
+    _parts; None where it is none (f_7.png is no frame of f_%02d.png, f_007.png neither)."""
+    _, pre, width, post = parts
+    digits = name[len(pre):len(name) - len(post)]
+    if len(name) <= len(pre) + len(post) or not (name.startswith(pre) and name.endswith(post)):
+        return None
+    if not (digits.isascii() and digits.isdigit()) or int(digits) >= frames:
+        return None
+    return int(digits) if str(int(digits)).zfill(width) == digits else None
+
+
+def _first_shared_frame(p: tuple, q: tuple, frames: int) -> tuple[int, int] | None:
+    """(k, j): the first frame j of pattern q whose file name is pattern p's frame k's (_parts of
+    two patterns in one directory; f_%04d.exr and f_%d.exr meet at 1000), None where none is.
+    Worked out for each length the names can have (a few) instead of naming every frame: each
+    character is one pattern's text, which the other's must match (a digit where it has its
+    number), or a digit of both numbers, taken at its least (0; 1 where a number longer than its
+    width starts), which makes both numbers the least they can be."""
+    top, shared = len(str(frames - 1)), []
+    for lp in range(max(p[2], 1), max(p[2], top) + 1):
+        lq = len(p[1]) + lp + len(p[3]) - len(q[1]) - len(q[3])
+        if not max(q[2], 1) <= lq <= max(q[2], top):
+            continue
+        chars = []
+        for i, (a, b) in enumerate(zip([*p[1], *[None] * lp, *p[3]], [*q[1], *[None] * lq, *q[3]])):
+            if a is None and b is None:
+                starts = (i == len(p[1]) and lp > max(p[2], 1)) or (i == len(q[1]) and lq > max(q[2], 1))
+                chars.append("1" if starts else "0")
+            elif a is None or b is None or a == b:
+                chars.append(b if a is None else a)  # (_frame_of refuses a text that is not a digit)
+            else:
+                break
+        else:
+            k, j = _frame_of(p, "".join(chars), frames), _frame_of(q, "".join(chars), frames)
+            if k is not None and j is not None:
+                shared.append((j, k))
+    return min(shared)[::-1] if shared else None
+
+
+# names of a directory read for each frame before its frames' files are checked by naming them
+# instead (a frame's file checked, a file made and removed in its directory, costs more than
+# reading tens of names)
+LISTED_A_FRAME = 32
+
+
+def _check_every_frame(named, frames: int, single, inputs) -> None:
+    """_check_frame_files' check by naming and checking every frame's file: for a few frames in a
+    directory of many names (a frame or two beside a long run's: faster than reading them), or
+    one that cannot be read (its files unseen)."""
+    every = list(single)
+    for p, flag in named:
+        for k in range(frames):
+            outputs.check_file(frame_path(p, k), flag)
+            every.append((frame_path(p, k), flag))
+    outputs.check_distinct(every, inputs=inputs)
+
+
+def _check_frame_files(named, frames: int, single, inputs) -> None:
+    """outputs.check_file of the frames' files of `named` ((pattern, flag) pairs; a plain name of
+    one frame too) and check_distinct of them, of `single` ((path, flag): a video) and `inputs`,
+    as if every frame's name were checked (0.1 ms a name: 38 s for 200 000 frames of two
+    patterns) but by the files there now: a pattern's first and last frames (its directory, its
+    longest name) and the frames whose files are there (a directory, a read-only file, a link to
+    another output's or the scene's file); two patterns in one directory share no name
+    (_first_shared_frame)."""
+    if frames <= 2:  # (its first and last frames are all)
+        return _check_every_frame(named, frames, single, inputs)
+    listed = {}
+    for p, _ in named:
+        folder = _parts(p)[0] if _is_pattern(p) else None
+        if folder is not None and folder not in listed:
+            listed[folder] = _listed(folder, LISTED_A_FRAME * frames)
+    if None in listed.values():  # (a directory of many names for few frames, one not read)
+        return _check_every_frame(named, frames, single, inputs)
+    points, patterns = [((-1, 0), p, flag) for p, flag in single], []
+    for i, (p, flag) in enumerate(named):
+        if not _is_pattern(p):
+            outputs.check_file(p, flag)
+            points.append(((i, 0), p, flag))
+            continue
+        parts = _parts(p)
+        for k in sorted({0, frames - 1}):
+            outputs.check_file(frame_path(p, k), flag)
+        for f in _frames_among(parts, listed[parts[0]], frames):
+            outputs.check_file(f, flag)
+            points.append(((i, _frame_of(parts, os.path.basename(f), frames)), f, flag))
+        patterns.append((i, p, flag, parts, outputs.same_file(parts[0] or ".")))
+    points.sort(key=lambda e: e[0])
+    outputs.check_distinct([(p, flag) for _, p, flag in points], inputs=inputs)
+
+    def clash(first, second):
+        (_, a, fa), (_, b, fb) = sorted((first, second), key=lambda e: e[0])
+        raise UserError(f"{fb} {b}: the same file as {fa} {a} (one would overwrite the other)")
+
+    for order, p, flag in points:  # (a file there, a link to a frame of another pattern)
+        where, name = os.path.split(outputs.same_file(p))
+        for i, q, qflag, parts, folder in patterns:
+            j = _frame_of(parts, name, frames) if where == folder else None
+            if j is not None and (i, j) != order and not outputs.is_stream(Path(p)):
+                clash((order, p, flag), ((i, j), frame_path(q, j), qflag))
+    for n, (i, p, flag, parts, folder) in enumerate(patterns):
+        for _, q, qflag, qparts, qfolder in patterns[n + 1:]:
+            shared = _first_shared_frame(parts, qparts, frames) if folder == qfolder else None
+            if shared is not None:
+                clash(((0, 0), frame_path(p, shared[0]), flag), ((1, 0), frame_path(q, shared[1]), qflag))
 
 
 def _is_pattern(p: str) -> bool:
@@ -497,12 +610,9 @@ def check_sequence_outputs(out: str, hdr: str | None, frames: int, aovs: str | N
         frame_path(out, 0, "--out")  # one frame into a name with a '%': a pattern all the same
     if kind == "video":
         outputs.check_file(out, "--out")
-    every = [(out, "--out")] if kind == "video" else []
-    for p, flag in ((None if kind == "video" else out, "--out"), (hdr, "--hdr"), (aovs, "--aovs")):
-        for k in range(frames if p is not None else 0):  # every frame's file: none is a directory
-            outputs.check_file(frame_path(p, k), flag)
-            every.append((frame_path(p, k), flag))
-    outputs.check_distinct(every, inputs=inputs)
+    named = ((None if kind == "video" else out, "--out"), (hdr, "--hdr"), (aovs, "--aovs"))
+    _check_frame_files([(p, flag) for p, flag in named if p is not None], frames,
+                       [(out, "--out")] if kind == "video" else [], inputs)
     if kind == "video" and Path(out).suffix.lower() == ".mp4":
         try:
             import imageio_ffmpeg  # noqa: F401
@@ -663,14 +773,15 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
     import contextlib
     import dataclasses
 
+    from . import accumulate
     from .bench import camera_at, check_sun_spin, refuse_sunless, spun_sun
     settings.validate()
     check_samples(samples)
-    check_auto_exposure(auto_exposure, adaptation_s, settings)
+    adaptation_s = check_auto_exposure(auto_exposure, adaptation_s, settings)
     if frames < 1 or not (0.1 <= fps <= 240.0):
-        raise UserError(f"--frames {frames} / --fps {fps}: need at least 1 frame and 0.1..240 frames per second")
+        raise UserError(f"--frames {frames} / --fps {typed(fps)}: need at least 1 frame and 0.1..240 frames per second")
     if Path(out).suffix.lower() == ".gif" and fps > GIF_MAX_FPS:
-        raise UserError(f"--fps {fps:g}: a GIF's frame delays are whole hundredths of a second and players slow "
+        raise UserError(f"--fps {typed(fps)}: a GIF's frame delays are whole hundredths of a second and players slow "
                         f"those under 0.02 s to 0.1 s: at most {GIF_MAX_FPS:g} for a .gif (or give a .mp4 or PNG frames)")
     if Path(out).suffix.lower() == ".mp4" and (settings.width % 2 or settings.height % 2):
         raise UserError(f"--out {out}: an MP4 (H.264, yuv420p) needs an even width and height, not "
@@ -711,7 +822,7 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
                                                disable=None))  # None: no bar when stderr is not a terminal (a log)
             frame = Frame(ctx, scene, settings)
             stack.callback(frame.release)
-            exposure = SequenceExposure(auto_exposure, fps, DEFAULT_ADAPTATION_S if adaptation_s is None else adaptation_s)
+            exposure = SequenceExposure(auto_exposure, fps, adaptation_s)
             t1 = time.perf_counter()
             for k in range(frames):
                 t = k / fps
@@ -723,8 +834,9 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
                 tonemap = frame.passes["tonemap"]
                 measured = math.log2(max(float(tonemap.exposure_scale), 1e-30))
                 ev = exposure.next(measured, tonemap.metered)
-                if ev != measured:  # (held or adapting: shown again at the sequence's EV)
-                    show_at(frame, ev, samples)
+                if ev != measured:  # (held or adapting: shown again at the sequence's EV, edge AA
+                    # as render() (one sample) or render_samples (a mean: without) applied it)
+                    accumulate.show(frame, ev=ev, edge_aa=frame.settings.edge_aa and samples <= 1)
                 rgb = frame.image()
                 if video is not None:
                     with outs.guard(out, "--out"):

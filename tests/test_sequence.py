@@ -526,8 +526,8 @@ def test_existing_frames_are_the_patterns_frames_in_its_directory(tmp_path):
 
 
 def test_a_long_sequence_is_refused_without_looking_at_each_frames_name(tmp_path, capsys, monkeypatch):
-    """`--frames 100000000 --fps 1000`: refused at once; the check of whether a frame's file is
-    stdout's named each of the 10^8 frames first (tens of microseconds each: minutes before the
+    """`--frames 100000000 --fps 1000`: refused at once, the --fps as typed (not 1000.0); the check
+    of whether a frame's file is stdout's named each of the 10^8 frames first (tens of microseconds each: minutes before the
     line), now it looks at the files of the pattern that are there (f_0003.png here) alone."""
     from app import outputs
 
@@ -542,7 +542,7 @@ def test_a_long_sequence_is_refused_without_looking_at_each_frames_name(tmp_path
     (tmp_path / "f_0003.png").write_bytes(b"")
     assert main(["capture", "cornell", "--frames", "100000000", "--fps", "1000",
                  "--out", str(tmp_path / "f_%04d.png"), *SIZE]) == 2
-    assert capsys.readouterr().err.startswith("radiance: error: --frames 100000000 / --fps 1000.0: need")
+    assert capsys.readouterr().err.startswith("radiance: error: --frames 100000000 / --fps 1000: need")
     assert looked == [str(tmp_path / "f_0003.png")]
 
 
@@ -564,4 +564,89 @@ def test_capture_sequence_refuses_an_adaptation_as_the_cli_does(tmp_path, capsys
     assert main(["capture", "cornell", "--frames", "2", "--out", out, "--auto-exposure", mode,
                  "--adaptation", f"{tau:g}", *SIZE]) == 2
     assert capsys.readouterr().err == f"radiance: error: {needle}\n"
+    assert list(tmp_path.iterdir()) == []
+
+
+def _shared_by_naming_every_frame(p, q, frames):
+    """_first_shared_frame's answer found by naming every frame of both patterns."""
+    from app.capture import frame_path
+
+    first = {frame_path(p, k): k for k in range(frames)}
+    return next(((first[n], j) for j in range(frames) if (n := frame_path(q, j)) in first), None)
+
+
+@pytest.mark.parametrize("p, q", [
+    ("f_%04d.exr", "f_%d.exr"), ("f_%d.exr", "f_%04d.exr"), ("h_%d.exr", "h_%02d.exr"), ("f_%02d.exr", "f_%03d.exr"),
+    ("f_%d.exr", "f_1%d.exr"), ("f_1%d.exr", "f_%d.exr"), ("f_%d0.exr", "f_%d.exr"), ("f%d_0.exr", "f1%d_0.exr"),
+    ("f_%d.exr", "f_%d%%.exr"), ("%d1.exr", "1%d.exr"), ("f_%03d.exr", "f_0%02d.exr"), ("%%%d.exr", "%%1%d.exr"),
+    ("f_%02d.exr", "f_1%d.exr"), ("a_%d.exr", "b_%d.exr"), ("f_%d.exr", "f_-%d.exr"), ("f_%010d.exr", "f_%d.exr"),
+])
+@pytest.mark.parametrize("frames", [1, 2, 11, 100, 101, 1000, 1001, 1234])
+def test_two_patterns_share_a_frame_file_by_arithmetic_as_by_naming_every_frame(p, q, frames):
+    """Which frame of one pattern is first named as a frame of another (f_%04d.exr and f_%d.exr
+    meet at frame 1000), worked out from the names' lengths, is what naming every frame finds."""
+    from app.capture import _first_shared_frame, _parts
+
+    assert _first_shared_frame(_parts(p), _parts(q), frames) == _shared_by_naming_every_frame(p, q, frames)
+
+
+def test_a_long_sequences_outputs_are_checked_by_the_files_there(tmp_path, monkeypatch):
+    """check_sequence_outputs checked every frame's file (~0.1 ms each: 38 s for 200 000 frames
+    of two patterns, before the first frame): now the first and last frames' and those of the
+    files there (counted: outputs.check_file), with every refusal it made: a frame's file that
+    is a directory or read-only, a link from a frame to another output's frame or to the
+    scene's file, two patterns that name one file (f_%04d.exr and f_%d.exr at frame 1000)."""
+    import os
+    import re
+
+    from app import outputs
+    from app.capture import check_sequence_outputs
+    from app.errors import UserError
+
+    checked, real = [], outputs.check_file
+    monkeypatch.setattr(outputs, "check_file", lambda p, *a, **k: checked.append(str(p)) or real(p, *a, **k))
+    d, n = tmp_path, 200_000
+    out, hdr = str(d / "f_%06d.png"), str(d / "h_%06d.exr")
+
+    def refused(needle, *more, **kw):
+        checked.clear()
+        with pytest.raises(UserError, match=needle):
+            check_sequence_outputs(out, hdr, n, *more, **kw)
+        assert len(checked) <= 8, checked
+
+    (d / "f_000007.png").write_bytes(b"an earlier run's")
+    assert check_sequence_outputs(out, hdr, n, str(d / "a_%d.exr")) == "files"
+    assert len(checked) <= 8, checked  # (2 a pattern, 1 a file there)
+    (d / "h_150000.exr").mkdir()
+    refused(re.escape(f"--hdr {d / 'h_150000.exr'}: is a directory"))
+    (d / "h_150000.exr").rmdir()
+    (d / "h_150000.exr").write_bytes(b"")
+    (d / "h_150000.exr").chmod(0o444)
+    refused(re.escape(f"--hdr {d / 'h_150000.exr'}: the file is read-only"))
+    (d / "h_150000.exr").unlink()
+    os.symlink(d / "a_12.exr", d / "h_000003.exr")  # (a_12.exr not there yet: --aovs' frame 12)
+    refused(re.escape(f"--aovs {d / 'a_12.exr'}: the same file as --hdr {d / 'h_000003.exr'}"), str(d / "a_%d.exr"))
+    (d / "h_000003.exr").unlink()
+    scene = d / "scene.toml"
+    scene.write_text("")
+    os.symlink(scene, d / "h_199999.exr")
+    refused(re.escape(f"--hdr {d / 'h_199999.exr'}: the same file as the scene's file"),
+            inputs=[(scene, "the scene's file")])
+    (d / "h_199999.exr").unlink()
+    hdr = str(d / "f_%04d.exr")
+    refused(re.escape(f"--aovs {d / 'f_1000.exr'}: the same file as --hdr {d / 'f_1000.exr'}"), str(d / "f_%d.exr"))
+    assert check_sequence_outputs(out, hdr, 1000, str(d / "f_%d.exr")) == "files"  # (frames 0..999: none shared)
+
+
+@pytest.mark.parametrize("fps, out, needle", [
+    ("240.0000001", "f_%02d.png", "--frames 3 / --fps 240.0000001: need at least 1 frame and 0.1..240"),
+    ("0.0999999", "f_%02d.png", "--frames 3 / --fps 0.0999999: need"),
+    ("1000", "f_%02d.png", "--frames 3 / --fps 1000: need"),
+    ("50.0000001", "a.gif", "--fps 50.0000001: a GIF's frame delays"),
+])
+def test_an_fps_out_of_range_is_echoed_in_the_digits_that_tell_it_from_the_limit(tmp_path, capsys, fps, out, needle):
+    """--fps just over a limit was echoed in 6 significant digits ({:g}): `--fps 240` refused as
+    over 240; now whole numbers without '.0' and others in the digits that read back as it."""
+    assert main(["capture", "cornell", "--frames", "3", "--fps", fps, "--out", str(tmp_path / out), *SIZE]) == 2
+    assert capsys.readouterr().err.startswith(f"radiance: error: {needle}")
     assert list(tmp_path.iterdir()) == []
