@@ -6,6 +6,7 @@ RGB, against a numpy reference), one parse of FORMAT=, headers without their bla
 from __future__ import annotations
 
 import tracemalloc
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -88,6 +89,20 @@ def test_new_style_run_length_of_any_width_reads_as_flat(tmp_path, w):
     data = _new_rle(px)
     assert data[4] > 128  # (row 0 starts with a run)
     np.testing.assert_array_equal(_read(tmp_path, HEADER + b"-Y 3 +X %d\n" % w + data), _flat(tmp_path, px))
+
+
+def test_a_file_opencv_wrote_reads_as_opencv_reads_it():
+    """A new-style run-length file 300 pixels wide from another writer (OpenCV's imwrite; main
+    refused it as truncated: the numpy 2 shift). OpenCV reads a mantissa m as m x 2^(e - 136),
+    this reader as Radiance does, m + 0.5: the two differ by half a level of the pixel's
+    exponent, at most 1/256 of its largest channel, and by nothing else."""
+    data = Path(__file__).parent / "data"
+    ours, theirs = images.read_rgbe(data / "opencv_rle_300.hdr"), np.load(data / "opencv_rle_300_read.npy")
+    assert ours.shape == theirs.shape == (4, 300, 3)
+    level = theirs.max(axis=-1, keepdims=True) / 256
+    assert np.all(ours >= theirs) and np.all(ours - theirs <= level * 1.0001)
+    big = theirs >= level * 128  # (channels of half the largest or more: mantissas of 64 and over)
+    assert big.sum() > 1000 and np.all(ours[big] / theirs[big] - 1 <= 0.5 / 64 * 1.0001)
 
 
 @pytest.mark.parametrize("cut, words", [
