@@ -427,7 +427,7 @@ class _Checker:
         try:
             st = p.stat()
         except (FileNotFoundError, NotADirectoryError):
-            self.fail(_key(where, key), f"file {rel!r} not found")
+            self.fail(_key(where, key), self._not_found(rel))
         except (OSError, ValueError) as exc:  # (a name too long, a NUL byte, a loop of links)
             self.fail(_key(where, key), f"{rel!r}: {getattr(exc, 'strerror', None) or exc}")
         if p.is_dir():
@@ -435,6 +435,22 @@ class _Checker:
         if st.st_size == 0:
             self.fail(_key(where, key), f"file {rel!r} is empty (0 bytes)")
         return p
+
+    def _not_found(self, rel: str) -> str:
+        """Where a missing file was looked for: a name that is there from the working directory read as
+        one relative to the scene file's folder was said 'not found' alone."""
+        if Path(rel).is_absolute():
+            return f"file {rel!r} not found"
+        folder = self.path.parent
+        why = f"file {rel!r} not found in {folder}{os.sep} (a scene file's paths are relative to its folder)"
+        try:
+            here = Path(rel).is_file()
+        except (OSError, ValueError):
+            here = False
+        if here:
+            why += (f"; the working directory has it: give it as "
+                    f"{Path(os.path.relpath(Path(rel).resolve(), folder.resolve())).as_posix()!r}")
+        return why
 
 
 PRIMITIVES = ("box", "sphere", "plane")

@@ -171,6 +171,23 @@ def test_a_scene_name_the_system_refuses_is_one_line(tmp_path, capsys, name, wor
     assert not (tmp_path / "o.png").exists()
 
 
+def test_a_missing_file_says_where_it_was_looked_for(tmp_path, capsys, monkeypatch):
+    """A mesh named relative to the working directory, not to the scene file's folder, was said
+    "file 'm.obj' not found" alone, the file there for the user to see."""
+    (tmp_path / "m.obj").write_text(OBJ_TRI)
+    (tmp_path / "scenes").mkdir()
+    write_scene(tmp_path / "scenes", GOOD_HEAD + '[[mesh]]\nfile = "m.obj"\n')
+    monkeypatch.chdir(tmp_path)
+    assert main(["info", "scenes/scene.toml"]) == 2
+    err = capsys.readouterr().err
+    assert err == ("radiance: error: scenes/scene.toml: mesh[0].file: file 'm.obj' not found in scenes/ (a scene "
+                   "file's paths are relative to its folder); the working directory has it: give it as '../m.obj'\n")
+    (tmp_path / "m.obj").unlink()
+    assert main(["info", "scenes/scene.toml"]) == 2
+    assert capsys.readouterr().err.endswith("file 'm.obj' not found in scenes/ (a scene file's paths are relative "
+                                            "to its folder)\n")
+
+
 def test_directory_as_scene(tmp_path, capsys):
     assert main(["capture", str(tmp_path), "--out", str(tmp_path / "o.png")]) == 2
     assert "directory" in capsys.readouterr().err
