@@ -604,6 +604,7 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
     }
     timer = PassTimer(ctx, timer_method) if timer is None else timer
     jobs = [(scene, chosen, s) for scene in loaded for chosen, s in configs]
+    widths = name_widths([(scene.name, sweep_label(chosen)) for scene, chosen, _ in jobs])
     # (job, round) in the order they run: per scene, round after round of all its combinations
     order = [(i * len(configs) + j, r) for i in range(len(loaded)) for r in range(rounds) for j in range(len(configs))]
     bar = tqdm(total=len(order) * (warmup + frames), file=sys.stderr, unit="frame", dynamic_ncols=True,
@@ -618,7 +619,7 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
         rec = run_one(ctx, timer, scene, s, frames, warmup, dt, sun_spin, bar, label, chosen, settling)
         ran.append({"scene": scene.name, "label": label, "round": r + 1})
         if log is not None:
-            bar.write((f"round {r + 1}/{rounds} " if rounds > 1 else "") + summary_line(rec), file=sys.stdout)
+            bar.write((f"round {r + 1}/{rounds} " if rounds > 1 else "") + summary_line(rec, widths), file=sys.stdout)
         return rec
 
     done: dict = {}  # (job, round) -> its run
@@ -647,7 +648,7 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
         report["rounds"] = {"count": rounds, "mode": "runs in turn", "order": ran}
         if log is not None:
             for rec in runs:
-                log(rounds_line(rec))
+                log(rounds_line(rec, widths))
     if log is not None and few_frames(runs):
         log(TAIL_NOTE)
     if log is not None and settling:
@@ -666,17 +667,27 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
     return report
 
 
-def rounds_line(rec: dict) -> str:
+def rounds_line(rec: dict, widths: tuple[int, int] = (10, 34)) -> str:
     """A configuration over its rounds: the median of all its frames, each round's, their spread."""
     ro = rec["rounds"]
-    return (f"{rec['scene']:<10} {rec['label']:<34} {ro['count']} rounds x {rec['frames']} frames: median "
+    return (f"{_name_columns(rec, widths)} {ro['count']} rounds x {rec['frames']} frames: median "
             f"{rec['stats']['median']:8.1f} ms; rounds {' / '.join(f'{m:.1f}' for m in ro['medians'])} "
             f"(spread {ro['spread']:.0%})")
 
 
-def summary_line(rec: dict) -> str:
+def name_widths(names: list[tuple[str, str]]) -> tuple[int, int]:
+    """The scene and label columns of the printed lines, as wide as the longest (scene, label) of a
+    report: a scene named past 10 characters pushed the rest of its lines out of line."""
+    return max([10] + [len(n) for n, _ in names]), max([34] + [len(lab) for _, lab in names])
+
+
+def _name_columns(rec: dict, widths: tuple[int, int]) -> str:
+    return f"{rec['scene']:<{widths[0]}} {rec['label']:<{widths[1]}}"
+
+
+def summary_line(rec: dict, widths: tuple[int, int] = (10, 34)) -> str:
     st = rec["stats"]
-    return (f"{rec['scene']:<10} {rec['label']:<34} {rec['resolution'][0]}x{rec['resolution'][1]}  "
+    return (f"{_name_columns(rec, widths)} {rec['resolution'][0]}x{rec['resolution'][1]}  "
             f"mean {st['mean']:8.1f} ms  median {st['median']:8.1f}  p95 {percentile_text(rec, 'p95', 8)} "
             f"p99 {percentile_text(rec, 'p99', 8)} "
             f"FPS {st['fps']:6.2f}  RSM lights/frame {_per_frame(rec, 'rsm_lights_rendered'):>5}  "

@@ -395,6 +395,22 @@ def test_bench_cornell_json_follows_the_schema(tmp_path, capsys):
     assert any("gl.renderer" in p for p in problems)
 
 
+def test_printed_lines_keep_their_columns_past_a_long_scene_name(tmp_path, capsys):
+    """A scene named past 10 characters (CornellBox-Original, a bare file's own name) pushed its
+    lines' numbers out of line with the other scenes'."""
+    long = tmp_path / "long.toml"
+    long.write_text('name = "a-scene-of-a-long-name"\n[[mesh]]\nprimitive = "plane"\nsize = [2.0, 2.0]\n'
+                    '[sun]\ndirection = [0.3, 1.0, 0.2]\nirradiance = [3.0, 3.0, 3.0]\n')
+    argv = ["bench", "cornell", str(long), "--frames", "1", "--warmup", "0", "--width", "64", "--height", "48",
+            "--no-progress", "--sweep", "vpls=16,32", "--rounds", "2"]
+    assert main(argv) == 0
+    lines = capsys.readouterr().out.splitlines()
+    for word in (" 64x48 ", " 2 rounds x "):
+        at = {x.index(word) for x in lines if word in x}
+        assert len(at) == 1, [x for x in lines if word in x]
+    assert len([x for x in lines if " 64x48 " in x]) == 8
+
+
 @pytest.mark.parametrize("argv, words", [
     (["--sweep", "colour=1,2"], "unknown key"),
     (["--sweep", "vpls=12,abc"], "not an integer"),
