@@ -586,6 +586,15 @@ class Summary:
 SCENE_SETTINGS = ("ao_radius", "dome_lights", "exposure")
 
 
+def fps_text(fps: float, ms: float) -> str:
+    """The panel's FPS line (Viewer.panel_fps). Before any frame it counts (a scene's first frames
+    compile shaders) it said "0.0 FPS   0.0 ms/frame", as of a renderer stalled: the screenshot
+    of a short `--frames 3 --screenshot` run showed it."""
+    if ms <= 0.0:
+        return "FPS: not timed yet"
+    return f"{fps:.1f} FPS   {ms:.1f} ms/frame"
+
+
 def rerendered_text(counters: dict, settings) -> str:
     """The panel's line of the light maps re-rendered this frame: lights, which `--rsm-budget`
     counts (one plan a frame for the RSMs and shadow maps: a light's render in one frame), then
@@ -2072,7 +2081,7 @@ class Viewer:
         imgui = self.imgui
         ft = self.plot_times().astype(np.float32)
         fps, ms = self.panel_fps()
-        imgui.text(f"{fps:.1f} FPS   {ms:.1f} ms/frame")
+        imgui.text(fps_text(fps, ms))
         if ft.size:
             imgui.plot_lines("##frame_time", ft, overlay_text=f"frame time (ms), max {ft.max():.0f}",
                              scale_min=0.0, scale_max=float(ft.max()) * 1.1, graph_size=(-1, 50))

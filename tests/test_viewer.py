@@ -44,6 +44,14 @@ fov_y = 45.0
 # The camera controller, without a window
 
 
+def test_the_panels_fps_line_before_a_frame_is_timed():
+    """No frame timed yet (the first frames compiled shaders) read "0.0 FPS   0.0 ms/frame"."""
+    from app.viewer import fps_text
+
+    assert fps_text(0.0, 0.0) == "FPS: not timed yet"
+    assert fps_text(4.0, 250.0) == "4.0 FPS   250.0 ms/frame"
+
+
 def _controller():
     home = Camera(np.array([0.0, 1.0, 5.0]), np.array([0.0, 1.0, 0.0]), np.array([0.0, 1.0, 0.0]), 40.0)
     return CameraController(home, pivot=[0.0, 1.0, 0.0], scene_radius=2.0, speed=1.5)
