@@ -2,8 +2,8 @@
 
 Every run renders `warmup + frames` frames of one scene with one Settings. Frame k is rendered
 at simulated time t = k * dt (not wall time): the camera follows the scene's `[bench]` key
-frames (a closed Catmull-Rom loop over `bench_seconds`), or an orbit of the bounds when there
-are none; spot lights spin by their own rate and `--sun-spin` turns the sun about +Y, both in
+frames (a closed Catmull-Rom loop over `bench_seconds`), or when there are none an orbit: the
+scene camera turned about the bounds' centre; spot lights spin by their own rate and `--sun-spin` turns the sun about +Y, both in
 simulated time. So two runs see the same frames, and the buffer pool's work depends only on
 what moves. Pass times come from app.timing (GL timer queries where believable, else
 ctx.finish()-fenced CPU clock), one timer for every run of a report; the output says which.
@@ -171,8 +171,10 @@ def _catmull_rom(p0, p1, p2, p3, s: float) -> np.ndarray:
 
 def camera_at(scene: Scene, t: float) -> Camera:
     """The bench camera at simulated time t (s): the scene's key frames as a closed Catmull-Rom
-    loop with one lap per `bench_seconds`, or without key frames an orbit about the bounds'
-    centre at the scene camera's distance and height, one lap per `bench_seconds`."""
+    loop with one lap per `bench_seconds`, or without key frames an orbit: the scene camera, its
+    position and target, turned about the vertical axis through the bounds' centre, one lap per
+    `bench_seconds` (at t = 0 the scene camera; it looked at the centre, so that a sequence of an
+    interior whose camera looks elsewhere began with a view the scene never set)."""
     cam = scene.camera
     kfs = scene.bench_keyframes
     period = max(scene.bench_seconds, 1e-6)
@@ -195,10 +197,19 @@ def camera_at(scene: Scene, t: float) -> Camera:
             radius = max(float(np.linalg.norm(hi - lo)), 1e-3)
         a = math.atan2(rel[2], rel[0]) + 2 * math.pi * t / period
         pos = np.array([centre[0] + radius * math.cos(a), centre[1] + rel[1], centre[2] + radius * math.sin(a)])
-        tgt = centre
+        tgt = _turned_about_y(np.asarray(cam.target, np.float64), centre, 2 * math.pi * t / period) \
+            if float(np.hypot(rel[0], rel[2])) >= 1e-6 else centre
     if np.linalg.norm(tgt - pos) < 1e-9:
         tgt = pos + np.array([0.0, 0.0, -1.0])
     return Camera(pos, tgt, np.asarray(cam.up, np.float64), cam.fov_y)
+
+
+def _turned_about_y(p: np.ndarray, centre: np.ndarray, a: float) -> np.ndarray:
+    """p turned by a radians about the vertical axis through centre, in camera_at's orbit's sense
+    (+x toward +z)."""
+    x, z = p[0] - centre[0], p[2] - centre[2]
+    c, s = math.cos(a), math.sin(a)
+    return np.array([centre[0] + c * x - s * z, p[1], centre[2] + s * x + c * z])
 
 
 def spun_sun(sun: DirectionalLight, deg_per_s: float, t: float) -> DirectionalLight:

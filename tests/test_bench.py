@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import ast
 import copy
+import dataclasses
 import itertools
 import json
 import math
@@ -535,6 +536,26 @@ def test_camera_path_follows_the_key_frames():
     orbit = type(cornell)(**{**cornell.__dict__, "bench_keyframes": []})
     p0, p1 = bench.camera_at(orbit, 0).position, bench.camera_at(orbit, orbit.bench_seconds / 4).position
     assert np.allclose(p0, cornell.camera.position) and p1[1] == pytest.approx(p0[1])
+
+
+def test_the_orbit_starts_at_the_scene_camera_and_turns_its_view(tmp_path):
+    """Without key frames the orbit looked at the bounds' centre: `capture --frames` of an interior
+    whose camera looks along the nave began looking at a pillar, not at what the scene set."""
+    p = tmp_path / "s.toml"
+    p.write_text('name = "s"\n[camera]\nposition = [3.0, 1.0, 0.0]\ntarget = [3.0, 1.0, -2.0]\n'
+                 '[[mesh]]\nprimitive = "plane"\nsize = [4.0, 4.0]\n')
+    scene = load_scene(str(p))
+    assert not scene.bench_keyframes
+    start = bench.camera_at(scene, 0.0)
+    assert np.allclose(start.position, scene.camera.position) and np.allclose(start.target, scene.camera.target)
+    quarter = bench.camera_at(scene, scene.bench_seconds / 4)  # +x toward +z: (3, 1, 0) to (0, 1, 3)
+    assert np.allclose(quarter.position, [0.0, 1.0, 3.0], atol=1e-9)
+    assert np.allclose(quarter.target, [2.0, 1.0, 3.0], atol=1e-9)
+    # a bare file's framed camera looks at the centre: its orbit as before
+    bare = load_scene("cornell")
+    bare = type(bare)(**{**bare.__dict__, "bench_keyframes": [], "camera": dataclasses.replace(
+        bare.camera, target=(bare.bounds[0] + bare.bounds[1]) / 2)})
+    assert np.allclose(bench.camera_at(bare, 1.7).target, (bare.bounds[0] + bare.bounds[1]) / 2)
 
 
 def test_sun_spin_turns_about_y():
