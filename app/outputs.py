@@ -132,6 +132,8 @@ def check_file(path, flag: str | None = None, suffixes: tuple[str, ...] | None =
     directory, in a writable directory (or a device or pipe it may write into: /dev/stdout),
     with one of `suffixes` (lower case, '.png') if given."""
     p, name = Path(path), _name(path, flag)
+    if str(path) == "-":  # (written as a file named '-', as `radiance info SCENE --json - | jq .` would not expect)
+        raise UserError(f"{name}: '-' would be a file of that name, not stdout: give /dev/stdout (or ./- for the file)")
     if suffixes is not None and p.suffix.lower() not in suffixes:
         raise UserError(f"{name}: written as {' or '.join(suffixes)}, not "
                         f"{p.suffix or 'a file without a suffix'}")

@@ -202,6 +202,18 @@ def test_an_output_into_a_descriptor_that_is_not_open_says_so(path, capsys):
     refused(capsys, ["info", "cornell", "--json", path], f"--json {path}: names file descriptor 1000, which is not open")
 
 
+@pytest.mark.parametrize("argv", [["info", "cornell", "--json", "-"], ["bench", "cornell", "--json", "-"],
+                                  ["compare", "a.npy", "b.npy", "--json", "-"]])
+def test_a_dash_for_stdout_is_refused_not_written_as_a_file(tmp_path, capsys, monkeypatch, argv):
+    """`radiance info cornell --json - | jq .` wrote a file named '-' and gave jq nothing."""
+    monkeypatch.chdir(tmp_path)
+    refused(capsys, argv, "--json -: '-' would be a file of that name, not stdout: give /dev/stdout (or ./- for the "
+                          "file)")
+    assert not (tmp_path / "-").exists()
+    assert main(["info", "cornell", "--json", "./-"]) == 0
+    assert json.loads((tmp_path / "-").read_text())["name"] == "cornell"
+
+
 def test_an_output_into_stdout_closed_says_so(tmp_path):
     """`info cornell --json /dev/stdout >&-` said "cannot write in /proc/PID/fd (No such file or
     directory)"; it says that stdout is not open."""
