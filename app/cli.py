@@ -167,6 +167,9 @@ def camera_overrides(a, look: bool = True) -> dict:
         text = getattr(a, flag[2:].replace("-", "_"), None)
         if text is not None:
             out[key] = _triple(text, flag)
+    if "up" in out and not out["up"].any():  # (it was said to be "parallel to the view direction")
+        raise UserError(f"--camera-up {a.camera_up!r}: the zero vector, which points nowhere (give a direction, "
+                        "as 0,1,0)")
     fov = getattr(a, "fov", None)
     if fov is not None:
         from .camera import FOV_DEG

@@ -55,6 +55,9 @@ def test_flags_round_trip_and_keep_what_is_not_given(tmp_path):
     (["--camera-position", "0,0.4,0", "--camera-target", "0,0.4,0"], "the same point"),
     (["--camera-position", "0,3,0", "--camera-target", "0,0,0"], "the scene's up [0, 1, 0]: parallel to the view"),
     (["--camera-position", "0,3,0", "--camera-target", "0,0,0", "--camera-up", "0,-1,0"], "--camera-up: parallel"),
+    # the zero vector was said to be "parallel to the view direction"
+    (["--camera-up", "0,0,0"], "--camera-up '0,0,0': the zero vector, which points nowhere"),
+    (["--camera-position", "0,3,0", "--camera-target", "0,0,0", "--camera-up", "0,-0,0"], "the zero vector"),
     (["--frames", "3", "--fov", "40"], "one view"),
     # a sequence takes no camera flags: said before how these could not look
     (["--frames", "3", "--camera-position", "0,1,0", "--camera-target", "0,1,0"], "one view; a sequence follows"),
