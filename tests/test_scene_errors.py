@@ -188,6 +188,23 @@ def test_a_missing_file_says_where_it_was_looked_for(tmp_path, capsys, monkeypat
                                             "to its folder)\n")
 
 
+def test_a_sun_below_the_horizon_is_said(tmp_path):
+    """`direction = [0, -1, 0]` written as a spot's (the way the light goes) lit the plane from
+    underneath in silence: the image black from above, or lit from below."""
+    sun = "[sun]\ndirection = [0.2, -1.0, 0.0]\nirradiance = [3.0, 3.0, 3.0]\n"
+    import warnings
+
+    scene = write_scene(tmp_path, GOOD_HEAD + PLANE + sun)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert main(["info", str(scene)]) == 0
+        write_scene(tmp_path, GOOD_HEAD + PLANE + sun.replace("-1.0", "1.0"))
+        assert main(["info", str(scene)]) == 0
+    assert [str(w.message) for w in caught] == [
+        "scene.toml: sun.direction [0.2, -1, 0] points below the horizon: the sun lights the scene from underneath "
+        "(the direction is from the scene toward the sun, [0, 1, 0] overhead; a spot's is the way it shines)"]
+
+
 def test_directory_as_scene(tmp_path, capsys):
     assert main(["capture", str(tmp_path), "--out", str(tmp_path / "o.png")]) == 2
     assert "directory" in capsys.readouterr().err
