@@ -25,7 +25,8 @@ from . import SCENE_DIR
 from . import gltf, maps
 from .camera import FOV_DEG, up_along_view
 from .errors import SceneError, thread_warnings
-from .images import FLOAT32_MAX, LUMA_709, LUMENS_PER_WATT, key_alpha, read_radiance, straight_alpha, wide_grey
+from .images import (FLOAT32_MAX, LUMA_709, LUMENS_PER_WATT, is_hdr_path, key_alpha, read_radiance, straight_alpha,
+                     wide_grey)
 
 MESH_SUFFIXES = (".glb", ".gltf", ".obj", ".ply", ".stl", ".off")
 DEFAULT_ALBEDO = (0.8, 0.8, 0.8)  # a surface without a material
@@ -1018,6 +1019,9 @@ def _entry_texture(c: _Checker, e: dict, where: str, meshes: list[Mesh]) -> list
         if key not in e:
             return None
         file = c.file(e, key, where)
+        if is_hdr_path(file):  # (it was "not a readable image (UnidentifiedImageError)" of a .hdr that reads)
+            c.fail(f"{where}.{key}", f"{file.name} holds radiance, not a texture: a texture is an image of display "
+                                     "values (PNG, JPEG, TIFF ...), as an envmap is radiance (.hdr, .exr, .pfm, .npy)")
         try:
             with Image.open(file) as im:
                 return pixels(im, mode)

@@ -12,6 +12,7 @@ import pytest
 import trimesh
 from PIL import Image
 
+from app.images import write_exr, write_rgbe
 from app.scene import load_scene
 from conftest import TOP_DOWN_CAMERA, edit_glb_json, load_with_warnings, quad_glb, write_scene
 
@@ -318,6 +319,10 @@ def test_scene_file_texture_on_a_plane(tmp_path, render, uv_scale):
     ('primitive = "sphere"\ntexture = "q.png"', "no texture coordinates"),
     ('primitive = "plane"\ntexture = "nope.png"', "not found"),
     ('primitive = "plane"\ntexture = "bad.png"', "not a readable image"),
+    # a radiance file said "not a readable image (UnidentifiedImageError)" of a .hdr that reads
+    ('primitive = "plane"\ntexture = "sky.hdr"', "sky.hdr holds radiance, not a texture: a texture is an image of "
+                                                "display values (PNG, JPEG, TIFF ...)"),
+    ('primitive = "plane"\nnormal_map = "n.exr"', "n.exr holds radiance, not a texture"),
     ('primitive = "plane"\nuv_scale = [0.0, 1.0]', "uv_scale"),
 ])
 def test_scene_file_texture_errors(tmp_path, capsys, mesh, needle):
@@ -325,6 +330,8 @@ def test_scene_file_texture_errors(tmp_path, capsys, mesh, needle):
 
     _quadrant_png(tmp_path)
     (tmp_path / "bad.png").write_bytes(b"not a png")
+    write_rgbe(tmp_path / "sky.hdr", np.full((4, 8, 3), 0.5, np.float32))
+    write_exr(tmp_path / "n.exr", np.full((4, 8, 3), 0.5, np.float32))
     scene = write_scene(tmp_path, 'name = "t"\n' + TOP_DOWN_CAMERA + f"[[mesh]]\n{mesh}\n")
     assert main(["capture", str(scene), "--out", str(tmp_path / "o.png")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
