@@ -294,9 +294,17 @@ def settings_from_args(a) -> Settings:
     return s
 
 
+COMMANDS = ("capture", "view", "bench", "reference", "compare", "info")  # build_parser's, in its order
+
+
 def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
     p = _Parser(prog="radiance", description=__doc__)
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    p.add_argument("--version", action="version", version=f"radiance {__version__}")
+    # (not required: no command is said with the commands, _main; argparse said "the following
+    # arguments are required: command", of `radiance --version` too)
+    sub = p.add_subparsers(dest="command", parser_class=_Parser)
 
     c = sub.add_parser("capture", help="render headless (EGL): a frame to PNG / HDR, or a sequence")
     c.add_argument("scene", help="built-in scene name, scene .toml, or mesh file (glTF/GLB/OBJ/PLY/STL/OFF)")
@@ -504,6 +512,8 @@ def _main(argv: list[str] | None) -> int:
         except SystemExit:  # --help, or argparse's usage error
             _flush_stdout()
             raise
+        if args.command is None:
+            raise UserError(f"give a command: {', '.join(COMMANDS)} (radiance COMMAND --help says what it takes)")
         args.argv = list(sys.argv[1:] if argv is None else argv)  # what was asked (bench records it)
         with _report_to_stderr(args):
             code = _dispatch(args)

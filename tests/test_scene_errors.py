@@ -233,6 +233,22 @@ def test_a_flags_error_names_the_program_once(tmp_path, capsys):
     assert capsys.readouterr().err.startswith("radiance: error: bench: argument --rounds")
 
 
+def test_no_command_lists_the_commands_and_version_answers(capsys):
+    """`radiance` alone said "the following arguments are required: command", naming none, and
+    `radiance --version` said the same."""
+    from app import __version__
+    from app.cli import COMMANDS, build_parser
+
+    assert main([]) == 2
+    assert capsys.readouterr().err == ("radiance: error: give a command: capture, view, bench, reference, compare, "
+                                       "info (radiance COMMAND --help says what it takes)\n")
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    assert tuple(sub.choices) == COMMANDS
+    with pytest.raises(SystemExit) as done:
+        main(["--version"])
+    assert done.value.code == 0 and capsys.readouterr().out == f"radiance {__version__}\n"
+
+
 def test_real_process_has_no_traceback(tmp_path):
     """The console entry point: exit status 2 and a single line, no Python traceback."""
     scene = _make(tmp_path, *CASES["unknown_key"][:2])
