@@ -677,7 +677,8 @@ def _load_toml(path: Path) -> Scene:
         d = c.vec(s, "direction", "sun", required=True, nonzero=True)
         sun = DirectionalLight(d / np.linalg.norm(d), c.light(s, "irradiance", "sun", {"illuminance": 1.0}),
                                float(c.number(s, "angular_diameter_deg", "sun", default=0.0, lo=0.0, hi=20.0)))
-        if d[1] < 0.0:  # (a direction written as a spot's, the way the light goes, lit every floor from below)
+        sky_model = isinstance(data.get("sky"), dict) and "model" in data["sky"]  # (which refuses it, below)
+        if d[1] < 0.0 and not sky_model:  # (a direction written as a spot's lit floors from below)
             warnings.warn(f"{path.name}: sun.direction {_numbers(d)} points below the horizon: the sun lights the "
                           "scene from underneath (the direction is from the scene toward the sun, [0, 1, 0] overhead; "
                           "a spot's is the way it shines)", stacklevel=2)

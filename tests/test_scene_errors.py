@@ -200,6 +200,8 @@ def test_a_sun_below_the_horizon_is_said(tmp_path):
         assert main(["info", str(scene)]) == 0
         write_scene(tmp_path, GOOD_HEAD + PLANE + sun.replace("-1.0", "1.0"))
         assert main(["info", str(scene)]) == 0
+        write_scene(tmp_path, GOOD_HEAD + PLANE + sun + '[sky]\nmodel = "preetham"\n')  # (refused: one line alone)
+        assert main(["info", str(scene)]) == 2
     assert [str(w.message) for w in caught] == [
         "scene.toml: sun.direction [0.2, -1, 0] points below the horizon: the sun lights the scene from underneath "
         "(the direction is from the scene toward the sun, [0, 1, 0] overhead; a spot's is the way it shines)"]
