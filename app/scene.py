@@ -773,7 +773,7 @@ def _load_toml(path: Path) -> Scene:
     _warn_small_scene(path, float(np.max(hi - lo)), ao_radius)
     _warn_far_from_origin(path, lo, hi)
     if camera is None:
-        camera = frame_bounds(lo, hi)
+        camera = frame_bounds(lo, hi, meshes=meshes)
     for i, kf in enumerate(keyframes):  # (the bench camera has the scene camera's up: drawn with a made-up one)
         if up_along_view(kf.target - kf.position, camera.up):
             c.fail(f"bench.keyframe[{i}]", f"looks along the camera's up {_numbers(camera.up)} (target - position is "
@@ -852,7 +852,7 @@ def _load_bare_mesh(path: Path) -> Scene:
     _check_some_area(path, meshes)
     _warn_small_scene(path, size, None)
     _warn_far_from_origin(path, lo, hi, bare=True)
-    camera = bare.get("camera") or frame_bounds(lo, hi, fov_y=45.0)  # the file's own camera if it has one
+    camera = bare.get("camera") or frame_bounds(lo, hi, fov_y=45.0, meshes=meshes)  # the file's own camera if it has one
     suns, spots, points = gltf.lights(bare["gltf"], path)
     if len(suns) > 1:
         warnings.warn(f"{path.name}: {len(suns)} directional glTF lights: the first is the sun, the rest are left out",
@@ -924,14 +924,32 @@ def _warn_far_from_origin(path: Path, lo: np.ndarray, hi: np.ndarray, bare: bool
                   f"{how}", stacklevel=3)
 
 
-def frame_bounds(lo: np.ndarray, hi: np.ndarray, fov_y: float = 45.0) -> Camera:
-    """A camera on +Z, a little above, that sees the whole bounding sphere."""
+FACING_MARGIN = 1.5  # how many times more front-facing area -Z must show than +Z to frame from -Z
+
+
+def frame_bounds(lo: np.ndarray, hi: np.ndarray, fov_y: float = 45.0, meshes=()) -> Camera:
+    """A camera on +Z, a little above, that sees the whole bounding sphere; on -Z where the
+    meshes' triangles (by their winding) face that way FACING_MARGIN times more than +Z: a box
+    open toward -Z, as the Embree Cornell box (its camera at z < 0), was shown from its closed
+    back."""
     centre = (lo + hi) / 2
     radius = max(float(np.linalg.norm(hi - lo)) / 2, 1e-3)
     dist = radius / math.sin(math.radians(fov_y) / 2) * 1.05
     direction = np.array([0.0, 0.35, 1.0])
     direction /= np.linalg.norm(direction)
+    behind = direction * [1.0, 1.0, -1.0]
+    if _facing_area(meshes, behind) > FACING_MARGIN * _facing_area(meshes, direction):
+        direction = behind
     return Camera(centre + direction * dist, centre, np.array([0.0, 1.0, 0.0]), fov_y)
+
+
+def _facing_area(meshes, d: np.ndarray) -> float:
+    """The meshes' triangle area facing direction d (unit), each triangle's area x max(0, n.d)."""
+    total = 0.0
+    for m in meshes:
+        v = np.asarray(m.positions, np.float64)[np.asarray(m.indices).reshape(-1, 3)]
+        total += float(np.maximum(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]) @ d, 0.0).sum()) / 2
+    return total
 
 
 # --------------------------------------------------------------------------------------------

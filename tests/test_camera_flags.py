@@ -104,6 +104,41 @@ def test_reference_takes_the_flags_too(tmp_path):
     np.testing.assert_array_equal(np.load(a), np.load(b))
 
 
+def _open_box_obj(open_z: float) -> str:
+    """A unit box without its face at z = open_z, each face wound to face into the box (as a
+    room's walls are)."""
+    v = [(x, y, z) for x in (0, 1) for y in (0, 1) for z in (0, 1)]
+    idx = {p: i + 1 for i, p in enumerate(v)}
+    faces = []
+    for axis in range(3):
+        for side in (0, 1):
+            if axis == 2 and side == open_z:
+                continue
+            quad = [p for p in v if p[axis] == side]
+            quad = [quad[0], quad[1], quad[3], quad[2]]  # around the face
+            n = np.cross(np.subtract(quad[1], quad[0]), np.subtract(quad[2], quad[0]))
+            if np.dot(n, np.subtract((0.5, 0.5, 0.5), quad[0])) < 0:  # (facing out: turned in)
+                quad = quad[::-1]
+            faces.append("f " + " ".join(str(idx[p]) for p in quad))
+    return "".join(f"v {x} {y} {z}\n" for x, y, z in v) + "\n".join(faces) + "\n"
+
+
+@pytest.mark.parametrize("open_z, side", [(0, -1.0), (1, 1.0)])
+def test_a_bare_box_open_on_one_side_is_framed_from_that_side(tmp_path, open_z, side):
+    """A box open toward -Z (the Embree Cornell box: its camera at z < 0) was framed from +Z,
+    which showed the back of its closed far wall; a box open toward +Z, and a closed one, as
+    before."""
+    from app.scene import frame_bounds
+
+    (tmp_path / "box.obj").write_text(_open_box_obj(open_z))
+    scene = load_scene(tmp_path / "box.obj")
+    assert np.sign(scene.camera.position[2] - 0.5) == side
+    lo, hi = scene.bounds
+    assert frame_bounds(lo, hi).position[2] > 0.5  # (no meshes: +Z)
+    (tmp_path / "closed.obj").write_text(_open_box_obj(-1))
+    assert load_scene(tmp_path / "closed.obj").camera.position[2] > 0.5
+
+
 def test_scene_without_a_camera_is_framed_on_its_bounds(tmp_path, render):
     """No [camera]: the camera a bare mesh file gets, framed on the meshes' bounds: the corners of
     the bounds project into the frame, the box at the centre is seen."""
