@@ -34,13 +34,23 @@ def buffer_images(frame: Frame) -> dict[str, np.ndarray]:
     out["gbuffer_depth"] = images.normalized(depth)
     out["shadow_atlas"] = images.normalized(frame.read("shadow_atlas")[..., 0], 0.0, 1.0)
     if frame.spot_shadow_keys:  # the spots' perspective maps (their own atlas)
-        out["spot_atlas"] = images.normalized(frame.read("spot_atlas")[..., 0], 0.0, 1.0)
+        out["spot_atlas"] = _drawn_depth(frame.read("spot_atlas")[..., 0])
     ed = frame.read("e_direct")[..., :3]
     out["direct_irradiance"] = images.display(np.where(cover[..., None], ed, 0))
     for name, img in frame_extra_buffers(frame).items():
         out[name] = img
     out["radiance"] = frame.image()
     return out
+
+
+def _drawn_depth(depth: np.ndarray) -> np.ndarray:
+    """A perspective depth map over its drawn texels' own range, the cleared ones (1.0: nothing
+    there) white as the sun's map shows them: over 0..1 its depths, all near 1, were a white
+    picture."""
+    drawn = depth < 1.0
+    img = images.normalized(np.where(drawn, depth, np.nan))
+    img[~drawn] = 255
+    return img
 
 
 # Every file stem buffer_images may write into --buffers DIR (a scene without glass, emitters or

@@ -1483,3 +1483,17 @@ def test_a_file_made_read_only_while_the_run_wrote_is_kept(tmp_path):
             outs.write_text(tmp_path / "a.txt", "new", "--a")
             os.chmod(tmp_path / "a.txt", 0o400)
     assert sorted(os.listdir(tmp_path)) == ["a.txt"] and (tmp_path / "a.txt").read_text() == "kept"
+
+
+def test_buffers_spot_atlas_shows_its_depths(render):
+    """capture --buffers' spot_atlas.png: the spots' perspective depths (all near 1) over their
+    drawn texels' own range, not over 0..1 (a nearly white picture); cleared texels white."""
+    from app.capture import buffer_images
+
+    f = render("spotlights", width=160, height=90, spot_shadows=True)
+    grey = buffer_images(f)["spot_atlas"][..., 0]
+    drawn = f.read("spot_atlas")[..., 0] < 1.0
+    assert drawn.any()
+    assert grey[drawn].min() == 0 and grey[drawn].max() == 255
+    assert (grey[drawn] >= 250).mean() < 0.5  # (over 0..1: nearly all of them)
+    assert (grey[~drawn] == 255).all()
