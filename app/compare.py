@@ -73,7 +73,7 @@ def add_arguments(p) -> None:
     p.add_argument("--out", metavar="F.png", help="write the FLIP error map as a PNG")
     p.add_argument("--json", metavar="F.json", help="write the metrics as JSON")
     p.add_argument("--worst", type=int, metavar="N",
-                   help="also the share of the relative MSE that its worst N pixels carry")
+                   help="also the share of the relative MSE that its worst N pixels carry (N at most the image's pixels)")
 
 
 def run(a) -> int:
@@ -85,6 +85,10 @@ def run(a) -> int:
     if a.worst is not None and a.worst < 1:
         raise UserError(f"--worst {a.worst}: give a number of pixels, 1 or more")
     img_a, img_b, hdr = load_pair(a.a, a.b)
+    pixels = img_b.shape[0] * img_b.shape[1]
+    if a.worst is not None and a.worst > pixels:  # (its share was all of it: 100%, which says nothing)
+        raise UserError(f"--worst {a.worst}: the images have {pixels} pixels "
+                        f"({img_b.shape[1]} x {img_b.shape[0]}): give at most that many")
     if not np.any(img_b) and np.any(img_a):
         warnings.warn(f"{a.b}: the reference is black everywhere, so the mean ratios (inf) and the relative MSE "
                       f"have nothing to be relative to; FLIP still compares the two")

@@ -390,3 +390,17 @@ def test_the_exposure_is_the_displays_for_a_reference_with_negative_values():
     want = shared_exposure(np.maximum(ref, 0.0))
     assert shared_exposure(ref) == pytest.approx(want, rel=1e-12)
     assert np.array_equal(to_display(ref, True, shared_exposure(ref)), images.display(ref) / np.float32(255.0))
+
+
+def test_compare_worst_past_the_pixel_count_is_refused(tmp_path, capsys):
+    """--worst N beyond the image's pixels: one line, exit 2 (it printed a share of 100%, which
+    says nothing); N = every pixel still answers."""
+    b = _image(h=4, w=5)
+    images.write_npy(tmp_path / "b.npy", b)
+    images.write_npy(tmp_path / "a.npy", b * 1.01)
+    pair = [str(tmp_path / "a.npy"), str(tmp_path / "b.npy")]
+    assert main(["compare", *pair, "--worst", "21", "--json", str(tmp_path / "m.json")]) == 2
+    err = capsys.readouterr().err
+    assert "--worst 21: the images have 20 pixels (5 x 4)" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "m.json").exists()
+    assert main(["compare", *pair, "--worst", "20"]) == 0
