@@ -133,7 +133,8 @@ def check_file(path, flag: str | None = None, suffixes: tuple[str, ...] | None =
     with one of `suffixes` (lower case, '.png') if given."""
     p, name = Path(path), _name(path, flag)
     if str(path) == "-":  # (written as a file named '-', as `radiance info SCENE --json - | jq .` would not expect)
-        raise UserError(f"{name}: '-' would be a file of that name, not stdout: give /dev/stdout (or ./- for the file)")
+        give = "/dev/stdout" if suffixes is None else f"a {' or '.join(suffixes)} file"  # (/dev/stdout has no suffix)
+        raise UserError(f"{name}: '-' would be a file of that name, not stdout: give {give} (or ./- for the file)")
     if suffixes is not None and p.suffix.lower() not in suffixes:
         raise UserError(f"{name}: written as {' or '.join(suffixes)}, not "
                         f"{p.suffix or 'a file without a suffix'}")
@@ -248,6 +249,9 @@ def scene_inputs(*scenes) -> list[tuple[Path, str]]:
 def check_dir(path, flag: str | None = None) -> None:
     """UserError before any work unless `path` is, or can be made as, a writable directory."""
     p, name = Path(path), _name(path, flag)
+    if str(path) == "-":  # (made as a directory named '-', as check_file refuses a file of that name)
+        raise UserError(f"{name}: '-' would be a directory of that name, not stdout: give a directory (or ./- for "
+                        "that one)")
     with _as_user_error(name):
         _check_dir(p, name)
 

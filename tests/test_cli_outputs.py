@@ -214,6 +214,19 @@ def test_a_dash_for_stdout_is_refused_not_written_as_a_file(tmp_path, capsys, mo
     assert json.loads((tmp_path / "-").read_text())["name"] == "cornell"
 
 
+@pytest.mark.parametrize("argv, said", [
+    (["compare", "a.npy", "b.npy", "--out", "-"], "--out -: '-' would be a file of that name, not stdout: give a .png "
+                                                  "file (or ./- for the file)"),
+    (["capture", "cornell", "--out", "x.png", "--buffers", "-"], "--buffers -: '-' would be a directory of that name, "
+                                                                "not stdout: give a directory (or ./- for that one)")])
+def test_a_dash_where_stdout_cannot_be_the_output_is_refused(tmp_path, capsys, monkeypatch, argv, said):
+    """A '-' for a PNG (which /dev/stdout, without a suffix, is not) is not pointed to /dev/stdout,
+    and a '-' for --buffers DIR was made a directory named '-' in silence."""
+    monkeypatch.chdir(tmp_path)
+    refused(capsys, argv, said)
+    assert not (tmp_path / "-").exists() and not (tmp_path / "x.png").exists()
+
+
 def test_an_output_into_stdout_closed_says_so(tmp_path):
     """`info cornell --json /dev/stdout >&-` said "cannot write in /proc/PID/fd (No such file or
     directory)"; it says that stdout is not open."""
