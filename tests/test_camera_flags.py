@@ -139,6 +139,14 @@ def test_a_bare_box_open_on_one_side_is_framed_from_that_side(tmp_path, open_z, 
     assert load_scene(tmp_path / "closed.obj").camera.position[2] > 0.5
 
 
+def test_a_scene_file_without_a_camera_frames_a_box_open_toward_minus_z_from_there(tmp_path):
+    """A scene file without [camera] gets a bare file's framed camera, its -Z choice too (the
+    docs said only 'framed on the meshes' bounds')."""
+    (tmp_path / "box.obj").write_text(_open_box_obj(0))
+    scene = load_scene(write_scene(tmp_path, 'name = "open"\n[[mesh]]\nfile = "box.obj"\n'))
+    assert scene.camera.position[2] < 0.5
+
+
 def test_scene_without_a_camera_is_framed_on_its_bounds(tmp_path, render):
     """No [camera]: the camera a bare mesh file gets, framed on the meshes' bounds: the corners of
     the bounds project into the frame, the box at the centre is seen."""
