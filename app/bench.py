@@ -2,8 +2,8 @@
 
 Every run renders `warmup + frames` frames of one scene with one Settings. Frame k is rendered
 at simulated time t = k * dt (not wall time): the camera follows the scene's `[bench]` key
-frames (a closed Catmull-Rom loop over `bench_seconds`), or an orbit of the bounds when there
-are none; spot lights spin by their own rate and `--sun-spin` turns the sun about +Y, both in
+frames (a closed Catmull-Rom loop over `bench_seconds`), or when there are none an orbit: the
+scene camera turned about the bounds' centre; spot lights spin by their own rate and `--sun-spin` turns the sun about +Y, both in
 simulated time. So two runs see the same frames, and the buffer pool's work depends only on
 what moves. Pass times come from app.timing (GL timer queries where believable, else
 ctx.finish()-fenced CPU clock), one timer for every run of a report; the output says which.
@@ -171,8 +171,10 @@ def _catmull_rom(p0, p1, p2, p3, s: float) -> np.ndarray:
 
 def camera_at(scene: Scene, t: float) -> Camera:
     """The bench camera at simulated time t (s): the scene's key frames as a closed Catmull-Rom
-    loop with one lap per `bench_seconds`, or without key frames an orbit about the bounds'
-    centre at the scene camera's distance and height, one lap per `bench_seconds`."""
+    loop with one lap per `bench_seconds`, or without key frames an orbit: the scene camera, its
+    position and target, turned about the vertical axis through the bounds' centre, one lap per
+    `bench_seconds` (at t = 0 the scene camera; it looked at the centre, so that a sequence of an
+    interior whose camera looks elsewhere began with a view the scene never set)."""
     cam = scene.camera
     kfs = scene.bench_keyframes
     period = max(scene.bench_seconds, 1e-6)
@@ -195,10 +197,19 @@ def camera_at(scene: Scene, t: float) -> Camera:
             radius = max(float(np.linalg.norm(hi - lo)), 1e-3)
         a = math.atan2(rel[2], rel[0]) + 2 * math.pi * t / period
         pos = np.array([centre[0] + radius * math.cos(a), centre[1] + rel[1], centre[2] + radius * math.sin(a)])
-        tgt = centre
+        tgt = _turned_about_y(np.asarray(cam.target, np.float64), centre, 2 * math.pi * t / period) \
+            if float(np.hypot(rel[0], rel[2])) >= 1e-6 else centre
     if np.linalg.norm(tgt - pos) < 1e-9:
         tgt = pos + np.array([0.0, 0.0, -1.0])
     return Camera(pos, tgt, np.asarray(cam.up, np.float64), cam.fov_y)
+
+
+def _turned_about_y(p: np.ndarray, centre: np.ndarray, a: float) -> np.ndarray:
+    """p turned by a radians about the vertical axis through centre, in camera_at's orbit's sense
+    (+x toward +z)."""
+    x, z = p[0] - centre[0], p[2] - centre[2]
+    c, s = math.cos(a), math.sin(a)
+    return np.array([centre[0] + c * x - s * z, p[1], centre[2] + s * x + c * z])
 
 
 def spun_sun(sun: DirectionalLight, deg_per_s: float, t: float) -> DirectionalLight:
@@ -604,6 +615,7 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
     }
     timer = PassTimer(ctx, timer_method) if timer is None else timer
     jobs = [(scene, chosen, s) for scene in loaded for chosen, s in configs]
+    widths = name_widths([(scene.name, sweep_label(chosen)) for scene, chosen, _ in jobs])
     # (job, round) in the order they run: per scene, round after round of all its combinations
     order = [(i * len(configs) + j, r) for i in range(len(loaded)) for r in range(rounds) for j in range(len(configs))]
     bar = tqdm(total=len(order) * (warmup + frames), file=sys.stderr, unit="frame", dynamic_ncols=True,
@@ -618,7 +630,7 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
         rec = run_one(ctx, timer, scene, s, frames, warmup, dt, sun_spin, bar, label, chosen, settling)
         ran.append({"scene": scene.name, "label": label, "round": r + 1})
         if log is not None:
-            bar.write((f"round {r + 1}/{rounds} " if rounds > 1 else "") + summary_line(rec), file=sys.stdout)
+            bar.write((f"round {r + 1}/{rounds} " if rounds > 1 else "") + summary_line(rec, widths), file=sys.stdout)
         return rec
 
     done: dict = {}  # (job, round) -> its run
@@ -647,7 +659,7 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
         report["rounds"] = {"count": rounds, "mode": "runs in turn", "order": ran}
         if log is not None:
             for rec in runs:
-                log(rounds_line(rec))
+                log(rounds_line(rec, widths))
     if log is not None and few_frames(runs):
         log(TAIL_NOTE)
     if log is not None and settling:
@@ -666,17 +678,27 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
     return report
 
 
-def rounds_line(rec: dict) -> str:
+def rounds_line(rec: dict, widths: tuple[int, int] = (10, 34)) -> str:
     """A configuration over its rounds: the median of all its frames, each round's, their spread."""
     ro = rec["rounds"]
-    return (f"{rec['scene']:<10} {rec['label']:<34} {ro['count']} rounds x {rec['frames']} frames: median "
+    return (f"{_name_columns(rec, widths)} {ro['count']} rounds x {rec['frames']} frames: median "
             f"{rec['stats']['median']:8.1f} ms; rounds {' / '.join(f'{m:.1f}' for m in ro['medians'])} "
             f"(spread {ro['spread']:.0%})")
 
 
-def summary_line(rec: dict) -> str:
+def name_widths(names: list[tuple[str, str]]) -> tuple[int, int]:
+    """The scene and label columns of the printed lines, as wide as the longest (scene, label) of a
+    report: a scene named past 10 characters pushed the rest of its lines out of line."""
+    return max([10] + [len(n) for n, _ in names]), max([34] + [len(lab) for _, lab in names])
+
+
+def _name_columns(rec: dict, widths: tuple[int, int]) -> str:
+    return f"{rec['scene']:<{widths[0]}} {rec['label']:<{widths[1]}}"
+
+
+def summary_line(rec: dict, widths: tuple[int, int] = (10, 34)) -> str:
     st = rec["stats"]
-    return (f"{rec['scene']:<10} {rec['label']:<34} {rec['resolution'][0]}x{rec['resolution'][1]}  "
+    return (f"{_name_columns(rec, widths)} {rec['resolution'][0]}x{rec['resolution'][1]}  "
             f"mean {st['mean']:8.1f} ms  median {st['median']:8.1f}  p95 {percentile_text(rec, 'p95', 8)} "
             f"p99 {percentile_text(rec, 'p99', 8)} "
             f"FPS {st['fps']:6.2f}  RSM lights/frame {_per_frame(rec, 'rsm_lights_rendered'):>5}  "

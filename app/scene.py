@@ -25,7 +25,8 @@ from . import SCENE_DIR
 from . import gltf, maps
 from .camera import FOV_DEG, up_along_view
 from .errors import SceneError, thread_warnings
-from .images import FLOAT32_MAX, LUMA_709, LUMENS_PER_WATT, key_alpha, read_radiance, straight_alpha, wide_grey
+from .images import (FLOAT32_MAX, LUMA_709, LUMENS_PER_WATT, is_hdr_path, key_alpha, read_radiance, straight_alpha,
+                     wide_grey)
 
 MESH_SUFFIXES = (".glb", ".gltf", ".obj", ".ply", ".stl", ".off")
 DEFAULT_ALBEDO = (0.8, 0.8, 0.8)  # a surface without a material
@@ -427,7 +428,7 @@ class _Checker:
         try:
             st = p.stat()
         except (FileNotFoundError, NotADirectoryError):
-            self.fail(_key(where, key), f"file {rel!r} not found")
+            self.fail(_key(where, key), self._not_found(rel))
         except (OSError, ValueError) as exc:  # (a name too long, a NUL byte, a loop of links)
             self.fail(_key(where, key), f"{rel!r}: {getattr(exc, 'strerror', None) or exc}")
         if p.is_dir():
@@ -435,6 +436,22 @@ class _Checker:
         if st.st_size == 0:
             self.fail(_key(where, key), f"file {rel!r} is empty (0 bytes)")
         return p
+
+    def _not_found(self, rel: str) -> str:
+        """Where a missing file was looked for: a name that is there from the working directory read as
+        one relative to the scene file's folder was said 'not found' alone."""
+        if Path(rel).is_absolute():
+            return f"file {rel!r} not found"
+        folder = self.path.parent
+        why = f"file {rel!r} not found in {folder}{os.sep} (a scene file's paths are relative to its folder)"
+        try:
+            here = Path(rel).is_file()
+        except (OSError, ValueError):
+            here = False
+        if here:
+            why += (f"; the working directory has it: give it as "
+                    f"{Path(os.path.relpath(Path(rel).resolve(), folder.resolve())).as_posix()!r}")
+        return why
 
 
 PRIMITIVES = ("box", "sphere", "plane")
@@ -660,6 +677,11 @@ def _load_toml(path: Path) -> Scene:
         d = c.vec(s, "direction", "sun", required=True, nonzero=True)
         sun = DirectionalLight(d / np.linalg.norm(d), c.light(s, "irradiance", "sun", {"illuminance": 1.0}),
                                float(c.number(s, "angular_diameter_deg", "sun", default=0.0, lo=0.0, hi=20.0)))
+        sky_model = isinstance(data.get("sky"), dict) and "model" in data["sky"]  # (which refuses it, below)
+        if d[1] < 0.0 and not sky_model:  # (a direction written as a spot's lit floors from below)
+            warnings.warn(f"{path.name}: sun.direction {_numbers(d)} points below the horizon: the sun lights the "
+                          "scene from underneath (the direction is from the scene toward the sun, [0, 1, 0] overhead; "
+                          "a spot's is the way it shines)", stacklevel=2)
 
     sky = None
     if "sky" in data:
@@ -751,7 +773,7 @@ def _load_toml(path: Path) -> Scene:
     _warn_small_scene(path, float(np.max(hi - lo)), ao_radius)
     _warn_far_from_origin(path, lo, hi)
     if camera is None:
-        camera = frame_bounds(lo, hi)
+        camera = frame_bounds(lo, hi, meshes=meshes)
     for i, kf in enumerate(keyframes):  # (the bench camera has the scene camera's up: drawn with a made-up one)
         if up_along_view(kf.target - kf.position, camera.up):
             c.fail(f"bench.keyframe[{i}]", f"looks along the camera's up {_numbers(camera.up)} (target - position is "
@@ -830,7 +852,7 @@ def _load_bare_mesh(path: Path) -> Scene:
     _check_some_area(path, meshes)
     _warn_small_scene(path, size, None)
     _warn_far_from_origin(path, lo, hi, bare=True)
-    camera = bare.get("camera") or frame_bounds(lo, hi, fov_y=45.0)  # the file's own camera if it has one
+    camera = bare.get("camera") or frame_bounds(lo, hi, fov_y=45.0, meshes=meshes)  # the file's own camera if it has one
     suns, spots, points = gltf.lights(bare["gltf"], path)
     if len(suns) > 1:
         warnings.warn(f"{path.name}: {len(suns)} directional glTF lights: the first is the sun, the rest are left out",
@@ -902,14 +924,32 @@ def _warn_far_from_origin(path: Path, lo: np.ndarray, hi: np.ndarray, bare: bool
                   f"{how}", stacklevel=3)
 
 
-def frame_bounds(lo: np.ndarray, hi: np.ndarray, fov_y: float = 45.0) -> Camera:
-    """A camera on +Z, a little above, that sees the whole bounding sphere."""
+FACING_MARGIN = 1.5  # how many times more front-facing area -Z must show than +Z to frame from -Z
+
+
+def frame_bounds(lo: np.ndarray, hi: np.ndarray, fov_y: float = 45.0, meshes=()) -> Camera:
+    """A camera on +Z, a little above, that sees the whole bounding sphere; on -Z where the
+    meshes' triangles (by their winding) face that way FACING_MARGIN times more than +Z: a box
+    open toward -Z, as the Embree Cornell box (its camera at z < 0), was shown from its closed
+    back."""
     centre = (lo + hi) / 2
     radius = max(float(np.linalg.norm(hi - lo)) / 2, 1e-3)
     dist = radius / math.sin(math.radians(fov_y) / 2) * 1.05
     direction = np.array([0.0, 0.35, 1.0])
     direction /= np.linalg.norm(direction)
+    behind = direction * [1.0, 1.0, -1.0]
+    if _facing_area(meshes, behind) > FACING_MARGIN * _facing_area(meshes, direction):
+        direction = behind
     return Camera(centre + direction * dist, centre, np.array([0.0, 1.0, 0.0]), fov_y)
+
+
+def _facing_area(meshes, d: np.ndarray) -> float:
+    """The meshes' triangle area facing direction d (unit), each triangle's area x max(0, n.d)."""
+    total = 0.0
+    for m in meshes:
+        v = np.asarray(m.positions, np.float64)[np.asarray(m.indices).reshape(-1, 3)]
+        total += float(np.maximum(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]) @ d, 0.0).sum()) / 2
+    return total
 
 
 # --------------------------------------------------------------------------------------------
@@ -998,6 +1038,9 @@ def _entry_texture(c: _Checker, e: dict, where: str, meshes: list[Mesh]) -> list
         if key not in e:
             return None
         file = c.file(e, key, where)
+        if is_hdr_path(file):  # (it was "not a readable image (UnidentifiedImageError)" of a .hdr that reads)
+            c.fail(f"{where}.{key}", f"{file.name} holds radiance, not a texture: a texture is an image of display "
+                                     "values (PNG, JPEG, TIFF ...), as an envmap is radiance (.hdr, .exr, .pfm, .npy)")
         try:
             with Image.open(file) as im:
                 return pixels(im, mode)

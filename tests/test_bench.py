@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import ast
 import copy
+import dataclasses
 import itertools
 import json
 import math
@@ -395,6 +396,22 @@ def test_bench_cornell_json_follows_the_schema(tmp_path, capsys):
     assert any("gl.renderer" in p for p in problems)
 
 
+def test_printed_lines_keep_their_columns_past_a_long_scene_name(tmp_path, capsys):
+    """A scene named past 10 characters (CornellBox-Original, a bare file's own name) pushed its
+    lines' numbers out of line with the other scenes'."""
+    long = tmp_path / "long.toml"
+    long.write_text('name = "a-scene-of-a-long-name"\n[[mesh]]\nprimitive = "plane"\nsize = [2.0, 2.0]\n'
+                    '[sun]\ndirection = [0.3, 1.0, 0.2]\nirradiance = [3.0, 3.0, 3.0]\n')
+    argv = ["bench", "cornell", str(long), "--frames", "1", "--warmup", "0", "--width", "64", "--height", "48",
+            "--no-progress", "--sweep", "vpls=16,32", "--rounds", "2"]
+    assert main(argv) == 0
+    lines = capsys.readouterr().out.splitlines()
+    for word in (" 64x48 ", " 2 rounds x "):
+        at = {x.index(word) for x in lines if word in x}
+        assert len(at) == 1, [x for x in lines if word in x]
+    assert len([x for x in lines if " 64x48 " in x]) == 8
+
+
 @pytest.mark.parametrize("argv, words", [
     (["--sweep", "colour=1,2"], "unknown key"),
     (["--sweep", "vpls=12,abc"], "not an integer"),
@@ -519,6 +536,26 @@ def test_camera_path_follows_the_key_frames():
     orbit = type(cornell)(**{**cornell.__dict__, "bench_keyframes": []})
     p0, p1 = bench.camera_at(orbit, 0).position, bench.camera_at(orbit, orbit.bench_seconds / 4).position
     assert np.allclose(p0, cornell.camera.position) and p1[1] == pytest.approx(p0[1])
+
+
+def test_the_orbit_starts_at_the_scene_camera_and_turns_its_view(tmp_path):
+    """Without key frames the orbit looked at the bounds' centre: `capture --frames` of an interior
+    whose camera looks along the nave began looking at a pillar, not at what the scene set."""
+    p = tmp_path / "s.toml"
+    p.write_text('name = "s"\n[camera]\nposition = [3.0, 1.0, 0.0]\ntarget = [3.0, 1.0, -2.0]\n'
+                 '[[mesh]]\nprimitive = "plane"\nsize = [4.0, 4.0]\n')
+    scene = load_scene(str(p))
+    assert not scene.bench_keyframes
+    start = bench.camera_at(scene, 0.0)
+    assert np.allclose(start.position, scene.camera.position) and np.allclose(start.target, scene.camera.target)
+    quarter = bench.camera_at(scene, scene.bench_seconds / 4)  # +x toward +z: (3, 1, 0) to (0, 1, 3)
+    assert np.allclose(quarter.position, [0.0, 1.0, 3.0], atol=1e-9)
+    assert np.allclose(quarter.target, [2.0, 1.0, 3.0], atol=1e-9)
+    # a bare file's framed camera looks at the centre: its orbit as before
+    bare = load_scene("cornell")
+    bare = type(bare)(**{**bare.__dict__, "bench_keyframes": [], "camera": dataclasses.replace(
+        bare.camera, target=(bare.bounds[0] + bare.bounds[1]) / 2)})
+    assert np.allclose(bench.camera_at(bare, 1.7).target, (bare.bounds[0] + bare.bounds[1]) / 2)
 
 
 def test_sun_spin_turns_about_y():

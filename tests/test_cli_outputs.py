@@ -202,6 +202,31 @@ def test_an_output_into_a_descriptor_that_is_not_open_says_so(path, capsys):
     refused(capsys, ["info", "cornell", "--json", path], f"--json {path}: names file descriptor 1000, which is not open")
 
 
+@pytest.mark.parametrize("argv", [["info", "cornell", "--json", "-"], ["bench", "cornell", "--json", "-"],
+                                  ["compare", "a.npy", "b.npy", "--json", "-"]])
+def test_a_dash_for_stdout_is_refused_not_written_as_a_file(tmp_path, capsys, monkeypatch, argv):
+    """`radiance info cornell --json - | jq .` wrote a file named '-' and gave jq nothing."""
+    monkeypatch.chdir(tmp_path)
+    refused(capsys, argv, "--json -: '-' would be a file of that name, not stdout: give /dev/stdout (or ./- for the "
+                          "file)")
+    assert not (tmp_path / "-").exists()
+    assert main(["info", "cornell", "--json", "./-"]) == 0
+    assert json.loads((tmp_path / "-").read_text())["name"] == "cornell"
+
+
+@pytest.mark.parametrize("argv, said", [
+    (["compare", "a.npy", "b.npy", "--out", "-"], "--out -: '-' would be a file of that name, not stdout: give a .png "
+                                                  "file (or ./- for the file)"),
+    (["capture", "cornell", "--out", "x.png", "--buffers", "-"], "--buffers -: '-' would be a directory of that name, "
+                                                                "not stdout: give a directory (or ./- for that one)")])
+def test_a_dash_where_stdout_cannot_be_the_output_is_refused(tmp_path, capsys, monkeypatch, argv, said):
+    """A '-' for a PNG (which /dev/stdout, without a suffix, is not) is not pointed to /dev/stdout,
+    and a '-' for --buffers DIR was made a directory named '-' in silence."""
+    monkeypatch.chdir(tmp_path)
+    refused(capsys, argv, said)
+    assert not (tmp_path / "-").exists() and not (tmp_path / "x.png").exists()
+
+
 def test_an_output_into_stdout_closed_says_so(tmp_path):
     """`info cornell --json /dev/stdout >&-` said "cannot write in /proc/PID/fd (No such file or
     directory)"; it says that stdout is not open."""
@@ -1529,3 +1554,17 @@ def test_a_file_made_read_only_while_the_run_wrote_is_kept(tmp_path):
             outs.write_text(tmp_path / "a.txt", "new", "--a")
             os.chmod(tmp_path / "a.txt", 0o400)
     assert sorted(os.listdir(tmp_path)) == ["a.txt"] and (tmp_path / "a.txt").read_text() == "kept"
+
+
+def test_buffers_spot_atlas_shows_its_depths(render):
+    """capture --buffers' spot_atlas.png: the spots' perspective depths (all near 1) over their
+    drawn texels' own range, not over 0..1 (a nearly white picture); cleared texels white."""
+    from app.capture import buffer_images
+
+    f = render("spotlights", width=160, height=90, spot_shadows=True)
+    grey = buffer_images(f)["spot_atlas"][..., 0]
+    drawn = f.read("spot_atlas")[..., 0] < 1.0
+    assert drawn.any()
+    assert grey[drawn].min() == 0 and grey[drawn].max() == 255
+    assert (grey[drawn] >= 250).mean() < 0.5  # (over 0..1: nearly all of them)
+    assert (grey[~drawn] == 255).all()

@@ -171,6 +171,42 @@ def test_a_scene_name_the_system_refuses_is_one_line(tmp_path, capsys, name, wor
     assert not (tmp_path / "o.png").exists()
 
 
+def test_a_missing_file_says_where_it_was_looked_for(tmp_path, capsys, monkeypatch):
+    """A mesh named relative to the working directory, not to the scene file's folder, was said
+    "file 'm.obj' not found" alone, the file there for the user to see."""
+    (tmp_path / "m.obj").write_text(OBJ_TRI)
+    (tmp_path / "scenes").mkdir()
+    write_scene(tmp_path / "scenes", GOOD_HEAD + '[[mesh]]\nfile = "m.obj"\n')
+    monkeypatch.chdir(tmp_path)
+    assert main(["info", "scenes/scene.toml"]) == 2
+    err = capsys.readouterr().err
+    assert err == ("radiance: error: scenes/scene.toml: mesh[0].file: file 'm.obj' not found in scenes/ (a scene "
+                   "file's paths are relative to its folder); the working directory has it: give it as '../m.obj'\n")
+    (tmp_path / "m.obj").unlink()
+    assert main(["info", "scenes/scene.toml"]) == 2
+    assert capsys.readouterr().err.endswith("file 'm.obj' not found in scenes/ (a scene file's paths are relative "
+                                            "to its folder)\n")
+
+
+def test_a_sun_below_the_horizon_is_said(tmp_path):
+    """`direction = [0, -1, 0]` written as a spot's (the way the light goes) lit the plane from
+    underneath in silence: the image black from above, or lit from below."""
+    sun = "[sun]\ndirection = [0.2, -1.0, 0.0]\nirradiance = [3.0, 3.0, 3.0]\n"
+    import warnings
+
+    scene = write_scene(tmp_path, GOOD_HEAD + PLANE + sun)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert main(["info", str(scene)]) == 0
+        write_scene(tmp_path, GOOD_HEAD + PLANE + sun.replace("-1.0", "1.0"))
+        assert main(["info", str(scene)]) == 0
+        write_scene(tmp_path, GOOD_HEAD + PLANE + sun + '[sky]\nmodel = "preetham"\n')  # (refused: one line alone)
+        assert main(["info", str(scene)]) == 2
+    assert [str(w.message) for w in caught] == [
+        "scene.toml: sun.direction [0.2, -1, 0] points below the horizon: the sun lights the scene from underneath "
+        "(the direction is from the scene toward the sun, [0, 1, 0] overhead; a spot's is the way it shines)"]
+
+
 def test_directory_as_scene(tmp_path, capsys):
     assert main(["capture", str(tmp_path), "--out", str(tmp_path / "o.png")]) == 2
     assert "directory" in capsys.readouterr().err
@@ -197,6 +233,22 @@ def test_a_flags_error_names_the_program_once(tmp_path, capsys):
     assert capsys.readouterr().err == "radiance: error: capture: argument --width: 'x' is not an integer\n"
     assert main(["bench", "--rounds", "x"]) == 2
     assert capsys.readouterr().err.startswith("radiance: error: bench: argument --rounds")
+
+
+def test_no_command_lists_the_commands_and_version_answers(capsys):
+    """`radiance` alone said "the following arguments are required: command", naming none, and
+    `radiance --version` said the same."""
+    from app import __version__
+    from app.cli import COMMANDS, build_parser
+
+    assert main([]) == 2
+    assert capsys.readouterr().err == ("radiance: error: give a command: capture, view, bench, reference, compare, "
+                                       "info (radiance COMMAND --help says what it takes)\n")
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    assert tuple(sub.choices) == COMMANDS
+    with pytest.raises(SystemExit) as done:
+        main(["--version"])
+    assert done.value.code == 0 and capsys.readouterr().out == f"radiance {__version__}\n"
 
 
 def test_real_process_has_no_traceback(tmp_path):
