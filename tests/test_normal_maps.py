@@ -258,8 +258,10 @@ def test_a_mapped_floor_beyond_its_terminator_stays_in_its_own_shadow(tmp_path, 
     assert _expected(n_world, sun) > 0.25 * E_SUN and sun[1] < 0  # lit by n.l, behind the floor
     scene = _scene(tmp_path, _floor_glb(tmp_path / "floor.glb", rgb), sun)
     scene.write_text(scene.read_text().replace("[sun]\n", f"[sun]\nangular_diameter_deg = {size_deg}\n"))
-    assert load_scene(scene).sun.angular_diameter_deg == size_deg
-    e, _ = _direct(render, scene)
+    with pytest.warns(UserWarning, match="points below the horizon"):  # (meant so here)
+        assert load_scene(scene).sun.angular_diameter_deg == size_deg
+    with pytest.warns(UserWarning, match="points below the horizon"):
+        e, _ = _direct(render, scene)
     assert e.max() <= 1e-3 * E_SUN, (float(e.mean()), float(e.max()))
 
 
