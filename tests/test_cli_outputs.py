@@ -1556,15 +1556,30 @@ def test_a_file_made_read_only_while_the_run_wrote_is_kept(tmp_path):
     assert sorted(os.listdir(tmp_path)) == ["a.txt"] and (tmp_path / "a.txt").read_text() == "kept"
 
 
-def test_buffers_spot_atlas_shows_its_depths(render):
+def test_buffers_spot_atlas_shows_its_depths(render, tmp_path):
     """capture --buffers' spot_atlas.png: the spots' perspective depths (all near 1) over their
-    drawn texels' own range, not over 0..1 (a nearly white picture); cleared texels white."""
+    drawn texels' own range, not over 0..1 (a nearly white picture); cleared texels white. (A box
+    over a floor under one spot: the spotlights scene's 100 maps took 15 s.)"""
     from app.capture import buffer_images
+    from test_direct import plane_scene
 
-    f = render("spotlights", width=160, height=90, spot_shadows=True)
+    path = plane_scene(tmp_path, extra="""
+    [[mesh]]
+    primitive = "box"
+    size = [0.6, 0.6, 0.6]
+    translate = [0.0, 1.5, 0.0]
+    albedo = [0.5, 0.5, 0.5]
+    [[spot]]
+    position = [0.0, 3.0, 0.0]
+    direction = [0.0, -1.0, 0.0]
+    intensity = [10.0, 10.0, 10.0]
+    cutoff_deg = 50.0
+    beam_deg = 45.0
+    """)
+    f = render(path, width=64, height=48, indirect=False, spot_shadows=True)
     grey = buffer_images(f)["spot_atlas"][..., 0]
     drawn = f.read("spot_atlas")[..., 0] < 1.0
     assert drawn.any()
     assert grey[drawn].min() == 0 and grey[drawn].max() == 255
-    assert (grey[drawn] >= 250).mean() < 0.5  # (over 0..1: nearly all of them)
+    assert (grey[drawn] < 200).mean() > 0.01, (grey[drawn] < 200).mean()  # (the box; over 0..1: none)
     assert (grey[~drawn] == 255).all()
