@@ -1561,21 +1561,9 @@ def test_buffers_spot_atlas_shows_its_depths(render, tmp_path):
     drawn texels' own range, not over 0..1 (a nearly white picture); cleared texels white. (A box
     over a floor under one spot: the spotlights scene's 100 maps took 15 s.)"""
     from app.capture import buffer_images
-    from test_direct import plane_scene
+    from test_direct import BOX_UNDER_SPOT, plane_scene
 
-    path = plane_scene(tmp_path, extra="""
-    [[mesh]]
-    primitive = "box"
-    size = [0.6, 0.6, 0.6]
-    translate = [0.0, 1.5, 0.0]
-    albedo = [0.5, 0.5, 0.5]
-    [[spot]]
-    position = [0.0, 3.0, 0.0]
-    direction = [0.0, -1.0, 0.0]
-    intensity = [10.0, 10.0, 10.0]
-    cutoff_deg = 50.0
-    beam_deg = 45.0
-    """)
+    path = plane_scene(tmp_path, extra=BOX_UNDER_SPOT)
     f = render(path, width=64, height=48, indirect=False, spot_shadows=True)
     grey = buffer_images(f)["spot_atlas"][..., 0]
     drawn = f.read("spot_atlas")[..., 0] < 1.0

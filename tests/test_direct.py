@@ -14,6 +14,21 @@ from conftest import camera_toml, one_mesh_scene, save_failure, sun_dir, write_s
 RHO = 0.6
 
 
+BOX_UNDER_SPOT = """
+    [[mesh]]
+    primitive = "box"
+    size = [0.6, 0.6, 0.6]
+    translate = [0.0, 1.5, 0.0]
+    albedo = [0.5, 0.5, 0.5]
+    [[spot]]
+    position = [0.0, 3.0, 0.0]
+    direction = [0.0, -1.0, 0.0]
+    intensity = [10.0, 10.0, 10.0]
+    cutoff_deg = 50.0
+    beam_deg = 45.0
+    """  # a 0.6 m box 1.2-1.8 m over the floor, a spot 3 m up shining down
+
+
 def plane_scene(tmp_path, sun=None, sky=None, extra=""):
     body = f"""
     name = "plane"
@@ -378,19 +393,7 @@ def test_envmap_background_wraps_across_the_seam(tmp_path, render):
 def test_spot_shadow(tmp_path, render):
     """A spot straight above a box: with shadows the floor under the box gets no spot light, and a
     point outside the shadow gets I cos / r^2 as without shadows."""
-    path = plane_scene(tmp_path, extra="""
-    [[mesh]]
-    primitive = "box"
-    size = [0.6, 0.6, 0.6]
-    translate = [0.0, 1.5, 0.0]
-    albedo = [0.5, 0.5, 0.5]
-    [[spot]]
-    position = [0.0, 3.0, 0.0]
-    direction = [0.0, -1.0, 0.0]
-    intensity = [10.0, 10.0, 10.0]
-    cutoff_deg = 50.0
-    beam_deg = 45.0
-    """)
+    path = plane_scene(tmp_path, extra=BOX_UNDER_SPOT)
     W, H = 160, 120
     lit = render(path, width=W, height=H, indirect=False)
     shadowed = render(path, width=W, height=H, indirect=False, spot_shadows=True)
