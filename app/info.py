@@ -14,7 +14,7 @@ import numpy as np
 from .images import LUMA_709 as LUMINANCE
 from .images import LUMENS_PER_WATT, to_photometric
 from .lights import emitter_triangles
-from .scene import printable
+from .scene import area_vectors, printable
 
 
 def counted(n: int, one: str, many: str | None = None) -> str:
@@ -43,8 +43,7 @@ def _place_digits(lo, hi) -> int:
 
 def mesh_row(m) -> dict:
     """One mesh as plain data: what the renderer will do with it."""
-    p = np.asarray(m.positions, np.float64)[m.indices]
-    area = float(np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1).sum() / 2)
+    area = float(np.linalg.norm(area_vectors(m), axis=1).sum() / 2)
     row = {"name": m.name, "triangles": int(len(m.indices)), "area_m2": area,
            "albedo": [float(x) for x in m.albedo],
            "texture": None if m.texture is None else list(m.texture.shape[1::-1]),

@@ -873,8 +873,7 @@ def _check_some_area(path: Path, meshes: list[Mesh]) -> None:
     one line): nothing would be drawn, and the small-scene warning's fixes (--vpl-eps and
     --ao-radius a hundredth and a quarter of 0 m) are values the flags refuse."""
     for m in meshes:
-        t = m.positions.astype(np.float64)[m.indices.astype(np.int64)]
-        if len(t) and np.any(np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1) > 0):
+        if len(m.indices) and np.any(np.linalg.norm(area_vectors(m), axis=1) > 0):
             return
     n = sum(len(m.indices) for m in meshes)
     none = "its 1 triangle has no area" if n == 1 else f"none of its {n} triangles has an area"
@@ -945,11 +944,13 @@ def frame_bounds(lo: np.ndarray, hi: np.ndarray, fov_y: float = 45.0, meshes=())
 
 def _facing_area(meshes, d: np.ndarray) -> float:
     """The meshes' triangle area facing direction d (unit), each triangle's area x max(0, n.d)."""
-    total = 0.0
-    for m in meshes:
-        v = np.asarray(m.positions, np.float64)[np.asarray(m.indices).reshape(-1, 3)]
-        total += float(np.maximum(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]) @ d, 0.0).sum()) / 2
-    return total
+    return sum(float(np.maximum(area_vectors(m) @ d, 0.0).sum()) / 2 for m in meshes)
+
+
+def area_vectors(m: Mesh) -> np.ndarray:
+    """(M, 3) float64: each triangle's edge cross product, along its normal by its winding, twice its area long."""
+    t = np.asarray(m.positions, np.float64)[np.asarray(m.indices, np.int64).reshape(-1, 3)]
+    return np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
 
 
 # --------------------------------------------------------------------------------------------
