@@ -413,7 +413,8 @@ def test_buffer_names_cover_what_the_passes_write(ctx, tmp_path):
                      '[[spot]]\nposition = [0, 2, 0]\ndirection = [0, -1, 0]\nintensity = [5, 5, 5]\nshadows = true\n')
     seen = set()
     for shading in ("block", "pixel"):
-        frame = Frame(ctx, load_scene(str(scene)), Settings(width=64, height=48, shading=shading, area_lights=4))
+        frame = Frame(ctx, load_scene(str(scene)), Settings(width=64, height=48, shading=shading, area_lights=4,
+                                                           shadow_size=256, rsm_size=32))
         try:
             frame.render()
             seen |= set(buffer_images(frame))
