@@ -4,6 +4,7 @@ check, written here, over many patterns, directories and files already there."""
 
 from __future__ import annotations
 
+import functools
 import itertools
 import os
 
@@ -17,14 +18,28 @@ NAMES = ["f_%d.exr", "f_%02d.exr", "f_%04d.exr", "f_%01d.exr", "f_1%d.exr", "f_%
 FRAMES = [1, 2, 3, 11, 12, 101]
 
 
-def _by_every_frame(named, frames, single, inputs):
-    """The check as it was: every frame's file of every pattern checked and told apart."""
+def _by_every_frame(named, frames, single, inputs, known):
+    """The check as it was: every frame's file of every pattern checked and told apart. `known`:
+    check_file's outcome by (file, flag), kept across calls while the files do not change (it only
+    reads the directories and probes them: the thousands of calls of a test made it slow)."""
     every = list(single)
     for p, flag in named:
         for k in range(frames):
-            outputs.check_file(capture.frame_path(p, k), flag)
+            _check_file_once(known, capture.frame_path(p, k), flag)
             every.append((capture.frame_path(p, k), flag))
     outputs.check_distinct(every, inputs=inputs)
+
+
+def _check_file_once(known, path, flag):
+    """outputs.check_file(path, flag), its UserError raised again from `known` (None: passed)."""
+    if (str(path), flag) not in known:
+        try:
+            outputs.check_file(path, flag)
+            known[str(path), flag] = None
+        except UserError as exc:
+            known[str(path), flag] = exc
+    if known[str(path), flag] is not None:
+        raise known[str(path), flag]
 
 
 def _outcome(out, hdr, frames, aovs, inputs):
@@ -75,7 +90,7 @@ def test_the_frames_check_refuses_what_checking_every_frame_refuses(tmp_path, mo
     inputs = [(f, name) for f, name in ((scene, "the scene"), (d / "g_5.exr", "a texture")) if f.exists()]  # (as
     # outputs.scene_inputs: the files there)
     dirs = [f"{d}/", f"{tmp_path}/link/", f"{d}/sub/../", f"{d}/sub/"]
-    fast = capture._check_frame_files
+    fast, every_frame = capture._check_frame_files, functools.partial(_by_every_frame, known={})
     differ = []
     for hdr, aovs, (dh, da), frames in itertools.product(NAMES, NAMES, [(0, 0), (0, 1), (2, 0), (0, 3), (3, 3)], FRAMES):
         if frames > 3 and (hdr, aovs) not in {(hdr, hdr), ("f_%d.exr", "f_%04d.exr"), ("f_1%d.exr", "f_%d.exr")}:
@@ -84,7 +99,7 @@ def test_the_frames_check_refuses_what_checking_every_frame_refuses(tmp_path, mo
         args = out, dirs[dh] + hdr, frames, dirs[da] + aovs, inputs
         monkeypatch.setattr(capture, "_check_frame_files", fast)
         new = _outcome(*args)
-        monkeypatch.setattr(capture, "_check_frame_files", _by_every_frame)
+        monkeypatch.setattr(capture, "_check_frame_files", every_frame)
         old = _outcome(*args)
         if new.startswith("refused") != old.startswith("refused"):
             differ.append((args[1], args[3], frames, new, old))
