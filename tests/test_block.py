@@ -101,9 +101,16 @@ def test_every_pixel_written(render, tile):
     assert np.isfinite(f.hdr()).all()
 
 
+# The shadow map size of the two tests below, which read what the VPLs light (e_indirect,
+# edge_weight, the G-buffer) alone: the shadow maps light e_direct, and building's e_indirect and
+# edge_weight at 256 texels are those at the default 1024 bit for bit (pixel and block, 64 to
+# 1100 VPLs); its 1024-texel map was half of each frame's time.
+INDIRECT_SHADOW_SIZE = 256
+
+
 @pytest.mark.parametrize("vpls", [64, 1100])  # 1100: past the uniform block, from a storage buffer
 def test_edge_pixels_equal_per_pixel_mode(render, vpls):
-    kw = dict(width=128, height=72, vpls=vpls)
+    kw = dict(width=128, height=72, vpls=vpls, shadow_size=INDIRECT_SHADOW_SIZE)
     p = render("building", shading="pixel", **kw)
     b = render("building", shading="block", tile=8, **kw)
     edge = b.read("edge_weight")[..., 0] > 0
@@ -115,7 +122,7 @@ def test_edge_pixels_equal_per_pixel_mode(render, vpls):
 def test_building_block_vs_pixel_rmse(render):
     """The issue's accuracy bar: relative RMSE of block vs pixel indirect irradiance under 5% on
     `building` at 256x144, and edge pixels within 1e-4."""
-    kw = dict(width=256, height=144, vpls=256, ao=False, edge_aa=False)
+    kw = dict(width=256, height=144, vpls=256, ao=False, edge_aa=False, shadow_size=INDIRECT_SHADOW_SIZE)
     p = render("building", shading="pixel", **kw)
     b = render("building", shading="block", tile=8, **kw)
     ref, img = p.read("e_indirect")[..., :3], b.read("e_indirect")[..., :3]
