@@ -7,6 +7,7 @@ from __future__ import annotations
 import functools
 import itertools
 import os
+from unittest import mock
 
 import pytest
 
@@ -18,16 +19,18 @@ NAMES = ["f_%d.exr", "f_%02d.exr", "f_%04d.exr", "f_%01d.exr", "f_1%d.exr", "f_%
 FRAMES = [1, 2, 3, 11, 12, 101]
 
 
-def _by_every_frame(named, frames, single, inputs, known):
+def _by_every_frame(named, frames, single, inputs, known, same_file):
     """The check as it was: every frame's file of every pattern checked and told apart. `known`:
-    check_file's outcome by (file, flag), kept across calls while the files do not change (it only
-    reads the directories and probes them: the thousands of calls of a test made it slow)."""
+    check_file's outcome by (file, flag), and `same_file` outputs.same_file's by name, kept across
+    calls while the files do not change (they only read the directories and probe them: the
+    thousands of calls of a test made it slow)."""
     every = list(single)
     for p, flag in named:
         for k in range(frames):
             _check_file_once(known, capture.frame_path(p, k), flag)
             every.append((capture.frame_path(p, k), flag))
-    outputs.check_distinct(every, inputs=inputs)
+    with mock.patch.object(outputs, "same_file", same_file):
+        outputs.check_distinct(every, inputs=inputs)
 
 
 def _check_file_once(known, path, flag):
@@ -90,7 +93,8 @@ def test_the_frames_check_refuses_what_checking_every_frame_refuses(tmp_path, mo
     inputs = [(f, name) for f, name in ((scene, "the scene"), (d / "g_5.exr", "a texture")) if f.exists()]  # (as
     # outputs.scene_inputs: the files there)
     dirs = [f"{d}/", f"{tmp_path}/link/", f"{d}/sub/../", f"{d}/sub/"]
-    fast, every_frame = capture._check_frame_files, functools.partial(_by_every_frame, known={})
+    fast, every_frame = capture._check_frame_files, functools.partial(_by_every_frame, known={},
+                                                                       same_file=functools.cache(outputs.same_file))
     differ = []
     for hdr, aovs, (dh, da), frames in itertools.product(NAMES, NAMES, [(0, 0), (0, 1), (2, 0), (0, 3), (3, 3)], FRAMES):
         if frames > 3 and (hdr, aovs) not in {(hdr, hdr), ("f_%d.exr", "f_%04d.exr"), ("f_1%d.exr", "f_%d.exr")}:
