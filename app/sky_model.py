@@ -6,7 +6,8 @@ the sun's direction and the atmosphere's turbidity T: each is its zenith value (
 fitted formulas) times the Perez distribution F(theta, gamma) / F(0, theta_s), where theta is the
 direction's angle from the zenith and gamma its angle from the sun. Luminance becomes the
 renderer's radiance through 683 lm/W (as the glTF lights are read), chromaticity through CIE XYZ
-to linear sRGB (D65). The sun itself is not in the map: the scene's [sun] is that light.
+to the working RGB (linear sRGB, D65: images.XYZ_TO_WORKING_RGB, made from the primaries). The
+sun itself is not in the map: the scene's [sun] is that light.
 """
 
 from __future__ import annotations
@@ -15,10 +16,7 @@ import math
 
 import numpy as np
 
-from .images import LUMENS_PER_WATT
-XYZ_TO_LINEAR_SRGB = np.array([[3.2404542, -1.5371385, -0.4985314],
-                               [-0.9692660, 1.8760108, 0.0415560],
-                               [0.0556434, -0.2040259, 1.0572252]])
+from .images import LUMENS_PER_WATT, XYZ_TO_WORKING_RGB
 
 # Perez coefficients A..E as (slope, intercept) in T: Preetham et al., appendix A.2
 PEREZ = {
@@ -72,7 +70,7 @@ def sky_radiance(dirs: np.ndarray, sun_dir, turbidity: float = 3.0) -> np.ndarra
     y = y_z * perez(theta, gamma, co["y"]) / perez(zero, np.array([theta_s]), co["y"])[0]
     y = np.maximum(y, 1e-6)
     xyz = np.stack([x * lum / y, lum, (1.0 - x - y) * lum / y], axis=-1)
-    rgb = np.maximum(xyz @ XYZ_TO_LINEAR_SRGB.T, 0.0) / LUMENS_PER_WATT
+    rgb = np.maximum(xyz @ XYZ_TO_WORKING_RGB.T, 0.0) / LUMENS_PER_WATT
     return np.where((d[..., 1] > 0)[..., None], rgb, 0.0)
 
 

@@ -290,6 +290,15 @@ def save_failure(name: str, **images):
         im.write_png(OUT / f"{name}.{key}.png", img)
 
 
+def sources_matching(pattern) -> list[str]:
+    """The renderer's source files (its code, shaders and scripts under app/, shaders/, bench/,
+    tools/ and docs/) in which the compiled regex pattern matches, relative to the repository."""
+    from app import ROOT
+
+    return [str(p.relative_to(ROOT)) for d in ("app", "shaders", "bench", "tools", "docs") for p in sorted((ROOT / d).rglob("*"))
+            if p.is_file() and p.suffix in (".py", ".glsl", ".frag", ".vert", ".comp") and pattern.search(p.read_text())]
+
+
 def load_with_warnings(path):
     """load_scene(path) and the messages of every warning it gave."""
     import warnings

@@ -11,6 +11,7 @@ from app.passes.obscurance import obscurance_defines
 from app.passes.shadow import RANGE_CELL
 from app.settings import TONE_MAPS
 from app.shaders import ShaderLibrary
+from conftest import sources_matching
 
 FIX = Path(__file__).parent / "fixtures" / "shaders"
 
@@ -165,6 +166,5 @@ def test_one_definition_of_the_rec709_luminance():
     assert m, "common.glsl: luminance() not found"
     assert [float(x) for x in m.group(2).split(",")] == LUMA_709.tolist()
     coefficient = re.compile(r"(?<![\w.])0*\.(?:2126|7152|0722)0*(?![\d.])")  # (GLSL: 0.7152f too)
-    copies = [str(p.relative_to(ROOT)) for d in ("app", "shaders", "bench", "tools", "docs") for p in sorted((ROOT / d).rglob("*"))
-              if p.is_file() and p.suffix in (".py", ".glsl", ".frag", ".vert", ".comp") and coefficient.search(p.read_text())]
+    copies = sources_matching(coefficient)
     assert copies == ["app/images.py", "shaders/include/common.glsl"], copies

@@ -6,19 +6,21 @@ horizon, and a scene file gets it as an environment map."""
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
 
+from app.images import XYZ_TO_WORKING_RGB
 from app.scene import load_scene
-from app.sky_model import LUMENS_PER_WATT, XYZ_TO_LINEAR_SRGB, sky_radiance, zenith
-from conftest import write_scene
+from app.sky_model import LUMENS_PER_WATT, sky_radiance, zenith
+from conftest import sources_matching, write_scene
 
 SUN = np.array([0.0, math.sin(math.radians(40)), -math.cos(math.radians(40))])
 
 
 def _xyY(rgb):
-    xyz = np.linalg.solve(XYZ_TO_LINEAR_SRGB, np.asarray(rgb, np.float64) * LUMENS_PER_WATT)
+    xyz = np.linalg.solve(XYZ_TO_WORKING_RGB, np.asarray(rgb, np.float64) * LUMENS_PER_WATT)
     return xyz[0] / xyz.sum(), xyz[1] / xyz.sum(), xyz[1]
 
 
@@ -29,6 +31,14 @@ def test_zenith_is_the_papers(turbidity):
     assert lum == pytest.approx(yz * 1000.0, rel=1e-6)  # cd/m^2
     assert (x, y) == pytest.approx((xz, yz_c), abs=1e-6)
     assert 1000.0 < lum < 20000.0  # a clear day's zenith: a few kcd/m^2
+
+
+def test_one_xyz_to_working_rgb_matrix():
+    """The sky's XYZ -> RGB is images.XYZ_TO_WORKING_RGB (made from the Rec.709 primaries and D65
+    white), not a copy: no source file of the renderer, its shaders or its scripts writes one of
+    that matrix's coefficients out (the sky model had its own, 5.2e-4 off the working RGB's)."""
+    coefficient = re.compile(r"(?<![\w.])-?(?:3\.240|1\.53[78]|1\.87[56]|1\.0569|1\.0572)\d")
+    assert sources_matching(coefficient) == []
 
 
 def test_sky_shape():
