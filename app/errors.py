@@ -10,6 +10,11 @@ class UserError(Exception):
     """Bad input (scene, flag, environment). The message is the whole report: one line."""
 
 
+class UnwritableOutput(UserError):
+    """Values an output's format cannot hold (NaN in RGBE); outputs.Outputs names the output before
+    the message."""
+
+
 class SceneError(UserError):
     """A scene file or mesh that cannot be used; the message names the file and the key."""
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from .errors import UserError
+from .errors import UnwritableOutput, UserError
 from .outputs import atomic_path
 
 
@@ -69,7 +69,7 @@ def write_radiance(path, img: np.ndarray) -> None:
         elif suffix == ".pfm":
             write_pfm(tmp, img)
         else:
-            write_rgbe(tmp, np.maximum(np.nan_to_num(img, nan=0.0, posinf=0.0), 0.0))
+            write_rgbe(tmp, img)
 
 
 def read_radiance(path) -> np.ndarray:
@@ -550,11 +550,27 @@ def _old_rle_scanline(buf: np.ndarray, i: int, row: np.ndarray, y: int) -> int:
     return i
 
 
+# the largest radiance RGBE holds: a pixel's largest channel at 2^127 or more would need an
+# exponent byte over 255 (Radiance's setcolr lets the byte wrap: black, or a speck 2^-128 bright)
+RGBE_LARGEST = float(np.nextafter(2.0 ** 127, 0.0))
+
+
 def write_rgbe(path, img: np.ndarray) -> None:
     """Write (H, W, 3) float radiance as flat (uncompressed) RGBE, mantissas truncated as
-    Radiance writes them (read_rgbe reads each level's centre)."""
+    Radiance writes them (read_rgbe reads each level's centre). Negative values are written as 0;
+    a pixel beyond RGBE_LARGEST (+inf too) is scaled down to it, its channels' ratios kept (an
+    infinite channel at the largest, the finite ones of that pixel at 0). UnwritableOutput for
+    NaN, which RGBE cannot hold."""
     img = np.asarray(img, np.float64)
     h, w, _ = img.shape
+    nan = int(np.count_nonzero(np.isnan(img).any(axis=2)))
+    if nan:
+        raise UnwritableOutput(f"{nan} of its {h * w} pixels are NaN, which RGBE cannot hold "
+                               "(.exr, .pfm and .npy keep them)")
+    img = np.maximum(img, 0.0)
+    inf = np.isposinf(img)
+    img = np.where(inf.any(axis=2, keepdims=True), np.where(inf, np.finfo(np.float64).max, 0.0), img)
+    img = img * (RGBE_LARGEST / np.maximum(img.max(axis=2), RGBE_LARGEST))[..., None]
     m = img.max(axis=2)
     mant, exp = np.frexp(m)
     scale = np.where(m > 1e-32, mant * 256.0 / np.maximum(m, 1e-300), 0.0)

@@ -20,7 +20,7 @@ from contextlib import contextmanager, nullcontext, redirect_stdout
 from pathlib import Path
 
 from . import interrupts
-from .errors import UserError
+from .errors import UnwritableOutput, UserError
 
 
 def _name(path, flag: str | None) -> str:
@@ -117,12 +117,14 @@ def _write_into(tmp: Path, target: Path) -> None:
 
 @contextmanager
 def _as_user_error(name: str, keep=()):
-    """An OSError in the block (a name too long, a full disk) as a UserError naming the output;
-    those of the types `keep` left as they are."""
+    """An OSError in the block (a name too long, a full disk) or an UnwritableOutput as a UserError
+    naming the output; those of the types `keep` left as they are."""
     try:
         yield
     except keep:
         raise
+    except UnwritableOutput as exc:
+        raise UserError(f"{name}: {exc}") from None
     except OSError as exc:
         raise UserError(f"{name}: cannot write ({exc.strerror or exc})") from None
 

@@ -63,6 +63,38 @@ def test_rgbe_round_trip_keeps_the_mean(tmp_path):
     assert np.allclose(back.mean(axis=(0, 1)) / img.mean(axis=(0, 1)), 1.0, atol=1e-3)
 
 
+def test_rgbe_radiance_beyond_its_range_is_its_largest_not_black(tmp_path):
+    """A pixel at 2^127 or more (float32 goes to 3.4e38, +inf beyond) needs an exponent byte over
+    255: it was written wrapped round to 0, black (an emitter of 3e38 W/sr/m^2 captured as a black
+    .hdr). It is written at RGBE's largest value, its channels' ratios kept; an infinite channel at
+    the largest, the finite ones beside it at their level 0; a pixel below the limit as before."""
+    img = np.array([[[3e38, 1e38, 1e36], [np.inf, 2.0, np.inf], [2.0 ** 127, 0.0, 0.0], [1.0, 0.5, -1.0]]], np.float32)
+    images.write_radiance(tmp_path / "a.hdr", img)
+    back = images.read_radiance(tmp_path / "a.hdr")
+    largest = 255.5 * 2.0 ** 119  # mantissa 255 at exponent byte 255, read at its level's centre
+    assert back[0, :3].max(axis=1) == pytest.approx([largest] * 3, rel=1e-6)
+    assert back[0, 0] == pytest.approx([largest, largest / 3, largest / 300], rel=2.0 ** -7, abs=2.0 ** 119)
+    assert back[0, 1, 0] == back[0, 1, 2] and back[0, 1, 1] == 0.5 * 2.0 ** 119
+    assert back[0, 3].tolist() == [128.5 / 128, 64.5 / 128, 0.5 / 128]  # (a negative value at level 0)
+
+
+def test_rgbe_refuses_nan_naming_the_output(tmp_path):
+    """NaN (a scene's values overflowing float32 on the GPU made it: inf x 0) has no RGBE: it was
+    written black without a word. Refused in one line that names the output and the count, nothing
+    written; the formats that hold NaN keep it."""
+    from app import outputs
+    from app.errors import UserError
+
+    img = np.ones((2, 2, 3), np.float32)
+    img[1, 0, 2] = np.nan
+    with pytest.raises(UserError, match=r"^--hdr .*a\.hdr: 1 of its 4 pixels are NaN, which RGBE cannot hold"):
+        with outputs.Outputs() as outs, outs.writing(tmp_path / "a.hdr", "--hdr") as tmp:
+            images.write_radiance(tmp, img)
+    assert list(tmp_path.iterdir()) == []
+    images.write_radiance(tmp_path / "a.pfm", img)
+    assert np.isnan(images.read_radiance(tmp_path / "a.pfm")[1, 0, 2])
+
+
 def test_exr_from_other_tools_half_floats_and_grey(tmp_path):
     """Half-float R, G, B in separate channels (as most tools write), and a luminance-only file."""
     img = _radiance(seed=2).astype(np.float16)
