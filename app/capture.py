@@ -463,32 +463,53 @@ def _frame_of(parts: tuple, name: str, frames: int) -> int | None:
     return int(digits) if str(int(digits)).zfill(width) == digits else None
 
 
-def _first_shared_frame(p: tuple, q: tuple, frames: int) -> tuple[int, int] | None:
-    """(k, j): the first frame j of pattern q whose file name is pattern p's frame k's (_parts of
-    two patterns in one directory; f_%04d.exr and f_%d.exr meet at 1000), None where none is.
-    Worked out for each length the names can have (a few) instead of naming every frame: each
-    character is one pattern's text, which the other's must match (a digit where it has its
-    number), or a digit of both numbers, taken at its least (0; 1 where a number longer than its
-    width starts), which makes both numbers the least they can be."""
-    top, shared = len(str(frames - 1)), []
+def _first_shared_frame(p: tuple, q: tuple, frames: int, passed=frozenset()) -> tuple[int, int] | None:
+    """(k, j): the first frame j of pattern q whose file name is pattern p's frame k's and none of
+    `passed` (names there: streams, which two outputs may both write into), of _parts of two
+    patterns in one directory (f_%04d.exr and f_%d.exr meet at 1000); None where none is. Worked
+    out for each length the names can have (a few) instead of naming every frame: each character
+    is one pattern's text, which the other's must match (a digit where it has its number), or a
+    digit of both numbers (_least_shared_name)."""
+    top = len(str(frames - 1))
     for lp in range(max(p[2], 1), max(p[2], top) + 1):
         lq = len(p[1]) + lp + len(p[3]) - len(q[1]) - len(q[3])
         if not max(q[2], 1) <= lq <= max(q[2], top):
             continue
-        chars = []
+        chars, free = [], []
         for i, (a, b) in enumerate(zip([*p[1], *[None] * lp, *p[3]], [*q[1], *[None] * lq, *q[3]])):
             if a is None and b is None:
                 starts = (i == len(p[1]) and lp > max(p[2], 1)) or (i == len(q[1]) and lq > max(q[2], 1))
                 chars.append("1" if starts else "0")
+                free.append(i)
             elif a is None or b is None or a == b:
                 chars.append(b if a is None else a)  # (_frame_of refuses a text that is not a digit)
             else:
                 break
         else:
-            k, j = _frame_of(p, "".join(chars), frames), _frame_of(q, "".join(chars), frames)
-            if k is not None and j is not None:
-                shared.append((j, k))
-    return min(shared)[::-1] if shared else None
+            shared = _least_shared_name(p, q, frames, chars, free, passed)
+            if shared is not None:  # (longer names: later frames of both)
+                return shared
+    return None
+
+
+def _least_shared_name(p: tuple, q: tuple, frames: int, chars: list, free: list, passed, at: int = 0):
+    """_first_shared_frame's (k, j) among the names of one length: `chars` with its digits at
+    the `free` positions from `at` on each at its least (0, or 1 where a number longer than its
+    width starts), which makes both numbers the least they can be; those digits counted up from
+    there, in order, past the names in `passed`. None where there is none (a name whose least
+    digits put a number past `frames` ends the search there: any other is larger)."""
+    least = chars[:]
+    k, j = _frame_of(p, "".join(least), frames), _frame_of(q, "".join(least), frames)
+    if k is None or j is None:
+        return None
+    if at == len(free):
+        return None if "".join(least) in passed else (k, j)
+    for d in range(int(least[free[at]]), 10):
+        least[free[at]] = str(d)
+        shared = _least_shared_name(p, q, frames, least, free, passed, at + 1)
+        if shared is not None or None in (_frame_of(p, "".join(least), frames), _frame_of(q, "".join(least), frames)):
+            return shared
+    return None
 
 
 # names of a directory read for each frame before its frames' files are checked by naming them
@@ -535,10 +556,13 @@ def _check_frame_files(named, frames: int, single, inputs) -> None:
         parts = _parts(p)
         for k in sorted({0, frames - 1}):
             outputs.check_file(frame_path(p, k), flag)
+        streams = set()
         for f in _frames_among(parts, listed[parts[0]], frames):
             outputs.check_file(f, flag)
             points.append(((i, _frame_of(parts, os.path.basename(f), frames)), f, flag))
-        patterns.append((i, p, flag, parts, outputs.same_file(parts[0] or ".")))
+            if outputs.is_stream(Path(f)):
+                streams.add(os.path.basename(f))
+        patterns.append((i, p, flag, parts, outputs.same_file(parts[0] or "."), streams))
     points.sort(key=lambda e: e[0])
     outputs.check_distinct([(p, flag) for _, p, flag in points], inputs=inputs)
 
@@ -548,13 +572,13 @@ def _check_frame_files(named, frames: int, single, inputs) -> None:
 
     for order, p, flag in points:  # (a file there, a link to a frame of another pattern)
         where, name = os.path.split(outputs.same_file(p))
-        for i, q, qflag, parts, folder in patterns:
+        for i, q, qflag, parts, folder, _ in patterns:
             j = _frame_of(parts, name, frames) if where == folder else None
             if j is not None and (i, j) != order and not outputs.is_stream(Path(p)):
                 clash((order, p, flag), ((i, j), frame_path(q, j), qflag))
-    for n, (i, p, flag, parts, folder) in enumerate(patterns):
-        for _, q, qflag, qparts, qfolder in patterns[n + 1:]:
-            shared = _first_shared_frame(parts, qparts, frames) if folder == qfolder else None
+    for n, (i, p, flag, parts, folder, streams) in enumerate(patterns):
+        for _, q, qflag, qparts, qfolder, _ in patterns[n + 1:]:  # (a stream both write into: as two outputs may)
+            shared = _first_shared_frame(parts, qparts, frames, streams) if folder == qfolder else None
             if shared is not None:
                 clash(((0, 0), frame_path(p, shared[0]), flag), ((1, 0), frame_path(q, shared[1]), qflag))
 

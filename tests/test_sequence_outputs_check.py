@@ -148,3 +148,18 @@ def test_the_frames_in_a_directory_that_cannot_be_listed_are_checked_by_name(tmp
     monkeypatch.setattr(os, "scandir", refused)
     with pytest.raises(UserError, match="is a directory"):
         capture.check_sequence_outputs(str(tmp_path / "f_%04d.png"), None, 10)
+
+
+def test_two_patterns_may_share_a_frame_name_that_is_a_fifo(tmp_path, monkeypatch):
+    """Two patterns meeting at a name that is a FIFO there (f_1%d.exr's frame 0 and f_%d.exr's
+    frame 10: f_10.exr) both write into it, as two outputs of one frame may into one FIFO (and as
+    naming every frame allowed): the arithmetic refused the first shared name without looking at
+    it. The first shared name that is no stream is still refused (f_11.exr of 12 frames)."""
+    os.mkfifo(tmp_path / "f_10.exr")
+    out, hdr, aovs = (str(tmp_path / n) for n in ("o_%d.png", "f_1%d.exr", "f_%d.exr"))
+    assert capture.check_sequence_outputs(out, hdr, 11, aovs) == "files"
+    with pytest.raises(UserError, match=r"--aovs \S*f_11\.exr: the same file as --hdr \S*f_11\.exr"):
+        capture.check_sequence_outputs(out, hdr, 12, aovs)
+    monkeypatch.setattr(capture, "_check_frame_files", _by_every_frame)
+    assert capture.check_sequence_outputs(out, hdr, 11, aovs) == "files"
+    assert (tmp_path / "f_10.exr").is_fifo() and sorted(p.name for p in tmp_path.iterdir()) == ["f_10.exr"]
