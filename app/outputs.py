@@ -249,17 +249,18 @@ def scene_inputs(*scenes) -> list[tuple[Path, str]]:
     return found
 
 
-def check_dir(path, flag: str | None = None) -> None:
-    """UserError before any work unless `path` is, or can be made as, a writable directory."""
+def check_dir(path, flag: str | None = None, made: bool = True) -> None:
+    """UserError before any work unless `path` is, or (`made`: it will be made) can be made as, a
+    writable directory."""
     p, name = Path(path), _name(path, flag)
     if str(path) == "-":  # (made as a directory named '-', as check_file refuses a file of that name)
         raise UserError(f"{name}: '-' would be a directory of that name, not stdout: give a directory (or ./- for "
                         "that one)")
     with _as_user_error(name):
-        _check_dir(p, name)
+        _check_dir(p, name, made)
 
 
-def _check_dir(p: Path, name: str) -> None:
+def _check_dir(p: Path, name: str, made: bool) -> None:
     if p.exists() and not p.is_dir():
         raise UserError(f"{name}: is a file, not a directory")
     if p.is_dir():
@@ -269,6 +270,8 @@ def _check_dir(p: Path, name: str) -> None:
     while True:
         if os.path.islink(p):  # (not there: mkdir could not make it, 'File exists' after the work)
             raise UserError(f"{name}: {p} is a symbolic link to {os.readlink(p)}, which does not exist")
+        if not made:
+            raise UserError(f"{name}: directory {p} does not exist")
         if p.parent.exists() or p.parent == p:
             break
         p = p.parent

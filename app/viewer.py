@@ -128,9 +128,7 @@ def run(args) -> int:
     if args.screenshot is not None:
         outputs.check_file(args.screenshot, "--screenshot", (".png",))
         outputs.check_distinct(((args.screenshot, "--screenshot"),), inputs=outputs.scene_inputs(args.scene))
-    if not Path(args.save_dir).is_dir():
-        raise UserError(f"--save-dir {args.save_dir}: not a directory")
-    outputs.check_dir(args.save_dir, "--save-dir")  # writable: F12, F11 and P write there
+    outputs.check_dir(args.save_dir, "--save-dir", made=False)  # there and writable: F12, F11 and P write there
     for flag, value, bounds in (("--refine", args.refine, REFINE_RANGE), ("--render-scale", args.render_scale, RENDER_SCALE)):
         why = out_of_range(value, bounds)
         if why is not None:

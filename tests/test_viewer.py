@@ -1377,6 +1377,20 @@ def test_save_dir_that_cannot_be_written_is_refused(capsys):
     assert len(err) == 1 and "--save-dir /proc" in err[0] and "cannot write" in err[0]
 
 
+def test_save_dir_that_is_not_there_is_refused_by_name(tmp_path, capsys):
+    """A --save-dir that does not exist said "not a directory", as a file there does; it says that
+    the directory does not exist, naming it, as the other outputs' missing directories do (the
+    viewer does not make it: F12, F11 and P write there only when pressed)."""
+    from app.cli import main
+
+    (tmp_path / "f").write_text("")
+    for d, words in (("gone", f"directory {tmp_path / 'gone'} does not exist"), ("f", "is a file, not a directory")):
+        assert main(["view", "cornell", "--save-dir", str(tmp_path / d), "--frames", "1"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert err == [f"radiance: error: --save-dir {tmp_path / d}: {words}"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f"]
+
+
 # ------------------------------------------------------------------------------------------
 # What goes wrong while the viewer runs (a second child, at 128x96)
 
