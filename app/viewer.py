@@ -874,7 +874,7 @@ class Viewer:
         self.frame_times: deque[float] = deque(maxlen=PLOT_FRAMES)
         # beside frame_times: whether it is left out of the FPS and plot (it compiled shaders, loaded
         # a file or was paced while a map loaded)
-        self.compile_frames: deque[bool] = deque(maxlen=PLOT_FRAMES)
+        self.frames_left_out: deque[bool] = deque(maxlen=PLOT_FRAMES)
         self._drawn_frame = None  # the Frame the last step drew
         self._loads = 0  # scene and sky files loaded, or tried (a frame in which one was: left out of the plot)
         self._start_record()
@@ -1618,7 +1618,7 @@ class Viewer:
             # black on it; a reload keeps it: the same scene, an edit compared on one scale), a
             # SCENE_SETTINGS change asked for in its panel and not yet applied, its animation clock
             self.frame_times.clear()
-            self.compile_frames.clear()
+            self.frames_left_out.clear()
             if self.fc_fixed is not None:
                 fixed = (f"; the false-colour range fixed at {self.fc_fixed[0]:.3g} .. {self.fc_fixed[1]:.3g} "
                          "was the last scene's: automatic again")
@@ -1758,7 +1758,7 @@ class Viewer:
         # ... and those that loaded a file which then failed to open (its load's seconds in the
         # plot, as a reload's were; the scene shown is the last one, its frames kept)
         loaded = self._loads != loads
-        self.compile_frames.append(compiling or loaded or paced)
+        self.frames_left_out.append(compiling or loaded or paced)
         self._record(took, time.process_time() - cpu_start, compiling, loaded, paced)
         return True
 
@@ -2051,8 +2051,8 @@ class Viewer:
         load a file that did not open (a dropped file or a reload that failed), nor were paced
         while a dropped map loaded (Viewer._pace_for_load: the pace's FPS, not the renderer's)."""
         ft = np.asarray(self.frame_times, np.float64) * 1000.0
-        if len(self.compile_frames) == len(ft):
-            ft = ft[~np.asarray(self.compile_frames, bool)]
+        if len(self.frames_left_out) == len(ft):
+            ft = ft[~np.asarray(self.frames_left_out, bool)]
         return ft
 
     def panel_fps(self) -> tuple[float, float]:

@@ -2127,8 +2127,8 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         v.request(tile=4)  # a shader variant not compiled yet
         v.step(dt=0.0)
         v.step(dt=0.0)
-        kept = [t * 1000.0 for t, c in zip(v.frame_times, v.compile_frames) if not c][-30:]
-        return [list(v.compile_frames)[-5:], sum(kept) / len(kept), list(v.panel_fps())]
+        kept = [t * 1000.0 for t, c in zip(v.frame_times, v.frames_left_out) if not c][-30:]
+        return [list(v.frames_left_out)[-5:], sum(kept) / len(kept), list(v.panel_fps())]
 
     def close_save():
         # a path still recording when the viewer closes: --save-dir gone, so into the current
@@ -2686,7 +2686,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
                 v.step(dt=0.0)
             # the last panel drew the frames before its own: the open's, then two of cornell's
             return [opened, before, plotted[-1], [t * 1000.0 for t in v.times[-3:]], list(v.panel_fps()),
-                    list(v.compile_frames)]
+                    list(v.frames_left_out)]
         finally:
             g.poll_events, v.imgui.plot_lines = real_poll, real_plot
             v.open_scene(scene_path)
@@ -2793,7 +2793,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             said = [v.message, v.message_is_error]
             v.step(dt=0.25)
             summary = v.summary()
-            return [name, v.scene.name, said, list(v.compile_frames)[-2:], len(v.plot_times()) - plotted,
+            return [name, v.scene.name, said, list(v.frames_left_out)[-2:], len(v.plot_times()) - plotted,
                     v.fc_fixed, v.settings.ao_radius, v.sim_time - clock,
                     [sorted(summary.loaded), len(summary.times)]]
         finally:
