@@ -393,8 +393,10 @@ class BufferView:
         return float(0.18 / math.exp(float(np.mean(np.log(lum)))))
 
     def release(self) -> None:
+        from .passes.base import release_gl
+
         self._let_programs_go()
-        self.stats_fbo.release()
+        release_gl(self.ctx, self.stats_fbo)  # (still bound where a draw stopped after its stats read)
         self.stats_tex.release()
         self.lut.release()
 

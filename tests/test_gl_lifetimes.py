@@ -542,6 +542,39 @@ def test_the_buffer_view_shows_an_edited_view_buffer_frag_after_a_reload(ctx, ce
     assert census()[1] == {}
 
 
+def test_a_buffer_view_released_after_a_draw_stopped_unbinds_its_stats_framebuffer(ctx, tmp_path, monkeypatch):
+    """A draw that reads the view's stats (a position buffer's range) and stops before it binds
+    its target (Ctrl-C, an error) leaves the stats framebuffer bound: the context holds it.
+    BufferView.release released it as it was, a released framebuffer bound (moderngl binds it
+    again after the next framebuffer is made: GL_INVALID_OPERATION); it unbinds it first
+    (release_gl), and releases its framebuffer and textures."""
+    from app import viewer
+    from app.passes.base import release_gl
+
+    f = Frame(ctx, load_scene(_write_scene(tmp_path / "s.toml", SCENE)), SETTINGS)
+    out = ctx.texture(f.size, 4)
+    fbo = ctx.framebuffer([out])
+    view = viewer.BufferView(ctx, f.shaders)
+    try:
+        f.render()
+
+        def stopped(*args):
+            raise KeyboardInterrupt
+
+        monkeypatch.setattr(viewer, "fit_rect", stopped)  # (after the stats read, before the target's use)
+        with pytest.raises(KeyboardInterrupt):
+            view.draw(f, "gbuf_position", fbo, f.size)
+        assert ctx.fbo.glo == view.stats_fbo.glo
+    finally:
+        view.release()
+        bound = ctx.fbo
+        assert bound is None or not isinstance(bound.mglo, moderngl.InvalidObject), "a released framebuffer is bound"
+        assert all(isinstance(o.mglo, moderngl.InvalidObject) for o in (view.stats_fbo, view.stats_tex, view.lut))
+        release_gl(ctx, fbo)
+        out.release()
+        f.release()
+
+
 def test_the_viewers_screen_reads_keep_one_framebuffer(ctx, census, monkeypatch):
     """Viewer.read_screen copies the window into a framebuffer of its own: one kept from read to
     read (a --screenshot run reads every frame; each read made a renderbuffer and a framebuffer
