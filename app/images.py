@@ -570,7 +570,8 @@ def write_rgbe(path, img: np.ndarray) -> None:
     img = np.maximum(img, 0.0)
     inf = np.isposinf(img)
     img = np.where(inf.any(axis=2, keepdims=True), np.where(inf, np.finfo(np.float64).max, 0.0), img)
-    img = img * (RGBE_LARGEST / np.maximum(img.max(axis=2), RGBE_LARGEST))[..., None]
+    # (the product may round up to 2^127 itself, whose exponent byte wraps: capped at the largest)
+    img = np.minimum(img * (RGBE_LARGEST / np.maximum(img.max(axis=2), RGBE_LARGEST))[..., None], RGBE_LARGEST)
     m = img.max(axis=2)
     mant, exp = np.frexp(m)
     scale = np.where(m > 1e-32, mant * 256.0 / np.maximum(m, 1e-300), 0.0)

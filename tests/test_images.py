@@ -78,6 +78,19 @@ def test_rgbe_radiance_beyond_its_range_is_its_largest_not_black(tmp_path):
     assert back[0, 3].tolist() == [128.5 / 128, 64.5 / 128, 0.5 / 128]  # (a negative value at level 0)
 
 
+def test_rgbe_every_float32_beyond_its_range_is_its_largest(tmp_path):
+    """Scaled down to RGBE's largest, a pixel's brightest channel could round up to 2^127 itself
+    (1.7177806e38 did: one float32 in seven above 2^127), whose exponent byte wraps round: it was
+    written black still. Every float32 from 2^127 to float32's largest is written at the largest."""
+    bits = np.linspace(np.float32(2.0 ** 127).view(np.uint32), np.finfo(np.float32).max.view(np.uint32), 4096)
+    v = bits.astype(np.uint32).view(np.float32).reshape(64, 64)
+    img = np.stack([v, v * np.float32(0.5), np.zeros_like(v)], axis=-1)
+    images.write_radiance(tmp_path / "a.hdr", img)
+    back = images.read_radiance(tmp_path / "a.hdr").astype(np.float64)
+    assert np.all(back[..., 0] == 255.5 * 2.0 ** 119)  # (mantissa 255 at exponent byte 255)
+    assert np.all(np.abs(back[..., 1] / back[..., 0] - 0.5) < 2.0 ** -7)
+
+
 def test_rgbe_refuses_nan_naming_the_output(tmp_path):
     """NaN (a scene's values overflowing float32 on the GPU made it: inf x 0) has no RGBE: it was
     written black without a word. Refused in one line that names the output and the count, nothing
