@@ -267,14 +267,15 @@ def _check_dir(p: Path, name: str, made: bool) -> None:
         _probe(p, name)
         refuse_read_only(p, name)
         return
+    top = p
     while True:
         if os.path.islink(p):  # (not there: mkdir could not make it, 'File exists' after the work)
             raise UserError(f"{name}: {p} is a symbolic link to {os.readlink(p)}, which does not exist")
-        if not made:
-            raise UserError(f"{name}: directory {p} does not exist")
         if p.parent.exists() or p.parent == p:
             break
         p = p.parent
+    if not made and p.parent.is_dir():  # (else, a file above it: _writable_parent names that)
+        raise UserError(f"{name}: directory {top} does not exist")
     _writable_parent(p, name)
 
 

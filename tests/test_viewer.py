@@ -1391,6 +1391,21 @@ def test_save_dir_that_is_not_there_is_refused_by_name(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f"]
 
 
+def test_save_dir_under_a_file_names_the_file_as_buffers_does(tmp_path, capsys):
+    """A --save-dir under a file (f/sub) said "directory f/sub does not exist", where capture's
+    --buffers says what is wrong, "f is not a directory": it says so too."""
+    from app.cli import main
+
+    (tmp_path / "f").write_text("")
+    d = tmp_path / "f" / "sub"
+    for argv in (["view", "cornell", "--frames", "1", "--save-dir", str(d)],
+                 ["capture", "cornell", "--out", str(tmp_path / "a.png"), "--buffers", str(d)]):
+        assert main(argv) == 2
+        assert capsys.readouterr().err.strip().splitlines() == [
+            f"radiance: error: {argv[-2]} {d}: {tmp_path / 'f'} is not a directory"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f"]
+
+
 # ------------------------------------------------------------------------------------------
 # What goes wrong while the viewer runs (a second child, at 128x96)
 
