@@ -20,7 +20,7 @@ from contextlib import contextmanager, nullcontext, redirect_stdout
 from pathlib import Path
 
 from . import interrupts
-from .errors import UserError
+from .errors import UnwritableOutput, UserError
 
 
 def _name(path, flag: str | None) -> str:
@@ -117,12 +117,14 @@ def _write_into(tmp: Path, target: Path) -> None:
 
 @contextmanager
 def _as_user_error(name: str, keep=()):
-    """An OSError in the block (a name too long, a full disk) as a UserError naming the output;
-    those of the types `keep` left as they are."""
+    """An OSError in the block (a name too long, a full disk) or an UnwritableOutput as a UserError
+    naming the output; those of the types `keep` left as they are."""
     try:
         yield
     except keep:
         raise
+    except UnwritableOutput as exc:
+        raise UserError(f"{name}: {exc}") from None
     except OSError as exc:
         raise UserError(f"{name}: cannot write ({exc.strerror or exc})") from None
 
@@ -247,29 +249,33 @@ def scene_inputs(*scenes) -> list[tuple[Path, str]]:
     return found
 
 
-def check_dir(path, flag: str | None = None) -> None:
-    """UserError before any work unless `path` is, or can be made as, a writable directory."""
+def check_dir(path, flag: str | None = None, made: bool = True) -> None:
+    """UserError before any work unless `path` is, or (`made`: it will be made) can be made as, a
+    writable directory."""
     p, name = Path(path), _name(path, flag)
     if str(path) == "-":  # (made as a directory named '-', as check_file refuses a file of that name)
         raise UserError(f"{name}: '-' would be a directory of that name, not stdout: give a directory (or ./- for "
                         "that one)")
     with _as_user_error(name):
-        _check_dir(p, name)
+        _check_dir(p, name, made)
 
 
-def _check_dir(p: Path, name: str) -> None:
+def _check_dir(p: Path, name: str, made: bool) -> None:
     if p.exists() and not p.is_dir():
         raise UserError(f"{name}: is a file, not a directory")
     if p.is_dir():
         _probe(p, name)
         refuse_read_only(p, name)
         return
+    top = p
     while True:
         if os.path.islink(p):  # (not there: mkdir could not make it, 'File exists' after the work)
             raise UserError(f"{name}: {p} is a symbolic link to {os.readlink(p)}, which does not exist")
         if p.parent.exists() or p.parent == p:
             break
         p = p.parent
+    if not made and p.parent.is_dir():  # (else, a file above it: _writable_parent names that)
+        raise UserError(f"{name}: directory {top} does not exist")
     _writable_parent(p, name)
 
 

@@ -128,9 +128,7 @@ def run(args) -> int:
     if args.screenshot is not None:
         outputs.check_file(args.screenshot, "--screenshot", (".png",))
         outputs.check_distinct(((args.screenshot, "--screenshot"),), inputs=outputs.scene_inputs(args.scene))
-    if not Path(args.save_dir).is_dir():
-        raise UserError(f"--save-dir {args.save_dir}: not a directory")
-    outputs.check_dir(args.save_dir, "--save-dir")  # writable: F12, F11 and P write there
+    outputs.check_dir(args.save_dir, "--save-dir", made=False)  # there and writable: F12, F11 and P write there
     for flag, value, bounds in (("--refine", args.refine, REFINE_RANGE), ("--render-scale", args.render_scale, RENDER_SCALE)):
         why = out_of_range(value, bounds)
         if why is not None:
@@ -395,8 +393,10 @@ class BufferView:
         return float(0.18 / math.exp(float(np.mean(np.log(lum)))))
 
     def release(self) -> None:
+        from .passes.base import release_gl
+
         self._let_programs_go()
-        self.stats_fbo.release()
+        release_gl(self.ctx, self.stats_fbo)  # (still bound where a draw stopped after its stats read)
         self.stats_tex.release()
         self.lut.release()
 
@@ -876,7 +876,7 @@ class Viewer:
         self.frame_times: deque[float] = deque(maxlen=PLOT_FRAMES)
         # beside frame_times: whether it is left out of the FPS and plot (it compiled shaders, loaded
         # a file or was paced while a map loaded)
-        self.compile_frames: deque[bool] = deque(maxlen=PLOT_FRAMES)
+        self.frames_left_out: deque[bool] = deque(maxlen=PLOT_FRAMES)
         self._drawn_frame = None  # the Frame the last step drew
         self._loads = 0  # scene and sky files loaded, or tried (a frame in which one was: left out of the plot)
         self._start_record()
@@ -1620,7 +1620,7 @@ class Viewer:
             # black on it; a reload keeps it: the same scene, an edit compared on one scale), a
             # SCENE_SETTINGS change asked for in its panel and not yet applied, its animation clock
             self.frame_times.clear()
-            self.compile_frames.clear()
+            self.frames_left_out.clear()
             if self.fc_fixed is not None:
                 fixed = (f"; the false-colour range fixed at {self.fc_fixed[0]:.3g} .. {self.fc_fixed[1]:.3g} "
                          "was the last scene's: automatic again")
@@ -1760,7 +1760,7 @@ class Viewer:
         # ... and those that loaded a file which then failed to open (its load's seconds in the
         # plot, as a reload's were; the scene shown is the last one, its frames kept)
         loaded = self._loads != loads
-        self.compile_frames.append(compiling or loaded or paced)
+        self.frames_left_out.append(compiling or loaded or paced)
         self._record(took, time.process_time() - cpu_start, compiling, loaded, paced)
         return True
 
@@ -2053,8 +2053,8 @@ class Viewer:
         load a file that did not open (a dropped file or a reload that failed), nor were paced
         while a dropped map loaded (Viewer._pace_for_load: the pace's FPS, not the renderer's)."""
         ft = np.asarray(self.frame_times, np.float64) * 1000.0
-        if len(self.compile_frames) == len(ft):
-            ft = ft[~np.asarray(self.compile_frames, bool)]
+        if len(self.frames_left_out) == len(ft):
+            ft = ft[~np.asarray(self.frames_left_out, bool)]
         return ft
 
     def panel_fps(self) -> tuple[float, float]:

@@ -1377,6 +1377,35 @@ def test_save_dir_that_cannot_be_written_is_refused(capsys):
     assert len(err) == 1 and "--save-dir /proc" in err[0] and "cannot write" in err[0]
 
 
+def test_save_dir_that_is_not_there_is_refused_by_name(tmp_path, capsys):
+    """A --save-dir that does not exist said "not a directory", as a file there does; it says that
+    the directory does not exist, naming it, as the other outputs' missing directories do (the
+    viewer does not make it: F12, F11 and P write there only when pressed)."""
+    from app.cli import main
+
+    (tmp_path / "f").write_text("")
+    for d, words in (("gone", f"directory {tmp_path / 'gone'} does not exist"), ("f", "is a file, not a directory")):
+        assert main(["view", "cornell", "--save-dir", str(tmp_path / d), "--frames", "1"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert err == [f"radiance: error: --save-dir {tmp_path / d}: {words}"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f"]
+
+
+def test_save_dir_under_a_file_names_the_file_as_buffers_does(tmp_path, capsys):
+    """A --save-dir under a file (f/sub) said "directory f/sub does not exist", where capture's
+    --buffers says what is wrong, "f is not a directory": it says so too."""
+    from app.cli import main
+
+    (tmp_path / "f").write_text("")
+    d = tmp_path / "f" / "sub"
+    for argv in (["view", "cornell", "--frames", "1", "--save-dir", str(d)],
+                 ["capture", "cornell", "--out", str(tmp_path / "a.png"), "--buffers", str(d)]):
+        assert main(argv) == 2
+        assert capsys.readouterr().err.strip().splitlines() == [
+            f"radiance: error: {argv[-2]} {d}: {tmp_path / 'f'} is not a directory"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f"]
+
+
 # ------------------------------------------------------------------------------------------
 # What goes wrong while the viewer runs (a second child, at 128x96)
 
@@ -2113,8 +2142,8 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         v.request(tile=4)  # a shader variant not compiled yet
         v.step(dt=0.0)
         v.step(dt=0.0)
-        kept = [t * 1000.0 for t, c in zip(v.frame_times, v.compile_frames) if not c][-30:]
-        return [list(v.compile_frames)[-5:], sum(kept) / len(kept), list(v.panel_fps())]
+        kept = [t * 1000.0 for t, c in zip(v.frame_times, v.frames_left_out) if not c][-30:]
+        return [list(v.frames_left_out)[-5:], sum(kept) / len(kept), list(v.panel_fps())]
 
     def close_save():
         # a path still recording when the viewer closes: --save-dir gone, so into the current
@@ -2672,7 +2701,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
                 v.step(dt=0.0)
             # the last panel drew the frames before its own: the open's, then two of cornell's
             return [opened, before, plotted[-1], [t * 1000.0 for t in v.times[-3:]], list(v.panel_fps()),
-                    list(v.compile_frames)]
+                    list(v.frames_left_out)]
         finally:
             g.poll_events, v.imgui.plot_lines = real_poll, real_plot
             v.open_scene(scene_path)
@@ -2779,7 +2808,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             said = [v.message, v.message_is_error]
             v.step(dt=0.25)
             summary = v.summary()
-            return [name, v.scene.name, said, list(v.compile_frames)[-2:], len(v.plot_times()) - plotted,
+            return [name, v.scene.name, said, list(v.frames_left_out)[-2:], len(v.plot_times()) - plotted,
                     v.fc_fixed, v.settings.ao_radius, v.sim_time - clock,
                     [sorted(summary.loaded), len(summary.times)]]
         finally:
