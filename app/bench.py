@@ -1450,6 +1450,19 @@ def _baseline_plot(plot: str) -> str:
     return str(Path(plot).with_name(Path(plot).stem + "_vs_baseline" + Path(plot).suffix))
 
 
+def _baseline_timer(ctx, a, baseline):
+    """With --baseline and --timer auto, a baseline timed with fences is met with fences (auto
+    picks per command: it took the queries for the new run now and then, and per-pass times of
+    two timers do not compare); else None (run_bench's own timer)."""
+    if baseline is None or a.timer != "auto" or baseline["timer"]["method"] != "cpu_fence":
+        return None
+    from .timing import PassTimer
+
+    timer = PassTimer(ctx, "cpu_fence")
+    timer.reason = f"as the baseline {Path(a.baseline).name} was timed; --timer auto would pick per run"
+    return timer
+
+
 def run(a) -> int:
     from . import outputs
     from .cli import settings_from_args
@@ -1503,7 +1516,7 @@ def run(a) -> int:
     try:
         report = run_bench(ctx, scenes, base, sweeps, a.frames, a.warmup, a.dt, a.sun_spin, a.timer,
                            progress=not a.no_progress, log=print, command=["radiance", *getattr(a, "argv", sys.argv[1:])],
-                           rounds=a.rounds)
+                           rounds=a.rounds, timer=_baseline_timer(ctx, a, baseline))
     finally:
         release_context(ctx)
     t = report["timer"]

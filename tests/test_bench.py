@@ -12,6 +12,7 @@ import math
 import os
 import shlex
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -1097,15 +1098,21 @@ def test_compare_says_what_differs_and_refuses_runs_that_match_nothing(small_rep
     assert "- **no run matches" in compare_markdown(compare_reports(old, other))  # a --baseline run's Markdown
 
 
-def test_baseline_runs_and_compares_and_warns_across_machines(small_report, tmp_path, capsys):
+def _run_against(small_report, path: Path, edit, frames: str, *flags) -> Path:
+    """Runs cornell at 128x96 with --baseline the small report edited by `edit` (written to
+    `path`); the new report's path."""
     old = json.loads(small_report.read_text())
-    old["machine"]["cpu_model"] = "another CPU"
-    base = tmp_path / "base.json"
-    base.write_text(json.dumps(old))
-    out = tmp_path / "new.json"
-    assert main(["bench", "cornell", "--frames", "6", "--warmup", "1", "--width", "128", "--height", "96",
-                 "--vpls", "64", "--baseline", str(base), "--json", str(out), "--no-progress",
-                 "--plot", str(tmp_path / "p.png")]) == 0
+    edit(old)
+    path.write_text(json.dumps(old))
+    out = path.with_name("new.json")
+    assert main(["bench", "cornell", "--frames", frames, "--warmup", "1", "--width", "128", "--height", "96",
+                 *flags, "--baseline", str(path), "--json", str(out), "--no-progress"]) == 0
+    return out
+
+
+def test_baseline_runs_and_compares_and_warns_across_machines(small_report, tmp_path, capsys):
+    out = _run_against(small_report, tmp_path / "base.json", lambda old: old["machine"].update(cpu_model="another CPU"),
+                       "6", "--vpls", "64", "--plot", str(tmp_path / "p.png"))
     assert (tmp_path / "p.png").is_file() and (tmp_path / "p_vs_baseline.png").is_file()
     printed = capsys.readouterr().out
     assert "warning: the reports differ in their CPU" in printed
@@ -1122,6 +1129,18 @@ def test_baseline_runs_and_compares_and_warns_across_machines(small_report, tmp_
     pair = d["baseline"]["comparison"]["pairs"][0]
     assert pair["settings_differ"]["vpls"] == [256, 64]
     assert set(pair["passes"]) >= {"gbuffer", "direct"}
+
+
+def test_a_baseline_timed_with_fences_is_met_with_fences(small_report, tmp_path, capsys):
+    """`--baseline` with the default `--timer auto`: a baseline that was fenced times the new run
+    with fences too (auto picks per command: the docs' two commands now and then compared GPU
+    query times with fenced ones, which do not compare, under a timer warning)."""
+    out = _run_against(small_report, tmp_path / "fenced.json", lambda old: old["timer"].update(method="cpu_fence"), "3")
+    printed = capsys.readouterr().out
+    d = json.loads(out.read_text())
+    assert d["timer"]["method"] == "cpu_fence" and set(d["runs"][0]["timer_method"]) == {"cpu_fence"}
+    assert "as the baseline fenced.json was timed" in printed
+    assert "differ in their timer" not in printed
 
 
 def test_lights_re_rendered_are_counted_beside_tiles_and_an_older_report_still_reads(small_report, tmp_path, capsys):
