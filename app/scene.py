@@ -517,6 +517,18 @@ def builtin_scenes() -> list[str]:
     return sorted(q.stem for q in SCENE_DIR.glob("*.toml"))
 
 
+def scene_argument(scene) -> str:
+    """The SCENE argument that loads `scene` again: a built-in's name (its file's path in the
+    package was this machine's), else its file's path, else its name."""
+    if scene.source is None:
+        return scene.name
+    source = Path(scene.source)
+    builtin = SCENE_DIR / f"{source.stem}.toml"
+    if source.suffix == ".toml" and builtin.is_file() and source.resolve() == builtin.resolve():
+        return source.stem
+    return str(source)
+
+
 def load_scene(name: str | Path) -> Scene:
     """Load a scene by built-in name or path (TOML scene or bare mesh file). Raises SceneError."""
     path = resolve_scene_path(str(name))

@@ -1301,10 +1301,11 @@ class Viewer:
         import shlex
 
         from .cli import camera_flags, coordinate, settings_flags
+        from .scene import scene_argument
 
         cam = self.controller.camera()
         flags, unflagged = settings_flags(self.settings)
-        source = str(self.scene.source) if self.scene.source is not None else self.scene.name
+        source = scene_argument(self.scene)
         command = " ".join(["radiance", "capture", shlex.quote(source), "--out", shlex.quote(f"{self.scene.name}.png"),
                             camera_flags(cam), *(shlex.quote(f) for f in flags)])
         self.glfw.set_clipboard_string(self.window, command)

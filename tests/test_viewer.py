@@ -306,6 +306,31 @@ def test_the_viewers_message_line_is_one_line(capsys):
     assert capsys.readouterr().err == f"radiance view: {v.message}\n"
 
 
+@pytest.mark.parametrize("given", ["cornell", "file"])
+def test_c_names_a_built_in_scene_by_its_name(given, tmp_path, capsys):
+    """C's command for a built-in scene said `radiance capture /.../scenes/cornell.toml`, the
+    package's path on this machine (a command for a notes file or another machine: `cornell`); a
+    scene file of the user's stays its path."""
+    from types import SimpleNamespace
+
+    from app.scene import load_scene
+    from app.settings import Settings
+    from app.viewer import Viewer
+
+    path = "cornell"
+    if given == "file":
+        path = str(tmp_path / "cornell.toml")  # (a name of a built-in's, all the same)
+        Path(path).write_text(SCENE)
+    scene = load_scene(path)
+    v = SimpleNamespace(scene=scene, controller=SimpleNamespace(camera=lambda: scene.camera),
+                        settings=Settings(width=128, height=96), window=None, _sun_home=None, _dropped_sky=None,
+                        glfw=SimpleNamespace(set_clipboard_string=lambda window, text: None),
+                        frame=SimpleNamespace(scene=SimpleNamespace(sun=None)), _say=lambda text: None)
+    command = Viewer.copy_camera(v)
+    assert command.startswith(f"radiance capture {path} --out {scene.name}.png "), command
+    assert capsys.readouterr().out.startswith(command + "\n")
+
+
 def test_the_exit_line_of_one_frame_says_one_frame():
     """`radiance view cornell --frames 1` ended with '128x96, 1 frames, mean ...'."""
     from app.viewer import Summary
