@@ -71,7 +71,7 @@ def add_arguments(p) -> None:
     p.description = __doc__.split("\n\n")[0]
     p.add_argument("a", metavar="A", help="test image: linear radiance (.npy, .exr, .hdr, .pfm) or PNG")
     p.add_argument("b", metavar="B", help="reference image, the same kind and size")
-    p.add_argument("--out", metavar="F.png", help="write the FLIP error map as a PNG")
+    p.add_argument("--out", metavar="F.png", help="write the FLIP error map as a PNG (matplotlib's magma colour map over FLIP 0..1: black 0, pale yellow 1)")
     p.add_argument("--json", metavar="F.json", help="write the metrics as JSON")
     p.add_argument("--worst", type=int, metavar="N",
                    help="also the share of the relative MSE that its worst N pixels carry (N at most the image's pixels)")
