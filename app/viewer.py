@@ -2024,6 +2024,39 @@ class Viewer:
             self._failed_sections[name] = (self._panel_state(), self.frame, f"{name}: not shown, it failed: {why}")
             self._say(f"the panel's {name} section failed and is skipped until a setting changes: {why}", error=True)
 
+    def _same_line_if_fits(self, width: float) -> None:
+        """Before an item `width` px wide: on the line of the last one where it fits, else on the
+        next line (imgui's new_line undoes a same_line): a row of buttons ran past a narrow
+        panel's edge, cut off there."""
+        imgui = self.imgui
+        imgui.same_line()
+        if imgui.get_content_region_avail().x < width:
+            imgui.new_line()
+
+    def _button_width(self, label: str) -> float:
+        return self.imgui.calc_text_size(label).x + 2.0 * self.imgui.get_style().frame_padding.x
+
+    def _checkbox_width(self, label: str) -> float:
+        imgui = self.imgui
+        return imgui.get_frame_height() + imgui.get_style().item_inner_spacing.x + imgui.calc_text_size(label).x
+
+    def _checkbox_noted(self, label: str, note: str, value: bool) -> bool:
+        """A checkbox and its note in brackets after it, on its line where it fits, else wrapped
+        under it (one label of both ran past a narrow panel's edge). Returns the value."""
+        imgui = self.imgui
+        _, value = imgui.checkbox(label, value)
+        self._same_line_if_fits(imgui.calc_text_size(note).x)
+        imgui.push_text_wrap_pos(0.0)
+        imgui.text_disabled(note)
+        imgui.pop_text_wrap_pos()
+        return value
+
+    def _fit_label(self, label: str) -> None:
+        """The next widget narrower where its label would run past the panel's edge."""
+        imgui = self.imgui
+        room = imgui.get_content_region_avail().x - imgui.get_style().item_inner_spacing.x - imgui.calc_text_size(label).x
+        imgui.set_next_item_width(max(min(imgui.calc_item_width(), room), 3.0 * imgui.get_font_size()))
+
     def _panel_state(self) -> tuple:
         """What the panel's sections show besides the frame: the settings and the panel's own choices."""
         return (self.settings, self.view, self.false_colour, self.fc_fixed, self.probe_on, self.time_passes,
@@ -2080,6 +2113,12 @@ class Viewer:
     def _performance_section(self) -> None:
         """FPS, the frame-time plot, the render scale and refinement, the renderer."""
         imgui = self.imgui
+        imgui.push_text_wrap_pos(0.0)  # (every line: past a narrow panel's edge they were cut off)
+        self._performance_lines()
+        imgui.pop_text_wrap_pos()
+
+    def _performance_lines(self) -> None:
+        imgui = self.imgui
         ft = self.plot_times().astype(np.float32)
         fps, ms = self.panel_fps()
         imgui.text(fps_text(fps, ms))
@@ -2088,13 +2127,13 @@ class Viewer:
                              scale_min=0.0, scale_max=float(ft.max()) * 1.1, graph_size=(-1, 50))
         fw, fh = self.settings.width, self.settings.height
         imgui.text(f"{fw}x{fh}")
-        imgui.push_text_wrap_pos(0.0)  # (~90 characters: past the panel's edge at 1280x720, cut off there)
-        imgui.text_disabled(rerendered_text(self.frame.counters, self.settings))
-        imgui.pop_text_wrap_pos()
+        imgui.text_disabled(rerendered_text(self.frame.counters, self.settings))  # (~90 characters: wrapped)
+        self._fit_label("render scale")
         changed, scale = imgui.slider_float("render scale", self.render_scale, RENDER_SCALE[0], RENDER_SCALE[1], "%.2f")
         imgui.set_item_tooltip(f"--render-scale S, {RENDER_SCALE[0]:g}..{RENDER_SCALE[1]:g}{TYPE_HINT}")
         if changed:
             self.set_render_scale(scale)
+        self._fit_label("refine (samples)")
         changed, refine = imgui.slider_int("refine (samples)", self.refine, *REFINE_RANGE, "%d",
                                            imgui.SliderFlags_.logarithmic)
         imgui.set_item_tooltip(f"--refine N, {REFINE_RANGE[0]}..{REFINE_RANGE[1]}{TYPE_HINT}")
@@ -2110,12 +2149,10 @@ class Viewer:
             if "sky_pixels" in counters:
                 line += f", dome: {counters['sky_pixels']} ({100.0 * counters['sky_pixels'] / n:.1f}%)"
             imgui.text(line)
-        imgui.push_text_wrap_pos(0.0)
         imgui.text_disabled(self.renderer)
         note = self.unlit_note()
         if note:
             imgui.text_colored(NOTE_COLOUR, note)
-        imgui.pop_text_wrap_pos()
 
     def _camera_section(self) -> None:
         """The camera's mode and position, and the action buttons."""
@@ -2123,36 +2160,29 @@ class Viewer:
         c = self.controller
         imgui.separator()
         p = c.position
+        imgui.push_text_wrap_pos(0.0)
         if c.mode == ORBIT:
             imgui.text("orbit: left drag turns, scroll zooms")
         else:
             imgui.text(f"fly: WASD, Q/E up/down, right drag, {c.speed:.2g} m/s")
         imgui.text_disabled(f"camera at ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f}) m")
-        if imgui.button("Fly/Orbit (Tab)"):
-            c.toggle_mode()
-        imgui.same_line()
-        if imgui.button("Reset (R)"):
-            c.reset()
-        imgui.same_line()
-        if imgui.button("Copy command (C)"):
-            self.copy_camera()
-        if imgui.button("Screenshot (F12)"):
-            self.screenshot()
-        imgui.same_line()
-        if imgui.button("HDR (F11)"):
-            self.save_hdr()
-        imgui.same_line()
-        if imgui.button("Stop recording (P)" if self.recording is not None else "Record path (P)"):
-            self.toggle_recording()
-
+        imgui.pop_text_wrap_pos()
+        record = "Stop recording (P)" if self.recording is not None else "Record path (P)"
+        buttons = [("Fly/Orbit (Tab)", c.toggle_mode), ("Reset (R)", c.reset), ("Copy command (C)", self.copy_camera),
+                   ("Screenshot (F12)", self.screenshot), ("HDR (F11)", self.save_hdr), (record, self.toggle_recording)]
+        for i, (label, action) in enumerate(buttons):
+            if i % 3:  # (three a row where they fit, as they were laid out)
+                self._same_line_if_fits(self._button_width(label))
+            if imgui.button(label):
+                action()
         if self.replay is not None:
             imgui.text(f"replaying a path of {self.replay.duration:.1f} s")
         if self.watcher is not None:
             if imgui.button("Reload (F5)"):
                 self.reload()
-            imgui.same_line()
             n = sum(stamp is not None for stamp in self.watcher.stamps.values())  # (those there: the others are awaited)
-            _, self.watch = imgui.checkbox(f"reload on change ({n} file{'s' if n != 1 else ''})", self.watch)
+            self._same_line_if_fits(self._checkbox_width("reload on change"))
+            self.watch = self._checkbox_noted("reload on change", f"({n} file{'s' if n != 1 else ''})", self.watch)
 
     def _toggles_section(self) -> None:
         """The settings' on/off switches in a row."""
@@ -2163,7 +2193,7 @@ class Viewer:
         toggles = [n for n in names if table.get(n, (None,))[0] == "toggles"]
         for i, n in enumerate(n for n in table if n in toggles):
             if i:
-                imgui.same_line()
+                self._same_line_if_fits(self._checkbox_width(table[n][2]))
             changed, v = imgui.checkbox(table[n][2], bool(getattr(s, n)))
             imgui.set_item_tooltip(setting_hint(n))
             if changed:
@@ -2178,7 +2208,7 @@ class Viewer:
         changed, idx = imgui.combo("buffer", idx, [f"{k} (not written)" if k in off else k for k in items])
         if changed:
             self.view = items[idx]
-        _, self.false_colour = imgui.checkbox("false colour (luminance, log scale)", self.false_colour)
+        self.false_colour = self._checkbox_noted("false colour", "(luminance, log scale)", self.false_colour)
         if self.false_colour:
             self._false_colour_legend()
         if self.view != "display" or self.false_colour:
@@ -2193,7 +2223,7 @@ class Viewer:
         """The values under the cursor."""
         imgui = self.imgui
         if imgui.collapsing_header("Pixel probe", imgui.TreeNodeFlags_.default_open):
-            _, self.probe_on = imgui.checkbox("read the buffers under the cursor", self.probe_on)
+            self.probe_on = self._checkbox_noted("read the buffers", "under the cursor", self.probe_on)
             pv = self.probe_values
             if not self.probe_on:
                 pass
@@ -2201,7 +2231,9 @@ class Viewer:
                 imgui.text_disabled("(the cursor is not over the picture)")
             else:
                 x, y = pv["pixel"]
+                imgui.push_text_wrap_pos(0.0)  # (not in the table below: its columns fit their text)
                 imgui.text(f"{pv['buffer']} pixel ({x}, {y}) of {pv['size'][0]}x{pv['size'][1]}, from the top left")
+                imgui.pop_text_wrap_pos()
                 if pv["rows"] and imgui.begin_table("probe", 2, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_fixed_fit):
                     for label, values, unit in pv["rows"]:
                         imgui.table_next_row()
@@ -2237,7 +2269,7 @@ class Viewer:
         imgui = self.imgui
         if imgui.collapsing_header("Pass timings", imgui.TreeNodeFlags_.default_open):
             # (the timer named: perf_counter between glFinish fences; GL timer queries are garbage on llvmpipe)
-            _, self.time_passes = imgui.checkbox("time passes (glFinish after each, CPU clock)", self.time_passes)
+            self.time_passes = self._checkbox_noted("time passes", "(glFinish after each, CPU clock)", self.time_passes)
             rows = self.timing_rows()
             if rows and imgui.begin_table("passes", 3, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_fixed_fit):
                 imgui.table_setup_column("last frame")

@@ -3227,6 +3227,20 @@ def test_a_reload_shows_an_edited_view_buffer_frag(review):
     assert r["alive"][0] > 0 and r["alive"][1] == r["alive"][0], r  # (None for both: no count read)
 
 
+def test_a_narrow_panel_wraps_its_lines_and_rows_of_buttons(review):
+    """In a window narrower than 1280 px the panel (30% of it, at least 220 px) cut off what ran
+    past its edge: the "per pixel" line, the camera's buttons and "reload on change", the toggles,
+    "false colour (luminance, log scale)", the probe's lines, "time passes (glFinish after each,
+    CPU clock)": 77 px of the performance section at 800x450. The sections open at first now fit (lines wrapped,
+    buttons and toggles flowing onto the next row); the Scene header's counts still clip."""
+    r = _review_ok(review, "narrow_panel")
+    for size, seen in r.items():
+        assert seen["probed"] and seen["watched"], (size, seen)
+        cut = {k: v for k, v in seen["overflow"].items() if v > 0.5 and k != "scene"}
+        assert not cut, (size, cut)
+        assert {"performance", "camera", "toggles", "buffer view", "pixel probe", "pass timings"} <= set(seen["overflow"])
+
+
 def test_a_maps_warning_on_its_thread_is_not_said_as_a_reloads(review):
     """A warning the dropped map's reader raises on its thread (SkyLoad) while the window's thread
     reloads the scene is not counted in the reload's line as the scene's (warnings.catch_warnings
@@ -3492,8 +3506,45 @@ def _review(scene_path: str, out_dir: str) -> dict:
         finally:
             v.close()
 
+    def narrow_panel():
+        from app.scene import load_scene
+        from app.settings import Settings
+        from app.viewer import Viewer
+
+        overflow: dict = {}  # section -> px its items reach past the panel's edge (imgui's cut-off)
+        section = Viewer._section
+
+        def measured(self, name, draw):  # (the sections' child window: its farthest item so far)
+            section(self, name, draw)
+            if name == "message":
+                return
+            win = self.imgui.internal.get_current_window_read()
+            reach = win.dc.cursor_max_pos.x - win.inner_clip_rect.max.x
+            before = overflow.pop("_reach") if name != "performance" and "_reach" in overflow else float("-inf")
+            overflow[name], overflow["_reach"] = max(0.0, reach - max(before, 0.0)), max(before, reach)
+
+        v = Viewer(load_scene(scene_path), Settings(width=800, height=450, vpls=16, rsm_size=16, shadow_size=256),
+                   save_dir=out_dir, vsync=False, refine=0)
+        try:
+            seen = {}
+            for w, h in ((800, 450), (480, 270)):
+                v.glfw.set_window_size(v.window, w, h)
+                v.on_cursor(v.window, w - 40, h // 2)  # (the probe's lines drawn)
+                for _ in range(3):
+                    v.step(dt=0.0)
+                Viewer._section = measured
+                try:
+                    v.step(dt=0.0)
+                finally:
+                    Viewer._section = section
+                seen[f"{w}x{h}"] = {"overflow": {k: x for k, x in overflow.items() if k != "_reach"},
+                                    "probed": v.probe_values is not None, "watched": v.watcher is not None}
+            return seen
+        finally:
+            v.close()
+
     for key, fn in (("refined_capture", refined_capture), ("view_buffer_reload", view_buffer_reload),
-                    ("read_raised", read_raised),
+                    ("narrow_panel", narrow_panel), ("read_raised", read_raised),
                     ("opened_in_the_panel", opened_in_the_panel),
                     ("paced_frames", paced_frames),
                     ("warning_while_reloading", warning_while_reloading)):
