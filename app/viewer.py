@@ -670,8 +670,8 @@ def read_sky(path: Path) -> tuple:
         image = read_radiance(path)
         projection = "angular" if looks_angular(image) else "latlong"  # (square: a light probe's layout)
         env = envmap_from_image(image, projection)
-    except (OSError, ValueError) as exc:
-        raise UserError(f"{path.name}: {exc}") from None
+    except (OSError, ValueError) as exc:  # (an OSError's reason alone: its str() repeated the path, with [Errno 2])
+        raise UserError(f"{path.name}: {getattr(exc, 'strerror', None) or exc}") from None
     sun, rest = extract_sun(env, True)
     return image.shape, env, projection, sun, rest
 

@@ -331,6 +331,16 @@ def test_c_names_a_built_in_scene_by_its_name(given, tmp_path, capsys):
     assert capsys.readouterr().out.startswith(command + "\n")
 
 
+def test_a_dropped_map_that_is_not_there_is_said_without_errno(tmp_path):
+    """A map gone before it was read said `missing.hdr: [Errno 2] No such file or directory:
+    '/full/path/missing.hdr'`, the path twice; now the name and the reason."""
+    from app.viewer import read_sky
+
+    with pytest.raises(UserError) as e:
+        read_sky(tmp_path / "missing.hdr")
+    assert str(e.value) == "missing.hdr: No such file or directory", str(e.value)
+
+
 def test_the_exit_line_of_one_frame_says_one_frame():
     """`radiance view cornell --frames 1` ended with '128x96, 1 frames, mean ...'."""
     from app.viewer import Summary
