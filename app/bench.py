@@ -22,7 +22,8 @@ Markdown are taken per round, the median round's reported (see "rounds" below).
 
 Outputs: a summary on stdout, JSON (`--json`, checked by `validate_report`), Markdown laid out
 like the paper's Tables 1 and 2 (`--markdown`), and a plot (`--plot`: FPS vs VPL count per mode
-of the runs with indirect light, stacked per-pass bars). A tqdm progress bar on stderr.
+of the runs with indirect light, stacked per-pass bars). A tqdm progress bar on stderr where it is a
+terminal (none in a log or a pipe, as capture's and reference's).
 """
 
 from __future__ import annotations
@@ -619,7 +620,7 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
     # (job, round) in the order they run: per scene, round after round of all its combinations
     order = [(i * len(configs) + j, r) for i in range(len(loaded)) for r in range(rounds) for j in range(len(configs))]
     bar = tqdm(total=len(order) * (warmup + frames), file=sys.stderr, unit="frame", dynamic_ncols=True,
-               disable=not progress)
+               disable=None if progress else True)  # None: no bar when stderr is not a terminal (a log), as capture's
     ran: list[dict] = []  # what ran, in order (re-measured runs too): the report's rounds.order
     settling: list[int] = []  # the settling frames of runs whose warm-up was shorter (warmup_note)
 
@@ -1417,7 +1418,7 @@ def add_arguments(p) -> None:
     p.add_argument("--plot", metavar="F.png",
                    help="write a plot (.png, .pdf or .svg): FPS vs VPLs (runs with indirect light) and stacked per-pass bars; with --compare "
                         "the two reports' passes; with --baseline also F_vs_baseline.png")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr (there is none where stderr is not a terminal)")
     p.add_argument("--baseline", metavar="OLD.json",
                    help="compare with an earlier --json report (per run and pass, with a noise test over the runs: "
                         "a verdict needs 4 runs between the two, as --rounds 2 on both sides)")

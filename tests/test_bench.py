@@ -397,6 +397,16 @@ def test_bench_cornell_json_follows_the_schema(tmp_path, capsys):
     assert any("gl.renderer" in p for p in problems)
 
 
+def test_no_progress_bar_goes_into_a_log(tmp_path, capsys):
+    """A stderr that is no terminal (`2> log`, a pipe) gets no progress bar, as capture's and
+    reference's do not: the bar's every redraw went into the log, hundreds of \\r-joined lines."""
+    assert main(["bench", "cornell", "--frames", "2", "--warmup", "1", "--width", "64", "--height", "48",
+                 "--timer", "cpu_fence"]) == 0
+    out, err = capsys.readouterr()
+    assert "frame/s" not in err and "%|" not in err, err[-300:]
+    assert "cornell    default" in out
+
+
 def test_printed_lines_keep_their_columns_past_a_long_scene_name(tmp_path, capsys):
     """A scene named past 10 characters (CornellBox-Original, a bare file's own name) pushed its
     lines' numbers out of line with the other scenes'."""
