@@ -67,6 +67,19 @@ def _find(report: dict, scene: str, **sweep) -> dict:
     raise SystemExit(f"targets: no run {scene} {sweep} in the report")
 
 
+def beside(value: float, bound: float, spec: str) -> str:
+    """`value` formatted by `spec` ("+.1%", ".2f", ...), with more digits where it would read as
+    its target's bound: a relative RMSE of 4.999% against "< 5%" showed 5.00%, met, and a 7.96x
+    against ">= 8x" 8.0x, not met."""
+    sign, rest = ("+", spec[1:]) if spec.startswith("+") else ("", spec)
+    digits, kind = int(rest[1:-1]), rest[-1]
+    for extra in range(5):
+        text = format(value, f"{sign}.{digits + extra}{kind}")
+        if abs(value) == bound or format(abs(value), f".{digits + extra}{kind}") != format(bound, f".{digits + extra}{kind}"):
+            return text
+    return text
+
+
 def summarise(gather: dict, fireflies: dict, tables: dict, shading: dict | list[dict], culling: dict) -> list[dict]:
     """The claims as rows: {issue, claim, measured, target, met} (numbers from the reports).
     shading: the report of the pixel / block sweep (with --rounds: its rounds), or several
@@ -80,25 +93,25 @@ def summarise(gather: dict, fireflies: dict, tables: dict, shading: dict | list[
 
     t8 = next(r for r in gather["rows"] if r["tile"] == 8)
     row(4, "indirect gather, pixel / block at T = 8", t8["speedup"], ">= 8x", t8["speedup"] >= 8,
-        f"{t8['speedup']:.1f}x ({t8['pixel_ms']:.1f} / {t8['block_ms']:.1f} ms; edge pixels "
+        f"{beside(t8['speedup'], 8, '.1f')}x ({t8['pixel_ms']:.1f} / {t8['block_ms']:.1f} ms; edge pixels "
         f"{t8['edge_pixel_fraction']:.1%}, shaded per pixel {t8['per_pixel_fraction']:.1%})")
     row(4, "block vs pixel indirect irradiance at T = 8, relative RMSE", t8["relative_rmse"], "< 5%",
-        t8["relative_rmse"] < 0.05, f"{t8['relative_rmse']:.2%}")
+        t8["relative_rmse"] < 0.05, beside(t8["relative_rmse"], 0.05, ".2%"))
     row(4, "edge pixels, block vs pixel, max relative difference", t8["edge_max_rel_err"], "<= 1e-4",
-        t8["edge_max_rel_err"] <= 1e-4, f"{t8['edge_max_rel_err']:.1e}")
+        t8["edge_max_rel_err"] <= 1e-4, beside(t8["edge_max_rel_err"], 1e-4, ".1e"))
     for scene, r in fireflies["scenes"].items():
         n0, n1 = r["no_ao"]["visible"], r["ao"]["visible"]
         drop = 1 - n1 / n0 if n0 else (0.0 if n1 == 0 else -float("inf"))  # (none to remove: met if none appear)
         row(5, f"{scene}: fireflies, obscurance on vs off", drop, ">= 80% fewer", drop >= 0.8 or n0 == n1 == 0,
-            f"{n0} -> {n1}" + (f" ({drop:.0%} fewer)" if n0 else ""))
+            f"{n0} -> {n1}" + (f" ({beside(drop, 0.8, '.0%')} fewer)" if n0 else ""))
         change = r["ao"]["mean"] / r["no_ao"]["mean"] - 1
         row(5, f"{scene}: mean indirect radiance, obscurance on vs off", change, "within 15%", abs(change) < 0.15,
-            f"{change:+.1%}")
+            beside(change, 0.15, "+.1%"))
     for off, on in cache_pairs(tables):
         a, b = pass_mean(off, GLOBAL_PASSES), pass_mean(on, GLOBAL_PASSES)
         ratio = a / b if b > 0 else float("inf")
         row(7, f"{off['scene']}, {off['settings']['vpls']} VPLs: RSM + VPL per frame, per-frame / pool", ratio,
-            ">= 10x", ratio >= 10, f"{ratio:.0f}x ({a:.2f} / {b:.3f} ms)")
+            ">= 10x", ratio >= 10, f"{beside(ratio, 10, '.0f')}x ({a:.2f} / {b:.3f} ms)")
     rounds = shading if isinstance(shading, list) else round_reports(shading)
     pairs = [(_find(r, "building", shading="pixel"), _find(r, "building", shading="block")) for r in rounds]
     ratios = [p["stats"]["median"] / b["stats"]["median"] for p, b in pairs]
@@ -106,13 +119,13 @@ def summarise(gather: dict, fireflies: dict, tables: dict, shading: dict | list[
     (pixel, block), ratio = pairs[k], ratios[k]
     each = f"; rounds: {', '.join(f'{x:.2f}x' for x in ratios)}" if len(ratios) > 1 else ""
     row(7, "building: frame, pixel / block shading (median)", ratio, ">= 3x", ratio >= 3,
-        f"{ratio:.2f}x ({pixel['stats']['median']:.1f} / {block['stats']['median']:.1f} ms{each})")
+        f"{beside(ratio, 3, '.2f')}x ({pixel['stats']['median']:.1f} / {block['stats']['median']:.1f} ms{each})")
     loop, tiled = _find(culling, "spotlights", **{"light-culling": "off"}), _find(culling, "spotlights", **{"light-culling": "on"})
     a, b = pass_mean(loop, ("direct",)), pass_mean(tiled, ("direct",))
     with_cull = b + pass_mean(tiled, ("light_cull",))
     ratio = a / b if b > 0 else float("inf")
     row(7, "spotlights: direct pass, loop / tiled culling", ratio, ">= 3x", ratio >= 3,
-        f"{ratio:.1f}x ({a:.1f} / {b:.1f} ms; with the culling pass {a / with_cull if with_cull > 0 else float('inf'):.1f}x)")
+        f"{beside(ratio, 3, '.1f')}x ({a:.1f} / {b:.1f} ms; with the culling pass {a / with_cull if with_cull > 0 else float('inf'):.1f}x)")
     fps = 1000.0 / block["stats"]["median"]
     row(7, "building, block shading, obscurance on: median FPS", fps, "report", True,
         f"{fps:.1f} FPS ({block['stats']['median']:.1f} ms median)")

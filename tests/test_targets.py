@@ -118,3 +118,19 @@ def test_a_scene_name_with_a_pipe_stays_in_its_cell():
     text = targets.markdown(targets.summarise(**reports), "head")
     rows = [ln for ln in text.splitlines() if ln.startswith("|")]
     assert {len(re.findall(r"(?<!\\)\|", ln)) for ln in rows} == {6} and "a\\|b, 256 VPLs" in text
+
+
+@pytest.mark.parametrize("change, key, value, claim, text, met", [
+    ({}, "relative_rmse", 0.049989, "block vs pixel indirect irradiance at T = 8, relative RMSE", "4.999%", True),
+    (dict(gather_speedup=7.96), None, None, "indirect gather, pixel / block at T = 8", "7.96x (", False),
+])
+def test_a_value_near_its_bound_is_not_shown_as_the_bound(change, key, value, claim, text, met):
+    """A value that rounds to its target's bound is shown with the digits that tell it from the
+    bound: a relative RMSE of 4.999% read "5.00%" beside "< 5%", met; 7.96x read "8.0x", not met."""
+    reports = _reports(**change)
+    if key:
+        for r in reports["gather"]["rows"]:
+            r[key] = value
+    row = {r["claim"]: r for r in targets.summarise(**reports)}[claim]
+    assert row["measured"].startswith(text) and row["met"] is met, row
+    assert targets.beside(0.0412, 0.05, ".2%") == "4.12%" and targets.beside(-0.1499, 0.15, "+.1%") == "-14.99%"
