@@ -1459,8 +1459,8 @@ def _baseline_timer(ctx, a, baseline):
         return None
     from .timing import PassTimer
 
-    timer = PassTimer(ctx, "cpu_fence")
-    timer.reason = f"as the baseline {Path(a.baseline).name} was timed; --timer auto would pick per run"
+    timer = PassTimer(ctx, "auto")  # (settled on fences: the report's `requested` stays the --timer given)
+    timer.use_fences(f"as the baseline {Path(a.baseline).name} was timed; --timer auto would pick per run")
     return timer
 
 

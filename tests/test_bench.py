@@ -1149,6 +1149,7 @@ def test_a_baseline_timed_with_fences_is_met_with_fences(small_report, tmp_path,
     printed = capsys.readouterr().out
     d = json.loads(out.read_text())
     assert d["timer"]["method"] == "cpu_fence" and set(d["runs"][0]["timer_method"]) == {"cpu_fence"}
+    assert d["timer"]["requested"] == "auto", d["timer"]  # (the --timer given: it said cpu_fence, never asked for)
     assert "as the baseline fenced.json was timed" in printed
     assert "differ in their timer" not in printed
 
