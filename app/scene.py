@@ -519,12 +519,14 @@ def builtin_scenes() -> list[str]:
 
 def scene_argument(scene) -> str:
     """The SCENE argument that loads `scene` again: a built-in's name (its file's path in the
-    package was this machine's), else its file's path, else its name."""
+    package was this machine's) unless a file or folder of that name here would be read for it
+    (resolve_scene_path), else its file's path, else its name."""
     if scene.source is None:
         return scene.name
     source = Path(scene.source)
     builtin = SCENE_DIR / f"{source.stem}.toml"
-    if source.suffix == ".toml" and builtin.is_file() and source.resolve() == builtin.resolve():
+    if (source.suffix == ".toml" and builtin.is_file() and source.resolve() == builtin.resolve()
+            and not Path(source.stem).exists()):
         return source.stem
     return str(source)
 
