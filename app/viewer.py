@@ -2057,6 +2057,22 @@ class Viewer:
         room = imgui.get_content_region_avail().x - imgui.get_style().item_inner_spacing.x - imgui.calc_text_size(label).x
         imgui.set_next_item_width(max(min(imgui.calc_item_width(), room), 3.0 * imgui.get_font_size()))
 
+    def _columns_fit(self, columns: list[list[str]]) -> bool:
+        """Whether a table of these columns' texts, each as wide as its widest, fits the panel's
+        width (else imgui cut its columns to it, their texts' ends cut off)."""
+        imgui = self.imgui
+        pad = 2.0 * imgui.get_style().cell_padding.x
+        return sum(max(imgui.calc_text_size(t).x for t in texts) + pad for texts in columns) <= imgui.get_content_region_avail().x
+
+    def _cell_text(self, text: str, wrap: bool) -> None:
+        """A table cell's text, wrapped at the cell's edge where `wrap` (a narrow table's)."""
+        imgui = self.imgui
+        if wrap:
+            imgui.push_text_wrap_pos(0.0)
+        imgui.text(text)
+        if wrap:
+            imgui.pop_text_wrap_pos()
+
     def _panel_state(self) -> tuple:
         """What the panel's sections show besides the frame: the settings and the panel's own choices."""
         return (self.settings, self.view, self.false_colour, self.fc_fixed, self.probe_on, self.time_passes,
@@ -2228,19 +2244,27 @@ class Viewer:
             if not self.probe_on:
                 pass
             elif pv is None:
+                imgui.push_text_wrap_pos(0.0)
                 imgui.text_disabled("(the cursor is not over the picture)")
+                imgui.pop_text_wrap_pos()
             else:
                 x, y = pv["pixel"]
-                imgui.push_text_wrap_pos(0.0)  # (not in the table below: its columns fit their text)
+                imgui.push_text_wrap_pos(0.0)  # (the table below wraps its own where it does not fit)
                 imgui.text(f"{pv['buffer']} pixel ({x}, {y}) of {pv['size'][0]}x{pv['size'][1]}, from the top left")
                 imgui.pop_text_wrap_pos()
-                if pv["rows"] and imgui.begin_table("probe", 2, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_fixed_fit):
-                    for label, values, unit in pv["rows"]:
+                rows = [(label, format_values(values, unit)) for label, values, unit in pv["rows"]]
+                wrap = not self._columns_fit([[r[0] for r in rows], [r[1] for r in rows]])
+                if rows and imgui.begin_table("probe (wrapped)" if wrap else "probe", 2, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_fixed_fit):
+                    if wrap:  # (a narrow panel: the values wrap in what is left beside the labels; they were cut off;
+                        # a table of its own: the wide one's column widths, kept by imgui, held it wide)
+                        imgui.table_setup_column("buffer")
+                        imgui.table_setup_column("values", imgui.TableColumnFlags_.width_stretch)
+                    for label, text in rows:
                         imgui.table_next_row()
                         imgui.table_next_column()
                         imgui.text(label)
                         imgui.table_next_column()
-                        imgui.text(format_values(values, unit))
+                        self._cell_text(text, wrap)
                     imgui.end_table()
 
     def _scene_section(self) -> None:
@@ -2271,26 +2295,29 @@ class Viewer:
             # (the timer named: perf_counter between glFinish fences; GL timer queries are garbage on llvmpipe)
             self.time_passes = self._checkbox_noted("time passes", "(glFinish after each, CPU clock)", self.time_passes)
             rows = self.timing_rows()
-            if rows and imgui.begin_table("passes", 3, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_fixed_fit):
-                imgui.table_setup_column("last frame")
-                imgui.table_setup_column("ms (CPU clock)")
-                imgui.table_setup_column("share", imgui.TableColumnFlags_.width_stretch)
+            if not rows:
+                return
+            frame_s = self.step_timings["frame"]
+            rows += [("total", sum(sec for _, sec in rows)), ("frame (wall)", frame_s)]
+            ms = [f"{sec * 1000:.2f}" for _, sec in rows]
+            # a narrow panel: the names wrap, ms's header is short (the clock is named above) and the
+            # share's bar as wide as its header (columns, names and numbers were cut off at 800x450)
+            wrap = not self._columns_fit([["last frame"] + [n for n, _ in rows], ["ms (CPU clock)"] + ms, ["share"]])
+            if imgui.begin_table("passes (wrapped)" if wrap else "passes", 3, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_fixed_fit):
+                imgui.table_setup_column("last frame", imgui.TableColumnFlags_.width_stretch if wrap else 0)
+                imgui.table_setup_column("ms" if wrap else "ms (CPU clock)")
+                imgui.table_setup_column("share", imgui.TableColumnFlags_.width_fixed if wrap else imgui.TableColumnFlags_.width_stretch,
+                                         imgui.calc_text_size("share").x if wrap else 0.0)
                 imgui.table_headers_row()
-                frame_s = self.step_timings["frame"]
-                for name, sec in rows:
+                for i, ((name, sec), text) in enumerate(zip(rows, ms)):
                     imgui.table_next_row()
                     imgui.table_next_column()
-                    imgui.text(name)
+                    self._cell_text(name, wrap)
                     imgui.table_next_column()
-                    imgui.text(f"{sec * 1000:.2f}")
-                    imgui.table_next_column()
-                    imgui.progress_bar(sec / frame_s if frame_s > 0 else 0.0, (-1, 0), "")
-                for name, sec in (("total", sum(sec for _, sec in rows)), ("frame (wall)", frame_s)):
-                    imgui.table_next_row()
-                    imgui.table_next_column()
-                    imgui.text(name)
-                    imgui.table_next_column()
-                    imgui.text(f"{sec * 1000:.2f}")
+                    imgui.text(text)
+                    if i < len(rows) - 2:  # (not the total's and the frame's rows)
+                        imgui.table_next_column()
+                        imgui.progress_bar(sec / frame_s if frame_s > 0 else 0.0, (-1, 0), "")
                 imgui.end_table()
 
     def _setting_groups(self) -> list[tuple[str, list[str]]]:

@@ -3254,14 +3254,19 @@ def test_a_narrow_panel_wraps_its_lines_and_rows_of_buttons(review):
     """In a window narrower than 1280 px the panel (30% of it, at least 220 px) cut off what ran
     past its edge: the "per pixel" line, the camera's buttons and "reload on change", the toggles,
     "false colour (luminance, log scale)", the probe's lines, "time passes (glFinish after each,
-    CPU clock)": 77 px of the performance section at 800x450. The sections open at first now fit (lines wrapped,
-    buttons and toggles flowing onto the next row); the Scene header's counts still clip."""
+    CPU clock)": 77 px of the performance section at 800x450; and the probe's and pass timings'
+    tables cut their columns to the panel (values, names and "ms (CPU clock)" cut off, 42 and 156 px
+    at 800x450, 16 px of the timings at 1280x720), which the window's farthest item did not show,
+    and "(the cursor is not over the picture)" ran 42 px past the edge at 800x450.
+    The sections open at first now fit (lines wrapped, buttons and toggles flowing onto the next
+    row, the tables' texts wrapped); the Scene header's counts and the settings' headers still clip."""
     r = _review_ok(review, "narrow_panel")
+    opened = {"performance", "camera", "toggles", "buffer view", "pixel probe", "pass timings"}
     for size, seen in r.items():
-        assert seen["probed"] and seen["watched"], (size, seen)
-        cut = {k: v for k, v in seen["overflow"].items() if v > 0.5 and k != "scene"}
+        assert seen["probed"] and seen["watched"] and seen["timed"], (size, seen)
+        assert opened <= set(seen["overflow"]), (size, seen)
+        cut = {k: v for k, v in seen["overflow"].items() if v > 0.5 and k in opened}
         assert not cut, (size, cut)
-        assert {"performance", "camera", "toggles", "buffer view", "pixel probe", "pass timings"} <= set(seen["overflow"])
 
 
 def test_a_maps_warning_on_its_thread_is_not_said_as_a_reloads(review):
@@ -3537,31 +3542,39 @@ def _review(scene_path: str, out_dir: str) -> dict:
         overflow: dict = {}  # section -> px its items reach past the panel's edge (imgui's cut-off)
         section = Viewer._section
 
-        def measured(self, name, draw):  # (the sections' child window: its farthest item so far)
+        def measured(self, name, draw):
+            # each section's own reach (the window's farthest item, from the section's start on: a
+            # section was hidden behind an earlier one's), and a table's width, had its columns not
+            # been cut to the panel (its cells clipped, while the window's farthest item was its edge)
+            dc = self.imgui.internal.get_current_window().dc
+            kept = dc.cursor_max_pos.x, dc.ideal_max_pos.x
+            dc.cursor_max_pos.x = dc.ideal_max_pos.x = dc.cursor_start_pos.x
             section(self, name, draw)
-            if name == "message":
-                return
             win = self.imgui.internal.get_current_window_read()
-            reach = win.dc.cursor_max_pos.x - win.inner_clip_rect.max.x
-            before = overflow.pop("_reach") if name != "performance" and "_reach" in overflow else float("-inf")
-            overflow[name], overflow["_reach"] = max(0.0, reach - max(before, 0.0)), max(before, reach)
+            if name != "message":
+                overflow[name] = max(0.0, max(dc.cursor_max_pos.x, dc.ideal_max_pos.x) - win.inner_clip_rect.max.x)
+            dc.cursor_max_pos.x, dc.ideal_max_pos.x = max(kept[0], dc.cursor_max_pos.x), max(kept[1], dc.ideal_max_pos.x)
 
         v = Viewer(load_scene(scene_path), Settings(width=800, height=450, vpls=16, rsm_size=16, shadow_size=256),
                    save_dir=out_dir, vsync=False, refine=0)
         try:
             seen = {}
-            for w, h in ((800, 450), (480, 270)):
+            for w, h in ((800, 450), (480, 270), (1280, 720)):
                 v.glfw.set_window_size(v.window, w, h)
-                v.on_cursor(v.window, w - 40, h // 2)  # (the probe's lines drawn)
-                for _ in range(3):
-                    v.step(dt=0.0)
-                Viewer._section = measured
-                try:
-                    v.step(dt=0.0)
-                finally:
-                    Viewer._section = section
-                seen[f"{w}x{h}"] = {"overflow": {k: x for k, x in overflow.items() if k != "_reach"},
-                                    "probed": v.probe_values is not None, "watched": v.watcher is not None}
+                most, probed = {}, []
+                for x in (w - 40, 20):  # the probe's lines drawn; then its line for a cursor off the picture (on the panel)
+                    v.on_cursor(v.window, x, h // 2)
+                    for _ in range(3):
+                        v.step(dt=0.0)
+                    Viewer._section = measured
+                    try:
+                        v.step(dt=0.0)
+                    finally:
+                        Viewer._section = section
+                    most = {k: max(px, most.get(k, 0.0)) for k, px in overflow.items()}
+                    probed.append(v.probe_values is not None)
+                seen[f"{w}x{h}"] = {"overflow": most, "timed": bool(v.timing_rows()),
+                                    "probed": probed == [True, False], "watched": v.watcher is not None}
             return seen
         finally:
             v.close()
