@@ -595,9 +595,8 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
     two timers do not compare: GL timer queries while each run's warm-up frames find them
     believable; from the first run that refuses them (at its warm-up or mid-run) ctx.finish()
     fences for every run, the runs timed with queries before it measured again with fences."""
-    from tqdm import tqdm
-
     from .context import describe
+    from .outputs import progress_bar
     from .timing import LABELS, PassTimer
 
     configs = sweep_configs(base, sweeps)
@@ -619,8 +618,7 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
     widths = name_widths([(scene.name, sweep_label(chosen)) for scene, chosen, _ in jobs])
     # (job, round) in the order they run: per scene, round after round of all its combinations
     order = [(i * len(configs) + j, r) for i in range(len(loaded)) for r in range(rounds) for j in range(len(configs))]
-    bar = tqdm(total=len(order) * (warmup + frames), file=sys.stderr, unit="frame", dynamic_ncols=True,
-               disable=None if progress else True)  # None: no bar when stderr is not a terminal (a log), as capture's
+    bar = progress_bar(total=len(order) * (warmup + frames), progress=progress, unit="frame", dynamic_ncols=True)
     ran: list[dict] = []  # what ran, in order (re-measured runs too): the report's rounds.order
     settling: list[int] = []  # the settling frames of runs whose warm-up was shorter (warmup_note)
 

@@ -177,8 +177,6 @@ def render_samples(frame: Frame, samples: int, camera=None, time_s: float | None
     progress: a progress bar on stderr while the samples render."""
     import dataclasses
 
-    from tqdm import tqdm
-
     from . import accumulate
 
     if samples <= 1:
@@ -188,7 +186,7 @@ def render_samples(frame: Frame, samples: int, camera=None, time_s: float | None
     acc = None
     try:
         frame.update(dataclasses.replace(base, rsm_budget=10 ** 6))
-        for i in tqdm(range(samples), desc="samples", unit="sample", leave=False, disable=None if progress else True):
+        for i in outputs.progress_bar(range(samples), progress, desc="samples", unit="sample", leave=False):
             accumulate.set_sample(frame, i)
             frame.render(camera=camera, time_s=time_s)
             h = frame.hdr().astype(np.float64)
@@ -826,10 +824,8 @@ def capture_sequence(scene_name: str, settings: Settings, out: str, frames: int,
                 stack.callback(video.close)
             bar = None
             if progress:
-                from tqdm import tqdm
-
-                bar = stack.enter_context(tqdm(total=frames, unit="frame", desc=f"capture {scene.name}", leave=False,
-                                               disable=None))  # None: no bar when stderr is not a terminal (a log)
+                bar = stack.enter_context(outputs.progress_bar(total=frames, unit="frame", desc=f"capture {scene.name}",
+                                                               leave=False))
             frame = Frame(ctx, scene, settings)
             stack.callback(frame.release)
             exposure = SequenceExposure(auto_exposure, fps, adaptation_s)

@@ -581,6 +581,14 @@ class _Guarded:
         return getattr(self._stream, name)
 
 
+def progress_bar(iterable=None, progress: bool = True, **kw):
+    """A tqdm progress bar on stderr where stderr is a terminal and `progress` (--no-progress: none);
+    none in a log or a pipe (`2> log`: its every redraw went into it). Bench, capture and reference."""
+    from tqdm import tqdm
+
+    return tqdm(iterable, file=sys.stderr, disable=None if progress else True, **kw)
+
+
 def report_to_stderr(paths):
     """The lines a command prints sent to stderr in the block where one of the outputs `paths`
     (None: not given) is stdout itself (`info x --json /dev/stdout | jq .`): stdout then holds

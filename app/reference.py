@@ -415,10 +415,9 @@ def render_reference(scene, width: int = 320, height: int = 240, spp: int = 256,
     acc = np.zeros((height, width, 3), np.float64)
     bar = None
     if progress:
-        from tqdm import tqdm
+        from .outputs import progress_bar
 
-        bar = tqdm(total=spp, unit="spp", desc=f"reference {scene.name} {width}x{height}", leave=True,
-                   disable=None)  # None: no bar when stderr is not a terminal (a log)
+        bar = progress_bar(total=spp, unit="spp", desc=f"reference {scene.name} {width}x{height}", leave=True)
     try:
         for i, n in enumerate(chunks):
             s = (seed * 100003 + i) % (MAX_SEED + 1)  # Mitsuba's seeds are 32-bit

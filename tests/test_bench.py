@@ -8,6 +8,7 @@ import copy
 import dataclasses
 import itertools
 import json
+import io
 import math
 import os
 import shlex
@@ -405,6 +406,28 @@ def test_no_progress_bar_goes_into_a_log(tmp_path, capsys):
     out, err = capsys.readouterr()
     assert "frame/s" not in err and "%|" not in err, err[-300:]
     assert "cornell    default" in out
+
+
+class _Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_a_terminal_gets_the_progress_bar_by_the_rule_capture_and_reference_share(monkeypatch, capsys):
+    """One rule for bench's, capture's and reference's bars (outputs.progress_bar; it was written
+    out in each): on stderr where it is a terminal, unless --no-progress; none in a log."""
+    from app import outputs
+
+    for stream, progress, shown in ((_Terminal(), True, True), (_Terminal(), False, False), (io.StringIO(), True, False)):
+        monkeypatch.setattr(sys, "stderr", stream)
+        for _ in outputs.progress_bar(range(3), progress, desc="samples"):
+            pass
+        assert ("3/3" in stream.getvalue()) is shown, (progress, stream.getvalue())
+    terminal = _Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    assert main(["bench", "cornell", "--frames", "2", "--warmup", "1", "--width", "64", "--height", "48",
+                 "--timer", "cpu_fence"]) == 0
+    assert "frame/s" in terminal.getvalue() and "3/3" in terminal.getvalue(), terminal.getvalue()[-300:]
 
 
 def test_printed_lines_keep_their_columns_past_a_long_scene_name(tmp_path, capsys):
