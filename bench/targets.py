@@ -117,7 +117,8 @@ def summarise(gather: dict, fireflies: dict, tables: dict, shading: dict | list[
     ratios = [p["stats"]["median"] / b["stats"]["median"] for p, b in pairs]
     k = median_round(ratios)  # the round of the median ratio
     (pixel, block), ratio = pairs[k], ratios[k]
-    each = f"; rounds: {', '.join(f'{x:.2f}x' for x in ratios)}" if len(ratios) > 1 else ""
+    shown = [beside(x, 3, ".2f") + "x" for x in ratios]  # (each as the median round's: 2.996x read 3.00x there)
+    each = f"; rounds: {', '.join(shown)}" if len(ratios) > 1 else ""
     row(7, "building: frame, pixel / block shading (median)", ratio, ">= 3x", ratio >= 3,
         f"{beside(ratio, 3, '.2f')}x ({pixel['stats']['median']:.1f} / {block['stats']['median']:.1f} ms{each})")
     loop, tiled = _find(culling, "spotlights", **{"light-culling": "off"}), _find(culling, "spotlights", **{"light-culling": "on"})

@@ -134,3 +134,13 @@ def test_a_value_near_its_bound_is_not_shown_as_the_bound(change, key, value, cl
     row = {r["claim"]: r for r in targets.summarise(**reports)}[claim]
     assert row["measured"].startswith(text) and row["met"] is met, row
     assert targets.beside(0.0412, 0.05, ".2%") == "4.12%" and targets.beside(-0.1499, 0.15, "+.1%") == "-14.99%"
+
+
+def test_a_round_near_the_bound_reads_as_the_median_round_does():
+    """The shading row's rounds were each at 2 digits: the median round's 2.996x, said 2.996x
+    beside ">= 3x", read 3.00x again in the rounds' list."""
+    rounds = [_reports(frames=(ms, 100.0))["shading"] for ms in (299.6, 310.0, 290.0)]
+    row = {r["claim"]: r for r in targets.summarise(**{**_reports(), "shading": rounds})}[
+        "building: frame, pixel / block shading (median)"]
+    assert row["measured"].startswith("2.996x (") and "rounds: 2.996x, 3.10x, 2.90x)" in row["measured"], row
+    assert row["met"] is False
