@@ -1598,9 +1598,11 @@ def test_pass_table_rows_add_up_to_the_frame(faults):
         assert 0.0 < total <= s["frame"], s  # parts of one frame, none counted twice
     # what is left out (a few lines of Python between the parts) is small beside a rendered frame
     assert min(1.0 - sum(sec for _, sec in s["rows"]) / s["frame"] for s in refining) < 0.1
-    for label in ("refine (mean, tone map)", "panel (this table)", "block_gather", "total", "frame (wall)",
-                  "ms (CPU clock)"):  # the timer the times are of (the column said "ms")
+    for label in ("refine (mean, tone map)", "panel (this table)", "block_gather", "total", "frame (wall)"):
         assert label in r["texts"], label
+    # the timer the times are of (the column said "ms"): at the column, or where the panel is too
+    # narrow for that header (its columns cut off), in the note right above the table
+    assert "ms (CPU clock)" in r["texts"] or {"ms", "(glFinish after each, CPU clock)"} <= set(r["texts"]), r["texts"]
     assert r["untimed"] == [None, []]  # the fences off: no rows
     assert r["untimed_fences"] == 0  # and no ctx.finish() in a frame drawn with the timing off
 
@@ -2197,8 +2199,9 @@ def _faults(scene_path: str, out_dir: str) -> dict:
     def timings():
         # the pass table of a still view being refined, then of one refined (nothing rendered)
         v.refine, v.time_passes, steps = 4, True, []
-        texts, real, real_column = [], v.imgui.text, v.imgui.table_setup_column
+        texts, real, real_column, real_disabled = [], v.imgui.text, v.imgui.table_setup_column, v.imgui.text_disabled
         v.imgui.text = lambda t, *a: (texts.append(t), real(t, *a))[1]
+        v.imgui.text_disabled = lambda t, *a: (texts.append(t), real_disabled(t, *a))[1]
         v.imgui.table_setup_column = lambda t, *a: (texts.append(t), real_column(t, *a))[1]
         try:
             for _ in range(8):
@@ -2207,7 +2210,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
                 steps.append({"refine_n": v.refine_n, "passes": list(t["passes"]), "rows": v.timing_rows(),
                               "frame": t["frame"], "frame_time": v.frame_times[-1]})
         finally:
-            v.imgui.text, v.imgui.table_setup_column, v.refine = real, real_column, 0
+            v.imgui.text, v.imgui.table_setup_column, v.imgui.text_disabled, v.refine = real, real_column, real_disabled, 0
         v.time_passes = False
         fences, finish = [], v.ctx.finish
         v.ctx.finish = lambda: (fences.append(1), finish())[1]
