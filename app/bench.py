@@ -22,7 +22,8 @@ Markdown are taken per round, the median round's reported (see "rounds" below).
 
 Outputs: a summary on stdout, JSON (`--json`, checked by `validate_report`), Markdown laid out
 like the paper's Tables 1 and 2 (`--markdown`), and a plot (`--plot`: FPS vs VPL count per mode
-of the runs with indirect light, stacked per-pass bars). A tqdm progress bar on stderr.
+of the runs with indirect light, stacked per-pass bars). A tqdm progress bar on stderr where it is a
+terminal (none in a log or a pipe, as capture's and reference's).
 """
 
 from __future__ import annotations
@@ -594,9 +595,8 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
     two timers do not compare: GL timer queries while each run's warm-up frames find them
     believable; from the first run that refuses them (at its warm-up or mid-run) ctx.finish()
     fences for every run, the runs timed with queries before it measured again with fences."""
-    from tqdm import tqdm
-
     from .context import describe
+    from .outputs import progress_bar
     from .timing import LABELS, PassTimer
 
     configs = sweep_configs(base, sweeps)
@@ -618,8 +618,7 @@ def run_bench(ctx, scenes: list[str], base: Settings, sweeps: list[tuple[str, li
     widths = name_widths([(scene.name, sweep_label(chosen)) for scene, chosen, _ in jobs])
     # (job, round) in the order they run: per scene, round after round of all its combinations
     order = [(i * len(configs) + j, r) for i in range(len(loaded)) for r in range(rounds) for j in range(len(configs))]
-    bar = tqdm(total=len(order) * (warmup + frames), file=sys.stderr, unit="frame", dynamic_ncols=True,
-               disable=not progress)
+    bar = progress_bar(total=len(order) * (warmup + frames), progress=progress, unit="frame", dynamic_ncols=True)
     ran: list[dict] = []  # what ran, in order (re-measured runs too): the report's rounds.order
     settling: list[int] = []  # the settling frames of runs whose warm-up was shorter (warmup_note)
 
@@ -1417,7 +1416,7 @@ def add_arguments(p) -> None:
     p.add_argument("--plot", metavar="F.png",
                    help="write a plot (.png, .pdf or .svg): FPS vs VPLs (runs with indirect light) and stacked per-pass bars; with --compare "
                         "the two reports' passes; with --baseline also F_vs_baseline.png")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr (there is none where stderr is not a terminal)")
     p.add_argument("--baseline", metavar="OLD.json",
                    help="compare with an earlier --json report (per run and pass, with a noise test over the runs: "
                         "a verdict needs 4 runs between the two, as --rounds 2 on both sides)")
@@ -1448,6 +1447,19 @@ def run_flags_given(a) -> list[str]:
 def _baseline_plot(plot: str) -> str:
     """The second plot of --plot with --baseline: the change against the baseline."""
     return str(Path(plot).with_name(Path(plot).stem + "_vs_baseline" + Path(plot).suffix))
+
+
+def _baseline_timer(ctx, a, baseline):
+    """With --baseline and --timer auto, a baseline timed with fences is met with fences (auto
+    picks per command: it took the queries for the new run now and then, and per-pass times of
+    two timers do not compare); else None (run_bench's own timer)."""
+    if baseline is None or a.timer != "auto" or baseline["timer"]["method"] != "cpu_fence":
+        return None
+    from .timing import PassTimer
+
+    timer = PassTimer(ctx, "auto")  # (settled on fences: the report's `requested` stays the --timer given)
+    timer.use_fences(f"as the baseline {Path(a.baseline).name} was timed; --timer auto would pick per run")
+    return timer
 
 
 def run(a) -> int:
@@ -1503,7 +1515,7 @@ def run(a) -> int:
     try:
         report = run_bench(ctx, scenes, base, sweeps, a.frames, a.warmup, a.dt, a.sun_spin, a.timer,
                            progress=not a.no_progress, log=print, command=["radiance", *getattr(a, "argv", sys.argv[1:])],
-                           rounds=a.rounds)
+                           rounds=a.rounds, timer=_baseline_timer(ctx, a, baseline))
     finally:
         release_context(ctx)
     t = report["timer"]

@@ -670,8 +670,8 @@ def read_sky(path: Path) -> tuple:
         image = read_radiance(path)
         projection = "angular" if looks_angular(image) else "latlong"  # (square: a light probe's layout)
         env = envmap_from_image(image, projection)
-    except (OSError, ValueError) as exc:
-        raise UserError(f"{path.name}: {exc}") from None
+    except (OSError, ValueError) as exc:  # (an OSError's reason alone: its str() repeated the path, with [Errno 2])
+        raise UserError(f"{path.name}: {getattr(exc, 'strerror', None) or exc}") from None
     sun, rest = extract_sun(env, True)
     return image.shape, env, projection, sun, rest
 
@@ -1301,10 +1301,11 @@ class Viewer:
         import shlex
 
         from .cli import camera_flags, coordinate, settings_flags
+        from .scene import scene_argument
 
         cam = self.controller.camera()
         flags, unflagged = settings_flags(self.settings)
-        source = str(self.scene.source) if self.scene.source is not None else self.scene.name
+        source = scene_argument(self.scene)
         command = " ".join(["radiance", "capture", shlex.quote(source), "--out", shlex.quote(f"{self.scene.name}.png"),
                             camera_flags(cam), *(shlex.quote(f) for f in flags)])
         self.glfw.set_clipboard_string(self.window, command)
@@ -2023,6 +2024,55 @@ class Viewer:
             self._failed_sections[name] = (self._panel_state(), self.frame, f"{name}: not shown, it failed: {why}")
             self._say(f"the panel's {name} section failed and is skipped until a setting changes: {why}", error=True)
 
+    def _same_line_if_fits(self, width: float) -> None:
+        """Before an item `width` px wide: on the line of the last one where it fits, else on the
+        next line (imgui's new_line undoes a same_line): a row of buttons ran past a narrow
+        panel's edge, cut off there."""
+        imgui = self.imgui
+        imgui.same_line()
+        if imgui.get_content_region_avail().x < width:
+            imgui.new_line()
+
+    def _button_width(self, label: str) -> float:
+        return self.imgui.calc_text_size(label).x + 2.0 * self.imgui.get_style().frame_padding.x
+
+    def _checkbox_width(self, label: str) -> float:
+        imgui = self.imgui
+        return imgui.get_frame_height() + imgui.get_style().item_inner_spacing.x + imgui.calc_text_size(label).x
+
+    def _checkbox_noted(self, label: str, note: str, value: bool) -> bool:
+        """A checkbox and its note in brackets after it, on its line where it fits, else wrapped
+        under it (one label of both ran past a narrow panel's edge). Returns the value."""
+        imgui = self.imgui
+        _, value = imgui.checkbox(label, value)
+        self._same_line_if_fits(imgui.calc_text_size(note).x)
+        imgui.push_text_wrap_pos(0.0)
+        imgui.text_disabled(note)
+        imgui.pop_text_wrap_pos()
+        return value
+
+    def _fit_label(self, label: str) -> None:
+        """The next widget narrower where its label would run past the panel's edge."""
+        imgui = self.imgui
+        room = imgui.get_content_region_avail().x - imgui.get_style().item_inner_spacing.x - imgui.calc_text_size(label).x
+        imgui.set_next_item_width(max(min(imgui.calc_item_width(), room), 3.0 * imgui.get_font_size()))
+
+    def _columns_fit(self, columns: list[list[str]]) -> bool:
+        """Whether a table of these columns' texts, each as wide as its widest, fits the panel's
+        width (else imgui cut its columns to it, their texts' ends cut off)."""
+        imgui = self.imgui
+        pad = 2.0 * imgui.get_style().cell_padding.x
+        return sum(max(imgui.calc_text_size(t).x for t in texts) + pad for texts in columns) <= imgui.get_content_region_avail().x
+
+    def _cell_text(self, text: str, wrap: bool) -> None:
+        """A table cell's text, wrapped at the cell's edge where `wrap` (a narrow table's)."""
+        imgui = self.imgui
+        if wrap:
+            imgui.push_text_wrap_pos(0.0)
+        imgui.text(text)
+        if wrap:
+            imgui.pop_text_wrap_pos()
+
     def _panel_state(self) -> tuple:
         """What the panel's sections show besides the frame: the settings and the panel's own choices."""
         return (self.settings, self.view, self.false_colour, self.fc_fixed, self.probe_on, self.time_passes,
@@ -2079,6 +2129,12 @@ class Viewer:
     def _performance_section(self) -> None:
         """FPS, the frame-time plot, the render scale and refinement, the renderer."""
         imgui = self.imgui
+        imgui.push_text_wrap_pos(0.0)  # (every line: past a narrow panel's edge they were cut off)
+        self._performance_lines()
+        imgui.pop_text_wrap_pos()
+
+    def _performance_lines(self) -> None:
+        imgui = self.imgui
         ft = self.plot_times().astype(np.float32)
         fps, ms = self.panel_fps()
         imgui.text(fps_text(fps, ms))
@@ -2087,13 +2143,13 @@ class Viewer:
                              scale_min=0.0, scale_max=float(ft.max()) * 1.1, graph_size=(-1, 50))
         fw, fh = self.settings.width, self.settings.height
         imgui.text(f"{fw}x{fh}")
-        imgui.push_text_wrap_pos(0.0)  # (~90 characters: past the panel's edge at 1280x720, cut off there)
-        imgui.text_disabled(rerendered_text(self.frame.counters, self.settings))
-        imgui.pop_text_wrap_pos()
+        imgui.text_disabled(rerendered_text(self.frame.counters, self.settings))  # (~90 characters: wrapped)
+        self._fit_label("render scale")
         changed, scale = imgui.slider_float("render scale", self.render_scale, RENDER_SCALE[0], RENDER_SCALE[1], "%.2f")
         imgui.set_item_tooltip(f"--render-scale S, {RENDER_SCALE[0]:g}..{RENDER_SCALE[1]:g}{TYPE_HINT}")
         if changed:
             self.set_render_scale(scale)
+        self._fit_label("refine (samples)")
         changed, refine = imgui.slider_int("refine (samples)", self.refine, *REFINE_RANGE, "%d",
                                            imgui.SliderFlags_.logarithmic)
         imgui.set_item_tooltip(f"--refine N, {REFINE_RANGE[0]}..{REFINE_RANGE[1]}{TYPE_HINT}")
@@ -2109,12 +2165,10 @@ class Viewer:
             if "sky_pixels" in counters:
                 line += f", dome: {counters['sky_pixels']} ({100.0 * counters['sky_pixels'] / n:.1f}%)"
             imgui.text(line)
-        imgui.push_text_wrap_pos(0.0)
         imgui.text_disabled(self.renderer)
         note = self.unlit_note()
         if note:
             imgui.text_colored(NOTE_COLOUR, note)
-        imgui.pop_text_wrap_pos()
 
     def _camera_section(self) -> None:
         """The camera's mode and position, and the action buttons."""
@@ -2122,36 +2176,29 @@ class Viewer:
         c = self.controller
         imgui.separator()
         p = c.position
+        imgui.push_text_wrap_pos(0.0)
         if c.mode == ORBIT:
             imgui.text("orbit: left drag turns, scroll zooms")
         else:
             imgui.text(f"fly: WASD, Q/E up/down, right drag, {c.speed:.2g} m/s")
         imgui.text_disabled(f"camera at ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f}) m")
-        if imgui.button("Fly/Orbit (Tab)"):
-            c.toggle_mode()
-        imgui.same_line()
-        if imgui.button("Reset (R)"):
-            c.reset()
-        imgui.same_line()
-        if imgui.button("Copy command (C)"):
-            self.copy_camera()
-        if imgui.button("Screenshot (F12)"):
-            self.screenshot()
-        imgui.same_line()
-        if imgui.button("HDR (F11)"):
-            self.save_hdr()
-        imgui.same_line()
-        if imgui.button("Stop recording (P)" if self.recording is not None else "Record path (P)"):
-            self.toggle_recording()
-
+        imgui.pop_text_wrap_pos()
+        record = "Stop recording (P)" if self.recording is not None else "Record path (P)"
+        buttons = [("Fly/Orbit (Tab)", c.toggle_mode), ("Reset (R)", c.reset), ("Copy command (C)", self.copy_camera),
+                   ("Screenshot (F12)", self.screenshot), ("HDR (F11)", self.save_hdr), (record, self.toggle_recording)]
+        for i, (label, action) in enumerate(buttons):
+            if i % 3:  # (three a row where they fit, as they were laid out)
+                self._same_line_if_fits(self._button_width(label))
+            if imgui.button(label):
+                action()
         if self.replay is not None:
             imgui.text(f"replaying a path of {self.replay.duration:.1f} s")
         if self.watcher is not None:
             if imgui.button("Reload (F5)"):
                 self.reload()
-            imgui.same_line()
             n = sum(stamp is not None for stamp in self.watcher.stamps.values())  # (those there: the others are awaited)
-            _, self.watch = imgui.checkbox(f"reload on change ({n} file{'s' if n != 1 else ''})", self.watch)
+            self._same_line_if_fits(self._checkbox_width("reload on change"))
+            self.watch = self._checkbox_noted("reload on change", f"({n} file{'s' if n != 1 else ''})", self.watch)
 
     def _toggles_section(self) -> None:
         """The settings' on/off switches in a row."""
@@ -2162,7 +2209,7 @@ class Viewer:
         toggles = [n for n in names if table.get(n, (None,))[0] == "toggles"]
         for i, n in enumerate(n for n in table if n in toggles):
             if i:
-                imgui.same_line()
+                self._same_line_if_fits(self._checkbox_width(table[n][2]))
             changed, v = imgui.checkbox(table[n][2], bool(getattr(s, n)))
             imgui.set_item_tooltip(setting_hint(n))
             if changed:
@@ -2177,7 +2224,7 @@ class Viewer:
         changed, idx = imgui.combo("buffer", idx, [f"{k} (not written)" if k in off else k for k in items])
         if changed:
             self.view = items[idx]
-        _, self.false_colour = imgui.checkbox("false colour (luminance, log scale)", self.false_colour)
+        self.false_colour = self._checkbox_noted("false colour", "(luminance, log scale)", self.false_colour)
         if self.false_colour:
             self._false_colour_legend()
         if self.view != "display" or self.false_colour:
@@ -2192,22 +2239,32 @@ class Viewer:
         """The values under the cursor."""
         imgui = self.imgui
         if imgui.collapsing_header("Pixel probe", imgui.TreeNodeFlags_.default_open):
-            _, self.probe_on = imgui.checkbox("read the buffers under the cursor", self.probe_on)
+            self.probe_on = self._checkbox_noted("read the buffers", "under the cursor", self.probe_on)
             pv = self.probe_values
             if not self.probe_on:
                 pass
             elif pv is None:
+                imgui.push_text_wrap_pos(0.0)
                 imgui.text_disabled("(the cursor is not over the picture)")
+                imgui.pop_text_wrap_pos()
             else:
                 x, y = pv["pixel"]
+                imgui.push_text_wrap_pos(0.0)  # (the table below wraps its own where it does not fit)
                 imgui.text(f"{pv['buffer']} pixel ({x}, {y}) of {pv['size'][0]}x{pv['size'][1]}, from the top left")
-                if pv["rows"] and imgui.begin_table("probe", 2, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_fixed_fit):
-                    for label, values, unit in pv["rows"]:
+                imgui.pop_text_wrap_pos()
+                rows = [(label, format_values(values, unit)) for label, values, unit in pv["rows"]]
+                wrap = not self._columns_fit([[r[0] for r in rows], [r[1] for r in rows]])
+                if rows and imgui.begin_table("probe (wrapped)" if wrap else "probe", 2, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_fixed_fit):
+                    if wrap:  # (a narrow panel: the values wrap in what is left beside the labels; they were cut off;
+                        # a table of its own: the wide one's column widths, kept by imgui, held it wide)
+                        imgui.table_setup_column("buffer")
+                        imgui.table_setup_column("values", imgui.TableColumnFlags_.width_stretch)
+                    for label, text in rows:
                         imgui.table_next_row()
                         imgui.table_next_column()
                         imgui.text(label)
                         imgui.table_next_column()
-                        imgui.text(format_values(values, unit))
+                        self._cell_text(text, wrap)
                     imgui.end_table()
 
     def _scene_section(self) -> None:
@@ -2236,28 +2293,31 @@ class Viewer:
         imgui = self.imgui
         if imgui.collapsing_header("Pass timings", imgui.TreeNodeFlags_.default_open):
             # (the timer named: perf_counter between glFinish fences; GL timer queries are garbage on llvmpipe)
-            _, self.time_passes = imgui.checkbox("time passes (glFinish after each, CPU clock)", self.time_passes)
+            self.time_passes = self._checkbox_noted("time passes", "(glFinish after each, CPU clock)", self.time_passes)
             rows = self.timing_rows()
-            if rows and imgui.begin_table("passes", 3, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_fixed_fit):
-                imgui.table_setup_column("last frame")
-                imgui.table_setup_column("ms (CPU clock)")
-                imgui.table_setup_column("share", imgui.TableColumnFlags_.width_stretch)
+            if not rows:
+                return
+            frame_s = self.step_timings["frame"]
+            rows += [("total", sum(sec for _, sec in rows)), ("frame (wall)", frame_s)]
+            ms = [f"{sec * 1000:.2f}" for _, sec in rows]
+            # a narrow panel: the names wrap, ms's header is short (the clock is named above) and the
+            # share's bar as wide as its header (columns, names and numbers were cut off at 800x450)
+            wrap = not self._columns_fit([["last frame"] + [n for n, _ in rows], ["ms (CPU clock)"] + ms, ["share"]])
+            if imgui.begin_table("passes (wrapped)" if wrap else "passes", 3, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_fixed_fit):
+                imgui.table_setup_column("last frame", imgui.TableColumnFlags_.width_stretch if wrap else 0)
+                imgui.table_setup_column("ms" if wrap else "ms (CPU clock)")
+                imgui.table_setup_column("share", imgui.TableColumnFlags_.width_fixed if wrap else imgui.TableColumnFlags_.width_stretch,
+                                         imgui.calc_text_size("share").x if wrap else 0.0)
                 imgui.table_headers_row()
-                frame_s = self.step_timings["frame"]
-                for name, sec in rows:
+                for i, ((name, sec), text) in enumerate(zip(rows, ms)):
                     imgui.table_next_row()
                     imgui.table_next_column()
-                    imgui.text(name)
+                    self._cell_text(name, wrap)
                     imgui.table_next_column()
-                    imgui.text(f"{sec * 1000:.2f}")
-                    imgui.table_next_column()
-                    imgui.progress_bar(sec / frame_s if frame_s > 0 else 0.0, (-1, 0), "")
-                for name, sec in (("total", sum(sec for _, sec in rows)), ("frame (wall)", frame_s)):
-                    imgui.table_next_row()
-                    imgui.table_next_column()
-                    imgui.text(name)
-                    imgui.table_next_column()
-                    imgui.text(f"{sec * 1000:.2f}")
+                    imgui.text(text)
+                    if i < len(rows) - 2:  # (not the total's and the frame's rows)
+                        imgui.table_next_column()
+                        imgui.progress_bar(sec / frame_s if frame_s > 0 else 0.0, (-1, 0), "")
                 imgui.end_table()
 
     def _setting_groups(self) -> list[tuple[str, list[str]]]:

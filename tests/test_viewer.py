@@ -306,6 +306,54 @@ def test_the_viewers_message_line_is_one_line(capsys):
     assert capsys.readouterr().err == f"radiance view: {v.message}\n"
 
 
+@pytest.mark.parametrize("given", ["cornell", "file"])
+def test_c_names_a_built_in_scene_by_its_name(given, tmp_path, capsys):
+    """C's command for a built-in scene said `radiance capture /.../scenes/cornell.toml`, the
+    package's path on this machine (a command for a notes file or another machine: `cornell`); a
+    scene file of the user's stays its path."""
+    from types import SimpleNamespace
+
+    from app.scene import load_scene
+    from app.settings import Settings
+    from app.viewer import Viewer
+
+    path = "cornell"
+    if given == "file":
+        path = str(tmp_path / "cornell.toml")  # (a name of a built-in's, all the same)
+        Path(path).write_text(SCENE)
+    scene = load_scene(path)
+    v = SimpleNamespace(scene=scene, controller=SimpleNamespace(camera=lambda: scene.camera),
+                        settings=Settings(width=128, height=96), window=None, _sun_home=None, _dropped_sky=None,
+                        glfw=SimpleNamespace(set_clipboard_string=lambda window, text: None),
+                        frame=SimpleNamespace(scene=SimpleNamespace(sun=None)), _say=lambda text: None)
+    command = Viewer.copy_camera(v)
+    assert command.startswith(f"radiance capture {path} --out {scene.name}.png "), command
+    assert capsys.readouterr().out.startswith(command + "\n")
+
+
+def test_a_dropped_map_that_is_not_there_is_said_without_errno(tmp_path):
+    """A map gone before it was read said `missing.hdr: [Errno 2] No such file or directory:
+    '/full/path/missing.hdr'`, the path twice; now the name and the reason."""
+    from app.viewer import read_sky
+
+    with pytest.raises(UserError) as e:
+        read_sky(tmp_path / "missing.hdr")
+    assert str(e.value) == "missing.hdr: No such file or directory", str(e.value)
+
+
+def test_c_gives_a_built_ins_path_where_its_name_here_is_another_file(tmp_path, monkeypatch):
+    """C's `radiance capture cornell`, run where a folder or file named `cornell` is, read that
+    (`cornell: is a directory, not a scene file`): there the built-in's path is given."""
+    from app.scene import load_scene, resolve_scene_path, scene_argument
+
+    scene = load_scene("cornell")
+    monkeypatch.chdir(tmp_path)
+    assert scene_argument(scene) == "cornell"
+    (tmp_path / "cornell").mkdir()
+    given = scene_argument(scene)
+    assert given != "cornell" and resolve_scene_path(given).resolve() == Path(scene.source).resolve(), given
+
+
 def test_the_exit_line_of_one_frame_says_one_frame():
     """`radiance view cornell --frames 1` ended with '128x96, 1 frames, mean ...'."""
     from app.viewer import Summary
@@ -1579,9 +1627,11 @@ def test_pass_table_rows_add_up_to_the_frame(faults):
         assert 0.0 < total <= s["frame"], s  # parts of one frame, none counted twice
     # what is left out (a few lines of Python between the parts) is small beside a rendered frame
     assert min(1.0 - sum(sec for _, sec in s["rows"]) / s["frame"] for s in refining) < 0.1
-    for label in ("refine (mean, tone map)", "panel (this table)", "block_gather", "total", "frame (wall)",
-                  "ms (CPU clock)"):  # the timer the times are of (the column said "ms")
+    for label in ("refine (mean, tone map)", "panel (this table)", "block_gather", "total", "frame (wall)"):
         assert label in r["texts"], label
+    # the timer the times are of (the column said "ms"): at the column, or where the panel is too
+    # narrow for that header (its columns cut off), in the note right above the table
+    assert "ms (CPU clock)" in r["texts"] or {"ms", "(glFinish after each, CPU clock)"} <= set(r["texts"]), r["texts"]
     assert r["untimed"] == [None, []]  # the fences off: no rows
     assert r["untimed_fences"] == 0  # and no ctx.finish() in a frame drawn with the timing off
 
@@ -2178,8 +2228,9 @@ def _faults(scene_path: str, out_dir: str) -> dict:
     def timings():
         # the pass table of a still view being refined, then of one refined (nothing rendered)
         v.refine, v.time_passes, steps = 4, True, []
-        texts, real, real_column = [], v.imgui.text, v.imgui.table_setup_column
+        texts, real, real_column, real_disabled = [], v.imgui.text, v.imgui.table_setup_column, v.imgui.text_disabled
         v.imgui.text = lambda t, *a: (texts.append(t), real(t, *a))[1]
+        v.imgui.text_disabled = lambda t, *a: (texts.append(t), real_disabled(t, *a))[1]
         v.imgui.table_setup_column = lambda t, *a: (texts.append(t), real_column(t, *a))[1]
         try:
             for _ in range(8):
@@ -2188,7 +2239,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
                 steps.append({"refine_n": v.refine_n, "passes": list(t["passes"]), "rows": v.timing_rows(),
                               "frame": t["frame"], "frame_time": v.frame_times[-1]})
         finally:
-            v.imgui.text, v.imgui.table_setup_column, v.refine = real, real_column, 0
+            v.imgui.text, v.imgui.table_setup_column, v.imgui.text_disabled, v.refine = real, real_column, real_disabled, 0
         v.time_passes = False
         fences, finish = [], v.ctx.finish
         v.ctx.finish = lambda: (fences.append(1), finish())[1]
@@ -3231,6 +3282,25 @@ def test_a_reload_shows_an_edited_view_buffer_frag(review):
     assert r["alive"][0] > 0 and r["alive"][1] == r["alive"][0], r  # (None for both: no count read)
 
 
+def test_a_narrow_panel_wraps_its_lines_and_rows_of_buttons(review):
+    """In a window narrower than 1280 px the panel (30% of it, at least 220 px) cut off what ran
+    past its edge: the "per pixel" line, the camera's buttons and "reload on change", the toggles,
+    "false colour (luminance, log scale)", the probe's lines, "time passes (glFinish after each,
+    CPU clock)": 77 px of the performance section at 800x450; and the probe's and pass timings'
+    tables cut their columns to the panel (values, names and "ms (CPU clock)" cut off, 42 and 156 px
+    at 800x450, 16 px of the timings at 1280x720), which the window's farthest item did not show,
+    and "(the cursor is not over the picture)" ran 42 px past the edge at 800x450.
+    The sections open at first now fit (lines wrapped, buttons and toggles flowing onto the next
+    row, the tables' texts wrapped); the Scene header's counts and the settings' headers still clip."""
+    r = _review_ok(review, "narrow_panel")
+    opened = {"performance", "camera", "toggles", "buffer view", "pixel probe", "pass timings"}
+    for size, seen in r.items():
+        assert seen["probed"] and seen["watched"] and seen["timed"], (size, seen)
+        assert opened <= set(seen["overflow"]), (size, seen)
+        cut = {k: v for k, v in seen["overflow"].items() if v > 0.5 and k in opened}
+        assert not cut, (size, cut)
+
+
 def test_a_maps_warning_on_its_thread_is_not_said_as_a_reloads(review):
     """A warning the dropped map's reader raises on its thread (SkyLoad) while the window's thread
     reloads the scene is not counted in the reload's line as the scene's (warnings.catch_warnings
@@ -3496,8 +3566,53 @@ def _review(scene_path: str, out_dir: str) -> dict:
         finally:
             v.close()
 
+    def narrow_panel():
+        from app.scene import load_scene
+        from app.settings import Settings
+        from app.viewer import Viewer
+
+        overflow: dict = {}  # section -> px its items reach past the panel's edge (imgui's cut-off)
+        section = Viewer._section
+
+        def measured(self, name, draw):
+            # each section's own reach (the window's farthest item, from the section's start on: a
+            # section was hidden behind an earlier one's), and a table's width, had its columns not
+            # been cut to the panel (its cells clipped, while the window's farthest item was its edge)
+            dc = self.imgui.internal.get_current_window().dc
+            kept = dc.cursor_max_pos.x, dc.ideal_max_pos.x
+            dc.cursor_max_pos.x = dc.ideal_max_pos.x = dc.cursor_start_pos.x
+            section(self, name, draw)
+            win = self.imgui.internal.get_current_window_read()
+            if name != "message":
+                overflow[name] = max(0.0, max(dc.cursor_max_pos.x, dc.ideal_max_pos.x) - win.inner_clip_rect.max.x)
+            dc.cursor_max_pos.x, dc.ideal_max_pos.x = max(kept[0], dc.cursor_max_pos.x), max(kept[1], dc.ideal_max_pos.x)
+
+        v = Viewer(load_scene(scene_path), Settings(width=800, height=450, vpls=16, rsm_size=16, shadow_size=256),
+                   save_dir=out_dir, vsync=False, refine=0)
+        try:
+            seen = {}
+            for w, h in ((800, 450), (480, 270), (1280, 720)):
+                v.glfw.set_window_size(v.window, w, h)
+                most, probed = {}, []
+                for x in (w - 40, 20):  # the probe's lines drawn; then its line for a cursor off the picture (on the panel)
+                    v.on_cursor(v.window, x, h // 2)
+                    for _ in range(3):
+                        v.step(dt=0.0)
+                    Viewer._section = measured
+                    try:
+                        v.step(dt=0.0)
+                    finally:
+                        Viewer._section = section
+                    most = {k: max(px, most.get(k, 0.0)) for k, px in overflow.items()}
+                    probed.append(v.probe_values is not None)
+                seen[f"{w}x{h}"] = {"overflow": most, "timed": bool(v.timing_rows()),
+                                    "probed": probed == [True, False], "watched": v.watcher is not None}
+            return seen
+        finally:
+            v.close()
+
     for key, fn in (("refined_capture", refined_capture), ("view_buffer_reload", view_buffer_reload),
-                    ("read_raised", read_raised),
+                    ("narrow_panel", narrow_panel), ("read_raised", read_raised),
                     ("opened_in_the_panel", opened_in_the_panel),
                     ("paced_frames", paced_frames),
                     ("warning_while_reloading", warning_while_reloading)):
