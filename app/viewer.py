@@ -2040,16 +2040,24 @@ class Viewer:
         imgui = self.imgui
         return imgui.get_frame_height() + imgui.get_style().item_inner_spacing.x + imgui.calc_text_size(label).x
 
+    def _text_toggles(self, text: str, value: bool, disabled: bool = False) -> tuple[bool, bool]:
+        """A checkbox's text drawn after it, wrapped at the panel's edge, that toggles it when
+        clicked as imgui's own label does (a note split from its label did not). (changed, value)"""
+        imgui = self.imgui
+        imgui.push_text_wrap_pos(0.0)
+        (imgui.text_disabled if disabled else imgui.text)(text)
+        imgui.pop_text_wrap_pos()
+        clicked = imgui.is_item_clicked()
+        return clicked, (not value) if clicked else value
+
     def _checkbox_noted(self, label: str, note: str, value: bool) -> bool:
         """A checkbox and its note in brackets after it, on its line where it fits, else wrapped
-        under it (one label of both ran past a narrow panel's edge). Returns the value."""
+        under it (one label of both ran past a narrow panel's edge); a click on the note toggles
+        it, as on its label. Returns the value."""
         imgui = self.imgui
         _, value = imgui.checkbox(label, value)
         self._same_line_if_fits(imgui.calc_text_size(note).x)
-        imgui.push_text_wrap_pos(0.0)
-        imgui.text_disabled(note)
-        imgui.pop_text_wrap_pos()
-        return value
+        return self._text_toggles(note, value, disabled=True)[1]
 
     def _fit_label(self, label: str) -> None:
         """The next widget narrower where its label would run past the panel's edge."""

@@ -3291,14 +3291,19 @@ def test_a_narrow_panel_wraps_its_lines_and_rows_of_buttons(review):
     at 800x450, 16 px of the timings at 1280x720), which the window's farthest item did not show,
     and "(the cursor is not over the picture)" ran 42 px past the edge at 800x450.
     The sections open at first now fit (lines wrapped, buttons and toggles flowing onto the next
-    row, the tables' texts wrapped); the Scene header's counts and the settings' headers still clip."""
+    row, the tables' texts wrapped); the Scene header's counts and the settings' headers still clip.
+    A click on a checkbox's grey note ("(luminance, log scale)") toggles it, as on
+    its label (split from the label to wrap, it did nothing)."""
     r = _review_ok(review, "narrow_panel")
+    toggled, cuts = r.pop("toggled"), {}
     opened = {"performance", "camera", "toggles", "buffer view", "pixel probe", "pass timings"}
     for size, seen in r.items():
         assert seen["probed"] and seen["watched"] and seen["timed"], (size, seen)
         assert opened <= set(seen["overflow"]), (size, seen)
         cut = {k: v for k, v in seen["overflow"].items() if v > 0.5 and k in opened}
-        assert not cut, (size, cut)
+        if cut:
+            cuts[size] = cut
+    assert not cuts and toggled and all(toggled.values()), (cuts, toggled)
 
 
 def test_a_maps_warning_on_its_thread_is_not_said_as_a_reloads(review):
@@ -3587,8 +3592,18 @@ def _review(scene_path: str, out_dir: str) -> dict:
                 overflow[name] = max(0.0, max(dc.cursor_max_pos.x, dc.ideal_max_pos.x) - win.inner_clip_rect.max.x)
             dc.cursor_max_pos.x, dc.ideal_max_pos.x = max(kept[0], dc.cursor_max_pos.x), max(kept[1], dc.ideal_max_pos.x)
 
+        notes: dict = {}  # a checkbox's note -> its text's centre on the screen
+
+        def note(text, *a):
+            out = real["text_disabled"](text, *a)
+            lo, hi = v.imgui.get_item_rect_min(), v.imgui.get_item_rect_max()
+            notes[text] = ((lo.x + hi.x) / 2, (lo.y + hi.y) / 2)
+            return out
+
         v = Viewer(load_scene(scene_path), Settings(width=800, height=450, vpls=16, rsm_size=16, shadow_size=256),
                    save_dir=out_dir, vsync=False, refine=0)
+        real = {n: getattr(v.imgui, n) for n in ("text_disabled",)}
+        v.imgui.text_disabled = note
         try:
             seen = {}
             for w, h in ((800, 450), (480, 270), (1280, 720)):
@@ -3607,8 +3622,26 @@ def _review(scene_path: str, out_dir: str) -> dict:
                     probed.append(v.probe_values is not None)
                 seen[f"{w}x{h}"] = {"overflow": most, "timed": bool(v.timing_rows()),
                                     "probed": probed == [True, False], "watched": v.watcher is not None}
+            # at 1280x720 a click (press, release) on each checkbox's note toggles its checkbox
+            io, toggled = v.imgui.get_io(), {}
+            n = sum(stamp is not None for stamp in v.watcher.stamps.values())
+            for text, attr in (("(luminance, log scale)", "false_colour"), ("under the cursor", "probe_on"),
+                               (f"({n} file{'s' if n != 1 else ''})", "watch")):
+                before = getattr(v, attr)
+                x, y = notes.get(text, (-1.0, -1.0))
+                v.glfw.set_cursor_pos(v.window, x, y)
+                v.on_cursor(v.window, x, y)
+                io.add_mouse_pos_event(x, y)
+                v.step(dt=0.0)
+                for down in (True, False):
+                    io.add_mouse_button_event(0, down)
+                    v.step(dt=0.0)
+                toggled[text] = getattr(v, attr) != before
+            seen["toggled"] = toggled
             return seen
         finally:
+            for n, f in real.items():
+                setattr(v.imgui, n, f)
             v.close()
 
     for key, fn in (("refined_capture", refined_capture), ("view_buffer_reload", view_buffer_reload),
