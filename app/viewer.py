@@ -2050,14 +2050,56 @@ class Viewer:
         clicked = imgui.is_item_clicked()
         return clicked, (not value) if clicked else value
 
+    def _checkbox(self, label: str, value: bool) -> tuple[bool, bool]:
+        """imgui's checkbox, its label wrapped beside it where the label would run past the
+        panel's edge (it was cut off there). (changed, value)"""
+        imgui = self.imgui
+        if self._checkbox_width(label) <= imgui.get_content_region_avail().x:
+            return imgui.checkbox(label, value)
+        changed, value = imgui.checkbox(f"##{label}", value)
+        imgui.same_line()
+        clicked, value = self._text_toggles(label, value)
+        return changed or clicked, value
+
     def _checkbox_noted(self, label: str, note: str, value: bool) -> bool:
         """A checkbox and its note in brackets after it, on its line where it fits, else wrapped
         under it (one label of both ran past a narrow panel's edge); a click on the note toggles
         it, as on its label. Returns the value."""
         imgui = self.imgui
-        _, value = imgui.checkbox(label, value)
+        _, value = self._checkbox(label, value)
         self._same_line_if_fits(imgui.calc_text_size(note).x)
         return self._text_toggles(note, value, disabled=True)[1]
+
+    def _header(self, title: str, rest: str) -> bool:
+        """A collapsing header reading title + rest where that fits the panel beside its arrow, else
+        `title` alone and `rest` wrapped under it in grey (imgui cut the label off at the panel's
+        edge: the Scene header's counts, "Indirect light (RSM + VPLs)"); one id for both, so that it
+        stays open as the panel narrows or widens. Whether it is open."""
+        imgui = self.imgui
+        pad = imgui.get_style().frame_padding.x
+        room = imgui.get_content_region_avail().x - imgui.get_font_size() - 4.0 * pad  # (the arrow's, the frame's)
+        fits = imgui.calc_text_size(title + rest).x <= room
+        opened = imgui.collapsing_header(f"{title + rest if fits else title}###{title}")
+        if not fits and rest:
+            imgui.push_text_wrap_pos(0.0)
+            imgui.text_disabled(rest.lstrip(": "))
+            imgui.pop_text_wrap_pos()
+        return opened
+
+    def _label_above_if_long(self, label: str) -> str:
+        """The label to give the next slider or combo: its own where it fits beside the widget,
+        else drawn wrapped above it, the widget the panel's width and its label hidden (one cut off
+        at a narrow panel's edge)."""
+        imgui = self.imgui
+        shown = label.split("##")[0]
+        room = imgui.get_content_region_avail().x - imgui.calc_item_width() - imgui.get_style().item_inner_spacing.x
+        if imgui.calc_text_size(shown).x <= room:
+            return label
+        imgui.push_text_wrap_pos(0.0)
+        imgui.text(shown)
+        imgui.pop_text_wrap_pos()
+        imgui.set_next_item_width(-1.0e-6)
+        return f"##{label}"
 
     def _fit_label(self, label: str) -> None:
         """The next widget narrower where its label would run past the panel's edge."""
@@ -2278,21 +2320,21 @@ class Viewer:
     def _scene_section(self) -> None:
         """What the loader read (radiance info), and the built-in scenes to open."""
         imgui = self.imgui
-        if imgui.collapsing_header(f"Scene: {_counted(len(self.scene.meshes), 'mesh', 'meshes')}, "
-                                    f"{_counted(self.scene.triangle_count, 'triangle')}"):
+        counts = f"{_counted(len(self.scene.meshes), 'mesh', 'meshes')}, {_counted(self.scene.triangle_count, 'triangle')}"
+        if self._header("Scene", f": {counts}"):
             from .scene import builtin_scenes, resolve_scene_path
 
             names = builtin_scenes()
             current = names.index(self.scene.name) if self.scene.name in names else -1
-            changed, pick = imgui.combo("open a built-in scene", current, names)
+            changed, pick = imgui.combo(self._label_above_if_long("open a built-in scene"), current, names)
             if changed and 0 <= pick < len(names) and pick != current:
                 self.open_scene(resolve_scene_path(names[pick]))
+            imgui.push_text_wrap_pos(0.0)
             imgui.text_disabled("(or drop a scene or mesh file on the window)")
             if self._scene_text is None:
                 from .info import describe, text
 
                 self._scene_text = text(describe(self.scene))
-            imgui.push_text_wrap_pos(0.0)
             imgui.text_unformatted(self._scene_text)
             imgui.pop_text_wrap_pos()
 
@@ -2343,14 +2385,17 @@ class Viewer:
     def _settings_section(self, group: str, names: list[str]) -> None:
         """One group of settings under its header."""
         imgui = self.imgui
-        if not imgui.collapsing_header(group):
+        title, paren, rest = group.partition(" (")
+        if not self._header(title, paren + rest):
             return
+        imgui.push_text_wrap_pos(0.0)  # (a value shown as text: cut off at a narrow panel's edge)
         if group == "Lights":
             self._sun_widgets()
         table = _widget_table()
         for n in names:
             kind, arg = table.get(n, (None, None, None))[1:] if n in table else (None, None)
             self._field_widget(n, getattr(self.settings, n), kind, arg)
+        imgui.pop_text_wrap_pos()
 
     def _message_height(self) -> float:
         """The height the last message takes under the sections (_message_section), 0 without one:
@@ -2419,10 +2464,10 @@ class Viewer:
 
     def _sun_widgets(self) -> None:
         imgui = self.imgui
-        a = imgui.slider_float("sun azimuth (deg)", self.sun_azimuth, -180.0, 180.0, "%.1f")
-        e = imgui.slider_float("sun elevation (deg)", self.sun_elevation, 0.0, 90.0, "%.1f")
-        i = imgui.slider_float("sun W/m^2 (peak)", self.sun_intensity, 0.0, self.sun_max, "%.2f")
-        z = imgui.slider_float("sun size (deg; 0.53 the sun's)", self.sun_size, 0.0, 5.0, "%.2f")
+        a = imgui.slider_float(self._label_above_if_long("sun azimuth (deg)"), self.sun_azimuth, -180.0, 180.0, "%.1f")
+        e = imgui.slider_float(self._label_above_if_long("sun elevation (deg)"), self.sun_elevation, 0.0, 90.0, "%.1f")
+        i = imgui.slider_float(self._label_above_if_long("sun W/m^2 (peak)"), self.sun_intensity, 0.0, self.sun_max, "%.2f")
+        z = imgui.slider_float(self._label_above_if_long("sun size (deg; 0.53 the sun's)"), self.sun_size, 0.0, 5.0, "%.2f")
         if a[0] or e[0] or i[0] or z[0]:
             self.sun_azimuth, self.sun_elevation, self.sun_intensity, self.sun_size = a[1], e[1], i[1], z[1]
             self._apply_sun()
@@ -2446,51 +2491,51 @@ class Viewer:
         new = value
         beyond = kind in ("int", "int_log") and not C_INT[0] <= value <= C_INT[1]  # (a flag's, past imgui's ints)
         if kind == "bool":
-            changed, new = imgui.checkbox(arg, bool(value))
+            changed, new = self._checkbox(arg, bool(value))
         elif kind == "choice":
             opts = list(arg)
             if value not in opts:
                 opts.append(value)
-            changed, i = imgui.combo(label, opts.index(value), [str(o) for o in opts])
+            changed, i = imgui.combo(self._label_above_if_long(label), opts.index(value), [str(o) for o in opts])
             new = opts[i]
         elif kind == "dome":
             sky = self.scene.sky
             shown = value if value is not None else (sky.dome_lights if sky is not None else 0)
-            changed, new = imgui.slider_int("dome lights K", int(shown), arg[0], arg[1])
+            changed, new = imgui.slider_int(self._label_above_if_long("dome lights K"), int(shown), arg[0], arg[1])
         elif kind == "gather":  # None: the driver's choice, shown as the number in use
             shown = value if value is not None else self.frame.gather_points
-            changed, new = imgui.slider_int("points per gather invocation", int(shown), arg[0], arg[1])
+            changed, new = imgui.slider_int(self._label_above_if_long("points per gather invocation"), int(shown), arg[0], arg[1])
         elif beyond:
             imgui.text(f"{label}: {value}")
             changed = False
         elif kind in ("int", "int_log"):
             flags = imgui.SliderFlags_.logarithmic if kind == "int_log" else 0
-            changed, new = imgui.slider_int(label, int(value), arg[0], arg[1], "%d", flags)
+            changed, new = imgui.slider_int(self._label_above_if_long(label), int(value), arg[0], arg[1], "%d", flags)
         elif kind in ("float", "float_log"):
             flags = imgui.SliderFlags_.logarithmic if kind == "float_log" else 0
             if value is None and name == "ao_radius":  # show (and start from) the scene's radius
                 value = self.frame.ao_radius
-            changed, new = imgui.slider_float(label, float(value), arg[0], arg[1], "%.4g", flags)
+            changed, new = imgui.slider_float(self._label_above_if_long(label), float(value), arg[0], arg[1], "%.4g", flags)
         elif kind == "exposure":
             auto = value is None
-            changed_auto, auto = imgui.checkbox("auto exposure", auto)
+            changed_auto, auto = self._checkbox("auto exposure", auto)
             current = value
             if current is None:  # show (and start from) the EV the automatic exposure chose
                 scale = float(getattr(self.frame.passes.get("tonemap"), "exposure_scale", 1.0))
                 current = math.log2(scale) if scale > 0 else 0.0
-            imgui.same_line()
-            changed_ev, ev = imgui.slider_float("EV", float(current), arg[0], arg[1], "%.2f")
+            self._same_line_if_fits(imgui.calc_item_width() + imgui.get_style().item_inner_spacing.x + imgui.calc_text_size("EV").x)
+            changed_ev, ev = imgui.slider_float(self._label_above_if_long("EV"), float(current), arg[0], arg[1], "%.2f")
             changed = changed_auto or changed_ev
             new = None if auto and not changed_ev else float(ev)
         else:  # a field the panel does not know yet: a plain widget for its type
             if isinstance(value, bool):
-                changed, new = imgui.checkbox(label, value)
+                changed, new = self._checkbox(label, value)
             elif isinstance(value, int):
-                changed, new = imgui.input_int(label, value)
+                changed, new = imgui.input_int(self._label_above_if_long(label), value)
             elif isinstance(value, float):
-                changed, new = imgui.input_float(label, value, 0.0, 0.0, "%.4g")
+                changed, new = imgui.input_float(self._label_above_if_long(label), value, 0.0, 0.0, "%.4g")
             elif isinstance(value, str):
-                changed, new = imgui.input_text(label, value, imgui.InputTextFlags_.enter_returns_true)
+                changed, new = imgui.input_text(self._label_above_if_long(label), value, imgui.InputTextFlags_.enter_returns_true)
             else:
                 imgui.text(f"{label}: {value!r}")
                 changed = False

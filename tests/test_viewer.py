@@ -1332,7 +1332,7 @@ def _worker(scene_path: str, out_dir: str) -> dict:
         real_combo = v.imgui.combo
         pick = builtin_scenes().index("cornell") if "cornell" in builtin_scenes() else None
         v.imgui.collapsing_header = lambda label, *a: label.startswith("Scene") or real_header(label, *a)
-        v.imgui.combo = lambda label, cur, items, *a: (True, pick) if label == "open a built-in scene" else real_combo(label, cur, items, *a)
+        v.imgui.combo = lambda label, cur, items, *a: (True, pick) if label.endswith("open a built-in scene") else real_combo(label, cur, items, *a)
         try:
             if pick is not None:
                 v.step()
@@ -2057,16 +2057,19 @@ def _faults(scene_path: str, out_dir: str) -> dict:
 
     def one_mesh():
         # a file of one mesh opened (dropped on the window): its line and the Scene header count it
-        labels, real = [], v.imgui.collapsing_header
+        labels, real = [], {n: getattr(v.imgui, n) for n in ("collapsing_header", "text_disabled")}
         assert v.open_scene(ROOT / "scenes" / "meshes" / "cornell_red.glb"), v.message
         r = [v.message]
-        v.imgui.collapsing_header = lambda label, *a: (labels.append(label), real(label, *a))[1]
+        for n, f in real.items():  # (the headers' labels, and the grey line a narrow one's counts go to)
+            setattr(v.imgui, n, lambda label, *a, f=f: (labels.append(label.split("###")[0]), f(label, *a))[1])
         try:
             v.step(dt=0.0)
         finally:
-            v.imgui.collapsing_header = real
+            for n, f in real.items():
+                setattr(v.imgui, n, f)
         assert v.open_scene(Path(scene_path)), v.message
-        return r + [next(label for label in labels if label.startswith("Scene"))]
+        i = next(i for i, label in enumerate(labels) if label.startswith("Scene"))
+        return r + [labels[i] if labels[i] != "Scene" else f"Scene: {labels[i + 1]}"]
 
     def shader_and_resize():
         # the window resized in the frame of a setting whose shader does not compile: the setting
@@ -2125,7 +2128,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         # the panel's "reset sun" (Lights open, the button clicked): no sun again, and the
         # sliders say so, so that moving one does not bring back the sun the user had set
         real = {n: getattr(v.imgui, n) for n in ("collapsing_header", "button")}
-        v.imgui.collapsing_header = lambda label, *a: label == "Lights"
+        v.imgui.collapsing_header = lambda label, *a: label.startswith("Lights")
         v.imgui.button = lambda label, *a: label == "reset sun" or real["button"](label, *a)
         try:
             v.step(dt=0.0)
@@ -2177,7 +2180,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         real = {n: getattr(v.imgui, n) for n in ("collapsing_header", "set_item_tooltip", "slider_float")}
         v.imgui.collapsing_header = lambda label, *a: True  # every section open
         v.imgui.set_item_tooltip = lambda text: (tips.append(text), real["set_item_tooltip"](text))[1]
-        v.imgui.slider_float = lambda label, *a: (labels.append(label), real["slider_float"](label, *a))[1]
+        v.imgui.slider_float = lambda label, *a: (labels.append(label.lstrip("#")), real["slider_float"](label, *a))[1]  # (a narrow panel's above it)
         try:
             v.step(dt=0.0)
         finally:
@@ -2277,7 +2280,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
             r["drew"] = [v.step(dt=0.0) for _ in range(4)]
             r["rendered"], r["bars"], r["message"] = v.frame.frame_index - n0, len(bars), v.message
             r["in_place"] = [t for t in shown if t.startswith("pass timings: ")]
-            r["lights_headers"] = heads.count("Lights")
+            r["lights_headers"] = sum(h.startswith("Lights###") for h in heads)
             v.request(vpls=17)  # a setting changes: the section is drawn again, and fails again
             v.step(dt=0.0)
             r["bars_after_change"] = len(bars)
@@ -3291,12 +3294,16 @@ def test_a_narrow_panel_wraps_its_lines_and_rows_of_buttons(review):
     at 800x450, 16 px of the timings at 1280x720), which the window's farthest item did not show,
     and "(the cursor is not over the picture)" ran 42 px past the edge at 800x450.
     The sections open at first now fit (lines wrapped, buttons and toggles flowing onto the next
-    row, the tables' texts wrapped); the Scene header's counts and the settings' headers still clip.
-    A click on a checkbox's grey note ("(luminance, log scale)") toggles it, as on
+    row, the tables' texts wrapped). Every section opened: the settings' ran past the edge too
+    (Lights 119 px, Indirect light 105 px at 800x450; Lights 56 px at 1280x720, its "sun size
+    (deg; 0.53 the sun's)" cut off), and the Scene header's counts and "(or drop a scene ...)"; now
+    long labels go above their sliders, checkboxes' wrap, and a header's words that do not fit are
+    said under it. A click on a checkbox's grey note ("(luminance, log scale)") toggles it, as on
     its label (split from the label to wrap, it did nothing)."""
     r = _review_ok(review, "narrow_panel")
     toggled, cuts = r.pop("toggled"), {}
-    opened = {"performance", "camera", "toggles", "buffer view", "pixel probe", "pass timings"}
+    opened = {"performance", "camera", "toggles", "buffer view", "pixel probe", "pass timings", "scene",
+              "Lights", "Indirect light (RSM + VPLs)", "Block shading", "Ambient obscurance", "Display"}
     for size, seen in r.items():
         assert seen["probed"] and seen["watched"] and seen["timed"], (size, seen)
         assert opened <= set(seen["overflow"]), (size, seen)
@@ -3586,13 +3593,23 @@ def _review(scene_path: str, out_dir: str) -> dict:
             dc = self.imgui.internal.get_current_window().dc
             kept = dc.cursor_max_pos.x, dc.ideal_max_pos.x
             dc.cursor_max_pos.x = dc.ideal_max_pos.x = dc.cursor_start_pos.x
+            headers.clear()
             section(self, name, draw)
             win = self.imgui.internal.get_current_window_read()
             if name != "message":
-                overflow[name] = max(0.0, max(dc.cursor_max_pos.x, dc.ideal_max_pos.x) - win.inner_clip_rect.max.x)
+                overflow[name] = max([0.0, max(dc.cursor_max_pos.x, dc.ideal_max_pos.x) - win.inner_clip_rect.max.x] + headers)
             dc.cursor_max_pos.x, dc.ideal_max_pos.x = max(kept[0], dc.cursor_max_pos.x), max(kept[1], dc.ideal_max_pos.x)
 
+        headers: list = []  # px a collapsing header's label runs past its frame (imgui cuts it off there)
         notes: dict = {}  # a checkbox's note -> its text's centre on the screen
+
+        def header(label, *a):  # every section open, its header drawn (and its label measured)
+            im = v.imgui
+            out = real["collapsing_header"](label, *a)
+            text = im.calc_text_size(label.split("##")[0]).x
+            pad = im.get_style().frame_padding.x
+            headers.append(max(0.0, im.get_item_rect_min().x + im.get_font_size() + 4.0 * pad + text - im.get_item_rect_max().x))
+            return True
 
         def note(text, *a):
             out = real["text_disabled"](text, *a)
@@ -3602,8 +3619,8 @@ def _review(scene_path: str, out_dir: str) -> dict:
 
         v = Viewer(load_scene(scene_path), Settings(width=800, height=450, vpls=16, rsm_size=16, shadow_size=256),
                    save_dir=out_dir, vsync=False, refine=0)
-        real = {n: getattr(v.imgui, n) for n in ("text_disabled",)}
-        v.imgui.text_disabled = note
+        real = {n: getattr(v.imgui, n) for n in ("collapsing_header", "text_disabled")}
+        v.imgui.collapsing_header, v.imgui.text_disabled = header, note
         try:
             seen = {}
             for w, h in ((800, 450), (480, 270), (1280, 720)):
