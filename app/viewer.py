@@ -213,8 +213,9 @@ def view_spec(name: str, tex) -> dict:
         return {**spec, "mask": 0} if {"gbuf", "depth"} <= tokens else spec
     # the reflective shadow maps' atlas: w is 1 where a light's map saw a surface, 0 in the texels
     # no map covers (most of the atlas): those black, and out of the position's range (they showed
-    # (0.5, 0.03, 0.5), a purple next to a NaN's magenta, and pulled each axis's range to 0)
-    covered = 3 if "rsm" in tokens and comps == 4 else -1
+    # (0.5, 0.03, 0.5), a purple next to a NaN's magenta, and pulled each axis's range to 0);
+    # tile_position's w is 0 in the tiles without a block sample (shaders/include/block.glsl)
+    covered = 3 if ("rsm" in tokens or name == "tile_position") and comps == 4 else -1
     if "normal" in tokens and comps >= 3:
         return {**spec, "mode": 1, "range": None, "mask": covered}
     if "albedo" in tokens:

@@ -65,7 +65,7 @@ void main() {
         imageStore(tile_normal, t, vec4(len > 0.0 ? sum_n / len : vec3(0.0, 1.0, 0.0), 0.0));
     } else if (best_q.x >= 0) {
         ivec2 l = best_q - t * TILE;
-        imageStore(tile_position, t, vec4(texelFetch(gbuf_position, best_q, 0).xyz, float(l.x + 32 * l.y)));
+        imageStore(tile_position, t, vec4(texelFetch(gbuf_position, best_q, 0).xyz, float(1 + l.x + 32 * l.y)));
         imageStore(tile_normal, t, vec4(normalize(texelFetch(gbuf_normal, best_q, 0).xyz), 0.5));
     } else {
         imageStore(tile_position, t, vec4(0.0));

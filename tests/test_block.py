@@ -234,7 +234,7 @@ def test_gather_points_per_invocation_do_not_change_block_mode(render):
 
 
 def _classify(pos, nrm, edge, t):
-    """Per tile: (sample position, w: -1 block average or the sample pixel's x + 32 y in the tile;
+    """Per tile: (sample position, w: -1 block average, 1 + the sample pixel's x + 32 y in the tile, 0 none;
     sample normal, w: 0 continuous, 0.5 edge with a sample, 1 edge, -1 empty)."""
     h, w = pos.shape[:2]
     th, tw = -(-h // t), -(-w // t)
@@ -260,7 +260,7 @@ def _classify(pos, nrm, edge, t):
                 continue
             ly, lx = np.unravel_index(np.argmin(k), k.shape)  # the first of equals, row by row
             n = nrm[ty * t + ly, tx * t + lx]
-            tp[ty, tx] = [*P[ly, lx, :3], lx + 32 * ly]
+            tp[ty, tx] = [*P[ly, lx, :3], 1 + lx + 32 * ly]
             tn[ty, tx] = [*(n / np.linalg.norm(n)), 0.5]
     return tp, tn
 
@@ -281,7 +281,7 @@ def _interpolate(pos, nrm, edge, tp, tn, irr, t, depth_threshold, refine, min_we
         usable = (bn[..., 3] >= 0) & (bn[..., 3] <= 0.75)
         on_plane = np.abs(np.sum((p[..., :3] - bp[..., :3]) * bn[..., :3], axis=-1)) < depth_threshold * p[..., 3]
         ok.append(usable & (np.sum(n * bn[..., :3], axis=-1) >= 0.97) & on_plane)
-        k = bp[..., 3:4]
+        k = bp[..., 3:4] - 1.0
         ly = np.floor(k / 32.0)
         s.append(np.where(k < 0, (b + 0.5) * t, b * t + np.concatenate([k - 32.0 * ly, ly], axis=-1) + 0.5))
         bs.append(e)
@@ -424,6 +424,46 @@ def test_block_sky_interpolation_matches_numpy(tmp_path, render):
     assert both.mean() > 0.5
     e = gl("e_direct")[..., :3]
     assert np.allclose(e[both], interp[both], rtol=1e-4, atol=1e-6 * interp.max())
+
+
+def test_a_tile_without_a_sample_is_told_from_one_sampled_at_its_first_pixel(ctx):
+    """tile_classify.comp on a made-up G-buffer of three 8 x 8 tiles: an edge tile whose only
+    non-edge pixel, its sample, is its pixel (0, 0), an empty tile and an edge tile without a
+    sample. tile_position's w was the sample pixel's x + 32 y: 0 for the first as for the other
+    two (xyz 0), so the buffer view could not blank the tiles without a sample (shown
+    (65, 0, 127), a purple beside a NaN's magenta, on `building`) without blanking it; w is now
+    1 + x + 32 y, 0 only where there is no sample, and the view blanks those."""
+    from types import SimpleNamespace
+
+    from app.passes.base import target
+    from app.passes.block import edge_thresholds
+    from app.settings import Settings
+    from app.shaders import ShaderLibrary
+    from app.viewer import BufferView, view_spec
+
+    pos, nrm = np.zeros((8, 24, 4), np.float32), np.zeros((8, 24, 4), np.float32)
+    for x, y in ((0, 0), (1, 0), (0, 1)):  # (1, 0) and (0, 1) border empty pixels: edges
+        pos[y, x], nrm[y, x] = (1.0 + x, 2.0 + y, 3.0, 2.0), (0.0, 0.0, 1.0, 0.0)
+    pos[3, 19], nrm[3, 19] = (4.0, 5.0, 6.0, 2.0), (0.0, 0.0, 1.0, 0.0)  # a lone pixel: an edge
+    prog = ShaderLibrary(ctx).compute("tile_classify.comp", {"TILE": 8})
+    made = [ctx.texture((24, 8), 4, pos.tobytes(), dtype="f4"), ctx.texture((24, 8), 4, nrm.tobytes(), dtype="f4"),
+            target(ctx, (3, 1)), target(ctx, (3, 1)), target(ctx, (24, 8), 1)]
+    try:
+        prog.set(**edge_thresholds(Settings())).textures(gbuf_position=made[0], gbuf_normal=made[1])
+        for unit, tex in enumerate(made[2:]):
+            tex.bind_to_image(unit, read=False, write=True)
+        prog.run(1, 1)
+        ctx.memory_barrier()
+        tp, tn = (np.frombuffer(t.read(), np.float32).reshape(3, 4) for t in made[2:4])
+    finally:
+        for o in (*made, prog):
+            o.release()
+    assert list(tn[:, 3]) == [0.5, -1.0, 1.0]  # edge with a sample, empty, edge without one
+    assert list(tp[0]) == [1.0, 2.0, 3.0, 1.0] and not tp[1:].any()
+    spec = view_spec("tile_position", SimpleNamespace(dtype="f4", components=4))
+    assert spec["mask"] == 3  # (view_buffer.frag: black where w = 0)
+    assert BufferView._range(np.vstack([tp, [[5.0, 6.0, 8.0, -1.0]]]), spec) == ((1.0, 2.0, 3.0, -1.0),
+                                                                                (5.0, 6.0, 8.0, 1.0))
 
 
 def _v_fold_scene(tmp_path, half_angle_deg=3.0, length=4.0):

@@ -719,7 +719,7 @@ def test_the_rsm_atlas_texels_no_map_covers_are_black_and_out_of_the_range():
     rgba = SimpleNamespace(dtype="f4", components=4)
     position, normal = view_spec("rsm_position", rgba), view_spec("rsm_normal", rgba)
     assert (position["mode"], position["mask"]) == (5, 3) and (normal["mode"], normal["mask"]) == (1, 3)
-    assert view_spec("tile_position", rgba)["mask"] == -1  # (its w is the sample's pixel: 0 is one of them)
+    assert view_spec("tile_position", rgba)["mask"] == 3 and view_spec("tile_normal", rgba)["mask"] == -1
     samples = np.array([[2.0, 3.0, 4.0, 1.0], [5.0, 6.0, 8.0, 1.0], [0.0, 0.0, 0.0, 0.0]], np.float32)
     lo, hi = BufferView._range(samples, position)
     assert lo[:3] == (2.0, 3.0, 4.0) and hi[:3] == (5.0, 6.0, 8.0)

@@ -127,7 +127,8 @@ class BlockShadingPass(Pass):
               "vpl_buffer": "VPLs", "shadow_atlas": "(block_sky) the dome lights' shadow maps",
               "e_direct": "(block_sky) the sun + spots, from the direct pass"}
     outputs = {"edge_weight": "per-pixel discontinuity weight (DiscontinuityPass's), from the tile classification",
-               "tile_position": "block sample position + depth per tile (average of a continuous tile)",
+               "tile_position": "block sample position per tile (average of a continuous tile); w = -1 average, "
+                                "1 + the sample pixel's x + 32 y in an edge tile, 0 no sample",
                "tile_normal": "block sample normal; w = 0 continuous, 0.5 edge tile with a sample, 1 edge, -1 empty",
                "block_irradiance": "indirect irradiance of each continuous block",
                "block_sky": "the dome lights' irradiance at each block sample (block_sky only)",

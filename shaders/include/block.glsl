@@ -1,17 +1,20 @@
 // Block interpolation (pixel_list.comp): weights of the 4 nearest block
 // samples, keeping only samples on the pixel's surface.
 //   tile_position: xyz sample position, w = -1 for a block average (continuous tile, its sample
-//                  sits at the tile centre), else the sample pixel's offset in the tile (x + 32 y)
+//                  sits at the tile centre), 1 + the sample pixel's offset in the tile (x + 32 y)
+//                  for an edge tile's sample, 0 (xyz 0) for a tile without a sample (empty, or
+//                  edge without a sample): the buffer view blanks those, and a sample at the
+//                  tile's pixel (0, 0) is not one of them
 //   tile_normal:   xyz sample normal, w = 0 continuous, 0.5 edge tile with a sample, 1 edge, -1 empty
 uniform int tile;
 uniform float depth_threshold;
 const float NORMAL_COS = 0.97;  // ~14 degrees: irradiance depends on the normal, so samples must match it
 const float PLANE_TOL = 1.0;    // x depth_threshold x depth: parallel surfaces behind one another differ
 
-// Pixel coordinates (centre) of block b's sample.
+// Pixel coordinates (centre) of block b's sample (the tile centre where it has none: unused).
 vec2 sample_position(ivec2 b, vec4 bp) {
-    if (bp.w < 0.0) return (vec2(b) + 0.5) * float(tile);
-    float k = bp.w;
+    if (bp.w <= 0.0) return (vec2(b) + 0.5) * float(tile);
+    float k = bp.w - 1.0;
     float ly = floor(k / 32.0);
     return vec2(b * tile) + vec2(k - 32.0 * ly, ly) + 0.5;
 }
