@@ -1487,9 +1487,7 @@ def run(a) -> int:
             if a.plot:
                 with outs.writing(a.plot, "--plot") as tmp:
                     bc.plot_comparison(old, new, cmp, str(tmp))
-        for path in (a.markdown, a.plot):
-            if path:
-                print(f"wrote {path}")
+        outputs.say_written((a.markdown, a.plot))
         return 0
     baseline = bc.load_report(a.baseline, "--baseline") if a.baseline else None
     base = settings_from_args(a)
@@ -1539,6 +1537,5 @@ def run(a) -> int:
                 with outs.writing(extra, "--plot") as tmp:
                     bc.plot_comparison(baseline, report, cmp, str(tmp))
                 written.append(extra)
-    for path in written:
-        print(f"wrote {path}")
+    outputs.say_written(written)
     return 0

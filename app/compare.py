@@ -115,4 +115,5 @@ def run(a) -> int:
                 data["worst"] = {"pixels": a.worst, "rel_mse_share": m["worst"][1]}
             with outs.writing(a.json, "--json") as tmp:
                 tmp.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
+    outputs.say_written((a.out, a.json))
     return 0

@@ -587,6 +587,14 @@ class _Guarded:
         return getattr(self._stream, name)
 
 
+def say_written(paths) -> None:
+    """A line 'wrote PATH' for each of the files `paths` (None: not given) a command wrote besides
+    its report (bench's --json/--markdown/--plot, compare's --out/--json), once they landed."""
+    for path in paths:
+        if path is not None:
+            print(f"wrote {path}")
+
+
 def report_to_stderr(paths):
     """The lines a command prints sent to stderr in the block where one of the outputs `paths`
     (None: not given) is stdout itself (`info x --json /dev/stdout | jq .`): stdout then holds

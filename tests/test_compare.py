@@ -101,6 +101,22 @@ def test_compare_command_writes_error_map_and_json(tmp_path, capsys):
     assert np.allclose(data["ratio"], 1.1, rtol=1e-5) and data["hdr"] is True
 
 
+def test_the_files_compare_writes_are_said_as_bench_says_its(tmp_path, capsys):
+    """compare --out F.png --json F.json wrote both without a word, where bench says 'wrote F'
+    of each file it writes (outputs.say_written); the table first, then a line a file given."""
+    b = _image(h=12, w=16)
+    images.write_npy(tmp_path / "b.npy", b)
+    images.write_npy(tmp_path / "a.npy", b * 1.1)
+    ab = [str(tmp_path / "a.npy"), str(tmp_path / "b.npy")]
+    assert main(["compare", *ab, "--out", str(tmp_path / "err.png"), "--json", str(tmp_path / "m.json")]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[-2:] == [f"wrote {tmp_path / 'err.png'}", f"wrote {tmp_path / 'm.json'}"] and "mean FLIP" in lines[-3]
+    assert main(["compare", *ab, "--json", str(tmp_path / "n.json")]) == 0
+    assert capsys.readouterr().out.splitlines()[-2:] == [lines[-3], f"wrote {tmp_path / 'n.json'}"]
+    assert main(["compare", *ab]) == 0
+    assert "wrote" not in capsys.readouterr().out
+
+
 def test_compare_command_pngs(tmp_path, capsys):
     b = images.display(_image())
     images.write_png(tmp_path / "b.png", b)
