@@ -34,12 +34,13 @@ def load_pair(a_path: str, b_path: str) -> tuple[np.ndarray, np.ndarray, bool]:
         raise UserError(f"{a_path} is {a.shape[1]}x{a.shape[0]} pixels and {b_path} {b.shape[1]}x{b.shape[0]}: "
                         f"compare images of one size")
     for p, img in ((a_path, a), (b_path, b)):
+        pixels = img.shape[0] * img.shape[1]
         bad = int(np.count_nonzero(~np.isfinite(img).all(axis=2)))
         if bad:
-            raise UserError(f"{p}: {bad} of its {img.shape[0] * img.shape[1]} pixels are NaN or infinite")
+            raise UserError(f"{p}: {images.of_its_pixels(bad, pixels, 'is', 'are')} NaN or infinite")
         neg = int(np.count_nonzero((img < 0).any(axis=2)))
         if neg:
-            warnings.warn(f"{p}: {neg} of its {img.shape[0] * img.shape[1]} pixels have negative values (down to "
+            warnings.warn(f"{p}: {images.of_its_pixels(neg, pixels, 'has', 'have')} negative values (down to "
                           f"{float(img.min()):.4g}), which radiance has not: the ratios and the relative MSE take them "
                           f"as they are, FLIP as black")
     return a, b, hdr_a

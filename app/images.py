@@ -31,6 +31,14 @@ def write_npy(path, arr: np.ndarray) -> None:
             fh.write(buf.getbuffer())
 
 
+def of_its_pixels(n: int, total: int, one: str, many: str) -> str:
+    """How many of an image's `total` pixels a message is about, the verb in their number: '1 of
+    its 4 pixels is' (one = 'is'), '2 of its 4 pixels are' (many = 'are'), 'its one pixel is'."""
+    if total == 1:
+        return f"its one pixel {one}"
+    return f"{n} of its {total} pixels {one if n == 1 else many}"
+
+
 FLOAT32_MAX = float(np.finfo(np.float32).max)  # radiance and scene values go to the GPU as float32
 
 # Linear radiance files: float32 .npy (H, W, 3), OpenEXR (32-bit float R, G, B; ZIP), RGBE .hdr,
@@ -565,7 +573,7 @@ def write_rgbe(path, img: np.ndarray) -> None:
     h, w, _ = img.shape
     nan = int(np.count_nonzero(np.isnan(img).any(axis=2)))
     if nan:
-        raise UnwritableOutput(f"{nan} of its {h * w} pixels are NaN, which RGBE cannot hold "
+        raise UnwritableOutput(f"{of_its_pixels(nan, h * w, 'is', 'are')} NaN, which RGBE cannot hold "
                                "(.exr, .pfm and .npy keep them)")
     img = np.maximum(img, 0.0)
     inf = np.isposinf(img)

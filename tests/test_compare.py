@@ -185,6 +185,20 @@ def test_compare_names_the_image_with_nan(tmp_path, capsys, order):
     assert len(err) == 1 and f"{tmp_path / 'bad.exr'}: 2 of its 3072 pixels are NaN or infinite" in err[0], err
 
 
+def test_one_nan_or_negative_pixel_is_said_in_the_singular(tmp_path, capsys):
+    """'1 of its 192 pixels are NaN or infinite', '... have negative values': now 'is', 'has'."""
+    good, bad = _image(h=12, w=16), _image(h=12, w=16)
+    bad[3, 4, 0] = np.nan
+    images.write_npy(tmp_path / "good.npy", good)
+    images.write_npy(tmp_path / "bad.npy", bad)
+    assert main(["compare", str(tmp_path / "bad.npy"), str(tmp_path / "good.npy")]) == 2
+    assert f"{tmp_path / 'bad.npy'}: 1 of its 192 pixels is NaN or infinite" in capsys.readouterr().err
+    bad[3, 4, 0] = -0.5
+    images.write_npy(tmp_path / "bad.npy", bad)
+    with pytest.warns(UserWarning, match=r"bad\.npy: 1 of its 192 pixels has negative values"):
+        assert main(["compare", str(tmp_path / "bad.npy"), str(tmp_path / "good.npy")]) == 0
+
+
 @pytest.mark.parametrize("flaw", ["nan", "negative"])
 def test_images_of_two_sizes_are_refused_before_their_pixels_are_looked_at(tmp_path, capsys, flaw):
     """The size check was in the loop over the two images, after A's pixels were counted: a

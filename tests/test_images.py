@@ -91,6 +91,19 @@ def test_rgbe_every_float32_beyond_its_range_is_its_largest(tmp_path):
     assert np.all(np.abs(back[..., 1] / back[..., 0] - 0.5) < 2.0 ** -7)
 
 
+@pytest.mark.parametrize("shape, nan, said", [((2, 2), 1, "1 of its 4 pixels is NaN"),
+                                               ((2, 2), 2, "2 of its 4 pixels are NaN"),
+                                               ((1, 1), 1, "its one pixel is NaN")])
+def test_the_nan_pixels_rgbe_refuses_are_counted_in_their_number(tmp_path, shape, nan, said):
+    """The refusal said '1 of its 4 pixels are NaN'."""
+    from app.errors import UnwritableOutput
+
+    img = np.ones((*shape, 3), np.float32)
+    img.reshape(-1, 3)[:nan, 1] = np.nan
+    with pytest.raises(UnwritableOutput, match=f"^{said}, which RGBE cannot hold"):
+        images.write_rgbe(tmp_path / "a.hdr", img)
+
+
 def test_rgbe_refuses_nan_naming_the_output(tmp_path):
     """NaN (a scene's values overflowing float32 on the GPU made it: inf x 0) has no RGBE: it was
     written black without a word. Refused in one line that names the output and the count, nothing
@@ -100,7 +113,7 @@ def test_rgbe_refuses_nan_naming_the_output(tmp_path):
 
     img = np.ones((2, 2, 3), np.float32)
     img[1, 0, 2] = np.nan
-    with pytest.raises(UserError, match=r"^--hdr .*a\.hdr: 1 of its 4 pixels are NaN, which RGBE cannot hold"):
+    with pytest.raises(UserError, match=r"^--hdr .*a\.hdr: 1 of its 4 pixels is NaN, which RGBE cannot hold"):
         with outputs.Outputs() as outs, outs.writing(tmp_path / "a.hdr", "--hdr") as tmp:
             images.write_radiance(tmp, img)
     assert list(tmp_path.iterdir()) == []
