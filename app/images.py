@@ -63,8 +63,11 @@ def check_hdr_path(path, flag: str) -> None:
 
 
 def write_radiance(path, img: np.ndarray) -> None:
-    """(H, W, 3) linear radiance, top row first, in the format the suffix names."""
-    img = np.ascontiguousarray(np.asarray(img, np.float32)[..., :3])
+    """(H, W, 3) linear radiance, top row first, in the format the suffix names. Each writer takes
+    the values as given: .npy, .exr and .pfm hold them as float32, RGBE scales a pixel beyond its
+    range down, its channels' ratios kept (a float64 pixel cast to float32 first had its channels
+    beyond float32 at inf, and then its finite ones written as 0)."""
+    img = np.asarray(img)[..., :3]
     suffix = Path(path).suffix.lower()
     if suffix == ".npy":
         write_npy(path, img)

@@ -78,6 +78,23 @@ def test_rgbe_radiance_beyond_its_range_is_its_largest_not_black(tmp_path):
     assert back[0, 3].tolist() == [128.5 / 128, 64.5 / 128, 0.5 / 128]  # (a negative value at level 0)
 
 
+def test_a_float64_pixel_beyond_float32_keeps_its_ratios_in_rgbe(tmp_path):
+    """write_radiance cast to float32 first: a float64 pixel (1e39, 1e38, 1e37) became (inf, 1e38,
+    1e37), written as (largest, 0, 0); now as a float32 pixel beyond RGBE's range is, its channels'
+    ratios kept, and as write_rgbe writes it (and without the cast's overflow RuntimeWarning)."""
+    import warnings
+
+    img = np.array([[[1e39, 1e38, 1e37], [1.0, 0.5, 0.25]]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        images.write_radiance(tmp_path / "a.hdr", img)
+    back = images.read_radiance(tmp_path / "a.hdr").astype(np.float64)
+    largest = 255.5 * 2.0 ** 119
+    assert back[0, 0] == pytest.approx([largest, largest / 10, largest / 100], rel=2.0 ** -7, abs=2.0 ** 119)
+    images.write_rgbe(tmp_path / "b.hdr", img)
+    assert (tmp_path / "a.hdr").read_bytes() == (tmp_path / "b.hdr").read_bytes()
+
+
 def test_rgbe_every_float32_beyond_its_range_is_its_largest(tmp_path):
     """Scaled down to RGBE's largest, a pixel's brightest channel could round up to 2^127 itself
     (1.7177806e38 did: one float32 in seven above 2^127), whose exponent byte wraps round: it was
