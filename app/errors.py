@@ -15,6 +15,13 @@ class UnwritableOutput(UserError):
     the message."""
 
 
+class NonFiniteRadiance(UserWarning):
+    """NaN or infinite pixels in a radiance image an output keeps (.exr, .pfm and .npy hold them;
+    RGBE writes +inf at its largest): a frame should have none, so something upstream is wrong (a
+    bad scene value, a pass bug). Warned by app/images' writers; in an outputs.Outputs block,
+    named after the output and once per output (outputs.warn_of_output)."""
+
+
 class SceneError(UserError):
     """A scene file or mesh that cannot be used; the message names the file and the key."""
 

@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from .errors import UnwritableOutput, UserError
-from .outputs import atomic_path
+from .errors import NonFiniteRadiance, UnwritableOutput, UserError
+from .outputs import atomic_path, warn_of_output
 
 
 def write_png(path, img: np.ndarray) -> None:
@@ -69,18 +69,28 @@ def write_radiance(path, img: np.ndarray) -> None:
     beyond float32 at inf, and then its finite ones written as 0)."""
     img = np.asarray(img)[..., :3]
     suffix = Path(path).suffix.lower()
-    if suffix == ".npy":
-        write_npy(path, img)
-        return
     if suffix not in HDR_SUFFIXES:
         check_hdr_path(path, "output")
+    if suffix != ".hdr":
+        with np.errstate(over="ignore"):  # (beyond float32: inf, said as such below)
+            img = np.asarray(img, np.float32)
     with atomic_path(path) as tmp:
-        if suffix == ".exr":
-            write_exr(tmp, img)
-        elif suffix == ".pfm":
-            write_pfm(tmp, img)
-        else:
-            write_rgbe(tmp, img)
+        if suffix == ".hdr":
+            write_rgbe(tmp, img)  # (NaN refused)
+            _say_non_finite(np.isinf(img).any(axis=-1), "infinite, written at RGBE's largest (-inf as 0)")
+            return
+        {".npy": write_npy, ".exr": write_exr, ".pfm": write_pfm}[suffix](tmp, img)
+        _say_non_finite(~np.isfinite(img).all(axis=-1), "NaN or infinite, kept in the file")
+
+
+def _say_non_finite(bad: np.ndarray, what: str) -> None:
+    """A NonFiniteRadiance warning where any of an image's pixels are `bad` ((H, W) bools): how many,
+    `what` became of them, and that a frame should have none; named after the output being
+    written, once per output (outputs.warn_of_output)."""
+    n = int(np.count_nonzero(bad))
+    if n:
+        warn_of_output(f"{of_its_pixels(n, bad.size, 'is', 'are')} {what}: a rendered frame should have none (a "
+                       "bad scene value or a pass bug)", NonFiniteRadiance)
 
 
 def read_radiance(path) -> np.ndarray:
@@ -141,9 +151,10 @@ def write_exr_layers(path, layers: dict) -> None:
     """A multi-layer OpenEXR (32-bit float, ZIP): {layer: (H, W, C) or (H, W) array}. Layer ""
     gives the default R, G, B (what viewers show first); others are `layer.R/G/B` for 3 channels
     named like colour, `layer.X/Y/Z` for vectors (a name in VECTOR_LAYERS), `layer.Y` for one."""
-    channels = {}
+    channels, bad, where = {}, None, []
     for name, arr in layers.items():
-        a = np.asarray(arr, np.float32)
+        with np.errstate(over="ignore"):  # (beyond float32: inf, said as such below)
+            a = np.asarray(arr, np.float32)
         if a.ndim == 2:
             names = ["Z" if name == "depth" else "Y"]
             a = a[..., None]
@@ -151,8 +162,15 @@ def write_exr_layers(path, layers: dict) -> None:
             names = list("XYZ" if name in VECTOR_LAYERS else "RGB")[:a.shape[2]]
         for i, ch in enumerate(names):
             channels[f"{name}.{ch}" if name else ch] = np.ascontiguousarray(a[..., i])
+        layer_bad = ~np.isfinite(a).all(axis=-1)
+        if layer_bad.any():
+            where.append(name or "RGB")
+        bad = layer_bad if bad is None else bad | layer_bad
     with atomic_path(path) as tmp:
         _write_exr_file(tmp, channels)
+        if bad is not None:
+            _say_non_finite(bad, f"NaN or infinite (layer{'s' if len(where) > 1 else ''} {', '.join(where)}), "
+                                 "kept in the file")
 
 
 VECTOR_LAYERS = ("normal", "position")

@@ -16,7 +16,9 @@ import shutil
 import stat
 import sys
 import tempfile
+import warnings
 from contextlib import contextmanager, nullcontext, redirect_stdout
+from contextvars import ContextVar
 from pathlib import Path
 
 from . import interrupts
@@ -343,6 +345,23 @@ def _keep(target: Path) -> tuple[Path, bool] | None:
 # failing rename would be reported under that hidden name instead of the output's flag and path.
 _TEMPS: set[Path] = set()
 _AMBIENT: list = []  # the Outputs of run_script's run: images.write_png and the like write through it
+# the file an Outputs.writing block writes: (its Outputs, its name for messages, the output it is
+# one file of: its flag, or the file where none was given), for warn_of_output
+_WRITING: ContextVar[tuple | None] = ContextVar("writing", default=None)
+
+
+def warn_of_output(message: str, category: type[Warning]) -> None:
+    """warnings.warn(message) about the file being written: in an Outputs.writing block named
+    before the message ('--hdr f.exr: ...'), and once per output of that Outputs (a sequence's
+    --hdr frames: the first file it concerns); elsewhere as it is."""
+    writing = _WRITING.get()
+    if writing is None:
+        warnings.warn(message, category, stacklevel=3)
+        return
+    outs, name, output = writing
+    if (output, category) not in outs._warned:
+        outs._warned.add((output, category))
+        warnings.warn(f"{name}: {message}", category, stacklevel=3)
 
 
 class Outputs:
@@ -358,6 +377,7 @@ class Outputs:
         self._streams: list[tuple[Path, Path, str]] = []  # the same, of targets written into (is_stream)
         self._made: list[Path] = []
         self._targets: dict[str, str] = {}  # the pending targets' file keys -> their names (_distinct)
+        self._warned: set[tuple] = set()  # (output, warning category) said once already: warn_of_output
         _distinct([], [(p, _name(p, flag)) for p, flag in inputs], seen=self._targets)
 
     def temp(self, target, flag: str | None = None) -> Path:
@@ -397,10 +417,15 @@ class Outputs:
 
     @contextmanager
     def writing(self, target, flag: str | None = None):
-        """Yield the temporary file for `target`; write it in the block."""
+        """Yield the temporary file for `target`; write it in the block (what warn_of_output
+        says there names the target)."""
         tmp = self.temp(target, flag)
-        with self.guard(target, flag):
-            yield tmp
+        token = _WRITING.set((self, _name(target, flag), flag or same_file(target)))
+        try:
+            with self.guard(target, flag):
+                yield tmp
+        finally:
+            _WRITING.reset(token)
 
     def write(self, target, write, flag: str | None = None) -> None:
         """write(temporary path) writes what goes to `target`."""

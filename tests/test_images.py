@@ -68,8 +68,11 @@ def test_rgbe_radiance_beyond_its_range_is_its_largest_not_black(tmp_path):
     255: it was written wrapped round to 0, black (an emitter of 3e38 W/sr/m^2 captured as a black
     .hdr). It is written at RGBE's largest value, its channels' ratios kept; an infinite channel at
     the largest, the finite ones beside it at their level 0; a pixel below the limit as before."""
+    from app.errors import NonFiniteRadiance
+
     img = np.array([[[3e38, 1e38, 1e36], [np.inf, 2.0, np.inf], [2.0 ** 127, 0.0, 0.0], [1.0, 0.5, -1.0]]], np.float32)
-    images.write_radiance(tmp_path / "a.hdr", img)
+    with pytest.warns(NonFiniteRadiance, match="^1 of its 4 pixels is infinite, written at RGBE's largest"):
+        images.write_radiance(tmp_path / "a.hdr", img)
     back = images.read_radiance(tmp_path / "a.hdr")
     largest = 255.5 * 2.0 ** 119  # mantissa 255 at exponent byte 255, read at its level's centre
     assert back[0, :3].max(axis=1) == pytest.approx([largest] * 3, rel=1e-6)
@@ -126,7 +129,7 @@ def test_rgbe_refuses_nan_naming_the_output(tmp_path):
     written black without a word. Refused in one line that names the output and the count, nothing
     written; the formats that hold NaN keep it."""
     from app import outputs
-    from app.errors import UserError
+    from app.errors import NonFiniteRadiance, UserError
 
     img = np.ones((2, 2, 3), np.float32)
     img[1, 0, 2] = np.nan
@@ -134,8 +137,49 @@ def test_rgbe_refuses_nan_naming_the_output(tmp_path):
         with outputs.Outputs() as outs, outs.writing(tmp_path / "a.hdr", "--hdr") as tmp:
             images.write_radiance(tmp, img)
     assert list(tmp_path.iterdir()) == []
-    images.write_radiance(tmp_path / "a.pfm", img)
+    with pytest.warns(NonFiniteRadiance, match="^1 of its 4 pixels is NaN or infinite, kept in the file"):
+        images.write_radiance(tmp_path / "a.pfm", img)
     assert np.isnan(images.read_radiance(tmp_path / "a.pfm")[1, 0, 2])
+
+
+def test_nan_or_inf_pixels_kept_in_a_file_are_said_once_per_output(tmp_path):
+    """NaN or inf pixels that .npy, .exr and .pfm keep, a multi-layer EXR's too, and the +inf RGBE
+    writes at its largest, were written without a word, though a rendered frame with any has gone
+    wrong somewhere. One line each: the output, how many pixels, what became of them; for the
+    files of a sequence's flag (--hdr f_0000.exr, f_0001.exr) once, for the first; none for a
+    finite image, nor for a float64 value that float32 holds."""
+    import warnings
+
+    from app import outputs
+    from app.errors import NonFiniteRadiance
+
+    img = np.ones((3, 4, 3), np.float32)
+    img[0, 0, 1], img[2, 3] = np.nan, np.inf
+    with warnings.catch_warnings(record=True) as said:
+        warnings.simplefilter("always")
+        with outputs.Outputs() as outs:
+            for k in range(2):
+                for suffix in (".npy", ".exr", ".pfm"):
+                    with outs.writing(tmp_path / f"f_{k}{suffix}", f"--{suffix[1:]}") as tmp:
+                        images.write_radiance(tmp, img)
+            with outs.writing(tmp_path / "a.exr", "--aovs") as tmp:
+                images.write_exr_layers(tmp, {"": np.ones((3, 4, 3)), "depth": np.where(img[..., 0] > 1, np.nan, 1.0),
+                                              "normal": np.full((3, 4, 3), 1e39)})
+            with outs.writing(tmp_path / "b.hdr", "--hdr") as tmp:
+                images.write_radiance(tmp, np.where(np.isnan(img), 0.0, img))
+            with outs.writing(tmp_path / "c.exr", "--out") as tmp:
+                images.write_radiance(tmp, np.full((3, 4, 3), 1e38))
+    lines = [str(w.message) for w in said]
+    assert all(w.category is NonFiniteRadiance for w in said)
+    kept = "NaN or infinite, kept in the file: a rendered frame should have none (a bad scene value or a pass bug)"
+    assert lines == [f"--npy {tmp_path / 'f_0.npy'}: 2 of its 12 pixels are {kept}",
+                     f"--exr {tmp_path / 'f_0.exr'}: 2 of its 12 pixels are {kept}",
+                     f"--pfm {tmp_path / 'f_0.pfm'}: 2 of its 12 pixels are {kept}",
+                     f"--aovs {tmp_path / 'a.exr'}: 12 of its 12 pixels are NaN or infinite (layers depth, normal), "
+                     "kept in the file: a rendered frame should have none (a bad scene value or a pass bug)",
+                     f"--hdr {tmp_path / 'b.hdr'}: 1 of its 12 pixels is infinite, written at RGBE's largest (-inf as "
+                     "0): a rendered frame should have none (a bad scene value or a pass bug)"]
+    assert np.isnan(images.read_radiance(tmp_path / "f_1.exr")[0, 0, 1])
 
 
 def test_exr_from_other_tools_half_floats_and_grey(tmp_path):
