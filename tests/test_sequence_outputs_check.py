@@ -179,6 +179,7 @@ def test_two_patterns_may_share_a_frame_name_that_is_a_fifo(tmp_path, monkeypatc
     assert capture.check_sequence_outputs(out, hdr, 11, aovs) == "files"
     with pytest.raises(UserError, match=r"--aovs \S*f_11\.exr: the same file as --hdr \S*f_11\.exr"):
         capture.check_sequence_outputs(out, hdr, 12, aovs)
-    monkeypatch.setattr(capture, "_check_frame_files", _by_every_frame)
+    monkeypatch.setattr(capture, "_check_frame_files",
+                        functools.partial(_by_every_frame, known={}, same_file=outputs.same_file))
     assert capture.check_sequence_outputs(out, hdr, 11, aovs) == "files"
     assert (tmp_path / "f_10.exr").is_fifo() and sorted(p.name for p in tmp_path.iterdir()) == ["f_10.exr"]
