@@ -68,14 +68,34 @@ def test_rgbe_radiance_beyond_its_range_is_its_largest_not_black(tmp_path):
     255: it was written wrapped round to 0, black (an emitter of 3e38 W/sr/m^2 captured as a black
     .hdr). It is written at RGBE's largest value, its channels' ratios kept; an infinite channel at
     the largest, the finite ones beside it at their level 0; a pixel below the limit as before."""
+    from app.errors import NonFiniteRadiance
+
     img = np.array([[[3e38, 1e38, 1e36], [np.inf, 2.0, np.inf], [2.0 ** 127, 0.0, 0.0], [1.0, 0.5, -1.0]]], np.float32)
-    images.write_radiance(tmp_path / "a.hdr", img)
+    with pytest.warns(NonFiniteRadiance, match="^1 of its 4 pixels is infinite, written at RGBE's largest"):
+        images.write_radiance(tmp_path / "a.hdr", img)
     back = images.read_radiance(tmp_path / "a.hdr")
     largest = 255.5 * 2.0 ** 119  # mantissa 255 at exponent byte 255, read at its level's centre
     assert back[0, :3].max(axis=1) == pytest.approx([largest] * 3, rel=1e-6)
     assert back[0, 0] == pytest.approx([largest, largest / 3, largest / 300], rel=2.0 ** -7, abs=2.0 ** 119)
     assert back[0, 1, 0] == back[0, 1, 2] and back[0, 1, 1] == 0.5 * 2.0 ** 119
     assert back[0, 3].tolist() == [128.5 / 128, 64.5 / 128, 0.5 / 128]  # (a negative value at level 0)
+
+
+def test_a_float64_pixel_beyond_float32_keeps_its_ratios_in_rgbe(tmp_path):
+    """write_radiance cast to float32 first: a float64 pixel (1e39, 1e38, 1e37) became (inf, 1e38,
+    1e37), written as (largest, 0, 0); now as a float32 pixel beyond RGBE's range is, its channels'
+    ratios kept, and as write_rgbe writes it (and without the cast's overflow RuntimeWarning)."""
+    import warnings
+
+    img = np.array([[[1e39, 1e38, 1e37], [1.0, 0.5, 0.25]]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        images.write_radiance(tmp_path / "a.hdr", img)
+    back = images.read_radiance(tmp_path / "a.hdr").astype(np.float64)
+    largest = 255.5 * 2.0 ** 119
+    assert back[0, 0] == pytest.approx([largest, largest / 10, largest / 100], rel=2.0 ** -7, abs=2.0 ** 119)
+    images.write_rgbe(tmp_path / "b.hdr", img)
+    assert (tmp_path / "a.hdr").read_bytes() == (tmp_path / "b.hdr").read_bytes()
 
 
 def test_rgbe_every_float32_beyond_its_range_is_its_largest(tmp_path):
@@ -91,21 +111,75 @@ def test_rgbe_every_float32_beyond_its_range_is_its_largest(tmp_path):
     assert np.all(np.abs(back[..., 1] / back[..., 0] - 0.5) < 2.0 ** -7)
 
 
+@pytest.mark.parametrize("shape, nan, said", [((2, 2), 1, "1 of its 4 pixels is NaN"),
+                                               ((2, 2), 2, "2 of its 4 pixels are NaN"),
+                                               ((1, 1), 1, "its one pixel is NaN")])
+def test_the_nan_pixels_rgbe_refuses_are_counted_in_their_number(tmp_path, shape, nan, said):
+    """The refusal said '1 of its 4 pixels are NaN'."""
+    from app.errors import UnwritableOutput
+
+    img = np.ones((*shape, 3), np.float32)
+    img.reshape(-1, 3)[:nan, 1] = np.nan
+    with pytest.raises(UnwritableOutput, match=f"^{said}, which RGBE cannot hold"):
+        images.write_rgbe(tmp_path / "a.hdr", img)
+
+
 def test_rgbe_refuses_nan_naming_the_output(tmp_path):
     """NaN (a scene's values overflowing float32 on the GPU made it: inf x 0) has no RGBE: it was
     written black without a word. Refused in one line that names the output and the count, nothing
     written; the formats that hold NaN keep it."""
     from app import outputs
-    from app.errors import UserError
+    from app.errors import NonFiniteRadiance, UserError
 
     img = np.ones((2, 2, 3), np.float32)
     img[1, 0, 2] = np.nan
-    with pytest.raises(UserError, match=r"^--hdr .*a\.hdr: 1 of its 4 pixels are NaN, which RGBE cannot hold"):
+    with pytest.raises(UserError, match=r"^--hdr .*a\.hdr: 1 of its 4 pixels is NaN, which RGBE cannot hold"):
         with outputs.Outputs() as outs, outs.writing(tmp_path / "a.hdr", "--hdr") as tmp:
             images.write_radiance(tmp, img)
     assert list(tmp_path.iterdir()) == []
-    images.write_radiance(tmp_path / "a.pfm", img)
+    with pytest.warns(NonFiniteRadiance, match="^1 of its 4 pixels is NaN or infinite, kept in the file"):
+        images.write_radiance(tmp_path / "a.pfm", img)
     assert np.isnan(images.read_radiance(tmp_path / "a.pfm")[1, 0, 2])
+
+
+def test_nan_or_inf_pixels_kept_in_a_file_are_said_once_per_output(tmp_path):
+    """NaN or inf pixels that .npy, .exr and .pfm keep, a multi-layer EXR's too, and the +inf RGBE
+    writes at its largest, were written without a word, though a rendered frame with any has gone
+    wrong somewhere. One line each: the output, how many pixels, what became of them; for the
+    files of a sequence's flag (--hdr f_0000.exr, f_0001.exr) once, for the first; none for a
+    finite image, nor for a float64 value that float32 holds."""
+    import warnings
+
+    from app import outputs
+    from app.errors import NonFiniteRadiance
+
+    img = np.ones((3, 4, 3), np.float32)
+    img[0, 0, 1], img[2, 3] = np.nan, np.inf
+    with warnings.catch_warnings(record=True) as said:
+        warnings.simplefilter("always")
+        with outputs.Outputs() as outs:
+            for k in range(2):
+                for suffix in (".npy", ".exr", ".pfm"):
+                    with outs.writing(tmp_path / f"f_{k}{suffix}", f"--{suffix[1:]}") as tmp:
+                        images.write_radiance(tmp, img)
+            with outs.writing(tmp_path / "a.exr", "--aovs") as tmp:
+                images.write_exr_layers(tmp, {"": np.ones((3, 4, 3)), "depth": np.where(img[..., 0] > 1, np.nan, 1.0),
+                                              "normal": np.full((3, 4, 3), 1e39)})
+            with outs.writing(tmp_path / "b.hdr", "--hdr") as tmp:
+                images.write_radiance(tmp, np.where(np.isnan(img), 0.0, img))
+            with outs.writing(tmp_path / "c.exr", "--out") as tmp:
+                images.write_radiance(tmp, np.full((3, 4, 3), 1e38))
+    lines = [str(w.message) for w in said]
+    assert all(w.category is NonFiniteRadiance for w in said)
+    kept = "NaN or infinite, kept in the file: a rendered frame should have none (a bad scene value or a pass bug)"
+    assert lines == [f"--npy {tmp_path / 'f_0.npy'}: 2 of its 12 pixels are {kept}",
+                     f"--exr {tmp_path / 'f_0.exr'}: 2 of its 12 pixels are {kept}",
+                     f"--pfm {tmp_path / 'f_0.pfm'}: 2 of its 12 pixels are {kept}",
+                     f"--aovs {tmp_path / 'a.exr'}: 12 of its 12 pixels are NaN or infinite (layers depth, normal), "
+                     "kept in the file: a rendered frame should have none (a bad scene value or a pass bug)",
+                     f"--hdr {tmp_path / 'b.hdr'}: 1 of its 12 pixels is infinite, written at RGBE's largest (-inf as "
+                     "0): a rendered frame should have none (a bad scene value or a pass bug)"]
+    assert np.isnan(images.read_radiance(tmp_path / "f_1.exr")[0, 0, 1])
 
 
 def test_exr_from_other_tools_half_floats_and_grey(tmp_path):
