@@ -9,10 +9,12 @@ from __future__ import annotations
 import collections
 import contextlib
 import dataclasses
+import difflib
 import io
 import json
 import math
 import os
+import re
 import threading
 import tomllib
 import warnings
@@ -320,12 +322,14 @@ class _Checker:
         raise SceneError(f"{self.path}: {key}: {why}")
 
     def table(self, data, key: str, allowed: set[str]) -> dict:
+        if isinstance(data, list) and data and all(isinstance(e, dict) for e in data):
+            self.fail(key, f"expected one [{key}] table, got [[{key}]] entries: write [{key}]")
         if not isinstance(data, dict):
             self.fail(key, f"expected a table, got {type(data).__name__}")
         for k in data:
             if k not in allowed:
                 self.fail(f"{key}.{k}" if key else k, f"unknown key (allowed: {', '.join(sorted(allowed))})"
-                          + (_misplaced_hint(k) if key else ""))
+                          + _unknown_key_hint(k, allowed))
         return data
 
     def number(self, data: dict, key: str, where: str, default=None, lo=None, hi=None, required=False, integer=False):
@@ -451,6 +455,10 @@ class _Checker:
         if here:
             why += (f"; the working directory has it: give it as "
                     f"{Path(os.path.relpath(Path(rel).resolve(), folder.resolve())).as_posix()!r}")
+        elif "\\" in rel:  # (a Windows path: a backslash is a character of a name here, not a folder separator)
+            slashed = rel.replace("\\", "/")
+            why += (f"; a backslash is no folder separator here: give it as {slashed!r}"
+                    + (", which is there" if (folder / slashed).is_file() else ""))
         return why
 
 
@@ -472,16 +480,40 @@ BENCH_KEYS = {"seconds", "keyframe"}
 KEYFRAME_KEYS = {"position", "target"}
 
 
-def _misplaced_hint(k: str) -> str:
+TABLE_KEYS = {"camera": CAMERA_KEYS, "[mesh]": MESH_KEYS, "sun": SUN_KEYS, "sky": SKY_KEYS, "[spot]": SPOT_KEYS,
+              "[point]": POINT_KEYS, "bench": BENCH_KEYS, "[bench.keyframe]": KEYFRAME_KEYS, "ao": AO_KEYS}
+
+
+def _misplaced_hint(k: str, top: bool = False) -> str:
     """For a key a table does not take: where it belongs, if that is elsewhere (TOML gives a key
     to the table whose header is above it, so a key meant for the top or for another table that
-    is written below a header lands in that header's table)."""
-    if k in TOP_KEYS:
+    is written below a header lands in that header's table). `top`: the key is at the top."""
+    if k in TOP_KEYS and not top:
         return f"; {k} is a top-level key: put it above the first [table] header"
-    tables = {"camera": CAMERA_KEYS, "[mesh]": MESH_KEYS, "sun": SUN_KEYS, "sky": SKY_KEYS, "[spot]": SPOT_KEYS,
-              "[point]": POINT_KEYS, "bench": BENCH_KEYS, "[bench.keyframe]": KEYFRAME_KEYS, "ao": AO_KEYS}
-    homes = [f"[{t}]" for t, keys in tables.items() if k in keys]
+    homes = [f"[{t}]" for t, keys in TABLE_KEYS.items() if k in keys]
     return f"; {k} is a key of {' or '.join(homes)}: put it under that header" if homes else ""
+
+
+def _near(k: str, keys: set[str]) -> str | None:
+    """The key of `keys` that `k` looks like a misspelling of (another case, a letter off,
+    `color` for `colour`, the only key it begins: `beam` for `beam_deg`), or None."""
+    same_case = [x for x in sorted(keys) if x.lower() == k.lower()]
+    longer = [x for x in sorted(keys) if len(k) >= 3 and x.startswith(k.lower())]
+    near = same_case or longer[:len(longer) == 1] or difflib.get_close_matches(k, sorted(keys), n=1, cutoff=0.7)
+    return near[0] if near else None
+
+
+def _unknown_key_hint(k: str, allowed: set[str]) -> str:
+    """For a key a table does not take: the key of that table it looks like a misspelling of,
+    and where it belongs if that is elsewhere (_misplaced_hint); else the key of another table
+    (or of the top) it looks like, and where that one goes."""
+    top = allowed is TOP_KEYS
+    near = _near(k, allowed)
+    hint = (f"; did you mean {near}?" if near else "") + _misplaced_hint(k, top)
+    if hint:
+        return hint
+    near = _near(k, set().union(TOP_KEYS, *TABLE_KEYS.values()) - allowed)
+    return f"; did you mean {near}?{_misplaced_hint(near, top)}" if near else ""
 
 
 DEFAULT_SUN = DirectionalLight(np.array([0.3, 1.0, 0.2]) / np.linalg.norm([0.3, 1.0, 0.2]), np.array([3.0, 2.9, 2.7]))
@@ -640,13 +672,16 @@ def _load_toml(path: Path) -> Scene:
     try:
         data = tomllib.loads(toml_text(path))
     except tomllib.TOMLDecodeError as exc:
-        raise SceneError(f"{path}: malformed TOML: {exc}") from None
+        raise SceneError(f"{path}: {_given_twice(toml_text(path), str(exc)) or f'malformed TOML: {exc}'}") from None
     except UnicodeDecodeError:
         raise SceneError(f"{path}: not UTF-8 text (a scene file is TOML, which is UTF-8)") from None
     except OSError as exc:
         raise SceneError(f"{path}: cannot be read ({exc.strerror or exc})") from None
     c = _Checker(path)
     c.table(data, "", TOP_KEYS)
+    for key, keys in (("camera", CAMERA_KEYS), ("sun", SUN_KEYS), ("sky", SKY_KEYS), ("bench", BENCH_KEYS), ("ao", AO_KEYS)):
+        if key in data:  # (first: a key under the wrong header, `mesh = [...]` below [sun], is named as such)
+            c.table(data[key], key, keys)
     name = c.name(data, "name", "") or printable(path.stem)
 
     camera = None  # without a [camera]: one framed on the meshes' bounds, as for a bare mesh file
@@ -664,8 +699,8 @@ def _load_toml(path: Path) -> Scene:
             c.fail("camera.up", f"{_numbers(camera.up)} is parallel to the view direction (camera.target - "
                                 f"camera.position){'' if 'up' in cam else ', the default up'}: give another up")
 
-    mesh_list = data.get("mesh", [])
-    if not isinstance(mesh_list, list) or not mesh_list:
+    mesh_list = _array(c, data, "mesh")
+    if not mesh_list:
         c.fail("mesh", "at least one [[mesh]] entry is needed")
     meshes: list[Mesh] = []
     for i, entry in enumerate(mesh_list):
@@ -753,10 +788,7 @@ def _load_toml(path: Path) -> Scene:
         if not b:  # (it was the default orbit, as without it)
             c.fail("bench", "is empty: give seconds (a lap) or [[bench.keyframe]] entries, or leave [bench] out")
         seconds = float(c.number(b, "seconds", "bench", default=10.0, lo=0.01))
-        kfs = b.get("keyframe", [])
-        if not isinstance(kfs, list):
-            c.fail("bench.keyframe", "expected [[bench.keyframe]] entries")
-        for i, kf in enumerate(kfs):
+        for i, kf in enumerate(_array(c, b, "keyframe", "bench.keyframe")):
             w = f"bench.keyframe[{i}]"
             kf = c.table(kf, w, KEYFRAME_KEYS)
             keyframes.append(Keyframe(c.vec(kf, "position", w, required=True), c.vec(kf, "target", w, required=True)))
@@ -780,6 +812,31 @@ def _load_toml(path: Path) -> Scene:
                                            "parallel to it): move the target or give [camera] another up")
     return Scene(name, path, camera, meshes, sun, sky, spots, keyframes, seconds, ao_radius, points,
                  sorted(c.ignored_gltf))
+
+
+ARRAY_TABLES = ("mesh", "spot", "point", "bench.keyframe")  # the [[tables]] of a scene file
+TOML_HEADER = re.compile(r"\[\[?\s*([^\]]*?)\s*\]\]?")  # a [table] or [[array]] header line, its name
+
+
+def _given_twice(text: str, message: str) -> str | None:
+    """tomllib's words for a table or a key given twice ("Cannot declare ('sun',) twice",
+    "Cannot overwrite a value", at a line and column, naming neither) as the table or key, its
+    table and its line; None for other TOML errors."""
+    m = re.fullmatch(r"Cannot (?:declare|overwrite|mutate).* \(at line (\d+), column \d+\)", message)
+    lines = text.splitlines()
+    if not m or int(m.group(1)) > len(lines):
+        return None
+    n = int(m.group(1))
+    line = lines[n - 1].split("#")[0].strip()
+    header = TOML_HEADER.fullmatch(line)
+    if header:
+        t = header.group(1)
+        many = f" ([[{t}]] for each of several)" if t in ARRAY_TABLES else ""
+        return f"{t}: given twice ({line} again at line {n}): TOML takes each table once, all its keys under one header{many}"
+    above = [TOML_HEADER.fullmatch(h.split("#")[0].strip()) for h in lines[:n - 1]]
+    table = next((h.group(1) for h in reversed(above) if h), "")
+    key = line.split("=")[0].strip().strip("\"'")
+    return f"{_key(table, key)}: given twice (again at line {n}): TOML takes each key once in a table"
 
 
 def _numbers(v) -> str:
@@ -822,10 +879,20 @@ def _point_lights(c: _Checker, data: dict) -> list:
 
 def _entries(c: _Checker, data: dict, key: str, keys: set) -> list[tuple[str, dict]]:
     """The [[key]] tables of a scene file, each checked against `keys`, with its name for errors."""
+    return [(f"{key}[{i}]", c.table(e, f"{key}[{i}]", keys)) for i, e in enumerate(_array(c, data, key))]
+
+
+def _array(c: _Checker, data: dict, key: str, where: str | None = None) -> list:
+    """The [[where]] entries under `key` (a list; none: []). One [where] table was "expected
+    [[where]] entries", or for [mesh] "at least one [[mesh]] entry is needed", under it."""
+    where = where or key
     items = data.get(key, [])
+    if isinstance(items, dict):
+        c.fail(where, f"expected [[{where}]] entries (double brackets, one table each), got one [{where}] table: "
+                      f"write [[{where}]]")
     if not isinstance(items, list):
-        c.fail(key, f"expected [[{key}]] entries")
-    return [(f"{key}[{i}]", c.table(e, f"{key}[{i}]", keys)) for i, e in enumerate(items)]
+        c.fail(where, f"expected [[{where}]] entries, got {items!r}")
+    return items
 
 
 def _flag(c: _Checker, e: dict, key: str, where: str, default: bool = False) -> bool:

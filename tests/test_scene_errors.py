@@ -96,6 +96,41 @@ CASES = {
                              ["mesh[0].dome_lights", "unknown key", "dome_lights is a key of [sky]"]),
     "top_level_key_under_a_table": (GOOD_HEAD + PLANE + '[sun]\ndirection = [0, 1, 0]\nirradiance = [1, 1, 1]\nname = "x"\n',
                                     {}, ["sun.name", "name is a top-level key"]),
+    # a misspelt key or table named the table's keys alone: the line says which one it looks like
+    "misspelt_key": (GOOD_HEAD + PLANE + "[sun]\ndirection = [0, 1, 0]\nirradience = [1, 1, 1]\n", {},
+                     ["sun.irradience: unknown key", "; did you mean irradiance?"]),
+    "misspelt_table": (GOOD_HEAD + PLANE + "[skyy]\nradiance = [1, 1, 1]\n", {}, ["skyy: unknown key", "did you mean sky?"]),
+    "table_in_another_case": (GOOD_HEAD + PLANE + "[Sun]\ndirection = [0, 1, 0]\nirradiance = [1, 1, 1]\n", {},
+                              ["Sun: unknown key", "did you mean sun?"]),
+    "color_for_colour": (GOOD_HEAD + PLANE + "[sun]\ndirection = [0, 1, 0]\nilluminance = 1e5\ncolor = [1, 1, 1]\n", {},
+                         ["sun.color: unknown key", "did you mean colour?"]),
+    "key_without_its_unit": (GOOD_HEAD + PLANE + "[[spot]]\nposition=[0,2,0]\ndirection=[0,-1,0]\nintensity=[1,1,1]\nbeam=20.0\n",
+                             {}, ["spot[0].beam: unknown key", "did you mean beam_deg?"]),
+    "misspelt_top_level_key_under_a_table": (GOOD_HEAD + PLANE + '[sun]\ndirection = [0, 1, 0]\nirradiance = [1, 1, 1]\n'
+                                             'nmae = "x"\n', {},
+                                             ["sun.nmae", "did you mean name?; name is a top-level key"]),
+    "table_key_at_the_top": ("fov_y = 40.0\n" + GOOD_HEAD + PLANE, {}, ["fov_y: unknown key", "fov_y is a key of [camera]"]),
+    # a top-level key under a header, where the meshes are: it was "at least one [[mesh]] entry is needed"
+    "meshes_under_a_header": (GOOD_HEAD + "[sun]\ndirection = [0, 1, 0]\nirradiance = [1, 1, 1]\n"
+                              'mesh = [{primitive = "plane"}]\n', {}, ["sun.mesh: unknown key", "mesh is a top-level key"]),
+    # one [mesh] table was "at least one [[mesh]] entry is needed", [[sun]] "expected a table, got list"
+    "mesh_as_one_table": (GOOD_HEAD + '[mesh]\nprimitive = "plane"\n', {},
+                          ["mesh: expected [[mesh]] entries", "got one [mesh] table: write [[mesh]]"]),
+    "mesh_not_tables": ("mesh = 5\n" + GOOD_HEAD, {}, ["mesh: expected [[mesh]] entries, got 5"]),
+    "sun_as_entries": (GOOD_HEAD + PLANE + "[[sun]]\ndirection = [0, 1, 0]\nirradiance = [1, 1, 1]\n", {},
+                       ["sun: expected one [sun] table, got [[sun]] entries: write [sun]"]),
+    "keyframe_as_one_table": (GOOD_HEAD + PLANE + "[bench.keyframe]\nposition = [0, 1, 3]\ntarget = [0, 0, 0]\n", {},
+                              ["bench.keyframe: expected [[bench.keyframe]] entries", "write [[bench.keyframe]]"]),
+    # TOML's "Cannot declare ('sun',) twice" and "Cannot overwrite a value" named neither the table nor the key
+    "table_given_twice": (GOOD_HEAD + PLANE + "[sun]\ndirection = [0, 1, 0]\n[sun]\nirradiance = [1, 1, 1]\n", {},
+                          ["sun: given twice ([sun] again at line 12)"]),
+    "key_given_twice": (GOOD_HEAD + "fov_y = 40.0\nfov_y = 50.0\n" + PLANE, {},
+                        ["camera.fov_y: given twice (again at line 7)"]),
+    "mesh_key_given_twice": (GOOD_HEAD + PLANE + "albedo = [1, 1, 1]  # white\nalbedo = [0, 0, 0]\n", {},
+                             ["mesh.albedo: given twice (again at line 11)"]),
+    # a Windows path: not found, with no word of the backslash
+    "backslash_in_a_path": (GOOD_HEAD + "[[mesh]]\nfile = 'sub\\t.obj'\n", {"sub/": None, "sub/t.obj": OBJ_TRI},
+                            ["mesh[0].file", "a backslash is no folder separator here: give it as 'sub/t.obj', which is there"]),
 }
 
 
@@ -123,6 +158,15 @@ def test_bad_scene_is_one_line_exit_2(tmp_path, capsys, case):
         assert n in err[0], err[0]
     assert not out.exists()
     assert not list(tmp_path.glob(".out.png*"))
+
+
+@pytest.mark.parametrize("case", ["misspelt_key", "table_given_twice", "mesh_as_one_table"])
+def test_info_says_the_same_line_as_capture(tmp_path, capsys, case):
+    """`radiance info`, which a scene's author runs first, refuses it with capture's one line."""
+    body, files, needles = CASES[case]
+    rc = main(["info", str(_make(tmp_path, body, files))])
+    err = [e for e in capsys.readouterr().err.strip().splitlines() if not e.startswith("warning:")]
+    assert rc == 2 and len(err) == 1 and all(n in err[0] for n in needles), err
 
 
 def test_zero_byte_scene_file(tmp_path, capsys):
