@@ -392,6 +392,8 @@ class _Checker:
             if "colour" in data:
                 hint = "; a surface's colour is its albedo" if where.startswith("mesh") else ""
                 self.fail(_key(where, "colour"), f"only with {' or '.join(photometric)} (a colour for a photometric value{hint})")
+            if required and key not in data:  # (it was "missing" alone, as if the radiometric key were the only one)
+                self.fail(_key(where, key), f"missing (give {key} or {' or '.join(photometric)})")
             return self.vec(data, key, where, required=required, lo=0.0)
         value = float(self.number(data, given[0], where, lo=0.0))
         colour = self.vec(data, "colour", where, default=[1.0, 1.0, 1.0], lo=0.0)
@@ -455,6 +457,10 @@ class _Checker:
         if here:
             why += (f"; the working directory has it: give it as "
                     f"{Path(os.path.relpath(Path(rel).resolve(), folder.resolve())).as_posix()!r}")
+        elif rel.startswith("~"):  # (a shell expands it; a scene file's path is read as it is written)
+            why += "; ~ is no home folder here: give the path from the scene file's folder, or an absolute one"
+        elif re.match(r"[A-Za-z]:[\\/]", rel):
+            why += "; a Windows drive path: give the path from the scene file's folder"
         elif "\\" in rel:  # (a Windows path: a backslash is a character of a name here, not a folder separator)
             slashed = rel.replace("\\", "/")
             why += (f"; a backslash is no folder separator here: give it as {slashed!r}"
@@ -1031,7 +1037,7 @@ def _transform_matrix(c: _Checker, e: dict, where: str) -> np.ndarray:
     r = np.radians(c.vec(e, "rotate_deg", where, default=[0, 0, 0]))
     if "scale" in e and isinstance(e["scale"], (int, float)) and not isinstance(e["scale"], bool):
         s = np.full(3, float(c.number(e, "scale", where)))  # a number: the same on every axis
-    elif "scale" in e and not isinstance(e["scale"], list):
+    elif "scale" in e and not (isinstance(e["scale"], list) and len(e["scale"]) == 3):
         c.fail(f"{where}.scale", f"expected a number or a list of 3 numbers, got {e['scale']!r}")
     else:
         s = c.vec(e, "scale", where, default=[1, 1, 1])

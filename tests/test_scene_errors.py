@@ -128,6 +128,16 @@ CASES = {
                         ["camera.fov_y: given twice (again at line 7)"]),
     "mesh_key_given_twice": (GOOD_HEAD + PLANE + "albedo = [1, 1, 1]  # white\nalbedo = [0, 0, 0]\n", {},
                              ["mesh.albedo: given twice (again at line 11)"]),
+    # a shell's ~ and a Windows drive: "not found" alone
+    "home_folder_in_a_path": (GOOD_HEAD + "[[mesh]]\nfile = '~/t.obj'\n", {}, ["mesh[0].file", "~ is no home folder here"]),
+    "windows_drive_in_a_path": (GOOD_HEAD + "[[mesh]]\nfile = 'C:\\m\\t.obj'\n", {}, ["mesh[0].file", "a Windows drive path"]),
+    # a light without its value was "missing" as if its radiometric key were the only one
+    "point_without_intensity": (GOOD_HEAD + PLANE + "[[point]]\nposition = [0, 2, 0]\n", {},
+                                ["point[0].intensity: missing (give intensity or luminous_intensity or luminous_power)"]),
+    "sun_without_irradiance": (GOOD_HEAD + PLANE + "[sun]\ndirection = [0, 1, 0]\n", {},
+                               ["sun.irradiance: missing (give irradiance or illuminance)"]),
+    # a scale of two numbers was "expected a list of 3 numbers", as if a number were not one
+    "scale_of_two": (GOOD_HEAD + PLANE + "scale = [2, 2]\n", {}, ["mesh[0].scale: expected a number or a list of 3 numbers"]),
     # a Windows path: not found, with no word of the backslash
     "backslash_in_a_path": (GOOD_HEAD + "[[mesh]]\nfile = 'sub\\t.obj'\n", {"sub/": None, "sub/t.obj": OBJ_TRI},
                             ["mesh[0].file", "a backslash is no folder separator here: give it as 'sub/t.obj', which is there"]),
