@@ -374,7 +374,7 @@ class _Checker:
         if lo is not None and np.any(a < lo):
             self.fail(_key(where, key), f"{v} has a value below {lo}")
         if hi is not None and np.any(a > hi):
-            self.fail(_key(where, key), f"{v} has a value above {hi}")
+            self.fail(_key(where, key), f"{v} has a value above {hi}" + _eight_bit_hint(a, hi))
         if nonzero and np.linalg.norm(a) < 1e-12:
             self.fail(_key(where, key), "must not be the zero vector")
         return a
@@ -466,6 +466,14 @@ class _Checker:
             why += (f"; a backslash is no folder separator here: give it as {slashed!r}"
                     + (", which is there" if (folder / slashed).is_file() else ""))
         return why
+
+
+def _eight_bit_hint(a: np.ndarray, hi: float) -> str:
+    """For a colour of 0..1 (an albedo, a transmittance) given in 8-bit values: the linear RGB they are."""
+    if hi != 1.0 or len(a) != 3 or np.any(a > 255.0) or np.max(a) < 2.0:  # (1.2: an overshoot, not 8 bits)
+        return ""
+    return (f" (linear RGB from 0 to 1; as an 8-bit sRGB colour, {_numbers(a)} is "
+            f"{_numbers(np.round(srgb_to_linear(a / 255.0), 4))})")
 
 
 PRIMITIVES = ("box", "sphere", "plane")

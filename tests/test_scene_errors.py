@@ -128,6 +128,11 @@ CASES = {
                         ["camera.fov_y: given twice (again at line 7)"]),
     "mesh_key_given_twice": (GOOD_HEAD + PLANE + "albedo = [1, 1, 1]  # white\nalbedo = [0, 0, 0]\n", {},
                              ["mesh.albedo: given twice (again at line 11)"]),
+    # an 8-bit colour for an albedo was "above 1.0" alone; an overshoot gets no 8-bit reading
+    "albedo_in_8_bits": (GOOD_HEAD + PLANE + "albedo = [200, 100, 50]\n", {},
+                         ["mesh[0].albedo: [200, 100, 50] has a value above 1.0 (linear RGB from 0 to 1; as an 8-bit sRGB "
+                          "colour, [200, 100, 50] is [0.5776, 0.1274, 0.0319])"]),
+    "albedo_over_1": (GOOD_HEAD + PLANE + "albedo = [1.2, 1, 1]\n", {}, ["mesh[0].albedo: [1.2, 1, 1] has a value above 1.0"]),
     # a shell's ~ and a Windows drive: "not found" alone
     "home_folder_in_a_path": (GOOD_HEAD + "[[mesh]]\nfile = '~/t.obj'\n", {}, ["mesh[0].file", "~ is no home folder here"]),
     "windows_drive_in_a_path": (GOOD_HEAD + "[[mesh]]\nfile = 'C:\\m\\t.obj'\n", {}, ["mesh[0].file", "a Windows drive path"]),
