@@ -186,11 +186,15 @@ def _plane_points(scene_path, width: int, height: int) -> np.ndarray:
     # a point light 1.5 m up: I cos / r^2, I in W/sr (4 W/sr given as such and as lumens, 4 x 683 x 4 pi lm)
     ("[[point]]\nposition = [0.3, 1.5, 0.2]\nintensity = [4.0, 4.0, 4.0]\n", None),
     (f"[[point]]\nposition = [0.3, 1.5, 0.2]\nluminous_power = {4.0 * 683.0 * 4.0 * math.pi!r}\n", None),
+    # a spot as wide as the view, in candela (4 W/sr x 683); a uniform sky of 1366 cd/m^2 (2 W/sr/m^2): E = pi L
+    ("[[spot]]\nposition = [0.3, 1.5, 0.2]\ndirection = [0, -1, 0]\nluminous_intensity = 2732.0\ncutoff_deg = 80.0\n"
+     "beam_deg = 80.0\n", None),
+    ("[sky]\nluminance = 1366.0\n", lambda x: np.full(x.shape[:2], 2.0 * math.pi)),
 ])
 def test_the_hdr_output_is_the_lights_irradiance_on_a_plane_as_the_docs_state_it(tmp_path, light, irradiance):
     """What the scene file says, through `radiance capture --hdr --no-indirect --no-ao`, against the
     plane's analytic radiance albedo / pi x E: the units the docs give each key (W/m^2 and lux for
-    the sun, W/sr and lumens for a point light)."""
+    the sun, W/sr and lumens for a point light, candela for a spot, cd/m^2 for a uniform sky)."""
     from app.cli import main
 
     scene, hdr = write_scene(tmp_path, TOP_DOWN_PLANE + light), tmp_path / "o.npy"
