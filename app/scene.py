@@ -411,7 +411,8 @@ class _Checker:
         if not isinstance(v, str):
             self.fail(_key(where, key), f"expected a string, got {v!r}")
         if choices and v not in choices:
-            self.fail(_key(where, key), f"{v!r} is not one of {', '.join(choices)}")
+            near = _near(v, set(choices))
+            self.fail(_key(where, key), f"{v!r} is not one of {', '.join(choices)}" + (f"; did you mean {near!r}?" if near else ""))
         return v
 
     def name(self, data: dict, key: str, where: str):

@@ -133,6 +133,8 @@ CASES = {
                          ["mesh[0].albedo: [200, 100, 50] has a value above 1.0 (linear RGB from 0 to 1; as an 8-bit sRGB "
                           "colour, [200, 100, 50] is [0.5776, 0.1274, 0.0319])"]),
     "albedo_over_1": (GOOD_HEAD + PLANE + "albedo = [1.2, 1, 1]\n", {}, ["mesh[0].albedo: [1.2, 1, 1] has a value above 1.0"]),
+    "primitive_in_another_case": (GOOD_HEAD + '[[mesh]]\nprimitive = "Plane"\n', {},
+                                  ["mesh[0].primitive: 'Plane' is not one of box, sphere, plane; did you mean 'plane'?"]),
     # a shell's ~ and a Windows drive: "not found" alone
     "home_folder_in_a_path": (GOOD_HEAD + "[[mesh]]\nfile = '~/t.obj'\n", {}, ["mesh[0].file", "~ is no home folder here"]),
     "windows_drive_in_a_path": (GOOD_HEAD + "[[mesh]]\nfile = 'C:\\m\\t.obj'\n", {}, ["mesh[0].file", "a Windows drive path"]),
