@@ -727,6 +727,8 @@ def _load_toml(path: Path) -> Scene:
         d = c.vec(s, "direction", "sun", required=True, nonzero=True)
         sun = DirectionalLight(d / np.linalg.norm(d), c.light(s, "irradiance", "sun", {"illuminance": 1.0}),
                                float(c.number(s, "angular_diameter_deg", "sun", default=0.0, lo=0.0, hi=20.0)))
+        if "irradiance" in s:
+            _warn_lux_as_watts(path, "sun", "irradiance", sun.irradiance, "illuminance", "lux")
         sky_model = isinstance(data.get("sky"), dict) and "model" in data["sky"]  # (which refuses it, below)
         if d[1] < 0.0 and not sky_model:  # (a direction written as a spot's lit floors from below)
             warnings.warn(f"{path.name}: sun.direction {_numbers(d)} points below the horizon: the sun lights the "
@@ -793,6 +795,8 @@ def _load_toml(path: Path) -> Scene:
             if rad is None:  # (it was a black sky, its dome lights' maps rendered for nothing)
                 c.fail("sky", "gives no light: give radiance, luminance, envmap or model (radiance = [0, 0, 0] for "
                               "a black sky)")
+            if "radiance" in s:
+                _warn_lux_as_watts(path, "sky", "radiance", rad, "luminance", "cd/m^2")
             sky = Sky(rad * intensity, None, 1.0, int(k), hemi)
 
     spots, points = _spot_lights(c, data), _point_lights(c, data)
@@ -852,6 +856,22 @@ def _given_twice(text: str, message: str) -> str | None:
     table = next((h.group(1) for h in reversed(above) if h), "")
     key = line.split("=")[0].strip().strip("\"'")
     return f"{_key(table, key)}: given twice (again at line {n}): TOML takes each key once in a table"
+
+
+RADIOMETRIC_MOST = {"irradiance": (2000.0, "W/m^2", "the sun above the atmosphere gives 1361 W/m^2 over all "
+                                                      "wavelengths, a clear day's ~146 here"),
+                    "radiance": (500.0, "W/sr/m^2", "a clear or overcast sky's is 3-15 here")}
+
+
+def _warn_lux_as_watts(path: Path, where: str, key: str, rgb: np.ndarray, photometric: str, unit: str) -> None:
+    """A warning for a [sun] irradiance or a uniform [sky] radiance so far above daylight's that it
+    looks like the photometric value (lux, cd/m^2) under the radiometric key: taken as W, 683 times
+    too bright against the scene's other lights (the automatic exposure hides it in the picture)."""
+    most, watts, why = RADIOMETRIC_MOST[key]
+    y = float(rgb @ LUMA_709)
+    if y > most:
+        warnings.warn(f"{path.name}: {where}.{key} {_numbers(rgb)} is over {most:g} {watts} ({why}): if these are "
+                      f"{unit}, give {photometric} = {y:g} instead ({unit} / {LUMENS_PER_WATT:g} = {watts})", stacklevel=3)
 
 
 def _numbers(v) -> str:

@@ -81,6 +81,28 @@ def test_bad_photometric_values_are_refused(tmp_path, body, key, words):
         load_scene(write_scene(tmp_path, HEAD + body))
 
 
+@pytest.mark.parametrize("body, warned", [
+    ("[sun]\ndirection = [0, 1, 0]\nirradiance = [100000.0, 100000.0, 100000.0]\n",
+     "sun.irradiance [100000, 100000, 100000] is over 2000 W/m^2 (the sun above the atmosphere gives 1361 W/m^2 over all "
+     "wavelengths, a clear day's ~146 here): if these are lux, give illuminance = 100000 instead"),
+    ("[sky]\nradiance = [5000.0, 5000.0, 5000.0]\n",
+     "sky.radiance [5000, 5000, 5000] is over 500 W/sr/m^2 (a clear or overcast sky's is 3-15 here): if these are cd/m^2, "
+     "give luminance = 5000 instead"),
+    ("[sun]\ndirection = [0, 1, 0]\nirradiance = [146.0, 146.0, 146.0]\n[sky]\nradiance = [15.0, 15.0, 15.0]\n", None),
+    ("[sun]\ndirection = [0, 1, 0]\nilluminance = 100000.0\n[sky]\nluminance = 10000.0\n", None),
+], ids=["lux_as_irradiance", "cd_as_radiance", "daylight_in_watts", "daylight_photometric"])
+def test_lux_under_the_radiometric_key_warns(tmp_path, body, warned):
+    """A sun's irradiance or a uniform sky's radiance given in lux or cd/m^2 (the photometric
+    habit) was taken as W in silence: 683 times the other lights, the picture auto-exposed alike."""
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        load_scene(write_scene(tmp_path, HEAD + body))
+    said = [str(w.message) for w in caught]
+    assert (said == []) if warned is None else (len(said) == 1 and warned in said[0]), said
+
+
 def test_false_colour_scale():
     from app import images
 
