@@ -523,6 +523,8 @@ def _unknown_key_hint(k: str, allowed: set[str]) -> str:
     and where it belongs if that is elsewhere (_misplaced_hint); else the key of another table
     (or of the top) it looks like, and where that one goes."""
     top = allowed is TOP_KEYS
+    if top and k.lower().rstrip("s") == "light":  # (glTF's and other formats' word for them all)
+        return "; a scene's lights are [sun], [sky], [[spot]] and [[point]] tables, and [[mesh]] entries with an emission"
     near = _near(k, allowed)
     hint = (f"; did you mean {near}?" if near else "") + _misplaced_hint(k, top)
     if hint:

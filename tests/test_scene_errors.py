@@ -99,6 +99,8 @@ CASES = {
     # a misspelt key or table named the table's keys alone: the line says which one it looks like
     "misspelt_key": (GOOD_HEAD + PLANE + "[sun]\ndirection = [0, 1, 0]\nirradience = [1, 1, 1]\n", {},
                      ["sun.irradience: unknown key", "; did you mean irradiance?"]),
+    "lights_table": (GOOD_HEAD + PLANE + '[[light]]\ntype = "point"\n', {},
+                     ["light: unknown key", "a scene's lights are [sun], [sky], [[spot]] and [[point]] tables"]),
     "misspelt_table": (GOOD_HEAD + PLANE + "[skyy]\nradiance = [1, 1, 1]\n", {}, ["skyy: unknown key", "did you mean sky?"]),
     "table_in_another_case": (GOOD_HEAD + PLANE + "[Sun]\ndirection = [0, 1, 0]\nirradiance = [1, 1, 1]\n", {},
                               ["Sun: unknown key", "did you mean sun?"]),
