@@ -844,20 +844,47 @@ def _given_twice(text: str, message: str) -> str | None:
     "Cannot overwrite a value", at a line and column, naming neither) as the table or key, its
     table and its line; None for other TOML errors."""
     m = re.fullmatch(r"Cannot (?:declare|overwrite|mutate).* \(at line (\d+), column \d+\)", message)
-    lines = text.splitlines()
+    lines = [x.rstrip("\r") for x in text.split("\n")]  # (TOML's lines: a U+2028 in a string is none)
     if not m or int(m.group(1)) > len(lines):
         return None
-    n = int(m.group(1))
+    n = _statement_start(lines, int(m.group(1)))  # (the line the error is at ends a value over several lines)
     line = lines[n - 1].split("#")[0].strip()
     header = TOML_HEADER.fullmatch(line)
     if header:
         t = header.group(1)
         many = f" ([[{t}]] for each of several)" if t in ARRAY_TABLES else ""
         return f"{t}: given twice ({line} again at line {n}): TOML takes each table once, all its keys under one header{many}"
-    above = [TOML_HEADER.fullmatch(h.split("#")[0].strip()) for h in lines[:n - 1]]
-    table = next((h.group(1) for h in reversed(above) if h), "")
-    key = line.split("=")[0].strip().strip("\"'")
-    return f"{_key(table, key)}: given twice (again at line {n}): TOML takes each key once in a table"
+    headers = (h for h in range(n - 1, 0, -1) if TOML_HEADER.fullmatch(lines[h - 1].split("#")[0].strip()))
+    h = next((h for h in headers if _statement_start(lines, h) == h), None)  # (not a line of a multi-line string)
+    table = TOML_HEADER.fullmatch(lines[h - 1].split("#")[0].strip()).group(1) if h else ""
+    return f"{_key(table, _toml_key(lines[n - 1]))}: given twice (again at line {n}): TOML takes each key once in a table"
+
+
+def _parses(text: str) -> bool:
+    try:
+        tomllib.loads(text)
+    except tomllib.TOMLDecodeError:
+        return False
+    return True
+
+
+def _statement_start(lines: list[str], n: int) -> int:
+    """The line (from 1) at which the TOML statement on line n begins: the last one at or above n
+    whose lines above parse (a line of a multi-line array or string has an unclosed one above)."""
+    return next((k for k in range(n, 0, -1) if lines[k - 1].strip() and _parses("\n".join(lines[:k - 1]))), n)
+
+
+def _toml_key(line: str) -> str:
+    """The key, dotted, that a `key = value` line gives, as TOML reads it (quotes taken off; a quoted
+    key may hold = or #)."""
+    for i in (i for i, ch in enumerate(line) if ch == "="):
+        with contextlib.suppress(tomllib.TOMLDecodeError):
+            data, key = tomllib.loads(line[:i] + "= 0"), []
+            while isinstance(data, dict):
+                key.append(next(iter(data)))
+                data = data[key[-1]]
+            return ".".join(key)
+    return line.split("=")[0].strip()
 
 
 RADIOMETRIC_MOST = {"irradiance": (2000.0, "W/m^2", "the sun above the atmosphere gives 1361 W/m^2 over all "
