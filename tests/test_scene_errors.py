@@ -136,6 +136,8 @@ CASES = {
                                    ["camera.position: given twice (again at line 6)"]),
     "key_given_twice_below_a_string": (GOOD_HEAD.replace('name = "t"', 'name = """t\n[sun]\n"""\nname = "u"') + PLANE, {},
                                        [": name: given twice (again at line 5)"]),
+    # a quoted key with # or = in it was named up to that character ("mesh.a")
+    "quoted_key_given_twice": (GOOD_HEAD + PLANE + '"a#b" = 1\n"a#b" = 2\n', {}, ["mesh.a#b: given twice (again at line 11)"]),
     # an 8-bit colour for an albedo was "above 1.0" alone; an overshoot gets no 8-bit reading
     "albedo_in_8_bits": (GOOD_HEAD + PLANE + "albedo = [200, 100, 50]\n", {},
                          ["mesh[0].albedo: [200, 100, 50] has a value above 1.0 (linear RGB from 0 to 1; as an 8-bit sRGB "
