@@ -898,9 +898,11 @@ def _warn_lux_as_watts(path: Path, where: str, key: str, rgb: np.ndarray, photom
     too bright against the scene's other lights (the automatic exposure hides it in the picture)."""
     most, watts, why = RADIOMETRIC_MOST[key]
     y = float(rgb @ LUMA_709)
-    if y > most:
+    if y > most:  # (as meant: the photometric key of the same light, which is not warned of)
+        colour = "" if np.ptp(rgb) == 0.0 else f" with colour = {_numbers(rgb / np.max(rgb))}"
         warnings.warn(f"{path.name}: {where}.{key} {_numbers(rgb)} is over {most:g} {watts} ({why}): if these are "
-                      f"{unit}, give {photometric} = {y:g} instead ({unit} / {LUMENS_PER_WATT:g} = {watts})", stacklevel=3)
+                      f"{unit}, give {photometric} = {y:g} instead ({unit} / {LUMENS_PER_WATT:g} = {watts}); as meant, "
+                      f"{photometric} = {y * LUMENS_PER_WATT:g}{colour} is the same light, without this warning", stacklevel=3)
 
 
 def _numbers(v) -> str:

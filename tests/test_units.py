@@ -103,6 +103,30 @@ def test_lux_under_the_radiometric_key_warns(tmp_path, body, warned):
     assert (said == []) if warned is None else (len(said) == 1 and warned in said[0]), said
 
 
+@pytest.mark.parametrize("body, key", [
+    ("[sun]\ndirection = [0, 1, 0]\nirradiance = [3000.0, 2000.0, 1000.0]\n", "sun"),
+    ("[sky]\nradiance = [800.0, 800.0, 800.0]\n", "sky"),
+], ids=["sun", "sky"])
+def test_a_bright_light_meant_in_watts_has_a_way_without_the_warning(tmp_path, body, key):
+    """The warning for a light far above daylight's said what to write if the numbers were lux or
+    cd/m^2, not how to keep them as meant (a lamp, a test) without it every run: it gives the
+    photometric key and colour of the same light, which load to the same RGB and warn of nothing."""
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        meant = load_scene(write_scene(tmp_path, HEAD + body))
+    said = re.search(r"as meant, (\w+ = [\d.e+]+)(?: with (colour = \[[^]]*\]))? is the same light", str(caught[0].message))
+    assert len(caught) == 1 and said, [str(w.message) for w in caught]
+    table = body.split("\n")[0] + "\n" + ("direction = [0, 1, 0]\n" if key == "sun" else "")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        same = load_scene(write_scene(tmp_path, HEAD + table + "\n".join(g for g in said.groups() if g) + "\n"))
+    assert not caught, [str(w.message) for w in caught]
+    rgb = (lambda s: s.sun.irradiance) if key == "sun" else (lambda s: s.sky.radiance)
+    np.testing.assert_allclose(rgb(same), rgb(meant), rtol=1e-5)
+
+
 def test_false_colour_scale():
     from app import images
 
