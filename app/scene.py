@@ -509,12 +509,13 @@ def _misplaced_hint(k: str, top: bool = False) -> str:
     return f"; {k} is a key of {' or '.join(homes)}: put it under that header" if homes else ""
 
 
-def _near(k: str, keys: set[str]) -> str | None:
+def _near(k: str, keys: set[str], cutoff: float = 0.7) -> str | None:
     """The key of `keys` that `k` looks like a misspelling of (another case, a letter off,
-    `color` for `colour`, the only key it begins: `beam` for `beam_deg`), or None."""
+    `color` for `colour`, the only key it begins: `beam` for `beam_deg`), or None. A `cutoff`
+    over 0.7 takes only close ones, and no key for the one it begins."""
     same_case = [x for x in sorted(keys) if x.lower() == k.lower()]
-    longer = [x for x in sorted(keys) if len(k) >= 3 and x.startswith(k.lower())]
-    near = same_case or longer[:len(longer) == 1] or difflib.get_close_matches(k, sorted(keys), n=1, cutoff=0.7)
+    longer = [x for x in sorted(keys) if len(k) >= 3 and x.startswith(k.lower()) and cutoff <= 0.7]
+    near = same_case or longer[:len(longer) == 1] or difflib.get_close_matches(k, sorted(keys), n=1, cutoff=cutoff)
     return near[0] if near else None
 
 
@@ -525,8 +526,9 @@ def _unknown_key_hint(k: str, allowed: set[str]) -> str:
     top = allowed is TOP_KEYS
     if top and k.lower().rstrip("s") == "light":  # (glTF's and other formats' word for them all)
         return "; a scene's lights are [sun], [sky], [[spot]] and [[point]] tables, and [[mesh]] entries with an emission"
-    near = _near(k, allowed)
-    hint = (f"; did you mean {near}?" if near else "") + _misplaced_hint(k, top)
+    elsewhere = _misplaced_hint(k, top)  # (a key of another table: a misspelling only of a near twin, radiance's irradiance)
+    near = _near(k, allowed, 0.85 if elsewhere else 0.7)
+    hint = (f"; did you mean {near}?" if near else "") + elsewhere
     if hint:
         return hint
     near = _near(k, set().union(TOP_KEYS, *TABLE_KEYS.values()) - allowed)

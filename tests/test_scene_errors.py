@@ -196,6 +196,22 @@ def test_info_says_the_same_line_as_capture(tmp_path, capsys, case):
     assert rc == 2 and len(err) == 1 and all(n in err[0] for n in needles), err
 
 
+@pytest.mark.parametrize("table, key, said, not_said", [
+    ("[sky]", "direction = [0, 1, 0]", "direction is a key of [sun] or [[spot]]", "did you mean projection?"),
+    ("[sun]\ndirection = [0, 1, 0]\nirradiance = [1, 1, 1]", "projection = 'latlong'", "projection is a key of [sky]",
+     "did you mean direction?"),
+    ("[sky]\nradiance = [1, 1, 1]", "sun = 1", "sun is a top-level key", "did you mean sun_from_envmap?"),
+    ("[sun]\ndirection = [0, 1, 0]", "radiance = [1, 1, 1]", "did you mean irradiance?; radiance is a key of [sky]", None),
+], ids=["direction_under_sky", "projection_under_sun", "sun_under_sky", "radiance_under_sun"])
+def test_a_key_of_another_table_is_no_misspelling_of_one_that_looks_like_it(tmp_path, capsys, table, key, said, not_said):
+    """A key written under the wrong header is that table's key, not a misspelling of one it happens
+    to look like: `direction` under [sky] was "did you mean projection?", `sun` "sun_from_envmap?"
+    (radiance for irradiance, a unit's mix-up, is still said)."""
+    rc = main(["info", str(write_scene(tmp_path, GOOD_HEAD + PLANE + f"{table}\n{key}\n"))])
+    err = [e for e in capsys.readouterr().err.strip().splitlines() if not e.startswith("warning:")]
+    assert rc == 2 and len(err) == 1 and said in err[0] and (not_said is None or not_said not in err[0]), err
+
+
 def test_zero_byte_scene_file(tmp_path, capsys):
     p = tmp_path / "empty.toml"
     p.write_text("")
