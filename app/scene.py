@@ -859,6 +859,11 @@ def _given_twice(text: str, message: str) -> str | None:
     headers = (h for h in range(n - 1, 0, -1) if TOML_HEADER.fullmatch(lines[h - 1].split("#")[0].strip()))
     h = next((h for h in headers if _statement_start(lines, h) == h), None)  # (not a line of a multi-line string)
     table = TOML_HEADER.fullmatch(lines[h - 1].split("#")[0].strip()).group(1) if h else ""
+    if table in ARRAY_TABLES and lines[h - 1].lstrip().startswith("[["):  # (the entry's name: mesh[1], as elsewhere)
+        entries = tomllib.loads("\n".join(lines[:n - 1]))  # (the lines above the key parse: _statement_start)
+        for part in table.split("."):  # ([[bench]] entries hold [[bench.keyframe]]s of their own: named as written)
+            entries = entries.get(part) if isinstance(entries, dict) else None
+        table = f"{table}[{len(entries) - 1}]" if isinstance(entries, list) else table
     return f"{_key(table, _toml_key(lines[n - 1]))}: given twice (again at line {n}): TOML takes each key once in a table"
 
 

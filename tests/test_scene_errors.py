@@ -129,7 +129,10 @@ CASES = {
     "key_given_twice": (GOOD_HEAD + "fov_y = 40.0\nfov_y = 50.0\n" + PLANE, {},
                         ["camera.fov_y: given twice (again at line 7)"]),
     "mesh_key_given_twice": (GOOD_HEAD + PLANE + "albedo = [1, 1, 1]  # white\nalbedo = [0, 0, 0]\n", {},
-                             ["mesh.albedo: given twice (again at line 11)"]),
+                             ["mesh[0].albedo: given twice (again at line 11)"]),
+    # a key given twice in a [[mesh]] entry was "mesh.albedo", not the entry's name as the loader's other lines give it
+    "second_mesh_key_given_twice": (GOOD_HEAD + PLANE + PLANE + "albedo = [1, 1, 1]\nalbedo = [0, 0, 0]\n", {},
+                                    ["mesh[1].albedo: given twice (again at line 15)"]),
     # a value over several lines was named by its last line ("camera.3.0]: given twice (again at line 8)"), and a
     # [header] inside a multi-line string above as the key's table ("sun.name")
     "key_given_twice_over_lines": (GOOD_HEAD + "position = [\n  0.0, 2.0,\n  3.0]\n" + PLANE, {},
@@ -137,7 +140,7 @@ CASES = {
     "key_given_twice_below_a_string": (GOOD_HEAD.replace('name = "t"', 'name = """t\n[sun]\n"""\nname = "u"') + PLANE, {},
                                        [": name: given twice (again at line 5)"]),
     # a quoted key with # or = in it was named up to that character ("mesh.a")
-    "quoted_key_given_twice": (GOOD_HEAD + PLANE + '"a#b" = 1\n"a#b" = 2\n', {}, ["mesh.a#b: given twice (again at line 11)"]),
+    "quoted_key_given_twice": (GOOD_HEAD + PLANE + '"a#b" = 1\n"a#b" = 2\n', {}, ["mesh[0].a#b: given twice (again at line 11)"]),
     # an 8-bit colour for an albedo was "above 1.0" alone; an overshoot gets no 8-bit reading
     "albedo_in_8_bits": (GOOD_HEAD + PLANE + "albedo = [200, 100, 50]\n", {},
                          ["mesh[0].albedo: [200, 100, 50] has a value above 1.0 (linear RGB from 0 to 1; as an 8-bit sRGB "
