@@ -215,6 +215,13 @@ def test_a_key_of_another_table_is_no_misspelling_of_one_that_looks_like_it(tmp_
     assert rc == 2 and len(err) == 1 and said in err[0] and (not_said is None or not_said not in err[0]), err
 
 
+def test_an_albedo_just_over_1_gets_no_8_bit_reading(tmp_path, capsys):
+    """1.2 is an overshoot, not an 8-bit value: the line ends at the bound (albedo_over_1 above
+    looks for the bound only, so an 8-bit reading after it would pass there)."""
+    assert main(["info", str(write_scene(tmp_path, GOOD_HEAD + PLANE + "albedo = [1.2, 1, 1]\n"))]) == 2
+    assert capsys.readouterr().err.strip().endswith("mesh[0].albedo: [1.2, 1, 1] has a value above 1.0")
+
+
 def test_zero_byte_scene_file(tmp_path, capsys):
     p = tmp_path / "empty.toml"
     p.write_text("")
