@@ -9,10 +9,12 @@ from __future__ import annotations
 import collections
 import contextlib
 import dataclasses
+import difflib
 import io
 import json
 import math
 import os
+import re
 import threading
 import tomllib
 import warnings
@@ -320,12 +322,14 @@ class _Checker:
         raise SceneError(f"{self.path}: {key}: {why}")
 
     def table(self, data, key: str, allowed: set[str]) -> dict:
+        if isinstance(data, list) and data and all(isinstance(e, dict) for e in data):
+            self.fail(key, f"expected one [{key}] table, got [[{key}]] entries: write [{key}]")
         if not isinstance(data, dict):
             self.fail(key, f"expected a table, got {type(data).__name__}")
         for k in data:
             if k not in allowed:
                 self.fail(f"{key}.{k}" if key else k, f"unknown key (allowed: {', '.join(sorted(allowed))})"
-                          + (_misplaced_hint(k) if key else ""))
+                          + _unknown_key_hint(k, allowed))
         return data
 
     def number(self, data: dict, key: str, where: str, default=None, lo=None, hi=None, required=False, integer=False):
@@ -370,7 +374,7 @@ class _Checker:
         if lo is not None and np.any(a < lo):
             self.fail(_key(where, key), f"{v} has a value below {lo}")
         if hi is not None and np.any(a > hi):
-            self.fail(_key(where, key), f"{v} has a value above {hi}")
+            self.fail(_key(where, key), f"{v} has a value above {hi}" + _eight_bit_hint(a, hi))
         if nonzero and np.linalg.norm(a) < 1e-12:
             self.fail(_key(where, key), "must not be the zero vector")
         return a
@@ -388,6 +392,8 @@ class _Checker:
             if "colour" in data:
                 hint = "; a surface's colour is its albedo" if where.startswith("mesh") else ""
                 self.fail(_key(where, "colour"), f"only with {' or '.join(photometric)} (a colour for a photometric value{hint})")
+            if required and key not in data:  # (it was "missing" alone, as if the radiometric key were the only one)
+                self.fail(_key(where, key), f"missing (give {key} or {' or '.join(photometric)})")
             return self.vec(data, key, where, required=required, lo=0.0)
         value = float(self.number(data, given[0], where, lo=0.0))
         colour = self.vec(data, "colour", where, default=[1.0, 1.0, 1.0], lo=0.0)
@@ -405,7 +411,8 @@ class _Checker:
         if not isinstance(v, str):
             self.fail(_key(where, key), f"expected a string, got {v!r}")
         if choices and v not in choices:
-            self.fail(_key(where, key), f"{v!r} is not one of {', '.join(choices)}")
+            near = _near(v, set(choices))
+            self.fail(_key(where, key), f"{v!r} is not one of {', '.join(choices)}" + (f"; did you mean {near!r}?" if near else ""))
         return v
 
     def name(self, data: dict, key: str, where: str):
@@ -451,7 +458,23 @@ class _Checker:
         if here:
             why += (f"; the working directory has it: give it as "
                     f"{Path(os.path.relpath(Path(rel).resolve(), folder.resolve())).as_posix()!r}")
+        elif rel.startswith("~"):  # (a shell expands it; a scene file's path is read as it is written)
+            why += "; ~ is no home folder here: give the path from the scene file's folder, or an absolute one"
+        elif re.match(r"[A-Za-z]:[\\/]", rel):
+            why += "; a Windows drive path: give the path from the scene file's folder"
+        elif "\\" in rel:  # (a Windows path: a backslash is a character of a name here, not a folder separator)
+            slashed = rel.replace("\\", "/")
+            why += (f"; a backslash is no folder separator here: give it as {slashed!r}"
+                    + (", which is there" if (folder / slashed).is_file() else ""))
         return why
+
+
+def _eight_bit_hint(a: np.ndarray, hi: float) -> str:
+    """For a colour of 0..1 (an albedo, a transmittance) given in 8-bit values: the linear RGB they are."""
+    if hi != 1.0 or len(a) != 3 or np.any(a > 255.0) or np.max(a) < 2.0:  # (1.2: an overshoot, not 8 bits)
+        return ""
+    return (f" (linear RGB from 0 to 1; as an 8-bit sRGB colour, {_numbers(a)} is "
+            f"{_numbers(np.round(srgb_to_linear(a / 255.0), 4))})")
 
 
 PRIMITIVES = ("box", "sphere", "plane")
@@ -472,16 +495,44 @@ BENCH_KEYS = {"seconds", "keyframe"}
 KEYFRAME_KEYS = {"position", "target"}
 
 
-def _misplaced_hint(k: str) -> str:
+TABLE_KEYS = {"camera": CAMERA_KEYS, "[mesh]": MESH_KEYS, "sun": SUN_KEYS, "sky": SKY_KEYS, "[spot]": SPOT_KEYS,
+              "[point]": POINT_KEYS, "bench": BENCH_KEYS, "[bench.keyframe]": KEYFRAME_KEYS, "ao": AO_KEYS}
+
+
+def _misplaced_hint(k: str, top: bool = False) -> str:
     """For a key a table does not take: where it belongs, if that is elsewhere (TOML gives a key
     to the table whose header is above it, so a key meant for the top or for another table that
-    is written below a header lands in that header's table)."""
-    if k in TOP_KEYS:
+    is written below a header lands in that header's table). `top`: the key is at the top."""
+    if k in TOP_KEYS and not top:
         return f"; {k} is a top-level key: put it above the first [table] header"
-    tables = {"camera": CAMERA_KEYS, "[mesh]": MESH_KEYS, "sun": SUN_KEYS, "sky": SKY_KEYS, "[spot]": SPOT_KEYS,
-              "[point]": POINT_KEYS, "bench": BENCH_KEYS, "[bench.keyframe]": KEYFRAME_KEYS, "ao": AO_KEYS}
-    homes = [f"[{t}]" for t, keys in tables.items() if k in keys]
+    homes = [f"[{t}]" for t, keys in TABLE_KEYS.items() if k in keys]
     return f"; {k} is a key of {' or '.join(homes)}: put it under that header" if homes else ""
+
+
+def _near(k: str, keys: set[str], cutoff: float = 0.7) -> str | None:
+    """The key of `keys` that `k` looks like a misspelling of (another case, a letter off,
+    `color` for `colour`, the only key it begins: `beam` for `beam_deg`), or None. A `cutoff`
+    over 0.7 takes only close ones, and no key for the one it begins."""
+    same_case = [x for x in sorted(keys) if x.lower() == k.lower()]
+    longer = [x for x in sorted(keys) if len(k) >= 3 and x.startswith(k.lower()) and cutoff <= 0.7]
+    near = same_case or longer[:len(longer) == 1] or difflib.get_close_matches(k, sorted(keys), n=1, cutoff=cutoff)
+    return near[0] if near else None
+
+
+def _unknown_key_hint(k: str, allowed: set[str]) -> str:
+    """For a key a table does not take: the key of that table it looks like a misspelling of,
+    and where it belongs if that is elsewhere (_misplaced_hint); else the key of another table
+    (or of the top) it looks like, and where that one goes."""
+    top = allowed is TOP_KEYS
+    if top and k.lower().rstrip("s") == "light":  # (glTF's and other formats' word for them all)
+        return "; a scene's lights are [sun], [sky], [[spot]] and [[point]] tables, and [[mesh]] entries with an emission"
+    elsewhere = _misplaced_hint(k, top)  # (a key of another table: a misspelling only of a near twin, radiance's irradiance)
+    near = _near(k, allowed, 0.85 if elsewhere else 0.7)
+    hint = (f"; did you mean {near}?" if near else "") + elsewhere
+    if hint:
+        return hint
+    near = _near(k, set().union(TOP_KEYS, *TABLE_KEYS.values()) - allowed)
+    return f"; did you mean {near}?{_misplaced_hint(near, top)}" if near else ""
 
 
 DEFAULT_SUN = DirectionalLight(np.array([0.3, 1.0, 0.2]) / np.linalg.norm([0.3, 1.0, 0.2]), np.array([3.0, 2.9, 2.7]))
@@ -654,13 +705,16 @@ def _load_toml(path: Path) -> Scene:
     try:
         data = tomllib.loads(toml_text(path))
     except tomllib.TOMLDecodeError as exc:
-        raise SceneError(f"{path}: malformed TOML: {exc}") from None
+        raise SceneError(f"{path}: {_given_twice(toml_text(path), str(exc)) or f'malformed TOML: {exc}'}") from None
     except UnicodeDecodeError:
         raise SceneError(f"{path}: not UTF-8 text (a scene file is TOML, which is UTF-8)") from None
     except OSError as exc:
         raise SceneError(f"{path}: cannot be read ({exc.strerror or exc})") from None
     c = _Checker(path)
     c.table(data, "", TOP_KEYS)
+    for key, keys in (("camera", CAMERA_KEYS), ("sun", SUN_KEYS), ("sky", SKY_KEYS), ("bench", BENCH_KEYS), ("ao", AO_KEYS)):
+        if key in data:  # (first: a key under the wrong header, `mesh = [...]` below [sun], is named as such)
+            c.table(data[key], key, keys)
     name = c.name(data, "name", "") or printable(path.stem)
 
     camera = None  # without a [camera]: one framed on the meshes' bounds, as for a bare mesh file
@@ -678,8 +732,8 @@ def _load_toml(path: Path) -> Scene:
             c.fail("camera.up", f"{_numbers(camera.up)} is parallel to the view direction (camera.target - "
                                 f"camera.position){'' if 'up' in cam else ', the default up'}: give another up")
 
-    mesh_list = data.get("mesh", [])
-    if not isinstance(mesh_list, list) or not mesh_list:
+    mesh_list = _array(c, data, "mesh")
+    if not mesh_list:
         c.fail("mesh", "at least one [[mesh]] entry is needed")
     meshes: list[Mesh] = []
     for i, entry in enumerate(mesh_list):
@@ -691,6 +745,8 @@ def _load_toml(path: Path) -> Scene:
         d = c.vec(s, "direction", "sun", required=True, nonzero=True)
         sun = DirectionalLight(d / np.linalg.norm(d), c.light(s, "irradiance", "sun", {"illuminance": 1.0}),
                                float(c.number(s, "angular_diameter_deg", "sun", default=0.0, lo=0.0, hi=20.0)))
+        if "irradiance" in s:
+            _warn_lux_as_watts(path, "sun", "irradiance", sun.irradiance, "illuminance", "lux")
         sky_model = isinstance(data.get("sky"), dict) and "model" in data["sky"]  # (which refuses it, below)
         if d[1] < 0.0 and not sky_model:  # (a direction written as a spot's lit floors from below)
             warnings.warn(f"{path.name}: sun.direction {_numbers(d)} points below the horizon: the sun lights the "
@@ -757,6 +813,8 @@ def _load_toml(path: Path) -> Scene:
             if rad is None:  # (it was a black sky, its dome lights' maps rendered for nothing)
                 c.fail("sky", "gives no light: give radiance, luminance, envmap or model (radiance = [0, 0, 0] for "
                               "a black sky)")
+            if "radiance" in s:
+                _warn_lux_as_watts(path, "sky", "radiance", rad, "luminance", "cd/m^2")
             sky = Sky(rad * intensity, None, 1.0, int(k), hemi)
 
     spots, points = _spot_lights(c, data), _point_lights(c, data)
@@ -767,10 +825,7 @@ def _load_toml(path: Path) -> Scene:
         if not b:  # (it was the default orbit, as without it)
             c.fail("bench", "is empty: give seconds (a lap) or [[bench.keyframe]] entries, or leave [bench] out")
         seconds = float(c.number(b, "seconds", "bench", default=10.0, lo=0.01))
-        kfs = b.get("keyframe", [])
-        if not isinstance(kfs, list):
-            c.fail("bench.keyframe", "expected [[bench.keyframe]] entries")
-        for i, kf in enumerate(kfs):
+        for i, kf in enumerate(_array(c, b, "keyframe", "bench.keyframe")):
             w = f"bench.keyframe[{i}]"
             kf = c.table(kf, w, KEYFRAME_KEYS)
             keyframes.append(Keyframe(c.vec(kf, "position", w, required=True), c.vec(kf, "target", w, required=True)))
@@ -794,6 +849,81 @@ def _load_toml(path: Path) -> Scene:
                                            "parallel to it): move the target or give [camera] another up")
     return Scene(name, path, camera, meshes, sun, sky, spots, keyframes, seconds, ao_radius, points,
                  sorted(c.ignored_gltf))
+
+
+ARRAY_TABLES = ("mesh", "spot", "point", "bench.keyframe")  # the [[tables]] of a scene file
+TOML_HEADER = re.compile(r"\[\[?\s*([^\]]*?)\s*\]\]?")  # a [table] or [[array]] header line, its name
+
+
+def _given_twice(text: str, message: str) -> str | None:
+    """tomllib's words for a table or a key given twice ("Cannot declare ('sun',) twice",
+    "Cannot overwrite a value", at a line and column, naming neither) as the table or key, its
+    table and its line; None for other TOML errors."""
+    m = re.fullmatch(r"Cannot (?:declare|overwrite|mutate).* \(at line (\d+), column \d+\)", message)
+    lines = [x.rstrip("\r") for x in text.split("\n")]  # (TOML's lines: a U+2028 in a string is none)
+    if not m or int(m.group(1)) > len(lines):
+        return None
+    n = _statement_start(lines, int(m.group(1)))  # (the line the error is at ends a value over several lines)
+    line = lines[n - 1].split("#")[0].strip()
+    header = TOML_HEADER.fullmatch(line)
+    if header:
+        t = header.group(1)
+        many = f" ([[{t}]] for each of several)" if t in ARRAY_TABLES else ""
+        return f"{t}: given twice ({line} again at line {n}): TOML takes each table once, all its keys under one header{many}"
+    headers = (h for h in range(n - 1, 0, -1) if TOML_HEADER.fullmatch(lines[h - 1].split("#")[0].strip()))
+    h = next((h for h in headers if _statement_start(lines, h) == h), None)  # (not a line of a multi-line string)
+    table = TOML_HEADER.fullmatch(lines[h - 1].split("#")[0].strip()).group(1) if h else ""
+    if table in ARRAY_TABLES and lines[h - 1].lstrip().startswith("[["):  # (the entry's name: mesh[1], as elsewhere)
+        entries = tomllib.loads("\n".join(lines[:n - 1]))  # (the lines above the key parse: _statement_start)
+        for part in table.split("."):  # ([[bench]] entries hold [[bench.keyframe]]s of their own: named as written)
+            entries = entries.get(part) if isinstance(entries, dict) else None
+        table = f"{table}[{len(entries) - 1}]" if isinstance(entries, list) else table
+    return f"{_key(table, _toml_key(lines[n - 1]))}: given twice (again at line {n}): TOML takes each key once in a table"
+
+
+def _parses(text: str) -> bool:
+    try:
+        tomllib.loads(text)
+    except tomllib.TOMLDecodeError:
+        return False
+    return True
+
+
+def _statement_start(lines: list[str], n: int) -> int:
+    """The line (from 1) at which the TOML statement on line n begins: the last one at or above n
+    whose lines above parse (a line of a multi-line array or string has an unclosed one above)."""
+    return next((k for k in range(n, 0, -1) if lines[k - 1].strip() and _parses("\n".join(lines[:k - 1]))), n)
+
+
+def _toml_key(line: str) -> str:
+    """The key, dotted, that a `key = value` line gives, as TOML reads it (quotes taken off; a quoted
+    key may hold = or #)."""
+    for i in (i for i, ch in enumerate(line) if ch == "="):
+        with contextlib.suppress(tomllib.TOMLDecodeError):
+            data, key = tomllib.loads(line[:i] + "= 0"), []
+            while isinstance(data, dict):
+                key.append(next(iter(data)))
+                data = data[key[-1]]
+            return ".".join(key)
+    return line.split("=")[0].strip()
+
+
+RADIOMETRIC_MOST = {"irradiance": (2000.0, "W/m^2", "the sun above the atmosphere gives 1361 W/m^2 over all "
+                                                      "wavelengths, a clear day's ~146 here"),
+                    "radiance": (500.0, "W/sr/m^2", "a clear or overcast sky's is 3-15 here")}
+
+
+def _warn_lux_as_watts(path: Path, where: str, key: str, rgb: np.ndarray, photometric: str, unit: str) -> None:
+    """A warning for a [sun] irradiance or a uniform [sky] radiance so far above daylight's that it
+    looks like the photometric value (lux, cd/m^2) under the radiometric key: taken as W, 683 times
+    too bright against the scene's other lights (the automatic exposure hides it in the picture)."""
+    most, watts, why = RADIOMETRIC_MOST[key]
+    y = float(rgb @ LUMA_709)
+    if y > most:  # (as meant: the photometric key of the same light, which is not warned of)
+        colour = "" if np.ptp(rgb) == 0.0 else f" with colour = {_numbers(rgb / np.max(rgb))}"
+        warnings.warn(f"{path.name}: {where}.{key} {_numbers(rgb)} is over {most:g} {watts} ({why}): if these are "
+                      f"{unit}, give {photometric} = {y:g} instead ({unit} / {LUMENS_PER_WATT:g} = {watts}); as meant, "
+                      f"{photometric} = {y * LUMENS_PER_WATT:g}{colour} is the same light, without this warning", stacklevel=3)
 
 
 def _numbers(v) -> str:
@@ -836,10 +966,20 @@ def _point_lights(c: _Checker, data: dict) -> list:
 
 def _entries(c: _Checker, data: dict, key: str, keys: set) -> list[tuple[str, dict]]:
     """The [[key]] tables of a scene file, each checked against `keys`, with its name for errors."""
+    return [(f"{key}[{i}]", c.table(e, f"{key}[{i}]", keys)) for i, e in enumerate(_array(c, data, key))]
+
+
+def _array(c: _Checker, data: dict, key: str, where: str | None = None) -> list:
+    """The [[where]] entries under `key` (a list; none: []). One [where] table was "expected
+    [[where]] entries", or for [mesh] "at least one [[mesh]] entry is needed", under it."""
+    where = where or key
     items = data.get(key, [])
+    if isinstance(items, dict):
+        c.fail(where, f"expected [[{where}]] entries (double brackets, one table each), got one [{where}] table: "
+                      f"write [[{where}]]")
     if not isinstance(items, list):
-        c.fail(key, f"expected [[{key}]] entries")
-    return [(f"{key}[{i}]", c.table(e, f"{key}[{i}]", keys)) for i, e in enumerate(items)]
+        c.fail(where, f"expected [[{where}]] entries, got {items!r}")
+    return items
 
 
 def _flag(c: _Checker, e: dict, key: str, where: str, default: bool = False) -> bool:
@@ -978,7 +1118,7 @@ def _transform_matrix(c: _Checker, e: dict, where: str) -> np.ndarray:
     r = np.radians(c.vec(e, "rotate_deg", where, default=[0, 0, 0]))
     if "scale" in e and isinstance(e["scale"], (int, float)) and not isinstance(e["scale"], bool):
         s = np.full(3, float(c.number(e, "scale", where)))  # a number: the same on every axis
-    elif "scale" in e and not isinstance(e["scale"], list):
+    elif "scale" in e and not (isinstance(e["scale"], list) and len(e["scale"]) == 3):
         c.fail(f"{where}.scale", f"expected a number or a list of 3 numbers, got {e['scale']!r}")
     else:
         s = c.vec(e, "scale", where, default=[1, 1, 1])

@@ -96,6 +96,71 @@ CASES = {
                              ["mesh[0].dome_lights", "unknown key", "dome_lights is a key of [sky]"]),
     "top_level_key_under_a_table": (GOOD_HEAD + PLANE + '[sun]\ndirection = [0, 1, 0]\nirradiance = [1, 1, 1]\nname = "x"\n',
                                     {}, ["sun.name", "name is a top-level key"]),
+    # a misspelt key or table named the table's keys alone: the line says which one it looks like
+    "misspelt_key": (GOOD_HEAD + PLANE + "[sun]\ndirection = [0, 1, 0]\nirradience = [1, 1, 1]\n", {},
+                     ["sun.irradience: unknown key", "; did you mean irradiance?"]),
+    "lights_table": (GOOD_HEAD + PLANE + '[[light]]\ntype = "point"\n', {},
+                     ["light: unknown key", "a scene's lights are [sun], [sky], [[spot]] and [[point]] tables"]),
+    "misspelt_table": (GOOD_HEAD + PLANE + "[skyy]\nradiance = [1, 1, 1]\n", {}, ["skyy: unknown key", "did you mean sky?"]),
+    "table_in_another_case": (GOOD_HEAD + PLANE + "[Sun]\ndirection = [0, 1, 0]\nirradiance = [1, 1, 1]\n", {},
+                              ["Sun: unknown key", "did you mean sun?"]),
+    "color_for_colour": (GOOD_HEAD + PLANE + "[sun]\ndirection = [0, 1, 0]\nilluminance = 1e5\ncolor = [1, 1, 1]\n", {},
+                         ["sun.color: unknown key", "did you mean colour?"]),
+    "key_without_its_unit": (GOOD_HEAD + PLANE + "[[spot]]\nposition=[0,2,0]\ndirection=[0,-1,0]\nintensity=[1,1,1]\nbeam=20.0\n",
+                             {}, ["spot[0].beam: unknown key", "did you mean beam_deg?"]),
+    "misspelt_top_level_key_under_a_table": (GOOD_HEAD + PLANE + '[sun]\ndirection = [0, 1, 0]\nirradiance = [1, 1, 1]\n'
+                                             'nmae = "x"\n', {},
+                                             ["sun.nmae", "did you mean name?; name is a top-level key"]),
+    "table_key_at_the_top": ("fov_y = 40.0\n" + GOOD_HEAD + PLANE, {}, ["fov_y: unknown key", "fov_y is a key of [camera]"]),
+    # a top-level key under a header, where the meshes are: it was "at least one [[mesh]] entry is needed"
+    "meshes_under_a_header": (GOOD_HEAD + "[sun]\ndirection = [0, 1, 0]\nirradiance = [1, 1, 1]\n"
+                              'mesh = [{primitive = "plane"}]\n', {}, ["sun.mesh: unknown key", "mesh is a top-level key"]),
+    # one [mesh] table was "at least one [[mesh]] entry is needed", [[sun]] "expected a table, got list"
+    "mesh_as_one_table": (GOOD_HEAD + '[mesh]\nprimitive = "plane"\n', {},
+                          ["mesh: expected [[mesh]] entries", "got one [mesh] table: write [[mesh]]"]),
+    "mesh_not_tables": ("mesh = 5\n" + GOOD_HEAD, {}, ["mesh: expected [[mesh]] entries, got 5"]),
+    "sun_as_entries": (GOOD_HEAD + PLANE + "[[sun]]\ndirection = [0, 1, 0]\nirradiance = [1, 1, 1]\n", {},
+                       ["sun: expected one [sun] table, got [[sun]] entries: write [sun]"]),
+    "keyframe_as_one_table": (GOOD_HEAD + PLANE + "[bench.keyframe]\nposition = [0, 1, 3]\ntarget = [0, 0, 0]\n", {},
+                              ["bench.keyframe: expected [[bench.keyframe]] entries", "write [[bench.keyframe]]"]),
+    # TOML's "Cannot declare ('sun',) twice" and "Cannot overwrite a value" named neither the table nor the key
+    "table_given_twice": (GOOD_HEAD + PLANE + "[sun]\ndirection = [0, 1, 0]\n[sun]\nirradiance = [1, 1, 1]\n", {},
+                          ["sun: given twice ([sun] again at line 12)"]),
+    "key_given_twice": (GOOD_HEAD + "fov_y = 40.0\nfov_y = 50.0\n" + PLANE, {},
+                        ["camera.fov_y: given twice (again at line 7)"]),
+    "mesh_key_given_twice": (GOOD_HEAD + PLANE + "albedo = [1, 1, 1]  # white\nalbedo = [0, 0, 0]\n", {},
+                             ["mesh[0].albedo: given twice (again at line 11)"]),
+    # a key given twice in a [[mesh]] entry was "mesh.albedo", not the entry's name as the loader's other lines give it
+    "second_mesh_key_given_twice": (GOOD_HEAD + PLANE + PLANE + "albedo = [1, 1, 1]\nalbedo = [0, 0, 0]\n", {},
+                                    ["mesh[1].albedo: given twice (again at line 15)"]),
+    # a value over several lines was named by its last line ("camera.3.0]: given twice (again at line 8)"), and a
+    # [header] inside a multi-line string above as the key's table ("sun.name")
+    "key_given_twice_over_lines": (GOOD_HEAD + "position = [\n  0.0, 2.0,\n  3.0]\n" + PLANE, {},
+                                   ["camera.position: given twice (again at line 6)"]),
+    "key_given_twice_below_a_string": (GOOD_HEAD.replace('name = "t"', 'name = """t\n[sun]\n"""\nname = "u"') + PLANE, {},
+                                       [": name: given twice (again at line 5)"]),
+    # a quoted key with # or = in it was named up to that character ("mesh.a")
+    "quoted_key_given_twice": (GOOD_HEAD + PLANE + '"a#b" = 1\n"a#b" = 2\n', {}, ["mesh[0].a#b: given twice (again at line 11)"]),
+    # an 8-bit colour for an albedo was "above 1.0" alone; an overshoot gets no 8-bit reading
+    "albedo_in_8_bits": (GOOD_HEAD + PLANE + "albedo = [200, 100, 50]\n", {},
+                         ["mesh[0].albedo: [200, 100, 50] has a value above 1.0 (linear RGB from 0 to 1; as an 8-bit sRGB "
+                          "colour, [200, 100, 50] is [0.5776, 0.1274, 0.0319])"]),
+    "albedo_over_1": (GOOD_HEAD + PLANE + "albedo = [1.2, 1, 1]\n", {}, ["mesh[0].albedo: [1.2, 1, 1] has a value above 1.0"]),
+    "primitive_in_another_case": (GOOD_HEAD + '[[mesh]]\nprimitive = "Plane"\n', {},
+                                  ["mesh[0].primitive: 'Plane' is not one of box, sphere, plane; did you mean 'plane'?"]),
+    # a shell's ~ and a Windows drive: "not found" alone
+    "home_folder_in_a_path": (GOOD_HEAD + "[[mesh]]\nfile = '~/t.obj'\n", {}, ["mesh[0].file", "~ is no home folder here"]),
+    "windows_drive_in_a_path": (GOOD_HEAD + "[[mesh]]\nfile = 'C:\\m\\t.obj'\n", {}, ["mesh[0].file", "a Windows drive path"]),
+    # a light without its value was "missing" as if its radiometric key were the only one
+    "point_without_intensity": (GOOD_HEAD + PLANE + "[[point]]\nposition = [0, 2, 0]\n", {},
+                                ["point[0].intensity: missing (give intensity or luminous_intensity or luminous_power)"]),
+    "sun_without_irradiance": (GOOD_HEAD + PLANE + "[sun]\ndirection = [0, 1, 0]\n", {},
+                               ["sun.irradiance: missing (give irradiance or illuminance)"]),
+    # a scale of two numbers was "expected a list of 3 numbers", as if a number were not one
+    "scale_of_two": (GOOD_HEAD + PLANE + "scale = [2, 2]\n", {}, ["mesh[0].scale: expected a number or a list of 3 numbers"]),
+    # a Windows path: not found, with no word of the backslash
+    "backslash_in_a_path": (GOOD_HEAD + "[[mesh]]\nfile = 'sub\\t.obj'\n", {"sub/": None, "sub/t.obj": OBJ_TRI},
+                            ["mesh[0].file", "a backslash is no folder separator here: give it as 'sub/t.obj', which is there"]),
 }
 
 
@@ -123,6 +188,38 @@ def test_bad_scene_is_one_line_exit_2(tmp_path, capsys, case):
         assert n in err[0], err[0]
     assert not out.exists()
     assert not list(tmp_path.glob(".out.png*"))
+
+
+@pytest.mark.parametrize("case", ["misspelt_key", "table_given_twice", "mesh_as_one_table"])
+def test_info_says_the_same_line_as_capture(tmp_path, capsys, case):
+    """`radiance info`, which a scene's author runs first, refuses it with capture's one line."""
+    body, files, needles = CASES[case]
+    rc = main(["info", str(_make(tmp_path, body, files))])
+    err = [e for e in capsys.readouterr().err.strip().splitlines() if not e.startswith("warning:")]
+    assert rc == 2 and len(err) == 1 and all(n in err[0] for n in needles), err
+
+
+@pytest.mark.parametrize("table, key, said, not_said", [
+    ("[sky]", "direction = [0, 1, 0]", "direction is a key of [sun] or [[spot]]", "did you mean projection?"),
+    ("[sun]\ndirection = [0, 1, 0]\nirradiance = [1, 1, 1]", "projection = 'latlong'", "projection is a key of [sky]",
+     "did you mean direction?"),
+    ("[sky]\nradiance = [1, 1, 1]", "sun = 1", "sun is a top-level key", "did you mean sun_from_envmap?"),
+    ("[sun]\ndirection = [0, 1, 0]", "radiance = [1, 1, 1]", "did you mean irradiance?; radiance is a key of [sky]", None),
+], ids=["direction_under_sky", "projection_under_sun", "sun_under_sky", "radiance_under_sun"])
+def test_a_key_of_another_table_is_no_misspelling_of_one_that_looks_like_it(tmp_path, capsys, table, key, said, not_said):
+    """A key written under the wrong header is that table's key, not a misspelling of one it happens
+    to look like: `direction` under [sky] was "did you mean projection?", `sun` "sun_from_envmap?"
+    (radiance for irradiance, a unit's mix-up, is still said)."""
+    rc = main(["info", str(write_scene(tmp_path, GOOD_HEAD + PLANE + f"{table}\n{key}\n"))])
+    err = [e for e in capsys.readouterr().err.strip().splitlines() if not e.startswith("warning:")]
+    assert rc == 2 and len(err) == 1 and said in err[0] and (not_said is None or not_said not in err[0]), err
+
+
+def test_an_albedo_just_over_1_gets_no_8_bit_reading(tmp_path, capsys):
+    """1.2 is an overshoot, not an 8-bit value: the line ends at the bound (albedo_over_1 above
+    looks for the bound only, so an 8-bit reading after it would pass there)."""
+    assert main(["info", str(write_scene(tmp_path, GOOD_HEAD + PLANE + "albedo = [1.2, 1, 1]\n"))]) == 2
+    assert capsys.readouterr().err.strip().endswith("mesh[0].albedo: [1.2, 1, 1] has a value above 1.0")
 
 
 def test_zero_byte_scene_file(tmp_path, capsys):

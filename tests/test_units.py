@@ -81,6 +81,52 @@ def test_bad_photometric_values_are_refused(tmp_path, body, key, words):
         load_scene(write_scene(tmp_path, HEAD + body))
 
 
+@pytest.mark.parametrize("body, warned", [
+    ("[sun]\ndirection = [0, 1, 0]\nirradiance = [100000.0, 100000.0, 100000.0]\n",
+     "sun.irradiance [100000, 100000, 100000] is over 2000 W/m^2 (the sun above the atmosphere gives 1361 W/m^2 over all "
+     "wavelengths, a clear day's ~146 here): if these are lux, give illuminance = 100000 instead"),
+    ("[sky]\nradiance = [5000.0, 5000.0, 5000.0]\n",
+     "sky.radiance [5000, 5000, 5000] is over 500 W/sr/m^2 (a clear or overcast sky's is 3-15 here): if these are cd/m^2, "
+     "give luminance = 5000 instead"),
+    ("[sun]\ndirection = [0, 1, 0]\nirradiance = [146.0, 146.0, 146.0]\n[sky]\nradiance = [15.0, 15.0, 15.0]\n", None),
+    ("[sun]\ndirection = [0, 1, 0]\nilluminance = 100000.0\n[sky]\nluminance = 10000.0\n", None),
+], ids=["lux_as_irradiance", "cd_as_radiance", "daylight_in_watts", "daylight_photometric"])
+def test_lux_under_the_radiometric_key_warns(tmp_path, body, warned):
+    """A sun's irradiance or a uniform sky's radiance given in lux or cd/m^2 (the photometric
+    habit) was taken as W in silence: 683 times the other lights, the picture auto-exposed alike."""
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        load_scene(write_scene(tmp_path, HEAD + body))
+    said = [str(w.message) for w in caught]
+    assert (said == []) if warned is None else (len(said) == 1 and warned in said[0]), said
+
+
+@pytest.mark.parametrize("body, key", [
+    ("[sun]\ndirection = [0, 1, 0]\nirradiance = [3000.0, 2000.0, 1000.0]\n", "sun"),
+    ("[sky]\nradiance = [800.0, 800.0, 800.0]\n", "sky"),
+], ids=["sun", "sky"])
+def test_a_bright_light_meant_in_watts_has_a_way_without_the_warning(tmp_path, body, key):
+    """The warning for a light far above daylight's said what to write if the numbers were lux or
+    cd/m^2, not how to keep them as meant (a lamp, a test) without it every run: it gives the
+    photometric key and colour of the same light, which load to the same RGB and warn of nothing."""
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        meant = load_scene(write_scene(tmp_path, HEAD + body))
+    said = re.search(r"as meant, (\w+ = [\d.e+]+)(?: with (colour = \[[^]]*\]))? is the same light", str(caught[0].message))
+    assert len(caught) == 1 and said, [str(w.message) for w in caught]
+    table = body.split("\n")[0] + "\n" + ("direction = [0, 1, 0]\n" if key == "sun" else "")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        same = load_scene(write_scene(tmp_path, HEAD + table + "\n".join(g for g in said.groups() if g) + "\n"))
+    assert not caught, [str(w.message) for w in caught]
+    rgb = (lambda s: s.sun.irradiance) if key == "sun" else (lambda s: s.sky.radiance)
+    np.testing.assert_allclose(rgb(same), rgb(meant), rtol=1e-5)
+
+
 def test_false_colour_scale():
     from app import images
 
@@ -186,11 +232,15 @@ def _plane_points(scene_path, width: int, height: int) -> np.ndarray:
     # a point light 1.5 m up: I cos / r^2, I in W/sr (4 W/sr given as such and as lumens, 4 x 683 x 4 pi lm)
     ("[[point]]\nposition = [0.3, 1.5, 0.2]\nintensity = [4.0, 4.0, 4.0]\n", None),
     (f"[[point]]\nposition = [0.3, 1.5, 0.2]\nluminous_power = {4.0 * 683.0 * 4.0 * math.pi!r}\n", None),
+    # a spot as wide as the view, in candela (4 W/sr x 683); a uniform sky of 1366 cd/m^2 (2 W/sr/m^2): E = pi L
+    ("[[spot]]\nposition = [0.3, 1.5, 0.2]\ndirection = [0, -1, 0]\nluminous_intensity = 2732.0\ncutoff_deg = 80.0\n"
+     "beam_deg = 80.0\n", None),
+    ("[sky]\nluminance = 1366.0\n", lambda x: np.full(x.shape[:2], 2.0 * math.pi)),
 ])
 def test_the_hdr_output_is_the_lights_irradiance_on_a_plane_as_the_docs_state_it(tmp_path, light, irradiance):
     """What the scene file says, through `radiance capture --hdr --no-indirect --no-ao`, against the
     plane's analytic radiance albedo / pi x E: the units the docs give each key (W/m^2 and lux for
-    the sun, W/sr and lumens for a point light)."""
+    the sun, W/sr and lumens for a point light, candela for a spot, cd/m^2 for a uniform sky)."""
     from app.cli import main
 
     scene, hdr = write_scene(tmp_path, TOP_DOWN_PLANE + light), tmp_path / "o.npy"
