@@ -712,8 +712,8 @@ def _load_toml(path: Path) -> Scene:
         raise SceneError(f"{path}: cannot be read ({exc.strerror or exc})") from None
     c = _Checker(path)
     c.table(data, "", TOP_KEYS)
-    for key, keys in (("camera", CAMERA_KEYS), ("sun", SUN_KEYS), ("sky", SKY_KEYS), ("bench", BENCH_KEYS), ("ao", AO_KEYS)):
-        if key in data:  # (first: a key under the wrong header, `mesh = [...]` below [sun], is named as such)
+    for key, keys in TABLE_KEYS.items():  # the one-table ones ([[tables]]: entry by entry, below)
+        if not key.startswith("[") and key in data:  # (first: `mesh = [...]` below [sun] is named as such)
             c.table(data[key], key, keys)
     name = c.name(data, "name", "") or printable(path.stem)
 
