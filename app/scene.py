@@ -865,20 +865,26 @@ def _given_twice(text: str, message: str) -> str | None:
         return None
     n = _statement_start(lines, int(m.group(1)))  # (the line the error is at ends a value over several lines)
     line = lines[n - 1].split("#")[0].strip()
-    header = TOML_HEADER.fullmatch(line)
+    header = _header(line)
     if header:
         t = header.group(1)
         many = f" ([[{t}]] for each of several)" if t in ARRAY_TABLES else ""
         return f"{t}: given twice ({line} again at line {n}): TOML takes each table once, all its keys under one header{many}"
-    headers = (h for h in range(n - 1, 0, -1) if TOML_HEADER.fullmatch(lines[h - 1].split("#")[0].strip()))
+    headers = (h for h in range(n - 1, 0, -1) if _header(lines[h - 1]))
     h = next((h for h in headers if _statement_start(lines, h) == h), None)  # (not a line of a multi-line string)
-    table = TOML_HEADER.fullmatch(lines[h - 1].split("#")[0].strip()).group(1) if h else ""
+    table = _header(lines[h - 1]).group(1) if h else ""
     if table in ARRAY_TABLES and lines[h - 1].lstrip().startswith("[["):  # (the entry's name: mesh[1], as elsewhere)
         entries = tomllib.loads("\n".join(lines[:n - 1]))  # (the lines above the key parse: _statement_start)
         for part in table.split("."):  # ([[bench]] entries hold [[bench.keyframe]]s of their own: named as written)
             entries = entries.get(part) if isinstance(entries, dict) else None
         table = f"{table}[{len(entries) - 1}]" if isinstance(entries, list) else table
     return f"{_key(table, _toml_key(lines[n - 1]))}: given twice (again at line {n}): TOML takes each key once in a table"
+
+
+def _header(line: str) -> re.Match | None:
+    """TOML_HEADER's match of a line that is a [table] or [[array]] header (a comment after it
+    left out), else None."""
+    return TOML_HEADER.fullmatch(line.split("#")[0].strip())
 
 
 def _parses(text: str) -> bool:
