@@ -497,7 +497,7 @@ def _least_shared_name(p: tuple, q: tuple, frames: int, chars: list, free: list,
     there, in order, past the names in `passed`. None where there is none (a name whose least
     digits put a number past `frames` ends the search there: any other is larger)."""
     least = chars[:]
-    k, j = _frame_of(p, "".join(least), frames), _frame_of(q, "".join(least), frames)
+    k, j = _frames_named(p, q, least, frames)
     if k is None or j is None:
         return None
     if at == len(free):
@@ -505,9 +505,14 @@ def _least_shared_name(p: tuple, q: tuple, frames: int, chars: list, free: list,
     for d in range(int(least[free[at]]), 10):
         least[free[at]] = str(d)
         shared = _least_shared_name(p, q, frames, least, free, passed, at + 1)
-        if shared is not None or None in (_frame_of(p, "".join(least), frames), _frame_of(q, "".join(least), frames)):
+        if shared is not None or None in _frames_named(p, q, least, frames):
             return shared
     return None
+
+
+def _frames_named(p: tuple, q: tuple, chars: list, frames: int) -> tuple[int | None, int | None]:
+    """The frames of patterns p and q (_parts) whose file name is `chars` joined (_frame_of)."""
+    return _frame_of(p, "".join(chars), frames), _frame_of(q, "".join(chars), frames)
 
 
 # names of a directory read for each frame before its frames' files are checked by naming them
