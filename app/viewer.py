@@ -1296,9 +1296,10 @@ class Viewer:
         return self.controller.camera()
 
     def copy_camera(self) -> str:
-        """C: the command that captures this view as the window shows it (the scene's file, the
-        camera's flags, every setting that differs from the defaults), to the clipboard and
-        stdout, with the scene file's [camera] table for the view. Returns the command."""
+        """C: the command that captures this view as the window shows it (the scene as
+        scene_argument gives it: a built-in's name, else its file; the camera's flags, every
+        setting that differs from the defaults), to the clipboard and stdout, with the scene
+        file's [camera] table for the view. Returns the command."""
         import shlex
 
         from .cli import camera_flags, coordinate, settings_flags
