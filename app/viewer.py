@@ -2064,7 +2064,7 @@ class Viewer:
         return changed or clicked, value
 
     def _checkbox_noted(self, label: str, note: str, value: bool) -> bool:
-        """A checkbox and its note in brackets after it, on its line where it fits, else wrapped
+        """A checkbox and its note in grey after it, on its line where it fits, else wrapped
         under it (one label of both ran past a narrow panel's edge); a click on the note toggles
         it, as on its label. Returns the value."""
         imgui = self.imgui
