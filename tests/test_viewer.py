@@ -3605,7 +3605,7 @@ def _review(scene_path: str, out_dir: str) -> dict:
 
         def header(label, *a):  # every section open, its header drawn (and its label measured)
             im = v.imgui
-            out = real["collapsing_header"](label, *a)
+            real["collapsing_header"](label, *a)
             text = im.calc_text_size(label.split("##")[0]).x
             pad = im.get_style().frame_padding.x
             headers.append(max(0.0, im.get_item_rect_min().x + im.get_font_size() + 4.0 * pad + text - im.get_item_rect_max().x))
