@@ -341,7 +341,8 @@ def test_a_dropped_map_that_is_not_there_is_said_without_errno(tmp_path):
     assert str(e.value) == "missing.hdr: No such file or directory", str(e.value)
 
 
-def test_c_gives_a_built_ins_path_where_its_name_here_is_another_file(tmp_path, monkeypatch):
+@pytest.mark.parametrize("there", ["folder", "file"])
+def test_c_gives_a_built_ins_path_where_its_name_here_is_another_file(there, tmp_path, monkeypatch):
     """C's `radiance capture cornell`, run where a folder or file named `cornell` is, read that
     (`cornell: is a directory, not a scene file`): there the built-in's path is given."""
     from app.scene import load_scene, resolve_scene_path, scene_argument
@@ -349,7 +350,10 @@ def test_c_gives_a_built_ins_path_where_its_name_here_is_another_file(tmp_path, 
     scene = load_scene("cornell")
     monkeypatch.chdir(tmp_path)
     assert scene_argument(scene) == "cornell"
-    (tmp_path / "cornell").mkdir()
+    if there == "folder":
+        (tmp_path / "cornell").mkdir()
+    else:
+        (tmp_path / "cornell").write_text("")
     given = scene_argument(scene)
     assert given != "cornell" and resolve_scene_path(given).resolve() == Path(scene.source).resolve(), given
 
