@@ -2046,9 +2046,7 @@ class Viewer:
         """A checkbox's text drawn after it, wrapped at the panel's edge, that toggles it when
         clicked as imgui's own label does (a note split from its label did not). (changed, value)"""
         imgui = self.imgui
-        imgui.push_text_wrap_pos(0.0)
-        (imgui.text_disabled if disabled else imgui.text)(text)
-        imgui.pop_text_wrap_pos()
+        self._wrapped(imgui.text_disabled if disabled else imgui.text, text)
         clicked = imgui.is_item_clicked()
         return clicked, (not value) if clicked else value
 
@@ -2083,9 +2081,7 @@ class Viewer:
         fits = imgui.calc_text_size(title + rest).x <= room
         opened = imgui.collapsing_header(f"{title + rest if fits else title}###{title}")
         if not fits and rest:
-            imgui.push_text_wrap_pos(0.0)
-            imgui.text_disabled(rest.lstrip(": "))
-            imgui.pop_text_wrap_pos()
+            self._wrapped(imgui.text_disabled, rest.lstrip(": "))
         return opened
 
     def _label_above_if_long(self, label: str) -> str:
@@ -2097,9 +2093,7 @@ class Viewer:
         room = imgui.get_content_region_avail().x - imgui.calc_item_width() - imgui.get_style().item_inner_spacing.x
         if imgui.calc_text_size(shown).x <= room:
             return label
-        imgui.push_text_wrap_pos(0.0)
-        imgui.text(shown)
-        imgui.pop_text_wrap_pos()
+        self._wrapped(imgui.text, shown)
         imgui.set_next_item_width(-1.0e-6)
         return f"##{label}"
 
@@ -2118,12 +2112,17 @@ class Viewer:
 
     def _cell_text(self, text: str, wrap: bool) -> None:
         """A table cell's text, wrapped at the cell's edge where `wrap` (a narrow table's)."""
-        imgui = self.imgui
         if wrap:
-            imgui.push_text_wrap_pos(0.0)
-        imgui.text(text)
-        if wrap:
-            imgui.pop_text_wrap_pos()
+            self._wrapped(self.imgui.text, text)
+        else:
+            self.imgui.text(text)
+
+    def _wrapped(self, draw, *args) -> None:
+        """draw(*args) (imgui.text, text_disabled, text_colored) wrapped at the panel's edge, or a
+        table cell's."""
+        self.imgui.push_text_wrap_pos(0.0)
+        draw(*args)
+        self.imgui.pop_text_wrap_pos()
 
     def _panel_state(self) -> tuple:
         """What the panel's sections show besides the frame: the settings and the panel's own choices."""
@@ -2296,14 +2295,10 @@ class Viewer:
             if not self.probe_on:
                 pass
             elif pv is None:
-                imgui.push_text_wrap_pos(0.0)
-                imgui.text_disabled("(the cursor is not over the picture)")
-                imgui.pop_text_wrap_pos()
+                self._wrapped(imgui.text_disabled, "(the cursor is not over the picture)")
             else:
-                x, y = pv["pixel"]
-                imgui.push_text_wrap_pos(0.0)  # (the table below wraps its own where it does not fit)
-                imgui.text(f"{pv['buffer']} pixel ({x}, {y}) of {pv['size'][0]}x{pv['size'][1]}, from the top left")
-                imgui.pop_text_wrap_pos()
+                x, y = pv["pixel"]  # (the line wrapped; the table below wraps its own where it does not fit)
+                self._wrapped(imgui.text, f"{pv['buffer']} pixel ({x}, {y}) of {pv['size'][0]}x{pv['size'][1]}, from the top left")
                 rows = [(label, format_values(values, unit)) for label, values, unit in pv["rows"]]
                 wrap = not self._columns_fit([[r[0] for r in rows], [r[1] for r in rows]])
                 if rows and imgui.begin_table("probe (wrapped)" if wrap else "probe", 2, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_fixed_fit):
