@@ -2252,7 +2252,7 @@ class Viewer:
             self.watch = self._checkbox_noted("reload on change", f"({n} file{'s' if n != 1 else ''})", self.watch)
 
     def _toggles_section(self) -> None:
-        """The settings' on/off switches in a row."""
+        """The settings' on/off switches in a row, going on to the next where one does not fit."""
         imgui = self.imgui
         imgui.separator()
         s, table = self.settings, _widget_table()
