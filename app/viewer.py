@@ -2105,10 +2105,14 @@ class Viewer:
 
     def _columns_fit(self, columns: list[list[str]]) -> bool:
         """Whether a table of these columns' texts, each as wide as its widest, fits the panel's
-        width (else imgui cut its columns to it, their texts' ends cut off)."""
+        width (else imgui cut its columns to it, their texts' ends cut off). With a margin of half a
+        line's height: imgui sizes a table's columns from the last frame's texts and draws a border
+        between them, so one judged to fit by a pixel or two this frame still ran 2 px past the
+        edge now and then (the pass timings at 800x450, their numbers changing)."""
         imgui = self.imgui
-        pad = 2.0 * imgui.get_style().cell_padding.x
-        return sum(max(imgui.calc_text_size(t).x for t in texts) + pad for texts in columns) <= imgui.get_content_region_avail().x
+        pad = 2.0 * imgui.get_style().cell_padding.x + 1.0  # (+ 1: the border beside the column)
+        wanted = sum(max(imgui.calc_text_size(t).x for t in texts) + pad for texts in columns)
+        return wanted + 0.5 * imgui.get_font_size() <= imgui.get_content_region_avail().x
 
     def _cell_text(self, text: str, wrap: bool) -> None:
         """A table cell's text, wrapped at the cell's edge where `wrap` (a narrow table's)."""
