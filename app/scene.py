@@ -458,7 +458,7 @@ class _Checker:
         if here:
             why += (f"; the working directory has it: give it as "
                     f"{Path(os.path.relpath(Path(rel).resolve(), folder.resolve())).as_posix()!r}")
-        elif rel.startswith("~"):  # (a shell expands it; a scene file's path is read as it is written)
+        elif re.match(r"~[^/\\]*[/\\]", rel):  # (~/x, ~user/x: a shell expands them; a scene file's path is read as written)
             why += "; ~ is no home folder here: give the path from the scene file's folder, or an absolute one"
         elif re.match(r"[A-Za-z]:[\\/]", rel):
             why += "; a Windows drive path: give the path from the scene file's folder"

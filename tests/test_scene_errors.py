@@ -199,6 +199,16 @@ def test_info_says_the_same_line_as_capture(tmp_path, capsys, case):
     assert rc == 2 and len(err) == 1 and all(n in err[0] for n in needles), err
 
 
+@pytest.mark.parametrize("rel, home", [("~/t.obj", True), ("~me/t.obj", True), ("~backup.obj", False), ("m~/t.obj", False)])
+def test_only_a_path_a_shell_would_expand_gets_the_home_folder_hint(tmp_path, capsys, rel, home):
+    """`~/x` and `~user/x` are read as written (a shell would have expanded them): said so; a name
+    that merely starts with ~ (`~backup.obj`, an editor's copy) was told ~ is no home folder too."""
+    rc = main(["info", str(write_scene(tmp_path, GOOD_HEAD + f"[[mesh]]\nfile = '{rel}'\n"))])
+    err = [e for e in capsys.readouterr().err.strip().splitlines() if not e.startswith("warning:")]
+    assert rc == 2 and len(err) == 1 and "not found" in err[0], err
+    assert ("~ is no home folder here" in err[0]) == home, err
+
+
 @pytest.mark.parametrize("table, key, said, not_said", [
     ("[sky]", "direction = [0, 1, 0]", "direction is a key of [sun] or [[spot]]", "did you mean projection?"),
     ("[sun]\ndirection = [0, 1, 0]\nirradiance = [1, 1, 1]", "projection = 'latlong'", "projection is a key of [sky]",
