@@ -868,6 +868,9 @@ def _given_twice(text: str, message: str) -> str | None:
     header = _header(line)
     if header:
         t = header.group(1)
+        if _given_inline(lines[:n - 1], t):  # (`t = [...]` or `t = {...}` above: closed to headers)
+            return (f"{t}: given inline ({t} = ...) above and again as {line} at line {n}: TOML adds no header to an "
+                    f"inline value; give {'each entry' if line.startswith('[[') else 'its keys'} under {line} alone")
         many = f" ([[{t}]] for each of several)" if t in ARRAY_TABLES else ""
         return f"{t}: given twice ({line} again at line {n}): TOML takes each table once, all its keys under one header{many}"
     headers = (h for h in range(n - 1, 0, -1) if _header(lines[h - 1]))
@@ -879,6 +882,21 @@ def _given_twice(text: str, message: str) -> str | None:
             entries = entries.get(part) if isinstance(entries, dict) else None
         table = f"{table}[{len(entries) - 1}]" if isinstance(entries, list) else table
     return f"{_key(table, _toml_key(lines[n - 1]))}: given twice (again at line {n}): TOML takes each key once in a table"
+
+
+def _given_inline(lines: list[str], table: str) -> bool:
+    """Whether the (parsing) TOML lines give `table` as a key's inline value (`mesh = [...]` at the
+    top, `keyframe = [...]` under [bench]): a [table] or [[table]] header cannot follow that."""
+    under = ""
+    for k, line in enumerate(lines, 1):
+        if not line.split("#")[0].strip() or not _parses("\n".join(lines[:k - 1])):
+            continue  # (a comment, or a line inside a value over several lines: _statement_start)
+        header = _header(line.strip())
+        if header:
+            under = header.group(1)
+        elif "=" in line and _key(under, _toml_key(line)) == table:
+            return True
+    return False
 
 
 def _header(line: str) -> re.Match | None:

@@ -126,6 +126,14 @@ CASES = {
     # TOML's "Cannot declare ('sun',) twice" and "Cannot overwrite a value" named neither the table nor the key
     "table_given_twice": (GOOD_HEAD + PLANE + "[sun]\ndirection = [0, 1, 0]\n[sun]\nirradiance = [1, 1, 1]\n", {},
                           ["sun: given twice ([sun] again at line 12)"]),
+    # an inline array, then [[mesh]] tables: "given twice ([[mesh]] again ...): TOML takes each table once", which
+    # it had not been
+    "inline_array_then_entries": ('mesh = [{primitive = "plane"}]\n' + GOOD_HEAD + PLANE, {},
+                                  ["mesh: given inline (mesh = ...) above and again as [[mesh]] at line 8",
+                                   "give each entry under [[mesh]] alone"]),
+    "inline_table_then_table": ('sun = {direction = [0, 1, 0]}\n' + GOOD_HEAD + PLANE + "[sun]\nirradiance = [1, 1, 1]\n",
+                                {}, ["sun: given inline (sun = ...) above and again as [sun] at line 11",
+                                     "give its keys under [sun] alone"]),
     "key_given_twice": (GOOD_HEAD + "fov_y = 40.0\nfov_y = 50.0\n" + PLANE, {},
                         ["camera.fov_y: given twice (again at line 7)"]),
     "mesh_key_given_twice": (GOOD_HEAD + PLANE + "albedo = [1, 1, 1]  # white\nalbedo = [0, 0, 0]\n", {},
