@@ -519,6 +519,9 @@ def _near(k: str, keys: set[str], cutoff: float = 0.7) -> str | None:
     return near[0] if near else None
 
 
+LIGHT_SIZE_KEYS = {"radius", "size", "area", "width", "height", "diameter"}  # a light's size, elsewhere
+
+
 def _unknown_key_hint(k: str, allowed: set[str]) -> str:
     """For a key a table does not take: the key of that table it looks like a misspelling of,
     and where it belongs if that is elsewhere (_misplaced_hint); else the key of another table
@@ -526,6 +529,9 @@ def _unknown_key_hint(k: str, allowed: set[str]) -> str:
     top = allowed is TOP_KEYS
     if top and k.lower().rstrip("s") == "light":  # (glTF's and other formats' word for them all)
         return "; a scene's lights are [sun], [sky], [[spot]] and [[point]] tables, and [[mesh]] entries with an emission"
+    if allowed in (SPOT_KEYS, POINT_KEYS) and k.lower() in LIGHT_SIZE_KEYS:  # (other renderers' soft lights)
+        return ("; spot and point lights are points here, without a size; a light with one is a [[mesh]] with "
+                "an emission (primitive = \"sphere\" and its radius, an area light)")
     elsewhere = _misplaced_hint(k, top)  # (a key of another table: a misspelling only of a near twin, radiance's irradiance)
     near = _near(k, allowed, 0.85 if elsewhere else 0.7)
     hint = (f"; did you mean {near}?" if near else "") + elsewhere

@@ -99,6 +99,12 @@ CASES = {
     # a misspelt key or table named the table's keys alone: the line says which one it looks like
     "misspelt_key": (GOOD_HEAD + PLANE + "[sun]\ndirection = [0, 1, 0]\nirradience = [1, 1, 1]\n", {},
                      ["sun.irradience: unknown key", "; did you mean irradiance?"]),
+    # a light's size, as other renderers have it, was "radius is a key of [[mesh]] or [ao]: put it under that header"
+    "point_with_a_radius": (GOOD_HEAD + PLANE + "[[point]]\nposition = [0, 2, 0]\nintensity = [1, 1, 1]\nradius = 0.1\n", {},
+                            ["point[0].radius: unknown key", "spot and point lights are points here, without a size; a light "
+                             "with one is a [[mesh]] with an emission"]),
+    "spot_with_a_size": (GOOD_HEAD + PLANE + "[[spot]]\nposition = [0, 2, 0]\ndirection = [0, -1, 0]\nintensity = [1, 1, 1]\n"
+                         "size = 0.1\n", {}, ["spot[0].size: unknown key", "spot and point lights are points here"]),
     "lights_table": (GOOD_HEAD + PLANE + '[[light]]\ntype = "point"\n', {},
                      ["light: unknown key", "a scene's lights are [sun], [sky], [[spot]] and [[point]] tables"]),
     "misspelt_table": (GOOD_HEAD + PLANE + "[skyy]\nradiance = [1, 1, 1]\n", {}, ["skyy: unknown key", "did you mean sky?"]),
