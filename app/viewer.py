@@ -1149,13 +1149,17 @@ class Viewer:
     def write_file(self, what: str, path: Path, write, failed: str = "") -> Path | None:
         """write(temporary path) writes `what`; the file is renamed onto `path` when complete
         (outputs.Outputs, as `radiance capture` writes). An OS error (disk full, the directory
-        gone) is one line in the panel and on stderr, and nothing is left behind. The path, or None."""
+        gone) is one line in the panel and on stderr, and nothing is left behind. A warning while
+        it writes (NaN or inf pixels kept in an HDR file: images.warn_non_finite's) is said in the
+        same line, as an error, not on stderr alone behind the window. The path, or None."""
         try:
-            self._write(path, write)
+            with thread_warnings() as caught:
+                self._write(path, write)
         except UserError as exc:
             self._say(f"{what} not saved: {exc}{failed}", error=True)
             return None
-        self._say(f"saved {path}")
+        note = f"; {_counted(len(caught), 'warning')}: {caught[0].message}" if caught else ""
+        self._say(f"saved {path}{note}", error=bool(caught))
         return path
 
     def screenshot(self) -> None:

@@ -1505,6 +1505,13 @@ def test_an_os_error_while_writing_leaves_nothing_and_the_viewer_goes_on(faults)
     assert r["left"] == [], "temporaries or half-written files were left"
 
 
+def test_an_hdr_save_with_nan_pixels_says_so_in_the_panel(faults):
+    (saved, line, error), stderr = _faults_ok(faults[0], "non_finite_hdr"), faults[1]
+    assert saved and line.startswith("saved ") and "1 warning: " in line, line
+    assert "12288 of its 12288 pixels are NaN or infinite (layer " in line, line  # (the image's default RGB layer)
+    assert error and f"radiance view: {line}\n" in stderr  # red in the panel, and one line on stderr
+
+
 def test_a_setting_whose_shader_does_not_compile_is_not_applied(faults):
     r = _faults_ok(faults[0], "shader")
     line, drew, tile = r["broken"]
@@ -2010,6 +2017,15 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         r["p_saved_poses"] = len(CameraPath.load(files[0])) if len(files) == 1 else None
         v.save_dir = out
         return r
+
+    def non_finite_hdr():
+        # NaN pixels kept in F11's OpenEXR: the warning was on stderr alone, behind the window
+        v.shown_radiance = lambda: np.full((96, 128, 3), np.nan, np.float32)
+        try:
+            path = v.save_hdr()
+        finally:
+            del v.shown_radiance
+        return [path is not None and path.is_file(), v.message, v.message_is_error]
 
     def write_error():
         # a real OS error from the writes: files over 1 kB fail with EFBIG (SIGXFSZ ignored)
@@ -3097,6 +3113,7 @@ def _faults(scene_path: str, out_dir: str) -> dict:
         g.set_cursor_pos(win, 120, 90)
         v.step(dt=0.0)
         for key, fn in (("gl_error", gl_error), ("same_second", same_second), ("missing_dir", missing_dir), ("write_error", write_error),
+                        ("non_finite_hdr", non_finite_hdr),
                         ("shader", shader), ("shader_and_resize", shader_and_resize), ("reload_variant", reload_variant), ("iconify", iconify), ("unlit", unlit), ("sizes", sizes), ("hidpi", hidpi), ("resize_and_refused", resize_and_refused), ("panel", panel),
                         ("fps", fps), ("close_save", close_save), ("timings", timings), ("panel_error", panel_error),
                         ("ranges", ranges), ("one_mesh", one_mesh), ("typed_keys", typed_keys), ("click_out_keys", click_out_keys), ("click_out_then_in_keys", click_out_then_in_keys),
