@@ -2048,10 +2048,15 @@ class Viewer:
 
     def _text_toggles(self, text: str, value: bool, disabled: bool = False) -> tuple[bool, bool]:
         """A checkbox's text drawn after it, wrapped at the panel's edge, that toggles it when
-        clicked as imgui's own label does (a note split from its label did not). (changed, value)"""
+        clicked as imgui's own label does (a note split from its label did not): an invisible
+        button over the text, so that as on the label it toggles at the release of a press on it,
+        over it, and a press on it is no drag of the panel (on bare text it was: the panel moved
+        with the mouse, and the note had toggled at the press). (changed, value)"""
         imgui = self.imgui
         self._wrapped(imgui.text_disabled if disabled else imgui.text, text)
-        clicked = imgui.is_item_clicked()
+        lo, hi = imgui.get_item_rect_min(), imgui.get_item_rect_max()
+        imgui.set_cursor_screen_pos(lo)
+        clicked = imgui.invisible_button(f"##toggles {text}", (max(hi.x - lo.x, 1.0), max(hi.y - lo.y, 1.0)))
         return clicked, (not value) if clicked else value
 
     def _checkbox(self, label: str, value: bool) -> tuple[bool, bool]:

@@ -3320,7 +3320,8 @@ def test_a_narrow_panel_wraps_its_lines_and_rows_of_buttons(review):
     (deg; 0.53 the sun's)" cut off), and the Scene header's counts and "(or drop a scene ...)"; now
     long labels go above their sliders, checkboxes' wrap, and a header's words that do not fit are
     said under it. A click on a checkbox's grey note ("(luminance, log scale)") toggles it, as on
-    its label (split from the label to wrap, it did nothing)."""
+    its label (split from the label to wrap, it did nothing): at the release over it, as imgui's
+    checkbox (it toggled at the press, and a press on the bare text dragged the panel with it)."""
     r = _review_ok(review, "narrow_panel")
     toggled, cuts = r.pop("toggled"), {}
     opened = {"performance", "camera", "toggles", "buffer view", "pixel probe", "pass timings", "scene",
@@ -3331,7 +3332,7 @@ def test_a_narrow_panel_wraps_its_lines_and_rows_of_buttons(review):
         cut = {k: v for k, v in seen["overflow"].items() if v > 0.5 and k in opened}
         if cut:
             cuts[size] = cut
-    assert not cuts and toggled and all(toggled.values()), (cuts, toggled)
+    assert not cuts and toggled and all(toggled.values()), (cuts, [k for k, ok in toggled.items() if not ok])
 
 
 def test_a_maps_warning_on_its_thread_is_not_said_as_a_reloads(review):
@@ -3675,6 +3676,18 @@ def _review(scene_path: str, out_dir: str) -> dict:
                     io.add_mouse_button_event(0, down)
                     v.step(dt=0.0)
                 toggled[text] = getattr(v, attr) != before
+                # as imgui's checkbox: not at the press, and not when the press is dragged off the note
+                # (onto the picture) and let go there
+                now = getattr(v, attr)
+                for (px, py), down in ((notes[text], True), ((w - 40.0, notes[text][1]), False)):
+                    v.glfw.set_cursor_pos(v.window, px, py)
+                    v.on_cursor(v.window, px, py)
+                    io.add_mouse_pos_event(px, py)
+                    v.step(dt=0.0)
+                    io.add_mouse_button_event(0, down)
+                    v.step(dt=0.0)
+                    toggled[f"{text}: not {'at the press' if down else 'when dragged off'}"] = getattr(v, attr) == now
+                toggled[f"{text}: the panel not dragged"] = notes[text] == (x, y)  # (a press on bare text drags it)
             seen["toggled"] = toggled
             return seen
         finally:
