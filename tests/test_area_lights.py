@@ -265,6 +265,30 @@ def test_spot_atlas_depth_ranges(tmp_path, render):
             assert np.allclose(ranges[by:by + cells, bx:bx + cells, k], r, rtol=0, atol=1e-6), (i, k)
 
 
+def test_depth_ranges_change_no_shadow_of_a_blocker_just_over_the_floor(tmp_path, render):
+    """A 1 cm slab 5 cm over the floor (3-4 spot texels: more than the ranges' early returns'
+    1.5, within a few of the floor) under the emitter's edge: the floor's shadow with the depth
+    ranges (the second frame) is the one without them (the first), to the bit."""
+    cam = "position = [2.5, 1.5, 1.5]\ntarget = [0.6, 0.0, 0.0]\nfov_y = 40.0"
+    body = f"""
+name = "low slab"
+[camera]
+{cam}
+{FLOOR}
+{EMITTER}
+[[mesh]]
+primitive = "box"
+size = [1.0, 0.01, 1.0]
+translate = [0.4, 0.05, 0.0]
+"""
+    f = render(write_scene(tmp_path, body, "low.toml"), indirect=False, ao=False, area_lights=4, shadow_size=256,
+               width=96, height=72)
+    without = f.read("e_direct").copy()
+    f.render()
+    assert not f.passes["shadow"].ranges.pending
+    assert np.array_equal(f.read("e_direct"), without)
+
+
 def test_area_light_shadows_in_every_hemicube_face(tmp_path, render):
     """A slab straight under the emitter (its hemicube's front face) and one out toward each of
     +-x, +-z about 60 degrees off its normal (the four side faces): the floor's direct irradiance
