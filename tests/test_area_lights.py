@@ -13,7 +13,7 @@ import pytest
 
 from app.lights import area_light_samples
 from app.scene import load_scene
-from conftest import DATA, FLOOR, assert_one_state_a_light, camera_toml, edit_glb_json, in_sphere, pool_slots, write_scene
+from conftest import DATA, FLOOR, TOP_DOWN_CAMERA, assert_one_state_a_light, camera_toml, edit_glb_json, in_sphere, pool_slots, write_scene
 
 LE = 5.0
 EMITTER_H = 2.0
@@ -324,6 +324,33 @@ def test_an_area_light_lights_nothing_behind_it(tmp_path, render):
     floor = (p[..., 3] > 0) & (np.abs(p[..., 1]) < 1e-3)
     assert ceiling.sum() > 500 and floor.sum() > 500
     assert e[ceiling].max() == 0.0 and e[floor].min() > 0.0
+
+
+def test_an_open_floor_lit_at_grazing_angles_by_an_area_light_does_not_shadow_itself(tmp_path, render):
+    """A 0.5 m square emitter 0.4 m over the floor at x = 3, facing -x and 10 degrees down, and
+    nothing else: the floor from above, lit 3-12 degrees up, against its samples' unshadowed
+    I cos(theta') cos(theta) / r^2 (numpy, from area_light_samples). Each soft-shadow tap compares
+    against the receiver's own plane there (direct.frag spot_shadow's gradient along the map's
+    axes u and v); the wrong plane shadows the floor with itself."""
+    emitter = EMITTER.replace("size = [1.0, 1.0]", "size = [0.5, 0.5]").replace(
+        "rotate_deg = [180.0, 0.0, 0.0]", "rotate_deg = [0.0, 0.0, 100.0]").replace(
+        f"translate = [0.0, {EMITTER_H}, 0.0]", "translate = [3.0, 0.4, 0.0]")
+    body = f'name = "grazing area light"\n{TOP_DOWN_CAMERA}{FLOOR}{emitter}\n'
+    scene = write_scene(tmp_path, body, "grazing.toml")
+    samples = area_light_samples(load_scene(scene).meshes, 16)
+    f = render(scene, indirect=False, ao=False, area_lights=16, width=96, height=72)
+    p = f.read("gbuf_position")
+    floor = (p[..., 3] > 0) & (np.abs(p[..., 1]) < 1e-3)
+    q = p[floor][:, :3].astype(np.float64)
+    want = np.zeros(len(q))
+    for s in samples:
+        d = s.position - q
+        r = np.linalg.norm(d, axis=1)
+        want += s.intensity[0] * np.maximum(-(d @ s.direction) / r, 0) * np.maximum(d[:, 1] / r, 0) / r**2
+    got = f.read("e_direct")[..., 0][floor]
+    assert floor.sum() > 3000 and want.min() > 0
+    err = np.abs(got / want - 1)
+    assert err.max() < 0.01, (err.max(), (err > 0.01).sum())
 
 
 def test_area_light_rsm_flux_follows_the_cosine_lobe(tmp_path, render):
