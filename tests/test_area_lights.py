@@ -126,7 +126,7 @@ def _blocked_irradiance(p: np.ndarray, boxes, n_grid: int = 120, size=(1.0, 1.0)
     return out
 
 
-def _slab_scene(tmp_path, slabs, camera, name, emitter=EMITTER, thick=0.1):
+def _slab_scene(tmp_path, slabs, camera, name, emitter=EMITTER, thick=0.1, height=1.0):
     body = f"""
 name = "penumbra"
 [camera]
@@ -135,9 +135,19 @@ name = "penumbra"
 {emitter}
 """
     for (x, z), size in slabs:
-        body += f"[[mesh]]\nprimitive = \"box\"\nsize = [{size[0]}, {thick}, {size[1]}]\ntranslate = [{x}, 1.0, {z}]\n"
-    boxes = [((x - a / 2, 1.0 - thick / 2, z - b / 2), (x + a / 2, 1.0 + thick / 2, z + b / 2)) for (x, z), (a, b) in slabs]
+        body += f"[[mesh]]\nprimitive = \"box\"\nsize = [{size[0]}, {thick}, {size[1]}]\ntranslate = [{x}, {height}, {z}]\n"
+    boxes = [((x - a / 2, height - thick / 2, z - b / 2), (x + a / 2, height + thick / 2, z + b / 2)) for (x, z), (a, b) in slabs]
     return write_scene(tmp_path, body, name), boxes
+
+
+def _floor_bins(f, bins) -> np.ndarray:
+    """The floor's direct irradiance in frame f, its mean over the points within 0.3 m of z = 0
+    in each bin of x between the edges `bins`."""
+    p = f.read("gbuf_position")
+    e = f.read("e_direct")[..., 0]
+    sel = (p[..., 3] > 0) & (np.abs(p[..., 1]) < 1e-3) & (np.abs(p[..., 2]) < 0.3)
+    x = p[..., 0][sel]
+    return np.array([e[sel][(x >= a) & (x < b)].mean() for a, b in zip(bins[:-1], bins[1:])])
 
 
 def test_area_light_penumbra_follows_the_emitter_soft_not_in_steps(tmp_path, render):
@@ -154,15 +164,30 @@ def test_area_light_penumbra_follows_the_emitter_soft_not_in_steps(tmp_path, ren
     res = {}
     for soft in (True, False):
         f = render(path, indirect=False, ao=False, soft_area_shadows=soft, width=160, height=120)
-        p = f.read("gbuf_position")
-        e = f.read("e_direct")[..., 0]
-        sel = (p[..., 3] > 0) & (np.abs(p[..., 1]) < 1e-3) & (np.abs(p[..., 2]) < 0.3) & (np.abs(p[..., 0]) < 1.2)
-        x = p[..., 0][sel]
-        got = np.array([e[sel][(x >= a) & (x < b)].mean() for a, b in zip(bins[:-1], bins[1:])])
+        got = _floor_bins(f, bins)
         res[soft] = (np.abs(got - want).max() / want.max(), np.abs(np.diff(got)).max() / np.abs(np.diff(want)).max())
     (err, step), (hard_err, hard_step) = res[True], res[False]
     assert err < 0.05 and step < 1.3, res
     assert hard_err > err and hard_step > step, res  # what the soft shadows are for
+
+
+def test_a_slab_just_under_the_emitter_casts_no_umbra(tmp_path, render):
+    """A slab over x < 0 only 30 cm under the emitter: its penumbra on the floor is ~5.7 m wide
+    and no floor point in view is in an umbra (the integral with visibility gives each one at
+    least 0.009 W/m^2). Each sample's blocker search spans 3x its patch (a blocker a quarter of
+    the way), its kernel out to (D - D_b) / D_b ~ 5.7x where that fits: a search whose every tap
+    finds the slab is an umbra only when the kernel is no wider (direct.frag spot_soft; 256-texel
+    maps, where the kernel's cap leaves it wider than the search). The floor's irradiance binned
+    along x against the integral: every bin gets at least half of it."""
+    cam = "position = [0.0, 0.5, 3.0]\ntarget = [0.0, 0.0, 0.0]\nfov_y = 60.0"
+    path, boxes = _slab_scene(tmp_path, [((-1.5, 0.0), (3.0, 3.0))], cam, "near.toml", thick=0.02, height=1.7)
+    bins = np.linspace(-2.4, 2.4, 49)
+    centres = 0.5 * (bins[1:] + bins[:-1])
+    want = _blocked_irradiance(np.stack([centres, np.zeros_like(centres), np.zeros_like(centres)], 1), boxes)
+    f = render(path, indirect=False, ao=False, shadow_size=256, width=160, height=120)
+    got = _floor_bins(f, bins)
+    assert want.min() > 0.01 * want.max()
+    assert (got > 0.5 * want).all(), (got / want).min()
 
 
 STRIP = (2.0, 0.2)  # a strip light: 2 m along x, 0.2 m across
