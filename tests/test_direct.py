@@ -1062,3 +1062,24 @@ shadows = true
     assert hidden.sum() > 30 and lit.sum() > 100
     assert e[hidden].max() < 1e-3 * want[hidden].min(), e[hidden].max()
     np.testing.assert_allclose(e[lit], want[lit], rtol=0.01)
+
+
+def test_a_soft_suns_blocker_search_reaches_a_plate_at_the_top_of_the_scene(tmp_path, render):
+    """The plate's edge 4.99 m over a 2 m floor: the blocker search, as wide as the penumbra of a
+    blocker at the sun map's near plane (half the bounding sphere's radius outside it, app/camera.py
+    directional_light_matrices), finds the plate from all of its penumbra (0.35 m wide under a 4
+    degree sun; 512 texels, the kernel within its 24-texel cap): the profile binned along x
+    follows the disc's (measured 0.7% off; with a search half as wide, 8.7%)."""
+    body = EDGE_SCENE.format(fov=60.0, floor=2.0, plate_x=2.0, plate_z=2.0, half_x=1.0, light="""[sun]
+direction = [0.0, 1.0, 0.0]
+irradiance = [10.0, 10.0, 10.0]
+angular_diameter_deg = 4.0""").replace("translate = [-1.0, 1.0, 0.0]", "translate = [-1.0, 5.0, 0.0]")
+    f = render(write_scene(tmp_path, body), width=160, height=120, indirect=False, ao=False, shadow_size=512)
+    x = f.read("gbuf_position")[40:80, :, 0].ravel()
+    v = (f.read("e_direct")[..., 0] / 10.0)[40:80].ravel()
+    bins = np.linspace(-0.25, 0.25, 41)
+    idx = np.digitize(x, bins)
+    centre = (bins[:-1] + bins[1:]) / 2
+    prof = np.array([v[idx == i].mean() for i in range(1, len(bins))])
+    err = np.abs(prof - _disc_visibility(np.arctan(centre / 4.99) / math.radians(2.0)))
+    assert err.max() < 0.04, err.max()
