@@ -125,19 +125,21 @@ def test_tiles_behind_a_spots_apex_keep_it_where_their_slice_reaches_past_it(tmp
     assert rel.max() <= 1e-4, f"max relative difference {rel.max():.2e} ({(rel > 1e-4).sum()} pixels)"
 
 
-def test_a_tiles_last_pixel_column_and_row_are_in_its_slice(tmp_path, render):
+@pytest.mark.parametrize("W, H, at", [(128, 96, TILE - 1), (120, 90, 0)])
+def test_a_tiles_first_and_last_pixel_columns_and_rows_are_in_its_slice(tmp_path, render, W, H, at):
     """A hard-edged spot of 0.3 degrees 1 m over the centre of the top-right pixel of a tile (GL
     pixel (79, 63), tile (4, 3)) lights that pixel alone, and the tiled image equals the plain loop
     there: the tile's frustum slice spans its 16 pixels' edges, so its bounding sphere reaches
     that pixel's centre, 8 sqrt 2 pixels from the tile's centre. Spanning 15 (`+ 15` for the far
     edges) the sphere's radius is 15 / sqrt 2 pixels and the spot was culled from its tile; the
-    spotlights scene's soft-edged cones never hit a tile's corner alone."""
+    spotlights scene's soft-edged cones never hit a tile's corner alone. The same over the
+    bottom-left pixel (GL (64, 48)) in an image 120 x 90 (7.5 x 5.6 tiles): the slice starts at
+    the tile's first pixel's edge, and the tiles' rows are 8 long, as the direct pass reads them."""
     from conftest import floor_under_camera, write_scene
 
-    W, H = 128, 96
     base = floor_under_camera("corner")
     probe = render(write_scene(tmp_path, base, "floor.toml"), width=W, height=H, indirect=False, ao=False)
-    row, col = H - 1 - (3 * TILE + TILE - 1), 4 * TILE + TILE - 1  # read() is top row first
+    row, col = H - 1 - (3 * TILE + at), 4 * TILE + at  # read() is top row first
     x, y, z = (float(v) for v in probe.read("gbuf_position")[row, col, :3])
     path = write_scene(tmp_path, base + f"""
     [[spot]]
