@@ -108,15 +108,17 @@ def test_constant_map_lights_like_a_tilted_plane(tmp_path, render, case):
 
 
 def test_gltf_normal_scale(tmp_path, render):
-    """normalTexture.scale multiplies the map's X and Y before normalising (glTF 2.0)."""
-    rgb, m = _texel([math.sin(math.radians(20)), 0, math.cos(math.radians(20))])
+    """normalTexture.scale multiplies the map's X and Y before normalising (glTF 2.0): a map
+    tilted 20 degrees toward u and v alike, a sun off both."""
+    s = math.sin(math.radians(20)) / math.sqrt(2)
+    rgb, m = _texel([s, s, math.cos(math.radians(20))])
     glb = _floor_glb(tmp_path / "floor.glb", rgb)
 
     def scaled(doc):
         doc["materials"][0]["normalTexture"]["scale"] = 2.0
 
     edit_glb_json(glb, tmp_path / "scaled.glb", scaled)
-    sun = [-0.6, 0.8, 0.0]
+    sun = [-0.48, 0.8, 0.36]
     e, _ = _direct(render, _scene(tmp_path, tmp_path / "scaled.glb", sun))
     n = np.array([2 * m[0], m[2], -2 * m[1]])  # tangent +x, normal +y, bitangent -z
     assert np.allclose(e, _expected(n, sun), rtol=0.01), (float(e.mean()), _expected(n, sun))
