@@ -230,6 +230,22 @@ irradiance = [{E_SUN}, {E_SUN}, {E_SUN}]
     assert bare.meshes[0].normal_map is None and bare.meshes[0].height_map is not None
 
 
+def test_a_mapped_floor_seen_and_lit_from_below(tmp_path, render):
+    """The floor (normals tilted 30 degrees toward +x) from below, a sun below it: the back face's
+    mapped normal is flipped whole, (-sin 30, -cos 30, 0), and so is the geometric normal that
+    the terminator's cut and the shadow lookup's offset take (gbuffer.frag gbuf_geo_normal):
+    E = E_sun n.l, as the top face gets from a sun above it."""
+    tilt = math.radians(30)
+    rgb, m = _texel([math.sin(tilt), 0, math.cos(tilt)])
+    sun = [0.5, -math.sqrt(3) / 2, 0.0]
+    scene = _scene(tmp_path, _floor_glb(tmp_path / "floor.glb", rgb), sun)
+    scene.write_text(scene.read_text().replace("position = [0.0, 6.0, 0.001]", "position = [0.0, -6.0, 0.001]"))
+    with pytest.warns(UserWarning, match="points below the horizon"):  # (meant so here)
+        e, _ = _direct(render, scene)
+    want = _expected(-(m[0] * np.array([1.0, 0, 0]) + m[2] * np.array([0, 1.0, 0])), sun)
+    assert e.size > 1000 and np.allclose(e, want, rtol=0.01), (float(e.min()), float(e.max()), want)
+
+
 def test_obscurance_of_a_flat_mapped_floor_is_one(tmp_path, render):
     """The obscurance measures the geometry, not the map: a flat floor whose map tilts every
     normal by 30 degrees is unoccluded, A = 1 within 1% (as without the map)."""
