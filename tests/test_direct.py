@@ -9,7 +9,7 @@ import pytest
 
 from app.camera import View
 from app.scene import load_scene
-from conftest import camera_toml, one_mesh_scene, save_failure, sun_dir, write_scene
+from conftest import TOP_DOWN_CAMERA, camera_toml, one_mesh_scene, save_failure, sun_dir, write_scene
 
 RHO = 0.6
 
@@ -1087,3 +1087,14 @@ angular_diameter_deg = 4.0""").replace("translate = [-1.0, 1.0, 0.0]", "translat
     prof = np.array([v[idx == i].mean() for i in range(1, len(bins))])
     err = np.abs(prof - _disc_visibility(np.arctan(centre / 4.99) / math.radians(2.0)))
     assert err.max() < 0.04, err.max()
+
+
+def test_gbuffer_normals_are_unit_on_a_smooth_sphere(tmp_path, render):
+    """gbuf_normal holds unit normals (include/common.glsl) where a smooth mesh's vertex normals
+    are interpolated across its triangles too (shorter than 1 between the vertices): the
+    discontinuity edges (include/edges.glsl) and pixel_list.comp read them as they are."""
+    body = f'name = "sphere"\n{TOP_DOWN_CAMERA}[[mesh]]\nprimitive = "sphere"\nradius = 1.5\n'
+    f = render(write_scene(tmp_path, body), width=64, height=48, indirect=False, ao=False)
+    cover = f.read("gbuf_position")[..., 3] > 0
+    length = np.linalg.norm(f.read("gbuf_normal")[..., :3][cover], axis=-1)
+    assert cover.sum() > 500 and np.abs(length - 1).max() < 1e-4, np.abs(length - 1).max()
