@@ -3447,10 +3447,11 @@ def _material(visual, linear_colours: bool = False, gltf_ext: dict | None = None
 
     def decode(c):
         # trimesh's vertex_colors are 8-bit; glTF's COLOR_0 beside a material is the accessor as it
-        # is: float in [0, 1], or normalized 8- or 16-bit integers
+        # is: float, clipped to [0, 1] as the albedo is (a factor over 1 reflected more than it
+        # received where nothing clips the product: the reference), or normalized 8- or 16-bit integers
         c = np.asarray(c)
         top = float(np.iinfo(c.dtype).max) if c.dtype.kind in "ui" else 1.0
-        vc = c[:, :3].astype(np.float64) / top
+        vc = np.clip(c[:, :3].astype(np.float64) / top, 0.0, 1.0)
         return (vc if linear_colours else srgb_to_linear(vc)).astype(np.float32)
 
     if kind == "vertex":

@@ -14,7 +14,7 @@ from PIL import Image
 
 from app.images import write_exr, write_rgbe
 from app.scene import load_scene
-from conftest import TOP_DOWN_CAMERA, edit_glb_json, load_with_warnings, quad_glb, write_scene
+from conftest import TOP_DOWN_CAMERA, Gltf, edit_glb_json, load_with_warnings, quad_glb, write_scene
 
 # the quadrants of the image (glTF: v = 0 is its top row), each another colour
 QUADRANTS = {"top_left": (230, 40, 40), "top_right": (40, 230, 40), "bottom_left": (40, 40, 230),
@@ -212,6 +212,28 @@ def test_gltf_vertex_colours_are_linear_and_multiply_the_texture(tmp_path, rende
         np.testing.assert_allclose(albedo[on], np.broadcast_to(mesh.albedo * mesh.colors[0] * texel, albedo[on].shape),
                                    atol=2e-3)
 
+
+
+def test_gltf_float_vertex_colours_are_clipped_to_one(tmp_path, render):
+    """A float COLOR_0 is a factor in [0, 1] as the normalized integer ones are: one of
+    (2, 0.5, -0.5) under a base colour of 0.5 is clipped to (1, 0.5, 0) in the loader, so the
+    G-buffer's albedo is (0.5, 0.25, 0). (Unclipped, the G-buffer, which clips only the product,
+    had 1 in red, twice the base colour, and the Mitsuba reference, which takes colours x albedo
+    as they are, twice the base colour too: a reflectance over 1 where that is over 0.5.)"""
+    g = Gltf()
+    quad = np.array([[-1, 0, -1], [-1, 0, 1], [1, 0, 1], [1, 0, -1]], np.float32)
+    mesh = g.mesh(quad, [[0, 1, 2], [0, 2, 3]], NORMAL=np.tile([0.0, 1.0, 0.0], (4, 1)),
+                  COLOR_0=np.tile([2.0, 0.5, -0.5], (4, 1)))
+    g.doc["meshes"][mesh]["primitives"][0]["material"] = 0
+    g.doc["materials"] = [{"pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.5, 0.5, 1.0]}}]
+    g.node(mesh=mesh)
+    gltf = g.save(tmp_path / "bright.gltf")
+    (m,) = load_scene(gltf).meshes
+    np.testing.assert_allclose(m.colors, [[1.0, 0.5, 0.0]] * 4)
+    albedo, pos = _albedo(render, tmp_path, gltf)
+    on = pos[..., 3] > 0
+    assert on.sum() > 20
+    np.testing.assert_allclose(albedo[on], np.broadcast_to([0.5, 0.25, 0.0], albedo[on].shape), atol=2e-3)
 
 def _tiny_quad(tmp_path, sampler=None):
     """The 2 x 2 m quad with a 2 x 2 texel texture (one texel per quadrant), magnified; sampler:
