@@ -184,7 +184,7 @@ def test_a_slab_just_under_the_emitter_casts_no_umbra(tmp_path, render):
     bins = np.linspace(-2.4, 2.4, 49)
     centres = 0.5 * (bins[1:] + bins[:-1])
     want = _blocked_irradiance(np.stack([centres, np.zeros_like(centres), np.zeros_like(centres)], 1), boxes)
-    f = render(path, indirect=False, ao=False, shadow_size=256, width=160, height=120)
+    f = render(path, indirect=False, ao=False, shadow_size=256, width=96, height=72)
     got = _floor_bins(f, bins)
     assert want.min() > 0.01 * want.max()
     assert (got > 0.5 * want).all(), (got / want).min()

@@ -71,11 +71,11 @@ def test_sun_on_plane_is_lambertian(tmp_path, render, elevation, diameter):
     assert rel.max() <= 0.01, f"max relative error {rel.max():.4f}"
 
 
-@pytest.mark.parametrize("width", [128, 100])
-@pytest.mark.parametrize("soft", [False, True])
+@pytest.mark.parametrize("soft, width", [(False, 128), (True, 128), (False, 100)])
 def test_uniform_sky_gives_rho_times_L(tmp_path, render, soft, width):
     """(A width of 100: on llvmpipe the dome pass shades a row's points 8 to an invocation, and
-    the last one's 4 past the image's edge are clamped to the last column and not stored.)"""
+    the last one's 4 past the image's edge are clamped to the last column and not stored; the
+    soft and hard dome share that pass, so the hard one alone is drawn so.)"""
     L = [0.2, 0.3, 0.4]
     f = render(plane_scene(tmp_path, sky=(L, 64)), indirect=False, ao=False, soft_dome_shadows=soft, width=width,
                height=width * 3 // 4)
