@@ -13,7 +13,7 @@ import pytest
 
 from app.lights import area_light_samples
 from app.scene import load_scene
-from conftest import DATA, FLOOR, assert_one_state_a_light, camera_toml, edit_glb_json, in_sphere, pool_slots, write_scene
+from conftest import DATA, FLOOR, TOP_DOWN_CAMERA, assert_one_state_a_light, camera_toml, edit_glb_json, in_sphere, pool_slots, write_scene
 
 LE = 5.0
 EMITTER_H = 2.0
@@ -126,7 +126,7 @@ def _blocked_irradiance(p: np.ndarray, boxes, n_grid: int = 120, size=(1.0, 1.0)
     return out
 
 
-def _slab_scene(tmp_path, slabs, camera, name, emitter=EMITTER, thick=0.1):
+def _slab_scene(tmp_path, slabs, camera, name, emitter=EMITTER, thick=0.1, height=1.0):
     body = f"""
 name = "penumbra"
 [camera]
@@ -135,9 +135,19 @@ name = "penumbra"
 {emitter}
 """
     for (x, z), size in slabs:
-        body += f"[[mesh]]\nprimitive = \"box\"\nsize = [{size[0]}, {thick}, {size[1]}]\ntranslate = [{x}, 1.0, {z}]\n"
-    boxes = [((x - a / 2, 1.0 - thick / 2, z - b / 2), (x + a / 2, 1.0 + thick / 2, z + b / 2)) for (x, z), (a, b) in slabs]
+        body += f"[[mesh]]\nprimitive = \"box\"\nsize = [{size[0]}, {thick}, {size[1]}]\ntranslate = [{x}, {height}, {z}]\n"
+    boxes = [((x - a / 2, height - thick / 2, z - b / 2), (x + a / 2, height + thick / 2, z + b / 2)) for (x, z), (a, b) in slabs]
     return write_scene(tmp_path, body, name), boxes
+
+
+def _floor_bins(f, bins) -> np.ndarray:
+    """The floor's direct irradiance in frame f, its mean over the points within 0.3 m of z = 0
+    in each bin of x between the edges `bins`."""
+    p = f.read("gbuf_position")
+    e = f.read("e_direct")[..., 0]
+    sel = (p[..., 3] > 0) & (np.abs(p[..., 1]) < 1e-3) & (np.abs(p[..., 2]) < 0.3)
+    x = p[..., 0][sel]
+    return np.array([e[sel][(x >= a) & (x < b)].mean() for a, b in zip(bins[:-1], bins[1:])])
 
 
 def test_area_light_penumbra_follows_the_emitter_soft_not_in_steps(tmp_path, render):
@@ -154,15 +164,30 @@ def test_area_light_penumbra_follows_the_emitter_soft_not_in_steps(tmp_path, ren
     res = {}
     for soft in (True, False):
         f = render(path, indirect=False, ao=False, soft_area_shadows=soft, width=160, height=120)
-        p = f.read("gbuf_position")
-        e = f.read("e_direct")[..., 0]
-        sel = (p[..., 3] > 0) & (np.abs(p[..., 1]) < 1e-3) & (np.abs(p[..., 2]) < 0.3) & (np.abs(p[..., 0]) < 1.2)
-        x = p[..., 0][sel]
-        got = np.array([e[sel][(x >= a) & (x < b)].mean() for a, b in zip(bins[:-1], bins[1:])])
+        got = _floor_bins(f, bins)
         res[soft] = (np.abs(got - want).max() / want.max(), np.abs(np.diff(got)).max() / np.abs(np.diff(want)).max())
     (err, step), (hard_err, hard_step) = res[True], res[False]
     assert err < 0.05 and step < 1.3, res
     assert hard_err > err and hard_step > step, res  # what the soft shadows are for
+
+
+def test_a_slab_just_under_the_emitter_casts_no_umbra(tmp_path, render):
+    """A slab over x < 0 only 30 cm under the emitter: its penumbra on the floor is ~5.7 m wide
+    and no floor point in view is in an umbra (the integral with visibility gives each one at
+    least 0.009 W/m^2). Each sample's blocker search spans 3x its patch (a blocker a quarter of
+    the way), its kernel out to (D - D_b) / D_b ~ 5.7x where that fits: a search whose every tap
+    finds the slab is an umbra only when the kernel is no wider (direct.frag spot_soft; 256-texel
+    maps, where the kernel's cap leaves it wider than the search). The floor's irradiance binned
+    along x against the integral: every bin gets at least half of it."""
+    cam = "position = [0.0, 0.5, 3.0]\ntarget = [0.0, 0.0, 0.0]\nfov_y = 60.0"
+    path, boxes = _slab_scene(tmp_path, [((-1.5, 0.0), (3.0, 3.0))], cam, "near.toml", thick=0.02, height=1.7)
+    bins = np.linspace(-2.4, 2.4, 49)
+    centres = 0.5 * (bins[1:] + bins[:-1])
+    want = _blocked_irradiance(np.stack([centres, np.zeros_like(centres), np.zeros_like(centres)], 1), boxes)
+    f = render(path, indirect=False, ao=False, shadow_size=256, width=96, height=72)
+    got = _floor_bins(f, bins)
+    assert want.min() > 0.01 * want.max()
+    assert (got > 0.5 * want).all(), (got / want).min()
 
 
 STRIP = (2.0, 0.2)  # a strip light: 2 m along x, 0.2 m across
@@ -265,6 +290,30 @@ def test_spot_atlas_depth_ranges(tmp_path, render):
             assert np.allclose(ranges[by:by + cells, bx:bx + cells, k], r, rtol=0, atol=1e-6), (i, k)
 
 
+def test_depth_ranges_change_no_shadow_of_a_blocker_just_over_the_floor(tmp_path, render):
+    """A 1 cm slab 5 cm over the floor (3-4 spot texels: more than the ranges' early returns'
+    1.5, within a few of the floor) under the emitter's edge: the floor's shadow with the depth
+    ranges (the second frame) is the one without them (the first), to the bit."""
+    cam = "position = [2.5, 1.5, 1.5]\ntarget = [0.6, 0.0, 0.0]\nfov_y = 40.0"
+    body = f"""
+name = "low slab"
+[camera]
+{cam}
+{FLOOR}
+{EMITTER}
+[[mesh]]
+primitive = "box"
+size = [1.0, 0.01, 1.0]
+translate = [0.4, 0.05, 0.0]
+"""
+    f = render(write_scene(tmp_path, body, "low.toml"), indirect=False, ao=False, area_lights=4, shadow_size=256,
+               width=96, height=72)
+    without = f.read("e_direct").copy()
+    f.render()
+    assert not f.passes["shadow"].ranges.pending
+    assert np.array_equal(f.read("e_direct"), without)
+
+
 def test_area_light_shadows_in_every_hemicube_face(tmp_path, render):
     """A slab straight under the emitter (its hemicube's front face) and one out toward each of
     +-x, +-z about 60 degrees off its normal (the four side faces): the floor's direct irradiance
@@ -300,6 +349,33 @@ def test_an_area_light_lights_nothing_behind_it(tmp_path, render):
     floor = (p[..., 3] > 0) & (np.abs(p[..., 1]) < 1e-3)
     assert ceiling.sum() > 500 and floor.sum() > 500
     assert e[ceiling].max() == 0.0 and e[floor].min() > 0.0
+
+
+def test_an_open_floor_lit_at_grazing_angles_by_an_area_light_does_not_shadow_itself(tmp_path, render):
+    """A 0.5 m square emitter 0.4 m over the floor at x = 3, facing -x and 10 degrees down, and
+    nothing else: the floor from above, lit 3-12 degrees up, against its samples' unshadowed
+    I cos(theta') cos(theta) / r^2 (numpy, from area_light_samples). Each soft-shadow tap compares
+    against the receiver's own plane there (direct.frag spot_shadow's gradient along the map's
+    axes u and v); the wrong plane shadows the floor with itself."""
+    emitter = EMITTER.replace("size = [1.0, 1.0]", "size = [0.5, 0.5]").replace(
+        "rotate_deg = [180.0, 0.0, 0.0]", "rotate_deg = [0.0, 0.0, 100.0]").replace(
+        f"translate = [0.0, {EMITTER_H}, 0.0]", "translate = [3.0, 0.4, 0.0]")
+    body = f'name = "grazing area light"\n{TOP_DOWN_CAMERA}{FLOOR}{emitter}\n'
+    scene = write_scene(tmp_path, body, "grazing.toml")
+    samples = area_light_samples(load_scene(scene).meshes, 16)
+    f = render(scene, indirect=False, ao=False, area_lights=16, width=96, height=72)
+    p = f.read("gbuf_position")
+    floor = (p[..., 3] > 0) & (np.abs(p[..., 1]) < 1e-3)
+    q = p[floor][:, :3].astype(np.float64)
+    want = np.zeros(len(q))
+    for s in samples:
+        d = s.position - q
+        r = np.linalg.norm(d, axis=1)
+        want += s.intensity[0] * np.maximum(-(d @ s.direction) / r, 0) * np.maximum(d[:, 1] / r, 0) / r**2
+    got = f.read("e_direct")[..., 0][floor]
+    assert floor.sum() > 3000 and want.min() > 0
+    err = np.abs(got / want - 1)
+    assert err.max() < 0.01, (err.max(), (err > 0.01).sum())
 
 
 def test_area_light_rsm_flux_follows_the_cosine_lobe(tmp_path, render):

@@ -9,7 +9,7 @@ import pytest
 
 from app.camera import View
 from app.scene import load_scene
-from conftest import camera_toml, one_mesh_scene, save_failure, sun_dir, write_scene
+from conftest import TOP_DOWN_CAMERA, camera_toml, one_mesh_scene, save_failure, sun_dir, write_scene
 
 RHO = 0.6
 
@@ -71,10 +71,14 @@ def test_sun_on_plane_is_lambertian(tmp_path, render, elevation, diameter):
     assert rel.max() <= 0.01, f"max relative error {rel.max():.4f}"
 
 
-@pytest.mark.parametrize("soft", [False, True])
-def test_uniform_sky_gives_rho_times_L(tmp_path, render, soft):
+@pytest.mark.parametrize("soft, width", [(False, 128), (True, 128), (False, 100)])
+def test_uniform_sky_gives_rho_times_L(tmp_path, render, soft, width):
+    """(A width of 100: on llvmpipe the dome pass shades a row's points 8 to an invocation, and
+    the last one's 4 past the image's edge are clamped to the last column and not stored; the
+    soft and hard dome share that pass, so the hard one alone is drawn so.)"""
     L = [0.2, 0.3, 0.4]
-    f = render(plane_scene(tmp_path, sky=(L, 64)), indirect=False, ao=False, soft_dome_shadows=soft)
+    f = render(plane_scene(tmp_path, sky=(L, 64)), indirect=False, ao=False, soft_dome_shadows=soft, width=width,
+               height=width * 3 // 4)
     hdr = f.hdr()
     cover = f.read("gbuf_position")[..., 3] > 0
     want = RHO * np.array(L)  # rho/pi * (cos-weighted hemisphere integral pi*L)
@@ -1062,3 +1066,35 @@ shadows = true
     assert hidden.sum() > 30 and lit.sum() > 100
     assert e[hidden].max() < 1e-3 * want[hidden].min(), e[hidden].max()
     np.testing.assert_allclose(e[lit], want[lit], rtol=0.01)
+
+
+def test_a_soft_suns_blocker_search_reaches_a_plate_at_the_top_of_the_scene(tmp_path, render):
+    """The plate's edge 4.99 m over a 2 m floor: the blocker search, as wide as the penumbra of a
+    blocker at the sun map's near plane (half the bounding sphere's radius outside it, app/camera.py
+    directional_light_matrices), finds the plate from all of its penumbra (0.35 m wide under a 4
+    degree sun; 512 texels, the kernel within its 24-texel cap): the profile binned along x
+    follows the disc's (measured 0.7% off; with a search half as wide, 8.7%)."""
+    body = EDGE_SCENE.format(fov=60.0, floor=2.0, plate_x=2.0, plate_z=2.0, half_x=1.0, light="""[sun]
+direction = [0.0, 1.0, 0.0]
+irradiance = [10.0, 10.0, 10.0]
+angular_diameter_deg = 4.0""").replace("translate = [-1.0, 1.0, 0.0]", "translate = [-1.0, 5.0, 0.0]")
+    f = render(write_scene(tmp_path, body), width=160, height=120, indirect=False, ao=False, shadow_size=512)
+    x = f.read("gbuf_position")[40:80, :, 0].ravel()
+    v = (f.read("e_direct")[..., 0] / 10.0)[40:80].ravel()
+    bins = np.linspace(-0.25, 0.25, 41)
+    idx = np.digitize(x, bins)
+    centre = (bins[:-1] + bins[1:]) / 2
+    prof = np.array([v[idx == i].mean() for i in range(1, len(bins))])
+    err = np.abs(prof - _disc_visibility(np.arctan(centre / 4.99) / math.radians(2.0)))
+    assert err.max() < 0.04, err.max()
+
+
+def test_gbuffer_normals_are_unit_on_a_smooth_sphere(tmp_path, render):
+    """gbuf_normal holds unit normals (include/common.glsl) where a smooth mesh's vertex normals
+    are interpolated across its triangles too (shorter than 1 between the vertices): the
+    discontinuity edges (include/edges.glsl) and pixel_list.comp read them as they are."""
+    body = f'name = "sphere"\n{TOP_DOWN_CAMERA}[[mesh]]\nprimitive = "sphere"\nradius = 1.5\n'
+    f = render(write_scene(tmp_path, body), width=64, height=48, indirect=False, ao=False)
+    cover = f.read("gbuf_position")[..., 3] > 0
+    length = np.linalg.norm(f.read("gbuf_normal")[..., :3][cover], axis=-1)
+    assert cover.sum() > 500 and np.abs(length - 1).max() < 1e-4, np.abs(length - 1).max()

@@ -108,15 +108,17 @@ def test_constant_map_lights_like_a_tilted_plane(tmp_path, render, case):
 
 
 def test_gltf_normal_scale(tmp_path, render):
-    """normalTexture.scale multiplies the map's X and Y before normalising (glTF 2.0)."""
-    rgb, m = _texel([math.sin(math.radians(20)), 0, math.cos(math.radians(20))])
+    """normalTexture.scale multiplies the map's X and Y before normalising (glTF 2.0): a map
+    tilted 20 degrees toward u and v alike, a sun off both."""
+    s = math.sin(math.radians(20)) / math.sqrt(2)
+    rgb, m = _texel([s, s, math.cos(math.radians(20))])
     glb = _floor_glb(tmp_path / "floor.glb", rgb)
 
     def scaled(doc):
         doc["materials"][0]["normalTexture"]["scale"] = 2.0
 
     edit_glb_json(glb, tmp_path / "scaled.glb", scaled)
-    sun = [-0.6, 0.8, 0.0]
+    sun = [-0.48, 0.8, 0.36]
     e, _ = _direct(render, _scene(tmp_path, tmp_path / "scaled.glb", sun))
     n = np.array([2 * m[0], m[2], -2 * m[1]])  # tangent +x, normal +y, bitangent -z
     assert np.allclose(e, _expected(n, sun), rtol=0.01), (float(e.mean()), _expected(n, sun))
@@ -226,6 +228,22 @@ irradiance = [{E_SUN}, {E_SUN}, {E_SUN}]
     with pytest.warns(UserWarning, match="bump_depth"):
         bare = load_scene(write_scene(tmp_path, body.replace(f"bump_depth = {depth}\n", ""), "bare.toml"))
     assert bare.meshes[0].normal_map is None and bare.meshes[0].height_map is not None
+
+
+def test_a_mapped_floor_seen_and_lit_from_below(tmp_path, render):
+    """The floor (normals tilted 30 degrees toward +x) from below, a sun below it: the back face's
+    mapped normal is flipped whole, (-sin 30, -cos 30, 0), and so is the geometric normal that
+    the terminator's cut and the shadow lookup's offset take (gbuffer.frag gbuf_geo_normal):
+    E = E_sun n.l, as the top face gets from a sun above it."""
+    tilt = math.radians(30)
+    rgb, m = _texel([math.sin(tilt), 0, math.cos(tilt)])
+    sun = [0.5, -math.sqrt(3) / 2, 0.0]
+    scene = _scene(tmp_path, _floor_glb(tmp_path / "floor.glb", rgb), sun)
+    scene.write_text(scene.read_text().replace("position = [0.0, 6.0, 0.001]", "position = [0.0, -6.0, 0.001]"))
+    with pytest.warns(UserWarning, match="points below the horizon"):  # (meant so here)
+        e, _ = _direct(render, scene)
+    want = _expected(-(m[0] * np.array([1.0, 0, 0]) + m[2] * np.array([0, 1.0, 0])), sun)
+    assert e.size > 1000 and np.allclose(e, want, rtol=0.01), (float(e.min()), float(e.max()), want)
 
 
 def test_obscurance_of_a_flat_mapped_floor_is_one(tmp_path, render):
