@@ -73,8 +73,9 @@ def lit_plane(tmp_path, elevation=60.0, size=6.0, rho=0.5, e=2.0):
     """)
 
 
-def test_rsm_flux_equals_rho_e_projected_area(tmp_path, render):
-    elevation, size, rho, e = 60.0, 6.0, 0.5, 2.0
+@pytest.mark.parametrize("elevation", [60.0, 20.0])  # 20: a cosine under 0.5 (the clamp is 0.05)
+def test_rsm_flux_equals_rho_e_projected_area(tmp_path, render, elevation):
+    size, rho, e = 6.0, 0.5, 2.0
     f = render(lit_plane(tmp_path, elevation, size, rho, e), rsm_size=256)
     rsm = f.passes["rsm"]
     flux = rsm.mirror[0].reshape(-1, 12)
@@ -160,6 +161,8 @@ def test_vpl_draw_by_tiles_is_the_draw_over_all_texels():
         np.testing.assert_array_equal(got[:, 0:3], flat[idx, 8:11])
         np.testing.assert_array_equal(got[:, 4:7], flat[idx, 4:7])
         np.testing.assert_allclose(got[:, 8:11], flat[idx, 0:3] * (lum.sum() / (n * lum[idx]))[:, None], rtol=1e-6)
+        # the clamp radius: of a disc of the texel's area times the texels the VPL stands for
+        np.testing.assert_allclose(got[:, 3], np.sqrt(flat[idx, 3] * lum.sum() / (n * lum[idx]) / np.pi), rtol=1e-6)
         assert got.tobytes() == select_vpls(flat, n, seed).tobytes()  # the same without the tiles' sums
         assert not np.any(np.isin(idx // m, [2, 5]))
     empty = np.zeros((0, 12), np.float32)  # a scene without lights
@@ -234,7 +237,9 @@ def test_pixel_gather_is_the_vpl_sum_at_every_pixel(tmp_path, render):
     block test's listed pixels 1e-3 of a sum over 64 VPLs: a loop that stops one VPL short
     (i < n_vpl - 1) passed them both. Here every VPL is on the floor, which the wall sees whole, so
     each of the 32 lights part of the image (cornell's last VPL lit none of its pixels)."""
-    f = render(floor_wall(tmp_path), width=64, height=48, vpls=32, rsm_size=128, shading="pixel", ao=False)
+    f = render(floor_wall(tmp_path), width=62, height=45, vpls=32, rsm_size=128, shading="pixel", ao=False)
+    f.passes["gather"].fbo.clear(*[float("nan")] * 4)  # a pixel the gather leaves out shows (at 62 x 45, past whole groups)
+    f.render()
     s = f.settings
     vpls = f.passes["vpl"].vpls
     assert len(vpls) == 32 and vpls[:, 8:11].min() > 0 and np.abs(vpls[:, 1]).max() < 1e-4  # all on the floor
