@@ -56,11 +56,8 @@ albedo = [0.5, 0.5, 0.5]
     assert np.all(listed[edge])
 
 
-def test_smooth_indirect_block_equals_pixel(tmp_path, render):
-    """A wall lit only by a lit floor below the view (smooth indirect light): the modes agree
-    within 2%. The wall fills the image: within half a tile of a silhouette the interpolation
-    holds the nearest block's value (a known limit, see docs/block_shading.md)."""
-    body = """
+# A wall lit only by a lit floor below the view (smooth indirect light), the wall filling the image.
+SMOOTH_WALL = """
 name = "floor-wall"
 [camera]
 position = [-1.0, 2.2, 0.0]
@@ -80,7 +77,13 @@ albedo = [0.5, 0.5, 0.5]
 direction = [0.0, 1.0, 0.0]
 irradiance = [10.0, 10.0, 10.0]
 """
-    path = write_scene(tmp_path, body)
+
+
+def test_smooth_indirect_block_equals_pixel(tmp_path, render):
+    """A wall lit only by a lit floor below the view (smooth indirect light): the modes agree
+    within 2%. The wall fills the image: within half a tile of a silhouette the interpolation
+    holds the nearest block's value (a known limit, see docs/block_shading.md)."""
+    path = write_scene(tmp_path, SMOOTH_WALL)
     kw = dict(width=128, height=96, vpls=512, ao=False, edge_aa=False)
     p = render(path, shading="pixel", **kw)
     b = render(path, shading="block", tile=8, **kw)
@@ -90,6 +93,22 @@ irradiance = [10.0, 10.0, 10.0]
     assert wall.sum() > 2000
     rel = np.abs(img[wall] / ref[wall] - 1)
     assert rel.max() < 0.02, rel.max()
+
+
+def test_a_frame_one_tile_wide_interpolates_its_blocks(tmp_path, render):
+    """One column of tiles: the 4 blocks a pixel interpolates are its column's two, each twice
+    (include/block.glsl clamps them into the image), their irradiance too. The smooth wall's
+    pixels are interpolated (a block's irradiance read from past the image, 0, made every pixel
+    steep: shaded per pixel) and within 3% of the per-pixel light (2% at 128 x 96 in 8-pixel tiles)."""
+    kw = dict(width=16, height=96, vpls=256, ao=False, edge_aa=False)
+    p = render(write_scene(tmp_path, SMOOTH_WALL), shading="pixel", **kw)
+    b = render(write_scene(tmp_path, SMOOTH_WALL), shading="block", tile=16, **kw)
+    assert b.passes["block_gather"].tiles == (1, 6)
+    ref, img = p.read("e_indirect")[..., 0], b.read("e_indirect")[..., 0]
+    assert (p.read("gbuf_position")[..., 3] > 0).all() and ref.min() > 0
+    assert (b.read("pixel_mode")[..., 0] == 0).mean() > 0.9
+    rel = np.abs(img / ref - 1)
+    assert rel.max() < 0.03, rel.max()
 
 
 @pytest.mark.parametrize("tile", [4, 8, 16])
