@@ -131,7 +131,8 @@ void main() {
     int x0 = int(gl_GlobalInvocationID.x) * segment - (tile / 2) % segment;
     if (y >= size.y || max(x0, 0) >= size.x) return;
     ivec2 tiles = textureSize(tile_position, 0);
-    Blocks B = fetch_blocks(block_origin(ivec2(max(x0, 0), y), tiles), tiles, tile_position, tile_normal);
+    Blocks B = fetch_blocks(block_origin(ivec2(max(x0, 0), y), tiles), size, tiles, tile_position,
+                            tile_normal);
     BlockValues V;
     for (int k = 0; k < 4; ++k) {
         ivec2 b = min(B.b0 + BLOCK_OFFSETS[k], tiles - 1);

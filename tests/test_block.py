@@ -111,6 +111,24 @@ def test_a_frame_one_tile_wide_interpolates_its_blocks(tmp_path, render):
     assert rel.max() < 0.03, rel.max()
 
 
+def test_partial_border_tiles_interpolate_from_their_samples_real_position(tmp_path, render):
+    """136 x 40 in 16-pixel tiles: the last column and row of tiles are 8 pixels, and their block
+    average (tile_classify.comp) sits at the centre of those 8, not at the full tile's centre
+    past the border. Interpolating as if it did put the wrong slope between the last two samples
+    (4.2% off the per-pixel light here, halving with the view's angle instead of falling to a
+    quarter); from the samples' real positions the smooth wall is within 1.5% (0.7%)."""
+    path = write_scene(tmp_path, SMOOTH_WALL.replace("fov_y = 50.0", "fov_y = 12.0"))
+    kw = dict(width=136, height=40, vpls=256, ao=False, edge_aa=False)
+    p = render(path, shading="pixel", **kw)
+    b = render(path, shading="block", tile=16, **kw)
+    assert b.passes["block_gather"].tiles == (9, 3)
+    ref, img = p.read("e_indirect")[..., 0], b.read("e_indirect")[..., 0]
+    assert (p.read("gbuf_position")[..., 3] > 0).all() and ref.min() > 0
+    assert (b.read("pixel_mode")[..., 0] == 0).all()
+    rel = np.abs(img / ref - 1)
+    assert rel.max() < 0.015, rel.max()
+
+
 @pytest.mark.parametrize("tile", [4, 8, 16])
 def test_every_pixel_written(render, tile):
     """The per-pixel target starts as NaN each frame; the resolved image has none left."""
@@ -302,10 +320,12 @@ def _interpolate(pos, nrm, edge, tp, tn, irr, t, depth_threshold, refine, min_we
         ok.append(usable & (np.sum(n * bn[..., :3], axis=-1) >= 0.97) & on_plane)
         k = bp[..., 3:4] - 1.0
         ly = np.floor(k / 32.0)
-        s.append(np.where(k < 0, (b + 0.5) * t, b * t + np.concatenate([k - 32.0 * ly, ly], axis=-1) + 0.5))
+        average = 0.5 * (b * t + np.minimum((b + 1) * t, (w, h)))  # the tile's part inside the image
+        s.append(np.where(k < 0, average, b * t + np.concatenate([k - 32.0 * ly, ly], axis=-1) + 0.5))
         bs.append(e)
         regular &= ok[-1] & (bn[..., 3] == 0)
-    tt = f - b0
+    d = s[3] - s[0]  # 0 in a single row or column of tiles (its blocks twice)
+    tt = (d >= 0.5) * (c + 0.5 - s[0]) / np.maximum(d, 1.0)
     bilinear = [(1 - tt[..., 0]) * (1 - tt[..., 1]), tt[..., 0] * (1 - tt[..., 1]), (1 - tt[..., 0]) * tt[..., 1],
                 tt[..., 0] * tt[..., 1]]
     tent = [np.where(ok[k], np.prod(np.maximum(1 - np.abs(c + 0.5 - s[k]) / t, 0), axis=-1), 0) for k in range(4)]

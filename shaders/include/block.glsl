@@ -11,9 +11,12 @@ uniform float depth_threshold;
 const float NORMAL_COS = 0.97;  // ~14 degrees: irradiance depends on the normal, so samples must match it
 const float PLANE_TOL = 1.0;    // x depth_threshold x depth: parallel surfaces behind one another differ
 
-// Pixel coordinates (centre) of block b's sample (the tile centre where it has none: unused).
-vec2 sample_position(ivec2 b, vec4 bp) {
-    if (bp.w <= 0.0) return (vec2(b) + 0.5) * float(tile);
+// Pixel coordinates (centre) of block b's sample in an image of `size` pixels. A block average
+// sits at the centre of the tile's part inside the image (a partial tile at the right or top
+// border averages its pixels there, not at the full tile's centre past the border); where a tile
+// has no sample, the same (unused).
+vec2 sample_position(ivec2 b, vec4 bp, ivec2 size) {
+    if (bp.w <= 0.0) return 0.5 * vec2(b * tile + min((b + 1) * tile, size));
     float k = bp.w - 1.0;
     float ly = floor(k / 32.0);
     return vec2(b * tile) + vec2(k - 32.0 * ly, ly) + 0.5;
@@ -39,7 +42,7 @@ struct Blocks {
     bool averages;      // all four are block averages (continuous tiles)
 };
 
-Blocks fetch_blocks(ivec2 b0, ivec2 tiles, sampler2D tile_position, sampler2D tile_normal) {
+Blocks fetch_blocks(ivec2 b0, ivec2 size, ivec2 tiles, sampler2D tile_position, sampler2D tile_normal) {
     Blocks B;
     B.b0 = b0;
     B.averages = true;
@@ -47,7 +50,7 @@ Blocks fetch_blocks(ivec2 b0, ivec2 tiles, sampler2D tile_position, sampler2D ti
         ivec2 b = min(b0 + BLOCK_OFFSETS[k], tiles - 1);
         B.bp[k] = texelFetch(tile_position, b, 0);
         B.bn[k] = texelFetch(tile_normal, b, 0);
-        B.s[k] = sample_position(b, B.bp[k]);
+        B.s[k] = sample_position(b, B.bp[k], size);
         B.usable[k] = !(B.bn[k].w < 0.0 || B.bn[k].w > 0.75);
         B.averages = B.averages && B.bn[k].w == 0.0;
     }
@@ -62,11 +65,11 @@ bool block_compatible(vec4 p, vec3 n, Blocks B, int k) {
 }
 
 // Returns the sum of the kept weights w of the blocks B at pixel c. When all four samples are
-// block averages compatible with the pixel the weights are bilinear (extrapolated linearly
-// within half a tile of the image border); otherwise tent weights over the samples' real
-// positions, compatible ones only.
+// block averages compatible with the pixel the weights are bilinear between the samples'
+// positions (extrapolated linearly past the outer samples, within half a tile of the image
+// border); otherwise tent weights over the samples' real positions, compatible ones only.
 float block_weights(ivec2 c, vec4 p, vec3 n, Blocks B, out vec4 w) {
-    vec2 f = (vec2(c) + 0.5) / float(tile) - 0.5;
+    vec2 pc = vec2(c) + 0.5;
     bool ok[4];
     bool regular = B.averages;
     for (int k = 0; k < 4; ++k) {
@@ -75,11 +78,12 @@ float block_weights(ivec2 c, vec4 p, vec3 n, Blocks B, out vec4 w) {
     }
     float sum = 0.0;
     if (regular) {
-        vec2 t = f - vec2(B.b0);
+        // (a single row or column of tiles: its blocks twice, at one position, t 0 there)
+        vec2 d = B.s[3] - B.s[0];
+        vec2 t = step(vec2(0.5), d) * (pc - B.s[0]) / max(d, vec2(1.0));
         w = vec4((1.0 - t.x) * (1.0 - t.y), t.x * (1.0 - t.y), (1.0 - t.x) * t.y, t.x * t.y);
         return 1.0;
     }
-    vec2 pc = vec2(c) + 0.5;
     for (int k = 0; k < 4; ++k) {
         vec2 d = abs(pc - B.s[k]) / float(tile);
         w[k] = ok[k] ? max(1.0 - d.x, 0.0) * max(1.0 - d.y, 0.0) : 0.0;
