@@ -98,8 +98,10 @@ def test_smooth_indirect_block_equals_pixel(tmp_path, render):
 def test_a_frame_one_tile_wide_interpolates_its_blocks(tmp_path, render):
     """One column of tiles: the 4 blocks a pixel interpolates are its column's two, each twice
     (include/block.glsl clamps them into the image), their irradiance too. The smooth wall's
-    pixels are interpolated (a block's irradiance read from past the image, 0, made every pixel
-    steep: shaded per pixel) and within 3% of the per-pixel light (2% at 128 x 96 in 8-pixel tiles)."""
+    pixels are interpolated and within 3% of the per-pixel light (2% at 128 x 96 in 8-pixel
+    tiles). Looking down at the wall's foot (an edge tile at the crease), the tiles beside it
+    weigh the duplicated blocks by tent weights: a block's irradiance read from past the image
+    (0) made them steep, and their wall pixels were shaded one by one."""
     kw = dict(width=16, height=96, vpls=256, ao=False, edge_aa=False)
     p = render(write_scene(tmp_path, SMOOTH_WALL), shading="pixel", **kw)
     b = render(write_scene(tmp_path, SMOOTH_WALL), shading="block", tile=16, **kw)
@@ -109,6 +111,11 @@ def test_a_frame_one_tile_wide_interpolates_its_blocks(tmp_path, render):
     assert (b.read("pixel_mode")[..., 0] == 0).mean() > 0.9
     rel = np.abs(img / ref - 1)
     assert rel.max() < 0.03, rel.max()
+    down = SMOOTH_WALL.replace("target = [2.0, 2.2, 0.0]", "target = [2.0, 1.2, 0.0]")
+    f = render(write_scene(tmp_path, down), shading="block", tile=16, **kw)
+    assert (f.passes["block_gather"].tile_map() == 1).sum() == 1  # the crease's tile
+    wall = f.read("gbuf_position")[..., 0] > 1.99
+    assert (f.read("pixel_mode")[..., 0][wall] == 0).mean() > 0.95  # all but the crease's edge pixels
 
 
 def test_partial_border_tiles_interpolate_from_their_samples_real_position(tmp_path, render):
