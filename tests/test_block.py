@@ -56,11 +56,8 @@ albedo = [0.5, 0.5, 0.5]
     assert np.all(listed[edge])
 
 
-def test_smooth_indirect_block_equals_pixel(tmp_path, render):
-    """A wall lit only by a lit floor below the view (smooth indirect light): the modes agree
-    within 2%. The wall fills the image: within half a tile of a silhouette the interpolation
-    holds the nearest block's value (a known limit, see docs/block_shading.md)."""
-    body = """
+# A wall lit only by a lit floor below the view (smooth indirect light), the wall filling the image.
+SMOOTH_WALL = """
 name = "floor-wall"
 [camera]
 position = [-1.0, 2.2, 0.0]
@@ -80,7 +77,13 @@ albedo = [0.5, 0.5, 0.5]
 direction = [0.0, 1.0, 0.0]
 irradiance = [10.0, 10.0, 10.0]
 """
-    path = write_scene(tmp_path, body)
+
+
+def test_smooth_indirect_block_equals_pixel(tmp_path, render):
+    """A wall lit only by a lit floor below the view (smooth indirect light): the modes agree
+    within 2%. The wall fills the image: within half a tile of a silhouette the interpolation
+    holds the nearest block's value (a known limit, see docs/block_shading.md)."""
+    path = write_scene(tmp_path, SMOOTH_WALL)
     kw = dict(width=128, height=96, vpls=512, ao=False, edge_aa=False)
     p = render(path, shading="pixel", **kw)
     b = render(path, shading="block", tile=8, **kw)
@@ -90,6 +93,47 @@ irradiance = [10.0, 10.0, 10.0]
     assert wall.sum() > 2000
     rel = np.abs(img[wall] / ref[wall] - 1)
     assert rel.max() < 0.02, rel.max()
+
+
+def test_a_frame_one_tile_wide_interpolates_its_blocks(tmp_path, render):
+    """One column of tiles: the 4 blocks a pixel interpolates are its column's two, each twice
+    (include/block.glsl clamps them into the image), their irradiance too. The smooth wall's
+    pixels are interpolated and within 3% of the per-pixel light (2% at 128 x 96 in 8-pixel
+    tiles). Looking down at the wall's foot (an edge tile at the crease), the tiles beside it
+    weigh the duplicated blocks by tent weights: a block's irradiance read from past the image
+    (0) made them steep, and their wall pixels were shaded one by one."""
+    kw = dict(width=16, height=96, vpls=256, ao=False, edge_aa=False)
+    p = render(write_scene(tmp_path, SMOOTH_WALL), shading="pixel", **kw)
+    b = render(write_scene(tmp_path, SMOOTH_WALL), shading="block", tile=16, **kw)
+    assert b.passes["block_gather"].tiles == (1, 6)
+    ref, img = p.read("e_indirect")[..., 0], b.read("e_indirect")[..., 0]
+    assert (p.read("gbuf_position")[..., 3] > 0).all() and ref.min() > 0
+    assert (b.read("pixel_mode")[..., 0] == 0).mean() > 0.9
+    rel = np.abs(img / ref - 1)
+    assert rel.max() < 0.03, rel.max()
+    down = SMOOTH_WALL.replace("target = [2.0, 2.2, 0.0]", "target = [2.0, 1.2, 0.0]")
+    f = render(write_scene(tmp_path, down), shading="block", tile=16, **kw)
+    assert (f.passes["block_gather"].tile_map() == 1).sum() == 1  # the crease's tile
+    wall = f.read("gbuf_position")[..., 0] > 1.99
+    assert (f.read("pixel_mode")[..., 0][wall] == 0).mean() > 0.95  # all but the crease's edge pixels
+
+
+def test_partial_border_tiles_interpolate_from_their_samples_real_position(tmp_path, render):
+    """136 x 40 in 16-pixel tiles: the last column and row of tiles are 8 pixels, and their block
+    average (tile_classify.comp) sits at the centre of those 8, not at the full tile's centre
+    past the border. Interpolating as if it did put the wrong slope between the last two samples
+    (4.2% off the per-pixel light here, halving with the view's angle instead of falling to a
+    quarter); from the samples' real positions the smooth wall is within 1.5% (0.7%)."""
+    path = write_scene(tmp_path, SMOOTH_WALL.replace("fov_y = 50.0", "fov_y = 12.0"))
+    kw = dict(width=136, height=40, vpls=256, ao=False, edge_aa=False)
+    p = render(path, shading="pixel", **kw)
+    b = render(path, shading="block", tile=16, **kw)
+    assert b.passes["block_gather"].tiles == (9, 3)
+    ref, img = p.read("e_indirect")[..., 0], b.read("e_indirect")[..., 0]
+    assert (p.read("gbuf_position")[..., 3] > 0).all() and ref.min() > 0
+    assert (b.read("pixel_mode")[..., 0] == 0).all()
+    rel = np.abs(img / ref - 1)
+    assert rel.max() < 0.015, rel.max()
 
 
 @pytest.mark.parametrize("tile", [4, 8, 16])
@@ -283,10 +327,12 @@ def _interpolate(pos, nrm, edge, tp, tn, irr, t, depth_threshold, refine, min_we
         ok.append(usable & (np.sum(n * bn[..., :3], axis=-1) >= 0.97) & on_plane)
         k = bp[..., 3:4] - 1.0
         ly = np.floor(k / 32.0)
-        s.append(np.where(k < 0, (b + 0.5) * t, b * t + np.concatenate([k - 32.0 * ly, ly], axis=-1) + 0.5))
+        average = 0.5 * (b * t + np.minimum((b + 1) * t, (w, h)))  # the tile's part inside the image
+        s.append(np.where(k < 0, average, b * t + np.concatenate([k - 32.0 * ly, ly], axis=-1) + 0.5))
         bs.append(e)
         regular &= ok[-1] & (bn[..., 3] == 0)
-    tt = f - b0
+    d = s[3] - s[0]  # 0 in a single row or column of tiles (its blocks twice)
+    tt = (d >= 0.5) * (c + 0.5 - s[0]) / np.maximum(d, 1.0)
     bilinear = [(1 - tt[..., 0]) * (1 - tt[..., 1]), tt[..., 0] * (1 - tt[..., 1]), (1 - tt[..., 0]) * tt[..., 1],
                 tt[..., 0] * tt[..., 1]]
     tent = [np.where(ok[k], np.prod(np.maximum(1 - np.abs(c + 0.5 - s[k]) / t, 0), axis=-1), 0) for k in range(4)]
