@@ -316,14 +316,18 @@ def _upsample(src, pos, nrm, depth_sigma):
     return np.where(P[..., 3] > 0, up, 1.0)
 
 
-@pytest.mark.parametrize("res,alpha,jitter", [("full", 2.0, None), ("full", 1.0, None), ("half", 2.0, None),
-                                              ("full", 2.0, (0.31, -0.27))])
-def test_obscurance_blur_and_upsampling_match_numpy(tmp_path, render, res, alpha, jitter):
+@pytest.mark.parametrize("res,alpha,jitter,strength", [("full", 2.0, None, 2.0), ("full", 1.0, None, 2.0),
+                                                       ("half", 2.0, None, 2.0), ("full", 2.0, (0.31, -0.27), 2.0),
+                                                       ("full", 2.0, None, 12.0)])
+def test_obscurance_blur_and_upsampling_match_numpy(tmp_path, render, res, alpha, jitter, strength):
     """Formula 3, the bilateral blur and the half-resolution upsampling against their numpy twins
     on a box on a floor seen at an angle (concave and convex edges, depth steps, three normals):
     the box's sides get samples above their tangent plane (the floor) and below it (the top).
     The twin takes the samples' points from gbuf_position, the shader rebuilds them from
-    gbuf_view_depth and the pixel (also under a sub-pixel jitter of the projection)."""
+    gbuf_view_depth and the pixel (also under a sub-pixel jitter of the projection). A strength
+    of 12 takes 1 - strength O below 0 in the corners: A is clamped to 0 there. The blur's data,
+    gba of the raw target, is the G-buffer's world normal x view depth at the pixel (the
+    upsampling weighs it against the full-resolution world normal)."""
     from app.passes.obscurance import BLUR_DEPTH_SIGMA, BLUR_RADIUS
 
     body = 'name = "ao-box"\n' + camera_toml([2.2, 2.0, 2.6], [0.0, 0.2, 0.0], 45.0) + """
@@ -338,7 +342,7 @@ translate = [0.0, 0.175, 0.0]
 direction = [0.3, 1.0, 0.2]
 irradiance = [1.0, 1.0, 1.0]
 """
-    f = render(write_scene(tmp_path, body), ao=True, ao_alpha=alpha, ao_resolution=res, vpls=16)
+    f = render(write_scene(tmp_path, body), ao=True, ao_alpha=alpha, ao_strength=strength, ao_resolution=res, vpls=16)
     if jitter is not None:
         f.jitter = jitter
         f.render()
@@ -354,6 +358,9 @@ irradiance = [1.0, 1.0, 1.0]
     want = _formula3(pos, nrm, cs, s.ao_samples, f.ao_radius, alpha, s.ao_strength, proj_scale)
     occluded = want < 0.999
     assert occluded.mean() > 0.05 and (want < 0.8).sum() > 20  # corners to darken
+    if strength > 2.0:  # (O <= 1/2: strength 2 does not reach 0)
+        assert (want == 0.0).sum() > 100
+    assert np.allclose(raw[..., 1:], nrm[cs][..., :3] * pos[cs][..., 3:4], rtol=1e-5, atol=1e-6)
     # (llvmpipe: all within 1e-7; another driver's rounding of the spiral's float rotation may put
     # a sample on the neighbouring pixel here and there)
     err = np.abs(raw[..., 0] - want)
@@ -430,17 +437,21 @@ def test_blur_of_a_flat_surface_is_the_9_tap_gaussian(render):
     assert np.abs(got[4:-4, 4:-4] - want).max() < 1e-5, np.abs(got[4:-4, 4:-4] - want).max()
 
 
-@pytest.mark.parametrize("step", ["depth", "normal"])
+@pytest.mark.parametrize("step", ["depth", "normal", "ridge"])
 def test_blur_keeps_each_side_of_a_step(render, step):
     """The blur's edge stopping: A = 0.2 on one side of a step and 1 on the other stays so after
-    the blur, across a 10% depth step of one plane's normal, and across a 60-degree crease at one
-    depth (cos^32 60 = 2e-10)."""
+    the blur, across a 10% depth step of one plane's normal, across a 60-degree crease at one
+    depth (cos^32 60 = 2e-10), and across a sharp ridge seen from above, its sides' normals 170
+    degrees apart (the normal weight is max(cos, 0)^32, 0 there: an even power of the cosine
+    alone would be 0.985^32 = 0.62)."""
     f = render("cornell", width=32, height=24, ao=True, vpls=16)
     h, w = 20, 30
     left = np.arange(w)[None, :].repeat(h, 0) < w // 2
     a = np.where(left, 0.2, 1.0)
     depth = np.where(left, 2.0, 2.2) if step == "depth" else np.full((h, w), 2.0)
-    tilt = [math.sin(math.radians(60)), 0.0, math.cos(math.radians(60))]
-    n = np.where(left[..., None], [0.0, 0.0, 1.0], [0.0, 0.0, 1.0] if step == "depth" else tilt)
+    turn = {"depth": 0.0, "normal": 60.0, "ridge": 85.0}[step]
+    tilt = [math.sin(math.radians(turn)), 0.0, math.cos(math.radians(turn))]
+    away = [-tilt[0], 0.0, tilt[2]] if step == "ridge" else [0.0, 0.0, 1.0]
+    n = np.where(left[..., None], away, tilt)
     got = _blur_synthetic(f, a, n, depth)
     assert np.abs(got - a).max() < 1e-4, np.abs(got - a).max()
