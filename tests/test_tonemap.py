@@ -118,3 +118,38 @@ def test_display_copies_the_radiance_once_with_the_same_pixels(tone_map, exposur
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     assert peak < 1.9 * hdr[..., :3].size * 8, "more than one float64 copy of the radiance at once"
+
+
+@pytest.mark.parametrize("tone_map", TONE_MAPS)
+def test_edge_aa_blends_the_tone_mapped_neighbours_before_the_srgb_clamp(render, tone_map):
+    """tonemap.frag on a synthetic radiance (a checkerboard of 100 and 1e-4 .. 0.05 W/sr/m^2, down
+    to the sRGB curve's linear segment) and edge weights (0 in the darker half, else 0, 0.3 or 1)
+    against numpy, within 0.6 of a level: each pixel's tone-mapped colour blended with the mean
+    of its 4 neighbours' (clamped at the image's border) by half its weight, then sRGB. The tone
+    maps are clamped to 1 before the blend (ACES's fit alone is 1.03 at 100)."""
+    from app.passes.base import target
+
+    f = render("cornell", width=32, height=24, vpls=16, exposure=0.0, tone_map=tone_map, edge_aa=True)
+    h, w = 24, 32
+    rng = np.random.default_rng(3)
+    y, x = np.mgrid[0:h, 0:w]
+    dark = np.geomspace(1e-4, 0.05, h * w).reshape(h, w)
+    lin = np.where((x + y) % 2 == 0, 100.0, dark)[..., None] * [1.0, 0.8, 0.6]
+    wt = np.where(y < h // 2, 0.0, rng.choice([0.0, 0.3, 1.0], size=(h, w)))
+    own = f.tex["radiance"], f.tex["edge_weight"]
+    rad, edge = target(f.ctx, (w, h), 4, "f4"), target(f.ctx, (w, h), 1, "f4")
+    try:
+        rad.write(np.concatenate([lin, np.ones((h, w, 1))], axis=-1).astype(np.float32).tobytes())
+        edge.write(wt.astype(np.float32).tobytes())
+        f.tex["radiance"], f.tex["edge_weight"] = rad, edge
+        f.passes["tonemap"].execute()
+        got = f.image()[::-1].astype(np.float64)  # (GL order, as written)
+    finally:
+        f.tex["radiance"], f.tex["edge_weight"] = own
+        rad.release()
+        edge.release()
+    m = images.TONE_MAP_FUNCTIONS[tone_map](lin)
+    pad = np.pad(m, ((1, 1), (1, 1), (0, 0)), mode="edge")
+    nb = 0.25 * (pad[:-2, 1:-1] + pad[2:, 1:-1] + pad[1:-1, :-2] + pad[1:-1, 2:])
+    want = images.srgb_encode(m + (nb - m) * (0.5 * wt)[..., None]) * 255
+    assert np.abs(got - want).max() <= 0.6, np.abs(got - want).max()
