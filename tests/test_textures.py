@@ -128,7 +128,8 @@ def test_required_extensions(tmp_path, capsys, ext, ok):
 
 def _occluded_floor(tmp_path, strength=None):
     """An 8 m floor whose glTF occlusionTexture is 0.5 on its left half (x < 0) and 1 on the
-    right, beside a wall that sends it indirect light."""
+    right, beside a wall whose sunlit side faces the left half and sends it indirect light (lit
+    from +x, the wall left the occluded half without any: nothing for the texture to scale)."""
     occ = np.full((8, 8, 3), 255, np.uint8)
     occ[:, :4, 0] = 128
     mat = trimesh.visual.material.PBRMaterial(name="floor", baseColorFactor=[0.6, 0.6, 0.6, 1.0],
@@ -141,7 +142,7 @@ def _occluded_floor(tmp_path, strength=None):
     return write_scene(tmp_path, 'name = "occ"\n' + TOP_DOWN_CAMERA + f'[[mesh]]\nfile = "{glb.name}"\n'
                        '[[mesh]]\nprimitive = "box"\nsize = [0.4, 3.0, 8.0]\ntranslate = [0.0, 1.5, -2.5]\n'
                        'albedo = [0.8, 0.8, 0.8]\n'
-                       '[sun]\ndirection = [0.6, 0.8, 0.0]\nirradiance = [3.0, 3.0, 3.0]\n', f"occ_{strength}.toml")
+                       '[sun]\ndirection = [-0.6, 0.8, 0.0]\nirradiance = [3.0, 3.0, 3.0]\n', f"occ_{strength}.toml")
 
 
 @pytest.mark.parametrize("strength, left", [(None, 128 / 255), (0.5, 1 + 0.5 * (128 / 255 - 1))])
@@ -156,7 +157,7 @@ def test_occlusion_texture_scales_the_indirect_light_only(tmp_path, render, stre
     ed, ei = f.read("e_direct")[..., :3], f.read("e_indirect")[..., :3]
     want = alb[..., :3] / math.pi * (ed + occ[..., None] * ei)
     assert np.allclose(f.hdr()[floor], want[floor], rtol=2e-3, atol=1e-6)
-    assert float(ei[floor].mean()) > 0.01  # there is indirect light for it to scale
+    assert float(ei[floor & (pos[..., 0] < 0)].mean()) > 0.1  # there is indirect light where it scales it
     assert load_scene(_occluded_floor(tmp_path, strength)).meshes[0].occlusion_strength == (strength or 1.0)
 
 
