@@ -455,3 +455,44 @@ def test_blur_keeps_each_side_of_a_step(render, step):
     n = np.where(left[..., None], away, tilt)
     got = _blur_synthetic(f, a, n, depth)
     assert np.abs(got - a).max() < 1e-4, np.abs(got - a).max()
+
+
+def test_upsampling_of_a_synthetic_target_matches_numpy(render):
+    """ao_upsample.frag on a synthetic half-resolution target against _upsample, where its
+    fallbacks decide: full-resolution pixels on the geometry whose 4 taps are all off it keep
+    A = 1, and those whose taps all differ by about 3.2 depth sigmas (summed weight under the 1e-4
+    threshold, over 0) take the most similar tap's A, not a weighted mean of taps that do not
+    match."""
+    from app.passes.base import release_gl, target
+    from app.passes.obscurance import BLUR_DEPTH_SIGMA
+
+    f = render("cornell", width=32, height=24, ao=True, vpls=16)
+    up = f.passes["obscurance"]
+    w, h = 16, 12
+    rng = np.random.default_rng(11)
+    y, x = np.mgrid[0:h, 0:w]
+    depth = np.full((h, w), 2.0)
+    nrm = np.concatenate([np.broadcast_to([0.0, 0.0, 1.0], (h, w, 3)), np.ones((h, w, 1))], axis=-1)
+    half_depth = 2.0 * (1.0 + BLUR_DEPTH_SIGMA * np.where(np.arange(w // 2)[None, :] < 4, 0.1, 3.2)
+                        + 0.002 * rng.random((h // 2, w // 2)))
+    half_depth[h // 4:, :2] = 0.0  # off the geometry
+    src = np.concatenate([rng.random((h // 2, w // 2, 1)), [0.0, 0.0, 1.0] * half_depth[..., None]], axis=-1)
+    pos = np.concatenate([np.zeros((h, w, 3)), depth[..., None]], axis=-1)
+    want = _upsample(src, pos, nrm, BLUR_DEPTH_SIGMA)
+    assert np.any(want[(y >= h // 2 + 1) & (x < 3)] == 1.0)  # no tap on the geometry
+    texs = [target(f.ctx, (w // 2, h // 2), 4, "f4"), target(f.ctx, (w, h), 1, "f4"), target(f.ctx, (w, h), 4, "f4"),
+            target(f.ctx, (w, h), 1, "f4")]
+    fbo = f.ctx.framebuffer(color_attachments=[texs[3]])
+    try:
+        for t, a in zip(texs, (src, depth, nrm)):
+            t.write(np.ascontiguousarray(a, np.float32).tobytes())
+        fbo.use()
+        up.up.set(depth_sigma=BLUR_DEPTH_SIGMA)
+        up.up.textures(source=texs[0], gbuf_view_depth=texs[1], gbuf_normal=texs[2])
+        up.vao_up.render(vertices=3)
+        got = np.frombuffer(texs[3].read(), np.float32).reshape(h, w).astype(np.float64)
+    finally:
+        release_gl(f.ctx, fbo)
+        for t in texs:
+            t.release()
+    assert np.abs(got - want).max() < 1e-5, np.abs(got - want).max()
