@@ -10,13 +10,16 @@ import pytest
 from conftest import TOP_DOWN, camera_toml, write_scene
 
 
-@pytest.mark.parametrize("res", ["full", "half"])
-def test_unoccluded_plane_has_no_obscurance(tmp_path, render, res):
-    f = render(write_scene(tmp_path, TOP_DOWN), ao=True, ao_resolution=res)
+@pytest.mark.parametrize("res,size", [("full", (128, 96)), ("half", (128, 96)), ("half", (65, 49))])
+def test_unoccluded_plane_has_no_obscurance(tmp_path, render, res, size):
+    """At half resolution texel i is pixel 2 i: an odd width or height takes one texel more (the
+    last column's or row's own)."""
+    w, h = size
+    f = render(write_scene(tmp_path, TOP_DOWN), width=w, height=h, ao=True, ao_resolution=res)
     a = f.read("obscurance_raw")[..., 0]
-    assert a.shape == ((96, 128) if res == "full" else (48, 64))
+    assert a.shape == ((h, w) if res == "full" else (math.ceil(h / 2), math.ceil(w / 2)))
     assert np.abs(a[4:-4, 4:-4] - 1).max() <= 0.01
-    assert f.read("obscurance_final").shape[:2] == (96, 128)
+    assert f.read("obscurance_final").shape[:2] == (h, w)
     assert np.abs(f.read("obscurance_final")[..., 0][4:-4, 4:-4] - 1).max() <= 0.01
 
 
