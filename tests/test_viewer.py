@@ -3687,7 +3687,7 @@ def test_buffer_views_of_normals_albedo_and_radiance_are_their_numpy_twins(tmp_p
     """The viewer's buffer view (view_buffer.frag) drawn into an off-screen framebuffer of the
     texture's size, against numpy: gbuf_normal as n * 0.5 + 0.5, gbuf_albedo sRGB-encoded,
     radiance through the frame's exposure, its tone map (ACES and Reinhard) and the sRGB encode
-    (images.display); within one 8-bit level. Only the views' means and spreads were tested:
+    (images.display), negative radiance black; within one 8-bit level. Only the views' means and spreads were tested:
     a normal view without its + 0.5, an albedo or radiance view without the sRGB encode or
     with another exposure went unnoticed."""
     import numpy as np
@@ -3721,6 +3721,17 @@ def test_buffer_views_of_normals_albedo_and_radiance_are_their_numpy_twins(tmp_p
             want = images.display(f.hdr(), k, tm).astype(np.int32)
             got = shown("radiance", TONE_MAPS.index(tm))
             assert np.abs(got - want).max() <= 1, tm
+        # negative radiance (a frame renders none) is black, as images.display shows it: Reinhard's
+        # x / (1 + x) of x < -1 would be white
+        neg = f.hdr() * np.where(np.arange(64) % 2 == 0, -10.0 / k, 1.0)[None, :, None]
+        own = f.tex["radiance"]
+        f.tex["radiance"] = ctx.texture((64, 48), 3, np.ascontiguousarray(neg[::-1], np.float32).tobytes(), dtype="f4")
+        try:
+            got = shown("radiance", TONE_MAPS.index("reinhard"))
+        finally:
+            f.tex["radiance"].release()
+            f.tex["radiance"] = own
+        assert (neg < -1.0 / k).any() and np.abs(got - images.display(neg, k, "reinhard").astype(np.int32)).max() <= 1
         # positions (mode 5): each axis over the range the view found, x red, y green, z blue,
         # the RSM atlas's uncovered texels (w = 0) black
         tex = f.tex["rsm_position"]
