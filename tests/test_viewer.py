@@ -3687,7 +3687,8 @@ def test_buffer_views_of_normals_albedo_and_radiance_are_their_numpy_twins(tmp_p
     """The viewer's buffer view (view_buffer.frag) drawn into an off-screen framebuffer of the
     texture's size, against numpy: gbuf_normal as n * 0.5 + 0.5, gbuf_albedo sRGB-encoded,
     radiance through the frame's exposure, its tone map (ACES and Reinhard) and the sRGB encode
-    (images.display), negative radiance black; within one 8-bit level. Only the views' means and spreads were tested:
+    (images.display), negative radiance black, gbuf_position as the grey of its w over w's range;
+    within one 8-bit level. Only the views' means and spreads were tested:
     a normal view without its + 0.5, an albedo or radiance view without the sRGB encode or
     with another exposure went unnoticed."""
     import numpy as np
@@ -3751,6 +3752,14 @@ def test_buffer_views_of_normals_albedo_and_radiance_are_their_numpy_twins(tmp_p
         want = np.where(p[..., 3:4] == 0.0, 0, (g * 255 + 0.5).astype(np.int32))
         assert (p[..., 3] > 0).sum() > 100 and np.ptp(p[p[..., 3] > 0, 0]) > 1.0
         assert np.abs(got - want).max() <= 1
+        # gbuf_position (mode 4): the grey of its w (channel 3) over w's own range, black where w = 0
+        spec = view_spec("gbuf_position", f.tex["gbuf_position"])
+        lo, hi = view._range(view._stats(prog, vao, f.tex["gbuf_position"], spec), spec)
+        p = f.read("gbuf_position")
+        g = np.clip((p[..., 3] - lo[3]) / max(hi[3] - lo[3], 1e-20), 0, 1)
+        want = np.where(p[..., 3] == 0.0, 0, (g * 255 + 0.5).astype(np.int32))
+        assert spec["channel"] == 3 and np.ptp(p[p[..., 3] > 0, 3]) > 1.0 and abs(lo[0] - lo[3]) > 1.0
+        assert np.abs(shown("gbuf_position")[..., 0] - want).max() <= 1
         # an integer map (a tile map's kind): texel (i, j) fills its 8 x 8 block of the view, grey over 0 .. 47
         f.tex["probe_uint"] = probe = ctx.texture((8, 6), 1, np.arange(48, dtype=np.uint32).tobytes(), dtype="u4")
         try:
