@@ -3687,15 +3687,15 @@ def test_buffer_views_of_normals_albedo_and_radiance_are_their_numpy_twins(tmp_p
     """The viewer's buffer view (view_buffer.frag) drawn into an off-screen framebuffer of the
     texture's size, against numpy: gbuf_normal as n * 0.5 + 0.5, gbuf_albedo sRGB-encoded,
     radiance through the frame's exposure, its tone map (ACES and Reinhard) and the sRGB encode
-    (images.display), negative radiance black, gbuf_position as the grey of its w over w's range;
-    within one 8-bit level. Only the views' means and spreads were tested:
+    (images.display), negative radiance black, a NaN magenta, gbuf_position as the grey of its w
+    over w's range; within one 8-bit level. Only the views' means and spreads were tested:
     a normal view without its + 0.5, an albedo or radiance view without the sRGB encode or
     with another exposure went unnoticed."""
     import numpy as np
 
     from app import images
     from app.frame import read_texture
-    from app.passes.base import release_gl
+    from app.passes.base import release_gl, target
     from app.settings import TONE_MAPS
     from app.viewer import BufferView, view_spec
     from conftest import PLANE_AND_BOX, camera_toml, write_scene
@@ -3714,6 +3714,19 @@ def test_buffer_views_of_normals_albedo_and_radiance_are_their_numpy_twins(tmp_p
         assert np.abs(n).max() > 0.5
         want = (np.clip(n * 0.5 + 0.5, 0, 1) * 255 + 0.5).astype(np.int32)
         assert np.abs(shown("gbuf_normal") - want).max() <= 1
+        own = f.tex["gbuf_normal"]  # a NaN in the buffer is shown magenta
+        nan = f.read("gbuf_normal").copy()
+        nan[5, 7, 1] = np.nan
+        f.tex["gbuf_normal"] = target(ctx, (64, 48), 4, "f4")  # (nearest: a filtered NaN spreads)
+        f.tex["gbuf_normal"].write(np.ascontiguousarray(nan[::-1]).tobytes())
+        try:
+            got = shown("gbuf_normal")
+        finally:
+            f.tex["gbuf_normal"].release()
+            f.tex["gbuf_normal"] = own
+        assert got[5, 7].tolist() == [255, 0, 255]
+        got[5, 7] = want[5, 7]
+        assert np.abs(got - want).max() <= 1  # (the other texels as they were)
         a = f.read("gbuf_albedo")[..., :3]
         want = (images.srgb_encode(a) * 255 + 0.5).astype(np.int32)
         assert np.abs(shown("gbuf_albedo") - want).max() <= 1
