@@ -3710,20 +3710,24 @@ def test_buffer_views_of_normals_albedo_and_radiance_are_their_numpy_twins(tmp_p
             view.draw(f, name, fbo, (64, 48), tone_map=tone_map)
             return read_texture(out)[..., :3].astype(np.int32)
 
+        def shown_instead(name, data, tone_map=0):
+            """shown(name) with the texels `data` (image order) in place of the frame's buffer."""
+            own = f.tex[name]
+            f.tex[name] = tex = target(ctx, (64, 48), data.shape[-1], "f4")  # (nearest: a filtered NaN spreads)
+            tex.write(np.ascontiguousarray(data[::-1], np.float32).tobytes())
+            try:
+                return shown(name, tone_map)
+            finally:
+                tex.release()
+                f.tex[name] = own
+
         n = f.read("gbuf_normal")[..., :3]
         assert np.abs(n).max() > 0.5
         want = (np.clip(n * 0.5 + 0.5, 0, 1) * 255 + 0.5).astype(np.int32)
         assert np.abs(shown("gbuf_normal") - want).max() <= 1
-        own = f.tex["gbuf_normal"]  # a NaN in the buffer is shown magenta
-        nan = f.read("gbuf_normal").copy()
+        nan = f.read("gbuf_normal").copy()  # a NaN in the buffer is shown magenta
         nan[5, 7, 1] = np.nan
-        f.tex["gbuf_normal"] = target(ctx, (64, 48), 4, "f4")  # (nearest: a filtered NaN spreads)
-        f.tex["gbuf_normal"].write(np.ascontiguousarray(nan[::-1]).tobytes())
-        try:
-            got = shown("gbuf_normal")
-        finally:
-            f.tex["gbuf_normal"].release()
-            f.tex["gbuf_normal"] = own
+        got = shown_instead("gbuf_normal", nan)
         assert got[5, 7].tolist() == [255, 0, 255]
         got[5, 7] = want[5, 7]
         assert np.abs(got - want).max() <= 1  # (the other texels as they were)
@@ -3738,13 +3742,7 @@ def test_buffer_views_of_normals_albedo_and_radiance_are_their_numpy_twins(tmp_p
         # negative radiance (a frame renders none) is black, as images.display shows it: Reinhard's
         # x / (1 + x) of x < -1 would be white
         neg = f.hdr() * np.where(np.arange(64) % 2 == 0, -10.0 / k, 1.0)[None, :, None]
-        own = f.tex["radiance"]
-        f.tex["radiance"] = ctx.texture((64, 48), 3, np.ascontiguousarray(neg[::-1], np.float32).tobytes(), dtype="f4")
-        try:
-            got = shown("radiance", TONE_MAPS.index("reinhard"))
-        finally:
-            f.tex["radiance"].release()
-            f.tex["radiance"] = own
+        got = shown_instead("radiance", neg, TONE_MAPS.index("reinhard"))
         assert (neg < -1.0 / k).any() and np.abs(got - images.display(neg, k, "reinhard").astype(np.int32)).max() <= 1
         # positions (mode 5): each axis over the range the view found, x red, y green, z blue,
         # the RSM atlas's uncovered texels (w = 0) black
