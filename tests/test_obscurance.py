@@ -461,7 +461,7 @@ def test_blur_keeps_each_side_of_a_step(render, step):
 
 
 def test_upsampling_of_a_synthetic_target_matches_numpy(render):
-    """ao_upsample.frag on a synthetic half-resolution target against _upsample, where its
+    """ObscurancePass.upsample of a synthetic half-resolution target against _upsample, where its
     fallbacks decide: full-resolution pixels on the geometry whose 4 taps are all off it keep
     A = 1, and those whose taps all differ by about 3.2 depth sigmas (summed weight under the 1e-4
     threshold, over 0) take the most similar tap's A, not a weighted mean of taps that do not
@@ -470,7 +470,6 @@ def test_upsampling_of_a_synthetic_target_matches_numpy(render):
     from app.passes.obscurance import BLUR_DEPTH_SIGMA
 
     f = render("cornell", width=32, height=24, ao=True, vpls=16)
-    up = f.passes["obscurance"]
     w, h = 16, 12
     rng = np.random.default_rng(11)
     y, x = np.mgrid[0:h, 0:w]
@@ -490,9 +489,7 @@ def test_upsampling_of_a_synthetic_target_matches_numpy(render):
         for t, a in zip(texs, (src, depth, nrm)):
             t.write(np.ascontiguousarray(a, np.float32).tobytes())
         fbo.use()
-        up.up.set(depth_sigma=BLUR_DEPTH_SIGMA)
-        up.up.textures(source=texs[0], gbuf_view_depth=texs[1], gbuf_normal=texs[2])
-        up.vao_up.render(vertices=3)
+        f.passes["obscurance"].upsample(*texs[:3])
         got = np.frombuffer(texs[3].read(), np.float32).reshape(h, w).astype(np.float64)
     finally:
         release_gl(f.ctx, fbo)

@@ -109,9 +109,7 @@ class ObscurancePass(Pass):
             self.blur(self.raw, self.tmp, self.blurred if half else self.final, rgba=half)
         if half:
             self.fb_final.use()
-            self.up.set(depth_sigma=BLUR_DEPTH_SIGMA)
-            self.up.textures(source=self.blurred if s.ao_blur else self.raw, gbuf_view_depth=depth, gbuf_normal=nrm)
-            self.vao_up.render(vertices=3)
+            self.upsample(self.blurred if s.ao_blur else self.raw, depth, nrm)
         elif not s.ao_blur:
             self.fb_final.use()
             self.fb_final.clear()
@@ -143,6 +141,13 @@ class ObscurancePass(Pass):
         v.set(depth_sigma=BLUR_DEPTH_SIGMA).textures(source=src, source_a=tmp)
         v.run(math.ceil(w / 8), math.ceil(math.ceil(h / BLUR_RUN) / 8))
         self.ctx.memory_barrier()
+
+    def upsample(self, src, depth, nrm) -> None:
+        """ao_upsample.frag: src, a half-resolution target (r: A, gba: normal x view depth), into
+        the bound framebuffer at full resolution, against the G-buffer's view depth and normal."""
+        self.up.set(depth_sigma=BLUR_DEPTH_SIGMA)
+        self.up.textures(source=src, gbuf_view_depth=depth, gbuf_normal=nrm)
+        self.vao_up.render(vertices=3)
 
     def buffers(self) -> dict:
         from .. import images
