@@ -123,10 +123,12 @@ def test_display_copies_the_radiance_once_with_the_same_pixels(tone_map, exposur
 @pytest.mark.parametrize("tone_map", TONE_MAPS)
 def test_edge_aa_blends_the_tone_mapped_neighbours_before_the_srgb_clamp(render, tone_map):
     """tonemap.frag on a synthetic radiance (a checkerboard of 100 and 1e-4 .. 0.05 W/sr/m^2, down
-    to the sRGB curve's linear segment) and edge weights (0 in the darker half, else 0, 0.3 or 1)
-    against numpy, within 0.6 of a level: each pixel's tone-mapped colour blended with the mean
-    of its 4 neighbours' (clamped at the image's border) by half its weight, then sRGB. The tone
-    maps are clamped to 1 before the blend (ACES's fit alone is 1.03 at 100)."""
+    to the sRGB curve's linear segment) and edge weights (0 in the darker half, else 0, 0.02, 0.15,
+    0.3 or 1) against numpy, within 0.6 of a level: each pixel's tone-mapped colour blended with the
+    mean of its 4 neighbours' (clamped at the image's border) by half its weight, then sRGB. The
+    tone maps are clamped to 1 before the blend (ACES's fit alone is 1.03 at 100); any weight
+    over 0 blends (the edge threshold, 0.1 by default, may be set lower: a blend of weights over
+    0.25 only, say, went unnoticed)."""
     from app.passes.base import target
 
     f = render("cornell", width=32, height=24, vpls=16, exposure=0.0, tone_map=tone_map, edge_aa=True)
@@ -135,7 +137,7 @@ def test_edge_aa_blends_the_tone_mapped_neighbours_before_the_srgb_clamp(render,
     y, x = np.mgrid[0:h, 0:w]
     dark = np.geomspace(1e-4, 0.05, h * w).reshape(h, w)
     lin = np.where((x + y) % 2 == 0, 100.0, dark)[..., None] * [1.0, 0.8, 0.6]
-    wt = np.where(y < h // 2, 0.0, rng.choice([0.0, 0.3, 1.0], size=(h, w)))
+    wt = np.where(y < h // 2, 0.0, rng.choice([0.0, 0.02, 0.15, 0.3, 1.0], size=(h, w)))
     own = f.tex["radiance"], f.tex["edge_weight"]
     rad, edge = target(f.ctx, (w, h), 4, "f4"), target(f.ctx, (w, h), 1, "f4")
     try:
