@@ -884,6 +884,66 @@ def test_a_spheres_normals_point_outward_up_to_its_silhouette(tmp_path, render):
     assert cover.sum() > 1000 and np.allclose(n[cover], [0.0, -1.0, 0.0], atol=1e-5)
 
 
+def _mirrored_scene(tmp_path, s: int):
+    """A floor, a tilted box, a turned ellipsoid and an emitting quad facing down under a sun and a
+    shadowed spot; s = -1: all of it mirrored in x (the meshes by a [[mesh]] scale of -1 in x,
+    their turns about y and z negated)."""
+    return write_scene(tmp_path, 'name = "mirror"\n' + camera_toml([2.4 * s, 2.2, 2.8], [0.2 * s, 0.3, 0.0], 45.0) + f"""
+[[mesh]]
+primitive = "plane"
+size = [6.0, 6.0]
+scale = [{s}, 1, 1]
+[[mesh]]
+primitive = "box"
+size = [0.8, 0.5, 0.3]
+scale = [{s}, 1, 1]
+rotate_deg = [0, {30 * s}, {10 * s}]
+translate = [{0.5 * s}, 0.4, 0.1]
+[[mesh]]
+primitive = "sphere"
+radius = 0.35
+scale = [{s}, 0.7, 1.2]
+rotate_deg = [0, {40 * s}, 0]
+translate = [{-0.6 * s}, 0.3, 0.4]
+[[mesh]]
+primitive = "plane"
+size = [0.5, 0.3]
+emission = [6.0, 6.0, 6.0]
+scale = [{s}, 1, 1]
+rotate_deg = [150, {20 * s}, 0]
+translate = [{0.9 * s}, 1.4, -0.6]
+[sun]
+direction = [{0.5 * s}, 1.0, 0.3]
+irradiance = [3.0, 3.0, 3.0]
+[[spot]]
+position = [{-1.0 * s}, 2.0, 1.0]
+direction = [{0.4 * s}, -1.0, -0.3]
+intensity = [10.0, 10.0, 10.0]
+cutoff_deg = 40.0
+shadows = true
+""", f"mirror{s}.toml")
+
+
+def test_a_mirrored_scene_renders_the_mirror_image(tmp_path, render):
+    """A [[mesh]] scale with a negative component mirrors the mesh and reverses its winding: a
+    scene and its mirror image in x (camera, lights and meshes) give the mirrored G-buffer normals
+    (x negated: outward, the inverse transpose's), emission and direct light, pixel for pixel (an
+    even width: the pixel centres mirror onto each other), but for a few pixels of the area
+    light's soft shadow edges. The two-sided G-buffer decides a face's side from the screen
+    derivatives of its position, whatever the winding; a side taken from the winding, or a
+    mirror's normals left unturned, would light the mirrored meshes' back faces and turn the
+    emitter's front away."""
+    a, b = (render(_mirrored_scene(tmp_path, s), width=64, height=48, indirect=False, ao=False) for s in (1, -1))
+    na, nb = a.read("gbuf_normal")[..., :3], b.read("gbuf_normal")[:, ::-1, :3] * [-1.0, 1.0, 1.0]
+    cover = a.read("gbuf_position")[..., 3] > 0
+    assert cover.mean() > 0.5 and np.abs(na - nb).max() < 1e-4
+    la, lb = a.read("gbuf_emission")[..., :3], b.read("gbuf_emission")[:, ::-1, :3]
+    assert (la > 0).any() and np.array_equal(la, lb)  # the emitter seen from its front in both
+    ea, eb = a.read("e_direct")[..., :3], b.read("e_direct")[:, ::-1, :3]
+    off = (np.abs(ea - eb) > 1e-3 * ea.max()).any(axis=-1)  # (the area light's soft shadows sample other points)
+    assert ea.max() > 1.0 and off.sum() <= 5 and np.abs(ea - eb).mean() < 1e-4 * ea.max(), (off.sum(), np.abs(ea - eb).mean())
+
+
 def test_spot_shadow_edges_where_the_geometry_puts_them(tmp_path, render):
     """A 1 x 1 m slab 1 m over the floor beside a spot 2.5 m up pointing down: along the image row
     through the middle of the slab's shadow, its far edge (the 50% crossing of the 17-sample
