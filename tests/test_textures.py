@@ -354,16 +354,21 @@ def test_scene_file_texture_on_a_box_face_is_upright(tmp_path, render):
         assert np.allclose(albedo[i], _linear(QUADRANTS[q]), atol=0.02), (y, z, q)
 
 
-def test_scene_file_normal_map_on_a_plane(tmp_path, render):
+@pytest.mark.parametrize("mirror", [1, -1])
+def test_scene_file_normal_map_on_a_plane(tmp_path, render, mirror):
     """[[mesh]] normal_map on a plane primitive: tangent +x, bitangent -z (as the texture), so a
-    map tilting toward +u turns the plane's normal toward +x: the light from +x brightens it."""
-    rgb = np.array([191, 128, 238], np.uint8)  # 30 degrees toward +u
+    map tilting toward +u and +v turns the plane's normal toward +x and -z: the light from +x and
+    -z brightens it. Mirrored by a scale of -1 in x, the plane's +u runs along -x and its +v still
+    along -z, and so does the tilt: the light from -x and -z brightens it as much (a tangent frame
+    that kept its handedness through the mirror would tilt it toward +z)."""
+    rgb = np.array([191, 160, 228], np.uint8)  # 32 degrees toward +u, 18 toward +v
     Image.fromarray(np.tile(rgb, (4, 4, 1))).save(tmp_path / "n.png")
     m = rgb / 255.0 * 2 - 1
     n = np.array([m[0], m[2], -m[1]]) / np.linalg.norm(m)
-    sun = np.array([0.5, math.sqrt(3) / 2, 0.0])
+    sun = np.array([0.5, 0.8, -0.4]) / math.sqrt(1.05)
     scene = write_scene(tmp_path, 'name = "t"\n' + TOP_DOWN_CAMERA + '[[mesh]]\nprimitive = "plane"\nsize = [8.0, 8.0]\n'
-                        'normal_map = "n.png"\n' f'[sun]\ndirection = {sun.tolist()}\nirradiance = [2.0, 2.0, 2.0]\n')
+                        f'scale = [{mirror}, 1, 1]\nnormal_map = "n.png"\n'
+                        f'[sun]\ndirection = {(sun * [mirror, 1, 1]).tolist()}\nirradiance = [2.0, 2.0, 2.0]\n')
     f = render(scene, width=64, height=48, indirect=False, ao=False)
     e = f.read("e_direct")[..., 0][f.read("gbuf_position")[..., 3] > 0]
     assert np.allclose(e, 2.0 * float(n @ sun), rtol=0.01), (float(e.mean()), 2.0 * float(n @ sun))
