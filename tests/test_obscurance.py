@@ -10,13 +10,16 @@ import pytest
 from conftest import TOP_DOWN, camera_toml, write_scene
 
 
-@pytest.mark.parametrize("res", ["full", "half"])
-def test_unoccluded_plane_has_no_obscurance(tmp_path, render, res):
-    f = render(write_scene(tmp_path, TOP_DOWN), ao=True, ao_resolution=res)
+@pytest.mark.parametrize("res,size", [("full", (128, 96)), ("half", (128, 96)), ("half", (65, 49))])
+def test_unoccluded_plane_has_no_obscurance(tmp_path, render, res, size):
+    """At half resolution texel i is pixel 2 i: an odd width or height takes one texel more (the
+    last column's or row's own)."""
+    w, h = size
+    f = render(write_scene(tmp_path, TOP_DOWN), width=w, height=h, ao=True, ao_resolution=res)
     a = f.read("obscurance_raw")[..., 0]
-    assert a.shape == ((96, 128) if res == "full" else (48, 64))
+    assert a.shape == ((h, w) if res == "full" else (math.ceil(h / 2), math.ceil(w / 2)))
     assert np.abs(a[4:-4, 4:-4] - 1).max() <= 0.01
-    assert f.read("obscurance_final").shape[:2] == (96, 128)
+    assert f.read("obscurance_final").shape[:2] == (h, w)
     assert np.abs(f.read("obscurance_final")[..., 0][4:-4, 4:-4] - 1).max() <= 0.01
 
 
@@ -316,14 +319,18 @@ def _upsample(src, pos, nrm, depth_sigma):
     return np.where(P[..., 3] > 0, up, 1.0)
 
 
-@pytest.mark.parametrize("res,alpha,jitter", [("full", 2.0, None), ("full", 1.0, None), ("half", 2.0, None),
-                                              ("full", 2.0, (0.31, -0.27))])
-def test_obscurance_blur_and_upsampling_match_numpy(tmp_path, render, res, alpha, jitter):
+@pytest.mark.parametrize("res,alpha,jitter,strength", [("full", 2.0, None, 2.0), ("full", 1.0, None, 2.0),
+                                                       ("half", 2.0, None, 2.0), ("full", 2.0, (0.31, -0.27), 2.0),
+                                                       ("full", 2.0, None, 12.0)])
+def test_obscurance_blur_and_upsampling_match_numpy(tmp_path, render, res, alpha, jitter, strength):
     """Formula 3, the bilateral blur and the half-resolution upsampling against their numpy twins
     on a box on a floor seen at an angle (concave and convex edges, depth steps, three normals):
     the box's sides get samples above their tangent plane (the floor) and below it (the top).
     The twin takes the samples' points from gbuf_position, the shader rebuilds them from
-    gbuf_view_depth and the pixel (also under a sub-pixel jitter of the projection)."""
+    gbuf_view_depth and the pixel (also under a sub-pixel jitter of the projection). A strength
+    of 12 takes 1 - strength O below 0 in the corners: A is clamped to 0 there. The blur's data,
+    gba of the raw target, is the G-buffer's world normal x view depth at the pixel (the
+    upsampling weighs it against the full-resolution world normal)."""
     from app.passes.obscurance import BLUR_DEPTH_SIGMA, BLUR_RADIUS
 
     body = 'name = "ao-box"\n' + camera_toml([2.2, 2.0, 2.6], [0.0, 0.2, 0.0], 45.0) + """
@@ -338,7 +345,7 @@ translate = [0.0, 0.175, 0.0]
 direction = [0.3, 1.0, 0.2]
 irradiance = [1.0, 1.0, 1.0]
 """
-    f = render(write_scene(tmp_path, body), ao=True, ao_alpha=alpha, ao_resolution=res, vpls=16)
+    f = render(write_scene(tmp_path, body), ao=True, ao_alpha=alpha, ao_strength=strength, ao_resolution=res, vpls=16)
     if jitter is not None:
         f.jitter = jitter
         f.render()
@@ -354,6 +361,9 @@ irradiance = [1.0, 1.0, 1.0]
     want = _formula3(pos, nrm, cs, s.ao_samples, f.ao_radius, alpha, s.ao_strength, proj_scale)
     occluded = want < 0.999
     assert occluded.mean() > 0.05 and (want < 0.8).sum() > 20  # corners to darken
+    if strength > 2.0:  # (O <= 1/2: strength 2 does not reach 0)
+        assert (want == 0.0).sum() > 100
+    assert np.allclose(raw[..., 1:], nrm[cs][..., :3] * pos[cs][..., 3:4], rtol=1e-5, atol=1e-6)
     # (llvmpipe: all within 1e-7; another driver's rounding of the spiral's float rotation may put
     # a sample on the neighbouring pixel here and there)
     err = np.abs(raw[..., 0] - want)
@@ -430,17 +440,59 @@ def test_blur_of_a_flat_surface_is_the_9_tap_gaussian(render):
     assert np.abs(got[4:-4, 4:-4] - want).max() < 1e-5, np.abs(got[4:-4, 4:-4] - want).max()
 
 
-@pytest.mark.parametrize("step", ["depth", "normal"])
+@pytest.mark.parametrize("step", ["depth", "normal", "ridge"])
 def test_blur_keeps_each_side_of_a_step(render, step):
     """The blur's edge stopping: A = 0.2 on one side of a step and 1 on the other stays so after
-    the blur, across a 10% depth step of one plane's normal, and across a 60-degree crease at one
-    depth (cos^32 60 = 2e-10)."""
+    the blur, across a 10% depth step of one plane's normal, across a 60-degree crease at one
+    depth (cos^32 60 = 2e-10), and across a sharp ridge seen from above, its sides' normals 170
+    degrees apart (the normal weight is max(cos, 0)^32, 0 there: an even power of the cosine
+    alone would be 0.985^32 = 0.62)."""
     f = render("cornell", width=32, height=24, ao=True, vpls=16)
     h, w = 20, 30
     left = np.arange(w)[None, :].repeat(h, 0) < w // 2
     a = np.where(left, 0.2, 1.0)
     depth = np.where(left, 2.0, 2.2) if step == "depth" else np.full((h, w), 2.0)
-    tilt = [math.sin(math.radians(60)), 0.0, math.cos(math.radians(60))]
-    n = np.where(left[..., None], [0.0, 0.0, 1.0], [0.0, 0.0, 1.0] if step == "depth" else tilt)
+    turn = {"depth": 0.0, "normal": 60.0, "ridge": 85.0}[step]
+    tilt = [math.sin(math.radians(turn)), 0.0, math.cos(math.radians(turn))]
+    away = [-tilt[0], 0.0, tilt[2]] if step == "ridge" else [0.0, 0.0, 1.0]
+    n = np.where(left[..., None], away, tilt)
     got = _blur_synthetic(f, a, n, depth)
     assert np.abs(got - a).max() < 1e-4, np.abs(got - a).max()
+
+
+def test_upsampling_of_a_synthetic_target_matches_numpy(render):
+    """ObscurancePass.upsample of a synthetic half-resolution target against _upsample, where its
+    fallbacks decide: full-resolution pixels on the geometry whose 4 taps are all off it keep
+    A = 1, and those whose taps all differ by about 3.2 depth sigmas (summed weight under the 1e-4
+    threshold, over 0) take the most similar tap's A, not a weighted mean of taps that do not
+    match."""
+    from app.passes.base import release_gl, target
+    from app.passes.obscurance import BLUR_DEPTH_SIGMA
+
+    f = render("cornell", width=32, height=24, ao=True, vpls=16)
+    w, h = 16, 12
+    rng = np.random.default_rng(11)
+    y, x = np.mgrid[0:h, 0:w]
+    depth = np.full((h, w), 2.0)
+    nrm = np.concatenate([np.broadcast_to([0.0, 0.0, 1.0], (h, w, 3)), np.ones((h, w, 1))], axis=-1)
+    half_depth = 2.0 * (1.0 + BLUR_DEPTH_SIGMA * np.where(np.arange(w // 2)[None, :] < 4, 0.1, 3.2)
+                        + 0.002 * rng.random((h // 2, w // 2)))
+    half_depth[h // 4:, :2] = 0.0  # off the geometry
+    src = np.concatenate([rng.random((h // 2, w // 2, 1)), [0.0, 0.0, 1.0] * half_depth[..., None]], axis=-1)
+    pos = np.concatenate([np.zeros((h, w, 3)), depth[..., None]], axis=-1)
+    want = _upsample(src, pos, nrm, BLUR_DEPTH_SIGMA)
+    assert np.any(want[(y >= h // 2 + 1) & (x < 3)] == 1.0)  # no tap on the geometry
+    texs = [target(f.ctx, (w // 2, h // 2), 4, "f4"), target(f.ctx, (w, h), 1, "f4"), target(f.ctx, (w, h), 4, "f4"),
+            target(f.ctx, (w, h), 1, "f4")]
+    fbo = f.ctx.framebuffer(color_attachments=[texs[3]])
+    try:
+        for t, a in zip(texs, (src, depth, nrm)):
+            t.write(np.ascontiguousarray(a, np.float32).tobytes())
+        fbo.use()
+        f.passes["obscurance"].upsample(*texs[:3])
+        got = np.frombuffer(texs[3].read(), np.float32).reshape(h, w).astype(np.float64)
+    finally:
+        release_gl(f.ctx, fbo)
+        for t in texs:
+            t.release()
+    assert np.abs(got - want).max() < 1e-5, np.abs(got - want).max()

@@ -3717,14 +3717,15 @@ def test_buffer_views_of_normals_albedo_and_radiance_are_their_numpy_twins(tmp_p
     """The viewer's buffer view (view_buffer.frag) drawn into an off-screen framebuffer of the
     texture's size, against numpy: gbuf_normal as n * 0.5 + 0.5, gbuf_albedo sRGB-encoded,
     radiance through the frame's exposure, its tone map (ACES and Reinhard) and the sRGB encode
-    (images.display); within one 8-bit level. Only the views' means and spreads were tested:
+    (images.display), negative radiance black, a NaN magenta, gbuf_position as the grey of its w
+    over w's range; within one 8-bit level. Only the views' means and spreads were tested:
     a normal view without its + 0.5, an albedo or radiance view without the sRGB encode or
     with another exposure went unnoticed."""
     import numpy as np
 
     from app import images
     from app.frame import read_texture
-    from app.passes.base import release_gl
+    from app.passes.base import release_gl, target
     from app.settings import TONE_MAPS
     from app.viewer import BufferView, view_spec
     from conftest import PLANE_AND_BOX, camera_toml, write_scene
@@ -3739,10 +3740,27 @@ def test_buffer_views_of_normals_albedo_and_radiance_are_their_numpy_twins(tmp_p
             view.draw(f, name, fbo, (64, 48), tone_map=tone_map)
             return read_texture(out)[..., :3].astype(np.int32)
 
+        def shown_instead(name, data, tone_map=0):
+            """shown(name) with the texels `data` (image order) in place of the frame's buffer."""
+            own = f.tex[name]
+            f.tex[name] = tex = target(ctx, (64, 48), data.shape[-1], "f4")  # (nearest: a filtered NaN spreads)
+            tex.write(np.ascontiguousarray(data[::-1], np.float32).tobytes())
+            try:
+                return shown(name, tone_map)
+            finally:
+                tex.release()
+                f.tex[name] = own
+
         n = f.read("gbuf_normal")[..., :3]
         assert np.abs(n).max() > 0.5
         want = (np.clip(n * 0.5 + 0.5, 0, 1) * 255 + 0.5).astype(np.int32)
         assert np.abs(shown("gbuf_normal") - want).max() <= 1
+        nan = f.read("gbuf_normal").copy()  # a NaN in the buffer is shown magenta
+        nan[5, 7, 1] = np.nan
+        got = shown_instead("gbuf_normal", nan)
+        assert got[5, 7].tolist() == [255, 0, 255]
+        got[5, 7] = want[5, 7]
+        assert np.abs(got - want).max() <= 1  # (the other texels as they were)
         a = f.read("gbuf_albedo")[..., :3]
         want = (images.srgb_encode(a) * 255 + 0.5).astype(np.int32)
         assert np.abs(shown("gbuf_albedo") - want).max() <= 1
@@ -3751,6 +3769,11 @@ def test_buffer_views_of_normals_albedo_and_radiance_are_their_numpy_twins(tmp_p
             want = images.display(f.hdr(), k, tm).astype(np.int32)
             got = shown("radiance", TONE_MAPS.index(tm))
             assert np.abs(got - want).max() <= 1, tm
+        # negative radiance (a frame renders none) is black, as images.display shows it: Reinhard's
+        # x / (1 + x) of x < -1 would be white
+        neg = f.hdr() * np.where(np.arange(64) % 2 == 0, -10.0 / k, 1.0)[None, :, None]
+        got = shown_instead("radiance", neg, TONE_MAPS.index("reinhard"))
+        assert (neg < -1.0 / k).any() and np.abs(got - images.display(neg, k, "reinhard").astype(np.int32)).max() <= 1
         # positions (mode 5): each axis over the range the view found, x red, y green, z blue,
         # the RSM atlas's uncovered texels (w = 0) black
         tex = f.tex["rsm_position"]
@@ -3770,6 +3793,14 @@ def test_buffer_views_of_normals_albedo_and_radiance_are_their_numpy_twins(tmp_p
         want = np.where(p[..., 3:4] == 0.0, 0, (g * 255 + 0.5).astype(np.int32))
         assert (p[..., 3] > 0).sum() > 100 and np.ptp(p[p[..., 3] > 0, 0]) > 1.0
         assert np.abs(got - want).max() <= 1
+        # gbuf_position (mode 4): the grey of its w (channel 3) over w's own range, black where w = 0
+        spec = view_spec("gbuf_position", f.tex["gbuf_position"])
+        lo, hi = view._range(view._stats(prog, vao, f.tex["gbuf_position"], spec), spec)
+        p = f.read("gbuf_position")
+        g = np.clip((p[..., 3] - lo[3]) / max(hi[3] - lo[3], 1e-20), 0, 1)
+        want = np.where(p[..., 3] == 0.0, 0, (g * 255 + 0.5).astype(np.int32))
+        assert spec["channel"] == 3 and np.ptp(p[p[..., 3] > 0, 3]) > 1.0 and abs(lo[0] - lo[3]) > 1.0
+        assert np.abs(shown("gbuf_position")[..., 0] - want).max() <= 1
         # an integer map (a tile map's kind): texel (i, j) fills its 8 x 8 block of the view, grey over 0 .. 47
         f.tex["probe_uint"] = probe = ctx.texture((8, 6), 1, np.arange(48, dtype=np.uint32).tobytes(), dtype="u4")
         try:
