@@ -16,7 +16,7 @@ Runs, each as its own process (outputs in DIR, their console output in DIR/log.t
 - `radiance bench spotlights --no-indirect --sweep light-culling=off,on` (the direct pass
   >= 3x faster with tiled culling).
 Then writes DIR/targets.md (and .json): each claim, what was measured, the target, met or not.
-On llvmpipe the whole run takes about 2 minutes at 640x360 on 2 free cores (its last calm run took 1 min 50 s,
+On llvmpipe the whole run takes about 2 minutes at 640x360 on 2 free cores (its last calm run took 1 min 58 s,
 docs/targets.md; ~10 minutes when the cores are shared); `--frames 3 --width 160 --height 90` checks
 the script in a minute.
 """
