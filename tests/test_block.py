@@ -103,8 +103,9 @@ def test_a_frame_one_tile_wide_interpolates_its_blocks(tmp_path, render):
     weigh the duplicated blocks by tent weights: a block's irradiance read from past the image
     (0) made them steep, and their wall pixels were shaded one by one."""
     kw = dict(width=16, height=96, vpls=256, ao=False, edge_aa=False)
-    p = render(write_scene(tmp_path, SMOOTH_WALL), shading="pixel", **kw)
-    b = render(write_scene(tmp_path, SMOOTH_WALL), shading="block", tile=16, **kw)
+    path = write_scene(tmp_path, SMOOTH_WALL)
+    p = render(path, shading="pixel", **kw)
+    b = render(path, shading="block", tile=16, **kw)
     assert b.passes["block_gather"].tiles == (1, 6)
     ref, img = p.read("e_indirect")[..., 0], b.read("e_indirect")[..., 0]
     assert (p.read("gbuf_position")[..., 3] > 0).all() and ref.min() > 0
