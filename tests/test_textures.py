@@ -214,7 +214,6 @@ def test_gltf_vertex_colours_are_linear_and_multiply_the_texture(tmp_path, rende
                                    atol=2e-3)
 
 
-
 def test_gltf_float_vertex_colours_are_clipped_to_one(tmp_path, render):
     """A float COLOR_0 is a factor in [0, 1] as the normalized integer ones are: one of
     (2, 0.5, -0.5) under a base colour of 0.5 is clipped to (1, 0.5, 0) in the loader, so the
@@ -235,6 +234,7 @@ def test_gltf_float_vertex_colours_are_clipped_to_one(tmp_path, render):
     on = pos[..., 3] > 0
     assert on.sum() > 20
     np.testing.assert_allclose(albedo[on], np.broadcast_to([0.5, 0.25, 0.0], albedo[on].shape), atol=2e-3)
+
 
 def _tiny_quad(tmp_path, sampler=None):
     """The 2 x 2 m quad with a 2 x 2 texel texture (one texel per quadrant), magnified; sampler:
