@@ -38,6 +38,8 @@ struct Blocks {
     vec4 bp[4];         // tile_position
     vec4 bn[4];         // tile_normal
     vec2 s[4];          // the samples' pixel coordinates (centre)
+    vec2 span_inv;      // 1 / (s[3] - s[0]), the bilinear weights' scale (0 across a single row or
+                        // column of tiles: its blocks twice, at one position, t 0 there)
     bool usable[4];     // not empty, and not an edge tile without a sample
     bool averages;      // all four are block averages (continuous tiles)
 };
@@ -54,6 +56,8 @@ Blocks fetch_blocks(ivec2 b0, ivec2 size, ivec2 tiles, sampler2D tile_position, 
         B.usable[k] = !(B.bn[k].w < 0.0 || B.bn[k].w > 0.75);
         B.averages = B.averages && B.bn[k].w == 0.0;
     }
+    vec2 d = B.s[3] - B.s[0];
+    B.span_inv = step(vec2(0.5), d) / max(d, vec2(1.0));
     return B;
 }
 
@@ -78,9 +82,7 @@ float block_weights(ivec2 c, vec4 p, vec3 n, Blocks B, out vec4 w) {
     }
     float sum = 0.0;
     if (regular) {
-        // (a single row or column of tiles: its blocks twice, at one position, t 0 there)
-        vec2 d = B.s[3] - B.s[0];
-        vec2 t = step(vec2(0.5), d) * (pc - B.s[0]) / max(d, vec2(1.0));
+        vec2 t = (pc - B.s[0]) * B.span_inv;
         w = vec4((1.0 - t.x) * (1.0 - t.y), t.x * (1.0 - t.y), (1.0 - t.x) * t.y, t.x * t.y);
         return 1.0;
     }
