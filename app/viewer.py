@@ -2120,8 +2120,12 @@ class Viewer:
         edge now and then (the pass timings at 800x450, their numbers changing)."""
         imgui = self.imgui
         pad = 2.0 * imgui.get_style().cell_padding.x + 1.0  # (+ 1: the border beside the column)
-        wanted = sum(max(imgui.calc_text_size(t).x for t in texts) + pad for texts in columns)
+        wanted = sum(self._widest(texts) + pad for texts in columns)
         return wanted + 0.5 * imgui.get_font_size() <= imgui.get_content_region_avail().x
+
+    def _widest(self, texts: list[str]) -> float:
+        """The width in pixels of the widest of these texts."""
+        return max(self.imgui.calc_text_size(t).x for t in texts)
 
     def _cell_text(self, text: str, wrap: bool) -> None:
         """A table cell's text, wrapped at the cell's edge where `wrap` (a narrow table's)."""
@@ -2363,9 +2367,15 @@ class Viewer:
             # a narrow panel: the names wrap, ms's header is short (the clock is named above) and the
             # share's bar as wide as its header (columns, names and numbers were cut off at 800x450)
             wrap = not self._columns_fit([["last frame"] + [n for n, _ in rows], ["ms (CPU clock)"] + ms, ["share"]])
+            # the fixed columns as wide as this frame's texts: fitted by imgui they took the last
+            # frame's, and a number a digit wider than it ran into the share column (2 px at 800x450)
+            ms_head = "ms" if wrap else "ms (CPU clock)"
             if imgui.begin_table("passes (wrapped)" if wrap else "passes", 3, imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_fixed_fit):
-                imgui.table_setup_column("last frame", imgui.TableColumnFlags_.width_stretch if wrap else 0)
-                imgui.table_setup_column("ms" if wrap else "ms (CPU clock)")
+                if wrap:
+                    imgui.table_setup_column("last frame", imgui.TableColumnFlags_.width_stretch)
+                else:
+                    imgui.table_setup_column("last frame", imgui.TableColumnFlags_.width_fixed, self._widest(["last frame"] + [n for n, _ in rows]))
+                imgui.table_setup_column(ms_head, imgui.TableColumnFlags_.width_fixed, self._widest([ms_head] + ms))
                 imgui.table_setup_column("share", imgui.TableColumnFlags_.width_fixed if wrap else imgui.TableColumnFlags_.width_stretch,
                                          imgui.calc_text_size("share").x if wrap else 0.0)
                 imgui.table_headers_row()
