@@ -3652,12 +3652,19 @@ def _review(scene_path: str, out_dir: str) -> dict:
                     v.on_cursor(v.window, x, h // 2)
                     for _ in range(3):
                         v.step(dt=0.0)
+                    # two frames measured, each section's overflow the smaller: a cut-off the layout makes
+                    # shows in both, while a table fitted by imgui to the last frame's texts (the pass
+                    # times, a digit wider now and then) ran 2 px past the edge for one frame on a loaded
+                    # machine, and on a calm one once in 9 suite runs
                     Viewer._section = measured
                     try:
                         v.step(dt=0.0)
+                        first = dict(overflow)
+                        v.step(dt=0.0)
                     finally:
                         Viewer._section = section
-                    most = {k: max(px, most.get(k, 0.0)) for k, px in overflow.items()}
+                    both = {k: min(px, first.get(k, px)) for k, px in overflow.items()}
+                    most = {k: max(px, most.get(k, 0.0)) for k, px in both.items()}
                     probed.append(v.probe_values is not None)
                 seen[f"{w}x{h}"] = {"overflow": most, "timed": bool(v.timing_rows()),
                                     "probed": probed == [True, False], "watched": v.watcher is not None}
