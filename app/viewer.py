@@ -2366,7 +2366,8 @@ class Viewer:
             ms = [f"{sec * 1000:.2f}" for _, sec in rows]
             # a narrow panel: the names wrap, ms's header is short (the clock is named above) and the
             # share's bar as wide as its header (columns, names and numbers were cut off at 800x450)
-            wrap = not self._columns_fit([["last frame"] + [n for n, _ in rows], ["ms (CPU clock)"] + ms, ["share"]])
+            names = ["last frame"] + [n for n, _ in rows]
+            wrap = not self._columns_fit([names, ["ms (CPU clock)"] + ms, ["share"]])
             # the fixed columns as wide as this frame's texts: fitted by imgui they took the last
             # frame's, and a number a digit wider than it ran into the share column (2 px at 800x450)
             ms_head = "ms" if wrap else "ms (CPU clock)"
@@ -2374,7 +2375,7 @@ class Viewer:
                 if wrap:
                     imgui.table_setup_column("last frame", imgui.TableColumnFlags_.width_stretch)
                 else:
-                    imgui.table_setup_column("last frame", imgui.TableColumnFlags_.width_fixed, self._widest(["last frame"] + [n for n, _ in rows]))
+                    imgui.table_setup_column("last frame", imgui.TableColumnFlags_.width_fixed, self._widest(names))
                 imgui.table_setup_column(ms_head, imgui.TableColumnFlags_.width_fixed, self._widest([ms_head] + ms))
                 imgui.table_setup_column("share", imgui.TableColumnFlags_.width_fixed if wrap else imgui.TableColumnFlags_.width_stretch,
                                          imgui.calc_text_size("share").x if wrap else 0.0)

@@ -3655,7 +3655,7 @@ def _review(scene_path: str, out_dir: str) -> dict:
                     # two frames measured, each section's overflow the smaller: a cut-off the layout makes
                     # shows in both, while a table fitted by imgui to the last frame's texts (the pass
                     # times, a digit wider now and then) ran 2 px past the edge for one frame on a loaded
-                    # machine, and on a calm one once in 9 suite runs
+                    # machine, and once on a calm one
                     Viewer._section = measured
                     try:
                         v.step(dt=0.0)
